@@ -1,0 +1,7 @@
+"""``python -m apf_mj``: the same as the ``apf-mj`` command."""
+
+import sys
+
+from apf_mj.cli import main
+
+sys.exit(main())

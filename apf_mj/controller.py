@@ -1,0 +1,109 @@
+"""The controller: sensed obstacle points -> potential field -> twist -> wheel speeds.
+
+Pure NumPy; it knows nothing of MuJoCo. The run loop calls :meth:`Controller.update` once per
+control period with the robot's pose and the obstacle points its perception found.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from apf_mj.drive import DiffDrive, HeadingParams, Twist, WheelSpeeds, force_to_twist
+from apf_mj.errors import ParameterError
+from apf_mj.fields import ApfParams, Field, classic_field, modified_field
+from apf_mj.perception import inflate
+
+FieldFunction = Callable[[np.ndarray, np.ndarray, np.ndarray, ApfParams], Field]
+
+METHODS: dict[str, FieldFunction] = {
+    "classic": classic_field,
+    "modified": modified_field,
+}
+"""Potential-field methods by name: Khatib's classic APF and the paper's modified one."""
+
+
+def field_method(name: str) -> FieldFunction:
+    """The field function of a method.
+
+    Raises:
+        ParameterError: ``name`` is not a known method; the message lists the known ones.
+    """
+    try:
+        return METHODS[name]
+    except KeyError:
+        raise ParameterError(
+            f"unknown method {name!r}; known: {', '.join(METHODS)}"
+        ) from None
+
+
+class Command(NamedTuple):
+    """One controller update's output.
+
+    Attributes:
+        field: Attractive and repulsive force at the robot [N, nominal].
+        twist: Commanded body velocity.
+        wheels: Commanded wheel speeds, within the drive's limits [rad/s].
+        obstacles: The obstacle points the field acted through, grown by the robot radius [m].
+    """
+
+    field: Field
+    twist: Twist
+    wheels: WheelSpeeds
+    obstacles: np.ndarray
+
+
+@dataclass
+class Controller:
+    """A potential-field controller for a differential-drive robot.
+
+    Attributes:
+        method: Name of the field method, a key of :data:`METHODS`.
+        params: Field gains and distances.
+        drive: The robot's wheel geometry and limits.
+        radius: Radius of the circle the robot fits in; obstacles are grown by it [m].
+        heading: How a force becomes a twist.
+    """
+
+    method: str
+    params: ApfParams
+    drive: DiffDrive
+    radius: float
+    heading: HeadingParams = field(default_factory=HeadingParams)
+
+    def __post_init__(self) -> None:
+        """Resolve the method and start from rest."""
+        self._field = field_method(self.method)
+        self._heading = dataclasses.replace(
+            self.heading, cruise_speed=min(self.heading.cruise_speed, self.drive.max_speed)
+        )
+        self._wheels = WheelSpeeds(0.0, 0.0)
+
+    def reset(self) -> None:
+        """Forget the previous command: the robot is at rest."""
+        self._wheels = WheelSpeeds(0.0, 0.0)
+
+    def update(
+        self, position: np.ndarray, yaw: float, goal: np.ndarray, points: np.ndarray, dt: float
+    ) -> Command:
+        """Compute the wheel command for the current state.
+
+        Args:
+            position: Robot centre in the world (2,) [m].
+            yaw: Robot heading [rad].
+            goal: Goal position (2,) [m].
+            points: Nearest point of each sensed obstacle, shape (M, 2) [m].
+            dt: Time since the previous update, for the acceleration limit [s].
+        """
+        grown = inflate(points, position, self.radius)
+        forces = self._field(position, goal, grown, self.params)
+        distance = float(np.linalg.norm(goal - position))
+        twist = force_to_twist(forces.total, yaw, distance, self._heading)
+        wheels = self.drive.limit(self.drive.wheels(twist), self._wheels, dt)
+        self._wheels = wheels
+        return Command(forces, twist, wheels, grown)
+

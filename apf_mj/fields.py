@@ -1,0 +1,248 @@
+"""Artificial potential fields: the classic method and the paper's modified one.
+
+Pure NumPy. The forms are those of ``APF.md`` (Khatib 1986; Ge and Cui 2000; the paper
+"Modified Potential Function for Obstacle Avoidance in an Unknown Environment"):
+
+- classic: quadratic attraction ``U_att = k rho_g^2 / 2`` and Khatib's repulsion
+  ``U_rep = eta (1/rho - 1/rho0)^2 / 2`` within ``rho0`` of each obstacle;
+- modified: conic attraction beyond ``d`` (pull capped at ``k d``), GNRON repulsion
+  ``U_rep = eta (1/rho - 1/rho0)^2 rho_g^n / 2``, and the repulsion of an obstacle near the goal
+  dropped once the robot is near the goal.
+
+Positions are 2D world coordinates [m]; forces are ``-grad U`` in the same frame [N, nominal].
+Obstacles are given as an ``(M, 2)`` array of their nearest points to the robot.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from apf_mj.errors import ParameterError
+
+MIN_RHO = 1e-3
+"""Smallest clearance the repulsion is evaluated at [m]; keeps forces finite on contact."""
+
+
+@dataclass(frozen=True)
+class ApfParams:
+    """Gains and distances of the potential field; defaults are the paper's.
+
+    Attributes:
+        k: Attractive gain [N/m].
+        d: Distance to the goal beyond which the attraction is conic [m].
+        eta: Repulsive gain [N m^2].
+        rho0: Influence distance of an obstacle [m].
+        d_obstacle: Goal-to-obstacle distance that allows the repulsion to disappear [m].
+        d_goal: Robot-to-goal distance within which it disappears [m].
+        n: GNRON exponent on the distance to the goal [-].
+    """
+
+    k: float = 0.3
+    d: float = 3.0
+    eta: float = 2.0
+    rho0: float = 0.5
+    d_obstacle: float = 0.4
+    d_goal: float = 0.6
+    n: float = 2.0
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParameterError(f"parameter {f.name} must be a number, got {value!r}")
+            if not math.isfinite(value):
+                raise ParameterError(f"parameter {f.name} must be finite, got {value}")
+            if f.name in ("d_obstacle", "d_goal"):
+                if value < 0:
+                    raise ParameterError(f"parameter {f.name} must be >= 0, got {value}")
+            elif value <= 0:
+                raise ParameterError(f"parameter {f.name} must be > 0, got {value}")
+
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        """Names of the parameters, in declaration order."""
+        return tuple(f.name for f in dataclasses.fields(cls))
+
+    def with_overrides(self, overrides: Mapping[str, str | float]) -> ApfParams:
+        """Return a copy with some parameters replaced.
+
+        Args:
+            overrides: Parameter name to value; string values are parsed as floats.
+
+        Raises:
+            ParameterError: A name is unknown, or a value is not a finite number in range.
+        """
+        values: dict[str, float] = {}
+        for name, raw in overrides.items():
+            if name not in self.names():
+                raise ParameterError(
+                    f"unknown parameter {name!r}; known: {', '.join(self.names())}"
+                )
+            try:
+                values[name] = float(raw)
+            except (TypeError, ValueError):
+                raise ParameterError(f"parameter {name} must be a number, got {raw!r}") from None
+        return dataclasses.replace(self, **values)
+
+
+class Field(NamedTuple):
+    """The forces acting on the robot at one instant [N, nominal]."""
+
+    attractive: np.ndarray
+    repulsive: np.ndarray
+
+    @property
+    def total(self) -> np.ndarray:
+        """Resultant force, attractive plus repulsive."""
+        return self.attractive + self.repulsive
+
+
+def _offsets(q: np.ndarray, obstacles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit vectors obstacle -> robot, shape (M, 2), and clearances rho, shape (M,) [m]."""
+    diff = q[None, :] - np.asarray(obstacles, dtype=float).reshape(-1, 2)
+    rho = np.linalg.norm(diff, axis=1)
+    safe = np.maximum(rho, MIN_RHO)
+    return diff / safe[:, None], safe
+
+
+# --- attraction ---------------------------------------------------------------------------
+
+
+def attractive_potential_quadratic(q: np.ndarray, goal: np.ndarray, k: float) -> float:
+    """Khatib's attraction ``k rho_g^2 / 2`` [J, nominal]."""
+    return 0.5 * k * float(np.sum((q - goal) ** 2))
+
+
+def attractive_force_quadratic(q: np.ndarray, goal: np.ndarray, k: float) -> np.ndarray:
+    """``-k (q - q_goal)``: grows without bound with the distance to the goal."""
+    return -k * (q - goal)
+
+
+def attractive_potential_conic(q: np.ndarray, goal: np.ndarray, k: float, d: float) -> float:
+    """Quadratic within ``d`` of the goal, conic beyond (eq. 22), continuous at ``d``."""
+    rho_g = float(np.linalg.norm(q - goal))
+    if rho_g <= d:
+        return 0.5 * k * rho_g**2
+    return d * k * rho_g - 0.5 * k * d**2
+
+
+def attractive_force_conic(q: np.ndarray, goal: np.ndarray, k: float, d: float) -> np.ndarray:
+    """Eq. 23: ``-k (q - q_goal)`` within ``d``, else the same direction capped at ``k d``."""
+    rho_g = float(np.linalg.norm(q - goal))
+    if rho_g <= d:
+        return -k * (q - goal)
+    return -d * k * (q - goal) / rho_g
+
+
+# --- repulsion ----------------------------------------------------------------------------
+
+
+def repulsive_potential_classic(
+    q: np.ndarray, obstacles: np.ndarray, eta: float, rho0: float
+) -> float:
+    """Khatib's ``sum eta (1/rho - 1/rho0)^2 / 2`` over obstacles within ``rho0``."""
+    _, rho = _offsets(q, obstacles)
+    near = rho <= rho0
+    return float(np.sum(0.5 * eta * (1.0 / rho[near] - 1.0 / rho0) ** 2))
+
+
+def repulsive_force_classic(
+    q: np.ndarray, obstacles: np.ndarray, eta: float, rho0: float
+) -> np.ndarray:
+    """``sum eta (1/rho - 1/rho0) / rho^2 * grad rho`` over obstacles within ``rho0``."""
+    unit, rho = _offsets(q, obstacles)
+    near = rho <= rho0
+    magnitude = eta * (1.0 / rho[near] - 1.0 / rho0) / rho[near] ** 2
+    return np.sum(magnitude[:, None] * unit[near], axis=0) if near.any() else np.zeros(2)
+
+
+def repulsive_potential_gnron(
+    q: np.ndarray, obstacles: np.ndarray, goal: np.ndarray, eta: float, rho0: float, n: float
+) -> float:
+    """Ge and Cui's ``sum eta (1/rho - 1/rho0)^2 rho_g^n / 2`` (eq. 26)."""
+    rho_g = float(np.linalg.norm(q - goal))
+    return repulsive_potential_classic(q, obstacles, eta, rho0) * rho_g**n
+
+
+def repulsive_force_gnron(
+    q: np.ndarray, obstacles: np.ndarray, goal: np.ndarray, eta: float, rho0: float, n: float
+) -> np.ndarray:
+    """Eq. 27-28: ``F_rep1 n_OR + F_rep2 n_RG`` summed over obstacles within ``rho0``.
+
+    ``F_rep1 = eta (1/rho - 1/rho0) rho_g^n / rho^2`` pushes away from the obstacle and
+    ``F_rep2 = (n/2) eta (1/rho - 1/rho0)^2 rho_g^(n-1)`` pulls toward the goal.
+    """
+    unit, rho = _offsets(q, obstacles)
+    near = rho <= rho0
+    if not near.any():
+        return np.zeros(2)
+    to_goal = goal - q
+    rho_g = float(np.linalg.norm(to_goal))
+    n_rg = to_goal / rho_g if rho_g > 0 else np.zeros(2)
+    excess = 1.0 / rho[near] - 1.0 / rho0
+    f_rep1 = eta * excess * rho_g**n / rho[near] ** 2
+    f_rep2 = 0.5 * n * eta * excess**2 * rho_g ** (n - 1)
+    return np.sum(f_rep1[:, None] * unit[near], axis=0) + np.sum(f_rep2) * n_rg
+
+
+def disappearing(
+    q: np.ndarray, obstacles: np.ndarray, goal: np.ndarray, d_obstacle: float, d_goal: float
+) -> np.ndarray:
+    """Mask of the obstacles whose repulsion disappears (eq. 24-25).
+
+    An obstacle's repulsion is dropped when it lies within ``d_obstacle`` of the goal and the
+    robot is within ``d_goal`` of the goal.
+    """
+    obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 2)
+    if float(np.linalg.norm(q - goal)) > d_goal:
+        return np.zeros(len(obstacles), dtype=bool)
+    return np.linalg.norm(obstacles - goal[None, :], axis=1) <= d_obstacle
+
+
+# --- the two methods ----------------------------------------------------------------------
+
+
+def classic_field(
+    q: np.ndarray, goal: np.ndarray, obstacles: np.ndarray, params: ApfParams
+) -> Field:
+    """The existing method of the paper: Khatib's APF."""
+    return Field(
+        attractive_force_quadratic(q, goal, params.k),
+        repulsive_force_classic(q, obstacles, params.eta, params.rho0),
+    )
+
+
+def modified_field(
+    q: np.ndarray, goal: np.ndarray, obstacles: np.ndarray, params: ApfParams
+) -> Field:
+    """The paper's proposed method: conic attraction, GNRON repulsion, disappearance."""
+    obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 2)
+    kept = obstacles[~disappearing(q, obstacles, goal, params.d_obstacle, params.d_goal)]
+    return Field(
+        attractive_force_conic(q, goal, params.k, params.d),
+        repulsive_force_gnron(q, kept, goal, params.eta, params.rho0, params.n),
+    )
+
+
+def modified_potential(
+    q: np.ndarray, goal: np.ndarray, obstacles: np.ndarray, params: ApfParams
+) -> float:
+    """Total potential of the modified method, disappearance aside [J, nominal]."""
+    return attractive_potential_conic(q, goal, params.k, params.d) + repulsive_potential_gnron(
+        q, obstacles, goal, params.eta, params.rho0, params.n
+    )
+
+
+def classic_potential(
+    q: np.ndarray, goal: np.ndarray, obstacles: np.ndarray, params: ApfParams
+) -> float:
+    """Total potential of the classic method [J, nominal]."""
+    return attractive_potential_quadratic(q, goal, params.k) + repulsive_potential_classic(
+        q, obstacles, params.eta, params.rho0
+    )

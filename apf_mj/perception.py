@@ -1,0 +1,140 @@
+"""From range readings to obstacles: hit points, grouping, nearest points.
+
+Pure NumPy. A ring (or fan) of rays, sorted by bearing, gives one range per ray; ``inf`` means
+nothing was hit within the cutoff. Neighbouring rays whose hit points lie close together belong
+to one obstacle, and each obstacle acts on the robot through its nearest point, so a wall seen by
+ten rays pushes no harder than a post seen by one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from apf_mj.errors import ParameterError
+
+
+@dataclass(frozen=True)
+class GroupingParams:
+    """When two neighbouring hits belong to one obstacle.
+
+    Two hits are joined when the distance between them is at most
+    ``max(min_gap, gap_factor * spacing * range)``, the arc between neighbouring rays at the
+    farther range widened by ``gap_factor``.
+
+    Attributes:
+        gap_factor: Allowed gap as a multiple of the arc between neighbouring rays [-].
+        min_gap: Allowed gap however close the hits are [m].
+    """
+
+    gap_factor: float = 2.5
+    min_gap: float = 0.15
+
+    def __post_init__(self) -> None:
+        for name in ("gap_factor", "min_gap"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ParameterError(f"grouping {name} must be finite and > 0, got {value}")
+
+
+def hit_points(origins: np.ndarray, directions: np.ndarray, ranges: np.ndarray) -> np.ndarray:
+    """World points hit by each ray, NaN where the ray hit nothing.
+
+    Args:
+        origins: Ray origins, shape (N, 2) [m].
+        directions: Unit ray directions, shape (N, 2).
+        ranges: Range of each ray, ``inf`` for no hit, shape (N,) [m].
+
+    Returns:
+        Hit points, shape (N, 2) [m].
+    """
+    ranges = np.asarray(ranges, dtype=float)
+    finite = np.isfinite(ranges)
+    points = origins + directions * np.where(finite, ranges, 0.0)[:, None]
+    points[~finite] = np.nan
+    return points
+
+
+def group_rays(
+    ranges: np.ndarray,
+    points: np.ndarray,
+    spacing: float,
+    circular: bool,
+    params: GroupingParams = GroupingParams(),
+) -> np.ndarray:
+    """Label each ray with the obstacle it sees.
+
+    Args:
+        ranges: Range of each ray, sorted by bearing, ``inf`` for no hit, shape (N,) [m].
+        points: Hit point of each ray, shape (N, 2) [m].
+        spacing: Angle between neighbouring rays [rad].
+        circular: Whether the last ray neighbours the first (a full ring).
+        params: Joining thresholds.
+
+    Returns:
+        Labels 0..M-1 numbered along the scan, -1 for rays that hit nothing, shape (N,).
+    """
+    ranges = np.asarray(ranges, dtype=float)
+    n = len(ranges)
+    labels = np.full(n, -1, dtype=int)
+    hit = np.isfinite(ranges)
+    if not hit.any():
+        return labels
+    following = np.roll(np.arange(n), -1)
+    gap = np.linalg.norm(points - points[following], axis=1)
+    reach = np.maximum(ranges, ranges[following])
+    allowed = np.maximum(params.min_gap, params.gap_factor * spacing * reach)
+    with np.errstate(invalid="ignore"):
+        link = hit & hit[following] & (gap <= allowed)
+    if not circular:
+        link[-1] = False
+    if link.all():
+        labels[:] = 0
+        return labels
+    start = (int(np.flatnonzero(~link)[0]) + 1) % n
+    order = (np.arange(n) + start) % n
+    chain = np.cumsum(~link[(order - 1) % n]) - 1
+    labels[order] = chain
+    labels[~hit] = -1
+    _, labels[hit] = np.unique(labels[hit], return_inverse=True)
+    return labels
+
+
+def nearest_per_group(ranges: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """Index of the nearest ray of each obstacle, in label order, shape (M,)."""
+    seen = np.flatnonzero(labels >= 0)
+    if len(seen) == 0:
+        return np.zeros(0, dtype=int)
+    by_label_then_range = seen[np.lexsort((ranges[seen], labels[seen]))]
+    first = np.r_[True, np.diff(labels[by_label_then_range]) != 0]
+    return by_label_then_range[first]
+
+
+def inflate(
+    points: np.ndarray, position: np.ndarray, radius: float, floor: float = 1e-3
+) -> np.ndarray:
+    """Move obstacle points toward the robot by its radius.
+
+    This grows every obstacle by the robot's radius (its configuration-space obstacle), so the
+    field's clearance ``rho`` is measured from the robot's outline rather than its centre. A point
+    closer than ``radius`` stays on its bearing, ``floor`` from the centre, so its push keeps its
+    direction.
+
+    Args:
+        points: Obstacle points, shape (M, 2) [m].
+        position: Robot centre, shape (2,) [m].
+        radius: Radius of the circle the robot fits in [m].
+        floor: Smallest distance left between a point and the centre [m].
+
+    Returns:
+        The shifted points, shape (M, 2) [m].
+    """
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    offset = points - position[None, :]
+    distance = np.linalg.norm(offset, axis=1)
+    kept = np.maximum(distance - radius, floor)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        scale = np.where(distance > 0, kept / distance, 0.0)
+    return position[None, :] + offset * scale[:, None]

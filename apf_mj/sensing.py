@@ -1,0 +1,151 @@
+"""What the robot senses in MuJoCo: its rangefinder ring, or the exact geometry (oracle).
+
+Both give the controller the same thing: one nearest point per obstacle, in the world frame.
+:class:`Clearance` also gives the exact distance from the robot's footprint to every obstacle,
+which the run loop uses to score clearance and which the oracle perception reuses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import NamedTuple, Protocol
+
+import mujoco
+import numpy as np
+
+from apf_mj.perception import GroupingParams, group_rays, hit_points, nearest_per_group
+from apf_mj.robot import Robot
+from apf_mj.world import Scenario
+
+
+class Percept(NamedTuple):
+    """What one perception update found.
+
+    Attributes:
+        points: Nearest point of each obstacle sensed, world frame, shape (M, 2) [m].
+        ranges: Range of every ray sorted by bearing, inf where free, shape (N,) [m]; empty for
+            the oracle.
+        labels: Obstacle label of every ray, -1 where free, shape (N,); empty for the oracle.
+    """
+
+    points: np.ndarray
+    ranges: np.ndarray
+    labels: np.ndarray
+
+
+class Perception(Protocol):
+    """Anything that turns the simulation state into obstacle points."""
+
+    def sense(self, data: mujoco.MjData) -> Percept:
+        """Sense the obstacles around the robot now."""
+        ...
+
+
+def read_ranges(robot: Robot, data: mujoco.MjData) -> np.ndarray:
+    """The rangefinder readings sorted by bearing, with "nothing hit" as ``inf`` [m].
+
+    MuJoCo reports -1 when a ray hits nothing and the cutoff when the hit lies beyond it.
+    """
+    raw = data.sensordata[robot.ray_adr]
+    return np.where((raw < 0) | (raw >= robot.ray_cutoff), np.inf, raw)
+
+
+@dataclass
+class RangefinderPerception:
+    """Obstacles from the rangefinder ring: hits grouped into obstacles, nearest point of each.
+
+    The ray origins and directions are those of the sensor sites at the instant the sensors
+    were evaluated.
+    """
+
+    robot: Robot
+    grouping: GroupingParams = field(default_factory=GroupingParams)
+
+    def sense(self, data: mujoco.MjData) -> Percept:
+        """Group the current scan into obstacles."""
+        ranges = read_ranges(self.robot, data)
+        sites = self.robot.ray_sites
+        origins = data.site_xpos[sites, :2]
+        directions = data.site_xmat[sites][:, [2, 5]]
+        directions = directions / np.linalg.norm(directions, axis=1, keepdims=True)
+        points = hit_points(origins, directions, ranges)
+        labels = group_rays(
+            ranges, points, self.robot.ray_spacing, self.robot.ray_circular, self.grouping
+        )
+        nearest = nearest_per_group(ranges, labels)
+        return Percept(points[nearest], ranges, labels)
+
+
+class Clearance:
+    """Exact distances from the robot's footprint to the obstacles, by ``mj_geomDistance``.
+
+    Obstacles whose bounding sphere is farther than needed are skipped, so a query costs about
+    one distance evaluation per nearby obstacle.
+    """
+
+    def __init__(self, scenario: Scenario) -> None:
+        """Prepare for the obstacles of ``scenario``."""
+        model = scenario.model
+        self._model = model
+        self._footprint = scenario.robot.footprint
+        self._geoms = scenario.obstacle_geoms
+        self._centres = np.array([o.pos for o in scenario.obstacles]).reshape(-1, 3)
+        self._bounds = model.geom_rbound[self._geoms] + model.geom_rbound[self._footprint]
+        self._fromto = np.zeros(6)
+
+    def within(self, data: mujoco.MjData, limit: float) -> tuple[np.ndarray, np.ndarray]:
+        """Obstacles closer than ``limit`` [m] to the footprint.
+
+        Returns:
+            Their distances [m], shape (K,), and their nearest points in the world, shape (K, 2).
+        """
+        if len(self._geoms) == 0:
+            return np.zeros(0), np.zeros((0, 2))
+        centre = data.geom_xpos[self._footprint]
+        lower = np.linalg.norm(self._centres - centre, axis=1) - self._bounds
+        distances, points = [], []
+        for i in np.flatnonzero(lower < limit):
+            dist = mujoco.mj_geomDistance(
+                self._model, data, self._footprint, int(self._geoms[i]), limit, self._fromto
+            )
+            if dist < limit:
+                distances.append(dist)
+                points.append(self._fromto[3:5].copy())
+        return np.array(distances), np.array(points).reshape(-1, 2)
+
+    def nearest(self, data: mujoco.MjData, limit: float = np.inf) -> float:
+        """Distance from the footprint to the nearest obstacle [m]; ``limit`` if none is closer."""
+        if len(self._geoms) == 0:
+            return limit
+        centre = data.geom_xpos[self._footprint]
+        lower = np.linalg.norm(self._centres - centre, axis=1) - self._bounds
+        best = limit
+        for i in np.argsort(lower):
+            if lower[i] >= best:
+                break
+            cap = best if np.isfinite(best) else 1e6
+            dist = mujoco.mj_geomDistance(
+                self._model, data, self._footprint, int(self._geoms[i]), cap, self._fromto
+            )
+            best = min(best, dist)
+        return float(best)
+
+
+@dataclass
+class OraclePerception:
+    """Obstacles from the known geometry: the exact nearest point of every obstacle in reach.
+
+    For comparison and debugging; a real robot could not do this.
+
+    Attributes:
+        clearance: Distance queries on the scenario's obstacles.
+        reach: Obstacles farther than this from the footprint are ignored [m].
+    """
+
+    clearance: Clearance
+    reach: float
+
+    def sense(self, data: mujoco.MjData) -> Percept:
+        """The nearest points of the obstacles within reach."""
+        _, points = self.clearance.within(data, self.reach)
+        return Percept(points, np.zeros(0), np.zeros(0, dtype=int))
