@@ -2,7 +2,10 @@
 
 Exit codes: 0 the goal was reached; 1 the run ended otherwise (collision, timeout, stuck,
 diverged); 2 bad input (a one-line ``apf-mj: error: ...`` on stderr, no traceback); 130 when
-interrupted with Ctrl-C.
+interrupted with Ctrl-C, 143 with SIGTERM (the recording is finished properly either way).
+
+Recording (foxglove-sdk) and reading recordings (mcap) are imported only by the commands that
+use them, so ``apf-mj run --no-record`` starts quickly.
 """
 
 from __future__ import annotations
@@ -10,8 +13,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 from apf_mj import __version__
@@ -19,15 +24,17 @@ from apf_mj.controller import METHODS, Controller
 from apf_mj.errors import ApfMjError, InputError, ParameterError
 from apf_mj.fields import ApfParams
 from apf_mj.resources import builtin_worlds, default_robot
-from apf_mj.sim import PERCEPTIONS, Outcome, RunConfig, Status, run
+from apf_mj.sim import PERCEPTIONS, Interrupted, Observer, Outcome, RunConfig, Status, run
 from apf_mj.world import Pose2D, load_scenario
 
 EXIT_REACHED = 0
 EXIT_NOT_REACHED = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
 
 DEFAULT_WORLD = "clutter"
+DEFAULT_LOGS = Path("logs")
 
 
 class UsageError(InputError):
@@ -68,6 +75,26 @@ def _positive(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
+def _non_negative(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return value
+
+
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a port number, got {text!r}") from None
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"expected a port from 0 to 65535, got {text!r}")
     return value
 
 
@@ -141,10 +168,38 @@ def _parser() -> argparse.ArgumentParser:
                                  f"(default: {defaults.goal_tolerance:g})")
     run_parser.add_argument("--json", action="store_true",
                             help="print the outcome as one JSON object")
+    record = run_parser.add_argument_group("recording and live view")
+    record.add_argument("--out", type=Path, default=None, metavar="PATH",
+                        help="MCAP file to record to (default: "
+                             "logs/<UTC time>_<world>_<method>.mcap)")
+    record.add_argument("--no-record", action="store_true", help="do not record")
+    record.add_argument("--live", action="store_true",
+                        help="also serve the run live over Foxglove's WebSocket protocol")
+    record.add_argument("--live-host", default="127.0.0.1", metavar="HOST",
+                        help="address the live server listens on (default: 127.0.0.1)")
+    record.add_argument("--live-port", type=_port, default=8765, metavar="PORT",
+                        help="port of the live server (default: 8765; 0 picks a free one)")
+    record.add_argument("--live-speed", type=_non_negative, default=1.0, metavar="X",
+                        help="pace a live run at X times real time; 0 runs unpaced "
+                             "(default: 1)")
+
+    info_parser = commands.add_parser(
+        "info", help="summarise a recording: duration, topics, scenario, outcome",
+        description="Summarise an MCAP recording. A torn file (the run was killed) is "
+                    "salvaged chunk by chunk and the summary says so.")
+    info_parser.add_argument("file", type=Path, metavar="FILE.mcap")
+    info_parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+    recover_parser = commands.add_parser(
+        "recover", help="rewrite what a torn recording holds as a valid, indexed file",
+        description="Salvage every complete chunk of a (torn) MCAP recording and write it as "
+                    "a valid, indexed MCAP file.")
+    recover_parser.add_argument("source", type=Path, metavar="IN")
+    recover_parser.add_argument("target", type=Path, metavar="OUT")
     return parser
 
 
-def _summary(outcome: Outcome, rate: float) -> str:
+def _summary(outcome: Outcome, rate: float, recording: Path | None) -> str:
     clearance = "     n/a   (no obstacles)" if outcome.min_clearance is None else (
         f"{outcome.min_clearance:8.3f} m")
     head = f"{outcome.status}: {outcome.world} with the {outcome.method} field " \
@@ -160,6 +215,7 @@ def _summary(outcome: Outcome, rate: float) -> str:
         f"  final distance  {outcome.final_distance:8.3f} m",
         f"  wall time       {outcome.wall_time:8.2f} s   "
         f"{outcome.realtime_factor:.0f}x real time",
+        f"  recording       {recording if recording is not None else 'off'}",
     ])
 
 
@@ -183,10 +239,13 @@ def _run(args: argparse.Namespace) -> int:
     robot = args.robot if args.robot is not None else default_robot()
     scenario = load_scenario(world, robot, start=args.start, goal=args.goal)
     controller = Controller(args.method, params, scenario.robot.drive, scenario.robot.radius)
-    outcome = run(scenario, controller, config)
+    observers, recording = _observers(args, scenario)
+    with _signals_end_the_run():
+        outcome = run(scenario, controller, config, observers)
     if args.json:
         record = outcome.to_dict()
-        record.update(world_file=str(world), robot_file=str(robot),
+        record.update(recording=str(recording) if recording is not None else None,
+                      world_file=str(world), robot_file=str(robot),
                       params={f: getattr(params, f) for f in ApfParams.names()},
                       start=[scenario.start.x, scenario.start.y, scenario.start.yaw],
                       goal=scenario.goal.tolist())
@@ -194,17 +253,117 @@ def _run(args: argparse.Namespace) -> int:
     else:
         rate = 1.0 / (config.steps_per_update(scenario.model.opt.timestep)
                       * scenario.model.opt.timestep)
-        print(_summary(outcome, rate))
+        print(_summary(outcome, rate, recording))
     if outcome.status == Status.INTERRUPTED.value:
-        return EXIT_INTERRUPTED
+        return EXIT_TERMINATED if outcome.detail == "SIGTERM" else EXIT_INTERRUPTED
     return EXIT_REACHED if outcome.reached else EXIT_NOT_REACHED
+
+
+def _observers(args: argparse.Namespace, scenario) -> tuple[list[Observer], Path | None]:
+    """Publisher, recording and live server as the options ask; files and ports opened now."""
+    if args.no_record and not args.live:
+        return [], None
+    import foxglove
+
+    from apf_mj.topics import Publisher
+
+    context = foxglove.Context()
+    observers: list[Observer] = [Publisher(context)]
+    recording = None
+    if not args.no_record:
+        from apf_mj.recording import McapRecording, default_path
+
+        if args.out is not None:
+            path, option = args.out, "--out"
+        else:
+            try:
+                DEFAULT_LOGS.mkdir(exist_ok=True)
+            except OSError as exc:
+                raise InputError(f"logs folder {DEFAULT_LOGS.resolve()}: cannot be created "
+                                 f"({exc.strerror}); use --out or --no-record") from None
+            path = default_path(DEFAULT_LOGS, scenario.name, args.method)
+            option = "recording"
+        recorder = McapRecording(path, context, option)
+        observers.append(recorder)
+        recording = recorder.path
+    if args.live:
+        from apf_mj.live import LiveServer
+
+        server = LiveServer(context, args.live_host, args.live_port, args.live_speed)
+        observers.append(server)
+        print(f"apf-mj: serving live on ws://{args.live_host}:{server.port} "
+              "(Foxglove: Open connection > Foxglove WebSocket)", file=sys.stderr)
+    return observers, recording
+
+
+@contextmanager
+def _signals_end_the_run() -> Iterator[None]:
+    """Turn SIGTERM into :class:`Interrupted` while a run is going, so it ends cleanly."""
+
+    def stop(signum: int, frame: object) -> None:
+        raise Interrupted(signal.Signals(signum).name)
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _info(args: argparse.Namespace) -> int:
+    from apf_mj.mcapfile import read_info
+
+    info = read_info(args.file)
+    if args.json:
+        print(json.dumps(info.to_dict()))
+        return 0
+    state = "complete" if info.complete else (
+        f"TORN: salvaged {info.salvaged_chunks} complete chunks ({info.reason})")
+    lines = [f"{info.path}: {state}",
+             f"  duration  {info.duration:.2f} s ({info.start:.3f} to {info.end:.3f} s sim time)",
+             "  topics"]
+    for t in info.topics:
+        rate = (f"{(t.count - 1) / info.duration:7.1f} Hz" if info.duration > 0 and t.count > 1
+                else "       -")
+        lines.append(f"    {t.topic:<18} {t.schema:<26} {t.count:7d} msgs {rate}")
+    sc = info.scenario
+    if sc:
+        lines.append(f"  scenario  world {sc.get('world')} ({sc.get('world_file')}), method "
+                     f"{sc.get('method')}, perception {sc.get('perception')}")
+        lines.append(f"            start {sc.get('start')}, goal {sc.get('goal')}, "
+                     f"params {sc.get('params')}")
+        lines.append(f"            apf-mj {sc.get('apf_mj_version')}, "
+                     f"mujoco {sc.get('mujoco_version')}")
+    else:
+        lines.append("  scenario  none recorded")
+    oc = info.outcome
+    if oc:
+        lines.append(f"  outcome   {oc.get('status')} after {oc.get('sim_time', 0):.2f} s, "
+                     f"{oc.get('iterations')} updates, path {oc.get('path_length', 0):.2f} m, "
+                     f"final distance {oc.get('final_distance', 0):.3f} m")
+    else:
+        lines.append("  outcome   none recorded (the run did not finish the file)")
+    print("\n".join(lines))
+    return 0
+
+
+def _recover(args: argparse.Namespace) -> int:
+    from apf_mj.mcapfile import recover
+
+    found = recover(args.source, args.target)
+    state = "was complete" if found.complete else (
+        f"was torn; salvaged {found.chunks} complete chunks")
+    print(f"{args.target}: {len(found.messages)} messages on {len(found.channels)} topics "
+          f"({args.source} {state})")
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line with ``argv`` (default: ``sys.argv[1:]``); return the exit code."""
     try:
         args = _parser().parse_args(argv)
-        return _run(args)
+        command = {"run": _run, "info": _info, "recover": _recover}[args.command]
+        return command(args)
     except ApfMjError as exc:
         print(f"apf-mj: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

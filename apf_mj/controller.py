@@ -49,12 +49,14 @@ class Command(NamedTuple):
         twist: Commanded body velocity.
         wheels: Commanded wheel speeds, within the drive's limits [rad/s].
         obstacles: The obstacle points the field acted through, grown by the robot radius [m].
+        mode: What the controller is doing: ``field`` while it follows the potential field.
     """
 
     field: Field
     twist: Twist
     wheels: WheelSpeeds
     obstacles: np.ndarray
+    mode: str = "field"
 
 
 @dataclass

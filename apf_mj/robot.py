@@ -61,6 +61,7 @@ class Robot:
         ray_sites: The sites they are mounted on.
         ray_bearings: Bearing of each ray in ``base_link`` [rad], in (-pi, pi].
         ray_cutoff: Cutoff of each ray, inf where none is set [m].
+        ray_origin: Mean position of the ray sites in ``base_link`` (the scan's frame) [m].
         ray_spacing: Angle between neighbouring rays [rad].
         ray_circular: Whether the rays close a full ring.
     """
@@ -80,6 +81,7 @@ class Robot:
     ray_sites: np.ndarray
     ray_bearings: np.ndarray
     ray_cutoff: np.ndarray
+    ray_origin: np.ndarray
     ray_spacing: float
     ray_circular: bool
 
@@ -181,6 +183,7 @@ class Robot:
             ray_sites=sites[order],
             ray_bearings=bearings,
             ray_cutoff=cutoff,
+            ray_origin=np.mean([in_base(data.site_xpos[s]) for s in sites], axis=0),
             ray_spacing=spacing,
             ray_circular=circular,
         )

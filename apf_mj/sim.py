@@ -35,6 +35,18 @@ class Status(StrEnum):
     INTERRUPTED = "interrupted"
 
 
+class Interrupted(BaseException):  # noqa: N818 - like KeyboardInterrupt, not an error
+    """Raised (from a signal handler) to end a run early; the run ends as ``interrupted``.
+
+    Attributes:
+        signal_name: The signal that ended the run, e.g. ``SIGTERM``.
+    """
+
+    def __init__(self, signal_name: str) -> None:
+        super().__init__(signal_name)
+        self.signal_name = signal_name
+
+
 PERCEPTIONS = ("rangefinder", "oracle")
 """Perception modes: the robot's rangefinders, or the exact geometry for comparison."""
 
@@ -205,7 +217,8 @@ def run(
         observers: Told of the start, every update and the outcome.
 
     Returns:
-        The outcome. A Ctrl-C (``KeyboardInterrupt``) ends the run as ``interrupted``.
+        The outcome. A Ctrl-C (``KeyboardInterrupt``) or :class:`Interrupted` ends the run as
+        ``interrupted``, and the observers still see the end.
     """
     model, robot = scenario.model, scenario.robot
     data = scenario.make_data()
@@ -267,7 +280,9 @@ def run(
                 status, detail = Status.DIVERGED, warning or "non-finite state"
                 break
     except KeyboardInterrupt:
-        status, detail = Status.INTERRUPTED, "interrupted"
+        status, detail = Status.INTERRUPTED, "SIGINT"
+    except Interrupted as stop:
+        status, detail = Status.INTERRUPTED, stop.signal_name
     wall = wallclock.perf_counter() - started
     position, _ = robot.pose(data)
     outcome = Outcome(
