@@ -10,17 +10,22 @@ __version__ = "0.1.0"
 from apf_mj.controller import METHODS, Controller
 from apf_mj.drive import DiffDrive, HeadingParams, Twist, WheelSpeeds
 from apf_mj.errors import ApfMjError, InputError, ModelError, ParameterError
+from apf_mj.escape import EscapeController, EscapeParams
 from apf_mj.fields import ApfParams, Field, classic_field, modified_field
+from apf_mj.methods import METHOD_NAMES, make_controller
 from apf_mj.perception import GroupingParams
 from apf_mj.sim import Outcome, RunConfig, Status, run
 from apf_mj.world import Pose2D, Scenario, load_scenario
 
 __all__ = [
     "METHODS",
+    "METHOD_NAMES",
     "ApfMjError",
     "ApfParams",
     "Controller",
     "DiffDrive",
+    "EscapeController",
+    "EscapeParams",
     "Field",
     "GroupingParams",
     "HeadingParams",
@@ -37,6 +42,7 @@ __all__ = [
     "__version__",
     "classic_field",
     "load_scenario",
+    "make_controller",
     "modified_field",
     "run",
 ]

@@ -20,10 +20,12 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from apf_mj import __version__
-from apf_mj.controller import METHODS, Controller
 from apf_mj.errors import ApfMjError, InputError, ParameterError
+from apf_mj.escape import EscapeParams
 from apf_mj.fields import ApfParams
+from apf_mj.methods import METHOD_NAMES, make_controller
 from apf_mj.resources import builtin_worlds, default_robot
+from apf_mj.settings import field_names, override
 from apf_mj.sim import PERCEPTIONS, Interrupted, Observer, Outcome, RunConfig, Status, run
 from apf_mj.world import Pose2D, load_scenario
 
@@ -129,12 +131,15 @@ def _parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     params = ", ".join(f"{f}={getattr(ApfParams(), f):g}" for f in ApfParams.names())
+    escape = ", ".join(f"{f}={getattr(EscapeParams(), f):g}" for f in field_names(EscapeParams()))
     run_parser = commands.add_parser(
         "run", help="run one scenario headless and print its outcome",
         description="Run one scenario headless: load the world, attach the robot at the start, "
                     "close the loop until the goal is reached or the run ends otherwise.",
         epilog=f"Field parameters (--set) and their defaults, from the paper: {params}. "
-               "Exit codes: 0 reached, 1 other end, 2 bad input, 130 interrupted.",
+               f"Escape-method parameters: {escape}. "
+               "Exit codes: 0 reached, 1 other end, 2 bad input, 130 interrupted (Ctrl-C), "
+               "143 terminated (SIGTERM).",
     )
     run_parser.add_argument(
         "--world", default=DEFAULT_WORLD, metavar="PATH",
@@ -143,7 +148,7 @@ def _parser() -> argparse.ArgumentParser:
     run_parser.add_argument("--robot", type=Path, default=None, metavar="PATH",
                             help="robot MJCF file (default: models/diffbot/diffbot.xml)")
     run_parser.add_argument("--method", default="modified", metavar="NAME",
-                            help=f"field method: {', '.join(METHODS)} (default: modified)")
+                            help=f"method: {', '.join(METHOD_NAMES)} (default: modified)")
     run_parser.add_argument("--perception", default="rangefinder", metavar="MODE",
                             help=f"{' or '.join(PERCEPTIONS)}: the robot's rays, or the exact "
                                  "geometry for comparison (default: rangefinder)")
@@ -221,14 +226,15 @@ def _summary(outcome: Outcome, rate: float, recording: Path | None) -> str:
 
 def _run(args: argparse.Namespace) -> int:
     try:
-        params = ApfParams().with_overrides(dict(args.overrides))
+        params, escape = override([ApfParams(), EscapeParams()], dict(args.overrides))
     except ParameterError as exc:
         raise ParameterError(f"--set: {exc}") from None
     if args.perception not in PERCEPTIONS:
         raise InputError(f"--perception: unknown mode {args.perception!r}; "
                          f"known: {', '.join(PERCEPTIONS)}")
-    if args.method not in METHODS:
-        raise InputError(f"--method: unknown method {args.method!r}; known: {', '.join(METHODS)}")
+    if args.method not in METHOD_NAMES:
+        raise InputError(f"--method: unknown method {args.method!r}; "
+                         f"known: {', '.join(METHOD_NAMES)}")
     config = RunConfig(
         control_period=1.0 / args.control_rate,
         time_limit=args.time_limit,
@@ -238,7 +244,8 @@ def _run(args: argparse.Namespace) -> int:
     world = resolve_world(args.world)
     robot = args.robot if args.robot is not None else default_robot()
     scenario = load_scenario(world, robot, start=args.start, goal=args.goal)
-    controller = Controller(args.method, params, scenario.robot.drive, scenario.robot.radius)
+    controller = make_controller(args.method, params, scenario.robot.drive,
+                                 scenario.robot.radius, escape)
     observers, recording = _observers(args, scenario)
     with _signals_end_the_run():
         outcome = run(scenario, controller, config, observers)

@@ -16,7 +16,7 @@ import numpy as np
 from apf_mj.drive import DiffDrive, HeadingParams, Twist, WheelSpeeds, force_to_twist
 from apf_mj.errors import ParameterError
 from apf_mj.fields import ApfParams, Field, classic_field, modified_field
-from apf_mj.perception import inflate
+from apf_mj.perception import Percept, inflate
 
 FieldFunction = Callable[[np.ndarray, np.ndarray, np.ndarray, ApfParams], Field]
 
@@ -79,18 +79,22 @@ class Controller:
 
     def __post_init__(self) -> None:
         """Resolve the method and start from rest."""
-        self._field = field_method(self.method)
+        self._field = self._resolve_field()
         self._heading = dataclasses.replace(
             self.heading, cruise_speed=min(self.heading.cruise_speed, self.drive.max_speed)
         )
         self._wheels = WheelSpeeds(0.0, 0.0)
+
+    def _resolve_field(self) -> FieldFunction:
+        """The field function this controller follows."""
+        return field_method(self.method)
 
     def reset(self) -> None:
         """Forget the previous command: the robot is at rest."""
         self._wheels = WheelSpeeds(0.0, 0.0)
 
     def update(
-        self, position: np.ndarray, yaw: float, goal: np.ndarray, points: np.ndarray, dt: float
+        self, position: np.ndarray, yaw: float, goal: np.ndarray, percept: Percept, dt: float
     ) -> Command:
         """Compute the wheel command for the current state.
 
@@ -98,14 +102,19 @@ class Controller:
             position: Robot centre in the world (2,) [m].
             yaw: Robot heading [rad].
             goal: Goal position (2,) [m].
-            points: Nearest point of each sensed obstacle, shape (M, 2) [m].
-            dt: Time since the previous update, for the acceleration limit [s].
+            percept: What perception found; its ``points`` are the obstacles' nearest points.
+            dt: Time since the previous update [s].
         """
-        grown = inflate(points, position, self.radius)
-        forces = self._field(position, goal, grown, self.params)
+        grown = inflate(percept.points, position, self.radius)
+        forces, mode = self._forces(position, goal, grown, percept, dt)
         distance = float(np.linalg.norm(goal - position))
         twist = force_to_twist(forces.total, yaw, distance, self._heading)
         wheels = self.drive.limit(self.drive.wheels(twist), self._wheels, dt)
         self._wheels = wheels
-        return Command(forces, twist, wheels, grown)
+        return Command(forces, twist, wheels, grown, mode)
+
+    def _forces(self, position: np.ndarray, goal: np.ndarray, grown: np.ndarray,
+                percept: Percept, dt: float) -> tuple[Field, str]:
+        """The field at the robot and the controller's mode; methods with state override it."""
+        return self._field(position, goal, grown, self.params), "field"
 

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -68,27 +67,6 @@ class ApfParams:
     def names(cls) -> tuple[str, ...]:
         """Names of the parameters, in declaration order."""
         return tuple(f.name for f in dataclasses.fields(cls))
-
-    def with_overrides(self, overrides: Mapping[str, str | float]) -> ApfParams:
-        """Return a copy with some parameters replaced.
-
-        Args:
-            overrides: Parameter name to value; string values are parsed as floats.
-
-        Raises:
-            ParameterError: A name is unknown, or a value is not a finite number in range.
-        """
-        values: dict[str, float] = {}
-        for name, raw in overrides.items():
-            if name not in self.names():
-                raise ParameterError(
-                    f"unknown parameter {name!r}; known: {', '.join(self.names())}"
-                )
-            try:
-                values[name] = float(raw)
-            except (TypeError, ValueError):
-                raise ParameterError(f"parameter {name} must be a number, got {raw!r}") from None
-        return dataclasses.replace(self, **values)
 
 
 class Field(NamedTuple):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -37,6 +38,24 @@ class GroupingParams:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ParameterError(f"grouping {name} must be finite and > 0, got {value}")
+
+
+class Percept(NamedTuple):
+    """What one perception update found.
+
+    Attributes:
+        points: Nearest point of each obstacle sensed, world frame, shape (M, 2) [m].
+        ranges: Range of every ray sorted by bearing, inf where free, shape (N,) [m]; empty when
+            the obstacles came from somewhere other than rays.
+        labels: Obstacle label of every ray, -1 where free, shape (N,); empty likewise.
+        hits: Every point where a ray hit something, NaN where it hit nothing, shape (N, 2) [m];
+            the obstacle points themselves when there are no rays.
+    """
+
+    points: np.ndarray
+    ranges: np.ndarray
+    labels: np.ndarray
+    hits: np.ndarray
 
 
 def hit_points(origins: np.ndarray, directions: np.ndarray, ranges: np.ndarray) -> np.ndarray:

@@ -8,29 +8,20 @@ which the run loop uses to score clearance and which the oracle perception reuse
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import NamedTuple, Protocol
+from typing import Protocol
 
 import mujoco
 import numpy as np
 
-from apf_mj.perception import GroupingParams, group_rays, hit_points, nearest_per_group
+from apf_mj.perception import (
+    GroupingParams,
+    Percept,
+    group_rays,
+    hit_points,
+    nearest_per_group,
+)
 from apf_mj.robot import Robot
 from apf_mj.world import Scenario
-
-
-class Percept(NamedTuple):
-    """What one perception update found.
-
-    Attributes:
-        points: Nearest point of each obstacle sensed, world frame, shape (M, 2) [m].
-        ranges: Range of every ray sorted by bearing, inf where free, shape (N,) [m]; empty for
-            the oracle.
-        labels: Obstacle label of every ray, -1 where free, shape (N,); empty for the oracle.
-    """
-
-    points: np.ndarray
-    ranges: np.ndarray
-    labels: np.ndarray
 
 
 class Perception(Protocol):
@@ -73,7 +64,7 @@ class RangefinderPerception:
             ranges, points, self.robot.ray_spacing, self.robot.ray_circular, self.grouping
         )
         nearest = nearest_per_group(ranges, labels)
-        return Percept(points[nearest], ranges, labels)
+        return Percept(points[nearest], ranges, labels, points)
 
 
 class Clearance:
@@ -148,4 +139,4 @@ class OraclePerception:
     def sense(self, data: mujoco.MjData) -> Percept:
         """The nearest points of the obstacles within reach."""
         _, points = self.clearance.within(data, self.reach)
-        return Percept(points, np.zeros(0), np.zeros(0, dtype=int))
+        return Percept(points, np.zeros(0), np.zeros(0, dtype=int), points)

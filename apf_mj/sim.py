@@ -19,8 +19,9 @@ import numpy as np
 
 from apf_mj.controller import Command, Controller
 from apf_mj.errors import ParameterError
+from apf_mj.perception import Percept
 from apf_mj.progress import ProgressMonitor
-from apf_mj.sensing import Clearance, OraclePerception, Percept, Perception, RangefinderPerception
+from apf_mj.sensing import Clearance, OraclePerception, Perception, RangefinderPerception
 from apf_mj.world import Scenario
 
 
@@ -59,7 +60,8 @@ class RunConfig:
         control_period: Time between controller updates; rounded to whole physics steps [s].
         time_limit: Simulated time after which the run is a timeout [s].
         goal_tolerance: Distance to the goal that counts as reached [m].
-        stuck_window: Time without progress after which the run is stuck [s].
+        stuck_window: Time without progress after which the run is stuck; a change of the
+            controller's mode starts the window again [s].
         stuck_progress: Improvement of the best goal distance that counts as progress [m].
         perception: ``rangefinder`` (default) or ``oracle``.
     """
@@ -67,7 +69,7 @@ class RunConfig:
     control_period: float = 0.02
     time_limit: float = 200.0
     goal_tolerance: float = 0.15
-    stuck_window: float = 20.0
+    stuck_window: float = 30.0
     stuck_progress: float = 0.1
     perception: str = "rangefinder"
 
@@ -238,6 +240,7 @@ def run(
     path_length = 0.0
     min_clearance = math.inf
     previous, _ = robot.pose(data)
+    mode = "field"
     started = wallclock.perf_counter()
     try:
         while True:
@@ -248,12 +251,16 @@ def run(
             near = clearance.nearest(data)
             min_clearance = min(min_clearance, near)
             percept = perception.sense(data)
-            command = controller.update(position, yaw, scenario.goal, percept.points, dt)
+            command = controller.update(position, yaw, scenario.goal, percept, dt)
             data.ctrl[list(robot.actuators)] = command.wheels
             measured = (float(data.qvel[robot.wheel_dofs[0]]),
                         float(data.qvel[robot.wheel_dofs[1]]))
             info = StepInfo(iteration, float(data.time), position, yaw, distance, near,
                             percept, command, measured, data)
+            if command.mode != mode:
+                # A change of strategy (an escape starting or ending) opens a new window.
+                mode = command.mode
+                progress = ProgressMonitor(config.stuck_window, config.stuck_progress)
             for observer in observers:
                 observer.on_step(info)
             iteration += 1

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import foxglove
 
-from apf_mj.controller import Controller
 from apf_mj.fields import ApfParams
+from apf_mj.methods import make_controller
 from apf_mj.recording import McapRecording
 from apf_mj.resources import builtin_worlds, default_robot
 from apf_mj.sim import RunConfig, run
@@ -34,8 +34,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         for i in range(args.repeats):
             for mode in ("off", "on"):
-                controller = Controller("modified", ApfParams(), scenario.robot.drive,
-                                        scenario.robot.radius)
+                controller = make_controller("modified", ApfParams(), scenario.robot.drive,
+                                             scenario.robot.radius)
                 observers = []
                 if mode == "on":
                     context = foxglove.Context()

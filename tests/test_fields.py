@@ -16,6 +16,7 @@ from apf_mj.fields import (
     repulsive_potential_classic,
     repulsive_potential_gnron,
 )
+from apf_mj.settings import override
 
 P = ApfParams()
 GOAL = np.array([2.0, 1.0])
@@ -153,11 +154,11 @@ def test_params_default_to_the_papers():
 ])
 def test_bad_params_are_refused(overrides, message):
     with pytest.raises(ParameterError, match=message):
-        P.with_overrides(overrides)
+        override([P], overrides)
 
 
 def test_overrides_replace_only_what_is_named():
-    params = P.with_overrides({"eta": "1.5", "rho0": 0.8})
+    (params,) = override([P], {"eta": "1.5", "rho0": 0.8})
     assert (params.eta, params.rho0, params.k) == (1.5, 0.8, P.k)
     with pytest.raises(AttributeError):
         params.eta = 3.0  # frozen

@@ -18,9 +18,9 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
 from apf_mj.cli import main
-from apf_mj.controller import Controller
 from apf_mj.fields import ApfParams
 from apf_mj.mcapfile import read_info, recover, salvage
+from apf_mj.methods import make_controller
 from apf_mj.recording import McapRecording
 from apf_mj.resources import builtin_worlds, default_robot
 from apf_mj.sim import RunConfig, run
@@ -49,7 +49,8 @@ class RawRanges:
 
 def record(path: Path, world: str = "gnron", extra=()):
     scenario = load_scenario(builtin_worlds()[world], default_robot())
-    controller = Controller("modified", ApfParams(), scenario.robot.drive, scenario.robot.radius)
+    controller = make_controller("modified", ApfParams(), scenario.robot.drive,
+                                 scenario.robot.radius)
     context = foxglove.Context()
     probe = RawRanges()
     observers = [Publisher(context), McapRecording(path, context), probe, *extra]

@@ -1,0 +1,204 @@
+"""An occupancy grid built online from range hits, and its navigation function.
+
+Pure NumPy plus scikit-fmm (fast marching). Cells that a ray hit are occupied; unknown cells
+count as free, the optimistic assumption of planners in unknown worlds. Occupied cells are grown
+by ``inflation`` (the robot's radius plus a margin) into the cells the robot's centre must avoid.
+The navigation function is the geodesic distance to the goal through the free cells: it has no
+local minimum but the goal, so descending it leads out of any trap the map shows.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import skfmm
+
+from apf_mj.errors import ParameterError
+
+
+def _disc(radius_cells: float) -> np.ndarray:
+    r = int(math.ceil(radius_cells))
+    dx, dy = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
+    keep = dx**2 + dy**2 <= radius_cells**2
+    return np.stack([dx[keep], dy[keep]], axis=1)
+
+
+_NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)])
+
+
+class OccupancyGrid:
+    """A square-cell grid over the plane that grows to fit what it is given.
+
+    Cell ``(i, j)`` covers ``origin + resolution * [i, i+1) x [j, j+1)``.
+    """
+
+    def __init__(self, resolution: float, inflation: float, lower: np.ndarray,
+                 upper: np.ndarray) -> None:
+        """An empty grid covering the box ``lower``..``upper`` [m].
+
+        Args:
+            resolution: Cell size [m].
+            inflation: Radius occupied cells are grown by for planning [m].
+            lower: Lower corner (x, y) [m].
+            upper: Upper corner (x, y) [m].
+        """
+        if not (math.isfinite(resolution) and resolution > 0):
+            raise ParameterError(f"grid resolution must be finite and > 0, got {resolution}")
+        if not (math.isfinite(inflation) and inflation >= 0):
+            raise ParameterError(f"grid inflation must be finite and >= 0, got {inflation}")
+        self.resolution = resolution
+        self.inflation = inflation
+        self._disc = _disc(inflation / resolution)
+        self.origin = np.floor(np.asarray(lower, dtype=float) / resolution) * resolution
+        shape = np.ceil((np.asarray(upper, dtype=float) - self.origin) / resolution).astype(int)
+        self.occupied = np.zeros(np.maximum(shape, 1), dtype=bool)
+        self.blocked = np.zeros_like(self.occupied)
+        self.version = 0
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """Cells along x and y."""
+        return self.occupied.shape
+
+    def cell(self, point: np.ndarray) -> tuple[int, int]:
+        """The cell holding a point (2,) [m]."""
+        i, j = np.floor((np.asarray(point) - self.origin) / self.resolution).astype(int)
+        return int(i), int(j)
+
+    def centre(self, cell: tuple[int, int]) -> np.ndarray:
+        """Centre of a cell [m]."""
+        return self.origin + (np.asarray(cell, dtype=float) + 0.5) * self.resolution
+
+    def fit(self, points: np.ndarray, margin: float) -> None:
+        """Grow the grid so that ``points`` (K, 2) lie at least ``margin`` [m] inside it."""
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        if len(points) == 0:
+            return
+        res = self.resolution
+        lower = np.floor((points.min(axis=0) - margin) / res) * res
+        upper = self.origin + np.array(self.shape) * res
+        upper = np.maximum(upper, points.max(axis=0) + margin)
+        lower = np.minimum(lower, self.origin)
+        before = np.round((self.origin - lower) / res).astype(int)
+        shape = np.ceil((upper - lower) / res - 1e-9).astype(int)
+        after = shape - before - np.array(self.shape)
+        if np.any(before > 0) or np.any(after > 0):
+            pad = ((before[0], max(after[0], 0)), (before[1], max(after[1], 0)))
+            self.occupied = np.pad(self.occupied, pad)
+            self.blocked = np.pad(self.blocked, pad)
+            self.origin = lower
+            self.version += 1
+
+    def mark(self, points: np.ndarray) -> int:
+        """Mark the cells of hit points (K, 2) [m] occupied; NaN rows are skipped.
+
+        Returns:
+            How many cells became occupied.
+        """
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        points = points[np.all(np.isfinite(points), axis=1)]
+        if len(points) == 0:
+            return 0
+        self.fit(points, self.inflation + self.resolution)
+        cells = np.unique(np.floor((points - self.origin) / self.resolution).astype(int), axis=0)
+        fresh = cells[~self.occupied[cells[:, 0], cells[:, 1]]]
+        if len(fresh) == 0:
+            return 0
+        self.occupied[fresh[:, 0], fresh[:, 1]] = True
+        grown = (fresh[:, None, :] + self._disc[None, :, :]).reshape(-1, 2)
+        inside = np.all((grown >= 0) & (grown < np.array(self.shape)), axis=1)
+        grown = grown[inside]
+        self.blocked[grown[:, 0], grown[:, 1]] = True
+        self.version += 1
+        return len(fresh)
+
+    def mark_segments(self, starts: np.ndarray, ends: np.ndarray) -> int:
+        """Mark the cells along segments ``starts[k] -> ends[k]`` (K, 2) [m] occupied."""
+        starts = np.asarray(starts, dtype=float).reshape(-1, 2)
+        ends = np.asarray(ends, dtype=float).reshape(-1, 2)
+        if len(starts) == 0:
+            return 0
+        lengths = np.linalg.norm(ends - starts, axis=1)
+        steps = np.maximum(1, np.ceil(lengths / (0.5 * self.resolution)).astype(int))
+        t = [np.linspace(0.0, 1.0, n + 1) for n in steps]
+        samples = np.concatenate([s + np.outer(tt, e - s) for s, e, tt in
+                                  zip(starts, ends, t, strict=True)])
+        return self.mark(samples)
+
+    def navigation(self, goal: np.ndarray) -> np.ma.MaskedArray:
+        """Geodesic distance from every free cell to ``goal`` [m], masked where unreachable.
+
+        The goal's own neighbourhood (within ``inflation``) is kept open unless a hit lies in
+        it, so a goal close to an obstacle stays reachable.
+        """
+        self.fit(np.asarray(goal).reshape(1, 2), self.inflation + self.resolution)
+        gi, gj = self.cell(goal)
+        mask = self.blocked.copy()
+        near = np.array([gi, gj]) + self._disc
+        inside = np.all((near >= 0) & (near < np.array(self.shape)), axis=1)
+        near = near[inside]
+        mask[near[:, 0], near[:, 1]] = self.occupied[near[:, 0], near[:, 1]]
+        mask[gi, gj] = False
+        phi = np.ones(self.shape)
+        phi[gi, gj] = -1.0
+        try:
+            distance = skfmm.distance(np.ma.MaskedArray(phi, mask), dx=self.resolution)
+        except ValueError:  # nothing reachable: the goal is walled in
+            return np.ma.MaskedArray(np.full(self.shape, np.inf), np.ones(self.shape, bool))
+        distance = np.ma.MaskedArray(np.ma.getdata(distance) + 0.5 * self.resolution,
+                                     np.ma.getmaskarray(distance))
+        distance[gi, gj] = 0.0
+        return distance
+
+    def descend(self, distance: np.ma.MaskedArray, start: np.ndarray,
+                length: float) -> tuple[np.ndarray, float] | None:
+        """Follow the navigation function down from ``start`` for about ``length`` [m].
+
+        When ``start`` lies in a blocked cell, the descent begins at the nearest reachable cell.
+
+        Returns:
+            The point reached [m] and the remaining distance to the goal from ``start`` [m];
+            None when nothing near ``start`` is reachable.
+        """
+        values = np.ma.filled(distance, np.inf)
+        here = self._nearest_reachable(values, self.cell(start))
+        if here is None:
+            return None
+        remaining = float(values[here])
+        travelled = float(np.linalg.norm(self.centre(here) - start))
+        shape = np.array(self.shape)
+        while travelled < length and values[here] > 0:
+            around = np.array(here) + _NEIGHBOURS
+            ok = np.all((around >= 0) & (around < shape), axis=1)
+            around = around[ok]
+            best = around[np.argmin(values[around[:, 0], around[:, 1]])]
+            if values[best[0], best[1]] >= values[here]:
+                break
+            travelled += self.resolution * float(np.hypot(*(best - np.array(here))))
+            here = (int(best[0]), int(best[1]))
+        return self.centre(here), remaining
+
+    def _nearest_reachable(self, values: np.ndarray,
+                           cell: tuple[int, int]) -> tuple[int, int] | None:
+        i, j = cell
+        ni, nj = self.shape
+        for radius in range(0, max(ni, nj)):
+            lo_i, hi_i = max(i - radius, 0), min(i + radius + 1, ni)
+            lo_j, hi_j = max(j - radius, 0), min(j + radius + 1, nj)
+            if lo_i >= hi_i or lo_j >= hi_j:
+                continue
+            window = values[lo_i:hi_i, lo_j:hi_j]
+            if np.isfinite(window).any():
+                ii, jj = np.unravel_index(np.argmin(np.where(
+                    np.isfinite(window), self._ring_cost(window.shape, i - lo_i, j - lo_j), np.inf
+                )), window.shape)
+                return int(lo_i + ii), int(lo_j + jj)
+            if radius * self.resolution > 2.0:
+                return None
+        return None
+
+    @staticmethod
+    def _ring_cost(shape: tuple[int, int], ci: int, cj: int) -> np.ndarray:
+        ii, jj = np.meshgrid(np.arange(shape[0]), np.arange(shape[1]), indexing="ij")
+        return (ii - ci) ** 2 + (jj - cj) ** 2
