@@ -100,6 +100,26 @@ def _port(text: str) -> int:
     return value
 
 
+def _methods(text: str) -> list[str]:
+    names = [m.strip() for m in text.split(",") if m.strip()]
+    unknown = [m for m in names if m not in METHOD_NAMES]
+    if not names or unknown:
+        raise argparse.ArgumentTypeError(
+            f"unknown method {unknown[0]!r}; known: {', '.join(METHOD_NAMES)}" if unknown
+            else "expected a comma-separated list of methods")
+    return list(dict.fromkeys(names))
+
+
+def _jobs(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected at least 1, got {value}")
+    return value
+
+
 def _assignment(text: str) -> tuple[str, str]:
     name, sep, value = text.partition("=")
     if not sep or not name:
@@ -194,6 +214,57 @@ def _parser() -> argparse.ArgumentParser:
                     "salvaged chunk by chunk and the summary says so.")
     info_parser.add_argument("file", type=Path, metavar="FILE.mcap")
     info_parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+    bench_parser = commands.add_parser(
+        "bench", help="run every world x method in parallel, score the runs, write a report",
+        description="Run every world of the suites with every method, in parallel over "
+                    "processes; score each run against the known world; write runs.csv, "
+                    "runs.json, report.md and pictures (with the plot extra).")
+    bench_parser.add_argument("--suite", action="append", default=None, metavar="NAME_OR_FOLDER",
+                              help="a suite (all, basic, paper, traps), a folder of worlds or a "
+                                   "world file; repeatable (default: all)")
+    bench_parser.add_argument("--methods", type=_methods, default=list(METHOD_NAMES),
+                              metavar="M1,M2", help=f"comma-separated methods "
+                                                    f"(default: {','.join(METHOD_NAMES)})")
+    bench_parser.add_argument("--jobs", type=_jobs, default=None, metavar="N",
+                              help="worker processes (default: the number of cores)")
+    bench_parser.add_argument("--out", type=Path, default=None, metavar="DIR",
+                              help="output folder (default: logs/bench-<UTC time>)")
+    bench_parser.add_argument("--robot", type=Path, default=None, metavar="PATH",
+                              help="robot MJCF file (default: models/diffbot/diffbot.xml)")
+    bench_parser.add_argument("--set", dest="overrides", type=_assignment, action="append",
+                              default=[], metavar="NAME=VALUE",
+                              help="set a parameter for every run (repeatable)")
+    bench_parser.add_argument("--time-limit", type=_positive, default=defaults.time_limit,
+                              metavar="S", help=f"simulated-time limit per run [s] "
+                                                f"(default: {defaults.time_limit:g})")
+    bench_parser.add_argument("--no-plots", action="store_true",
+                              help="skip the pictures even if matplotlib is installed")
+    bench_parser.add_argument("--json", action="store_true",
+                              help="print the summary and every run as one JSON object")
+
+    world_parser = commands.add_parser("world", help="make worlds: random layouts",
+                                       description="Make world files.")
+    world_commands = world_parser.add_subparsers(dest="world_command", required=True,
+                                                 metavar="WORLD_COMMAND")
+    random_parser = world_commands.add_parser(
+        "random", help="random boxes and cylinders with a guaranteed free path",
+        description="Write a random world of boxes and cylinders with a guaranteed free path "
+                    "from start to goal for a disc of --clearance radius. The same seed gives "
+                    "the same world.")
+    random_parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    random_parser.add_argument("--density", type=_non_negative, default=0.1, metavar="X",
+                               help="fraction of the floor covered by obstacles, 0 to 0.5 "
+                                    "(default: 0.1)")
+    random_parser.add_argument("--size", type=_positive, default=20.0, metavar="M",
+                               help="side of the square world [m] (default: 20)")
+    random_parser.add_argument("--clearance", type=_positive, default=0.25, metavar="M",
+                               help="radius of the disc the free path is guaranteed for [m] "
+                                    "(default: 0.25)")
+    random_parser.add_argument("--count", type=_jobs, default=None, metavar="N",
+                               help="write N worlds (seeds S, S+1, ...) into the folder -o")
+    random_parser.add_argument("-o", "--out", type=Path, required=True, metavar="FILE",
+                               help="world file to write (a folder with --count)")
 
     recover_parser = commands.add_parser(
         "recover", help="rewrite what a torn recording holds as a valid, indexed file",
@@ -354,6 +425,117 @@ def _info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _output_folder(out: Path | None, default_name: str) -> Path:
+    """An output folder that does not exist yet, made now; ``logs/<default_name>`` if none."""
+    import datetime as dt
+
+    if out is None:
+        stamp = f"{dt.datetime.now(dt.UTC):%Y%m%dT%H%M%SZ}"
+        out = DEFAULT_LOGS / f"{default_name}-{stamp}"
+        out.parent.mkdir(exist_ok=True)
+    if not out.parent.is_dir():
+        raise InputError(f"--out {out}: folder {out.parent} does not exist")
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: is a file")
+    if out.is_dir() and any(out.iterdir()):
+        raise InputError(f"--out {out}: folder is not empty")
+    try:
+        out.mkdir(exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--out {out}: cannot be created ({exc.strerror})") from None
+    return out
+
+
+def _bench(args: argparse.Namespace) -> int:
+    import os
+    import time
+
+    import mujoco
+
+    from apf_mj import __version__, bench, plots, report
+
+    try:
+        override([ApfParams(), EscapeParams()], dict(args.overrides))
+    except ParameterError as exc:
+        raise ParameterError(f"--set: {exc}") from None
+    worlds = bench.resolve_suites(args.suite or ["all"])
+    robot = args.robot if args.robot is not None else default_robot()
+    for world in worlds:  # every world loads, before any run starts
+        load_scenario(world, robot)
+    out = _output_folder(args.out, "bench")
+    config = RunConfig(time_limit=args.time_limit)
+    jobs = [bench.Job(world, robot, method, tuple(args.overrides), config)
+            for world in worlds for method in args.methods]
+    workers = args.jobs or os.cpu_count() or 1
+    started = time.perf_counter()
+    records = bench.run_jobs(jobs, workers, progress=sys.stderr.isatty())
+    wall = time.perf_counter() - started
+    summary = bench.summarise(records, args.methods)
+    meta = {
+        "title": ", ".join(args.suite or ["all"]),
+        "command": "apf-mj " + " ".join(sys.argv[1:]) if sys.argv[1:2] == ["bench"]
+        else "apf-mj bench",
+        "worlds": len(worlds), "jobs": workers, "wall_time": wall,
+        "apf_mj_version": __version__, "mujoco_version": mujoco.__version__,
+        "robot": str(robot), "methods": args.methods,
+    }
+    pictures: dict[str, str] = {}
+    if not args.no_plots and plots.available():
+        plots.plot_summary(summary, args.methods, out / "summary.png", meta["title"])
+        pictures["summary"] = "summary.png"
+        for world in worlds:
+            scenario = load_scenario(world, robot)
+            mine = [r for r in records if r["world_file"] == str(world)]
+            name = f"world_{scenario.name}.png"
+            plots.plot_world(scenario, mine, out / name, scenario.name)
+            pictures[scenario.name] = name
+    paths = report.write_tables(out, records, summary, meta, bench.RUN_FIELDS)
+    (out / "report.md").write_text(
+        report.markdown(records, summary, meta, args.methods, pictures))
+    if args.json:
+        print(json.dumps({"out": str(out), "meta": meta, "summary": summary,
+                          "runs": [{k: v for k, v in r.items() if k != "trail"}
+                                   for r in records]}))
+        return 0
+    print(f"{len(records)} runs in {wall:.1f} s with {workers} jobs -> {out}/report.md")
+    print(f"  {'method':<10} {'reached':>9} {'collisions':>10} {'stuck':>6} {'timeouts':>8} "
+          f"{'median path ratio':>18}")
+    for method in args.methods:
+        s = summary[method]
+        ratio = s["median_path_ratio"]
+        print(f"  {method:<10} {s['reached']:>4}/{s['runs']:<4} {s['collisions']:>10} "
+              f"{s['stuck']:>6} {s['timeouts']:>8} "
+              f"{'-' if ratio is None else f'{ratio:.2f}':>18}")
+    del paths
+    return 0
+
+
+def _world(args: argparse.Namespace) -> int:
+    from apf_mj.generator import RandomWorldParams, write_world
+
+    params = RandomWorldParams(size=args.size, density=args.density, clearance=args.clearance)
+    out: Path = args.out
+    if args.count is None:
+        if out.is_dir():
+            raise InputError(f"-o {out}: is a folder (give a file, or use --count)")
+        if not out.parent.is_dir():
+            raise InputError(f"-o {out}: folder {out.parent} does not exist")
+        length = write_world(out, args.seed, params)
+        print(f"{out}: seed {args.seed}, density {args.density:g}, free path {length:.2f} m")
+        return 0
+    if out.exists() and not out.is_dir():
+        raise InputError(f"-o {out}: is a file (--count writes a folder)")
+    if not out.parent.is_dir():
+        raise InputError(f"-o {out}: folder {out.parent} does not exist")
+    out.mkdir(exist_ok=True)
+    digits = len(str(args.seed + args.count - 1))
+    for seed in range(args.seed, args.seed + args.count):
+        write_world(out / f"random_{seed:0{digits}d}.xml", seed, params)
+    print(f"{out}: {args.count} worlds, seeds {args.seed}..{args.seed + args.count - 1}, "
+          f"density {args.density:g}")
+    return 0
+
+
 def _recover(args: argparse.Namespace) -> int:
     from apf_mj.mcapfile import recover
 
@@ -369,7 +551,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line with ``argv`` (default: ``sys.argv[1:]``); return the exit code."""
     try:
         args = _parser().parse_args(argv)
-        command = {"run": _run, "info": _info, "recover": _recover}[args.command]
+        command = {"run": _run, "info": _info, "recover": _recover, "bench": _bench,
+                   "world": _world}[args.command]
         return command(args)
     except ApfMjError as exc:
         print(f"apf-mj: error: {exc}", file=sys.stderr)

@@ -47,6 +47,10 @@ class EscapeParams:
         straightness: ...and the mapped way to the goal is at most this times the straight
             distance [-].
         map_margin: The grid first covers the start and goal with this much room around [m].
+        comfort: The map's way keeps up to this much extra distance from obstacles where there
+            is room [m]; 0 takes the shortest way.
+        detour_range: Also escape, before getting stuck, when the map shows an obstacle on the
+            straight line to the goal within this distance [m]; 0 waits for the detector.
     """
 
     resolution: float = 0.1
@@ -59,14 +63,19 @@ class EscapeParams:
     leave_margin: float = 0.5
     straightness: float = 1.1
     map_margin: float = 5.0
+    comfort: float = 0.5
+    detour_range: float = 2.0
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ParameterError(f"parameter {f.name} must be a number, got {value!r}")
-            if not (math.isfinite(value) and value > 0):
-                raise ParameterError(f"parameter {f.name} must be finite and > 0, got {value}")
+            low_ok = value >= 0 if f.name in ("comfort", "detour_range") else value > 0
+            if not (math.isfinite(value) and low_ok):
+                raise ParameterError(f"parameter {f.name} must be finite and "
+                                     f"{'>= 0' if f.name in ('comfort', 'detour_range') else '> 0'}"
+                                     f", got {value}")
         if self.straightness < 1.0:
             raise ParameterError(f"parameter straightness must be >= 1, got {self.straightness}")
 
@@ -119,6 +128,8 @@ class EscapeController(Controller):
             forces = modified_field(position, goal, grown, self.params)
             reason = self._detector.update(self._time, distance,
                                            float(np.linalg.norm(forces.total)), self._last_omega)
+            if reason is None and esc.detour_range > 0 and self._blocked_ahead(position, goal):
+                reason = "obstacle ahead on the map"
             if reason is None:
                 return forces, "field"
             self.mode, self.reason = "escape", reason
@@ -131,7 +142,8 @@ class EscapeController(Controller):
             self._detector.reset(self._time)
             return modified_field(position, goal, grown, self.params), "field"
         if (distance < self._stuck_distance - esc.leave_margin
-                and remaining <= esc.straightness * distance + esc.resolution):
+                and remaining <= esc.straightness * distance + esc.resolution
+                and not (esc.detour_range > 0 and self._blocked_ahead(position, goal))):
             self.mode, self.reason = "field", "way ahead is clear"
             self._detector.reset(self._time)
             return modified_field(position, goal, grown, self.params), "field"
@@ -154,13 +166,32 @@ class EscapeController(Controller):
             self.grid.mark_segments(hits[same], hits[nxt][same])
         self.grid.mark(hits)
 
+    def _blocked_ahead(self, position: np.ndarray, goal: np.ndarray) -> bool:
+        """Whether a blocked cell lies on the straight line to the goal within range."""
+        grid = self.grid
+        to_goal = goal - position
+        distance = float(np.linalg.norm(to_goal))
+        reach = min(distance, self.escape.detour_range)
+        if reach <= 0:
+            return False
+        steps = np.arange(0.0, reach, 0.5 * grid.resolution)
+        points = position + np.outer(steps / distance, to_goal)
+        cells = np.floor((points - grid.origin) / grid.resolution).astype(int)
+        inside = np.all((cells >= 0) & (cells < np.array(grid.shape)), axis=1)
+        cells = cells[inside]
+        start = grid.cell(position)
+        if 0 <= start[0] < grid.shape[0] and 0 <= start[1] < grid.shape[1] \
+                and grid.blocked[start]:
+            return False  # already inside a margin: the field's repulsion handles it
+        return bool(grid.blocked[cells[:, 0], cells[:, 1]].any())
+
     def _carrot(self, position: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray | None, float]:
         grid = self.grid
         due = self._time - self._planned_at >= self.escape.replan_period
         if self._navigation is None or (due and grid.version != self._planned_version) \
                 or self._navigation.shape != grid.shape:
             grid.fit(np.asarray(position).reshape(1, 2), self.escape.map_margin)
-            self._navigation = grid.navigation(goal)
+            self._navigation = grid.navigation(goal, self.escape.comfort)
             self._planned_at, self._planned_version = self._time, grid.version
         found = grid.descend(self._navigation, position, self.escape.lookahead)
         if found is None or not math.isfinite(found[1]):

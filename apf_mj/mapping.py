@@ -100,11 +100,15 @@ class OccupancyGrid:
         points = points[np.all(np.isfinite(points), axis=1)]
         if len(points) == 0:
             return 0
-        self.fit(points, self.inflation + self.resolution)
-        cells = np.unique(np.floor((points - self.origin) / self.resolution).astype(int), axis=0)
-        fresh = cells[~self.occupied[cells[:, 0], cells[:, 1]]]
-        if len(fresh) == 0:
+        cells = np.floor((points - self.origin) / self.resolution).astype(int)
+        room = int(math.ceil(self.inflation / self.resolution)) + 1
+        if cells.min() < room or np.any(cells.max(axis=0) >= np.array(self.shape) - room):
+            self.fit(points, self.inflation + self.resolution)
+            cells = np.floor((points - self.origin) / self.resolution).astype(int)
+        cells = cells[~self.occupied[cells[:, 0], cells[:, 1]]]
+        if len(cells) == 0:
             return 0
+        fresh = np.unique(cells, axis=0)
         self.occupied[fresh[:, 0], fresh[:, 1]] = True
         grown = (fresh[:, None, :] + self._disc[None, :, :]).reshape(-1, 2)
         inside = np.all((grown >= 0) & (grown < np.array(self.shape)), axis=1)
@@ -119,16 +123,18 @@ class OccupancyGrid:
         ends = np.asarray(ends, dtype=float).reshape(-1, 2)
         if len(starts) == 0:
             return 0
-        lengths = np.linalg.norm(ends - starts, axis=1)
-        steps = np.maximum(1, np.ceil(lengths / (0.5 * self.resolution)).astype(int))
-        t = [np.linspace(0.0, 1.0, n + 1) for n in steps]
-        samples = np.concatenate([s + np.outer(tt, e - s) for s, e, tt in
-                                  zip(starts, ends, t, strict=True)])
-        return self.mark(samples)
+        longest = float(np.max(np.linalg.norm(ends - starts, axis=1)))
+        steps = max(1, int(math.ceil(longest / (0.5 * self.resolution))))
+        t = np.linspace(0.0, 1.0, steps + 1)[None, :, None]
+        samples = starts[:, None, :] + t * (ends - starts)[:, None, :]
+        return self.mark(samples.reshape(-1, 2))
 
-    def navigation(self, goal: np.ndarray) -> np.ma.MaskedArray:
-        """Geodesic distance from every free cell to ``goal`` [m], masked where unreachable.
+    def navigation(self, goal: np.ndarray, comfort: float = 0.0) -> np.ma.MaskedArray:
+        """Travel cost from every free cell to ``goal`` [m], masked where unreachable.
 
+        Without ``comfort`` it is the geodesic distance. With it, travel within ``comfort`` [m]
+        of a blocked cell costs up to five times more, so the cheapest way keeps its distance
+        from obstacles where there is room and runs down the middle of gaps where there is not.
         The goal's own neighbourhood (within ``inflation``) is kept open unless a hit lies in
         it, so a goal close to an obstacle stays reachable.
         """
@@ -143,7 +149,14 @@ class OccupancyGrid:
         phi = np.ones(self.shape)
         phi[gi, gj] = -1.0
         try:
-            distance = skfmm.distance(np.ma.MaskedArray(phi, mask), dx=self.resolution)
+            if comfort > 0 and mask.any():
+                room = np.ma.filled(skfmm.distance(np.where(mask, -1.0, 1.0),
+                                                   dx=self.resolution), 0.0)
+                speed = 0.2 + 0.8 * np.clip(room / comfort, 0.0, 1.0)
+                distance = skfmm.travel_time(np.ma.MaskedArray(phi, mask), speed,
+                                             dx=self.resolution)
+            else:
+                distance = skfmm.distance(np.ma.MaskedArray(phi, mask), dx=self.resolution)
         except ValueError:  # nothing reachable: the goal is walled in
             return np.ma.MaskedArray(np.full(self.shape, np.inf), np.ones(self.shape, bool))
         distance = np.ma.MaskedArray(np.ma.getdata(distance) + 0.5 * self.resolution,

@@ -42,6 +42,36 @@ class ProgressMonitor:
 
 
 @dataclass
+class MotionMonitor:
+    """Watches how far the robot gets from where it was.
+
+    Attributes:
+        window: How long the robot may stay within ``min_motion`` of one spot [s].
+        min_motion: Distance from the last anchor that counts as motion [m].
+    """
+
+    window: float
+    min_motion: float
+
+    def __post_init__(self) -> None:
+        """Check the settings and start with no anchor."""
+        for name in ("window", "min_motion"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ParameterError(f"motion {name} must be finite and > 0, got {value}")
+        self._anchor: tuple[float, float] | None = None
+        self._since = 0.0
+
+    def update(self, time: float, x: float, y: float) -> bool:
+        """Record the position at ``time`` [s]; True once it stayed near one spot a window."""
+        if self._anchor is None or math.hypot(x - self._anchor[0],
+                                              y - self._anchor[1]) >= self.min_motion:
+            self._anchor = (x, y)
+            self._since = time
+        return time - self._since > self.window
+
+
+@dataclass
 class StuckDetector:
     """Decides when a potential field has trapped the robot, from what the controller sees.
 

@@ -23,3 +23,21 @@ def default_robot() -> Path:
 def builtin_worlds() -> dict[str, Path]:
     """Shipped worlds by name (file stem), e.g. ``clutter``."""
     return {p.stem: p for p in sorted((models_dir() / "worlds").glob("*.xml"))}
+
+
+SUITES: dict[str, tuple[str, ...]] = {
+    "paper": ("paper_env1", "paper_env2", "paper_env3"),
+    "traps": ("u_trap", "canyon", "narrow_gap", "corridor", "symmetric", "gnron"),
+    "basic": ("empty", "clutter", "gnron"),
+}
+"""Named suites of shipped worlds; ``all`` is every shipped world."""
+
+
+def suite_worlds(name: str) -> list[Path] | None:
+    """The worlds of a named suite (``paper``, ``traps``, ``basic``, ``all``), or None."""
+    worlds = builtin_worlds()
+    if name == "all":
+        return list(worlds.values())
+    if name in SUITES:
+        return [worlds[w] for w in SUITES[name]]
+    return None

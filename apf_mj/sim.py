@@ -20,7 +20,7 @@ import numpy as np
 from apf_mj.controller import Command, Controller
 from apf_mj.errors import ParameterError
 from apf_mj.perception import Percept
-from apf_mj.progress import ProgressMonitor
+from apf_mj.progress import MotionMonitor, ProgressMonitor
 from apf_mj.sensing import Clearance, OraclePerception, Perception, RangefinderPerception
 from apf_mj.world import Scenario
 
@@ -63,6 +63,9 @@ class RunConfig:
         stuck_window: Time without progress after which the run is stuck; a change of the
             controller's mode starts the window again [s].
         stuck_progress: Improvement of the best goal distance that counts as progress [m].
+        stuck_motion: While the controller follows a plan of its own (a mode other than
+            ``field``, such as an escape), it is only stuck if it also stays within this
+            distance of one spot for the window: a detour is not a stall [m].
         perception: ``rangefinder`` (default) or ``oracle``.
     """
 
@@ -71,11 +74,12 @@ class RunConfig:
     goal_tolerance: float = 0.15
     stuck_window: float = 30.0
     stuck_progress: float = 0.1
+    stuck_motion: float = 1.0
     perception: str = "rangefinder"
 
     def __post_init__(self) -> None:
         for name in ("control_period", "time_limit", "goal_tolerance", "stuck_window",
-                     "stuck_progress"):
+                     "stuck_progress", "stuck_motion"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ParameterError(f"{name} must be finite and > 0, got {value}")
@@ -229,6 +233,7 @@ def run(
     perception = make_perception(scenario, config, clearance, reach)
     contacts = _Contacts(scenario)
     progress = ProgressMonitor(config.stuck_window, config.stuck_progress)
+    motion = MotionMonitor(config.stuck_window, config.stuck_motion)
     nstep = config.steps_per_update(model.opt.timestep)
     dt = nstep * model.opt.timestep
     controller.reset()
@@ -261,6 +266,7 @@ def run(
                 # A change of strategy (an escape starting or ending) opens a new window.
                 mode = command.mode
                 progress = ProgressMonitor(config.stuck_window, config.stuck_progress)
+                motion = MotionMonitor(config.stuck_window, config.stuck_motion)
             for observer in observers:
                 observer.on_step(info)
             iteration += 1
@@ -272,9 +278,13 @@ def run(
             if hit is not None:
                 status, detail = Status.COLLISION, f"touched {hit}"
                 break
-            if progress.update(data.time, distance):
+            no_progress = progress.update(data.time, distance)
+            stationary = motion.update(data.time, position[0], position[1])
+            if no_progress and (mode == "field" or stationary):
                 status = Status.STUCK
                 detail = f"no {config.stuck_progress:g} m of progress in {config.stuck_window:g} s"
+                if mode != "field":
+                    detail += f" and no {config.stuck_motion:g} m of motion while in {mode}"
                 break
             if data.time >= config.time_limit:
                 status, detail = Status.TIMEOUT, f"time limit {config.time_limit:g} s"

@@ -169,13 +169,12 @@ REPULSIVE_COLOR = _color(0.9, 0.2, 0.2)
 TOTAL_COLOR = _color(0.2, 0.4, 1.0)
 
 
-def obstacle_primitive(obstacle: Obstacle, rgba: np.ndarray, aabb: np.ndarray) -> dict[str, list]:
+def obstacle_primitive(obstacle: Obstacle, rgba: np.ndarray) -> dict[str, list]:
     """The Foxglove primitive drawing an obstacle, keyed by its SceneEntity field.
 
     Boxes become cubes and cylinders cylinders; other geoms become the nearest primitive:
     spheres and ellipsoids a sphere, capsules a cylinder of their full length, anything else
-    the cube of its bounding box (``aabb``: centre and half-extents in the geom frame). Sizes
-    are full extents [m].
+    the cube of its bounding box. Sizes are full extents [m].
     """
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, obstacle.rot.reshape(-1))
@@ -196,9 +195,9 @@ def obstacle_primitive(obstacle: Obstacle, rgba: np.ndarray, aabb: np.ndarray) -
         return {"spheres": [SpherePrimitive(pose=pose, size=_vec(*(2 * s)), color=color)]}
     if obstacle.kind == "box":
         return {"cubes": [CubePrimitive(pose=pose, size=_vec(*(2 * s)), color=color)]}
-    centre = obstacle.pos + obstacle.rot @ aabb[:3]
+    centre = obstacle.pos + obstacle.rot @ obstacle.aabb[:3]
     pose = Pose(position=_vec(*centre), orientation=_quat(quat))
-    return {"cubes": [CubePrimitive(pose=pose, size=_vec(*(2 * aabb[3:])), color=color)]}
+    return {"cubes": [CubePrimitive(pose=pose, size=_vec(*(2 * obstacle.aabb[3:])), color=color)]}
 
 
 class Publisher:
@@ -365,7 +364,7 @@ class Publisher:
         model = self._scenario.model
         entities = [
             SceneEntity(timestamp=ts, frame_id=WORLD_FRAME, id=f"obstacle/{o.name}",
-                        **obstacle_primitive(o, model.geom_rgba[o.geom], model.geom_aabb[o.geom]))
+                        **obstacle_primitive(o, model.geom_rgba[o.geom]))
             for o in self._scenario.obstacles
         ]
         goal = self._scenario.goal

@@ -57,6 +57,7 @@ class Obstacle:
         size: MuJoCo geom size (half-extents, radius/half-length, ...) [m].
         pos: Centre in the world (3,) [m].
         rot: Rotation matrix to the world (3, 3).
+        aabb: Bounding box in the geom's frame: centre (3,) and half-extents (3,) [m].
     """
 
     geom: int
@@ -65,23 +66,37 @@ class Obstacle:
     size: np.ndarray
     pos: np.ndarray
     rot: np.ndarray
+    aabb: np.ndarray
 
     def contains(self, point: np.ndarray) -> bool:
         """Whether a world point (3,) lies inside the geom (its bounding box if not a primitive)."""
-        local = self.rot.T @ (np.asarray(point, dtype=float) - self.pos)
+        return bool(self.contains_points(np.asarray(point, dtype=float).reshape(1, 3))[0])
+
+    def contains_points(self, points: np.ndarray) -> np.ndarray:
+        """Which world points (N, 3) lie inside the geom; other types use ``aabb``."""
+        local = (np.asarray(points, dtype=float) - self.pos) @ self.rot
         s = self.size
+        radial = np.hypot(local[:, 0], local[:, 1])
         if self.kind == "box":
-            return bool(np.all(np.abs(local) <= s))
+            return np.all(np.abs(local) <= s, axis=1)
         if self.kind == "cylinder":
-            return bool(math.hypot(local[0], local[1]) <= s[0] and abs(local[2]) <= s[1])
+            return (radial <= s[0]) & (np.abs(local[:, 2]) <= s[1])
         if self.kind == "sphere":
-            return bool(np.linalg.norm(local) <= s[0])
+            return np.linalg.norm(local, axis=1) <= s[0]
         if self.kind == "capsule":
-            axial = max(0.0, abs(local[2]) - s[1])
-            return bool(math.hypot(math.hypot(local[0], local[1]), axial) <= s[0])
+            axial = np.maximum(0.0, np.abs(local[:, 2]) - s[1])
+            return np.hypot(radial, axial) <= s[0]
         if self.kind == "ellipsoid":
-            return bool(np.sum((local / s) ** 2) <= 1.0)
-        return False
+            return np.sum((local / s) ** 2, axis=1) <= 1.0
+        centre, half = self.aabb[:3], self.aabb[3:]
+        return np.all(np.abs(local - centre) <= half, axis=1)
+
+    def footprint_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper (x, y) corners of the world box around the geom [m]."""
+        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        centre, half = self.aabb[:3], self.aabb[3:]
+        world = self.pos + (centre + corners * half) @ self.rot.T
+        return world[:, :2].min(axis=0), world[:, :2].max(axis=0)
 
 
 @dataclass(frozen=True)
@@ -240,6 +255,7 @@ def _obstacles(model: mujoco.MjModel, data: mujoco.MjData, robot: Robot) -> tupl
             size=model.geom_size[g].copy(),
             pos=data.geom_xpos[g].copy(),
             rot=data.geom_xmat[g].reshape(3, 3).copy(),
+            aabb=model.geom_aabb[g].copy(),
         ))
     return tuple(found)
 

@@ -33,3 +33,49 @@ def test_progress_resets_the_window():
 def test_bad_settings():
     with pytest.raises(ParameterError, match="window"):
         ProgressMonitor(window=0.0, min_progress=0.1)
+
+
+def test_motion_monitor_fires_only_when_staying_put():
+    from apf_mj.progress import MotionMonitor
+
+    moving = MotionMonitor(window=5.0, min_motion=1.0)
+    assert not any(moving.update(t * 0.1, 0.05 * t, 0.0) for t in range(500))
+    still = MotionMonitor(window=5.0, min_motion=1.0)
+    flags = [still.update(t * 0.1, 0.3 * (-1) ** t, 0.0) for t in range(100)]
+    assert flags.index(True) == 51
+
+
+def test_stuck_detector_reasons():
+    from apf_mj.progress import StuckDetector
+
+    def first(values):
+        detector = StuckDetector(window=5.0, min_progress=0.3, min_force=0.02, max_reversals=8)
+        for i, (distance, force, yaw_rate) in enumerate(values):
+            reason = detector.update(i * 0.02, distance, force, yaw_rate)
+            if reason:
+                return reason, i * 0.02
+        return None, None
+
+    steady = [(10 - 0.012 * i, 1.0, 0.0) for i in range(600)]
+    assert first(steady) == (None, None)
+    assert first([(5.0, 1.0, 0.0)] * 600)[0] == "no progress"
+    reason, when = first([(10 - 0.012 * i, 0.001, 0.0) for i in range(600)])
+    assert reason == "balanced forces" and when == pytest.approx(1.0)
+    swinging = [(10 - 0.012 * i, 1.0, 1.0 if (i // 10) % 2 else -1.0) for i in range(600)]
+    reason, when = first(swinging)
+    assert reason == "oscillation" and when < 5.0
+    # Small yaw-rate wobbles are not reversals.
+    wobble = [(10 - 0.012 * i, 1.0, 0.05 if i % 2 else -0.05) for i in range(600)]
+    assert first(wobble) == (None, None)
+
+
+def test_stuck_detector_reset_restarts_the_window():
+    from apf_mj.progress import StuckDetector
+
+    detector = StuckDetector(window=5.0)
+    for i in range(200):
+        assert detector.update(i * 0.02, 5.0, 1.0, 0.0) is None
+    detector.reset(4.0)
+    assert detector.update(4.02, 5.0, 1.0, 0.0) is None
+    assert detector.update(8.9, 5.0, 1.0, 0.0) is None
+    assert detector.update(9.1, 5.0, 1.0, 0.0) == "no progress"

@@ -1,0 +1,88 @@
+"""Pictures of bench results (matplotlib, headless; the ``plot`` extra)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from apf_mj.bench import scoring_bounds
+from apf_mj.scoring import floor_plan
+from apf_mj.world import Scenario
+
+METHOD_COLOURS = {"classic": "tab:red", "modified": "tab:blue", "escape": "tab:green"}
+
+
+def available() -> bool:
+    """Whether matplotlib is installed."""
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_world(scenario: Scenario, records: Sequence[dict], path: Path, title: str) -> None:
+    """The world's floor plan with the trajectory of every method, start and goal marked."""
+    plt = _pyplot()
+    lower, upper = scoring_bounds(scenario, margin=1.0)
+    resolution = 0.05
+    occupied, origin = floor_plan(scenario.obstacles, lower, upper, resolution, [0.05, 0.2])
+    fig, ax = plt.subplots(figsize=(6, 6 * (upper[1] - lower[1]) / (upper[0] - lower[0]) + 0.6))
+    extent = (origin[0], origin[0] + occupied.shape[0] * resolution,
+              origin[1], origin[1] + occupied.shape[1] * resolution)
+    ax.imshow(occupied.T, origin="lower", extent=extent, cmap="Greys", vmin=0, vmax=1.6,
+              interpolation="nearest")
+    for record in records:
+        trail = np.array(record["trail"]).reshape(-1, 2)
+        colour = METHOD_COLOURS.get(record["method"], None)
+        label = f"{record['method']}: {record['status']}"
+        ax.plot(trail[:, 0], trail[:, 1], color=colour, lw=1.6, label=label)
+        if not record["reached"] and len(trail):
+            ax.plot(*trail[-1], "x", color=colour, ms=9, mew=2)
+    s = scenario.start
+    ax.plot(s.x, s.y, "o", ms=7, color="black", label="start")
+    ax.annotate("", xy=(s.x + np.cos(s.yaw), s.y + np.sin(s.yaw)), xytext=(s.x, s.y),
+                arrowprops={"arrowstyle": "->", "color": "black", "lw": 1.5})
+    ax.plot(*scenario.goal, "*", ms=16, color="gold", mec="black", label="goal")
+    ax.set_xlim(extent[0], extent[1])
+    ax.set_ylim(extent[2], extent[3])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(title)
+    ax.legend(loc="best", fontsize=8, framealpha=0.8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def plot_summary(summary: dict, methods: Sequence[str], path: Path, title: str) -> None:
+    """Success rate and median path ratio per method."""
+    plt = _pyplot()
+    fig, (left, right) = plt.subplots(1, 2, figsize=(9, 3.6))
+    colours = [METHOD_COLOURS.get(m, "grey") for m in methods]
+    rates = [100 * (summary[m]["success_rate"] or 0) for m in methods]
+    left.bar(methods, rates, color=colours)
+    for x, rate in enumerate(rates):
+        left.text(x, rate + 1, f"{rate:.0f} %", ha="center")
+    left.set_ylim(0, 110)
+    left.set_ylabel("reached the goal [%]")
+    ratios = [summary[m]["median_path_ratio"] or 0 for m in methods]
+    right.bar(methods, ratios, color=colours)
+    right.axhline(1.0, color="black", lw=0.8, ls="--")
+    right.set_ylabel("median path / shortest path")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)

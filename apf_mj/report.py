@@ -1,0 +1,124 @@
+"""Bench results on disk: ``runs.csv``, ``runs.json``, ``report.md`` and pictures."""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+PAPER_RESULTS = {
+    "paper_env1": {"classic": (200, 400.0), "modified": (150, 300.0)},
+    "paper_env2": {"classic": (190, 380.0), "modified": (160, 320.0)},
+    "paper_env3": {"classic": (180, 360.0), "modified": (170, 340.0)},
+}
+"""The paper's Tables 1 and 2: (iterations, navigation time [s]) of the existing (classic) and
+proposed (modified) method in its three environments."""
+
+
+def _fmt(value: object, digits: int = 2) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.{digits}f}"
+    return str(value)
+
+
+def write_tables(out: Path, records: Sequence[dict], summary: dict, meta: dict,
+                 fields: Sequence[str]) -> dict[str, Path]:
+    """Write ``runs.csv`` and ``runs.json``; return their paths."""
+    csv_path, json_path = out / "runs.csv", out / "runs.json"
+    with csv_path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(fields), extrasaction="ignore")
+        writer.writeheader()
+        for record in records:
+            writer.writerow({k: record.get(k) for k in fields})
+    runs = [{k: v for k, v in r.items() if k != "trail"} for r in records]
+    json_path.write_text(json.dumps({"meta": meta, "summary": summary, "runs": runs}, indent=1))
+    return {"csv": csv_path, "json": json_path}
+
+
+def markdown(records: Sequence[dict], summary: dict, meta: dict, methods: Sequence[str],
+             pictures: dict[str, str]) -> str:
+    """The bench report as Markdown."""
+    lines = [f"# apf-mj bench: {meta.get('title', 'report')}", ""]
+    lines += [f"- command: `{meta['command']}`",
+              f"- {len(records)} runs: {meta['worlds']} worlds x {len(methods)} methods, "
+              f"{meta['jobs']} jobs, {meta['wall_time']:.1f} s wall time",
+              f"- apf-mj {meta['apf_mj_version']}, mujoco {meta['mujoco_version']}, "
+              f"robot {meta['robot']}", ""]
+    lines += ["## Per method", "",
+              "Figures are over the runs that reached the goal: mean (median).", "",
+              "| method | success | collisions | stuck | timeouts | sim time [s] | iterations "
+              "| path [m] | path ratio | min clearance [m] | heading change [rad/m] "
+              "| yaw reversals |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for method in methods:
+        s = summary[method]
+
+        def pair(name: str, digits: int = 2, s: dict = s) -> str:
+            return f"{_fmt(s[f'mean_{name}'], digits)} ({_fmt(s[f'median_{name}'], digits)})"
+
+        rate = "-" if s["success_rate"] is None else f"{100 * s['success_rate']:.1f} %"
+        lines.append(
+            f"| {method} | {s['reached']}/{s['runs']} ({rate}) | {s['collisions']} "
+            f"| {s['stuck']} | {s['timeouts']} | {pair('sim_time', 1)} | {pair('iterations', 0)} "
+            f"| {pair('path_length', 1)} | {pair('path_ratio')} | {pair('min_clearance', 3)} "
+            f"| {pair('heading_change_per_m')} | {pair('yaw_reversals', 0)} |")
+    lines.append("")
+
+    paper = [w for w in PAPER_RESULTS if any(r["world"] == w for r in records)]
+    if paper and {"classic", "modified"} <= set(methods):
+        lines += ["## The paper's Tables 1 and 2: existing (classic) vs proposed (modified)", "",
+                  "The paper's iterations are 2 s steps of a point robot; ours are controller "
+                  "updates (every control period) of the diffbot, so compare navigation times. "
+                  "Our environments are reconstructions: the paper's figures are not in its text.",
+                  "",
+                  "| environment | method | paper: iterations | paper: time [s] | ours: outcome "
+                  "| ours: iterations | ours: time [s] | ours: path [m] |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+        for world in paper:
+            for method in ("classic", "modified"):
+                its, secs = PAPER_RESULTS[world][method]
+                ours = next((r for r in records if r["world"] == world and r["method"] == method),
+                            None)
+                if ours is None:
+                    continue
+                lines.append(f"| {world} | {method} | {its} | {secs:.0f} | {ours['status']} "
+                             f"| {ours['iterations']} | {ours['sim_time']:.1f} "
+                             f"| {ours['path_length']:.1f} |")
+        lines.append("")
+
+    failures = [r for r in records if not r["reached"]]
+    lines += ["## Runs that did not reach the goal", ""]
+    if failures:
+        lines += ["| world | method | outcome | why | final distance [m] | detail |",
+                  "| --- | --- | --- | --- | --- | --- |"]
+        for r in failures:
+            lines.append(f"| {r['world']} | {r['method']} | {r['status']} | {r['diagnosis']} "
+                         f"| {r['final_distance']:.2f} | {r['detail']} |")
+    else:
+        lines.append("None: every run reached its goal.")
+    lines += ["", "Why: `local minimum` = the robot all but stopped (moved < 0.5 m in its last "
+              "10 s); `oscillation` = its yaw rate reversed more than once a second; "
+              "`wandering` = it kept moving without getting closer.", ""]
+
+    lines += ["## Every run", "",
+              "| world | method | outcome | sim time [s] | iterations | path [m] | shortest [m] "
+              "| ratio | min clearance [m] | heading change [rad/m] | yaw reversals | escapes |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in records:
+        lines.append(
+            f"| {r['world']} | {r['method']} | {r['status']} | {r['sim_time']:.1f} "
+            f"| {r['iterations']} | {r['path_length']:.1f} | {_fmt(r['shortest_path'], 1)} "
+            f"| {_fmt(r['path_ratio'])} | {_fmt(r['min_clearance'], 3)} "
+            f"| {r['heading_change_per_m']:.2f} | {r['yaw_reversals']} | {r.get('escapes', 0)} |")
+    lines.append("")
+    if pictures:
+        lines += ["## Pictures", ""]
+        for name, file in pictures.items():
+            lines.append(f"![{name}]({file})")
+        lines.append("")
+    return "\n".join(lines)

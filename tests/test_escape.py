@@ -1,0 +1,103 @@
+"""The escape method: its switch into and out of the escape, and the traps it gets out of."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from apf_mj.drive import DiffDrive
+from apf_mj.errors import ParameterError
+from apf_mj.escape import EscapeController, EscapeParams
+from apf_mj.fields import ApfParams
+from apf_mj.methods import make_controller
+from apf_mj.perception import Percept
+from apf_mj.resources import builtin_worlds, default_robot
+from apf_mj.sim import RunConfig, run
+from apf_mj.world import load_scenario
+
+DRIVE = DiffDrive(0.05, 0.31, 20.0, 40.0)
+
+
+def percept(points, hits=None):
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    hits = points if hits is None else np.asarray(hits, dtype=float)
+    return Percept(points, np.zeros(0), np.zeros(0, dtype=int), hits)
+
+
+def test_balanced_field_switches_to_escape_and_heads_around():
+    # A wall straight ahead across the line to the goal, the robot pinned in front of it.
+    controller = EscapeController("escape", ApfParams(), DRIVE, 0.2,
+                                  escape=EscapeParams(detour_range=0.0))
+    wall = np.array([[1.0, y] for y in np.linspace(-2, 2, 41)])
+    goal = np.array([5.0, 0.0])
+    position = np.array([0.4, 0.0])
+    seen = percept([[1.0, 0.0]], hits=wall)
+    modes = [controller.update(position, 0.0, goal, seen, 0.02).mode for _ in range(400)]
+    assert modes[0] == "field"
+    assert "escape" in modes
+    assert controller.reason in ("no progress", "balanced forces", "oscillation")
+    command = controller.update(position, 0.0, goal, seen, 0.02)
+    assert command.mode == "escape"
+    # The carrot lies to a side of the wall, not through it.
+    assert abs(command.field.attractive[1]) > abs(command.field.attractive[0])
+
+
+def test_obstacle_ahead_on_the_map_starts_an_escape_before_the_stall():
+    controller = EscapeController("escape", ApfParams(), DRIVE, 0.2,
+                                  escape=EscapeParams(detour_range=2.0))
+    wall = np.array([[1.5, y] for y in np.linspace(-2, 2, 41)])
+    command = controller.update(np.zeros(2), 0.0, np.array([5.0, 0.0]), percept(wall), 0.02)
+    assert command.mode == "escape" and controller.reason == "obstacle ahead on the map"
+
+
+def test_open_space_stays_in_field_mode_and_matches_modified():
+    escape = make_controller("escape", ApfParams(), DRIVE, 0.2)
+    modified = make_controller("modified", ApfParams(), DRIVE, 0.2)
+    position, goal = np.array([0.0, 0.0]), np.array([6.0, 1.0])
+    post = percept([[2.0, 2.0]])
+    for _ in range(50):
+        a = escape.update(position, 0.1, goal, post, 0.02)
+        b = modified.update(position, 0.1, goal, post, 0.02)
+    assert a.mode == "field"
+    np.testing.assert_allclose(a.field.total, b.field.total)
+    assert a.wheels == b.wheels
+
+
+def test_escape_params_are_checked():
+    with pytest.raises(ParameterError, match="lookahead"):
+        EscapeParams(lookahead=0.0)
+    with pytest.raises(ParameterError, match="straightness"):
+        EscapeParams(straightness=0.5)
+
+
+def drive(world, method):
+    scenario = load_scenario(builtin_worlds()[world], default_robot())
+    controller = make_controller(method, ApfParams(), scenario.robot.drive,
+                                 scenario.robot.radius)
+    modes = []
+
+    class Modes:
+        def on_start(self, *args):
+            pass
+
+        def on_step(self, info):
+            modes.append(info.command.mode)
+
+        def on_end(self, outcome):
+            pass
+
+    return run(scenario, controller, RunConfig(), [Modes()]), modes
+
+
+def test_escape_gets_out_of_the_u_trap_where_modified_stalls():
+    modified, _ = drive("u_trap", "modified")
+    escape, modes = drive("u_trap", "escape")
+    assert modified.status == "stuck"
+    assert escape.status == "reached"
+    assert escape.min_clearance > 0.05
+    assert "escape" in modes and modes[-1] in ("field", "escape")
+
+
+def test_escape_passes_the_narrow_gap():
+    outcome, _ = drive("narrow_gap", "escape")
+    assert outcome.status == "reached" and outcome.min_clearance > 0.02

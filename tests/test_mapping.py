@@ -1,0 +1,96 @@
+import numpy as np
+import pytest
+
+from apf_mj.errors import ParameterError
+from apf_mj.mapping import OccupancyGrid
+
+
+def u_shape():
+    """A U open toward -x: bottom at x = 1, arms at y = +-1.5 from x = -1 to 1."""
+    bottom = [[1.0, y] for y in np.linspace(-1.5, 1.5, 31)]
+    arms = [[x, s * 1.5] for x in np.linspace(-1, 1, 21) for s in (-1, 1)]
+    return np.array(bottom + arms)
+
+
+def grid():
+    return OccupancyGrid(0.1, 0.3, np.array([-5.0, -5.0]), np.array([5.0, 5.0]))
+
+
+def test_marking_occupies_and_inflates():
+    g = grid()
+    assert g.mark(np.array([[0.05, 0.05], [np.nan, np.nan]])) == 1
+    assert g.occupied[g.cell([0.05, 0.05])]
+    assert g.blocked[g.cell([0.3, 0.05])] and not g.blocked[g.cell([0.5, 0.05])]
+    assert g.mark(np.array([[0.06, 0.04]])) == 0  # same cell again
+
+
+def test_grid_grows_to_fit_far_hits_and_keeps_old_ones():
+    g = grid()
+    g.mark(np.array([[1.0, 1.0]]))
+    g.mark(np.array([[9.0, -8.0]]))
+    assert g.shape[0] > 100 and g.shape[1] > 100
+    assert g.occupied[g.cell([1.0, 1.0])] and g.occupied[g.cell([9.0, -8.0])]
+
+
+def test_segments_make_solid_walls():
+    g = grid()
+    g.mark_segments(np.array([[0.0, -1.0]]), np.array([[0.0, 1.0]]))
+    column = g.occupied[g.cell([0.0, 0.0])[0], g.cell([0, -1])[1]:g.cell([0, 1])[1] + 1]
+    assert column.all()
+
+
+def test_navigation_leads_out_of_a_u_trap():
+    g = grid()
+    g.mark(u_shape())
+    goal = np.array([4.0, 0.0])
+    nav = g.navigation(goal)
+    inside = np.array([0.0, 0.0])
+    straight = np.linalg.norm(goal - inside)
+    carrot, remaining = g.descend(nav, inside, 1.0)
+    assert remaining > straight + 2.0  # the way goes around an arm
+    assert carrot[0] < inside[0]  # first, back out of the U
+    # Descending step after step reaches the goal: no local minimum on the way.
+    here = inside
+    for _ in range(40):
+        here, left = g.descend(nav, here, 1.0)
+        if left == 0.0:
+            break
+    assert np.linalg.norm(here - goal) < 0.2
+
+
+def test_comfort_keeps_the_way_off_obstacles():
+    g = grid()
+    g.mark(np.array([[0.0, y] for y in np.linspace(-0.6, 3.0, 37)]))  # a wall to pass below
+    start, goal = np.array([-2.0, 0.0]), np.array([2.0, 0.0])
+
+    def lowest_point(comfort):
+        nav = g.navigation(goal, comfort)
+        here, ys = start, []
+        for _ in range(30):
+            here, left = g.descend(nav, here, 0.5)
+            ys.append(here[1])
+            if left == 0.0:
+                break
+        return min(ys)
+
+    assert lowest_point(0.8) < lowest_point(0.0) - 0.1
+
+
+def test_goal_next_to_an_obstacle_stays_reachable():
+    g = grid()
+    g.mark(np.array([[2.2, y] for y in np.linspace(-1, 1, 21)]))
+    nav = g.navigation(np.array([2.0, 0.0]))  # 0.2 m from the wall, inside the inflation
+    assert np.isfinite(g.descend(nav, np.array([-2.0, 0.0]), 1.0)[1])
+
+
+def test_walled_in_goal_has_no_way():
+    g = grid()
+    ring = np.array([[np.cos(a), np.sin(a)] for a in np.linspace(0, 2 * np.pi, 200)])
+    g.mark(ring)
+    nav = g.navigation(np.array([0.0, 0.0]))
+    assert g.descend(nav, np.array([3.0, 0.0]), 1.0) is None
+
+
+def test_bad_grid_settings():
+    with pytest.raises(ParameterError, match="resolution"):
+        OccupancyGrid(0.0, 0.3, np.zeros(2), np.ones(2))
