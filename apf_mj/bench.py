@@ -20,9 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from apf_mj.errors import InputError
-from apf_mj.escape import EscapeParams
-from apf_mj.fields import ApfParams
-from apf_mj.methods import make_controller
+from apf_mj.methods import Settings, make_controller
 from apf_mj.resources import builtin_worlds, suite_worlds
 from apf_mj.scoring import (
     SCORING_RESOLUTION,
@@ -33,7 +31,6 @@ from apf_mj.scoring import (
     shortest_path_length,
     yaw_rate_reversals,
 )
-from apf_mj.settings import override
 from apf_mj.sim import RunConfig, StepInfo, run
 from apf_mj.world import Scenario, load_scenario
 
@@ -56,9 +53,11 @@ class Job:
         world: World file.
         robot: Robot file.
         method: Method name.
-        overrides: ``--set`` values by name.
+        overrides: Setting values by name (profile and ``--set``).
         config: Run settings.
         label: Name of the world in reports.
+        optimal_time: BARN's optimal time for the world [s]; when set, the record gets the
+            benchmark's success and score.
     """
 
     world: Path
@@ -67,6 +66,7 @@ class Job:
     overrides: tuple[tuple[str, str], ...] = ()
     config: RunConfig = field(default_factory=RunConfig)
     label: str = ""
+    optimal_time: float | None = None
 
 
 class _Trajectory:
@@ -112,26 +112,30 @@ def scoring_bounds(scenario: Scenario, margin: float = 2.0) -> tuple[np.ndarray,
     return points.min(axis=0) - margin, points.max(axis=0) + margin
 
 
-def shortest_path(scenario: Scenario) -> float:
-    """Shortest collision-free path for the robot's footprint circle, start to goal [m]."""
+def shortest_path(scenario: Scenario, radius: float | None = None) -> float:
+    """Shortest collision-free path, start to goal, for a disc of ``radius`` [m].
+
+    The disc defaults to the circle the robot's footprint fits in.
+    """
     lower, upper = scoring_bounds(scenario)
     model, robot = scenario.model, scenario.robot
     top = 2.0 * float(model.geom_size[robot.footprint, 1])
     occupied, origin = floor_plan(scenario.obstacles, lower, upper, SCORING_RESOLUTION,
                                   np.linspace(0.02, top, 4))
     return shortest_path_length(occupied, origin, SCORING_RESOLUTION, scenario.start.xy,
-                                scenario.goal, robot.radius)
+                                scenario.goal, robot.radius if radius is None else radius)
 
 
 def run_job(job: Job) -> dict:
     """Run and score one job; the record has the :data:`RUN_FIELDS` and a ``trail``."""
     scenario = load_scenario(job.world, job.robot)
-    params, escape = override([ApfParams(), EscapeParams()], dict(job.overrides))
-    controller = make_controller(job.method, params, scenario.robot.drive,
-                                 scenario.robot.radius, escape)
+    settings = Settings().with_values(dict(job.overrides))
+    robot = scenario.robot
+    controller = make_controller(job.method, robot.drive, robot.radius, robot.half_width,
+                                 settings)
     trajectory = _Trajectory()
     outcome = run(scenario, controller, job.config, [trajectory])
-    shortest = shortest_path(scenario)
+    shortest = shortest_path(scenario, robot.half_width)
     record = outcome.to_dict()
     record["world"] = job.label or scenario.name
     record.update(
@@ -152,6 +156,11 @@ def run_job(job: Job) -> dict:
         goal=scenario.goal.tolist(),
         world_file=str(job.world),
     )
+    if job.optimal_time is not None:
+        from apf_mj.barn import score
+
+        record.update(optimal_time=job.optimal_time,
+                      score=score(outcome.reached, outcome.sim_time, job.optimal_time))
     return record
 
 

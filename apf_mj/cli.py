@@ -15,7 +15,7 @@ import json
 import math
 import signal
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -23,10 +23,10 @@ from apf_mj import __version__
 from apf_mj.errors import ApfMjError, InputError, ParameterError
 from apf_mj.escape import EscapeParams
 from apf_mj.fields import ApfParams
-from apf_mj.methods import METHOD_NAMES, make_controller
-from apf_mj.resources import builtin_worlds, default_robot
-from apf_mj.settings import field_names, override
-from apf_mj.sim import PERCEPTIONS, Interrupted, Observer, Outcome, RunConfig, Status, run
+from apf_mj.methods import METHOD_NAMES, Settings, make_controller
+from apf_mj.resources import builtin_worlds, default_robot, models_dir
+from apf_mj.settings import field_names
+from apf_mj.sim import PERCEPTIONS, Observer, Outcome, RunConfig, Status, run
 from apf_mj.world import Pose2D, load_scenario
 
 EXIT_REACHED = 0
@@ -110,6 +110,15 @@ def _methods(text: str) -> list[str]:
     return list(dict.fromkeys(names))
 
 
+def _selection(text: str) -> list[int]:
+    from apf_mj.barn import parse_selection
+
+    try:
+        return parse_selection(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def _jobs(text: str) -> int:
     try:
         value = int(text)
@@ -174,7 +183,10 @@ def _parser() -> argparse.ArgumentParser:
                                  "geometry for comparison (default: rangefinder)")
     run_parser.add_argument("--set", dest="overrides", type=_assignment, action="append",
                             default=[], metavar="NAME=VALUE",
-                            help="set a field parameter, e.g. --set eta=1.5 (repeatable)")
+                            help="set a parameter, e.g. --set eta=1.5 (repeatable)")
+    run_parser.add_argument("--profile", default=None, metavar="NAME_OR_FILE",
+                            help="start from a settings profile: a shipped one by name "
+                                 "(e.g. barn) or a TOML file; --set applies on top")
     run_parser.add_argument("--start", type=_start, default=None, metavar="X,Y,YAW",
                             help="start pose [m, m, rad]; overrides the world's start site")
     run_parser.add_argument("--goal", type=_goal, default=None, metavar="X,Y",
@@ -220,21 +232,29 @@ def _parser() -> argparse.ArgumentParser:
         description="Run every world of the suites with every method, in parallel over "
                     "processes; score each run against the known world; write runs.csv, "
                     "runs.json, report.md and pictures (with the plot extra).")
+    bench_parser.add_argument("target", nargs="*", metavar="barn DIR",
+                              help="'barn DIR' runs the BARN worlds in DIR with the challenge's "
+                                   "protocol instead of suites")
+    bench_parser.add_argument("--worlds", type=_selection, default=None, metavar="I,J,K",
+                              help="with barn: only these world indices (e.g. 0,6,12 or 1-49)")
     bench_parser.add_argument("--suite", action="append", default=None, metavar="NAME_OR_FOLDER",
                               help="a suite (all, basic, paper, traps), a folder of worlds or a "
                                    "world file; repeatable (default: all)")
-    bench_parser.add_argument("--methods", type=_methods, default=list(METHOD_NAMES),
-                              metavar="M1,M2", help=f"comma-separated methods "
-                                                    f"(default: {','.join(METHOD_NAMES)})")
+    bench_parser.add_argument("--methods", type=_methods, default=None,
+                              metavar="M1,M2", help=f"comma-separated methods (default: "
+                                                    f"{','.join(METHOD_NAMES)}; escape with barn)")
     bench_parser.add_argument("--jobs", type=_jobs, default=None, metavar="N",
                               help="worker processes (default: the number of cores)")
     bench_parser.add_argument("--out", type=Path, default=None, metavar="DIR",
                               help="output folder (default: logs/bench-<UTC time>)")
     bench_parser.add_argument("--robot", type=Path, default=None, metavar="PATH",
-                              help="robot MJCF file (default: models/diffbot/diffbot.xml)")
+                              help="robot MJCF file (default: models/diffbot/diffbot.xml; "
+                                   "models/jackal/jackal.xml with barn)")
     bench_parser.add_argument("--set", dest="overrides", type=_assignment, action="append",
                               default=[], metavar="NAME=VALUE",
                               help="set a parameter for every run (repeatable)")
+    bench_parser.add_argument("--profile", default=None, metavar="NAME_OR_FILE",
+                              help="start from a settings profile (e.g. barn); --set on top")
     bench_parser.add_argument("--time-limit", type=_positive, default=defaults.time_limit,
                               metavar="S", help=f"simulated-time limit per run [s] "
                                                 f"(default: {defaults.time_limit:g})")
@@ -266,6 +286,18 @@ def _parser() -> argparse.ArgumentParser:
     random_parser.add_argument("-o", "--out", type=Path, required=True, metavar="FILE",
                                help="world file to write (a folder with --count)")
 
+    sdf_parser = world_commands.add_parser(
+        "import-sdf", help="convert a Gazebo SDF world's static boxes and cylinders",
+        description="Convert the static models of a Gazebo SDF world with box, cylinder or "
+                    "sphere collisions into an apf-mj world MJCF. Everything else is reported "
+                    "by name and left out.")
+    sdf_parser.add_argument("source", type=Path, metavar="FILE.world")
+    sdf_parser.add_argument("-o", "--out", type=Path, required=True, metavar="OUT.xml")
+    sdf_parser.add_argument("--start", type=_start, default=None, metavar="X,Y,YAW",
+                            help="start pose [m, m, rad] for the world's start site")
+    sdf_parser.add_argument("--goal", type=_goal, default=None, metavar="X,Y",
+                            help="goal [m] for the world's goal site")
+
     recover_parser = commands.add_parser(
         "recover", help="rewrite what a torn recording holds as a valid, indexed file",
         description="Salvage every complete chunk of a (torn) MCAP recording and write it as "
@@ -296,10 +328,8 @@ def _summary(outcome: Outcome, rate: float, recording: Path | None) -> str:
 
 
 def _run(args: argparse.Namespace) -> int:
-    try:
-        params, escape = override([ApfParams(), EscapeParams()], dict(args.overrides))
-    except ParameterError as exc:
-        raise ParameterError(f"--set: {exc}") from None
+    settings = _settings(args)
+    params = settings.apf
     if args.perception not in PERCEPTIONS:
         raise InputError(f"--perception: unknown mode {args.perception!r}; "
                          f"known: {', '.join(PERCEPTIONS)}")
@@ -315,16 +345,18 @@ def _run(args: argparse.Namespace) -> int:
     world = resolve_world(args.world)
     robot = args.robot if args.robot is not None else default_robot()
     scenario = load_scenario(world, robot, start=args.start, goal=args.goal)
-    controller = make_controller(args.method, params, scenario.robot.drive,
-                                 scenario.robot.radius, escape)
+    robot_parts = scenario.robot
+    controller = make_controller(args.method, robot_parts.drive, robot_parts.radius,
+                                 robot_parts.half_width, settings)
     observers, recording = _observers(args, scenario)
-    with _signals_end_the_run():
-        outcome = run(scenario, controller, config, observers)
+    with _signals_end_the_run() as stop:
+        outcome = run(scenario, controller, config, observers, stop)
     if args.json:
         record = outcome.to_dict()
         record.update(recording=str(recording) if recording is not None else None,
                       world_file=str(world), robot_file=str(robot),
                       params={f: getattr(params, f) for f in ApfParams.names()},
+                      settings=settings.values(),
                       start=[scenario.start.x, scenario.start.y, scenario.start.yaw],
                       goal=scenario.goal.tolist())
         print(json.dumps(record))
@@ -375,17 +407,23 @@ def _observers(args: argparse.Namespace, scenario) -> tuple[list[Observer], Path
 
 
 @contextmanager
-def _signals_end_the_run() -> Iterator[None]:
-    """Turn SIGTERM into :class:`Interrupted` while a run is going, so it ends cleanly."""
+def _signals_end_the_run() -> Iterator[Callable[[], str | None]]:
+    """While a run goes, SIGINT and SIGTERM ask it to stop after the current update.
 
-    def stop(signum: int, frame: object) -> None:
-        raise Interrupted(signal.Signals(signum).name)
+    Yields:
+        The poll the run loop asks: the name of the signal received, or None.
+    """
+    received: list[str] = []
 
-    previous = signal.signal(signal.SIGTERM, stop)
+    def note(signum: int, frame: object) -> None:
+        received.append(signal.Signals(signum).name)
+
+    previous = {s: signal.signal(s, note) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        yield
+        yield lambda: received[0] if received else None
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 def _info(args: argparse.Namespace) -> int:
@@ -425,6 +463,19 @@ def _info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _settings(args: argparse.Namespace) -> Settings:
+    """The settings of ``--profile`` with ``--set`` on top."""
+    from apf_mj.profiles import load_profile
+
+    settings = Settings()
+    if getattr(args, "profile", None):
+        settings = load_profile(args.profile, settings)
+    try:
+        return settings.with_values(dict(args.overrides))
+    except ParameterError as exc:
+        raise ParameterError(f"--set: {exc}") from None
+
+
 def _output_folder(out: Path | None, default_name: str) -> Path:
     """An output folder that does not exist yet, made now; ``logs/<default_name>`` if none."""
     import datetime as dt
@@ -454,63 +505,123 @@ def _bench(args: argparse.Namespace) -> int:
 
     from apf_mj import __version__, bench, plots, report
 
-    try:
-        override([ApfParams(), EscapeParams()], dict(args.overrides))
-    except ParameterError as exc:
-        raise ParameterError(f"--set: {exc}") from None
-    worlds = bench.resolve_suites(args.suite or ["all"])
-    robot = args.robot if args.robot is not None else default_robot()
-    for world in worlds:  # every world loads, before any run starts
-        load_scenario(world, robot)
-    out = _output_folder(args.out, "bench")
-    config = RunConfig(time_limit=args.time_limit)
-    jobs = [bench.Job(world, robot, method, tuple(args.overrides), config)
-            for world in worlds for method in args.methods]
+    settings = _settings(args)
+    barn = bool(args.target)
+    if barn and (len(args.target) != 2 or args.target[0] != "barn"):
+        raise InputError(f"bench: expected 'barn DIR', got {' '.join(args.target)!r}")
+    if barn and args.suite:
+        raise InputError("bench barn: --suite does not go with barn DIR")
+    if not barn and args.worlds is not None:
+        raise InputError("bench: --worlds goes with barn DIR")
+    methods = args.methods or (["escape"] if barn else list(METHOD_NAMES))
+    robot = args.robot if args.robot is not None else (
+        models_dir() / "jackal" / "jackal.xml" if barn else default_robot())
     workers = args.jobs or os.cpu_count() or 1
+    values = tuple(settings.values().items())
+    if barn:
+        from apf_mj import barn as protocol
+
+        folder = Path(args.target[1])
+        worlds = protocol.find_worlds(folder, args.worlds)
+        times = {i: protocol.load_optimal_time(folder, i) for i, _ in worlds}
+        out = _output_folder(args.out, "bench-barn")
+        converted = _convert_barn(worlds, out / "worlds")
+        config = RunConfig(time_limit=protocol.TIME_LIMIT, goal_tolerance=protocol.SUCCESS_RADIUS,
+                           stuck_window=2 * protocol.TIME_LIMIT)
+        load_scenario(converted[0][1], robot)  # the robot loads, before any run starts
+        jobs = [bench.Job(path, robot, method, values, config, f"world_{i}", times[i])
+                for i, path in converted for method in methods]
+        title = f"BARN {folder}"
+    else:
+        worlds_list = bench.resolve_suites(args.suite or ["all"])
+        for world in worlds_list:  # every world loads, before any run starts
+            load_scenario(world, robot)
+        out = _output_folder(args.out, "bench")
+        config = RunConfig(time_limit=args.time_limit)
+        jobs = [bench.Job(world, robot, method, values, config)
+                for world in worlds_list for method in methods]
+        title = ", ".join(args.suite or ["all"])
     started = time.perf_counter()
     records = bench.run_jobs(jobs, workers, progress=sys.stderr.isatty())
     wall = time.perf_counter() - started
-    summary = bench.summarise(records, args.methods)
+    summary = bench.summarise(records, methods)
     meta = {
-        "title": ", ".join(args.suite or ["all"]),
+        "title": title,
         "command": "apf-mj " + " ".join(sys.argv[1:]) if sys.argv[1:2] == ["bench"]
         else "apf-mj bench",
-        "worlds": len(worlds), "jobs": workers, "wall_time": wall,
+        "worlds": len(jobs) // len(methods), "jobs": workers, "wall_time": wall,
         "apf_mj_version": __version__, "mujoco_version": mujoco.__version__,
-        "robot": str(robot), "methods": args.methods,
+        "robot": str(robot), "methods": methods, "settings": settings.values(),
+        "profile": getattr(args, "profile", None),
     }
+    if barn:
+        meta["barn"] = report.barn_summary(records, methods)
     pictures: dict[str, str] = {}
     if not args.no_plots and plots.available():
-        plots.plot_summary(summary, args.methods, out / "summary.png", meta["title"])
+        plots.plot_summary(summary, methods, out / "summary.png", title)
         pictures["summary"] = "summary.png"
-        for world in worlds:
-            scenario = load_scenario(world, robot)
+        shown = report.barn_picks(records) if barn else None
+        for world in dict.fromkeys(job.world for job in jobs):
             mine = [r for r in records if r["world_file"] == str(world)]
-            name = f"world_{scenario.name}.png"
-            plots.plot_world(scenario, mine, out / name, scenario.name)
-            pictures[scenario.name] = name
-    paths = report.write_tables(out, records, summary, meta, bench.RUN_FIELDS)
-    (out / "report.md").write_text(
-        report.markdown(records, summary, meta, args.methods, pictures))
+            if shown is not None and mine[0]["world"] not in shown:
+                continue
+            scenario = load_scenario(world, robot)
+            name = f"world_{scenario.name}.png".replace("world_world_", "world_")
+            plots.plot_world(scenario, mine, out / name, mine[0]["world"])
+            pictures[mine[0]["world"]] = name
+    report.write_tables(out, records, summary, meta,
+                        bench.RUN_FIELDS + (["optimal_time", "score"] if barn else []))
+    (out / "report.md").write_text(report.markdown(records, summary, meta, methods, pictures))
     if args.json:
         print(json.dumps({"out": str(out), "meta": meta, "summary": summary,
                           "runs": [{k: v for k, v in r.items() if k != "trail"}
                                    for r in records]}))
         return 0
     print(f"{len(records)} runs in {wall:.1f} s with {workers} jobs -> {out}/report.md")
+    if barn:
+        for method, parts in meta["barn"].items():
+            for part, b in parts.items():
+                if b["worlds"]:
+                    print(f"  {method:<9} {part:<9} {b['worlds']:>4} worlds  success "
+                          f"{b['success']:.3f}  collision {b['collision']:.3f}  timeout "
+                          f"{b['timeout']:.3f}  mean time {_fmt_opt(b['mean_time'])} s  "
+                          f"score {b['score']:.4f}")
+        return 0
     print(f"  {'method':<10} {'reached':>9} {'collisions':>10} {'stuck':>6} {'timeouts':>8} "
           f"{'median path ratio':>18}")
-    for method in args.methods:
+    for method in methods:
         s = summary[method]
         ratio = s["median_path_ratio"]
         print(f"  {method:<10} {s['reached']:>4}/{s['runs']:<4} {s['collisions']:>10} "
               f"{s['stuck']:>6} {s['timeouts']:>8} "
               f"{'-' if ratio is None else f'{ratio:.2f}':>18}")
-    del paths
     return 0
 
 
+def _fmt_opt(value: float | None) -> str:
+    return "-" if value is None else f"{value:.1f}"
+
+
+def _convert_barn(worlds: list[tuple[int, Path]], folder: Path) -> list[tuple[int, Path]]:
+    """SDF -> MJCF for every BARN world, with the protocol's start and goal."""
+    from apf_mj import barn as protocol
+    from apf_mj.sdf import convert
+
+    folder.mkdir()
+    converted = []
+    for index, source in worlds:
+        target = folder / f"world_{index}.xml"
+        conversion = convert(source, target, protocol.START, protocol.GOAL)
+        if conversion.skipped:
+            print(f"apf-mj: {source}: left out {len(conversion.skipped)} element(s), e.g. "
+                  f"{conversion.skipped[0]}", file=sys.stderr)
+        converted.append((index, target))
+    return converted
+
+
 def _world(args: argparse.Namespace) -> int:
+    if args.world_command == "import-sdf":
+        return _import_sdf(args)
     from apf_mj.generator import RandomWorldParams, write_world
 
     params = RandomWorldParams(size=args.size, density=args.density, clearance=args.clearance)
@@ -533,6 +644,20 @@ def _world(args: argparse.Namespace) -> int:
         write_world(out / f"random_{seed:0{digits}d}.xml", seed, params)
     print(f"{out}: {args.count} worlds, seeds {args.seed}..{args.seed + args.count - 1}, "
           f"density {args.density:g}")
+    return 0
+
+
+def _import_sdf(args: argparse.Namespace) -> int:
+    from apf_mj.sdf import convert
+
+    start = None if args.start is None else (args.start.x, args.start.y, args.start.yaw)
+    conversion = convert(args.source, args.out, start, args.goal)
+    print(f"{args.out}: {len(conversion.shapes)} obstacles from {args.source}"
+          + ("" if conversion.floor else " (no ground plane found; a floor was added)"))
+    for line in conversion.skipped:
+        print(f"  left out: {line}")
+    if start is None or args.goal is None:
+        print("  note: no --start/--goal given; give them to apf-mj run or add the sites")
     return 0
 
 

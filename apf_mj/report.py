@@ -69,6 +69,9 @@ def markdown(records: Sequence[dict], summary: dict, meta: dict, methods: Sequen
             f"| {pair('heading_change_per_m')} | {pair('yaw_reversals', 0)} |")
     lines.append("")
 
+    if "barn" in meta:
+        lines += barn_markdown(records, meta)
+
     paper = [w for w in PAPER_RESULTS if any(r["world"] == w for r in records)]
     if paper and {"classic", "modified"} <= set(methods):
         lines += ["## The paper's Tables 1 and 2: existing (classic) vs proposed (modified)", "",
@@ -122,3 +125,77 @@ def markdown(records: Sequence[dict], summary: dict, meta: dict, methods: Sequen
             lines.append(f"![{name}]({file})")
         lines.append("")
     return "\n".join(lines)
+
+
+def _barn_index(record: dict) -> int:
+    return int(str(record["world"]).rsplit("_", 1)[-1])
+
+
+def barn_summary(records: Sequence[dict], methods: Sequence[str]) -> dict[str, dict]:
+    """Per method and part (``all``, ``tuning``, ``held_out``): the benchmark's figures.
+
+    Rates are over the worlds; mean time is over successful runs [s]; mean score over all.
+    """
+    from apf_mj.barn import is_tuning_world
+
+    parts = {
+        "all": lambda i: True,
+        "tuning": is_tuning_world,
+        "held_out": lambda i: not is_tuning_world(i),
+    }
+    result: dict[str, dict] = {}
+    for method in methods:
+        mine = [r for r in records if r["method"] == method]
+        result[method] = {}
+        for part, keep in parts.items():
+            chosen = [r for r in mine if keep(_barn_index(r))]
+            n = len(chosen)
+            good = [r for r in chosen if r["reached"]]
+            result[method][part] = {
+                "worlds": n,
+                "success": len(good) / n if n else 0.0,
+                "collision": sum(r["status"] == "collision" for r in chosen) / n if n else 0.0,
+                "timeout": sum(r["status"] not in ("reached", "collision") for r in chosen) / n
+                if n else 0.0,
+                "mean_time": sum(r["sim_time"] for r in good) / len(good) if good else None,
+                "score": sum(r["score"] for r in chosen) / n if n else 0.0,
+            }
+    return result
+
+
+def barn_picks(records: Sequence[dict], count: int = 6) -> set[str]:
+    """A few worlds worth a picture: the failures first, then the best and worst successes."""
+    ordered = sorted(records, key=lambda r: (r["reached"], r.get("score", 0.0)))
+    failures = [r["world"] for r in ordered if not r["reached"]][: count // 2]
+    successes = [r["world"] for r in ordered if r["reached"]]
+    chosen = failures + successes[:1] + successes[-1:]
+    for world in successes[len(successes) // 2:]:
+        if len(set(chosen)) >= count:
+            break
+        chosen.append(world)
+    return set(chosen[: max(count, len(failures))])
+
+
+def barn_markdown(records: Sequence[dict], meta: dict) -> list[str]:
+    """The BARN section of a report."""
+    lines = ["## BARN: the challenge's metrics", "",
+             f"Success = within 1 m of the goal, no collision, within 100 s; score = success "
+             f"x T_opt / clip(T, 2 T_opt, 8 T_opt). Profile: {meta.get('profile') or 'none'}. "
+             "The even-numbered worlds were used for tuning; the odd ones are held out.", "",
+             "| method | worlds | part | success | collision | timeout | mean time [s] "
+             "| mean score |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for method, parts in meta["barn"].items():
+        for part, b in parts.items():
+            if b["worlds"]:
+                lines.append(f"| {method} | {b['worlds']} | {part} | {b['success']:.3f} "
+                             f"| {b['collision']:.3f} | {b['timeout']:.3f} "
+                             f"| {_fmt(b['mean_time'], 1)} | {b['score']:.4f} |")
+    lines += ["", "| world | method | outcome | time [s] | T_opt [s] | score | min clearance [m] |",
+              "| --- | --- | --- | --- | --- | --- | --- |"]
+    for r in sorted(records, key=lambda r: (_barn_index(r), r["method"])):
+        lines.append(f"| {r['world']} | {r['method']} | {r['status']} | {r['sim_time']:.1f} "
+                     f"| {r['optimal_time']:.2f} | {r['score']:.4f} "
+                     f"| {_fmt(r['min_clearance'], 3)} |")
+    lines.append("")
+    return lines

@@ -15,6 +15,14 @@ def models_dir() -> Path:
     raise FileNotFoundError("apf_mj's models/ folder is missing from this installation")
 
 
+def profiles_dir() -> Path:
+    """The ``profiles/`` folder of settings profiles, installed or in a checkout."""
+    for candidate in (_PACKAGE / "data" / "profiles", _PACKAGE.parent / "profiles"):
+        if candidate.is_dir():
+            return candidate
+    return _PACKAGE.parent / "profiles"
+
+
 def default_robot() -> Path:
     """The reference robot, ``models/diffbot/diffbot.xml``."""
     return models_dir() / "diffbot" / "diffbot.xml"

@@ -56,6 +56,7 @@ class Robot:
         drive: Wheel radius, track width and wheel limits.
         footprint: Id of the footprint geom.
         radius: Radius of the circle the robot fits in, from the footprint [m].
+        half_width: Half the footprint's width across the wheels (its y extent) [m].
         ray_sensors: Sensor ids of the rangefinders, sorted by bearing.
         ray_adr: Their addresses in ``sensordata``.
         ray_sites: The sites they are mounted on.
@@ -76,6 +77,7 @@ class Robot:
     drive: DiffDrive
     footprint: int
     radius: float
+    half_width: float
     ray_sensors: np.ndarray
     ray_adr: np.ndarray
     ray_sites: np.ndarray
@@ -146,6 +148,7 @@ class Robot:
 
         footprint = _lookup(model, mujoco.mjtObj.mjOBJ_GEOM, model.ngeom, prefix, FOOTPRINT, "geom")
         radius = _footprint_radius(model, footprint)
+        half_width = _footprint_half_width(model, footprint)
 
         sensors = [
             s for s in range(model.nsensor)
@@ -178,6 +181,7 @@ class Robot:
             drive=drive,
             footprint=footprint,
             radius=radius,
+            half_width=half_width,
             ray_sensors=np.array(sensors)[order],
             ray_adr=np.array([int(model.sensor_adr[sensors[i]]) for i in order]),
             ray_sites=sites[order],
@@ -215,3 +219,11 @@ def _footprint_radius(model: mujoco.MjModel, geom: int) -> float:
     if kind == mujoco.mjtGeom.mjGEOM_BOX:
         return offset + float(math.hypot(size[0], size[1]))
     raise ModelError("robot footprint geom must be a cylinder or a box")
+
+
+def _footprint_half_width(model: mujoco.MjModel, geom: int) -> float:
+    size = model.geom_size[geom]
+    offset = abs(float(model.geom_pos[geom, 1]))
+    if int(model.geom_type[geom]) == mujoco.mjtGeom.mjGEOM_BOX:
+        return offset + float(size[1])
+    return offset + float(size[0])

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import time as wallclock
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from enum import StrEnum
 from typing import NamedTuple, Protocol
@@ -34,18 +34,6 @@ class Status(StrEnum):
     STUCK = "stuck"
     DIVERGED = "diverged"
     INTERRUPTED = "interrupted"
-
-
-class Interrupted(BaseException):  # noqa: N818 - like KeyboardInterrupt, not an error
-    """Raised (from a signal handler) to end a run early; the run ends as ``interrupted``.
-
-    Attributes:
-        signal_name: The signal that ended the run, e.g. ``SIGTERM``.
-    """
-
-    def __init__(self, signal_name: str) -> None:
-        super().__init__(signal_name)
-        self.signal_name = signal_name
 
 
 PERCEPTIONS = ("rangefinder", "oracle")
@@ -213,6 +201,7 @@ def run(
     controller: Controller,
     config: RunConfig = RunConfig(),
     observers: Sequence[Observer] = (),
+    stop: Callable[[], str | None] | None = None,
 ) -> Outcome:
     """Drive the robot until it reaches the goal or another end.
 
@@ -221,9 +210,11 @@ def run(
         controller: The controller; it is reset first.
         config: Control period and ending conditions.
         observers: Told of the start, every update and the outcome.
+        stop: Asked after every update; a non-empty answer (such as ``SIGTERM``) ends the run
+            as ``interrupted`` there, so every observer has seen whole updates only.
 
     Returns:
-        The outcome. A Ctrl-C (``KeyboardInterrupt``) or :class:`Interrupted` ends the run as
+        The outcome. ``stop`` or a Ctrl-C (``KeyboardInterrupt``) ends the run as
         ``interrupted``, and the observers still see the end.
     """
     model, robot = scenario.model, scenario.robot
@@ -271,6 +262,10 @@ def run(
                 observer.on_step(info)
             iteration += 1
 
+            reason = stop() if stop is not None else None
+            if reason:
+                status, detail = Status.INTERRUPTED, reason
+                break
             if distance <= config.goal_tolerance:
                 status = Status.REACHED
                 break
@@ -298,8 +293,6 @@ def run(
                 break
     except KeyboardInterrupt:
         status, detail = Status.INTERRUPTED, "SIGINT"
-    except Interrupted as stop:
-        status, detail = Status.INTERRUPTED, stop.signal_name
     wall = wallclock.perf_counter() - started
     position, _ = robot.pose(data)
     outcome = Outcome(

@@ -14,7 +14,6 @@ from pathlib import Path
 
 import foxglove
 
-from apf_mj.fields import ApfParams
 from apf_mj.methods import make_controller
 from apf_mj.recording import McapRecording
 from apf_mj.resources import builtin_worlds, default_robot
@@ -34,7 +33,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         for i in range(args.repeats):
             for mode in ("off", "on"):
-                controller = make_controller("modified", ApfParams(), scenario.robot.drive,
+                controller = make_controller("modified", scenario.robot.drive,
                                              scenario.robot.radius)
                 observers = []
                 if mode == "on":

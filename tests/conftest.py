@@ -50,3 +50,9 @@ def write_world(tmp_path: Path):
         return path
 
     return write
+
+
+@pytest.fixture(autouse=True)
+def _work_in_a_temporary_folder(tmp_path, monkeypatch):
+    """Runs record into ./logs by default: keep every test's output out of the checkout."""
+    monkeypatch.chdir(tmp_path)

@@ -51,8 +51,8 @@ def test_obstacle_ahead_on_the_map_starts_an_escape_before_the_stall():
 
 
 def test_open_space_stays_in_field_mode_and_matches_modified():
-    escape = make_controller("escape", ApfParams(), DRIVE, 0.2)
-    modified = make_controller("modified", ApfParams(), DRIVE, 0.2)
+    escape = make_controller("escape", DRIVE, 0.2)
+    modified = make_controller("modified", DRIVE, 0.2)
     position, goal = np.array([0.0, 0.0]), np.array([6.0, 1.0])
     post = percept([[2.0, 2.0]])
     for _ in range(50):
@@ -72,8 +72,7 @@ def test_escape_params_are_checked():
 
 def drive(world, method):
     scenario = load_scenario(builtin_worlds()[world], default_robot())
-    controller = make_controller(method, ApfParams(), scenario.robot.drive,
-                                 scenario.robot.radius)
+    controller = make_controller(method, scenario.robot.drive, scenario.robot.radius)
     modes = []
 
     class Modes:

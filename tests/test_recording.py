@@ -18,7 +18,6 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
 from apf_mj.cli import main
-from apf_mj.fields import ApfParams
 from apf_mj.mcapfile import read_info, recover, salvage
 from apf_mj.methods import make_controller
 from apf_mj.recording import McapRecording
@@ -49,8 +48,7 @@ class RawRanges:
 
 def record(path: Path, world: str = "gnron", extra=()):
     scenario = load_scenario(builtin_worlds()[world], default_robot())
-    controller = make_controller("modified", ApfParams(), scenario.robot.drive,
-                                 scenario.robot.radius)
+    controller = make_controller("modified", scenario.robot.drive, scenario.robot.radius)
     context = foxglove.Context()
     probe = RawRanges()
     observers = [Publisher(context), McapRecording(path, context), probe, *extra]
@@ -292,16 +290,18 @@ def check_consistent(path: Path) -> dict[str, list]:
     return messages
 
 
-def test_sigterm_finishes_the_file(tmp_path):
+@pytest.mark.parametrize("signum, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_sigterm_or_ctrl_c_finishes_the_file(tmp_path, signum, code):
     path = tmp_path / "term.mcap"
     process = _spawn(["--world", "clutter", "--out", str(path), "--json"])
     _wait_for_growth(path)
-    process.send_signal(signal.SIGTERM)
+    process.send_signal(signum)
     out, err = process.communicate(timeout=60)
-    assert process.returncode == 143, err
+    assert process.returncode == code, err
     assert "Traceback" not in err
     outcome = json.loads(out)
-    assert outcome["status"] == "interrupted" and outcome["detail"] == "SIGTERM"
+    assert outcome["status"] == "interrupted"
+    assert outcome["detail"] == signal.Signals(signum).name
     info = read_info(path)
     assert info.complete
     assert info.outcome["status"] == "interrupted"

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from apf_mj.fields import ApfParams
-from apf_mj.methods import make_controller
+from apf_mj.methods import Settings, make_controller
 from apf_mj.resources import builtin_worlds, default_robot
 from apf_mj.sim import RunConfig, StepInfo, run
 from apf_mj.world import load_scenario
@@ -36,7 +36,8 @@ class Trace:
 def drive(world, method="modified", params=ApfParams(), config=RunConfig(), **kwargs):
     path = builtin_worlds()[world] if isinstance(world, str) else world
     scenario = load_scenario(path, default_robot(), **kwargs)
-    controller = make_controller(method, params, scenario.robot.drive, scenario.robot.radius)
+    controller = make_controller(method, scenario.robot.drive, scenario.robot.radius,
+                                 settings=Settings(apf=params))
     trace = Trace()
     outcome = run(scenario, controller, config, [trace])
     return outcome, trace

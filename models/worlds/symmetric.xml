@@ -29,8 +29,9 @@
 
   <!--
     symmetric: a post exactly on the line from the start to the goal, the robot facing the goal.
-    Attraction and repulsion are collinear and opposed, and the ray ring is symmetric about the
-    line, so nothing breaks the tie: the field stalls in front of the post.
+    Attraction and repulsion are collinear and opposed: an exactly symmetric field would stall in
+    front of the post. The ray ring is symmetric about the line; what breaks the tie is which of
+    two mirror rays counts as the post's nearest point (the first by bearing).
   -->
   <worldbody>
     <light pos="0 0 20" dir="0 0 -1" directional="true"/>

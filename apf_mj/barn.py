@@ -1,0 +1,129 @@
+"""The BARN benchmark (Perille et al. 2020) and the ICRA BARN Navigation Challenge's protocol.
+
+Worlds are Gazebo SDF files of static cylinders, ``world_I.world``; ``path_files/path_I.npy``
+holds a collision-free path as grid cells, from which the optimal time comes. The protocol:
+start (-2.25, 3) facing +y, goal (-2.25, 13); success is being within 1 m of the goal with no
+collision within 100 s; score = success * T_opt / clip(T, 2 T_opt, 8 T_opt) with T_opt the
+path's length at 2 m/s.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+
+from apf_mj.errors import InputError
+
+START = (-2.25, 3.0, math.pi / 2)
+"""Start pose [m, m, rad]."""
+GOAL = (-2.25, 13.0)
+"""Goal [m]."""
+SUCCESS_RADIUS = 1.0
+"""Distance to the goal that counts as success [m]."""
+TIME_LIMIT = 100.0
+"""Time allowed [s]."""
+OPTIMAL_SPEED = 2.0
+"""Speed the optimal time is taken at [m/s]."""
+CELL = 0.15
+"""Grid cell size of the path files [m]."""
+def is_tuning_world(index: int) -> bool:
+    """Whether world ``index`` was used to tune the ``barn`` profile.
+
+    The even ones were (100 of the 250 development worlds, spread over the whole range of
+    difficulty); the odd ones (150) are held out.
+    """
+    return index % 2 == 0
+
+_WORLD = re.compile(r"^world_(\d+)\.world$")
+
+
+def cell_to_xy(cells: np.ndarray) -> np.ndarray:
+    """World (x, y) of path-file cells (row, col): the challenge's path_coord_to_gazebo_coord."""
+    cells = np.asarray(cells, dtype=float).reshape(-1, 2)
+    return np.c_[-4.425 + CELL * cells[:, 0], 5.175 + CELL * cells[:, 1]]
+
+
+def optimal_time(cells: np.ndarray) -> float:
+    """T_opt: the length of start -> every path cell -> goal, at 2 m/s [s]."""
+    points = np.vstack([START[:2], cell_to_xy(cells), GOAL])
+    return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1))) / OPTIMAL_SPEED
+
+
+def score(success: bool, time: float, t_opt: float) -> float:
+    """One run's score: success * T_opt / clip(T, 2 T_opt, 8 T_opt) (at most 0.5)."""
+    if not success:
+        return 0.0
+    return t_opt / min(max(time, 2.0 * t_opt), 8.0 * t_opt)
+
+
+def find_worlds(folder: Path, selection: list[int] | None = None) -> list[tuple[int, Path]]:
+    """The ``world_I.world`` files of a folder, by index, optionally only ``selection``.
+
+    Raises:
+        InputError: The folder is missing, holds no BARN worlds, or lacks a selected index.
+    """
+    if not folder.is_dir():
+        raise InputError(f"bench barn {folder}: no such folder")
+    found = {}
+    for path in folder.iterdir():
+        match = _WORLD.match(path.name)
+        if match:
+            found[int(match.group(1))] = path
+    if not found:
+        raise InputError(f"bench barn {folder}: no world_I.world files in it")
+    if selection is None:
+        return sorted(found.items())
+    missing = [i for i in selection if i not in found]
+    if missing:
+        raise InputError(f"--worlds: {folder} has no world_{missing[0]}.world")
+    return [(i, found[i]) for i in selection]
+
+
+def path_file(folder: Path, index: int) -> Path:
+    """``path_I.npy`` in ``folder/path_files`` or ``folder/../path_files``.
+
+    Raises:
+        InputError: Neither exists.
+    """
+    for candidate in (folder / "path_files", folder.parent / "path_files"):
+        path = candidate / f"path_{index}.npy"
+        if path.is_file():
+            return path
+    raise InputError(f"bench barn {folder}: no path_files/path_{index}.npy next to the worlds "
+                     "or in ../path_files")
+
+
+def load_optimal_time(folder: Path, index: int) -> float:
+    """T_opt of world ``index`` from its path file [s].
+
+    Raises:
+        InputError: The path file is missing or not an (N, 2) array of cells.
+    """
+    path = path_file(folder, index)
+    try:
+        cells = np.load(path)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"path file {path}: cannot be read ({exc})") from None
+    if cells.ndim != 2 or cells.shape[1] != 2 or len(cells) == 0:
+        raise InputError(f"path file {path}: expected an (N, 2) array of cells, got "
+                         f"{cells.shape}")
+    return optimal_time(cells)
+
+
+def parse_selection(text: str) -> list[int]:
+    """``0,6,12`` or ``0-9,20`` -> indices."""
+    indices: list[int] = []
+    for part in text.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        lo, sep, hi = part.partition("-")
+        if not lo.isdigit() or (sep and not hi.isdigit()):
+            raise ValueError(f"expected indices like 0,6,12 or 0-9, got {text!r}")
+        indices.extend(range(int(lo), int(hi) + 1) if sep else [int(lo)])
+    if not indices:
+        raise ValueError("expected at least one world index")
+    return list(dict.fromkeys(indices))

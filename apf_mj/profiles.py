@@ -1,0 +1,60 @@
+"""Settings profiles: named TOML files of settings, shipped in ``profiles/`` or your own.
+
+A profile is a TOML file with a ``[settings]`` table of setting names and numbers, the same
+names ``--set`` takes::
+
+    [settings]
+    eta = 0.3
+    cruise_speed = 1.2
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+from apf_mj.errors import InputError, ParameterError
+from apf_mj.methods import Settings
+from apf_mj.resources import profiles_dir
+
+
+def shipped_profiles() -> dict[str, Path]:
+    """Shipped profiles by name."""
+    return {p.stem: p for p in sorted(profiles_dir().glob("*.toml"))}
+
+
+def profile_path(name: str) -> Path:
+    """The file of a shipped profile's name, or ``name`` itself if it is a file.
+
+    Raises:
+        InputError: Neither a shipped profile nor a file.
+    """
+    path = Path(name)
+    if path.is_file():
+        return path
+    shipped = shipped_profiles()
+    if name in shipped:
+        return shipped[name]
+    raise InputError(f"--profile {name}: no such file, and no shipped profile of that name "
+                     f"(shipped: {', '.join(shipped) or 'none'})")
+
+
+def load_profile(name: str, base: Settings | None = None) -> Settings:
+    """``base`` (default settings if None) with a profile's settings applied.
+
+    Raises:
+        InputError: The profile is missing, not valid TOML, or sets something unknown or out
+            of range.
+    """
+    path = profile_path(name)
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"--profile {path}: not valid TOML ({exc})") from None
+    values = data.get("settings", {})
+    if not isinstance(values, dict):
+        raise InputError(f"--profile {path}: [settings] must be a table of names and numbers")
+    try:
+        return (base or Settings()).with_values(values)
+    except ParameterError as exc:
+        raise InputError(f"--profile {path}: {exc}") from None

@@ -1,0 +1,83 @@
+"""The BARN protocol: scores on known numbers, and a run on two real worlds when present."""
+
+from __future__ import annotations
+
+import json
+import tarfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from apf_mj import barn
+from apf_mj.cli import main
+
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "barn" / "barn-dev-250.tar.xz"
+
+
+def test_score_formula_on_known_numbers():
+    t_opt = 6.0
+    assert barn.score(True, 10.0, t_opt) == pytest.approx(0.5)  # faster than 2 T_opt: capped
+    assert barn.score(True, 24.0, t_opt) == pytest.approx(0.25)
+    assert barn.score(True, 90.0, t_opt) == pytest.approx(1 / 8)  # slower than 8 T_opt: floored
+    assert barn.score(False, 10.0, t_opt) == 0.0
+
+
+def test_optimal_time_from_path_cells():
+    # Two cells straight up the middle column, 0.15 m apart.
+    cells = np.array([[14, 0], [14, 1]])
+    xy = barn.cell_to_xy(cells)
+    np.testing.assert_allclose(xy, [[-2.325, 5.175], [-2.325, 5.325]])
+    length = (np.hypot(-2.325 + 2.25, 5.175 - 3.0) + 0.15
+              + np.hypot(-2.25 + 2.325, 13.0 - 5.325))
+    assert barn.optimal_time(cells) == pytest.approx(length / 2.0)
+
+
+def test_world_selection_parsing():
+    assert barn.parse_selection("0,6,12") == [0, 6, 12]
+    assert barn.parse_selection("1-3,7") == [1, 2, 3, 7]
+    with pytest.raises(ValueError):
+        barn.parse_selection("a-b")
+
+
+def test_missing_folder_and_path_files(tmp_path, capsys):
+    assert main(["bench", "barn", str(tmp_path / "none")]) == 2
+    assert "no such folder" in capsys.readouterr().err
+    (tmp_path / "worlds").mkdir()
+    (tmp_path / "worlds" / "world_3.world").write_text("<sdf><world name='w'/></sdf>")
+    assert main(["bench", "barn", str(tmp_path / "worlds")]) == 2
+    assert "no path_files/path_3.npy" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def barn_data(tmp_path_factory) -> Path:
+    if not SHARED.is_file():
+        pytest.skip(f"BARN worlds not present at {SHARED}")
+    folder = tmp_path_factory.mktemp("barn")
+    with tarfile.open(SHARED) as archive:
+        members = [m for m in archive.getmembers()
+                   if Path(m.name).name in ("world_1.world", "world_2.world", "path_1.npy",
+                                            "path_2.npy")]
+        archive.extractall(folder, members=members, filter="data")
+    return folder
+
+
+def test_barn_run_on_two_worlds(barn_data, tmp_path, capsys):
+    out = tmp_path / "out"
+    code = main(["bench", "barn", str(barn_data / "worlds"), "--worlds", "1,2", "--jobs", "2",
+                 "--profile", "barn", "--out", str(out), "--json"])
+    assert code == 0
+    result = json.loads(capsys.readouterr().out)
+    runs = {r["world"]: r for r in result["runs"]}
+    assert set(runs) == {"world_1", "world_2"}
+    for run in runs.values():
+        assert run["status"] in ("reached", "collision", "timeout")
+        assert 4.0 < run["optimal_time"] < 10.0
+        expected = barn.score(run["reached"], run["sim_time"], run["optimal_time"])
+        assert run["score"] == pytest.approx(expected)
+    overall = result["meta"]["barn"]["escape"]["all"]
+    assert overall["worlds"] == 2
+    assert overall["success"] + overall["collision"] + overall["timeout"] == pytest.approx(1.0)
+    assert (out / "worlds" / "world_1.xml").is_file()
+    report = (out / "report.md").read_text()
+    assert "## BARN: the challenge's metrics" in report and "| world_2 | escape |" in report

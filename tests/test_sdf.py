@@ -1,0 +1,146 @@
+"""Gazebo SDF import on small hand-written worlds."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from apf_mj.cli import main
+from apf_mj.errors import InputError
+from apf_mj.resources import default_robot
+from apf_mj.sdf import convert, pose_matrix, read_sdf
+from apf_mj.world import load_scenario
+
+WORLD = """<?xml version="1.0"?>
+<sdf version="1.6">
+  <world name="default">
+    <model name="ground_plane">
+      <static>1</static>
+      <link name="link">
+        <collision name="collision">
+          <geometry><plane><normal>0 0 1</normal><size>100 100</size></plane></geometry>
+        </collision>
+      </link>
+    </model>
+    <model name="crate">
+      <static>true</static>
+      <pose frame="">2 1 0.5 0 0 0.5</pose>
+      <link name="link">
+        <pose>0.2 0 0 0 0 0.3</pose>
+        <collision name="collision">
+          <pose>0 0.1 0 0 0 0</pose>
+          <geometry><box><size>0.4 1.0 1.0</size></box></geometry>
+        </collision>
+        <visual name="visual"><geometry><box><size>0.4 1.0 1.0</size></box></geometry></visual>
+      </link>
+    </model>
+    <model name="yard">
+      <static>1</static>
+      <pose>-2 3 0 0 0 1.5708</pose>
+      <model name="post">
+        <pose>1 0 0.5 0 0 0</pose>
+        <link name="link">
+          <collision name="c"><geometry><cylinder><radius>0.2</radius>
+            <length>1</length></cylinder></geometry></collision>
+        </link>
+      </model>
+    </model>
+    <model name="statue">
+      <static>1</static>
+      <link name="link">
+        <collision name="c"><geometry><mesh><uri>model://statue.dae</uri></mesh></geometry>
+        </collision>
+      </link>
+    </model>
+    <model name="rover">
+      <pose>5 5 0 0 0 0</pose>
+      <link name="link">
+        <collision name="c"><geometry><box><size>1 1 1</size></box></geometry></collision>
+      </link>
+    </model>
+    <plugin name="wind" filename="libwind.so"/>
+  </world>
+</sdf>
+"""
+
+
+@pytest.fixture
+def sdf(tmp_path):
+    path = tmp_path / "small.world"
+    path.write_text(WORLD)
+    return path
+
+
+def test_poses_compose_model_link_and_collision(sdf):
+    conversion = read_sdf(sdf)
+    crate = next(s for s in conversion.shapes if s.name.startswith("crate"))
+    expected = pose_matrix("2 1 0.5 0 0 0.5") @ pose_matrix("0.2 0 0 0 0 0.3") @ pose_matrix(
+        "0 0.1 0 0 0 0")
+    np.testing.assert_allclose(crate.pos, expected[:3, 3], atol=1e-12)
+    assert crate.kind == "box" and crate.size == pytest.approx((0.2, 0.5, 0.5))
+    yaw = 2 * math.atan2(crate.quat[3], crate.quat[0])
+    assert yaw == pytest.approx(0.8)
+
+
+def test_nested_model_cylinder(sdf):
+    post = next(s for s in read_sdf(sdf).shapes if s.kind == "cylinder")
+    assert post.name == "yard/post/link/c"
+    np.testing.assert_allclose(post.pos, [-2.0, 4.0, 0.5], atol=1e-4)  # (1, 0) turned 90 deg
+    assert post.size == pytest.approx((0.2, 0.5))
+
+
+def test_unsupported_parts_are_reported_by_name(sdf):
+    conversion = read_sdf(sdf)
+    skipped = "\n".join(conversion.skipped)
+    assert "statue/link/c" in skipped and "mesh geometry" in skipped
+    assert "model 'rover': not static" in skipped
+    assert "world plugin 'wind'" in skipped
+    assert conversion.floor
+    assert len(conversion.shapes) == 2
+
+
+def test_pose_matrix_is_roll_pitch_yaw_about_fixed_axes():
+    t = pose_matrix("0 0 0 0.3 -0.2 1.1")
+    rx = np.array([[1, 0, 0], [0, math.cos(0.3), -math.sin(0.3)], [0, math.sin(0.3),
+                   math.cos(0.3)]])
+    ry = np.array([[math.cos(-0.2), 0, math.sin(-0.2)], [0, 1, 0],
+                   [-math.sin(-0.2), 0, math.cos(-0.2)]])
+    rz = np.array([[math.cos(1.1), -math.sin(1.1), 0], [math.sin(1.1), math.cos(1.1), 0],
+                   [0, 0, 1]])
+    np.testing.assert_allclose(t[:3, :3], rz @ ry @ rx, atol=1e-12)
+
+
+def test_converted_world_loads_with_the_obstacles_in_place(sdf, tmp_path):
+    out = tmp_path / "small.xml"
+    convert(sdf, out, start=(0.0, 0.0, 0.0), goal=(4.0, -2.0))
+    scenario = load_scenario(out, default_robot())
+    crate = next(o for o in scenario.obstacles if "crate" in o.name)
+    expected = pose_matrix("2 1 0.5 0 0 0.5") @ pose_matrix("0.2 0 0 0 0 0.3") @ pose_matrix(
+        "0 0.1 0 0 0 0")
+    np.testing.assert_allclose(crate.pos, expected[:3, 3], atol=1e-6)
+    np.testing.assert_allclose(crate.rot, expected[:3, :3], atol=1e-6)
+    assert int(scenario.model.geom_type[crate.geom]) == mujoco.mjtGeom.mjGEOM_BOX
+    assert "left out: collision 'statue/link/c'" in out.read_text()
+
+
+def test_cli_import_reports_what_it_left_out(sdf, tmp_path, capsys):
+    out = tmp_path / "w.xml"
+    assert main(["world", "import-sdf", str(sdf), "-o", str(out), "--start", "0,0,0",
+                 "--goal", "4,-2"]) == 0
+    printed = capsys.readouterr().out
+    assert "2 obstacles" in printed and "left out: model 'rover': not static" in printed
+    assert out.is_file()
+
+
+def test_malformed_sdf_names_file_and_line(tmp_path, capsys):
+    bad = tmp_path / "bad.world"
+    bad.write_text("<sdf version='1.6'>\n<world name='x'>\n<model name='m'>\n</world>\n</sdf>\n")
+    with pytest.raises(InputError, match=r"bad.world: malformed XML at line 4"):
+        read_sdf(bad)
+    assert main(["world", "import-sdf", str(bad), "-o", str(tmp_path / "o.xml")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("apf-mj: error: SDF file") and "line 4" in err
+    assert not (tmp_path / "o.xml").exists()
