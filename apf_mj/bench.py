@@ -132,7 +132,7 @@ def run_job(job: Job) -> dict:
     settings = Settings().with_values(dict(job.overrides))
     robot = scenario.robot
     controller = make_controller(job.method, robot.drive, robot.radius, robot.half_width,
-                                 settings)
+                                 settings, robot.outline)
     trajectory = _Trajectory()
     outcome = run(scenario, controller, job.config, [trajectory])
     shortest = shortest_path(scenario, robot.half_width)

@@ -20,6 +20,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from apf_mj import __version__
+from apf_mj.drive import HeadingParams
 from apf_mj.errors import ApfMjError, InputError, ParameterError
 from apf_mj.escape import EscapeParams
 from apf_mj.fields import ApfParams
@@ -161,12 +162,15 @@ def _parser() -> argparse.ArgumentParser:
 
     params = ", ".join(f"{f}={getattr(ApfParams(), f):g}" for f in ApfParams.names())
     escape = ", ".join(f"{f}={getattr(EscapeParams(), f):g}" for f in field_names(EscapeParams()))
+    heading = ", ".join(f"{f}={getattr(HeadingParams(), f):g}"
+                        for f in field_names(HeadingParams()))
     run_parser = commands.add_parser(
         "run", help="run one scenario headless and print its outcome",
         description="Run one scenario headless: load the world, attach the robot at the start, "
                     "close the loop until the goal is reached or the run ends otherwise.",
         epilog=f"Field parameters (--set) and their defaults, from the paper: {params}. "
-               f"Escape-method parameters: {escape}. "
+               f"Escape-method parameters: {escape}. Heading control: {heading}. "
+               "Body: circle_fraction=1 (0: the robot's circle is its half width). "
                "Exit codes: 0 reached, 1 other end, 2 bad input, 130 interrupted (Ctrl-C), "
                "143 terminated (SIGTERM).",
     )
@@ -347,7 +351,7 @@ def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(world, robot, start=args.start, goal=args.goal)
     robot_parts = scenario.robot
     controller = make_controller(args.method, robot_parts.drive, robot_parts.radius,
-                                 robot_parts.half_width, settings)
+                                 robot_parts.half_width, settings, robot_parts.outline)
     observers, recording = _observers(args, scenario)
     with _signals_end_the_run() as stop:
         outcome = run(scenario, controller, config, observers, stop)

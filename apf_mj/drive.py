@@ -101,6 +101,12 @@ class HeadingParams:
         max_yaw_rate: Largest commanded yaw rate [rad/s].
         align_exponent: Speed scales with ``cos(error)**align_exponent``; none beyond 90 deg [-].
         approach_gain: Forward speed is at most this times the distance to the goal [1/s].
+        brake_fraction: Forward speed is at most what lets the robot stop, braking at this
+            fraction of its largest deceleration, before the nearest obstacle ahead [-].
+        stop_margin: ...with this much room left [m].
+        ahead_angle: Obstacles within this angle of the heading count as ahead [rad].
+        min_turn: A rectangular robot near obstacles turns at least this fast, so it can
+            always turn away [rad/s].
     """
 
     cruise_speed: float = 0.6
@@ -108,10 +114,15 @@ class HeadingParams:
     max_yaw_rate: float = 2.5
     align_exponent: float = 2.0
     approach_gain: float = 1.0
+    brake_fraction: float = 0.5
+    stop_margin: float = 0.05
+    ahead_angle: float = 0.8
+    min_turn: float = 0.3
 
     def __post_init__(self) -> None:
         for name in (
-            "cruise_speed", "heading_gain", "max_yaw_rate", "align_exponent", "approach_gain"
+            "cruise_speed", "heading_gain", "max_yaw_rate", "align_exponent", "approach_gain",
+            "brake_fraction", "stop_margin", "ahead_angle", "min_turn",
         ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
@@ -145,3 +156,15 @@ def force_to_twist(
     alignment = max(0.0, math.cos(error)) ** params.align_exponent
     v = min(params.cruise_speed, params.approach_gain * goal_distance) * alignment
     return Twist(v, omega)
+
+
+def stopping_speed(clearance_ahead: float, deceleration: float, margin: float) -> float:
+    """The fastest forward speed that can still stop before an obstacle [m/s].
+
+    Args:
+        clearance_ahead: Free distance ahead of the robot's outline [m].
+        deceleration: Deceleration the robot can count on [m/s^2].
+        margin: Room to leave when stopped [m].
+    """
+    room = clearance_ahead - margin
+    return math.sqrt(2.0 * deceleration * room) if room > 0 else 0.0

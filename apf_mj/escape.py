@@ -27,7 +27,7 @@ from apf_mj.controller import Controller, FieldFunction
 from apf_mj.errors import ParameterError
 from apf_mj.fields import Field, modified_field
 from apf_mj.mapping import OccupancyGrid
-from apf_mj.perception import Percept
+from apf_mj.perception import Percept, grow
 from apf_mj.progress import StuckDetector
 
 
@@ -114,7 +114,7 @@ class EscapeController(Controller):
         self._last_omega = 0.0
 
     def _forces(self, position: np.ndarray, goal: np.ndarray, grown: np.ndarray,
-                percept: Percept, dt: float) -> tuple[Field, str]:
+                percept: Percept, dt: float) -> tuple[Field, str, np.ndarray]:
         self._time += dt
         esc = self.escape
         if self.grid is None:
@@ -131,7 +131,7 @@ class EscapeController(Controller):
             if reason is None and esc.detour_range > 0 and self._blocked_ahead(position, goal):
                 reason = "obstacle ahead on the map"
             if reason is None:
-                return forces, "field"
+                return forces, "field", grown
             self.mode, self.reason = "escape", reason
             self._stuck_distance = distance
             self._planned_at = -math.inf
@@ -140,14 +140,17 @@ class EscapeController(Controller):
             # The map shows no way: fall back to the field and try the detector again.
             self.mode, self.reason = "field", "no way on the map"
             self._detector.reset(self._time)
-            return modified_field(position, goal, grown, self.params), "field"
+            return modified_field(position, goal, grown, self.params), "field", grown
         if (distance < self._stuck_distance - esc.leave_margin
                 and remaining <= esc.straightness * distance + esc.resolution
                 and not (esc.detour_range > 0 and self._blocked_ahead(position, goal))):
             self.mode, self.reason = "field", "way ahead is clear"
             self._detector.reset(self._time)
-            return modified_field(position, goal, grown, self.params), "field"
-        return modified_field(position, carrot, grown, self._escape_params), "escape"
+            return modified_field(position, goal, grown, self.params), "field", grown
+        # Repel from what the map remembers around the robot, blind spots included.
+        remembered = self.grid.nearest_occupied(position, self.radius + esc.escape_rho0 + 0.5)
+        grown = grow(remembered, position, self._yaw, self.outline)
+        return modified_field(position, carrot, grown, self._escape_params), "escape", grown
 
     def update(self, position: np.ndarray, yaw: float, goal: np.ndarray, percept: Percept,
                dt: float):

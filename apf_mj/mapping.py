@@ -129,6 +129,38 @@ class OccupancyGrid:
         samples = starts[:, None, :] + t * (ends - starts)[:, None, :]
         return self.mark(samples.reshape(-1, 2))
 
+    def nearest_occupied(self, position: np.ndarray, reach: float,
+                         sectors: int = 16) -> np.ndarray:
+        """The nearest occupied cell centre in each of ``sectors`` directions within ``reach``.
+
+        Each direction contributes at most one point, so a long wall near the robot acts like a
+        few obstacles, not like every cell of it.
+
+        Returns:
+            Points (K, 2) [m], K <= ``sectors``.
+        """
+        res = self.resolution
+        lo = np.maximum(np.floor((position - reach - self.origin) / res).astype(int), 0)
+        hi = np.minimum(np.ceil((position + reach - self.origin) / res).astype(int) + 1,
+                        np.array(self.shape))
+        if np.any(lo >= hi):
+            return np.zeros((0, 2))
+        ii, jj = np.nonzero(self.occupied[lo[0]:hi[0], lo[1]:hi[1]])
+        if len(ii) == 0:
+            return np.zeros((0, 2))
+        centres = self.origin + (np.c_[ii + lo[0], jj + lo[1]] + 0.5) * res
+        offsets = centres - position
+        distance = np.hypot(offsets[:, 0], offsets[:, 1])
+        near = distance <= reach
+        if not near.any():
+            return np.zeros((0, 2))
+        centres, offsets, distance = centres[near], offsets[near], distance[near]
+        sector = ((np.arctan2(offsets[:, 1], offsets[:, 0]) + math.pi)
+                  / (2 * math.pi) * sectors).astype(int) % sectors
+        order = np.lexsort((distance, sector))
+        first = np.r_[True, np.diff(sector[order]) != 0]
+        return centres[order[first]]
+
     def navigation(self, goal: np.ndarray, comfort: float = 0.0) -> np.ma.MaskedArray:
         """Travel cost from every free cell to ``goal`` [m], masked where unreachable.
 

@@ -12,6 +12,7 @@ from apf_mj.drive import DiffDrive, HeadingParams
 from apf_mj.errors import ParameterError
 from apf_mj.escape import EscapeController, EscapeParams
 from apf_mj.fields import ApfParams
+from apf_mj.perception import Outline
 from apf_mj.settings import field_names, override
 
 METHOD_NAMES = ("classic", "modified", "escape")
@@ -23,22 +24,27 @@ detector and a map-guided escape (beyond the paper)."""
 class BodyParams:
     """How big the controller takes the robot to be.
 
+    The field always measures clearance from the robot's true outline (its footprint). Where a
+    circle has to stand for the robot (the escape's map, the reach of the oracle), its radius
+    is the footprint's half width plus ``circle_fraction`` of the difference to the circle the
+    footprint fits in.
+
     Attributes:
-        outline: Obstacles are grown by the footprint's half width plus this fraction of the
-            difference to its circumscribed radius: 1 (default) grows them by the circle the
-            robot fits in, 0 by its half width only, which lets a long robot through gaps as
-            narrow as it is wide at the risk of a corner touching while it turns [-].
+        circle_fraction: 1 (default) takes the circle the robot fits in; 0 its half width,
+            which plans a long robot through gaps as narrow as it is wide, leaving the field to
+            keep its corners clear [-].
     """
 
-    outline: float = 1.0
+    circle_fraction: float = 1.0
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.outline) and 0.0 <= self.outline <= 1.0):
-            raise ParameterError(f"parameter outline must be from 0 to 1, got {self.outline}")
+        value = self.circle_fraction
+        if not (math.isfinite(value) and 0.0 <= value <= 1.0):
+            raise ParameterError(f"parameter circle_fraction must be from 0 to 1, got {value}")
 
     def radius(self, circumscribed: float, half_width: float) -> float:
-        """The radius obstacles are grown by [m]."""
-        return half_width + self.outline * (circumscribed - half_width)
+        """The radius of the circle that stands for the robot [m]."""
+        return half_width + self.circle_fraction * (circumscribed - half_width)
 
 
 @dataclass(frozen=True)
@@ -72,6 +78,7 @@ def make_controller(
     radius: float,
     half_width: float | None = None,
     settings: Settings | None = None,
+    outline: Outline | None = None,
 ) -> Controller:
     """The controller of ``method`` for a robot.
 
@@ -81,6 +88,8 @@ def make_controller(
         radius: Radius of the circle the robot fits in [m].
         half_width: Half the robot's width [m]; ``radius`` if not given.
         settings: Parameters of the field, the escape, the heading control and the body.
+        outline: The robot's outline for the field's clearance; a circle of the grown radius
+            if not given.
 
     Raises:
         ParameterError: ``method`` is unknown; the message lists the known ones.
@@ -89,7 +98,7 @@ def make_controller(
     grown = settings.body.radius(radius, radius if half_width is None else half_width)
     if method == "escape":
         return EscapeController("escape", settings.apf, drive, grown, settings.heading,
-                                settings.escape)
+                                outline, settings.escape)
     if method in METHOD_NAMES:
-        return Controller(method, settings.apf, drive, grown, settings.heading)
+        return Controller(method, settings.apf, drive, grown, settings.heading, outline)
     raise ParameterError(f"unknown method {method!r}; known: {', '.join(METHOD_NAMES)}")

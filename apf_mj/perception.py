@@ -131,6 +131,66 @@ def nearest_per_group(ranges: np.ndarray, labels: np.ndarray) -> np.ndarray:
     return by_label_then_range[first]
 
 
+class Outline(NamedTuple):
+    """The robot's outline in ``base_link``, centred on it: a circle or a rectangle.
+
+    Attributes:
+        half_length: Half the length along x; the radius of a circle [m].
+        half_width: Half the width along y; the radius of a circle [m].
+        rectangle: Whether it is a rectangle (else a circle of radius ``half_length``).
+    """
+
+    half_length: float
+    half_width: float
+    rectangle: bool = False
+
+    @classmethod
+    def circle(cls, radius: float) -> Outline:
+        """A circle of ``radius`` [m]."""
+        return cls(radius, radius, False)
+
+    def clearance(self, offsets: np.ndarray, yaw: float) -> np.ndarray:
+        """Distance from the outline to points at ``offsets`` (K, 2) from its centre [m].
+
+        Negative inside a circle; zero inside a rectangle.
+        """
+        offsets = np.asarray(offsets, dtype=float).reshape(-1, 2)
+        if not self.rectangle:
+            return np.hypot(offsets[:, 0], offsets[:, 1]) - self.half_length
+        c, s = math.cos(yaw), math.sin(yaw)
+        x = np.abs(c * offsets[:, 0] + s * offsets[:, 1]) - self.half_length
+        y = np.abs(-s * offsets[:, 0] + c * offsets[:, 1]) - self.half_width
+        return np.hypot(np.maximum(x, 0.0), np.maximum(y, 0.0))
+
+
+def grow(points: np.ndarray, position: np.ndarray, yaw: float, outline: Outline,
+         floor: float = 1e-3) -> np.ndarray:
+    """Move obstacle points toward the robot until their distance is their clearance.
+
+    The field's ``rho`` is then the distance from the robot's outline, not its centre, in the
+    direction of each point: for a circle this grows every obstacle by the radius (its
+    configuration-space obstacle); for a rectangle the corners count. A point touching the
+    outline stays on its bearing, ``floor`` from the centre.
+
+    Args:
+        points: Obstacle points, shape (M, 2) [m].
+        position: Robot centre, shape (2,) [m].
+        yaw: Robot heading [rad].
+        outline: The robot's outline.
+        floor: Smallest distance left between a point and the centre [m].
+
+    Returns:
+        The moved points, shape (M, 2) [m].
+    """
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    offset = points - position[None, :]
+    distance = np.hypot(offset[:, 0], offset[:, 1])
+    kept = np.maximum(outline.clearance(offset, yaw), floor)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        scale = np.where(distance > 0, kept / distance, 0.0)
+    return position[None, :] + offset * scale[:, None]
+
+
 def inflate(
     points: np.ndarray, position: np.ndarray, radius: float, floor: float = 1e-3
 ) -> np.ndarray:

@@ -20,6 +20,7 @@ import numpy as np
 
 from apf_mj.drive import DiffDrive
 from apf_mj.errors import ModelError
+from apf_mj.perception import Outline
 
 WHEELS = ("left_wheel", "right_wheel")
 FOOTPRINT = "footprint"
@@ -57,6 +58,8 @@ class Robot:
         footprint: Id of the footprint geom.
         radius: Radius of the circle the robot fits in, from the footprint [m].
         half_width: Half the footprint's width across the wheels (its y extent) [m].
+        outline: The footprint as an outline centred on ``base_link``: a rectangle (box) or a
+            circle (cylinder).
         ray_sensors: Sensor ids of the rangefinders, sorted by bearing.
         ray_adr: Their addresses in ``sensordata``.
         ray_sites: The sites they are mounted on.
@@ -78,6 +81,7 @@ class Robot:
     footprint: int
     radius: float
     half_width: float
+    outline: Outline
     ray_sensors: np.ndarray
     ray_adr: np.ndarray
     ray_sites: np.ndarray
@@ -182,6 +186,7 @@ class Robot:
             footprint=footprint,
             radius=radius,
             half_width=half_width,
+            outline=_footprint_outline(model, footprint, radius),
             ray_sensors=np.array(sensors)[order],
             ray_adr=np.array([int(model.sensor_adr[sensors[i]]) for i in order]),
             ray_sites=sites[order],
@@ -227,3 +232,10 @@ def _footprint_half_width(model: mujoco.MjModel, geom: int) -> float:
     if int(model.geom_type[geom]) == mujoco.mjtGeom.mjGEOM_BOX:
         return offset + float(size[1])
     return offset + float(size[0])
+
+
+def _footprint_outline(model: mujoco.MjModel, geom: int, radius: float) -> Outline:
+    size = model.geom_size[geom]
+    if int(model.geom_type[geom]) == mujoco.mjtGeom.mjGEOM_BOX:
+        return Outline(float(size[0]), float(size[1]), True)
+    return Outline.circle(radius)

@@ -67,3 +67,43 @@ def test_bad_geometry_is_refused():
         DiffDrive(0.0, 0.3, 10.0, 10.0)
     with pytest.raises(ParameterError, match="cruise_speed"):
         HeadingParams(cruise_speed=-1.0)
+
+
+def test_stopping_speed():
+    from apf_mj.drive import stopping_speed
+
+    assert stopping_speed(1.05, 2.0, 0.05) == pytest.approx(2.0)
+    assert stopping_speed(0.04, 2.0, 0.05) == 0.0
+
+
+def test_controller_brakes_for_what_is_ahead_and_turns_a_rectangle_slowly():
+    from apf_mj.controller import Controller
+    from apf_mj.fields import ApfParams
+    from apf_mj.perception import Outline, Percept
+
+    drive = DiffDrive(0.05, 0.3, 40.0, 1e6)  # no acceleration limit gets in the way
+    tiny = ApfParams(eta=1e-9, rho0=0.01)
+
+    def command(outline, points, yaw=0.0, goal=(10.0, 0.0)):
+        controller = Controller("modified", tiny, drive, 0.2, HeadingParams(cruise_speed=1.5),
+                                outline)
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        return controller.update(np.zeros(2), yaw, np.array(goal),
+                                 Percept(pts, np.zeros(0), np.zeros(0, dtype=int), pts), 0.02)
+
+    circle = Outline.circle(0.2)
+    free = command(circle, np.zeros((0, 2)))
+    assert free.twist.v == pytest.approx(1.5)
+    near = command(circle, [[0.45, 0.0]])  # 0.25 m ahead of the outline
+    decel = 0.5 * 1e6 * 0.05
+    assert near.twist.v == pytest.approx(min(1.5, np.sqrt(2 * decel * 0.2)))
+    beside = command(circle, [[0.0, 0.3]])  # beside, not ahead: no braking
+    assert beside.twist.v == pytest.approx(1.5)
+    # A rectangle turning next to an obstacle turns no faster than its corners can stop.
+    # 0.03 m from its side, inside the stop margin: it turns at the slowest rate allowed.
+    rect = Outline(0.25, 0.2, True)
+    pinned = command(rect, [[0.0, 0.23]], goal=(0.0, 10.0))
+    assert abs(pinned.twist.omega) == pytest.approx(HeadingParams().min_turn)
+    # A circle turns freely there: its outline does not swing.
+    spinning = command(Outline.circle(0.2), [[0.0, 0.23]], goal=(0.0, 10.0))
+    assert abs(spinning.twist.omega) == pytest.approx(HeadingParams().max_yaw_rate)

@@ -126,3 +126,21 @@ def test_inflate_moves_points_toward_the_robot_by_its_radius():
     np.testing.assert_allclose(grown[0], [1.8, 1.0])
     # A point inside the radius keeps its bearing, just off the centre.
     assert grown[1][1] > 1.0 and np.linalg.norm(grown[1] - q) == pytest.approx(1e-3)
+
+
+def test_rectangle_outline_clearance_counts_the_corners():
+    from apf_mj.perception import Outline, grow
+
+    box = Outline(0.25, 0.2, True)
+    offsets = np.array([[0.5, 0.0], [0.0, -0.5], [0.35, 0.3], [0.1, 0.1]])
+    np.testing.assert_allclose(box.clearance(offsets, 0.0),
+                               [0.25, 0.3, np.hypot(0.1, 0.1), 0.0])
+    # Turned by 90 degrees, the long side faces y.
+    np.testing.assert_allclose(box.clearance(np.array([[0.0, 0.5]]), np.pi / 2), [0.25])
+    position = np.array([1.0, 2.0])
+    grown = grow(position + offsets[:3], position, 0.0, box)
+    np.testing.assert_allclose(np.linalg.norm(grown - position, axis=1),
+                               box.clearance(offsets[:3], 0.0))
+    circle = Outline.circle(0.2)
+    np.testing.assert_allclose(grow(np.array([[1.5, 2.0]]), position, 0.3, circle),
+                               inflate(np.array([[1.5, 2.0]]), position, 0.2))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from apf_mj.drive import HeadingParams
 from apf_mj.fields import ApfParams
 from apf_mj.methods import Settings, make_controller
 from apf_mj.resources import builtin_worlds, default_robot
@@ -33,11 +34,12 @@ class Trace:
         self.outcome = outcome
 
 
-def drive(world, method="modified", params=ApfParams(), config=RunConfig(), **kwargs):
+def drive(world, method="modified", params=ApfParams(), config=RunConfig(),
+          heading=HeadingParams(), **kwargs):
     path = builtin_worlds()[world] if isinstance(world, str) else world
     scenario = load_scenario(path, default_robot(), **kwargs)
     controller = make_controller(method, scenario.robot.drive, scenario.robot.radius,
-                                 settings=Settings(apf=params))
+                                 settings=Settings(apf=params, heading=heading))
     trace = Trace()
     outcome = run(scenario, controller, config, [trace])
     return outcome, trace
@@ -71,13 +73,23 @@ def test_oracle_perception_also_reaches_gnron():
     assert outcome.status == "reached" and outcome.perception == "oracle"
 
 
-def test_a_field_too_weak_to_repel_ends_in_collision(write_world):
+def test_a_field_too_weak_to_repel_ends_in_collision_without_the_brake(write_world):
     world = write_world('<geom name="wall" type="box" size="0.2 1 0.5" pos="2 0 0.5"/>')
     weak = ApfParams(eta=1e-9, rho0=0.01)
-    outcome, _ = drive(world, params=weak)
+    no_brake = HeadingParams(brake_fraction=1e6, stop_margin=1e-6)
+    outcome, _ = drive(world, params=weak, heading=no_brake)
     assert outcome.status == "collision"
     assert "wall" in outcome.detail
     assert outcome.min_clearance < 0.05
+
+
+def test_the_brake_stops_short_of_a_wall_the_field_does_not_see(write_world):
+    world = write_world('<geom name="wall" type="box" size="0.2 1 0.5" pos="2 0 0.5"/>')
+    weak = ApfParams(eta=1e-9, rho0=0.01)
+    outcome, trace = drive(world, params=weak, config=RunConfig(time_limit=15.0))
+    assert outcome.status == "timeout"
+    assert 0.0 < outcome.min_clearance < 0.2  # it came close, and stopped
+    assert trace.clearance[-1] == pytest.approx(outcome.min_clearance, abs=0.01)
 
 
 def test_time_limit_ends_as_timeout():

@@ -1,0 +1,43 @@
+import pytest
+
+from apf_mj.cli import main
+from apf_mj.errors import InputError
+from apf_mj.methods import Settings
+from apf_mj.profiles import load_profile, shipped_profiles
+
+
+def test_shipped_barn_profile_loads_and_changes_settings():
+    assert "barn" in shipped_profiles()
+    settings = load_profile("barn")
+    assert settings != Settings()
+    assert settings.body.circle_fraction == 0.0
+    assert settings.heading.cruise_speed > Settings().heading.cruise_speed
+
+
+def test_profile_file_then_set_on_top(tmp_path, capsys):
+    profile = tmp_path / "mine.toml"
+    profile.write_text("[settings]\neta = 1.5\ncruise_speed = 0.4\n")
+    code = main(["run", "--world", "empty", "--no-record", "--json", "--profile", str(profile),
+                 "--set", "eta=1.0"])
+    assert code == 0
+    import json
+
+    record = json.loads(capsys.readouterr().out)
+    assert record["settings"]["eta"] == 1.0 and record["settings"]["cruise_speed"] == 0.4
+
+
+@pytest.mark.parametrize("text, message", [
+    ("[settings]\nwarp = 9\n", "unknown parameter 'warp'"),
+    ("[settings]\neta = -2\n", "eta must be > 0"),
+    ("[settings\neta = 1\n", "not valid TOML"),
+])
+def test_bad_profiles_are_refused(tmp_path, text, message):
+    profile = tmp_path / "bad.toml"
+    profile.write_text(text)
+    with pytest.raises(InputError, match=message):
+        load_profile(str(profile))
+
+
+def test_unknown_profile_name(capsys):
+    assert main(["run", "--profile", "nosuch", "--no-record"]) == 2
+    assert "no shipped profile of that name (shipped: barn)" in capsys.readouterr().err
