@@ -349,3 +349,18 @@ def test_recover_cli(tmp_path, recorded, capsys):
     check_consistent(fixed)
     assert main(["recover", str(torn), str(tmp_path / "missing" / "x.mcap")]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_escape_mode_changes_appear_on_log_and_state(tmp_path):
+    path = tmp_path / "u.mcap"
+    scenario = load_scenario(builtin_worlds()["u_trap"], default_robot())
+    controller = make_controller("escape", scenario.robot.drive, scenario.robot.radius)
+    context = foxglove.Context()
+    outcome = run(scenario, controller, RunConfig(),
+                  [Publisher(context), McapRecording(path, context)])
+    assert outcome.status == "reached"
+    _, _, messages, _ = read(path)
+    logs = [m.message for _, m in messages["/log"]]
+    assert any(line.startswith("mode: field -> escape") for line in logs)
+    modes = {state["mode"] for _, state in messages["/apf/state"]}
+    assert modes == {"field", "escape"}
