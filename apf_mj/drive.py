@@ -14,7 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from apf_mj.errors import ParameterError
+from apf_mj.validation import check_numbers
 
 
 class Twist(NamedTuple):
@@ -50,10 +50,7 @@ class DiffDrive:
     max_wheel_accel: float
 
     def __post_init__(self) -> None:
-        for name in ("wheel_radius", "track_width", "max_wheel_speed", "max_wheel_accel"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ParameterError(f"drive {name} must be finite and > 0, got {value}")
+        check_numbers(self, label="drive")
 
     @property
     def max_speed(self) -> float:
@@ -120,13 +117,7 @@ class HeadingParams:
     min_turn: float = 0.3
 
     def __post_init__(self) -> None:
-        for name in (
-            "cruise_speed", "heading_gain", "max_yaw_rate", "align_exponent", "approach_gain",
-            "brake_fraction", "stop_margin", "ahead_angle", "min_turn",
-        ):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ParameterError(f"heading {name} must be finite and > 0, got {value}")
+        check_numbers(self)
 
 
 def wrap_angle(angle: float) -> float:

@@ -29,6 +29,7 @@ from apf_mj.fields import Field, modified_field
 from apf_mj.mapping import OccupancyGrid
 from apf_mj.perception import Percept, grow
 from apf_mj.progress import StuckDetector
+from apf_mj.validation import check_numbers
 
 
 @dataclass(frozen=True)
@@ -67,15 +68,7 @@ class EscapeParams:
     detour_range: float = 2.0
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ParameterError(f"parameter {f.name} must be a number, got {value!r}")
-            low_ok = value >= 0 if f.name in ("comfort", "detour_range") else value > 0
-            if not (math.isfinite(value) and low_ok):
-                raise ParameterError(f"parameter {f.name} must be finite and "
-                                     f"{'>= 0' if f.name in ('comfort', 'detour_range') else '> 0'}"
-                                     f", got {value}")
+        check_numbers(self, non_negative=("comfort", "detour_range"))
         if self.straightness < 1.0:
             raise ParameterError(f"parameter straightness must be >= 1, got {self.straightness}")
 

@@ -16,13 +16,12 @@ Obstacles are given as an ``(M, 2)`` array of their nearest points to the robot.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
-from apf_mj.errors import ParameterError
+from apf_mj.validation import check_numbers
 
 MIN_RHO = 1e-3
 """Smallest clearance the repulsion is evaluated at [m]; keeps forces finite on contact."""
@@ -51,17 +50,7 @@ class ApfParams:
     n: float = 2.0
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ParameterError(f"parameter {f.name} must be a number, got {value!r}")
-            if not math.isfinite(value):
-                raise ParameterError(f"parameter {f.name} must be finite, got {value}")
-            if f.name in ("d_obstacle", "d_goal"):
-                if value < 0:
-                    raise ParameterError(f"parameter {f.name} must be >= 0, got {value}")
-            elif value <= 0:
-                raise ParameterError(f"parameter {f.name} must be > 0, got {value}")
+        check_numbers(self, non_negative=("d_obstacle", "d_goal"))
 
     @classmethod
     def names(cls) -> tuple[str, ...]:

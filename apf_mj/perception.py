@@ -14,7 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from apf_mj.errors import ParameterError
+from apf_mj.validation import check_numbers
 
 
 @dataclass(frozen=True)
@@ -34,10 +34,7 @@ class GroupingParams:
     min_gap: float = 0.15
 
     def __post_init__(self) -> None:
-        for name in ("gap_factor", "min_gap"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ParameterError(f"grouping {name} must be finite and > 0, got {value}")
+        check_numbers(self, label="grouping")
 
 
 class Percept(NamedTuple):

@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass
 
 from apf_mj.errors import ParameterError
+from apf_mj.validation import check_numbers
 
 
 @dataclass
@@ -26,10 +27,7 @@ class ProgressMonitor:
 
     def __post_init__(self) -> None:
         """Check the settings and start with no history."""
-        for name in ("window", "min_progress"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ParameterError(f"stuck {name} must be finite and > 0, got {value}")
+        check_numbers(self, label="stuck")
         self._reference = math.inf
         self._since = 0.0
 
@@ -55,10 +53,7 @@ class MotionMonitor:
 
     def __post_init__(self) -> None:
         """Check the settings and start with no anchor."""
-        for name in ("window", "min_motion"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ParameterError(f"motion {name} must be finite and > 0, got {value}")
+        check_numbers(self, label="motion")
         self._anchor: tuple[float, float] | None = None
         self._since = 0.0
 
@@ -97,10 +92,8 @@ class StuckDetector:
 
     def __post_init__(self) -> None:
         """Check the settings and start with no history."""
-        for name in ("window", "min_progress", "min_force", "min_yaw_rate"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ParameterError(f"stuck {name} must be finite and > 0, got {value}")
+        check_numbers(self, label="stuck",
+                      only=("window", "min_progress", "min_force", "min_yaw_rate"))
         if self.max_reversals < 1:
             raise ParameterError(f"stuck max_reversals must be >= 1, got {self.max_reversals}")
         self.reset(0.0)

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from apf_mj.errors import InputError
+from apf_mj.mjcf import CLASSES, goal_site, start_site, world_document, write_whole
 
 
 @dataclass(frozen=True)
@@ -226,65 +227,15 @@ def world_xml(name: str, source: Path, conversion: Conversion,
         size = " ".join(f"{v:.9g}" for v in s.size)
         pos = " ".join(f"{v:.9g}" for v in s.pos)
         quat = " ".join(f"{v:.9g}" for v in s.quat)
-        klass = {"box": "crate", "cylinder": "post", "sphere": "ball"}[s.kind]
         safe = s.name.replace('"', "'")
-        geoms.append(f'      <geom name="{i:04d}:{safe}" class="{klass}" pos="{pos}" '
+        geoms.append(f'<geom name="{i:04d}:{safe}" class="{CLASSES[s.kind]}" pos="{pos}" '
                      f'quat="{quat}" size="{size}"/>')
-    sites = []
-    if start is not None:
-        half = 0.5 * start[2]
-        sites.append(f'    <site name="start" type="box" size="0.1 0.05 0.01" '
-                     f'pos="{start[0]:g} {start[1]:g} 0" '
-                     f'quat="{math.cos(half):.9g} 0 0 {math.sin(half):.9g}"/>')
-    if goal is not None:
-        sites.append(f'    <site name="goal" type="sphere" size="0.15" '
-                     f'pos="{goal[0]:g} {goal[1]:g} 0"/>')
-    skipped = "".join(f"\n    left out: {line.replace('--', '-')}" for line in conversion.skipped)
-    return f"""<mujoco model="{name}">
-  <compiler angle="radian" autolimits="true"/>
-
-  <!--
-    {name}: converted from {source.name} by apf-mj world import-sdf.
-    {len(conversion.shapes)} obstacles from static models.{skipped}
-  -->
-
-  <visual>
-    <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
-  </visual>
-
-  <asset>
-    <texture type="2d" name="groundplane" builtin="checker" mark="edge" rgb1="0.2 0.3 0.4"
-      rgb2="0.1 0.2 0.3" markrgb="0.8 0.8 0.8" width="300" height="300"/>
-    <material name="groundplane" texture="groundplane" texuniform="true" texrepeat="1 1"/>
-  </asset>
-
-  <default>
-    <default class="obstacle">
-      <geom rgba="0.75 0.45 0.25 1"/>
-      <default class="crate">
-        <geom type="box"/>
-      </default>
-      <default class="post">
-        <geom type="cylinder" rgba="0.15 0.38 0.72 1"/>
-      </default>
-      <default class="ball">
-        <geom type="sphere"/>
-      </default>
-    </default>
-    <site group="5" rgba="0.1 0.9 0.1 0.6"/>
-  </default>
-
-  <worldbody>
-    <light pos="0 0 20" dir="0 0 -1" directional="true"/>
-    <geom name="floor" type="plane" size="50 50 0.05" material="groundplane"/>
-{chr(10).join(sites)}
-
-    <body name="obstacles" childclass="obstacle">
-{chr(10).join(geoms)}
-    </body>
-  </worldbody>
-</mujoco>
-"""
+    sites = ([start_site(*start)] if start is not None else []) + (
+        [goal_site(*goal)] if goal is not None else [])
+    comment = "\n".join([f"{name}: converted from {source.name} by apf-mj world import-sdf.",
+                         f"{len(conversion.shapes)} obstacles from static models."]
+                        + [f"left out: {line}" for line in conversion.skipped])
+    return world_document(name, comment, 50.0, sites, geoms)
 
 
 def convert(source: Path, target: Path, start: tuple[float, float, float] | None = None,
@@ -295,13 +246,5 @@ def convert(source: Path, target: Path, start: tuple[float, float, float] | None
         InputError: The SDF cannot be read, or ``target`` cannot be written.
     """
     conversion = read_sdf(source)
-    if not target.parent.is_dir():
-        raise InputError(f"-o {target}: folder {target.parent} does not exist")
-    partial = target.with_name(target.name + ".partial")
-    try:
-        partial.write_text(world_xml(target.stem, source, conversion, start, goal))
-        partial.replace(target)
-    except OSError as exc:
-        partial.unlink(missing_ok=True)
-        raise InputError(f"-o {target}: cannot be written ({exc.strerror})") from None
+    write_whole(target, world_xml(target.stem, source, conversion, start, goal))
     return conversion

@@ -22,6 +22,7 @@ from apf_mj.errors import ParameterError
 from apf_mj.perception import Percept
 from apf_mj.progress import MotionMonitor, ProgressMonitor
 from apf_mj.sensing import Clearance, OraclePerception, Perception, RangefinderPerception
+from apf_mj.validation import check_numbers
 from apf_mj.world import Scenario
 
 
@@ -66,11 +67,9 @@ class RunConfig:
     perception: str = "rangefinder"
 
     def __post_init__(self) -> None:
-        for name in ("control_period", "time_limit", "goal_tolerance", "stuck_window",
-                     "stuck_progress", "stuck_motion"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ParameterError(f"{name} must be finite and > 0, got {value}")
+        check_numbers(self, label="run setting", only=(
+            "control_period", "time_limit", "goal_tolerance", "stuck_window", "stuck_progress",
+            "stuck_motion"))
         if self.perception not in PERCEPTIONS:
             raise ParameterError(
                 f"unknown perception {self.perception!r}; known: {', '.join(PERCEPTIONS)}"

@@ -88,7 +88,7 @@ def test_paper_table_in_the_report(tmp_path):
     (["--suite", "nowhere"], "--suite nowhere: not a suite"),
     (["--methods", "classic,vortex"], "unknown method 'vortex'"),
     (["--jobs", "0"], "expected at least 1"),
-    (["--set", "lookahead=-1"], "--set: parameter lookahead must be finite and > 0"),
+    (["--set", "lookahead=-1"], "--set: parameter lookahead must be > 0"),
 ])
 def test_bench_bad_input(args, message, capsys, tmp_path):
     assert main(["bench", "--out", str(tmp_path / "x"), *args]) == 2

@@ -1,0 +1,106 @@
+"""Writing world files: the MJCF every generated or imported apf-mj world shares.
+
+A world has a floor, a light, ``start`` and ``goal`` sites and one ``obstacles`` body whose
+geoms use the default classes ``crate`` (box), ``post`` (cylinder) and ``ball`` (sphere).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+from apf_mj.errors import InputError
+
+CLASSES = {"box": "crate", "cylinder": "post", "sphere": "ball"}
+"""Default class of each obstacle geom type."""
+
+
+def start_site(x: float, y: float, yaw: float) -> str:
+    """The ``start`` site at a pose [m, m, rad]."""
+    half = 0.5 * yaw
+    return (f'<site name="start" type="box" size="0.1 0.05 0.01" pos="{x:g} {y:g} 0" '
+            f'quat="{math.cos(half):.9g} 0 0 {math.sin(half):.9g}"/>')
+
+
+def goal_site(x: float, y: float) -> str:
+    """The ``goal`` site at a position [m]."""
+    return f'<site name="goal" type="sphere" size="0.15" pos="{x:g} {y:g} 0"/>'
+
+
+def world_document(name: str, comment: str, floor_half_size: float, sites: Sequence[str],
+                   geoms: Sequence[str]) -> str:
+    """A whole world file.
+
+    Args:
+        name: Model name.
+        comment: What the world is, for its opening comment (no ``--`` in it).
+        floor_half_size: Half the side of the square floor [m].
+        sites: ``<site>`` elements (start, goal).
+        geoms: ``<geom>`` elements of the obstacles, with their default classes.
+    """
+    body = "\n".join(f"      {g}" for g in geoms)
+    site_lines = "\n".join(f"    {s}" for s in sites)
+    text = "\n    ".join(comment.replace("--", "-").splitlines())
+    return f"""<mujoco model="{name}">
+  <compiler angle="radian" autolimits="true"/>
+
+  <!--
+    {text}
+  -->
+
+  <visual>
+    <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
+  </visual>
+
+  <asset>
+    <texture type="2d" name="groundplane" builtin="checker" mark="edge" rgb1="0.2 0.3 0.4"
+      rgb2="0.1 0.2 0.3" markrgb="0.8 0.8 0.8" width="300" height="300"/>
+    <material name="groundplane" texture="groundplane" texuniform="true" texrepeat="1 1"/>
+  </asset>
+
+  <default>
+    <default class="obstacle">
+      <geom rgba="0.75 0.45 0.25 1"/>
+      <default class="crate">
+        <geom type="box"/>
+      </default>
+      <default class="post">
+        <geom type="cylinder" rgba="0.15 0.38 0.72 1"/>
+      </default>
+      <default class="ball">
+        <geom type="sphere"/>
+      </default>
+    </default>
+    <site group="5" rgba="0.1 0.9 0.1 0.6"/>
+  </default>
+
+  <worldbody>
+    <light pos="0 0 20" dir="0 0 -1" directional="true"/>
+    <geom name="floor" type="plane" size="{floor_half_size:g} {floor_half_size:g} 0.05"
+      material="groundplane"/>
+{site_lines}
+
+    <body name="obstacles" childclass="obstacle">
+{body}
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def write_whole(path: Path, text: str, option: str = "-o") -> None:
+    """Write ``text`` to ``path`` whole or not at all.
+
+    Raises:
+        InputError: The folder is missing or the file cannot be written.
+    """
+    if not path.parent.is_dir():
+        raise InputError(f"{option} {path}: folder {path.parent} does not exist")
+    partial = path.with_name(path.name + ".partial")
+    try:
+        partial.write_text(text)
+        partial.replace(path)
+    except OSError as exc:
+        partial.unlink(missing_ok=True)
+        raise InputError(f"{option} {path}: cannot be written ({exc.strerror})") from None
