@@ -56,6 +56,10 @@ class RunConfig:
             ``field``, such as an escape), it is only stuck if it also stays within this
             distance of one spot for the window: a detour is not a stall [m].
         perception: ``rangefinder`` (default) or ``oracle``.
+        sense_every_step: Evaluate the sensors at every physics step, as MuJoCo does by
+            default. Off (the default), they are evaluated only in the last step before each
+            controller update, the only readings the controller uses: the same readings, the
+            same run, without the ray casts nobody reads.
     """
 
     control_period: float = 0.02
@@ -65,6 +69,7 @@ class RunConfig:
     stuck_progress: float = 0.1
     stuck_motion: float = 1.0
     perception: str = "rangefinder"
+    sense_every_step: bool = False
 
     def __post_init__(self) -> None:
         check_numbers(self, label="run setting", only=(
@@ -195,6 +200,23 @@ def _warning(data: mujoco.MjData) -> str | None:
     return None
 
 
+_SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+
+
+def _advance(model: mujoco.MjModel, data: mujoco.MjData, nstep: int, every: bool) -> None:
+    """Step ``nstep`` times; unless ``every``, with the sensors on in the last step only."""
+    if every or nstep == 1:
+        mujoco.mj_step(model, data, nstep)
+        return
+    flags = model.opt.disableflags
+    model.opt.disableflags = flags | _SENSORS_OFF
+    try:
+        mujoco.mj_step(model, data, nstep - 1)
+    finally:
+        model.opt.disableflags = flags
+    mujoco.mj_step(model, data, 1)
+
+
 def run(
     scenario: Scenario,
     controller: Controller,
@@ -284,7 +306,7 @@ def run(
                 status, detail = Status.TIMEOUT, f"time limit {config.time_limit:g} s"
                 break
 
-            mujoco.mj_step(model, data, nstep)
+            _advance(model, data, nstep, config.sense_every_step)
             warning = _warning(data)
             if warning is not None or not (np.all(np.isfinite(data.qpos))
                                            and np.all(np.isfinite(data.qvel))):

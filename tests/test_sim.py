@@ -111,3 +111,19 @@ def test_same_scenario_gives_the_same_outcome():
     for volatile in ("wall_time", "realtime_factor"):
         a.pop(volatile), b.pop(volatile)
     assert a == b
+
+
+@pytest.mark.parametrize("world, method", [("gnron", "modified"), ("u_trap", "escape")])
+def test_sensing_only_at_the_control_rate_changes_no_outcome(world, method):
+    results = []
+    for every in (True, False):
+        scenario = load_scenario(builtin_worlds()[world], default_robot())
+        flags = scenario.model.opt.disableflags
+        controller = make_controller(method, scenario.robot.drive, scenario.robot.radius)
+        trace = Trace()
+        outcome = run(scenario, controller, RunConfig(sense_every_step=every), [trace])
+        assert scenario.model.opt.disableflags == flags  # left as it was
+        record = outcome.to_dict()
+        record.pop("wall_time"), record.pop("realtime_factor")
+        results.append((record, trace.distance, trace.clearance))
+    assert results[0] == results[1]
