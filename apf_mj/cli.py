@@ -25,7 +25,7 @@ from apf_mj.errors import ApfMjError, InputError, ParameterError
 from apf_mj.escape import EscapeParams
 from apf_mj.fields import ApfParams
 from apf_mj.methods import METHOD_NAMES, Settings, make_controller
-from apf_mj.resources import builtin_worlds, default_robot, models_dir
+from apf_mj.resources import builtin_worlds, default_robot, file_or_shipped, models_dir
 from apf_mj.settings import field_names
 from apf_mj.sim import PERCEPTIONS, Observer, Outcome, RunConfig, Status, run
 from apf_mj.world import Pose2D, load_scenario
@@ -138,16 +138,9 @@ def _assignment(text: str) -> tuple[str, str]:
 
 def resolve_world(text: str) -> Path:
     """A world path, or the shipped world of that name (``clutter``, ``empty``, ...)."""
-    path = Path(text)
-    if path.exists():
-        return path
-    worlds = builtin_worlds()
-    if text in worlds:
-        return worlds[text]
-    raise InputError(
-        f"world file {text}: no such file, and no built-in world of that name "
-        f"(built-in: {', '.join(worlds)})"
-    )
+    if Path(text).is_dir():
+        raise InputError(f"world file {text}: is a folder")
+    return file_or_shipped(text, builtin_worlds(), "world file", "built-in world")
 
 
 def _parser() -> argparse.ArgumentParser:

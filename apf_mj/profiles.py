@@ -15,7 +15,7 @@ from pathlib import Path
 
 from apf_mj.errors import InputError, ParameterError
 from apf_mj.methods import Settings
-from apf_mj.resources import profiles_dir
+from apf_mj.resources import file_or_shipped, profiles_dir
 
 
 def shipped_profiles() -> dict[str, Path]:
@@ -29,14 +29,7 @@ def profile_path(name: str) -> Path:
     Raises:
         InputError: Neither a shipped profile nor a file.
     """
-    path = Path(name)
-    if path.is_file():
-        return path
-    shipped = shipped_profiles()
-    if name in shipped:
-        return shipped[name]
-    raise InputError(f"--profile {name}: no such file, and no shipped profile of that name "
-                     f"(shipped: {', '.join(shipped) or 'none'})")
+    return file_or_shipped(name, shipped_profiles(), "--profile", "shipped profile")
 
 
 def load_profile(name: str, base: Settings | None = None) -> Settings:

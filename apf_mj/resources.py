@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from apf_mj.errors import InputError
+
 _PACKAGE = Path(__file__).resolve().parent
 
 
@@ -49,3 +51,24 @@ def suite_worlds(name: str) -> list[Path] | None:
     if name in SUITES:
         return [worlds[w] for w in SUITES[name]]
     return None
+
+
+def file_or_shipped(text: str, shipped: dict[str, Path], label: str, kind: str) -> Path:
+    """``text`` if it names an existing file, else the shipped item of that name.
+
+    Args:
+        text: A path or a shipped item's name.
+        shipped: Shipped items by name.
+        label: How the message names the input, e.g. ``world file`` or ``--profile``.
+        kind: What the shipped items are, e.g. ``built-in world``.
+
+    Raises:
+        InputError: Neither; the message lists the shipped names.
+    """
+    path = Path(text)
+    if path.is_file():
+        return path
+    if text in shipped:
+        return shipped[text]
+    raise InputError(f"{label} {text}: no such file, and no {kind} of that name "
+                     f"({kind.split()[0]}: {', '.join(shipped) or 'none'})")

@@ -148,12 +148,20 @@ def read_sdf(path: Path) -> Conversion:
     return result
 
 
-def _model(model: ET.Element, parent: np.ndarray, prefix: str, result: Conversion) -> None:
-    name = prefix + model.get("name", "?")
+def _placed(element: ET.Element, parent: np.ndarray, where: str,
+            result: Conversion) -> np.ndarray | None:
+    """``parent`` composed with the element's pose; None (and reported) if unusable."""
     try:
-        transform = parent @ _pose(model, f"model {name!r}")
+        return parent @ _pose(element, where)
     except _Unsupported as exc:
         result.skipped.append(str(exc))
+        return None
+
+
+def _model(model: ET.Element, parent: np.ndarray, prefix: str, result: Conversion) -> None:
+    name = prefix + model.get("name", "?")
+    transform = _placed(model, parent, f"model {name!r}", result)
+    if transform is None:
         return
     for plugin in model.findall("plugin"):
         result.skipped.append(f"model {name!r}: plugin {plugin.get('name', '?')!r} is not "
@@ -168,10 +176,8 @@ def _model(model: ET.Element, parent: np.ndarray, prefix: str, result: Conversio
         _model(nested, transform, name + "/", result)
     for link in model.findall("link"):
         link_name = f"{name}/{link.get('name', '?')}"
-        try:
-            link_transform = transform @ _pose(link, f"link {link_name!r}")
-        except _Unsupported as exc:
-            result.skipped.append(str(exc))
+        link_transform = _placed(link, transform, f"link {link_name!r}", result)
+        if link_transform is None:
             continue
         for collision in link.findall("collision"):
             _collision(collision, link_transform, f"{link_name}/{collision.get('name', '?')}",
@@ -184,10 +190,8 @@ def _is_ground(model: ET.Element) -> bool:
 
 def _collision(collision: ET.Element, parent: np.ndarray, name: str,
                result: Conversion) -> None:
-    try:
-        transform = parent @ _pose(collision, f"collision {name!r}")
-    except _Unsupported as exc:
-        result.skipped.append(str(exc))
+    transform = _placed(collision, parent, f"collision {name!r}", result)
+    if transform is None:
         return
     geometry = collision.find("geometry")
     shape = list(geometry)[0] if geometry is not None and len(geometry) else None
