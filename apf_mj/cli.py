@@ -294,6 +294,29 @@ def _parser() -> argparse.ArgumentParser:
     sdf_parser.add_argument("--goal", type=_goal, default=None, metavar="X,Y",
                             help="goal [m] for the world's goal site")
 
+    perf_parser = commands.add_parser(
+        "perf", help="measure how close a run comes to the cost of its physics",
+        description="Measure, in one process on one compiled world and robot, the physics "
+                    "floor (sensors only at the control rate, constant commands), the naive "
+                    "case (every sensor every step), and the full loop without and with "
+                    "recording; print steps per second, real-time factors and ratios. A "
+                    "benchmark: its numbers depend on the machine.")
+    perf_parser.add_argument("--world", default=DEFAULT_WORLD, metavar="PATH",
+                             help=f"world file or built-in name (default: {DEFAULT_WORLD})")
+    perf_parser.add_argument("--robot", type=Path, default=None, metavar="PATH",
+                             help="robot MJCF file (default: models/diffbot/diffbot.xml)")
+    perf_parser.add_argument("--method", default="modified", metavar="NAME",
+                             help="method of the full loop (default: modified)")
+    perf_parser.add_argument("--duration", type=_positive, default=20.0, metavar="S",
+                             help="simulated time per repeat [s] (default: 20)")
+    perf_parser.add_argument("--repeats", type=_jobs, default=3, metavar="N",
+                             help="repeats per case; the median is kept (default: 3)")
+    perf_parser.add_argument("--set", dest="overrides", type=_assignment, action="append",
+                             default=[], metavar="NAME=VALUE", help="set a parameter")
+    perf_parser.add_argument("--profile", default=None, metavar="NAME_OR_FILE",
+                             help="start from a settings profile")
+    perf_parser.add_argument("--json", action="store_true", help="print one JSON object")
+
     recover_parser = commands.add_parser(
         "recover", help="rewrite what a torn recording holds as a valid, indexed file",
         description="Salvage every complete chunk of a (torn) MCAP recording and write it as "
@@ -657,6 +680,35 @@ def _import_sdf(args: argparse.Namespace) -> int:
     return 0
 
 
+def _perf(args: argparse.Namespace) -> int:
+    from apf_mj.perf import measure
+
+    settings = _settings(args)
+    if args.method not in METHOD_NAMES:
+        raise InputError(f"--method: unknown method {args.method!r}; "
+                         f"known: {', '.join(METHOD_NAMES)}")
+    robot = args.robot if args.robot is not None else default_robot()
+    scenario = load_scenario(resolve_world(args.world), robot)
+    result = measure(scenario, args.duration, args.repeats, args.method, settings)
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print(f"{result['world']}: {result['obstacles']} obstacles, {result['rays']} rays, "
+          f"{args.method}, {args.duration:g} s simulated x {args.repeats} (median)")
+    names = {"floor": "physics floor", "naive": "naive (sensors every step)",
+             "full": "full loop", "full_recording": "full loop + recording"}
+    for key, label in names.items():
+        case = result[key]
+        print(f"  {label:<28} {case['steps_per_second']:>9.0f} steps/s "
+              f"{case['realtime_factor']:>7.1f}x real time")
+    print(f"  full / floor {result['ratio_full_vs_floor']:.2f}, full + recording / floor "
+          f"{result['ratio_full_recording_vs_floor']:.2f}, full / naive "
+          f"{result['ratio_full_vs_naive']:.2f}")
+    print(f"  per controller update: controller {result['controller_us_per_update']:.0f} us, "
+          f"recording {result['recording_us_per_update']:.0f} us")
+    return 0
+
+
 def _recover(args: argparse.Namespace) -> int:
     from apf_mj.mcapfile import recover
 
@@ -673,7 +725,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = _parser().parse_args(argv)
         command = {"run": _run, "info": _info, "recover": _recover, "bench": _bench,
-                   "world": _world}[args.command]
+                   "world": _world, "perf": _perf}[args.command]
         return command(args)
     except ApfMjError as exc:
         print(f"apf-mj: error: {exc}", file=sys.stderr)
