@@ -100,6 +100,13 @@ def _port(text: str) -> int:
     return value
 
 
+def _method(text: str) -> str:
+    if text not in METHOD_NAMES:
+        raise argparse.ArgumentTypeError(
+            f"unknown method {text!r}; known: {', '.join(METHOD_NAMES)}")
+    return text
+
+
 def _methods(text: str) -> list[str]:
     names = [m.strip() for m in text.split(",") if m.strip()]
     unknown = [m for m in names if m not in METHOD_NAMES]
@@ -143,6 +150,16 @@ def resolve_world(text: str) -> Path:
     return file_or_shipped(text, builtin_worlds(), "world file", "built-in world")
 
 
+def _add_settings_options(parser: argparse.ArgumentParser) -> None:
+    """``--set`` and ``--profile``, the same on every command that builds a controller."""
+    parser.add_argument("--set", dest="overrides", type=_assignment, action="append",
+                        default=[], metavar="NAME=VALUE",
+                        help="set a parameter, e.g. --set eta=1.5 (repeatable)")
+    parser.add_argument("--profile", default=None, metavar="NAME_OR_FILE",
+                        help="start from a settings profile: a shipped one by name (e.g. barn) "
+                             "or a TOML file; --set applies on top")
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="apf-mj",
@@ -172,17 +189,12 @@ def _parser() -> argparse.ArgumentParser:
              f"({', '.join(builtin_worlds())}; default: {DEFAULT_WORLD})")
     run_parser.add_argument("--robot", type=Path, default=None, metavar="PATH",
                             help="robot MJCF file (default: models/diffbot/diffbot.xml)")
-    run_parser.add_argument("--method", default="modified", metavar="NAME",
+    run_parser.add_argument("--method", type=_method, default="modified", metavar="NAME",
                             help=f"method: {', '.join(METHOD_NAMES)} (default: modified)")
     run_parser.add_argument("--perception", default="rangefinder", metavar="MODE",
                             help=f"{' or '.join(PERCEPTIONS)}: the robot's rays, or the exact "
                                  "geometry for comparison (default: rangefinder)")
-    run_parser.add_argument("--set", dest="overrides", type=_assignment, action="append",
-                            default=[], metavar="NAME=VALUE",
-                            help="set a parameter, e.g. --set eta=1.5 (repeatable)")
-    run_parser.add_argument("--profile", default=None, metavar="NAME_OR_FILE",
-                            help="start from a settings profile: a shipped one by name "
-                                 "(e.g. barn) or a TOML file; --set applies on top")
+    _add_settings_options(run_parser)
     run_parser.add_argument("--start", type=_start, default=None, metavar="X,Y,YAW",
                             help="start pose [m, m, rad]; overrides the world's start site")
     run_parser.add_argument("--goal", type=_goal, default=None, metavar="X,Y",
@@ -246,11 +258,7 @@ def _parser() -> argparse.ArgumentParser:
     bench_parser.add_argument("--robot", type=Path, default=None, metavar="PATH",
                               help="robot MJCF file (default: models/diffbot/diffbot.xml; "
                                    "models/jackal/jackal.xml with barn)")
-    bench_parser.add_argument("--set", dest="overrides", type=_assignment, action="append",
-                              default=[], metavar="NAME=VALUE",
-                              help="set a parameter for every run (repeatable)")
-    bench_parser.add_argument("--profile", default=None, metavar="NAME_OR_FILE",
-                              help="start from a settings profile (e.g. barn); --set on top")
+    _add_settings_options(bench_parser)
     bench_parser.add_argument("--time-limit", type=_positive, default=defaults.time_limit,
                               metavar="S", help=f"simulated-time limit per run [s] "
                                                 f"(default: {defaults.time_limit:g})")
@@ -305,16 +313,13 @@ def _parser() -> argparse.ArgumentParser:
                              help=f"world file or built-in name (default: {DEFAULT_WORLD})")
     perf_parser.add_argument("--robot", type=Path, default=None, metavar="PATH",
                              help="robot MJCF file (default: models/diffbot/diffbot.xml)")
-    perf_parser.add_argument("--method", default="modified", metavar="NAME",
+    perf_parser.add_argument("--method", type=_method, default="modified", metavar="NAME",
                              help="method of the full loop (default: modified)")
     perf_parser.add_argument("--duration", type=_positive, default=20.0, metavar="S",
                              help="simulated time per repeat [s] (default: 20)")
     perf_parser.add_argument("--repeats", type=_jobs, default=3, metavar="N",
                              help="repeats per case; the median is kept (default: 3)")
-    perf_parser.add_argument("--set", dest="overrides", type=_assignment, action="append",
-                             default=[], metavar="NAME=VALUE", help="set a parameter")
-    perf_parser.add_argument("--profile", default=None, metavar="NAME_OR_FILE",
-                             help="start from a settings profile")
+    _add_settings_options(perf_parser)
     perf_parser.add_argument("--json", action="store_true", help="print one JSON object")
 
     recover_parser = commands.add_parser(
@@ -352,9 +357,6 @@ def _run(args: argparse.Namespace) -> int:
     if args.perception not in PERCEPTIONS:
         raise InputError(f"--perception: unknown mode {args.perception!r}; "
                          f"known: {', '.join(PERCEPTIONS)}")
-    if args.method not in METHOD_NAMES:
-        raise InputError(f"--method: unknown method {args.method!r}; "
-                         f"known: {', '.join(METHOD_NAMES)}")
     config = RunConfig(
         control_period=1.0 / args.control_rate,
         time_limit=args.time_limit,
@@ -487,7 +489,7 @@ def _settings(args: argparse.Namespace) -> Settings:
     from apf_mj.profiles import load_profile
 
     settings = Settings()
-    if getattr(args, "profile", None):
+    if args.profile:
         settings = load_profile(args.profile, settings)
     try:
         return settings.with_values(dict(args.overrides))
@@ -571,7 +573,7 @@ def _bench(args: argparse.Namespace) -> int:
         "worlds": len(jobs) // len(methods), "jobs": workers, "wall_time": wall,
         "apf_mj_version": __version__, "mujoco_version": mujoco.__version__,
         "robot": str(robot), "methods": methods, "settings": settings.values(),
-        "profile": getattr(args, "profile", None),
+        "profile": args.profile,
     }
     if barn:
         meta["barn"] = report.barn_summary(records, methods)
@@ -684,9 +686,6 @@ def _perf(args: argparse.Namespace) -> int:
     from apf_mj.perf import measure
 
     settings = _settings(args)
-    if args.method not in METHOD_NAMES:
-        raise InputError(f"--method: unknown method {args.method!r}; "
-                         f"known: {', '.join(METHOD_NAMES)}")
     robot = args.robot if args.robot is not None else default_robot()
     scenario = load_scenario(resolve_world(args.world), robot)
     result = measure(scenario, args.duration, args.repeats, args.method, settings)

@@ -120,8 +120,7 @@ class Controller:
             dt: Time since the previous update [s].
         """
         grown = grow(percept.points, position, yaw, self.outline)
-        self._yaw = yaw
-        forces, mode, grown = self._forces(position, goal, grown, percept, dt)
+        forces, mode, grown = self._forces(position, yaw, goal, grown, percept, dt)
         distance = float(np.linalg.norm(goal - position))
         twist = force_to_twist(forces.total, yaw, distance, self._heading)
         twist = self._brake(twist, position, yaw, grown)
@@ -156,7 +155,7 @@ class Controller:
             omega = math.copysign(min(abs(omega), max(swing, self._heading.min_turn)), omega)
         return Twist(v, omega)
 
-    def _forces(self, position: np.ndarray, goal: np.ndarray, grown: np.ndarray,
+    def _forces(self, position: np.ndarray, yaw: float, goal: np.ndarray, grown: np.ndarray,
                 percept: Percept, dt: float) -> tuple[Field, str, np.ndarray]:
         """The field at the robot, the mode, and the grown obstacle points the field used.
 

@@ -106,7 +106,7 @@ class EscapeController(Controller):
         self._planned_version = -1
         self._last_omega = 0.0
 
-    def _forces(self, position: np.ndarray, goal: np.ndarray, grown: np.ndarray,
+    def _forces(self, position: np.ndarray, yaw: float, goal: np.ndarray, grown: np.ndarray,
                 percept: Percept, dt: float) -> tuple[Field, str, np.ndarray]:
         self._time += dt
         esc = self.escape
@@ -142,7 +142,7 @@ class EscapeController(Controller):
             return modified_field(position, goal, grown, self.params), "field", grown
         # Repel from what the map remembers around the robot, blind spots included.
         remembered = self.grid.nearest_occupied(position, self.radius + esc.escape_rho0 + 0.5)
-        grown = grow(remembered, position, self._yaw, self.outline)
+        grown = grow(remembered, position, yaw, self.outline)
         return modified_field(position, carrot, grown, self._escape_params), "escape", grown
 
     def update(self, position: np.ndarray, yaw: float, goal: np.ndarray, percept: Percept,
@@ -156,9 +156,8 @@ class EscapeController(Controller):
         hits = percept.hits
         if len(percept.labels) == len(hits) and len(hits) > 1:
             nxt = np.roll(np.arange(len(hits)), -1)
+            # Rays with one label >= 0 both hit, so both points are finite.
             same = (percept.labels >= 0) & (percept.labels == percept.labels[nxt])
-            if not np.all(np.isfinite(hits[same])):
-                same &= np.all(np.isfinite(hits), axis=1) & np.all(np.isfinite(hits[nxt]), axis=1)
             self.grid.mark_segments(hits[same], hits[nxt][same])
         self.grid.mark(hits)
 

@@ -186,31 +186,3 @@ def grow(points: np.ndarray, position: np.ndarray, yaw: float, outline: Outline,
     with np.errstate(invalid="ignore", divide="ignore"):
         scale = np.where(distance > 0, kept / distance, 0.0)
     return position[None, :] + offset * scale[:, None]
-
-
-def inflate(
-    points: np.ndarray, position: np.ndarray, radius: float, floor: float = 1e-3
-) -> np.ndarray:
-    """Move obstacle points toward the robot by its radius.
-
-    This grows every obstacle by the robot's radius (its configuration-space obstacle), so the
-    field's clearance ``rho`` is measured from the robot's outline rather than its centre. A point
-    closer than ``radius`` stays on its bearing, ``floor`` from the centre, so its push keeps its
-    direction.
-
-    Args:
-        points: Obstacle points, shape (M, 2) [m].
-        position: Robot centre, shape (2,) [m].
-        radius: Radius of the circle the robot fits in [m].
-        floor: Smallest distance left between a point and the centre [m].
-
-    Returns:
-        The shifted points, shape (M, 2) [m].
-    """
-    points = np.asarray(points, dtype=float).reshape(-1, 2)
-    offset = points - position[None, :]
-    distance = np.linalg.norm(offset, axis=1)
-    kept = np.maximum(distance - radius, floor)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        scale = np.where(distance > 0, kept / distance, 0.0)
-    return position[None, :] + offset * scale[:, None]

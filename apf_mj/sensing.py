@@ -84,6 +84,11 @@ class Clearance:
         self._bounds = model.geom_rbound[self._geoms] + model.geom_rbound[self._footprint]
         self._fromto = np.zeros(6)
 
+    def _lower_bounds(self, data: mujoco.MjData) -> np.ndarray:
+        """A lower bound of every obstacle's distance, from bounding spheres [m]."""
+        centre = data.geom_xpos[self._footprint]
+        return np.linalg.norm(self._centres - centre, axis=1) - self._bounds
+
     def within(self, data: mujoco.MjData, limit: float) -> tuple[np.ndarray, np.ndarray]:
         """Obstacles closer than ``limit`` [m] to the footprint.
 
@@ -92,8 +97,7 @@ class Clearance:
         """
         if len(self._geoms) == 0:
             return np.zeros(0), np.zeros((0, 2))
-        centre = data.geom_xpos[self._footprint]
-        lower = np.linalg.norm(self._centres - centre, axis=1) - self._bounds
+        lower = self._lower_bounds(data)
         distances, points = [], []
         for i in np.flatnonzero(lower < limit):
             dist = mujoco.mj_geomDistance(
@@ -108,8 +112,7 @@ class Clearance:
         """Distance from the footprint to the nearest obstacle [m]; ``limit`` if none is closer."""
         if len(self._geoms) == 0:
             return limit
-        centre = data.geom_xpos[self._footprint]
-        lower = np.linalg.norm(self._centres - centre, axis=1) - self._bounds
+        lower = self._lower_bounds(data)
         best = limit
         for i in np.argsort(lower):
             if lower[i] >= best:

@@ -23,7 +23,7 @@ from apf_mj.perception import Percept
 from apf_mj.progress import MotionMonitor, ProgressMonitor
 from apf_mj.sensing import Clearance, OraclePerception, Perception, RangefinderPerception
 from apf_mj.validation import check_numbers
-from apf_mj.world import Scenario
+from apf_mj.world import ObstacleContacts, Scenario
 
 
 class Status(StrEnum):
@@ -162,30 +162,6 @@ def make_perception(scenario: Scenario, config: RunConfig, clearance: Clearance,
     return RangefinderPerception(scenario.robot)
 
 
-class _Contacts:
-    """Finds contacts between the robot and an obstacle."""
-
-    def __init__(self, scenario: Scenario) -> None:
-        ngeom = scenario.model.ngeom
-        self._robot = np.zeros(ngeom, dtype=bool)
-        self._robot[scenario.robot.geoms] = True
-        self._obstacle = np.zeros(ngeom, dtype=bool)
-        self._obstacle[scenario.obstacle_geoms] = True
-        self._names = {o.geom: o.name for o in scenario.obstacles}
-
-    def hit(self, data: mujoco.MjData) -> str | None:
-        """Name of an obstacle the robot touches, else None."""
-        if data.ncon == 0:
-            return None
-        pairs = data.contact.geom[: data.ncon]
-        a, b = pairs[:, 0], pairs[:, 1]
-        touching = (self._robot[a] & self._obstacle[b]) | (self._robot[b] & self._obstacle[a])
-        if not touching.any():
-            return None
-        i = int(np.flatnonzero(touching)[0])
-        return self._names[int(b[i] if self._obstacle[b[i]] else a[i])]
-
-
 _WARNINGS = tuple(
     (name, int(kind)) for name, kind in mujoco.mjtWarning.__members__.items()
     if kind != mujoco.mjtWarning.mjNWARNING
@@ -243,7 +219,7 @@ def run(
     clearance = Clearance(scenario)
     reach = controller.params.rho0 + controller.radius
     perception = make_perception(scenario, config, clearance, reach)
-    contacts = _Contacts(scenario)
+    contacts = ObstacleContacts(model, robot, scenario.obstacles)
     progress = ProgressMonitor(config.stuck_window, config.stuck_progress)
     motion = MotionMonitor(config.stuck_window, config.stuck_motion)
     nstep = config.steps_per_update(model.opt.timestep)

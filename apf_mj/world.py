@@ -99,6 +99,31 @@ class Obstacle:
         return world[:, :2].min(axis=0), world[:, :2].max(axis=0)
 
 
+class ObstacleContacts:
+    """Finds contacts between the robot and an obstacle."""
+
+    def __init__(self, model: mujoco.MjModel, robot: Robot,
+                 obstacles: tuple[Obstacle, ...]) -> None:
+        """Mark the robot's geoms and the obstacles' once."""
+        self._robot = np.zeros(model.ngeom, dtype=bool)
+        self._robot[robot.geoms] = True
+        self._obstacle = np.zeros(model.ngeom, dtype=bool)
+        self._obstacle[[o.geom for o in obstacles]] = True
+        self._names = {o.geom: o.name for o in obstacles}
+
+    def hit(self, data: mujoco.MjData) -> str | None:
+        """Name of an obstacle the robot touches, else None."""
+        if data.ncon == 0:
+            return None
+        pairs = data.contact.geom[: data.ncon]
+        a, b = pairs[:, 0], pairs[:, 1]
+        touching = (self._robot[a] & self._obstacle[b]) | (self._robot[b] & self._obstacle[a])
+        if not touching.any():
+            return None
+        i = int(np.flatnonzero(touching)[0])
+        return self._names[int(b[i] if self._obstacle[b[i]] else a[i])]
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A world with the robot attached, compiled, and the task in it.
@@ -279,13 +304,9 @@ def _check_free(
                 raise ModelError(
                     f"{where}: {label} ({xy[0]:g}, {xy[1]:g}) is inside obstacle {obstacle.name!r}"
                 )
-    robot_geoms = set(robot.geoms.tolist())
-    obstacle_geoms = {o.geom: o.name for o in obstacles}
-    for g1, g2 in data.contact.geom[: data.ncon].tolist():
-        hit = obstacle_geoms.get(g2) if g1 in robot_geoms else (
-            obstacle_geoms.get(g1) if g2 in robot_geoms else None)
-        if hit is not None:
-            raise ModelError(
-                f"{start_from}: the robot at ({start.x:g}, {start.y:g}) collides with "
-                f"obstacle {hit!r} at t=0"
-            )
+    hit = ObstacleContacts(model, robot, obstacles).hit(data)
+    if hit is not None:
+        raise ModelError(
+            f"{start_from}: the robot at ({start.x:g}, {start.y:g}) collides with "
+            f"obstacle {hit!r} at t=0"
+        )

@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from apf_mj.perception import group_rays, hit_points, inflate, nearest_per_group
+from apf_mj.perception import Outline, group_rays, grow, hit_points, nearest_per_group
 
 N = 36
 SPACING = 2 * math.pi / N
@@ -119,18 +119,16 @@ def test_every_ray_on_one_obstacle_is_one_group():
     assert np.all(labels == 0)
 
 
-def test_inflate_moves_points_toward_the_robot_by_its_radius():
+def test_growing_by_a_circle_moves_points_toward_the_robot_by_its_radius():
     q = np.array([1.0, 1.0])
     points = np.array([[2.0, 1.0], [1.0, 1.1]])
-    grown = inflate(points, q, 0.2)
+    grown = grow(points, q, 0.7, Outline.circle(0.2))
     np.testing.assert_allclose(grown[0], [1.8, 1.0])
     # A point inside the radius keeps its bearing, just off the centre.
     assert grown[1][1] > 1.0 and np.linalg.norm(grown[1] - q) == pytest.approx(1e-3)
 
 
 def test_rectangle_outline_clearance_counts_the_corners():
-    from apf_mj.perception import Outline, grow
-
     box = Outline(0.25, 0.2, True)
     offsets = np.array([[0.5, 0.0], [0.0, -0.5], [0.35, 0.3], [0.1, 0.1]])
     np.testing.assert_allclose(box.clearance(offsets, 0.0),
@@ -141,6 +139,6 @@ def test_rectangle_outline_clearance_counts_the_corners():
     grown = grow(position + offsets[:3], position, 0.0, box)
     np.testing.assert_allclose(np.linalg.norm(grown - position, axis=1),
                                box.clearance(offsets[:3], 0.0))
-    circle = Outline.circle(0.2)
+    circle = Outline.circle(0.2)  # a circle ignores the heading
     np.testing.assert_allclose(grow(np.array([[1.5, 2.0]]), position, 0.3, circle),
-                               inflate(np.array([[1.5, 2.0]]), position, 0.2))
+                               [[1.3, 2.0]])
