@@ -19,12 +19,13 @@ from apf_mj.drive import (
     HeadingParams,
     Twist,
     WheelSpeeds,
-    force_to_twist,
-    stopping_speed,
+    forces_to_twists,
+    stopping_speeds,
 )
 from apf_mj.errors import ParameterError
 from apf_mj.fields import ApfParams, Field, classic_field, modified_field
 from apf_mj.perception import Outline, Percept, grow
+from apf_mj.stacking import Stack, stack_one
 
 FieldFunction = Callable[[np.ndarray, np.ndarray, np.ndarray, ApfParams], Field]
 
@@ -121,39 +122,13 @@ class Controller:
         """
         grown = grow(percept.points, position, yaw, self.outline)
         forces, mode, grown = self._forces(position, yaw, goal, grown, percept, dt)
-        distance = float(np.linalg.norm(goal - position))
-        twist = force_to_twist(forces.total, yaw, distance, self._heading)
-        twist = self._brake(twist, position, yaw, grown)
-        wheels = self.drive.limit(self.drive.wheels(twist), self._wheels, dt)
-        self._wheels = wheels
-        return Command(forces, twist, wheels, grown, mode)
-
-    def _brake(self, twist: Twist, position: np.ndarray, yaw: float,
-               grown: np.ndarray) -> Twist:
-        """Slow down so the robot can stop before it touches an obstacle.
-
-        Driving forward, it must be able to stop before the nearest obstacle ahead. Turning, a
-        rectangle's corners swing out: they must be able to stop before the nearest obstacle.
-        """
-        if len(grown) == 0:
-            return twist
-        offsets = grown - position[None, :]
-        clearances = np.hypot(offsets[:, 0], offsets[:, 1])
-        deceleration = self._heading.brake_fraction * self.drive.max_wheel_accel \
-            * self.drive.wheel_radius
-        margin = self._heading.stop_margin
-        v, omega = twist
-        if v > 0:
-            bearings = np.arctan2(offsets[:, 1], offsets[:, 0]) - yaw
-            ahead = np.abs(np.angle(np.exp(1j * bearings))) <= self._heading.ahead_angle
-            if ahead.any():
-                v = min(v, stopping_speed(float(np.min(clearances[ahead])), deceleration,
-                                          margin))
-        if self.outline.rectangle and omega != 0.0:
-            corner = math.hypot(self.outline.half_length, self.outline.half_width)
-            swing = stopping_speed(float(np.min(clearances)), deceleration, margin) / corner
-            omega = math.copysign(min(abs(omega), max(swing, self._heading.min_turn)), omega)
-        return Twist(v, omega)
+        v, omega, wheels = steer(
+            forces.total.reshape(1, 2), position.reshape(1, 2), np.array([yaw]),
+            goal.reshape(1, 2), grown, np.zeros(len(grown), dtype=np.intp),
+            stack_one(self._heading), self.drive, self.outline,
+            np.array([self._wheels], dtype=float), dt)
+        self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
+        return Command(forces, Twist(float(v[0]), float(omega[0])), self._wheels, grown, mode)
 
     def _forces(self, position: np.ndarray, yaw: float, goal: np.ndarray, grown: np.ndarray,
                 percept: Percept, dt: float) -> tuple[Field, str, np.ndarray]:
@@ -163,3 +138,55 @@ class Controller:
         """
         return self._field(position, goal, grown, self.params), "field", grown
 
+
+
+def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.ndarray,
+          grown: np.ndarray, owner: np.ndarray, heading: Stack, drive: DiffDrive,
+          outline: Outline, previous: np.ndarray, dt: float
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """From resultant forces to limited wheel speeds, for ``B`` robots at once.
+
+    Each robot turns toward its force, slows so that it can stop before the nearest obstacle
+    ahead (and, for a rectangle, so that its swinging corners can stop before the nearest
+    obstacle), and its wheels are held within the drive's limits.
+
+    Args:
+        force: Resultant forces, shape (B, 2).
+        position: Robot centres, shape (B, 2) [m].
+        yaw: Headings, shape (B,) [rad].
+        goal: Goals, shape (B, 2) [m].
+        grown: Grown obstacle points of every robot, shape (K, 2) [m].
+        owner: Robot index of each point, shape (K,).
+        heading: :class:`HeadingParams` stacked over the robots.
+        drive: The robots' drive (one robot model for all).
+        outline: The robots' outline.
+        previous: The previous wheel command, shape (B, 2) [rad/s].
+        dt: Time since the previous command [s].
+
+    Returns:
+        Forward speeds [m/s] and yaw rates [rad/s], shape (B,), and wheel speeds (B, 2) [rad/s].
+    """
+    to_goal = goal - position
+    v, omega = forces_to_twists(force, yaw, np.hypot(to_goal[:, 0], to_goal[:, 1]), heading)
+    if len(grown):
+        runs = len(position)
+        offsets = grown - position[owner]
+        clearances = np.hypot(offsets[:, 0], offsets[:, 1])
+        bearing = np.arctan2(offsets[:, 1], offsets[:, 0]) - yaw[owner]
+        off_heading = np.abs((bearing + math.pi) % (2.0 * math.pi) - math.pi)
+        ahead = off_heading <= heading.ahead_angle[owner]
+        deceleration = heading.brake_fraction * drive.max_wheel_accel * drive.wheel_radius
+        nearest_ahead = np.full(runs, np.inf)
+        np.minimum.at(nearest_ahead, owner[ahead], clearances[ahead])
+        v = np.where(v > 0, np.minimum(v, stopping_speeds(nearest_ahead, deceleration,
+                                                          heading.stop_margin)), v)
+        if outline.rectangle:
+            nearest = np.full(runs, np.inf)
+            np.minimum.at(nearest, owner, clearances)
+            corner = math.hypot(outline.half_length, outline.half_width)
+            swing = stopping_speeds(nearest, deceleration, heading.stop_margin) / corner
+            omega = np.where(omega != 0.0, np.copysign(
+                np.minimum(np.abs(omega), np.maximum(swing, heading.min_turn)), omega), omega)
+    half = 0.5 * drive.track_width * omega
+    wanted = np.stack([(v - half) / drive.wheel_radius, (v + half) / drive.wheel_radius], axis=1)
+    return v, omega, drive.limit_many(wanted, previous, dt)

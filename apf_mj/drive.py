@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from apf_mj.stacking import Stack, stack_one
 from apf_mj.validation import check_numbers
 
 
@@ -78,14 +79,17 @@ class DiffDrive:
         Speed saturation scales both wheels by one factor, so the path's curvature is kept;
         the acceleration limit then bounds each wheel's change over ``dt`` [s].
         """
-        w = np.array(wanted, dtype=float)
-        peak = float(np.max(np.abs(w)))
-        if peak > self.max_wheel_speed:
-            w *= self.max_wheel_speed / peak
+        w = self.limit_many(np.array([wanted], dtype=float), np.array([previous], dtype=float),
+                            dt)
+        return WheelSpeeds(float(w[0, 0]), float(w[0, 1]))
+
+    def limit_many(self, wanted: np.ndarray, previous: np.ndarray, dt: float) -> np.ndarray:
+        """:meth:`limit` for ``B`` robots: wheel speeds (B, 2) [rad/s] -> (B, 2) [rad/s]."""
+        peak = np.max(np.abs(wanted), axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scale = np.where(peak > self.max_wheel_speed, self.max_wheel_speed / peak, 1.0)
         step = self.max_wheel_accel * dt
-        prev = np.array(previous, dtype=float)
-        w = np.clip(w, prev - step, prev + step)
-        return WheelSpeeds(float(w[0]), float(w[1]))
+        return np.clip(wanted * scale[:, None], previous - step, previous + step)
 
 
 @dataclass(frozen=True)
@@ -139,14 +143,31 @@ def force_to_twist(
     Returns:
         The commanded twist; zero when the force is zero.
     """
-    fx, fy = float(force[0]), float(force[1])
-    if fx == 0.0 and fy == 0.0:
-        return Twist(0.0, 0.0)
-    error = wrap_angle(math.atan2(fy, fx) - yaw)
-    omega = max(-params.max_yaw_rate, min(params.max_yaw_rate, params.heading_gain * error))
-    alignment = max(0.0, math.cos(error)) ** params.align_exponent
-    v = min(params.cruise_speed, params.approach_gain * goal_distance) * alignment
-    return Twist(v, omega)
+    v, omega = forces_to_twists(np.asarray(force, dtype=float).reshape(1, 2),
+                                np.array([yaw]), np.array([goal_distance]), stack_one(params))
+    return Twist(float(v[0]), float(omega[0]))
+
+
+def forces_to_twists(force: np.ndarray, yaw: np.ndarray, goal_distance: np.ndarray,
+                     params: Stack) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`force_to_twist` for ``B`` robots.
+
+    Args:
+        force: Resultant forces, shape (B, 2).
+        yaw: Headings, shape (B,) [rad].
+        goal_distance: Distances to the goal, shape (B,) [m].
+        params: :class:`HeadingParams` stacked over the robots.
+
+    Returns:
+        Forward speeds [m/s] and yaw rates [rad/s], each shape (B,).
+    """
+    fx, fy = force[:, 0], force[:, 1]
+    error = (np.arctan2(fy, fx) - yaw + math.pi) % (2.0 * math.pi) - math.pi
+    omega = np.clip(params.heading_gain * error, -params.max_yaw_rate, params.max_yaw_rate)
+    alignment = np.maximum(0.0, np.cos(error)) ** params.align_exponent
+    v = np.minimum(params.cruise_speed, params.approach_gain * goal_distance) * alignment
+    still = (fx == 0.0) & (fy == 0.0)
+    return np.where(still, 0.0, v), np.where(still, 0.0, omega)
 
 
 def stopping_speed(clearance_ahead: float, deceleration: float, margin: float) -> float:
@@ -157,5 +178,11 @@ def stopping_speed(clearance_ahead: float, deceleration: float, margin: float) -
         deceleration: Deceleration the robot can count on [m/s^2].
         margin: Room to leave when stopped [m].
     """
+    return float(stopping_speeds(np.array([clearance_ahead]), deceleration, margin)[0])
+
+
+def stopping_speeds(clearance_ahead: np.ndarray, deceleration: np.ndarray | float,
+                    margin: np.ndarray | float) -> np.ndarray:
+    """:func:`stopping_speed` elementwise [m/s]; ``inf`` clearance gives ``inf``."""
     room = clearance_ahead - margin
-    return math.sqrt(2.0 * deceleration * room) if room > 0 else 0.0
+    return np.sqrt(2.0 * deceleration * np.maximum(room, 0.0))

@@ -21,6 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from apf_mj.stacking import Stack, stack_one
 from apf_mj.validation import check_numbers
 
 MIN_RHO = 1e-3
@@ -172,29 +173,103 @@ def disappearing(
     return np.linalg.norm(obstacles - goal[None, :], axis=1) <= d_obstacle
 
 
-# --- the two methods ----------------------------------------------------------------------
+# --- the two methods, vectorised over runs -----------------------------------------------
+#
+# The run loop calls these: ``B`` robots at once, each with its own goal, parameters and
+# obstacle points. Obstacle points of all runs are concatenated; ``owner`` says whose each is.
+# Sums over a run's points run in the points' order (``np.bincount``), so a run's forces do not
+# depend on which other runs share the call: a batch of one is a single run.
+
+
+def _per_run(owner: np.ndarray, values: np.ndarray, runs: int) -> np.ndarray:
+    """Sum ``values`` (K,) or (K, 2) over each run's points, in order: shape (B,) or (B, 2)."""
+    if values.ndim == 1:
+        return np.bincount(owner, weights=values, minlength=runs)
+    return np.stack([np.bincount(owner, weights=values[:, j], minlength=runs)
+                     for j in range(values.shape[1])], axis=1)
+
+
+def _clearances(q: np.ndarray, points: np.ndarray, owner: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Unit vectors point -> robot (K, 2) and clearances rho >= ``MIN_RHO`` (K,) [m]."""
+    diff = q[owner] - points
+    rho = np.maximum(np.hypot(diff[:, 0], diff[:, 1]), MIN_RHO)
+    return diff / rho[:, None], rho
+
+
+def classic_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: np.ndarray,
+                   params: Stack) -> Field:
+    """Khatib's APF for ``B`` robots.
+
+    Args:
+        q: Robot positions, shape (B, 2) [m].
+        goal: Goals, shape (B, 2) [m].
+        points: Obstacle points of every run, shape (K, 2) [m].
+        owner: Run index of each point, shape (K,).
+        params: :class:`ApfParams` stacked over the runs.
+
+    Returns:
+        Attractive and repulsive forces, each shape (B, 2).
+    """
+    runs = len(q)
+    attractive = -params.k[:, None] * (q - goal)
+    unit, rho = _clearances(q, points, owner)
+    rho0 = params.rho0[owner]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        magnitude = np.where(rho <= rho0,
+                             params.eta[owner] * (1.0 / rho - 1.0 / rho0) / rho**2, 0.0)
+    return Field(attractive, _per_run(owner, magnitude[:, None] * unit, runs))
+
+
+def modified_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: np.ndarray,
+                    params: Stack) -> Field:
+    """The paper's method for ``B`` robots: conic attraction, GNRON repulsion, disappearance.
+
+    Arguments and result as :func:`classic_forces`.
+    """
+    runs = len(q)
+    to_goal = goal - q
+    rho_g = np.hypot(to_goal[:, 0], to_goal[:, 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        attractive = np.where((rho_g <= params.d)[:, None], params.k[:, None] * to_goal,
+                              (params.d * params.k / rho_g)[:, None] * to_goal)
+        n_rg = np.where((rho_g > 0)[:, None], to_goal / rho_g[:, None], 0.0)
+    unit, rho = _clearances(q, points, owner)
+    from_goal = points - goal[owner]
+    gone = (rho_g[owner] <= params.d_goal[owner]) \
+        & (np.hypot(from_goal[:, 0], from_goal[:, 1]) <= params.d_obstacle[owner])
+    rho0, eta, n, own_rho_g = params.rho0[owner], params.eta[owner], params.n[owner], \
+        rho_g[owner]
+    acting = (rho <= rho0) & ~gone
+    excess = np.where(acting, 1.0 / rho - 1.0 / rho0, 0.0)
+    f_rep1 = eta * excess * own_rho_g**n / rho**2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f_rep2 = np.where(acting, 0.5 * n * eta * excess**2 * own_rho_g ** (n - 1), 0.0)
+    repulsive = _per_run(owner, f_rep1[:, None] * unit, runs) \
+        + _per_run(owner, f_rep2, runs)[:, None] * n_rg
+    return Field(attractive, repulsive)
+
+
+def _single(forces, q: np.ndarray, goal: np.ndarray, obstacles: np.ndarray,
+            params: ApfParams) -> Field:
+    obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 2)
+    result = forces(np.asarray(q, dtype=float)[None, :], np.asarray(goal, dtype=float)[None, :],
+                    obstacles, np.zeros(len(obstacles), dtype=np.intp), stack_one(params))
+    return Field(result.attractive[0], result.repulsive[0])
 
 
 def classic_field(
     q: np.ndarray, goal: np.ndarray, obstacles: np.ndarray, params: ApfParams
 ) -> Field:
-    """The existing method of the paper: Khatib's APF."""
-    return Field(
-        attractive_force_quadratic(q, goal, params.k),
-        repulsive_force_classic(q, obstacles, params.eta, params.rho0),
-    )
+    """The existing method of the paper, Khatib's APF, for one robot (``(2,)`` forces)."""
+    return _single(classic_forces, q, goal, obstacles, params)
 
 
 def modified_field(
     q: np.ndarray, goal: np.ndarray, obstacles: np.ndarray, params: ApfParams
 ) -> Field:
-    """The paper's proposed method: conic attraction, GNRON repulsion, disappearance."""
-    obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 2)
-    kept = obstacles[~disappearing(q, obstacles, goal, params.d_obstacle, params.d_goal)]
-    return Field(
-        attractive_force_conic(q, goal, params.k, params.d),
-        repulsive_force_gnron(q, kept, goal, params.eta, params.rho0, params.n),
-    )
+    """The paper's method for one robot: conic attraction, GNRON repulsion, disappearance."""
+    return _single(modified_forces, q, goal, obstacles, params)
 
 
 def modified_potential(

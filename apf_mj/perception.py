@@ -8,7 +8,6 @@ ten rays pushes no harder than a post seen by one.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -98,8 +97,9 @@ def group_rays(
     hit = np.isfinite(ranges)
     if not hit.any():
         return labels
-    following = np.roll(np.arange(n), -1)
-    gap = np.linalg.norm(points - points[following], axis=1)
+    following = np.r_[1:n, 0]
+    step = points - points[following]
+    gap = np.sqrt(step[:, 0] * step[:, 0] + step[:, 1] * step[:, 1])
     reach = np.maximum(ranges, ranges[following])
     allowed = np.maximum(params.min_gap, params.gap_factor * spacing * reach)
     with np.errstate(invalid="ignore"):
@@ -113,8 +113,11 @@ def group_rays(
     order = (np.arange(n) + start) % n
     chain = np.cumsum(~link[(order - 1) % n]) - 1
     labels[order] = chain
+    # Number the chains that hold a hit 0..M-1, in scan order.
+    kept = np.zeros(int(chain[-1]) + 1, dtype=bool)
+    kept[labels[hit]] = True
+    labels[hit] = (np.cumsum(kept) - 1)[labels[hit]]
     labels[~hit] = -1
-    _, labels[hit] = np.unique(labels[hit], return_inverse=True)
     return labels
 
 
@@ -146,21 +149,24 @@ class Outline(NamedTuple):
         """A circle of ``radius`` [m]."""
         return cls(radius, radius, False)
 
-    def clearance(self, offsets: np.ndarray, yaw: float) -> np.ndarray:
+    def clearance(self, offsets: np.ndarray, yaw: float | np.ndarray) -> np.ndarray:
         """Distance from the outline to points at ``offsets`` (K, 2) from its centre [m].
 
-        Negative inside a circle; zero inside a rectangle.
+        ``yaw`` is the heading [rad], one for all points or one per point (K,). Negative inside
+        a circle; zero inside a rectangle.
         """
         offsets = np.asarray(offsets, dtype=float).reshape(-1, 2)
         if not self.rectangle:
             return np.hypot(offsets[:, 0], offsets[:, 1]) - self.half_length
-        c, s = math.cos(yaw), math.sin(yaw)
+        yaw = np.asarray(yaw, dtype=float)
+        c, s = (np.cos(yaw), np.sin(yaw)) if yaw.ndim else (
+            np.cos(yaw.reshape(1))[0], np.sin(yaw.reshape(1))[0])
         x = np.abs(c * offsets[:, 0] + s * offsets[:, 1]) - self.half_length
         y = np.abs(-s * offsets[:, 0] + c * offsets[:, 1]) - self.half_width
         return np.hypot(np.maximum(x, 0.0), np.maximum(y, 0.0))
 
 
-def grow(points: np.ndarray, position: np.ndarray, yaw: float, outline: Outline,
+def grow(points: np.ndarray, position: np.ndarray, yaw: float | np.ndarray, outline: Outline,
          floor: float = 1e-3) -> np.ndarray:
     """Move obstacle points toward the robot until their distance is their clearance.
 
@@ -171,8 +177,8 @@ def grow(points: np.ndarray, position: np.ndarray, yaw: float, outline: Outline,
 
     Args:
         points: Obstacle points, shape (M, 2) [m].
-        position: Robot centre, shape (2,) [m].
-        yaw: Robot heading [rad].
+        position: Robot centre, shape (2,), or one per point for many robots, (M, 2) [m].
+        yaw: Robot heading, or one per point, shape (M,) [rad].
         outline: The robot's outline.
         floor: Smallest distance left between a point and the centre [m].
 
@@ -180,9 +186,11 @@ def grow(points: np.ndarray, position: np.ndarray, yaw: float, outline: Outline,
         The moved points, shape (M, 2) [m].
     """
     points = np.asarray(points, dtype=float).reshape(-1, 2)
-    offset = points - position[None, :]
+    position = np.asarray(position, dtype=float)
+    centre = position.reshape(1, 2) if position.ndim == 1 else position
+    offset = points - centre
     distance = np.hypot(offset[:, 0], offset[:, 1])
     kept = np.maximum(outline.clearance(offset, yaw), floor)
     with np.errstate(invalid="ignore", divide="ignore"):
         scale = np.where(distance > 0, kept / distance, 0.0)
-    return position[None, :] + offset * scale[:, None]
+    return centre + offset * scale[:, None]

@@ -162,18 +162,18 @@ def make_perception(scenario: Scenario, config: RunConfig, clearance: Clearance,
     return RangefinderPerception(scenario.robot)
 
 
-_WARNINGS = tuple(
-    (name, int(kind)) for name, kind in mujoco.mjtWarning.__members__.items()
+_WARNING_NAMES = {
+    int(kind): name for name, kind in mujoco.mjtWarning.__members__.items()
     if kind != mujoco.mjtWarning.mjNWARNING
-)
+}
 
 
 def _warning(data: mujoco.MjData) -> str | None:
     """Name of the first MuJoCo warning raised so far, else None."""
-    for name, index in _WARNINGS:
-        if data.warning[index].number > 0:
-            return name
-    return None
+    raised = data.warning.number
+    if not raised.any():
+        return None
+    return _WARNING_NAMES[int(np.flatnonzero(raised)[0])]
 
 
 _SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
