@@ -6,7 +6,6 @@ control period with the robot's pose and the obstacle points its perception foun
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -20,6 +19,7 @@ from apf_mj.drive import (
     Twist,
     WheelSpeeds,
     forces_to_twists,
+    limit_wheels,
     stopping_speeds,
 )
 from apf_mj.errors import ParameterError
@@ -95,9 +95,7 @@ class Controller:
         self._field = self._resolve_field()
         if self.outline is None:
             self.outline = Outline.circle(self.radius)
-        self._heading = dataclasses.replace(
-            self.heading, cruise_speed=min(self.heading.cruise_speed, self.drive.max_speed)
-        )
+        self._heading = self.heading.capped(self.drive.max_speed)
         self._wheels = WheelSpeeds(0.0, 0.0)
 
     def _resolve_field(self) -> FieldFunction:
@@ -125,7 +123,7 @@ class Controller:
         v, omega, wheels = steer(
             forces.total.reshape(1, 2), position.reshape(1, 2), np.array([yaw]),
             goal.reshape(1, 2), grown, np.zeros(len(grown), dtype=np.intp),
-            stack_one(self._heading), self.drive, self.outline,
+            stack_one(self._heading), stack_one(self.drive), self.outline,
             np.array([self._wheels], dtype=float), dt)
         self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
         return Command(forces, Twist(float(v[0]), float(omega[0])), self._wheels, grown, mode)
@@ -141,7 +139,7 @@ class Controller:
 
 
 def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.ndarray,
-          grown: np.ndarray, owner: np.ndarray, heading: Stack, drive: DiffDrive,
+          grown: np.ndarray, owner: np.ndarray, heading: Stack, drive: Stack,
           outline: Outline, previous: np.ndarray, dt: float
           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """From resultant forces to limited wheel speeds, for ``B`` robots at once.
@@ -158,7 +156,7 @@ def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nda
         grown: Grown obstacle points of every robot, shape (K, 2) [m].
         owner: Robot index of each point, shape (K,).
         heading: :class:`HeadingParams` stacked over the robots.
-        drive: The robots' drive (one robot model for all).
+        drive: :class:`DiffDrive` stacked over the robots.
         outline: The robots' outline.
         previous: The previous wheel command, shape (B, 2) [rad/s].
         dt: Time since the previous command [s].
@@ -189,4 +187,4 @@ def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nda
                 np.minimum(np.abs(omega), np.maximum(swing, heading.min_turn)), omega), omega)
     half = 0.5 * drive.track_width * omega
     wanted = np.stack([(v - half) / drive.wheel_radius, (v + half) / drive.wheel_radius], axis=1)
-    return v, omega, drive.limit_many(wanted, previous, dt)
+    return v, omega, limit_wheels(wanted, previous, dt, drive)

@@ -8,6 +8,7 @@ counter-clockwise.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -79,17 +80,30 @@ class DiffDrive:
         Speed saturation scales both wheels by one factor, so the path's curvature is kept;
         the acceleration limit then bounds each wheel's change over ``dt`` [s].
         """
-        w = self.limit_many(np.array([wanted], dtype=float), np.array([previous], dtype=float),
-                            dt)
+        w = limit_wheels(np.array([wanted], dtype=float), np.array([previous], dtype=float), dt,
+                         stack_one(self))
         return WheelSpeeds(float(w[0, 0]), float(w[0, 1]))
 
-    def limit_many(self, wanted: np.ndarray, previous: np.ndarray, dt: float) -> np.ndarray:
-        """:meth:`limit` for ``B`` robots: wheel speeds (B, 2) [rad/s] -> (B, 2) [rad/s]."""
-        peak = np.max(np.abs(wanted), axis=1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            scale = np.where(peak > self.max_wheel_speed, self.max_wheel_speed / peak, 1.0)
-        step = self.max_wheel_accel * dt
-        return np.clip(wanted * scale[:, None], previous - step, previous + step)
+
+def limit_wheels(wanted: np.ndarray, previous: np.ndarray, dt: float, drive: Stack
+                 ) -> np.ndarray:
+    """:meth:`DiffDrive.limit` for ``B`` robots.
+
+    Args:
+        wanted: Wanted wheel speeds, shape (B, 2) [rad/s].
+        previous: The previous command, shape (B, 2) [rad/s].
+        dt: Time since the previous command [s].
+        drive: :class:`DiffDrive` stacked over the robots.
+
+    Returns:
+        The limited wheel speeds, shape (B, 2) [rad/s].
+    """
+    peak = np.max(np.abs(wanted), axis=1)
+    top = drive.max_wheel_speed
+    with np.errstate(divide="ignore", invalid="ignore"):
+        scale = np.where(peak > top, top / peak, 1.0)
+    step = (drive.max_wheel_accel * dt)[:, None]
+    return np.clip(wanted * scale[:, None], previous - step, previous + step)
 
 
 @dataclass(frozen=True)
@@ -122,6 +136,10 @@ class HeadingParams:
 
     def __post_init__(self) -> None:
         check_numbers(self)
+
+    def capped(self, max_speed: float) -> HeadingParams:
+        """These settings with the cruise speed at most ``max_speed`` [m/s]."""
+        return dataclasses.replace(self, cruise_speed=min(self.cruise_speed, max_speed))
 
 
 def wrap_angle(angle: float) -> float:

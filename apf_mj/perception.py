@@ -92,43 +92,80 @@ def group_rays(
         Labels 0..M-1 numbered along the scan, -1 for rays that hit nothing, shape (N,).
     """
     ranges = np.asarray(ranges, dtype=float)
-    n = len(ranges)
-    labels = np.full(n, -1, dtype=int)
+    return group_scans(ranges[None, :], np.asarray(points, dtype=float)[None], spacing,
+                       circular, params)[0]
+
+
+def group_scans(
+    ranges: np.ndarray,
+    points: np.ndarray,
+    spacing: float,
+    circular: bool,
+    params: GroupingParams = GroupingParams(),
+) -> np.ndarray:
+    """:func:`group_rays` for ``B`` scans of the same ray layout at once.
+
+    Args:
+        ranges: Ranges, shape (B, N) [m].
+        points: Hit points, shape (B, N, 2) [m].
+        spacing: Angle between neighbouring rays [rad].
+        circular: Whether the last ray neighbours the first.
+        params: Joining thresholds.
+
+    Returns:
+        Labels per scan, shape (B, N).
+    """
+    runs, n = ranges.shape
+    labels = np.full((runs, n), -1, dtype=np.intp)
     hit = np.isfinite(ranges)
-    if not hit.any():
+    if n == 0 or not hit.any():
         return labels
     following = np.r_[1:n, 0]
-    step = points - points[following]
-    gap = np.sqrt(step[:, 0] * step[:, 0] + step[:, 1] * step[:, 1])
-    reach = np.maximum(ranges, ranges[following])
+    step = points - points[:, following]
+    gap = np.sqrt(step[..., 0] * step[..., 0] + step[..., 1] * step[..., 1])
+    reach = np.maximum(ranges, ranges[:, following])
     allowed = np.maximum(params.min_gap, params.gap_factor * spacing * reach)
     with np.errstate(invalid="ignore"):
-        link = hit & hit[following] & (gap <= allowed)
+        link = hit & hit[:, following] & (gap <= allowed)
     if not circular:
-        link[-1] = False
-    if link.all():
-        labels[:] = 0
-        return labels
-    start = (int(np.flatnonzero(~link)[0]) + 1) % n
-    order = (np.arange(n) + start) % n
-    chain = np.cumsum(~link[(order - 1) % n]) - 1
-    labels[order] = chain
-    # Number the chains that hold a hit 0..M-1, in scan order.
-    kept = np.zeros(int(chain[-1]) + 1, dtype=bool)
-    kept[labels[hit]] = True
-    labels[hit] = (np.cumsum(kept) - 1)[labels[hit]]
+        link[:, -1] = False
+    # Start each scan just after a break, so no obstacle wraps around the scan's end.
+    breaks = ~link
+    start = (np.argmax(breaks, axis=1) + 1) % n
+    order = (np.arange(n)[None, :] + start[:, None]) % n
+    rows = np.arange(runs)[:, None]
+    chain = np.cumsum(breaks[rows, (order - 1) % n], axis=1) - 1
+    chain[~breaks.any(axis=1)] = 0  # one obstacle all round
+    labels[rows, order] = chain
+    # Number the chains that hold a hit 0..M-1 per scan, in scan order.
+    row, ray = np.nonzero(hit)
+    kept = np.zeros((runs, n), dtype=bool)
+    kept[row, labels[row, ray]] = True
+    rank = np.cumsum(kept, axis=1) - 1
+    labels[row, ray] = rank[row, labels[row, ray]]
     labels[~hit] = -1
     return labels
 
 
 def nearest_per_group(ranges: np.ndarray, labels: np.ndarray) -> np.ndarray:
     """Index of the nearest ray of each obstacle, in label order, shape (M,)."""
-    seen = np.flatnonzero(labels >= 0)
-    if len(seen) == 0:
-        return np.zeros(0, dtype=int)
-    by_label_then_range = seen[np.lexsort((ranges[seen], labels[seen]))]
-    first = np.r_[True, np.diff(labels[by_label_then_range]) != 0]
-    return by_label_then_range[first]
+    return nearest_per_scan_group(np.asarray(ranges)[None, :], np.asarray(labels)[None, :])[1]
+
+
+def nearest_per_scan_group(ranges: np.ndarray, labels: np.ndarray
+                           ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`nearest_per_group` for ``B`` scans (B, N): the scan and ray of each, by scan, label.
+
+    Ties go to the first ray of the obstacle.
+    """
+    n = labels.shape[1]
+    flat = labels.ravel()
+    seen = np.flatnonzero(flat >= 0)
+    key = (seen // n) * n + flat[seen]
+    ordered = seen[np.lexsort((ranges.ravel()[seen], key))]
+    ordered_key = (ordered // n) * n + flat[ordered]
+    first = ordered[np.r_[True, np.diff(ordered_key) != 0]] if len(ordered) else ordered
+    return first // n, first % n
 
 
 class Outline(NamedTuple):

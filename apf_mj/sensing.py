@@ -7,6 +7,7 @@ which the run loop uses to score clearance and which the oracle perception reuse
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -17,8 +18,10 @@ from apf_mj.perception import (
     GroupingParams,
     Percept,
     group_rays,
+    group_scans,
     hit_points,
     nearest_per_group,
+    nearest_per_scan_group,
 )
 from apf_mj.robot import Robot
 from apf_mj.world import Scenario
@@ -52,19 +55,38 @@ class RangefinderPerception:
     robot: Robot
     grouping: GroupingParams = field(default_factory=GroupingParams)
 
-    def sense(self, data: mujoco.MjData) -> Percept:
-        """Group the current scan into obstacles."""
+    def scan(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """The current ranges sorted by bearing (N,) [m] and hit points (N, 2) [m]."""
         ranges = read_ranges(self.robot, data)
         sites = self.robot.ray_sites
         origins = data.site_xpos[sites, :2]
         directions = data.site_xmat[sites][:, [2, 5]]
         directions = directions / np.linalg.norm(directions, axis=1, keepdims=True)
-        points = hit_points(origins, directions, ranges)
+        return ranges, hit_points(origins, directions, ranges)
+
+    def sense(self, data: mujoco.MjData) -> Percept:
+        """Group the current scan into obstacles."""
+        ranges, points = self.scan(data)
         labels = group_rays(
             ranges, points, self.robot.ray_spacing, self.robot.ray_circular, self.grouping
         )
         nearest = nearest_per_group(ranges, labels)
         return Percept(points[nearest], ranges, labels, points)
+
+    def sense_many(self, datas: Sequence[mujoco.MjData]) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`sense` for many runs of this robot, grouped in one go.
+
+        Returns:
+            The obstacle points of every run, shape (K, 2) [m], in run order, and the run
+            index of each, shape (K,).
+        """
+        scans = [self.scan(data) for data in datas]
+        ranges = np.stack([r for r, _ in scans])
+        points = np.stack([p for _, p in scans])
+        labels = group_scans(ranges, points, self.robot.ray_spacing, self.robot.ray_circular,
+                             self.grouping)
+        run, ray = nearest_per_scan_group(ranges, labels)
+        return points[run, ray], run
 
 
 class Clearance:

@@ -193,6 +193,112 @@ def _advance(model: mujoco.MjModel, data: mujoco.MjData, nstep: int, every: bool
     mujoco.mj_step(model, data, 1)
 
 
+class Episode:
+    """One run's bookkeeping: its data, path, clearance, monitors, and when it ends.
+
+    The single-run loop (:func:`run`) and the batched one (:mod:`apf_mj.batch`) share it, so a
+    run ends the same way in both.
+    """
+
+    def __init__(self, scenario: Scenario, config: RunConfig) -> None:
+        """Start ``scenario`` from its initial state."""
+        self.scenario, self.config = scenario, config
+        self.data = scenario.make_data()
+        self.clearance = Clearance(scenario)
+        self._contacts = ObstacleContacts(scenario.model, scenario.robot, scenario.obstacles)
+        self._monitors(config)
+        self.nstep = config.steps_per_update(scenario.model.opt.timestep)
+        self.dt = self.nstep * scenario.model.opt.timestep
+        self.status, self.detail = Status.TIMEOUT, ""
+        self.iteration = 0
+        self.path_length = 0.0
+        self.min_clearance = math.inf
+        self._previous, _ = scenario.robot.pose(self.data)
+        self.mode = "field"
+        self._started = wallclock.perf_counter()
+
+    def _monitors(self, config: RunConfig) -> None:
+        self._progress = ProgressMonitor(config.stuck_window, config.stuck_progress)
+        self._motion = MotionMonitor(config.stuck_window, config.stuck_motion)
+
+    def observe(self) -> tuple[np.ndarray, float, float, float]:
+        """Position (2,) [m], yaw [rad], goal distance [m] and exact clearance [m] now."""
+        position, yaw = self.scenario.robot.pose(self.data)
+        self.path_length += float(np.linalg.norm(position - self._previous))
+        self._previous = position
+        distance = float(np.linalg.norm(self.scenario.goal - position))
+        near = self.clearance.nearest(self.data)
+        self.min_clearance = min(self.min_clearance, near)
+        return position, yaw, distance, near
+
+    def command(self, wheels: Sequence[float], mode: str) -> None:
+        """Apply one update's wheel speeds [rad/s]; a change of ``mode`` opens a new window."""
+        self.data.ctrl[list(self.scenario.robot.actuators)] = wheels
+        if mode != self.mode:
+            # A change of strategy (an escape starting or ending) opens a new window.
+            self.mode = mode
+            self._monitors(self.config)
+        self.iteration += 1
+
+    def measured(self) -> tuple[float, float]:
+        """Measured wheel speeds (left, right) [rad/s]."""
+        dofs = self.scenario.robot.wheel_dofs
+        return float(self.data.qvel[dofs[0]]), float(self.data.qvel[dofs[1]])
+
+    def end(self, status: Status, detail: str = "") -> bool:
+        """End the run with ``status``; returns True."""
+        self.status, self.detail = status, detail
+        return True
+
+    def judge(self, position: np.ndarray, distance: float) -> bool:
+        """Whether the run ends after this update, before the physics steps again."""
+        config, data = self.config, self.data
+        if distance <= config.goal_tolerance:
+            return self.end(Status.REACHED)
+        hit = self._contacts.hit(data)
+        if hit is not None:
+            return self.end(Status.COLLISION, f"touched {hit}")
+        no_progress = self._progress.update(data.time, distance)
+        stationary = self._motion.update(data.time, position[0], position[1])
+        if no_progress and (self.mode == "field" or stationary):
+            detail = f"no {config.stuck_progress:g} m of progress in {config.stuck_window:g} s"
+            if self.mode != "field":
+                detail += f" and no {config.stuck_motion:g} m of motion while in {self.mode}"
+            return self.end(Status.STUCK, detail)
+        if data.time >= config.time_limit:
+            return self.end(Status.TIMEOUT, f"time limit {config.time_limit:g} s")
+        return False
+
+    def diverged(self) -> bool:
+        """After stepping: whether MuJoCo warned or the state is no longer finite."""
+        data = self.data
+        warning = _warning(data)
+        if warning is not None or not (np.all(np.isfinite(data.qpos))
+                                       and np.all(np.isfinite(data.qvel))):
+            return self.end(Status.DIVERGED, warning or "non-finite state")
+        return False
+
+    def outcome(self, method: str) -> Outcome:
+        """The outcome, as it stands now."""
+        wall = wallclock.perf_counter() - self._started
+        scenario, data = self.scenario, self.data
+        position, _ = scenario.robot.pose(data)
+        return Outcome(
+            status=self.status.value,
+            sim_time=float(data.time),
+            iterations=self.iteration,
+            path_length=self.path_length,
+            min_clearance=None if math.isinf(self.min_clearance) else self.min_clearance,
+            final_distance=float(np.linalg.norm(scenario.goal - position)),
+            wall_time=wall,
+            realtime_factor=float(data.time) / wall if wall > 0 else math.inf,
+            world=scenario.name,
+            method=method,
+            perception=self.config.perception,
+            detail=self.detail,
+        )
+
+
 def run(
     scenario: Scenario,
     controller: Controller,
@@ -214,98 +320,36 @@ def run(
         The outcome. ``stop`` or a Ctrl-C (``KeyboardInterrupt``) ends the run as
         ``interrupted``, and the observers still see the end.
     """
-    model, robot = scenario.model, scenario.robot
-    data = scenario.make_data()
-    clearance = Clearance(scenario)
+    model = scenario.model
+    episode = Episode(scenario, config)
+    data = episode.data
     reach = controller.params.rho0 + controller.radius
-    perception = make_perception(scenario, config, clearance, reach)
-    contacts = ObstacleContacts(model, robot, scenario.obstacles)
-    progress = ProgressMonitor(config.stuck_window, config.stuck_progress)
-    motion = MotionMonitor(config.stuck_window, config.stuck_motion)
-    nstep = config.steps_per_update(model.opt.timestep)
-    dt = nstep * model.opt.timestep
+    perception = make_perception(scenario, config, episode.clearance, reach)
     controller.reset()
     for observer in observers:
         observer.on_start(scenario, controller, config)
-
-    status, detail = Status.TIMEOUT, ""
-    iteration = 0
-    path_length = 0.0
-    min_clearance = math.inf
-    previous, _ = robot.pose(data)
-    mode = "field"
-    started = wallclock.perf_counter()
     try:
         while True:
-            position, yaw = robot.pose(data)
-            path_length += float(np.linalg.norm(position - previous))
-            previous = position
-            distance = float(np.linalg.norm(scenario.goal - position))
-            near = clearance.nearest(data)
-            min_clearance = min(min_clearance, near)
+            position, yaw, distance, near = episode.observe()
             percept = perception.sense(data)
-            command = controller.update(position, yaw, scenario.goal, percept, dt)
-            data.ctrl[list(robot.actuators)] = command.wheels
-            measured = (float(data.qvel[robot.wheel_dofs[0]]),
-                        float(data.qvel[robot.wheel_dofs[1]]))
-            info = StepInfo(iteration, float(data.time), position, yaw, distance, near,
-                            percept, command, measured, data)
-            if command.mode != mode:
-                # A change of strategy (an escape starting or ending) opens a new window.
-                mode = command.mode
-                progress = ProgressMonitor(config.stuck_window, config.stuck_progress)
-                motion = MotionMonitor(config.stuck_window, config.stuck_motion)
+            command = controller.update(position, yaw, scenario.goal, percept, episode.dt)
+            info = StepInfo(episode.iteration, float(data.time), position, yaw, distance, near,
+                            percept, command, episode.measured(), data)
+            episode.command(command.wheels, command.mode)
             for observer in observers:
                 observer.on_step(info)
-            iteration += 1
-
             reason = stop() if stop is not None else None
             if reason:
-                status, detail = Status.INTERRUPTED, reason
+                episode.end(Status.INTERRUPTED, reason)
                 break
-            if distance <= config.goal_tolerance:
-                status = Status.REACHED
+            if episode.judge(position, distance):
                 break
-            hit = contacts.hit(data)
-            if hit is not None:
-                status, detail = Status.COLLISION, f"touched {hit}"
-                break
-            no_progress = progress.update(data.time, distance)
-            stationary = motion.update(data.time, position[0], position[1])
-            if no_progress and (mode == "field" or stationary):
-                status = Status.STUCK
-                detail = f"no {config.stuck_progress:g} m of progress in {config.stuck_window:g} s"
-                if mode != "field":
-                    detail += f" and no {config.stuck_motion:g} m of motion while in {mode}"
-                break
-            if data.time >= config.time_limit:
-                status, detail = Status.TIMEOUT, f"time limit {config.time_limit:g} s"
-                break
-
-            _advance(model, data, nstep, config.sense_every_step)
-            warning = _warning(data)
-            if warning is not None or not (np.all(np.isfinite(data.qpos))
-                                           and np.all(np.isfinite(data.qvel))):
-                status, detail = Status.DIVERGED, warning or "non-finite state"
+            _advance(model, data, episode.nstep, config.sense_every_step)
+            if episode.diverged():
                 break
     except KeyboardInterrupt:
-        status, detail = Status.INTERRUPTED, "SIGINT"
-    wall = wallclock.perf_counter() - started
-    position, _ = robot.pose(data)
-    outcome = Outcome(
-        status=status.value,
-        sim_time=float(data.time),
-        iterations=iteration,
-        path_length=path_length,
-        min_clearance=None if math.isinf(min_clearance) else min_clearance,
-        final_distance=float(np.linalg.norm(scenario.goal - position)),
-        wall_time=wall,
-        realtime_factor=float(data.time) / wall if wall > 0 else math.inf,
-        world=scenario.name,
-        method=controller.method,
-        perception=config.perception,
-        detail=detail,
-    )
+        episode.end(Status.INTERRUPTED, "SIGINT")
+    outcome = episode.outcome(controller.method)
     for observer in observers:
         observer.on_end(outcome)
     return outcome

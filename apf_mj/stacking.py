@@ -27,6 +27,10 @@ class Stack:
         """Number of runs."""
         return len(next(iter(self.__dict__.values())))
 
+    def take(self, runs: np.ndarray) -> Stack:
+        """The stack of the runs at indices ``runs``."""
+        return Stack({name: array[runs] for name, array in self.__dict__.items()})
+
     def __getattr__(self, name: str) -> np.ndarray:
         """Every field was set in ``__init__``; anything else is an error."""
         raise AttributeError(f"stacked parameters have no field {name!r}")

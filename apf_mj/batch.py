@@ -1,0 +1,177 @@
+"""Many independent runs stepped together: threaded physics, one vectorised controller.
+
+A sweep runs the same robot through many worlds and parameter sets. Run one at a time, each
+controller update pays Python's cost per NumPy call for one robot; here one update serves all of
+them. Each update, for the runs still going:
+
+1. the rangefinder scans of every run are grouped into obstacles in one call
+   (:meth:`~apf_mj.sensing.RangefinderPerception.sense_many`);
+2. the field, the steering and the wheel limits are evaluated for all runs at once, with each
+   run's own parameters stacked into arrays (:func:`~apf_mj.fields.modified_forces`,
+   :func:`~apf_mj.controller.steer`);
+3. the physics of every run advances one control period on a thread pool; ``mj_step`` releases
+   the GIL, so the threads use separate cores.
+
+The kernels a single run uses are the same, with a batch of one, and each run's numbers do not
+depend on the others in its batch, so a run's outcome here is the outcome it has alone
+(``tests/test_batch.py`` checks it). What each run's bookkeeping needs (its clearance, contacts,
+monitors and ending) is :class:`~apf_mj.sim.Episode`, shared with the single loop.
+
+``mujoco.rollout`` steps many states in C too, but it returns states and sensor readings only:
+the loop needs each run's contacts, sites and distance queries after every control period, which
+it would have to rebuild with an extra ``mj_forward`` per run. Stepping each run's own
+``MjData`` on a thread pool gives them for free.
+
+The field methods (``classic``, ``modified``) run batched; ``escape`` keeps a map and a planner
+per run and is refused with an error.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+
+import mujoco
+import numpy as np
+
+from apf_mj.controller import steer
+from apf_mj.errors import ParameterError
+from apf_mj.fields import classic_forces, modified_forces
+from apf_mj.methods import METHOD_NAMES, Settings
+from apf_mj.perception import grow
+from apf_mj.sensing import RangefinderPerception
+from apf_mj.sim import _SENSORS_OFF, Episode, Outcome, RunConfig
+from apf_mj.stacking import stack
+from apf_mj.world import Scenario
+
+KERNELS = {"classic": classic_forces, "modified": modified_forces}
+"""The vectorised force of each method that runs batched."""
+
+
+def run_batch(
+    scenarios: Sequence[Scenario],
+    method: str,
+    settings: Sequence[Settings] | Settings | None = None,
+    config: RunConfig = RunConfig(),
+    threads: int | None = None,
+    on_done: Callable[[int, Outcome], None] | None = None,
+) -> list[Outcome]:
+    """Run every scenario to its end with one field method, all runs stepped together.
+
+    Args:
+        scenarios: The runs; one robot model for all (the same robot file). Each run needs its
+            own compiled scenario, even for the same world.
+        method: ``classic`` or ``modified``.
+        settings: Settings for every run, or one per run (default: the defaults).
+        config: Control period and ending conditions, shared by all runs; rangefinder
+            perception, sensors at the control rate.
+        threads: Threads stepping the physics (default: the CPUs this process may use).
+        on_done: Called with a run's index and outcome as it ends.
+
+    Returns:
+        The outcomes, in the order of ``scenarios``.
+
+    Raises:
+        ParameterError: A method that cannot run batched, settings that do not match the runs,
+            runs of different robots, a shared scenario, or a perception other than the
+            rangefinders.
+    """
+    if method not in KERNELS:
+        known = ", ".join(KERNELS)
+        if method in METHOD_NAMES:
+            raise ParameterError(f"method {method!r} keeps a map per run and cannot run "
+                                 f"batched; batched methods: {known}")
+        raise ParameterError(f"unknown method {method!r}; batched methods: {known}")
+    if config.perception != "rangefinder" or config.sense_every_step:
+        raise ParameterError("batched runs use the rangefinders, sensed at the control rate")
+    runs = len(scenarios)
+    if runs == 0:
+        return []
+    settings = Settings() if settings is None else settings
+    per_run = [settings] * runs if isinstance(settings, Settings) else list(settings)
+    if len(per_run) != runs:
+        raise ParameterError(f"{len(per_run)} settings for {runs} runs")
+    if len({s.robot_path for s in scenarios}) != 1:
+        raise ParameterError("batched runs must share one robot file")
+    if len({id(s.model) for s in scenarios}) != runs:
+        raise ParameterError("each batched run needs its own compiled scenario")
+    if len({config.steps_per_update(s.model.opt.timestep) * s.model.opt.timestep
+            for s in scenarios}) != 1:
+        raise ParameterError("batched runs must share one control period in physics steps")
+
+    robot = scenarios[0].robot
+    outline = robot.outline
+    if any(s.robot.outline != outline for s in scenarios):
+        raise ParameterError("batched runs must share one robot outline")
+    # The drive's geometry is read from each compiled model and may differ in the last bits.
+    drive = stack([s.robot.drive for s in scenarios])
+    kernel = KERNELS[method]
+    perception = RangefinderPerception(robot)
+    apf = stack([s.apf for s in per_run])
+    heading = stack([s.heading.capped(c.robot.drive.max_speed)
+                     for s, c in zip(per_run, scenarios, strict=True)])
+    goals = np.array([s.goal for s in scenarios], dtype=float).reshape(runs, 2)
+    episodes = [Episode(s, config) for s in scenarios]
+    wheels = np.zeros((runs, 2))
+    outcomes: list[Outcome | None] = [None] * runs
+    live = np.arange(runs)
+    workers = threads or len(os.sched_getaffinity(0))
+
+    def finish(i: int) -> None:
+        outcomes[i] = episodes[i].outcome(method)
+        if on_done is not None:
+            on_done(int(i), outcomes[i])
+
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        while len(live):
+            observed = [episodes[i].observe() for i in live]
+            position = np.array([o[0] for o in observed])
+            yaw = np.array([o[1] for o in observed])
+            points, owner = perception.sense_many([episodes[i].data for i in live])
+            grown = grow(points, position[owner], yaw[owner], outline)
+            forces = kernel(position, goals[live], grown, owner, apf.take(live))
+            _, _, command = steer(forces.total, position, yaw, goals[live], grown, owner,
+                                  heading.take(live), drive.take(live), outline, wheels[live],
+                                  episodes[live[0]].dt)
+            wheels[live] = command
+            going = []
+            for j, i in enumerate(live):
+                episode = episodes[i]
+                episode.command(command[j], "field")
+                if episode.judge(observed[j][0], observed[j][2]):
+                    finish(i)
+                else:
+                    going.append(i)
+            _advance_all(pool, workers, [episodes[i] for i in going])
+            still = []
+            for i in going:
+                if episodes[i].diverged():
+                    finish(i)
+                else:
+                    still.append(i)
+            live = np.array(still, dtype=np.intp)
+    return outcomes  # type: ignore[return-value]
+
+
+def _advance_all(pool: ThreadPoolExecutor, workers: int, episodes: Sequence[Episode]) -> None:
+    """Advance every episode one control period: sensors off, then on for the last step."""
+    if not episodes:
+        return
+    models = [e.scenario.model for e in episodes]
+    flags = [m.opt.disableflags for m in models]
+    chunks = [episodes[k::workers] for k in range(min(workers, len(episodes)))]
+
+    def step(chunk: Sequence[Episode], last: bool) -> None:
+        for e in chunk:
+            mujoco.mj_step(e.scenario.model, e.data, 1 if last else e.nstep - 1)
+
+    if episodes[0].nstep > 1:
+        for model, flag in zip(models, flags, strict=True):
+            model.opt.disableflags = flag | _SENSORS_OFF
+        try:
+            list(pool.map(step, chunks, [False] * len(chunks)))
+        finally:
+            for model, flag in zip(models, flags, strict=True):
+                model.opt.disableflags = flag
+    list(pool.map(step, chunks, [True] * len(chunks)))
