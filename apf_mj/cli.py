@@ -319,6 +319,15 @@ def _parser() -> argparse.ArgumentParser:
                              help="simulated time per repeat [s] (default: 20)")
     perf_parser.add_argument("--repeats", type=_jobs, default=3, metavar="N",
                              help="repeats per case; the median is kept (default: 3)")
+    perf_parser.add_argument("--batch", type=_jobs, default=0, metavar="N",
+                             help="also run N runs (eta 1..4) one by one and batched, and "
+                                  "compare their throughput (field methods only)")
+    perf_parser.add_argument("--scaling", action="store_true",
+                             help="also measure cost and peak memory with 36/180/360 rays and "
+                                  "10/100/1000 obstacles, and memory over a long recorded run")
+    perf_parser.add_argument("--long", type=_positive, default=1800.0, metavar="S",
+                             help="simulated length of the long run of --scaling [s] "
+                                  "(default: 1800)")
     _add_settings_options(perf_parser)
     perf_parser.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -683,12 +692,23 @@ def _import_sdf(args: argparse.Namespace) -> int:
 
 
 def _perf(args: argparse.Namespace) -> int:
-    from apf_mj.perf import measure
+    from apf_mj.perf import measure, measure_batch, scaling
 
     settings = _settings(args)
     robot = args.robot if args.robot is not None else default_robot()
-    scenario = load_scenario(resolve_world(args.world), robot)
+    world = resolve_world(args.world)
+    if args.batch and args.method == "escape":
+        raise InputError("--batch: method escape cannot run batched; use --method modified "
+                         "or classic")
+    scenario = load_scenario(world, robot)
     result = measure(scenario, args.duration, args.repeats, args.method, settings)
+    if args.batch:
+        result["batch"] = measure_batch(world, robot, args.batch, args.duration,
+                                        "modified" if args.method == "escape" else args.method)
+    if args.scaling:
+        say = None if args.json else (lambda case: print(f"  scaling: {case} ...", flush=True))
+        result["scaling"] = scaling(robot, world, min(args.duration, 10.0), args.method,
+                                    args.long, say)
     if args.json:
         print(json.dumps(result))
         return 0
@@ -705,6 +725,25 @@ def _perf(args: argparse.Namespace) -> int:
           f"{result['ratio_full_vs_naive']:.2f}")
     print(f"  per controller update: controller {result['controller_us_per_update']:.0f} us, "
           f"recording {result['recording_us_per_update']:.0f} us")
+    if args.batch:
+        b = result["batch"]
+        same = "identical outcomes" if b["identical_outcomes"] else "OUTCOMES DIFFER"
+        print(f"  {b['runs']} runs one by one {b['single_steps_per_second']:.0f} steps/s, "
+              f"batched on {b['threads']} threads {b['batch_steps_per_second']:.0f} steps/s "
+              f"(x{b['ratio_batch_vs_single']:.2f}, {same})")
+    if args.scaling:
+        for kind in ("rays", "obstacles"):
+            for case in result["scaling"][kind]:
+                print(f"  {case['rays']:>4} rays {case['obstacles']:>5} obstacles: floor "
+                      f"{case['floor_steps_per_second']:>7.0f} steps/s, full "
+                      f"{case['full_steps_per_second']:>7.0f} ({case['ratio_full_vs_floor']:.2f}),"
+                      f" controller {case['controller_us_per_update']:.0f} us/update, peak "
+                      f"{case['peak_rss_mb']:.0f} MB")
+        long = result["scaling"]["long_run"]
+        print(f"  long recorded run {long['sim_time']:.0f} s: resident memory "
+              f"{long['rss_mb_first_tenth']:.0f} MB in the first tenth, "
+              f"{long['rss_mb_last_tenth']:.0f} MB in the last, max {long['rss_mb_max']:.0f} MB;"
+              f" recording {long['recording_mb']:.0f} MB")
     return 0
 
 

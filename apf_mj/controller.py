@@ -138,6 +138,15 @@ class Controller:
 
 
 
+def _per_run_min(owner: np.ndarray, values: np.ndarray, runs: int) -> np.ndarray:
+    """The smallest of each run's ``values``, ``inf`` for a run with none, shape (B,)."""
+    if runs == 1:
+        return np.array([values.min() if len(values) else np.inf])
+    smallest = np.full(runs, np.inf)
+    np.minimum.at(smallest, owner, values)
+    return smallest
+
+
 def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.ndarray,
           grown: np.ndarray, owner: np.ndarray, heading: Stack, drive: Stack,
           outline: Outline, previous: np.ndarray, dt: float
@@ -174,13 +183,11 @@ def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nda
         off_heading = np.abs((bearing + math.pi) % (2.0 * math.pi) - math.pi)
         ahead = off_heading <= heading.ahead_angle[owner]
         deceleration = heading.brake_fraction * drive.max_wheel_accel * drive.wheel_radius
-        nearest_ahead = np.full(runs, np.inf)
-        np.minimum.at(nearest_ahead, owner[ahead], clearances[ahead])
+        nearest_ahead = _per_run_min(owner[ahead], clearances[ahead], runs)
         v = np.where(v > 0, np.minimum(v, stopping_speeds(nearest_ahead, deceleration,
                                                           heading.stop_margin)), v)
         if outline.rectangle:
-            nearest = np.full(runs, np.inf)
-            np.minimum.at(nearest, owner, clearances)
+            nearest = _per_run_min(owner, clearances, runs)
             corner = math.hypot(outline.half_length, outline.half_width)
             swing = stopping_speeds(nearest, deceleration, heading.stop_margin) / corner
             omega = np.where(omega != 0.0, np.copysign(

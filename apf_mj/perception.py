@@ -120,7 +120,7 @@ def group_scans(
     hit = np.isfinite(ranges)
     if n == 0 or not hit.any():
         return labels
-    following = np.r_[1:n, 0]
+    following = np.arange(1, n + 1) % n
     step = points - points[:, following]
     gap = np.sqrt(step[..., 0] * step[..., 0] + step[..., 1] * step[..., 1])
     reach = np.maximum(ranges, ranges[:, following])
@@ -164,7 +164,8 @@ def nearest_per_scan_group(ranges: np.ndarray, labels: np.ndarray
     key = (seen // n) * n + flat[seen]
     ordered = seen[np.lexsort((ranges.ravel()[seen], key))]
     ordered_key = (ordered // n) * n + flat[ordered]
-    first = ordered[np.r_[True, np.diff(ordered_key) != 0]] if len(ordered) else ordered
+    first = ordered[np.concatenate(([True], ordered_key[1:] != ordered_key[:-1]))] \
+        if len(ordered) else ordered
     return first // n, first % n
 
 

@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from apf_mj.cli import main
 
 
@@ -22,3 +24,27 @@ def test_perf_json_has_every_case_and_consistent_ratios(capsys):
 def test_perf_bad_method(capsys):
     assert main(["perf", "--method", "teleport"]) == 2
     assert "--method: unknown method 'teleport'" in capsys.readouterr().err
+
+
+def test_a_ring_robot_can_be_resized_and_a_posts_world_has_its_count(tmp_path):
+    from apf_mj.perf import _posts_world, _ring_robot
+    from apf_mj.resources import builtin_worlds, default_robot
+    from apf_mj.world import load_scenario
+
+    robot = _ring_robot(default_robot(), 180, tmp_path)
+    world = _posts_world(100, tmp_path)
+    scenario = load_scenario(world, robot)
+    assert scenario.robot.ray_count == 180
+    assert len(scenario.obstacles) == 100
+    assert load_scenario(builtin_worlds()["empty"], robot).robot.ray_spacing == \
+        pytest.approx(2 * 3.141592653589793 / 180)
+
+
+def test_memory_of_a_long_recorded_run_does_not_grow_with_its_length(tmp_path):
+    from apf_mj.perf import _long_run, _posts_world
+    from apf_mj.resources import default_robot
+
+    result = _long_run(_posts_world(10, tmp_path), default_robot(), 120.0, "modified")
+    assert result["sim_time"] == pytest.approx(120.0, abs=0.05)
+    # Whatever the first tenth needed, the last tenth needs no more than a few MB on top.
+    assert result["rss_mb_last_tenth"] - result["rss_mb_first_tenth"] < 5.0
