@@ -32,7 +32,7 @@ from apf_mj.scoring import (
     yaw_rate_reversals,
 )
 from apf_mj.sim import RunConfig, StepInfo, run
-from apf_mj.world import Scenario, load_scenario
+from apf_mj.world import Pose2D, Scenario, load_scenario
 
 TRAIL_STEP = 0.1
 """Spacing of the trajectory points kept for pictures [m]."""
@@ -58,6 +58,8 @@ class Job:
         label: Name of the world in reports.
         optimal_time: BARN's optimal time for the world [s]; when set, the record gets the
             benchmark's success and score.
+        start: Start pose; the world's ``start`` site if not given.
+        record: MCAP file to record the run to; none if not given.
     """
 
     world: Path
@@ -67,6 +69,8 @@ class Job:
     config: RunConfig = field(default_factory=RunConfig)
     label: str = ""
     optimal_time: float | None = None
+    start: Pose2D | None = None
+    record: Path | None = None
 
 
 class _Trajectory:
@@ -128,13 +132,22 @@ def shortest_path(scenario: Scenario, radius: float | None = None) -> float:
 
 def run_job(job: Job) -> dict:
     """Run and score one job; the record has the :data:`RUN_FIELDS` and a ``trail``."""
-    scenario = load_scenario(job.world, job.robot)
+    scenario = load_scenario(job.world, job.robot, start=job.start)
     settings = Settings().with_values(dict(job.overrides))
     robot = scenario.robot
     controller = make_controller(job.method, robot.drive, robot.radius, robot.half_width,
                                  settings, robot.outline)
     trajectory = _Trajectory()
-    outcome = run(scenario, controller, job.config, [trajectory])
+    observers: list = [trajectory]
+    if job.record is not None:
+        import foxglove
+
+        from apf_mj.recording import McapRecording
+        from apf_mj.topics import Publisher
+
+        context = foxglove.Context()
+        observers += [Publisher(context), McapRecording(job.record, context)]
+    outcome = run(scenario, controller, job.config, observers)
     shortest = shortest_path(scenario, robot.half_width)
     record = outcome.to_dict()
     record["world"] = job.label or scenario.name
@@ -193,7 +206,8 @@ def resolve_suites(names: Sequence[str]) -> list[Path]:
 
 
 def run_jobs(jobs: Sequence[Job], workers: int, progress: bool,
-             runner: Callable[[Job], dict] = run_job) -> list[dict]:
+             runner: Callable[[Job], dict] = run_job,
+             on_result: Callable[[int, dict], None] | None = None) -> list[dict]:
     """Run ``jobs`` over ``workers`` processes (in this one if 1), in the order given back.
 
     Args:
@@ -201,34 +215,42 @@ def run_jobs(jobs: Sequence[Job], workers: int, progress: bool,
         workers: Processes to use.
         progress: Whether to show a progress bar on stderr.
         runner: The function that runs one job (module-level, so it can be pickled).
+        on_result: Told each job's index and record as soon as it is done.
     """
-    bar = _progress_bar(len(jobs)) if progress else None
+    bar = progress_bar(len(jobs)) if progress else None
     results: list[dict | None] = [None] * len(jobs)
     try:
         if workers <= 1:
             for i, job in enumerate(jobs):
                 results[i] = runner(job)
-                _tick(bar, results[i])
+                if on_result is not None:
+                    on_result(i, results[i])
+                tick(bar, results[i])
         else:
             context = multiprocessing.get_context("spawn")
             with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
                 futures = {pool.submit(runner, job): i for i, job in enumerate(jobs)}
                 for future in as_completed(futures):
-                    results[futures[future]] = future.result()
-                    _tick(bar, results[futures[future]])
+                    i = futures[future]
+                    results[i] = future.result()
+                    if on_result is not None:
+                        on_result(i, results[i])
+                    tick(bar, results[i])
     finally:
         if bar is not None:
             bar.close()
     return [r for r in results if r is not None]
 
 
-def _progress_bar(total: int):
+def progress_bar(total: int):
+    """A progress bar on stderr for ``total`` runs."""
     from tqdm import tqdm
 
     return tqdm(total=total, unit="run", file=sys.stderr, dynamic_ncols=True)
 
 
-def _tick(bar, record: dict | None) -> None:
+def tick(bar, record: dict | None) -> None:
+    """Advance ``bar`` (if any) by one finished run."""
     if bar is not None and record is not None:
         bar.set_postfix_str(f"{record['world']} {record['method']}: {record['status']}",
                             refresh=False)

@@ -707,8 +707,8 @@ def _perf(args: argparse.Namespace) -> int:
                                         "modified" if args.method == "escape" else args.method)
     if args.scaling:
         say = None if args.json else (lambda case: print(f"  scaling: {case} ...", flush=True))
-        result["scaling"] = scaling(robot, world, min(args.duration, 10.0), args.method,
-                                    args.long, say)
+        result["scaling"] = scaling(robot, world, builtin_worlds()["empty"],
+                                    min(args.duration, 10.0), args.method, args.long, say)
     if args.json:
         print(json.dumps(result))
         return 0

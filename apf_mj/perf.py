@@ -18,7 +18,6 @@ import math
 import multiprocessing
 import os
 import re
-import resource
 import tempfile
 import time
 from collections.abc import Callable
@@ -237,10 +236,16 @@ def _posts_world(count: int, folder: Path, seed: int = 0) -> Path:
     return path
 
 
-def _rss() -> float:
-    """Resident memory of this process now [MB]."""
-    with open("/proc/self/statm") as f:
-        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
+def _memory(field: str = "VmRSS") -> float:
+    """A memory figure of this process from ``/proc/self/status`` [MB].
+
+    ``VmRSS`` is the resident memory now, ``VmHWM`` its peak since the process started.
+    """
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith(field + ":"):
+                return int(line.split()[1]) / 1e3
+    raise OSError(f"/proc/self/status has no {field}")
 
 
 def _case(world: Path, robot: Path, duration: float, method: str) -> dict[str, float]:
@@ -256,7 +261,7 @@ def _case(world: Path, robot: Path, duration: float, method: str) -> dict[str, f
             "full_steps_per_second": full.steps_per_second,
             "ratio_full_vs_floor": full.steps_per_second / floor.steps_per_second,
             "controller_us_per_update": 1e6 * per_update,
-            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3}
+            "peak_rss_mb": _memory("VmHWM")}
 
 
 class _MemoryProbe:
@@ -271,7 +276,7 @@ class _MemoryProbe:
     def on_step(self, info) -> None:
         """Sample when due."""
         if info.time >= self._next:
-            self.samples.append((info.time, _rss()))
+            self.samples.append((info.time, _memory()))
             self._next += self.every
 
     def on_end(self, outcome) -> None:
@@ -281,8 +286,8 @@ class _MemoryProbe:
 def _long_run(world: Path, robot: Path, duration: float, method: str) -> dict[str, object]:
     """A recorded run of ``duration`` simulated seconds, memory sampled along the way.
 
-    The goal is put 10 km away, so the robot keeps driving (through the world's obstacles, then
-    open floor) for the whole run.
+    The goal is put 10 km away, so the robot keeps driving for the whole run; the run keeps
+    the default stuck window, so nothing it keeps is meant to grow with the run's length.
     """
     import foxglove
 
@@ -296,7 +301,7 @@ def _long_run(world: Path, robot: Path, duration: float, method: str) -> dict[st
     with tempfile.TemporaryDirectory() as folder:
         context = foxglove.Context()
         path = Path(folder) / "long.mcap"
-        config = RunConfig(time_limit=duration, stuck_window=2 * duration)
+        config = RunConfig(time_limit=duration)
         outcome = run(scenario, controller, config,
                       [Publisher(context), McapRecording(path, context), probe])
         size = path.stat().st_size / 1e6
@@ -309,8 +314,8 @@ def _long_run(world: Path, robot: Path, duration: float, method: str) -> dict[st
             "rss_mb_max": max(rss), "samples": probe.samples}
 
 
-def scaling(robot: Path, world: Path, duration: float = 10.0, method: str = "modified",
-            long_duration: float = 1800.0,
+def scaling(robot: Path, world: Path, long_world: Path, duration: float = 10.0,
+            method: str = "modified", long_duration: float = 1800.0,
             progress: Callable[[str], None] | None = None) -> dict[str, object]:
     """How the cost grows with rays, obstacles and run length.
 
@@ -319,6 +324,7 @@ def scaling(robot: Path, world: Path, duration: float = 10.0, method: str = "mod
     Args:
         robot: A ring robot to resize to 36, 180 and 360 rays.
         world: The world of the ray cases.
+        long_world: The world of the long run, in which the goal is put 10 km away.
         duration: Simulated time per case [s].
         method: Controller method.
         long_duration: Simulated time of the recorded long run [s].
@@ -338,6 +344,6 @@ def scaling(robot: Path, world: Path, duration: float = 10.0, method: str = "mod
             result.setdefault(kind, []).append(pool.submit(_case, w, r, duration, method).result())
         if progress:
             progress(f"long run {long_duration:g} s")
-        result["long_run"] = pool.submit(_long_run, _posts_world(100, folder), robot,
-                                         long_duration, method).result()
+        result["long_run"] = pool.submit(_long_run, long_world, robot, long_duration,
+                                         method).result()
     return result

@@ -41,10 +41,11 @@ def test_a_ring_robot_can_be_resized_and_a_posts_world_has_its_count(tmp_path):
 
 
 def test_memory_of_a_long_recorded_run_does_not_grow_with_its_length(tmp_path):
-    from apf_mj.perf import _long_run, _posts_world
-    from apf_mj.resources import default_robot
+    from apf_mj.perf import _long_run
+    from apf_mj.resources import builtin_worlds, default_robot
 
-    result = _long_run(_posts_world(10, tmp_path), default_robot(), 120.0, "modified")
+    result = _long_run(builtin_worlds()["clutter"], default_robot(), 120.0, "modified")
     assert result["sim_time"] == pytest.approx(120.0, abs=0.05)
+    assert result["path_length"] > 30.0  # it kept driving
     # Whatever the first tenth needed, the last tenth needs no more than a few MB on top.
     assert result["rss_mb_last_tenth"] - result["rss_mb_first_tenth"] < 5.0
