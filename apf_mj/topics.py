@@ -14,7 +14,7 @@ the same messages.
 | ``/apf/state`` | JSON ``apf_mj.ApfState`` | every update |
 | ``/wheels`` | JSON ``apf_mj.Wheels`` | every update |
 | ``/scene/obstacles`` | ``foxglove.SceneUpdate``: obstacles and goal | at start, then every 1 s |
-| ``/scene/path`` | ``foxglove.SceneUpdate``: the trail driven so far | 5 Hz and at the end |
+| ``/scene/path`` | ``foxglove.SceneUpdate``: the trail driven so far (at most 1000 points) | 5 Hz and at the end |
 | ``/log`` | ``foxglove.Log``: start, mode changes, the end | on events |
 """
 
@@ -72,7 +72,10 @@ SCENE_PERIOD = 1.0
 PATH_PERIOD = 0.2
 """Sim time between updates of the trail [s]."""
 PATH_STEP = 0.02
-"""Distance the robot moves before the trail gets a new point [m]."""
+"""Distance the robot moves before the trail gets a new point, at first [m]."""
+PATH_MAX_POINTS = 1000
+"""Most points the trail keeps. Past it, every other point goes and the step doubles, so a run
+of any length costs the same memory and the same bytes per trail update."""
 ARROW_HEIGHT = 0.25
 """Height of the force arrows above the ground [m]."""
 ARROW_LENGTH = 1.0
@@ -230,6 +233,8 @@ class Publisher:
         self._scene_due = 0.0
         self._path_due = 0.0
         self._trail: list[Point3] = []
+        self._trail_xy: list[tuple[float, float]] = []
+        self._trail_step = PATH_STEP
         self._trail_end: tuple[float, float] | None = None
         self._mode: str | None = None
         self._last_time = 0.0
@@ -345,10 +350,15 @@ class Publisher:
     def _extend_trail(self, position: np.ndarray) -> None:
         x, y = float(position[0]), float(position[1])
         end = self._trail_end
-        if end is not None and math.hypot(x - end[0], y - end[1]) < PATH_STEP:
+        if end is not None and math.hypot(x - end[0], y - end[1]) < self._trail_step:
             return
         self._trail_end = (x, y)
         self._trail.append(Point3(x=x, y=y, z=0.02))
+        self._trail_xy.append((x, y))
+        if len(self._trail) > PATH_MAX_POINTS:
+            # An odd count: every other point, both ends kept.
+            self._trail, self._trail_xy = self._trail[::2], self._trail_xy[::2]
+            self._trail_step *= 2.0
 
     def _publish_path(self, ts: Timestamp, ns: int) -> None:
         line = LinePrimitive(

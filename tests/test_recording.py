@@ -364,3 +364,19 @@ def test_escape_mode_changes_appear_on_log_and_state(tmp_path):
     assert any(line.startswith("mode: field -> escape") for line in logs)
     modes = {state["mode"] for _, state in messages["/apf/state"]}
     assert modes == {"field", "escape"}
+
+
+def test_the_trail_of_a_long_run_stays_bounded_and_keeps_its_ends():
+    from apf_mj.topics import PATH_MAX_POINTS, Publisher
+
+    publisher = Publisher(foxglove.Context())
+    publisher._trail, publisher._trail_xy = [], []
+    publisher._trail_step, publisher._trail_end = 0.02, None
+    for x in np.arange(0.0, 1000.0, 0.01):  # a 1 km drive
+        publisher._extend_trail(np.array([x, 0.0]))
+    trail = publisher._trail_xy
+    assert len(publisher._trail) == len(trail)
+    assert PATH_MAX_POINTS // 2 <= len(trail) <= PATH_MAX_POINTS
+    assert trail[0][0] == 0.0 and trail[-1][0] > 990.0
+    steps = np.diff([x for x, _ in trail])
+    assert steps.max() < 4 * steps.mean()  # thinned evenly, not just cut
