@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import signal
 import sys
 from collections.abc import Callable, Iterator, Sequence
@@ -266,6 +267,52 @@ def _parser() -> argparse.ArgumentParser:
                               help="skip the pictures even if matplotlib is installed")
     bench_parser.add_argument("--json", action="store_true",
                               help="print the summary and every run as one JSON object")
+
+    sweep_parser = commands.add_parser(
+        "sweep", help="sweep parameter values x method x world, locally or on Ray",
+        description="Run every combination of --grid values x method x world (x seed), each "
+                    "as in apf-mj bench, on this machine's process pool or as Ray tasks. "
+                    "Records are appended to runs.jsonl as they finish, so --resume DIR "
+                    "finishes an interrupted sweep; the output folder gets runs.csv, "
+                    "runs.json, report.md with a table per parameter pair, and a heat map per "
+                    "pair (plot extra).")
+    sweep_parser.add_argument("--suite", action="append", default=None,
+                              metavar="NAME_OR_FOLDER",
+                              help="a suite (all, basic, paper, traps), a folder of worlds or a "
+                                   "world file; repeatable (default: all)")
+    sweep_parser.add_argument("--methods", type=_methods, default=None, metavar="M1,M2",
+                              help=f"comma-separated methods (default: {','.join(METHOD_NAMES)})")
+    sweep_parser.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2",
+                              help="a parameter and its values, e.g. --grid eta=1,2,4 "
+                                   "(repeatable; every combination is run)")
+    sweep_parser.add_argument("--seeds", type=_jobs, default=1, metavar="N",
+                              help="runs per combination, each from a start offset by its seed "
+                                   "(seed 0: the world's start; default: 1)")
+    sweep_parser.add_argument("--jobs", type=_jobs, default=None, metavar="N",
+                              help="worker processes, or CPUs of a local Ray instance "
+                                   "(default: the number of cores)")
+    sweep_parser.add_argument("--executor", choices=("local", "ray"), default="local",
+                              help="local process pool (default) or Ray tasks (the ray extra)")
+    sweep_parser.add_argument("--address", default=None, metavar="ADDR",
+                              help="with --executor ray: the cluster to join (auto, HOST:PORT, "
+                                   "ray://HOST:PORT); without it a local instance is started")
+    sweep_parser.add_argument("--out", type=Path, default=None, metavar="DIR",
+                              help="output folder (default: logs/sweep-<UTC time>)")
+    sweep_parser.add_argument("--resume", type=Path, default=None, metavar="DIR",
+                              help="finish the sweep in DIR: run only what its runs.jsonl "
+                                   "does not hold")
+    sweep_parser.add_argument("--robot", type=Path, default=None, metavar="PATH",
+                              help="robot MJCF file (default: models/diffbot/diffbot.xml)")
+    _add_settings_options(sweep_parser)
+    sweep_parser.add_argument("--time-limit", type=_positive, default=defaults.time_limit,
+                              metavar="S", help=f"simulated-time limit per run [s] "
+                                                f"(default: {defaults.time_limit:g})")
+    sweep_parser.add_argument("--record", action="store_true",
+                              help="record every run to its own MCAP file under DIR/recordings")
+    sweep_parser.add_argument("--no-plots", action="store_true",
+                              help="skip the heat maps even if matplotlib is installed")
+    sweep_parser.add_argument("--json", action="store_true",
+                              help="print the summary and the pair tables as one JSON object")
 
     world_parser = commands.add_parser("world", help="make worlds: random layouts",
                                        description="Make world files.")
@@ -747,6 +794,98 @@ def _perf(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep_plan(args: argparse.Namespace):
+    from apf_mj import bench
+    from apf_mj.sweep import Grid, Plan
+
+    grid = Grid.parse(args.grid)
+    robot = (args.robot if args.robot is not None else default_robot()).resolve()
+    worlds = tuple(w.resolve() for w in bench.resolve_suites(args.suite or ["all"]))
+    for world in worlds:  # every world loads, before any run starts
+        load_scenario(world, robot)
+    return Plan(worlds, robot, tuple(args.methods or METHOD_NAMES), grid, args.seeds,
+                tuple(_settings(args).values().items()), args.time_limit, args.record)
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    import time
+
+    import mujoco
+
+    from apf_mj import __version__, sweep
+
+    if args.address is not None and args.executor != "ray":
+        raise InputError("--address goes with --executor ray")
+    if args.resume is not None:
+        out = args.resume
+        plan_file = out / sweep.PLAN_FILE
+        if not plan_file.is_file():
+            raise InputError(f"--resume {out}: no sweep there (no {sweep.PLAN_FILE})")
+        if args.out is not None and args.out.resolve() != out.resolve():
+            raise InputError(f"--resume {out} and --out {args.out} name different folders")
+        try:
+            plan = sweep.Plan.from_dict(json.loads(plan_file.read_text()))
+        except (ValueError, KeyError, TypeError) as exc:
+            raise InputError(f"{plan_file}: not a sweep plan ({exc})") from None
+        if args.grid and [r.run_id for r in _sweep_plan(args).runs(out)] != \
+                [r.run_id for r in plan.runs(out)]:
+            raise InputError(f"--resume {out}: the sweep given differs from the one there; "
+                             "give --resume DIR alone to finish it")
+    else:
+        plan = _sweep_plan(args)
+        out = _output_folder(args.out, "sweep")
+        (out / sweep.PLAN_FILE).write_text(json.dumps(plan.to_dict(), indent=1))
+    runs = plan.runs(out)
+    log = sweep.ResultLog(out / sweep.LOG_FILE)
+    done, todo = sweep.pending(runs, log)
+    log.rewrite(done)
+    workers = args.jobs or os.cpu_count() or 1
+    if not args.json:
+        combos = len(plan.grid.points())
+        print(f"sweep: {combos} parameter sets x {len(plan.methods)} methods x "
+              f"{len(plan.worlds)} worlds x {plan.seeds} seeds = {len(runs)} runs; "
+              f"{len(done)} done, {len(todo)} to run on {args.executor} ({workers} workers)",
+              flush=True)
+    started = time.perf_counter()
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        executed = sweep.execute(runs, todo, log, args.executor, workers, args.address,
+                                 progress=sys.stderr.isatty())
+    except KeyboardInterrupt as exc:
+        finished = len(log.read())
+        print(f"apf-mj: sweep interrupted: {finished} of {len(runs)} runs are in {log.path}; "
+              f"finish with: apf-mj sweep --resume {out}", file=sys.stderr)
+        return EXIT_TERMINATED if str(exc) == "SIGTERM" else EXIT_INTERRUPTED
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    wall = time.perf_counter() - started
+    records = sweep.ordered(runs, log.read())
+    meta = {
+        "kind": "sweep", "title": ", ".join(f"{k}={','.join(f'{v:g}' for v in vs)}"
+                                            for k, vs in plan.grid.axes),
+        "shape": f"{len(plan.grid.points())} parameter sets x {len(plan.methods)} methods x "
+                 f"{len(plan.worlds)} worlds x {plan.seeds} seeds",
+        "command": "apf-mj " + " ".join(sys.argv[1:]) if sys.argv[1:2] == ["sweep"]
+        else "apf-mj sweep",
+        "worlds": len(plan.worlds), "jobs": workers, "executor": args.executor,
+        "address": args.address, "wall_time": wall, "runs_this_time": executed,
+        "apf_mj_version": __version__, "mujoco_version": mujoco.__version__,
+        "robot": str(plan.robot), "methods": list(plan.methods), "plan": plan.to_dict(),
+    }
+    result = sweep.write_outputs(out, plan, records, meta, not args.no_plots)
+    if args.json:
+        print(json.dumps({"out": str(out), "meta": meta, **result}))
+        return 0
+    print(f"{len(records)} runs ({executed} this time, {wall:.1f} s) -> {out}/report.md")
+    for line in sweep.tables_markdown(result["pairs"])[4:]:
+        print(f"  {line}" if line else "")
+    return 0
+
+
+def _raise_interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
 def _recover(args: argparse.Namespace) -> int:
     from apf_mj.mcapfile import recover
 
@@ -763,7 +902,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = _parser().parse_args(argv)
         command = {"run": _run, "info": _info, "recover": _recover, "bench": _bench,
-                   "world": _world, "perf": _perf}[args.command]
+                   "world": _world, "perf": _perf, "sweep": _sweep}[args.command]
         return command(args)
     except ApfMjError as exc:
         print(f"apf-mj: error: {exc}", file=sys.stderr)

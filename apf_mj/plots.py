@@ -86,3 +86,32 @@ def plot_summary(summary: dict, methods: Sequence[str], path: Path, title: str) 
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
+
+
+def plot_heatmaps(tables: Sequence[dict], path: Path) -> None:
+    """One heat map per method of a sweep's pair table: success rate, path ratio written in."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(tables), figsize=(4.2 * len(tables), 3.8), squeeze=False)
+    for ax, t in zip(axes[0], tables, strict=True):
+        success = np.array([[np.nan if s is None else 100 * s for s in row]
+                            for row in t["success"]], dtype=float)
+        image = ax.imshow(success, origin="lower", cmap="viridis", vmin=0, vmax=100,
+                          aspect="auto")
+        columns = t["column_values"] or ["all"]
+        ax.set_xticks(range(len(columns)), [f"{c:g}" if t["columns"] else c for c in columns])
+        ax.set_yticks(range(len(t["row_values"])), [f"{v:g}" for v in t["row_values"]])
+        ax.set_xlabel(t["columns"] or "")
+        ax.set_ylabel(t["rows"])
+        ax.set_title(t["method"])
+        for i, row in enumerate(t["success"]):
+            for j, s in enumerate(row):
+                if s is None:
+                    continue
+                ratio = t["path_ratio"][i][j]
+                label = f"{100 * s:.0f} %" + ("" if ratio is None else f"\n{ratio:.2f}")
+                ax.text(j, i, label, ha="center", va="center", fontsize=8,
+                        color="white" if s < 0.6 else "black")
+    fig.colorbar(image, ax=axes[0].tolist(), label="reached the goal [%]")
+    fig.suptitle("success rate (and mean path / shortest path)")
+    fig.savefig(path, dpi=90)
+    plt.close(fig)

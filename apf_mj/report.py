@@ -41,11 +41,12 @@ def write_tables(out: Path, records: Sequence[dict], summary: dict, meta: dict,
 
 
 def markdown(records: Sequence[dict], summary: dict, meta: dict, methods: Sequence[str],
-             pictures: dict[str, str]) -> str:
-    """The bench report as Markdown."""
-    lines = [f"# apf-mj bench: {meta.get('title', 'report')}", ""]
+             pictures: dict[str, str], columns: Sequence[str] = ()) -> str:
+    """The bench report as Markdown; ``columns`` are record fields shown after the method."""
+    shape = meta.get("shape", f"{meta['worlds']} worlds x {len(methods)} methods")
+    lines = [f"# apf-mj {meta.get('kind', 'bench')}: {meta.get('title', 'report')}", ""]
     lines += [f"- command: `{meta['command']}`",
-              f"- {len(records)} runs: {meta['worlds']} worlds x {len(methods)} methods, "
+              f"- {len(records)} runs: {shape}, "
               f"{meta['jobs']} jobs, {meta['wall_time']:.1f} s wall time",
               f"- apf-mj {meta['apf_mj_version']}, mujoco {meta['mujoco_version']}, "
               f"robot {meta['robot']}", ""]
@@ -96,12 +97,18 @@ def markdown(records: Sequence[dict], summary: dict, meta: dict, methods: Sequen
 
     failures = [r for r in records if not r["reached"]]
     lines += ["## Runs that did not reach the goal", ""]
+    extra_head = "".join(f" {c} |" for c in columns)
+    extra_rule = " --- |" * len(columns)
+
+    def extra(r: dict) -> str:
+        return "".join(f" {_fmt(r.get(c), 3)} |" for c in columns)
+
     if failures:
-        lines += ["| world | method | outcome | why | final distance [m] | detail |",
-                  "| --- | --- | --- | --- | --- | --- |"]
+        lines += [f"| world | method |{extra_head} outcome | why | final distance [m] | detail |",
+                  f"| --- | --- |{extra_rule} --- | --- | --- | --- |"]
         for r in failures:
-            lines.append(f"| {r['world']} | {r['method']} | {r['status']} | {r['diagnosis']} "
-                         f"| {r['final_distance']:.2f} | {r['detail']} |")
+            lines.append(f"| {r['world']} | {r['method']} |{extra(r)} {r['status']} "
+                         f"| {r['diagnosis']} | {r['final_distance']:.2f} | {r['detail']} |")
     else:
         lines.append("None: every run reached its goal.")
     lines += ["", "Why: `local minimum` = the robot all but stopped (moved < 0.5 m in its last "
@@ -109,12 +116,14 @@ def markdown(records: Sequence[dict], summary: dict, meta: dict, methods: Sequen
               "`wandering` = it kept moving without getting closer.", ""]
 
     lines += ["## Every run", "",
-              "| world | method | outcome | sim time [s] | iterations | path [m] | shortest [m] "
-              "| ratio | min clearance [m] | heading change [rad/m] | yaw reversals | escapes |",
-              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+              f"| world | method |{extra_head} outcome | sim time [s] | iterations | path [m] "
+              "| shortest [m] | ratio | min clearance [m] | heading change [rad/m] "
+              "| yaw reversals | escapes |",
+              f"| --- | --- |{extra_rule} --- | --- | --- | --- | --- | --- | --- | --- | --- "
+              "| --- |"]
     for r in records:
         lines.append(
-            f"| {r['world']} | {r['method']} | {r['status']} | {r['sim_time']:.1f} "
+            f"| {r['world']} | {r['method']} |{extra(r)} {r['status']} | {r['sim_time']:.1f} "
             f"| {r['iterations']} | {r['path_length']:.1f} | {_fmt(r['shortest_path'], 1)} "
             f"| {_fmt(r['path_ratio'])} | {_fmt(r['min_clearance'], 3)} "
             f"| {r['heading_change_per_m']:.2f} | {r['yaw_reversals']} | {r.get('escapes', 0)} |")

@@ -369,3 +369,84 @@ def tables_markdown(tables: Sequence[dict]) -> list[str]:
             lines.append(f"| {a:g} | " + " | ".join(cells) + " |")
         lines.append("")
     return lines
+
+
+def pending(plan_runs: Sequence[SweepRun], log: ResultLog) -> tuple[list[dict], list[int]]:
+    """The records already in ``log`` and the indices of the runs still to do.
+
+    Raises:
+        InputError: The log holds a run the plan does not (it is another sweep's), or a run
+            twice.
+    """
+    ids = {run.run_id: i for i, run in enumerate(plan_runs)}
+    done = log.read()
+    seen: set[str] = set()
+    for record in done:
+        run_id = record.get("run_id")
+        if run_id not in ids:
+            raise InputError(f"{log.path}: run {run_id!r} is not in this sweep's plan")
+        if run_id in seen:
+            raise InputError(f"{log.path}: run {run_id!r} is there twice")
+        seen.add(run_id)
+    return done, [i for run, i in ids.items() if run not in seen]
+
+
+def execute(plan_runs: Sequence[SweepRun], todo: Sequence[int], log: ResultLog,
+            executor: str, workers: int, address: str | None, progress: bool) -> int:
+    """Run the runs at indices ``todo``, appending each record to ``log`` as it arrives.
+
+    Returns:
+        How many runs were done.
+    """
+    runs = [plan_runs[i] for i in todo]
+    count = 0
+
+    def keep(_: int, record: dict) -> None:
+        nonlocal count
+        log.append(record)
+        count += 1
+
+    if executor == "ray":
+        execute_ray(runs, workers, progress, keep, address)
+    else:
+        execute_local(runs, workers, progress, keep)
+    return count
+
+
+def ordered(plan_runs: Sequence[SweepRun], records: Sequence[dict]) -> list[dict]:
+    """``records`` in the plan's order, whatever order they finished in."""
+    index = {run.run_id: i for i, run in enumerate(plan_runs)}
+    return sorted(records, key=lambda r: index[r["run_id"]])
+
+
+def write_outputs(out: Path, plan: Plan, records: Sequence[dict], meta: dict,
+                  plots_wanted: bool) -> dict[str, object]:
+    """``runs.csv``, ``runs.json``, ``report.md`` and a heat map per pair (``plot`` extra).
+
+    Returns:
+        The per-method summary and the pair tables.
+    """
+    from apf_mj import plots, report
+
+    methods = list(plan.methods)
+    summary = bench.summarise(records, methods)
+    tables = pair_tables(records, plan.grid, methods)
+    fields = ["run_id", *plan.grid.names, "seed",
+              *[f for f in bench.RUN_FIELDS if f not in WALL_CLOCK]]
+    if plan.record:
+        fields.append("recording")
+    report.write_tables(out, records, {"methods": summary, "pairs": tables}, meta, fields)
+    pictures: dict[str, str] = {}
+    if plots_wanted and plots.available():
+        names = plan.grid.names
+        for row, column in list(itertools.combinations(names, 2)) or [(names[0], None)]:
+            file = f"heatmap_{row}_{column}.png" if column else f"heatmap_{row}.png"
+            mine = [t for t in tables if t["rows"] == row and t["columns"] == column]
+            plots.plot_heatmaps(mine, out / file)
+            pictures[f"{row} x {column}" if column else row] = file
+    text = report.markdown(records, summary, meta, methods, pictures,
+                           columns=plan.grid.names)
+    head, _, tail = text.partition("## Runs that did not reach the goal")
+    (out / "report.md").write_text(head + "\n".join(tables_markdown(tables)) + "\n"
+                                   + "## Runs that did not reach the goal" + tail)
+    return {"summary": summary, "pairs": tables}

@@ -14,7 +14,7 @@ the same messages.
 | ``/apf/state`` | JSON ``apf_mj.ApfState`` | every update |
 | ``/wheels`` | JSON ``apf_mj.Wheels`` | every update |
 | ``/scene/obstacles`` | ``foxglove.SceneUpdate``: obstacles and goal | at start, then every 1 s |
-| ``/scene/path`` | ``foxglove.SceneUpdate``: the trail driven so far (at most 1000 points) | 5 Hz and at the end |
+| ``/scene/path`` | ``foxglove.SceneUpdate``: the trail, <= 1000 points | 5 Hz and at the end |
 | ``/log`` | ``foxglove.Log``: start, mode changes, the end | on events |
 """
 
