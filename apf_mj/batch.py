@@ -23,7 +23,7 @@ it would have to rebuild with an extra ``mj_forward`` per run. Stepping each run
 ``MjData`` on a thread pool gives them for free.
 
 The field methods (``classic``, ``modified``) run batched; ``escape`` keeps a map and a planner
-per run and is refused with an error.
+per run and is refused with an error. Observers work as in a single run (recorders included).
 """
 
 from __future__ import annotations
@@ -35,13 +35,13 @@ from concurrent.futures import ThreadPoolExecutor
 import mujoco
 import numpy as np
 
-from apf_mj.controller import steer
+from apf_mj.controller import Command, Controller, steer
+from apf_mj.drive import Twist, WheelSpeeds
 from apf_mj.errors import ParameterError
-from apf_mj.fields import classic_forces, modified_forces
-from apf_mj.methods import METHOD_NAMES, Settings
+from apf_mj.fields import Field, classic_forces, modified_forces
 from apf_mj.perception import grow
 from apf_mj.sensing import RangefinderPerception
-from apf_mj.sim import _SENSORS_OFF, Episode, Outcome, RunConfig
+from apf_mj.sim import _SENSORS_OFF, Episode, Observer, Outcome, RunConfig, StepInfo
 from apf_mj.stacking import stack
 from apf_mj.world import Scenario
 
@@ -51,21 +51,24 @@ KERNELS = {"classic": classic_forces, "modified": modified_forces}
 
 def run_batch(
     scenarios: Sequence[Scenario],
-    method: str,
-    settings: Sequence[Settings] | Settings | None = None,
+    controllers: Sequence[Controller],
     config: RunConfig = RunConfig(),
+    observers: Sequence[Sequence[Observer]] | None = None,
     threads: int | None = None,
     on_done: Callable[[int, Outcome], None] | None = None,
 ) -> list[Outcome]:
-    """Run every scenario to its end with one field method, all runs stepped together.
+    """Run every scenario to its end with its controller, all runs stepped together.
+
+    As :func:`~apf_mj.sim.run` for each pair, with the same outcome.
 
     Args:
-        scenarios: The runs; one robot model for all (the same robot file). Each run needs its
-            own compiled scenario, even for the same world.
-        method: ``classic`` or ``modified``.
-        settings: Settings for every run, or one per run (default: the defaults).
+        scenarios: The runs; one robot (the same robot file) for all. Each run needs its own
+            compiled scenario, even for the same world.
+        controllers: One per run, all of one field method (``classic`` or ``modified``); each
+            with its own parameters.
         config: Control period and ending conditions, shared by all runs; rangefinder
             perception, sensors at the control rate.
+        observers: Per run, the observers told of its start, updates and outcome.
         threads: Threads stepping the physics (default: the CPUs this process may use).
         on_done: Called with a run's index and outcome as it ends.
 
@@ -73,53 +76,40 @@ def run_batch(
         The outcomes, in the order of ``scenarios``.
 
     Raises:
-        ParameterError: A method that cannot run batched, settings that do not match the runs,
-            runs of different robots, a shared scenario, or a perception other than the
-            rangefinders.
+        ParameterError: A controller that cannot run batched, mixed methods, counts that do
+            not match, runs of different robots, a shared scenario, or a perception other
+            than the rangefinders.
     """
-    if method not in KERNELS:
-        known = ", ".join(KERNELS)
-        if method in METHOD_NAMES:
-            raise ParameterError(f"method {method!r} keeps a map per run and cannot run "
-                                 f"batched; batched methods: {known}")
-        raise ParameterError(f"unknown method {method!r}; batched methods: {known}")
-    if config.perception != "rangefinder" or config.sense_every_step:
-        raise ParameterError("batched runs use the rangefinders, sensed at the control rate")
     runs = len(scenarios)
+    _check(scenarios, controllers, config, observers)
     if runs == 0:
         return []
-    settings = Settings() if settings is None else settings
-    per_run = [settings] * runs if isinstance(settings, Settings) else list(settings)
-    if len(per_run) != runs:
-        raise ParameterError(f"{len(per_run)} settings for {runs} runs")
-    if len({s.robot_path for s in scenarios}) != 1:
-        raise ParameterError("batched runs must share one robot file")
-    if len({id(s.model) for s in scenarios}) != runs:
-        raise ParameterError("each batched run needs its own compiled scenario")
-    if len({config.steps_per_update(s.model.opt.timestep) * s.model.opt.timestep
-            for s in scenarios}) != 1:
-        raise ParameterError("batched runs must share one control period in physics steps")
-
+    watchers = [list(o) for o in observers] if observers is not None else [[] for _ in scenarios]
     robot = scenarios[0].robot
-    outline = robot.outline
-    if any(s.robot.outline != outline for s in scenarios):
-        raise ParameterError("batched runs must share one robot outline")
-    # The drive's geometry is read from each compiled model and may differ in the last bits.
-    drive = stack([s.robot.drive for s in scenarios])
+    outline = controllers[0].outline
+    method = controllers[0].method
     kernel = KERNELS[method]
     perception = RangefinderPerception(robot)
-    apf = stack([s.apf for s in per_run])
-    heading = stack([s.heading.capped(c.robot.drive.max_speed)
-                     for s, c in zip(per_run, scenarios, strict=True)])
+    apf = stack([c.params for c in controllers])
+    heading = stack([c.heading.capped(c.drive.max_speed) for c in controllers])
+    # The drive's geometry is read from each compiled model and may differ in the last bits.
+    drive = stack([c.drive for c in controllers])
     goals = np.array([s.goal for s in scenarios], dtype=float).reshape(runs, 2)
     episodes = [Episode(s, config) for s in scenarios]
+    for scenario, controller, mine in zip(scenarios, controllers, watchers, strict=True):
+        controller.reset()
+        for observer in mine:
+            observer.on_start(scenario, controller, config)
     wheels = np.zeros((runs, 2))
     outcomes: list[Outcome | None] = [None] * runs
     live = np.arange(runs)
     workers = threads or len(os.sched_getaffinity(0))
+    dt = episodes[0].dt
 
     def finish(i: int) -> None:
         outcomes[i] = episodes[i].outcome(method)
+        for observer in watchers[i]:
+            observer.on_end(outcomes[i])
         if on_done is not None:
             on_done(int(i), outcomes[i])
 
@@ -128,17 +118,30 @@ def run_batch(
             observed = [episodes[i].observe() for i in live]
             position = np.array([o[0] for o in observed])
             yaw = np.array([o[1] for o in observed])
-            points, owner = perception.sense_many([episodes[i].data for i in live])
+            scans = perception.scan_many([episodes[i].data for i in live])
+            points, owner = scans.obstacles
             grown = grow(points, position[owner], yaw[owner], outline)
             forces = kernel(position, goals[live], grown, owner, apf.take(live))
-            _, _, command = steer(forces.total, position, yaw, goals[live], grown, owner,
-                                  heading.take(live), drive.take(live), outline, wheels[live],
-                                  episodes[live[0]].dt)
+            v, omega, command = steer(forces.total, position, yaw, goals[live], grown, owner,
+                                      heading.take(live), drive.take(live), outline,
+                                      wheels[live], dt)
             wheels[live] = command
             going = []
             for j, i in enumerate(live):
                 episode = episodes[i]
+                if watchers[i]:
+                    mine = owner == j
+                    done = Command(Field(forces.attractive[j], forces.repulsive[j]),
+                                   Twist(float(v[j]), float(omega[j])),
+                                   WheelSpeeds(float(command[j, 0]), float(command[j, 1])),
+                                   grown[mine])
+                    info = StepInfo(episode.iteration, float(episode.data.time),
+                                    observed[j][0], observed[j][1], observed[j][2],
+                                    observed[j][3], scans.percept(j), done,
+                                    episode.measured(), episode.data)
                 episode.command(command[j], "field")
+                for observer in watchers[i]:
+                    observer.on_step(info)
                 if episode.judge(observed[j][0], observed[j][2]):
                     finish(i)
                 else:
@@ -152,6 +155,40 @@ def run_batch(
                     still.append(i)
             live = np.array(still, dtype=np.intp)
     return outcomes  # type: ignore[return-value]
+
+
+def batchable(controller: Controller) -> bool:
+    """Whether ``controller`` can run batched: a plain field controller of a kernel's method."""
+    return type(controller) is Controller and controller.method in KERNELS
+
+
+def _check(scenarios: Sequence[Scenario], controllers: Sequence[Controller], config: RunConfig,
+           observers: Sequence[Sequence[Observer]] | None) -> None:
+    runs = len(scenarios)
+    if len(controllers) != runs:
+        raise ParameterError(f"{len(controllers)} controllers for {runs} runs")
+    if observers is not None and len(observers) != runs:
+        raise ParameterError(f"{len(observers)} observer lists for {runs} runs")
+    for controller in controllers:
+        if not batchable(controller):
+            raise ParameterError(
+                f"method {controller.method!r} keeps state of its own per run and cannot run "
+                f"batched; batched methods: {', '.join(KERNELS)}")
+    if len({c.method for c in controllers}) > 1:
+        raise ParameterError("batched runs must share one method")
+    if config.perception != "rangefinder" or config.sense_every_step:
+        raise ParameterError("batched runs use the rangefinders, sensed at the control rate")
+    if runs == 0:
+        return
+    if len({s.robot_path for s in scenarios}) != 1:
+        raise ParameterError("batched runs must share one robot file")
+    if len({c.outline for c in controllers}) != 1:
+        raise ParameterError("batched runs must share one robot outline")
+    if len({id(s.model) for s in scenarios}) != runs:
+        raise ParameterError("each batched run needs its own compiled scenario")
+    if len({config.steps_per_update(s.model.opt.timestep) * s.model.opt.timestep
+            for s in scenarios}) != 1:
+        raise ParameterError("batched runs must share one control period in physics steps")
 
 
 def _advance_all(pool: ThreadPoolExecutor, workers: int, episodes: Sequence[Episode]) -> None:

@@ -186,8 +186,11 @@ def measure_batch(world: Path, robot: Path, runs: int = 8, duration: float = 20.
         alone.append(run(scenario, controller, config))
     single_wall = time.perf_counter() - started
     scenarios = [load_scenario(world, robot) for _ in range(runs)]
+    controllers = [make_controller(method, s.robot.drive, s.robot.radius, s.robot.half_width,
+                                   c, s.robot.outline)
+                   for s, c in zip(scenarios, settings, strict=True)]
     started = time.perf_counter()
-    batched = run_batch(scenarios, method, settings, config, threads)
+    batched = run_batch(scenarios, controllers, config, threads=threads)
     batch_wall = time.perf_counter() - started
     steps = sum(round(o.sim_time / scenarios[0].model.opt.timestep) for o in alone)
     return {"runs": runs, "method": method, "threads": threads or len(os.sched_getaffinity(0)),

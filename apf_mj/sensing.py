@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import mujoco
 import numpy as np
@@ -73,20 +73,41 @@ class RangefinderPerception:
         nearest = nearest_per_group(ranges, labels)
         return Percept(points[nearest], ranges, labels, points)
 
-    def sense_many(self, datas: Sequence[mujoco.MjData]) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`sense` for many runs of this robot, grouped in one go.
-
-        Returns:
-            The obstacle points of every run, shape (K, 2) [m], in run order, and the run
-            index of each, shape (K,).
-        """
+    def scan_many(self, datas: Sequence[mujoco.MjData]) -> Scans:
+        """The scans of many runs of this robot, grouped into obstacles in one go."""
         scans = [self.scan(data) for data in datas]
         ranges = np.stack([r for r, _ in scans])
         points = np.stack([p for _, p in scans])
         labels = group_scans(ranges, points, self.robot.ray_spacing, self.robot.ray_circular,
                              self.grouping)
-        run, ray = nearest_per_scan_group(ranges, labels)
-        return points[run, ray], run
+        return Scans(ranges, points, labels, nearest_per_scan_group(ranges, labels))
+
+
+class Scans(NamedTuple):
+    """The scans of ``B`` runs of one robot, grouped.
+
+    Attributes:
+        ranges: Ranges by bearing, shape (B, N) [m].
+        hits: Hit points, shape (B, N, 2) [m].
+        labels: Obstacle label of every ray, shape (B, N).
+        nearest: The run and the ray of each obstacle's nearest hit, each shape (K,).
+    """
+
+    ranges: np.ndarray
+    hits: np.ndarray
+    labels: np.ndarray
+    nearest: tuple[np.ndarray, np.ndarray]
+
+    @property
+    def obstacles(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every run's obstacle points, shape (K, 2) [m], and the run of each, shape (K,)."""
+        run, ray = self.nearest
+        return self.hits[run, ray], run
+
+    def percept(self, j: int) -> Percept:
+        """What run ``j`` sensed, as :meth:`RangefinderPerception.sense` gives it."""
+        run, ray = self.nearest
+        return Percept(self.hits[j, ray[run == j]], self.ranges[j], self.labels[j], self.hits[j])
 
 
 class Clearance:

@@ -21,12 +21,15 @@ from apf_mj.world import load_scenario
 CONFIG = RunConfig(time_limit=15.0)
 
 
+def _controller(scenario, method: str, settings: Settings = Settings()):
+    robot = scenario.robot
+    return make_controller(method, robot.drive, robot.radius, robot.half_width, settings,
+                           robot.outline)
+
+
 def _alone(world: str, method: str, settings: Settings):
     scenario = load_scenario(builtin_worlds()[world], default_robot())
-    robot = scenario.robot
-    controller = make_controller(method, robot.drive, robot.radius, robot.half_width, settings,
-                                 robot.outline)
-    return run(scenario, controller, CONFIG)
+    return run(scenario, _controller(scenario, method, settings), CONFIG)
 
 
 def _same(a, b) -> dict:
@@ -42,7 +45,8 @@ def test_a_batch_gives_every_run_its_outcome_alone(method):
     worlds = ["empty", "gnron", "clutter", "u_trap"]
     settings = [Settings().with_values({"eta": eta}) for eta in (2.0, 1.0, 4.0, 2.0)]
     scenarios = [load_scenario(builtin_worlds()[w], default_robot()) for w in worlds]
-    batched = run_batch(scenarios, method, settings, CONFIG, threads=2)
+    controllers = [_controller(sc, method, s) for sc, s in zip(scenarios, settings, strict=True)]
+    batched = run_batch(scenarios, controllers, CONFIG, threads=2)
     for world, s, outcome in zip(worlds, settings, batched, strict=True):
         assert _same(outcome, _alone(world, method, s)) == {}, world
     assert len({o.iterations for o in batched}) > 1
@@ -51,7 +55,7 @@ def test_a_batch_gives_every_run_its_outcome_alone(method):
 def test_the_batch_reports_each_run_as_it_ends():
     scenarios = [load_scenario(builtin_worlds()[w], default_robot()) for w in ("gnron", "empty")]
     ended = []
-    outcomes = run_batch(scenarios, "modified", config=CONFIG,
+    outcomes = run_batch(scenarios, [_controller(s, "modified") for s in scenarios], CONFIG,
                          on_done=lambda i, o: ended.append((i, o)))
     assert [i for i, _ in ended] == [1, 0]  # the empty world ends first
     assert [o for _, o in sorted(ended, key=lambda e: e[0])] == outcomes
@@ -59,12 +63,45 @@ def test_the_batch_reports_each_run_as_it_ends():
 
 def test_escape_and_shared_scenarios_are_refused():
     scenario = load_scenario(builtin_worlds()["empty"], default_robot())
-    with pytest.raises(ParameterError, match="escape.*keeps a map"):
-        run_batch([scenario], "escape")
+    modified = _controller(scenario, "modified")
+    with pytest.raises(ParameterError, match="escape.*keeps state of its own"):
+        run_batch([scenario], [_controller(scenario, "escape")])
     with pytest.raises(ParameterError, match="own compiled scenario"):
-        run_batch([scenario, scenario], "modified")
-    with pytest.raises(ParameterError, match="2 settings for 1 runs"):
-        run_batch([scenario], "modified", [Settings(), Settings()])
+        run_batch([scenario, scenario], [modified, _controller(scenario, "modified")])
+    with pytest.raises(ParameterError, match="2 controllers for 1 runs"):
+        run_batch([scenario], [modified, modified])
+    other = load_scenario(builtin_worlds()["gnron"], default_robot())
+    with pytest.raises(ParameterError, match="share one method"):
+        run_batch([scenario, other], [modified, _controller(other, "classic")])
+
+
+def test_observers_see_a_batched_run_as_they_see_it_alone():
+    class Probe:
+        def __init__(self):
+            self.steps, self.ended = [], None
+
+        def on_start(self, scenario, controller, config):
+            self.controller = controller
+
+        def on_step(self, info):
+            self.steps.append((info.iteration, info.time, info.goal_distance, info.clearance,
+                               info.command.twist, info.command.wheels,
+                               info.percept.points.tobytes(), info.percept.labels.tobytes(),
+                               info.command.obstacles.tobytes(), info.measured))
+
+        def on_end(self, outcome):
+            self.ended = outcome
+
+    alone = Probe()
+    scenario = load_scenario(builtin_worlds()["gnron"], default_robot())
+    run(scenario, _controller(scenario, "modified"), CONFIG, [alone])
+    probes = [Probe(), Probe()]
+    scenarios = [load_scenario(builtin_worlds()[w], default_robot()) for w in ("empty", "gnron")]
+    run_batch(scenarios, [_controller(s, "modified") for s in scenarios], CONFIG,
+              [[probes[0]], [probes[1]]])
+    assert probes[1].steps == alone.steps
+    assert _same(probes[1].ended, alone.ended) == {}
+    assert probes[0].ended.world == "empty" and probes[0].steps
 
 
 def test_batched_kernels_match_the_single_ones_row_by_row():
