@@ -21,7 +21,7 @@ from apf_mj.world import load_scenario
 CONFIG = RunConfig(time_limit=15.0)
 
 
-def _controller(scenario, method: str, settings: Settings = Settings()):
+def _controller(scenario, method: str, settings: Settings | None = None):
     robot = scenario.robot
     return make_controller(method, robot.drive, robot.radius, robot.half_width, settings,
                            robot.outline)
