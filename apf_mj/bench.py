@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from apf_mj.controller import Controller
 from apf_mj.errors import InputError
 from apf_mj.methods import Settings, make_controller
 from apf_mj.resources import builtin_worlds, suite_worlds
@@ -31,7 +32,7 @@ from apf_mj.scoring import (
     shortest_path_length,
     yaw_rate_reversals,
 )
-from apf_mj.sim import RunConfig, StepInfo, run
+from apf_mj.sim import Outcome, RunConfig, StepInfo, run
 from apf_mj.world import Pose2D, Scenario, load_scenario
 
 TRAIL_STEP = 0.1
@@ -130,8 +131,8 @@ def shortest_path(scenario: Scenario, radius: float | None = None) -> float:
                                 scenario.goal, robot.radius if radius is None else radius)
 
 
-def run_job(job: Job) -> dict:
-    """Run and score one job; the record has the :data:`RUN_FIELDS` and a ``trail``."""
+def _prepare(job: Job) -> tuple[Scenario, Controller, _Trajectory, list]:
+    """The scenario, controller, trajectory keeper and observers of one job."""
     scenario = load_scenario(job.world, job.robot, start=job.start)
     settings = Settings().with_values(dict(job.overrides))
     robot = scenario.robot
@@ -147,7 +148,12 @@ def run_job(job: Job) -> dict:
 
         context = foxglove.Context()
         observers += [Publisher(context), McapRecording(job.record, context)]
-    outcome = run(scenario, controller, job.config, observers)
+    return scenario, controller, trajectory, observers
+
+
+def _record(job: Job, scenario: Scenario, outcome: Outcome, trajectory: _Trajectory) -> dict:
+    """A job's record: its outcome, scored against the known world."""
+    robot = scenario.robot
     shortest = shortest_path(scenario, robot.half_width)
     record = outcome.to_dict()
     record["world"] = job.label or scenario.name
@@ -175,6 +181,36 @@ def run_job(job: Job) -> dict:
         record.update(optimal_time=job.optimal_time,
                       score=score(outcome.reached, outcome.sim_time, job.optimal_time))
     return record
+
+
+def run_job(job: Job) -> dict:
+    """Run and score one job; the record has the :data:`RUN_FIELDS` and a ``trail``."""
+    scenario, controller, trajectory, observers = _prepare(job)
+    outcome = run(scenario, controller, job.config, observers)
+    return _record(job, scenario, outcome, trajectory)
+
+
+def run_job_batch(jobs: Sequence[Job], threads: int = 1) -> list[dict]:
+    """Run jobs together as one batch (:mod:`apf_mj.batch`): the records :func:`run_job` gives.
+
+    Jobs that cannot share a batch (an ``escape`` controller, different robots or run
+    settings) run one by one instead.
+
+    Args:
+        jobs: What to run.
+        threads: Physics threads of the batch; 1 where processes already use the cores.
+    """
+    from apf_mj.batch import batchable, run_batch
+
+    prepared = [_prepare(job) for job in jobs]
+    if len(jobs) < 2 or len({(j.robot, j.config) for j in jobs}) > 1 or \
+            len({p[1].method for p in prepared}) > 1 or not all(batchable(p[1])
+                                                               for p in prepared):
+        return [run_job(job) for job in jobs]
+    outcomes = run_batch([p[0] for p in prepared], [p[1] for p in prepared], jobs[0].config,
+                         [p[3] for p in prepared], threads=threads)
+    return [_record(job, p[0], outcome, p[2])
+            for job, p, outcome in zip(jobs, prepared, outcomes, strict=True)]
 
 
 def resolve_suites(names: Sequence[str]) -> list[Path]:
@@ -207,17 +243,20 @@ def resolve_suites(names: Sequence[str]) -> list[Path]:
 
 def run_jobs(jobs: Sequence[Job], workers: int, progress: bool,
              runner: Callable[[Job], dict] = run_job,
-             on_result: Callable[[int, dict], None] | None = None) -> list[dict]:
+             on_result: Callable[[int, dict], None] | None = None,
+             total: int | None = None) -> list[dict]:
     """Run ``jobs`` over ``workers`` processes (in this one if 1), in the order given back.
 
     Args:
         jobs: What to run.
         workers: Processes to use.
         progress: Whether to show a progress bar on stderr.
-        runner: The function that runs one job (module-level, so it can be pickled).
-        on_result: Told each job's index and record as soon as it is done.
+        runner: The function that runs one job (module-level, so it can be pickled); it may
+            return a list of records for a job that is several runs.
+        on_result: Told each job's index and result as soon as it is done.
+        total: Runs in all, for the progress bar (default: one per job).
     """
-    bar = progress_bar(len(jobs)) if progress else None
+    bar = progress_bar(total or len(jobs)) if progress else None
     results: list[dict | None] = [None] * len(jobs)
     try:
         if workers <= 1:
@@ -249,11 +288,12 @@ def progress_bar(total: int):
     return tqdm(total=total, unit="run", file=sys.stderr, dynamic_ncols=True)
 
 
-def tick(bar, record: dict | None) -> None:
-    """Advance ``bar`` (if any) by one finished run."""
-    if bar is not None and record is not None:
-        bar.set_postfix_str(f"{record['world']} {record['method']}: {record['status']}",
-                            refresh=False)
+def tick(bar, record: dict | list[dict] | None) -> None:
+    """Advance ``bar`` (if any) by one finished run, or by each of a list of runs."""
+    if bar is None or record is None:
+        return
+    for one in record if isinstance(record, list) else [record]:
+        bar.set_postfix_str(f"{one['world']} {one['method']}: {one['status']}", refresh=False)
         bar.update(1)
 
 

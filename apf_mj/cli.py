@@ -291,6 +291,10 @@ def _parser() -> argparse.ArgumentParser:
     sweep_parser.add_argument("--jobs", type=_jobs, default=None, metavar="N",
                               help="worker processes, or CPUs of a local Ray instance "
                                    "(default: the number of cores)")
+    sweep_parser.add_argument("--batch", type=_jobs, default=1, metavar="N",
+                              help="step up to N runs of a field method (classic, modified) "
+                                   "together in one worker, with one vectorised controller; "
+                                   "the same records, less Python per run (default: 1)")
     sweep_parser.add_argument("--executor", choices=("local", "ray"), default="local",
                               help="local process pool (default) or Ray tasks (the ray extra)")
     sweep_parser.add_argument("--address", default=None, metavar="ADDR",
@@ -850,7 +854,7 @@ def _sweep(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         executed = sweep.execute(runs, todo, log, args.executor, workers, args.address,
-                                 progress=sys.stderr.isatty())
+                                 progress=sys.stderr.isatty(), batch=args.batch)
     except KeyboardInterrupt as exc:
         finished = len(log.read())
         print(f"apf-mj: sweep interrupted: {finished} of {len(runs)} runs are in {log.path}; "
@@ -868,6 +872,7 @@ def _sweep(args: argparse.Namespace) -> int:
         "command": "apf-mj " + " ".join(sys.argv[1:]) if sys.argv[1:2] == ["sweep"]
         else "apf-mj sweep",
         "worlds": len(plan.worlds), "jobs": workers, "executor": args.executor,
+        "batch": args.batch,
         "address": args.address, "wall_time": wall, "runs_this_time": executed,
         "apf_mj_version": __version__, "mujoco_version": mujoco.__version__,
         "robot": str(plan.robot), "methods": list(plan.methods), "plan": plan.to_dict(),

@@ -210,15 +210,48 @@ def _file_name(run_id: str) -> str:
 
 def run_one(run: SweepRun) -> dict:
     """Run and score one sweep run; its record without trajectory or wall-clock figures."""
-    if run.job.record is not None:
-        run.job.record.parent.mkdir(parents=True, exist_ok=True)
-    record = bench.run_job(run.job)
-    for name in ("trail", *WALL_CLOCK):
-        record.pop(name, None)
-    record.update(run_id=run.run_id, seed=run.seed, **dict(run.params))
-    if run.job.record is not None:
-        record["recording"] = str(run.job.record)
-    return record
+    return run_some([run])[0]
+
+
+def run_some(runs: Sequence[SweepRun]) -> list[dict]:
+    """Run and score sweep runs, batched together when there are several (a worker's task).
+
+    A batch gives each run the record it has alone (:func:`apf_mj.bench.run_job_batch`).
+    """
+    for run in runs:
+        if run.job.record is not None:
+            run.job.record.parent.mkdir(parents=True, exist_ok=True)
+    records = bench.run_job_batch([r.job for r in runs]) if len(runs) > 1 else \
+        [bench.run_job(runs[0].job)]
+    for run, record in zip(runs, records, strict=True):
+        for name in ("trail", *WALL_CLOCK):
+            record.pop(name, None)
+        record.update(run_id=run.run_id, seed=run.seed, **dict(run.params))
+        if run.job.record is not None:
+            record["recording"] = str(run.job.record)
+    return records
+
+
+def tasks(plan_runs: Sequence[SweepRun], todo: Sequence[int], batch: int) -> list[list[int]]:
+    """The runs at ``todo`` as worker tasks, in plan order.
+
+    Runs of a field method go in batches of up to ``batch`` runs of one method and robot; every
+    other run (``escape``) is a task of its own.
+    """
+    from apf_mj.batch import KERNELS
+
+    groups: dict[tuple, list[int]] = {}
+    out: list[list[int]] = []
+    for i in todo:
+        job = plan_runs[i].job
+        if batch > 1 and job.method in KERNELS:
+            group = groups.setdefault((job.method, job.robot), [])
+            group.append(i)
+            if len(group) == batch:
+                out.append(groups.pop((job.method, job.robot)))
+        else:
+            out.append([i])
+    return out + list(groups.values())
 
 
 class ResultLog:
@@ -262,21 +295,22 @@ class ResultLog:
             os.fsync(f.fileno())
 
 
-def execute_local(runs: Sequence[SweepRun], workers: int, progress: bool,
-                  on_result: Callable[[int, dict], None]) -> None:
-    """Run ``runs`` on this machine's process pool (the one ``bench`` uses)."""
-    bench.run_jobs(runs, workers, progress, runner=run_one, on_result=on_result)
+def execute_local(units: Sequence[Sequence[SweepRun]], workers: int, progress: bool,
+                  on_result: Callable[[int, list[dict]], None]) -> None:
+    """Run the tasks ``units`` on this machine's process pool (the one ``bench`` uses)."""
+    bench.run_jobs(units, workers, progress, runner=run_some, on_result=on_result,
+                   total=sum(len(u) for u in units))
 
 
-def execute_ray(runs: Sequence[SweepRun], workers: int, progress: bool,
-                on_result: Callable[[int, dict], None], address: str | None = None) -> None:
-    """Run ``runs`` as Ray tasks, one CPU each.
+def execute_ray(units: Sequence[Sequence[SweepRun]], workers: int, progress: bool,
+                on_result: Callable[[int, list[dict]], None], address: str | None = None) -> None:
+    """Run the tasks ``units`` as Ray tasks, one CPU each.
 
     Args:
-        runs: What to run.
+        units: What to run: lists of runs, each one task.
         workers: CPUs of the local Ray instance started when no ``address`` is given.
         progress: Whether to show a progress bar on stderr.
-        on_result: Told each run's index and record as soon as it is done.
+        on_result: Told each task's index and records as soon as it is done.
         address: A Ray cluster to join (``auto``, ``HOST:PORT`` or ``ray://HOST:PORT``).
 
     Raises:
@@ -295,16 +329,16 @@ def execute_ray(runs: Sequence[SweepRun], workers: int, progress: bool,
     except (ConnectionError, RuntimeError, ValueError) as exc:
         where = f"--address {address}" if address else "local Ray instance"
         raise InputError(f"{where}: cannot start Ray: {str(exc).splitlines()[0]}") from None
-    bar = bench.progress_bar(len(runs)) if progress else None
+    bar = bench.progress_bar(sum(len(u) for u in units)) if progress else None
     try:
-        task = ray.remote(num_cpus=1, max_retries=2)(run_one)
-        pending = {task.remote(run): i for i, run in enumerate(runs)}
+        task = ray.remote(num_cpus=1, max_retries=2)(run_some)
+        pending = {task.remote(list(unit)): i for i, unit in enumerate(units)}
         while pending:
             done, _ = ray.wait(list(pending), num_returns=1)
             for ref in done:
-                record = ray.get(ref)
-                on_result(pending.pop(ref), record)
-                bench.tick(bar, record)
+                records = ray.get(ref)
+                on_result(pending.pop(ref), records)
+                bench.tick(bar, records)
     finally:
         if bar is not None:
             bar.close()
@@ -392,24 +426,36 @@ def pending(plan_runs: Sequence[SweepRun], log: ResultLog) -> tuple[list[dict], 
 
 
 def execute(plan_runs: Sequence[SweepRun], todo: Sequence[int], log: ResultLog,
-            executor: str, workers: int, address: str | None, progress: bool) -> int:
+            executor: str, workers: int, address: str | None, progress: bool,
+            batch: int = 1) -> int:
     """Run the runs at indices ``todo``, appending each record to ``log`` as it arrives.
+
+    Args:
+        plan_runs: The sweep's runs.
+        todo: Indices of the runs to do.
+        log: Where the records go.
+        executor: ``local`` or ``ray``.
+        workers: Processes, or CPUs of a local Ray instance.
+        address: The Ray cluster to join, if any.
+        progress: Whether to show a progress bar.
+        batch: Runs of a field method per batched task (1: every run alone).
 
     Returns:
         How many runs were done.
     """
-    runs = [plan_runs[i] for i in todo]
+    units = [[plan_runs[i] for i in unit] for unit in tasks(plan_runs, todo, batch)]
     count = 0
 
-    def keep(_: int, record: dict) -> None:
+    def keep(_: int, records: list[dict]) -> None:
         nonlocal count
-        log.append(record)
-        count += 1
+        for record in records:
+            log.append(record)
+        count += len(records)
 
     if executor == "ray":
-        execute_ray(runs, workers, progress, keep, address)
+        execute_ray(units, workers, progress, keep, address)
     else:
-        execute_local(runs, workers, progress, keep)
+        execute_local(units, workers, progress, keep)
     return count
 
 

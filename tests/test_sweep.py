@@ -166,3 +166,26 @@ def test_ray_and_local_give_identical_records(tmp_path):
     assert _canonical(_records(local)) == _canonical(_records(remote))
     # The outputs are in plan order, whichever order the runs finished in.
     assert (local / "runs.csv").read_text() == (remote / "runs.csv").read_text()
+
+
+def test_batched_sweeps_give_the_records_of_unbatched_ones(tmp_path):
+    alone, batched = tmp_path / "alone", tmp_path / "batched"
+    args = [*TINY, "--methods", "modified,escape", "--jobs", "2"]
+    assert main(["sweep", *args, "--out", str(alone)]) == 0
+    assert main(["sweep", *args, "--batch", "3", "--out", str(batched)]) == 0
+    assert len(_records(alone)) == 16
+    assert _canonical(_records(alone)) == _canonical(_records(batched))
+
+
+def test_tasks_batch_field_runs_and_leave_escape_alone(tmp_path):
+    from apf_mj.resources import default_robot
+    from apf_mj.sweep import Plan, tasks
+
+    plan = Plan((Path(__file__).parent.parent / "models/worlds/empty.xml",), default_robot(),
+                ("modified", "escape"), Grid.parse(["eta=1,2,3"]))
+    runs = plan.runs(tmp_path)
+    units = tasks(runs, range(len(runs)), batch=2)
+    methods = [[runs[i].job.method for i in unit] for unit in units]
+    assert sorted(methods) == sorted([["modified", "modified"], ["modified"], ["escape"],
+                                      ["escape"], ["escape"]])
+    assert sorted(i for unit in units for i in unit) == list(range(6))
