@@ -213,6 +213,12 @@ def run_job_batch(jobs: Sequence[Job], threads: int = 1) -> list[dict]:
             for job, p, outcome in zip(jobs, prepared, outcomes, strict=True)]
 
 
+def job_cost(scenario: Scenario, method: str) -> float:
+    """A rough estimate of a job's cost, for ordering: its straight-line way [m], escape x2."""
+    distance = float(np.linalg.norm(scenario.goal - scenario.start.xy))
+    return distance * (2.0 if method == "escape" else 1.0)
+
+
 def resolve_suites(names: Sequence[str]) -> list[Path]:
     """World files of suite names, folders of worlds, or world files; duplicates dropped.
 
@@ -244,7 +250,7 @@ def resolve_suites(names: Sequence[str]) -> list[Path]:
 def run_jobs(jobs: Sequence[Job], workers: int, progress: bool,
              runner: Callable[[Job], dict] = run_job,
              on_result: Callable[[int, dict], None] | None = None,
-             total: int | None = None) -> list[dict]:
+             total: int | None = None, costs: Sequence[float] | None = None) -> list[dict]:
     """Run ``jobs`` over ``workers`` processes (in this one if 1), in the order given back.
 
     Args:
@@ -255,6 +261,8 @@ def run_jobs(jobs: Sequence[Job], workers: int, progress: bool,
             return a list of records for a job that is several runs.
         on_result: Told each job's index and result as soon as it is done.
         total: Runs in all, for the progress bar (default: one per job).
+        costs: An estimate of each job's cost; the pool takes the costliest first, so the last
+            jobs to finish are short ones and no worker idles long at the end.
     """
     bar = progress_bar(total or len(jobs)) if progress else None
     results: list[dict | None] = [None] * len(jobs)
@@ -267,14 +275,21 @@ def run_jobs(jobs: Sequence[Job], workers: int, progress: bool,
                 tick(bar, results[i])
         else:
             context = multiprocessing.get_context("spawn")
+            order = range(len(jobs)) if costs is None else sorted(
+                range(len(jobs)), key=lambda i: -costs[i])
             with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-                futures = {pool.submit(runner, job): i for i, job in enumerate(jobs)}
-                for future in as_completed(futures):
-                    i = futures[future]
-                    results[i] = future.result()
-                    if on_result is not None:
-                        on_result(i, results[i])
-                    tick(bar, results[i])
+                try:
+                    futures = {pool.submit(runner, jobs[i]): i for i in order}
+                    for future in as_completed(futures):
+                        i = futures[future]
+                        results[i] = future.result()
+                        if on_result is not None:
+                            on_result(i, results[i])
+                        tick(bar, results[i])
+                except BaseException:
+                    # Interrupted: start nothing more; the runs under way finish and are lost.
+                    pool.shutdown(wait=False, cancel_futures=True)
+                    raise
     finally:
         if bar is not None:
             bar.close()

@@ -612,18 +612,20 @@ def _bench(args: argparse.Namespace) -> int:
         load_scenario(converted[0][1], robot)  # the robot loads, before any run starts
         jobs = [bench.Job(path, robot, method, values, config, f"world_{i}", times[i])
                 for i, path in converted for method in methods]
+        costs = None
         title = f"BARN {folder}"
     else:
         worlds_list = bench.resolve_suites(args.suite or ["all"])
-        for world in worlds_list:  # every world loads, before any run starts
-            load_scenario(world, robot)
+        # Every world loads before any run starts.
+        loaded = {world: load_scenario(world, robot) for world in worlds_list}
         out = _output_folder(args.out, "bench")
         config = RunConfig(time_limit=args.time_limit)
         jobs = [bench.Job(world, robot, method, values, config)
                 for world in worlds_list for method in methods]
+        costs = [bench.job_cost(loaded[job.world], job.method) for job in jobs]
         title = ", ".join(args.suite or ["all"])
     started = time.perf_counter()
-    records = bench.run_jobs(jobs, workers, progress=sys.stderr.isatty())
+    records = bench.run_jobs(jobs, workers, progress=sys.stderr.isatty(), costs=costs)
     wall = time.perf_counter() - started
     summary = bench.summarise(records, methods)
     meta = {
