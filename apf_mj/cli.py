@@ -263,6 +263,10 @@ def _parser() -> argparse.ArgumentParser:
     bench_parser.add_argument("--time-limit", type=_positive, default=defaults.time_limit,
                               metavar="S", help=f"simulated-time limit per run [s] "
                                                 f"(default: {defaults.time_limit:g})")
+    bench_parser.add_argument("--sense-every-step", action="store_true",
+                              help="evaluate the sensors at every physics step, as MuJoCo does "
+                                   "by default, instead of only before each controller update "
+                                   "(the same results, slower: for checking that)")
     bench_parser.add_argument("--no-plots", action="store_true",
                               help="skip the pictures even if matplotlib is installed")
     bench_parser.add_argument("--json", action="store_true",
@@ -608,7 +612,8 @@ def _bench(args: argparse.Namespace) -> int:
         out = _output_folder(args.out, "bench-barn")
         converted = _convert_barn(worlds, out / "worlds")
         config = RunConfig(time_limit=protocol.TIME_LIMIT, goal_tolerance=protocol.SUCCESS_RADIUS,
-                           stuck_window=2 * protocol.TIME_LIMIT)
+                           stuck_window=2 * protocol.TIME_LIMIT,
+                           sense_every_step=args.sense_every_step)
         load_scenario(converted[0][1], robot)  # the robot loads, before any run starts
         jobs = [bench.Job(path, robot, method, values, config, f"world_{i}", times[i])
                 for i, path in converted for method in methods]
@@ -619,7 +624,7 @@ def _bench(args: argparse.Namespace) -> int:
         # Every world loads before any run starts.
         loaded = {world: load_scenario(world, robot) for world in worlds_list}
         out = _output_folder(args.out, "bench")
-        config = RunConfig(time_limit=args.time_limit)
+        config = RunConfig(time_limit=args.time_limit, sense_every_step=args.sense_every_step)
         jobs = [bench.Job(world, robot, method, values, config)
                 for world in worlds_list for method in methods]
         costs = [bench.job_cost(loaded[job.world], job.method) for job in jobs]

@@ -64,15 +64,21 @@ def test_bench_pictures_when_matplotlib_is_installed(tmp_path, tiny_suite):
     assert "![gnron](world_gnron.png)" in (out / "report.md").read_text()
 
 
+def _stable(result):
+    return [{k: v for k, v in r.items() if k not in ("wall_time", "realtime_factor")}
+            for r in result["runs"]]
+
+
 def test_bench_gives_the_same_numbers_twice(tmp_path, tiny_suite):
     _, first = bench(tmp_path, tiny_suite, "one", "--no-plots")
     _, second = bench(tmp_path, tiny_suite, "two", "--no-plots")
+    assert _stable(first) == _stable(second)
 
-    def stable(result):
-        return [{k: v for k, v in r.items() if k not in ("wall_time", "realtime_factor")}
-                for r in result["runs"]]
 
-    assert stable(first) == stable(second)
+def test_sensing_at_every_step_gives_the_same_bench(tmp_path, tiny_suite):
+    _, at_updates = bench(tmp_path, tiny_suite, "updates", "--no-plots")
+    _, every_step = bench(tmp_path, tiny_suite, "every", "--no-plots", "--sense-every-step")
+    assert _stable(at_updates) == _stable(every_step)
 
 
 def test_paper_table_in_the_report(tmp_path):
