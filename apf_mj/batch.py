@@ -5,12 +5,12 @@ controller update pays Python's cost per NumPy call for one robot; here one upda
 them. Each update, for the runs still going:
 
 1. the rangefinder scans of every run are grouped into obstacles in one call
-   (:meth:`~apf_mj.sensing.RangefinderPerception.sense_many`);
+   (:meth:`~apf_mj.sensing.RangefinderPerception.scan_many`);
 2. the field, the steering and the wheel limits are evaluated for all runs at once, with each
    run's own parameters stacked into arrays (:func:`~apf_mj.fields.modified_forces`,
    :func:`~apf_mj.controller.steer`);
 3. the physics of every run advances one control period on a thread pool; ``mj_step`` releases
-   the GIL, so the threads use separate cores.
+   the GIL, so the threads use separate cores (with one thread, in this one).
 
 The kernels a single run uses are the same, with a batch of one, and each run's numbers do not
 depend on the others in its batch, so a run's outcome here is the outcome it has alone
@@ -203,12 +203,18 @@ def _advance_all(pool: ThreadPoolExecutor, workers: int, episodes: Sequence[Epis
         for e in chunk:
             mujoco.mj_step(e.scenario.model, e.data, 1 if last else e.nstep - 1)
 
+    def each(last: bool) -> None:
+        if len(chunks) == 1:
+            step(chunks[0], last)
+        else:
+            list(pool.map(step, chunks, [last] * len(chunks)))
+
     if episodes[0].nstep > 1:
         for model, flag in zip(models, flags, strict=True):
             model.opt.disableflags = flag | _SENSORS_OFF
         try:
-            list(pool.map(step, chunks, [False] * len(chunks)))
+            each(last=False)
         finally:
             for model, flag in zip(models, flags, strict=True):
                 model.opt.disableflags = flag
-    list(pool.map(step, chunks, [True] * len(chunks)))
+    each(last=True)
