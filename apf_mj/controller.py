@@ -96,6 +96,7 @@ class Controller:
         if self.outline is None:
             self.outline = Outline.circle(self.radius)
         self._heading = self.heading.capped(self.drive.max_speed)
+        self._heading_stack, self._drive_stack = stack_one(self._heading), stack_one(self.drive)
         self._wheels = WheelSpeeds(0.0, 0.0)
 
     def _resolve_field(self) -> FieldFunction:
@@ -123,7 +124,7 @@ class Controller:
         v, omega, wheels = steer(
             forces.total.reshape(1, 2), position.reshape(1, 2), np.array([yaw]),
             goal.reshape(1, 2), grown, np.zeros(len(grown), dtype=np.intp),
-            stack_one(self._heading), stack_one(self.drive), self.outline,
+            self._heading_stack, self._drive_stack, self.outline,
             np.array([self._wheels], dtype=float), dt)
         self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
         return Command(forces, Twist(float(v[0]), float(omega[0])), self._wheels, grown, mode)
@@ -193,5 +194,7 @@ def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nda
             omega = np.where(omega != 0.0, np.copysign(
                 np.minimum(np.abs(omega), np.maximum(swing, heading.min_turn)), omega), omega)
     half = 0.5 * drive.track_width * omega
-    wanted = np.stack([(v - half) / drive.wheel_radius, (v + half) / drive.wheel_radius], axis=1)
+    wanted = np.empty((len(v), 2))
+    wanted[:, 0] = (v - half) / drive.wheel_radius
+    wanted[:, 1] = (v + half) / drive.wheel_radius
     return v, omega, limit_wheels(wanted, previous, dt, drive)

@@ -98,12 +98,12 @@ def limit_wheels(wanted: np.ndarray, previous: np.ndarray, dt: float, drive: Sta
     Returns:
         The limited wheel speeds, shape (B, 2) [rad/s].
     """
-    peak = np.max(np.abs(wanted), axis=1)
+    peak = np.maximum(np.abs(wanted[:, 0]), np.abs(wanted[:, 1]))
     top = drive.max_wheel_speed
     with np.errstate(divide="ignore", invalid="ignore"):
         scale = np.where(peak > top, top / peak, 1.0)
     step = (drive.max_wheel_accel * dt)[:, None]
-    return np.clip(wanted * scale[:, None], previous - step, previous + step)
+    return np.minimum(np.maximum(wanted * scale[:, None], previous - step), previous + step)
 
 
 @dataclass(frozen=True)
@@ -181,7 +181,8 @@ def forces_to_twists(force: np.ndarray, yaw: np.ndarray, goal_distance: np.ndarr
     """
     fx, fy = force[:, 0], force[:, 1]
     error = (np.arctan2(fy, fx) - yaw + math.pi) % (2.0 * math.pi) - math.pi
-    omega = np.clip(params.heading_gain * error, -params.max_yaw_rate, params.max_yaw_rate)
+    omega = np.minimum(np.maximum(params.heading_gain * error, -params.max_yaw_rate),
+                       params.max_yaw_rate)
     alignment = np.maximum(0.0, np.cos(error)) ** params.align_exponent
     v = np.minimum(params.cruise_speed, params.approach_gain * goal_distance) * alignment
     still = (fx == 0.0) & (fy == 0.0)

@@ -185,8 +185,10 @@ def _per_run(owner: np.ndarray, values: np.ndarray, runs: int) -> np.ndarray:
     """Sum ``values`` (K,) or (K, 2) over each run's points, in order: shape (B,) or (B, 2)."""
     if values.ndim == 1:
         return np.bincount(owner, weights=values, minlength=runs)
-    return np.stack([np.bincount(owner, weights=values[:, j], minlength=runs)
-                     for j in range(values.shape[1])], axis=1)
+    sums = np.empty((runs, values.shape[1]))
+    for j in range(values.shape[1]):
+        sums[:, j] = np.bincount(owner, weights=values[:, j], minlength=runs)
+    return sums
 
 
 def _clearances(q: np.ndarray, points: np.ndarray, owner: np.ndarray

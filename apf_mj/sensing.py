@@ -61,7 +61,8 @@ class RangefinderPerception:
         sites = self.robot.ray_sites
         origins = data.site_xpos[sites, :2]
         directions = data.site_xmat[sites][:, [2, 5]]
-        directions = directions / np.linalg.norm(directions, axis=1, keepdims=True)
+        directions = directions / np.sqrt(np.add.reduce(directions * directions, axis=1,
+                                                        keepdims=True))
         return ranges, hit_points(origins, directions, ranges)
 
     def sense(self, data: mujoco.MjData) -> Percept:
@@ -130,7 +131,8 @@ class Clearance:
     def _lower_bounds(self, data: mujoco.MjData) -> np.ndarray:
         """A lower bound of every obstacle's distance, from bounding spheres [m]."""
         centre = data.geom_xpos[self._footprint]
-        return np.linalg.norm(self._centres - centre, axis=1) - self._bounds
+        offsets = self._centres - centre
+        return np.sqrt(np.add.reduce(offsets * offsets, axis=1)) - self._bounds
 
     def within(self, data: mujoco.MjData, limit: float) -> tuple[np.ndarray, np.ndarray]:
         """Obstacles closer than ``limit`` [m] to the footprint.

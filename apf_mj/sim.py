@@ -224,9 +224,11 @@ class Episode:
     def observe(self) -> tuple[np.ndarray, float, float, float]:
         """Position (2,) [m], yaw [rad], goal distance [m] and exact clearance [m] now."""
         position, yaw = self.scenario.robot.pose(self.data)
-        self.path_length += float(np.linalg.norm(position - self._previous))
+        step, to_goal = position - self._previous, self.scenario.goal - position
+        # sqrt(v . v): what np.linalg.norm computes for a vector, without its Python overhead.
+        self.path_length += math.sqrt(step.dot(step))
         self._previous = position
-        distance = float(np.linalg.norm(self.scenario.goal - position))
+        distance = math.sqrt(to_goal.dot(to_goal))
         near = self.clearance.nearest(self.data)
         self.min_clearance = min(self.min_clearance, near)
         return position, yaw, distance, near
