@@ -252,11 +252,16 @@ def _memory(field: str = "VmRSS") -> float:
 
 
 def _case(world: Path, robot: Path, duration: float, method: str) -> dict[str, float]:
-    """One scaling case, in its own process so that its peak memory is its own."""
+    """One scaling case (median of 3), in its own process so that its peak memory is its own."""
     scenario = load_scenario(world, robot)
     config = RunConfig()
-    floor = _physics(scenario, duration, config, every=False)
-    full = _loop(scenario, duration, config, method, Settings(), None)
+
+    def median(results: list[CaseResult]) -> CaseResult:
+        return sorted(results, key=lambda r: r.seconds)[len(results) // 2]
+
+    floor = median([_physics(scenario, duration, config, every=False) for _ in range(3)])
+    full = median([_loop(scenario, duration, config, method, Settings(), None)
+                   for _ in range(3)])
     nstep = config.steps_per_update(scenario.model.opt.timestep)
     per_update = (full.seconds / full.steps - floor.seconds / floor.steps) * nstep
     return {"rays": scenario.robot.ray_count, "obstacles": len(scenario.obstacles),
