@@ -761,8 +761,7 @@ def _perf(args: argparse.Namespace) -> int:
     scenario = load_scenario(world, robot)
     result = measure(scenario, args.duration, args.repeats, args.method, settings)
     if args.batch:
-        result["batch"] = measure_batch(world, robot, args.batch, args.duration,
-                                        "modified" if args.method == "escape" else args.method)
+        result["batch"] = measure_batch(world, robot, args.batch, args.duration, args.method)
     if args.scaling:
         say = None if args.json else (lambda case: print(f"  scaling: {case} ...", flush=True))
         result["scaling"] = scaling(robot, world, builtin_worlds()["empty"],
@@ -781,8 +780,11 @@ def _perf(args: argparse.Namespace) -> int:
     print(f"  full / floor {result['ratio_full_vs_floor']:.2f}, full + recording / floor "
           f"{result['ratio_full_recording_vs_floor']:.2f}, full / naive "
           f"{result['ratio_full_vs_naive']:.2f}")
-    print(f"  per controller update: controller {result['controller_us_per_update']:.0f} us, "
-          f"recording {result['recording_us_per_update']:.0f} us")
+    print(f"  per controller update, above the floor: {result['controller_us_per_update']:.0f} us"
+          f" = perception {result['perception_us_per_update']:.0f} + field and drive "
+          f"{result['field_drive_us_per_update']:.0f} + the rest of the loop "
+          f"{result['loop_us_per_update']:.0f}; recording {result['recording_us_per_update']:.0f}"
+          " us more")
     if args.batch:
         b = result["batch"]
         same = "identical outcomes" if b["identical_outcomes"] else "OUTCOMES DIFFER"

@@ -30,7 +30,8 @@ import numpy as np
 
 from apf_mj.errors import InputError
 from apf_mj.methods import Settings, make_controller
-from apf_mj.sim import Outcome, RunConfig, _advance, run
+from apf_mj.sensing import Clearance
+from apf_mj.sim import Outcome, RunConfig, _advance, make_perception, run
 from apf_mj.world import Scenario, load_scenario
 
 
@@ -103,6 +104,43 @@ def _loop(scenario: Scenario, duration: float, config: RunConfig, method: str,
     return CaseResult(seconds, steps, outcome.sim_time)
 
 
+class _Timed:
+    """Stands in for ``target``, timing every call of its method ``name``."""
+
+    def __init__(self, target: object, name: str) -> None:
+        self._target, self._name, self.seconds, self.calls = target, name, 0.0, 0
+
+        def timed(*args: object, **kwargs: object) -> object:
+            started = time.perf_counter()
+            try:
+                return getattr(target, name)(*args, **kwargs)
+            finally:
+                self.seconds += time.perf_counter() - started
+                self.calls += 1
+
+        setattr(self, name, timed)
+
+    def __getattr__(self, attribute: str) -> object:
+        return getattr(self._target, attribute)
+
+
+def _breakdown(scenario: Scenario, duration: float, config: RunConfig, method: str,
+               settings: Settings) -> dict[str, float]:
+    """Perception and controller (field + drive) time per update [us], from one timed run."""
+    robot = scenario.robot
+    controller = make_controller(method, robot.drive, robot.radius, robot.half_width, settings,
+                                 robot.outline)
+    probe = Clearance(scenario)
+    reach = controller.params.rho0 + controller.radius
+    sensing = _Timed(make_perception(scenario, config, probe, reach), "sense")
+    steering = _Timed(controller, "update")
+    limited = RunConfig(**{**config.__dict__, "time_limit": duration,
+                           "stuck_window": 2 * duration})
+    run(scenario, steering, limited, perception=sensing)  # type: ignore[arg-type]
+    return {"perception_us_per_update": 1e6 * sensing.seconds / sensing.calls,
+            "field_drive_us_per_update": 1e6 * steering.seconds / steering.calls}
+
+
 def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
             method: str = "modified", settings: Settings | None = None,
             config: RunConfig | None = None) -> dict[str, object]:
@@ -133,7 +171,7 @@ def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
     updates = full.steps / config.steps_per_update(scenario.model.opt.timestep)
     per_floor_update = floor.seconds / (floor.steps
                                         / config.steps_per_update(scenario.model.opt.timestep))
-    return {
+    result = {
         "world": scenario.name,
         "robot": str(scenario.robot_path),
         "rays": scenario.robot.ray_count,
@@ -143,11 +181,19 @@ def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
         "duration": duration,
         "repeats": repeats,
         "mujoco_version": mujoco.__version__,
-        **{name: result.to_dict() for name, result in median.items()},
+        **{name: case.to_dict() for name, case in median.items()},
         "ratio_full_vs_floor": full.steps_per_second / floor.steps_per_second,
         "ratio_full_recording_vs_floor": recorded.steps_per_second / floor.steps_per_second,
         "ratio_full_vs_naive": full.steps_per_second / median["naive"].steps_per_second,
-        "controller_us_per_update": 1e6 * (full.seconds / updates - per_floor_update),
+    }
+    parts = _breakdown(scenario, duration, config, method, settings)
+    overhead = 1e6 * (full.seconds / updates - per_floor_update)
+    return {
+        **result,
+        "controller_us_per_update": overhead,
+        **parts,
+        "loop_us_per_update": overhead - parts["perception_us_per_update"]
+        - parts["field_drive_us_per_update"],
         "recording_us_per_update": 1e6 * (recorded.seconds - full.seconds) / updates,
     }
 

@@ -307,6 +307,7 @@ def run(
     config: RunConfig = RunConfig(),
     observers: Sequence[Observer] = (),
     stop: Callable[[], str | None] | None = None,
+    perception: Perception | None = None,
 ) -> Outcome:
     """Drive the robot until it reaches the goal or another end.
 
@@ -317,6 +318,8 @@ def run(
         observers: Told of the start, every update and the outcome.
         stop: Asked after every update; a non-empty answer (such as ``SIGTERM``) ends the run
             as ``interrupted`` there, so every observer has seen whole updates only.
+        perception: What senses the obstacles; the one ``config.perception`` names if not
+            given.
 
     Returns:
         The outcome. ``stop`` or a Ctrl-C (``KeyboardInterrupt``) ends the run as
@@ -326,7 +329,8 @@ def run(
     episode = Episode(scenario, config)
     data = episode.data
     reach = controller.params.rho0 + controller.radius
-    perception = make_perception(scenario, config, episode.clearance, reach)
+    if perception is None:
+        perception = make_perception(scenario, config, episode.clearance, reach)
     controller.reset()
     for observer in observers:
         observer.on_start(scenario, controller, config)

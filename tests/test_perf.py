@@ -19,6 +19,24 @@ def test_perf_json_has_every_case_and_consistent_ratios(capsys):
     expected = result["full"]["steps_per_second"] / result["floor"]["steps_per_second"]
     assert result["ratio_full_vs_floor"] == expected
     assert result["rays"] == 36 and result["obstacles"] == 3
+    parts = ("perception_us_per_update", "field_drive_us_per_update", "loop_us_per_update")
+    assert sum(result[p] for p in parts) == pytest.approx(result["controller_us_per_update"])
+    assert result["perception_us_per_update"] > 0 and result["field_drive_us_per_update"] > 0
+
+
+def test_perf_batch_compares_throughput_and_checks_the_outcomes(capsys):
+    assert main(["perf", "--world", "gnron", "--duration", "2", "--repeats", "1", "--batch", "3",
+                 "--json"]) == 0
+    batch = json.loads(capsys.readouterr().out)["batch"]
+    assert batch["runs"] == 3 and batch["identical_outcomes"] is True
+    assert batch["steps"] == 3 * 1000
+    assert batch["ratio_batch_vs_single"] == pytest.approx(
+        batch["single_wall_time"] / batch["batch_wall_time"])
+
+
+def test_perf_batch_refuses_escape(capsys):
+    assert main(["perf", "--method", "escape", "--batch", "2"]) == 2
+    assert "--batch: method escape cannot run batched" in capsys.readouterr().err
 
 
 def test_perf_bad_method(capsys):
