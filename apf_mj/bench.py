@@ -21,7 +21,7 @@ import numpy as np
 
 from apf_mj.controller import Controller
 from apf_mj.errors import InputError
-from apf_mj.methods import Settings, make_controller
+from apf_mj.methods import Settings, controller_for
 from apf_mj.resources import builtin_worlds, suite_worlds
 from apf_mj.scoring import (
     SCORING_RESOLUTION,
@@ -135,9 +135,7 @@ def _prepare(job: Job) -> tuple[Scenario, Controller, _Trajectory, list]:
     """The scenario, controller, trajectory keeper and observers of one job."""
     scenario = load_scenario(job.world, job.robot, start=job.start)
     settings = Settings().with_values(dict(job.overrides))
-    robot = scenario.robot
-    controller = make_controller(job.method, robot.drive, robot.radius, robot.half_width,
-                                 settings, robot.outline)
+    controller = controller_for(scenario.robot, job.method, settings)
     trajectory = _Trajectory()
     observers: list = [trajectory]
     if job.record is not None:

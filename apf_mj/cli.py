@@ -25,7 +25,7 @@ from apf_mj.drive import HeadingParams
 from apf_mj.errors import ApfMjError, InputError, ParameterError
 from apf_mj.escape import EscapeParams
 from apf_mj.fields import ApfParams
-from apf_mj.methods import METHOD_NAMES, Settings, make_controller
+from apf_mj.methods import METHOD_NAMES, Settings, controller_for
 from apf_mj.resources import builtin_worlds, default_robot, file_or_shipped, models_dir
 from apf_mj.settings import field_names
 from apf_mj.sim import PERCEPTIONS, Observer, Outcome, RunConfig, Status, run
@@ -431,8 +431,7 @@ def _run(args: argparse.Namespace) -> int:
     robot = args.robot if args.robot is not None else default_robot()
     scenario = load_scenario(world, robot, start=args.start, goal=args.goal)
     robot_parts = scenario.robot
-    controller = make_controller(args.method, robot_parts.drive, robot_parts.radius,
-                                 robot_parts.half_width, settings, robot_parts.outline)
+    controller = controller_for(robot_parts, args.method, settings)
     observers, recording = _observers(args, scenario)
     with _signals_end_the_run() as stop:
         outcome = run(scenario, controller, config, observers, stop)

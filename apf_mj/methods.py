@@ -6,6 +6,7 @@ import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Protocol
 
 from apf_mj.controller import Controller
 from apf_mj.drive import DiffDrive, HeadingParams
@@ -70,6 +71,21 @@ class Settings:
         return {name: getattr(group, name)
                 for group in (getattr(self, f.name) for f in dataclasses.fields(self))
                 for name in field_names(group)}
+
+
+class RobotBody(Protocol):
+    """What a controller needs to know of a robot (:class:`apf_mj.robot.Robot` has it)."""
+
+    drive: DiffDrive
+    radius: float
+    half_width: float
+    outline: Outline
+
+
+def controller_for(robot: RobotBody, method: str, settings: Settings | None = None) -> Controller:
+    """The controller of ``method`` for ``robot``: :func:`make_controller` with its body."""
+    return make_controller(method, robot.drive, robot.radius, robot.half_width, settings,
+                           robot.outline)
 
 
 def make_controller(

@@ -14,6 +14,7 @@ A benchmark, not a test: its numbers depend on the machine.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import multiprocessing
 import os
@@ -29,7 +30,7 @@ import mujoco
 import numpy as np
 
 from apf_mj.errors import InputError
-from apf_mj.methods import Settings, make_controller
+from apf_mj.methods import Settings, controller_for
 from apf_mj.sensing import Clearance
 from apf_mj.sim import Outcome, RunConfig, _advance, make_perception, run
 from apf_mj.world import Scenario, load_scenario
@@ -81,11 +82,15 @@ def _physics(scenario: Scenario, duration: float, config: RunConfig, every: bool
     return CaseResult(seconds, updates * nstep, float(data.time))
 
 
+def _lasting(config: RunConfig, duration: float) -> RunConfig:
+    """``config`` for a run of ``duration`` simulated seconds that is never stopped as stuck."""
+    return dataclasses.replace(config, time_limit=duration, stuck_window=2 * duration)
+
+
 def _loop(scenario: Scenario, duration: float, config: RunConfig, method: str,
           settings: Settings, record: Path | None) -> CaseResult:
     robot = scenario.robot
-    controller = make_controller(method, robot.drive, robot.radius, robot.half_width, settings,
-                                 robot.outline)
+    controller = controller_for(robot, method, settings)
     observers = []
     if record is not None:
         import foxglove
@@ -95,10 +100,8 @@ def _loop(scenario: Scenario, duration: float, config: RunConfig, method: str,
 
         context = foxglove.Context()
         observers = [Publisher(context), McapRecording(record, context)]
-    limited = RunConfig(**{**config.__dict__, "time_limit": duration,
-                           "stuck_window": 2 * duration})
     started = time.perf_counter()
-    outcome = run(scenario, controller, limited, observers)
+    outcome = run(scenario, controller, _lasting(config, duration), observers)
     seconds = time.perf_counter() - started
     steps = round(outcome.sim_time / scenario.model.opt.timestep)
     return CaseResult(seconds, steps, outcome.sim_time)
@@ -128,15 +131,13 @@ def _breakdown(scenario: Scenario, duration: float, config: RunConfig, method: s
                settings: Settings) -> dict[str, float]:
     """Perception and controller (field + drive) time per update [us], from one timed run."""
     robot = scenario.robot
-    controller = make_controller(method, robot.drive, robot.radius, robot.half_width, settings,
-                                 robot.outline)
+    controller = controller_for(robot, method, settings)
     probe = Clearance(scenario)
     reach = controller.params.rho0 + controller.radius
     sensing = _Timed(make_perception(scenario, config, probe, reach), "sense")
     steering = _Timed(controller, "update")
-    limited = RunConfig(**{**config.__dict__, "time_limit": duration,
-                           "stuck_window": 2 * duration})
-    run(scenario, steering, limited, perception=sensing)  # type: ignore[arg-type]
+    run(scenario, steering, _lasting(config, duration),  # type: ignore[arg-type]
+        perception=sensing)
     return {"perception_us_per_update": 1e6 * sensing.seconds / sensing.calls,
             "field_drive_us_per_update": 1e6 * steering.seconds / steering.calls}
 
@@ -222,18 +223,15 @@ def measure_batch(world: Path, robot: Path, runs: int = 8, duration: float = 20.
 
     etas = np.linspace(1.0, 4.0, runs)
     settings = [Settings().with_values({"eta": float(e)}) for e in etas]
-    config = RunConfig(time_limit=duration, stuck_window=2 * duration)
+    config = _lasting(RunConfig(), duration)
     scenarios = [load_scenario(world, robot) for _ in range(runs)]
     started = time.perf_counter()
     alone = []
     for scenario, s in zip(scenarios, settings, strict=True):
-        r = scenario.robot
-        controller = make_controller(method, r.drive, r.radius, r.half_width, s, r.outline)
-        alone.append(run(scenario, controller, config))
+        alone.append(run(scenario, controller_for(scenario.robot, method, s), config))
     single_wall = time.perf_counter() - started
     scenarios = [load_scenario(world, robot) for _ in range(runs)]
-    controllers = [make_controller(method, s.robot.drive, s.robot.radius, s.robot.half_width,
-                                   c, s.robot.outline)
+    controllers = [controller_for(s.robot, method, c)
                    for s, c in zip(scenarios, settings, strict=True)]
     started = time.perf_counter()
     batched = run_batch(scenarios, controllers, config, threads=threads)
@@ -349,8 +347,7 @@ def _long_run(world: Path, robot: Path, duration: float, method: str) -> dict[st
     from apf_mj.topics import Publisher
 
     scenario = load_scenario(world, robot, goal=(1e4, 0.0))
-    r = scenario.robot
-    controller = make_controller(method, r.drive, r.radius, r.half_width, Settings(), r.outline)
+    controller = controller_for(scenario.robot, method)
     probe = _MemoryProbe(duration / 30)
     with tempfile.TemporaryDirectory() as folder:
         context = foxglove.Context()

@@ -11,7 +11,7 @@ from apf_mj.batch import run_batch
 from apf_mj.drive import HeadingParams, forces_to_twists
 from apf_mj.errors import ParameterError
 from apf_mj.fields import ApfParams, modified_field, modified_forces
-from apf_mj.methods import Settings, make_controller
+from apf_mj.methods import Settings, controller_for
 from apf_mj.perception import group_rays, group_scans, nearest_per_group, nearest_per_scan_group
 from apf_mj.resources import builtin_worlds, default_robot
 from apf_mj.sim import RunConfig, run
@@ -22,9 +22,7 @@ CONFIG = RunConfig(time_limit=15.0)
 
 
 def _controller(scenario, method: str, settings: Settings | None = None):
-    robot = scenario.robot
-    return make_controller(method, robot.drive, robot.radius, robot.half_width, settings,
-                           robot.outline)
+    return controller_for(scenario.robot, method, settings)
 
 
 def _alone(world: str, method: str, settings: Settings):
