@@ -114,17 +114,21 @@ def run_batch(
             on_done(int(i), outcomes[i])
 
     with ThreadPoolExecutor(max_workers=workers) as pool:
+        shown = -1
         while len(live):
+            if len(live) != shown:  # runs only ever leave: take their parameters anew then
+                shown = len(live)
+                now = (goals[live], apf.take(live), heading.take(live), drive.take(live))
+            goal, apf_now, heading_now, drive_now = now
             observed = [episodes[i].observe() for i in live]
             position = np.array([o[0] for o in observed])
             yaw = np.array([o[1] for o in observed])
             scans = perception.scan_many([episodes[i].data for i in live])
             points, owner = scans.obstacles
             grown = grow(points, position[owner], yaw[owner], outline)
-            forces = kernel(position, goals[live], grown, owner, apf.take(live))
-            v, omega, command = steer(forces.total, position, yaw, goals[live], grown, owner,
-                                      heading.take(live), drive.take(live), outline,
-                                      wheels[live], dt)
+            forces = kernel(position, goal, grown, owner, apf_now)
+            v, omega, command = steer(forces.total, position, yaw, goal, grown, owner,
+                                      heading_now, drive_now, outline, wheels[live], dt)
             wheels[live] = command
             going = []
             for j, i in enumerate(live):

@@ -813,8 +813,7 @@ def _sweep_plan(args: argparse.Namespace):
     grid = Grid.parse(args.grid)
     robot = (args.robot if args.robot is not None else default_robot()).resolve()
     worlds = tuple(w.resolve() for w in bench.resolve_suites(args.suite or ["all"]))
-    for world in worlds:  # every world loads, before any run starts
-        load_scenario(world, robot)
+    # Planning the runs loads every world, so a bad one stops the sweep before any run.
     return Plan(worlds, robot, tuple(args.methods or METHOD_NAMES), grid, args.seeds,
                 tuple(_settings(args).values().items()), args.time_limit, args.record)
 
