@@ -827,6 +827,8 @@ def _sweep(args: argparse.Namespace) -> int:
 
     if args.address is not None and args.executor != "ray":
         raise InputError("--address goes with --executor ray")
+    if args.executor == "ray":
+        sweep.check_ray(args.address)  # before any output folder is made
     if args.resume is not None:
         out = args.resume
         plan_file = out / sweep.PLAN_FILE

@@ -23,6 +23,7 @@ import itertools
 import json
 import math
 import os
+import socket
 import zlib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -302,6 +303,32 @@ def execute_local(units: Sequence[Sequence[SweepRun]], workers: int, progress: b
                    total=sum(len(u) for u in units))
 
 
+def check_ray(address: str | None) -> None:
+    """Fail early, before a sweep starts, if Ray is missing or ``address`` has no listener.
+
+    Ray itself waits minutes for an unreachable cluster; a ``HOST:PORT`` (or
+    ``ray://HOST:PORT``) address is probed with a plain TCP connection first.
+
+    Raises:
+        InputError: Ray is not installed, or nothing listens at the address.
+    """
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        raise InputError("--executor ray needs Ray, which is not installed: "
+                         "pip install 'apf-mj[ray]'") from None
+    if address is None or address == "auto":
+        return
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not host or not port.isdigit():
+        raise InputError(f"--address {address}: expected auto, HOST:PORT or ray://HOST:PORT")
+    try:
+        socket.create_connection((host, int(port)), timeout=5.0).close()
+    except OSError as exc:
+        raise InputError(f"--address {address}: no Ray cluster answers there "
+                         f"({exc.strerror or exc})") from None
+
+
 def execute_ray(units: Sequence[Sequence[SweepRun]], workers: int, progress: bool,
                 on_result: Callable[[int, list[dict]], None], address: str | None = None) -> None:
     """Run the tasks ``units`` as Ray tasks, one CPU each.
@@ -316,11 +343,9 @@ def execute_ray(units: Sequence[Sequence[SweepRun]], workers: int, progress: boo
     Raises:
         InputError: Ray is not installed, or the cluster cannot be joined.
     """
-    try:
-        import ray
-    except ImportError:
-        raise InputError("--executor ray needs Ray, which is not installed: "
-                         "pip install 'apf-mj[ray]'") from None
+    check_ray(address)
+    import ray
+
     try:
         if address is None:
             ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)

@@ -155,6 +155,20 @@ def test_ray_missing_is_a_clear_error_naming_the_extra(tmp_path, capsys, monkeyp
                  "--executor", "ray", "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err
     assert "pip install 'apf-mj[ray]'" in err and "Traceback" not in err
+    assert not (tmp_path / "x").exists()  # refused before any output
+
+
+def test_an_unreachable_cluster_is_a_clear_error_and_no_output(tmp_path, capsys):
+    pytest.importorskip("ray", reason="the Ray executor needs the ray extra")
+    out = tmp_path / "x"
+    assert main(["sweep", "--suite", "empty", "--methods", "modified", "--grid", "eta=1",
+                 "--executor", "ray", "--address", "127.0.0.1:1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "--address 127.0.0.1:1: no Ray cluster answers there" in err
+    assert not out.exists()
+    assert main(["sweep", "--grid", "eta=1", "--executor", "ray", "--address", "nowhere",
+                 "--out", str(out)]) == 2
+    assert "expected auto, HOST:PORT or ray://HOST:PORT" in capsys.readouterr().err
 
 
 def test_ray_and_local_give_identical_records(tmp_path):
