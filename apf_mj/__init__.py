@@ -1,21 +1,25 @@
 """apf-mj: artificial-potential-field navigation of a differential-drive robot in MuJoCo.
 
-The maths (:mod:`apf_mj.fields`, :mod:`apf_mj.drive`, :mod:`apf_mj.perception`) is pure NumPy;
-MuJoCo enters in :mod:`apf_mj.robot`, :mod:`apf_mj.world`, :mod:`apf_mj.sensing` and the run
-loop :mod:`apf_mj.sim`; the command line is :mod:`apf_mj.cli`.
+The data path, one subpackage per stage:
+
+- :mod:`apf_mj.nav`: the maths, pure NumPy (perception, fields, drive, controller, escape).
+- :mod:`apf_mj.model`: the robot and worlds as MuJoCo models (MJCF, SDF, generators).
+- :mod:`apf_mj.sim`: sensing and the loop that closes it through ``mj_step``.
+- :mod:`apf_mj.record`: Foxglove topics, MCAP files and the live view.
+- :mod:`apf_mj.bench`: suites, sweeps, performance, scoring and reports.
+- :mod:`apf_mj.cli`: the ``apf-mj`` command.
 """
 
-__version__ = "0.1.0"
-
-from apf_mj.controller import METHODS, Controller
-from apf_mj.drive import DiffDrive, HeadingParams, Twist, WheelSpeeds
+from apf_mj._version import __version__
 from apf_mj.errors import ApfMjError, InputError, ModelError, ParameterError
-from apf_mj.escape import EscapeController, EscapeParams
-from apf_mj.fields import ApfParams, Field, classic_field, modified_field
-from apf_mj.methods import METHOD_NAMES, make_controller
-from apf_mj.perception import GroupingParams
-from apf_mj.sim import Outcome, RunConfig, Status, run
-from apf_mj.world import Pose2D, Scenario, load_scenario
+from apf_mj.model.world import Pose2D, Scenario, load_scenario
+from apf_mj.nav.controller import METHODS, Controller
+from apf_mj.nav.drive import DiffDrive, HeadingParams, Twist, WheelSpeeds
+from apf_mj.nav.escape import EscapeController, EscapeParams
+from apf_mj.nav.fields import ApfParams, Field, classic_field, modified_field
+from apf_mj.nav.methods import METHOD_NAMES, Settings, make_controller
+from apf_mj.nav.perception import GroupingParams
+from apf_mj.sim.loop import Outcome, RunConfig, Status, run
 
 __all__ = [
     "METHODS",
@@ -36,6 +40,7 @@ __all__ = [
     "Pose2D",
     "RunConfig",
     "Scenario",
+    "Settings",
     "Status",
     "Twist",
     "WheelSpeeds",

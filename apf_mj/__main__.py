@@ -2,6 +2,6 @@
 
 import sys
 
-from apf_mj.cli import main
+from apf_mj.cli.main import main
 
 sys.exit(main())

@@ -14,8 +14,8 @@ import tomllib
 from pathlib import Path
 
 from apf_mj.errors import InputError, ParameterError
-from apf_mj.methods import Settings
-from apf_mj.resources import file_or_shipped, profiles_dir
+from apf_mj.model.resources import file_or_shipped, profiles_dir
+from apf_mj.nav.methods import Settings
 
 
 def shipped_profiles() -> dict[str, Path]:

@@ -14,12 +14,12 @@ from pathlib import Path
 
 import foxglove
 
-from apf_mj.methods import make_controller
-from apf_mj.recording import McapRecording
-from apf_mj.resources import builtin_worlds, default_robot
-from apf_mj.sim import RunConfig, run
-from apf_mj.topics import Publisher
-from apf_mj.world import load_scenario
+from apf_mj.model.resources import builtin_worlds, default_robot
+from apf_mj.model.world import load_scenario
+from apf_mj.nav.methods import make_controller
+from apf_mj.record.topics import Publisher
+from apf_mj.record.writer import McapRecording
+from apf_mj.sim.loop import RunConfig, run
 
 
 def main() -> None:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from apf_mj.resources import builtin_worlds, default_robot, models_dir
+from apf_mj.model.resources import builtin_worlds, default_robot, models_dir
 
 REPO = Path(__file__).resolve().parent.parent
 

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from apf_mj import barn
-from apf_mj.cli import main
+from apf_mj.bench import barn
+from apf_mj.cli.main import main
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "barn" / "barn-dev-250.tar.xz"
 

@@ -7,16 +7,16 @@ import dataclasses
 import numpy as np
 import pytest
 
-from apf_mj.batch import run_batch
-from apf_mj.drive import HeadingParams, forces_to_twists
 from apf_mj.errors import ParameterError
-from apf_mj.fields import ApfParams, modified_field, modified_forces
-from apf_mj.methods import Settings, controller_for
-from apf_mj.perception import group_rays, group_scans, nearest_per_group, nearest_per_scan_group
-from apf_mj.resources import builtin_worlds, default_robot
-from apf_mj.sim import RunConfig, run
-from apf_mj.stacking import stack
-from apf_mj.world import load_scenario
+from apf_mj.model.resources import builtin_worlds, default_robot
+from apf_mj.model.world import load_scenario
+from apf_mj.nav.drive import HeadingParams, forces_to_twists
+from apf_mj.nav.fields import ApfParams, modified_field, modified_forces
+from apf_mj.nav.methods import Settings, controller_for
+from apf_mj.nav.perception import group_rays, group_scans, nearest_per_group, nearest_per_scan_group
+from apf_mj.nav.stacking import stack
+from apf_mj.sim.batch import run_batch
+from apf_mj.sim.loop import RunConfig, run
 
 CONFIG = RunConfig(time_limit=15.0)
 

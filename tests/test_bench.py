@@ -9,10 +9,10 @@ from pathlib import Path
 
 import pytest
 
-from apf_mj.cli import main
-from apf_mj.resources import builtin_worlds, default_robot
-from apf_mj.scoring import floor_plan, shortest_path_length
-from apf_mj.world import load_scenario
+from apf_mj.cli.main import main
+from apf_mj.model.floorplan import floor_plan, shortest_path_length
+from apf_mj.model.resources import builtin_worlds, default_robot
+from apf_mj.model.world import load_scenario
 
 
 @pytest.fixture(scope="module")

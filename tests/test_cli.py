@@ -9,8 +9,8 @@ import sys
 
 import pytest
 
-from apf_mj.cli import main
-from apf_mj.resources import default_robot
+from apf_mj.cli.main import main
+from apf_mj.model.resources import default_robot
 
 JSON_KEYS = {"status", "reached", "sim_time", "iterations", "path_length", "min_clearance",
              "final_distance", "wall_time", "realtime_factor", "world", "method"}

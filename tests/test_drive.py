@@ -3,8 +3,15 @@ import math
 import numpy as np
 import pytest
 
-from apf_mj.drive import DiffDrive, HeadingParams, Twist, WheelSpeeds, force_to_twist, wrap_angle
 from apf_mj.errors import ParameterError
+from apf_mj.nav.drive import (
+    DiffDrive,
+    HeadingParams,
+    Twist,
+    WheelSpeeds,
+    force_to_twist,
+    wrap_angle,
+)
 
 DRIVE = DiffDrive(wheel_radius=0.05, track_width=0.3, max_wheel_speed=20.0, max_wheel_accel=40.0)
 
@@ -70,16 +77,16 @@ def test_bad_geometry_is_refused():
 
 
 def test_stopping_speed():
-    from apf_mj.drive import stopping_speed
+    from apf_mj.nav.drive import stopping_speed
 
     assert stopping_speed(1.05, 2.0, 0.05) == pytest.approx(2.0)
     assert stopping_speed(0.04, 2.0, 0.05) == 0.0
 
 
 def test_controller_brakes_for_what_is_ahead_and_turns_a_rectangle_slowly():
-    from apf_mj.controller import Controller
-    from apf_mj.fields import ApfParams
-    from apf_mj.perception import Outline, Percept
+    from apf_mj.nav.controller import Controller
+    from apf_mj.nav.fields import ApfParams
+    from apf_mj.nav.perception import Outline, Percept
 
     drive = DiffDrive(0.05, 0.3, 40.0, 1e6)  # no acceleration limit gets in the way
     tiny = ApfParams(eta=1e-9, rho0=0.01)

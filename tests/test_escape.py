@@ -5,15 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from apf_mj.drive import DiffDrive
 from apf_mj.errors import ParameterError
-from apf_mj.escape import EscapeController, EscapeParams
-from apf_mj.fields import ApfParams
-from apf_mj.methods import make_controller
-from apf_mj.perception import Percept
-from apf_mj.resources import builtin_worlds, default_robot
-from apf_mj.sim import RunConfig, run
-from apf_mj.world import load_scenario
+from apf_mj.model.resources import builtin_worlds, default_robot
+from apf_mj.model.world import load_scenario
+from apf_mj.nav.drive import DiffDrive
+from apf_mj.nav.escape import EscapeController, EscapeParams
+from apf_mj.nav.fields import ApfParams
+from apf_mj.nav.methods import make_controller
+from apf_mj.nav.perception import Percept
+from apf_mj.sim.loop import RunConfig, run
 
 DRIVE = DiffDrive(0.05, 0.31, 20.0, 40.0)
 

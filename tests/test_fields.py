@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from apf_mj.errors import ParameterError
-from apf_mj.fields import (
+from apf_mj.nav.fields import (
     ApfParams,
     attractive_force_conic,
     attractive_force_quadratic,
@@ -16,7 +16,7 @@ from apf_mj.fields import (
     repulsive_potential_classic,
     repulsive_potential_gnron,
 )
-from apf_mj.settings import override
+from apf_mj.nav.params import override
 
 P = ApfParams()
 GOAL = np.array([2.0, 1.0])

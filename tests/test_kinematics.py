@@ -1,4 +1,4 @@
-"""The diff-drive model in :mod:`apf_mj.drive` against the motion MuJoCo produces."""
+"""The diff-drive model in :mod:`apf_mj.nav.drive` against the motion MuJoCo produces."""
 
 import math
 
@@ -6,9 +6,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from apf_mj.drive import Twist
-from apf_mj.resources import builtin_worlds, default_robot
-from apf_mj.world import load_scenario
+from apf_mj.model.resources import builtin_worlds, default_robot
+from apf_mj.model.world import load_scenario
+from apf_mj.nav.drive import Twist
 
 
 def drive(twist: Twist, seconds: float):

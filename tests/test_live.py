@@ -10,8 +10,8 @@ import time
 
 from websockets.sync.client import connect
 
-from apf_mj.cli import main
-from apf_mj.topics import TOPIC_SCHEMAS
+from apf_mj.cli.main import main
+from apf_mj.record.topics import TOPIC_SCHEMAS
 
 
 def test_live_run_advertises_every_topic_and_streams_scans_at_real_time_pace():

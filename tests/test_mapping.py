@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from apf_mj.errors import ParameterError
-from apf_mj.mapping import OccupancyGrid
+from apf_mj.nav.mapping import OccupancyGrid
 
 
 def u_shape():

@@ -9,9 +9,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from apf_mj.resources import builtin_worlds, default_robot, models_dir
-from apf_mj.robot import Robot
-from apf_mj.world import load_scenario
+from apf_mj.model.resources import builtin_worlds, default_robot, models_dir
+from apf_mj.model.robot import Robot
+from apf_mj.model.world import load_scenario
 
 ROBOT_DIRS = [p for p in sorted(models_dir().iterdir()) if p.is_dir() and p.name != "worlds"]
 SCENES = sorted(models_dir().glob("*/scene.xml"))

@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from apf_mj.perception import Outline, group_rays, grow, hit_points, nearest_per_group
+from apf_mj.nav.perception import Outline, group_rays, grow, hit_points, nearest_per_group
 
 N = 36
 SPACING = 2 * math.pi / N

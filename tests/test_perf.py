@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from apf_mj.cli import main
+from apf_mj.cli.main import main
 
 
 def test_perf_json_has_every_case_and_consistent_ratios(capsys):
@@ -45,9 +45,9 @@ def test_perf_bad_method(capsys):
 
 
 def test_a_ring_robot_can_be_resized_and_a_posts_world_has_its_count(tmp_path):
-    from apf_mj.perf import _posts_world, _ring_robot
-    from apf_mj.resources import builtin_worlds, default_robot
-    from apf_mj.world import load_scenario
+    from apf_mj.bench.perf import _posts_world, _ring_robot
+    from apf_mj.model.resources import builtin_worlds, default_robot
+    from apf_mj.model.world import load_scenario
 
     robot = _ring_robot(default_robot(), 180, tmp_path)
     world = _posts_world(100, tmp_path)
@@ -59,8 +59,8 @@ def test_a_ring_robot_can_be_resized_and_a_posts_world_has_its_count(tmp_path):
 
 
 def test_memory_of_a_long_recorded_run_does_not_grow_with_its_length(tmp_path):
-    from apf_mj.perf import _long_run
-    from apf_mj.resources import builtin_worlds, default_robot
+    from apf_mj.bench.perf import _long_run
+    from apf_mj.model.resources import builtin_worlds, default_robot
 
     result = _long_run(builtin_worlds()["clutter"], default_robot(), 120.0, "modified")
     assert result["sim_time"] == pytest.approx(120.0, abs=0.05)

@@ -1,8 +1,8 @@
 import pytest
 
-from apf_mj.cli import main
+from apf_mj.cli.main import main
 from apf_mj.errors import InputError
-from apf_mj.methods import Settings
+from apf_mj.nav.methods import Settings
 from apf_mj.profiles import load_profile, shipped_profiles
 
 

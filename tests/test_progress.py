@@ -1,7 +1,7 @@
 import pytest
 
 from apf_mj.errors import ParameterError
-from apf_mj.progress import ProgressMonitor
+from apf_mj.nav.progress import ProgressMonitor
 
 
 def test_steady_progress_is_never_stuck():
@@ -36,7 +36,7 @@ def test_bad_settings():
 
 
 def test_motion_monitor_fires_only_when_staying_put():
-    from apf_mj.progress import MotionMonitor
+    from apf_mj.nav.progress import MotionMonitor
 
     moving = MotionMonitor(window=5.0, min_motion=1.0)
     assert not any(moving.update(t * 0.1, 0.05 * t, 0.0) for t in range(500))
@@ -46,7 +46,7 @@ def test_motion_monitor_fires_only_when_staying_put():
 
 
 def test_stuck_detector_reasons():
-    from apf_mj.progress import StuckDetector
+    from apf_mj.nav.progress import StuckDetector
 
     def first(values):
         detector = StuckDetector(window=5.0, min_progress=0.3, min_force=0.02, max_reversals=8)
@@ -70,7 +70,7 @@ def test_stuck_detector_reasons():
 
 
 def test_stuck_detector_reset_restarts_the_window():
-    from apf_mj.progress import StuckDetector
+    from apf_mj.nav.progress import StuckDetector
 
     detector = StuckDetector(window=5.0)
     for i in range(200):

@@ -17,14 +17,14 @@ import pytest
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
-from apf_mj.cli import main
-from apf_mj.mcapfile import read_info, recover, salvage
-from apf_mj.methods import make_controller
-from apf_mj.recording import McapRecording
-from apf_mj.resources import builtin_worlds, default_robot
-from apf_mj.sim import RunConfig, run
-from apf_mj.topics import TOPIC_SCHEMAS, Publisher
-from apf_mj.world import load_scenario
+from apf_mj.cli.main import main
+from apf_mj.model.resources import builtin_worlds, default_robot
+from apf_mj.model.world import load_scenario
+from apf_mj.nav.methods import make_controller
+from apf_mj.record.reader import read_info, recover, salvage
+from apf_mj.record.topics import TOPIC_SCHEMAS, Publisher
+from apf_mj.record.writer import McapRecording
+from apf_mj.sim.loop import RunConfig, run
 
 PER_UPDATE = ["/tf", "/robot/pose", "/scan", "/apf/forces", "/apf/state", "/wheels"]
 
@@ -367,7 +367,7 @@ def test_escape_mode_changes_appear_on_log_and_state(tmp_path):
 
 
 def test_the_trail_of_a_long_run_stays_bounded_and_keeps_its_ends():
-    from apf_mj.topics import PATH_MAX_POINTS, Publisher
+    from apf_mj.record.topics import PATH_MAX_POINTS, Publisher
 
     publisher = Publisher(foxglove.Context())
     publisher._trail, publisher._trail_xy = [], []

@@ -3,15 +3,14 @@ import math
 import numpy as np
 import pytest
 
-from apf_mj.generator import RandomWorldParams, _obstacle
-from apf_mj.scoring import (
+from apf_mj.bench.scoring import (
     diagnose,
-    floor_plan,
     heading_change_per_metre,
     score_ratio,
-    shortest_path_length,
     yaw_rate_reversals,
 )
+from apf_mj.model.floorplan import floor_plan, shortest_path_length
+from apf_mj.model.generators import RandomWorldParams, _obstacle
 
 
 def test_shortest_path_in_the_open_is_the_straight_line():

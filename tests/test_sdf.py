@@ -8,11 +8,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from apf_mj.cli import main
+from apf_mj.cli.main import main
 from apf_mj.errors import InputError
-from apf_mj.resources import default_robot
-from apf_mj.sdf import convert, pose_matrix, read_sdf
-from apf_mj.world import load_scenario
+from apf_mj.model.resources import default_robot
+from apf_mj.model.sdf import convert, pose_matrix, read_sdf
+from apf_mj.model.world import load_scenario
 
 WORLD = """<?xml version="1.0"?>
 <sdf version="1.6">

@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from apf_mj.drive import HeadingParams
-from apf_mj.fields import ApfParams
-from apf_mj.methods import Settings, make_controller
-from apf_mj.resources import builtin_worlds, default_robot
-from apf_mj.sim import RunConfig, StepInfo, run
-from apf_mj.world import load_scenario
+from apf_mj.model.resources import builtin_worlds, default_robot
+from apf_mj.model.world import load_scenario
+from apf_mj.nav.drive import HeadingParams
+from apf_mj.nav.fields import ApfParams
+from apf_mj.nav.methods import Settings, make_controller
+from apf_mj.sim.loop import RunConfig, StepInfo, run
 
 
 class Trace:

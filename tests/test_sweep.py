@@ -12,9 +12,9 @@ from pathlib import Path
 
 import pytest
 
-from apf_mj.cli import main
+from apf_mj.bench.sweep import LOG_FILE, Grid, ResultLog
+from apf_mj.cli.main import main
 from apf_mj.errors import InputError
-from apf_mj.sweep import LOG_FILE, Grid, ResultLog
 
 # Two quick worlds (about 9 and 12 s simulated each), four parameter sets, one method.
 TINY = ["--suite", "empty", "--suite", "gnron", "--methods", "modified",
@@ -192,8 +192,8 @@ def test_batched_sweeps_give_the_records_of_unbatched_ones(tmp_path):
 
 
 def test_tasks_batch_field_runs_and_leave_escape_alone(tmp_path):
-    from apf_mj.resources import default_robot
-    from apf_mj.sweep import Plan, tasks
+    from apf_mj.bench.sweep import Plan, tasks
+    from apf_mj.model.resources import default_robot
 
     plan = Plan((Path(__file__).parent.parent / "models/worlds/empty.xml",), default_robot(),
                 ("modified", "escape"), Grid.parse(["eta=1,2,3"]))

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from apf_mj.errors import ModelError
-from apf_mj.resources import builtin_worlds, default_robot
-from apf_mj.sensing import RangefinderPerception, read_ranges
-from apf_mj.world import Pose2D, load_scenario
+from apf_mj.model.resources import builtin_worlds, default_robot
+from apf_mj.model.world import Pose2D, load_scenario
+from apf_mj.sim.sensing import RangefinderPerception, read_ranges
 
 
 def test_robot_is_attached_at_the_start_pose():

@@ -1,0 +1,333 @@
+"""``apf-mj bench``: every world x method, in parallel over processes, scored and reported.
+
+Each run is scored against the known world (see :mod:`apf_mj.bench.scoring`): outcome, sim time,
+controller iterations, path length, its ratio to the shortest collision-free path, minimum
+clearance, and two oscillation measures. Results go to a CSV, a JSON and a Markdown report,
+with a picture per world when matplotlib is installed (the ``plot`` extra).
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import statistics
+import sys
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from apf_mj.bench.scoring import (
+    diagnose,
+    heading_change_per_metre,
+    score_ratio,
+    yaw_rate_reversals,
+)
+from apf_mj.errors import InputError
+from apf_mj.model.floorplan import SCORING_RESOLUTION, floor_plan, shortest_path_length
+from apf_mj.model.resources import builtin_worlds, suite_worlds
+from apf_mj.model.world import Pose2D, Scenario, load_scenario
+from apf_mj.nav.controller import Controller
+from apf_mj.nav.methods import Settings, controller_for
+from apf_mj.sim.loop import Outcome, RunConfig, StepInfo, run
+
+TRAIL_STEP = 0.1
+"""Spacing of the trajectory points kept for pictures [m]."""
+
+RUN_FIELDS = [
+    "world", "method", "status", "reached", "sim_time", "iterations", "path_length",
+    "shortest_path", "path_ratio", "min_clearance", "final_distance",
+    "heading_change_per_m", "yaw_reversals", "escapes", "diagnosis", "detail", "wall_time",
+]
+"""Columns of ``runs.csv``, in order."""
+
+
+@dataclass(frozen=True)
+class Job:
+    """One run of a bench: a world with a method and its settings (picklable).
+
+    Attributes:
+        world: World file.
+        robot: Robot file.
+        method: Method name.
+        overrides: Setting values by name (profile and ``--set``).
+        config: Run settings.
+        label: Name of the world in reports.
+        optimal_time: BARN's optimal time for the world [s]; when set, the record gets the
+            benchmark's success and score.
+        start: Start pose; the world's ``start`` site if not given.
+        record: MCAP file to record the run to; none if not given.
+    """
+
+    world: Path
+    robot: Path
+    method: str
+    overrides: tuple[tuple[str, str], ...] = ()
+    config: RunConfig = field(default_factory=RunConfig)
+    label: str = ""
+    optimal_time: float | None = None
+    start: Pose2D | None = None
+    record: Path | None = None
+
+
+class _Trajectory:
+    """Keeps what scoring needs from every update."""
+
+    def __init__(self) -> None:
+        self.times: list[float] = []
+        self.positions: list[np.ndarray] = []
+        self.yaws: list[float] = []
+        self.yaw_rates: list[float] = []
+        self.modes: list[str] = []
+
+    def on_start(self, *args: object) -> None:
+        pass
+
+    def on_step(self, info: StepInfo) -> None:
+        self.times.append(info.time)
+        self.positions.append(info.position)
+        self.yaws.append(info.yaw)
+        self.yaw_rates.append(info.command.twist.omega)
+        self.modes.append(info.command.mode)
+
+    def on_end(self, outcome: object) -> None:
+        pass
+
+    def trail(self) -> list[list[float]]:
+        kept: list[list[float]] = []
+        for p in self.positions:
+            if not kept or math.hypot(p[0] - kept[-1][0], p[1] - kept[-1][1]) >= TRAIL_STEP:
+                kept.append([round(float(p[0]), 3), round(float(p[1]), 3)])
+        if self.positions:
+            last = self.positions[-1]
+            kept.append([round(float(last[0]), 3), round(float(last[1]), 3)])
+        return kept
+
+
+def scoring_bounds(scenario: Scenario, margin: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
+    """A box holding the start, the goal and every obstacle, with ``margin`` around [m]."""
+    points = [scenario.start.xy, scenario.goal]
+    for obstacle in scenario.obstacles:
+        points.extend(obstacle.footprint_bounds())
+    points = np.array(points)
+    return points.min(axis=0) - margin, points.max(axis=0) + margin
+
+
+def shortest_path(scenario: Scenario, radius: float | None = None) -> float:
+    """Shortest collision-free path, start to goal, for a disc of ``radius`` [m].
+
+    The disc defaults to the circle the robot's footprint fits in.
+    """
+    lower, upper = scoring_bounds(scenario)
+    model, robot = scenario.model, scenario.robot
+    top = 2.0 * float(model.geom_size[robot.footprint, 1])
+    occupied, origin = floor_plan(scenario.obstacles, lower, upper, SCORING_RESOLUTION,
+                                  np.linspace(0.02, top, 4))
+    return shortest_path_length(occupied, origin, SCORING_RESOLUTION, scenario.start.xy,
+                                scenario.goal, robot.radius if radius is None else radius)
+
+
+def _prepare(job: Job) -> tuple[Scenario, Controller, _Trajectory, list]:
+    """The scenario, controller, trajectory keeper and observers of one job."""
+    scenario = load_scenario(job.world, job.robot, start=job.start)
+    settings = Settings().with_values(dict(job.overrides))
+    controller = controller_for(scenario.robot, job.method, settings)
+    trajectory = _Trajectory()
+    observers: list = [trajectory]
+    if job.record is not None:
+        import foxglove
+
+        from apf_mj.record.topics import Publisher
+        from apf_mj.record.writer import McapRecording
+
+        context = foxglove.Context()
+        observers += [Publisher(context), McapRecording(job.record, context)]
+    return scenario, controller, trajectory, observers
+
+
+def _record(job: Job, scenario: Scenario, outcome: Outcome, trajectory: _Trajectory) -> dict:
+    """A job's record: its outcome, scored against the known world."""
+    robot = scenario.robot
+    shortest = shortest_path(scenario, robot.half_width)
+    record = outcome.to_dict()
+    record["world"] = job.label or scenario.name
+    record.update(
+        shortest_path=shortest if math.isfinite(shortest) else None,
+        path_ratio=score_ratio(outcome.path_length, shortest, job.config.goal_tolerance)
+        if outcome.reached else None,
+        heading_change_per_m=heading_change_per_metre(np.array(trajectory.yaws),
+                                                      outcome.path_length),
+        yaw_reversals=yaw_rate_reversals(np.array(trajectory.yaw_rates)),
+        diagnosis="" if outcome.reached else (
+            "collision" if outcome.status == "collision" else
+            diagnose(np.array(trajectory.times), np.array(trajectory.positions),
+                     np.array(trajectory.yaw_rates))),
+        escapes=sum(1 for a, b in zip(trajectory.modes, trajectory.modes[1:], strict=False)
+                    if a != b and b == "escape"),
+        trail=trajectory.trail(),
+        start=[scenario.start.x, scenario.start.y, scenario.start.yaw],
+        goal=scenario.goal.tolist(),
+        world_file=str(job.world),
+    )
+    if job.optimal_time is not None:
+        from apf_mj.bench.barn import score
+
+        record.update(optimal_time=job.optimal_time,
+                      score=score(outcome.reached, outcome.sim_time, job.optimal_time))
+    return record
+
+
+def run_job(job: Job) -> dict:
+    """Run and score one job; the record has the :data:`RUN_FIELDS` and a ``trail``."""
+    scenario, controller, trajectory, observers = _prepare(job)
+    outcome = run(scenario, controller, job.config, observers)
+    return _record(job, scenario, outcome, trajectory)
+
+
+def run_job_batch(jobs: Sequence[Job], threads: int = 1) -> list[dict]:
+    """Run jobs together as one batch (:mod:`apf_mj.sim.batch`): the records :func:`run_job` gives.
+
+    Jobs that cannot share a batch (an ``escape`` controller, different robots or run
+    settings) run one by one instead.
+
+    Args:
+        jobs: What to run.
+        threads: Physics threads of the batch; 1 where processes already use the cores.
+    """
+    from apf_mj.sim.batch import batchable, run_batch
+
+    prepared = [_prepare(job) for job in jobs]
+    if len(jobs) < 2 or len({(j.robot, j.config) for j in jobs}) > 1 or \
+            len({p[1].method for p in prepared}) > 1 or not all(batchable(p[1])
+                                                               for p in prepared):
+        return [run_job(job) for job in jobs]
+    outcomes = run_batch([p[0] for p in prepared], [p[1] for p in prepared], jobs[0].config,
+                         [p[3] for p in prepared], threads=threads)
+    return [_record(job, p[0], outcome, p[2])
+            for job, p, outcome in zip(jobs, prepared, outcomes, strict=True)]
+
+
+def job_cost(scenario: Scenario, method: str) -> float:
+    """A rough estimate of a job's cost, for ordering: its straight-line way [m], escape x2."""
+    distance = float(np.linalg.norm(scenario.goal - scenario.start.xy))
+    return distance * (2.0 if method == "escape" else 1.0)
+
+
+def resolve_suites(names: Sequence[str]) -> list[Path]:
+    """World files of suite names, folders of worlds, or world files; duplicates dropped.
+
+    Raises:
+        InputError: A name is neither a suite, a folder with worlds, nor a world file.
+    """
+    found: list[Path] = []
+    for name in names:
+        worlds = suite_worlds(name)
+        path = Path(name)
+        if worlds is None:
+            if path.is_dir():
+                worlds = sorted(path.glob("*.xml"))
+                if not worlds:
+                    raise InputError(f"--suite {name}: folder has no .xml worlds")
+            elif path.is_file():
+                worlds = [path]
+            elif name in builtin_worlds():
+                worlds = [builtin_worlds()[name]]
+            else:
+                raise InputError(f"--suite {name}: not a suite (all, basic, paper, traps), "
+                                 "a folder of worlds or a world file")
+        for world in worlds:
+            if world.resolve() not in {w.resolve() for w in found}:
+                found.append(world)
+    return found
+
+
+def run_jobs(jobs: Sequence[Job], workers: int, progress: bool,
+             runner: Callable[[Job], dict] = run_job,
+             on_result: Callable[[int, dict], None] | None = None,
+             total: int | None = None, costs: Sequence[float] | None = None) -> list[dict]:
+    """Run ``jobs`` over ``workers`` processes (in this one if 1), in the order given back.
+
+    Args:
+        jobs: What to run.
+        workers: Processes to use.
+        progress: Whether to show a progress bar on stderr.
+        runner: The function that runs one job (module-level, so it can be pickled); it may
+            return a list of records for a job that is several runs.
+        on_result: Told each job's index and result as soon as it is done.
+        total: Runs in all, for the progress bar (default: one per job).
+        costs: An estimate of each job's cost; the pool takes the costliest first, so the last
+            jobs to finish are short ones and no worker idles long at the end.
+    """
+    bar = progress_bar(total or len(jobs)) if progress else None
+    results: list[dict | None] = [None] * len(jobs)
+    try:
+        if workers <= 1:
+            for i, job in enumerate(jobs):
+                results[i] = runner(job)
+                if on_result is not None:
+                    on_result(i, results[i])
+                tick(bar, results[i])
+        else:
+            context = multiprocessing.get_context("spawn")
+            order = range(len(jobs)) if costs is None else sorted(
+                range(len(jobs)), key=lambda i: -costs[i])
+            with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+                try:
+                    futures = {pool.submit(runner, jobs[i]): i for i in order}
+                    for future in as_completed(futures):
+                        i = futures[future]
+                        results[i] = future.result()
+                        if on_result is not None:
+                            on_result(i, results[i])
+                        tick(bar, results[i])
+                except BaseException:
+                    # Interrupted: start nothing more; the runs under way finish and are lost.
+                    pool.shutdown(wait=False, cancel_futures=True)
+                    raise
+    finally:
+        if bar is not None:
+            bar.close()
+    return [r for r in results if r is not None]
+
+
+def progress_bar(total: int):
+    """A progress bar on stderr for ``total`` runs."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="run", file=sys.stderr, dynamic_ncols=True)
+
+
+def tick(bar, record: dict | list[dict] | None) -> None:
+    """Advance ``bar`` (if any) by one finished run, or by each of a list of runs."""
+    if bar is None or record is None:
+        return
+    for one in record if isinstance(record, list) else [record]:
+        bar.set_postfix_str(f"{one['world']} {one['method']}: {one['status']}", refresh=False)
+        bar.update(1)
+
+
+def summarise(records: Iterable[dict], methods: Sequence[str]) -> dict[str, dict]:
+    """Per method: runs, success rate, collisions, and mean/median figures of its successes."""
+    figures = ("sim_time", "iterations", "path_length", "path_ratio", "min_clearance",
+               "heading_change_per_m", "yaw_reversals")
+    summary: dict[str, dict] = {}
+    records = list(records)
+    for method in methods:
+        mine = [r for r in records if r["method"] == method]
+        good = [r for r in mine if r["reached"]]
+        entry: dict[str, object] = {
+            "runs": len(mine),
+            "reached": len(good),
+            "success_rate": len(good) / len(mine) if mine else None,
+            "collisions": sum(r["status"] == "collision" for r in mine),
+            "stuck": sum(r["status"] == "stuck" for r in mine),
+            "timeouts": sum(r["status"] == "timeout" for r in mine),
+        }
+        for name in figures:
+            values = [r[name] for r in good if r.get(name) is not None]
+            entry[f"mean_{name}"] = statistics.fmean(values) if values else None
+            entry[f"median_{name}"] = statistics.median(values) if values else None
+        summary[method] = entry
+    return summary

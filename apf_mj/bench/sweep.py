@@ -1,0 +1,523 @@
+"""``apf-mj sweep``: every combination of parameter values x method x world x seed.
+
+A sweep is planned up front: each run has an id made of its world, method, parameter values
+and seed, and is a :class:`~apf_mj.bench.suite.Job` as in ``apf-mj bench``. Runs go to an executor:
+
+- ``local`` (default): the process pool that ``bench`` uses;
+- ``ray``: Ray tasks, on a local Ray instance or on the cluster at ``--address`` (the ``ray``
+  extra).
+
+Workers send back the outcome records only (no trajectories or recordings; recording is off
+unless asked for, and then each run writes its own MCAP file under the output folder). The
+records hold no wall-clock figures, so the same sweep gives the same records under either
+executor.
+
+Every record is appended to ``runs.jsonl`` in the output folder the moment it arrives, so a
+sweep that is killed loses nothing finished; ``--resume DIR`` plans the same sweep again
+(from ``DIR/sweep.json``) and runs only what ``runs.jsonl`` does not hold yet.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+import socket
+import zlib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from apf_mj.bench import suite as bench
+from apf_mj.errors import InputError, ParameterError
+from apf_mj.model.world import Pose2D, load_scenario
+from apf_mj.nav.methods import Settings
+from apf_mj.sim.loop import RunConfig
+
+PLAN_FILE = "sweep.json"
+"""The sweep's plan in its output folder, enough to plan it again."""
+
+LOG_FILE = "runs.jsonl"
+"""Every finished run's record, one JSON object per line, in the order they finished."""
+
+WALL_CLOCK = ("wall_time", "realtime_factor")
+"""Record fields that depend on the machine, left out of a sweep's records."""
+
+START_JITTER = (0.1, 0.1, 0.2)
+"""Largest start offset of a seeded run: x [m], y [m], yaw [rad]; seed 0 starts as planned."""
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Parameter values to sweep: a name and its values per axis, in the order given."""
+
+    axes: tuple[tuple[str, tuple[float, ...]], ...]
+
+    @classmethod
+    def parse(cls, texts: Sequence[str]) -> Grid:
+        """Parse ``--grid NAME=V1,V2,...`` options.
+
+        Raises:
+            InputError: A malformed option, an unknown or repeated name, or a bad value; the
+                message names the option.
+        """
+        known = Settings().values()
+        axes: list[tuple[str, tuple[float, ...]]] = []
+        for text in texts:
+            name, sep, values = text.partition("=")
+            name = name.strip()
+            if not sep or not name or not values.strip():
+                raise InputError(f"--grid {text!r}: expected NAME=V1,V2,...")
+            if name not in known:
+                raise InputError(f"--grid {text!r}: unknown parameter {name!r}")
+            if name in dict(axes):
+                raise InputError(f"--grid {text!r}: {name} is swept twice")
+            try:
+                numbers = tuple(float(v) for v in values.split(","))
+            except ValueError:
+                raise InputError(f"--grid {text!r}: values must be numbers") from None
+            if len(set(numbers)) != len(numbers):
+                raise InputError(f"--grid {text!r}: a value is repeated")
+            for number in numbers:
+                try:
+                    Settings().with_values({name: number})
+                except ParameterError as exc:
+                    raise InputError(f"--grid {text!r}: {exc}") from None
+            axes.append((name, numbers))
+        if not axes:
+            raise InputError("sweep: give at least one --grid NAME=V1,V2,...")
+        return cls(tuple(axes))
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The swept parameters' names."""
+        return tuple(name for name, _ in self.axes)
+
+    def points(self) -> list[dict[str, float]]:
+        """Every combination of values, the last axis varying fastest."""
+        return [dict(zip(self.names, values, strict=True))
+                for values in itertools.product(*(v for _, v in self.axes))]
+
+    def to_dict(self) -> dict[str, list[float]]:
+        """The grid as JSON-ready values."""
+        return {name: list(values) for name, values in self.axes}
+
+
+@dataclass(frozen=True)
+class SweepRun:
+    """One run of a sweep (picklable; also what a Ray task receives).
+
+    Attributes:
+        run_id: ``world|method|name=value|...|seed=N``, unique in the sweep.
+        job: What to run.
+        params: The swept parameters' values.
+        seed: Seed of the start offset; 0 starts at the world's start.
+    """
+
+    run_id: str
+    job: bench.Job
+    params: tuple[tuple[str, float], ...]
+    seed: int
+
+
+def seeded_start(start: Pose2D, world: str, seed: int) -> Pose2D:
+    """The start of run ``seed`` in ``world``: the same offset wherever it is computed."""
+    if seed == 0:
+        return start
+    rng = np.random.default_rng([zlib.crc32(world.encode()), seed])
+    dx, dy, dyaw = rng.uniform(-1.0, 1.0, 3) * np.array(START_JITTER)
+    return Pose2D(start.x + float(dx), start.y + float(dy),
+                  math.remainder(start.yaw + float(dyaw), 2 * math.pi))
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Everything that defines a sweep's runs (saved as ``sweep.json``).
+
+    Attributes:
+        worlds: World files.
+        robot: Robot file.
+        methods: Method names.
+        grid: The swept parameters.
+        seeds: Runs per combination, seeds 0..N-1.
+        base: Settings every run starts from (profile and ``--set``), by name.
+        time_limit: Simulated time limit of each run [s].
+        record: Whether each run records an MCAP file.
+    """
+
+    worlds: tuple[Path, ...]
+    robot: Path
+    methods: tuple[str, ...]
+    grid: Grid
+    seeds: int = 1
+    base: tuple[tuple[str, float], ...] = ()
+    time_limit: float = RunConfig().time_limit
+    record: bool = False
+
+    def runs(self, out: Path) -> list[SweepRun]:
+        """Every run, in a fixed order; recordings (if any) go under ``out/recordings``.
+
+        Raises:
+            InputError: Two worlds share a name, so their runs could not be told apart.
+        """
+        config = RunConfig(time_limit=self.time_limit)
+        planned: list[SweepRun] = []
+        names: dict[str, Path] = {}
+        for world in self.worlds:
+            scenario = load_scenario(world, self.robot)
+            if scenario.name in names:
+                raise InputError(f"sweep: worlds {names[scenario.name]} and {world} are both "
+                                 f"named {scenario.name!r}")
+            names[scenario.name] = world
+            for point in self.grid.points():
+                values = {**dict(self.base), **point}
+                Settings().with_values(values)  # every combination is valid
+                overrides = tuple(values.items())
+                tag = "|".join(f"{k}={v:g}" for k, v in point.items())
+                for method in self.methods:
+                    for seed in range(self.seeds):
+                        run_id = f"{scenario.name}|{method}|{tag}|seed={seed}"
+                        record = out / "recordings" / (_file_name(run_id) + ".mcap") \
+                            if self.record else None
+                        job = bench.Job(world, self.robot, method, overrides, config,
+                                        start=seeded_start(scenario.start, scenario.name, seed),
+                                        record=record)
+                        planned.append(SweepRun(run_id, job, tuple(point.items()), seed))
+        return planned
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready, for :meth:`from_dict`."""
+        return {"worlds": [str(w) for w in self.worlds], "robot": str(self.robot),
+                "methods": list(self.methods), "grid": self.grid.to_dict(),
+                "seeds": self.seeds, "base": dict(self.base), "time_limit": self.time_limit,
+                "record": self.record}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, object]) -> Plan:
+        """The plan :meth:`to_dict` saved."""
+        grid = Grid(tuple((k, tuple(v)) for k, v in dict(data["grid"]).items()))
+        return cls(tuple(Path(w) for w in data["worlds"]), Path(data["robot"]),
+                   tuple(data["methods"]), grid, int(data["seeds"]),
+                   tuple(dict(data["base"]).items()), float(data["time_limit"]),
+                   bool(data["record"]))
+
+
+def _file_name(run_id: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_.=" else "_" for c in run_id)
+
+
+def run_one(run: SweepRun) -> dict:
+    """Run and score one sweep run; its record without trajectory or wall-clock figures."""
+    return run_some([run])[0]
+
+
+def run_some(runs: Sequence[SweepRun]) -> list[dict]:
+    """Run and score sweep runs, batched together when there are several (a worker's task).
+
+    A batch gives each run the record it has alone (:func:`apf_mj.bench.suite.run_job_batch`).
+    """
+    for run in runs:
+        if run.job.record is not None:
+            run.job.record.parent.mkdir(parents=True, exist_ok=True)
+    records = bench.run_job_batch([r.job for r in runs]) if len(runs) > 1 else \
+        [bench.run_job(runs[0].job)]
+    for run, record in zip(runs, records, strict=True):
+        for name in ("trail", *WALL_CLOCK):
+            record.pop(name, None)
+        record.update(run_id=run.run_id, seed=run.seed, **dict(run.params))
+        if run.job.record is not None:
+            record["recording"] = str(run.job.record)
+    return records
+
+
+def tasks(plan_runs: Sequence[SweepRun], todo: Sequence[int], batch: int) -> list[list[int]]:
+    """The runs at ``todo`` as worker tasks, in plan order.
+
+    Runs of a field method go in batches of up to ``batch`` runs of one method and robot; every
+    other run (``escape``) is a task of its own.
+    """
+    from apf_mj.sim.batch import KERNELS
+
+    groups: dict[tuple, list[int]] = {}
+    out: list[list[int]] = []
+    for i in todo:
+        job = plan_runs[i].job
+        if batch > 1 and job.method in KERNELS:
+            group = groups.setdefault((job.method, job.robot), [])
+            group.append(i)
+            if len(group) == batch:
+                out.append(groups.pop((job.method, job.robot)))
+        else:
+            out.append([i])
+    return out + list(groups.values())
+
+
+class ResultLog:
+    """``runs.jsonl``: records appended and flushed one by one, read back on resume."""
+
+    def __init__(self, path: Path) -> None:
+        """Open (or create) the log at ``path``."""
+        self.path = path
+
+    def read(self) -> list[dict]:
+        """The records so far; a torn last line (the sweep was killed writing it) is dropped.
+
+        Raises:
+            InputError: A line other than the last is not a record.
+        """
+        if not self.path.exists():
+            return []
+        lines = self.path.read_text().splitlines()
+        records = []
+        for number, line in enumerate(lines, 1):
+            try:
+                record = json.loads(line)
+            except json.JSONDecodeError:
+                if number == len(lines):
+                    break
+                raise InputError(f"{self.path}:{number}: not a run record") from None
+            records.append(record)
+        return records
+
+    def rewrite(self, records: Sequence[dict]) -> None:
+        """Replace the log's contents with ``records`` (drops a torn line)."""
+        tmp = self.path.with_suffix(".jsonl.tmp")
+        tmp.write_text("".join(json.dumps(r) + "\n" for r in records))
+        os.replace(tmp, self.path)
+
+    def append(self, record: dict) -> None:
+        """Add one record, on disk before returning."""
+        with self.path.open("a") as f:
+            f.write(json.dumps(record) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+
+
+def execute_local(units: Sequence[Sequence[SweepRun]], workers: int, progress: bool,
+                  on_result: Callable[[int, list[dict]], None]) -> None:
+    """Run the tasks ``units`` on this machine's process pool (the one ``bench`` uses)."""
+    bench.run_jobs(units, workers, progress, runner=run_some, on_result=on_result,
+                   total=sum(len(u) for u in units))
+
+
+def check_ray(address: str | None) -> None:
+    """Fail early, before a sweep starts, if Ray is missing or ``address`` has no listener.
+
+    Ray itself waits minutes for an unreachable cluster; a ``HOST:PORT`` (or
+    ``ray://HOST:PORT``) address is probed with a plain TCP connection first.
+
+    Raises:
+        InputError: Ray is not installed, or nothing listens at the address.
+    """
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        raise InputError("--executor ray needs Ray, which is not installed: "
+                         "pip install 'apf-mj[ray]'") from None
+    if address is None or address == "auto":
+        return
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not host or not port.isdigit():
+        raise InputError(f"--address {address}: expected auto, HOST:PORT or ray://HOST:PORT")
+    try:
+        socket.create_connection((host, int(port)), timeout=5.0).close()
+    except OSError as exc:
+        raise InputError(f"--address {address}: no Ray cluster answers there "
+                         f"({exc.strerror or exc})") from None
+
+
+def execute_ray(units: Sequence[Sequence[SweepRun]], workers: int, progress: bool,
+                on_result: Callable[[int, list[dict]], None], address: str | None = None) -> None:
+    """Run the tasks ``units`` as Ray tasks, one CPU each.
+
+    Args:
+        units: What to run: lists of runs, each one task.
+        workers: CPUs of the local Ray instance started when no ``address`` is given.
+        progress: Whether to show a progress bar on stderr.
+        on_result: Told each task's index and records as soon as it is done.
+        address: A Ray cluster to join (``auto``, ``HOST:PORT`` or ``ray://HOST:PORT``).
+
+    Raises:
+        InputError: Ray is not installed, or the cluster cannot be joined.
+    """
+    check_ray(address)
+    import ray
+
+    try:
+        if address is None:
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+        else:
+            ray.init(address=address, log_to_driver=False)
+    except (ConnectionError, RuntimeError, ValueError) as exc:
+        where = f"--address {address}" if address else "local Ray instance"
+        raise InputError(f"{where}: cannot start Ray: {str(exc).splitlines()[0]}") from None
+    bar = bench.progress_bar(sum(len(u) for u in units)) if progress else None
+    try:
+        task = ray.remote(num_cpus=1, max_retries=2)(run_some)
+        pending = {task.remote(list(unit)): i for i, unit in enumerate(units)}
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            for ref in done:
+                records = ray.get(ref)
+                on_result(pending.pop(ref), records)
+                bench.tick(bar, records)
+    finally:
+        if bar is not None:
+            bar.close()
+        ray.shutdown()
+
+
+def pair_tables(records: Sequence[dict], grid: Grid, methods: Sequence[str]
+                ) -> list[dict[str, object]]:
+    """Success rate and mean path-length ratio per pair of swept parameters and method.
+
+    Each cell aggregates every run with those two values (all worlds, seeds and values of the
+    other parameters). With one swept parameter, its values alone make the table.
+
+    Returns:
+        One table per (pair, method): ``rows``/``columns`` (parameter names), their values, and
+        ``success``/``path_ratio``/``runs`` matrices (``None`` where no run reached the goal).
+    """
+    names = grid.names
+    pairs = list(itertools.combinations(names, 2)) or [(names[0], None)]
+    values = dict(grid.axes)
+    tables = []
+    for row, column in pairs:
+        for method in methods:
+            mine = [r for r in records if r["method"] == method]
+            cols = values[column] if column else (None,)
+            success, ratio, count = [], [], []
+            for a in values[row]:
+                s_row, r_row, n_row = [], [], []
+                for b in cols:
+                    cell = [r for r in mine if r[row] == a and (column is None or r[column] == b)]
+                    reached = [r["path_ratio"] for r in cell
+                               if r["reached"] and r["path_ratio"] is not None]
+                    n_row.append(len(cell))
+                    s_row.append(sum(r["reached"] for r in cell) / len(cell) if cell else None)
+                    r_row.append(float(np.mean(reached)) if reached else None)
+                success.append(s_row)
+                ratio.append(r_row)
+                count.append(n_row)
+            tables.append({"method": method, "rows": row, "columns": column,
+                           "row_values": list(values[row]),
+                           "column_values": list(cols) if column else [],
+                           "success": success, "path_ratio": ratio, "runs": count})
+    return tables
+
+
+def tables_markdown(tables: Sequence[dict]) -> list[str]:
+    """The pair tables as Markdown: success rate and mean path ratio in each cell."""
+    lines = ["## Success rate and mean path-length ratio per parameter pair", "",
+             "Each cell: share of runs that reached the goal / mean ratio of their path to the "
+             "shortest collision-free path, over every world, seed and value of the other "
+             "parameters.", ""]
+    for t in tables:
+        column = t["columns"]
+        heads = [f"{column}={v:g}" for v in t["column_values"]] if column else ["all"]
+        lines += [f"### {t['method']}: {t['rows']}" + (f" x {column}" if column else ""), "",
+                  f"| {t['rows']} | " + " | ".join(heads) + " |",
+                  "| --- |" + " --- |" * len(heads)]
+        for a, s_row, r_row in zip(t["row_values"], t["success"], t["path_ratio"], strict=True):
+            cells = ["-" if s is None else f"{100 * s:.0f} % / " + ("-" if r is None else
+                                                                   f"{r:.2f}")
+                     for s, r in zip(s_row, r_row, strict=True)]
+            lines.append(f"| {a:g} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return lines
+
+
+def pending(plan_runs: Sequence[SweepRun], log: ResultLog) -> tuple[list[dict], list[int]]:
+    """The records already in ``log`` and the indices of the runs still to do.
+
+    Raises:
+        InputError: The log holds a run the plan does not (it is another sweep's), or a run
+            twice.
+    """
+    ids = {run.run_id: i for i, run in enumerate(plan_runs)}
+    done = log.read()
+    seen: set[str] = set()
+    for record in done:
+        run_id = record.get("run_id")
+        if run_id not in ids:
+            raise InputError(f"{log.path}: run {run_id!r} is not in this sweep's plan")
+        if run_id in seen:
+            raise InputError(f"{log.path}: run {run_id!r} is there twice")
+        seen.add(run_id)
+    return done, [i for run, i in ids.items() if run not in seen]
+
+
+def execute(plan_runs: Sequence[SweepRun], todo: Sequence[int], log: ResultLog,
+            executor: str, workers: int, address: str | None, progress: bool,
+            batch: int = 1) -> int:
+    """Run the runs at indices ``todo``, appending each record to ``log`` as it arrives.
+
+    Args:
+        plan_runs: The sweep's runs.
+        todo: Indices of the runs to do.
+        log: Where the records go.
+        executor: ``local`` or ``ray``.
+        workers: Processes, or CPUs of a local Ray instance.
+        address: The Ray cluster to join, if any.
+        progress: Whether to show a progress bar.
+        batch: Runs of a field method per batched task (1: every run alone).
+
+    Returns:
+        How many runs were done.
+    """
+    units = [[plan_runs[i] for i in unit] for unit in tasks(plan_runs, todo, batch)]
+    count = 0
+
+    def keep(_: int, records: list[dict]) -> None:
+        nonlocal count
+        for record in records:
+            log.append(record)
+        count += len(records)
+
+    if executor == "ray":
+        execute_ray(units, workers, progress, keep, address)
+    else:
+        execute_local(units, workers, progress, keep)
+    return count
+
+
+def ordered(plan_runs: Sequence[SweepRun], records: Sequence[dict]) -> list[dict]:
+    """``records`` in the plan's order, whatever order they finished in."""
+    index = {run.run_id: i for i, run in enumerate(plan_runs)}
+    return sorted(records, key=lambda r: index[r["run_id"]])
+
+
+def write_outputs(out: Path, plan: Plan, records: Sequence[dict], meta: dict,
+                  plots_wanted: bool) -> dict[str, object]:
+    """``runs.csv``, ``runs.json``, ``report.md`` and a heat map per pair (``plot`` extra).
+
+    Returns:
+        The per-method summary and the pair tables.
+    """
+    from apf_mj.bench import plots, report
+
+    methods = list(plan.methods)
+    summary = bench.summarise(records, methods)
+    tables = pair_tables(records, plan.grid, methods)
+    fields = ["run_id", *plan.grid.names, "seed",
+              *[f for f in bench.RUN_FIELDS if f not in WALL_CLOCK]]
+    if plan.record:
+        fields.append("recording")
+    report.write_tables(out, records, {"methods": summary, "pairs": tables}, meta, fields)
+    pictures: dict[str, str] = {}
+    if plots_wanted and plots.available():
+        names = plan.grid.names
+        for row, column in list(itertools.combinations(names, 2)) or [(names[0], None)]:
+            file = f"heatmap_{row}_{column}.png" if column else f"heatmap_{row}.png"
+            mine = [t for t in tables if t["rows"] == row and t["columns"] == column]
+            plots.plot_heatmaps(mine, out / file)
+            pictures[f"{row} x {column}" if column else row] = file
+    text = report.markdown(records, summary, meta, methods, pictures,
+                           columns=plan.grid.names)
+    head, _, tail = text.partition("## Runs that did not reach the goal")
+    (out / "report.md").write_text(head + "\n".join(tables_markdown(tables)) + "\n"
+                                   + "## Runs that did not reach the goal" + tail)
+    return {"summary": summary, "pairs": tables}

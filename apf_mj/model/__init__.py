@@ -1,0 +1,24 @@
+"""Models: the robot, worlds, and the files they come from (MJCF, SDF, random generators).
+
+MuJoCo enters here: :mod:`~apf_mj.model.robot` reads a robot's parts once by name,
+:mod:`~apf_mj.model.world` attaches it to a world and compiles the scene. Worlds are made by
+:mod:`~apf_mj.model.generators` and :mod:`~apf_mj.model.sdf`, written by
+:mod:`~apf_mj.model.mjcf`; :mod:`~apf_mj.model.floorplan` is the known occupancy of a world,
+used to build and score worlds (never by the controller); :mod:`~apf_mj.model.resources` finds
+the shipped files.
+"""
+
+from apf_mj.model.resources import builtin_worlds, default_robot, models_dir
+from apf_mj.model.robot import Robot
+from apf_mj.model.world import Obstacle, Pose2D, Scenario, load_scenario
+
+__all__ = [
+    "Obstacle",
+    "Pose2D",
+    "Robot",
+    "Scenario",
+    "builtin_worlds",
+    "default_robot",
+    "load_scenario",
+    "models_dir",
+]

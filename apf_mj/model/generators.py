@@ -1,0 +1,155 @@
+"""Random worlds of boxes and cylinders with a guaranteed free path from start to goal.
+
+``apf-mj world random --seed S --density X -o FILE`` writes one; ``--count N`` writes N into a
+folder (seeds S, S+1, ...), enough for a suite of hundreds. The same seed gives the same world.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from apf_mj.errors import InputError, ParameterError
+from apf_mj.model.floorplan import floor_plan, shortest_path_length
+from apf_mj.model.mjcf import goal_site, start_site, world_document, write_whole
+from apf_mj.model.world import Obstacle
+
+HEIGHT = 0.5
+"""Half-height of every generated obstacle [m]: 1 m tall, well above the rays."""
+
+
+@dataclass(frozen=True)
+class RandomWorldParams:
+    """What a random world looks like.
+
+    Attributes:
+        size: Side of the square world [m].
+        density: Fraction of the floor that obstacles cover (overlaps counted once) [-].
+        clearance: The free path is guaranteed for a disc of this radius [m].
+        keep_clear: No obstacle comes closer than this to the start or the goal [m].
+        min_size: Smallest box half-side or cylinder radius [m].
+        max_size: Largest box half-side or cylinder radius [m].
+        attempts: How many layouts to draw before giving up on a free path.
+    """
+
+    size: float = 20.0
+    density: float = 0.1
+    clearance: float = 0.25
+    keep_clear: float = 1.0
+    min_size: float = 0.15
+    max_size: float = 0.6
+    attempts: int = 200
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.size) and self.size >= 6.0):
+            raise ParameterError(f"--size must be at least 6 m, got {self.size:g}")
+        if not (math.isfinite(self.density) and 0.0 <= self.density <= 0.5):
+            raise ParameterError(f"--density must be from 0 to 0.5, got {self.density:g}")
+        if not (0 < self.min_size <= self.max_size):
+            raise ParameterError("obstacle sizes must satisfy 0 < min_size <= max_size")
+
+    @property
+    def start(self) -> tuple[float, float, float]:
+        """Start pose: near one corner, facing the goal [m, m, rad]."""
+        half = 0.5 * self.size - 2.0
+        return (-half, -half, math.pi / 4)
+
+    @property
+    def goal(self) -> tuple[float, float]:
+        """Goal near the opposite corner [m]."""
+        half = 0.5 * self.size - 2.0
+        return (half, half)
+
+
+def _yaw_rot(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _obstacle(index: int, kind: str, x: float, y: float, a: float, b: float,
+              yaw: float) -> Obstacle:
+    size = np.array([a, b, HEIGHT]) if kind == "box" else np.array([a, HEIGHT, 0.0])
+    half = size if kind == "box" else np.array([a, a, HEIGHT])
+    return Obstacle(-1, f"{kind}_{index:03d}", kind, size, np.array([x, y, HEIGHT]),
+                    _yaw_rot(yaw), np.r_[np.zeros(3), half])
+
+
+def _draw(rng: np.random.Generator, params: RandomWorldParams) -> list[Obstacle]:
+    start, goal = np.array(params.start[:2]), np.array(params.goal)
+    half = 0.5 * params.size
+    target = params.density * params.size**2
+    covered, obstacles = 0.0, []
+    while covered < target:
+        kind = "box" if rng.random() < 0.5 else "cylinder"
+        a, b = rng.uniform(params.min_size, params.max_size, 2)
+        x, y = rng.uniform(-half + 0.5, half - 0.5, 2)
+        reach = math.hypot(a, b) if kind == "box" else a
+        if min(math.hypot(x - start[0], y - start[1]),
+               math.hypot(x - goal[0], y - goal[1])) < params.keep_clear + reach:
+            continue
+        yaw = float(rng.uniform(-math.pi, math.pi)) if kind == "box" else 0.0
+        obstacles.append(_obstacle(len(obstacles), kind, float(x), float(y), float(a),
+                                   float(b), yaw))
+        covered += 4 * a * b if kind == "box" else math.pi * a * a
+    return obstacles
+
+
+def generate(seed: int, params: RandomWorldParams) -> tuple[list[Obstacle], float]:
+    """Draw layouts from ``seed`` until one has a free path for the clearance disc.
+
+    Returns:
+        The obstacles and the length of the shortest free path [m].
+
+    Raises:
+        InputError: No layout with a free path within ``params.attempts`` draws.
+    """
+    rng = np.random.default_rng(seed)
+    start, goal = np.array(params.start[:2]), np.array(params.goal)
+    half = 0.5 * params.size
+    for _ in range(params.attempts):
+        obstacles = _draw(rng, params)
+        occupied, origin = floor_plan(obstacles, np.array([-half, -half]),
+                                      np.array([half, half]), 0.05, [HEIGHT])
+        # The world's edge is a wall for the guarantee, though the floor goes on.
+        occupied[[0, -1], :] = True
+        occupied[:, [0, -1]] = True
+        length = shortest_path_length(occupied, origin, 0.05, start, goal, params.clearance)
+        if math.isfinite(length):
+            return obstacles, length
+    raise InputError(f"--density {params.density:g}: no layout with a free path in "
+                     f"{params.attempts} draws from seed {seed}; lower the density")
+
+
+def world_xml(seed: int, params: RandomWorldParams, obstacles: list[Obstacle],
+              length: float) -> str:
+    """The MJCF text of a generated world."""
+    geoms = []
+    for o in obstacles:
+        x, y = o.pos[:2]
+        if o.kind == "box":
+            yaw = math.atan2(o.rot[1, 0], o.rot[0, 0])
+            geoms.append(f'<geom name="{o.name}" class="crate" pos="{x:.3f} {y:.3f} {HEIGHT}" '
+                         f'size="{o.size[0]:.3f} {o.size[1]:.3f} {HEIGHT}" '
+                         f'euler="0 0 {yaw:.4f}"/>')
+        else:
+            geoms.append(f'<geom name="{o.name}" class="post" pos="{x:.3f} {y:.3f} {HEIGHT}" '
+                         f'size="{o.size[0]:.3f} {HEIGHT}"/>')
+    comment = (f"random_{seed}: generated by apf-mj world random, seed {seed}, density "
+               f"{params.density:g},\nsize {params.size:g} m. {len(obstacles)} boxes and "
+               f"cylinders; a free path of {length:.2f} m exists\nfrom the start to the goal "
+               f"for a disc of radius {params.clearance:g} m.")
+    sites = [start_site(*params.start), goal_site(*params.goal)]
+    return world_document(f"random_{seed}", comment, 0.5 * params.size + 2, sites, geoms)
+
+
+def write_world(path: Path, seed: int, params: RandomWorldParams) -> float:
+    """Generate the world of ``seed`` and write it to ``path``; return its free-path length [m].
+
+    The file is written whole or not at all.
+    """
+    obstacles, length = generate(seed, params)
+    write_whole(path, world_xml(seed, params, obstacles, length))
+    return length

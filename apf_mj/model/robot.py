@@ -1,0 +1,241 @@
+"""What the controller needs from a compiled robot, read once by name.
+
+A robot file (``models/diffbot/diffbot.xml`` is the reference) provides:
+
+- one root body with a free joint: the chassis, whose frame is ``base_link``;
+- velocity actuators ``left_wheel`` and ``right_wheel`` with a ``ctrlrange`` [rad/s], each on a
+  hinge joint whose body carries the wheel geom (its radius is the wheel radius);
+- a non-colliding geom ``footprint`` (a cylinder, or a box), the outline used for clearance;
+- ``rangefinder`` sensors on sites of the robot, horizontal;
+- a custom numeric ``wheel_accel_limit`` [rad/s^2].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from apf_mj.errors import ModelError
+from apf_mj.nav.drive import DiffDrive
+from apf_mj.nav.perception import Outline
+
+WHEELS = ("left_wheel", "right_wheel")
+FOOTPRINT = "footprint"
+ACCEL_LIMIT = "wheel_accel_limit"
+
+
+def _names(model: mujoco.MjModel, objtype: mujoco.mjtObj, count: int, prefix: str) -> str:
+    names = [mujoco.mj_id2name(model, objtype, i) or "" for i in range(count)]
+    shown = [n[len(prefix):] for n in names if n.startswith(prefix)]
+    return ", ".join(shown) if shown else "none"
+
+
+def _lookup(model: mujoco.MjModel, objtype: mujoco.mjtObj, count: int, prefix: str, name: str,
+            kind: str) -> int:
+    index = mujoco.mj_name2id(model, objtype, prefix + name)
+    if index < 0:
+        known = _names(model, objtype, count, prefix)
+        raise ModelError(f"robot has no {kind} named {name!r}; its {kind}s: {known}")
+    return index
+
+
+@dataclass(frozen=True)
+class Robot:
+    """Indices and dimensions of the robot inside a compiled model.
+
+    Attributes:
+        prefix: Name prefix the robot's elements carry in the model.
+        body: Id of the chassis (root) body.
+        bodies: Ids of every body of the robot.
+        geoms: Ids of every geom of the robot.
+        qpos_adr: Address of the free joint in ``qpos`` (x, y, z, qw, qx, qy, qz).
+        actuators: Actuator ids of the left and right wheel.
+        wheel_dofs: Dof addresses of the left and right wheel joints in ``qvel``.
+        drive: Wheel radius, track width and wheel limits.
+        footprint: Id of the footprint geom.
+        radius: Radius of the circle the robot fits in, from the footprint [m].
+        half_width: Half the footprint's width across the wheels (its y extent) [m].
+        outline: The footprint as an outline centred on ``base_link``: a rectangle (box) or a
+            circle (cylinder).
+        ray_sensors: Sensor ids of the rangefinders, sorted by bearing.
+        ray_adr: Their addresses in ``sensordata``.
+        ray_sites: The sites they are mounted on.
+        ray_bearings: Bearing of each ray in ``base_link`` [rad], in (-pi, pi].
+        ray_cutoff: Cutoff of each ray, inf where none is set [m].
+        ray_origin: Mean position of the ray sites in ``base_link`` (the scan's frame) [m].
+        ray_spacing: Angle between neighbouring rays [rad].
+        ray_circular: Whether the rays close a full ring.
+    """
+
+    prefix: str
+    body: int
+    bodies: np.ndarray
+    geoms: np.ndarray
+    qpos_adr: int
+    actuators: tuple[int, int]
+    wheel_dofs: tuple[int, int]
+    drive: DiffDrive
+    footprint: int
+    radius: float
+    half_width: float
+    outline: Outline
+    ray_sensors: np.ndarray
+    ray_adr: np.ndarray
+    ray_sites: np.ndarray
+    ray_bearings: np.ndarray
+    ray_cutoff: np.ndarray
+    ray_origin: np.ndarray
+    ray_spacing: float
+    ray_circular: bool
+
+    @property
+    def ray_count(self) -> int:
+        """Number of rangefinders."""
+        return len(self.ray_sensors)
+
+    @classmethod
+    def from_model(cls, model: mujoco.MjModel, prefix: str = "") -> Robot:
+        """Read the robot whose element names start with ``prefix``.
+
+        Raises:
+            ModelError: A required part is missing or unusable; the message lists what exists.
+        """
+        data = mujoco.MjData(model)
+        mujoco.mj_kinematics(model, data)
+
+        actuators = tuple(
+            _lookup(model, mujoco.mjtObj.mjOBJ_ACTUATOR, model.nu, prefix, n, "actuator")
+            for n in WHEELS
+        )
+        joints = []
+        for name, act in zip(WHEELS, actuators, strict=True):
+            if int(model.actuator_trntype[act]) != mujoco.mjtTrn.mjTRN_JOINT:
+                raise ModelError(f"robot actuator {name!r} must drive a joint")
+            joint = int(model.actuator_trnid[act, 0])
+            if int(model.jnt_type[joint]) != mujoco.mjtJoint.mjJNT_HINGE:
+                raise ModelError(f"robot actuator {name!r} must drive a hinge joint")
+            if not model.actuator_ctrllimited[act]:
+                raise ModelError(f"robot actuator {name!r} needs a ctrlrange [rad/s]")
+            joints.append(joint)
+
+        wheel_bodies = [int(model.jnt_bodyid[j]) for j in joints]
+        body = int(model.body_rootid[wheel_bodies[0]])
+        if int(model.body_rootid[wheel_bodies[1]]) != body:
+            raise ModelError("robot wheels must belong to one robot")
+        free = [j for j in range(model.njnt) if int(model.jnt_bodyid[j]) == body]
+        if not free or int(model.jnt_type[free[0]]) != mujoco.mjtJoint.mjJNT_FREE:
+            raise ModelError("robot root body needs a free joint")
+        bodies = np.flatnonzero(model.body_rootid == body)
+        geoms = np.flatnonzero(np.isin(model.geom_bodyid, bodies))
+
+        chassis_pos = data.xpos[body].copy()
+        chassis_rot = data.xmat[body].reshape(3, 3).copy()
+
+        def in_base(point: np.ndarray) -> np.ndarray:
+            return chassis_rot.T @ (point - chassis_pos)
+
+        radii = [_wheel_radius(model, b, n) for b, n in zip(wheel_bodies, WHEELS, strict=True)]
+        left_y, right_y = (in_base(data.xpos[b])[1] for b in wheel_bodies)
+        max_speed = min(float(np.min(np.abs(model.actuator_ctrlrange[a]))) for a in actuators)
+        accel_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, prefix + ACCEL_LIMIT)
+        if accel_id < 0:
+            raise ModelError(f"robot has no custom numeric {ACCEL_LIMIT!r} [rad/s^2]")
+        drive = DiffDrive(
+            wheel_radius=float(np.mean(radii)),
+            track_width=float(abs(left_y - right_y)),
+            max_wheel_speed=max_speed,
+            max_wheel_accel=float(model.numeric_data[model.numeric_adr[accel_id]]),
+        )
+
+        footprint = _lookup(model, mujoco.mjtObj.mjOBJ_GEOM, model.ngeom, prefix, FOOTPRINT, "geom")
+        radius = _footprint_radius(model, footprint)
+        half_width = _footprint_half_width(model, footprint)
+
+        sensors = [
+            s for s in range(model.nsensor)
+            if int(model.sensor_type[s]) == mujoco.mjtSensor.mjSENS_RANGEFINDER
+            and int(model.sensor_objtype[s]) == mujoco.mjtObj.mjOBJ_SITE
+            and int(model.site_bodyid[model.sensor_objid[s]]) in set(bodies.tolist())
+        ]
+        if not sensors:
+            raise ModelError("robot has no rangefinder sensors on its sites")
+        sites = np.array([int(model.sensor_objid[s]) for s in sensors])
+        axes = np.array([in_base(data.site_xpos[s] + data.site_xmat[s].reshape(3, 3)[:, 2])
+                         - in_base(data.site_xpos[s]) for s in sites])
+        bearings = np.arctan2(axes[:, 1], axes[:, 0])
+        order = np.argsort(bearings, kind="stable")
+        bearings = bearings[order]
+        gaps = np.diff(np.r_[bearings, bearings[0] + 2 * math.pi])
+        spacing = float(np.median(gaps)) if len(gaps) > 1 else 2 * math.pi
+        circular = len(bearings) > 2 and float(gaps[-1]) <= 1.5 * spacing
+        cutoff = np.array([float(model.sensor_cutoff[sensors[i]]) for i in order])
+        cutoff[cutoff <= 0] = np.inf
+
+        return cls(
+            prefix=prefix,
+            body=body,
+            bodies=bodies,
+            geoms=geoms,
+            qpos_adr=int(model.jnt_qposadr[free[0]]),
+            actuators=(actuators[0], actuators[1]),
+            wheel_dofs=(int(model.jnt_dofadr[joints[0]]), int(model.jnt_dofadr[joints[1]])),
+            drive=drive,
+            footprint=footprint,
+            radius=radius,
+            half_width=half_width,
+            outline=_footprint_outline(model, footprint, radius),
+            ray_sensors=np.array(sensors)[order],
+            ray_adr=np.array([int(model.sensor_adr[sensors[i]]) for i in order]),
+            ray_sites=sites[order],
+            ray_bearings=bearings,
+            ray_cutoff=cutoff,
+            ray_origin=np.mean([in_base(data.site_xpos[s]) for s in sites], axis=0),
+            ray_spacing=spacing,
+            ray_circular=circular,
+        )
+
+    def pose(self, data: mujoco.MjData) -> tuple[np.ndarray, float]:
+        """Position (x, y) [m] and yaw [rad] of ``base_link`` in the world."""
+        q = data.qpos[self.qpos_adr:self.qpos_adr + 7]
+        w, x, y, z = q[3], q[4], q[5], q[6]
+        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        return q[:2].copy(), yaw
+
+
+def _wheel_radius(model: mujoco.MjModel, body: int, name: str) -> float:
+    round_types = (mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtGeom.mjGEOM_SPHERE,
+                   mujoco.mjtGeom.mjGEOM_ELLIPSOID)
+    for g in np.flatnonzero(model.geom_bodyid == body):
+        if int(model.geom_type[g]) in round_types and (model.geom_contype[g] or
+                                                       model.geom_conaffinity[g]):
+            return float(model.geom_size[g, 0])
+    raise ModelError(f"robot wheel {name!r} has no colliding cylinder or sphere geom")
+
+
+def _footprint_radius(model: mujoco.MjModel, geom: int) -> float:
+    size = model.geom_size[geom]
+    offset = float(np.linalg.norm(model.geom_pos[geom, :2]))
+    kind = int(model.geom_type[geom])
+    if kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
+        return offset + float(size[0])
+    if kind == mujoco.mjtGeom.mjGEOM_BOX:
+        return offset + float(math.hypot(size[0], size[1]))
+    raise ModelError("robot footprint geom must be a cylinder or a box")
+
+
+def _footprint_half_width(model: mujoco.MjModel, geom: int) -> float:
+    size = model.geom_size[geom]
+    offset = abs(float(model.geom_pos[geom, 1]))
+    if int(model.geom_type[geom]) == mujoco.mjtGeom.mjGEOM_BOX:
+        return offset + float(size[1])
+    return offset + float(size[0])
+
+
+def _footprint_outline(model: mujoco.MjModel, geom: int, radius: float) -> Outline:
+    size = model.geom_size[geom]
+    if int(model.geom_type[geom]) == mujoco.mjtGeom.mjGEOM_BOX:
+        return Outline(float(size[0]), float(size[1]), True)
+    return Outline.circle(radius)

@@ -1,0 +1,254 @@
+"""Gazebo SDF worlds -> apf-mj world MJCF.
+
+Static models whose collisions are boxes, cylinders or spheres become obstacle geoms at the
+composed pose (model, nested models, link, collision; each ``x y z roll pitch yaw``). A
+ground plane becomes the floor. Everything else (meshes, other shapes, plugins, models that are
+not static, poses relative to named frames) is reported by name and left out.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from apf_mj.errors import InputError
+from apf_mj.model.mjcf import CLASSES, goal_site, start_site, world_document, write_whole
+
+
+@dataclass(frozen=True)
+class Shape:
+    """One converted collision geometry.
+
+    Attributes:
+        name: ``model/link/collision`` path of the collision.
+        kind: ``box``, ``cylinder`` or ``sphere``.
+        size: MJCF size: half-extents (box), radius and half-length (cylinder), radius (sphere).
+        pos: Position in the world (3,) [m].
+        quat: Orientation in the world, (w, x, y, z).
+    """
+
+    name: str
+    kind: str
+    size: tuple[float, ...]
+    pos: np.ndarray
+    quat: np.ndarray
+
+
+@dataclass
+class Conversion:
+    """The result of reading an SDF world.
+
+    Attributes:
+        shapes: Obstacles converted.
+        skipped: What was left out, one line each, naming the element.
+        floor: Whether a ground plane was found.
+    """
+
+    shapes: list[Shape] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)
+    floor: bool = False
+
+
+def pose_matrix(text: str | None) -> np.ndarray:
+    """A 4 x 4 transform from an SDF pose ``x y z roll pitch yaw`` (fixed axes x, y, z)."""
+    values = [float(v) for v in (text or "").split()] or [0.0] * 6
+    if len(values) != 6:
+        raise ValueError(f"a pose needs 6 numbers, got {len(values)}")
+    x, y, z, roll, pitch, yaw = values
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
+                              math.cos(yaw), math.sin(yaw))
+    rot = np.array([
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ])
+    transform = np.eye(4)
+    transform[:3, :3] = rot
+    transform[:3, 3] = (x, y, z)
+    return transform
+
+
+def _quat(rot: np.ndarray) -> np.ndarray:
+    """(w, x, y, z) of a rotation matrix, w >= 0."""
+    m = rot
+    trace = m[0, 0] + m[1, 1] + m[2, 2]
+    if trace > 0:
+        s = 2.0 * math.sqrt(trace + 1.0)
+        q = np.array([0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s,
+                      (m[1, 0] - m[0, 1]) / s])
+    else:
+        i = int(np.argmax([m[0, 0], m[1, 1], m[2, 2]]))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * math.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])
+        q = np.zeros(4)
+        q[0] = (m[k, j] - m[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (m[j, i] + m[i, j]) / s
+        q[1 + k] = (m[k, i] + m[i, k]) / s
+    q /= np.linalg.norm(q)
+    return q if q[0] >= 0 else -q
+
+
+def _pose(element: ET.Element, where: str) -> np.ndarray:
+    pose = element.find("pose")
+    if pose is None:
+        return np.eye(4)
+    frame = pose.get("frame") or pose.get("relative_to")
+    if frame:
+        raise _Unsupported(f"{where}: pose relative to frame {frame!r}")
+    try:
+        return pose_matrix(pose.text)
+    except ValueError as exc:
+        raise _Unsupported(f"{where}: bad pose ({exc})") from None
+
+
+class _Unsupported(Exception):
+    pass
+
+
+def _text(element: ET.Element, path: str, default: str | None = None) -> str | None:
+    found = element.find(path)
+    return found.text.strip() if found is not None and found.text else default
+
+
+def _truthy(text: str | None) -> bool:
+    return (text or "").strip().lower() in ("1", "true")
+
+
+def read_sdf(path: Path) -> Conversion:
+    """Convert the static obstacles of an SDF world file.
+
+    Raises:
+        InputError: The file is missing or not well-formed XML (with its line), or has no world.
+    """
+    if not path.is_file():
+        raise InputError(f"SDF file {path}: no such file")
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        line, column = exc.position
+        raise InputError(f"SDF file {path}: malformed XML at line {line}, column {column}") \
+            from None
+    world = root if root.tag == "world" else root.find("world")
+    if world is None:
+        raise InputError(f"SDF file {path}: no <world> element")
+    result = Conversion()
+    for plugin in world.findall("plugin"):
+        result.skipped.append(f"world plugin {plugin.get('name', '?')!r}: plugins are not "
+                              "converted")
+    for include in world.findall("include"):
+        result.skipped.append(f"include {_text(include, 'uri', '?')!r}: included models are "
+                              "not converted")
+    for model in world.findall("model"):
+        _model(model, np.eye(4), "", result)
+    return result
+
+
+def _placed(element: ET.Element, parent: np.ndarray, where: str,
+            result: Conversion) -> np.ndarray | None:
+    """``parent`` composed with the element's pose; None (and reported) if unusable."""
+    try:
+        return parent @ _pose(element, where)
+    except _Unsupported as exc:
+        result.skipped.append(str(exc))
+        return None
+
+
+def _model(model: ET.Element, parent: np.ndarray, prefix: str, result: Conversion) -> None:
+    name = prefix + model.get("name", "?")
+    transform = _placed(model, parent, f"model {name!r}", result)
+    if transform is None:
+        return
+    for plugin in model.findall("plugin"):
+        result.skipped.append(f"model {name!r}: plugin {plugin.get('name', '?')!r} is not "
+                              "converted")
+    if not _truthy(_text(model, "static")) and prefix == "":
+        if _is_ground(model):
+            result.floor = True
+            return
+        result.skipped.append(f"model {name!r}: not static")
+        return
+    for nested in model.findall("model"):
+        _model(nested, transform, name + "/", result)
+    for link in model.findall("link"):
+        link_name = f"{name}/{link.get('name', '?')}"
+        link_transform = _placed(link, transform, f"link {link_name!r}", result)
+        if link_transform is None:
+            continue
+        for collision in link.findall("collision"):
+            _collision(collision, link_transform, f"{link_name}/{collision.get('name', '?')}",
+                       result)
+
+
+def _is_ground(model: ET.Element) -> bool:
+    return model.find("link/collision/geometry/plane") is not None
+
+
+def _collision(collision: ET.Element, parent: np.ndarray, name: str,
+               result: Conversion) -> None:
+    transform = _placed(collision, parent, f"collision {name!r}", result)
+    if transform is None:
+        return
+    geometry = collision.find("geometry")
+    shape = list(geometry)[0] if geometry is not None and len(geometry) else None
+    if shape is None:
+        result.skipped.append(f"collision {name!r}: no geometry")
+        return
+    try:
+        if shape.tag == "box":
+            sx, sy, sz = (float(v) for v in (_text(shape, "size", "") or "").split())
+            kind, size = "box", (sx / 2, sy / 2, sz / 2)
+        elif shape.tag == "cylinder":
+            kind = "cylinder"
+            size = (float(_text(shape, "radius", "")), float(_text(shape, "length", "")) / 2)
+        elif shape.tag == "sphere":
+            kind, size = "sphere", (float(_text(shape, "radius", "")),)
+        elif shape.tag == "plane":
+            result.floor = True
+            return
+        else:
+            result.skipped.append(f"collision {name!r}: {shape.tag} geometry is not converted")
+            return
+    except (TypeError, ValueError):
+        result.skipped.append(f"collision {name!r}: unreadable {shape.tag} size")
+        return
+    if not all(math.isfinite(v) and v > 0 for v in size):
+        result.skipped.append(f"collision {name!r}: {shape.tag} size must be positive")
+        return
+    result.shapes.append(Shape(name, kind, size, transform[:3, 3].copy(),
+                               _quat(transform[:3, :3])))
+
+
+def world_xml(name: str, source: Path, conversion: Conversion,
+              start: tuple[float, float, float] | None, goal: tuple[float, float] | None) -> str:
+    """The apf-mj world MJCF of a conversion."""
+    geoms = []
+    for i, s in enumerate(conversion.shapes):
+        size = " ".join(f"{v:.9g}" for v in s.size)
+        pos = " ".join(f"{v:.9g}" for v in s.pos)
+        quat = " ".join(f"{v:.9g}" for v in s.quat)
+        safe = s.name.replace('"', "'")
+        geoms.append(f'<geom name="{i:04d}:{safe}" class="{CLASSES[s.kind]}" pos="{pos}" '
+                     f'quat="{quat}" size="{size}"/>')
+    sites = ([start_site(*start)] if start is not None else []) + (
+        [goal_site(*goal)] if goal is not None else [])
+    comment = "\n".join([f"{name}: converted from {source.name} by apf-mj world import-sdf.",
+                         f"{len(conversion.shapes)} obstacles from static models."]
+                        + [f"left out: {line}" for line in conversion.skipped])
+    return world_document(name, comment, 50.0, sites, geoms)
+
+
+def convert(source: Path, target: Path, start: tuple[float, float, float] | None = None,
+            goal: tuple[float, float] | None = None) -> Conversion:
+    """Convert ``source`` (SDF) into the world file ``target``, written whole or not at all.
+
+    Raises:
+        InputError: The SDF cannot be read, or ``target`` cannot be written.
+    """
+    conversion = read_sdf(source)
+    write_whole(target, world_xml(target.stem, source, conversion, start, goal))
+    return conversion

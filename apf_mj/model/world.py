@@ -1,0 +1,312 @@
+"""Worlds: load a world file, attach a robot at its start, compile, list the obstacles.
+
+A world is a plain MJCF file with a floor, static obstacles and two sites, ``start`` (position and
+yaw of its x axis: the robot's initial pose) and ``goal``. It holds no robot: the robot file is
+attached with :class:`mujoco.MjSpec` at the start pose, and the pair is compiled together. The
+robot's ``<option>`` (timestep, integrator) governs the compiled pair, since the controller is
+tuned to it.
+
+Obstacles are every colliding geom of the world that is not a plane: boxes and cylinders, in any
+body nesting and orientation, and any other geom type.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from apf_mj.errors import ModelError
+from apf_mj.model.robot import Robot
+
+ROBOT_PREFIX = "robot/"
+
+
+@dataclass(frozen=True)
+class Pose2D:
+    """A planar pose in the world frame.
+
+    Attributes:
+        x: Position along the world x axis [m].
+        y: Position along the world y axis [m].
+        yaw: Heading, counter-clockwise from the world x axis [rad].
+    """
+
+    x: float
+    y: float
+    yaw: float = 0.0
+
+    @property
+    def xy(self) -> np.ndarray:
+        """Position as an array (2,) [m]."""
+        return np.array([self.x, self.y])
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """One obstacle geom, at its pose in the compiled model.
+
+    Attributes:
+        geom: Geom id in the compiled model.
+        name: Geom name, or ``geom <id>`` for an unnamed one.
+        kind: MuJoCo geom type name without prefix: ``box``, ``cylinder``, ``sphere``, ...
+        size: MuJoCo geom size (half-extents, radius/half-length, ...) [m].
+        pos: Centre in the world (3,) [m].
+        rot: Rotation matrix to the world (3, 3).
+        aabb: Bounding box in the geom's frame: centre (3,) and half-extents (3,) [m].
+    """
+
+    geom: int
+    name: str
+    kind: str
+    size: np.ndarray
+    pos: np.ndarray
+    rot: np.ndarray
+    aabb: np.ndarray
+
+    def contains(self, point: np.ndarray) -> bool:
+        """Whether a world point (3,) lies inside the geom (its bounding box if not a primitive)."""
+        return bool(self.contains_points(np.asarray(point, dtype=float).reshape(1, 3))[0])
+
+    def contains_points(self, points: np.ndarray) -> np.ndarray:
+        """Which world points (N, 3) lie inside the geom; other types use ``aabb``."""
+        local = (np.asarray(points, dtype=float) - self.pos) @ self.rot
+        s = self.size
+        radial = np.hypot(local[:, 0], local[:, 1])
+        if self.kind == "box":
+            return np.all(np.abs(local) <= s, axis=1)
+        if self.kind == "cylinder":
+            return (radial <= s[0]) & (np.abs(local[:, 2]) <= s[1])
+        if self.kind == "sphere":
+            return np.linalg.norm(local, axis=1) <= s[0]
+        if self.kind == "capsule":
+            axial = np.maximum(0.0, np.abs(local[:, 2]) - s[1])
+            return np.hypot(radial, axial) <= s[0]
+        if self.kind == "ellipsoid":
+            return np.sum((local / s) ** 2, axis=1) <= 1.0
+        centre, half = self.aabb[:3], self.aabb[3:]
+        return np.all(np.abs(local - centre) <= half, axis=1)
+
+    def footprint_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper (x, y) corners of the world box around the geom [m]."""
+        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        centre, half = self.aabb[:3], self.aabb[3:]
+        world = self.pos + (centre + corners * half) @ self.rot.T
+        return world[:, :2].min(axis=0), world[:, :2].max(axis=0)
+
+
+class ObstacleContacts:
+    """Finds contacts between the robot and an obstacle."""
+
+    def __init__(self, model: mujoco.MjModel, robot: Robot,
+                 obstacles: tuple[Obstacle, ...]) -> None:
+        """Mark the robot's geoms and the obstacles' once."""
+        self._robot = np.zeros(model.ngeom, dtype=bool)
+        self._robot[robot.geoms] = True
+        self._obstacle = np.zeros(model.ngeom, dtype=bool)
+        self._obstacle[[o.geom for o in obstacles]] = True
+        self._names = {o.geom: o.name for o in obstacles}
+
+    def hit(self, data: mujoco.MjData) -> str | None:
+        """Name of an obstacle the robot touches, else None."""
+        if data.ncon == 0:
+            return None
+        pairs = data.contact.geom[: data.ncon]
+        a, b = pairs[:, 0], pairs[:, 1]
+        touching = (self._robot[a] & self._obstacle[b]) | (self._robot[b] & self._obstacle[a])
+        if not touching.any():
+            return None
+        i = int(np.flatnonzero(touching)[0])
+        return self._names[int(b[i] if self._obstacle[b[i]] else a[i])]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A world with the robot attached, compiled, and the task in it.
+
+    Attributes:
+        world_path: The world file.
+        robot_path: The robot file.
+        model: The compiled world with the robot.
+        robot: The robot's parts inside ``model``.
+        start: The robot's initial pose.
+        goal: The goal position (2,) [m].
+        obstacles: Every obstacle geom.
+    """
+
+    world_path: Path
+    robot_path: Path
+    model: mujoco.MjModel
+    robot: Robot
+    start: Pose2D
+    goal: np.ndarray
+    obstacles: tuple[Obstacle, ...]
+
+    @property
+    def obstacle_geoms(self) -> np.ndarray:
+        """Geom ids of the obstacles."""
+        return np.array([o.geom for o in self.obstacles], dtype=int)
+
+    @property
+    def name(self) -> str:
+        """Short name of the world: its file stem."""
+        return self.world_path.stem
+
+    def make_data(self) -> mujoco.MjData:
+        """Fresh simulation data with the robot at its start and derived quantities computed."""
+        data = mujoco.MjData(self.model)
+        mujoco.mj_forward(self.model, data)
+        return data
+
+
+def _one_line(message: str) -> str:
+    text = " ".join(message.split())
+    line = re.search(r"[Ll]ine(?: number)?[= ]+(\d+)", text)
+    if "XML parse error" in text and line:
+        return f"malformed XML at line {line.group(1)}"
+    return text
+
+
+def load_spec(path: Path, what: str) -> mujoco.MjSpec:
+    """Parse an MJCF file, with errors that name the file and, where MuJoCo gives one, the line.
+
+    Raises:
+        ModelError: The file is missing, unreadable or not valid MJCF.
+    """
+    if not path.exists():
+        raise ModelError(f"{what} file {path}: no such file")
+    if not path.is_file():
+        raise ModelError(f"{what} file {path}: not a file")
+    try:
+        return mujoco.MjSpec.from_file(str(path))
+    except ValueError as exc:
+        raise ModelError(f"{what} file {path}: {_one_line(str(exc))}") from None
+
+
+def _compile(spec: mujoco.MjSpec, what: str, path: Path) -> mujoco.MjModel:
+    try:
+        return spec.compile()
+    except ValueError as exc:
+        raise ModelError(f"{what} file {path}: {_one_line(str(exc))}") from None
+
+
+def _site_pose(model: mujoco.MjModel, data: mujoco.MjData, name: str) -> Pose2D | None:
+    site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name)
+    if site < 0:
+        return None
+    x_axis = data.site_xmat[site].reshape(3, 3)[:, 0]
+    pos = data.site_xpos[site]
+    return Pose2D(float(pos[0]), float(pos[1]), math.atan2(x_axis[1], x_axis[0]))
+
+
+def load_scenario(
+    world_path: Path | str,
+    robot_path: Path | str,
+    start: Pose2D | None = None,
+    goal: tuple[float, float] | None = None,
+) -> Scenario:
+    """Load a world, attach the robot at the start pose and compile the pair.
+
+    Args:
+        world_path: World MJCF file.
+        robot_path: Robot MJCF file.
+        start: Initial pose; overrides the world's ``start`` site.
+        goal: Goal position [m]; overrides the world's ``goal`` site.
+
+    Raises:
+        ModelError: A file does not load, the robot lacks a part, the start or goal is missing,
+            inside an obstacle, or the robot collides at its start.
+    """
+    world_path, robot_path = Path(world_path), Path(robot_path)
+    world = load_spec(world_path, "world")
+    robot_spec = load_spec(robot_path, "robot")
+
+    sites_model = _compile(world, "world", world_path)
+    sites_data = mujoco.MjData(sites_model)
+    mujoco.mj_kinematics(sites_model, sites_data)
+    start_from = "--start" if start is not None else f"world file {world_path}: start site"
+    goal_from = "--goal" if goal is not None else f"world file {world_path}: goal site"
+    if start is None:
+        start = _site_pose(sites_model, sites_data, "start")
+        if start is None:
+            raise ModelError(f"world file {world_path}: no 'start' site and no --start given")
+    if goal is None:
+        goal_site = _site_pose(sites_model, sites_data, "goal")
+        if goal_site is None:
+            raise ModelError(f"world file {world_path}: no 'goal' site and no --goal given")
+        goal = (goal_site.x, goal_site.y)
+
+    root = robot_spec.worldbody.first_body()
+    if root is None:
+        raise ModelError(f"robot file {robot_path}: has no body")
+    world.option.timestep = robot_spec.option.timestep
+    world.option.integrator = robot_spec.option.integrator
+    half = 0.5 * start.yaw
+    frame = world.worldbody.add_frame(
+        pos=[start.x, start.y, 0.0], quat=[math.cos(half), 0.0, 0.0, math.sin(half)]
+    )
+    frame.attach_body(root, ROBOT_PREFIX, "")
+    model = _compile(world, "world", world_path)
+    try:
+        robot = Robot.from_model(model, ROBOT_PREFIX)
+    except ModelError as exc:
+        raise ModelError(f"robot file {robot_path}: {exc}") from None
+
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    obstacles = _obstacles(model, data, robot)
+    goal_xy = np.array(goal, dtype=float)
+    _check_free(model, data, robot, obstacles, start, goal_xy, start_from, goal_from)
+    return Scenario(world_path, robot_path, model, robot, start, goal_xy, obstacles)
+
+
+def _obstacles(model: mujoco.MjModel, data: mujoco.MjData, robot: Robot) -> tuple[Obstacle, ...]:
+    robot_geoms = set(robot.geoms.tolist())
+    found = []
+    for g in range(model.ngeom):
+        if g in robot_geoms or int(model.geom_type[g]) == mujoco.mjtGeom.mjGEOM_PLANE:
+            continue
+        if not (model.geom_contype[g] or model.geom_conaffinity[g]):
+            continue
+        kind = mujoco.mjtGeom(int(model.geom_type[g])).name.removeprefix("mjGEOM_").lower()
+        found.append(Obstacle(
+            geom=g,
+            name=model.geom(g).name or f"geom {g}",
+            kind=kind,
+            size=model.geom_size[g].copy(),
+            pos=data.geom_xpos[g].copy(),
+            rot=data.geom_xmat[g].reshape(3, 3).copy(),
+            aabb=model.geom_aabb[g].copy(),
+        ))
+    return tuple(found)
+
+
+def _check_free(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    robot: Robot,
+    obstacles: tuple[Obstacle, ...],
+    start: Pose2D,
+    goal: np.ndarray,
+    start_from: str,
+    goal_from: str,
+) -> None:
+    fp = robot.footprint
+    height = 2.0 * float(model.geom_size[fp, 1])
+    probe_heights = np.linspace(0.01, height, 4)
+    for label, where, xy in (("start", start_from, start.xy), ("goal", goal_from, goal)):
+        for obstacle in obstacles:
+            if any(obstacle.contains(np.r_[xy, z]) for z in probe_heights):
+                raise ModelError(
+                    f"{where}: {label} ({xy[0]:g}, {xy[1]:g}) is inside obstacle {obstacle.name!r}"
+                )
+    hit = ObstacleContacts(model, robot, obstacles).hit(data)
+    if hit is not None:
+        raise ModelError(
+            f"{start_from}: the robot at ({start.x:g}, {start.y:g}) collides with "
+            f"obstacle {hit!r} at t=0"
+        )

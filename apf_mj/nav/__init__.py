@@ -1,0 +1,50 @@
+"""Navigation: sensed points -> potential field -> twist -> wheel speeds, in pure NumPy.
+
+The rule of this subpackage: it imports nothing of apf_mj but itself and :mod:`apf_mj.errors`,
+and nothing of MuJoCo (a test enforces it). Modules, along the data path:
+
+- :mod:`~apf_mj.nav.perception`: ray hits -> obstacle groups -> nearest point per group.
+- :mod:`~apf_mj.nav.fields`: the classic and the modified (paper) potential fields.
+- :mod:`~apf_mj.nav.drive`: force -> twist -> wheel speeds within the limits.
+- :mod:`~apf_mj.nav.controller`: one controller update, perception to wheels.
+- :mod:`~apf_mj.nav.mapping`, :mod:`~apf_mj.nav.progress`, :mod:`~apf_mj.nav.escape`: the
+  ``escape`` navigator's map, stuck detection and planner.
+- :mod:`~apf_mj.nav.methods`: methods by name and the settings they take.
+- :mod:`~apf_mj.nav.params`, :mod:`~apf_mj.nav.stacking`: parameter checks and per-run stacks.
+"""
+
+from apf_mj.nav.controller import Command, Controller
+from apf_mj.nav.drive import DiffDrive, HeadingParams, Twist, WheelSpeeds
+from apf_mj.nav.escape import EscapeController, EscapeParams
+from apf_mj.nav.fields import ApfParams, Field, classic_field, modified_field
+from apf_mj.nav.mapping import OccupancyGrid
+from apf_mj.nav.methods import METHOD_NAMES, BodyParams, Settings, controller_for, make_controller
+from apf_mj.nav.perception import GroupingParams, Outline, Percept
+from apf_mj.nav.progress import MotionMonitor, ProgressMonitor, StuckDetector
+
+__all__ = [
+    "METHOD_NAMES",
+    "ApfParams",
+    "BodyParams",
+    "Command",
+    "Controller",
+    "DiffDrive",
+    "EscapeController",
+    "EscapeParams",
+    "Field",
+    "GroupingParams",
+    "HeadingParams",
+    "MotionMonitor",
+    "OccupancyGrid",
+    "Outline",
+    "Percept",
+    "ProgressMonitor",
+    "Settings",
+    "StuckDetector",
+    "Twist",
+    "WheelSpeeds",
+    "classic_field",
+    "controller_for",
+    "make_controller",
+    "modified_field",
+]

@@ -1,0 +1,200 @@
+"""The controller: sensed obstacle points -> potential field -> twist -> wheel speeds.
+
+Pure NumPy; it knows nothing of MuJoCo. The run loop calls :meth:`Controller.update` once per
+control period with the robot's pose and the obstacle points its perception found.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from apf_mj.errors import ParameterError
+from apf_mj.nav.drive import (
+    DiffDrive,
+    HeadingParams,
+    Twist,
+    WheelSpeeds,
+    forces_to_twists,
+    limit_wheels,
+    stopping_speeds,
+)
+from apf_mj.nav.fields import ApfParams, Field, classic_field, modified_field
+from apf_mj.nav.perception import Outline, Percept, grow
+from apf_mj.nav.stacking import Stack, stack_one
+
+FieldFunction = Callable[[np.ndarray, np.ndarray, np.ndarray, ApfParams], Field]
+
+METHODS: dict[str, FieldFunction] = {
+    "classic": classic_field,
+    "modified": modified_field,
+}
+"""Potential-field methods by name: Khatib's classic APF and the paper's modified one."""
+
+
+def field_method(name: str) -> FieldFunction:
+    """The field function of a method.
+
+    Raises:
+        ParameterError: ``name`` is not a known method; the message lists the known ones.
+    """
+    try:
+        return METHODS[name]
+    except KeyError:
+        raise ParameterError(
+            f"unknown method {name!r}; known: {', '.join(METHODS)}"
+        ) from None
+
+
+class Command(NamedTuple):
+    """One controller update's output.
+
+    Attributes:
+        field: Attractive and repulsive force at the robot [N, nominal].
+        twist: Commanded body velocity.
+        wheels: Commanded wheel speeds, within the drive's limits [rad/s].
+        obstacles: The obstacle points the field acted through, grown by the robot radius [m].
+        mode: What the controller is doing: ``field`` while it follows the potential field.
+    """
+
+    field: Field
+    twist: Twist
+    wheels: WheelSpeeds
+    obstacles: np.ndarray
+    mode: str = "field"
+
+
+@dataclass
+class Controller:
+    """A potential-field controller for a differential-drive robot.
+
+    Attributes:
+        method: Name of the field method, a key of :data:`METHODS`.
+        params: Field gains and distances.
+        drive: The robot's wheel geometry and limits.
+        radius: Radius obstacles are grown by where a circle stands for the robot (planning,
+            reach) [m].
+        heading: How a force becomes a twist.
+        outline: The robot's outline, from which the field measures clearance; a circle of
+            ``radius`` if not given.
+    """
+
+    method: str
+    params: ApfParams
+    drive: DiffDrive
+    radius: float
+    heading: HeadingParams = field(default_factory=HeadingParams)
+    outline: Outline | None = None
+
+    def __post_init__(self) -> None:
+        """Resolve the method and start from rest."""
+        self._field = self._resolve_field()
+        if self.outline is None:
+            self.outline = Outline.circle(self.radius)
+        self._heading = self.heading.capped(self.drive.max_speed)
+        self._heading_stack, self._drive_stack = stack_one(self._heading), stack_one(self.drive)
+        self._wheels = WheelSpeeds(0.0, 0.0)
+
+    def _resolve_field(self) -> FieldFunction:
+        """The field function this controller follows."""
+        return field_method(self.method)
+
+    def reset(self) -> None:
+        """Forget the previous command: the robot is at rest."""
+        self._wheels = WheelSpeeds(0.0, 0.0)
+
+    def update(
+        self, position: np.ndarray, yaw: float, goal: np.ndarray, percept: Percept, dt: float
+    ) -> Command:
+        """Compute the wheel command for the current state.
+
+        Args:
+            position: Robot centre in the world (2,) [m].
+            yaw: Robot heading [rad].
+            goal: Goal position (2,) [m].
+            percept: What perception found; its ``points`` are the obstacles' nearest points.
+            dt: Time since the previous update [s].
+        """
+        grown = grow(percept.points, position, yaw, self.outline)
+        forces, mode, grown = self._forces(position, yaw, goal, grown, percept, dt)
+        v, omega, wheels = steer(
+            forces.total.reshape(1, 2), position.reshape(1, 2), np.array([yaw]),
+            goal.reshape(1, 2), grown, np.zeros(len(grown), dtype=np.intp),
+            self._heading_stack, self._drive_stack, self.outline,
+            np.array([self._wheels], dtype=float), dt)
+        self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
+        return Command(forces, Twist(float(v[0]), float(omega[0])), self._wheels, grown, mode)
+
+    def _forces(self, position: np.ndarray, yaw: float, goal: np.ndarray, grown: np.ndarray,
+                percept: Percept, dt: float) -> tuple[Field, str, np.ndarray]:
+        """The field at the robot, the mode, and the grown obstacle points the field used.
+
+        Methods with state of their own override it.
+        """
+        return self._field(position, goal, grown, self.params), "field", grown
+
+
+
+def _per_run_min(owner: np.ndarray, values: np.ndarray, runs: int) -> np.ndarray:
+    """The smallest of each run's ``values``, ``inf`` for a run with none, shape (B,)."""
+    if runs == 1:
+        return np.array([values.min() if len(values) else np.inf])
+    smallest = np.full(runs, np.inf)
+    np.minimum.at(smallest, owner, values)
+    return smallest
+
+
+def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.ndarray,
+          grown: np.ndarray, owner: np.ndarray, heading: Stack, drive: Stack,
+          outline: Outline, previous: np.ndarray, dt: float
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """From resultant forces to limited wheel speeds, for ``B`` robots at once.
+
+    Each robot turns toward its force, slows so that it can stop before the nearest obstacle
+    ahead (and, for a rectangle, so that its swinging corners can stop before the nearest
+    obstacle), and its wheels are held within the drive's limits.
+
+    Args:
+        force: Resultant forces, shape (B, 2).
+        position: Robot centres, shape (B, 2) [m].
+        yaw: Headings, shape (B,) [rad].
+        goal: Goals, shape (B, 2) [m].
+        grown: Grown obstacle points of every robot, shape (K, 2) [m].
+        owner: Robot index of each point, shape (K,).
+        heading: :class:`HeadingParams` stacked over the robots.
+        drive: :class:`DiffDrive` stacked over the robots.
+        outline: The robots' outline.
+        previous: The previous wheel command, shape (B, 2) [rad/s].
+        dt: Time since the previous command [s].
+
+    Returns:
+        Forward speeds [m/s] and yaw rates [rad/s], shape (B,), and wheel speeds (B, 2) [rad/s].
+    """
+    to_goal = goal - position
+    v, omega = forces_to_twists(force, yaw, np.hypot(to_goal[:, 0], to_goal[:, 1]), heading)
+    if len(grown):
+        runs = len(position)
+        offsets = grown - position[owner]
+        clearances = np.hypot(offsets[:, 0], offsets[:, 1])
+        bearing = np.arctan2(offsets[:, 1], offsets[:, 0]) - yaw[owner]
+        off_heading = np.abs((bearing + math.pi) % (2.0 * math.pi) - math.pi)
+        ahead = off_heading <= heading.ahead_angle[owner]
+        deceleration = heading.brake_fraction * drive.max_wheel_accel * drive.wheel_radius
+        nearest_ahead = _per_run_min(owner[ahead], clearances[ahead], runs)
+        v = np.where(v > 0, np.minimum(v, stopping_speeds(nearest_ahead, deceleration,
+                                                          heading.stop_margin)), v)
+        if outline.rectangle:
+            nearest = _per_run_min(owner, clearances, runs)
+            corner = math.hypot(outline.half_length, outline.half_width)
+            swing = stopping_speeds(nearest, deceleration, heading.stop_margin) / corner
+            omega = np.where(omega != 0.0, np.copysign(
+                np.minimum(np.abs(omega), np.maximum(swing, heading.min_turn)), omega), omega)
+    half = 0.5 * drive.track_width * omega
+    wanted = np.empty((len(v), 2))
+    wanted[:, 0] = (v - half) / drive.wheel_radius
+    wanted[:, 1] = (v + half) / drive.wheel_radius
+    return v, omega, limit_wheels(wanted, previous, dt, drive)

@@ -1,0 +1,120 @@
+"""The navigation methods by name, their settings, and the controller each one builds."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Protocol
+
+from apf_mj.errors import ParameterError
+from apf_mj.nav.controller import Controller
+from apf_mj.nav.drive import DiffDrive, HeadingParams
+from apf_mj.nav.escape import EscapeController, EscapeParams
+from apf_mj.nav.fields import ApfParams
+from apf_mj.nav.params import field_names, override
+from apf_mj.nav.perception import Outline
+
+METHOD_NAMES = ("classic", "modified", "escape")
+"""``classic``: Khatib's APF. ``modified``: the paper's. ``escape``: modified plus a stuck
+detector and a map-guided escape (beyond the paper)."""
+
+
+@dataclass(frozen=True)
+class BodyParams:
+    """How big the controller takes the robot to be.
+
+    The field always measures clearance from the robot's true outline (its footprint). Where a
+    circle has to stand for the robot (the escape's map, the reach of the oracle), its radius
+    is the footprint's half width plus ``circle_fraction`` of the difference to the circle the
+    footprint fits in.
+
+    Attributes:
+        circle_fraction: 1 (default) takes the circle the robot fits in; 0 its half width,
+            which plans a long robot through gaps as narrow as it is wide, leaving the field to
+            keep its corners clear [-].
+    """
+
+    circle_fraction: float = 1.0
+
+    def __post_init__(self) -> None:
+        value = self.circle_fraction
+        if not (math.isfinite(value) and 0.0 <= value <= 1.0):
+            raise ParameterError(f"parameter circle_fraction must be from 0 to 1, got {value}")
+
+    def radius(self, circumscribed: float, half_width: float) -> float:
+        """The radius of the circle that stands for the robot [m]."""
+        return half_width + self.circle_fraction * (circumscribed - half_width)
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Every setting a controller takes; ``--set NAME=VALUE`` and profiles set them by name."""
+
+    apf: ApfParams = field(default_factory=ApfParams)
+    escape: EscapeParams = field(default_factory=EscapeParams)
+    heading: HeadingParams = field(default_factory=HeadingParams)
+    body: BodyParams = field(default_factory=BodyParams)
+
+    def with_values(self, values: Mapping[str, str | float]) -> Settings:
+        """A copy with the named settings replaced.
+
+        Raises:
+            ParameterError: A name is unknown or a value is not a number in range.
+        """
+        groups = [getattr(self, f.name) for f in dataclasses.fields(self)]
+        return Settings(*override(groups, values))
+
+    def values(self) -> dict[str, float]:
+        """Every setting by name."""
+        return {name: getattr(group, name)
+                for group in (getattr(self, f.name) for f in dataclasses.fields(self))
+                for name in field_names(group)}
+
+
+class RobotBody(Protocol):
+    """What a controller needs to know of a robot (:class:`apf_mj.model.robot.Robot` has it)."""
+
+    drive: DiffDrive
+    radius: float
+    half_width: float
+    outline: Outline
+
+
+def controller_for(robot: RobotBody, method: str, settings: Settings | None = None) -> Controller:
+    """The controller of ``method`` for ``robot``: :func:`make_controller` with its body."""
+    return make_controller(method, robot.drive, robot.radius, robot.half_width, settings,
+                           robot.outline)
+
+
+def make_controller(
+    method: str,
+    drive: DiffDrive,
+    radius: float,
+    half_width: float | None = None,
+    settings: Settings | None = None,
+    outline: Outline | None = None,
+) -> Controller:
+    """The controller of ``method`` for a robot.
+
+    Args:
+        method: A name in :data:`METHOD_NAMES`.
+        drive: The robot's wheels and limits.
+        radius: Radius of the circle the robot fits in [m].
+        half_width: Half the robot's width [m]; ``radius`` if not given.
+        settings: Parameters of the field, the escape, the heading control and the body.
+        outline: The robot's outline for the field's clearance; a circle of the grown radius
+            if not given.
+
+    Raises:
+        ParameterError: ``method`` is unknown; the message lists the known ones.
+    """
+    settings = settings or Settings()
+    grown = settings.body.radius(radius, radius if half_width is None else half_width)
+    if method == "escape":
+        return EscapeController("escape", settings.apf, drive, grown, settings.heading,
+                                outline, settings.escape)
+    if method in METHOD_NAMES:
+        return Controller(method, settings.apf, drive, grown, settings.heading, outline)
+    raise ParameterError(f"unknown method {method!r}; known: {', '.join(METHOD_NAMES)}")

@@ -1,0 +1,73 @@
+"""Parameters by name: ``NAME=VALUE`` overrides onto frozen dataclasses, and their number checks."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any, TypeVar
+
+from apf_mj.errors import ParameterError
+
+T = TypeVar("T")
+
+
+def field_names(instance: Any) -> tuple[str, ...]:
+    """Names of a dataclass's fields, in declaration order."""
+    return tuple(f.name for f in dataclasses.fields(instance))
+
+
+def override(instances: Sequence[Any], values: Mapping[str, str | float]) -> list[Any]:
+    """Copies of frozen dataclasses with some fields replaced by name.
+
+    Each name must belong to exactly one of ``instances``; string values are parsed as numbers.
+    The dataclasses validate the result.
+
+    Raises:
+        ParameterError: A name is unknown or a value is not a number (or out of range).
+    """
+    owners: dict[str, int] = {}
+    for index, instance in enumerate(instances):
+        for name in field_names(instance):
+            owners.setdefault(name, index)
+    changes: list[dict[str, float]] = [{} for _ in instances]
+    for name, raw in values.items():
+        if name not in owners:
+            raise ParameterError(f"unknown parameter {name!r}; known: {', '.join(owners)}")
+        current = getattr(instances[owners[name]], name)
+        try:
+            value = int(raw) if isinstance(current, int) and not isinstance(current, bool) \
+                else float(raw)
+        except (TypeError, ValueError):
+            kind = "a whole number" if isinstance(current, int) else "a number"
+            raise ParameterError(f"parameter {name} must be {kind}, got {raw!r}") from None
+        changes[owners[name]][name] = value
+    return [dataclasses.replace(instance, **change) if change else instance
+            for instance, change in zip(instances, changes, strict=True)]
+
+def check_numbers(instance: Any, non_negative: Iterable[str] = (), label: str = "parameter",
+                  only: Iterable[str] | None = None) -> None:
+    """Every field must be a finite number, > 0 unless named in ``non_negative`` (>= 0).
+
+    Args:
+        instance: A dataclass instance.
+        non_negative: Fields allowed to be zero.
+        label: Word the message starts with, e.g. ``parameter``.
+        only: Check just these fields (default: all).
+
+    Raises:
+        ParameterError: Naming the field and what is wrong with its value.
+    """
+    zero_ok = set(non_negative)
+    names = list(only) if only is not None else [f.name for f in dataclasses.fields(instance)]
+    for name in names:
+        value = getattr(instance, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParameterError(f"{label} {name} must be a number, got {value!r}")
+        if not math.isfinite(value):
+            raise ParameterError(f"{label} {name} must be finite, got {value}")
+        if name in zero_ok:
+            if value < 0:
+                raise ParameterError(f"{label} {name} must be >= 0, got {value}")
+        elif value <= 0:
+            raise ParameterError(f"{label} {name} must be > 0, got {value}")

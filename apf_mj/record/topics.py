@@ -1,0 +1,391 @@
+"""What a run publishes for Foxglove: topics, schemas and the messages built from each update.
+
+:class:`Publisher` is a run observer. It logs every controller update to the channels of a
+``foxglove.Context``; whatever sinks are attached to that context (an MCAP file, a live WebSocket
+server) receive the messages. Timestamps and log times are simulation time, so the same run gives
+the same messages.
+
+| topic | schema | rate |
+| --- | --- | --- |
+| ``/tf`` | ``foxglove.FrameTransforms``: ``world -> base_link -> laser`` | every update |
+| ``/robot/pose`` | ``foxglove.PoseInFrame`` in ``world`` | every update |
+| ``/scan`` | ``foxglove.LaserScan`` in ``laser``, no-hit beams as +inf | every update |
+| ``/apf/forces`` | ``foxglove.SceneUpdate``: attraction, repulsion, resultant | every update |
+| ``/apf/state`` | JSON ``apf_mj.ApfState`` | every update |
+| ``/wheels`` | JSON ``apf_mj.Wheels`` | every update |
+| ``/scene/obstacles`` | ``foxglove.SceneUpdate``: obstacles and goal | at start, then every 1 s |
+| ``/scene/path`` | ``foxglove.SceneUpdate``: the trail, <= 1000 points | 5 Hz and at the end |
+| ``/log`` | ``foxglove.Log``: start, mode changes, the end | on events |
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import foxglove
+import mujoco
+import numpy as np
+from foxglove.channels import (
+    FrameTransformsChannel,
+    LaserScanChannel,
+    LogChannel,
+    PoseInFrameChannel,
+    SceneUpdateChannel,
+)
+from foxglove.messages import (
+    ArrowPrimitive,
+    Color,
+    CubePrimitive,
+    CylinderPrimitive,
+    FrameTransform,
+    FrameTransforms,
+    LaserScan,
+    LinePrimitive,
+    LinePrimitiveLineType,
+    Log,
+    LogLevel,
+    Point3,
+    Pose,
+    PoseInFrame,
+    Quaternion,
+    SceneEntity,
+    SceneUpdate,
+    SpherePrimitive,
+    TextPrimitive,
+    Timestamp,
+    Vector3,
+)
+
+from apf_mj.model.world import Obstacle, Scenario
+from apf_mj.nav.controller import Controller
+from apf_mj.nav.drive import WheelSpeeds
+from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
+from apf_mj.sim.sensing import read_ranges
+
+WORLD_FRAME = "world"
+BASE_FRAME = "base_link"
+SCAN_FRAME = "laser"
+
+SCENE_PERIOD = 1.0
+"""Sim time between republications of the static scene [s]."""
+PATH_PERIOD = 0.2
+"""Sim time between updates of the trail [s]."""
+PATH_STEP = 0.02
+"""Distance the robot moves before the trail gets a new point, at first [m]."""
+PATH_MAX_POINTS = 1000
+"""Most points the trail keeps. Past it, every other point goes and the step doubles, so a run
+of any length costs the same memory and the same bytes per trail update."""
+ARROW_HEIGHT = 0.25
+"""Height of the force arrows above the ground [m]."""
+ARROW_LENGTH = 1.0
+"""Longest force arrow [m]; a force of k d (the largest pull) draws 0.76 of it."""
+
+TOPIC_SCHEMAS = {
+    "/tf": "foxglove.FrameTransforms",
+    "/robot/pose": "foxglove.PoseInFrame",
+    "/scan": "foxglove.LaserScan",
+    "/scene/obstacles": "foxglove.SceneUpdate",
+    "/scene/path": "foxglove.SceneUpdate",
+    "/apf/forces": "foxglove.SceneUpdate",
+    "/apf/state": "apf_mj.ApfState",
+    "/wheels": "apf_mj.Wheels",
+    "/log": "foxglove.Log",
+}
+"""Every topic a run publishes and its schema name."""
+
+_VECTOR = {
+    "type": "object",
+    "properties": {"x": {"type": "number"}, "y": {"type": "number"},
+                   "norm": {"type": "number"}},
+}
+STATE_SCHEMA = {
+    "title": "apf_mj.ApfState",
+    "description": "Potential-field state at one controller update. Forces in N (nominal), "
+                   "distances in m, time in s.",
+    "type": "object",
+    "properties": {
+        "time": {"type": "number"},
+        "mode": {"type": "string"},
+        "method": {"type": "string"},
+        "attractive": _VECTOR,
+        "repulsive": _VECTOR,
+        "total": _VECTOR,
+        "goal_distance": {"type": "number"},
+        "clearance": {"type": ["number", "null"], "description": "exact, null if no obstacle"},
+        "obstacles": {"type": "integer", "description": "obstacles sensed"},
+    },
+}
+_WHEEL = {"type": "object", "properties": {"commanded": {"type": "number"},
+                                           "measured": {"type": "number"}}}
+WHEELS_SCHEMA = {
+    "title": "apf_mj.Wheels",
+    "description": "Wheel speeds in rad/s; v in m/s, omega in rad/s (commanded and measured).",
+    "type": "object",
+    "properties": {
+        "time": {"type": "number"},
+        "left": _WHEEL,
+        "right": _WHEEL,
+        "v": {"type": "number"},
+        "omega": {"type": "number"},
+        "v_measured": {"type": "number"},
+        "omega_measured": {"type": "number"},
+    },
+}
+
+
+def _json_channel(topic: str, schema: dict, context: foxglove.Context) -> foxglove.Channel:
+    return foxglove.Channel(
+        topic,
+        schema=foxglove.Schema(name=schema["title"], encoding="jsonschema",
+                               data=json.dumps(schema).encode()),
+        message_encoding="json",
+        context=context,
+    )
+
+
+def stamp(time: float) -> tuple[Timestamp, int]:
+    """A Foxglove timestamp and MCAP log time [ns] for a simulation time [s]."""
+    ns = round(time * 1e9)
+    return Timestamp(ns // 1_000_000_000, ns % 1_000_000_000), ns
+
+
+def _vec(x: float, y: float, z: float = 0.0) -> Vector3:
+    return Vector3(x=float(x), y=float(y), z=float(z))
+
+
+def _quat(wxyz: np.ndarray) -> Quaternion:
+    return Quaternion(x=float(wxyz[1]), y=float(wxyz[2]), z=float(wxyz[3]), w=float(wxyz[0]))
+
+
+def _yaw_quat(yaw: float) -> Quaternion:
+    return Quaternion(x=0.0, y=0.0, z=math.sin(0.5 * yaw), w=math.cos(0.5 * yaw))
+
+
+def _color(r: float, g: float, b: float, a: float = 1.0) -> Color:
+    return Color(r=float(r), g=float(g), b=float(b), a=float(a))
+
+
+IDENTITY = Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
+ATTRACTIVE_COLOR = _color(0.2, 0.8, 0.2)
+REPULSIVE_COLOR = _color(0.9, 0.2, 0.2)
+TOTAL_COLOR = _color(0.2, 0.4, 1.0)
+
+
+def obstacle_primitive(obstacle: Obstacle, rgba: np.ndarray) -> dict[str, list]:
+    """The Foxglove primitive drawing an obstacle, keyed by its SceneEntity field.
+
+    Boxes become cubes and cylinders cylinders; other geoms become the nearest primitive:
+    spheres and ellipsoids a sphere, capsules a cylinder of their full length, anything else
+    the cube of its bounding box. Sizes are full extents [m].
+    """
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, obstacle.rot.reshape(-1))
+    pose = Pose(position=_vec(*obstacle.pos), orientation=_quat(quat))
+    color = _color(*rgba)
+    s = obstacle.size
+    if obstacle.kind == "cylinder":
+        return {"cylinders": [CylinderPrimitive(pose=pose, size=_vec(2 * s[0], 2 * s[0], 2 * s[1]),
+                                                bottom_scale=1.0, top_scale=1.0, color=color)]}
+    if obstacle.kind == "capsule":
+        return {"cylinders": [CylinderPrimitive(
+            pose=pose, size=_vec(2 * s[0], 2 * s[0], 2 * (s[1] + s[0])),
+            bottom_scale=1.0, top_scale=1.0, color=color)]}
+    if obstacle.kind == "sphere":
+        return {"spheres": [SpherePrimitive(pose=pose, size=_vec(*(2 * s[[0, 0, 0]])),
+                                            color=color)]}
+    if obstacle.kind == "ellipsoid":
+        return {"spheres": [SpherePrimitive(pose=pose, size=_vec(*(2 * s)), color=color)]}
+    if obstacle.kind == "box":
+        return {"cubes": [CubePrimitive(pose=pose, size=_vec(*(2 * s)), color=color)]}
+    centre = obstacle.pos + obstacle.rot @ obstacle.aabb[:3]
+    pose = Pose(position=_vec(*centre), orientation=_quat(quat))
+    return {"cubes": [CubePrimitive(pose=pose, size=_vec(*(2 * obstacle.aabb[3:])), color=color)]}
+
+
+class Publisher:
+    """Publishes a run's streams to the channels of a Foxglove context."""
+
+    def __init__(self, context: foxglove.Context) -> None:
+        """Create the channels in ``context``; sinks attached to it receive the messages."""
+        self.context = context  # the channels close when their context is dropped
+        self._tf = FrameTransformsChannel("/tf", context=context)
+        self._pose = PoseInFrameChannel("/robot/pose", context=context)
+        self._scan = LaserScanChannel("/scan", context=context)
+        self._obstacles = SceneUpdateChannel("/scene/obstacles", context=context)
+        self._path = SceneUpdateChannel("/scene/path", context=context)
+        self._forces = SceneUpdateChannel("/apf/forces", context=context)
+        self._state = _json_channel("/apf/state", STATE_SCHEMA, context)
+        self._wheels = _json_channel("/wheels", WHEELS_SCHEMA, context)
+        self._log = LogChannel("/log", context=context)
+
+    # --- observer ---------------------------------------------------------------------
+
+    def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
+        """Remember the scene and announce the run."""
+        self._scenario = scenario
+        self._controller = controller
+        robot = scenario.robot
+        self._force_scale = controller.params.k * controller.params.d
+        bearings = robot.ray_bearings
+        self._scan_angles = (float(bearings[0]), float(bearings[-1]))
+        self._laser = _vec(*robot.ray_origin)
+        self._scene_due = 0.0
+        self._path_due = 0.0
+        self._trail: list[Point3] = []
+        self._trail_xy: list[tuple[float, float]] = []
+        self._trail_step = PATH_STEP
+        self._trail_end: tuple[float, float] | None = None
+        self._mode: str | None = None
+        self._last_time = 0.0
+        s = scenario.start
+        self.log(0.0, LogLevel.Info,
+                 f"start: world {scenario.name}, method {controller.method}, "
+                 f"{config.perception} perception, start ({s.x:g}, {s.y:g}, yaw {s.yaw:.3f}), "
+                 f"goal ({scenario.goal[0]:g}, {scenario.goal[1]:g})")
+
+    def on_step(self, info: StepInfo) -> None:
+        """Publish one controller update."""
+        ts, ns = stamp(info.time)
+        self._last_time = info.time
+        data, robot = info.data, self._scenario.robot
+        body = robot.body
+        xpos, xquat = data.xpos[body], data.xquat[body]
+        base_pose = Pose(position=_vec(*xpos), orientation=_quat(xquat))
+        self._tf.log(FrameTransforms(transforms=[
+            FrameTransform(timestamp=ts, parent_frame_id=WORLD_FRAME, child_frame_id=BASE_FRAME,
+                           translation=_vec(*xpos), rotation=_quat(xquat)),
+            FrameTransform(timestamp=ts, parent_frame_id=BASE_FRAME, child_frame_id=SCAN_FRAME,
+                           translation=self._laser, rotation=IDENTITY),
+        ]), log_time=ns)
+        self._pose.log(PoseInFrame(timestamp=ts, frame_id=WORLD_FRAME, pose=base_pose),
+                       log_time=ns)
+        self._scan.log(LaserScan(
+            timestamp=ts, frame_id=SCAN_FRAME,
+            pose=Pose(position=_vec(0, 0, 0), orientation=IDENTITY),
+            start_angle=self._scan_angles[0], end_angle=self._scan_angles[1],
+            ranges=read_ranges(robot, data).tolist(),
+        ), log_time=ns)
+        self._publish_forces(info, ts, ns)
+        self._publish_json(info, ns)
+        self._extend_trail(info.position)
+        if info.time >= self._scene_due:
+            self._publish_scene(ts, ns)
+            self._scene_due += SCENE_PERIOD
+        if info.time >= self._path_due:
+            self._publish_path(ts, ns)
+            self._path_due += PATH_PERIOD
+        if info.command.mode != self._mode:
+            if self._mode is not None:
+                self.log(info.time, LogLevel.Info,
+                         f"mode: {self._mode} -> {info.command.mode}")
+            self._mode = info.command.mode
+
+    def on_end(self, outcome: Outcome) -> None:
+        """Publish the final trail and the end of the run."""
+        ts, ns = stamp(self._last_time)
+        self._publish_path(ts, ns)
+        level = LogLevel.Info if outcome.reached else LogLevel.Warning
+        detail = f" ({outcome.detail})" if outcome.detail else ""
+        self.log(self._last_time, level,
+                 f"end: {outcome.status}{detail} after {outcome.sim_time:.2f} s, "
+                 f"{outcome.iterations} updates, path {outcome.path_length:.2f} m, "
+                 f"final distance {outcome.final_distance:.3f} m")
+
+    # --- messages ---------------------------------------------------------------------
+
+    def log(self, time: float, level: LogLevel, message: str) -> None:
+        """Publish a line on ``/log`` at simulation time ``time`` [s]."""
+        ts, ns = stamp(time)
+        self._log.log(Log(timestamp=ts, level=level, message=message, name="apf_mj"),
+                      log_time=ns)
+
+    def _arrow(self, force: np.ndarray, origin: Vector3, color: Color) -> ArrowPrimitive:
+        magnitude = float(np.hypot(force[0], force[1]))
+        length = ARROW_LENGTH * math.tanh(magnitude / self._force_scale)
+        return ArrowPrimitive(
+            pose=Pose(position=origin, orientation=_yaw_quat(math.atan2(force[1], force[0]))),
+            shaft_length=0.75 * length, shaft_diameter=0.03,
+            head_length=0.25 * length, head_diameter=0.08, color=color,
+        )
+
+    def _publish_forces(self, info: StepInfo, ts: Timestamp, ns: int) -> None:
+        field = info.command.field
+        origin = _vec(info.position[0], info.position[1], ARROW_HEIGHT)
+        arrows = [self._arrow(field.attractive, origin, ATTRACTIVE_COLOR),
+                  self._arrow(field.repulsive, origin, REPULSIVE_COLOR),
+                  self._arrow(field.total, origin, TOTAL_COLOR)]
+        self._forces.log(SceneUpdate(entities=[SceneEntity(
+            timestamp=ts, frame_id=WORLD_FRAME, id="forces", arrows=arrows)]), log_time=ns)
+
+    def _publish_json(self, info: StepInfo, ns: int) -> None:
+        field, command = info.command.field, info.command
+
+        def vector(v: np.ndarray) -> dict[str, float]:
+            return {"x": float(v[0]), "y": float(v[1]), "norm": float(np.hypot(v[0], v[1]))}
+
+        self._state.log({
+            "time": info.time,
+            "mode": command.mode,
+            "method": self._controller.method,
+            "attractive": vector(field.attractive),
+            "repulsive": vector(field.repulsive),
+            "total": vector(field.total),
+            "goal_distance": info.goal_distance,
+            "clearance": info.clearance if math.isfinite(info.clearance) else None,
+            "obstacles": len(info.percept.points),
+        }, log_time=ns)
+        drive = self._scenario.robot.drive
+        measured = drive.twist(WheelSpeeds(*info.measured))
+        self._wheels.log({
+            "time": info.time,
+            "left": {"commanded": command.wheels.left, "measured": info.measured[0]},
+            "right": {"commanded": command.wheels.right, "measured": info.measured[1]},
+            "v": command.twist.v,
+            "omega": command.twist.omega,
+            "v_measured": measured.v,
+            "omega_measured": measured.omega,
+        }, log_time=ns)
+
+    def _extend_trail(self, position: np.ndarray) -> None:
+        x, y = float(position[0]), float(position[1])
+        end = self._trail_end
+        if end is not None and math.hypot(x - end[0], y - end[1]) < self._trail_step:
+            return
+        self._trail_end = (x, y)
+        self._trail.append(Point3(x=x, y=y, z=0.02))
+        self._trail_xy.append((x, y))
+        if len(self._trail) > PATH_MAX_POINTS:
+            # An odd count: every other point, both ends kept.
+            self._trail, self._trail_xy = self._trail[::2], self._trail_xy[::2]
+            self._trail_step *= 2.0
+
+    def _publish_path(self, ts: Timestamp, ns: int) -> None:
+        line = LinePrimitive(
+            type=LinePrimitiveLineType.LineStrip,
+            pose=Pose(position=_vec(0, 0, 0), orientation=IDENTITY),
+            thickness=0.04, scale_invariant=False, points=list(self._trail),
+            color=_color(1.0, 0.6, 0.0),
+        )
+        self._path.log(SceneUpdate(entities=[SceneEntity(
+            timestamp=ts, frame_id=WORLD_FRAME, id="path", lines=[line])]), log_time=ns)
+
+    def _publish_scene(self, ts: Timestamp, ns: int) -> None:
+        model = self._scenario.model
+        entities = [
+            SceneEntity(timestamp=ts, frame_id=WORLD_FRAME, id=f"obstacle/{o.name}",
+                        **obstacle_primitive(o, model.geom_rgba[o.geom]))
+            for o in self._scenario.obstacles
+        ]
+        goal = self._scenario.goal
+        goal_pose = Pose(position=_vec(goal[0], goal[1], 0.05), orientation=IDENTITY)
+        entities.append(SceneEntity(
+            timestamp=ts, frame_id=WORLD_FRAME, id="goal",
+            spheres=[SpherePrimitive(pose=goal_pose, size=_vec(0.3, 0.3, 0.3),
+                                     color=_color(0.1, 0.9, 0.1, 0.8))],
+            texts=[TextPrimitive(pose=Pose(position=_vec(goal[0], goal[1], 0.5),
+                                           orientation=IDENTITY),
+                                 billboard=True, font_size=14.0, scale_invariant=True,
+                                 color=_color(1, 1, 1), text="goal")],
+        ))
+        self._obstacles.log(SceneUpdate(entities=entities), log_time=ns)

@@ -1,0 +1,361 @@
+"""The closed loop: physics, sensing, control, and when a run ends.
+
+Every control period the loop reads the sensors, asks the controller for wheel speeds, writes
+them to the actuators and advances the physics by the period's steps in one ``mj_step`` call.
+Observers see every update and the outcome; the loop does not know what they do with them.
+"""
+
+from __future__ import annotations
+
+import math
+import time as wallclock
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from enum import StrEnum
+from typing import NamedTuple, Protocol
+
+import mujoco
+import numpy as np
+
+from apf_mj.errors import ParameterError
+from apf_mj.model.world import ObstacleContacts, Scenario
+from apf_mj.nav.controller import Command, Controller
+from apf_mj.nav.params import check_numbers
+from apf_mj.nav.perception import Percept
+from apf_mj.nav.progress import MotionMonitor, ProgressMonitor
+from apf_mj.sim.sensing import Clearance, OraclePerception, Perception, RangefinderPerception
+
+
+class Status(StrEnum):
+    """How a run ended."""
+
+    REACHED = "reached"
+    COLLISION = "collision"
+    TIMEOUT = "timeout"
+    STUCK = "stuck"
+    DIVERGED = "diverged"
+    INTERRUPTED = "interrupted"
+
+
+PERCEPTIONS = ("rangefinder", "oracle")
+"""Perception modes: the robot's rangefinders, or the exact geometry for comparison."""
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """How a run is stepped and when it ends.
+
+    Attributes:
+        control_period: Time between controller updates; rounded to whole physics steps [s].
+        time_limit: Simulated time after which the run is a timeout [s].
+        goal_tolerance: Distance to the goal that counts as reached [m].
+        stuck_window: Time without progress after which the run is stuck; a change of the
+            controller's mode starts the window again [s].
+        stuck_progress: Improvement of the best goal distance that counts as progress [m].
+        stuck_motion: While the controller follows a plan of its own (a mode other than
+            ``field``, such as an escape), it is only stuck if it also stays within this
+            distance of one spot for the window: a detour is not a stall [m].
+        perception: ``rangefinder`` (default) or ``oracle``.
+        sense_every_step: Evaluate the sensors at every physics step, as MuJoCo does by
+            default. Off (the default), they are evaluated only in the last step before each
+            controller update, the only readings the controller uses: the same readings, the
+            same run, without the ray casts nobody reads.
+    """
+
+    control_period: float = 0.02
+    time_limit: float = 200.0
+    goal_tolerance: float = 0.15
+    stuck_window: float = 30.0
+    stuck_progress: float = 0.1
+    stuck_motion: float = 1.0
+    perception: str = "rangefinder"
+    sense_every_step: bool = False
+
+    def __post_init__(self) -> None:
+        check_numbers(self, label="run setting", only=(
+            "control_period", "time_limit", "goal_tolerance", "stuck_window", "stuck_progress",
+            "stuck_motion"))
+        if self.perception not in PERCEPTIONS:
+            raise ParameterError(
+                f"unknown perception {self.perception!r}; known: {', '.join(PERCEPTIONS)}"
+            )
+
+    def steps_per_update(self, timestep: float) -> int:
+        """Physics steps per control period for a model ``timestep`` [s]."""
+        return max(1, round(self.control_period / timestep))
+
+
+class StepInfo(NamedTuple):
+    """One controller update, as observers see it.
+
+    Attributes:
+        iteration: Number of the update, from 0.
+        time: Simulated time [s].
+        position: Robot centre (2,) [m].
+        yaw: Robot heading [rad].
+        goal_distance: Distance to the goal [m].
+        clearance: Exact distance from the footprint to the nearest obstacle [m].
+        percept: What perception found.
+        command: What the controller commanded.
+        measured: Measured wheel speeds (left, right) [rad/s].
+        data: The live MuJoCo data; valid only during the call.
+    """
+
+    iteration: int
+    time: float
+    position: np.ndarray
+    yaw: float
+    goal_distance: float
+    clearance: float
+    percept: Percept
+    command: Command
+    measured: tuple[float, float]
+    data: mujoco.MjData
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """The summary of one run. Distances in metres, times in seconds."""
+
+    status: str
+    sim_time: float
+    iterations: int
+    path_length: float
+    min_clearance: float | None
+    final_distance: float
+    wall_time: float
+    realtime_factor: float
+    world: str
+    method: str
+    perception: str
+    detail: str
+
+    @property
+    def reached(self) -> bool:
+        """Whether the goal was reached."""
+        return self.status == Status.REACHED.value
+
+    def to_dict(self) -> dict[str, object]:
+        """The outcome as plain JSON-ready values, ``reached`` included."""
+        return {"status": self.status, "reached": self.reached, **{
+            k: v for k, v in asdict(self).items() if k != "status"}}
+
+
+class Observer(Protocol):
+    """Sees a run as it happens: a recorder, a live view, a test probe."""
+
+    def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
+        """Called once, before the first update."""
+
+    def on_step(self, info: StepInfo) -> None:
+        """Called after every controller update."""
+
+    def on_end(self, outcome: Outcome) -> None:
+        """Called once, with the outcome."""
+
+
+def make_perception(scenario: Scenario, config: RunConfig, clearance: Clearance,
+                    reach: float) -> Perception:
+    """The perception ``config`` asks for."""
+    if config.perception == "oracle":
+        return OraclePerception(clearance, reach)
+    return RangefinderPerception(scenario.robot)
+
+
+_WARNING_NAMES = {
+    int(kind): name for name, kind in mujoco.mjtWarning.__members__.items()
+    if kind != mujoco.mjtWarning.mjNWARNING
+}
+
+
+def _warning(data: mujoco.MjData) -> str | None:
+    """Name of the first MuJoCo warning raised so far, else None."""
+    raised = data.warning.number
+    if not raised.any():
+        return None
+    return _WARNING_NAMES[int(np.flatnonzero(raised)[0])]
+
+
+_SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+
+
+def _advance(model: mujoco.MjModel, data: mujoco.MjData, nstep: int, every: bool) -> None:
+    """Step ``nstep`` times; unless ``every``, with the sensors on in the last step only."""
+    if every or nstep == 1:
+        mujoco.mj_step(model, data, nstep)
+        return
+    flags = model.opt.disableflags
+    model.opt.disableflags = flags | _SENSORS_OFF
+    try:
+        mujoco.mj_step(model, data, nstep - 1)
+    finally:
+        model.opt.disableflags = flags
+    mujoco.mj_step(model, data, 1)
+
+
+class Episode:
+    """One run's bookkeeping: its data, path, clearance, monitors, and when it ends.
+
+    The single-run loop (:func:`run`) and the batched one (:mod:`apf_mj.sim.batch`) share it, so a
+    run ends the same way in both.
+    """
+
+    def __init__(self, scenario: Scenario, config: RunConfig) -> None:
+        """Start ``scenario`` from its initial state."""
+        self.scenario, self.config = scenario, config
+        self.data = scenario.make_data()
+        self.clearance = Clearance(scenario)
+        self._contacts = ObstacleContacts(scenario.model, scenario.robot, scenario.obstacles)
+        self._monitors(config)
+        self.nstep = config.steps_per_update(scenario.model.opt.timestep)
+        self.dt = self.nstep * scenario.model.opt.timestep
+        self.status, self.detail = Status.TIMEOUT, ""
+        self.iteration = 0
+        self.path_length = 0.0
+        self.min_clearance = math.inf
+        self._previous, _ = scenario.robot.pose(self.data)
+        self.mode = "field"
+        self._started = wallclock.perf_counter()
+
+    def _monitors(self, config: RunConfig) -> None:
+        self._progress = ProgressMonitor(config.stuck_window, config.stuck_progress)
+        self._motion = MotionMonitor(config.stuck_window, config.stuck_motion)
+
+    def observe(self) -> tuple[np.ndarray, float, float, float]:
+        """Position (2,) [m], yaw [rad], goal distance [m] and exact clearance [m] now."""
+        position, yaw = self.scenario.robot.pose(self.data)
+        step, to_goal = position - self._previous, self.scenario.goal - position
+        # sqrt(v . v): what np.linalg.norm computes for a vector, without its Python overhead.
+        self.path_length += math.sqrt(step.dot(step))
+        self._previous = position
+        distance = math.sqrt(to_goal.dot(to_goal))
+        near = self.clearance.nearest(self.data)
+        self.min_clearance = min(self.min_clearance, near)
+        return position, yaw, distance, near
+
+    def command(self, wheels: Sequence[float], mode: str) -> None:
+        """Apply one update's wheel speeds [rad/s]; a change of ``mode`` opens a new window."""
+        self.data.ctrl[list(self.scenario.robot.actuators)] = wheels
+        if mode != self.mode:
+            # A change of strategy (an escape starting or ending) opens a new window.
+            self.mode = mode
+            self._monitors(self.config)
+        self.iteration += 1
+
+    def measured(self) -> tuple[float, float]:
+        """Measured wheel speeds (left, right) [rad/s]."""
+        dofs = self.scenario.robot.wheel_dofs
+        return float(self.data.qvel[dofs[0]]), float(self.data.qvel[dofs[1]])
+
+    def end(self, status: Status, detail: str = "") -> bool:
+        """End the run with ``status``; returns True."""
+        self.status, self.detail = status, detail
+        return True
+
+    def judge(self, position: np.ndarray, distance: float) -> bool:
+        """Whether the run ends after this update, before the physics steps again."""
+        config, data = self.config, self.data
+        if distance <= config.goal_tolerance:
+            return self.end(Status.REACHED)
+        hit = self._contacts.hit(data)
+        if hit is not None:
+            return self.end(Status.COLLISION, f"touched {hit}")
+        no_progress = self._progress.update(data.time, distance)
+        stationary = self._motion.update(data.time, position[0], position[1])
+        if no_progress and (self.mode == "field" or stationary):
+            detail = f"no {config.stuck_progress:g} m of progress in {config.stuck_window:g} s"
+            if self.mode != "field":
+                detail += f" and no {config.stuck_motion:g} m of motion while in {self.mode}"
+            return self.end(Status.STUCK, detail)
+        if data.time >= config.time_limit:
+            return self.end(Status.TIMEOUT, f"time limit {config.time_limit:g} s")
+        return False
+
+    def diverged(self) -> bool:
+        """After stepping: whether MuJoCo warned or the state is no longer finite."""
+        data = self.data
+        warning = _warning(data)
+        if warning is not None or not (np.all(np.isfinite(data.qpos))
+                                       and np.all(np.isfinite(data.qvel))):
+            return self.end(Status.DIVERGED, warning or "non-finite state")
+        return False
+
+    def outcome(self, method: str) -> Outcome:
+        """The outcome, as it stands now."""
+        wall = wallclock.perf_counter() - self._started
+        scenario, data = self.scenario, self.data
+        position, _ = scenario.robot.pose(data)
+        return Outcome(
+            status=self.status.value,
+            sim_time=float(data.time),
+            iterations=self.iteration,
+            path_length=self.path_length,
+            min_clearance=None if math.isinf(self.min_clearance) else self.min_clearance,
+            final_distance=float(np.linalg.norm(scenario.goal - position)),
+            wall_time=wall,
+            realtime_factor=float(data.time) / wall if wall > 0 else math.inf,
+            world=scenario.name,
+            method=method,
+            perception=self.config.perception,
+            detail=self.detail,
+        )
+
+
+def run(
+    scenario: Scenario,
+    controller: Controller,
+    config: RunConfig = RunConfig(),
+    observers: Sequence[Observer] = (),
+    stop: Callable[[], str | None] | None = None,
+    perception: Perception | None = None,
+) -> Outcome:
+    """Drive the robot until it reaches the goal or another end.
+
+    Args:
+        scenario: The compiled world with the robot at its start.
+        controller: The controller; it is reset first.
+        config: Control period and ending conditions.
+        observers: Told of the start, every update and the outcome.
+        stop: Asked after every update; a non-empty answer (such as ``SIGTERM``) ends the run
+            as ``interrupted`` there, so every observer has seen whole updates only.
+        perception: What senses the obstacles; the one ``config.perception`` names if not
+            given.
+
+    Returns:
+        The outcome. ``stop`` or a Ctrl-C (``KeyboardInterrupt``) ends the run as
+        ``interrupted``, and the observers still see the end.
+    """
+    model = scenario.model
+    episode = Episode(scenario, config)
+    data = episode.data
+    reach = controller.params.rho0 + controller.radius
+    if perception is None:
+        perception = make_perception(scenario, config, episode.clearance, reach)
+    controller.reset()
+    for observer in observers:
+        observer.on_start(scenario, controller, config)
+    try:
+        while True:
+            position, yaw, distance, near = episode.observe()
+            percept = perception.sense(data)
+            command = controller.update(position, yaw, scenario.goal, percept, episode.dt)
+            info = StepInfo(episode.iteration, float(data.time), position, yaw, distance, near,
+                            percept, command, episode.measured(), data)
+            episode.command(command.wheels, command.mode)
+            for observer in observers:
+                observer.on_step(info)
+            reason = stop() if stop is not None else None
+            if reason:
+                episode.end(Status.INTERRUPTED, reason)
+                break
+            if episode.judge(position, distance):
+                break
+            _advance(model, data, episode.nstep, config.sense_every_step)
+            if episode.diverged():
+                break
+    except KeyboardInterrupt:
+        episode.end(Status.INTERRUPTED, "SIGINT")
+    outcome = episode.outcome(controller.method)
+    for observer in observers:
+        observer.on_end(outcome)
+    return outcome

@@ -1,0 +1,190 @@
+"""What the robot senses in MuJoCo: its rangefinder ring, or the exact geometry (oracle).
+
+Both give the controller the same thing: one nearest point per obstacle, in the world frame.
+:class:`Clearance` also gives the exact distance from the robot's footprint to every obstacle,
+which the run loop uses to score clearance and which the oracle perception reuses.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import NamedTuple, Protocol
+
+import mujoco
+import numpy as np
+
+from apf_mj.model.robot import Robot
+from apf_mj.model.world import Scenario
+from apf_mj.nav.perception import (
+    GroupingParams,
+    Percept,
+    group_rays,
+    group_scans,
+    hit_points,
+    nearest_per_group,
+    nearest_per_scan_group,
+)
+
+
+class Perception(Protocol):
+    """Anything that turns the simulation state into obstacle points."""
+
+    def sense(self, data: mujoco.MjData) -> Percept:
+        """Sense the obstacles around the robot now."""
+        ...
+
+
+def read_ranges(robot: Robot, data: mujoco.MjData) -> np.ndarray:
+    """The rangefinder readings sorted by bearing, with "nothing hit" as ``inf`` [m].
+
+    MuJoCo reports -1 when a ray hits nothing and the cutoff when the hit lies beyond it.
+    """
+    raw = data.sensordata[robot.ray_adr]
+    return np.where((raw < 0) | (raw >= robot.ray_cutoff), np.inf, raw)
+
+
+@dataclass
+class RangefinderPerception:
+    """Obstacles from the rangefinder ring: hits grouped into obstacles, nearest point of each.
+
+    The ray origins and directions are those of the sensor sites at the instant the sensors
+    were evaluated.
+    """
+
+    robot: Robot
+    grouping: GroupingParams = field(default_factory=GroupingParams)
+
+    def scan(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """The current ranges sorted by bearing (N,) [m] and hit points (N, 2) [m]."""
+        ranges = read_ranges(self.robot, data)
+        sites = self.robot.ray_sites
+        origins = data.site_xpos[sites, :2]
+        directions = data.site_xmat[sites][:, [2, 5]]
+        directions = directions / np.sqrt(np.add.reduce(directions * directions, axis=1,
+                                                        keepdims=True))
+        return ranges, hit_points(origins, directions, ranges)
+
+    def sense(self, data: mujoco.MjData) -> Percept:
+        """Group the current scan into obstacles."""
+        ranges, points = self.scan(data)
+        labels = group_rays(
+            ranges, points, self.robot.ray_spacing, self.robot.ray_circular, self.grouping
+        )
+        nearest = nearest_per_group(ranges, labels)
+        return Percept(points[nearest], ranges, labels, points)
+
+    def scan_many(self, datas: Sequence[mujoco.MjData]) -> Scans:
+        """The scans of many runs of this robot, grouped into obstacles in one go."""
+        scans = [self.scan(data) for data in datas]
+        ranges = np.stack([r for r, _ in scans])
+        points = np.stack([p for _, p in scans])
+        labels = group_scans(ranges, points, self.robot.ray_spacing, self.robot.ray_circular,
+                             self.grouping)
+        return Scans(ranges, points, labels, nearest_per_scan_group(ranges, labels))
+
+
+class Scans(NamedTuple):
+    """The scans of ``B`` runs of one robot, grouped.
+
+    Attributes:
+        ranges: Ranges by bearing, shape (B, N) [m].
+        hits: Hit points, shape (B, N, 2) [m].
+        labels: Obstacle label of every ray, shape (B, N).
+        nearest: The run and the ray of each obstacle's nearest hit, each shape (K,).
+    """
+
+    ranges: np.ndarray
+    hits: np.ndarray
+    labels: np.ndarray
+    nearest: tuple[np.ndarray, np.ndarray]
+
+    @property
+    def obstacles(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every run's obstacle points, shape (K, 2) [m], and the run of each, shape (K,)."""
+        run, ray = self.nearest
+        return self.hits[run, ray], run
+
+    def percept(self, j: int) -> Percept:
+        """What run ``j`` sensed, as :meth:`RangefinderPerception.sense` gives it."""
+        run, ray = self.nearest
+        return Percept(self.hits[j, ray[run == j]], self.ranges[j], self.labels[j], self.hits[j])
+
+
+class Clearance:
+    """Exact distances from the robot's footprint to the obstacles, by ``mj_geomDistance``.
+
+    Obstacles whose bounding sphere is farther than needed are skipped, so a query costs about
+    one distance evaluation per nearby obstacle.
+    """
+
+    def __init__(self, scenario: Scenario) -> None:
+        """Prepare for the obstacles of ``scenario``."""
+        model = scenario.model
+        self._model = model
+        self._footprint = scenario.robot.footprint
+        self._geoms = scenario.obstacle_geoms
+        self._centres = np.array([o.pos for o in scenario.obstacles]).reshape(-1, 3)
+        self._bounds = model.geom_rbound[self._geoms] + model.geom_rbound[self._footprint]
+        self._fromto = np.zeros(6)
+
+    def _lower_bounds(self, data: mujoco.MjData) -> np.ndarray:
+        """A lower bound of every obstacle's distance, from bounding spheres [m]."""
+        centre = data.geom_xpos[self._footprint]
+        offsets = self._centres - centre
+        return np.sqrt(np.add.reduce(offsets * offsets, axis=1)) - self._bounds
+
+    def within(self, data: mujoco.MjData, limit: float) -> tuple[np.ndarray, np.ndarray]:
+        """Obstacles closer than ``limit`` [m] to the footprint.
+
+        Returns:
+            Their distances [m], shape (K,), and their nearest points in the world, shape (K, 2).
+        """
+        if len(self._geoms) == 0:
+            return np.zeros(0), np.zeros((0, 2))
+        lower = self._lower_bounds(data)
+        distances, points = [], []
+        for i in np.flatnonzero(lower < limit):
+            dist = mujoco.mj_geomDistance(
+                self._model, data, self._footprint, int(self._geoms[i]), limit, self._fromto
+            )
+            if dist < limit:
+                distances.append(dist)
+                points.append(self._fromto[3:5].copy())
+        return np.array(distances), np.array(points).reshape(-1, 2)
+
+    def nearest(self, data: mujoco.MjData, limit: float = np.inf) -> float:
+        """Distance from the footprint to the nearest obstacle [m]; ``limit`` if none is closer."""
+        if len(self._geoms) == 0:
+            return limit
+        lower = self._lower_bounds(data)
+        best = limit
+        for i in np.argsort(lower):
+            if lower[i] >= best:
+                break
+            cap = best if np.isfinite(best) else 1e6
+            dist = mujoco.mj_geomDistance(
+                self._model, data, self._footprint, int(self._geoms[i]), cap, self._fromto
+            )
+            best = min(best, dist)
+        return float(best)
+
+
+@dataclass
+class OraclePerception:
+    """Obstacles from the known geometry: the exact nearest point of every obstacle in reach.
+
+    For comparison and debugging; a real robot could not do this.
+
+    Attributes:
+        clearance: Distance queries on the scenario's obstacles.
+        reach: Obstacles farther than this from the footprint are ignored [m].
+    """
+
+    clearance: Clearance
+    reach: float
+
+    def sense(self, data: mujoco.MjData) -> Percept:
+        """The nearest points of the obstacles within reach."""
+        _, points = self.clearance.within(data, self.reach)
+        return Percept(points, np.zeros(0), np.zeros(0, dtype=int), points)
