@@ -1,5 +1,5 @@
-"""The command line: ``apf-mj COMMAND``."""
+"""The command line: ``apf-mj COMMAND``, one module per command."""
 
-from apf_mj.cli.main import main
+from apf_mj.cli.main import build_parser, main
 
-__all__ = ["main"]
+__all__ = ["build_parser", "main"]

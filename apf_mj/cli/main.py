@@ -161,7 +161,8 @@ def _add_settings_options(parser: argparse.ArgumentParser) -> None:
                              "or a TOML file; --set applies on top")
 
 
-def _parser() -> argparse.ArgumentParser:
+def build_parser() -> argparse.ArgumentParser:
+    """The ``apf-mj`` parser with every command and option."""
     parser = _Parser(
         prog="apf-mj",
         description="A differential-drive robot in MuJoCo, steered by an artificial potential "
@@ -915,7 +916,7 @@ def _recover(args: argparse.Namespace) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line with ``argv`` (default: ``sys.argv[1:]``); return the exit code."""
     try:
-        args = _parser().parse_args(argv)
+        args = build_parser().parse_args(argv)
         command = {"run": _run, "info": _info, "recover": _recover, "bench": _bench,
                    "world": _world, "perf": _perf, "sweep": _sweep}[args.command]
         return command(args)
