@@ -9,13 +9,20 @@ Pure NumPy. The forms are those of ``APF.md`` (Khatib 1986; Ge and Cui 2000; the
   ``U_rep = eta (1/rho - 1/rho0)^2 rho_g^n / 2``, and the repulsion of an obstacle near the goal
   dropped once the robot is near the goal.
 
+Each term is written once, as a potential and as the force that is its negative gradient, and is
+vectorised: the attraction over runs, the repulsion over obstacle points. The kernels
+:func:`classic_forces` and :func:`modified_forces` compose the forces and drive the robot, many
+runs at once or one (:func:`classic_field`, :func:`modified_field`); :func:`classic_potentials`
+and :func:`modified_potentials` compose the potentials of the same terms in the same way, so a
+test can check ``F = -grad U`` on the code that steers.
+
 Positions are 2D world coordinates [m]; forces are ``-grad U`` in the same frame [N, nominal].
-Obstacles are given as an ``(M, 2)`` array of their nearest points to the robot.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -60,7 +67,7 @@ class ApfParams:
 
 
 class Field(NamedTuple):
-    """The forces acting on the robot at one instant [N, nominal]."""
+    """The forces acting on the robots [N, nominal]: shape (B, 2), or (2,) for one robot."""
 
     attractive: np.ndarray
     repulsive: np.ndarray
@@ -71,106 +78,149 @@ class Field(NamedTuple):
         return self.attractive + self.repulsive
 
 
-def _offsets(q: np.ndarray, obstacles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Unit vectors obstacle -> robot, shape (M, 2), and clearances rho, shape (M,) [m]."""
-    diff = q[None, :] - np.asarray(obstacles, dtype=float).reshape(-1, 2)
-    rho = np.linalg.norm(diff, axis=1)
-    safe = np.maximum(rho, MIN_RHO)
-    return diff / safe[:, None], safe
+class Potential(NamedTuple):
+    """The potentials whose negative gradients are a :class:`Field`, shape (B,) [J, nominal]."""
+
+    attractive: np.ndarray
+    repulsive: np.ndarray
+
+    @property
+    def total(self) -> np.ndarray:
+        """Total potential, attractive plus repulsive."""
+        return self.attractive + self.repulsive
 
 
-# --- attraction ---------------------------------------------------------------------------
+# --- attraction, one value per run: q, goal shape (B, 2) [m]; k, d shape (B,) ---------------
 
 
-def attractive_potential_quadratic(q: np.ndarray, goal: np.ndarray, k: float) -> float:
-    """Khatib's attraction ``k rho_g^2 / 2`` [J, nominal]."""
-    return 0.5 * k * float(np.sum((q - goal) ** 2))
+def quadratic_attraction(q: np.ndarray, goal: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """Khatib's ``F_att = -k (q - q_goal)``: grows without bound with the distance to the goal.
+
+    Args:
+        q: Robot positions, shape (B, 2) [m].
+        goal: Goals, shape (B, 2) [m].
+        k: Attractive gains, shape (B,) [N/m].
+
+    Returns:
+        Forces, shape (B, 2) [N, nominal].
+    """
+    return -k[:, None] * (q - goal)
 
 
-def attractive_force_quadratic(q: np.ndarray, goal: np.ndarray, k: float) -> np.ndarray:
-    """``-k (q - q_goal)``: grows without bound with the distance to the goal."""
-    return -k * (q - goal)
+def quadratic_attraction_potential(q: np.ndarray, goal: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """``U_att = k rho_g^2 / 2``, shape (B,) [J, nominal]; arguments as the force's."""
+    return 0.5 * k * _lengths(q - goal) ** 2
 
 
-def attractive_potential_conic(q: np.ndarray, goal: np.ndarray, k: float, d: float) -> float:
-    """Quadratic within ``d`` of the goal, conic beyond (eq. 22), continuous at ``d``."""
-    rho_g = float(np.linalg.norm(q - goal))
-    if rho_g <= d:
-        return 0.5 * k * rho_g**2
-    return d * k * rho_g - 0.5 * k * d**2
+def conic_attraction(q: np.ndarray, goal: np.ndarray, k: np.ndarray,
+                     d: np.ndarray) -> np.ndarray:
+    """Eq. 23: ``-k (q - q_goal)`` within ``d`` of the goal, ``-d k (q - q_goal) / rho_g`` beyond.
+
+    Beyond ``d`` the pull keeps its direction and is capped at ``k d``.
+
+    Args:
+        q: Robot positions, shape (B, 2) [m].
+        goal: Goals, shape (B, 2) [m].
+        k: Attractive gains, shape (B,) [N/m].
+        d: Quadratic-to-conic switch distances, shape (B,) [m].
+
+    Returns:
+        Forces, shape (B, 2) [N, nominal].
+    """
+    to_goal = goal - q
+    rho_g = _lengths(to_goal)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where((rho_g <= d)[:, None], k[:, None] * to_goal,
+                        (d * k / rho_g)[:, None] * to_goal)
 
 
-def attractive_force_conic(q: np.ndarray, goal: np.ndarray, k: float, d: float) -> np.ndarray:
-    """Eq. 23: ``-k (q - q_goal)`` within ``d``, else the same direction capped at ``k d``."""
-    rho_g = float(np.linalg.norm(q - goal))
-    if rho_g <= d:
-        return -k * (q - goal)
-    return -d * k * (q - goal) / rho_g
+def conic_attraction_potential(q: np.ndarray, goal: np.ndarray, k: np.ndarray,
+                               d: np.ndarray) -> np.ndarray:
+    """Eq. 22: ``k rho_g^2 / 2`` within ``d``, ``d k rho_g - k d^2 / 2`` beyond.
+
+    Continuous at ``d``. Arguments as :func:`conic_attraction`; shape (B,) [J, nominal].
+    """
+    rho_g = _lengths(q - goal)
+    return np.where(rho_g <= d, 0.5 * k * rho_g**2, d * k * rho_g - 0.5 * k * d**2)
 
 
-# --- repulsion ----------------------------------------------------------------------------
+# --- repulsion, one value per obstacle point: rho shape (K,) [m], the rest broadcast ---------
 
 
-def repulsive_potential_classic(
-    q: np.ndarray, obstacles: np.ndarray, eta: float, rho0: float
-) -> float:
-    """Khatib's ``sum eta (1/rho - 1/rho0)^2 / 2`` over obstacles within ``rho0``."""
-    _, rho = _offsets(q, obstacles)
-    near = rho <= rho0
-    return float(np.sum(0.5 * eta * (1.0 / rho[near] - 1.0 / rho0) ** 2))
+def _excess(rho: np.ndarray, rho0: np.ndarray) -> np.ndarray:
+    """``1/rho - 1/rho0`` within ``rho0`` of the obstacle, 0 beyond [1/m]."""
+    return np.where(rho <= rho0, 1.0 / rho - 1.0 / rho0, 0.0)
 
 
-def repulsive_force_classic(
-    q: np.ndarray, obstacles: np.ndarray, eta: float, rho0: float
-) -> np.ndarray:
-    """``sum eta (1/rho - 1/rho0) / rho^2 * grad rho`` over obstacles within ``rho0``."""
-    unit, rho = _offsets(q, obstacles)
-    near = rho <= rho0
-    magnitude = eta * (1.0 / rho[near] - 1.0 / rho0) / rho[near] ** 2
-    return np.sum(magnitude[:, None] * unit[near], axis=0) if near.any() else np.zeros(2)
+def khatib_repulsion(rho: np.ndarray, eta: np.ndarray, rho0: np.ndarray) -> np.ndarray:
+    """Magnitude along ``grad rho`` of Khatib's ``eta (1/rho - 1/rho0) / rho^2``, 0 beyond ``rho0``.
+
+    Args:
+        rho: Clearances to the obstacle points, shape (K,) [m], at least :data:`MIN_RHO`.
+        eta: Repulsive gains [N m^2].
+        rho0: Influence distances [m].
+
+    Returns:
+        Magnitudes, shape (K,) [N, nominal].
+    """
+    return eta * _excess(rho, rho0) / rho**2
 
 
-def repulsive_potential_gnron(
-    q: np.ndarray, obstacles: np.ndarray, goal: np.ndarray, eta: float, rho0: float, n: float
-) -> float:
-    """Ge and Cui's ``sum eta (1/rho - 1/rho0)^2 rho_g^n / 2`` (eq. 26)."""
-    rho_g = float(np.linalg.norm(q - goal))
-    return repulsive_potential_classic(q, obstacles, eta, rho0) * rho_g**n
+def khatib_repulsion_potential(rho: np.ndarray, eta: np.ndarray, rho0: np.ndarray) -> np.ndarray:
+    """``U_rep = eta (1/rho - 1/rho0)^2 / 2``, 0 beyond ``rho0``; arguments as the force's."""
+    return 0.5 * eta * _excess(rho, rho0) ** 2
 
 
-def repulsive_force_gnron(
-    q: np.ndarray, obstacles: np.ndarray, goal: np.ndarray, eta: float, rho0: float, n: float
-) -> np.ndarray:
-    """Eq. 27-28: ``F_rep1 n_OR + F_rep2 n_RG`` summed over obstacles within ``rho0``.
+def gnron_repulsion(rho: np.ndarray, rho_g: np.ndarray, eta: np.ndarray, rho0: np.ndarray,
+                    n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 27-28 (Ge and Cui): magnitudes of ``F_rep1`` along ``n_OR``, ``F_rep2`` along ``n_RG``.
 
     ``F_rep1 = eta (1/rho - 1/rho0) rho_g^n / rho^2`` pushes away from the obstacle and
-    ``F_rep2 = (n/2) eta (1/rho - 1/rho0)^2 rho_g^(n-1)`` pulls toward the goal.
+    ``F_rep2 = (n/2) eta (1/rho - 1/rho0)^2 rho_g^(n-1)`` pulls toward the goal; both are 0
+    beyond ``rho0``.
+
+    Args:
+        rho: Clearances to the obstacle points, shape (K,) [m], at least :data:`MIN_RHO`.
+        rho_g: Distance from the robot that senses each point to its goal, shape (K,) [m].
+        eta: Repulsive gains [N m^2].
+        rho0: Influence distances [m].
+        n: GNRON exponents [-].
+
+    Returns:
+        ``F_rep1`` and ``F_rep2``, each shape (K,) [N, nominal].
     """
-    unit, rho = _offsets(q, obstacles)
-    near = rho <= rho0
-    if not near.any():
-        return np.zeros(2)
-    to_goal = goal - q
-    rho_g = float(np.linalg.norm(to_goal))
-    n_rg = to_goal / rho_g if rho_g > 0 else np.zeros(2)
-    excess = 1.0 / rho[near] - 1.0 / rho0
-    f_rep1 = eta * excess * rho_g**n / rho[near] ** 2
-    f_rep2 = 0.5 * n * eta * excess**2 * rho_g ** (n - 1)
-    return np.sum(f_rep1[:, None] * unit[near], axis=0) + np.sum(f_rep2) * n_rg
+    excess = _excess(rho, rho0)
+    away = eta * excess * rho_g**n / rho**2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        toward_goal = np.where(rho <= rho0, 0.5 * n * eta * excess**2 * rho_g ** (n - 1), 0.0)
+    return away, toward_goal
 
 
-def disappearing(
-    q: np.ndarray, obstacles: np.ndarray, goal: np.ndarray, d_obstacle: float, d_goal: float
-) -> np.ndarray:
-    """Mask of the obstacles whose repulsion disappears (eq. 24-25).
+def gnron_repulsion_potential(rho: np.ndarray, rho_g: np.ndarray, eta: np.ndarray,
+                              rho0: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """Eq. 26: ``U_rep = eta (1/rho - 1/rho0)^2 rho_g^n / 2``, 0 beyond ``rho0``.
 
-    An obstacle's repulsion is dropped when it lies within ``d_obstacle`` of the goal and the
-    robot is within ``d_goal`` of the goal.
+    Arguments as :func:`gnron_repulsion`; shape (K,) [J, nominal].
     """
-    obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 2)
-    if float(np.linalg.norm(q - goal)) > d_goal:
-        return np.zeros(len(obstacles), dtype=bool)
-    return np.linalg.norm(obstacles - goal[None, :], axis=1) <= d_obstacle
+    return 0.5 * eta * _excess(rho, rho0) ** 2 * rho_g**n
+
+
+def disappearing(rho_g: np.ndarray, goal_clearance: np.ndarray, d_goal: np.ndarray,
+                 d_obstacle: np.ndarray) -> np.ndarray:
+    """Eq. 24-25: whether each obstacle point's repulsion is dropped.
+
+    It is when the point lies within ``d_obstacle`` of the goal and the robot within ``d_goal``.
+
+    Args:
+        rho_g: Distance from the robot that senses each point to its goal, shape (K,) [m].
+        goal_clearance: Distance from each point to that goal, shape (K,) [m].
+        d_goal: Robot-to-goal trigger distances [m].
+        d_obstacle: Goal-to-obstacle trigger distances [m].
+
+    Returns:
+        Boolean mask, shape (K,).
+    """
+    return (rho_g <= d_goal) & (goal_clearance <= d_obstacle)
 
 
 # --- the two methods, vectorised over runs -----------------------------------------------
@@ -179,6 +229,11 @@ def disappearing(
 # obstacle points. Obstacle points of all runs are concatenated; ``owner`` says whose each is.
 # Sums over a run's points run in the points' order (``np.bincount``), so a run's forces do not
 # depend on which other runs share the call: a batch of one is a single run.
+
+
+def _lengths(v: np.ndarray) -> np.ndarray:
+    """Lengths of the rows of ``v``, shape (N, 2) -> (N,)."""
+    return np.hypot(v[:, 0], v[:, 1])
 
 
 def _per_run(owner: np.ndarray, values: np.ndarray, runs: int) -> np.ndarray:
@@ -193,15 +248,22 @@ def _per_run(owner: np.ndarray, values: np.ndarray, runs: int) -> np.ndarray:
 
 def _clearances(q: np.ndarray, points: np.ndarray, owner: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray]:
-    """Unit vectors point -> robot (K, 2) and clearances rho >= ``MIN_RHO`` (K,) [m]."""
+    """Unit vectors point -> robot (K, 2), ``grad rho``, and clearances ``rho >= MIN_RHO`` (K,)."""
     diff = q[owner] - points
-    rho = np.maximum(np.hypot(diff[:, 0], diff[:, 1]), MIN_RHO)
+    rho = np.maximum(_lengths(diff), MIN_RHO)
     return diff / rho[:, None], rho
+
+
+def _acting(rho_g: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: np.ndarray,
+            params: Stack) -> np.ndarray:
+    """Mask of the points whose repulsion has not disappeared (the modified method)."""
+    return ~disappearing(rho_g[owner], _lengths(points - goal[owner]), params.d_goal[owner],
+                         params.d_obstacle[owner])
 
 
 def classic_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: np.ndarray,
                    params: Stack) -> Field:
-    """Khatib's APF for ``B`` robots.
+    """Khatib's APF for ``B`` robots: quadratic attraction, Khatib's repulsion.
 
     Args:
         q: Robot positions, shape (B, 2) [m].
@@ -213,14 +275,19 @@ def classic_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: n
     Returns:
         Attractive and repulsive forces, each shape (B, 2).
     """
-    runs = len(q)
-    attractive = -params.k[:, None] * (q - goal)
     unit, rho = _clearances(q, points, owner)
-    rho0 = params.rho0[owner]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        magnitude = np.where(rho <= rho0,
-                             params.eta[owner] * (1.0 / rho - 1.0 / rho0) / rho**2, 0.0)
-    return Field(attractive, _per_run(owner, magnitude[:, None] * unit, runs))
+    magnitude = khatib_repulsion(rho, params.eta[owner], params.rho0[owner])
+    return Field(quadratic_attraction(q, goal, params.k),
+                 _per_run(owner, magnitude[:, None] * unit, len(q)))
+
+
+def classic_potentials(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: np.ndarray,
+                       params: Stack) -> Potential:
+    """The potentials of :func:`classic_forces`, shape (B,) each; arguments as there."""
+    _, rho = _clearances(q, points, owner)
+    repulsive = khatib_repulsion_potential(rho, params.eta[owner], params.rho0[owner])
+    return Potential(quadratic_attraction_potential(q, goal, params.k),
+                     _per_run(owner, repulsive, len(q)))
 
 
 def modified_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: np.ndarray,
@@ -231,28 +298,40 @@ def modified_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: 
     """
     runs = len(q)
     to_goal = goal - q
-    rho_g = np.hypot(to_goal[:, 0], to_goal[:, 1])
+    rho_g = _lengths(to_goal)
     with np.errstate(divide="ignore", invalid="ignore"):
-        attractive = np.where((rho_g <= params.d)[:, None], params.k[:, None] * to_goal,
-                              (params.d * params.k / rho_g)[:, None] * to_goal)
         n_rg = np.where((rho_g > 0)[:, None], to_goal / rho_g[:, None], 0.0)
     unit, rho = _clearances(q, points, owner)
-    from_goal = points - goal[owner]
-    gone = (rho_g[owner] <= params.d_goal[owner]) \
-        & (np.hypot(from_goal[:, 0], from_goal[:, 1]) <= params.d_obstacle[owner])
-    rho0, eta, n, own_rho_g = params.rho0[owner], params.eta[owner], params.n[owner], \
-        rho_g[owner]
-    acting = (rho <= rho0) & ~gone
-    excess = np.where(acting, 1.0 / rho - 1.0 / rho0, 0.0)
-    f_rep1 = eta * excess * own_rho_g**n / rho**2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        f_rep2 = np.where(acting, 0.5 * n * eta * excess**2 * own_rho_g ** (n - 1), 0.0)
-    repulsive = _per_run(owner, f_rep1[:, None] * unit, runs) \
-        + _per_run(owner, f_rep2, runs)[:, None] * n_rg
-    return Field(attractive, repulsive)
+    away, toward_goal = gnron_repulsion(rho, rho_g[owner], params.eta[owner],
+                                        params.rho0[owner], params.n[owner])
+    acting = _acting(rho_g, goal, points, owner, params)
+    away, toward_goal = np.where(acting, away, 0.0), np.where(acting, toward_goal, 0.0)
+    repulsive = _per_run(owner, away[:, None] * unit, runs) \
+        + _per_run(owner, toward_goal, runs)[:, None] * n_rg
+    return Field(conic_attraction(q, goal, params.k, params.d), repulsive)
 
 
-def _single(forces, q: np.ndarray, goal: np.ndarray, obstacles: np.ndarray,
+def modified_potentials(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: np.ndarray,
+                        params: Stack) -> Potential:
+    """The potentials of :func:`modified_forces`, shape (B,) each; arguments as there.
+
+    A disappeared obstacle contributes nothing, so the repulsive potential jumps where the
+    robot crosses ``d_goal``; elsewhere its negative gradient is the repulsive force.
+    """
+    rho_g = _lengths(q - goal)
+    _, rho = _clearances(q, points, owner)
+    repulsive = gnron_repulsion_potential(rho, rho_g[owner], params.eta[owner],
+                                          params.rho0[owner], params.n[owner])
+    repulsive = np.where(_acting(rho_g, goal, points, owner, params), repulsive, 0.0)
+    return Potential(conic_attraction_potential(q, goal, params.k, params.d),
+                     _per_run(owner, repulsive, len(q)))
+
+
+Kernel = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Stack], Field]
+"""A field method over runs: positions, goals, points, owners, stacked parameters -> forces."""
+
+
+def _single(forces: Kernel, q: np.ndarray, goal: np.ndarray, obstacles: np.ndarray,
             params: ApfParams) -> Field:
     obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 2)
     result = forces(np.asarray(q, dtype=float)[None, :], np.asarray(goal, dtype=float)[None, :],
@@ -263,30 +342,22 @@ def _single(forces, q: np.ndarray, goal: np.ndarray, obstacles: np.ndarray,
 def classic_field(
     q: np.ndarray, goal: np.ndarray, obstacles: np.ndarray, params: ApfParams
 ) -> Field:
-    """The existing method of the paper, Khatib's APF, for one robot (``(2,)`` forces)."""
+    """The existing method of the paper, Khatib's APF, for one robot (``(2,)`` forces).
+
+    Args:
+        q: Robot position, shape (2,) [m].
+        goal: Goal, shape (2,) [m].
+        obstacles: Nearest points of the obstacles, shape (M, 2) [m].
+        params: Gains and distances of the field.
+    """
     return _single(classic_forces, q, goal, obstacles, params)
 
 
 def modified_field(
     q: np.ndarray, goal: np.ndarray, obstacles: np.ndarray, params: ApfParams
 ) -> Field:
-    """The paper's method for one robot: conic attraction, GNRON repulsion, disappearance."""
+    """The paper's method for one robot: conic attraction, GNRON repulsion, disappearance.
+
+    Arguments as :func:`classic_field`.
+    """
     return _single(modified_forces, q, goal, obstacles, params)
-
-
-def modified_potential(
-    q: np.ndarray, goal: np.ndarray, obstacles: np.ndarray, params: ApfParams
-) -> float:
-    """Total potential of the modified method, disappearance aside [J, nominal]."""
-    return attractive_potential_conic(q, goal, params.k, params.d) + repulsive_potential_gnron(
-        q, obstacles, goal, params.eta, params.rho0, params.n
-    )
-
-
-def classic_potential(
-    q: np.ndarray, goal: np.ndarray, obstacles: np.ndarray, params: ApfParams
-) -> float:
-    """Total potential of the classic method [J, nominal]."""
-    return attractive_potential_quadratic(q, goal, params.k) + repulsive_potential_classic(
-        q, obstacles, params.eta, params.rho0
-    )
