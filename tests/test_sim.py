@@ -10,6 +10,7 @@ from apf_mj.model.world import load_scenario
 from apf_mj.nav.drive import HeadingParams
 from apf_mj.nav.fields import ApfParams
 from apf_mj.nav.methods import Settings, make_controller
+from apf_mj.nav.safety import SafetyParams
 from apf_mj.sim.loop import RunConfig, StepInfo, run
 
 
@@ -35,11 +36,12 @@ class Trace:
 
 
 def drive(world, method="modified", params=ApfParams(), config=RunConfig(),
-          heading=HeadingParams(), **kwargs):
+          heading=HeadingParams(), safety=None, **kwargs):
     path = builtin_worlds()[world] if isinstance(world, str) else world
     scenario = load_scenario(path, default_robot(), **kwargs)
     controller = make_controller(method, scenario.robot.drive, scenario.robot.radius,
-                                 settings=Settings(apf=params, heading=heading))
+                                 settings=Settings(apf=params, heading=heading,
+                                                   safety=safety or SafetyParams()))
     trace = Trace()
     outcome = run(scenario, controller, config, [trace])
     return outcome, trace
@@ -77,7 +79,8 @@ def test_a_field_too_weak_to_repel_ends_in_collision_without_the_brake(write_wor
     world = write_world('<geom name="wall" type="box" size="0.2 1 0.5" pos="2 0 0.5"/>')
     weak = ApfParams(eta=1e-9, rho0=0.01)
     no_brake = HeadingParams(brake_fraction=1e6, stop_margin=1e-6)
-    outcome, _ = drive(world, params=weak, heading=no_brake)
+    # Without the safety layer too: with it, the robot stops short (tests/test_safety.py).
+    outcome, _ = drive(world, params=weak, heading=no_brake, safety=SafetyParams(safety=0))
     assert outcome.status == "collision"
     assert "wall" in outcome.detail
     assert outcome.min_clearance < 0.05

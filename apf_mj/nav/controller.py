@@ -25,6 +25,7 @@ from apf_mj.nav.drive import (
 )
 from apf_mj.nav.fields import ApfParams, Field, classic_field, modified_field
 from apf_mj.nav.perception import Outline, Percept, grow
+from apf_mj.nav.safety import SafetyParams, safe_twists
 from apf_mj.nav.stacking import Stack, stack_one
 
 FieldFunction = Callable[[np.ndarray, np.ndarray, np.ndarray, ApfParams], Field]
@@ -81,6 +82,7 @@ class Controller:
         heading: How a force becomes a twist.
         outline: The robot's outline, from which the field measures clearance; a circle of
             ``radius`` if not given.
+        safety: The safety layer under the commands (:mod:`apf_mj.nav.safety`).
     """
 
     method: str
@@ -89,6 +91,7 @@ class Controller:
     radius: float
     heading: HeadingParams = field(default_factory=HeadingParams)
     outline: Outline | None = None
+    safety: SafetyParams = field(default_factory=SafetyParams)
 
     def __post_init__(self) -> None:
         """Resolve the method and start from rest."""
@@ -97,6 +100,7 @@ class Controller:
             self.outline = Outline.circle(self.radius)
         self._heading = self.heading.capped(self.drive.max_speed)
         self._heading_stack, self._drive_stack = stack_one(self._heading), stack_one(self.drive)
+        self._safety_stack = stack_one(self.safety)
         self._wheels = WheelSpeeds(0.0, 0.0)
 
     def _resolve_field(self) -> FieldFunction:
@@ -121,11 +125,13 @@ class Controller:
         """
         grown = grow(percept.points, position, yaw, self.outline)
         forces, mode, grown = self._forces(position, yaw, goal, grown, percept, dt)
+        known = self._known(position, percept)
         v, omega, wheels = steer(
             forces.total.reshape(1, 2), position.reshape(1, 2), np.array([yaw]),
             goal.reshape(1, 2), grown, np.zeros(len(grown), dtype=np.intp),
             self._heading_stack, self._drive_stack, self.outline,
-            np.array([self._wheels], dtype=float), dt)
+            np.array([self._wheels], dtype=float), dt,
+            known, np.zeros(len(known), dtype=np.intp), self._safety_stack)
         self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
         return Command(forces, Twist(float(v[0]), float(omega[0])), self._wheels, grown, mode)
 
@@ -137,6 +143,13 @@ class Controller:
         """
         return self._field(position, goal, grown, self.params), "field", grown
 
+    def _known(self, position: np.ndarray, percept: Percept) -> np.ndarray:
+        """The points the safety layer keeps the outline from: every ray hit now, (K, 2) [m].
+
+        Methods with a map of their own add what it remembers.
+        """
+        hits = percept.hits
+        return hits[np.isfinite(hits[:, 0])] if len(hits) else hits.reshape(0, 2)
 
 
 def _per_run_min(owner: np.ndarray, values: np.ndarray, runs: int) -> np.ndarray:
@@ -150,13 +163,16 @@ def _per_run_min(owner: np.ndarray, values: np.ndarray, runs: int) -> np.ndarray
 
 def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.ndarray,
           grown: np.ndarray, owner: np.ndarray, heading: Stack, drive: Stack,
-          outline: Outline, previous: np.ndarray, dt: float
-          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+          outline: Outline, previous: np.ndarray, dt: float,
+          known: np.ndarray | None = None, known_owner: np.ndarray | None = None,
+          safety: Stack | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """From resultant forces to limited wheel speeds, for ``B`` robots at once.
 
     Each robot turns toward its force, slows so that it can stop before the nearest obstacle
     ahead (and, for a rectangle, so that its swinging corners can stop before the nearest
-    obstacle), and its wheels are held within the drive's limits.
+    obstacle); the safety layer (:func:`~apf_mj.nav.safety.safe_twists`) then holds the twist
+    to what can stop short of every known point, and the wheels are held within the drive's
+    limits.
 
     Args:
         force: Resultant forces, shape (B, 2).
@@ -170,6 +186,10 @@ def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nda
         outline: The robots' outline.
         previous: The previous wheel command, shape (B, 2) [rad/s].
         dt: Time since the previous command [s].
+        known: Every point the safety layer keeps the outlines from, shape (L, 2) [m]; none
+            (no safety layer) if not given.
+        known_owner: Robot index of each known point, shape (L,).
+        safety: :class:`~apf_mj.nav.safety.SafetyParams` stacked over the robots.
 
     Returns:
         Forward speeds [m/s] and yaw rates [rad/s], shape (B,), and wheel speeds (B, 2) [rad/s].
@@ -193,6 +213,9 @@ def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nda
             swing = stopping_speeds(nearest, deceleration, heading.stop_margin) / corner
             omega = np.where(omega != 0.0, np.copysign(
                 np.minimum(np.abs(omega), np.maximum(swing, heading.min_turn)), omega), omega)
+    if known is not None and safety is not None:
+        v, omega = safe_twists(v, omega, position, yaw, known, known_owner, outline, drive,
+                               safety, dt)
     half = 0.5 * drive.track_width * omega
     wanted = np.empty((len(v), 2))
     wanted[:, 0] = (v - half) / drive.wheel_radius

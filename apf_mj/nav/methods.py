@@ -15,6 +15,7 @@ from apf_mj.nav.escape import EscapeController, EscapeParams
 from apf_mj.nav.fields import ApfParams
 from apf_mj.nav.params import field_names, override
 from apf_mj.nav.perception import Outline
+from apf_mj.nav.safety import SafetyParams
 
 METHOD_NAMES = ("classic", "modified", "escape")
 """``classic``: Khatib's APF. ``modified``: the paper's. ``escape``: modified plus a stuck
@@ -56,6 +57,7 @@ class Settings:
     escape: EscapeParams = field(default_factory=EscapeParams)
     heading: HeadingParams = field(default_factory=HeadingParams)
     body: BodyParams = field(default_factory=BodyParams)
+    safety: SafetyParams = field(default_factory=SafetyParams)
 
     def with_values(self, values: Mapping[str, str | float]) -> Settings:
         """A copy with the named settings replaced.
@@ -103,7 +105,8 @@ def make_controller(
         drive: The robot's wheels and limits.
         radius: Radius of the circle the robot fits in [m].
         half_width: Half the robot's width [m]; ``radius`` if not given.
-        settings: Parameters of the field, the escape, the heading control and the body.
+        settings: Parameters of the field, the escape, the heading control, the body and the
+            safety layer.
         outline: The robot's outline for the field's clearance; a circle of the grown radius
             if not given.
 
@@ -114,7 +117,8 @@ def make_controller(
     grown = settings.body.radius(radius, radius if half_width is None else half_width)
     if method == "escape":
         return EscapeController("escape", settings.apf, drive, grown, settings.heading,
-                                outline, settings.escape)
+                                outline, safety=settings.safety, escape=settings.escape)
     if method in METHOD_NAMES:
-        return Controller(method, settings.apf, drive, grown, settings.heading, outline)
+        return Controller(method, settings.apf, drive, grown, settings.heading, outline,
+                          settings.safety)
     raise ParameterError(f"unknown method {method!r}; known: {', '.join(METHOD_NAMES)}")

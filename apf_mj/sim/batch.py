@@ -94,6 +94,7 @@ def run_batch(
     heading = stack([c.heading.capped(c.drive.max_speed) for c in controllers])
     # The drive's geometry is read from each compiled model and may differ in the last bits.
     drive = stack([c.drive for c in controllers])
+    safety = stack([c.safety for c in controllers])
     goals = np.array([s.goal for s in scenarios], dtype=float).reshape(runs, 2)
     episodes = [Episode(s, config) for s in scenarios]
     for scenario, controller, mine in zip(scenarios, controllers, watchers, strict=True):
@@ -118,8 +119,9 @@ def run_batch(
         while len(live):
             if len(live) != shown:  # runs only ever leave: take their parameters anew then
                 shown = len(live)
-                now = (goals[live], apf.take(live), heading.take(live), drive.take(live))
-            goal, apf_now, heading_now, drive_now = now
+                now = (goals[live], apf.take(live), heading.take(live), drive.take(live),
+                       safety.take(live))
+            goal, apf_now, heading_now, drive_now, safety_now = now
             observed = [episodes[i].observe() for i in live]
             position = np.array([o[0] for o in observed])
             yaw = np.array([o[1] for o in observed])
@@ -127,8 +129,10 @@ def run_batch(
             points, owner = scans.obstacles
             grown = grow(points, position[owner], yaw[owner], outline)
             forces = kernel(position, goal, grown, owner, apf_now)
+            hit = np.isfinite(scans.hits[..., 0])
             v, omega, command = steer(forces.total, position, yaw, goal, grown, owner,
-                                      heading_now, drive_now, outline, wheels[live], dt)
+                                      heading_now, drive_now, outline, wheels[live], dt,
+                                      scans.hits[hit], np.nonzero(hit)[0], safety_now)
             wheels[live] = command
             going = []
             for j, i in enumerate(live):

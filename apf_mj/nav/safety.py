@@ -1,0 +1,196 @@
+"""The safety layer: a command never drives the outline into anything sensed or mapped.
+
+Pure NumPy, vectorised over runs. It sits under every method, after the method's own twist and
+before the wheel limits. For each run it takes the commanded twist ``(v, omega)`` and the motion
+the robot would make if it kept that twist for one control period and then braked both wheels
+proportionally at the deceleration it can count on: an arc (a turn in place when ``v = 0``). The
+outline is placed at poses along that arc; the first pose at which it would come closer than
+``safety_margin`` to a sensed or mapped point ends the free part of the arc (within the margin,
+a motion may go on as long as it comes no closer to anything than the robot is to its nearest
+point: it slides along a wall, never into it). The twist is then scaled, curvature kept, so that
+its whole stopping motion fits in the free part. If it has to slow to a crawl, a turn in place
+is offered instead, as far as turning is free.
+
+Each update the robot is thus always able to stop short of every point it knows; since the next
+update brakes from a command that was itself stoppable, the invariant carries over from update to
+update (the margin and the reserve between ``safety_brake`` and the wheels' full deceleration pay
+for the servo's lag and for changes of curvature).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from apf_mj.errors import ParameterError
+from apf_mj.nav.params import check_numbers
+from apf_mj.nav.perception import Outline
+from apf_mj.nav.stacking import Stack
+
+SAMPLES = 24
+"""Poses checked along each run's stopping motion."""
+
+
+@dataclass(frozen=True)
+class SafetyParams:
+    """Settings of the safety layer.
+
+    Attributes:
+        safety: 1 applies the layer, 0 switches it off (for measuring what it buys) [-].
+        safety_brake: Fraction of the wheels' largest deceleration the layer counts on [-].
+        safety_margin: Room kept between the outline and any known point [m].
+        safety_floor: The outline never comes closer than this to a known point, even when it
+            already is within ``safety_margin`` and moving away from others [m].
+        safety_crawl: Below this fraction of the command's speed, a turn in place is offered
+            instead of the scaled arc [-].
+    """
+
+    safety: int = 1
+    safety_brake: float = 0.6
+    safety_margin: float = 0.04
+    safety_floor: float = 0.01
+    safety_crawl: float = 0.2
+
+    def __post_init__(self) -> None:
+        check_numbers(self, non_negative=("safety", "safety_floor", "safety_crawl"))
+        if self.safety not in (0, 1):
+            raise ParameterError(f"parameter safety must be 0 or 1, got {self.safety}")
+        if not self.safety_brake <= 1.0:
+            raise ParameterError(
+                f"parameter safety_brake must be at most 1, got {self.safety_brake}")
+        if self.safety_floor > self.safety_margin:
+            raise ParameterError("parameter safety_floor must not exceed safety_margin")
+
+
+def _clearances(outline: Outline, x: np.ndarray, y: np.ndarray, c: np.ndarray,
+                s: np.ndarray) -> np.ndarray:
+    """Clearance of the outline from points at body-frame ``x, y`` [m].
+
+    The outline is turned by an angle of cosine ``c`` and sine ``s``; all broadcast together.
+    """
+    if not outline.rectangle:
+        return np.sqrt(x * x + y * y) - outline.half_length
+    u = np.abs(c * x + s * y) - outline.half_length
+    w = np.abs(-s * x + c * y) - outline.half_width
+    u, w = np.maximum(u, 0.0), np.maximum(w, 0.0)
+    return np.sqrt(u * u + w * w)
+
+
+def _free_fraction(outline: Outline, px: np.ndarray, py: np.ndarray, owner: np.ndarray,
+                   runs: int, s_need: np.ndarray, th_need: np.ndarray, margin: np.ndarray,
+                   floor: np.ndarray) -> np.ndarray:
+    """The fraction of each run's stopping motion that is free, shape (B,) in [0, 1].
+
+    Args:
+        outline: The robots' outline.
+        px: Body-frame x of the known points, shape (K,) [m].
+        py: Body-frame y, shape (K,) [m].
+        owner: Run of each point, shape (K,).
+        runs: Number of runs ``B``.
+        s_need: Signed arc length of each run's stopping motion, shape (B,) [m].
+        th_need: Signed turn of each run's stopping motion, shape (B,) [rad].
+        margin: Room to keep, per run (B,) [m].
+        floor: Room always kept, per run (B,) [m].
+    """
+    free = np.ones(runs)
+    if len(px) == 0:
+        return free
+    u = np.arange(1, SAMPLES + 1) / SAMPLES  # (S,)
+    s = s_need[owner][:, None] * u[None, :]  # (K, S)
+    th = th_need[owner][:, None] * u[None, :]
+    small = np.abs(th) < 1e-6
+    safe_th = np.where(small, 1.0, th)
+    # The pose after an arc of length s turning by th, from the start pose, in its frame.
+    sinc = np.where(small, 1.0 - th * th / 6.0, np.sin(safe_th) / safe_th)
+    cosc = np.where(small, th / 2.0, (1.0 - np.cos(safe_th)) / safe_th)
+    cx, cy = s * sinc, s * cosc
+    cos_t, sin_t = np.cos(th), np.sin(th)
+    now = _clearances(outline, px, py, np.ones_like(px), np.zeros_like(px))  # (K,)
+    nearest = np.full(runs, np.inf)
+    np.minimum.at(nearest, owner, now)
+    later = _clearances(outline, px[:, None] - cx, py[:, None] - cy, cos_t, sin_t)  # (K, S)
+    m, f = margin[owner][:, None], floor[owner][:, None]
+    # Within the margin, a motion may still go on as long as it comes no closer to anything
+    # than the robot already is to its nearest point: it slides along a wall, never into it.
+    blocked = (later < f) | ((later < m) & (later < nearest[owner][:, None] - 1e-3))
+    first = np.where(blocked.any(axis=1), np.argmax(blocked, axis=1), SAMPLES)  # (K,)
+    fraction = first / SAMPLES  # the last free sample, as a fraction of the motion
+    np.minimum.at(free, owner, fraction)
+    return free
+
+
+def _scale_for(fraction: np.ndarray, dt: float, stop_time: np.ndarray) -> np.ndarray:
+    """The factor ``f`` on a twist whose stopping motion is ``fraction`` of the full one's.
+
+    The motion of a twist scaled by ``f`` is ``f dt + f^2 T / 2`` in units of the full twist's
+    speed, with ``T`` the full twist's stopping time.
+    """
+    full = dt + 0.5 * stop_time
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = np.where(stop_time > 0,
+                     (-dt + np.sqrt(dt * dt + 2.0 * stop_time * fraction * full))
+                     / np.where(stop_time > 0, stop_time, 1.0),
+                     fraction)
+    return np.clip(f, 0.0, 1.0)
+
+
+def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.ndarray,
+                points: np.ndarray, owner: np.ndarray, outline: Outline, drive: Stack,
+                params: Stack, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The commanded twists of ``B`` robots, held to what they can stop from in time.
+
+    Args:
+        v: Commanded forward speeds, shape (B,) [m/s].
+        omega: Commanded yaw rates, shape (B,) [rad/s].
+        position: Robot centres, shape (B, 2) [m].
+        yaw: Headings, shape (B,) [rad].
+        points: Known obstacle points of every robot (hits, mapped cells), shape (K, 2) [m].
+        owner: Robot index of each point, shape (K,).
+        outline: The robots' outline.
+        drive: :class:`~apf_mj.nav.drive.DiffDrive` stacked over the robots.
+        params: :class:`SafetyParams` stacked over the robots.
+        dt: Control period: how long a command lasts before the next can brake [s].
+
+    Returns:
+        Safe forward speeds [m/s] and yaw rates [rad/s], shape (B,).
+    """
+    runs = len(v)
+    on = params.safety > 0
+    if len(points) == 0 or not on.any():
+        return v, omega
+    decel = params.safety_brake * drive.max_wheel_accel * drive.wheel_radius  # [m/s^2]
+    spin_decel = decel / (0.5 * drive.track_width)  # [rad/s^2]
+    # Both wheels brake in proportion, so the twist stops in the longer of the two times.
+    stop_time = np.maximum(np.abs(v) / decel, np.abs(omega) / spin_decel)
+    lasting = dt + 0.5 * stop_time
+    s_need, th_need = v * lasting, omega * lasting
+    circumscribed = math.hypot(outline.half_length, outline.half_width) \
+        if outline.rectangle else outline.half_length
+    offsets = points - position[owner]
+    reach = (np.abs(s_need) + circumscribed + params.safety_margin + 0.05)[owner]
+    near = (np.abs(offsets[:, 0]) <= reach) & (np.abs(offsets[:, 1]) <= reach) & on[owner]
+    if not near.any():
+        return v, omega
+    offsets, owner = offsets[near], owner[near]
+    c, s = np.cos(yaw)[owner], np.sin(yaw)[owner]
+    px = c * offsets[:, 0] + s * offsets[:, 1]
+    py = -s * offsets[:, 0] + c * offsets[:, 1]
+    margin, floor = params.safety_margin, params.safety_floor
+    free = _free_fraction(outline, px, py, owner, runs, s_need, th_need, margin, floor)
+    scale = _scale_for(free, dt, stop_time)
+    scale = np.where(free >= 1.0, 1.0, scale)
+    out_v, out_omega = v * scale, omega * scale
+    crawl = (scale < params.safety_crawl) & (omega != 0.0)
+    if crawl.any():
+        # A turn in place at the commanded rate, as far as turning is free.
+        spin_time = np.abs(omega) / spin_decel
+        spin_free = _free_fraction(outline, px, py, owner, runs, np.zeros(runs),
+                                   omega * (dt + 0.5 * spin_time), margin, floor)
+        spin = _scale_for(spin_free, dt, spin_time)
+        spin = np.where(spin_free >= 1.0, 1.0, spin)
+        better = crawl & (spin > scale)
+        out_v = np.where(better, 0.0, out_v)
+        out_omega = np.where(better, omega * spin, out_omega)
+    return out_v, out_omega

@@ -1,0 +1,141 @@
+"""The safety layer: the robot stops short of what it senses, whatever its method commands."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from apf_mj.errors import ParameterError
+from apf_mj.model.resources import default_robot
+from apf_mj.model.world import load_scenario
+from apf_mj.nav.controller import Controller
+from apf_mj.nav.drive import DiffDrive, HeadingParams
+from apf_mj.nav.fields import ApfParams, Field
+from apf_mj.nav.methods import Settings, controller_for
+from apf_mj.nav.perception import Outline
+from apf_mj.nav.safety import SafetyParams, safe_twists
+from apf_mj.nav.stacking import stack, stack_one
+from apf_mj.sim.loop import RunConfig, run
+
+DRIVE = DiffDrive(0.05, 0.31, 20.0, 40.0)
+CIRCLE = Outline.circle(0.2)
+BOX = Outline(0.25, 0.2, True)
+DT = 0.02
+
+
+def _safe(v, omega, points, outline=CIRCLE, params=None, position=(0.0, 0.0), yaw=0.0):
+    params = params or SafetyParams()
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    sv, so = safe_twists(np.array([v], float), np.array([omega], float),
+                         np.array([position], float), np.array([yaw], float), points,
+                         np.zeros(len(points), dtype=np.intp), outline, stack_one(DRIVE),
+                         stack_one(params), DT)
+    return float(sv[0]), float(so[0])
+
+
+def _stopping_distance(v):
+    params = SafetyParams()
+    decel = params.safety_brake * DRIVE.max_wheel_accel * DRIVE.wheel_radius
+    return v * DT + v * v / (2 * decel)
+
+
+def test_nothing_near_leaves_the_command_alone():
+    assert _safe(1.0, 0.5, [[5.0, 0.0], [0.0, -4.0]]) == (1.0, 0.5)
+    assert _safe(1.0, 0.5, np.zeros((0, 2))) == (1.0, 0.5)
+
+
+def test_speed_toward_a_point_is_what_can_stop_short_of_it():
+    for gap in (0.05, 0.1, 0.2, 0.4):
+        v, omega = _safe(1.0, 0.0, [[0.2 + gap, 0.0]])
+        assert 0.0 <= v < 1.0 and omega == 0.0
+        # The scaled command's stopping motion fits in the gap, less the margin ...
+        assert _stopping_distance(v) <= gap - SafetyParams().safety_margin + 0.01
+    # ... and the nearer the point, the slower.
+    speeds = [_safe(1.0, 0.0, [[0.2 + gap, 0.0]])[0] for gap in (0.05, 0.1, 0.2, 0.4)]
+    assert speeds == sorted(speeds) and speeds[0] == 0.0
+
+
+def test_backing_away_and_passing_by_are_free():
+    wall_ahead = [[0.25, y] for y in np.linspace(-1, 1, 21)]
+    assert _safe(-0.5, 0.0, wall_ahead) == (-0.5, 0.0)
+    wall_beside = [[x, 0.23] for x in np.linspace(-2, 2, 41)]
+    assert _safe(0.8, 0.0, wall_beside) == (0.8, 0.0)  # parallel, the gap does not shrink
+
+
+def test_a_blocked_circle_turns_in_place():
+    v, omega = _safe(0.8, 1.5, [[0.22, 0.0]])
+    assert v == 0.0 and omega == pytest.approx(1.5)
+
+
+def test_a_rectangle_does_not_swing_its_corner_into_a_wall():
+    # A wall just off the box's front-left corner: turning left swings the corner into it.
+    wall = [[x, 0.26] for x in np.linspace(-1, 1, 41)]
+    v, omega = _safe(0.0, 2.0, wall, outline=BOX)
+    assert omega < 2.0
+    assert _safe(0.0, 2.0, wall, outline=CIRCLE) == (0.0, 2.0)
+
+
+def test_the_layer_can_be_switched_off_and_checks_its_settings():
+    assert _safe(1.0, 0.0, [[0.21, 0.0]], params=SafetyParams(safety=0)) == (1.0, 0.0)
+    with pytest.raises(ParameterError, match="safety must be 0 or 1"):
+        SafetyParams(safety=2)
+    with pytest.raises(ParameterError, match="safety_brake"):
+        SafetyParams(safety_brake=1.5)
+
+
+def test_many_runs_at_once_are_each_run_alone():
+    rng = np.random.default_rng(1)
+    runs = 6
+    v, omega = rng.uniform(-1, 1, runs), rng.uniform(-2, 2, runs)
+    position, yaw = rng.uniform(-1, 1, (runs, 2)), rng.uniform(-3, 3, runs)
+    points = rng.uniform(-1.5, 1.5, (60, 2))
+    owner = rng.integers(0, runs, 60)
+    params = [SafetyParams(safety_margin=m) for m in rng.uniform(0.02, 0.08, runs)]
+    bv, bo = safe_twists(v, omega, position, yaw, points, owner, BOX,
+                         stack([DRIVE] * runs), stack(params), DT)
+    for j in range(runs):
+        alone = _safe(v[j], omega[j], points[owner == j], BOX, params[j], position[j], yaw[j])
+        assert (bv[j], bo[j]) == alone
+
+
+@dataclass
+class Reckless(Controller):
+    """Drives at full speed straight at its goal and ignores every obstacle."""
+
+    def _forces(self, position, yaw, goal, grown, percept, dt):
+        return Field(goal - position, np.zeros(2)), "field", np.zeros((0, 2))
+
+
+def _reckless_run(world, safety: int):
+    scenario = load_scenario(world, default_robot())
+    robot = scenario.robot
+    heading = HeadingParams(cruise_speed=robot.drive.max_speed, approach_gain=10.0)
+    controller = Reckless("modified", ApfParams(), robot.drive, robot.radius, heading,
+                          robot.outline, SafetyParams(safety=safety))
+    return run(scenario, controller, RunConfig(time_limit=6.0))
+
+
+@pytest.mark.parametrize("body, goal", [
+    ('<geom name="wall" type="box" pos="2.5 0 0.25" size="0.1 2 0.25"/>', "4 0 0"),
+    ('<geom name="left" type="box" pos="2.5 1 0.25" size="0.1 1.5 0.25" euler="0 0 0.785"/>'
+     '<geom name="right" type="box" pos="2.5 -1 0.25" size="0.1 1.5 0.25" euler="0 0 -0.785"/>',
+     "4 0 0"),
+], ids=["wall", "corner"])
+def test_full_speed_at_a_wall_or_into_a_corner_stops_without_contact(write_world, body, goal):
+    world = write_world(body, goal=f'<site name="goal" pos="{goal}"/>')
+    unsafe = _reckless_run(world, safety=0)
+    assert unsafe.status == "collision"  # the test drives into the wall unless stopped
+    outcome = _reckless_run(world, safety=1)
+    assert outcome.status in ("timeout", "stuck")
+    assert outcome.min_clearance > 0.0
+    assert outcome.path_length > 1.0  # it got there at speed, and then stopped
+
+
+@pytest.mark.parametrize("method", ["classic", "modified", "escape"])
+def test_every_method_runs_under_the_layer(method):
+    scenario = load_scenario(default_robot().parent.parent / "worlds" / "u_trap.xml",
+                             default_robot())
+    controller = controller_for(scenario.robot, method, Settings())
+    assert controller.safety == SafetyParams()
