@@ -112,3 +112,94 @@ def test_robot_dimensions_come_from_the_model():
     assert robot.drive.track_width == pytest.approx(abs(left[1] - right[1]))
     assert robot.drive.max_wheel_speed == pytest.approx(model.actuator("left_wheel").ctrlrange[1])
     assert robot.drive.max_wheel_accel == pytest.approx(model.numeric("wheel_accel_limit").data[0])
+
+
+JACKAL = models_dir() / "jackal" / "jackal.xml"
+
+
+def _jackal():
+    model = mujoco.MjModel.from_xml_path(str(JACKAL))
+    return model, Robot.from_model(model)
+
+
+def _in_base(model, data, robot, g):
+    """Corners of geom ``g``'s local bounding box, in base_link."""
+    centre, half = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    world = data.geom_xpos[g] + (data.geom_xmat[g].reshape(3, 3) @ (centre + corners * half).T).T
+    rot = data.xmat[robot.body].reshape(3, 3)
+    return (world - data.xpos[robot.body]) @ rot
+
+
+def test_jackal_collides_through_gazebos_shapes():
+    model, robot = _jackal()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    chassis = _in_base(model, data, robot, model.geom("chassis").id)
+    np.testing.assert_allclose(chassis.min(axis=0), [-0.21, -0.155, 0.0], atol=1e-9)
+    np.testing.assert_allclose(chassis.max(axis=0), [0.21, 0.155, 0.184], atol=1e-9)
+    for name, x, y in (("front_left", 0.131, 0.1878), ("rear_left", -0.131, 0.1878),
+                       ("front_right", 0.131, -0.1878), ("rear_right", -0.131, -0.1878)):
+        g = model.geom(f"{name}_wheel").id
+        assert model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CYLINDER
+        np.testing.assert_allclose(model.geom_size[g, :2], [0.098, 0.02])
+        box = _in_base(model, data, robot, g)
+        np.testing.assert_allclose(box.mean(axis=0)[:2], [x, y], atol=1e-9)
+        np.testing.assert_allclose(np.ptp(box, axis=0), [0.196, 0.04, 0.196], atol=1e-9)
+        assert model.geom_friction[g, 0] == 0 and model.geom_priority[g] == 1
+    assert robot.drive.max_speed == pytest.approx(2.0, abs=1e-3)
+    assert robot.max_yaw_rate == pytest.approx(4.0)
+    assert model.body_subtreemass[robot.body] == pytest.approx(18.431)
+
+
+def test_jackal_footprint_is_its_collision_outline():
+    model, robot = _jackal()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    colliding = [g for g in robot.geoms if model.geom_contype[g] or model.geom_conaffinity[g]]
+    boxes = [_in_base(model, data, robot, g) for g in colliding]
+    low = np.min([b.min(axis=0) for b in boxes], axis=0)
+    high = np.max([b.max(axis=0) for b in boxes], axis=0)
+    outline = robot.outline
+    assert outline.rectangle
+    np.testing.assert_allclose(low[:2], [-outline.half_length, -outline.half_width], atol=1e-9)
+    np.testing.assert_allclose(high[:2], [outline.half_length, outline.half_width], atol=1e-9)
+    assert (outline.half_length, outline.half_width) == pytest.approx((0.229, 0.2078))
+    # Every point of the outline is inside some colliding shape, seen from above.
+    xs = np.linspace(-outline.half_length, outline.half_length, 41)
+    ys = np.linspace(-outline.half_width, outline.half_width, 41)
+    for x in xs:
+        for y in ys:
+            assert any(b[:, 0].min() - 1e-9 <= x <= b[:, 0].max() + 1e-9
+                       and b[:, 1].min() - 1e-9 <= y <= b[:, 1].max() + 1e-9
+                       for b in boxes), (x, y)
+
+
+def _drive(model, robot, v, omega, seconds=2.0):
+    """Yaw rate [rad/s], speed [m/s] and path radius [m] over the second half of a drive."""
+    data = mujoco.MjData(model)
+    drive = robot.drive
+    half = 0.5 * drive.track_width * omega
+    data.ctrl[list(robot.actuators)] = ((v - half) / drive.wheel_radius,
+                                        (v + half) / drive.wheel_radius)
+    steps = int(seconds / model.opt.timestep)
+    poses = []
+    for _ in range(steps):
+        mujoco.mj_step(model, data)
+        xy, yaw = robot.pose(data)
+        poses.append((xy[0], xy[1], yaw))
+    poses = np.array(poses[steps // 2:])
+    span = (len(poses) - 1) * model.opt.timestep
+    rate = (np.unwrap(poses[:, 2])[-1] - poses[0, 2]) / span
+    speed = np.sum(np.hypot(*np.diff(poses[:, :2], axis=0).T)) / span
+    return rate, speed, warnings(data)
+
+
+@pytest.mark.parametrize("v, omega", [(0.0, 2.0), (0.0, 4.0), (1.0, 1.0), (0.5, 2.0), (2.0, 0.0)])
+def test_jackal_drives_like_a_differential_drive(v, omega):
+    scene = mujoco.MjModel.from_xml_path(str(models_dir() / "jackal" / "scene.xml"))
+    robot = Robot.from_model(scene)
+    rate, speed, warned = _drive(scene, robot, v, omega)
+    assert warned == []
+    assert rate == pytest.approx(omega, abs=0.03 * max(abs(omega), 1.0))
+    assert speed == pytest.approx(v, abs=0.03 * max(v, 0.1))

@@ -7,7 +7,8 @@ A robot file (``models/diffbot/diffbot.xml`` is the reference) provides:
   hinge joint whose body carries the wheel geom (its radius is the wheel radius);
 - a non-colliding geom ``footprint`` (a cylinder, or a box), the outline used for clearance;
 - ``rangefinder`` sensors on sites of the robot, horizontal;
-- a custom numeric ``wheel_accel_limit`` [rad/s^2].
+- a custom numeric ``wheel_accel_limit`` [rad/s^2];
+- optionally a custom numeric ``max_yaw_rate``, the robot's own yaw-rate limit [rad/s].
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from apf_mj.nav.perception import Outline
 WHEELS = ("left_wheel", "right_wheel")
 FOOTPRINT = "footprint"
 ACCEL_LIMIT = "wheel_accel_limit"
+YAW_LIMIT = "max_yaw_rate"
 
 
 def _names(model: mujoco.MjModel, objtype: mujoco.mjtObj, count: int, prefix: str) -> str:
@@ -68,6 +70,8 @@ class Robot:
         ray_origin: Mean position of the ray sites in ``base_link`` (the scan's frame) [m].
         ray_spacing: Angle between neighbouring rays [rad].
         ray_circular: Whether the rays close a full ring.
+        max_yaw_rate: The robot's yaw-rate limit, from its ``max_yaw_rate`` numeric; inf where
+            the file sets none [rad/s].
     """
 
     prefix: str
@@ -90,6 +94,7 @@ class Robot:
     ray_origin: np.ndarray
     ray_spacing: float
     ray_circular: bool
+    max_yaw_rate: float = math.inf
 
     @property
     def ray_count(self) -> int:
@@ -195,6 +200,7 @@ class Robot:
             ray_origin=np.mean([in_base(data.site_xpos[s]) for s in sites], axis=0),
             ray_spacing=spacing,
             ray_circular=circular,
+            max_yaw_rate=_optional_numeric(model, prefix, YAW_LIMIT, math.inf),
         )
 
     def pose(self, data: mujoco.MjData) -> tuple[np.ndarray, float]:
@@ -203,6 +209,16 @@ class Robot:
         w, x, y, z = q[3], q[4], q[5], q[6]
         yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
         return q[:2].copy(), yaw
+
+
+def _optional_numeric(model: mujoco.MjModel, prefix: str, name: str, default: float) -> float:
+    index = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, prefix + name)
+    if index < 0:
+        return default
+    value = float(model.numeric_data[model.numeric_adr[index]])
+    if not value > 0:
+        raise ModelError(f"robot numeric {name!r} must be positive, not {value:g}")
+    return value
 
 
 def _wheel_radius(model: mujoco.MjModel, body: int, name: str) -> float:

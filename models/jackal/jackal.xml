@@ -1,11 +1,13 @@
 <!--
-  jackal: a differential-drive robot the size of a Clearpath Jackal (0.508 m long, 0.430 m wide,
-  top speed 2 m/s), with a 270-degree fan of 73 rangefinders reaching 10 m at its front, like the
-  Hokuyo UST-10 the BARN challenge uses. Two drive wheels on the middle axle and two casters
-  stand in for the Jackal's four skid-steered wheels.
+  jackal: the Clearpath Jackal as Gazebo's URDF (jackal_description) collides, the robot of the
+  BARN benchmark: a 0.420 x 0.310 x 0.184 m chassis box on four skid-steered wheels (r 0.098 m,
+  0.040 m wide, wheelbase 0.262 m, track 0.3756 m), 0.458 x 0.416 m overall, 2.0 m/s and
+  4.0 rad/s at most, with a 270-degree fan of 73 rangefinders reaching 10 m at its front (the
+  Hokuyo UST-10's field of view and range).
 
-  Frames follow REP-103: x forward, y left, z up; SI units throughout.
-  The chassis origin (base_link) sits on the wheel axle, 0.098 m above the ground.
+  Frames follow REP-103: x forward, y left, z up; SI units throughout. The chassis origin
+  (base_link, URDF chassis_link) is 0.0635 m above the ground, 0.0345 m below the wheel axles.
+  See README.md beside this file for the dimensions and what differs from Gazebo.
 -->
 <mujoco model="jackal">
   <compiler angle="radian" autolimits="true"/>
@@ -15,6 +17,8 @@
   <custom>
     <!-- Largest wheel angular acceleration the drive may command [rad/s^2] (2 m/s^2 at the rim). -->
     <numeric name="wheel_accel_limit" data="20"/>
+    <!-- Largest yaw rate of the Jackal's controller [rad/s] (jackal_control: 4.0). -->
+    <numeric name="max_yaw_rate" data="4"/>
   </custom>
 
   <default>
@@ -25,21 +29,33 @@
       <default class="collision">
         <geom group="3"/>
       </default>
-      <default class="wheel">
+      <default class="drive">
+        <!-- The two drive wheels on the middle axle, 0.01 m wide contact discs so that turning
+             does not scrub (not drawn: group 4). -->
         <joint type="hinge" axis="0 1 0" damping="0.01"/>
-        <!-- A narrow contact cylinder: a wide one scrubs across its width when turning. -->
-        <geom type="cylinder" size="0.098 0.01" zaxis="0 1 0" mass="0.5" friction="1.0 0.005 0.0001"
-          rgba="0.1 0.1 0.1 1"/>
-        <velocity kv="5" ctrlrange="-20.4 20.4" forcerange="-12 12"/>
+        <geom type="cylinder" size="0.098 0.005" zaxis="0 1 0" mass="0.3" friction="1.0 0.005 0.0001"
+          group="4" rgba="0.3 0.3 0.3 1"/>
+        <!-- 20.41 rad/s is 2.0 m/s at the rim. -->
+        <velocity kv="30" ctrlrange="-20.41 20.41" forcerange="-20 20"/>
       </default>
-      <default class="caster">
-        <!-- priority="1" makes this geom's zero friction win over the floor's: no drag. -->
-        <geom type="sphere" size="0.03" priority="1" friction="0 0 0" condim="1" mass="0.1"
-          rgba="0.6 0.6 0.6 1"/>
+      <default class="wheel">
+        <!-- Gazebo's four wheels: frictionless (priority="1" makes the zero friction win over the
+             floor's), so they carry the robot without dragging; each turns with its side's drive
+             wheel, for the picture. -->
+        <joint type="hinge" axis="0 1 0" damping="0"/>
+        <geom type="cylinder" size="0.098 0.02" zaxis="0 1 0" mass="0.477" priority="1"
+          friction="0 0 0" condim="1" rgba="0.1 0.1 0.1 1"/>
+      </default>
+      <default class="bumper">
+        <!-- Fills the chassis-and-wheels outline above the chassis floor, so that the collision
+             shape seen from above is exactly the footprint box. priority="1" makes its zero
+             friction win over an obstacle's. Never touches the ground. Group 4: not drawn. -->
+        <geom type="box" priority="1" friction="0 0 0" condim="1" density="0" group="4"
+          rgba="0.2 0.6 1 0.1"/>
       </default>
       <default class="footprint">
         <!-- The robot's outline: a non-colliding, massless box used for clearance. -->
-        <geom type="box" size="0.254 0.215 0.125" pos="0 0 0.027" contype="0" conaffinity="0"
+        <geom type="box" size="0.229 0.2078 0.12375" pos="0 0 0.06025" contype="0" conaffinity="0"
           group="4" density="0" rgba="0.2 0.6 1 0.15"/>
       </default>
       <default class="ray">
@@ -49,44 +65,81 @@
   </default>
 
   <worldbody>
-    <body name="chassis" pos="0 0 0.098" childclass="jackal">
+    <body name="chassis" pos="0 0 0.0635" childclass="jackal">
       <freejoint name="root"/>
-      <geom name="chassis" class="collision" type="box" size="0.254 0.14 0.055" pos="0 0 0.02"
-        mass="15" rgba="0.95 0.75 0.1 1"/>
-      <geom name="laser_mount" class="collision" type="box" size="0.04 0.04 0.06" pos="0.15 0 0.135"
+      <geom name="chassis" class="collision" type="box" size="0.21 0.155 0.092" pos="0 0 0.092"
+        mass="15.423" rgba="0.12 0.12 0.12 1"/>
+      <geom name="top_plate" class="visual" type="box" size="0.19 0.14 0.003" pos="0 0 0.187"
+        rgba="0.95 0.75 0.1 1"/>
+      <geom name="laser_mount" class="collision" type="box" size="0.04 0.05 0.04" pos="0.12 0 0.224"
         mass="0.5" rgba="0.2 0.2 0.25 1"/>
-      <geom name="front_marker" class="visual" type="box" size="0.03 0.01 0.002" pos="0.2 0 0.077"
-        rgba="0.9 0.2 0.1 1"/>
-      <geom name="front_caster" class="caster" pos="0.2 0 -0.068"/>
-      <geom name="rear_caster" class="caster" pos="-0.2 0 -0.068"/>
+      <geom name="laser" class="visual" type="cylinder" size="0.03 0.02" pos="0.12 0 0.284"
+        rgba="0.1 0.1 0.12 1"/>
+      <geom name="bumper" class="bumper" size="0.229 0.2078 0.092" pos="0 0 0.092"/>
       <geom name="footprint" class="footprint"/>
       <site name="base_link" pos="0 0 0" size="0.01" group="4"/>
-      <site name="laser" pos="0.15 0 0.2" size="0.01" group="4"/>
+      <site name="laser" pos="0.12 0 0.284" size="0.01" group="4"/>
       <!-- 73 rays, 3.75 degrees apart, from 135 degrees right to 135 degrees left. -->
-      <frame pos="0.15 0 0.2" euler="0 0 -2.356194490192345">
+      <frame pos="0.12 0 0.284" euler="0 0 -2.356194490192345">
         <replicate count="73" euler="0 0 0.06544984694978735" sep="_">
           <site name="ray" class="ray" zaxis="1 0 0"/>
         </replicate>
       </frame>
 
-      <body name="left_wheel" pos="0 0.185 0">
-        <joint name="left_wheel_joint" class="wheel"/>
-        <geom name="left_wheel" class="wheel"/>
-        <geom name="left_tyre" class="visual" type="cylinder" size="0.098 0.03" zaxis="0 1 0"
-          rgba="0.1 0.1 0.1 1"/>
+      <body name="left_wheel" pos="0 0.1878 0.0345">
+        <joint name="left_wheel_joint" class="drive"/>
+        <geom name="left_wheel" class="drive"/>
       </body>
-      <body name="right_wheel" pos="0 -0.185 0">
-        <joint name="right_wheel_joint" class="wheel"/>
-        <geom name="right_wheel" class="wheel"/>
-        <geom name="right_tyre" class="visual" type="cylinder" size="0.098 0.03" zaxis="0 1 0"
-          rgba="0.1 0.1 0.1 1"/>
+      <body name="right_wheel" pos="0 -0.1878 0.0345">
+        <joint name="right_wheel_joint" class="drive"/>
+        <geom name="right_wheel" class="drive"/>
+      </body>
+      <body name="front_left_wheel" pos="0.131 0.1878 0.0345">
+        <joint name="front_left_wheel_joint" class="wheel"/>
+        <geom name="front_left_wheel" class="wheel"/>
+        <geom name="front_left_hub" class="visual" type="cylinder" size="0.05 0.021" zaxis="0 1 0"
+          rgba="0.95 0.75 0.1 1"/>
+      </body>
+      <body name="rear_left_wheel" pos="-0.131 0.1878 0.0345">
+        <joint name="rear_left_wheel_joint" class="wheel"/>
+        <geom name="rear_left_wheel" class="wheel"/>
+        <geom name="rear_left_hub" class="visual" type="cylinder" size="0.05 0.021" zaxis="0 1 0"
+          rgba="0.95 0.75 0.1 1"/>
+      </body>
+      <body name="front_right_wheel" pos="0.131 -0.1878 0.0345">
+        <joint name="front_right_wheel_joint" class="wheel"/>
+        <geom name="front_right_wheel" class="wheel"/>
+        <geom name="front_right_hub" class="visual" type="cylinder" size="0.05 0.021" zaxis="0 1 0"
+          rgba="0.95 0.75 0.1 1"/>
+      </body>
+      <body name="rear_right_wheel" pos="-0.131 -0.1878 0.0345">
+        <joint name="rear_right_wheel_joint" class="wheel"/>
+        <geom name="rear_right_wheel" class="wheel"/>
+        <geom name="rear_right_hub" class="visual" type="cylinder" size="0.05 0.021" zaxis="0 1 0"
+          rgba="0.95 0.75 0.1 1"/>
       </body>
     </body>
   </worldbody>
 
+  <contact>
+    <!-- The drive wheels overlap Gazebo's wheels, sibling bodies that would otherwise collide. -->
+    <exclude body1="left_wheel" body2="front_left_wheel"/>
+    <exclude body1="left_wheel" body2="rear_left_wheel"/>
+    <exclude body1="right_wheel" body2="front_right_wheel"/>
+    <exclude body1="right_wheel" body2="rear_right_wheel"/>
+  </contact>
+
+  <equality>
+    <!-- Gazebo's wheels turn with their side's drive wheel: for the picture only. -->
+    <joint name="front_left_wheel" joint1="front_left_wheel_joint" joint2="left_wheel_joint"/>
+    <joint name="rear_left_wheel" joint1="rear_left_wheel_joint" joint2="left_wheel_joint"/>
+    <joint name="front_right_wheel" joint1="front_right_wheel_joint" joint2="right_wheel_joint"/>
+    <joint name="rear_right_wheel" joint1="rear_right_wheel_joint" joint2="right_wheel_joint"/>
+  </equality>
+
   <actuator>
-    <velocity name="left_wheel" class="wheel" joint="left_wheel_joint"/>
-    <velocity name="right_wheel" class="wheel" joint="right_wheel_joint"/>
+    <velocity name="left_wheel" class="drive" joint="left_wheel_joint"/>
+    <velocity name="right_wheel" class="drive" joint="right_wheel_joint"/>
   </actuator>
 
   <sensor>
