@@ -11,7 +11,7 @@ The data path, one subpackage per stage:
 """
 
 from apf_mj._version import __version__
-from apf_mj.errors import ApfMjError, InputError, ModelError, ParameterError
+from apf_mj.errors import ApfMjError, InputError, ModelError, ParameterError, PlacementError
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
 from apf_mj.nav.controller import METHODS, Controller
 from apf_mj.nav.drive import DiffDrive, HeadingParams, Twist, WheelSpeeds
@@ -37,6 +37,7 @@ __all__ = [
     "ModelError",
     "Outcome",
     "ParameterError",
+    "PlacementError",
     "Pose2D",
     "RunConfig",
     "Scenario",

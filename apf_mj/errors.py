@@ -17,5 +17,27 @@ class ModelError(InputError):
     """A world or robot file that does not load, or lacks a part apf_mj needs."""
 
 
+class PlacementError(ModelError):
+    """A start or goal that lies inside an obstacle, or a robot that collides at its start.
+
+    Attributes:
+        which: ``start`` or ``goal``.
+        given: Whether the pose was given by the caller (not read from the world's sites).
+    """
+
+    def __init__(self, message: str, which: str, given: bool) -> None:
+        super().__init__(message)
+        self.which = which
+        self.given = given
+
+
 class ParameterError(InputError):
-    """A parameter that is unknown, not a number, not finite or out of its range."""
+    """A parameter that is unknown, not a number, not finite or out of its range.
+
+    Attributes:
+        parameter: The parameter's name (a dataclass field), when one parameter is at fault.
+    """
+
+    def __init__(self, message: str, parameter: str | None = None) -> None:
+        super().__init__(message)
+        self.parameter = parameter

@@ -29,7 +29,7 @@ def profile_path(name: str) -> Path:
     Raises:
         InputError: Neither a shipped profile nor a file.
     """
-    return file_or_shipped(name, shipped_profiles(), "--profile", "shipped profile")
+    return file_or_shipped(name, shipped_profiles(), "profile", "shipped profile")
 
 
 def load_profile(name: str, base: Settings | None = None) -> Settings:
@@ -43,11 +43,11 @@ def load_profile(name: str, base: Settings | None = None) -> Settings:
     try:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"--profile {path}: not valid TOML ({exc})") from None
+        raise InputError(f"profile {path}: not valid TOML ({exc})") from None
     values = data.get("settings", {})
     if not isinstance(values, dict):
-        raise InputError(f"--profile {path}: [settings] must be a table of names and numbers")
+        raise InputError(f"profile {path}: [settings] must be a table of names and numbers")
     try:
         return (base or Settings()).with_values(values)
     except ParameterError as exc:
-        raise InputError(f"--profile {path}: {exc}") from None
+        raise InputError(f"profile {path}: {exc}") from None

@@ -56,4 +56,4 @@ def test_busy_port_is_a_clear_error(capsys):
         server.stop()
     assert code == 2
     err = capsys.readouterr().err
-    assert err.startswith(f"apf-mj: error: --live 127.0.0.1:{port}: cannot listen")
+    assert err.startswith(f"apf-mj: error: live server 127.0.0.1:{port}: cannot listen")

@@ -164,7 +164,7 @@ def test_an_unreachable_cluster_is_a_clear_error_and_no_output(tmp_path, capsys)
     assert main(["sweep", "--suite", "empty", "--methods", "modified", "--grid", "eta=1",
                  "--executor", "ray", "--address", "127.0.0.1:1", "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert "--address 127.0.0.1:1: no Ray cluster answers there" in err
+    assert "Ray address 127.0.0.1:1: no Ray cluster answers there" in err
     assert not out.exists()
     assert main(["sweep", "--grid", "eta=1", "--executor", "ray", "--address", "nowhere",
                  "--out", str(out)]) == 2

@@ -61,8 +61,8 @@ def test_other_geom_types_are_obstacles_and_seen(write_world):
 
 
 @pytest.mark.parametrize("sites, message", [
-    ({"goal": ""}, "no 'goal' site and no --goal"),
-    ({"start": ""}, "no 'start' site and no --start"),
+    ({"goal": ""}, "no 'goal' site and no goal given"),
+    ({"start": ""}, "no 'start' site and no start given"),
     ({"goal": '<site name="goal" pos="2 0 0.1"/>'}, "goal (2, 0) is inside obstacle 'block'"),
     ({"start": '<site name="start" pos="1.8 0 0"/>'}, "start (1.8, 0) is inside obstacle 'block'"),
     ({"start": '<site name="start" pos="1.65 0 0"/>'}, "collides with obstacle 'block' at t=0"),

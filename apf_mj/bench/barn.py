@@ -78,7 +78,7 @@ def find_worlds(folder: Path, selection: list[int] | None = None) -> list[tuple[
         return sorted(found.items())
     missing = [i for i in selection if i not in found]
     if missing:
-        raise InputError(f"--worlds: {folder} has no world_{missing[0]}.world")
+        raise InputError(f"{folder} has no world_{missing[0]}.world")
     return [(i, found[i]) for i in selection]
 
 

@@ -229,13 +229,13 @@ def resolve_suites(names: Sequence[str]) -> list[Path]:
             if path.is_dir():
                 worlds = sorted(path.glob("*.xml"))
                 if not worlds:
-                    raise InputError(f"--suite {name}: folder has no .xml worlds")
+                    raise InputError(f"{name}: folder has no .xml worlds")
             elif path.is_file():
                 worlds = [path]
             elif name in builtin_worlds():
                 worlds = [builtin_worlds()[name]]
             else:
-                raise InputError(f"--suite {name}: not a suite (all, basic, paper, traps), "
+                raise InputError(f"{name}: not a suite (all, basic, paper, traps), "
                                  "a folder of worlds or a world file")
         for world in worlds:
             if world.resolve() not in {w.resolve() for w in found}:
@@ -330,4 +330,113 @@ def summarise(records: Iterable[dict], methods: Sequence[str]) -> dict[str, dict
             entry[f"mean_{name}"] = statistics.fmean(values) if values else None
             entry[f"median_{name}"] = statistics.median(values) if values else None
         summary[method] = entry
+    return summary
+
+
+@dataclass(frozen=True)
+class BenchPlan:
+    """The jobs of one bench, with what its report says of them.
+
+    Attributes:
+        jobs: Every run, world by world, method by method.
+        methods: The methods, in the order of the report.
+        title: What was benched, for the report.
+        costs: An estimate of each job's cost (for the pool's order), or None.
+        barn: Whether the BARN protocol applies (scores, the BARN summary, picked pictures).
+    """
+
+    jobs: tuple[Job, ...]
+    methods: tuple[str, ...]
+    title: str
+    costs: tuple[float, ...] | None = None
+    barn: bool = False
+
+
+def plan_suites(suites: Sequence[str], robot: Path, methods: Sequence[str],
+                settings: Settings, config: RunConfig) -> BenchPlan:
+    """Every world of ``suites`` with every method; every world loads before any run starts.
+
+    Raises:
+        InputError: A suite is unknown or a world does not load.
+    """
+    worlds = resolve_suites(suites)
+    loaded = {world: load_scenario(world, robot) for world in worlds}
+    values = tuple(settings.values().items())
+    jobs = tuple(Job(world, robot, method, values, config)
+                 for world in worlds for method in methods)
+    costs = tuple(job_cost(loaded[job.world], job.method) for job in jobs)
+    return BenchPlan(jobs, tuple(methods), ", ".join(suites), costs)
+
+
+def plan_barn(folder: Path, selection: Sequence[int] | None, converted: Path, robot: Path,
+              methods: Sequence[str], settings: Settings, sense_every_step: bool = False,
+              warn: Callable[[str], None] | None = None) -> BenchPlan:
+    """The BARN worlds in ``folder`` under the challenge's protocol, converted into ``converted``.
+
+    Args:
+        folder: The BARN ``worlds`` folder (``world_N.world`` and the path files).
+        selection: World indices to run; all if None.
+        converted: A folder to create for the MJCF worlds.
+        robot: Robot file.
+        methods: Methods to run.
+        settings: Controller settings.
+        sense_every_step: As :class:`~apf_mj.sim.loop.RunConfig`.
+        warn: Told of SDF elements that were left out.
+
+    Raises:
+        InputError: The folder or a world is missing or bad.
+    """
+    from apf_mj.bench import barn as protocol
+    from apf_mj.model.sdf import convert
+
+    worlds = protocol.find_worlds(folder, selection)
+    times = {i: protocol.load_optimal_time(folder, i) for i, _ in worlds}
+    converted.mkdir()
+    files = []
+    for index, source in worlds:
+        target = converted / f"world_{index}.xml"
+        conversion = convert(source, target, protocol.START, protocol.GOAL)
+        if conversion.skipped and warn is not None:
+            warn(f"{source}: left out {len(conversion.skipped)} element(s), e.g. "
+                 f"{conversion.skipped[0]}")
+        files.append((index, target))
+    config = RunConfig(time_limit=protocol.TIME_LIMIT, goal_tolerance=protocol.SUCCESS_RADIUS,
+                       stuck_window=2 * protocol.TIME_LIMIT, sense_every_step=sense_every_step)
+    load_scenario(files[0][1], robot)  # the robot loads, before any run starts
+    values = tuple(settings.values().items())
+    jobs = tuple(Job(path, robot, method, values, config, f"world_{i}", times[i])
+                 for i, path in files for method in methods)
+    return BenchPlan(jobs, tuple(methods), f"BARN {folder}", barn=True)
+
+
+def write_outputs(out: Path, plan: BenchPlan, records: Sequence[dict], meta: dict,
+                  plots_wanted: bool = True) -> dict[str, dict]:
+    """Write runs.csv, runs.json, report.md and (with the plot extra) pictures into ``out``.
+
+    Returns:
+        The summary per method (:func:`summarise`).
+    """
+    from apf_mj.bench import plots, report
+
+    methods = list(plan.methods)
+    summary = summarise(records, methods)
+    if plan.barn:
+        meta["barn"] = report.barn_summary(records, methods)
+    pictures: dict[str, str] = {}
+    if plots_wanted and plots.available():
+        plots.plot_summary(summary, methods, out / "summary.png", plan.title)
+        pictures["summary"] = "summary.png"
+        shown = report.barn_picks(records) if plan.barn else None
+        robot = plan.jobs[0].robot
+        for world in dict.fromkeys(job.world for job in plan.jobs):
+            mine = [r for r in records if r["world_file"] == str(world)]
+            if not mine or (shown is not None and mine[0]["world"] not in shown):
+                continue
+            label = mine[0]["world"]
+            name = f"{label}.png" if label.startswith("world_") else f"world_{label}.png"
+            plots.plot_world(load_scenario(world, robot), mine, out / name, label)
+            pictures[label] = name
+    fields = RUN_FIELDS + (["optimal_time", "score"] if plan.barn else [])
+    report.write_tables(out, records, summary, meta, fields)
+    (out / "report.md").write_text(report.markdown(records, summary, meta, methods, pictures))
     return summary

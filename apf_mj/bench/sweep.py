@@ -70,25 +70,25 @@ class Grid:
             name, sep, values = text.partition("=")
             name = name.strip()
             if not sep or not name or not values.strip():
-                raise InputError(f"--grid {text!r}: expected NAME=V1,V2,...")
+                raise InputError(f"{text!r}: expected NAME=V1,V2,...")
             if name not in known:
-                raise InputError(f"--grid {text!r}: unknown parameter {name!r}")
+                raise InputError(f"{text!r}: unknown parameter {name!r}")
             if name in dict(axes):
-                raise InputError(f"--grid {text!r}: {name} is swept twice")
+                raise InputError(f"{text!r}: {name} is swept twice")
             try:
                 numbers = tuple(float(v) for v in values.split(","))
             except ValueError:
-                raise InputError(f"--grid {text!r}: values must be numbers") from None
+                raise InputError(f"{text!r}: values must be numbers") from None
             if len(set(numbers)) != len(numbers):
-                raise InputError(f"--grid {text!r}: a value is repeated")
+                raise InputError(f"{text!r}: a value is repeated")
             for number in numbers:
                 try:
                     Settings().with_values({name: number})
                 except ParameterError as exc:
-                    raise InputError(f"--grid {text!r}: {exc}") from None
+                    raise InputError(f"{text!r}: {exc}") from None
             axes.append((name, numbers))
         if not axes:
-            raise InputError("sweep: give at least one --grid NAME=V1,V2,...")
+            raise InputError("a sweep needs at least one parameter NAME=V1,V2,...")
         return cls(tuple(axes))
 
     @property
@@ -315,17 +315,17 @@ def check_ray(address: str | None) -> None:
     try:
         import ray  # noqa: F401
     except ImportError:
-        raise InputError("--executor ray needs Ray, which is not installed: "
+        raise InputError("the Ray executor needs Ray, which is not installed: "
                          "pip install 'apf-mj[ray]'") from None
     if address is None or address == "auto":
         return
     host, sep, port = address.removeprefix("ray://").rpartition(":")
     if not sep or not host or not port.isdigit():
-        raise InputError(f"--address {address}: expected auto, HOST:PORT or ray://HOST:PORT")
+        raise InputError(f"Ray address {address}: expected auto, HOST:PORT or ray://HOST:PORT")
     try:
         socket.create_connection((host, int(port)), timeout=5.0).close()
     except OSError as exc:
-        raise InputError(f"--address {address}: no Ray cluster answers there "
+        raise InputError(f"Ray address {address}: no Ray cluster answers there "
                          f"({exc.strerror or exc})") from None
 
 
@@ -352,7 +352,7 @@ def execute_ray(units: Sequence[Sequence[SweepRun]], workers: int, progress: boo
         else:
             ray.init(address=address, log_to_driver=False)
     except (ConnectionError, RuntimeError, ValueError) as exc:
-        where = f"--address {address}" if address else "local Ray instance"
+        where = f"Ray cluster {address}" if address else "local Ray instance"
         raise InputError(f"{where}: cannot start Ray: {str(exc).splitlines()[0]}") from None
     bar = bench.progress_bar(sum(len(u) for u in units)) if progress else None
     try:
@@ -521,3 +521,27 @@ def write_outputs(out: Path, plan: Plan, records: Sequence[dict], meta: dict,
     (out / "report.md").write_text(head + "\n".join(tables_markdown(tables)) + "\n"
                                    + "## Runs that did not reach the goal" + tail)
     return {"summary": summary, "pairs": tables}
+
+
+def resume_plan(out: Path, given: Plan | None = None) -> Plan:
+    """The plan of the sweep in ``out``, to finish it.
+
+    Args:
+        out: The folder of an earlier sweep.
+        given: A plan asked for again; it must be the one in ``out``.
+
+    Raises:
+        InputError: ``out`` holds no sweep, its plan is unreadable, or ``given`` differs.
+    """
+    plan_file = out / PLAN_FILE
+    if not plan_file.is_file():
+        raise InputError(f"{out}: no sweep there (no {PLAN_FILE})")
+    try:
+        plan = Plan.from_dict(json.loads(plan_file.read_text()))
+    except (ValueError, KeyError, TypeError) as exc:
+        raise InputError(f"{plan_file}: not a sweep plan ({exc})") from None
+    if given is not None and [r.run_id for r in given.runs(out)] != \
+            [r.run_id for r in plan.runs(out)]:
+        raise InputError(f"{out}: the sweep given differs from the one there; give the folder "
+                         "alone to finish it")
+    return plan

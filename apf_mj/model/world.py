@@ -20,7 +20,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from apf_mj.errors import ModelError
+from apf_mj.errors import ModelError, PlacementError
 from apf_mj.model.robot import Robot
 
 ROBOT_PREFIX = "robot/"
@@ -228,16 +228,16 @@ def load_scenario(
     sites_model = _compile(world, "world", world_path)
     sites_data = mujoco.MjData(sites_model)
     mujoco.mj_kinematics(sites_model, sites_data)
-    start_from = "--start" if start is not None else f"world file {world_path}: start site"
-    goal_from = "--goal" if goal is not None else f"world file {world_path}: goal site"
+    start_from = None if start is not None else f"world file {world_path}: start site"
+    goal_from = None if goal is not None else f"world file {world_path}: goal site"
     if start is None:
         start = _site_pose(sites_model, sites_data, "start")
         if start is None:
-            raise ModelError(f"world file {world_path}: no 'start' site and no --start given")
+            raise ModelError(f"world file {world_path}: no 'start' site and no start given")
     if goal is None:
         goal_site = _site_pose(sites_model, sites_data, "goal")
         if goal_site is None:
-            raise ModelError(f"world file {world_path}: no 'goal' site and no --goal given")
+            raise ModelError(f"world file {world_path}: no 'goal' site and no goal given")
         goal = (goal_site.x, goal_site.y)
 
     root = robot_spec.worldbody.first_body()
@@ -292,21 +292,25 @@ def _check_free(
     obstacles: tuple[Obstacle, ...],
     start: Pose2D,
     goal: np.ndarray,
-    start_from: str,
-    goal_from: str,
+    start_from: str | None,
+    goal_from: str | None,
 ) -> None:
+    """Refuse a start or goal inside an obstacle and a robot that collides at its start.
+
+    ``start_from``/``goal_from`` say where a pose came from; None when the caller gave it.
+    """
     fp = robot.footprint
     height = 2.0 * float(model.geom_size[fp, 1])
     probe_heights = np.linspace(0.01, height, 4)
     for label, where, xy in (("start", start_from, start.xy), ("goal", goal_from, goal)):
         for obstacle in obstacles:
             if any(obstacle.contains(np.r_[xy, z]) for z in probe_heights):
-                raise ModelError(
-                    f"{where}: {label} ({xy[0]:g}, {xy[1]:g}) is inside obstacle {obstacle.name!r}"
-                )
+                text = f"{label} ({xy[0]:g}, {xy[1]:g}) is inside obstacle {obstacle.name!r}"
+                raise PlacementError(text if where is None else f"{where}: {text}", label,
+                                     where is None)
     hit = ObstacleContacts(model, robot, obstacles).hit(data)
     if hit is not None:
-        raise ModelError(
-            f"{start_from}: the robot at ({start.x:g}, {start.y:g}) collides with "
-            f"obstacle {hit!r} at t=0"
-        )
+        text = (f"the robot at ({start.x:g}, {start.y:g}) collides with obstacle {hit!r} "
+                "at t=0")
+        raise PlacementError(text if start_from is None else f"{start_from}: {text}", "start",
+                             start_from is None)

@@ -27,14 +27,14 @@ class LiveServer:
             InputError: The server cannot listen on ``host:port``.
         """
         if speed < 0:
-            raise InputError(f"--live-speed must be >= 0, got {speed:g}")
+            raise InputError(f"live speed must be >= 0, got {speed:g}")
         self.speed = speed
         try:
             self._server = foxglove.start_server(name="apf-mj", host=host, port=port,
                                                  context=context)
         except Exception as exc:  # foxglove reports bind failures as RuntimeError
             reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            raise InputError(f"--live {host}:{port}: cannot listen ({reason})") from None
+            raise InputError(f"live server {host}:{port}: cannot listen ({reason})") from None
         self.port = self._server.port
         self._started = 0.0
 

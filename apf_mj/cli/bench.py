@@ -1,0 +1,136 @@
+"""``apf-mj bench``: every world of some suites (or the BARN worlds) with every method, scored."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+from apf_mj.cli import common
+from apf_mj.errors import InputError
+from apf_mj.model.resources import models_dir
+from apf_mj.nav.methods import METHOD_NAMES
+from apf_mj.sim.loop import RunConfig
+
+
+def _selection(text: str) -> list[int]:
+    from apf_mj.bench.barn import parse_selection
+
+    try:
+        return parse_selection(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    """Add ``bench`` and its options."""
+    parser = commands.add_parser(
+        "bench", help="run every world x method in parallel, score the runs, write a report",
+        description="Run every world of the suites with every method, in parallel over "
+                    "processes; score each run against the known world; write runs.csv, "
+                    "runs.json, report.md and pictures (with the plot extra).")
+    parser.set_defaults(handler=execute)
+    parser.add_argument("target", nargs="*", metavar="barn DIR",
+                        help="'barn DIR' runs the BARN worlds in DIR with the challenge's "
+                             "protocol instead of suites")
+    parser.add_argument("--worlds", type=_selection, default=None, metavar="I,J,K",
+                        help="with barn: only these world indices (e.g. 0,6,12 or 1-49)")
+    parser.add_argument("--suite", action="append", default=None, metavar="NAME_OR_FOLDER",
+                        help="a suite (all, basic, paper, traps), a folder of worlds or a "
+                             "world file; repeatable (default: all)")
+    parser.add_argument("--methods", type=common.methods, default=None,
+                        metavar="M1,M2", help=f"comma-separated methods (default: "
+                                              f"{','.join(METHOD_NAMES)}; escape with barn)")
+    parser.add_argument("--jobs", type=common.count, default=None, metavar="N",
+                        help="worker processes (default: the number of cores)")
+    parser.add_argument("--out", type=Path, default=None, metavar="DIR",
+                        help="output folder (default: logs/bench-<UTC time>)")
+    common.add_robot_option(parser, "models/diffbot/diffbot.xml; models/jackal/jackal.xml "
+                                    "with barn")
+    common.add_settings_options(parser)
+    defaults = RunConfig()
+    parser.add_argument("--time-limit", type=common.positive, default=defaults.time_limit,
+                        metavar="S", help=f"simulated-time limit per run [s] "
+                                          f"(default: {defaults.time_limit:g})")
+    parser.add_argument("--sense-every-step", action="store_true",
+                        help="evaluate the sensors at every physics step, as MuJoCo does "
+                             "by default, instead of only before each controller update "
+                             "(the same results, slower: for checking that)")
+    parser.add_argument("--no-plots", action="store_true",
+                        help="skip the pictures even if matplotlib is installed")
+    parser.add_argument("--json", action="store_true",
+                        help="print the summary and every run as one JSON object")
+
+
+def execute(args: argparse.Namespace) -> int:
+    """Plan, run, score and report the bench."""
+    import mujoco
+
+    from apf_mj._version import __version__
+    from apf_mj.bench import suite
+
+    settings = common.settings(args)
+    barn = bool(args.target)
+    if barn and (len(args.target) != 2 or args.target[0] != "barn"):
+        raise InputError(f"bench: expected 'barn DIR', got {' '.join(args.target)!r}")
+    if barn and args.suite:
+        raise InputError("bench barn: --suite does not go with barn DIR")
+    if not barn and args.worlds is not None:
+        raise InputError("bench: --worlds goes with barn DIR")
+    methods = args.methods or (["escape"] if barn else list(METHOD_NAMES))
+    robot = common.robot_file(args, models_dir() / "jackal" / "jackal.xml" if barn else None)
+    workers = args.jobs or os.cpu_count() or 1
+    if barn:
+        from apf_mj.bench.barn import find_worlds
+
+        folder = Path(args.target[1])
+        with common.option("--worlds"):
+            find_worlds(folder, args.worlds)  # before any output folder is made
+        out = common.output_folder(args.out, "bench-barn")
+        with common.option("--worlds"):
+            plan = suite.plan_barn(folder, args.worlds, out / "worlds", robot, methods, settings,
+                                   args.sense_every_step,
+                                   warn=lambda text: print(f"apf-mj: {text}", file=sys.stderr))
+    else:
+        config = RunConfig(time_limit=args.time_limit, sense_every_step=args.sense_every_step)
+        with common.option("--suite", " "):
+            plan = suite.plan_suites(args.suite or ["all"], robot, methods, settings, config)
+        out = common.output_folder(args.out, "bench")
+    started = time.perf_counter()
+    records = suite.run_jobs(plan.jobs, workers, progress=sys.stderr.isatty(), costs=plan.costs)
+    wall = time.perf_counter() - started
+    meta = {
+        "title": plan.title, "command": common.command_line("bench"),
+        "worlds": len(plan.jobs) // len(methods), "jobs": workers, "wall_time": wall,
+        "apf_mj_version": __version__, "mujoco_version": mujoco.__version__,
+        "robot": str(robot), "methods": methods, "settings": settings.values(),
+        "profile": args.profile,
+    }
+    summary = suite.write_outputs(out, plan, records, meta, not args.no_plots)
+    if args.json:
+        print(json.dumps({"out": str(out), "meta": meta, "summary": summary,
+                          "runs": [{k: v for k, v in r.items() if k != "trail"}
+                                   for r in records]}))
+        return 0
+    print(f"{len(records)} runs in {wall:.1f} s with {workers} jobs -> {out}/report.md")
+    if barn:
+        for method, parts in meta["barn"].items():
+            for part, b in parts.items():
+                if b["worlds"]:
+                    mean = "-" if b["mean_time"] is None else f"{b['mean_time']:.1f}"
+                    print(f"  {method:<9} {part:<9} {b['worlds']:>4} worlds  success "
+                          f"{b['success']:.3f}  collision {b['collision']:.3f}  timeout "
+                          f"{b['timeout']:.3f}  mean time {mean} s  score {b['score']:.4f}")
+        return 0
+    print(f"  {'method':<10} {'reached':>9} {'collisions':>10} {'stuck':>6} {'timeouts':>8} "
+          f"{'median path ratio':>18}")
+    for method in methods:
+        s = summary[method]
+        ratio = s["median_path_ratio"]
+        print(f"  {method:<10} {s['reached']:>4}/{s['runs']:<4} {s['collisions']:>10} "
+              f"{s['stuck']:>6} {s['timeouts']:>8} "
+              f"{'-' if ratio is None else f'{ratio:.2f}':>18}")
+    return 0

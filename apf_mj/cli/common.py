@@ -1,0 +1,278 @@
+"""What every command shares: exit codes, option types, shared options, errors by option.
+
+Library errors speak library terms; :func:`option` puts the option's name in front of them, so a
+user reads the option they typed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+from apf_mj.errors import ApfMjError, InputError, ModelError, ParameterError, PlacementError
+from apf_mj.model.resources import builtin_worlds, default_robot, file_or_shipped
+from apf_mj.model.world import Pose2D, Scenario, load_scenario
+from apf_mj.nav.methods import METHOD_NAMES, Settings
+
+EXIT_REACHED = 0
+EXIT_NOT_REACHED = 1
+EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
+
+DEFAULT_WORLD = "clutter"
+DEFAULT_LOGS = Path("logs")
+
+
+class UsageError(InputError):
+    """A command-line option that argparse rejected."""
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser that raises :class:`UsageError` instead of exiting."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        """Raise the parser's complaint as a :class:`UsageError`."""
+        raise UsageError(message)
+
+
+@contextmanager
+def option(name: str, separator: str = ": ") -> Iterator[None]:
+    """Name ``name`` (an option, e.g. ``--suite``) in front of a library error raised inside.
+
+    Args:
+        name: The option.
+        separator: Between the option and the message; a space where the library's message
+            starts with the value the option was given (``--suite nowhere: not a suite``).
+    """
+    try:
+        yield
+    except ApfMjError as exc:
+        raise InputError(f"{name}{separator}{exc}") from None
+
+
+def load(world: Path, robot: Path, start: Pose2D | None = None,
+         goal: tuple[float, float] | None = None) -> Scenario:
+    """:func:`~apf_mj.model.world.load_scenario`, a bad ``--start``/``--goal`` named so."""
+    try:
+        return load_scenario(world, robot, start=start, goal=goal)
+    except PlacementError as exc:
+        if exc.given:
+            raise PlacementError(f"--{exc.which}: {exc}", exc.which, True) from None
+        raise
+    except ModelError as exc:
+        text = str(exc)
+        if text.endswith(("no start given", "no goal given")):
+            which = "start" if text.endswith("no start given") else "goal"
+            raise ModelError(f"{text.removesuffix(f'no {which} given')}no --{which} given") \
+                from None
+        raise
+
+
+@contextmanager
+def parameters_as_options(options: dict[str, str]) -> Iterator[None]:
+    """A :class:`ParameterError` about a parameter named in ``options`` names its option.
+
+    Args:
+        options: Option by parameter name, e.g. ``{"density": "--density"}``.
+    """
+    try:
+        yield
+    except ParameterError as exc:
+        if exc.parameter in options:
+            raise ParameterError(f"{options[exc.parameter]}: {exc}", exc.parameter) from None
+        raise
+
+
+def _floats(text: str, count: int, flag: str, names: str) -> tuple[float, ...]:
+    parts = text.split(",")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        values = ()
+    if len(values) != count or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"{flag} takes {names} as {count} finite numbers, "
+                                         f"got {text!r}")
+    return values
+
+
+def start_pose(text: str) -> Pose2D:
+    """``X,Y,YAW`` [m, m, rad] as a pose."""
+    x, y, yaw = _floats(text, 3, "--start", "X,Y,YAW [m, m, rad]")
+    return Pose2D(x, y, yaw)
+
+
+def goal_point(text: str) -> tuple[float, float]:
+    """``X,Y`` [m] as a point."""
+    x, y = _floats(text, 2, "--goal", "X,Y [m]")
+    return (x, y)
+
+
+def _number(text: str, zero_ok: bool) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(value) and (value >= 0 if zero_ok else value > 0)):
+        bound = ">= 0" if zero_ok else "> 0"
+        raise argparse.ArgumentTypeError(f"expected a finite number {bound}, got {text!r}")
+    return value
+
+
+def positive(text: str) -> float:
+    """A finite number > 0."""
+    return _number(text, zero_ok=False)
+
+
+def non_negative(text: str) -> float:
+    """A finite number >= 0."""
+    return _number(text, zero_ok=True)
+
+
+def port(text: str) -> int:
+    """A TCP port, 0 to 65535 (0: any free one)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a port number, got {text!r}") from None
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"expected a port from 0 to 65535, got {text!r}")
+    return value
+
+
+def method(text: str) -> str:
+    """A method name from :data:`~apf_mj.nav.methods.METHOD_NAMES`."""
+    if text not in METHOD_NAMES:
+        raise argparse.ArgumentTypeError(
+            f"unknown method {text!r}; known: {', '.join(METHOD_NAMES)}")
+    return text
+
+
+def methods(text: str) -> list[str]:
+    """Comma-separated method names, each known, without repeats."""
+    names = [m.strip() for m in text.split(",") if m.strip()]
+    unknown = [m for m in names if m not in METHOD_NAMES]
+    if not names or unknown:
+        raise argparse.ArgumentTypeError(
+            f"unknown method {unknown[0]!r}; known: {', '.join(METHOD_NAMES)}" if unknown
+            else "expected a comma-separated list of methods")
+    return list(dict.fromkeys(names))
+
+
+def count(text: str) -> int:
+    """A whole number >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected at least 1, got {value}")
+    return value
+
+
+def _assignment(text: str) -> tuple[str, str]:
+    name, sep, value = text.partition("=")
+    if not sep or not name:
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
+    return name.strip(), value.strip()
+
+
+def resolve_world(text: str) -> Path:
+    """A world path, or the shipped world of that name (``clutter``, ``empty``, ...)."""
+    if Path(text).is_dir():
+        raise InputError(f"world file {text}: is a folder")
+    return file_or_shipped(text, builtin_worlds(), "world file", "built-in world")
+
+
+def add_robot_option(parser: argparse.ArgumentParser, default: str = "models/diffbot/diffbot.xml"
+                     ) -> None:
+    """``--robot``, the same on every command that loads a robot."""
+    parser.add_argument("--robot", type=Path, default=None, metavar="PATH",
+                        help=f"robot MJCF file (default: {default})")
+
+
+def robot_file(args: argparse.Namespace, default: Path | None = None) -> Path:
+    """The ``--robot`` given, else ``default``, else the reference robot."""
+    if args.robot is not None:
+        return Path(args.robot)
+    return default if default is not None else default_robot()
+
+
+def add_settings_options(parser: argparse.ArgumentParser) -> None:
+    """``--set`` and ``--profile``, the same on every command that builds a controller."""
+    parser.add_argument("--set", dest="overrides", type=_assignment, action="append",
+                        default=[], metavar="NAME=VALUE",
+                        help="set a parameter, e.g. --set eta=1.5 (repeatable)")
+    parser.add_argument("--profile", default=None, metavar="NAME_OR_FILE",
+                        help="start from a settings profile: a shipped one by name (e.g. barn) "
+                             "or a TOML file; --set applies on top")
+
+
+def settings(args: argparse.Namespace) -> Settings:
+    """The settings of ``--profile`` with ``--set`` on top."""
+    from apf_mj.profiles import load_profile
+
+    result = Settings()
+    if args.profile:
+        with option("--profile"):
+            result = load_profile(args.profile, result)
+    with option("--set"):
+        return result.with_values(dict(args.overrides))
+
+
+def output_folder(out: Path | None, default_name: str) -> Path:
+    """An output folder that does not exist yet, made now; ``logs/<default_name>`` if none."""
+    import datetime as dt
+
+    if out is None:
+        stamp = f"{dt.datetime.now(dt.UTC):%Y%m%dT%H%M%SZ}"
+        out = DEFAULT_LOGS / f"{default_name}-{stamp}"
+        out.parent.mkdir(exist_ok=True)
+    if not out.parent.is_dir():
+        raise InputError(f"--out {out}: folder {out.parent} does not exist")
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: is a file")
+    if out.is_dir() and any(out.iterdir()):
+        raise InputError(f"--out {out}: folder is not empty")
+    try:
+        out.mkdir(exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--out {out}: cannot be created ({exc.strerror})") from None
+    return out
+
+
+@contextmanager
+def signals_end_the_run() -> Iterator[Callable[[], str | None]]:
+    """While a run goes, SIGINT and SIGTERM ask it to stop after the current update.
+
+    Yields:
+        The poll the run loop asks: the name of the signal received, or None.
+    """
+    received: list[str] = []
+
+    def note(signum: int, frame: object) -> None:
+        received.append(signal.Signals(signum).name)
+
+    previous = {s: signal.signal(s, note) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield lambda: received[0] if received else None
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+def raise_interrupt(signum: int, frame: object) -> None:
+    """A signal handler that turns SIGTERM into a :class:`KeyboardInterrupt` naming it."""
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+def command_line(command: str) -> str:
+    """The command line as typed, for reports: ``apf-mj COMMAND ...``."""
+    import sys
+
+    return "apf-mj " + " ".join(sys.argv[1:]) if sys.argv[1:2] == [command] \
+        else f"apf-mj {command}"

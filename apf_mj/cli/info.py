@@ -1,0 +1,56 @@
+"""``apf-mj info``: what a recording holds: duration, topics, scenario, outcome."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    """Add ``info`` and its options."""
+    parser = commands.add_parser(
+        "info", help="summarise a recording: duration, topics, scenario, outcome",
+        description="Summarise an MCAP recording. A torn file (the run was killed) is "
+                    "salvaged chunk by chunk and the summary says so.")
+    parser.set_defaults(handler=execute)
+    parser.add_argument("file", type=Path, metavar="FILE.mcap")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def execute(args: argparse.Namespace) -> int:
+    """Print the summary of the recording."""
+    from apf_mj.record.reader import read_info
+
+    info = read_info(args.file)
+    if args.json:
+        print(json.dumps(info.to_dict()))
+        return 0
+    state = "complete" if info.complete else (
+        f"TORN: salvaged {info.salvaged_chunks} complete chunks ({info.reason})")
+    lines = [f"{info.path}: {state}",
+             f"  duration  {info.duration:.2f} s ({info.start:.3f} to {info.end:.3f} s sim time)",
+             "  topics"]
+    for t in info.topics:
+        rate = (f"{(t.count - 1) / info.duration:7.1f} Hz" if info.duration > 0 and t.count > 1
+                else "       -")
+        lines.append(f"    {t.topic:<18} {t.schema:<26} {t.count:7d} msgs {rate}")
+    sc = info.scenario
+    if sc:
+        lines.append(f"  scenario  world {sc.get('world')} ({sc.get('world_file')}), method "
+                     f"{sc.get('method')}, perception {sc.get('perception')}")
+        lines.append(f"            start {sc.get('start')}, goal {sc.get('goal')}, "
+                     f"params {sc.get('params')}")
+        lines.append(f"            apf-mj {sc.get('apf_mj_version')}, "
+                     f"mujoco {sc.get('mujoco_version')}")
+    else:
+        lines.append("  scenario  none recorded")
+    oc = info.outcome
+    if oc:
+        lines.append(f"  outcome   {oc.get('status')} after {oc.get('sim_time', 0):.2f} s, "
+                     f"{oc.get('iterations')} updates, path {oc.get('path_length', 0):.2f} m, "
+                     f"final distance {oc.get('final_distance', 0):.3f} m")
+    else:
+        lines.append("  outcome   none recorded (the run did not finish the file)")
+    print("\n".join(lines))
+    return 0

@@ -1,0 +1,102 @@
+"""``apf-mj perf``: how close a run comes to the cost of its physics (a benchmark)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from apf_mj.cli import common
+from apf_mj.errors import InputError
+from apf_mj.model.resources import builtin_worlds
+from apf_mj.model.world import load_scenario
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    """Add ``perf`` and its options."""
+    parser = commands.add_parser(
+        "perf", help="measure how close a run comes to the cost of its physics",
+        description="Measure, in one process on one compiled world and robot, the physics "
+                    "floor (sensors only at the control rate, constant commands), the naive "
+                    "case (every sensor every step), and the full loop without and with "
+                    "recording; print steps per second, real-time factors and ratios. A "
+                    "benchmark: its numbers depend on the machine.")
+    parser.set_defaults(handler=execute)
+    parser.add_argument("--world", default=common.DEFAULT_WORLD, metavar="PATH",
+                        help=f"world file or built-in name (default: {common.DEFAULT_WORLD})")
+    common.add_robot_option(parser)
+    parser.add_argument("--method", type=common.method, default="modified", metavar="NAME",
+                        help="method of the full loop (default: modified)")
+    parser.add_argument("--duration", type=common.positive, default=20.0, metavar="S",
+                        help="simulated time per repeat [s] (default: 20)")
+    parser.add_argument("--repeats", type=common.count, default=3, metavar="N",
+                        help="repeats per case; the median is kept (default: 3)")
+    parser.add_argument("--batch", type=common.count, default=0, metavar="N",
+                        help="also run N runs (eta 1..4) one by one and batched, and "
+                             "compare their throughput (field methods only)")
+    parser.add_argument("--scaling", action="store_true",
+                        help="also measure cost and peak memory with 36/180/360 rays and "
+                             "10/100/1000 obstacles, and memory over a long recorded run")
+    parser.add_argument("--long", type=common.positive, default=1800.0, metavar="S",
+                        help="simulated length of the long run of --scaling [s] "
+                             "(default: 1800)")
+    common.add_settings_options(parser)
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def execute(args: argparse.Namespace) -> int:
+    """Measure and print the cases asked for."""
+    from apf_mj.bench.perf import measure, measure_batch, scaling
+
+    settings = common.settings(args)
+    robot = common.robot_file(args)
+    world = common.resolve_world(args.world)
+    if args.batch and args.method == "escape":
+        raise InputError("--batch: method escape cannot run batched; use --method modified "
+                         "or classic")
+    scenario = load_scenario(world, robot)
+    result = measure(scenario, args.duration, args.repeats, args.method, settings)
+    if args.batch:
+        result["batch"] = measure_batch(world, robot, args.batch, args.duration, args.method)
+    if args.scaling:
+        say = None if args.json else (lambda case: print(f"  scaling: {case} ...", flush=True))
+        result["scaling"] = scaling(robot, world, builtin_worlds()["empty"],
+                                    min(args.duration, 10.0), args.method, args.long, say)
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print(f"{result['world']}: {result['obstacles']} obstacles, {result['rays']} rays, "
+          f"{args.method}, {args.duration:g} s simulated x {args.repeats} (median)")
+    names = {"floor": "physics floor", "naive": "naive (sensors every step)",
+             "full": "full loop", "full_recording": "full loop + recording"}
+    for key, label in names.items():
+        case = result[key]
+        print(f"  {label:<28} {case['steps_per_second']:>9.0f} steps/s "
+              f"{case['realtime_factor']:>7.1f}x real time")
+    print(f"  full / floor {result['ratio_full_vs_floor']:.2f}, full + recording / floor "
+          f"{result['ratio_full_recording_vs_floor']:.2f}, full / naive "
+          f"{result['ratio_full_vs_naive']:.2f}")
+    print(f"  per controller update, above the floor: {result['controller_us_per_update']:.0f} us"
+          f" = perception {result['perception_us_per_update']:.0f} + field and drive "
+          f"{result['field_drive_us_per_update']:.0f} + the rest of the loop "
+          f"{result['loop_us_per_update']:.0f}; recording {result['recording_us_per_update']:.0f}"
+          " us more")
+    if args.batch:
+        b = result["batch"]
+        same = "identical outcomes" if b["identical_outcomes"] else "OUTCOMES DIFFER"
+        print(f"  {b['runs']} runs one by one {b['single_steps_per_second']:.0f} steps/s, "
+              f"batched on {b['threads']} threads {b['batch_steps_per_second']:.0f} steps/s "
+              f"(x{b['ratio_batch_vs_single']:.2f}, {same})")
+    if args.scaling:
+        for kind in ("rays", "obstacles"):
+            for case in result["scaling"][kind]:
+                print(f"  {case['rays']:>4} rays {case['obstacles']:>5} obstacles: floor "
+                      f"{case['floor_steps_per_second']:>7.0f} steps/s, full "
+                      f"{case['full_steps_per_second']:>7.0f} ({case['ratio_full_vs_floor']:.2f}),"
+                      f" controller {case['controller_us_per_update']:.0f} us/update, peak "
+                      f"{case['peak_rss_mb']:.0f} MB")
+        long = result["scaling"]["long_run"]
+        print(f"  long recorded run {long['sim_time']:.0f} s: resident memory "
+              f"{long['rss_mb_first_tenth']:.0f} MB in the first tenth, "
+              f"{long['rss_mb_last_tenth']:.0f} MB in the last, max {long['rss_mb_max']:.0f} MB;"
+              f" recording {long['recording_mb']:.0f} MB")
+    return 0

@@ -1,0 +1,160 @@
+"""``apf-mj run``: one scenario headless, its outcome printed, recorded to MCAP."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from apf_mj.cli import common
+from apf_mj.errors import InputError
+from apf_mj.model.resources import builtin_worlds
+from apf_mj.nav.drive import HeadingParams
+from apf_mj.nav.escape import EscapeParams
+from apf_mj.nav.fields import ApfParams
+from apf_mj.nav.methods import METHOD_NAMES, controller_for
+from apf_mj.nav.params import field_names
+from apf_mj.record.observers import LiveOptions, RunObservers, run_observers
+from apf_mj.sim.loop import PERCEPTIONS, Outcome, RunConfig, Status, run
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    """Add ``run`` and its options."""
+    params = ", ".join(f"{f}={getattr(ApfParams(), f):g}" for f in ApfParams.names())
+    escape = ", ".join(f"{f}={getattr(EscapeParams(), f):g}" for f in field_names(EscapeParams()))
+    heading = ", ".join(f"{f}={getattr(HeadingParams(), f):g}"
+                        for f in field_names(HeadingParams()))
+    parser = commands.add_parser(
+        "run", help="run one scenario headless and print its outcome",
+        description="Run one scenario headless: load the world, attach the robot at the start, "
+                    "close the loop until the goal is reached or the run ends otherwise.",
+        epilog=f"Field parameters (--set) and their defaults, from the paper: {params}. "
+               f"Escape-method parameters: {escape}. Heading control: {heading}. "
+               "Body: circle_fraction=1 (0: the robot's circle is its half width). "
+               "Exit codes: 0 reached, 1 other end, 2 bad input, 130 interrupted (Ctrl-C), "
+               "143 terminated (SIGTERM).",
+    )
+    parser.set_defaults(handler=execute)
+    parser.add_argument(
+        "--world", default=common.DEFAULT_WORLD, metavar="PATH",
+        help=f"world MJCF file, or a built-in world's name "
+             f"({', '.join(builtin_worlds())}; default: {common.DEFAULT_WORLD})")
+    common.add_robot_option(parser)
+    parser.add_argument("--method", type=common.method, default="modified", metavar="NAME",
+                        help=f"method: {', '.join(METHOD_NAMES)} (default: modified)")
+    parser.add_argument("--perception", default="rangefinder", metavar="MODE",
+                        help=f"{' or '.join(PERCEPTIONS)}: the robot's rays, or the exact "
+                             "geometry for comparison (default: rangefinder)")
+    common.add_settings_options(parser)
+    parser.add_argument("--start", type=common.start_pose, default=None, metavar="X,Y,YAW",
+                        help="start pose [m, m, rad]; overrides the world's start site")
+    parser.add_argument("--goal", type=common.goal_point, default=None, metavar="X,Y",
+                        help="goal position [m]; overrides the world's goal site")
+    defaults = RunConfig()
+    parser.add_argument("--time-limit", type=common.positive, default=defaults.time_limit,
+                        metavar="S", help=f"simulated-time limit [s] "
+                                          f"(default: {defaults.time_limit:g})")
+    parser.add_argument("--control-rate", type=common.positive,
+                        default=1.0 / defaults.control_period, metavar="HZ",
+                        help=f"controller updates per second of simulated time "
+                             f"(default: {1.0 / defaults.control_period:g})")
+    parser.add_argument("--goal-tolerance", type=common.positive,
+                        default=defaults.goal_tolerance, metavar="M",
+                        help=f"distance to the goal that counts as reached [m] "
+                             f"(default: {defaults.goal_tolerance:g})")
+    parser.add_argument("--json", action="store_true",
+                        help="print the outcome as one JSON object")
+    record = parser.add_argument_group("recording and live view")
+    record.add_argument("--out", type=Path, default=None, metavar="PATH",
+                        help="MCAP file to record to (default: "
+                             "logs/<UTC time>_<world>_<method>.mcap)")
+    record.add_argument("--no-record", action="store_true", help="do not record")
+    record.add_argument("--live", action="store_true",
+                        help="also serve the run live over Foxglove's WebSocket protocol")
+    record.add_argument("--live-host", default="127.0.0.1", metavar="HOST",
+                        help="address the live server listens on (default: 127.0.0.1)")
+    record.add_argument("--live-port", type=common.port, default=8765, metavar="PORT",
+                        help="port of the live server (default: 8765; 0 picks a free one)")
+    record.add_argument("--live-speed", type=common.non_negative, default=1.0, metavar="X",
+                        help="pace a live run at X times real time; 0 runs unpaced "
+                             "(default: 1)")
+
+
+def summary(outcome: Outcome, rate: float, recording: Path | None) -> str:
+    """The outcome as the lines ``apf-mj run`` prints."""
+    clearance = "     n/a   (no obstacles)" if outcome.min_clearance is None else (
+        f"{outcome.min_clearance:8.3f} m")
+    head = f"{outcome.status}: {outcome.world} with the {outcome.method} field " \
+           f"({outcome.perception})"
+    if outcome.detail:
+        head += f" - {outcome.detail}"
+    return "\n".join([
+        head,
+        f"  sim time        {outcome.sim_time:8.2f} s   "
+        f"{outcome.iterations} controller updates at {rate:g} Hz",
+        f"  path length     {outcome.path_length:8.2f} m",
+        f"  min clearance   {clearance}",
+        f"  final distance  {outcome.final_distance:8.3f} m",
+        f"  wall time       {outcome.wall_time:8.2f} s   "
+        f"{outcome.realtime_factor:.0f}x real time",
+        f"  recording       {recording if recording is not None else 'off'}",
+    ])
+
+
+def execute(args: argparse.Namespace) -> int:
+    """Run the scenario; the exit code says how it ended."""
+    settings = common.settings(args)
+    with common.option("--perception"):
+        config = RunConfig(
+            control_period=1.0 / args.control_rate,
+            time_limit=args.time_limit,
+            goal_tolerance=args.goal_tolerance,
+            perception=args.perception,
+        )
+    world = common.resolve_world(args.world)
+    robot = common.robot_file(args)
+    scenario = common.load(world, robot, args.start, args.goal)
+    controller = controller_for(scenario.robot, args.method, settings)
+    opened = _observers(args, scenario.name)
+    with common.signals_end_the_run() as stop:
+        outcome = run(scenario, controller, config, opened.observers, stop)
+    if args.json:
+        record = outcome.to_dict()
+        record.update(recording=None if opened.recording is None else str(opened.recording),
+                      world_file=str(world), robot_file=str(robot),
+                      params={f: getattr(settings.apf, f) for f in ApfParams.names()},
+                      settings=settings.values(),
+                      start=[scenario.start.x, scenario.start.y, scenario.start.yaw],
+                      goal=scenario.goal.tolist())
+        print(json.dumps(record))
+    else:
+        rate = 1.0 / (config.steps_per_update(scenario.model.opt.timestep)
+                      * scenario.model.opt.timestep)
+        print(summary(outcome, rate, opened.recording))
+    if outcome.status == Status.INTERRUPTED.value:
+        return common.EXIT_TERMINATED if outcome.detail == "SIGTERM" else common.EXIT_INTERRUPTED
+    return common.EXIT_REACHED if outcome.reached else common.EXIT_NOT_REACHED
+
+
+def _observers(args: argparse.Namespace, world_name: str) -> RunObservers:
+    """Recording and live server as the options ask; files and ports opened now."""
+    record = None
+    if not args.no_record:
+        from apf_mj.record.writer import default_path
+
+        if args.out is not None:
+            record = args.out
+        else:
+            try:
+                common.DEFAULT_LOGS.mkdir(exist_ok=True)
+            except OSError as exc:
+                raise InputError(f"logs folder {common.DEFAULT_LOGS.resolve()}: cannot be "
+                                 f"created ({exc.strerror}); use --out or --no-record") from None
+            record = default_path(common.DEFAULT_LOGS, world_name, args.method)
+    live = LiveOptions(args.live_host, args.live_port, args.live_speed) if args.live else None
+    opened = run_observers(record, live)
+    if opened.live_port is not None:
+        print(f"apf-mj: serving live on ws://{args.live_host}:{opened.live_port} "
+              "(Foxglove: Open connection > Foxglove WebSocket)", file=sys.stderr)
+    return opened

@@ -1,0 +1,73 @@
+"""The observers of one run that record or serve it: one place that wires them together.
+
+Recording and the live view share one Foxglove context and one :class:`Publisher`, which builds
+each update's messages once for both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from apf_mj.sim.loop import Observer
+
+
+@dataclass(frozen=True)
+class LiveOptions:
+    """Where and how fast the live WebSocket server serves a run.
+
+    Attributes:
+        host: Address to listen on.
+        port: Port to listen on; 0 picks a free one.
+        speed: Simulated seconds per wall-clock second; 0 runs unpaced [-].
+    """
+
+    host: str = "127.0.0.1"
+    port: int = 8765
+    speed: float = 1.0
+
+
+@dataclass
+class RunObservers:
+    """The recording and live observers of a run, opened and ready.
+
+    Attributes:
+        observers: Hand these to :func:`apf_mj.sim.loop.run`, in this order.
+        recording: The MCAP file being written, or None.
+        live_port: The port the live server listens on, or None.
+    """
+
+    observers: list[Observer] = field(default_factory=list)
+    recording: Path | None = None
+    live_port: int | None = None
+
+
+def run_observers(record: Path | None = None, live: LiveOptions | None = None) -> RunObservers:
+    """Open the recording at ``record`` and start the live server, as asked.
+
+    Files and ports are opened now, so a bad path or a busy port fails before the run.
+
+    Raises:
+        InputError: The file cannot be written or the server cannot listen.
+    """
+    if record is None and live is None:
+        return RunObservers()
+    import foxglove
+
+    from apf_mj.record.topics import Publisher
+
+    context = foxglove.Context()
+    result = RunObservers([Publisher(context)])
+    if record is not None:
+        from apf_mj.record.writer import McapRecording
+
+        recorder = McapRecording(record, context)
+        result.observers.append(recorder)
+        result.recording = recorder.path
+    if live is not None:
+        from apf_mj.record.live import LiveServer
+
+        server = LiveServer(context, live.host, live.port, live.speed)
+        result.observers.append(server)
+        result.live_port = server.port
+    return result
