@@ -8,7 +8,14 @@ used to build and score worlds (never by the controller); :mod:`~apf_mj.model.re
 the shipped files.
 """
 
-from apf_mj.model.resources import builtin_worlds, default_robot, models_dir
+from apf_mj.model.resources import (
+    builtin_worlds,
+    default_robot,
+    layout_file,
+    models_dir,
+    robot_path,
+    shipped_robots,
+)
 from apf_mj.model.robot import Robot
 from apf_mj.model.world import Obstacle, Pose2D, Scenario, load_scenario
 
@@ -19,6 +26,9 @@ __all__ = [
     "Scenario",
     "builtin_worlds",
     "default_robot",
+    "layout_file",
     "load_scenario",
     "models_dir",
+    "robot_path",
+    "shipped_robots",
 ]
