@@ -7,15 +7,20 @@ the same messages.
 
 | topic | schema | rate |
 | --- | --- | --- |
-| ``/tf`` | ``foxglove.FrameTransforms``: ``world -> base_link -> laser`` | every update |
+| ``/tf`` | ``foxglove.FrameTransforms``: ``world -> base_link -> laser``, bodies | every update |
 | ``/robot/pose`` | ``foxglove.PoseInFrame`` in ``world`` | every update |
 | ``/scan`` | ``foxglove.LaserScan`` in ``laser``, no-hit beams as +inf | every update |
 | ``/apf/forces`` | ``foxglove.SceneUpdate``: attraction, repulsion, resultant | every update |
 | ``/apf/state`` | JSON ``apf_mj.ApfState`` | every update |
 | ``/wheels`` | JSON ``apf_mj.Wheels`` | every update |
 | ``/scene/obstacles`` | ``foxglove.SceneUpdate``: obstacles and goal | at start, then every 1 s |
+| ``/scene/robot`` | ``foxglove.SceneUpdate``: the robot's geoms, in its frames | as the obstacles |
 | ``/scene/path`` | ``foxglove.SceneUpdate``: the trail, <= 1000 points | 5 Hz and at the end |
 | ``/log`` | ``foxglove.Log``: start, mode changes, the end | on events |
+
+Every body of the robot below its root has a frame on ``/tf`` (``base_link -> left_wheel``...),
+turning with its joint; ``/scene/robot`` draws the robot's geoms in those frames
+(:mod:`~apf_mj.record.robot_scene`).
 """
 
 from __future__ import annotations
@@ -60,6 +65,7 @@ from foxglove.messages import (
 from apf_mj.model.world import Obstacle, Scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.nav.drive import WheelSpeeds
+from apf_mj.record.robot_scene import RobotScene
 from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
 from apf_mj.sim.sensing import read_ranges
 
@@ -86,6 +92,7 @@ TOPIC_SCHEMAS = {
     "/robot/pose": "foxglove.PoseInFrame",
     "/scan": "foxglove.LaserScan",
     "/scene/obstacles": "foxglove.SceneUpdate",
+    "/scene/robot": "foxglove.SceneUpdate",
     "/scene/path": "foxglove.SceneUpdate",
     "/apf/forces": "foxglove.SceneUpdate",
     "/apf/state": "apf_mj.ApfState",
@@ -213,6 +220,7 @@ class Publisher:
         self._pose = PoseInFrameChannel("/robot/pose", context=context)
         self._scan = LaserScanChannel("/scan", context=context)
         self._obstacles = SceneUpdateChannel("/scene/obstacles", context=context)
+        self._robot = SceneUpdateChannel("/scene/robot", context=context)
         self._path = SceneUpdateChannel("/scene/path", context=context)
         self._forces = SceneUpdateChannel("/apf/forces", context=context)
         self._state = _json_channel("/apf/state", STATE_SCHEMA, context)
@@ -230,6 +238,7 @@ class Publisher:
         bearings = robot.ray_bearings
         self._scan_angles = (float(bearings[0]), float(bearings[-1]))
         self._laser = _vec(*robot.ray_origin)
+        self._robot_scene = RobotScene.from_model(scenario.model, robot)
         self._scene_due = 0.0
         self._path_due = 0.0
         self._trail: list[Point3] = []
@@ -242,7 +251,8 @@ class Publisher:
         self.log(0.0, LogLevel.Info,
                  f"start: world {scenario.name}, method {controller.method}, "
                  f"{config.perception} perception, start ({s.x:g}, {s.y:g}, yaw {s.yaw:.3f}), "
-                 f"goal ({scenario.goal[0]:g}, {scenario.goal[1]:g})")
+                 f"goal ({scenario.goal[0]:g}, {scenario.goal[1]:g})"
+                 + "".join(f"; {note}" for note in self._robot_scene.notes))
 
     def on_step(self, info: StepInfo) -> None:
         """Publish one controller update."""
@@ -257,6 +267,7 @@ class Publisher:
                            translation=_vec(*xpos), rotation=_quat(xquat)),
             FrameTransform(timestamp=ts, parent_frame_id=BASE_FRAME, child_frame_id=SCAN_FRAME,
                            translation=self._laser, rotation=IDENTITY),
+            *self._robot_scene.transforms(data, ts),
         ]), log_time=ns)
         self._pose.log(PoseInFrame(timestamp=ts, frame_id=WORLD_FRAME, pose=base_pose),
                        log_time=ns)
@@ -389,3 +400,4 @@ class Publisher:
                                  color=_color(1, 1, 1), text="goal")],
         ))
         self._obstacles.log(SceneUpdate(entities=entities), log_time=ns)
+        self._robot.log(self._robot_scene.update(ts), log_time=ns)

@@ -97,25 +97,25 @@
       <body name="front_left_wheel" pos="0.131 0.1878 0.0345">
         <joint name="front_left_wheel_joint" class="wheel"/>
         <geom name="front_left_wheel" class="wheel"/>
-        <geom name="front_left_hub" class="visual" type="cylinder" size="0.05 0.021" zaxis="0 1 0"
+        <geom name="front_left_spoke" class="visual" type="box" size="0.07 0.021 0.012"
           rgba="0.95 0.75 0.1 1"/>
       </body>
       <body name="rear_left_wheel" pos="-0.131 0.1878 0.0345">
         <joint name="rear_left_wheel_joint" class="wheel"/>
         <geom name="rear_left_wheel" class="wheel"/>
-        <geom name="rear_left_hub" class="visual" type="cylinder" size="0.05 0.021" zaxis="0 1 0"
+        <geom name="rear_left_spoke" class="visual" type="box" size="0.07 0.021 0.012"
           rgba="0.95 0.75 0.1 1"/>
       </body>
       <body name="front_right_wheel" pos="0.131 -0.1878 0.0345">
         <joint name="front_right_wheel_joint" class="wheel"/>
         <geom name="front_right_wheel" class="wheel"/>
-        <geom name="front_right_hub" class="visual" type="cylinder" size="0.05 0.021" zaxis="0 1 0"
+        <geom name="front_right_spoke" class="visual" type="box" size="0.07 0.021 0.012"
           rgba="0.95 0.75 0.1 1"/>
       </body>
       <body name="rear_right_wheel" pos="-0.131 -0.1878 0.0345">
         <joint name="rear_right_wheel_joint" class="wheel"/>
         <geom name="rear_right_wheel" class="wheel"/>
-        <geom name="rear_right_hub" class="visual" type="cylinder" size="0.05 0.021" zaxis="0 1 0"
+        <geom name="rear_right_spoke" class="visual" type="box" size="0.07 0.021 0.012"
           rgba="0.95 0.75 0.1 1"/>
       </body>
     </body>

@@ -1,0 +1,206 @@
+"""The robot in Foxglove: its geoms on /scene/robot and its bodies' frames on /tf."""
+
+from __future__ import annotations
+
+import math
+
+import foxglove
+import mujoco
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap.records import Schema
+from mcap_protobuf.decoder import DecoderFactory
+
+from apf_mj.model.resources import builtin_worlds, robot_path, shipped_robots
+from apf_mj.model.world import load_scenario
+from apf_mj.nav.methods import make_controller
+from apf_mj.record.robot_scene import RobotScene
+from apf_mj.record.topics import Publisher, stamp
+from apf_mj.record.writer import McapRecording
+from apf_mj.sim.loop import RunConfig, run
+
+# A robot that meets the contract with every kind of geom: a capsule mast, an ellipsoid, a mesh,
+# a helper in group 4, and a material colour.
+ODD_ROBOT = """
+<mujoco model="odd">
+  <compiler angle="radian" autolimits="true"/>
+  <custom><numeric name="wheel_accel_limit" data="30"/></custom>
+  <asset>
+    <material name="blue" rgba="0 0 1 1"/>
+    <mesh name="wedge" vertex="0 0 0  0.1 0 0  0 0.1 0  0 0 0.1"/>
+  </asset>
+  <worldbody>
+    <body name="chassis" pos="0 0 0.05">
+      <freejoint name="root"/>
+      <geom name="chassis" type="box" size="0.1 0.08 0.03" rgba="0.8 0.1 0.1 1" mass="2"/>
+      <geom name="mast" type="capsule" size="0.02 0.05" pos="0 0 0.1" material="blue"
+        contype="0" conaffinity="0" group="2"/>
+      <geom name="dome" type="ellipsoid" size="0.03 0.02 0.01" pos="0.05 0 0.04"
+        contype="0" conaffinity="0" group="2" rgba="0 1 0 1"/>
+      <geom name="badge" type="mesh" mesh="wedge" pos="-0.05 0 0.03" contype="0" conaffinity="0"
+        group="2" rgba="1 1 0 1"/>
+      <geom name="helper" type="box" size="0.2 0.2 0.2" contype="0" conaffinity="0" group="4"/>
+      <geom name="ghost" type="sphere" size="0.05" contype="0" conaffinity="0" rgba="1 1 1 0"/>
+      <geom name="footprint" type="box" size="0.12 0.12 0.05" contype="0" conaffinity="0"
+        group="4" density="0"/>
+      <site name="ray" pos="0 0 0.2" zaxis="1 0 0"/>
+      <body name="left_wheel" pos="0 0.1 0">
+        <joint name="left_wheel_joint" type="hinge" axis="0 1 0"/>
+        <geom name="left_wheel" type="cylinder" size="0.05 0.01" zaxis="0 1 0" mass="0.1"/>
+      </body>
+      <body name="right_wheel" pos="0 -0.1 0">
+        <joint name="right_wheel_joint" type="hinge" axis="0 1 0"/>
+        <geom name="right_wheel" type="cylinder" size="0.05 0.01" zaxis="0 1 0" mass="0.1"/>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <velocity name="left_wheel" joint="left_wheel_joint" kv="1" ctrlrange="-10 10"/>
+    <velocity name="right_wheel" joint="right_wheel_joint" kv="1" ctrlrange="-10 10"/>
+  </actuator>
+  <sensor><rangefinder name="ray" site="ray" cutoff="5"/></sensor>
+</mujoco>
+"""
+
+
+_SCHEMA_IDS: dict[str, int] = {}
+
+
+def decoded(message):
+    """A foxglove-sdk message as the protobuf object a reader decodes (the SDK's have no fields)."""
+    schema = message.get_schema()
+    record = Schema(id=_SCHEMA_IDS.setdefault(schema.name, len(_SCHEMA_IDS) + 1),
+                    name=schema.name, encoding=schema.encoding, data=schema.data)
+    return DecoderFactory().decoder_for("protobuf", record)(message.encode())
+
+
+def _unit(q) -> bool:
+    return math.isclose(q.x**2 + q.y**2 + q.z**2 + q.w**2, 1.0, rel_tol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def odd(tmp_path_factory):
+    path = tmp_path_factory.mktemp("robot") / "odd.xml"
+    path.write_text(ODD_ROBOT)
+    scenario = load_scenario(builtin_worlds()["empty"], path)
+    return scenario, RobotScene.from_model(scenario.model, scenario.robot)
+
+
+def test_every_geom_kind_keeps_its_shape_and_colour(odd):
+    _, scene = odd
+    parts = {p.name: p for p in scene.parts}
+    assert set(parts) == {"chassis", "mast", "dome", "badge", "left_wheel", "right_wheel"}
+    assert parts["chassis"].kind == "box" and parts["chassis"].size == pytest.approx((0.2, 0.16,
+                                                                                      0.06))
+    assert parts["chassis"].rgba == pytest.approx((0.8, 0.1, 0.1, 1.0))
+    assert parts["mast"].kind == "capsule" and parts["mast"].rgba == pytest.approx((0, 0, 1, 1))
+    assert parts["dome"].size == pytest.approx((0.06, 0.04, 0.02))
+    assert parts["badge"].kind == "bounds"
+    assert scene.notes == ("geom 'badge' (mesh) is drawn as its bounding box",)
+    assert parts["left_wheel"].frame == "left_wheel" and parts["chassis"].frame == "base_link"
+
+
+def test_scene_update_is_locked_to_the_robots_frames(odd):
+    _, scene = odd
+    update = decoded(scene.update(stamp(1.5)[0]))
+    entities = {e.id: e for e in update.entities}
+    assert set(entities) == {"robot/base_link", "robot/left_wheel", "robot/right_wheel"}
+    base = entities["robot/base_link"]
+    assert base.frame_locked and base.frame_id == "base_link"
+    # The capsule is a cylinder with a sphere on each end: 0.1 m apart, centred on the mast.
+    assert len(base.cylinders) == 1 and len(base.spheres) == 3  # two ends and the ellipsoid
+    ends = sorted(s.pose.position.z for s in base.spheres if s.size.x == pytest.approx(0.04))
+    assert ends == pytest.approx([0.05, 0.15])
+    assert [m.value for m in base.metadata] == list(scene.notes)
+    for entity in update.entities:
+        for prim in [*entity.cubes, *entity.cylinders, *entity.spheres]:
+            assert _unit(prim.pose.orientation)  # Quaternion() would default to w=0
+            assert prim.color.a > 0  # Color() would default to alpha 0
+
+
+def test_wheel_frames_turn_with_their_joints(odd):
+    scenario, scene = odd
+    model, robot = scenario.model, scenario.robot
+    data = scenario.make_data()
+    joint = model.actuator_trnid[robot.actuators[0], 0]
+    data.qpos[model.jnt_qposadr[joint]] = 0.7
+    mujoco.mj_forward(model, data)
+    tf = {t.child_frame_id: t for t in map(decoded, scene.transforms(data, stamp(0)[0]))}
+    assert {t.parent_frame_id for t in tf.values()} == {"base_link"}
+    left = tf["left_wheel"]
+    assert (left.translation.x, left.translation.y, left.translation.z) == pytest.approx(
+        (0, 0.1, 0), abs=1e-9)
+    q = left.rotation
+    assert (q.w, q.x, q.y, q.z) == pytest.approx((math.cos(0.35), 0, math.sin(0.35), 0),
+                                                 abs=1e-9)
+    assert tf["right_wheel"].rotation.w == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("name", sorted(shipped_robots()))
+def test_every_shipped_robot_draws_its_chassis_and_wheels(name):
+    scenario = load_scenario(builtin_worlds()["empty"], robot_path(name))
+    model, robot = scenario.model, scenario.robot
+    scene = RobotScene.from_model(model, robot)
+    names = {p.name for p in scene.parts}
+    assert "chassis" in names and "footprint" not in names
+    frames = {p.frame for p in scene.parts}
+    assert "base_link" in frames
+    assert {link.frame for link in scene.links} == {
+        model.body(b).name.removeprefix(robot.prefix) for b in robot.bodies if b != robot.body}
+    assert any(p.frame.endswith("wheel") and p.kind == "cylinder" for p in scene.parts)
+    assert scene.notes == ()
+
+
+def _read(path):
+    messages: dict[str, list] = {}
+    with path.open("rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, channel, message, proto in reader.iter_decoded_messages(
+                topics=["/tf", "/scene/robot", "/scene/obstacles"]):
+            messages.setdefault(channel.topic, []).append((message.log_time, proto))
+    return messages
+
+
+@pytest.fixture(scope="module")
+def jackal_recording(tmp_path_factory):
+    path = tmp_path_factory.mktemp("rec") / "jackal.mcap"
+    scenario = load_scenario(builtin_worlds()["empty"], robot_path("jackal"))
+    controller = make_controller("modified", scenario.robot.drive, scenario.robot.radius)
+    context = foxglove.Context()
+    run(scenario, controller, RunConfig(time_limit=2.5),
+        [Publisher(context), McapRecording(path, context)])
+    return scenario, _read(path)
+
+
+def test_recording_carries_the_robot_scene_like_the_obstacles(jackal_recording):
+    _, messages = jackal_recording
+    robot = [t for t, _ in messages["/scene/robot"]]
+    assert robot == [t for t, _ in messages["/scene/obstacles"]]
+    assert robot[0] == 0 and len(robot) >= 3
+    _, update = messages["/scene/robot"][0]
+    entities = {e.id: e for e in update.entities}
+    assert set(entities) == {"robot/base_link", "robot/front_left_wheel", "robot/rear_left_wheel",
+                             "robot/front_right_wheel", "robot/rear_right_wheel"}
+    chassis = entities["robot/base_link"].cubes[0]
+    assert (chassis.size.x, chassis.size.y, chassis.size.z) == pytest.approx((0.42, 0.31, 0.184))
+    wheel = entities["robot/front_left_wheel"].cylinders[0]
+    assert (wheel.size.x, wheel.size.z) == pytest.approx((0.196, 0.04))
+    assert _unit(wheel.pose.orientation) and wheel.color.a == 1.0
+
+
+def test_recorded_wheels_roll_as_far_as_the_robot_drives(jackal_recording):
+    scenario, messages = jackal_recording
+    angles, positions = [], []
+    for _, tf in messages["/tf"]:
+        frames = {t.child_frame_id: t for t in tf.transforms}
+        assert frames["front_left_wheel"].parent_frame_id == "base_link"
+        assert all(_unit(t.rotation) for t in tf.transforms)
+        q = frames["front_left_wheel"].rotation
+        angles.append(2 * math.atan2(q.y, q.w))  # a turn about the wheel's y axis
+        base = frames["base_link"].translation
+        positions.append((base.x, base.y))
+    rolled = np.sum(np.abs(np.diff(np.unwrap(angles)))) * scenario.robot.drive.wheel_radius
+    driven = np.sum(np.hypot(*np.diff(np.array(positions), axis=0).T))
+    assert driven > 1.0
+    assert rolled == pytest.approx(driven, rel=0.1)
