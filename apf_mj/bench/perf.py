@@ -32,7 +32,7 @@ import numpy as np
 from apf_mj.errors import InputError
 from apf_mj.model.world import Scenario, load_scenario
 from apf_mj.nav.methods import Settings, controller_for
-from apf_mj.sim.loop import Outcome, RunConfig, _advance, make_perception, run
+from apf_mj.sim.loop import Outcome, RunConfig, make_perception, run, step_period
 from apf_mj.sim.sensing import Clearance
 
 
@@ -77,7 +77,7 @@ def _physics(scenario: Scenario, duration: float, config: RunConfig, every: bool
         0.4 * robot.drive.max_wheel_speed
     started = time.perf_counter()
     for _ in range(updates):
-        _advance(model, data, nstep, every)
+        step_period(model, data, nstep, every)
     seconds = time.perf_counter() - started
     return CaseResult(seconds, updates * nstep, float(data.time))
 
@@ -133,8 +133,7 @@ def _breakdown(scenario: Scenario, duration: float, config: RunConfig, method: s
     robot = scenario.robot
     controller = controller_for(robot, method, settings)
     probe = Clearance(scenario)
-    reach = controller.params.rho0 + controller.radius
-    sensing = _Timed(make_perception(scenario, config, probe, reach), "sense")
+    sensing = _Timed(make_perception(scenario, config, probe, controller.reach), "sense")
     steering = _Timed(controller, "update")
     run(scenario, steering, _lasting(config, duration),  # type: ignore[arg-type]
         perception=sensing)

@@ -107,6 +107,11 @@ class Controller:
         """The field function this controller follows."""
         return field_method(self.method)
 
+    @property
+    def reach(self) -> float:
+        """How far from the robot's centre obstacles matter to the field [m]."""
+        return self.params.rho0 + self.radius
+
     def reset(self) -> None:
         """Forget the previous command: the robot is at rest."""
         self._wheels = WheelSpeeds(0.0, 0.0)

@@ -30,9 +30,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
 
-import mujoco
 import numpy as np
 
 from apf_mj.errors import ParameterError
@@ -40,9 +38,9 @@ from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Command, Controller, steer
 from apf_mj.nav.drive import Twist, WheelSpeeds
 from apf_mj.nav.fields import Field, classic_forces, modified_forces
-from apf_mj.nav.perception import grow
+from apf_mj.nav.perception import Percept, grow
 from apf_mj.nav.stacking import stack
-from apf_mj.sim.loop import _SENSORS_OFF, Episode, Observer, Outcome, RunConfig, StepInfo
+from apf_mj.sim.loop import Episode, Observation, Observer, Outcome, RunConfig, step_runs
 from apf_mj.sim.sensing import RangefinderPerception
 
 KERNELS = {"classic": classic_forces, "modified": modified_forces}
@@ -56,10 +54,12 @@ def run_batch(
     observers: Sequence[Sequence[Observer]] | None = None,
     threads: int | None = None,
     on_done: Callable[[int, Outcome], None] | None = None,
+    stop: Callable[[], str | None] | None = None,
 ) -> list[Outcome]:
     """Run every scenario to its end with its controller, all runs stepped together.
 
-    As :func:`~apf_mj.sim.loop.run` for each pair, with the same outcome.
+    As :func:`~apf_mj.sim.loop.run` for each pair, with the same outcome, through the same loop
+    (:func:`~apf_mj.sim.loop.step_runs`).
 
     Args:
         scenarios: The runs; one robot (the same robot file) for all. Each run needs its own
@@ -71,6 +71,8 @@ def run_batch(
         observers: Per run, the observers told of its start, updates and outcome.
         threads: Threads stepping the physics (default: the CPUs this process may use).
         on_done: Called with a run's index and outcome as it ends.
+        stop: Asked after every update; a non-empty answer ends every run still going as
+            ``interrupted``.
 
     Returns:
         The outcomes, in the order of ``scenarios``.
@@ -80,89 +82,73 @@ def run_batch(
             not match, runs of different robots, a shared scenario, or a perception other
             than the rangefinders.
     """
-    runs = len(scenarios)
     _check(scenarios, controllers, config, observers)
-    if runs == 0:
+    if not scenarios:
         return []
     watchers = [list(o) for o in observers] if observers is not None else [[] for _ in scenarios]
-    robot = scenarios[0].robot
-    outline = controllers[0].outline
-    method = controllers[0].method
-    kernel = KERNELS[method]
-    perception = RangefinderPerception(robot)
-    apf = stack([c.params for c in controllers])
-    heading = stack([c.heading.capped(c.drive.max_speed) for c in controllers])
-    # The drive's geometry is read from each compiled model and may differ in the last bits.
-    drive = stack([c.drive for c in controllers])
-    safety = stack([c.safety for c in controllers])
-    goals = np.array([s.goal for s in scenarios], dtype=float).reshape(runs, 2)
     episodes = [Episode(s, config) for s in scenarios]
     for scenario, controller, mine in zip(scenarios, controllers, watchers, strict=True):
         controller.reset()
         for observer in mine:
             observer.on_start(scenario, controller, config)
-    wheels = np.zeros((runs, 2))
-    outcomes: list[Outcome | None] = [None] * runs
-    live = np.arange(runs)
-    workers = threads or len(os.sched_getaffinity(0))
-    dt = episodes[0].dt
+    drivers = FieldBatch(scenarios, controllers, episodes)
+    return step_runs(episodes, drivers, [c.method for c in controllers], watchers, stop,
+                     threads or len(os.sched_getaffinity(0)), on_done)
 
-    def finish(i: int) -> None:
-        outcomes[i] = episodes[i].outcome(method)
-        for observer in watchers[i]:
-            observer.on_end(outcomes[i])
-        if on_done is not None:
-            on_done(int(i), outcomes[i])
 
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        shown = -1
-        while len(live):
-            if len(live) != shown:  # runs only ever leave: take their parameters anew then
-                shown = len(live)
-                now = (goals[live], apf.take(live), heading.take(live), drive.take(live),
-                       safety.take(live))
-            goal, apf_now, heading_now, drive_now, safety_now = now
-            observed = [episodes[i].observe() for i in live]
-            position = np.array([o[0] for o in observed])
-            yaw = np.array([o[1] for o in observed])
-            scans = perception.scan_many([episodes[i].data for i in live])
-            points, owner = scans.obstacles
-            grown = grow(points, position[owner], yaw[owner], outline)
-            forces = kernel(position, goal, grown, owner, apf_now)
-            hit = np.isfinite(scans.hits[..., 0])
-            v, omega, command = steer(forces.total, position, yaw, goal, grown, owner,
-                                      heading_now, drive_now, outline, wheels[live], dt,
-                                      scans.hits[hit], np.nonzero(hit)[0], safety_now)
-            wheels[live] = command
-            going = []
-            for j, i in enumerate(live):
-                episode = episodes[i]
-                if watchers[i]:
-                    mine = owner == j
-                    done = Command(Field(forces.attractive[j], forces.repulsive[j]),
-                                   Twist(float(v[j]), float(omega[j])),
-                                   WheelSpeeds(float(command[j, 0]), float(command[j, 1])),
-                                   grown[mine])
-                    info = StepInfo(episode.iteration, float(episode.data.time),
-                                    observed[j][0], observed[j][1], observed[j][2],
-                                    observed[j][3], scans.percept(j), done,
-                                    episode.measured(), episode.data)
-                episode.command(command[j], "field")
-                for observer in watchers[i]:
-                    observer.on_step(info)
-                if episode.judge(observed[j][0], observed[j][2]):
-                    finish(i)
-                else:
-                    going.append(i)
-            _advance_all(pool, workers, [episodes[i] for i in going])
-            still = []
-            for i in going:
-                if episodes[i].diverged():
-                    finish(i)
-                else:
-                    still.append(i)
-            live = np.array(still, dtype=np.intp)
-    return outcomes  # type: ignore[return-value]
+class FieldBatch:
+    """One vectorised field controller for many runs: the :class:`Drivers` of a batch."""
+
+    def __init__(self, scenarios: Sequence[Scenario], controllers: Sequence[Controller],
+                 episodes: Sequence[Episode]) -> None:
+        """Stack the runs' parameters; every run starts at rest."""
+        runs = len(scenarios)
+        self.episodes = episodes
+        self.outline = controllers[0].outline
+        self.kernel = KERNELS[controllers[0].method]
+        self.perception = RangefinderPerception(scenarios[0].robot)
+        self.apf = stack([c.params for c in controllers])
+        self.heading = stack([c.heading.capped(c.drive.max_speed) for c in controllers])
+        # The drive's geometry is read from each compiled model and may differ in the last bits.
+        self.drive = stack([c.drive for c in controllers])
+        self.safety = stack([c.safety for c in controllers])
+        self.goals = np.array([s.goal for s in scenarios], dtype=float).reshape(runs, 2)
+        self.wheels = np.zeros((runs, 2))
+        self.dt = episodes[0].dt
+        self._shown: tuple[int, ...] = ()
+        self._now: tuple = ()
+
+    def update(self, live: Sequence[int], observed: Sequence[Observation], told: Sequence[bool]
+               ) -> tuple[np.ndarray, list[str], list[tuple[Percept, Command] | None]]:
+        """Scan, field, steer and limit every live run in one pass of vectorised kernels."""
+        index = np.asarray(live, dtype=np.intp)
+        if tuple(live) != self._shown:  # runs only ever leave: take their parameters anew then
+            self._shown = tuple(live)
+            self._now = (self.goals[index], self.apf.take(index), self.heading.take(index),
+                         self.drive.take(index), self.safety.take(index))
+        goal, apf_now, heading_now, drive_now, safety_now = self._now
+        position = np.array([o[0] for o in observed])
+        yaw = np.array([o[1] for o in observed])
+        scans = self.perception.scan_many([self.episodes[i].data for i in live])
+        points, owner = scans.obstacles
+        grown = grow(points, position[owner], yaw[owner], self.outline)
+        forces = self.kernel(position, goal, grown, owner, apf_now)
+        hit = np.isfinite(scans.hits[..., 0])
+        v, omega, command = steer(forces.total, position, yaw, goal, grown, owner,
+                                  heading_now, drive_now, self.outline, self.wheels[index],
+                                  self.dt, scans.hits[hit], np.nonzero(hit)[0], safety_now)
+        self.wheels[index] = command
+        seen: list[tuple[Percept, Command] | None] = []
+        for j in range(len(live)):
+            if not told[j]:
+                seen.append(None)
+                continue
+            done = Command(Field(forces.attractive[j], forces.repulsive[j]),
+                           Twist(float(v[j]), float(omega[j])),
+                           WheelSpeeds(float(command[j, 0]), float(command[j, 1])),
+                           grown[owner == j])
+            seen.append((scans.percept(j), done))
+        return command, ["field"] * len(live), seen
 
 
 def batchable(controller: Controller) -> bool:
@@ -197,32 +183,3 @@ def _check(scenarios: Sequence[Scenario], controllers: Sequence[Controller], con
     if len({config.steps_per_update(s.model.opt.timestep) * s.model.opt.timestep
             for s in scenarios}) != 1:
         raise ParameterError("batched runs must share one control period in physics steps")
-
-
-def _advance_all(pool: ThreadPoolExecutor, workers: int, episodes: Sequence[Episode]) -> None:
-    """Advance every episode one control period: sensors off, then on for the last step."""
-    if not episodes:
-        return
-    models = [e.scenario.model for e in episodes]
-    flags = [m.opt.disableflags for m in models]
-    chunks = [episodes[k::workers] for k in range(min(workers, len(episodes)))]
-
-    def step(chunk: Sequence[Episode], last: bool) -> None:
-        for e in chunk:
-            mujoco.mj_step(e.scenario.model, e.data, 1 if last else e.nstep - 1)
-
-    def each(last: bool) -> None:
-        if len(chunks) == 1:
-            step(chunks[0], last)
-        else:
-            list(pool.map(step, chunks, [last] * len(chunks)))
-
-    if episodes[0].nstep > 1:
-        for model, flag in zip(models, flags, strict=True):
-            model.opt.disableflags = flag | _SENSORS_OFF
-        try:
-            each(last=False)
-        finally:
-            for model, flag in zip(models, flags, strict=True):
-                model.opt.disableflags = flag
-    each(last=True)

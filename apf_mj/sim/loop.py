@@ -1,8 +1,12 @@
 """The closed loop: physics, sensing, control, and when a run ends.
 
-Every control period the loop reads the sensors, asks the controller for wheel speeds, writes
-them to the actuators and advances the physics by the period's steps in one ``mj_step`` call.
-Observers see every update and the outcome; the loop does not know what they do with them.
+Every control period the loop reads the sensors, asks for wheel speeds, writes them to the
+actuators and advances the physics by the period's steps in one ``mj_step`` call. Observers see
+every update and the outcome; the loop does not know what they do with them.
+
+There is one loop, :func:`step_runs`, for one run or many: :func:`run` steps one run with its
+controller; :func:`apf_mj.sim.batch.run_batch` steps many with one vectorised controller. Both
+end runs, stop on request and tell observers in the same way.
 """
 
 from __future__ import annotations
@@ -10,6 +14,7 @@ from __future__ import annotations
 import math
 import time as wallclock
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass
 from enum import StrEnum
 from typing import NamedTuple, Protocol
@@ -154,6 +159,11 @@ class Observer(Protocol):
         """Called once, with the outcome."""
 
 
+Observation = tuple[np.ndarray, float, float, float]
+"""What a run's bookkeeping sees at an update: position (2,) [m], yaw [rad], goal distance [m]
+and exact clearance [m]."""
+
+
 def make_perception(scenario: Scenario, config: RunConfig, clearance: Clearance,
                     reach: float) -> Perception:
     """The perception ``config`` asks for."""
@@ -174,23 +184,6 @@ def _warning(data: mujoco.MjData) -> str | None:
     if not raised.any():
         return None
     return _WARNING_NAMES[int(np.flatnonzero(raised)[0])]
-
-
-_SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
-
-
-def _advance(model: mujoco.MjModel, data: mujoco.MjData, nstep: int, every: bool) -> None:
-    """Step ``nstep`` times; unless ``every``, with the sensors on in the last step only."""
-    if every or nstep == 1:
-        mujoco.mj_step(model, data, nstep)
-        return
-    flags = model.opt.disableflags
-    model.opt.disableflags = flags | _SENSORS_OFF
-    try:
-        mujoco.mj_step(model, data, nstep - 1)
-    finally:
-        model.opt.disableflags = flags
-    mujoco.mj_step(model, data, 1)
 
 
 class Episode:
@@ -221,7 +214,7 @@ class Episode:
         self._progress = ProgressMonitor(config.stuck_window, config.stuck_progress)
         self._motion = MotionMonitor(config.stuck_window, config.stuck_motion)
 
-    def observe(self) -> tuple[np.ndarray, float, float, float]:
+    def observe(self) -> Observation:
         """Position (2,) [m], yaw [rad], goal distance [m] and exact clearance [m] now."""
         position, yaw = self.scenario.robot.pose(self.data)
         step, to_goal = position - self._previous, self.scenario.goal - position
@@ -301,6 +294,198 @@ class Episode:
         )
 
 
+SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+"""The ``disableflags`` bit that turns the sensors off for the steps nobody reads."""
+
+
+def step_period(model: mujoco.MjModel, data: mujoco.MjData, nstep: int, every: bool = False
+                ) -> None:
+    """Step one run ``nstep`` times; unless ``every``, with the sensors on in the last only."""
+    if every or nstep == 1:
+        mujoco.mj_step(model, data, nstep)
+        return
+    flags = model.opt.disableflags
+    model.opt.disableflags = flags | SENSORS_OFF
+    try:
+        mujoco.mj_step(model, data, nstep - 1)
+    finally:
+        model.opt.disableflags = flags
+    mujoco.mj_step(model, data, 1)
+
+
+def advance(episodes: Sequence[Episode], every: bool = False,
+            pool: ThreadPoolExecutor | None = None, workers: int = 1) -> None:
+    """Advance every episode one control period.
+
+    Unless ``every``, the sensors are off for all but the last physics step of the period, the
+    only one whose readings the controller uses. ``mj_step`` releases the GIL, so with a
+    ``pool`` of several ``workers`` the episodes step on separate cores.
+    """
+    if len(episodes) == 1:
+        one = episodes[0]
+        step_period(one.scenario.model, one.data, one.nstep, every)
+        return
+    if not episodes:
+        return
+    chunks = [episodes[k::workers] for k in range(min(workers, len(episodes)))]
+
+    def step(chunk: Sequence[Episode], last: bool) -> None:
+        for e in chunk:
+            nstep = e.nstep if every else (1 if last else e.nstep - 1)
+            mujoco.mj_step(e.scenario.model, e.data, nstep)
+
+    def each(last: bool) -> None:
+        if len(chunks) == 1 or pool is None:
+            for chunk in chunks:
+                step(chunk, last)
+        else:
+            list(pool.map(step, chunks, [last] * len(chunks)))
+
+    if every or episodes[0].nstep == 1:
+        each(last=True)
+        return
+    models = [e.scenario.model for e in episodes]
+    flags = [m.opt.disableflags for m in models]
+    for model, flag in zip(models, flags, strict=True):
+        model.opt.disableflags = flag | SENSORS_OFF
+    try:
+        each(last=False)
+    finally:
+        for model, flag in zip(models, flags, strict=True):
+            model.opt.disableflags = flag
+    each(last=True)
+
+
+class Drivers(Protocol):
+    """What turns the runs' state into wheel commands at each controller update."""
+
+    def update(self, live: Sequence[int], observed: Sequence[Observation], told: Sequence[bool]
+               ) -> tuple[np.ndarray, list[str], list[tuple[Percept, Command] | None]]:
+        """The commands of the runs ``live`` (indices into the episodes).
+
+        Args:
+            live: The runs still going.
+            observed: Each live run's :meth:`Episode.observe`.
+            told: Whether each live run has observers (the percept and command it needs).
+
+        Returns:
+            Wheel speeds (n, 2) [rad/s], each run's mode, and for each run that has observers
+            its percept and command (None for the others).
+        """
+        ...  # pragma: no cover
+
+
+class ControllerDrivers:
+    """Each run's own controller and perception, one run after the other."""
+
+    def __init__(self, episodes: Sequence[Episode], controllers: Sequence[Controller],
+                 perceptions: Sequence[Perception]) -> None:
+        """Drive ``episodes[i]`` with ``controllers[i]`` through ``perceptions[i]``."""
+        self.episodes, self.controllers, self.perceptions = episodes, controllers, perceptions
+
+    def update(self, live: Sequence[int], observed: Sequence[Observation], told: Sequence[bool]
+               ) -> tuple[np.ndarray, list[str], list[tuple[Percept, Command] | None]]:
+        """Sense and update each live run's controller."""
+        wheels = np.empty((len(live), 2))
+        modes: list[str] = []
+        seen: list[tuple[Percept, Command] | None] = []
+        for j, i in enumerate(live):
+            episode = self.episodes[i]
+            position, yaw = observed[j][0], observed[j][1]
+            percept = self.perceptions[i].sense(episode.data)
+            command = self.controllers[i].update(position, yaw, episode.scenario.goal, percept,
+                                                 episode.dt)
+            wheels[j] = command.wheels
+            modes.append(command.mode)
+            seen.append((percept, command))
+        return wheels, modes, seen
+
+
+def step_runs(
+    episodes: Sequence[Episode],
+    drivers: Drivers,
+    methods: Sequence[str],
+    observers: Sequence[Sequence[Observer]],
+    stop: Callable[[], str | None] | None = None,
+    threads: int = 1,
+    on_done: Callable[[int, Outcome], None] | None = None,
+) -> list[Outcome]:
+    """The loop of every run: sense, command, tell the observers, judge, step the physics.
+
+    One run or many: every live run is updated, then every run still going advances one
+    control period (on ``threads`` threads), until each has ended. Observers must already have
+    been told of the start.
+
+    Args:
+        episodes: The runs, each from its start.
+        drivers: What commands the runs.
+        methods: Each run's method name, for its outcome.
+        observers: Per run, the observers told of its updates and outcome.
+        stop: Asked after each update's observers; a non-empty answer (such as ``SIGTERM``)
+            ends every run still going as ``interrupted`` there.
+        threads: Physics threads.
+        on_done: Told each run's index and outcome as it ends.
+
+    Returns:
+        The outcomes, in the order of ``episodes``. A Ctrl-C (``KeyboardInterrupt``) ends the
+        runs still going as ``interrupted``, and their observers still see the end.
+    """
+    outcomes: list[Outcome | None] = [None] * len(episodes)
+    every = episodes[0].config.sense_every_step if episodes else False
+
+    def finish(i: int) -> None:
+        outcome = episodes[i].outcome(methods[i])
+        outcomes[i] = outcome
+        for observer in observers[i]:
+            observer.on_end(outcome)
+        if on_done is not None:
+            on_done(i, outcome)
+
+    live = list(range(len(episodes)))
+    pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 and len(live) > 1 else None
+    try:
+        while live:
+            observed = [episodes[i].observe() for i in live]
+            told = [bool(observers[i]) for i in live]
+            wheels, modes, seen = drivers.update(live, observed, told)
+            going, reason, asked = [], None, False
+            for j, i in enumerate(live):
+                episode = episodes[i]
+                info = None
+                if told[j]:
+                    percept, command = seen[j]  # type: ignore[misc]
+                    info = StepInfo(episode.iteration, float(episode.data.time), *observed[j],
+                                    percept, command, episode.measured(), episode.data)
+                episode.command(wheels[j], modes[j])
+                for observer in observers[i]:
+                    observer.on_step(info)  # type: ignore[arg-type]
+                if not asked:
+                    reason, asked = (stop() if stop is not None else None), True
+                if reason:
+                    episode.end(Status.INTERRUPTED, reason)
+                    finish(i)
+                elif episode.judge(observed[j][0], observed[j][2]):
+                    finish(i)
+                else:
+                    going.append(i)
+            advance([episodes[i] for i in going], every, pool, threads)
+            live = []
+            for i in going:
+                if episodes[i].diverged():
+                    finish(i)
+                else:
+                    live.append(i)
+    except KeyboardInterrupt:
+        for i, outcome in enumerate(outcomes):
+            if outcome is None:
+                episodes[i].end(Status.INTERRUPTED, "SIGINT")
+                finish(i)
+    finally:
+        if pool is not None:
+            pool.shutdown()
+    return outcomes  # type: ignore[return-value]
+
+
 def run(
     scenario: Scenario,
     controller: Controller,
@@ -325,37 +510,11 @@ def run(
         The outcome. ``stop`` or a Ctrl-C (``KeyboardInterrupt``) ends the run as
         ``interrupted``, and the observers still see the end.
     """
-    model = scenario.model
     episode = Episode(scenario, config)
-    data = episode.data
-    reach = controller.params.rho0 + controller.radius
     if perception is None:
-        perception = make_perception(scenario, config, episode.clearance, reach)
+        perception = make_perception(scenario, config, episode.clearance, controller.reach)
     controller.reset()
     for observer in observers:
         observer.on_start(scenario, controller, config)
-    try:
-        while True:
-            position, yaw, distance, near = episode.observe()
-            percept = perception.sense(data)
-            command = controller.update(position, yaw, scenario.goal, percept, episode.dt)
-            info = StepInfo(episode.iteration, float(data.time), position, yaw, distance, near,
-                            percept, command, episode.measured(), data)
-            episode.command(command.wheels, command.mode)
-            for observer in observers:
-                observer.on_step(info)
-            reason = stop() if stop is not None else None
-            if reason:
-                episode.end(Status.INTERRUPTED, reason)
-                break
-            if episode.judge(position, distance):
-                break
-            _advance(model, data, episode.nstep, config.sense_every_step)
-            if episode.diverged():
-                break
-    except KeyboardInterrupt:
-        episode.end(Status.INTERRUPTED, "SIGINT")
-    outcome = episode.outcome(controller.method)
-    for observer in observers:
-        observer.on_end(outcome)
-    return outcome
+    drivers = ControllerDrivers([episode], [controller], [perception])
+    return step_runs([episode], drivers, [controller.method], [list(observers)], stop)[0]
