@@ -13,16 +13,16 @@ The data path, one subpackage per stage:
 from apf_mj._version import __version__
 from apf_mj.errors import ApfMjError, InputError, ModelError, ParameterError, PlacementError
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
-from apf_mj.nav.controller import METHODS, Controller
+from apf_mj.nav.controller import Controller
 from apf_mj.nav.drive import DiffDrive, HeadingParams, Twist, WheelSpeeds
 from apf_mj.nav.escape import EscapeController, EscapeParams
-from apf_mj.nav.fields import ApfParams, Field, classic_field, modified_field
+from apf_mj.nav.fields import FIELDS, ApfParams, Field, classic_field, modified_field
 from apf_mj.nav.methods import METHOD_NAMES, Settings, make_controller
 from apf_mj.nav.perception import GroupingParams
 from apf_mj.sim.loop import Outcome, RunConfig, Status, run
 
 __all__ = [
-    "METHODS",
+    "FIELDS",
     "METHOD_NAMES",
     "ApfMjError",
     "ApfParams",

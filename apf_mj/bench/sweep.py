@@ -239,13 +239,13 @@ def tasks(plan_runs: Sequence[SweepRun], todo: Sequence[int], batch: int) -> lis
     Runs of a field method go in batches of up to ``batch`` runs of one method and robot; every
     other run (``escape``) is a task of its own.
     """
-    from apf_mj.sim.batch import KERNELS
+    from apf_mj.sim.batch import batchable_method
 
     groups: dict[tuple, list[int]] = {}
     out: list[list[int]] = []
     for i in todo:
         job = plan_runs[i].job
-        if batch > 1 and job.method in KERNELS:
+        if batch > 1 and batchable_method(job.method):
             group = groups.setdefault((job.method, job.robot), [])
             group.append(i)
             if len(group) == batch:

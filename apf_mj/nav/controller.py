@@ -23,31 +23,24 @@ from apf_mj.nav.drive import (
     limit_wheels,
     stopping_speeds,
 )
-from apf_mj.nav.fields import ApfParams, Field, classic_field, modified_field
+from apf_mj.nav.fields import FIELDS, ApfParams, Field
 from apf_mj.nav.perception import Outline, Percept, grow
 from apf_mj.nav.safety import SafetyParams, safe_twists
 from apf_mj.nav.stacking import Stack, stack_one
 
 FieldFunction = Callable[[np.ndarray, np.ndarray, np.ndarray, ApfParams], Field]
 
-METHODS: dict[str, FieldFunction] = {
-    "classic": classic_field,
-    "modified": modified_field,
-}
-"""Potential-field methods by name: Khatib's classic APF and the paper's modified one."""
-
-
 def field_method(name: str) -> FieldFunction:
-    """The field function of a method.
+    """The field function of a field's name (:data:`~apf_mj.nav.fields.FIELDS`).
 
     Raises:
-        ParameterError: ``name`` is not a known method; the message lists the known ones.
+        ParameterError: ``name`` is not a known field; the message lists the known ones.
     """
     try:
-        return METHODS[name]
+        return FIELDS[name].field
     except KeyError:
         raise ParameterError(
-            f"unknown method {name!r}; known: {', '.join(METHODS)}"
+            f"unknown method {name!r}; known: {', '.join(FIELDS)}"
         ) from None
 
 
@@ -74,7 +67,7 @@ class Controller:
     """A potential-field controller for a differential-drive robot.
 
     Attributes:
-        method: Name of the field method, a key of :data:`METHODS`.
+        method: Name of the field method, a key of :data:`~apf_mj.nav.fields.FIELDS`.
         params: Field gains and distances.
         drive: The robot's wheel geometry and limits.
         radius: Radius obstacles are grown by where a circle stands for the robot (planning,

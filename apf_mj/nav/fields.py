@@ -361,3 +361,24 @@ def modified_field(
     Arguments as :func:`classic_field`.
     """
     return _single(modified_forces, q, goal, obstacles, params)
+
+
+class FieldKind(NamedTuple):
+    """One potential field, in its two forms.
+
+    Attributes:
+        field: The field at one robot (:func:`classic_field`, :func:`modified_field`).
+        forces: The same field for many robots at once (:func:`classic_forces`,
+            :func:`modified_forces`), which batched runs use.
+    """
+
+    field: Callable[[np.ndarray, np.ndarray, np.ndarray, ApfParams], Field]
+    forces: Kernel
+
+
+FIELDS: dict[str, FieldKind] = {
+    "classic": FieldKind(classic_field, classic_forces),
+    "modified": FieldKind(modified_field, modified_forces),
+}
+"""The potential fields by name: Khatib's classic APF and the paper's modified one. The
+methods of :mod:`apf_mj.nav.methods` are these and ``escape``, which follows ``modified``."""

@@ -12,12 +12,12 @@ from apf_mj.errors import ParameterError
 from apf_mj.nav.controller import Controller
 from apf_mj.nav.drive import DiffDrive, HeadingParams
 from apf_mj.nav.escape import EscapeController, EscapeParams
-from apf_mj.nav.fields import ApfParams
+from apf_mj.nav.fields import FIELDS, ApfParams
 from apf_mj.nav.params import field_names, override
 from apf_mj.nav.perception import Outline
 from apf_mj.nav.safety import SafetyParams
 
-METHOD_NAMES = ("classic", "modified", "escape")
+METHOD_NAMES = (*FIELDS, "escape")
 """``classic``: Khatib's APF. ``modified``: the paper's. ``escape``: modified plus a stuck
 detector and a map-guided escape (beyond the paper)."""
 
@@ -118,7 +118,7 @@ def make_controller(
     if method == "escape":
         return EscapeController("escape", settings.apf, drive, grown, settings.heading,
                                 outline, safety=settings.safety, escape=settings.escape)
-    if method in METHOD_NAMES:
+    if method in FIELDS:
         return Controller(method, settings.apf, drive, grown, settings.heading, outline,
                           settings.safety)
     raise ParameterError(f"unknown method {method!r}; known: {', '.join(METHOD_NAMES)}")

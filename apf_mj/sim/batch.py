@@ -37,14 +37,11 @@ from apf_mj.errors import ParameterError
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Command, Controller, steer
 from apf_mj.nav.drive import Twist, WheelSpeeds
-from apf_mj.nav.fields import Field, classic_forces, modified_forces
+from apf_mj.nav.fields import FIELDS, Field
 from apf_mj.nav.perception import Percept, grow
 from apf_mj.nav.stacking import stack
 from apf_mj.sim.loop import Episode, Observation, Observer, Outcome, RunConfig, step_runs
 from apf_mj.sim.sensing import RangefinderPerception
-
-KERNELS = {"classic": classic_forces, "modified": modified_forces}
-"""The vectorised force of each method that runs batched."""
 
 
 def run_batch(
@@ -105,7 +102,7 @@ class FieldBatch:
         runs = len(scenarios)
         self.episodes = episodes
         self.outline = controllers[0].outline
-        self.kernel = KERNELS[controllers[0].method]
+        self.kernel = FIELDS[controllers[0].method].forces
         self.perception = RangefinderPerception(scenarios[0].robot)
         self.apf = stack([c.params for c in controllers])
         self.heading = stack([c.heading.capped(c.drive.max_speed) for c in controllers])
@@ -151,9 +148,14 @@ class FieldBatch:
         return command, ["field"] * len(live), seen
 
 
+def batchable_method(method: str) -> bool:
+    """Whether runs of ``method`` can run batched: the plain field methods."""
+    return method in FIELDS
+
+
 def batchable(controller: Controller) -> bool:
     """Whether ``controller`` can run batched: a plain field controller of a kernel's method."""
-    return type(controller) is Controller and controller.method in KERNELS
+    return type(controller) is Controller and controller.method in FIELDS
 
 
 def _check(scenarios: Sequence[Scenario], controllers: Sequence[Controller], config: RunConfig,
@@ -167,7 +169,7 @@ def _check(scenarios: Sequence[Scenario], controllers: Sequence[Controller], con
         if not batchable(controller):
             raise ParameterError(
                 f"method {controller.method!r} keeps state of its own per run and cannot run "
-                f"batched; batched methods: {', '.join(KERNELS)}")
+                f"batched; batched methods: {', '.join(FIELDS)}")
     if len({c.method for c in controllers}) > 1:
         raise ParameterError("batched runs must share one method")
     if config.perception != "rangefinder" or config.sense_every_step:
