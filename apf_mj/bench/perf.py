@@ -91,15 +91,9 @@ def _loop(scenario: Scenario, duration: float, config: RunConfig, method: str,
           settings: Settings, record: Path | None) -> CaseResult:
     robot = scenario.robot
     controller = controller_for(robot, method, settings)
-    observers = []
-    if record is not None:
-        import foxglove
+    from apf_mj.record.observers import run_observers
 
-        from apf_mj.record.topics import Publisher
-        from apf_mj.record.writer import McapRecording
-
-        context = foxglove.Context()
-        observers = [Publisher(context), McapRecording(record, context)]
+    observers = run_observers(record).observers
     started = time.perf_counter()
     outcome = run(scenario, controller, _lasting(config, duration), observers)
     seconds = time.perf_counter() - started
@@ -340,20 +334,15 @@ def _long_run(world: Path, robot: Path, duration: float, method: str) -> dict[st
     The goal is put 10 km away, so the robot keeps driving for the whole run; the run keeps
     the default stuck window, so nothing it keeps is meant to grow with the run's length.
     """
-    import foxglove
-
-    from apf_mj.record.topics import Publisher
-    from apf_mj.record.writer import McapRecording
+    from apf_mj.record.observers import run_observers
 
     scenario = load_scenario(world, robot, goal=(1e4, 0.0))
     controller = controller_for(scenario.robot, method)
     probe = _MemoryProbe(duration / 30)
     with tempfile.TemporaryDirectory() as folder:
-        context = foxglove.Context()
         path = Path(folder) / "long.mcap"
         config = RunConfig(time_limit=duration)
-        outcome = run(scenario, controller, config,
-                      [Publisher(context), McapRecording(path, context), probe])
+        outcome = run(scenario, controller, config, [*run_observers(path).observers, probe])
         size = path.stat().st_size / 1e6
     rss = [m for _, m in probe.samples]
     tenth = max(1, len(rss) // 10)

@@ -1,0 +1,43 @@
+import runpy
+import sys
+from pathlib import Path
+
+import pytest
+
+import apf_mj
+from apf_mj.errors import InputError
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def test_simulate_by_names_reaches_and_records(tmp_path):
+    out = tmp_path / "run.mcap"
+    outcome = apf_mj.simulate(world="empty", robot="diffbot", method="modified", record=out,
+                              settings={"eta": 1.5})
+    assert outcome.reached and outcome.world == "empty"
+    assert out.stat().st_size > 0
+
+
+def test_simulate_refuses_an_unknown_robot_by_name():
+    with pytest.raises(InputError, match="no_such_robot"):
+        apf_mj.simulate(world="empty", robot="no_such_robot")
+
+
+def test_simulate_batch_gives_each_run_its_own_outcome():
+    config = apf_mj.RunConfig(time_limit=30.0)
+    batched = apf_mj.simulate_batch(["empty", "gnron"], method="modified", config=config,
+                                    threads=1)
+    alone = [apf_mj.simulate(world=w, config=config) for w in ("empty", "gnron")]
+    assert [b.status for b in batched] == [a.status for a in alone]
+    assert [b.path_length for b in batched] == [a.path_length for a in alone]
+
+
+def test_the_example_runs_and_escape_reaches(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "example.mcap"
+    monkeypatch.setattr(sys, "argv", ["drive_and_compare.py", "--record", str(out)])
+    with pytest.raises(SystemExit) as ended:
+        runpy.run_path(str(EXAMPLES / "drive_and_compare.py"), run_name="__main__")
+    assert ended.value.code == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 4 and all("escape" not in line or "reached" in line for line in lines)
+    assert out.stat().st_size > 0
