@@ -21,6 +21,7 @@ from apf_mj.cli.main import main
 from apf_mj.model.resources import builtin_worlds, default_robot
 from apf_mj.model.world import load_scenario
 from apf_mj.nav.methods import make_controller
+from apf_mj.outputs import partial_path
 from apf_mj.record.reader import read_info, recover, salvage
 from apf_mj.record.topics import TOPIC_SCHEMAS, Publisher
 from apf_mj.record.writer import McapRecording
@@ -295,7 +296,7 @@ def check_consistent(path: Path) -> dict[str, list]:
 def test_sigterm_or_ctrl_c_finishes_the_file(tmp_path, signum, code):
     path = tmp_path / "term.mcap"
     process = _spawn(["--world", "clutter", "--out", str(path), "--json"])
-    _wait_for_growth(path)
+    _wait_for_growth(partial_path(path))  # written under a temporary name until the end
     process.send_signal(signum)
     out, err = process.communicate(timeout=60)
     assert process.returncode == code, err
@@ -324,12 +325,15 @@ def test_sigkill_loses_at_most_about_a_second(tmp_path):
     process.kill()
     process.wait(timeout=30)
     elapsed = time.monotonic() - started
-    info = read_info(path)
+    # The killed run leaves its partial file, never a torn file under the name asked for.
+    assert not path.exists()
+    partial = tmp_path / "kill.mcap.partial"
+    info = read_info(partial)
     assert not info.complete and info.salvaged_chunks >= 1
     assert info.outcome == {}
     assert info.end >= elapsed - 1.0 - 0.5  # one flush period, plus slack for start-up
     fixed = tmp_path / "fixed.mcap"
-    found = recover(path, fixed)
+    found = recover(partial, fixed)
     assert not found.complete
     recovered = read_info(fixed)
     assert recovered.complete and recovered.end == info.end

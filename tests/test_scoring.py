@@ -78,7 +78,7 @@ def test_oscillation_measures():
 def test_random_world_params_are_checked():
     from apf_mj.errors import ParameterError
 
-    with pytest.raises(ParameterError, match="--density"):
+    with pytest.raises(ParameterError, match="density must be from 0 to 0.4"):
         RandomWorldParams(density=0.9)
-    with pytest.raises(ParameterError, match="--size"):
+    with pytest.raises(ParameterError, match="world size must be from 6 to 100 m"):
         RandomWorldParams(size=2.0)

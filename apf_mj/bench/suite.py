@@ -143,7 +143,8 @@ def _prepare(job: Job) -> tuple[Scenario, Controller, _Trajectory, list]:
         from apf_mj.record.writer import McapRecording
 
         context = foxglove.Context()
-        observers += [Publisher(context), McapRecording(job.record, context)]
+        # A rerun (a resumed sweep) replaces what an unfinished run of the same job left.
+        observers += [Publisher(context), McapRecording(job.record, context, overwrite=True)]
     return scenario, controller, trajectory, observers
 
 

@@ -21,6 +21,8 @@ from apf_mj.nav.methods import METHOD_NAMES, Settings
 EXIT_REACHED = 0
 EXIT_NOT_REACHED = 1
 EXIT_BAD_INPUT = 2
+EXIT_WRITE_FAILED = 3
+"""An output could not be written to the end (a full disk); the run's outcome is still printed."""
 EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143
 
@@ -163,6 +165,14 @@ def methods(text: str) -> list[str]:
     return list(dict.fromkeys(names))
 
 
+def whole_number(text: str) -> int:
+    """A whole number, of any sign (the command checks its range)."""
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+
+
 def count(text: str) -> int:
     """A whole number >= 1."""
     try:
@@ -193,6 +203,14 @@ def add_robot_option(parser: argparse.ArgumentParser, default: str = "models/dif
     """``--robot``, the same on every command that loads a robot."""
     parser.add_argument("--robot", type=Path, default=None, metavar="PATH",
                         help=f"robot MJCF file (default: {default})")
+
+
+def add_force_option(parser: argparse.ArgumentParser | argparse._ArgumentGroup,
+                     what: str) -> None:
+    """``--force`` (or ``--overwrite``): replace an existing output file, never an input."""
+    parser.add_argument("--force", "--overwrite", dest="force", action="store_true",
+                        help=f"replace {what} if the file exists (only a regular file, never "
+                             "an input of the command); without it an existing file is refused")
 
 
 def robot_file(args: argparse.Namespace, default: Path | None = None) -> Path:

@@ -11,8 +11,9 @@ def register(commands: argparse._SubParsersAction) -> None:
     """Add ``info`` and its options."""
     parser = commands.add_parser(
         "info", help="summarise a recording: duration, topics, scenario, outcome",
-        description="Summarise an MCAP recording. A torn file (the run was killed) is "
-                    "salvaged chunk by chunk and the summary says so.")
+        description="Summarise an MCAP recording. Every chunk is read and its CRC checked: "
+                    "a torn file (the run was killed) or a damaged one is salvaged chunk by "
+                    "chunk, and the summary says so and what was lost.")
     parser.set_defaults(handler=execute)
     parser.add_argument("file", type=Path, metavar="FILE.mcap")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
@@ -27,7 +28,8 @@ def execute(args: argparse.Namespace) -> int:
         print(json.dumps(info.to_dict()))
         return 0
     state = "complete" if info.complete else (
-        f"TORN: salvaged {info.salvaged_chunks} complete chunks ({info.reason})")
+        f"{'DAMAGED' if info.damage else 'TORN'}: salvaged {info.salvaged_chunks} complete "
+        f"chunks ({info.reason})")
     lines = [f"{info.path}: {state}",
              f"  duration  {info.duration:.2f} s ({info.start:.3f} to {info.end:.3f} s sim time)",
              "  topics"]

@@ -1,8 +1,10 @@
 """The ``apf-mj`` command line: the parser of every command, and the one place errors end.
 
 Exit codes: 0 the goal was reached; 1 the run ended otherwise (collision, timeout, stuck,
-diverged); 2 bad input (a one-line ``apf-mj: error: ...`` on stderr, no traceback); 130 when
-interrupted with Ctrl-C, 143 with SIGTERM (the recording is finished properly either way).
+diverged); 2 bad input (a one-line ``apf-mj: error: ...`` on stderr, no traceback); 3 an output
+could not be written to the end (a full disk: the outcome is printed, the partial file kept);
+130 when interrupted with Ctrl-C, 143 with SIGTERM (the recording is finished properly either
+way).
 
 Each command is a module of this package with ``register(commands)``, which adds its parser and
 sets its handler. Recording (foxglove-sdk) and reading recordings (mcap) are imported only by
@@ -18,6 +20,7 @@ from collections.abc import Sequence
 from apf_mj._version import __version__
 from apf_mj.cli import bench, common, info, perf, recover, run, sweep, world
 from apf_mj.errors import ApfMjError
+from apf_mj.outputs import OutputExists
 
 COMMANDS = (run, info, bench, sweep, world, perf, recover)
 """The command modules, in the order ``apf-mj --help`` lists them."""
@@ -43,7 +46,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         return int(args.handler(args))
     except ApfMjError as exc:
-        print(f"apf-mj: error: {exc}", file=sys.stderr)
+        hint = "; --force replaces it" if isinstance(exc, OutputExists) else ""
+        print(f"apf-mj: error: {exc}{hint}", file=sys.stderr)
         return common.EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("apf-mj: interrupted", file=sys.stderr)

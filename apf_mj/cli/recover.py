@@ -5,25 +5,34 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from apf_mj.cli import common
+
 
 def register(commands: argparse._SubParsersAction) -> None:
     """Add ``recover`` and its arguments."""
     parser = commands.add_parser(
         "recover", help="rewrite what a torn recording holds as a valid, indexed file",
-        description="Salvage every complete chunk of a (torn) MCAP recording and write it as "
-                    "a valid, indexed MCAP file.")
+        description="Salvage every complete, CRC-valid chunk of a torn or damaged MCAP "
+                    "recording (such as the OUT.mcap.partial a killed run leaves) and write "
+                    "it as a valid, indexed MCAP file. A damaged chunk is skipped and reading "
+                    "resumes at the next one.")
     parser.set_defaults(handler=execute)
     parser.add_argument("source", type=Path, metavar="IN")
     parser.add_argument("target", type=Path, metavar="OUT")
+    common.add_force_option(parser, "OUT")
 
 
 def execute(args: argparse.Namespace) -> int:
     """Salvage ``IN`` into ``OUT`` and say what was found."""
     from apf_mj.record.reader import recover
 
-    found = recover(args.source, args.target)
+    found = recover(args.source, args.target, args.force)
     state = "was complete" if found.complete else (
-        f"was torn; salvaged {found.chunks} complete chunks")
+        f"was torn; salvaged {found.chunks} complete chunks" if not found.damaged else
+        f"was damaged; salvaged {found.chunks} complete chunks, dropped "
+        f"{found.chunks_dropped} chunks and "
+        f"{'an unknown number of' if found.messages_dropped is None else found.messages_dropped}"
+        " messages")
     print(f"{args.target}: {len(found.messages)} messages on {len(found.channels)} topics "
           f"({args.source} {state})")
     return 0

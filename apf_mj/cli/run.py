@@ -70,6 +70,7 @@ def register(commands: argparse._SubParsersAction) -> None:
                         help="MCAP file to record to (default: "
                              "logs/<UTC time>_<world>_<method>.mcap)")
     record.add_argument("--no-record", action="store_true", help="do not record")
+    common.add_force_option(record, "the recording")
     record.add_argument("--live", action="store_true",
                         help="also serve the run live over Foxglove's WebSocket protocol")
     record.add_argument("--live-host", default="127.0.0.1", metavar="HOST",
@@ -116,8 +117,11 @@ def execute(args: argparse.Namespace) -> int:
     robot = common.robot_file(args)
     scenario = common.load(world, robot, args.start, args.goal)
     controller = controller_for(scenario.robot, args.method, settings)
-    opened = _observers(args, scenario.name)
+    opened = _observers(args, scenario.name, (world, robot))
     with common.signals_end_the_run() as stop:
+        for observer in opened.observers:
+            if hasattr(observer, "stop_when"):
+                observer.stop_when = stop  # the live pacing stops waiting on a signal
         outcome = run(scenario, controller, config, opened.observers, stop)
     if args.json:
         record = outcome.to_dict()
@@ -132,19 +136,25 @@ def execute(args: argparse.Namespace) -> int:
         rate = 1.0 / (config.steps_per_update(scenario.model.opt.timestep)
                       * scenario.model.opt.timestep)
         print(summary(outcome, rate, opened.recording))
+    if opened.failure is not None:
+        print(f"apf-mj: error: {opened.failure} (apf-mj recover salvages it)", file=sys.stderr)
+        return common.EXIT_WRITE_FAILED
     if outcome.status == Status.INTERRUPTED.value:
         return common.EXIT_TERMINATED if outcome.detail == "SIGTERM" else common.EXIT_INTERRUPTED
     return common.EXIT_REACHED if outcome.reached else common.EXIT_NOT_REACHED
 
 
-def _observers(args: argparse.Namespace, world_name: str) -> RunObservers:
+def _observers(args: argparse.Namespace, world_name: str,
+               inputs: tuple[Path, ...]) -> RunObservers:
     """Recording and live server as the options ask; files and ports opened now."""
-    record = None
+    if args.no_record and args.out is not None:
+        raise InputError("--out goes with recording; drop --no-record or --out")
+    record, label = None, "recording"
     if not args.no_record:
         from apf_mj.record.writer import default_path
 
         if args.out is not None:
-            record = args.out
+            record, label = args.out, "--out"
         else:
             try:
                 common.DEFAULT_LOGS.mkdir(exist_ok=True)
@@ -153,8 +163,24 @@ def _observers(args: argparse.Namespace, world_name: str) -> RunObservers:
                                  f"created ({exc.strerror}); use --out or --no-record") from None
             record = default_path(common.DEFAULT_LOGS, world_name, args.method)
     live = LiveOptions(args.live_host, args.live_port, args.live_speed) if args.live else None
-    opened = run_observers(record, live)
+    if args.live and not _loopback(args.live_host):
+        print(f"apf-mj: warning: the live server on {args.live_host} is reachable from other "
+              "machines, and it has no authentication: anyone who can reach it sees the run",
+              file=sys.stderr)
+    opened = run_observers(record, live, label, args.force, inputs)
     if opened.live_port is not None:
         print(f"apf-mj: serving live on ws://{args.live_host}:{opened.live_port} "
               "(Foxglove: Open connection > Foxglove WebSocket)", file=sys.stderr)
     return opened
+
+
+def _loopback(host: str) -> bool:
+    """Whether ``host`` is a loopback address or name, reachable from this machine only."""
+    import ipaddress
+
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False

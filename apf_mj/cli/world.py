@@ -7,6 +7,7 @@ from pathlib import Path
 
 from apf_mj.cli import common
 from apf_mj.errors import InputError
+from apf_mj.model import generators
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -21,19 +22,22 @@ def register(commands: argparse._SubParsersAction) -> None:
                     "from start to goal for a disc of --clearance radius. The same seed gives "
                     "the same world.")
     random_parser.set_defaults(handler=execute_random)
-    random_parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    random_parser.add_argument("--seed", type=common.whole_number, default=0,
+                               help="random seed, a whole number >= 0 (default: 0)")
     random_parser.add_argument("--density", type=common.non_negative, default=0.1, metavar="X",
-                               help="fraction of the floor covered by obstacles, 0 to 0.5 "
-                                    "(default: 0.1)")
+                               help=f"fraction of the floor covered by obstacles, 0 to "
+                                    f"{generators.MAX_DENSITY:g} (default: 0.1)")
     random_parser.add_argument("--size", type=common.positive, default=20.0, metavar="M",
-                               help="side of the square world [m] (default: 20)")
+                               help=f"side of the square world, {generators.MIN_SIZE:g} to "
+                                    f"{generators.MAX_SIZE:g} [m] (default: 20)")
     random_parser.add_argument("--clearance", type=common.positive, default=0.25, metavar="M",
-                               help="radius of the disc the free path is guaranteed for [m] "
-                                    "(default: 0.25)")
+                               help=f"radius of the disc the free path is guaranteed for, below "
+                                    f"{generators.EDGE_DISTANCE:g} [m] (default: 0.25)")
     random_parser.add_argument("--count", type=common.count, default=None, metavar="N",
                                help="write N worlds (seeds S, S+1, ...) into the folder -o")
     random_parser.add_argument("-o", "--out", type=Path, required=True, metavar="FILE",
                                help="world file to write (a folder with --count)")
+    common.add_force_option(random_parser, "the world file (with --count: the folder's files)")
 
     sdf_parser = subcommands.add_parser(
         "import-sdf", help="convert a Gazebo SDF world's static boxes and cylinders",
@@ -43,6 +47,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     sdf_parser.set_defaults(handler=execute_import_sdf)
     sdf_parser.add_argument("source", type=Path, metavar="FILE.world")
     sdf_parser.add_argument("-o", "--out", type=Path, required=True, metavar="OUT.xml")
+    common.add_force_option(sdf_parser, "the world file")
     sdf_parser.add_argument("--start", type=common.start_pose, default=None, metavar="X,Y,YAW",
                             help="start pose [m, m, rad] for the world's start site")
     sdf_parser.add_argument("--goal", type=common.goal_point, default=None, metavar="X,Y",
@@ -57,13 +62,15 @@ def execute_random(args: argparse.Namespace) -> int:
                                        ("size", "density", "clearance")}):
         params = RandomWorldParams(size=args.size, density=args.density,
                                    clearance=args.clearance)
+    with common.option("--seed"):
+        generators.check_seed(args.seed)
     out: Path = args.out
     if args.count is None:
         if out.is_dir():
             raise InputError(f"-o {out}: is a folder (give a file, or use --count)")
         if not out.parent.is_dir():
             raise InputError(f"-o {out}: folder {out.parent} does not exist")
-        length = write_world(out, args.seed, params)
+        length = write_world(out, args.seed, params, args.force)
         print(f"{out}: seed {args.seed}, density {args.density:g}, free path {length:.2f} m")
         return 0
     if out.exists() and not out.is_dir():
@@ -73,7 +80,7 @@ def execute_random(args: argparse.Namespace) -> int:
     out.mkdir(exist_ok=True)
     digits = len(str(args.seed + args.count - 1))
     for seed in range(args.seed, args.seed + args.count):
-        write_world(out / f"random_{seed:0{digits}d}.xml", seed, params)
+        write_world(out / f"random_{seed:0{digits}d}.xml", seed, params, args.force)
     print(f"{out}: {args.count} worlds, seeds {args.seed}..{args.seed + args.count - 1}, "
           f"density {args.density:g}")
     return 0
@@ -84,7 +91,7 @@ def execute_import_sdf(args: argparse.Namespace) -> int:
     from apf_mj.model.sdf import convert
 
     start = None if args.start is None else (args.start.x, args.start.y, args.start.yaw)
-    conversion = convert(args.source, args.out, start, args.goal)
+    conversion = convert(args.source, args.out, start, args.goal, args.force)
     print(f"{args.out}: {len(conversion.shapes)} obstacles from {args.source}"
           + ("" if conversion.floor else " (no ground plane found; a floor was added)"))
     for line in conversion.skipped:

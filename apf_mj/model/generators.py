@@ -16,9 +16,24 @@ from apf_mj.errors import InputError, ParameterError
 from apf_mj.model.floorplan import floor_plan, shortest_path_length
 from apf_mj.model.mjcf import goal_site, start_site, world_document, write_whole
 from apf_mj.model.world import Obstacle
+from apf_mj.outputs import check_target
 
 HEIGHT = 0.5
 """Half-height of every generated obstacle [m]: 1 m tall, well above the rays."""
+
+
+RESOLUTION = 0.05
+"""Cell size of the floor plan that checks for a free path [m]."""
+MIN_SIZE = 6.0
+"""Smallest world side [m]."""
+MAX_SIZE = 100.0
+"""Largest world side [m]: a floor plan of 2000 x 2000 cells, seconds per draw."""
+MAX_CELLS = round(MAX_SIZE / RESOLUTION) ** 2
+"""Most floor-plan cells a world may need."""
+MAX_DENSITY = 0.4
+"""Highest density: at 0.45 many seeds find no free path in 200 draws."""
+EDGE_DISTANCE = 2.0
+"""Distance from the start and the goal to the world's edge [m]."""
 
 
 @dataclass(frozen=True)
@@ -44,23 +59,30 @@ class RandomWorldParams:
     attempts: int = 200
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.size) and self.size >= 6.0):
-            raise ParameterError(f"--size must be at least 6 m, got {self.size:g}")
-        if not (math.isfinite(self.density) and 0.0 <= self.density <= 0.5):
-            raise ParameterError(f"--density must be from 0 to 0.5, got {self.density:g}")
+        if not (math.isfinite(self.size) and MIN_SIZE <= self.size <= MAX_SIZE):
+            raise ParameterError(f"world size must be from {MIN_SIZE:g} to {MAX_SIZE:g} m (a "
+                                 f"floor plan of at most {MAX_CELLS:,} cells), got {self.size:g}",
+                                 "size")
+        if not (math.isfinite(self.density) and 0.0 <= self.density <= MAX_DENSITY):
+            raise ParameterError(f"obstacle density must be from 0 to {MAX_DENSITY:g}, got "
+                                 f"{self.density:g}", "density")
+        if not (math.isfinite(self.clearance) and 0.0 < self.clearance < EDGE_DISTANCE):
+            raise ParameterError(f"clearance must be above 0 and below {EDGE_DISTANCE:g} m (the "
+                                 f"start's distance to the edge of the world), got "
+                                 f"{self.clearance:g}", "clearance")
         if not (0 < self.min_size <= self.max_size):
             raise ParameterError("obstacle sizes must satisfy 0 < min_size <= max_size")
 
     @property
     def start(self) -> tuple[float, float, float]:
         """Start pose: near one corner, facing the goal [m, m, rad]."""
-        half = 0.5 * self.size - 2.0
+        half = 0.5 * self.size - EDGE_DISTANCE
         return (-half, -half, math.pi / 4)
 
     @property
     def goal(self) -> tuple[float, float]:
         """Goal near the opposite corner [m]."""
-        half = 0.5 * self.size - 2.0
+        half = 0.5 * self.size - EDGE_DISTANCE
         return (half, half)
 
 
@@ -97,6 +119,16 @@ def _draw(rng: np.random.Generator, params: RandomWorldParams) -> list[Obstacle]
     return obstacles
 
 
+def check_seed(seed: int) -> None:
+    """Refuse a seed that is not a whole number >= 0.
+
+    Raises:
+        ParameterError: It is not.
+    """
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise ParameterError(f"seed must be a whole number >= 0, got {seed!r}", "seed")
+
+
 def generate(seed: int, params: RandomWorldParams) -> tuple[list[Obstacle], float]:
     """Draw layouts from ``seed`` until one has a free path for the clearance disc.
 
@@ -106,21 +138,24 @@ def generate(seed: int, params: RandomWorldParams) -> tuple[list[Obstacle], floa
     Raises:
         InputError: No layout with a free path within ``params.attempts`` draws.
     """
+    check_seed(seed)
     rng = np.random.default_rng(seed)
     start, goal = np.array(params.start[:2]), np.array(params.goal)
     half = 0.5 * params.size
     for _ in range(params.attempts):
         obstacles = _draw(rng, params)
         occupied, origin = floor_plan(obstacles, np.array([-half, -half]),
-                                      np.array([half, half]), 0.05, [HEIGHT])
+                                      np.array([half, half]), RESOLUTION, [HEIGHT])
         # The world's edge is a wall for the guarantee, though the floor goes on.
         occupied[[0, -1], :] = True
         occupied[:, [0, -1]] = True
-        length = shortest_path_length(occupied, origin, 0.05, start, goal, params.clearance)
+        length = shortest_path_length(occupied, origin, RESOLUTION, start, goal,
+                                      params.clearance)
         if math.isfinite(length):
             return obstacles, length
-    raise InputError(f"--density {params.density:g}: no layout with a free path in "
-                     f"{params.attempts} draws from seed {seed}; lower the density")
+    raise InputError(f"no layout at obstacle density {params.density:g} has a free path for a "
+                     f"disc of radius {params.clearance:g} m in {params.attempts} draws from "
+                     f"seed {seed}; lower the density or the clearance, or try another seed")
 
 
 def world_xml(seed: int, params: RandomWorldParams, obstacles: list[Obstacle],
@@ -145,11 +180,17 @@ def world_xml(seed: int, params: RandomWorldParams, obstacles: list[Obstacle],
     return world_document(f"random_{seed}", comment, 0.5 * params.size + 2, sites, geoms)
 
 
-def write_world(path: Path, seed: int, params: RandomWorldParams) -> float:
+def write_world(path: Path, seed: int, params: RandomWorldParams,
+                overwrite: bool = False) -> float:
     """Generate the world of ``seed`` and write it to ``path``; return its free-path length [m].
 
-    The file is written whole or not at all.
+    The file is written whole or not at all; an existing one is replaced only with
+    ``overwrite``, and only if it is a regular file.
+
+    Raises:
+        InputError: No layout found, or ``path`` must not or cannot be written.
     """
+    check_target(path, overwrite, (), "world file")
     obstacles, length = generate(seed, params)
-    write_whole(path, world_xml(seed, params, obstacles, length))
+    write_whole(path, world_xml(seed, params, obstacles, length), overwrite)
     return length

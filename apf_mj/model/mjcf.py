@@ -10,7 +10,7 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 
-from apf_mj.errors import InputError
+from apf_mj import outputs
 
 CLASSES = {"box": "crate", "cylinder": "post", "sphere": "ball"}
 """Default class of each obstacle geom type."""
@@ -89,18 +89,20 @@ def world_document(name: str, comment: str, floor_half_size: float, sites: Seque
 """
 
 
-def write_whole(path: Path, text: str, option: str = "-o") -> None:
-    """Write ``text`` to ``path`` whole or not at all.
+def write_whole(path: Path, text: str, overwrite: bool = False,
+                inputs: Sequence[Path] = (), label: str = "world file") -> None:
+    """Write ``text`` to ``path`` whole or not at all (see :mod:`apf_mj.outputs`).
+
+    Args:
+        path: The world file to write.
+        text: Its MJCF.
+        overwrite: Whether an existing regular file may be replaced.
+        inputs: Files the command reads, which ``path`` must not be.
+        label: How messages name the file.
 
     Raises:
-        InputError: The folder is missing or the file cannot be written.
+        OutputError: The folder is missing, the file is an input, exists (and ``overwrite``
+            is off) or is not a regular file, another process writes it, or it cannot be
+            written.
     """
-    if not path.parent.is_dir():
-        raise InputError(f"{option} {path}: folder {path.parent} does not exist")
-    partial = path.with_name(path.name + ".partial")
-    try:
-        partial.write_text(text)
-        partial.replace(path)
-    except OSError as exc:
-        partial.unlink(missing_ok=True)
-        raise InputError(f"{option} {path}: cannot be written ({exc.strerror})") from None
+    outputs.write_whole(path, text, overwrite, inputs, label)

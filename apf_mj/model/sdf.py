@@ -12,11 +12,13 @@ import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
+from xml.parsers import expat
 
 import numpy as np
 
 from apf_mj.errors import InputError
 from apf_mj.model.mjcf import CLASSES, goal_site, start_site, world_document, write_whole
+from apf_mj.outputs import check_target
 
 
 @dataclass(frozen=True)
@@ -53,12 +55,24 @@ class Conversion:
     floor: bool = False
 
 
-def pose_matrix(text: str | None) -> np.ndarray:
-    """A 4 x 4 transform from an SDF pose ``x y z roll pitch yaw`` (fixed axes x, y, z)."""
+def pose_matrix(text: str | None, degrees: bool = False) -> np.ndarray:
+    """A 4 x 4 transform from an SDF pose ``x y z roll pitch yaw`` (fixed axes x, y, z).
+
+    Args:
+        text: The pose: position [m] and angles [rad, or deg with ``degrees``].
+        degrees: Whether the angles are in degrees (``<pose degrees="true">``).
+
+    Raises:
+        ValueError: Not six numbers, or a number that is not finite.
+    """
     values = [float(v) for v in (text or "").split()] or [0.0] * 6
     if len(values) != 6:
         raise ValueError(f"a pose needs 6 numbers, got {len(values)}")
+    if not all(math.isfinite(v) for v in values):
+        raise NonFinitePose(f"a pose must be finite, got {' '.join((text or '').split())!r}")
     x, y, z, roll, pitch, yaw = values
+    if degrees:
+        roll, pitch, yaw = (math.radians(a) for a in (roll, pitch, yaw))
     cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
                               math.cos(yaw), math.sin(yaw))
     rot = np.array([
@@ -101,13 +115,43 @@ def _pose(element: ET.Element, where: str) -> np.ndarray:
     if frame:
         raise _Unsupported(f"{where}: pose relative to frame {frame!r}")
     try:
-        return pose_matrix(pose.text)
+        return pose_matrix(pose.text, _truthy(pose.get("degrees")))
+    except NonFinitePose as exc:
+        raise _Refused(f"line {pose.get(_LINE, '?')}: <pose> of {where}: {exc}") from None
     except ValueError as exc:
         raise _Unsupported(f"{where}: bad pose ({exc})") from None
 
 
+class NonFinitePose(ValueError):
+    """A pose with a NaN or infinite number in it."""
+
+
 class _Unsupported(Exception):
     pass
+
+
+class _Refused(Exception):
+    """Input that makes the whole conversion wrong, not one element."""
+
+
+_LINE = "{apf-mj}line"
+"""Attribute under which :func:`_parse` keeps an element's line (no XML name has braces)."""
+
+
+def _parse(path: Path) -> ET.Element:
+    """The root of an XML file, each element with its line number under :data:`_LINE`."""
+    builder = ET.TreeBuilder()
+    parser = expat.ParserCreate()
+
+    def start(tag: str, attrs: dict[str, str]) -> None:
+        builder.start(tag, {**attrs, _LINE: str(parser.CurrentLineNumber)})
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = builder.end
+    parser.CharacterDataHandler = builder.data
+    with path.open("rb") as f:
+        parser.ParseFile(f)
+    return builder.close()
 
 
 def _text(element: ET.Element, path: str, default: str | None = None) -> str | None:
@@ -128,11 +172,10 @@ def read_sdf(path: Path) -> Conversion:
     if not path.is_file():
         raise InputError(f"SDF file {path}: no such file")
     try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as exc:
-        line, column = exc.position
-        raise InputError(f"SDF file {path}: malformed XML at line {line}, column {column}") \
-            from None
+        root = _parse(path)
+    except expat.ExpatError as exc:
+        raise InputError(f"SDF file {path}: malformed XML at line {exc.lineno}, column "
+                         f"{exc.offset + 1}") from None
     world = root if root.tag == "world" else root.find("world")
     if world is None:
         raise InputError(f"SDF file {path}: no <world> element")
@@ -143,8 +186,11 @@ def read_sdf(path: Path) -> Conversion:
     for include in world.findall("include"):
         result.skipped.append(f"include {_text(include, 'uri', '?')!r}: included models are "
                               "not converted")
-    for model in world.findall("model"):
-        _model(model, np.eye(4), "", result)
+    try:
+        for model in world.findall("model"):
+            _model(model, np.eye(4), "", result)
+    except _Refused as exc:
+        raise InputError(f"SDF file {path}: {exc}") from None
     return result
 
 
@@ -243,12 +289,22 @@ def world_xml(name: str, source: Path, conversion: Conversion,
 
 
 def convert(source: Path, target: Path, start: tuple[float, float, float] | None = None,
-            goal: tuple[float, float] | None = None) -> Conversion:
+            goal: tuple[float, float] | None = None, overwrite: bool = False) -> Conversion:
     """Convert ``source`` (SDF) into the world file ``target``, written whole or not at all.
 
+    Args:
+        source: The SDF world.
+        target: The MJCF world to write; never ``source``, and an existing one only with
+            ``overwrite``.
+        start: Start pose for the world's start site [m, m, rad].
+        goal: Goal for its goal site [m].
+        overwrite: Whether an existing ``target`` (a regular file) may be replaced.
+
     Raises:
-        InputError: The SDF cannot be read, or ``target`` cannot be written.
+        InputError: The SDF cannot be read, or ``target`` must not or cannot be written.
     """
+    check_target(target, overwrite, (source,), "world file")
     conversion = read_sdf(source)
-    write_whole(target, world_xml(target.stem, source, conversion, start, goal))
+    write_whole(target, world_xml(target.stem, source, conversion, start, goal), overwrite,
+                (source,))
     return conversion

@@ -6,6 +6,7 @@ each update's messages once for both.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -41,11 +42,19 @@ class RunObservers:
     recording: Path | None = None
     live_port: int | None = None
 
+    @property
+    def failure(self) -> str | None:
+        """Why the recording could not be written to the end, one line; None if it was."""
+        return next((o.failure for o in self.observers if getattr(o, "failure", None)), None)
 
-def run_observers(record: Path | None = None, live: LiveOptions | None = None) -> RunObservers:
+
+def run_observers(record: Path | None = None, live: LiveOptions | None = None,
+                  label: str = "recording", overwrite: bool = False,
+                  inputs: Sequence[Path] = ()) -> RunObservers:
     """Open the recording at ``record`` and start the live server, as asked.
 
     Files and ports are opened now, so a bad path or a busy port fails before the run.
+    ``label``, ``overwrite`` and ``inputs`` go to :class:`~apf_mj.record.writer.McapRecording`.
 
     Raises:
         InputError: The file cannot be written or the server cannot listen.
@@ -61,7 +70,7 @@ def run_observers(record: Path | None = None, live: LiveOptions | None = None) -
     if record is not None:
         from apf_mj.record.writer import McapRecording
 
-        recorder = McapRecording(record, context)
+        recorder = McapRecording(record, context, label, overwrite, inputs)
         result.observers.append(recorder)
         result.recording = recorder.path
     if live is not None:

@@ -1,26 +1,25 @@
-"""Reading recordings back: summaries for ``apf-mj info``, salvage of torn files, recovery.
+"""Reading recordings back: summaries for ``apf-mj info``, salvage of damaged files, recovery.
 
-A file that was finished properly is read through its summary and index. A torn one (the
-process was killed, the disk filled) has no footer: it is read front to back and every complete,
-CRC-valid chunk is kept, so at most the chunk being written is lost.
+Every file is read record by record (:mod:`apf_mj.record.scan`) and every chunk's CRC is
+checked, finished file or not, so a summary never calls a damaged file complete. A torn file (the
+process was killed, the disk filled) has no footer: every complete chunk is kept, so at most the
+chunk being written is lost. A damaged one (a flipped byte, a bad disk block) loses the chunk the
+damage is in, and reading resumes at the next chunk.
 """
 
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from mcap.exceptions import McapError
-from mcap.reader import make_reader
-from mcap.records import Channel, Chunk, Message, Metadata, Schema
-from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
+from mcap.records import Channel, Message, Schema
 from mcap.writer import CompressionType, Writer
 
 from apf_mj.errors import InputError
-
-_MAGIC = b"\x89MCAP0\r\n"
-_TORN = (McapError, CRCValidationError, ValueError, EOFError, OSError)
+from apf_mj.outputs import OutputError, OutputFile
+from apf_mj.record.scan import MAGIC, Scan, scan
 
 
 @dataclass
@@ -45,22 +44,34 @@ class Salvage:
     """Everything that could be read from a recording.
 
     Attributes:
-        complete: Whether the file was finished properly (footer, summary).
-        chunks: Complete chunks read.
-        reason: Why reading stopped early, for a torn file.
+        complete: Whether the file was finished properly (footer, summary) and is undamaged.
+        chunks: Complete, CRC-valid chunks read.
+        reason: Why the file is not complete: torn, damaged, or both; empty if complete.
+        damage: One line per damaged place, with its byte offset.
+        chunks_dropped: Chunks lost to damage.
+        messages_dropped: Messages lost with them (and messages whose channel was lost); None
+            when no index tells how many.
         schemas: Schema records by id.
         channels: Channel records by id.
-        messages: Messages in file order.
+        messages: Messages in file order whose channel is known.
         metadata: Metadata records by name.
     """
 
     complete: bool = False
     chunks: int = 0
     reason: str = ""
+    damage: list[str] = field(default_factory=list)
+    chunks_dropped: int = 0
+    messages_dropped: int | None = 0
     schemas: dict[int, Schema] = field(default_factory=dict)
     channels: dict[int, Channel] = field(default_factory=dict)
     messages: list[Message] = field(default_factory=list)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+
+    @property
+    def damaged(self) -> bool:
+        """Whether damage (not only a cut-off end) was found."""
+        return bool(self.damage)
 
 
 @dataclass
@@ -70,13 +81,16 @@ class Info:
     Attributes:
         path: The file.
         complete: Whether it was finished properly; False for a salvaged torn file.
-        salvaged_chunks: For a torn file, the complete chunks recovered.
-        reason: For a torn file, where reading stopped.
+        salvaged_chunks: For a torn or damaged file, the complete chunks recovered.
+        reason: For a torn or damaged file, what is wrong with it.
         start: Log time of the first message [s].
         end: Log time of the last message [s].
         topics: Every topic with its message count.
         scenario: The ``scenario`` metadata, if any.
         outcome: The ``outcome`` metadata, values decoded from JSON, if any.
+        damage: One line per damaged place, with its byte offset.
+        chunks_dropped: Chunks lost to damage.
+        messages_dropped: Messages lost to damage; None if unknown.
     """
 
     path: Path
@@ -88,6 +102,9 @@ class Info:
     topics: list[TopicStats]
     scenario: dict[str, str]
     outcome: dict[str, object]
+    damage: list[str] = field(default_factory=list)
+    chunks_dropped: int = 0
+    messages_dropped: int | None = 0
 
     @property
     def duration(self) -> float:
@@ -112,53 +129,64 @@ class Info:
             ],
             "scenario": self.scenario,
             "outcome": self.outcome or None,
+            "damaged": bool(self.damage),
+            "damage": self.damage,
+            "chunks_dropped": self.chunks_dropped,
+            "messages_dropped": self.messages_dropped,
         }
 
 
-def _check_file(path: Path) -> None:
+def _read(path: Path) -> bytes:
+    """The bytes of a recording.
+
+    Raises:
+        InputError: The file is missing, not a file, unreadable, or not MCAP at all.
+    """
     if not path.exists():
         raise InputError(f"recording {path}: no such file")
     if not path.is_file():
         raise InputError(f"recording {path}: not a file")
-    with path.open("rb") as f:
-        if f.read(len(_MAGIC)) != _MAGIC:
-            raise InputError(f"recording {path}: not an MCAP file")
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InputError(f"recording {path}: cannot be read ({exc.strerror})") from None
+    # A damaged opening magic is forgiven when the closing one is there.
+    if data[:len(MAGIC)] != MAGIC and data[-len(MAGIC):] != MAGIC:
+        raise InputError(f"recording {path}: not an MCAP file")
+    return data
+
+
+def _reason(found: Scan) -> str:
+    parts = []
+    if found.torn:
+        parts.append("the file ends in a cut record or before its summary (torn)")
+    if found.damage:
+        lost = ("" if found.messages_dropped is None
+                else f" and {found.messages_dropped} messages")
+        parts.append(f"DAMAGED in {len(found.damage)} place(s), {found.chunks_dropped} chunks"
+                     f"{lost} dropped; first: {found.damage[0]}")
+    if not parts and not found.complete:
+        parts.append("no summary")
+    return "; ".join(parts)
 
 
 def salvage(path: Path | str) -> Salvage:
-    """Read every complete chunk of a recording, torn or not.
+    """Read every complete, CRC-valid chunk of a recording, torn, damaged or not.
 
     Raises:
         InputError: The file is missing or not MCAP at all.
     """
     path = Path(path)
-    _check_file(path)
-    found = Salvage()
-    with path.open("rb") as f:
-        reader = StreamReader(f, emit_chunks=True, validate_crcs=True)
-        try:
-            for record in reader.records:
-                if isinstance(record, Chunk):
-                    for inner in breakup_chunk(record, validate_crc=True):
-                        _keep(found, inner)
-                    found.chunks += 1
-                else:
-                    _keep(found, record)
-            found.complete = True
-        except _TORN as exc:
-            found.reason = f"the file ends in a broken or cut record ({type(exc).__name__})"
-    return found
-
-
-def _keep(found: Salvage, record: object) -> None:
-    if isinstance(record, Message):
-        found.messages.append(record)
-    elif isinstance(record, Schema):
-        found.schemas[record.id] = record
-    elif isinstance(record, Channel):
-        found.channels[record.id] = record
-    elif isinstance(record, Metadata):
-        found.metadata[record.name] = dict(record.metadata)
+    found = scan(_read(path))
+    dropped = found.messages_dropped
+    if found.orphans:
+        dropped = None if dropped is None else dropped + found.orphans
+    return Salvage(
+        complete=found.complete, chunks=found.chunks, reason=_reason(found),
+        damage=found.damage, chunks_dropped=found.chunks_dropped, messages_dropped=dropped,
+        schemas=found.schemas, channels=found.channels,
+        messages=[m for m in found.messages if m.channel_id in found.channels],
+        metadata=found.metadata)
 
 
 def _decode_outcome(metadata: dict[str, str]) -> dict[str, object]:
@@ -172,31 +200,12 @@ def _decode_outcome(metadata: dict[str, str]) -> dict[str, object]:
 
 
 def read_info(path: Path | str) -> Info:
-    """Summarise a recording; a torn one is salvaged and says so.
+    """Summarise a recording, every chunk read and CRC-checked; a torn or damaged one says so.
 
     Raises:
         InputError: The file is missing or not MCAP at all.
     """
     path = Path(path)
-    _check_file(path)
-    summary = None
-    try:
-        with path.open("rb") as f:
-            reader = make_reader(f)
-            summary = reader.get_summary()
-            metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-    except _TORN:
-        summary = None
-    if summary is not None and summary.statistics is not None:
-        stats = summary.statistics
-        topics = [
-            TopicStats(c.topic, summary.schemas[c.schema_id].name if c.schema_id else "",
-                       c.message_encoding, stats.channel_message_counts.get(c.id, 0))
-            for c in summary.channels.values()
-        ]
-        return Info(path, True, 0, "", stats.message_start_time / 1e9,
-                    stats.message_end_time / 1e9, sorted(topics, key=lambda t: t.topic),
-                    metadata.get("scenario", {}), _decode_outcome(metadata.get("outcome", {})))
     found = salvage(path)
     counts: dict[int, int] = {}
     for message in found.messages:
@@ -207,27 +216,29 @@ def read_info(path: Path | str) -> Info:
         for c in found.channels.values()
     ]
     times = [m.log_time for m in found.messages] or [0]
-    return Info(path, False, found.chunks, found.reason or "no summary", min(times) / 1e9,
+    return Info(path, found.complete, found.chunks, found.reason, min(times) / 1e9,
                 max(times) / 1e9, sorted(topics, key=lambda t: t.topic),
                 found.metadata.get("scenario", {}),
-                _decode_outcome(found.metadata.get("outcome", {})))
+                _decode_outcome(found.metadata.get("outcome", {})),
+                found.damage, found.chunks_dropped, found.messages_dropped)
 
 
-def recover(source: Path | str, target: Path | str) -> Salvage:
+def recover(source: Path | str, target: Path | str, overwrite: bool = False) -> Salvage:
     """Rewrite what can be salvaged from ``source`` as a valid, indexed MCAP file.
 
+    ``target`` is written as ``<target>.partial`` and moved into place when finished; it is
+    never ``source``, and an existing one is replaced only with ``overwrite`` (and only if it
+    is a regular file).
+
     Raises:
-        InputError: ``source`` is missing or not MCAP, or ``target`` cannot be written.
+        InputError: ``source`` is missing or not MCAP, or ``target`` must not or cannot be
+            written.
     """
     source, target = Path(source), Path(target)
-    found = salvage(source)
-    if not target.parent.is_dir():
-        raise InputError(f"recover {target}: folder {target.parent} does not exist")
-    if target.resolve() == source.resolve():
-        raise InputError(f"recover {target}: must differ from the input file")
-    partial = target.with_name(target.name + ".partial")
+    output = OutputFile(target, overwrite, (source,), "recovered file")
     try:
-        with partial.open("wb") as out:
+        found = salvage(source)
+        with open(output.fd, "wb", closefd=False) as out:
             writer = Writer(out, compression=CompressionType.ZSTD)
             writer.start(profile="apf_mj", library="apf_mj recover")
             schema_ids = {old: writer.register_schema(s.name, s.encoding, s.data)
@@ -238,9 +249,8 @@ def recover(source: Path | str, target: Path | str) -> Salvage:
                 for old, c in found.channels.items()
             }
             for m in found.messages:
-                if m.channel_id in channel_ids:
-                    writer.add_message(channel_ids[m.channel_id], m.log_time, m.data,
-                                       m.publish_time, m.sequence)
+                writer.add_message(channel_ids[m.channel_id], m.log_time, m.data,
+                                   m.publish_time, m.sequence)
             for name, values in found.metadata.items():
                 writer.add_metadata(name, values)
             writer.add_metadata("recovery", {
@@ -248,10 +258,17 @@ def recover(source: Path | str, target: Path | str) -> Salvage:
                 "source_complete": json.dumps(found.complete),
                 "chunks": str(found.chunks),
                 "messages": str(len(found.messages)),
+                "chunks_dropped": str(found.chunks_dropped),
+                "messages_dropped": json.dumps(found.messages_dropped),
             })
             writer.finish()
-        partial.replace(target)
+        os.fsync(output.fd)
     except OSError as exc:
-        partial.unlink(missing_ok=True)
-        raise InputError(f"recover {target}: cannot be written ({exc.strerror})") from None
+        output.discard()
+        raise OutputError(f"recovered file {target}: cannot be written ({exc.strerror})") \
+            from None
+    except BaseException:
+        output.discard()
+        raise
+    output.commit()
     return found

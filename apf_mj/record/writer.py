@@ -3,6 +3,8 @@
 :class:`McapRecording` opens the file when it is made, so a bad output path fails before the run
 starts. It closes the current chunk every second of simulated time, so a killed process loses at
 most that much; a Ctrl-C or SIGTERM ends the run normally and the file gets its summary and index.
+The file is written under ``<name>.partial`` and gets its name when the run ends, so a killed
+run leaves ``<name>.partial``: ``apf-mj recover <name>.partial <name>`` salvages it.
 MCAP metadata holds the scenario (``scenario``) and, once the run ends, its outcome (``outcome``).
 """
 
@@ -10,6 +12,7 @@ from __future__ import annotations
 
 import datetime as dt
 import json
+from collections.abc import Callable, Sequence
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
@@ -21,6 +24,7 @@ from apf_mj._version import __version__
 from apf_mj.errors import InputError
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
+from apf_mj.outputs import OutputFile, partial_path
 from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
 
 FLUSH_PERIOD = 1.0
@@ -29,15 +33,25 @@ PROFILE = "apf_mj"
 
 
 def default_path(folder: Path, world: str, method: str, now: dt.datetime | None = None) -> Path:
-    """``folder/<UTC time>_<world>_<method>.mcap``, suffixed ``-2``, ``-3``... if taken."""
+    """``folder/<UTC time>_<world>_<method>.mcap``, suffixed ``-2``, ``-3``... if taken.
+
+    A name is taken if the file or its partial file (a run writing it now) exists.
+    """
     now = now or dt.datetime.now(dt.UTC)
     stem = f"{now:%Y%m%dT%H%M%SZ}_{world}_{method}"
     path = folder / f"{stem}.mcap"
     n = 2
-    while path.exists():
+    while path.exists() or partial_path(path).exists():
         path = folder / f"{stem}-{n}.mcap"
         n += 1
     return path
+
+
+def _reason(exc: BaseException) -> str:
+    text = str(exc).strip()
+    if isinstance(exc, OSError) and exc.strerror:
+        return exc.strerror
+    return text.splitlines()[0] if text else type(exc).__name__
 
 
 def _package_version(name: str) -> str:
@@ -77,50 +91,96 @@ def outcome_metadata(outcome: Outcome) -> dict[str, str]:
 class McapRecording:
     """A run observer that owns the MCAP file of a Foxglove context.
 
+    The file is written as ``<path>.partial`` (see :mod:`apf_mj.outputs`) and moved to
+    ``path`` when the run ends; a run killed outright leaves the partial file, a torn MCAP file
+    that :func:`apf_mj.record.reader.recover` salvages. A write that fails during the run (a
+    full disk) stops the recording, not the run: :attr:`failure` says why, and what was written
+    stays in the partial file.
+
     Attributes:
-        path: The file being written.
+        path: The file the recording ends up in.
+        partial: The file being written until the run ends.
+        failure: Why writing failed, one line; None while all is well.
     """
 
-    def __init__(self, path: Path, context: foxglove.Context, option: str = "--out") -> None:
+    def __init__(self, path: Path, context: foxglove.Context, label: str = "recording",
+                 overwrite: bool = False, inputs: Sequence[Path] = ()) -> None:
         """Open ``path`` for writing the messages logged to ``context``.
 
+        Args:
+            path: The MCAP file to write.
+            context: The Foxglove context whose messages are recorded.
+            label: How messages name the file.
+            overwrite: Whether an existing regular file at ``path`` may be replaced.
+            inputs: Files the run reads, which ``path`` must not be.
+
         Raises:
-            InputError: The folder is missing or not writable, or the path is a folder.
+            InputError: The folder is missing, the path is a folder, an input, not a regular
+                file, exists (without ``overwrite``), is being written by another process, or
+                cannot be written.
         """
         self.path = Path(path)
-        folder = self.path.parent
-        if not folder.is_dir():
-            raise InputError(f"{option} {self.path}: folder {folder} does not exist")
-        if self.path.is_dir():
-            raise InputError(f"{option} {self.path}: is a folder")
+        self._output = OutputFile(self.path, overwrite, inputs, label)
+        self.partial = self._output.partial
+        self.label = label
+        self.failure: str | None = None
         options = MCAPWriteOptions(compression=MCAPCompression.Zstd, profile=PROFILE,
                                    compression_threads=0)
         try:
-            self._writer = foxglove.open_mcap(self.path, allow_overwrite=True, context=context,
-                                              writer_options=options)
+            self._writer = foxglove.open_mcap(self.partial, allow_overwrite=True,
+                                              context=context, writer_options=options)
         except Exception as exc:  # foxglove raises its own error types for I/O failures
-            reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            raise InputError(f"{option} {self.path}: cannot be written ({reason})") from None
+            self._output.discard()
+            raise InputError(f"{label} {self.path}: cannot be written ({_reason(exc)})") \
+                from None
         self._flush_due = FLUSH_PERIOD
         self._closed = False
 
+    def _guard(self, action: Callable[[], object]) -> None:
+        """Do ``action`` unless writing has failed; a failure stops the recording."""
+        if self.failure is not None:
+            return
+        try:
+            action()
+        except Exception as exc:  # OSError from Python, foxglove's errors from Rust
+            self.failure = (f"{self.label} {self.path}: writing failed ({_reason(exc)}); what "
+                            f"was written is in {self.partial}")
+            self._abandon()
+
+    def _abandon(self) -> None:
+        if not self._closed:
+            self._closed = True
+            try:
+                self._writer.close()
+            except Exception:  # noqa: S110 - the failure is already recorded
+                pass
+        self._output.release()
+
     def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
         """Write the scenario metadata."""
-        self._writer.write_metadata("scenario", scenario_metadata(scenario, controller, config))
+        self._guard(lambda: self._writer.write_metadata(
+            "scenario", scenario_metadata(scenario, controller, config)))
 
     def on_step(self, info: StepInfo) -> None:
         """Close the current chunk once per second of simulated time."""
         if info.time >= self._flush_due:
-            self._writer.flush()
             self._flush_due += FLUSH_PERIOD
+            self._guard(self._writer.flush)
 
     def on_end(self, outcome: Outcome) -> None:
-        """Write the outcome and finish the file: summary, indexes, footer."""
-        self._writer.write_metadata("outcome", outcome_metadata(outcome))
+        """Write the outcome, finish the file (summary, indexes, footer) and move it in place."""
+        self._guard(lambda: self._writer.write_metadata("outcome", outcome_metadata(outcome)))
         self.close()
 
     def close(self) -> None:
-        """Finish the file; safe to call twice."""
-        if not self._closed:
-            self._closed = True
-            self._writer.close()
+        """Finish the file and move it into place; safe to call twice."""
+        if self._closed:
+            return
+        self._guard(self._writer.close)
+        if self.failure is not None:
+            return
+        self._closed = True
+        try:
+            self._output.commit()
+        except InputError as exc:
+            self.failure = str(exc)

@@ -1,0 +1,237 @@
+"""Output files that are written whole, under a temporary name, by one writer at a time.
+
+:class:`OutputFile` checks a target before anything is written: its folder exists, it is not
+an input of the same command, and it is either absent or a regular file that the caller allows
+to be overwritten. It then creates ``<target>.partial`` exclusively and holds a lock on it while
+it is written, so a second writer to the same target refuses at once. :meth:`OutputFile.commit`
+moves the finished file into place with one atomic rename; until then the target is untouched.
+
+A writer killed outright (SIGKILL, power loss) leaves ``<target>.partial`` behind: for a
+recording, a torn MCAP file that ``apf-mj recover`` salvages. A later writer to the same target
+refuses while that file exists, unless overwriting is allowed. (When that partial file is the
+very input, as in ``apf-mj recover X.partial X``, the new one is ``<target>.<pid>.partial``.)
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import stat
+from collections.abc import Sequence
+from pathlib import Path
+
+from apf_mj.errors import InputError
+
+PARTIAL_SUFFIX = ".partial"
+"""Appended to a target's name while it is written."""
+
+
+class OutputError(InputError):
+    """An output that must not or cannot be written."""
+
+
+class OutputExists(OutputError):
+    """The target exists and overwriting it was not allowed."""
+
+
+class OutputBusy(OutputError):
+    """Another process is writing the same target now."""
+
+
+class NotRegularFile(OutputError):
+    """The target exists and is not a regular file (a folder, device, pipe, socket or link)."""
+
+
+class SameAsInput(OutputError):
+    """The target is one of the command's inputs."""
+
+
+def partial_path(target: Path | str) -> Path:
+    """Where ``target`` is written until it is finished: ``<target>.partial``."""
+    target = Path(target)
+    return target.with_name(target.name + PARTIAL_SUFFIX)
+
+
+def _same(a: Path, b: Path) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return a.resolve() == b.resolve()
+
+
+def check_target(target: Path | str, overwrite: bool = False,
+                 inputs: Sequence[Path | str] = (), label: str = "output") -> Path:
+    """Refuse a target that must not be written; return it as a path.
+
+    Args:
+        target: The file to write.
+        overwrite: Whether an existing regular file may be replaced.
+        inputs: The files the command reads; the target may be none of them.
+        label: How messages name the target, e.g. ``recording``.
+
+    Raises:
+        OutputError: The folder is missing, or the target is an input, is not a regular file,
+            or exists and ``overwrite`` is off.
+    """
+    target = Path(target)
+    where = f"{label} {target}"
+    if not target.parent.is_dir():
+        raise OutputError(f"{where}: folder {target.parent} does not exist")
+    for source in inputs:
+        if _same(target, Path(source)):
+            raise SameAsInput(f"{where}: is also an input of this command; not overwritten")
+    try:
+        mode = os.lstat(target).st_mode
+    except FileNotFoundError:
+        return target
+    except OSError as exc:
+        raise OutputError(f"{where}: cannot be inspected ({exc.strerror})") from None
+    if stat.S_ISDIR(mode):
+        raise NotRegularFile(f"{where}: is a folder")
+    if not stat.S_ISREG(mode):
+        kind = ("a symbolic link" if stat.S_ISLNK(mode) else "a named pipe" if stat.S_ISFIFO(mode)
+                else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "a socket"
+                if stat.S_ISSOCK(mode) else "not a regular file")
+        raise NotRegularFile(f"{where}: is {kind}; only a regular file is ever replaced")
+    if not overwrite:
+        raise OutputExists(f"{where}: exists; not overwritten")
+    return target
+
+
+class OutputFile:
+    """A target being written as ``<target>.partial``, locked, and moved into place at the end.
+
+    Attributes:
+        target: The file the caller asked for.
+        partial: The file being written now.
+    """
+
+    def __init__(self, target: Path | str, overwrite: bool = False,
+                 inputs: Sequence[Path | str] = (), label: str = "output") -> None:
+        """Check ``target`` and create its partial file, locked against other writers.
+
+        Raises:
+            OutputError: As :func:`check_target`; or another process writes the same target;
+                or a stopped writer left the partial file and ``overwrite`` is off; or the
+                partial file cannot be created.
+        """
+        self.label = label
+        self.target = check_target(target, overwrite, inputs, label)
+        self.partial = partial_path(self.target)
+        if any(_same(self.partial, Path(source)) for source in inputs):
+            # Recovering ``X.partial`` into ``X``: the input keeps its name, this one differs.
+            self.partial = self.target.with_name(f"{self.target.name}.{os.getpid()}"
+                                                 f"{PARTIAL_SUFFIX}")
+        self._overwrite = overwrite
+        self._fd: int | None = self._create()
+
+    def _where(self) -> str:
+        return f"{self.label} {self.target}"
+
+    def _create(self) -> int:
+        try:
+            fd = os.open(self.partial, os.O_RDWR | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC, 0o644)
+        except FileExistsError:
+            return self._take_over()
+        except OSError as exc:
+            raise OutputError(f"{self._where()}: cannot be written ({exc.strerror})") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            # Another writer created the same partial file a moment ago and holds it.
+            os.close(fd)
+            raise OutputBusy(f"{self._where()}: another process is writing it now") from None
+        return fd
+
+    def _take_over(self) -> int:
+        """The partial file exists: busy if someone holds it, else left by a stopped writer."""
+        mode = os.lstat(self.partial).st_mode
+        if not stat.S_ISREG(mode):
+            raise NotRegularFile(f"{self._where()}: {self.partial} exists and is not a regular "
+                                 "file")
+        try:
+            fd = os.open(self.partial, os.O_RDWR | os.O_CLOEXEC)
+        except OSError as exc:
+            raise OutputError(f"{self._where()}: cannot be written ({exc.strerror})") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise OutputBusy(f"{self._where()}: another process is writing it now "
+                             f"({self.partial} is locked)") from None
+        if not self._overwrite:
+            os.close(fd)
+            raise OutputExists(f"{self._where()}: {self.partial} was left by a writer that was "
+                               "stopped; salvage or delete it first")
+        os.ftruncate(fd, 0)
+        return fd
+
+    @property
+    def fd(self) -> int:
+        """The open descriptor of the partial file."""
+        if self._fd is None:
+            raise OutputError(f"{self._where()}: already closed")
+        return self._fd
+
+    def write_all(self, data: bytes) -> None:
+        """Write ``data`` to the partial file and flush it to disk.
+
+        Raises:
+            OutputError: The write fails (disk full, I/O error); the partial file is kept.
+        """
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(self.fd, view):]
+            os.fsync(self.fd)
+        except OSError as exc:
+            raise OutputError(f"{self._where()}: cannot be written ({exc.strerror}); what was "
+                              f"written is in {self.partial}") from None
+
+    def commit(self) -> Path:
+        """Move the finished partial file into place; return the target.
+
+        Raises:
+            OutputError: Something that must not be replaced appeared at the target meanwhile;
+                the partial file is kept.
+        """
+        try:
+            check_target(self.target, self._overwrite, (), self.label)
+            os.replace(self.partial, self.target)
+        except OutputError as exc:
+            self.release()
+            raise OutputError(f"{exc}; the output is in {self.partial}") from None
+        except OSError as exc:
+            self.release()
+            raise OutputError(f"{self._where()}: cannot be moved into place "
+                              f"({exc.strerror}); the output is in {self.partial}") from None
+        self.release()
+        return self.target
+
+    def discard(self) -> None:
+        """Remove the partial file: nothing is written."""
+        if self._fd is not None:
+            self.partial.unlink(missing_ok=True)
+        self.release()
+
+    def release(self) -> None:
+        """Close the partial file and its lock, keeping it where it is; safe to call twice."""
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+
+def write_whole(target: Path | str, data: bytes | str, overwrite: bool = False,
+                inputs: Sequence[Path | str] = (), label: str = "output") -> Path:
+    """Write ``data`` to ``target`` whole or not at all.
+
+    Raises:
+        OutputError: As :class:`OutputFile`, or the write fails (the partial file is removed).
+    """
+    output = OutputFile(target, overwrite, inputs, label)
+    try:
+        output.write_all(data.encode() if isinstance(data, str) else data)
+    except OutputError:
+        output.discard()
+        raise
+    return output.commit()

@@ -1,0 +1,213 @@
+"""Output files: never an input, never a special file, never silently replaced, one writer.
+
+Special files are a FIFO made in a temporary folder; no test writes to a system device.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from apf_mj.cli import main
+from apf_mj.model.resources import builtin_worlds
+from apf_mj.outputs import OutputBusy, OutputExists, OutputFile, SameAsInput, write_whole
+from apf_mj.record.reader import read_info, salvage
+
+SDF = """<?xml version="1.0"?>
+<sdf version="1.6"><world name="w">
+  <model name="crate"><static>1</static><pose>2 0 0.5 0 0 0</pose>
+    <link name="l"><collision name="c"><geometry><box><size>1 1 1</size></box></geometry>
+    </collision></link></model>
+</world></sdf>
+"""
+RUN = ["run", "--world", "empty", "--time-limit", "0.5"]
+
+
+@pytest.fixture
+def world(tmp_path):
+    path = tmp_path / "w.xml"
+    shutil.copy(builtin_worlds()["empty"], path)
+    return path
+
+
+def test_run_never_records_over_its_world(world, capsys):
+    before = world.read_bytes()
+    for force in ([], ["--force"]):
+        assert main(["run", "--world", str(world), "--time-limit", "0.5", "--out", str(world),
+                     *force]) == 2
+        assert "is also an input of this command" in capsys.readouterr().err
+    assert world.read_bytes() == before
+
+
+def test_run_refuses_an_existing_recording_unless_forced(tmp_path, capsys):
+    out = tmp_path / "run.mcap"
+    out.write_bytes(b"keep me")
+    assert main([*RUN, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "exists; not overwritten" in err and "--force replaces it" in err
+    assert out.read_bytes() == b"keep me"
+    for flag in ("--force", "--overwrite"):
+        assert main([*RUN, "--out", str(out), flag]) == 1
+        assert read_info(out).complete
+    assert not (tmp_path / "run.mcap.partial").exists()
+
+
+def test_import_sdf_never_overwrites_its_source(tmp_path, capsys):
+    sdf = tmp_path / "w.world"
+    sdf.write_text(SDF)
+    link = tmp_path / "link.world"
+    os.link(sdf, link)  # the same file under another name
+    for target in (sdf, link):
+        assert main(["world", "import-sdf", str(sdf), "-o", str(target), "--force"]) == 2
+        assert "is also an input" in capsys.readouterr().err
+    assert sdf.read_text() == SDF
+
+
+def test_world_writers_refuse_an_existing_file_unless_forced(tmp_path, capsys):
+    sdf, out = tmp_path / "w.world", tmp_path / "w.xml"
+    sdf.write_text(SDF)
+    out.write_text("mine")
+    random = ["world", "random", "--size", "8", "-o", str(out)]
+    assert main(random) == 2
+    assert main(["world", "import-sdf", str(sdf), "-o", str(out)]) == 2
+    assert out.read_text() == "mine"
+    assert capsys.readouterr().err.count("--force replaces it") == 2
+    assert main([*random, "--force"]) == 0
+    assert main(["world", "import-sdf", str(sdf), "-o", str(out), "--force"]) == 0
+    assert "<mujoco" in out.read_text()
+
+
+def test_recover_refuses_an_existing_target_unless_forced(tmp_path, capsys):
+    source, target = tmp_path / "a.mcap", tmp_path / "b.mcap"
+    assert main([*RUN, "--out", str(source)]) == 1
+    target.write_bytes(b"precious")
+    assert main(["recover", str(source), str(target)]) == 2
+    assert target.read_bytes() == b"precious"
+    assert main(["recover", str(source), str(target), "--force"]) == 0
+    assert read_info(target).complete
+    capsys.readouterr()
+
+
+def test_special_files_are_never_replaced(tmp_path, capsys):
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    link = tmp_path / "link.mcap"
+    link.symlink_to(tmp_path / "elsewhere.mcap")
+    sdf, recording = tmp_path / "w.world", tmp_path / "r.mcap"
+    sdf.write_text(SDF)
+    assert main([*RUN, "--out", str(recording)]) == 1
+    for target in (fifo, link):
+        for argv in ([*RUN, "--out", str(target), "--force"],
+                     ["world", "random", "--size", "8", "-o", str(target), "--force"],
+                     ["world", "import-sdf", str(sdf), "-o", str(target), "--force"],
+                     ["recover", str(recording), str(target), "--force"]):
+            assert main(argv) == 2, argv
+            err = capsys.readouterr().err
+            assert "only a regular file is ever replaced" in err, argv
+    assert fifo.is_fifo() and link.is_symlink()
+    assert list(tmp_path.glob("*.partial")) == []
+
+
+def test_a_second_writer_to_the_same_output_refuses(tmp_path, capsys):
+    out = tmp_path / "run.mcap"
+    first = OutputFile(out)
+    try:
+        with pytest.raises(OutputBusy):
+            OutputFile(out, overwrite=True)
+        assert main([*RUN, "--out", str(out), "--force"]) == 2
+        assert "another process is writing it" in capsys.readouterr().err
+    finally:
+        first.discard()
+    assert main([*RUN, "--out", str(out)]) == 1
+
+
+def test_write_whole_moves_into_place_and_keeps_nothing_on_failure(tmp_path, monkeypatch):
+    out = tmp_path / "a.txt"
+    assert write_whole(out, "one") == out and out.read_text() == "one"
+    with pytest.raises(OutputExists):
+        write_whole(out, "two")
+    with pytest.raises(SameAsInput):
+        write_whole(out, "two", overwrite=True, inputs=[out])
+
+    def full(fd, data):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr("apf_mj.outputs.os.write", full)
+    with pytest.raises(OutputExists.__mro__[1], match="No space left on device"):
+        write_whole(out, "three", overwrite=True)
+    assert out.read_text() == "one" and not (tmp_path / "a.txt.partial").exists()
+
+
+def _spawn_slow_run(out):
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    process = subprocess.Popen(
+        [sys.executable, "-m", "apf_mj", "run", "--world", "empty", "--time-limit", "20",
+         "--out", str(out), "--live", "--live-port", "0", "--live-speed", "1"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    line = process.stderr.readline()
+    assert "serving live" in line, line
+    return process
+
+
+def test_concurrent_runs_and_a_killed_run_leave_a_findable_partial_file(tmp_path, capsys):
+    out = tmp_path / "run.mcap"
+    partial = tmp_path / "run.mcap.partial"
+    process = _spawn_slow_run(out)
+    try:
+        time.sleep(1.5)
+        assert main([*RUN, "--out", str(out), "--force"]) == 2
+        assert "another process is writing it" in capsys.readouterr().err
+    finally:
+        process.send_signal(signal.SIGKILL)
+        process.communicate(timeout=30)
+    assert not out.exists() and partial.exists()
+    assert main([*RUN, "--out", str(out)]) == 2
+    assert "was left by a writer that was stopped" in capsys.readouterr().err
+    assert len(salvage(partial).messages) > 0
+    assert main(["recover", str(partial), str(out)]) == 0
+    assert read_info(out).complete
+
+
+class _FailingWriter:
+    """An MCAP writer whose second chunk flush finds the disk full."""
+
+    def __init__(self, real):
+        self.real, self.flushes = real, 0
+
+    def flush(self):
+        self.flushes += 1
+        if self.flushes == 2:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        self.real.flush()
+
+    def __getattr__(self, name):
+        return getattr(self.real, name)
+
+
+def test_a_full_disk_mid_run_still_prints_the_outcome(tmp_path, monkeypatch, capsys):
+    import foxglove
+
+    real_open = foxglove.open_mcap
+    monkeypatch.setattr("apf_mj.record.writer.foxglove.open_mcap",
+                        lambda *a, **k: _FailingWriter(real_open(*a, **k)))
+    out = tmp_path / "full.mcap"
+    assert main(["run", "--world", "gnron", "--time-limit", "4", "--out", str(out)]) == 3
+    captured = capsys.readouterr()
+    assert captured.out.startswith("timeout: gnron")
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and "No space left on device" in lines[0]
+    assert "full.mcap.partial" in lines[0] and "Traceback" not in captured.err
+    assert not out.exists()
+    assert len(salvage(tmp_path / "full.mcap.partial").messages) > 0
+
+
+def test_out_with_no_record_is_refused(tmp_path, capsys):
+    assert main([*RUN, "--no-record", "--out", str(tmp_path / "x.mcap")]) == 2
+    assert "--out goes with recording" in capsys.readouterr().err
