@@ -11,7 +11,7 @@ The data path, one subpackage per stage:
 """
 
 from apf_mj._version import __version__
-from apf_mj.api import bench, scenario, simulate, simulate_batch
+from apf_mj.api import run_bench, scenario, simulate, simulate_batch
 from apf_mj.errors import ApfMjError, InputError, ModelError, ParameterError, PlacementError
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
 from apf_mj.nav.controller import Controller
@@ -47,12 +47,12 @@ __all__ = [
     "Twist",
     "WheelSpeeds",
     "__version__",
-    "bench",
     "classic_field",
     "load_scenario",
     "make_controller",
     "modified_field",
     "run",
+    "run_bench",
     "scenario",
     "simulate",
     "simulate_batch",

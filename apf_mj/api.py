@@ -108,7 +108,7 @@ def simulate_batch(
     return run_batch(cases, controllers, config or RunConfig(), threads=threads)
 
 
-def bench(
+def run_bench(
     suites: Sequence[str] = ("all",),
     methods: Sequence[str] = METHOD_NAMES,
     robot: str | Path = "diffbot",

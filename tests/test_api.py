@@ -41,3 +41,13 @@ def test_the_example_runs_and_escape_reaches(tmp_path, monkeypatch, capsys):
     lines = capsys.readouterr().out.splitlines()
     assert len(lines) == 4 and all("escape" not in line or "reached" in line for line in lines)
     assert out.stat().st_size > 0
+
+
+def test_run_bench_scores_every_world_and_method_and_the_subpackage_stays_importable():
+    import apf_mj.bench.suite  # noqa: F401  (must not hide the API's run_bench)
+
+    records = apf_mj.run_bench(["empty"], ["modified", "escape"], time_limit=60.0)
+    assert [(r["world"], r["method"]) for r in records] == [("empty", "modified"),
+                                                           ("empty", "escape")]
+    assert all(r["reached"] and r["path_ratio"] is not None for r in records)
+    assert callable(apf_mj.run_bench)
