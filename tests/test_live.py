@@ -32,7 +32,11 @@ def test_live_run_advertises_every_topic_and_streams_scans_at_real_time_pace():
             assert {t: c["schemaName"] for t, c in channels.items()} == TOPIC_SCHEMAS
             ws.send(json.dumps({"op": "subscribe", "subscriptions": [
                 {"id": 7, "channelId": channels["/scan"]["id"]}]}))
-            frames = [ws.recv(timeout=10) for _ in range(5)]
+            frames = []
+            while len(frames) < 5:
+                frame = ws.recv(timeout=10)
+                if not (isinstance(frame, bytes) and frame[0] == 0x02):  # not a time frame
+                    frames.append(frame)
         assert all(isinstance(f, bytes) and f[0] == 0x01 for f in frames)  # message data
         assert all(int.from_bytes(f[1:5], "little") == 7 for f in frames)  # our subscription
         out, err = process.communicate(timeout=60)
@@ -57,3 +61,101 @@ def test_busy_port_is_a_clear_error(capsys):
     assert code == 2
     err = capsys.readouterr().err
     assert err.startswith(f"apf-mj: error: live server 127.0.0.1:{port}: cannot listen")
+
+
+def _decode(schemas: dict[int, dict], subscriptions: dict[int, int], frame: bytes):
+    """A message-data frame: (topic, log time [ns], decoded message)."""
+    import base64
+
+    from mcap.records import Schema
+    from mcap_protobuf.decoder import DecoderFactory
+
+    channel = schemas[subscriptions[int.from_bytes(frame[1:5], "little")]]
+    log_time = int.from_bytes(frame[5:13], "little")
+    payload = frame[13:]
+    if channel["encoding"] == "json":
+        return channel["topic"], log_time, json.loads(payload)
+    schema = Schema(id=channel["id"], name=channel["schemaName"], encoding="protobuf",
+                    data=base64.b64decode(channel["schema"]))
+    return channel["topic"], log_time, DecoderFactory().decoder_for("protobuf", schema)(payload)
+
+
+def test_a_late_viewer_gets_the_start_the_settings_the_scene_and_sim_time():
+    import threading
+
+    import foxglove
+
+    from apf_mj.model.resources import builtin_worlds, robot_path
+    from apf_mj.model.world import load_scenario
+    from apf_mj.nav.methods import make_controller
+    from apf_mj.record.live import LiveServer
+    from apf_mj.record.topics import Publisher
+    from apf_mj.sim.loop import RunConfig, run
+
+    scenario = load_scenario(builtin_worlds()["gnron"], robot_path("jackal"))
+    controller = make_controller("modified", scenario.robot.drive, scenario.robot.radius)
+    context = foxglove.Context()
+    publisher = Publisher(context)
+    server = LiveServer(context, port=0, speed=2.0, publisher=publisher)
+    late = threading.Event()
+
+    class Gate:
+        def on_start(self, scenario, controller, config):
+            pass
+
+        def on_step(self, info):
+            if info.time >= 1.0:
+                late.set()
+
+        def on_end(self, outcome):
+            late.set()
+
+    runner = threading.Thread(target=run, args=(scenario, controller, RunConfig(time_limit=4.0),
+                                                [publisher, server, Gate()]))
+    runner.start()
+    try:
+        assert late.wait(timeout=30)
+        with connect(f"ws://127.0.0.1:{server.port}", subprotocols=["foxglove.sdk.v1"]) as ws:
+            info = json.loads(ws.recv(timeout=10))
+            assert info["op"] == "serverInfo" and "time" in info["capabilities"]
+            channels = {}
+            while len(channels) < len(TOPIC_SCHEMAS):
+                message = ws.recv(timeout=10)
+                if isinstance(message, str) and json.loads(message)["op"] == "advertise":
+                    channels.update({c["id"]: c for c in json.loads(message)["channels"]})
+            by_topic = {c["topic"]: c for c in channels.values()}
+            wanted = ["/log", "/run/settings", "/scene/robot", "/scene/obstacles"]
+            subscriptions = {i: by_topic[t]["id"] for i, t in enumerate(wanted, start=1)}
+            ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                {"id": i, "channelId": c} for i, c in subscriptions.items()]}))
+            got: dict[str, list] = {}
+            times = []
+            subscribed = time.monotonic()
+            first: dict[str, float] = {}
+            while time.monotonic() - subscribed < 0.8:
+                try:
+                    frame = ws.recv(timeout=0.2)
+                except TimeoutError:
+                    continue
+                if isinstance(frame, bytes) and frame[0] == 0x01:
+                    topic, log_time, decoded = _decode(channels, subscriptions, frame)
+                    got.setdefault(topic, []).append((log_time, decoded))
+                    first.setdefault(topic, time.monotonic() - subscribed)
+                elif isinstance(frame, bytes) and frame[0] == 0x02:
+                    times.append(int.from_bytes(frame[1:9], "little"))
+    finally:
+        runner.join(timeout=60)
+    # The start line and the settings from t = 0, though the viewer came a second late.
+    start_time, start = got["/log"][0]
+    assert start_time == 0 and start.message.startswith("start: world gnron")
+    _, settings = got["/run/settings"][0]
+    assert settings["method"] == "modified" and settings["world"] == "gnron"
+    assert settings["params"]["eta"] == controller.params.eta
+    assert settings["robot_file"].endswith("jackal.xml")
+    # The scenes at once, not a second later with their next republication.
+    assert first["/scene/robot"] < 0.4 and first["/scene/obstacles"] < 0.4
+    entities = {e.id for e in got["/scene/robot"][0][1].entities}
+    assert "robot/base_link" in entities and "robot/front_left_wheel" in entities
+    # Foxglove's clock: simulated time, broadcast at every update, rising, a second in.
+    assert len(times) >= 10 and times == sorted(times) and times[0] >= 1_000_000_000
+    assert all(b - a == 20_000_000 for a, b in zip(times, times[1:], strict=False))

@@ -66,7 +66,8 @@ def run_observers(record: Path | None = None, live: LiveOptions | None = None,
     from apf_mj.record.topics import Publisher
 
     context = foxglove.Context()
-    result = RunObservers([Publisher(context)])
+    publisher = Publisher(context)
+    result = RunObservers([publisher])
     if record is not None:
         from apf_mj.record.writer import McapRecording
 
@@ -76,7 +77,8 @@ def run_observers(record: Path | None = None, live: LiveOptions | None = None,
     if live is not None:
         from apf_mj.record.live import LiveServer
 
-        server = LiveServer(context, live.host, live.port, live.speed)
+        server = LiveServer(context, live.host, live.port, live.speed,
+                            publisher=publisher)
         result.observers.append(server)
         result.live_port = server.port
     return result

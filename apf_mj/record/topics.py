@@ -17,16 +17,22 @@ the same messages.
 | ``/scene/robot`` | ``foxglove.SceneUpdate``: the robot's geoms, in its frames | as the obstacles |
 | ``/scene/path`` | ``foxglove.SceneUpdate``: the trail, <= 1000 points | 5 Hz and at the end |
 | ``/log`` | ``foxglove.Log``: start, mode changes, the end | on events |
+| ``/run/settings`` | JSON ``apf_mj.RunSettings``: world, robot, method, every setting | at start |
 
 Every body of the robot below its root has a frame on ``/tf`` (``base_link -> left_wheel``...),
 turning with its joint; ``/scene/robot`` draws the robot's geoms in those frames
 (:mod:`~apf_mj.record.robot_scene`).
+
+The start line, the settings and the two scenes are *latched*: :meth:`Publisher.republish` sends
+the latest of one again, at its own time, for a live viewer that subscribes after the start.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
+import threading
 
 import foxglove
 import mujoco
@@ -98,6 +104,7 @@ TOPIC_SCHEMAS = {
     "/apf/state": "apf_mj.ApfState",
     "/wheels": "apf_mj.Wheels",
     "/log": "foxglove.Log",
+    "/run/settings": "apf_mj.RunSettings",
 }
 """Every topic a run publishes and its schema name."""
 
@@ -123,6 +130,32 @@ STATE_SCHEMA = {
         "obstacles": {"type": "integer", "description": "obstacles sensed"},
     },
 }
+SETTINGS_SCHEMA = {
+    "title": "apf_mj.RunSettings",
+    "description": "What a run is: its world, robot, start and goal, its method and every "
+                   "setting of the field (params), the drive (heading, drive), the safety layer "
+                   "and the run (config). Distances in m, angles in rad, times in s.",
+    "type": "object",
+    "properties": {
+        "world": {"type": "string"},
+        "world_file": {"type": "string"},
+        "robot_file": {"type": "string"},
+        "method": {"type": "string"},
+        "start": {"type": "object", "properties": {"x": {"type": "number"},
+                                                   "y": {"type": "number"},
+                                                   "yaw": {"type": "number"}}},
+        "goal": {"type": "object", "properties": {"x": {"type": "number"},
+                                                  "y": {"type": "number"}}},
+        "params": {"type": "object"},
+        "heading": {"type": "object"},
+        "drive": {"type": "object"},
+        "safety": {"type": "object"},
+        "config": {"type": "object"},
+    },
+}
+LATCHED_TOPICS = ("/log", "/run/settings", "/scene/obstacles", "/scene/robot")
+"""Topics whose latest message a late live viewer is sent again (for ``/log``, the start)."""
+
 _WHEEL = {"type": "object", "properties": {"commanded": {"type": "number"},
                                            "measured": {"type": "number"}}}
 WHEELS_SCHEMA = {
@@ -226,6 +259,9 @@ class Publisher:
         self._state = _json_channel("/apf/state", STATE_SCHEMA, context)
         self._wheels = _json_channel("/wheels", WHEELS_SCHEMA, context)
         self._log = LogChannel("/log", context=context)
+        self._settings = _json_channel("/run/settings", SETTINGS_SCHEMA, context)
+        self._lock = threading.Lock()
+        self._latched: dict[str, tuple[foxglove.Channel, object, int]] = {}
 
     # --- observer ---------------------------------------------------------------------
 
@@ -247,12 +283,19 @@ class Publisher:
         self._trail_end: tuple[float, float] | None = None
         self._mode: str | None = None
         self._last_time = 0.0
+        with self._lock:
+            self._latched.clear()
         s = scenario.start
-        self.log(0.0, LogLevel.Info,
-                 f"start: world {scenario.name}, method {controller.method}, "
-                 f"{config.perception} perception, start ({s.x:g}, {s.y:g}, yaw {s.yaw:.3f}), "
-                 f"goal ({scenario.goal[0]:g}, {scenario.goal[1]:g})"
-                 + "".join(f"; {note}" for note in self._robot_scene.notes))
+        start = self.log(0.0, LogLevel.Info,
+                         f"start: world {scenario.name}, method {controller.method}, "
+                         f"{config.perception} perception, start ({s.x:g}, {s.y:g}, "
+                         f"yaw {s.yaw:.3f}), goal ({scenario.goal[0]:g}, {scenario.goal[1]:g})"
+                         + "".join(f"; {note}" for note in self._robot_scene.notes))
+        settings = run_settings(scenario, controller, config)
+        self._settings.log(settings, log_time=0)
+        with self._lock:
+            self._latched["/log"] = (self._log, start, 0)
+            self._latched["/run/settings"] = (self._settings, settings, 0)
 
     def on_step(self, info: StepInfo) -> None:
         """Publish one controller update."""
@@ -305,11 +348,29 @@ class Publisher:
 
     # --- messages ---------------------------------------------------------------------
 
-    def log(self, time: float, level: LogLevel, message: str) -> None:
-        """Publish a line on ``/log`` at simulation time ``time`` [s]."""
+    def log(self, time: float, level: LogLevel, message: str) -> Log:
+        """Publish a line on ``/log`` at simulation time ``time`` [s]; returns the message."""
         ts, ns = stamp(time)
-        self._log.log(Log(timestamp=ts, level=level, message=message, name="apf_mj"),
-                      log_time=ns)
+        line = Log(timestamp=ts, level=level, message=message, name="apf_mj")
+        self._log.log(line, log_time=ns)
+        return line
+
+    def republish(self, topic: str) -> bool:
+        """Send the latest message of a latched topic again, at its own time, to every sink.
+
+        For a live viewer that subscribes after the start (any thread may call it). An MCAP file
+        recording at the same time gets the copy too: the same message at the same time.
+
+        Returns:
+            Whether there was a message to send.
+        """
+        with self._lock:
+            latched = self._latched.get(topic)
+        if latched is None:
+            return False
+        channel, message, ns = latched
+        channel.log(message, log_time=ns)
+        return True
 
     def _arrow(self, force: np.ndarray, origin: Vector3, color: Color) -> ArrowPrimitive:
         magnitude = float(np.hypot(force[0], force[1]))
@@ -399,5 +460,39 @@ class Publisher:
                                  billboard=True, font_size=14.0, scale_invariant=True,
                                  color=_color(1, 1, 1), text="goal")],
         ))
-        self._obstacles.log(SceneUpdate(entities=entities), log_time=ns)
-        self._robot.log(self._robot_scene.update(ts), log_time=ns)
+        scene, robot = SceneUpdate(entities=entities), self._robot_scene.update(ts)
+        self._obstacles.log(scene, log_time=ns)
+        self._robot.log(robot, log_time=ns)
+        with self._lock:
+            self._latched["/scene/obstacles"] = (self._obstacles, scene, ns)
+            self._latched["/scene/robot"] = (self._robot, robot, ns)
+
+
+def _values(instance: object) -> dict[str, object]:
+    """The fields of a settings dataclass, as JSON values (inf as null)."""
+    out: dict[str, object] = {}
+    for f in dataclasses.fields(instance):  # type: ignore[arg-type]
+        value = getattr(instance, f.name)
+        if isinstance(value, float) and not math.isfinite(value):
+            value = None
+        if isinstance(value, bool | int | float | str) or value is None:
+            out[f.name] = value
+    return out
+
+
+def run_settings(scenario: Scenario, controller: Controller, config: RunConfig) -> dict:
+    """The ``/run/settings`` message: what the run is and every setting it runs with."""
+    s, goal = scenario.start, scenario.goal
+    return {
+        "world": scenario.name,
+        "world_file": str(scenario.world_path),
+        "robot_file": str(scenario.robot_path),
+        "method": controller.method,
+        "start": {"x": s.x, "y": s.y, "yaw": s.yaw},
+        "goal": {"x": float(goal[0]), "y": float(goal[1])},
+        "params": _values(controller.params),
+        "heading": _values(controller.heading),
+        "drive": _values(controller.drive),
+        "safety": _values(controller.safety),
+        "config": _values(config),
+    }
