@@ -139,3 +139,17 @@ def test_the_hand_made_indoor_worlds_have_a_free_path_for_the_jackal():
     for path in shipped:
         _, length = _free_path(path, JACKAL_RADIUS)
         assert math.isfinite(length) and length >= 8.0, path.name
+
+
+def test_the_command_writes_the_world_of_a_layout_and_seed(tmp_path, capsys):
+    from apf_mj.cli import main
+
+    out = tmp_path / "maze.xml"
+    assert main(["world", "random", "--layout", "maze", "--size", "10", "--seed", "4",
+                 "-o", str(out)]) == 0
+    assert out.read_text() == world_xml(generate(4, IndoorParams(layout="maze", size=10.0)))
+    assert "layout maze" in capsys.readouterr().out
+    assert main(["world", "random", "--layout", "hall", "--size", "60", "-o",
+                 str(tmp_path / "big.xml")]) == 2
+    assert "--size: indoor world size must be from 8 to 40 m" in capsys.readouterr().err
+    assert not (tmp_path / "big.xml").exists()

@@ -202,3 +202,21 @@ def test_an_imported_map_loads_with_the_robot(tmp_path):
     scenario = load_scenario(tmp_path / "room.xml", default_robot())
     assert scenario.start.x == pytest.approx(1.0) and scenario.goal == pytest.approx(GOAL)
     assert len(scenario.obstacles) >= 5
+
+
+def test_the_command_converts_a_map_and_refuses_a_bad_one(tmp_path, capsys):
+    from apf_mj.cli import main
+
+    source = _map(tmp_path)
+    out = tmp_path / "room.xml"
+    assert main(["world", "import-map", str(source), "-o", str(out), "--start", "1,1.5,0",
+                 "--goal", "3,1.5", "--inflate", "0.05", "--unknown", "free"]) == 0
+    assert "wall boxes" in capsys.readouterr().out and out.is_file()
+    assert main(["world", "import-map", str(source), "-o", str(tmp_path / "bad.xml"),
+                 "--start", "2.05,0.5,0", "--goal", "3,1.5"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "start (2.05, 0.5) is in a wall" in err[0]
+    assert not (tmp_path / "bad.xml").exists()
+    assert main(["world", "import-map", str(source), "-o", str(tmp_path / "bad.xml"),
+                 "--start", "1,1.5,0", "--goal", "3,1.5", "--height", "20"]) == 2
+    assert capsys.readouterr().err.startswith("apf-mj: error: --height: ")

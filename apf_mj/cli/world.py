@@ -1,4 +1,4 @@
-"""``apf-mj world``: make world files (random layouts, Gazebo SDF import)."""
+"""``apf-mj world``: make world files (random layouts, indoor layouts, SDF and ROS map import)."""
 
 from __future__ import annotations
 
@@ -12,27 +12,37 @@ from apf_mj.model import generators
 
 def register(commands: argparse._SubParsersAction) -> None:
     """Add ``world`` and its subcommands."""
-    parser = commands.add_parser("world", help="make worlds: random layouts, SDF import",
+    parser = commands.add_parser("world", help="make worlds: random and indoor layouts, SDF "
+                                 "and ROS map import",
                                  description="Make world files.")
     subcommands = parser.add_subparsers(dest="world_command", required=True,
                                         metavar="WORLD_COMMAND")
     random_parser = subcommands.add_parser(
-        "random", help="random boxes and cylinders with a guaranteed free path",
+        "random", help="random boxes and cylinders, or an indoor layout, with a guaranteed "
+                       "free path",
         description="Write a random world of boxes and cylinders with a guaranteed free path "
-                    "from start to goal for a disc of --clearance radius. The same seed gives "
-                    "the same world.")
+                    "from start to goal for a disc of --clearance radius; with --layout, an "
+                    "indoor world of walls 0.5 m tall (rooms, office, maze or hall) up to "
+                    "40 x 40 m. The same seed gives the same world.")
     random_parser.set_defaults(handler=execute_random)
     random_parser.add_argument("--seed", type=common.whole_number, default=0,
                                help="random seed, a whole number >= 0 (default: 0)")
+    random_parser.add_argument("--layout", choices=("rooms", "office", "maze", "hall"),
+                               default=None,
+                               help="an indoor layout: rooms joined by doors, an office of "
+                                    "corridors and rooms, a grid maze, or a hall with pillars "
+                                    "and counters (default: scattered boxes and cylinders); "
+                                    "--density does not apply")
     random_parser.add_argument("--density", type=common.non_negative, default=0.1, metavar="X",
                                help=f"fraction of the floor covered by obstacles, 0 to "
                                     f"{generators.MAX_DENSITY:g} (default: 0.1)")
     random_parser.add_argument("--size", type=common.positive, default=20.0, metavar="M",
                                help=f"side of the square world, {generators.MIN_SIZE:g} to "
                                     f"{generators.MAX_SIZE:g} [m] (default: 20)")
-    random_parser.add_argument("--clearance", type=common.positive, default=0.25, metavar="M",
+    random_parser.add_argument("--clearance", type=common.positive, default=None, metavar="M",
                                help=f"radius of the disc the free path is guaranteed for, below "
-                                    f"{generators.EDGE_DISTANCE:g} [m] (default: 0.25)")
+                                    f"{generators.EDGE_DISTANCE:g} [m], below 0.4 with --layout "
+                                    f"(default: 0.25; 0.3 with --layout, so the jackal fits)")
     random_parser.add_argument("--count", type=common.count, default=None, metavar="N",
                                help="write N worlds (seeds S, S+1, ...) into the folder -o")
     random_parser.add_argument("-o", "--out", type=Path, required=True, metavar="FILE",
@@ -53,15 +63,50 @@ def register(commands: argparse._SubParsersAction) -> None:
     sdf_parser.add_argument("--goal", type=common.goal_point, default=None, metavar="X,Y",
                             help="goal [m] for the world's goal site")
 
+    map_parser = subcommands.add_parser(
+        "import-map", help="convert a ROS map_server map (YAML with a PGM or PNG) into walls",
+        description="Convert a ROS map_server occupancy map (its YAML and a PGM or PNG image) "
+                    "into an apf-mj world: occupied cells (and unknown ones, unless --unknown "
+                    "free) become wall boxes merged into rectangles. The start and goal are in "
+                    "the map frame; they must lie on the map and off the walls, joined by a "
+                    "free path for a disc of --clearance radius. Nothing is written otherwise.")
+    map_parser.set_defaults(handler=execute_import_map)
+    map_parser.add_argument("source", type=Path, metavar="MAP.yaml")
+    map_parser.add_argument("-o", "--out", type=Path, required=True, metavar="OUT.xml")
+    common.add_force_option(map_parser, "the world file")
+    map_parser.add_argument("--start", type=common.start_pose, required=True, metavar="X,Y,YAW",
+                            help="start pose in the map frame [m, m, rad]")
+    map_parser.add_argument("--goal", type=common.goal_point, required=True, metavar="X,Y",
+                            help="goal in the map frame [m]")
+    map_parser.add_argument("--height", type=common.positive, default=None, metavar="H",
+                            help="height of the walls [m] (default: 0.5)")
+    map_parser.add_argument("--inflate", type=common.non_negative, default=None, metavar="M",
+                            help="grow occupied space by this much on every side [m] "
+                                 "(default: 0)")
+    map_parser.add_argument("--unknown", choices=("wall", "free"), default=None,
+                            help="what the map's unknown cells are (default: wall)")
+    map_parser.add_argument("--clearance", type=common.positive, default=None, metavar="M",
+                            help="radius of the disc the free path is checked for [m] "
+                                 "(default: 0.2, the diffbot's footprint)")
+
 
 def execute_random(args: argparse.Namespace) -> int:
     """Write one random world, or ``--count`` of them into a folder."""
-    from apf_mj.model.generators import RandomWorldParams, write_world
+    given = {} if args.clearance is None else {"clearance": args.clearance}
+    if args.layout is not None:
+        from apf_mj.model.indoor import IndoorParams, write_world
 
-    with common.parameters_as_options({name: f"--{name}" for name in
-                                       ("size", "density", "clearance")}):
-        params = RandomWorldParams(size=args.size, density=args.density,
-                                   clearance=args.clearance)
+        with common.parameters_as_options({name: f"--{name}" for name in
+                                           ("layout", "size", "clearance")}):
+            params = IndoorParams(layout=args.layout, size=args.size, **given)
+        prefix, what = args.layout, f"layout {args.layout}"
+    else:
+        from apf_mj.model.generators import RandomWorldParams, write_world
+
+        with common.parameters_as_options({name: f"--{name}" for name in
+                                           ("size", "density", "clearance")}):
+            params = RandomWorldParams(size=args.size, density=args.density, **given)
+        prefix, what = "random", f"density {args.density:g}"
     with common.option("--seed"):
         generators.check_seed(args.seed)
     out: Path = args.out
@@ -71,7 +116,7 @@ def execute_random(args: argparse.Namespace) -> int:
         if not out.parent.is_dir():
             raise InputError(f"-o {out}: folder {out.parent} does not exist")
         length = write_world(out, args.seed, params, args.force)
-        print(f"{out}: seed {args.seed}, density {args.density:g}, free path {length:.2f} m")
+        print(f"{out}: seed {args.seed}, {what}, free path {length:.2f} m")
         return 0
     if out.exists() and not out.is_dir():
         raise InputError(f"-o {out}: is a file (--count writes a folder)")
@@ -80,9 +125,9 @@ def execute_random(args: argparse.Namespace) -> int:
     out.mkdir(exist_ok=True)
     digits = len(str(args.seed + args.count - 1))
     for seed in range(args.seed, args.seed + args.count):
-        write_world(out / f"random_{seed:0{digits}d}.xml", seed, params, args.force)
+        write_world(out / f"{prefix}_{seed:0{digits}d}.xml", seed, params, args.force)
     print(f"{out}: {args.count} worlds, seeds {args.seed}..{args.seed + args.count - 1}, "
-          f"density {args.density:g}")
+          f"{what}")
     return 0
 
 
@@ -98,4 +143,20 @@ def execute_import_sdf(args: argparse.Namespace) -> int:
         print(f"  left out: {line}")
     if start is None or args.goal is None:
         print("  note: no --start/--goal given; give them to apf-mj run or add the sites")
+    return 0
+
+
+def execute_import_map(args: argparse.Namespace) -> int:
+    """Convert a ROS map into a world and say what it made."""
+    from apf_mj.model.rosmap import MapImportParams, convert
+
+    options = {"height": "--height", "inflate": "--inflate", "unknown": "--unknown",
+               "clearance": "--clearance"}
+    given = {name: getattr(args, name) for name in options if getattr(args, name) is not None}
+    with common.parameters_as_options(options):
+        params = MapImportParams(**given)
+    start = (args.start.x, args.start.y, args.start.yaw)
+    result = convert(args.source, args.out, start, args.goal, params, args.force)
+    print(f"{args.out}: {result.boxes} wall boxes from {args.source} ({result.shape[0]} x "
+          f"{result.shape[1]} cells of {result.resolution:g} m), free path {result.length:.2f} m")
     return 0

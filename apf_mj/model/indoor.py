@@ -64,27 +64,30 @@ class IndoorParams:
     def __post_init__(self) -> None:
         if self.layout not in LAYOUTS:
             raise ParameterError(f"layout {self.layout!r} is not known (layouts: "
-                                 f"{', '.join(LAYOUTS)})")
+                                 f"{', '.join(LAYOUTS)})", "layout")
         if not (math.isfinite(self.size) and MIN_SIZE <= self.size <= MAX_SIZE):
             raise ParameterError(f"indoor world size must be from {MIN_SIZE:g} to "
-                                 f"{MAX_SIZE:g} m, got {self.size:g}")
+                                 f"{MAX_SIZE:g} m, got {self.size:g}", "size")
         if not (math.isfinite(self.clearance) and 0.0 < self.clearance < 0.4):
             raise ParameterError("indoor clearance must be above 0 and below 0.4 m (doors are "
-                                 f"0.8 m wide), got {self.clearance:g}")
+                                 f"0.8 m wide), got {self.clearance:g}", "clearance")
         if not (math.isfinite(self.keep_clear) and self.clearance <= self.keep_clear <= 0.5):
             raise ParameterError(f"keep_clear must be from the clearance "
-                                 f"({self.clearance:g} m) to 0.5 m, got {self.keep_clear:g}")
+                                 f"({self.clearance:g} m) to 0.5 m, got {self.keep_clear:g}",
+                                 "keep_clear")
         if self.min_path is not None and not (math.isfinite(self.min_path)
                                               and self.min_path >= 0.0):
-            raise ParameterError(f"min_path must be at least 0 m, got {self.min_path:g}")
+            raise ParameterError(f"min_path must be at least 0 m, got {self.min_path:g}",
+                                 "min_path")
         if not (math.isfinite(self.max_path) and self.max_path > self.shortest):
             raise ParameterError(f"max_path must be above min_path ({self.shortest:g} m), "
-                                 f"got {self.max_path:g}")
+                                 f"got {self.max_path:g}", "max_path")
         if not (math.isfinite(self.wall_height) and 0.25 <= self.wall_height <= 5.0):
             raise ParameterError(f"wall_height must be from 0.25 to 5 m (above the rays), "
-                                 f"got {self.wall_height:g}")
+                                 f"got {self.wall_height:g}", "wall_height")
         if self.attempts < 1:
-            raise ParameterError(f"attempts must be at least 1, got {self.attempts}")
+            raise ParameterError(f"attempts must be at least 1, got {self.attempts}",
+                                 "attempts")
 
     @property
     def shortest(self) -> float:
@@ -204,7 +207,7 @@ def generate(seed: int, params: IndoorParams) -> IndoorWorld:
             ``min_path`` to ``max_path`` apart.
     """
     if seed < 0:
-        raise ParameterError(f"seed must be at least 0, got {seed}")
+        raise ParameterError(f"seed must be at least 0, got {seed}", "seed")
     rng = np.random.default_rng([list(LAYOUTS).index(params.layout), seed])
     for _ in range(params.attempts):
         plan = LAYOUTS[params.layout](rng, params.spec)

@@ -65,14 +65,16 @@ class MapImportParams:
     def __post_init__(self) -> None:
         if not (math.isfinite(self.height) and 0.0 < self.height <= 10.0):
             raise ParameterError(f"wall height must be above 0 and at most 10 m, "
-                                 f"got {self.height:g}")
+                                 f"got {self.height:g}", "height")
         if not (math.isfinite(self.inflate) and 0.0 <= self.inflate <= 5.0):
-            raise ParameterError(f"inflation must be from 0 to 5 m, got {self.inflate:g}")
+            raise ParameterError(f"inflation must be from 0 to 5 m, got {self.inflate:g}",
+                                 "inflate")
         if self.unknown not in UNKNOWN_AS:
-            raise ParameterError(f"unknown cells must be 'wall' or 'free', got {self.unknown!r}")
+            raise ParameterError(f"unknown cells must be 'wall' or 'free', got {self.unknown!r}",
+                                 "unknown")
         if not (math.isfinite(self.clearance) and 0.0 < self.clearance <= 2.0):
             raise ParameterError(f"clearance must be above 0 and at most 2 m, "
-                                 f"got {self.clearance:g}")
+                                 f"got {self.clearance:g}", "clearance")
 
 
 @dataclass(frozen=True)

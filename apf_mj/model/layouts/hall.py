@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from apf_mj.model.layouts.partition import line_thicknesses, walls
-from apf_mj.model.layouts.plan import Block, Column, Plan, snap
+from apf_mj.model.layouts.plan import Block, Column, Plan, between, snap
 from apf_mj.model.layouts.spec import LayoutSpec
 
 AISLE = 1.2
@@ -58,8 +58,8 @@ def _piece(rng: np.random.Generator, inner: tuple[float, float, float, float]) -
     w, h = min(w, room_x - 0.1), min(h, room_y - 0.1)
     if w < 0.1 or h < 0.1:
         return []
-    x = float(rng.uniform(inner[0] + AISLE, inner[2] - AISLE - w))
-    y = float(rng.uniform(inner[1] + AISLE, inner[3] - AISLE - h))
+    x = between(rng, inner[0] + AISLE, inner[2] - AISLE - w)
+    y = between(rng, inner[1] + AISLE, inner[3] - AISLE - h)
     x, y, w, h = snap(x), snap(y), max(snap(w), 0.1), max(snap(h), 0.1)
     parts = [Block(kind, x, y, round(x + w, 4), round(y + h, 4))]
     if kind == "counter" and rng.random() < 0.3:

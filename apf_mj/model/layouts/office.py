@@ -19,7 +19,7 @@ from apf_mj.model.layouts.partition import (
     shared_edges,
     walls,
 )
-from apf_mj.model.layouts.plan import Plan, snap
+from apf_mj.model.layouts.plan import Plan, between, snap
 from apf_mj.model.layouts.rooms import centres, split
 from apf_mj.model.layouts.spec import LayoutSpec
 from apf_mj.model.rectangles import merge_cells
@@ -28,28 +28,34 @@ BRANCH_SPACING = 11.0
 """Floor width per branch corridor [m]."""
 
 
-def _end(rng: np.random.Generator) -> float:
-    """How far a corridor stops short of the outer wall: 0 (it meets the wall) or a room [m]."""
-    return 0.0 if rng.random() < 0.5 else snap(float(rng.uniform(3.0, 5.0)))
+def _end(rng: np.random.Generator, spare: float) -> float:
+    """How far a corridor stops short of the outer wall [m].
+
+    Either 0 (it meets the wall) or room for an end room of 3-5 m, when ``spare`` [m] allows.
+    """
+    if spare < 3.0 or rng.random() < 0.5:
+        return 0.0
+    return snap(between(rng, 3.0, min(5.0, spare)))
 
 
 def _corridors(rng: np.random.Generator, spec: LayoutSpec) -> list[Rect]:
     x0, y0, x1, y1 = spec.bounds
     width = snap(float(rng.uniform(1.6, 2.4)))
-    low = snap(float(rng.uniform(y0 + 0.35 * spec.height, y1 - 0.35 * spec.height - width)))
-    spine = (x0 + _end(rng), low, x1 - _end(rng), low + width)
+    low = snap(between(rng, y0 + 0.35 * spec.height, y1 - 0.35 * spec.height - width))
+    spine = (x0 + _end(rng, 0.25 * spec.width), low, x1 - _end(rng, 0.25 * spec.width),
+             low + width)
     corridors = [spine]
     count = int((spine[2] - spine[0]) // BRANCH_SPACING)
     slot = (spine[2] - spine[0]) / max(count, 1)
     for k in range(count):
         branch = snap(float(rng.uniform(1.4, 2.0)))
-        left = snap(float(rng.uniform(spine[0] + k * slot + 3.0,
-                                      spine[0] + (k + 1) * slot - 3.0 - branch)))
+        left = snap(between(rng, spine[0] + k * slot + 3.0,
+                            spine[0] + (k + 1) * slot - 3.0 - branch))
         way = rng.choice(3)
         if way in (0, 2):
-            corridors.append((left, spine[3], left + branch, y1 - _end(rng)))
+            corridors.append((left, spine[3], left + branch, y1 - _end(rng, y1 - spine[3] - 4.0)))
         if way in (1, 2):
-            corridors.append((left, y0 + _end(rng), left + branch, spine[1]))
+            corridors.append((left, y0 + _end(rng, spine[1] - y0 - 4.0), left + branch, spine[1]))
     return corridors
 
 

@@ -19,6 +19,11 @@ def snap(value: float, step: float = GRID) -> float:
     return round(round(value / step) * step, 6)
 
 
+def between(rng: np.random.Generator, low: float, high: float) -> float:
+    """A uniform draw from ``low`` to ``high``, or ``low`` when rounding left ``high`` below it."""
+    return float(rng.uniform(low, max(low, high)))
+
+
 @dataclass(frozen=True)
 class Block:
     """An axis-aligned box standing on the floor.

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from apf_mj.model.layouts.partition import Rect, connect, line_thicknesses, shared_edges, walls
-from apf_mj.model.layouts.plan import Plan, snap
+from apf_mj.model.layouts.plan import Plan, between, snap
 from apf_mj.model.layouts.spec import LayoutSpec
 
 MIN_ROOM = 3.0
@@ -44,10 +44,10 @@ def split(rng: np.random.Generator, rect: Rect, min_side: float, max_side: float
     else:
         along_x = can_x
     if along_x:
-        cut = snap(float(rng.uniform(x0 + min_side, x1 - min_side)))
+        cut = snap(between(rng, x0 + min_side, x1 - min_side))
         halves = [(x0, y0, cut, y1), (cut, y0, x1, y1)]
     else:
-        cut = snap(float(rng.uniform(y0 + min_side, y1 - min_side)))
+        cut = snap(between(rng, y0 + min_side, y1 - min_side))
         halves = [(x0, y0, x1, cut), (x0, cut, x1, y1)]
     return [piece for half in halves for piece in split(rng, half, min_side, max_side, stop)]
 
