@@ -7,8 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from apf_mj.bench.suite import scoring_bounds
-from apf_mj.model.floorplan import floor_plan
+from apf_mj.model.floorplan import floor_plan, world_bounds
 from apf_mj.model.world import Scenario
 
 METHOD_COLOURS = {"classic": "tab:red", "modified": "tab:blue", "escape": "tab:green"}
@@ -35,7 +34,7 @@ def _pyplot():
 def plot_world(scenario: Scenario, records: Sequence[dict], path: Path, title: str) -> None:
     """The world's floor plan with the trajectory of every method, start and goal marked."""
     plt = _pyplot()
-    lower, upper = scoring_bounds(scenario, margin=1.0)
+    lower, upper = world_bounds(scenario, margin=1.0)
     resolution = 0.05
     occupied, origin = floor_plan(scenario.obstacles, lower, upper, resolution, [0.05, 0.2])
     fig, ax = plt.subplots(figsize=(6, 6 * (upper[1] - lower[1]) / (upper[0] - lower[0]) + 0.6))

@@ -26,7 +26,7 @@ from apf_mj.bench.scoring import (
     yaw_rate_reversals,
 )
 from apf_mj.errors import InputError
-from apf_mj.model.floorplan import SCORING_RESOLUTION, floor_plan, shortest_path_length
+from apf_mj.model.floorplan import shortest_path
 from apf_mj.model.resources import builtin_worlds, suite_worlds
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
 from apf_mj.nav.controller import Controller
@@ -104,29 +104,6 @@ class _Trajectory:
             last = self.positions[-1]
             kept.append([round(float(last[0]), 3), round(float(last[1]), 3)])
         return kept
-
-
-def scoring_bounds(scenario: Scenario, margin: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
-    """A box holding the start, the goal and every obstacle, with ``margin`` around [m]."""
-    points = [scenario.start.xy, scenario.goal]
-    for obstacle in scenario.obstacles:
-        points.extend(obstacle.footprint_bounds())
-    points = np.array(points)
-    return points.min(axis=0) - margin, points.max(axis=0) + margin
-
-
-def shortest_path(scenario: Scenario, radius: float | None = None) -> float:
-    """Shortest collision-free path, start to goal, for a disc of ``radius`` [m].
-
-    The disc defaults to the circle the robot's footprint fits in.
-    """
-    lower, upper = scoring_bounds(scenario)
-    model, robot = scenario.model, scenario.robot
-    top = 2.0 * float(model.geom_size[robot.footprint, 1])
-    occupied, origin = floor_plan(scenario.obstacles, lower, upper, SCORING_RESOLUTION,
-                                  np.linspace(0.02, top, 4))
-    return shortest_path_length(occupied, origin, SCORING_RESOLUTION, scenario.start.xy,
-                                scenario.goal, robot.radius if radius is None else radius)
 
 
 def _prepare(job: Job) -> tuple[Scenario, Controller, _Trajectory, list]:

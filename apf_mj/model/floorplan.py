@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 import skfmm
 
-from apf_mj.model.world import Obstacle
+from apf_mj.model.world import Obstacle, Scenario
 
 SCORING_RESOLUTION = 0.05
 """Cell size of the floor plan used for the shortest path [m]."""
@@ -79,3 +79,26 @@ def _clearance(occupied: np.ndarray, resolution: float) -> np.ndarray:
     phi = np.where(occupied, -1.0, 1.0)
     distance = skfmm.distance(phi, dx=resolution)
     return np.where(occupied, 0.0, np.ma.filled(distance, np.inf) + 0.5 * resolution)
+
+
+def world_bounds(scenario: Scenario, margin: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
+    """A box holding the start, the goal and every obstacle, with ``margin`` around [m]."""
+    corners = [scenario.start.xy, scenario.goal]
+    for obstacle in scenario.obstacles:
+        corners.extend(obstacle.footprint_bounds())
+    points = np.array(corners)
+    return points.min(axis=0) - margin, points.max(axis=0) + margin
+
+
+def shortest_path(scenario: Scenario, radius: float | None = None) -> float:
+    """Shortest collision-free path, start to goal, for a disc of ``radius`` [m].
+
+    The disc defaults to the circle the robot's footprint fits in.
+    """
+    lower, upper = world_bounds(scenario)
+    model, robot = scenario.model, scenario.robot
+    top = 2.0 * float(model.geom_size[robot.footprint, 1])
+    occupied, origin = floor_plan(scenario.obstacles, lower, upper, SCORING_RESOLUTION,
+                                  np.linspace(0.02, top, 4))
+    return shortest_path_length(occupied, origin, SCORING_RESOLUTION, scenario.start.xy,
+                                scenario.goal, robot.radius if radius is None else radius)
