@@ -11,7 +11,7 @@ from pathlib import Path
 
 from apf_mj.cli import common
 from apf_mj.errors import InputError
-from apf_mj.model.resources import models_dir
+from apf_mj.model.resources import shipped_robots
 from apf_mj.nav.methods import METHOD_NAMES
 from apf_mj.sim.loop import RunConfig
 
@@ -48,8 +48,7 @@ def register(commands: argparse._SubParsersAction) -> None:
                         help="worker processes (default: the number of cores)")
     parser.add_argument("--out", type=Path, default=None, metavar="DIR",
                         help="output folder (default: logs/bench-<UTC time>)")
-    common.add_robot_option(parser, "models/diffbot/diffbot.xml; models/jackal/jackal.xml "
-                                    "with barn")
+    common.add_robot_option(parser, "diffbot; jackal with barn")
     common.add_settings_options(parser)
     defaults = RunConfig()
     parser.add_argument("--time-limit", type=common.positive, default=defaults.time_limit,
@@ -81,7 +80,7 @@ def execute(args: argparse.Namespace) -> int:
     if not barn and args.worlds is not None:
         raise InputError("bench: --worlds goes with barn DIR")
     methods = args.methods or (["escape"] if barn else list(METHOD_NAMES))
-    robot = common.robot_file(args, models_dir() / "jackal" / "jackal.xml" if barn else None)
+    robot = common.robot_file(args, shipped_robots()["jackal"] if barn else None)
     workers = args.jobs or os.cpu_count() or 1
     if barn:
         from apf_mj.bench.barn import find_worlds

@@ -14,7 +14,13 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from apf_mj.errors import ApfMjError, InputError, ModelError, ParameterError, PlacementError
-from apf_mj.model.resources import builtin_worlds, default_robot, file_or_shipped
+from apf_mj.model.resources import (
+    builtin_worlds,
+    default_robot,
+    file_or_shipped,
+    robot_path,
+    shipped_robots,
+)
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
 from apf_mj.nav.methods import METHOD_NAMES, Settings
 
@@ -198,11 +204,12 @@ def resolve_world(text: str) -> Path:
     return file_or_shipped(text, builtin_worlds(), "world file", "built-in world")
 
 
-def add_robot_option(parser: argparse.ArgumentParser, default: str = "models/diffbot/diffbot.xml"
-                     ) -> None:
+def add_robot_option(parser: argparse.ArgumentParser, default: str = "diffbot") -> None:
     """``--robot``, the same on every command that loads a robot."""
-    parser.add_argument("--robot", type=Path, default=None, metavar="PATH",
-                        help=f"robot MJCF file (default: {default})")
+    names = ", ".join(shipped_robots())
+    parser.add_argument("--robot", default=None, metavar="NAME_OR_PATH",
+                        help=f"robot: a shipped one by name ({names}) or an MJCF file "
+                             f"(default: {default}; 'apf-mj models' lists them)")
 
 
 def add_force_option(parser: argparse.ArgumentParser | argparse._ArgumentGroup,
@@ -214,9 +221,13 @@ def add_force_option(parser: argparse.ArgumentParser | argparse._ArgumentGroup,
 
 
 def robot_file(args: argparse.Namespace, default: Path | None = None) -> Path:
-    """The ``--robot`` given, else ``default``, else the reference robot."""
+    """The ``--robot`` given (a file or a shipped robot's name), else ``default``, else diffbot.
+
+    Raises:
+        InputError: ``--robot`` is neither a file nor a shipped robot.
+    """
     if args.robot is not None:
-        return Path(args.robot)
+        return robot_path(args.robot)
     return default if default is not None else default_robot()
 
 

@@ -18,11 +18,11 @@ import sys
 from collections.abc import Sequence
 
 from apf_mj._version import __version__
-from apf_mj.cli import bench, common, info, perf, recover, run, sweep, world
+from apf_mj.cli import bench, common, info, models, perf, recover, run, sweep, world
 from apf_mj.errors import ApfMjError
 from apf_mj.outputs import OutputExists
 
-COMMANDS = (run, info, bench, sweep, world, perf, recover)
+COMMANDS = (run, info, bench, sweep, world, perf, recover, models)
 """The command modules, in the order ``apf-mj --help`` lists them."""
 
 
