@@ -11,13 +11,18 @@ from apf_mj.model.layouts import LAYOUTS
 from apf_mj.model.resources import builtin_worlds, default_robot, models_dir, suite_worlds
 from apf_mj.model.world import load_scenario
 
-JACKAL_RADIUS = 0.3
 SMALL = 14.0
 
 
 @pytest.fixture(scope="module")
 def small_worlds():
     return {name: generate(7, IndoorParams(layout=name, size=SMALL)) for name in LAYOUTS}
+
+
+@pytest.fixture(scope="module")
+def jackal_radius():
+    robot = models_dir() / "jackal" / "jackal.xml"
+    return load_scenario(models_dir() / "worlds" / "empty.xml", robot).robot.radius
 
 
 def _free_path(path, radius):
@@ -31,11 +36,13 @@ def _free_path(path, radius):
 
 @pytest.mark.parametrize("layout", list(LAYOUTS))
 def test_a_world_loads_with_the_robot_and_has_a_free_path_for_the_jackal(tmp_path, layout,
-                                                                          small_worlds):
+                                                                          small_worlds,
+                                                                          jackal_radius):
     world = small_worlds[layout]
     path = tmp_path / f"{layout}.xml"
     path.write_text(world_xml(world))
-    scenario, length = _free_path(path, JACKAL_RADIUS)
+    assert world.params.clearance >= jackal_radius
+    scenario, length = _free_path(path, jackal_radius)
     assert math.isfinite(length) and length >= world.params.shortest
     assert length == pytest.approx(world.length, abs=0.2)
     assert scenario.start.xy == pytest.approx(world.start[:2])
@@ -132,12 +139,12 @@ def test_the_suite_is_made_once_and_remade_where_changed(tmp_path, monkeypatch):
     assert world_xml(generate(1, indoor_suite.recipe(1))) == files[1].read_text()
 
 
-def test_the_hand_made_indoor_worlds_have_a_free_path_for_the_jackal():
+def test_the_hand_made_indoor_worlds_have_a_free_path_for_the_jackal(jackal_radius):
     shipped = suite_worlds("indoor-shipped")
     assert len(shipped) >= 3 and all(p.parent == models_dir() / "worlds" for p in shipped)
     assert set(shipped) <= set(builtin_worlds().values())
     for path in shipped:
-        _, length = _free_path(path, JACKAL_RADIUS)
+        _, length = _free_path(path, jackal_radius)
         assert math.isfinite(length) and length >= 8.0, path.name
 
 

@@ -42,7 +42,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     random_parser.add_argument("--clearance", type=common.positive, default=None, metavar="M",
                                help=f"radius of the disc the free path is guaranteed for, below "
                                     f"{generators.EDGE_DISTANCE:g} [m], below 0.4 with --layout "
-                                    f"(default: 0.25; 0.3 with --layout, so the jackal fits)")
+                                    f"(default: 0.25; 0.32 with --layout, so the jackal fits)")
     random_parser.add_argument("--count", type=common.count, default=None, metavar="N",
                                help="write N worlds (seeds S, S+1, ...) into the folder -o")
     random_parser.add_argument("-o", "--out", type=Path, required=True, metavar="FILE",

@@ -42,8 +42,9 @@ class IndoorParams:
     Attributes:
         layout: ``rooms``, ``office``, ``maze`` or ``hall``.
         size: Side of the square world, outer walls included [m].
-        clearance: The free path is guaranteed for a disc of this radius [m]; doors are at least
-            0.8 m wide, so it is below 0.4 m.
+        clearance: The free path is guaranteed for a disc of this radius [m]: by default the
+            circle round the jackal's footprint (0.31 m), and so the diffbot's (0.2 m). Doors
+            are at least 0.8 m wide, so it is below 0.4 m.
         keep_clear: The start and the goal are at least this far from any wall [m].
         min_path: Shortest free path from start to goal at least this long [m]; default
             ``min(15, 0.6 * size)``.
@@ -54,7 +55,7 @@ class IndoorParams:
 
     layout: str = "rooms"
     size: float = 20.0
-    clearance: float = 0.3
+    clearance: float = 0.32
     keep_clear: float = 0.45
     min_path: float | None = None
     max_path: float = 80.0
@@ -145,7 +146,7 @@ def obstacles(plan: Plan, height: float) -> list[Obstacle]:
 
 
 def _distance(occupied: np.ndarray) -> np.ndarray:
-    """Distance from each cell centre to the nearest occupied cell's centre [m]."""
+    """Distance from each cell centre to the edge of the occupied cells [m], within half a cell."""
     return np.ma.filled(skfmm.distance(np.where(occupied, -1.0, 1.0), dx=RESOLUTION), np.inf)
 
 
@@ -167,7 +168,7 @@ def _pick(rng: np.random.Generator, params: IndoorParams, plan: Plan
     occupied[:, [0, -1]] = True
     free = _distance(occupied)
     cells = np.floor((plan.anchors - origin) / RESOLUTION).astype(int)
-    # The distance is between cell centres; less half a cell, a wall's face is no nearer.
+    # Less half a cell, no wall face is nearer than the distance says.
     room = free[cells[:, 0], cells[:, 1]] - 0.5 * RESOLUTION
     anchors, cells = plan.anchors[room >= params.keep_clear], cells[room >= params.keep_clear]
     if len(anchors) < 2:
