@@ -81,3 +81,18 @@ def test_barn_run_on_two_worlds(barn_data, tmp_path, capsys):
     assert (out / "worlds" / "world_1.xml").is_file()
     report = (out / "report.md").read_text()
     assert "## BARN: the challenge's metrics" in report and "| world_2 | escape |" in report
+
+
+def test_bench_barn_runs_the_barn_profile_unless_told_otherwise(barn_data, tmp_path, capsys):
+    folder = str(barn_data / "worlds")
+    for given, expected in (([], "barn"), (["--profile", "none"], "none")):
+        out = tmp_path / expected
+        code = main(["bench", "barn", folder, "--worlds", "1", "--jobs", "1", "--no-plots",
+                     "--out", str(out), *given])
+        assert code == 0
+        printed = capsys.readouterr().out
+        assert f"profile {expected} ->" in printed
+        report = (out / "report.md").read_text()
+        assert f"settings profile {expected}" in report and f"Profile: {expected}." in report
+        settings = json.loads((out / "runs.json").read_text())["meta"]["settings"]
+        assert settings["cruise_speed"] == (1.4 if expected == "barn" else 0.6)

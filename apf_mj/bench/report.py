@@ -49,7 +49,9 @@ def markdown(records: Sequence[dict], summary: dict, meta: dict, methods: Sequen
               f"- {len(records)} runs: {shape}, "
               f"{meta['jobs']} jobs, {meta['wall_time']:.1f} s wall time",
               f"- apf-mj {meta['apf_mj_version']}, mujoco {meta['mujoco_version']}, "
-              f"robot {meta['robot']}", ""]
+              f"robot {meta['robot']}"
+              + (f", settings profile {meta['profile'] or 'none'}" if "profile" in meta else ""),
+              ""]
     lines += ["## Per method", "",
               "Figures are over the runs that reached the goal: mean (median).", "",
               "| method | success | collisions | stuck | timeouts | sim time [s] | iterations "

@@ -35,7 +35,8 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.set_defaults(handler=execute)
     parser.add_argument("target", nargs="*", metavar="barn DIR",
                         help="'barn DIR' runs the BARN worlds in DIR with the challenge's "
-                             "protocol instead of suites")
+                             "protocol instead of suites, with the barn profile unless "
+                             "--profile says otherwise (--profile none: the paper's parameters)")
     parser.add_argument("--worlds", type=_selection, default=None, metavar="I,J,K",
                         help="with barn: only these world indices (e.g. 0,6,12 or 1-49)")
     parser.add_argument("--suite", action="append", default=None, metavar="NAME_OR_FOLDER",
@@ -71,8 +72,11 @@ def execute(args: argparse.Namespace) -> int:
     from apf_mj._version import __version__
     from apf_mj.bench import suite
 
-    settings = common.settings(args)
     barn = bool(args.target)
+    if barn and args.profile is None:
+        args.profile = "barn"  # the setup tuned for the benchmark; --profile none for the paper's
+    settings = common.settings(args)
+    profile = args.profile or common.NO_PROFILE
     if barn and (len(args.target) != 2 or args.target[0] != "barn"):
         raise InputError(f"bench: expected 'barn DIR', got {' '.join(args.target)!r}")
     if barn and args.suite:
@@ -106,7 +110,7 @@ def execute(args: argparse.Namespace) -> int:
         "worlds": len(plan.jobs) // len(methods), "jobs": workers, "wall_time": wall,
         "apf_mj_version": __version__, "mujoco_version": mujoco.__version__,
         "robot": str(robot), "methods": methods, "settings": settings.values(),
-        "profile": args.profile,
+        "profile": profile,
     }
     summary = suite.write_outputs(out, plan, records, meta, not args.no_plots)
     if args.json:
@@ -114,7 +118,8 @@ def execute(args: argparse.Namespace) -> int:
                           "runs": [{k: v for k, v in r.items() if k != "trail"}
                                    for r in records]}))
         return 0
-    print(f"{len(records)} runs in {wall:.1f} s with {workers} jobs -> {out}/report.md")
+    print(f"{len(records)} runs in {wall:.1f} s with {workers} jobs, profile {profile} -> "
+          f"{out}/report.md")
     if barn:
         for method, parts in meta["barn"].items():
             for part, b in parts.items():

@@ -238,7 +238,12 @@ def add_settings_options(parser: argparse.ArgumentParser) -> None:
                         help="set a parameter, e.g. --set eta=1.5 (repeatable)")
     parser.add_argument("--profile", default=None, metavar="NAME_OR_FILE",
                         help="start from a settings profile: a shipped one by name (e.g. barn) "
-                             "or a TOML file; --set applies on top")
+                             "or a TOML file; 'none' for the paper's parameters; --set applies "
+                             "on top")
+
+
+NO_PROFILE = "none"
+"""``--profile none``: no profile, the paper's parameters (where a command has a default one)."""
 
 
 def settings(args: argparse.Namespace) -> Settings:
@@ -246,7 +251,7 @@ def settings(args: argparse.Namespace) -> Settings:
     from apf_mj.profiles import load_profile
 
     result = Settings()
-    if args.profile:
+    if args.profile and args.profile != NO_PROFILE:
         with option("--profile"):
             result = load_profile(args.profile, result)
     with option("--set"):
