@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 from pathlib import Path
 
 from apf_mj.cli import common
@@ -94,18 +95,20 @@ def execute_random(args: argparse.Namespace) -> int:
     """Write one random world, or ``--count`` of them into a folder."""
     given = {} if args.clearance is None else {"clearance": args.clearance}
     if args.layout is not None:
-        from apf_mj.model.indoor import IndoorParams, write_world
+        from apf_mj.model import indoor
 
         with common.parameters_as_options({name: f"--{name}" for name in
                                            ("layout", "size", "clearance")}):
-            params = IndoorParams(layout=args.layout, size=args.size, **given)
+            layout = indoor.IndoorParams(layout=args.layout, size=args.size, **given)
+        write = functools.partial(indoor.write_world, params=layout, overwrite=args.force)
         prefix, what = args.layout, f"layout {args.layout}"
     else:
-        from apf_mj.model.generators import RandomWorldParams, write_world
-
         with common.parameters_as_options({name: f"--{name}" for name in
                                            ("size", "density", "clearance")}):
-            params = RandomWorldParams(size=args.size, density=args.density, **given)
+            scattered = generators.RandomWorldParams(size=args.size, density=args.density,
+                                                     **given)
+        write = functools.partial(generators.write_world, params=scattered,
+                                  overwrite=args.force)
         prefix, what = "random", f"density {args.density:g}"
     with common.option("--seed"):
         generators.check_seed(args.seed)
@@ -115,7 +118,7 @@ def execute_random(args: argparse.Namespace) -> int:
             raise InputError(f"-o {out}: is a folder (give a file, or use --count)")
         if not out.parent.is_dir():
             raise InputError(f"-o {out}: folder {out.parent} does not exist")
-        length = write_world(out, args.seed, params, args.force)
+        length = write(out, args.seed)
         print(f"{out}: seed {args.seed}, {what}, free path {length:.2f} m")
         return 0
     if out.exists() and not out.is_dir():
@@ -125,7 +128,7 @@ def execute_random(args: argparse.Namespace) -> int:
     out.mkdir(exist_ok=True)
     digits = len(str(args.seed + args.count - 1))
     for seed in range(args.seed, args.seed + args.count):
-        write_world(out / f"{prefix}_{seed:0{digits}d}.xml", seed, params, args.force)
+        write(out / f"{prefix}_{seed:0{digits}d}.xml", seed)
     print(f"{out}: {args.count} worlds, seeds {args.seed}..{args.seed + args.count - 1}, "
           f"{what}")
     return 0

@@ -179,8 +179,9 @@ def _read_other(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
     from PIL import Image, UnidentifiedImageError
 
     try:
-        with Image.open(path) as image:
-            image.load()
+        with Image.open(path) as opened:
+            opened.load()
+            image: Image.Image = opened
             if image.mode == "P":
                 image = image.convert("RGBA")
             if image.mode in ("I;16", "I;16B", "I;16L", "I"):
