@@ -220,3 +220,19 @@ def test_the_command_converts_a_map_and_refuses_a_bad_one(tmp_path, capsys):
     assert main(["world", "import-map", str(source), "-o", str(tmp_path / "bad.xml"),
                  "--start", "1,1.5,0", "--goal", "3,1.5", "--height", "20"]) == 2
     assert capsys.readouterr().err.startswith("apf-mj: error: --height: ")
+
+
+def test_cells_are_covered_exactly_by_few_rectangles():
+    from apf_mj.model.rectangles import merge_cells
+
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        grid = rng.random(tuple(rng.integers(1, 25, 2))) < rng.random()
+        count = np.zeros(grid.shape, dtype=int)
+        for i0, j0, i1, j1 in merge_cells(grid):
+            count[i0:i1, j0:j1] += 1
+        assert np.array_equal(count, grid.astype(int))
+    walls = np.zeros((60, 40), dtype=bool)
+    walls[[0, -1], :] = walls[:, [0, -1]] = True
+    walls[30, :] = True
+    assert len(merge_cells(walls)) <= 7
