@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import json
 import math
+import shutil
+import subprocess
+from pathlib import Path
 
 import foxglove
 import mujoco
@@ -16,7 +20,7 @@ from apf_mj.model.resources import builtin_worlds, robot_path, shipped_robots
 from apf_mj.model.world import load_scenario
 from apf_mj.nav.methods import make_controller
 from apf_mj.record.robot_scene import RobotScene
-from apf_mj.record.topics import Publisher, stamp
+from apf_mj.record.topics import TOPIC_SCHEMAS, Publisher, stamp
 from apf_mj.record.writer import McapRecording
 from apf_mj.sim.loop import RunConfig, run
 
@@ -170,11 +174,11 @@ def jackal_recording(tmp_path_factory):
     context = foxglove.Context()
     run(scenario, controller, RunConfig(time_limit=2.5),
         [Publisher(context), McapRecording(path, context)])
-    return scenario, _read(path)
+    return scenario, _read(path), path
 
 
 def test_recording_carries_the_robot_scene_like_the_obstacles(jackal_recording):
-    _, messages = jackal_recording
+    _, messages, _ = jackal_recording
     robot = [t for t, _ in messages["/scene/robot"]]
     assert robot == [t for t, _ in messages["/scene/obstacles"]]
     assert robot[0] == 0 and len(robot) >= 3
@@ -190,7 +194,7 @@ def test_recording_carries_the_robot_scene_like_the_obstacles(jackal_recording):
 
 
 def test_recorded_wheels_roll_as_far_as_the_robot_drives(jackal_recording):
-    scenario, messages = jackal_recording
+    scenario, messages, _ = jackal_recording
     angles, positions = [], []
     for _, tf in messages["/tf"]:
         frames = {t.child_frame_id: t for t in tf.transforms}
@@ -204,3 +208,52 @@ def test_recorded_wheels_roll_as_far_as_the_robot_drives(jackal_recording):
     driven = np.sum(np.hypot(*np.diff(np.array(positions), axis=0).T))
     assert driven > 1.0
     assert rolled == pytest.approx(driven, rel=0.1)
+
+
+JS = Path(__file__).resolve().parent / "js"
+
+
+def _validate_with_js(path: Path) -> tuple[int, dict]:
+    if shutil.which("node") is None:
+        pytest.skip("node is not installed: the JS check needs Node.js 18 or later")
+    if not (JS / "node_modules" / "@mcap" / "core").is_dir():
+        pytest.skip(f"@mcap/core and @foxglove/schemas are not installed: npm ci --prefix {JS}")
+    done = subprocess.run(["node", str(JS / "validate.mjs"), str(path)], capture_output=True,
+                          text=True, timeout=120)
+    assert done.stdout, done.stderr
+    return done.returncode, json.loads(done.stdout)
+
+
+def test_every_message_decodes_with_foxgloves_js_stack_and_official_schemas(jackal_recording):
+    _, _, path = jackal_recording
+    code, result = _validate_with_js(path)
+    assert result["errors"] == [] and code == 0
+    assert {t: v["schema"] for t, v in result["topics"].items()} == TOPIC_SCHEMAS
+    assert all(v["count"] > 0 for v in result["topics"].values())
+
+
+def test_the_js_check_catches_a_default_quaternion_and_colour(tmp_path):
+    from foxglove.channels import SceneUpdateChannel
+    from foxglove.messages import (
+        Color,
+        CubePrimitive,
+        Pose,
+        Quaternion,
+        SceneEntity,
+        SceneUpdate,
+        Vector3,
+    )
+
+    path = tmp_path / "bad.mcap"
+    context = foxglove.Context()
+    writer = foxglove.open_mcap(path, context=context)
+    cube = CubePrimitive(pose=Pose(position=Vector3(x=0, y=0, z=0), orientation=Quaternion()),
+                         size=Vector3(x=1, y=1, z=1), color=Color(r=1, g=0, b=0))
+    SceneUpdateChannel("/bad", context=context).log(
+        SceneUpdate(entities=[SceneEntity(id="cube", frame_id="world", cubes=[cube])]),
+        log_time=0)
+    writer.close()
+    code, result = _validate_with_js(path)
+    assert code == 1
+    assert any("quaternion of norm 0" in e for e in result["errors"])
+    assert any("alpha 0, invisible" in e for e in result["errors"])
