@@ -110,7 +110,7 @@ def markdown(records: Sequence[dict], summary: dict, meta: dict, methods: Sequen
                   f"| --- | --- |{extra_rule} --- | --- | --- | --- |"]
         for r in failures:
             lines.append(f"| {r['world']} | {r['method']} |{extra(r)} {r['status']} "
-                         f"| {r['diagnosis']} | {r['final_distance']:.2f} | {r['detail']} |")
+                         f"| {r['diagnosis']} | {_fmt(r['final_distance'])} | {r['detail']} |")
     else:
         lines.append("None: every run reached its goal.")
     lines += ["", "Why: `local minimum` = the robot all but stopped (moved < 0.5 m in its last "

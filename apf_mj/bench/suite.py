@@ -10,8 +10,12 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import os
+import signal
 import statistics
 import sys
+import threading
+import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -25,12 +29,13 @@ from apf_mj.bench.scoring import (
     score_ratio,
     yaw_rate_reversals,
 )
-from apf_mj.errors import InputError
+from apf_mj.errors import ApfMjError, InputError, ModelError
 from apf_mj.model.floorplan import shortest_path
 from apf_mj.model.resources import builtin_worlds, suite_worlds
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.nav.methods import Settings, controller_for
+from apf_mj.sim.limits import check_run
 from apf_mj.sim.loop import Outcome, RunConfig, StepInfo, run
 
 TRAIL_STEP = 0.1
@@ -111,6 +116,7 @@ def _prepare(job: Job) -> tuple[Scenario, Controller, _Trajectory, list]:
     scenario = load_scenario(job.world, job.robot, start=job.start)
     settings = Settings().with_values(dict(job.overrides))
     controller = controller_for(scenario.robot, job.method, settings)
+    check_run(scenario, controller)
     trajectory = _Trajectory()
     observers: list = [trajectory]
     if job.record is not None:
@@ -157,11 +163,37 @@ def _record(job: Job, scenario: Scenario, outcome: Outcome, trajectory: _Traject
     return record
 
 
+def error_record(job: Job, exc: BaseException) -> dict:
+    """The record of a job that failed: status ``error``, the reason in ``detail``."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    if not isinstance(exc, ApfMjError):
+        text = f"{type(exc).__name__}: {text}"
+    record: dict[str, object] = {
+        "status": "error", "reached": False, "sim_time": 0.0, "iterations": 0,
+        "path_length": 0.0, "min_clearance": None, "final_distance": None, "wall_time": 0.0,
+        "realtime_factor": None, "world": job.label or Path(job.world).stem,
+        "method": job.method, "perception": job.config.perception, "detail": text,
+        "shortest_path": None, "path_ratio": None, "heading_change_per_m": 0.0,
+        "yaw_reversals": 0, "diagnosis": "error", "escapes": 0, "trail": [],
+        "start": None, "goal": None, "world_file": str(job.world),
+    }
+    if job.optimal_time is not None:
+        record.update(optimal_time=job.optimal_time, score=0.0)
+    return record
+
+
 def run_job(job: Job) -> dict:
-    """Run and score one job; the record has the :data:`RUN_FIELDS` and a ``trail``."""
-    scenario, controller, trajectory, observers = _prepare(job)
-    outcome = run(scenario, controller, job.config, observers)
-    return _record(job, scenario, outcome, trajectory)
+    """Run and score one job; the record has the :data:`RUN_FIELDS` and a ``trail``.
+
+    A job that fails (a world that does not load, settings the world cannot take, a fault
+    during the run) gives an :func:`error_record`, so the other jobs go on.
+    """
+    try:
+        scenario, controller, trajectory, observers = _prepare(job)
+        outcome = run(scenario, controller, job.config, observers)
+        return _record(job, scenario, outcome, trajectory)
+    except (Exception, MemoryError) as exc:  # one run's failure must not end the bench
+        return error_record(job, exc)
 
 
 def run_job_batch(jobs: Sequence[Job], threads: int = 1) -> list[dict]:
@@ -176,7 +208,10 @@ def run_job_batch(jobs: Sequence[Job], threads: int = 1) -> list[dict]:
     """
     from apf_mj.sim.batch import batchable, run_batch
 
-    prepared = [_prepare(job) for job in jobs]
+    try:
+        prepared = [_prepare(job) for job in jobs]
+    except (Exception, MemoryError):
+        return [run_job(job) for job in jobs]  # each failing job gets its error record
     if len(jobs) < 2 or len({(j.robot, j.config) for j in jobs}) > 1 or \
             len({p[1].method for p in prepared}) > 1 or not all(batchable(p[1])
                                                                for p in prepared):
@@ -205,7 +240,8 @@ def resolve_suites(names: Sequence[str]) -> list[Path]:
         path = Path(name)
         if worlds is None:
             if path.is_dir():
-                worlds = sorted(path.glob("*.xml"))
+                worlds = sorted(p for p in path.iterdir()
+                                if p.suffix.lower() == ".xml" and p.is_file())
                 if not worlds:
                     raise InputError(f"{name}: folder has no .xml worlds")
             elif path.is_file():
@@ -240,10 +276,13 @@ def run_jobs(jobs: Sequence[Job], workers: int, progress: bool,
     """
     bar = progress_bar(total or len(jobs)) if progress else None
     results: list[dict | None] = [None] * len(jobs)
+    workers = max(1, min(workers, len(jobs)))
     try:
         if workers <= 1:
             for i, job in enumerate(jobs):
-                results[i] = runner(job)
+                result = runner(job)
+                _raise_if_interrupted(result)
+                results[i] = result
                 if on_result is not None:
                     on_result(i, results[i])
                 tick(bar, results[i])
@@ -251,7 +290,8 @@ def run_jobs(jobs: Sequence[Job], workers: int, progress: bool,
             context = multiprocessing.get_context("spawn")
             order = range(len(jobs)) if costs is None else sorted(
                 range(len(jobs)), key=lambda i: -costs[i])
-            with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+            with ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                                     initializer=watch_parent, initargs=(os.getpid(),)) as pool:
                 try:
                     futures = {pool.submit(runner, jobs[i]): i for i in order}
                     for future in as_completed(futures):
@@ -261,13 +301,63 @@ def run_jobs(jobs: Sequence[Job], workers: int, progress: bool,
                             on_result(i, results[i])
                         tick(bar, results[i])
                 except BaseException:
-                    # Interrupted: start nothing more; the runs under way finish and are lost.
+                    # Interrupted: start nothing more, and end the runs under way now.
                     pool.shutdown(wait=False, cancel_futures=True)
+                    end_workers(pool)
                     raise
     finally:
         if bar is not None:
             bar.close()
     return [r for r in results if r is not None]
+
+
+def _raise_if_interrupted(result: dict | list[dict]) -> None:
+    """A run that a signal ended (in this process) ends the whole set of runs."""
+    for record in result if isinstance(result, list) else [result]:
+        if record.get("status") == "interrupted":
+            raise KeyboardInterrupt(record.get("detail") or "SIGINT")
+
+
+PARENT_POLL = 0.5
+"""How often a worker checks that the process that started it is alive [s]."""
+
+
+def watch_parent(parent: int) -> None:
+    """In a worker: exit as soon as ``parent`` is gone (killed outright, say), never linger.
+
+    On Linux the kernel sends the worker SIGKILL when its parent dies; elsewhere, and as a
+    second line, a daemon thread polls the parent's id.
+    """
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:
+        os._exit(1)
+
+    def poll() -> None:
+        while True:
+            time.sleep(PARENT_POLL)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=poll, name="apf-mj-parent-watch", daemon=True).start()
+
+
+def end_workers(pool: ProcessPoolExecutor) -> None:
+    """Terminate the pool's worker processes and wait for them (an interrupt or a signal)."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    for process in processes:
+        process.join(timeout=5)
+        if process.is_alive():
+            process.kill()
 
 
 def progress_bar(total: int):
@@ -302,6 +392,7 @@ def summarise(records: Iterable[dict], methods: Sequence[str]) -> dict[str, dict
             "collisions": sum(r["status"] == "collision" for r in mine),
             "stuck": sum(r["status"] == "stuck" for r in mine),
             "timeouts": sum(r["status"] == "timeout" for r in mine),
+            "errors": sum(r["status"] == "error" for r in mine),
         }
         for name in figures:
             values = [r[name] for r in good if r.get(name) is not None]
@@ -338,7 +429,17 @@ def plan_suites(suites: Sequence[str], robot: Path, methods: Sequence[str],
         InputError: A suite is unknown or a world does not load.
     """
     worlds = resolve_suites(suites)
-    loaded = {world: load_scenario(world, robot) for world in worlds}
+    loaded, broken, failing = {}, [], 0
+    for world in worlds:
+        try:
+            loaded[world] = load_scenario(world, robot)
+        except ModelError as exc:
+            failing += 1
+            if str(exc) not in broken:  # a bad robot fails every world the same way
+                broken.append(str(exc))
+    if broken:
+        raise ModelError(f"{failing} of the {len(worlds)} worlds do not load: "
+                         + "; ".join(broken))
     values = tuple(settings.values().items())
     jobs = tuple(Job(world, robot, method, values, config)
                  for world in worlds for method in methods)

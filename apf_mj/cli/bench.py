@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -102,8 +103,34 @@ def execute(args: argparse.Namespace) -> int:
         with common.option("--suite", " "):
             plan = suite.plan_suites(args.suite or ["all"], robot, methods, settings, config)
         out = common.output_folder(args.out, "bench")
+    if workers > len(plan.jobs):
+        if args.jobs is not None:
+            print(f"apf-mj: note: --jobs {workers} capped at the {len(plan.jobs)} runs of this "
+                  "bench", file=sys.stderr)
+        workers = len(plan.jobs)
     started = time.perf_counter()
-    records = suite.run_jobs(plan.jobs, workers, progress=sys.stderr.isatty(), costs=plan.costs)
+    finished: dict[int, dict] = {}
+    signal.signal(signal.SIGTERM, common.raise_interrupt)
+    try:
+        records = suite.run_jobs(plan.jobs, workers, progress=sys.stderr.isatty(),
+                                 costs=plan.costs,
+                                 on_result=lambda i, record: finished.__setitem__(i, record))
+    except KeyboardInterrupt as exc:
+        # The pool's workers are ended; the runs that finished are reported, no pictures.
+        kept = [finished[i] for i in sorted(finished)]
+        if kept:
+            suite.write_outputs(out, plan, kept, {
+                "title": plan.title, "command": common.command_line("bench"),
+                "interrupted": str(exc) or "SIGINT", "jobs": workers, "methods": methods,
+                "worlds": len(plan.jobs) // len(methods), "robot": str(robot),
+                "wall_time": time.perf_counter() - started, "apf_mj_version": __version__,
+                "mujoco_version": mujoco.__version__, "settings": settings.values(),
+                "profile": profile}, plots_wanted=False)
+        print(f"apf-mj: bench interrupted: {len(kept)} of {len(plan.jobs)} runs finished"
+              + (f"; their records are in {out}" if kept else ""), file=sys.stderr)
+        return common.EXIT_TERMINATED if str(exc) == "SIGTERM" else common.EXIT_INTERRUPTED
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
     wall = time.perf_counter() - started
     meta = {
         "title": plan.title, "command": common.command_line("bench"),

@@ -30,6 +30,8 @@ EXIT_BAD_INPUT = 2
 EXIT_WRITE_FAILED = 3
 """An output could not be written to the end (a full disk); the run's outcome is still printed."""
 EXIT_INTERRUPTED = 130
+EXIT_BROKEN_PIPE = 141
+"""The reader of the output went away (``| head``), as for a process ended by SIGPIPE."""
 EXIT_TERMINATED = 143
 
 DEFAULT_WORLD = "clutter"

@@ -14,13 +14,20 @@ the commands that use them, so ``apf-mj run --no-record`` starts quickly.
 from __future__ import annotations
 
 import argparse
+import os
+import re
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 
 from apf_mj._version import __version__
 from apf_mj.cli import bench, common, info, models, perf, recover, run, sweep, world
 from apf_mj.errors import ApfMjError
 from apf_mj.outputs import OutputExists
+
+POSE_OPTIONS = ("--start", "--goal")
+"""Options whose value (a pose, a point) may start with a minus sign."""
 
 COMMANDS = (run, info, bench, sweep, world, perf, recover, models)
 """The command modules, in the order ``apf-mj --help`` lists them."""
@@ -41,14 +48,50 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line with ``argv`` (default: ``sys.argv[1:]``); return the exit code."""
+    """Run the command line with ``argv`` (default: ``sys.argv[1:]``); return the exit code.
+
+    From the first moment, SIGTERM ends the command as Ctrl-C does (a run finishes its
+    recording first): exit 143, or 130 for Ctrl-C, with one line on stderr.
+    """
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, common.raise_interrupt) if main_thread else None
     try:
-        args = build_parser().parse_args(argv)
+        args = build_parser().parse_args(_negative_values(sys.argv[1:] if argv is None
+                                                          else list(argv)))
         return int(args.handler(args))
     except ApfMjError as exc:
         hint = "; --force replaces it" if isinstance(exc, OutputExists) else ""
         print(f"apf-mj: error: {exc}{hint}", file=sys.stderr)
         return common.EXIT_BAD_INPUT
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
+        if str(exc) == "SIGTERM":
+            print("apf-mj: terminated", file=sys.stderr)
+            return common.EXIT_TERMINATED
         print("apf-mj: interrupted", file=sys.stderr)
         return common.EXIT_INTERRUPTED
+    except BrokenPipeError:
+        # Whoever read the output stopped (``apf-mj info F | head -3``): stop quietly, as
+        # Unix tools do, and keep Python from complaining when it flushes stdout at exit.
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return common.EXIT_BROKEN_PIPE
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+_NEGATIVE = re.compile(r"-\.?\d")
+"""A value that starts like a negative number: ``-1,0,0``, ``-.5,2``."""
+
+
+def _negative_values(argv: list[str]) -> list[str]:
+    """``--start -1,0,0`` as ``--start=-1,0,0``, so argparse does not take it for an option."""
+    out: list[str] = []
+    for i, arg in enumerate(argv):
+        if out and out[-1] in POSE_OPTIONS and _NEGATIVE.match(arg) and argv[i - 1] == out[-1]:
+            out[-1] = f"{out[-1]}={arg}"
+        else:
+            out.append(arg)
+    return out

@@ -16,6 +16,7 @@ from apf_mj.nav.fields import ApfParams
 from apf_mj.nav.methods import METHOD_NAMES, controller_for
 from apf_mj.nav.params import field_names
 from apf_mj.record.observers import LiveOptions, RunObservers, run_observers
+from apf_mj.sim.limits import check_run
 from apf_mj.sim.loop import PERCEPTIONS, Outcome, RunConfig, Status, run
 
 
@@ -117,6 +118,11 @@ def execute(args: argparse.Namespace) -> int:
     robot = common.robot_file(args)
     scenario = common.load(world, robot, args.start, args.goal)
     controller = controller_for(scenario.robot, args.method, settings)
+    # Checked before any file is opened: a control rate too low, a map too big for the world.
+    with common.option("--control-rate"):
+        config.steps_per_update(scenario.model.opt.timestep)
+    with common.parameters_as_options({"resolution": "--set resolution"}):
+        check_run(scenario, controller)
     opened = _observers(args, scenario.name, (world, robot))
     with common.signals_end_the_run() as stop:
         for observer in opened.observers:

@@ -124,6 +124,10 @@ class Robot:
                 raise ModelError(f"robot actuator {name!r} must drive a hinge joint")
             if not model.actuator_ctrllimited[act]:
                 raise ModelError(f"robot actuator {name!r} needs a ctrlrange [rad/s]")
+            if not _is_velocity(model, act):
+                raise ModelError(f"robot actuator {name!r} must be a velocity actuator "
+                                 "(<velocity kv=...>): its control is a wheel speed [rad/s], "
+                                 "not a torque or a position")
             joints.append(joint)
 
         wheel_bodies = [int(model.jnt_bodyid[j]) for j in joints]
@@ -148,11 +152,15 @@ class Robot:
         accel_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, prefix + ACCEL_LIMIT)
         if accel_id < 0:
             raise ModelError(f"robot has no custom numeric {ACCEL_LIMIT!r} [rad/s^2]")
+        accel = float(model.numeric_data[model.numeric_adr[accel_id]])
+        if not (math.isfinite(accel) and accel > 0):
+            raise ModelError(f"robot custom numeric {ACCEL_LIMIT!r} must be a finite number "
+                             f"> 0 [rad/s^2], got {accel:g}")
         drive = DiffDrive(
             wheel_radius=float(np.mean(radii)),
             track_width=float(abs(left_y - right_y)),
             max_wheel_speed=max_speed,
-            max_wheel_accel=float(model.numeric_data[model.numeric_adr[accel_id]]),
+            max_wheel_accel=accel,
         )
 
         footprint = _lookup(model, mujoco.mjtObj.mjOBJ_GEOM, model.ngeom, prefix, FOOTPRINT, "geom")
@@ -219,6 +227,14 @@ def _optional_numeric(model: mujoco.MjModel, prefix: str, name: str, default: fl
     if not value > 0:
         raise ModelError(f"robot numeric {name!r} must be positive, not {value:g}")
     return value
+
+
+def _is_velocity(model: mujoco.MjModel, act: int) -> bool:
+    """Whether an actuator is MuJoCo's ``<velocity>``: force = kv (ctrl - joint speed)."""
+    gain, bias = model.actuator_gainprm[act], model.actuator_biasprm[act]
+    return (int(model.actuator_gaintype[act]) == mujoco.mjtGain.mjGAIN_FIXED
+            and int(model.actuator_biastype[act]) == mujoco.mjtBias.mjBIAS_AFFINE
+            and bias[0] == 0 and bias[1] == 0 and gain[0] > 0 and bias[2] == -gain[0])
 
 
 def _wheel_radius(model: mujoco.MjModel, body: int, name: str) -> float:

@@ -182,7 +182,17 @@ def load_spec(path: Path, what: str) -> mujoco.MjSpec:
     if not path.is_file():
         raise ModelError(f"{what} file {path}: not a file")
     try:
-        return mujoco.MjSpec.from_file(str(path))
+        if path.suffix == ".xml":
+            return mujoco.MjSpec.from_file(str(path))
+        # MuJoCo picks a parser by the name's ending: read any other name (w.XML, w) as text.
+        try:
+            text = path.read_text()
+        except (OSError, UnicodeDecodeError) as exc:
+            reason = getattr(exc, "strerror", None) or "not text"
+            raise ModelError(f"{what} file {path}: cannot be read ({reason})") from None
+        spec = mujoco.MjSpec.from_string(text)
+        spec.modelfiledir = str(path.parent)
+        return spec
     except ValueError as exc:
         raise ModelError(f"{what} file {path}: {_one_line(str(exc))}") from None
 
@@ -228,6 +238,7 @@ def load_scenario(
     sites_model = _compile(world, "world", world_path)
     sites_data = mujoco.MjData(sites_model)
     mujoco.mj_kinematics(sites_model, sites_data)
+    _check_geoms(sites_model, sites_data, world_path)
     start_from = None if start is not None else f"world file {world_path}: start site"
     goal_from = None if goal is not None else f"world file {world_path}: goal site"
     if start is None:
@@ -239,6 +250,11 @@ def load_scenario(
         if goal_site is None:
             raise ModelError(f"world file {world_path}: no 'goal' site and no goal given")
         goal = (goal_site.x, goal_site.y)
+
+    if not (math.isfinite(start.x) and math.isfinite(start.y) and math.isfinite(start.yaw)
+            and np.all(np.isfinite(goal))):
+        raise ModelError(f"world file {world_path}: the start and goal must be finite")
+    _check_support(sites_model, sites_data, start, world_path)
 
     root = robot_spec.worldbody.first_body()
     if root is None:
@@ -262,6 +278,55 @@ def load_scenario(
     goal_xy = np.array(goal, dtype=float)
     _check_free(model, data, robot, obstacles, start, goal_xy, start_from, goal_from)
     return Scenario(world_path, robot_path, model, robot, start, goal_xy, obstacles)
+
+
+MAX_EXTENT = 1e4
+"""Largest geom size, and farthest geom from the origin, that a world may have [m]."""
+SUPPORT_DROP = 0.05
+"""How far below the start a floor may lie and still hold the robot up [m]."""
+
+
+def _geom_label(model: mujoco.MjModel, g: int) -> str:
+    return repr(model.geom(g).name) if model.geom(g).name else f"geom {g} (unnamed)"
+
+
+def _check_geoms(model: mujoco.MjModel, data: mujoco.MjData, path: Path) -> None:
+    """Refuse geoms at non-finite or absurd positions, or of non-finite or absurd sizes.
+
+    A plane's size only sets how it is drawn, so only its position is checked.
+    """
+    plane = model.geom_type == mujoco.mjtGeom.mjGEOM_PLANE
+    size = np.where(plane[:, None], 0.0, model.geom_size)
+    for what, values in (("position", data.geom_xpos), ("size", size)):
+        bad = ~np.all(np.isfinite(values) & (np.abs(values) <= MAX_EXTENT), axis=1)
+        if bad.any():
+            g = int(np.flatnonzero(bad)[0])
+            shown = " ".join(f"{v:g}" for v in values[g])
+            more = f" (and {int(bad.sum()) - 1} more geoms)" if bad.sum() > 1 else ""
+            raise ModelError(f"world file {path}: geom {_geom_label(model, g)} has {what} "
+                             f"{shown}: every value must be finite and at most "
+                             f"{MAX_EXTENT:g} m{more}")
+
+
+def _check_support(model: mujoco.MjModel, data: mujoco.MjData, start: Pose2D,
+                   path: Path) -> None:
+    """Refuse a start with no colliding floor (a plane, or any colliding geom) right under it."""
+    colliding = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
+    point = np.array([start.x, start.y, SUPPORT_DROP])
+    down = np.array([0.0, 0.0, -1.0])
+    hit = np.zeros(1, dtype=np.int32)
+    travelled = 0.0
+    for _ in range(16):  # look through visual-only geoms below, up to a point
+        distance = mujoco.mj_ray(model, data, point, down, None, 1, -1, hit)
+        if distance < 0 or travelled + distance > 2 * SUPPORT_DROP:
+            break
+        if colliding[hit[0]]:
+            return
+        travelled += distance + 1e-6
+        point = point + down * (distance + 1e-6)
+    raise ModelError(f"world file {path}: nothing holds the robot up at the start "
+                     f"({start.x:g}, {start.y:g}): no colliding floor within {SUPPORT_DROP:g} m "
+                     "below it; the robot would fall")
 
 
 def _obstacles(model: mujoco.MjModel, data: mujoco.MjData, robot: Robot) -> tuple[Obstacle, ...]:

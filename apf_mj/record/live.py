@@ -10,6 +10,7 @@ line on ``/log``, ``/run/settings``, the scenes): see :meth:`Publisher.republish
 from __future__ import annotations
 
 import time as wallclock
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import foxglove
@@ -37,11 +38,18 @@ class _LateViewers(ServerListener):
             self._publisher.republish(channel.topic)
 
 
+MIN_SPEED, MAX_SPEED = 0.01, 1000.0
+"""Pacing speeds allowed: slower than 1/100 of real time would look frozen."""
+NAP = 0.05
+"""Longest sleep while pacing, between looks at whether the run should stop [s]."""
+
+
 class LiveServer:
     """A run observer that serves a Foxglove context live and paces the run.
 
     Attributes:
         speed: Simulated seconds per wall-clock second; 0 runs as fast as it can.
+        stop_when: Asked while pacing; a true answer (a signal's name) ends the wait.
     """
 
     def __init__(self, context: foxglove.Context, host: str = "127.0.0.1", port: int = 8765,
@@ -54,9 +62,11 @@ class LiveServer:
         Raises:
             InputError: The server cannot listen on ``host:port``.
         """
-        if speed < 0:
-            raise InputError(f"live speed must be >= 0, got {speed:g}")
+        if not (speed == 0 or MIN_SPEED <= speed <= MAX_SPEED):
+            raise InputError(f"live speed must be 0 (unpaced) or from {MIN_SPEED:g} to "
+                             f"{MAX_SPEED:g}, got {speed:g}")
         self.speed = speed
+        self.stop_when: Callable[[], object] | None = None
         try:
             self._server = foxglove.start_server(
                 name="apf-mj", host=host, port=port, context=context,
@@ -77,8 +87,10 @@ class LiveServer:
         """Wait until the wall clock has caught up with simulated time, then broadcast it."""
         if self.speed > 0:
             ahead = info.time / self.speed - (wallclock.perf_counter() - self._started)
-            if ahead > 0:
-                wallclock.sleep(ahead)
+            # In short naps, so a stop (SIGINT, SIGTERM) is seen at once.
+            while ahead > 0 and not (self.stop_when is not None and self.stop_when()):
+                wallclock.sleep(min(ahead, NAP))
+                ahead = info.time / self.speed - (wallclock.perf_counter() - self._started)
         self._server.broadcast_time(round(info.time * 1e9))
 
     def on_end(self, outcome: Outcome) -> None:

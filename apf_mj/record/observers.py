@@ -77,8 +77,13 @@ def run_observers(record: Path | None = None, live: LiveOptions | None = None,
     if live is not None:
         from apf_mj.record.live import LiveServer
 
-        server = LiveServer(context, live.host, live.port, live.speed,
-                            publisher=publisher)
+        try:
+            server = LiveServer(context, live.host, live.port, live.speed,
+                                publisher=publisher)
+        except BaseException:
+            if record is not None:
+                recorder.discard()  # nothing was recorded: leave no partial file behind
+            raise
         result.observers.append(server)
         result.live_port = server.port
     return result

@@ -156,6 +156,16 @@ class McapRecording:
                 pass
         self._output.release()
 
+    def discard(self) -> None:
+        """Stop and remove the partial file, before the run has started; nothing is kept."""
+        if not self._closed:
+            self._closed = True
+            try:
+                self._writer.close()
+            except Exception:  # noqa: S110 - the file is removed anyway
+                pass
+        self._output.discard()
+
     def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
         """Write the scenario metadata."""
         self._guard(lambda: self._writer.write_metadata(

@@ -42,6 +42,9 @@ class Status(StrEnum):
     INTERRUPTED = "interrupted"
 
 
+MAX_STEPS_PER_UPDATE = 500
+"""Most physics steps between two controller updates: a robot left alone longer is not driven."""
+
 PERCEPTIONS = ("rangefinder", "oracle")
 """Perception modes: the robot's rangefinders, or the exact geometry for comparison."""
 
@@ -86,8 +89,18 @@ class RunConfig:
             )
 
     def steps_per_update(self, timestep: float) -> int:
-        """Physics steps per control period for a model ``timestep`` [s]."""
-        return max(1, round(self.control_period / timestep))
+        """Physics steps per control period for a model ``timestep`` [s].
+
+        Raises:
+            ParameterError: The period is more than :data:`MAX_STEPS_PER_UPDATE` steps.
+        """
+        steps = max(1, round(self.control_period / timestep))
+        if steps > MAX_STEPS_PER_UPDATE:
+            raise ParameterError(
+                f"control period {self.control_period:g} s is {steps} physics steps of "
+                f"{timestep:g} s; at most {MAX_STEPS_PER_UPDATE} are allowed (a control rate of "
+                f"at least {1.0 / (MAX_STEPS_PER_UPDATE * timestep):g} Hz)", "control_period")
+        return steps
 
 
 class StepInfo(NamedTuple):
@@ -262,6 +275,11 @@ class Episode:
             return self.end(Status.STUCK, detail)
         if data.time >= config.time_limit:
             return self.end(Status.TIMEOUT, f"time limit {config.time_limit:g} s")
+        # The last period stops at the limit, to within one physics step.
+        timestep = self.scenario.model.opt.timestep
+        left = math.ceil((config.time_limit - data.time) / timestep - 1e-6)
+        if left < self.nstep:
+            self.nstep = max(1, left)
         return False
 
     def diverged(self) -> bool:
@@ -475,10 +493,10 @@ def step_runs(
                     finish(i)
                 else:
                     live.append(i)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         for i, outcome in enumerate(outcomes):
             if outcome is None:
-                episodes[i].end(Status.INTERRUPTED, "SIGINT")
+                episodes[i].end(Status.INTERRUPTED, str(exc) or "SIGINT")
                 finish(i)
     finally:
         if pool is not None:

@@ -1,0 +1,59 @@
+"""What a run will need, checked against the world before it starts.
+
+The escape method's map is a grid over what the robot senses; it can grow to the whole world
+(every obstacle, the start and the goal, with the sensors' reach around them). Its size is
+bounded from the world's extent before the run, so a cell size too fine for the world is refused
+with the finest one that fits, instead of asking for gigabytes mid-run.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from apf_mj.errors import ParameterError
+from apf_mj.model.world import Scenario
+
+MAX_GRID_CELLS = 25_000_000
+"""Most cells the escape map may need over a world: about a gigabyte of grids and fields."""
+UNSEEN_REACH = 10.0
+"""Sensor reach assumed where the rangefinders set no cutoff [m]."""
+
+
+def world_extent(scenario: Scenario, margin: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper (x, y) corners of the start, the goal and every obstacle [m]."""
+    points = [scenario.start.xy, scenario.goal]
+    for obstacle in scenario.obstacles:
+        points.extend(obstacle.footprint_bounds())
+    corners = np.array(points)
+    return corners.min(axis=0) - margin, corners.max(axis=0) + margin
+
+
+def check_run(scenario: Scenario, controller: object) -> None:
+    """Refuse a controller whose map would not fit this world in :data:`MAX_GRID_CELLS`.
+
+    Args:
+        scenario: The world and robot.
+        controller: Any controller; only one with escape parameters (``escape``) has a map.
+
+    Raises:
+        ParameterError: The map's cell size (``resolution``) is too fine for the world.
+    """
+    escape = getattr(controller, "escape", None)
+    resolution = getattr(escape, "resolution", None)
+    if resolution is None:
+        return
+    cutoff = scenario.robot.ray_cutoff
+    reach = float(np.max(cutoff[np.isfinite(cutoff)])) if np.isfinite(cutoff).any() \
+        else UNSEEN_REACH
+    lower, upper = world_extent(scenario, reach + float(getattr(escape, "map_margin", 0.0)))
+    width, height = (float(v) for v in upper - lower)
+    cells = math.ceil(width / resolution) * math.ceil(height / resolution)
+    if cells > MAX_GRID_CELLS:
+        finest = math.sqrt(width * height / MAX_GRID_CELLS)
+        raise ParameterError(
+            f"resolution {resolution:g} m is too fine for world {scenario.name} ({width:.0f} x "
+            f"{height:.0f} m with the sensors' reach): its map could need {cells:.3g} cells, "
+            f"more than the {MAX_GRID_CELLS:,} allowed; use {finest:.2g} m or coarser",
+            "resolution")
