@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -59,7 +60,7 @@ def score(success: bool, time: float, t_opt: float) -> float:
     return t_opt / min(max(time, 2.0 * t_opt), 8.0 * t_opt)
 
 
-def find_worlds(folder: Path, selection: list[int] | None = None) -> list[tuple[int, Path]]:
+def find_worlds(folder: Path, selection: Sequence[int] | None = None) -> list[tuple[int, Path]]:
     """The ``world_I.world`` files of a folder, by index, optionally only ``selection``.
 
     Raises:

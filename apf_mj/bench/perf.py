@@ -25,6 +25,7 @@ from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -117,7 +118,7 @@ class _Timed:
 
         setattr(self, name, timed)
 
-    def __getattr__(self, attribute: str) -> object:
+    def __getattr__(self, attribute: str) -> Any:
         return getattr(self._target, attribute)
 
 
@@ -137,7 +138,7 @@ def _breakdown(scenario: Scenario, duration: float, config: RunConfig, method: s
 
 def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
             method: str = "modified", settings: Settings | None = None,
-            config: RunConfig | None = None) -> dict[str, object]:
+            config: RunConfig | None = None) -> dict[str, Any]:
     """Measure the four cases and their ratios.
 
     Args:
@@ -198,7 +199,7 @@ def _runs_identical(a: Outcome, b: Outcome) -> bool:
 
 
 def measure_batch(world: Path, robot: Path, runs: int = 8, duration: float = 20.0,
-                  method: str = "modified", threads: int | None = None) -> dict[str, object]:
+                  method: str = "modified", threads: int | None = None) -> dict[str, Any]:
     """Throughput of ``runs`` runs one after another against the same runs batched.
 
     The runs differ in ``eta`` (1 to 4), so they take different paths and end at different
@@ -256,6 +257,7 @@ def _posts_world(count: int, folder: Path, seed: int = 0) -> Path:
     rng = np.random.default_rng(seed)
     radius = 0.15
     side = max(6.0, math.sqrt(count * math.pi * radius**2 / 0.1))
+    posts: list[np.ndarray]
     posts, start, goal = [], np.array([-side / 2 + 1, 0.0]), np.array([side / 2 - 1, 0.0])
     while len(posts) < count:
         xy = rng.uniform(-side / 2, side / 2, 2)
@@ -312,6 +314,8 @@ def _case(world: Path, robot: Path, duration: float, method: str) -> dict[str, f
 class _MemoryProbe:
     """Samples resident memory every ``every`` simulated seconds."""
 
+    samples: list[tuple[float, float]]
+
     def __init__(self, every: float) -> None:
         self.every, self.samples, self._next = every, [], 0.0
 
@@ -328,7 +332,7 @@ class _MemoryProbe:
         """Nothing to finish."""
 
 
-def _long_run(world: Path, robot: Path, duration: float, method: str) -> dict[str, object]:
+def _long_run(world: Path, robot: Path, duration: float, method: str) -> dict[str, Any]:
     """A recorded run of ``duration`` simulated seconds, memory sampled along the way.
 
     The goal is put 10 km away, so the robot keeps driving for the whole run; the run keeps
@@ -355,7 +359,7 @@ def _long_run(world: Path, robot: Path, duration: float, method: str) -> dict[st
 
 def scaling(robot: Path, world: Path, long_world: Path, duration: float = 10.0,
             method: str = "modified", long_duration: float = 1800.0,
-            progress: Callable[[str], None] | None = None) -> dict[str, object]:
+            progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """How the cost grows with rays, obstacles and run length.
 
     Each case runs in a fresh process, so its peak memory (``peak_rss_mb``) is its own.
@@ -370,7 +374,7 @@ def scaling(robot: Path, world: Path, long_world: Path, duration: float = 10.0,
         progress: Told the name of each case as it starts.
     """
     context = multiprocessing.get_context("spawn")
-    result: dict[str, object] = {"duration": duration, "method": method}
+    result: dict[str, Any] = {"duration": duration, "method": method}
     with tempfile.TemporaryDirectory() as name, ProcessPoolExecutor(1, mp_context=context,
                                                                      max_tasks_per_child=1) as pool:
         folder = Path(name)

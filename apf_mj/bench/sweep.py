@@ -28,6 +28,7 @@ import zlib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, TypedDict
 
 import numpy as np
 
@@ -48,6 +49,9 @@ WALL_CLOCK = ("wall_time", "realtime_factor")
 
 START_JITTER = (0.1, 0.1, 0.2)
 """Largest start offset of a seeded run: x [m], y [m], yaw [rad]; seed 0 starts as planned."""
+
+_Pair = tuple[str, str | None]
+"""Two swept parameters' names (the second ``None`` when only one is swept)."""
 
 
 @dataclass(frozen=True)
@@ -196,7 +200,7 @@ class Plan:
                 "record": self.record}
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, object]) -> Plan:
+    def from_dict(cls, data: Mapping[str, Any]) -> Plan:
         """The plan :meth:`to_dict` saved."""
         grid = Grid(tuple((k, tuple(v)) for k, v in dict(data["grid"]).items()))
         return cls(tuple(Path(w) for w in data["worlds"]), Path(data["robot"]),
@@ -370,8 +374,7 @@ def execute_ray(units: Sequence[Sequence[SweepRun]], workers: int, progress: boo
         ray.shutdown()
 
 
-def pair_tables(records: Sequence[dict], grid: Grid, methods: Sequence[str]
-                ) -> list[dict[str, object]]:
+def pair_tables(records: Sequence[dict], grid: Grid, methods: Sequence[str]) -> list[dict]:
     """Success rate and mean path-length ratio per pair of swept parameters and method.
 
     Each cell aggregates every run with those two values (all worlds, seeds and values of the
@@ -382,9 +385,9 @@ def pair_tables(records: Sequence[dict], grid: Grid, methods: Sequence[str]
         ``success``/``path_ratio``/``runs`` matrices (``None`` where no run reached the goal).
     """
     names = grid.names
-    pairs = list(itertools.combinations(names, 2)) or [(names[0], None)]
+    pairs: list[_Pair] = list(itertools.combinations(names, 2)) or [(names[0], None)]
     values = dict(grid.axes)
-    tables = []
+    tables: list[dict] = []
     for row, column in pairs:
         for method in methods:
             mine = [r for r in records if r["method"] == method]
@@ -490,8 +493,15 @@ def ordered(plan_runs: Sequence[SweepRun], records: Sequence[dict]) -> list[dict
     return sorted(records, key=lambda r: index[r["run_id"]])
 
 
+class SweepOutputs(TypedDict):
+    """What :func:`write_outputs` gives back."""
+
+    summary: dict[str, dict]
+    pairs: list[dict]
+
+
 def write_outputs(out: Path, plan: Plan, records: Sequence[dict], meta: dict,
-                  plots_wanted: bool) -> dict[str, object]:
+                  plots_wanted: bool) -> SweepOutputs:
     """``runs.csv``, ``runs.json``, ``report.md`` and a heat map per pair (``plot`` extra).
 
     Returns:
@@ -510,7 +520,8 @@ def write_outputs(out: Path, plan: Plan, records: Sequence[dict], meta: dict,
     pictures: dict[str, str] = {}
     if plots_wanted and plots.available():
         names = plan.grid.names
-        for row, column in list(itertools.combinations(names, 2)) or [(names[0], None)]:
+        pairs: list[_Pair] = list(itertools.combinations(names, 2)) or [(names[0], None)]
+        for row, column in pairs:
             file = f"heatmap_{row}_{column}.png" if column else f"heatmap_{row}.png"
             mine = [t for t in tables if t["rows"] == row and t["columns"] == column]
             plots.plot_heatmaps(mine, out / file)

@@ -9,7 +9,7 @@ robot's radius.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 import skfmm
@@ -21,7 +21,7 @@ SCORING_RESOLUTION = 0.05
 
 
 def floor_plan(obstacles: Sequence[Obstacle], lower: np.ndarray, upper: np.ndarray,
-               resolution: float, heights: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+               resolution: float, heights: Iterable[float]) -> tuple[np.ndarray, np.ndarray]:
     """Cells whose centre lies inside an obstacle at any of ``heights`` [m].
 
     Returns:

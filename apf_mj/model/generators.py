@@ -103,6 +103,7 @@ def _draw(rng: np.random.Generator, params: RandomWorldParams) -> list[Obstacle]
     start, goal = np.array(params.start[:2]), np.array(params.goal)
     half = 0.5 * params.size
     target = params.density * params.size**2
+    obstacles: list[Obstacle]
     covered, obstacles = 0.0, []
     while covered < target:
         kind = "box" if rng.random() < 0.5 else "cylinder"

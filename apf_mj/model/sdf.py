@@ -12,6 +12,7 @@ import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import overload
 from xml.parsers import expat
 
 import numpy as np
@@ -154,6 +155,14 @@ def _parse(path: Path) -> ET.Element:
     return builder.close()
 
 
+@overload
+def _text(element: ET.Element, path: str, default: str) -> str: ...
+
+
+@overload
+def _text(element: ET.Element, path: str, default: None = None) -> str | None: ...
+
+
 def _text(element: ET.Element, path: str, default: str | None = None) -> str | None:
     found = element.find(path)
     return found.text.strip() if found is not None and found.text else default
@@ -244,6 +253,7 @@ def _collision(collision: ET.Element, parent: np.ndarray, name: str,
     if shape is None:
         result.skipped.append(f"collision {name!r}: no geometry")
         return
+    size: tuple[float, ...]
     try:
         if shape.tag == "box":
             sx, sy, sz = (float(v) for v in (_text(shape, "size", "") or "").split())

@@ -76,12 +76,30 @@ class Settings:
 
 
 class RobotBody(Protocol):
-    """What a controller needs to know of a robot (:class:`apf_mj.model.robot.Robot` has it)."""
+    """What a controller needs to know of a robot (:class:`apf_mj.model.robot.Robot` has it).
 
-    drive: DiffDrive
-    radius: float
-    half_width: float
-    outline: Outline
+    Read-only, so that a frozen dataclass such as ``Robot`` satisfies it.
+    """
+
+    @property
+    def drive(self) -> DiffDrive:
+        """Wheel radius, track width and wheel limits."""
+        ...
+
+    @property
+    def radius(self) -> float:
+        """Radius of the circle the robot fits in [m]."""
+        ...
+
+    @property
+    def half_width(self) -> float:
+        """Half the footprint's width across the wheels [m]."""
+        ...
+
+    @property
+    def outline(self) -> Outline:
+        """The footprint as an outline centred on ``base_link``."""
+        ...
 
 
 def controller_for(robot: RobotBody, method: str, settings: Settings | None = None) -> Controller:

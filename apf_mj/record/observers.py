@@ -45,7 +45,8 @@ class RunObservers:
     @property
     def failure(self) -> str | None:
         """Why the recording could not be written to the end, one line; None if it was."""
-        return next((o.failure for o in self.observers if getattr(o, "failure", None)), None)
+        failures = (getattr(o, "failure", None) for o in self.observers)
+        return next((f for f in failures if f), None)
 
 
 def run_observers(record: Path | None = None, live: LiveOptions | None = None,

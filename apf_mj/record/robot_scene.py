@@ -16,6 +16,7 @@ metadata (``note``); planes are not drawn.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import mujoco
 import numpy as np
@@ -43,6 +44,8 @@ RESERVED_FRAMES = ("world", BASE_FRAME, "laser")
 """Frames the run publishes itself; a body of one of these names is published as ``body/NAME``."""
 
 _DEFAULT_RGBA = np.array([0.5, 0.5, 0.5, 1.0], dtype=np.float32)
+_Vec3 = tuple[float, float, float]
+_Vec4 = tuple[float, float, float, float]
 
 
 @dataclass(frozen=True)
@@ -138,7 +141,8 @@ class RobotScene:
         entities = [
             SceneEntity(timestamp=timestamp, frame_id=frame, id=f"robot/{frame}",
                         frame_locked=True, metadata=notes if frame == BASE_FRAME else [],
-                        **fields)
+                        cubes=fields["cubes"], spheres=fields["spheres"],
+                        cylinders=fields["cylinders"])
             for frame, fields in by_frame.items()
         ]
         return SceneUpdate(entities=entities)
@@ -192,8 +196,10 @@ def _part(model: mujoco.MjModel, g: int, frame: str, prefix: str) -> Part | None
     if matid >= 0 and np.allclose(rgba, _DEFAULT_RGBA):
         rgba = model.mat_rgba[matid]
     name = _strip(model.geom(g).name, prefix) or f"geom {g}"
-    return Part(frame, kind, name, tuple(float(v) for v in pos), tuple(float(v) for v in quat),
-                tuple(float(v) for v in size), tuple(float(v) for v in rgba))
+    return Part(frame, kind, name, cast(_Vec3, tuple(float(v) for v in pos)),
+                cast(_Vec4, tuple(float(v) for v in quat)),
+                cast(_Vec3, tuple(float(v) for v in size)),
+                cast(_Vec4, tuple(float(v) for v in rgba)))
 
 
 def _vec(x: float, y: float, z: float) -> Vector3:

@@ -19,7 +19,9 @@ from __future__ import annotations
 import re
 import struct
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 from mcap.records import Channel, Message, Schema
 
@@ -228,7 +230,9 @@ def _record(found: Scan, data: bytes, pos: int, op: int, c: _Cursor, summary: bo
         found.chunks += 1
         found._dropped_chunk = False
     elif op in (SCHEMA, CHANNEL, MESSAGE):
-        _keep(found, {SCHEMA: _schema, CHANNEL: _channel, MESSAGE: _message}[op](c))
+        read: dict[int, Callable[[_Cursor], Schema | Channel | Message]] = {
+            SCHEMA: _schema, CHANNEL: _channel, MESSAGE: _message}
+        _keep(found, read[op](c))
     elif op == MESSAGE_INDEX:
         c.u16()
         entries = c.u32()
@@ -358,10 +362,11 @@ def scan(data: bytes) -> Scan:
                 found.schemas, found.channels = probe.schemas, probe.channels
                 found.message_count, found._targets = probe.message_count, probe._targets
     # Definitions in the chunks come first; the summary's fill in for lost ones.
-    backup = (found.schemas, found.channels)
+    backup: tuple[dict[int, Any], dict[int, Any]] = (found.schemas, found.channels)
     found.schemas, found.channels = {}, {}
     _walk(found, data, len(MAGIC), data_end, summary=False)
-    for mine, theirs in zip((found.schemas, found.channels), backup, strict=True):
+    walked: tuple[dict[int, Any], dict[int, Any]] = (found.schemas, found.channels)
+    for mine, theirs in zip(walked, backup, strict=True):
         for key, value in theirs.items():
             mine.setdefault(key, value)
     found.orphans = sum(1 for m in found.messages if m.channel_id not in found.channels)

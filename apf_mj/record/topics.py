@@ -33,6 +33,7 @@ import dataclasses
 import json
 import math
 import threading
+from typing import Any, Protocol, TypedDict
 
 import foxglove
 import mujoco
@@ -212,7 +213,21 @@ REPULSIVE_COLOR = _color(0.9, 0.2, 0.2)
 TOTAL_COLOR = _color(0.2, 0.4, 1.0)
 
 
-def obstacle_primitive(obstacle: Obstacle, rgba: np.ndarray) -> dict[str, list]:
+class ScenePrimitives(TypedDict, total=False):
+    """Primitives of a ``SceneEntity``, keyed by its field."""
+
+    cubes: list[CubePrimitive]
+    spheres: list[SpherePrimitive]
+    cylinders: list[CylinderPrimitive]
+
+
+class _Channel(Protocol):
+    """A channel, typed or JSON, that a latched message is logged on again."""
+
+    def log(self, message: Any, /, *, log_time: int | None = None) -> None: ...
+
+
+def obstacle_primitive(obstacle: Obstacle, rgba: np.ndarray) -> ScenePrimitives:
     """The Foxglove primitive drawing an obstacle, keyed by its SceneEntity field.
 
     Boxes become cubes and cylinders cylinders; other geoms become the nearest primitive:
@@ -261,7 +276,7 @@ class Publisher:
         self._log = LogChannel("/log", context=context)
         self._settings = _json_channel("/run/settings", SETTINGS_SCHEMA, context)
         self._lock = threading.Lock()
-        self._latched: dict[str, tuple[foxglove.Channel, object, int]] = {}
+        self._latched: dict[str, tuple[_Channel, Any, int]] = {}
 
     # --- observer ---------------------------------------------------------------------
 

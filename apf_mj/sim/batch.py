@@ -101,7 +101,9 @@ class FieldBatch:
         """Stack the runs' parameters; every run starts at rest."""
         runs = len(scenarios)
         self.episodes = episodes
-        self.outline = controllers[0].outline
+        outline = controllers[0].outline
+        assert outline is not None  # Controller.__post_init__ sets it
+        self.outline = outline
         self.kernel = FIELDS[controllers[0].method].forces
         self.perception = RangefinderPerception(scenarios[0].robot)
         self.apf = stack([c.params for c in controllers])
