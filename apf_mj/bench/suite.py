@@ -302,8 +302,9 @@ def run_jobs(jobs: Sequence[Job], workers: int, progress: bool,
                         tick(bar, results[i])
                 except BaseException:
                     # Interrupted: start nothing more, and end the runs under way now.
+                    workers_now = list((getattr(pool, "_processes", None) or {}).values())
                     pool.shutdown(wait=False, cancel_futures=True)
-                    end_workers(pool)
+                    end_workers(workers_now)
                     raise
     finally:
         if bar is not None:
@@ -348,9 +349,8 @@ def watch_parent(parent: int) -> None:
     threading.Thread(target=poll, name="apf-mj-parent-watch", daemon=True).start()
 
 
-def end_workers(pool: ProcessPoolExecutor) -> None:
-    """Terminate the pool's worker processes and wait for them (an interrupt or a signal)."""
-    processes = list((getattr(pool, "_processes", None) or {}).values())
+def end_workers(processes: Sequence[multiprocessing.Process]) -> None:
+    """Terminate a pool's worker processes and wait for them (an interrupt or a signal)."""
     for process in processes:
         if process.is_alive():
             process.terminate()

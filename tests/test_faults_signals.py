@@ -1,0 +1,145 @@
+"""Signals and child processes: the exit code says which signal, and no worker outlives us."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from conftest import world_xml
+
+from apf_mj.cli import main
+
+ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
+# A goal 400 m away on a big floor: the run lasts far longer than any test waits.
+NEAR = world_xml("", goal='<site name="goal" pos="0.5 0 0"/>')
+FAR = world_xml("", goal='<site name="goal" pos="400 0 0"/>').replace(
+    'size="10 10 0.05"', 'size="500 500 0.05"')
+
+
+def _children(pid: int) -> list[int]:
+    """Live (not zombie) processes whose parent is ``pid``, from /proc."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+        except OSError:
+            continue
+        fields = stat.rsplit(")", 1)[1].split()
+        if int(fields[1]) == pid and fields[0] != "Z":
+            found.append(int(entry.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"
+
+
+def _wait_for(condition, limit: float = 60.0, what: str = "") -> None:
+    deadline = time.monotonic() + limit
+    while not condition():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.1)
+
+
+def _suite(tmp_path: Path) -> Path:
+    folder = tmp_path / "suite"
+    folder.mkdir()
+    (folder / "near.xml").write_text(NEAR)
+    (folder / "far.xml").write_text(FAR)
+    return folder
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
+def test_sigterm_on_bench_ends_its_workers_and_keeps_finished_records(tmp_path):
+    out = tmp_path / "bench"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "apf_mj", "bench", "--suite", str(_suite(tmp_path)),
+         "--methods", "modified", "--jobs", "2", "--time-limit", "1000", "--no-plots",
+         "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env=ENV)
+    try:
+        _wait_for(lambda: len(_children(process.pid)) >= 2, what="the bench's workers")
+        workers = _children(process.pid)
+        time.sleep(6.0)  # the near world finishes; the far one is still going
+        process.send_signal(signal.SIGTERM)
+        _, err = process.communicate(timeout=60)
+    finally:
+        process.kill()
+    assert process.returncode == 143, err
+    assert "Traceback" not in err and "bench interrupted: 1 of 2 runs finished" in err
+    _wait_for(lambda: not any(_alive(p) for p in workers), 10.0, "the workers to end")
+    runs = json.loads((out / "runs.json").read_text())
+    assert [r["world"] for r in runs["runs"]] == ["near"]
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
+def test_sweep_workers_exit_when_their_parent_is_killed(tmp_path):
+    suite = _suite(tmp_path)
+    process = subprocess.Popen(
+        [sys.executable, "-m", "apf_mj", "sweep", "--suite", str(suite), "--methods",
+         "modified", "--grid", "eta=1,2", "--jobs", "2", "--time-limit", "1000", "--no-plots",
+         "--out", str(tmp_path / "sweep")],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV)
+    try:
+        _wait_for(lambda: len(_children(process.pid)) >= 2, what="the sweep's workers")
+        workers = _children(process.pid)
+        time.sleep(1.0)
+        process.send_signal(signal.SIGKILL)
+        process.wait(timeout=30)
+        _wait_for(lambda: not any(_alive(p) for p in workers), 10.0, "the orphans to exit")
+    finally:
+        process.kill()
+
+
+@pytest.mark.parametrize("signum, code, word", [(signal.SIGTERM, 143, "terminated"),
+                                                (signal.SIGINT, 130, "interrupted")])
+def test_a_signal_while_the_world_loads_ends_with_its_code(monkeypatch, capsys, signum,
+                                                           code, word):
+    from apf_mj.cli import common
+
+    real = common.load_scenario
+
+    def load_and_signal(*args, **kwargs):
+        os.kill(os.getpid(), signum)
+        time.sleep(0.5)  # the handler runs here, as if loading took a while
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(common, "load_scenario", load_and_signal)
+    assert main(["run", "--world", "empty", "--no-record"]) == code
+    err = capsys.readouterr().err
+    assert err.strip() == f"apf-mj: {word}"
+
+
+def test_info_into_a_closed_pipe_exits_quietly(tmp_path):
+    out = tmp_path / "run.mcap"
+    assert main(["run", "--world", "empty", "--time-limit", "0.5", "--out", str(out)]) == 1
+    reader = subprocess.Popen(["head", "-1"], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL)
+    # Many files, so the output outlives the pipe's buffer after head has gone.
+    writer = subprocess.run(
+        [sys.executable, "-c", "import sys; from apf_mj.cli import main; "
+         f"sys.exit(max(main(['info', {str(out)!r}]) for _ in range(120)))"],
+        stdout=reader.stdin, stderr=subprocess.PIPE, text=True, env=ENV, timeout=120)
+    reader.stdin.close()
+    reader.wait(timeout=10)
+    assert writer.returncode == 141, writer.stderr
+    assert writer.stderr == ""
+
+
+def test_bench_jobs_are_capped_at_the_runs(tmp_path, capsys):
+    assert main(["bench", "--suite", "empty", "--methods", "modified", "--jobs", "1000",
+                 "--time-limit", "1", "--no-plots", "--out", str(tmp_path / "b"), "--json"]) == 0
+    captured = capsys.readouterr()
+    assert "--jobs 1000 capped at the 1 runs" in captured.err
+    assert json.loads(captured.out)["meta"]["jobs"] == 1
