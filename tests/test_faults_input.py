@@ -211,3 +211,28 @@ def test_a_live_server_on_every_interface_is_warned_about(capsys):
     assert main(["run", "--world", "empty", "--live", "--live-host", "0.0.0.0",
                  "--live-port", "0", "--live-speed", "0", *QUICK]) == 1
     assert "no authentication" in capsys.readouterr().err
+
+
+def test_start_and_goal_are_checked_against_every_obstacle_at_once(write_world, monkeypatch):
+    from apf_mj.errors import PlacementError
+    from apf_mj.model.world import Obstacle, load_scenario
+
+    def one_by_one(*args):
+        raise AssertionError("checked obstacle by obstacle")
+
+    monkeypatch.setattr(Obstacle, "contains_points", one_by_one)
+    posts = "".join(f'<geom name="p{i}" type="cylinder" size="0.1 0.5" pos="{i % 9 - 4} '
+                    f'{i // 9 + 2} 0.5"/>' for i in range(200))
+    world = write_world(posts + '<geom name="on_goal" type="box" size="0.3 0.3 0.5" '
+                        'pos="4 0 0.5" euler="0 0 0.7"/>')
+    with pytest.raises(PlacementError, match="goal .* inside obstacle 'on_goal'"):
+        load_scenario(world, default_robot())
+
+
+def test_loading_a_big_world_says_so(monkeypatch, capsys):
+    from apf_mj.cli import common
+
+    monkeypatch.setattr(common, "BIG_WORLD", 0)
+    assert main(["run", "--world", "gnron", *QUICK]) == 1
+    err = capsys.readouterr().err
+    assert "apf-mj: loading" in err and "apf-mj: loaded" in err

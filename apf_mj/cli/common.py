@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 import math
 import signal
+import sys
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -33,6 +35,9 @@ EXIT_INTERRUPTED = 130
 EXIT_BROKEN_PIPE = 141
 """The reader of the output went away (``| head``), as for a process ended by SIGPIPE."""
 EXIT_TERMINATED = 143
+
+BIG_WORLD = 1_000_000
+"""World files from this size on take a second or more to load, and say so [bytes]."""
 
 DEFAULT_WORLD = "clutter"
 DEFAULT_LOGS = Path("logs")
@@ -67,9 +72,23 @@ def option(name: str, separator: str = ": ") -> Iterator[None]:
 
 def load(world: Path, robot: Path, start: Pose2D | None = None,
          goal: tuple[float, float] | None = None) -> Scenario:
-    """:func:`~apf_mj.model.world.load_scenario`, a bad ``--start``/``--goal`` named so."""
+    """:func:`~apf_mj.model.world.load_scenario`, a bad ``--start``/``--goal`` named so.
+
+    A world file big enough to take a while to load is announced on stderr, then timed.
+    """
     try:
-        return load_scenario(world, robot, start=start, goal=goal)
+        size = world.stat().st_size
+    except OSError:
+        size = 0
+    started = time.perf_counter()
+    if size >= BIG_WORLD:
+        print(f"apf-mj: loading {world} ({size / 1e6:.0f} MB) ...", file=sys.stderr, flush=True)
+    try:
+        scenario = load_scenario(world, robot, start=start, goal=goal)
+        if size >= BIG_WORLD:
+            print(f"apf-mj: loaded {len(scenario.obstacles)} obstacles in "
+                  f"{time.perf_counter() - started:.1f} s", file=sys.stderr)
+        return scenario
     except PlacementError as exc:
         if exc.given:
             raise PlacementError(f"--{exc.which}: {exc}", exc.which, True) from None

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -75,21 +76,7 @@ class Obstacle:
     def contains_points(self, points: np.ndarray) -> np.ndarray:
         """Which world points (N, 3) lie inside the geom; other types use ``aabb``."""
         local = (np.asarray(points, dtype=float) - self.pos) @ self.rot
-        s = self.size
-        radial = np.hypot(local[:, 0], local[:, 1])
-        if self.kind == "box":
-            return np.all(np.abs(local) <= s, axis=1)
-        if self.kind == "cylinder":
-            return (radial <= s[0]) & (np.abs(local[:, 2]) <= s[1])
-        if self.kind == "sphere":
-            return np.linalg.norm(local, axis=1) <= s[0]
-        if self.kind == "capsule":
-            axial = np.maximum(0.0, np.abs(local[:, 2]) - s[1])
-            return np.hypot(radial, axial) <= s[0]
-        if self.kind == "ellipsoid":
-            return np.sum((local / s) ** 2, axis=1) <= 1.0
-        centre, half = self.aabb[:3], self.aabb[3:]
-        return np.all(np.abs(local - centre) <= half, axis=1)
+        return _inside(self.kind, local, self.size, self.aabb)
 
     def footprint_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper (x, y) corners of the world box around the geom [m]."""
@@ -97,6 +84,51 @@ class Obstacle:
         centre, half = self.aabb[:3], self.aabb[3:]
         world = self.pos + (centre + corners * half) @ self.rot.T
         return world[:, :2].min(axis=0), world[:, :2].max(axis=0)
+
+
+def _inside(kind: str, local: np.ndarray, size: np.ndarray, aabb: np.ndarray) -> np.ndarray:
+    """Which points (..., 3), in geom frames, lie inside geoms of ``kind``.
+
+    ``size`` (..., 3) and ``aabb`` (..., 6) broadcast against the points: one geom or many.
+    """
+    s = size
+    radial = np.hypot(local[..., 0], local[..., 1])
+    if kind == "box":
+        return np.all(np.abs(local) <= s, axis=-1)
+    if kind == "cylinder":
+        return (radial <= s[..., 0]) & (np.abs(local[..., 2]) <= s[..., 1])
+    if kind == "sphere":
+        return np.linalg.norm(local, axis=-1) <= s[..., 0]
+    if kind == "capsule":
+        axial = np.maximum(0.0, np.abs(local[..., 2]) - s[..., 1])
+        return np.hypot(radial, axial) <= s[..., 0]
+    if kind == "ellipsoid":
+        return np.sum((local / s) ** 2, axis=-1) <= 1.0
+    centre, half = aabb[..., :3], aabb[..., 3:]
+    return np.all(np.abs(local - centre) <= half, axis=-1)
+
+
+def first_containing(obstacles: Sequence[Obstacle], points: np.ndarray) -> Obstacle | None:
+    """The first obstacle that holds any of the world ``points`` (M, 3), or None.
+
+    Vectorised over the obstacles of each kind, for worlds of many thousands.
+    """
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    first = len(obstacles)
+    kinds: dict[str, list[int]] = {}
+    for i, obstacle in enumerate(obstacles):
+        kinds.setdefault(obstacle.kind, []).append(i)
+    for kind, index in kinds.items():
+        group = [obstacles[i] for i in index]
+        pos = np.array([o.pos for o in group])[:, None, :]
+        rot = np.array([o.rot for o in group])
+        local = np.einsum("nmi,nij->nmj", points[None, :, :] - pos, rot)
+        size = np.array([o.size for o in group])[:, None, :]
+        aabb = np.array([o.aabb for o in group])[:, None, :]
+        hits = np.flatnonzero(_inside(kind, local, size, aabb).any(axis=1))
+        if hits.size:
+            first = min(first, index[int(hits[0])])
+    return obstacles[first] if first < len(obstacles) else None
 
 
 class ObstacleContacts:
@@ -368,11 +400,12 @@ def _check_free(
     height = 2.0 * float(model.geom_size[fp, 1])
     probe_heights = np.linspace(0.01, height, 4)
     for label, where, xy in (("start", start_from, start.xy), ("goal", goal_from, goal)):
-        for obstacle in obstacles:
-            if any(obstacle.contains(np.r_[xy, z]) for z in probe_heights):
-                text = f"{label} ({xy[0]:g}, {xy[1]:g}) is inside obstacle {obstacle.name!r}"
-                raise PlacementError(text if where is None else f"{where}: {text}", label,
-                                     where is None)
+        probes = np.c_[np.tile(xy, (len(probe_heights), 1)), probe_heights]
+        obstacle = first_containing(obstacles, probes)
+        if obstacle is not None:
+            text = f"{label} ({xy[0]:g}, {xy[1]:g}) is inside obstacle {obstacle.name!r}"
+            raise PlacementError(text if where is None else f"{where}: {text}", label,
+                                 where is None)
     hit = ObstacleContacts(model, robot, obstacles).hit(data)
     if hit is not None:
         text = (f"the robot at ({start.x:g}, {start.y:g}) collides with obstacle {hit!r} "
