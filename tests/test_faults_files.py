@@ -211,3 +211,15 @@ def test_a_full_disk_mid_run_still_prints_the_outcome(tmp_path, monkeypatch, cap
 def test_out_with_no_record_is_refused(tmp_path, capsys):
     assert main([*RUN, "--no-record", "--out", str(tmp_path / "x.mcap")]) == 2
     assert "--out goes with recording" in capsys.readouterr().err
+
+
+def test_world_random_count_refuses_before_writing_any_file(tmp_path, capsys):
+    folder = tmp_path / "worlds"
+    folder.mkdir()
+    (folder / "random_2.xml").write_text("mine")
+    argv = ["world", "random", "--size", "8", "--count", "3", "-o", str(folder)]
+    assert main(argv) == 2
+    assert "random_2.xml: exists" in capsys.readouterr().err
+    assert sorted(p.name for p in folder.iterdir()) == ["random_2.xml"]
+    assert main([*argv, "--force"]) == 0
+    assert len(list(folder.glob("random_*.xml"))) == 3

@@ -236,3 +236,18 @@ def test_loading_a_big_world_says_so(monkeypatch, capsys):
     assert main(["run", "--world", "gnron", *QUICK]) == 1
     err = capsys.readouterr().err
     assert "apf-mj: loading" in err and "apf-mj: loaded" in err
+
+
+def test_a_failing_run_in_a_sweep_is_recorded_once_and_resume_goes_on(write_world, tmp_path,
+                                                                      capsys):
+    world = write_world("")
+    out = tmp_path / "sweep"
+    assert main(["sweep", "--suite", str(world), "--methods", "escape", "--grid",
+                 "resolution=1e-6,0.1", "--jobs", "1", "--time-limit", "1", "--no-plots",
+                 "--out", str(out), "--json"]) == 0
+    capsys.readouterr()
+    lines = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    statuses = sorted(r["status"] for r in lines)
+    assert len(lines) == 2 and statuses[0] == "error" and statuses[1] != "error"
+    assert main(["sweep", "--resume", str(out), "--no-plots"]) == 0
+    assert "2 done, 0 to run" in capsys.readouterr().out

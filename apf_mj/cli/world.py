@@ -9,6 +9,7 @@ from pathlib import Path
 from apf_mj.cli import common
 from apf_mj.errors import InputError
 from apf_mj.model import generators
+from apf_mj.outputs import check_target
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -127,8 +128,12 @@ def execute_random(args: argparse.Namespace) -> int:
         raise InputError(f"-o {out}: folder {out.parent} does not exist")
     out.mkdir(exist_ok=True)
     digits = len(str(args.seed + args.count - 1))
-    for seed in range(args.seed, args.seed + args.count):
-        write(out / f"{prefix}_{seed:0{digits}d}.xml", seed)
+    targets = {seed: out / f"{prefix}_{seed:0{digits}d}.xml"
+               for seed in range(args.seed, args.seed + args.count)}
+    for target in targets.values():  # every file refused before any is written
+        check_target(target, args.force, (), "world file")
+    for seed, target in targets.items():
+        write(target, seed)
     print(f"{out}: {args.count} worlds, seeds {args.seed}..{args.seed + args.count - 1}, "
           f"{what}")
     return 0
