@@ -143,3 +143,16 @@ def test_bench_jobs_are_capped_at_the_runs(tmp_path, capsys):
     captured = capsys.readouterr()
     assert "--jobs 1000 capped at the 1 runs" in captured.err
     assert json.loads(captured.out)["meta"]["jobs"] == 1
+
+
+def test_a_run_cut_short_by_a_signal_is_not_logged_as_done(tmp_path, monkeypatch):
+    from apf_mj.bench import suite, sweep
+
+    def one_task(units, workers, progress, runner, on_result, total):
+        on_result(0, [{"run_id": "a", "status": "interrupted"},
+                      {"run_id": "b", "status": "reached"}])
+
+    monkeypatch.setattr(suite, "run_jobs", one_task)
+    log = sweep.ResultLog(tmp_path / "runs.jsonl")
+    assert sweep.execute([], [], log, "local", 2, None, False) == 1
+    assert [r["run_id"] for r in log.read()] == ["b"]

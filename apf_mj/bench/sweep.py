@@ -476,9 +476,12 @@ def execute(plan_runs: Sequence[SweepRun], todo: Sequence[int], log: ResultLog,
 
     def keep(_: int, records: list[dict]) -> None:
         nonlocal count
-        for record in records:
+        # A run a signal cut short (a Ctrl-C reaches the workers too) is not done: resume
+        # runs it again.
+        finished = [r for r in records if r.get("status") != "interrupted"]
+        for record in finished:
             log.append(record)
-        count += len(records)
+        count += len(finished)
 
     if executor == "ray":
         execute_ray(units, workers, progress, keep, address)

@@ -117,7 +117,8 @@ def execute(args: argparse.Namespace) -> int:
                                  on_result=lambda i, record: finished.__setitem__(i, record))
     except KeyboardInterrupt as exc:
         # The pool's workers are ended; the runs that finished are reported, no pictures.
-        kept = [finished[i] for i in sorted(finished)]
+        kept = [finished[i] for i in sorted(finished)
+                if finished[i].get("status") != "interrupted"]
         if kept:
             suite.write_outputs(out, plan, kept, {
                 "title": plan.title, "command": common.command_line("bench"),
