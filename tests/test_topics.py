@@ -257,3 +257,30 @@ def test_the_js_check_catches_a_default_quaternion_and_colour(tmp_path):
     assert code == 1
     assert any("quaternion of norm 0" in e for e in result["errors"])
     assert any("alpha 0, invisible" in e for e in result["errors"])
+
+
+def test_every_topic_the_layout_shows_is_published():
+    from apf_mj.model.resources import layout_file
+
+    layout = json.loads(layout_file().read_text())
+    published = set(TOPIC_SCHEMAS)
+    seen = set()
+
+    def walk(value, key=""):
+        if isinstance(value, dict):
+            for k, v in value.items():
+                if k.startswith("/"):
+                    seen.add(k)
+                walk(v, k)
+        elif isinstance(value, list):
+            for v in value:
+                walk(v, key)
+        elif isinstance(value, str) and value.startswith("/") and key in (
+                "value", "topicPath", "imageTopic"):
+            seen.add(value.split(".")[0])
+
+    walk(layout["configById"])
+    assert seen, "the layout names no topic"
+    unknown = {t for t in seen - published if not t.startswith("/camera/")}
+    assert not unknown
+    assert "/scene/robot" in seen and "/camera/chase" in seen

@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from apf_mj.cli import common
 from apf_mj.errors import InputError
@@ -18,6 +19,10 @@ from apf_mj.nav.params import field_names
 from apf_mj.record.observers import LiveOptions, RunObservers, run_observers
 from apf_mj.sim.limits import check_run
 from apf_mj.sim.loop import PERCEPTIONS, Outcome, RunConfig, Status, run
+
+if TYPE_CHECKING:
+    from apf_mj.model.world import Scenario
+    from apf_mj.record.camera import Cameras
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -81,6 +86,13 @@ def register(commands: argparse._SubParsersAction) -> None:
     record.add_argument("--live-speed", type=common.non_negative, default=1.0, metavar="X",
                         help="pace a live run at X times real time; 0 runs unpaced "
                              "(default: 1)")
+    record.add_argument("--camera", action="append", default=[], metavar="chase|top|NAME",
+                        help="also record MuJoCo's rendered frames of this camera (chase, top "
+                             "or a camera of the world or robot) as JPEG on /camera/NAME; "
+                             "repeatable; needs the render extra and offscreen OpenGL (EGL or "
+                             "OSMesa)")
+    record.add_argument("--camera-rate", type=common.positive, default=10.0, metavar="HZ",
+                        help="frames per second of simulated time, per camera (default: 10)")
 
 
 def summary(outcome: Outcome, rate: float, recording: Path | None) -> str:
@@ -123,7 +135,13 @@ def execute(args: argparse.Namespace) -> int:
         config.steps_per_update(scenario.model.opt.timestep)
     with common.parameters_as_options({"resolution": "--set resolution"}):
         check_run(scenario, controller)
+    cameras = _cameras(args, scenario)
     opened = _observers(args, scenario.name, (world, robot))
+    if cameras is not None:
+        from apf_mj.record.camera import CameraRecorder
+
+        context = next(o.context for o in opened.observers if hasattr(o, "context"))
+        opened.observers.append(CameraRecorder(context, cameras))
     with common.signals_end_the_run() as stop:
         for observer in opened.observers:
             if hasattr(observer, "stop_when"):
@@ -178,6 +196,19 @@ def _observers(args: argparse.Namespace, world_name: str,
         print(f"apf-mj: serving live on ws://{args.live_host}:{opened.live_port} "
               "(Foxglove: Open connection > Foxglove WebSocket)", file=sys.stderr)
     return opened
+
+
+def _cameras(args: argparse.Namespace, scenario: Scenario) -> Cameras | None:
+    """The ``--camera`` cameras and their renderer, made before any file is opened."""
+    if not args.camera:
+        return None
+    if args.no_record and not args.live:
+        raise InputError("--camera goes with a recording or --live; drop --no-record")
+    from apf_mj.record.camera import CameraOptions, Cameras
+
+    with common.option("--camera"):
+        return Cameras(scenario, CameraOptions(tuple(dict.fromkeys(args.camera)),
+                                               args.camera_rate))
 
 
 def _loopback(host: str) -> bool:

@@ -1,0 +1,255 @@
+"""MuJoCo's own picture of a run: offscreen frames as ``foxglove.CompressedImage`` (JPEG).
+
+:class:`OffscreenRenderer` draws the scene with MuJoCo's renderer in an OpenGL context of its
+own, EGL first and OSMesa if EGL is missing, whatever ``MUJOCO_GL`` says, so it works headless.
+:class:`Cameras` holds the cameras of a run and their renderer; :class:`CameraRecorder` is a run
+observer that renders each of them at a fixed rate of simulated time and publishes the JPEG
+frames on ``/camera/NAME`` in the run's Foxglove context (the MCAP file, the live view). A camera
+is:
+
+- ``chase``: behind and above the robot, looking along its heading;
+- ``top``: straight down on the robot, x to the right of the picture;
+- the name of a camera in the world or the robot file.
+
+The JPEG encoder is Pillow's, the ``render`` extra (``pip install apf-mj[render]``).
+"""
+
+from __future__ import annotations
+
+import importlib
+import io
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from apf_mj.errors import InputError
+from apf_mj.model.world import Scenario
+from apf_mj.nav.controller import Controller
+from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
+
+BUILTIN_CAMERAS = ("chase", "top")
+"""Cameras that follow the robot, whatever the world."""
+BACKENDS = ("egl", "osmesa")
+"""Offscreen OpenGL backends tried, in order."""
+SHADOW_SIZE = 1024
+"""Shadow map size [px]: MuJoCo's 4096 doubles the cost of a frame on a software renderer."""
+
+
+@dataclass(frozen=True)
+class CameraOptions:
+    """What to render and how often.
+
+    Attributes:
+        names: Cameras, each ``chase``, ``top`` or a camera of the model.
+        rate: Frames per second of simulated time, per camera [Hz].
+        width: Frame width [px].
+        height: Frame height [px].
+        quality: JPEG quality, 1 to 95 [-].
+    """
+
+    names: tuple[str, ...] = ("chase",)
+    rate: float = 10.0
+    width: int = 640
+    height: int = 480
+    quality: int = 85
+
+    def __post_init__(self) -> None:
+        if not self.names:
+            raise InputError("camera: name at least one camera")
+        if not (math.isfinite(self.rate) and self.rate > 0):
+            raise InputError(f"camera rate must be > 0 Hz, got {self.rate:g}")
+        if not (16 <= self.width <= 4096 and 16 <= self.height <= 4096):
+            raise InputError(f"camera size must be 16 to 4096 px a side, got "
+                             f"{self.width}x{self.height}")
+        if not 1 <= self.quality <= 95:
+            raise InputError(f"camera JPEG quality must be 1 to 95, got {self.quality}")
+
+
+def _context(width: int, height: int) -> tuple[str, object]:
+    reasons = []
+    for backend in BACKENDS:
+        try:
+            module = importlib.import_module(f"mujoco.{backend}")
+            context = module.GLContext(width, height)
+            context.make_current()
+            return backend, context
+        except Exception as exc:  # a missing library raises ImportError, OSError or others
+            reasons.append(f"{backend}: {str(exc).splitlines()[0] if str(exc) else type(exc)}")
+    raise InputError(f"camera: no offscreen OpenGL ({'; '.join(reasons)})")
+
+
+class OffscreenRenderer:
+    """Renders a compiled model's cameras to RGB arrays, headless.
+
+    Attributes:
+        backend: The OpenGL backend in use, ``egl`` or ``osmesa``.
+    """
+
+    def __init__(self, model: mujoco.MjModel, width: int, height: int) -> None:
+        """Make the OpenGL context and MuJoCo's render context for ``model``.
+
+        Sets the model's offscreen buffer to at least ``width`` x ``height``, its shadow map to
+        at most :data:`SHADOW_SIZE` and its multisampling off; reflections are not drawn.
+
+        Raises:
+            InputError: No offscreen OpenGL is available.
+        """
+        self._model = model
+        self._width, self._height = width, height
+        model.vis.global_.offwidth = max(int(model.vis.global_.offwidth), width)
+        model.vis.global_.offheight = max(int(model.vis.global_.offheight), height)
+        # Cheaper pictures, for a software renderer: smaller shadows, no multisampling.
+        model.vis.quality.shadowsize = min(int(model.vis.quality.shadowsize), SHADOW_SIZE)
+        model.vis.quality.offsamples = 0
+        self.backend, self._gl = _context(width, height)
+        self._render = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._render)
+        self._scene = mujoco.MjvScene(model, maxgeom=10_000)
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        self._option = mujoco.MjvOption()
+        self._viewport = mujoco.MjrRect(0, 0, width, height)
+        self._pixels = np.empty((height, width, 3), dtype=np.uint8)
+
+    def render(self, data: mujoco.MjData, camera: mujoco.MjvCamera) -> np.ndarray:
+        """The picture from ``camera`` now, shape (height, width, 3), top row first."""
+        self._gl.make_current()  # type: ignore[attr-defined]
+        mujoco.mjv_updateScene(self._model, data, self._option, None, camera,
+                               mujoco.mjtCatBit.mjCAT_ALL, self._scene)
+        mujoco.mjr_render(self._viewport, self._scene, self._render)
+        mujoco.mjr_readPixels(self._pixels, None, self._viewport, self._render)
+        return self._pixels[::-1].copy()
+
+    def close(self) -> None:
+        """Free the render context and the OpenGL context."""
+        self._render.free()
+        self._gl.free()  # type: ignore[attr-defined]
+
+
+def make_camera(model: mujoco.MjModel, name: str, body: int, prefix: str) -> mujoco.MjvCamera:
+    """The MuJoCo camera called ``name``: ``chase``, ``top`` or one of the model.
+
+    Args:
+        model: The compiled world with the robot.
+        name: The camera's name.
+        body: The robot's root body, which the built-in cameras track.
+        prefix: The robot's name prefix, tried for a camera of the robot file.
+
+    Raises:
+        InputError: No camera of that name; the message lists the cameras there are.
+    """
+    camera = mujoco.MjvCamera()
+    if name in BUILTIN_CAMERAS:
+        camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+        camera.trackbodyid = body
+        camera.distance, camera.elevation = (2.5, -25.0) if name == "chase" else (6.0, -90.0)
+        camera.azimuth = 90.0
+        return camera
+    for candidate in (name, prefix + name):
+        index = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, candidate)
+        if index >= 0:
+            camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+            camera.fixedcamid = index
+            return camera
+    known = [model.camera(i).name.removeprefix(prefix) for i in range(model.ncam)]
+    raise InputError(f"camera {name!r}: no such camera; there are "
+                     f"{', '.join([*BUILTIN_CAMERAS, *known])}")
+
+
+def encode_jpeg(pixels: np.ndarray, quality: int) -> bytes:
+    """``pixels`` (H, W, 3) as JPEG bytes.
+
+    Raises:
+        InputError: Pillow, the ``render`` extra, is not installed.
+    """
+    try:
+        from PIL import Image
+    except ImportError:
+        raise InputError("camera frames need Pillow: pip install 'apf-mj[render]'") from None
+    out = io.BytesIO()
+    Image.fromarray(pixels).save(out, format="JPEG", quality=quality)
+    return out.getvalue()
+
+
+class Cameras:
+    """The cameras of a run and the renderer they share, made before the run starts.
+
+    Attributes:
+        options: What to render and how often.
+        frames: Frames rendered so far, over all cameras.
+        seconds: Wall time spent rendering and encoding them [s].
+    """
+
+    def __init__(self, scenario: Scenario, options: CameraOptions) -> None:
+        """Find the cameras and make the renderer now, so that a bad name fails before the run.
+
+        Raises:
+            InputError: A camera is unknown, Pillow is missing, or no offscreen OpenGL works.
+        """
+        robot = scenario.robot
+        self.options = options
+        self._cameras = {name: make_camera(scenario.model, name, robot.body, robot.prefix)
+                         for name in options.names}
+        encode_jpeg(np.zeros((2, 2, 3), dtype=np.uint8), options.quality)  # Pillow, now
+        self._renderer: OffscreenRenderer | None = OffscreenRenderer(
+            scenario.model, options.width, options.height)
+        self.frames = 0
+        self.seconds = 0.0
+
+    def jpegs(self, data: mujoco.MjData, yaw: float) -> dict[str, bytes]:
+        """Each camera's picture now as JPEG; the chase camera looks along ``yaw`` [rad]."""
+        import time
+
+        if self._renderer is None:
+            raise InputError("camera: the renderer is closed")
+        started = time.perf_counter()
+        frames = {}
+        for name, camera in self._cameras.items():
+            if name == "chase":
+                camera.azimuth = math.degrees(yaw)
+            frames[name] = encode_jpeg(self._renderer.render(data, camera), self.options.quality)
+        self.frames += len(frames)
+        self.seconds += time.perf_counter() - started
+        return frames
+
+    def close(self) -> None:
+        """Free the renderer; safe to call twice."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+class CameraRecorder:
+    """A run observer that publishes each camera's frames on ``/camera/NAME``."""
+
+    def __init__(self, context: object, cameras: Cameras) -> None:
+        """Make the channels in ``context``, a ``foxglove.Context``."""
+        from foxglove.channels import CompressedImageChannel
+
+        self.cameras = cameras
+        self._channels = {name: CompressedImageChannel(f"/camera/{name}", context=context)
+                          for name in cameras.options.names}
+        self._due = 0.0
+
+    def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
+        """The first frames come with the first update."""
+        self._due = 0.0
+
+    def on_step(self, info: StepInfo) -> None:
+        """Render and publish a frame of each camera when one is due."""
+        if info.time + 1e-9 < self._due:
+            return
+        from foxglove.messages import CompressedImage
+
+        from apf_mj.record.topics import stamp
+
+        self._due += 1.0 / self.cameras.options.rate
+        ts, ns = stamp(info.time)
+        for name, jpeg in self.cameras.jpegs(info.data, info.yaw).items():
+            self._channels[name].log(CompressedImage(timestamp=ts, frame_id=name, data=jpeg,
+                                                     format="jpeg"), log_time=ns)
+
+    def on_end(self, outcome: Outcome) -> None:
+        """Free the renderer."""
+        self.cameras.close()

@@ -1,0 +1,118 @@
+"""MuJoCo's rendered frames in the recording: /camera/NAME as JPEG, offscreen, headless."""
+
+from __future__ import annotations
+
+import math
+
+import foxglove
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+
+from apf_mj.cli.main import main
+from apf_mj.errors import InputError
+from apf_mj.model.resources import builtin_worlds, robot_path
+from apf_mj.model.world import load_scenario
+from apf_mj.nav.methods import controller_for
+from apf_mj.record.camera import CameraOptions, CameraRecorder, Cameras, make_camera
+from apf_mj.record.topics import Publisher
+from apf_mj.record.writer import McapRecording
+from apf_mj.sim.loop import RunConfig, run
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario(builtin_worlds()["clutter"], robot_path("jackal"))
+
+
+@pytest.fixture(scope="module")
+def gl(scenario):
+    pytest.importorskip("PIL", reason="Pillow (the render extra) is not installed")
+    try:
+        cameras = Cameras(scenario, CameraOptions(("top",), width=64, height=48))
+    except InputError as exc:
+        pytest.skip(f"no offscreen OpenGL here: {exc}")
+    cameras.close()
+
+
+@pytest.mark.parametrize("options, message", [
+    (dict(names=()), "at least one camera"),
+    (dict(rate=0.0), "rate must be > 0"),
+    (dict(width=8), "16 to 4096"),
+    (dict(quality=100), "1 to 95"),
+])
+def test_bad_options_are_refused(options, message):
+    with pytest.raises(InputError, match=message):
+        CameraOptions(**options)
+
+
+def test_an_unknown_camera_lists_the_cameras_there_are(scenario):
+    robot = scenario.robot
+    with pytest.raises(InputError, match="no such camera; there are chase, top"):
+        make_camera(scenario.model, "nowhere", robot.body, robot.prefix)
+
+
+def test_a_camera_of_the_world_is_found_by_name(tmp_path):
+    world = tmp_path / "w.xml"
+    world.write_text("""<mujoco><worldbody>
+      <geom name="floor" type="plane" size="5 5 0.1"/>
+      <camera name="overhead" pos="0 0 5"/>
+      <site name="start" pos="0 0 0"/><site name="goal" pos="3 0 0"/>
+    </worldbody></mujoco>""")
+    scene = load_scenario(world, robot_path("diffbot"))
+    camera = make_camera(scene.model, "overhead", scene.robot.body, scene.robot.prefix)
+    assert camera.fixedcamid == scene.model.camera("overhead").id
+
+
+def test_frames_are_recorded_as_jpeg_at_their_rate(gl, scenario, tmp_path):
+    path = tmp_path / "cam.mcap"
+    controller = controller_for(scenario.robot, "modified")
+    context = foxglove.Context()
+    cameras = Cameras(scenario, CameraOptions(("chase", "top"), rate=5.0, width=160,
+                                              height=120))
+    run(scenario, controller, RunConfig(time_limit=1.0),
+        [Publisher(context), McapRecording(path, context), CameraRecorder(context, cameras)])
+    frames: dict[str, list] = {}
+    with path.open("rb") as f:
+        for _, channel, message, image in make_reader(
+                f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+                    topics=["/camera/chase", "/camera/top"]):
+            frames.setdefault(channel.topic, []).append((message.log_time, image))
+    assert set(frames) == {"/camera/chase", "/camera/top"}
+    for topic, items in frames.items():
+        times = [t for t, _ in items]
+        assert times == [round(i * 0.2 * 1e9) for i in range(len(items))], topic
+        assert len(items) == math.floor(1.0 / 0.2 + 1e-9) + 1
+        for _, image in items:
+            assert image.format == "jpeg" and image.data[:2] == b"\xff\xd8"
+            assert image.frame_id == topic.removeprefix("/camera/")
+    assert cameras.frames == 12 and cameras.seconds > 0
+
+
+def test_the_chase_camera_sees_the_robot_from_behind(gl, scenario):
+    from io import BytesIO
+
+    from PIL import Image
+
+    cameras = Cameras(scenario, CameraOptions(("chase", "top"), width=160, height=120))
+    data = scenario.make_data()
+    try:
+        pictures = {name: np.asarray(Image.open(BytesIO(jpeg)))
+                    for name, jpeg in cameras.jpegs(data, scenario.start.yaw).items()}
+    finally:
+        cameras.close()
+    for picture in pictures.values():
+        assert picture.shape == (120, 160, 3) and picture.std() > 5  # not a blank frame
+
+
+def test_camera_needs_a_recording_or_the_live_view(capsys):
+    assert main(["run", "--world", "empty", "--camera", "top", "--no-record"]) == 2
+    assert "--camera goes with a recording or --live" in capsys.readouterr().err
+
+
+def test_an_unknown_camera_fails_before_any_file_is_written(tmp_path, capsys):
+    out = tmp_path / "run.mcap"
+    assert main(["run", "--world", "empty", "--camera", "nowhere", "--out", str(out)]) == 2
+    assert "--camera: camera 'nowhere': no such camera" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
