@@ -69,15 +69,37 @@ def _stable(result):
             for r in result["runs"]]
 
 
-def test_bench_gives_the_same_numbers_twice(tmp_path, tiny_suite):
-    _, first = bench(tmp_path, tiny_suite, "one", "--no-plots")
-    _, second = bench(tmp_path, tiny_suite, "two", "--no-plots")
-    assert _stable(first) == _stable(second)
+# That a run gives the same outcome twice, and the same sensing at every step, is checked in
+# tests/test_sim.py on whole runs; at the bench's level, short runs show the wiring.
+SHORT = ("--no-plots", "--time-limit", "3")
 
 
-def test_sensing_at_every_step_gives_the_same_bench(tmp_path, tiny_suite):
-    _, at_updates = bench(tmp_path, tiny_suite, "updates", "--no-plots")
-    _, every_step = bench(tmp_path, tiny_suite, "every", "--no-plots", "--sense-every-step")
+def test_bench_gives_the_same_numbers_in_plan_order_from_any_number_of_workers(tmp_path,
+                                                                             tiny_suite):
+    _, inline = bench(tmp_path, tiny_suite, "one", *SHORT, "--jobs", "1")
+    _, pooled = bench(tmp_path, tiny_suite, "two", *SHORT)  # two worker processes
+    assert [(r["world"], r["method"]) for r in pooled["runs"]] == [
+        ("empty", "classic"), ("empty", "escape"), ("gnron", "classic"), ("gnron", "escape")]
+    assert {r["status"] for r in pooled["runs"]} == {"timeout"}  # real runs, no error records
+    assert _stable(inline) == _stable(pooled)
+
+
+def test_sense_every_step_reaches_every_run_and_changes_no_record(tmp_path, tiny_suite,
+                                                                  monkeypatch):
+    from apf_mj.bench import suite
+
+    seen, real = [], suite.run
+
+    def spy(scenario, controller, config, *args, **kwargs):
+        seen.append(config.sense_every_step)
+        return real(scenario, controller, config, *args, **kwargs)
+
+    monkeypatch.setattr(suite, "run", spy)  # --jobs 1 runs in this process
+    _, at_updates = bench(tmp_path, tiny_suite, "updates", *SHORT, "--jobs", "1")
+    _, every_step = bench(tmp_path, tiny_suite, "every", *SHORT, "--jobs", "1",
+                          "--sense-every-step")
+    assert seen == [False] * 4 + [True] * 4
+    assert {r["status"] for r in every_step["runs"]} == {"timeout"}
     assert _stable(at_updates) == _stable(every_step)
 
 
@@ -136,6 +158,6 @@ def test_random_worlds_in_a_folder(tmp_path, capsys):
 
 def test_random_world_bad_input(tmp_path, capsys):
     assert main(["world", "random", "--density", "0.9", "-o", str(tmp_path / "w.xml")]) == 2
-    assert "--density must be from 0 to 0.5" in capsys.readouterr().err
+    assert "--density: obstacle density must be from 0 to" in capsys.readouterr().err
     assert main(["world", "random", "-o", str(tmp_path / "no" / "w.xml")]) == 2
     assert "does not exist" in capsys.readouterr().err

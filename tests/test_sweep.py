@@ -171,11 +171,19 @@ def test_an_unreachable_cluster_is_a_clear_error_and_no_output(tmp_path, capsys)
     assert "expected auto, HOST:PORT or ray://HOST:PORT" in capsys.readouterr().err
 
 
+# Short runs whose records all differ (speed and start change where a run ends), so a record
+# given to the wrong run shows. Whole runs agree batched and alone in
+# tests/test_batch.py; here the executors and batching only have to keep each record's run.
+SHORT = ["--suite", "empty", "--suite", "gnron", "--methods", "modified",
+         "--grid", "cruise_speed=0.3,0.6", "--seeds", "2", "--time-limit", "3", "--no-plots"]
+
+
 def test_ray_and_local_give_identical_records(tmp_path):
     pytest.importorskip("ray", reason="the Ray executor needs the ray extra")
     local, remote = tmp_path / "local", tmp_path / "ray"
-    assert main(["sweep", *TINY, "--jobs", "2", "--out", str(local)]) == 0
-    assert main(["sweep", *TINY, "--jobs", "2", "--executor", "ray", "--out", str(remote)]) == 0
+    assert main(["sweep", *SHORT, "--jobs", "1", "--out", str(local)]) == 0
+    assert main(["sweep", *SHORT, "--jobs", "2", "--executor", "ray", "--out", str(remote)]) == 0
+    assert len({r["final_distance"] for r in _records(local)}) == 8
     assert len(_records(local)) == 8
     assert _canonical(_records(local)) == _canonical(_records(remote))
     # The outputs are in plan order, whichever order the runs finished in.
@@ -184,10 +192,11 @@ def test_ray_and_local_give_identical_records(tmp_path):
 
 def test_batched_sweeps_give_the_records_of_unbatched_ones(tmp_path):
     alone, batched = tmp_path / "alone", tmp_path / "batched"
-    args = [*TINY, "--methods", "modified,escape", "--jobs", "2"]
-    assert main(["sweep", *args, "--out", str(alone)]) == 0
-    assert main(["sweep", *args, "--batch", "3", "--out", str(batched)]) == 0
+    args = [*SHORT, "--methods", "modified,escape"]
+    assert main(["sweep", *args, "--jobs", "1", "--out", str(alone)]) == 0
+    assert main(["sweep", *args, "--jobs", "2", "--batch", "3", "--out", str(batched)]) == 0
     assert len(_records(alone)) == 16
+    assert len({(r["method"], r["final_distance"]) for r in _records(alone)}) == 16
     assert _canonical(_records(alone)) == _canonical(_records(batched))
 
 
