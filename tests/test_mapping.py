@@ -94,3 +94,40 @@ def test_walled_in_goal_has_no_way():
 def test_bad_grid_settings():
     with pytest.raises(ParameterError, match="resolution"):
         OccupancyGrid(0.0, 0.3, np.zeros(2), np.ones(2))
+
+
+def test_rays_carve_free_space_and_open_a_guessed_wall():
+    g = grid()
+    # A wall guessed across a doorway between two hits ...
+    g.mark_segments(np.array([[2.0, -1.0]]), np.array([[2.0, 1.0]]))
+    assert g.blocked[g.cell([2.0, 0.0])]
+    # ... opens when rays pass through it to hits beyond.
+    ends = np.array([[4.0, y] for y in np.linspace(-0.5, 0.5, 11)])
+    g.mark(ends)
+    assert g.carve(np.zeros(2), ends, 0.2) > 0
+    assert not g.occupied[g.cell([2.0, 0.0])] and not g.blocked[g.cell([2.0, 0.0])]
+    assert g.occupied[g.cell([4.0, 0.0])]  # the hits stay
+
+
+def test_a_seen_hit_outlasts_a_grazing_ray_but_not_many():
+    g = grid()
+    g.mark(np.array([[1.05, 0.05]]))
+    g.carve(np.zeros(2), np.array([[3.0, 0.15]]), 0.2)  # passes through the hit's cell
+    assert g.occupied[g.cell([1.05, 0.05])]
+    for _ in range(5):
+        g.carve(np.zeros(2), np.array([[3.0, 0.15]]), 0.2)
+    assert not g.occupied[g.cell([1.05, 0.05])]
+
+
+def test_comfort_bands_slow_travel_near_walls():
+    g = OccupancyGrid(0.1, 0.3, np.array([-5.0, -5.0]), np.array([5.0, 5.0]), comfort=0.4)
+    g.mark(np.array([[0.0, 0.0]]))
+    speed = g.speed()
+    assert speed[g.cell([0.45, 0.0])] == 0.25  # within inflation + comfort / 2
+    assert speed[g.cell([0.65, 0.0])] == 0.5  # within inflation + comfort
+    assert speed[g.cell([0.85, 0.0])] == 1.0
+    # Unmarking undoes the bands exactly.
+    g.carve(np.array([-2.0, 0.05]), np.array([[2.0, 0.05]]), 0.2)
+    g.carve(np.array([-2.0, 0.05]), np.array([[2.0, 0.05]]), 0.2)
+    g.carve(np.array([-2.0, 0.05]), np.array([[2.0, 0.05]]), 0.2)
+    assert not g.blocked.any() and (g.speed() == 1.0).all()

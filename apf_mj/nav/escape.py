@@ -1,18 +1,26 @@
-"""The ``escape`` method: the modified field, a stuck detector, and a map-guided way out.
+"""The ``escape`` method: the modified field, a map of the rays, and a planner that follows it.
 
-Pure NumPy (with scikit-fmm for the navigation function). While the robot makes progress it
-follows the paper's modified field toward the goal. Every range hit also goes into an
-occupancy grid. When the stuck detector fires (no progress, balanced forces or oscillation),
-the controller switches to ``escape``: the straight-line attraction toward the goal is replaced
-by attraction toward a carrot a little way down the grid's navigation function (the geodesic
-distance to the goal around everything seen so far), while the repulsion stays the field's.
-The navigation function has no local minimum but the goal, so the carrot leads around U-shapes,
-canyons and clusters. It leaves the escape, Bug2-style, once the robot is closer to the goal than
-where it got stuck and the map shows the way ahead as straight.
+Pure NumPy (with scikit-fmm for the navigation function). Every scan goes into an occupancy
+grid (:mod:`apf_mj.nav.mapping`): the rays' ends are hits, the space along each ray is carved
+free, and a wall is guessed between neighbouring hits of one obstacle, which is what lies
+between sparse rays. Unknown space counts as free.
 
-While escaping, obstacles repel only within ``escape_rho0`` (smaller than the planning margin):
-the path already keeps the margin, and a repulsion reaching farther than the path's clearance
-would fight the path at every corner it rounds.
+The robot follows one of two things:
+
+- ``field``: the paper's modified field, straight at the goal, while the map shows nothing on
+  the straight line ahead (``field_first = 1``, the default; 0 skips it and plans from the
+  start, which is what indoor worlds want);
+- ``escape``: the way down the map's navigation function (the travel time to the goal around
+  everything seen, slower near walls), steered toward a carrot ``lookahead`` down it. It starts
+  when the stuck detector fires or the map shows an obstacle on the straight line to the goal,
+  and (with ``field_first``) ends Bug2-style once the robot is closer to the goal than where it
+  began and the mapped way ahead is straight.
+
+The plan is made again when the map has changed and ``replan_period`` has passed, at once when
+a newly blocked cell lies on the way ahead, and never more often than ``min_replan``. When the
+robot has not moved ``recover_motion`` for ``recover_window`` while following the plan, it
+enters ``recover``: it backs out for ``recover_time`` (under the safety layer), the way it was
+trying to go is marked closed for a while, and it plans again.
 """
 
 from __future__ import annotations
@@ -24,12 +32,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from apf_mj.errors import ParameterError
-from apf_mj.nav.controller import Controller, FieldFunction
+from apf_mj.nav.controller import Command, Controller, FieldFunction
+from apf_mj.nav.drive import Twist, WheelSpeeds, limit_wheels
 from apf_mj.nav.fields import Field, modified_field
 from apf_mj.nav.mapping import OccupancyGrid
 from apf_mj.nav.params import check_numbers
 from apf_mj.nav.perception import Percept, grow
-from apf_mj.nav.progress import StuckDetector
+from apf_mj.nav.progress import MotionMonitor, StuckDetector
+from apf_mj.nav.safety import safe_twists
 
 
 @dataclass(frozen=True)
@@ -41,7 +51,7 @@ class EscapeParams:
         margin: Obstacles are grown by the robot radius plus this for planning [m].
         escape_rho0: Influence distance of the repulsion while escaping [m].
         lookahead: How far down the navigation function the carrot sits [m].
-        replan_period: Time between navigation-function updates while escaping [s].
+        replan_period: Time between navigation-function updates while the map changes [s].
         stuck_window: Window of the stuck detector [s].
         stuck_progress: Goal-distance improvement per window that counts as progress [m].
         leave_margin: Leave the escape once this much closer to the goal than where it began [m].
@@ -52,6 +62,19 @@ class EscapeParams:
             is room [m]; 0 takes the shortest way.
         detour_range: Also escape, before getting stuck, when the map shows an obstacle on the
             straight line to the goal within this distance [m]; 0 waits for the detector.
+        field_first: 1 follows the field while the way ahead looks clear; 0 follows the plan
+            from the start and never leaves it [-].
+        carve: Carve the space along the rays free on the map, each ray every ``carve``-th
+            update (each update a different share of the rays); 0 maps hits only [-].
+        guess_walls: 1 guesses a wall between neighbouring hits of one obstacle; 0 does not [-].
+        min_replan: Shortest time between two plans, even when the way ahead is blocked [s].
+        check_ahead: Length of the way ahead checked for newly blocked cells [m].
+        recover_window: Time without ``recover_motion`` of motion that starts a recovery [s].
+        recover_motion: Motion that counts as getting somewhere while escaping [m].
+        recover_time: How long a recovery backs out [s].
+        recover_speed: Speed of backing out [m/s].
+        map_reach: Mapped obstacles within this distance are also shown to the safety layer
+            and the brake [m].
     """
 
     resolution: float = 0.1
@@ -66,16 +89,31 @@ class EscapeParams:
     map_margin: float = 5.0
     comfort: float = 0.5
     detour_range: float = 2.0
+    field_first: int = 1
+    carve: int = 4
+    guess_walls: int = 1
+    min_replan: float = 0.2
+    check_ahead: float = 2.0
+    recover_window: float = 6.0
+    recover_motion: float = 0.3
+    recover_time: float = 1.5
+    recover_speed: float = 0.2
+    map_reach: float = 1.2
 
     def __post_init__(self) -> None:
-        check_numbers(self, non_negative=("comfort", "detour_range"))
+        check_numbers(self, non_negative=("comfort", "detour_range", "field_first", "carve",
+                                          "guess_walls", "min_replan", "check_ahead"))
         if self.straightness < 1.0:
             raise ParameterError(f"parameter straightness must be >= 1, got {self.straightness}")
+        for name in ("field_first", "guess_walls"):
+            if getattr(self, name) not in (0, 1):
+                raise ParameterError(f"parameter {name} must be 0 or 1, got "
+                                     f"{getattr(self, name)}")
 
 
 @dataclass
 class EscapeController(Controller):
-    """The modified field with a stuck detector and a map-guided escape.
+    """The modified field with a map of the rays and a planner on it.
 
     Attributes:
         escape: Settings of the escape.
@@ -98,25 +136,108 @@ class EscapeController(Controller):
         self.grid: OccupancyGrid | None = None
         self.mode = "field"
         self.reason = ""
+        self.plans = 0
+        self._tick = 0
         self._time = 0.0
         self._detector = StuckDetector(self.escape.stuck_window, self.escape.stuck_progress)
+        self._motion = MotionMonitor(self.escape.recover_window, self.escape.recover_motion)
         self._stuck_distance = math.inf
         self._navigation: np.ma.MaskedArray | None = None
         self._planned_at = -math.inf
         self._planned_version = -1
         self._last_omega = 0.0
+        self._recover_until = -math.inf
+        self._carrot_at: np.ndarray | None = None
+        self._closed: list[tuple[np.ndarray, float]] = []
+
+    # --- the map ---------------------------------------------------------------------------
+
+    def _ensure_grid(self, position: np.ndarray, goal: np.ndarray) -> OccupancyGrid:
+        if self.grid is None:
+            esc = self.escape
+            corners = np.array([position, goal])
+            self.grid = OccupancyGrid(esc.resolution, self.radius + esc.margin,
+                                      corners.min(axis=0) - esc.map_margin,
+                                      corners.max(axis=0) + esc.map_margin, esc.comfort)
+        return self.grid
+
+    def _map(self, percept: Percept, position: np.ndarray) -> None:
+        grid, hits = self.grid, percept.hits
+        stride = self.escape.carve
+        if stride and len(percept.ranges) == len(hits) and len(hits):
+            self._tick += 1
+            grid.carve(position, hits[self._tick % stride::stride], 2.0 * grid.resolution)
+        grid.mark(hits)
+        if self.escape.guess_walls and len(percept.labels) == len(hits) and len(hits) > 1:
+            nxt = np.roll(np.arange(len(hits)), -1)
+            # Rays with one label >= 0 both hit, so both points are finite.
+            same = (percept.labels >= 0) & (percept.labels == percept.labels[nxt])
+            starts, ends = hits[same], hits[nxt][same]
+            step = ends - starts
+            # Hits less than a cell apart already mark the cells between them.
+            far = np.einsum("ij,ij->i", step, step) > grid.resolution ** 2
+            grid.mark_segments(starts[far], ends[far])
+
+    def _known(self, position: np.ndarray, percept: Percept) -> np.ndarray:
+        hits = super()._known(position, percept)
+        if self.grid is None:
+            return hits
+        return np.concatenate([hits, self._remembered(position, self.escape.map_reach)])
+
+    def _remembered(self, position: np.ndarray, reach: float) -> np.ndarray:
+        """Centres of the occupied cells within ``reach`` [m] of ``position``, (K, 2) [m]."""
+        grid = self.grid
+        res = grid.resolution
+        lo = np.maximum(np.floor((position - reach - grid.origin) / res).astype(int), 0)
+        hi = np.minimum(np.ceil((position + reach - grid.origin) / res).astype(int) + 1,
+                        np.array(grid.shape))
+        if np.any(lo >= hi):
+            return np.zeros((0, 2))
+        ii, jj = np.nonzero(grid.occupied[lo[0]:hi[0], lo[1]:hi[1]])
+        return grid.origin + (np.c_[ii + lo[0], jj + lo[1]] + 0.5) * res
+
+    # --- one update ------------------------------------------------------------------------
+
+    def update(self, position: np.ndarray, yaw: float, goal: np.ndarray, percept: Percept,
+               dt: float) -> Command:
+        """As :meth:`Controller.update`; while recovering, back out under the safety layer."""
+        if self._time + dt < self._recover_until:
+            return self._back_out(position, yaw, goal, percept, dt)
+        command = super().update(position, yaw, goal, percept, dt)
+        self._last_omega = command.twist.omega
+        return command
+
+    def _back_out(self, position: np.ndarray, yaw: float, goal: np.ndarray, percept: Percept,
+                  dt: float) -> Command:
+        self._time += dt
+        self._ensure_grid(position, goal)
+        self._map(percept, position)
+        known = self._known(position, percept)
+        v, omega = safe_twists(np.array([-self.escape.recover_speed]), np.zeros(1),
+                               position.reshape(1, 2), np.array([yaw]), known,
+                               np.zeros(len(known), dtype=np.intp), self.outline,
+                               self._drive_stack, self._safety_stack, dt)
+        half = 0.5 * self.drive.track_width * omega
+        wanted = np.c_[(v - half) / self.drive.wheel_radius, (v + half) / self.drive.wheel_radius]
+        wheels = limit_wheels(wanted, np.array([self._wheels], dtype=float), dt,
+                              self._drive_stack)
+        self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
+        self._last_omega = float(omega[0])
+        none = np.zeros(2)
+        return Command(Field(none, none), Twist(float(v[0]), float(omega[0])), self._wheels,
+                       np.zeros((0, 2)), "recover")
 
     def _forces(self, position: np.ndarray, yaw: float, goal: np.ndarray, grown: np.ndarray,
                 percept: Percept, dt: float) -> tuple[Field, str, np.ndarray]:
         self._time += dt
         esc = self.escape
-        if self.grid is None:
-            corners = np.array([position, goal])
-            self.grid = OccupancyGrid(esc.resolution, self.radius + esc.margin,
-                                      corners.min(axis=0) - esc.map_margin,
-                                      corners.max(axis=0) + esc.map_margin)
-        self._map(percept)
+        self._ensure_grid(position, goal)
+        self._map(percept, position)
         distance = float(np.linalg.norm(goal - position))
+        if self.mode in ("field", "recover") and not esc.field_first:
+            self._start_escape("planning", distance, position)
+        if self.mode == "recover":
+            self._start_escape("recovered", distance, position)
         if self.mode == "field":
             forces = modified_field(position, goal, grown, self.params)
             reason = self._detector.update(self._time, distance,
@@ -125,41 +246,71 @@ class EscapeController(Controller):
                 reason = "obstacle ahead on the map"
             if reason is None:
                 return forces, "field", grown
-            self.mode, self.reason = "escape", reason
-            self._stuck_distance = distance
-            self._planned_at = -math.inf
+            self._start_escape(reason, distance, position)
         carrot, remaining = self._carrot(position, goal)
         if carrot is None:
-            # The map shows no way: fall back to the field and try the detector again.
+            if not esc.field_first:
+                # The map shows no way: forget its guesses and what was closed, and go on.
+                self._forget_guesses()
+                return self._toward(position, position, goal, yaw), "escape", \
+                    self._near_walls(position, yaw)
             self.mode, self.reason = "field", "no way on the map"
             self._detector.reset(self._time)
             return modified_field(position, goal, grown, self.params), "field", grown
-        if (distance < self._stuck_distance - esc.leave_margin
+        if (esc.field_first and distance < self._stuck_distance - esc.leave_margin
                 and remaining <= esc.straightness * distance + esc.resolution
                 and not (esc.detour_range > 0 and self._blocked_ahead(position, goal))):
             self.mode, self.reason = "field", "way ahead is clear"
             self._detector.reset(self._time)
             return modified_field(position, goal, grown, self.params), "field", grown
-        # Repel from what the map remembers around the robot, blind spots included.
-        remembered = self.grid.nearest_occupied(position, self.radius + esc.escape_rho0 + 0.5)
-        grown = grow(remembered, position, yaw, self.outline)
-        return modified_field(position, carrot, grown, self._escape_params), "escape", grown
+        if self._motion.update(self._time, float(position[0]), float(position[1])):
+            self._start_recovery(position)
+        return self._toward(position, carrot, goal, yaw), "escape", \
+            self._near_walls(position, yaw)
 
-    def update(self, position: np.ndarray, yaw: float, goal: np.ndarray, percept: Percept,
-               dt: float):
-        """As :meth:`Controller.update`, remembering the yaw rate for the stuck detector."""
-        command = super().update(position, yaw, goal, percept, dt)
-        self._last_omega = command.twist.omega
-        return command
+    def _start_escape(self, reason: str, distance: float, position: np.ndarray) -> None:
+        self.mode, self.reason = "escape", reason
+        self._stuck_distance = distance
+        self._planned_at = -math.inf
+        self._motion = MotionMonitor(self.escape.recover_window, self.escape.recover_motion)
+        self._motion.update(self._time, float(position[0]), float(position[1]))
 
-    def _map(self, percept: Percept) -> None:
-        hits = percept.hits
-        if len(percept.labels) == len(hits) and len(hits) > 1:
-            nxt = np.roll(np.arange(len(hits)), -1)
-            # Rays with one label >= 0 both hit, so both points are finite.
-            same = (percept.labels >= 0) & (percept.labels == percept.labels[nxt])
-            self.grid.mark_segments(hits[same], hits[nxt][same])
-        self.grid.mark(hits)
+    def _start_recovery(self, position: np.ndarray) -> None:
+        """Back out, and close the way the plan was leading for a while."""
+        esc = self.escape
+        self.mode, self.reason = "recover", "no motion while escaping"
+        self._recover_until = self._time + esc.recover_time
+        if self._carrot_at is not None:
+            ahead = self._carrot_at - position
+            length = float(np.linalg.norm(ahead))
+            spot = position + ahead * min(1.0, 0.6 / length) if length > 0 else position
+            self._closed.append((spot, self._time + 30.0))
+        self._planned_at = -math.inf
+
+    def _toward(self, position: np.ndarray, carrot: np.ndarray, goal: np.ndarray,
+                yaw: float) -> Field:
+        """A unit pull toward the carrot, and no push: the plan already keeps off walls."""
+        pull = carrot - position
+        length = float(np.linalg.norm(pull))
+        if length < 1e-9:
+            pull, length = goal - position, max(float(np.linalg.norm(goal - position)), 1e-9)
+        return Field(pull / length, np.zeros(2))
+
+    def _near_walls(self, position: np.ndarray, yaw: float) -> np.ndarray:
+        """The mapped obstacles around the robot, grown, for the brake in :func:`steer`."""
+        remembered = self.grid.nearest_occupied(position, self.radius + 1.0, 32)
+        return grow(remembered, position, yaw, self.outline)
+
+    def _forget_guesses(self) -> None:
+        grid = self.grid
+        guessed = np.argwhere(grid.evidence == 1)
+        if len(guessed):
+            grid.evidence[guessed[:, 0], guessed[:, 1]] = 0
+            grid._settle(guessed)
+        self._closed.clear()
+        self._planned_at = -math.inf
+
+    # --- the plan --------------------------------------------------------------------------
 
     def _blocked_ahead(self, position: np.ndarray, goal: np.ndarray) -> bool:
         """Whether a blocked cell lies on the straight line to the goal within range."""
@@ -175,23 +326,71 @@ class EscapeController(Controller):
         inside = np.all((cells >= 0) & (cells < np.array(grid.shape)), axis=1)
         cells = cells[inside]
         start = grid.cell(position)
+        blocked = grid.blocked
         if 0 <= start[0] < grid.shape[0] and 0 <= start[1] < grid.shape[1] \
-                and grid.blocked[start]:
+                and blocked[start]:
             return False  # already inside a margin: the field's repulsion handles it
-        return bool(grid.blocked[cells[:, 0], cells[:, 1]].any())
+        return bool(blocked[cells[:, 0], cells[:, 1]].any())
+
+    def _plan(self, position: np.ndarray, goal: np.ndarray) -> None:
+        grid = self.grid
+        grid.fit(np.asarray(position).reshape(1, 2), self.escape.map_margin)
+        self._closed = [(spot, until) for spot, until in self._closed if until > self._time]
+        closed = [grid.cell(spot) for spot, _ in self._closed]
+        saved = [(c, int(grid.evidence[c])) for c in closed
+                 if 0 <= c[0] < grid.shape[0] and 0 <= c[1] < grid.shape[1]]
+        for c, _ in saved:  # closed for this plan only
+            grid.evidence[c] = 1
+        cells = np.array([c for c, _ in saved], dtype=int).reshape(-1, 2)
+        grid._settle(cells)
+        self._navigation = grid.navigation(goal)
+        for c, value in saved:
+            grid.evidence[c] = value
+        grid._settle(cells)
+        self.plans += 1
+        self._planned_at, self._planned_version = self._time, grid.version
 
     def _carrot(self, position: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray | None, float]:
-        grid = self.grid
-        due = self._time - self._planned_at >= self.escape.replan_period
-        if self._navigation is None or (due and grid.version != self._planned_version) \
-                or self._navigation.shape != grid.shape:
-            grid.fit(np.asarray(position).reshape(1, 2), self.escape.map_margin)
-            self._navigation = grid.navigation(goal, self.escape.comfort)
-            self._planned_at, self._planned_version = self._time, grid.version
-        found = grid.descend(self._navigation, position, self.escape.lookahead)
+        grid, esc = self.grid, self.escape
+        since = self._time - self._planned_at
+        if self._navigation is None or self._navigation.shape != grid.shape or (
+                since >= esc.replan_period and grid.version != self._planned_version) or (
+                since >= esc.min_replan and grid.version != self._planned_version
+                and self._way_blocked(position)):
+            self._plan(position, goal)
+        found = grid.descend(self._navigation, position, esc.lookahead)
+        if (found is None or not math.isfinite(found[1])) and self._time > self._planned_at:
+            self._plan(position, goal)
+            found = grid.descend(self._navigation, position, esc.lookahead)
         if found is None or not math.isfinite(found[1]):
+            self._carrot_at = None
             return None, math.inf
         carrot, remaining = found
-        if float(np.linalg.norm(goal - position)) <= self.escape.lookahead:
+        if float(np.linalg.norm(goal - position)) <= esc.lookahead:
             carrot = goal
+        self._carrot_at = carrot
         return carrot, remaining
+
+    def _way_blocked(self, position: np.ndarray) -> bool:
+        """Whether the way ahead down the current plan crosses a cell blocked since."""
+        grid = self.grid
+        values = np.ma.filled(self._navigation, np.inf)
+        here = grid.cell(position)
+        shape = np.array(grid.shape)
+        if not (0 <= here[0] < shape[0] and 0 <= here[1] < shape[1]):
+            return True
+        blocked = grid.blocked
+        start_blocked = bool(blocked[here])
+        travelled = 0.0
+        while travelled < self.escape.check_ahead and values[here] > 0:
+            around = np.array(here) + np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1),
+                                                (1, -1), (1, 0), (1, 1)])
+            around = around[np.all((around >= 0) & (around < shape), axis=1)]
+            best = around[np.argmin(values[around[:, 0], around[:, 1]])]
+            if values[best[0], best[1]] >= values[here]:
+                return not np.isfinite(values[here])
+            here = (int(best[0]), int(best[1]))
+            travelled += grid.resolution
+            if blocked[here] and not start_blocked:
+                return True
+        return False

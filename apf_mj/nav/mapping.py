@@ -1,10 +1,19 @@
-"""An occupancy grid built online from range hits, and its navigation function.
+"""An occupancy grid built online from range rays, and its navigation function.
 
-Pure NumPy plus scikit-fmm (fast marching). Cells that a ray hit are occupied; unknown cells
-count as free, the optimistic assumption of planners in unknown worlds. Occupied cells are grown
-by ``inflation`` (the robot's radius plus a margin) into the cells the robot's centre must avoid.
-The navigation function is the geodesic distance to the goal through the free cells: it has no
-local minimum but the goal, so descending it leads out of any trap the map shows.
+Pure NumPy plus scikit-fmm (fast marching). Each cell holds evidence: a ray that ends in it adds
+:data:`HIT` (a hit is strong evidence), a ray that passes through it takes :data:`PASS` away
+(free space carved along the ray), and a wall drawn between two neighbouring hits of one
+obstacle (what lies between sparse rays) marks its cells weakly, so the first ray that passes
+through such a guess opens it again. A cell with positive evidence is occupied; unknown cells
+count as free, the optimistic assumption of planners in unknown worlds.
+
+Occupied cells are grown by ``inflation`` (the robot's radius plus a margin) into the cells the
+robot's centre must avoid (``blocked``), and by ``inflation + comfort`` and half that into two
+bands where travel is slower, so the cheapest way keeps off walls where there is room. All three
+are counts of occupied cells within their radius, kept up to date cell by cell as evidence
+changes, so a replan costs one fast-marching pass. The navigation function is the travel time
+to the goal through the unblocked cells: it has no local minimum but the goal, so descending it
+leads out of any trap the map shows.
 """
 
 from __future__ import annotations
@@ -24,6 +33,13 @@ def _disc(radius_cells: float) -> np.ndarray:
     return np.stack([dx[keep], dy[keep]], axis=1)
 
 
+HIT = 3
+"""Evidence a ray's end adds to its cell."""
+PASS = 1
+"""Evidence a ray passing through a cell takes away."""
+MOST, LEAST = 9, -3
+"""Bounds of a cell's evidence: a wall seen for long is not carved away by one grazing ray."""
+
 _NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)])
 
 
@@ -34,7 +50,7 @@ class OccupancyGrid:
     """
 
     def __init__(self, resolution: float, inflation: float, lower: np.ndarray,
-                 upper: np.ndarray) -> None:
+                 upper: np.ndarray, comfort: float = 0.0) -> None:
         """An empty grid covering the box ``lower``..``upper`` [m].
 
         Args:
@@ -42,24 +58,46 @@ class OccupancyGrid:
             inflation: Radius occupied cells are grown by for planning [m].
             lower: Lower corner (x, y) [m].
             upper: Upper corner (x, y) [m].
+            comfort: Width of the slow bands beyond the inflation [m]; 0 for none.
         """
         if not (math.isfinite(resolution) and resolution > 0):
             raise ParameterError(f"grid resolution must be finite and > 0, got {resolution}")
         if not (math.isfinite(inflation) and inflation >= 0):
             raise ParameterError(f"grid inflation must be finite and >= 0, got {inflation}")
+        if not (math.isfinite(comfort) and comfort >= 0):
+            raise ParameterError(f"grid comfort must be finite and >= 0, got {comfort}")
         self.resolution = resolution
         self.inflation = inflation
+        self.comfort = comfort
         self._disc = _disc(inflation / resolution)
+        self._discs = [self._disc] + ([_disc((inflation + 0.5 * comfort) / resolution),
+                                       _disc((inflation + comfort) / resolution)]
+                                      if comfort > 0 else [])
         self.origin = np.floor(np.asarray(lower, dtype=float) / resolution) * resolution
-        shape = np.ceil((np.asarray(upper, dtype=float) - self.origin) / resolution).astype(int)
-        self.occupied = np.zeros(np.maximum(shape, 1), dtype=bool)
-        self.blocked = np.zeros_like(self.occupied)
+        shape = np.maximum(np.ceil((np.asarray(upper, dtype=float) - self.origin)
+                                   / resolution).astype(int), 1)
+        self.evidence = np.zeros(shape, dtype=np.int8)
+        self.occupied = np.zeros(shape, dtype=bool)
+        self._counts = [np.zeros(shape, dtype=np.int16) for _ in self._discs]
         self.version = 0
 
     @property
     def shape(self) -> tuple[int, int]:
         """Cells along x and y."""
         return self.occupied.shape
+
+    @property
+    def blocked(self) -> np.ndarray:
+        """Cells the robot's centre must avoid: within ``inflation`` of an occupied cell."""
+        return self._counts[0] > 0
+
+    def speed(self) -> np.ndarray:
+        """Relative travel speed of every cell: 1 in the open, slower near walls [-]."""
+        speed = np.ones(self.shape)
+        if len(self._counts) == 3:
+            speed[self._counts[2] > 0] = 0.5
+            speed[self._counts[1] > 0] = 0.25
+        return speed
 
     def cell(self, point: np.ndarray) -> tuple[int, int]:
         """The cell holding a point (2,) [m]."""
@@ -86,39 +124,121 @@ class OccupancyGrid:
         if np.any(before > 0) or np.any(after > 0):
             pad = ((before[0], max(after[0], 0)), (before[1], max(after[1], 0)))
             self.occupied = np.pad(self.occupied, pad)
-            self.blocked = np.pad(self.blocked, pad)
+            self.evidence = np.pad(self.evidence, pad)
+            self._counts = [np.pad(count, pad) for count in self._counts]
             self.origin = lower
             self.version += 1
 
     def mark(self, points: np.ndarray) -> int:
-        """Mark the cells of hit points (K, 2) [m] occupied; NaN rows are skipped.
+        """Ray ends at points (K, 2) [m]: their cells gain :data:`HIT`; NaN rows are skipped.
 
         Returns:
             How many cells became occupied.
         """
+        cells = self._cells_of(points)
+        if len(cells) == 0:
+            return 0
+        cells = self._unique(cells)
+        value = self.evidence[cells[:, 0], cells[:, 1]].astype(np.int16)
+        self.evidence[cells[:, 0], cells[:, 1]] = np.minimum(np.maximum(value, 0) + HIT, MOST)
+        return self._settle(cells)
+
+    def guess(self, points: np.ndarray) -> int:
+        """Points (K, 2) [m] probably on an obstacle: unknown cells among them become occupied.
+
+        Cells a ray has passed through keep their evidence.
+
+        Returns:
+            How many cells became occupied.
+        """
+        cells = self._cells_of(points)
+        if len(cells) == 0:
+            return 0
+        cells = self._unique(cells)
+        unknown = self.evidence[cells[:, 0], cells[:, 1]] == 0
+        self.evidence[cells[unknown, 0], cells[unknown, 1]] = 1
+        return self._settle(cells[unknown])
+
+    def carve(self, origin: np.ndarray, ends: np.ndarray, short: float) -> int:
+        """Rays from ``origin`` (2,) to ``ends`` (K, 2) [m]: the cells they pass lose :data:`PASS`.
+
+        Each ray is carved up to ``short`` [m] before its end, so that a ray grazing a wall
+        near its hit does not open the wall. NaN rows are skipped.
+
+        Returns:
+            How many cells stopped being occupied.
+        """
+        ends = np.asarray(ends, dtype=float).reshape(-1, 2)
+        ends = ends[np.all(np.isfinite(ends), axis=1)]
+        if len(ends) == 0:
+            return 0
+        offsets = ends - origin
+        lengths = np.hypot(offsets[:, 0], offsets[:, 1])
+        keep = lengths > short
+        if not keep.any():
+            return 0
+        offsets, lengths = offsets[keep], lengths[keep]
+        step = 0.7 * self.resolution
+        count = int(math.ceil(float(lengths.max() - short) / step)) + 1
+        along = np.arange(count) * step  # (S,)
+        inside = along[None, :] <= (lengths - short)[:, None]  # (K, S)
+        direction = offsets / lengths[:, None]
+        samples = origin + direction[:, None, :] * along[None, :, None]
+        cells = self._cells_of(samples[inside])
+        if len(cells) == 0:
+            return 0
+        cells = self._unique(cells)
+        value = self.evidence[cells[:, 0], cells[:, 1]].astype(np.int16)
+        self.evidence[cells[:, 0], cells[:, 1]] = np.maximum(value - PASS, LEAST)
+        return -self._settle(cells)
+
+    def _unique(self, cells: np.ndarray) -> np.ndarray:
+        """The distinct cells among ``cells`` (K, 2), by their flat index (a 1D sort is fast)."""
+        flat = np.unique(cells[:, 0] * self.shape[1] + cells[:, 1])
+        return np.c_[flat // self.shape[1], flat % self.shape[1]]
+
+    def _cells_of(self, points: np.ndarray) -> np.ndarray:
+        """Cells of the finite points (K, 2) [m], growing the grid to hold them with room."""
         points = np.asarray(points, dtype=float).reshape(-1, 2)
         points = points[np.all(np.isfinite(points), axis=1)]
         if len(points) == 0:
-            return 0
+            return np.zeros((0, 2), dtype=int)
         cells = np.floor((points - self.origin) / self.resolution).astype(int)
-        room = int(math.ceil(self.inflation / self.resolution)) + 1
+        room = int(math.ceil((self.inflation + self.comfort) / self.resolution)) + 1
         if cells.min() < room or np.any(cells.max(axis=0) >= np.array(self.shape) - room):
-            self.fit(points, self.inflation + self.resolution)
+            self.fit(points, self.inflation + self.comfort + 2 * self.resolution)
             cells = np.floor((points - self.origin) / self.resolution).astype(int)
-        cells = cells[~self.occupied[cells[:, 0], cells[:, 1]]]
+        return cells
+
+    def _settle(self, cells: np.ndarray) -> int:
+        """Bring ``occupied`` and the counts up to date at ``cells`` after their evidence changed.
+
+        Returns:
+            Cells that became occupied less cells that stopped being occupied.
+        """
         if len(cells) == 0:
             return 0
-        fresh = np.unique(cells, axis=0)
-        self.occupied[fresh[:, 0], fresh[:, 1]] = True
-        grown = (fresh[:, None, :] + self._disc[None, :, :]).reshape(-1, 2)
-        inside = np.all((grown >= 0) & (grown < np.array(self.shape)), axis=1)
-        grown = grown[inside]
-        self.blocked[grown[:, 0], grown[:, 1]] = True
+        now = self.evidence[cells[:, 0], cells[:, 1]] > 0
+        was = self.occupied[cells[:, 0], cells[:, 1]]
+        changed = now != was
+        if not changed.any():
+            return 0
+        cells, sign = cells[changed], np.where(now[changed], 1, -1).astype(np.int16)
+        self.occupied[cells[:, 0], cells[:, 1]] = now[changed]
+        shape = np.array(self.shape)
+        for disc, count in zip(self._discs, self._counts, strict=True):
+            grown = (cells[:, None, :] + disc[None, :, :]).reshape(-1, 2)
+            signs = np.repeat(sign, len(disc))
+            inside = np.all((grown >= 0) & (grown < shape), axis=1)
+            np.add.at(count, (grown[inside, 0], grown[inside, 1]), signs[inside])
         self.version += 1
-        return len(fresh)
+        return int(sign.sum())
 
     def mark_segments(self, starts: np.ndarray, ends: np.ndarray) -> int:
-        """Mark the cells along segments ``starts[k] -> ends[k]`` (K, 2) [m] occupied."""
+        """Guess the cells along segments ``starts[k] -> ends[k]`` (K, 2) [m] occupied.
+
+        As :meth:`guess`: cells that rays have passed through stay free.
+        """
         starts = np.asarray(starts, dtype=float).reshape(-1, 2)
         ends = np.asarray(ends, dtype=float).reshape(-1, 2)
         if len(starts) == 0:
@@ -127,7 +247,7 @@ class OccupancyGrid:
         steps = max(1, int(math.ceil(longest / (0.5 * self.resolution))))
         t = np.linspace(0.0, 1.0, steps + 1)[None, :, None]
         samples = starts[:, None, :] + t * (ends - starts)[:, None, :]
-        return self.mark(samples.reshape(-1, 2))
+        return self.guess(samples.reshape(-1, 2))
 
     def nearest_occupied(self, position: np.ndarray, reach: float,
                          sectors: int = 16) -> np.ndarray:
@@ -161,18 +281,25 @@ class OccupancyGrid:
         first = np.r_[True, np.diff(sector[order]) != 0]
         return centres[order[first]]
 
-    def navigation(self, goal: np.ndarray, comfort: float = 0.0) -> np.ma.MaskedArray:
+    def navigation(self, goal: np.ndarray, comfort: float | None = None,
+                   narrow: float = 0.0) -> np.ma.MaskedArray:
         """Travel cost from every free cell to ``goal`` [m], masked where unreachable.
 
-        Without ``comfort`` it is the geodesic distance. With it, travel within ``comfort`` [m]
-        of a blocked cell costs up to five times more, so the cheapest way keeps its distance
-        from obstacles where there is room and runs down the middle of gaps where there is not.
-        The goal's own neighbourhood (within ``inflation``) is kept open unless a hit lies in
-        it, so a goal close to an obstacle stays reachable.
+        Travel in the grid's comfort bands costs two and four times more than in the open, so
+        the cheapest way keeps its distance from obstacles where there is room and runs down
+        the middle of gaps where there is not. The goal's own neighbourhood (within
+        ``inflation``) is kept open unless a hit lies in it, so a goal close to an obstacle
+        stays reachable.
+
+        Args:
+            goal: Goal position (2,) [m].
+            comfort: If given and the grid has no bands, a band of this width [m] is made
+                for this call from a distance transform (slower).
+            narrow: If > 0, the march stops at this cost [m]; cells beyond it are masked.
         """
         self.fit(np.asarray(goal).reshape(1, 2), self.inflation + self.resolution)
         gi, gj = self.cell(goal)
-        mask = self.blocked.copy()
+        mask = self.blocked
         near = np.array([gi, gj]) + self._disc
         inside = np.all((near >= 0) & (near < np.array(self.shape)), axis=1)
         near = near[inside]
@@ -180,15 +307,20 @@ class OccupancyGrid:
         mask[gi, gj] = False
         phi = np.ones(self.shape)
         phi[gi, gj] = -1.0
+        options = {"narrow": narrow} if narrow > 0 else {}
         try:
-            if comfort > 0 and mask.any():
+            if len(self._counts) == 3:
+                distance = skfmm.travel_time(np.ma.MaskedArray(phi, mask), self.speed(),
+                                             dx=self.resolution, **options)
+            elif comfort and mask.any():
                 room = np.ma.filled(skfmm.distance(np.where(mask, -1.0, 1.0),
                                                    dx=self.resolution), 0.0)
                 speed = 0.2 + 0.8 * np.clip(room / comfort, 0.0, 1.0)
                 distance = skfmm.travel_time(np.ma.MaskedArray(phi, mask), speed,
-                                             dx=self.resolution)
+                                             dx=self.resolution, **options)
             else:
-                distance = skfmm.distance(np.ma.MaskedArray(phi, mask), dx=self.resolution)
+                distance = skfmm.distance(np.ma.MaskedArray(phi, mask), dx=self.resolution,
+                                          **options)
         except ValueError:  # nothing reachable: the goal is walled in
             return np.ma.MaskedArray(np.full(self.shape, np.inf), np.ones(self.shape, bool))
         distance = np.ma.MaskedArray(np.ma.getdata(distance) + 0.5 * self.resolution,
