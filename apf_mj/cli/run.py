@@ -93,6 +93,9 @@ def register(commands: argparse._SubParsersAction) -> None:
                              "OSMesa)")
     record.add_argument("--camera-rate", type=common.positive, default=10.0, metavar="HZ",
                         help="frames per second of simulated time, per camera (default: 10)")
+    record.add_argument("--viewer", action="store_true",
+                        help="also show the run in MuJoCo's own viewer, paced to real time, "
+                             "with the goal and the sensed points drawn (needs a display)")
 
 
 def summary(outcome: Outcome, rate: float, recording: Path | None) -> str:
@@ -136,12 +139,19 @@ def execute(args: argparse.Namespace) -> int:
     with common.parameters_as_options({"resolution": "--set resolution"}):
         check_run(scenario, controller)
     cameras = _cameras(args, scenario)
+    viewer = None
+    if args.viewer:
+        from apf_mj.record.viewer import MujocoViewer
+
+        viewer = MujocoViewer()  # no display: an error now, before any file is opened
     opened = _observers(args, scenario.name, (world, robot))
     if cameras is not None:
         from apf_mj.record.camera import CameraRecorder
 
         context = next(o.context for o in opened.observers if hasattr(o, "context"))
         opened.observers.append(CameraRecorder(context, cameras))
+    if viewer is not None:
+        opened.observers.append(viewer)
     with common.signals_end_the_run() as stop:
         for observer in opened.observers:
             if hasattr(observer, "stop_when"):
