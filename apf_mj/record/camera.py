@@ -20,6 +20,7 @@ import importlib
 import io
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -28,6 +29,9 @@ from apf_mj.errors import InputError
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
+
+if TYPE_CHECKING:
+    import foxglove
 
 BUILTIN_CAMERAS = ("chase", "top")
 """Cameras that follow the robot, whatever the world."""
@@ -223,7 +227,7 @@ class Cameras:
 class CameraRecorder:
     """A run observer that publishes each camera's frames on ``/camera/NAME``."""
 
-    def __init__(self, context: object, cameras: Cameras) -> None:
+    def __init__(self, context: foxglove.Context, cameras: Cameras) -> None:
         """Make the channels in ``context``, a ``foxglove.Context``."""
         from foxglove.channels import CompressedImageChannel
 

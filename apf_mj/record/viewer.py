@@ -13,6 +13,8 @@ import os
 import sys
 import time as wallclock
 from collections.abc import Callable
+from contextlib import AbstractContextManager
+from typing import Protocol
 
 import mujoco
 import numpy as np
@@ -30,6 +32,24 @@ MARK_HEIGHT = 0.15
 """Height above the ground of the goal and the sensed points as drawn [m]."""
 
 
+class ViewerHandle(Protocol):
+    """What the run uses of ``mujoco.viewer.Handle``."""
+
+    @property
+    def cam(self) -> mujoco.MjvCamera: ...  # noqa: D102
+
+    @property
+    def user_scn(self) -> mujoco.MjvScene: ...  # noqa: D102
+
+    def lock(self) -> AbstractContextManager: ...  # noqa: D102
+
+    def is_running(self) -> bool: ...  # noqa: D102
+
+    def sync(self) -> None: ...  # noqa: D102
+
+    def close(self) -> None: ...  # noqa: D102
+
+
 def has_display() -> bool:
     """Whether a window can open here: always on macOS and Windows, with X or Wayland on Linux."""
     if not sys.platform.startswith("linux"):
@@ -37,7 +57,7 @@ def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-def _launch_passive(model: mujoco.MjModel, data: mujoco.MjData):  # pragma: no cover - needs GL
+def _launch_passive(model: mujoco.MjModel, data: mujoco.MjData) -> ViewerHandle:  # needs GL
     import mujoco.viewer
 
     return mujoco.viewer.launch_passive(model, data, show_left_ui=False, show_right_ui=False)
@@ -52,7 +72,8 @@ class MujocoViewer:
     """
 
     def __init__(self, speed: float = 1.0,
-                 launch: Callable[[mujoco.MjModel, mujoco.MjData], object] | None = None) -> None:
+                 launch: Callable[[mujoco.MjModel, mujoco.MjData], ViewerHandle] | None = None
+                 ) -> None:
         """Check that a window can open, before the run.
 
         Args:
@@ -71,7 +92,7 @@ class MujocoViewer:
             raise InputError(f"viewer speed must be >= 0, got {speed:g}")
         self.speed = speed
         self._launch = launch or _launch_passive
-        self._handle: object | None = None
+        self._handle: ViewerHandle | None = None
         self.syncs = 0
 
     def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
@@ -88,16 +109,16 @@ class MujocoViewer:
         handle = self._handle
         if handle is None:
             handle = self._handle = self._launch(self._scenario.model, info.data)
-            camera = handle.cam  # type: ignore[attr-defined]
+            camera = handle.cam
             camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
             camera.trackbodyid = self._scenario.robot.body
             camera.distance, camera.elevation = 4.0, -35.0
-        if not handle.is_running():  # type: ignore[attr-defined]
+        if not handle.is_running():
             self._closed = True
             return
-        with handle.lock():  # type: ignore[attr-defined]
-            self._draw(handle.user_scn, info.percept.points)  # type: ignore[attr-defined]
-        handle.sync()  # type: ignore[attr-defined]
+        with handle.lock():
+            self._draw(handle.user_scn, info.percept.points)
+        handle.sync()
         self.syncs += 1
         if self.speed > 0:
             ahead = info.time / self.speed - (wallclock.perf_counter() - self._started)
@@ -118,5 +139,5 @@ class MujocoViewer:
     def on_end(self, outcome: Outcome) -> None:
         """Close the window."""
         if self._handle is not None:
-            self._handle.close()  # type: ignore[attr-defined]
+            self._handle.close()
             self._handle = None
