@@ -126,9 +126,6 @@ def test_the_density_bounds_themselves_are_allowed():
     assert obstacles == [] and length == pytest.approx(math.dist((-1, -1), (1, 1)), abs=0.1)
 
 
-@pytest.mark.xfail(strict=True, reason="RandomWorldParams checks neither max_size's finiteness, "
-                   "nor keep_clear, nor attempts: inf crashes the draw with an OverflowError, "
-                   "a NaN or negative keep_clear and 0 attempts are taken as given")
 @pytest.mark.parametrize("values", [{"max_size": math.inf}, {"keep_clear": math.nan},
                                     {"keep_clear": -1.0}, {"attempts": 0}])
 def test_every_setting_is_checked(values):

@@ -87,9 +87,6 @@ def test_the_comment_keeps_every_line_and_the_document_valid_xml():
     mujoco.MjModel.from_xml_string(text)
 
 
-@pytest.mark.xfail(strict=True, reason="world_document replaces '--' by '-' once, so a run of "
-                   "three or more dashes (e.g. in a converted file's name) still leaves '--' in "
-                   "the comment: not well-formed XML, though MuJoCo's lenient parser takes it")
 @pytest.mark.parametrize("dashes", ["---", "----"])
 def test_no_run_of_dashes_breaks_the_comment(dashes):
     text, inside = comment_of(f"converted from map{dashes}old.yaml")

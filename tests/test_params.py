@@ -88,9 +88,6 @@ def test_zero_is_allowed_only_where_named():
         Gains(gain=0.0)
 
 
-@pytest.mark.xfail(strict=True, reason="override truncates a non-whole float for an int field "
-                   "(int(0.7) == 0) instead of refusing it, as it refuses the string '0.7': "
-                   "a profile's `safety = 0.7` silently turns the safety layer off")
 def test_a_float_that_is_not_whole_is_refused_for_a_whole_number():
     with pytest.raises(ParameterError, match="count must be a whole number"):
         override([Counts()], {"count": 2.5})

@@ -40,4 +40,8 @@ def test_bad_profiles_are_refused(tmp_path, text, message):
 
 def test_unknown_profile_name(capsys):
     assert main(["run", "--profile", "nosuch", "--no-record"]) == 2
-    assert "no shipped profile of that name (shipped: barn)" in capsys.readouterr().err
+    from apf_mj.profiles import shipped_profiles
+
+    names = ", ".join(shipped_profiles())
+    assert "barn" in names
+    assert f"no shipped profile of that name (shipped: {names})" in capsys.readouterr().err

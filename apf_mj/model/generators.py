@@ -70,8 +70,16 @@ class RandomWorldParams:
             raise ParameterError(f"clearance must be above 0 and below {EDGE_DISTANCE:g} m (the "
                                  f"start's distance to the edge of the world), got "
                                  f"{self.clearance:g}", "clearance")
-        if not (0 < self.min_size <= self.max_size):
-            raise ParameterError("obstacle sizes must satisfy 0 < min_size <= max_size")
+        if not (0 < self.min_size <= self.max_size < 0.5 * self.size):
+            raise ParameterError("obstacle sizes must satisfy 0 < min_size <= max_size < half "
+                                 f"the world's size, got {self.min_size:g} and {self.max_size:g}")
+        if not (math.isfinite(self.keep_clear) and self.keep_clear >= 0):
+            raise ParameterError(f"keep_clear must be a finite distance >= 0 m, got "
+                                 f"{self.keep_clear:g}", "keep_clear")
+        if isinstance(self.attempts, bool) or not isinstance(self.attempts, int) \
+                or self.attempts < 1:
+            raise ParameterError(f"attempts must be a whole number >= 1, got {self.attempts!r}",
+                                 "attempts")
 
     @property
     def start(self) -> tuple[float, float, float]:

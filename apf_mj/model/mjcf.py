@@ -7,6 +7,7 @@ geoms use the default classes ``crate`` (box), ``post`` (cylinder) and ``ball`` 
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -41,7 +42,7 @@ def world_document(name: str, comment: str, floor_half_size: float, sites: Seque
     """
     body = "\n".join(f"      {g}" for g in geoms)
     site_lines = "\n".join(f"    {s}" for s in sites)
-    text = "\n    ".join(comment.replace("--", "-").splitlines())
+    text = "\n    ".join(re.sub("-{2,}", "-", comment).splitlines())
     return f"""<mujoco model="{name}">
   <compiler angle="radian" autolimits="true"/>
 

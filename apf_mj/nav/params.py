@@ -36,9 +36,13 @@ def override(instances: Sequence[Any], values: Mapping[str, str | float]) -> lis
             raise ParameterError(f"unknown parameter {name!r}; known: {', '.join(owners)}")
         current = getattr(instances[owners[name]], name)
         try:
-            value = int(raw) if isinstance(current, int) and not isinstance(current, bool) \
-                else float(raw)
-        except (TypeError, ValueError):
+            whole = isinstance(current, int) and not isinstance(current, bool)
+            value = float(raw)
+            if whole:
+                if not value.is_integer():
+                    raise ValueError(raw)
+                value = int(value) if isinstance(raw, (int, float)) else int(raw)
+        except (TypeError, ValueError, OverflowError):
             kind = "a whole number" if isinstance(current, int) else "a number"
             raise ParameterError(f"parameter {name} must be {kind}, got {raw!r}") from None
         changes[owners[name]][name] = value
