@@ -12,6 +12,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -223,3 +224,26 @@ def test_world_random_count_refuses_before_writing_any_file(tmp_path, capsys):
     assert sorted(p.name for p in folder.iterdir()) == ["random_2.xml"]
     assert main([*argv, "--force"]) == 0
     assert len(list(folder.glob("random_*.xml"))) == 3
+
+
+def test_a_default_recording_name_taken_meanwhile_moves_on(monkeypatch, capsys):
+    import datetime as dt
+
+    from apf_mj.record import writer
+
+    now = dt.datetime(2026, 1, 1, tzinfo=dt.UTC)
+    real = writer.default_path
+    monkeypatch.setattr(writer, "default_path",
+                        lambda folder, world, method, when=None: real(folder, world, method, now))
+    logs = Path("logs")
+    logs.mkdir()
+    # Another run starts in the same second and takes the name between our look and our open.
+    checks = iter([False])
+    monkeypatch.setattr(writer, "partial_path", lambda target: target.with_name(
+        target.name + (".taken" if next(checks, True) is False else ".partial")))
+    taken = OutputFile(logs / "20260101T000000Z_empty_modified.mcap")
+    try:
+        assert main(RUN) == 1
+    finally:
+        taken.discard()
+    assert "logs/20260101T000000Z_empty_modified-2.mcap" in capsys.readouterr().out

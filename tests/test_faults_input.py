@@ -195,7 +195,7 @@ def test_live_speed_is_bounded_and_pacing_sees_a_stop(capsys):
 
     assert main(["run", "--world", "empty", "--live", "--live-port", "0", "--live-speed",
                  "1e-6", *QUICK]) == 2
-    assert "live speed must be 0 (unpaced) or from 0.01" in capsys.readouterr().err
+    assert "--live-speed: live speed must be 0 (unpaced) or from 0.01" in capsys.readouterr().err
     server = LiveServer(foxglove.Context(), port=0, speed=0.01)
     try:
         server.on_start(None, None, None)

@@ -16,6 +16,7 @@ from apf_mj.nav.escape import EscapeParams
 from apf_mj.nav.fields import ApfParams
 from apf_mj.nav.methods import METHOD_NAMES, controller_for
 from apf_mj.nav.params import field_names
+from apf_mj.outputs import OutputBusy, OutputExists
 from apf_mj.record.observers import LiveOptions, RunObservers, run_observers
 from apf_mj.sim.limits import check_run
 from apf_mj.sim.loop import PERCEPTIONS, Outcome, RunConfig, Status, run
@@ -197,11 +198,24 @@ def _observers(args: argparse.Namespace, world_name: str,
                                  f"created ({exc.strerror}); use --out or --no-record") from None
             record = default_path(common.DEFAULT_LOGS, world_name, args.method)
     live = LiveOptions(args.live_host, args.live_port, args.live_speed) if args.live else None
+    if args.live:
+        from apf_mj.record.live import check_speed
+
+        with common.option("--live-speed"):
+            check_speed(args.live_speed)
     if args.live and not _loopback(args.live_host):
         print(f"apf-mj: warning: the live server on {args.live_host} is reachable from other "
               "machines, and it has no authentication: anyone who can reach it sees the run",
               file=sys.stderr)
-    opened = run_observers(record, live, label, args.force, inputs)
+    while True:
+        try:
+            opened = run_observers(record, live, label, args.force, inputs)
+            break
+        except (OutputBusy, OutputExists):
+            if args.out is not None or record is None:
+                raise
+            # Another run took the default name this very second: take the next one.
+            record = default_path(common.DEFAULT_LOGS, world_name, args.method)
     if opened.live_port is not None:
         print(f"apf-mj: serving live on ws://{args.live_host}:{opened.live_port} "
               "(Foxglove: Open connection > Foxglove WebSocket)", file=sys.stderr)

@@ -44,6 +44,17 @@ NAP = 0.05
 """Longest sleep while pacing, between looks at whether the run should stop [s]."""
 
 
+def check_speed(speed: float) -> None:
+    """Refuse a pacing speed outside :data:`MIN_SPEED` to :data:`MAX_SPEED` (0: unpaced).
+
+    Raises:
+        InputError: It is.
+    """
+    if not (speed == 0 or MIN_SPEED <= speed <= MAX_SPEED):
+        raise InputError(f"live speed must be 0 (unpaced) or from {MIN_SPEED:g} to "
+                         f"{MAX_SPEED:g}, got {speed:g}")
+
+
 class LiveServer:
     """A run observer that serves a Foxglove context live and paces the run.
 
@@ -62,9 +73,7 @@ class LiveServer:
         Raises:
             InputError: The server cannot listen on ``host:port``.
         """
-        if not (speed == 0 or MIN_SPEED <= speed <= MAX_SPEED):
-            raise InputError(f"live speed must be 0 (unpaced) or from {MIN_SPEED:g} to "
-                             f"{MAX_SPEED:g}, got {speed:g}")
+        check_speed(speed)
         self.speed = speed
         self.stop_when: Callable[[], object] | None = None
         try:

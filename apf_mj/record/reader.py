@@ -163,7 +163,7 @@ def _reason(found: Scan) -> str:
     if found.damage:
         lost = ("" if found.messages_dropped is None
                 else f" and {found.messages_dropped} messages")
-        parts.append(f"DAMAGED in {len(found.damage)} place(s), {found.chunks_dropped} chunks"
+        parts.append(f"damaged in {len(found.damage)} place(s), {found.chunks_dropped} chunks"
                      f"{lost} dropped; first: {found.damage[0]}")
     if not parts and not found.complete:
         parts.append("no summary")
