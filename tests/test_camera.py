@@ -72,7 +72,7 @@ def test_frames_are_recorded_as_jpeg_at_their_rate(gl, scenario, tmp_path):
     cameras = Cameras(scenario, CameraOptions(("chase", "top"), rate=5.0, width=160,
                                               height=120))
     run(scenario, controller, RunConfig(time_limit=1.0),
-        [Publisher(context), McapRecording(path, context), CameraRecorder(context, cameras)])
+        [Publisher(context), McapRecording(path, context), CameraRecorder(cameras, context)])
     frames: dict[str, list] = {}
     with path.open("rb") as f:
         for _, channel, message, image in make_reader(
@@ -116,3 +116,26 @@ def test_an_unknown_camera_fails_before_any_file_is_written(tmp_path, capsys):
     assert main(["run", "--world", "empty", "--camera", "nowhere", "--out", str(out)]) == 2
     assert "--camera: camera 'nowhere': no such camera" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_video_alone_writes_the_chase_camera_at_its_rate(gl, tmp_path, capsys):
+    av = pytest.importorskip("av", reason="PyAV (the render extra) is not installed")
+    video = tmp_path / "run.mp4"
+    code = main(["run", "--world", "clutter", "--robot", "jackal", "--no-record", "--video",
+                 str(video), "--camera-rate", "5", "--time-limit", "2"])
+    assert code == 1  # a timeout: the run is cut short
+    assert f"video {video}: 11 frames" in capsys.readouterr().err
+    with av.open(str(video)) as container:
+        stream = container.streams.video[0]
+        frames = list(container.decode(stream))
+        assert (stream.width, stream.height) == (640, 480)
+        assert stream.average_rate == 5
+    assert len(frames) == 11  # t = 0, 0.2, ..., 2.0 s
+    assert np.asarray(frames[-1].to_ndarray(format="rgb24")).std() > 5
+
+
+def test_an_existing_video_is_kept_unless_forced(tmp_path, capsys):
+    video = tmp_path / "run.mp4"
+    video.write_bytes(b"mine")
+    assert main(["run", "--world", "empty", "--no-record", "--video", str(video)]) == 2
+    assert "--video" in capsys.readouterr().err and video.read_bytes() == b"mine"

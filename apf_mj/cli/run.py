@@ -24,6 +24,7 @@ from apf_mj.sim.loop import PERCEPTIONS, Outcome, RunConfig, Status, run
 if TYPE_CHECKING:
     from apf_mj.model.world import Scenario
     from apf_mj.record.camera import Cameras
+    from apf_mj.record.video import VideoFile
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -94,6 +95,10 @@ def register(commands: argparse._SubParsersAction) -> None:
                              "OSMesa)")
     record.add_argument("--camera-rate", type=common.positive, default=10.0, metavar="HZ",
                         help="frames per second of simulated time, per camera (default: 10)")
+    record.add_argument("--video", type=Path, default=None, metavar="FILE.mp4",
+                        help="also write the frames of the first --camera (default: chase) to "
+                             "a video file, H.264 at --camera-rate; needs the render extra; "
+                             "--force replaces an existing file")
     record.add_argument("--viewer", action="store_true",
                         help="also show the run in MuJoCo's own viewer, paced to real time, "
                              "with the goal and the sensed points drawn (needs a display)")
@@ -140,6 +145,7 @@ def execute(args: argparse.Namespace) -> int:
     with common.parameters_as_options({"resolution": "--set resolution"}):
         check_run(scenario, controller)
     cameras = _cameras(args, scenario)
+    video = _video(args, cameras)
     viewer = None
     if args.viewer:
         from apf_mj.record.viewer import MujocoViewer
@@ -149,8 +155,8 @@ def execute(args: argparse.Namespace) -> int:
     if cameras is not None:
         from apf_mj.record.camera import CameraRecorder
 
-        context = next(o.context for o in opened.observers if hasattr(o, "context"))
-        opened.observers.append(CameraRecorder(context, cameras))
+        context = next((o.context for o in opened.observers if hasattr(o, "context")), None)
+        opened.observers.append(CameraRecorder(cameras, context if args.camera else None, video))
     if viewer is not None:
         opened.observers.append(viewer)
     with common.signals_end_the_run() as stop:
@@ -171,6 +177,9 @@ def execute(args: argparse.Namespace) -> int:
         rate = 1.0 / (config.steps_per_update(scenario.model.opt.timestep)
                       * scenario.model.opt.timestep)
         print(summary(outcome, rate, opened.recording))
+    if video is not None:
+        print(f"apf-mj: video {video.path}: {video.frames} frames ({video.codec})",
+              file=sys.stderr)
     if opened.failure is not None:
         print(f"apf-mj: error: {opened.failure} (apf-mj recover salvages it)", file=sys.stderr)
         return common.EXIT_WRITE_FAILED
@@ -224,15 +233,30 @@ def _observers(args: argparse.Namespace, world_name: str,
 
 def _cameras(args: argparse.Namespace, scenario: Scenario) -> Cameras | None:
     """The ``--camera`` cameras and their renderer, made before any file is opened."""
-    if not args.camera:
+    if not args.camera and args.video is None:
         return None
-    if args.no_record and not args.live:
-        raise InputError("--camera goes with a recording or --live; drop --no-record")
+    if args.camera and args.no_record and not args.live:
+        raise InputError("--camera goes with a recording or --live; drop --no-record "
+                         "(--video alone needs neither)")
     from apf_mj.record.camera import CameraOptions, Cameras
 
+    names = tuple(dict.fromkeys(args.camera or ["chase"]))
     with common.option("--camera"):
-        return Cameras(scenario, CameraOptions(tuple(dict.fromkeys(args.camera)),
-                                               args.camera_rate))
+        return Cameras(scenario, CameraOptions(names, args.camera_rate))
+
+
+def _video(args: argparse.Namespace, cameras: Cameras | None) -> VideoFile | None:
+    """The ``--video`` file, opened now; refused if it exists, unless ``--force``."""
+    if args.video is None or cameras is None:
+        return None
+    if args.video.exists() and not args.force:
+        raise InputError(f"--video {args.video}: the file exists; --force replaces it")
+    from apf_mj.record.video import VideoFile
+
+    options = cameras.options
+    with common.option("--video"):
+        return VideoFile(args.video, options.names[0], options.rate, options.width,
+                         options.height)
 
 
 def _loopback(host: str) -> bool:

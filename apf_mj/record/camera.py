@@ -33,6 +33,8 @@ from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
 if TYPE_CHECKING:
     import foxglove
 
+    from apf_mj.record.video import VideoFile
+
 BUILTIN_CAMERAS = ("chase", "top")
 """Cameras that follow the robot, whatever the world."""
 BACKENDS = ("egl", "osmesa")
@@ -201,21 +203,39 @@ class Cameras:
         self.frames = 0
         self.seconds = 0.0
 
-    def jpegs(self, data: mujoco.MjData, yaw: float) -> dict[str, bytes]:
-        """Each camera's picture now as JPEG; the chase camera looks along ``yaw`` [rad]."""
+    def pictures(self, data: mujoco.MjData, yaw: float) -> dict[str, np.ndarray]:
+        """Each camera's picture now, (height, width, 3) RGB; the chase camera looks along ``yaw``.
+
+        Args:
+            data: The simulation now.
+            yaw: The robot's heading [rad].
+        """
         import time
 
         if self._renderer is None:
             raise InputError("camera: the renderer is closed")
         started = time.perf_counter()
-        frames = {}
+        pictures = {}
         for name, camera in self._cameras.items():
             if name == "chase":
                 camera.azimuth = math.degrees(yaw)
-            frames[name] = encode_jpeg(self._renderer.render(data, camera), self.options.quality)
-        self.frames += len(frames)
+            pictures[name] = self._renderer.render(data, camera)
+        self.frames += len(pictures)
         self.seconds += time.perf_counter() - started
-        return frames
+        return pictures
+
+    def jpeg(self, picture: np.ndarray) -> bytes:
+        """A picture as JPEG, at the options' quality; the time counts in :attr:`seconds`."""
+        import time
+
+        started = time.perf_counter()
+        encoded = encode_jpeg(picture, self.options.quality)
+        self.seconds += time.perf_counter() - started
+        return encoded
+
+    def jpegs(self, data: mujoco.MjData, yaw: float) -> dict[str, bytes]:
+        """Each camera's picture now as JPEG; the chase camera looks along ``yaw`` [rad]."""
+        return {name: self.jpeg(p) for name, p in self.pictures(data, yaw).items()}
 
     def close(self) -> None:
         """Free the renderer; safe to call twice."""
@@ -225,15 +245,22 @@ class Cameras:
 
 
 class CameraRecorder:
-    """A run observer that publishes each camera's frames on ``/camera/NAME``."""
+    """A run observer that renders the cameras at their rate and hands the frames on.
 
-    def __init__(self, context: foxglove.Context, cameras: Cameras) -> None:
-        """Make the channels in ``context``, a ``foxglove.Context``."""
+    Each camera's frames go to ``/camera/NAME`` in a Foxglove context (the MCAP file, the live
+    view), and one camera's also to a video file, as asked.
+    """
+
+    def __init__(self, cameras: Cameras, context: foxglove.Context | None = None,
+                 video: VideoFile | None = None) -> None:
+        """Make the channels in ``context``; ``video`` takes the frames of its camera."""
         from foxglove.channels import CompressedImageChannel
 
         self.cameras = cameras
-        self._channels = {name: CompressedImageChannel(f"/camera/{name}", context=context)
-                          for name in cameras.options.names}
+        self.video = video
+        self._channels = {} if context is None else {
+            name: CompressedImageChannel(f"/camera/{name}", context=context)
+            for name in cameras.options.names}
         self._due = 0.0
 
     def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
@@ -241,7 +268,7 @@ class CameraRecorder:
         self._due = 0.0
 
     def on_step(self, info: StepInfo) -> None:
-        """Render and publish a frame of each camera when one is due."""
+        """Render each camera when a frame is due; publish it and write it to the video."""
         if info.time + 1e-9 < self._due:
             return
         from foxglove.messages import CompressedImage
@@ -250,10 +277,16 @@ class CameraRecorder:
 
         self._due += 1.0 / self.cameras.options.rate
         ts, ns = stamp(info.time)
-        for name, jpeg in self.cameras.jpegs(info.data, info.yaw).items():
-            self._channels[name].log(CompressedImage(timestamp=ts, frame_id=name, data=jpeg,
-                                                     format="jpeg"), log_time=ns)
+        for name, picture in self.cameras.pictures(info.data, info.yaw).items():
+            if name in self._channels:
+                self._channels[name].log(CompressedImage(
+                    timestamp=ts, frame_id=name, data=self.cameras.jpeg(picture),
+                    format="jpeg"), log_time=ns)
+            if self.video is not None and name == self.video.camera:
+                self.video.write(picture)
 
     def on_end(self, outcome: Outcome) -> None:
-        """Free the renderer."""
+        """Finish the video and free the renderer."""
+        if self.video is not None:
+            self.video.close()
         self.cameras.close()
