@@ -11,7 +11,7 @@ from apf_mj.model.world import load_scenario
 from apf_mj.nav.drive import DiffDrive
 from apf_mj.nav.escape import EscapeController, EscapeParams
 from apf_mj.nav.fields import ApfParams
-from apf_mj.nav.methods import make_controller
+from apf_mj.nav.methods import Settings, controller_for, make_controller
 from apf_mj.nav.perception import Percept
 from apf_mj.sim.loop import RunConfig, run
 
@@ -100,3 +100,34 @@ def test_escape_gets_out_of_the_u_trap_where_modified_stalls():
 def test_escape_passes_the_narrow_gap():
     outcome, _ = drive("narrow_gap", "escape")
     assert outcome.status == "reached" and outcome.min_clearance > 0.02
+
+
+def test_planning_from_the_start_follows_the_map_not_the_field():
+    from apf_mj.nav.escape import EscapeParams
+
+    controller = EscapeController("escape", ApfParams(), DRIVE, 0.2,
+                                  escape=EscapeParams(field_first=0))
+    wall = np.array([[1.5, y] for y in np.linspace(-2, 2, 41)])
+    command = controller.update(np.zeros(2), 0.0, np.array([5.0, 0.0]), percept(wall), 0.02)
+    assert command.mode == "escape" and controller.reason == "planning"
+    assert controller.plans == 1
+    # The pull leads round an end of the wall, not into it.
+    pull = command.field.attractive
+    assert abs(pull[1]) > 0.3 and command.field.repulsive.tolist() == [0.0, 0.0]
+
+
+def test_through_a_door_between_two_rooms_with_the_lidar(write_world, models):
+    # Two 4 x 4 m rooms; the wall between them has a 0.9 m door off the straight line.
+    walls = "".join(
+        f'<geom name="w{i}" type="box" pos="{x} {y} 0.25" size="{sx} {sy} 0.25"/>'
+        for i, (x, y, sx, sy) in enumerate([
+            (0, 2.05, 4.1, 0.05), (0, -2.05, 4.1, 0.05), (-4.05, 0, 0.05, 2.0),
+            (4.05, 0, 0.05, 2.0), (0, -0.6, 0.05, 1.4), (0, 1.85, 0.05, 0.15)]))
+    world = write_world(walls, start='<site name="start" pos="-2 -1 0"/>',
+                        goal='<site name="goal" pos="2 -1 0"/>')
+    scenario = load_scenario(world, models / "diffbot" / "diffbot_lidar.xml")
+    settings = Settings().with_values({"field_first": 0, "margin": 0.05})
+    controller = controller_for(scenario.robot, "escape", settings)
+    outcome = run(scenario, controller, RunConfig(time_limit=60.0))
+    assert outcome.status == "reached" and outcome.min_clearance > 0.0
+    assert outcome.path_length > 5.0  # by the door near the top, 4 m straight

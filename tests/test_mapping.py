@@ -109,19 +109,20 @@ def test_rays_carve_free_space_and_open_a_guessed_wall():
     assert g.occupied[g.cell([4.0, 0.0])]  # the hits stay
 
 
-def test_a_seen_hit_outlasts_a_grazing_ray_but_not_many():
+def test_a_grazing_ray_never_opens_a_hit():
     g = grid()
     g.mark(np.array([[1.05, 0.05]]))
-    g.carve(np.zeros(2), np.array([[3.0, 0.15]]), 0.2)  # passes through the hit's cell
-    assert g.occupied[g.cell([1.05, 0.05])]
     for _ in range(5):
-        g.carve(np.zeros(2), np.array([[3.0, 0.15]]), 0.2)
-    assert not g.occupied[g.cell([1.05, 0.05])]
+        g.carve(np.zeros(2), np.array([[3.0, 0.15]]), 0.2)  # passes through the hit's cell
+    assert g.occupied[g.cell([1.05, 0.05])]
+    # A cell carved free is not guessed occupied again.
+    g.mark_segments(np.array([[0.5, -0.5]]), np.array([[0.5, 0.5]]))
+    assert not g.occupied[g.cell([0.55, 0.05])]
 
 
 def test_comfort_bands_slow_travel_near_walls():
     g = OccupancyGrid(0.1, 0.3, np.array([-5.0, -5.0]), np.array([5.0, 5.0]), comfort=0.4)
-    g.mark(np.array([[0.0, 0.0]]))
+    g.mark_segments(np.array([[0.0, 0.0]]), np.array([[0.0, 0.0]]))  # a guess, not a hit
     speed = g.speed()
     assert speed[g.cell([0.45, 0.0])] == 0.25  # within inflation + comfort / 2
     assert speed[g.cell([0.65, 0.0])] == 0.5  # within inflation + comfort

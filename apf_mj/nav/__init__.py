@@ -11,6 +11,8 @@ and nothing of MuJoCo (a test enforces it). Modules, along the data path:
   ``escape`` navigator's map, stuck detection and planner.
 - :mod:`~apf_mj.nav.methods`: methods by name and the settings they take.
 - :mod:`~apf_mj.nav.params`, :mod:`~apf_mj.nav.stacking`: parameter checks and per-run stacks.
+- :mod:`~apf_mj.nav.compiled`: the per-update kernels compiled with numba, which the NumPy
+  functions above dispatch to; the NumPy forms stay the reference.
 """
 
 from apf_mj.nav.controller import Command, Controller

@@ -14,6 +14,7 @@ from typing import NamedTuple
 import numpy as np
 
 from apf_mj.errors import ParameterError
+from apf_mj.nav import compiled
 from apf_mj.nav.drive import (
     DiffDrive,
     HeadingParams,
@@ -192,6 +193,40 @@ def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nda
     Returns:
         Forward speeds [m/s] and yaw rates [rad/s], shape (B,), and wheel speeds (B, 2) [rad/s].
     """
+    v, omega = twists(force, position, yaw, goal, grown, owner, heading, drive, outline)
+    if known is not None and safety is not None:
+        v, omega = safe_twists(v, omega, position, yaw, known, known_owner, outline, drive,
+                               safety, dt)
+    if compiled.enabled():
+        return v, omega, compiled.wheels(
+            np.ascontiguousarray(v, dtype=float), np.ascontiguousarray(omega, dtype=float),
+            np.ascontiguousarray(previous, dtype=float), float(dt), drive.track_width,
+            drive.wheel_radius, drive.max_wheel_speed, drive.max_wheel_accel)
+    half = 0.5 * drive.track_width * omega
+    wanted = np.empty((len(v), 2))
+    wanted[:, 0] = (v - half) / drive.wheel_radius
+    wanted[:, 1] = (v + half) / drive.wheel_radius
+    return v, omega, limit_wheels(wanted, previous, dt, drive)
+
+
+def twists(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.ndarray,
+           grown: np.ndarray, owner: np.ndarray, heading: Stack, drive: Stack,
+           outline: Outline) -> tuple[np.ndarray, np.ndarray]:
+    """The twists of :func:`steer` before the safety layer: forward speeds, yaw rates (B,).
+
+    Arguments as there.
+    """
+    if compiled.enabled():
+        corner = math.hypot(outline.half_length, outline.half_width)
+        return compiled.twists(
+            np.ascontiguousarray(force, dtype=float), np.ascontiguousarray(position, dtype=float),
+            np.ascontiguousarray(yaw, dtype=float), np.ascontiguousarray(goal, dtype=float),
+            np.ascontiguousarray(grown, dtype=float).reshape(-1, 2),
+            np.ascontiguousarray(owner, dtype=np.intp), heading.cruise_speed,
+            heading.heading_gain, heading.max_yaw_rate, heading.align_exponent,
+            heading.approach_gain, heading.brake_fraction, heading.stop_margin,
+            heading.ahead_angle, heading.min_turn, drive.max_wheel_accel, drive.wheel_radius,
+            bool(outline.rectangle), corner)
     to_goal = goal - position
     v, omega = forces_to_twists(force, yaw, np.hypot(to_goal[:, 0], to_goal[:, 1]), heading)
     if len(grown):
@@ -211,11 +246,4 @@ def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nda
             swing = stopping_speeds(nearest, deceleration, heading.stop_margin) / corner
             omega = np.where(omega != 0.0, np.copysign(
                 np.minimum(np.abs(omega), np.maximum(swing, heading.min_turn)), omega), omega)
-    if known is not None and safety is not None:
-        v, omega = safe_twists(v, omega, position, yaw, known, known_owner, outline, drive,
-                               safety, dt)
-    half = 0.5 * drive.track_width * omega
-    wanted = np.empty((len(v), 2))
-    wanted[:, 0] = (v - half) / drive.wheel_radius
-    wanted[:, 1] = (v + half) / drive.wheel_radius
-    return v, omega, limit_wheels(wanted, previous, dt, drive)
+    return v, omega

@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from apf_mj.nav import compiled
 from apf_mj.nav.params import check_numbers
 from apf_mj.nav.stacking import Stack, stack_one
 
@@ -98,6 +99,10 @@ def limit_wheels(wanted: np.ndarray, previous: np.ndarray, dt: float, drive: Sta
     Returns:
         The limited wheel speeds, shape (B, 2) [rad/s].
     """
+    if compiled.enabled():
+        return compiled.limit_wheels(np.ascontiguousarray(wanted, dtype=float),
+                                     np.ascontiguousarray(previous, dtype=float), float(dt),
+                                     drive.max_wheel_speed, drive.max_wheel_accel)
     peak = np.maximum(np.abs(wanted[:, 0]), np.abs(wanted[:, 1]))
     top = drive.max_wheel_speed
     with np.errstate(divide="ignore", invalid="ignore"):

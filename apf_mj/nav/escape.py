@@ -358,14 +358,17 @@ class EscapeController(Controller):
                 since >= esc.min_replan and grid.version != self._planned_version
                 and self._way_blocked(position)):
             self._plan(position, goal)
-        found = grid.descend(self._navigation, position, esc.lookahead)
+        found = grid.way(self._navigation, position, esc.lookahead)
         if (found is None or not math.isfinite(found[1])) and self._time > self._planned_at:
             self._plan(position, goal)
-            found = grid.descend(self._navigation, position, esc.lookahead)
+            found = grid.way(self._navigation, position, esc.lookahead)
         if found is None or not math.isfinite(found[1]):
             self._carrot_at = None
             return None, math.inf
-        carrot, remaining = found
+        way, remaining = found
+        # The farthest point of the way ahead in plain sight: the pull never cuts a corner.
+        seen = np.flatnonzero(grid.clear_line(position, way, self.radius))
+        carrot = way[seen[-1]] if len(seen) else way[min(len(way) - 1, 3)]
         if float(np.linalg.norm(goal - position)) <= esc.lookahead:
             carrot = goal
         self._carrot_at = carrot

@@ -28,6 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from apf_mj.nav import compiled
 from apf_mj.nav.params import check_numbers
 from apf_mj.nav.stacking import Stack, stack_one
 
@@ -246,6 +247,14 @@ def _per_run(owner: np.ndarray, values: np.ndarray, runs: int) -> np.ndarray:
     return sums
 
 
+def _kernel_args(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The arrays of a field kernel in the layouts its compiled form takes."""
+    return (np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(goal, dtype=float),
+            np.ascontiguousarray(points, dtype=float).reshape(-1, 2),
+            np.ascontiguousarray(owner, dtype=np.intp))
+
+
 def _clearances(q: np.ndarray, points: np.ndarray, owner: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray]:
     """Unit vectors point -> robot (K, 2), ``grad rho``, and clearances ``rho >= MIN_RHO`` (K,)."""
@@ -275,6 +284,9 @@ def classic_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: n
     Returns:
         Attractive and repulsive forces, each shape (B, 2).
     """
+    if compiled.enabled():
+        return Field(*compiled.classic_forces(*_kernel_args(q, goal, points, owner), params.k,
+                                              params.eta, params.rho0, MIN_RHO))
     unit, rho = _clearances(q, points, owner)
     magnitude = khatib_repulsion(rho, params.eta[owner], params.rho0[owner])
     return Field(quadratic_attraction(q, goal, params.k),
@@ -296,6 +308,10 @@ def modified_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: 
 
     Arguments and result as :func:`classic_forces`.
     """
+    if compiled.enabled():
+        return Field(*compiled.modified_forces(
+            *_kernel_args(q, goal, points, owner), params.k, params.d, params.eta, params.rho0,
+            params.n, params.d_obstacle, params.d_goal, MIN_RHO))
     runs = len(q)
     to_goal = goal - q
     rho_g = _lengths(to_goal)

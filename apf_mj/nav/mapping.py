@@ -4,8 +4,9 @@ Pure NumPy plus scikit-fmm (fast marching). Each cell holds evidence: a ray that
 :data:`HIT` (a hit is strong evidence), a ray that passes through it takes :data:`PASS` away
 (free space carved along the ray), and a wall drawn between two neighbouring hits of one
 obstacle (what lies between sparse rays) marks its cells weakly, so the first ray that passes
-through such a guess opens it again. A cell with positive evidence is occupied; unknown cells
-count as free, the optimistic assumption of planners in unknown worlds.
+through such a guess opens it again; carving never opens a cell a ray ended in (the worlds are
+static, and a ray that grazes a wall passes through its cells). A cell with positive evidence is
+occupied; unknown cells count as free, the optimistic assumption of planners in unknown worlds.
 
 Occupied cells are grown by ``inflation`` (the robot's radius plus a margin) into the cells the
 robot's centre must avoid (``blocked``), and by ``inflation + comfort`` and half that into two
@@ -162,6 +163,8 @@ class OccupancyGrid:
     def carve(self, origin: np.ndarray, ends: np.ndarray, short: float) -> int:
         """Rays from ``origin`` (2,) to ``ends`` (K, 2) [m]: the cells they pass lose :data:`PASS`.
 
+        Cells that a ray ended in keep their evidence.
+
         Each ray is carved up to ``short`` [m] before its end, so that a ray grazing a wall
         near its hit does not open the wall. NaN rows are skipped.
 
@@ -189,7 +192,11 @@ class OccupancyGrid:
             return 0
         cells = self._unique(cells)
         value = self.evidence[cells[:, 0], cells[:, 1]].astype(np.int16)
-        self.evidence[cells[:, 0], cells[:, 1]] = np.maximum(value - PASS, LEAST)
+        # A cell a ray ended in stays: the world is static, and a ray grazing a wall at a
+        # shallow angle passes through the wall's cells well before its own hit.
+        seen = value >= HIT
+        self.evidence[cells[:, 0], cells[:, 1]] = np.where(seen, value,
+                                                           np.maximum(value - PASS, LEAST))
         return -self._settle(cells)
 
     def _unique(self, cells: np.ndarray) -> np.ndarray:
@@ -338,6 +345,21 @@ class OccupancyGrid:
             The point reached [m] and the remaining distance to the goal from ``start`` [m];
             None when nothing near ``start`` is reachable.
         """
+        found = self.way(distance, start, length)
+        if found is None:
+            return None
+        points, remaining = found
+        return points[-1], remaining
+
+    def way(self, distance: np.ma.MaskedArray, start: np.ndarray,
+            length: float) -> tuple[np.ndarray, float] | None:
+        """The cells down the navigation function from ``start`` for about ``length`` [m].
+
+        Returns:
+            The centres of the cells passed, from the first (K, 2) [m], and the remaining
+            distance to the goal from ``start`` [m]; None when nothing near ``start`` is
+            reachable.
+        """
         values = np.ma.filled(distance, np.inf)
         here = self._nearest_reachable(values, self.cell(start))
         if here is None:
@@ -345,6 +367,7 @@ class OccupancyGrid:
         remaining = float(values[here])
         travelled = float(np.linalg.norm(self.centre(here) - start))
         shape = np.array(self.shape)
+        cells = [here]
         while travelled < length and values[here] > 0:
             around = np.array(here) + _NEIGHBOURS
             ok = np.all((around >= 0) & (around < shape), axis=1)
@@ -354,7 +377,32 @@ class OccupancyGrid:
                 break
             travelled += self.resolution * float(np.hypot(*(best - np.array(here))))
             here = (int(best[0]), int(best[1]))
-        return self.centre(here), remaining
+            cells.append(here)
+        return self.origin + (np.array(cells, dtype=float) + 0.5) * self.resolution, remaining
+
+    def clear_line(self, start: np.ndarray, ends: np.ndarray, skip: float = 0.0) -> np.ndarray:
+        """Whether the straight line from ``start`` to each of ``ends`` (K, 2) misses blocked cells.
+
+        The first ``skip`` [m] of each line is not checked (the robot may stand in a margin).
+
+        Returns:
+            One flag per end, shape (K,).
+        """
+        ends = np.asarray(ends, dtype=float).reshape(-1, 2)
+        offsets = ends - start
+        lengths = np.hypot(offsets[:, 0], offsets[:, 1])
+        step = 0.5 * self.resolution
+        count = int(math.ceil(float(lengths.max(initial=0.0)) / step)) + 1
+        along = np.arange(count) * step
+        with np.errstate(invalid="ignore", divide="ignore"):
+            unit = np.where(lengths[:, None] > 0, offsets / lengths[:, None], 0.0)
+        samples = start + unit[:, None, :] * along[None, :, None]  # (K, S, 2)
+        checked = (along[None, :] >= skip) & (along[None, :] <= lengths[:, None])
+        cells = np.floor((samples - self.origin) / self.resolution).astype(int)
+        inside = np.all((cells >= 0) & (cells < np.array(self.shape)), axis=2)
+        cells = np.where(inside[..., None], cells, 0)
+        hit = self.blocked[cells[..., 0], cells[..., 1]] & inside & checked
+        return ~hit.any(axis=1)
 
     def _nearest_reachable(self, values: np.ndarray,
                            cell: tuple[int, int]) -> tuple[int, int] | None:

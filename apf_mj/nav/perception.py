@@ -13,6 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from apf_mj.nav import compiled
 from apf_mj.nav.params import check_numbers
 
 
@@ -115,6 +116,10 @@ def group_scans(
     Returns:
         Labels per scan, shape (B, N).
     """
+    if compiled.enabled():
+        return compiled.group_scans(_floats(ranges), _floats(points), float(spacing),
+                                    bool(circular), float(params.gap_factor),
+                                    float(params.min_gap))[0]
     runs, n = ranges.shape
     labels = np.full((runs, n), -1, dtype=np.intp)
     hit = np.isfinite(ranges)
@@ -158,6 +163,9 @@ def nearest_per_scan_group(ranges: np.ndarray, labels: np.ndarray
 
     Ties go to the first ray of the obstacle.
     """
+    if compiled.enabled():
+        return compiled.nearest_per_scan_group(_floats(ranges),
+                                               np.ascontiguousarray(labels, dtype=np.intp))
     n = labels.shape[1]
     flat = labels.ravel()
     seen = np.flatnonzero(flat >= 0)
@@ -226,9 +234,18 @@ def grow(points: np.ndarray, position: np.ndarray, yaw: float | np.ndarray, outl
     points = np.asarray(points, dtype=float).reshape(-1, 2)
     position = np.asarray(position, dtype=float)
     centre = position.reshape(1, 2) if position.ndim == 1 else position
+    if compiled.enabled():
+        return compiled.grow(_floats(points), _floats(centre), _floats(yaw).reshape(-1),
+                             float(outline.half_length), float(outline.half_width),
+                             bool(outline.rectangle), float(floor))
     offset = points - centre
     distance = np.hypot(offset[:, 0], offset[:, 1])
     kept = np.maximum(outline.clearance(offset, yaw), floor)
     with np.errstate(invalid="ignore", divide="ignore"):
         scale = np.where(distance > 0, kept / distance, 0.0)
     return centre + offset * scale[:, None]
+
+
+def _floats(values: np.ndarray | float) -> np.ndarray:
+    """``values`` as a C-contiguous float array, the layout the compiled kernels take."""
+    return np.ascontiguousarray(values, dtype=float)

@@ -16,6 +16,7 @@ import numpy as np
 
 from apf_mj.model.robot import Robot
 from apf_mj.model.world import Scenario
+from apf_mj.nav import compiled
 from apf_mj.nav.perception import (
     GroupingParams,
     Percept,
@@ -54,9 +55,30 @@ class RangefinderPerception:
 
     robot: Robot
     grouping: GroupingParams = field(default_factory=GroupingParams)
+    _views: dict[int, tuple[mujoco.MjData, np.ndarray, np.ndarray, np.ndarray]] = field(
+        default_factory=dict, init=False, repr=False, compare=False)
+
+    def _arrays(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``data``'s sensor readings and site frames, as views made once per ``data``.
+
+        The views share ``data``'s memory, so they show every later state; holding ``data``
+        keeps its id from being reused.
+        """
+        views = self._views.get(id(data))
+        if views is None or views[0] is not data:
+            if len(self._views) >= 256:  # a long-lived perception of many runs' data
+                self._views.clear()
+            views = data, data.sensordata, data.site_xpos, data.site_xmat
+            self._views[id(data)] = views
+        return views[1], views[2], views[3]
 
     def scan(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """The current ranges sorted by bearing (N,) [m] and hit points (N, 2) [m]."""
+        if compiled.enabled():
+            robot = self.robot
+            sensordata, site_xpos, site_xmat = self._arrays(data)
+            return compiled.scan(sensordata, robot.ray_adr, robot.ray_cutoff, site_xpos,
+                                 site_xmat, robot.ray_sites)
         ranges = read_ranges(self.robot, data)
         sites = self.robot.ray_sites
         origins = data.site_xpos[sites, :2]
@@ -68,6 +90,12 @@ class RangefinderPerception:
     def sense(self, data: mujoco.MjData) -> Percept:
         """Group the current scan into obstacles."""
         ranges, points = self.scan(data)
+        if compiled.enabled():
+            grouping, robot = self.grouping, self.robot
+            labels, _, nearest = compiled.group_scans(
+                ranges.reshape(1, -1), points.reshape(1, -1, 2), robot.ray_spacing,
+                robot.ray_circular, grouping.gap_factor, grouping.min_gap)
+            return Percept(points[nearest], ranges, labels[0], points)
         labels = group_rays(
             ranges, points, self.robot.ray_spacing, self.robot.ray_circular, self.grouping
         )

@@ -1,0 +1,343 @@
+"""Compiled forms of the per-update kernels, with numba.
+
+The NumPy functions of :mod:`~apf_mj.nav.perception`, :mod:`~apf_mj.nav.fields`,
+:mod:`~apf_mj.nav.drive` and :mod:`~apf_mj.nav.controller` are the readable reference; each
+dispatches its common case to the loop here that computes the same thing in one call, without
+the NumPy calls' overhead per small array. ``tests/test_compiled.py`` ties every kernel to its
+reference.
+
+The same formulas, in the same order, give the same numbers, with one exception: NumPy may
+evaluate ``arctan2`` and ``**`` with SIMD routines (SVML, on CPUs with AVX-512) that differ
+from the C library's in the last bit; these loops use the C library's. Elsewhere (``+ - * /``,
+``sqrt``, ``hypot``, ``sin``, ``cos``, ``%``) the results are bit for bit NumPy's. Sums over a
+run's points run in the points' order, as ``np.bincount`` does.
+
+``cache=True`` keeps the machine code next to this file (or in numba's per-user cache when
+that is read-only), so a run pays for loading it once per process, never for compiling. Set
+``APF_MJ_COMPILED=0`` in the environment, or use :func:`numpy_only`, to run the NumPy forms.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import numpy as np
+from numba import njit
+
+_enabled = os.environ.get("APF_MJ_COMPILED", "1") != "0"
+
+
+def enabled() -> bool:
+    """Whether the NumPy functions dispatch to the compiled kernels."""
+    return _enabled
+
+
+@contextmanager
+def numpy_only() -> Iterator[None]:
+    """Within the block, every function runs its NumPy form (for tests and comparisons)."""
+    global _enabled
+    before, _enabled = _enabled, False
+    try:
+        yield
+    finally:
+        _enabled = before
+
+
+# --- perception -------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def scan(sensordata: np.ndarray, adr: np.ndarray, cutoff: np.ndarray, site_xpos: np.ndarray,
+         site_xmat: np.ndarray, sites: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Ranges (N,) [m], ``inf`` for no hit, and hit points (N, 2) [m], NaN for none.
+
+    Reads the rangefinders at ``adr`` of ``sensordata`` and the ray sites' frames, as
+    :func:`~apf_mj.sim.sensing.read_ranges` and :func:`~apf_mj.nav.perception.hit_points` do.
+    """
+    n = len(adr)
+    ranges = np.empty(n)
+    points = np.empty((n, 2))
+    for i in range(n):
+        raw = sensordata[adr[i]]
+        r = np.inf if (raw < 0 or raw >= cutoff[i]) else raw
+        ranges[i] = r
+        if r == np.inf:
+            points[i, 0] = np.nan
+            points[i, 1] = np.nan
+            continue
+        site = sites[i]
+        dx, dy = site_xmat[site, 2], site_xmat[site, 5]
+        norm = np.sqrt(dx * dx + dy * dy)
+        points[i, 0] = site_xpos[site, 0] + dx / norm * r
+        points[i, 1] = site_xpos[site, 1] + dy / norm * r
+    return ranges, points
+
+
+@njit(cache=True)
+def _label_scan(ranges: np.ndarray, points: np.ndarray, allowed_per_m: float, min_gap: float,
+                circular: bool, labels: np.ndarray) -> int:
+    """Label one scan's rays in place (-1 where free); returns the number of obstacles."""
+    n = len(ranges)
+    labels[:] = -1
+    link = np.zeros(n, dtype=np.bool_)
+    first_break = -1
+    for i in range(n):
+        j = i + 1 if i + 1 < n else 0
+        if ranges[i] != np.inf and ranges[j] != np.inf and (circular or j != 0):
+            dx, dy = points[i, 0] - points[j, 0], points[i, 1] - points[j, 1]
+            gap = np.sqrt(dx * dx + dy * dy)
+            link[i] = gap <= max(min_gap, allowed_per_m * max(ranges[i], ranges[j]))
+        if not link[i] and first_break < 0:
+            first_break = i
+    # Start just after a break, so no obstacle wraps around the scan's end.
+    start = (first_break + 1) % n if first_break >= 0 else 0
+    count, current = 0, -1
+    for k in range(n):
+        ray = (start + k) % n
+        before = ray - 1 if ray > 0 else n - 1
+        if not link[before] or (first_break < 0 and k == 0):
+            current = -1
+        if ranges[ray] != np.inf:
+            if current < 0:
+                current = count
+                count += 1
+            labels[ray] = current
+    return count
+
+
+@njit(cache=True)
+def group_scans(ranges: np.ndarray, points: np.ndarray, spacing: float, circular: bool,
+                gap_factor: float, min_gap: float
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Labels (B, N) and each obstacle's nearest ray: its scan and ray (K,), by scan, label.
+
+    :func:`~apf_mj.nav.perception.group_scans` and
+    :func:`~apf_mj.nav.perception.nearest_per_scan_group` in one pass; ties go to the ray of
+    lowest index.
+    """
+    runs, n = ranges.shape
+    labels = np.empty((runs, n), dtype=np.intp)
+    counts = np.zeros(runs, dtype=np.intp)
+    for b in range(runs):
+        counts[b] = _label_scan(ranges[b], points[b], gap_factor * spacing, min_gap, circular,
+                                labels[b])
+    scan_of, ray_of = _nearest(ranges, labels, counts)
+    return labels, scan_of, ray_of
+
+
+@njit(cache=True)
+def nearest_per_scan_group(ranges: np.ndarray, labels: np.ndarray
+                           ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`~apf_mj.nav.perception.nearest_per_scan_group`: scan and ray of each obstacle."""
+    counts = np.zeros(len(labels), dtype=np.intp)
+    for b in range(len(labels)):
+        for i in range(labels.shape[1]):
+            counts[b] = max(counts[b], labels[b, i] + 1)
+    return _nearest(ranges, labels, counts)
+
+
+@njit(cache=True)
+def _nearest(ranges: np.ndarray, labels: np.ndarray, counts: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """The scan and nearest ray of every label below ``counts`` that some ray has (K,) each."""
+    total = counts.sum()
+    scan_of = np.empty(total, dtype=np.intp)
+    ray_of = np.full(total, -1, dtype=np.intp)
+    offset = 0
+    for b in range(len(labels)):
+        scan_of[offset:offset + counts[b]] = b
+        for i in range(labels.shape[1]):
+            m = labels[b, i]
+            if m >= 0:
+                best = ray_of[offset + m]
+                if best < 0 or ranges[b, i] < ranges[b, best]:
+                    ray_of[offset + m] = i
+        offset += counts[b]
+    seen = ray_of >= 0
+    return scan_of[seen], ray_of[seen]
+
+
+@njit(cache=True)
+def grow(points: np.ndarray, centre: np.ndarray, yaw: np.ndarray, half_length: float,
+         half_width: float, rectangle: bool, floor: float) -> np.ndarray:
+    """:func:`~apf_mj.nav.perception.grow`: ``centre`` (1, 2) or (M, 2), ``yaw`` (1,) or (M,)."""
+    m = len(points)
+    out = np.empty((m, 2))
+    for i in range(m):
+        ci = i if len(centre) > 1 else 0
+        cx, cy = centre[ci, 0], centre[ci, 1]
+        ox, oy = points[i, 0] - cx, points[i, 1] - cy
+        distance = math.hypot(ox, oy)
+        if rectangle:
+            t = yaw[i] if len(yaw) > 1 else yaw[0]
+            c, s = math.cos(t), math.sin(t)
+            x = abs(c * ox + s * oy) - half_length
+            y = abs(-s * ox + c * oy) - half_width
+            clearance = math.hypot(max(x, 0.0), max(y, 0.0))
+        else:
+            clearance = distance - half_length
+        scale = max(clearance, floor) / distance if distance > 0 else 0.0
+        out[i, 0] = cx + ox * scale
+        out[i, 1] = cy + oy * scale
+    return out
+
+
+# --- fields -----------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def _excess(rho: float, rho0: float) -> float:
+    return 1.0 / rho - 1.0 / rho0 if rho <= rho0 else 0.0
+
+
+@njit(cache=True)
+def classic_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: np.ndarray,
+                   k: np.ndarray, eta: np.ndarray, rho0: np.ndarray, min_rho: float
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`~apf_mj.nav.fields.classic_forces`: attractive and repulsive forces (B, 2)."""
+    runs = len(q)
+    attractive = np.empty((runs, 2))
+    repulsive = np.zeros((runs, 2))
+    for b in range(runs):
+        attractive[b, 0] = -k[b] * (q[b, 0] - goal[b, 0])
+        attractive[b, 1] = -k[b] * (q[b, 1] - goal[b, 1])
+    for i in range(len(points)):
+        b = owner[i]
+        dx, dy = q[b, 0] - points[i, 0], q[b, 1] - points[i, 1]
+        rho = max(math.hypot(dx, dy), min_rho)
+        magnitude = eta[b] * _excess(rho, rho0[b]) / (rho * rho)
+        repulsive[b, 0] += magnitude * (dx / rho)
+        repulsive[b, 1] += magnitude * (dy / rho)
+    return attractive, repulsive
+
+
+@njit(cache=True)
+def modified_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: np.ndarray,
+                    k: np.ndarray, d: np.ndarray, eta: np.ndarray, rho0: np.ndarray,
+                    n: np.ndarray, d_obstacle: np.ndarray, d_goal: np.ndarray, min_rho: float
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`~apf_mj.nav.fields.modified_forces`: attractive and repulsive forces (B, 2)."""
+    runs = len(q)
+    attractive = np.empty((runs, 2))
+    away = np.zeros((runs, 2))
+    toward = np.zeros(runs)
+    rho_g = np.empty(runs)
+    for b in range(runs):
+        gx, gy = goal[b, 0] - q[b, 0], goal[b, 1] - q[b, 1]
+        rho_g[b] = math.hypot(gx, gy)
+        pull = k[b] if rho_g[b] <= d[b] else d[b] * k[b] / rho_g[b]
+        attractive[b, 0] = pull * gx
+        attractive[b, 1] = pull * gy
+    for i in range(len(points)):
+        b = owner[i]
+        gx, gy = points[i, 0] - goal[b, 0], points[i, 1] - goal[b, 1]
+        if rho_g[b] <= d_goal[b] and math.hypot(gx, gy) <= d_obstacle[b]:
+            continue  # the repulsion has disappeared (eq. 24-25)
+        dx, dy = q[b, 0] - points[i, 0], q[b, 1] - points[i, 1]
+        rho = max(math.hypot(dx, dy), min_rho)
+        excess = _excess(rho, rho0[b])
+        push = eta[b] * excess * rho_g[b] ** n[b] / (rho * rho)
+        away[b, 0] += push * (dx / rho)
+        away[b, 1] += push * (dy / rho)
+        if rho <= rho0[b]:
+            toward[b] += 0.5 * n[b] * eta[b] * (excess * excess) * rho_g[b] ** (n[b] - 1)
+    repulsive = np.empty((runs, 2))
+    for b in range(runs):
+        ux = (goal[b, 0] - q[b, 0]) / rho_g[b] if rho_g[b] > 0 else 0.0
+        uy = (goal[b, 1] - q[b, 1]) / rho_g[b] if rho_g[b] > 0 else 0.0
+        repulsive[b, 0] = away[b, 0] + toward[b] * ux
+        repulsive[b, 1] = away[b, 1] + toward[b] * uy
+    return attractive, repulsive
+
+
+# --- drive ------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def _stopping_speed(clearance: float, deceleration: float, margin: float) -> float:
+    return math.sqrt(2.0 * deceleration * max(clearance - margin, 0.0))
+
+
+@njit(cache=True)
+def twists(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.ndarray,
+           grown: np.ndarray, owner: np.ndarray, cruise_speed: np.ndarray,
+           heading_gain: np.ndarray, max_yaw_rate: np.ndarray, align_exponent: np.ndarray,
+           approach_gain: np.ndarray, brake_fraction: np.ndarray, stop_margin: np.ndarray,
+           ahead_angle: np.ndarray, min_turn: np.ndarray, max_wheel_accel: np.ndarray,
+           wheel_radius: np.ndarray, rectangle: bool, corner: float
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """The twists of :func:`~apf_mj.nav.controller.steer` before the safety layer (B,) each.
+
+    :func:`~apf_mj.nav.drive.forces_to_twists`, then the stopping limits of the obstacles ahead
+    and, for a rectangle of half-diagonal ``corner`` [m], of its swinging corners.
+    """
+    runs = len(position)
+    v, omega = np.empty(runs), np.empty(runs)
+    nearest_ahead = np.full(runs, np.inf)
+    nearest = np.full(runs, np.inf)
+    for i in range(len(grown)):
+        b = owner[i]
+        ox, oy = grown[i, 0] - position[b, 0], grown[i, 1] - position[b, 1]
+        clearance = math.hypot(ox, oy)
+        bearing = math.atan2(oy, ox) - yaw[b]
+        if abs((bearing + math.pi) % (2.0 * math.pi) - math.pi) <= ahead_angle[b]:
+            nearest_ahead[b] = min(nearest_ahead[b], clearance)
+        nearest[b] = min(nearest[b], clearance)
+    for b in range(runs):
+        fx, fy = force[b, 0], force[b, 1]
+        if fx == 0.0 and fy == 0.0:
+            v[b], omega[b] = 0.0, 0.0
+        else:
+            error = (math.atan2(fy, fx) - yaw[b] + math.pi) % (2.0 * math.pi) - math.pi
+            omega[b] = min(max(heading_gain[b] * error, -max_yaw_rate[b]), max_yaw_rate[b])
+            alignment = max(0.0, math.cos(error)) ** align_exponent[b]
+            distance = math.hypot(goal[b, 0] - position[b, 0], goal[b, 1] - position[b, 1])
+            v[b] = min(cruise_speed[b], approach_gain[b] * distance) * alignment
+        if len(grown) == 0:
+            continue
+        deceleration = brake_fraction[b] * max_wheel_accel[b] * wheel_radius[b]
+        if v[b] > 0:
+            v[b] = min(v[b], _stopping_speed(nearest_ahead[b], deceleration, stop_margin[b]))
+        if rectangle and omega[b] != 0.0:
+            swing = _stopping_speed(nearest[b], deceleration, stop_margin[b]) / corner
+            omega[b] = math.copysign(min(abs(omega[b]), max(swing, min_turn[b])), omega[b])
+    return v, omega
+
+
+@njit(cache=True)
+def wheels(v: np.ndarray, omega: np.ndarray, previous: np.ndarray, dt: float,
+           track_width: np.ndarray, wheel_radius: np.ndarray, max_wheel_speed: np.ndarray,
+           max_wheel_accel: np.ndarray) -> np.ndarray:
+    """Twists to wheel speeds (B, 2) [rad/s], held as :func:`~apf_mj.nav.drive.limit_wheels`."""
+    runs = len(v)
+    out = np.empty((runs, 2))
+    for b in range(runs):
+        half = 0.5 * track_width[b] * omega[b]
+        left = (v[b] - half) / wheel_radius[b]
+        right = (v[b] + half) / wheel_radius[b]
+        _limit(left, right, previous, b, dt, max_wheel_speed[b], max_wheel_accel[b], out)
+    return out
+
+
+@njit(cache=True)
+def limit_wheels(wanted: np.ndarray, previous: np.ndarray, dt: float,
+                 max_wheel_speed: np.ndarray, max_wheel_accel: np.ndarray) -> np.ndarray:
+    """:func:`~apf_mj.nav.drive.limit_wheels`: wheel speeds (B, 2) [rad/s]."""
+    out = np.empty((len(wanted), 2))
+    for b in range(len(wanted)):
+        _limit(wanted[b, 0], wanted[b, 1], previous, b, dt, max_wheel_speed[b],
+               max_wheel_accel[b], out)
+    return out
+
+
+@njit(cache=True)
+def _limit(left: float, right: float, previous: np.ndarray, b: int, dt: float, top: float,
+           accel: float, out: np.ndarray) -> None:
+    peak = max(abs(left), abs(right))
+    scale = top / peak if peak > top else 1.0
+    step = accel * dt
+    out[b, 0] = min(max(left * scale, previous[b, 0] - step), previous[b, 0] + step)
+    out[b, 1] = min(max(right * scale, previous[b, 1] - step), previous[b, 1] + step)

@@ -1,0 +1,202 @@
+"""The compiled kernels agree with their NumPy references, case by case and over whole runs."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from apf_mj.model.resources import builtin_worlds, default_robot, robot_path
+from apf_mj.model.world import load_scenario
+from apf_mj.nav import compiled
+from apf_mj.nav.controller import steer
+from apf_mj.nav.drive import DiffDrive, HeadingParams, limit_wheels
+from apf_mj.nav.fields import ApfParams, classic_forces, modified_forces
+from apf_mj.nav.methods import controller_for
+from apf_mj.nav.perception import (
+    GroupingParams,
+    Outline,
+    group_scans,
+    grow,
+    hit_points,
+    nearest_per_scan_group,
+)
+from apf_mj.nav.safety import SafetyParams
+from apf_mj.nav.stacking import stack
+from apf_mj.sim.loop import RunConfig, run
+from apf_mj.sim.sensing import RangefinderPerception
+
+SEEDS = range(40)
+OUTLINES = [Outline.circle(0.2), Outline(0.3, 0.2, True)]
+
+
+def _both(function, *args):
+    """``function(*args)`` compiled and as NumPy, both."""
+    assert compiled.enabled()
+    fast = function(*args)
+    with compiled.numpy_only():
+        reference = function(*args)
+    return fast, reference
+
+
+def _close(fast, reference) -> None:
+    for a, b in zip(np.atleast_1d(fast), np.atleast_1d(reference), strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
+
+
+def _scans(rng: np.random.Generator, runs: int, n: int, free: float
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """Ranges (runs, n) of a ring of rays in piecewise-smooth worlds, and their hit points."""
+    bearings = np.arange(n) * 2 * math.pi / max(n, 1)
+    directions = np.c_[np.cos(bearings), np.sin(bearings)]
+    ranges = np.empty((runs, n))
+    for b in range(runs):
+        # Runs of similar range (one obstacle each) with jumps and gaps between them.
+        r = rng.uniform(0.2, 4.0)
+        for i in range(n):
+            r = rng.uniform(0.2, 4.0) if rng.random() < 0.15 else r
+            ranges[b, i] = r + rng.normal(0, 0.02)
+        ranges[b, rng.random(n) < free] = np.inf
+    origins = rng.normal(0, 1, (runs, 1, 2)) * np.ones((1, n, 1))
+    points = np.stack([hit_points(origins[b], directions, ranges[b]) for b in range(runs)])
+    return ranges, points.reshape(runs, n, 2)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("n", [0, 1, 2, 7, 36, 360])
+@pytest.mark.parametrize("free", [0.0, 0.3, 1.0])
+def test_grouping_and_nearest_points_are_the_references(seed, n, free):
+    rng = np.random.default_rng(seed)
+    ranges, points = _scans(rng, 3, n, free)
+    params = GroupingParams(gap_factor=rng.uniform(0.5, 4.0), min_gap=rng.uniform(0.01, 0.4))
+    for circular in (True, False):
+        labels, reference = _both(group_scans, ranges, points, 2 * math.pi / max(n, 1),
+                                  circular, params)
+        np.testing.assert_array_equal(labels, reference)
+        assert labels.dtype == reference.dtype
+        for got, want in zip(*_both(nearest_per_scan_group, ranges, labels), strict=True):
+            np.testing.assert_array_equal(got, want)
+
+
+def test_a_wall_seen_all_round_is_one_obstacle_either_way():
+    n = 36
+    ranges = np.full((1, n), 2.0)
+    bearings = np.arange(n) * 2 * math.pi / n
+    points = (2.0 * np.c_[np.cos(bearings), np.sin(bearings)])[None]
+    labels, reference = _both(group_scans, ranges, points, 2 * math.pi / n, True,
+                              GroupingParams())
+    np.testing.assert_array_equal(labels, reference)
+    assert set(labels[0]) == {0}
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("outline", OUTLINES)
+@pytest.mark.parametrize("m", [0, 1, 13])
+def test_growing_is_the_reference(seed, outline, m):
+    rng = np.random.default_rng(seed)
+    points = rng.normal(0, 1.0, (m, 2))
+    position = rng.normal(0, 1.0, 2)
+    if m:
+        points[0] = position  # a point on the centre stays there
+    yaw = rng.uniform(-4, 4)
+    _close(*_both(grow, points, position, yaw, outline))
+    # One robot per point, as a batch grows them.
+    _close(*_both(grow, points, rng.normal(0, 1.0, (m, 2)), rng.uniform(-4, 4, m), outline))
+
+
+def _field_case(rng: np.random.Generator, runs: int, per_run: int):
+    q = rng.normal(0, 2, (runs, 2))
+    goal = q + rng.normal(0, 2, (runs, 2))
+    goal[0] = q[0] if rng.random() < 0.3 else goal[0]  # a robot at its goal
+    owner = np.sort(rng.integers(0, runs, runs * per_run)).astype(np.intp)
+    points = q[owner] + rng.normal(0, 0.5, (len(owner), 2))
+    if len(owner):
+        points[0] = goal[owner[0]]  # a point at the goal
+        points[-1] = q[owner[-1]] + 1e-5  # a point on the robot
+    params = stack([ApfParams(k=rng.uniform(0.1, 1), d=rng.uniform(0.5, 4),
+                              eta=rng.uniform(0.5, 3), rho0=rng.uniform(0.2, 1.5),
+                              d_obstacle=rng.uniform(0, 1), d_goal=rng.uniform(0, 2),
+                              n=rng.choice([0.5, 1.0, 2.0, 3.0])) for _ in range(runs)])
+    return q, goal, points, owner, params
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize(("runs", "per_run"), [(1, 0), (1, 1), (1, 12), (4, 6)])
+@pytest.mark.parametrize("kernel", [classic_forces, modified_forces])
+@pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")  # n < 1 at the goal: NaN in both
+def test_fields_are_the_references(seed, runs, per_run, kernel):
+    case = _field_case(np.random.default_rng(seed), runs, per_run)
+    fast, reference = _both(kernel, *case)
+    _close(fast.attractive, reference.attractive)
+    _close(fast.repulsive, reference.repulsive)
+
+
+def test_a_robot_on_its_goal_feels_no_pull_either_way():
+    q = np.zeros((1, 2))
+    points, owner = np.array([[0.3, 0.0]]), np.zeros(1, dtype=np.intp)
+    for kernel in (classic_forces, modified_forces):
+        fast, reference = _both(kernel, q, q, points, owner, stack([ApfParams()]))
+        assert np.all(fast.attractive == 0.0)
+        _close(fast.repulsive, reference.repulsive)
+
+
+def _drive() -> DiffDrive:
+    return DiffDrive(wheel_radius=0.05, track_width=0.3, max_wheel_speed=12.0,
+                     max_wheel_accel=40.0)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("outline", OUTLINES)
+@pytest.mark.parametrize(("runs", "per_run"), [(1, 0), (1, 1), (1, 20), (3, 8)])
+@pytest.mark.parametrize("safety", [False, True])
+def test_steering_is_the_reference(seed, outline, runs, per_run, safety):
+    rng = np.random.default_rng(seed)
+    position = rng.normal(0, 1, (runs, 2))
+    force = rng.normal(0, 1, (runs, 2))
+    force[0] = 0.0 if rng.random() < 0.2 else force[0]  # no force: no motion
+    yaw = rng.uniform(-4, 4, runs)
+    goal = position + rng.normal(0, 1, (runs, 2))
+    owner = np.sort(rng.integers(0, runs, runs * per_run)).astype(np.intp)
+    grown = position[owner] + rng.normal(0, 0.8, (len(owner), 2))
+    heading = stack([HeadingParams(align_exponent=rng.choice([1.0, 2.0, 3.0]))] * runs)
+    drive = stack([_drive()] * runs)
+    previous = rng.normal(0, 5, (runs, 2))
+    extra = (grown, owner, stack([SafetyParams()] * runs)) if safety else ()
+    fast, reference = _both(steer, force, position, yaw, goal, grown, owner, heading, drive,
+                            outline, previous, 0.02, *extra)
+    for a, b in zip(fast, reference, strict=True):
+        _close(a, b)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_wheel_limits_are_the_reference(seed):
+    rng = np.random.default_rng(seed)
+    wanted, previous = rng.normal(0, 15, (5, 2)), rng.normal(0, 10, (5, 2))
+    _close(*_both(limit_wheels, wanted, previous, 0.02, stack([_drive()] * 5)))
+
+
+def test_a_scan_read_from_mujoco_is_the_reference():
+    scenario = load_scenario(builtin_worlds()["clutter"], default_robot())
+    perception = RangefinderPerception(scenario.robot)
+    data = scenario.make_data()
+    mujoco.mj_forward(scenario.model, data)
+    fast, reference = _both(perception.sense, data)
+    assert np.isfinite(fast.ranges).any() and not np.isfinite(fast.ranges).all()
+    for a, b in zip(fast, reference, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize(("world", "robot", "method"), [
+    ("clutter", "diffbot", "modified"), ("gnron", "diffbot", "classic"),
+    ("clutter", "jackal", "modified")])
+def test_a_run_ends_the_same_way(world, robot, method):
+    def once():
+        scenario = load_scenario(builtin_worlds()[world], robot_path(robot))
+        return run(scenario, controller_for(scenario.robot, method), RunConfig(time_limit=15))
+
+    fast, reference = _both(once)
+    assert fast.status == reference.status
+    assert fast.iterations == reference.iterations
+    assert fast.path_length == pytest.approx(reference.path_length, rel=1e-6)
