@@ -6,6 +6,7 @@ and nothing of MuJoCo (a test enforces it). Modules, along the data path:
 - :mod:`~apf_mj.nav.perception`: ray hits -> obstacle groups -> nearest point per group.
 - :mod:`~apf_mj.nav.fields`: the classic and the modified (paper) potential fields.
 - :mod:`~apf_mj.nav.drive`: force -> twist -> wheel speeds within the limits.
+- :mod:`~apf_mj.nav.safety`: the safety layer under every method's twist.
 - :mod:`~apf_mj.nav.controller`: one controller update, perception to wheels.
 - :mod:`~apf_mj.nav.mapping`, :mod:`~apf_mj.nav.progress`, :mod:`~apf_mj.nav.escape`: the
   ``escape`` navigator's map, stuck detection and planner.
@@ -23,6 +24,7 @@ from apf_mj.nav.mapping import OccupancyGrid
 from apf_mj.nav.methods import METHOD_NAMES, BodyParams, Settings, controller_for, make_controller
 from apf_mj.nav.perception import GroupingParams, Outline, Percept
 from apf_mj.nav.progress import MotionMonitor, ProgressMonitor, StuckDetector
+from apf_mj.nav.safety import SafetyParams, safe_twists
 
 __all__ = [
     "METHOD_NAMES",
@@ -41,6 +43,7 @@ __all__ = [
     "Outline",
     "Percept",
     "ProgressMonitor",
+    "SafetyParams",
     "Settings",
     "StuckDetector",
     "Twist",
@@ -49,4 +52,5 @@ __all__ = [
     "controller_for",
     "make_controller",
     "modified_field",
+    "safe_twists",
 ]
