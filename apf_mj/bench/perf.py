@@ -32,6 +32,7 @@ import numpy as np
 
 from apf_mj.errors import InputError
 from apf_mj.model.world import Scenario, load_scenario
+from apf_mj.nav import controller as controller_module
 from apf_mj.nav.methods import Settings, controller_for
 from apf_mj.sim.loop import Outcome, RunConfig, make_perception, run, step_period
 from apf_mj.sim.sensing import Clearance
@@ -122,18 +123,56 @@ class _Timed:
         return getattr(self._target, attribute)
 
 
+_UPDATE_PARTS = ("grow", "twists", "safe_twists")
+"""The functions of :mod:`apf_mj.nav.controller` that the breakdown times within an update:
+the growing of the obstacle points, the twist and the safety layer. The method's forces (an
+escape's plan included) are timed too; what is left of an update (``update_rest_us``) is the
+wheel limits, the known points and the calls between the parts."""
+
+
+class _TimedFunction:
+    """Calls ``function``, adding up the time it takes."""
+
+    def __init__(self, function: Callable[..., Any]) -> None:
+        self.function, self.seconds = function, 0.0
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        started = time.perf_counter()
+        try:
+            return self.function(*args, **kwargs)
+        finally:
+            self.seconds += time.perf_counter() - started
+
+
 def _breakdown(scenario: Scenario, duration: float, config: RunConfig, method: str,
                settings: Settings) -> dict[str, float]:
-    """Perception and controller (field + drive) time per update [us], from one timed run."""
+    """Perception and controller (field + drive) time per update [us], from one timed run.
+
+    The controller's time is also split: ``update_grow_us``, ``update_forces_us``,
+    ``update_twists_us``, ``update_safe_twists_us`` and ``update_rest_us``.
+    """
     robot = scenario.robot
     controller = controller_for(robot, method, settings)
     probe = Clearance(scenario)
     sensing = _Timed(make_perception(scenario, config, probe, controller.reach), "sense")
     steering = _Timed(controller, "update")
-    run(scenario, steering, _lasting(config, duration),  # type: ignore[arg-type]
-        perception=sensing)
+    parts = {name: _TimedFunction(getattr(controller_module, name)) for name in _UPDATE_PARTS}
+    parts["forces"] = _TimedFunction(controller._forces)
+    controller._forces = parts["forces"]  # type: ignore[method-assign]
+    try:
+        for name in _UPDATE_PARTS:
+            setattr(controller_module, name, parts[name])
+        run(scenario, steering, _lasting(config, duration),  # type: ignore[arg-type]
+            perception=sensing)
+    finally:
+        for name in _UPDATE_PARTS:
+            setattr(controller_module, name, parts[name].function)
+    updates = max(steering.calls, 1)
+    update = 1e6 * steering.seconds / updates
+    split = {f"update_{name}_us": 1e6 * part.seconds / updates for name, part in parts.items()}
     return {"perception_us_per_update": 1e6 * sensing.seconds / sensing.calls,
-            "field_drive_us_per_update": 1e6 * steering.seconds / steering.calls}
+            "field_drive_us_per_update": update, **split,
+            "update_rest_us": update - sum(split.values())}
 
 
 def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
