@@ -122,6 +122,7 @@ class Controller:
             percept: What perception found; its ``points`` are the obstacles' nearest points.
             dt: Time since the previous update [s].
         """
+        assert self.outline is not None  # __post_init__ sets it
         grown = grow(percept.points, position, yaw, self.outline)
         forces, mode, grown = self._forces(position, yaw, goal, grown, percept, dt)
         known = self._known(position, percept)
@@ -195,6 +196,7 @@ def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nda
     """
     v, omega = twists(force, position, yaw, goal, grown, owner, heading, drive, outline)
     if known is not None and safety is not None:
+        assert known_owner is not None  # given with ``known``
         v, omega = safe_twists(v, omega, position, yaw, known, known_owner, outline, drive,
                                safety, dt)
     if compiled.enabled():
