@@ -159,3 +159,80 @@ def test_a_late_viewer_gets_the_start_the_settings_the_scene_and_sim_time():
     # Foxglove's clock: simulated time, broadcast at every update, rising, a second in.
     assert len(times) >= 10 and times == sorted(times) and times[0] >= 1_000_000_000
     assert all(b - a == 20_000_000 for a, b in zip(times, times[1:], strict=False))
+
+
+def _playback_request(command: int, speed: float, request_id: str) -> bytes:
+    """A client's playback control request (foxglove.sdk.v1, binary opcode 3)."""
+    import struct
+
+    rid = request_id.encode()
+    return struct.pack("<BBfBQI", 3, command, speed, 0, 0, len(rid)) + rid
+
+
+def test_the_playback_bar_pauses_resumes_and_speeds_up_a_live_run():
+    import struct
+    import threading
+
+    import foxglove
+
+    from apf_mj.model.resources import builtin_worlds, robot_path
+    from apf_mj.model.world import load_scenario
+    from apf_mj.nav.methods import make_controller
+    from apf_mj.record.live import LiveServer
+    from apf_mj.record.topics import Publisher
+    from apf_mj.sim.loop import RunConfig, run
+
+    scenario = load_scenario(builtin_worlds()["empty"], robot_path("diffbot"))
+    controller = make_controller("modified", scenario.robot.drive, scenario.robot.radius)
+    context = foxglove.Context()
+    publisher = Publisher(context)
+    server = LiveServer(context, port=0, speed=1.0, publisher=publisher, end=3.0)
+    runner = threading.Thread(target=run, args=(scenario, controller, RunConfig(time_limit=3.0),
+                                                [publisher, server]))
+
+    def sim_times(ws, seconds):
+        """Sim times broadcast in the next ``seconds``, and the playback states received."""
+        times, states = [], []
+        until = time.monotonic() + seconds
+        while time.monotonic() < until:
+            try:
+                frame = ws.recv(timeout=0.05)
+            except TimeoutError:
+                continue
+            if isinstance(frame, bytes) and frame[0] == 0x02:
+                times.append(int.from_bytes(frame[1:9], "little") / 1e9)
+            elif isinstance(frame, bytes) and frame[0] == 0x05:
+                status, current, speed = struct.unpack("<BQf", frame[1:14])
+                length = int.from_bytes(frame[15:19], "little")
+                states.append((status, current, speed, frame[19:19 + length].decode()))
+        return times, states
+
+    with connect(f"ws://127.0.0.1:{server.port}", subprotocols=["foxglove.sdk.v1"]) as ws:
+        info = json.loads(ws.recv(timeout=10))
+        assert "playbackControl" in info["capabilities"]
+        assert info["dataStartTime"] == {"sec": 0, "nsec": 0}
+        assert info["dataEndTime"] == {"sec": 3, "nsec": 0}
+        runner.start()
+        try:
+            started = time.monotonic()
+            while time.monotonic() - started < 30:  # the first update may compile kernels
+                times, _ = sim_times(ws, 0.1)
+                if times and times[-1] > 0.1:
+                    break
+            playing, _ = sim_times(ws, 0.4)
+            ws.send(_playback_request(1, 1.0, "pause-1"))
+            _, paused_states = sim_times(ws, 0.15)
+            held, _ = sim_times(ws, 0.5)
+            ws.send(_playback_request(0, 4.0, "play-4x"))
+            _, play_states = sim_times(ws, 0.05)
+            fast, _ = sim_times(ws, 0.4)
+        finally:
+            server.paused = False
+            runner.join(timeout=30)
+    assert len(playing) > 5 and playing == sorted(playing)
+    assert paused_states and paused_states[0][0] == 1 and paused_states[0][3] == "pause-1"
+    assert len(held) <= 1  # paused: the clock stands still
+    assert play_states and play_states[0][0] == 0 and play_states[0][2] == 4.0
+    assert play_states[0][3] == "play-4x"
+    # At 4x: simulated time runs about four times the wall clock.
+    assert fast[-1] - fast[0] > 2.0 * 0.4

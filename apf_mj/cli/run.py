@@ -206,7 +206,8 @@ def _observers(args: argparse.Namespace, world_name: str,
                 raise InputError(f"logs folder {common.DEFAULT_LOGS.resolve()}: cannot be "
                                  f"created ({exc.strerror}); use --out or --no-record") from None
             record = default_path(common.DEFAULT_LOGS, world_name, args.method)
-    live = LiveOptions(args.live_host, args.live_port, args.live_speed) if args.live else None
+    live = (LiveOptions(args.live_host, args.live_port, args.live_speed, end=args.time_limit)
+            if args.live else None)
     if args.live:
         from apf_mj.record.live import check_speed
 

@@ -5,16 +5,30 @@ that offers only the older ``foxglove.websocket.v1`` is refused). It advertises 
 capability and broadcasts simulated time at every update, so Foxglove's clock follows the run.
 A viewer that subscribes after the start is sent the run's latched messages again (the start
 line on ``/log``, ``/run/settings``, the scenes): see :meth:`Publisher.republish`.
+
+Given the run's end (its time limit), the server also advertises playback control, with the run
+from 0 to its end as the playback range: Foxglove's playback bar then pauses and resumes the run
+and changes its speed (a live run cannot seek; a seek is ignored).
 """
 
 from __future__ import annotations
 
+import threading
 import time as wallclock
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import foxglove
-from foxglove.websocket import Capability, ChannelView, Client, ServerListener
+from foxglove.websocket import (
+    Capability,
+    ChannelView,
+    Client,
+    PlaybackCommand,
+    PlaybackControlRequest,
+    PlaybackState,
+    PlaybackStatus,
+    ServerListener,
+)
 
 from apf_mj.errors import InputError
 from apf_mj.model.world import Scenario
@@ -25,17 +39,23 @@ if TYPE_CHECKING:
     from apf_mj.record.topics import Publisher
 
 
-class _LateViewers(ServerListener):
-    """Sends a subscriber the latched message of the topic it subscribes to."""
+class _Listener(ServerListener):
+    """Sends a late subscriber the latched messages; hands playback requests to the server."""
 
-    def __init__(self, publisher: Publisher) -> None:
+    def __init__(self, publisher: Publisher | None, server: LiveServer) -> None:
         self._publisher = publisher
+        self._server = server
 
     def on_subscribe(self, client: Client, channel: ChannelView) -> None:
         from apf_mj.record.topics import LATCHED_TOPICS
 
-        if channel.topic in LATCHED_TOPICS:
+        if self._publisher is not None and channel.topic in LATCHED_TOPICS:
             self._publisher.republish(channel.topic)
+
+    def on_playback_control_request(
+        self, playback_control_request: PlaybackControlRequest
+    ) -> PlaybackState | None:
+        return self._server.control(playback_control_request)
 
 
 MIN_SPEED, MAX_SPEED = 0.01, 1000.0
@@ -61,14 +81,22 @@ class LiveServer:
     Attributes:
         speed: Simulated seconds per wall-clock second; 0 runs as fast as it can.
         stop_when: Asked while pacing; a true answer (a signal's name) ends the wait.
+        paused: Whether a viewer has paused the run.
     """
 
     def __init__(self, context: foxglove.Context, host: str = "127.0.0.1", port: int = 8765,
-                 speed: float = 1.0, publisher: Publisher | None = None) -> None:
+                 speed: float = 1.0, publisher: Publisher | None = None,
+                 end: float | None = None) -> None:
         """Start the server now, so a busy port fails before the run.
 
-        ``publisher``, the run's publisher on ``context``, sends late subscribers the latched
-        messages again; without it they wait for the next periodic ones.
+        Args:
+            context: The run's Foxglove context.
+            host: Address to listen on.
+            port: Port to listen on; 0 picks a free one.
+            speed: Pace of the run.
+            publisher: The run's publisher on ``context``: it sends late subscribers the latched
+                messages again; without it they wait for the next periodic ones.
+            end: The run's time limit [s]; with it, Foxglove's playback bar controls the run.
 
         Raises:
             InputError: The server cannot listen on ``host:port``.
@@ -76,11 +104,15 @@ class LiveServer:
         check_speed(speed)
         self.speed = speed
         self.stop_when: Callable[[], object] | None = None
+        self.paused = False
+        self._lock = threading.Lock()
+        self._time = 0.0
+        span = None if end is None else (0, round(end * 1e9))
         try:
             self._server = foxglove.start_server(
                 name="apf-mj", host=host, port=port, context=context,
-                capabilities=[Capability.Time],
-                server_listener=_LateViewers(publisher) if publisher is not None else None)
+                capabilities=[Capability.Time], playback_time_range=span,
+                server_listener=_Listener(publisher, self))
         except Exception as exc:  # foxglove reports bind failures as RuntimeError
             reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             raise InputError(f"live server {host}:{port}: cannot listen ({reason})") from None
@@ -89,19 +121,57 @@ class LiveServer:
 
     def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
         """Start the real-time clock and Foxglove's at zero."""
-        self._started = wallclock.perf_counter()
+        with self._lock:
+            self._started = wallclock.perf_counter()
+            self._time = 0.0
         self._server.broadcast_time(0)
 
+    def _stopping(self) -> bool:
+        return self.stop_when is not None and bool(self.stop_when())
+
     def on_step(self, info: StepInfo) -> None:
-        """Wait until the wall clock has caught up with simulated time, then broadcast it."""
+        """Wait while paused and until the wall clock has caught up, then broadcast the time."""
+        with self._lock:
+            self._time = info.time
+        while self.paused and not self._stopping():
+            wallclock.sleep(NAP)
         if self.speed > 0:
-            ahead = info.time / self.speed - (wallclock.perf_counter() - self._started)
-            # In short naps, so a stop (SIGINT, SIGTERM) is seen at once.
-            while ahead > 0 and not (self.stop_when is not None and self.stop_when()):
+            # In short naps, so a stop (SIGINT, SIGTERM) or a pause is seen at once.
+            while not self._stopping():
+                with self._lock:
+                    ahead = info.time / self.speed - (wallclock.perf_counter() - self._started)
+                if ahead <= 0 or self.paused:
+                    break
                 wallclock.sleep(min(ahead, NAP))
-                ahead = info.time / self.speed - (wallclock.perf_counter() - self._started)
+            while self.paused and not self._stopping():
+                wallclock.sleep(NAP)
         self._server.broadcast_time(round(info.time * 1e9))
 
+    def control(self, request: PlaybackControlRequest) -> PlaybackState:
+        """Pause, resume or change the speed of the run, as Foxglove's playback bar asks.
+
+        Called on the server's thread. The pacing clock is set anew so that simulated time goes
+        on from where it is at the new speed; a seek is ignored.
+        """
+        with self._lock:
+            speed = request.playback_speed
+            if speed > 0:
+                self.speed = min(max(speed, MIN_SPEED), MAX_SPEED)
+            self.paused = request.playback_command == PlaybackCommand.Pause
+            if self.speed > 0:
+                self._started = wallclock.perf_counter() - self._time / self.speed
+            return self._state(request.request_id)
+
+    def _state(self, request_id: str | None, ended: bool = False) -> PlaybackState:
+        status = PlaybackStatus.Ended if ended else (
+            PlaybackStatus.Paused if self.paused else PlaybackStatus.Playing)
+        return PlaybackState(status=status, current_time=round(self._time * 1e9),
+                             playback_speed=self.speed or 1.0, did_seek=False,
+                             request_id=request_id)
+
     def on_end(self, outcome: Outcome) -> None:
-        """Stop serving."""
+        """Tell the viewers the run has ended and stop serving."""
+        with self._lock:
+            self.paused = False
+            self._server.broadcast_playback_state(self._state(None, ended=True))
         self._server.stop()

@@ -21,11 +21,14 @@ class LiveOptions:
         host: Address to listen on.
         port: Port to listen on; 0 picks a free one.
         speed: Simulated seconds per wall-clock second; 0 runs unpaced [-].
+        end: The run's time limit, the extent of Foxglove's playback bar, which then pauses,
+            resumes and changes the speed of the run; None for no playback control [s].
     """
 
     host: str = "127.0.0.1"
     port: int = 8765
     speed: float = 1.0
+    end: float | None = None
 
 
 @dataclass
@@ -80,7 +83,7 @@ def run_observers(record: Path | None = None, live: LiveOptions | None = None,
 
         try:
             server = LiveServer(context, live.host, live.port, live.speed,
-                                publisher=publisher)
+                                publisher=publisher, end=live.end)
         except BaseException:
             if record is not None:
                 recorder.discard()  # nothing was recorded: leave no partial file behind
