@@ -46,6 +46,22 @@ def _alive(pid: int) -> bool:
     return stat.rsplit(")", 1)[1].split()[0] != "Z"
 
 
+def _cpu(pid: int) -> float:
+    """User and system CPU time of a process so far [clock ticks], 0 if it is gone."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return float(fields[11]) + float(fields[12])
+
+
+def _idle(pid: int) -> bool:
+    """Whether a worker has done some work (imported, run) and now uses no CPU for a second."""
+    before = _cpu(pid)
+    time.sleep(1.0)
+    return before > 20 and _cpu(pid) - before < 3
+
+
 def _wait_for(condition, limit: float = 60.0, what: str = "") -> None:
     deadline = time.monotonic() + limit
     while not condition():
@@ -72,7 +88,8 @@ def test_sigterm_on_bench_ends_its_workers_and_keeps_finished_records(tmp_path):
     try:
         _wait_for(lambda: len(_children(process.pid)) >= 2, what="the bench's workers")
         workers = _children(process.pid)
-        time.sleep(6.0)  # the near world finishes; the far one is still going
+        # The near world's worker goes idle when its run is done; the far one keeps going.
+        _wait_for(lambda: any(_idle(p) for p in workers), what="the near run to finish")
         process.send_signal(signal.SIGTERM)
         _, err = process.communicate(timeout=60)
     finally:
