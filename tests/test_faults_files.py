@@ -162,9 +162,12 @@ def test_concurrent_runs_and_a_killed_run_leave_a_findable_partial_file(tmp_path
     partial = tmp_path / "run.mcap.partial"
     process = _spawn_slow_run(out)
     try:
-        time.sleep(1.5)
         assert main([*RUN, "--out", str(out), "--force"]) == 2
         assert "another process is writing it" in capsys.readouterr().err
+        deadline = time.monotonic() + 30
+        while partial.stat().st_size < 5000:  # a chunk or two on disk
+            assert time.monotonic() < deadline
+            time.sleep(0.1)
     finally:
         process.send_signal(signal.SIGKILL)
         process.communicate(timeout=30)
