@@ -14,11 +14,15 @@ very input, as in ``apf-mj recover X.partial X``, the new one is ``<target>.<pid
 
 from __future__ import annotations
 
-import fcntl
 import os
 import stat
 from collections.abc import Sequence
 from pathlib import Path
+
+try:
+    import fcntl
+except ImportError:  # Windows: the exclusive create alone keeps a second writer out
+    fcntl = None  # type: ignore[assignment]
 
 from apf_mj.errors import InputError
 
@@ -98,6 +102,17 @@ def check_target(target: Path | str, overwrite: bool = False,
     return target
 
 
+def _lock(fd: int) -> bool:
+    """Take an exclusive lock on ``fd`` without waiting; False if another process holds one."""
+    if fcntl is None:
+        return True
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return False
+    return True
+
+
 class OutputFile:
     """A target being written as ``<target>.partial``, locked, and moved into place at the end.
 
@@ -135,12 +150,10 @@ class OutputFile:
             return self._take_over()
         except OSError as exc:
             raise OutputError(f"{self._where()}: cannot be written ({exc.strerror})") from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
+        if not _lock(fd):
             # Another writer created the same partial file a moment ago and holds it.
             os.close(fd)
-            raise OutputBusy(f"{self._where()}: another process is writing it now") from None
+            raise OutputBusy(f"{self._where()}: another process is writing it now")
         return fd
 
     def _take_over(self) -> int:
@@ -153,12 +166,10 @@ class OutputFile:
             fd = os.open(self.partial, os.O_RDWR | os.O_CLOEXEC)
         except OSError as exc:
             raise OutputError(f"{self._where()}: cannot be written ({exc.strerror})") from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
+        if not _lock(fd):
             os.close(fd)
             raise OutputBusy(f"{self._where()}: another process is writing it now "
-                             f"({self.partial} is locked)") from None
+                             f"({self.partial} is locked)")
         if not self._overwrite:
             os.close(fd)
             raise OutputExists(f"{self._where()}: {self.partial} was left by a writer that was "
