@@ -287,6 +287,7 @@ def load_scenario(
             and np.all(np.isfinite(goal))):
         raise ModelError(f"world file {world_path}: the start and goal must be finite")
     _check_support(sites_model, sites_data, start, world_path)
+    del sites_model, sites_data  # a big world's first model goes before the second is made
 
     root = robot_spec.worldbody.first_body()
     if root is None:
