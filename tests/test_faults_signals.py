@@ -173,3 +173,30 @@ def test_a_run_cut_short_by_a_signal_is_not_logged_as_done(tmp_path, monkeypatch
     log = sweep.ResultLog(tmp_path / "runs.jsonl")
     assert sweep.execute([], [], log, "local", 2, None, False) == 1
     assert [r["run_id"] for r in log.read()] == ["b"]
+
+
+def test_sigterm_stops_a_slowly_paced_live_run_at_once(monkeypatch, capsys):
+    import threading
+
+    from apf_mj.record.live import LiveServer
+
+    timers = []
+    real_start = LiveServer.on_start
+
+    def start_then_signal(self, *args):
+        real_start(self, *args)
+        timers.append(threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGTERM)))
+        timers[-1].start()
+
+    monkeypatch.setattr(LiveServer, "on_start", start_then_signal)
+    started = time.perf_counter()
+    try:
+        code = main(["run", "--world", "empty", "--live", "--live-port", "0", "--live-speed",
+                     "0.01", "--no-record"])
+    finally:
+        for timer in timers:
+            timer.cancel()
+    # Not after the 2 s wait for the next update's 20 ms of simulated time.
+    assert code == 143 and time.perf_counter() - started < 1.5
+    # At 1/100 of real time the run had covered 3 ms of its way when the signal came.
+    assert capsys.readouterr().out.startswith("interrupted: empty")
