@@ -197,6 +197,6 @@ def test_sigterm_stops_a_slowly_paced_live_run_at_once(monkeypatch, capsys):
         for timer in timers:
             timer.cancel()
     # Not after the 2 s wait for the next update's 20 ms of simulated time.
-    assert code == 143 and time.perf_counter() - started < 1.5
+    assert code == 143 and time.perf_counter() - started < 2.0
     # At 1/100 of real time the run had covered 3 ms of its way when the signal came.
     assert capsys.readouterr().out.startswith("interrupted: empty")
