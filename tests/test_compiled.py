@@ -11,6 +11,7 @@ import pytest
 from apf_mj.model.resources import builtin_worlds, default_robot, robot_path
 from apf_mj.model.world import load_scenario
 from apf_mj.nav import compiled
+from apf_mj.nav import safety as safety_module
 from apf_mj.nav.controller import steer
 from apf_mj.nav.drive import DiffDrive, HeadingParams, limit_wheels
 from apf_mj.nav.fields import ApfParams, classic_forces, modified_forces
@@ -200,3 +201,24 @@ def test_a_run_ends_the_same_way(world, robot, method):
     assert fast.status == reference.status
     assert fast.iterations == reference.iterations
     assert fast.path_length == pytest.approx(reference.path_length, rel=1e-6)
+
+
+@pytest.mark.parametrize("seed", range(200))
+@pytest.mark.parametrize("outline", OUTLINES)
+def test_the_safety_layer_is_the_reference(seed, outline):
+    rng = np.random.default_rng(seed)
+    runs = int(rng.integers(1, 4))
+    v = rng.uniform(-0.6, 0.8, runs) * (rng.random(runs) < 0.9)
+    omega = rng.uniform(-2.5, 2.5, runs) * (rng.random(runs) < 0.8)
+    position, yaw = rng.normal(0, 1, (runs, 2)), rng.uniform(-4, 4, runs)
+    owner = np.sort(rng.integers(0, runs, int(rng.integers(0, 40)))).astype(np.intp)
+    # Points around each robot, some within its margin, some touching its outline.
+    points = position[owner] + rng.uniform(-0.7, 0.7, (len(owner), 2))
+    params = stack([SafetyParams(safety=int(rng.random() < 0.9)) for _ in range(runs)])
+    drive = stack([_drive()] * runs)
+    fast = compiled.safe_twists_of(v, omega, position, yaw, points, owner, outline, drive,
+                                   params, 0.02, safety_module.SAMPLES)
+    reference = safety_module.safe_twists(v, omega, position, yaw, points, owner, outline,
+                                          drive, params, 0.02)
+    for a, b in zip(fast, reference, strict=True):
+        _close(a, b)

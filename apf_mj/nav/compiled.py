@@ -23,6 +23,7 @@ import math
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -341,3 +342,150 @@ def _limit(left: float, right: float, previous: np.ndarray, b: int, dt: float, t
     step = accel * dt
     out[b, 0] = min(max(left * scale, previous[b, 0] - step), previous[b, 0] + step)
     out[b, 1] = min(max(right * scale, previous[b, 1] - step), previous[b, 1] + step)
+
+
+# --- safety -----------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def _outline_clearance(x: float, y: float, c: float, s: float, half_length: float,
+                       half_width: float, rectangle: bool) -> float:
+    if not rectangle:
+        return np.sqrt(x * x + y * y) - half_length
+    u = max(abs(c * x + s * y) - half_length, 0.0)
+    w = max(abs(-s * x + c * y) - half_width, 0.0)
+    return np.sqrt(u * u + w * w)
+
+
+@njit(cache=True)
+def _free_fraction(px: np.ndarray, py: np.ndarray, owner: np.ndarray, runs: int,
+                   s_need: np.ndarray, th_need: np.ndarray, margin: np.ndarray,
+                   floor: np.ndarray, samples: int, half_length: float, half_width: float,
+                   rectangle: bool) -> np.ndarray:
+    """The free fraction of each run's stopping motion, as ``safety._free_fraction``."""
+    free = np.ones(runs)
+    nearest = np.full(runs, np.inf)
+    for i in range(len(px)):
+        b = owner[i]
+        now = _outline_clearance(px[i], py[i], 1.0, 0.0, half_length, half_width, rectangle)
+        nearest[b] = min(nearest[b], now)
+    # The poses along each run's motion: shift (cx, cy) and turn (ct, st) at each sample.
+    cx, cy = np.empty((runs, samples)), np.empty((runs, samples))
+    ct, st = np.empty((runs, samples)), np.empty((runs, samples))
+    for b in range(runs):
+        for k in range(samples):
+            u = (k + 1) / samples
+            s, th = s_need[b] * u, th_need[b] * u
+            if abs(th) < 1e-6:
+                sinc, cosc = 1.0 - th * th / 6.0, th / 2.0
+            else:
+                sinc, cosc = np.sin(th) / th, (1.0 - np.cos(th)) / th
+            cx[b, k], cy[b, k] = s * sinc, s * cosc
+            ct[b, k], st[b, k] = np.cos(th), np.sin(th)
+    for i in range(len(px)):
+        b = owner[i]
+        first = samples
+        for k in range(samples):
+            later = _outline_clearance(px[i] - cx[b, k], py[i] - cy[b, k], ct[b, k], st[b, k],
+                                       half_length, half_width, rectangle)
+            if later < floor[b] or (later < margin[b] and later < nearest[b] - 1e-3):
+                first = k
+                break
+        free[b] = min(free[b], first / samples)
+    return free
+
+
+@njit(cache=True)
+def _scale_for(fraction: float, dt: float, stop_time: float) -> float:
+    if stop_time > 0:
+        full = dt + 0.5 * stop_time
+        f = (-dt + np.sqrt(dt * dt + 2.0 * stop_time * fraction * full)) / stop_time
+    else:
+        f = fraction
+    return min(max(f, 0.0), 1.0)
+
+
+@njit(cache=True)
+def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.ndarray,
+                points: np.ndarray, owner: np.ndarray, half_length: float, half_width: float,
+                rectangle: bool, circumscribed: float, samples: int, dt: float,
+                safety: np.ndarray, safety_brake: np.ndarray, safety_margin: np.ndarray,
+                safety_floor: np.ndarray, safety_crawl: np.ndarray,
+                max_wheel_accel: np.ndarray, wheel_radius: np.ndarray,
+                track_width: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`~apf_mj.nav.safety.safe_twists`: the safe twists (B,) each.
+
+    ``circumscribed`` is the radius of the circle around the outline [m]; ``samples`` the
+    poses checked along each stopping motion.
+    """
+    runs = len(v)
+    decel, spin_decel = np.empty(runs), np.empty(runs)
+    stop_time, s_need, th_need = np.empty(runs), np.empty(runs), np.empty(runs)
+    for b in range(runs):
+        decel[b] = safety_brake[b] * max_wheel_accel[b] * wheel_radius[b]
+        spin_decel[b] = decel[b] / (0.5 * track_width[b])
+        stop_time[b] = max(abs(v[b]) / decel[b], abs(omega[b]) / spin_decel[b])
+        lasting = dt + 0.5 * stop_time[b]
+        s_need[b], th_need[b] = v[b] * lasting, omega[b] * lasting
+    near = np.zeros(len(points), dtype=np.bool_)
+    for i in range(len(points)):
+        b = owner[i]
+        reach = abs(s_need[b]) + circumscribed + safety_margin[b] + 0.05
+        near[i] = (abs(points[i, 0] - position[b, 0]) <= reach
+                   and abs(points[i, 1] - position[b, 1]) <= reach and safety[b] > 0)
+    if not near.any():
+        return v.copy(), omega.copy()
+    index = np.flatnonzero(near)
+    close = owner[index]
+    px, py = np.empty(len(index)), np.empty(len(index))
+    for j in range(len(index)):
+        i, b = index[j], close[j]
+        ox, oy = points[i, 0] - position[b, 0], points[i, 1] - position[b, 1]
+        c, s = np.cos(yaw[b]), np.sin(yaw[b])
+        px[j] = c * ox + s * oy
+        py[j] = -s * ox + c * oy
+    free = _free_fraction(px, py, close, runs, s_need, th_need, safety_margin, safety_floor,
+                          samples, half_length, half_width, rectangle)
+    out_v, out_omega = np.empty(runs), np.empty(runs)
+    scale = np.empty(runs)
+    crawl = False
+    for b in range(runs):
+        scale[b] = 1.0 if free[b] >= 1.0 else _scale_for(free[b], dt, stop_time[b])
+        out_v[b], out_omega[b] = v[b] * scale[b], omega[b] * scale[b]
+        crawl = crawl or (scale[b] < safety_crawl[b] and omega[b] != 0.0)
+    if crawl:
+        # A turn in place at the commanded rate, as far as turning is free.
+        spin_time = np.abs(omega) / spin_decel
+        spin_free = _free_fraction(px, py, close, runs, np.zeros(runs),
+                                   omega * (dt + 0.5 * spin_time), safety_margin,
+                                   safety_floor, samples, half_length, half_width, rectangle)
+        for b in range(runs):
+            if not (scale[b] < safety_crawl[b] and omega[b] != 0.0):
+                continue
+            spin = 1.0 if spin_free[b] >= 1.0 else _scale_for(spin_free[b], dt, spin_time[b])
+            if spin > scale[b]:
+                out_v[b], out_omega[b] = 0.0, omega[b] * spin
+    return out_v, out_omega
+
+
+def safe_twists_of(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.ndarray,
+                   points: np.ndarray, owner: np.ndarray, outline: Any, drive: Any, params: Any,
+                   dt: float, samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`safe_twists` with the arguments of :func:`~apf_mj.nav.safety.safe_twists`.
+
+    ``outline`` is an :class:`~apf_mj.nav.perception.Outline`; ``drive`` and ``params`` the
+    stacked :class:`~apf_mj.nav.drive.DiffDrive` and
+    :class:`~apf_mj.nav.safety.SafetyParams`; ``samples`` the poses checked along each
+    stopping motion (:data:`~apf_mj.nav.safety.SAMPLES`).
+    """
+    circumscribed = math.hypot(outline.half_length, outline.half_width) \
+        if outline.rectangle else outline.half_length
+    return safe_twists(
+        np.ascontiguousarray(v, dtype=float), np.ascontiguousarray(omega, dtype=float),
+        np.ascontiguousarray(position, dtype=float), np.ascontiguousarray(yaw, dtype=float),
+        np.ascontiguousarray(points, dtype=float).reshape(-1, 2),
+        np.ascontiguousarray(owner, dtype=np.intp), float(outline.half_length),
+        float(outline.half_width), bool(outline.rectangle), float(circumscribed), int(samples),
+        float(dt), params.safety, params.safety_brake, params.safety_margin,
+        params.safety_floor, params.safety_crawl, drive.max_wheel_accel, drive.wheel_radius,
+        drive.track_width)
