@@ -236,3 +236,61 @@ def test_the_playback_bar_pauses_resumes_and_speeds_up_a_live_run():
     assert play_states[0][3] == "play-4x"
     # At 4x: simulated time runs about four times the wall clock.
     assert fast[-1] - fast[0] > 2.0 * 0.4
+
+
+def test_the_parameters_panel_shows_the_settings_and_refuses_changes():
+    import threading
+
+    import foxglove
+
+    from apf_mj.model.resources import builtin_worlds, robot_path
+    from apf_mj.model.world import load_scenario
+    from apf_mj.nav.methods import make_controller
+    from apf_mj.record.live import LiveServer
+    from apf_mj.record.topics import Publisher
+    from apf_mj.sim.loop import RunConfig, run
+
+    scenario = load_scenario(builtin_worlds()["empty"], robot_path("diffbot"))
+    controller = make_controller("modified", scenario.robot.drive, scenario.robot.radius)
+    context = foxglove.Context()
+    publisher = Publisher(context)
+    server = LiveServer(context, port=0, speed=2.0, publisher=publisher)
+    lines = []
+    original_log = publisher.log
+
+    def keep(time_, level, message):
+        lines.append(message)
+        return original_log(time_, level, message)
+
+    publisher.log = keep
+    runner = threading.Thread(target=run, args=(scenario, controller, RunConfig(time_limit=2.0),
+                                                [publisher, server]))
+    runner.start()
+    try:
+        with connect(f"ws://127.0.0.1:{server.port}", subprotocols=["foxglove.sdk.v1"]) as ws:
+            info = json.loads(ws.recv(timeout=10))
+            assert "parameters" in info["capabilities"]
+            while not server.parameters([]):
+                time.sleep(0.05)
+            ws.send(json.dumps({"op": "getParameters", "parameterNames": [], "id": "all"}))
+            ws.send(json.dumps({"op": "setParameters", "id": "set",
+                                "parameters": [{"name": "eta", "value": 9.5}]}))
+            replies = {}
+            until = time.monotonic() + 5
+            while len(replies) < 3 and time.monotonic() < until:
+                frame = ws.recv(timeout=5)
+                if isinstance(frame, str):
+                    message = json.loads(frame)
+                    if message["op"] == "parameterValues" and message.get("id"):
+                        replies[message["id"]] = message
+                    elif message["op"] == "status":
+                        replies["status"] = message
+    finally:
+        runner.join(timeout=30)
+    values = {p["name"]: p["value"] for p in replies["all"]["parameters"]}
+    assert values["eta"] == controller.params.eta and values["rho0"] == controller.params.rho0
+    assert values["cruise_speed"] == controller.heading.cruise_speed
+    after = {p["name"]: p["value"] for p in replies["set"]["parameters"]}
+    assert after["eta"] == controller.params.eta  # refused: the run keeps its settings
+    assert replies["status"]["level"] == 1 and "eta=9.5 refused" in replies["status"]["message"]
+    assert any("eta=9.5 refused from Foxglove" in line for line in lines)  # on /log too

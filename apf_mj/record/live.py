@@ -9,6 +9,10 @@ line on ``/log``, ``/run/settings``, the scenes): see :meth:`Publisher.republish
 Given the run's end (its time limit), the server also advertises playback control, with the run
 from 0 to its end as the playback range: Foxglove's playback bar then pauses and resumes the run
 and changes its speed (a live run cannot seek; a seek is ignored).
+
+The run's settings (the field's, the heading control's and the safety layer's) appear in
+Foxglove's Parameters panel. They are read-only: a value set there is refused with a status
+message and a line on ``/log`` (and so in the recording), and the run goes on as it was.
 """
 
 from __future__ import annotations
@@ -23,11 +27,13 @@ from foxglove.websocket import (
     Capability,
     ChannelView,
     Client,
+    Parameter,
     PlaybackCommand,
     PlaybackControlRequest,
     PlaybackState,
     PlaybackStatus,
     ServerListener,
+    StatusLevel,
 )
 
 from apf_mj.errors import InputError
@@ -56,6 +62,14 @@ class _Listener(ServerListener):
         self, playback_control_request: PlaybackControlRequest
     ) -> PlaybackState | None:
         return self._server.control(playback_control_request)
+
+    def on_get_parameters(self, client: Client, param_names: list[str],
+                          request_id: str | None = None) -> list[Parameter]:
+        return self._server.parameters(param_names)
+
+    def on_set_parameters(self, client: Client, parameters: list[Parameter],
+                          request_id: str | None = None) -> list[Parameter]:
+        return self._server.refuse(parameters)
 
 
 MIN_SPEED, MAX_SPEED = 0.01, 1000.0
@@ -107,11 +121,14 @@ class LiveServer:
         self.paused = False
         self._lock = threading.Lock()
         self._time = 0.0
+        self._publisher = publisher
+        self._settings: dict[str, float] = {}
         span = None if end is None else (0, round(end * 1e9))
         try:
             self._server = foxglove.start_server(
                 name="apf-mj", host=host, port=port, context=context,
-                capabilities=[Capability.Time], playback_time_range=span,
+                capabilities=[Capability.Time, Capability.Parameters],
+                playback_time_range=span,
                 server_listener=_Listener(publisher, self))
         except Exception as exc:  # foxglove reports bind failures as RuntimeError
             reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
@@ -120,11 +137,19 @@ class LiveServer:
         self._started = 0.0
 
     def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
-        """Start the real-time clock and Foxglove's at zero."""
+        """Start the real-time clock and Foxglove's at zero; show the run's settings."""
+        from apf_mj.record.topics import run_settings
+
+        settings = run_settings(scenario, controller, config)
+        values = {name: float(value) for group in ("params", "heading", "safety")
+                  for name, value in settings[group].items()
+                  if isinstance(value, int | float) and not isinstance(value, bool)}
         with self._lock:
             self._started = wallclock.perf_counter()
             self._time = 0.0
+            self._settings = values
         self._server.broadcast_time(0)
+        self._server.publish_parameter_values(self.parameters([]))
 
     def _stopping(self) -> bool:
         return self.stop_when is not None and bool(self.stop_when())
@@ -161,6 +186,29 @@ class LiveServer:
             if self.speed > 0:
                 self._started = wallclock.perf_counter() - self._time / self.speed
             return self._state(request.request_id)
+
+    def parameters(self, names: list[str]) -> list[Parameter]:
+        """The run's settings of ``names`` (every one if empty) as Foxglove parameters."""
+        with self._lock:
+            values = dict(self._settings)
+        wanted = names or list(values)
+        return [Parameter(name, value=values[name]) for name in wanted if name in values]
+
+    def refuse(self, parameters: list[Parameter]) -> list[Parameter]:
+        """Refuse a change of settings: say so on the status line and on ``/log``.
+
+        Returns:
+            Every setting as it is, so that the Parameters panel shows the values in force.
+        """
+        from foxglove.messages import LogLevel
+
+        asked = ", ".join(f"{p.name}={p.get_value()!r}" for p in parameters)
+        message = (f"parameters: {asked} refused from Foxglove: a run keeps the settings it "
+                   "started with (set them with --set NAME=VALUE)")
+        self._server.publish_status(message, StatusLevel.Warning, "apf-mj-parameters")
+        if self._publisher is not None:
+            self._publisher.log(self._time, LogLevel.Warning, message)
+        return self.parameters([])
 
     def _state(self, request_id: str | None, ended: bool = False) -> PlaybackState:
         status = PlaybackStatus.Ended if ended else (
