@@ -3,8 +3,9 @@
 The NumPy functions of :mod:`~apf_mj.nav.perception`, :mod:`~apf_mj.nav.fields`,
 :mod:`~apf_mj.nav.drive` and :mod:`~apf_mj.nav.controller` are the readable reference; each
 dispatches its common case to the loop here that computes the same thing in one call, without
-the NumPy calls' overhead per small array. ``tests/test_compiled.py`` ties every kernel to its
-reference.
+the NumPy calls' overhead per small array. :func:`safe_twists` is the safety layer's
+(:mod:`~apf_mj.nav.safety`), through :func:`safe_twists_of`. ``tests/test_compiled.py`` ties
+every kernel to its reference.
 
 The same formulas, in the same order, give the same numbers, with one exception: NumPy may
 evaluate ``arctan2`` and ``**`` with SIMD routines (SVML, on CPUs with AVX-512) that differ
@@ -12,6 +13,7 @@ from the C library's in the last bit; these loops use the C library's. Elsewhere
 ``sqrt``, ``hypot``, ``sin``, ``cos``, ``%``) the results are bit for bit NumPy's. Sums over a
 run's points run in the points' order, as ``np.bincount`` does.
 
+``error_model="numpy"``: a division by zero gives ``inf`` or NaN, as in NumPy, not an exception.
 ``cache=True`` keeps the machine code next to this file (or in numba's per-user cache when
 that is read-only), so a run pays for loading it once per process, never for compiling. Set
 ``APF_MJ_COMPILED=0`` in the environment, or use :func:`numpy_only`, to run the NumPy forms.
@@ -50,7 +52,7 @@ def numpy_only() -> Iterator[None]:
 # --- perception -------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def scan(sensordata: np.ndarray, adr: np.ndarray, cutoff: np.ndarray, site_xpos: np.ndarray,
          site_xmat: np.ndarray, sites: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Ranges (N,) [m], ``inf`` for no hit, and hit points (N, 2) [m], NaN for none.
@@ -77,7 +79,7 @@ def scan(sensordata: np.ndarray, adr: np.ndarray, cutoff: np.ndarray, site_xpos:
     return ranges, points
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _label_scan(ranges: np.ndarray, points: np.ndarray, allowed_per_m: float, min_gap: float,
                 circular: bool, labels: np.ndarray) -> int:
     """Label one scan's rays in place (-1 where free); returns the number of obstacles."""
@@ -109,7 +111,7 @@ def _label_scan(ranges: np.ndarray, points: np.ndarray, allowed_per_m: float, mi
     return count
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def group_scans(ranges: np.ndarray, points: np.ndarray, spacing: float, circular: bool,
                 gap_factor: float, min_gap: float
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -129,7 +131,7 @@ def group_scans(ranges: np.ndarray, points: np.ndarray, spacing: float, circular
     return labels, scan_of, ray_of
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def nearest_per_scan_group(ranges: np.ndarray, labels: np.ndarray
                            ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`~apf_mj.nav.perception.nearest_per_scan_group`: scan and ray of each obstacle."""
@@ -140,7 +142,7 @@ def nearest_per_scan_group(ranges: np.ndarray, labels: np.ndarray
     return _nearest(ranges, labels, counts)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _nearest(ranges: np.ndarray, labels: np.ndarray, counts: np.ndarray
              ) -> tuple[np.ndarray, np.ndarray]:
     """The scan and nearest ray of every label below ``counts`` that some ray has (K,) each."""
@@ -161,7 +163,7 @@ def _nearest(ranges: np.ndarray, labels: np.ndarray, counts: np.ndarray
     return scan_of[seen], ray_of[seen]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def grow(points: np.ndarray, centre: np.ndarray, yaw: np.ndarray, half_length: float,
          half_width: float, rectangle: bool, floor: float) -> np.ndarray:
     """:func:`~apf_mj.nav.perception.grow`: ``centre`` (1, 2) or (M, 2), ``yaw`` (1,) or (M,)."""
@@ -189,12 +191,12 @@ def grow(points: np.ndarray, centre: np.ndarray, yaw: np.ndarray, half_length: f
 # --- fields -----------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _excess(rho: float, rho0: float) -> float:
     return 1.0 / rho - 1.0 / rho0 if rho <= rho0 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def classic_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: np.ndarray,
                    k: np.ndarray, eta: np.ndarray, rho0: np.ndarray, min_rho: float
                    ) -> tuple[np.ndarray, np.ndarray]:
@@ -215,7 +217,7 @@ def classic_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: n
     return attractive, repulsive
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def modified_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: np.ndarray,
                     k: np.ndarray, d: np.ndarray, eta: np.ndarray, rho0: np.ndarray,
                     n: np.ndarray, d_obstacle: np.ndarray, d_goal: np.ndarray, min_rho: float
@@ -257,12 +259,12 @@ def modified_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: 
 # --- drive ------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _stopping_speed(clearance: float, deceleration: float, margin: float) -> float:
     return math.sqrt(2.0 * deceleration * max(clearance - margin, 0.0))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def twists(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.ndarray,
            grown: np.ndarray, owner: np.ndarray, cruise_speed: np.ndarray,
            heading_gain: np.ndarray, max_yaw_rate: np.ndarray, align_exponent: np.ndarray,
@@ -308,7 +310,7 @@ def twists(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nd
     return v, omega
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def wheels(v: np.ndarray, omega: np.ndarray, previous: np.ndarray, dt: float,
            track_width: np.ndarray, wheel_radius: np.ndarray, max_wheel_speed: np.ndarray,
            max_wheel_accel: np.ndarray) -> np.ndarray:
@@ -323,7 +325,7 @@ def wheels(v: np.ndarray, omega: np.ndarray, previous: np.ndarray, dt: float,
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def limit_wheels(wanted: np.ndarray, previous: np.ndarray, dt: float,
                  max_wheel_speed: np.ndarray, max_wheel_accel: np.ndarray) -> np.ndarray:
     """:func:`~apf_mj.nav.drive.limit_wheels`: wheel speeds (B, 2) [rad/s]."""
@@ -334,7 +336,7 @@ def limit_wheels(wanted: np.ndarray, previous: np.ndarray, dt: float,
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _limit(left: float, right: float, previous: np.ndarray, b: int, dt: float, top: float,
            accel: float, out: np.ndarray) -> None:
     peak = max(abs(left), abs(right))
@@ -347,7 +349,7 @@ def _limit(left: float, right: float, previous: np.ndarray, b: int, dt: float, t
 # --- safety -----------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _outline_clearance(x: float, y: float, c: float, s: float, half_length: float,
                        half_width: float, rectangle: bool) -> float:
     if not rectangle:
@@ -357,7 +359,7 @@ def _outline_clearance(x: float, y: float, c: float, s: float, half_length: floa
     return np.sqrt(u * u + w * w)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _free_fraction(px: np.ndarray, py: np.ndarray, owner: np.ndarray, runs: int,
                    s_need: np.ndarray, th_need: np.ndarray, margin: np.ndarray,
                    floor: np.ndarray, samples: int, half_length: float, half_width: float,
@@ -395,7 +397,7 @@ def _free_fraction(px: np.ndarray, py: np.ndarray, owner: np.ndarray, runs: int,
     return free
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _scale_for(fraction: float, dt: float, stop_time: float) -> float:
     if stop_time > 0:
         full = dt + 0.5 * stop_time
@@ -405,7 +407,7 @@ def _scale_for(fraction: float, dt: float, stop_time: float) -> float:
     return min(max(f, 0.0), 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.ndarray,
                 points: np.ndarray, owner: np.ndarray, half_length: float, half_width: float,
                 rectangle: bool, circumscribed: float, samples: int, dt: float,
