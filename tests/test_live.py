@@ -231,7 +231,7 @@ def test_the_playback_bar_pauses_resumes_and_speeds_up_a_live_run():
             runner.join(timeout=30)
     assert len(playing) > 5 and playing == sorted(playing)
     assert paused_states and paused_states[0][0] == 1 and paused_states[0][3] == "pause-1"
-    assert len(held) <= 1  # paused: the clock stands still
+    assert len(set(held)) <= 1  # paused: the clock stands still (one update may be in flight)
     assert play_states and play_states[0][0] == 0 and play_states[0][2] == 4.0
     assert play_states[0][3] == "play-4x"
     # At 4x: simulated time runs about four times the wall clock.
