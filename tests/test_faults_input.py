@@ -196,9 +196,14 @@ def test_live_speed_is_bounded_and_pacing_sees_a_stop(capsys):
     assert main(["run", "--world", "empty", "--live", "--live-port", "0", "--live-speed",
                  "1e-6", *QUICK]) == 2
     assert "--live-speed: live speed must be 0 (unpaced) or from 0.01" in capsys.readouterr().err
+    from apf_mj.model.world import load_scenario
+    from apf_mj.nav.methods import controller_for
+    from apf_mj.sim.loop import RunConfig
+
+    scenario = load_scenario(builtin_worlds()["empty"], default_robot())
     server = LiveServer(foxglove.Context(), port=0, speed=0.01)
     try:
-        server.on_start(None, None, None)
+        server.on_start(scenario, controller_for(scenario.robot, "modified"), RunConfig())
         server.stop_when = lambda: "SIGTERM"
         started = time.perf_counter()
         server.on_step(SimpleNamespace(time=100.0))  # 10 000 s ahead at this speed

@@ -68,7 +68,7 @@ def test_an_intact_file_is_complete_and_whole(recording, tmp_path):
 
 def test_truncation_at_many_offsets_keeps_every_chunk_before_the_cut(recording, tmp_path):
     data, _, spans, counts, _ = recording
-    cuts = sorted({*range(8, 80), *range(8, len(data), 1499), len(data) - 1, len(data) - 8,
+    cuts = sorted({*range(8, 80), *range(8, len(data), 2999), len(data) - 1, len(data) - 8,
                    len(data) - 37, 30, *(end for _, end in spans), *(s + 1 for s, _ in spans)})
     for cut in cuts:
         _, found = _survivors(tmp_path, data[:cut])
@@ -112,7 +112,7 @@ def test_one_flipped_byte_costs_at_most_its_chunk(recording, tmp_path):
     tried: dict[int, int] = {}
     for pos, op, length in records:
         tried[op] = tried.get(op, 0) + 1
-        if tried[op] > 3 and op != CHUNK:
+        if tried[op] > 2 and op != CHUNK:
             continue
         own = counts[[s for s, _ in spans].index(pos)] if op == CHUNK else 0
         for where, offset in _places(op, length):

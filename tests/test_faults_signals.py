@@ -102,22 +102,27 @@ def test_sigterm_on_bench_ends_its_workers_and_keeps_finished_records(tmp_path):
 
 
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
-def test_sweep_workers_exit_when_their_parent_is_killed(tmp_path):
+@pytest.mark.parametrize("signum", [signal.SIGKILL, signal.SIGTERM])
+def test_no_sweep_worker_outlives_its_sweep(tmp_path, signum):
     suite = _suite(tmp_path)
     process = subprocess.Popen(
         [sys.executable, "-m", "apf_mj", "sweep", "--suite", str(suite), "--methods",
          "modified", "--grid", "eta=1,2", "--jobs", "2", "--time-limit", "1000", "--no-plots",
          "--out", str(tmp_path / "sweep")],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV)
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=ENV)
     try:
         _wait_for(lambda: len(_children(process.pid)) >= 2, what="the sweep's workers")
         workers = _children(process.pid)
         time.sleep(1.0)
-        process.send_signal(signal.SIGKILL)
-        process.wait(timeout=30)
-        _wait_for(lambda: not any(_alive(p) for p in workers), 10.0, "the orphans to exit")
+        process.send_signal(signum)
+        _, err = process.communicate(timeout=30)
+        # SIGKILL: the workers see their parent gone and exit; SIGTERM: the sweep ends them.
+        _wait_for(lambda: not any(_alive(p) for p in workers), 10.0, "the workers to exit")
     finally:
         process.kill()
+    if signum == signal.SIGTERM:
+        assert process.returncode == 143 and "sweep interrupted" in err
+        assert "Traceback" not in err
 
 
 @pytest.mark.parametrize("signum, code, word", [(signal.SIGTERM, 143, "terminated"),
