@@ -256,3 +256,10 @@ def test_a_failing_run_in_a_sweep_is_recorded_once_and_resume_goes_on(write_worl
     assert len(lines) == 2 and statuses[0] == "error" and statuses[1] != "error"
     assert main(["sweep", "--resume", str(out), "--no-plots"]) == 0
     assert "2 done, 0 to run" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("option, value", [("--start", "1e300,0,0"), ("--goal", "0,-1e300")])
+def test_a_start_or_goal_far_beyond_any_world_is_refused(capsys, option, value):
+    assert main(["run", "--world", "empty", option, value, *QUICK]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"apf-mj: error: {option}: ") and "within 10000 m" in err

@@ -283,9 +283,14 @@ def load_scenario(
             raise ModelError(f"world file {world_path}: no 'goal' site and no goal given")
         goal = (goal_site.x, goal_site.y)
 
-    if not (math.isfinite(start.x) and math.isfinite(start.y) and math.isfinite(start.yaw)
-            and np.all(np.isfinite(goal))):
-        raise ModelError(f"world file {world_path}: the start and goal must be finite")
+    for label, where, values in (("start", start_from, (start.x, start.y, start.yaw)),
+                                 ("goal", goal_from, tuple(goal))):
+        if not (all(math.isfinite(v) for v in values)
+                and max(abs(values[0]), abs(values[1])) <= MAX_EXTENT):
+            text = (f"{label} ({', '.join(f'{v:g}' for v in values)}) must be finite and within "
+                    f"{MAX_EXTENT:g} m of the origin")
+            raise PlacementError(text if where is None else f"{where}: {text}", label,
+                                 where is None)
     _check_support(sites_model, sites_data, start, world_path)
     del sites_model, sites_data  # a big world's first model goes before the second is made
 
