@@ -192,6 +192,8 @@ def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
     config = config or RunConfig()
     cases: dict[str, list[CaseResult]] = {k: [] for k in
                                           ("floor", "naive", "full", "full_recording")}
+    # A short loop first, so that no case pays for loading the compiled kernels (0.2-1 s).
+    _loop(scenario, 10 * config.control_period, config, method, settings, None)
     with tempfile.TemporaryDirectory() as folder:
         for i in range(repeats):
             cases["floor"].append(_physics(scenario, duration, config, every=False))
