@@ -263,3 +263,9 @@ def test_a_start_or_goal_far_beyond_any_world_is_refused(capsys, option, value):
     assert main(["run", "--world", "empty", option, value, *QUICK]) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"apf-mj: error: {option}: ") and "within 10000 m" in err
+
+
+def test_world_random_count_is_bounded(tmp_path, capsys):
+    assert main(["world", "random", "--count", "1000000000", "-o", str(tmp_path / "w")]) == 2
+    assert "at most 100,000 worlds" in capsys.readouterr().err
+    assert not (tmp_path / "w").exists()

@@ -46,7 +46,8 @@ def register(commands: argparse._SubParsersAction) -> None:
                                     f"{generators.EDGE_DISTANCE:g} [m], below 0.4 with --layout "
                                     f"(default: 0.25; 0.32 with --layout, so the jackal fits)")
     random_parser.add_argument("--count", type=common.count, default=None, metavar="N",
-                               help="write N worlds (seeds S, S+1, ...) into the folder -o")
+                               help="write N worlds (seeds S, S+1, ...) into the folder -o; "
+                                    "at most 100000")
     random_parser.add_argument("-o", "--out", type=Path, required=True, metavar="FILE",
                                help="world file to write (a folder with --count)")
     common.add_force_option(random_parser, "the world file (with --count: the folder's files)")
@@ -92,6 +93,10 @@ def register(commands: argparse._SubParsersAction) -> None:
                                  "(default: 0.2, the diffbot's footprint)")
 
 
+MAX_COUNT = 100_000
+"""Most worlds one ``world random --count`` writes."""
+
+
 def execute_random(args: argparse.Namespace) -> int:
     """Write one random world, or ``--count`` of them into a folder."""
     given = {} if args.clearance is None else {"clearance": args.clearance}
@@ -122,18 +127,24 @@ def execute_random(args: argparse.Namespace) -> int:
         length = write(out, args.seed)
         print(f"{out}: seed {args.seed}, {what}, free path {length:.2f} m")
         return 0
+    if args.count > MAX_COUNT:
+        raise InputError(f"--count {args.count}: at most {MAX_COUNT:,} worlds at once")
     if out.exists() and not out.is_dir():
         raise InputError(f"-o {out}: is a file (--count writes a folder)")
     if not out.parent.is_dir():
         raise InputError(f"-o {out}: folder {out.parent} does not exist")
-    out.mkdir(exist_ok=True)
     digits = len(str(args.seed + args.count - 1))
-    targets = {seed: out / f"{prefix}_{seed:0{digits}d}.xml"
-               for seed in range(args.seed, args.seed + args.count)}
-    for target in targets.values():  # every file refused before any is written
-        check_target(target, args.force, (), "world file")
-    for seed, target in targets.items():
-        write(target, seed)
+    seeds = range(args.seed, args.seed + args.count)
+
+    def target(seed: int) -> Path:
+        return out / f"{prefix}_{seed:0{digits}d}.xml"
+
+    if out.is_dir():
+        for seed in seeds:  # every file refused before any is written
+            check_target(target(seed), args.force, (), "world file")
+    out.mkdir(exist_ok=True)
+    for seed in seeds:
+        write(target(seed), seed)
     print(f"{out}: {args.count} worlds, seeds {args.seed}..{args.seed + args.count - 1}, "
           f"{what}")
     return 0
