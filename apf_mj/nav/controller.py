@@ -199,8 +199,18 @@ def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nda
         assert known_owner is not None  # given with ``known``
         v, omega = safe_twists(v, omega, position, yaw, known, known_owner, outline, drive,
                                safety, dt)
+    return v, omega, wheel_speeds(v, omega, previous, dt, drive)
+
+
+def wheel_speeds(v: np.ndarray, omega: np.ndarray, previous: np.ndarray, dt: float,
+                 drive: Stack) -> np.ndarray:
+    """The wheel speeds (B, 2) [rad/s] of twists ``v`` [m/s], ``omega`` [rad/s] (B,) each.
+
+    Held within the drive's limits (:func:`~apf_mj.nav.drive.limit_wheels`) from the previous
+    command ``previous`` (B, 2) [rad/s], ``dt`` [s] ago.
+    """
     if compiled.enabled():
-        return v, omega, compiled.wheels(
+        return compiled.wheels(
             np.ascontiguousarray(v, dtype=float), np.ascontiguousarray(omega, dtype=float),
             np.ascontiguousarray(previous, dtype=float), float(dt), drive.track_width,
             drive.wheel_radius, drive.max_wheel_speed, drive.max_wheel_accel)
@@ -208,7 +218,7 @@ def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nda
     wanted = np.empty((len(v), 2))
     wanted[:, 0] = (v - half) / drive.wheel_radius
     wanted[:, 1] = (v + half) / drive.wheel_radius
-    return v, omega, limit_wheels(wanted, previous, dt, drive)
+    return limit_wheels(wanted, previous, dt, drive)
 
 
 def twists(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.ndarray,
