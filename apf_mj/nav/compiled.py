@@ -23,14 +23,31 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Iterator
+import warnings
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import Any
+from typing import Any, TypeVar, cast
 
 import numpy as np
 from numba import njit
 
 _enabled = os.environ.get("APF_MJ_COMPILED", "1") != "0"
+_uncached: list[str] = []
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def _kernel(function: F) -> F:
+    """``njit(cache=True, error_model="numpy")``, uncached where no cache folder is writable."""
+    try:
+        return cast(F, njit(cache=True, error_model="numpy")(function))
+    except RuntimeError:  # numba found no writable folder for its cache
+        if not _uncached:
+            warnings.warn("apf_mj: numba has no writable cache folder, so the kernels compile "
+                          "in every process (seconds); set NUMBA_CACHE_DIR to a writable folder",
+                          RuntimeWarning, stacklevel=2)
+        _uncached.append(function.__name__)
+        return cast(F, njit(error_model="numpy")(function))
 
 
 def enabled() -> bool:
@@ -52,7 +69,7 @@ def numpy_only() -> Iterator[None]:
 # --- perception -------------------------------------------------------------------------
 
 
-@njit(cache=True, error_model="numpy")
+@_kernel
 def scan(sensordata: np.ndarray, adr: np.ndarray, cutoff: np.ndarray, site_xpos: np.ndarray,
          site_xmat: np.ndarray, sites: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Ranges (N,) [m], ``inf`` for no hit, and hit points (N, 2) [m], NaN for none.
@@ -79,7 +96,7 @@ def scan(sensordata: np.ndarray, adr: np.ndarray, cutoff: np.ndarray, site_xpos:
     return ranges, points
 
 
-@njit(cache=True, error_model="numpy")
+@_kernel
 def _label_scan(ranges: np.ndarray, points: np.ndarray, allowed_per_m: float, min_gap: float,
                 circular: bool, labels: np.ndarray) -> int:
     """Label one scan's rays in place (-1 where free); returns the number of obstacles."""
@@ -111,7 +128,7 @@ def _label_scan(ranges: np.ndarray, points: np.ndarray, allowed_per_m: float, mi
     return count
 
 
-@njit(cache=True, error_model="numpy")
+@_kernel
 def group_scans(ranges: np.ndarray, points: np.ndarray, spacing: float, circular: bool,
                 gap_factor: float, min_gap: float
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -131,7 +148,7 @@ def group_scans(ranges: np.ndarray, points: np.ndarray, spacing: float, circular
     return labels, scan_of, ray_of
 
 
-@njit(cache=True, error_model="numpy")
+@_kernel
 def nearest_per_scan_group(ranges: np.ndarray, labels: np.ndarray
                            ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`~apf_mj.nav.perception.nearest_per_scan_group`: scan and ray of each obstacle."""
@@ -142,7 +159,7 @@ def nearest_per_scan_group(ranges: np.ndarray, labels: np.ndarray
     return _nearest(ranges, labels, counts)
 
 
-@njit(cache=True, error_model="numpy")
+@_kernel
 def _nearest(ranges: np.ndarray, labels: np.ndarray, counts: np.ndarray
              ) -> tuple[np.ndarray, np.ndarray]:
     """The scan and nearest ray of every label below ``counts`` that some ray has (K,) each."""
@@ -163,7 +180,7 @@ def _nearest(ranges: np.ndarray, labels: np.ndarray, counts: np.ndarray
     return scan_of[seen], ray_of[seen]
 
 
-@njit(cache=True, error_model="numpy")
+@_kernel
 def grow(points: np.ndarray, centre: np.ndarray, yaw: np.ndarray, half_length: float,
          half_width: float, rectangle: bool, floor: float) -> np.ndarray:
     """:func:`~apf_mj.nav.perception.grow`: ``centre`` (1, 2) or (M, 2), ``yaw`` (1,) or (M,)."""
@@ -191,12 +208,12 @@ def grow(points: np.ndarray, centre: np.ndarray, yaw: np.ndarray, half_length: f
 # --- fields -----------------------------------------------------------------------------
 
 
-@njit(cache=True, error_model="numpy")
+@_kernel
 def _excess(rho: float, rho0: float) -> float:
     return 1.0 / rho - 1.0 / rho0 if rho <= rho0 else 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@_kernel
 def classic_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: np.ndarray,
                    k: np.ndarray, eta: np.ndarray, rho0: np.ndarray, min_rho: float
                    ) -> tuple[np.ndarray, np.ndarray]:
@@ -217,7 +234,7 @@ def classic_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: n
     return attractive, repulsive
 
 
-@njit(cache=True, error_model="numpy")
+@_kernel
 def modified_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: np.ndarray,
                     k: np.ndarray, d: np.ndarray, eta: np.ndarray, rho0: np.ndarray,
                     n: np.ndarray, d_obstacle: np.ndarray, d_goal: np.ndarray, min_rho: float
@@ -259,12 +276,12 @@ def modified_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: 
 # --- drive ------------------------------------------------------------------------------
 
 
-@njit(cache=True, error_model="numpy")
+@_kernel
 def _stopping_speed(clearance: float, deceleration: float, margin: float) -> float:
     return math.sqrt(2.0 * deceleration * max(clearance - margin, 0.0))
 
 
-@njit(cache=True, error_model="numpy")
+@_kernel
 def twists(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.ndarray,
            grown: np.ndarray, owner: np.ndarray, cruise_speed: np.ndarray,
            heading_gain: np.ndarray, max_yaw_rate: np.ndarray, align_exponent: np.ndarray,
@@ -310,7 +327,7 @@ def twists(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nd
     return v, omega
 
 
-@njit(cache=True, error_model="numpy")
+@_kernel
 def wheels(v: np.ndarray, omega: np.ndarray, previous: np.ndarray, dt: float,
            track_width: np.ndarray, wheel_radius: np.ndarray, max_wheel_speed: np.ndarray,
            max_wheel_accel: np.ndarray) -> np.ndarray:
@@ -325,7 +342,7 @@ def wheels(v: np.ndarray, omega: np.ndarray, previous: np.ndarray, dt: float,
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@_kernel
 def limit_wheels(wanted: np.ndarray, previous: np.ndarray, dt: float,
                  max_wheel_speed: np.ndarray, max_wheel_accel: np.ndarray) -> np.ndarray:
     """:func:`~apf_mj.nav.drive.limit_wheels`: wheel speeds (B, 2) [rad/s]."""
@@ -336,7 +353,7 @@ def limit_wheels(wanted: np.ndarray, previous: np.ndarray, dt: float,
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@_kernel
 def _limit(left: float, right: float, previous: np.ndarray, b: int, dt: float, top: float,
            accel: float, out: np.ndarray) -> None:
     peak = max(abs(left), abs(right))
@@ -349,7 +366,7 @@ def _limit(left: float, right: float, previous: np.ndarray, b: int, dt: float, t
 # --- safety -----------------------------------------------------------------------------
 
 
-@njit(cache=True, error_model="numpy")
+@_kernel
 def _outline_clearance(x: float, y: float, c: float, s: float, half_length: float,
                        half_width: float, rectangle: bool) -> float:
     if not rectangle:
@@ -359,7 +376,7 @@ def _outline_clearance(x: float, y: float, c: float, s: float, half_length: floa
     return np.sqrt(u * u + w * w)
 
 
-@njit(cache=True, error_model="numpy")
+@_kernel
 def _free_fraction(px: np.ndarray, py: np.ndarray, owner: np.ndarray, runs: int,
                    s_need: np.ndarray, th_need: np.ndarray, margin: np.ndarray,
                    floor: np.ndarray, samples: int, half_length: float, half_width: float,
@@ -397,7 +414,7 @@ def _free_fraction(px: np.ndarray, py: np.ndarray, owner: np.ndarray, runs: int,
     return free
 
 
-@njit(cache=True, error_model="numpy")
+@_kernel
 def _scale_for(fraction: float, dt: float, stop_time: float) -> float:
     if stop_time > 0:
         full = dt + 0.5 * stop_time
@@ -407,7 +424,7 @@ def _scale_for(fraction: float, dt: float, stop_time: float) -> float:
     return min(max(f, 0.0), 1.0)
 
 
-@njit(cache=True, error_model="numpy")
+@_kernel
 def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.ndarray,
                 points: np.ndarray, owner: np.ndarray, half_length: float, half_width: float,
                 rectangle: bool, circumscribed: float, samples: int, dt: float,
