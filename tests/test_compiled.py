@@ -222,3 +222,19 @@ def test_the_safety_layer_is_the_reference(seed, outline):
                                           drive, params, 0.02)
     for a, b in zip(fast, reference, strict=True):
         _close(a, b)
+
+
+def test_without_a_writable_cache_the_kernels_still_compile(monkeypatch):
+    real = compiled.njit
+
+    def no_cache(**options):
+        if options.get("cache"):
+            raise RuntimeError("cannot cache function: no locator available")
+        return real(**options)
+
+    monkeypatch.setattr(compiled, "njit", no_cache)
+    monkeypatch.setattr(compiled, "_uncached", [])
+    with pytest.warns(RuntimeWarning, match="NUMBA_CACHE_DIR"):
+        twice = compiled._kernel(lambda x: 2.0 * x)
+    assert twice(1.5) == 3.0
+    assert compiled._uncached == ["<lambda>"]
