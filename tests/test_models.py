@@ -203,3 +203,18 @@ def test_jackal_drives_like_a_differential_drive(v, omega):
     assert warned == []
     assert rate == pytest.approx(omega, abs=0.03 * max(abs(omega), 1.0))
     assert speed == pytest.approx(v, abs=0.03 * max(v, 0.1))
+
+
+def test_footprint_height_is_the_geoms_height_whatever_its_shape():
+    import mujoco
+
+    from apf_mj.model.resources import robot_path
+    from apf_mj.model.robot import Robot, footprint_height
+
+    for name in ("diffbot", "jackal"):
+        model = mujoco.MjModel.from_xml_path(str(robot_path(name)))
+        robot = Robot.from_model(model)
+        geom = robot.footprint
+        lower, upper = (model.geom_aabb[geom, 2] - model.geom_aabb[geom, 5],
+                        model.geom_aabb[geom, 2] + model.geom_aabb[geom, 5])
+        assert footprint_height(model, robot) == pytest.approx(upper - lower), name

@@ -14,6 +14,7 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 import skfmm
 
+from apf_mj.model.robot import footprint_height
 from apf_mj.model.world import Obstacle, Scenario
 
 SCORING_RESOLUTION = 0.05
@@ -97,7 +98,7 @@ def shortest_path(scenario: Scenario, radius: float | None = None) -> float:
     """
     lower, upper = world_bounds(scenario)
     model, robot = scenario.model, scenario.robot
-    top = 2.0 * float(model.geom_size[robot.footprint, 1])
+    top = footprint_height(model, robot)
     occupied, origin = floor_plan(scenario.obstacles, lower, upper, SCORING_RESOLUTION,
                                   np.linspace(0.02, top, 4))
     return shortest_path_length(occupied, origin, SCORING_RESOLUTION, scenario.start.xy,

@@ -271,3 +271,11 @@ def _footprint_outline(model: mujoco.MjModel, geom: int, radius: float) -> Outli
     if int(model.geom_type[geom]) == mujoco.mjtGeom.mjGEOM_BOX:
         return Outline(float(size[0]), float(size[1]), True)
     return Outline.circle(radius)
+
+
+def footprint_height(model: mujoco.MjModel, robot: Robot) -> float:
+    """The height of the robot's footprint geom, a cylinder or a box [m]."""
+    size = model.geom_size[robot.footprint]
+    if int(model.geom_type[robot.footprint]) == mujoco.mjtGeom.mjGEOM_BOX:
+        return 2.0 * float(size[2])
+    return 2.0 * float(size[1])

@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 
 from apf_mj.errors import ModelError, PlacementError
-from apf_mj.model.robot import Robot
+from apf_mj.model.robot import Robot, footprint_height
 
 ROBOT_PREFIX = "robot/"
 
@@ -402,8 +402,7 @@ def _check_free(
 
     ``start_from``/``goal_from`` say where a pose came from; None when the caller gave it.
     """
-    fp = robot.footprint
-    height = 2.0 * float(model.geom_size[fp, 1])
+    height = footprint_height(model, robot)
     probe_heights = np.linspace(0.01, height, 4)
     for label, where, xy in (("start", start_from, start.xy), ("goal", goal_from, goal)):
         probes = np.c_[np.tile(xy, (len(probe_heights), 1)), probe_heights]
