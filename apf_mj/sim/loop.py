@@ -221,6 +221,8 @@ class Episode:
         self.min_clearance = math.inf
         self._previous, _ = scenario.robot.pose(self.data)
         self.mode = "field"
+        self.near = math.inf
+        self.guard = _guard_distance(scenario, self.dt)
         self._started = wallclock.perf_counter()
 
     def _monitors(self, config: RunConfig) -> None:
@@ -237,6 +239,7 @@ class Episode:
         distance = math.sqrt(to_goal.dot(to_goal))
         near = self.clearance.nearest(self.data)
         self.min_clearance = min(self.min_clearance, near)
+        self.near = near
         return position, yaw, distance, near
 
     def command(self, wheels: Sequence[float], mode: str) -> None:
@@ -282,6 +285,36 @@ class Episode:
             self.nstep = max(1, left)
         return False
 
+    @property
+    def careful(self) -> bool:
+        """Whether an obstacle is near enough that the robot might touch it this period.
+
+        Then the period is stepped one physics step at a time with a contact check after each
+        (:meth:`step_checked`); farther out no contact can begin before the next update.
+        """
+        return self.near < self.guard
+
+    def step_checked(self, every: bool) -> bool:
+        """Step one control period a physics step at a time; True if the robot touched.
+
+        The same steps as :func:`step_period` (sensors on in the last only, unless ``every``),
+        so the run is the same when nothing is touched.
+        """
+        model, data = self.scenario.model, self.data
+        flags = model.opt.disableflags
+        for k in range(self.nstep):
+            last = k == self.nstep - 1
+            model.opt.disableflags = flags if (every or last) else flags | SENSORS_OFF
+            try:
+                mujoco.mj_step(model, data, 1)
+            finally:
+                model.opt.disableflags = flags
+            hit = self._contacts.hit(data)
+            if hit is not None:
+                return self.end(Status.COLLISION, f"touched {hit} at t={data.time:.3f} s, "
+                                                  "between controller updates")
+        return False
+
     def diverged(self) -> bool:
         """After stepping: whether MuJoCo warned or the state is no longer finite."""
         data = self.data
@@ -314,6 +347,18 @@ class Episode:
 
 SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
 """The ``disableflags`` bit that turns the sensors off for the steps nobody reads."""
+
+
+def _guard_distance(scenario: Scenario, dt: float) -> float:
+    """A clearance beyond which the robot cannot touch anything within one period of ``dt`` [m].
+
+    No point of a differential drive moves faster than a wheel at its limit, times
+    ``1 + 2 r / track`` for a point ``r`` from the centre; the bound is doubled, and a margin
+    covers parts that stick out of the footprint the clearance is measured from.
+    """
+    drive = scenario.robot.drive
+    fastest = drive.max_speed * (1.0 + 2.0 * scenario.robot.radius / drive.track_width)
+    return 2.0 * fastest * dt + 0.05
 
 
 def step_period(model: mujoco.MjModel, data: mujoco.MjData, nstep: int, every: bool = False
@@ -486,10 +531,13 @@ def step_runs(
                     finish(i)
                 else:
                     going.append(i)
-            advance([episodes[i] for i in going], every, pool, threads)
+            careful = [i for i in going if episodes[i].careful]
+            advance([episodes[i] for i in going if not episodes[i].careful], every, pool,
+                    threads)
+            touched = {i for i in careful if episodes[i].step_checked(every)}
             live = []
             for i in going:
-                if episodes[i].diverged():
+                if i in touched or episodes[i].diverged():
                     finish(i)
                 else:
                     live.append(i)
