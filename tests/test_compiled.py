@@ -225,16 +225,26 @@ def test_the_safety_layer_is_the_reference(seed, outline):
 
 
 def test_without_a_writable_cache_the_kernels_still_compile(monkeypatch):
-    real = compiled.njit
+    from numba import njit
 
     def no_cache(**options):
         if options.get("cache"):
             raise RuntimeError("cannot cache function: no locator available")
-        return real(**options)
+        return njit(**options)
 
-    monkeypatch.setattr(compiled, "njit", no_cache)
     monkeypatch.setattr(compiled, "_uncached", [])
     with pytest.warns(RuntimeWarning, match="NUMBA_CACHE_DIR"):
-        twice = compiled._kernel(lambda x: 2.0 * x)
+        twice = compiled._jit(lambda x: 2.0 * x, no_cache)
     assert twice(1.5) == 3.0
     assert compiled._uncached == ["<lambda>"]
+
+
+def test_numba_is_imported_with_the_first_kernel_call_only():
+    import subprocess
+    import sys
+
+    script = ("import sys; import apf_mj.nav, apf_mj.sim; assert 'numba' not in sys.modules; "
+              "import numpy as np; from apf_mj.nav import compiled; "
+              "compiled.limit_wheels(np.ones((1, 2)), np.zeros((1, 2)), 0.02, np.ones(1), "
+              "np.ones(1)); assert 'numba' in sys.modules and not compiled._pending")
+    subprocess.run([sys.executable, "-c", script], check=True)

@@ -21,6 +21,7 @@ that is read-only), so a run pays for loading it once per process, never for com
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import warnings
@@ -29,25 +30,50 @@ from contextlib import contextmanager
 from typing import Any, TypeVar, cast
 
 import numpy as np
-from numba import njit
 
 _enabled = os.environ.get("APF_MJ_COMPILED", "1") != "0"
 _uncached: list[str] = []
+_pending: dict[str, Callable[..., Any]] = {}
 
 F = TypeVar("F", bound=Callable[..., Any])
 
 
 def _kernel(function: F) -> F:
+    """Mark ``function`` as a kernel, compiled with the others at the first call of any.
+
+    numba is imported then, not with this module, so a process that runs no kernel (``apf-mj
+    --help``, a recording's ``info``) does not pay for it.
+    """
+    _pending[function.__name__] = function
+
+    @functools.wraps(function)
+    def first_call(*args: Any) -> Any:
+        _jit_all()
+        return globals()[function.__name__](*args)
+
+    return cast(F, first_call)
+
+
+def _jit_all() -> None:
+    """Replace every kernel of this module by its numba dispatcher."""
+    from numba import njit
+
+    for name, function in list(_pending.items()):
+        globals()[name] = _jit(function, njit)
+        del _pending[name]
+
+
+def _jit(function: Callable[..., Any], njit: Callable[..., Any]) -> Any:
     """``njit(cache=True, error_model="numpy")``, uncached where no cache folder is writable."""
     try:
-        return cast(F, njit(cache=True, error_model="numpy")(function))
+        return njit(cache=True, error_model="numpy")(function)
     except RuntimeError:  # numba found no writable folder for its cache
         if not _uncached:
             warnings.warn("apf_mj: numba has no writable cache folder, so the kernels compile "
                           "in every process (seconds); set NUMBA_CACHE_DIR to a writable folder",
                           RuntimeWarning, stacklevel=2)
         _uncached.append(function.__name__)
-        return cast(F, njit(error_model="numpy")(function))
+        return njit(error_model="numpy")(function)
 
 
 def enabled() -> bool:
