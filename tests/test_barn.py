@@ -96,3 +96,13 @@ def test_bench_barn_runs_the_barn_profile_unless_told_otherwise(barn_data, tmp_p
         assert f"settings profile {expected}" in report and f"Profile: {expected}." in report
         settings = json.loads((out / "runs.json").read_text())["meta"]["settings"]
         assert settings["cruise_speed"] == (1.4 if expected == "barn" else 0.6)
+
+
+def test_the_clock_starts_when_the_robot_has_moved_a_tenth_of_a_metre():
+    import numpy as np
+
+    times = np.array([0.0, 0.5, 1.0, 1.5])
+    positions = np.array([[0.0, 0.0], [0.05, 0.0], [0.0, 0.12], [1.0, 0.0]])
+    assert barn.clock_start(times, positions, np.zeros(2)) == 1.0
+    assert barn.clock_start(times, np.zeros((4, 2)), np.zeros(2)) == 1.5
+    assert barn.clock_start(np.array([]), np.zeros((0, 2)), np.zeros(2)) == 0.0

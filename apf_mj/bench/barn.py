@@ -53,6 +53,30 @@ def optimal_time(cells: np.ndarray) -> float:
     return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1))) / OPTIMAL_SPEED
 
 
+CLOCK_DISTANCE = 0.1
+"""The challenge's clock starts when the robot has moved this far from its start [m]."""
+
+
+def clock_start(times: np.ndarray, positions: np.ndarray, start: np.ndarray,
+                distance: float = CLOCK_DISTANCE) -> float:
+    """When the challenge's clock starts: the first time the robot is ``distance`` from start.
+
+    Args:
+        times: Update times (N,) [s].
+        positions: Robot positions (N, 2) at those times [m].
+        start: The start position (2,) [m].
+        distance: How far the robot must have moved [m].
+
+    Returns:
+        That time [s]; the last time given if the robot never moved so far.
+    """
+    if len(times) == 0:
+        return 0.0
+    moved = np.linalg.norm(np.asarray(positions, dtype=float) - start, axis=1) >= distance
+    index = int(np.argmax(moved)) if moved.any() else len(times) - 1
+    return float(times[index])
+
+
 def score(success: bool, time: float, t_opt: float) -> float:
     """One run's score: success * T_opt / clip(T, 2 T_opt, 8 T_opt) (at most 0.5)."""
     if not success:

@@ -168,7 +168,8 @@ def barn_summary(records: Sequence[dict], methods: Sequence[str]) -> dict[str, d
                 "collision": sum(r["status"] == "collision" for r in chosen) / n if n else 0.0,
                 "timeout": sum(r["status"] not in ("reached", "collision") for r in chosen) / n
                 if n else 0.0,
-                "mean_time": sum(r["sim_time"] for r in good) / len(good) if good else None,
+                "mean_time": sum(r.get("barn_time", r["sim_time"]) for r in good) / len(good)
+                if good else None,
                 "score": sum(r["score"] for r in chosen) / n if n else 0.0,
             }
     return result

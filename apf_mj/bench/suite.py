@@ -20,6 +20,7 @@ from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, TypeVar, overload
 
 import numpy as np
 
@@ -31,7 +32,7 @@ from apf_mj.bench.scoring import (
 )
 from apf_mj.errors import ApfMjError, InputError, ModelError
 from apf_mj.model.floorplan import shortest_path
-from apf_mj.model.resources import builtin_worlds, suite_worlds
+from apf_mj.model.resources import builtin_worlds, suite_names, suite_worlds
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.nav.methods import Settings, controller_for
@@ -69,7 +70,7 @@ class Job:
     world: Path
     robot: Path
     method: str
-    overrides: tuple[tuple[str, str], ...] = ()
+    overrides: tuple[tuple[str, float], ...] = ()
     config: RunConfig = field(default_factory=RunConfig)
     label: str = ""
     optimal_time: float | None = None
@@ -156,10 +157,13 @@ def _record(job: Job, scenario: Scenario, outcome: Outcome, trajectory: _Traject
         world_file=str(job.world),
     )
     if job.optimal_time is not None:
-        from apf_mj.bench.barn import score
+        from apf_mj.bench.barn import clock_start, score
 
-        record.update(optimal_time=job.optimal_time,
-                      score=score(outcome.reached, outcome.sim_time, job.optimal_time))
+        # The challenge times a run from when the robot has moved 0.1 m.
+        moved = clock_start(np.array(trajectory.times), np.array(trajectory.positions),
+                            scenario.start.xy)
+        record.update(optimal_time=job.optimal_time, barn_time=outcome.sim_time - moved,
+                      score=score(outcome.reached, outcome.sim_time - moved, job.optimal_time))
     return record
 
 
@@ -178,7 +182,7 @@ def error_record(job: Job, exc: BaseException) -> dict:
         "start": None, "goal": None, "world_file": str(job.world),
     }
     if job.optimal_time is not None:
-        record.update(optimal_time=job.optimal_time, score=0.0)
+        record.update(optimal_time=job.optimal_time, barn_time=None, score=0.0)
     return record
 
 
@@ -249,7 +253,7 @@ def resolve_suites(names: Sequence[str]) -> list[Path]:
             elif name in builtin_worlds():
                 worlds = [builtin_worlds()[name]]
             else:
-                raise InputError(f"{name}: not a suite (all, basic, paper, traps), "
+                raise InputError(f"{name}: not a suite ({', '.join(suite_names())}), "
                                  "a folder of worlds or a world file")
         for world in worlds:
             if world.resolve() not in {w.resolve() for w in found}:
@@ -257,10 +261,27 @@ def resolve_suites(names: Sequence[str]) -> list[Path]:
     return found
 
 
+_J = TypeVar("_J")
+_R = TypeVar("_R", dict, list[dict])
+
+
+@overload
 def run_jobs(jobs: Sequence[Job], workers: int, progress: bool,
-             runner: Callable[[Job], dict] = run_job,
-             on_result: Callable[[int, dict], None] | None = None,
-             total: int | None = None, costs: Sequence[float] | None = None) -> list[dict]:
+             runner: Callable[[Job], dict] = ...,
+             on_result: Callable[[int, dict], None] | None = ...,
+             total: int | None = ..., costs: Sequence[float] | None = ...) -> list[dict]: ...
+
+
+@overload
+def run_jobs(jobs: Sequence[_J], workers: int, progress: bool, runner: Callable[[_J], _R],
+             on_result: Callable[[int, _R], None] | None = ...,
+             total: int | None = ..., costs: Sequence[float] | None = ...) -> list[_R]: ...
+
+
+def run_jobs(jobs: Sequence[Any], workers: int, progress: bool,
+             runner: Callable[[Any], dict | list[dict]] = run_job,
+             on_result: Callable[[int, Any], None] | None = None,
+             total: int | None = None, costs: Sequence[float] | None = None) -> list[Any]:
     """Run ``jobs`` over ``workers`` processes (in this one if 1), in the order given back.
 
     Args:
@@ -275,7 +296,7 @@ def run_jobs(jobs: Sequence[Job], workers: int, progress: bool,
             jobs to finish are short ones and no worker idles long at the end.
     """
     bar = progress_bar(total or len(jobs)) if progress else None
-    results: list[dict | None] = [None] * len(jobs)
+    results: list[dict | list[dict] | None] = [None] * len(jobs)
     workers = max(1, min(workers, len(jobs)))
     try:
         if workers <= 1:
@@ -515,7 +536,7 @@ def write_outputs(out: Path, plan: BenchPlan, records: Sequence[dict], meta: dic
             name = f"{label}.png" if label.startswith("world_") else f"world_{label}.png"
             plots.plot_world(load_scenario(world, robot), mine, out / name, label)
             pictures[label] = name
-    fields = RUN_FIELDS + (["optimal_time", "score"] if plan.barn else [])
+    fields = RUN_FIELDS + (["optimal_time", "barn_time", "score"] if plan.barn else [])
     report.write_tables(out, records, summary, meta, fields)
     (out / "report.md").write_text(report.markdown(records, summary, meta, methods, pictures))
     return summary

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from apf_mj.cli import common
 from apf_mj.errors import InputError
-from apf_mj.model.resources import shipped_robots
+from apf_mj.model.resources import shipped_robots, suite_names
 from apf_mj.nav.methods import METHOD_NAMES
 from apf_mj.sim.loop import RunConfig
 
@@ -41,7 +41,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--worlds", type=_selection, default=None, metavar="I,J,K",
                         help="with barn: only these world indices (e.g. 0,6,12 or 1-49)")
     parser.add_argument("--suite", action="append", default=None, metavar="NAME_OR_FOLDER",
-                        help="a suite (all, basic, paper, traps), a folder of worlds or a "
+                        help=f"a suite ({', '.join(suite_names())}), a folder of worlds or a "
                              "world file; repeatable (default: all)")
     parser.add_argument("--methods", type=common.methods, default=None,
                         metavar="M1,M2", help=f"comma-separated methods (default: "
