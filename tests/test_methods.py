@@ -122,6 +122,7 @@ def test_controller_for_takes_the_robots_body():
         radius = 0.3
         half_width = 0.1
         outline = Outline(0.25, 0.1, True)
+        max_yaw_rate = float("inf")
 
     controller = controller_for(Body(), "escape", Settings(body=BodyParams(0.0)))
     assert isinstance(controller, EscapeController)
@@ -133,3 +134,20 @@ def test_unknown_method_lists_every_method():
     with pytest.raises(ParameterError, match="unknown method 'bug'; known: classic, modified, "
                                              "escape"):
         make_controller("bug", DRIVE, 0.2)
+
+
+def test_the_robots_own_yaw_limit_caps_the_heading_control():
+    from types import SimpleNamespace
+
+    from apf_mj.nav.drive import DiffDrive, HeadingParams
+    from apf_mj.nav.methods import controller_for
+    from apf_mj.nav.perception import Outline
+
+    drive = DiffDrive(0.1, 0.4, 10.0, 20.0)
+    body = SimpleNamespace(drive=drive, radius=0.3, half_width=0.2,
+                           outline=Outline.circle(0.3), max_yaw_rate=1.5)
+    assert controller_for(body, "modified").heading.max_yaw_rate == 1.5
+    loose = Settings(heading=HeadingParams(max_yaw_rate=1.0))
+    assert controller_for(body, "escape", loose).heading.max_yaw_rate == 1.0
+    body.max_yaw_rate = float("inf")
+    assert controller_for(body, "classic").heading.max_yaw_rate == HeadingParams().max_yaw_rate

@@ -101,9 +101,21 @@ class RobotBody(Protocol):
         """The footprint as an outline centred on ``base_link``."""
         ...
 
+    @property
+    def max_yaw_rate(self) -> float:
+        """The robot's own yaw-rate limit; inf where it sets none [rad/s]."""
+        ...
+
 
 def controller_for(robot: RobotBody, method: str, settings: Settings | None = None) -> Controller:
-    """The controller of ``method`` for ``robot``: :func:`make_controller` with its body."""
+    """The controller of ``method`` for ``robot``: :func:`make_controller` with its body.
+
+    The heading control's yaw rate is held to the robot's own limit where that is lower.
+    """
+    settings = settings or Settings()
+    if robot.max_yaw_rate < settings.heading.max_yaw_rate:
+        heading = dataclasses.replace(settings.heading, max_yaw_rate=robot.max_yaw_rate)
+        settings = dataclasses.replace(settings, heading=heading)
     return make_controller(method, robot.drive, robot.radius, robot.half_width, settings,
                            robot.outline)
 
