@@ -26,7 +26,7 @@ from apf_mj.nav.drive import (
 )
 from apf_mj.nav.fields import FIELDS, ApfParams, Field
 from apf_mj.nav.perception import Outline, Percept, grow
-from apf_mj.nav.safety import SafetyParams, safe_twists
+from apf_mj.nav.safety import SafetyParams, safe_twists, safe_wheels
 from apf_mj.nav.stacking import Stack, stack_one
 
 FieldFunction = Callable[[np.ndarray, np.ndarray, np.ndarray, ApfParams], Field]
@@ -199,7 +199,11 @@ def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nda
         assert known_owner is not None  # given with ``known``
         v, omega = safe_twists(v, omega, position, yaw, known, known_owner, outline, drive,
                                safety, dt)
-    return v, omega, wheel_speeds(v, omega, previous, dt, drive)
+    wheels = wheel_speeds(v, omega, previous, dt, drive)
+    if known is not None and safety is not None:
+        wheels = safe_wheels(wheels, previous, position, yaw, known, known_owner, outline, drive,
+                             safety, dt)
+    return v, omega, wheels
 
 
 def wheel_speeds(v: np.ndarray, omega: np.ndarray, previous: np.ndarray, dt: float,

@@ -39,7 +39,7 @@ from apf_mj.nav.mapping import OccupancyGrid
 from apf_mj.nav.params import check_numbers
 from apf_mj.nav.perception import Percept, grow
 from apf_mj.nav.progress import MotionMonitor, StuckDetector
-from apf_mj.nav.safety import safe_twists
+from apf_mj.nav.safety import safe_twists, safe_wheels
 
 
 @dataclass(frozen=True)
@@ -101,8 +101,8 @@ class EscapeParams:
     map_reach: float = 1.2
 
     def __post_init__(self) -> None:
-        check_numbers(self, non_negative=("comfort", "detour_range", "field_first", "carve",
-                                          "guess_walls", "min_replan", "check_ahead"))
+        check_numbers(self, non_negative=("margin", "comfort", "detour_range", "field_first",
+                                          "carve", "guess_walls", "min_replan", "check_ahead"))
         if self.straightness < 1.0:
             raise ParameterError(f"parameter straightness must be >= 1, got {self.straightness}")
         for name in ("field_first", "guess_walls"):
@@ -182,19 +182,7 @@ class EscapeController(Controller):
         hits = super()._known(position, percept)
         if self.grid is None:
             return hits
-        return np.concatenate([hits, self._remembered(position, self.escape.map_reach)])
-
-    def _remembered(self, position: np.ndarray, reach: float) -> np.ndarray:
-        """Centres of the occupied cells within ``reach`` [m] of ``position``, (K, 2) [m]."""
-        grid = self.grid
-        res = grid.resolution
-        lo = np.maximum(np.floor((position - reach - grid.origin) / res).astype(int), 0)
-        hi = np.minimum(np.ceil((position + reach - grid.origin) / res).astype(int) + 1,
-                        np.array(grid.shape))
-        if np.any(lo >= hi):
-            return np.zeros((0, 2))
-        ii, jj = np.nonzero(grid.occupied[lo[0]:hi[0], lo[1]:hi[1]])
-        return grid.origin + (np.c_[ii + lo[0], jj + lo[1]] + 0.5) * res
+        return np.concatenate([hits, self.grid.points_near(position, self.escape.map_reach)])
 
     # --- one update ------------------------------------------------------------------------
 
@@ -219,8 +207,11 @@ class EscapeController(Controller):
                                self._drive_stack, self._safety_stack, dt)
         half = 0.5 * self.drive.track_width * omega
         wanted = np.c_[(v - half) / self.drive.wheel_radius, (v + half) / self.drive.wheel_radius]
-        wheels = limit_wheels(wanted, np.array([self._wheels], dtype=float), dt,
-                              self._drive_stack)
+        previous = np.array([self._wheels], dtype=float)
+        wheels = safe_wheels(limit_wheels(wanted, previous, dt, self._drive_stack), previous,
+                             position.reshape(1, 2), np.array([yaw]), known,
+                             np.zeros(len(known), dtype=np.intp), self.outline,
+                             self._drive_stack, self._safety_stack, dt)
         self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
         self._last_omega = float(omega[0])
         none = np.zeros(2)

@@ -79,6 +79,7 @@ class OccupancyGrid:
                                    / resolution).astype(int), 1)
         self.evidence = np.zeros(shape, dtype=np.int8)
         self.occupied = np.zeros(shape, dtype=bool)
+        self.surface = np.zeros((*shape, 2), dtype=float)
         self._counts = [np.zeros(shape, dtype=np.int16) for _ in self._discs]
         self.version = 0
 
@@ -126,6 +127,7 @@ class OccupancyGrid:
             pad = ((before[0], max(after[0], 0)), (before[1], max(after[1], 0)))
             self.occupied = np.pad(self.occupied, pad)
             self.evidence = np.pad(self.evidence, pad)
+            self.surface = np.pad(self.surface, (*pad, (0, 0)))
             self._counts = [np.pad(count, pad) for count in self._counts]
             self.origin = lower
             self.version += 1
@@ -136,9 +138,10 @@ class OccupancyGrid:
         Returns:
             How many cells became occupied.
         """
-        cells = self._cells_of(points)
+        cells, points = self._cells_of(points, with_points=True)
         if len(cells) == 0:
             return 0
+        self.surface[cells[:, 0], cells[:, 1]] = points
         cells = self._unique(cells)
         value = self.evidence[cells[:, 0], cells[:, 1]].astype(np.int16)
         self.evidence[cells[:, 0], cells[:, 1]] = np.minimum(np.maximum(value, 0) + HIT, MOST)
@@ -152,13 +155,14 @@ class OccupancyGrid:
         Returns:
             How many cells became occupied.
         """
-        cells = self._cells_of(points)
+        cells, points = self._cells_of(points, with_points=True)
         if len(cells) == 0:
             return 0
-        cells = self._unique(cells)
         unknown = self.evidence[cells[:, 0], cells[:, 1]] == 0
-        self.evidence[cells[unknown, 0], cells[unknown, 1]] = 1
-        return self._settle(cells[unknown])
+        self.surface[cells[unknown, 0], cells[unknown, 1]] = points[unknown]
+        cells = self._unique(cells[unknown])
+        self.evidence[cells[:, 0], cells[:, 1]] = 1
+        return self._settle(cells)
 
     def carve(self, origin: np.ndarray, ends: np.ndarray, short: float) -> int:
         """Rays from ``origin`` (2,) to ``ends`` (K, 2) [m]: the cells they pass lose :data:`PASS`.
@@ -199,23 +203,41 @@ class OccupancyGrid:
                                                            np.maximum(value - PASS, LEAST))
         return -self._settle(cells)
 
+    def points_near(self, position: np.ndarray, reach: float) -> np.ndarray:
+        """Where the occupied cells within ``reach`` [m] of ``position`` were seen, (K, 2) [m].
+
+        Each cell gives the last hit (or guessed point) that marked it, not its centre: a wall's
+        surface, where half a cell makes the difference between clear and touching.
+        """
+        res = self.resolution
+        lo = np.maximum(np.floor((position - reach - self.origin) / res).astype(int), 0)
+        hi = np.minimum(np.ceil((position + reach - self.origin) / res).astype(int) + 1,
+                        np.array(self.shape))
+        if np.any(lo >= hi):
+            return np.zeros((0, 2))
+        ii, jj = np.nonzero(self.occupied[lo[0]:hi[0], lo[1]:hi[1]])
+        return self.surface[ii + lo[0], jj + lo[1]]
+
     def _unique(self, cells: np.ndarray) -> np.ndarray:
         """The distinct cells among ``cells`` (K, 2), by their flat index (a 1D sort is fast)."""
         flat = np.unique(cells[:, 0] * self.shape[1] + cells[:, 1])
         return np.c_[flat // self.shape[1], flat % self.shape[1]]
 
-    def _cells_of(self, points: np.ndarray) -> np.ndarray:
-        """Cells of the finite points (K, 2) [m], growing the grid to hold them with room."""
+    def _cells_of(self, points: np.ndarray, with_points: bool = False):
+        """Cells of the finite points (K, 2) [m], growing the grid to hold them with room.
+
+        With ``with_points``, also the finite points themselves, row for row.
+        """
         points = np.asarray(points, dtype=float).reshape(-1, 2)
         points = points[np.all(np.isfinite(points), axis=1)]
-        if len(points) == 0:
-            return np.zeros((0, 2), dtype=int)
         cells = np.floor((points - self.origin) / self.resolution).astype(int)
         room = int(math.ceil((self.inflation + self.comfort) / self.resolution)) + 1
-        if cells.min() < room or np.any(cells.max(axis=0) >= np.array(self.shape) - room):
+        if len(points) and (cells.min() < room
+                            or np.any(cells.max(axis=0) >= np.array(self.shape) - room)):
             self.fit(points, self.inflation + self.comfort + 2 * self.resolution)
             cells = np.floor((points - self.origin) / self.resolution).astype(int)
-        return cells
+        cells = cells.reshape(-1, 2)
+        return (cells, points) if with_points else cells
 
     def _settle(self, cells: np.ndarray) -> int:
         """Bring ``occupied`` and the counts up to date at ``cells`` after their evidence changed.

@@ -11,10 +11,11 @@ point: it slides along a wall, never into it). The twist is then scaled, curvatu
 its whole stopping motion fits in the free part. If it has to slow to a crawl, a turn in place
 is offered instead, as far as turning is free.
 
-Each update the robot is thus always able to stop short of every point it knows; since the next
-update brakes from a command that was itself stoppable, the invariant carries over from update to
-update (the margin and the reserve between ``safety_brake`` and the wheels' full deceleration pay
-for the servo's lag and for changes of curvature).
+After the wheel limits, :func:`safe_wheels` checks the motion of the wheel command the robot
+will really get; where it is not free, the robot brakes along the arc it is on, which the
+previous update checked. Each update the robot is thus always able to stop short of every point
+it knows, and the invariant carries over from update to update (the margin and the reserve
+between ``safety_brake`` and the wheels' full deceleration pay for the servo's lag).
 """
 
 from __future__ import annotations
@@ -41,8 +42,9 @@ class SafetyParams:
         safety: 1 applies the layer, 0 switches it off (for measuring what it buys) [-].
         safety_brake: Fraction of the wheels' largest deceleration the layer counts on [-].
         safety_margin: Room kept between the outline and any known point [m].
-        safety_floor: The outline never comes closer than this to a known point, even when it
-            already is within ``safety_margin`` and moving away from others [m].
+        safety_floor: Within this of a known point, no motion may bring the outline any closer
+            to anything; within ``safety_margin``, a motion may come closer by at most 1 mm per
+            check (it slides along a wall) [m].
         safety_crawl: Below this fraction of the command's speed, a turn in place is offered
             instead of the scaled arc [-].
     """
@@ -50,7 +52,7 @@ class SafetyParams:
     safety: int = 1
     safety_brake: float = 0.6
     safety_margin: float = 0.04
-    safety_floor: float = 0.01
+    safety_floor: float = 0.02
     safety_crawl: float = 0.2
 
     def __post_init__(self) -> None:
@@ -114,7 +116,9 @@ def _free_fraction(outline: Outline, px: np.ndarray, py: np.ndarray, owner: np.n
     m, f = margin[owner][:, None], floor[owner][:, None]
     # Within the margin, a motion may still go on as long as it comes no closer to anything
     # than the robot already is to its nearest point: it slides along a wall, never into it.
-    blocked = (later < f) | ((later < m) & (later < nearest[owner][:, None] - 1e-3))
+    # Under the floor, nothing may come any closer; a motion away is always free.
+    closest = nearest[owner][:, None]
+    blocked = ((later < f) & (later < closest)) | ((later < m) & (later < closest - 1e-3))
     first = np.where(blocked.any(axis=1), np.argmax(blocked, axis=1), SAMPLES)  # (K,)
     fraction = first / SAMPLES  # the last free sample, as a fraction of the motion
     np.minimum.at(free, owner, fraction)
@@ -168,15 +172,10 @@ def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.
     s_need, th_need = v * lasting, omega * lasting
     circumscribed = math.hypot(outline.half_length, outline.half_width) \
         if outline.rectangle else outline.half_length
-    offsets = points - position[owner]
-    reach = (np.abs(s_need) + circumscribed + params.safety_margin + 0.05)[owner]
-    near = (np.abs(offsets[:, 0]) <= reach) & (np.abs(offsets[:, 1]) <= reach) & on[owner]
-    if not near.any():
+    reach = np.abs(s_need) + circumscribed + params.safety_margin + 0.05
+    px, py, owner = _body_points(points, owner, position, yaw, reach, on)
+    if len(px) == 0:
         return v, omega
-    offsets, owner = offsets[near], owner[near]
-    c, s = np.cos(yaw)[owner], np.sin(yaw)[owner]
-    px = c * offsets[:, 0] + s * offsets[:, 1]
-    py = -s * offsets[:, 0] + c * offsets[:, 1]
     margin, floor = params.safety_margin, params.safety_floor
     free = _free_fraction(outline, px, py, owner, runs, s_need, th_need, margin, floor)
     scale = _scale_for(free, dt, stop_time)
@@ -194,3 +193,63 @@ def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.
         out_v = np.where(better, 0.0, out_v)
         out_omega = np.where(better, omega * spin, out_omega)
     return out_v, out_omega
+
+
+def _body_points(points: np.ndarray, owner: np.ndarray, position: np.ndarray, yaw: np.ndarray,
+                 reach: np.ndarray, on: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The points within ``reach`` (per run) of their run, in its body frame, and their runs."""
+    offsets = points - position[owner]
+    near = (np.abs(offsets[:, 0]) <= reach[owner]) & (np.abs(offsets[:, 1]) <= reach[owner]) \
+        & on[owner]
+    offsets, owner = offsets[near], owner[near]
+    c, s = np.cos(yaw)[owner], np.sin(yaw)[owner]
+    return c * offsets[:, 0] + s * offsets[:, 1], -s * offsets[:, 0] + c * offsets[:, 1], owner
+
+
+def safe_wheels(wheels: np.ndarray, previous: np.ndarray, position: np.ndarray, yaw: np.ndarray,
+                points: np.ndarray, owner: np.ndarray, outline: Outline, drive: Stack,
+                params: Stack, dt: float) -> np.ndarray:
+    """The final check, on the wheel command the robots will really get, shape (B, 2) [rad/s].
+
+    The wheel limits may turn a safe twist into a different motion (a wheel that cannot slow
+    down fast enough bends the arc). Where the motion of ``wheels`` is not wholly free, the
+    robot brakes instead, both wheels at their full deceleration, along the arc it is already
+    on: the stopping motion of the previous command, which was checked an update ago.
+
+    Args:
+        wheels: The limited wheel command, shape (B, 2) [rad/s].
+        previous: The previous command, shape (B, 2) [rad/s].
+        position: Robot centres, shape (B, 2) [m].
+        yaw: Headings, shape (B,) [rad].
+        points: Known obstacle points of every robot, shape (K, 2) [m].
+        owner: Robot index of each point, shape (K,).
+        outline: The robots' outline.
+        drive: :class:`~apf_mj.nav.drive.DiffDrive` stacked over the robots.
+        params: :class:`SafetyParams` stacked over the robots.
+        dt: Control period [s].
+    """
+    on = params.safety > 0
+    if len(points) == 0 or not on.any():
+        return wheels
+    runs = len(wheels)
+    r, track = drive.wheel_radius, drive.track_width
+    v = 0.5 * r * (wheels[:, 0] + wheels[:, 1])
+    omega = r * (wheels[:, 1] - wheels[:, 0]) / track
+    decel = params.safety_brake * drive.max_wheel_accel * r
+    spin_decel = decel / (0.5 * track)
+    stop_time = np.maximum(np.abs(v) / decel, np.abs(omega) / spin_decel)
+    lasting = dt + 0.5 * stop_time
+    circumscribed = math.hypot(outline.half_length, outline.half_width) \
+        if outline.rectangle else outline.half_length
+    reach = np.abs(v) * lasting + circumscribed + params.safety_margin + 0.05
+    px, py, near_owner = _body_points(points, owner, position, yaw, reach, on)
+    free = _free_fraction(outline, px, py, near_owner, runs, v * lasting, omega * lasting,
+                          params.safety_margin, params.safety_floor)
+    blocked = (free < 1.0) & on
+    if not blocked.any():
+        return wheels
+    step = drive.max_wheel_accel * dt
+    peak = np.maximum(np.abs(previous[:, 0]), np.abs(previous[:, 1]))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        keep = np.where(peak > step, 1.0 - step / peak, 0.0)
+    return np.where(blocked[:, None], previous * keep[:, None], wheels)
