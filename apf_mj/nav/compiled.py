@@ -24,6 +24,7 @@ from __future__ import annotations
 import functools
 import math
 import os
+import threading
 import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -34,6 +35,7 @@ import numpy as np
 _enabled = os.environ.get("APF_MJ_COMPILED", "1") != "0"
 _uncached: list[str] = []
 _pending: dict[str, Callable[..., Any]] = {}
+_making = threading.Lock()
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -56,11 +58,14 @@ def _kernel(function: F) -> F:
 
 def _jit_all() -> None:
     """Replace every kernel of this module by its numba dispatcher."""
-    from numba import njit
+    with _making:
+        if not _pending:
+            return
+        from numba import njit
 
-    for name, function in list(_pending.items()):
-        globals()[name] = _jit(function, njit)
-        del _pending[name]
+        for name, function in list(_pending.items()):
+            globals()[name] = _jit(function, njit)
+            del _pending[name]
 
 
 def _jit(function: Callable[..., Any], njit: Callable[..., Any]) -> Any:
@@ -433,7 +438,8 @@ def _free_fraction(px: np.ndarray, py: np.ndarray, owner: np.ndarray, runs: int,
         for k in range(samples):
             later = _outline_clearance(px[i] - cx[b, k], py[i] - cy[b, k], ct[b, k], st[b, k],
                                        half_length, half_width, rectangle)
-            if later < floor[b] or (later < margin[b] and later < nearest[b] - 1e-3):
+            if ((later < floor[b] and later < nearest[b])
+                    or (later < margin[b] and later < nearest[b] - 1e-3)):
                 first = k
                 break
         free[b] = min(free[b], first / samples)
