@@ -222,6 +222,13 @@ def test_the_safety_layer_is_the_reference(seed, outline):
                                           drive, params, 0.02)
     for a, b in zip(fast, reference, strict=True):
         _close(a, b)
+    # The final check of a wheel command: its own motion, else braking along the last one.
+    wheels, previous = rng.normal(0, 8, (runs, 2)), rng.normal(0, 8, (runs, 2))
+    previous[0] = 0.0 if rng.random() < 0.2 else previous[0]
+    _close(compiled.safe_wheels_of(wheels, previous, position, yaw, points, owner, outline,
+                                   drive, params, 0.02, safety_module.SAMPLES),
+           safety_module.safe_wheels(wheels, previous, position, yaw, points, owner, outline,
+                                     drive, params, 0.02))
 
 
 def test_without_a_writable_cache_the_kernels_still_compile(monkeypatch):

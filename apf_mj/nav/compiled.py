@@ -3,9 +3,9 @@
 The NumPy functions of :mod:`~apf_mj.nav.perception`, :mod:`~apf_mj.nav.fields`,
 :mod:`~apf_mj.nav.drive` and :mod:`~apf_mj.nav.controller` are the readable reference; each
 dispatches its common case to the loop here that computes the same thing in one call, without
-the NumPy calls' overhead per small array. :func:`safe_twists` is the safety layer's
-(:mod:`~apf_mj.nav.safety`), through :func:`safe_twists_of`. ``tests/test_compiled.py`` ties
-every kernel to its reference.
+the NumPy calls' overhead per small array. :func:`safe_twists` and :func:`safe_wheels` are the
+safety layer's (:mod:`~apf_mj.nav.safety`), through :func:`safe_twists_of` and
+:func:`safe_wheels_of`. ``tests/test_compiled.py`` ties every kernel to its reference.
 
 The same formulas, in the same order, give the same numbers, with one exception: NumPy may
 evaluate ``arctan2`` and ``**`` with SIMD routines (SVML, on CPUs with AVX-512) that differ
@@ -457,6 +457,28 @@ def _scale_for(fraction: float, dt: float, stop_time: float) -> float:
 
 
 @_kernel
+def _body_points(points: np.ndarray, owner: np.ndarray, position: np.ndarray, yaw: np.ndarray,
+                 reach: np.ndarray, safety: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The points within ``reach`` (B,) of their run, in its body frame (x, y), and their runs."""
+    near = np.zeros(len(points), dtype=np.bool_)
+    for i in range(len(points)):
+        b = owner[i]
+        near[i] = (abs(points[i, 0] - position[b, 0]) <= reach[b]
+                   and abs(points[i, 1] - position[b, 1]) <= reach[b] and safety[b] > 0)
+    index = np.flatnonzero(near)
+    close = owner[index]
+    px, py = np.empty(len(index)), np.empty(len(index))
+    for j in range(len(index)):
+        i, b = index[j], close[j]
+        ox, oy = points[i, 0] - position[b, 0], points[i, 1] - position[b, 1]
+        c, s = np.cos(yaw[b]), np.sin(yaw[b])
+        px[j] = c * ox + s * oy
+        py[j] = -s * ox + c * oy
+    return px, py, close
+
+
+@_kernel
 def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.ndarray,
                 points: np.ndarray, owner: np.ndarray, half_length: float, half_width: float,
                 rectangle: bool, circumscribed: float, samples: int, dt: float,
@@ -478,23 +500,12 @@ def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.
         stop_time[b] = max(abs(v[b]) / decel[b], abs(omega[b]) / spin_decel[b])
         lasting = dt + 0.5 * stop_time[b]
         s_need[b], th_need[b] = v[b] * lasting, omega[b] * lasting
-    near = np.zeros(len(points), dtype=np.bool_)
-    for i in range(len(points)):
-        b = owner[i]
-        reach = abs(s_need[b]) + circumscribed + safety_margin[b] + 0.05
-        near[i] = (abs(points[i, 0] - position[b, 0]) <= reach
-                   and abs(points[i, 1] - position[b, 1]) <= reach and safety[b] > 0)
-    if not near.any():
+    reach = np.empty(runs)
+    for b in range(runs):
+        reach[b] = abs(s_need[b]) + circumscribed + safety_margin[b] + 0.05
+    px, py, close = _body_points(points, owner, position, yaw, reach, safety)
+    if len(px) == 0:
         return v.copy(), omega.copy()
-    index = np.flatnonzero(near)
-    close = owner[index]
-    px, py = np.empty(len(index)), np.empty(len(index))
-    for j in range(len(index)):
-        i, b = index[j], close[j]
-        ox, oy = points[i, 0] - position[b, 0], points[i, 1] - position[b, 1]
-        c, s = np.cos(yaw[b]), np.sin(yaw[b])
-        px[j] = c * ox + s * oy
-        py[j] = -s * ox + c * oy
     free = _free_fraction(px, py, close, runs, s_need, th_need, safety_margin, safety_floor,
                           samples, half_length, half_width, rectangle)
     out_v, out_omega = np.empty(runs), np.empty(runs)
@@ -540,3 +551,61 @@ def safe_twists_of(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: 
         float(dt), params.safety, params.safety_brake, params.safety_margin,
         params.safety_floor, params.safety_crawl, drive.max_wheel_accel, drive.wheel_radius,
         drive.track_width)
+
+
+@_kernel
+def safe_wheels(wheels: np.ndarray, previous: np.ndarray, position: np.ndarray,
+                yaw: np.ndarray, points: np.ndarray, owner: np.ndarray, half_length: float,
+                half_width: float, rectangle: bool, circumscribed: float, samples: int,
+                dt: float, safety: np.ndarray, safety_brake: np.ndarray,
+                safety_margin: np.ndarray, safety_floor: np.ndarray,
+                max_wheel_accel: np.ndarray, wheel_radius: np.ndarray,
+                track_width: np.ndarray) -> np.ndarray:
+    """:func:`~apf_mj.nav.safety.safe_wheels`: the checked wheel command (B, 2) [rad/s].
+
+    Other arguments as :func:`safe_twists`.
+    """
+    runs = len(wheels)
+    s_need, th_need, reach = np.empty(runs), np.empty(runs), np.empty(runs)
+    for b in range(runs):
+        r, track = wheel_radius[b], track_width[b]
+        v = 0.5 * r * (wheels[b, 0] + wheels[b, 1])
+        omega = r * (wheels[b, 1] - wheels[b, 0]) / track
+        decel = safety_brake[b] * max_wheel_accel[b] * r
+        spin_decel = decel / (0.5 * track)
+        lasting = dt + 0.5 * max(abs(v) / decel, abs(omega) / spin_decel)
+        s_need[b], th_need[b] = v * lasting, omega * lasting
+        reach[b] = abs(v) * lasting + circumscribed + safety_margin[b] + 0.05
+    out = wheels.copy()
+    px, py, close = _body_points(points, owner, position, yaw, reach, safety)
+    if len(px) == 0:
+        return out
+    free = _free_fraction(px, py, close, runs, s_need, th_need, safety_margin, safety_floor,
+                          samples, half_length, half_width, rectangle)
+    for b in range(runs):
+        if free[b] < 1.0 and safety[b] > 0:
+            # Brake along the arc the robot is on, both wheels at their full deceleration.
+            step = max_wheel_accel[b] * dt
+            peak = max(abs(previous[b, 0]), abs(previous[b, 1]))
+            keep = 1.0 - step / peak if peak > step else 0.0
+            out[b, 0], out[b, 1] = previous[b, 0] * keep, previous[b, 1] * keep
+    return out
+
+
+def safe_wheels_of(wheels: np.ndarray, previous: np.ndarray, position: np.ndarray,
+                   yaw: np.ndarray, points: np.ndarray, owner: np.ndarray, outline: Any,
+                   drive: Any, params: Any, dt: float, samples: int) -> np.ndarray:
+    """:func:`safe_wheels` with the arguments of :func:`~apf_mj.nav.safety.safe_wheels`.
+
+    Arguments as :func:`safe_twists_of`.
+    """
+    circumscribed = math.hypot(outline.half_length, outline.half_width) \
+        if outline.rectangle else outline.half_length
+    return safe_wheels(
+        np.ascontiguousarray(wheels, dtype=float), np.ascontiguousarray(previous, dtype=float),
+        np.ascontiguousarray(position, dtype=float), np.ascontiguousarray(yaw, dtype=float),
+        np.ascontiguousarray(points, dtype=float).reshape(-1, 2),
+        np.ascontiguousarray(owner, dtype=np.intp), float(outline.half_length),
+        float(outline.half_width), bool(outline.rectangle), float(circumscribed), int(samples),
+        float(dt), params.safety, params.safety_brake, params.safety_margin,
+        params.safety_floor, drive.max_wheel_accel, drive.wheel_radius, drive.track_width)
