@@ -139,3 +139,21 @@ def test_every_method_runs_under_the_layer(method):
                              default_robot())
     controller = controller_for(scenario.robot, method, Settings())
     assert controller.safety == SafetyParams()
+
+
+def test_the_wheel_check_brakes_along_the_arc_when_the_limited_command_is_not_free():
+    from apf_mj.nav.safety import safe_wheels
+
+    previous = np.array([[16.0, 16.0]])  # 0.8 m/s straight ahead
+    wall = np.array([[0.3, y] for y in np.linspace(-1, 1, 41)])
+    owner = np.zeros(len(wall), dtype=np.intp)
+    # A command bending left, which the wheel limits leave fast: not free; brake straight.
+    wheels = safe_wheels(np.array([[15.2, 16.8]]), previous, np.zeros((1, 2)), np.zeros(1),
+                         wall, owner, CIRCLE, stack_one(DRIVE), stack_one(SafetyParams()), DT)
+    step = DRIVE.max_wheel_accel * DT
+    np.testing.assert_allclose(wheels, [[16.0 - step, 16.0 - step]])
+    # With the wall far away the command stands.
+    far = wall + [5.0, 0.0]
+    kept = safe_wheels(np.array([[15.2, 16.8]]), previous, np.zeros((1, 2)), np.zeros(1), far,
+                       owner, CIRCLE, stack_one(DRIVE), stack_one(SafetyParams()), DT)
+    np.testing.assert_allclose(kept, [[15.2, 16.8]])

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -117,6 +118,8 @@ class EscapeController(Controller):
 
     Attributes:
         escape: Settings of the escape.
+
+    After a run, ``plans`` counts the plans made and ``plan_seconds`` the wall time they took.
     """
 
     escape: EscapeParams = field(default_factory=EscapeParams)
@@ -137,6 +140,7 @@ class EscapeController(Controller):
         self.mode = "field"
         self.reason = ""
         self.plans = 0
+        self.plan_seconds = 0.0
         self._tick = 0
         self._time = 0.0
         self._detector = StuckDetector(self.escape.stuck_window, self.escape.stuck_progress)
@@ -324,6 +328,7 @@ class EscapeController(Controller):
         return bool(blocked[cells[:, 0], cells[:, 1]].any())
 
     def _plan(self, position: np.ndarray, goal: np.ndarray) -> None:
+        started = time.perf_counter()
         grid = self.grid
         grid.fit(np.asarray(position).reshape(1, 2), self.escape.map_margin)
         self._closed = [(spot, until) for spot, until in self._closed if until > self._time]
@@ -339,6 +344,7 @@ class EscapeController(Controller):
             grid.evidence[c] = value
         grid._settle(cells)
         self.plans += 1
+        self.plan_seconds += time.perf_counter() - started
         self._planned_at, self._planned_version = self._time, grid.version
 
     def _carrot(self, position: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray | None, float]:
