@@ -201,6 +201,7 @@ def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nda
                                safety, dt)
     wheels = wheel_speeds(v, omega, previous, dt, drive)
     if known is not None and safety is not None:
+        assert known_owner is not None  # given with ``known``
         wheels = safe_wheels(wheels, previous, position, yaw, known, known_owner, outline, drive,
                              safety, dt)
     return v, omega, wheels
