@@ -363,9 +363,14 @@ class EscapeController(Controller):
             self._carrot_at = None
             return None, math.inf
         way, remaining = found
-        # The farthest point of the way ahead in plain sight: the pull never cuts a corner.
-        seen = np.flatnonzero(grid.clear_line(position, way, self.radius))
-        carrot = way[seen[-1]] if len(seen) else way[min(len(way) - 1, 3)]
+        # The farthest point of the way ahead in plain sight, with room to the walls where
+        # there is room: the pull never cuts a corner.
+        carrot = way[min(len(way) - 1, 3)]
+        for band in (1, 0):
+            seen = np.flatnonzero(grid.clear_line(position, way, self.radius, band))
+            if len(seen) and seen[-1] > 0:
+                carrot = way[seen[-1]]
+                break
         if float(np.linalg.norm(goal - position)) <= esc.lookahead:
             carrot = goal
         self._carrot_at = carrot

@@ -402,10 +402,13 @@ class OccupancyGrid:
             cells.append(here)
         return self.origin + (np.array(cells, dtype=float) + 0.5) * self.resolution, remaining
 
-    def clear_line(self, start: np.ndarray, ends: np.ndarray, skip: float = 0.0) -> np.ndarray:
+    def clear_line(self, start: np.ndarray, ends: np.ndarray, skip: float = 0.0,
+                   band: int = 0) -> np.ndarray:
         """Whether the straight line from ``start`` to each of ``ends`` (K, 2) misses blocked cells.
 
         The first ``skip`` [m] of each line is not checked (the robot may stand in a margin).
+        With ``band`` 1 or 2 (and comfort bands), the line must also keep out of the inner or
+        outer comfort band.
 
         Returns:
             One flag per end, shape (K,).
@@ -423,7 +426,8 @@ class OccupancyGrid:
         cells = np.floor((samples - self.origin) / self.resolution).astype(int)
         inside = np.all((cells >= 0) & (cells < np.array(self.shape)), axis=2)
         cells = np.where(inside[..., None], cells, 0)
-        hit = self.blocked[cells[..., 0], cells[..., 1]] & inside & checked
+        count = self._counts[band if band < len(self._counts) else 0]
+        hit = (count[cells[..., 0], cells[..., 1]] > 0) & inside & checked
         return ~hit.any(axis=1)
 
     def _nearest_reachable(self, values: np.ndarray,
