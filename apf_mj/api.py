@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from apf_mj.bench.records import RunRecord
 from apf_mj.model.resources import builtin_worlds, file_or_shipped, robot_path
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
 from apf_mj.nav.methods import METHOD_NAMES, Settings, controller_for
@@ -117,12 +118,11 @@ def run_bench(
     profile: str | None = None,
     time_limit: float = 200.0,
     jobs: int = 1,
-) -> list[dict]:
+) -> list[RunRecord]:
     """Run and score every world of ``suites`` with every method, as ``apf-mj bench`` does.
 
     Returns:
-        One record per run with the fields of :data:`~apf_mj.bench.suite.RUN_FIELDS` (and a
-        ``trail`` of positions), in world then method order.
+        One record per run, in world then method order; ``to_dict()`` gives its plain values.
     """
     from apf_mj.bench import suite
 

@@ -47,7 +47,7 @@ def test_run_bench_scores_every_world_and_method_and_the_subpackage_stays_import
     import apf_mj.bench.suite  # noqa: F401  (must not hide the API's run_bench)
 
     records = apf_mj.run_bench(["empty"], ["modified", "escape"], time_limit=60.0)
-    assert [(r["world"], r["method"]) for r in records] == [("empty", "modified"),
-                                                           ("empty", "escape")]
-    assert all(r["reached"] and r["path_ratio"] is not None for r in records)
+    assert [(r.world, r.method) for r in records] == [("empty", "modified"), ("empty", "escape")]
+    assert all(r.reached and r.path_ratio is not None for r in records)
+    assert "optimal_time" not in records[0].to_dict()
     assert callable(apf_mj.run_bench)

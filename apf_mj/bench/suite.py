@@ -24,6 +24,7 @@ from typing import Any, TypeVar, overload
 
 import numpy as np
 
+from apf_mj.bench.records import RunRecord
 from apf_mj.bench.scoring import (
     diagnose,
     heading_change_per_metre,
@@ -132,13 +133,27 @@ def _prepare(job: Job) -> tuple[Scenario, Controller, _Trajectory, list]:
     return scenario, controller, trajectory, observers
 
 
-def _record(job: Job, scenario: Scenario, outcome: Outcome, trajectory: _Trajectory) -> dict:
+def _record(job: Job, scenario: Scenario, outcome: Outcome, trajectory: _Trajectory
+            ) -> RunRecord:
     """A job's record: its outcome, scored against the known world."""
     robot = scenario.robot
     shortest = shortest_path(scenario, robot.half_width)
-    record = outcome.to_dict()
-    record["world"] = job.label or scenario.name
-    record.update(
+    barn: dict[str, object] = {}
+    if job.optimal_time is not None:
+        from apf_mj.bench.barn import clock_start, score
+
+        # The challenge times a run from when the robot has moved 0.1 m.
+        moved = clock_start(np.array(trajectory.times), np.array(trajectory.positions),
+                            scenario.start.xy)
+        barn = dict(barn=True, optimal_time=job.optimal_time, barn_time=outcome.sim_time - moved,
+                    score=score(outcome.reached, outcome.sim_time - moved, job.optimal_time))
+    return RunRecord(
+        status=outcome.status, reached=outcome.reached, sim_time=outcome.sim_time,
+        iterations=outcome.iterations, path_length=outcome.path_length,
+        min_clearance=outcome.min_clearance, final_distance=outcome.final_distance,
+        wall_time=outcome.wall_time, realtime_factor=outcome.realtime_factor,
+        world=job.label or scenario.name, method=outcome.method,
+        perception=outcome.perception, detail=outcome.detail,
         shortest_path=shortest if math.isfinite(shortest) else None,
         path_ratio=score_ratio(outcome.path_length, shortest, job.config.goal_tolerance)
         if outcome.reached else None,
@@ -155,38 +170,26 @@ def _record(job: Job, scenario: Scenario, outcome: Outcome, trajectory: _Traject
         start=[scenario.start.x, scenario.start.y, scenario.start.yaw],
         goal=scenario.goal.tolist(),
         world_file=str(job.world),
+        **barn,  # type: ignore[arg-type]
     )
-    if job.optimal_time is not None:
-        from apf_mj.bench.barn import clock_start, score
-
-        # The challenge times a run from when the robot has moved 0.1 m.
-        moved = clock_start(np.array(trajectory.times), np.array(trajectory.positions),
-                            scenario.start.xy)
-        record.update(optimal_time=job.optimal_time, barn_time=outcome.sim_time - moved,
-                      score=score(outcome.reached, outcome.sim_time - moved, job.optimal_time))
-    return record
 
 
-def error_record(job: Job, exc: BaseException) -> dict:
+def error_record(job: Job, exc: BaseException) -> RunRecord:
     """The record of a job that failed: status ``error``, the reason in ``detail``."""
     text = " ".join(str(exc).split()) or type(exc).__name__
     if not isinstance(exc, ApfMjError):
         text = f"{type(exc).__name__}: {text}"
-    record: dict[str, object] = {
-        "status": "error", "reached": False, "sim_time": 0.0, "iterations": 0,
-        "path_length": 0.0, "min_clearance": None, "final_distance": None, "wall_time": 0.0,
-        "realtime_factor": None, "world": job.label or Path(job.world).stem,
-        "method": job.method, "perception": job.config.perception, "detail": text,
-        "shortest_path": None, "path_ratio": None, "heading_change_per_m": 0.0,
-        "yaw_reversals": 0, "diagnosis": "error", "escapes": 0, "trail": [],
-        "start": None, "goal": None, "world_file": str(job.world),
-    }
-    if job.optimal_time is not None:
-        record.update(optimal_time=job.optimal_time, barn_time=None, score=0.0)
-    return record
+    barn = job.optimal_time is not None
+    return RunRecord(
+        status="error", reached=False, sim_time=0.0, iterations=0, path_length=0.0,
+        min_clearance=None, final_distance=None, wall_time=0.0, realtime_factor=None,
+        world=job.label or Path(job.world).stem, method=job.method,
+        perception=job.config.perception, detail=text, diagnosis="error",
+        world_file=str(job.world), barn=barn, optimal_time=job.optimal_time,
+        score=0.0 if barn else None)
 
 
-def run_job(job: Job) -> dict:
+def run_job(job: Job) -> RunRecord:
     """Run and score one job; the record has the :data:`RUN_FIELDS` and a ``trail``.
 
     A job that fails (a world that does not load, settings the world cannot take, a fault
@@ -200,7 +203,7 @@ def run_job(job: Job) -> dict:
         return error_record(job, exc)
 
 
-def run_job_batch(jobs: Sequence[Job], threads: int = 1) -> list[dict]:
+def run_job_batch(jobs: Sequence[Job], threads: int = 1) -> list[RunRecord]:
     """Run jobs together as one batch (:mod:`apf_mj.sim.batch`): the records :func:`run_job` gives.
 
     Jobs that cannot share a batch (an ``escape`` controller, different robots or run
@@ -262,14 +265,15 @@ def resolve_suites(names: Sequence[str]) -> list[Path]:
 
 
 _J = TypeVar("_J")
-_R = TypeVar("_R", dict, list[dict])
+_R = TypeVar("_R", RunRecord, dict, list[dict])
 
 
 @overload
 def run_jobs(jobs: Sequence[Job], workers: int, progress: bool,
-             runner: Callable[[Job], dict] = ...,
-             on_result: Callable[[int, dict], None] | None = ...,
-             total: int | None = ..., costs: Sequence[float] | None = ...) -> list[dict]: ...
+             runner: Callable[[Job], RunRecord] = ...,
+             on_result: Callable[[int, RunRecord], None] | None = ...,
+             total: int | None = ..., costs: Sequence[float] | None = ...
+             ) -> list[RunRecord]: ...
 
 
 @overload
@@ -279,7 +283,7 @@ def run_jobs(jobs: Sequence[_J], workers: int, progress: bool, runner: Callable[
 
 
 def run_jobs(jobs: Sequence[Any], workers: int, progress: bool,
-             runner: Callable[[Any], dict | list[dict]] = run_job,
+             runner: Callable[[Any], RunRecord | dict | list[dict]] = run_job,
              on_result: Callable[[int, Any], None] | None = None,
              total: int | None = None, costs: Sequence[float] | None = None) -> list[Any]:
     """Run ``jobs`` over ``workers`` processes (in this one if 1), in the order given back.
@@ -296,7 +300,7 @@ def run_jobs(jobs: Sequence[Any], workers: int, progress: bool,
             jobs to finish are short ones and no worker idles long at the end.
     """
     bar = progress_bar(total or len(jobs)) if progress else None
-    results: list[dict | list[dict] | None] = [None] * len(jobs)
+    results: list[RunRecord | dict | list[dict] | None] = [None] * len(jobs)
     workers = max(1, min(workers, len(jobs)))
     try:
         if workers <= 1:
@@ -333,11 +337,12 @@ def run_jobs(jobs: Sequence[Any], workers: int, progress: bool,
     return [r for r in results if r is not None]
 
 
-def _raise_if_interrupted(result: dict | list[dict]) -> None:
+def _raise_if_interrupted(result: RunRecord | dict | list[dict]) -> None:
     """A run that a signal ended (in this process) ends the whole set of runs."""
     for record in result if isinstance(result, list) else [result]:
-        if record.get("status") == "interrupted":
-            raise KeyboardInterrupt(record.get("detail") or "SIGINT")
+        values = record.to_dict() if isinstance(record, RunRecord) else record
+        if values.get("status") == "interrupted":
+            raise KeyboardInterrupt(values.get("detail") or "SIGINT")
 
 
 PARENT_POLL = 0.5
@@ -388,12 +393,14 @@ def progress_bar(total: int):
     return tqdm(total=total, unit="run", file=sys.stderr, dynamic_ncols=True)
 
 
-def tick(bar, record: dict | list[dict] | None) -> None:
+def tick(bar, record: RunRecord | dict | list[dict] | None) -> None:
     """Advance ``bar`` (if any) by one finished run, or by each of a list of runs."""
     if bar is None or record is None:
         return
     for one in record if isinstance(record, list) else [record]:
-        bar.set_postfix_str(f"{one['world']} {one['method']}: {one['status']}", refresh=False)
+        values = one.to_dict() if isinstance(one, RunRecord) else one
+        bar.set_postfix_str(f"{values['world']} {values['method']}: {values['status']}",
+                            refresh=False)
         bar.update(1)
 
 
@@ -509,13 +516,14 @@ def plan_barn(folder: Path, selection: Sequence[int] | None, converted: Path, ro
     return BenchPlan(jobs, tuple(methods), f"BARN {folder}", barn=True)
 
 
-def write_outputs(out: Path, plan: BenchPlan, records: Sequence[dict], meta: dict,
+def write_outputs(out: Path, plan: BenchPlan, runs: Sequence[RunRecord], meta: dict,
                   plots_wanted: bool = True) -> dict[str, dict]:
     """Write runs.csv, runs.json, report.md and (with the plot extra) pictures into ``out``.
 
     Returns:
         The summary per method (:func:`summarise`).
     """
+    records = [run.to_dict() for run in runs]
     from apf_mj.bench import plots, report
 
     methods = list(plan.methods)

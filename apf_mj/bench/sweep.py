@@ -226,8 +226,9 @@ def run_some(runs: Sequence[SweepRun]) -> list[dict]:
     for run in runs:
         if run.job.record is not None:
             run.job.record.parent.mkdir(parents=True, exist_ok=True)
-    records = bench.run_job_batch([r.job for r in runs]) if len(runs) > 1 else \
+    scored = bench.run_job_batch([r.job for r in runs]) if len(runs) > 1 else \
         [bench.run_job(runs[0].job)]
+    records = [one.to_dict() for one in scored]
     for run, record in zip(runs, records, strict=True):
         for name in ("trail", *WALL_CLOCK):
             record.pop(name, None)

@@ -10,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+from apf_mj.bench.records import RunRecord
 from apf_mj.cli import common
 from apf_mj.errors import InputError
 from apf_mj.model.resources import shipped_robots, suite_names
@@ -109,7 +110,7 @@ def execute(args: argparse.Namespace) -> int:
                   "bench", file=sys.stderr)
         workers = len(plan.jobs)
     started = time.perf_counter()
-    finished: dict[int, dict] = {}
+    finished: dict[int, RunRecord] = {}
     signal.signal(signal.SIGTERM, common.raise_interrupt)
     try:
         records = suite.run_jobs(plan.jobs, workers, progress=sys.stderr.isatty(),
@@ -117,8 +118,7 @@ def execute(args: argparse.Namespace) -> int:
                                  on_result=lambda i, record: finished.__setitem__(i, record))
     except KeyboardInterrupt as exc:
         # The pool's workers are ended; the runs that finished are reported, no pictures.
-        kept = [finished[i] for i in sorted(finished)
-                if finished[i].get("status") != "interrupted"]
+        kept = [finished[i] for i in sorted(finished) if finished[i].status != "interrupted"]
         if kept:
             suite.write_outputs(out, plan, kept, {
                 "title": plan.title, "command": common.command_line("bench"),
@@ -143,7 +143,7 @@ def execute(args: argparse.Namespace) -> int:
     summary = suite.write_outputs(out, plan, records, meta, not args.no_plots)
     if args.json:
         print(json.dumps({"out": str(out), "meta": meta, "summary": summary,
-                          "runs": [{k: v for k, v in r.items() if k != "trail"}
+                          "runs": [{k: v for k, v in r.to_dict().items() if k != "trail"}
                                    for r in records]}))
         return 0
     print(f"{len(records)} runs in {wall:.1f} s with {workers} jobs, profile {profile} -> "

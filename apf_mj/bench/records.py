@@ -1,0 +1,77 @@
+"""The record of one scored run, typed until it is written out."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """One run of a bench or sweep: its outcome, scored against the known world.
+
+    Distances in metres, times in seconds. :meth:`to_dict` gives the plain values that
+    ``runs.json``, ``runs.csv`` and the reports are written from.
+
+    Attributes:
+        status: How the run ended (``reached``, ``collision``, ``stuck``, ``timeout``,
+            ``diverged``, ``interrupted``, or ``error`` when it could not run).
+        reached: Whether the goal was reached.
+        sim_time: Simulated time at the end [s].
+        iterations: Controller updates.
+        path_length: Length of the path driven [m].
+        min_clearance: Smallest exact clearance from the footprint [m]; None without obstacles.
+        final_distance: Distance to the goal at the end [m].
+        wall_time: Wall-clock time of the run [s].
+        realtime_factor: Simulated per wall-clock second [-].
+        world: The world's name in reports.
+        method: The method.
+        perception: ``rangefinder`` or ``oracle``.
+        detail: Why the run ended, in words.
+        shortest_path: The shortest collision-free path for the robot [m]; None if none.
+        path_ratio: ``path_length`` over the shortest path, for a run that reached [-].
+        heading_change_per_m: Total turning over the path length [rad/m].
+        yaw_reversals: Sign changes of the commanded yaw rate.
+        diagnosis: What a failed run looked like (``local minimum``, ``oscillation``, ...).
+        escapes: How often the controller started an escape.
+        trail: Positions along the path, for pictures [m].
+        start: Start pose (x, y, yaw) [m, m, rad].
+        goal: Goal (x, y) [m].
+        world_file: The world file.
+        barn: Whether the BARN protocol scored the run (then the next three are set).
+        optimal_time: BARN's optimal time of the world [s].
+        barn_time: The run's time from when it had moved 0.1 m, as BARN times it [s].
+        score: BARN's score of the run [-].
+    """
+
+    status: str
+    reached: bool
+    sim_time: float
+    iterations: int
+    path_length: float
+    min_clearance: float | None
+    final_distance: float | None
+    wall_time: float
+    realtime_factor: float | None
+    world: str
+    method: str
+    perception: str
+    detail: str
+    shortest_path: float | None = None
+    path_ratio: float | None = None
+    heading_change_per_m: float = 0.0
+    yaw_reversals: int = 0
+    diagnosis: str = ""
+    escapes: int = 0
+    trail: list[list[float]] = field(default_factory=list)
+    start: list[float] | None = None
+    goal: list[float] | None = None
+    world_file: str = ""
+    barn: bool = False
+    optimal_time: float | None = None
+    barn_time: float | None = None
+    score: float | None = None
+
+    def to_dict(self) -> dict:
+        """The record as plain JSON-ready values; the BARN fields only where BARN scored it."""
+        skip = {"barn"} if self.barn else {"barn", "optimal_time", "barn_time", "score"}
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name not in skip}
