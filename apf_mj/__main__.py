@@ -2,6 +2,6 @@
 
 import sys
 
-from apf_mj.cli.main import main
+from apf_mj._launch import main
 
 sys.exit(main())

@@ -34,7 +34,7 @@ def test_nav_imports_only_nav_and_errors(path):
 
 def test_nothing_outside_cli_imports_cli():
     offenders = [str(path.relative_to(PACKAGE)) for path in sorted(PACKAGE.rglob("*.py"))
-                 if path.parent.name != "cli" and path.name != "__main__.py"
+                 if path.parent.name != "cli" and path.name not in ("__main__.py", "_launch.py")
                  and any(name.startswith("apf_mj.cli") for name in imports(path))]
     assert not offenders
 
