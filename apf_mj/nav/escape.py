@@ -67,7 +67,8 @@ class EscapeParams:
             from the start and never leaves it [-].
         carve: Carve the space along the rays free on the map, each ray every ``carve``-th
             update (each update a different share of the rays); 0 maps hits only [-].
-        guess_walls: 1 guesses a wall between neighbouring hits of one obstacle; 0 does not [-].
+        guess_walls: 1 guesses a wall between neighbouring hits of one obstacle less than the
+            robot's diameter apart; 0 does not [-].
         min_replan: Shortest time between two plans, even when the way ahead is blocked [s].
         check_ahead: Length of the way ahead checked for newly blocked cells [m].
         recover_window: Time without ``recover_motion`` of motion that starts a recovery [s].
@@ -178,9 +179,11 @@ class EscapeController(Controller):
             same = (percept.labels >= 0) & (percept.labels == percept.labels[nxt])
             starts, ends = hits[same], hits[nxt][same]
             step = ends - starts
-            # Hits less than a cell apart already mark the cells between them.
-            far = np.einsum("ij,ij->i", step, step) > grid.resolution ** 2
-            grid.mark_segments(starts[far], ends[far])
+            # Hits less than a cell apart already mark the cells between them; a gap wider
+            # than the robot is never guessed shut (it might be a door seen at a slant).
+            length2 = np.einsum("ij,ij->i", step, step)
+            guess = (length2 > grid.resolution ** 2) & (length2 <= (2.0 * self.radius) ** 2)
+            grid.mark_segments(starts[guess], ends[guess])
 
     def _known(self, position: np.ndarray, percept: Percept) -> np.ndarray:
         hits = super()._known(position, percept)
