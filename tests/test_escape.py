@@ -131,3 +131,17 @@ def test_through_a_door_between_two_rooms_with_the_lidar(write_world, models):
     outcome = run(scenario, controller, RunConfig(time_limit=60.0))
     assert outcome.status == "reached" and outcome.min_clearance > 0.0
     assert outcome.path_length > 5.0  # by the door near the top, 4 m straight
+
+
+def test_a_gap_wider_than_the_robot_is_never_guessed_shut():
+    from apf_mj.nav.escape import EscapeParams
+
+    controller = EscapeController("escape", ApfParams(), DRIVE, 0.2,
+                                  escape=EscapeParams(field_first=0))
+    # Four hits of one obstacle: two 0.3 m apart, then a 1 m gap (a door), then 0.3 m again.
+    hits = np.array([[2.0, -0.95], [2.0, -0.65], [2.0, 0.35], [2.0, 0.65]])
+    seen = Percept(hits[:1], np.hypot(hits[:, 0], hits[:, 1]), np.zeros(4, dtype=int), hits)
+    controller.update(np.zeros(2), 0.0, np.array([5.0, 0.0]), seen, 0.02)
+    grid = controller.grid
+    assert grid.occupied[grid.cell([2.0, -0.8])]  # between hits nearer than the robot is wide
+    assert not grid.occupied[grid.cell([2.0, -0.15])]  # the door stays open
