@@ -122,14 +122,10 @@ def _prepare(job: Job) -> tuple[Scenario, Controller, _Trajectory, list]:
     trajectory = _Trajectory()
     observers: list = [trajectory]
     if job.record is not None:
-        import foxglove
+        from apf_mj.record.observers import run_observers
 
-        from apf_mj.record.topics import Publisher
-        from apf_mj.record.writer import McapRecording
-
-        context = foxglove.Context()
         # A rerun (a resumed sweep) replaces what an unfinished run of the same job left.
-        observers += [Publisher(context), McapRecording(job.record, context, overwrite=True)]
+        observers += run_observers(job.record, overwrite=True).observers
     return scenario, controller, trajectory, observers
 
 
