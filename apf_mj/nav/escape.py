@@ -168,6 +168,7 @@ class EscapeController(Controller):
 
     def _map(self, percept: Percept, position: np.ndarray) -> None:
         grid, hits = self.grid, percept.hits
+        assert grid is not None  # the map exists by now
         stride = self.escape.carve
         if stride and len(percept.ranges) == len(hits) and len(hits):
             self._tick += 1
@@ -208,6 +209,7 @@ class EscapeController(Controller):
         self._ensure_grid(position, goal)
         self._map(percept, position)
         known = self._known(position, percept)
+        assert self.outline is not None  # Controller.__post_init__ sets it
         v, omega = safe_twists(np.array([-self.escape.recover_speed]), np.zeros(1),
                                position.reshape(1, 2), np.array([yaw]), known,
                                np.zeros(len(known), dtype=np.intp), self.outline,
@@ -296,11 +298,14 @@ class EscapeController(Controller):
 
     def _near_walls(self, position: np.ndarray, yaw: float) -> np.ndarray:
         """The mapped obstacles around the robot, grown, for the brake in :func:`steer`."""
+        assert self.grid is not None  # the map exists by now
         remembered = self.grid.nearest_occupied(position, self.radius + 1.0, 32)
+        assert self.outline is not None  # Controller.__post_init__ sets it
         return grow(remembered, position, yaw, self.outline)
 
     def _forget_guesses(self) -> None:
         grid = self.grid
+        assert grid is not None  # the map exists by now
         guessed = np.argwhere(grid.evidence == 1)
         if len(guessed):
             grid.evidence[guessed[:, 0], guessed[:, 1]] = 0
@@ -313,6 +318,7 @@ class EscapeController(Controller):
     def _blocked_ahead(self, position: np.ndarray, goal: np.ndarray) -> bool:
         """Whether a blocked cell lies on the straight line to the goal within range."""
         grid = self.grid
+        assert grid is not None  # the map exists by now
         to_goal = goal - position
         distance = float(np.linalg.norm(to_goal))
         reach = min(distance, self.escape.detour_range)
@@ -333,6 +339,7 @@ class EscapeController(Controller):
     def _plan(self, position: np.ndarray, goal: np.ndarray) -> None:
         started = time.perf_counter()
         grid = self.grid
+        assert grid is not None  # the map exists by now
         grid.fit(np.asarray(position).reshape(1, 2), self.escape.map_margin)
         self._closed = [(spot, until) for spot, until in self._closed if until > self._time]
         closed = [grid.cell(spot) for spot, _ in self._closed]
@@ -352,12 +359,14 @@ class EscapeController(Controller):
 
     def _carrot(self, position: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray | None, float]:
         grid, esc = self.grid, self.escape
+        assert grid is not None  # the map exists by now
         since = self._time - self._planned_at
         if self._navigation is None or self._navigation.shape != grid.shape or (
                 since >= esc.replan_period and grid.version != self._planned_version) or (
                 since >= esc.min_replan and grid.version != self._planned_version
                 and self._way_blocked(position)):
             self._plan(position, goal)
+        assert self._navigation is not None  # planned just above if there was none
         found = grid.way(self._navigation, position, esc.lookahead)
         if (found is None or not math.isfinite(found[1])) and self._time > self._planned_at:
             self._plan(position, goal)
@@ -382,6 +391,8 @@ class EscapeController(Controller):
     def _way_blocked(self, position: np.ndarray) -> bool:
         """Whether the way ahead down the current plan crosses a cell blocked since."""
         grid = self.grid
+        assert grid is not None  # the map exists by now
+        assert self._navigation is not None  # asked only once there is a plan
         values = np.ma.filled(self._navigation, np.inf)
         here = grid.cell(position)
         shape = np.array(grid.shape)

@@ -426,8 +426,8 @@ class OccupancyGrid:
         cells = np.floor((samples - self.origin) / self.resolution).astype(int)
         inside = np.all((cells >= 0) & (cells < np.array(self.shape)), axis=2)
         cells = np.where(inside[..., None], cells, 0)
-        count = self._counts[band if band < len(self._counts) else 0]
-        hit = (count[cells[..., 0], cells[..., 1]] > 0) & inside & checked
+        band_counts = self._counts[band if band < len(self._counts) else 0]
+        hit = (band_counts[cells[..., 0], cells[..., 1]] > 0) & inside & checked
         return ~hit.any(axis=1)
 
     def _nearest_reachable(self, values: np.ndarray,
