@@ -209,14 +209,20 @@ class OccupancyGrid:
         Each cell gives the last hit (or guessed point) that marked it, not its centre: a wall's
         surface, where half a cell makes the difference between clear and touching.
         """
+        ii, jj = self._occupied_near(position, reach)
+        return self.surface[ii, jj]
+
+    def _occupied_near(self, position: np.ndarray, reach: float
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """Indices (i, j) of the occupied cells within ``reach`` [m] of ``position`` (a square)."""
         res = self.resolution
         lo = np.maximum(np.floor((position - reach - self.origin) / res).astype(int), 0)
         hi = np.minimum(np.ceil((position + reach - self.origin) / res).astype(int) + 1,
                         np.array(self.shape))
         if np.any(lo >= hi):
-            return np.zeros((0, 2))
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
         ii, jj = np.nonzero(self.occupied[lo[0]:hi[0], lo[1]:hi[1]])
-        return self.surface[ii + lo[0], jj + lo[1]]
+        return ii + lo[0], jj + lo[1]
 
     def _unique(self, cells: np.ndarray) -> np.ndarray:
         """The distinct cells among ``cells`` (K, 2), by their flat index (a 1D sort is fast)."""
@@ -288,16 +294,10 @@ class OccupancyGrid:
         Returns:
             Points (K, 2) [m], K <= ``sectors``.
         """
-        res = self.resolution
-        lo = np.maximum(np.floor((position - reach - self.origin) / res).astype(int), 0)
-        hi = np.minimum(np.ceil((position + reach - self.origin) / res).astype(int) + 1,
-                        np.array(self.shape))
-        if np.any(lo >= hi):
-            return np.zeros((0, 2))
-        ii, jj = np.nonzero(self.occupied[lo[0]:hi[0], lo[1]:hi[1]])
+        ii, jj = self._occupied_near(position, reach)
         if len(ii) == 0:
             return np.zeros((0, 2))
-        centres = self.origin + (np.c_[ii + lo[0], jj + lo[1]] + 0.5) * res
+        centres = self.origin + (np.c_[ii, jj] + 0.5) * self.resolution
         offsets = centres - position
         distance = np.hypot(offsets[:, 0], offsets[:, 1])
         near = distance <= reach

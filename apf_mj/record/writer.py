@@ -147,23 +147,22 @@ class McapRecording:
                             f"was written is in {self.partial}")
             self._abandon()
 
-    def _abandon(self) -> None:
+    def _close_quietly(self) -> None:
+        """Close the writer once, ignoring its errors: the file is kept as partial or removed."""
         if not self._closed:
             self._closed = True
             try:
                 self._writer.close()
-            except Exception:  # noqa: S110 - the failure is already recorded
+            except Exception:  # noqa: S110 - a failure is already recorded, or the file goes
                 pass
+
+    def _abandon(self) -> None:
+        self._close_quietly()
         self._output.release()
 
     def discard(self) -> None:
         """Stop and remove the partial file, before the run has started; nothing is kept."""
-        if not self._closed:
-            self._closed = True
-            try:
-                self._writer.close()
-            except Exception:  # noqa: S110 - the file is removed anyway
-                pass
+        self._close_quietly()
         self._output.discard()
 
     def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:

@@ -13,21 +13,13 @@ import math
 import numpy as np
 
 from apf_mj.errors import ParameterError
+from apf_mj.model.floorplan import world_bounds
 from apf_mj.model.world import Scenario
 
 MAX_GRID_CELLS = 25_000_000
 """Most cells the escape map may need over a world: about a gigabyte of grids and fields."""
 UNSEEN_REACH = 10.0
 """Sensor reach assumed where the rangefinders set no cutoff [m]."""
-
-
-def world_extent(scenario: Scenario, margin: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """Lower and upper (x, y) corners of the start, the goal and every obstacle [m]."""
-    points = [scenario.start.xy, scenario.goal]
-    for obstacle in scenario.obstacles:
-        points.extend(obstacle.footprint_bounds())
-    corners = np.array(points)
-    return corners.min(axis=0) - margin, corners.max(axis=0) + margin
 
 
 def check_run(scenario: Scenario, controller: object) -> None:
@@ -47,7 +39,7 @@ def check_run(scenario: Scenario, controller: object) -> None:
     cutoff = scenario.robot.ray_cutoff
     reach = float(np.max(cutoff[np.isfinite(cutoff)])) if np.isfinite(cutoff).any() \
         else UNSEEN_REACH
-    lower, upper = world_extent(scenario, reach + float(getattr(escape, "map_margin", 0.0)))
+    lower, upper = world_bounds(scenario, reach + float(getattr(escape, "map_margin", 0.0)))
     width, height = (float(v) for v in upper - lower)
     cells = math.ceil(width / resolution) * math.ceil(height / resolution)
     if cells > MAX_GRID_CELLS:
