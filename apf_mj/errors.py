@@ -31,6 +31,18 @@ class PlacementError(ModelError):
         self.given = given
 
 
+class MissingPoseError(ModelError):
+    """A world with no ``start`` or ``goal`` site, where none was given instead.
+
+    Attributes:
+        which: ``start`` or ``goal``.
+    """
+
+    def __init__(self, message: str, which: str) -> None:
+        super().__init__(message)
+        self.which = which
+
+
 class ParameterError(InputError):
     """A parameter that is unknown, not a number, not finite or out of its range.
 

@@ -15,7 +15,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from apf_mj.errors import ApfMjError, InputError, ModelError, ParameterError, PlacementError
+from apf_mj.errors import ApfMjError, InputError, MissingPoseError, ParameterError, PlacementError
 from apf_mj.model.resources import (
     builtin_worlds,
     default_robot,
@@ -93,13 +93,9 @@ def load(world: Path, robot: Path, start: Pose2D | None = None,
         if exc.given:
             raise PlacementError(f"--{exc.which}: {exc}", exc.which, True) from None
         raise
-    except ModelError as exc:
-        text = str(exc)
-        if text.endswith(("no start given", "no goal given")):
-            which = "start" if text.endswith("no start given") else "goal"
-            raise ModelError(f"{text.removesuffix(f'no {which} given')}no --{which} given") \
-                from None
-        raise
+    except MissingPoseError as exc:
+        text = str(exc).removesuffix(f"no {exc.which} given")
+        raise MissingPoseError(f"{text}no --{exc.which} given", exc.which) from None
 
 
 @contextmanager

@@ -21,7 +21,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from apf_mj.errors import ModelError, PlacementError
+from apf_mj.errors import MissingPoseError, ModelError, PlacementError
 from apf_mj.model.robot import Robot, footprint_height
 
 ROBOT_PREFIX = "robot/"
@@ -276,11 +276,13 @@ def load_scenario(
     if start is None:
         start = _site_pose(sites_model, sites_data, "start")
         if start is None:
-            raise ModelError(f"world file {world_path}: no 'start' site and no start given")
+            raise MissingPoseError(f"world file {world_path}: no 'start' site and no start "
+                                   "given", "start")
     if goal is None:
         goal_site = _site_pose(sites_model, sites_data, "goal")
         if goal_site is None:
-            raise ModelError(f"world file {world_path}: no 'goal' site and no goal given")
+            raise MissingPoseError(f"world file {world_path}: no 'goal' site and no goal given",
+                                   "goal")
         goal = (goal_site.x, goal_site.y)
 
     for label, where, values in (("start", start_from, (start.x, start.y, start.yaw)),
