@@ -216,19 +216,24 @@ def test_the_safety_layer_is_the_reference(seed, outline):
     points = position[owner] + rng.uniform(-0.7, 0.7, (len(owner), 2))
     params = stack([SafetyParams(safety=int(rng.random() < 0.9)) for _ in range(runs)])
     drive = stack([_drive()] * runs)
+    # Half the time the points are discs (remembered points of the map).
+    slack = rng.uniform(0.0, 0.08, len(owner)) if seed % 2 else None
     fast = compiled.safe_twists_of(v, omega, position, yaw, points, owner, outline, drive,
-                                   params, 0.02, safety_module.SAMPLES)
-    reference = safety_module.safe_twists(v, omega, position, yaw, points, owner, outline,
-                                          drive, params, 0.02)
+                                   params, 0.02, safety_module.SAMPLES, slack)
+    with compiled.numpy_only():
+        reference = safety_module.safe_twists(v, omega, position, yaw, points, owner, outline,
+                                              drive, params, 0.02, slack)
     for a, b in zip(fast, reference, strict=True):
         _close(a, b)
     # The final check of a wheel command: its own motion, else braking along the last one.
     wheels, previous = rng.normal(0, 8, (runs, 2)), rng.normal(0, 8, (runs, 2))
     previous[0] = 0.0 if rng.random() < 0.2 else previous[0]
+    with compiled.numpy_only():
+        reference_wheels = safety_module.safe_wheels(wheels, previous, position, yaw, points,
+                                                     owner, outline, drive, params, 0.02, slack)
     _close(compiled.safe_wheels_of(wheels, previous, position, yaw, points, owner, outline,
-                                   drive, params, 0.02, safety_module.SAMPLES),
-           safety_module.safe_wheels(wheels, previous, position, yaw, points, owner, outline,
-                                     drive, params, 0.02))
+                                   drive, params, 0.02, safety_module.SAMPLES, slack),
+           reference_wheels)
 
 
 def test_without_a_writable_cache_the_kernels_still_compile(monkeypatch):

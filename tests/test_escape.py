@@ -25,9 +25,10 @@ def percept(points, hits=None):
 
 
 def test_balanced_field_switches_to_escape_and_heads_around():
-    # A wall straight ahead across the line to the goal, the robot pinned in front of it.
+    # A wall straight ahead across the line to the goal, the robot pinned in front of it; the
+    # field first, as with field_first = 1.
     controller = EscapeController("escape", ApfParams(), DRIVE, 0.2,
-                                  escape=EscapeParams(detour_range=0.0))
+                                  escape=EscapeParams(detour_range=0.0, field_first=1))
     wall = np.array([[1.0, y] for y in np.linspace(-2, 2, 41)])
     goal = np.array([5.0, 0.0])
     position = np.array([0.4, 0.0])
@@ -44,14 +45,15 @@ def test_balanced_field_switches_to_escape_and_heads_around():
 
 def test_obstacle_ahead_on_the_map_starts_an_escape_before_the_stall():
     controller = EscapeController("escape", ApfParams(), DRIVE, 0.2,
-                                  escape=EscapeParams(detour_range=2.0))
+                                  escape=EscapeParams(detour_range=2.0, field_first=1))
     wall = np.array([[1.5, y] for y in np.linspace(-2, 2, 41)])
     command = controller.update(np.zeros(2), 0.0, np.array([5.0, 0.0]), percept(wall), 0.02)
     assert command.mode == "escape" and controller.reason == "obstacle ahead on the map"
 
 
 def test_open_space_stays_in_field_mode_and_matches_modified():
-    escape = make_controller("escape", DRIVE, 0.2)
+    field_first = Settings().with_values({"field_first": 1})
+    escape = make_controller("escape", DRIVE, 0.2, settings=field_first)
     modified = make_controller("modified", DRIVE, 0.2)
     position, goal = np.array([0.0, 0.0]), np.array([6.0, 1.0])
     post = percept([[2.0, 2.0]])
@@ -145,3 +147,18 @@ def test_a_gap_wider_than_the_robot_is_never_guessed_shut():
     grid = controller.grid
     assert grid.occupied[grid.cell([2.0, -0.8])]  # between hits nearer than the robot is wide
     assert not grid.occupied[grid.cell([2.0, -0.15])]  # the door stays open
+
+
+def test_remembered_points_behind_are_discs_to_the_safety_layer():
+    controller = EscapeController("escape", ApfParams(), DRIVE, 0.2)
+    behind, ahead = [-0.6, 0.3], [0.6, 0.3]
+    goal = np.array([5.0, 0.0])
+    controller.update(np.zeros(2), 0.0, goal, percept([behind, ahead]), 0.02)
+    # Seen again now: points, no slack; not seen again: the one behind becomes a disc.
+    known, slack = controller._known(np.zeros(2), 0.0, percept([behind, ahead]))
+    assert slack is not None and np.all(slack == 0.0)
+    known, slack = controller._known(np.zeros(2), 0.0, percept(np.zeros((0, 2))))
+    assert slack is not None
+    by_point = {tuple(np.round(p, 6)): r for p, r in zip(known, slack, strict=True)}
+    assert by_point[tuple(behind)] == controller.escape.map_slack
+    assert by_point[tuple(ahead)] == 0.0

@@ -25,13 +25,14 @@ BOX = Outline(0.25, 0.2, True)
 DT = 0.02
 
 
-def _safe(v, omega, points, outline=CIRCLE, params=None, position=(0.0, 0.0), yaw=0.0):
+def _safe(v, omega, points, outline=CIRCLE, params=None, position=(0.0, 0.0), yaw=0.0,
+          slack=None):
     params = params or SafetyParams()
     points = np.asarray(points, dtype=float).reshape(-1, 2)
     sv, so = safe_twists(np.array([v], float), np.array([omega], float),
                          np.array([position], float), np.array([yaw], float), points,
                          np.zeros(len(points), dtype=np.intp), outline, stack_one(DRIVE),
-                         stack_one(params), DT)
+                         stack_one(params), DT, slack)
     return float(sv[0]), float(so[0])
 
 
@@ -75,6 +76,30 @@ def test_a_rectangle_does_not_swing_its_corner_into_a_wall():
     v, omega = _safe(0.0, 2.0, wall, outline=BOX)
     assert omega < 2.0
     assert _safe(0.0, 2.0, wall, outline=CIRCLE) == (0.0, 2.0)
+
+
+def test_a_point_with_slack_is_kept_off_as_a_disc():
+    # 0.1 m ahead of the circle: a point lets it creep on, a disc of 0.08 m around it does not.
+    point = [[0.3, 0.0]]
+    assert _safe(0.3, 0.0, point)[0] > 0.0
+    assert _safe(0.3, 0.0, point, slack=np.array([0.08]))[0] == 0.0
+    assert _safe(0.3, 0.0, point, slack=np.array([0.0])) == _safe(0.3, 0.0, point)
+    # Backing away from the disc stays free.
+    assert _safe(-0.3, 0.0, point, slack=np.array([0.08])) == (-0.3, 0.0)
+
+
+def test_a_wedged_rectangle_creeps_on_until_it_can_turn():
+    # A post just off the box's rear-left corner: turning right swings the corner into it,
+    # ahead is open, so the layer offers a straight creep instead of standing still.
+    post = [[-0.27, 0.23]]
+    v, omega = _safe(0.0, -2.0, post, outline=BOX)
+    assert omega == 0.0 and v == pytest.approx(SafetyParams().safety_creep)
+    # Without the creep it can only crawl round, a fraction of the turn it wants.
+    v, omega = _safe(0.0, -2.0, post, outline=BOX, params=SafetyParams(safety_creep=0.0))
+    assert v == 0.0 and -2.0 * SafetyParams().safety_crawl < omega <= 0.0
+    # Where ahead is shut too, it stands.
+    shut = [*post, [0.27, 0.0]]
+    assert _safe(0.0, -2.0, shut, outline=BOX) == (0.0, 0.0)
 
 
 def test_the_layer_can_be_switched_off_and_checks_its_settings():

@@ -411,13 +411,14 @@ def _outline_clearance(x: float, y: float, c: float, s: float, half_length: floa
 def _free_fraction(px: np.ndarray, py: np.ndarray, owner: np.ndarray, runs: int,
                    s_need: np.ndarray, th_need: np.ndarray, margin: np.ndarray,
                    floor: np.ndarray, samples: int, half_length: float, half_width: float,
-                   rectangle: bool) -> np.ndarray:
+                   rectangle: bool, slack: np.ndarray) -> np.ndarray:
     """The free fraction of each run's stopping motion, as ``safety._free_fraction``."""
     free = np.ones(runs)
     nearest = np.full(runs, np.inf)
     for i in range(len(px)):
         b = owner[i]
-        now = _outline_clearance(px[i], py[i], 1.0, 0.0, half_length, half_width, rectangle)
+        now = _outline_clearance(px[i], py[i], 1.0, 0.0, half_length, half_width,
+                                 rectangle) - slack[i]
         nearest[b] = min(nearest[b], now)
     # The poses along each run's motion: shift (cx, cy) and turn (ct, st) at each sample.
     cx, cy = np.empty((runs, samples)), np.empty((runs, samples))
@@ -437,7 +438,7 @@ def _free_fraction(px: np.ndarray, py: np.ndarray, owner: np.ndarray, runs: int,
         first = samples
         for k in range(samples):
             later = _outline_clearance(px[i] - cx[b, k], py[i] - cy[b, k], ct[b, k], st[b, k],
-                                       half_length, half_width, rectangle)
+                                       half_length, half_width, rectangle) - slack[i]
             if ((later < floor[b] and later < nearest[b])
                     or (later < margin[b] and later < nearest[b] - 1e-3)):
                 first = k
@@ -459,8 +460,8 @@ def _scale_for(fraction: float, dt: float, stop_time: float) -> float:
 @_kernel
 def _body_points(points: np.ndarray, owner: np.ndarray, position: np.ndarray, yaw: np.ndarray,
                  reach: np.ndarray, safety: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The points within ``reach`` (B,) of their run, in its body frame (x, y), and their runs."""
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The points within ``reach`` (B,) of their run: body frame (x, y), runs, indices."""
     near = np.zeros(len(points), dtype=np.bool_)
     for i in range(len(points)):
         b = owner[i]
@@ -475,7 +476,7 @@ def _body_points(points: np.ndarray, owner: np.ndarray, position: np.ndarray, ya
         c, s = np.cos(yaw[b]), np.sin(yaw[b])
         px[j] = c * ox + s * oy
         py[j] = -s * ox + c * oy
-    return px, py, close
+    return px, py, close, index
 
 
 @_kernel
@@ -483,13 +484,13 @@ def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.
                 points: np.ndarray, owner: np.ndarray, half_length: float, half_width: float,
                 rectangle: bool, circumscribed: float, samples: int, dt: float,
                 safety: np.ndarray, safety_brake: np.ndarray, safety_margin: np.ndarray,
-                safety_floor: np.ndarray, safety_crawl: np.ndarray,
+                safety_floor: np.ndarray, safety_crawl: np.ndarray, safety_creep: np.ndarray,
                 max_wheel_accel: np.ndarray, wheel_radius: np.ndarray,
-                track_width: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                track_width: np.ndarray, slack: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """:func:`~apf_mj.nav.safety.safe_twists`: the safe twists (B,) each.
 
     ``circumscribed`` is the radius of the circle around the outline [m]; ``samples`` the
-    poses checked along each stopping motion.
+    poses checked along each stopping motion; ``slack`` the radius of each point [m].
     """
     runs = len(v)
     decel, spin_decel = np.empty(runs), np.empty(runs)
@@ -500,14 +501,16 @@ def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.
         stop_time[b] = max(abs(v[b]) / decel[b], abs(omega[b]) / spin_decel[b])
         lasting = dt + 0.5 * stop_time[b]
         s_need[b], th_need[b] = v[b] * lasting, omega[b] * lasting
+    widest = slack.max() if len(slack) else 0.0
     reach = np.empty(runs)
     for b in range(runs):
-        reach[b] = abs(s_need[b]) + circumscribed + safety_margin[b] + 0.05
-    px, py, close = _body_points(points, owner, position, yaw, reach, safety)
+        reach[b] = abs(s_need[b]) + circumscribed + safety_margin[b] + widest + 0.05
+    px, py, close, index = _body_points(points, owner, position, yaw, reach, safety)
     if len(px) == 0:
         return v.copy(), omega.copy()
+    near_slack = slack[index]
     free = _free_fraction(px, py, close, runs, s_need, th_need, safety_margin, safety_floor,
-                          samples, half_length, half_width, rectangle)
+                          samples, half_length, half_width, rectangle, near_slack)
     out_v, out_omega = np.empty(runs), np.empty(runs)
     scale = np.empty(runs)
     crawl = False
@@ -520,25 +523,45 @@ def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.
         spin_time = np.abs(omega) / spin_decel
         spin_free = _free_fraction(px, py, close, runs, np.zeros(runs),
                                    omega * (dt + 0.5 * spin_time), safety_margin,
-                                   safety_floor, samples, half_length, half_width, rectangle)
+                                   safety_floor, samples, half_length, half_width, rectangle,
+                                   near_slack)
+        wedged = np.zeros(runs, dtype=np.bool_)
         for b in range(runs):
             if not (scale[b] < safety_crawl[b] and omega[b] != 0.0):
                 continue
             spin = 1.0 if spin_free[b] >= 1.0 else _scale_for(spin_free[b], dt, spin_time[b])
             if spin > scale[b]:
                 out_v[b], out_omega[b] = 0.0, omega[b] * spin
+                scale[b] = spin
+            wedged[b] = scale[b] < safety_crawl[b] and safety_creep[b] > 0
+        if rectangle and wedged.any():
+            # A wedged rectangle creeps straight on, as far as that is free.
+            creep = np.where(v < 0.0, -1.0, 1.0) * safety_creep
+            creep_time = np.abs(creep) / decel
+            creep_free = _free_fraction(px, py, close, runs, creep * (dt + 0.5 * creep_time),
+                                        np.zeros(runs), safety_margin, safety_floor, samples,
+                                        half_length, half_width, rectangle, near_slack)
+            for b in range(runs):
+                if not wedged[b]:
+                    continue
+                straight = 1.0 if creep_free[b] >= 1.0 else _scale_for(creep_free[b], dt,
+                                                                        creep_time[b])
+                if straight * abs(creep[b]) > abs(out_v[b]) + 1e-9:
+                    out_v[b], out_omega[b] = creep[b] * straight, 0.0
     return out_v, out_omega
 
 
 def safe_twists_of(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.ndarray,
                    points: np.ndarray, owner: np.ndarray, outline: Any, drive: Any, params: Any,
-                   dt: float, samples: int) -> tuple[np.ndarray, np.ndarray]:
+                   dt: float, samples: int, slack: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`safe_twists` with the arguments of :func:`~apf_mj.nav.safety.safe_twists`.
 
     ``outline`` is an :class:`~apf_mj.nav.perception.Outline`; ``drive`` and ``params`` the
     stacked :class:`~apf_mj.nav.drive.DiffDrive` and
     :class:`~apf_mj.nav.safety.SafetyParams`; ``samples`` the poses checked along each
-    stopping motion (:data:`~apf_mj.nav.safety.SAMPLES`).
+    stopping motion (:data:`~apf_mj.nav.safety.SAMPLES`); ``slack`` the radius of each point
+    (all 0 if not given).
     """
     circumscribed = math.hypot(outline.half_length, outline.half_width) \
         if outline.rectangle else outline.half_length
@@ -549,8 +572,14 @@ def safe_twists_of(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: 
         np.ascontiguousarray(owner, dtype=np.intp), float(outline.half_length),
         float(outline.half_width), bool(outline.rectangle), float(circumscribed), int(samples),
         float(dt), params.safety, params.safety_brake, params.safety_margin,
-        params.safety_floor, params.safety_crawl, drive.max_wheel_accel, drive.wheel_radius,
-        drive.track_width)
+        params.safety_floor, params.safety_crawl, params.safety_creep, drive.max_wheel_accel,
+        drive.wheel_radius, drive.track_width, _slack(slack, points))
+
+
+def _slack(slack: np.ndarray | None, points: np.ndarray) -> np.ndarray:
+    """The points' radii as a contiguous array, zeros where none are given [m]."""
+    count = len(np.asarray(points).reshape(-1, 2))
+    return np.zeros(count) if slack is None else np.ascontiguousarray(slack, dtype=float)
 
 
 @_kernel
@@ -560,12 +589,13 @@ def safe_wheels(wheels: np.ndarray, previous: np.ndarray, position: np.ndarray,
                 dt: float, safety: np.ndarray, safety_brake: np.ndarray,
                 safety_margin: np.ndarray, safety_floor: np.ndarray,
                 max_wheel_accel: np.ndarray, wheel_radius: np.ndarray,
-                track_width: np.ndarray) -> np.ndarray:
+                track_width: np.ndarray, slack: np.ndarray) -> np.ndarray:
     """:func:`~apf_mj.nav.safety.safe_wheels`: the checked wheel command (B, 2) [rad/s].
 
     Other arguments as :func:`safe_twists`.
     """
     runs = len(wheels)
+    widest = slack.max() if len(slack) else 0.0
     s_need, th_need, reach = np.empty(runs), np.empty(runs), np.empty(runs)
     for b in range(runs):
         r, track = wheel_radius[b], track_width[b]
@@ -575,13 +605,13 @@ def safe_wheels(wheels: np.ndarray, previous: np.ndarray, position: np.ndarray,
         spin_decel = decel / (0.5 * track)
         lasting = dt + 0.5 * max(abs(v) / decel, abs(omega) / spin_decel)
         s_need[b], th_need[b] = v * lasting, omega * lasting
-        reach[b] = abs(v) * lasting + circumscribed + safety_margin[b] + 0.05
+        reach[b] = abs(v) * lasting + circumscribed + safety_margin[b] + widest + 0.05
     out = wheels.copy()
-    px, py, close = _body_points(points, owner, position, yaw, reach, safety)
+    px, py, close, index = _body_points(points, owner, position, yaw, reach, safety)
     if len(px) == 0:
         return out
     free = _free_fraction(px, py, close, runs, s_need, th_need, safety_margin, safety_floor,
-                          samples, half_length, half_width, rectangle)
+                          samples, half_length, half_width, rectangle, slack[index])
     for b in range(runs):
         if free[b] < 1.0 and safety[b] > 0:
             # Brake along the arc the robot is on, both wheels at their full deceleration.
@@ -594,7 +624,8 @@ def safe_wheels(wheels: np.ndarray, previous: np.ndarray, position: np.ndarray,
 
 def safe_wheels_of(wheels: np.ndarray, previous: np.ndarray, position: np.ndarray,
                    yaw: np.ndarray, points: np.ndarray, owner: np.ndarray, outline: Any,
-                   drive: Any, params: Any, dt: float, samples: int) -> np.ndarray:
+                   drive: Any, params: Any, dt: float, samples: int,
+                   slack: np.ndarray | None = None) -> np.ndarray:
     """:func:`safe_wheels` with the arguments of :func:`~apf_mj.nav.safety.safe_wheels`.
 
     Arguments as :func:`safe_twists_of`.
@@ -608,4 +639,5 @@ def safe_wheels_of(wheels: np.ndarray, previous: np.ndarray, position: np.ndarra
         np.ascontiguousarray(owner, dtype=np.intp), float(outline.half_length),
         float(outline.half_width), bool(outline.rectangle), float(circumscribed), int(samples),
         float(dt), params.safety, params.safety_brake, params.safety_margin,
-        params.safety_floor, drive.max_wheel_accel, drive.wheel_radius, drive.track_width)
+        params.safety_floor, drive.max_wheel_accel, drive.wheel_radius, drive.track_width,
+        _slack(slack, points))

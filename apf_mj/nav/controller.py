@@ -125,13 +125,13 @@ class Controller:
         assert self.outline is not None  # __post_init__ sets it
         grown = grow(percept.points, position, yaw, self.outline)
         forces, mode, grown = self._forces(position, yaw, goal, grown, percept, dt)
-        known = self._known(position, percept)
+        known, slack = self._known(position, yaw, percept)
         v, omega, wheels = steer(
             forces.total.reshape(1, 2), position.reshape(1, 2), np.array([yaw]),
             goal.reshape(1, 2), grown, np.zeros(len(grown), dtype=np.intp),
             self._heading_stack, self._drive_stack, self.outline,
             np.array([self._wheels], dtype=float), dt,
-            known, np.zeros(len(known), dtype=np.intp), self._safety_stack)
+            known, np.zeros(len(known), dtype=np.intp), self._safety_stack, slack)
         self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
         return Command(forces, Twist(float(v[0]), float(omega[0])), self._wheels, grown, mode)
 
@@ -143,13 +143,15 @@ class Controller:
         """
         return self._field(position, goal, grown, self.params), "field", grown
 
-    def _known(self, position: np.ndarray, percept: Percept) -> np.ndarray:
-        """The points the safety layer keeps the outline from: every ray hit now, (K, 2) [m].
+    def _known(self, position: np.ndarray, yaw: float, percept: Percept
+               ) -> tuple[np.ndarray, np.ndarray | None]:
+        """The points the safety layer keeps the outline from, (K, 2) [m], and their radii.
 
-        Methods with a map of their own add what it remembers.
+        Here every ray hit now, each a point (no radii: None). Methods with a map of their own
+        add what it remembers.
         """
         hits = percept.hits
-        return hits[np.isfinite(hits[:, 0])] if len(hits) else hits.reshape(0, 2)
+        return (hits[np.isfinite(hits[:, 0])] if len(hits) else hits.reshape(0, 2)), None
 
 
 def _per_run_min(owner: np.ndarray, values: np.ndarray, runs: int) -> np.ndarray:
@@ -165,7 +167,8 @@ def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nda
           grown: np.ndarray, owner: np.ndarray, heading: Stack, drive: Stack,
           outline: Outline, previous: np.ndarray, dt: float,
           known: np.ndarray | None = None, known_owner: np.ndarray | None = None,
-          safety: Stack | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+          safety: Stack | None = None, known_slack: np.ndarray | None = None
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """From resultant forces to limited wheel speeds, for ``B`` robots at once.
 
     Each robot turns toward its force, slows so that it can stop before the nearest obstacle
@@ -190,6 +193,7 @@ def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nda
             (no safety layer) if not given.
         known_owner: Robot index of each known point, shape (L,).
         safety: :class:`~apf_mj.nav.safety.SafetyParams` stacked over the robots.
+        known_slack: Radius of each known point, shape (L,) [m]; all 0 if not given.
 
     Returns:
         Forward speeds [m/s] and yaw rates [rad/s], shape (B,), and wheel speeds (B, 2) [rad/s].
@@ -198,12 +202,12 @@ def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nda
     if known is not None and safety is not None:
         assert known_owner is not None  # given with ``known``
         v, omega = safe_twists(v, omega, position, yaw, known, known_owner, outline, drive,
-                               safety, dt)
+                               safety, dt, known_slack)
     wheels = wheel_speeds(v, omega, previous, dt, drive)
     if known is not None and safety is not None:
         assert known_owner is not None  # given with ``known``
         wheels = safe_wheels(wheels, previous, position, yaw, known, known_owner, outline, drive,
-                             safety, dt)
+                             safety, dt, known_slack)
     return v, omega, wheels
 
 

@@ -8,8 +8,8 @@ between sparse rays. Unknown space counts as free.
 The robot follows one of two things:
 
 - ``field``: the paper's modified field, straight at the goal, while the map shows nothing on
-  the straight line ahead (``field_first = 1``, the default; 0 skips it and plans from the
-  start, which is what indoor worlds want);
+  the straight line ahead (only with ``field_first = 1``; the default, 0, plans from the start,
+  which is what indoor worlds and dense clutter want);
 - ``escape``: the way down the map's navigation function (the travel time to the goal around
   everything seen, slower near walls), steered toward a carrot ``lookahead`` down it. It starts
   when the stuck detector fires or the map shows an obstacle on the straight line to the goal,
@@ -77,10 +77,13 @@ class EscapeParams:
         recover_speed: Speed of backing out [m/s].
         map_reach: Mapped obstacles within this distance are also shown to the safety layer
             and the brake [m].
+        map_slack: A mapped point behind the robot that this scan did not hit again is a disc
+            of this radius to the safety layer: the map keeps a point per cell, and a corner
+            can lie between two [m].
     """
 
     resolution: float = 0.1
-    margin: float = 0.15
+    margin: float = 0.0
     escape_rho0: float = 0.1
     lookahead: float = 1.0
     replan_period: float = 1.0
@@ -91,7 +94,7 @@ class EscapeParams:
     map_margin: float = 5.0
     comfort: float = 0.5
     detour_range: float = 2.0
-    field_first: int = 1
+    field_first: int = 0
     carve: int = 4
     guess_walls: int = 1
     min_replan: float = 0.2
@@ -101,10 +104,12 @@ class EscapeParams:
     recover_time: float = 1.5
     recover_speed: float = 0.2
     map_reach: float = 1.2
+    map_slack: float = 0.05
 
     def __post_init__(self) -> None:
         check_numbers(self, non_negative=("margin", "comfort", "detour_range", "field_first",
-                                          "carve", "guess_walls", "min_replan", "check_ahead"))
+                                          "map_slack", "carve", "guess_walls", "min_replan",
+                                          "check_ahead"))
         if self.straightness < 1.0:
             raise ParameterError(f"parameter straightness must be >= 1, got {self.straightness}")
         for name in ("field_first", "guess_walls"):
@@ -186,11 +191,28 @@ class EscapeController(Controller):
             guess = (length2 > grid.resolution ** 2) & (length2 <= (2.0 * self.radius) ** 2)
             grid.mark_segments(starts[guess], ends[guess])
 
-    def _known(self, position: np.ndarray, percept: Percept) -> np.ndarray:
-        hits = super()._known(position, percept)
-        if self.grid is None:
-            return hits
-        return np.concatenate([hits, self.grid.points_near(position, self.escape.map_reach)])
+    def _known(self, position: np.ndarray, yaw: float, percept: Percept
+               ) -> tuple[np.ndarray, np.ndarray | None]:
+        """The ray hits now and the mapped points near; remembered points behind are discs.
+
+        The map keeps one point per cell, so a wall's corner can lie up to half a cell beyond
+        the points that stand for it. Ahead, the rays see it again before the robot gets
+        there; behind (where a fan may be blind, and where a turning rectangle swings its
+        corners), a mapped point this scan did not hit again stands for a disc of
+        ``map_slack``.
+        """
+        hits, _ = super()._known(position, yaw, percept)
+        grid = self.grid
+        if grid is None:
+            return hits, None
+        mapped = grid.points_near(position, self.escape.map_reach)
+        slack = np.zeros(len(hits) + len(mapped))
+        if self.escape.map_slack > 0 and len(mapped):
+            offsets = mapped - position
+            behind = offsets[:, 0] * math.cos(yaw) + offsets[:, 1] * math.sin(yaw) < 0.0
+            seen = np.isin(grid.flat_cells(mapped), grid.flat_cells(hits))
+            slack[len(hits):] = np.where(behind & ~seen, self.escape.map_slack, 0.0)
+        return np.concatenate([hits, mapped]), slack
 
     # --- one update ------------------------------------------------------------------------
 
@@ -208,19 +230,26 @@ class EscapeController(Controller):
         self._time += dt
         self._ensure_grid(position, goal)
         self._map(percept, position)
-        known = self._known(position, percept)
+        known, slack = self._known(position, yaw, percept)
         assert self.outline is not None  # Controller.__post_init__ sets it
-        v, omega = safe_twists(np.array([-self.escape.recover_speed]), np.zeros(1),
-                               position.reshape(1, 2), np.array([yaw]), known,
-                               np.zeros(len(known), dtype=np.intp), self.outline,
-                               self._drive_stack, self._safety_stack, dt)
+        # Back out; where the way back is shut (a rectangle wedged at a corner), creep ahead.
+        speed = self.escape.recover_speed
+        v, omega = safe_twists(np.array([-speed, speed]), np.zeros(2),
+                               np.repeat(position.reshape(1, 2), 2, axis=0), np.array([yaw, yaw]),
+                               np.concatenate([known, known]),
+                               np.repeat(np.arange(2, dtype=np.intp), len(known)), self.outline,
+                               self._drive_stack.take(np.zeros(2, dtype=np.intp)),
+                               self._safety_stack.take(np.zeros(2, dtype=np.intp)), dt,
+                               None if slack is None else np.concatenate([slack, slack]))
+        pick = 0 if abs(v[0]) >= 0.5 * speed or abs(v[0]) >= abs(v[1]) else 1
+        v, omega = v[pick:pick + 1], omega[pick:pick + 1]
         half = 0.5 * self.drive.track_width * omega
         wanted = np.c_[(v - half) / self.drive.wheel_radius, (v + half) / self.drive.wheel_radius]
         previous = np.array([self._wheels], dtype=float)
         wheels = safe_wheels(limit_wheels(wanted, previous, dt, self._drive_stack), previous,
                              position.reshape(1, 2), np.array([yaw]), known,
                              np.zeros(len(known), dtype=np.intp), self.outline,
-                             self._drive_stack, self._safety_stack, dt)
+                             self._drive_stack, self._safety_stack, dt, slack)
         self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
         self._last_omega = float(omega[0])
         none = np.zeros(2)

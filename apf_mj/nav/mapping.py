@@ -224,6 +224,14 @@ class OccupancyGrid:
         ii, jj = np.nonzero(self.occupied[lo[0]:hi[0], lo[1]:hi[1]])
         return ii + lo[0], jj + lo[1]
 
+    def flat_cells(self, points: np.ndarray) -> np.ndarray:
+        """Flat index of the cell of each point (K, 2) [m]; points off the grid give -1."""
+        cells = np.floor((np.asarray(points, dtype=float).reshape(-1, 2) - self.origin)
+                         / self.resolution)
+        inside = np.all((cells >= 0) & (cells < np.array(self.shape)), axis=1)
+        flat = cells[:, 0] * self.shape[1] + cells[:, 1]
+        return np.where(inside, flat, -1).astype(np.intp)
+
     def _unique(self, cells: np.ndarray) -> np.ndarray:
         """The distinct cells among ``cells`` (K, 2), by their flat index (a 1D sort is fast)."""
         flat = np.unique(cells[:, 0] * self.shape[1] + cells[:, 1])

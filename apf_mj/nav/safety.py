@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from apf_mj.errors import ParameterError
+from apf_mj.nav import compiled
 from apf_mj.nav.params import check_numbers
 from apf_mj.nav.perception import Outline
 from apf_mj.nav.stacking import Stack
@@ -47,6 +48,9 @@ class SafetyParams:
             check (it slides along a wall) [m].
         safety_crawl: Below this fraction of the command's speed, a turn in place is offered
             instead of the scaled arc [-].
+        safety_creep: A rectangle that can neither go its way nor turn in place (a corner
+            would swing into something) creeps straight on at this speed, where that is free,
+            until it can turn; 0 stops it instead [m/s].
     """
 
     safety: int = 1
@@ -54,9 +58,11 @@ class SafetyParams:
     safety_margin: float = 0.04
     safety_floor: float = 0.02
     safety_crawl: float = 0.2
+    safety_creep: float = 0.15
 
     def __post_init__(self) -> None:
-        check_numbers(self, non_negative=("safety", "safety_floor", "safety_crawl"))
+        check_numbers(self, non_negative=("safety", "safety_floor", "safety_crawl",
+                                          "safety_creep"))
         if self.safety not in (0, 1):
             raise ParameterError(f"parameter safety must be 0 or 1, got {self.safety}")
         if not self.safety_brake <= 1.0:
@@ -82,7 +88,7 @@ def _clearances(outline: Outline, x: np.ndarray, y: np.ndarray, c: np.ndarray,
 
 def _free_fraction(outline: Outline, px: np.ndarray, py: np.ndarray, owner: np.ndarray,
                    runs: int, s_need: np.ndarray, th_need: np.ndarray, margin: np.ndarray,
-                   floor: np.ndarray) -> np.ndarray:
+                   floor: np.ndarray, slack: np.ndarray | None = None) -> np.ndarray:
     """The fraction of each run's stopping motion that is free, shape (B,) in [0, 1].
 
     Args:
@@ -95,6 +101,7 @@ def _free_fraction(outline: Outline, px: np.ndarray, py: np.ndarray, owner: np.n
         th_need: Signed turn of each run's stopping motion, shape (B,) [rad].
         margin: Room to keep, per run (B,) [m].
         floor: Room always kept, per run (B,) [m].
+        slack: Radius of each point, shape (K,) [m]: a point stands for a disc around it.
     """
     free = np.ones(runs)
     if len(px) == 0:
@@ -110,9 +117,13 @@ def _free_fraction(outline: Outline, px: np.ndarray, py: np.ndarray, owner: np.n
     cx, cy = s * sinc, s * cosc
     cos_t, sin_t = np.cos(th), np.sin(th)
     now = _clearances(outline, px, py, np.ones_like(px), np.zeros_like(px))  # (K,)
+    if slack is not None:
+        now = now - slack
     nearest = np.full(runs, np.inf)
     np.minimum.at(nearest, owner, now)
     later = _clearances(outline, px[:, None] - cx, py[:, None] - cy, cos_t, sin_t)  # (K, S)
+    if slack is not None:
+        later = later - slack[:, None]
     m, f = margin[owner][:, None], floor[owner][:, None]
     # Within the margin, a motion may still go on as long as it comes no closer to anything
     # than the robot already is to its nearest point: it slides along a wall, never into it.
@@ -142,7 +153,8 @@ def _scale_for(fraction: np.ndarray, dt: float, stop_time: np.ndarray) -> np.nda
 
 def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.ndarray,
                 points: np.ndarray, owner: np.ndarray, outline: Outline, drive: Stack,
-                params: Stack, dt: float) -> tuple[np.ndarray, np.ndarray]:
+                params: Stack, dt: float, slack: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
     """The commanded twists of ``B`` robots, held to what they can stop from in time.
 
     Args:
@@ -156,6 +168,7 @@ def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.
         drive: :class:`~apf_mj.nav.drive.DiffDrive` stacked over the robots.
         params: :class:`SafetyParams` stacked over the robots.
         dt: Control period: how long a command lasts before the next can brake [s].
+        slack: Radius of each point, shape (K,) [m]; points (radius 0) if not given.
 
     Returns:
         Safe forward speeds [m/s] and yaw rates [rad/s], shape (B,).
@@ -164,6 +177,9 @@ def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.
     on = params.safety > 0
     if len(points) == 0 or not on.any():
         return v, omega
+    if compiled.enabled():
+        return compiled.safe_twists_of(v, omega, position, yaw, points, owner, outline, drive,
+                                       params, dt, SAMPLES, slack)
     decel = params.safety_brake * drive.max_wheel_accel * drive.wheel_radius  # [m/s^2]
     spin_decel = decel / (0.5 * drive.track_width)  # [rad/s^2]
     # Both wheels brake in proportion, so the twist stops in the longer of the two times.
@@ -172,12 +188,14 @@ def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.
     s_need, th_need = v * lasting, omega * lasting
     circumscribed = math.hypot(outline.half_length, outline.half_width) \
         if outline.rectangle else outline.half_length
-    reach = np.abs(s_need) + circumscribed + params.safety_margin + 0.05
-    px, py, owner = _body_points(points, owner, position, yaw, reach, on)
+    widest = 0.0 if slack is None or len(slack) == 0 else float(slack.max())
+    reach = np.abs(s_need) + circumscribed + params.safety_margin + widest + 0.05
+    px, py, owner, near = _body_points(points, owner, position, yaw, reach, on)
     if len(px) == 0:
         return v, omega
+    slack = None if slack is None else slack[near]
     margin, floor = params.safety_margin, params.safety_floor
-    free = _free_fraction(outline, px, py, owner, runs, s_need, th_need, margin, floor)
+    free = _free_fraction(outline, px, py, owner, runs, s_need, th_need, margin, floor, slack)
     scale = _scale_for(free, dt, stop_time)
     scale = np.where(free >= 1.0, 1.0, scale)
     out_v, out_omega = v * scale, omega * scale
@@ -186,29 +204,45 @@ def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.
         # A turn in place at the commanded rate, as far as turning is free.
         spin_time = np.abs(omega) / spin_decel
         spin_free = _free_fraction(outline, px, py, owner, runs, np.zeros(runs),
-                                   omega * (dt + 0.5 * spin_time), margin, floor)
+                                   omega * (dt + 0.5 * spin_time), margin, floor, slack)
         spin = _scale_for(spin_free, dt, spin_time)
         spin = np.where(spin_free >= 1.0, 1.0, spin)
         better = crawl & (spin > scale)
         out_v = np.where(better, 0.0, out_v)
         out_omega = np.where(better, omega * spin, out_omega)
+        scale = np.where(better, spin, scale)
+    wedged = crawl & (scale < params.safety_crawl) & (params.safety_creep > 0)
+    if outline.rectangle and wedged.any():
+        # A rectangle wedged by a corner can neither go its way nor turn: it creeps straight
+        # on (back if it was backing), as far as that is free, until it can turn.
+        creep = np.where(v < 0.0, -1.0, 1.0) * params.safety_creep
+        creep_time = np.abs(creep) / decel
+        creep_free = _free_fraction(outline, px, py, owner, runs, creep * (dt + 0.5 * creep_time),
+                                    np.zeros(runs), margin, floor, slack)
+        straight = _scale_for(creep_free, dt, creep_time)
+        straight = np.where(creep_free >= 1.0, 1.0, straight)
+        better = wedged & (straight * np.abs(creep) > np.abs(out_v) + 1e-9)
+        out_v = np.where(better, creep * straight, out_v)
+        out_omega = np.where(better, 0.0, out_omega)
     return out_v, out_omega
 
 
 def _body_points(points: np.ndarray, owner: np.ndarray, position: np.ndarray, yaw: np.ndarray,
-                 reach: np.ndarray, on: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The points within ``reach`` (per run) of their run, in its body frame, and their runs."""
+                 reach: np.ndarray, on: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The points within ``reach`` (per run) of their run: body frame x, y, runs, and a mask."""
     offsets = points - position[owner]
     near = (np.abs(offsets[:, 0]) <= reach[owner]) & (np.abs(offsets[:, 1]) <= reach[owner]) \
         & on[owner]
     offsets, owner = offsets[near], owner[near]
     c, s = np.cos(yaw)[owner], np.sin(yaw)[owner]
-    return c * offsets[:, 0] + s * offsets[:, 1], -s * offsets[:, 0] + c * offsets[:, 1], owner
+    return (c * offsets[:, 0] + s * offsets[:, 1], -s * offsets[:, 0] + c * offsets[:, 1], owner,
+            near)
 
 
 def safe_wheels(wheels: np.ndarray, previous: np.ndarray, position: np.ndarray, yaw: np.ndarray,
                 points: np.ndarray, owner: np.ndarray, outline: Outline, drive: Stack,
-                params: Stack, dt: float) -> np.ndarray:
+                params: Stack, dt: float, slack: np.ndarray | None = None) -> np.ndarray:
     """The final check, on the wheel command the robots will really get, shape (B, 2) [rad/s].
 
     The wheel limits may turn a safe twist into a different motion (a wheel that cannot slow
@@ -227,10 +261,14 @@ def safe_wheels(wheels: np.ndarray, previous: np.ndarray, position: np.ndarray, 
         drive: :class:`~apf_mj.nav.drive.DiffDrive` stacked over the robots.
         params: :class:`SafetyParams` stacked over the robots.
         dt: Control period [s].
+        slack: Radius of each point, shape (K,) [m]; points (radius 0) if not given.
     """
     on = params.safety > 0
     if len(points) == 0 or not on.any():
         return wheels
+    if compiled.enabled():
+        return compiled.safe_wheels_of(wheels, previous, position, yaw, points, owner, outline,
+                                       drive, params, dt, SAMPLES, slack)
     runs = len(wheels)
     r, track = drive.wheel_radius, drive.track_width
     v = 0.5 * r * (wheels[:, 0] + wheels[:, 1])
@@ -241,10 +279,12 @@ def safe_wheels(wheels: np.ndarray, previous: np.ndarray, position: np.ndarray, 
     lasting = dt + 0.5 * stop_time
     circumscribed = math.hypot(outline.half_length, outline.half_width) \
         if outline.rectangle else outline.half_length
-    reach = np.abs(v) * lasting + circumscribed + params.safety_margin + 0.05
-    px, py, near_owner = _body_points(points, owner, position, yaw, reach, on)
+    widest = 0.0 if slack is None or len(slack) == 0 else float(slack.max())
+    reach = np.abs(v) * lasting + circumscribed + params.safety_margin + widest + 0.05
+    px, py, near_owner, near = _body_points(points, owner, position, yaw, reach, on)
     free = _free_fraction(outline, px, py, near_owner, runs, v * lasting, omega * lasting,
-                          params.safety_margin, params.safety_floor)
+                          params.safety_margin, params.safety_floor,
+                          None if slack is None else slack[near])
     blocked = (free < 1.0) & on
     if not blocked.any():
         return wheels
