@@ -8,6 +8,8 @@ import subprocess
 import sys
 import time
 
+import numpy as np
+import pytest
 from websockets.sync.client import connect
 
 from apf_mj.cli.main import main
@@ -238,7 +240,11 @@ def test_the_playback_bar_pauses_resumes_and_speeds_up_a_live_run():
     assert fast[-1] - fast[0] > 2.0 * 0.4
 
 
-def test_the_parameters_panel_shows_the_settings_and_refuses_changes():
+def _live_run(world, method, time_limit, speed=2.0, until=None):
+    """A run served live on a free port, on a thread: (server, controller, thread, log, outcome).
+
+    ``until(info)`` is asked at every update; the run is stopped once it says True.
+    """
     import threading
 
     import foxglove
@@ -250,12 +256,12 @@ def test_the_parameters_panel_shows_the_settings_and_refuses_changes():
     from apf_mj.record.topics import Publisher
     from apf_mj.sim.loop import RunConfig, run
 
-    scenario = load_scenario(builtin_worlds()["empty"], robot_path("diffbot"))
-    controller = make_controller("modified", scenario.robot.drive, scenario.robot.radius)
+    scenario = load_scenario(builtin_worlds()[world], robot_path("diffbot"))
+    controller = make_controller(method, scenario.robot.drive, scenario.robot.radius)
     context = foxglove.Context()
     publisher = Publisher(context)
-    server = LiveServer(context, port=0, speed=2.0, publisher=publisher)
-    lines = []
+    server = LiveServer(context, port=0, speed=speed, publisher=publisher)
+    lines: list[str] = []
     original_log = publisher.log
 
     def keep(time_, level, message):
@@ -263,9 +269,51 @@ def test_the_parameters_panel_shows_the_settings_and_refuses_changes():
         return original_log(time_, level, message)
 
     publisher.log = keep
-    runner = threading.Thread(target=run, args=(scenario, controller, RunConfig(time_limit=2.0),
-                                                [publisher, server]))
+    outcome: list = []
+    seen: list = []
+
+    class Watch:
+        def on_start(self, scenario, controller, config):
+            pass
+
+        def on_step(self, info):
+            seen.append((info.time, info.position.copy(), controller.params.eta))
+
+        def on_end(self, result):
+            pass
+
+    def target():
+        outcome.append(run(scenario, controller, RunConfig(time_limit=time_limit),
+                           [publisher, server, Watch()],
+                           stop=lambda: "done" if until and seen and until(seen[-1]) else None,
+                           inbox=server.inbox))
+
+    runner = threading.Thread(target=target)
     runner.start()
+    return server, controller, runner, lines, outcome, seen
+
+
+def _replies(ws, wanted, seconds=5.0):
+    """Text replies by request id (and the last status as ``status``) until all are in."""
+    replies = {}
+    until = time.monotonic() + seconds
+    while not wanted <= set(replies) and time.monotonic() < until:
+        try:
+            frame = ws.recv(timeout=0.5)
+        except TimeoutError:
+            continue
+        if isinstance(frame, str):
+            message = json.loads(frame)
+            if message["op"] == "parameterValues" and message.get("id"):
+                replies[message["id"]] = message
+            elif message["op"] == "status":
+                replies["status"] = message
+    return replies
+
+
+def test_the_parameters_panel_sets_a_setting_for_the_next_update_and_refuses_bad_ones():
+    server, controller, runner, lines, outcome, seen = _live_run("empty", "modified", 3.0)
+    eta = controller.params.eta
     try:
         with connect(f"ws://127.0.0.1:{server.port}", subprotocols=["foxglove.sdk.v1"]) as ws:
             info = json.loads(ws.recv(timeout=10))
@@ -273,24 +321,76 @@ def test_the_parameters_panel_shows_the_settings_and_refuses_changes():
             while not server.parameters([]):
                 time.sleep(0.05)
             ws.send(json.dumps({"op": "getParameters", "parameterNames": [], "id": "all"}))
+            ws.send(json.dumps({"op": "setParameters", "id": "bad",
+                                "parameters": [{"name": "rho0", "value": -1.0}]}))
+            replies = _replies(ws, {"all", "bad", "status"})
             ws.send(json.dumps({"op": "setParameters", "id": "set",
                                 "parameters": [{"name": "eta", "value": 9.5}]}))
-            replies = {}
-            until = time.monotonic() + 5
-            while len(replies) < 3 and time.monotonic() < until:
-                frame = ws.recv(timeout=5)
-                if isinstance(frame, str):
-                    message = json.loads(frame)
-                    if message["op"] == "parameterValues" and message.get("id"):
-                        replies[message["id"]] = message
-                    elif message["op"] == "status":
-                        replies["status"] = message
+            replies.update(_replies(ws, {"set"}))
+            asked_at = seen[-1][0]
     finally:
         runner.join(timeout=30)
     values = {p["name"]: p["value"] for p in replies["all"]["parameters"]}
-    assert values["eta"] == controller.params.eta and values["rho0"] == controller.params.rho0
-    assert values["cruise_speed"] == controller.heading.cruise_speed
-    after = {p["name"]: p["value"] for p in replies["set"]["parameters"]}
-    assert after["eta"] == controller.params.eta  # refused: the run keeps its settings
-    assert replies["status"]["level"] == 1 and "eta=9.5 refused" in replies["status"]["message"]
-    assert any("eta=9.5 refused from Foxglove" in line for line in lines)  # on /log too
+    assert values["eta"] == eta and values["cruise_speed"] == controller.heading.cruise_speed
+    # A bad value is refused, as --set refuses it, and the run goes on with what it had.
+    bad = {p["name"]: p["value"] for p in replies["bad"]["parameters"]}
+    assert bad["rho0"] == 0.5 and replies["status"]["level"] == 1
+    assert "rho0=-1.0 refused" in replies["status"]["message"]
+    assert any("rho0=-1.0 refused from Foxglove" in line for line in lines)
+    # A good one is in force from the next update on, and on /log with its time.
+    assert {p["name"]: p["value"] for p in replies["set"]["parameters"]}["eta"] == 9.5
+    assert controller.params.eta == 9.5 and outcome[0].status == "timeout"
+    assert all(e == eta for t, _, e in seen if t < asked_at)
+    assert any(line.startswith("parameters: eta=9.5 set from Foxglove at t=") for line in lines)
+
+
+def _advertise_and_publish(ws, topic, schema, message):
+    """Advertise a client channel (JSON) and publish one message on it (binary opcode 1)."""
+    import struct
+
+    ws.send(json.dumps({"op": "advertise", "channels": [
+        {"id": 7, "topic": topic, "encoding": "json", "schemaName": schema}]}))
+    time.sleep(0.2)
+    ws.send(struct.pack("<BI", 1, 7) + json.dumps(message).encode())
+
+
+def test_a_point_published_from_the_3d_panel_is_the_new_goal():
+    # In the empty world the goal is ahead; the click sends the robot somewhere else.
+    server, controller, runner, lines, outcome, seen = _live_run("empty", "escape", 40.0,
+                                                                 speed=8.0)
+    try:
+        with connect(f"ws://127.0.0.1:{server.port}", subprotocols=["foxglove.sdk.v1"]) as ws:
+            info = json.loads(ws.recv(timeout=10))
+            assert "clientPublish" in info["capabilities"]
+            assert "json" in info.get("supportedEncodings", [])
+            while not seen:
+                time.sleep(0.05)
+            _advertise_and_publish(ws, "/clicked_point", "geometry_msgs/PointStamped",
+                                   {"header": {"frame_id": "map"},
+                                    "point": {"x": 0.0, "y": 3.0, "z": 0.0}})
+            _advertise_and_publish(ws, "/move_base_simple/goal", "geometry_msgs/PoseStamped",
+                                   {"header": {"frame_id": "world"}, "pose": {
+                                       "position": {"x": 0.5, "y": 2.0, "z": 0.0},
+                                       "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}}})
+            replies = _replies(ws, {"status"})
+    finally:
+        runner.join(timeout=60)
+    # A point in another frame is refused; the pose in the world frame is taken.
+    assert "frame 'map' is not the 'world' frame" in replies["status"]["message"]
+    assert any(line.startswith("goal: (0.500, 2.000) set from Foxglove") for line in lines)
+    result = outcome[0]
+    assert result.status == "reached"
+    assert np.linalg.norm(seen[-1][1] - np.array([0.5, 2.0])) < 0.3
+
+
+def test_a_goal_message_that_is_not_a_point_is_refused():
+    from apf_mj.record.live import goal_of
+
+    assert goal_of(b'{"point": {"x": 1, "y": -2}}').tolist() == [1.0, -2.0]
+    for data, why in [(b"nope", "not a JSON message"), (b"[1, 2]", "not a point or a pose"),
+                      (b'{"point": {"x": 1}}', "no point.x/y"),
+                      (b'{"point": {"x": "nan", "y": 0}}', "not finite"),
+                      (b'{"header": {"frame_id": "odom"}, "point": {"x": 0, "y": 0}}',
+                       "frame 'odom'")]:
+        with pytest.raises(ValueError, match=re.escape(why)):
+            goal_of(data)

@@ -20,7 +20,7 @@ from mcap_protobuf.decoder import DecoderFactory
 from apf_mj.cli.main import main
 from apf_mj.model.resources import builtin_worlds, default_robot
 from apf_mj.model.world import load_scenario
-from apf_mj.nav.methods import make_controller
+from apf_mj.nav.methods import Settings, make_controller
 from apf_mj.outputs import partial_path
 from apf_mj.record.reader import read_info, recover, salvage
 from apf_mj.record.topics import TOPIC_SCHEMAS, Publisher
@@ -359,7 +359,9 @@ def test_recover_cli(tmp_path, recorded, capsys):
 def test_escape_mode_changes_appear_on_log_and_state(tmp_path):
     path = tmp_path / "u.mcap"
     scenario = load_scenario(builtin_worlds()["u_trap"], default_robot())
-    controller = make_controller("escape", scenario.robot.drive, scenario.robot.radius)
+    # The field first (not the default): the run changes mode when the trap stops it.
+    controller = make_controller("escape", scenario.robot.drive, scenario.robot.radius,
+                                 settings=Settings().with_values({"field_first": 1}))
     context = foxglove.Context()
     outcome = run(scenario, controller, RunConfig(),
                   [Publisher(context), McapRecording(path, context)])

@@ -163,7 +163,7 @@ def execute(args: argparse.Namespace) -> int:
         for observer in opened.observers:
             if hasattr(observer, "stop_when"):
                 observer.stop_when = stop  # the live pacing stops waiting on a signal
-        outcome = run(scenario, controller, config, opened.observers, stop)
+        outcome = run(scenario, controller, config, opened.observers, stop, inbox=opened.inbox)
     if args.json:
         record = outcome.to_dict()
         record.update(recording=None if opened.recording is None else str(opened.recording),

@@ -7,7 +7,7 @@ control period with the robot's pose and the obstacle points its perception foun
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -25,6 +25,7 @@ from apf_mj.nav.drive import (
     stopping_speeds,
 )
 from apf_mj.nav.fields import FIELDS, ApfParams, Field
+from apf_mj.nav.params import override
 from apf_mj.nav.perception import Outline, Percept, grow
 from apf_mj.nav.safety import SafetyParams, safe_twists, safe_wheels
 from apf_mj.nav.stacking import Stack, stack_one
@@ -109,6 +110,33 @@ class Controller:
     def reset(self) -> None:
         """Forget the previous command: the robot is at rest."""
         self._wheels = WheelSpeeds(0.0, 0.0)
+
+    def tuned(self, values: Mapping[str, str | float]) -> tuple[ApfParams, HeadingParams,
+                                                                 SafetyParams]:
+        """The field's, heading control's and safety layer's settings with ``values`` set.
+
+        Checks without changing anything, as ``--set`` checks.
+
+        Raises:
+            ParameterError: A name is not one of these settings, or a value is out of range.
+        """
+        params, heading, safety = override([self.params, self.heading, self.safety], values)
+        return params, heading, safety
+
+    def retune(self, values: Mapping[str, str | float]) -> None:
+        """Set settings by name mid-run (:meth:`tuned`); the next update uses them.
+
+        The heading control stays within the drive's top speed, as at the start.
+
+        Raises:
+            ParameterError: As :meth:`tuned`; then nothing is changed.
+        """
+        self.params, self.heading, self.safety = self.tuned(values)
+        self._heading = self.heading.capped(self.drive.max_speed)
+        self._heading_stack, self._safety_stack = stack_one(self._heading), stack_one(self.safety)
+
+    def new_goal(self, goal: np.ndarray) -> None:
+        """The goal has moved to ``goal`` (2,) [m] mid-run; the field has nothing to forget."""
 
     def update(
         self, position: np.ndarray, yaw: float, goal: np.ndarray, percept: Percept, dt: float

@@ -28,6 +28,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -139,6 +140,11 @@ class EscapeController(Controller):
     def _resolve_field(self) -> FieldFunction:
         return modified_field
 
+    def retune(self, values: Mapping[str, str | float]) -> None:
+        """As :meth:`Controller.retune`; the escape's own field follows the new gains."""
+        super().retune(values)
+        self._escape_params = dataclasses.replace(self.params, rho0=self.escape.escape_rho0)
+
     def reset(self) -> None:
         """Rest, an empty map, and the field mode."""
         super().reset()
@@ -159,6 +165,20 @@ class EscapeController(Controller):
         self._recover_until = -math.inf
         self._carrot_at: np.ndarray | None = None
         self._closed: list[tuple[np.ndarray, float]] = []
+
+    def new_goal(self, goal: np.ndarray) -> None:
+        """Keep the map, drop the plan and the stuck detectors: plan anew for ``goal`` [m]."""
+        if self.grid is not None:
+            self.grid.fit(np.asarray(goal, dtype=float).reshape(1, 2), self.escape.map_margin)
+        self.mode, self.reason = "field", ""
+        self._detector = StuckDetector(self.escape.stuck_window, self.escape.stuck_progress)
+        self._motion = MotionMonitor(self.escape.recover_window, self.escape.recover_motion)
+        self._stuck_distance = math.inf
+        self._navigation = None
+        self._planned_at = -math.inf
+        self._planned_version = -1
+        self._carrot_at = None
+        self._closed = []
 
     # --- the map ---------------------------------------------------------------------------
 

@@ -11,22 +11,34 @@ from 0 to its end as the playback range: Foxglove's playback bar then pauses and
 and changes its speed (a live run cannot seek; a seek is ignored).
 
 The run's settings (the field's, the heading control's and the safety layer's) appear in
-Foxglove's Parameters panel. They are read-only: a value set there is refused with a status
-message and a line on ``/log`` (and so in the recording), and the run goes on as it was.
+Foxglove's Parameters panel, and a value set there takes effect at the next controller update.
+It is checked as ``--set`` checks it: a bad value is refused with a status message and the run
+goes on as it was. Every change, taken or refused, is a line on ``/log`` (and so in the
+recording).
+
+The server also takes client publishing (JSON): a point published on ``/clicked_point``
+(``geometry_msgs/PointStamped``, the 3D panel's "Publish point" tool) or a pose on
+``/move_base_simple/goal`` or ``/goal_pose`` (``geometry_msgs/PoseStamped``, "Publish pose")
+in the ``world`` frame becomes the run's new goal at the next update; the goal marker moves
+there.
 """
 
 from __future__ import annotations
 
+import json
+import math
 import threading
 import time as wallclock
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import foxglove
+import numpy as np
 from foxglove.websocket import (
     Capability,
     ChannelView,
     Client,
+    ClientChannel,
     Parameter,
     PlaybackCommand,
     PlaybackControlRequest,
@@ -36,12 +48,15 @@ from foxglove.websocket import (
     StatusLevel,
 )
 
-from apf_mj.errors import InputError
+from apf_mj.errors import InputError, ParameterError
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
+from apf_mj.sim.inbox import Inbox
 from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
 
 if TYPE_CHECKING:
+    from foxglove.messages import LogLevel
+
     from apf_mj.record.topics import Publisher
 
 
@@ -51,6 +66,7 @@ class _Listener(ServerListener):
     def __init__(self, publisher: Publisher | None, server: LiveServer) -> None:
         self._publisher = publisher
         self._server = server
+        self._topics: dict[tuple[int, int], str] = {}  # (client, channel) -> topic
 
     def on_subscribe(self, client: Client, channel: ChannelView) -> None:
         from apf_mj.record.topics import LATCHED_TOPICS
@@ -69,13 +85,26 @@ class _Listener(ServerListener):
 
     def on_set_parameters(self, client: Client, parameters: list[Parameter],
                           request_id: str | None = None) -> list[Parameter]:
-        return self._server.refuse(parameters)
+        return self._server.set_parameters(parameters)
+
+    def on_client_advertise(self, client: Client, channel: ClientChannel) -> None:
+        self._topics[(client.id, channel.id)] = channel.topic
+
+    def on_client_unadvertise(self, client: Client, client_channel_id: int) -> None:
+        self._topics.pop((client.id, client_channel_id), None)
+
+    def on_message_data(self, client: Client, client_channel_id: int, data: bytes) -> None:
+        topic = self._topics.get((client.id, client_channel_id))
+        if topic is not None:
+            self._server.client_message(topic, data)
 
 
 MIN_SPEED, MAX_SPEED = 0.01, 1000.0
 """Pacing speeds allowed: slower than 1/100 of real time would look frozen."""
 NAP = 0.05
 """Longest sleep while pacing, between looks at whether the run should stop [s]."""
+GOAL_TOPICS = ("/clicked_point", "/move_base_simple/goal", "/goal_pose")
+"""Topics a viewer may publish a new goal on (a point or a pose, JSON)."""
 
 
 def check_speed(speed: float) -> None:
@@ -123,11 +152,16 @@ class LiveServer:
         self._time = 0.0
         self._publisher = publisher
         self._settings: dict[str, float] = {}
+        self._controller: Controller | None = None
+        self.inbox = Inbox()
+        """Settings and goals from the viewers, for the loop to take at the next update."""
         span = None if end is None else (0, round(end * 1e9))
         try:
             self._server = foxglove.start_server(
                 name="apf-mj", host=host, port=port, context=context,
-                capabilities=[Capability.Time, Capability.Parameters],
+                capabilities=[Capability.Time, Capability.Parameters,
+                              Capability.ClientPublish],
+                supported_encodings=["json"],
                 playback_time_range=span,
                 server_listener=_Listener(publisher, self))
         except Exception as exc:  # foxglove reports bind failures as RuntimeError
@@ -148,6 +182,7 @@ class LiveServer:
             self._started = wallclock.perf_counter()
             self._time = 0.0
             self._settings = values
+            self._controller = controller
         self._server.broadcast_time(0)
         self._server.publish_parameter_values(self.parameters([]))
 
@@ -194,21 +229,74 @@ class LiveServer:
         wanted = names or list(values)
         return [Parameter(name, value=values[name]) for name in wanted if name in values]
 
-    def refuse(self, parameters: list[Parameter]) -> list[Parameter]:
-        """Refuse a change of settings: say so on the status line and on ``/log``.
+    def set_parameters(self, parameters: list[Parameter]) -> list[Parameter]:
+        """Take new settings from the Parameters panel for the next update, or refuse them.
+
+        Called on the server's thread. The values are checked against the controller's
+        settings as ``--set`` checks them; the taken ones go to :attr:`inbox`. Either way a
+        line goes to ``/log`` and, if refused, a warning to the viewer's status bar.
 
         Returns:
-            Every setting as it is, so that the Parameters panel shows the values in force.
+            Every setting as it will be, so that the Parameters panel shows the values in force.
         """
         from foxglove.messages import LogLevel
 
-        asked = ", ".join(f"{p.name}={p.get_value()!r}" for p in parameters)
-        message = (f"parameters: {asked} refused from Foxglove: a run keeps the settings it "
-                   "started with (set them with --set NAME=VALUE)")
-        self._server.publish_status(message, StatusLevel.Warning, "apf-mj-parameters")
+        asked = {p.name: p.get_value() for p in parameters}
+        text = ", ".join(f"{name}={value!r}" for name, value in asked.items())
+        controller = self._controller
+        try:
+            if controller is None:
+                raise ParameterError("the run has not started")
+            if any(isinstance(v, bool) or not isinstance(v, int | float | str)
+                   for v in asked.values()):
+                raise ParameterError("values must be numbers")
+            controller.tuned(asked)  # type: ignore[arg-type]  # checked just above
+        except ParameterError as exc:
+            message = f"parameters: {text} refused from Foxglove: {exc}"
+            self._server.publish_status(message, StatusLevel.Warning, "apf-mj-parameters")
+            self._log(LogLevel.Warning, message)
+            return self.parameters([])
+        values = {name: float(value) for name, value in asked.items()}  # type: ignore[arg-type]
+        self.inbox.post_settings(values)
+        with self._lock:
+            self._settings.update(values)
+            now = self._time
+        self._log(LogLevel.Info, f"parameters: {text} set from Foxglove at t={now:.3f} s, in "
+                                 "force from the next update")
+        current = self.parameters([])
+        self._server.publish_parameter_values(current)
+        return current
+
+    def client_message(self, topic: str, data: bytes) -> None:
+        """A message a viewer published: on a goal topic, the run's new goal.
+
+        Called on the server's thread. A message that is not a point or pose in the ``world``
+        frame is refused with a warning on the status bar and ``/log``.
+        """
+        from foxglove.messages import LogLevel
+
+        if topic not in GOAL_TOPICS:
+            return
+        try:
+            goal = goal_of(data)
+        except ValueError as exc:
+            message = f"goal on {topic} refused: {exc}"
+            self._server.publish_status(message, StatusLevel.Warning, "apf-mj-goal")
+            self._log(LogLevel.Warning, message)
+            return
+        self.inbox.post_goal(goal)
         if self._publisher is not None:
-            self._publisher.log(self._time, LogLevel.Warning, message)
-        return self.parameters([])
+            self._publisher.move_goal(goal)
+        with self._lock:
+            now = self._time
+        self._log(LogLevel.Info, f"goal: ({goal[0]:.3f}, {goal[1]:.3f}) set from Foxglove on "
+                                 f"{topic} at t={now:.3f} s, headed for from the next update")
+
+    def _log(self, level: LogLevel, message: str) -> None:
+        if self._publisher is not None:
+            with self._lock:
+                now = self._time
+            self._publisher.log(now, level, message)
 
     def _state(self, request_id: str | None, ended: bool = False) -> PlaybackState:
         status = PlaybackStatus.Ended if ended else (
@@ -223,3 +311,34 @@ class LiveServer:
             self.paused = False
             self._server.broadcast_playback_state(self._state(None, ended=True))
         self._server.stop()
+
+
+def goal_of(data: bytes) -> np.ndarray:
+    """The goal (x, y) [m] in a viewer's JSON ``PointStamped`` or ``PoseStamped``.
+
+    Raises:
+        ValueError: Not JSON, not a point or pose, not finite, or in a frame other than
+            ``world``.
+    """
+    from apf_mj.record.topics import WORLD_FRAME
+
+    try:
+        message = json.loads(data)
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        raise ValueError("not a JSON message") from None
+    if not isinstance(message, dict):
+        raise ValueError("not a point or a pose")
+    frame = (message.get("header") or {}).get("frame_id", WORLD_FRAME) \
+        if isinstance(message.get("header", {}), dict) else None
+    if frame not in (WORLD_FRAME, "", None):
+        raise ValueError(f"frame {frame!r} is not the {WORLD_FRAME!r} frame")
+    point = message.get("point")
+    if point is None and isinstance(message.get("pose"), dict):
+        point = message["pose"].get("position")
+    try:
+        x, y = float(point["x"]), float(point["y"])  # type: ignore[index]
+    except (TypeError, KeyError, ValueError):
+        raise ValueError("no point.x/y or pose.position.x/y") from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise ValueError(f"goal ({x}, {y}) is not finite")
+    return np.array([x, y])

@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from apf_mj.sim.inbox import Inbox
 from apf_mj.sim.loop import Observer
 
 
@@ -39,11 +40,14 @@ class RunObservers:
         observers: Hand these to :func:`apf_mj.sim.loop.run`, in this order.
         recording: The MCAP file being written, or None.
         live_port: The port the live server listens on, or None.
+        inbox: The live viewers' requests (settings, goals): hand it to
+            :func:`apf_mj.sim.loop.run` too; None without a live server.
     """
 
     observers: list[Observer] = field(default_factory=list)
     recording: Path | None = None
     live_port: int | None = None
+    inbox: Inbox | None = None
 
     @property
     def failure(self) -> str | None:
@@ -90,4 +94,5 @@ def run_observers(record: Path | None = None, live: LiveOptions | None = None,
             raise
         result.observers.append(server)
         result.live_port = server.port
+        result.inbox = server.inbox
     return result

@@ -283,6 +283,7 @@ class Publisher:
     def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
         """Remember the scene and announce the run."""
         self._scenario = scenario
+        self._goal = np.array(scenario.goal, dtype=float)
         self._controller = controller
         robot = scenario.robot
         self._force_scale = controller.params.k * controller.params.d
@@ -291,6 +292,7 @@ class Publisher:
         self._laser = _vec(*robot.ray_origin)
         self._robot_scene = RobotScene.from_model(scenario.model, robot)
         self._scene_due = 0.0
+        self._goal_moved = False
         self._path_due = 0.0
         self._trail: list[Point3] = []
         self._trail_xy: list[tuple[float, float]] = []
@@ -338,9 +340,11 @@ class Publisher:
         self._publish_forces(info, ts, ns)
         self._publish_json(info, ns)
         self._extend_trail(info.position)
-        if info.time >= self._scene_due:
+        if info.time >= self._scene_due or self._goal_moved:
+            self._goal_moved = False
             self._publish_scene(ts, ns)
-            self._scene_due += SCENE_PERIOD
+            if info.time >= self._scene_due:
+                self._scene_due += SCENE_PERIOD
         if info.time >= self._path_due:
             self._publish_path(ts, ns)
             self._path_due += PATH_PERIOD
@@ -369,6 +373,11 @@ class Publisher:
         line = Log(timestamp=ts, level=level, message=message, name="apf_mj")
         self._log.log(line, log_time=ns)
         return line
+
+    def move_goal(self, goal: np.ndarray) -> None:
+        """The run heads for a new goal (2,) [m]: the scene shows it from its next publication."""
+        self._goal = np.asarray(goal, dtype=float).reshape(2).copy()
+        self._goal_moved = True
 
     def republish(self, topic: str) -> bool:
         """Send the latest message of a latched topic again, at its own time, to every sink.
@@ -464,7 +473,7 @@ class Publisher:
                         **obstacle_primitive(o, model.geom_rgba[o.geom]))
             for o in self._scenario.obstacles
         ]
-        goal = self._scenario.goal
+        goal = self._goal
         goal_pose = Pose(position=_vec(goal[0], goal[1], 0.05), orientation=IDENTITY)
         entities.append(SceneEntity(
             timestamp=ts, frame_id=WORLD_FRAME, id="goal",

@@ -28,6 +28,7 @@ from apf_mj.nav.controller import Command, Controller
 from apf_mj.nav.params import check_numbers
 from apf_mj.nav.perception import Percept
 from apf_mj.nav.progress import MotionMonitor, ProgressMonitor
+from apf_mj.sim.inbox import Inbox
 from apf_mj.sim.sensing import Clearance, OraclePerception, Perception, RangefinderPerception
 
 
@@ -220,6 +221,7 @@ class Episode:
         self.path_length = 0.0
         self.min_clearance = math.inf
         self._previous, _ = scenario.robot.pose(self.data)
+        self.goal = np.array(scenario.goal, dtype=float)
         self.mode = "field"
         self.near = math.inf
         self.guard = _guard_distance(scenario, self.dt)
@@ -232,7 +234,7 @@ class Episode:
     def observe(self) -> Observation:
         """Position (2,) [m], yaw [rad], goal distance [m] and exact clearance [m] now."""
         position, yaw = self.scenario.robot.pose(self.data)
-        step, to_goal = position - self._previous, self.scenario.goal - position
+        step, to_goal = position - self._previous, self.goal - position
         # sqrt(v . v): what np.linalg.norm computes for a vector, without its Python overhead.
         self.path_length += math.sqrt(step.dot(step))
         self._previous = position
@@ -250,6 +252,11 @@ class Episode:
             self.mode = mode
             self._monitors(self.config)
         self.iteration += 1
+
+    def retarget(self, goal: np.ndarray) -> None:
+        """Head for a new goal (2,) [m] from here on: the stuck monitors start again."""
+        self.goal = np.asarray(goal, dtype=float).reshape(2).copy()
+        self._monitors(self.config)
 
     def measured(self) -> tuple[float, float]:
         """Measured wheel speeds (left, right) [rad/s]."""
@@ -335,7 +342,7 @@ class Episode:
             iterations=self.iteration,
             path_length=self.path_length,
             min_clearance=None if math.isinf(self.min_clearance) else self.min_clearance,
-            final_distance=float(np.linalg.norm(scenario.goal - position)),
+            final_distance=float(np.linalg.norm(self.goal - position)),
             wall_time=wall,
             realtime_factor=float(data.time) / wall if wall > 0 else math.inf,
             world=scenario.name,
@@ -442,9 +449,25 @@ class ControllerDrivers:
     """Each run's own controller and perception, one run after the other."""
 
     def __init__(self, episodes: Sequence[Episode], controllers: Sequence[Controller],
-                 perceptions: Sequence[Perception]) -> None:
-        """Drive ``episodes[i]`` with ``controllers[i]`` through ``perceptions[i]``."""
+                 perceptions: Sequence[Perception],
+                 inboxes: Sequence[Inbox | None] | None = None) -> None:
+        """Drive ``episodes[i]`` with ``controllers[i]`` through ``perceptions[i]``.
+
+        Requests in ``inboxes[i]`` (new settings, a new goal) are taken before each update.
+        """
         self.episodes, self.controllers, self.perceptions = episodes, controllers, perceptions
+        self.inboxes = list(inboxes) if inboxes is not None else [None] * len(episodes)
+
+    def _take_requests(self, i: int) -> None:
+        inbox = self.inboxes[i]
+        requests = inbox.take() if inbox is not None else None
+        if requests is None:
+            return
+        if requests.settings:
+            self.controllers[i].retune(requests.settings)
+        if requests.goal is not None:
+            self.episodes[i].retarget(requests.goal)
+            self.controllers[i].new_goal(requests.goal)
 
     def update(self, live: Sequence[int], observed: Sequence[Observation], told: Sequence[bool]
                ) -> tuple[np.ndarray, list[str], list[tuple[Percept, Command] | None]]:
@@ -454,9 +477,10 @@ class ControllerDrivers:
         seen: list[tuple[Percept, Command] | None] = []
         for j, i in enumerate(live):
             episode = self.episodes[i]
+            self._take_requests(i)
             position, yaw = observed[j][0], observed[j][1]
             percept = self.perceptions[i].sense(episode.data)
-            command = self.controllers[i].update(position, yaw, episode.scenario.goal, percept,
+            command = self.controllers[i].update(position, yaw, episode.goal, percept,
                                                  episode.dt)
             wheels[j] = command.wheels
             modes.append(command.mode)
@@ -559,6 +583,7 @@ def run(
     observers: Sequence[Observer] = (),
     stop: Callable[[], str | None] | None = None,
     perception: Perception | None = None,
+    inbox: Inbox | None = None,
 ) -> Outcome:
     """Drive the robot until it reaches the goal or another end.
 
@@ -571,6 +596,8 @@ def run(
             as ``interrupted`` there, so every observer has seen whole updates only.
         perception: What senses the obstacles; the one ``config.perception`` names if not
             given.
+        inbox: Requests from a live viewer (new settings, a new goal), taken before each
+            update.
 
     Returns:
         The outcome. ``stop`` or a Ctrl-C (``KeyboardInterrupt``) ends the run as
@@ -582,5 +609,5 @@ def run(
     controller.reset()
     for observer in observers:
         observer.on_start(scenario, controller, config)
-    drivers = ControllerDrivers([episode], [controller], [perception])
+    drivers = ControllerDrivers([episode], [controller], [perception], [inbox])
     return step_runs([episode], drivers, [controller.method], [list(observers)], stop)[0]
