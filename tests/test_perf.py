@@ -67,3 +67,30 @@ def test_memory_of_a_long_recorded_run_does_not_grow_with_its_length(tmp_path):
     assert result["path_length"] > 30.0  # it kept driving
     # Whatever the first tenth needed, the last tenth needs no more than a few MB on top.
     assert result["rss_mb_last_tenth"] - result["rss_mb_first_tenth"] < 5.0
+
+
+POSTS = """<?xml version="1.0"?>
+<sdf version="1.6"><world name="default">
+  <model name="post_a"><static>1</static><pose>-1 6 0.5 0 0 0</pose><link name="l">
+    <collision name="c"><geometry><cylinder><radius>0.1</radius><length>1</length></cylinder>
+    </geometry></collision></link></model>
+  <model name="post_b"><static>1</static><pose>-3 9 0.5 0 0 0</pose><link name="l">
+    <collision name="c"><geometry><box><size>0.3 0.3 1</size></box></geometry></collision>
+  </link></model>
+</world></sdf>
+"""
+
+
+def test_perf_takes_a_barn_world_and_refuses_other_sdf(tmp_path, capsys):
+    barn = tmp_path / "world_7.world"
+    barn.write_text(POSTS)
+    assert main(["perf", "--world", str(barn), "--robot", "jackal", "--duration", "1",
+                 "--repeats", "1", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["world"] == "world_7" and result["obstacles"] == 2 and result["rays"] == 73
+    other = tmp_path / "yard.sdf"
+    other.write_text(POSTS)
+    assert main(["perf", "--world", str(other)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"apf-mj: error: world file {other}: an SDF world other than BARN's")
+    assert "Traceback" not in err

@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
+import tempfile
+from pathlib import Path
 
 from apf_mj.cli import common
 from apf_mj.errors import InputError
 from apf_mj.model.resources import builtin_worlds
 from apf_mj.model.world import load_scenario
+from apf_mj.nav.methods import Settings
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -22,7 +26,9 @@ def register(commands: argparse._SubParsersAction) -> None:
                     "benchmark: its numbers depend on the machine.")
     parser.set_defaults(handler=execute)
     parser.add_argument("--world", default=common.DEFAULT_WORLD, metavar="PATH",
-                        help=f"world file or built-in name (default: {common.DEFAULT_WORLD})")
+                        help=f"world file or built-in name, or a BARN world_N.world (converted "
+                             f"with the challenge's start and goal; default: "
+                             f"{common.DEFAULT_WORLD})")
     common.add_robot_option(parser)
     parser.add_argument("--method", type=common.method, default="modified", metavar="NAME",
                         help="method of the full loop (default: modified)")
@@ -45,14 +51,44 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 def execute(args: argparse.Namespace) -> int:
     """Measure and print the cases asked for."""
-    from apf_mj.bench.perf import measure, measure_batch, scaling
-
     settings = common.settings(args)
     robot = common.robot_file(args)
-    world = common.resolve_world(args.world)
     if args.batch and args.method == "escape":
         raise InputError("--batch: method escape cannot run batched; use --method modified "
                          "or classic")
+    with tempfile.TemporaryDirectory(prefix="apf-mj-perf-") as scratch:
+        world = _world(args.world, Path(scratch))
+        return _measure(args, world, robot, settings)
+
+
+def _world(text: str, scratch: Path) -> Path:
+    """The world to measure: a file or built-in name, or a BARN world converted.
+
+    A BARN ``world_N.world`` is converted into ``scratch`` with the challenge's start and goal.
+
+    Raises:
+        InputError: The world is missing, or an SDF world other than BARN's.
+    """
+    path = Path(text)
+    if path.suffix.lower() not in (".world", ".sdf"):
+        return common.resolve_world(text)
+    from apf_mj.bench import barn
+    from apf_mj.model.sdf import convert
+
+    if not path.is_file():
+        raise InputError(f"world file {text}: no such file")
+    if not re.fullmatch(r"world_\d+\.world", path.name):
+        raise InputError(f"world file {text}: an SDF world other than BARN's world_N.world has "
+                         "no start and goal; convert it first with 'apf-mj world import-sdf "
+                         f"{text} -o OUT.xml --start=X,Y,YAW --goal=X,Y'")
+    target = scratch / f"{path.stem}.xml"
+    convert(path, target, barn.START, barn.GOAL)
+    return target
+
+
+def _measure(args: argparse.Namespace, world: Path, robot: Path, settings: Settings) -> int:
+    from apf_mj.bench.perf import measure, measure_batch, scaling
+
     scenario = load_scenario(world, robot)
     result = measure(scenario, args.duration, args.repeats, args.method, settings)
     if args.batch:
