@@ -140,13 +140,20 @@ def test_jackal_collides_through_gazebos_shapes():
     np.testing.assert_allclose(chassis.max(axis=0), [0.21, 0.155, 0.184], atol=1e-9)
     for name, x, y in (("front_left", 0.131, 0.1878), ("rear_left", -0.131, 0.1878),
                        ("front_right", 0.131, -0.1878), ("rear_right", -0.131, -0.1878)):
-        g = model.geom(f"{name}_wheel").id
-        assert model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CYLINDER
+        # The collision shape: fixed to the chassis, frictionless.
+        g = model.geom(f"{name}_wheel_contact").id
+        assert int(model.geom_type[g]) == mujoco.mjtGeom.mjGEOM_CYLINDER
+        assert model.geom_bodyid[g] == robot.body
         np.testing.assert_allclose(model.geom_size[g, :2], [0.098, 0.02])
         box = _in_base(model, data, robot, g)
         np.testing.assert_allclose(box.mean(axis=0)[:2], [x, y], atol=1e-9)
         np.testing.assert_allclose(np.ptp(box, axis=0), [0.196, 0.04, 0.196], atol=1e-9)
         assert model.geom_friction[g, 0] == 0 and model.geom_priority[g] == 1
+        # The drawn wheel in the same place turns with its drive wheel and collides with nothing.
+        drawn = model.geom(f"{name}_wheel").id
+        assert model.geom_contype[drawn] == 0 and model.geom_conaffinity[drawn] == 0
+        np.testing.assert_allclose(_in_base(model, data, robot, drawn), box, atol=1e-9)
+        assert model.body(f"{name}_wheel").jntnum[0] == 1
     assert robot.drive.max_speed == pytest.approx(2.0, abs=1e-3)
     assert robot.max_yaw_rate == pytest.approx(4.0)
     assert model.body_subtreemass[robot.body] == pytest.approx(18.431)
@@ -218,3 +225,27 @@ def test_footprint_height_is_the_geoms_height_whatever_its_shape():
         lower, upper = (model.geom_aabb[geom, 2] - model.geom_aabb[geom, 5],
                         model.geom_aabb[geom, 2] + model.geom_aabb[geom, 5])
         assert footprint_height(model, robot) == pytest.approx(upper - lower), name
+
+
+def test_jackal_drive_wheels_follow_their_command_without_jumps():
+    # Two minutes of random wheel commands within the Jackal's acceleration limit (20 rad/s^2),
+    # on a flat floor: the drive wheels' speed never jumps by over 2 rad/s in 20 ms. Before the
+    # colliding wheels were fixed to the chassis, their joint equalities did this 8 times.
+    model = mujoco.MjModel.from_xml_path(str(models_dir() / "jackal" / "scene.xml"))
+    data = mujoco.MjData(model)
+    actuators = [model.actuator(f"{side}_wheel").id for side in ("left", "right")]
+    dofs = [model.joint(f"{side}_wheel_joint").dofadr[0] for side in ("left", "right")]
+    rng = np.random.default_rng(0)
+    command, target, previous, jumps = np.zeros(2), np.zeros(2), None, 0
+    for k in range(6000):
+        if k % 40 == 0:
+            target = rng.uniform(-20.0, 20.0, 2)
+        command += np.clip(target - command, -0.4, 0.4)
+        data.ctrl[actuators] = command
+        mujoco.mj_step(model, data, 10)
+        speed = data.qvel[dofs].copy()
+        if previous is not None and np.abs(speed - previous).max() > 2.0:
+            jumps += 1
+        previous = speed
+    assert jumps == 0
+    assert not warnings(data)

@@ -39,12 +39,21 @@
         <velocity kv="30" ctrlrange="-20.41 20.41" forcerange="-20 20"/>
       </default>
       <default class="wheel">
-        <!-- Gazebo's four wheels: frictionless (priority="1" makes the zero friction win over the
-             floor's), so they carry the robot without dragging; each turns with its side's drive
-             wheel, for the picture. -->
+        <!-- Gazebo's four wheels, drawn: each turns with its side's drive wheel (a joint
+             equality), for the picture only, so they do not collide. -->
         <joint type="hinge" axis="0 1 0" damping="0"/>
-        <geom type="cylinder" size="0.098 0.02" zaxis="0 1 0" mass="0.477" priority="1"
-          friction="0 0 0" condim="1" rgba="0.1 0.1 0.1 1"/>
+        <geom type="cylinder" size="0.098 0.02" zaxis="0 1 0" mass="0.477" contype="0"
+          conaffinity="0" rgba="0.1 0.1 0.1 1"/>
+      </default>
+      <default class="wheel_contact">
+        <!-- Gazebo's four wheels as they collide: fixed to the chassis and frictionless
+             (priority="1" makes the zero friction win over the floor's), so they carry the
+             robot without dragging. Apart from the turning wheels above: a joint equality on a
+             body in contact with the floor now and then jerked its drive wheel's speed (5 jumps
+             of over 2 rad/s in one 147 s indoor run; the Jackal could not brake and touched a
+             wall). Massless, not drawn (group 3). -->
+        <geom type="cylinder" size="0.098 0.02" zaxis="0 1 0" mass="0" priority="1"
+          friction="0 0 0" condim="1" group="3" rgba="0.1 0.1 0.1 0.3"/>
       </default>
       <default class="bumper">
         <!-- Fills the chassis-and-wheels outline above the chassis floor, so that the collision
@@ -77,6 +86,10 @@
         rgba="0.1 0.1 0.12 1"/>
       <geom name="bumper" class="bumper" size="0.229 0.2078 0.092" pos="0 0 0.092"/>
       <geom name="footprint" class="footprint"/>
+      <geom name="front_left_wheel_contact" class="wheel_contact" pos="0.131 0.1878 0.0345"/>
+      <geom name="rear_left_wheel_contact" class="wheel_contact" pos="-0.131 0.1878 0.0345"/>
+      <geom name="front_right_wheel_contact" class="wheel_contact" pos="0.131 -0.1878 0.0345"/>
+      <geom name="rear_right_wheel_contact" class="wheel_contact" pos="-0.131 -0.1878 0.0345"/>
       <site name="base_link" pos="0 0 0" size="0.01" group="4"/>
       <site name="laser" pos="0.12 0 0.284" size="0.01" group="4"/>
       <!-- 73 rays, 3.75 degrees apart, from 135 degrees right to 135 degrees left. -->
@@ -120,14 +133,6 @@
       </body>
     </body>
   </worldbody>
-
-  <contact>
-    <!-- The drive wheels overlap Gazebo's wheels, sibling bodies that would otherwise collide. -->
-    <exclude body1="left_wheel" body2="front_left_wheel"/>
-    <exclude body1="left_wheel" body2="rear_left_wheel"/>
-    <exclude body1="right_wheel" body2="front_right_wheel"/>
-    <exclude body1="right_wheel" body2="rear_right_wheel"/>
-  </contact>
 
   <equality>
     <!-- Gazebo's wheels turn with their side's drive wheel: for the picture only. -->
