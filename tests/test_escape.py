@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -162,3 +164,32 @@ def test_remembered_points_behind_are_discs_to_the_safety_layer():
     by_point = {tuple(np.round(p, 6)): r for p, r in zip(known, slack, strict=True)}
     assert by_point[tuple(behind)] == controller.escape.map_slack
     assert by_point[tuple(ahead)] == 0.0
+
+
+def test_plans_march_only_as_far_as_the_robot_needs_and_change_nothing(monkeypatch):
+    from apf_mj.nav import escape as escape_module
+
+    def drive_office():
+        scenario = load_scenario(builtin_worlds()["indoor_office"], default_robot())
+        controller = controller_for(scenario.robot, "escape")
+        marched = []
+        navigation = controller.__class__._march
+
+        def spy(self, grid, position, goal):
+            result = navigation(self, grid, position, goal)
+            marched.append(int(np.count_nonzero(~np.ma.getmaskarray(result))))
+            return result
+
+        monkeypatch.setattr(controller.__class__, "_march", spy)
+        outcome = run(scenario, controller, RunConfig(time_limit=30.0))
+        monkeypatch.undo()
+        return outcome, marched
+
+    narrowed, cells = drive_office()
+    monkeypatch.setattr(escape_module, "NARROW_FACTOR", math.inf)
+    whole, all_cells = drive_office()
+    # The same run, cell for cell of the way, with fewer cells marched after the first plan.
+    assert narrowed.status == whole.status and narrowed.iterations == whole.iterations
+    assert narrowed.path_length == whole.path_length
+    assert len(cells) == len(all_cells) > 3
+    assert cells[0] == all_cells[0] and sum(cells[1:]) < sum(all_cells[1:])

@@ -43,6 +43,11 @@ from apf_mj.nav.perception import Percept, grow
 from apf_mj.nav.progress import MotionMonitor, StuckDetector
 from apf_mj.nav.safety import safe_twists, safe_wheels
 
+NARROW_FACTOR = 1.5
+"""A plan marches out to this many times the robot's cost at the last plan [-] ..."""
+NARROW_ROOM = 5.0
+"""... plus this much [m]."""
+
 
 @dataclass(frozen=True)
 class EscapeParams:
@@ -159,6 +164,7 @@ class EscapeController(Controller):
         self._motion = MotionMonitor(self.escape.recover_window, self.escape.recover_motion)
         self._stuck_distance = math.inf
         self._navigation: np.ma.MaskedArray | None = None
+        self._robot_cost = math.inf
         self._planned_at = -math.inf
         self._planned_version = -1
         self._last_omega = 0.0
@@ -175,6 +181,7 @@ class EscapeController(Controller):
         self._motion = MotionMonitor(self.escape.recover_window, self.escape.recover_motion)
         self._stuck_distance = math.inf
         self._navigation = None
+        self._robot_cost = math.inf
         self._planned_at = -math.inf
         self._planned_version = -1
         self._carrot_at = None
@@ -398,13 +405,43 @@ class EscapeController(Controller):
             grid.evidence[c] = 1
         cells = np.array([c for c, _ in saved], dtype=int).reshape(-1, 2)
         grid._settle(cells)
-        self._navigation = grid.navigation(goal)
+        self._navigation = self._march(grid, position, goal)
         for c, value in saved:
             grid.evidence[c] = value
         grid._settle(cells)
         self.plans += 1
         self.plan_seconds += time.perf_counter() - started
         self._planned_at, self._planned_version = self._time, grid.version
+
+    def _march(self, grid: OccupancyGrid, position: np.ndarray, goal: np.ndarray
+               ) -> np.ma.MaskedArray:
+        """The navigation function, marched only as far as the robot needs.
+
+        The way down from the robot only visits cells cheaper than the robot's own, so the
+        march from the goal may stop a little beyond the robot's cost at the last plan
+        (:data:`NARROW_FACTOR` times it, plus :data:`NARROW_ROOM`). If that does not reach the
+        robot's neighbourhood with room to spare (the map changed, or the robot went the
+        costly way round), the whole grid is marched.
+        """
+        reach = self._robot_cost * NARROW_FACTOR + NARROW_ROOM
+        if math.isfinite(reach):
+            narrowed = grid.navigation(goal, narrow=reach)
+            if self._cost_near(grid, narrowed, position) < reach / NARROW_FACTOR:
+                self._robot_cost = self._cost_near(grid, narrowed, position)
+                return narrowed
+        full = grid.navigation(goal)
+        self._robot_cost = self._cost_near(grid, full, position)
+        return full
+
+    @staticmethod
+    def _cost_near(grid: OccupancyGrid, distance: np.ma.MaskedArray,
+                   position: np.ndarray) -> float:
+        """The cheapest cost reached within half a metre of ``position`` [m]; inf if none."""
+        i, j = grid.cell(position)
+        k = int(math.ceil(0.5 / grid.resolution))
+        window = distance[max(i - k, 0):i + k + 1, max(j - k, 0):j + k + 1]
+        values = np.ma.filled(window, np.inf)
+        return float(values.min()) if values.size else math.inf
 
     def _carrot(self, position: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray | None, float]:
         grid, esc = self.grid, self.escape
