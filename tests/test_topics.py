@@ -284,3 +284,16 @@ def test_every_topic_the_layout_shows_is_published():
     unknown = {t for t in seen - published if not t.startswith("/camera/")}
     assert not unknown
     assert "/scene/robot" in seen and "/camera/chase" in seen
+
+
+def test_json_numbers_are_exact_and_null_where_not_finite():
+    import json
+    import math
+
+    from apf_mj.record.topics import _number
+
+    rng = np.random.default_rng(3)
+    for value in [0.0, -0.0, 1e-300, 123456.789, *rng.normal(0, 1e3, 50)]:
+        assert json.loads(_number(value)) == float(value)
+    assert [_number(v) for v in (math.inf, -math.inf, math.nan)] == ["null"] * 3
+    assert _number(np.float64(0.1)) == "0.1"

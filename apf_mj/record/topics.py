@@ -191,6 +191,12 @@ def stamp(time: float) -> tuple[Timestamp, int]:
     return Timestamp(ns // 1_000_000_000, ns % 1_000_000_000), ns
 
 
+def _number(value: float) -> str:
+    """A float as JSON text: its shortest exact form, ``null`` where it is not finite."""
+    value = float(value)
+    return repr(value) if math.isfinite(value) else "null"
+
+
 def _vec(x: float, y: float, z: float = 0.0) -> Vector3:
     return Vector3(x=float(x), y=float(y), z=float(z))
 
@@ -415,33 +421,33 @@ class Publisher:
             timestamp=ts, frame_id=WORLD_FRAME, id="forces", arrows=arrows)]), log_time=ns)
 
     def _publish_json(self, info: StepInfo, ns: int) -> None:
+        # Written as text, not through json.dumps of a dict: the same JSON at a fraction of the
+        # cost. Every value is a float (repr is JSON's own form for a finite one), a count,
+        # or one of the method and mode names, which need no escaping.
         field, command = info.command.field, info.command
 
-        def vector(v: np.ndarray) -> dict[str, float]:
-            return {"x": float(v[0]), "y": float(v[1]), "norm": float(np.hypot(v[0], v[1]))}
+        def vector(v: np.ndarray) -> str:
+            x, y = float(v[0]), float(v[1])
+            return f'{{"x": {_number(x)}, "y": {_number(y)}, "norm": {_number(math.hypot(x, y))}}}'
 
-        self._state.log({
-            "time": info.time,
-            "mode": command.mode,
-            "method": self._controller.method,
-            "attractive": vector(field.attractive),
-            "repulsive": vector(field.repulsive),
-            "total": vector(field.total),
-            "goal_distance": info.goal_distance,
-            "clearance": info.clearance if math.isfinite(info.clearance) else None,
-            "obstacles": len(info.percept.points),
-        }, log_time=ns)
+        self._state.log((
+            f'{{"time": {_number(info.time)}, "mode": "{command.mode}", '
+            f'"method": "{self._controller.method}", '
+            f'"attractive": {vector(field.attractive)}, "repulsive": {vector(field.repulsive)}, '
+            f'"total": {vector(field.total)}, "goal_distance": {_number(info.goal_distance)}, '
+            f'"clearance": {_number(info.clearance)}, "obstacles": {len(info.percept.points)}}}'
+        ).encode(), log_time=ns)
         drive = self._scenario.robot.drive
         measured = drive.twist(WheelSpeeds(*info.measured))
-        self._wheels.log({
-            "time": info.time,
-            "left": {"commanded": command.wheels.left, "measured": info.measured[0]},
-            "right": {"commanded": command.wheels.right, "measured": info.measured[1]},
-            "v": command.twist.v,
-            "omega": command.twist.omega,
-            "v_measured": measured.v,
-            "omega_measured": measured.omega,
-        }, log_time=ns)
+        self._wheels.log((
+            f'{{"time": {_number(info.time)}, '
+            f'"left": {{"commanded": {_number(command.wheels.left)}, '
+            f'"measured": {_number(info.measured[0])}}}, '
+            f'"right": {{"commanded": {_number(command.wheels.right)}, '
+            f'"measured": {_number(info.measured[1])}}}, '
+            f'"v": {_number(command.twist.v)}, "omega": {_number(command.twist.omega)}, '
+            f'"v_measured": {_number(measured.v)}, "omega_measured": {_number(measured.omega)}}}'
+        ).encode(), log_time=ns)
 
     def _extend_trail(self, position: np.ndarray) -> None:
         x, y = float(position[0]), float(position[1])
