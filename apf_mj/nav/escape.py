@@ -163,7 +163,8 @@ class EscapeController(Controller):
         self._detector = StuckDetector(self.escape.stuck_window, self.escape.stuck_progress)
         self._motion = MotionMonitor(self.escape.recover_window, self.escape.recover_motion)
         self._stuck_distance = math.inf
-        self._navigation: np.ma.MaskedArray | None = None
+        # The navigation function with inf where unreachable, filled once per plan.
+        self._navigation: np.ndarray | None = None
         self._robot_cost = math.inf
         self._planned_at = -math.inf
         self._planned_version = -1
@@ -405,7 +406,7 @@ class EscapeController(Controller):
             grid.evidence[c] = 1
         cells = np.array([c for c, _ in saved], dtype=int).reshape(-1, 2)
         grid._settle(cells)
-        self._navigation = self._march(grid, position, goal)
+        self._navigation = np.ma.filled(self._march(grid, position, goal), np.inf)
         for c, value in saved:
             grid.evidence[c] = value
         grid._settle(cells)
@@ -479,7 +480,7 @@ class EscapeController(Controller):
         grid = self.grid
         assert grid is not None  # the map exists by now
         assert self._navigation is not None  # asked only once there is a plan
-        values = np.ma.filled(self._navigation, np.inf)
+        values = self._navigation
         here = grid.cell(position)
         shape = np.array(grid.shape)
         if not (0 <= here[0] < shape[0] and 0 <= here[1] < shape[1]):

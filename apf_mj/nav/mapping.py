@@ -381,9 +381,12 @@ class OccupancyGrid:
         points, remaining = found
         return points[-1], remaining
 
-    def way(self, distance: np.ma.MaskedArray, start: np.ndarray,
+    def way(self, distance: np.ndarray, start: np.ndarray,
             length: float) -> tuple[np.ndarray, float] | None:
         """The cells down the navigation function from ``start`` for about ``length`` [m].
+
+        ``distance`` is the navigation function, masked or with inf where unreachable (then it
+        is used as it is, without a copy).
 
         Returns:
             The centres of the cells passed, from the first (K, 2) [m], and the remaining
