@@ -387,3 +387,38 @@ def test_the_trail_of_a_long_run_stays_bounded_and_keeps_its_ends():
     assert trail[0][0] == 0.0 and trail[-1][0] > 990.0
     steps = np.diff([x for x, _ in trail])
     assert steps.max() < 4 * steps.mean()  # thinned evenly, not just cut
+
+
+def test_a_new_goal_moves_the_goal_marker_when_the_run_heads_there(tmp_path):
+    from apf_mj.record.writer import McapRecording
+    from apf_mj.sim.inbox import Inbox
+
+    path = tmp_path / "goal.mcap"
+    scenario = load_scenario(builtin_worlds()["empty"], default_robot())
+    controller = make_controller("modified", scenario.robot.drive, scenario.robot.radius)
+    context = foxglove.Context()
+    inbox = Inbox()
+
+    class Viewer:  # asks for the new goal 1 s in, as a click in Foxglove would
+        def on_start(self, scenario, controller, config):
+            pass
+
+        def on_step(self, info):
+            if round(info.time, 6) == 1.0:
+                inbox.post_goal(np.array([0.5, 1.5]))
+
+        def on_end(self, outcome):
+            pass
+
+    outcome = run(scenario, controller, RunConfig(time_limit=20.0),
+                  [Publisher(context), McapRecording(path, context), Viewer()], inbox=inbox)
+    assert outcome.status == "reached" and outcome.final_distance <= 0.15
+    _, _, messages, _ = read(path)
+    marks = []
+    for log_time, update in messages["/scene/obstacles"]:
+        goal = next(e for e in update.entities if e.id == "goal").spheres[0].pose.position
+        marks.append((log_time / 1e9, (goal.x, goal.y)))
+    # The old goal until the update that heads for the new one (t = 1.02 s), which shows it.
+    assert [m for t, m in marks if t < 1.01] == [tuple(scenario.goal)] * 2
+    assert marks[2][0] == pytest.approx(1.02) and marks[2][1] == (0.5, 1.5)
+    assert marks[-1][1] == (0.5, 1.5)

@@ -160,6 +160,19 @@ class EscapeController(Controller):
         self.plan_seconds = 0.0
         self._tick = 0
         self._time = 0.0
+        self._last_omega = 0.0
+        self._recover_until = -math.inf
+        self._forget_plan()
+
+    def new_goal(self, goal: np.ndarray) -> None:
+        """Keep the map, drop the plan and the stuck detectors: plan anew for ``goal`` [m]."""
+        if self.grid is not None:
+            self.grid.fit(np.asarray(goal, dtype=float).reshape(1, 2), self.escape.map_margin)
+        self.mode, self.reason = "field", ""
+        self._forget_plan()
+
+    def _forget_plan(self) -> None:
+        """No plan, no closed ways, and the stuck detectors from the start."""
         self._detector = StuckDetector(self.escape.stuck_window, self.escape.stuck_progress)
         self._motion = MotionMonitor(self.escape.recover_window, self.escape.recover_motion)
         self._stuck_distance = math.inf
@@ -168,25 +181,8 @@ class EscapeController(Controller):
         self._robot_cost = math.inf
         self._planned_at = -math.inf
         self._planned_version = -1
-        self._last_omega = 0.0
-        self._recover_until = -math.inf
         self._carrot_at: np.ndarray | None = None
         self._closed: list[tuple[np.ndarray, float]] = []
-
-    def new_goal(self, goal: np.ndarray) -> None:
-        """Keep the map, drop the plan and the stuck detectors: plan anew for ``goal`` [m]."""
-        if self.grid is not None:
-            self.grid.fit(np.asarray(goal, dtype=float).reshape(1, 2), self.escape.map_margin)
-        self.mode, self.reason = "field", ""
-        self._detector = StuckDetector(self.escape.stuck_window, self.escape.stuck_progress)
-        self._motion = MotionMonitor(self.escape.recover_window, self.escape.recover_motion)
-        self._stuck_distance = math.inf
-        self._navigation = None
-        self._robot_cost = math.inf
-        self._planned_at = -math.inf
-        self._planned_version = -1
-        self._carrot_at = None
-        self._closed = []
 
     # --- the map ---------------------------------------------------------------------------
 
@@ -427,8 +423,9 @@ class EscapeController(Controller):
         reach = self._robot_cost * NARROW_FACTOR + NARROW_ROOM
         if math.isfinite(reach):
             narrowed = grid.navigation(goal, narrow=reach)
-            if self._cost_near(grid, narrowed, position) < reach / NARROW_FACTOR:
-                self._robot_cost = self._cost_near(grid, narrowed, position)
+            cost = self._cost_near(grid, narrowed, position)
+            if cost < reach / NARROW_FACTOR:
+                self._robot_cost = cost
                 return narrowed
         full = grid.navigation(goal)
         self._robot_cost = self._cost_near(grid, full, position)

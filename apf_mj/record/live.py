@@ -252,17 +252,14 @@ class LiveServer:
                 raise ParameterError("values must be numbers")
             controller.tuned(asked)  # type: ignore[arg-type]  # checked just above
         except ParameterError as exc:
-            message = f"parameters: {text} refused from Foxglove: {exc}"
-            self._server.publish_status(message, StatusLevel.Warning, "apf-mj-parameters")
-            self._log(LogLevel.Warning, message)
+            self._refuse(f"parameters: {text} refused from Foxglove: {exc}", "apf-mj-parameters")
             return self.parameters([])
         values = {name: float(value) for name, value in asked.items()}  # type: ignore[arg-type]
         self.inbox.post_settings(values)
         with self._lock:
             self._settings.update(values)
-            now = self._time
-        self._log(LogLevel.Info, f"parameters: {text} set from Foxglove at t={now:.3f} s, in "
-                                 "force from the next update")
+        self._log(LogLevel.Info, f"parameters: {text} set from Foxglove at t={self._now():.3f} s, "
+                                 "in force from the next update")
         current = self.parameters([])
         self._server.publish_parameter_values(current)
         return current
@@ -280,23 +277,28 @@ class LiveServer:
         try:
             goal = goal_of(data)
         except ValueError as exc:
-            message = f"goal on {topic} refused: {exc}"
-            self._server.publish_status(message, StatusLevel.Warning, "apf-mj-goal")
-            self._log(LogLevel.Warning, message)
+            self._refuse(f"goal on {topic} refused: {exc}", "apf-mj-goal")
             return
-        self.inbox.post_goal(goal)
-        if self._publisher is not None:
-            self._publisher.move_goal(goal)
-        with self._lock:
-            now = self._time
+        self.inbox.post_goal(goal)  # the goal marker moves when the run heads there
         self._log(LogLevel.Info, f"goal: ({goal[0]:.3f}, {goal[1]:.3f}) set from Foxglove on "
-                                 f"{topic} at t={now:.3f} s, headed for from the next update")
+                                 f"{topic} at t={self._now():.3f} s, headed for from the next "
+                                 "update")
+
+    def _now(self) -> float:
+        """The simulated time of the latest update [s]."""
+        with self._lock:
+            return self._time
+
+    def _refuse(self, message: str, status_id: str) -> None:
+        """A viewer's request refused: a warning on its status bar and on ``/log``."""
+        from foxglove.messages import LogLevel
+
+        self._server.publish_status(message, StatusLevel.Warning, status_id)
+        self._log(LogLevel.Warning, message)
 
     def _log(self, level: LogLevel, message: str) -> None:
         if self._publisher is not None:
-            with self._lock:
-                now = self._time
-            self._publisher.log(now, level, message)
+            self._publisher.log(self._now(), level, message)
 
     def _state(self, request_id: str | None, ended: bool = False) -> PlaybackState:
         status = PlaybackStatus.Ended if ended else (

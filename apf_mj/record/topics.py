@@ -298,7 +298,6 @@ class Publisher:
         self._laser = _vec(*robot.ray_origin)
         self._robot_scene = RobotScene.from_model(scenario.model, robot)
         self._scene_due = 0.0
-        self._goal_moved = False
         self._path_due = 0.0
         self._trail: list[Point3] = []
         self._trail_xy: list[tuple[float, float]] = []
@@ -346,8 +345,10 @@ class Publisher:
         self._publish_forces(info, ts, ns)
         self._publish_json(info, ns)
         self._extend_trail(info.position)
-        if info.time >= self._scene_due or self._goal_moved:
-            self._goal_moved = False
+        moved = not np.array_equal(info.goal, self._goal)
+        if moved:
+            self._goal = np.array(info.goal, dtype=float)
+        if info.time >= self._scene_due or moved:
             self._publish_scene(ts, ns)
             if info.time >= self._scene_due:
                 self._scene_due += SCENE_PERIOD
@@ -379,11 +380,6 @@ class Publisher:
         line = Log(timestamp=ts, level=level, message=message, name="apf_mj")
         self._log.log(line, log_time=ns)
         return line
-
-    def move_goal(self, goal: np.ndarray) -> None:
-        """The run heads for a new goal (2,) [m]: the scene shows it from its next publication."""
-        self._goal = np.asarray(goal, dtype=float).reshape(2).copy()
-        self._goal_moved = True
 
     def republish(self, topic: str) -> bool:
         """Send the latest message of a latched topic again, at its own time, to every sink.

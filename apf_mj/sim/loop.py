@@ -118,6 +118,7 @@ class StepInfo(NamedTuple):
         command: What the controller commanded.
         measured: Measured wheel speeds (left, right) [rad/s].
         data: The live MuJoCo data; valid only during the call.
+        goal: The goal the run heads for (2,) [m]; a live viewer may move it.
     """
 
     iteration: int
@@ -130,6 +131,7 @@ class StepInfo(NamedTuple):
     command: Command
     measured: tuple[float, float]
     data: mujoco.MjData
+    goal: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -542,7 +544,8 @@ def step_runs(
                 if told[j]:
                     percept, command = seen[j]  # type: ignore[misc]
                     info = StepInfo(episode.iteration, float(episode.data.time), *observed[j],
-                                    percept, command, episode.measured(), episode.data)
+                                    percept, command, episode.measured(), episode.data,
+                                    episode.goal)
                 episode.command(wheels[j], modes[j])
                 for observer in observers[i]:
                     observer.on_step(info)  # type: ignore[arg-type]
