@@ -249,3 +249,30 @@ def test_jackal_drive_wheels_follow_their_command_without_jumps():
         previous = speed
     assert jumps == 0
     assert not warnings(data)
+
+
+def test_jackal_turns_as_its_wheels_are_commanded_within_each_update():
+    # Random turns in place, ramped within the acceleration limit as the drive ramps them: the
+    # chassis turns within 0.005 rad of what the commanded wheel speeds give over each 20 ms
+    # update. Without the drive joints' armature the chassis rocked in yaw on the wheels' soft
+    # contact (0.043 rad off in one update, 13 mm at a corner), and the safety layer, which
+    # predicts from the command, let the field methods' turns to and fro ratchet the outline
+    # into two posts.
+    model = mujoco.MjModel.from_xml_path(str(models_dir() / "jackal" / "scene.xml"))
+    data = mujoco.MjData(model)
+    mujoco.mj_step(model, data, 500)
+    radius, track = 0.098, 0.3756
+    actuators = [model.actuator(f"{side}_wheel").id for side in ("left", "right")]
+    rng = np.random.default_rng(1)
+    command, worst = 0.0, 0.0
+    for target in rng.choice([-6.0, -0.6, 0.0, 0.6, 6.0], size=40):
+        for _ in range(10):
+            command += float(np.clip(target - command, -0.4, 0.4))
+            data.ctrl[actuators] = (-command, command)
+            before = 2.0 * math.atan2(data.qpos[6], data.qpos[3])
+            mujoco.mj_step(model, data, 10)
+            turned = 2.0 * math.atan2(data.qpos[6], data.qpos[3]) - before
+            turned = (turned + math.pi) % (2.0 * math.pi) - math.pi
+            worst = max(worst, abs(turned - 2.0 * radius * command / track * 0.02))
+    assert worst < 0.005
+    assert not warnings(data)

@@ -32,7 +32,11 @@
       <default class="drive">
         <!-- The two drive wheels on the middle axle, 0.01 m wide contact discs so that turning
              does not scrub (not drawn: group 4). -->
-        <joint type="hinge" axis="0 1 0" damping="0.01"/>
+        <!-- armature: the geared motor's reflected rotor inertia [kg m^2]. Without it the
+             servo drives a 0.3 kg disc, and the chassis rocks in yaw on the wheels' soft
+             contact (up to 0.04 rad off the commanded turn within one 20 ms update, 13 mm at
+             a corner; with it, 0.001 rad). -->
+        <joint type="hinge" axis="0 1 0" damping="0.01" armature="0.05"/>
         <geom type="cylinder" size="0.098 0.005" zaxis="0 1 0" mass="0.3" friction="1.0 0.005 0.0001"
           group="4" rgba="0.3 0.3 0.3 1"/>
         <!-- 20.41 rad/s is 2.0 m/s at the rim. -->
