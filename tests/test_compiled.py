@@ -14,7 +14,9 @@ from apf_mj.nav import compiled
 from apf_mj.nav import safety as safety_module
 from apf_mj.nav.controller import steer
 from apf_mj.nav.drive import DiffDrive, HeadingParams, limit_wheels
+from apf_mj.nav.escape import EscapeController
 from apf_mj.nav.fields import ApfParams, classic_forces, modified_forces
+from apf_mj.nav.mapping import OccupancyGrid
 from apf_mj.nav.methods import controller_for
 from apf_mj.nav.perception import (
     GroupingParams,
@@ -191,7 +193,7 @@ def test_a_scan_read_from_mujoco_is_the_reference():
 
 @pytest.mark.parametrize(("world", "robot", "method"), [
     ("clutter", "diffbot", "modified"), ("gnron", "diffbot", "classic"),
-    ("clutter", "jackal", "modified")])
+    ("clutter", "jackal", "modified"), ("indoor_office", "diffbot", "escape")])
 def test_a_run_ends_the_same_way(world, robot, method):
     def once():
         scenario = load_scenario(builtin_worlds()[world], robot_path(robot))
@@ -260,3 +262,53 @@ def test_numba_is_imported_with_the_first_kernel_call_only():
               "compiled.limit_wheels(np.ones((1, 2)), np.zeros((1, 2)), 0.02, np.ones(1), "
               "np.ones(1)); assert 'numba' in sys.modules and not compiled._pending")
     subprocess.run([sys.executable, "-c", script], check=True)
+
+
+def _mapped_grid(rng: np.random.Generator, comfort: float = 0.4):
+    """A grid with random walls and posts seen, and its navigation function to a free goal."""
+    grid = OccupancyGrid(0.1, 0.25, np.array([-4.0, -4.0]), np.array([4.0, 4.0]), comfort)
+    walls = []
+    for _ in range(rng.integers(2, 6)):
+        start = rng.uniform(-4, 4, 2)
+        end = start + rng.normal(0, 2.5, 2)
+        walls.append(start + np.linspace(0, 1, 60)[:, None] * (end - start))
+    grid.mark(np.concatenate(walls + [rng.uniform(-4, 4, (rng.integers(0, 30), 2))]))
+    free = np.flatnonzero(~grid.blocked.ravel())
+    goal = grid.centre(np.unravel_index(rng.choice(free), grid.shape))
+    return grid, np.ma.filled(grid.navigation(goal), np.inf)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_walks_on_the_grid_are_the_references(seed):
+    rng = np.random.default_rng(seed)
+    grid, values = _mapped_grid(rng)
+    assert np.isfinite(values).any() and not np.isfinite(values).all()
+    walked = 0
+    for start in rng.uniform(-4.5, 4.5, (20, 2)):  # some off the grid, some in walls
+        length = float(rng.uniform(0.0, 6.0))
+        fast, reference = _both(grid.way, values, start, length)
+        assert (fast is None) == (reference is None)
+        if fast is not None:
+            np.testing.assert_array_equal(fast[0], reference[0])
+            assert fast[1] == reference[1]
+            walked += len(fast[0])
+        ends = start + rng.normal(0, 2.0, (int(rng.integers(1, 12)), 2))
+        skip, band = float(rng.uniform(0, 0.5)), int(rng.integers(0, 3))
+        np.testing.assert_array_equal(*_both(grid.clear_line, start, ends, skip, band))
+    assert walked > 20  # the walks went somewhere
+
+
+def test_checking_the_way_ahead_is_the_reference():
+    answers = []
+    for seed in SEEDS:
+        rng = np.random.default_rng(seed)
+        grid, values = _mapped_grid(rng)
+        escape = EscapeController("escape", ApfParams(), DiffDrive(0.05, 0.3, 20.0, 40.0), 0.2)
+        escape.grid, escape._navigation = grid, values
+        for start in rng.uniform(-4.5, 4.5, (10, 2)):
+            inside = grid.origin + 2.0, grid.origin + np.array(grid.shape) * grid.resolution - 2.0
+            grid.mark(rng.uniform(*inside, (3, 2)))  # newly blocked cells, some on the way
+            assert grid.shape == values.shape
+            answers.append(_both(escape._way_blocked, start))
+    assert all(fast == reference for fast, reference in answers)
+    assert 0.05 < np.mean([fast for fast, _ in answers]) < 0.95  # both answers, often

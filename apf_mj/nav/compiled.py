@@ -641,3 +641,132 @@ def safe_wheels_of(wheels: np.ndarray, previous: np.ndarray, position: np.ndarra
         float(dt), params.safety, params.safety_brake, params.safety_margin,
         params.safety_floor, drive.max_wheel_accel, drive.wheel_radius, drive.track_width,
         _slack(slack, points))
+
+
+# --- the occupancy grid's walks (mapping, escape) -------------------------------------------
+
+_STEPS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)])
+
+
+@_kernel
+def _nearest_reachable(values: np.ndarray, i: int, j: int, resolution: float
+                       ) -> tuple[int, int]:
+    """:meth:`~apf_mj.nav.mapping.OccupancyGrid._nearest_reachable`; ``(-1, -1)`` for None."""
+    ni, nj = values.shape
+    for radius in range(0, max(ni, nj)):
+        lo_i, hi_i = max(i - radius, 0), min(i + radius + 1, ni)
+        lo_j, hi_j = max(j - radius, 0), min(j + radius + 1, nj)
+        if lo_i >= hi_i or lo_j >= hi_j:
+            continue
+        best, bi, bj = -1, -1, -1
+        for a in range(lo_i, hi_i):  # row-major, the first of equals: as np.argmin
+            for b in range(lo_j, hi_j):
+                if math.isfinite(values[a, b]):
+                    ring = (a - i) * (a - i) + (b - j) * (b - j)
+                    if best < 0 or ring < best:
+                        best, bi, bj = ring, a, b
+        if best >= 0:
+            return bi, bj
+        if radius * resolution > 2.0:
+            return -1, -1
+    return -1, -1
+
+
+@_kernel
+def _downhill(values: np.ndarray, i: int, j: int) -> tuple[int, int]:
+    """The cheapest neighbour of cell ``(i, j)`` inside the grid, the first of equals."""
+    ni, nj = values.shape
+    bi, bj = -1, -1
+    for k in range(8):
+        a, b = i + _STEPS[k, 0], j + _STEPS[k, 1]
+        if 0 <= a < ni and 0 <= b < nj and (bi < 0 or values[a, b] < values[bi, bj]):
+            bi, bj = a, b
+    return bi, bj
+
+
+@_kernel
+def way(values: np.ndarray, x: float, y: float, origin_x: float, origin_y: float,
+        resolution: float, length: float) -> tuple[np.ndarray, float]:
+    """:meth:`~apf_mj.nav.mapping.OccupancyGrid.way` on the filled navigation function.
+
+    Returns:
+        The cells passed (K, 2), none when nothing near the start is reachable, and the
+        remaining distance from the first.
+    """
+    ci = int(math.floor((x - origin_x) / resolution))
+    cj = int(math.floor((y - origin_y) / resolution))
+    i, j = _nearest_reachable(values, ci, cj, resolution)
+    if i < 0:
+        return np.empty((0, 2), dtype=np.int64), math.inf
+    remaining = values[i, j]
+    dx = origin_x + (i + 0.5) * resolution - x
+    dy = origin_y + (j + 0.5) * resolution - y
+    travelled = math.sqrt(dx * dx + dy * dy)
+    most = int(math.ceil(max(length - travelled, 0.0) / resolution)) + 2
+    cells = np.empty((most, 2), dtype=np.int64)
+    cells[0, 0], cells[0, 1] = i, j
+    count = 1
+    while travelled < length and values[i, j] > 0 and count < most:
+        a, b = _downhill(values, i, j)
+        if values[a, b] >= values[i, j]:
+            break
+        travelled += resolution * math.hypot(a - i, b - j)
+        i, j = a, b
+        cells[count, 0], cells[count, 1] = i, j
+        count += 1
+    return cells[:count], remaining
+
+
+@_kernel
+def way_blocked(values: np.ndarray, counts: np.ndarray, i: int, j: int, resolution: float,
+                check_ahead: float) -> bool:
+    """:meth:`~apf_mj.nav.escape.EscapeController._way_blocked` from cell ``(i, j)``.
+
+    ``counts`` are the grid's counts of occupied cells within the inflation (> 0: blocked).
+    """
+    ni, nj = values.shape
+    if not (0 <= i < ni and 0 <= j < nj):
+        return True
+    start_blocked = counts[i, j] > 0
+    travelled = 0.0
+    while travelled < check_ahead and values[i, j] > 0:
+        a, b = _downhill(values, i, j)
+        if values[a, b] >= values[i, j]:
+            return not math.isfinite(values[i, j])
+        i, j = a, b
+        travelled += resolution
+        if counts[i, j] > 0 and not start_blocked:
+            return True
+    return False
+
+
+@_kernel
+def clear_line(counts: np.ndarray, x: float, y: float, ends: np.ndarray, origin_x: float,
+               origin_y: float, resolution: float, skip: float) -> np.ndarray:
+    """:meth:`~apf_mj.nav.mapping.OccupancyGrid.clear_line` on one band's counts."""
+    ni, nj = counts.shape
+    k = ends.shape[0]
+    lengths = np.empty(k)
+    longest = 0.0
+    for e in range(k):
+        lengths[e] = math.hypot(ends[e, 0] - x, ends[e, 1] - y)
+        longest = max(longest, lengths[e])
+    step = 0.5 * resolution
+    samples = int(math.ceil(longest / step)) + 1
+    clear = np.ones(k, dtype=np.bool_)
+    for e in range(k):
+        ox, oy = ends[e, 0] - x, ends[e, 1] - y
+        ux = ox / lengths[e] if lengths[e] > 0 else 0.0
+        uy = oy / lengths[e] if lengths[e] > 0 else 0.0
+        for s in range(samples):
+            along = s * step
+            if along > lengths[e]:
+                break
+            if along < skip:
+                continue
+            a = int(math.floor((x + ux * along - origin_x) / resolution))
+            b = int(math.floor((y + uy * along - origin_y) / resolution))
+            if 0 <= a < ni and 0 <= b < nj and counts[a, b] > 0:
+                clear[e] = False
+                break
+    return clear

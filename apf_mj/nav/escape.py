@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from apf_mj.errors import ParameterError
+from apf_mj.nav import compiled
 from apf_mj.nav.controller import Command, Controller, FieldFunction
 from apf_mj.nav.drive import Twist, WheelSpeeds, limit_wheels
 from apf_mj.nav.fields import Field, modified_field
@@ -479,6 +480,9 @@ class EscapeController(Controller):
         assert self._navigation is not None  # asked only once there is a plan
         values = self._navigation
         here = grid.cell(position)
+        if compiled.enabled():
+            return bool(compiled.way_blocked(values, grid.inflated_counts, here[0], here[1],
+                                             grid.resolution, self.escape.check_ahead))
         shape = np.array(grid.shape)
         if not (0 <= here[0] < shape[0] and 0 <= here[1] < shape[1]):
             return True

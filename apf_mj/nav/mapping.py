@@ -25,6 +25,7 @@ import numpy as np
 import skfmm
 
 from apf_mj.errors import ParameterError
+from apf_mj.nav import compiled
 
 
 def _disc(radius_cells: float) -> np.ndarray:
@@ -92,6 +93,11 @@ class OccupancyGrid:
     def blocked(self) -> np.ndarray:
         """Cells the robot's centre must avoid: within ``inflation`` of an occupied cell."""
         return self._counts[0] > 0
+
+    @property
+    def inflated_counts(self) -> np.ndarray:
+        """Occupied cells within ``inflation`` of each cell (> 0: ``blocked``), the grid's own."""
+        return self._counts[0]
 
     def speed(self) -> np.ndarray:
         """Relative travel speed of every cell: 1 in the open, slower near walls [-]."""
@@ -394,6 +400,13 @@ class OccupancyGrid:
             reachable.
         """
         values = np.ma.filled(distance, np.inf)
+        if compiled.enabled():
+            found, remaining = compiled.way(
+                np.ascontiguousarray(values, dtype=float), float(start[0]), float(start[1]),
+                float(self.origin[0]), float(self.origin[1]), self.resolution, float(length))
+            if not len(found):
+                return None
+            return self.origin + (found + 0.5) * self.resolution, float(remaining)
         here = self._nearest_reachable(values, self.cell(start))
         if here is None:
             return None
@@ -425,6 +438,11 @@ class OccupancyGrid:
             One flag per end, shape (K,).
         """
         ends = np.asarray(ends, dtype=float).reshape(-1, 2)
+        band_counts = self._counts[band if band < len(self._counts) else 0]
+        if compiled.enabled():
+            return compiled.clear_line(band_counts, float(start[0]), float(start[1]),
+                                       np.ascontiguousarray(ends), float(self.origin[0]),
+                                       float(self.origin[1]), self.resolution, float(skip))
         offsets = ends - start
         lengths = np.hypot(offsets[:, 0], offsets[:, 1])
         step = 0.5 * self.resolution
@@ -437,7 +455,6 @@ class OccupancyGrid:
         cells = np.floor((samples - self.origin) / self.resolution).astype(int)
         inside = np.all((cells >= 0) & (cells < np.array(self.shape)), axis=2)
         cells = np.where(inside[..., None], cells, 0)
-        band_counts = self._counts[band if band < len(self._counts) else 0]
         hit = (band_counts[cells[..., 0], cells[..., 1]] > 0) & inside & checked
         return ~hit.any(axis=1)
 
