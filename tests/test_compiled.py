@@ -312,3 +312,32 @@ def test_checking_the_way_ahead_is_the_reference():
             answers.append(_both(escape._way_blocked, start))
     assert all(fast == reference for fast, reference in answers)
     assert 0.05 < np.mean([fast for fast, _ in answers]) < 0.95  # both answers, often
+
+
+def _build_map(seed: int) -> OccupancyGrid:
+    """A map built from random scans from random places, some beyond the grid's first edge."""
+    rng = np.random.default_rng(seed)
+    grid = OccupancyGrid(0.1, 0.25, np.array([-3.0, -3.0]), np.array([3.0, 3.0]), 0.4)
+    for _ in range(12):
+        origin = rng.uniform(-3, 3, 2)
+        ends = origin + rng.normal(0, 2.5, (36, 2))
+        ends[rng.random(36) < 0.1] = np.nan  # rays that hit nothing
+        grid.carve(origin, ends, 0.2)
+        grid.mark(ends)
+        starts, stops = ends[:-1:3], ends[1::3]
+        both = np.isfinite(starts).all(axis=1) & np.isfinite(stops).all(axis=1)
+        grid.mark_segments(starts[both], stops[both])
+    return grid
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_a_map_built_from_rays_is_the_reference(seed):
+    fast, reference = _both(_build_map, seed)
+    np.testing.assert_array_equal(fast.origin, reference.origin)
+    for name in ("evidence", "occupied", "surface"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(reference, name))
+    for a, b in zip(fast._counts, reference._counts, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert fast.version == reference.version
+    assert fast.occupied.any() and (fast.evidence < 0).any()  # walls and carved space
+    assert min(fast.shape) > 60  # the grid grew past its first 6 x 6 m

@@ -770,3 +770,54 @@ def clear_line(counts: np.ndarray, x: float, y: float, ends: np.ndarray, origin_
                 clear[e] = False
                 break
     return clear
+
+
+@_kernel
+def add_discs(count: np.ndarray, disc: np.ndarray, cells: np.ndarray, signs: np.ndarray
+              ) -> None:
+    """Add ``signs[k]`` around each of ``cells`` (K, 2) over the disc of offsets ``disc``.
+
+    The counts of :meth:`~apf_mj.nav.mapping.OccupancyGrid._settle`, in place, inside the grid.
+    """
+    ni, nj = count.shape
+    for k in range(cells.shape[0]):
+        for m in range(disc.shape[0]):
+            a, b = cells[k, 0] + disc[m, 0], cells[k, 1] + disc[m, 1]
+            if 0 <= a < ni and 0 <= b < nj:
+                count[a, b] += signs[k]
+
+
+@_kernel
+def ray_cells(x: float, y: float, ends: np.ndarray, short: float, step: float,
+              origin_x: float, origin_y: float, resolution: float
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """The cells of the samples that :meth:`~apf_mj.nav.mapping.OccupancyGrid.carve` takes.
+
+    Along rays from ``(x, y)`` to ``ends`` (K, 2), each longer than ``short``, ray by ray.
+
+    Returns:
+        The cells (N, 2) and the samples' lower and upper corner ``(x0, y0, x1, y1)`` [m].
+    """
+    k = ends.shape[0]
+    lengths = np.empty(k)
+    longest = -math.inf
+    for e in range(k):
+        lengths[e] = math.hypot(ends[e, 0] - x, ends[e, 1] - y)
+        longest = max(longest, lengths[e])
+    count = int(math.ceil((longest - short) / step)) + 1
+    cells = np.empty((k * count, 2), dtype=np.int64)
+    box = np.array([math.inf, math.inf, -math.inf, -math.inf])
+    n = 0
+    for e in range(k):
+        ux, uy = (ends[e, 0] - x) / lengths[e], (ends[e, 1] - y) / lengths[e]
+        for s in range(count):
+            along = s * step
+            if not along <= lengths[e] - short:
+                break
+            px, py = x + ux * along, y + uy * along
+            box[0], box[1] = min(box[0], px), min(box[1], py)
+            box[2], box[3] = max(box[2], px), max(box[3], py)
+            cells[n, 0] = int(math.floor((px - origin_x) / resolution))
+            cells[n, 1] = int(math.floor((py - origin_y) / resolution))
+            n += 1
+    return cells[:n], box

@@ -192,12 +192,33 @@ class OccupancyGrid:
             return 0
         offsets, lengths = offsets[keep], lengths[keep]
         step = 0.7 * self.resolution
+        if compiled.enabled():
+            return self._carve_cells(origin, ends[keep], short, step)
         count = int(math.ceil(float(lengths.max() - short) / step)) + 1
         along = np.arange(count) * step  # (S,)
         inside = along[None, :] <= (lengths - short)[:, None]  # (K, S)
         direction = offsets / lengths[:, None]
         samples = origin + direction[:, None, :] * along[None, :, None]
         cells = self._cells_of(samples[inside])
+        return self._pass_through(cells)
+
+    def _carve_cells(self, origin: np.ndarray, ends: np.ndarray, short: float,
+                     step: float) -> int:
+        """:meth:`carve` of rays longer than ``short``, their samples taken by a kernel."""
+        def cells_now() -> tuple[np.ndarray, np.ndarray]:
+            return compiled.ray_cells(float(origin[0]), float(origin[1]),
+                                      np.ascontiguousarray(ends), float(short), step,
+                                      float(self.origin[0]), float(self.origin[1]),
+                                      self.resolution)
+
+        cells, box = cells_now()
+        if len(cells) and self._too_near_the_edge(cells):
+            self.fit(box.reshape(2, 2), self.inflation + self.comfort + 2 * self.resolution)
+            cells, _ = cells_now()
+        return self._pass_through(cells)
+
+    def _pass_through(self, cells: np.ndarray) -> int:
+        """Rays passed through ``cells`` (K, 2): they lose :data:`PASS`, as :meth:`carve` says."""
         if len(cells) == 0:
             return 0
         cells = self._unique(cells)
@@ -241,7 +262,7 @@ class OccupancyGrid:
     def _unique(self, cells: np.ndarray) -> np.ndarray:
         """The distinct cells among ``cells`` (K, 2), by their flat index (a 1D sort is fast)."""
         flat = np.unique(cells[:, 0] * self.shape[1] + cells[:, 1])
-        return np.c_[flat // self.shape[1], flat % self.shape[1]]
+        return np.stack((flat // self.shape[1], flat % self.shape[1]), axis=1)
 
     def _cells_of(self, points: np.ndarray, with_points: bool = False):
         """Cells of the finite points (K, 2) [m], growing the grid to hold them with room.
@@ -251,13 +272,16 @@ class OccupancyGrid:
         points = np.asarray(points, dtype=float).reshape(-1, 2)
         points = points[np.all(np.isfinite(points), axis=1)]
         cells = np.floor((points - self.origin) / self.resolution).astype(int)
-        room = int(math.ceil((self.inflation + self.comfort) / self.resolution)) + 1
-        if len(points) and (cells.min() < room
-                            or np.any(cells.max(axis=0) >= np.array(self.shape) - room)):
+        if len(points) and self._too_near_the_edge(cells):
             self.fit(points, self.inflation + self.comfort + 2 * self.resolution)
             cells = np.floor((points - self.origin) / self.resolution).astype(int)
         cells = cells.reshape(-1, 2)
         return (cells, points) if with_points else cells
+
+    def _too_near_the_edge(self, cells: np.ndarray) -> bool:
+        """Whether any of ``cells`` (K >= 1, 2) is too near the edge to grow its bands around it."""
+        room = int(math.ceil((self.inflation + self.comfort) / self.resolution)) + 1
+        return bool(cells.min() < room or np.any(cells.max(axis=0) >= np.array(self.shape) - room))
 
     def _settle(self, cells: np.ndarray) -> int:
         """Bring ``occupied`` and the counts up to date at ``cells`` after their evidence changed.
@@ -276,6 +300,9 @@ class OccupancyGrid:
         self.occupied[cells[:, 0], cells[:, 1]] = now[changed]
         shape = np.array(self.shape)
         for disc, count in zip(self._discs, self._counts, strict=True):
+            if compiled.enabled():
+                compiled.add_discs(count, disc, cells, sign)
+                continue
             grown = (cells[:, None, :] + disc[None, :, :]).reshape(-1, 2)
             signs = np.repeat(sign, len(disc))
             inside = np.all((grown >= 0) & (grown < shape), axis=1)
