@@ -341,3 +341,49 @@ def test_a_map_built_from_rays_is_the_reference(seed):
     assert fast.version == reference.version
     assert fast.occupied.any() and (fast.evidence < 0).any()  # walls and carved space
     assert min(fast.shape) > 60  # the grid grew past its first 6 x 6 m
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("method", ["classic", "modified"])
+@pytest.mark.parametrize("outline", OUTLINES)
+def test_a_fused_field_update_is_the_kernels_one_by_one(seed, method, outline):
+    # The whole update of a plain field controller in one compiled call gives what the
+    # kernels called one at a time give, bit for bit, update after update.
+    from apf_mj.nav.controller import Controller
+    from apf_mj.nav.perception import Percept
+
+    rng = np.random.default_rng(seed)
+    params = ApfParams(eta=float(rng.uniform(0.5, 3.0)), rho0=float(rng.uniform(0.5, 2.0)))
+    safety = SafetyParams(safety=int(rng.integers(0, 2)))
+    fused, single = (Controller(method, params, _drive(), 0.2, outline=outline, safety=safety)
+                     for _ in range(2))
+    assert fused._fused is not None
+    single._fused = None  # the kernels one by one
+    position, yaw, goal = rng.normal(0, 1, 2), float(rng.uniform(-4, 4)), rng.normal(0, 3, 2)
+    moving = 0
+    for _ in range(30):
+        hits = position + rng.normal(0, 1.2, (36, 2))
+        hits[rng.random(36) < 0.3] = np.nan
+        percept = Percept(hits[np.isfinite(hits[:, 0])][::3], np.zeros(0), np.zeros(0, int),
+                          hits)
+        a = fused.update(position, yaw, goal, percept, 0.02)
+        b = single.update(position, yaw, goal, percept, 0.02)
+        np.testing.assert_array_equal(a.field.attractive, b.field.attractive)
+        np.testing.assert_array_equal(a.field.repulsive, b.field.repulsive)
+        assert a.twist == b.twist and a.wheels == b.wheels and a.mode == b.mode
+        np.testing.assert_array_equal(a.obstacles, b.obstacles)
+        position = position + 0.02 * np.array([math.cos(yaw), math.sin(yaw)]) * a.twist.v
+        yaw += 0.02 * a.twist.omega
+        moving += a.wheels != (0.0, 0.0)
+    assert moving > 5  # the robot went somewhere
+
+
+def test_a_retuned_field_controller_is_fused_with_its_new_settings():
+    from apf_mj.nav.controller import Controller
+
+    controller = Controller("modified", ApfParams(), _drive(), 0.2)
+    before = controller._packed.copy()
+    controller.retune({"eta": "2.5", "safety_margin": "0.06"})
+    changed = [name for name, a, b in zip(compiled._PACKED, before, controller._packed,
+                                          strict=True) if a != b]
+    assert changed == ["eta", "safety_margin"]

@@ -821,3 +821,100 @@ def ray_cells(x: float, y: float, ends: np.ndarray, short: float, step: float,
             cells[n, 1] = int(math.floor((py - origin_y) / resolution))
             n += 1
     return cells[:n], box
+
+
+# --- one field update, fused ------------------------------------------------------------
+
+CLASSIC, MODIFIED = 0, 1
+"""The fields :func:`field_update` follows."""
+
+
+def pack_field_settings(params: Any, heading: Any, drive: Any, safety: Any, outline: Any
+                        ) -> np.ndarray:
+    """The settings of one field controller as the flat array :func:`field_update` takes.
+
+    ``params``, ``heading``, ``drive`` and ``safety`` are the controller's
+    :class:`~apf_mj.nav.fields.ApfParams`, capped :class:`~apf_mj.nav.drive.HeadingParams`,
+    :class:`~apf_mj.nav.drive.DiffDrive` and :class:`~apf_mj.nav.safety.SafetyParams`;
+    ``outline`` its :class:`~apf_mj.nav.perception.Outline`. The order is :data:`_PACKED`'s.
+    """
+    corner = math.hypot(outline.half_length, outline.half_width)
+    circumscribed = corner if outline.rectangle else outline.half_length
+    values = [params.k, params.d, params.eta, params.rho0, params.n, params.d_obstacle,
+              params.d_goal,
+              heading.cruise_speed, heading.heading_gain, heading.max_yaw_rate,
+              heading.align_exponent, heading.approach_gain, heading.brake_fraction,
+              heading.stop_margin, heading.ahead_angle, heading.min_turn,
+              drive.wheel_radius, drive.track_width, drive.max_wheel_speed,
+              drive.max_wheel_accel,
+              safety.safety, safety.safety_brake, safety.safety_margin, safety.safety_floor,
+              safety.safety_crawl, safety.safety_creep,
+              outline.half_length, outline.half_width, float(outline.rectangle), corner,
+              circumscribed]
+    return np.array(values, dtype=float)
+
+
+_PACKED = ("k d eta rho0 n d_obstacle d_goal cruise_speed heading_gain max_yaw_rate "
+           "align_exponent approach_gain brake_fraction stop_margin ahead_angle min_turn "
+           "wheel_radius track_width max_wheel_speed max_wheel_accel safety safety_brake "
+           "safety_margin safety_floor safety_crawl safety_creep half_length half_width "
+           "rectangle corner circumscribed").split()
+"""What each entry of :func:`pack_field_settings`'s array is."""
+
+
+@_kernel
+def field_update(kind: int, s: np.ndarray, position: np.ndarray, yaw: np.ndarray,
+                 goal: np.ndarray, points: np.ndarray, hits: np.ndarray,
+                 previous: np.ndarray, dt: float, min_rho: float, grow_floor: float,
+                 samples: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                        np.ndarray, np.ndarray]:
+    """One update of a field controller (:meth:`~apf_mj.nav.controller.Controller.update`).
+
+    The kernels it calls in Python, called here in the same order on the same values:
+    :func:`grow`, the field (``kind``: :data:`CLASSIC` or :data:`MODIFIED`), :func:`twists`,
+    :func:`safe_twists` of the finite ``hits``, :func:`wheels` and :func:`safe_wheels`.
+    ``position`` and ``goal`` are (1, 2), ``yaw`` (1,), ``previous`` (1, 2); ``s`` the settings
+    of :func:`pack_field_settings`.
+
+    Returns:
+        The attractive and repulsive forces (1, 2), the twist ``v``, ``omega`` (1,) each, the
+        wheel speeds (1, 2) [rad/s] and the grown points (M, 2) [m].
+    """
+    rectangle = s[28] > 0.5
+    grown = grow(points, position, yaw, s[26], s[27], rectangle, grow_floor)
+    owner = np.zeros(len(grown), dtype=np.intp)
+    if kind == CLASSIC:
+        attractive, repulsive = classic_forces(position, goal, grown, owner, s[0:1], s[2:3],
+                                               s[3:4], min_rho)
+    else:
+        attractive, repulsive = modified_forces(position, goal, grown, owner, s[0:1], s[1:2],
+                                                s[2:3], s[3:4], s[4:5], s[5:6], s[6:7],
+                                                min_rho)
+    force = attractive + repulsive
+    v, omega = twists(force, position, yaw, goal, grown, owner, s[7:8], s[8:9], s[9:10],
+                      s[10:11], s[11:12], s[12:13], s[13:14], s[14:15], s[15:16], s[19:20],
+                      s[16:17], rectangle, s[29])
+    count = 0
+    for i in range(len(hits)):
+        if math.isfinite(hits[i, 0]):
+            count += 1
+    known = np.empty((count, 2))
+    count = 0
+    for i in range(len(hits)):
+        if math.isfinite(hits[i, 0]):
+            known[count, 0], known[count, 1] = hits[i, 0], hits[i, 1]
+            count += 1
+    known_owner = np.zeros(count, dtype=np.intp)
+    slack = np.zeros(count)
+    on = s[20] > 0
+    if count and on:
+        v, omega = safe_twists(v, omega, position, yaw, known, known_owner, s[26], s[27],
+                               rectangle, s[30], samples, dt, s[20:21], s[21:22], s[22:23],
+                               s[23:24], s[24:25], s[25:26], s[19:20], s[16:17], s[17:18],
+                               slack)
+    out = wheels(v, omega, previous, dt, s[17:18], s[16:17], s[18:19], s[19:20])
+    if count and on:
+        out = safe_wheels(out, previous, position, yaw, known, known_owner, s[26], s[27],
+                          rectangle, s[30], samples, dt, s[20:21], s[21:22], s[22:23],
+                          s[23:24], s[19:20], s[16:17], s[17:18], slack)
+    return attractive, repulsive, v, omega, out, grown

@@ -24,10 +24,10 @@ from apf_mj.nav.drive import (
     limit_wheels,
     stopping_speeds,
 )
-from apf_mj.nav.fields import FIELDS, ApfParams, Field
+from apf_mj.nav.fields import FIELDS, MIN_RHO, ApfParams, Field, classic_field, modified_field
 from apf_mj.nav.params import override
-from apf_mj.nav.perception import Outline, Percept, grow
-from apf_mj.nav.safety import SafetyParams, safe_twists, safe_wheels
+from apf_mj.nav.perception import GROW_FLOOR, Outline, Percept, grow
+from apf_mj.nav.safety import SAMPLES, SafetyParams, safe_twists, safe_wheels
 from apf_mj.nav.stacking import Stack, stack_one
 
 FieldFunction = Callable[[np.ndarray, np.ndarray, np.ndarray, ApfParams], Field]
@@ -97,6 +97,22 @@ class Controller:
         self._heading_stack, self._drive_stack = stack_one(self._heading), stack_one(self.drive)
         self._safety_stack = stack_one(self.safety)
         self._wheels = WheelSpeeds(0.0, 0.0)
+        self._pack()
+
+    def _pack(self) -> None:
+        """The settings as the fused kernel takes them, where this controller can use it.
+
+        A plain field controller (the paper's two fields, nothing overridden) runs its whole
+        update in one compiled call (:func:`~apf_mj.nav.compiled.field_update`), the same
+        kernels in the same order as :meth:`update` calls them one by one.
+        """
+        kinds: dict[FieldFunction, int] = {classic_field: compiled.CLASSIC,
+                                           modified_field: compiled.MODIFIED}
+        plain = type(self)._forces is Controller._forces and type(self)._known is Controller._known
+        self._fused = kinds.get(self._field) if plain else None
+        assert self.outline is not None  # set before
+        self._packed = compiled.pack_field_settings(self.params, self._heading, self.drive,
+                                                    self.safety, self.outline)
 
     def _resolve_field(self) -> FieldFunction:
         """The field function this controller follows."""
@@ -134,6 +150,7 @@ class Controller:
         self.params, self.heading, self.safety = self.tuned(values)
         self._heading = self.heading.capped(self.drive.max_speed)
         self._heading_stack, self._safety_stack = stack_one(self._heading), stack_one(self.safety)
+        self._pack()
 
     def new_goal(self, goal: np.ndarray) -> None:
         """The goal has moved to ``goal`` (2,) [m] mid-run; the field has nothing to forget."""
@@ -151,6 +168,8 @@ class Controller:
             dt: Time since the previous update [s].
         """
         assert self.outline is not None  # __post_init__ sets it
+        if self._fused is not None and compiled.enabled():
+            return self._fused_update(position, yaw, goal, percept, dt)
         grown = grow(percept.points, position, yaw, self.outline)
         forces, mode, grown = self._forces(position, yaw, goal, grown, percept, dt)
         known, slack = self._known(position, yaw, percept)
@@ -162,6 +181,20 @@ class Controller:
             known, np.zeros(len(known), dtype=np.intp), self._safety_stack, slack)
         self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
         return Command(forces, Twist(float(v[0]), float(omega[0])), self._wheels, grown, mode)
+
+    def _fused_update(self, position: np.ndarray, yaw: float, goal: np.ndarray,
+                      percept: Percept, dt: float) -> Command:
+        """:meth:`update` in one call of :func:`~apf_mj.nav.compiled.field_update`."""
+        assert self._fused is not None  # asked only then
+        attractive, repulsive, v, omega, wheels, grown = compiled.field_update(
+            self._fused, self._packed, np.ascontiguousarray(position, dtype=float).reshape(1, 2),
+            np.array([yaw], dtype=float), np.ascontiguousarray(goal, dtype=float).reshape(1, 2),
+            np.ascontiguousarray(percept.points, dtype=float).reshape(-1, 2),
+            np.ascontiguousarray(percept.hits, dtype=float).reshape(-1, 2),
+            np.array([self._wheels], dtype=float), float(dt), MIN_RHO, GROW_FLOOR, SAMPLES)
+        self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
+        return Command(Field(attractive[0], repulsive[0]), Twist(float(v[0]), float(omega[0])),
+                       self._wheels, grown, "field")
 
     def _forces(self, position: np.ndarray, yaw: float, goal: np.ndarray, grown: np.ndarray,
                 percept: Percept, dt: float) -> tuple[Field, str, np.ndarray]:

@@ -212,8 +212,12 @@ class Outline(NamedTuple):
         return np.hypot(np.maximum(x, 0.0), np.maximum(y, 0.0))
 
 
+GROW_FLOOR = 1e-3
+"""How far from the centre :func:`grow` leaves a point touching the outline [m]."""
+
+
 def grow(points: np.ndarray, position: np.ndarray, yaw: float | np.ndarray, outline: Outline,
-         floor: float = 1e-3) -> np.ndarray:
+         floor: float = GROW_FLOOR) -> np.ndarray:
     """Move obstacle points toward the robot until their distance is their clearance.
 
     The field's ``rho`` is then the distance from the robot's outline, not its centre, in the
