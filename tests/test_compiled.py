@@ -387,3 +387,31 @@ def test_a_retuned_field_controller_is_fused_with_its_new_settings():
     changed = [name for name, a, b in zip(compiled._PACKED, before, controller._packed,
                                           strict=True) if a != b]
     assert changed == ["eta", "safety_margin"]
+
+
+def _scans_into_a_map(seed: int) -> OccupancyGrid:
+    """A map fed whole scans as escape feeds it: some rays carved, labels, guessed walls."""
+    rng = np.random.default_rng(seed)
+    grid = OccupancyGrid(0.1, 0.25, np.array([-3.0, -3.0]), np.array([3.0, 3.0]), 0.4)
+    for tick in range(25):
+        origin = rng.uniform(-3, 3, 2)
+        hits = origin + rng.normal(0, 2.0, (36, 2))
+        labels = np.repeat(np.arange(12), 3)
+        free = rng.random(36) < 0.2
+        hits[free], labels[free] = np.nan, -1
+        hits[3:6] = hits[3] + np.linspace(0, 1, 3)[:, None] * rng.normal(0, 0.3, 2)  # a wall
+        carved = hits[tick % 3::3] if rng.random() < 0.8 else hits[:0]
+        grid.take_scan(origin, carved, 0.2, hits, labels if rng.random() < 0.8 else None, 0.5)
+    return grid
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_a_scan_into_the_map_is_the_reference(seed):
+    fast, reference = _both(_scans_into_a_map, seed)
+    np.testing.assert_array_equal(fast.origin, reference.origin)
+    for name in ("evidence", "occupied", "surface"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(reference, name))
+    for a, b in zip(fast._counts, reference._counts, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert fast.version == reference.version
+    assert fast.occupied.any() and (fast.evidence < 0).any() and (fast.evidence == 1).any()

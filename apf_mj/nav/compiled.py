@@ -918,3 +918,190 @@ def field_update(kind: int, s: np.ndarray, position: np.ndarray, yaw: np.ndarray
                           rectangle, s[30], samples, dt, s[20:21], s[21:22], s[22:23],
                           s[23:24], s[19:20], s[16:17], s[17:18], slack)
     return attractive, repulsive, v, omega, out, grown
+
+
+# --- escape's map: one scan into the grid ---------------------------------------------------
+
+
+@_kernel
+def _cell_of(x: float, y: float, origin_x: float, origin_y: float, resolution: float
+             ) -> tuple[int, int]:
+    return (int(math.floor((x - origin_x) / resolution)),
+            int(math.floor((y - origin_y) / resolution)))
+
+
+@_kernel
+def _near_edge(cells: np.ndarray, n: int, ni: int, nj: int, room: int) -> bool:
+    """``OccupancyGrid._too_near_the_edge`` of the first ``n`` of ``cells``."""
+    for k in range(n):
+        a, b = cells[k, 0], cells[k, 1]
+        if a < room or b < room or a >= ni - room or b >= nj - room:
+            return True
+    return False
+
+
+@_kernel
+def _grow_disc(count: np.ndarray, disc: np.ndarray, i: int, j: int, sign: int) -> None:
+    ni, nj = count.shape
+    for m in range(disc.shape[0]):
+        a, b = i + disc[m, 0], j + disc[m, 1]
+        if 0 <= a < ni and 0 <= b < nj:
+            count[a, b] += sign
+
+
+@_kernel
+def _settle(evidence: np.ndarray, occupied: np.ndarray, c0: np.ndarray, c1: np.ndarray,
+            c2: np.ndarray, bands: int, d0: np.ndarray, d1: np.ndarray, d2: np.ndarray,
+            flat: np.ndarray) -> bool:
+    """``OccupancyGrid._settle`` of the distinct flat cells ``flat``; whether any changed."""
+    nj = evidence.shape[1]
+    changed = False
+    for f in flat:
+        i, j = f // nj, f % nj
+        now = evidence[i, j] > 0
+        if now == occupied[i, j]:
+            continue
+        changed = True
+        occupied[i, j] = now
+        sign = 1 if now else -1
+        _grow_disc(c0, d0, i, j, sign)
+        if bands > 1:
+            _grow_disc(c1, d1, i, j, sign)
+            _grow_disc(c2, d2, i, j, sign)
+    return changed
+
+
+@_kernel
+def scan_into_map(evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarray,
+                  c0: np.ndarray, c1: np.ndarray, c2: np.ndarray, bands: int,
+                  d0: np.ndarray, d1: np.ndarray, d2: np.ndarray, origin_x: float,
+                  origin_y: float, resolution: float, room: int, x: float, y: float,
+                  carved: np.ndarray, short: float, hits: np.ndarray, labels: np.ndarray,
+                  guess: bool, widest: float, hit: int, passed: int, most: int,
+                  least: int) -> int:
+    """One scan into escape's map: what ``EscapeController._map`` does with its grid.
+
+    ``carve(position, carved, short)``, ``mark(hits)`` and, with ``guess``, ``mark_segments``
+    between neighbouring hits of one label apart by more than a cell and at most ``widest``
+    [m], in that order, with the same cells and the same evidence, surface points and counts.
+    ``bands`` is 1 or 3 (``c1, c2, d1, d2`` unused with 1); ``room`` the margin in cells the grid
+    keeps at its edge; ``hit, passed, most, least`` the evidence constants.
+
+    Returns:
+        How many times the map changed (the grid's ``version`` goes up by that), or -1, having
+        changed nothing, when a cell of the scan lies too near the grid's edge: then the grid
+        must grow first, and the NumPy form does it.
+    """
+    ni, nj = evidence.shape
+    # The cells of the carve's samples, as OccupancyGrid.carve takes them.
+    k = carved.shape[0]
+    lengths = np.empty(k)
+    keep = np.zeros(k, dtype=np.bool_)
+    longest = -math.inf
+    for e in range(k):
+        if math.isfinite(carved[e, 0]) and math.isfinite(carved[e, 1]):
+            lengths[e] = math.hypot(carved[e, 0] - x, carved[e, 1] - y)
+            if lengths[e] > short:
+                keep[e] = True
+                longest = max(longest, lengths[e])
+    step = 0.7 * resolution
+    count = int(math.ceil((longest - short) / step)) + 1 if keep.any() else 0
+    carve_cells = np.empty((max(k * count, 1), 2), dtype=np.int64)
+    n_carve = 0
+    for e in range(k):
+        if not keep[e]:
+            continue
+        ux, uy = (carved[e, 0] - x) / lengths[e], (carved[e, 1] - y) / lengths[e]
+        for s in range(count):
+            along = s * step
+            if not along <= lengths[e] - short:
+                break
+            carve_cells[n_carve, 0], carve_cells[n_carve, 1] = _cell_of(
+                x + ux * along, y + uy * along, origin_x, origin_y, resolution)
+            n_carve += 1
+    # The cells of the finite hits, as OccupancyGrid.mark takes them.
+    m = hits.shape[0]
+    mark_cells = np.empty((max(m, 1), 2), dtype=np.int64)
+    mark_points = np.empty((max(m, 1), 2))
+    n_mark = 0
+    for e in range(m):
+        if math.isfinite(hits[e, 0]) and math.isfinite(hits[e, 1]):
+            mark_points[n_mark, 0], mark_points[n_mark, 1] = hits[e, 0], hits[e, 1]
+            mark_cells[n_mark, 0], mark_cells[n_mark, 1] = _cell_of(
+                hits[e, 0], hits[e, 1], origin_x, origin_y, resolution)
+            n_mark += 1
+    # The guessed walls' samples, as _map and OccupancyGrid.mark_segments take them.
+    starts = np.empty((max(m, 1), 2))
+    stops = np.empty((max(m, 1), 2))
+    n_seg = 0
+    if guess:
+        for e in range(m):
+            f = (e + 1) % m
+            if labels[e] >= 0 and labels[e] == labels[f]:
+                dx, dy = hits[f, 0] - hits[e, 0], hits[f, 1] - hits[e, 1]
+                length2 = dx * dx + dy * dy
+                if length2 > resolution * resolution and length2 <= widest * widest:
+                    starts[n_seg, 0], starts[n_seg, 1] = hits[e, 0], hits[e, 1]
+                    stops[n_seg, 0], stops[n_seg, 1] = hits[f, 0], hits[f, 1]
+                    n_seg += 1
+    steps = 0
+    if n_seg:
+        far = 0.0
+        for e in range(n_seg):
+            dx, dy = stops[e, 0] - starts[e, 0], stops[e, 1] - starts[e, 1]
+            far = max(far, math.sqrt(dx * dx + dy * dy))
+        steps = max(1, int(math.ceil(far / (0.5 * resolution))))
+    n_guess = n_seg * (steps + 1)
+    guess_cells = np.empty((max(n_guess, 1), 2), dtype=np.int64)
+    guess_points = np.empty((max(n_guess, 1), 2))
+    g = 0
+    for e in range(n_seg):
+        for s in range(steps + 1):
+            t = 1.0 if s == steps else s * (1.0 / steps)
+            px = starts[e, 0] + t * (stops[e, 0] - starts[e, 0])
+            py = starts[e, 1] + t * (stops[e, 1] - starts[e, 1])
+            guess_points[g, 0], guess_points[g, 1] = px, py
+            guess_cells[g, 0], guess_cells[g, 1] = _cell_of(px, py, origin_x, origin_y,
+                                                            resolution)
+            g += 1
+    if (_near_edge(carve_cells, n_carve, ni, nj, room)
+            or _near_edge(mark_cells, n_mark, ni, nj, room)
+            or _near_edge(guess_cells, n_guess, ni, nj, room)):
+        return -1
+    changes = 0
+    # carve: the cells passed lose `passed`, unless a ray ended there.
+    if n_carve:
+        flat = np.unique(carve_cells[:n_carve, 0] * nj + carve_cells[:n_carve, 1])
+        for f in flat:
+            i, j = f // nj, f % nj
+            value = int(evidence[i, j])
+            if value < hit:
+                evidence[i, j] = max(value - passed, least)
+        changes += _settle(evidence, occupied, c0, c1, c2, bands, d0, d1, d2, flat)
+    # mark: the hits' cells gain `hit` and keep the last hit as their surface point.
+    if n_mark:
+        for e in range(n_mark):
+            i, j = mark_cells[e, 0], mark_cells[e, 1]
+            surface[i, j, 0], surface[i, j, 1] = mark_points[e, 0], mark_points[e, 1]
+        flat = np.unique(mark_cells[:n_mark, 0] * nj + mark_cells[:n_mark, 1])
+        for f in flat:
+            i, j = f // nj, f % nj
+            evidence[i, j] = min(max(int(evidence[i, j]), 0) + hit, most)
+        changes += _settle(evidence, occupied, c0, c1, c2, bands, d0, d1, d2, flat)
+    # guess: unknown cells on the walls between hits become weakly occupied.
+    if n_guess:
+        unknown = np.zeros(n_guess, dtype=np.bool_)
+        for e in range(n_guess):
+            i, j = guess_cells[e, 0], guess_cells[e, 1]
+            unknown[e] = evidence[i, j] == 0
+        for e in range(n_guess):
+            if unknown[e]:
+                i, j = guess_cells[e, 0], guess_cells[e, 1]
+                surface[i, j, 0], surface[i, j, 1] = guess_points[e, 0], guess_points[e, 1]
+        chosen = guess_cells[:n_guess][unknown]
+        if len(chosen):
+            flat = np.unique(chosen[:, 0] * nj + chosen[:, 1])
+            for f in flat:
+                evidence[f // nj, f % nj] = 1
+            changes += _settle(evidence, occupied, c0, c1, c2, bands, d0, d1, d2, flat)
+    return changes

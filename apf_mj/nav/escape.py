@@ -200,21 +200,13 @@ class EscapeController(Controller):
         grid, hits = self.grid, percept.hits
         assert grid is not None  # the map exists by now
         stride = self.escape.carve
+        carved = hits[:0]
         if stride and len(percept.ranges) == len(hits) and len(hits):
             self._tick += 1
-            grid.carve(position, hits[self._tick % stride::stride], 2.0 * grid.resolution)
-        grid.mark(hits)
-        if self.escape.guess_walls and len(percept.labels) == len(hits) and len(hits) > 1:
-            nxt = np.roll(np.arange(len(hits)), -1)
-            # Rays with one label >= 0 both hit, so both points are finite.
-            same = (percept.labels >= 0) & (percept.labels == percept.labels[nxt])
-            starts, ends = hits[same], hits[nxt][same]
-            step = ends - starts
-            # Hits less than a cell apart already mark the cells between them; a gap wider
-            # than the robot is never guessed shut (it might be a door seen at a slant).
-            length2 = np.einsum("ij,ij->i", step, step)
-            guess = (length2 > grid.resolution ** 2) & (length2 <= (2.0 * self.radius) ** 2)
-            grid.mark_segments(starts[guess], ends[guess])
+            carved = hits[self._tick % stride::stride]
+        # A gap wider than the robot is never guessed shut (it might be a door at a slant).
+        grid.take_scan(position, carved, 2.0 * grid.resolution, hits,
+                       percept.labels if self.escape.guess_walls else None, 2.0 * self.radius)
 
     def _known(self, position: np.ndarray, yaw: float, percept: Percept
                ) -> tuple[np.ndarray, np.ndarray | None]:

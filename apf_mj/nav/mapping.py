@@ -310,6 +310,60 @@ class OccupancyGrid:
         self.version += 1
         return int(sign.sum())
 
+    def take_scan(self, origin: np.ndarray, carved: np.ndarray, short: float, hits: np.ndarray,
+                  labels: np.ndarray | None, widest: float) -> None:
+        """One scan: carve rays, mark their hits, and guess the walls between sparse rays.
+
+        :meth:`carve` of the rays from ``origin`` (2,) to ``carved`` (K, 2) [m] (some of the
+        scan's hits, or none) up to ``short`` [m] before their ends; :meth:`mark` of ``hits``
+        (N, 2) [m], NaN where a ray hit nothing; then, given the rays' obstacle ``labels`` (N,),
+        :meth:`mark_segments` between each hit and the next of the same label (the rays in
+        order round the scan), where they lie more than a cell and at most ``widest`` [m] apart:
+        hits less than a cell apart already mark the cells between them, and a gap wider than
+        ``widest`` (the robot) is never guessed shut.
+        """
+        carved = np.asarray(carved, dtype=float).reshape(-1, 2)
+        hits = np.asarray(hits, dtype=float).reshape(-1, 2)
+        guess = labels is not None and len(labels) == len(hits) and len(hits) > 1
+        if compiled.enabled() and self._take_scan_compiled(origin, carved, short, hits, labels,
+                                                           guess, widest):
+            return
+        if len(carved):
+            self.carve(origin, carved, short)
+        self.mark(hits)
+        if guess:
+            assert labels is not None  # guess says so
+            nxt = np.roll(np.arange(len(hits)), -1)
+            # Rays with one label >= 0 both hit, so both points are finite.
+            same = (labels >= 0) & (labels == labels[nxt])
+            starts, ends = hits[same], hits[nxt][same]
+            step = ends - starts
+            length2 = np.einsum("ij,ij->i", step, step)
+            near = (length2 > self.resolution ** 2) & (length2 <= widest ** 2)
+            self.mark_segments(starts[near], ends[near])
+
+    def _take_scan_compiled(self, origin: np.ndarray, carved: np.ndarray, short: float,
+                            hits: np.ndarray, labels: np.ndarray | None, guess: bool,
+                            widest: float) -> bool:
+        """:meth:`take_scan` in one kernel call; False (nothing done) where the grid must grow."""
+        counts, discs = self._counts, self._discs
+        bands = len(counts)
+        c1, c2 = (counts[1], counts[2]) if bands == 3 else (counts[0], counts[0])
+        d1, d2 = (discs[1], discs[2]) if bands == 3 else (discs[0], discs[0])
+        room = int(math.ceil((self.inflation + self.comfort) / self.resolution)) + 1
+        no_labels = np.zeros(0, dtype=np.int64)
+        changes = compiled.scan_into_map(
+            self.evidence, self.occupied, self.surface, counts[0], c1, c2, bands, discs[0],
+            d1, d2, float(self.origin[0]), float(self.origin[1]), self.resolution, room,
+            float(origin[0]), float(origin[1]), np.ascontiguousarray(carved), float(short),
+            np.ascontiguousarray(hits),
+            np.ascontiguousarray(labels, dtype=np.int64) if guess else no_labels, guess,
+            float(widest), HIT, PASS, MOST, LEAST)
+        if changes < 0:
+            return False
+        self.version += changes
+        return True
+
     def mark_segments(self, starts: np.ndarray, ends: np.ndarray) -> int:
         """Guess the cells along segments ``starts[k] -> ends[k]`` (K, 2) [m] occupied.
 
