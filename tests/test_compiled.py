@@ -415,3 +415,28 @@ def test_a_scan_into_the_map_is_the_reference(seed):
         np.testing.assert_array_equal(a, b)
     assert fast.version == reference.version
     assert fast.occupied.any() and (fast.evidence < 0).any() and (fast.evidence == 1).any()
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_what_escape_reads_from_its_map_is_the_reference(seed):
+    from apf_mj.nav.perception import Percept
+
+    rng = np.random.default_rng(seed)
+    grid = _scans_into_a_map(seed)
+    escape = EscapeController("escape", ApfParams(), _drive(), 0.2)
+    escape.grid = grid
+    found = 0
+    for _ in range(10):
+        position = rng.uniform(-3, 3, 2)
+        reach = float(rng.uniform(0.5, 4.0))
+        fast, reference = _both(grid.nearest_occupied, position, reach, int(rng.integers(4, 33)))
+        np.testing.assert_array_equal(fast, reference)
+        hits = position + rng.normal(0, 1.5, (36, 2))
+        hits[rng.random(36) < 0.3] = np.nan
+        percept = Percept(np.zeros((0, 2)), np.zeros(36), np.zeros(36, int), hits)
+        yaw = float(rng.uniform(-4, 4))
+        (points, slack), (ref_points, ref_slack) = _both(escape._known, position, yaw, percept)
+        np.testing.assert_array_equal(points, ref_points)
+        np.testing.assert_array_equal(slack, ref_slack)
+        found += len(fast) + int((slack > 0).sum())
+    assert found > 0

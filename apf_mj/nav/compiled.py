@@ -1105,3 +1105,101 @@ def scan_into_map(evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarra
                 evidence[f // nj, f % nj] = 1
             changes += _settle(evidence, occupied, c0, c1, c2, bands, d0, d1, d2, flat)
     return changes
+
+
+@_kernel
+def _window(x: float, y: float, reach: float, origin_x: float, origin_y: float,
+            resolution: float, ni: int, nj: int) -> tuple[int, int, int, int]:
+    """``OccupancyGrid._occupied_near``'s square of cells: rows ``lo_i:hi_i``, ``lo_j:hi_j``."""
+    lo_i = max(int(math.floor((x - reach - origin_x) / resolution)), 0)
+    lo_j = max(int(math.floor((y - reach - origin_y) / resolution)), 0)
+    hi_i = min(int(math.ceil((x + reach - origin_x) / resolution)) + 1, ni)
+    hi_j = min(int(math.ceil((y + reach - origin_y) / resolution)) + 1, nj)
+    return lo_i, hi_i, lo_j, hi_j
+
+
+@_kernel
+def nearest_occupied(occupied: np.ndarray, x: float, y: float, reach: float, origin_x: float,
+                     origin_y: float, resolution: float, sectors: int) -> np.ndarray:
+    """:meth:`~apf_mj.nav.mapping.OccupancyGrid.nearest_occupied`: points (K, 2) [m]."""
+    ni, nj = occupied.shape
+    lo_i, hi_i, lo_j, hi_j = _window(x, y, reach, origin_x, origin_y, resolution, ni, nj)
+    best = np.full(sectors, np.inf)
+    where = np.empty((sectors, 2))
+    for i in range(lo_i, hi_i):
+        for j in range(lo_j, hi_j):
+            if not occupied[i, j]:
+                continue
+            cx = origin_x + (i + 0.5) * resolution
+            cy = origin_y + (j + 0.5) * resolution
+            ox, oy = cx - x, cy - y
+            distance = math.hypot(ox, oy)
+            if not distance <= reach:
+                continue
+            sector = int((math.atan2(oy, ox) + math.pi) / (2 * math.pi) * sectors) % sectors
+            if distance < best[sector]:
+                best[sector] = distance
+                where[sector, 0], where[sector, 1] = cx, cy
+    count = 0
+    for k in range(sectors):
+        if best[k] < np.inf:
+            count += 1
+    out = np.empty((count, 2))
+    count = 0
+    for k in range(sectors):
+        if best[k] < np.inf:
+            out[count, 0], out[count, 1] = where[k, 0], where[k, 1]
+            count += 1
+    return out
+
+
+@_kernel
+def _flat_cell(x: float, y: float, origin_x: float, origin_y: float, resolution: float,
+               ni: int, nj: int) -> int:
+    """``OccupancyGrid.flat_cells`` of one point: its flat cell index, -1 off the grid."""
+    a = math.floor((x - origin_x) / resolution)
+    b = math.floor((y - origin_y) / resolution)
+    if a >= 0 and b >= 0 and a < ni and b < nj:
+        return int(a * nj + b)
+    return -1
+
+
+@_kernel
+def known_points(occupied: np.ndarray, surface: np.ndarray, x: float, y: float, reach: float,
+                 origin_x: float, origin_y: float, resolution: float, c: float, s: float,
+                 hits: np.ndarray, map_slack: float) -> tuple[np.ndarray, np.ndarray]:
+    """``EscapeController._known``'s points and radii, from the finite ``hits`` (K, 2) [m].
+
+    The hits, then the surface points of the occupied cells within the square ``reach`` [m]
+    of ``(x, y)`` in row-major order; a mapped point behind the heading (cosine ``c``, sine
+    ``s``) in a cell no hit fell in gets radius ``map_slack`` [m].
+    """
+    ni, nj = occupied.shape
+    lo_i, hi_i, lo_j, hi_j = _window(x, y, reach, origin_x, origin_y, resolution, ni, nj)
+    count = 0
+    for i in range(lo_i, hi_i):
+        for j in range(lo_j, hi_j):
+            if occupied[i, j]:
+                count += 1
+    k = hits.shape[0]
+    points = np.empty((k + count, 2))
+    slack = np.zeros(k + count)
+    points[:k] = hits
+    seen = np.empty(k, dtype=np.int64)
+    for e in range(k):
+        seen[e] = _flat_cell(hits[e, 0], hits[e, 1], origin_x, origin_y, resolution, ni, nj)
+    seen.sort()
+    n = k
+    for i in range(lo_i, hi_i):
+        for j in range(lo_j, hi_j):
+            if not occupied[i, j]:
+                continue
+            px, py = surface[i, j, 0], surface[i, j, 1]
+            points[n, 0], points[n, 1] = px, py
+            if map_slack > 0 and (px - x) * c + (py - y) * s < 0.0:
+                flat = _flat_cell(px, py, origin_x, origin_y, resolution, ni, nj)
+                at = np.searchsorted(seen, flat)
+                if not (at < k and seen[at] == flat):
+                    slack[n] = map_slack
+            n += 1
+    return points, slack

@@ -222,6 +222,12 @@ class EscapeController(Controller):
         grid = self.grid
         if grid is None:
             return hits, None
+        if compiled.enabled():
+            return compiled.known_points(
+                grid.occupied, grid.surface, float(position[0]), float(position[1]),
+                float(self.escape.map_reach), float(grid.origin[0]), float(grid.origin[1]),
+                grid.resolution, math.cos(yaw), math.sin(yaw), np.ascontiguousarray(hits),
+                float(self.escape.map_slack))
         mapped = grid.points_near(position, self.escape.map_reach)
         slack = np.zeros(len(hits) + len(mapped))
         if self.escape.map_slack > 0 and len(mapped):

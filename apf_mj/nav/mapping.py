@@ -389,6 +389,11 @@ class OccupancyGrid:
         Returns:
             Points (K, 2) [m], K <= ``sectors``.
         """
+        if compiled.enabled():
+            return compiled.nearest_occupied(self.occupied, float(position[0]),
+                                             float(position[1]), float(reach),
+                                             float(self.origin[0]), float(self.origin[1]),
+                                             self.resolution, int(sectors))
         ii, jj = self._occupied_near(position, reach)
         if len(ii) == 0:
             return np.zeros((0, 2))
