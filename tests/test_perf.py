@@ -22,6 +22,10 @@ def test_perf_json_has_every_case_and_consistent_ratios(capsys):
     parts = ("perception_us_per_update", "field_drive_us_per_update", "loop_us_per_update")
     assert sum(result[p] for p in parts) == pytest.approx(result["controller_us_per_update"])
     assert result["perception_us_per_update"] > 0 and result["field_drive_us_per_update"] > 0
+    # The recording's cost, topic by topic: every topic written each update took some time.
+    topics = result["recording_us_per_topic"]
+    assert {"/tf", "/robot/pose", "/scan", "/apf/forces", "/apf/state and /wheels"} < set(topics)
+    assert all(topics[t] > 0 for t in ("/tf", "/robot/pose", "/scan", "/apf/forces"))
 
 
 def test_perf_batch_compares_throughput_and_checks_the_outcomes(capsys):

@@ -297,3 +297,31 @@ def test_json_numbers_are_exact_and_null_where_not_finite():
         assert json.loads(_number(value)) == float(value)
     assert [_number(v) for v in (math.inf, -math.inf, math.nan)] == ["null"] * 3
     assert _number(np.float64(0.1)) == "0.1"
+
+
+@pytest.mark.parametrize("name", sorted(shipped_robots()))
+def test_link_frames_are_the_bodies_relative_poses(name):
+    # Every link's transform is its pose in its parent's frame, as MuJoCo's own quaternion
+    # functions give it, for the robot tumbled and its joints turned at random.
+    scenario = load_scenario(builtin_worlds()["empty"], robot_path(name))
+    model = scenario.model
+    scene = RobotScene.from_model(model, scenario.robot)
+    assert scene.links
+    data = scenario.make_data()
+    rng = np.random.default_rng(0)
+    data.qpos[:] = data.qpos + rng.normal(0, 0.5, model.nq)
+    mujoco.mj_normalizeQuat(model, data.qpos)
+    mujoco.mj_forward(model, data)
+    tf = {t.child_frame_id: t for t in map(decoded, scene.transforms(data, stamp(0)[0]))}
+    for link in scene.links:
+        parent = data.xmat[link.parent_body].reshape(3, 3)
+        offset = parent.T @ (data.xpos[link.body] - data.xpos[link.parent_body])
+        inverse, relative = np.zeros(4), np.zeros(4)
+        mujoco.mju_negQuat(inverse, data.xquat[link.parent_body])
+        mujoco.mju_mulQuat(relative, inverse, data.xquat[link.body])
+        t = tf[link.frame]
+        assert t.parent_frame_id == link.parent_frame
+        np.testing.assert_allclose([t.translation.x, t.translation.y, t.translation.z], offset,
+                                   atol=1e-12)
+        np.testing.assert_allclose([t.rotation.w, t.rotation.x, t.rotation.y, t.rotation.z],
+                                   relative, atol=1e-12)

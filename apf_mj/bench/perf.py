@@ -149,7 +149,8 @@ def _breakdown(scenario: Scenario, duration: float, config: RunConfig, method: s
     """Perception and controller (field + drive) time per update [us], from one timed run.
 
     The controller's time is also split: ``update_grow_us``, ``update_forces_us``,
-    ``update_twists_us``, ``update_safe_twists_us`` and ``update_rest_us``.
+    ``update_twists_us``, ``update_safe_twists_us`` and ``update_rest_us``. A plain field
+    controller runs all of these in one compiled call, which ``update_rest_us`` holds whole.
     """
     robot = scenario.robot
     controller = controller_for(robot, method, settings)
@@ -173,6 +174,40 @@ def _breakdown(scenario: Scenario, duration: float, config: RunConfig, method: s
     return {"perception_us_per_update": 1e6 * sensing.seconds / sensing.calls,
             "field_drive_us_per_update": update, **split,
             "update_rest_us": update - sum(split.values())}
+
+
+_TOPIC_PARTS = {"/tf": "_publish_tf", "/robot/pose": "_publish_pose", "/scan": "_publish_scan",
+                "/apf/forces": "_publish_forces", "/apf/state and /wheels": "_publish_json",
+                "/scene/path (trail)": "_extend_trail", "/scene/path": "_publish_path",
+                "/scene/obstacles and /scene/robot": "_publish_scene"}
+"""The recording's topics, each with the method of the publisher that builds and writes it."""
+
+
+def _recording_breakdown(scenario: Scenario, duration: float, config: RunConfig, method: str,
+                         settings: Settings, path: Path) -> dict[str, float]:
+    """The recording's cost per update [us], topic by topic, from one recorded run.
+
+    Each topic's time is that of building its messages and writing them to the MCAP file
+    (serialised and compressed as they are logged); what is left of the recording's cost
+    (``(other)``) is the publisher's own bookkeeping and the file's chunks being flushed.
+    """
+    from apf_mj.record.observers import run_observers
+    from apf_mj.record.topics import Publisher
+
+    controller = controller_for(scenario.robot, method, settings)
+    observers = run_observers(path).observers
+    publisher = next(o for o in observers if isinstance(o, Publisher))
+    parts = {topic: _TimedFunction(getattr(publisher, name))
+             for topic, name in _TOPIC_PARTS.items()}
+    for topic, name in _TOPIC_PARTS.items():
+        setattr(publisher, name, parts[topic])
+    stepping = _TimedFunction(publisher.on_step)
+    publisher.on_step = stepping  # type: ignore[method-assign]
+    outcome = run(scenario, controller, _lasting(config, duration), observers)
+    updates = max(outcome.iterations, 1)
+    split = {topic: 1e6 * part.seconds / updates for topic, part in parts.items()}
+    split["(other)"] = 1e6 * stepping.seconds / updates - sum(split.values())
+    return split
 
 
 def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
@@ -223,6 +258,9 @@ def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
         "ratio_full_vs_naive": full.steps_per_second / median["naive"].steps_per_second,
     }
     parts = _breakdown(scenario, duration, config, method, settings)
+    with tempfile.TemporaryDirectory() as folder:
+        topics = _recording_breakdown(scenario, duration, config, method, settings,
+                                      Path(folder) / "topics.mcap")
     overhead = 1e6 * (full.seconds / updates - per_floor_update)
     return {
         **result,
@@ -231,6 +269,7 @@ def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
         "loop_us_per_update": overhead - parts["perception_us_per_update"]
         - parts["field_drive_us_per_update"],
         "recording_us_per_update": 1e6 * (recorded.seconds - full.seconds) / updates,
+        "recording_us_per_topic": topics,
     }
 
 

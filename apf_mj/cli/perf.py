@@ -116,6 +116,9 @@ def _measure(args: argparse.Namespace, world: Path, robot: Path, settings: Setti
           f"{result['field_drive_us_per_update']:.0f} + the rest of the loop "
           f"{result['loop_us_per_update']:.0f}; recording {result['recording_us_per_update']:.0f}"
           " us more")
+    topics = ", ".join(f"{topic} {us:.0f}"
+                       for topic, us in result["recording_us_per_topic"].items())
+    print(f"  recording per update, topic by topic [us]: {topics}")
     if args.batch:
         b = result["batch"]
         same = "identical outcomes" if b["identical_outcomes"] else "OUTCOMES DIFFER"

@@ -15,6 +15,7 @@ metadata (``note``); planes are not drawn.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import cast
 
@@ -147,19 +148,41 @@ class RobotScene:
         ]
         return SceneUpdate(entities=entities)
 
+    @functools.cached_property
+    def _bodies(self) -> np.ndarray:
+        """Each link's body id and its parent's, (2L,): bodies first, then parents."""
+        return np.array([link.body for link in self.links]
+                        + [link.parent_body for link in self.links], dtype=np.intp)
+
     def transforms(self, data: mujoco.MjData, timestamp: Timestamp) -> list[FrameTransform]:
-        """Each link's pose in its parent's frame now, from the bodies' poses in ``data``."""
+        """Each link's pose in its parent's frame now, from the bodies' poses in ``data``.
+
+        The offset is ``R_parent^T (p - p_parent)`` and the rotation ``conj(q_parent) q``
+        (as ``mju_negQuat`` and ``mju_mulQuat`` give it), in plain floats: for a few links,
+        faster than any NumPy call.
+        """
+        if not self.links:
+            return []
+        ids, count = self._bodies, len(self.links)
+        xpos, xmat, xquat = (data.xpos[ids].tolist(), data.xmat[ids].tolist(),
+                             data.xquat[ids].tolist())
         result = []
-        for link in self.links:
-            parent_rot = data.xmat[link.parent_body].reshape(3, 3)
-            offset = parent_rot.T @ (data.xpos[link.body] - data.xpos[link.parent_body])
-            inverse = np.zeros(4)
-            mujoco.mju_negQuat(inverse, data.xquat[link.parent_body])
-            relative = np.zeros(4)
-            mujoco.mju_mulQuat(relative, inverse, data.xquat[link.body])
+        for k, link in enumerate(self.links):
+            (x, y, z), (px, py, pz) = xpos[k], xpos[count + k]
+            dx, dy, dz = x - px, y - py, z - pz
+            r = xmat[count + k]  # row-major R_parent
+            a0, a1, a2, a3 = xquat[count + k]
+            a1, a2, a3 = -a1, -a2, -a3
+            b0, b1, b2, b3 = xquat[k]
             result.append(FrameTransform(
-                timestamp=timestamp, parent_frame_id=link.parent_frame,
-                child_frame_id=link.frame, translation=_vec(*offset), rotation=_quat(relative)))
+                timestamp=timestamp, parent_frame_id=link.parent_frame, child_frame_id=link.frame,
+                translation=Vector3(x=r[0] * dx + r[3] * dy + r[6] * dz,
+                                    y=r[1] * dx + r[4] * dy + r[7] * dz,
+                                    z=r[2] * dx + r[5] * dy + r[8] * dz),
+                rotation=Quaternion(w=a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
+                                    x=a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
+                                    y=a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
+                                    z=a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0)))
         return result
 
 

@@ -323,25 +323,9 @@ class Publisher:
         """Publish one controller update."""
         ts, ns = stamp(info.time)
         self._last_time = info.time
-        data, robot = info.data, self._scenario.robot
-        body = robot.body
-        xpos, xquat = data.xpos[body], data.xquat[body]
-        base_pose = Pose(position=_vec(*xpos), orientation=_quat(xquat))
-        self._tf.log(FrameTransforms(transforms=[
-            FrameTransform(timestamp=ts, parent_frame_id=WORLD_FRAME, child_frame_id=BASE_FRAME,
-                           translation=_vec(*xpos), rotation=_quat(xquat)),
-            FrameTransform(timestamp=ts, parent_frame_id=BASE_FRAME, child_frame_id=SCAN_FRAME,
-                           translation=self._laser, rotation=IDENTITY),
-            *self._robot_scene.transforms(data, ts),
-        ]), log_time=ns)
-        self._pose.log(PoseInFrame(timestamp=ts, frame_id=WORLD_FRAME, pose=base_pose),
-                       log_time=ns)
-        self._scan.log(LaserScan(
-            timestamp=ts, frame_id=SCAN_FRAME,
-            pose=Pose(position=_vec(0, 0, 0), orientation=IDENTITY),
-            start_angle=self._scan_angles[0], end_angle=self._scan_angles[1],
-            ranges=read_ranges(robot, data).tolist(),
-        ), log_time=ns)
+        self._publish_tf(info, ts, ns)
+        self._publish_pose(info, ts, ns)
+        self._publish_scan(info, ts, ns)
         self._publish_forces(info, ts, ns)
         self._publish_json(info, ns)
         self._extend_trail(info.position)
@@ -406,6 +390,32 @@ class Publisher:
             shaft_length=0.75 * length, shaft_diameter=0.03,
             head_length=0.25 * length, head_diameter=0.08, color=color,
         )
+
+    def _publish_tf(self, info: StepInfo, ts: Timestamp, ns: int) -> None:
+        data = info.data
+        body = self._scenario.robot.body
+        self._tf.log(FrameTransforms(transforms=[
+            FrameTransform(timestamp=ts, parent_frame_id=WORLD_FRAME, child_frame_id=BASE_FRAME,
+                           translation=_vec(*data.xpos[body]),
+                           rotation=_quat(data.xquat[body])),
+            FrameTransform(timestamp=ts, parent_frame_id=BASE_FRAME, child_frame_id=SCAN_FRAME,
+                           translation=self._laser, rotation=IDENTITY),
+            *self._robot_scene.transforms(data, ts),
+        ]), log_time=ns)
+
+    def _publish_pose(self, info: StepInfo, ts: Timestamp, ns: int) -> None:
+        data = info.data
+        body = self._scenario.robot.body
+        pose = Pose(position=_vec(*data.xpos[body]), orientation=_quat(data.xquat[body]))
+        self._pose.log(PoseInFrame(timestamp=ts, frame_id=WORLD_FRAME, pose=pose), log_time=ns)
+
+    def _publish_scan(self, info: StepInfo, ts: Timestamp, ns: int) -> None:
+        self._scan.log(LaserScan(
+            timestamp=ts, frame_id=SCAN_FRAME,
+            pose=Pose(position=_vec(0, 0, 0), orientation=IDENTITY),
+            start_angle=self._scan_angles[0], end_angle=self._scan_angles[1],
+            ranges=read_ranges(self._scenario.robot, info.data).tolist(),
+        ), log_time=ns)
 
     def _publish_forces(self, info: StepInfo, ts: Timestamp, ns: int) -> None:
         field = info.command.field
