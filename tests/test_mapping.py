@@ -1,3 +1,5 @@
+import contextlib
+
 import numpy as np
 import pytest
 
@@ -132,3 +134,33 @@ def test_comfort_bands_slow_travel_near_walls():
     g.carve(np.array([-2.0, 0.05]), np.array([[2.0, 0.05]]), 0.2)
     g.carve(np.array([-2.0, 0.05]), np.array([[2.0, 0.05]]), 0.2)
     assert not g.blocked.any() and (g.speed() == 1.0).all()
+
+
+@pytest.mark.parametrize("compiled_on", [True, False])
+def test_a_robot_in_a_walls_margin_goes_on_from_its_own_side(compiled_on):
+    # A box room walled all round at x = +-1, y = +-1 (the goal outside, to the east). The
+    # robot stands inside, 0.12 m from the east wall, in its margin: its cell is blocked
+    # and the room is cut off from the goal. The way must not begin outside, through the
+    # wall (the first free cell there is 0.5 m away); there is no way. With a door in the
+    # wall, the way leaves by the door.
+    from apf_mj.nav import compiled
+
+    def walled(door: bool) -> OccupancyGrid:
+        g = grid()
+        side = np.linspace(-1.0, 1.0, 41)
+        east = side if not door else side[np.abs(side) > 0.6]
+        g.mark(np.concatenate([np.c_[np.full(41, -1.0), side], np.c_[side, np.full(41, 1.0)],
+                               np.c_[side, np.full(41, -1.0)], np.c_[np.full(len(east), 1.0),
+                                                                      east]]))
+        return g
+
+    robot, goal = np.array([0.88, 0.0]), np.array([3.0, 0.0])
+    context = contextlib.nullcontext() if compiled_on else compiled.numpy_only()
+    with context:
+        shut = walled(door=False)
+        values = np.ma.filled(shut.navigation(goal), np.inf)
+        assert shut.blocked[shut.cell(robot)] and np.isfinite(values[shut.cell([1.5, 0.0])])
+        assert shut.way(values, robot, 1.0) is None
+        open_ = walled(door=True)
+        found = open_.way(np.ma.filled(open_.navigation(goal), np.inf), robot, 1.0)
+        assert found is not None and found[0][-1][0] > 1.0  # out through the door

@@ -649,8 +649,23 @@ _STEPS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0),
 
 
 @_kernel
-def _nearest_reachable(values: np.ndarray, i: int, j: int, resolution: float
-                       ) -> tuple[int, int]:
+def _in_sight(occupied: np.ndarray, i0: int, j0: int, i1: int, j1: int) -> bool:
+    """``OccupancyGrid._in_sight``: no occupied cell between the two cells' centres."""
+    ni, nj = occupied.shape
+    di, dj = i1 - i0, j1 - j0
+    count = int(math.ceil(2 * max(abs(di), abs(dj))))
+    for s in range(1, count + 1):
+        t = s / count
+        a = int(math.floor(i0 + 0.5 + t * di))
+        b = int(math.floor(j0 + 0.5 + t * dj))
+        if 0 <= a < ni and 0 <= b < nj and occupied[a, b]:
+            return False
+    return True
+
+
+@_kernel
+def _nearest_reachable(values: np.ndarray, occupied: np.ndarray, i: int, j: int,
+                       resolution: float) -> tuple[int, int]:
     """:meth:`~apf_mj.nav.mapping.OccupancyGrid._nearest_reachable`; ``(-1, -1)`` for None."""
     ni, nj = values.shape
     for radius in range(0, max(ni, nj)):
@@ -658,15 +673,23 @@ def _nearest_reachable(values: np.ndarray, i: int, j: int, resolution: float
         lo_j, hi_j = max(j - radius, 0), min(j + radius + 1, nj)
         if lo_i >= hi_i or lo_j >= hi_j:
             continue
-        best, bi, bj = -1, -1, -1
-        for a in range(lo_i, hi_i):  # row-major, the first of equals: as np.argmin
+        cells = (hi_i - lo_i) * (hi_j - lo_j)
+        flats = np.empty(cells, dtype=np.int64)
+        rings = np.empty(cells, dtype=np.int64)
+        n = 0
+        for a in range(lo_i, hi_i):  # row-major, as the window is raveled
             for b in range(lo_j, hi_j):
                 if math.isfinite(values[a, b]):
-                    ring = (a - i) * (a - i) + (b - j) * (b - j)
-                    if best < 0 or ring < best:
-                        best, bi, bj = ring, a, b
-        if best >= 0:
-            return bi, bj
+                    flats[n] = (a - lo_i) * (hi_j - lo_j) + (b - lo_j)
+                    rings[n] = (a - i) * (a - i) + (b - j) * (b - j)
+                    n += 1
+        if n:
+            order = np.argsort(rings[:n], kind="mergesort")  # stable, as NumPy's
+            for k in order:
+                a = lo_i + flats[k] // (hi_j - lo_j)
+                b = lo_j + flats[k] % (hi_j - lo_j)
+                if (a == i and b == j) or _in_sight(occupied, i, j, a, b):
+                    return a, b
         if radius * resolution > 2.0:
             return -1, -1
     return -1, -1
@@ -685,8 +708,8 @@ def _downhill(values: np.ndarray, i: int, j: int) -> tuple[int, int]:
 
 
 @_kernel
-def way(values: np.ndarray, x: float, y: float, origin_x: float, origin_y: float,
-        resolution: float, length: float) -> tuple[np.ndarray, float]:
+def way(values: np.ndarray, occupied: np.ndarray, x: float, y: float, origin_x: float,
+        origin_y: float, resolution: float, length: float) -> tuple[np.ndarray, float]:
     """:meth:`~apf_mj.nav.mapping.OccupancyGrid.way` on the filled navigation function.
 
     Returns:
@@ -695,7 +718,7 @@ def way(values: np.ndarray, x: float, y: float, origin_x: float, origin_y: float
     """
     ci = int(math.floor((x - origin_x) / resolution))
     cj = int(math.floor((y - origin_y) / resolution))
-    i, j = _nearest_reachable(values, ci, cj, resolution)
+    i, j = _nearest_reachable(values, occupied, ci, cj, resolution)
     if i < 0:
         return np.empty((0, 2), dtype=np.int64), math.inf
     remaining = values[i, j]

@@ -82,6 +82,9 @@ class EscapeParams:
         recover_motion: Motion that counts as getting somewhere while escaping [m].
         recover_time: How long a recovery backs out [s].
         recover_speed: Speed of backing out [m/s].
+        recover_align: After backing out, a rectangle turns in place toward the way until it
+            heads within this angle of it (for at most ``recover_time``), so that it does not
+            drive its corner into the same jamb again; 0 does not turn [rad].
         map_reach: Mapped obstacles within this distance are also shown to the safety layer
             and the brake [m].
         map_slack: A mapped point behind the robot that this scan did not hit again is a disc
@@ -110,13 +113,14 @@ class EscapeParams:
     recover_motion: float = 0.3
     recover_time: float = 1.5
     recover_speed: float = 0.2
+    recover_align: float = 0.35
     map_reach: float = 1.2
     map_slack: float = 0.05
 
     def __post_init__(self) -> None:
         check_numbers(self, non_negative=("margin", "comfort", "detour_range", "field_first",
                                           "map_slack", "carve", "guess_walls", "min_replan",
-                                          "check_ahead"))
+                                          "check_ahead", "recover_align"))
         if self.straightness < 1.0:
             raise ParameterError(f"parameter straightness must be >= 1, got {self.straightness}")
         for name in ("field_first", "guess_walls"):
@@ -162,7 +166,7 @@ class EscapeController(Controller):
         self._tick = 0
         self._time = 0.0
         self._last_omega = 0.0
-        self._recover_until = -math.inf
+        self._recover_until = self._align_until = -math.inf
         self._forget_plan()
 
     def new_goal(self, goal: np.ndarray) -> None:
@@ -244,6 +248,8 @@ class EscapeController(Controller):
         """As :meth:`Controller.update`; while recovering, back out under the safety layer."""
         if self._time + dt < self._recover_until:
             return self._back_out(position, yaw, goal, percept, dt)
+        if self._time + dt < self._align_until:
+            return self._align(position, yaw, goal, percept, dt)
         command = super().update(position, yaw, goal, percept, dt)
         self._last_omega = command.twist.omega
         return command
@@ -265,19 +271,52 @@ class EscapeController(Controller):
                                self._safety_stack.take(np.zeros(2, dtype=np.intp)), dt,
                                None if slack is None else np.concatenate([slack, slack]))
         pick = 0 if abs(v[0]) >= 0.5 * speed or abs(v[0]) >= abs(v[1]) else 1
-        v, omega = v[pick:pick + 1], omega[pick:pick + 1]
+        return self._recovering(float(v[pick]), float(omega[pick]), position, yaw, known, slack,
+                                dt)
+
+    def _align(self, position: np.ndarray, yaw: float, goal: np.ndarray, percept: Percept,
+               dt: float) -> Command:
+        """Turn in place toward the way after backing out, until aligned or the turn is shut."""
+        self._time += dt
+        self._ensure_grid(position, goal)
+        self._map(percept, position)
+        carrot, _ = self._carrot(position, goal)
+        known, slack = self._known(position, yaw, percept)
+        if carrot is None:  # no way on the map: nothing to turn toward
+            self._align_until = -math.inf
+            return self._recovering(0.0, 0.0, position, yaw, known, slack, dt)
+        error = (math.atan2(carrot[1] - position[1], carrot[0] - position[0]) - yaw
+                 + math.pi) % (2.0 * math.pi) - math.pi
+        heading = self._heading
+        wanted = min(max(heading.heading_gain * error, -heading.max_yaw_rate),
+                     heading.max_yaw_rate)
+        assert self.outline is not None  # Controller.__post_init__ sets it
+        v, omega = safe_twists(np.zeros(1), np.array([wanted]), position.reshape(1, 2),
+                               np.array([yaw]), known, np.zeros(len(known), dtype=np.intp),
+                               self.outline, self._drive_stack, self._safety_stack, dt, slack)
+        if abs(error) <= self.escape.recover_align or abs(omega[0]) < 0.05 * abs(wanted):
+            # Aligned, or the turn is shut: stop turning, and drive on from the next update.
+            self._align_until = -math.inf
+            return self._recovering(0.0, 0.0, position, yaw, known, slack, dt)
+        return self._recovering(float(v[0]), float(omega[0]), position, yaw, known, slack, dt)
+
+    def _recovering(self, v: float, omega: float, position: np.ndarray, yaw: float,
+                    known: np.ndarray, slack: np.ndarray | None, dt: float) -> Command:
+        """The recovery's command for the twist ``v`` [m/s], ``omega`` [rad/s], checked."""
+        assert self.outline is not None  # Controller.__post_init__ sets it
         half = 0.5 * self.drive.track_width * omega
-        wanted = np.c_[(v - half) / self.drive.wheel_radius, (v + half) / self.drive.wheel_radius]
+        wanted = np.array([[(v - half) / self.drive.wheel_radius,
+                            (v + half) / self.drive.wheel_radius]])
         previous = np.array([self._wheels], dtype=float)
         wheels = safe_wheels(limit_wheels(wanted, previous, dt, self._drive_stack), previous,
                              position.reshape(1, 2), np.array([yaw]), known,
                              np.zeros(len(known), dtype=np.intp), self.outline,
                              self._drive_stack, self._safety_stack, dt, slack)
         self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
-        self._last_omega = float(omega[0])
+        self._last_omega = omega
         none = np.zeros(2)
-        return Command(Field(none, none), Twist(float(v[0]), float(omega[0])), self._wheels,
-                       np.zeros((0, 2)), "recover")
+        return Command(Field(none, none), Twist(v, omega), self._wheels, np.zeros((0, 2)),
+                       "recover")
 
     def _forces(self, position: np.ndarray, yaw: float, goal: np.ndarray, grown: np.ndarray,
                 percept: Percept, dt: float) -> tuple[Field, str, np.ndarray]:
@@ -332,6 +371,9 @@ class EscapeController(Controller):
         esc = self.escape
         self.mode, self.reason = "recover", "no motion while escaping"
         self._recover_until = self._time + esc.recover_time
+        rectangle = self.outline is not None and self.outline.rectangle
+        self._align_until = self._recover_until + esc.recover_time \
+            if rectangle and esc.recover_align > 0 else -math.inf
         if self._carrot_at is not None:
             ahead = self._carrot_at - position
             length = float(np.linalg.norm(ahead))

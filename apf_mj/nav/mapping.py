@@ -488,7 +488,8 @@ class OccupancyGrid:
         values = np.ma.filled(distance, np.inf)
         if compiled.enabled():
             found, remaining = compiled.way(
-                np.ascontiguousarray(values, dtype=float), float(start[0]), float(start[1]),
+                np.ascontiguousarray(values, dtype=float), self.occupied, float(start[0]),
+                float(start[1]),
                 float(self.origin[0]), float(self.origin[1]), self.resolution, float(length))
             if not len(found):
                 return None
@@ -546,6 +547,13 @@ class OccupancyGrid:
 
     def _nearest_reachable(self, values: np.ndarray,
                            cell: tuple[int, int]) -> tuple[int, int] | None:
+        """The nearest reachable cell (finite ``values``) in sight of ``cell``, within 2 m.
+
+        Nearest by the square distance between cells, the first in row-major order among
+        equals; in sight when no occupied cell lies on the line between their centres. A robot
+        standing in a wall's margin, its own cell blocked, thus goes on from its side of the
+        wall, never from a cell beyond it.
+        """
         i, j = cell
         ni, nj = self.shape
         for radius in range(0, max(ni, nj)):
@@ -554,14 +562,34 @@ class OccupancyGrid:
             if lo_i >= hi_i or lo_j >= hi_j:
                 continue
             window = values[lo_i:hi_i, lo_j:hi_j]
-            if np.isfinite(window).any():
-                ii, jj = np.unravel_index(np.argmin(np.where(
-                    np.isfinite(window), self._ring_cost(window.shape, i - lo_i, j - lo_j), np.inf
-                )), window.shape)
-                return int(lo_i + ii), int(lo_j + jj)
+            finite = np.isfinite(window).ravel()
+            if finite.any():
+                cost = self._ring_cost(window.shape, i - lo_i, j - lo_j).ravel()
+                order = np.flatnonzero(finite)
+                order = order[np.argsort(cost[order], kind="stable")]
+                for flat in order:
+                    a, b = lo_i + int(flat) // window.shape[1], lo_j + int(flat) % window.shape[1]
+                    if (a, b) == (i, j) or self._in_sight(i, j, a, b):
+                        return a, b
             if radius * self.resolution > 2.0:
                 return None
         return None
+
+    def _in_sight(self, i0: int, j0: int, i1: int, j1: int) -> bool:
+        """Whether no occupied cell lies on the line between the centres of two cells.
+
+        Sampled every half cell, the first cell's own excluded; cells off the grid are free.
+        """
+        di, dj = i1 - i0, j1 - j0
+        count = int(math.ceil(2 * max(abs(di), abs(dj))))
+        if count == 0:
+            return True
+        t = np.arange(1, count + 1) / count
+        a = np.floor(i0 + 0.5 + t * di).astype(int)
+        b = np.floor(j0 + 0.5 + t * dj).astype(int)
+        ni, nj = self.shape
+        inside = (a >= 0) & (a < ni) & (b >= 0) & (b < nj)
+        return not self.occupied[a[inside], b[inside]].any()
 
     @staticmethod
     def _ring_cost(shape: tuple[int, int], ci: int, cj: int) -> np.ndarray:
