@@ -34,11 +34,11 @@ def test_values_name_every_setting_once_and_round_trip():
     groups = [getattr(settings, f.name) for f in dataclasses.fields(settings)]
     assert len(values) == sum(len(dataclasses.fields(g)) for g in groups)
     assert Settings().with_values(values) == settings
-    changed = settings.with_values({"eta": "1.5", "cruise_speed": 0.4, "circle_fraction": 0.0,
+    changed = settings.with_values({"eta": "1.5", "cruise_speed": 0.4, "circle_fraction": 1.0,
                                     "safety": "0", "carve": "3"})
     assert Settings().with_values(changed.values()) == changed
     assert changed.values() == {**values, "eta": 1.5, "cruise_speed": 0.4,
-                                "circle_fraction": 0.0, "safety": 0, "carve": 3}
+                                "circle_fraction": 1.0, "safety": 0, "carve": 3}
 
 
 def test_with_values_changes_only_the_named_settings_and_keeps_the_original():

@@ -39,7 +39,8 @@ def register(commands: argparse._SubParsersAction) -> None:
                     "close the loop until the goal is reached or the run ends otherwise.",
         epilog=f"Field parameters (--set) and their defaults, from the paper: {params}. "
                f"Escape-method parameters: {escape}. Heading control: {heading}. "
-               "Body: circle_fraction=1 (0: the robot's circle is its half width). "
+               "Body: circle_fraction=0 (the robot's circle is its half width; 1: the circle "
+               "it fits in). "
                "Exit codes: 0 reached, 1 other end, 2 bad input, 130 interrupted (Ctrl-C), "
                "143 terminated (SIGTERM).",
     )

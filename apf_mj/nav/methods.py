@@ -32,12 +32,13 @@ class BodyParams:
     footprint fits in.
 
     Attributes:
-        circle_fraction: 1 (default) takes the circle the robot fits in; 0 its half width,
-            which plans a long robot through gaps as narrow as it is wide, leaving the field to
-            keep its corners clear [-].
+        circle_fraction: 0 (default) takes the footprint's half width, which plans a long robot
+            through gaps as narrow as it is wide (a door), leaving the safety layer to keep its
+            corners clear; 1 takes the circle the robot fits in, which closes gaps narrower
+            than its diagonal [-]. A round robot's two are the same.
     """
 
-    circle_fraction: float = 1.0
+    circle_fraction: float = 0.0
 
     def __post_init__(self) -> None:
         value = self.circle_fraction
