@@ -330,15 +330,20 @@ def _build_map(seed: int) -> OccupancyGrid:
     return grid
 
 
-@pytest.mark.parametrize("seed", SEEDS)
-def test_a_map_built_from_rays_is_the_reference(seed):
-    fast, reference = _both(_build_map, seed)
+def _same_grid(fast: OccupancyGrid, reference: OccupancyGrid) -> None:
+    """Two grids are the same, cell for cell: origin, evidence, surface points, counts."""
     np.testing.assert_array_equal(fast.origin, reference.origin)
     for name in ("evidence", "occupied", "surface"):
         np.testing.assert_array_equal(getattr(fast, name), getattr(reference, name))
     for a, b in zip(fast._counts, reference._counts, strict=True):
         np.testing.assert_array_equal(a, b)
     assert fast.version == reference.version
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_a_map_built_from_rays_is_the_reference(seed):
+    fast, reference = _both(_build_map, seed)
+    _same_grid(fast, reference)
     assert fast.occupied.any() and (fast.evidence < 0).any()  # walls and carved space
     assert min(fast.shape) > 60  # the grid grew past its first 6 x 6 m
 
@@ -408,12 +413,7 @@ def _scans_into_a_map(seed: int) -> OccupancyGrid:
 @pytest.mark.parametrize("seed", SEEDS)
 def test_a_scan_into_the_map_is_the_reference(seed):
     fast, reference = _both(_scans_into_a_map, seed)
-    np.testing.assert_array_equal(fast.origin, reference.origin)
-    for name in ("evidence", "occupied", "surface"):
-        np.testing.assert_array_equal(getattr(fast, name), getattr(reference, name))
-    for a, b in zip(fast._counts, reference._counts, strict=True):
-        np.testing.assert_array_equal(a, b)
-    assert fast.version == reference.version
+    _same_grid(fast, reference)
     assert fast.occupied.any() and (fast.evidence < 0).any() and (fast.evidence == 1).any()
 
 
