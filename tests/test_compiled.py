@@ -440,3 +440,29 @@ def test_what_escape_reads_from_its_map_is_the_reference(seed):
         np.testing.assert_array_equal(slack, ref_slack)
         found += len(fast) + int((slack > 0).sum())
     assert found > 0
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("outline", OUTLINES)
+def test_steering_in_one_call_is_steer_kernel_by_kernel(seed, outline):
+    # What Controller.update steers with, in one compiled call, against steer(), which calls
+    # the twist, safety layer and wheel kernels one by one: the same numbers, bit for bit.
+    from apf_mj.nav.drive import HeadingParams as Heading
+
+    rng = np.random.default_rng(seed)
+    heading, drive = Heading().capped(_drive().max_speed), _drive()
+    safety = SafetyParams(safety=int(rng.integers(0, 2)))
+    packed = compiled.pack_field_settings(ApfParams(), heading, drive, safety, outline)
+    position, goal = rng.normal(0, 1, (1, 2)), rng.normal(0, 3, (1, 2))
+    yaw, force = rng.uniform(-4, 4, 1), rng.normal(0, 2, (1, 2))
+    grown = position + rng.normal(0, 1.0, (int(rng.integers(0, 8)), 2))
+    known = position + rng.normal(0, 0.8, (int(rng.integers(0, 30)), 2))
+    slack = np.where(rng.random(len(known)) < 0.3, 0.05, 0.0)
+    previous = rng.normal(0, 5, (1, 2))
+    one = compiled.steer_update(packed, force, position, yaw, goal, grown, known, slack,
+                                previous, 0.02, safety_module.SAMPLES)
+    by_kernel = steer(force, position, yaw, goal, grown, np.zeros(len(grown), dtype=np.intp),
+                      stack([heading]), stack([drive]), outline, previous, 0.02, known,
+                      np.zeros(len(known), dtype=np.intp), stack([safety]), slack)
+    for a, b in zip(one, by_kernel, strict=True):
+        np.testing.assert_array_equal(a, b)

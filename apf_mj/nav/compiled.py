@@ -913,10 +913,6 @@ def field_update(kind: int, s: np.ndarray, position: np.ndarray, yaw: np.ndarray
         attractive, repulsive = modified_forces(position, goal, grown, owner, s[0:1], s[1:2],
                                                 s[2:3], s[3:4], s[4:5], s[5:6], s[6:7],
                                                 min_rho)
-    force = attractive + repulsive
-    v, omega = twists(force, position, yaw, goal, grown, owner, s[7:8], s[8:9], s[9:10],
-                      s[10:11], s[11:12], s[12:13], s[13:14], s[14:15], s[15:16], s[19:20],
-                      s[16:17], rectangle, s[29])
     count = 0
     for i in range(len(hits)):
         if math.isfinite(hits[i, 0]):
@@ -927,20 +923,45 @@ def field_update(kind: int, s: np.ndarray, position: np.ndarray, yaw: np.ndarray
         if math.isfinite(hits[i, 0]):
             known[count, 0], known[count, 1] = hits[i, 0], hits[i, 1]
             count += 1
-    known_owner = np.zeros(count, dtype=np.intp)
-    slack = np.zeros(count)
-    on = s[20] > 0
-    if count and on:
+    v, omega, out = steer_update(s, attractive + repulsive, position, yaw, goal, grown, known,
+                                 np.zeros(count), previous, dt, samples)
+    return attractive, repulsive, v, omega, out, grown
+
+
+@_kernel
+def steer_update(s: np.ndarray, force: np.ndarray, position: np.ndarray, yaw: np.ndarray,
+                 goal: np.ndarray, grown: np.ndarray, known: np.ndarray, slack: np.ndarray,
+                 previous: np.ndarray, dt: float, samples: int
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`~apf_mj.nav.controller.steer` for one robot, in one call.
+
+    :func:`twists`, :func:`safe_twists` of the ``known`` points (K, 2) [m] of radii ``slack``
+    (K,) [m], :func:`wheels` and :func:`safe_wheels`, in that order; the safety layer only
+    when it is on and knows a point, as ``steer`` calls it. ``force``, ``position``, ``goal``
+    and ``previous`` are (1, 2), ``yaw`` (1,); ``s`` the settings of
+    :func:`pack_field_settings`.
+
+    Returns:
+        The twist ``v`` [m/s], ``omega`` [rad/s], (1,) each, and the wheel speeds (1, 2) [rad/s].
+    """
+    rectangle = s[28] > 0.5
+    owner = np.zeros(len(grown), dtype=np.intp)
+    v, omega = twists(force, position, yaw, goal, grown, owner, s[7:8], s[8:9], s[9:10],
+                      s[10:11], s[11:12], s[12:13], s[13:14], s[14:15], s[15:16], s[19:20],
+                      s[16:17], rectangle, s[29])
+    known_owner = np.zeros(len(known), dtype=np.intp)
+    on = s[20] > 0 and len(known) > 0
+    if on:
         v, omega = safe_twists(v, omega, position, yaw, known, known_owner, s[26], s[27],
                                rectangle, s[30], samples, dt, s[20:21], s[21:22], s[22:23],
                                s[23:24], s[24:25], s[25:26], s[19:20], s[16:17], s[17:18],
                                slack)
     out = wheels(v, omega, previous, dt, s[17:18], s[16:17], s[18:19], s[19:20])
-    if count and on:
+    if on:
         out = safe_wheels(out, previous, position, yaw, known, known_owner, s[26], s[27],
                           rectangle, s[30], samples, dt, s[20:21], s[21:22], s[22:23],
                           s[23:24], s[19:20], s[16:17], s[17:18], slack)
-    return attractive, repulsive, v, omega, out, grown
+    return v, omega, out
 
 
 # --- escape's map: one scan into the grid ---------------------------------------------------

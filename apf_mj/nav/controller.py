@@ -173,12 +173,22 @@ class Controller:
         grown = grow(percept.points, position, yaw, self.outline)
         forces, mode, grown = self._forces(position, yaw, goal, grown, percept, dt)
         known, slack = self._known(position, yaw, percept)
-        v, omega, wheels = steer(
-            forces.total.reshape(1, 2), position.reshape(1, 2), np.array([yaw]),
-            goal.reshape(1, 2), grown, np.zeros(len(grown), dtype=np.intp),
-            self._heading_stack, self._drive_stack, self.outline,
-            np.array([self._wheels], dtype=float), dt,
-            known, np.zeros(len(known), dtype=np.intp), self._safety_stack, slack)
+        previous = np.array([self._wheels], dtype=float)
+        if compiled.enabled():
+            known = np.ascontiguousarray(known, dtype=float).reshape(-1, 2)
+            v, omega, wheels = compiled.steer_update(
+                self._packed, np.ascontiguousarray(forces.total, dtype=float).reshape(1, 2),
+                np.ascontiguousarray(position, dtype=float).reshape(1, 2),
+                np.array([yaw], dtype=float), np.ascontiguousarray(goal, dtype=float).reshape(1, 2),
+                np.ascontiguousarray(grown, dtype=float).reshape(-1, 2), known,
+                np.zeros(len(known)) if slack is None else np.ascontiguousarray(slack, dtype=float),
+                previous, float(dt), SAMPLES)
+        else:
+            v, omega, wheels = steer(
+                forces.total.reshape(1, 2), position.reshape(1, 2), np.array([yaw]),
+                goal.reshape(1, 2), grown, np.zeros(len(grown), dtype=np.intp),
+                self._heading_stack, self._drive_stack, self.outline, previous, dt,
+                known, np.zeros(len(known), dtype=np.intp), self._safety_stack, slack)
         self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
         return Command(forces, Twist(float(v[0]), float(omega[0])), self._wheels, grown, mode)
 
