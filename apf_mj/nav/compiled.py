@@ -1033,8 +1033,8 @@ def scan_into_map(evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarra
 
     Returns:
         How many times the map changed (the grid's ``version`` goes up by that), or -1, having
-        changed nothing, when a cell of the scan lies too near the grid's edge: then the grid
-        must grow first, and the NumPy form does it.
+        changed nothing, when a cell of the scan lies too near the grid's edge (the grid must
+        grow first) or a ray with a label has no finite hit: the NumPy form then does it.
     """
     ni, nj = evidence.shape
     # The cells of the carve's samples, as OccupancyGrid.carve takes them.
@@ -1082,6 +1082,9 @@ def scan_into_map(evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarra
         for e in range(m):
             f = (e + 1) % m
             if labels[e] >= 0 and labels[e] == labels[f]:
+                if not (math.isfinite(hits[e, 0]) and math.isfinite(hits[e, 1])
+                        and math.isfinite(hits[f, 0]) and math.isfinite(hits[f, 1])):
+                    return -1  # a labelled ray that hit nothing: the NumPy form says what
                 dx, dy = hits[f, 0] - hits[e, 0], hits[f, 1] - hits[e, 1]
                 length2 = dx * dx + dy * dy
                 if length2 > resolution * resolution and length2 <= widest * widest:
