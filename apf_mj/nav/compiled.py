@@ -796,18 +796,30 @@ def clear_line(counts: np.ndarray, x: float, y: float, ends: np.ndarray, origin_
 
 
 @_kernel
+def _cell_of(x: float, y: float, origin_x: float, origin_y: float, resolution: float
+             ) -> tuple[int, int]:
+    return (int(math.floor((x - origin_x) / resolution)),
+            int(math.floor((y - origin_y) / resolution)))
+
+
+@_kernel
+def _grow_disc(count: np.ndarray, disc: np.ndarray, i: int, j: int, sign: int) -> None:
+    ni, nj = count.shape
+    for m in range(disc.shape[0]):
+        a, b = i + disc[m, 0], j + disc[m, 1]
+        if 0 <= a < ni and 0 <= b < nj:
+            count[a, b] += sign
+
+
+@_kernel
 def add_discs(count: np.ndarray, disc: np.ndarray, cells: np.ndarray, signs: np.ndarray
               ) -> None:
     """Add ``signs[k]`` around each of ``cells`` (K, 2) over the disc of offsets ``disc``.
 
     The counts of :meth:`~apf_mj.nav.mapping.OccupancyGrid._settle`, in place, inside the grid.
     """
-    ni, nj = count.shape
     for k in range(cells.shape[0]):
-        for m in range(disc.shape[0]):
-            a, b = cells[k, 0] + disc[m, 0], cells[k, 1] + disc[m, 1]
-            if 0 <= a < ni and 0 <= b < nj:
-                count[a, b] += signs[k]
+        _grow_disc(count, disc, cells[k, 0], cells[k, 1], signs[k])
 
 
 @_kernel
@@ -840,8 +852,7 @@ def ray_cells(x: float, y: float, ends: np.ndarray, short: float, step: float,
             px, py = x + ux * along, y + uy * along
             box[0], box[1] = min(box[0], px), min(box[1], py)
             box[2], box[3] = max(box[2], px), max(box[3], py)
-            cells[n, 0] = int(math.floor((px - origin_x) / resolution))
-            cells[n, 1] = int(math.floor((py - origin_y) / resolution))
+            cells[n, 0], cells[n, 1] = _cell_of(px, py, origin_x, origin_y, resolution)
             n += 1
     return cells[:n], box
 
@@ -968,13 +979,6 @@ def steer_update(s: np.ndarray, force: np.ndarray, position: np.ndarray, yaw: np
 
 
 @_kernel
-def _cell_of(x: float, y: float, origin_x: float, origin_y: float, resolution: float
-             ) -> tuple[int, int]:
-    return (int(math.floor((x - origin_x) / resolution)),
-            int(math.floor((y - origin_y) / resolution)))
-
-
-@_kernel
 def _near_edge(cells: np.ndarray, n: int, ni: int, nj: int, room: int) -> bool:
     """``OccupancyGrid._too_near_the_edge`` of the first ``n`` of ``cells``."""
     for k in range(n):
@@ -982,15 +986,6 @@ def _near_edge(cells: np.ndarray, n: int, ni: int, nj: int, room: int) -> bool:
         if a < room or b < room or a >= ni - room or b >= nj - room:
             return True
     return False
-
-
-@_kernel
-def _grow_disc(count: np.ndarray, disc: np.ndarray, i: int, j: int, sign: int) -> None:
-    ni, nj = count.shape
-    for m in range(disc.shape[0]):
-        a, b = i + disc[m, 0], j + disc[m, 1]
-        if 0 <= a < ni and 0 <= b < nj:
-            count[a, b] += sign
 
 
 @_kernel
@@ -1037,32 +1032,20 @@ def scan_into_map(evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarra
         grow first) or a ray with a label has no finite hit: the NumPy form then does it.
     """
     ni, nj = evidence.shape
-    # The cells of the carve's samples, as OccupancyGrid.carve takes them.
-    k = carved.shape[0]
-    lengths = np.empty(k)
-    keep = np.zeros(k, dtype=np.bool_)
-    longest = -math.inf
-    for e in range(k):
-        if math.isfinite(carved[e, 0]) and math.isfinite(carved[e, 1]):
-            lengths[e] = math.hypot(carved[e, 0] - x, carved[e, 1] - y)
-            if lengths[e] > short:
-                keep[e] = True
-                longest = max(longest, lengths[e])
-    step = 0.7 * resolution
-    count = int(math.ceil((longest - short) / step)) + 1 if keep.any() else 0
-    carve_cells = np.empty((max(k * count, 1), 2), dtype=np.int64)
-    n_carve = 0
-    for e in range(k):
-        if not keep[e]:
-            continue
-        ux, uy = (carved[e, 0] - x) / lengths[e], (carved[e, 1] - y) / lengths[e]
-        for s in range(count):
-            along = s * step
-            if not along <= lengths[e] - short:
-                break
-            carve_cells[n_carve, 0], carve_cells[n_carve, 1] = _cell_of(
-                x + ux * along, y + uy * along, origin_x, origin_y, resolution)
-            n_carve += 1
+    # The cells of the carve's samples, as OccupancyGrid.carve takes them: the finite rays
+    # longer than ``short``.
+    kept = np.empty((carved.shape[0], 2))
+    k = 0
+    for e in range(carved.shape[0]):
+        if (math.isfinite(carved[e, 0]) and math.isfinite(carved[e, 1])
+                and math.hypot(carved[e, 0] - x, carved[e, 1] - y) > short):
+            kept[k, 0], kept[k, 1] = carved[e, 0], carved[e, 1]
+            k += 1
+    carve_cells = np.empty((0, 2), dtype=np.int64)
+    if k:
+        carve_cells, _ = ray_cells(x, y, kept[:k], short, 0.7 * resolution, origin_x,
+                                   origin_y, resolution)
+    n_carve = len(carve_cells)
     # The cells of the finite hits, as OccupancyGrid.mark takes them.
     m = hits.shape[0]
     mark_cells = np.empty((max(m, 1), 2), dtype=np.int64)
