@@ -323,8 +323,10 @@ class Publisher:
         """Publish one controller update."""
         ts, ns = stamp(info.time)
         self._last_time = info.time
-        self._publish_tf(info, ts, ns)
-        self._publish_pose(info, ts, ns)
+        data, body = info.data, self._scenario.robot.body
+        position, orientation = _vec(*data.xpos[body]), _quat(data.xquat[body])
+        self._publish_tf(info, position, orientation, ts, ns)
+        self._publish_pose(position, orientation, ts, ns)
         self._publish_scan(info, ts, ns)
         self._publish_forces(info, ts, ns)
         self._publish_json(info, ns)
@@ -391,23 +393,22 @@ class Publisher:
             head_length=0.25 * length, head_diameter=0.08, color=color,
         )
 
-    def _publish_tf(self, info: StepInfo, ts: Timestamp, ns: int) -> None:
-        data = info.data
-        body = self._scenario.robot.body
+    def _publish_tf(self, info: StepInfo, position: Vector3, orientation: Quaternion,
+                    ts: Timestamp, ns: int) -> None:
+        """The frames: the robot's base at ``position``, ``orientation``; the laser; each link."""
         self._tf.log(FrameTransforms(transforms=[
             FrameTransform(timestamp=ts, parent_frame_id=WORLD_FRAME, child_frame_id=BASE_FRAME,
-                           translation=_vec(*data.xpos[body]),
-                           rotation=_quat(data.xquat[body])),
+                           translation=position, rotation=orientation),
             FrameTransform(timestamp=ts, parent_frame_id=BASE_FRAME, child_frame_id=SCAN_FRAME,
                            translation=self._laser, rotation=IDENTITY),
-            *self._robot_scene.transforms(data, ts),
+            *self._robot_scene.transforms(info.data, ts),
         ]), log_time=ns)
 
-    def _publish_pose(self, info: StepInfo, ts: Timestamp, ns: int) -> None:
-        data = info.data
-        body = self._scenario.robot.body
-        pose = Pose(position=_vec(*data.xpos[body]), orientation=_quat(data.xquat[body]))
-        self._pose.log(PoseInFrame(timestamp=ts, frame_id=WORLD_FRAME, pose=pose), log_time=ns)
+    def _publish_pose(self, position: Vector3, orientation: Quaternion, ts: Timestamp,
+                      ns: int) -> None:
+        self._pose.log(PoseInFrame(timestamp=ts, frame_id=WORLD_FRAME,
+                                   pose=Pose(position=position, orientation=orientation)),
+                       log_time=ns)
 
     def _publish_scan(self, info: StepInfo, ts: Timestamp, ns: int) -> None:
         self._scan.log(LaserScan(
