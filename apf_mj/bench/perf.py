@@ -127,7 +127,10 @@ _UPDATE_PARTS = ("grow", "twists", "safe_twists")
 """The functions of :mod:`apf_mj.nav.controller` that the breakdown times within an update:
 the growing of the obstacle points, the twist and the safety layer. The method's forces (an
 escape's plan included) are timed too; what is left of an update (``update_rest_us``) is the
-wheel limits, the known points and the calls between the parts."""
+wheel limits, the known points and the calls between the parts. With the compiled kernels (the
+default) the twist and the safety layer run inside one call (``steer_update``), and a plain
+field controller's whole update inside another (``field_update``): their time is then in
+``update_rest_us``, and the twist's and safety layer's parts hold only NumPy runs' time."""
 
 
 class _TimedFunction:
@@ -149,8 +152,8 @@ def _breakdown(scenario: Scenario, duration: float, config: RunConfig, method: s
     """Perception and controller (field + drive) time per update [us], from one timed run.
 
     The controller's time is also split: ``update_grow_us``, ``update_forces_us``,
-    ``update_twists_us``, ``update_safe_twists_us`` and ``update_rest_us``. A plain field
-    controller runs all of these in one compiled call, which ``update_rest_us`` holds whole.
+    ``update_twists_us``, ``update_safe_twists_us`` and ``update_rest_us`` (see
+    :data:`_UPDATE_PARTS` for what the compiled calls put where).
     """
     robot = scenario.robot
     controller = controller_for(robot, method, settings)
