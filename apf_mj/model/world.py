@@ -132,15 +132,20 @@ def first_containing(obstacles: Sequence[Obstacle], points: np.ndarray) -> Obsta
 
 
 class ObstacleContacts:
-    """Finds contacts between the robot and an obstacle."""
+    """Finds contacts between the robot and an obstacle.
+
+    Attributes:
+        robot: Which geoms are the robot's, shape (ngeom,).
+        obstacle: Which geoms are obstacles, shape (ngeom,).
+    """
 
     def __init__(self, model: mujoco.MjModel, robot: Robot,
                  obstacles: tuple[Obstacle, ...]) -> None:
         """Mark the robot's geoms and the obstacles' once."""
-        self._robot = np.zeros(model.ngeom, dtype=bool)
-        self._robot[robot.geoms] = True
-        self._obstacle = np.zeros(model.ngeom, dtype=bool)
-        self._obstacle[[o.geom for o in obstacles]] = True
+        self.robot = np.zeros(model.ngeom, dtype=bool)
+        self.robot[robot.geoms] = True
+        self.obstacle = np.zeros(model.ngeom, dtype=bool)
+        self.obstacle[[o.geom for o in obstacles]] = True
         self._names = {o.geom: o.name for o in obstacles}
 
     def hit(self, data: mujoco.MjData) -> str | None:
@@ -148,12 +153,19 @@ class ObstacleContacts:
         if data.ncon == 0:
             return None
         pairs = data.contact.geom[: data.ncon]
+        first = self.first(pairs)
+        return None if first < 0 else self.name(pairs[first])
+
+    def first(self, pairs: np.ndarray) -> int:
+        """The first of the contacts' geom ``pairs`` (ncon, 2) joining robot and obstacle, or -1."""
         a, b = pairs[:, 0], pairs[:, 1]
-        touching = (self._robot[a] & self._obstacle[b]) | (self._robot[b] & self._obstacle[a])
-        if not touching.any():
-            return None
-        i = int(np.flatnonzero(touching)[0])
-        return self._names[int(b[i] if self._obstacle[b[i]] else a[i])]
+        touching = (self.robot[a] & self.obstacle[b]) | (self.robot[b] & self.obstacle[a])
+        return int(np.flatnonzero(touching)[0]) if touching.any() else -1
+
+    def name(self, pair: np.ndarray) -> str:
+        """Name of the obstacle of a contact's geom ``pair`` (2,) that touches the robot."""
+        a, b = int(pair[0]), int(pair[1])
+        return self._names[b if self.obstacle[b] else a]
 
 
 @dataclass(frozen=True)

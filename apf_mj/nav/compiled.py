@@ -1233,3 +1233,60 @@ def known_points(occupied: np.ndarray, surface: np.ndarray, x: float, y: float, 
                     slack[n] = map_slack
             n += 1
     return points, slack
+
+
+# --- the run loop's checks ----------------------------------------------------------------
+
+
+@_kernel
+def clearance_bounds(centre: np.ndarray, pos: np.ndarray, rot: np.ndarray,
+                     box_centre: np.ndarray, box_half: np.ndarray, rbound: np.ndarray,
+                     cylinder: np.ndarray, reach: float, lower: np.ndarray) -> np.ndarray:
+    """Lower bounds of the obstacles' distances from a geom at ``centre``, nearest first.
+
+    What :func:`apf_mj.sim.sensing.distance_lower_bounds` computes, into ``lower`` (K,) [m];
+    returns the obstacles' order by it.
+    """
+    cx, cy, cz = centre[0], centre[1], centre[2]
+    for k in range(len(pos)):
+        ox, oy, oz = cx - pos[k, 0], cy - pos[k, 1], cz - pos[k, 2]
+        lx = ox * rot[k, 0, 0] + oy * rot[k, 1, 0] + oz * rot[k, 2, 0]
+        ly = ox * rot[k, 0, 1] + oy * rot[k, 1, 1] + oz * rot[k, 2, 1]
+        lz = ox * rot[k, 0, 2] + oy * rot[k, 1, 2] + oz * rot[k, 2, 2]
+        bx = max(abs(lx - box_centre[k, 0]) - box_half[k, 0], 0.0)
+        by = max(abs(ly - box_centre[k, 1]) - box_half[k, 1], 0.0)
+        bz = max(abs(lz - box_centre[k, 2]) - box_half[k, 2], 0.0)
+        bound = max(math.sqrt(bx * bx + by * by + bz * bz),
+                    math.sqrt(ox * ox + oy * oy + oz * oz) - rbound[k])
+        if cylinder[k]:
+            radial = max(math.sqrt(lx * lx + ly * ly) - box_half[k, 0], 0.0)
+            axial = max(abs(lz) - box_half[k, 2], 0.0)
+            bound = max(bound, math.sqrt(radial * radial + axial * axial))
+        lower[k] = bound - reach
+    return np.argsort(lower, kind="mergesort")
+
+
+@_kernel
+def first_touch(pairs: np.ndarray, robot: np.ndarray, obstacle: np.ndarray) -> int:
+    """The first contact (ncon, 2) between a ``robot`` geom and an ``obstacle`` geom, or -1.
+
+    ``robot`` and ``obstacle`` mark the geoms (ngeom,):
+    :meth:`apf_mj.model.world.ObstacleContacts.first`.
+    """
+    for i in range(pairs.shape[0]):
+        a, b = pairs[i, 0], pairs[i, 1]
+        if (robot[a] and obstacle[b]) or (robot[b] and obstacle[a]):
+            return i
+    return -1
+
+
+@_kernel
+def all_finite(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether every entry of ``a`` and of ``b`` is finite."""
+    for i in range(a.shape[0]):
+        if not math.isfinite(a[i]):
+            return False
+    for i in range(b.shape[0]):
+        if not math.isfinite(b[i]):
+            return False
+    return True

@@ -24,6 +24,7 @@ import numpy as np
 
 from apf_mj.errors import ParameterError
 from apf_mj.model.world import ObstacleContacts, Scenario
+from apf_mj.nav import compiled
 from apf_mj.nav.controller import Command, Controller
 from apf_mj.nav.params import check_numbers
 from apf_mj.nav.perception import Percept
@@ -215,6 +216,11 @@ class Episode:
         self.data = scenario.make_data()
         self.clearance = Clearance(scenario)
         self._contacts = ObstacleContacts(scenario.model, scenario.robot, scenario.obstacles)
+        # Views of the live state, made once: they show every later step.
+        self._qpos, self._qvel = self.data.qpos, self.data.qvel
+        self._warnings = self.data.warning.number
+        self._ctrl = self.data.ctrl
+        self._left, self._right = scenario.robot.actuators
         self._monitors(config)
         self.nstep = config.steps_per_update(scenario.model.opt.timestep)
         self.dt = self.nstep * scenario.model.opt.timestep
@@ -236,19 +242,24 @@ class Episode:
     def observe(self) -> Observation:
         """Position (2,) [m], yaw [rad], goal distance [m] and exact clearance [m] now."""
         position, yaw = self.scenario.robot.pose(self.data)
-        step, to_goal = position - self._previous, self.goal - position
-        # sqrt(v . v): what np.linalg.norm computes for a vector, without its Python overhead.
-        self.path_length += math.sqrt(step.dot(step))
+        x, y = position.tolist()
+        previous, goal = self._previous, self.goal
+        # sqrt(v . v) in plain floats: np.linalg.norm's value, without its Python overhead.
+        dx, dy = x - previous[0], y - previous[1]
+        self.path_length += math.sqrt(dx * dx + dy * dy)
         self._previous = position
-        distance = math.sqrt(to_goal.dot(to_goal))
+        gx, gy = goal[0] - x, goal[1] - y
+        distance = math.sqrt(gx * gx + gy * gy)
         near = self.clearance.nearest(self.data)
-        self.min_clearance = min(self.min_clearance, near)
+        if near < self.min_clearance:
+            self.min_clearance = near
         self.near = near
         return position, yaw, distance, near
 
     def command(self, wheels: Sequence[float], mode: str) -> None:
         """Apply one update's wheel speeds [rad/s]; a change of ``mode`` opens a new window."""
-        self.data.ctrl[list(self.scenario.robot.actuators)] = wheels
+        ctrl = self._ctrl
+        ctrl[self._left], ctrl[self._right] = wheels[0], wheels[1]
         if mode != self.mode:
             # A change of strategy (an escape starting or ending) opens a new window.
             self.mode = mode
@@ -275,7 +286,7 @@ class Episode:
         config, data = self.config, self.data
         if distance <= config.goal_tolerance:
             return self.end(Status.REACHED)
-        hit = self._contacts.hit(data)
+        hit = self._touched()
         if hit is not None:
             return self.end(Status.COLLISION, f"touched {hit}")
         no_progress = self._progress.update(data.time, distance)
@@ -318,19 +329,30 @@ class Episode:
                 mujoco.mj_step(model, data, 1)
             finally:
                 model.opt.disableflags = flags
-            hit = self._contacts.hit(data)
+            hit = self._touched()
             if hit is not None:
                 return self.end(Status.COLLISION, f"touched {hit} at t={data.time:.3f} s, "
                                                   "between controller updates")
         return False
 
+    def _touched(self) -> str | None:
+        """Name of an obstacle the robot touches now, else None."""
+        data = self.data
+        if not compiled.enabled() or data.ncon == 0:
+            return self._contacts.hit(data)
+        pairs = data.contact.geom
+        first = compiled.first_touch(pairs, self._contacts.robot, self._contacts.obstacle)
+        return None if first < 0 else self._contacts.name(pairs[first])
+
     def diverged(self) -> bool:
         """After stepping: whether MuJoCo warned or the state is no longer finite."""
-        data = self.data
-        warning = _warning(data)
-        if warning is not None or not (np.all(np.isfinite(data.qpos))
-                                       and np.all(np.isfinite(data.qvel))):
-            return self.end(Status.DIVERGED, warning or "non-finite state")
+        if self._warnings.any():
+            return self.end(Status.DIVERGED, _warning(self.data) or "warning")
+        qpos, qvel = self._qpos, self._qvel
+        finite = (compiled.all_finite(qpos, qvel) if compiled.enabled()
+                  else bool(np.isfinite(qpos).all() and np.isfinite(qvel).all()))
+        if not finite:
+            return self.end(Status.DIVERGED, "non-finite state")
         return False
 
     def outcome(self, method: str) -> Outcome:

@@ -7,6 +7,7 @@ which the run loop uses to score clearance and which the oracle perception reuse
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple, Protocol
@@ -15,7 +16,7 @@ import mujoco
 import numpy as np
 
 from apf_mj.model.robot import Robot
-from apf_mj.model.world import Scenario
+from apf_mj.model.world import Obstacle, Scenario
 from apf_mj.nav import compiled
 from apf_mj.nav.perception import (
     GroupingParams,
@@ -139,11 +140,67 @@ class Scans(NamedTuple):
         return Percept(self.hits[j, ray[run == j]], self.ranges[j], self.labels[j], self.hits[j])
 
 
+class ObstacleBounds(NamedTuple):
+    """The obstacles' shapes as :func:`distance_lower_bounds` takes them, K obstacles.
+
+    Attributes:
+        pos: Centres in the world, shape (K, 3) [m].
+        rot: Rotations to the world, shape (K, 3, 3).
+        box_centre: Centre of each bounding box in its geom's frame, shape (K, 3) [m].
+        box_half: Half-extents of each bounding box, shape (K, 3) [m]; for a cylinder its
+            radius, radius and half-height.
+        rbound: Radius of each bounding sphere about ``pos``, shape (K,) [m].
+        cylinder: Which obstacles are cylinders, shape (K,).
+    """
+
+    pos: np.ndarray
+    rot: np.ndarray
+    box_centre: np.ndarray
+    box_half: np.ndarray
+    rbound: np.ndarray
+    cylinder: np.ndarray
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel, obstacles: Sequence[Obstacle]) -> ObstacleBounds:
+        """The bounds of ``obstacles`` in ``model``."""
+        k = len(obstacles)
+        return cls(
+            np.array([o.pos for o in obstacles], dtype=float).reshape(k, 3),
+            np.array([o.rot for o in obstacles], dtype=float).reshape(k, 3, 3),
+            np.array([o.aabb[:3] for o in obstacles], dtype=float).reshape(k, 3),
+            np.array([o.aabb[3:] for o in obstacles], dtype=float).reshape(k, 3),
+            np.array([model.geom_rbound[o.geom] for o in obstacles], dtype=float),
+            np.array([o.kind == "cylinder" for o in obstacles], dtype=bool),
+        )
+
+
+def distance_lower_bounds(centre: np.ndarray, bounds: ObstacleBounds, reach: float
+                          ) -> np.ndarray:
+    """A lower bound of each obstacle's distance from a geom [m], shape (K,).
+
+    The geom lies within ``reach`` [m] of ``centre`` (3,) [m], so its distance to an obstacle is
+    at least the distance from ``centre`` to the obstacle's bounding box (a cylinder: to the
+    cylinder itself) or to its bounding sphere, whichever is larger, less ``reach``. Along a
+    wall the box is exact where a sphere is half the wall's length too close. It bounds the gap
+    between geoms apart; of geoms that overlap it says only that they may (a bound <= 0).
+    """
+    offset = centre - bounds.pos
+    local = np.einsum("ki,kij->kj", offset, bounds.rot)
+    outside = np.maximum(np.abs(local - bounds.box_centre) - bounds.box_half, 0.0)
+    bound = np.maximum(np.sqrt(np.add.reduce(outside * outside, axis=1)),
+                       np.sqrt(np.add.reduce(offset * offset, axis=1)) - bounds.rbound)
+    radial = np.maximum(np.hypot(local[:, 0], local[:, 1]) - bounds.box_half[:, 0], 0.0)
+    axial = np.maximum(np.abs(local[:, 2]) - bounds.box_half[:, 2], 0.0)
+    bound = np.where(bounds.cylinder, np.maximum(bound, np.hypot(radial, axial)), bound)
+    return bound - reach
+
+
 class Clearance:
     """Exact distances from the robot's footprint to the obstacles, by ``mj_geomDistance``.
 
-    Obstacles whose bounding sphere is farther than needed are skipped, so a query costs about
-    one distance evaluation per nearby obstacle.
+    Obstacles are taken nearest first by a lower bound of their distance
+    (:func:`distance_lower_bounds`) until the bound passes the nearest distance found, so a query
+    costs about one distance evaluation per obstacle about as near as the nearest.
     """
 
     def __init__(self, scenario: Scenario) -> None:
@@ -152,15 +209,28 @@ class Clearance:
         self._model = model
         self._footprint = scenario.robot.footprint
         self._geoms = scenario.obstacle_geoms
-        self._centres = np.array([o.pos for o in scenario.obstacles]).reshape(-1, 3)
-        self._bounds = model.geom_rbound[self._geoms] + model.geom_rbound[self._footprint]
+        self._ids = self._geoms.tolist()
+        self._shapes = ObstacleBounds.of(model, scenario.obstacles)
+        self._reach = float(model.geom_rbound[self._footprint])
+        self._lower = np.empty(len(self._geoms))
         self._fromto = np.zeros(6)
+        self._views: tuple[mujoco.MjData, np.ndarray] | None = None
 
-    def _lower_bounds(self, data: mujoco.MjData) -> np.ndarray:
-        """A lower bound of every obstacle's distance, from bounding spheres [m]."""
-        centre = data.geom_xpos[self._footprint]
-        offsets = self._centres - centre
-        return np.sqrt(np.add.reduce(offsets * offsets, axis=1)) - self._bounds
+    def _centre(self, data: mujoco.MjData) -> np.ndarray:
+        """The footprint's centre in ``data`` (3,) [m], a view made once per ``data``."""
+        views = self._views
+        if views is None or views[0] is not data:
+            views = self._views = data, data.geom_xpos[self._footprint]
+        return views[1]
+
+    def _order(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """The obstacles nearest first by their lower bounds, and the bounds [m]."""
+        centre, shapes = self._centre(data), self._shapes
+        if compiled.enabled():
+            order = compiled.clearance_bounds(centre, *shapes, self._reach, self._lower)
+            return order, self._lower
+        lower = distance_lower_bounds(centre, shapes, self._reach)
+        return np.argsort(lower, kind="stable"), lower
 
     def within(self, data: mujoco.MjData, limit: float) -> tuple[np.ndarray, np.ndarray]:
         """Obstacles closer than ``limit`` [m] to the footprint.
@@ -170,7 +240,7 @@ class Clearance:
         """
         if len(self._geoms) == 0:
             return np.zeros(0), np.zeros((0, 2))
-        lower = self._lower_bounds(data)
+        _, lower = self._order(data)
         distances, points = [], []
         for i in np.flatnonzero(lower < limit):
             dist = mujoco.mj_geomDistance(
@@ -185,16 +255,16 @@ class Clearance:
         """Distance from the footprint to the nearest obstacle [m]; ``limit`` if none is closer."""
         if len(self._geoms) == 0:
             return limit
-        lower = self._lower_bounds(data)
+        order, lower = self._order(data)
+        model, footprint, geoms, fromto = self._model, self._footprint, self._ids, self._fromto
         best = limit
-        for i in np.argsort(lower):
+        for i in order:  # a few steps: the loop ends at the first bound past the nearest
             if lower[i] >= best:
                 break
-            cap = best if np.isfinite(best) else 1e6
-            dist = mujoco.mj_geomDistance(
-                self._model, data, self._footprint, int(self._geoms[i]), cap, self._fromto
-            )
-            best = min(best, dist)
+            cap = best if best < math.inf else 1e6
+            dist = mujoco.mj_geomDistance(model, data, footprint, geoms[i], cap, fromto)
+            if dist < best:
+                best = dist
         return float(best)
 
 

@@ -1,0 +1,158 @@
+"""The run loop's checks: exact clearance, contacts with obstacles, a state gone bad.
+
+Each check has a compiled form and a NumPy one; both must give the same answers.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from apf_mj.model.resources import default_robot
+from apf_mj.model.world import ObstacleContacts, load_scenario
+from apf_mj.nav import compiled
+from apf_mj.sim.loop import Episode, RunConfig, Status
+from apf_mj.sim.sensing import Clearance, ObstacleBounds, distance_lower_bounds
+
+SHAPES = {
+    "box": "0.4 0.05 0.3", "cylinder": "0.15 0.3", "sphere": "0.2", "capsule": "0.1 0.3",
+    "ellipsoid": "0.3 0.1 0.2",
+}
+
+
+def _world(tmp_path, seed: int):
+    """A world of 12 obstacles of every kind, tilted at random, around an empty middle."""
+    rng = np.random.default_rng(seed)
+    geoms = []
+    for k in range(12):
+        kind = list(SHAPES)[k % len(SHAPES)]
+        angle = rng.uniform(0, 2 * math.pi)
+        radius = rng.uniform(1.0, 4.0)
+        euler = " ".join(f"{a:.4f}" for a in rng.uniform(-0.6, 0.6, 2)) \
+            + f" {rng.uniform(-3, 3):.4f}"
+        geoms.append(f'<geom name="o{k}" type="{kind}" size="{SHAPES[kind]}" '
+                     f'pos="{radius * math.cos(angle):.4f} {radius * math.sin(angle):.4f} 0.3" '
+                     f'euler="{euler}"/>')
+    if seed % 2:  # and a long wall, which a bounding sphere bounds badly
+        geoms.append('<geom name="wall" type="box" size="6 0.1 0.5" pos="0 -4.6 0.5" '
+                     'euler="0 0 0.2"/>')
+    path = tmp_path / f"world_{seed}.xml"
+    path.write_text(f"""<mujoco><compiler angle="radian"/><worldbody>
+      <geom name="floor" type="plane" size="10 10 0.05"/>
+      <site name="start" pos="0 0 0"/><site name="goal" pos="5 0 0"/>
+      {''.join(geoms)}</worldbody></mujoco>""")
+    return load_scenario(path, default_robot())
+
+
+def _place(scenario, data, rng) -> None:
+    """Put the robot somewhere at random, at any heading, and update the geoms' poses."""
+    adr = scenario.robot.qpos_adr
+    yaw = rng.uniform(-math.pi, math.pi)
+    data.qpos[adr:adr + 2] = rng.uniform(-5, 5, 2)
+    data.qpos[adr + 3:adr + 7] = [math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)]
+    mujoco.mj_kinematics(scenario.model, data)
+
+
+def _distances(scenario, data) -> np.ndarray:
+    fromto = np.zeros(6)
+    return np.array([mujoco.mj_geomDistance(scenario.model, data, scenario.robot.footprint,
+                                            o.geom, 1e6, fromto) for o in scenario.obstacles])
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_the_lower_bounds_bound_every_distance_and_are_the_reference(tmp_path, seed):
+    scenario = _world(tmp_path, seed)
+    model, data = scenario.model, scenario.make_data()
+    bounds = ObstacleBounds.of(model, scenario.obstacles)
+    reach = float(model.geom_rbound[scenario.robot.footprint])
+    rng = np.random.default_rng(seed)
+    tight = 0
+    for _ in range(25):
+        _place(scenario, data, rng)
+        centre = data.geom_xpos[scenario.robot.footprint]
+        reference = distance_lower_bounds(centre, bounds, reach)
+        lower = np.empty(len(scenario.obstacles))
+        order = compiled.clearance_bounds(centre, *bounds, reach, lower)
+        np.testing.assert_allclose(lower, reference, rtol=1e-12, atol=1e-12)
+        np.testing.assert_array_equal(lower[order], np.sort(lower))
+        exact = _distances(scenario, data)
+        # A bound of the gap: geoms that overlap have a depth, which no bound limits.
+        assert np.all(reference <= np.maximum(exact, 0.0) + 1e-9)
+        sphere = (np.linalg.norm(bounds.pos - centre, axis=1) - bounds.rbound) - reach
+        assert np.all(reference >= sphere - 1e-12)
+        tight += int(np.sum(reference > sphere + 0.1))
+    assert tight > 0  # the boxes bound more tightly than the spheres somewhere
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_the_nearest_obstacle_is_the_nearest_of_all_either_way(tmp_path, seed):
+    scenario = _world(tmp_path, seed)
+    data = scenario.make_data()
+    clearance = Clearance(scenario)
+    rng = np.random.default_rng(100 + seed)
+    for _ in range(25):
+        _place(scenario, data, rng)
+        exact = _distances(scenario, data)
+        assert clearance.nearest(data) == exact.min()
+        with compiled.numpy_only():
+            assert clearance.nearest(data) == exact.min()
+        assert clearance.nearest(data, limit=0.5) == min(0.5, exact.min())
+        within, _ = clearance.within(data, 1.5)
+        np.testing.assert_array_equal(np.sort(within), np.sort(exact[exact < 1.5]))
+
+
+@pytest.mark.parametrize("seed", range(50))
+def test_the_first_contact_with_an_obstacle_is_the_reference(seed):
+    rng = np.random.default_rng(seed)
+    ngeom = 12
+    robot = rng.random(ngeom) < 0.3
+    obstacle = ~robot & (rng.random(ngeom) < 0.5)
+    contacts = ObstacleContacts.__new__(ObstacleContacts)
+    contacts.robot, contacts.obstacle = robot, obstacle
+    pairs = rng.integers(0, ngeom, (int(rng.integers(0, 8)), 2)).astype(np.int32)
+    assert compiled.first_touch(pairs, robot, obstacle) == contacts.first(pairs)
+
+
+def test_a_robot_started_against_a_box_has_touched_it_either_way(tmp_path):
+    path = tmp_path / "touching.xml"
+    path.write_text("""<mujoco><worldbody><geom name="floor" type="plane" size="5 5 0.05"/>
+      <site name="start" pos="0 0 0"/><site name="goal" pos="3 0 0"/>
+      <geom name="crate" type="box" size="0.2 0.2 0.2" pos="0.6 0 0.2"/></worldbody></mujoco>""")
+    scenario = load_scenario(path, default_robot())
+    episode = Episode(scenario, RunConfig())
+    assert episode._touched() is None
+    episode.command([10.0, 10.0], "field")
+    for _ in range(500):  # full ahead into the crate
+        mujoco.mj_step(scenario.model, episode.data)
+        if episode._contacts.hit(episode.data):
+            break
+    assert episode._touched() == "crate"
+    with compiled.numpy_only():
+        assert episode._touched() == "crate"
+
+
+@pytest.mark.parametrize("numpy_only", [False, True])
+def test_a_state_gone_bad_ends_the_run_as_diverged(numpy_only, tmp_path):
+    scenario = _world(tmp_path, 0)
+    with compiled.numpy_only() if numpy_only else _nothing():
+        episode = Episode(scenario, RunConfig())
+        assert not episode.diverged()
+        episode.data.qvel[0] = math.inf
+        assert episode.diverged()
+        assert episode.status is Status.DIVERGED and episode.detail == "non-finite state"
+        episode = Episode(scenario, RunConfig())
+        episode.data.qvel[0] = math.nan
+        mujoco.mj_step(scenario.model, episode.data)  # MuJoCo resets the state and warns
+        assert episode.diverged()
+        assert episode.detail == "mjWARN_BADQVEL"
+
+
+class _nothing:
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, *exc: object) -> None:
+        return None
