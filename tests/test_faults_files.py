@@ -6,11 +6,13 @@ Special files are a FIFO made in a temporary folder; no test writes to a system 
 from __future__ import annotations
 
 import errno
+import multiprocessing
 import os
 import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -19,6 +21,7 @@ import pytest
 from apf_mj.cli import main
 from apf_mj.model.resources import builtin_worlds
 from apf_mj.outputs import OutputBusy, OutputExists, OutputFile, SameAsInput, write_whole
+from apf_mj.record import background
 from apf_mj.record.reader import read_info, salvage
 
 SDF = """<?xml version="1.0"?>
@@ -195,17 +198,50 @@ class _FailingWriter:
         return getattr(self.real, name)
 
 
-def test_a_full_disk_mid_run_still_prints_the_outcome(tmp_path, monkeypatch, capsys):
+class _Threads:
+    """Stands in for the recording process's start method: the recording runs on a thread of
+    this process, where the test's patches reach it."""
+
+    class _Kept:
+        """The recording's end of the pipe, which the run's side closes once it has started
+        the process (and here must not)."""
+
+        def __init__(self, connection):
+            self.connection = connection
+
+        def close(self):
+            pass
+
+    @staticmethod
+    def Pipe():  # noqa: N802 - multiprocessing's name
+        here, there = multiprocessing.Pipe()
+        return here, _Threads._Kept(there)
+
+    class Process(threading.Thread):
+        def __init__(self, target, args, name, daemon):
+            super().__init__(target=background.record, args=(args[0].connection, *args[1:]),
+                             name=name, daemon=daemon)
+
+        def kill(self):  # pragma: no cover - the thread ends with its pipe
+            pass
+
+
+@pytest.mark.parametrize("where", ["in the run's process", "in a recording process"])
+def test_a_full_disk_mid_run_still_prints_the_outcome(tmp_path, monkeypatch, capsys, where):
     import foxglove
 
     real_open = foxglove.open_mcap
     monkeypatch.setattr("apf_mj.record.writer.foxglove.open_mcap",
                         lambda *a, **k: _FailingWriter(real_open(*a, **k)))
+    # A live server keeps the recording in the run's process.
+    extra = ["--live", "--live-port", "0", "--live-speed", "0"] if "run's" in where else []
+    if not extra:
+        monkeypatch.setattr(background, "_context", _Threads)
     out = tmp_path / "full.mcap"
-    assert main(["run", "--world", "gnron", "--time-limit", "4", "--out", str(out)]) == 3
+    assert main(["run", "--world", "gnron", "--time-limit", "4", "--out", str(out), *extra]) == 3
     captured = capsys.readouterr()
     assert captured.out.startswith("timeout: gnron")
-    lines = captured.err.strip().splitlines()
+    lines = [line for line in captured.err.strip().splitlines() if "serving live" not in line]
     assert len(lines) == 1 and "No space left on device" in lines[0]
     assert "full.mcap.partial" in lines[0] and "Traceback" not in captured.err
     assert not out.exists()

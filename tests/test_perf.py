@@ -10,7 +10,7 @@ from apf_mj.cli.main import main
 def test_perf_json_has_every_case_and_consistent_ratios(capsys):
     assert main(["perf", "--world", "gnron", "--duration", "2", "--repeats", "1", "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
-    for case in ("floor", "naive", "full", "full_recording"):
+    for case in ("floor", "naive", "full", "full_recording", "full_recording_inline"):
         figures = result[case]
         assert figures["steps"] > 0 and figures["wall_time"] > 0
         assert figures["steps_per_second"] == figures["steps"] / figures["wall_time"]

@@ -1,13 +1,16 @@
 """``apf-mj perf``: how close a headless run comes to the cost of its physics.
 
-Four cases on the same compiled world and robot, each run several times, median kept:
+Five cases on the same compiled world and robot, each run several times, median kept:
 
 1. ``floor``: ``mj_step`` with sensors disabled except in the last step of each control period
    (one ray evaluation per controller update) and constant wheel commands: the least work that
    gives the controller its readings.
 2. ``naive``: ``mj_step`` with every sensor at every step, no controller.
 3. ``full``: the closed loop (perception, field, drive, scoring), no recording.
-4. ``full_recording``: the closed loop recording to MCAP.
+4. ``full_recording``: the closed loop recording to MCAP, as a run does by default: the
+   messages built and written by a recording process (:mod:`apf_mj.record.background`).
+5. ``full_recording_inline``: the same, the messages built and written in the run's process
+   (as with a live view).
 
 A benchmark, not a test: its numbers depend on the machine.
 """
@@ -90,12 +93,12 @@ def _lasting(config: RunConfig, duration: float) -> RunConfig:
 
 
 def _loop(scenario: Scenario, duration: float, config: RunConfig, method: str,
-          settings: Settings, record: Path | None) -> CaseResult:
+          settings: Settings, record: Path | None, background: bool = True) -> CaseResult:
     robot = scenario.robot
     controller = controller_for(robot, method, settings)
     from apf_mj.record.observers import run_observers
 
-    observers = run_observers(record).observers
+    observers = run_observers(record, background=background).observers
     started = time.perf_counter()
     outcome = run(scenario, controller, _lasting(config, duration), observers)
     seconds = time.perf_counter() - started
@@ -188,17 +191,18 @@ _TOPIC_PARTS = {"/tf": "_publish_tf", "/robot/pose": "_publish_pose", "/scan": "
 
 def _recording_breakdown(scenario: Scenario, duration: float, config: RunConfig, method: str,
                          settings: Settings, path: Path) -> dict[str, float]:
-    """The recording's cost per update [us], topic by topic, from one recorded run.
+    """The recording's work per update [us], topic by topic, from one run recorded in-process.
 
     Each topic's time is that of building its messages and writing them to the MCAP file
     (serialised and compressed as they are logged); what is left of the recording's cost
-    (``(other)``) is the publisher's own bookkeeping and the file's chunks being flushed.
+    (``(other)``) is the publisher's own bookkeeping (the capture of the update's numbers
+    included) and the file's chunks being flushed. A recording process does the same work.
     """
     from apf_mj.record.observers import run_observers
     from apf_mj.record.topics import Publisher
 
     controller = controller_for(scenario.robot, method, settings)
-    observers = run_observers(path).observers
+    observers = run_observers(path, background=False).observers
     publisher = next(o for o in observers if isinstance(o, Publisher))
     parts = {topic: _TimedFunction(getattr(publisher, name))
              for topic, name in _TOPIC_PARTS.items()}
@@ -216,7 +220,7 @@ def _recording_breakdown(scenario: Scenario, duration: float, config: RunConfig,
 def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
             method: str = "modified", settings: Settings | None = None,
             config: RunConfig | None = None) -> dict[str, Any]:
-    """Measure the four cases and their ratios.
+    """Measure the five cases and their ratios.
 
     Args:
         scenario: World and robot.
@@ -228,17 +232,22 @@ def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
     """
     settings = settings or Settings()
     config = config or RunConfig()
-    cases: dict[str, list[CaseResult]] = {k: [] for k in
-                                          ("floor", "naive", "full", "full_recording")}
-    # A short loop first, so that no case pays for loading the compiled kernels (0.2-1 s).
-    _loop(scenario, 10 * config.control_period, config, method, settings, None)
+    cases: dict[str, list[CaseResult]] = {k: [] for k in (
+        "floor", "naive", "full", "full_recording", "full_recording_inline")}
     with tempfile.TemporaryDirectory() as folder:
+        # A short recorded loop first, so that no case pays for loading the compiled kernels
+        # (0.2-1 s) or for starting the recording processes' server (0.5 s).
+        _loop(scenario, 10 * config.control_period, config, method, settings,
+              Path(folder) / "warm.mcap")
         for i in range(repeats):
             cases["floor"].append(_physics(scenario, duration, config, every=False))
             cases["naive"].append(_physics(scenario, duration, config, every=True))
             cases["full"].append(_loop(scenario, duration, config, method, settings, None))
             cases["full_recording"].append(_loop(scenario, duration, config, method, settings,
                                                  Path(folder) / f"{i}.mcap"))
+            cases["full_recording_inline"].append(_loop(
+                scenario, duration, config, method, settings, Path(folder) / f"{i}-inline.mcap",
+                background=False))
     median = {name: sorted(results, key=lambda r: r.seconds)[len(results) // 2]
               for name, results in cases.items()}
     floor, full, recorded = median["floor"], median["full"], median["full_recording"]
@@ -258,6 +267,8 @@ def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
         **{name: case.to_dict() for name, case in median.items()},
         "ratio_full_vs_floor": full.steps_per_second / floor.steps_per_second,
         "ratio_full_recording_vs_floor": recorded.steps_per_second / floor.steps_per_second,
+        "ratio_full_recording_inline_vs_floor":
+            median["full_recording_inline"].steps_per_second / floor.steps_per_second,
         "ratio_full_vs_naive": full.steps_per_second / median["naive"].steps_per_second,
     }
     parts = _breakdown(scenario, duration, config, method, settings)
@@ -272,6 +283,8 @@ def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
         "loop_us_per_update": overhead - parts["perception_us_per_update"]
         - parts["field_drive_us_per_update"],
         "recording_us_per_update": 1e6 * (recorded.seconds - full.seconds) / updates,
+        "recording_inline_us_per_update":
+            1e6 * (median["full_recording_inline"].seconds - full.seconds) / updates,
         "recording_us_per_topic": topics,
     }
 

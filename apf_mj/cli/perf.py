@@ -103,22 +103,25 @@ def _measure(args: argparse.Namespace, world: Path, robot: Path, settings: Setti
     print(f"{result['world']}: {result['obstacles']} obstacles, {result['rays']} rays, "
           f"{args.method}, {args.duration:g} s simulated x {args.repeats} (median)")
     names = {"floor": "physics floor", "naive": "naive (sensors every step)",
-             "full": "full loop", "full_recording": "full loop + recording"}
+             "full": "full loop", "full_recording": "full loop + recording",
+             "full_recording_inline": "  recorded in the run's process"}
     for key, label in names.items():
         case = result[key]
         print(f"  {label:<28} {case['steps_per_second']:>9.0f} steps/s "
               f"{case['realtime_factor']:>7.1f}x real time")
     print(f"  full / floor {result['ratio_full_vs_floor']:.2f}, full + recording / floor "
-          f"{result['ratio_full_recording_vs_floor']:.2f}, full / naive "
+          f"{result['ratio_full_recording_vs_floor']:.2f} (in the run's process "
+          f"{result['ratio_full_recording_inline_vs_floor']:.2f}), full / naive "
           f"{result['ratio_full_vs_naive']:.2f}")
     print(f"  per controller update, above the floor: {result['controller_us_per_update']:.0f} us"
           f" = perception {result['perception_us_per_update']:.0f} + field and drive "
           f"{result['field_drive_us_per_update']:.0f} + the rest of the loop "
           f"{result['loop_us_per_update']:.0f}; recording {result['recording_us_per_update']:.0f}"
-          " us more")
+          f" us more with a recording process, {result['recording_inline_us_per_update']:.0f} us"
+          " in the run's process")
     topics = ", ".join(f"{topic} {us:.0f}"
                        for topic, us in result["recording_us_per_topic"].items())
-    print(f"  recording per update, topic by topic [us]: {topics}")
+    print(f"  recording's work per update, topic by topic [us]: {topics}")
     if args.batch:
         b = result["batch"]
         same = "identical outcomes" if b["identical_outcomes"] else "OUTCOMES DIFFER"

@@ -220,7 +220,9 @@ def _observers(args: argparse.Namespace, world_name: str,
               file=sys.stderr)
     while True:
         try:
-            opened = run_observers(record, live, label, args.force, inputs)
+            # Camera frames go to the run's own Foxglove context: no recording process then.
+            opened = run_observers(record, live, label, args.force, inputs,
+                                   background=not args.camera)
             break
         except (OutputBusy, OutputExists):
             if args.out is not None or record is None:

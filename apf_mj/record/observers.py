@@ -1,7 +1,7 @@
 """The observers of one run that record or serve it: one place that wires them together.
 
 Recording and the live view share one Foxglove context and one :class:`Publisher`, which builds
-each update's messages once for both.
+each update's messages once for both. A recording alone is written from a process of its own.
 """
 
 from __future__ import annotations
@@ -58,17 +58,27 @@ class RunObservers:
 
 def run_observers(record: Path | None = None, live: LiveOptions | None = None,
                   label: str = "recording", overwrite: bool = False,
-                  inputs: Sequence[Path] = ()) -> RunObservers:
+                  inputs: Sequence[Path] = (), background: bool = False) -> RunObservers:
     """Open the recording at ``record`` and start the live server, as asked.
 
     Files and ports are opened now, so a bad path or a busy port fails before the run.
     ``label``, ``overwrite`` and ``inputs`` go to :class:`~apf_mj.record.writer.McapRecording`.
+    With ``background``, a recording without a live server is written by a process of its own
+    (:class:`~apf_mj.record.background.BackgroundRecording`): not for anything else that logs
+    to the run's Foxglove context (cameras), and only from a program whose main module may be
+    imported again (the ``apf-mj`` command; a script's work under ``if __name__ ==
+    "__main__":``), as a process that multiprocessing starts imports it.
 
     Raises:
         InputError: The file cannot be written or the server cannot listen.
     """
     if record is None and live is None:
         return RunObservers()
+    if record is not None and live is None and background:
+        from apf_mj.record.background import BackgroundRecording
+
+        recording = BackgroundRecording(record, label, overwrite, inputs)
+        return RunObservers([recording], recording.path)
     import foxglove
 
     from apf_mj.record.topics import Publisher

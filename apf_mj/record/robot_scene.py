@@ -16,6 +16,7 @@ metadata (``note``); planes are not drawn.
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import cast
 
@@ -149,31 +150,38 @@ class RobotScene:
         return SceneUpdate(entities=entities)
 
     @functools.cached_property
-    def _bodies(self) -> np.ndarray:
+    def bodies(self) -> np.ndarray:
         """Each link's body id and its parent's, (2L,): bodies first, then parents."""
         return np.array([link.body for link in self.links]
                         + [link.parent_body for link in self.links], dtype=np.intp)
 
     def transforms(self, data: mujoco.MjData, timestamp: Timestamp) -> list[FrameTransform]:
-        """Each link's pose in its parent's frame now, from the bodies' poses in ``data``.
+        """Each link's pose in its parent's frame now, from the bodies' poses in ``data``."""
+        ids = self.bodies
+        return self.transforms_of(data.xpos[ids].ravel().tolist(),
+                                  data.xmat[ids].ravel().tolist(),
+                                  data.xquat[ids].ravel().tolist(), timestamp)
 
-        The offset is ``R_parent^T (p - p_parent)`` and the rotation ``conj(q_parent) q``
-        (as ``mju_negQuat`` and ``mju_mulQuat`` give it), in plain floats: for a few links,
-        faster than any NumPy call.
+    def transforms_of(self, xpos: Sequence[float], xmat: Sequence[float],
+                      xquat: Sequence[float], timestamp: Timestamp) -> list[FrameTransform]:
+        """Each link's pose in its parent's frame, from the poses of :attr:`bodies`.
+
+        ``xpos``, ``xmat`` (row-major) and ``xquat`` (w, x, y, z) hold the bodies' poses in the
+        world, flat, in :attr:`bodies`' order: 3, 9 and 4 numbers a body. The offset is
+        ``R_parent^T (p - p_parent)`` and the rotation ``conj(q_parent) q`` (as
+        ``mju_negQuat`` and ``mju_mulQuat`` give it), in plain floats: for a few links, faster
+        than any NumPy call.
         """
-        if not self.links:
-            return []
-        ids, count = self._bodies, len(self.links)
-        xpos, xmat, xquat = (data.xpos[ids].tolist(), data.xmat[ids].tolist(),
-                             data.xquat[ids].tolist())
+        count = len(self.links)
         result = []
         for k, link in enumerate(self.links):
-            (x, y, z), (px, py, pz) = xpos[k], xpos[count + k]
-            dx, dy, dz = x - px, y - py, z - pz
-            r = xmat[count + k]  # row-major R_parent
-            a0, a1, a2, a3 = xquat[count + k]
+            p, q = 3 * (count + k), 4 * (count + k)
+            x, y, z = xpos[3 * k:3 * k + 3]
+            dx, dy, dz = x - xpos[p], y - xpos[p + 1], z - xpos[p + 2]
+            r = xmat[9 * (count + k):9 * (count + k) + 9]  # row-major R_parent
+            a0, a1, a2, a3 = xquat[q:q + 4]
             a1, a2, a3 = -a1, -a2, -a3
-            b0, b1, b2, b3 = xquat[k]
+            b0, b1, b2, b3 = xquat[4 * k:4 * k + 4]
             result.append(FrameTransform(
                 timestamp=timestamp, parent_frame_id=link.parent_frame, child_frame_id=link.frame,
                 translation=Vector3(x=r[0] * dx + r[3] * dy + r[6] * dz,

@@ -30,9 +30,11 @@ the latest of one again, at its own time, for a live viewer that subscribes afte
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import threading
+from collections.abc import Sequence
 from typing import Any, Protocol, TypedDict
 
 import foxglove
@@ -69,12 +71,13 @@ from foxglove.messages import (
     Vector3,
 )
 
+from apf_mj.model.robot import Robot
 from apf_mj.model.world import Obstacle, Scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.nav.drive import WheelSpeeds
 from apf_mj.record.robot_scene import RobotScene
 from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
-from apf_mj.sim.sensing import read_ranges
+from apf_mj.sim.sensing import ranges_of
 
 WORLD_FRAME = "world"
 BASE_FRAME = "base_link"
@@ -214,9 +217,63 @@ def _color(r: float, g: float, b: float, a: float = 1.0) -> Color:
 
 
 IDENTITY = Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
+ORIGIN = Pose(position=Vector3(x=0.0, y=0.0, z=0.0), orientation=IDENTITY)
 ATTRACTIVE_COLOR = _color(0.2, 0.8, 0.2)
 REPULSIVE_COLOR = _color(0.9, 0.2, 0.2)
 TOTAL_COLOR = _color(0.2, 0.4, 1.0)
+
+
+_TIME, _GOAL_DISTANCE, _CLEARANCE, _OBSTACLES = 0, 1, 2, 3
+_POSITION, _ATTRACTIVE, _REPULSIVE = slice(4, 6), slice(6, 8), slice(8, 10)
+_WHEELS, _MEASURED, _TWIST, _GOAL = slice(10, 12), slice(12, 14), slice(14, 16), slice(16, 18)
+_BASE_POSITION, _BASE_QUAT = slice(18, 21), slice(21, 25)
+_FIXED = 25
+
+
+@dataclasses.dataclass(frozen=True)
+class UpdateLayout:
+    """Where each number of an update sits in its record, one float64 row.
+
+    The row holds what :meth:`Publisher.publish` builds the update's messages from: time [s],
+    goal distance and clearance [m], the count of obstacles sensed, position (2) [m], the
+    attractive and repulsive forces (2 each) [N, nominal], commanded and measured wheel speeds
+    (2 each) [rad/s], the commanded twist (v [m/s], omega [rad/s]), the goal (2) [m], the base's
+    position (3) [m] and quaternion (w, x, y, z); then the link bodies' positions, rotation
+    matrices and quaternions (:attr:`RobotScene.bodies`, in order) and the rangefinders' raw
+    readings. The mode travels beside the row, as text.
+
+    Attributes:
+        bodies: Bodies whose poses the row holds (the links' and their parents').
+        rays: Rangefinders.
+    """
+
+    bodies: int
+    rays: int
+
+    @functools.cached_property
+    def xpos(self) -> slice:
+        """The bodies' positions, 3 each [m]."""
+        return slice(_FIXED, _FIXED + 3 * self.bodies)
+
+    @functools.cached_property
+    def xmat(self) -> slice:
+        """The bodies' rotation matrices, 9 each, row-major."""
+        return slice(self.xpos.stop, self.xpos.stop + 9 * self.bodies)
+
+    @functools.cached_property
+    def xquat(self) -> slice:
+        """The bodies' quaternions, 4 each (w, x, y, z)."""
+        return slice(self.xmat.stop, self.xmat.stop + 4 * self.bodies)
+
+    @functools.cached_property
+    def raw_ranges(self) -> slice:
+        """The rangefinders' readings as MuJoCo gives them [m]."""
+        return slice(self.xquat.stop, self.xquat.stop + self.rays)
+
+    @functools.cached_property
+    def size(self) -> int:
+        """Numbers in a row."""
+        return self.raw_ranges.stop
 
 
 class ScenePrimitives(TypedDict, total=False):
@@ -264,6 +321,49 @@ def obstacle_primitive(obstacle: Obstacle, rgba: np.ndarray) -> ScenePrimitives:
     return {"cubes": [CubePrimitive(pose=pose, size=_vec(*(2 * obstacle.aabb[3:])), color=color)]}
 
 
+class Capture:
+    """Copies updates into the rows of a buffer, laid out as an :class:`UpdateLayout` says.
+
+    A row and the mode are all :meth:`Publisher.publish` needs: a recording in another process
+    (:mod:`~apf_mj.record.background`) is sent the rows. The views into each row are made once.
+
+    Attributes:
+        rows: The buffer, shape (n, layout size).
+    """
+
+    def __init__(self, robot: Robot, bodies: np.ndarray, layout: UpdateLayout, rows: int = 1
+                 ) -> None:
+        """A buffer of ``rows`` updates of ``robot``, with the poses of ``bodies``."""
+        self.rows = np.zeros((rows, layout.size))
+        self._body = robot.body
+        self._bodies = np.ascontiguousarray(bodies, dtype=np.intp)
+        self._adr = np.ascontiguousarray(robot.ray_adr, dtype=np.intp)
+        self._views = [(row, row[layout.xpos].reshape(-1, 3), row[layout.xmat].reshape(-1, 9),
+                        row[layout.xquat].reshape(-1, 4), row[layout.raw_ranges])
+                       for row in self.rows]
+
+    def __call__(self, info: StepInfo, k: int = 0) -> np.ndarray:
+        """Copy what update ``info`` publishes into row ``k``; returns the row."""
+        data, command = info.data, info.command
+        field = command.field
+        row, xpos, xmat, xquat, raw = self._views[k]
+        # One assignment of plain floats for the fixed part: far fewer NumPy calls than a
+        # slice each, and the same float64 values.
+        row[:_BASE_POSITION.start] = (
+            info.time, info.goal_distance, info.clearance, len(info.percept.points),
+            *info.position.tolist(), *field.attractive.tolist(), *field.repulsive.tolist(),
+            *command.wheels, *info.measured, *command.twist, *info.goal.tolist())
+        body = self._body
+        row[_BASE_POSITION], row[_BASE_QUAT] = data.xpos[body], data.xquat[body]
+        bodies = self._bodies
+        if len(bodies):
+            np.take(data.xpos, bodies, axis=0, out=xpos)
+            np.take(data.xmat, bodies, axis=0, out=xmat)
+            np.take(data.xquat, bodies, axis=0, out=xquat)
+        np.take(data.sensordata, self._adr, out=raw)
+        return row
+
+
 class Publisher:
     """Publishes a run's streams to the channels of a Foxglove context."""
 
@@ -297,6 +397,8 @@ class Publisher:
         self._scan_angles = (float(bearings[0]), float(bearings[-1]))
         self._laser = _vec(*robot.ray_origin)
         self._robot_scene = RobotScene.from_model(scenario.model, robot)
+        self.layout = UpdateLayout(len(self._robot_scene.bodies), len(robot.ray_adr))
+        self._capture = Capture(robot, self._robot_scene.bodies, self.layout)
         self._scene_due = 0.0
         self._path_due = 0.0
         self._trail: list[Point3] = []
@@ -321,31 +423,39 @@ class Publisher:
 
     def on_step(self, info: StepInfo) -> None:
         """Publish one controller update."""
-        ts, ns = stamp(info.time)
-        self._last_time = info.time
-        data, body = info.data, self._scenario.robot.body
-        position, orientation = _vec(*data.xpos[body]), _quat(data.xquat[body])
-        self._publish_tf(info, position, orientation, ts, ns)
+        self.publish(self._capture(info), info.command.mode)
+
+    def publish(self, row: np.ndarray, mode: str) -> None:
+        """Publish one controller update from its :class:`Capture` ``row`` and its ``mode``."""
+        values = row.tolist()  # plain floats: cheaper to read one by one than NumPy's
+        time = values[_TIME]
+        ts, ns = stamp(time)
+        self._last_time = time
+        x, y, z = values[_BASE_POSITION]
+        w, qx, qy, qz = values[_BASE_QUAT]
+        position = Vector3(x=x, y=y, z=z)
+        orientation = Quaternion(x=qx, y=qy, z=qz, w=w)
+        self._publish_tf(values, position, orientation, ts, ns)
         self._publish_pose(position, orientation, ts, ns)
-        self._publish_scan(info, ts, ns)
-        self._publish_forces(info, ts, ns)
-        self._publish_json(info, ns)
-        self._extend_trail(info.position)
-        moved = not np.array_equal(info.goal, self._goal)
+        self._publish_scan(row, ts, ns)
+        self._publish_forces(values, ts, ns)
+        self._publish_json(values, mode, ns)
+        self._extend_trail(values[_POSITION])
+        goal = values[_GOAL]
+        moved = goal != self._goal.tolist()
         if moved:
-            self._goal = np.array(info.goal, dtype=float)
-        if info.time >= self._scene_due or moved:
+            self._goal = np.array(goal, dtype=float)
+        if time >= self._scene_due or moved:
             self._publish_scene(ts, ns)
-            if info.time >= self._scene_due:
+            if time >= self._scene_due:
                 self._scene_due += SCENE_PERIOD
-        if info.time >= self._path_due:
+        if time >= self._path_due:
             self._publish_path(ts, ns)
             self._path_due += PATH_PERIOD
-        if info.command.mode != self._mode:
+        if mode != self._mode:
             if self._mode is not None:
-                self.log(info.time, LogLevel.Info,
-                         f"mode: {self._mode} -> {info.command.mode}")
-            self._mode = info.command.mode
+                self.log(time, LogLevel.Info, f"mode: {self._mode} -> {mode}")
+            self._mode = mode
 
     def on_end(self, outcome: Outcome) -> None:
         """Publish the final trail and the end of the run."""
@@ -384,16 +494,16 @@ class Publisher:
         channel.log(message, log_time=ns)
         return True
 
-    def _arrow(self, force: np.ndarray, origin: Vector3, color: Color) -> ArrowPrimitive:
-        magnitude = float(np.hypot(force[0], force[1]))
+    def _arrow(self, fx: float, fy: float, origin: Vector3, color: Color) -> ArrowPrimitive:
+        magnitude = float(np.hypot(fx, fy))
         length = ARROW_LENGTH * math.tanh(magnitude / self._force_scale)
         return ArrowPrimitive(
-            pose=Pose(position=origin, orientation=_yaw_quat(math.atan2(force[1], force[0]))),
+            pose=Pose(position=origin, orientation=_yaw_quat(math.atan2(fy, fx))),
             shaft_length=0.75 * length, shaft_diameter=0.03,
             head_length=0.25 * length, head_diameter=0.08, color=color,
         )
 
-    def _publish_tf(self, info: StepInfo, position: Vector3, orientation: Quaternion,
+    def _publish_tf(self, values: list[float], position: Vector3, orientation: Quaternion,
                     ts: Timestamp, ns: int) -> None:
         """The frames: the robot's base at ``position``, ``orientation``; the laser; each link."""
         self._tf.log(FrameTransforms(transforms=[
@@ -401,7 +511,8 @@ class Publisher:
                            translation=position, rotation=orientation),
             FrameTransform(timestamp=ts, parent_frame_id=BASE_FRAME, child_frame_id=SCAN_FRAME,
                            translation=self._laser, rotation=IDENTITY),
-            *self._robot_scene.transforms(info.data, ts),
+            *self._robot_scene.transforms_of(values[self.layout.xpos], values[self.layout.xmat],
+                                             values[self.layout.xquat], ts),
         ]), log_time=ns)
 
     def _publish_pose(self, position: Vector3, orientation: Quaternion, ts: Timestamp,
@@ -410,54 +521,58 @@ class Publisher:
                                    pose=Pose(position=position, orientation=orientation)),
                        log_time=ns)
 
-    def _publish_scan(self, info: StepInfo, ts: Timestamp, ns: int) -> None:
+    def _publish_scan(self, row: np.ndarray, ts: Timestamp, ns: int) -> None:
         self._scan.log(LaserScan(
             timestamp=ts, frame_id=SCAN_FRAME,
-            pose=Pose(position=_vec(0, 0, 0), orientation=IDENTITY),
-            start_angle=self._scan_angles[0], end_angle=self._scan_angles[1],
-            ranges=read_ranges(self._scenario.robot, info.data).tolist(),
+            pose=ORIGIN, start_angle=self._scan_angles[0], end_angle=self._scan_angles[1],
+            ranges=ranges_of(row[self.layout.raw_ranges], self._scenario.robot.ray_cutoff
+                             ).tolist(),
         ), log_time=ns)
 
-    def _publish_forces(self, info: StepInfo, ts: Timestamp, ns: int) -> None:
-        field = info.command.field
-        origin = _vec(info.position[0], info.position[1], ARROW_HEIGHT)
-        arrows = [self._arrow(field.attractive, origin, ATTRACTIVE_COLOR),
-                  self._arrow(field.repulsive, origin, REPULSIVE_COLOR),
-                  self._arrow(field.total, origin, TOTAL_COLOR)]
+    def _publish_forces(self, values: list[float], ts: Timestamp, ns: int) -> None:
+        (ax, ay), (rx, ry) = values[_ATTRACTIVE], values[_REPULSIVE]
+        x, y = values[_POSITION]
+        origin = Vector3(x=x, y=y, z=ARROW_HEIGHT)
+        arrows = [self._arrow(ax, ay, origin, ATTRACTIVE_COLOR),
+                  self._arrow(rx, ry, origin, REPULSIVE_COLOR),
+                  self._arrow(ax + rx, ay + ry, origin, TOTAL_COLOR)]
         self._forces.log(SceneUpdate(entities=[SceneEntity(
             timestamp=ts, frame_id=WORLD_FRAME, id="forces", arrows=arrows)]), log_time=ns)
 
-    def _publish_json(self, info: StepInfo, ns: int) -> None:
+    def _publish_json(self, values: list[float], mode: str, ns: int) -> None:
         # Written as text, not through json.dumps of a dict: the same JSON at a fraction of the
         # cost. Every value is a float (repr is JSON's own form for a finite one), a count,
         # or one of the method and mode names, which need no escaping.
-        field, command = info.command.field, info.command
+        time = values[_TIME]
+        (ax, ay), (rx, ry) = values[_ATTRACTIVE], values[_REPULSIVE]
+        (left, right), (left_measured, right_measured) = values[_WHEELS], values[_MEASURED]
+        v, omega = values[_TWIST]
 
-        def vector(v: np.ndarray) -> str:
-            x, y = float(v[0]), float(v[1])
+        def vector(x: float, y: float) -> str:
             return f'{{"x": {_number(x)}, "y": {_number(y)}, "norm": {_number(math.hypot(x, y))}}}'
 
         self._state.log((
-            f'{{"time": {_number(info.time)}, "mode": "{command.mode}", '
+            f'{{"time": {_number(time)}, "mode": "{mode}", '
             f'"method": "{self._controller.method}", '
-            f'"attractive": {vector(field.attractive)}, "repulsive": {vector(field.repulsive)}, '
-            f'"total": {vector(field.total)}, "goal_distance": {_number(info.goal_distance)}, '
-            f'"clearance": {_number(info.clearance)}, "obstacles": {len(info.percept.points)}}}'
+            f'"attractive": {vector(ax, ay)}, "repulsive": {vector(rx, ry)}, '
+            f'"total": {vector(ax + rx, ay + ry)}, '
+            f'"goal_distance": {_number(values[_GOAL_DISTANCE])}, '
+            f'"clearance": {_number(values[_CLEARANCE])}, "obstacles": {int(values[_OBSTACLES])}}}'
         ).encode(), log_time=ns)
         drive = self._scenario.robot.drive
-        measured = drive.twist(WheelSpeeds(*info.measured))
+        measured = drive.twist(WheelSpeeds(left_measured, right_measured))
         self._wheels.log((
-            f'{{"time": {_number(info.time)}, '
-            f'"left": {{"commanded": {_number(command.wheels.left)}, '
-            f'"measured": {_number(info.measured[0])}}}, '
-            f'"right": {{"commanded": {_number(command.wheels.right)}, '
-            f'"measured": {_number(info.measured[1])}}}, '
-            f'"v": {_number(command.twist.v)}, "omega": {_number(command.twist.omega)}, '
+            f'{{"time": {_number(time)}, '
+            f'"left": {{"commanded": {_number(left)}, '
+            f'"measured": {_number(left_measured)}}}, '
+            f'"right": {{"commanded": {_number(right)}, '
+            f'"measured": {_number(right_measured)}}}, '
+            f'"v": {_number(v)}, "omega": {_number(omega)}, '
             f'"v_measured": {_number(measured.v)}, "omega_measured": {_number(measured.omega)}}}'
         ).encode(), log_time=ns)
 
-    def _extend_trail(self, position: np.ndarray) -> None:
-        x, y = float(position[0]), float(position[1])
+    def _extend_trail(self, position: Sequence[float]) -> None:
+        x, y = position
         end = self._trail_end
         if end is not None and math.hypot(x - end[0], y - end[1]) < self._trail_step:
             return

@@ -88,6 +88,82 @@ def outcome_metadata(outcome: Outcome) -> dict[str, str]:
     return {key: json.dumps(value) for key, value in outcome.to_dict().items()}
 
 
+class McapFile:
+    """The MCAP file that the messages logged to a Foxglove context are written to.
+
+    It writes a file it does not own: whoever made the file (:class:`McapRecording`, or a
+    recording in another process, :mod:`~apf_mj.record.background`) moves it into place. A
+    write that fails (a full disk) stops the writing: :attr:`failure` says why, and what was
+    written stays in the file.
+
+    Attributes:
+        failure: Why writing failed, one line; None while all is well.
+    """
+
+    def __init__(self, partial: Path, context: foxglove.Context, target: Path,
+                 label: str = "recording") -> None:
+        """Open ``partial`` for writing the messages logged to ``context``.
+
+        Args:
+            partial: The file to write.
+            context: The Foxglove context whose messages are written.
+            target: The file the recording ends up in, for messages.
+            label: How messages name the file.
+
+        Raises:
+            InputError: The file cannot be written.
+        """
+        self.partial, self.target, self.label = Path(partial), Path(target), label
+        self.failure: str | None = None
+        options = MCAPWriteOptions(compression=MCAPCompression.Zstd, profile=PROFILE,
+                                   compression_threads=0)
+        try:
+            self._writer = foxglove.open_mcap(self.partial, allow_overwrite=True,
+                                              context=context, writer_options=options)
+        except Exception as exc:  # foxglove raises its own error types for I/O failures
+            raise InputError(f"{label} {self.target}: cannot be written ({_reason(exc)})") \
+                from None
+        self._flush_due = FLUSH_PERIOD
+        self.closed = False
+
+    def _guard(self, action: Callable[[], object]) -> None:
+        """Do ``action`` unless writing has failed; a failure closes the file."""
+        if self.failure is not None:
+            return
+        try:
+            action()
+        except Exception as exc:  # OSError from Python, foxglove's errors from Rust
+            self.failure = (f"{self.label} {self.target}: writing failed ({_reason(exc)}); "
+                            f"what was written is in {self.partial}")
+            self.close_quietly()
+
+    def close_quietly(self) -> None:
+        """Close the writer once, ignoring its errors."""
+        if not self.closed:
+            self.closed = True
+            try:
+                self._writer.close()
+            except Exception:  # noqa: S110 - a failure is already recorded, or the file goes
+                pass
+
+    def metadata(self, name: str, values: dict[str, str]) -> None:
+        """Write a metadata record ``name``."""
+        self._guard(lambda: self._writer.write_metadata(name, values))
+
+    def tick(self, time: float) -> None:
+        """Close the current chunk once per second of simulated ``time`` [s]."""
+        if time >= self._flush_due:
+            self._flush_due += FLUSH_PERIOD
+            self._guard(self._writer.flush)
+
+    def close(self) -> bool:
+        """Finish the file (summary, indexes, footer); whether it is whole."""
+        if not self.closed:
+            self._guard(self._writer.close)
+            self.closed = True
+        return self.failure is None
+
+
 class McapRecording:
     """A run observer that owns the MCAP file of a Foxglove context.
 
@@ -100,7 +176,6 @@ class McapRecording:
     Attributes:
         path: The file the recording ends up in.
         partial: The file being written until the run ends.
-        failure: Why writing failed, one line; None while all is well.
     """
 
     def __init__(self, path: Path, context: foxglove.Context, label: str = "recording",
@@ -122,74 +197,57 @@ class McapRecording:
         self.path = Path(path)
         self._output = OutputFile(self.path, overwrite, inputs, label)
         self.partial = self._output.partial
-        self.label = label
-        self.failure: str | None = None
-        options = MCAPWriteOptions(compression=MCAPCompression.Zstd, profile=PROFILE,
-                                   compression_threads=0)
         try:
-            self._writer = foxglove.open_mcap(self.partial, allow_overwrite=True,
-                                              context=context, writer_options=options)
-        except Exception as exc:  # foxglove raises its own error types for I/O failures
+            self._file = McapFile(self.partial, context, self.path, label)
+        except InputError:
             self._output.discard()
-            raise InputError(f"{label} {self.path}: cannot be written ({_reason(exc)})") \
-                from None
-        self._flush_due = FLUSH_PERIOD
-        self._closed = False
+            raise
+        self._failure: str | None = None
+        self._done = False
 
-    def _guard(self, action: Callable[[], object]) -> None:
-        """Do ``action`` unless writing has failed; a failure stops the recording."""
-        if self.failure is not None:
-            return
-        try:
-            action()
-        except Exception as exc:  # OSError from Python, foxglove's errors from Rust
-            self.failure = (f"{self.label} {self.path}: writing failed ({_reason(exc)}); what "
-                            f"was written is in {self.partial}")
-            self._abandon()
-
-    def _close_quietly(self) -> None:
-        """Close the writer once, ignoring its errors: the file is kept as partial or removed."""
-        if not self._closed:
-            self._closed = True
-            try:
-                self._writer.close()
-            except Exception:  # noqa: S110 - a failure is already recorded, or the file goes
-                pass
-
-    def _abandon(self) -> None:
-        self._close_quietly()
-        self._output.release()
+    @property
+    def failure(self) -> str | None:
+        """Why the recording could not be written to the end, one line; None if it was."""
+        return self._failure or self._file.failure
 
     def discard(self) -> None:
         """Stop and remove the partial file, before the run has started; nothing is kept."""
-        self._close_quietly()
+        self._done = True
+        self._file.close_quietly()
         self._output.discard()
 
     def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
         """Write the scenario metadata."""
-        self._guard(lambda: self._writer.write_metadata(
-            "scenario", scenario_metadata(scenario, controller, config)))
+        self._file.metadata("scenario", scenario_metadata(scenario, controller, config))
 
     def on_step(self, info: StepInfo) -> None:
         """Close the current chunk once per second of simulated time."""
-        if info.time >= self._flush_due:
-            self._flush_due += FLUSH_PERIOD
-            self._guard(self._writer.flush)
+        self._file.tick(info.time)
 
     def on_end(self, outcome: Outcome) -> None:
         """Write the outcome, finish the file (summary, indexes, footer) and move it in place."""
-        self._guard(lambda: self._writer.write_metadata("outcome", outcome_metadata(outcome)))
+        self._file.metadata("outcome", outcome_metadata(outcome))
         self.close()
 
     def close(self) -> None:
         """Finish the file and move it into place; safe to call twice."""
-        if self._closed:
+        if self._done:
             return
-        self._guard(self._writer.close)
-        if self.failure is not None:
-            return
-        self._closed = True
-        try:
-            self._output.commit()
-        except InputError as exc:
-            self.failure = str(exc)
+        self._done = True
+        self._file.close()
+        self._failure = commit(self._output, self._file.failure)
+
+
+def commit(output: OutputFile, failure: str | None) -> str | None:
+    """Move a finished ``output`` into place unless writing it failed; the failure, if any.
+
+    A file whose writing failed stays partial, its lock released.
+    """
+    if failure is not None:
+        output.release()
+        return failure
+    try:
+        output.commit()
+    except InputError as exc:
+        return str(exc)
+    return None

@@ -42,8 +42,12 @@ def read_ranges(robot: Robot, data: mujoco.MjData) -> np.ndarray:
 
     MuJoCo reports -1 when a ray hits nothing and the cutoff when the hit lies beyond it.
     """
-    raw = data.sensordata[robot.ray_adr]
-    return np.where((raw < 0) | (raw >= robot.ray_cutoff), np.inf, raw)
+    return ranges_of(data.sensordata[robot.ray_adr], robot.ray_cutoff)
+
+
+def ranges_of(raw: np.ndarray, cutoff: np.ndarray) -> np.ndarray:
+    """Rangefinder readings ``raw`` [m] with "nothing hit" (-1, or the ``cutoff``) as ``inf``."""
+    return np.where((raw < 0) | (raw >= cutoff), np.inf, raw)
 
 
 @dataclass

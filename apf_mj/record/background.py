@@ -1,0 +1,233 @@
+"""Recording in a process of its own: the run hands each update over as a row of numbers.
+
+Building an update's messages (some 40 Foxglove objects and seven logs) costs the run's process
+more than the update itself. When a run only records to a file (no live viewer, no cameras),
+:class:`BackgroundRecording` copies each update into a row (:meth:`Publisher.capture
+<apf_mj.record.topics.Publisher.capture>`) and sends the rows, a batch at a time, to a
+recording process, which builds the messages from them (:meth:`Publisher.publish
+<apf_mj.record.topics.Publisher.publish>`) and writes the file: the same code on the same
+numbers, so the same messages, on another core. The pipe between them holds a few batches; a
+recording process that falls behind makes the run wait instead of filling memory.
+
+The run's process owns the file: it checks it, creates and locks ``<name>.partial`` and moves
+it into place once the recording process has finished it. How a recording ends:
+
+- The run ends (reached, stuck, stopped by SIGTERM or Ctrl-C...): the outcome is sent, the
+  recording process writes it, closes the file and answers; the file gets its name.
+- The run's process dies outright: the recording process sees the pipe close and finishes the
+  file, which stays ``<name>.partial`` (with every update sent, and no outcome).
+- The recording process ignores SIGINT and SIGTERM: a Ctrl-C in a terminal reaches every
+  process of the group, and the run's process ends the recording as it ends the run.
+- The recording process dies: the run goes on; its end reports the recording as failed, and
+  what was written stays in the partial file.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import signal
+from collections.abc import Sequence
+from multiprocessing.connection import Connection
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from apf_mj.errors import InputError
+from apf_mj.model.world import Scenario
+from apf_mj.nav.controller import Controller
+from apf_mj.outputs import OutputFile
+from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
+
+BATCH = 25
+"""Updates sent to the recording process at a time (half a second at 50 Hz)."""
+START_TIMEOUT = 60.0
+"""Longest wait for the recording process to open the file [s] (it imports the SDK first)."""
+
+
+def _context() -> Any:
+    """Processes started from a server forked early, with the recording modules loaded.
+
+    A fork of the run's process itself could inherit threads mid-lock (the SDK's, numba's);
+    the server is a fresh interpreter, and forking it costs milliseconds instead of the seconds
+    a fresh interpreter takes per recording.
+    """
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(["apf_mj.record.background", "apf_mj.record.topics",
+                                    "apf_mj.record.writer"])
+    return context
+
+
+class BackgroundRecording:
+    """A run observer that records to an MCAP file from a process of its own.
+
+    Attributes:
+        path: The file the recording ends up in.
+        partial: The file being written until the run ends.
+    """
+
+    def __init__(self, path: Path, label: str = "recording", overwrite: bool = False,
+                 inputs: Sequence[Path] = ()) -> None:
+        """Check ``path``, create its partial file and start the process that writes it.
+
+        Raises:
+            InputError: As :class:`~apf_mj.record.writer.McapRecording`: the file must not or
+                cannot be written.
+        """
+        self.path = Path(path)
+        self.label = label
+        self._output = OutputFile(self.path, overwrite, inputs, label)
+        self.partial = self._output.partial
+        self._failure: str | None = None
+        self._done = False
+        try:
+            self._start()
+        except BaseException:
+            self._output.discard()
+            raise
+
+    def _start(self) -> None:
+        context = _context()
+        here, there = context.Pipe()
+        self._process = context.Process(
+            target=_serve, args=(there, str(self.partial), str(self.path), self.label),
+            name="apf-mj recording", daemon=True)
+        self._process.start()
+        there.close()
+        self._pipe: Connection = here
+        if not here.poll(START_TIMEOUT):
+            self._stop_process()
+            raise InputError(f"{self.label} {self.path}: the recording process did not start")
+        try:
+            answer = here.recv()
+        except EOFError:
+            self._stop_process()
+            raise InputError(f"{self.label} {self.path}: the recording process ended at its "
+                             "start") from None
+        if answer is not None:
+            self._stop_process()
+            raise InputError(answer)
+
+    def _stop_process(self) -> None:
+        self._pipe.close()
+        self._process.join(5.0)
+        if self._process.is_alive():
+            self._process.kill()
+            self._process.join()
+
+    @property
+    def failure(self) -> str | None:
+        """Why the recording could not be written to the end, one line; None if it was."""
+        return self._failure
+
+    def _send(self, message: tuple) -> None:
+        if self._failure is not None:
+            return
+        try:
+            self._pipe.send(message)
+        except OSError:  # the recording process died
+            self._failure = (f"{self.label} {self.path}: the recording process ended during "
+                             f"the run; what was written is in {self.partial}")
+
+    def discard(self) -> None:
+        """Stop and remove the partial file, before the run has started; nothing is kept."""
+        self._done = True
+        self._stop_process()
+        self._output.discard()
+
+    def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
+        """Send the run's description; the recording process starts its topics."""
+        from apf_mj.record.robot_scene import RobotScene
+        from apf_mj.record.topics import Capture, UpdateLayout
+
+        robot = scenario.robot
+        bodies = RobotScene.from_model(scenario.model, robot).bodies
+        self._capture = Capture(robot, bodies, UpdateLayout(len(bodies), len(robot.ray_adr)),
+                                BATCH)
+        self._modes: list[str] = []
+        self._send(("start", scenario, controller, config))
+
+    def on_step(self, info: StepInfo) -> None:
+        """Copy the update into the batch; a full batch goes to the recording process."""
+        self._capture(info, len(self._modes))
+        self._modes.append(info.command.mode)
+        if len(self._modes) == BATCH:
+            self._flush()
+
+    def _flush(self) -> None:
+        if self._modes:
+            self._send(("rows", self._capture.rows[:len(self._modes)].tobytes(), self._modes))
+            self._modes = []
+
+    def on_end(self, outcome: Outcome) -> None:
+        """Send the rest and the outcome; wait for the file to be finished, move it in place."""
+        if self._done:
+            return
+        self._done = True
+        self._flush()
+        self._send(("end", outcome))
+        answer: str | None = None
+        if self._failure is None:
+            try:
+                answer = self._pipe.recv()
+            except (EOFError, OSError):
+                self._failure = (f"{self.label} {self.path}: the recording process ended "
+                                 f"before the file was finished; what was written is in "
+                                 f"{self.partial}")
+        self._stop_process()
+        from apf_mj.record.writer import commit
+
+        self._failure = commit(self._output, self._failure or answer)
+
+
+def _serve(pipe: Connection, partial: str, target: str, label: str) -> None:
+    """The recording process's main: deaf to SIGINT and SIGTERM, it :func:`record` s."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    record(pipe, partial, target, label)
+
+
+def record(pipe: Connection, partial: str, target: str, label: str) -> None:
+    """Open ``partial``, then write what ``pipe`` brings until the run's end.
+
+    Answers once when the file is open (None, or why it cannot be), and once when the run's end
+    has been written (None, or why writing failed).
+    """
+    import foxglove
+
+    from apf_mj.record.topics import Publisher
+    from apf_mj.record.writer import McapFile, outcome_metadata, scenario_metadata
+
+    context = foxglove.Context()
+    try:
+        file = McapFile(Path(partial), context, Path(target), label)
+    except InputError as exc:
+        pipe.send(str(exc))
+        return
+    pipe.send(None)
+    publisher = Publisher(context)
+    size = 0
+    try:
+        while True:
+            message = pipe.recv()
+            kind = message[0]
+            if kind == "start":
+                scenario, controller, config = message[1:]
+                publisher.on_start(scenario, controller, config)
+                file.metadata("scenario", scenario_metadata(scenario, controller, config))
+                size = publisher.layout.size
+            elif kind == "rows":
+                rows = np.frombuffer(message[1]).reshape(-1, size)
+                for row, mode in zip(rows, message[2], strict=True):
+                    publisher.publish(row, mode)
+                    file.tick(float(row[0]))
+            elif kind == "end":
+                publisher.on_end(message[1])
+                file.metadata("outcome", outcome_metadata(message[1]))
+                file.close()
+                pipe.send(file.failure)
+                return
+    except EOFError:  # the run's process is gone: keep what came
+        file.close()
