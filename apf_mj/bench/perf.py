@@ -217,6 +217,17 @@ def _recording_breakdown(scenario: Scenario, duration: float, config: RunConfig,
     return split
 
 
+def _ratio(cases: dict[str, list[CaseResult]], case: str, base: str) -> float:
+    """The median over the repeats of ``case``'s speed over ``base``'s in the same repeat.
+
+    The cases of a repeat run one after the other, so a machine whose speed drifts (a shared
+    virtual machine) moves both alike; a ratio of medians would pair different moments.
+    """
+    ratios = sorted(a.steps_per_second / b.steps_per_second
+                    for a, b in zip(cases[case], cases[base], strict=True))
+    return ratios[len(ratios) // 2]
+
+
 def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
             method: str = "modified", settings: Settings | None = None,
             config: RunConfig | None = None) -> dict[str, Any]:
@@ -250,10 +261,6 @@ def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
                 background=False))
     median = {name: sorted(results, key=lambda r: r.seconds)[len(results) // 2]
               for name, results in cases.items()}
-    floor, full, recorded = median["floor"], median["full"], median["full_recording"]
-    updates = full.steps / config.steps_per_update(scenario.model.opt.timestep)
-    per_floor_update = floor.seconds / (floor.steps
-                                        / config.steps_per_update(scenario.model.opt.timestep))
     result = {
         "world": scenario.name,
         "robot": str(scenario.robot_path),
@@ -265,26 +272,32 @@ def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
         "repeats": repeats,
         "mujoco_version": mujoco.__version__,
         **{name: case.to_dict() for name, case in median.items()},
-        "ratio_full_vs_floor": full.steps_per_second / floor.steps_per_second,
-        "ratio_full_recording_vs_floor": recorded.steps_per_second / floor.steps_per_second,
-        "ratio_full_recording_inline_vs_floor":
-            median["full_recording_inline"].steps_per_second / floor.steps_per_second,
-        "ratio_full_vs_naive": full.steps_per_second / median["naive"].steps_per_second,
+        "ratio_full_vs_floor": _ratio(cases, "full", "floor"),
+        "ratio_full_recording_vs_floor": _ratio(cases, "full_recording", "floor"),
+        "ratio_full_recording_inline_vs_floor": _ratio(cases, "full_recording_inline", "floor"),
+        "ratio_full_vs_naive": _ratio(cases, "full", "naive"),
     }
     parts = _breakdown(scenario, duration, config, method, settings)
     with tempfile.TemporaryDirectory() as folder:
         topics = _recording_breakdown(scenario, duration, config, method, settings,
                                       Path(folder) / "topics.mcap")
-    overhead = 1e6 * (full.seconds / updates - per_floor_update)
+    steps = config.steps_per_update(scenario.model.opt.timestep)
+
+    def extra(case: str, base: str) -> float:
+        """The median over the repeats of ``case``'s cost per update above ``base``'s [us]."""
+        costs = sorted(1e6 * steps * (a.seconds / a.steps - b.seconds / b.steps)
+                       for a, b in zip(cases[case], cases[base], strict=True))
+        return costs[len(costs) // 2]
+
+    overhead = extra("full", "floor")
     return {
         **result,
         "controller_us_per_update": overhead,
         **parts,
         "loop_us_per_update": overhead - parts["perception_us_per_update"]
         - parts["field_drive_us_per_update"],
-        "recording_us_per_update": 1e6 * (recorded.seconds - full.seconds) / updates,
-        "recording_inline_us_per_update":
-            1e6 * (median["full_recording_inline"].seconds - full.seconds) / updates,
+        "recording_us_per_update": extra("full_recording", "full"),
+        "recording_inline_us_per_update": extra("full_recording_inline", "full"),
         "recording_us_per_topic": topics,
     }
 
