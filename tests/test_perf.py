@@ -10,12 +10,15 @@ from apf_mj.cli.main import main
 def test_perf_json_has_every_case_and_consistent_ratios(capsys):
     assert main(["perf", "--world", "gnron", "--duration", "2", "--repeats", "1", "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
-    for case in ("floor", "naive", "full", "full_recording", "full_recording_inline"):
+    for case in ("floor", "naive", "trajectory", "full", "full_recording",
+                 "full_recording_inline"):
         figures = result[case]
         assert figures["steps"] > 0 and figures["wall_time"] > 0
         assert figures["steps_per_second"] == figures["steps"] / figures["wall_time"]
     # The floor and the naive case step the same simulated time from the same state.
     assert result["floor"]["steps"] == result["naive"]["steps"] == 1000
+    # The run's own path replayed: as many steps as the run took.
+    assert result["trajectory"]["steps"] == result["full"]["steps"]
     expected = result["full"]["steps_per_second"] / result["floor"]["steps_per_second"]
     assert result["ratio_full_vs_floor"] == expected
     assert result["rays"] == 36 and result["obstacles"] == 3

@@ -1,15 +1,18 @@
 """``apf-mj perf``: how close a headless run comes to the cost of its physics.
 
-Five cases on the same compiled world and robot, each run several times, median kept:
+Six cases on the same compiled world and robot, each run several times, median kept:
 
 1. ``floor``: ``mj_step`` with sensors disabled except in the last step of each control period
    (one ray evaluation per controller update) and constant wheel commands: the least work that
    gives the controller its readings.
 2. ``naive``: ``mj_step`` with every sensor at every step, no controller.
-3. ``full``: the closed loop (perception, field, drive, scoring), no recording.
-4. ``full_recording``: the closed loop recording to MCAP, as a run does by default: the
+3. ``trajectory``: the floor of the run's own path: the wheel commands of one full run
+   replayed, the rays read once per update. Driving among obstacles costs more physics
+   (contacts, collision pairs) than the floor's circle in the open.
+4. ``full``: the closed loop (perception, field, drive, scoring), no recording.
+5. ``full_recording``: the closed loop recording to MCAP, as a run does by default: the
    messages built and written by a recording process (:mod:`apf_mj.record.background`).
-5. ``full_recording_inline``: the same, the messages built and written in the run's process
+6. ``full_recording_inline``: the same, the messages built and written in the run's process
    (as with a live view).
 
 A benchmark, not a test: its numbers depend on the machine.
@@ -85,6 +88,53 @@ def _physics(scenario: Scenario, duration: float, config: RunConfig, every: bool
         step_period(model, data, nstep, every)
     seconds = time.perf_counter() - started
     return CaseResult(seconds, updates * nstep, float(data.time))
+
+
+class _Commands:
+    """An observer that keeps the wheel commands of every update, as the actuators got them."""
+
+    def __init__(self) -> None:
+        self.commands: list[np.ndarray] = []
+
+    def on_start(self, scenario: Scenario, controller: object, config: RunConfig) -> None:
+        self.commands.clear()
+
+    def on_step(self, info: Any) -> None:
+        self.commands.append(np.array(info.data.ctrl))
+
+    def on_end(self, outcome: Outcome) -> None:
+        pass
+
+
+def _commands(scenario: Scenario, duration: float, config: RunConfig, method: str,
+              settings: Settings) -> tuple[np.ndarray, int]:
+    """The actuator commands of every update of one full run (updates, nu); its steps."""
+    kept = _Commands()
+    outcome = run(scenario, controller_for(scenario.robot, method, settings),
+                  _lasting(config, duration), [kept])
+    return np.array(kept.commands), round(outcome.sim_time / scenario.model.opt.timestep)
+
+
+def _trajectory(scenario: Scenario, commands: np.ndarray, steps: int, config: RunConfig
+                ) -> CaseResult:
+    """The physics of a run's own path: its commands replayed, the rays read once per update.
+
+    MuJoCo is deterministic, so the robot drives the same path as in the run, and this is what
+    that path's physics costs, contacts near obstacles included: the floor of that very run.
+    """
+    model = scenario.model
+    data = scenario.make_data()
+    nstep = config.steps_per_update(model.opt.timestep)
+    left = steps
+    started = time.perf_counter()
+    for command in commands:  # the run's periods; its last may be short, at the time limit
+        if left <= 0:
+            break
+        data.ctrl[:] = command
+        step_period(model, data, min(nstep, left))
+        left -= nstep
+    seconds = time.perf_counter() - started
+    return CaseResult(seconds, steps - max(left, 0), float(data.time))
 
 
 def _lasting(config: RunConfig, duration: float) -> RunConfig:
@@ -231,7 +281,7 @@ def _ratio(cases: dict[str, list[CaseResult]], case: str, base: str) -> float:
 def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
             method: str = "modified", settings: Settings | None = None,
             config: RunConfig | None = None) -> dict[str, Any]:
-    """Measure the five cases and their ratios.
+    """Measure the six cases and their ratios.
 
     Args:
         scenario: World and robot.
@@ -244,15 +294,17 @@ def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
     settings = settings or Settings()
     config = config or RunConfig()
     cases: dict[str, list[CaseResult]] = {k: [] for k in (
-        "floor", "naive", "full", "full_recording", "full_recording_inline")}
+        "floor", "naive", "trajectory", "full", "full_recording", "full_recording_inline")}
     with tempfile.TemporaryDirectory() as folder:
         # A short recorded loop first, so that no case pays for loading the compiled kernels
         # (0.2-1 s) or for starting the recording processes' server (0.5 s).
         _loop(scenario, 10 * config.control_period, config, method, settings,
               Path(folder) / "warm.mcap")
+        commands, steps = _commands(scenario, duration, config, method, settings)
         for i in range(repeats):
             cases["floor"].append(_physics(scenario, duration, config, every=False))
             cases["naive"].append(_physics(scenario, duration, config, every=True))
+            cases["trajectory"].append(_trajectory(scenario, commands, steps, config))
             cases["full"].append(_loop(scenario, duration, config, method, settings, None))
             cases["full_recording"].append(_loop(scenario, duration, config, method, settings,
                                                  Path(folder) / f"{i}.mcap"))
@@ -273,6 +325,8 @@ def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
         "mujoco_version": mujoco.__version__,
         **{name: case.to_dict() for name, case in median.items()},
         "ratio_full_vs_floor": _ratio(cases, "full", "floor"),
+        "ratio_trajectory_vs_floor": _ratio(cases, "trajectory", "floor"),
+        "ratio_full_vs_trajectory": _ratio(cases, "full", "trajectory"),
         "ratio_full_recording_vs_floor": _ratio(cases, "full_recording", "floor"),
         "ratio_full_recording_inline_vs_floor": _ratio(cases, "full_recording_inline", "floor"),
         "ratio_full_vs_naive": _ratio(cases, "full", "naive"),
@@ -281,11 +335,11 @@ def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
     with tempfile.TemporaryDirectory() as folder:
         topics = _recording_breakdown(scenario, duration, config, method, settings,
                                       Path(folder) / "topics.mcap")
-    steps = config.steps_per_update(scenario.model.opt.timestep)
+    per_update = config.steps_per_update(scenario.model.opt.timestep)
 
     def extra(case: str, base: str) -> float:
         """The median over the repeats of ``case``'s cost per update above ``base``'s [us]."""
-        costs = sorted(1e6 * steps * (a.seconds / a.steps - b.seconds / b.steps)
+        costs = sorted(1e6 * per_update * (a.seconds / a.steps - b.seconds / b.steps)
                        for a, b in zip(cases[case], cases[base], strict=True))
         return costs[len(costs) // 2]
 
@@ -296,6 +350,7 @@ def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
         **parts,
         "loop_us_per_update": overhead - parts["perception_us_per_update"]
         - parts["field_drive_us_per_update"],
+        "trajectory_us_per_update": extra("trajectory", "floor"),
         "recording_us_per_update": extra("full_recording", "full"),
         "recording_inline_us_per_update": extra("full_recording_inline", "full"),
         "recording_us_per_topic": topics,

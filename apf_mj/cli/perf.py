@@ -103,6 +103,7 @@ def _measure(args: argparse.Namespace, world: Path, robot: Path, settings: Setti
     print(f"{result['world']}: {result['obstacles']} obstacles, {result['rays']} rays, "
           f"{args.method}, {args.duration:g} s simulated x {args.repeats} (median)")
     names = {"floor": "physics floor", "naive": "naive (sensors every step)",
+             "trajectory": "  floor on the run's own path",
              "full": "full loop", "full_recording": "full loop + recording",
              "full_recording_inline": "  recorded in the run's process"}
     for key, label in names.items():
@@ -112,11 +113,14 @@ def _measure(args: argparse.Namespace, world: Path, robot: Path, settings: Setti
     print(f"  full / floor {result['ratio_full_vs_floor']:.2f}, full + recording / floor "
           f"{result['ratio_full_recording_vs_floor']:.2f} (in the run's process "
           f"{result['ratio_full_recording_inline_vs_floor']:.2f}), full / naive "
-          f"{result['ratio_full_vs_naive']:.2f}")
+          f"{result['ratio_full_vs_naive']:.2f}; full / the floor on its own path "
+          f"{result['ratio_full_vs_trajectory']:.2f}")
     print(f"  per controller update, above the floor: {result['controller_us_per_update']:.0f} us"
           f" = perception {result['perception_us_per_update']:.0f} + field and drive "
           f"{result['field_drive_us_per_update']:.0f} + the rest of the loop "
-          f"{result['loop_us_per_update']:.0f}; recording {result['recording_us_per_update']:.0f}"
+          f"{result['loop_us_per_update']:.0f} (of which the physics of its path "
+          f"{result['trajectory_us_per_update']:.0f}); recording "
+          f"{result['recording_us_per_update']:.0f}"
           f" us more with a recording process, {result['recording_inline_us_per_update']:.0f} us"
           " in the run's process")
     topics = ", ".join(f"{topic} {us:.0f}"
