@@ -118,8 +118,8 @@ def _measure(args: argparse.Namespace, world: Path, robot: Path, settings: Setti
     print(f"  per controller update, above the floor: {result['controller_us_per_update']:.0f} us"
           f" = perception {result['perception_us_per_update']:.0f} + field and drive "
           f"{result['field_drive_us_per_update']:.0f} + the rest of the loop "
-          f"{result['loop_us_per_update']:.0f} (of which the physics of its path "
-          f"{result['trajectory_us_per_update']:.0f}); recording "
+          f"{result['loop_us_per_update']:.0f} (the physics of the run's own path: "
+          f"{result['trajectory_us_per_update']:+.0f} against the floor's); recording "
           f"{result['recording_us_per_update']:.0f}"
           f" us more with a recording process, {result['recording_inline_us_per_update']:.0f} us"
           " in the run's process")
