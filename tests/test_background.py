@@ -194,3 +194,41 @@ def test_a_recording_process_that_dies_fails_the_recording_not_the_run(tmp_path)
     assert len(lines) == 1 and "recording process ended" in lines[0], err
     assert "run.mcap.partial" in lines[0] and not out.exists()
     assert len(salvage(tmp_path / "run.mcap.partial").messages) > 0
+
+
+CRASH = '''
+import sys
+from pathlib import Path
+from apf_mj.model.resources import builtin_worlds, default_robot
+from apf_mj.model.world import load_scenario
+from apf_mj.nav.methods import controller_for
+from apf_mj.record.observers import run_observers
+from apf_mj.sim.loop import RunConfig, run
+
+class Boom:
+    def on_start(self, *args): pass
+    def on_step(self, info):
+        if info.iteration == 300:
+            raise RuntimeError("boom")
+    def on_end(self, outcome): pass
+
+if __name__ == "__main__":
+    scenario = load_scenario(builtin_worlds()["clutter"], default_robot())
+    opened = run_observers(Path(sys.argv[1]), background=True)
+    run(scenario, controller_for(scenario.robot, "modified"), RunConfig(time_limit=20),
+        [*opened.observers, Boom()])
+'''
+
+
+def test_a_run_that_fails_leaves_its_recording_finished_and_no_process_waiting(tmp_path):
+    script = tmp_path / "crash.py"
+    script.write_text(CRASH)
+    out = tmp_path / "run.mcap"
+    result = subprocess.run([sys.executable, str(script), str(out)], capture_output=True,
+                            text=True, env=ENV, timeout=120)
+    assert result.returncode == 1 and "RuntimeError: boom" in result.stderr
+    partial = tmp_path / "run.mcap.partial"
+    assert not out.exists() and partial.exists()
+    assert read_info(partial).complete
+    scans = sum(topic == "/scan" for topic, _, _ in _messages(partial))
+    assert 275 <= scans <= 301  # every batch sent before the error

@@ -218,9 +218,9 @@ class _Threads:
         return here, _Threads._Kept(there)
 
     class Process(threading.Thread):
-        def __init__(self, target, args, name, daemon):
+        def __init__(self, target, args, name):
             super().__init__(target=background.record, args=(args[0].connection, *args[1:]),
-                             name=name, daemon=daemon)
+                             name=name, daemon=True)
 
         def kill(self):  # pragma: no cover - the thread ends with its pipe
             pass

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import multiprocessing
 import signal
+import weakref
 from collections.abc import Sequence
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -93,10 +94,14 @@ class BackgroundRecording:
         here, there = context.Pipe()
         self._process = context.Process(
             target=_serve, args=(there, str(self.partial), str(self.path), self.label),
-            name="apf-mj recording", daemon=True)
+            name="apf-mj recording")
         self._process.start()
         there.close()
         self._pipe: Connection = here
+        # Should the run's process end without ending the run (an error), its pipe closes at
+        # exit, before multiprocessing waits for the recording process, which then finishes
+        # the file as it is and ends (a daemon would be sent SIGTERM, which it ignores).
+        weakref.finalize(self, here.close)
         if not here.poll(START_TIMEOUT):
             self._stop_process()
             raise InputError(f"{self.label} {self.path}: the recording process did not start")
