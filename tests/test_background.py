@@ -232,3 +232,31 @@ def test_a_run_that_fails_leaves_its_recording_finished_and_no_process_waiting(t
     assert read_info(partial).complete
     scans = sum(topic == "/scan" for topic, _, _ in _messages(partial))
     assert 275 <= scans <= 301  # every batch sent before the error
+
+
+class _NoProcesses:
+    """A start method that cannot start a process (a user at the limit of processes)."""
+
+    Pipe = staticmethod(__import__("multiprocessing").Pipe)
+
+    class Process:
+        def __init__(self, target, args, name):
+            pass
+
+        def start(self):
+            raise OSError(11, "Resource temporarily unavailable")
+
+
+def test_without_a_recording_process_the_run_records_in_its_own(tmp_path, monkeypatch):
+    from apf_mj.record import background
+    from apf_mj.record.writer import McapRecording
+
+    monkeypatch.setattr(background, "_context", _NoProcesses)
+    path = tmp_path / "run.mcap"
+    opened = run_observers(path, background=True)
+    assert any(isinstance(o, McapRecording) for o in opened.observers)
+    scenario = load_scenario(builtin_worlds()["gnron"], robot_path("diffbot"))
+    outcome = run(scenario, controller_for(scenario.robot, "modified"), RunConfig(time_limit=2),
+                  opened.observers)
+    assert opened.failure is None and read_info(path).complete
+    assert sum(topic == "/scan" for topic, _, _ in _messages(path)) == outcome.iterations

@@ -61,6 +61,10 @@ def _context() -> Any:
     return context
 
 
+class NoRecordingProcess(InputError):
+    """No recording process could be started; the file itself may be fine."""
+
+
 class BackgroundRecording:
     """A run observer that records to an MCAP file from a process of its own.
 
@@ -76,6 +80,7 @@ class BackgroundRecording:
         Raises:
             InputError: As :class:`~apf_mj.record.writer.McapRecording`: the file must not or
                 cannot be written.
+            NoRecordingProcess: No process could be started (the partial file is removed).
         """
         self.path = Path(path)
         self.label = label
@@ -90,12 +95,16 @@ class BackgroundRecording:
             raise
 
     def _start(self) -> None:
-        context = _context()
-        here, there = context.Pipe()
-        self._process = context.Process(
-            target=_serve, args=(there, str(self.partial), str(self.path), self.label),
-            name="apf-mj recording")
-        self._process.start()
+        try:
+            context = _context()
+            here, there = context.Pipe()
+            self._process = context.Process(
+                target=_serve, args=(there, str(self.partial), str(self.path), self.label),
+                name="apf-mj recording")
+            self._process.start()
+        except OSError as exc:  # no process to be had: too many, no room for the server's socket
+            raise NoRecordingProcess(f"{self.label} {self.path}: no recording process "
+                                     f"({exc.strerror or exc})") from None
         there.close()
         self._pipe: Connection = here
         # Should the run's process end without ending the run (an error), its pipe closes at
@@ -104,14 +113,15 @@ class BackgroundRecording:
         weakref.finalize(self, here.close)
         if not here.poll(START_TIMEOUT):
             self._stop_process()
-            raise InputError(f"{self.label} {self.path}: the recording process did not start")
+            raise NoRecordingProcess(f"{self.label} {self.path}: the recording process did "
+                                     "not start")
         try:
             answer = here.recv()
         except EOFError:
             self._stop_process()
-            raise InputError(f"{self.label} {self.path}: the recording process ended at its "
-                             "start") from None
-        if answer is not None:
+            raise NoRecordingProcess(f"{self.label} {self.path}: the recording process ended "
+                                     "at its start") from None
+        if answer is not None:  # the file cannot be written
             self._stop_process()
             raise InputError(answer)
 

@@ -75,10 +75,13 @@ def run_observers(record: Path | None = None, live: LiveOptions | None = None,
     if record is None and live is None:
         return RunObservers()
     if record is not None and live is None and background:
-        from apf_mj.record.background import BackgroundRecording
+        from apf_mj.record.background import BackgroundRecording, NoRecordingProcess
 
-        recording = BackgroundRecording(record, label, overwrite, inputs)
-        return RunObservers([recording], recording.path)
+        try:
+            recording = BackgroundRecording(record, label, overwrite, inputs)
+            return RunObservers([recording], recording.path)
+        except NoRecordingProcess:
+            pass  # written in the run's process, then: the same file, only slower
     import foxglove
 
     from apf_mj.record.topics import Publisher
