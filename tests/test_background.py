@@ -136,7 +136,13 @@ def test_a_killed_run_leaves_a_whole_partial_file_finished_by_its_recording_proc
     info = read_info(partial)
     assert info.complete  # summary and index: the recording process closed it
     assert "outcome" not in _metadata(partial) and "scenario" in _metadata(partial)
-    assert len(salvage(partial).messages) > 1000
+    # Every update that reached the recording process is in the file whole, all its topics.
+    counts = {}
+    for topic, _, _ in _messages(partial):
+        counts[topic] = counts.get(topic, 0) + 1
+    assert counts["/scan"] > 100
+    assert counts["/scan"] == counts["/tf"] == counts["/apf/state"] == counts["/wheels"]
+    assert len(salvage(partial).messages) == sum(counts.values())
 
 
 @PROC
