@@ -247,7 +247,7 @@ class _NoProcesses:
 
     class Process:
         def __init__(self, target, args, name):
-            pass
+            self.pid = None
 
         def start(self):
             raise OSError(11, "Resource temporarily unavailable")
@@ -266,3 +266,36 @@ def test_without_a_recording_process_the_run_records_in_its_own(tmp_path, monkey
                   opened.observers)
     assert opened.failure is None and read_info(path).complete
     assert sum(topic == "/scan" for topic, _, _ in _messages(path)) == outcome.iterations
+
+
+@PROC
+def test_no_one_takes_over_a_file_its_recording_process_still_writes(tmp_path):
+    out = tmp_path / "run.mcap"
+    partial = tmp_path / "run.mcap.partial"
+    world = tmp_path / "far.xml"
+    world.write_text(FAR)
+    # No pipes to the run: the recording process would hold them open while it is stopped.
+    process = subprocess.Popen(
+        [sys.executable, "-m", "apf_mj", "run", "--world", str(world), "--time-limit", "3000",
+         "--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV)
+    recording: list[int] = []
+    try:
+        _wait_for(lambda: _recording_started(partial), what="the recording")
+        recording = _children(_children([process.pid]))
+        assert recording
+        for pid in recording:  # a recording process that lags behind its run
+            os.kill(pid, signal.SIGSTOP)
+        process.send_signal(signal.SIGKILL)
+        process.wait(timeout=30)
+        again = subprocess.run(
+            [sys.executable, "-m", "apf_mj", "run", "--world", "empty", "--time-limit", "1",
+             "--out", str(out), "--force"], capture_output=True, text=True, env=ENV, timeout=120)
+        assert again.returncode == 2, again.stderr
+        assert "another process is writing it now" in again.stderr
+    finally:
+        for pid in recording:
+            os.kill(pid, signal.SIGCONT)
+        if process.poll() is None:
+            process.kill()
+    _wait_for(lambda: not set(recording) & set(_parents()), what="the recording process to end")
+    assert not out.exists() and read_info(partial).complete

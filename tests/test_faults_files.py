@@ -221,6 +221,7 @@ class _Threads:
         def __init__(self, target, args, name):
             super().__init__(target=background.record, args=(args[0].connection, *args[1:]),
                              name=name, daemon=True)
+            self.pid = os.getpid()
 
         def kill(self):  # pragma: no cover - the thread ends with its pipe
             pass

@@ -152,15 +152,18 @@ def execute(args: argparse.Namespace) -> int:
         from apf_mj.record.viewer import MujocoViewer
 
         viewer = MujocoViewer()  # no display: an error now, before any file is opened
-    opened = _observers(args, scenario.name, (world, robot))
-    if cameras is not None:
-        from apf_mj.record.camera import CameraRecorder
-
-        context = next((o.context for o in opened.observers if hasattr(o, "context")), None)
-        opened.observers.append(CameraRecorder(cameras, context if args.camera else None, video))
-    if viewer is not None:
-        opened.observers.append(viewer)
+    # From the moment the recording is opened, a signal ends the run (at its first update)
+    # instead of interrupting it: the file is finished whole, never left half-opened.
     with common.signals_end_the_run() as stop:
+        opened = _observers(args, scenario.name, (world, robot))
+        if cameras is not None:
+            from apf_mj.record.camera import CameraRecorder
+
+            context = next((o.context for o in opened.observers if hasattr(o, "context")), None)
+            opened.observers.append(CameraRecorder(cameras, context if args.camera else None,
+                                                   video))
+        if viewer is not None:
+            opened.observers.append(viewer)
         for observer in opened.observers:
             if hasattr(observer, "stop_when"):
                 observer.stop_when = stop  # the live pacing stops waiting on a signal

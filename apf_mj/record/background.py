@@ -25,9 +25,12 @@ it into place once the recording process has finished it. How a recording ends:
 from __future__ import annotations
 
 import multiprocessing
+import os
 import signal
+import threading
 import weakref
 from collections.abc import Sequence
+from multiprocessing import reduction
 from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
@@ -44,6 +47,8 @@ BATCH = 25
 """Updates sent to the recording process at a time (half a second at 50 Hz)."""
 START_TIMEOUT = 60.0
 """Longest wait for the recording process to open the file [s] (it imports the SDK first)."""
+END_TIMEOUT = 120.0
+"""Longest wait for the recording process to finish the file once the run has ended [s]."""
 
 
 def _context() -> Any:
@@ -88,9 +93,12 @@ class BackgroundRecording:
         self.partial = self._output.partial
         self._failure: str | None = None
         self._done = False
+        self._process: Any = None
         try:
             self._start()
         except BaseException:
+            # Interrupted or refused: the recording process must be gone before its file is.
+            self._kill()
             self._output.discard()
             raise
 
@@ -98,32 +106,59 @@ class BackgroundRecording:
         try:
             context = _context()
             here, there = context.Pipe()
+            self._pipe: Connection = here
             self._process = context.Process(
                 target=_serve, args=(there, str(self.partial), str(self.path), self.label),
                 name="apf-mj recording")
-            self._process.start()
-        except OSError as exc:  # no process to be had: too many, no room for the server's socket
+            # The fork server inherits an ignored SIGINT, so a Ctrl-C to the process group
+            # while it imports does not break it (it ignores SIGINT itself once it serves).
+            # A Ctrl-C in that moment (the first recording of a process: half a second) is
+            # lost; the next one ends the run.
+            main = threading.current_thread() is threading.main_thread()
+            previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+            try:
+                self._process.start()
+            finally:
+                if main:
+                    signal.signal(signal.SIGINT, previous)
+        except (OSError, EOFError, AssertionError) as exc:
+            # No process to be had (too many processes or open files, no room for the fork
+            # server's socket, a fork server that failed at its start).
             raise NoRecordingProcess(f"{self.label} {self.path}: no recording process "
-                                     f"({exc.strerror or exc})") from None
+                                     f"({getattr(exc, 'strerror', None) or exc})") from None
         there.close()
-        self._pipe: Connection = here
         # Should the run's process end without ending the run (an error), its pipe closes at
         # exit, before multiprocessing waits for the recording process, which then finishes
         # the file as it is and ends (a daemon would be sent SIGTERM, which it ignores).
         weakref.finalize(self, here.close)
+        # The recording process shares the partial file's lock: while it writes, no other
+        # writer takes the file over, even once the run's process is gone.
+        try:
+            reduction.send_handle(here, self._output.fd, self._process.pid)
+        except OSError as exc:
+            raise NoRecordingProcess(f"{self.label} {self.path}: no recording process "
+                                     f"({exc.strerror or exc})") from None
         if not here.poll(START_TIMEOUT):
-            self._stop_process()
             raise NoRecordingProcess(f"{self.label} {self.path}: the recording process did "
                                      "not start")
         try:
             answer = here.recv()
-        except EOFError:
-            self._stop_process()
+        except (EOFError, OSError):
             raise NoRecordingProcess(f"{self.label} {self.path}: the recording process ended "
                                      "at its start") from None
         if answer is not None:  # the file cannot be written
-            self._stop_process()
             raise InputError(answer)
+
+    def _kill(self) -> None:
+        """End the recording process at once, if there is one."""
+        if self._process is None or self._process.pid is None:
+            return
+        pipe = getattr(self, "_pipe", None)
+        if pipe is not None:
+            pipe.close()
+        if self._process.is_alive():
+            self._process.kill()
+        self._process.join()
 
     def _stop_process(self) -> None:
         self._pipe.close()
@@ -186,11 +221,14 @@ class BackgroundRecording:
         answer: str | None = None
         if self._failure is None:
             try:
+                if not self._pipe.poll(END_TIMEOUT):
+                    self._kill()
+                    raise OSError("no answer")
                 answer = self._pipe.recv()
             except (EOFError, OSError):
                 self._failure = (f"{self.label} {self.path}: the recording process ended "
-                                 f"before the file was finished; what was written is in "
-                                 f"{self.partial}")
+                                 f"or stopped before the file was finished; what was written "
+                                 f"is in {self.partial}")
         self._stop_process()
         from apf_mj.record.writer import commit
 
@@ -207,9 +245,23 @@ def _serve(pipe: Connection, partial: str, target: str, label: str) -> None:
 def record(pipe: Connection, partial: str, target: str, label: str) -> None:
     """Open ``partial``, then write what ``pipe`` brings until the run's end.
 
-    Answers once when the file is open (None, or why it cannot be), and once when the run's end
-    has been written (None, or why writing failed).
+    The pipe first brings the descriptor of the partial file that holds its lock, kept open
+    until the file is finished. Answers once when the file is open (None, or why it cannot
+    be), and once when the run's end has been written (None, or why writing failed).
     """
+    try:
+        lock = reduction.recv_handle(pipe)  # the partial file's, shared with the run's process
+    except (EOFError, OSError):
+        return  # the run's process is gone already
+    try:
+        _record(pipe, partial, target, label)
+    except (BrokenPipeError, ConnectionResetError):
+        pass  # the run's process is gone: what was written stays in the partial file
+    finally:
+        os.close(lock)
+
+
+def _record(pipe: Connection, partial: str, target: str, label: str) -> None:
     import foxglove
 
     from apf_mj.record.topics import Publisher
