@@ -98,7 +98,7 @@ class BackgroundRecording:
             self._start()
         except BaseException:
             # Interrupted or refused: the recording process must be gone before its file is.
-            self._kill()
+            self._stop_process(grace=0.0)
             self._output.discard()
             raise
 
@@ -149,20 +149,14 @@ class BackgroundRecording:
         if answer is not None:  # the file cannot be written
             raise InputError(answer)
 
-    def _kill(self) -> None:
-        """End the recording process at once, if there is one."""
+    def _stop_process(self, grace: float = 5.0) -> None:
+        """Close the pipe and wait ``grace`` [s] for the recording process to end; then kill it."""
         if self._process is None or self._process.pid is None:
-            return
+            return  # none was started
         pipe = getattr(self, "_pipe", None)
         if pipe is not None:
             pipe.close()
-        if self._process.is_alive():
-            self._process.kill()
-        self._process.join()
-
-    def _stop_process(self) -> None:
-        self._pipe.close()
-        self._process.join(5.0)
+        self._process.join(grace)
         if self._process.is_alive():
             self._process.kill()
             self._process.join()
@@ -219,17 +213,18 @@ class BackgroundRecording:
         self._flush()
         self._send(("end", outcome))
         answer: str | None = None
+        finished = False
         if self._failure is None:
             try:
-                if not self._pipe.poll(END_TIMEOUT):
-                    self._kill()
-                    raise OSError("no answer")
-                answer = self._pipe.recv()
+                finished = self._pipe.poll(END_TIMEOUT)
+                answer = self._pipe.recv() if finished else None
             except (EOFError, OSError):
+                finished = False
+            if not finished:
                 self._failure = (f"{self.label} {self.path}: the recording process ended "
                                  f"or stopped before the file was finished; what was written "
                                  f"is in {self.partial}")
-        self._stop_process()
+        self._stop_process(grace=5.0 if finished else 0.0)
         from apf_mj.record.writer import commit
 
         self._failure = commit(self._output, self._failure or answer)

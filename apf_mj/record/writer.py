@@ -156,12 +156,11 @@ class McapFile:
             self._flush_due += FLUSH_PERIOD
             self._guard(self._writer.flush)
 
-    def close(self) -> bool:
-        """Finish the file (summary, indexes, footer); whether it is whole."""
+    def close(self) -> None:
+        """Finish the file (summary, indexes, footer); :attr:`failure` says if it is whole."""
         if not self.closed:
             self._guard(self._writer.close)
             self.closed = True
-        return self.failure is None
 
 
 class McapRecording:
