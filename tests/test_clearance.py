@@ -123,15 +123,15 @@ def test_a_robot_started_against_a_box_has_touched_it_either_way(tmp_path):
       <geom name="crate" type="box" size="0.2 0.2 0.2" pos="0.6 0 0.2"/></worldbody></mujoco>""")
     scenario = load_scenario(path, default_robot())
     episode = Episode(scenario, RunConfig())
-    assert episode._touched() is None
+    assert episode.touched() is None
     episode.command([10.0, 10.0], "field")
     for _ in range(500):  # full ahead into the crate
         mujoco.mj_step(scenario.model, episode.data)
         if episode._contacts.hit(episode.data):
             break
-    assert episode._touched() == "crate"
+    assert episode.touched() == "crate"
     with compiled.numpy_only():
-        assert episode._touched() == "crate"
+        assert episode.touched() == "crate"
 
 
 @pytest.mark.parametrize("numpy_only", [False, True])

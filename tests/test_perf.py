@@ -22,13 +22,28 @@ def test_perf_json_has_every_case_and_consistent_ratios(capsys):
     expected = result["full"]["steps_per_second"] / result["floor"]["steps_per_second"]
     assert result["ratio_full_vs_floor"] == expected
     assert result["rays"] == 36 and result["obstacles"] == 3
-    parts = ("perception_us_per_update", "field_drive_us_per_update", "loop_us_per_update")
-    assert sum(result[p] for p in parts) == pytest.approx(result["controller_us_per_update"])
-    assert result["perception_us_per_update"] > 0 and result["field_drive_us_per_update"] > 0
+    # A plain field controller's update is fused: its parts are the compiled call, the exact
+    # clearance and the contacts, and with the rest of the loop they make up the whole.
+    parts = result["update_parts_us"]
+    assert result["fused"] is True
+    assert set(parts) == {"fused update", "exact clearance", "contacts"}
+    assert all(us > 0 for us in parts.values())
+    assert sum(parts.values()) + result["loop_us_per_update"] == pytest.approx(
+        result["controller_us_per_update"])
     # The recording's cost, topic by topic: every topic written each update took some time.
     topics = result["recording_us_per_topic"]
     assert {"/tf", "/robot/pose", "/scan", "/apf/forces", "/apf/state and /wheels"} < set(topics)
     assert all(topics[t] > 0 for t in ("/tf", "/robot/pose", "/scan", "/apf/forces"))
+
+
+def test_perf_breaks_an_escape_update_into_perception_and_controller(capsys):
+    assert main(["perf", "--world", "gnron", "--method", "escape", "--duration", "1",
+                 "--repeats", "1", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    parts = result["update_parts_us"]
+    assert result["fused"] is False and set(parts) == {"perception", "field and drive"}
+    assert all(us > 0 for us in parts.values())
+    assert result["update_forces_us"] > 0  # the escape's own part of the update
 
 
 def test_perf_batch_compares_throughput_and_checks_the_outcomes(capsys):

@@ -9,7 +9,8 @@ Six cases on the same compiled world and robot, each run several times, median k
 3. ``trajectory``: the floor of the run's own path: the wheel commands of one full run
    replayed, the rays read once per update. Driving among obstacles costs more physics
    (contacts, collision pairs) than the floor's circle in the open.
-4. ``full``: the closed loop (perception, field, drive, scoring), no recording.
+4. ``full``: the closed loop (perception, field, drive, scoring), no recording; for a plain
+   field controller, its update fused into one compiled call (:mod:`apf_mj.sim.fused`).
 5. ``full_recording``: the closed loop recording to MCAP, as a run does by default: the
    messages built and written by a recording process (:mod:`apf_mj.record.background`).
 6. ``full_recording_inline``: the same, the messages built and written in the run's process
@@ -38,10 +39,13 @@ import numpy as np
 
 from apf_mj.errors import InputError
 from apf_mj.model.world import Scenario, load_scenario
+from apf_mj.nav import compiled
 from apf_mj.nav import controller as controller_module
+from apf_mj.nav.controller import Controller
 from apf_mj.nav.methods import Settings, controller_for
-from apf_mj.sim.loop import Outcome, RunConfig, make_perception, run, step_period
-from apf_mj.sim.sensing import Clearance
+from apf_mj.sim.fused import fusable
+from apf_mj.sim.loop import Episode, Outcome, RunConfig, make_perception, run, step_period
+from apf_mj.sim.sensing import Clearance, Perception
 
 
 @dataclass(frozen=True)
@@ -201,17 +205,22 @@ class _TimedFunction:
 
 
 def _breakdown(scenario: Scenario, duration: float, config: RunConfig, method: str,
-               settings: Settings) -> dict[str, float]:
-    """Perception and controller (field + drive) time per update [us], from one timed run.
+               settings: Settings) -> dict[str, Any]:
+    """The parts of an update [us], from one timed run, under ``update_parts_us``.
 
-    The controller's time is also split: ``update_grow_us``, ``update_forces_us``,
-    ``update_twists_us``, ``update_safe_twists_us`` and ``update_rest_us`` (see
-    :data:`_UPDATE_PARTS` for what the compiled calls put where).
+    A run whose update is fused (:mod:`apf_mj.sim.fused`): the fused call (perception, field,
+    drive and the loop's arithmetic), the exact clearance and the contact check. Any other:
+    perception and the controller (field + drive), the controller's time also split into
+    ``update_grow_us``, ``update_forces_us``, ``update_twists_us``, ``update_safe_twists_us``
+    and ``update_rest_us`` (see :data:`_UPDATE_PARTS` for what the compiled calls put where).
     """
     robot = scenario.robot
     controller = controller_for(robot, method, settings)
-    probe = Clearance(scenario)
-    sensing = _Timed(make_perception(scenario, config, probe, controller.reach), "sense")
+    perception = make_perception(scenario, config, Clearance(scenario), controller.reach)
+    if fusable(controller, perception):
+        return {"fused": True, "update_parts_us": _fused_breakdown(
+            scenario, _lasting(config, duration), controller, perception)}
+    sensing = _Timed(perception, "sense")
     steering = _Timed(controller, "update")
     parts = {name: _TimedFunction(getattr(controller_module, name)) for name in _UPDATE_PARTS}
     parts["forces"] = _TimedFunction(controller._forces)
@@ -227,9 +236,41 @@ def _breakdown(scenario: Scenario, duration: float, config: RunConfig, method: s
     updates = max(steering.calls, 1)
     update = 1e6 * steering.seconds / updates
     split = {f"update_{name}_us": 1e6 * part.seconds / updates for name, part in parts.items()}
-    return {"perception_us_per_update": 1e6 * sensing.seconds / sensing.calls,
-            "field_drive_us_per_update": update, **split,
-            "update_rest_us": update - sum(split.values())}
+    return {"fused": False, "update_parts_us": {
+        "perception": 1e6 * sensing.seconds / sensing.calls, "field and drive": update},
+        **split, "update_rest_us": update - sum(split.values())}
+
+
+def _fused_breakdown(scenario: Scenario, config: RunConfig, controller: Controller,
+                     perception: Perception) -> dict[str, float]:
+    """A fused run's parts per update [us]: its compiled call, exact clearance, contacts."""
+    timed = {"fused update": (compiled, "field_tick"),
+             "exact clearance": (Clearance, "nearest_in_order"),
+             "contacts": (Episode, "touched")}
+    seconds = dict.fromkeys(timed, 0.0)
+    originals = {part: getattr(owner, name) for part, (owner, name) in timed.items()}
+
+    def timing(part: str) -> Callable[..., Any]:
+        function = originals[part]
+
+        def timed_call(*args: Any) -> Any:  # a plain function: as a class's, it binds self
+            started = time.perf_counter()
+            try:
+                return function(*args)
+            finally:
+                seconds[part] += time.perf_counter() - started
+
+        return timed_call
+
+    try:
+        for part, (owner, name) in timed.items():
+            setattr(owner, name, timing(part))
+        outcome = run(scenario, controller, config, perception=perception)
+    finally:
+        for part, (owner, name) in timed.items():
+            setattr(owner, name, originals[part])
+    updates = max(outcome.iterations, 1)
+    return {part: 1e6 * spent / updates for part, spent in seconds.items()}
 
 
 _TOPIC_PARTS = {"/tf": "_publish_tf", "/robot/pose": "_publish_pose", "/scan": "_publish_scan",
@@ -348,8 +389,7 @@ def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
         **result,
         "controller_us_per_update": overhead,
         **parts,
-        "loop_us_per_update": overhead - parts["perception_us_per_update"]
-        - parts["field_drive_us_per_update"],
+        "loop_us_per_update": overhead - sum(parts["update_parts_us"].values()),
         "trajectory_us_per_update": extra("trajectory", "floor"),
         "recording_us_per_update": extra("full_recording", "full"),
         "recording_inline_us_per_update": extra("full_recording_inline", "full"),

@@ -115,9 +115,9 @@ def _measure(args: argparse.Namespace, world: Path, robot: Path, settings: Setti
           f"{result['ratio_full_recording_inline_vs_floor']:.2f}), full / naive "
           f"{result['ratio_full_vs_naive']:.2f}; full / the floor on its own path "
           f"{result['ratio_full_vs_trajectory']:.2f}")
+    parts = "".join(f"{part} {us:.0f} + " for part, us in result["update_parts_us"].items())
     print(f"  per controller update, above the floor: {result['controller_us_per_update']:.0f} us"
-          f" = perception {result['perception_us_per_update']:.0f} + field and drive "
-          f"{result['field_drive_us_per_update']:.0f} + the rest of the loop "
+          f" = {parts}the rest of the loop "
           f"{result['loop_us_per_update']:.0f} (the physics of the run's own path: "
           f"{result['trajectory_us_per_update']:+.0f} against the floor's); recording "
           f"{result['recording_us_per_update']:.0f}"

@@ -286,7 +286,7 @@ class Episode:
         config, data = self.config, self.data
         if distance <= config.goal_tolerance:
             return self.end(Status.REACHED)
-        hit = self._touched()
+        hit = self.touched()
         if hit is not None:
             return self.end(Status.COLLISION, f"touched {hit}")
         no_progress = self._progress.update(data.time, distance)
@@ -329,13 +329,13 @@ class Episode:
                 mujoco.mj_step(model, data, 1)
             finally:
                 model.opt.disableflags = flags
-            hit = self._touched()
+            hit = self.touched()
             if hit is not None:
                 return self.end(Status.COLLISION, f"touched {hit} at t={data.time:.3f} s, "
                                                   "between controller updates")
         return False
 
-    def _touched(self) -> str | None:
+    def touched(self) -> str | None:
         """Name of an obstacle the robot touches now, else None."""
         data = self.data
         if not compiled.enabled() or data.ncon == 0:
@@ -628,11 +628,15 @@ def run(
         The outcome. ``stop`` or a Ctrl-C (``KeyboardInterrupt``) ends the run as
         ``interrupted``, and the observers still see the end.
     """
+    from apf_mj.sim.fused import fusable, run_fused  # it builds on this module
+
     episode = Episode(scenario, config)
     if perception is None:
         perception = make_perception(scenario, config, episode.clearance, controller.reach)
     controller.reset()
     for observer in observers:
         observer.on_start(scenario, controller, config)
+    if inbox is None and fusable(controller, perception):
+        return run_fused(episode, controller, perception, observers, stop)  # type: ignore[arg-type]
     drivers = ControllerDrivers([episode], [controller], [perception], [inbox])
     return step_runs([episode], drivers, [controller.method], [list(observers)], stop)[0]

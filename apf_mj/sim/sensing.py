@@ -260,6 +260,24 @@ class Clearance:
         if len(self._geoms) == 0:
             return limit
         order, lower = self._order(data)
+        return self.nearest_in_order(data, order, lower, limit)
+
+    @property
+    def shapes(self) -> ObstacleBounds:
+        """The obstacles' bounds, as :func:`distance_lower_bounds` takes them."""
+        return self._shapes
+
+    @property
+    def reach(self) -> float:
+        """How far the footprint reaches from its centre [m]."""
+        return self._reach
+
+    def nearest_in_order(self, data: mujoco.MjData, order: np.ndarray, lower: np.ndarray,
+                         limit: float = np.inf) -> float:
+        """:meth:`nearest`, given the obstacles' lower bounds [m] and the order they sort in.
+
+        For a caller that computed them itself (:func:`~apf_mj.nav.compiled.field_tick`).
+        """
         model, footprint, geoms, fromto = self._model, self._footprint, self._ids, self._fromto
         best = limit
         for i in order:  # a few steps: the loop ends at the first bound past the nearest

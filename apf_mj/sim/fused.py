@@ -1,0 +1,138 @@
+"""One run of a plain field controller, its whole update in one compiled call.
+
+:func:`apf_mj.sim.loop.step_runs` is the loop of every run; for one run that a plain field
+controller (``classic`` or ``modified``, nothing overridden) drives through its rangefinders,
+:func:`run_fused` is the same loop with the update's NumPy-sized pieces (the divergence check,
+the pose and path, the clearance's bounds, the scan and its obstacles, the field and drive, the
+judge's checks) fused into one call of :func:`~apf_mj.nav.compiled.field_tick`. What needs
+MuJoCo (the exact clearance, the contacts, the physics) and what needs Python (observers, the
+stop request, the ends' details) stays here, in the generic loop's order, so a run is the same,
+to the last bit of every outcome, whichever loop steps it (``tests/test_fused.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from apf_mj.nav import compiled
+from apf_mj.nav.controller import Command, Controller
+from apf_mj.nav.drive import Twist, WheelSpeeds
+from apf_mj.nav.fields import MIN_RHO, Field
+from apf_mj.nav.perception import GROW_FLOOR, Percept
+from apf_mj.nav.safety import SAMPLES
+from apf_mj.sim.loop import Episode, Observer, Outcome, Status, StepInfo, _warning, step_period
+from apf_mj.sim.sensing import Perception, RangefinderPerception
+
+
+def fusable(controller: Controller, perception: Perception) -> bool:
+    """Whether :func:`run_fused` can step a run of ``controller`` through ``perception``."""
+    return controller.fused is not None and type(perception) is RangefinderPerception
+
+
+def run_fused(episode: Episode, controller: Controller, perception: RangefinderPerception,
+              observers: Sequence[Observer], stop: Callable[[], str | None] | None
+              ) -> Outcome:
+    """Step ``episode`` to its end, as :func:`~apf_mj.sim.loop.step_runs` steps one run.
+
+    ``controller`` must be :func:`fusable` through ``perception``; it is reset and the
+    observers told of the start already. A Ctrl-C ends the run as ``interrupted``, and the
+    observers still see the end.
+    """
+    fused = controller.fused
+    assert fused is not None  # fusable
+    kind, packed = fused
+    scenario, config, data = episode.scenario, episode.config, episode.data
+    robot, grouping, clearance = scenario.robot, perception.grouping, episode.clearance
+    model = scenario.model
+    settings = np.array([
+        robot.ray_spacing, grouping.gap_factor, grouping.min_gap, float(robot.ray_circular),
+        episode.dt, MIN_RHO, GROW_FLOOR, config.goal_tolerance, config.stuck_window,
+        config.stuck_progress, config.time_limit, model.opt.timestep], dtype=float)
+    left, right = robot.actuators
+    ints = np.array([robot.qpos_adr, SAMPLES, left, right, episode.nstep, 0], dtype=np.int64)
+    start, _ = robot.pose(data)
+    wheels = controller.wheels
+    state = np.array([episode.path_length, start[0], start[1], wheels.left, wheels.right,
+                      math.inf, 0.0])
+    n = len(robot.ray_adr)
+    out, ranges, hits = np.zeros(len(compiled.TICK_OUT)), np.zeros(n), np.zeros((n, 2))
+    labels, obstacles, grown = np.zeros(n, dtype=np.intp), np.zeros((n, 2)), np.zeros((n, 2))
+    shapes = clearance.shapes
+    lower, order = np.zeros(len(shapes.pos)), np.zeros(len(shapes.pos), dtype=np.intp)
+    goal = episode.goal.reshape(1, 2)
+    # Views of the live state, made once: they show every later step.
+    views = (data.qpos, data.qvel, data.warning.number, data.sensordata, robot.ray_adr,
+             robot.ray_cutoff, data.site_xpos, data.site_xmat, robot.ray_sites,
+             data.geom_xpos[robot.footprint], *shapes, clearance.reach, lower, order, goal,
+             data.ctrl, out, ranges, hits, labels, obstacles, grown)
+    tick = compiled.field_tick
+    every, guard = config.sense_every_step, episode.guard
+    iteration, least, near = episode.iteration, episode.min_clearance, episode.near
+    status: Status | None = None
+    detail = ""
+    try:
+        while status is None:
+            time = data.time
+            answer = tick(kind, packed, settings, ints, state, time, *views)
+            if answer < 0:
+                detail = (_warning(data) or "warning" if answer == compiled.TICK_WARNED
+                          else "non-finite state")
+                status = Status.DIVERGED
+                break
+            near = clearance.nearest_in_order(data, order, lower)
+            if near < least:
+                least = near
+            if observers:
+                info = _step_info(iteration, time, out, ranges, hits, labels, obstacles, grown,
+                                  near, episode)
+            iteration += 1
+            for observer in observers:
+                observer.on_step(info)
+            reason = stop() if stop is not None else None
+            if reason:
+                status, detail = Status.INTERRUPTED, reason
+            elif answer & compiled.TICK_REACHED:
+                status = Status.REACHED
+            elif (hit := episode.touched()) is not None:
+                status, detail = Status.COLLISION, f"touched {hit}"
+            elif answer & compiled.TICK_STUCK:
+                status = Status.STUCK
+                detail = (f"no {config.stuck_progress:g} m of progress in "
+                          f"{config.stuck_window:g} s")
+            elif answer & compiled.TICK_TIMEOUT:
+                status, detail = Status.TIMEOUT, f"time limit {config.time_limit:g} s"
+            else:
+                episode.nstep = int(ints[4])
+                ints[5] = 1
+                if near < guard:
+                    if episode.step_checked(every):
+                        status, detail = episode.status, episode.detail
+                else:
+                    step_period(model, data, episode.nstep, every)
+    except KeyboardInterrupt as exc:
+        status, detail = Status.INTERRUPTED, str(exc) or "SIGINT"
+    finally:
+        controller.wheels = WheelSpeeds(float(state[3]), float(state[4]))
+        episode.iteration, episode.min_clearance = iteration, least
+        episode.path_length, episode.near = float(state[0]), near
+    episode.end(status, detail)
+    outcome = episode.outcome(controller.method)
+    for observer in observers:
+        observer.on_end(outcome)
+    return outcome
+
+
+def _step_info(iteration: int, time: float, out: np.ndarray, ranges: np.ndarray,
+               hits: np.ndarray, labels: np.ndarray, obstacles: np.ndarray, grown: np.ndarray,
+               near: float, episode: Episode) -> StepInfo:
+    """The update's :class:`~apf_mj.sim.loop.StepInfo`, in arrays of its own."""
+    x, y, yaw, distance, ax, ay, rx, ry, v, omega, left, right, k = out.tolist()
+    k = int(k)
+    percept = Percept(obstacles[:k].copy(), ranges.copy(), labels.copy(), hits.copy())
+    command = Command(Field(np.array([ax, ay]), np.array([rx, ry])), Twist(v, omega),
+                      WheelSpeeds(left, right), grown[:k].copy(), "field")
+    return StepInfo(iteration, time, np.array([x, y]), yaw, distance, near, percept, command,
+                     episode.measured(), episode.data, episode.goal)

@@ -1,0 +1,187 @@
+"""A fused run (:mod:`apf_mj.sim.fused`) is the generic loop's run, to the last bit.
+
+The generic loop (:func:`apf_mj.sim.loop.step_runs`) is the reference: every end a run can
+come to, and every update its observers see, must be the same either way.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from apf_mj.model.resources import builtin_worlds, default_robot, robot_path
+from apf_mj.model.world import load_scenario
+from apf_mj.nav import compiled
+from apf_mj.nav.methods import controller_for
+from apf_mj.sim import fused, loop
+from apf_mj.sim.inbox import Inbox
+from apf_mj.sim.loop import RunConfig, Status
+
+
+def _scenario(world: str, robot: str = "diffbot"):
+    return load_scenario(builtin_worlds()[world], robot_path(robot))
+
+
+def _generic(scenario, controller, config, observers=(), stop=None):
+    """What :func:`apf_mj.sim.loop.run` does for a run it does not fuse."""
+    episode = loop.Episode(scenario, config)
+    perception = loop.make_perception(scenario, config, episode.clearance, controller.reach)
+    controller.reset()
+    for observer in observers:
+        observer.on_start(scenario, controller, config)
+    drivers = loop.ControllerDrivers([episode], [controller], [perception], [None])
+    return loop.step_runs([episode], drivers, [controller.method], [list(observers)], stop)[0]
+
+
+def _same(a, b) -> None:
+    x, y = a.to_dict(), b.to_dict()
+    for timed in ("wall_time", "realtime_factor"):
+        x.pop(timed), y.pop(timed)
+    assert x == y
+
+
+class _Probe:
+    """Keeps every update's numbers, and may act at one update."""
+
+    def __init__(self, at: int = -1, act=None) -> None:
+        self.updates, self.outcome, self.at, self.act = [], None, at, act
+
+    def on_start(self, scenario, controller, config) -> None:
+        self.updates.clear()
+
+    def on_step(self, info) -> None:
+        self.updates.append((
+            info.iteration, info.time, info.position.tolist(), info.yaw, info.goal_distance,
+            info.clearance, info.percept.points.tolist(), info.percept.ranges.tolist(),
+            info.percept.labels.tolist(), np.nan_to_num(info.percept.hits, nan=9.0).tolist(),
+            info.command.field.attractive.tolist(), info.command.field.repulsive.tolist(),
+            tuple(info.command.twist), tuple(info.command.wheels),
+            info.command.obstacles.tolist(), info.command.mode, info.measured,
+            info.goal.tolist(), info.data.ctrl.tolist()))
+        if info.iteration == self.at and self.act is not None:
+            self.act(info)
+
+    def on_end(self, outcome) -> None:
+        self.outcome = outcome
+
+
+@pytest.mark.parametrize("world,robot,method,limit", [
+    ("empty", "diffbot", "modified", 30.0),      # reached
+    ("gnron", "jackal", "classic", 60.0),        # stuck in the local minimum
+    ("symmetric", "jackal", "modified", 60.0),   # reached around a symmetric obstacle
+    ("narrow_gap", "diffbot", "classic", 7.37),  # timeout, the last period shortened
+    ("u_trap", "diffbot", "modified", 12.0),     # close to the walls: stepped with checks
+])
+def test_a_fused_run_ends_as_the_generic_loop_ends_it(world, robot, method, limit):
+    config = RunConfig(time_limit=limit, stuck_window=8.0)
+    outcomes = []
+    for fuse in (False, True):
+        scenario = _scenario(world, robot)
+        controller = controller_for(scenario.robot, method)
+        if fuse:
+            outcomes.append(loop.run(scenario, controller, config))
+        else:
+            outcomes.append(_generic(scenario, controller, config))
+    _same(*outcomes)
+    if world == "narrow_gap":
+        # The last period stops at the limit, to within one physics step.
+        step = scenario.model.opt.timestep
+        assert outcomes[0].status == "timeout"
+        assert limit <= outcomes[0].sim_time < limit + step
+
+
+def test_observers_see_the_same_updates_either_way():
+    config = RunConfig(time_limit=6.0)
+    probes = []
+    for fuse in (False, True):
+        scenario = _scenario("clutter")
+        controller = controller_for(scenario.robot, "modified")
+        probe = _Probe()
+        run = loop.run if fuse else _generic
+        outcome = run(scenario, controller, config, [probe])
+        assert probe.outcome == outcome
+        probes.append(probe)
+    assert len(probes[0].updates) == probes[0].outcome.iterations > 290
+    assert probes[0].updates == probes[1].updates
+
+
+def test_the_fused_loop_is_the_one_a_plain_field_run_takes(monkeypatch):
+    calls = []
+    original = fused.run_fused
+    monkeypatch.setattr(fused, "run_fused", lambda *a: calls.append(1) or original(*a))
+    config = RunConfig(time_limit=1.0)
+    for method, perception, inbox, taken in [("modified", "rangefinder", None, True),
+                                             ("classic", "rangefinder", None, True),
+                                             ("modified", "oracle", None, False),
+                                             ("escape", "rangefinder", None, False),
+                                             ("modified", "rangefinder", Inbox(), False)]:
+        scenario = _scenario("empty")
+        controller = controller_for(scenario.robot, method)
+        calls.clear()
+        loop.run(scenario, controller, RunConfig(time_limit=1.0, perception=perception),
+                 inbox=inbox)
+        assert bool(calls) is taken, (method, perception)
+    with compiled.numpy_only():
+        calls.clear()
+        scenario = _scenario("empty")
+        loop.run(scenario, controller_for(scenario.robot, "modified"), config)
+        assert not calls
+
+
+@pytest.mark.parametrize("end", ["stop", "ctrl-c", "warned"])
+def test_a_run_ended_from_outside_ends_alike(end):
+    def act(info):
+        if end == "ctrl-c":
+            raise KeyboardInterrupt
+        if end == "warned":
+            info.data.qvel[0] = math.nan  # MuJoCo resets the state and warns
+
+    outcomes = []
+    for fuse in (False, True):
+        scenario = _scenario("clutter")
+        controller = controller_for(scenario.robot, "modified")
+        probe = _Probe(at=40, act=act)
+        stop = _stop_after(probe, 40) if end == "stop" else None
+        run = loop.run if fuse else _generic
+        outcomes.append(run(scenario, controller, RunConfig(time_limit=5.0), [probe], stop))
+        assert probe.outcome == outcomes[-1]
+    _same(*outcomes)
+    status, detail = outcomes[0].status, outcomes[0].detail
+    expected = {"stop": ("interrupted", "SIGTERM"), "ctrl-c": ("interrupted", "SIGINT"),
+                "warned": ("diverged", "mjWARN_BADQVEL")}[end]
+    assert (status, detail) == expected
+
+
+def _stop_after(probe: _Probe, updates: int):
+    return lambda: "SIGTERM" if len(probe.updates) > updates else None
+
+
+def test_a_collision_ends_a_fused_run_as_the_generic_loop_ends_it(tmp_path):
+    path = tmp_path / "crate.xml"
+    path.write_text("""<mujoco><worldbody><geom name="floor" type="plane" size="5 5 0.05"/>
+      <site name="start" pos="0 0 0"/><site name="goal" pos="3 0 0"/>
+      <geom name="crate" type="box" size="0.05 0.6 0.2" pos="1.2 0 0.2"/></worldbody></mujoco>""")
+    outcomes = []
+    for fuse in (False, True):
+        scenario = load_scenario(path, default_robot())
+        controller = controller_for(scenario.robot, "classic", None)
+        # No repulsion to speak of, no braking, no safety layer: it drives into the crate.
+        controller.retune({"eta": 1e-12, "rho0": 0.05, "safety": 0.0, "stop_margin": 1e-6,
+                           "brake_fraction": 100.0, "ahead_angle": 1e-6})
+        run = loop.run if fuse else _generic
+        outcomes.append(run(scenario, controller, RunConfig(time_limit=20.0)))
+    _same(*outcomes)
+    assert outcomes[0].status == Status.COLLISION.value
+    assert outcomes[0].detail.startswith("touched crate")
+    assert outcomes[0].detail.endswith("between controller updates")
+
+
+def test_the_controller_ends_a_fused_run_where_the_generic_loop_leaves_it():
+    wheels = []
+    for fuse in (False, True):
+        scenario = _scenario("clutter")
+        controller = controller_for(scenario.robot, "modified")
+        run = loop.run if fuse else _generic
+        run(scenario, controller, RunConfig(time_limit=2.0))
+        wheels.append(controller.wheels)
+    assert wheels[0] == wheels[1] and wheels[0].left != 0.0
