@@ -290,13 +290,20 @@ def test_json_numbers_are_exact_and_null_where_not_finite():
     import json
     import math
 
-    from apf_mj.record.topics import _number
+    from apf_mj.record.topics import _WHEELS_TEXT, _json_numbers
 
     rng = np.random.default_rng(3)
-    for value in [0.0, -0.0, 1e-300, 123456.789, *rng.normal(0, 1e3, 50)]:
-        assert json.loads(_number(value)) == float(value)
-    assert [_number(v) for v in (math.inf, -math.inf, math.nan)] == ["null"] * 3
-    assert _number(np.float64(0.1)) == "0.1"
+    cases = [tuple(rng.normal(0, 1e3, 9).tolist()) for _ in range(20)] + [
+        (0.0, -0.0, 1e-300, 123456.789, 0.1, 2.0, 3.0, 4.0, 5.0),
+        (1e308, 1e308, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0),  # finite, but their sum is not
+        (math.inf, 1.0, math.nan, -math.inf, 0.5, 1.0, 2.0, 3.0, 4.0)]
+    for values in cases:
+        message = json.loads(_WHEELS_TEXT % _json_numbers(values))
+        read = [message["time"], message["left"]["commanded"], message["left"]["measured"],
+                message["right"]["commanded"], message["right"]["measured"], message["v"],
+                message["omega"], message["v_measured"], message["omega_measured"]]
+        assert read == [v if math.isfinite(v) else None for v in values]
+        assert all(type(r) is float for r in read if r is not None)
 
 
 @pytest.mark.parametrize("name", sorted(shipped_robots()))

@@ -281,10 +281,10 @@ def _record(pipe: Connection, partial: str, target: str, label: str) -> None:
                 file.metadata("scenario", scenario_metadata(scenario, controller, config))
                 size = publisher.layout.size
             elif kind == "rows":
-                rows = np.frombuffer(message[1]).reshape(-1, size)
-                for row, mode in zip(rows, message[2], strict=True):
-                    publisher.publish(row, mode)
-                    file.tick(float(row[0]))
+                rows = np.frombuffer(message[1]).reshape(-1, size).tolist()
+                for values, mode in zip(rows, message[2], strict=True):
+                    publisher.publish(values, mode)
+                    file.tick(values[0])
             elif kind == "end":
                 publisher.on_end(message[1])
                 file.metadata("outcome", outcome_metadata(message[1]))

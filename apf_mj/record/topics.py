@@ -77,7 +77,6 @@ from apf_mj.nav.controller import Controller
 from apf_mj.nav.drive import WheelSpeeds
 from apf_mj.record.robot_scene import RobotScene
 from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
-from apf_mj.sim.sensing import ranges_of
 
 WORLD_FRAME = "world"
 BASE_FRAME = "base_link"
@@ -194,10 +193,39 @@ def stamp(time: float) -> tuple[Timestamp, int]:
     return Timestamp(ns // 1_000_000_000, ns % 1_000_000_000), ns
 
 
-def _number(value: float) -> str:
-    """A float as JSON text: its shortest exact form, ``null`` where it is not finite."""
-    value = float(value)
-    return repr(value) if math.isfinite(value) else "null"
+class _Null:
+    """Formats as JSON's ``null`` under ``%r``: a number that is not finite."""
+
+    def __repr__(self) -> str:
+        return "null"
+
+
+_NULL = _Null()
+
+
+def _json_numbers(values: tuple[float, ...]) -> tuple[float | _Null, ...]:
+    """``values`` for ``%r`` in JSON text: each float as its repr, the non-finite as null.
+
+    One sum says whether all are finite, the common case (a sum of finite numbers so large
+    that it overflows only costs the look at each).
+    """
+    if math.isfinite(sum(values)):
+        return values
+    return tuple(v if math.isfinite(v) else _NULL for v in values)
+
+
+_STATE_TEXT = (
+    '{"time": %r, "mode": "%s", "method": "%s", '
+    '"attractive": {"x": %r, "y": %r, "norm": %r}, "repulsive": {"x": %r, "y": %r, "norm": %r}, '
+    '"total": {"x": %r, "y": %r, "norm": %r}, '
+    '"goal_distance": %r, "clearance": %r, "obstacles": %d}')
+"""An ``/apf/state`` message, for ``%`` with its numbers (:func:`_json_numbers`)."""
+
+_WHEELS_TEXT = (
+    '{"time": %r, "left": {"commanded": %r, "measured": %r}, '
+    '"right": {"commanded": %r, "measured": %r}, '
+    '"v": %r, "omega": %r, "v_measured": %r, "omega_measured": %r}')
+"""A ``/wheels`` message, for ``%`` with its numbers (:func:`_json_numbers`)."""
 
 
 def _vec(x: float, y: float, z: float = 0.0) -> Vector3:
@@ -339,28 +367,40 @@ class Capture:
         self._bodies = np.ascontiguousarray(bodies, dtype=np.intp)
         self._adr = np.ascontiguousarray(robot.ray_adr, dtype=np.intp)
         self._views = [(row, row[layout.xpos].reshape(-1, 3), row[layout.xmat].reshape(-1, 9),
-                        row[layout.xquat].reshape(-1, 4), row[layout.raw_ranges])
+                        row[layout.xquat].reshape(-1, 4), row[layout.raw_ranges],
+                        row[_BASE_POSITION], row[_BASE_QUAT])
                        for row in self.rows]
+        self._data: tuple[mujoco.MjData, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None
+        self._data = None
+
+    def _arrays(self, data: mujoco.MjData
+                ) -> tuple[mujoco.MjData, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``data``'s poses and sensor readings, as views made once per ``data``."""
+        views = self._data
+        if views is None or views[0] is not data:
+            views = self._data = data, data.xpos, data.xmat, data.xquat, data.sensordata
+        return views
 
     def __call__(self, info: StepInfo, k: int = 0) -> np.ndarray:
         """Copy what update ``info`` publishes into row ``k``; returns the row."""
-        data, command = info.data, info.command
+        command = info.command
         field = command.field
-        row, xpos, xmat, xquat, raw = self._views[k]
+        row, xpos, xmat, xquat, raw, base_position, base_quat = self._views[k]
         # One assignment of plain floats for the fixed part: far fewer NumPy calls than a
         # slice each, and the same float64 values.
         row[:_BASE_POSITION.start] = (
             info.time, info.goal_distance, info.clearance, len(info.percept.points),
             *info.position.tolist(), *field.attractive.tolist(), *field.repulsive.tolist(),
             *command.wheels, *info.measured, *command.twist, *info.goal.tolist())
+        _, all_xpos, all_xmat, all_xquat, sensordata = self._arrays(info.data)
         body = self._body
-        row[_BASE_POSITION], row[_BASE_QUAT] = data.xpos[body], data.xquat[body]
+        base_position[:], base_quat[:] = all_xpos[body], all_xquat[body]
         bodies = self._bodies
         if len(bodies):
-            np.take(data.xpos, bodies, axis=0, out=xpos)
-            np.take(data.xmat, bodies, axis=0, out=xmat)
-            np.take(data.xquat, bodies, axis=0, out=xquat)
-        np.take(data.sensordata, self._adr, out=raw)
+            all_xpos.take(bodies, axis=0, out=xpos)
+            all_xmat.take(bodies, axis=0, out=xmat)
+            all_xquat.take(bodies, axis=0, out=xquat)
+        sensordata.take(self._adr, out=raw)
         return row
 
 
@@ -390,6 +430,8 @@ class Publisher:
         """Remember the scene and announce the run."""
         self._scenario = scenario
         self._goal = np.array(scenario.goal, dtype=float)
+        self._goal_values = self._goal.tolist()
+        self._cutoffs = scenario.robot.ray_cutoff.tolist()
         self._controller = controller
         robot = scenario.robot
         self._force_scale = controller.params.k * controller.params.d
@@ -423,11 +465,14 @@ class Publisher:
 
     def on_step(self, info: StepInfo) -> None:
         """Publish one controller update."""
-        self.publish(self._capture(info), info.command.mode)
+        self.publish(self._capture(info).tolist(), info.command.mode)
 
-    def publish(self, row: np.ndarray, mode: str) -> None:
-        """Publish one controller update from its :class:`Capture` ``row`` and its ``mode``."""
-        values = row.tolist()  # plain floats: cheaper to read one by one than NumPy's
+    def publish(self, values: list[float], mode: str) -> None:
+        """Publish one controller update from its :class:`Capture` row and its ``mode``.
+
+        ``values`` is the row as plain floats (``row.tolist()``): cheaper to read one by one
+        than NumPy's.
+        """
         time = values[_TIME]
         ts, ns = stamp(time)
         self._last_time = time
@@ -437,14 +482,14 @@ class Publisher:
         orientation = Quaternion(x=qx, y=qy, z=qz, w=w)
         self._publish_tf(values, position, orientation, ts, ns)
         self._publish_pose(position, orientation, ts, ns)
-        self._publish_scan(row, ts, ns)
+        self._publish_scan(values, ts, ns)
         self._publish_forces(values, ts, ns)
         self._publish_json(values, mode, ns)
         self._extend_trail(values[_POSITION])
         goal = values[_GOAL]
-        moved = goal != self._goal.tolist()
+        moved = goal != self._goal_values
         if moved:
-            self._goal = np.array(goal, dtype=float)
+            self._goal, self._goal_values = np.array(goal, dtype=float), goal
         if time >= self._scene_due or moved:
             self._publish_scene(ts, ns)
             if time >= self._scene_due:
@@ -521,13 +566,15 @@ class Publisher:
                                    pose=Pose(position=position, orientation=orientation)),
                        log_time=ns)
 
-    def _publish_scan(self, row: np.ndarray, ts: Timestamp, ns: int) -> None:
+    def _publish_scan(self, values: list[float], ts: Timestamp, ns: int) -> None:
+        # ranges_of in plain floats: the same values, without NumPy's cost for a few dozen.
+        ranges = [math.inf if (r < 0 or r >= cutoff) else r
+                  for r, cutoff in zip(values[self.layout.raw_ranges], self._cutoffs,
+                                       strict=True)]
         self._scan.log(LaserScan(
             timestamp=ts, frame_id=SCAN_FRAME,
             pose=ORIGIN, start_angle=self._scan_angles[0], end_angle=self._scan_angles[1],
-            ranges=ranges_of(row[self.layout.raw_ranges], self._scenario.robot.ray_cutoff
-                             ).tolist(),
-        ), log_time=ns)
+            ranges=ranges), log_time=ns)
 
     def _publish_forces(self, values: list[float], ts: Timestamp, ns: int) -> None:
         (ax, ay), (rx, ry) = values[_ATTRACTIVE], values[_REPULSIVE]
@@ -541,35 +588,22 @@ class Publisher:
 
     def _publish_json(self, values: list[float], mode: str, ns: int) -> None:
         # Written as text, not through json.dumps of a dict: the same JSON at a fraction of the
-        # cost. Every value is a float (repr is JSON's own form for a finite one), a count,
-        # or one of the method and mode names, which need no escaping.
+        # cost. Every number is a float (whose repr is JSON's own form for a finite one) or a
+        # count; the method and mode names need no escaping.
         time = values[_TIME]
         (ax, ay), (rx, ry) = values[_ATTRACTIVE], values[_REPULSIVE]
         (left, right), (left_measured, right_measured) = values[_WHEELS], values[_MEASURED]
         v, omega = values[_TWIST]
-
-        def vector(x: float, y: float) -> str:
-            return f'{{"x": {_number(x)}, "y": {_number(y)}, "norm": {_number(math.hypot(x, y))}}}'
-
-        self._state.log((
-            f'{{"time": {_number(time)}, "mode": "{mode}", '
-            f'"method": "{self._controller.method}", '
-            f'"attractive": {vector(ax, ay)}, "repulsive": {vector(rx, ry)}, '
-            f'"total": {vector(ax + rx, ay + ry)}, '
-            f'"goal_distance": {_number(values[_GOAL_DISTANCE])}, '
-            f'"clearance": {_number(values[_CLEARANCE])}, "obstacles": {int(values[_OBSTACLES])}}}'
-        ).encode(), log_time=ns)
-        drive = self._scenario.robot.drive
-        measured = drive.twist(WheelSpeeds(left_measured, right_measured))
-        self._wheels.log((
-            f'{{"time": {_number(time)}, '
-            f'"left": {{"commanded": {_number(left)}, '
-            f'"measured": {_number(left_measured)}}}, '
-            f'"right": {{"commanded": {_number(right)}, '
-            f'"measured": {_number(right_measured)}}}, '
-            f'"v": {_number(v)}, "omega": {_number(omega)}, '
-            f'"v_measured": {_number(measured.v)}, "omega_measured": {_number(measured.omega)}}}'
-        ).encode(), log_time=ns)
+        tx, ty = ax + rx, ay + ry
+        state = _json_numbers((time, ax, ay, math.hypot(ax, ay), rx, ry, math.hypot(rx, ry),
+                               tx, ty, math.hypot(tx, ty), values[_GOAL_DISTANCE],
+                               values[_CLEARANCE]))
+        self._state.log((_STATE_TEXT % (*state[:1], mode, self._controller.method, *state[1:],
+                                        int(values[_OBSTACLES]))).encode(), log_time=ns)
+        measured = self._scenario.robot.drive.twist(WheelSpeeds(left_measured, right_measured))
+        wheels = _json_numbers((time, left, left_measured, right, right_measured, v, omega,
+                                measured.v, measured.omega))
+        self._wheels.log((_WHEELS_TEXT % wheels).encode(), log_time=ns)
 
     def _extend_trail(self, position: Sequence[float]) -> None:
         x, y = position

@@ -221,6 +221,7 @@ class Episode:
         self._warnings = self.data.warning.number
         self._ctrl = self.data.ctrl
         self._left, self._right = scenario.robot.actuators
+        self._wheel_dofs = int(scenario.robot.wheel_dofs[0]), int(scenario.robot.wheel_dofs[1])
         self._monitors(config)
         self.nstep = config.steps_per_update(scenario.model.opt.timestep)
         self.dt = self.nstep * scenario.model.opt.timestep
@@ -273,8 +274,8 @@ class Episode:
 
     def measured(self) -> tuple[float, float]:
         """Measured wheel speeds (left, right) [rad/s]."""
-        dofs = self.scenario.robot.wheel_dofs
-        return float(self.data.qvel[dofs[0]]), float(self.data.qvel[dofs[1]])
+        qvel, (left, right) = self._qvel, self._wheel_dofs
+        return float(qvel[left]), float(qvel[right])
 
     def end(self, status: Status, detail: str = "") -> bool:
         """End the run with ``status``; returns True."""
