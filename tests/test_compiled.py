@@ -466,3 +466,59 @@ def test_steering_in_one_call_is_steer_kernel_by_kernel(seed, outline):
                       np.zeros(len(known), dtype=np.intp), stack([safety]), slack)
     for a, b in zip(one, by_kernel, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_escape_s_carrot_in_one_call_is_the_walk_and_lines_one_by_one(seed, monkeypatch):
+    rng = np.random.default_rng(seed)
+    grid, values = _mapped_grid(rng, comfort=0.4 if seed % 2 else 0.0)
+    found = 0
+    for _ in range(15):
+        position, goal = rng.uniform(-4.2, 4.2, 2), rng.uniform(-4, 4, 2)
+        answers = []
+        for fuse in (True, False):
+            monkeypatch.setattr(EscapeController, "fuse", fuse)
+            escape = EscapeController("escape", ApfParams(), _drive(), 0.2)
+            escape.grid, escape._navigation = grid, values
+            # Planned just now, for this very map: no plan is made again.
+            escape._planned_at = escape._time = 1.0
+            escape._planned_version = grid.version
+            carrot, remaining = escape._carrot(position, goal)
+            answers.append((None if carrot is None else carrot.tolist(), remaining,
+                            None if escape._carrot_at is None else escape._carrot_at.tolist()))
+        assert answers[0] == answers[1]
+        found += answers[0][0] is not None
+    assert found > 0
+
+
+@pytest.mark.parametrize(("world", "robot"), [("indoor_office", "diffbot"),
+                                              ("u_trap", "jackal")])
+def test_an_escape_run_is_the_same_with_its_update_fused(world, robot, monkeypatch):
+    # Every command of the run, bit for bit, and its end: the fused carrot and steering
+    # against the kernels called one by one.
+    class Commands:
+        def __init__(self) -> None:
+            self.seen: list[tuple] = []
+
+        def on_start(self, *args) -> None:
+            pass
+
+        def on_step(self, info) -> None:
+            command = info.command
+            self.seen.append((command.mode, tuple(command.wheels), tuple(command.twist),
+                              command.field.attractive.tolist(), command.obstacles.tolist()))
+
+        def on_end(self, outcome) -> None:
+            self.outcome = outcome
+
+    runs = []
+    for fuse in (True, False):
+        monkeypatch.setattr(EscapeController, "fuse", fuse)
+        scenario = load_scenario(builtin_worlds()[world], robot_path(robot))
+        controller = controller_for(scenario.robot, "escape")
+        probe = Commands()
+        outcome = run(scenario, controller, RunConfig(time_limit=25), [probe])
+        runs.append((outcome.status, outcome.iterations, outcome.path_length, probe.seen,
+                     controller.plans))
+    assert runs[0] == runs[1]
+    assert {"escape"} <= {mode for mode, *_ in runs[0][3]}

@@ -43,7 +43,8 @@ def test_perf_breaks_an_escape_update_into_perception_and_controller(capsys):
     parts = result["update_parts_us"]
     assert result["fused"] is False and set(parts) == {"perception", "field and drive"}
     assert all(us > 0 for us in parts.values())
-    assert result["update_forces_us"] > 0  # the escape's own part of the update
+    # The escape's own part of the update (map, mode, plan), and its plans within it.
+    assert result["update_forces_us"] > result["update_plans_us"] > 0
 
 
 def test_perf_batch_compares_throughput_and_checks_the_outcomes(capsys):

@@ -42,6 +42,7 @@ from apf_mj.model.world import Scenario, load_scenario
 from apf_mj.nav import compiled
 from apf_mj.nav import controller as controller_module
 from apf_mj.nav.controller import Controller
+from apf_mj.nav.escape import EscapeController
 from apf_mj.nav.methods import Settings, controller_for
 from apf_mj.sim.fused import fusable
 from apf_mj.sim.loop import Episode, Outcome, RunConfig, make_perception, run, step_period
@@ -182,12 +183,13 @@ class _Timed:
 
 _UPDATE_PARTS = ("grow", "twists", "safe_twists")
 """The functions of :mod:`apf_mj.nav.controller` that the breakdown times within an update:
-the growing of the obstacle points, the twist and the safety layer. The method's forces (an
-escape's plan included) are timed too; what is left of an update (``update_rest_us``) is the
-wheel limits, the known points and the calls between the parts. With the compiled kernels (the
-default) the twist and the safety layer run inside one call (``steer_update``), and a plain
-field controller's whole update inside another (``field_update``): their time is then in
-``update_rest_us``, and the twist's and safety layer's parts hold only NumPy runs' time."""
+the growing of the obstacle points, the twist and the safety layer. The method's forces are
+timed too (``_forces``; for ``escape`` its map, mode and plan, ``_choose``, with the plans
+alone in ``update_plans_us``); what is left of an update (``update_rest_us``) is the wheel
+limits, the known points and the calls between the parts. With the compiled kernels (the
+default) the twist and the safety layer run inside one call (``steer_update``, or for an
+escape following its plan ``escape_steer``): their time is then in ``update_rest_us``, and the
+twist's and safety layer's parts hold only NumPy runs' time."""
 
 
 class _TimedFunction:
@@ -223,8 +225,9 @@ def _breakdown(scenario: Scenario, duration: float, config: RunConfig, method: s
     sensing = _Timed(perception, "sense")
     steering = _Timed(controller, "update")
     parts = {name: _TimedFunction(getattr(controller_module, name)) for name in _UPDATE_PARTS}
-    parts["forces"] = _TimedFunction(controller._forces)
-    controller._forces = parts["forces"]  # type: ignore[method-assign]
+    own = "_choose" if isinstance(controller, EscapeController) else "_forces"
+    parts["forces"] = _TimedFunction(getattr(controller, own))
+    setattr(controller, own, parts["forces"])
     try:
         for name in _UPDATE_PARTS:
             setattr(controller_module, name, parts[name])
@@ -236,7 +239,8 @@ def _breakdown(scenario: Scenario, duration: float, config: RunConfig, method: s
     updates = max(steering.calls, 1)
     update = 1e6 * steering.seconds / updates
     split = {f"update_{name}_us": 1e6 * part.seconds / updates for name, part in parts.items()}
-    return {"fused": False, "update_parts_us": {
+    plans = 1e6 * getattr(controller, "plan_seconds", 0.0) / updates
+    return {"fused": False, "update_plans_us": plans, "update_parts_us": {
         "perception": 1e6 * sensing.seconds / sensing.calls, "field and drive": update},
         **split, "update_rest_us": update - sum(split.values())}
 

@@ -1444,3 +1444,98 @@ def field_tick(kind: int, s: np.ndarray, settings: np.ndarray, ints: np.ndarray,
         nstep = max(1, left)
     ints[4] = nstep
     return answer
+
+
+# --- escape's update after its plan, fused --------------------------------------------------
+
+
+@_kernel
+def carrot(values: np.ndarray, occupied: np.ndarray, inner: np.ndarray, blocked: np.ndarray,
+           x: float, y: float, gx: float, gy: float, origin_x: float, origin_y: float,
+           resolution: float, lookahead: float, skip: float
+           ) -> tuple[bool, float, float, float]:
+    """``EscapeController._carrot`` once the plan is made: the carrot down the way.
+
+    :func:`way` from ``(x, y)`` [m] for ``lookahead`` [m] down the filled navigation function
+    ``values``; the carrot is the way's fourth cell, or its farthest cell past the first in
+    plain sight (:func:`clear_line` from ``skip`` [m] out) of the ``inner`` comfort band's
+    counts, else of the ``blocked`` counts; the goal ``(gx, gy)`` within ``lookahead``.
+
+    Returns:
+        Whether a way was found (with a finite remaining distance), the carrot [m] and the
+        remaining distance to the goal [m].
+    """
+    cells, remaining = way(values, occupied, x, y, origin_x, origin_y, resolution, lookahead)
+    k = len(cells)
+    if k == 0 or not math.isfinite(remaining):
+        return False, math.nan, math.nan, remaining
+    points = np.empty((k, 2))
+    for e in range(k):
+        points[e, 0] = origin_x + (cells[e, 0] + 0.5) * resolution
+        points[e, 1] = origin_y + (cells[e, 1] + 0.5) * resolution
+    pick = min(k - 1, 3)
+    for band in range(2):
+        clear = clear_line(inner if band == 0 else blocked, x, y, points, origin_x, origin_y,
+                           resolution, skip)
+        last = -1
+        for e in range(k):
+            if clear[e]:
+                last = e
+        if last > 0:
+            pick = last
+            break
+    cx, cy = points[pick, 0], points[pick, 1]
+    dx, dy = gx - x, gy - y
+    if math.sqrt(dx * dx + dy * dy) <= lookahead:
+        cx, cy = gx, gy
+    return True, cx, cy, remaining
+
+
+@_kernel
+def escape_steer(s: np.ndarray, occupied: np.ndarray, surface: np.ndarray,
+                 position: np.ndarray, yaw: np.ndarray, target: np.ndarray, goal: np.ndarray,
+                 hits: np.ndarray, walls: float, sectors: int, map_reach: float,
+                 map_slack: float, origin_x: float, origin_y: float, resolution: float,
+                 previous: np.ndarray, dt: float, samples: int, grow_floor: float
+                 ) -> tuple[float, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The rest of an escape's update toward ``target`` (2,) [m], in one call.
+
+    What ``EscapeController`` does in Python once it follows its plan, in the same order on
+    the same values: the unit pull toward ``target`` (``_toward``), the mapped walls within
+    ``walls`` [m] in ``sectors`` directions grown by the outline (``_near_walls``:
+    :func:`nearest_occupied`, :func:`grow`), the finite ``hits`` and the mapped points near
+    (:func:`known_points`), and :func:`steer_update`. ``position`` and ``goal`` are (1, 2),
+    ``yaw`` (1,), ``previous`` (1, 2); ``s`` the settings of :func:`pack_field_settings`.
+
+    Returns:
+        The pull (x, y), the twist ``v``, ``omega`` (1,) each, the wheel speeds (1, 2)
+        [rad/s] and the grown walls (M, 2) [m].
+    """
+    x, y = position[0, 0], position[0, 1]
+    px, py = target[0] - x, target[1] - y
+    length = math.sqrt(px * px + py * py)
+    if length < 1e-9:
+        px, py = goal[0, 0] - x, goal[0, 1] - y
+        length = max(math.sqrt(px * px + py * py), 1e-9)
+    ax, ay = px / length, py / length
+    force = np.empty((1, 2))
+    force[0, 0], force[0, 1] = ax + 0.0, ay + 0.0  # the field's total: the pull, no push
+    remembered = nearest_occupied(occupied, x, y, walls, origin_x, origin_y, resolution,
+                                  sectors)
+    grown = grow(remembered, position, yaw, s[26], s[27], s[28] > 0.5, grow_floor)
+    count = 0
+    for i in range(len(hits)):
+        if math.isfinite(hits[i, 0]):
+            count += 1
+    finite = np.empty((count, 2))
+    count = 0
+    for i in range(len(hits)):
+        if math.isfinite(hits[i, 0]):
+            finite[count, 0], finite[count, 1] = hits[i, 0], hits[i, 1]
+            count += 1
+    known, slack = known_points(occupied, surface, x, y, map_reach, origin_x, origin_y,
+                                resolution, math.cos(yaw[0]), math.sin(yaw[0]), finite,
+                                map_slack)
+    v, omega, out = steer_update(s, force, position, yaw, goal, grown, known, slack, previous,
+                                 dt, samples)
+    return ax, ay, v, omega, out, grown

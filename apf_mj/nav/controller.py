@@ -192,6 +192,15 @@ class Controller:
             return self._fused_update(position, yaw, goal, percept, dt)
         grown = grow(percept.points, position, yaw, self.outline)
         forces, mode, grown = self._forces(position, yaw, goal, grown, percept, dt)
+        return self._steer(forces, mode, grown, position, yaw, goal, percept, dt)
+
+    def _steer(self, forces: Field, mode: str, grown: np.ndarray, position: np.ndarray,
+               yaw: float, goal: np.ndarray, percept: Percept, dt: float) -> Command:
+        """The command for ``forces`` through ``grown`` points: the second half of an update.
+
+        The twist, the safety layer over the points :meth:`_known` gives, and the wheels.
+        """
+        assert self.outline is not None  # __post_init__ sets it
         known, slack = self._known(position, yaw, percept)
         previous = np.array([self._wheels], dtype=float)
         if compiled.enabled():

@@ -28,8 +28,9 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -40,9 +41,9 @@ from apf_mj.nav.drive import Twist, WheelSpeeds, limit_wheels
 from apf_mj.nav.fields import Field, modified_field
 from apf_mj.nav.mapping import OccupancyGrid
 from apf_mj.nav.params import check_numbers
-from apf_mj.nav.perception import Percept, grow
+from apf_mj.nav.perception import GROW_FLOOR, Percept, grow
 from apf_mj.nav.progress import MotionMonitor, StuckDetector
-from apf_mj.nav.safety import safe_twists, safe_wheels
+from apf_mj.nav.safety import SAMPLES, safe_twists, safe_wheels
 
 NARROW_FACTOR = 1.5
 """A plan marches out to this many times the robot's cost at the last plan [-] ..."""
@@ -140,6 +141,11 @@ class EscapeController(Controller):
     """
 
     escape: EscapeParams = field(default_factory=EscapeParams)
+
+    fuse: ClassVar[bool] = True
+    """With the kernels on, whether the carrot and the steering toward it run in one compiled
+    call each (:meth:`_fused_update`); off, the same kernels are called one by one through
+    :meth:`Controller.update`: the reference the fused path is tested against."""
 
     def __post_init__(self) -> None:
         """Start in ``field`` mode with an empty map."""
@@ -250,7 +256,10 @@ class EscapeController(Controller):
             return self._back_out(position, yaw, goal, percept, dt)
         if self._time + dt < self._align_until:
             return self._align(position, yaw, goal, percept, dt)
-        command = super().update(position, yaw, goal, percept, dt)
+        if self.fuse and compiled.enabled():
+            command = self._fused_update(position, yaw, goal, percept, dt)
+        else:
+            command = super().update(position, yaw, goal, percept, dt)
         self._last_omega = command.twist.omega
         return command
 
@@ -320,44 +329,92 @@ class EscapeController(Controller):
 
     def _forces(self, position: np.ndarray, yaw: float, goal: np.ndarray, grown: np.ndarray,
                 percept: Percept, dt: float) -> tuple[Field, str, np.ndarray]:
+        chosen = self._choose(position, goal, lambda: grown, percept, dt)
+        if isinstance(chosen, Field):
+            return chosen, "field", grown
+        return self._toward(position, chosen, goal, yaw), "escape", \
+            self._near_walls(position, yaw)
+
+    def _choose(self, position: np.ndarray, goal: np.ndarray,
+                grown: Callable[[], np.ndarray], percept: Percept, dt: float
+                ) -> Field | np.ndarray:
+        """Map the scan, choose the mode, plan: the field to follow, or the point to pull to.
+
+        Returns the modified field over the ``grown`` obstacle points (asked for only when
+        needed) when the robot follows the field; else the point [m] the escape pulls toward.
+        """
         self._time += dt
         esc = self.escape
         self._ensure_grid(position, goal)
         self._map(percept, position)
-        distance = float(np.linalg.norm(goal - position))
+        gx, gy = float(goal[0]) - float(position[0]), float(goal[1]) - float(position[1])
+        distance = math.sqrt(gx * gx + gy * gy)  # np.linalg.norm's value, without its cost
         if self.mode in ("field", "recover") and not esc.field_first:
             self._start_escape("planning", distance, position)
         if self.mode == "recover":
             self._start_escape("recovered", distance, position)
         if self.mode == "field":
-            forces = modified_field(position, goal, grown, self.params)
+            forces = modified_field(position, goal, grown(), self.params)
             reason = self._detector.update(self._time, distance,
                                            float(np.linalg.norm(forces.total)), self._last_omega)
             if reason is None and esc.detour_range > 0 and self._blocked_ahead(position, goal):
                 reason = "obstacle ahead on the map"
             if reason is None:
-                return forces, "field", grown
+                return forces
             self._start_escape(reason, distance, position)
         carrot, remaining = self._carrot(position, goal)
         if carrot is None:
             if not esc.field_first:
                 # The map shows no way: forget its guesses and what was closed, and go on.
                 self._forget_guesses()
-                return self._toward(position, position, goal, yaw), "escape", \
-                    self._near_walls(position, yaw)
+                return position
             self.mode, self.reason = "field", "no way on the map"
             self._detector.reset(self._time)
-            return modified_field(position, goal, grown, self.params), "field", grown
+            return modified_field(position, goal, grown(), self.params)
         if (esc.field_first and distance < self._stuck_distance - esc.leave_margin
                 and remaining <= esc.straightness * distance + esc.resolution
                 and not (esc.detour_range > 0 and self._blocked_ahead(position, goal))):
             self.mode, self.reason = "field", "way ahead is clear"
             self._detector.reset(self._time)
-            return modified_field(position, goal, grown, self.params), "field", grown
+            return modified_field(position, goal, grown(), self.params)
         if self._motion.update(self._time, float(position[0]), float(position[1])):
             self._start_recovery(position)
-        return self._toward(position, carrot, goal, yaw), "escape", \
-            self._near_walls(position, yaw)
+        return carrot
+
+    def _fused_update(self, position: np.ndarray, yaw: float, goal: np.ndarray,
+                      percept: Percept, dt: float) -> Command:
+        """:meth:`Controller.update`, its escape's tail in one compiled call.
+
+        The mode and the plan as :meth:`_forces` chooses them; then, following the plan,
+        :func:`~apf_mj.nav.compiled.escape_steer` does what :meth:`_toward`,
+        :meth:`_near_walls`, :meth:`_known` and the steering do one by one.
+        """
+        outline = self.outline
+        assert outline is not None  # Controller.__post_init__ sets it
+        grown: list[np.ndarray] = []
+
+        def grown_now() -> np.ndarray:
+            if not grown:
+                grown.append(grow(percept.points, position, yaw, outline))
+            return grown[0]
+
+        chosen = self._choose(position, goal, grown_now, percept, dt)
+        if isinstance(chosen, Field):
+            return self._steer(chosen, "field", grown_now(), position, yaw, goal, percept, dt)
+        grid = self.grid
+        assert grid is not None  # _choose made it
+        esc = self.escape
+        ax, ay, v, omega, wheels, walls = compiled.escape_steer(
+            self._packed, grid.occupied, grid.surface,
+            np.ascontiguousarray(position, dtype=float).reshape(1, 2), np.array([yaw]),
+            np.ascontiguousarray(chosen, dtype=float), np.ascontiguousarray(goal).reshape(1, 2),
+            np.ascontiguousarray(percept.hits, dtype=float).reshape(-1, 2),
+            float(self.radius + 1.0), 32, float(esc.map_reach), float(esc.map_slack),
+            float(grid.origin[0]), float(grid.origin[1]), grid.resolution,
+            np.array([self._wheels], dtype=float), float(dt), SAMPLES, GROW_FLOOR)
+        self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
+        return Command(Field(np.array([ax, ay]), np.zeros(2)),
+                       Twist(float(v[0]), float(omega[0])), self._wheels, walls, "escape")
 
     def _start_escape(self, reason: str, distance: float, position: np.ndarray) -> None:
         self.mode, self.reason = "escape", reason
@@ -492,6 +549,8 @@ class EscapeController(Controller):
                 and self._way_blocked(position)):
             self._plan(position, goal)
         assert self._navigation is not None  # planned just above if there was none
+        if self.fuse and compiled.enabled():
+            return self._compiled_carrot(position, goal)
         found = grid.way(self._navigation, position, esc.lookahead)
         if (found is None or not math.isfinite(found[1])) and self._time > self._planned_at:
             self._plan(position, goal)
@@ -512,6 +571,28 @@ class EscapeController(Controller):
             carrot = goal
         self._carrot_at = carrot
         return carrot, remaining
+
+    def _compiled_carrot(self, position: np.ndarray, goal: np.ndarray
+                         ) -> tuple[np.ndarray | None, float]:
+        """The rest of :meth:`_carrot` in :func:`~apf_mj.nav.compiled.carrot`."""
+        grid, esc = self.grid, self.escape
+        assert grid is not None and self._navigation is not None  # as _carrot asks
+        inner, blocked = grid.band_counts(1), grid.band_counts(0)
+        x, y, gx, gy = float(position[0]), float(position[1]), float(goal[0]), float(goal[1])
+        ox, oy = float(grid.origin[0]), float(grid.origin[1])
+        found, cx, cy, remaining = compiled.carrot(
+            self._navigation, grid.occupied, inner, blocked, x, y, gx, gy, ox, oy,
+            grid.resolution, float(esc.lookahead), float(self.radius))
+        if not found and self._time > self._planned_at:
+            self._plan(position, goal)
+            found, cx, cy, remaining = compiled.carrot(
+                self._navigation, grid.occupied, inner, blocked, x, y, gx, gy, ox, oy,
+                grid.resolution, float(esc.lookahead), float(self.radius))
+        if not found:
+            self._carrot_at = None
+            return None, math.inf
+        self._carrot_at = np.array([cx, cy])
+        return self._carrot_at, float(remaining)
 
     def _way_blocked(self, position: np.ndarray) -> bool:
         """Whether the way ahead down the current plan crosses a cell blocked since."""

@@ -45,6 +45,10 @@ MOST, LEAST = 9, -3
 _NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)])
 
 
+_NO_LABELS = np.zeros(0, dtype=np.int64)
+"""The labels :func:`~apf_mj.nav.compiled.scan_into_map` is given when no wall is guessed."""
+
+
 class OccupancyGrid:
     """A square-cell grid over the plane that grows to fit what it is given.
 
@@ -109,6 +113,11 @@ class OccupancyGrid:
 
     def cell(self, point: np.ndarray) -> tuple[int, int]:
         """The cell holding a point (2,) [m]."""
+        x, y = float(point[0]), float(point[1])
+        if math.isfinite(x) and math.isfinite(y):  # in plain floats: NumPy's numbers, cheaper
+            origin, resolution = self.origin, self.resolution
+            return (math.floor((x - float(origin[0])) / resolution),
+                    math.floor((y - float(origin[1])) / resolution))
         i, j = np.floor((np.asarray(point) - self.origin) / self.resolution).astype(int)
         return int(i), int(j)
 
@@ -351,13 +360,12 @@ class OccupancyGrid:
         c1, c2 = (counts[1], counts[2]) if bands == 3 else (counts[0], counts[0])
         d1, d2 = (discs[1], discs[2]) if bands == 3 else (discs[0], discs[0])
         room = int(math.ceil((self.inflation + self.comfort) / self.resolution)) + 1
-        no_labels = np.zeros(0, dtype=np.int64)
         changes = compiled.scan_into_map(
             self.evidence, self.occupied, self.surface, counts[0], c1, c2, bands, discs[0],
             d1, d2, float(self.origin[0]), float(self.origin[1]), self.resolution, room,
             float(origin[0]), float(origin[1]), np.ascontiguousarray(carved), float(short),
             np.ascontiguousarray(hits),
-            np.ascontiguousarray(labels, dtype=np.int64) if guess else no_labels, guess,
+            np.ascontiguousarray(labels, dtype=np.int64) if guess else _NO_LABELS, guess,
             float(widest), HIT, PASS, MOST, LEAST)
         if changes < 0:
             return False
@@ -513,6 +521,14 @@ class OccupancyGrid:
             cells.append(here)
         return self.origin + (np.array(cells, dtype=float) + 0.5) * self.resolution, remaining
 
+    def band_counts(self, band: int) -> np.ndarray:
+        """The counts of occupied cells within band ``band`` of each cell (> 0: in the band).
+
+        Band 0 is the inflation (blocked cells), 1 and 2 the inner and outer comfort bands;
+        without comfort bands, every band is the inflation.
+        """
+        return self._counts[band if band < len(self._counts) else 0]
+
     def clear_line(self, start: np.ndarray, ends: np.ndarray, skip: float = 0.0,
                    band: int = 0) -> np.ndarray:
         """Whether the straight line from ``start`` to each of ``ends`` (K, 2) misses blocked cells.
@@ -525,7 +541,7 @@ class OccupancyGrid:
             One flag per end, shape (K,).
         """
         ends = np.asarray(ends, dtype=float).reshape(-1, 2)
-        band_counts = self._counts[band if band < len(self._counts) else 0]
+        band_counts = self.band_counts(band)
         if compiled.enabled():
             return compiled.clear_line(band_counts, float(start[0]), float(start[1]),
                                        np.ascontiguousarray(ends), float(self.origin[0]),
