@@ -522,3 +522,23 @@ def test_an_escape_run_is_the_same_with_its_update_fused(world, robot, monkeypat
                      controller.plans))
     assert runs[0] == runs[1]
     assert {"escape"} <= {mode for mode, *_ in runs[0][3]}
+
+
+def test_escape_s_carrot_after_a_plan_that_grew_the_map_is_the_reference(monkeypatch):
+    # The old plan shows no way from a robot near the map's edge: the carrot plans again,
+    # which grows the map (new arrays, a new origin), and looks again on the grown map.
+    answers = []
+    for fuse in (False, True):
+        monkeypatch.setattr(EscapeController, "fuse", fuse)
+        escape = EscapeController("escape", ApfParams(), _drive(), 0.2)
+        position, goal = np.array([0.0, 0.0]), np.array([3.0, 0.0])
+        grid = escape._ensure_grid(position, goal)
+        wall = np.array([[1.0, y] for y in np.arange(-1.0, 1.01, 0.05)])
+        grid.take_scan(position, np.zeros((0, 2)), 0.2, wall, None, 0.4)
+        escape._navigation = np.full(grid.shape, np.inf)
+        escape._time, escape._planned_at, escape._planned_version = 1.0, 0.5, grid.version
+        before = grid.origin.copy()
+        carrot, remaining = escape._carrot(np.array([-4.5, 0.3]), goal)
+        assert escape.plans == 1 and not np.array_equal(grid.origin, before)
+        answers.append((carrot.tolist(), remaining))
+    assert answers[0] == answers[1]

@@ -16,6 +16,7 @@ from apf_mj.nav.methods import controller_for
 from apf_mj.sim import fused, loop
 from apf_mj.sim.inbox import Inbox
 from apf_mj.sim.loop import RunConfig, Status
+from apf_mj.sim.sensing import RangefinderPerception
 
 
 def _scenario(world: str, robot: str = "diffbot"):
@@ -185,3 +186,106 @@ def test_the_controller_ends_a_fused_run_where_the_generic_loop_leaves_it():
         run(scenario, controller, RunConfig(time_limit=2.0))
         wheels.append(controller.wheels)
     assert wheels[0] == wheels[1] and wheels[0].left != 0.0
+
+
+def _both_ways(world, method, config, observers_of=lambda: (), stop_of=lambda probe: None,
+               controller_of=None):
+    """The outcome and the probe's updates of a run, fused and in the generic loop."""
+    results = []
+    for fuse in (False, True):
+        scenario = _scenario(world)
+        controller = (controller_of or controller_for)(scenario.robot, method)
+        probe = _Probe()
+        observers = [probe, *observers_of()]
+        run = loop.run if fuse else _generic
+        outcome = run(scenario, controller, config, observers, stop_of(probe))
+        results.append((outcome, probe.updates, controller.wheels))
+    (a, ua, wa), (b, ub, wb) = results
+    _same(a, b)
+    assert ua == ub and wa == wb
+    return a
+
+
+def test_an_observer_that_retunes_the_controller_is_heard_either_way():
+    class Retune:
+        def on_start(self, scenario, controller, config):
+            self.controller = controller
+
+        def on_step(self, info):
+            if info.iteration == 50:
+                self.controller.retune({"eta": 20.0, "rho0": 1.5})
+            if info.iteration == 80:
+                self.controller.reset()  # the wheels' limits start from rest again
+
+        def on_end(self, outcome):
+            pass
+
+    _both_ways("clutter", "modified", RunConfig(time_limit=4.0), lambda: [Retune()])
+
+
+def test_a_ctrl_c_in_an_observers_end_leaves_the_outcome_either_way():
+    class Interrupted:
+        def on_start(self, *args):
+            pass
+
+        def on_step(self, info):
+            pass
+
+        def on_end(self, outcome):
+            raise KeyboardInterrupt
+
+    outcome = _both_ways("gnron", "classic", RunConfig(time_limit=1.0), lambda: [Interrupted()])
+    assert outcome.status == "timeout"
+
+
+def test_a_time_limit_of_ages_steps_whole_periods_either_way():
+    # ceil((limit - t) / timestep) is beyond any integer: the kernel must not wrap it round.
+    outcome = _both_ways("clutter", "modified", RunConfig(time_limit=1e17),
+                         stop_of=lambda probe: _stop_after(probe, 100))
+    assert outcome.status == "interrupted" and outcome.sim_time == pytest.approx(2.0, abs=0.03)
+
+
+def test_a_state_gone_bad_without_a_warning_ends_the_run_alike(monkeypatch):
+    # MuJoCo catches a bad state at the next step and warns; the loop's own finiteness check
+    # is for what gets past it. Here the periods' physics itself leaves a NaN behind.
+    original = loop.step_period
+
+    def spoiled(model, data, nstep, every=False):
+        original(model, data, nstep, every)
+        if data.time > 1.0:
+            data.qvel[0] = math.nan
+
+    monkeypatch.setattr(loop, "step_period", spoiled)
+    monkeypatch.setattr(fused, "step_period", spoiled)
+    outcome = _both_ways("empty", "modified", RunConfig(time_limit=5.0))
+    assert (outcome.status, outcome.detail) == ("diverged", "non-finite state")
+
+
+def test_a_subclass_or_a_perception_of_its_own_takes_the_generic_loop(monkeypatch):
+    from apf_mj.nav.controller import Controller
+
+    class Halved(Controller):
+        def update(self, position, yaw, goal, percept, dt):
+            command = super().update(position, yaw, goal, percept, dt)
+            return command._replace(wheels=type(command.wheels)(
+                0.5 * command.wheels.left, 0.5 * command.wheels.right))
+
+    def halved(robot, method):
+        plain = controller_for(robot, method)
+        return Halved(plain.method, plain.params, plain.drive, plain.radius, plain.heading,
+                      plain.outline, plain.safety)
+
+    calls = []
+    original = fused.run_fused
+    monkeypatch.setattr(fused, "run_fused", lambda *a: calls.append(1) or original(*a))
+    _both_ways("clutter", "modified", RunConfig(time_limit=2.0), controller_of=halved)
+    assert not calls
+    # Rays read through another robot's description (another world's, here) are the
+    # perception's own: the generic loop reads them so.
+    scenario, elsewhere = _scenario("empty"), _scenario("gnron")
+    controller = controller_for(scenario.robot, "modified")
+    assert fused.fusable(controller, RangefinderPerception(scenario.robot), scenario.robot)
+    assert not fused.fusable(controller, RangefinderPerception(elsewhere.robot), scenario.robot)
+    loop.run(scenario, controller, RunConfig(time_limit=1.0),
+             perception=RangefinderPerception(elsewhere.robot))
+    assert not calls

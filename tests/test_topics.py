@@ -332,3 +332,29 @@ def test_link_frames_are_the_bodies_relative_poses(name):
                                    atol=1e-12)
         np.testing.assert_allclose([t.rotation.w, t.rotation.x, t.rotation.y, t.rotation.z],
                                    relative, atol=1e-12)
+
+
+def test_the_json_topics_text_is_json_dumps_of_their_fields():
+    import json
+    import math
+
+    from apf_mj.record.topics import _STATE_TEXT, _WHEELS_TEXT, _json_numbers
+
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        time, ax, ay, rx, ry, distance, clearance = rng.normal(0, 10, 7).tolist()
+        tx, ty = ax + rx, ay + ry
+        state = _json_numbers((time, ax, ay, math.hypot(ax, ay), rx, ry, math.hypot(rx, ry),
+                               tx, ty, math.hypot(tx, ty), distance, clearance))
+        text = _STATE_TEXT % (*state[:1], "escape", "modified", *state[1:], 4)
+        assert text == json.dumps({
+            "time": time, "mode": "escape", "method": "modified",
+            "attractive": {"x": ax, "y": ay, "norm": math.hypot(ax, ay)},
+            "repulsive": {"x": rx, "y": ry, "norm": math.hypot(rx, ry)},
+            "total": {"x": tx, "y": ty, "norm": math.hypot(tx, ty)},
+            "goal_distance": distance, "clearance": clearance, "obstacles": 4})
+        w = rng.normal(0, 10, 9).tolist()
+        assert _WHEELS_TEXT % _json_numbers(tuple(w)) == json.dumps({
+            "time": w[0], "left": {"commanded": w[1], "measured": w[2]},
+            "right": {"commanded": w[3], "measured": w[4]}, "v": w[5], "omega": w[6],
+            "v_measured": w[7], "omega_measured": w[8]})

@@ -219,7 +219,7 @@ def _breakdown(scenario: Scenario, duration: float, config: RunConfig, method: s
     robot = scenario.robot
     controller = controller_for(robot, method, settings)
     perception = make_perception(scenario, config, Clearance(scenario), controller.reach)
-    if fusable(controller, perception):
+    if fusable(controller, perception, robot):
         return {"fused": True, "update_parts_us": _fused_breakdown(
             scenario, _lasting(config, duration), controller, perception)}
     sensing = _Timed(perception, "sense")

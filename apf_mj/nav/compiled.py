@@ -1438,11 +1438,11 @@ def field_tick(kind: int, s: np.ndarray, settings: np.ndarray, ints: np.ndarray,
     limit, timestep = settings[10], settings[11]
     if time >= limit:
         answer |= TICK_TIMEOUT
-    nstep = ints[4]
-    left = math.ceil((limit - time) / timestep - 1e-6)
-    if left < nstep:
-        nstep = max(1, left)
-    ints[4] = nstep
+    # Episode.judge's ceil(left) < nstep, as left <= nstep - 1: the same, for a left too
+    # large for an integer too (a time limit of ages).
+    left = (limit - time) / timestep - 1e-6
+    if left <= ints[4] - 1:
+        ints[4] = max(1, math.ceil(left))
     return answer
 
 

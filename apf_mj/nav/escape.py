@@ -576,18 +576,21 @@ class EscapeController(Controller):
                          ) -> tuple[np.ndarray | None, float]:
         """The rest of :meth:`_carrot` in :func:`~apf_mj.nav.compiled.carrot`."""
         grid, esc = self.grid, self.escape
-        assert grid is not None and self._navigation is not None  # as _carrot asks
-        inner, blocked = grid.band_counts(1), grid.band_counts(0)
-        x, y, gx, gy = float(position[0]), float(position[1]), float(goal[0]), float(goal[1])
-        ox, oy = float(grid.origin[0]), float(grid.origin[1])
-        found, cx, cy, remaining = compiled.carrot(
-            self._navigation, grid.occupied, inner, blocked, x, y, gx, gy, ox, oy,
-            grid.resolution, float(esc.lookahead), float(self.radius))
+        assert grid is not None  # as _carrot asks
+
+        def find() -> tuple[bool, float, float, float]:
+            # The grid as it is now: a plan may have grown it (new arrays, a new origin).
+            assert grid is not None and self._navigation is not None  # as _carrot asks
+            return compiled.carrot(
+                self._navigation, grid.occupied, grid.band_counts(1), grid.band_counts(0),
+                float(position[0]), float(position[1]), float(goal[0]), float(goal[1]),
+                float(grid.origin[0]), float(grid.origin[1]), grid.resolution,
+                float(esc.lookahead), float(self.radius))
+
+        found, cx, cy, remaining = find()
         if not found and self._time > self._planned_at:
             self._plan(position, goal)
-            found, cx, cy, remaining = compiled.carrot(
-                self._navigation, grid.occupied, inner, blocked, x, y, gx, gy, ox, oy,
-                grid.resolution, float(esc.lookahead), float(self.radius))
+            found, cx, cy, remaining = find()
         if not found:
             self._carrot_at = None
             return None, math.inf

@@ -17,6 +17,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from apf_mj.model.robot import Robot
 from apf_mj.nav import compiled
 from apf_mj.nav.controller import Command, Controller
 from apf_mj.nav.drive import Twist, WheelSpeeds
@@ -27,19 +28,26 @@ from apf_mj.sim.loop import Episode, Observer, Outcome, Status, StepInfo, _warni
 from apf_mj.sim.sensing import Perception, RangefinderPerception
 
 
-def fusable(controller: Controller, perception: Perception) -> bool:
-    """Whether :func:`run_fused` can step a run of ``controller`` through ``perception``."""
-    return controller.fused is not None and type(perception) is RangefinderPerception
+def fusable(controller: Controller, perception: Perception, robot: Robot) -> bool:
+    """Whether :func:`run_fused` can step a run of ``controller`` through ``perception``.
+
+    A :class:`~apf_mj.nav.controller.Controller` itself (a subclass may override any part of
+    its update), whose field the kernel knows, sensing through ``robot``'s own rangefinders.
+    """
+    return (type(controller) is Controller and controller.fused is not None
+            and type(perception) is RangefinderPerception and perception.robot is robot)
 
 
 def run_fused(episode: Episode, controller: Controller, perception: RangefinderPerception,
               observers: Sequence[Observer], stop: Callable[[], str | None] | None
               ) -> Outcome:
-    """Step ``episode`` to its end, as :func:`~apf_mj.sim.loop.step_runs` steps one run.
+    """Step ``episode`` from its start to its end, as :func:`~apf_mj.sim.loop.step_runs` does.
 
     ``controller`` must be :func:`fusable` through ``perception``; it is reset and the
     observers told of the start already. A Ctrl-C ends the run as ``interrupted``, and the
-    observers still see the end.
+    observers still see the end. The controller is left as the generic loop leaves it, and
+    so is the episode, short of its motion monitor (which only a change of mode reads, and a
+    field controller's mode never changes).
     """
     fused = controller.fused
     assert fused is not None  # fusable
@@ -73,8 +81,14 @@ def run_fused(episode: Episode, controller: Controller, perception: RangefinderP
     iteration, least, near = episode.iteration, episode.min_clearance, episode.near
     status: Status | None = None
     detail = ""
+    broken = False
     try:
         while status is None:
+            # An observer may have retuned the controller or set its wheels since.
+            if controller.wheels is not wheels:
+                state[3], state[4] = controller.wheels
+            if (now := controller.fused) is not None:
+                kind, packed = now
             time = data.time
             answer = tick(kind, packed, settings, ints, state, time, *views)
             if answer < 0:
@@ -82,6 +96,7 @@ def run_fused(episode: Episode, controller: Controller, perception: RangefinderP
                           else "non-finite state")
                 status = Status.DIVERGED
                 break
+            wheels = controller.wheels = WheelSpeeds(float(state[3]), float(state[4]))
             near = clearance.nearest_in_order(data, order, lower)
             if near < least:
                 least = near
@@ -113,15 +128,20 @@ def run_fused(episode: Episode, controller: Controller, perception: RangefinderP
                 else:
                     step_period(model, data, episode.nstep, every)
     except KeyboardInterrupt as exc:
-        status, detail = Status.INTERRUPTED, str(exc) or "SIGINT"
+        status, detail, broken = Status.INTERRUPTED, str(exc) or "SIGINT", True
     finally:
-        controller.wheels = WheelSpeeds(float(state[3]), float(state[4]))
         episode.iteration, episode.min_clearance = iteration, least
         episode.path_length, episode.near = float(state[0]), near
+        episode._previous = state[1:3].copy()
+        episode._progress.restore(float(state[5]), float(state[6]))
     episode.end(status, detail)
     outcome = episode.outcome(controller.method)
-    for observer in observers:
-        observer.on_end(outcome)
+    try:
+        for observer in observers:
+            observer.on_end(outcome)
+    except KeyboardInterrupt:
+        if broken:  # as step_runs: a second Ctrl-C, while the first ends the run, goes on
+            raise
     return outcome
 
 

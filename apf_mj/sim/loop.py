@@ -637,7 +637,7 @@ def run(
     controller.reset()
     for observer in observers:
         observer.on_start(scenario, controller, config)
-    if inbox is None and fusable(controller, perception):
+    if inbox is None and fusable(controller, perception, scenario.robot):
         return run_fused(episode, controller, perception, observers, stop)  # type: ignore[arg-type]
     drivers = ControllerDrivers([episode], [controller], [perception], [inbox])
     return step_runs([episode], drivers, [controller.method], [list(observers)], stop)[0]
