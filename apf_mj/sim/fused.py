@@ -24,7 +24,15 @@ from apf_mj.nav.drive import Twist, WheelSpeeds
 from apf_mj.nav.fields import MIN_RHO, Field
 from apf_mj.nav.perception import GROW_FLOOR, Percept
 from apf_mj.nav.safety import SAMPLES
-from apf_mj.sim.loop import Episode, Observer, Outcome, Status, StepInfo, _warning, step_period
+from apf_mj.sim.loop import (
+    Episode,
+    Observer,
+    Outcome,
+    Status,
+    StepInfo,
+    first_warning,
+    step_period,
+)
 from apf_mj.sim.sensing import Perception, RangefinderPerception
 
 
@@ -92,7 +100,7 @@ def run_fused(episode: Episode, controller: Controller, perception: RangefinderP
             time = data.time
             answer = tick(kind, packed, settings, ints, state, time, *views)
             if answer < 0:
-                detail = (_warning(data) or "warning" if answer == compiled.TICK_WARNED
+                detail = (first_warning(data) or "warning" if answer == compiled.TICK_WARNED
                           else "non-finite state")
                 status = Status.DIVERGED
                 break
@@ -130,10 +138,8 @@ def run_fused(episode: Episode, controller: Controller, perception: RangefinderP
     except KeyboardInterrupt as exc:
         status, detail, broken = Status.INTERRUPTED, str(exc) or "SIGINT", True
     finally:
-        episode.iteration, episode.min_clearance = iteration, least
-        episode.path_length, episode.near = float(state[0]), near
-        episode._previous = state[1:3].copy()
-        episode._progress.restore(float(state[5]), float(state[6]))
+        episode.take_over(iteration, float(state[0]), state[1:3].copy(), least, near,
+                          float(state[5]), float(state[6]))
     episode.end(status, detail)
     outcome = episode.outcome(controller.method)
     try:

@@ -195,7 +195,7 @@ _WARNING_NAMES = {
 }
 
 
-def _warning(data: mujoco.MjData) -> str | None:
+def first_warning(data: mujoco.MjData) -> str | None:
     """Name of the first MuJoCo warning raised so far, else None."""
     raised = data.warning.number
     if not raised.any():
@@ -271,6 +271,23 @@ class Episode:
         """Head for a new goal (2,) [m] from here on: the stuck monitors start again."""
         self.goal = np.asarray(goal, dtype=float).reshape(2).copy()
         self._monitors(self.config)
+
+    def take_over(self, iterations: int, path_length: float, position: np.ndarray,
+                  min_clearance: float, near: float, best: float, since: float) -> None:
+        """Take up the bookkeeping a loop kept elsewhere (:mod:`apf_mj.sim.fused`).
+
+        Args:
+            iterations: Updates made.
+            path_length: Path driven [m].
+            position: Position at the last update (2,) [m].
+            min_clearance: Least clearance seen [m].
+            near: Clearance at the last update [m].
+            best: The progress monitor's best distance to the goal [m], ...
+            since: ... and when it was reached [s].
+        """
+        self.iteration, self.path_length, self._previous = iterations, path_length, position
+        self.min_clearance, self.near = min_clearance, near
+        self._progress.restore(best, since)
 
     def measured(self) -> tuple[float, float]:
         """Measured wheel speeds (left, right) [rad/s]."""
@@ -348,7 +365,7 @@ class Episode:
     def diverged(self) -> bool:
         """After stepping: whether MuJoCo warned or the state is no longer finite."""
         if self._warnings.any():
-            return self.end(Status.DIVERGED, _warning(self.data) or "warning")
+            return self.end(Status.DIVERGED, first_warning(self.data) or "warning")
         qpos, qvel = self._qpos, self._qvel
         finite = (compiled.all_finite(qpos, qvel) if compiled.enabled()
                   else bool(np.isfinite(qpos).all() and np.isfinite(qvel).all()))
