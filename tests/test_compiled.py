@@ -264,6 +264,33 @@ def test_numba_is_imported_with_the_first_kernel_call_only():
     subprocess.run([sys.executable, "-c", script], check=True)
 
 
+def test_a_process_that_finds_no_kernel_compiled_says_it_compiles_them(tmp_path):
+    # A fresh installation's first run compiles for half a minute: it says so, once.
+    import os
+    import subprocess
+    import sys
+
+    script = ("import numpy as np; from apf_mj.nav import compiled; "
+              "compiled.all_finite(np.zeros(1), np.zeros(1))")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    said = [subprocess.run([sys.executable, "-c", script], env=env, check=True,
+                           capture_output=True, text=True).stderr for _ in range(2)]
+    assert said[0].strip() == compiled.COMPILE_NOTICE
+    assert said[1] == ""  # all_finite's code is in the cache now
+
+
+def test_a_kernel_is_cached_where_its_index_is(tmp_path):
+    class Dispatcher:
+        class _cache:  # noqa: N801 - numba's own attribute names
+            class _cache_file:  # noqa: N801
+                _index_path = str(tmp_path / "kernel.nbi")
+
+    assert not compiled._cached(Dispatcher())
+    (tmp_path / "kernel.nbi").write_bytes(b"")
+    assert compiled._cached(Dispatcher())
+    assert compiled._cached(object())  # no cache at all: nothing to say
+
+
 def _mapped_grid(rng: np.random.Generator, comfort: float = 0.4):
     """A grid with random walls and posts seen, and its navigation function to a free goal."""
     grid = OccupancyGrid(0.1, 0.25, np.array([-4.0, -4.0]), np.array([4.0, 4.0]), comfort)

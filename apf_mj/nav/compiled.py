@@ -24,6 +24,7 @@ from __future__ import annotations
 import functools
 import math
 import os
+import sys
 import threading
 import warnings
 from collections.abc import Callable, Iterator
@@ -56,6 +57,11 @@ def _kernel(function: F) -> F:
     return cast(F, first_call)
 
 
+COMPILE_NOTICE = ("apf-mj: compiling the controller's kernels for this installation, once "
+                  "(half a minute or so); later runs load them")
+"""Said on stderr when a process finds none of the kernels in numba's cache."""
+
+
 def _jit_all() -> None:
     """Replace every kernel of this module by its numba dispatcher."""
     with _making:
@@ -63,9 +69,22 @@ def _jit_all() -> None:
             return
         from numba import njit
 
-        for name, function in list(_pending.items()):
-            globals()[name] = _jit(function, njit)
-            del _pending[name]
+        names = list(_pending)
+        for name in names:
+            globals()[name] = _jit(_pending.pop(name), njit)
+        if not any(_cached(globals()[name]) for name in names):
+            print(COMPILE_NOTICE, file=sys.stderr, flush=True)
+
+
+def _cached(dispatcher: Any) -> bool:
+    """Whether numba's cache holds an index of ``dispatcher``'s compiled code (by its file).
+
+    Reads numba's own cache object; where that is not there (no cache), True: nothing to say.
+    """
+    try:
+        return os.path.exists(dispatcher._cache._cache_file._index_path)
+    except AttributeError:
+        return True
 
 
 def _jit(function: Callable[..., Any], njit: Callable[..., Any]) -> Any:
