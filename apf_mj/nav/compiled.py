@@ -916,6 +916,22 @@ _PACKED = ("k d eta rho0 n d_obstacle d_goal cruise_speed heading_gain max_yaw_r
 
 
 @_kernel
+def _finite_rows(hits: np.ndarray) -> np.ndarray:
+    """The rows of ``hits`` (N, 2) whose x is finite, in order: the rays that hit something."""
+    count = 0
+    for i in range(len(hits)):
+        if math.isfinite(hits[i, 0]):
+            count += 1
+    finite = np.empty((count, 2))
+    count = 0
+    for i in range(len(hits)):
+        if math.isfinite(hits[i, 0]):
+            finite[count, 0], finite[count, 1] = hits[i, 0], hits[i, 1]
+            count += 1
+    return finite
+
+
+@_kernel
 def field_update(kind: int, s: np.ndarray, position: np.ndarray, yaw: np.ndarray,
                  goal: np.ndarray, points: np.ndarray, hits: np.ndarray,
                  previous: np.ndarray, dt: float, min_rho: float, grow_floor: float,
@@ -943,18 +959,9 @@ def field_update(kind: int, s: np.ndarray, position: np.ndarray, yaw: np.ndarray
         attractive, repulsive = modified_forces(position, goal, grown, owner, s[0:1], s[1:2],
                                                 s[2:3], s[3:4], s[4:5], s[5:6], s[6:7],
                                                 min_rho)
-    count = 0
-    for i in range(len(hits)):
-        if math.isfinite(hits[i, 0]):
-            count += 1
-    known = np.empty((count, 2))
-    count = 0
-    for i in range(len(hits)):
-        if math.isfinite(hits[i, 0]):
-            known[count, 0], known[count, 1] = hits[i, 0], hits[i, 1]
-            count += 1
+    known = _finite_rows(hits)
     v, omega, out = steer_update(s, attractive + repulsive, position, yaw, goal, grown, known,
-                                 np.zeros(count), previous, dt, samples)
+                                 np.zeros(len(known)), previous, dt, samples)
     return attractive, repulsive, v, omega, out, grown
 
 
@@ -1423,9 +1430,8 @@ def field_tick(kind: int, s: np.ndarray, settings: np.ndarray, ints: np.ndarray,
                                       settings[3] > 0.5, settings[1], settings[2])
     labels[:] = labels2[0]
     k = len(nearest)
-    points = np.empty((k, 2))
     for i in range(k):
-        points[i, 0], points[i, 1] = p[nearest[i], 0], p[nearest[i], 1]
+        obstacles[i, 0], obstacles[i, 1] = p[nearest[i], 0], p[nearest[i], 1]
     # The controller, as Controller.update calls it.
     position = np.empty((1, 2))
     position[0, 0], position[0, 1] = x, y
@@ -1434,13 +1440,11 @@ def field_tick(kind: int, s: np.ndarray, settings: np.ndarray, ints: np.ndarray,
     previous = np.empty((1, 2))
     previous[0, 0], previous[0, 1] = state[3], state[4]
     attractive, repulsive, v, omega, wheel, near = field_update(
-        kind, s, position, heading, goal, points, p, previous, settings[4], settings[5],
+        kind, s, position, heading, goal, obstacles[:k], p, previous, settings[4], settings[5],
         settings[6], ints[1])
     ctrl[ints[2]], ctrl[ints[3]] = wheel[0, 0], wheel[0, 1]
     state[3], state[4] = wheel[0, 0], wheel[0, 1]
-    for i in range(k):
-        obstacles[i, 0], obstacles[i, 1] = points[i, 0], points[i, 1]
-        grown[i, 0], grown[i, 1] = near[i, 0], near[i, 1]
+    grown[:k] = near
     out[0], out[1], out[2], out[3] = x, y, yaw, distance
     out[4], out[5], out[6], out[7] = attractive[0, 0], attractive[0, 1], repulsive[0, 0], \
         repulsive[0, 1]
@@ -1542,19 +1546,9 @@ def escape_steer(s: np.ndarray, occupied: np.ndarray, surface: np.ndarray,
     remembered = nearest_occupied(occupied, x, y, walls, origin_x, origin_y, resolution,
                                   sectors)
     grown = grow(remembered, position, yaw, s[26], s[27], s[28] > 0.5, grow_floor)
-    count = 0
-    for i in range(len(hits)):
-        if math.isfinite(hits[i, 0]):
-            count += 1
-    finite = np.empty((count, 2))
-    count = 0
-    for i in range(len(hits)):
-        if math.isfinite(hits[i, 0]):
-            finite[count, 0], finite[count, 1] = hits[i, 0], hits[i, 1]
-            count += 1
     known, slack = known_points(occupied, surface, x, y, map_reach, origin_x, origin_y,
-                                resolution, math.cos(yaw[0]), math.sin(yaw[0]), finite,
-                                map_slack)
+                                resolution, math.cos(yaw[0]), math.sin(yaw[0]),
+                                _finite_rows(hits), map_slack)
     v, omega, out = steer_update(s, force, position, yaw, goal, grown, known, slack, previous,
                                  dt, samples)
     return ax, ay, v, omega, out, grown
