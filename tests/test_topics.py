@@ -290,15 +290,16 @@ def test_json_numbers_are_exact_and_null_where_not_finite():
     import json
     import math
 
-    from apf_mj.record.topics import _WHEELS_TEXT, _json_numbers
+    from apf_mj.record.topics import wheels_json
 
     rng = np.random.default_rng(3)
     cases = [tuple(rng.normal(0, 1e3, 9).tolist()) for _ in range(20)] + [
         (0.0, -0.0, 1e-300, 123456.789, 0.1, 2.0, 3.0, 4.0, 5.0),
-        (1e308, 1e308, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0),  # finite, but their sum is not
+        (1e308, 1e308, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0),
         (math.inf, 1.0, math.nan, -math.inf, 0.5, 1.0, 2.0, 3.0, 4.0)]
     for values in cases:
-        message = json.loads(_WHEELS_TEXT % _json_numbers(values))
+        t, lc, lm, rc, rm, v, w, vm, wm = values
+        message = json.loads(wheels_json(t, (lc, rc), (lm, rm), (v, w), (vm, wm)))
         read = [message["time"], message["left"]["commanded"], message["left"]["measured"],
                 message["right"]["commanded"], message["right"]["measured"], message["v"],
                 message["omega"], message["v_measured"], message["omega_measured"]]
@@ -334,27 +335,28 @@ def test_link_frames_are_the_bodies_relative_poses(name):
                                    relative, atol=1e-12)
 
 
-def test_the_json_topics_text_is_json_dumps_of_their_fields():
+def test_the_json_topics_read_back_as_their_fields():
     import json
     import math
 
-    from apf_mj.record.topics import _STATE_TEXT, _WHEELS_TEXT, _json_numbers
+    from apf_mj.record.topics import state_json, wheels_json
 
     rng = np.random.default_rng(5)
     for _ in range(20):
         time, ax, ay, rx, ry, distance, clearance = rng.normal(0, 10, 7).tolist()
         tx, ty = ax + rx, ay + ry
-        state = _json_numbers((time, ax, ay, math.hypot(ax, ay), rx, ry, math.hypot(rx, ry),
-                               tx, ty, math.hypot(tx, ty), distance, clearance))
-        text = _STATE_TEXT % (*state[:1], "escape", "modified", *state[1:], 4)
-        assert text == json.dumps({
+        assert json.loads(state_json(time, "escape", "modified", (ax, ay), (rx, ry), distance,
+                                     clearance, 4)) == {
             "time": time, "mode": "escape", "method": "modified",
             "attractive": {"x": ax, "y": ay, "norm": math.hypot(ax, ay)},
             "repulsive": {"x": rx, "y": ry, "norm": math.hypot(rx, ry)},
             "total": {"x": tx, "y": ty, "norm": math.hypot(tx, ty)},
-            "goal_distance": distance, "clearance": clearance, "obstacles": 4})
+            "goal_distance": distance, "clearance": clearance, "obstacles": 4}
         w = rng.normal(0, 10, 9).tolist()
-        assert _WHEELS_TEXT % _json_numbers(tuple(w)) == json.dumps({
+        assert json.loads(wheels_json(w[0], (w[1], w[3]), (w[2], w[4]), w[5:7], w[7:9])) == {
             "time": w[0], "left": {"commanded": w[1], "measured": w[2]},
             "right": {"commanded": w[3], "measured": w[4]}, "v": w[5], "omega": w[6],
-            "v_measured": w[7], "omega_measured": w[8]})
+            "v_measured": w[7], "omega_measured": w[8]}
+    no_obstacle = json.loads(state_json(1.0, "field", "classic", (1.0, 0.0), (0.0, 0.0), 2.0,
+                                        math.inf, 0))
+    assert no_obstacle["clearance"] is None and no_obstacle["obstacles"] == 0

@@ -183,15 +183,15 @@ class BackgroundRecording:
 
     def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
         """Send the run's description; the recording process starts its topics."""
-        from apf_mj.record.robot_scene import RobotScene
-        from apf_mj.record.topics import Capture, UpdateLayout
+        from apf_mj.record.topics import Capture, RecordedScenario, UpdateLayout
 
         robot = scenario.robot
-        bodies = RobotScene.from_model(scenario.model, robot).bodies
+        recorded = RecordedScenario.of(scenario)  # kilobytes to send, where the model is megabytes
+        bodies = recorded.robot_scene.bodies
         self._capture = Capture(robot, bodies, UpdateLayout(len(bodies), len(robot.ray_adr)),
                                 BATCH)
         self._modes: list[str] = []
-        self._send(("start", scenario, controller, config))
+        self._send(("start", recorded, controller, config))
 
     def on_step(self, info: StepInfo) -> None:
         """Copy the update into the batch; a full batch goes to the recording process."""
@@ -281,9 +281,10 @@ def _record(pipe: Connection, partial: str, target: str, label: str) -> None:
                 file.metadata("scenario", scenario_metadata(scenario, controller, config))
                 size = publisher.layout.size
             elif kind == "rows":
-                rows = np.frombuffer(message[1]).reshape(-1, size).tolist()
-                for values, mode in zip(rows, message[2], strict=True):
-                    publisher.publish(values, mode)
+                rows = np.frombuffer(message[1]).reshape(-1, size)
+                for values, ranges, mode in zip(rows.tolist(), publisher.ranges_of(rows),
+                                                message[2], strict=True):
+                    publisher.publish(values, mode, ranges)
                     file.tick(values[0])
             elif kind == "end":
                 publisher.on_end(message[1])

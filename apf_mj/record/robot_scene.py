@@ -166,15 +166,33 @@ class RobotScene:
                       xquat: Sequence[float], timestamp: Timestamp) -> list[FrameTransform]:
         """Each link's pose in its parent's frame, from the poses of :attr:`bodies`.
 
-        ``xpos``, ``xmat`` (row-major) and ``xquat`` (w, x, y, z) hold the bodies' poses in the
-        world, flat, in :attr:`bodies`' order: 3, 9 and 4 numbers a body. The offset is
+        ``xpos``, ``xmat`` and ``xquat`` are as :meth:`link_poses` takes them.
+        """
+        return self.transforms_from(self.link_poses(xpos, xmat, xquat), timestamp)
+
+    def transforms_from(self, poses: Sequence[float], timestamp: Timestamp
+                        ) -> list[FrameTransform]:
+        """The links' frame transforms from their :meth:`link_poses`."""
+        return [FrameTransform(
+            timestamp=timestamp, parent_frame_id=link.parent_frame, child_frame_id=link.frame,
+            translation=Vector3(x=poses[7 * k], y=poses[7 * k + 1], z=poses[7 * k + 2]),
+            rotation=Quaternion(x=poses[7 * k + 3], y=poses[7 * k + 4], z=poses[7 * k + 5],
+                                w=poses[7 * k + 6]))
+            for k, link in enumerate(self.links)]
+
+    def link_poses(self, xpos: Sequence[float], xmat: Sequence[float],
+                   xquat: Sequence[float]) -> list[float]:
+        """Each link's pose in its parent's frame: 7 numbers a link (x, y, z [m]; x, y, z, w).
+
+        ``xpos``, ``xmat`` (row-major) and ``xquat`` (w, x, y, z) hold the poses in the world of
+        :attr:`bodies`, flat, in its order: 3, 9 and 4 numbers a body. The offset is
         ``R_parent^T (p - p_parent)`` and the rotation ``conj(q_parent) q`` (as
         ``mju_negQuat`` and ``mju_mulQuat`` give it), in plain floats: for a few links, faster
         than any NumPy call.
         """
         count = len(self.links)
-        result = []
-        for k, link in enumerate(self.links):
+        result: list[float] = []
+        for k in range(count):
             p, q = 3 * (count + k), 4 * (count + k)
             x, y, z = xpos[3 * k:3 * k + 3]
             dx, dy, dz = x - xpos[p], y - xpos[p + 1], z - xpos[p + 2]
@@ -182,15 +200,13 @@ class RobotScene:
             a0, a1, a2, a3 = xquat[q:q + 4]
             a1, a2, a3 = -a1, -a2, -a3
             b0, b1, b2, b3 = xquat[4 * k:4 * k + 4]
-            result.append(FrameTransform(
-                timestamp=timestamp, parent_frame_id=link.parent_frame, child_frame_id=link.frame,
-                translation=Vector3(x=r[0] * dx + r[3] * dy + r[6] * dz,
-                                    y=r[1] * dx + r[4] * dy + r[7] * dz,
-                                    z=r[2] * dx + r[5] * dy + r[8] * dz),
-                rotation=Quaternion(w=a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
-                                    x=a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
-                                    y=a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
-                                    z=a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0)))
+            result += (r[0] * dx + r[3] * dy + r[6] * dz,
+                       r[1] * dx + r[4] * dy + r[7] * dz,
+                       r[2] * dx + r[5] * dy + r[8] * dz,
+                       a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
+                       a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
+                       a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0,
+                       a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3)
         return result
 
 

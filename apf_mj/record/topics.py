@@ -35,16 +35,16 @@ import json
 import math
 import threading
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any, Protocol, TypedDict
 
 import foxglove
 import mujoco
 import numpy as np
+import orjson
 from foxglove.channels import (
-    FrameTransformsChannel,
     LaserScanChannel,
     LogChannel,
-    PoseInFrameChannel,
     SceneUpdateChannel,
 )
 from foxglove.messages import (
@@ -72,10 +72,11 @@ from foxglove.messages import (
 )
 
 from apf_mj.model.robot import Robot
-from apf_mj.model.world import Obstacle, Scenario
+from apf_mj.model.world import Obstacle, Pose2D, Scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.nav.drive import WheelSpeeds
 from apf_mj.record.robot_scene import RobotScene
+from apf_mj.record.templates import MessageTemplate
 from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
 
 WORLD_FRAME = "world"
@@ -187,45 +188,48 @@ def _json_channel(topic: str, schema: dict, context: foxglove.Context) -> foxglo
     )
 
 
+def _protobuf_channel(topic: str, message: Any, context: foxglove.Context) -> foxglove.Channel:
+    """A channel for the encoded messages of an SDK type: its schema, as its own channel has."""
+    return foxglove.Channel(topic, schema=message.get_schema(), message_encoding="protobuf",
+                            context=context)
+
+
 def stamp(time: float) -> tuple[Timestamp, int]:
     """A Foxglove timestamp and MCAP log time [ns] for a simulation time [s]."""
     ns = round(time * 1e9)
     return Timestamp(ns // 1_000_000_000, ns % 1_000_000_000), ns
 
 
-class _Null:
-    """Formats as JSON's ``null`` under ``%r``: a number that is not finite."""
+def state_json(time: float, mode: str, method: str, attractive: Sequence[float],
+               repulsive: Sequence[float], goal_distance: float, clearance: float,
+               obstacles: int) -> bytes:
+    """An ``/apf/state`` message (:data:`STATE_SCHEMA`) as JSON; a number not finite is null.
 
-    def __repr__(self) -> str:
-        return "null"
-
-
-_NULL = _Null()
-
-
-def _json_numbers(values: tuple[float, ...]) -> tuple[float | _Null, ...]:
-    """``values`` for ``%r`` in JSON text: each float as its repr, the non-finite as null.
-
-    One sum says whether all are finite, the common case (a sum of finite numbers so large
-    that it overflows only costs the look at each).
+    The forces (x, y) [N] come with their norms and the resultant; distances in m, time in s.
     """
-    if math.isfinite(sum(values)):
-        return values
-    return tuple(v if math.isfinite(v) else _NULL for v in values)
+    ax, ay = attractive
+    rx, ry = repulsive
+    tx, ty = ax + rx, ay + ry
+    return orjson.dumps({
+        "time": time, "mode": mode, "method": method,
+        "attractive": {"x": ax, "y": ay, "norm": math.hypot(ax, ay)},
+        "repulsive": {"x": rx, "y": ry, "norm": math.hypot(rx, ry)},
+        "total": {"x": tx, "y": ty, "norm": math.hypot(tx, ty)},
+        "goal_distance": goal_distance, "clearance": clearance, "obstacles": obstacles})
 
 
-_STATE_TEXT = (
-    '{"time": %r, "mode": "%s", "method": "%s", '
-    '"attractive": {"x": %r, "y": %r, "norm": %r}, "repulsive": {"x": %r, "y": %r, "norm": %r}, '
-    '"total": {"x": %r, "y": %r, "norm": %r}, '
-    '"goal_distance": %r, "clearance": %r, "obstacles": %d}')
-"""An ``/apf/state`` message, for ``%`` with its numbers (:func:`_json_numbers`)."""
+def wheels_json(time: float, commanded: Sequence[float], measured: Sequence[float],
+                twist: Sequence[float], measured_twist: Sequence[float]) -> bytes:
+    """A ``/wheels`` message (:data:`WHEELS_SCHEMA`) as JSON; a number not finite is null.
 
-_WHEELS_TEXT = (
-    '{"time": %r, "left": {"commanded": %r, "measured": %r}, '
-    '"right": {"commanded": %r, "measured": %r}, '
-    '"v": %r, "omega": %r, "v_measured": %r, "omega_measured": %r}')
-"""A ``/wheels`` message, for ``%`` with its numbers (:func:`_json_numbers`)."""
+    Wheel speeds (left, right) [rad/s], commanded and measured, and the twists (v [m/s],
+    omega [rad/s]) they make.
+    """
+    return orjson.dumps({
+        "time": time, "left": {"commanded": commanded[0], "measured": measured[0]},
+        "right": {"commanded": commanded[1], "measured": measured[1]},
+        "v": twist[0], "omega": twist[1],
+        "v_measured": measured_twist[0], "omega_measured": measured_twist[1]})
 
 
 def _vec(x: float, y: float, z: float = 0.0) -> Vector3:
@@ -234,10 +238,6 @@ def _vec(x: float, y: float, z: float = 0.0) -> Vector3:
 
 def _quat(wxyz: np.ndarray) -> Quaternion:
     return Quaternion(x=float(wxyz[1]), y=float(wxyz[2]), z=float(wxyz[3]), w=float(wxyz[0]))
-
-
-def _yaw_quat(yaw: float) -> Quaternion:
-    return Quaternion(x=0.0, y=0.0, z=math.sin(0.5 * yaw), w=math.cos(0.5 * yaw))
 
 
 def _color(r: float, g: float, b: float, a: float = 1.0) -> Color:
@@ -249,6 +249,44 @@ ORIGIN = Pose(position=Vector3(x=0.0, y=0.0, z=0.0), orientation=IDENTITY)
 ATTRACTIVE_COLOR = _color(0.2, 0.8, 0.2)
 REPULSIVE_COLOR = _color(0.9, 0.2, 0.2)
 TOTAL_COLOR = _color(0.2, 0.4, 1.0)
+FORCE_COLORS = (ATTRACTIVE_COLOR, REPULSIVE_COLOR, TOTAL_COLOR)
+"""The arrows of ``/apf/forces``, in order: attraction, repulsion, resultant."""
+
+
+def pose_message(values: Sequence[float], timestamp: Timestamp) -> PoseInFrame:
+    """``/robot/pose`` from its 7 numbers: position (x, y, z) [m], orientation (x, y, z, w)."""
+    x, y, z, qx, qy, qz, qw = values
+    return PoseInFrame(timestamp=timestamp, frame_id=WORLD_FRAME,
+                       pose=Pose(position=Vector3(x=x, y=y, z=z),
+                                 orientation=Quaternion(x=qx, y=qy, z=qz, w=qw)))
+
+
+def forces_message(values: Sequence[float], timestamp: Timestamp) -> SceneUpdate:
+    """``/apf/forces`` from its 14 numbers.
+
+    They are the arrows' origin (x, y) [m], then for each arrow of :data:`FORCE_COLORS` its
+    heading as a quaternion (z, w) and its shaft and head lengths [m] (:func:`arrow_numbers`).
+    """
+    origin = Vector3(x=values[0], y=values[1], z=ARROW_HEIGHT)
+    arrows = [ArrowPrimitive(
+        pose=Pose(position=origin, orientation=Quaternion(x=0.0, y=0.0, z=values[2 + 4 * i],
+                                                          w=values[3 + 4 * i])),
+        shaft_length=values[4 + 4 * i], shaft_diameter=0.03,
+        head_length=values[5 + 4 * i], head_diameter=0.08, color=color)
+        for i, color in enumerate(FORCE_COLORS)]
+    return SceneUpdate(entities=[SceneEntity(
+        timestamp=timestamp, frame_id=WORLD_FRAME, id="forces", arrows=arrows)])
+
+
+def arrow_numbers(fx: float, fy: float, scale: float) -> tuple[float, float, float, float]:
+    """A force arrow's heading (quaternion z, w) and shaft and head lengths [m].
+
+    The arrow points along the force (``fx``, ``fy``) [N]; it is :data:`ARROW_LENGTH` long at
+    most, ``tanh(|f| / scale)`` of it.
+    """
+    length = ARROW_LENGTH * math.tanh(math.hypot(fx, fy) / scale)
+    half = 0.5 * math.atan2(fy, fx)
+    return math.sin(half), math.cos(half), 0.75 * length, 0.25 * length
 
 
 _TIME, _GOAL_DISTANCE, _CLEARANCE, _OBSTACLES = 0, 1, 2, 3
@@ -349,6 +387,50 @@ def obstacle_primitive(obstacle: Obstacle, rgba: np.ndarray) -> ScenePrimitives:
     return {"cubes": [CubePrimitive(pose=pose, size=_vec(*(2 * obstacle.aabb[3:])), color=color)]}
 
 
+@dataclasses.dataclass(frozen=True)
+class RecordedScenario:
+    """A scenario as its recording needs it: all but the compiled model, and what it took of it.
+
+    A recording process is sent this rather than the :class:`~apf_mj.model.world.Scenario`,
+    whose model pickles to megabytes (the world's textures) that the run's process would pay
+    to send at every start.
+
+    Attributes:
+        world_path: The world file.
+        robot_path: The robot file.
+        robot: The robot's parts.
+        start: The robot's initial pose.
+        goal: The goal position (2,) [m].
+        obstacles: Every obstacle geom.
+        obstacle_rgba: Each obstacle's colour, (n, 4), red, green, blue, alpha in [0, 1].
+        robot_scene: The robot's geoms and frames as they are drawn.
+    """
+
+    world_path: Path
+    robot_path: Path
+    robot: Robot
+    start: Pose2D
+    goal: np.ndarray
+    obstacles: tuple[Obstacle, ...]
+    obstacle_rgba: np.ndarray
+    robot_scene: RobotScene
+
+    @property
+    def name(self) -> str:
+        """Short name of the world: its file stem."""
+        return self.world_path.stem
+
+    @classmethod
+    def of(cls, scenario: Scenario) -> RecordedScenario:
+        """What the recording of a run of ``scenario`` needs."""
+        model = scenario.model
+        rgba = np.array([model.geom_rgba[o.geom] for o in scenario.obstacles],
+                        dtype=float).reshape(-1, 4)
+        return cls(scenario.world_path, scenario.robot_path, scenario.robot, scenario.start,
+                   scenario.goal, scenario.obstacles, rgba,
+                   RobotScene.from_model(model, scenario.robot))
+
+
 class Capture:
     """Copies updates into the rows of a buffer, laid out as an :class:`UpdateLayout` says.
 
@@ -410,13 +492,15 @@ class Publisher:
     def __init__(self, context: foxglove.Context) -> None:
         """Create the channels in ``context``; sinks attached to it receive the messages."""
         self.context = context  # the channels close when their context is dropped
-        self._tf = FrameTransformsChannel("/tf", context=context)
-        self._pose = PoseInFrameChannel("/robot/pose", context=context)
+        # The frames, the pose and the forces go out as the SDK's encoding, made from templates
+        # (templates.py); the channels are those of their SDK types, schema and all.
+        self._tf = _protobuf_channel("/tf", FrameTransforms, context)
+        self._pose = _protobuf_channel("/robot/pose", PoseInFrame, context)
         self._scan = LaserScanChannel("/scan", context=context)
         self._obstacles = SceneUpdateChannel("/scene/obstacles", context=context)
         self._robot = SceneUpdateChannel("/scene/robot", context=context)
         self._path = SceneUpdateChannel("/scene/path", context=context)
-        self._forces = SceneUpdateChannel("/apf/forces", context=context)
+        self._forces = _protobuf_channel("/apf/forces", SceneUpdate, context)
         self._state = _json_channel("/apf/state", STATE_SCHEMA, context)
         self._wheels = _json_channel("/wheels", WHEELS_SCHEMA, context)
         self._log = LogChannel("/log", context=context)
@@ -426,21 +510,39 @@ class Publisher:
 
     # --- observer ---------------------------------------------------------------------
 
-    def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
+    def on_start(self, scenario: Scenario | RecordedScenario, controller: Controller,
+                 config: RunConfig) -> None:
         """Remember the scene and announce the run."""
+        if isinstance(scenario, Scenario):
+            scenario = RecordedScenario.of(scenario)
         self._scenario = scenario
         self._goal = np.array(scenario.goal, dtype=float)
         self._goal_values = self._goal.tolist()
-        self._cutoffs = scenario.robot.ray_cutoff.tolist()
+        self._cutoffs = np.asarray(scenario.robot.ray_cutoff, dtype=float)
         self._controller = controller
         robot = scenario.robot
         self._force_scale = controller.params.k * controller.params.d
         bearings = robot.ray_bearings
         self._scan_angles = (float(bearings[0]), float(bearings[-1]))
-        self._laser = _vec(*robot.ray_origin)
-        self._robot_scene = RobotScene.from_model(scenario.model, robot)
+        laser = _vec(*robot.ray_origin)
+        self._robot_scene = scenario.robot_scene
         self.layout = UpdateLayout(len(self._robot_scene.bodies), len(robot.ray_adr))
         self._capture = Capture(robot, self._robot_scene.bodies, self.layout)
+        scene = self._robot_scene
+
+        def frames_message(values: Sequence[float], timestamp: Timestamp) -> FrameTransforms:
+            x, y, z, qx, qy, qz, qw = values[:7]
+            return FrameTransforms(transforms=[
+                FrameTransform(timestamp=timestamp, parent_frame_id=WORLD_FRAME,
+                               child_frame_id=BASE_FRAME, translation=Vector3(x=x, y=y, z=z),
+                               rotation=Quaternion(x=qx, y=qy, z=qz, w=qw)),
+                FrameTransform(timestamp=timestamp, parent_frame_id=BASE_FRAME,
+                               child_frame_id=SCAN_FRAME, translation=laser, rotation=IDENTITY),
+                *scene.transforms_from(values[7:], timestamp)])
+
+        self._frames = MessageTemplate(frames_message, 7 * (1 + len(scene.links)))
+        self._pose_template = MessageTemplate(pose_message, 7)
+        self._forces_template = MessageTemplate(forces_message, 14)
         self._scene_due = 0.0
         self._path_due = 0.0
         self._trail: list[Point3] = []
@@ -465,24 +567,29 @@ class Publisher:
 
     def on_step(self, info: StepInfo) -> None:
         """Publish one controller update."""
-        self.publish(self._capture(info).tolist(), info.command.mode)
+        rows = self._capture(info)[None]
+        self.publish(rows[0].tolist(), info.command.mode, self.ranges_of(rows)[0])
 
-    def publish(self, values: list[float], mode: str) -> None:
-        """Publish one controller update from its :class:`Capture` row and its ``mode``.
+    def ranges_of(self, rows: np.ndarray) -> list[list[float]]:
+        """The scans of :class:`Capture` rows, (n, layout size): no-hit beams as +inf [m]."""
+        raw = rows[:, self.layout.raw_ranges]
+        return np.where((raw < 0.0) | (raw >= self._cutoffs), np.inf, raw).tolist()
 
-        ``values`` is the row as plain floats (``row.tolist()``): cheaper to read one by one
-        than NumPy's.
+    def publish(self, values: list[float], mode: str, ranges: list[float]) -> None:
+        """Publish one controller update from its :class:`Capture` row, ``mode`` and scan.
+
+        ``values`` is the row as plain floats (``row.tolist()``), cheaper to read one by one
+        than NumPy's; ``ranges`` its scan (:meth:`ranges_of`, made for many rows at once).
         """
         time = values[_TIME]
         ts, ns = stamp(time)
         self._last_time = time
         x, y, z = values[_BASE_POSITION]
         w, qx, qy, qz = values[_BASE_QUAT]
-        position = Vector3(x=x, y=y, z=z)
-        orientation = Quaternion(x=qx, y=qy, z=qz, w=w)
-        self._publish_tf(values, position, orientation, ts, ns)
-        self._publish_pose(position, orientation, ts, ns)
-        self._publish_scan(values, ts, ns)
+        pose = [x, y, z, qx, qy, qz, w]
+        self._publish_tf(values, pose, ts, ns)
+        self._publish_pose(pose, ts, ns)
+        self._publish_scan(ranges, ts, ns)
         self._publish_forces(values, ts, ns)
         self._publish_json(values, mode, ns)
         self._extend_trail(values[_POSITION])
@@ -539,71 +646,40 @@ class Publisher:
         channel.log(message, log_time=ns)
         return True
 
-    def _arrow(self, fx: float, fy: float, origin: Vector3, color: Color) -> ArrowPrimitive:
-        magnitude = float(np.hypot(fx, fy))
-        length = ARROW_LENGTH * math.tanh(magnitude / self._force_scale)
-        return ArrowPrimitive(
-            pose=Pose(position=origin, orientation=_yaw_quat(math.atan2(fy, fx))),
-            shaft_length=0.75 * length, shaft_diameter=0.03,
-            head_length=0.25 * length, head_diameter=0.08, color=color,
-        )
+    def _publish_tf(self, values: list[float], pose: list[float], ts: Timestamp, ns: int
+                    ) -> None:
+        """The frames: the robot's base at ``pose`` (x, y, z, qx, qy, qz, qw); the laser; links."""
+        layout = self.layout
+        links = self._robot_scene.link_poses(values[layout.xpos], values[layout.xmat],
+                                             values[layout.xquat])
+        self._tf.log(self._frames.encode(pose + links, ts), log_time=ns)
 
-    def _publish_tf(self, values: list[float], position: Vector3, orientation: Quaternion,
-                    ts: Timestamp, ns: int) -> None:
-        """The frames: the robot's base at ``position``, ``orientation``; the laser; each link."""
-        self._tf.log(FrameTransforms(transforms=[
-            FrameTransform(timestamp=ts, parent_frame_id=WORLD_FRAME, child_frame_id=BASE_FRAME,
-                           translation=position, rotation=orientation),
-            FrameTransform(timestamp=ts, parent_frame_id=BASE_FRAME, child_frame_id=SCAN_FRAME,
-                           translation=self._laser, rotation=IDENTITY),
-            *self._robot_scene.transforms_of(values[self.layout.xpos], values[self.layout.xmat],
-                                             values[self.layout.xquat], ts),
-        ]), log_time=ns)
+    def _publish_pose(self, pose: list[float], ts: Timestamp, ns: int) -> None:
+        self._pose.log(self._pose_template.encode(pose, ts), log_time=ns)
 
-    def _publish_pose(self, position: Vector3, orientation: Quaternion, ts: Timestamp,
-                      ns: int) -> None:
-        self._pose.log(PoseInFrame(timestamp=ts, frame_id=WORLD_FRAME,
-                                   pose=Pose(position=position, orientation=orientation)),
-                       log_time=ns)
-
-    def _publish_scan(self, values: list[float], ts: Timestamp, ns: int) -> None:
-        # ranges_of in plain floats: the same values, without NumPy's cost for a few dozen.
-        ranges = [math.inf if (r < 0 or r >= cutoff) else r
-                  for r, cutoff in zip(values[self.layout.raw_ranges], self._cutoffs,
-                                       strict=True)]
+    def _publish_scan(self, ranges: list[float], ts: Timestamp, ns: int) -> None:
         self._scan.log(LaserScan(
-            timestamp=ts, frame_id=SCAN_FRAME,
-            pose=ORIGIN, start_angle=self._scan_angles[0], end_angle=self._scan_angles[1],
-            ranges=ranges), log_time=ns)
+            timestamp=ts, frame_id=SCAN_FRAME, pose=ORIGIN, start_angle=self._scan_angles[0],
+            end_angle=self._scan_angles[1], ranges=ranges), log_time=ns)
 
     def _publish_forces(self, values: list[float], ts: Timestamp, ns: int) -> None:
         (ax, ay), (rx, ry) = values[_ATTRACTIVE], values[_REPULSIVE]
-        x, y = values[_POSITION]
-        origin = Vector3(x=x, y=y, z=ARROW_HEIGHT)
-        arrows = [self._arrow(ax, ay, origin, ATTRACTIVE_COLOR),
-                  self._arrow(rx, ry, origin, REPULSIVE_COLOR),
-                  self._arrow(ax + rx, ay + ry, origin, TOTAL_COLOR)]
-        self._forces.log(SceneUpdate(entities=[SceneEntity(
-            timestamp=ts, frame_id=WORLD_FRAME, id="forces", arrows=arrows)]), log_time=ns)
+        scale = self._force_scale
+        numbers = [*values[_POSITION], *arrow_numbers(ax, ay, scale),
+                   *arrow_numbers(rx, ry, scale), *arrow_numbers(ax + rx, ay + ry, scale)]
+        self._forces.log(self._forces_template.encode(numbers, ts), log_time=ns)
 
     def _publish_json(self, values: list[float], mode: str, ns: int) -> None:
-        # Written as text, not through json.dumps of a dict: the same JSON at a fraction of the
-        # cost. Every number is a float (whose repr is JSON's own form for a finite one) or a
-        # count; the method and mode names need no escaping.
+        # orjson: the same numbers as json.dumps gives (the shortest text that reads back
+        # exactly), non-finite ones as null, at a fifth of the cost.
         time = values[_TIME]
-        (ax, ay), (rx, ry) = values[_ATTRACTIVE], values[_REPULSIVE]
-        (left, right), (left_measured, right_measured) = values[_WHEELS], values[_MEASURED]
-        v, omega = values[_TWIST]
-        tx, ty = ax + rx, ay + ry
-        state = _json_numbers((time, ax, ay, math.hypot(ax, ay), rx, ry, math.hypot(rx, ry),
-                               tx, ty, math.hypot(tx, ty), values[_GOAL_DISTANCE],
-                               values[_CLEARANCE]))
-        self._state.log((_STATE_TEXT % (*state[:1], mode, self._controller.method, *state[1:],
-                                        int(values[_OBSTACLES]))).encode(), log_time=ns)
-        measured = self._scenario.robot.drive.twist(WheelSpeeds(left_measured, right_measured))
-        wheels = _json_numbers((time, left, left_measured, right, right_measured, v, omega,
-                                measured.v, measured.omega))
-        self._wheels.log((_WHEELS_TEXT % wheels).encode(), log_time=ns)
+        measured = values[_MEASURED]
+        self._state.log(state_json(time, mode, self._controller.method, values[_ATTRACTIVE],
+                                   values[_REPULSIVE], values[_GOAL_DISTANCE],
+                                   values[_CLEARANCE], int(values[_OBSTACLES])), log_time=ns)
+        twist = self._scenario.robot.drive.twist(WheelSpeeds(*measured))
+        self._wheels.log(wheels_json(time, values[_WHEELS], measured, values[_TWIST],
+                                     (twist.v, twist.omega)), log_time=ns)
 
     def _extend_trail(self, position: Sequence[float]) -> None:
         x, y = position
@@ -629,11 +705,11 @@ class Publisher:
             timestamp=ts, frame_id=WORLD_FRAME, id="path", lines=[line])]), log_time=ns)
 
     def _publish_scene(self, ts: Timestamp, ns: int) -> None:
-        model = self._scenario.model
+        scenario = self._scenario
         entities = [
             SceneEntity(timestamp=ts, frame_id=WORLD_FRAME, id=f"obstacle/{o.name}",
-                        **obstacle_primitive(o, model.geom_rgba[o.geom]))
-            for o in self._scenario.obstacles
+                        **obstacle_primitive(o, rgba))
+            for o, rgba in zip(scenario.obstacles, scenario.obstacle_rgba, strict=True)
         ]
         goal = self._goal
         goal_pose = Pose(position=_vec(goal[0], goal[1], 0.05), orientation=IDENTITY)
@@ -666,7 +742,8 @@ def _values(instance: object) -> dict[str, object]:
     return out
 
 
-def run_settings(scenario: Scenario, controller: Controller, config: RunConfig) -> dict:
+def run_settings(scenario: Scenario | RecordedScenario, controller: Controller,
+                 config: RunConfig) -> dict:
     """The ``/run/settings`` message: what the run is and every setting it runs with."""
     s, goal = scenario.start, scenario.goal
     return {

@@ -25,6 +25,7 @@ from apf_mj.errors import InputError
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.outputs import OutputFile, partial_path
+from apf_mj.record.topics import RecordedScenario
 from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
 
 FLUSH_PERIOD = 1.0
@@ -61,7 +62,8 @@ def _package_version(name: str) -> str:
         return "unknown"
 
 
-def scenario_metadata(scenario: Scenario, controller: Controller, config: RunConfig) -> dict:
+def scenario_metadata(scenario: Scenario | RecordedScenario, controller: Controller,
+                      config: RunConfig) -> dict:
     """The scenario as MCAP metadata: string keys and values."""
     params = {f: getattr(controller.params, f) for f in type(controller.params).names()}
     s = scenario.start

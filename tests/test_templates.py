@@ -1,0 +1,121 @@
+"""Message templates: the SDK's encoding of the same message, from numbers written in place."""
+
+from __future__ import annotations
+
+import math
+import random
+
+import pytest
+from foxglove.messages import (
+    FrameTransform,
+    FrameTransforms,
+    LaserScan,
+    Quaternion,
+    Timestamp,
+    Vector3,
+)
+from mcap.records import Schema
+from mcap_protobuf.decoder import DecoderFactory
+
+from apf_mj.record.templates import MessageTemplate, varint
+from apf_mj.record.topics import forces_message, pose_message
+
+
+def _frames(values, timestamp):
+    """Two frames, a constant one between them, as the publisher's /tf has."""
+    a, b = values[:7], values[7:]
+    return FrameTransforms(transforms=[
+        FrameTransform(timestamp=timestamp, parent_frame_id="world", child_frame_id="base_link",
+                       translation=Vector3(x=a[0], y=a[1], z=a[2]),
+                       rotation=Quaternion(x=a[3], y=a[4], z=a[5], w=a[6])),
+        FrameTransform(timestamp=timestamp, parent_frame_id="base_link", child_frame_id="laser",
+                       translation=Vector3(x=0.1, y=0.0, z=0.2),
+                       rotation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)),
+        FrameTransform(timestamp=timestamp, parent_frame_id="base_link", child_frame_id="wheel",
+                       translation=Vector3(x=b[0], y=b[1], z=b[2]),
+                       rotation=Quaternion(x=b[3], y=b[4], z=b[5], w=b[6]))])
+
+
+BUILDS = {"pose": (pose_message, 7), "forces": (forces_message, 14), "frames": (_frames, 14)}
+SECONDS = [0, 1, 127, 128, 16_383, 16_384, 2_097_152, 2**32 - 1]
+NANOSECONDS = [0, 1, 127, 128, 20_000_000, 268_435_455, 268_435_456, 999_999_999]
+
+
+def _decoder(message):
+    schema = message.get_schema()
+    return DecoderFactory().decoder_for("protobuf", Schema(
+        id=1, name=schema.name, encoding=schema.encoding, data=schema.data))
+
+
+def _number(rng: random.Random) -> float:
+    kind = rng.random()
+    if kind < 0.1:
+        return rng.choice([0.0, -0.0])
+    if kind < 0.13:
+        return rng.choice([math.inf, -math.inf, 1e-310, 1e300])
+    return rng.uniform(-1, 1) * 10 ** rng.randint(-6, 6)
+
+
+@pytest.mark.parametrize("name", sorted(BUILDS))
+def test_a_template_encodes_what_the_sdk_encodes(name):
+    # Over random numbers (zeros, infinities and subnormals among them) and every width of a
+    # timestamp's varints: the same bytes as the SDK's when no number is zero, and always a
+    # message that a protobuf reader decodes as the SDK's.
+    build, count = BUILDS[name]
+    template = MessageTemplate(build, count)
+    rng = random.Random(name)
+    decode = _decoder(build([1.0] * count, Timestamp(0, 0)))
+    with_zeros = 0
+    for _ in range(1500):
+        values = [_number(rng) for _ in range(count)]
+        timestamp = Timestamp(rng.choice(SECONDS), rng.choice(NANOSECONDS))
+        ours, theirs = template.encode(values, timestamp), build(values, timestamp).encode()
+        if 0.0 in values:
+            with_zeros += 1
+            assert decode(ours) == decode(theirs)
+        else:
+            assert ours == theirs
+    assert with_zeros > 100
+    widths = {(len(varint(s)) if s else 0, len(varint(n)) if n else 0)
+              for s in SECONDS for n in NANOSECONDS}
+    assert set(template._layouts) == widths  # a layout for each pair of widths, not each time
+
+
+def test_a_not_a_number_is_written_as_it_is():
+    values = [math.nan, 1.0, 2.0, 0.5, 0.5, 0.5, 0.5]
+    timestamp = Timestamp(3, 40_000_000)
+    assert (MessageTemplate(pose_message, 7).encode(values, timestamp)
+            == pose_message(values, timestamp).encode())
+
+
+def test_a_number_written_twice_is_written_twice():
+    # The arrows of /apf/forces share their origin: each copy takes the number.
+    values = [float(k + 1) for k in range(14)]
+    message = _decoder(forces_message(values, Timestamp(1, 1)))(
+        MessageTemplate(forces_message, 14).encode(values, Timestamp(1, 1)))
+    assert [(a.pose.position.x, a.pose.position.y) for a in message.entities[0].arrows] == [
+        (1.0, 2.0)] * 3
+
+
+def test_numbers_in_a_packed_array():
+    def scan(values, timestamp):
+        return LaserScan(timestamp=timestamp, frame_id="laser", ranges=values)
+
+    template = MessageTemplate(scan, 5)
+    for values in ([1.0, 2.0, math.inf, 0.5, 3.0], [0.0, 2.0, math.inf, 0.0, 3.0]):
+        assert template.encode(values, Timestamp(2, 5)) == scan(values, Timestamp(2, 5)).encode()
+
+
+def test_a_template_refuses_what_it_cannot_write():
+    dropped = MessageTemplate(lambda v, ts: pose_message([*v[:6], 1.0], ts), 7)
+    with pytest.raises(ValueError, match="number 6 is not written"):
+        dropped.encode([1.0] * 7, Timestamp(1, 1))
+    with pytest.raises(ValueError, match="given 6"):
+        MessageTemplate(pose_message, 7).encode([1.0] * 6, Timestamp(1, 1))
+
+
+@pytest.mark.parametrize("n", [0, 1, 127, 128, 300, 16_384, 2**32 - 1, 2**63])
+def test_varint(n):
+    encoded = varint(n)
+    assert sum((b & 0x7F) << (7 * i) for i, b in enumerate(encoded)) == n
+    assert all(b & 0x80 for b in encoded[:-1]) and not encoded[-1] & 0x80
