@@ -67,6 +67,24 @@ def test_a_recording_process_writes_what_the_runs_process_would(tmp_path, world,
     assert json.loads(other["outcome"]["status"]) == "timeout"
 
 
+def test_the_recording_process_is_sent_the_scenario_without_its_model():
+    # The world's textures make the compiled model megabytes; the recording needs kilobytes.
+    import pickle
+
+    from apf_mj.record.robot_scene import RobotScene
+    from apf_mj.record.topics import RecordedScenario
+
+    scenario = load_scenario(builtin_worlds()["clutter"], robot_path("diffbot"))
+    recorded = RecordedScenario.of(scenario)
+    assert len(pickle.dumps(recorded)) * 50 < len(pickle.dumps(scenario.model))
+    model = scenario.model
+    assert recorded.obstacle_rgba.tolist() == [model.geom_rgba[o.geom].tolist()
+                                               for o in scenario.obstacles]
+    assert recorded.name == scenario.name and recorded.obstacles == scenario.obstacles
+    assert recorded.robot_scene.links == RobotScene.from_model(model, scenario.robot).links
+    assert [link.frame for link in recorded.robot_scene.links] == ["left_wheel", "right_wheel"]
+
+
 def test_a_bad_output_is_refused_before_any_process_starts(tmp_path):
     from apf_mj.errors import InputError
 
