@@ -760,6 +760,96 @@ def way(values: np.ndarray, occupied: np.ndarray, x: float, y: float, origin_x: 
 
 
 @_kernel
+def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: float,
+                narrow: float) -> np.ndarray:
+    """:func:`apf_mj.nav.marching.travel_time`: the band a binary heap whose entries move.
+
+    Each cell has at most one entry, lowered in place when the cell's cost falls, where the
+    reference pushes another. Cells as cheap as each other may be accepted in another order
+    than the reference's: a cell's cost comes from cheaper cells only (it is dearer than each
+    neighbour it is computed from), so the costs are the same.
+    """
+    ni, nj = speed.shape
+    flat_speed, flat_blocked = speed.ravel(), blocked.ravel()
+    cost = np.full(ni * nj, np.inf)
+    known = np.zeros(ni * nj, dtype=np.bool_)
+    where = np.full(ni * nj, -1, dtype=np.int64)  # a cell's entry in the band, -1 if none
+    values = np.empty(ni * nj)
+    cells = np.empty(ni * nj, dtype=np.int64)
+    start = si * nj + sj
+    cost[start] = 0.0
+    values[0], cells[0], where[start], n = 0.0, start, 0, 1
+    while n:
+        k, value = cells[0], values[0]
+        where[k] = -1
+        n -= 1
+        if n:  # the last entry to the top, then down
+            values[0], cells[0] = values[n], cells[n]
+            where[cells[0]] = 0
+            p = 0
+            while True:
+                c = 2 * p + 1
+                if c >= n:
+                    break
+                if c + 1 < n and values[c + 1] < values[c]:
+                    c += 1
+                if not values[c] < values[p]:
+                    break
+                values[p], values[c] = values[c], values[p]
+                cells[p], cells[c] = cells[c], cells[p]
+                where[cells[p]], where[cells[c]] = p, c
+                p = c
+        if narrow > 0 and value > narrow:
+            break
+        known[k] = True
+        i, j = k // nj, k % nj
+        for side in range(4):
+            mi, mj = (i - 1, j) if side == 0 else (i + 1, j) if side == 1 else (
+                (i, j - 1) if side == 2 else (i, j + 1))
+            if mi < 0 or mi >= ni or mj < 0 or mj >= nj:
+                continue
+            m = mi * nj + mj
+            if known[m] or flat_blocked[m]:
+                continue
+            a = b = np.inf
+            if mi > 0 and known[m - nj]:
+                a = cost[m - nj]
+            if mi < ni - 1 and known[m + nj] and cost[m + nj] < a:
+                a = cost[m + nj]
+            if mj > 0 and known[m - 1]:
+                b = cost[m - 1]
+            if mj < nj - 1 and known[m + 1] and cost[m + 1] < b:
+                b = cost[m + 1]
+            h = dx / flat_speed[m]
+            if a > b:
+                a, b = b, a
+            if b - a >= h:
+                v = a + h
+            else:
+                v = 0.5 * (a + b + math.sqrt(2.0 * h * h - (a - b) * (a - b)))
+            if v < cost[m]:
+                cost[m] = v
+                p = where[m]
+                if p < 0:
+                    p, n = n, n + 1
+                    cells[p] = m
+                values[p] = v
+                where[m] = p
+                while p:  # up, as far as it is cheaper
+                    q = (p - 1) >> 1
+                    if not values[p] < values[q]:
+                        break
+                    values[p], values[q] = values[q], values[p]
+                    cells[p], cells[q] = cells[q], cells[p]
+                    where[cells[p]], where[cells[q]] = p, q
+                    p = q
+    for k in range(ni * nj):
+        if not known[k]:
+            cost[k] = np.inf
+    return cost.reshape(ni, nj)
+
+
+@_kernel
 def way_blocked(values: np.ndarray, counts: np.ndarray, i: int, j: int, resolution: float,
                 check_ahead: float) -> bool:
     """:meth:`~apf_mj.nav.escape.EscapeController._way_blocked` from cell ``(i, j)``.

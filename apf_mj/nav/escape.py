@@ -1,8 +1,8 @@
 """The ``escape`` method: the modified field, a map of the rays, and a planner that follows it.
 
-Pure NumPy (with scikit-fmm for the navigation function). Every scan goes into an occupancy
-grid (:mod:`apf_mj.nav.mapping`): the rays' ends are hits, the space along each ray is carved
-free, and a wall is guessed between neighbouring hits of one obstacle, which is what lies
+Pure NumPy (the navigation function marched by :mod:`apf_mj.nav.marching`). Every scan goes into an
+occupancy grid (:mod:`apf_mj.nav.mapping`): the rays' ends are hits, the space along each ray is
+carved free, and a wall is guessed between neighbouring hits of one obstacle, which is what lies
 between sparse rays. Unknown space counts as free.
 
 The robot follows one of two things:

@@ -1,12 +1,13 @@
 """An occupancy grid built online from range rays, and its navigation function.
 
-Pure NumPy plus scikit-fmm (fast marching). Each cell holds evidence: a ray that ends in it adds
-:data:`HIT` (a hit is strong evidence), a ray that passes through it takes :data:`PASS` away
-(free space carved along the ray), and a wall drawn between two neighbouring hits of one
-obstacle (what lies between sparse rays) marks its cells weakly, so the first ray that passes
-through such a guess opens it again; carving never opens a cell a ray ended in (the worlds are
-static, and a ray that grazes a wall passes through its cells). A cell with positive evidence is
-occupied; unknown cells count as free, the optimistic assumption of planners in unknown worlds.
+Pure NumPy; the navigation function by fast marching (:mod:`apf_mj.nav.marching`). Each cell holds
+evidence: a ray that ends in it adds :data:`HIT` (a hit is strong evidence), a ray that passes
+through it takes :data:`PASS` away (free space carved along the ray), and a wall drawn between two
+neighbouring hits of one obstacle (what lies between sparse rays) marks its cells weakly, so the
+first ray that passes through such a guess opens it again; carving never opens a cell a ray ended
+in (the worlds are static, and a ray that grazes a wall passes through its cells). A cell with
+positive evidence is occupied; unknown cells count as free, the optimistic assumption of planners
+in unknown worlds.
 
 Occupied cells are grown by ``inflation`` (the robot's radius plus a margin) into the cells the
 robot's centre must avoid (``blocked``), and by ``inflation + comfort`` and half that into two
@@ -26,6 +27,7 @@ import skfmm
 
 from apf_mj.errors import ParameterError
 from apf_mj.nav import compiled
+from apf_mj.nav.marching import travel_time
 
 
 def _disc(radius_cells: float) -> np.ndarray:
@@ -424,7 +426,8 @@ class OccupancyGrid:
 
         Travel in the grid's comfort bands costs two and four times more than in the open, so
         the cheapest way keeps its distance from obstacles where there is room and runs down
-        the middle of gaps where there is not. The goal's own neighbourhood (within
+        the middle of gaps where there is not (:func:`~apf_mj.nav.marching.travel_time`; a grid
+        without bands marches with scikit-fmm). The goal's own neighbourhood (within
         ``inflation``) is kept open unless a hit lies in it, so a goal close to an obstacle
         stays reachable.
 
@@ -442,14 +445,14 @@ class OccupancyGrid:
         near = near[inside]
         mask[near[:, 0], near[:, 1]] = self.occupied[near[:, 0], near[:, 1]]
         mask[gi, gj] = False
+        if len(self._counts) == 3:
+            cost = travel_time(self.speed(), mask, (gi, gj), self.resolution, narrow)
+            return np.ma.MaskedArray(cost, ~np.isfinite(cost))
         phi = np.ones(self.shape)
         phi[gi, gj] = -1.0
         options = {"narrow": narrow} if narrow > 0 else {}
         try:
-            if len(self._counts) == 3:
-                distance = skfmm.travel_time(np.ma.MaskedArray(phi, mask), self.speed(),
-                                             dx=self.resolution, **options)
-            elif comfort and mask.any():
+            if comfort and mask.any():
                 room = np.ma.filled(skfmm.distance(np.where(mask, -1.0, 1.0),
                                                    dx=self.resolution), 0.0)
                 speed = 0.2 + 0.8 * np.clip(room / comfort, 0.0, 1.0)
