@@ -38,7 +38,7 @@ def _frames(values, timestamp):
 
 BUILDS = {"pose": (pose_message, 7), "forces": (forces_message, 14), "frames": (_frames, 14)}
 SECONDS = [0, 1, 127, 128, 16_383, 16_384, 2_097_152, 2**32 - 1]
-NANOSECONDS = [0, 1, 127, 128, 20_000_000, 268_435_455, 268_435_456, 999_999_999]
+NANOSECONDS = [0, 1, 127, 128, 16_384, 20_000_000, 268_435_455, 268_435_456, 999_999_999]
 
 
 def _decoder(message):
@@ -107,9 +107,8 @@ def test_numbers_in_a_packed_array():
 
 
 def test_a_template_refuses_what_it_cannot_write():
-    dropped = MessageTemplate(lambda v, ts: pose_message([*v[:6], 1.0], ts), 7)
     with pytest.raises(ValueError, match="number 6 is not written"):
-        dropped.encode([1.0] * 7, Timestamp(1, 1))
+        MessageTemplate(lambda v, ts: pose_message([*v[:6], 1.0], ts), 7)
     with pytest.raises(ValueError, match="given 6"):
         MessageTemplate(pose_message, 7).encode([1.0] * 6, Timestamp(1, 1))
 
@@ -119,3 +118,14 @@ def test_varint(n):
     encoded = varint(n)
     assert sum((b & 0x7F) << (7 * i) for i, b in enumerate(encoded)) == n
     assert all(b & 0x80 for b in encoded[:-1]) and not encoded[-1] & 0x80
+
+
+def test_a_layout_the_markers_cannot_find_falls_back_to_the_sdk():
+    def odd(values, timestamp):  # from 128 s on, the last number is not the one given
+        return pose_message([*values[:6], 1.0] if timestamp.sec >= 128 else values, timestamp)
+
+    template = MessageTemplate(odd, 7)
+    values = [0.5, 1.5, 2.5, 0.1, 0.2, 0.3, 0.9]
+    for timestamp in (Timestamp(3, 5), Timestamp(200, 5), Timestamp(300, 7)):
+        assert template.encode(values, timestamp) == odd(values, timestamp).encode()
+    assert template._layouts[(2, 1)] is None and template._layouts[(1, 1)] is not None

@@ -15,7 +15,8 @@ bytes.
 A timestamp's seconds and nanoseconds are varints, whose widths vary (and a zero is left out):
 each pair of widths gets a layout of its own, made when first met. A run meets a handful.
 
-A number may also sit in a packed array (``LaserScan.ranges``), where the SDK writes zeros too.
+A number may also sit in a packed array (``LaserScan.ranges``), where the SDK writes zeros too
+(but keeps a -0.0, which a template writes as +0.0).
 """
 
 from __future__ import annotations
@@ -141,10 +142,16 @@ class MessageTemplate:
     """
 
     def __init__(self, build: Build, count: int) -> None:
-        """A template for the messages ``build`` makes from ``count`` numbers and a time."""
+        """A template for the messages ``build`` makes from ``count`` numbers and a time.
+
+        Raises:
+            ValueError: ``build`` does not write each number as a ``double`` of its own.
+        """
         self.build = build
         self.count = count
-        self._layouts: dict[tuple[int, int], _Layout] = {}
+        # One layout made now, so that a build a template cannot take fails here, not later.
+        self._layouts: dict[tuple[int, int], _Layout | None] = {
+            (1, 1): _Layout(build, count, 1, 1)}
 
     def encode(self, values: list[float], timestamp: Timestamp) -> bytes:
         """The encoding of ``build(values, timestamp)``: the SDK's, but for zeros written out.
@@ -160,7 +167,12 @@ class MessageTemplate:
         s, n = timestamp.sec, timestamp.nsec
         sec, nsec = varint(s), varint(n)
         key = (len(sec) if s else 0, len(nsec) if n else 0)
-        layout = self._layouts.get(key)
+        if key not in self._layouts:
+            try:
+                self._layouts[key] = _Layout(self.build, self.count, *key)
+            except ValueError:  # a layout the markers could not find: the SDK's, every time
+                self._layouts[key] = None
+        layout = self._layouts[key]
         if layout is None:
-            layout = self._layouts[key] = _Layout(self.build, self.count, *key)
+            return self.build(values, timestamp).encode()
         return layout.pack(values, sec, nsec)
