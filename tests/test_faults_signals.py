@@ -134,7 +134,10 @@ def test_a_signal_while_the_world_loads_ends_with_its_code(monkeypatch, capsys, 
     real = common.load_scenario
 
     def load_and_signal(*args, **kwargs):
-        os.kill(os.getpid(), signum)
+        # To this thread: for os.kill to the process the kernel picks any thread that does
+        # not block the signal, a native library's among them (a CI run once lost it there,
+        # as it seems: the command ran to its end; not seen again in four runs).
+        signal.raise_signal(signum)
         time.sleep(0.5)  # the handler runs here, as if loading took a while
         return real(*args, **kwargs)
 
