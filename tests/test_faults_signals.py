@@ -134,15 +134,18 @@ def test_a_signal_while_the_world_loads_ends_with_its_code(monkeypatch, capsys, 
     real = common.load_scenario
 
     def load_and_signal(*args, **kwargs):
-        # To this thread: for os.kill to the process the kernel picks any thread that does
-        # not block the signal, a native library's among them (a CI run once lost it there,
-        # as it seems: the command ran to its end; not seen again in four runs).
-        signal.raise_signal(signum)
+        os.kill(os.getpid(), signum)
         time.sleep(0.5)  # the handler runs here, as if loading took a while
         return real(*args, **kwargs)
 
     monkeypatch.setattr(common, "load_scenario", load_and_signal)
-    assert main(["run", "--world", "empty", "--no-record"]) == code
+    # From Python's own Ctrl-C handler: a shell starts a background job with SIGINT ignored,
+    # and Python then keeps it ignored (as the command does: a background job is deaf to it).
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        assert main(["run", "--world", "empty", "--no-record"]) == code
+    finally:
+        signal.signal(signal.SIGINT, previous)
     err = capsys.readouterr().err
     assert err.strip() == f"apf-mj: {word}"
 
