@@ -72,7 +72,7 @@ def test_the_recording_process_is_sent_the_scenario_without_its_model():
     import pickle
 
     from apf_mj.record.robot_scene import RobotScene
-    from apf_mj.record.topics import RecordedScenario
+    from apf_mj.record.scenario import RecordedScenario
 
     scenario = load_scenario(builtin_worlds()["clutter"], robot_path("diffbot"))
     recorded = RecordedScenario.of(scenario)

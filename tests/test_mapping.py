@@ -164,3 +164,16 @@ def test_a_robot_in_a_walls_margin_goes_on_from_its_own_side(compiled_on):
         open_ = walled(door=True)
         found = open_.way(np.ma.filled(open_.navigation(goal), np.inf), robot, 1.0)
         assert found is not None and found[0][-1][0] > 1.0  # out through the door
+
+
+def test_a_walled_in_goal_has_no_way_to_it():
+    # Hits in every cell round the goal's: the march reaches nothing but the goal itself, and
+    # the navigation function is masked everywhere, the goal too (nothing leads there).
+    g = OccupancyGrid(0.1, 0.3, np.array([-5.0, -5.0]), np.array([5.0, 5.0]), 0.3)
+    goal = np.array([0.05, 0.05])
+    ring = goal + 0.1 * np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1) if i or j])
+    g.mark(ring)
+    assert np.ma.getmaskarray(g.navigation(goal)).all()
+    open_ = OccupancyGrid(0.1, 0.3, np.array([-5.0, -5.0]), np.array([5.0, 5.0]), 0.3)
+    values = open_.navigation(goal)
+    assert values[open_.cell(goal)] == 0.0 and np.isfinite(values[open_.cell([2.05, 0.05])])

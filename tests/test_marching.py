@@ -24,6 +24,7 @@ def test_the_compiled_march_gives_the_references_costs(seed):
     speed, blocked = _grid(rng, seed % 3)
     start = (int(rng.integers(speed.shape[0])), int(rng.integers(speed.shape[1])))
     narrow = float(rng.uniform(0.0, 2.0)) if seed % 2 else 0.0
+    assert compiled.enabled()
     fast = travel_time(speed, blocked, start, 0.1, narrow)
     with compiled.numpy_only():
         reference = travel_time(speed, blocked, start, 0.1, narrow)
@@ -86,3 +87,13 @@ def test_the_march_agrees_with_scikit_fmms_first_order_one(seed):
     assert np.abs(ours[reached] - theirs[reached]).max() <= 0.15 + 1e-9
     far = reached & (theirs > 1.0)
     assert np.median(np.abs(ours[far] - theirs[far]) / theirs[far]) < 0.01
+
+
+def test_the_inputs_are_checked():
+    free = np.zeros((3, 3), dtype=bool)
+    with pytest.raises(ValueError, match="outside the grid"):
+        travel_time(np.ones((3, 3)), free, (3, 0), 0.1)
+    with pytest.raises(ValueError, match="finite and > 0"):
+        travel_time(np.zeros((3, 3)), free, (1, 1), 0.1)
+    with pytest.raises(ValueError, match="one 2-D grid"):
+        travel_time(np.ones((3, 3)), np.zeros((3, 4), dtype=bool), (1, 1), 0.1)

@@ -17,8 +17,11 @@ from foxglove.messages import (
 from mcap.records import Schema
 from mcap_protobuf.decoder import DecoderFactory
 
+from apf_mj.model.resources import builtin_worlds, robot_path, shipped_robots
+from apf_mj.model.world import load_scenario
+from apf_mj.record.robot_scene import RobotScene
 from apf_mj.record.templates import MessageTemplate, varint
-from apf_mj.record.topics import forces_message, pose_message
+from apf_mj.record.topics import forces_message, frames_message, pose_message
 
 
 def _frames(values, timestamp):
@@ -81,6 +84,27 @@ def test_a_template_encodes_what_the_sdk_encodes(name):
     assert set(template._layouts) == widths  # a layout for each pair of widths, not each time
 
 
+@pytest.mark.parametrize("name", sorted(shipped_robots()))
+def test_the_frames_of_each_shipped_robot(name):
+    # The publisher's own /tf build, with the robot's links: as the SDK writes it.
+    scenario = load_scenario(builtin_worlds()["empty"], robot_path(name))
+    scene = RobotScene.from_model(scenario.model, scenario.robot)
+    laser = Vector3(x=0.1, y=0.0, z=0.3)
+
+    def build(values, timestamp):
+        return frames_message(values, timestamp, laser, scene)
+
+    count = 7 * (1 + len(scene.links))
+    template = MessageTemplate(build, count)
+    decode = _decoder(build([1.0] * count, Timestamp(0, 0)))
+    rng = random.Random(name)
+    for _ in range(300):
+        values = [_number(rng) for _ in range(count)]
+        timestamp = Timestamp(rng.choice(SECONDS), rng.choice(NANOSECONDS))
+        ours, theirs = template.encode(values, timestamp), build(values, timestamp).encode()
+        assert ours == theirs if 0.0 not in values else decode(ours) == decode(theirs)
+
+
 def test_a_not_a_number_is_written_as_it_is():
     values = [math.nan, 1.0, 2.0, 0.5, 0.5, 0.5, 0.5]
     timestamp = Timestamp(3, 40_000_000)
@@ -126,6 +150,22 @@ def test_a_layout_the_markers_cannot_find_falls_back_to_the_sdk():
 
     template = MessageTemplate(odd, 7)
     values = [0.5, 1.5, 2.5, 0.1, 0.2, 0.3, 0.9]
-    for timestamp in (Timestamp(3, 5), Timestamp(200, 5), Timestamp(300, 7)):
-        assert template.encode(values, timestamp) == odd(values, timestamp).encode()
+    assert template.encode(values, Timestamp(3, 5)) == odd(values, Timestamp(3, 5)).encode()
+    with pytest.warns(RuntimeWarning, match="falls back to foxglove-sdk's own encoding"):
+        assert template.encode(values, Timestamp(200, 5)) == odd(values,
+                                                                 Timestamp(200, 5)).encode()
+    assert template.encode(values, Timestamp(300, 7)) == odd(values, Timestamp(300, 7)).encode()
     assert template._layouts[(2, 1)] is None and template._layouts[(1, 1)] is not None
+
+
+def test_a_build_whose_bytes_the_template_cannot_reproduce_is_refused():
+    # At 2 s (the second of the two sample times of one-byte seconds) the build writes the
+    # time where its last number goes: those bytes look like the timestamp's, but are not.
+    def sly(values, timestamp):
+        last = float(timestamp.sec) if timestamp.sec == 2 else values[6]
+        return pose_message([*values[:6], last], timestamp)
+
+    with pytest.raises(ValueError, match="timestamp's bytes|does not write what the SDK"):
+        MessageTemplate(sly, 7)
+    with pytest.raises(ValueError, match="needs numbers"):
+        MessageTemplate(pose_message, 0)

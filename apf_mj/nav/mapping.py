@@ -436,6 +436,10 @@ class OccupancyGrid:
             comfort: If given and the grid has no bands, a band of this width [m] is made
                 for this call from a distance transform (slower).
             narrow: If > 0, the march stops at this cost [m]; cells beyond it are masked.
+
+        Returns:
+            The cost [m] from the goal cell's centre (0 there); everything masked when the goal
+            is walled in.
         """
         self.fit(np.asarray(goal).reshape(1, 2), self.inflation + self.resolution)
         gi, gj = self.cell(goal)
@@ -447,7 +451,10 @@ class OccupancyGrid:
         mask[gi, gj] = False
         if len(self._counts) == 3:
             cost = travel_time(self.speed(), mask, (gi, gj), self.resolution, narrow)
-            return np.ma.MaskedArray(cost, ~np.isfinite(cost))
+            reached = np.isfinite(cost)
+            if reached.sum() == 1:  # the goal is walled in: nothing is reachable
+                reached[gi, gj] = False
+            return np.ma.MaskedArray(cost, ~reached)
         phi = np.ones(self.shape)
         phi[gi, gj] = -1.0
         options = {"narrow": narrow} if narrow > 0 else {}

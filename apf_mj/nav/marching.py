@@ -10,8 +10,10 @@ its four neighbours; a blocked cell is never entered. The march stops at the fir
 dearer than ``narrow`` when that is > 0: the cells it did not reach cost inf.
 
 :func:`travel_time` is the readable form, in Python; :func:`apf_mj.nav.compiled.travel_time`
-does the same, in the same order, with the same numbers, three times faster than
-scikit-fmm's second-order march on the same grid.
+gives the same costs, bit for bit, three times faster than scikit-fmm's second-order march on
+the same grid. (It may accept cells as cheap as each other in another order, which changes no
+cost: a cell is dearer than each neighbour its cost comes from, for speeds at which ``h^2``
+does not underflow.)
 """
 
 from __future__ import annotations
@@ -29,14 +31,24 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], 
     """Travel cost [m] from cell ``start`` to every cell; inf where blocked or not reached.
 
     Args:
-        speed: Relative speed of every cell (ni, nj), > 0 [-].
+        speed: Relative speed of every cell (ni, nj), finite and > 0 [-].
         blocked: Cells never entered (ni, nj); ``start`` itself is not checked.
         start: The cell (i, j) of cost 0.
         dx: Cell size [m].
         narrow: If > 0, the march stops beyond this cost [m].
+
+    Raises:
+        ValueError: The grids differ in shape, ``start`` lies outside them, or a speed or
+            ``dx`` is not finite and > 0.
     """
     speed = np.ascontiguousarray(speed, dtype=float)
     blocked = np.ascontiguousarray(blocked, dtype=np.bool_)
+    if speed.ndim != 2 or blocked.shape != speed.shape:
+        raise ValueError(f"speed {speed.shape} and blocked {blocked.shape}: one 2-D grid")
+    if not (0 <= start[0] < speed.shape[0] and 0 <= start[1] < speed.shape[1]):
+        raise ValueError(f"start {tuple(start)} lies outside the grid {speed.shape}")
+    if not (dx > 0 and np.all(speed > 0) and np.all(np.isfinite(speed))):
+        raise ValueError("the cell size and every speed must be finite and > 0")
     if compiled.enabled():
         return compiled.travel_time(speed, blocked, int(start[0]), int(start[1]), float(dx),
                                     float(narrow))

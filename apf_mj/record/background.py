@@ -183,7 +183,8 @@ class BackgroundRecording:
 
     def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
         """Send the run's description; the recording process starts its topics."""
-        from apf_mj.record.topics import Capture, RecordedScenario, UpdateLayout
+        from apf_mj.record.scenario import RecordedScenario
+        from apf_mj.record.topics import Capture, UpdateLayout
 
         robot = scenario.robot
         recorded = RecordedScenario.of(scenario)  # kilobytes to send, where the model is megabytes

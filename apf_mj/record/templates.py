@@ -24,6 +24,7 @@ from __future__ import annotations
 import functools
 import operator
 import struct
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol
 
@@ -108,9 +109,13 @@ class _Layout:
                 raise ValueError("a timestamp's bytes moved the message's layout")
             diff = np.flatnonzero(np.frombuffer(base, np.uint8)
                                   != np.frombuffer(changed, np.uint8)).tolist()
-            if not diff or len(diff) % width:
+            mine = varint(sec_a if source == count else nsec_a)
+            starts = diff[::width]
+            if not diff or len(diff) % width or any(
+                    base[at:at + width] != mine or diff[i * width:(i + 1) * width]
+                    != list(range(at, at + width)) for i, at in enumerate(starts)):
                 raise ValueError("a timestamp's bytes could not be found")
-            holes.extend((diff[i], width, source) for i in range(0, len(diff), width))
+            holes.extend((at, width, source) for at in starts)
         holes.sort()
         formats, segments, at = ["<"], [], 0
         for offset, width, source in holes:
@@ -125,6 +130,11 @@ class _Layout:
         self._args: list[object] = [None] * (2 * len(holes) + 1)
         self._args[0::2] = segments
         self._pick = _picker([source for _, _, source in holes])
+        # Once, against the SDK: other numbers at another time of the same widths.
+        numbers = [1.0 + k / 7.0 for k in range(count)]
+        if self.pack(numbers, varint(sec_b), varint(nsec_b)) != build(
+                numbers, Timestamp(sec_b, nsec_b)).encode():
+            raise ValueError("the template does not write what the SDK writes")
 
     def pack(self, values: list[float], sec: bytes, nsec: bytes) -> bytes:
         args = self._args.copy()
@@ -137,16 +147,19 @@ class MessageTemplate:
 
     Example: ``MessageTemplate(lambda v, ts: PoseInFrame(timestamp=ts, ...), 7)`` encodes a pose
     from its seven numbers; ``template.encode(values, ts)`` decodes as
-    ``build(values, ts).encode()`` does, for any numbers and time, and is the same bytes when
-    none of the numbers is zero.
+    ``build(values, ts).encode()`` does, for any numbers and time (but a -0.0 in a packed
+    array, which it writes +0.0), and is the same bytes when none of the numbers is zero.
+    Each layout is checked against the SDK once, when first met.
     """
 
     def __init__(self, build: Build, count: int) -> None:
-        """A template for the messages ``build`` makes from ``count`` numbers and a time.
+        """A template for the messages ``build`` makes from ``count`` (>= 1) numbers and a time.
 
         Raises:
             ValueError: ``build`` does not write each number as a ``double`` of its own.
         """
+        if count < 1:
+            raise ValueError(f"a template needs numbers, not {count}")
         self.build = build
         self.count = count
         # One layout made now, so that a build a template cannot take fails here, not later.
@@ -170,7 +183,10 @@ class MessageTemplate:
         if key not in self._layouts:
             try:
                 self._layouts[key] = _Layout(self.build, self.count, *key)
-            except ValueError:  # a layout the markers could not find: the SDK's, every time
+            except ValueError as exc:  # the markers could not find it: the SDK's, every time
+                warnings.warn(f"apf_mj: a message template falls back to foxglove-sdk's own "
+                              f"encoding for timestamps of {key} bytes ({exc})", RuntimeWarning,
+                              stacklevel=2)
                 self._layouts[key] = None
         layout = self._layouts[key]
         if layout is None:

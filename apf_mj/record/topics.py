@@ -35,7 +35,6 @@ import json
 import math
 import threading
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any, Protocol, TypedDict
 
 import foxglove
@@ -72,10 +71,11 @@ from foxglove.messages import (
 )
 
 from apf_mj.model.robot import Robot
-from apf_mj.model.world import Obstacle, Pose2D, Scenario
+from apf_mj.model.world import Obstacle, Scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.nav.drive import WheelSpeeds
 from apf_mj.record.robot_scene import RobotScene
+from apf_mj.record.scenario import RecordedScenario
 from apf_mj.record.templates import MessageTemplate
 from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
 
@@ -215,7 +215,8 @@ def state_json(time: float, mode: str, method: str, attractive: Sequence[float],
         "attractive": {"x": ax, "y": ay, "norm": math.hypot(ax, ay)},
         "repulsive": {"x": rx, "y": ry, "norm": math.hypot(rx, ry)},
         "total": {"x": tx, "y": ty, "norm": math.hypot(tx, ty)},
-        "goal_distance": goal_distance, "clearance": clearance, "obstacles": obstacles})
+        "goal_distance": goal_distance, "clearance": clearance, "obstacles": obstacles},
+        option=orjson.OPT_SERIALIZE_NUMPY)
 
 
 def wheels_json(time: float, commanded: Sequence[float], measured: Sequence[float],
@@ -229,7 +230,8 @@ def wheels_json(time: float, commanded: Sequence[float], measured: Sequence[floa
         "time": time, "left": {"commanded": commanded[0], "measured": measured[0]},
         "right": {"commanded": commanded[1], "measured": measured[1]},
         "v": twist[0], "omega": twist[1],
-        "v_measured": measured_twist[0], "omega_measured": measured_twist[1]})
+        "v_measured": measured_twist[0], "omega_measured": measured_twist[1]},
+        option=orjson.OPT_SERIALIZE_NUMPY)
 
 
 def _vec(x: float, y: float, z: float = 0.0) -> Vector3:
@@ -259,6 +261,24 @@ def pose_message(values: Sequence[float], timestamp: Timestamp) -> PoseInFrame:
     return PoseInFrame(timestamp=timestamp, frame_id=WORLD_FRAME,
                        pose=Pose(position=Vector3(x=x, y=y, z=z),
                                  orientation=Quaternion(x=qx, y=qy, z=qz, w=qw)))
+
+
+def frames_message(values: Sequence[float], timestamp: Timestamp, laser: Vector3,
+                   scene: RobotScene) -> FrameTransforms:
+    """``/tf`` from the base's pose and each link's (7 numbers each, as :func:`pose_message`).
+
+    The frames are ``world -> base_link`` at the base's pose, ``base_link -> laser`` at
+    ``laser`` [m], and each link of ``scene`` in its parent's frame
+    (:meth:`~apf_mj.record.robot_scene.RobotScene.link_poses`).
+    """
+    x, y, z, qx, qy, qz, qw = values[:7]
+    return FrameTransforms(transforms=[
+        FrameTransform(timestamp=timestamp, parent_frame_id=WORLD_FRAME,
+                       child_frame_id=BASE_FRAME, translation=Vector3(x=x, y=y, z=z),
+                       rotation=Quaternion(x=qx, y=qy, z=qz, w=qw)),
+        FrameTransform(timestamp=timestamp, parent_frame_id=BASE_FRAME,
+                       child_frame_id=SCAN_FRAME, translation=laser, rotation=IDENTITY),
+        *scene.transforms_from(values[7:], timestamp)])
 
 
 def forces_message(values: Sequence[float], timestamp: Timestamp) -> SceneUpdate:
@@ -387,50 +407,6 @@ def obstacle_primitive(obstacle: Obstacle, rgba: np.ndarray) -> ScenePrimitives:
     return {"cubes": [CubePrimitive(pose=pose, size=_vec(*(2 * obstacle.aabb[3:])), color=color)]}
 
 
-@dataclasses.dataclass(frozen=True)
-class RecordedScenario:
-    """A scenario as its recording needs it: all but the compiled model, and what it took of it.
-
-    A recording process is sent this rather than the :class:`~apf_mj.model.world.Scenario`,
-    whose model pickles to megabytes (the world's textures) that the run's process would pay
-    to send at every start.
-
-    Attributes:
-        world_path: The world file.
-        robot_path: The robot file.
-        robot: The robot's parts.
-        start: The robot's initial pose.
-        goal: The goal position (2,) [m].
-        obstacles: Every obstacle geom.
-        obstacle_rgba: Each obstacle's colour, (n, 4), red, green, blue, alpha in [0, 1].
-        robot_scene: The robot's geoms and frames as they are drawn.
-    """
-
-    world_path: Path
-    robot_path: Path
-    robot: Robot
-    start: Pose2D
-    goal: np.ndarray
-    obstacles: tuple[Obstacle, ...]
-    obstacle_rgba: np.ndarray
-    robot_scene: RobotScene
-
-    @property
-    def name(self) -> str:
-        """Short name of the world: its file stem."""
-        return self.world_path.stem
-
-    @classmethod
-    def of(cls, scenario: Scenario) -> RecordedScenario:
-        """What the recording of a run of ``scenario`` needs."""
-        model = scenario.model
-        rgba = np.array([model.geom_rgba[o.geom] for o in scenario.obstacles],
-                        dtype=float).reshape(-1, 4)
-        return cls(scenario.world_path, scenario.robot_path, scenario.robot, scenario.start,
-                   scenario.goal, scenario.obstacles, rgba,
-                   RobotScene.from_model(model, scenario.robot))
-
-
 class Capture:
     """Copies updates into the rows of a buffer, laid out as an :class:`UpdateLayout` says.
 
@@ -529,18 +505,9 @@ class Publisher:
         self.layout = UpdateLayout(len(self._robot_scene.bodies), len(robot.ray_adr))
         self._capture = Capture(robot, self._robot_scene.bodies, self.layout)
         scene = self._robot_scene
-
-        def frames_message(values: Sequence[float], timestamp: Timestamp) -> FrameTransforms:
-            x, y, z, qx, qy, qz, qw = values[:7]
-            return FrameTransforms(transforms=[
-                FrameTransform(timestamp=timestamp, parent_frame_id=WORLD_FRAME,
-                               child_frame_id=BASE_FRAME, translation=Vector3(x=x, y=y, z=z),
-                               rotation=Quaternion(x=qx, y=qy, z=qz, w=qw)),
-                FrameTransform(timestamp=timestamp, parent_frame_id=BASE_FRAME,
-                               child_frame_id=SCAN_FRAME, translation=laser, rotation=IDENTITY),
-                *scene.transforms_from(values[7:], timestamp)])
-
-        self._frames = MessageTemplate(frames_message, 7 * (1 + len(scene.links)))
+        self._frames = MessageTemplate(functools.partial(frames_message, laser=laser,
+                                                         scene=scene),
+                                       7 * (1 + len(scene.links)))
         self._pose_template = MessageTemplate(pose_message, 7)
         self._forces_template = MessageTemplate(forces_message, 14)
         self._scene_due = 0.0

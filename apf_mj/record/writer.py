@@ -15,6 +15,7 @@ import json
 from collections.abc import Callable, Sequence
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import foxglove
 import mujoco
@@ -25,8 +26,10 @@ from apf_mj.errors import InputError
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.outputs import OutputFile, partial_path
-from apf_mj.record.topics import RecordedScenario
 from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
+
+if TYPE_CHECKING:
+    from apf_mj.record.scenario import RecordedScenario
 
 FLUSH_PERIOD = 1.0
 """Sim time between chunk flushes: the most a killed run loses [s]."""
