@@ -78,6 +78,7 @@ from apf_mj.record.robot_scene import RobotScene
 from apf_mj.record.scenario import RecordedScenario
 from apf_mj.record.templates import MessageTemplate
 from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
+from apf_mj.sim.sensing import ranges_of
 
 WORLD_FRAME = "world"
 BASE_FRAME = "base_link"
@@ -539,8 +540,7 @@ class Publisher:
 
     def ranges_of(self, rows: np.ndarray) -> list[list[float]]:
         """The scans of :class:`Capture` rows, (n, layout size): no-hit beams as +inf [m]."""
-        raw = rows[:, self.layout.raw_ranges]
-        return np.where((raw < 0.0) | (raw >= self._cutoffs), np.inf, raw).tolist()
+        return ranges_of(rows[:, self.layout.raw_ranges], self._cutoffs).tolist()
 
     def publish(self, values: list[float], mode: str, ranges: list[float]) -> None:
         """Publish one controller update from its :class:`Capture` row, ``mode`` and scan.
