@@ -760,6 +760,15 @@ def way(values: np.ndarray, occupied: np.ndarray, x: float, y: float, origin_x: 
 
 
 @_kernel
+def _swap_entries(values: np.ndarray, cells: np.ndarray, where: np.ndarray, p: int,
+                  q: int) -> None:
+    """Swap band entries ``p`` and ``q`` of :func:`travel_time`'s heap, and their cells' places."""
+    values[p], values[q] = values[q], values[p]
+    cells[p], cells[q] = cells[q], cells[p]
+    where[cells[p]], where[cells[q]] = p, q
+
+
+@_kernel
 def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: float,
                 narrow: float) -> np.ndarray:
     """:func:`apf_mj.nav.marching.travel_time`: the band a binary heap whose entries move.
@@ -795,9 +804,7 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: fl
                     c += 1
                 if not values[c] < values[p]:
                     break
-                values[p], values[c] = values[c], values[p]
-                cells[p], cells[c] = cells[c], cells[p]
-                where[cells[p]], where[cells[c]] = p, c
+                _swap_entries(values, cells, where, p, c)
                 p = c
         if narrow > 0 and value > narrow:
             break
@@ -839,9 +846,7 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: fl
                     q = (p - 1) >> 1
                     if not values[p] < values[q]:
                         break
-                    values[p], values[q] = values[q], values[p]
-                    cells[p], cells[q] = cells[q], cells[p]
-                    where[cells[p]], where[cells[q]] = p, q
+                    _swap_entries(values, cells, where, p, q)
                     p = q
     for k in range(ni * nj):
         if not known[k]:
