@@ -168,28 +168,33 @@ def test_remembered_points_behind_are_discs_to_the_safety_layer():
 
 def test_plans_march_only_as_far_as_the_robot_needs_and_change_nothing(monkeypatch):
     from apf_mj.nav import escape as escape_module
+    from apf_mj.nav import marching
 
     def drive_office():
         scenario = load_scenario(builtin_worlds()["indoor_office"], default_robot())
         controller = controller_for(scenario.robot, "escape")
-        marched = []
-        navigation = controller.__class__._march
+        anew, taken = [], []
+        march = marching.travel_time
 
-        def spy(self, grid, position, goal):
-            result = navigation(self, grid, position, goal)
-            marched.append(int(np.count_nonzero(~np.ma.getmaskarray(result))))
-            return result
+        def spy(*args, prior=None, below=0.0, **options):
+            cost = march(*args, prior=prior, below=below, **options)
+            kept = int(np.count_nonzero(prior < below)) if prior is not None else 0
+            anew.append(int(np.count_nonzero(np.isfinite(cost))) - kept)
+            taken.append(kept)
+            return cost
 
-        monkeypatch.setattr(controller.__class__, "_march", spy)
+        monkeypatch.setattr(marching, "travel_time", spy)
         outcome = run(scenario, controller, RunConfig(time_limit=30.0))
         monkeypatch.undo()
-        return outcome, marched
+        return outcome, anew, taken
 
-    narrowed, cells = drive_office()
-    monkeypatch.setattr(escape_module, "NARROW_FACTOR", math.inf)
-    whole, all_cells = drive_office()
-    # The same run, cell for cell of the way, with fewer cells marched after the first plan.
+    narrowed, anew, taken = drive_office()
+    # Every plan marched whole, from nothing.
+    monkeypatch.setattr(escape_module, "PLAN_ROOM", math.inf)
+    monkeypatch.setattr(marching.Marcher, "_prior", lambda self, *args: (None, 0.0))
+    whole, all_anew, none_taken = drive_office()
+    # The same run, cell for cell of the way, with fewer cells marched anew.
     assert narrowed.status == whole.status and narrowed.iterations == whole.iterations
     assert narrowed.path_length == whole.path_length
-    assert len(cells) == len(all_cells) > 3
-    assert cells[0] == all_cells[0] and sum(cells[1:]) < sum(all_cells[1:])
+    assert len(anew) == len(all_anew) > 3 and sum(none_taken) == 0
+    assert sum(taken[1:]) > 0 and sum(anew) < 0.7 * sum(all_anew)

@@ -7,7 +7,7 @@ import pytest
 import skfmm
 
 from apf_mj.nav import compiled
-from apf_mj.nav.marching import travel_time
+from apf_mj.nav.marching import Marcher, travel_time, unchanged_below
 
 
 def _grid(rng: np.random.Generator, kind: int) -> tuple[np.ndarray, np.ndarray]:
@@ -97,3 +97,125 @@ def test_the_inputs_are_checked():
         travel_time(np.zeros((3, 3)), free, (1, 1), 0.1)
     with pytest.raises(ValueError, match="one 2-D grid"):
         travel_time(np.ones((3, 3)), np.zeros((3, 4), dtype=bool), (1, 1), 0.1)
+    with pytest.raises(ValueError, match="room"):
+        travel_time(np.ones((3, 3)), free, (1, 1), 0.1, near=(0, 1, 0, 1), room=-1.0)
+    with pytest.raises(ValueError, match="one grid"):
+        travel_time(np.ones((3, 3)), free, (1, 1), 0.1, prior=np.zeros((2, 2)), below=1.0)
+    with pytest.raises(ValueError, match="at the start"):
+        travel_time(np.ones((3, 3)), free, (1, 1), 0.1, prior=np.ones((3, 3)), below=1.0)
+
+
+def test_the_march_stops_room_beyond_the_cheapest_cell_of_its_window():
+    rng = np.random.default_rng(3)
+    speed, blocked = rng.choice([1.0, 0.5], (60, 60)), rng.random((60, 60)) < 0.1
+    blocked[5, 5] = False
+    full = travel_time(speed, blocked, (5, 5), 0.1)
+    window = (40, 45, 30, 36)
+    least = full[40:45, 30:36].min()
+    for compiled_on in (True, False):
+        with compiled.numpy_only() if not compiled_on else _nothing():
+            near = travel_time(speed, blocked, (5, 5), 0.1, near=window, room=0.7)
+        inside = full <= least + 0.7
+        np.testing.assert_array_equal(near[inside], full[inside])
+        assert np.isinf(near[~inside]).all()
+    # A window never reached (walled off) leaves the march to go on as far as it may.
+    walled = blocked.copy()
+    walled[39:46, 29:37] = True
+    np.testing.assert_array_equal(travel_time(speed, walled, (5, 5), 0.1, near=window, room=0.7),
+                                  travel_time(speed, walled, (5, 5), 0.1))
+
+
+class _nothing:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+
+def _changed(rng, speed, blocked, start, changes):
+    """The grid with ``changes`` random cells' speeds and walls changed (the start kept open)."""
+    speed, blocked = speed.copy(), blocked.copy()
+    for _ in range(changes):
+        i, j = int(rng.integers(speed.shape[0])), int(rng.integers(speed.shape[1]))
+        if rng.random() < 0.5:
+            speed[i, j] = rng.choice([1.0, 0.5, 0.25])
+        else:
+            blocked[i, j] = not blocked[i, j]
+    blocked[start] = False
+    return speed, blocked
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_a_march_from_the_last_gives_the_costs_of_a_march_from_nothing(seed):
+    rng = np.random.default_rng(100 + seed)
+    speed, blocked = _grid(rng, seed % 3)
+    start = (int(rng.integers(speed.shape[0])), int(rng.integers(speed.shape[1])))
+    blocked[start] = False
+    narrow = float(rng.uniform(0.5, 3.0)) if seed % 4 == 1 else 0.0
+    window = None
+    if seed % 4 == 2:
+        i, j = int(rng.integers(speed.shape[0])), int(rng.integers(speed.shape[1]))
+        window = (i - 2, i + 3, j - 2, j + 3)
+    marcher, slow = Marcher(), Marcher()
+    origin = np.array([1.5, -2.0])
+    for step in range(4):
+        if step == 2 and seed % 2:  # the grid grows on two sides; its cells keep their places
+            grow = ((int(rng.integers(0, 4)), int(rng.integers(0, 4))),
+                    (int(rng.integers(0, 4)), int(rng.integers(0, 4))))
+            speed = np.pad(speed, grow, constant_values=1.0)
+            blocked = np.pad(blocked, grow)
+            start = (start[0] + grow[0][0], start[1] + grow[1][0])
+            origin = origin - 0.1 * np.array([grow[0][0], grow[1][0]])
+            if window is not None:
+                window = (window[0] + grow[0][0], window[1] + grow[0][0],
+                          window[2] + grow[1][0], window[3] + grow[1][0])
+        elif step:
+            speed, blocked = _changed(rng, speed, blocked, start, int(rng.integers(0, 6)))
+        fresh = travel_time(speed, blocked, start, 0.1, narrow, near=window, room=0.8)
+        with compiled.numpy_only():
+            reference = travel_time(speed, blocked, start, 0.1, narrow, near=window, room=0.8)
+            again_slowly = slow.march(speed, blocked, start, 0.1, origin, narrow, window, 0.8)
+        again = marcher.march(speed, blocked, start, 0.1, origin, narrow, window, 0.8)
+        np.testing.assert_array_equal(fresh, reference)
+        for found in (again, again_slowly):
+            assert (np.isfinite(found) == np.isfinite(fresh)).all()
+            np.testing.assert_allclose(found, fresh, rtol=0, atol=1e-12)
+
+
+def test_the_cost_below_which_a_march_stands():
+    speed, blocked = np.ones((30, 30)), np.zeros((30, 30), dtype=bool)
+    cost = travel_time(speed, blocked, (0, 0), 0.1)
+    # Nothing changed: everything stands, up to where the last march stopped.
+    assert unchanged_below(speed, blocked, cost, speed, blocked, (0, 0)) == np.inf
+    assert unchanged_below(speed, blocked, cost, speed, blocked, (0, 0), 1.5) == 1.5
+    walled = blocked.copy()
+    walled[20, 10] = True
+    nearest = min(cost[19, 10], cost[21, 10], cost[20, 9], cost[20, 11], cost[20, 10])
+    assert unchanged_below(speed, blocked, cost, speed, walled, (0, 0)) == nearest
+    grown = np.pad(speed, ((0, 2), (0, 0)), constant_values=1.0)
+    # The cells the grid grew by lie past row 29: the cheapest next to them is on that row.
+    assert unchanged_below(speed, blocked, cost, grown, np.pad(blocked, ((0, 2), (0, 0))),
+                           (0, 0)) == cost[29].min()
+    for case in [(speed, walled, (0, 0)), (grown, np.pad(blocked, ((0, 2), (0, 0))), (0, 0))]:
+        with compiled.numpy_only():
+            reference = unchanged_below(speed, blocked, cost, *case)
+        assert unchanged_below(speed, blocked, cost, *case) == reference
+
+
+def test_a_marcher_takes_over_most_costs_when_little_changes():
+    speed, blocked = np.ones((80, 80)), np.zeros((80, 80), dtype=bool)
+    marcher = Marcher()
+    first = marcher.march(speed, blocked, (0, 0), 0.1, np.zeros(2))
+    walled = blocked.copy()
+    walled[70:72, 70:72] = True  # far from the start: the costs up to there stand
+    prior, below = marcher._prior(speed, walled, (0, 0), 0.1, np.zeros(2))
+    assert prior is not None and below == first[69, 70]
+    assert np.count_nonzero(prior < below) > 0.8 * prior.size
+    # A march that stopped (room beyond its window) stands only up to where it stopped.
+    marcher.march(speed, blocked, (0, 0), 0.1, np.zeros(2), near=(10, 11, 10, 11), room=0.5)
+    prior, below = marcher._prior(speed, blocked, (0, 0), 0.1, np.zeros(2))
+    assert below == first[10, 10] + 0.5 and np.isinf(prior[60, 60])
+    # Another start, or another cell size, marches from nothing.
+    assert marcher._prior(speed, walled, (1, 0), 0.1, np.zeros(2)) == (None, 0.0)
+    assert marcher._prior(speed, walled, (0, 0), 0.2, np.zeros(2)) == (None, 0.0)

@@ -760,56 +760,89 @@ def way(values: np.ndarray, occupied: np.ndarray, x: float, y: float, origin_x: 
 
 
 @_kernel
-def _swap_entries(values: np.ndarray, cells: np.ndarray, where: np.ndarray, p: int,
-                  q: int) -> None:
-    """Swap band entries ``p`` and ``q`` of :func:`travel_time`'s heap, and their cells' places."""
-    values[p], values[q] = values[q], values[p]
-    cells[p], cells[q] = cells[q], cells[p]
-    where[cells[p]], where[cells[q]] = p, q
-
-
-@_kernel
 def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: float,
-                narrow: float) -> np.ndarray:
+                narrow: float, wi0: int, wi1: int, wj0: int, wj1: int, room: float,
+                prior: np.ndarray, below: float) -> np.ndarray:
     """:func:`apf_mj.nav.marching.travel_time`: the band a binary heap whose entries move.
 
-    Each cell has at most one entry, lowered in place when the cell's cost falls, where the
-    reference pushes another. Cells as cheap as each other may be accepted in another order
-    than the reference's: a cell's cost comes from cheaper cells only (it is dearer than each
-    neighbour it is computed from), so the costs are the same.
+    The window ``near`` is ``[wi0, wi1) x [wj0, wj1)`` (clipped; empty for none), and
+    ``prior`` an empty array when there is none. Each cell has at most one entry, lowered in
+    place when the cell's cost falls, where the reference pushes another. Cells as cheap as
+    each other may be accepted in another order than the reference's: a cell's cost comes
+    from cheaper cells only (it is dearer than each neighbour it is computed from), so the
+    costs are the same.
     """
     ni, nj = speed.shape
     flat_speed, flat_blocked = speed.ravel(), blocked.ravel()
     cost = np.full(ni * nj, np.inf)
     known = np.zeros(ni * nj, dtype=np.bool_)
-    where = np.full(ni * nj, -1, dtype=np.int64)  # a cell's entry in the band, -1 if none
-    values = np.empty(ni * nj)
-    cells = np.empty(ni * nj, dtype=np.int64)
-    start = si * nj + sj
-    cost[start] = 0.0
-    values[0], cells[0], where[start], n = 0.0, start, 0, 1
-    while n:
-        k, value = cells[0], values[0]
-        where[k] = -1
-        n -= 1
-        if n:  # the last entry to the top, then down
-            values[0], cells[0] = values[n], cells[n]
-            where[cells[0]] = 0
-            p = 0
-            while True:
-                c = 2 * p + 1
-                if c >= n:
-                    break
-                if c + 1 < n and values[c + 1] < values[c]:
-                    c += 1
-                if not values[c] < values[p]:
-                    break
-                _swap_entries(values, cells, where, p, c)
-                p = c
-        if narrow > 0 and value > narrow:
-            break
-        known[k] = True
-        i, j = k // nj, k % nj
+    where = np.full(ni * nj, -1, dtype=np.int32)  # a cell's entry in the band, -1 if none
+    values = np.empty(ni * nj + 1)
+    cells = np.empty(ni * nj, dtype=np.int32)
+    n = 0
+    limit = narrow if narrow > 0 else np.inf
+    reached = False
+    # Cells taken over from ``prior`` that border others: their neighbours are costed first,
+    # as if each had just been accepted, and the march goes on from the band they make.
+    taken = np.empty(ni * nj if below > 0 else 0, dtype=np.int32)
+    count = 0
+    if below > 0:
+        least = np.inf
+        for i in range(wi0, wi1):
+            for j in range(wj0, wj1):
+                if prior[i, j] < below and prior[i, j] < least:
+                    least = prior[i, j]
+        if least < np.inf:
+            reached, limit = True, min(limit, least + room)
+        flat_prior = prior.ravel()
+        for k in range(ni * nj):  # the costs that stand, as far as this march goes
+            if flat_prior[k] < below and flat_prior[k] <= limit:
+                cost[k], known[k] = flat_prior[k], True
+        for i in range(ni):  # without branches on the neighbours: walls make them erratic
+            for j in range(nj):
+                k = i * nj + j
+                if known[k]:
+                    taken[count] = k
+                    count += (((i > 0) & ~known[k - nj if i > 0 else k])
+                              | ((i < ni - 1) & ~known[k + nj if i < ni - 1 else k])
+                              | ((j > 0) & ~known[k - 1 if j > 0 else k])
+                              | ((j < nj - 1) & ~known[k + 1 if j < nj - 1 else k]))
+    else:
+        start = si * nj + sj
+        cost[start] = 0.0
+        values[0], cells[0], where[start], n = 0.0, start, 0, 1
+    t = 0
+    while t < count or n:
+        if t < count:
+            k, t = taken[t], t + 1
+            i, j = k // nj, k % nj
+        else:
+            k, value = cells[0], values[0]
+            where[k] = -1
+            n -= 1
+            if n:  # the last entry into the hole at the top, sunk past cheaper children
+                last_value, last_cell = values[n], cells[n]
+                p = 0
+                values[n] = np.inf  # past the last entry: a child never taken
+                while True:
+                    c = 2 * p + 1
+                    if c >= n:
+                        break
+                    c += values[c + 1] < values[c]
+                    if not values[c] < last_value:
+                        break
+                    values[p], cells[p] = values[c], cells[c]
+                    where[cells[p]] = p
+                    p = c
+                values[p], cells[p] = last_value, last_cell
+                where[last_cell] = p
+            if value > limit:
+                cost[k] = np.inf  # not accepted: no cost
+                break
+            known[k] = True
+            i, j = k // nj, k % nj
+            if not reached and wi0 <= i < wi1 and wj0 <= j < wj1:
+                reached, limit = True, min(limit, value + room)
         for side in range(4):
             mi, mj = (i - 1, j) if side == 0 else (i + 1, j) if side == 1 else (
                 (i, j - 1) if side == 2 else (i, j + 1))
@@ -839,19 +872,40 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: fl
                 p = where[m]
                 if p < 0:
                     p, n = n, n + 1
-                    cells[p] = m
-                values[p] = v
-                where[m] = p
-                while p:  # up, as far as it is cheaper
+                while p:  # the hole up past dearer parents, then the entry into it
                     q = (p - 1) >> 1
-                    if not values[p] < values[q]:
+                    if not v < values[q]:
                         break
-                    _swap_entries(values, cells, where, p, q)
+                    values[p], cells[p] = values[q], cells[q]
+                    where[cells[p]] = p
                     p = q
-    for k in range(ni * nj):
-        if not known[k]:
-            cost[k] = np.inf
+                values[p], cells[p] = v, m
+                where[m] = p
+    for p in range(n):  # the band's cells, never accepted: no cost
+        cost[cells[p]] = np.inf
     return cost.reshape(ni, nj)
+
+
+@_kernel
+def unchanged_below(last_speed: np.ndarray, last_blocked: np.ndarray, last_cost: np.ndarray,
+                    speed: np.ndarray, blocked: np.ndarray, si: int, sj: int,
+                    went: float) -> float:
+    """:func:`apf_mj.nav.marching.unchanged_below`, the shift ``(si, sj)``."""
+    ni, nj = speed.shape
+    oi, oj = last_cost.shape
+    below = went
+    for i in range(ni):
+        for j in range(nj):
+            a, b = i - si, j - sj
+            if (0 <= a < oi and 0 <= b < oj and last_speed[a, b] == speed[i, j]
+                    and last_blocked[a, b] == blocked[i, j]):
+                continue
+            for side in range(5):
+                c, d = (a, b) if side == 0 else (a - 1, b) if side == 1 else (
+                    (a + 1, b) if side == 2 else (a, b - 1) if side == 3 else (a, b + 1))
+                if 0 <= c < oi and 0 <= d < oj and last_cost[c, d] < below:
+                    below = last_cost[c, d]
+    return below
 
 
 @_kernel
@@ -923,6 +977,17 @@ def _grow_disc(count: np.ndarray, disc: np.ndarray, i: int, j: int, sign: int) -
         a, b = i + disc[m, 0], j + disc[m, 1]
         if 0 <= a < ni and 0 <= b < nj:
             count[a, b] += sign
+
+
+@_kernel
+def speeds(inner: np.ndarray, outer: np.ndarray) -> np.ndarray:
+    """:meth:`~apf_mj.nav.mapping.OccupancyGrid.speed` from its comfort bands' counts."""
+    ni, nj = inner.shape
+    speed = np.empty((ni, nj))
+    for i in range(ni):
+        for j in range(nj):
+            speed[i, j] = 0.25 if inner[i, j] > 0 else 0.5 if outer[i, j] > 0 else 1.0
+    return speed
 
 
 @_kernel

@@ -40,15 +40,17 @@ from apf_mj.nav.controller import Command, Controller, FieldFunction
 from apf_mj.nav.drive import Twist, WheelSpeeds, limit_wheels
 from apf_mj.nav.fields import Field, modified_field
 from apf_mj.nav.mapping import OccupancyGrid
+from apf_mj.nav.marching import Marcher
 from apf_mj.nav.params import check_numbers
 from apf_mj.nav.perception import GROW_FLOOR, Percept, grow
 from apf_mj.nav.progress import MotionMonitor, StuckDetector
 from apf_mj.nav.safety import SAMPLES, safe_twists, safe_wheels
 
-NARROW_FACTOR = 1.5
-"""A plan marches out to this many times the robot's cost at the last plan [-] ..."""
-NARROW_ROOM = 5.0
-"""... plus this much [m]."""
+PLAN_ROOM = 3.0
+"""A plan marches this much beyond the robot's cost [m]: the way down from the robot only
+visits cheaper cells, and the robot may climb a little before the next plan."""
+PLAN_NEAR = 0.5
+"""The robot's cost is the cheapest within this reach of it [m] (its own cell may be blocked)."""
 
 
 @dataclass(frozen=True)
@@ -189,7 +191,7 @@ class EscapeController(Controller):
         self._stuck_distance = math.inf
         # The navigation function with inf where unreachable, filled once per plan.
         self._navigation: np.ndarray | None = None
-        self._robot_cost = math.inf
+        self._marcher = Marcher()
         self._planned_at = -math.inf
         self._planned_version = -1
         self._carrot_at: np.ndarray | None = None
@@ -500,7 +502,7 @@ class EscapeController(Controller):
             grid.evidence[c] = 1
         cells = np.array([c for c, _ in saved], dtype=int).reshape(-1, 2)
         grid._settle(cells)
-        self._navigation = np.ma.filled(self._march(grid, position, goal), np.inf)
+        self._navigation = self._march(grid, position, goal)
         for c, value in saved:
             grid.evidence[c] = value
         grid._settle(cells)
@@ -509,35 +511,18 @@ class EscapeController(Controller):
         self._planned_at, self._planned_version = self._time, grid.version
 
     def _march(self, grid: OccupancyGrid, position: np.ndarray, goal: np.ndarray
-               ) -> np.ma.MaskedArray:
+               ) -> np.ndarray:
         """The navigation function, marched only as far as the robot needs.
 
-        The way down from the robot only visits cells cheaper than the robot's own, so the
-        march from the goal may stop a little beyond the robot's cost at the last plan
-        (:data:`NARROW_FACTOR` times it, plus :data:`NARROW_ROOM`). If that does not reach the
-        robot's neighbourhood with room to spare (the map changed, or the robot went the
-        costly way round), the whole grid is marched.
+        The march stops :data:`PLAN_ROOM` beyond the robot's cost, and takes over from the
+        last plan the costs that the map's changes since have left standing
+        (:class:`~apf_mj.nav.marching.Marcher`): far from the robot, the map seldom changes.
+        A map without comfort bands is marched whole, by scikit-fmm.
         """
-        reach = self._robot_cost * NARROW_FACTOR + NARROW_ROOM
-        if math.isfinite(reach):
-            narrowed = grid.navigation(goal, narrow=reach)
-            cost = self._cost_near(grid, narrowed, position)
-            if cost < reach / NARROW_FACTOR:
-                self._robot_cost = cost
-                return narrowed
-        full = grid.navigation(goal)
-        self._robot_cost = self._cost_near(grid, full, position)
-        return full
-
-    @staticmethod
-    def _cost_near(grid: OccupancyGrid, distance: np.ma.MaskedArray,
-                   position: np.ndarray) -> float:
-        """The cheapest cost reached within half a metre of ``position`` [m]; inf if none."""
-        i, j = grid.cell(position)
-        k = int(math.ceil(0.5 / grid.resolution))
-        window = distance[max(i - k, 0):i + k + 1, max(j - k, 0):j + k + 1]
-        values = np.ma.filled(window, np.inf)
-        return float(values.min()) if values.size else math.inf
+        if grid.comfort > 0:
+            return grid.travel_costs(goal, near=(position, PLAN_NEAR), room=PLAN_ROOM,
+                                     marcher=self._marcher)
+        return np.ma.filled(grid.navigation(goal), np.inf)  # no bands: scikit-fmm, all of it
 
     def _carrot(self, position: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray | None, float]:
         grid, esc = self.grid, self.escape

@@ -27,7 +27,7 @@ import skfmm
 
 from apf_mj.errors import ParameterError
 from apf_mj.nav import compiled
-from apf_mj.nav.marching import travel_time
+from apf_mj.nav.marching import Marcher, travel_time
 
 
 def _disc(radius_cells: float) -> np.ndarray:
@@ -107,6 +107,8 @@ class OccupancyGrid:
 
     def speed(self) -> np.ndarray:
         """Relative travel speed of every cell: 1 in the open, slower near walls [-]."""
+        if len(self._counts) == 3 and compiled.enabled():
+            return compiled.speeds(self._counts[1], self._counts[2])
         speed = np.ones(self.shape)
         if len(self._counts) == 3:
             speed[self._counts[2] > 0] = 0.5
@@ -133,6 +135,13 @@ class OccupancyGrid:
         if len(points) == 0:
             return
         res = self.resolution
+        if len(points) == 1:  # the common call, well inside: in plain floats, cheaper
+            x, y = float(points[0, 0]), float(points[0, 1])
+            ox, oy = float(self.origin[0]), float(self.origin[1])
+            ni, nj = self.shape
+            if ox <= x - margin and x + margin <= ox + ni * res \
+                    and oy <= y - margin and y + margin <= oy + nj * res:
+                return
         lower = np.floor((points.min(axis=0) - margin) / res) * res
         upper = self.origin + np.array(self.shape) * res
         upper = np.maximum(upper, points.max(axis=0) + margin)
@@ -421,48 +430,41 @@ class OccupancyGrid:
         return centres[order[first]]
 
     def navigation(self, goal: np.ndarray, comfort: float | None = None,
-                   narrow: float = 0.0) -> np.ma.MaskedArray:
+                   narrow: float = 0.0, near: tuple[np.ndarray, float] | None = None,
+                   room: float = 0.0, marcher: Marcher | None = None) -> np.ma.MaskedArray:
         """Travel cost from every free cell to ``goal`` [m], masked where unreachable.
 
         Travel in the grid's comfort bands costs two and four times more than in the open, so
         the cheapest way keeps its distance from obstacles where there is room and runs down
-        the middle of gaps where there is not (:func:`~apf_mj.nav.marching.travel_time`; a grid
-        without bands marches with scikit-fmm). The goal's own neighbourhood (within
-        ``inflation``) is kept open unless a hit lies in it, so a goal close to an obstacle
-        stays reachable.
+        the middle of gaps where there is not (:meth:`travel_costs`; a grid without bands
+        marches with scikit-fmm). The goal's own neighbourhood (within ``inflation``) is kept
+        open unless a hit lies in it, so a goal close to an obstacle stays reachable.
 
         Args:
             goal: Goal position (2,) [m].
             comfort: If given and the grid has no bands, a band of this width [m] is made
                 for this call from a distance transform (slower).
             narrow: If > 0, the march stops at this cost [m]; cells beyond it are masked.
+            near: See :meth:`travel_costs` (a grid with bands).
+            room: See :meth:`travel_costs`.
+            marcher: See :meth:`travel_costs`.
 
         Returns:
             The cost [m] from the goal cell's centre (0 there); everything masked when the goal
             is walled in.
         """
-        self.fit(np.asarray(goal).reshape(1, 2), self.inflation + self.resolution)
-        gi, gj = self.cell(goal)
-        mask = self.blocked
-        near = np.array([gi, gj]) + self._disc
-        inside = np.all((near >= 0) & (near < np.array(self.shape)), axis=1)
-        near = near[inside]
-        mask[near[:, 0], near[:, 1]] = self.occupied[near[:, 0], near[:, 1]]
-        mask[gi, gj] = False
         if len(self._counts) == 3:
-            cost = travel_time(self.speed(), mask, (gi, gj), self.resolution, narrow)
-            reached = np.isfinite(cost)
-            if reached.sum() == 1:  # the goal is walled in: nothing is reachable
-                reached[gi, gj] = False
-            return np.ma.MaskedArray(cost, ~reached)
+            cost = self.travel_costs(goal, narrow, near, room, marcher)
+            return np.ma.MaskedArray(cost, ~np.isfinite(cost))
+        mask, (gi, gj) = self._planning_mask(goal)
         phi = np.ones(self.shape)
         phi[gi, gj] = -1.0
         options = {"narrow": narrow} if narrow > 0 else {}
         try:
             if comfort and mask.any():
-                room = np.ma.filled(skfmm.distance(np.where(mask, -1.0, 1.0),
-                                                   dx=self.resolution), 0.0)
-                speed = 0.2 + 0.8 * np.clip(room / comfort, 0.0, 1.0)
+                clearance = np.ma.filled(skfmm.distance(np.where(mask, -1.0, 1.0),
+                                                        dx=self.resolution), 0.0)
+                speed = 0.2 + 0.8 * np.clip(clearance / comfort, 0.0, 1.0)
                 distance = skfmm.travel_time(np.ma.MaskedArray(phi, mask), speed,
                                              dx=self.resolution, **options)
             else:
@@ -474,6 +476,65 @@ class OccupancyGrid:
                                      np.ma.getmaskarray(distance))
         distance[gi, gj] = 0.0
         return distance
+
+    def travel_costs(self, goal: np.ndarray, narrow: float = 0.0,
+                     near: tuple[np.ndarray, float] | None = None, room: float = 0.0,
+                     marcher: Marcher | None = None) -> np.ndarray:
+        """:meth:`navigation` of a grid with comfort bands, inf where unreachable, unmasked.
+
+        The fast march of :func:`~apf_mj.nav.marching.travel_time`.
+
+        Args:
+            goal: Goal position (2,) [m].
+            narrow: If > 0, the march stops at this cost [m]; cells beyond it cost inf.
+            near: A point (2,) [m] and a reach [m]: the march stops ``room`` [m] beyond the
+                cheapest cell within ``reach`` of the point (a square).
+            room: See ``near`` [m].
+            marcher: Marches this grid's navigation functions one after another, each taking
+                over what the grid's changes since the last left standing.
+
+        Returns:
+            The cost [m] from the goal cell's centre (0 there), a new array; inf everywhere when
+            the goal is walled in.
+
+        Raises:
+            ParameterError: The grid has no comfort bands.
+        """
+        if len(self._counts) != 3:
+            raise ParameterError("travel costs need a grid with comfort bands (comfort > 0)")
+        mask, (gi, gj) = self._planning_mask(goal)
+        window = None
+        if near is not None:
+            (ci, cj), k = self.cell(near[0]), int(math.ceil(near[1] / self.resolution))
+            window = (ci - k, ci + k + 1, cj - k, cj + k + 1)
+        if marcher is not None:
+            cost = marcher.march(self.speed(), mask, (gi, gj), self.resolution, self.origin,
+                                 narrow, window, room)
+        else:
+            cost = travel_time(self.speed(), mask, (gi, gj), self.resolution, narrow,
+                               near=window, room=room)
+        ni, nj = self.shape
+        # The march spreads from cell to neighbouring cell: with none of the goal's neighbours
+        # reached, nothing was, and the goal is walled in.
+        if not any(0 <= a < ni and 0 <= b < nj and cost[a, b] < math.inf
+                   for a, b in ((gi - 1, gj), (gi + 1, gj), (gi, gj - 1), (gi, gj + 1))):
+            cost[gi, gj] = math.inf
+        return cost
+
+    def _planning_mask(self, goal: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
+        """The cells a plan to ``goal`` never enters (a new array), and the goal's cell.
+
+        The grid grows to hold the goal first.
+        """
+        self.fit(np.asarray(goal).reshape(1, 2), self.inflation + self.resolution)
+        gi, gj = self.cell(goal)
+        mask = self.blocked
+        around = np.array([gi, gj]) + self._disc
+        inside = np.all((around >= 0) & (around < np.array(self.shape)), axis=1)
+        around = around[inside]
+        mask[around[:, 0], around[:, 1]] = self.occupied[around[:, 0], around[:, 1]]
+        mask[gi, gj] = False
+        return mask, (gi, gj)
 
     def descend(self, distance: np.ma.MaskedArray, start: np.ndarray,
                 length: float) -> tuple[np.ndarray, float] | None:

@@ -7,7 +7,14 @@ and ``h = dx / F``, is ``a + h`` where ``b - a >= h`` (the front comes along one
 else the root of ``(T - a)^2 + (T - b)^2 = h^2``: ``(a + b + sqrt(2 h^2 - (a - b)^2)) / 2``.
 Cells are accepted cheapest first (ties by their index in the flattened grid), each updating
 its four neighbours; a blocked cell is never entered. The march stops at the first cell
-dearer than ``narrow`` when that is > 0: the cells it did not reach cost inf.
+dearer than ``narrow`` when that is > 0, and ``room`` beyond the first cell it accepts in a
+window ``near`` when one is given: the cells it did not reach cost inf.
+
+A march need not start from nothing. It accepts cells cheapest first, and a cell's cost comes
+from cheaper cells only, so where the grid changed since an earlier march (a cell's speed, or
+whether it is blocked) nothing cheaper than the cheapest neighbour of a changed cell changed:
+the new march may take those costs as they were (``prior`` below ``below``) and go on from
+there. :class:`Marcher` keeps the last march of a changing grid for that, and finds ``below``.
 
 :func:`travel_time` is the readable form, in Python; :func:`apf_mj.nav.compiled.travel_time`
 gives the same costs, bit for bit, three times faster than scikit-fmm's second-order march on
@@ -25,9 +32,16 @@ import numpy as np
 
 from apf_mj.nav import compiled
 
+Window = tuple[int, int, int, int]
+"""Cells ``[i0, i1) x [j0, j1)`` of a grid."""
+
+_NO_WINDOW: Window = (0, 0, 0, 0)
+_NO_PRIOR = np.zeros((0, 0))
+
 
 def travel_time(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], dx: float,
-                narrow: float = 0.0) -> np.ndarray:
+                narrow: float = 0.0, *, near: Window | None = None, room: float = 0.0,
+                prior: np.ndarray | None = None, below: float = 0.0) -> np.ndarray:
     """Travel cost [m] from cell ``start`` to every cell; inf where blocked or not reached.
 
     Args:
@@ -36,10 +50,17 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], 
         start: The cell (i, j) of cost 0.
         dx: Cell size [m].
         narrow: If > 0, the march stops beyond this cost [m].
+        near: If given, the march stops ``room`` [m] beyond the cheapest cost in these cells
+            (clipped to the grid); it goes on as far as it may if it never reaches them.
+        room: See ``near`` [m], >= 0.
+        prior: Costs [m] of an earlier march over the same cells from the same start (ni, nj),
+            those below ``below`` still right: they are taken as they are.
+        below: See ``prior`` [m]; 0 (or no ``prior``) marches from the start alone.
 
     Raises:
-        ValueError: The grids differ in shape, ``start`` lies outside them, or a speed or
-            ``dx`` is not finite and > 0.
+        ValueError: The grids differ in shape, ``start`` lies outside them, a speed or ``dx``
+            is not finite and > 0, ``room`` is negative, or ``prior`` does not hold the start
+            at cost 0 when it is to be used.
     """
     speed = np.ascontiguousarray(speed, dtype=float)
     blocked = np.ascontiguousarray(blocked, dtype=np.bool_)
@@ -47,40 +68,188 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], 
         raise ValueError(f"speed {speed.shape} and blocked {blocked.shape}: one 2-D grid")
     if not (0 <= start[0] < speed.shape[0] and 0 <= start[1] < speed.shape[1]):
         raise ValueError(f"start {tuple(start)} lies outside the grid {speed.shape}")
-    if not (dx > 0 and np.all(speed > 0) and np.all(np.isfinite(speed))):
+    if not (dx > 0 and (speed.size == 0 or (speed.min() > 0 and speed.max() < math.inf))):
         raise ValueError("the cell size and every speed must be finite and > 0")
+    if not room >= 0:
+        raise ValueError(f"room must be >= 0, got {room}")
+    window = _clip(near, speed.shape) if near is not None else _NO_WINDOW
+    if prior is None or not below > 0:
+        prior, below = _NO_PRIOR, 0.0
+    else:
+        prior = np.ascontiguousarray(prior, dtype=float)
+        if prior.shape != speed.shape:
+            raise ValueError(f"prior {prior.shape} and speed {speed.shape}: one grid")
+        if prior[start] != 0.0:
+            raise ValueError(f"prior costs {prior[start]} at the start, not 0")
     if compiled.enabled():
         return compiled.travel_time(speed, blocked, int(start[0]), int(start[1]), float(dx),
-                                    float(narrow))
+                                    float(narrow), *window, float(room), prior, float(below))
     ni, nj = speed.shape
     cost = np.full((ni, nj), math.inf)
     known = np.zeros((ni, nj), dtype=bool)
-    cost[start] = 0.0
-    band = [(0.0, start[0] * nj + start[1])]
+    band: list[tuple[float, int]] = []
+    if below > 0:
+        known[:] = prior < below
+        cost[known] = prior[known]
+        for i, j in np.argwhere(~known & ~blocked & _next_to(known)):
+            cost[i, j] = _solve(cost, known, speed, int(i), int(j), dx)
+            heapq.heappush(band, (float(cost[i, j]), int(i) * nj + int(j)))
+    else:
+        cost[start] = 0.0
+        band.append((0.0, start[0] * nj + start[1]))
+    limit = narrow if narrow > 0 else math.inf
+    i0, i1, j0, j1 = window
+    seen = known[i0:i1, j0:j1]
+    if seen.any():
+        limit = min(limit, float(cost[i0:i1, j0:j1][seen].min()) + room)
+    reached = bool(seen.any())
     while band:
         value, k = heapq.heappop(band)
         i, j = divmod(k, nj)
         if known[i, j] or value > cost[i, j]:
             continue  # superseded by a cheaper entry
-        if narrow > 0 and value > narrow:
+        if value > limit:
             break
         known[i, j] = True
+        if not reached and i0 <= i < i1 and j0 <= j < j1:
+            reached, limit = True, min(limit, value + room)
         for ii, jj in ((i - 1, j), (i + 1, j), (i, j - 1), (i, j + 1)):
             if not (0 <= ii < ni and 0 <= jj < nj) or known[ii, jj] or blocked[ii, jj]:
                 continue
-            a = min((float(cost[ii + d, jj]) for d in (-1, 1)
-                     if 0 <= ii + d < ni and known[ii + d, jj]), default=math.inf)
-            b = min((float(cost[ii, jj + d]) for d in (-1, 1)
-                     if 0 <= jj + d < nj and known[ii, jj + d]), default=math.inf)
-            h = dx / float(speed[ii, jj])
-            if a > b:
-                a, b = b, a
-            if b - a >= h:
-                v = a + h
-            else:
-                v = 0.5 * (a + b + math.sqrt(2.0 * h * h - (a - b) * (a - b)))
+            v = _solve(cost, known, speed, ii, jj, dx)
             if v < cost[ii, jj]:
                 cost[ii, jj] = v
                 heapq.heappush(band, (v, ii * nj + jj))
-    cost[~known] = math.inf
+    cost[~known | (cost > limit)] = math.inf
     return cost
+
+
+def _solve(cost: np.ndarray, known: np.ndarray, speed: np.ndarray, i: int, j: int,
+           dx: float) -> float:
+    """The cost of cell ``(i, j)`` from its accepted neighbours [m] (the module's formula)."""
+    ni, nj = cost.shape
+    a = min((float(cost[i + d, j]) for d in (-1, 1) if 0 <= i + d < ni and known[i + d, j]),
+            default=math.inf)
+    b = min((float(cost[i, j + d]) for d in (-1, 1) if 0 <= j + d < nj and known[i, j + d]),
+            default=math.inf)
+    h = dx / float(speed[i, j])
+    if a > b:
+        a, b = b, a
+    if b - a >= h:
+        return a + h
+    return 0.5 * (a + b + math.sqrt(2.0 * h * h - (a - b) * (a - b)))
+
+
+def _next_to(cells: np.ndarray) -> np.ndarray:
+    """The cells with one of ``cells`` among their four neighbours."""
+    out = np.zeros_like(cells)
+    out[1:] |= cells[:-1]
+    out[:-1] |= cells[1:]
+    out[:, 1:] |= cells[:, :-1]
+    out[:, :-1] |= cells[:, 1:]
+    return out
+
+
+def _clip(window: Window, shape: tuple[int, int]) -> Window:
+    i0, i1, j0, j1 = window
+    return (min(max(i0, 0), shape[0]), min(max(i1, 0), shape[0]),
+            min(max(j0, 0), shape[1]), min(max(j1, 0), shape[1]))
+
+
+def unchanged_below(last_speed: np.ndarray, last_blocked: np.ndarray, last_cost: np.ndarray,
+                    speed: np.ndarray, blocked: np.ndarray, shift: tuple[int, int],
+                    went: float = math.inf) -> float:
+    """The cost [m] below which a march's costs stand on a grid that changed since.
+
+    The last march's grid (``last_*``, its costs ``last_cost``) lies at cells ``shift`` onward
+    of the new one (``speed``, ``blocked``, as large or larger); cells the grid grew by count as
+    changed. Nothing cheaper than the cheapest cost next to (or at) a changed cell changed, nor
+    anything cheaper than ``went`` [m], the cost the last march stopped at (inf if it went as
+    far as it could).
+
+    Returns:
+        That cost [m]; 0 where nothing stands.
+    """
+    if compiled.enabled():
+        return float(compiled.unchanged_below(last_speed, last_blocked, last_cost, speed,
+                                              blocked, int(shift[0]), int(shift[1]),
+                                              float(went)))
+    old = (slice(shift[0], shift[0] + last_cost.shape[0]),
+           slice(shift[1], shift[1] + last_cost.shape[1]))
+    prior = np.full(speed.shape, math.inf)
+    prior[old] = last_cost
+    changed = np.ones(speed.shape, dtype=bool)  # cells the grid grew by are new
+    changed[old] = (last_speed != speed[old]) | (last_blocked != blocked[old])
+    below = went
+    ii, jj = np.nonzero(changed)
+    if len(ii):
+        around = np.pad(prior, 1, constant_values=math.inf)
+        nearest = np.minimum.reduce([around[ii + 1, jj + 1], around[ii, jj + 1],
+                                     around[ii + 2, jj + 1], around[ii + 1, jj],
+                                     around[ii + 1, jj + 2]])
+        below = min(below, float(nearest.min()))
+    return below
+
+
+class Marcher:
+    """Marches over a grid that changes between them, each taking what the last left standing.
+
+    A grid that grows keeps its cells at a new ``origin``: the last march's costs move with
+    them, and the new cells count as changed (:func:`unchanged_below`). Anything else (another
+    start or cell size, a grid that shrank) marches from nothing.
+    """
+
+    def __init__(self) -> None:
+        self._last: tuple[np.ndarray, float, tuple[int, int], np.ndarray, np.ndarray,
+                          np.ndarray, float] | None = None
+
+    def forget(self) -> None:
+        """The next march starts from nothing."""
+        self._last = None
+
+    def march(self, speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], dx: float,
+              origin: np.ndarray, narrow: float = 0.0, near: Window | None = None,
+              room: float = 0.0) -> np.ndarray:
+        """:func:`travel_time` of these cells, whose cell ``(0, 0)`` lies at ``origin`` [m].
+
+        The same costs as a march from nothing (bit for bit but where the formula's rounding
+        decides between its two branches, in the last bit). The marcher keeps ``speed`` and
+        ``blocked`` as they are given, for the next march: change neither after (make new ones).
+        It keeps a copy of the costs it returns.
+        """
+        speed = np.ascontiguousarray(speed, dtype=float)
+        blocked = np.ascontiguousarray(blocked, dtype=np.bool_)
+        origin = np.array(origin, dtype=float)
+        start = (int(start[0]), int(start[1]))
+        prior, below = self._prior(speed, blocked, start, dx, origin)
+        cost = travel_time(speed, blocked, start, dx, narrow, near=near, room=room,
+                           prior=prior, below=below)
+        went = narrow if narrow > 0 else math.inf
+        if near is not None:
+            i0, i1, j0, j1 = _clip(near, speed.shape)
+            least = float(cost[i0:i1, j0:j1].min()) if i0 < i1 and j0 < j1 else math.inf
+            went = min(went, least + room)
+        self._last = (origin, dx, start, speed, blocked, cost.copy(), went)
+        return cost
+
+    def _prior(self, speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], dx: float,
+               origin: np.ndarray) -> tuple[np.ndarray | None, float]:
+        """The last march's costs on these cells, and the cost below which they still stand."""
+        if self._last is None:
+            return None, 0.0
+        last_origin, last_dx, last_start, last_speed, last_blocked, last_cost, went = self._last
+        shift = np.round((last_origin - origin) / dx).astype(int)
+        after = np.array(speed.shape) - np.array(last_cost.shape) - shift
+        si, sj = int(shift[0]), int(shift[1])
+        if (dx != last_dx or si < 0 or sj < 0 or after.min() < 0
+                or abs(float(origin[0]) + si * dx - float(last_origin[0])) > 1e-9 * dx
+                or abs(float(origin[1]) + sj * dx - float(last_origin[1])) > 1e-9 * dx
+                or (last_start[0] + si, last_start[1] + sj) != start):
+            return None, 0.0
+        below = unchanged_below(last_speed, last_blocked, last_cost, speed, blocked, (si, sj),
+                                went)
+        if (si, sj) == (0, 0) and last_cost.shape == speed.shape:
+            return last_cost, below
+        prior = np.full(speed.shape, math.inf)
+        prior[si:si + last_cost.shape[0], sj:sj + last_cost.shape[1]] = last_cost
+        return prior, below
