@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from apf_mj.errors import ParameterError
+from apf_mj.nav import compiled
 from apf_mj.nav.mapping import OccupancyGrid
 
 
@@ -177,3 +178,34 @@ def test_a_walled_in_goal_has_no_way_to_it():
     open_ = OccupancyGrid(0.1, 0.3, np.array([-5.0, -5.0]), np.array([5.0, 5.0]), 0.3)
     values = open_.navigation(goal)
     assert values[open_.cell(goal)] == 0.0 and np.isfinite(values[open_.cell([2.05, 0.05])])
+    assert np.isinf(g.travel_costs(goal)).all()  # the unmasked form: inf everywhere
+
+
+def test_travel_costs_need_the_comfort_bands_and_stop_beyond_a_point():
+    plain = OccupancyGrid(0.1, 0.3, np.array([-5.0, -5.0]), np.array([5.0, 5.0]))
+    with pytest.raises(ParameterError, match="comfort bands"):
+        plain.travel_costs(np.zeros(2))
+    g = OccupancyGrid(0.1, 0.3, np.array([-5.0, -5.0]), np.array([5.0, 5.0]), 0.3)
+    g.mark(np.c_[np.linspace(-2.0, 2.0, 81), np.full(81, 1.0)])
+    goal, robot = np.array([0.05, 3.05]), np.array([0.05, -2.95])
+    whole = g.travel_costs(goal)
+    near = g.travel_costs(goal, near=(robot, 0.5), room=1.0)
+    i, j = g.cell(robot)
+    least = whole[i - 5:i + 6, j - 5:j + 6].min()
+    inside = whole <= least + 1.0
+    np.testing.assert_array_equal(near[inside], whole[inside])
+    assert np.isinf(near[~inside]).all() and np.isfinite(near[i, j])
+    np.testing.assert_array_equal(np.ma.filled(g.navigation(goal), np.inf), whole)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_compiled_speeds_are_the_grids_own(seed):
+    rng = np.random.default_rng(seed)
+    g = OccupancyGrid(0.1, 0.2, np.array([-3.0, -3.0]), np.array([3.0, 3.0]), 0.4)
+    g.mark(rng.uniform(-2.5, 2.5, (30, 2)))
+    assert compiled.enabled()
+    fast = g.speed()
+    with compiled.numpy_only():
+        reference = g.speed()
+    np.testing.assert_array_equal(fast, reference)
+    assert set(np.unique(fast)) == {0.25, 0.5, 1.0}

@@ -17,7 +17,9 @@ The robot follows one of two things:
   began and the mapped way ahead is straight.
 
 The plan is made again when the map has changed and ``replan_period`` has passed, at once when
-a newly blocked cell lies on the way ahead, and never more often than ``min_replan``. When the
+a newly blocked cell lies on the way ahead, and never more often than ``min_replan``. A plan
+marches only :data:`PLAN_ROOM` beyond the robot's cost, and takes the last plan's costs where
+the map's changes since cannot have changed them (:class:`~apf_mj.nav.marching.Marcher`). When the
 robot has not moved ``recover_motion`` for ``recover_window`` while following the plan, it
 enters ``recover``: it backs out for ``recover_time`` (under the safety layer), the way it was
 trying to go is marked closed for a while, and it plans again.
