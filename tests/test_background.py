@@ -67,6 +67,34 @@ def test_a_recording_process_writes_what_the_runs_process_would(tmp_path, world,
     assert json.loads(other["outcome"]["status"]) == "timeout"
 
 
+class _StepsOnly:
+    """An observer as it is, without its ``on_tick``: the fused loop builds it a StepInfo."""
+
+    def __init__(self, observer) -> None:
+        self.on_start, self.on_step, self.on_end = (observer.on_start, observer.on_step,
+                                                    observer.on_end)
+
+
+@pytest.mark.parametrize("background", [False, True])
+def test_a_fused_runs_ticks_record_what_its_steps_would(tmp_path, background):
+    files = {}
+    for ticked in (True, False):
+        scenario = load_scenario(builtin_worlds()["clutter"], robot_path("diffbot"))
+        path = tmp_path / f"{ticked}.mcap"
+        opened = run_observers(path, background=background)
+        assert all(hasattr(o, "on_tick") for o in opened.observers)
+        observers = opened.observers if ticked else [_StepsOnly(o) for o in opened.observers]
+        outcome = run(scenario, controller_for(scenario.robot, "modified"),
+                      RunConfig(time_limit=4), observers)
+        assert opened.failure is None
+        files[ticked] = path, outcome
+    (fast, first), (slow, second) = files[True], files[False]
+    assert first.iterations == second.iterations > 150
+    messages = _messages(fast)
+    assert messages == _messages(slow)
+    assert sum(topic == "/tf" for topic, _, _ in messages) == first.iterations
+
+
 def test_the_recording_process_is_sent_the_scenario_without_its_model():
     # The world's textures make the compiled model megabytes; the recording needs kilobytes.
     import pickle

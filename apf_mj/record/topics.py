@@ -77,7 +77,7 @@ from apf_mj.nav.drive import WheelSpeeds
 from apf_mj.record.robot_scene import RobotScene
 from apf_mj.record.scenario import RecordedScenario
 from apf_mj.record.templates import MessageTemplate
-from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
+from apf_mj.sim.loop import Outcome, RunConfig, StepInfo, Tick
 from apf_mj.sim.sensing import ranges_of
 
 WORLD_FRAME = "world"
@@ -444,14 +444,28 @@ class Capture:
         """Copy what update ``info`` publishes into row ``k``; returns the row."""
         command = info.command
         field = command.field
-        row, xpos, xmat, xquat, raw, base_position, base_quat = self._views[k]
+        row = self._views[k][0]
         # One assignment of plain floats for the fixed part: far fewer NumPy calls than a
         # slice each, and the same float64 values.
         row[:_BASE_POSITION.start] = (
             info.time, info.goal_distance, info.clearance, len(info.percept.points),
             *info.position.tolist(), *field.attractive.tolist(), *field.repulsive.tolist(),
             *command.wheels, *info.measured, *command.twist, *info.goal.tolist())
-        _, all_xpos, all_xmat, all_xquat, sensordata = self._arrays(info.data)
+        return self._poses(k, info.data)
+
+    def tick(self, tick: Tick, k: int = 0) -> np.ndarray:
+        """:meth:`__call__` of a fused loop's update (its mode ``field``); returns the row."""
+        x, y, _, distance, ax, ay, rx, ry, v, omega, left, right, count = tick.values
+        row = self._views[k][0]
+        row[:_BASE_POSITION.start] = (tick.time, distance, tick.clearance, count, x, y, ax, ay,
+                                      rx, ry, left, right, *tick.measured, v, omega,
+                                      *tick.goal.tolist())
+        return self._poses(k, tick.data)
+
+    def _poses(self, k: int, data: mujoco.MjData) -> np.ndarray:
+        """The poses and the raw scan of ``data`` into row ``k``; returns the row."""
+        row, xpos, xmat, xquat, raw, base_position, base_quat = self._views[k]
+        _, all_xpos, all_xmat, all_xquat, sensordata = self._arrays(data)
         body = self._body
         base_position[:], base_quat[:] = all_xpos[body], all_xquat[body]
         bodies = self._bodies
@@ -537,6 +551,11 @@ class Publisher:
         """Publish one controller update."""
         rows = self._capture(info)[None]
         self.publish(rows[0].tolist(), info.command.mode, self.ranges_of(rows)[0])
+
+    def on_tick(self, tick: Tick) -> None:
+        """:meth:`on_step` of a fused loop's update (:class:`~apf_mj.sim.loop.Tick`)."""
+        rows = self._capture.tick(tick)[None]
+        self.publish(rows[0].tolist(), "field", self.ranges_of(rows)[0])
 
     def ranges_of(self, rows: np.ndarray) -> list[list[float]]:
         """The scans of :class:`Capture` rows, (n, layout size): no-hit beams as +inf [m]."""

@@ -30,6 +30,7 @@ from apf_mj.sim.loop import (
     Outcome,
     Status,
     StepInfo,
+    Tick,
     first_warning,
     step_period,
 )
@@ -84,7 +85,10 @@ def run_fused(episode: Episode, controller: Controller, perception: RangefinderP
              robot.ray_cutoff, data.site_xpos, data.site_xmat, robot.ray_sites,
              data.geom_xpos[robot.footprint], *shapes, clearance.reach, lower, order, goal,
              data.ctrl, out, ranges, hits, labels, obstacles, grown)
-    tick = compiled.field_tick
+    tick_of = compiled.field_tick
+    # Observers that take a Tick are spared the StepInfo (its arrays, copied, and objects).
+    calls = [(observer, getattr(observer, "on_tick", None)) for observer in observers]
+    all_ticked = all(on_tick is not None for _, on_tick in calls)
     every, guard = config.sense_every_step, episode.guard
     iteration, least, near = episode.iteration, episode.min_clearance, episode.near
     status: Status | None = None
@@ -98,7 +102,7 @@ def run_fused(episode: Episode, controller: Controller, perception: RangefinderP
             if (now := controller.fused) is not None:
                 kind, packed = now
             time = data.time
-            answer = tick(kind, packed, settings, ints, state, time, *views)
+            answer = tick_of(kind, packed, settings, ints, state, time, *views)
             if answer < 0:
                 detail = (first_warning(data) or "warning" if answer == compiled.TICK_WARNED
                           else "non-finite state")
@@ -109,11 +113,16 @@ def run_fused(episode: Episode, controller: Controller, perception: RangefinderP
             if near < least:
                 least = near
             if observers:
-                info = _step_info(iteration, time, out, ranges, hits, labels, obstacles, grown,
-                                  near, episode)
+                tick = Tick(iteration, time, out.tolist(), near, episode.measured(), data,
+                            episode.goal)
+                if not all_ticked:
+                    info = _step_info(tick, ranges, hits, labels, obstacles, grown)
             iteration += 1
-            for observer in observers:
-                observer.on_step(info)
+            for observer, on_tick in calls:
+                if on_tick is not None:
+                    on_tick(tick)
+                else:
+                    observer.on_step(info)
             reason = stop() if stop is not None else None
             if reason:
                 status, detail = Status.INTERRUPTED, reason
@@ -151,14 +160,13 @@ def run_fused(episode: Episode, controller: Controller, perception: RangefinderP
     return outcome
 
 
-def _step_info(iteration: int, time: float, out: np.ndarray, ranges: np.ndarray,
-               hits: np.ndarray, labels: np.ndarray, obstacles: np.ndarray, grown: np.ndarray,
-               near: float, episode: Episode) -> StepInfo:
+def _step_info(tick: Tick, ranges: np.ndarray, hits: np.ndarray, labels: np.ndarray,
+               obstacles: np.ndarray, grown: np.ndarray) -> StepInfo:
     """The update's :class:`~apf_mj.sim.loop.StepInfo`, in arrays of its own."""
-    x, y, yaw, distance, ax, ay, rx, ry, v, omega, left, right, k = out.tolist()
+    x, y, yaw, distance, ax, ay, rx, ry, v, omega, left, right, k = tick.values
     k = int(k)
     percept = Percept(obstacles[:k].copy(), ranges.copy(), labels.copy(), hits.copy())
     command = Command(Field(np.array([ax, ay]), np.array([rx, ry])), Twist(v, omega),
                       WheelSpeeds(left, right), grown[:k].copy(), "field")
-    return StepInfo(iteration, time, np.array([x, y]), yaw, distance, near, percept, command,
-                     episode.measured(), episode.data, episode.goal)
+    return StepInfo(tick.iteration, tick.time, np.array([x, y]), yaw, distance,
+                    tick.clearance, percept, command, tick.measured, tick.data, tick.goal)

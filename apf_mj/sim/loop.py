@@ -135,6 +135,33 @@ class StepInfo(NamedTuple):
     goal: np.ndarray
 
 
+class Tick(NamedTuple):
+    """One update of a plain field controller's fused loop, as its kernel left it.
+
+    What a :class:`StepInfo` holds, before it is built: an observer with an ``on_tick(tick)``
+    method is handed this in that loop (:mod:`apf_mj.sim.fused`) in place of ``on_step``, and
+    must do what its ``on_step`` does with the same update. The mode is always ``field``.
+
+    Attributes:
+        iteration: Number of the update, from 0.
+        time: Simulated time [s].
+        values: The kernel's values as plain floats, in
+            :data:`~apf_mj.nav.compiled.TICK_OUT` order (the obstacles' count last).
+        clearance: Exact distance from the footprint to the nearest obstacle [m].
+        measured: Measured wheel speeds (left, right) [rad/s].
+        data: The live MuJoCo data; valid only during the call.
+        goal: The goal the run heads for (2,) [m].
+    """
+
+    iteration: int
+    time: float
+    values: list[float]
+    clearance: float
+    measured: tuple[float, float]
+    data: mujoco.MjData
+    goal: np.ndarray
+
+
 @dataclass(frozen=True)
 class Outcome:
     """The summary of one run. Distances in metres, times in seconds."""
