@@ -494,8 +494,8 @@ class OccupancyGrid:
                 over what the grid's changes since the last left standing.
 
         Returns:
-            The cost [m] from the goal cell's centre (0 there), a new array; inf everywhere when
-            the goal is walled in.
+            The cost [m] from the goal cell's centre (0 there), a new array (the marcher's own,
+            read-only, if one is given); inf everywhere when the goal is walled in.
 
         Raises:
             ParameterError: The grid has no comfort bands.
@@ -518,7 +518,7 @@ class OccupancyGrid:
         # reached, nothing was, and the goal is walled in.
         if not any(0 <= a < ni and 0 <= b < nj and cost[a, b] < math.inf
                    for a, b in ((gi - 1, gj), (gi + 1, gj), (gi, gj - 1), (gi, gj + 1))):
-            cost[gi, gj] = math.inf
+            return np.full(self.shape, math.inf)
         return cost
 
     def _planning_mask(self, goal: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:

@@ -215,7 +215,7 @@ class Marcher:
         The same costs as a march from nothing (bit for bit but where the formula's rounding
         decides between its two branches, in the last bit). The marcher keeps ``speed`` and
         ``blocked`` as they are given, for the next march: change neither after (make new ones).
-        It keeps a copy of the costs it returns.
+        The costs it returns are its own as well, and read-only.
         """
         speed = np.ascontiguousarray(speed, dtype=float)
         blocked = np.ascontiguousarray(blocked, dtype=np.bool_)
@@ -229,7 +229,8 @@ class Marcher:
             i0, i1, j0, j1 = _clip(near, speed.shape)
             least = float(cost[i0:i1, j0:j1].min()) if i0 < i1 and j0 < j1 else math.inf
             went = min(went, least + room)
-        self._last = (origin, dx, start, speed, blocked, cost.copy(), went)
+        cost.flags.writeable = False
+        self._last = (origin, dx, start, speed, blocked, cost, went)
         return cost
 
     def _prior(self, speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], dx: float,
@@ -238,12 +239,13 @@ class Marcher:
         if self._last is None:
             return None, 0.0
         last_origin, last_dx, last_start, last_speed, last_blocked, last_cost, went = self._last
-        shift = np.round((last_origin - origin) / dx).astype(int)
-        after = np.array(speed.shape) - np.array(last_cost.shape) - shift
-        si, sj = int(shift[0]), int(shift[1])
-        if (dx != last_dx or si < 0 or sj < 0 or after.min() < 0
-                or abs(float(origin[0]) + si * dx - float(last_origin[0])) > 1e-9 * dx
-                or abs(float(origin[1]) + sj * dx - float(last_origin[1])) > 1e-9 * dx
+        if dx != last_dx:
+            return None, 0.0
+        (ox, oy), (lx, ly) = origin.tolist(), last_origin.tolist()  # plain floats: cheaper
+        si, sj = round((lx - ox) / dx), round((ly - oy) / dx)
+        if (si < 0 or sj < 0 or si + last_cost.shape[0] > speed.shape[0]
+                or sj + last_cost.shape[1] > speed.shape[1]
+                or abs(ox + si * dx - lx) > 1e-9 * dx or abs(oy + sj * dx - ly) > 1e-9 * dx
                 or (last_start[0] + si, last_start[1] + sj) != start):
             return None, 0.0
         below = unchanged_below(last_speed, last_blocked, last_cost, speed, blocked, (si, sj),
