@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
@@ -174,23 +172,24 @@ def test_plans_march_only_as_far_as_the_robot_needs_and_change_nothing(monkeypat
         scenario = load_scenario(builtin_worlds()["indoor_office"], default_robot())
         controller = controller_for(scenario.robot, "escape")
         anew, taken = [], []
-        march = marching.travel_time
+        march = marching._march
 
-        def spy(*args, prior=None, below=0.0, **options):
-            cost = march(*args, prior=prior, below=below, **options)
-            kept = int(np.count_nonzero(prior < below)) if prior is not None else 0
+        def spy(*args):
+            cost = march(*args)
+            prior, below = args[-2:]
+            kept = int(np.count_nonzero(prior < below)) if below > 0 else 0
             anew.append(int(np.count_nonzero(np.isfinite(cost))) - kept)
             taken.append(kept)
             return cost
 
-        monkeypatch.setattr(marching, "travel_time", spy)
+        monkeypatch.setattr(marching, "_march", spy)
         outcome = run(scenario, controller, RunConfig(time_limit=30.0))
         monkeypatch.undo()
         return outcome, anew, taken
 
     narrowed, anew, taken = drive_office()
     # Every plan marched whole, from nothing.
-    monkeypatch.setattr(escape_module, "PLAN_ROOM", math.inf)
+    monkeypatch.setattr(escape_module, "PLAN_ROOM", 1e9)
     monkeypatch.setattr(marching.Marcher, "_prior", lambda self, *args: (None, 0.0))
     whole, all_anew, none_taken = drive_office()
     # The same run, cell for cell of the way, with fewer cells marched anew.
@@ -198,3 +197,20 @@ def test_plans_march_only_as_far_as_the_robot_needs_and_change_nothing(monkeypat
     assert narrowed.path_length == whole.path_length
     assert len(anew) == len(all_anew) > 3 and sum(none_taken) == 0
     assert sum(taken[1:]) > 0 and sum(anew) < 0.7 * sum(all_anew)
+
+
+def test_a_plan_reaches_the_robot_when_the_cheapest_cell_near_it_lies_across_a_wall():
+    from apf_mj.nav.escape import PLAN_NEAR, PLAN_ROOM
+    from apf_mj.nav.mapping import OccupancyGrid
+
+    scenario = load_scenario(builtin_worlds()["indoor_office"], default_robot())
+    controller = controller_for(scenario.robot, "escape")
+    grid = OccupancyGrid(0.1, 0.15, np.array([-6.0, -6.0]), np.array([6.0, 6.0]), 0.5)
+    grid.mark(np.c_[np.full(101, 0.05), np.linspace(-5.0, 5.0, 101)])  # a thin wall, 10 m
+    goal, robot = np.array([0.5, 0.05]), np.array([-0.25, 0.05])
+    here = grid.cell(robot)
+    windowed = grid.travel_costs(goal, near=(robot, PLAN_NEAR), room=PLAN_ROOM)
+    assert not grid.blocked[here] and np.isinf(windowed[here])  # the window alone falls short
+    cost = controller._march(grid, robot, goal)
+    assert np.isfinite(cost[here]) and grid.way(cost, robot, 1.5) is not None
+    np.testing.assert_array_equal(cost, grid.travel_costs(goal))  # the whole march's costs

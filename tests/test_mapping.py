@@ -209,3 +209,14 @@ def test_the_compiled_speeds_are_the_grids_own(seed):
         reference = g.speed()
     np.testing.assert_array_equal(fast, reference)
     assert set(np.unique(fast)) == {0.25, 0.5, 1.0}
+
+
+def test_a_march_stopped_short_of_the_goals_neighbours_is_not_a_walled_in_goal():
+    g = OccupancyGrid(0.1, 0.3, np.array([-5.0, -5.0]), np.array([5.0, 5.0]), 0.3)
+    goal = np.array([0.05, 0.05])
+    for costs in (g.travel_costs(goal, narrow=0.05), g.travel_costs(goal, near=(goal, 0.0))):
+        assert costs[g.cell(goal)] == 0.0  # the goal is open, however short the march
+    with pytest.raises(ParameterError, match="reach must be finite"):
+        g.travel_costs(goal, near=(goal, np.nan))
+    with pytest.raises(ParameterError, match="the point must be"):
+        g.travel_costs(goal, near=(np.zeros(3), 0.5))

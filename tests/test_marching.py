@@ -179,8 +179,7 @@ def test_a_march_from_the_last_gives_the_costs_of_a_march_from_nothing(seed):
         again = marcher.march(speed, blocked, start, 0.1, origin, narrow, window, 0.8)
         np.testing.assert_array_equal(fresh, reference)
         for found in (again, again_slowly):
-            assert (np.isfinite(found) == np.isfinite(fresh)).all()
-            np.testing.assert_allclose(found, fresh, rtol=0, atol=1e-12)
+            np.testing.assert_array_equal(found, fresh)  # bit for bit
 
 
 def test_the_cost_below_which_a_march_stands():
@@ -219,3 +218,58 @@ def test_a_marcher_takes_over_most_costs_when_little_changes():
     # Another start, or another cell size, marches from nothing.
     assert marcher._prior(speed, walled, (1, 0), 0.1, np.zeros(2)) == (None, 0.0)
     assert marcher._prior(speed, walled, (0, 0), 0.2, np.zeros(2)) == (None, 0.0)
+
+
+@pytest.mark.parametrize("dx", [0.1, 1000.1])
+def test_a_march_from_the_last_is_bit_for_bit_where_rounding_could_part_them(dx):
+    # The map's own speeds and a few walls flipped each time: the root of two neighbours'
+    # costs can round a last bit above the one-sided cost, which a march from nothing kept.
+    for seed in range(150):
+        rng = np.random.default_rng(seed + (302 if seed == 0 else 0))
+        speed = rng.choice([1.0, 0.5, 0.25], (60, 60), p=[0.6, 0.25, 0.15])
+        blocked = rng.random((60, 60)) < 0.1
+        start = (int(rng.integers(60)), int(rng.integers(60)))
+        blocked[start] = False
+        marcher = Marcher()
+        marcher.march(speed, blocked, start, dx, np.zeros(2))
+        for _ in range(5):
+            blocked = blocked.copy()
+            for _ in range(3):
+                i, j = int(rng.integers(60)), int(rng.integers(60))
+                if (i, j) != start:
+                    blocked[i, j] = not blocked[i, j]
+            again = marcher.march(speed, blocked, start, dx, np.zeros(2))
+            np.testing.assert_array_equal(again, travel_time(speed, blocked, start, dx))
+
+
+def test_bad_inputs_to_a_march_are_refused_clearly():
+    speed, free = np.ones((4, 4)), np.zeros((4, 4), dtype=bool)
+    np.testing.assert_array_equal(travel_time(speed, free, np.array([1, 2]), 0.1),
+                                  travel_time(speed, free, (1, 2), 0.1))
+    with compiled.numpy_only():  # the reference, too, takes NumPy's integers as a start
+        np.testing.assert_array_equal(travel_time(speed, free, np.array([1, 2]), 0.1),
+                                      travel_time(speed, free, (1, 2), 0.1))
+    for case, match in [({"start": (1.5, 2)}, "start must be 2 integers"),
+                        ({"near": (0.0, 1.0, 0.0, 1.0)}, "near must be 4 integers"),
+                        ({"near": (0, 1, 0)}, "near must be 4 integers"),
+                        ({"dx": np.inf}, "finite and > 0"),
+                        ({"narrow": np.nan}, "NaN"),
+                        ({"near": (0, 1, 0, 1), "room": np.inf}, "room must be finite"),
+                        ({"prior": np.full((4, 4), -1.0), "below": 1.0}, "negative or NaN"),
+                        ({"prior": np.full((4, 4), np.nan), "below": 1.0}, "negative or NaN")]:
+        args = {"start": (1, 2), "dx": 0.1, **case}
+        start, dx = args.pop("start"), args.pop("dx")
+        with pytest.raises(ValueError, match=match):
+            travel_time(speed, free, start, dx, **args)
+    cost = travel_time(speed, free, (0, 0), 0.1)
+    with pytest.raises(ValueError, match="does not lie within"):
+        unchanged_below(speed, free, cost, speed[:3], free[:3], (0, 0))
+    with pytest.raises(ValueError, match="does not lie within"):
+        unchanged_below(speed, free, cost, speed, free, (-1, 0))
+    with pytest.raises(ValueError, match="one 2-D shape"):
+        unchanged_below(speed, free, cost, speed, free[:3], (0, 0))
+    marcher = Marcher()
+    with pytest.raises(ValueError, match="origin must be two finite numbers"):
+        marcher.march(speed, free, (0, 0), 0.1, np.zeros(3))
+    with pytest.raises(ValueError, match="one 2-D grid"):  # checked before the last march is read
+        marcher.march(speed, free[:3], (0, 0), 0.1, np.zeros(2))

@@ -34,6 +34,8 @@ def test_perf_json_has_every_case_and_consistent_ratios(capsys):
     topics = result["recording_us_per_topic"]
     assert {"/tf", "/robot/pose", "/scan", "/apf/forces", "/apf/state and /wheels"} < set(topics)
     assert all(topics[t] > 0 for t in ("/tf", "/robot/pose", "/scan", "/apf/forces"))
+    # The rest of the publisher's work is timed as well (a fused run's updates come as ticks).
+    assert topics["(other)"] > 0
 
 
 def test_perf_breaks_an_escape_update_into_perception_and_controller(capsys):

@@ -865,8 +865,8 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: fl
                 a, b = b, a
             if b - a >= h:
                 v = a + h
-            else:
-                v = 0.5 * (a + b + math.sqrt(2.0 * h * h - (a - b) * (a - b)))
+            else:  # never above the one-sided cost (marching._solve says why)
+                v = min(0.5 * (a + b + math.sqrt(2.0 * h * h - (a - b) * (a - b))), a + h)
             if v < cost[m]:
                 cost[m] = v
                 p = where[m]

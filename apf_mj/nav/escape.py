@@ -519,12 +519,20 @@ class EscapeController(Controller):
         The march stops :data:`PLAN_ROOM` beyond the robot's cost, and takes over from the
         last plan the costs that the map's changes since have left standing
         (:class:`~apf_mj.nav.marching.Marcher`): far from the robot, the map seldom changes.
-        A map without comfort bands is marched whole, by scikit-fmm.
+        Where that leaves the robot's own open cell unreached, the march goes on as far as it
+        may. A map without comfort bands is marched whole, by scikit-fmm.
         """
-        if grid.comfort > 0:
-            return grid.travel_costs(goal, near=(position, PLAN_NEAR), room=PLAN_ROOM,
-                                     marcher=self._marcher)
-        return np.ma.filled(grid.navigation(goal), np.inf)  # no bands: scikit-fmm, all of it
+        if grid.comfort <= 0:
+            return np.ma.filled(grid.navigation(goal), np.inf)  # no bands: scikit-fmm, all of it
+        cost = grid.travel_costs(goal, near=(position, PLAN_NEAR), room=PLAN_ROOM,
+                                 marcher=self._marcher)
+        i, j = grid.cell(position)
+        if (0 <= i < grid.shape[0] and 0 <= j < grid.shape[1]
+                and grid.inflated_counts[i, j] == 0 and not cost[i, j] < math.inf):
+            # The cheapest cell near the robot lay across a thin wall, or the robot's own cell
+            # far dearer than it: the whole march, going on from this one.
+            cost = grid.travel_costs(goal, marcher=self._marcher)
+        return cost
 
     def _carrot(self, position: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray | None, float]:
         grid, esc = self.grid, self.escape

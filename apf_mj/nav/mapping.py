@@ -498,14 +498,21 @@ class OccupancyGrid:
             read-only, if one is given); inf everywhere when the goal is walled in.
 
         Raises:
-            ParameterError: The grid has no comfort bands.
+            ParameterError: The grid has no comfort bands, or ``near`` is not a finite point
+                and reach.
         """
         if len(self._counts) != 3:
             raise ParameterError("travel costs need a grid with comfort bands (comfort > 0)")
-        mask, (gi, gj) = self._planning_mask(goal)
+        if near is not None:
+            point, reach = np.asarray(near[0], dtype=float), float(near[1])
+            if point.shape != (2,) or not np.all(np.isfinite(point)):
+                raise ParameterError(f"near: the point must be (x, y), finite [m], got {near[0]}")
+            if not 0 <= reach < math.inf:
+                raise ParameterError(f"near: the reach must be finite and >= 0 [m], got {reach}")
+        mask, (gi, gj) = self._planning_mask(goal)  # the grid grows to hold the goal first
         window = None
         if near is not None:
-            (ci, cj), k = self.cell(near[0]), int(math.ceil(near[1] / self.resolution))
+            (ci, cj), k = self.cell(point), int(math.ceil(reach / self.resolution))
             window = (ci - k, ci + k + 1, cj - k, cj + k + 1)
         if marcher is not None:
             cost = marcher.march(self.speed(), mask, (gi, gj), self.resolution, self.origin,
@@ -514,10 +521,10 @@ class OccupancyGrid:
             cost = travel_time(self.speed(), mask, (gi, gj), self.resolution, narrow,
                                near=window, room=room)
         ni, nj = self.shape
-        # The march spreads from cell to neighbouring cell: with none of the goal's neighbours
-        # reached, nothing was, and the goal is walled in.
-        if not any(0 <= a < ni and 0 <= b < nj and cost[a, b] < math.inf
-                   for a, b in ((gi - 1, gj), (gi + 1, gj), (gi, gj - 1), (gi, gj + 1))):
+        # The march goes from cell to neighbouring cell: with every neighbour of the goal's
+        # blocked (or off the grid), it goes nowhere, and the goal is walled in.
+        if all(not (0 <= a < ni and 0 <= b < nj) or mask[a, b]
+               for a, b in ((gi - 1, gj), (gi + 1, gj), (gi, gj - 1), (gi, gj + 1))):
             return np.full(self.shape, math.inf)
         return cost
 

@@ -4,7 +4,8 @@ The cost ``T`` of a cell solves the eikonal equation ``|grad T| = 1 / F`` (``F``
 relative speed, 1 in the open): Sethian's fast marching method, first order on the four
 neighbours. A cell's cost, from the cheapest accepted neighbour along each axis ``a <= b``
 and ``h = dx / F``, is ``a + h`` where ``b - a >= h`` (the front comes along one axis) and
-else the root of ``(T - a)^2 + (T - b)^2 = h^2``: ``(a + b + sqrt(2 h^2 - (a - b)^2)) / 2``.
+else the root of ``(T - a)^2 + (T - b)^2 = h^2``: ``(a + b + sqrt(2 h^2 - (a - b)^2)) / 2``
+(never above ``a + h``, which its rounding could put it past).
 Cells are accepted cheapest first (ties by their index in the flattened grid), each updating
 its four neighbours; a blocked cell is never entered. The march stops at the first cell
 dearer than ``narrow`` when that is > 0, and ``room`` beyond the first cell it accepts in a
@@ -27,6 +28,7 @@ from __future__ import annotations
 
 import heapq
 import math
+import operator
 
 import numpy as np
 
@@ -47,43 +49,78 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], 
     Args:
         speed: Relative speed of every cell (ni, nj), finite and > 0 [-].
         blocked: Cells never entered (ni, nj); ``start`` itself is not checked.
-        start: The cell (i, j) of cost 0.
-        dx: Cell size [m].
-        narrow: If > 0, the march stops beyond this cost [m].
+        start: The cell (i, j) of cost 0, two integers.
+        dx: Cell size [m], finite and > 0.
+        narrow: If > 0, the march stops beyond this cost [m]; 0 or less for no limit.
         near: If given, the march stops ``room`` [m] beyond the cheapest cost in these cells
-            (clipped to the grid); it goes on as far as it may if it never reaches them.
-        room: See ``near`` [m], >= 0.
+            (four integers, clipped to the grid); it goes on as far as it may if it never
+            reaches them.
+        room: See ``near`` [m], finite and >= 0.
         prior: Costs [m] of an earlier march over the same cells from the same start (ni, nj),
-            those below ``below`` still right: they are taken as they are.
+            >= 0 or inf, those below ``below`` still right: they are taken as they are.
         below: See ``prior`` [m]; 0 (or no ``prior``) marches from the start alone.
 
     Raises:
         ValueError: The grids differ in shape, ``start`` lies outside them, a speed or ``dx``
-            is not finite and > 0, ``room`` is negative, or ``prior`` does not hold the start
-            at cost 0 when it is to be used.
+            is not finite and > 0, ``narrow`` is NaN, ``near`` is not four integers, ``room``
+            is not finite and >= 0, or ``prior`` holds a negative or NaN cost, or not 0 at the
+            start.
     """
+    speed, blocked, start, window = _checked(speed, blocked, start, dx, narrow, near, room)
+    if prior is None or not below > 0:
+        return _march(speed, blocked, start, dx, narrow, window, room, _NO_PRIOR, 0.0)
+    prior = np.ascontiguousarray(prior, dtype=float)
+    if prior.shape != speed.shape:
+        raise ValueError(f"prior {prior.shape} and speed {speed.shape}: one grid")
+    if prior.size and not prior.min() >= 0:
+        raise ValueError("prior costs must be >= 0 (inf where not reached), not negative or NaN")
+    if prior[start] != 0.0:
+        raise ValueError(f"prior costs {prior[start]} at the start, not 0")
+    return _march(speed, blocked, start, dx, narrow, window, room, prior, float(below))
+
+
+def _checked(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], dx: float,
+             narrow: float, near: Window | None, room: float
+             ) -> tuple[np.ndarray, np.ndarray, tuple[int, int], Window]:
+    """:func:`travel_time`'s grids, start and window as it marches them, after its checks."""
     speed = np.ascontiguousarray(speed, dtype=float)
     blocked = np.ascontiguousarray(blocked, dtype=np.bool_)
     if speed.ndim != 2 or blocked.shape != speed.shape:
         raise ValueError(f"speed {speed.shape} and blocked {blocked.shape}: one 2-D grid")
-    if not (0 <= start[0] < speed.shape[0] and 0 <= start[1] < speed.shape[1]):
-        raise ValueError(f"start {tuple(start)} lies outside the grid {speed.shape}")
-    if not (dx > 0 and (speed.size == 0 or (speed.min() > 0 and speed.max() < math.inf))):
+    cell = _integers(start, 2, "start")
+    if not (0 <= cell[0] < speed.shape[0] and 0 <= cell[1] < speed.shape[1]):
+        raise ValueError(f"start {cell} lies outside the grid {speed.shape}")
+    if not (0 < dx < math.inf and (speed.min() > 0 and speed.max() < math.inf)):
         raise ValueError("the cell size and every speed must be finite and > 0")
-    if not room >= 0:
-        raise ValueError(f"room must be >= 0, got {room}")
-    window = _clip(near, speed.shape) if near is not None else _NO_WINDOW
-    if prior is None or not below > 0:
-        prior, below = _NO_PRIOR, 0.0
-    else:
-        prior = np.ascontiguousarray(prior, dtype=float)
-        if prior.shape != speed.shape:
-            raise ValueError(f"prior {prior.shape} and speed {speed.shape}: one grid")
-        if prior[start] != 0.0:
-            raise ValueError(f"prior costs {prior[start]} at the start, not 0")
+    if math.isnan(narrow):
+        raise ValueError("narrow must be a number (0 or less for no limit), not NaN")
+    if not 0 <= room < math.inf:
+        raise ValueError(f"room must be finite and >= 0, got {room}")
+    window = _NO_WINDOW
+    if near is not None:
+        i0, i1, j0, j1 = _integers(near, 4, "near")
+        window = _clip((i0, i1, j0, j1), speed.shape)
+    return speed, blocked, (cell[0], cell[1]), window
+
+
+def _integers(values: object, count: int, name: str) -> tuple[int, ...]:
+    """``values`` as ``count`` Python integers (NumPy's included)."""
+    try:
+        found = tuple(operator.index(v) for v in values)  # type: ignore[attr-defined]
+    except TypeError:
+        raise ValueError(f"{name} must be {count} integers, got {values!r}") from None
+    if len(found) != count:
+        raise ValueError(f"{name} must be {count} integers, got {values!r}")
+    return found
+
+
+def _march(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], dx: float,
+           narrow: float, window: Window, room: float, prior: np.ndarray,
+           below: float) -> np.ndarray:
+    """:func:`travel_time` of checked inputs: the kernel's, or the reference's, march."""
     if compiled.enabled():
-        return compiled.travel_time(speed, blocked, int(start[0]), int(start[1]), float(dx),
-                                    float(narrow), *window, float(room), prior, float(below))
+        return compiled.travel_time(speed, blocked, start[0], start[1], float(dx),
+                                    float(narrow), *window, float(room), prior, below)
     ni, nj = speed.shape
     cost = np.full((ni, nj), math.inf)
     known = np.zeros((ni, nj), dtype=bool)
@@ -137,7 +174,9 @@ def _solve(cost: np.ndarray, known: np.ndarray, speed: np.ndarray, i: int, j: in
         a, b = b, a
     if b - a >= h:
         return a + h
-    return 0.5 * (a + b + math.sqrt(2.0 * h * h - (a - b) * (a - b)))
+    # Never above the one-sided cost, which rounding could put the root past: a march from
+    # nothing met that cost first (from the cheaper neighbour alone) and kept the lesser.
+    return min(0.5 * (a + b + math.sqrt(2.0 * h * h - (a - b) * (a - b))), a + h)
 
 
 def _next_to(cells: np.ndarray) -> np.ndarray:
@@ -169,7 +208,22 @@ def unchanged_below(last_speed: np.ndarray, last_blocked: np.ndarray, last_cost:
 
     Returns:
         That cost [m]; 0 where nothing stands.
+
+    Raises:
+        ValueError: The grids of either march differ in shape, or the last one does not lie
+            within the new one at ``shift``.
     """
+    si, sj = _integers(shift, 2, "shift")
+    if not (last_speed.shape == last_blocked.shape == last_cost.shape and last_cost.ndim == 2
+            and speed.shape == blocked.shape and speed.ndim == 2):
+        raise ValueError(f"the last march's grids {last_speed.shape}, {last_blocked.shape}, "
+                         f"{last_cost.shape} and the new {speed.shape}, {blocked.shape}: "
+                         f"one 2-D shape each")
+    if not (0 <= si and 0 <= sj and si + last_cost.shape[0] <= speed.shape[0]
+            and sj + last_cost.shape[1] <= speed.shape[1]):
+        raise ValueError(f"the last march's grid {last_cost.shape} at {(si, sj)} does not lie "
+                         f"within the new one {speed.shape}")
+    shift = (si, sj)
     if compiled.enabled():
         return float(compiled.unchanged_below(last_speed, last_blocked, last_cost, speed,
                                               blocked, int(shift[0]), int(shift[1]),
@@ -212,21 +266,24 @@ class Marcher:
               room: float = 0.0) -> np.ndarray:
         """:func:`travel_time` of these cells, whose cell ``(0, 0)`` lies at ``origin`` [m].
 
-        The same costs as a march from nothing (bit for bit but where the formula's rounding
-        decides between its two branches, in the last bit). The marcher keeps ``speed`` and
+        The same costs as a march from nothing, bit for bit: a cell's cost in a march from
+        nothing is the lesser of its one-sided cost from its cheapest accepted neighbour and its
+        cost from the cheapest along each axis, whichever order they came in, and so it is in
+        a march that takes over cells' costs. Raises as :func:`travel_time`, and for an
+        ``origin`` that is not two finite numbers. The marcher keeps ``speed`` and
         ``blocked`` as they are given, for the next march: change neither after (make new ones).
         The costs it returns are its own as well, and read-only.
         """
-        speed = np.ascontiguousarray(speed, dtype=float)
-        blocked = np.ascontiguousarray(blocked, dtype=np.bool_)
+        speed, blocked, start, window = _checked(speed, blocked, start, dx, narrow, near, room)
         origin = np.array(origin, dtype=float)
-        start = (int(start[0]), int(start[1]))
+        if origin.shape != (2,) or not np.all(np.isfinite(origin)):
+            raise ValueError(f"origin must be two finite numbers [m], got {origin.tolist()}")
         prior, below = self._prior(speed, blocked, start, dx, origin)
-        cost = travel_time(speed, blocked, start, dx, narrow, near=near, room=room,
-                           prior=prior, below=below)
+        cost = _march(speed, blocked, start, dx, narrow, window, room,
+                      _NO_PRIOR if prior is None else prior, below if prior is not None else 0.0)
         went = narrow if narrow > 0 else math.inf
         if near is not None:
-            i0, i1, j0, j1 = _clip(near, speed.shape)
+            i0, i1, j0, j1 = window
             least = float(cost[i0:i1, j0:j1].min()) if i0 < i1 and j0 < j1 else math.inf
             went = min(went, least + room)
         cost.flags.writeable = False
