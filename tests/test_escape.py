@@ -190,7 +190,7 @@ def test_plans_march_only_as_far_as_the_robot_needs_and_change_nothing(monkeypat
     narrowed, anew, taken = drive_office()
     # Every plan marched whole, from nothing.
     monkeypatch.setattr(escape_module, "PLAN_ROOM", 1e9)
-    monkeypatch.setattr(marching.Marcher, "_prior", lambda self, *args: (None, 0.0))
+    monkeypatch.setattr(marching.Marcher, "_prior", lambda self, *args: (np.zeros((0, 0)), 0.0))
     whole, all_anew, none_taken = drive_office()
     # The same run, cell for cell of the way, with fewer cells marched anew.
     assert narrowed.status == whole.status and narrowed.iterations == whole.iterations

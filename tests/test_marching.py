@@ -209,15 +209,16 @@ def test_a_marcher_takes_over_most_costs_when_little_changes():
     walled = blocked.copy()
     walled[70:72, 70:72] = True  # far from the start: the costs up to there stand
     prior, below = marcher._prior(speed, walled, (0, 0), 0.1, np.zeros(2))
-    assert prior is not None and below == first[69, 70]
+    assert prior.shape == speed.shape and below == first[69, 70]
     assert np.count_nonzero(prior < below) > 0.8 * prior.size
     # A march that stopped (room beyond its window) stands only up to where it stopped.
     marcher.march(speed, blocked, (0, 0), 0.1, np.zeros(2), near=(10, 11, 10, 11), room=0.5)
     prior, below = marcher._prior(speed, blocked, (0, 0), 0.1, np.zeros(2))
     assert below == first[10, 10] + 0.5 and np.isinf(prior[60, 60])
     # Another start, or another cell size, marches from nothing.
-    assert marcher._prior(speed, walled, (1, 0), 0.1, np.zeros(2)) == (None, 0.0)
-    assert marcher._prior(speed, walled, (0, 0), 0.2, np.zeros(2)) == (None, 0.0)
+    for start, dx in (((1, 0), 0.1), ((0, 0), 0.2)):
+        prior, below = marcher._prior(speed, walled, start, dx, np.zeros(2))
+        assert prior.size == 0 and below == 0.0
 
 
 @pytest.mark.parametrize("dx", [0.1, 1000.1])

@@ -223,13 +223,10 @@ def unchanged_below(last_speed: np.ndarray, last_blocked: np.ndarray, last_cost:
             and sj + last_cost.shape[1] <= speed.shape[1]):
         raise ValueError(f"the last march's grid {last_cost.shape} at {(si, sj)} does not lie "
                          f"within the new one {speed.shape}")
-    shift = (si, sj)
     if compiled.enabled():
         return float(compiled.unchanged_below(last_speed, last_blocked, last_cost, speed,
-                                              blocked, int(shift[0]), int(shift[1]),
-                                              float(went)))
-    old = (slice(shift[0], shift[0] + last_cost.shape[0]),
-           slice(shift[1], shift[1] + last_cost.shape[1]))
+                                              blocked, si, sj, float(went)))
+    old = (slice(si, si + last_cost.shape[0]), slice(sj, sj + last_cost.shape[1]))
     prior = np.full(speed.shape, math.inf)
     prior[old] = last_cost
     changed = np.ones(speed.shape, dtype=bool)  # cells the grid grew by are new
@@ -279,8 +276,7 @@ class Marcher:
         if origin.shape != (2,) or not np.all(np.isfinite(origin)):
             raise ValueError(f"origin must be two finite numbers [m], got {origin.tolist()}")
         prior, below = self._prior(speed, blocked, start, dx, origin)
-        cost = _march(speed, blocked, start, dx, narrow, window, room,
-                      _NO_PRIOR if prior is None else prior, below if prior is not None else 0.0)
+        cost = _march(speed, blocked, start, dx, narrow, window, room, prior, below)
         went = narrow if narrow > 0 else math.inf
         if near is not None:
             i0, i1, j0, j1 = window
@@ -291,20 +287,23 @@ class Marcher:
         return cost
 
     def _prior(self, speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], dx: float,
-               origin: np.ndarray) -> tuple[np.ndarray | None, float]:
-        """The last march's costs on these cells, and the cost below which they still stand."""
+               origin: np.ndarray) -> tuple[np.ndarray, float]:
+        """The last march's costs on these cells, and the cost below which they still stand.
+
+        An empty array and 0 where the last march is of no use.
+        """
         if self._last is None:
-            return None, 0.0
+            return _NO_PRIOR, 0.0
         last_origin, last_dx, last_start, last_speed, last_blocked, last_cost, went = self._last
         if dx != last_dx:
-            return None, 0.0
+            return _NO_PRIOR, 0.0
         (ox, oy), (lx, ly) = origin.tolist(), last_origin.tolist()  # plain floats: cheaper
         si, sj = round((lx - ox) / dx), round((ly - oy) / dx)
         if (si < 0 or sj < 0 or si + last_cost.shape[0] > speed.shape[0]
                 or sj + last_cost.shape[1] > speed.shape[1]
                 or abs(ox + si * dx - lx) > 1e-9 * dx or abs(oy + sj * dx - ly) > 1e-9 * dx
                 or (last_start[0] + si, last_start[1] + sj) != start):
-            return None, 0.0
+            return _NO_PRIOR, 0.0
         below = unchanged_below(last_speed, last_blocked, last_cost, speed, blocked, (si, sj),
                                 went)
         if (si, sj) == (0, 0) and last_cost.shape == speed.shape:
