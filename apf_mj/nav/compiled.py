@@ -760,6 +760,14 @@ def way(values: np.ndarray, occupied: np.ndarray, x: float, y: float, origin_x: 
 
 
 @_kernel
+def _move_entry(values: np.ndarray, cells: np.ndarray, where: np.ndarray, source: int,
+                target: int) -> None:
+    """Move :func:`travel_time`'s heap entry ``source`` into the hole at ``target``."""
+    values[target], cells[target] = values[source], cells[source]
+    where[cells[target]] = target
+
+
+@_kernel
 def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: float,
                 narrow: float, wi0: int, wi1: int, wj0: int, wj1: int, room: float,
                 prior: np.ndarray, below: float) -> np.ndarray:
@@ -831,8 +839,7 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: fl
                     c += values[c + 1] < values[c]
                     if not values[c] < last_value:
                         break
-                    values[p], cells[p] = values[c], cells[c]
-                    where[cells[p]] = p
+                    _move_entry(values, cells, where, c, p)
                     p = c
                 values[p], cells[p] = last_value, last_cell
                 where[last_cell] = p
@@ -876,8 +883,7 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: fl
                     q = (p - 1) >> 1
                     if not v < values[q]:
                         break
-                    values[p], cells[p] = values[q], cells[q]
-                    where[cells[p]] = p
+                    _move_entry(values, cells, where, q, p)
                     p = q
                 values[p], cells[p] = v, m
                 where[m] = p
