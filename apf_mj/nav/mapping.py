@@ -510,6 +510,12 @@ class OccupancyGrid:
             if not 0 <= reach < math.inf:
                 raise ParameterError(f"near: the reach must be finite and >= 0 [m], got {reach}")
         mask, (gi, gj) = self._planning_mask(goal)  # the grid grows to hold the goal first
+        ni, nj = self.shape
+        # The march goes from cell to neighbouring cell: with every neighbour of the goal's
+        # blocked (or off the grid), it would go nowhere, and the goal is walled in.
+        if all(not (0 <= a < ni and 0 <= b < nj) or mask[a, b]
+               for a, b in ((gi - 1, gj), (gi + 1, gj), (gi, gj - 1), (gi, gj + 1))):
+            return np.full(self.shape, math.inf)
         window = None
         if near is not None:
             (ci, cj), k = self.cell(point), int(math.ceil(reach / self.resolution))
@@ -520,12 +526,6 @@ class OccupancyGrid:
         else:
             cost = travel_time(self.speed(), mask, (gi, gj), self.resolution, narrow,
                                near=window, room=room)
-        ni, nj = self.shape
-        # The march goes from cell to neighbouring cell: with every neighbour of the goal's
-        # blocked (or off the grid), it goes nowhere, and the goal is walled in.
-        if all(not (0 <= a < ni and 0 <= b < nj) or mask[a, b]
-               for a, b in ((gi - 1, gj), (gi + 1, gj), (gi, gj - 1), (gi, gj + 1))):
-            return np.full(self.shape, math.inf)
         return cost
 
     def _planning_mask(self, goal: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:

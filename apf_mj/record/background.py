@@ -197,14 +197,16 @@ class BackgroundRecording:
     def on_step(self, info: StepInfo) -> None:
         """Copy the update into the batch; a full batch goes to the recording process."""
         self._capture(info, len(self._modes))
-        self._modes.append(info.command.mode)
-        if len(self._modes) == BATCH:
-            self._flush()
+        self._captured(info.command.mode)
 
     def on_tick(self, tick: Tick) -> None:
         """:meth:`on_step` of a fused loop's update (:class:`~apf_mj.sim.loop.Tick`)."""
         self._capture.tick(tick, len(self._modes))
-        self._modes.append("field")
+        self._captured("field")
+
+    def _captured(self, mode: str) -> None:
+        """The update just captured into the batch's next row had ``mode``; send a full batch."""
+        self._modes.append(mode)
         if len(self._modes) == BATCH:
             self._flush()
 

@@ -549,13 +549,14 @@ class Publisher:
 
     def on_step(self, info: StepInfo) -> None:
         """Publish one controller update."""
-        rows = self._capture(info)[None]
-        self.publish(rows[0].tolist(), info.command.mode, self.ranges_of(rows)[0])
+        self._publish_row(self._capture(info), info.command.mode)
 
     def on_tick(self, tick: Tick) -> None:
         """:meth:`on_step` of a fused loop's update (:class:`~apf_mj.sim.loop.Tick`)."""
-        rows = self._capture.tick(tick)[None]
-        self.publish(rows[0].tolist(), "field", self.ranges_of(rows)[0])
+        self._publish_row(self._capture.tick(tick), "field")
+
+    def _publish_row(self, row: np.ndarray, mode: str) -> None:
+        self.publish(row.tolist(), mode, self.ranges_of(row[None])[0])
 
     def ranges_of(self, rows: np.ndarray) -> list[list[float]]:
         """The scans of :class:`Capture` rows, (n, layout size): no-hit beams as +inf [m]."""
