@@ -177,6 +177,46 @@ def test_a_collision_ends_a_fused_run_as_the_generic_loop_ends_it(tmp_path):
     assert outcomes[0].detail.endswith("between controller updates")
 
 
+def test_an_update_finds_no_contact_its_period_did_not(monkeypatch, tmp_path):
+    # The fused loop looks for contacts at its first update only: every later update follows
+    # a period either checked after each step or begun beyond the guard. The generic loop
+    # looks at every update (Episode.judge): there it must find nothing, in runs that touch.
+    found = {"judge": [], "period": []}
+    touched = loop.Episode.touched
+
+    def spy(self):
+        hit = touched(self)
+        found["judge" if spy.judging else "period"].append(hit)
+        return hit
+
+    judge = loop.Episode.judge
+
+    def judging(self, *args):
+        spy.judging = True
+        try:
+            return judge(self, *args)
+        finally:
+            spy.judging = False
+
+    spy.judging = False
+    monkeypatch.setattr(loop.Episode, "touched", spy)
+    monkeypatch.setattr(loop.Episode, "judge", judging)
+    path = tmp_path / "crate.xml"
+    path.write_text("""<mujoco><worldbody><geom name="floor" type="plane" size="5 5 0.05"/>
+      <site name="start" pos="0 0 0"/><site name="goal" pos="3 0 0"/>
+      <geom name="crate" type="box" size="0.05 0.6 0.2" pos="1.2 0 0.2"/></worldbody></mujoco>""")
+    for period in (0.02, 0.1):
+        scenario = load_scenario(path, default_robot())
+        controller = controller_for(scenario.robot, "classic", None)
+        controller.retune({"eta": 1e-12, "rho0": 0.05, "safety": 0.0, "stop_margin": 1e-6,
+                           "brake_fraction": 100.0, "ahead_angle": 1e-6})
+        outcome = _generic(scenario, controller, RunConfig(control_period=period,
+                                                           time_limit=20.0))
+        assert outcome.status == Status.COLLISION.value
+    assert found["judge"] and set(found["judge"]) == {None}
+    assert "crate" in found["period"]
+
+
 def test_the_controller_ends_a_fused_run_where_the_generic_loop_leaves_it():
     wheels = []
     for fuse in (False, True):

@@ -94,6 +94,11 @@ def run_fused(episode: Episode, controller: Controller, perception: RangefinderP
     status: Status | None = None
     detail = ""
     broken = False
+    # Contacts are looked for at the first update only: every later one follows a period
+    # either stepped with a contact check after each step, its last included (the contacts
+    # MuJoCo still holds), or begun beyond the guard, from where nothing can be touched
+    # within the period (loop.Episode.careful). The generic loop's check finds nothing there.
+    first = True
     try:
         while status is None:
             # An observer may have retuned the controller or set its wheels since.
@@ -109,9 +114,14 @@ def run_fused(episode: Episode, controller: Controller, perception: RangefinderP
                 status = Status.DIVERGED
                 break
             wheels = controller.wheels = WheelSpeeds(float(state[3]), float(state[4]))
-            near = clearance.nearest_in_order(data, order, lower)
-            if near < least:
-                least = near
+            # The nearest obstacle's lower bound: where it already clears both the guard and
+            # the least clearance so far, the exact clearance changes nothing but what
+            # observers are shown, and without observers it is not asked for.
+            near = lower[order[0]] if len(order) else math.inf
+            if calls or near < least or near < guard:
+                near = clearance.nearest_in_order(data, order, lower)
+                if near < least:
+                    least = near
             if observers:
                 tick = Tick(iteration, time, out.tolist(), near, episode.measured(), data,
                             episode.goal)
@@ -128,7 +138,7 @@ def run_fused(episode: Episode, controller: Controller, perception: RangefinderP
                 status, detail = Status.INTERRUPTED, reason
             elif answer & compiled.TICK_REACHED:
                 status = Status.REACHED
-            elif (hit := episode.touched()) is not None:
+            elif first and (hit := episode.touched()) is not None:
                 status, detail = Status.COLLISION, f"touched {hit}"
             elif answer & compiled.TICK_STUCK:
                 status = Status.STUCK
@@ -139,6 +149,7 @@ def run_fused(episode: Episode, controller: Controller, perception: RangefinderP
             else:
                 episode.nstep = int(ints[4])
                 ints[5] = 1
+                first = False
                 if near < guard:
                     if episode.step_checked(every):
                         status, detail = episode.status, episode.detail

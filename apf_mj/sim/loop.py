@@ -308,7 +308,8 @@ class Episode:
             path_length: Path driven [m].
             position: Position at the last update (2,) [m].
             min_clearance: Least clearance seen [m].
-            near: Clearance at the last update [m].
+            near: Clearance at the last update [m]; a fused run without observers may
+                give a lower bound of it instead, one past the guard and ``min_clearance``.
             best: The progress monitor's best distance to the goal [m], ...
             since: ... and when it was reached [s].
         """
@@ -443,12 +444,13 @@ def step_period(model: mujoco.MjModel, data: mujoco.MjData, nstep: int, every: b
     if every or nstep == 1:
         mujoco.mj_step(model, data, nstep)
         return
-    flags = model.opt.disableflags
-    model.opt.disableflags = flags | SENSORS_OFF
+    opt = model.opt  # looked up once: each lookup makes a new wrapper
+    flags = opt.disableflags
+    opt.disableflags = flags | SENSORS_OFF
     try:
         mujoco.mj_step(model, data, nstep - 1)
     finally:
-        model.opt.disableflags = flags
+        opt.disableflags = flags
     mujoco.mj_step(model, data, 1)
 
 
