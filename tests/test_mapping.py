@@ -192,9 +192,14 @@ def test_travel_costs_need_the_comfort_bands_and_stop_beyond_a_point():
     near = g.travel_costs(goal, near=(robot, 0.5), room=1.0)
     i, j = g.cell(robot)
     least = whole[i - 5:i + 6, j - 5:j + 6].min()
-    inside = whole <= least + 1.0
-    np.testing.assert_array_equal(near[inside], whole[inside])
-    assert np.isinf(near[~inside]).all() and np.isfinite(near[i, j])
+    below = whole <= least  # the whole march's costs up to the window's, then the way there
+    np.testing.assert_array_equal(near[below], whole[below])
+    assert np.isinf(near[whole > least + 1.0]).all() and near[i, j] == whole[i, j]
+    # As dear as the robot's cells, but over 2 m off its way to the goal: left out.
+    ci, cj = np.indices(whole.shape)
+    off = ((whole > least) & (whole <= least + 1.0)
+           & (np.hypot(ci - i, cj - j) * g.resolution > 2.0))
+    assert off.sum() > 50 and np.isinf(near[off]).all()
     np.testing.assert_array_equal(np.ma.filled(g.navigation(goal), np.inf), whole)
 
 

@@ -105,19 +105,42 @@ def test_the_inputs_are_checked():
         travel_time(np.ones((3, 3)), free, (1, 1), 0.1, prior=np.ones((3, 3)), below=1.0)
 
 
-def test_the_march_stops_room_beyond_the_cheapest_cell_of_its_window():
-    rng = np.random.default_rng(3)
+def _gaps(shape, window):
+    """Each cell's straight line to the nearest cell of ``window`` [cells]."""
+    i, j = np.indices(shape)
+    i0, i1, j0, j1 = window
+    di = np.maximum(np.maximum(i0 - i, i - i1 + 1), 0)
+    dj = np.maximum(np.maximum(j0 - j, j - j1 + 1), 0)
+    return np.hypot(di, dj)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_the_march_stops_room_beyond_the_cheapest_cell_of_its_window(seed):
+    rng = np.random.default_rng(seed)
     speed, blocked = rng.choice([1.0, 0.5], (60, 60)), rng.random((60, 60)) < 0.1
     blocked[5, 5] = False
     full = travel_time(speed, blocked, (5, 5), 0.1)
     window = (40, 45, 30, 36)
     least = full[40:45, 30:36].min()
+    gap = 0.1 * _gaps(full.shape, window)
     for compiled_on in (True, False):
         with compiled.numpy_only() if not compiled_on else _nothing():
-            near = travel_time(speed, blocked, (5, 5), 0.1, near=window, room=0.7)
-        inside = full <= least + 0.7
-        np.testing.assert_array_equal(near[inside], full[inside])
-        assert np.isinf(near[~inside]).all()
+            near = travel_time(speed, blocked, (5, 5), 0.1, near=window, room=1.5)
+        # Up to the window's cost, the march from nothing's costs.
+        below = full <= least
+        np.testing.assert_array_equal(near[below], full[below])
+        # Beyond it, only cells whose cost and straight line to the window stay within the
+        # room: the way to the window and round it, never cheaper than a whole march...
+        kept = np.isfinite(near)
+        beyond = kept & (near > least)
+        assert (near[beyond] + gap[beyond] <= least + 1.5).all()
+        assert (near[kept] >= full[kept]).all()
+        # ... and the whole march's costs, but at its rim, where a cell may have been costed
+        # without a neighbour that was dropped.
+        way = full + gap <= least + 1.5 - 0.5
+        assert (way & ~below).sum() > 20
+        np.testing.assert_array_equal(near[way], full[way])
+        assert kept.sum() < 0.8 * (full <= least + 1.5).sum()  # the costs left out
     # A window never reached (walled off) leaves the march to go on as far as it may.
     walled = blocked.copy()
     walled[39:46, 29:37] = True
@@ -146,7 +169,7 @@ def _changed(rng, speed, blocked, start, changes):
     return speed, blocked
 
 
-@pytest.mark.parametrize("seed", range(40))
+@pytest.mark.parametrize("seed", range(60))
 def test_a_march_from_the_last_gives_the_costs_of_a_march_from_nothing(seed):
     rng = np.random.default_rng(100 + seed)
     speed, blocked = _grid(rng, seed % 3)
@@ -154,12 +177,15 @@ def test_a_march_from_the_last_gives_the_costs_of_a_march_from_nothing(seed):
     blocked[start] = False
     narrow = float(rng.uniform(0.5, 3.0)) if seed % 4 == 1 else 0.0
     window = None
-    if seed % 4 == 2:
+    if seed % 4 >= 2:
         i, j = int(rng.integers(speed.shape[0])), int(rng.integers(speed.shape[1]))
         window = (i - 2, i + 3, j - 2, j + 3)
     marcher, slow = Marcher(), Marcher()
     origin = np.array([1.5, -2.0])
-    for step in range(4):
+    for step in range(6 if seed % 4 == 3 else 4):
+        if step and seed % 4 == 3:  # the window moves (as the robot does), nearer or farther
+            di, dj = (int(d) for d in rng.integers(-4, 5, 2))
+            window = (window[0] + di, window[1] + di, window[2] + dj, window[3] + dj)
         if step == 2 and seed % 2:  # the grid grows on two sides; its cells keep their places
             grow = ((int(rng.integers(0, 4)), int(rng.integers(0, 4))),
                     (int(rng.integers(0, 4)), int(rng.integers(0, 4))))
@@ -211,10 +237,14 @@ def test_a_marcher_takes_over_most_costs_when_little_changes():
     prior, below = marcher._prior(speed, walled, (0, 0), 0.1, np.zeros(2))
     assert prior.shape == speed.shape and below == first[69, 70]
     assert np.count_nonzero(prior < below) > 0.8 * prior.size
-    # A march that stopped (room beyond its window) stands only up to where it stopped.
-    marcher.march(speed, blocked, (0, 0), 0.1, np.zeros(2), near=(10, 11, 10, 11), room=0.5)
+    # A march with a window stands only up to the window's cost: beyond it, it dropped
+    # the cells off the way there, and stopped room beyond.
+    near = marcher.march(speed, blocked, (0, 0), 0.1, np.zeros(2), near=(10, 11, 10, 11),
+                         room=0.5)
     prior, below = marcher._prior(speed, blocked, (0, 0), 0.1, np.zeros(2))
-    assert below == first[10, 10] + 0.5 and np.isinf(prior[60, 60])
+    assert below == first[10, 10] and np.isinf(prior[60, 60])
+    assert np.isfinite(near[11, 11]) and np.isinf(near[15, 0])  # a cost of 1.5 m, off the way
+    assert first[15, 0] < first[10, 10] + 0.5
     # Another start, or another cell size, marches from nothing.
     for start, dx in (((1, 0), 0.1), ((0, 0), 0.2)):
         prior, below = marcher._prior(speed, walled, start, dx, np.zeros(2))

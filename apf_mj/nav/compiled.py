@@ -767,6 +767,18 @@ def _move_entry(values: np.ndarray, cells: np.ndarray, where: np.ndarray, source
     where[cells[target]] = target
 
 
+_DROPPED = -2
+""":func:`travel_time`'s mark (in ``where``) of a cell it will never accept."""
+
+
+@_kernel
+def _window_gap(i: int, j: int, wi0: int, wi1: int, wj0: int, wj1: int) -> float:
+    """Cells from ``(i, j)`` to the nearest of the window ``[wi0, wi1) x [wj0, wj1)``."""
+    di = wi0 - i if i < wi0 else i - wi1 + 1 if i >= wi1 else 0
+    dj = wj0 - j if j < wj0 else j - wj1 + 1 if j >= wj1 else 0
+    return math.sqrt(di * di + dj * dj)
+
+
 @_kernel
 def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: float,
                 narrow: float, wi0: int, wi1: int, wj0: int, wj1: int, room: float,
@@ -778,18 +790,19 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: fl
     place when the cell's cost falls, where the reference pushes another. Cells as cheap as
     each other may be accepted in another order than the reference's: a cell's cost comes
     from cheaper cells only (it is dearer than each neighbour it is computed from), so the
-    costs are the same.
+    costs are the same. A cell left out beyond the window's cost is marked in ``where``
+    (:data:`_DROPPED`) and never costed again.
     """
     ni, nj = speed.shape
     flat_speed, flat_blocked = speed.ravel(), blocked.ravel()
-    cost = np.full(ni * nj, np.inf)
+    cost = np.empty(ni * nj)
     known = np.zeros(ni * nj, dtype=np.bool_)
     where = np.full(ni * nj, -1, dtype=np.int32)  # a cell's entry in the band, -1 if none
     values = np.empty(ni * nj + 1)
     cells = np.empty(ni * nj, dtype=np.int32)
     n = 0
     limit = narrow if narrow > 0 else np.inf
-    reached = False
+    reached, window_cost = False, np.inf
     # Cells taken over from ``prior`` that border others: their neighbours are costed first,
     # as if each had just been accepted, and the march goes on from the band they make.
     taken = np.empty(ni * nj if below > 0 else 0, dtype=np.int32)
@@ -801,11 +814,14 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: fl
                 if prior[i, j] < below and prior[i, j] < least:
                     least = prior[i, j]
         if least < np.inf:
-            reached, limit = True, min(limit, least + room)
+            reached, window_cost, limit = True, least, min(limit, least + room)
         flat_prior = prior.ravel()
-        for k in range(ni * nj):  # the costs that stand, as far as this march goes
-            if flat_prior[k] < below and flat_prior[k] <= limit:
-                cost[k], known[k] = flat_prior[k], True
+        # The costs that stand, as far as this march goes; beyond the window's cost it drops
+        # cells, and so may a march from nothing: only the costs up to there.
+        top = min(limit, window_cost)
+        for k in range(ni * nj):
+            stands = flat_prior[k] < below and flat_prior[k] <= top
+            cost[k], known[k] = flat_prior[k] if stands else np.inf, stands
         for i in range(ni):  # without branches on the neighbours: walls make them erratic
             for j in range(nj):
                 k = i * nj + j
@@ -816,6 +832,7 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: fl
                               | ((j > 0) & ~known[k - 1 if j > 0 else k])
                               | ((j < nj - 1) & ~known[k + 1 if j < nj - 1 else k]))
     else:
+        cost[:] = np.inf
         start = si * nj + sj
         cost[start] = 0.0
         values[0], cells[0], where[start], n = 0.0, start, 0, 1
@@ -844,19 +861,23 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: fl
                 values[p], cells[p] = last_value, last_cell
                 where[last_cell] = p
             if value > limit:
-                cost[k] = np.inf  # not accepted: no cost
                 break
-            known[k] = True
             i, j = k // nj, k % nj
+            if (reached and value > window_cost
+                    and value + dx * _window_gap(i, j, wi0, wi1, wj0, wj1)
+                    > window_cost + room):
+                where[k] = _DROPPED  # too far off the way to the window: never accepted
+                continue
+            known[k] = True
             if not reached and wi0 <= i < wi1 and wj0 <= j < wj1:
-                reached, limit = True, min(limit, value + room)
+                reached, window_cost, limit = True, value, min(limit, value + room)
         for side in range(4):
             mi, mj = (i - 1, j) if side == 0 else (i + 1, j) if side == 1 else (
                 (i, j - 1) if side == 2 else (i, j + 1))
             if mi < 0 or mi >= ni or mj < 0 or mj >= nj:
                 continue
             m = mi * nj + mj
-            if known[m] or flat_blocked[m]:
+            if known[m] or flat_blocked[m] or where[m] == _DROPPED:
                 continue
             a = b = np.inf
             if mi > 0 and known[m - nj]:
@@ -874,7 +895,7 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: fl
                 v = a + h
             else:  # never above the one-sided cost (marching._solve says why)
                 v = min(0.5 * (a + b + math.sqrt(2.0 * h * h - (a - b) * (a - b))), a + h)
-            if v < cost[m]:
+            if v < cost[m] and not v > limit:  # one past the limit is never accepted
                 cost[m] = v
                 p = where[m]
                 if p < 0:
@@ -887,8 +908,9 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: fl
                     p = q
                 values[p], cells[p] = v, m
                 where[m] = p
-    for p in range(n):  # the band's cells, never accepted: no cost
-        cost[cells[p]] = np.inf
+    for k in range(ni * nj):  # the cells never accepted (in the band, dropped): no cost
+        if not known[k]:
+            cost[k] = np.inf
     return cost.reshape(ni, nj)
 
 

@@ -49,8 +49,9 @@ from apf_mj.nav.progress import MotionMonitor, StuckDetector
 from apf_mj.nav.safety import SAMPLES, safe_twists, safe_wheels
 
 PLAN_ROOM = 3.0
-"""A plan marches this much beyond the robot's cost [m]: the way down from the robot only
-visits cheaper cells, and the robot may climb a little before the next plan."""
+"""A plan marches this much beyond the robot's cost [m], in cost and straight line to the
+robot: the way down from the robot only visits cheaper cells, and the robot may climb a little,
+or stray, before the next plan."""
 PLAN_NEAR = 0.5
 """The robot's cost is the cheapest within this reach of it [m] (its own cell may be blocked)."""
 
@@ -516,8 +517,10 @@ class EscapeController(Controller):
                ) -> np.ndarray:
         """The navigation function, marched only as far as the robot needs.
 
-        The march stops :data:`PLAN_ROOM` beyond the robot's cost, and takes over from the
-        last plan the costs that the map's changes since have left standing
+        Beyond the robot's cost the march keeps to the way there (cells whose cost and
+        straight line to the robot are within :data:`PLAN_ROOM` of it) and stops
+        :data:`PLAN_ROOM` beyond it; it takes over from the last plan the costs that the map's
+        changes since have left standing
         (:class:`~apf_mj.nav.marching.Marcher`): far from the robot, the map seldom changes.
         Where that leaves the robot's own open cell unreached, the march goes on as far as it
         may. A map without comfort bands is marched whole, by scikit-fmm.

@@ -487,8 +487,10 @@ class OccupancyGrid:
         Args:
             goal: Goal position (2,) [m].
             narrow: If > 0, the march stops at this cost [m]; cells beyond it cost inf.
-            near: A point (2,) [m] and a reach [m]: the march stops ``room`` [m] beyond the
-                cheapest cell within ``reach`` of the point (a square).
+            near: A point (2,) [m] and a reach [m]: beyond the cheapest cost within ``reach``
+                of the point (a square), the march keeps to the way there, ``room`` [m] wide
+                in cost and straight line (:mod:`~apf_mj.nav.marching`), and stops ``room``
+                beyond it.
             room: See ``near`` [m].
             marcher: Marches this grid's navigation functions one after another, each taking
                 over what the grid's changes since the last left standing.

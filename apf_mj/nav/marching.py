@@ -8,8 +8,14 @@ else the root of ``(T - a)^2 + (T - b)^2 = h^2``: ``(a + b + sqrt(2 h^2 - (a - b
 (never above ``a + h``, which its rounding could put it past).
 Cells are accepted cheapest first (ties by their index in the flattened grid), each updating
 its four neighbours; a blocked cell is never entered. The march stops at the first cell
-dearer than ``narrow`` when that is > 0, and ``room`` beyond the first cell it accepts in a
-window ``near`` when one is given: the cells it did not reach cost inf.
+dearer than ``narrow`` when that is > 0. With a window ``near``, the first cell it accepts
+there has the window's cost ``L``; beyond ``L`` the march accepts only the cells whose cost
+and straight line to the window add up to at most ``L + room`` (no way from the goal to the
+window through a cell costs less: a cell is no cheaper than the way to it), and it stops at
+``L + room``. The costs up to ``L`` are those of a whole march; beyond it, the way to the
+window and a band round it, never cheaper than a whole march's and the same but at the band's
+rim, where a cell may be costed without a neighbour that was left out. The cells it did not
+accept cost inf.
 
 A march need not start from nothing. It accepts cells cheapest first, and a cell's cost comes
 from cheaper cells only, so where the grid changed since an earlier march (a cell's speed, or
@@ -52,9 +58,10 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], 
         start: The cell (i, j) of cost 0, two integers.
         dx: Cell size [m], finite and > 0.
         narrow: If > 0, the march stops beyond this cost [m]; 0 or less for no limit.
-        near: If given, the march stops ``room`` [m] beyond the cheapest cost in these cells
-            (four integers, clipped to the grid); it goes on as far as it may if it never
-            reaches them.
+        near: If given, these cells (four integers, clipped to the grid): beyond their
+            cheapest cost, the march accepts only the cells whose cost and straight line to
+            them stay within ``room`` [m] of it (the module says how). It goes on as far as it
+            may if it never reaches them.
         room: See ``near`` [m], finite and >= 0.
         prior: Costs [m] of an earlier march over the same cells from the same start (ni, nj),
             >= 0 or inf, those below ``below`` still right: they are taken as they are.
@@ -125,8 +132,19 @@ def _march(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], dx: f
     cost = np.full((ni, nj), math.inf)
     known = np.zeros((ni, nj), dtype=bool)
     band: list[tuple[float, int]] = []
+    limit = narrow if narrow > 0 else math.inf
+    i0, i1, j0, j1 = window
+    reached, window_cost = False, math.inf
     if below > 0:
-        known[:] = prior < below
+        stands = prior < below
+        seen = stands[i0:i1, j0:j1]
+        if seen.any():
+            reached, window_cost = True, float(prior[i0:i1, j0:j1][seen].min())
+            limit = min(limit, window_cost + room)
+            # Beyond the window's cost the march drops cells, and so may a march from
+            # nothing: only the costs up to there stand.
+            stands &= prior <= window_cost
+        known[:] = stands
         cost[known] = prior[known]
         for i, j in np.argwhere(~known & ~blocked & _next_to(known)):
             cost[i, j] = _solve(cost, known, speed, int(i), int(j), dx)
@@ -134,24 +152,24 @@ def _march(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], dx: f
     else:
         cost[start] = 0.0
         band.append((0.0, start[0] * nj + start[1]))
-    limit = narrow if narrow > 0 else math.inf
-    i0, i1, j0, j1 = window
-    seen = known[i0:i1, j0:j1]
-    if seen.any():
-        limit = min(limit, float(cost[i0:i1, j0:j1][seen].min()) + room)
-    reached = bool(seen.any())
+    dropped = np.zeros((ni, nj), dtype=bool)
     while band:
         value, k = heapq.heappop(band)
         i, j = divmod(k, nj)
-        if known[i, j] or value > cost[i, j]:
+        if known[i, j] or dropped[i, j] or value > cost[i, j]:
             continue  # superseded by a cheaper entry
         if value > limit:
             break
+        if (reached and value > window_cost
+                and value + dx * _window_gap(i, j, window) > window_cost + room):
+            dropped[i, j] = True  # too far off the way to the window: never accepted
+            continue
         known[i, j] = True
         if not reached and i0 <= i < i1 and j0 <= j < j1:
-            reached, limit = True, min(limit, value + room)
+            reached, window_cost, limit = True, value, min(limit, value + room)
         for ii, jj in ((i - 1, j), (i + 1, j), (i, j - 1), (i, j + 1)):
-            if not (0 <= ii < ni and 0 <= jj < nj) or known[ii, jj] or blocked[ii, jj]:
+            if (not (0 <= ii < ni and 0 <= jj < nj) or known[ii, jj] or blocked[ii, jj]
+                    or dropped[ii, jj]):
                 continue
             v = _solve(cost, known, speed, ii, jj, dx)
             if v < cost[ii, jj]:
@@ -159,6 +177,14 @@ def _march(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], dx: f
                 heapq.heappush(band, (v, ii * nj + jj))
     cost[~known | (cost > limit)] = math.inf
     return cost
+
+
+def _window_gap(i: int, j: int, window: Window) -> float:
+    """The straight line from cell ``(i, j)`` to the nearest cell of ``window`` [cells]."""
+    i0, i1, j0, j1 = window
+    di = i0 - i if i < i0 else i - i1 + 1 if i >= i1 else 0
+    dj = j0 - j if j < j0 else j - j1 + 1 if j >= j1 else 0
+    return math.sqrt(di * di + dj * dj)
 
 
 def _solve(cost: np.ndarray, known: np.ndarray, speed: np.ndarray, i: int, j: int,
@@ -279,9 +305,11 @@ class Marcher:
         cost = _march(speed, blocked, start, dx, narrow, window, room, prior, below)
         went = narrow if narrow > 0 else math.inf
         if near is not None:
+            # Beyond the window's cheapest cost the march dropped cells off the way to it: the
+            # costs stand as a march from nothing would make them only up to that cost.
             i0, i1, j0, j1 = window
             least = float(cost[i0:i1, j0:j1].min()) if i0 < i1 and j0 < j1 else math.inf
-            went = min(went, least + room)
+            went = min(went, least)
         cost.flags.writeable = False
         self._last = (origin, dx, start, speed, blocked, cost, went)
         return cost
