@@ -144,3 +144,10 @@ def test_malformed_sdf_names_file_and_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith("apf-mj: error: SDF file") and "line 4" in err
     assert not (tmp_path / "o.xml").exists()
+
+
+def test_an_sdf_world_given_to_run_is_told_how_to_convert(sdf, capsys):
+    assert main(["run", "--world", str(sdf), "--no-record"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert "a Gazebo SDF world, not MJCF" in err and "apf-mj world import-sdf" in err

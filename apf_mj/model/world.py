@@ -238,6 +238,11 @@ def load_spec(path: Path, what: str) -> mujoco.MjSpec:
         spec.modelfiledir = str(path.parent)
         return spec
     except ValueError as exc:
+        if "model type: 'sdf'" in str(exc):
+            raise ModelError(
+                f"{what} file {path}: a Gazebo SDF world, not MJCF; convert it first with "
+                f"'apf-mj world import-sdf {path} -o OUT.xml --start=X,Y,YAW --goal=X,Y' "
+                "(BARN's worlds: 'apf-mj bench barn DIR')") from None
         raise ModelError(f"{what} file {path}: {_one_line(str(exc))}") from None
 
 
