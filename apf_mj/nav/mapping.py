@@ -89,6 +89,9 @@ class OccupancyGrid:
         self.surface = np.zeros((*shape, 2), dtype=float)
         self._counts = [np.zeros(shape, dtype=np.int16) for _ in self._discs]
         self.version = 0
+        # scan_into_map's arguments that only a grid that grows changes, and what of.
+        self._scan_layout: tuple = ()
+        self._scan_made_of: tuple = (None,) * 5
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -366,16 +369,23 @@ class OccupancyGrid:
                             hits: np.ndarray, labels: np.ndarray | None, guess: bool,
                             widest: float) -> bool:
         """:meth:`take_scan` in one kernel call; False (nothing done) where the grid must grow."""
-        counts, discs = self._counts, self._discs
-        bands = len(counts)
-        c1, c2 = (counts[1], counts[2]) if bands == 3 else (counts[0], counts[0])
-        d1, d2 = (discs[1], discs[2]) if bands == 3 else (discs[0], discs[0])
-        room = int(math.ceil((self.inflation + self.comfort) / self.resolution)) + 1
+        layout, made_of = self._scan_layout, self._scan_made_of
+        if not (made_of[0] is self.evidence and made_of[1] is self.occupied
+                and made_of[2] is self.surface and made_of[3] is self._counts
+                and made_of[4] is self.origin):  # made again as the grid grows
+            counts, discs = self._counts, self._discs
+            bands = len(counts)
+            c1, c2 = (counts[1], counts[2]) if bands == 3 else (counts[0], counts[0])
+            d1, d2 = (discs[1], discs[2]) if bands == 3 else (discs[0], discs[0])
+            room = int(math.ceil((self.inflation + self.comfort) / self.resolution)) + 1
+            layout = self._scan_layout = (
+                self.evidence, self.occupied, self.surface, counts[0], c1, c2, bands, discs[0],
+                d1, d2, float(self.origin[0]), float(self.origin[1]), self.resolution, room)
+            self._scan_made_of = (self.evidence, self.occupied, self.surface, self._counts,
+                                  self.origin)
         changes = compiled.scan_into_map(
-            self.evidence, self.occupied, self.surface, counts[0], c1, c2, bands, discs[0],
-            d1, d2, float(self.origin[0]), float(self.origin[1]), self.resolution, room,
-            float(origin[0]), float(origin[1]), np.ascontiguousarray(carved), float(short),
-            np.ascontiguousarray(hits),
+            *layout, float(origin[0]), float(origin[1]), np.ascontiguousarray(carved),
+            float(short), np.ascontiguousarray(hits),
             np.ascontiguousarray(labels, dtype=np.int64) if guess else _NO_LABELS, guess,
             float(widest), HIT, PASS, MOST, LEAST)
         if changes < 0:
