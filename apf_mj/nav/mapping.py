@@ -51,6 +51,11 @@ _NO_LABELS = np.zeros(0, dtype=np.int64)
 """The labels :func:`~apf_mj.nav.compiled.scan_into_map` is given when no wall is guessed."""
 
 
+_ScanLayout = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int,
+                    np.ndarray, np.ndarray, np.ndarray, float, float, float, int]
+"""What :func:`~apf_mj.nav.compiled.scan_into_map` takes of a grid's layout: its arrays, band
+count, discs, origin, resolution and edge room."""
+
 class OccupancyGrid:
     """A square-cell grid over the plane that grows to fit what it is given.
 
@@ -90,8 +95,8 @@ class OccupancyGrid:
         self._counts = [np.zeros(shape, dtype=np.int16) for _ in self._discs]
         self.version = 0
         # scan_into_map's arguments that only a grid that grows changes, and what of.
-        self._scan_layout: tuple = ()
-        self._scan_made_of: tuple = (None,) * 5
+        self._scan_layout: _ScanLayout | None = None
+        self._scan_made_of: tuple[object, ...] = (None,) * 5
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -370,7 +375,7 @@ class OccupancyGrid:
                             widest: float) -> bool:
         """:meth:`take_scan` in one kernel call; False (nothing done) where the grid must grow."""
         layout, made_of = self._scan_layout, self._scan_made_of
-        if not (made_of[0] is self.evidence and made_of[1] is self.occupied
+        if layout is None or not (made_of[0] is self.evidence and made_of[1] is self.occupied
                 and made_of[2] is self.surface and made_of[3] is self._counts
                 and made_of[4] is self.origin):  # made again as the grid grows
             counts, discs = self._counts, self._discs
