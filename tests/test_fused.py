@@ -329,3 +329,40 @@ def test_a_subclass_or_a_perception_of_its_own_takes_the_generic_loop(monkeypatc
     loop.run(scenario, controller, RunConfig(time_limit=1.0),
              perception=RangefinderPerception(elsewhere.robot))
     assert not calls
+
+
+class _Ticked:
+    """An observer that takes ticks, and says which of its hooks heard each update."""
+
+    def __init__(self) -> None:
+        self.heard: list[str] = []
+
+    def on_start(self, scenario, controller, config) -> None:
+        pass
+
+    def on_step(self, info) -> None:
+        self.heard.append("step")
+
+    def on_tick(self, tick) -> None:
+        self.heard.append("tick")
+
+    def on_end(self, outcome) -> None:
+        pass
+
+
+class _StepGivenAnew(_Ticked):
+    def on_step(self, info) -> None:
+        self.heard.append(f"own step at {info.time:.2f}")
+
+
+def test_an_observer_whose_on_step_was_given_anew_hears_every_update_through_it():
+    plain, subclass, instance = _Ticked(), _StepGivenAnew(), _Ticked()
+    instance.on_step = lambda info: instance.heard.append("instance step")
+    scenario = _scenario("clutter")
+    outcome = loop.run(scenario, controller_for(scenario.robot, "modified"),
+                       RunConfig(time_limit=0.5), [plain, subclass, instance])
+    n = outcome.iterations
+    assert n > 20 and plain.heard == ["tick"] * n
+    assert subclass.heard[0] == "own step at 0.00" and len(subclass.heard) == n
+    assert all(heard.startswith("own step") for heard in subclass.heard)
+    assert instance.heard == ["instance step"] * n

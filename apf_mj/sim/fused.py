@@ -87,7 +87,7 @@ def run_fused(episode: Episode, controller: Controller, perception: RangefinderP
              data.ctrl, out, ranges, hits, labels, obstacles, grown)
     tick_of = compiled.field_tick
     # Observers that take a Tick are spared the StepInfo (its arrays, copied, and objects).
-    calls = [(observer, getattr(observer, "on_tick", None)) for observer in observers]
+    calls = [(observer, _tick_hook(observer)) for observer in observers]
     all_ticked = all(on_tick is not None for _, on_tick in calls)
     every, guard = config.sense_every_step, episode.guard
     iteration, least, near = episode.iteration, episode.min_clearance, episode.near
@@ -169,6 +169,25 @@ def run_fused(episode: Episode, controller: Controller, perception: RangefinderP
         if broken:  # as step_runs: a second Ctrl-C, while the first ends the run, goes on
             raise
     return outcome
+
+
+def _tick_hook(observer: Observer) -> Callable[[Tick], None] | None:
+    """``observer``'s ``on_tick``, unless its ``on_step`` was overridden after it.
+
+    An observer that takes a :class:`~apf_mj.sim.loop.Tick` must do with it what its
+    ``on_step`` does; a subclass (or an instance) that gives ``on_step`` anew but inherits
+    ``on_tick`` would be passed over, so it is told through ``on_step``.
+    """
+    on_tick = getattr(observer, "on_tick", None)
+    if on_tick is None:
+        return None
+    owners = (vars(observer) if hasattr(observer, "__dict__") else {}, *(
+        vars(kind) for kind in type(observer).__mro__))
+
+    def owner(name: str) -> int:
+        return next((k for k, names in enumerate(owners) if name in names), len(owners))
+
+    return None if owner("on_step") < owner("on_tick") else on_tick
 
 
 def _step_info(tick: Tick, ranges: np.ndarray, hits: np.ndarray, labels: np.ndarray,

@@ -140,7 +140,9 @@ class Tick(NamedTuple):
 
     What a :class:`StepInfo` holds, before it is built: an observer with an ``on_tick(tick)``
     method is handed this in that loop (:mod:`apf_mj.sim.fused`) in place of ``on_step``, and
-    must do what its ``on_step`` does with the same update. The mode is always ``field``.
+    must do what its ``on_step`` does with the same update (one whose ``on_step`` is given anew
+    below the class, or on the instance, that gives its ``on_tick`` is told through
+    ``on_step``). The mode is always ``field``.
 
     Attributes:
         iteration: Number of the update, from 0.
