@@ -56,7 +56,7 @@ def test_stepping_with_checks_changes_nothing_when_nothing_is_touched(monkeypatc
         return run(scenario, controller, RunConfig(time_limit=30.0))
 
     default = outcome()
-    monkeypatch.setattr(loop, "_guard_distance", lambda scenario, dt: math.inf)
+    monkeypatch.setattr(loop, "_guard_distance", lambda *args: math.inf)
     checked = outcome()  # every period stepped one physics step at a time
     assert checked.status == default.status
     assert checked.path_length == pytest.approx(default.path_length, abs=0.0)

@@ -366,3 +366,51 @@ def test_an_observer_whose_on_step_was_given_anew_hears_every_update_through_it(
     assert subclass.heard[0] == "own step at 0.00" and len(subclass.heard) == n
     assert all(heard.startswith("own step") for heard in subclass.heard)
     assert instance.heard == ["instance step"] * n
+
+
+def _bumper_robot(tmp_path):
+    """The diffbot with a bumper 0.27 m past its footprint, as a user's robot might have."""
+    text = robot_path("diffbot").read_text()
+    anchor = '<geom name="footprint"'
+    assert anchor in text
+    bumper = ('<geom name="bumper" class="collision" type="box" size="0.02 0.1 0.02" '
+              'pos="0.45 0 0.02" mass="0.01"/>\n      ')
+    robot = tmp_path / "bumper.xml"
+    robot.write_text(text.replace(anchor, bumper + anchor, 1))
+    return robot
+
+
+@pytest.mark.parametrize("case", ["a bumper past the footprint", "a wall's contact margin"])
+def test_what_touches_beyond_the_footprint_ends_either_run_alike(case, tmp_path):
+    # Parts past the footprint and contact margins widen the guard, so a contact cannot begin
+    # beyond it, and the fused loop's first-update-only contact check holds for them too.
+    margin = ' margin="0.3"' if "margin" in case else ""
+    world = tmp_path / "wall.xml"
+    world.write_text(f"""<mujoco><worldbody><geom name="floor" type="plane" size="5 5 0.05"/>
+      <site name="start" pos="0 0 0"/><site name="goal" pos="3 0 0"/>
+      <geom name="wall"{margin} type="box" size="0.05 1.5 0.2" pos="1.5 0 0.2"/>
+      </worldbody></mujoco>""")
+    robot = _bumper_robot(tmp_path) if "bumper" in case else default_robot()
+    outcomes = []
+    for fuse in (False, True):
+        scenario = load_scenario(world, robot)
+        controller = controller_for(scenario.robot, "classic", None)
+        controller.retune({"eta": 1e-12, "rho0": 0.05, "safety": 0.0, "stop_margin": 1e-6,
+                           "brake_fraction": 100.0, "ahead_angle": 1e-6})
+        run = loop.run if fuse else _generic
+        outcomes.append(run(scenario, controller, RunConfig(time_limit=15.0, stuck_window=5.0)))
+    _same(*outcomes)
+    assert outcomes[0].status == Status.COLLISION.value
+    assert outcomes[0].detail.startswith("touched wall")
+    episode = loop.Episode(load_scenario(world, robot), RunConfig())
+    bare = tmp_path / "bare.xml"  # the wall without its margin
+    bare.write_text(world.read_text().replace(margin, ""))
+    plain = loop.Episode(load_scenario(bare, default_robot()), RunConfig())
+    beyond = loop.reach_beyond_footprint(episode.scenario, episode.data)
+    assert loop.reach_beyond_footprint(plain.scenario, plain.data) == 0.0
+    if "bumper" in case:
+        # Its corner (0.47, 0.1) past the diffbot's footprint, a cylinder of radius 0.2.
+        assert beyond == pytest.approx(math.hypot(0.47, 0.1) - 0.2, abs=1e-6)
+        assert episode.guard > plain.guard + beyond
+    else:
+        assert beyond == 0.0 and episode.guard == pytest.approx(plain.guard + 0.3 - 0.05)

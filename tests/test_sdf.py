@@ -150,4 +150,14 @@ def test_an_sdf_world_given_to_run_is_told_how_to_convert(sdf, capsys):
     assert main(["run", "--world", str(sdf), "--no-record"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
-    assert "a Gazebo SDF world, not MJCF" in err and "apf-mj world import-sdf" in err
+    assert "a Gazebo SDF file, not MJCF" in err and "apf-mj world import-sdf" in err
+
+
+def test_an_sdf_robot_or_a_path_with_spaces_is_told_plainly(sdf, tmp_path, capsys):
+    assert main(["run", "--robot", str(sdf), "--no-record"]) == 2
+    err = capsys.readouterr().err
+    assert "robot file" in err and "not MJCF" in err and "import-sdf" not in err
+    spaced = tmp_path / "a world.world"
+    spaced.write_text(sdf.read_text())
+    assert main(["run", "--world", str(spaced), "--no-record"]) == 2
+    assert f"import-sdf '{spaced}' -o" in capsys.readouterr().err

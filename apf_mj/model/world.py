@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import re
+import shlex
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -239,10 +240,10 @@ def load_spec(path: Path, what: str) -> mujoco.MjSpec:
         return spec
     except ValueError as exc:
         if "model type: 'sdf'" in str(exc):
-            raise ModelError(
-                f"{what} file {path}: a Gazebo SDF world, not MJCF; convert it first with "
-                f"'apf-mj world import-sdf {path} -o OUT.xml --start=X,Y,YAW --goal=X,Y' "
-                "(BARN's worlds: 'apf-mj bench barn DIR')") from None
+            advice = (f"; convert it first with 'apf-mj world import-sdf {shlex.quote(str(path))} "
+                      "-o OUT.xml --start=X,Y,YAW --goal=X,Y' (BARN's worlds: 'apf-mj bench "
+                      "barn DIR')" if what == "world" else "")
+            raise ModelError(f"{what} file {path}: a Gazebo SDF file, not MJCF{advice}") from None
         raise ModelError(f"{what} file {path}: {_one_line(str(exc))}") from None
 
 
