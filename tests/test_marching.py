@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 import skfmm
@@ -99,6 +101,9 @@ def test_the_inputs_are_checked():
         travel_time(np.ones((3, 3)), np.zeros((3, 4), dtype=bool), (1, 1), 0.1)
     with pytest.raises(ValueError, match="room"):
         travel_time(np.ones((3, 3)), free, (1, 1), 0.1, near=(0, 1, 0, 1), room=-1.0)
+    for keep in (-0.1, math.inf, math.nan):
+        with pytest.raises(ValueError, match="keep must be finite and >= 0"):
+            travel_time(np.ones((3, 3)), free, (1, 1), 0.1, near=(0, 1, 0, 1), keep=keep)
     with pytest.raises(ValueError, match="one grid"):
         travel_time(np.ones((3, 3)), free, (1, 1), 0.1, prior=np.zeros((2, 2)), below=1.0)
     with pytest.raises(ValueError, match="at the start"):
@@ -141,6 +146,14 @@ def test_the_march_stops_room_beyond_the_cheapest_cell_of_its_window(seed):
         assert (way & ~below).sum() > 20
         np.testing.assert_array_equal(near[way], full[way])
         assert kept.sum() < 0.8 * (full <= least + 1.5).sum()  # the costs left out
+    # Within ``keep`` of the window every cell is costed up to the room: past the whole grid,
+    # the march of every cell up to the room, a whole march's costs.
+    for compiled_on in (True, False):
+        with compiled.numpy_only() if not compiled_on else _nothing():
+            kept = travel_time(speed, blocked, (5, 5), 0.1, near=window, room=1.5, keep=1e9)
+        inside = full <= least + 1.5
+        np.testing.assert_array_equal(kept[inside], full[inside])
+        assert np.isinf(kept[~inside]).all()
     # A window never reached (walled off) leaves the march to go on as far as it may.
     walled = blocked.copy()
     walled[39:46, 29:37] = True
@@ -180,6 +193,7 @@ def test_a_march_from_the_last_gives_the_costs_of_a_march_from_nothing(seed):
     if seed % 4 >= 2:
         i, j = int(rng.integers(speed.shape[0])), int(rng.integers(speed.shape[1]))
         window = (i - 2, i + 3, j - 2, j + 3)
+    keep = 0.4 if seed % 8 >= 6 else 0.0  # every cell near the window kept, or the way only
     marcher, slow = Marcher(), Marcher()
     origin = np.array([1.5, -2.0])
     for step in range(6 if seed % 4 == 3 else 4):
@@ -198,11 +212,14 @@ def test_a_march_from_the_last_gives_the_costs_of_a_march_from_nothing(seed):
                           window[2] + grow[1][0], window[3] + grow[1][0])
         elif step:
             speed, blocked = _changed(rng, speed, blocked, start, int(rng.integers(0, 6)))
-        fresh = travel_time(speed, blocked, start, 0.1, narrow, near=window, room=0.8)
+        fresh = travel_time(speed, blocked, start, 0.1, narrow, near=window, room=0.8,
+                            keep=keep)
         with compiled.numpy_only():
-            reference = travel_time(speed, blocked, start, 0.1, narrow, near=window, room=0.8)
-            again_slowly = slow.march(speed, blocked, start, 0.1, origin, narrow, window, 0.8)
-        again = marcher.march(speed, blocked, start, 0.1, origin, narrow, window, 0.8)
+            reference = travel_time(speed, blocked, start, 0.1, narrow, near=window, room=0.8,
+                                    keep=keep)
+            again_slowly = slow.march(speed, blocked, start, 0.1, origin, narrow, window, 0.8,
+                                      keep)
+        again = marcher.march(speed, blocked, start, 0.1, origin, narrow, window, 0.8, keep)
         np.testing.assert_array_equal(fresh, reference)
         for found in (again, again_slowly):
             np.testing.assert_array_equal(found, fresh)  # bit for bit

@@ -782,7 +782,7 @@ def _window_gap(i: int, j: int, wi0: int, wi1: int, wj0: int, wj1: int) -> float
 @_kernel
 def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: float,
                 narrow: float, wi0: int, wi1: int, wj0: int, wj1: int, room: float,
-                prior: np.ndarray, below: float) -> np.ndarray:
+                keep: float, prior: np.ndarray, below: float) -> np.ndarray:
     """:func:`apf_mj.nav.marching.travel_time`: the band a binary heap whose entries move.
 
     The window ``near`` is ``[wi0, wi1) x [wj0, wj1)`` (clipped; empty for none), and
@@ -863,9 +863,12 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: fl
             if value > limit:
                 break
             i, j = k // nj, k % nj
-            if (reached and value > window_cost
-                    and value + dx * _window_gap(i, j, wi0, wi1, wj0, wj1)
-                    > window_cost + room):
+            if reached and value > window_cost:
+                gap = dx * _window_gap(i, j, wi0, wi1, wj0, wj1)
+                dropped = gap > keep and value + gap > window_cost + room
+            else:
+                dropped = False
+            if dropped:
                 where[k] = _DROPPED  # too far off the way to the window: never accepted
                 continue
             known[k] = True

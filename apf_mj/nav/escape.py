@@ -54,6 +54,10 @@ robot: the way down from the robot only visits cheaper cells, and the robot may 
 or stray, before the next plan."""
 PLAN_NEAR = 0.5
 """The robot's cost is the cheapest within this reach of it [m] (its own cell may be blocked)."""
+PLAN_KEEP = 2.0
+"""Within this much of the robot [m] a plan costs every cell up to its room, on the way or off
+it: the 2 m in which the way starts from the nearest reachable cell in sight when the robot's
+own cell is blocked."""
 
 
 @dataclass(frozen=True)
@@ -528,7 +532,7 @@ class EscapeController(Controller):
         if grid.comfort <= 0:
             return np.ma.filled(grid.navigation(goal), np.inf)  # no bands: scikit-fmm, all of it
         cost = grid.travel_costs(goal, near=(position, PLAN_NEAR), room=PLAN_ROOM,
-                                 marcher=self._marcher)
+                                 marcher=self._marcher, keep=PLAN_KEEP)
         i, j = grid.cell(position)
         if (0 <= i < grid.shape[0] and 0 <= j < grid.shape[1]
                 and grid.inflated_counts[i, j] == 0 and not cost[i, j] < math.inf):

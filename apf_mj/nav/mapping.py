@@ -494,7 +494,7 @@ class OccupancyGrid:
 
     def travel_costs(self, goal: np.ndarray, narrow: float = 0.0,
                      near: tuple[np.ndarray, float] | None = None, room: float = 0.0,
-                     marcher: Marcher | None = None) -> np.ndarray:
+                     marcher: Marcher | None = None, keep: float = 0.0) -> np.ndarray:
         """:meth:`navigation` of a grid with comfort bands, inf where unreachable, unmasked.
 
         The fast march of :func:`~apf_mj.nav.marching.travel_time`.
@@ -509,6 +509,8 @@ class OccupancyGrid:
             room: See ``near`` [m].
             marcher: Marches this grid's navigation functions one after another, each taking
                 over what the grid's changes since the last left standing.
+            keep: With ``near``, every cell within this distance [m] of its square is costed
+                up to the room, on the way there or off it.
 
         Returns:
             The cost [m] from the goal cell's centre (0 there), a new array (the marcher's own,
@@ -539,10 +541,10 @@ class OccupancyGrid:
             window = (ci - k, ci + k + 1, cj - k, cj + k + 1)
         if marcher is not None:
             cost = marcher.march(self.speed(), mask, (gi, gj), self.resolution, self.origin,
-                                 narrow, window, room)
+                                 narrow, window, room, keep)
         else:
             cost = travel_time(self.speed(), mask, (gi, gj), self.resolution, narrow,
-                               near=window, room=room)
+                               near=window, room=room, keep=keep)
         return cost
 
     def _planning_mask(self, goal: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:

@@ -49,7 +49,8 @@ _NO_PRIOR = np.zeros((0, 0))
 
 def travel_time(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], dx: float,
                 narrow: float = 0.0, *, near: Window | None = None, room: float = 0.0,
-                prior: np.ndarray | None = None, below: float = 0.0) -> np.ndarray:
+                keep: float = 0.0, prior: np.ndarray | None = None, below: float = 0.0
+                ) -> np.ndarray:
     """Travel cost [m] from cell ``start`` to every cell; inf where blocked or not reached.
 
     Args:
@@ -63,6 +64,8 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], 
             them stay within ``room`` [m] of it (the module says how). It goes on as far as it
             may if it never reaches them.
         room: See ``near`` [m], finite and >= 0.
+        keep: With ``near``, the cells within this distance of it [m] are all accepted up to
+            the room, on the way or off it; finite and >= 0.
         prior: Costs [m] of an earlier march over the same cells from the same start (ni, nj),
             >= 0 or inf, those below ``below`` still right: they are taken as they are.
         below: See ``prior`` [m]; 0 (or no ``prior``) marches from the start alone.
@@ -73,9 +76,10 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], 
             is not finite and >= 0, or ``prior`` holds a negative or NaN cost, or not 0 at the
             start.
     """
-    speed, blocked, start, window = _checked(speed, blocked, start, dx, narrow, near, room)
+    speed, blocked, start, window = _checked(speed, blocked, start, dx, narrow, near, room,
+                                             keep)
     if prior is None or not below > 0:
-        return _march(speed, blocked, start, dx, narrow, window, room, _NO_PRIOR, 0.0)
+        return _march(speed, blocked, start, dx, narrow, window, room, keep, _NO_PRIOR, 0.0)
     prior = np.ascontiguousarray(prior, dtype=float)
     if prior.shape != speed.shape:
         raise ValueError(f"prior {prior.shape} and speed {speed.shape}: one grid")
@@ -83,11 +87,11 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], 
         raise ValueError("prior costs must be >= 0 (inf where not reached), not negative or NaN")
     if prior[start] != 0.0:
         raise ValueError(f"prior costs {prior[start]} at the start, not 0")
-    return _march(speed, blocked, start, dx, narrow, window, room, prior, float(below))
+    return _march(speed, blocked, start, dx, narrow, window, room, keep, prior, float(below))
 
 
 def _checked(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], dx: float,
-             narrow: float, near: Window | None, room: float
+             narrow: float, near: Window | None, room: float, keep: float = 0.0
              ) -> tuple[np.ndarray, np.ndarray, tuple[int, int], Window]:
     """:func:`travel_time`'s grids, start and window as it marches them, after its checks."""
     speed = np.ascontiguousarray(speed, dtype=float)
@@ -103,6 +107,8 @@ def _checked(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], dx:
         raise ValueError("narrow must be a number (0 or less for no limit), not NaN")
     if not 0 <= room < math.inf:
         raise ValueError(f"room must be finite and >= 0, got {room}")
+    if not 0 <= keep < math.inf:
+        raise ValueError(f"keep must be finite and >= 0, got {keep}")
     window = _NO_WINDOW
     if near is not None:
         i0, i1, j0, j1 = _integers(near, 4, "near")
@@ -122,12 +128,13 @@ def _integers(values: object, count: int, name: str) -> tuple[int, ...]:
 
 
 def _march(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], dx: float,
-           narrow: float, window: Window, room: float, prior: np.ndarray,
+           narrow: float, window: Window, room: float, keep: float, prior: np.ndarray,
            below: float) -> np.ndarray:
     """:func:`travel_time` of checked inputs: the kernel's, or the reference's, march."""
     if compiled.enabled():
         return compiled.travel_time(speed, blocked, start[0], start[1], float(dx),
-                                    float(narrow), *window, float(room), prior, below)
+                                    float(narrow), *window, float(room), float(keep), prior,
+                                    below)
     ni, nj = speed.shape
     cost = np.full((ni, nj), math.inf)
     known = np.zeros((ni, nj), dtype=bool)
@@ -160,8 +167,8 @@ def _march(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], dx: f
             continue  # superseded by a cheaper entry
         if value > limit:
             break
-        if (reached and value > window_cost
-                and value + dx * _window_gap(i, j, window) > window_cost + room):
+        gap = dx * _window_gap(i, j, window) if reached and value > window_cost else 0.0
+        if gap > keep and value + gap > window_cost + room:
             dropped[i, j] = True  # too far off the way to the window: never accepted
             continue
         known[i, j] = True
@@ -286,7 +293,7 @@ class Marcher:
 
     def march(self, speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], dx: float,
               origin: np.ndarray, narrow: float = 0.0, near: Window | None = None,
-              room: float = 0.0) -> np.ndarray:
+              room: float = 0.0, keep: float = 0.0) -> np.ndarray:
         """:func:`travel_time` of these cells, whose cell ``(0, 0)`` lies at ``origin`` [m].
 
         The same costs as a march from nothing, bit for bit: a cell's cost in a march from
@@ -297,12 +304,13 @@ class Marcher:
         ``blocked`` as they are given, for the next march: change neither after (make new ones).
         The costs it returns are its own as well, and read-only.
         """
-        speed, blocked, start, window = _checked(speed, blocked, start, dx, narrow, near, room)
+        speed, blocked, start, window = _checked(speed, blocked, start, dx, narrow, near, room,
+                                                 keep)
         origin = np.array(origin, dtype=float)
         if origin.shape != (2,) or not np.all(np.isfinite(origin)):
             raise ValueError(f"origin must be two finite numbers [m], got {origin.tolist()}")
         prior, below = self._prior(speed, blocked, start, dx, origin)
-        cost = _march(speed, blocked, start, dx, narrow, window, room, prior, below)
+        cost = _march(speed, blocked, start, dx, narrow, window, room, keep, prior, below)
         went = narrow if narrow > 0 else math.inf
         if near is not None:
             # Beyond the window's cheapest cost the march dropped cells off the way to it: the
