@@ -87,6 +87,7 @@ class OccupancyGrid:
                                        _disc((inflation + comfort) / resolution)]
                                       if comfort > 0 else [])
         self.origin = np.floor(np.asarray(lower, dtype=float) / resolution) * resolution
+        self.origin.flags.writeable = False  # moves only as the grid grows (a new array)
         shape = np.maximum(np.ceil((np.asarray(upper, dtype=float) - self.origin)
                                    / resolution).astype(int), 1)
         self.evidence = np.zeros(shape, dtype=np.int8)
@@ -164,6 +165,7 @@ class OccupancyGrid:
             self.surface = np.pad(self.surface, (*pad, (0, 0)))
             self._counts = [np.pad(count, pad) for count in self._counts]
             self.origin = lower
+            self.origin.flags.writeable = False
             self.version += 1
 
     def mark(self, points: np.ndarray) -> int:

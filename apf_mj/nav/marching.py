@@ -12,10 +12,11 @@ dearer than ``narrow`` when that is > 0. With a window ``near``, the first cell 
 there has the window's cost ``L``; beyond ``L`` the march accepts only the cells whose cost
 and straight line to the window add up to at most ``L + room`` (no way from the goal to the
 window through a cell costs less: a cell is no cheaper than the way to it), and it stops at
-``L + room``. The costs up to ``L`` are those of a whole march; beyond it, the way to the
-window and a band round it, never cheaper than a whole march's and the same but at the band's
-rim, where a cell may be costed without a neighbour that was left out. The cells it did not
-accept cost inf.
+``L + room``; but within ``keep`` of the window it accepts every cell up to ``L + room``, on
+the way or off it. The costs up to ``L`` are those of a whole march; beyond it, the way to the
+window and a band round it, no cheaper than a whole march's (but for rounding, in the last bit)
+and the same but at the band's rim, where a cell may be costed without a neighbour that was left
+out. The cells it did not accept cost inf.
 
 A march need not start from nothing. It accepts cells cheapest first, and a cell's cost comes
 from cheaper cells only, so where the grid changed since an earlier march (a cell's speed, or
