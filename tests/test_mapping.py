@@ -1,4 +1,5 @@
 import contextlib
+import math
 
 import numpy as np
 import pytest
@@ -195,6 +196,9 @@ def test_travel_costs_need_the_comfort_bands_and_stop_beyond_a_point():
     below = whole <= least  # the whole march's costs up to the window's, then the way there
     np.testing.assert_array_equal(near[below], whole[below])
     assert np.isinf(near[whole > least + 1.0]).all() and near[i, j] == whole[i, j]
+    for keep in (-1.0, math.inf):
+        with pytest.raises(ParameterError, match="keep must be finite"):
+            g.travel_costs(goal, near=(robot, 0.5), room=1.0, keep=keep)
     # As dear as the robot's cells, but over 2 m off its way to the goal: left out.
     ci, cj = np.indices(whole.shape)
     off = ((whole > least) & (whole <= least + 1.0)

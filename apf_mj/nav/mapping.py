@@ -519,11 +519,13 @@ class OccupancyGrid:
             read-only, if one is given); inf everywhere when the goal is walled in.
 
         Raises:
-            ParameterError: The grid has no comfort bands, or ``near`` is not a finite point
-                and reach.
+            ParameterError: The grid has no comfort bands, ``near`` is not a finite point
+                and reach, or ``keep`` is not finite and >= 0.
         """
         if len(self._counts) != 3:
             raise ParameterError("travel costs need a grid with comfort bands (comfort > 0)")
+        if not 0 <= keep < math.inf:
+            raise ParameterError(f"keep must be finite and >= 0 [m], got {keep}")
         if near is not None:
             point, reach = np.asarray(near[0], dtype=float), float(near[1])
             if point.shape != (2,) or not np.all(np.isfinite(point)):
