@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from apf_mj.model.resources import builtin_worlds, default_robot, robot_path
+from apf_mj.model.robot import reach_beyond_footprint
 from apf_mj.model.world import load_scenario
 from apf_mj.nav import compiled
 from apf_mj.nav.methods import controller_for
@@ -406,8 +407,9 @@ def test_what_touches_beyond_the_footprint_ends_either_run_alike(case, tmp_path)
     bare = tmp_path / "bare.xml"  # the wall without its margin
     bare.write_text(world.read_text().replace(margin, ""))
     plain = loop.Episode(load_scenario(bare, default_robot()), RunConfig())
-    beyond = loop.reach_beyond_footprint(episode.scenario, episode.data)
-    assert loop.reach_beyond_footprint(plain.scenario, plain.data) == 0.0
+    beyond = reach_beyond_footprint(episode.scenario.model, episode.scenario.robot,
+                                    episode.data)
+    assert reach_beyond_footprint(plain.scenario.model, plain.scenario.robot, plain.data) == 0.0
     if "bumper" in case:
         # Its corner (0.47, 0.1) past the diffbot's footprint, a cylinder of radius 0.2.
         assert beyond == pytest.approx(math.hypot(0.47, 0.1) - 0.2, abs=1e-6)

@@ -279,3 +279,46 @@ def footprint_height(model: mujoco.MjModel, robot: Robot) -> float:
     if int(model.geom_type[robot.footprint]) == mujoco.mjtGeom.mjGEOM_BOX:
         return 2.0 * float(size[2])
     return 2.0 * float(size[1])
+
+
+def reach_beyond_footprint(model: mujoco.MjModel, robot: Robot, data: mujoco.MjData) -> float:
+    """How far [m] the robot's colliding geoms reach past its footprint, in the plane.
+
+    Each geom's extent along the footprint's own x and y axes (its support function: exact for
+    boxes, cylinders, capsules, spheres and ellipsoids, the bounding sphere for the rest) makes a
+    rectangle; the farthest of its corners from the footprint (a box or a cylinder) is how far
+    that geom reaches, in ``data``'s pose. 0 when every geom lies within the footprint.
+    """
+    fp = robot.footprint
+    centre, frame = data.geom_xpos[fp], data.geom_xmat[fp].reshape(3, 3)
+    box, size = int(model.geom_type[fp]) == mujoco.mjtGeom.mjGEOM_BOX, model.geom_size[fp]
+    reach = 0.0
+    for g in (int(g) for g in robot.geoms):
+        if g == fp or (model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0):
+            continue
+        x, y, _ = frame.T @ (data.geom_xpos[g] - centre)
+        axes = frame.T @ data.geom_xmat[g].reshape(3, 3)  # the geom's axes in the footprint's
+        ex, ey = (_support(model, g, axes[k]) for k in range(2))
+        for cx in (x - ex, x + ex):
+            for cy in (y - ey, y + ey):
+                out = (math.hypot(max(abs(cx) - size[0], 0.0), max(abs(cy) - size[1], 0.0))
+                       if box else math.hypot(cx, cy) - size[0])
+                reach = max(reach, out)
+    return reach
+
+
+def _support(model: mujoco.MjModel, geom: int, direction: np.ndarray) -> float:
+    """How far geom ``geom`` reaches from its centre along ``direction`` (unit, in its axes)."""
+    kind, size = int(model.geom_type[geom]), model.geom_size[geom]
+    u = np.abs(direction)
+    if kind == mujoco.mjtGeom.mjGEOM_BOX:
+        return float(u @ size)
+    if kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
+        return float(size[1] * u[2] + size[0] * math.sqrt(max(1.0 - u[2] * u[2], 0.0)))
+    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        return float(size[1] * u[2] + size[0])
+    if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+        return float(size[0])
+    if kind == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
+        return float(math.sqrt(float((size * u) @ (size * u))))
+    return float(model.geom_rbound[geom])

@@ -23,6 +23,7 @@ import mujoco
 import numpy as np
 
 from apf_mj.errors import ParameterError
+from apf_mj.model.robot import reach_beyond_footprint
 from apf_mj.model.world import ObstacleContacts, Scenario
 from apf_mj.nav import compiled
 from apf_mj.nav.controller import Command, Controller
@@ -432,72 +433,23 @@ GUARD_SLACK = 0.05
 """The least room [m] the guard leaves for parts of the robot beyond its footprint."""
 
 
-def _guard_distance(scenario: Scenario, dt: float, data: mujoco.MjData | None = None) -> float:
+def _guard_distance(scenario: Scenario, dt: float, data: mujoco.MjData) -> float:
     """A clearance beyond which the robot cannot touch anything within one period of ``dt`` [m].
 
     No point of a differential drive moves faster than a wheel at its limit, times
     ``1 + 2 r / track`` for a point ``r`` from the centre; the bound is doubled. On top, the
     room for what can touch beyond the footprint the clearance is measured from: the robot's
-    parts that reach past it (:func:`reach_beyond_footprint`, in ``data``'s pose) and the
-    geoms' contact margins, at least :data:`GUARD_SLACK`.
+    parts that reach past it (:func:`~apf_mj.model.robot.reach_beyond_footprint`, in
+    ``data``'s pose) and the geoms' contact margins, at least :data:`GUARD_SLACK`.
     """
     robot = scenario.robot
-    beyond = reach_beyond_footprint(scenario, data) if data is not None else 0.0
+    beyond = reach_beyond_footprint(scenario.model, robot, data)
     margins = (float(scenario.model.geom_margin[robot.geoms].max(initial=0.0))
                + float(scenario.model.geom_margin[list(scenario.obstacle_geoms)].max(
                    initial=0.0)))
     drive = robot.drive
     fastest = drive.max_speed * (1.0 + 2.0 * (robot.radius + beyond) / drive.track_width)
     return 2.0 * fastest * dt + max(GUARD_SLACK, beyond + margins)
-
-
-def reach_beyond_footprint(scenario: Scenario, data: mujoco.MjData) -> float:
-    """How far [m] the robot's colliding geoms reach past its footprint, in the plane.
-
-    Each geom's extent along the footprint's own x and y axes (its support function: exact for
-    boxes, cylinders, capsules, spheres and ellipsoids, the bounding sphere for the rest) makes a
-    rectangle; the farthest of its corners from the footprint (a box or a cylinder; any other
-    footprint counts as its bounding circle) is how far that geom reaches. 0 when every geom
-    lies within the footprint.
-    """
-    model, robot = scenario.model, scenario.robot
-    fp = robot.footprint
-    centre, frame = data.geom_xpos[fp], data.geom_xmat[fp].reshape(3, 3)
-    kind, size = int(model.geom_type[fp]), model.geom_size[fp]
-    reach = 0.0
-    for g in (int(g) for g in robot.geoms):
-        if g == fp or (model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0):
-            continue
-        x, y, _ = frame.T @ (data.geom_xpos[g] - centre)
-        axes = frame.T @ data.geom_xmat[g].reshape(3, 3)  # the geom's axes in the footprint's
-        ex, ey = (_support(model, g, axes[k]) for k in range(2))
-        for cx in (x - ex, x + ex):
-            for cy in (y - ey, y + ey):
-                if kind == mujoco.mjtGeom.mjGEOM_BOX:
-                    out = math.hypot(max(abs(cx) - size[0], 0.0), max(abs(cy) - size[1], 0.0))
-                elif kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
-                    out = math.hypot(cx, cy) - size[0]
-                else:
-                    out = math.hypot(cx, cy) - float(model.geom_rbound[fp])
-                reach = max(reach, out)
-    return reach
-
-
-def _support(model: mujoco.MjModel, geom: int, direction: np.ndarray) -> float:
-    """How far geom ``geom`` reaches from its centre along ``direction`` (unit, in its axes)."""
-    kind, size = int(model.geom_type[geom]), model.geom_size[geom]
-    u = np.abs(direction)
-    if kind == mujoco.mjtGeom.mjGEOM_BOX:
-        return float(u @ size)
-    if kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
-        return float(size[1] * u[2] + size[0] * math.sqrt(max(1.0 - u[2] * u[2], 0.0)))
-    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
-        return float(size[1] * u[2] + size[0])
-    if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
-        return float(size[0])
-    if kind == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
-        return float(math.sqrt(float((size * u) @ (size * u))))
-    return float(model.geom_rbound[geom])
 
 
 def step_period(model: mujoco.MjModel, data: mujoco.MjData, nstep: int, every: bool = False
