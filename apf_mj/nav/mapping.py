@@ -447,8 +447,7 @@ class OccupancyGrid:
         return centres[order[first]]
 
     def navigation(self, goal: np.ndarray, comfort: float | None = None,
-                   narrow: float = 0.0, near: tuple[np.ndarray, float] | None = None,
-                   room: float = 0.0, marcher: Marcher | None = None) -> np.ma.MaskedArray:
+                   narrow: float = 0.0) -> np.ma.MaskedArray:
         """Travel cost from every free cell to ``goal`` [m], masked where unreachable.
 
         Travel in the grid's comfort bands costs two and four times more than in the open, so
@@ -462,16 +461,13 @@ class OccupancyGrid:
             comfort: If given and the grid has no bands, a band of this width [m] is made
                 for this call from a distance transform (slower).
             narrow: If > 0, the march stops at this cost [m]; cells beyond it are masked.
-            near: See :meth:`travel_costs` (a grid with bands).
-            room: See :meth:`travel_costs`.
-            marcher: See :meth:`travel_costs`.
 
         Returns:
             The cost [m] from the goal cell's centre (0 there); everything masked when the goal
             is walled in.
         """
         if len(self._counts) == 3:
-            cost = self.travel_costs(goal, narrow, near, room, marcher)
+            cost = self.travel_costs(goal, narrow)
             return np.ma.MaskedArray(cost, ~np.isfinite(cost))
         mask, (gi, gj) = self._planning_mask(goal)
         phi = np.ones(self.shape)
