@@ -437,22 +437,19 @@ def _scans_into_a_map(seed: int) -> OccupancyGrid:
     return grid
 
 
-def _scans_into_a_growing_map(seed: int) -> tuple[OccupancyGrid, int]:
-    """Scans that fit the map, which grows between them; the map and the kernel's scans."""
+def _scans_into_a_growing_map(seed: int) -> OccupancyGrid:
+    """Scans that fit the map, which grows between them."""
     rng = np.random.default_rng(seed)
     grid = OccupancyGrid(0.1, 0.25, np.array([-6.0, -6.0]), np.array([6.0, 6.0]), 0.4)
-    taken = 0
     for tick in range(24):
         origin = rng.uniform(-2, 2, 2)
         hits = origin + rng.normal(0, 0.8, (36, 2))
         labels = np.repeat(np.arange(12), 3)
         carved = hits[tick % 3::3]
-        version = grid.version
         grid.take_scan(origin, carved, 0.2, hits, labels, 0.5)
-        taken += compiled.enabled() and grid.version >= version
         if tick in (7, 15):  # the map grows (new arrays, a new origin) between two scans
             grid.fit(np.array([[-7.0 - tick / 4, 7.0]]), 1.0)
-    return grid, taken
+    return grid
 
 
 @pytest.mark.parametrize("seed", SEEDS[:4])
@@ -462,7 +459,7 @@ def test_a_scan_into_a_map_that_grew_is_the_reference(seed, monkeypatch):
     kernel = compiled.scan_into_map
     monkeypatch.setattr(compiled, "scan_into_map",
                         lambda *args: calls.append(kernel(*args)) or calls[-1])
-    (fast, _), (reference, _) = _both(_scans_into_a_growing_map, seed)
+    fast, reference = _both(_scans_into_a_growing_map, seed)
     _same_grid(fast, reference)
     assert fast.origin[0] < -8.0 and len(calls) == 24 and min(calls) >= 0  # all compiled
 
