@@ -324,6 +324,11 @@ def test_the_parameters_panel_sets_a_setting_for_the_next_update_and_refuses_bad
             ws.send(json.dumps({"op": "setParameters", "id": "bad",
                                 "parameters": [{"name": "rho0", "value": -1.0}]}))
             replies = _replies(ws, {"all", "bad", "status"})
+            # Once the run has made an update (its first may wait for the kernels to load,
+            # longer than the replies take), the new value is set mid-run.
+            waited = time.monotonic() + 10.0
+            while not seen and time.monotonic() < waited:
+                time.sleep(0.01)
             ws.send(json.dumps({"op": "setParameters", "id": "set",
                                 "parameters": [{"name": "eta", "value": 9.5}]}))
             replies.update(_replies(ws, {"set"}))
