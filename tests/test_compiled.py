@@ -17,7 +17,7 @@ from apf_mj.nav.drive import DiffDrive, HeadingParams, limit_wheels
 from apf_mj.nav.escape import EscapeController
 from apf_mj.nav.fields import ApfParams, classic_forces, modified_forces
 from apf_mj.nav.mapping import OccupancyGrid
-from apf_mj.nav.methods import controller_for
+from apf_mj.nav.methods import Settings, controller_for
 from apf_mj.nav.perception import (
     GroupingParams,
     Outline,
@@ -471,6 +471,19 @@ def test_a_scan_into_the_map_is_the_reference(seed):
     assert fast.occupied.any() and (fast.evidence < 0).any() and (fast.evidence == 1).any()
 
 
+def test_distinct_cells_are_found_as_the_counter_runs_over():
+    rng = np.random.default_rng(3)
+    cells = rng.integers(0, 6, (200, 2))
+    expected = list(dict.fromkeys((cells[:, 0] * 6 + cells[:, 1]).tolist()))
+    stamp = np.zeros(37, dtype=np.int32)
+    stamp[-1] = 2**31 - 4  # three calls before the counter would run over
+    for _ in range(6):
+        assert compiled._distinct(cells, len(cells), 6, stamp).tolist() == expected
+        assert compiled._distinct(cells, 50, 6, stamp).tolist() == \
+            list(dict.fromkeys((cells[:50, 0] * 6 + cells[:50, 1]).tolist()))
+    assert 0 < stamp[-1] < 100  # it started afresh
+
+
 @pytest.mark.parametrize("seed", SEEDS)
 def test_what_escape_reads_from_its_map_is_the_reference(seed):
     from apf_mj.nav.perception import Percept
@@ -545,11 +558,19 @@ def test_escape_s_carrot_in_one_call_is_the_walk_and_lines_one_by_one(seed, monk
     assert found > 0
 
 
-@pytest.mark.parametrize(("world", "robot"), [("indoor_office", "diffbot"),
-                                              ("u_trap", "jackal")])
-def test_an_escape_run_is_the_same_with_its_update_fused(world, robot, monkeypatch):
-    # Every command of the run, bit for bit, and its end: the fused carrot and steering
-    # against the kernels called one by one.
+@pytest.mark.parametrize(("world", "robot", "values", "seen"), [
+    ("indoor_office", "diffbot", {}, {compiled.TICK_DONE, compiled.TICK_MAPPED}),
+    ("u_trap", "jackal", {}, {compiled.TICK_DONE, compiled.TICK_MAPPED}),
+    # The grid grows under the robot: the call leaves the scan to NumPy.
+    ("indoor_apartment", "diffbot", {}, {compiled.TICK_GROW}),
+    # Impatient recoveries: the robot backs out, turns, and follows its plan again.
+    ("narrow_gap", "jackal", {"recover_window": 1.0, "recover_motion": 0.4}, {"recover"}),
+])
+def test_an_escape_run_is_the_same_with_its_update_fused(world, robot, values, seen,
+                                                         monkeypatch):
+    # Every command of the run, bit for bit, and its end: the update in one call where it
+    # follows its plan, else the fused carrot and steering, against the kernels called one by
+    # one.
     class Commands:
         def __init__(self) -> None:
             self.seen: list[tuple] = []
@@ -565,17 +586,31 @@ def test_an_escape_run_is_the_same_with_its_update_fused(world, robot, monkeypat
         def on_end(self, outcome) -> None:
             self.outcome = outcome
 
+    answers: list[int] = []
+    tick = compiled.escape_tick
+
+    def counted(*args):
+        answer = tick(*args)
+        answers.append(int(answer[0]))
+        return answer
+
     runs = []
     for fuse in (True, False):
         monkeypatch.setattr(EscapeController, "fuse", fuse)
+        monkeypatch.setattr(compiled, "escape_tick", counted)
         scenario = load_scenario(builtin_worlds()[world], robot_path(robot))
-        controller = controller_for(scenario.robot, "escape")
+        controller = controller_for(scenario.robot, "escape", Settings().with_values(values))
         probe = Commands()
         outcome = run(scenario, controller, RunConfig(time_limit=25), [probe])
         runs.append((outcome.status, outcome.iterations, outcome.path_length, probe.seen,
                      controller.plans))
+        if fuse:  # most updates in one call; none of them without fusing
+            assert answers.count(compiled.TICK_DONE) > 0.8 * outcome.iterations
+            fused_answers = len(answers)
+    assert len(answers) == fused_answers
     assert runs[0] == runs[1]
     assert {"escape"} <= {mode for mode, *_ in runs[0][3]}
+    assert seen <= set(answers) | {mode for mode, *_ in runs[0][3]}
 
 
 def test_escape_s_carrot_after_a_plan_that_grew_the_map_is_the_reference(monkeypatch):

@@ -45,8 +45,10 @@ def test_perf_breaks_an_escape_update_into_perception_and_controller(capsys):
     parts = result["update_parts_us"]
     assert result["fused"] is False and set(parts) == {"perception", "field and drive"}
     assert all(us > 0 for us in parts.values())
-    # The escape's own part of the update (map, mode, plan), and its plans within it.
+    # The escape's own part of the update where Python decides (mode, carrot, plans), and its
+    # plans within it; its updates in one compiled call, within the rest of the controller.
     assert result["update_forces_us"] > result["update_plans_us"] > 0
+    assert 0 < result["update_tick_us"] < result["update_rest_us"]
 
 
 def test_perf_batch_compares_throughput_and_checks_the_outcomes(capsys):

@@ -184,12 +184,14 @@ class _Timed:
 _UPDATE_PARTS = ("grow", "twists", "safe_twists")
 """The functions of :mod:`apf_mj.nav.controller` that the breakdown times within an update:
 the growing of the obstacle points, the twist and the safety layer. The method's forces are
-timed too (``_forces``; for ``escape`` its map, mode and plan, ``_choose``, with the plans
-alone in ``update_plans_us``); what is left of an update (``update_rest_us``) is the wheel
-limits, the known points and the calls between the parts. With the compiled kernels (the
-default) the twist and the safety layer run inside one call (``steer_update``, or for an
-escape following its plan ``escape_steer``): their time is then in ``update_rest_us``, and the
-twist's and safety layer's parts hold only NumPy runs' time."""
+timed too (``_forces``; for ``escape`` its mode, carrot and plans where they run in Python,
+``_choose_mapped``, with the plans alone in ``update_plans_us``); what is left of an update
+(``update_rest_us``) is the wheel limits, the known points and the calls between the parts.
+With the compiled kernels (the default) the twist and the safety layer run inside one call
+(``steer_update``, or for an escape following its plan ``escape_steer``), and an escape
+following its plan makes its whole update in one call (``escape_tick``, timed as
+``update_tick_us``, within ``update_rest_us``); the twist's and safety layer's parts then
+hold only NumPy runs' time."""
 
 
 class _TimedFunction:
@@ -225,24 +227,29 @@ def _breakdown(scenario: Scenario, duration: float, config: RunConfig, method: s
     sensing = _Timed(perception, "sense")
     steering = _Timed(controller, "update")
     parts = {name: _TimedFunction(getattr(controller_module, name)) for name in _UPDATE_PARTS}
-    own = "_choose" if isinstance(controller, EscapeController) else "_forces"
+    escape = isinstance(controller, EscapeController)
+    own = "_choose_mapped" if escape else "_forces"
     parts["forces"] = _TimedFunction(getattr(controller, own))
     setattr(controller, own, parts["forces"])
+    tick = _TimedFunction(compiled.escape_tick)
     try:
         for name in _UPDATE_PARTS:
             setattr(controller_module, name, parts[name])
+        compiled.escape_tick = tick
         run(scenario, steering, _lasting(config, duration),  # type: ignore[arg-type]
             perception=sensing)
     finally:
         for name in _UPDATE_PARTS:
             setattr(controller_module, name, parts[name].function)
+        compiled.escape_tick = tick.function
     updates = max(steering.calls, 1)
     update = 1e6 * steering.seconds / updates
     split = {f"update_{name}_us": 1e6 * part.seconds / updates for name, part in parts.items()}
     plans = 1e6 * getattr(controller, "plan_seconds", 0.0) / updates
     return {"fused": False, "update_plans_us": plans, "update_parts_us": {
         "perception": 1e6 * sensing.seconds / sensing.calls, "field and drive": update},
-        **split, "update_rest_us": update - sum(split.values())}
+        **split, "update_rest_us": update - sum(split.values()),
+        **({"update_tick_us": 1e6 * tick.seconds / updates} if escape else {})}
 
 
 def _fused_breakdown(scenario: Scenario, config: RunConfig, controller: Controller,

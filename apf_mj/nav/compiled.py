@@ -1228,9 +1228,33 @@ def _settle(evidence: np.ndarray, occupied: np.ndarray, c0: np.ndarray, c1: np.n
 
 
 @_kernel
+def _distinct(cells: np.ndarray, n: int, nj: int, stamp: np.ndarray) -> np.ndarray:
+    """The distinct flat cells of the first ``n`` of ``cells`` (K, 2), in order of first sight.
+
+    ``stamp`` (int32, one entry per cell, then a counter) marks the cells seen: each call
+    counts on the counter, so nothing need be cleared, and starts afresh when it would run over.
+    """
+    last = stamp.shape[0] - 1
+    if stamp[last] >= 2**31 - 2:
+        stamp[:] = 0
+    stamp[last] += 1
+    mark = stamp[last]
+    flat = np.empty(n, dtype=np.int64)
+    k = 0
+    for e in range(n):
+        f = cells[e, 0] * nj + cells[e, 1]
+        if stamp[f] != mark:
+            stamp[f] = mark
+            flat[k] = f
+            k += 1
+    return flat[:k]
+
+
+@_kernel
 def scan_into_map(evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarray,
                   c0: np.ndarray, c1: np.ndarray, c2: np.ndarray, bands: int,
-                  d0: np.ndarray, d1: np.ndarray, d2: np.ndarray, origin_x: float,
+                  d0: np.ndarray, d1: np.ndarray, d2: np.ndarray, stamp: np.ndarray,
+                  origin_x: float,
                   origin_y: float, resolution: float, room: int, x: float, y: float,
                   carved: np.ndarray, short: float, hits: np.ndarray, labels: np.ndarray,
                   guess: bool, widest: float, hit: int, passed: int, most: int,
@@ -1240,8 +1264,10 @@ def scan_into_map(evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarra
     ``carve(position, carved, short)``, ``mark(hits)`` and, with ``guess``, ``mark_segments``
     between neighbouring hits of one label apart by more than a cell and at most ``widest``
     [m], in that order, with the same cells and the same evidence, surface points and counts.
-    ``bands`` is 1 or 3 (``c1, c2, d1, d2`` unused with 1); ``room`` the margin in cells the grid
-    keeps at its edge; ``hit, passed, most, least`` the evidence constants.
+    ``bands`` is 1 or 3 (``c1, c2, d1, d2`` unused with 1); ``stamp`` the grid's scratch for
+    :func:`_distinct` (cells taken in order of first sight, where NumPy sorts them: the same
+    evidence and counts); ``room`` the margin in cells the grid keeps at its edge; ``hit,
+    passed, most, least`` the evidence constants.
 
     Returns:
         How many times the map changed (the grid's ``version`` goes up by that), or -1, having
@@ -1318,7 +1344,7 @@ def scan_into_map(evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarra
     changes = 0
     # carve: the cells passed lose `passed`, unless a ray ended there.
     if n_carve:
-        flat = np.unique(carve_cells[:n_carve, 0] * nj + carve_cells[:n_carve, 1])
+        flat = _distinct(carve_cells, n_carve, nj, stamp)
         for f in flat:
             i, j = f // nj, f % nj
             value = int(evidence[i, j])
@@ -1330,7 +1356,7 @@ def scan_into_map(evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarra
         for e in range(n_mark):
             i, j = mark_cells[e, 0], mark_cells[e, 1]
             surface[i, j, 0], surface[i, j, 1] = mark_points[e, 0], mark_points[e, 1]
-        flat = np.unique(mark_cells[:n_mark, 0] * nj + mark_cells[:n_mark, 1])
+        flat = _distinct(mark_cells, n_mark, nj, stamp)
         for f in flat:
             i, j = f // nj, f % nj
             evidence[i, j] = min(max(int(evidence[i, j]), 0) + hit, most)
@@ -1347,7 +1373,7 @@ def scan_into_map(evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarra
                 surface[i, j, 0], surface[i, j, 1] = guess_points[e, 0], guess_points[e, 1]
         chosen = guess_cells[:n_guess][unknown]
         if len(chosen):
-            flat = np.unique(chosen[:, 0] * nj + chosen[:, 1])
+            flat = _distinct(chosen, len(chosen), nj, stamp)
             for f in flat:
                 evidence[f // nj, f % nj] = 1
             changes += _settle(evidence, occupied, c0, c1, c2, bands, d0, d1, d2, flat)
@@ -1743,3 +1769,73 @@ def escape_steer(s: np.ndarray, occupied: np.ndarray, surface: np.ndarray,
     v, omega, out = steer_update(s, force, position, yaw, goal, grown, known, slack, previous,
                                  dt, samples)
     return ax, ay, v, omega, out, grown
+
+
+TICK_MAPPED, TICK_DONE, TICK_GROW = 1, 0, -1
+""":func:`escape_tick`'s answers: the scan is in the map and the rest is Python's (a plan is
+due, or the plan shows no way); the whole update is done; nothing is done (the grid must grow
+for the scan first)."""
+
+
+@_kernel
+def escape_tick(evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarray,
+                c0: np.ndarray, c1: np.ndarray, c2: np.ndarray, bands: int, d0: np.ndarray,
+                d1: np.ndarray, d2: np.ndarray, stamp: np.ndarray, origin_x: float,
+                origin_y: float,
+                resolution: float, room: int, hits: np.ndarray, labels: np.ndarray,
+                guess: bool, carve_from: int, carve_every: int, widest: float, hit: int,
+                passed: int, most: int, least: int, values: np.ndarray, inner: np.ndarray,
+                unplanned: int, since: float, replan_period: float, min_replan: float,
+                check_ahead: float, lookahead: float, s: np.ndarray, position: np.ndarray,
+                yaw: np.ndarray, goal: np.ndarray, radius: float, sectors: int,
+                map_reach: float, map_slack: float, previous: np.ndarray, dt: float,
+                samples: int, grow_floor: float
+                ) -> tuple[int, int, float, float, float, float, np.ndarray, np.ndarray,
+                           np.ndarray, np.ndarray]:
+    """An escape's whole update while it follows its plan, in one call.
+
+    What ``EscapeController`` does one call at a time, in the same order on the same values:
+    the scan into the map (:func:`scan_into_map`, the layout arguments as there; the carved
+    rays are ``hits[carve_from::carve_every]``, none where ``carve_every`` is 0, and the rays
+    stop ``2 * resolution`` short); whether a plan is due (the map changed, ``unplanned`` the
+    grid's version less the plan's before this scan, and ``replan_period`` [s] has passed
+    ``since`` the plan, or ``min_replan`` [s] has and :func:`way_blocked` within
+    ``check_ahead`` [m]); the carrot (:func:`carrot`, ``inner`` the inner comfort band's
+    counts, ``c0`` the inflation's, ``radius`` [m] the robot's); and :func:`escape_steer`
+    toward it, the walls within ``radius + 1`` m. ``position`` and ``goal`` are (1, 2),
+    ``yaw`` (1,), ``previous`` (1, 2); ``s`` the settings of :func:`pack_field_settings`.
+
+    Returns:
+        The answer (:data:`TICK_DONE`, :data:`TICK_MAPPED` or :data:`TICK_GROW`), the map's
+        changes, the carrot [m] and the pull (x, y), the twist ``v``, ``omega`` (1,) each, the
+        wheel speeds (1, 2) [rad/s] and the grown walls (M, 2) [m]; past the changes,
+        meaningful only with :data:`TICK_DONE`.
+    """
+    none = np.zeros(1)
+    x, y = position[0, 0], position[0, 1]
+    carved = hits[carve_from::carve_every] if carve_every > 0 else hits[:0]
+    changes = scan_into_map(evidence, occupied, surface, c0, c1, c2, bands, d0, d1, d2, stamp,
+                            origin_x, origin_y, resolution, room, x, y, carved,
+                            2.0 * resolution, hits, labels, guess, widest, hit, passed, most,
+                            least)
+    if changes < 0:
+        return TICK_GROW, 0, math.nan, math.nan, math.nan, math.nan, none, none, \
+            np.zeros((1, 2)), np.zeros((0, 2))
+    changed = unplanned + changes != 0
+    i, j = _cell_of(x, y, origin_x, origin_y, resolution)
+    if changed and (since >= replan_period or (
+            since >= min_replan and way_blocked(values, c0, i, j, resolution, check_ahead))):
+        return TICK_MAPPED, changes, math.nan, math.nan, math.nan, math.nan, none, none, \
+            np.zeros((1, 2)), np.zeros((0, 2))
+    found, cx, cy, _ = carrot(values, occupied, inner, c0, x, y, goal[0, 0], goal[0, 1],
+                              origin_x, origin_y, resolution, lookahead, radius)
+    if not found:
+        return TICK_MAPPED, changes, math.nan, math.nan, math.nan, math.nan, none, none, \
+            np.zeros((1, 2)), np.zeros((0, 2))
+    target = np.empty(2)
+    target[0], target[1] = cx, cy
+    ax, ay, v, omega, wheels, walls = escape_steer(
+        s, occupied, surface, position, yaw, target, goal, hits, radius + 1.0, sectors,
+        map_reach, map_slack, origin_x, origin_y, resolution, previous, dt, samples,
+        grow_floor)
+    return TICK_DONE, changes, cx, cy, ax, ay, v, omega, wheels, walls

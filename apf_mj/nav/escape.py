@@ -41,7 +41,7 @@ from apf_mj.nav import compiled
 from apf_mj.nav.controller import Command, Controller, FieldFunction
 from apf_mj.nav.drive import Twist, WheelSpeeds, limit_wheels
 from apf_mj.nav.fields import Field, modified_field
-from apf_mj.nav.mapping import OccupancyGrid
+from apf_mj.nav.mapping import HIT, LEAST, MOST, NO_LABELS, PASS, OccupancyGrid
 from apf_mj.nav.marching import Marcher
 from apf_mj.nav.params import check_numbers
 from apf_mj.nav.perception import GROW_FLOOR, Percept, grow
@@ -353,9 +353,14 @@ class EscapeController(Controller):
         needed) when the robot follows the field; else the point [m] the escape pulls toward.
         """
         self._time += dt
-        esc = self.escape
         self._ensure_grid(position, goal)
         self._map(percept, position)
+        return self._choose_mapped(position, goal, grown)
+
+    def _choose_mapped(self, position: np.ndarray, goal: np.ndarray,
+                       grown: Callable[[], np.ndarray]) -> Field | np.ndarray:
+        """:meth:`_choose` once the update's time is counted and its scan is in the map."""
+        esc = self.escape
         gx, gy = float(goal[0]) - float(position[0]), float(goal[1]) - float(position[1])
         distance = math.sqrt(gx * gx + gy * gy)  # np.linalg.norm's value, without its cost
         if self.mode in ("field", "recover") and not esc.field_first:
@@ -392,14 +397,20 @@ class EscapeController(Controller):
 
     def _fused_update(self, position: np.ndarray, yaw: float, goal: np.ndarray,
                       percept: Percept, dt: float) -> Command:
-        """:meth:`Controller.update`, its escape's tail in one compiled call.
+        """:meth:`Controller.update` in as few compiled calls as the update allows.
 
-        The mode and the plan as :meth:`_forces` chooses them; then, following the plan,
+        Following a plan, in one (:meth:`_tick_update`) unless a plan is due. Else the mode
+        and the plan as :meth:`_forces` chooses them; then, following the plan,
         :func:`~apf_mj.nav.compiled.escape_steer` does what :meth:`_toward`,
         :meth:`_near_walls`, :meth:`_known` and the steering do one by one.
         """
         outline = self.outline
         assert outline is not None  # Controller.__post_init__ sets it
+        mapped = False
+        if self._on_the_way():
+            command, mapped = self._tick_update(position, yaw, goal, percept, dt)
+            if command is not None:
+                return command
         grown: list[np.ndarray] = []
 
         def grown_now() -> np.ndarray:
@@ -407,7 +418,8 @@ class EscapeController(Controller):
                 grown.append(grow(percept.points, position, yaw, outline))
             return grown[0]
 
-        chosen = self._choose(position, goal, grown_now, percept, dt)
+        chosen = self._choose_mapped(position, goal, grown_now) if mapped else \
+            self._choose(position, goal, grown_now, percept, dt)
         if isinstance(chosen, Field):
             return self._steer(chosen, "field", grown_now(), position, yaw, goal, percept, dt)
         grid = self.grid
@@ -424,6 +436,58 @@ class EscapeController(Controller):
         self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
         return Command(Field(np.array([ax, ay]), np.zeros(2)),
                        Twist(float(v[0]), float(omega[0])), self._wheels, walls, "escape")
+
+    def _on_the_way(self) -> bool:
+        """Whether this update may run in one :func:`~apf_mj.nav.compiled.escape_tick` call.
+
+        While following a plan made for the grid as it is, with nothing to decide but whether
+        to plan again (not ``field_first``, which may leave the plan for the field).
+        """
+        navigation, grid = self._navigation, self.grid
+        return (self.mode == "escape" and not self.escape.field_first and grid is not None
+                and navigation is not None and navigation.shape == grid.shape)
+
+    def _tick_update(self, position: np.ndarray, yaw: float, goal: np.ndarray,
+                     percept: Percept, dt: float) -> tuple[Command | None, bool]:
+        """The update following the plan in one call; what is left of it to Python.
+
+        The command when the call did it all; else None, and whether the scan is in the map
+        (the update's time counted): a plan is due or the plan shows no way, and
+        :meth:`_choose_mapped` goes on from there. Nothing is done when the grid must grow
+        for the scan first.
+        """
+        grid, esc = self.grid, self.escape
+        assert grid is not None and self._navigation is not None  # as _on_the_way asks
+        hits = percept.hits
+        tick, every = self._tick, 0
+        if esc.carve and len(percept.ranges) == len(hits) and len(hits):
+            tick, every = tick + 1, esc.carve
+        labels = percept.labels
+        guess = bool(esc.guess_walls) and len(labels) == len(hits) and len(hits) > 1
+        now = self._time + dt
+        answer, changes, cx, cy, ax, ay, v, omega, wheels, walls = compiled.escape_tick(
+            *grid.scan_layout(), np.ascontiguousarray(hits, dtype=float).reshape(-1, 2),
+            np.ascontiguousarray(labels, dtype=np.int64) if guess else NO_LABELS, guess,
+            tick % every if every else 0, every, 2.0 * self.radius, HIT, PASS, MOST, LEAST,
+            self._navigation, grid.band_counts(1), grid.version - self._planned_version,
+            now - self._planned_at, float(esc.replan_period), float(esc.min_replan),
+            float(esc.check_ahead), float(esc.lookahead), self._packed,
+            np.ascontiguousarray(position, dtype=float).reshape(1, 2), np.array([yaw]),
+            np.ascontiguousarray(goal, dtype=float).reshape(1, 2), float(self.radius), 32,
+            float(esc.map_reach), float(esc.map_slack), np.array([self._wheels], dtype=float),
+            float(dt), SAMPLES, GROW_FLOOR)
+        if answer == compiled.TICK_GROW:
+            return None, False
+        self._tick, self._time = tick, now
+        grid.version += changes
+        if answer == compiled.TICK_MAPPED:
+            return None, True
+        self._carrot_at = np.array([cx, cy])
+        if self._motion.update(now, float(position[0]), float(position[1])):
+            self._start_recovery(position)
+        self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
+        return Command(Field(np.array([ax, ay]), np.zeros(2)),
+                       Twist(float(v[0]), float(omega[0])), self._wheels, walls, "escape"), False
 
     def _start_escape(self, reason: str, distance: float, position: np.ndarray) -> None:
         self.mode, self.reason = "escape", reason

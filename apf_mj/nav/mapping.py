@@ -47,14 +47,15 @@ MOST, LEAST = 9, -3
 _NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)])
 
 
-_NO_LABELS = np.zeros(0, dtype=np.int64)
+NO_LABELS = np.zeros(0, dtype=np.int64)
 """The labels :func:`~apf_mj.nav.compiled.scan_into_map` is given when no wall is guessed."""
 
 
-_ScanLayout = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int,
-                    np.ndarray, np.ndarray, np.ndarray, float, float, float, int]
+ScanLayout = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int,
+                    np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float, float, int]
 """What :func:`~apf_mj.nav.compiled.scan_into_map` takes of a grid's layout: its arrays, band
-count, discs, origin, resolution and edge room."""
+count, discs, scratch of cells seen, origin, resolution and edge room."""
+
 
 class OccupancyGrid:
     """A square-cell grid over the plane that grows to fit what it is given.
@@ -96,7 +97,7 @@ class OccupancyGrid:
         self._counts = [np.zeros(shape, dtype=np.int16) for _ in self._discs]
         self.version = 0
         # scan_into_map's arguments that only a grid that grows changes, and what of.
-        self._scan_layout: _ScanLayout | None = None
+        self._scan_layout: ScanLayout | None = None
         self._scan_made_of: tuple[object, ...] = (None,) * 5
 
     @property
@@ -372,10 +373,12 @@ class OccupancyGrid:
             near = (length2 > self.resolution ** 2) & (length2 <= widest ** 2)
             self.mark_segments(starts[near], ends[near])
 
-    def _take_scan_compiled(self, origin: np.ndarray, carved: np.ndarray, short: float,
-                            hits: np.ndarray, labels: np.ndarray | None, guess: bool,
-                            widest: float) -> bool:
-        """:meth:`take_scan` in one kernel call; False (nothing done) where the grid must grow."""
+    def scan_layout(self) -> ScanLayout:
+        """What :func:`~apf_mj.nav.compiled.scan_into_map` takes of the grid's layout.
+
+        Its arrays, band count, discs, scratch of cells seen, origin, resolution and edge room,
+        in that order; made again only when the grid has grown (new arrays, a new origin).
+        """
         layout, made_of = self._scan_layout, self._scan_made_of
         if layout is None or not (made_of[0] is self.evidence and made_of[1] is self.occupied
                 and made_of[2] is self.surface and made_of[3] is self._counts
@@ -385,15 +388,24 @@ class OccupancyGrid:
             c1, c2 = (counts[1], counts[2]) if bands == 3 else (counts[0], counts[0])
             d1, d2 = (discs[1], discs[2]) if bands == 3 else (discs[0], discs[0])
             room = int(math.ceil((self.inflation + self.comfort) / self.resolution)) + 1
+            stamp = np.zeros(self.evidence.size + 1, dtype=np.int32)
             layout = self._scan_layout = (
                 self.evidence, self.occupied, self.surface, counts[0], c1, c2, bands, discs[0],
-                d1, d2, float(self.origin[0]), float(self.origin[1]), self.resolution, room)
+                d1, d2, stamp, float(self.origin[0]), float(self.origin[1]), self.resolution,
+                room)
             self._scan_made_of = (self.evidence, self.occupied, self.surface, self._counts,
                                   self.origin)
+        return layout
+
+    def _take_scan_compiled(self, origin: np.ndarray, carved: np.ndarray, short: float,
+                            hits: np.ndarray, labels: np.ndarray | None, guess: bool,
+                            widest: float) -> bool:
+        """:meth:`take_scan` in one kernel call; False (nothing done) where the grid must grow."""
+        layout = self.scan_layout()
         changes = compiled.scan_into_map(
             *layout, float(origin[0]), float(origin[1]), np.ascontiguousarray(carved),
             float(short), np.ascontiguousarray(hits),
-            np.ascontiguousarray(labels, dtype=np.int64) if guess else _NO_LABELS, guess,
+            np.ascontiguousarray(labels, dtype=np.int64) if guess else NO_LABELS, guess,
             float(widest), HIT, PASS, MOST, LEAST)
         if changes < 0:
             return False
