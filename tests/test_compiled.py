@@ -587,6 +587,7 @@ def test_an_escape_run_is_the_same_with_its_update_fused(world, robot, values, s
             self.outcome = outcome
 
     answers: list[int] = []
+    compiled._jit_all()  # the kernel itself, not its stand-in that compiles them
     tick = compiled.escape_tick
 
     def counted(*args):

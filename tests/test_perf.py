@@ -121,3 +121,11 @@ def test_perf_takes_a_barn_world_and_refuses_other_sdf(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith(f"apf-mj: error: world file {other}: an SDF world other than BARN's")
     assert "Traceback" not in err
+
+
+def test_the_breakdown_of_repeats_is_each_parts_median():
+    from apf_mj.bench.perf import _median_of
+
+    runs = [{"fused": False, "a_us": a, "parts": {"x": x, "y": 1.0}}
+            for a, x in ((3.0, 10.0), (1.0, 30.0), (2.0, 20.0))]
+    assert _median_of(runs) == {"fused": False, "a_us": 2.0, "parts": {"x": 20.0, "y": 1.0}}

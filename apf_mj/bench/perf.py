@@ -341,7 +341,8 @@ def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
     Args:
         scenario: World and robot.
         duration: Simulated time per repeat [s]; a run that ends sooner counts what it ran.
-        repeats: Repeats per case; the median is kept.
+        repeats: Repeats per case; the median is kept. The update's breakdown, too, is
+            timed ``repeats`` times, each of its parts the median of them.
         method: Controller method of the full loop.
         settings: Controller settings.
         config: Control period and perception of the full loop.
@@ -386,7 +387,8 @@ def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
         "ratio_full_recording_inline_vs_floor": _ratio(cases, "full_recording_inline", "floor"),
         "ratio_full_vs_naive": _ratio(cases, "full", "naive"),
     }
-    parts = _breakdown(scenario, duration, config, method, settings)
+    parts = _median_of([_breakdown(scenario, duration, config, method, settings)
+                        for _ in range(repeats)])
     with tempfile.TemporaryDirectory() as folder:
         topics = _recording_breakdown(scenario, duration, config, method, settings,
                                       Path(folder) / "topics.mcap")
@@ -409,6 +411,20 @@ def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
         "recording_inline_us_per_update": extra("full_recording_inline", "full"),
         "recording_us_per_topic": topics,
     }
+
+
+def _median_of(results: list[dict[str, Any]]) -> dict[str, Any]:
+    """Each number of ``results`` (alike dicts, nested alike) as its median over them."""
+    first = results[0]
+    median: dict[str, Any] = {}
+    for key, value in first.items():
+        if isinstance(value, dict):
+            median[key] = _median_of([result[key] for result in results])
+        elif isinstance(value, float):
+            median[key] = float(np.median([result[key] for result in results]))
+        else:
+            median[key] = value
+    return median
 
 
 def _runs_identical(a: Outcome, b: Outcome) -> bool:

@@ -1786,12 +1786,12 @@ def escape_tick(evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarray,
                 guess: bool, carve_from: int, carve_every: int, widest: float, hit: int,
                 passed: int, most: int, least: int, values: np.ndarray, inner: np.ndarray,
                 unplanned: int, since: float, replan_period: float, min_replan: float,
-                check_ahead: float, lookahead: float, s: np.ndarray, position: np.ndarray,
-                yaw: np.ndarray, goal: np.ndarray, radius: float, sectors: int,
-                map_reach: float, map_slack: float, previous: np.ndarray, dt: float,
+                check_ahead: float, lookahead: float, s: np.ndarray, x: float, y: float,
+                yaw: float, gx: float, gy: float, radius: float, sectors: int,
+                map_reach: float, map_slack: float, left: float, right: float, dt: float,
                 samples: int, grow_floor: float
-                ) -> tuple[int, int, float, float, float, float, np.ndarray, np.ndarray,
-                           np.ndarray, np.ndarray]:
+                ) -> tuple[int, int, float, float, float, float, float, float, float, float,
+                           np.ndarray]:
     """An escape's whole update while it follows its plan, in one call.
 
     What ``EscapeController`` does one call at a time, in the same order on the same values:
@@ -1802,40 +1802,41 @@ def escape_tick(evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarray,
     ``since`` the plan, or ``min_replan`` [s] has and :func:`way_blocked` within
     ``check_ahead`` [m]); the carrot (:func:`carrot`, ``inner`` the inner comfort band's
     counts, ``c0`` the inflation's, ``radius`` [m] the robot's); and :func:`escape_steer`
-    toward it, the walls within ``radius + 1`` m. ``position`` and ``goal`` are (1, 2),
-    ``yaw`` (1,), ``previous`` (1, 2); ``s`` the settings of :func:`pack_field_settings`.
+    toward it, the walls within ``radius + 1`` m; the robot at ``(x, y)`` [m] heading ``yaw``
+    [rad], the goal at ``(gx, gy)`` [m], the last wheel speeds ``left``, ``right`` [rad/s];
+    ``s`` the settings of :func:`pack_field_settings`.
 
     Returns:
         The answer (:data:`TICK_DONE`, :data:`TICK_MAPPED` or :data:`TICK_GROW`), the map's
-        changes, the carrot [m] and the pull (x, y), the twist ``v``, ``omega`` (1,) each, the
-        wheel speeds (1, 2) [rad/s] and the grown walls (M, 2) [m]; past the changes,
+        changes, the carrot [m] and the pull (x, y), the twist ``v`` [m/s], ``omega``
+        [rad/s], the wheel speeds [rad/s] and the grown walls (M, 2) [m]; past the changes,
         meaningful only with :data:`TICK_DONE`.
     """
-    none = np.zeros(1)
-    x, y = position[0, 0], position[0, 1]
+    nan = math.nan
     carved = hits[carve_from::carve_every] if carve_every > 0 else hits[:0]
     changes = scan_into_map(evidence, occupied, surface, c0, c1, c2, bands, d0, d1, d2, stamp,
                             origin_x, origin_y, resolution, room, x, y, carved,
                             2.0 * resolution, hits, labels, guess, widest, hit, passed, most,
                             least)
     if changes < 0:
-        return TICK_GROW, 0, math.nan, math.nan, math.nan, math.nan, none, none, \
-            np.zeros((1, 2)), np.zeros((0, 2))
+        return TICK_GROW, 0, nan, nan, nan, nan, nan, nan, nan, nan, np.zeros((0, 2))
     changed = unplanned + changes != 0
     i, j = _cell_of(x, y, origin_x, origin_y, resolution)
     if changed and (since >= replan_period or (
             since >= min_replan and way_blocked(values, c0, i, j, resolution, check_ahead))):
-        return TICK_MAPPED, changes, math.nan, math.nan, math.nan, math.nan, none, none, \
-            np.zeros((1, 2)), np.zeros((0, 2))
-    found, cx, cy, _ = carrot(values, occupied, inner, c0, x, y, goal[0, 0], goal[0, 1],
-                              origin_x, origin_y, resolution, lookahead, radius)
+        return TICK_MAPPED, changes, nan, nan, nan, nan, nan, nan, nan, nan, np.zeros((0, 2))
+    found, cx, cy, _ = carrot(values, occupied, inner, c0, x, y, gx, gy, origin_x, origin_y,
+                              resolution, lookahead, radius)
     if not found:
-        return TICK_MAPPED, changes, math.nan, math.nan, math.nan, math.nan, none, none, \
-            np.zeros((1, 2)), np.zeros((0, 2))
-    target = np.empty(2)
+        return TICK_MAPPED, changes, nan, nan, nan, nan, nan, nan, nan, nan, np.zeros((0, 2))
+    target, position, goal = np.empty(2), np.empty((1, 2)), np.empty((1, 2))
     target[0], target[1] = cx, cy
+    position[0, 0], position[0, 1] = x, y
+    goal[0, 0], goal[0, 1] = gx, gy
+    heading, previous = np.empty(1), np.empty((1, 2))
+    heading[0], previous[0, 0], previous[0, 1] = yaw, left, right
     ax, ay, v, omega, wheels, walls = escape_steer(
-        s, occupied, surface, position, yaw, target, goal, hits, radius + 1.0, sectors,
+        s, occupied, surface, position, heading, target, goal, hits, radius + 1.0, sectors,
         map_reach, map_slack, origin_x, origin_y, resolution, previous, dt, samples,
         grow_floor)
-    return TICK_DONE, changes, cx, cy, ax, ay, v, omega, wheels, walls
+    return TICK_DONE, changes, cx, cy, ax, ay, v[0], omega[0], wheels[0, 0], wheels[0, 1], walls

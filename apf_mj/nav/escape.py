@@ -465,17 +465,17 @@ class EscapeController(Controller):
         labels = percept.labels
         guess = bool(esc.guess_walls) and len(labels) == len(hits) and len(hits) > 1
         now = self._time + dt
-        answer, changes, cx, cy, ax, ay, v, omega, wheels, walls = compiled.escape_tick(
+        x, y = float(position[0]), float(position[1])
+        left, right = self._wheels
+        answer, changes, cx, cy, ax, ay, v, omega, left, right, walls = compiled.escape_tick(
             *grid.scan_layout(), np.ascontiguousarray(hits, dtype=float).reshape(-1, 2),
             np.ascontiguousarray(labels, dtype=np.int64) if guess else NO_LABELS, guess,
             tick % every if every else 0, every, 2.0 * self.radius, HIT, PASS, MOST, LEAST,
             self._navigation, grid.band_counts(1), grid.version - self._planned_version,
             now - self._planned_at, float(esc.replan_period), float(esc.min_replan),
-            float(esc.check_ahead), float(esc.lookahead), self._packed,
-            np.ascontiguousarray(position, dtype=float).reshape(1, 2), np.array([yaw]),
-            np.ascontiguousarray(goal, dtype=float).reshape(1, 2), float(self.radius), 32,
-            float(esc.map_reach), float(esc.map_slack), np.array([self._wheels], dtype=float),
-            float(dt), SAMPLES, GROW_FLOOR)
+            float(esc.check_ahead), float(esc.lookahead), self._packed, x, y, float(yaw),
+            float(goal[0]), float(goal[1]), float(self.radius), 32, float(esc.map_reach),
+            float(esc.map_slack), float(left), float(right), float(dt), SAMPLES, GROW_FLOOR)
         if answer == compiled.TICK_GROW:
             return None, False
         self._tick, self._time = tick, now
@@ -483,11 +483,11 @@ class EscapeController(Controller):
         if answer == compiled.TICK_MAPPED:
             return None, True
         self._carrot_at = np.array([cx, cy])
-        if self._motion.update(now, float(position[0]), float(position[1])):
+        if self._motion.update(now, x, y):
             self._start_recovery(position)
-        self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
-        return Command(Field(np.array([ax, ay]), np.zeros(2)),
-                       Twist(float(v[0]), float(omega[0])), self._wheels, walls, "escape"), False
+        self._wheels = WheelSpeeds(left, right)
+        return Command(Field(np.array([ax, ay]), np.zeros(2)), Twist(v, omega), self._wheels,
+                       walls, "escape"), False
 
     def _start_escape(self, reason: str, distance: float, position: np.ndarray) -> None:
         self.mode, self.reason = "escape", reason
