@@ -229,3 +229,15 @@ def test_a_march_stopped_short_of_the_goals_neighbours_is_not_a_walled_in_goal()
         g.travel_costs(goal, near=(goal, np.nan))
     with pytest.raises(ParameterError, match="the point must be"):
         g.travel_costs(goal, near=(np.zeros(3), 0.5))
+
+
+def test_a_grid_grows_as_np_pad_would_pad_it():
+    from apf_mj.nav.mapping import _grown
+
+    rng = np.random.default_rng(5)
+    for cells in (rng.integers(-3, 9, (4, 6)).astype(np.int8), rng.random((4, 6, 2)),
+                  rng.random((4, 6)) > 0.5):
+        grown = _grown(cells, (9, 8), (3, 1))
+        pad = ((3, 2), (1, 1)) + ((0, 0),) * (cells.ndim - 2)
+        np.testing.assert_array_equal(grown, np.pad(cells, pad))
+        assert grown.dtype == cells.dtype

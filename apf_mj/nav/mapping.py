@@ -37,6 +37,16 @@ def _disc(radius_cells: float) -> np.ndarray:
     return np.stack([dx[keep], dy[keep]], axis=1)
 
 
+def _grown(cells: np.ndarray, shape: tuple[int, int], at: tuple[int, int]) -> np.ndarray:
+    """``cells`` within zeros of ``shape`` along the first two axes, its first cell at ``at``.
+
+    What ``np.pad`` with zeros makes, without its cost per call (a grid grows often).
+    """
+    grown = np.zeros((*shape, *cells.shape[2:]), dtype=cells.dtype)
+    grown[at[0]:at[0] + cells.shape[0], at[1]:at[1] + cells.shape[1]] = cells
+    return grown
+
+
 HIT = 3
 """Evidence a ray's end adds to its cell."""
 PASS = 1
@@ -160,11 +170,13 @@ class OccupancyGrid:
         shape = np.ceil((upper - lower) / res - 1e-9).astype(int)
         after = shape - before - np.array(self.shape)
         if np.any(before > 0) or np.any(after > 0):
-            pad = ((before[0], max(after[0], 0)), (before[1], max(after[1], 0)))
-            self.occupied = np.pad(self.occupied, pad)
-            self.evidence = np.pad(self.evidence, pad)
-            self.surface = np.pad(self.surface, (*pad, (0, 0)))
-            self._counts = [np.pad(count, pad) for count in self._counts]
+            at = (int(before[0]), int(before[1]))
+            grown = (at[0] + self.shape[0] + max(int(after[0]), 0),
+                     at[1] + self.shape[1] + max(int(after[1]), 0))
+            self.occupied = _grown(self.occupied, grown, at)
+            self.evidence = _grown(self.evidence, grown, at)
+            self.surface = _grown(self.surface, grown, at)
+            self._counts = [_grown(count, grown, at) for count in self._counts]
             self.origin = lower
             self.origin.flags.writeable = False
             self.version += 1
