@@ -565,6 +565,8 @@ def test_escape_s_carrot_in_one_call_is_the_walk_and_lines_one_by_one(seed, monk
     ("indoor_apartment", "diffbot", {}, {compiled.TICK_GROW}),
     # Impatient recoveries: the robot backs out, turns, and follows its plan again.
     ("narrow_gap", "jackal", {"recover_window": 1.0, "recover_motion": 0.4}, {"recover"}),
+    # Plans that show no way: the call finds no carrot, and Python plans again or forgets.
+    ("u_trap", "jackal", {}, {"no way"}),
 ])
 def test_an_escape_run_is_the_same_with_its_update_fused(world, robot, values, seen,
                                                          monkeypatch):
@@ -572,8 +574,9 @@ def test_an_escape_run_is_the_same_with_its_update_fused(world, robot, values, s
     # follows its plan, else the fused carrot and steering, against the kernels called one by
     # one.
     class Commands:
-        def __init__(self) -> None:
+        def __init__(self, controller: EscapeController) -> None:
             self.seen: list[tuple] = []
+            self.controller = controller
 
         def on_start(self, *args) -> None:
             pass
@@ -582,17 +585,30 @@ def test_an_escape_run_is_the_same_with_its_update_fused(world, robot, values, s
             command = info.command
             self.seen.append((command.mode, tuple(command.wheels), tuple(command.twist),
                               command.field.attractive.tolist(), command.obstacles.tolist()))
+            if "no way" not in seen:
+                return
+            controller, k = self.controller, len(self.seen)
+            if k in (300, 600) and controller._navigation is not None:  # the plan goes blind
+                blind = np.full(controller._navigation.shape, np.inf)
+                blind.flags.writeable = False
+                controller._navigation = blind
+            if k == 450:  # and for a while every plan finds no way
+                controller._march = lambda grid, *_: np.full(grid.shape, np.inf)
+            if k == 500:
+                del controller._march
 
         def on_end(self, outcome) -> None:
             self.outcome = outcome
 
-    answers: list[int] = []
+    answers: list[int | str] = []
     compiled._jit_all()  # the kernel itself, not its stand-in that compiles them
     tick = compiled.escape_tick
 
     def counted(*args):
         answer = tick(*args)
         answers.append(int(answer[0]))
+        if np.isinf(args[25]).all() and answer[0] == compiled.TICK_MAPPED:
+            answers.append("no way")  # the plan it was given showed none
         return answer
 
     runs = []
@@ -601,12 +617,12 @@ def test_an_escape_run_is_the_same_with_its_update_fused(world, robot, values, s
         monkeypatch.setattr(compiled, "escape_tick", counted)
         scenario = load_scenario(builtin_worlds()[world], robot_path(robot))
         controller = controller_for(scenario.robot, "escape", Settings().with_values(values))
-        probe = Commands()
+        probe = Commands(controller)
         outcome = run(scenario, controller, RunConfig(time_limit=25), [probe])
         runs.append((outcome.status, outcome.iterations, outcome.path_length, probe.seen,
                      controller.plans))
         if fuse:  # most updates in one call; none of them without fusing
-            assert answers.count(compiled.TICK_DONE) > 0.8 * outcome.iterations
+            assert answers.count(compiled.TICK_DONE) > 0.75 * outcome.iterations
             fused_answers = len(answers)
     assert len(answers) == fused_answers
     assert runs[0] == runs[1]

@@ -127,5 +127,6 @@ def test_the_breakdown_of_repeats_is_each_parts_median():
     from apf_mj.bench.perf import _median_of
 
     runs = [{"fused": False, "a_us": a, "parts": {"x": x, "y": 1.0}}
-            for a, x in ((3.0, 10.0), (1.0, 30.0), (2.0, 20.0))]
-    assert _median_of(runs) == {"fused": False, "a_us": 2.0, "parts": {"x": 20.0, "y": 1.0}}
+            for a, x in ((30.0, 1.0), (1.0, 90.0), (2.0, 4.0))]
+    # Not the means (11 and 31.67), nor the first run's.
+    assert _median_of(runs) == {"fused": False, "a_us": 2.0, "parts": {"x": 4.0, "y": 1.0}}

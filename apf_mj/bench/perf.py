@@ -186,7 +186,8 @@ _UPDATE_PARTS = ("grow", "twists", "safe_twists")
 the growing of the obstacle points, the twist and the safety layer. The method's forces are
 timed too (``_forces``; for ``escape`` its mode, carrot and plans where they run in Python,
 ``_choose_mapped``, with the plans alone in ``update_plans_us``); what is left of an update
-(``update_rest_us``) is the wheel limits, the known points and the calls between the parts.
+(``update_rest_us``) is the wheel limits, the known points and the calls between the parts,
+and for ``escape`` the scans into its map where Python takes them.
 With the compiled kernels (the default) the twist and the safety layer run inside one call
 (``steer_update``, or for an escape following its plan ``escape_steer``), and an escape
 following its plan makes its whole update in one call (``escape_tick``, timed as
@@ -219,6 +220,7 @@ def _breakdown(scenario: Scenario, duration: float, config: RunConfig, method: s
     and ``update_rest_us`` (see :data:`_UPDATE_PARTS` for what the compiled calls put where).
     """
     robot = scenario.robot
+    compiled.load()  # the timers below stand in for kernels: they must not be replaced
     controller = controller_for(robot, method, settings)
     perception = make_perception(scenario, config, Clearance(scenario), controller.reach)
     if fusable(controller, perception, robot):
@@ -342,7 +344,8 @@ def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
         scenario: World and robot.
         duration: Simulated time per repeat [s]; a run that ends sooner counts what it ran.
         repeats: Repeats per case; the median is kept. The update's breakdown, too, is
-            timed ``repeats`` times, each of its parts the median of them.
+            timed ``repeats`` times, each of its parts the median of them (so the parts, the
+            rest of the update among them, need not add up to the median whole).
         method: Controller method of the full loop.
         settings: Controller settings.
         config: Control period and perception of the full loop.

@@ -62,6 +62,16 @@ COMPILE_NOTICE = ("apf-mj: compiling the controller's kernels for this installat
 """Said on stderr when a process finds none of the kernels in numba's cache."""
 
 
+def load() -> None:
+    """Compile, or load from numba's cache, every kernel now, not at the first call of one.
+
+    For code that stands in for a kernel (a timer, a spy): made before, the stand-in would be
+    replaced by the kernel at its first call. Nothing is done with the kernels off.
+    """
+    if _enabled:
+        _jit_all()
+
+
 def _jit_all() -> None:
     """Replace every kernel of this module by its numba dispatcher."""
     with _making:
@@ -1773,8 +1783,9 @@ def escape_steer(s: np.ndarray, occupied: np.ndarray, surface: np.ndarray,
 
 TICK_MAPPED, TICK_DONE, TICK_GROW = 1, 0, -1
 """:func:`escape_tick`'s answers: the scan is in the map and the rest is Python's (a plan is
-due, or the plan shows no way); the whole update is done; nothing is done (the grid must grow
-for the scan first)."""
+due, or the plan shows no way); the whole update is done; nothing is done (the scan is the
+NumPy form's to take, as :func:`scan_into_map` answers -1: the grid must grow for it first, or
+a ray with a label hit nothing)."""
 
 
 @_kernel
@@ -1802,7 +1813,8 @@ def escape_tick(evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarray,
     ``since`` the plan, or ``min_replan`` [s] has and :func:`way_blocked` within
     ``check_ahead`` [m]); the carrot (:func:`carrot`, ``inner`` the inner comfort band's
     counts, ``c0`` the inflation's, ``radius`` [m] the robot's); and :func:`escape_steer`
-    toward it, the walls within ``radius + 1`` m; the robot at ``(x, y)`` [m] heading ``yaw``
+    toward it, the walls within ``radius + 1`` m in ``sectors`` directions; the robot at
+    ``(x, y)`` [m] heading ``yaw``
     [rad], the goal at ``(gx, gy)`` [m], the last wheel speeds ``left``, ``right`` [rad/s];
     ``s`` the settings of :func:`pack_field_settings`.
 

@@ -152,9 +152,10 @@ class EscapeController(Controller):
     escape: EscapeParams = field(default_factory=EscapeParams)
 
     fuse: ClassVar[bool] = True
-    """With the kernels on, whether the carrot and the steering toward it run in one compiled
-    call each (:meth:`_fused_update`); off, the same kernels are called one by one through
-    :meth:`Controller.update`: the reference the fused path is tested against."""
+    """With the kernels on, whether an update that follows the plan runs in one compiled call,
+    and otherwise the carrot and the steering toward it in one each (:meth:`_fused_update`);
+    off, the same kernels are called one by one through :meth:`Controller.update`: the
+    reference the fused path is tested against."""
 
     def __post_init__(self) -> None:
         """Start in ``field`` mode with an empty map."""
@@ -453,8 +454,8 @@ class EscapeController(Controller):
 
         The command when the call did it all; else None, and whether the scan is in the map
         (the update's time counted): a plan is due or the plan shows no way, and
-        :meth:`_choose_mapped` goes on from there. Nothing is done when the grid must grow
-        for the scan first.
+        :meth:`_choose_mapped` goes on from there. Nothing is done when the scan is the NumPy
+        form's to take (the grid must grow for it first, or a ray with a label hit nothing).
         """
         grid, esc = self.grid, self.escape
         assert grid is not None and self._navigation is not None  # as _on_the_way asks
@@ -573,7 +574,10 @@ class EscapeController(Controller):
             grid.evidence[c] = 1
         cells = np.array([c for c, _ in saved], dtype=int).reshape(-1, 2)
         grid._settle(cells)
-        self._navigation = self._march(grid, position, goal)
+        navigation = self._march(grid, position, goal)
+        # Read-only, as the marcher's own are: the kernels are compiled for one kind of plan.
+        navigation.flags.writeable = False
+        self._navigation = navigation
         for c, value in saved:
             grid.evidence[c] = value
         grid._settle(cells)
