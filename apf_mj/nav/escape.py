@@ -54,6 +54,9 @@ robot: the way down from the robot only visits cheaper cells, and the robot may 
 or stray, before the next plan."""
 PLAN_NEAR = 0.5
 """The robot's cost is the cheapest within this reach of it [m] (its own cell may be blocked)."""
+WALL_SECTORS = 32
+"""Following the plan, the brake sees the nearest mapped wall in each of this many directions
+within a metre of the robot's circle."""
 PLAN_KEEP = 2.0
 """Within this much of the robot [m] a plan costs every cell up to its room, on the way or off
 it: the 2 m in which the way starts from the nearest reachable cell in sight when the robot's
@@ -431,7 +434,7 @@ class EscapeController(Controller):
             np.ascontiguousarray(position, dtype=float).reshape(1, 2), np.array([yaw]),
             np.ascontiguousarray(chosen, dtype=float), np.ascontiguousarray(goal).reshape(1, 2),
             np.ascontiguousarray(percept.hits, dtype=float).reshape(-1, 2),
-            float(self.radius + 1.0), 32, float(esc.map_reach), float(esc.map_slack),
+            float(self.radius + 1.0), WALL_SECTORS, float(esc.map_reach), float(esc.map_slack),
             float(grid.origin[0]), float(grid.origin[1]), grid.resolution,
             np.array([self._wheels], dtype=float), float(dt), SAMPLES, GROW_FLOOR)
         self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
@@ -475,7 +478,7 @@ class EscapeController(Controller):
             self._navigation, grid.band_counts(1), grid.version - self._planned_version,
             now - self._planned_at, float(esc.replan_period), float(esc.min_replan),
             float(esc.check_ahead), float(esc.lookahead), self._packed, x, y, float(yaw),
-            float(goal[0]), float(goal[1]), float(self.radius), 32, float(esc.map_reach),
+            float(goal[0]), float(goal[1]), float(self.radius), WALL_SECTORS, float(esc.map_reach),
             float(esc.map_slack), float(left), float(right), float(dt), SAMPLES, GROW_FLOOR)
         if answer == compiled.TICK_GROW:
             return None, False
@@ -524,7 +527,7 @@ class EscapeController(Controller):
     def _near_walls(self, position: np.ndarray, yaw: float) -> np.ndarray:
         """The mapped obstacles around the robot, grown, for the brake in :func:`steer`."""
         assert self.grid is not None  # the map exists by now
-        remembered = self.grid.nearest_occupied(position, self.radius + 1.0, 32)
+        remembered = self.grid.nearest_occupied(position, self.radius + 1.0, WALL_SECTORS)
         assert self.outline is not None  # Controller.__post_init__ sets it
         return grow(remembered, position, yaw, self.outline)
 
