@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import mujoco
@@ -603,11 +604,12 @@ def test_an_escape_run_is_the_same_with_its_update_fused(world, robot, values, s
     answers: list[int | str] = []
     compiled._jit_all()  # the kernel itself, not its stand-in that compiles them
     tick = compiled.escape_tick
+    plan_at = list(inspect.signature(tick.py_func).parameters).index("values")
 
     def counted(*args):
         answer = tick(*args)
         answers.append(int(answer[0]))
-        if np.isinf(args[25]).all() and answer[0] == compiled.TICK_MAPPED:
+        if np.isinf(args[plan_at]).all() and answer[0] == compiled.TICK_MAPPED:
             answers.append("no way")  # the plan it was given showed none
         return answer
 
