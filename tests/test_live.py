@@ -329,10 +329,12 @@ def test_the_parameters_panel_sets_a_setting_for_the_next_update_and_refuses_bad
             waited = time.monotonic() + 10.0
             while not seen and time.monotonic() < waited:
                 time.sleep(0.01)
+            # Every update up to this one was made before the new value was sent. (Read after
+            # the reply, the last update could already be one made with the new value.)
+            asked_at = seen[-1][0]
             ws.send(json.dumps({"op": "setParameters", "id": "set",
                                 "parameters": [{"name": "eta", "value": 9.5}]}))
             replies.update(_replies(ws, {"set"}))
-            asked_at = seen[-1][0]
     finally:
         runner.join(timeout=30)
     values = {p["name"]: p["value"] for p in replies["all"]["parameters"]}
@@ -345,7 +347,8 @@ def test_the_parameters_panel_sets_a_setting_for_the_next_update_and_refuses_bad
     # A good one is in force from the next update on, and on /log with its time.
     assert {p["name"]: p["value"] for p in replies["set"]["parameters"]}["eta"] == 9.5
     assert controller.params.eta == 9.5 and outcome[0].status == "timeout"
-    assert all(e == eta for t, _, e in seen if t < asked_at)
+    assert all(e == eta for t, _, e in seen if t <= asked_at)
+    assert any(e == 9.5 for t, _, e in seen if t > asked_at)
     assert any(line.startswith("parameters: eta=9.5 set from Foxglove at t=") for line in lines)
 
 
