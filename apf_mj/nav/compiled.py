@@ -1264,11 +1264,10 @@ def _distinct(cells: np.ndarray, n: int, nj: int, stamp: np.ndarray) -> np.ndarr
 def scan_into_map(evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarray,
                   c0: np.ndarray, c1: np.ndarray, c2: np.ndarray, bands: int,
                   d0: np.ndarray, d1: np.ndarray, d2: np.ndarray, stamp: np.ndarray,
-                  origin_x: float,
-                  origin_y: float, resolution: float, room: int, x: float, y: float,
-                  carved: np.ndarray, short: float, hits: np.ndarray, labels: np.ndarray,
-                  guess: bool, widest: float, hit: int, passed: int, most: int,
-                  least: int) -> int:
+                  origin_x: float, origin_y: float, resolution: float, room: int, x: float,
+                  y: float, carved: np.ndarray, short: float, hits: np.ndarray,
+                  labels: np.ndarray, guess: bool, widest: float, hit: int, passed: int,
+                  most: int, least: int) -> int:
     """One scan into escape's map: what ``EscapeController._map`` does with its grid.
 
     ``carve(position, carved, short)``, ``mark(hits)`` and, with ``guess``, ``mark_segments``
@@ -1792,10 +1791,10 @@ a ray with a label hit nothing)."""
 def escape_tick(evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarray,
                 c0: np.ndarray, c1: np.ndarray, c2: np.ndarray, bands: int, d0: np.ndarray,
                 d1: np.ndarray, d2: np.ndarray, stamp: np.ndarray, origin_x: float,
-                origin_y: float,
-                resolution: float, room: int, hits: np.ndarray, labels: np.ndarray,
-                guess: bool, carve_from: int, carve_every: int, widest: float, hit: int,
-                passed: int, most: int, least: int, values: np.ndarray, inner: np.ndarray,
+                origin_y: float, resolution: float, room: int, hits: np.ndarray,
+                labels: np.ndarray, guess: bool, carve_from: int, carve_every: int,
+                widest: float, hit: int, passed: int, most: int, least: int,
+                values: np.ndarray, inner: np.ndarray,
                 unplanned: int, since: float, replan_period: float, min_replan: float,
                 check_ahead: float, lookahead: float, s: np.ndarray, x: float, y: float,
                 yaw: float, gx: float, gy: float, radius: float, sectors: int,
@@ -1814,9 +1813,8 @@ def escape_tick(evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarray,
     ``check_ahead`` [m]); the carrot (:func:`carrot`, ``inner`` the inner comfort band's
     counts, ``c0`` the inflation's, ``radius`` [m] the robot's); and :func:`escape_steer`
     toward it, the walls within ``radius + 1`` m in ``sectors`` directions; the robot at
-    ``(x, y)`` [m] heading ``yaw``
-    [rad], the goal at ``(gx, gy)`` [m], the last wheel speeds ``left``, ``right`` [rad/s];
-    ``s`` the settings of :func:`pack_field_settings`.
+    ``(x, y)`` [m] heading ``yaw`` [rad], the goal at ``(gx, gy)`` [m], the last wheel speeds
+    ``left``, ``right`` [rad/s]; ``s`` the settings of :func:`pack_field_settings`.
 
     Returns:
         The answer (:data:`TICK_DONE`, :data:`TICK_MAPPED` or :data:`TICK_GROW`), the map's

@@ -41,7 +41,7 @@ from apf_mj.nav import compiled
 from apf_mj.nav.controller import Command, Controller, FieldFunction
 from apf_mj.nav.drive import Twist, WheelSpeeds, limit_wheels
 from apf_mj.nav.fields import Field, modified_field
-from apf_mj.nav.mapping import HIT, LEAST, MOST, NO_LABELS, PASS, OccupancyGrid
+from apf_mj.nav.mapping import HIT, LEAST, MOST, PASS, OccupancyGrid, wall_labels
 from apf_mj.nav.marching import Marcher
 from apf_mj.nav.params import check_numbers
 from apf_mj.nav.perception import GROW_FLOOR, Percept, grow
@@ -222,14 +222,21 @@ class EscapeController(Controller):
     def _map(self, percept: Percept, position: np.ndarray) -> None:
         grid, hits = self.grid, percept.hits
         assert grid is not None  # the map exists by now
-        stride = self.escape.carve
-        carved = hits[:0]
-        if stride and len(percept.ranges) == len(hits) and len(hits):
-            self._tick += 1
-            carved = hits[self._tick % stride::stride]
+        self._tick, every = self._carving(percept)
+        carved = hits[self._tick % every::every] if every else hits[:0]
         # A gap wider than the robot is never guessed shut (it might be a door at a slant).
         grid.take_scan(position, carved, 2.0 * grid.resolution, hits,
                        percept.labels if self.escape.guess_walls else None, 2.0 * self.radius)
+
+    def _carving(self, percept: Percept) -> tuple[int, int]:
+        """The count of scans with this one, and every how many of its rays it carves (0: none).
+
+        Each scan of rays carves every ``carve``-th ray, from a ray one further on each time.
+        """
+        stride, hits = self.escape.carve, percept.hits
+        if stride and len(percept.ranges) == len(hits) and len(hits):
+            return self._tick + 1, stride
+        return self._tick, 0
 
     def _known(self, position: np.ndarray, yaw: float, percept: Percept
                ) -> tuple[np.ndarray, np.ndarray | None]:
@@ -463,23 +470,20 @@ class EscapeController(Controller):
         grid, esc = self.grid, self.escape
         assert grid is not None and self._navigation is not None  # as _on_the_way asks
         hits = percept.hits
-        tick, every = self._tick, 0
-        if esc.carve and len(percept.ranges) == len(hits) and len(hits):
-            tick, every = tick + 1, esc.carve
-        labels = percept.labels
-        guess = bool(esc.guess_walls) and len(labels) == len(hits) and len(hits) > 1
+        tick, every = self._carving(percept)
+        labels, guess = wall_labels(hits, percept.labels if esc.guess_walls else None)
         now = self._time + dt
         x, y = float(position[0]), float(position[1])
         left, right = self._wheels
         answer, changes, cx, cy, ax, ay, v, omega, left, right, walls = compiled.escape_tick(
             *grid.scan_layout(), np.ascontiguousarray(hits, dtype=float).reshape(-1, 2),
-            np.ascontiguousarray(labels, dtype=np.int64) if guess else NO_LABELS, guess,
-            tick % every if every else 0, every, 2.0 * self.radius, HIT, PASS, MOST, LEAST,
-            self._navigation, grid.band_counts(1), grid.version - self._planned_version,
-            now - self._planned_at, float(esc.replan_period), float(esc.min_replan),
-            float(esc.check_ahead), float(esc.lookahead), self._packed, x, y, float(yaw),
-            float(goal[0]), float(goal[1]), float(self.radius), WALL_SECTORS, float(esc.map_reach),
-            float(esc.map_slack), float(left), float(right), float(dt), SAMPLES, GROW_FLOOR)
+            labels, guess, tick % every if every else 0, every, 2.0 * self.radius, HIT, PASS,
+            MOST, LEAST, self._navigation, grid.band_counts(1),
+            grid.version - self._planned_version, now - self._planned_at,
+            float(esc.replan_period), float(esc.min_replan), float(esc.check_ahead),
+            float(esc.lookahead), self._packed, x, y, float(yaw), float(goal[0]), float(goal[1]),
+            float(self.radius), WALL_SECTORS, float(esc.map_reach), float(esc.map_slack),
+            float(left), float(right), float(dt), SAMPLES, GROW_FLOOR)
         if answer == compiled.TICK_GROW:
             return None, False
         self._tick, self._time = tick, now

@@ -57,8 +57,18 @@ MOST, LEAST = 9, -3
 _NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)])
 
 
-NO_LABELS = np.zeros(0, dtype=np.int64)
+_NO_LABELS = np.zeros(0, dtype=np.int64)
 """The labels :func:`~apf_mj.nav.compiled.scan_into_map` is given when no wall is guessed."""
+
+
+def wall_labels(hits: np.ndarray, labels: np.ndarray | None) -> tuple[np.ndarray, bool]:
+    """The labels a scan's walls are guessed by in the kernels, and whether any are guessed.
+
+    Walls are guessed only where every one of two or more rays ``hits`` (N, 2) has a label;
+    else the kernels are given none.
+    """
+    guess = labels is not None and len(labels) == len(hits) and len(hits) > 1
+    return (np.ascontiguousarray(labels, dtype=np.int64) if guess else _NO_LABELS), guess
 
 
 ScanLayout = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int,
@@ -367,9 +377,9 @@ class OccupancyGrid:
         """
         carved = np.asarray(carved, dtype=float).reshape(-1, 2)
         hits = np.asarray(hits, dtype=float).reshape(-1, 2)
-        guess = labels is not None and len(labels) == len(hits) and len(hits) > 1
-        if compiled.enabled() and self._take_scan_compiled(origin, carved, short, hits, labels,
-                                                           guess, widest):
+        kernel_labels, guess = wall_labels(hits, labels)
+        if compiled.enabled() and self._take_scan_compiled(origin, carved, short, hits,
+                                                           kernel_labels, guess, widest):
             return
         if len(carved):
             self.carve(origin, carved, short)
@@ -410,15 +420,17 @@ class OccupancyGrid:
         return layout
 
     def _take_scan_compiled(self, origin: np.ndarray, carved: np.ndarray, short: float,
-                            hits: np.ndarray, labels: np.ndarray | None, guess: bool,
+                            hits: np.ndarray, labels: np.ndarray, guess: bool,
                             widest: float) -> bool:
-        """:meth:`take_scan` in one kernel call; False (nothing done) where the grid must grow."""
+        """:meth:`take_scan` in one kernel call; False (nothing done) where the grid must grow.
+
+        ``labels`` and ``guess`` as :func:`wall_labels` gives them.
+        """
         layout = self.scan_layout()
         changes = compiled.scan_into_map(
             *layout, float(origin[0]), float(origin[1]), np.ascontiguousarray(carved),
-            float(short), np.ascontiguousarray(hits),
-            np.ascontiguousarray(labels, dtype=np.int64) if guess else NO_LABELS, guess,
-            float(widest), HIT, PASS, MOST, LEAST)
+            float(short), np.ascontiguousarray(hits), labels, guess, float(widest), HIT, PASS,
+            MOST, LEAST)
         if changes < 0:
             return False
         self.version += changes
