@@ -214,7 +214,7 @@ class Robot:
     def pose(self, data: mujoco.MjData) -> tuple[np.ndarray, float]:
         """Position (x, y) [m] and yaw [rad] of ``base_link`` in the world."""
         q = data.qpos[self.qpos_adr:self.qpos_adr + 7]
-        w, x, y, z = q[3], q[4], q[5], q[6]
+        _, _, _, w, x, y, z = q.tolist()  # plain floats: NumPy's scalars cost more per sum
         yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
         return q[:2].copy(), yaw
 

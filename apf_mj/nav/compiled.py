@@ -1566,6 +1566,21 @@ TICK_OUT = "x y yaw distance ax ay rx ry v omega left right obstacles".split()
 
 
 @_kernel
+def divergence(warnings: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> int:
+    """How the last physics steps ended: 0 if well.
+
+    :data:`TICK_WARNED` if MuJoCo has warned (any of ``warnings``, ``MjData.warning.number``),
+    else :data:`TICK_NOT_FINITE` if ``qpos`` or ``qvel`` holds a non-finite value.
+    """
+    for i in range(len(warnings)):
+        if warnings[i] != 0:
+            return TICK_WARNED
+    if not all_finite(qpos, qvel):
+        return TICK_NOT_FINITE
+    return 0
+
+
+@_kernel
 def field_tick(kind: int, s: np.ndarray, settings: np.ndarray, ints: np.ndarray,
                state: np.ndarray, time: float, qpos: np.ndarray, qvel: np.ndarray,
                warnings: np.ndarray, sensordata: np.ndarray, adr: np.ndarray,
@@ -1630,11 +1645,9 @@ def field_tick(kind: int, s: np.ndarray, settings: np.ndarray, ints: np.ndarray,
         bits.
     """
     if ints[5]:
-        for i in range(len(warnings)):
-            if warnings[i] != 0:
-                return TICK_WARNED
-        if not all_finite(qpos, qvel):
-            return TICK_NOT_FINITE
+        diverged = divergence(warnings, qpos, qvel)
+        if diverged:
+            return diverged
     # The pose and path, as Robot.pose and Episode.observe compute them.
     a = ints[0]
     x, y = qpos[a], qpos[a + 1]

@@ -253,8 +253,9 @@ class Episode:
         self._left, self._right = scenario.robot.actuators
         self._wheel_dofs = int(scenario.robot.wheel_dofs[0]), int(scenario.robot.wheel_dofs[1])
         self._monitors(config)
-        self.nstep = config.steps_per_update(scenario.model.opt.timestep)
-        self.dt = self.nstep * scenario.model.opt.timestep
+        self._timestep = scenario.model.opt.timestep
+        self.nstep = config.steps_per_update(self._timestep)
+        self.dt = self.nstep * self._timestep
         self.status, self.detail = Status.TIMEOUT, ""
         self.iteration = 0
         self.path_length = 0.0
@@ -348,7 +349,7 @@ class Episode:
         if data.time >= config.time_limit:
             return self.end(Status.TIMEOUT, f"time limit {config.time_limit:g} s")
         # The last period stops at the limit, to within one physics step.
-        timestep = self.scenario.model.opt.timestep
+        timestep = self._timestep
         left = math.ceil((config.time_limit - data.time) / timestep - 1e-6)
         if left < self.nstep:
             self.nstep = max(1, left)
@@ -395,11 +396,15 @@ class Episode:
 
     def diverged(self) -> bool:
         """After stepping: whether MuJoCo warned or the state is no longer finite."""
-        if self._warnings.any():
-            return self.end(Status.DIVERGED, first_warning(self.data) or "warning")
         qpos, qvel = self._qpos, self._qvel
-        finite = (compiled.all_finite(qpos, qvel) if compiled.enabled()
-                  else bool(np.isfinite(qpos).all() and np.isfinite(qvel).all()))
+        if compiled.enabled():
+            state = compiled.divergence(self._warnings, qpos, qvel)
+            warned, finite = state == compiled.TICK_WARNED, state != compiled.TICK_NOT_FINITE
+        else:
+            warned = bool(self._warnings.any())
+            finite = bool(np.isfinite(qpos).all() and np.isfinite(qvel).all())
+        if warned:
+            return self.end(Status.DIVERGED, first_warning(self.data) or "warning")
         if not finite:
             return self.end(Status.DIVERGED, "non-finite state")
         return False
