@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from apf_mj.model.resources import default_robot
+from apf_mj.model.resources import builtin_worlds, default_robot
 from apf_mj.model.world import ObstacleContacts, load_scenario
 from apf_mj.nav import compiled
 from apf_mj.sim.loop import Episode, RunConfig, Status
@@ -78,6 +78,10 @@ def test_the_lower_bounds_bound_every_distance_and_are_the_reference(tmp_path, s
         order = compiled.clearance_bounds(centre, *bounds, reach, lower)
         np.testing.assert_allclose(lower, reference, rtol=1e-12, atol=1e-12)
         np.testing.assert_array_equal(lower[order], np.sort(lower))
+        unsorted = np.empty_like(lower)
+        least = compiled.lower_bounds(centre, *bounds, reach, unsorted)
+        np.testing.assert_array_equal(unsorted, lower)
+        assert least == order[0]  # the first of the least, as the stable order has it
         exact = _distances(scenario, data)
         # A bound of the gap: geoms that overlap have a depth, which no bound limits.
         assert np.all(reference <= np.maximum(exact, 0.0) + 1e-9)
@@ -102,6 +106,34 @@ def test_the_nearest_obstacle_is_the_nearest_of_all_either_way(tmp_path, seed):
         assert clearance.nearest(data, limit=0.5) == min(0.5, exact.min())
         within, _ = clearance.within(data, 1.5)
         np.testing.assert_array_equal(np.sort(within), np.sort(exact[exact < 1.5]))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_nearest_below_a_distance_is_exact_there_and_a_bound_beyond(tmp_path, seed):
+    scenario = _world(tmp_path, seed)
+    data = scenario.make_data()
+    clearance = Clearance(scenario)
+    rng = np.random.default_rng(200 + seed)
+    exact_seen = bounds_seen = 0
+    for _ in range(25):
+        _place(scenario, data, rng)
+        nearest = _distances(scenario, data).min()
+        for past in (0.0, 0.2, 0.5, 1.0, 3.0, math.inf):
+            got = clearance.nearest_below(data, past)
+            with compiled.numpy_only():  # the bounds agree to rounding (above)
+                assert clearance.nearest_below(data, past) == pytest.approx(got, rel=1e-12)
+            if got < past:  # the loop may take it for the least clearance: exact
+                assert got == nearest
+                exact_seen += 1
+            else:  # the least bound, past ``past``: so is the distance
+                assert past <= got <= nearest + 1e-9
+                bounds_seen += int(got < nearest)
+    assert exact_seen and bounds_seen
+
+
+def test_with_no_obstacles_the_nearest_below_is_infinite():
+    scenario = load_scenario(builtin_worlds()["empty"], default_robot())
+    assert Clearance(scenario).nearest_below(scenario.make_data(), 1.0) == math.inf
 
 
 @pytest.mark.parametrize("seed", range(50))

@@ -61,3 +61,37 @@ def test_stepping_with_checks_changes_nothing_when_nothing_is_touched(monkeypatc
     assert checked.status == default.status
     assert checked.path_length == pytest.approx(default.path_length, abs=0.0)
     assert checked.sim_time == default.sim_time
+
+
+class _Watcher:
+    """An observer that only listens: with it, the loop measures every clearance exactly."""
+
+    def on_start(self, scenario, controller, config) -> None:
+        self.clearances: list[float] = []
+
+    def on_step(self, info) -> None:
+        self.clearances.append(info.clearance)
+
+    def on_end(self, outcome) -> None:
+        pass
+
+
+def _same(a, b) -> bool:
+    keys = set(a.to_dict()) - {"wall_time", "realtime_factor"}
+    return all(a.to_dict()[k] == b.to_dict()[k] for k in keys)
+
+
+@pytest.mark.parametrize(("world", "method"), [("gnron", "escape"), ("u_trap", "escape"),
+                                               ("narrow_gap", "escape")])
+def test_a_run_nobody_watches_ends_as_one_watched(world, method):
+    """Unwatched, the loop takes a lower bound for the clearance where it decides the same."""
+    scenario = load_scenario(builtin_worlds()[world], default_robot())
+    config = RunConfig(time_limit=15.0)
+    watcher = _Watcher()
+    watched = run(scenario, make_controller(method, scenario.robot.drive, scenario.robot.radius),
+                  config, [watcher])
+    alone = run(scenario, make_controller(method, scenario.robot.drive, scenario.robot.radius),
+                config)
+    assert _same(watched, alone)
+    assert alone.min_clearance == min(watcher.clearances)
+

@@ -11,7 +11,7 @@ import pytest
 
 from apf_mj.model.resources import builtin_worlds, default_robot, robot_path
 from apf_mj.model.robot import reach_beyond_footprint
-from apf_mj.model.world import load_scenario
+from apf_mj.model.world import ObstacleContacts, load_scenario
 from apf_mj.nav import compiled
 from apf_mj.nav.methods import controller_for
 from apf_mj.sim import fused, loop
@@ -178,44 +178,47 @@ def test_a_collision_ends_a_fused_run_as_the_generic_loop_ends_it(tmp_path):
     assert outcomes[0].detail.endswith("between controller updates")
 
 
-def test_an_update_finds_no_contact_its_period_did_not(monkeypatch, tmp_path):
-    # The fused loop looks for contacts at its first update only: every later update follows
-    # a period either checked after each step or begun beyond the guard. The generic loop
-    # looks at every update (Episode.judge): there it must find nothing, in runs that touch.
-    found = {"judge": [], "period": []}
-    touched = loop.Episode.touched
+class _Contacts:
+    """Looks for a contact with an obstacle at every update, as the loops no longer do."""
 
-    def spy(self):
-        hit = touched(self)
-        found["judge" if spy.judging else "period"].append(hit)
-        return hit
+    def on_start(self, scenario, controller, config) -> None:
+        self.contacts = ObstacleContacts(scenario.model, scenario.robot, scenario.obstacles)
+        self.found = []
 
-    judge = loop.Episode.judge
+    def on_step(self, info) -> None:
+        self.found.append(self.contacts.hit(info.data))
 
-    def judging(self, *args):
-        spy.judging = True
-        try:
-            return judge(self, *args)
-        finally:
-            spy.judging = False
+    def on_end(self, outcome) -> None:
+        pass
 
-    spy.judging = False
-    monkeypatch.setattr(loop.Episode, "touched", spy)
-    monkeypatch.setattr(loop.Episode, "judge", judging)
+
+@pytest.mark.parametrize("fuse", [False, True])
+def test_an_update_finds_no_contact_its_period_did_not(monkeypatch, tmp_path, fuse):
+    # Both loops look for contacts at the first update only: every later update follows a
+    # period either checked after each step or begun beyond the guard. At every update, in
+    # runs that touch, there must be nothing to find; with the guard taken away, there is.
     path = tmp_path / "crate.xml"
     path.write_text("""<mujoco><worldbody><geom name="floor" type="plane" size="5 5 0.05"/>
       <site name="start" pos="0 0 0"/><site name="goal" pos="3 0 0"/>
       <geom name="crate" type="box" size="0.05 0.6 0.2" pos="1.2 0 0.2"/></worldbody></mujoco>""")
-    for period in (0.02, 0.1):
+    run = loop.run if fuse else _generic
+
+    def drive(config):
         scenario = load_scenario(path, default_robot())
         controller = controller_for(scenario.robot, "classic", None)
         controller.retune({"eta": 1e-12, "rho0": 0.05, "safety": 0.0, "stop_margin": 1e-6,
                            "brake_fraction": 100.0, "ahead_angle": 1e-6})
-        outcome = _generic(scenario, controller, RunConfig(control_period=period,
-                                                           time_limit=20.0))
+        probe = _Contacts()
+        return run(scenario, controller, config, [probe]), probe.found
+
+    for period in (0.02, 0.1):
+        outcome, found = drive(RunConfig(control_period=period, time_limit=20.0))
         assert outcome.status == Status.COLLISION.value
-    assert found["judge"] and set(found["judge"]) == {None}
-    assert "crate" in found["period"]
+        assert outcome.detail.endswith("between controller updates")
+        assert found and set(found) == {None}
+    monkeypatch.setattr(loop, "_guard_distance", lambda *args: -math.inf)
+    outcome, found = drive(RunConfig(time_limit=5.0))
+    assert outcome.status != Status.COLLISION.value and "crate" in found
 
 
 def test_the_controller_ends_a_fused_run_where_the_generic_loop_leaves_it():

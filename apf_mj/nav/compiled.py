@@ -1491,15 +1491,16 @@ def known_points(occupied: np.ndarray, surface: np.ndarray, x: float, y: float, 
 
 
 @_kernel
-def clearance_bounds(centre: np.ndarray, pos: np.ndarray, rot: np.ndarray,
-                     box_centre: np.ndarray, box_half: np.ndarray, rbound: np.ndarray,
-                     cylinder: np.ndarray, reach: float, lower: np.ndarray) -> np.ndarray:
-    """Lower bounds of the obstacles' distances from a geom at ``centre``, nearest first.
+def lower_bounds(centre: np.ndarray, pos: np.ndarray, rot: np.ndarray, box_centre: np.ndarray,
+                 box_half: np.ndarray, rbound: np.ndarray, cylinder: np.ndarray, reach: float,
+                 lower: np.ndarray) -> int:
+    """Lower bounds of the obstacles' distances from a geom at ``centre``; the least one's index.
 
     What :func:`apf_mj.sim.sensing.distance_lower_bounds` computes, into ``lower`` (K,) [m];
-    returns the obstacles' order by it.
+    returns the first obstacle of the least bound, -1 when there are none.
     """
     cx, cy, cz = centre[0], centre[1], centre[2]
+    least = -1
     for k in range(len(pos)):
         ox, oy, oz = cx - pos[k, 0], cy - pos[k, 1], cz - pos[k, 2]
         lx = ox * rot[k, 0, 0] + oy * rot[k, 1, 0] + oz * rot[k, 2, 0]
@@ -1515,6 +1516,17 @@ def clearance_bounds(centre: np.ndarray, pos: np.ndarray, rot: np.ndarray,
             axial = max(abs(lz) - box_half[k, 2], 0.0)
             bound = max(bound, math.sqrt(radial * radial + axial * axial))
         lower[k] = bound - reach
+        if least < 0 or lower[k] < lower[least]:
+            least = k
+    return least
+
+
+@_kernel
+def clearance_bounds(centre: np.ndarray, pos: np.ndarray, rot: np.ndarray,
+                     box_centre: np.ndarray, box_half: np.ndarray, rbound: np.ndarray,
+                     cylinder: np.ndarray, reach: float, lower: np.ndarray) -> np.ndarray:
+    """:func:`lower_bounds` into ``lower``; returns the obstacles' order by it."""
+    lower_bounds(centre, pos, rot, box_centre, box_half, rbound, cylinder, reach, lower)
     return np.argsort(lower, kind="mergesort")
 
 

@@ -94,10 +94,7 @@ def run_fused(episode: Episode, controller: Controller, perception: RangefinderP
     status: Status | None = None
     detail = ""
     broken = False
-    # Contacts are looked for at the first update only: every later one follows a period
-    # either stepped with a contact check after each step, its last included (the contacts
-    # MuJoCo still holds), or begun beyond the guard, from where nothing can be touched
-    # within the period (loop.Episode.careful). The generic loop's check finds nothing there.
+    # Contacts are looked for at the first update only, as loop.Episode.judge does.
     first = True
     try:
         while status is None:

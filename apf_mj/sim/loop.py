@@ -265,14 +265,20 @@ class Episode:
         self.mode = "field"
         self.near = math.inf
         self.guard = _guard_distance(scenario, self.dt, self.data)
+        self._contacts_checked = False
         self._started = wallclock.perf_counter()
 
     def _monitors(self, config: RunConfig) -> None:
         self._progress = ProgressMonitor(config.stuck_window, config.stuck_progress)
         self._motion = MotionMonitor(config.stuck_window, config.stuck_motion)
 
-    def observe(self) -> Observation:
-        """Position (2,) [m], yaw [rad], goal distance [m] and exact clearance [m] now."""
+    def observe(self, exact: bool = True) -> Observation:
+        """Position (2,) [m], yaw [rad], goal distance [m] and clearance [m] now.
+
+        The clearance is exact, unless not ``exact`` (nobody is shown it): then it may be a
+        lower bound of it, where that bound already clears both the least clearance so far
+        and the guard, and so decides the same (:meth:`careful`, the least clearance).
+        """
         position, yaw = self.scenario.robot.pose(self.data)
         x, y = position.tolist()
         previous, goal = self._previous, self.goal
@@ -282,7 +288,8 @@ class Episode:
         self._previous = position
         gx, gy = goal[0] - x, goal[1] - y
         distance = math.sqrt(gx * gx + gy * gy)
-        near = self.clearance.nearest(self.data)
+        near = (self.clearance.nearest(self.data) if exact else
+                self.clearance.nearest_below(self.data, max(self.min_clearance, self.guard)))
         if near < self.min_clearance:
             self.min_clearance = near
         self.near = near
@@ -336,9 +343,15 @@ class Episode:
         config, data = self.config, self.data
         if distance <= config.goal_tolerance:
             return self.end(Status.REACHED)
-        hit = self.touched()
-        if hit is not None:
-            return self.end(Status.COLLISION, f"touched {hit}")
+        # Contacts are looked for at the first update only. Every later one follows a period
+        # stepped either with a contact check after each step, the last included (the
+        # contacts MuJoCo still holds), or from beyond the guard, from where nothing can be
+        # touched within the period (careful).
+        if not self._contacts_checked:
+            self._contacts_checked = True
+            hit = self.touched()
+            if hit is not None:
+                return self.end(Status.COLLISION, f"touched {hit}")
         no_progress = self._progress.update(data.time, distance)
         stationary = self._motion.update(data.time, position[0], position[1])
         if no_progress and (self.mode == "field" or stationary):
@@ -622,8 +635,8 @@ def step_runs(
     pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 and len(live) > 1 else None
     try:
         while live:
-            observed = [episodes[i].observe() for i in live]
             told = [bool(observers[i]) for i in live]
+            observed = [episodes[i].observe(exact) for i, exact in zip(live, told, strict=True)]
             wheels, modes, seen = drivers.update(live, observed, told)
             going, reason, asked = [], None, False
             for j, i in enumerate(live):

@@ -262,6 +262,27 @@ class Clearance:
         order, lower = self._order(data)
         return self.nearest_in_order(data, order, lower, limit)
 
+    def nearest_below(self, data: mujoco.MjData, past: float) -> float:
+        """:meth:`nearest` where it may be below ``past`` [m]; else a lower bound of it.
+
+        The nearest obstacle's lower bound is returned as it is when it is ``past`` or beyond:
+        a caller that only asks whether the distance is below ``past`` (a new least clearance,
+        the loop's guard) learns the same from it, without sorting the bounds or calling
+        ``mj_geomDistance``.
+        """
+        if len(self._geoms) == 0:
+            return math.inf
+        centre, shapes = self._centre(data), self._shapes
+        if compiled.enabled():
+            lower = self._lower
+            bound = float(lower[compiled.lower_bounds(centre, *shapes, self._reach, lower)])
+        else:
+            lower = distance_lower_bounds(centre, shapes, self._reach)
+            bound = float(lower.min())
+        if bound >= past:  # the bounds, unsorted, are all it takes
+            return bound
+        return self.nearest_in_order(data, np.argsort(lower, kind="stable"), lower)
+
     @property
     def shapes(self) -> ObstacleBounds:
         """The obstacles' bounds, as :func:`distance_lower_bounds` takes them."""
