@@ -62,6 +62,20 @@ def _distances(scenario, data) -> np.ndarray:
                                             o.geom, 1e6, fromto) for o in scenario.obstacles])
 
 
+def _placed(tmp_path, seed: int, stream: int):
+    """The clearance and data of world ``seed``, the robot put at 25 random poses in turn.
+
+    Yields the clearance, the data and the exact distance to every obstacle, at each pose.
+    """
+    scenario = _world(tmp_path, seed)
+    data = scenario.make_data()
+    clearance = Clearance(scenario)
+    rng = np.random.default_rng(stream + seed)
+    for _ in range(25):
+        _place(scenario, data, rng)
+        yield clearance, data, _distances(scenario, data)
+
+
 @pytest.mark.parametrize("seed", range(8))
 def test_the_lower_bounds_bound_every_distance_and_are_the_reference(tmp_path, seed):
     scenario = _world(tmp_path, seed)
@@ -93,13 +107,7 @@ def test_the_lower_bounds_bound_every_distance_and_are_the_reference(tmp_path, s
 
 @pytest.mark.parametrize("seed", range(8))
 def test_the_nearest_obstacle_is_the_nearest_of_all_either_way(tmp_path, seed):
-    scenario = _world(tmp_path, seed)
-    data = scenario.make_data()
-    clearance = Clearance(scenario)
-    rng = np.random.default_rng(100 + seed)
-    for _ in range(25):
-        _place(scenario, data, rng)
-        exact = _distances(scenario, data)
+    for clearance, data, exact in _placed(tmp_path, seed, 100):
         assert clearance.nearest(data) == exact.min()
         with compiled.numpy_only():
             assert clearance.nearest(data) == exact.min()
@@ -110,14 +118,9 @@ def test_the_nearest_obstacle_is_the_nearest_of_all_either_way(tmp_path, seed):
 
 @pytest.mark.parametrize("seed", range(4))
 def test_the_nearest_below_a_distance_is_exact_there_and_a_bound_beyond(tmp_path, seed):
-    scenario = _world(tmp_path, seed)
-    data = scenario.make_data()
-    clearance = Clearance(scenario)
-    rng = np.random.default_rng(200 + seed)
     exact_seen = bounds_seen = 0
-    for _ in range(25):
-        _place(scenario, data, rng)
-        nearest = _distances(scenario, data).min()
+    for clearance, data, exact in _placed(tmp_path, seed, 200):
+        nearest = exact.min()
         for past in (0.0, 0.2, 0.5, 1.0, 3.0, math.inf):
             got = clearance.nearest_below(data, past)
             with compiled.numpy_only():  # the bounds agree to rounding (above)
