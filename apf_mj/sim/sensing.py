@@ -227,13 +227,18 @@ class Clearance:
             views = self._views = data, data.geom_xpos[self._footprint]
         return views[1]
 
-    def _order(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """The obstacles nearest first by their lower bounds, and the bounds [m]."""
+    def _bounds(self, data: mujoco.MjData) -> tuple[np.ndarray, int]:
+        """The obstacles' lower bounds [m], unsorted, and the first of the least one's index."""
         centre, shapes = self._centre(data), self._shapes
         if compiled.enabled():
-            order = compiled.clearance_bounds(centre, *shapes, self._reach, self._lower)
-            return order, self._lower
+            lower = self._lower
+            return lower, compiled.lower_bounds(centre, *shapes, self._reach, lower)
         lower = distance_lower_bounds(centre, shapes, self._reach)
+        return lower, int(np.argmin(lower))
+
+    def _order(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """The obstacles nearest first by their lower bounds, and the bounds [m]."""
+        lower, _ = self._bounds(data)
         return np.argsort(lower, kind="stable"), lower
 
     def within(self, data: mujoco.MjData, limit: float) -> tuple[np.ndarray, np.ndarray]:
@@ -272,13 +277,8 @@ class Clearance:
         """
         if len(self._geoms) == 0:
             return math.inf
-        centre, shapes = self._centre(data), self._shapes
-        if compiled.enabled():
-            lower = self._lower
-            bound = float(lower[compiled.lower_bounds(centre, *shapes, self._reach, lower)])
-        else:
-            lower = distance_lower_bounds(centre, shapes, self._reach)
-            bound = float(lower.min())
+        lower, least = self._bounds(data)
+        bound = float(lower[least])
         if bound >= past:  # the bounds, unsorted, are all it takes
             return bound
         return self.nearest_in_order(data, np.argsort(lower, kind="stable"), lower)
