@@ -28,7 +28,11 @@ def test_live_run_advertises_every_topic_and_streams_scans_at_real_time_pace():
         with connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"]) as ws:
             channels = {}
             while len(channels) < len(TOPIC_SCHEMAS):
-                message = json.loads(ws.recv(timeout=10))
+                frame = ws.recv(timeout=10)
+                if isinstance(frame, bytes):  # the run's clock, ticking already: nothing else
+                    assert frame[0] == 0x02  # is sent before a subscription
+                    continue
+                message = json.loads(frame)
                 if message["op"] == "advertise":
                     channels.update({c["topic"]: c for c in message["channels"]})
             assert {t: c["schemaName"] for t, c in channels.items()} == TOPIC_SCHEMAS
