@@ -779,6 +779,8 @@ def _move_entry(values: np.ndarray, cells: np.ndarray, where: np.ndarray, source
 
 _DROPPED = -2
 """:func:`travel_time`'s mark (in ``where``) of a cell it will never accept."""
+_ARITY = 4
+""":func:`travel_time`'s heap: children of each node (the code picks among exactly four)."""
 
 
 @_kernel
@@ -793,7 +795,7 @@ def _window_gap(i: int, j: int, wi0: int, wi1: int, wj0: int, wj1: int) -> float
 def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: float,
                 narrow: float, wi0: int, wi1: int, wj0: int, wj1: int, room: float,
                 keep: float, prior: np.ndarray, below: float) -> np.ndarray:
-    """:func:`apf_mj.nav.marching.travel_time`: the band a binary heap whose entries move.
+    """:func:`apf_mj.nav.marching.travel_time`: the band a 4-ary heap whose entries move.
 
     The window ``near`` is ``[wi0, wi1) x [wj0, wj1)`` (clipped; empty for none), and
     ``prior`` an empty array when there is none. Each cell has at most one entry, lowered in
@@ -801,14 +803,15 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: fl
     each other may be accepted in another order than the reference's: a cell's cost comes
     from cheaper cells only (it is dearer than each neighbour it is computed from), so the
     costs are the same. A cell left out beyond the window's cost is marked in ``where``
-    (:data:`_DROPPED`) and never costed again.
+    (:data:`_DROPPED`) and never costed again. A node has four children: an entry sinks
+    through half as many levels as in a binary heap, for about as many comparisons.
     """
     ni, nj = speed.shape
     flat_speed, flat_blocked = speed.ravel(), blocked.ravel()
     cost = np.empty(ni * nj)
     known = np.zeros(ni * nj, dtype=np.bool_)
     where = np.full(ni * nj, -1, dtype=np.int32)  # a cell's entry in the band, -1 if none
-    values = np.empty(ni * nj + 1)
+    values = np.empty(ni * nj + _ARITY)
     cells = np.empty(ni * nj, dtype=np.int32)
     n = 0
     limit = narrow if narrow > 0 else np.inf
@@ -858,12 +861,15 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: fl
             if n:  # the last entry into the hole at the top, sunk past cheaper children
                 last_value, last_cell = values[n], cells[n]
                 p = 0
-                values[n] = np.inf  # past the last entry: a child never taken
+                for c in range(n, n + _ARITY - 1):  # past the last entry: children never taken
+                    values[c] = np.inf
                 while True:
-                    c = 2 * p + 1
+                    c = _ARITY * p + 1
                     if c >= n:
                         break
-                    c += values[c + 1] < values[c]
+                    c0 = c + (values[c + 1] < values[c])  # the cheapest of the four, the
+                    c1 = c + 2 + (values[c + 3] < values[c + 2])  # first of equals
+                    c = c1 if values[c1] < values[c0] else c0
                     if not values[c] < last_value:
                         break
                     _move_entry(values, cells, where, c, p)
@@ -914,7 +920,7 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: fl
                 if p < 0:
                     p, n = n, n + 1
                 while p:  # the hole up past dearer parents, then the entry into it
-                    q = (p - 1) >> 1
+                    q = (p - 1) // _ARITY
                     if not v < values[q]:
                         break
                     _move_entry(values, cells, where, q, p)
