@@ -245,6 +245,35 @@ def test_the_cost_below_which_a_march_stands():
         assert unchanged_below(speed, blocked, cost, *case) == reference
 
 
+@pytest.mark.parametrize("seed", range(20))
+def test_the_compiled_cost_below_agrees_with_the_reference_where_few_cells_changed(seed):
+    # Grids of every size, runs of 64 cells cut anywhere, a few changes (or none) of speed or
+    # of walls, and some grids grown or moved: the compiled form compares a grid that stayed
+    # put in runs, the rest cell by cell.
+    rng = np.random.default_rng(seed)
+    speed, blocked = _grid(rng, 1 + seed % 2)
+    blocked[0, 0] = False
+    cost = travel_time(speed, blocked, (0, 0), 0.1)
+    now_speed, now_blocked = speed.copy(), blocked.copy()
+    for _ in range(int(rng.integers(0, 4))):
+        i, j = int(rng.integers(0, speed.shape[0])), int(rng.integers(0, speed.shape[1]))
+        if rng.random() < 0.5:
+            now_speed[i, j] = 1.5 - now_speed[i, j]
+        else:
+            now_blocked[i, j] = not now_blocked[i, j]
+    shift = (0, 0)
+    if seed % 4 == 3:  # grown by a row and a column on the low side
+        now_speed = np.pad(now_speed, ((1, 0), (1, 0)), constant_values=1.0)
+        now_blocked = np.pad(now_blocked, ((1, 0), (1, 0)))
+        shift = (1, 1)
+    for went in (math.inf, float(np.median(cost[np.isfinite(cost)]))):
+        with compiled.numpy_only():
+            reference = unchanged_below(speed, blocked, cost, now_speed, now_blocked, shift,
+                                        went)
+        assert unchanged_below(speed, blocked, cost, now_speed, now_blocked, shift,
+                               went) == reference
+
+
 def test_a_marcher_takes_over_most_costs_when_little_changes():
     speed, blocked = np.ones((80, 80)), np.zeros((80, 80), dtype=bool)
     marcher = Marcher()

@@ -934,24 +934,55 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: fl
 
 
 @_kernel
+def _cheaper_around(last_cost: np.ndarray, a: int, b: int, below: float) -> float:
+    """The least of ``below`` and the last costs of cell ``(a, b)`` and its four neighbours."""
+    oi, oj = last_cost.shape
+    for side in range(5):
+        c, d = (a, b) if side == 0 else (a - 1, b) if side == 1 else (
+            (a + 1, b) if side == 2 else (a, b - 1) if side == 3 else (a, b + 1))
+        if 0 <= c < oi and 0 <= d < oj and last_cost[c, d] < below:
+            below = last_cost[c, d]
+    return below
+
+
+_RUN = 64
+""":func:`unchanged_below` compares cells in runs of this many, each at once, before one by one."""
+
+
+@_kernel
 def unchanged_below(last_speed: np.ndarray, last_blocked: np.ndarray, last_cost: np.ndarray,
                     speed: np.ndarray, blocked: np.ndarray, si: int, sj: int,
                     went: float) -> float:
-    """:func:`apf_mj.nav.marching.unchanged_below`, the shift ``(si, sj)``."""
+    """:func:`apf_mj.nav.marching.unchanged_below`, the shift ``(si, sj)``.
+
+    A grid that neither grew nor moved (the common case) is compared in runs of
+    :data:`_RUN` cells, without a branch a cell: the changes are few, and only the runs with
+    one are looked at cell by cell.
+    """
     ni, nj = speed.shape
     oi, oj = last_cost.shape
     below = went
+    if si == 0 and sj == 0 and (oi, oj) == (ni, nj):
+        was_speed, was_blocked = last_speed.ravel(), last_blocked.ravel()
+        now_speed, now_blocked = speed.ravel(), blocked.ravel()
+        for start in range(0, ni * nj, _RUN):
+            end = min(start + _RUN, ni * nj)
+            same = True
+            for k in range(start, end):
+                same &= (was_speed[k] == now_speed[k]) & (was_blocked[k] == now_blocked[k])
+            if same:
+                continue
+            for k in range(start, end):
+                if was_speed[k] != now_speed[k] or was_blocked[k] != now_blocked[k]:
+                    below = _cheaper_around(last_cost, k // nj, k % nj, below)
+        return below
     for i in range(ni):
         for j in range(nj):
             a, b = i - si, j - sj
             if (0 <= a < oi and 0 <= b < oj and last_speed[a, b] == speed[i, j]
                     and last_blocked[a, b] == blocked[i, j]):
                 continue
-            for side in range(5):
-                c, d = (a, b) if side == 0 else (a - 1, b) if side == 1 else (
-                    (a + 1, b) if side == 2 else (a, b - 1) if side == 3 else (a, b + 1))
-                if 0 <= c < oi and 0 <= d < oj and last_cost[c, d] < below:
-                    below = last_cost[c, d]
+            below = _cheaper_around(last_cost, a, b, below)
     return below
 
 
