@@ -220,6 +220,25 @@ def test_the_compiled_speeds_are_the_grids_own(seed):
     assert set(np.unique(fast)) == {0.25, 0.5, 1.0}
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_the_compiled_planning_layers_are_the_speeds_and_the_mask(seed):
+    # Hits about the goal too, so that the goal's disc keeps some occupied cells closed, and a
+    # goal near the edge, which the grid grows to hold first.
+    rng = np.random.default_rng(seed)
+    g = OccupancyGrid(0.1, 0.25, np.array([-3.0, -3.0]), np.array([3.0, 3.0]), 0.4)
+    goal = np.array([0.3, 0.2]) if seed % 2 else np.array([-2.9, 2.95])
+    g.mark(np.vstack([rng.uniform(-2.5, 2.5, (30, 2)), goal + rng.uniform(-0.3, 0.3, (4, 2))]))
+    assert compiled.enabled()
+    speed, mask, cell = g._planning_layers(goal)
+    with compiled.numpy_only():
+        reference_mask, reference_cell = g._planning_mask(goal)
+        reference_speed = g.speed()
+    assert cell == reference_cell and not mask[cell]
+    np.testing.assert_array_equal(speed, reference_speed)
+    np.testing.assert_array_equal(mask, reference_mask)
+    assert (mask != g.blocked).any()  # the goal's disc opened blocked cells
+
+
 def test_a_march_stopped_short_of_the_goals_neighbours_is_not_a_walled_in_goal():
     g = OccupancyGrid(0.1, 0.3, np.array([-5.0, -5.0]), np.array([5.0, 5.0]), 0.3)
     goal = np.array([0.05, 0.05])

@@ -1069,6 +1069,35 @@ def speeds(inner: np.ndarray, outer: np.ndarray) -> np.ndarray:
 
 
 @_kernel
+def planning_layers(inflated: np.ndarray, inner: np.ndarray, outer: np.ndarray,
+                    occupied: np.ndarray, gi: int, gj: int, disc: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """The speeds and the planning mask of a plan to the goal in cell ``(gi, gj)``, in one pass.
+
+    :meth:`~apf_mj.nav.mapping.OccupancyGrid.speed` from the comfort bands' counts ``inner``
+    and ``outer``, and the mask of
+    :meth:`~apf_mj.nav.mapping.OccupancyGrid._planning_mask`: blocked where ``inflated`` > 0,
+    but occupied only within ``disc`` (offsets (K, 2)) of the goal, and open at the goal.
+    """
+    ni, nj = inflated.shape
+    speed = np.empty((ni, nj))
+    mask = np.empty((ni, nj), dtype=np.bool_)
+    flat_speed, flat_mask = speed.ravel(), mask.ravel()
+    flat_inflated, flat_inner, flat_outer = inflated.ravel(), inner.ravel(), outer.ravel()
+    for k in range(ni * nj):
+        flat_speed[k] = 0.25 if flat_inner[k] > 0 else 0.5 if flat_outer[k] > 0 else 1.0
+    for k in range(ni * nj):
+        flat_mask[k] = flat_inflated[k] > 0
+    for k in range(disc.shape[0]):
+        a, b = gi + disc[k, 0], gj + disc[k, 1]
+        if 0 <= a < ni and 0 <= b < nj:
+            mask[a, b] = occupied[a, b]
+    if 0 <= gi < ni and 0 <= gj < nj:
+        mask[gi, gj] = False
+    return speed, mask
+
+
+@_kernel
 def add_discs(count: np.ndarray, disc: np.ndarray, cells: np.ndarray, signs: np.ndarray
               ) -> None:
     """Add ``signs[k]`` around each of ``cells`` (K, 2) over the disc of offsets ``disc``.
