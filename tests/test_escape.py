@@ -135,6 +135,27 @@ def test_through_a_door_between_two_rooms_with_the_lidar(write_world, models):
     assert outcome.path_length > 5.0  # by the door near the top, 4 m straight
 
 
+def test_a_recovery_plans_again_with_the_way_closed_though_the_map_did_not_change():
+    # A wall across the way, the same scan every update: the map stops changing, so only the
+    # recovery can make the next plan, and that plan must lead round the closed spot.
+    controller = EscapeController("escape", ApfParams(), DRIVE, 0.2,
+                                  escape=EscapeParams(field_first=0))
+    wall = percept(np.array([[1.5, y] for y in np.linspace(-2, 2, 41)]))
+    goal = np.array([5.0, 0.0])
+    for _ in range(60):
+        controller.update(np.zeros(2), 0.0, goal, wall, 0.02)
+    plans = controller.plans
+    for _ in range(100):  # two periods more: the map as it was, so no plan
+        controller.update(np.zeros(2), 0.0, goal, wall, 0.02)
+    assert controller.plans == plans
+    carrot = controller._carrot_at.copy()
+    controller._start_recovery(np.zeros(2))
+    controller._recover_until = controller._align_until = -np.inf  # straight back to the plan
+    controller.update(np.zeros(2), 0.0, goal, wall, 0.02)
+    assert controller.plans == plans + 1
+    assert np.linalg.norm(controller._carrot_at - carrot) > 0.05  # a way round the closed spot
+
+
 def test_a_gap_wider_than_the_robot_is_never_guessed_shut():
     from apf_mj.nav.escape import EscapeParams
 

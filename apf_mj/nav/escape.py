@@ -517,7 +517,9 @@ class EscapeController(Controller):
             length = float(np.linalg.norm(ahead))
             spot = position + ahead * min(1.0, 0.6 / length) if length > 0 else position
             self._closed.append((spot, self._time + 30.0))
-        self._planned_at = -math.inf
+        # The plan is out of date whether or not the map changed since: a robot stuck where
+        # it sees nothing new would otherwise follow the same plan into the same spot.
+        self._planned_at, self._planned_version = -math.inf, -1
 
     def _toward(self, position: np.ndarray, carrot: np.ndarray, goal: np.ndarray,
                 yaw: float) -> Field:
