@@ -73,6 +73,8 @@ class EscapeParams:
         escape_rho0: Influence distance of the repulsion while escaping [m].
         lookahead: How far down the navigation function the carrot sits [m].
         replan_period: Time between navigation-function updates while the map changes [s].
+            1.5 s since issue 15's ninth round (1 s before): a quarter fewer plans, and
+            the same median time to the goal on the indoor tuning worlds.
         stuck_window: Window of the stuck detector [s].
         stuck_progress: Goal-distance improvement per window that counts as progress [m].
         leave_margin: Leave the escape once this much closer to the goal than where it began [m].
@@ -109,7 +111,7 @@ class EscapeParams:
     margin: float = 0.0
     escape_rho0: float = 0.1
     lookahead: float = 1.0
-    replan_period: float = 1.0
+    replan_period: float = 1.5
     stuck_window: float = 5.0
     stuck_progress: float = 0.3
     leave_margin: float = 0.5
