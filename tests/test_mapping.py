@@ -221,7 +221,7 @@ def test_the_compiled_speeds_are_the_grids_own(seed):
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_the_compiled_planning_layers_are_the_speeds_and_the_mask(seed):
+def test_the_compiled_planning_mask_is_the_grids_own(seed):
     # Hits about the goal too, so that the goal's disc keeps some occupied cells closed, and a
     # goal near the edge, which the grid grows to hold first.
     rng = np.random.default_rng(seed)
@@ -229,12 +229,10 @@ def test_the_compiled_planning_layers_are_the_speeds_and_the_mask(seed):
     goal = np.array([0.3, 0.2]) if seed % 2 else np.array([-2.9, 2.95])
     g.mark(np.vstack([rng.uniform(-2.5, 2.5, (30, 2)), goal + rng.uniform(-0.3, 0.3, (4, 2))]))
     assert compiled.enabled()
-    speed, mask, cell = g._planning_layers(goal)
+    mask, cell = g._planning_mask(goal)
     with compiled.numpy_only():
         reference_mask, reference_cell = g._planning_mask(goal)
-        reference_speed = g.speed()
     assert cell == reference_cell and not mask[cell]
-    np.testing.assert_array_equal(speed, reference_speed)
     np.testing.assert_array_equal(mask, reference_mask)
     assert (mask != g.blocked).any()  # the goal's disc opened blocked cells
 

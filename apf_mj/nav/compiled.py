@@ -1069,23 +1069,16 @@ def speeds(inner: np.ndarray, outer: np.ndarray) -> np.ndarray:
 
 
 @_kernel
-def planning_layers(inflated: np.ndarray, inner: np.ndarray, outer: np.ndarray,
-                    occupied: np.ndarray, gi: int, gj: int, disc: np.ndarray
-                    ) -> tuple[np.ndarray, np.ndarray]:
-    """The speeds and the planning mask of a plan to the goal in cell ``(gi, gj)``, in one pass.
+def planning_mask(inflated: np.ndarray, occupied: np.ndarray, gi: int, gj: int,
+                  disc: np.ndarray) -> np.ndarray:
+    """:meth:`~apf_mj.nav.mapping.OccupancyGrid._planning_mask` for the goal in ``(gi, gj)``.
 
-    :meth:`~apf_mj.nav.mapping.OccupancyGrid.speed` from the comfort bands' counts ``inner``
-    and ``outer``, and the mask of
-    :meth:`~apf_mj.nav.mapping.OccupancyGrid._planning_mask`: blocked where ``inflated`` > 0,
-    but occupied only within ``disc`` (offsets (K, 2)) of the goal, and open at the goal.
+    Blocked where ``inflated`` > 0, but occupied only within ``disc`` (offsets (K, 2)) of the
+    goal, and open at the goal: one pass, where the NumPy form makes a dozen small calls.
     """
     ni, nj = inflated.shape
-    speed = np.empty((ni, nj))
     mask = np.empty((ni, nj), dtype=np.bool_)
-    flat_speed, flat_mask = speed.ravel(), mask.ravel()
-    flat_inflated, flat_inner, flat_outer = inflated.ravel(), inner.ravel(), outer.ravel()
-    for k in range(ni * nj):
-        flat_speed[k] = 0.25 if flat_inner[k] > 0 else 0.5 if flat_outer[k] > 0 else 1.0
+    flat_mask, flat_inflated = mask.ravel(), inflated.ravel()
     for k in range(ni * nj):
         flat_mask[k] = flat_inflated[k] > 0
     for k in range(disc.shape[0]):
@@ -1094,7 +1087,7 @@ def planning_layers(inflated: np.ndarray, inner: np.ndarray, outer: np.ndarray,
             mask[a, b] = occupied[a, b]
     if 0 <= gi < ni and 0 <= gj < nj:
         mask[gi, gj] = False
-    return speed, mask
+    return mask
 
 
 @_kernel

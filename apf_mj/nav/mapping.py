@@ -564,7 +564,7 @@ class OccupancyGrid:
                 raise ParameterError(f"near: the point must be (x, y), finite [m], got {near[0]}")
             if not 0 <= reach < math.inf:
                 raise ParameterError(f"near: the reach must be finite and >= 0 [m], got {reach}")
-        speed, mask, (gi, gj) = self._planning_layers(goal)  # grown to hold the goal first
+        mask, (gi, gj) = self._planning_mask(goal)  # the grid grows to hold the goal first
         ni, nj = self.shape
         # The march goes from cell to neighbouring cell: with every neighbour of the goal's
         # blocked (or off the grid), it would go nowhere, and the goal is walled in.
@@ -576,40 +576,23 @@ class OccupancyGrid:
             (ci, cj), k = self.cell(point), int(math.ceil(reach / self.resolution))
             window = (ci - k, ci + k + 1, cj - k, cj + k + 1)
         if marcher is not None:
-            cost = marcher.march(speed, mask, (gi, gj), self.resolution, self.origin,
+            cost = marcher.march(self.speed(), mask, (gi, gj), self.resolution, self.origin,
                                  narrow, window, room, keep)
         else:
-            cost = travel_time(speed, mask, (gi, gj), self.resolution, narrow,
+            cost = travel_time(self.speed(), mask, (gi, gj), self.resolution, narrow,
                                near=window, room=room, keep=keep)
         return cost
-
-    def _planning_layers(self, goal: np.ndarray
-                         ) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
-        """:meth:`speed`, :meth:`_planning_mask` and the goal's cell, of a grid with bands.
-
-        Compiled, the speeds and the mask are made in one pass over the grid
-        (:func:`~apf_mj.nav.compiled.planning_layers`). The grid grows to hold the goal first.
-        """
-        if not compiled.enabled():
-            mask, goal_cell = self._planning_mask(goal)
-            return self.speed(), mask, goal_cell
-        gi, gj = self._goal_cell(goal)
-        speed, mask = compiled.planning_layers(self._counts[0], self._counts[1],
-                                               self._counts[2], self.occupied, gi, gj,
-                                               self._disc)
-        return speed, mask, (gi, gj)
-
-    def _goal_cell(self, goal: np.ndarray) -> tuple[int, int]:
-        """The goal's cell, once the grid has grown to hold it with room for its disc."""
-        self.fit(np.asarray(goal).reshape(1, 2), self.inflation + self.resolution)
-        return self.cell(goal)
 
     def _planning_mask(self, goal: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
         """The cells a plan to ``goal`` never enters (a new array), and the goal's cell.
 
         The grid grows to hold the goal first.
         """
-        gi, gj = self._goal_cell(goal)
+        self.fit(np.asarray(goal).reshape(1, 2), self.inflation + self.resolution)
+        gi, gj = self.cell(goal)
+        if compiled.enabled():
+            return compiled.planning_mask(self._counts[0], self.occupied, gi, gj,
+                                          self._disc), (gi, gj)
         mask = self.blocked
         around = np.array([gi, gj]) + self._disc
         inside = np.all((around >= 0) & (around < np.array(self.shape)), axis=1)
