@@ -67,34 +67,6 @@ def test_a_recording_process_writes_what_the_runs_process_would(tmp_path, world,
     assert json.loads(other["outcome"]["status"]) == "timeout"
 
 
-class _StepsOnly:
-    """An observer as it is, without its ``on_tick``: the fused loop builds it a StepInfo."""
-
-    def __init__(self, observer) -> None:
-        self.on_start, self.on_step, self.on_end = (observer.on_start, observer.on_step,
-                                                    observer.on_end)
-
-
-@pytest.mark.parametrize("background", [False, True])
-def test_a_fused_runs_ticks_record_what_its_steps_would(tmp_path, background):
-    files = {}
-    for ticked in (True, False):
-        scenario = load_scenario(builtin_worlds()["clutter"], robot_path("diffbot"))
-        path = tmp_path / f"{ticked}.mcap"
-        opened = run_observers(path, background=background)
-        assert all(hasattr(o, "on_tick") for o in opened.observers)
-        observers = opened.observers if ticked else [_StepsOnly(o) for o in opened.observers]
-        outcome = run(scenario, controller_for(scenario.robot, "modified"),
-                      RunConfig(time_limit=4), observers)
-        assert opened.failure is None
-        files[ticked] = path, outcome
-    (fast, first), (slow, second) = files[True], files[False]
-    assert first.iterations == second.iterations > 150
-    messages = _messages(fast)
-    assert messages == _messages(slow)
-    assert sum(topic == "/tf" for topic, _, _ in messages) == first.iterations
-
-
 def test_the_recording_process_is_sent_the_scenario_without_its_model():
     # The world's textures make the compiled model megabytes; the recording needs kilobytes.
     import pickle
@@ -169,6 +141,9 @@ def test_a_killed_run_leaves_a_whole_partial_file_finished_by_its_recording_proc
     process = _start(tmp_path, out)
     try:
         _wait_for(lambda: _recording_started(partial), what="the recording")
+        # The file shows the first chunks (some 100 updates); the run is let go on well past
+        # them, so that the kill comes with more updates sent than the file showed.
+        time.sleep(0.5)
         servers = _children([process.pid])
         below = servers + _children(servers)  # the fork server and the recording process
         assert len(below) >= 2

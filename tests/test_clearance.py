@@ -10,9 +10,10 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from oracles import contacts as oracles
 
 from apf_mj.model.resources import builtin_worlds, default_robot
-from apf_mj.model.world import ObstacleContacts, load_scenario
+from apf_mj.model.world import load_scenario
 from apf_mj.nav import compiled
 from apf_mj.sim.loop import Episode, RunConfig, Status
 from apf_mj.sim.sensing import Clearance, ObstacleBounds, distance_lower_bounds
@@ -89,13 +90,9 @@ def test_the_lower_bounds_bound_every_distance_and_are_the_reference(tmp_path, s
         centre = data.geom_xpos[scenario.robot.footprint]
         reference = distance_lower_bounds(centre, bounds, reach)
         lower = np.empty(len(scenario.obstacles))
-        order = compiled.clearance_bounds(centre, *bounds, reach, lower)
+        least = compiled.lower_bounds(centre, *bounds, reach, lower)
         np.testing.assert_allclose(lower, reference, rtol=1e-12, atol=1e-12)
-        np.testing.assert_array_equal(lower[order], np.sort(lower))
-        unsorted = np.empty_like(lower)
-        least = compiled.lower_bounds(centre, *bounds, reach, unsorted)
-        np.testing.assert_array_equal(unsorted, lower)
-        assert least == order[0]  # the first of the least, as the stable order has it
+        assert least == np.argmin(lower)  # the first of the least
         exact = _distances(scenario, data)
         # A bound of the gap: geoms that overlap have a depth, which no bound limits.
         assert np.all(reference <= np.maximum(exact, 0.0) + 1e-9)
@@ -145,10 +142,9 @@ def test_the_first_contact_with_an_obstacle_is_the_reference(seed):
     ngeom = 12
     robot = rng.random(ngeom) < 0.3
     obstacle = ~robot & (rng.random(ngeom) < 0.5)
-    contacts = ObstacleContacts.__new__(ObstacleContacts)
-    contacts.robot, contacts.obstacle = robot, obstacle
     pairs = rng.integers(0, ngeom, (int(rng.integers(0, 8)), 2)).astype(np.int32)
-    assert compiled.first_touch(pairs, robot, obstacle) == contacts.first(pairs)
+    assert compiled.first_touch(pairs, robot, obstacle) == oracles.first_touch(pairs, robot,
+                                                                               obstacle)
 
 
 def test_a_robot_started_against_a_box_has_touched_it_either_way(tmp_path):

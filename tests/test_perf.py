@@ -22,11 +22,10 @@ def test_perf_json_has_every_case_and_consistent_ratios(capsys):
     expected = result["full"]["steps_per_second"] / result["floor"]["steps_per_second"]
     assert result["ratio_full_vs_floor"] == expected
     assert result["rays"] == 36 and result["obstacles"] == 3
-    # A plain field controller's update is fused: its parts are the compiled call, the exact
-    # clearance and the contacts, and with the rest of the loop they make up the whole.
+    # An update's parts: perception, the controller and the clearance, and with the rest of
+    # the loop they make up the whole.
     parts = result["update_parts_us"]
-    assert result["fused"] is True
-    assert set(parts) == {"fused update", "exact clearance", "contacts"}
+    assert set(parts) == {"perception", "controller", "clearance"}
     assert all(us > 0 for us in parts.values())
     assert sum(parts.values()) + result["loop_us_per_update"] == pytest.approx(
         result["controller_us_per_update"])
@@ -34,21 +33,19 @@ def test_perf_json_has_every_case_and_consistent_ratios(capsys):
     topics = result["recording_us_per_topic"]
     assert {"/tf", "/robot/pose", "/scan", "/apf/forces", "/apf/state and /wheels"} < set(topics)
     assert all(topics[t] > 0 for t in ("/tf", "/robot/pose", "/scan", "/apf/forces"))
-    # The rest of the publisher's work is timed as well (a fused run's updates come as ticks).
+    # The rest of the publisher's work is timed as well.
     assert topics["(other)"] > 0
 
 
-def test_perf_breaks_an_escape_update_into_perception_and_controller(capsys):
+def test_perf_breaks_an_escape_update_into_its_parts(capsys):
     assert main(["perf", "--world", "gnron", "--method", "escape", "--duration", "1",
                  "--repeats", "1", "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
     parts = result["update_parts_us"]
-    assert result["fused"] is False and set(parts) == {"perception", "field and drive"}
+    assert set(parts) == {"perception", "controller", "clearance"}
     assert all(us > 0 for us in parts.values())
-    # The escape's own part of the update where Python decides (mode, carrot, plans), and its
-    # plans within it; its updates in one compiled call, within the rest of the controller.
-    assert result["update_forces_us"] > result["update_plans_us"] > 0
-    assert 0 < result["update_tick_us"] < result["update_rest_us"]
+    # The escape's plans, within its controller's update.
+    assert parts["controller"] > result["update_plans_us"] > 0
 
 
 def test_perf_batch_compares_throughput_and_checks_the_outcomes(capsys):

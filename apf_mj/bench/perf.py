@@ -9,8 +9,7 @@ Six cases on the same compiled world and robot, each run several times, median k
 3. ``trajectory``: the floor of the run's own path: the wheel commands of one full run
    replayed, the rays read once per update. Driving among obstacles costs more physics
    (contacts, collision pairs) than the floor's circle in the open.
-4. ``full``: the closed loop (perception, field, drive, scoring), no recording; for a plain
-   field controller, its update fused into one compiled call (:mod:`apf_mj.sim.fused`).
+4. ``full``: the closed loop (perception, field, drive, scoring), no recording.
 5. ``full_recording``: the closed loop recording to MCAP, as a run does by default: the
    messages built and written by a recording process (:mod:`apf_mj.record.background`).
 6. ``full_recording_inline``: the same, the messages built and written in the run's process
@@ -40,13 +39,9 @@ import numpy as np
 from apf_mj.errors import InputError
 from apf_mj.model.world import Scenario, load_scenario
 from apf_mj.nav import compiled
-from apf_mj.nav import controller as controller_module
-from apf_mj.nav.controller import Controller
-from apf_mj.nav.escape import EscapeController
 from apf_mj.nav.methods import Settings, controller_for
-from apf_mj.sim.fused import fusable
-from apf_mj.sim.loop import Episode, Outcome, RunConfig, make_perception, run, step_period
-from apf_mj.sim.sensing import Clearance, Perception
+from apf_mj.sim.loop import Outcome, RunConfig, make_perception, run, step_period
+from apf_mj.sim.sensing import Clearance
 
 
 @dataclass(frozen=True)
@@ -181,20 +176,6 @@ class _Timed:
         return getattr(self._target, attribute)
 
 
-_UPDATE_PARTS = ("grow", "twists", "safe_twists")
-"""The functions of :mod:`apf_mj.nav.controller` that the breakdown times within an update:
-the growing of the obstacle points, the twist and the safety layer. The method's forces are
-timed too (``_forces``; for ``escape`` its mode, carrot and plans where they run in Python,
-``_choose_mapped``, with the plans alone in ``update_plans_us``); what is left of an update
-(``update_rest_us``) is the wheel limits, the known points and the calls between the parts,
-and for ``escape`` the scans into its map where Python takes them.
-With the compiled kernels (the default) the twist and the safety layer run inside one call
-(``steer_update``, or for an escape following its plan ``escape_steer``), and an escape
-following its plan makes its whole update in one call (``escape_tick``, timed as
-``update_tick_us``, within ``update_rest_us``); the twist's and safety layer's parts then
-hold only NumPy runs' time."""
-
-
 class _TimedFunction:
     """Calls ``function``, adding up the time it takes."""
 
@@ -213,77 +194,35 @@ def _breakdown(scenario: Scenario, duration: float, config: RunConfig, method: s
                settings: Settings) -> dict[str, Any]:
     """The parts of an update [us], from one timed run, under ``update_parts_us``.
 
-    A run whose update is fused (:mod:`apf_mj.sim.fused`): the fused call (perception, field,
-    drive and the loop's arithmetic), the exact clearance and the contact check. Any other:
-    perception and the controller (field + drive), the controller's time also split into
-    ``update_grow_us``, ``update_forces_us``, ``update_twists_us``, ``update_safe_twists_us``
-    and ``update_rest_us`` (see :data:`_UPDATE_PARTS` for what the compiled calls put where).
+    ``perception`` (the rays read and grouped), ``controller`` (its whole update: field, drive
+    and safety layer, and for ``escape`` its map and plans) and ``clearance`` (the loop's
+    clearance for its guard and the least clearance). ``update_plans_us`` is the plans alone,
+    within the controller's time. What the loop spends beyond these and the physics is
+    :func:`measure`'s ``loop_us_per_update``.
     """
-    robot = scenario.robot
-    compiled.load()  # the timers below stand in for kernels: they must not be replaced
-    controller = controller_for(robot, method, settings)
+    compiled.load()
+    controller = controller_for(scenario.robot, method, settings)
     perception = make_perception(scenario, config, Clearance(scenario), controller.reach)
-    if fusable(controller, perception, robot):
-        return {"fused": True, "update_parts_us": _fused_breakdown(
-            scenario, _lasting(config, duration), controller, perception)}
     sensing = _Timed(perception, "sense")
     steering = _Timed(controller, "update")
-    parts = {name: _TimedFunction(getattr(controller_module, name)) for name in _UPDATE_PARTS}
-    escape = isinstance(controller, EscapeController)
-    own = "_choose_mapped" if escape else "_forces"
-    parts["forces"] = _TimedFunction(getattr(controller, own))
-    setattr(controller, own, parts["forces"])
-    tick = _TimedFunction(compiled.escape_tick)
+    original = Clearance.nearest_below
+    clearance = _TimedFunction(original)
+
+    def nearest_below(self: Clearance, data: mujoco.MjData, past: float) -> float:
+        return clearance(self, data, past)
+
+    Clearance.nearest_below = nearest_below  # type: ignore[method-assign]
     try:
-        for name in _UPDATE_PARTS:
-            setattr(controller_module, name, parts[name])
-        compiled.escape_tick = tick
         run(scenario, steering, _lasting(config, duration),  # type: ignore[arg-type]
             perception=sensing)
     finally:
-        for name in _UPDATE_PARTS:
-            setattr(controller_module, name, parts[name].function)
-        compiled.escape_tick = tick.function
+        Clearance.nearest_below = original  # type: ignore[method-assign]
     updates = max(steering.calls, 1)
-    update = 1e6 * steering.seconds / updates
-    split = {f"update_{name}_us": 1e6 * part.seconds / updates for name, part in parts.items()}
     plans = 1e6 * getattr(controller, "plan_seconds", 0.0) / updates
-    return {"fused": False, "update_plans_us": plans, "update_parts_us": {
-        "perception": 1e6 * sensing.seconds / sensing.calls, "field and drive": update},
-        **split, "update_rest_us": update - sum(split.values()),
-        **({"update_tick_us": 1e6 * tick.seconds / updates} if escape else {})}
-
-
-def _fused_breakdown(scenario: Scenario, config: RunConfig, controller: Controller,
-                     perception: Perception) -> dict[str, float]:
-    """A fused run's parts per update [us]: its compiled call, exact clearance, contacts."""
-    timed = {"fused update": (compiled, "field_tick"),
-             "exact clearance": (Clearance, "nearest_in_order"),
-             "contacts": (Episode, "touched")}
-    seconds = dict.fromkeys(timed, 0.0)
-    originals = {part: getattr(owner, name) for part, (owner, name) in timed.items()}
-
-    def timing(part: str) -> Callable[..., Any]:
-        function = originals[part]
-
-        def timed_call(*args: Any) -> Any:  # a plain function: as a class's, it binds self
-            started = time.perf_counter()
-            try:
-                return function(*args)
-            finally:
-                seconds[part] += time.perf_counter() - started
-
-        return timed_call
-
-    try:
-        for part, (owner, name) in timed.items():
-            setattr(owner, name, timing(part))
-        outcome = run(scenario, controller, config, perception=perception)
-    finally:
-        for part, (owner, name) in timed.items():
-            setattr(owner, name, originals[part])
-    updates = max(outcome.iterations, 1)
-    return {part: 1e6 * spent / updates for part, spent in seconds.items()}
+    return {"update_plans_us": plans, "update_parts_us": {
+        "perception": 1e6 * sensing.seconds / max(sensing.calls, 1),
+        "controller": 1e6 * steering.seconds / updates,
+        "clearance": 1e6 * clearance.seconds / updates}}
 
 
 _TOPIC_PARTS = {"/tf": "_publish_tf", "/robot/pose": "_publish_pose", "/scan": "_publish_scan",
@@ -312,15 +251,12 @@ def _recording_breakdown(scenario: Scenario, duration: float, config: RunConfig,
              for topic, name in _TOPIC_PARTS.items()}
     for topic, name in _TOPIC_PARTS.items():
         setattr(publisher, name, parts[topic])
-    # A fused run hands the publisher its updates through on_tick, the generic loop on_step.
     stepping = _TimedFunction(publisher.on_step)
-    ticking = _TimedFunction(publisher.on_tick)
     publisher.on_step = stepping  # type: ignore[method-assign]
-    publisher.on_tick = ticking  # type: ignore[method-assign]
     outcome = run(scenario, controller, _lasting(config, duration), observers)
     updates = max(outcome.iterations, 1)
     split = {topic: 1e6 * part.seconds / updates for topic, part in parts.items()}
-    split["(other)"] = 1e6 * (stepping.seconds + ticking.seconds) / updates - sum(split.values())
+    split["(other)"] = 1e6 * stepping.seconds / updates - sum(split.values())
     return split
 
 

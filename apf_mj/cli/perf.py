@@ -125,10 +125,8 @@ def _measure(args: argparse.Namespace, world: Path, robot: Path, settings: Setti
           " in the run's process")
     if result.get("update_plans_us"):
         plans = result["update_plans_us"]
-        tick = result.get("update_tick_us")
-        print(f"  of the field and drive, planning {plans:.0f} us, the rest of the controller "
-              f"{result['update_parts_us']['field and drive'] - plans:.0f} us"
-              + ("" if tick is None else f" (its updates in one compiled call {tick:.0f} us)"))
+        print(f"  of the controller, planning {plans:.0f} us, the rest "
+              f"{result['update_parts_us']['controller'] - plans:.0f} us")
     topics = ", ".join(f"{topic} {us:.0f}"
                        for topic, us in result["recording_us_per_topic"].items())
     print(f"  recording's work per update, topic by topic [us]: {topics}")

@@ -24,6 +24,7 @@ import numpy as np
 
 from apf_mj.errors import MissingPoseError, ModelError, PlacementError
 from apf_mj.model.robot import Robot, footprint_height
+from apf_mj.nav import compiled
 
 ROBOT_PREFIX = "robot/"
 
@@ -153,15 +154,9 @@ class ObstacleContacts:
         """Name of an obstacle the robot touches, else None."""
         if data.ncon == 0:
             return None
-        pairs = data.contact.geom[: data.ncon]
-        first = self.first(pairs)
+        pairs = data.contact.geom
+        first = compiled.first_touch(pairs, self.robot, self.obstacle)
         return None if first < 0 else self.name(pairs[first])
-
-    def first(self, pairs: np.ndarray) -> int:
-        """The first of the contacts' geom ``pairs`` (ncon, 2) joining robot and obstacle, or -1."""
-        a, b = pairs[:, 0], pairs[:, 1]
-        touching = (self.robot[a] & self.obstacle[b]) | (self.robot[b] & self.obstacle[a])
-        return int(np.flatnonzero(touching)[0]) if touching.any() else -1
 
     def name(self, pair: np.ndarray) -> str:
         """Name of the obstacle of a contact's geom ``pair`` (2,) that touches the robot."""

@@ -1581,15 +1581,6 @@ def lower_bounds(centre: np.ndarray, pos: np.ndarray, rot: np.ndarray, box_centr
 
 
 @_kernel
-def clearance_bounds(centre: np.ndarray, pos: np.ndarray, rot: np.ndarray,
-                     box_centre: np.ndarray, box_half: np.ndarray, rbound: np.ndarray,
-                     cylinder: np.ndarray, reach: float, lower: np.ndarray) -> np.ndarray:
-    """:func:`lower_bounds` into ``lower``; returns the obstacles' order by it."""
-    lower_bounds(centre, pos, rot, box_centre, box_half, rbound, cylinder, reach, lower)
-    return np.argsort(lower, kind="mergesort")
-
-
-@_kernel
 def first_touch(pairs: np.ndarray, robot: np.ndarray, obstacle: np.ndarray) -> int:
     """The first contact (ncon, 2) between a ``robot`` geom and an ``obstacle`` geom, or -1.
 
@@ -1615,168 +1606,25 @@ def all_finite(a: np.ndarray, b: np.ndarray) -> bool:
     return True
 
 
-# --- one run's whole update, fused ----------------------------------------------------------
+# --- the physics' health -------------------------------------------------------------------
 
-TICK_REACHED, TICK_STUCK, TICK_TIMEOUT = 1, 2, 4
-"""Bits of :func:`field_tick`'s answer: what the run's judge would end it for."""
-
-TICK_WARNED, TICK_NOT_FINITE = -1, -2
-""":func:`field_tick`'s answer when the last period's physics diverged."""
-
-TICK_SETTINGS = ("spacing gap_factor min_gap circular dt min_rho grow_floor goal_tolerance "
-                 "stuck_window stuck_progress time_limit timestep").split()
-"""What each entry of :func:`field_tick`'s ``settings`` is."""
-
-TICK_STATE = "path_length x y left right reference since".split()
-"""What each entry of :func:`field_tick`'s ``state`` is: the path so far [m], the previous
-position [m], the previous wheel speeds [rad/s], and the progress monitor's best distance [m]
-and its time [s]."""
-
-TICK_OUT = "x y yaw distance ax ay rx ry v omega left right obstacles".split()
-"""What each entry of :func:`field_tick`'s ``out`` is."""
+WARNED, NOT_FINITE = -1, -2
+""":func:`divergence`'s answers when the last period's physics diverged."""
 
 
 @_kernel
 def divergence(warnings: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> int:
     """How the last physics steps ended: 0 if well.
 
-    :data:`TICK_WARNED` if MuJoCo has warned (any of ``warnings``, ``MjData.warning.number``),
-    else :data:`TICK_NOT_FINITE` if ``qpos`` or ``qvel`` holds a non-finite value.
+    :data:`WARNED` if MuJoCo has warned (any of ``warnings``, ``MjData.warning.number``),
+    else :data:`NOT_FINITE` if ``qpos`` or ``qvel`` holds a non-finite value.
     """
     for i in range(len(warnings)):
         if warnings[i] != 0:
-            return TICK_WARNED
+            return WARNED
     if not all_finite(qpos, qvel):
-        return TICK_NOT_FINITE
+        return NOT_FINITE
     return 0
-
-
-@_kernel
-def field_tick(kind: int, s: np.ndarray, settings: np.ndarray, ints: np.ndarray,
-               state: np.ndarray, time: float, qpos: np.ndarray, qvel: np.ndarray,
-               warnings: np.ndarray, sensordata: np.ndarray, adr: np.ndarray,
-               cutoff: np.ndarray, site_xpos: np.ndarray, site_xmat: np.ndarray,
-               sites: np.ndarray, centre: np.ndarray, pos: np.ndarray, rot: np.ndarray,
-               box_centre: np.ndarray, box_half: np.ndarray, rbound: np.ndarray,
-               cylinder: np.ndarray, reach: float, lower: np.ndarray, order: np.ndarray,
-               goal: np.ndarray, ctrl: np.ndarray, out: np.ndarray, ranges: np.ndarray,
-               hits: np.ndarray, labels: np.ndarray, obstacles: np.ndarray,
-               grown: np.ndarray) -> int:
-    """One update of a single run driven by a plain field controller, in one call.
-
-    What :func:`apf_mj.sim.loop.step_runs` does in Python for such a run, in the same order on
-    the same values, short of the exact clearance and the contacts (which need MuJoCo): the
-    divergence check of the last period (``ints[5]`` set), the pose and path of
-    :meth:`~apf_mj.sim.loop.Episode.observe`, the clearance's lower bounds
-    (:func:`clearance_bounds`), the scan and its obstacles (:func:`scan`,
-    :func:`group_scans`), the field controller (:func:`field_update`), the wheel commands, and
-    the judge's goal, progress and time checks.
-
-    Args:
-        kind: :data:`CLASSIC` or :data:`MODIFIED`.
-        s: The controller's settings (:func:`pack_field_settings`).
-        settings: The run's, in :data:`TICK_SETTINGS` order.
-        ints: The free joint's ``qpos`` address, the safety layer's samples, the left and right
-            actuators, the period's physics steps (shortened here as the judge shortens the
-            last period before the time limit), and whether a period was stepped.
-        state: The run's state, in :data:`TICK_STATE` order, updated.
-        time: Simulated time now [s].
-        qpos: ``MjData.qpos``.
-        qvel: ``MjData.qvel``.
-        warnings: ``MjData.warning.number``.
-        sensordata: ``MjData.sensordata``.
-        adr: The rangefinders' addresses in ``sensordata``, by bearing.
-        cutoff: Their cutoffs [m].
-        site_xpos: ``MjData.site_xpos`` [m].
-        site_xmat: ``MjData.site_xmat``.
-        sites: The rays' sites, by bearing.
-        centre: The footprint geom's centre, a view of ``MjData.geom_xpos`` (3,) [m].
-        pos: The obstacles' bounds (:class:`~apf_mj.sim.sensing.ObstacleBounds`), as
-            :func:`clearance_bounds` takes them: centres [m],
-        rot: rotations,
-        box_centre: box centres [m],
-        box_half: box half-extents [m],
-        rbound: bounding spheres' radii [m],
-        cylinder: and which are cylinders.
-        reach: How far the footprint reaches from its centre [m].
-        lower: Written: the obstacles' lower bounds of distance (K,) [m].
-        order: Written: the obstacles by their lower bounds, nearest first (K,).
-        goal: The goal (1, 2) [m].
-        ctrl: ``MjData.ctrl``, written: the wheel commands [rad/s].
-        out: Written: the update's values, in :data:`TICK_OUT` order.
-        ranges: Written: the ranges by bearing (N,) [m], ``inf`` for no hit.
-        hits: Written: the hit points (N, 2) [m], NaN for none.
-        labels: Written: each ray's obstacle (N,), -1 where free.
-        obstacles: Written: the first ``out[12]`` rows, the obstacles' nearest points [m].
-        grown: Written: the same rows, the points grown by the outline [m].
-
-    Returns:
-        :data:`TICK_WARNED` or :data:`TICK_NOT_FINITE` if the last period diverged (nothing else
-        is done); else the :data:`TICK_REACHED`, :data:`TICK_STUCK` and :data:`TICK_TIMEOUT`
-        bits.
-    """
-    if ints[5]:
-        diverged = divergence(warnings, qpos, qvel)
-        if diverged:
-            return diverged
-    # The pose and path, as Robot.pose and Episode.observe compute them.
-    a = ints[0]
-    x, y = qpos[a], qpos[a + 1]
-    w, qx, qy, qz = qpos[a + 3], qpos[a + 4], qpos[a + 5], qpos[a + 6]
-    yaw = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-    dx, dy = x - state[1], y - state[2]
-    state[0] += math.sqrt(dx * dx + dy * dy)
-    state[1], state[2] = x, y
-    gx, gy = goal[0, 0] - x, goal[0, 1] - y
-    distance = math.sqrt(gx * gx + gy * gy)
-    if len(pos):
-        order[:] = clearance_bounds(centre, pos, rot, box_centre, box_half, rbound, cylinder,
-                                    reach, lower)
-    # The scan and its obstacles, as RangefinderPerception.sense finds them.
-    r, p = scan(sensordata, adr, cutoff, site_xpos, site_xmat, sites)
-    ranges[:] = r
-    hits[:, :] = p
-    labels2, _, nearest = group_scans(r.reshape(1, -1), p.reshape(1, -1, 2), settings[0],
-                                      settings[3] > 0.5, settings[1], settings[2])
-    labels[:] = labels2[0]
-    k = len(nearest)
-    for i in range(k):
-        obstacles[i, 0], obstacles[i, 1] = p[nearest[i], 0], p[nearest[i], 1]
-    # The controller, as Controller.update calls it.
-    position = np.empty((1, 2))
-    position[0, 0], position[0, 1] = x, y
-    heading = np.empty(1)
-    heading[0] = yaw
-    previous = np.empty((1, 2))
-    previous[0, 0], previous[0, 1] = state[3], state[4]
-    attractive, repulsive, v, omega, wheel, near = field_update(
-        kind, s, position, heading, goal, obstacles[:k], p, previous, settings[4], settings[5],
-        settings[6], ints[1])
-    ctrl[ints[2]], ctrl[ints[3]] = wheel[0, 0], wheel[0, 1]
-    state[3], state[4] = wheel[0, 0], wheel[0, 1]
-    grown[:k] = near
-    out[0], out[1], out[2], out[3] = x, y, yaw, distance
-    out[4], out[5], out[6], out[7] = attractive[0, 0], attractive[0, 1], repulsive[0, 0], \
-        repulsive[0, 1]
-    out[8], out[9], out[10], out[11] = v[0], omega[0], wheel[0, 0], wheel[0, 1]
-    out[12] = k
-    # The judge's checks, as Episode.judge and ProgressMonitor.update make them.
-    answer = 0
-    if distance <= settings[7]:
-        answer |= TICK_REACHED
-    if distance < state[5] - settings[9]:
-        state[5], state[6] = distance, time
-    if time - state[6] > settings[8]:
-        answer |= TICK_STUCK
-    limit, timestep = settings[10], settings[11]
-    if time >= limit:
-        answer |= TICK_TIMEOUT
-    # Episode.judge's ceil(left) < nstep, as left <= nstep - 1: the same, for a left too
-    # large for an integer too (a time limit of ages).
-    left = (limit - time) / timestep - 1e-6
-    if left <= ints[4] - 1:
-        ints[4] = max(1, math.ceil(left))
-    return answer
 
 
 # --- escape's update after its plan, fused --------------------------------------------------

@@ -153,17 +153,6 @@ class Controller:
         self._pack()
 
     @property
-    def fused(self) -> tuple[int, np.ndarray] | None:
-        """The kernel's field and packed settings where a run may fuse this controller's update.
-
-        A plain field controller (:meth:`_pack`) with the kernels on: the run loop then calls
-        :func:`~apf_mj.nav.compiled.field_tick` in place of :meth:`update`. None otherwise.
-        """
-        if self._fused is None or not compiled.enabled():
-            return None
-        return self._fused, self._packed
-
-    @property
     def wheels(self) -> WheelSpeeds:
         """The last command's wheel speeds, from which the next update's limits start [rad/s]."""
         return self._wheels

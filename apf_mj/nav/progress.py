@@ -31,14 +31,6 @@ class ProgressMonitor:
         self._reference = math.inf
         self._since = 0.0
 
-    def restore(self, reference: float, since: float) -> None:
-        """Take up a watch kept elsewhere: the best distance ``reference`` [m] since ``since`` [s].
-
-        For a loop that kept the same record in compiled code
-        (:func:`~apf_mj.nav.compiled.field_tick`).
-        """
-        self._reference, self._since = reference, since
-
     def update(self, time: float, distance: float) -> bool:
         """Record the distance at ``time`` [s]; True once no progress was made for a window."""
         if distance < self._reference - self.min_progress:

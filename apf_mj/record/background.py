@@ -24,6 +24,7 @@ it into place once the recording process has finished it. How a recording ends:
 
 from __future__ import annotations
 
+import atexit
 import multiprocessing
 import os
 import signal
@@ -41,7 +42,7 @@ from apf_mj.errors import InputError
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.outputs import OutputFile
-from apf_mj.sim.loop import Outcome, RunConfig, StepInfo, Tick
+from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
 
 BATCH = 25
 """Updates sent to the recording process at a time (half a second at 50 Hz)."""
@@ -129,8 +130,12 @@ class BackgroundRecording:
         there.close()
         # Should the run's process end without ending the run (an error), its pipe closes at
         # exit, before multiprocessing waits for the recording process, which then finishes
-        # the file as it is and ends (a daemon would be sent SIGTERM, which it ignores).
-        weakref.finalize(self, here.close)
+        # the file as it is and ends (a daemon would be sent SIGTERM, which it ignores). The
+        # exit hook is registered now, after multiprocessing's own, so it runs first (exit
+        # hooks run last in, first out); a weakref finalizer's own exit hook may have been
+        # registered before multiprocessing's, by whatever made the process's first one.
+        self._closer = weakref.finalize(self, here.close)
+        atexit.register(self._closer)
         # The recording process shares the partial file's lock: while it writes, no other
         # writer takes the file over, even once the run's process is gone.
         try:
@@ -156,6 +161,9 @@ class BackgroundRecording:
         pipe = getattr(self, "_pipe", None)
         if pipe is not None:
             pipe.close()
+        closer = getattr(self, "_closer", None)
+        if closer is not None:
+            atexit.unregister(closer)
         self._process.join(grace)
         if self._process.is_alive():
             self._process.kill()
@@ -198,11 +206,6 @@ class BackgroundRecording:
         """Copy the update into the batch; a full batch goes to the recording process."""
         self._capture(info, len(self._modes))
         self._captured(info.command.mode)
-
-    def on_tick(self, tick: Tick) -> None:
-        """:meth:`on_step` of a fused loop's update (:class:`~apf_mj.sim.loop.Tick`)."""
-        self._capture.tick(tick, len(self._modes))
-        self._captured("field")
 
     def _captured(self, mode: str) -> None:
         """The update just captured into the batch's next row had ``mode``; send a full batch."""

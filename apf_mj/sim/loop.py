@@ -136,35 +136,6 @@ class StepInfo(NamedTuple):
     goal: np.ndarray
 
 
-class Tick(NamedTuple):
-    """One update of a plain field controller's fused loop, as its kernel left it.
-
-    What a :class:`StepInfo` holds, before it is built: an observer with an ``on_tick(tick)``
-    method is handed this in that loop (:mod:`apf_mj.sim.fused`) in place of ``on_step``, and
-    must do what its ``on_step`` does with the same update (one whose ``on_step`` is given anew
-    below the class, or on the instance, that gives its ``on_tick`` is told through
-    ``on_step``). The mode is always ``field``.
-
-    Attributes:
-        iteration: Number of the update, from 0.
-        time: Simulated time [s].
-        values: The kernel's values as plain floats, in
-            :data:`~apf_mj.nav.compiled.TICK_OUT` order (the obstacles' count last).
-        clearance: Exact distance from the footprint to the nearest obstacle [m].
-        measured: Measured wheel speeds (left, right) [rad/s].
-        data: The live MuJoCo data; valid only during the call.
-        goal: The goal the run heads for (2,) [m].
-    """
-
-    iteration: int
-    time: float
-    values: list[float]
-    clearance: float
-    measured: tuple[float, float]
-    data: mujoco.MjData
-    goal: np.ndarray
-
-
 @dataclass(frozen=True)
 class Outcome:
     """The summary of one run. Distances in metres, times in seconds."""
@@ -310,24 +281,6 @@ class Episode:
         self.goal = np.asarray(goal, dtype=float).reshape(2).copy()
         self._monitors(self.config)
 
-    def take_over(self, iterations: int, path_length: float, position: np.ndarray,
-                  min_clearance: float, near: float, best: float, since: float) -> None:
-        """Take up the bookkeeping a loop kept elsewhere (:mod:`apf_mj.sim.fused`).
-
-        Args:
-            iterations: Updates made.
-            path_length: Path driven [m].
-            position: Position at the last update (2,) [m].
-            min_clearance: Least clearance seen [m].
-            near: Clearance at the last update [m]; a fused run without observers may
-                give a lower bound of it instead, one past the guard and ``min_clearance``.
-            best: The progress monitor's best distance to the goal [m], ...
-            since: ... and when it was reached [s].
-        """
-        self.iteration, self.path_length, self._previous = iterations, path_length, position
-        self.min_clearance, self.near = min_clearance, near
-        self._progress.restore(best, since)
-
     def measured(self) -> tuple[float, float]:
         """Measured wheel speeds (left, right) [rad/s]."""
         qvel, (left, right) = self._qvel, self._wheel_dofs
@@ -400,25 +353,14 @@ class Episode:
 
     def touched(self) -> str | None:
         """Name of an obstacle the robot touches now, else None."""
-        data = self.data
-        if not compiled.enabled() or data.ncon == 0:
-            return self._contacts.hit(data)
-        pairs = data.contact.geom
-        first = compiled.first_touch(pairs, self._contacts.robot, self._contacts.obstacle)
-        return None if first < 0 else self._contacts.name(pairs[first])
+        return self._contacts.hit(self.data)
 
     def diverged(self) -> bool:
         """After stepping: whether MuJoCo warned or the state is no longer finite."""
-        qpos, qvel = self._qpos, self._qvel
-        if compiled.enabled():
-            state = compiled.divergence(self._warnings, qpos, qvel)
-            warned, finite = state == compiled.TICK_WARNED, state != compiled.TICK_NOT_FINITE
-        else:
-            warned = bool(self._warnings.any())
-            finite = bool(np.isfinite(qpos).all() and np.isfinite(qvel).all())
-        if warned:
+        state = compiled.divergence(self._warnings, self._qpos, self._qvel)
+        if state == compiled.WARNED:
             return self.end(Status.DIVERGED, first_warning(self.data) or "warning")
-        if not finite:
+        if state == compiled.NOT_FINITE:
             return self.end(Status.DIVERGED, "non-finite state")
         return False
 
@@ -707,15 +649,11 @@ def run(
         The outcome. ``stop`` or a Ctrl-C (``KeyboardInterrupt``) ends the run as
         ``interrupted``, and the observers still see the end.
     """
-    from apf_mj.sim.fused import fusable, run_fused  # it builds on this module
-
     episode = Episode(scenario, config)
     if perception is None:
         perception = make_perception(scenario, config, episode.clearance, controller.reach)
     controller.reset()
     for observer in observers:
         observer.on_start(scenario, controller, config)
-    if inbox is None and fusable(controller, perception, scenario.robot):
-        return run_fused(episode, controller, perception, observers, stop)  # type: ignore[arg-type]
     drivers = ControllerDrivers([episode], [controller], [perception], [inbox])
     return step_runs([episode], drivers, [controller.method], [list(observers)], stop)[0]

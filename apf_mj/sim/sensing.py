@@ -297,7 +297,7 @@ class Clearance:
                          limit: float = np.inf) -> float:
         """:meth:`nearest`, given the obstacles' lower bounds [m] and the order they sort in.
 
-        For a caller that computed them itself (:func:`~apf_mj.nav.compiled.field_tick`).
+        The obstacles are tried in ``order`` until a bound is past the nearest found.
         """
         model, footprint, geoms, fromto = self._model, self._footprint, self._ids, self._fromto
         best = limit
