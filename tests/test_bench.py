@@ -86,7 +86,7 @@ def test_bench_gives_the_same_numbers_in_plan_order_from_any_number_of_workers(t
 
 def test_sense_every_step_reaches_every_run_and_changes_no_record(tmp_path, tiny_suite,
                                                                   monkeypatch):
-    from apf_mj.bench import suite
+    from apf_mj.bench import jobs as suite
 
     seen, real = [], suite.run
 

@@ -8,7 +8,7 @@ import json
 import pytest
 
 from apf_mj.bench import report
-from apf_mj.bench.suite import summarise
+from apf_mj.bench.outputs import summarise
 
 META = {"worlds": 2, "command": "apf-mj bench --jobs 1", "jobs": 1, "wall_time": 3.24,
         "apf_mj_version": "9.9", "mujoco_version": "3.x", "robot": "diffbot"}

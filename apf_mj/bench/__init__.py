@@ -5,8 +5,9 @@
 against the physics floor; :mod:`~apf_mj.bench.barn` is the BARN challenge's protocol.
 """
 
+from apf_mj.bench.jobs import Job, run_job
+from apf_mj.bench.pool import run_jobs
 from apf_mj.bench.scoring import diagnose, score_ratio
-from apf_mj.bench.suite import Job, run_job, run_jobs
 
 __all__ = [
     "Job",

@@ -1,7 +1,7 @@
 """``apf-mj sweep``: every combination of parameter values x method x world x seed.
 
 A sweep is planned up front: each run has an id made of its world, method, parameter values
-and seed, and is a :class:`~apf_mj.bench.suite.Job` as in ``apf-mj bench``. Runs go to an executor:
+and seed, and is a :class:`~apf_mj.bench.jobs.Job` as in ``apf-mj bench``. Runs go to an executor:
 
 - ``local`` (default): the process pool that ``bench`` uses;
 - ``ray``: Ray tasks, on a local Ray instance or on the cluster at ``--address`` (the ``ray``
@@ -32,7 +32,7 @@ from typing import Any, TypedDict
 
 import numpy as np
 
-from apf_mj.bench import suite as bench
+from apf_mj.bench import jobs, outputs, pool
 from apf_mj.errors import InputError, ParameterError
 from apf_mj.model.world import Pose2D, load_scenario
 from apf_mj.nav.methods import Settings
@@ -122,7 +122,7 @@ class SweepRun:
     """
 
     run_id: str
-    job: bench.Job
+    job: jobs.Job
     params: tuple[tuple[str, float], ...]
     seed: int
 
@@ -186,7 +186,7 @@ class Plan:
                         run_id = f"{scenario.name}|{method}|{tag}|seed={seed}"
                         record = out / "recordings" / (_file_name(run_id) + ".mcap") \
                             if self.record else None
-                        job = bench.Job(world, self.robot, method, overrides, config,
+                        job = jobs.Job(world, self.robot, method, overrides, config,
                                         start=seeded_start(scenario.start, scenario.name, seed),
                                         record=record)
                         planned.append(SweepRun(run_id, job, tuple(point.items()), seed))
@@ -221,13 +221,13 @@ def run_one(run: SweepRun) -> dict:
 def run_some(runs: Sequence[SweepRun]) -> list[dict]:
     """Run and score sweep runs, batched together when there are several (a worker's task).
 
-    A batch gives each run the record it has alone (:func:`apf_mj.bench.suite.run_job_batch`).
+    A batch gives each run the record it has alone (:func:`apf_mj.bench.jobs.run_job_batch`).
     """
     for run in runs:
         if run.job.record is not None:
             run.job.record.parent.mkdir(parents=True, exist_ok=True)
-    scored = bench.run_job_batch([r.job for r in runs]) if len(runs) > 1 else \
-        [bench.run_job(runs[0].job)]
+    scored = jobs.run_job_batch([r.job for r in runs]) if len(runs) > 1 else \
+        [jobs.run_job(runs[0].job)]
     records = [one.to_dict() for one in scored]
     for run, record in zip(runs, records, strict=True):
         for name in ("trail", *WALL_CLOCK):
@@ -304,7 +304,7 @@ class ResultLog:
 def execute_local(units: Sequence[Sequence[SweepRun]], workers: int, progress: bool,
                   on_result: Callable[[int, list[dict]], None]) -> None:
     """Run the tasks ``units`` on this machine's process pool (the one ``bench`` uses)."""
-    bench.run_jobs(units, workers, progress, runner=run_some, on_result=on_result,
+    pool.run_jobs(units, workers, progress, runner=run_some, on_result=on_result,
                    total=sum(len(u) for u in units))
 
 
@@ -359,7 +359,7 @@ def execute_ray(units: Sequence[Sequence[SweepRun]], workers: int, progress: boo
     except (ConnectionError, RuntimeError, ValueError) as exc:
         where = f"Ray cluster {address}" if address else "local Ray instance"
         raise InputError(f"{where}: cannot start Ray: {str(exc).splitlines()[0]}") from None
-    bar = bench.progress_bar(sum(len(u) for u in units)) if progress else None
+    bar = pool.progress_bar(sum(len(u) for u in units)) if progress else None
     try:
         task = ray.remote(num_cpus=1, max_retries=2)(run_some)
         pending = {task.remote(list(unit)): i for i, unit in enumerate(units)}
@@ -368,7 +368,7 @@ def execute_ray(units: Sequence[Sequence[SweepRun]], workers: int, progress: boo
             for ref in done:
                 records = ray.get(ref)
                 on_result(pending.pop(ref), records)
-                bench.tick(bar, records)
+                pool.tick(bar, records)
     finally:
         if bar is not None:
             bar.close()
@@ -514,10 +514,10 @@ def write_outputs(out: Path, plan: Plan, records: Sequence[dict], meta: dict,
     from apf_mj.bench import plots, report
 
     methods = list(plan.methods)
-    summary = bench.summarise(records, methods)
+    summary = outputs.summarise(records, methods)
     tables = pair_tables(records, plan.grid, methods)
     fields = ["run_id", *plan.grid.names, "seed",
-              *[f for f in bench.RUN_FIELDS if f not in WALL_CLOCK]]
+              *[f for f in outputs.RUN_FIELDS if f not in WALL_CLOCK]]
     if plan.record:
         fields.append("recording")
     report.write_tables(out, records, {"methods": summary, "pairs": tables}, meta, fields)

@@ -72,7 +72,7 @@ def execute(args: argparse.Namespace) -> int:
     import mujoco
 
     from apf_mj._version import __version__
-    from apf_mj.bench import suite
+    from apf_mj.bench import outputs, pool, suite
 
     barn = bool(args.target)
     if barn and args.profile is None:
@@ -113,14 +113,14 @@ def execute(args: argparse.Namespace) -> int:
     finished: dict[int, RunRecord] = {}
     signal.signal(signal.SIGTERM, common.raise_interrupt)
     try:
-        records = suite.run_jobs(plan.jobs, workers, progress=sys.stderr.isatty(),
-                                 costs=plan.costs,
-                                 on_result=lambda i, record: finished.__setitem__(i, record))
+        records = pool.run_jobs(plan.jobs, workers, progress=sys.stderr.isatty(),
+                                costs=plan.costs,
+                                on_result=lambda i, record: finished.__setitem__(i, record))
     except KeyboardInterrupt as exc:
         # The pool's workers are ended; the runs that finished are reported, no pictures.
         kept = [finished[i] for i in sorted(finished) if finished[i].status != "interrupted"]
         if kept:
-            suite.write_outputs(out, plan, kept, {
+            outputs.write_outputs(out, plan, kept, {
                 "title": plan.title, "command": common.command_line("bench"),
                 "interrupted": str(exc) or "SIGINT", "jobs": workers, "methods": methods,
                 "worlds": len(plan.jobs) // len(methods), "robot": str(robot),
@@ -140,7 +140,7 @@ def execute(args: argparse.Namespace) -> int:
         "robot": str(robot), "methods": methods, "settings": settings.values(),
         "profile": profile,
     }
-    summary = suite.write_outputs(out, plan, records, meta, not args.no_plots)
+    summary = outputs.write_outputs(out, plan, records, meta, not args.no_plots)
     if args.json:
         print(json.dumps({"out": str(out), "meta": meta, "summary": summary,
                           "runs": [{k: v for k, v in r.to_dict().items() if k != "trail"}

@@ -1,0 +1,81 @@
+"""A bench's outputs: the summary per method, ``runs.csv``, ``runs.json``, ``report.md``, pictures.
+
+The pictures (a summary and one per world) need matplotlib (the ``plot`` extra).
+"""
+
+from __future__ import annotations
+
+import statistics
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+from apf_mj.bench.records import RunRecord
+from apf_mj.bench.suite import BenchPlan
+from apf_mj.model.world import load_scenario
+
+RUN_FIELDS = [
+    "world", "method", "status", "reached", "sim_time", "iterations", "path_length",
+    "shortest_path", "path_ratio", "min_clearance", "final_distance",
+    "heading_change_per_m", "yaw_reversals", "escapes", "diagnosis", "detail", "wall_time",
+]
+"""Columns of ``runs.csv``, in order."""
+
+
+def summarise(records: Iterable[dict], methods: Sequence[str]) -> dict[str, dict]:
+    """Per method: runs, success rate, collisions, and mean/median figures of its successes."""
+    figures = ("sim_time", "iterations", "path_length", "path_ratio", "min_clearance",
+               "heading_change_per_m", "yaw_reversals")
+    summary: dict[str, dict] = {}
+    records = list(records)
+    for method in methods:
+        mine = [r for r in records if r["method"] == method]
+        good = [r for r in mine if r["reached"]]
+        entry: dict[str, object] = {
+            "runs": len(mine),
+            "reached": len(good),
+            "success_rate": len(good) / len(mine) if mine else None,
+            "collisions": sum(r["status"] == "collision" for r in mine),
+            "stuck": sum(r["status"] == "stuck" for r in mine),
+            "timeouts": sum(r["status"] == "timeout" for r in mine),
+            "errors": sum(r["status"] == "error" for r in mine),
+        }
+        for name in figures:
+            values = [r[name] for r in good if r.get(name) is not None]
+            entry[f"mean_{name}"] = statistics.fmean(values) if values else None
+            entry[f"median_{name}"] = statistics.median(values) if values else None
+        summary[method] = entry
+    return summary
+
+
+def write_outputs(out: Path, plan: BenchPlan, runs: Sequence[RunRecord], meta: dict,
+                  plots_wanted: bool = True) -> dict[str, dict]:
+    """Write runs.csv, runs.json, report.md and (with the plot extra) pictures into ``out``.
+
+    Returns:
+        The summary per method (:func:`summarise`).
+    """
+    records = [run.to_dict() for run in runs]
+    from apf_mj.bench import plots, report
+
+    methods = list(plan.methods)
+    summary = summarise(records, methods)
+    if plan.barn:
+        meta["barn"] = report.barn_summary(records, methods)
+    pictures: dict[str, str] = {}
+    if plots_wanted and plots.available():
+        plots.plot_summary(summary, methods, out / "summary.png", plan.title)
+        pictures["summary"] = "summary.png"
+        shown = report.barn_picks(records) if plan.barn else None
+        robot = plan.jobs[0].robot
+        for world in dict.fromkeys(job.world for job in plan.jobs):
+            mine = [r for r in records if r["world_file"] == str(world)]
+            if not mine or (shown is not None and mine[0]["world"] not in shown):
+                continue
+            label = mine[0]["world"]
+            name = f"{label}.png" if label.startswith("world_") else f"world_{label}.png"
+            plots.plot_world(load_scenario(world, robot), mine, out / name, label)
+            pictures[label] = name
+    fields = RUN_FIELDS + (["optimal_time", "barn_time", "score"] if plan.barn else [])
+    report.write_tables(out, records, summary, meta, fields)
+    (out / "report.md").write_text(report.markdown(records, summary, meta, methods, pictures))
+    return summary
