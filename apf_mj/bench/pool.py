@@ -1,7 +1,7 @@
 """Many runs over worker processes, with a progress bar, that an interrupt or a signal ends.
 
 :func:`run_jobs` is the pool that ``apf-mj bench`` and the sweep's local executor share; the
-progress bar (:func:`progress_bar`, :func:`tick`) is also the Ray executor's. A worker
+progress bar (:func:`showing_progress`, :func:`tick`) is also the Ray executor's. A worker
 never outlives the process that started it (:func:`watch_parent`), and an interrupt ends the
 runs under way (:func:`end_workers`).
 """
@@ -14,8 +14,9 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from typing import Any, TypeVar, overload
 
 from apf_mj.bench.jobs import Job, run_job
@@ -56,10 +57,9 @@ def run_jobs(jobs: Sequence[Any], workers: int, progress: bool,
         costs: An estimate of each job's cost; the pool takes the costliest first, so the last
             jobs to finish are short ones and no worker idles long at the end.
     """
-    bar = progress_bar(total or len(jobs)) if progress else None
     results: list[RunRecord | dict | list[dict] | None] = [None] * len(jobs)
     workers = max(1, min(workers, len(jobs)))
-    try:
+    with showing_progress(total or len(jobs), progress) as bar:
         if workers <= 1:
             for i, job in enumerate(jobs):
                 result = runner(job)
@@ -88,9 +88,6 @@ def run_jobs(jobs: Sequence[Any], workers: int, progress: bool,
                     pool.shutdown(wait=False, cancel_futures=True)
                     end_workers(workers_now)
                     raise
-    finally:
-        if bar is not None:
-            bar.close()
     return [r for r in results if r is not None]
 
 
@@ -143,11 +140,23 @@ def end_workers(processes: Sequence[multiprocessing.Process]) -> None:
             process.kill()
 
 
-def progress_bar(total: int):
-    """A progress bar on stderr for ``total`` runs."""
+@contextmanager
+def showing_progress(total: int, shown: bool) -> Iterator[Any]:
+    """A progress bar on stderr for ``total`` runs, closed when the block ends; None if not shown.
+
+    Yields:
+        The bar, for :func:`tick`, or None.
+    """
+    if not shown:
+        yield None
+        return
     from tqdm import tqdm
 
-    return tqdm(total=total, unit="run", file=sys.stderr, dynamic_ncols=True)
+    bar = tqdm(total=total, unit="run", file=sys.stderr, dynamic_ncols=True)
+    try:
+        yield bar
+    finally:
+        bar.close()
 
 
 def tick(bar, record: RunRecord | dict | list[dict] | None) -> None:

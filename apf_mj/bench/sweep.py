@@ -359,19 +359,17 @@ def execute_ray(units: Sequence[Sequence[SweepRun]], workers: int, progress: boo
     except (ConnectionError, RuntimeError, ValueError) as exc:
         where = f"Ray cluster {address}" if address else "local Ray instance"
         raise InputError(f"{where}: cannot start Ray: {str(exc).splitlines()[0]}") from None
-    bar = pool.progress_bar(sum(len(u) for u in units)) if progress else None
     try:
-        task = ray.remote(num_cpus=1, max_retries=2)(run_some)
-        pending = {task.remote(list(unit)): i for i, unit in enumerate(units)}
-        while pending:
-            done, _ = ray.wait(list(pending), num_returns=1)
-            for ref in done:
-                records = ray.get(ref)
-                on_result(pending.pop(ref), records)
-                pool.tick(bar, records)
+        with pool.showing_progress(sum(len(u) for u in units), progress) as bar:
+            task = ray.remote(num_cpus=1, max_retries=2)(run_some)
+            pending = {task.remote(list(unit)): i for i, unit in enumerate(units)}
+            while pending:
+                done, _ = ray.wait(list(pending), num_returns=1)
+                for ref in done:
+                    records = ray.get(ref)
+                    on_result(pending.pop(ref), records)
+                    pool.tick(bar, records)
     finally:
-        if bar is not None:
-            bar.close()
         ray.shutdown()
 
 
