@@ -75,3 +75,7 @@ class RunRecord:
         """The record as plain JSON-ready values; the BARN fields only where BARN scored it."""
         skip = {"barn"} if self.barn else {"barn", "optimal_time", "barn_time", "score"}
         return {f.name: getattr(self, f.name) for f in fields(self) if f.name not in skip}
+
+
+WALL_CLOCK = ("wall_time", "realtime_factor")
+"""Fields of a :class:`RunRecord` that depend on the machine it ran on; a sweep leaves them out."""

@@ -28,11 +28,12 @@ import zlib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypedDict
+from typing import Any
 
 import numpy as np
 
-from apf_mj.bench import jobs, outputs, pool
+from apf_mj.bench import jobs, pool
+from apf_mj.bench.records import WALL_CLOCK
 from apf_mj.errors import InputError, ParameterError
 from apf_mj.model.world import Pose2D, load_scenario
 from apf_mj.nav.methods import Settings
@@ -43,9 +44,6 @@ PLAN_FILE = "sweep.json"
 
 LOG_FILE = "runs.jsonl"
 """Every finished run's record, one JSON object per line, in the order they finished."""
-
-WALL_CLOCK = ("wall_time", "realtime_factor")
-"""Record fields that depend on the machine, left out of a sweep's records."""
 
 START_JITTER = (0.1, 0.1, 0.2)
 """Largest start offset of a seeded run: x [m], y [m], yaw [rad]; seed 0 starts as planned."""
@@ -104,6 +102,10 @@ class Grid:
         """Every combination of values, the last axis varying fastest."""
         return [dict(zip(self.names, values, strict=True))
                 for values in itertools.product(*(v for _, v in self.axes))]
+
+    def pairs(self) -> list[_Pair]:
+        """Every two swept parameters, in order; the one alone when only one is swept."""
+        return list(itertools.combinations(self.names, 2)) or [(self.names[0], None)]
 
     def to_dict(self) -> dict[str, list[float]]:
         """The grid as JSON-ready values."""
@@ -373,65 +375,6 @@ def execute_ray(units: Sequence[Sequence[SweepRun]], workers: int, progress: boo
         ray.shutdown()
 
 
-def pair_tables(records: Sequence[dict], grid: Grid, methods: Sequence[str]) -> list[dict]:
-    """Success rate and mean path-length ratio per pair of swept parameters and method.
-
-    Each cell aggregates every run with those two values (all worlds, seeds and values of the
-    other parameters). With one swept parameter, its values alone make the table.
-
-    Returns:
-        One table per (pair, method): ``rows``/``columns`` (parameter names), their values, and
-        ``success``/``path_ratio``/``runs`` matrices (``None`` where no run reached the goal).
-    """
-    names = grid.names
-    pairs: list[_Pair] = list(itertools.combinations(names, 2)) or [(names[0], None)]
-    values = dict(grid.axes)
-    tables: list[dict] = []
-    for row, column in pairs:
-        for method in methods:
-            mine = [r for r in records if r["method"] == method]
-            cols = values[column] if column else (None,)
-            success, ratio, count = [], [], []
-            for a in values[row]:
-                s_row, r_row, n_row = [], [], []
-                for b in cols:
-                    cell = [r for r in mine if r[row] == a and (column is None or r[column] == b)]
-                    reached = [r["path_ratio"] for r in cell
-                               if r["reached"] and r["path_ratio"] is not None]
-                    n_row.append(len(cell))
-                    s_row.append(sum(r["reached"] for r in cell) / len(cell) if cell else None)
-                    r_row.append(float(np.mean(reached)) if reached else None)
-                success.append(s_row)
-                ratio.append(r_row)
-                count.append(n_row)
-            tables.append({"method": method, "rows": row, "columns": column,
-                           "row_values": list(values[row]),
-                           "column_values": list(cols) if column else [],
-                           "success": success, "path_ratio": ratio, "runs": count})
-    return tables
-
-
-def tables_markdown(tables: Sequence[dict]) -> list[str]:
-    """The pair tables as Markdown: success rate and mean path ratio in each cell."""
-    lines = ["## Success rate and mean path-length ratio per parameter pair", "",
-             "Each cell: share of runs that reached the goal / mean ratio of their path to the "
-             "shortest collision-free path, over every world, seed and value of the other "
-             "parameters.", ""]
-    for t in tables:
-        column = t["columns"]
-        heads = [f"{column}={v:g}" for v in t["column_values"]] if column else ["all"]
-        lines += [f"### {t['method']}: {t['rows']}" + (f" x {column}" if column else ""), "",
-                  f"| {t['rows']} | " + " | ".join(heads) + " |",
-                  "| --- |" + " --- |" * len(heads)]
-        for a, s_row, r_row in zip(t["row_values"], t["success"], t["path_ratio"], strict=True):
-            cells = ["-" if s is None else f"{100 * s:.0f} % / " + ("-" if r is None else
-                                                                   f"{r:.2f}")
-                     for s, r in zip(s_row, r_row, strict=True)]
-            lines.append(f"| {a:g} | " + " | ".join(cells) + " |")
-        lines.append("")
-    return lines
-
-
 def pending(plan_runs: Sequence[SweepRun], log: ResultLog) -> tuple[list[dict], list[int]]:
     """The records already in ``log`` and the indices of the runs still to do.
 
@@ -493,47 +436,6 @@ def ordered(plan_runs: Sequence[SweepRun], records: Sequence[dict]) -> list[dict
     """``records`` in the plan's order, whatever order they finished in."""
     index = {run.run_id: i for i, run in enumerate(plan_runs)}
     return sorted(records, key=lambda r: index[r["run_id"]])
-
-
-class SweepOutputs(TypedDict):
-    """What :func:`write_outputs` gives back."""
-
-    summary: dict[str, dict]
-    pairs: list[dict]
-
-
-def write_outputs(out: Path, plan: Plan, records: Sequence[dict], meta: dict,
-                  plots_wanted: bool) -> SweepOutputs:
-    """``runs.csv``, ``runs.json``, ``report.md`` and a heat map per pair (``plot`` extra).
-
-    Returns:
-        The per-method summary and the pair tables.
-    """
-    from apf_mj.bench import plots, report
-
-    methods = list(plan.methods)
-    summary = outputs.summarise(records, methods)
-    tables = pair_tables(records, plan.grid, methods)
-    fields = ["run_id", *plan.grid.names, "seed",
-              *[f for f in outputs.RUN_FIELDS if f not in WALL_CLOCK]]
-    if plan.record:
-        fields.append("recording")
-    report.write_tables(out, records, {"methods": summary, "pairs": tables}, meta, fields)
-    pictures: dict[str, str] = {}
-    if plots_wanted and plots.available():
-        names = plan.grid.names
-        pairs: list[_Pair] = list(itertools.combinations(names, 2)) or [(names[0], None)]
-        for row, column in pairs:
-            file = f"heatmap_{row}_{column}.png" if column else f"heatmap_{row}.png"
-            mine = [t for t in tables if t["rows"] == row and t["columns"] == column]
-            plots.plot_heatmaps(mine, out / file)
-            pictures[f"{row} x {column}" if column else row] = file
-    text = report.markdown(records, summary, meta, methods, pictures,
-                           columns=plan.grid.names)
-    head, _, tail = text.partition("## Runs that did not reach the goal")
-    (out / "report.md").write_text(head + "\n".join(tables_markdown(tables)) + "\n"
-                                   + "## Runs that did not reach the goal" + tail)
-    return {"summary": summary, "pairs": tables}
 
 
 def resume_plan(out: Path, given: Plan | None = None) -> Plan:

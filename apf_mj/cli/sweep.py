@@ -91,7 +91,7 @@ def execute(args: argparse.Namespace) -> int:
     import mujoco
 
     from apf_mj._version import __version__
-    from apf_mj.bench import sweep
+    from apf_mj.bench import pairs, sweep
 
     if args.address is not None and args.executor != "ray":
         raise InputError("--address goes with --executor ray")
@@ -144,11 +144,11 @@ def execute(args: argparse.Namespace) -> int:
         "apf_mj_version": __version__, "mujoco_version": mujoco.__version__,
         "robot": str(plan.robot), "methods": list(plan.methods), "plan": plan.to_dict(),
     }
-    result = sweep.write_outputs(out, plan, records, meta, not args.no_plots)
+    result = pairs.write_outputs(out, plan, records, meta, not args.no_plots)
     if args.json:
         print(json.dumps({"out": str(out), "meta": meta, **result}))
         return 0
     print(f"{len(records)} runs ({executed} this time, {wall:.1f} s) -> {out}/report.md")
-    for line in sweep.tables_markdown(result["pairs"])[4:]:
+    for line in pairs.tables_markdown(result["pairs"])[4:]:
         print(f"  {line}" if line else "")
     return 0
