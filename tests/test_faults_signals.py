@@ -174,8 +174,8 @@ def test_bench_jobs_are_capped_at_the_runs(tmp_path, capsys):
 
 
 def test_a_run_cut_short_by_a_signal_is_not_logged_as_done(tmp_path, monkeypatch):
+    from apf_mj.bench import executors as sweep
     from apf_mj.bench import pool as suite
-    from apf_mj.bench import sweep
 
     def one_task(units, workers, progress, runner, on_result, total):
         on_result(0, [{"run_id": "a", "status": "interrupted"},

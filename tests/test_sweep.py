@@ -201,7 +201,8 @@ def test_batched_sweeps_give_the_records_of_unbatched_ones(tmp_path):
 
 
 def test_tasks_batch_field_runs_and_leave_escape_alone(tmp_path):
-    from apf_mj.bench.sweep import Plan, tasks
+    from apf_mj.bench.executors import tasks
+    from apf_mj.bench.sweep import Plan
     from apf_mj.model.resources import default_robot
 
     plan = Plan((Path(__file__).parent.parent / "models/worlds/empty.xml",), default_robot(),

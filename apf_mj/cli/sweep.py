@@ -91,12 +91,12 @@ def execute(args: argparse.Namespace) -> int:
     import mujoco
 
     from apf_mj._version import __version__
-    from apf_mj.bench import pairs, sweep
+    from apf_mj.bench import executors, pairs, sweep
 
     if args.address is not None and args.executor != "ray":
         raise InputError("--address goes with --executor ray")
     if args.executor == "ray":
-        sweep.check_ray(args.address)  # before any output folder is made
+        executors.check_ray(args.address)  # before any output folder is made
     if args.resume is not None:
         out = args.resume
         if args.out is not None and args.out.resolve() != out.resolve():
@@ -121,8 +121,8 @@ def execute(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     signal.signal(signal.SIGTERM, common.raise_interrupt)
     try:
-        executed = sweep.execute(runs, todo, log, args.executor, workers, args.address,
-                                 progress=sys.stderr.isatty(), batch=args.batch)
+        executed = executors.execute(runs, todo, log, args.executor, workers, args.address,
+                                     progress=sys.stderr.isatty(), batch=args.batch)
     except KeyboardInterrupt as exc:
         finished = len(log.read())
         print(f"apf-mj: sweep interrupted: {finished} of {len(runs)} runs are in {log.path}; "
