@@ -12,7 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from apf_mj.bench.sweep import LOG_FILE, Grid, ResultLog
+from apf_mj.bench.resume import LOG_FILE, ResultLog
+from apf_mj.bench.sweep import Grid
 from apf_mj.cli.main import main
 from apf_mj.errors import InputError
 

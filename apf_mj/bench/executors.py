@@ -17,7 +17,8 @@ from collections.abc import Callable, Sequence
 
 from apf_mj.bench import jobs, pool
 from apf_mj.bench.records import WALL_CLOCK
-from apf_mj.bench.sweep import ResultLog, SweepRun
+from apf_mj.bench.resume import ResultLog
+from apf_mj.bench.sweep import SweepRun
 from apf_mj.errors import InputError
 
 

@@ -2,19 +2,14 @@
 
 A sweep is planned up front: each run has an id made of its world, method, parameter values
 and seed, and is a :class:`~apf_mj.bench.jobs.Job` as in ``apf-mj bench``. The runs go to an
-executor (:mod:`apf_mj.bench.executors`); :mod:`apf_mj.bench.pairs` writes what they gave.
-
-Every record is appended to ``runs.jsonl`` in the output folder the moment it arrives, so a
-sweep that is killed loses nothing finished; ``--resume DIR`` plans the same sweep again
-(from ``DIR/sweep.json``) and runs only what ``runs.jsonl`` does not hold yet.
+executor (:mod:`apf_mj.bench.executors`); :mod:`apf_mj.bench.pairs` writes what they gave, and
+:mod:`apf_mj.bench.resume` finishes a sweep that was stopped.
 """
 
 from __future__ import annotations
 
 import itertools
-import json
 import math
-import os
 import zlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -28,12 +23,6 @@ from apf_mj.errors import InputError, ParameterError
 from apf_mj.model.world import Pose2D, load_scenario
 from apf_mj.nav.methods import Settings
 from apf_mj.sim.loop import RunConfig
-
-PLAN_FILE = "sweep.json"
-"""The sweep's plan in its output folder, enough to plan it again."""
-
-LOG_FILE = "runs.jsonl"
-"""Every finished run's record, one JSON object per line, in the order they finished."""
 
 START_JITTER = (0.1, 0.1, 0.2)
 """Largest start offset of a seeded run: x [m], y [m], yaw [rad]; seed 0 starts as planned."""
@@ -203,94 +192,3 @@ class Plan:
 
 def _file_name(run_id: str) -> str:
     return "".join(c if c.isalnum() or c in "-_.=" else "_" for c in run_id)
-
-
-class ResultLog:
-    """``runs.jsonl``: records appended and flushed one by one, read back on resume."""
-
-    def __init__(self, path: Path) -> None:
-        """Open (or create) the log at ``path``."""
-        self.path = path
-
-    def read(self) -> list[dict]:
-        """The records so far; a torn last line (the sweep was killed writing it) is dropped.
-
-        Raises:
-            InputError: A line other than the last is not a record.
-        """
-        if not self.path.exists():
-            return []
-        lines = self.path.read_text().splitlines()
-        records = []
-        for number, line in enumerate(lines, 1):
-            try:
-                record = json.loads(line)
-            except json.JSONDecodeError:
-                if number == len(lines):
-                    break
-                raise InputError(f"{self.path}:{number}: not a run record") from None
-            records.append(record)
-        return records
-
-    def rewrite(self, records: Sequence[dict]) -> None:
-        """Replace the log's contents with ``records`` (drops a torn line)."""
-        tmp = self.path.with_suffix(".jsonl.tmp")
-        tmp.write_text("".join(json.dumps(r) + "\n" for r in records))
-        os.replace(tmp, self.path)
-
-    def append(self, record: dict) -> None:
-        """Add one record, on disk before returning."""
-        with self.path.open("a") as f:
-            f.write(json.dumps(record) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
-
-
-def pending(plan_runs: Sequence[SweepRun], log: ResultLog) -> tuple[list[dict], list[int]]:
-    """The records already in ``log`` and the indices of the runs still to do.
-
-    Raises:
-        InputError: The log holds a run the plan does not (it is another sweep's), or a run
-            twice.
-    """
-    ids = {run.run_id: i for i, run in enumerate(plan_runs)}
-    done = log.read()
-    seen: set[str] = set()
-    for record in done:
-        run_id = record.get("run_id")
-        if run_id not in ids:
-            raise InputError(f"{log.path}: run {run_id!r} is not in this sweep's plan")
-        if run_id in seen:
-            raise InputError(f"{log.path}: run {run_id!r} is there twice")
-        seen.add(run_id)
-    return done, [i for run, i in ids.items() if run not in seen]
-
-
-def ordered(plan_runs: Sequence[SweepRun], records: Sequence[dict]) -> list[dict]:
-    """``records`` in the plan's order, whatever order they finished in."""
-    index = {run.run_id: i for i, run in enumerate(plan_runs)}
-    return sorted(records, key=lambda r: index[r["run_id"]])
-
-
-def resume_plan(out: Path, given: Plan | None = None) -> Plan:
-    """The plan of the sweep in ``out``, to finish it.
-
-    Args:
-        out: The folder of an earlier sweep.
-        given: A plan asked for again; it must be the one in ``out``.
-
-    Raises:
-        InputError: ``out`` holds no sweep, its plan is unreadable, or ``given`` differs.
-    """
-    plan_file = out / PLAN_FILE
-    if not plan_file.is_file():
-        raise InputError(f"{out}: no sweep there (no {PLAN_FILE})")
-    try:
-        plan = Plan.from_dict(json.loads(plan_file.read_text()))
-    except (ValueError, KeyError, TypeError) as exc:
-        raise InputError(f"{plan_file}: not a sweep plan ({exc})") from None
-    if given is not None and [r.run_id for r in given.runs(out)] != \
-            [r.run_id for r in plan.runs(out)]:
-        raise InputError(f"{out}: the sweep given differs from the one there; give the folder "
-                         "alone to finish it")
-    return plan

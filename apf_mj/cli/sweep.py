@@ -91,7 +91,7 @@ def execute(args: argparse.Namespace) -> int:
     import mujoco
 
     from apf_mj._version import __version__
-    from apf_mj.bench import executors, pairs, sweep
+    from apf_mj.bench import executors, pairs, resume
 
     if args.address is not None and args.executor != "ray":
         raise InputError("--address goes with --executor ray")
@@ -102,14 +102,14 @@ def execute(args: argparse.Namespace) -> int:
         if args.out is not None and args.out.resolve() != out.resolve():
             raise InputError(f"--resume {out} and --out {args.out} name different folders")
         with common.option("--resume"):
-            plan = sweep.resume_plan(out, _plan(args) if args.grid else None)
+            plan = resume.resume_plan(out, _plan(args) if args.grid else None)
     else:
         plan = _plan(args)
         out = common.output_folder(args.out, "sweep")
-        (out / sweep.PLAN_FILE).write_text(json.dumps(plan.to_dict(), indent=1))
+        resume.save_plan(out, plan)
     runs = plan.runs(out)
-    log = sweep.ResultLog(out / sweep.LOG_FILE)
-    done, todo = sweep.pending(runs, log)
+    log = resume.ResultLog(out / resume.LOG_FILE)
+    done, todo = resume.pending(runs, log)
     log.rewrite(done)
     workers = args.jobs or os.cpu_count() or 1
     if not args.json:
@@ -131,7 +131,7 @@ def execute(args: argparse.Namespace) -> int:
     finally:
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
     wall = time.perf_counter() - started
-    records = sweep.ordered(runs, log.read())
+    records = resume.ordered(runs, log.read())
     meta = {
         "kind": "sweep", "title": ", ".join(f"{k}={','.join(f'{v:g}' for v in vs)}"
                                             for k, vs in plan.grid.axes),

@@ -1,0 +1,118 @@
+"""A sweep's folder, and finishing a sweep there: its saved plan and its log of records.
+
+Every record is appended to ``runs.jsonl`` in the output folder the moment it arrives, so a
+sweep that is killed loses nothing finished; ``--resume DIR`` plans the same sweep again
+(from ``DIR/sweep.json``) and runs only what ``runs.jsonl`` does not hold yet.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+from apf_mj.bench.sweep import Plan, SweepRun
+from apf_mj.errors import InputError
+
+PLAN_FILE = "sweep.json"
+"""The sweep's plan in its output folder, enough to plan it again."""
+
+LOG_FILE = "runs.jsonl"
+"""Every finished run's record, one JSON object per line, in the order they finished."""
+
+
+class ResultLog:
+    """``runs.jsonl``: records appended and flushed one by one, read back on resume."""
+
+    def __init__(self, path: Path) -> None:
+        """Open (or create) the log at ``path``."""
+        self.path = path
+
+    def read(self) -> list[dict]:
+        """The records so far; a torn last line (the sweep was killed writing it) is dropped.
+
+        Raises:
+            InputError: A line other than the last is not a record.
+        """
+        if not self.path.exists():
+            return []
+        lines = self.path.read_text().splitlines()
+        records = []
+        for number, line in enumerate(lines, 1):
+            try:
+                record = json.loads(line)
+            except json.JSONDecodeError:
+                if number == len(lines):
+                    break
+                raise InputError(f"{self.path}:{number}: not a run record") from None
+            records.append(record)
+        return records
+
+    def rewrite(self, records: Sequence[dict]) -> None:
+        """Replace the log's contents with ``records`` (drops a torn line)."""
+        tmp = self.path.with_suffix(".jsonl.tmp")
+        tmp.write_text("".join(json.dumps(r) + "\n" for r in records))
+        os.replace(tmp, self.path)
+
+    def append(self, record: dict) -> None:
+        """Add one record, on disk before returning."""
+        with self.path.open("a") as f:
+            f.write(json.dumps(record) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+
+
+def save_plan(out: Path, plan: Plan) -> None:
+    """Save ``plan`` in the folder ``out`` of a new sweep, for :func:`resume_plan`."""
+    (out / PLAN_FILE).write_text(json.dumps(plan.to_dict(), indent=1))
+
+
+def pending(plan_runs: Sequence[SweepRun], log: ResultLog) -> tuple[list[dict], list[int]]:
+    """The records already in ``log`` and the indices of the runs still to do.
+
+    Raises:
+        InputError: The log holds a run the plan does not (it is another sweep's), or a run
+            twice.
+    """
+    ids = {run.run_id: i for i, run in enumerate(plan_runs)}
+    done = log.read()
+    seen: set[str] = set()
+    for record in done:
+        run_id = record.get("run_id")
+        if run_id not in ids:
+            raise InputError(f"{log.path}: run {run_id!r} is not in this sweep's plan")
+        if run_id in seen:
+            raise InputError(f"{log.path}: run {run_id!r} is there twice")
+        seen.add(run_id)
+    return done, [i for run, i in ids.items() if run not in seen]
+
+
+def ordered(plan_runs: Sequence[SweepRun], records: Sequence[dict]) -> list[dict]:
+    """``records`` in the plan's order, whatever order they finished in."""
+    index = {run.run_id: i for i, run in enumerate(plan_runs)}
+    return sorted(records, key=lambda r: index[r["run_id"]])
+
+
+def resume_plan(out: Path, given: Plan | None = None) -> Plan:
+    """The plan of the sweep in ``out``, to finish it.
+
+    Args:
+        out: The folder of an earlier sweep.
+        given: A plan asked for again; it must be the one in ``out``.
+
+    Raises:
+        InputError: ``out`` holds no sweep, its plan is unreadable, or ``given`` differs.
+    """
+    plan_file = out / PLAN_FILE
+    if not plan_file.is_file():
+        raise InputError(f"{out}: no sweep there (no {PLAN_FILE})")
+    try:
+        plan = Plan.from_dict(json.loads(plan_file.read_text()))
+    except (ValueError, KeyError, TypeError) as exc:
+        raise InputError(f"{plan_file}: not a sweep plan ({exc})") from None
+    if given is not None and [r.run_id for r in given.runs(out)] != \
+            [r.run_id for r in plan.runs(out)]:
+        raise InputError(f"{out}: the sweep given differs from the one there; give the folder "
+                         "alone to finish it")
+    return plan
