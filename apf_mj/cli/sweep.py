@@ -91,25 +91,25 @@ def execute(args: argparse.Namespace) -> int:
     import mujoco
 
     from apf_mj._version import __version__
-    from apf_mj.bench import sweep
+    from apf_mj.bench import executors, pairs, resume
 
     if args.address is not None and args.executor != "ray":
         raise InputError("--address goes with --executor ray")
     if args.executor == "ray":
-        sweep.check_ray(args.address)  # before any output folder is made
+        executors.check_ray(args.address)  # before any output folder is made
     if args.resume is not None:
         out = args.resume
         if args.out is not None and args.out.resolve() != out.resolve():
             raise InputError(f"--resume {out} and --out {args.out} name different folders")
         with common.option("--resume"):
-            plan = sweep.resume_plan(out, _plan(args) if args.grid else None)
+            plan = resume.resume_plan(out, _plan(args) if args.grid else None)
     else:
         plan = _plan(args)
         out = common.output_folder(args.out, "sweep")
-        (out / sweep.PLAN_FILE).write_text(json.dumps(plan.to_dict(), indent=1))
+        resume.save_plan(out, plan)
     runs = plan.runs(out)
-    log = sweep.ResultLog(out / sweep.LOG_FILE)
-    done, todo = sweep.pending(runs, log)
+    log = resume.ResultLog(out / resume.LOG_FILE)
+    done, todo = resume.pending(runs, log)
     log.rewrite(done)
     workers = args.jobs or os.cpu_count() or 1
     if not args.json:
@@ -121,8 +121,8 @@ def execute(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     signal.signal(signal.SIGTERM, common.raise_interrupt)
     try:
-        executed = sweep.execute(runs, todo, log, args.executor, workers, args.address,
-                                 progress=sys.stderr.isatty(), batch=args.batch)
+        executed = executors.execute(runs, todo, log, args.executor, workers, args.address,
+                                     progress=sys.stderr.isatty(), batch=args.batch)
     except KeyboardInterrupt as exc:
         finished = len(log.read())
         print(f"apf-mj: sweep interrupted: {finished} of {len(runs)} runs are in {log.path}; "
@@ -131,7 +131,7 @@ def execute(args: argparse.Namespace) -> int:
     finally:
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
     wall = time.perf_counter() - started
-    records = sweep.ordered(runs, log.read())
+    records = resume.ordered(runs, log.read())
     meta = {
         "kind": "sweep", "title": ", ".join(f"{k}={','.join(f'{v:g}' for v in vs)}"
                                             for k, vs in plan.grid.axes),
@@ -144,11 +144,11 @@ def execute(args: argparse.Namespace) -> int:
         "apf_mj_version": __version__, "mujoco_version": mujoco.__version__,
         "robot": str(plan.robot), "methods": list(plan.methods), "plan": plan.to_dict(),
     }
-    result = sweep.write_outputs(out, plan, records, meta, not args.no_plots)
+    result = pairs.write_outputs(out, plan, records, meta, not args.no_plots)
     if args.json:
         print(json.dumps({"out": str(out), "meta": meta, **result}))
         return 0
     print(f"{len(records)} runs ({executed} this time, {wall:.1f} s) -> {out}/report.md")
-    for line in sweep.tables_markdown(result["pairs"])[4:]:
+    for line in pairs.tables_markdown(result["pairs"])[4:]:
         print(f"  {line}" if line else "")
     return 0
