@@ -67,27 +67,27 @@ def test_a_recording_process_writes_what_the_runs_process_would(tmp_path, world,
     assert json.loads(other["outcome"]["status"]) == "timeout"
 
 
-class _StepsOnly:
-    """An observer as it is, without its ``on_tick``: the fused loop builds it a StepInfo."""
-
-    def __init__(self, observer) -> None:
-        self.on_start, self.on_step, self.on_end = (observer.on_start, observer.on_step,
-                                                    observer.on_end)
-
-
 @pytest.mark.parametrize("background", [False, True])
-def test_a_fused_runs_ticks_record_what_its_steps_would(tmp_path, background):
+def test_a_fused_run_records_what_the_generic_loop_records(tmp_path, monkeypatch, background):
+    # The observers take every update as a StepInfo, whichever loop steps the run.
+    from apf_mj.sim import fused
+
+    fused_runs = []
+    original = fused.run_fused
+    monkeypatch.setattr(fused, "run_fused", lambda *a: fused_runs.append(1) or original(*a))
     files = {}
-    for ticked in (True, False):
+    for fuse in (True, False):
+        if not fuse:
+            monkeypatch.setattr(fused, "fusable", lambda *a: False)
         scenario = load_scenario(builtin_worlds()["clutter"], robot_path("diffbot"))
-        path = tmp_path / f"{ticked}.mcap"
+        path = tmp_path / f"{fuse}.mcap"
         opened = run_observers(path, background=background)
-        assert all(hasattr(o, "on_tick") for o in opened.observers)
-        observers = opened.observers if ticked else [_StepsOnly(o) for o in opened.observers]
+        assert not any(hasattr(o, "on_tick") for o in opened.observers)
         outcome = run(scenario, controller_for(scenario.robot, "modified"),
-                      RunConfig(time_limit=4), observers)
+                      RunConfig(time_limit=4), opened.observers)
         assert opened.failure is None
-        files[ticked] = path, outcome
+        files[fuse] = path, outcome
+    assert fused_runs == [1]
     (fast, first), (slow, second) = files[True], files[False]
     assert first.iterations == second.iterations > 150
     messages = _messages(fast)

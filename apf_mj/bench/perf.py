@@ -312,15 +312,12 @@ def _recording_breakdown(scenario: Scenario, duration: float, config: RunConfig,
              for topic, name in _TOPIC_PARTS.items()}
     for topic, name in _TOPIC_PARTS.items():
         setattr(publisher, name, parts[topic])
-    # A fused run hands the publisher its updates through on_tick, the generic loop on_step.
     stepping = _TimedFunction(publisher.on_step)
-    ticking = _TimedFunction(publisher.on_tick)
     publisher.on_step = stepping  # type: ignore[method-assign]
-    publisher.on_tick = ticking  # type: ignore[method-assign]
     outcome = run(scenario, controller, _lasting(config, duration), observers)
     updates = max(outcome.iterations, 1)
     split = {topic: 1e6 * part.seconds / updates for topic, part in parts.items()}
-    split["(other)"] = 1e6 * (stepping.seconds + ticking.seconds) / updates - sum(split.values())
+    split["(other)"] = 1e6 * stepping.seconds / updates - sum(split.values())
     return split
 
 

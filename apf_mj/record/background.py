@@ -41,7 +41,7 @@ from apf_mj.errors import InputError
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.outputs import OutputFile
-from apf_mj.sim.loop import Outcome, RunConfig, StepInfo, Tick
+from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
 
 BATCH = 25
 """Updates sent to the recording process at a time (half a second at 50 Hz)."""
@@ -197,16 +197,7 @@ class BackgroundRecording:
     def on_step(self, info: StepInfo) -> None:
         """Copy the update into the batch; a full batch goes to the recording process."""
         self._capture(info, len(self._modes))
-        self._captured(info.command.mode)
-
-    def on_tick(self, tick: Tick) -> None:
-        """:meth:`on_step` of a fused loop's update (:class:`~apf_mj.sim.loop.Tick`)."""
-        self._capture.tick(tick, len(self._modes))
-        self._captured("field")
-
-    def _captured(self, mode: str) -> None:
-        """The update just captured into the batch's next row had ``mode``; send a full batch."""
-        self._modes.append(mode)
+        self._modes.append(info.command.mode)
         if len(self._modes) == BATCH:
             self._flush()
 

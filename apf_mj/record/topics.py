@@ -77,7 +77,7 @@ from apf_mj.nav.drive import WheelSpeeds
 from apf_mj.record.robot_scene import RobotScene
 from apf_mj.record.scenario import RecordedScenario
 from apf_mj.record.templates import MessageTemplate
-from apf_mj.sim.loop import Outcome, RunConfig, StepInfo, Tick
+from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
 from apf_mj.sim.sensing import ranges_of
 
 WORLD_FRAME = "world"
@@ -453,15 +453,6 @@ class Capture:
             *command.wheels, *info.measured, *command.twist, *info.goal.tolist())
         return self._poses(k, info.data)
 
-    def tick(self, tick: Tick, k: int = 0) -> np.ndarray:
-        """:meth:`__call__` of a fused loop's update (its mode ``field``); returns the row."""
-        x, y, _, distance, ax, ay, rx, ry, v, omega, left, right, count = tick.values
-        row = self._views[k][0]
-        row[:_BASE_POSITION.start] = (tick.time, distance, tick.clearance, count, x, y, ax, ay,
-                                      rx, ry, left, right, *tick.measured, v, omega,
-                                      *tick.goal.tolist())
-        return self._poses(k, tick.data)
-
     def _poses(self, k: int, data: mujoco.MjData) -> np.ndarray:
         """The poses and the raw scan of ``data`` into row ``k``; returns the row."""
         row, xpos, xmat, xquat, raw, base_position, base_quat = self._views[k]
@@ -549,14 +540,8 @@ class Publisher:
 
     def on_step(self, info: StepInfo) -> None:
         """Publish one controller update."""
-        self._publish_row(self._capture(info), info.command.mode)
-
-    def on_tick(self, tick: Tick) -> None:
-        """:meth:`on_step` of a fused loop's update (:class:`~apf_mj.sim.loop.Tick`)."""
-        self._publish_row(self._capture.tick(tick), "field")
-
-    def _publish_row(self, row: np.ndarray, mode: str) -> None:
-        self.publish(row.tolist(), mode, self.ranges_of(row[None])[0])
+        row = self._capture(info)
+        self.publish(row.tolist(), info.command.mode, self.ranges_of(row[None])[0])
 
     def ranges_of(self, rows: np.ndarray) -> list[list[float]]:
         """The scans of :class:`Capture` rows, (n, layout size): no-hit beams as +inf [m]."""

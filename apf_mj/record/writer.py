@@ -26,7 +26,7 @@ from apf_mj.errors import InputError
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.outputs import OutputFile, partial_path
-from apf_mj.sim.loop import Outcome, RunConfig, StepInfo, Tick
+from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
 
 if TYPE_CHECKING:
     from apf_mj.record.scenario import RecordedScenario
@@ -227,10 +227,6 @@ class McapRecording:
     def on_step(self, info: StepInfo) -> None:
         """Close the current chunk once per second of simulated time."""
         self._file.tick(info.time)
-
-    def on_tick(self, tick: Tick) -> None:
-        """:meth:`on_step` of a fused loop's update (:class:`~apf_mj.sim.loop.Tick`)."""
-        self._file.tick(tick.time)
 
     def on_end(self, outcome: Outcome) -> None:
         """Write the outcome, finish the file (summary, indexes, footer) and move it in place."""
