@@ -20,7 +20,7 @@ from mcap_protobuf.decoder import DecoderFactory
 from apf_mj.model.resources import builtin_worlds, robot_path, shipped_robots
 from apf_mj.model.world import load_scenario
 from apf_mj.record.robot_scene import RobotScene
-from apf_mj.record.templates import MessageTemplate, varint
+from apf_mj.record.templates import MessageTemplate, SdkEncoder, varint
 from apf_mj.record.topics import forces_message, frames_message, pose_message
 
 
@@ -169,3 +169,12 @@ def test_a_build_whose_bytes_the_template_cannot_reproduce_is_refused():
         MessageTemplate(sly, 7)
     with pytest.raises(ValueError, match="needs numbers"):
         MessageTemplate(pose_message, 0)
+
+
+def test_the_sdks_own_encoder_is_the_sdks_encoding():
+    encoder = SdkEncoder(pose_message, 7)
+    values = [0.5, 0.0, 2.5, 0.0, 0.0, 0.3, 0.9]
+    assert encoder.encode(values, Timestamp(3, 5)) == pose_message(values,
+                                                                   Timestamp(3, 5)).encode()
+    with pytest.raises(ValueError, match="given 6"):
+        encoder.encode([1.0] * 6, Timestamp(1, 1))

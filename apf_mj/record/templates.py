@@ -17,6 +17,10 @@ each pair of widths gets a layout of its own, made when first met. A run meets a
 
 A number may also sit in a packed array (``LaserScan.ranges``), where the SDK writes zeros too
 (but keeps a -0.0, which a template writes as +0.0).
+
+Whoever writes these messages sees only an :class:`Encoder`: a message's numbers and time in,
+its bytes out. :class:`MessageTemplate` is one; :class:`SdkEncoder`, the SDK's own encoding of
+every message (a template's fallback for a layout it cannot make), is the other.
 """
 
 from __future__ import annotations
@@ -42,6 +46,35 @@ class Encodable(Protocol):
 
 Build = Callable[[Sequence[float], Timestamp], Encodable]
 """Makes the message from its numbers (each into one ``double`` field, as it is) and its time."""
+
+
+class Encoder(Protocol):
+    """Encodes the messages of one fixed shape from their numbers and their time."""
+
+    def encode(self, values: list[float], timestamp: Timestamp) -> bytes:
+        """The message of ``values`` (its numbers, as plain floats) at ``timestamp``, encoded."""
+        ...
+
+
+EncoderType = Callable[[Build, int], Encoder]
+"""Makes the encoder of a build's messages of a count of numbers: :class:`MessageTemplate`,
+:class:`SdkEncoder`."""
+
+
+class SdkEncoder:
+    """The SDK's own encoding: each message built from its objects, then encoded."""
+
+    def __init__(self, build: Build, count: int) -> None:
+        """An encoder of the messages ``build`` makes from ``count`` numbers and a time."""
+        self.build = build
+        self.count = count
+
+    def encode(self, values: list[float], timestamp: Timestamp) -> bytes:
+        """``build(values, timestamp).encode()``."""
+        if len(values) != self.count:
+            raise ValueError(f"an encoder of {self.count} numbers was given {len(values)}")
+        return self.build(values, timestamp).encode()
+
 
 _MARKER_BITS = 0x7FE5_A3C0_5A00_0000
 """Bits of the first marker, a large normal double unlike any number a run writes; the k-th
@@ -162,6 +195,7 @@ class MessageTemplate:
             raise ValueError(f"a template needs numbers, not {count}")
         self.build = build
         self.count = count
+        self._sdk = SdkEncoder(build, count)
         # One layout made now, so that a build a template cannot take fails here, not later.
         self._layouts: dict[tuple[int, int], _Layout | None] = {
             (1, 1): _Layout(build, count, 1, 1)}
@@ -190,5 +224,5 @@ class MessageTemplate:
                 self._layouts[key] = None
         layout = self._layouts[key]
         if layout is None:
-            return self.build(values, timestamp).encode()
+            return self._sdk.encode(values, timestamp)
         return layout.pack(values, sec, nsec)
