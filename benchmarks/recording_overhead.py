@@ -17,7 +17,7 @@ import foxglove
 from apf_mj.model.resources import builtin_worlds, default_robot
 from apf_mj.model.world import load_scenario
 from apf_mj.nav.methods import make_controller
-from apf_mj.record.topics import Publisher
+from apf_mj.record.publisher import Publisher
 from apf_mj.record.writer import McapRecording
 from apf_mj.sim.loop import RunConfig, run
 

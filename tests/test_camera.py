@@ -16,7 +16,7 @@ from apf_mj.model.resources import builtin_worlds, robot_path
 from apf_mj.model.world import load_scenario
 from apf_mj.nav.methods import controller_for
 from apf_mj.record.camera import CameraOptions, CameraRecorder, Cameras, make_camera
-from apf_mj.record.topics import Publisher
+from apf_mj.record.publisher import Publisher
 from apf_mj.record.writer import McapRecording
 from apf_mj.sim.loop import RunConfig, run
 

@@ -13,7 +13,7 @@ import pytest
 from websockets.sync.client import connect
 
 from apf_mj.cli.main import main
-from apf_mj.record.topics import TOPIC_SCHEMAS
+from apf_mj.record.topic_table import TOPIC_SCHEMAS
 
 
 def test_live_run_advertises_every_topic_and_streams_scans_at_real_time_pace():
@@ -95,7 +95,7 @@ def test_a_late_viewer_gets_the_start_the_settings_the_scene_and_sim_time():
     from apf_mj.model.world import load_scenario
     from apf_mj.nav.methods import make_controller
     from apf_mj.record.live import LiveServer
-    from apf_mj.record.topics import Publisher
+    from apf_mj.record.publisher import Publisher
     from apf_mj.sim.loop import RunConfig, run
 
     scenario = load_scenario(builtin_worlds()["gnron"], robot_path("jackal"))
@@ -185,7 +185,7 @@ def test_the_playback_bar_pauses_resumes_and_speeds_up_a_live_run():
     from apf_mj.model.world import load_scenario
     from apf_mj.nav.methods import make_controller
     from apf_mj.record.live import LiveServer
-    from apf_mj.record.topics import Publisher
+    from apf_mj.record.publisher import Publisher
     from apf_mj.sim.loop import RunConfig, run
 
     scenario = load_scenario(builtin_worlds()["empty"], robot_path("diffbot"))
@@ -257,7 +257,7 @@ def _live_run(world, method, time_limit, speed=2.0, until=None):
     from apf_mj.model.world import load_scenario
     from apf_mj.nav.methods import make_controller
     from apf_mj.record.live import LiveServer
-    from apf_mj.record.topics import Publisher
+    from apf_mj.record.publisher import Publisher
     from apf_mj.sim.loop import RunConfig, run
 
     scenario = load_scenario(builtin_worlds()[world], robot_path("diffbot"))

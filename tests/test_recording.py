@@ -22,8 +22,9 @@ from apf_mj.model.resources import builtin_worlds, default_robot
 from apf_mj.model.world import load_scenario
 from apf_mj.nav.methods import Settings, make_controller
 from apf_mj.outputs import partial_path
+from apf_mj.record.publisher import Publisher
 from apf_mj.record.reader import read_info, recover, salvage
-from apf_mj.record.topics import TOPIC_SCHEMAS, Publisher
+from apf_mj.record.topic_table import TOPIC_SCHEMAS
 from apf_mj.record.writer import McapRecording
 from apf_mj.sim.loop import RunConfig, run
 
@@ -374,7 +375,7 @@ def test_escape_mode_changes_appear_on_log_and_state(tmp_path):
 
 
 def test_the_trail_of_a_long_run_stays_bounded_and_keeps_its_ends():
-    from apf_mj.record.topics import PATH_MAX_POINTS, Publisher
+    from apf_mj.record.publisher import PATH_MAX_POINTS, Publisher
 
     publisher = Publisher(foxglove.Context())
     publisher._trail, publisher._trail_xy = [], []

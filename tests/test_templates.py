@@ -20,8 +20,9 @@ from mcap_protobuf.decoder import DecoderFactory
 from apf_mj.model.resources import builtin_worlds, robot_path, shipped_robots
 from apf_mj.model.world import load_scenario
 from apf_mj.record.robot_scene import RobotScene
+from apf_mj.record.scene import forces_message
 from apf_mj.record.templates import MessageTemplate, SdkEncoder, varint
-from apf_mj.record.topics import forces_message, frames_message, pose_message
+from apf_mj.record.update_messages import frames_message, pose_message
 
 
 def _frames(values, timestamp):

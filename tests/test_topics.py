@@ -19,8 +19,9 @@ from mcap_protobuf.decoder import DecoderFactory
 from apf_mj.model.resources import builtin_worlds, robot_path, shipped_robots
 from apf_mj.model.world import load_scenario
 from apf_mj.nav.methods import make_controller
+from apf_mj.record.publisher import Publisher
 from apf_mj.record.robot_scene import RobotScene
-from apf_mj.record.topics import TOPIC_SCHEMAS, Publisher, stamp
+from apf_mj.record.topic_table import TOPIC_SCHEMAS, stamp
 from apf_mj.record.writer import McapRecording
 from apf_mj.sim.loop import RunConfig, run
 
@@ -290,7 +291,7 @@ def test_json_numbers_are_exact_and_null_where_not_finite():
     import json
     import math
 
-    from apf_mj.record.topics import wheels_json
+    from apf_mj.record.topic_table import wheels_json
 
     rng = np.random.default_rng(3)
     cases = [tuple(rng.normal(0, 1e3, 9).tolist()) for _ in range(20)] + [
@@ -339,7 +340,7 @@ def test_the_json_topics_read_back_as_their_fields():
     import json
     import math
 
-    from apf_mj.record.topics import state_json, wheels_json
+    from apf_mj.record.topic_table import state_json, wheels_json
 
     rng = np.random.default_rng(5)
     for _ in range(20):

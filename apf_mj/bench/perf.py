@@ -303,7 +303,7 @@ def _recording_breakdown(scenario: Scenario, duration: float, config: RunConfig,
     included) and the file's chunks being flushed. A recording process does the same work.
     """
     from apf_mj.record.observers import run_observers
-    from apf_mj.record.topics import Publisher
+    from apf_mj.record.publisher import Publisher
 
     controller = controller_for(scenario.robot, method, settings)
     observers = run_observers(path, background=False).observers

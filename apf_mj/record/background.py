@@ -2,12 +2,12 @@
 
 Building an update's messages (some 40 Foxglove objects and seven logs) costs the run's process
 more than the update itself. When a run only records to a file (no live viewer, no cameras),
-:class:`BackgroundRecording` copies each update into a row (:meth:`Publisher.capture
-<apf_mj.record.topics.Publisher.capture>`) and sends the rows, a batch at a time, to a
-recording process, which builds the messages from them (:meth:`Publisher.publish
-<apf_mj.record.topics.Publisher.publish>`) and writes the file: the same code on the same
-numbers, so the same messages, on another core. The pipe between them holds a few batches; a
-recording process that falls behind makes the run wait instead of filling memory.
+:class:`BackgroundRecording` copies each update into a row (:class:`~apf_mj.record.row.Capture`)
+and sends the rows, a batch at a time, to a recording process, which builds the messages from
+them (:meth:`Publisher.publish <apf_mj.record.publisher.Publisher.publish>`) and writes the
+file: the same code on the same numbers, so the same messages, on another core. The pipe
+between them holds a few batches; a recording process that falls behind makes the run wait
+instead of filling memory.
 
 The run's process owns the file: it checks it, creates and locks ``<name>.partial`` and moves
 it into place once the recording process has finished it. How a recording ends:
@@ -61,7 +61,7 @@ def _context() -> Any:
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return multiprocessing.get_context("spawn")
     context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(["apf_mj.record.background", "apf_mj.record.topics",
+    context.set_forkserver_preload(["apf_mj.record.background", "apf_mj.record.publisher",
                                     "apf_mj.record.writer"])
     return context
 
@@ -183,8 +183,8 @@ class BackgroundRecording:
 
     def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
         """Send the run's description; the recording process starts its topics."""
+        from apf_mj.record.row import Capture, UpdateLayout
         from apf_mj.record.scenario import RecordedScenario
-        from apf_mj.record.topics import Capture, UpdateLayout
 
         robot = scenario.robot
         recorded = RecordedScenario.of(scenario)  # kilobytes to send, where the model is megabytes
@@ -260,7 +260,7 @@ def record(pipe: Connection, partial: str, target: str, label: str) -> None:
 def _record(pipe: Connection, partial: str, target: str, label: str) -> None:
     import foxglove
 
-    from apf_mj.record.topics import Publisher
+    from apf_mj.record.publisher import Publisher
     from apf_mj.record.writer import McapFile, outcome_metadata, scenario_metadata
 
     context = foxglove.Context()

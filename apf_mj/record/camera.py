@@ -273,7 +273,7 @@ class CameraRecorder:
             return
         from foxglove.messages import CompressedImage
 
-        from apf_mj.record.topics import stamp
+        from apf_mj.record.topic_table import stamp
 
         self._due += 1.0 / self.cameras.options.rate
         ts, ns = stamp(info.time)

@@ -57,7 +57,7 @@ from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
 if TYPE_CHECKING:
     from foxglove.messages import LogLevel
 
-    from apf_mj.record.topics import Publisher
+    from apf_mj.record.publisher import Publisher
 
 
 class _Listener(ServerListener):
@@ -69,7 +69,7 @@ class _Listener(ServerListener):
         self._topics: dict[tuple[int, int], str] = {}  # (client, channel) -> topic
 
     def on_subscribe(self, client: Client, channel: ChannelView) -> None:
-        from apf_mj.record.topics import LATCHED_TOPICS
+        from apf_mj.record.topic_table import LATCHED_TOPICS
 
         if self._publisher is not None and channel.topic in LATCHED_TOPICS:
             self._publisher.republish(channel.topic)
@@ -172,7 +172,7 @@ class LiveServer:
 
     def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
         """Start the real-time clock and Foxglove's at zero; show the run's settings."""
-        from apf_mj.record.topics import run_settings
+        from apf_mj.record.topic_table import run_settings
 
         settings = run_settings(scenario, controller, config)
         values = {name: float(value) for group in ("params", "heading", "safety")
@@ -322,7 +322,7 @@ def goal_of(data: bytes) -> np.ndarray:
         ValueError: Not JSON, not a point or pose, not finite, or in a frame other than
             ``world``.
     """
-    from apf_mj.record.topics import WORLD_FRAME
+    from apf_mj.record.topic_table import WORLD_FRAME
 
     try:
         message = json.loads(data)

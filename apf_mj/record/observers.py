@@ -84,7 +84,7 @@ def run_observers(record: Path | None = None, live: LiveOptions | None = None,
             pass  # written in the run's process, then: the same file, only slower
     import foxglove
 
-    from apf_mj.record.topics import Publisher
+    from apf_mj.record.publisher import Publisher
 
     context = foxglove.Context()
     publisher = Publisher(context)
