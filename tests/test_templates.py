@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import random
 
+import foxglove
 import pytest
 from foxglove.messages import (
     FrameTransform,
@@ -14,15 +15,21 @@ from foxglove.messages import (
     Timestamp,
     Vector3,
 )
+from google.protobuf.json_format import MessageToDict
+from mcap.reader import make_reader
 from mcap.records import Schema
 from mcap_protobuf.decoder import DecoderFactory
 
 from apf_mj.model.resources import builtin_worlds, robot_path, shipped_robots
 from apf_mj.model.world import load_scenario
+from apf_mj.nav.methods import controller_for
+from apf_mj.record.publisher import Publisher
 from apf_mj.record.robot_scene import RobotScene
 from apf_mj.record.scene import forces_message
 from apf_mj.record.templates import MessageTemplate, SdkEncoder, varint
 from apf_mj.record.update_messages import frames_message, pose_message
+from apf_mj.record.writer import McapRecording
+from apf_mj.sim.loop import RunConfig, run
 
 
 def _frames(values, timestamp):
@@ -179,3 +186,38 @@ def test_the_sdks_own_encoder_is_the_sdks_encoding():
                                                                    Timestamp(3, 5)).encode()
     with pytest.raises(ValueError, match="given 6"):
         encoder.encode([1.0] * 6, Timestamp(1, 1))
+
+
+def _decoded(path):
+    """Every message of a recording: topic, log time, decoded (JSON as it is) and its bytes."""
+    factory, decoders, out = DecoderFactory(), {}, []
+    with path.open("rb") as f:
+        for schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            if channel.message_encoding == "json":
+                out.append((channel.topic, message.log_time, message.data, message.data))
+                continue
+            if channel.id not in decoders:
+                decoders[channel.id] = factory.decoder_for(channel.message_encoding, schema)
+            decoded = MessageToDict(decoders[channel.id](message.data))
+            out.append((channel.topic, message.log_time, decoded, message.data))
+    return out
+
+
+def test_a_run_published_through_either_encoder_decodes_alike(tmp_path):
+    # The publisher encodes the frames, the pose and the forces through one seam: the SDK's
+    # own encoder gives the messages a template gives, but for the zeros a template writes.
+    runs = {}
+    for encoder in (MessageTemplate, SdkEncoder):
+        scenario = load_scenario(builtin_worlds()["clutter"], robot_path("diffbot"))
+        context = foxglove.Context()
+        path = tmp_path / f"{encoder.__name__}.mcap"
+        outcome = run(scenario, controller_for(scenario.robot, "modified"),
+                      RunConfig(time_limit=1.0),
+                      [Publisher(context, encoder), McapRecording(path, context)])
+        runs[encoder] = _decoded(path)
+    templated, sdk = runs[MessageTemplate], runs[SdkEncoder]
+    assert [m[:3] for m in templated] == [m[:3] for m in sdk]
+    encoded = {"/tf", "/robot/pose", "/apf/forces"}
+    assert sum(m[0] == "/tf" for m in templated) == outcome.iterations > 40
+    differ = {a[0] for a, b in zip(templated, sdk, strict=True) if a[3] != b[3]}
+    assert differ == encoded  # a planar pose has zeros: the template writes them

@@ -65,6 +65,7 @@ from apf_mj.record.row import (
 )
 from apf_mj.record.scenario import RecordedScenario
 from apf_mj.record.scene import ORIGIN, arrow_numbers, obstacles_update, trail_update
+from apf_mj.record.templates import EncoderType, MessageTemplate
 from apf_mj.record.topic_table import (
     PATH_PERIOD,
     SCAN_FRAME,
@@ -113,9 +114,18 @@ def _protobuf_channel(topic: str, message: Any, context: foxglove.Context) -> fo
 class Publisher:
     """Publishes a run's streams to the channels of a Foxglove context."""
 
-    def __init__(self, context: foxglove.Context) -> None:
-        """Create the channels in ``context``; sinks attached to it receive the messages."""
+    def __init__(self, context: foxglove.Context, encoder: EncoderType = MessageTemplate
+                 ) -> None:
+        """Create the channels in ``context``; sinks attached to it receive the messages.
+
+        Args:
+            context: The Foxglove context to log to.
+            encoder: How the frames, the pose and the forces are encoded
+                (:class:`~apf_mj.record.update_messages.UpdateEncoders`): by templates of the
+                SDK's encoding, or :class:`~apf_mj.record.templates.SdkEncoder`.
+        """
         self.context = context  # the channels close when their context is dropped
+        self._encoder = encoder
         # The frames, the pose and the forces go out as bytes (the SDK's encoding, made by
         # their encoders); the channels are those of their SDK types, schema and all.
         self._tf = _protobuf_channel("/tf", FrameTransforms, context)
@@ -151,7 +161,7 @@ class Publisher:
         self._robot_scene = scenario.robot_scene
         self.layout = UpdateLayout(len(self._robot_scene.bodies), len(robot.ray_adr))
         self._capture = Capture(robot, self._robot_scene.bodies, self.layout)
-        self._encoders = UpdateEncoders.of(robot.ray_origin, self._robot_scene)
+        self._encoders = UpdateEncoders.of(robot.ray_origin, self._robot_scene, self._encoder)
         self._scene_due = 0.0
         self._path_due = 0.0
         self._trail: list[Point3] = []
