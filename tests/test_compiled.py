@@ -11,7 +11,7 @@ import pytest
 
 from apf_mj.model.resources import builtin_worlds, default_robot, robot_path
 from apf_mj.model.world import load_scenario
-from apf_mj.nav import compiled
+from apf_mj.nav import compiled, jit
 from apf_mj.nav import safety as safety_module
 from apf_mj.nav.controller import steer
 from apf_mj.nav.drive import DiffDrive, HeadingParams, limit_wheels
@@ -239,59 +239,6 @@ def test_the_safety_layer_is_the_reference(seed, outline):
            reference_wheels)
 
 
-def test_without_a_writable_cache_the_kernels_still_compile(monkeypatch):
-    from numba import njit
-
-    def no_cache(**options):
-        if options.get("cache"):
-            raise RuntimeError("cannot cache function: no locator available")
-        return njit(**options)
-
-    monkeypatch.setattr(compiled, "_uncached", [])
-    with pytest.warns(RuntimeWarning, match="NUMBA_CACHE_DIR"):
-        twice = compiled._jit(lambda x: 2.0 * x, no_cache)
-    assert twice(1.5) == 3.0
-    assert compiled._uncached == ["<lambda>"]
-
-
-def test_numba_is_imported_with_the_first_kernel_call_only():
-    import subprocess
-    import sys
-
-    script = ("import sys; import apf_mj.nav, apf_mj.sim; assert 'numba' not in sys.modules; "
-              "import numpy as np; from apf_mj.nav import compiled; "
-              "compiled.limit_wheels(np.ones((1, 2)), np.zeros((1, 2)), 0.02, np.ones(1), "
-              "np.ones(1)); assert 'numba' in sys.modules and not compiled._pending")
-    subprocess.run([sys.executable, "-c", script], check=True)
-
-
-def test_a_process_that_finds_no_kernel_compiled_says_it_compiles_them(tmp_path):
-    # A fresh installation's first run compiles for half a minute: it says so, once.
-    import os
-    import subprocess
-    import sys
-
-    script = ("import numpy as np; from apf_mj.nav import compiled; "
-              "compiled.all_finite(np.zeros(1), np.zeros(1))")
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
-    said = [subprocess.run([sys.executable, "-c", script], env=env, check=True,
-                           capture_output=True, text=True).stderr for _ in range(2)]
-    assert said[0].strip() == compiled.COMPILE_NOTICE
-    assert said[1] == ""  # all_finite's code is in the cache now
-
-
-def test_a_kernel_is_cached_where_its_index_is(tmp_path):
-    class Dispatcher:
-        class _cache:  # noqa: N801 - numba's own attribute names
-            class _cache_file:  # noqa: N801
-                _index_path = str(tmp_path / "kernel.nbi")
-
-    assert not compiled._cached(Dispatcher())
-    (tmp_path / "kernel.nbi").write_bytes(b"")
-    assert compiled._cached(Dispatcher())
-    assert compiled._cached(object())  # no cache at all: nothing to say
-
-
 def _mapped_grid(rng: np.random.Generator, comfort: float = 0.4):
     """A grid with random walls and posts seen, and its navigation function to a free goal."""
     grid = OccupancyGrid(0.1, 0.25, np.array([-4.0, -4.0]), np.array([4.0, 4.0]), comfort)
@@ -456,7 +403,7 @@ def _scans_into_a_growing_map(seed: int) -> OccupancyGrid:
 @pytest.mark.parametrize("seed", SEEDS[:4])
 def test_a_scan_into_a_map_that_grew_is_the_reference(seed, monkeypatch):
     calls = []
-    compiled._jit_all()  # the kernels themselves, not their stand-ins that compile them
+    jit.compile_all()  # the kernels themselves, not their stand-ins that compile them
     kernel = compiled.scan_into_map
     monkeypatch.setattr(compiled, "scan_into_map",
                         lambda *args: calls.append(kernel(*args)) or calls[-1])
@@ -602,7 +549,7 @@ def test_an_escape_run_is_the_same_with_its_update_fused(world, robot, values, s
             self.outcome = outcome
 
     answers: list[int | str] = []
-    compiled._jit_all()  # the kernel itself, not its stand-in that compiles them
+    jit.compile_all()  # the kernel itself, not its stand-in that compiles them
     tick = compiled.escape_tick
     plan_at = list(inspect.signature(tick.py_func).parameters).index("values")
 

@@ -38,7 +38,7 @@ import numpy as np
 
 from apf_mj.errors import InputError
 from apf_mj.model.world import Scenario, load_scenario
-from apf_mj.nav import compiled
+from apf_mj.nav import jit
 from apf_mj.nav.methods import Settings, controller_for
 from apf_mj.sim.loop import Outcome, RunConfig, make_perception, run, step_period
 from apf_mj.sim.sensing import Clearance
@@ -200,7 +200,7 @@ def _breakdown(scenario: Scenario, duration: float, config: RunConfig, method: s
     within the controller's time. What the loop spends beyond these and the physics is
     :func:`measure`'s ``loop_us_per_update``.
     """
-    compiled.load()
+    jit.compile_all()  # the timers below stand in for methods that call kernels
     controller = controller_for(scenario.robot, method, settings)
     perception = make_perception(scenario, config, Clearance(scenario), controller.reach)
     sensing = _Timed(perception, "sense")

@@ -21,93 +21,17 @@ that is read-only), so a run pays for loading it once per process, never for com
 
 from __future__ import annotations
 
-import functools
 import math
-import os
-import sys
-import threading
-import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Any, TypeVar, cast
+from typing import Any
 
 import numpy as np
 
-_enabled = os.environ.get("APF_MJ_COMPILED", "1") != "0"
-_uncached: list[str] = []
-_pending: dict[str, Callable[..., Any]] = {}
-_making = threading.Lock()
+from apf_mj.nav.jit import kernel
 
-F = TypeVar("F", bound=Callable[..., Any])
-
-
-def _kernel(function: F) -> F:
-    """Mark ``function`` as a kernel, compiled with the others at the first call of any.
-
-    numba is imported then, not with this module, so a process that runs no kernel (``apf-mj
-    --help``, a recording's ``info``) does not pay for it.
-    """
-    _pending[function.__name__] = function
-
-    @functools.wraps(function)
-    def first_call(*args: Any) -> Any:
-        _jit_all()
-        return globals()[function.__name__](*args)
-
-    return cast(F, first_call)
-
-
-COMPILE_NOTICE = ("apf-mj: compiling the controller's kernels for this installation, once "
-                  "(half a minute or so); later runs load them")
-"""Said on stderr when a process finds none of the kernels in numba's cache."""
-
-
-def load() -> None:
-    """Compile, or load from numba's cache, every kernel now, not at the first call of one.
-
-    For code that stands in for a kernel (a timer, a spy): made before, the stand-in would be
-    replaced by the kernel at its first call. Nothing is done with the kernels off.
-    """
-    if _enabled:
-        _jit_all()
-
-
-def _jit_all() -> None:
-    """Replace every kernel of this module by its numba dispatcher."""
-    with _making:
-        if not _pending:
-            return
-        from numba import njit
-
-        names = list(_pending)
-        for name in names:
-            globals()[name] = _jit(_pending.pop(name), njit)
-        if not any(_cached(globals()[name]) for name in names):
-            print(COMPILE_NOTICE, file=sys.stderr, flush=True)
-
-
-def _cached(dispatcher: Any) -> bool:
-    """Whether numba's cache holds an index of ``dispatcher``'s compiled code (by its file).
-
-    Reads numba's own cache object; where that is not there (no cache), True: nothing to say.
-    """
-    try:
-        return os.path.exists(dispatcher._cache._cache_file._index_path)
-    except AttributeError:
-        return True
-
-
-def _jit(function: Callable[..., Any], njit: Callable[..., Any]) -> Any:
-    """``njit(cache=True, error_model="numpy")``, uncached where no cache folder is writable."""
-    try:
-        return njit(cache=True, error_model="numpy")(function)
-    except RuntimeError:  # numba found no writable folder for its cache
-        if not _uncached:
-            warnings.warn("apf_mj: numba has no writable cache folder, so the kernels compile "
-                          "in every process (seconds); set NUMBA_CACHE_DIR to a writable folder",
-                          RuntimeWarning, stacklevel=2)
-        _uncached.append(function.__name__)
-        return njit(error_model="numpy")(function)
+_enabled = True
+_kernel = kernel
 
 
 def enabled() -> bool:

@@ -1,0 +1,98 @@
+"""The kernels' compiling: deferred, cached in a folder named for the sources, announced."""
+
+import os
+import subprocess
+import sys
+import types
+
+import pytest
+
+from apf_mj.nav import jit
+
+
+def _env(tmp_path, **more):
+    return {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), **more}
+
+
+def test_without_a_writable_folder_the_kernels_still_compile(monkeypatch):
+    from numba import njit
+
+    def no_cache(**options):
+        if options.get("cache"):
+            raise RuntimeError("cannot cache function: no locator available")
+        return njit(**options)
+
+    monkeypatch.setattr(jit, "_uncached", [])
+    with pytest.warns(RuntimeWarning, match="NUMBA_CACHE_DIR"):
+        twice = jit._jit(lambda x: 2.0 * x, no_cache, cached=True)
+    assert twice(1.5) == 3.0
+    assert jit._uncached == ["<lambda>"]
+
+
+def test_numba_is_imported_with_the_first_kernel_call_only(tmp_path):
+    script = ("import sys; import apf_mj.nav, apf_mj.sim; assert 'numba' not in sys.modules; "
+              "import numpy as np; from apf_mj.nav import compiled, jit; "
+              "compiled.limit_wheels(np.ones((1, 2)), np.zeros((1, 2)), 0.02, np.ones(1), "
+              "np.ones(1)); assert 'numba' in sys.modules and not jit._pending")
+    subprocess.run([sys.executable, "-c", script], check=True, env=_env(tmp_path))
+
+
+def test_a_kernel_another_kernel_module_imported_by_name_is_compiled_there_too(monkeypatch):
+    # One module's kernel, imported by name into another's: numba finds the compiled one.
+    # (Modules made here have no file, so numba cannot cache their kernels: it warns.)
+    monkeypatch.setattr(jit, "_uncached", [])
+    one, two = types.ModuleType("apf_mj_test_one"), types.ModuleType("apf_mj_test_two")
+    sys.modules[one.__name__], sys.modules[two.__name__] = one, two
+    try:
+        exec("from apf_mj.nav.jit import kernel\n"
+             "@kernel\ndef half(x):\n    return 0.5 * x\n", one.__dict__)
+        two.__dict__["half"] = one.half  # as 'from apf_mj_test_one import half' binds it
+        exec("from apf_mj.nav.jit import kernel\n"
+             "@kernel\ndef quarter(x):\n    return half(half(x))\n", two.__dict__)
+        with pytest.warns(RuntimeWarning, match="no writable folder"):
+            assert two.quarter(2.0) == 0.5
+        assert two.half is one.half and hasattr(two.half, "py_func")  # numba's dispatcher
+    finally:
+        del sys.modules[one.__name__], sys.modules[two.__name__]
+
+
+def test_the_cache_folder_is_named_for_the_sources_and_the_old_one_goes(tmp_path, monkeypatch):
+    package = tmp_path / "package"
+    (package / "nav").mkdir(parents=True)
+    source = package / "nav" / "fields.py"
+    source.write_text("x = 1\n")
+    monkeypatch.setattr(jit, "_PACKAGE", package)
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
+    first = jit.cache_folder()
+    assert first == tmp_path / "cache" / f"kernels-{jit.sources_digest()}" and first.is_dir()
+    assert jit.cache_folder() == first  # the same sources, the same folder
+    source.write_text("x = 2\n")  # a kernel's source changed: a new folder, the old one gone
+    second = jit.cache_folder()
+    assert second != first and second.is_dir() and not first.exists()
+
+
+def test_no_writable_folder_means_none(tmp_path, monkeypatch):
+    blocked = tmp_path / "file"
+    blocked.write_text("")
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(blocked))  # a file: no folder can go there
+    assert jit.cache_folder() is None
+
+
+LOAD = """
+import sys, numpy as np
+from apf_mj.nav import compiled, jit
+jit.load([compiled.limit_wheels], "a test")
+loaded = len(compiled.limit_wheels.signatures)
+compiled.limit_wheels(np.ones((1, 2)), np.zeros((1, 2)), 0.02, np.ones(1), np.ones(1))
+print(loaded)
+"""
+
+
+def test_a_kernel_not_yet_compiled_is_announced_once_and_then_loaded_before_its_call(tmp_path):
+    runs = [subprocess.run([sys.executable, "-c", LOAD], env=_env(tmp_path), check=True,
+                           capture_output=True, text=True) for _ in range(2)]
+    first, second = runs
+    assert first.stderr.count("compiling the kernels of a test") == 1
+    assert first.stdout.strip() == "0"  # nothing to load: compiled at its call
+    assert second.stderr == ""
+    assert second.stdout.strip() == "1"  # loaded from the cache before it was called
