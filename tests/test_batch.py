@@ -10,10 +10,16 @@ import pytest
 from apf_mj.errors import ParameterError
 from apf_mj.model.resources import builtin_worlds, default_robot
 from apf_mj.model.world import load_scenario
-from apf_mj.nav.drive import HeadingParams, forces_to_twists
+from apf_mj.nav.drive import DiffDrive, HeadingParams, force_to_twist, twists
 from apf_mj.nav.fields import ApfParams, modified_field, modified_forces
 from apf_mj.nav.methods import Settings, controller_for
-from apf_mj.nav.perception import group_rays, group_scans, nearest_per_group, nearest_per_scan_group
+from apf_mj.nav.perception import (
+    Outline,
+    group_rays,
+    group_scans,
+    nearest_per_group,
+    nearest_per_scan_group,
+)
 from apf_mj.nav.stacking import stack
 from apf_mj.sim.batch import run_batch
 from apf_mj.sim.loop import RunConfig, run
@@ -109,18 +115,21 @@ def test_batched_kernels_match_the_single_ones_row_by_row():
     goal = rng.uniform(-2, 2, (5, 2))
     owner = np.sort(rng.integers(0, 5, 20))
     points = q[owner] + rng.uniform(-0.6, 0.6, (20, 2))
-    batched = modified_forces(q, goal, points, owner, stack(params))
+    attractive, repulsive = modified_forces(q, goal, points, owner, stack(params))
     for i in range(5):
         alone = modified_field(q[i], goal[i], points[owner == i], params[i])
-        assert np.array_equal(batched.attractive[i], alone.attractive)
-        assert np.array_equal(batched.repulsive[i], alone.repulsive)
+        assert np.array_equal(attractive[i], alone.attractive)
+        assert np.array_equal(repulsive[i], alone.repulsive)
     heading = [dataclasses.replace(HeadingParams(), heading_gain=float(g)) for g in (1, 2, 3)]
     force, yaw, distance = rng.normal(size=(3, 2)), rng.uniform(-3, 3, 3), rng.uniform(0, 5, 3)
-    v, omega = forces_to_twists(force, yaw, distance, stack(heading))
+    origin, no_points = np.zeros((3, 2)), np.zeros((0, 2))
+    goals = np.c_[distance, np.zeros(3)]
+    drive, outline = stack([DiffDrive(0.05, 0.3, 12.0, 40.0)] * 3), Outline.circle(0.2)
+    v, omega = twists(force, origin, yaw, goals, no_points, np.zeros(0, dtype=np.intp),
+                      stack(heading), drive, outline)
     for i in range(3):
-        one = forces_to_twists(force[i:i + 1], yaw[i:i + 1], distance[i:i + 1],
-                               stack(heading[i:i + 1]))
-        assert (one[0][0], one[1][0]) == (v[i], omega[i])
+        one = force_to_twist(force[i], float(yaw[i]), float(distance[i]), heading[i])
+        assert one == (v[i], omega[i])
 
 
 def test_grouping_many_scans_matches_grouping_each():

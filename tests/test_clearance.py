@@ -1,6 +1,6 @@
 """The run loop's checks: exact clearance, contacts with obstacles, a state gone bad.
 
-Each check has a compiled form and a NumPy one; both must give the same answers.
+The lower bounds and the contact search are kernels; tests/oracles holds a NumPy form of each.
 """
 
 from __future__ import annotations
@@ -11,12 +11,12 @@ import mujoco
 import numpy as np
 import pytest
 from oracles import contacts as oracles
+from oracles.clearance import distance_lower_bounds
 
 from apf_mj.model.resources import builtin_worlds, default_robot
-from apf_mj.model.world import load_scenario
-from apf_mj.nav import compiled
+from apf_mj.model.world import first_touch, load_scenario
 from apf_mj.sim.loop import Episode, RunConfig, Status
-from apf_mj.sim.sensing import Clearance, ObstacleBounds, distance_lower_bounds
+from apf_mj.sim.sensing import Clearance, ObstacleBounds, lower_bounds
 
 SHAPES = {
     "box": "0.4 0.05 0.3", "cylinder": "0.15 0.3", "sphere": "0.2", "capsule": "0.1 0.3",
@@ -90,7 +90,7 @@ def test_the_lower_bounds_bound_every_distance_and_are_the_reference(tmp_path, s
         centre = data.geom_xpos[scenario.robot.footprint]
         reference = distance_lower_bounds(centre, bounds, reach)
         lower = np.empty(len(scenario.obstacles))
-        least = compiled.lower_bounds(centre, *bounds, reach, lower)
+        least = lower_bounds(centre, *bounds, reach, lower)
         np.testing.assert_allclose(lower, reference, rtol=1e-12, atol=1e-12)
         assert least == np.argmin(lower)  # the first of the least
         exact = _distances(scenario, data)
@@ -103,11 +103,9 @@ def test_the_lower_bounds_bound_every_distance_and_are_the_reference(tmp_path, s
 
 
 @pytest.mark.parametrize("seed", range(8))
-def test_the_nearest_obstacle_is_the_nearest_of_all_either_way(tmp_path, seed):
+def test_the_nearest_obstacle_is_the_nearest_of_all(tmp_path, seed):
     for clearance, data, exact in _placed(tmp_path, seed, 100):
         assert clearance.nearest(data) == exact.min()
-        with compiled.numpy_only():
-            assert clearance.nearest(data) == exact.min()
         assert clearance.nearest(data, limit=0.5) == min(0.5, exact.min())
         within, _ = clearance.within(data, 1.5)
         np.testing.assert_array_equal(np.sort(within), np.sort(exact[exact < 1.5]))
@@ -120,8 +118,6 @@ def test_the_nearest_below_a_distance_is_exact_there_and_a_bound_beyond(tmp_path
         nearest = exact.min()
         for past in (0.0, 0.2, 0.5, 1.0, 3.0, math.inf):
             got = clearance.nearest_below(data, past)
-            with compiled.numpy_only():  # the bounds agree to rounding (above)
-                assert clearance.nearest_below(data, past) == pytest.approx(got, rel=1e-12)
             if got < past:  # the loop may take it for the least clearance: exact
                 assert got == nearest
                 exact_seen += 1
@@ -143,11 +139,10 @@ def test_the_first_contact_with_an_obstacle_is_the_reference(seed):
     robot = rng.random(ngeom) < 0.3
     obstacle = ~robot & (rng.random(ngeom) < 0.5)
     pairs = rng.integers(0, ngeom, (int(rng.integers(0, 8)), 2)).astype(np.int32)
-    assert compiled.first_touch(pairs, robot, obstacle) == oracles.first_touch(pairs, robot,
-                                                                               obstacle)
+    assert first_touch(pairs, robot, obstacle) == oracles.first_touch(pairs, robot, obstacle)
 
 
-def test_a_robot_started_against_a_box_has_touched_it_either_way(tmp_path):
+def test_a_robot_started_against_a_box_has_touched_it(tmp_path):
     path = tmp_path / "touching.xml"
     path.write_text("""<mujoco><worldbody><geom name="floor" type="plane" size="5 5 0.05"/>
       <site name="start" pos="0 0 0"/><site name="goal" pos="3 0 0"/>
@@ -161,29 +156,19 @@ def test_a_robot_started_against_a_box_has_touched_it_either_way(tmp_path):
         if episode._contacts.hit(episode.data):
             break
     assert episode.touched() == "crate"
-    with compiled.numpy_only():
-        assert episode.touched() == "crate"
 
 
-@pytest.mark.parametrize("numpy_only", [False, True])
-def test_a_state_gone_bad_ends_the_run_as_diverged(numpy_only, tmp_path):
+def test_a_state_gone_bad_ends_the_run_as_diverged(tmp_path):
     scenario = _world(tmp_path, 0)
-    with compiled.numpy_only() if numpy_only else _nothing():
-        episode = Episode(scenario, RunConfig())
-        assert not episode.diverged()
-        episode.data.qvel[0] = math.inf
-        assert episode.diverged()
-        assert episode.status is Status.DIVERGED and episode.detail == "non-finite state"
-        episode = Episode(scenario, RunConfig())
-        episode.data.qvel[0] = math.nan
-        mujoco.mj_step(scenario.model, episode.data)  # MuJoCo resets the state and warns
-        assert episode.diverged()
-        assert episode.detail == "mjWARN_BADQVEL"
+    episode = Episode(scenario, RunConfig())
+    assert not episode.diverged()
+    episode.data.qvel[0] = math.inf
+    assert episode.diverged()
+    assert episode.status is Status.DIVERGED and episode.detail == "non-finite state"
+    episode = Episode(scenario, RunConfig())
+    episode.data.qvel[0] = math.nan
+    mujoco.mj_step(scenario.model, episode.data)  # MuJoCo resets the state and warns
+    assert episode.diverged()
+    assert episode.detail == "mjWARN_BADQVEL"
 
 
-class _nothing:
-    def __enter__(self) -> None:
-        return None
-
-    def __exit__(self, *exc: object) -> None:
-        return None

@@ -8,12 +8,15 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from oracles import fields as fields_oracle
+from oracles import perception as perception_oracle
+from oracles import safety as safety_oracle
+from oracles import steering as steering_oracle
 
 from apf_mj.model.resources import builtin_worlds, default_robot, robot_path
 from apf_mj.model.world import load_scenario
 from apf_mj.nav import compiled, jit
-from apf_mj.nav import safety as safety_module
-from apf_mj.nav.controller import steer
+from apf_mj.nav.controller import KnownPoints, SteerSettings, steer
 from apf_mj.nav.drive import DiffDrive, HeadingParams, limit_wheels
 from apf_mj.nav.escape import EscapeController
 from apf_mj.nav.fields import ApfParams, classic_forces, modified_forces
@@ -25,9 +28,10 @@ from apf_mj.nav.perception import (
     group_scans,
     grow,
     hit_points,
+    label_scans,
     nearest_per_scan_group,
 )
-from apf_mj.nav.safety import SafetyParams
+from apf_mj.nav.safety import SafetyParams, safe_twists, safe_wheels
 from apf_mj.nav.stacking import stack
 from apf_mj.sim.loop import RunConfig, run
 from apf_mj.sim.sensing import RangefinderPerception
@@ -71,43 +75,51 @@ def _scans(rng: np.random.Generator, runs: int, n: int, free: float
 @pytest.mark.parametrize("seed", SEEDS)
 @pytest.mark.parametrize("n", [0, 1, 2, 7, 36, 360])
 @pytest.mark.parametrize("free", [0.0, 0.3, 1.0])
-def test_grouping_and_nearest_points_are_the_references(seed, n, free):
+def test_grouping_and_nearest_points_are_the_oracle_s(seed, n, free):
     rng = np.random.default_rng(seed)
     ranges, points = _scans(rng, 3, n, free)
     params = GroupingParams(gap_factor=rng.uniform(0.5, 4.0), min_gap=rng.uniform(0.01, 0.4))
     for circular in (True, False):
-        labels, reference = _both(group_scans, ranges, points, 2 * math.pi / max(n, 1),
-                                  circular, params)
+        spacing = 2 * math.pi / max(n, 1)
+        labels, scan_of, ray_of = label_scans(ranges, points, spacing, circular,
+                                              params.gap_factor, params.min_gap)
+        reference = perception_oracle.group_scans(ranges, points, spacing, circular, params)
         np.testing.assert_array_equal(labels, reference)
         assert labels.dtype == reference.dtype
-        for got, want in zip(*_both(nearest_per_scan_group, ranges, labels), strict=True):
-            np.testing.assert_array_equal(got, want)
+        want = perception_oracle.nearest_per_scan_group(ranges, reference)
+        for got, expected in zip((scan_of, ray_of), want, strict=True):
+            np.testing.assert_array_equal(got, expected)
+        for got, expected in zip(nearest_per_scan_group(ranges, labels), want, strict=True):
+            np.testing.assert_array_equal(got, expected)
 
 
-def test_a_wall_seen_all_round_is_one_obstacle_either_way():
+def test_a_wall_seen_all_round_is_one_obstacle():
     n = 36
     ranges = np.full((1, n), 2.0)
     bearings = np.arange(n) * 2 * math.pi / n
     points = (2.0 * np.c_[np.cos(bearings), np.sin(bearings)])[None]
-    labels, reference = _both(group_scans, ranges, points, 2 * math.pi / n, True,
-                              GroupingParams())
-    np.testing.assert_array_equal(labels, reference)
+    labels = group_scans(ranges, points, 2 * math.pi / n, True, GroupingParams())
+    np.testing.assert_array_equal(labels, perception_oracle.group_scans(
+        ranges, points, 2 * math.pi / n, True, GroupingParams()))
     assert set(labels[0]) == {0}
 
 
 @pytest.mark.parametrize("seed", SEEDS)
 @pytest.mark.parametrize("outline", OUTLINES)
 @pytest.mark.parametrize("m", [0, 1, 13])
-def test_growing_is_the_reference(seed, outline, m):
+def test_growing_is_the_oracle_s(seed, outline, m):
     rng = np.random.default_rng(seed)
     points = rng.normal(0, 1.0, (m, 2))
     position = rng.normal(0, 1.0, 2)
     if m:
         points[0] = position  # a point on the centre stays there
     yaw = rng.uniform(-4, 4)
-    _close(*_both(grow, points, position, yaw, outline))
+    _close(grow(points, position, yaw, outline),
+           perception_oracle.grow(points, position, yaw, outline))
     # One robot per point, as a batch grows them.
-    _close(*_both(grow, points, rng.normal(0, 1.0, (m, 2)), rng.uniform(-4, 4, m), outline))
+    centres, yaws = rng.normal(0, 1.0, (m, 2)), rng.uniform(-4, 4, m)
+    _close(grow(points, centres, yaws, outline),
+           perception_oracle.grow(points, centres, yaws, outline))
 
 
 def _field_case(rng: np.random.Generator, runs: int, per_run: int):
@@ -126,24 +138,29 @@ def _field_case(rng: np.random.Generator, runs: int, per_run: int):
     return q, goal, points, owner, params
 
 
+FIELD_KERNELS = [(classic_forces, fields_oracle.classic_forces),
+                 (modified_forces, fields_oracle.modified_forces)]
+
+
 @pytest.mark.parametrize("seed", SEEDS)
 @pytest.mark.parametrize(("runs", "per_run"), [(1, 0), (1, 1), (1, 12), (4, 6)])
-@pytest.mark.parametrize("kernel", [classic_forces, modified_forces])
+@pytest.mark.parametrize(("kernel", "oracle"), FIELD_KERNELS)
 @pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")  # n < 1 at the goal: NaN in both
-def test_fields_are_the_references(seed, runs, per_run, kernel):
+def test_fields_are_the_oracle_s(seed, runs, per_run, kernel, oracle):
     case = _field_case(np.random.default_rng(seed), runs, per_run)
-    fast, reference = _both(kernel, *case)
-    _close(fast.attractive, reference.attractive)
-    _close(fast.repulsive, reference.repulsive)
+    attractive, repulsive = kernel(*case)
+    reference = oracle(*case)
+    _close(attractive, reference.attractive)
+    _close(repulsive, reference.repulsive)
 
 
-def test_a_robot_on_its_goal_feels_no_pull_either_way():
+def test_a_robot_on_its_goal_feels_no_pull():
     q = np.zeros((1, 2))
     points, owner = np.array([[0.3, 0.0]]), np.zeros(1, dtype=np.intp)
-    for kernel in (classic_forces, modified_forces):
-        fast, reference = _both(kernel, q, q, points, owner, stack([ApfParams()]))
-        assert np.all(fast.attractive == 0.0)
-        _close(fast.repulsive, reference.repulsive)
+    for kernel, oracle in FIELD_KERNELS:
+        attractive, repulsive = kernel(q, q, points, owner, stack([ApfParams()]))
+        assert np.all(attractive == 0.0)
+        _close(repulsive, oracle(q, q, points, owner, stack([ApfParams()])).repulsive)
 
 
 def _drive() -> DiffDrive:
@@ -155,7 +172,7 @@ def _drive() -> DiffDrive:
 @pytest.mark.parametrize("outline", OUTLINES)
 @pytest.mark.parametrize(("runs", "per_run"), [(1, 0), (1, 1), (1, 20), (3, 8)])
 @pytest.mark.parametrize("safety", [False, True])
-def test_steering_is_the_reference(seed, outline, runs, per_run, safety):
+def test_steering_is_the_oracle_s(seed, outline, runs, per_run, safety):
     rng = np.random.default_rng(seed)
     position = rng.normal(0, 1, (runs, 2))
     force = rng.normal(0, 1, (runs, 2))
@@ -167,48 +184,52 @@ def test_steering_is_the_reference(seed, outline, runs, per_run, safety):
     heading = stack([HeadingParams(align_exponent=rng.choice([1.0, 2.0, 3.0]))] * runs)
     drive = stack([_drive()] * runs)
     previous = rng.normal(0, 5, (runs, 2))
-    extra = (grown, owner, stack([SafetyParams()] * runs)) if safety else ()
-    fast, reference = _both(steer, force, position, yaw, goal, grown, owner, heading, drive,
-                            outline, previous, 0.02, *extra)
+    layer = stack([SafetyParams(safety=int(safety))] * runs)
+    extra = (grown, owner, layer) if safety else ()
+    reference = steering_oracle.steer(force, position, yaw, goal, grown, owner, heading, drive,
+                                      outline, previous, 0.02, *extra)
+    fast = steer(force, position, yaw, goal, grown, owner,
+                 KnownPoints(grown, owner, np.zeros(len(grown))), previous, 0.02,
+                 SteerSettings(heading, drive, layer, outline))
     for a, b in zip(fast, reference, strict=True):
         _close(a, b)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-def test_wheel_limits_are_the_reference(seed):
+def test_wheel_limits_are_the_oracle_s(seed):
     rng = np.random.default_rng(seed)
     wanted, previous = rng.normal(0, 15, (5, 2)), rng.normal(0, 10, (5, 2))
-    _close(*_both(limit_wheels, wanted, previous, 0.02, stack([_drive()] * 5)))
+    drive = stack([_drive()] * 5)
+    _close(limit_wheels(wanted, previous, 0.02, drive),
+           steering_oracle.limit_wheels(wanted, previous, 0.02, drive))
 
 
-def test_a_scan_read_from_mujoco_is_the_reference():
+def test_a_scan_read_from_mujoco_is_the_rays_own():
     scenario = load_scenario(builtin_worlds()["clutter"], default_robot())
-    perception = RangefinderPerception(scenario.robot)
+    robot = scenario.robot
+    perception = RangefinderPerception(robot)
     data = scenario.make_data()
     mujoco.mj_forward(scenario.model, data)
-    fast, reference = _both(perception.sense, data)
-    assert np.isfinite(fast.ranges).any() and not np.isfinite(fast.ranges).all()
-    for a, b in zip(fast, reference, strict=True):
-        np.testing.assert_array_equal(a, b)
-
-
-@pytest.mark.parametrize(("world", "robot", "method"), [
-    ("clutter", "diffbot", "modified"), ("gnron", "diffbot", "classic"),
-    ("clutter", "jackal", "modified"), ("indoor_office", "diffbot", "escape")])
-def test_a_run_ends_the_same_way(world, robot, method):
-    def once():
-        scenario = load_scenario(builtin_worlds()[world], robot_path(robot))
-        return run(scenario, controller_for(scenario.robot, method), RunConfig(time_limit=15))
-
-    fast, reference = _both(once)
-    assert fast.status == reference.status
-    assert fast.iterations == reference.iterations
-    assert fast.path_length == pytest.approx(reference.path_length, rel=1e-6)
+    ranges, points = perception.scan(data)
+    # Each ray along its site's z axis, in the plane; -1 or the cutoff: nothing hit.
+    raw = data.sensordata[robot.ray_adr]
+    expected = np.where((raw < 0) | (raw >= robot.ray_cutoff), np.inf, raw)
+    directions = data.site_xmat[robot.ray_sites][:, [2, 5]]
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    np.testing.assert_array_equal(ranges, expected)
+    _close(points[np.isfinite(ranges)], (data.site_xpos[robot.ray_sites, :2]
+                                         + directions * ranges[:, None])[np.isfinite(ranges)])
+    assert np.isnan(points[~np.isfinite(ranges)]).all()
+    assert np.isfinite(ranges).any() and not np.isfinite(ranges).all()
+    percept = perception.sense(data)
+    labels = perception_oracle.group_scans(ranges[None], points[None], robot.ray_spacing,
+                                           robot.ray_circular, GroupingParams())[0]
+    np.testing.assert_array_equal(percept.labels, labels)
 
 
 @pytest.mark.parametrize("seed", range(200))
 @pytest.mark.parametrize("outline", OUTLINES)
-def test_the_safety_layer_is_the_reference(seed, outline):
+def test_the_safety_layer_is_the_oracle_s(seed, outline):
     rng = np.random.default_rng(seed)
     runs = int(rng.integers(1, 4))
     v = rng.uniform(-0.6, 0.8, runs) * (rng.random(runs) < 0.9)
@@ -221,22 +242,20 @@ def test_the_safety_layer_is_the_reference(seed, outline):
     drive = stack([_drive()] * runs)
     # Half the time the points are discs (remembered points of the map).
     slack = rng.uniform(0.0, 0.08, len(owner)) if seed % 2 else None
-    fast = compiled.safe_twists_of(v, omega, position, yaw, points, owner, outline, drive,
-                                   params, 0.02, safety_module.SAMPLES, slack)
-    with compiled.numpy_only():
-        reference = safety_module.safe_twists(v, omega, position, yaw, points, owner, outline,
-                                              drive, params, 0.02, slack)
+    radii = np.zeros(len(owner)) if slack is None else slack
+    fast = safe_twists(v, omega, position, yaw, points, owner, radii, outline, drive, params,
+                       0.02)
+    reference = safety_oracle.safe_twists(v, omega, position, yaw, points, owner, outline,
+                                          drive, params, 0.02, slack)
     for a, b in zip(fast, reference, strict=True):
         _close(a, b)
     # The final check of a wheel command: its own motion, else braking along the last one.
     wheels, previous = rng.normal(0, 8, (runs, 2)), rng.normal(0, 8, (runs, 2))
     previous[0] = 0.0 if rng.random() < 0.2 else previous[0]
-    with compiled.numpy_only():
-        reference_wheels = safety_module.safe_wheels(wheels, previous, position, yaw, points,
-                                                     owner, outline, drive, params, 0.02, slack)
-    _close(compiled.safe_wheels_of(wheels, previous, position, yaw, points, owner, outline,
-                                   drive, params, 0.02, safety_module.SAMPLES, slack),
-           reference_wheels)
+    reference_wheels = safety_oracle.safe_wheels(wheels, previous, position, yaw, points,
+                                                 owner, outline, drive, params, 0.02, slack)
+    _close(safe_wheels(wheels, previous, position, yaw, points, owner, radii, outline, drive,
+                       params, 0.02), reference_wheels)
 
 
 def _mapped_grid(rng: np.random.Generator, comfort: float = 0.4):
@@ -323,50 +342,16 @@ def test_a_map_built_from_rays_is_the_reference(seed):
     assert min(fast.shape) > 60  # the grid grew past its first 6 x 6 m
 
 
-@pytest.mark.parametrize("seed", SEEDS)
-@pytest.mark.parametrize("method", ["classic", "modified"])
-@pytest.mark.parametrize("outline", OUTLINES)
-def test_a_fused_field_update_is_the_kernels_one_by_one(seed, method, outline):
-    # The whole update of a plain field controller in one compiled call gives what the
-    # kernels called one at a time give, bit for bit, update after update.
-    from apf_mj.nav.controller import Controller
-    from apf_mj.nav.perception import Percept
-
-    rng = np.random.default_rng(seed)
-    params = ApfParams(eta=float(rng.uniform(0.5, 3.0)), rho0=float(rng.uniform(0.5, 2.0)))
-    safety = SafetyParams(safety=int(rng.integers(0, 2)))
-    fused, single = (Controller(method, params, _drive(), 0.2, outline=outline, safety=safety)
-                     for _ in range(2))
-    assert fused._fused is not None
-    single._fused = None  # the kernels one by one
-    position, yaw, goal = rng.normal(0, 1, 2), float(rng.uniform(-4, 4)), rng.normal(0, 3, 2)
-    moving = 0
-    for _ in range(30):
-        hits = position + rng.normal(0, 1.2, (36, 2))
-        hits[rng.random(36) < 0.3] = np.nan
-        percept = Percept(hits[np.isfinite(hits[:, 0])][::3], np.zeros(0), np.zeros(0, int),
-                          hits)
-        a = fused.update(position, yaw, goal, percept, 0.02)
-        b = single.update(position, yaw, goal, percept, 0.02)
-        np.testing.assert_array_equal(a.field.attractive, b.field.attractive)
-        np.testing.assert_array_equal(a.field.repulsive, b.field.repulsive)
-        assert a.twist == b.twist and a.wheels == b.wheels and a.mode == b.mode
-        np.testing.assert_array_equal(a.obstacles, b.obstacles)
-        position = position + 0.02 * np.array([math.cos(yaw), math.sin(yaw)]) * a.twist.v
-        yaw += 0.02 * a.twist.omega
-        moving += a.wheels != (0.0, 0.0)
-    assert moving > 5  # the robot went somewhere
-
-
-def test_a_retuned_field_controller_is_fused_with_its_new_settings():
+def test_a_retuned_controller_steers_with_its_new_settings():
     from apf_mj.nav.controller import Controller
 
     controller = Controller("modified", ApfParams(), _drive(), 0.2)
-    before = controller._packed.copy()
-    controller.retune({"eta": "2.5", "safety_margin": "0.06"})
-    changed = [name for name, a, b in zip(compiled._PACKED, before, controller._packed,
-                                          strict=True) if a != b]
-    assert changed == ["eta", "safety_margin"]
+    before = controller._settings
+    controller.retune({"eta": "2.5", "safety_margin": "0.06", "cruise_speed": "0.3"})
+    after = controller._settings
+    assert controller.params.eta == 2.5
+    assert after.safety.safety_margin[0] == 0.06 != before.safety.safety_margin[0]
+    assert after.heading.cruise_speed[0] == 0.3 and after.drive == before.drive
 
 
 def _scans_into_a_map(seed: int) -> OccupancyGrid:
@@ -455,32 +440,6 @@ def test_what_escape_reads_from_its_map_is_the_reference(seed):
         np.testing.assert_array_equal(slack, ref_slack)
         found += len(fast) + int((slack > 0).sum())
     assert found > 0
-
-
-@pytest.mark.parametrize("seed", SEEDS)
-@pytest.mark.parametrize("outline", OUTLINES)
-def test_steering_in_one_call_is_steer_kernel_by_kernel(seed, outline):
-    # What Controller.update steers with, in one compiled call, against steer(), which calls
-    # the twist, safety layer and wheel kernels one by one: the same numbers, bit for bit.
-    from apf_mj.nav.drive import HeadingParams as Heading
-
-    rng = np.random.default_rng(seed)
-    heading, drive = Heading().capped(_drive().max_speed), _drive()
-    safety = SafetyParams(safety=int(rng.integers(0, 2)))
-    packed = compiled.pack_field_settings(ApfParams(), heading, drive, safety, outline)
-    position, goal = rng.normal(0, 1, (1, 2)), rng.normal(0, 3, (1, 2))
-    yaw, force = rng.uniform(-4, 4, 1), rng.normal(0, 2, (1, 2))
-    grown = position + rng.normal(0, 1.0, (int(rng.integers(0, 8)), 2))
-    known = position + rng.normal(0, 0.8, (int(rng.integers(0, 30)), 2))
-    slack = np.where(rng.random(len(known)) < 0.3, 0.05, 0.0)
-    previous = rng.normal(0, 5, (1, 2))
-    one = compiled.steer_update(packed, force, position, yaw, goal, grown, known, slack,
-                                previous, 0.02, safety_module.SAMPLES)
-    by_kernel = steer(force, position, yaw, goal, grown, np.zeros(len(grown), dtype=np.intp),
-                      stack([heading]), stack([drive]), outline, previous, 0.02, known,
-                      np.zeros(len(known), dtype=np.intp), stack([safety]), slack)
-    for a, b in zip(one, by_kernel, strict=True):
-        np.testing.assert_array_equal(a, b)
 
 
 @pytest.mark.parametrize("seed", SEEDS)

@@ -8,12 +8,26 @@ import numpy as np
 import pytest
 
 from apf_mj.errors import ParameterError
-from apf_mj.nav.controller import Controller, field_method, steer
+from apf_mj.nav.controller import Controller, KnownPoints, SteerSettings, field_method
+from apf_mj.nav.controller import steer as steer_kernel
 from apf_mj.nav.drive import DiffDrive, HeadingParams
 from apf_mj.nav.fields import FIELDS, ApfParams, classic_field, modified_field
 from apf_mj.nav.perception import Outline, Percept
 from apf_mj.nav.safety import SafetyParams
 from apf_mj.nav.stacking import stack, stack_one
+
+
+def steer(force, position, yaw, goal, grown, owner, heading, drive, outline, previous, dt,
+          known=None, known_owner=None, safety=None):
+    """The steer kernel with the points and settings spelt out; no safety layer without known."""
+    runs = len(position)
+    if known is None:
+        known, known_owner = np.zeros((0, 2)), np.zeros(0, dtype=np.intp)
+        safety = stack([SafetyParams(safety=0)] * runs)
+    return steer_kernel(np.ascontiguousarray(force, dtype=float), position, yaw, goal, grown,
+                        owner, KnownPoints(known, known_owner, np.zeros(len(known))),
+                        np.ascontiguousarray(previous, dtype=float), dt,
+                        SteerSettings(heading, drive, safety, outline))
 
 DRIVE = DiffDrive(wheel_radius=0.05, track_width=0.3, max_wheel_speed=20.0, max_wheel_accel=40.0)
 FREE_DRIVE = DiffDrive(0.05, 0.3, 20.0, 1e6)  # no acceleration limit in the way

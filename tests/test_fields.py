@@ -1,21 +1,19 @@
 import numpy as np
 import pytest
+from oracles.fields import conic_attraction, gnron_repulsion, khatib_repulsion, quadratic_attraction
 
 from apf_mj.errors import ParameterError
 from apf_mj.nav.fields import (
     ApfParams,
+    Field,
     classic_field,
     classic_forces,
     classic_potentials,
-    conic_attraction,
     conic_attraction_potential,
     disappearing,
-    gnron_repulsion,
-    khatib_repulsion,
     modified_field,
     modified_forces,
     modified_potentials,
-    quadratic_attraction,
 )
 from apf_mj.nav.params import override
 from apf_mj.nav.stacking import stack
@@ -71,7 +69,7 @@ def random_runs(seed, runs=40, n=None):
 def test_the_driving_forces_are_minus_the_gradient_of_their_potentials(method, seed):
     forces, potentials = KERNELS[method]
     q, goal, points, owner, params = random_runs(seed)
-    field = forces(q, goal, points, owner, params)
+    field = Field(*forces(q, goal, points, owner, params))
     for part in ("attractive", "repulsive"):
         expected = numeric_forces(
             lambda x, part=part: getattr(potentials(x, goal, points, owner, params), part), q)
@@ -83,7 +81,7 @@ def test_gnron_forces_are_minus_the_gradient_for_the_usual_exponents(n):
     q, goal, points, owner, params = random_runs(11, n=n)
     expected = numeric_forces(
         lambda x: modified_potentials(x, goal, points, owner, params).total, q)
-    assert_forces_match(modified_forces(q, goal, points, owner, params).total, expected)
+    assert_forces_match(Field(*modified_forces(q, goal, points, owner, params)).total, expected)
 
 
 def test_the_random_cases_cover_every_branch():

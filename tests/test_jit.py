@@ -1,5 +1,6 @@
 """The kernels' compiling: deferred, cached in a folder named for the sources, announced."""
 
+import json
 import os
 import subprocess
 import sys
@@ -31,9 +32,11 @@ def test_without_a_writable_folder_the_kernels_still_compile(monkeypatch):
 
 def test_numba_is_imported_with_the_first_kernel_call_only(tmp_path):
     script = ("import sys; import apf_mj.nav, apf_mj.sim; assert 'numba' not in sys.modules; "
-              "import numpy as np; from apf_mj.nav import compiled, jit; "
-              "compiled.limit_wheels(np.ones((1, 2)), np.zeros((1, 2)), 0.02, np.ones(1), "
-              "np.ones(1)); assert 'numba' in sys.modules and not jit._pending")
+              "import numpy as np; from apf_mj.nav import drive, jit; "
+              "from apf_mj.nav.stacking import stack_one; "
+              "drive.limit_wheels(np.ones((1, 2)), np.zeros((1, 2)), 0.02, "
+              "stack_one(drive.DiffDrive(0.05, 0.3, 10.0, 20.0))); "
+              "assert 'numba' in sys.modules and not jit._pending")
     subprocess.run([sys.executable, "-c", script], check=True, env=_env(tmp_path))
 
 
@@ -78,21 +81,39 @@ def test_no_writable_folder_means_none(tmp_path, monkeypatch):
     assert jit.cache_folder() is None
 
 
-LOAD = """
-import sys, numpy as np
-from apf_mj.nav import compiled, jit
-jit.load([compiled.limit_wheels], "a test")
-loaded = len(compiled.limit_wheels.signatures)
-compiled.limit_wheels(np.ones((1, 2)), np.zeros((1, 2)), 0.02, np.ones(1), np.ones(1))
-print(loaded)
+RUN = """
+import sys
+from apf_mj import load_scenario, run
+from apf_mj.model.resources import builtin_worlds, default_robot
+from apf_mj.nav import jit
+from apf_mj.nav.methods import controller_for
+from apf_mj.sim.loop import RunConfig
+
+scenario = load_scenario(builtin_worlds()["gnron"], default_robot())
+controller = controller_for(scenario.robot, sys.argv[1])
+jit.warm(sys.argv[1])
+from apf_mj.nav.controller import steer
+loaded = len(steer.signatures)
+outcome = run(scenario, controller, RunConfig(time_limit=0.2))
+print(loaded, outcome.iterations)
 """
 
 
-def test_a_kernel_not_yet_compiled_is_announced_once_and_then_loaded_before_its_call(tmp_path):
-    runs = [subprocess.run([sys.executable, "-c", LOAD], env=_env(tmp_path), check=True,
-                           capture_output=True, text=True) for _ in range(2)]
-    first, second = runs
-    assert first.stderr.count("compiling the kernels of a test") == 1
-    assert first.stdout.strip() == "0"  # nothing to load: compiled at its call
+def test_a_method_s_first_compile_is_announced_once_and_later_runs_load_before_the_run(
+        tmp_path):
+    def once(method):
+        return subprocess.run([sys.executable, "-c", RUN, method], env=_env(tmp_path),
+                              check=True, capture_output=True, text=True)
+
+    first, second = once("modified"), once("modified")
+    assert first.stderr.count("compiling the modified method's kernels") == 1
+    assert first.stdout.split() == ["0", "11"]  # nothing to load: compiled at its calls
     assert second.stderr == ""
-    assert second.stdout.strip() == "1"  # loaded from the cache before it was called
+    assert second.stdout.split() == ["1", "11"]  # loaded from the cache before the run
+    record = json.loads(next((tmp_path / "cache").glob("kernels-*/uses-modified.json"))
+                        .read_text())
+    assert ["apf_mj.nav.controller", "steer"] in record
+    assert ["apf_mj.nav.fields", "modified_forces"] in record
+    assert ["apf_mj.nav.fields", "classic_forces"] not in record
+    # Another method's first run is announced for itself.
+    assert "compiling the classic method's kernels" in once("classic").stderr

@@ -15,9 +15,30 @@ from apf_mj.nav.drive import DiffDrive, HeadingParams
 from apf_mj.nav.fields import ApfParams, Field
 from apf_mj.nav.methods import Settings, controller_for
 from apf_mj.nav.perception import Outline
-from apf_mj.nav.safety import SafetyParams, safe_twists
+from apf_mj.nav.safety import SafetyParams
+from apf_mj.nav.safety import safe_twists as twists_kernel
+from apf_mj.nav.safety import safe_wheels as wheels_kernel
 from apf_mj.nav.stacking import stack, stack_one
 from apf_mj.sim.loop import RunConfig, run
+
+
+def safe_twists(v, omega, position, yaw, points, owner, outline, drive, params, dt, slack=None):
+    """The safety layer's twist kernel with its points' radii last, 0 if not given."""
+    radii = np.zeros(len(points)) if slack is None else np.asarray(slack, dtype=float)
+    return twists_kernel(np.asarray(v, dtype=float), np.asarray(omega, dtype=float),
+                         np.asarray(position, dtype=float), np.asarray(yaw, dtype=float),
+                         np.asarray(points, dtype=float).reshape(-1, 2), owner, radii, outline,
+                         drive, params, dt)
+
+
+def safe_wheels(wheels, previous, position, yaw, points, owner, outline, drive, params, dt,
+                slack=None):
+    """The safety layer's wheel kernel with its points' radii last, 0 if not given."""
+    radii = np.zeros(len(points)) if slack is None else np.asarray(slack, dtype=float)
+    return wheels_kernel(wheels, previous, position, yaw,
+                         np.asarray(points, dtype=float).reshape(-1, 2), owner, radii, outline,
+                         drive, params, dt)
+
 
 DRIVE = DiffDrive(0.05, 0.31, 20.0, 40.0)
 CIRCLE = Outline.circle(0.2)
@@ -167,8 +188,6 @@ def test_every_method_runs_under_the_layer(method):
 
 
 def test_the_wheel_check_brakes_along_the_arc_when_the_limited_command_is_not_free():
-    from apf_mj.nav.safety import safe_wheels
-
     previous = np.array([[16.0, 16.0]])  # 0.8 m/s straight ahead
     wall = np.array([[0.3, y] for y in np.linspace(-1, 1, 41)])
     owner = np.zeros(len(wall), dtype=np.intp)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from apf_mj.nav.drive import DiffDrive
-from apf_mj.nav.stacking import Stack, stack, stack_one
+from apf_mj.nav.stacking import runs, stack, stack_one, stack_type, take
 
 
 @dataclass(frozen=True)
@@ -18,12 +18,13 @@ class Knobs:
     on: int = 1
 
 
+KnobsStack = stack_type(Knobs, "KnobsStack")
 ITEMS = [Knobs(1.5, 3, 0), Knobs(), Knobs(-2.0, 7, 1)]
 
 
 def test_stack_holds_each_field_as_a_float_array_in_run_order():
     s = stack(ITEMS)
-    assert len(s) == 3
+    assert runs(s) == 3 and isinstance(s, KnobsStack) and s._fields == ("a", "n", "on")
     np.testing.assert_array_equal(s.a, [1.5, 1.0, -2.0])
     np.testing.assert_array_equal(s.n, [3.0, 2.0, 7.0])
     np.testing.assert_array_equal(s.on, [0.0, 1.0, 1.0])
@@ -37,18 +38,18 @@ def test_stacked_arrays_are_read_only():
 
 
 def test_take_picks_runs_by_index_in_the_order_given():
-    s = stack(ITEMS).take(np.array([2, 0, 2]))
-    assert len(s) == 3
+    s = take(stack(ITEMS), np.array([2, 0, 2]))
+    assert runs(s) == 3
     np.testing.assert_array_equal(s.a, [-2.0, 1.5, -2.0])
     np.testing.assert_array_equal(s.n, [7.0, 3.0, 7.0])
     with pytest.raises(ValueError, match="read-only"):
         s.a[0] = 0.0
-    empty = stack(ITEMS).take(np.array([], dtype=np.intp))
-    assert len(empty) == 0
+    empty = take(stack(ITEMS), np.array([], dtype=np.intp))
+    assert runs(empty) == 0
 
 
 def test_an_unknown_field_is_an_attribute_error_naming_it():
-    with pytest.raises(AttributeError, match="no field 'b'"):
+    with pytest.raises(AttributeError, match="'b'"):
         stack(ITEMS).b  # noqa: B018
     assert not hasattr(stack(ITEMS), "wheel_radius")
 
@@ -61,16 +62,10 @@ def test_stack_of_nothing_is_refused():
 def test_stack_one_is_a_one_run_stack_and_cached_per_value():
     drive = DiffDrive(0.05, 0.3, 20.0, 40.0)
     one = stack_one(drive)
-    assert len(one) == 1
+    assert runs(one) == 1
     assert (one.wheel_radius[0], one.track_width[0], one.max_wheel_speed[0],
             one.max_wheel_accel[0]) == (0.05, 0.3, 20.0, 40.0)
     # Equal frozen parameters share one stack; different ones do not.
     assert stack_one(DiffDrive(0.05, 0.3, 20.0, 40.0)) is one
     other = stack_one(DiffDrive(0.05, 0.3, 10.0, 40.0))
     assert other is not one and other.max_wheel_speed[0] == 10.0
-
-
-def test_a_stack_can_be_built_from_arrays_directly():
-    s = Stack({"x": np.array([1.0, 2.0])})
-    assert len(s) == 2 and s.x[1] == 2.0
-    assert not s.x.flags.writeable

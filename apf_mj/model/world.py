@@ -24,7 +24,7 @@ import numpy as np
 
 from apf_mj.errors import MissingPoseError, ModelError, PlacementError
 from apf_mj.model.robot import Robot, footprint_height
-from apf_mj.nav import compiled
+from apf_mj.nav.jit import kernel
 
 ROBOT_PREFIX = "robot/"
 
@@ -155,13 +155,28 @@ class ObstacleContacts:
         if data.ncon == 0:
             return None
         pairs = data.contact.geom
-        first = compiled.first_touch(pairs, self.robot, self.obstacle)
+        first = first_touch(pairs, self.robot, self.obstacle)
         return None if first < 0 else self.name(pairs[first])
 
     def name(self, pair: np.ndarray) -> str:
         """Name of the obstacle of a contact's geom ``pair`` (2,) that touches the robot."""
         a, b = int(pair[0]), int(pair[1])
         return self._names[b if self.obstacle[b] else a]
+
+
+@kernel
+def first_touch(pairs: np.ndarray, robot: np.ndarray, obstacle: np.ndarray) -> int:
+    """The first contact (ncon, 2) between a ``robot`` geom and an ``obstacle`` geom, or -1.
+
+    ``robot`` and ``obstacle`` mark the geoms (ngeom,):
+    :attr:`ObstacleContacts.robot` and :attr:`ObstacleContacts.obstacle`.
+    """
+    for i in range(pairs.shape[0]):
+        a, b = pairs[i, 0], pairs[i, 1]
+        if (robot[a] and obstacle[b]) or (robot[b] and obstacle[a]):
+            return i
+    return -1
+
 
 
 @dataclass(frozen=True)

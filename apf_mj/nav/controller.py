@@ -1,34 +1,28 @@
 """The controller: sensed obstacle points -> potential field -> twist -> wheel speeds.
 
-Pure NumPy; it knows nothing of MuJoCo. The run loop calls :meth:`Controller.update` once per
-control period with the robot's pose and the obstacle points its perception found.
+It knows nothing of MuJoCo. The run loop calls :meth:`Controller.update` once per control
+period with the robot's pose and the obstacle points its perception found. An update is one
+flow for every method: the points grown by the outline, the method's forces
+(:meth:`Controller._forces`), then :func:`steer`: the twist, the safety layer over the points
+the method knows (:meth:`Controller._known`) and the wheel limits, in one kernel.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from apf_mj.errors import ParameterError
-from apf_mj.nav import compiled
-from apf_mj.nav.drive import (
-    DiffDrive,
-    HeadingParams,
-    Twist,
-    WheelSpeeds,
-    forces_to_twists,
-    limit_wheels,
-    stopping_speeds,
-)
-from apf_mj.nav.fields import FIELDS, MIN_RHO, ApfParams, Field, classic_field, modified_field
+from apf_mj.nav.drive import DiffDrive, HeadingParams, Twist, WheelSpeeds, twists, wheel_speeds
+from apf_mj.nav.fields import FIELDS, ApfParams, Field
+from apf_mj.nav.jit import kernel
 from apf_mj.nav.params import override
-from apf_mj.nav.perception import GROW_FLOOR, Outline, Percept, grow
-from apf_mj.nav.safety import SAMPLES, SafetyParams, safe_twists, safe_wheels
-from apf_mj.nav.stacking import Stack, stack_one
+from apf_mj.nav.perception import Outline, Percept, grow
+from apf_mj.nav.safety import SafetyParams, safe_twists, safe_wheels
+from apf_mj.nav.stacking import stack_one
 
 FieldFunction = Callable[[np.ndarray, np.ndarray, np.ndarray, ApfParams], Field]
 
@@ -94,25 +88,14 @@ class Controller:
         if self.outline is None:
             self.outline = Outline.circle(self.radius)
         self._heading = self.heading.capped(self.drive.max_speed)
-        self._heading_stack, self._drive_stack = stack_one(self._heading), stack_one(self.drive)
-        self._safety_stack = stack_one(self.safety)
+        self._settings = self._steering()
         self._wheels = WheelSpeeds(0.0, 0.0)
-        self._pack()
 
-    def _pack(self) -> None:
-        """The settings as the fused kernel takes them, where this controller can use it.
-
-        A plain field controller (the paper's two fields, nothing overridden) runs its whole
-        update in one compiled call (:func:`~apf_mj.nav.compiled.field_update`), the same
-        kernels in the same order as :meth:`update` calls them one by one.
-        """
-        kinds: dict[FieldFunction, int] = {classic_field: compiled.CLASSIC,
-                                           modified_field: compiled.MODIFIED}
-        plain = type(self)._forces is Controller._forces and type(self)._known is Controller._known
-        self._fused = kinds.get(self._field) if plain else None
+    def _steering(self) -> SteerSettings:
+        """The settings :func:`steer` takes, stacked for this one robot."""
         assert self.outline is not None  # set before
-        self._packed = compiled.pack_field_settings(self.params, self._heading, self.drive,
-                                                    self.safety, self.outline)
+        return SteerSettings(stack_one(self._heading), stack_one(self.drive),
+                             stack_one(self.safety), self.outline)
 
     def _resolve_field(self) -> FieldFunction:
         """The field function this controller follows."""
@@ -149,8 +132,7 @@ class Controller:
         """
         self.params, self.heading, self.safety = self.tuned(values)
         self._heading = self.heading.capped(self.drive.max_speed)
-        self._heading_stack, self._safety_stack = stack_one(self._heading), stack_one(self.safety)
-        self._pack()
+        self._settings = self._steering()
 
     @property
     def wheels(self) -> WheelSpeeds:
@@ -177,8 +159,6 @@ class Controller:
             dt: Time since the previous update [s].
         """
         assert self.outline is not None  # __post_init__ sets it
-        if self._fused is not None and compiled.enabled():
-            return self._fused_update(position, yaw, goal, percept, dt)
         grown = grow(percept.points, position, yaw, self.outline)
         forces, mode, grown = self._forces(position, yaw, goal, grown, percept, dt)
         return self._steer(forces, mode, grown, position, yaw, goal, percept, dt)
@@ -189,40 +169,19 @@ class Controller:
 
         The twist, the safety layer over the points :meth:`_known` gives, and the wheels.
         """
-        assert self.outline is not None  # __post_init__ sets it
         known, slack = self._known(position, yaw, percept)
-        previous = np.array([self._wheels], dtype=float)
-        if compiled.enabled():
-            known = np.ascontiguousarray(known, dtype=float).reshape(-1, 2)
-            v, omega, wheels = compiled.steer_update(
-                self._packed, np.ascontiguousarray(forces.total, dtype=float).reshape(1, 2),
-                np.ascontiguousarray(position, dtype=float).reshape(1, 2),
-                np.array([yaw], dtype=float), np.ascontiguousarray(goal, dtype=float).reshape(1, 2),
-                np.ascontiguousarray(grown, dtype=float).reshape(-1, 2), known,
-                np.zeros(len(known)) if slack is None else np.ascontiguousarray(slack, dtype=float),
-                previous, float(dt), SAMPLES)
-        else:
-            v, omega, wheels = steer(
-                forces.total.reshape(1, 2), position.reshape(1, 2), np.array([yaw]),
-                goal.reshape(1, 2), grown, np.zeros(len(grown), dtype=np.intp),
-                self._heading_stack, self._drive_stack, self.outline, previous, dt,
-                known, np.zeros(len(known), dtype=np.intp), self._safety_stack, slack)
+        known = np.ascontiguousarray(known, dtype=float).reshape(-1, 2)
+        grown = np.ascontiguousarray(grown, dtype=float).reshape(-1, 2)
+        v, omega, wheels = steer(
+            np.ascontiguousarray(forces.total, dtype=float).reshape(1, 2),
+            np.ascontiguousarray(position, dtype=float).reshape(1, 2), np.array([float(yaw)]),
+            np.ascontiguousarray(goal, dtype=float).reshape(1, 2), grown,
+            np.zeros(len(grown), dtype=np.intp),
+            KnownPoints(known, np.zeros(len(known), dtype=np.intp), np.zeros(len(known))
+                        if slack is None else np.ascontiguousarray(slack, dtype=float)),
+            np.array([self._wheels], dtype=float), float(dt), self._settings)
         self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
         return Command(forces, Twist(float(v[0]), float(omega[0])), self._wheels, grown, mode)
-
-    def _fused_update(self, position: np.ndarray, yaw: float, goal: np.ndarray,
-                      percept: Percept, dt: float) -> Command:
-        """:meth:`update` in one call of :func:`~apf_mj.nav.compiled.field_update`."""
-        assert self._fused is not None  # asked only then
-        attractive, repulsive, v, omega, wheels, grown = compiled.field_update(
-            self._fused, self._packed, np.ascontiguousarray(position, dtype=float).reshape(1, 2),
-            np.array([yaw], dtype=float), np.ascontiguousarray(goal, dtype=float).reshape(1, 2),
-            np.ascontiguousarray(percept.points, dtype=float).reshape(-1, 2),
-            np.ascontiguousarray(percept.hits, dtype=float).reshape(-1, 2),
-            np.array([self._wheels], dtype=float), float(dt), MIN_RHO, GROW_FLOOR, SAMPLES)
-        self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
-        return Command(Field(attractive[0], repulsive[0]), Twist(float(v[0]), float(omega[0])),
-                       self._wheels, grown, "field")
 
     def _forces(self, position: np.ndarray, yaw: float, goal: np.ndarray, grown: np.ndarray,
                 percept: Percept, dt: float) -> tuple[Field, str, np.ndarray]:
@@ -243,28 +202,50 @@ class Controller:
         return (hits[np.isfinite(hits[:, 0])] if len(hits) else hits.reshape(0, 2)), None
 
 
-def _per_run_min(owner: np.ndarray, values: np.ndarray, runs: int) -> np.ndarray:
-    """The smallest of each run's ``values``, ``inf`` for a run with none, shape (B,)."""
-    if runs == 1:
-        return np.array([values.min() if len(values) else np.inf])
-    smallest = np.full(runs, np.inf)
-    np.minimum.at(smallest, owner, values)
-    return smallest
+class KnownPoints(NamedTuple):
+    """The points the safety layer keeps the outlines from.
+
+    Attributes:
+        points: The points of every robot, shape (K, 2) [m].
+        owner: Robot index of each point, shape (K,).
+        slack: Radius of each point, shape (K,) [m]: a point stands for a disc around it.
+    """
+
+    points: np.ndarray
+    owner: np.ndarray
+    slack: np.ndarray
 
 
+class SteerSettings(NamedTuple):
+    """What :func:`steer` takes of the robots' settings.
+
+    Attributes:
+        heading: Their capped :class:`~apf_mj.nav.drive.HeadingParams`, stacked.
+        drive: Their :class:`~apf_mj.nav.drive.DiffDrive`, stacked.
+        safety: Their :class:`~apf_mj.nav.safety.SafetyParams`, stacked.
+        outline: Their one :class:`~apf_mj.nav.perception.Outline`.
+    """
+
+    heading: Any
+    drive: Any
+    safety: Any
+    outline: Outline
+
+
+@kernel
 def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.ndarray,
-          grown: np.ndarray, owner: np.ndarray, heading: Stack, drive: Stack,
-          outline: Outline, previous: np.ndarray, dt: float,
-          known: np.ndarray | None = None, known_owner: np.ndarray | None = None,
-          safety: Stack | None = None, known_slack: np.ndarray | None = None
-          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+          grown: np.ndarray, owner: np.ndarray, known: KnownPoints, previous: np.ndarray,
+          dt: float, settings: SteerSettings) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """From resultant forces to limited wheel speeds, for ``B`` robots at once.
 
     Each robot turns toward its force, slows so that it can stop before the nearest obstacle
     ahead (and, for a rectangle, so that its swinging corners can stop before the nearest
-    obstacle); the safety layer (:func:`~apf_mj.nav.safety.safe_twists`) then holds the twist
-    to what can stop short of every known point, and the wheels are held within the drive's
-    limits.
+    obstacle) (:func:`~apf_mj.nav.drive.twists`); the safety layer
+    (:func:`~apf_mj.nav.safety.safe_twists`) then holds the twist to what can stop short of
+    every known point, the wheels are held within the drive's limits
+    (:func:`~apf_mj.nav.drive.wheel_speeds`), and the safety layer checks the motion of that
+    wheel command (:func:`~apf_mj.nav.safety.safe_wheels`). A robot whose ``safety`` is 0 is
+    left to the twist and the limits.
 
     Args:
         force: Resultant forces, shape (B, 2).
@@ -273,87 +254,20 @@ def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nda
         goal: Goals, shape (B, 2) [m].
         grown: Grown obstacle points of every robot, shape (K, 2) [m].
         owner: Robot index of each point, shape (K,).
-        heading: :class:`HeadingParams` stacked over the robots.
-        drive: :class:`DiffDrive` stacked over the robots.
-        outline: The robots' outline.
+        known: The points the safety layer keeps the outlines from.
         previous: The previous wheel command, shape (B, 2) [rad/s].
         dt: Time since the previous command [s].
-        known: Every point the safety layer keeps the outlines from, shape (L, 2) [m]; none
-            (no safety layer) if not given.
-        known_owner: Robot index of each known point, shape (L,).
-        safety: :class:`~apf_mj.nav.safety.SafetyParams` stacked over the robots.
-        known_slack: Radius of each known point, shape (L,) [m]; all 0 if not given.
+        settings: The robots' settings.
 
     Returns:
         Forward speeds [m/s] and yaw rates [rad/s], shape (B,), and wheel speeds (B, 2) [rad/s].
     """
+    heading, drive, safety, outline = settings
+    points, point_owner, slack = known
     v, omega = twists(force, position, yaw, goal, grown, owner, heading, drive, outline)
-    if known is not None and safety is not None:
-        assert known_owner is not None  # given with ``known``
-        v, omega = safe_twists(v, omega, position, yaw, known, known_owner, outline, drive,
-                               safety, dt, known_slack)
+    v, omega = safe_twists(v, omega, position, yaw, points, point_owner, slack, outline, drive,
+                           safety, dt)
     wheels = wheel_speeds(v, omega, previous, dt, drive)
-    if known is not None and safety is not None:
-        assert known_owner is not None  # given with ``known``
-        wheels = safe_wheels(wheels, previous, position, yaw, known, known_owner, outline, drive,
-                             safety, dt, known_slack)
+    wheels = safe_wheels(wheels, previous, position, yaw, points, point_owner, slack, outline,
+                         drive, safety, dt)
     return v, omega, wheels
-
-
-def wheel_speeds(v: np.ndarray, omega: np.ndarray, previous: np.ndarray, dt: float,
-                 drive: Stack) -> np.ndarray:
-    """The wheel speeds (B, 2) [rad/s] of twists ``v`` [m/s], ``omega`` [rad/s] (B,) each.
-
-    Held within the drive's limits (:func:`~apf_mj.nav.drive.limit_wheels`) from the previous
-    command ``previous`` (B, 2) [rad/s], ``dt`` [s] ago.
-    """
-    if compiled.enabled():
-        return compiled.wheels(
-            np.ascontiguousarray(v, dtype=float), np.ascontiguousarray(omega, dtype=float),
-            np.ascontiguousarray(previous, dtype=float), float(dt), drive.track_width,
-            drive.wheel_radius, drive.max_wheel_speed, drive.max_wheel_accel)
-    half = 0.5 * drive.track_width * omega
-    wanted = np.empty((len(v), 2))
-    wanted[:, 0] = (v - half) / drive.wheel_radius
-    wanted[:, 1] = (v + half) / drive.wheel_radius
-    return limit_wheels(wanted, previous, dt, drive)
-
-
-def twists(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.ndarray,
-           grown: np.ndarray, owner: np.ndarray, heading: Stack, drive: Stack,
-           outline: Outline) -> tuple[np.ndarray, np.ndarray]:
-    """The twists of :func:`steer` before the safety layer: forward speeds, yaw rates (B,).
-
-    Arguments as there.
-    """
-    if compiled.enabled():
-        corner = math.hypot(outline.half_length, outline.half_width)
-        return compiled.twists(
-            np.ascontiguousarray(force, dtype=float), np.ascontiguousarray(position, dtype=float),
-            np.ascontiguousarray(yaw, dtype=float), np.ascontiguousarray(goal, dtype=float),
-            np.ascontiguousarray(grown, dtype=float).reshape(-1, 2),
-            np.ascontiguousarray(owner, dtype=np.intp), heading.cruise_speed,
-            heading.heading_gain, heading.max_yaw_rate, heading.align_exponent,
-            heading.approach_gain, heading.brake_fraction, heading.stop_margin,
-            heading.ahead_angle, heading.min_turn, drive.max_wheel_accel, drive.wheel_radius,
-            bool(outline.rectangle), corner)
-    to_goal = goal - position
-    v, omega = forces_to_twists(force, yaw, np.hypot(to_goal[:, 0], to_goal[:, 1]), heading)
-    if len(grown):
-        runs = len(position)
-        offsets = grown - position[owner]
-        clearances = np.hypot(offsets[:, 0], offsets[:, 1])
-        bearing = np.arctan2(offsets[:, 1], offsets[:, 0]) - yaw[owner]
-        off_heading = np.abs((bearing + math.pi) % (2.0 * math.pi) - math.pi)
-        ahead = off_heading <= heading.ahead_angle[owner]
-        deceleration = heading.brake_fraction * drive.max_wheel_accel * drive.wheel_radius
-        nearest_ahead = _per_run_min(owner[ahead], clearances[ahead], runs)
-        v = np.where(v > 0, np.minimum(v, stopping_speeds(nearest_ahead, deceleration,
-                                                          heading.stop_margin)), v)
-        if outline.rectangle:
-            nearest = _per_run_min(owner, clearances, runs)
-            corner = math.hypot(outline.half_length, outline.half_width)
-            swing = stopping_speeds(nearest, deceleration, heading.stop_margin) / corner
-            omega = np.where(omega != 0.0, np.copysign(
-                np.minimum(np.abs(omega), np.maximum(swing, heading.min_turn)), omega), omega)
-    return v, omega

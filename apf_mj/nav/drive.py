@@ -1,9 +1,11 @@
 """From a force to wheel speeds: heading control and differential-drive kinematics.
 
-Pure NumPy. The robot turns toward the resultant force and drives forward more slowly the larger
-its heading error; the twist ``(v, omega)`` then becomes wheel angular speeds, held within the
-wheels' speed and acceleration limits. Frames follow REP-103: x forward, y left, yaw
-counter-clockwise.
+The robot turns toward the resultant force and drives forward more slowly the larger its heading
+error, and never faster than it can stop before the obstacles ahead (:func:`twists`); the twist
+``(v, omega)`` then becomes wheel angular speeds, held within the wheels' speed and acceleration
+limits (:func:`wheel_speeds`). The kernels work on many robots at once: settings come as the
+stacks :data:`DriveStack` and :data:`HeadingStack` (:mod:`~apf_mj.nav.stacking`). Frames follow
+REP-103: x forward, y left, yaw counter-clockwise.
 """
 
 from __future__ import annotations
@@ -11,13 +13,14 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from apf_mj.nav import compiled
+from apf_mj.nav.jit import kernel
 from apf_mj.nav.params import check_numbers
-from apf_mj.nav.stacking import Stack, stack_one
+from apf_mj.nav.perception import Outline
+from apf_mj.nav.stacking import stack_one, stack_type
 
 
 class Twist(NamedTuple):
@@ -81,12 +84,17 @@ class DiffDrive:
         Speed saturation scales both wheels by one factor, so the path's curvature is kept;
         the acceleration limit then bounds each wheel's change over ``dt`` [s].
         """
-        w = limit_wheels(np.array([wanted], dtype=float), np.array([previous], dtype=float), dt,
-                         stack_one(self))
+        w = limit_wheels(np.array([wanted], dtype=float), np.array([previous], dtype=float),
+                         float(dt), stack_one(self))
         return WheelSpeeds(float(w[0, 0]), float(w[0, 1]))
 
 
-def limit_wheels(wanted: np.ndarray, previous: np.ndarray, dt: float, drive: Stack
+DriveStack = stack_type(DiffDrive, "DriveStack")
+""":class:`DiffDrive` stacked over robots: ``wheel_radius`` ... ``max_wheel_accel``, (B,) each."""
+
+
+@kernel
+def limit_wheels(wanted: np.ndarray, previous: np.ndarray, dt: float, drive: Any
                  ) -> np.ndarray:
     """:meth:`DiffDrive.limit` for ``B`` robots.
 
@@ -94,21 +102,46 @@ def limit_wheels(wanted: np.ndarray, previous: np.ndarray, dt: float, drive: Sta
         wanted: Wanted wheel speeds, shape (B, 2) [rad/s].
         previous: The previous command, shape (B, 2) [rad/s].
         dt: Time since the previous command [s].
-        drive: :class:`DiffDrive` stacked over the robots.
+        drive: The robots' :data:`DriveStack`.
 
     Returns:
         The limited wheel speeds, shape (B, 2) [rad/s].
     """
-    if compiled.enabled():
-        return compiled.limit_wheels(np.ascontiguousarray(wanted, dtype=float),
-                                     np.ascontiguousarray(previous, dtype=float), float(dt),
-                                     drive.max_wheel_speed, drive.max_wheel_accel)
-    peak = np.maximum(np.abs(wanted[:, 0]), np.abs(wanted[:, 1]))
-    top = drive.max_wheel_speed
-    with np.errstate(divide="ignore", invalid="ignore"):
-        scale = np.where(peak > top, top / peak, 1.0)
-    step = (drive.max_wheel_accel * dt)[:, None]
-    return np.minimum(np.maximum(wanted * scale[:, None], previous - step), previous + step)
+    out = np.empty((len(wanted), 2))
+    for b in range(len(wanted)):
+        _limit(wanted[b, 0], wanted[b, 1], previous, b, dt, drive.max_wheel_speed[b],
+               drive.max_wheel_accel[b], out)
+    return out
+
+
+@kernel
+def wheel_speeds(v: np.ndarray, omega: np.ndarray, previous: np.ndarray, dt: float,
+                 drive: Any) -> np.ndarray:
+    """The wheel speeds (B, 2) [rad/s] of twists ``v`` [m/s], ``omega`` [rad/s] (B,) each.
+
+    Held within the drive's limits (:func:`limit_wheels`) from the previous command
+    ``previous`` (B, 2) [rad/s], ``dt`` [s] ago; ``drive`` is the robots' :data:`DriveStack`.
+    """
+    runs = len(v)
+    out = np.empty((runs, 2))
+    for b in range(runs):
+        half = 0.5 * drive.track_width[b] * omega[b]
+        left = (v[b] - half) / drive.wheel_radius[b]
+        right = (v[b] + half) / drive.wheel_radius[b]
+        _limit(left, right, previous, b, dt, drive.max_wheel_speed[b], drive.max_wheel_accel[b],
+               out)
+    return out
+
+
+@kernel
+def _limit(left: float, right: float, previous: np.ndarray, b: int, dt: float, top: float,
+           accel: float, out: np.ndarray) -> None:
+    """Robot ``b``'s wheels, scaled to ``top`` [rad/s] and stepped at ``accel``, into ``out``."""
+    peak = max(abs(left), abs(right))
+    scale = top / peak if peak > top else 1.0
+    step = accel * dt
+    out[b, 0] = min(max(left * scale, previous[b, 0] - step), previous[b, 0] + step)
+    out[b, 1] = min(max(right * scale, previous[b, 1] - step), previous[b, 1] + step)
 
 
 @dataclass(frozen=True)
@@ -152,10 +185,16 @@ def wrap_angle(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
+HeadingStack = stack_type(HeadingParams, "HeadingStack")
+""":class:`HeadingParams` stacked over robots, (B,) each."""
+
+
 def force_to_twist(
     force: np.ndarray, yaw: float, goal_distance: float, params: HeadingParams
 ) -> Twist:
     """Turn toward ``force`` and drive forward as far as the heading error allows.
+
+    :func:`twists` of one robot with no obstacle in sight.
 
     Args:
         force: Resultant force in the world frame, shape (2,).
@@ -166,47 +205,86 @@ def force_to_twist(
     Returns:
         The commanded twist; zero when the force is zero.
     """
-    v, omega = forces_to_twists(np.asarray(force, dtype=float).reshape(1, 2),
-                                np.array([yaw]), np.array([goal_distance]), stack_one(params))
+    v, omega = twists(np.asarray(force, dtype=float).reshape(1, 2), np.zeros((1, 2)),
+                      np.array([float(yaw)]), np.array([[float(goal_distance), 0.0]]),
+                      np.zeros((0, 2)), np.zeros(0, dtype=np.intp), stack_one(params),
+                      _NO_BRAKE, Outline(0.0, 0.0, False))
     return Twist(float(v[0]), float(omega[0]))
 
 
-def forces_to_twists(force: np.ndarray, yaw: np.ndarray, goal_distance: np.ndarray,
-                     params: Stack) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`force_to_twist` for ``B`` robots.
-
-    Args:
-        force: Resultant forces, shape (B, 2).
-        yaw: Headings, shape (B,) [rad].
-        goal_distance: Distances to the goal, shape (B,) [m].
-        params: :class:`HeadingParams` stacked over the robots.
-
-    Returns:
-        Forward speeds [m/s] and yaw rates [rad/s], each shape (B,).
-    """
-    fx, fy = force[:, 0], force[:, 1]
-    error = (np.arctan2(fy, fx) - yaw + math.pi) % (2.0 * math.pi) - math.pi
-    omega = np.minimum(np.maximum(params.heading_gain * error, -params.max_yaw_rate),
-                       params.max_yaw_rate)
-    alignment = np.maximum(0.0, np.cos(error)) ** params.align_exponent
-    v = np.minimum(params.cruise_speed, params.approach_gain * goal_distance) * alignment
-    still = (fx == 0.0) & (fy == 0.0)
-    return np.where(still, 0.0, v), np.where(still, 0.0, omega)
+_NO_BRAKE = stack_one(DiffDrive(1.0, 1.0, 1.0, 1.0))
+"""A drive for :func:`force_to_twist`: with no obstacle, the drive's limits play no part."""
 
 
+@kernel
 def stopping_speed(clearance_ahead: float, deceleration: float, margin: float) -> float:
     """The fastest forward speed that can still stop before an obstacle [m/s].
 
     Args:
-        clearance_ahead: Free distance ahead of the robot's outline [m].
+        clearance_ahead: Free distance ahead of the robot's outline [m]; ``inf`` gives ``inf``.
         deceleration: Deceleration the robot can count on [m/s^2].
         margin: Room to leave when stopped [m].
     """
-    return float(stopping_speeds(np.array([clearance_ahead]), deceleration, margin)[0])
+    return math.sqrt(2.0 * deceleration * max(clearance_ahead - margin, 0.0))
 
 
-def stopping_speeds(clearance_ahead: np.ndarray, deceleration: np.ndarray | float,
-                    margin: np.ndarray | float) -> np.ndarray:
-    """:func:`stopping_speed` elementwise [m/s]; ``inf`` clearance gives ``inf``."""
-    room = clearance_ahead - margin
-    return np.sqrt(2.0 * deceleration * np.maximum(room, 0.0))
+@kernel
+def twists(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.ndarray,
+           grown: np.ndarray, owner: np.ndarray, heading: Any, drive: Any, outline: Any
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """The twists of ``B`` robots before the safety layer: forward speeds, yaw rates (B,).
+
+    Each robot turns toward its force (zero force: stand still), drives at its cruise speed
+    scaled by ``cos(error)**align_exponent`` and slowed near the goal, and no faster than it
+    can stop, braking at ``brake_fraction`` of its deceleration, ``stop_margin`` short of the
+    nearest grown point within ``ahead_angle`` of its heading. A rectangle also turns no faster
+    than its corners can stop before the nearest point, but at least ``min_turn``.
+
+    Args:
+        force: Resultant forces, shape (B, 2).
+        position: Robot centres, shape (B, 2) [m].
+        yaw: Headings, shape (B,) [rad].
+        goal: Goals, shape (B, 2) [m].
+        grown: Grown obstacle points of every robot, shape (K, 2) [m].
+        owner: Robot index of each point, shape (K,).
+        heading: The robots' :data:`HeadingStack`.
+        drive: The robots' :data:`DriveStack`.
+        outline: The robots' :class:`~apf_mj.nav.perception.Outline`.
+    """
+    half_length, half_width, rectangle = outline
+    corner = math.hypot(half_length, half_width)
+    runs = len(position)
+    v, omega = np.empty(runs), np.empty(runs)
+    nearest_ahead = np.full(runs, np.inf)
+    nearest = np.full(runs, np.inf)
+    for i in range(len(grown)):
+        b = owner[i]
+        ox, oy = grown[i, 0] - position[b, 0], grown[i, 1] - position[b, 1]
+        clearance = math.hypot(ox, oy)
+        bearing = math.atan2(oy, ox) - yaw[b]
+        if abs((bearing + math.pi) % (2.0 * math.pi) - math.pi) <= heading.ahead_angle[b]:
+            nearest_ahead[b] = min(nearest_ahead[b], clearance)
+        nearest[b] = min(nearest[b], clearance)
+    for b in range(runs):
+        fx, fy = force[b, 0], force[b, 1]
+        if fx == 0.0 and fy == 0.0:
+            v[b], omega[b] = 0.0, 0.0
+        else:
+            error = (math.atan2(fy, fx) - yaw[b] + math.pi) % (2.0 * math.pi) - math.pi
+            top = heading.max_yaw_rate[b]
+            omega[b] = min(max(heading.heading_gain[b] * error, -top), top)
+            alignment = max(0.0, math.cos(error)) ** heading.align_exponent[b]
+            distance = math.hypot(goal[b, 0] - position[b, 0], goal[b, 1] - position[b, 1])
+            v[b] = min(heading.cruise_speed[b], heading.approach_gain[b] * distance) * alignment
+        if len(grown) == 0:
+            continue
+        deceleration = heading.brake_fraction[b] * drive.max_wheel_accel[b] * \
+            drive.wheel_radius[b]
+        margin = heading.stop_margin[b]
+        if v[b] > 0:
+            v[b] = min(v[b], stopping_speed(nearest_ahead[b], deceleration, margin))
+        if rectangle and omega[b] != 0.0:
+            swing = stopping_speed(nearest[b], deceleration, margin) / corner
+            omega[b] = math.copysign(min(abs(omega[b]), max(swing, heading.min_turn[b])),
+                                     omega[b])
+    return v, omega

@@ -47,6 +47,7 @@ from apf_mj.nav.params import check_numbers
 from apf_mj.nav.perception import GROW_FLOOR, Percept, grow
 from apf_mj.nav.progress import MotionMonitor, StuckDetector
 from apf_mj.nav.safety import SAMPLES, safe_twists, safe_wheels
+from apf_mj.nav.stacking import take
 
 PLAN_ROOM = 3.0
 """A plan marches this much beyond the robot's cost [m], in cost and straight line to the
@@ -294,13 +295,15 @@ class EscapeController(Controller):
         assert self.outline is not None  # Controller.__post_init__ sets it
         # Back out; where the way back is shut (a rectangle wedged at a corner), creep ahead.
         speed = self.escape.recover_speed
+        two = np.zeros(2, dtype=np.intp)
+        points, slack2 = self._safety_points(known, slack)
+        settings = self._settings
         v, omega = safe_twists(np.array([-speed, speed]), np.zeros(2),
                                np.repeat(position.reshape(1, 2), 2, axis=0), np.array([yaw, yaw]),
-                               np.concatenate([known, known]),
-                               np.repeat(np.arange(2, dtype=np.intp), len(known)), self.outline,
-                               self._drive_stack.take(np.zeros(2, dtype=np.intp)),
-                               self._safety_stack.take(np.zeros(2, dtype=np.intp)), dt,
-                               None if slack is None else np.concatenate([slack, slack]))
+                               np.concatenate([points, points]),
+                               np.repeat(np.arange(2, dtype=np.intp), len(points)),
+                               np.concatenate([slack2, slack2]), settings.outline,
+                               take(settings.drive, two), take(settings.safety, two), float(dt))
         pick = 0 if abs(v[0]) >= 0.5 * speed or abs(v[0]) >= abs(v[1]) else 1
         return self._recovering(float(v[pick]), float(omega[pick]), position, yaw, known, slack,
                                 dt)
@@ -322,14 +325,27 @@ class EscapeController(Controller):
         wanted = min(max(heading.heading_gain * error, -heading.max_yaw_rate),
                      heading.max_yaw_rate)
         assert self.outline is not None  # Controller.__post_init__ sets it
-        v, omega = safe_twists(np.zeros(1), np.array([wanted]), position.reshape(1, 2),
-                               np.array([yaw]), known, np.zeros(len(known), dtype=np.intp),
-                               self.outline, self._drive_stack, self._safety_stack, dt, slack)
+        points, radii = self._safety_points(known, slack)
+        settings = self._settings
+        v, omega = safe_twists(np.zeros(1), np.array([wanted]),
+                               np.ascontiguousarray(position, dtype=float).reshape(1, 2),
+                               np.array([yaw]), points, np.zeros(len(points), dtype=np.intp),
+                               radii, settings.outline, settings.drive, settings.safety,
+                               float(dt))
         if abs(error) <= self.escape.recover_align or abs(omega[0]) < 0.05 * abs(wanted):
             # Aligned, or the turn is shut: stop turning, and drive on from the next update.
             self._align_until = -math.inf
             return self._recovering(0.0, 0.0, position, yaw, known, slack, dt)
         return self._recovering(float(v[0]), float(omega[0]), position, yaw, known, slack, dt)
+
+    @staticmethod
+    def _safety_points(known: np.ndarray, slack: np.ndarray | None
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """``known`` (K, 2) [m] and their radii (K,) [m] as the safety layer's kernels take them."""
+        points = np.ascontiguousarray(known, dtype=float).reshape(-1, 2)
+        radii = np.zeros(len(points)) if slack is None else np.ascontiguousarray(slack,
+                                                                                   dtype=float)
+        return points, radii
 
     def _recovering(self, v: float, omega: float, position: np.ndarray, yaw: float,
                     known: np.ndarray, slack: np.ndarray | None, dt: float) -> Command:
@@ -339,10 +355,13 @@ class EscapeController(Controller):
         wanted = np.array([[(v - half) / self.drive.wheel_radius,
                             (v + half) / self.drive.wheel_radius]])
         previous = np.array([self._wheels], dtype=float)
-        wheels = safe_wheels(limit_wheels(wanted, previous, dt, self._drive_stack), previous,
-                             position.reshape(1, 2), np.array([yaw]), known,
-                             np.zeros(len(known), dtype=np.intp), self.outline,
-                             self._drive_stack, self._safety_stack, dt, slack)
+        points, radii = self._safety_points(known, slack)
+        settings = self._settings
+        wheels = safe_wheels(limit_wheels(wanted, previous, float(dt), settings.drive), previous,
+                             np.ascontiguousarray(position, dtype=float).reshape(1, 2),
+                             np.array([yaw]), points, np.zeros(len(points), dtype=np.intp),
+                             radii, settings.outline, settings.drive, settings.safety,
+                             float(dt))
         self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
         self._last_omega = omega
         none = np.zeros(2)
@@ -439,7 +458,7 @@ class EscapeController(Controller):
         assert grid is not None  # _choose made it
         esc = self.escape
         ax, ay, v, omega, wheels, walls = compiled.escape_steer(
-            self._packed, grid.occupied, grid.surface,
+            self._settings, grid.occupied, grid.surface,
             np.ascontiguousarray(position, dtype=float).reshape(1, 2), np.array([yaw]),
             np.ascontiguousarray(chosen, dtype=float), np.ascontiguousarray(goal).reshape(1, 2),
             np.ascontiguousarray(percept.hits, dtype=float).reshape(-1, 2),
@@ -483,7 +502,7 @@ class EscapeController(Controller):
             MOST, LEAST, self._navigation, grid.band_counts(1),
             grid.version - self._planned_version, now - self._planned_at,
             float(esc.replan_period), float(esc.min_replan), float(esc.check_ahead),
-            float(esc.lookahead), self._packed, x, y, float(yaw), float(goal[0]), float(goal[1]),
+            float(esc.lookahead), self._settings, x, y, float(yaw), float(goal[0]), float(goal[1]),
             float(self.radius), WALL_SECTORS, float(esc.map_reach), float(esc.map_slack),
             float(left), float(right), float(dt), SAMPLES, GROW_FLOOR)
         if answer == compiled.TICK_GROW:

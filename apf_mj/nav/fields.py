@@ -1,6 +1,6 @@
 """Artificial potential fields: the classic method and the paper's modified one.
 
-Pure NumPy. The forms are those of ``APF.md`` (Khatib 1986; Ge and Cui 2000; the paper
+The forms are those of ``APF.md`` (Khatib 1986; Ge and Cui 2000; the paper
 "Modified Potential Function for Obstacle Avoidance in an Unknown Environment"):
 
 - classic: quadratic attraction ``U_att = k rho_g^2 / 2`` and Khatib's repulsion
@@ -9,11 +9,10 @@ Pure NumPy. The forms are those of ``APF.md`` (Khatib 1986; Ge and Cui 2000; the
   ``U_rep = eta (1/rho - 1/rho0)^2 rho_g^n / 2``, and the repulsion of an obstacle near the goal
   dropped once the robot is near the goal.
 
-Each term is written once, as a potential and as the force that is its negative gradient, and is
-vectorised: the attraction over runs, the repulsion over obstacle points. The kernels
-:func:`classic_forces` and :func:`modified_forces` compose the forces and drive the robot, many
-runs at once or one (:func:`classic_field`, :func:`modified_field`); :func:`classic_potentials`
-and :func:`modified_potentials` compose the potentials of the same terms in the same way, so a
+The kernels :func:`classic_forces` and :func:`modified_forces` compute the forces that drive the
+robot, many runs at once or one (:func:`classic_field`, :func:`modified_field`).
+:func:`classic_potentials` and :func:`modified_potentials` compose the potentials of the same
+terms, vectorised in NumPy (the attraction over runs, the repulsion over obstacle points), so a
 test can check ``F = -grad U`` on the code that steers.
 
 Positions are 2D world coordinates [m]; forces are ``-grad U`` in the same frame [N, nominal].
@@ -22,15 +21,16 @@ Positions are 2D world coordinates [m]; forces are ``-grad U`` in the same frame
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from apf_mj.nav import compiled
+from apf_mj.nav.jit import kernel
 from apf_mj.nav.params import check_numbers
-from apf_mj.nav.stacking import Stack, stack_one
+from apf_mj.nav.stacking import stack_one, stack_type
 
 MIN_RHO = 1e-3
 """Smallest clearance the repulsion is evaluated at [m]; keeps forces finite on contact."""
@@ -94,45 +94,9 @@ class Potential(NamedTuple):
 # --- attraction, one value per run: q, goal shape (B, 2) [m]; k, d shape (B,) ---------------
 
 
-def quadratic_attraction(q: np.ndarray, goal: np.ndarray, k: np.ndarray) -> np.ndarray:
-    """Khatib's ``F_att = -k (q - q_goal)``: grows without bound with the distance to the goal.
-
-    Args:
-        q: Robot positions, shape (B, 2) [m].
-        goal: Goals, shape (B, 2) [m].
-        k: Attractive gains, shape (B,) [N/m].
-
-    Returns:
-        Forces, shape (B, 2) [N, nominal].
-    """
-    return -k[:, None] * (q - goal)
-
-
 def quadratic_attraction_potential(q: np.ndarray, goal: np.ndarray, k: np.ndarray) -> np.ndarray:
     """``U_att = k rho_g^2 / 2``, shape (B,) [J, nominal]; arguments as the force's."""
     return 0.5 * k * _lengths(q - goal) ** 2
-
-
-def conic_attraction(q: np.ndarray, goal: np.ndarray, k: np.ndarray,
-                     d: np.ndarray) -> np.ndarray:
-    """Eq. 23: ``-k (q - q_goal)`` within ``d`` of the goal, ``-d k (q - q_goal) / rho_g`` beyond.
-
-    Beyond ``d`` the pull keeps its direction and is capped at ``k d``.
-
-    Args:
-        q: Robot positions, shape (B, 2) [m].
-        goal: Goals, shape (B, 2) [m].
-        k: Attractive gains, shape (B,) [N/m].
-        d: Quadratic-to-conic switch distances, shape (B,) [m].
-
-    Returns:
-        Forces, shape (B, 2) [N, nominal].
-    """
-    to_goal = goal - q
-    rho_g = _lengths(to_goal)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where((rho_g <= d)[:, None], k[:, None] * to_goal,
-                        (d * k / rho_g)[:, None] * to_goal)
 
 
 def conic_attraction_potential(q: np.ndarray, goal: np.ndarray, k: np.ndarray,
@@ -153,48 +117,9 @@ def _excess(rho: np.ndarray, rho0: np.ndarray) -> np.ndarray:
     return np.where(rho <= rho0, 1.0 / rho - 1.0 / rho0, 0.0)
 
 
-def khatib_repulsion(rho: np.ndarray, eta: np.ndarray, rho0: np.ndarray) -> np.ndarray:
-    """Magnitude along ``grad rho`` of Khatib's ``eta (1/rho - 1/rho0) / rho^2``, 0 beyond ``rho0``.
-
-    Args:
-        rho: Clearances to the obstacle points, shape (K,) [m], at least :data:`MIN_RHO`.
-        eta: Repulsive gains [N m^2].
-        rho0: Influence distances [m].
-
-    Returns:
-        Magnitudes, shape (K,) [N, nominal].
-    """
-    return eta * _excess(rho, rho0) / rho**2
-
-
 def khatib_repulsion_potential(rho: np.ndarray, eta: np.ndarray, rho0: np.ndarray) -> np.ndarray:
     """``U_rep = eta (1/rho - 1/rho0)^2 / 2``, 0 beyond ``rho0``; arguments as the force's."""
     return 0.5 * eta * _excess(rho, rho0) ** 2
-
-
-def gnron_repulsion(rho: np.ndarray, rho_g: np.ndarray, eta: np.ndarray, rho0: np.ndarray,
-                    n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Eq. 27-28 (Ge and Cui): magnitudes of ``F_rep1`` along ``n_OR``, ``F_rep2`` along ``n_RG``.
-
-    ``F_rep1 = eta (1/rho - 1/rho0) rho_g^n / rho^2`` pushes away from the obstacle and
-    ``F_rep2 = (n/2) eta (1/rho - 1/rho0)^2 rho_g^(n-1)`` pulls toward the goal; both are 0
-    beyond ``rho0``.
-
-    Args:
-        rho: Clearances to the obstacle points, shape (K,) [m], at least :data:`MIN_RHO`.
-        rho_g: Distance from the robot that senses each point to its goal, shape (K,) [m].
-        eta: Repulsive gains [N m^2].
-        rho0: Influence distances [m].
-        n: GNRON exponents [-].
-
-    Returns:
-        ``F_rep1`` and ``F_rep2``, each shape (K,) [N, nominal].
-    """
-    excess = _excess(rho, rho0)
-    away = eta * excess * rho_g**n / rho**2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        toward_goal = np.where(rho <= rho0, 0.5 * n * eta * excess**2 * rho_g ** (n - 1), 0.0)
-    return away, toward_goal
 
 
 def gnron_repulsion_potential(rho: np.ndarray, rho_g: np.ndarray, eta: np.ndarray,
@@ -247,14 +172,6 @@ def _per_run(owner: np.ndarray, values: np.ndarray, runs: int) -> np.ndarray:
     return sums
 
 
-def _kernel_args(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The arrays of a field kernel in the layouts its compiled form takes."""
-    return (np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(goal, dtype=float),
-            np.ascontiguousarray(points, dtype=float).reshape(-1, 2),
-            np.ascontiguousarray(owner, dtype=np.intp))
-
-
 def _clearances(q: np.ndarray, points: np.ndarray, owner: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray]:
     """Unit vectors point -> robot (K, 2), ``grad rho``, and clearances ``rho >= MIN_RHO`` (K,)."""
@@ -264,37 +181,106 @@ def _clearances(q: np.ndarray, points: np.ndarray, owner: np.ndarray
 
 
 def _acting(rho_g: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: np.ndarray,
-            params: Stack) -> np.ndarray:
+            params: Any) -> np.ndarray:
     """Mask of the points whose repulsion has not disappeared (the modified method)."""
     return ~disappearing(rho_g[owner], _lengths(points - goal[owner]), params.d_goal[owner],
                          params.d_obstacle[owner])
 
 
+ApfStack = stack_type(ApfParams, "ApfStack")
+""":class:`ApfParams` stacked over runs, (B,) each."""
+
+
+@kernel
+def _excess_at(rho: float, rho0: float) -> float:
+    """``1/rho - 1/rho0`` within ``rho0`` [m] of the obstacle, 0 beyond [1/m]."""
+    return 1.0 / rho - 1.0 / rho0 if rho <= rho0 else 0.0
+
+
+@kernel
 def classic_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: np.ndarray,
-                   params: Stack) -> Field:
+                   params: Any) -> tuple[np.ndarray, np.ndarray]:
     """Khatib's APF for ``B`` robots: quadratic attraction, Khatib's repulsion.
+
+    ``F_att = -k (q - q_goal)``; each point within ``rho0`` pushes along ``grad rho`` with
+    ``eta (1/rho - 1/rho0) / rho^2``, ``rho`` at least :data:`MIN_RHO`.
 
     Args:
         q: Robot positions, shape (B, 2) [m].
         goal: Goals, shape (B, 2) [m].
         points: Obstacle points of every run, shape (K, 2) [m].
         owner: Run index of each point, shape (K,).
-        params: :class:`ApfParams` stacked over the runs.
+        params: The runs' :data:`ApfStack`.
 
     Returns:
-        Attractive and repulsive forces, each shape (B, 2).
+        Attractive and repulsive forces, each shape (B, 2) [N, nominal].
     """
-    if compiled.enabled():
-        return Field(*compiled.classic_forces(*_kernel_args(q, goal, points, owner), params.k,
-                                              params.eta, params.rho0, MIN_RHO))
-    unit, rho = _clearances(q, points, owner)
-    magnitude = khatib_repulsion(rho, params.eta[owner], params.rho0[owner])
-    return Field(quadratic_attraction(q, goal, params.k),
-                 _per_run(owner, magnitude[:, None] * unit, len(q)))
+    k, eta, rho0 = params.k, params.eta, params.rho0
+    runs = len(q)
+    attractive = np.empty((runs, 2))
+    repulsive = np.zeros((runs, 2))
+    for b in range(runs):
+        attractive[b, 0] = -k[b] * (q[b, 0] - goal[b, 0])
+        attractive[b, 1] = -k[b] * (q[b, 1] - goal[b, 1])
+    for i in range(len(points)):
+        b = owner[i]
+        dx, dy = q[b, 0] - points[i, 0], q[b, 1] - points[i, 1]
+        rho = max(math.hypot(dx, dy), MIN_RHO)
+        magnitude = eta[b] * _excess_at(rho, rho0[b]) / (rho * rho)
+        repulsive[b, 0] += magnitude * (dx / rho)
+        repulsive[b, 1] += magnitude * (dy / rho)
+    return attractive, repulsive
+
+
+@kernel
+def modified_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: np.ndarray,
+                    params: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The paper's method for ``B`` robots: conic attraction, GNRON repulsion, disappearance.
+
+    Eq. 23: the pull is ``k (q_goal - q)`` within ``d`` of the goal and capped at ``k d``
+    beyond. Eq. 27-28 (Ge and Cui): each point within ``rho0`` pushes away with ``F_rep1 =
+    eta (1/rho - 1/rho0) rho_g^n / rho^2`` and pulls toward the goal with ``F_rep2 = (n/2)
+    eta (1/rho - 1/rho0)^2 rho_g^(n-1)``. Eq. 24-25: a point within ``d_obstacle`` of the
+    goal stops repelling once the robot is within ``d_goal`` of it. Arguments and result as
+    :func:`classic_forces`.
+    """
+    k, d, eta, rho0, n = params.k, params.d, params.eta, params.rho0, params.n
+    d_obstacle, d_goal = params.d_obstacle, params.d_goal
+    runs = len(q)
+    attractive = np.empty((runs, 2))
+    away = np.zeros((runs, 2))
+    toward = np.zeros(runs)
+    rho_g = np.empty(runs)
+    for b in range(runs):
+        gx, gy = goal[b, 0] - q[b, 0], goal[b, 1] - q[b, 1]
+        rho_g[b] = math.hypot(gx, gy)
+        pull = k[b] if rho_g[b] <= d[b] else d[b] * k[b] / rho_g[b]
+        attractive[b, 0] = pull * gx
+        attractive[b, 1] = pull * gy
+    for i in range(len(points)):
+        b = owner[i]
+        gx, gy = points[i, 0] - goal[b, 0], points[i, 1] - goal[b, 1]
+        if rho_g[b] <= d_goal[b] and math.hypot(gx, gy) <= d_obstacle[b]:
+            continue  # the repulsion has disappeared (eq. 24-25)
+        dx, dy = q[b, 0] - points[i, 0], q[b, 1] - points[i, 1]
+        rho = max(math.hypot(dx, dy), MIN_RHO)
+        excess = _excess_at(rho, rho0[b])
+        push = eta[b] * excess * rho_g[b] ** n[b] / (rho * rho)
+        away[b, 0] += push * (dx / rho)
+        away[b, 1] += push * (dy / rho)
+        if rho <= rho0[b]:
+            toward[b] += 0.5 * n[b] * eta[b] * (excess * excess) * rho_g[b] ** (n[b] - 1)
+    repulsive = np.empty((runs, 2))
+    for b in range(runs):
+        ux = (goal[b, 0] - q[b, 0]) / rho_g[b] if rho_g[b] > 0 else 0.0
+        uy = (goal[b, 1] - q[b, 1]) / rho_g[b] if rho_g[b] > 0 else 0.0
+        repulsive[b, 0] = away[b, 0] + toward[b] * ux
+        repulsive[b, 1] = away[b, 1] + toward[b] * uy
+    return attractive, repulsive
 
 
 def classic_potentials(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: np.ndarray,
-                       params: Stack) -> Potential:
+                       params: Any) -> Potential:
     """The potentials of :func:`classic_forces`, shape (B,) each; arguments as there."""
     _, rho = _clearances(q, points, owner)
     repulsive = khatib_repulsion_potential(rho, params.eta[owner], params.rho0[owner])
@@ -302,33 +288,8 @@ def classic_potentials(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owne
                      _per_run(owner, repulsive, len(q)))
 
 
-def modified_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: np.ndarray,
-                    params: Stack) -> Field:
-    """The paper's method for ``B`` robots: conic attraction, GNRON repulsion, disappearance.
-
-    Arguments and result as :func:`classic_forces`.
-    """
-    if compiled.enabled():
-        return Field(*compiled.modified_forces(
-            *_kernel_args(q, goal, points, owner), params.k, params.d, params.eta, params.rho0,
-            params.n, params.d_obstacle, params.d_goal, MIN_RHO))
-    runs = len(q)
-    to_goal = goal - q
-    rho_g = _lengths(to_goal)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        n_rg = np.where((rho_g > 0)[:, None], to_goal / rho_g[:, None], 0.0)
-    unit, rho = _clearances(q, points, owner)
-    away, toward_goal = gnron_repulsion(rho, rho_g[owner], params.eta[owner],
-                                        params.rho0[owner], params.n[owner])
-    acting = _acting(rho_g, goal, points, owner, params)
-    away, toward_goal = np.where(acting, away, 0.0), np.where(acting, toward_goal, 0.0)
-    repulsive = _per_run(owner, away[:, None] * unit, runs) \
-        + _per_run(owner, toward_goal, runs)[:, None] * n_rg
-    return Field(conic_attraction(q, goal, params.k, params.d), repulsive)
-
-
 def modified_potentials(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: np.ndarray,
-                        params: Stack) -> Potential:
+                        params: Any) -> Potential:
     """The potentials of :func:`modified_forces`, shape (B,) each; arguments as there.
 
     A disappeared obstacle contributes nothing, so the repulsive potential jumps where the
@@ -343,16 +304,20 @@ def modified_potentials(q: np.ndarray, goal: np.ndarray, points: np.ndarray, own
                      _per_run(owner, repulsive, len(q)))
 
 
-Kernel = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Stack], Field]
-"""A field method over runs: positions, goals, points, owners, stacked parameters -> forces."""
+Kernel = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any],
+                  tuple[np.ndarray, np.ndarray]]
+"""A field method over runs: positions (B, 2), goals (B, 2), points (K, 2), owners (K,) and
+the :data:`ApfStack` -> the attractive and repulsive forces (B, 2) each."""
 
 
 def _single(forces: Kernel, q: np.ndarray, goal: np.ndarray, obstacles: np.ndarray,
             params: ApfParams) -> Field:
-    obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 2)
-    result = forces(np.asarray(q, dtype=float)[None, :], np.asarray(goal, dtype=float)[None, :],
-                    obstacles, np.zeros(len(obstacles), dtype=np.intp), stack_one(params))
-    return Field(result.attractive[0], result.repulsive[0])
+    obstacles = np.ascontiguousarray(obstacles, dtype=float).reshape(-1, 2)
+    attractive, repulsive = forces(
+        np.ascontiguousarray(q, dtype=float).reshape(1, 2),
+        np.ascontiguousarray(goal, dtype=float).reshape(1, 2), obstacles,
+        np.zeros(len(obstacles), dtype=np.intp), stack_one(params))
+    return Field(attractive[0], repulsive[0])
 
 
 def classic_field(

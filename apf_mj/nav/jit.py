@@ -7,9 +7,10 @@ named for the sources of the kernels' packages (:func:`cache_folder`): a run aft
 loads its kernels from there, and a change to any kernel, or to one it calls in another
 module, gives a new folder, never a stale kernel.
 
-The run loop loads the kernels a run will call before its clock starts (:func:`load`); a
-kernel not yet compiled for this installation is announced on stderr, with how long its
-compile takes, and compiled at its first call.
+The run loop loads the kernels a run of a method will call before the run's clock starts
+(:func:`warm`), from a record the first run of that method left in the cache folder
+(:func:`remember`); where there is none, the method's kernels are compiled at their first
+calls, and that is announced on stderr once, with how long it takes.
 
 ``error_model="numpy"``: a division by zero gives ``inf`` or NaN, as in NumPy, not an
 exception. To debug a kernel as Python (a debugger, coverage, prints), set
@@ -21,12 +22,13 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import json
 import os
 import shutil
 import sys
 import threading
 import warnings
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar, cast
 
@@ -72,7 +74,9 @@ def compile_all() -> None:
         from numba.core import config as numba_config
 
         config: Any = numba_config  # its settings are set at import, unknown to a type checker
-        folder, before = cache_folder(), config.CACHE_DIR
+        folder, before = (_folder[0] if _folder else cache_folder()), config.CACHE_DIR
+        if not _folder:
+            _folder.append(folder)
         config.CACHE_DIR = str(folder) if folder is not None else before
         try:
             made = {(module, name): _jit(function, njit, folder is not None)
@@ -144,46 +148,93 @@ def cache_folder() -> Path | None:
     return None
 
 
-COMPILE_SECONDS = 60
-"""About how long the first compile of one method's kernels takes on 2 cores [s]."""
+COMPILE_SECONDS = {"classic": 25, "modified": 25, "escape": 60}
+"""About how long the first compile of a method's kernels takes on 2 cores [s]."""
+
+_folder: list[Path | None] = []
+_usage: dict[str, tuple[set[tuple[str, str]], set[tuple[str, str]]]] = {}
 
 
-def load(kernels: Iterable[Any], label: str) -> None:
-    """Load ``kernels`` (marked functions) from the cache now, not at their first call.
+def warm(label: str) -> None:
+    """Load the kernels a run of ``label`` (a method's name) used before, from the cache, now.
 
-    What is in the cache for them is loaded; a kernel with nothing cached is compiled at its
-    first call, and the first such set of a process is announced on stderr, naming ``label``
-    (what the kernels are for) and how long the compile takes.
+    The run loop calls it before a run's clock starts, so a run does not pay for loading its
+    kernels at their first calls. Where the cache holds no record of ``label`` (the first run
+    of that method since this installation or a change to a kernel), the first such call of a
+    process says on stderr that the method's kernels compile now, and about how long that
+    takes; they then compile at their first calls, and :func:`remember` records them.
     """
     compile_all()
-    missing = False
-    for marked in kernels:
-        dispatcher = _dispatcher(marked)
+    folder = _folder[0] if _folder else None
+    names = _read_usage(folder, label)
+    warmed: set[tuple[str, str]] = set()
+    _usage[label] = (_loaded(), warmed)
+    if names is None:
+        if label not in _announced and not _uncached and not _disabled():
+            _announced.add(label)
+            seconds = COMPILE_SECONDS.get(label, max(COMPILE_SECONDS.values()))
+            print(f"apf-mj: compiling the {label} method's kernels for this installation, once "
+                  f"(about {seconds} s on 2 cores); later runs load them", file=sys.stderr,
+                  flush=True)
+        return
+    for module, name in names:
+        dispatcher = _made.get((module, name))
         if dispatcher is None:
-            continue
-        signatures = _cached_signatures(dispatcher)
-        if signatures is None:
-            continue
-        if not signatures:
-            missing = True
-        for signature in signatures:
+            continue  # a kernel of a module this process has not imported
+        for signature in _cached_signatures(dispatcher) or ():
             try:
                 dispatcher.compile(signature)
-            except Exception:  # noqa: BLE001 - a signature numba no longer takes: compiled later
-                missing = True
-    if missing and label not in _announced and not _uncached:
-        _announced.add(label)
-        print(f"apf-mj: compiling the kernels of {label} for this installation, once (about "
-              f"{COMPILE_SECONDS} s on 2 cores); later runs load them", file=sys.stderr,
-              flush=True)
+            except Exception:  # noqa: BLE001 - numba no longer takes it: compiled when called
+                pass
+        warmed.add((module, name))
 
 
-def _dispatcher(marked: Any) -> Any:
-    """The dispatcher of a kernel given as its stand-in or as the dispatcher; else None."""
-    origin = getattr(marked, "_kernel_origin", None)
-    if origin is not None:
-        return _made.get(origin)
-    return marked if hasattr(marked, "py_func") else None
+def remember(label: str) -> None:
+    """Record, in the cache, which kernels a run of ``label`` used (for :func:`warm`).
+
+    Those :func:`warm` loaded for it and those first called since; the record only grows.
+    """
+    folder = _folder[0] if _folder else None
+    if folder is None or _disabled():
+        return
+    before, warmed = _usage.pop(label, (set(), set()))
+    used = (_loaded() - before) | warmed
+    known = _read_usage(folder, label) or []
+    names = sorted(used | {tuple(origin) for origin in known})
+    if names == sorted(tuple(origin) for origin in known):
+        return
+    record = folder / f"uses-{label}.json"
+    partial = record.with_name(f".{record.name}.{os.getpid()}")
+    try:
+        partial.write_text(json.dumps(names))
+        partial.replace(record)
+    except OSError:
+        partial.unlink(missing_ok=True)
+
+
+def _loaded() -> set[tuple[str, str]]:
+    """The kernels this process has compiled or loaded code of."""
+    return {origin for origin in _made if _has_code(origin)}
+
+
+def _has_code(origin: tuple[str, str]) -> bool:
+    return bool(getattr(_made.get(origin), "signatures", None))
+
+
+def _read_usage(folder: Path | None, label: str) -> list[tuple[str, str]] | None:
+    """The kernels recorded for ``label`` in ``folder``; None when there is no record."""
+    if folder is None:
+        return None
+    try:
+        return [(str(m), str(n)) for m, n in json.loads((folder / f"uses-{label}.json")
+                                                          .read_text())]
+    except (OSError, ValueError, TypeError):
+        return None
+
+
+def _disabled() -> bool:
+    """Whether numba runs the kernels as Python (``NUMBA_DISABLE_JIT=1``)."""
+    return os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
 
 
 def _cached_signatures(dispatcher: Any) -> list[Any] | None:
@@ -192,7 +243,7 @@ def _cached_signatures(dispatcher: Any) -> list[Any] | None:
     Read from numba's own cache index (not a public interface: where it is not there, None,
     and the kernel loads at its first call as it would without this).
     """
-    if os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
+    if _disabled():
         return None
     try:
         index = dispatcher._cache._cache_file._load_index()

@@ -1,6 +1,6 @@
 """From range readings to obstacles: hit points, grouping, nearest points.
 
-Pure NumPy. A ring (or fan) of rays, sorted by bearing, gives one range per ray; ``inf`` means
+A ring (or fan) of rays, sorted by bearing, gives one range per ray; ``inf`` means
 nothing was hit within the cutoff. Neighbouring rays whose hit points lie close together belong
 to one obstacle, and each obstacle acts on the robot through its nearest point, so a wall seen by
 ten rays pushes no harder than a post seen by one.
@@ -8,12 +8,13 @@ ten rays pushes no harder than a post seen by one.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
-from apf_mj.nav import compiled
+from apf_mj.nav.jit import kernel
 from apf_mj.nav.params import check_numbers
 
 
@@ -116,40 +117,8 @@ def group_scans(
     Returns:
         Labels per scan, shape (B, N).
     """
-    if compiled.enabled():
-        return compiled.group_scans(_floats(ranges), _floats(points), float(spacing),
-                                    bool(circular), float(params.gap_factor),
-                                    float(params.min_gap))[0]
-    runs, n = ranges.shape
-    labels = np.full((runs, n), -1, dtype=np.intp)
-    hit = np.isfinite(ranges)
-    if n == 0 or not hit.any():
-        return labels
-    following = np.arange(1, n + 1) % n
-    step = points - points[:, following]
-    gap = np.sqrt(step[..., 0] * step[..., 0] + step[..., 1] * step[..., 1])
-    reach = np.maximum(ranges, ranges[:, following])
-    allowed = np.maximum(params.min_gap, params.gap_factor * spacing * reach)
-    with np.errstate(invalid="ignore"):
-        link = hit & hit[:, following] & (gap <= allowed)
-    if not circular:
-        link[:, -1] = False
-    # Start each scan just after a break, so no obstacle wraps around the scan's end.
-    breaks = ~link
-    start = (np.argmax(breaks, axis=1) + 1) % n
-    order = (np.arange(n)[None, :] + start[:, None]) % n
-    rows = np.arange(runs)[:, None]
-    chain = np.cumsum(breaks[rows, (order - 1) % n], axis=1) - 1
-    chain[~breaks.any(axis=1)] = 0  # one obstacle all round
-    labels[rows, order] = chain
-    # Number the chains that hold a hit 0..M-1 per scan, in scan order.
-    row, ray = np.nonzero(hit)
-    kept = np.zeros((runs, n), dtype=bool)
-    kept[row, labels[row, ray]] = True
-    rank = np.cumsum(kept, axis=1) - 1
-    labels[row, ray] = rank[row, labels[row, ray]]
-    labels[~hit] = -1
-    return labels
+    return label_scans(_floats(ranges), _floats(points), float(spacing), bool(circular),
+                       float(params.gap_factor), float(params.min_gap))[0]
 
 
 def nearest_per_group(ranges: np.ndarray, labels: np.ndarray) -> np.ndarray:
@@ -163,18 +132,10 @@ def nearest_per_scan_group(ranges: np.ndarray, labels: np.ndarray
 
     Ties go to the first ray of the obstacle.
     """
-    if compiled.enabled():
-        return compiled.nearest_per_scan_group(_floats(ranges),
-                                               np.ascontiguousarray(labels, dtype=np.intp))
-    n = labels.shape[1]
-    flat = labels.ravel()
-    seen = np.flatnonzero(flat >= 0)
-    key = (seen // n) * n + flat[seen]
-    ordered = seen[np.lexsort((ranges.ravel()[seen], key))]
-    ordered_key = (ordered // n) * n + flat[ordered]
-    first = ordered[np.concatenate(([True], ordered_key[1:] != ordered_key[:-1]))] \
-        if len(ordered) else ordered
-    return first // n, first % n
+    labels = np.ascontiguousarray(labels, dtype=np.intp)
+    counts = labels.max(axis=1, initial=-1) + 1 if labels.size else np.zeros(len(labels),
+                                                                            dtype=np.intp)
+    return _nearest(_floats(ranges), labels, counts.astype(np.intp))
 
 
 class Outline(NamedTuple):
@@ -223,7 +184,8 @@ def grow(points: np.ndarray, position: np.ndarray, yaw: float | np.ndarray, outl
     The field's ``rho`` is then the distance from the robot's outline, not its centre, in the
     direction of each point: for a circle this grows every obstacle by the radius (its
     configuration-space obstacle); for a rectangle the corners count. A point touching the
-    outline stays on its bearing, ``floor`` from the centre.
+    outline stays on its bearing, ``floor`` from the centre. :func:`grow_points` with
+    arguments of any shape.
 
     Args:
         points: Obstacle points, shape (M, 2) [m].
@@ -235,21 +197,109 @@ def grow(points: np.ndarray, position: np.ndarray, yaw: float | np.ndarray, outl
     Returns:
         The moved points, shape (M, 2) [m].
     """
-    points = np.asarray(points, dtype=float).reshape(-1, 2)
-    position = np.asarray(position, dtype=float)
-    centre = position.reshape(1, 2) if position.ndim == 1 else position
-    if compiled.enabled():
-        return compiled.grow(_floats(points), _floats(centre), _floats(yaw).reshape(-1),
-                             float(outline.half_length), float(outline.half_width),
-                             bool(outline.rectangle), float(floor))
-    offset = points - centre
-    distance = np.hypot(offset[:, 0], offset[:, 1])
-    kept = np.maximum(outline.clearance(offset, yaw), floor)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        scale = np.where(distance > 0, kept / distance, 0.0)
-    return centre + offset * scale[:, None]
+    return grow_points(_floats(points).reshape(-1, 2), _floats(position).reshape(-1, 2),
+                       _floats(yaw).reshape(-1), outline, float(floor))
 
 
 def _floats(values: np.ndarray | float) -> np.ndarray:
     """``values`` as a C-contiguous float array, the layout the compiled kernels take."""
     return np.ascontiguousarray(values, dtype=float)
+
+
+@kernel
+def _label_scan(ranges: np.ndarray, points: np.ndarray, allowed_per_m: float, min_gap: float,
+                circular: bool, labels: np.ndarray) -> int:
+    """Label one scan's rays in place (-1 where free); returns the number of obstacles."""
+    n = len(ranges)
+    labels[:] = -1
+    link = np.zeros(n, dtype=np.bool_)
+    first_break = -1
+    for i in range(n):
+        j = i + 1 if i + 1 < n else 0
+        if ranges[i] != np.inf and ranges[j] != np.inf and (circular or j != 0):
+            dx, dy = points[i, 0] - points[j, 0], points[i, 1] - points[j, 1]
+            gap = np.sqrt(dx * dx + dy * dy)
+            link[i] = gap <= max(min_gap, allowed_per_m * max(ranges[i], ranges[j]))
+        if not link[i] and first_break < 0:
+            first_break = i
+    # Start just after a break, so no obstacle wraps around the scan's end.
+    start = (first_break + 1) % n if first_break >= 0 else 0
+    count, current = 0, -1
+    for k in range(n):
+        ray = (start + k) % n
+        before = ray - 1 if ray > 0 else n - 1
+        if not link[before] or (first_break < 0 and k == 0):
+            current = -1
+        if ranges[ray] != np.inf:
+            if current < 0:
+                current = count
+                count += 1
+            labels[ray] = current
+    return count
+
+
+@kernel
+def label_scans(ranges: np.ndarray, points: np.ndarray, spacing: float, circular: bool,
+                gap_factor: float, min_gap: float
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Labels (B, N) and each obstacle's nearest ray: its scan and ray (K,), by scan, label.
+
+    :func:`group_scans` and :func:`nearest_per_scan_group` in one pass; ties go to the ray of
+    lowest index. Two neighbouring hits join within ``max(min_gap, gap_factor * spacing *
+    range)`` [m] (:class:`GroupingParams`).
+    """
+    runs, n = ranges.shape
+    labels = np.empty((runs, n), dtype=np.intp)
+    counts = np.zeros(runs, dtype=np.intp)
+    for b in range(runs):
+        counts[b] = _label_scan(ranges[b], points[b], gap_factor * spacing, min_gap, circular,
+                                labels[b])
+    scan_of, ray_of = _nearest(ranges, labels, counts)
+    return labels, scan_of, ray_of
+
+
+@kernel
+def _nearest(ranges: np.ndarray, labels: np.ndarray, counts: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """The scan and nearest ray of every label below ``counts`` that some ray has (K,) each."""
+    total = counts.sum()
+    scan_of = np.empty(total, dtype=np.intp)
+    ray_of = np.full(total, -1, dtype=np.intp)
+    offset = 0
+    for b in range(len(labels)):
+        scan_of[offset:offset + counts[b]] = b
+        for i in range(labels.shape[1]):
+            m = labels[b, i]
+            if m >= 0:
+                best = ray_of[offset + m]
+                if best < 0 or ranges[b, i] < ranges[b, best]:
+                    ray_of[offset + m] = i
+        offset += counts[b]
+    seen = ray_of >= 0
+    return scan_of[seen], ray_of[seen]
+
+
+@kernel
+def grow_points(points: np.ndarray, centre: np.ndarray, yaw: np.ndarray, outline: Outline,
+                floor: float) -> np.ndarray:
+    """:func:`grow` of points (M, 2) [m]: ``centre`` (1, 2) or (M, 2) [m], ``yaw`` (1,) or (M,)."""
+    half_length, half_width, rectangle = outline
+    m = len(points)
+    out = np.empty((m, 2))
+    for i in range(m):
+        ci = i if len(centre) > 1 else 0
+        cx, cy = centre[ci, 0], centre[ci, 1]
+        ox, oy = points[i, 0] - cx, points[i, 1] - cy
+        distance = math.hypot(ox, oy)
+        if rectangle:
+            t = yaw[i] if len(yaw) > 1 else yaw[0]
+            c, s = math.cos(t), math.sin(t)
+            x = abs(c * ox + s * oy) - half_length
+            y = abs(-s * ox + c * oy) - half_width
+            clearance = math.hypot(max(x, 0.0), max(y, 0.0))
+        else:
+            clearance = distance - half_length
+        scale = max(clearance, floor) / distance if distance > 0 else 0.0
+        out[i, 0] = cx + ox * scale
+        out[i, 1] = cy + oy * scale
+    return out

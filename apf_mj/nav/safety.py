@@ -1,6 +1,6 @@
 """The safety layer: a command never drives the outline into anything sensed or mapped.
 
-Pure NumPy, vectorised over runs. It sits under every method, after the method's own twist and
+Kernels over many runs at once. It sits under every method, after the method's own twist and
 before the wheel limits. For each run it takes the commanded twist ``(v, omega)`` and the motion
 the robot would make if it kept that twist for one control period and then braked both wheels
 proportionally at the deceleration it can count on: an arc (a turn in place when ``v = 0``). The
@@ -22,14 +22,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from apf_mj.errors import ParameterError
-from apf_mj.nav import compiled
+from apf_mj.nav.jit import kernel
 from apf_mj.nav.params import check_numbers
-from apf_mj.nav.perception import Outline
-from apf_mj.nav.stacking import Stack
+from apf_mj.nav.stacking import stack_type
 
 SAMPLES = 24
 """Poses checked along each run's stopping motion."""
@@ -72,89 +72,116 @@ class SafetyParams:
             raise ParameterError("parameter safety_floor must not exceed safety_margin")
 
 
-def _clearances(outline: Outline, x: np.ndarray, y: np.ndarray, c: np.ndarray,
-                s: np.ndarray) -> np.ndarray:
-    """Clearance of the outline from points at body-frame ``x, y`` [m].
+SafetyStack = stack_type(SafetyParams, "SafetyStack")
+""":class:`SafetyParams` stacked over robots, (B,) each."""
 
-    The outline is turned by an angle of cosine ``c`` and sine ``s``; all broadcast together.
-    """
-    if not outline.rectangle:
-        return np.sqrt(x * x + y * y) - outline.half_length
-    u = np.abs(c * x + s * y) - outline.half_length
-    w = np.abs(-s * x + c * y) - outline.half_width
-    u, w = np.maximum(u, 0.0), np.maximum(w, 0.0)
+
+@kernel
+def _outline_clearance(x: float, y: float, c: float, s: float, outline: Any) -> float:
+    """Clearance [m] of the outline, turned by cosine ``c``, sine ``s``, from body-frame x, y."""
+    half_length, half_width, rectangle = outline
+    if not rectangle:
+        return np.sqrt(x * x + y * y) - half_length
+    u = max(abs(c * x + s * y) - half_length, 0.0)
+    w = max(abs(-s * x + c * y) - half_width, 0.0)
     return np.sqrt(u * u + w * w)
 
 
-def _free_fraction(outline: Outline, px: np.ndarray, py: np.ndarray, owner: np.ndarray,
-                   runs: int, s_need: np.ndarray, th_need: np.ndarray, margin: np.ndarray,
-                   floor: np.ndarray, slack: np.ndarray | None = None) -> np.ndarray:
+@kernel
+def _free_fraction(px: np.ndarray, py: np.ndarray, owner: np.ndarray, runs: int,
+                   s_need: np.ndarray, th_need: np.ndarray, safety: Any, outline: Any,
+                   slack: np.ndarray) -> np.ndarray:
     """The fraction of each run's stopping motion that is free, shape (B,) in [0, 1].
 
     Args:
-        outline: The robots' outline.
         px: Body-frame x of the known points, shape (K,) [m].
         py: Body-frame y, shape (K,) [m].
         owner: Run of each point, shape (K,).
         runs: Number of runs ``B``.
         s_need: Signed arc length of each run's stopping motion, shape (B,) [m].
         th_need: Signed turn of each run's stopping motion, shape (B,) [rad].
-        margin: Room to keep, per run (B,) [m].
-        floor: Room always kept, per run (B,) [m].
+        safety: The runs' :data:`SafetyStack` (the margin and the floor).
+        outline: The robots' :class:`~apf_mj.nav.perception.Outline`.
         slack: Radius of each point, shape (K,) [m]: a point stands for a disc around it.
     """
+    margin, floor, samples = safety.safety_margin, safety.safety_floor, SAMPLES
     free = np.ones(runs)
-    if len(px) == 0:
-        return free
-    u = np.arange(1, SAMPLES + 1) / SAMPLES  # (S,)
-    s = s_need[owner][:, None] * u[None, :]  # (K, S)
-    th = th_need[owner][:, None] * u[None, :]
-    small = np.abs(th) < 1e-6
-    safe_th = np.where(small, 1.0, th)
-    # The pose after an arc of length s turning by th, from the start pose, in its frame.
-    sinc = np.where(small, 1.0 - th * th / 6.0, np.sin(safe_th) / safe_th)
-    cosc = np.where(small, th / 2.0, (1.0 - np.cos(safe_th)) / safe_th)
-    cx, cy = s * sinc, s * cosc
-    cos_t, sin_t = np.cos(th), np.sin(th)
-    now = _clearances(outline, px, py, np.ones_like(px), np.zeros_like(px))  # (K,)
-    if slack is not None:
-        now = now - slack
     nearest = np.full(runs, np.inf)
-    np.minimum.at(nearest, owner, now)
-    later = _clearances(outline, px[:, None] - cx, py[:, None] - cy, cos_t, sin_t)  # (K, S)
-    if slack is not None:
-        later = later - slack[:, None]
-    m, f = margin[owner][:, None], floor[owner][:, None]
-    # Within the margin, a motion may still go on as long as it comes no closer to anything
-    # than the robot already is to its nearest point: it slides along a wall, never into it.
-    # Under the floor, nothing may come any closer; a motion away is always free.
-    closest = nearest[owner][:, None]
-    blocked = ((later < f) & (later < closest)) | ((later < m) & (later < closest - 1e-3))
-    first = np.where(blocked.any(axis=1), np.argmax(blocked, axis=1), SAMPLES)  # (K,)
-    fraction = first / SAMPLES  # the last free sample, as a fraction of the motion
-    np.minimum.at(free, owner, fraction)
+    for i in range(len(px)):
+        b = owner[i]
+        now = _outline_clearance(px[i], py[i], 1.0, 0.0, outline) - slack[i]
+        nearest[b] = min(nearest[b], now)
+    # The poses along each run's motion: shift (cx, cy) and turn (ct, st) at each sample.
+    cx, cy = np.empty((runs, samples)), np.empty((runs, samples))
+    ct, st = np.empty((runs, samples)), np.empty((runs, samples))
+    for b in range(runs):
+        for k in range(samples):
+            u = (k + 1) / samples
+            s, th = s_need[b] * u, th_need[b] * u
+            if abs(th) < 1e-6:
+                sinc, cosc = 1.0 - th * th / 6.0, th / 2.0
+            else:
+                sinc, cosc = np.sin(th) / th, (1.0 - np.cos(th)) / th
+            cx[b, k], cy[b, k] = s * sinc, s * cosc
+            ct[b, k], st[b, k] = np.cos(th), np.sin(th)
+    for i in range(len(px)):
+        b = owner[i]
+        first = samples
+        for k in range(samples):
+            later = _outline_clearance(px[i] - cx[b, k], py[i] - cy[b, k], ct[b, k], st[b, k],
+                                       outline) - slack[i]
+            # Within the margin, a motion may still go on as long as it comes no closer to
+            # anything than the robot already is to its nearest point: it slides along a
+            # wall, never into it. Under the floor, nothing may come any closer.
+            if ((later < floor[b] and later < nearest[b])
+                    or (later < margin[b] and later < nearest[b] - 1e-3)):
+                first = k
+                break
+        free[b] = min(free[b], first / samples)
     return free
 
 
-def _scale_for(fraction: np.ndarray, dt: float, stop_time: np.ndarray) -> np.ndarray:
+@kernel
+def _scale_for(fraction: float, dt: float, stop_time: float) -> float:
     """The factor ``f`` on a twist whose stopping motion is ``fraction`` of the full one's.
 
     The motion of a twist scaled by ``f`` is ``f dt + f^2 T / 2`` in units of the full twist's
-    speed, with ``T`` the full twist's stopping time.
+    speed, with ``T`` [s] the full twist's stopping time.
     """
-    full = dt + 0.5 * stop_time
-    with np.errstate(divide="ignore", invalid="ignore"):
-        f = np.where(stop_time > 0,
-                     (-dt + np.sqrt(dt * dt + 2.0 * stop_time * fraction * full))
-                     / np.where(stop_time > 0, stop_time, 1.0),
-                     fraction)
-    return np.clip(f, 0.0, 1.0)
+    if stop_time > 0:
+        full = dt + 0.5 * stop_time
+        f = (-dt + np.sqrt(dt * dt + 2.0 * stop_time * fraction * full)) / stop_time
+    else:
+        f = fraction
+    return min(max(f, 0.0), 1.0)
 
 
+@kernel
+def _body_points(points: np.ndarray, owner: np.ndarray, position: np.ndarray, yaw: np.ndarray,
+                 reach: np.ndarray, safety: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The points within ``reach`` (B,) of their run: body frame (x, y), runs, indices."""
+    near = np.zeros(len(points), dtype=np.bool_)
+    for i in range(len(points)):
+        b = owner[i]
+        near[i] = (abs(points[i, 0] - position[b, 0]) <= reach[b]
+                   and abs(points[i, 1] - position[b, 1]) <= reach[b] and safety[b] > 0)
+    index = np.flatnonzero(near)
+    close = owner[index]
+    px, py = np.empty(len(index)), np.empty(len(index))
+    for j in range(len(index)):
+        i, b = index[j], close[j]
+        ox, oy = points[i, 0] - position[b, 0], points[i, 1] - position[b, 1]
+        c, s = np.cos(yaw[b]), np.sin(yaw[b])
+        px[j] = c * ox + s * oy
+        py[j] = -s * ox + c * oy
+    return px, py, close, index
+
+
+@kernel
 def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.ndarray,
-                points: np.ndarray, owner: np.ndarray, outline: Outline, drive: Stack,
-                params: Stack, dt: float, slack: np.ndarray | None = None
-                ) -> tuple[np.ndarray, np.ndarray]:
+                points: np.ndarray, owner: np.ndarray, slack: np.ndarray, outline: Any,
+                drive: Any, safety: Any, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """The commanded twists of ``B`` robots, held to what they can stop from in time.
 
     Args:
@@ -164,85 +191,78 @@ def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.
         yaw: Headings, shape (B,) [rad].
         points: Known obstacle points of every robot (hits, mapped cells), shape (K, 2) [m].
         owner: Robot index of each point, shape (K,).
-        outline: The robots' outline.
-        drive: :class:`~apf_mj.nav.drive.DiffDrive` stacked over the robots.
-        params: :class:`SafetyParams` stacked over the robots.
+        slack: Radius of each point, shape (K,) [m]: a point stands for a disc around it.
+        outline: The robots' :class:`~apf_mj.nav.perception.Outline`.
+        drive: The robots' :data:`~apf_mj.nav.drive.DriveStack`.
+        safety: The robots' :data:`SafetyStack`.
         dt: Control period: how long a command lasts before the next can brake [s].
-        slack: Radius of each point, shape (K,) [m]; points (radius 0) if not given.
 
     Returns:
         Safe forward speeds [m/s] and yaw rates [rad/s], shape (B,).
     """
     runs = len(v)
-    on = params.safety > 0
-    if len(points) == 0 or not on.any():
-        return v, omega
-    if compiled.enabled():
-        return compiled.safe_twists_of(v, omega, position, yaw, points, owner, outline, drive,
-                                       params, dt, SAMPLES, slack)
-    decel = params.safety_brake * drive.max_wheel_accel * drive.wheel_radius  # [m/s^2]
-    spin_decel = decel / (0.5 * drive.track_width)  # [rad/s^2]
-    # Both wheels brake in proportion, so the twist stops in the longer of the two times.
-    stop_time = np.maximum(np.abs(v) / decel, np.abs(omega) / spin_decel)
-    lasting = dt + 0.5 * stop_time
-    s_need, th_need = v * lasting, omega * lasting
-    circumscribed = math.hypot(outline.half_length, outline.half_width) \
-        if outline.rectangle else outline.half_length
-    widest = 0.0 if slack is None or len(slack) == 0 else float(slack.max())
-    reach = np.abs(s_need) + circumscribed + params.safety_margin + widest + 0.05
-    px, py, owner, near = _body_points(points, owner, position, yaw, reach, on)
+    decel, spin_decel = np.empty(runs), np.empty(runs)
+    stop_time, s_need, th_need = np.empty(runs), np.empty(runs), np.empty(runs)
+    for b in range(runs):
+        decel[b] = safety.safety_brake[b] * drive.max_wheel_accel[b] * drive.wheel_radius[b]
+        spin_decel[b] = decel[b] / (0.5 * drive.track_width[b])
+        # Both wheels brake in proportion, so the twist stops in the longer of the two times.
+        stop_time[b] = max(abs(v[b]) / decel[b], abs(omega[b]) / spin_decel[b])
+        lasting = dt + 0.5 * stop_time[b]
+        s_need[b], th_need[b] = v[b] * lasting, omega[b] * lasting
+    widest = slack.max() if len(slack) else 0.0
+    reach = np.empty(runs)
+    for b in range(runs):
+        reach[b] = abs(s_need[b]) + _circumscribed(outline) + safety.safety_margin[b] + \
+            widest + 0.05
+    px, py, close, index = _body_points(points, owner, position, yaw, reach, safety.safety)
     if len(px) == 0:
-        return v, omega
-    slack = None if slack is None else slack[near]
-    margin, floor = params.safety_margin, params.safety_floor
-    free = _free_fraction(outline, px, py, owner, runs, s_need, th_need, margin, floor, slack)
-    scale = _scale_for(free, dt, stop_time)
-    scale = np.where(free >= 1.0, 1.0, scale)
-    out_v, out_omega = v * scale, omega * scale
-    crawl = (scale < params.safety_crawl) & (omega != 0.0)
-    if crawl.any():
+        return v.copy(), omega.copy()
+    near_slack = slack[index]
+    free = _free_fraction(px, py, close, runs, s_need, th_need, safety, outline, near_slack)
+    crawl_below, creep = safety.safety_crawl, safety.safety_creep
+    out_v, out_omega = np.empty(runs), np.empty(runs)
+    scale = np.empty(runs)
+    crawl = False
+    for b in range(runs):
+        scale[b] = 1.0 if free[b] >= 1.0 else _scale_for(free[b], dt, stop_time[b])
+        out_v[b], out_omega[b] = v[b] * scale[b], omega[b] * scale[b]
+        crawl = crawl or (scale[b] < crawl_below[b] and omega[b] != 0.0)
+    if crawl:
         # A turn in place at the commanded rate, as far as turning is free.
         spin_time = np.abs(omega) / spin_decel
-        spin_free = _free_fraction(outline, px, py, owner, runs, np.zeros(runs),
-                                   omega * (dt + 0.5 * spin_time), margin, floor, slack)
-        spin = _scale_for(spin_free, dt, spin_time)
-        spin = np.where(spin_free >= 1.0, 1.0, spin)
-        better = crawl & (spin > scale)
-        out_v = np.where(better, 0.0, out_v)
-        out_omega = np.where(better, omega * spin, out_omega)
-        scale = np.where(better, spin, scale)
-    wedged = crawl & (scale < params.safety_crawl) & (params.safety_creep > 0)
-    if outline.rectangle and wedged.any():
-        # A rectangle wedged by a corner can neither go its way nor turn: it creeps straight
-        # on (back if it was backing), as far as that is free, until it can turn.
-        creep = np.where(v < 0.0, -1.0, 1.0) * params.safety_creep
-        creep_time = np.abs(creep) / decel
-        creep_free = _free_fraction(outline, px, py, owner, runs, creep * (dt + 0.5 * creep_time),
-                                    np.zeros(runs), margin, floor, slack)
-        straight = _scale_for(creep_free, dt, creep_time)
-        straight = np.where(creep_free >= 1.0, 1.0, straight)
-        better = wedged & (straight * np.abs(creep) > np.abs(out_v) + 1e-9)
-        out_v = np.where(better, creep * straight, out_v)
-        out_omega = np.where(better, 0.0, out_omega)
+        spin_free = _free_fraction(px, py, close, runs, np.zeros(runs),
+                                   omega * (dt + 0.5 * spin_time), safety, outline, near_slack)
+        wedged = np.zeros(runs, dtype=np.bool_)
+        for b in range(runs):
+            if not (scale[b] < crawl_below[b] and omega[b] != 0.0):
+                continue
+            spin = 1.0 if spin_free[b] >= 1.0 else _scale_for(spin_free[b], dt, spin_time[b])
+            if spin > scale[b]:
+                out_v[b], out_omega[b] = 0.0, omega[b] * spin
+                scale[b] = spin
+            wedged[b] = scale[b] < crawl_below[b] and creep[b] > 0
+        if outline[2] and wedged.any():
+            # A rectangle wedged by a corner can neither go its way nor turn: it creeps
+            # straight on (back if it was backing), as far as that is free, until it can turn.
+            ahead = np.where(v < 0.0, -1.0, 1.0) * creep
+            creep_time = np.abs(ahead) / decel
+            creep_free = _free_fraction(px, py, close, runs, ahead * (dt + 0.5 * creep_time),
+                                        np.zeros(runs), safety, outline, near_slack)
+            for b in range(runs):
+                if not wedged[b]:
+                    continue
+                straight = 1.0 if creep_free[b] >= 1.0 else _scale_for(creep_free[b], dt,
+                                                                        creep_time[b])
+                if straight * abs(ahead[b]) > abs(out_v[b]) + 1e-9:
+                    out_v[b], out_omega[b] = ahead[b] * straight, 0.0
     return out_v, out_omega
 
 
-def _body_points(points: np.ndarray, owner: np.ndarray, position: np.ndarray, yaw: np.ndarray,
-                 reach: np.ndarray, on: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The points within ``reach`` (per run) of their run: body frame x, y, runs, and a mask."""
-    offsets = points - position[owner]
-    near = (np.abs(offsets[:, 0]) <= reach[owner]) & (np.abs(offsets[:, 1]) <= reach[owner]) \
-        & on[owner]
-    offsets, owner = offsets[near], owner[near]
-    c, s = np.cos(yaw)[owner], np.sin(yaw)[owner]
-    return (c * offsets[:, 0] + s * offsets[:, 1], -s * offsets[:, 0] + c * offsets[:, 1], owner,
-            near)
-
-
-def safe_wheels(wheels: np.ndarray, previous: np.ndarray, position: np.ndarray, yaw: np.ndarray,
-                points: np.ndarray, owner: np.ndarray, outline: Outline, drive: Stack,
-                params: Stack, dt: float, slack: np.ndarray | None = None) -> np.ndarray:
+@kernel
+def safe_wheels(wheels: np.ndarray, previous: np.ndarray, position: np.ndarray,
+                yaw: np.ndarray, points: np.ndarray, owner: np.ndarray, slack: np.ndarray,
+                outline: Any, drive: Any, safety: Any, dt: float) -> np.ndarray:
     """The final check, on the wheel command the robots will really get, shape (B, 2) [rad/s].
 
     The wheel limits may turn a safe twist into a different motion (a wheel that cannot slow
@@ -257,39 +277,42 @@ def safe_wheels(wheels: np.ndarray, previous: np.ndarray, position: np.ndarray, 
         yaw: Headings, shape (B,) [rad].
         points: Known obstacle points of every robot, shape (K, 2) [m].
         owner: Robot index of each point, shape (K,).
-        outline: The robots' outline.
-        drive: :class:`~apf_mj.nav.drive.DiffDrive` stacked over the robots.
-        params: :class:`SafetyParams` stacked over the robots.
+        slack: Radius of each point, shape (K,) [m].
+        outline: The robots' :class:`~apf_mj.nav.perception.Outline`.
+        drive: The robots' :data:`~apf_mj.nav.drive.DriveStack`.
+        safety: The robots' :data:`SafetyStack`.
         dt: Control period [s].
-        slack: Radius of each point, shape (K,) [m]; points (radius 0) if not given.
     """
-    on = params.safety > 0
-    if len(points) == 0 or not on.any():
-        return wheels
-    if compiled.enabled():
-        return compiled.safe_wheels_of(wheels, previous, position, yaw, points, owner, outline,
-                                       drive, params, dt, SAMPLES, slack)
     runs = len(wheels)
-    r, track = drive.wheel_radius, drive.track_width
-    v = 0.5 * r * (wheels[:, 0] + wheels[:, 1])
-    omega = r * (wheels[:, 1] - wheels[:, 0]) / track
-    decel = params.safety_brake * drive.max_wheel_accel * r
-    spin_decel = decel / (0.5 * track)
-    stop_time = np.maximum(np.abs(v) / decel, np.abs(omega) / spin_decel)
-    lasting = dt + 0.5 * stop_time
-    circumscribed = math.hypot(outline.half_length, outline.half_width) \
-        if outline.rectangle else outline.half_length
-    widest = 0.0 if slack is None or len(slack) == 0 else float(slack.max())
-    reach = np.abs(v) * lasting + circumscribed + params.safety_margin + widest + 0.05
-    px, py, near_owner, near = _body_points(points, owner, position, yaw, reach, on)
-    free = _free_fraction(outline, px, py, near_owner, runs, v * lasting, omega * lasting,
-                          params.safety_margin, params.safety_floor,
-                          None if slack is None else slack[near])
-    blocked = (free < 1.0) & on
-    if not blocked.any():
-        return wheels
-    step = drive.max_wheel_accel * dt
-    peak = np.maximum(np.abs(previous[:, 0]), np.abs(previous[:, 1]))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        keep = np.where(peak > step, 1.0 - step / peak, 0.0)
-    return np.where(blocked[:, None], previous * keep[:, None], wheels)
+    widest = slack.max() if len(slack) else 0.0
+    s_need, th_need, reach = np.empty(runs), np.empty(runs), np.empty(runs)
+    for b in range(runs):
+        r, track = drive.wheel_radius[b], drive.track_width[b]
+        v = 0.5 * r * (wheels[b, 0] + wheels[b, 1])
+        omega = r * (wheels[b, 1] - wheels[b, 0]) / track
+        decel = safety.safety_brake[b] * drive.max_wheel_accel[b] * r
+        spin_decel = decel / (0.5 * track)
+        lasting = dt + 0.5 * max(abs(v) / decel, abs(omega) / spin_decel)
+        s_need[b], th_need[b] = v * lasting, omega * lasting
+        reach[b] = abs(v) * lasting + _circumscribed(outline) + safety.safety_margin[b] + \
+            widest + 0.05
+    out = wheels.copy()
+    px, py, close, index = _body_points(points, owner, position, yaw, reach, safety.safety)
+    if len(px) == 0:
+        return out
+    free = _free_fraction(px, py, close, runs, s_need, th_need, safety, outline, slack[index])
+    for b in range(runs):
+        if free[b] < 1.0 and safety.safety[b] > 0:
+            # Brake along the arc the robot is on, both wheels at their full deceleration.
+            step = drive.max_wheel_accel[b] * dt
+            peak = max(abs(previous[b, 0]), abs(previous[b, 1]))
+            keep = 1.0 - step / peak if peak > step else 0.0
+            out[b, 0], out[b, 1] = previous[b, 0] * keep, previous[b, 1] * keep
+    return out
+
+
+@kernel
+def _circumscribed(outline: Any) -> float:
+    """The radius of the circle round the outline [m]."""
+    half_length, half_width, rectangle = outline
+    return math.hypot(half_length, half_width) if rectangle else half_length

@@ -35,11 +35,12 @@ import numpy as np
 
 from apf_mj.errors import ParameterError
 from apf_mj.model.world import Scenario
-from apf_mj.nav.controller import Command, Controller, steer
+from apf_mj.nav import jit
+from apf_mj.nav.controller import Command, Controller, KnownPoints, SteerSettings, steer
 from apf_mj.nav.drive import Twist, WheelSpeeds
 from apf_mj.nav.fields import FIELDS, Field
 from apf_mj.nav.perception import Percept, grow
-from apf_mj.nav.stacking import stack
+from apf_mj.nav.stacking import stack, take
 from apf_mj.sim.loop import Episode, Observation, Observer, Outcome, RunConfig, step_runs
 from apf_mj.sim.sensing import RangefinderPerception
 
@@ -83,14 +84,18 @@ def run_batch(
     if not scenarios:
         return []
     watchers = [list(o) for o in observers] if observers is not None else [[] for _ in scenarios]
+    method = controllers[0].method
+    jit.warm(method)  # the kernels' loading is start-up, not the runs' own time
     episodes = [Episode(s, config) for s in scenarios]
     for scenario, controller, mine in zip(scenarios, controllers, watchers, strict=True):
         controller.reset()
         for observer in mine:
             observer.on_start(scenario, controller, config)
     drivers = FieldBatch(scenarios, controllers, episodes)
-    return step_runs(episodes, drivers, [c.method for c in controllers], watchers, stop,
-                     threads or len(os.sched_getaffinity(0)), on_done)
+    outcomes = step_runs(episodes, drivers, [c.method for c in controllers], watchers, stop,
+                         threads or len(os.sched_getaffinity(0)), on_done)
+    jit.remember(method)
+    return outcomes
 
 
 class FieldBatch:
@@ -123,26 +128,29 @@ class FieldBatch:
         index = np.asarray(live, dtype=np.intp)
         if tuple(live) != self._shown:  # runs only ever leave: take their parameters anew then
             self._shown = tuple(live)
-            self._now = (self.goals[index], self.apf.take(index), self.heading.take(index),
-                         self.drive.take(index), self.safety.take(index))
-        goal, apf_now, heading_now, drive_now, safety_now = self._now
+            self._now = (self.goals[index], take(self.apf, index), SteerSettings(
+                take(self.heading, index), take(self.drive, index), take(self.safety, index),
+                self.outline))
+        goal, apf_now, settings = self._now
         position = np.array([o[0] for o in observed])
         yaw = np.array([o[1] for o in observed])
         scans = self.perception.scan_many([self.episodes[i].data for i in live])
         points, owner = scans.obstacles
         grown = grow(points, position[owner], yaw[owner], self.outline)
-        forces = self.kernel(position, goal, grown, owner, apf_now)
+        attractive, repulsive = self.kernel(position, goal, grown, owner, apf_now)
         hit = np.isfinite(scans.hits[..., 0])
-        v, omega, command = steer(forces.total, position, yaw, goal, grown, owner,
-                                  heading_now, drive_now, self.outline, self.wheels[index],
-                                  self.dt, scans.hits[hit], np.nonzero(hit)[0], safety_now)
+        known = scans.hits[hit]
+        v, omega, command = steer(
+            attractive + repulsive, position, yaw, goal, grown, owner,
+            KnownPoints(known, np.nonzero(hit)[0], np.zeros(len(known))),
+            np.ascontiguousarray(self.wheels[index]), self.dt, settings)
         self.wheels[index] = command
         seen: list[tuple[Percept, Command] | None] = []
         for j in range(len(live)):
             if not told[j]:
                 seen.append(None)
                 continue
-            done = Command(Field(forces.attractive[j], forces.repulsive[j]),
+            done = Command(Field(attractive[j], repulsive[j]),
                            Twist(float(v[j]), float(omega[j])),
                            WheelSpeeds(float(command[j, 0]), float(command[j, 1])),
                            grown[owner == j])

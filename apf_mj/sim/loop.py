@@ -25,8 +25,9 @@ import numpy as np
 from apf_mj.errors import ParameterError
 from apf_mj.model.robot import reach_beyond_footprint
 from apf_mj.model.world import ObstacleContacts, Scenario
-from apf_mj.nav import compiled
+from apf_mj.nav import jit
 from apf_mj.nav.controller import Command, Controller
+from apf_mj.nav.jit import kernel
 from apf_mj.nav.params import check_numbers
 from apf_mj.nav.perception import Percept
 from apf_mj.nav.progress import MotionMonitor, ProgressMonitor
@@ -357,10 +358,10 @@ class Episode:
 
     def diverged(self) -> bool:
         """After stepping: whether MuJoCo warned or the state is no longer finite."""
-        state = compiled.divergence(self._warnings, self._qpos, self._qvel)
-        if state == compiled.WARNED:
+        state = divergence(self._warnings, self._qpos, self._qvel)
+        if state == WARNED:
             return self.end(Status.DIVERGED, first_warning(self.data) or "warning")
-        if state == compiled.NOT_FINITE:
+        if state == NOT_FINITE:
             return self.end(Status.DIVERGED, "non-finite state")
         return False
 
@@ -383,6 +384,38 @@ class Episode:
             perception=self.config.perception,
             detail=self.detail,
         )
+
+
+@kernel
+def all_finite(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether every entry of ``a`` and of ``b`` is finite."""
+    for i in range(a.shape[0]):
+        if not math.isfinite(a[i]):
+            return False
+    for i in range(b.shape[0]):
+        if not math.isfinite(b[i]):
+            return False
+    return True
+
+
+WARNED, NOT_FINITE = -1, -2
+""":func:`divergence`'s answers when the last period's physics diverged."""
+
+
+@kernel
+def divergence(warnings: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> int:
+    """How the last physics steps ended: 0 if well.
+
+    :data:`WARNED` if MuJoCo has warned (any of ``warnings``, ``MjData.warning.number``),
+    else :data:`NOT_FINITE` if ``qpos`` or ``qvel`` holds a non-finite value.
+    """
+    for i in range(len(warnings)):
+        if warnings[i] != 0:
+            return WARNED
+    if not all_finite(qpos, qvel):
+        return NOT_FINITE
+    return 0
+
 
 
 SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
@@ -649,6 +682,7 @@ def run(
         The outcome. ``stop`` or a Ctrl-C (``KeyboardInterrupt``) ends the run as
         ``interrupted``, and the observers still see the end.
     """
+    jit.warm(controller.method)  # the kernels' loading is start-up, not the run's own time
     episode = Episode(scenario, config)
     if perception is None:
         perception = make_perception(scenario, config, episode.clearance, controller.reach)
@@ -656,4 +690,6 @@ def run(
     for observer in observers:
         observer.on_start(scenario, controller, config)
     drivers = ControllerDrivers([episode], [controller], [perception], [inbox])
-    return step_runs([episode], drivers, [controller.method], [list(observers)], stop)[0]
+    outcome = step_runs([episode], drivers, [controller.method], [list(observers)], stop)[0]
+    jit.remember(controller.method)
+    return outcome

@@ -17,14 +17,12 @@ import numpy as np
 
 from apf_mj.model.robot import Robot
 from apf_mj.model.world import Obstacle, Scenario
-from apf_mj.nav import compiled
+from apf_mj.nav.jit import kernel
 from apf_mj.nav.perception import (
     GroupingParams,
     Percept,
-    group_rays,
     group_scans,
-    hit_points,
-    nearest_per_group,
+    label_scans,
     nearest_per_scan_group,
 )
 
@@ -78,34 +76,20 @@ class RangefinderPerception:
         return views[1], views[2], views[3]
 
     def scan(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """The current ranges sorted by bearing (N,) [m] and hit points (N, 2) [m]."""
-        if compiled.enabled():
-            robot = self.robot
-            sensordata, site_xpos, site_xmat = self._arrays(data)
-            return compiled.scan(sensordata, robot.ray_adr, robot.ray_cutoff, site_xpos,
-                                 site_xmat, robot.ray_sites)
-        ranges = read_ranges(self.robot, data)
-        sites = self.robot.ray_sites
-        origins = data.site_xpos[sites, :2]
-        directions = data.site_xmat[sites][:, [2, 5]]
-        directions = directions / np.sqrt(np.add.reduce(directions * directions, axis=1,
-                                                        keepdims=True))
-        return ranges, hit_points(origins, directions, ranges)
+        """Ranges by bearing (N,) [m], ``inf`` for no hit; hit points (N, 2) [m], NaN if none."""
+        robot = self.robot
+        sensordata, site_xpos, site_xmat = self._arrays(data)
+        return read_scan(sensordata, robot.ray_adr, robot.ray_cutoff, site_xpos, site_xmat,
+                         robot.ray_sites)
 
     def sense(self, data: mujoco.MjData) -> Percept:
         """Group the current scan into obstacles."""
         ranges, points = self.scan(data)
-        if compiled.enabled():
-            grouping, robot = self.grouping, self.robot
-            labels, _, nearest = compiled.group_scans(
-                ranges.reshape(1, -1), points.reshape(1, -1, 2), robot.ray_spacing,
-                robot.ray_circular, grouping.gap_factor, grouping.min_gap)
-            return Percept(points[nearest], ranges, labels[0], points)
-        labels = group_rays(
-            ranges, points, self.robot.ray_spacing, self.robot.ray_circular, self.grouping
-        )
-        nearest = nearest_per_group(ranges, labels)
-        return Percept(points[nearest], ranges, labels, points)
+        grouping, robot = self.grouping, self.robot
+        labels, _, nearest = label_scans(
+            ranges.reshape(1, -1), points.reshape(1, -1, 2), robot.ray_spacing,
+            robot.ray_circular, grouping.gap_factor, grouping.min_gap)
+        return Percept(points[nearest], ranges, labels[0], points)
 
     def scan_many(self, datas: Sequence[mujoco.MjData]) -> Scans:
         """The scans of many runs of this robot, grouped into obstacles in one go."""
@@ -178,32 +162,11 @@ class ObstacleBounds(NamedTuple):
         )
 
 
-def distance_lower_bounds(centre: np.ndarray, bounds: ObstacleBounds, reach: float
-                          ) -> np.ndarray:
-    """A lower bound of each obstacle's distance from a geom [m], shape (K,).
-
-    The geom lies within ``reach`` [m] of ``centre`` (3,) [m], so its distance to an obstacle is
-    at least the distance from ``centre`` to the obstacle's bounding box (a cylinder: to the
-    cylinder itself) or to its bounding sphere, whichever is larger, less ``reach``. Along a
-    wall the box is exact where a sphere is half the wall's length too close. It bounds the gap
-    between geoms apart; of geoms that overlap it says only that they may (a bound <= 0).
-    """
-    offset = centre - bounds.pos
-    local = np.einsum("ki,kij->kj", offset, bounds.rot)
-    outside = np.maximum(np.abs(local - bounds.box_centre) - bounds.box_half, 0.0)
-    bound = np.maximum(np.sqrt(np.add.reduce(outside * outside, axis=1)),
-                       np.sqrt(np.add.reduce(offset * offset, axis=1)) - bounds.rbound)
-    radial = np.maximum(np.hypot(local[:, 0], local[:, 1]) - bounds.box_half[:, 0], 0.0)
-    axial = np.maximum(np.abs(local[:, 2]) - bounds.box_half[:, 2], 0.0)
-    bound = np.where(bounds.cylinder, np.maximum(bound, np.hypot(radial, axial)), bound)
-    return bound - reach
-
-
 class Clearance:
     """Exact distances from the robot's footprint to the obstacles, by ``mj_geomDistance``.
 
     Obstacles are taken nearest first by a lower bound of their distance
-    (:func:`distance_lower_bounds`) until the bound passes the nearest distance found, so a query
+    (:func:`lower_bounds`) until the bound passes the nearest distance found, so a query
     costs about one distance evaluation per obstacle about as near as the nearest.
     """
 
@@ -229,12 +192,8 @@ class Clearance:
 
     def _bounds(self, data: mujoco.MjData) -> tuple[np.ndarray, int]:
         """The obstacles' lower bounds [m], unsorted, and the first of the least one's index."""
-        centre, shapes = self._centre(data), self._shapes
-        if compiled.enabled():
-            lower = self._lower
-            return lower, compiled.lower_bounds(centre, *shapes, self._reach, lower)
-        lower = distance_lower_bounds(centre, shapes, self._reach)
-        return lower, int(np.argmin(lower))
+        lower = self._lower
+        return lower, lower_bounds(self._centre(data), *self._shapes, self._reach, lower)
 
     def _order(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """The obstacles nearest first by their lower bounds, and the bounds [m]."""
@@ -285,7 +244,7 @@ class Clearance:
 
     @property
     def shapes(self) -> ObstacleBounds:
-        """The obstacles' bounds, as :func:`distance_lower_bounds` takes them."""
+        """The obstacles' bounds, as :func:`lower_bounds` takes them."""
         return self._shapes
 
     @property
@@ -329,3 +288,70 @@ class OraclePerception:
         """The nearest points of the obstacles within reach."""
         _, points = self.clearance.within(data, self.reach)
         return Percept(points, np.zeros(0), np.zeros(0, dtype=int), points)
+
+
+@kernel
+def read_scan(sensordata: np.ndarray, adr: np.ndarray, cutoff: np.ndarray, site_xpos: np.ndarray,
+         site_xmat: np.ndarray, sites: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Ranges (N,) [m], ``inf`` for no hit, and hit points (N, 2) [m], NaN for none.
+
+    Reads the rangefinders at ``adr`` of ``sensordata`` (-1 or at least the ray's ``cutoff``
+    [m]: nothing hit) and the ray sites' frames (``site_xpos`` [m], ``site_xmat``: a ray runs
+    along its site's z axis), ``sites`` the rays' sites by bearing.
+    """
+    n = len(adr)
+    ranges = np.empty(n)
+    points = np.empty((n, 2))
+    for i in range(n):
+        raw = sensordata[adr[i]]
+        r = np.inf if (raw < 0 or raw >= cutoff[i]) else raw
+        ranges[i] = r
+        if r == np.inf:
+            points[i, 0] = np.nan
+            points[i, 1] = np.nan
+            continue
+        site = sites[i]
+        dx, dy = site_xmat[site, 2], site_xmat[site, 5]
+        norm = np.sqrt(dx * dx + dy * dy)
+        points[i, 0] = site_xpos[site, 0] + dx / norm * r
+        points[i, 1] = site_xpos[site, 1] + dy / norm * r
+    return ranges, points
+
+
+# --- fields -----------------------------------------------------------------------------
+
+
+@kernel
+def lower_bounds(centre: np.ndarray, pos: np.ndarray, rot: np.ndarray, box_centre: np.ndarray,
+                 box_half: np.ndarray, rbound: np.ndarray, cylinder: np.ndarray, reach: float,
+                 lower: np.ndarray) -> int:
+    """Lower bounds of the obstacles' distances from a geom at ``centre``; the least one's index.
+
+    The geom lies within ``reach`` [m] of ``centre`` (3,) [m], so its distance to an obstacle
+    is at least the distance from ``centre`` to the obstacle's bounding box (a cylinder: to
+    the cylinder itself) or to its bounding sphere, whichever is larger, less ``reach``. Along
+    a wall the box is exact where a sphere is half the wall's length too close. It bounds the
+    gap between geoms apart; of geoms that overlap it says only that they may (a bound <= 0).
+    The obstacles are :class:`ObstacleBounds`' arrays. Writes the bounds into ``lower`` (K,)
+    [m]; returns the first obstacle of the least bound, -1 when there are none.
+    """
+    cx, cy, cz = centre[0], centre[1], centre[2]
+    least = -1
+    for k in range(len(pos)):
+        ox, oy, oz = cx - pos[k, 0], cy - pos[k, 1], cz - pos[k, 2]
+        lx = ox * rot[k, 0, 0] + oy * rot[k, 1, 0] + oz * rot[k, 2, 0]
+        ly = ox * rot[k, 0, 1] + oy * rot[k, 1, 1] + oz * rot[k, 2, 1]
+        lz = ox * rot[k, 0, 2] + oy * rot[k, 1, 2] + oz * rot[k, 2, 2]
+        bx = max(abs(lx - box_centre[k, 0]) - box_half[k, 0], 0.0)
+        by = max(abs(ly - box_centre[k, 1]) - box_half[k, 1], 0.0)
+        bz = max(abs(lz - box_centre[k, 2]) - box_half[k, 2], 0.0)
+        bound = max(math.sqrt(bx * bx + by * by + bz * bz),
+                    math.sqrt(ox * ox + oy * oy + oz * oz) - rbound[k])
+        if cylinder[k]:
+            radial = max(math.sqrt(lx * lx + ly * ly) - box_half[k, 0], 0.0)
+            axial = max(abs(lz) - box_half[k, 2], 0.0)
+            bound = max(bound, math.sqrt(radial * radial + axial * axial))
+        lower[k] = bound - reach
+        if least < 0 or lower[k] < lower[least]:
+            least = k
+    return least
