@@ -24,7 +24,9 @@ if TYPE_CHECKING:
     from apf_mj.nav.fields import FIELDS, ApfParams, Field, classic_field, modified_field
     from apf_mj.nav.methods import METHOD_NAMES, Settings, make_controller
     from apf_mj.nav.perception import GroupingParams
-    from apf_mj.sim.loop import Outcome, RunConfig, Status, run
+    from apf_mj.sim.config import RunConfig
+    from apf_mj.sim.loop import run
+    from apf_mj.sim.outcome import Outcome, Status
 
 _LAZY = {
     "run_bench": "apf_mj.api",

@@ -17,7 +17,9 @@ from apf_mj.bench.records import RunRecord
 from apf_mj.model.resources import builtin_worlds, file_or_shipped, robot_path
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
 from apf_mj.nav.methods import METHOD_NAMES, Settings, controller_for
-from apf_mj.sim.loop import Observer, Outcome, RunConfig, run
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.loop import Observer, run
+from apf_mj.sim.outcome import Outcome
 
 
 def _world(world: str | Path) -> Path:

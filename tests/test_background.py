@@ -20,7 +20,8 @@ from apf_mj.nav.methods import controller_for
 from apf_mj.record.background import BackgroundRecording
 from apf_mj.record.observers import run_observers
 from apf_mj.record.reader import read_info, salvage
-from apf_mj.sim.loop import RunConfig, run
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.loop import run
 
 ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
 FAR = world_xml("", goal='<site name="goal" pos="400 0 0"/>').replace(
@@ -230,7 +231,8 @@ from apf_mj.model.resources import builtin_worlds, default_robot
 from apf_mj.model.world import load_scenario
 from apf_mj.nav.methods import controller_for
 from apf_mj.record.observers import run_observers
-from apf_mj.sim.loop import RunConfig, run
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.loop import run
 
 class Boom:
     def on_start(self, *args): pass

@@ -22,7 +22,8 @@ from apf_mj.nav.perception import (
 )
 from apf_mj.nav.stacking import stack
 from apf_mj.sim.batch import run_batch
-from apf_mj.sim.loop import RunConfig, run
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.loop import run
 
 CONFIG = RunConfig(time_limit=15.0)
 

@@ -18,7 +18,8 @@ from apf_mj.nav.methods import controller_for
 from apf_mj.record.camera import CameraOptions, CameraRecorder, Cameras, make_camera
 from apf_mj.record.publisher import Publisher
 from apf_mj.record.writer import McapRecording
-from apf_mj.sim.loop import RunConfig, run
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.loop import run
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,9 @@ from oracles.clearance import distance_lower_bounds
 
 from apf_mj.model.resources import builtin_worlds, default_robot
 from apf_mj.model.world import first_touch, load_scenario
-from apf_mj.sim.loop import Episode, RunConfig, Status
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.episode import Episode
+from apf_mj.sim.outcome import Status
 from apf_mj.sim.sensing import Clearance, ObstacleBounds, lower_bounds
 
 SHAPES = {

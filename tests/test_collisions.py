@@ -9,8 +9,10 @@ import pytest
 from apf_mj.model.resources import builtin_worlds, default_robot
 from apf_mj.model.world import load_scenario
 from apf_mj.nav.methods import make_controller
-from apf_mj.sim import loop
-from apf_mj.sim.loop import Episode, RunConfig, run
+from apf_mj.sim import episode as episode_module
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.episode import Episode
+from apf_mj.sim.loop import run
 
 WALL = """<mujoco model="wall">
   <worldbody>
@@ -56,7 +58,7 @@ def test_stepping_with_checks_changes_nothing_when_nothing_is_touched(monkeypatc
         return run(scenario, controller, RunConfig(time_limit=30.0))
 
     default = outcome()
-    monkeypatch.setattr(loop, "_guard_distance", lambda *args: math.inf)
+    monkeypatch.setattr(episode_module, "_guard_distance", lambda *args: math.inf)
     checked = outcome()  # every period stepped one physics step at a time
     assert checked.status == default.status
     assert checked.path_length == pytest.approx(default.path_length, abs=0.0)

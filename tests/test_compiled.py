@@ -33,7 +33,8 @@ from apf_mj.nav.perception import (
 )
 from apf_mj.nav.safety import SafetyParams, safe_twists, safe_wheels
 from apf_mj.nav.stacking import stack
-from apf_mj.sim.loop import RunConfig, run
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.loop import run
 from apf_mj.sim.sensing import RangefinderPerception
 
 SEEDS = range(40)
@@ -350,8 +351,9 @@ def test_a_retuned_controller_steers_with_its_new_settings():
     controller.retune({"eta": "2.5", "safety_margin": "0.06", "cruise_speed": "0.3"})
     after = controller._settings
     assert controller.params.eta == 2.5
-    assert after.safety.safety_margin[0] == 0.06 != before.safety.safety_margin[0]
-    assert after.heading.cruise_speed[0] == 0.3 and after.drive == before.drive
+    assert after.safety["safety_margin"][0] == 0.06 != before.safety["safety_margin"][0]
+    assert after.heading["cruise_speed"][0] == 0.3 and after.drive is before.drive
+    assert controller._apf["eta"][0] == 2.5
 
 
 def _scans_into_a_map(seed: int) -> OccupancyGrid:
@@ -442,29 +444,6 @@ def test_what_escape_reads_from_its_map_is_the_reference(seed):
     assert found > 0
 
 
-@pytest.mark.parametrize("seed", SEEDS)
-def test_escape_s_carrot_in_one_call_is_the_walk_and_lines_one_by_one(seed, monkeypatch):
-    rng = np.random.default_rng(seed)
-    grid, values = _mapped_grid(rng, comfort=0.4 if seed % 2 else 0.0)
-    found = 0
-    for _ in range(15):
-        position, goal = rng.uniform(-4.2, 4.2, 2), rng.uniform(-4, 4, 2)
-        answers = []
-        for fuse in (True, False):
-            monkeypatch.setattr(EscapeController, "fuse", fuse)
-            escape = EscapeController("escape", ApfParams(), _drive(), 0.2)
-            escape.grid, escape._navigation = grid, values
-            # Planned just now, for this very map: no plan is made again.
-            escape._planned_at = escape._time = 1.0
-            escape._planned_version = grid.version
-            carrot, remaining = escape._carrot(position, goal)
-            answers.append((None if carrot is None else carrot.tolist(), remaining,
-                            None if escape._carrot_at is None else escape._carrot_at.tolist()))
-        assert answers[0] == answers[1]
-        found += answers[0][0] is not None
-    assert found > 0
-
-
 @pytest.mark.parametrize(("world", "robot", "values", "seen"), [
     ("indoor_office", "diffbot", {}, {compiled.TICK_DONE, compiled.TICK_MAPPED}),
     ("u_trap", "jackal", {}, {compiled.TICK_DONE, compiled.TICK_MAPPED}),
@@ -475,11 +454,10 @@ def test_escape_s_carrot_in_one_call_is_the_walk_and_lines_one_by_one(seed, monk
     # Plans that show no way: the call finds no carrot, and Python plans again or forgets.
     ("u_trap", "jackal", {}, {"no way"}),
 ])
-def test_an_escape_run_is_the_same_with_its_update_fused(world, robot, values, seen,
-                                                         monkeypatch):
-    # Every command of the run, bit for bit, and its end: the update in one call where it
-    # follows its plan, else the fused carrot and steering, against the kernels called one by
-    # one.
+def test_an_escape_run_follows_its_plan_in_one_call_and_leaves_it_where_it_must(
+        world, robot, values, seen, monkeypatch):
+    # The update in one call where it follows its plan; the grid's growth, plans that show
+    # no way and recoveries taken in Python, each seen.
     class Commands:
         def __init__(self, controller: EscapeController) -> None:
             self.seen: list[tuple] = []
@@ -520,39 +498,16 @@ def test_an_escape_run_is_the_same_with_its_update_fused(world, robot, values, s
         return answer
 
     runs = []
-    for fuse in (True, False):
-        monkeypatch.setattr(EscapeController, "fuse", fuse)
-        monkeypatch.setattr(compiled, "escape_tick", counted)
-        scenario = load_scenario(builtin_worlds()[world], robot_path(robot))
-        controller = controller_for(scenario.robot, "escape", Settings().with_values(values))
-        probe = Commands(controller)
-        outcome = run(scenario, controller, RunConfig(time_limit=25), [probe])
-        runs.append((outcome.status, outcome.iterations, outcome.path_length, probe.seen,
-                     controller.plans))
-        if fuse:  # most updates in one call; none of them without fusing
-            assert answers.count(compiled.TICK_DONE) > 0.75 * outcome.iterations
-            fused_answers = len(answers)
-    assert len(answers) == fused_answers
-    assert runs[0] == runs[1]
+    monkeypatch.setattr(compiled, "escape_tick", counted)
+    scenario = load_scenario(builtin_worlds()[world], robot_path(robot))
+    controller = controller_for(scenario.robot, "escape", Settings().with_values(values))
+    probe = Commands(controller)
+    outcome = run(scenario, controller, RunConfig(time_limit=25), [probe])
+    runs.append((outcome.status, outcome.iterations, outcome.path_length, probe.seen,
+                 controller.plans))
+    # Most updates that follow the plan in one call.
+    assert answers.count(compiled.TICK_DONE) > 0.75 * outcome.iterations
     assert {"escape"} <= {mode for mode, *_ in runs[0][3]}
     assert seen <= set(answers) | {mode for mode, *_ in runs[0][3]}
 
 
-def test_escape_s_carrot_after_a_plan_that_grew_the_map_is_the_reference(monkeypatch):
-    # The old plan shows no way from a robot near the map's edge: the carrot plans again,
-    # which grows the map (new arrays, a new origin), and looks again on the grown map.
-    answers = []
-    for fuse in (False, True):
-        monkeypatch.setattr(EscapeController, "fuse", fuse)
-        escape = EscapeController("escape", ApfParams(), _drive(), 0.2)
-        position, goal = np.array([0.0, 0.0]), np.array([3.0, 0.0])
-        grid = escape._ensure_grid(position, goal)
-        wall = np.array([[1.0, y] for y in np.arange(-1.0, 1.01, 0.05)])
-        grid.take_scan(position, np.zeros((0, 2)), 0.2, wall, None, 0.4)
-        escape._navigation = np.full(grid.shape, np.inf)
-        escape._time, escape._planned_at, escape._planned_version = 1.0, 0.5, grid.version
-        before = grid.origin.copy()
-        carrot, remaining = escape._carrot(np.array([-4.5, 0.3]), goal)
-        assert escape.plans == 1 and not np.array_equal(grid.origin, before)
-        answers.append((carrot.tolist(), remaining))
-    assert answers[0] == answers[1]

@@ -135,7 +135,7 @@ def test_unknown_field_lists_the_known_ones():
         field_method("potential")
     with pytest.raises(ParameterError, match="known: classic, modified"):
         Controller("escape", ApfParams(), DRIVE, 0.2)  # a method, but not a field
-    assert field_method("classic") is FIELDS["classic"].field
+    assert field_method("classic") is FIELDS["classic"]
 
 
 # steer over a batch: every robot is steered as if alone.

@@ -13,7 +13,8 @@ from apf_mj.nav.escape import EscapeController, EscapeParams
 from apf_mj.nav.fields import ApfParams
 from apf_mj.nav.methods import Settings, controller_for, make_controller
 from apf_mj.nav.perception import Percept
-from apf_mj.sim.loop import RunConfig, run
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.loop import run
 
 DRIVE = DiffDrive(0.05, 0.31, 20.0, 40.0)
 

@@ -198,7 +198,7 @@ def test_live_speed_is_bounded_and_pacing_sees_a_stop(capsys):
     assert "--live-speed: live speed must be 0 (unpaced) or from 0.01" in capsys.readouterr().err
     from apf_mj.model.world import load_scenario
     from apf_mj.nav.methods import controller_for
-    from apf_mj.sim.loop import RunConfig
+    from apf_mj.sim.config import RunConfig
 
     scenario = load_scenario(builtin_worlds()["empty"], default_robot())
     server = LiveServer(foxglove.Context(), port=0, speed=0.01)

@@ -89,10 +89,10 @@ def test_the_random_cases_cover_every_branch():
     rho_g = np.hypot(*(q - goal).T)
     rho = np.hypot(*(q[owner] - points).T)
     gone = disappearing(rho_g[owner], np.hypot(*(points - goal[owner]).T),
-                        params.d_goal[owner], params.d_obstacle[owner])
-    assert (rho_g <= params.d).any() and (rho_g > params.d).any()
-    assert (rho <= params.rho0[owner]).any() and (rho > params.rho0[owner]).any()
-    assert (gone & (rho <= params.rho0[owner])).any()
+                        params["d_goal"][owner], params["d_obstacle"][owner])
+    assert (rho_g <= params["d"]).any() and (rho_g > params["d"]).any()
+    assert (rho <= params["rho0"][owner]).any() and (rho > params["rho0"][owner]).any()
+    assert (gone & (rho <= params["rho0"][owner])).any()
 
 
 def test_conic_potential_is_continuous_at_d():

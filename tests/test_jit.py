@@ -87,13 +87,13 @@ from apf_mj import load_scenario, run
 from apf_mj.model.resources import builtin_worlds, default_robot
 from apf_mj.nav import jit
 from apf_mj.nav.methods import controller_for
-from apf_mj.sim.loop import RunConfig
+from apf_mj.sim.config import RunConfig
 
 scenario = load_scenario(builtin_worlds()["gnron"], default_robot())
 controller = controller_for(scenario.robot, sys.argv[1])
 jit.warm(sys.argv[1])
-from apf_mj.nav.controller import steer
-loaded = len(steer.signatures)
+from apf_mj.nav.controller import field_update
+loaded = len(field_update.signatures)
 outcome = run(scenario, controller, RunConfig(time_limit=0.2))
 print(loaded, outcome.iterations)
 """
@@ -112,8 +112,10 @@ def test_a_method_s_first_compile_is_announced_once_and_later_runs_load_before_t
     assert second.stdout.split() == ["1", "11"]  # loaded from the cache before the run
     record = json.loads(next((tmp_path / "cache").glob("kernels-*/uses-modified.json"))
                         .read_text())
-    assert ["apf_mj.nav.controller", "steer"] in record
-    assert ["apf_mj.nav.fields", "modified_forces"] in record
-    assert ["apf_mj.nav.fields", "classic_forces"] not in record
+    assert ["apf_mj.nav.controller", "field_update"] in record
+    assert ["apf_mj.sim.sensing", "read_scan"] in record
+    # escape's map and plans are not a field run's.
+    assert not [module for module, _ in record if module.split(".")[-1] in (
+        "escape", "mapping", "marching", "compiled")]
     # Another method's first run is announced for itself.
     assert "compiling the classic method's kernels" in once("classic").stderr

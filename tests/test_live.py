@@ -96,7 +96,8 @@ def test_a_late_viewer_gets_the_start_the_settings_the_scene_and_sim_time():
     from apf_mj.nav.methods import make_controller
     from apf_mj.record.live import LiveServer
     from apf_mj.record.publisher import Publisher
-    from apf_mj.sim.loop import RunConfig, run
+    from apf_mj.sim.config import RunConfig
+    from apf_mj.sim.loop import run
 
     scenario = load_scenario(builtin_worlds()["gnron"], robot_path("jackal"))
     controller = make_controller("modified", scenario.robot.drive, scenario.robot.radius)
@@ -186,7 +187,8 @@ def test_the_playback_bar_pauses_resumes_and_speeds_up_a_live_run():
     from apf_mj.nav.methods import make_controller
     from apf_mj.record.live import LiveServer
     from apf_mj.record.publisher import Publisher
-    from apf_mj.sim.loop import RunConfig, run
+    from apf_mj.sim.config import RunConfig
+    from apf_mj.sim.loop import run
 
     scenario = load_scenario(builtin_worlds()["empty"], robot_path("diffbot"))
     controller = make_controller("modified", scenario.robot.drive, scenario.robot.radius)
@@ -258,7 +260,8 @@ def _live_run(world, method, time_limit, speed=2.0, until=None):
     from apf_mj.nav.methods import make_controller
     from apf_mj.record.live import LiveServer
     from apf_mj.record.publisher import Publisher
-    from apf_mj.sim.loop import RunConfig, run
+    from apf_mj.sim.config import RunConfig
+    from apf_mj.sim.loop import run
 
     scenario = load_scenario(builtin_worlds()[world], robot_path("diffbot"))
     controller = make_controller(method, scenario.robot.drive, scenario.robot.radius)

@@ -13,8 +13,11 @@ from apf_mj.model.resources import builtin_worlds, default_robot, robot_path
 from apf_mj.model.robot import reach_beyond_footprint
 from apf_mj.model.world import ObstacleContacts, load_scenario
 from apf_mj.nav.methods import controller_for
-from apf_mj.sim import loop
-from apf_mj.sim.loop import RunConfig, Status
+from apf_mj.sim import episode as episode_module
+from apf_mj.sim import loop, stepping
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.episode import Episode
+from apf_mj.sim.outcome import Status
 
 
 def _scenario(world: str, robot: str = "diffbot"):
@@ -184,7 +187,7 @@ def test_an_update_finds_no_contact_its_period_did_not(monkeypatch, tmp_path):
         assert outcome.status == Status.COLLISION.value
         assert outcome.detail.endswith("between controller updates")
         assert found and set(found) == {None}
-    monkeypatch.setattr(loop, "_guard_distance", lambda *args: -math.inf)
+    monkeypatch.setattr(episode_module, "_guard_distance", lambda *args: -math.inf)
     outcome, found = drive(RunConfig(time_limit=5.0))
     assert outcome.status != Status.COLLISION.value and "crate" in found
 
@@ -248,14 +251,14 @@ def test_a_time_limit_of_ages_steps_whole_periods():
 def test_a_state_gone_bad_without_a_warning_ends_the_run(monkeypatch):
     # MuJoCo catches a bad state at the next step and warns; the loop's own finiteness check
     # is for what gets past it. Here the periods' physics itself leaves a NaN behind.
-    original = loop.step_period
+    original = stepping.step_period
 
     def spoiled(model, data, nstep, every=False):
         original(model, data, nstep, every)
         if data.time > 1.0:
             data.qvel[0] = math.nan
 
-    monkeypatch.setattr(loop, "step_period", spoiled)
+    monkeypatch.setattr(stepping, "step_period", spoiled)
     scenario = _scenario("empty")
     outcome = loop.run(scenario, controller_for(scenario.robot, "modified"),
                        RunConfig(time_limit=5.0))
@@ -294,10 +297,10 @@ def test_what_touches_beyond_the_footprint_ends_the_run(case, tmp_path):
     _same(*outcomes)
     assert outcomes[0].status == Status.COLLISION.value
     assert outcomes[0].detail.startswith("touched wall")
-    episode = loop.Episode(load_scenario(world, robot), RunConfig())
+    episode = Episode(load_scenario(world, robot), RunConfig())
     bare = tmp_path / "bare.xml"  # the wall without its margin
     bare.write_text(world.read_text().replace(margin, ""))
-    plain = loop.Episode(load_scenario(bare, default_robot()), RunConfig())
+    plain = Episode(load_scenario(bare, default_robot()), RunConfig())
     beyond = reach_beyond_footprint(episode.scenario.model, episode.scenario.robot,
                                     episode.data)
     assert reach_beyond_footprint(plain.scenario.model, plain.scenario.robot, plain.data) == 0.0

@@ -26,7 +26,8 @@ from apf_mj.record.publisher import Publisher
 from apf_mj.record.reader import read_info, recover, salvage
 from apf_mj.record.topic_table import TOPIC_SCHEMAS
 from apf_mj.record.writer import McapRecording
-from apf_mj.sim.loop import RunConfig, run
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.loop import run
 
 PER_UPDATE = ["/tf", "/robot/pose", "/scan", "/apf/forces", "/apf/state", "/wheels"]
 

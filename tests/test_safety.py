@@ -19,7 +19,8 @@ from apf_mj.nav.safety import SafetyParams
 from apf_mj.nav.safety import safe_twists as twists_kernel
 from apf_mj.nav.safety import safe_wheels as wheels_kernel
 from apf_mj.nav.stacking import stack, stack_one
-from apf_mj.sim.loop import RunConfig, run
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.loop import run
 
 
 def safe_twists(v, omega, position, yaw, points, owner, outline, drive, params, dt, slack=None):
@@ -150,8 +151,9 @@ def test_many_runs_at_once_are_each_run_alone():
 class Reckless(Controller):
     """Drives at full speed straight at its goal and ignores every obstacle."""
 
-    def _forces(self, position, yaw, goal, grown, percept, dt):
-        return Field(goal - position, np.zeros(2)), "field", np.zeros((0, 2))
+    def update(self, position, yaw, goal, percept, dt):
+        return self._steer(Field(goal - position, np.zeros(2)), "field", np.zeros((0, 2)),
+                           position, yaw, goal, percept, dt)
 
 
 def _reckless_run(world, safety: int):

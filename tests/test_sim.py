@@ -11,7 +11,8 @@ from apf_mj.nav.drive import HeadingParams
 from apf_mj.nav.fields import ApfParams
 from apf_mj.nav.methods import Settings, make_controller
 from apf_mj.nav.safety import SafetyParams
-from apf_mj.sim.loop import RunConfig, StepInfo, run
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.loop import StepInfo, run
 
 
 class Trace:

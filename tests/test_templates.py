@@ -29,7 +29,8 @@ from apf_mj.record.scene import forces_message
 from apf_mj.record.templates import MessageTemplate, SdkEncoder, varint
 from apf_mj.record.update_messages import frames_message, pose_message
 from apf_mj.record.writer import McapRecording
-from apf_mj.sim.loop import RunConfig, run
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.loop import run
 
 
 def _frames(values, timestamp):

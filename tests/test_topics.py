@@ -23,7 +23,8 @@ from apf_mj.record.publisher import Publisher
 from apf_mj.record.robot_scene import RobotScene
 from apf_mj.record.topic_table import TOPIC_SCHEMAS, stamp
 from apf_mj.record.writer import McapRecording
-from apf_mj.sim.loop import RunConfig, run
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.loop import run
 
 # A robot that meets the contract with every kind of geom: a capsule mast, an ellipsoid, a mesh,
 # a helper in group 4, and a material colour.

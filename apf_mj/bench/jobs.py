@@ -27,8 +27,10 @@ from apf_mj.model.floorplan import shortest_path
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.nav.methods import Settings, controller_for
+from apf_mj.sim.config import RunConfig
 from apf_mj.sim.limits import check_run
-from apf_mj.sim.loop import Outcome, RunConfig, StepInfo, run
+from apf_mj.sim.loop import StepInfo, run
+from apf_mj.sim.outcome import Outcome
 
 TRAIL_STEP = 0.1
 """Spacing of the trajectory points kept for pictures [m]."""

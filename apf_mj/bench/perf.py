@@ -40,8 +40,11 @@ from apf_mj.errors import InputError
 from apf_mj.model.world import Scenario, load_scenario
 from apf_mj.nav import jit
 from apf_mj.nav.methods import Settings, controller_for
-from apf_mj.sim.loop import Outcome, RunConfig, make_perception, run, step_period
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.loop import make_perception, run
+from apf_mj.sim.outcome import Outcome
 from apf_mj.sim.sensing import Clearance
+from apf_mj.sim.stepping import step_period
 
 
 @dataclass(frozen=True)

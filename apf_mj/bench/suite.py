@@ -18,7 +18,7 @@ from apf_mj.errors import InputError, ModelError
 from apf_mj.model.resources import builtin_worlds, suite_names, suite_worlds
 from apf_mj.model.world import Scenario, load_scenario
 from apf_mj.nav.methods import Settings
-from apf_mj.sim.loop import RunConfig
+from apf_mj.sim.config import RunConfig
 
 
 def job_cost(scenario: Scenario, method: str) -> float:
@@ -113,7 +113,7 @@ def plan_barn(folder: Path, selection: Sequence[int] | None, converted: Path, ro
         robot: Robot file.
         methods: Methods to run.
         settings: Controller settings.
-        sense_every_step: As :class:`~apf_mj.sim.loop.RunConfig`.
+        sense_every_step: As :class:`~apf_mj.sim.config.RunConfig`.
         warn: Told of SDF elements that were left out.
 
     Raises:

@@ -22,7 +22,7 @@ from apf_mj.bench import jobs
 from apf_mj.errors import InputError, ParameterError
 from apf_mj.model.world import Pose2D, load_scenario
 from apf_mj.nav.methods import Settings
-from apf_mj.sim.loop import RunConfig
+from apf_mj.sim.config import RunConfig
 
 START_JITTER = (0.1, 0.1, 0.2)
 """Largest start offset of a seeded run: x [m], y [m], yaw [rad]; seed 0 starts as planned."""

@@ -18,8 +18,10 @@ from apf_mj.nav.methods import METHOD_NAMES, controller_for
 from apf_mj.nav.params import field_names
 from apf_mj.outputs import OutputBusy, OutputExists
 from apf_mj.record.observers import LiveOptions, RunObservers, run_observers
+from apf_mj.sim.config import PERCEPTIONS, RunConfig
 from apf_mj.sim.limits import check_run
-from apf_mj.sim.loop import PERCEPTIONS, Outcome, RunConfig, Status, run
+from apf_mj.sim.loop import run
+from apf_mj.sim.outcome import Outcome, Status
 
 if TYPE_CHECKING:
     from apf_mj.model.world import Scenario

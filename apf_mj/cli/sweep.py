@@ -14,7 +14,7 @@ from apf_mj.cli import common
 from apf_mj.errors import InputError
 from apf_mj.model.resources import suite_names
 from apf_mj.nav.methods import METHOD_NAMES
-from apf_mj.sim.loop import RunConfig
+from apf_mj.sim.config import RunConfig
 
 
 def register(commands: argparse._SubParsersAction) -> None:

@@ -1,15 +1,17 @@
 """The controller: sensed obstacle points -> potential field -> twist -> wheel speeds.
 
 It knows nothing of MuJoCo. The run loop calls :meth:`Controller.update` once per control
-period with the robot's pose and the obstacle points its perception found. An update is one
-flow for every method: the points grown by the outline, the method's forces
-(:meth:`Controller._forces`), then :func:`steer`: the twist, the safety layer over the points
-the method knows (:meth:`Controller._known`) and the wheel limits, in one kernel.
+period with the robot's pose and the obstacle points its perception found. A field
+controller's update is one kernel, :func:`field_update`: the points grown by the outline, the
+field, then :func:`steer`: the twist, the safety layer over the rays' hits and the wheel
+limits. A method with state of its own (:class:`~apf_mj.nav.escape.EscapeController`) makes
+its forces its own way and steers with :meth:`Controller._steer`, through the same kernels.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -17,23 +19,30 @@ import numpy as np
 
 from apf_mj.errors import ParameterError
 from apf_mj.nav.drive import DiffDrive, HeadingParams, Twist, WheelSpeeds, twists, wheel_speeds
-from apf_mj.nav.fields import FIELDS, ApfParams, Field
+from apf_mj.nav.fields import (
+    CLASSIC,
+    FIELDS,
+    ApfParams,
+    Field,
+    FieldKind,
+    classic_forces,
+    modified_forces,
+)
 from apf_mj.nav.jit import kernel
 from apf_mj.nav.params import override
-from apf_mj.nav.perception import Outline, Percept, grow
+from apf_mj.nav.perception import GROW_FLOOR, Outline, Percept, grow_points
 from apf_mj.nav.safety import SafetyParams, safe_twists, safe_wheels
 from apf_mj.nav.stacking import stack_one
 
-FieldFunction = Callable[[np.ndarray, np.ndarray, np.ndarray, ApfParams], Field]
 
-def field_method(name: str) -> FieldFunction:
-    """The field function of a field's name (:data:`~apf_mj.nav.fields.FIELDS`).
+def field_method(name: str) -> FieldKind:
+    """The field of a field's name (:data:`~apf_mj.nav.fields.FIELDS`).
 
     Raises:
         ParameterError: ``name`` is not a known field; the message lists the known ones.
     """
     try:
-        return FIELDS[name].field
+        return FIELDS[name]
     except KeyError:
         raise ParameterError(
             f"unknown method {name!r}; known: {', '.join(FIELDS)}"
@@ -84,7 +93,8 @@ class Controller:
 
     def __post_init__(self) -> None:
         """Resolve the method and start from rest."""
-        self._field = self._resolve_field()
+        self._code = self._resolve_field().code  # a number: the controller pickles
+        self._apf = stack_one(self.params)
         if self.outline is None:
             self.outline = Outline.circle(self.radius)
         self._heading = self.heading.capped(self.drive.max_speed)
@@ -97,8 +107,8 @@ class Controller:
         return SteerSettings(stack_one(self._heading), stack_one(self.drive),
                              stack_one(self.safety), self.outline)
 
-    def _resolve_field(self) -> FieldFunction:
-        """The field function this controller follows."""
+    def _resolve_field(self) -> FieldKind:
+        """The field this controller follows."""
         return field_method(self.method)
 
     @property
@@ -133,6 +143,7 @@ class Controller:
         self.params, self.heading, self.safety = self.tuned(values)
         self._heading = self.heading.capped(self.drive.max_speed)
         self._settings = self._steering()
+        self._apf = stack_one(self.params)
 
     @property
     def wheels(self) -> WheelSpeeds:
@@ -149,25 +160,30 @@ class Controller:
     def update(
         self, position: np.ndarray, yaw: float, goal: np.ndarray, percept: Percept, dt: float
     ) -> Command:
-        """Compute the wheel command for the current state.
+        """Compute the wheel command for the current state, in one :func:`field_update`.
 
         Args:
             position: Robot centre in the world (2,) [m].
             yaw: Robot heading [rad].
             goal: Goal position (2,) [m].
-            percept: What perception found; its ``points`` are the obstacles' nearest points.
+            percept: What perception found; its ``points`` are the obstacles' nearest points,
+                and the safety layer keeps the outline from its ``hits``.
             dt: Time since the previous update [s].
         """
-        assert self.outline is not None  # __post_init__ sets it
-        grown = grow(percept.points, position, yaw, self.outline)
-        forces, mode, grown = self._forces(position, yaw, goal, grown, percept, dt)
-        return self._steer(forces, mode, grown, position, yaw, goal, percept, dt)
+        attractive, repulsive, v, omega, wheels, grown = field_update(
+            _rows(percept.points), _rows(percept.hits), _rows(position), np.array([float(yaw)]),
+            _rows(goal), np.array([self._wheels], dtype=float), float(dt), self._code,
+            self._apf, self._settings)
+        self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
+        return Command(Field(attractive[0], repulsive[0]), Twist(float(v[0]), float(omega[0])),
+                       self._wheels, grown)
 
     def _steer(self, forces: Field, mode: str, grown: np.ndarray, position: np.ndarray,
                yaw: float, goal: np.ndarray, percept: Percept, dt: float) -> Command:
         """The command for ``forces`` through ``grown`` points: the second half of an update.
 
-        The twist, the safety layer over the points :meth:`_known` gives, and the wheels.
+        The twist, the safety layer over the points :meth:`_known` gives, and the wheels; for
+        methods that make their forces their own way.
         """
         known, slack = self._known(position, yaw, percept)
         known = np.ascontiguousarray(known, dtype=float).reshape(-1, 2)
@@ -183,20 +199,12 @@ class Controller:
         self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
         return Command(forces, Twist(float(v[0]), float(omega[0])), self._wheels, grown, mode)
 
-    def _forces(self, position: np.ndarray, yaw: float, goal: np.ndarray, grown: np.ndarray,
-                percept: Percept, dt: float) -> tuple[Field, str, np.ndarray]:
-        """The field at the robot, the mode, and the grown obstacle points the field used.
-
-        Methods with state of their own override it.
-        """
-        return self._field(position, goal, grown, self.params), "field", grown
-
     def _known(self, position: np.ndarray, yaw: float, percept: Percept
                ) -> tuple[np.ndarray, np.ndarray | None]:
         """The points the safety layer keeps the outline from, (K, 2) [m], and their radii.
 
-        Here every ray hit now, each a point (no radii: None). Methods with a map of their own
-        add what it remembers.
+        Here every ray hit now, each a point (no radii: None), as :func:`field_update` takes
+        them. Methods with a map of their own add what it remembers.
         """
         hits = percept.hits
         return (hits[np.isfinite(hits[:, 0])] if len(hits) else hits.reshape(0, 2)), None
@@ -271,3 +279,62 @@ def steer(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nda
     wheels = safe_wheels(wheels, previous, position, yaw, points, point_owner, slack, outline,
                          drive, safety, dt)
     return v, omega, wheels
+
+
+@kernel
+def field_update(points: np.ndarray, hits: np.ndarray, position: np.ndarray, yaw: np.ndarray,
+                 goal: np.ndarray, previous: np.ndarray, dt: float, kind: int, apf: np.ndarray,
+                 settings: SteerSettings
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                            np.ndarray]:
+    """One update of a field controller: grow, field, :func:`steer` through the rays' hits.
+
+    Args:
+        points: The obstacles' nearest points, (M, 2) [m].
+        hits: Every ray's hit point, NaN where it hit nothing, (N, 2) [m]: the safety layer's.
+        position: The robot's centre, (1, 2) [m].
+        yaw: Its heading, (1,) [rad].
+        goal: The goal, (1, 2) [m].
+        previous: The previous wheel command, (1, 2) [rad/s].
+        dt: Time since the previous command [s].
+        kind: The field (:data:`~apf_mj.nav.fields.CLASSIC` or
+            :data:`~apf_mj.nav.fields.MODIFIED`).
+        apf: The field's settings, a stack of one :data:`~apf_mj.nav.fields.ApfStack` row.
+        settings: The robot's steering settings.
+
+    Returns:
+        The attractive and repulsive forces (1, 2), the twist ``v`` [m/s], ``omega`` [rad/s]
+        (1,) each, the wheel speeds (1, 2) [rad/s] and the grown points (M, 2) [m].
+    """
+    grown = grow_points(points, position, yaw, settings.outline, GROW_FLOOR)
+    owner = np.zeros(len(grown), dtype=np.intp)
+    if kind == CLASSIC:
+        attractive, repulsive = classic_forces(position, goal, grown, owner, apf)
+    else:
+        attractive, repulsive = modified_forces(position, goal, grown, owner, apf)
+    known = finite_rows(hits)
+    v, omega, wheels = steer(attractive + repulsive, position, yaw, goal, grown, owner,
+                             KnownPoints(known, np.zeros(len(known), dtype=np.intp),
+                                         np.zeros(len(known))), previous, dt, settings)
+    return attractive, repulsive, v, omega, wheels, grown
+
+
+@kernel
+def finite_rows(points: np.ndarray) -> np.ndarray:
+    """The rows of ``points`` (N, 2) whose x is finite, in order: the rays that hit something."""
+    count = 0
+    for i in range(len(points)):
+        if math.isfinite(points[i, 0]):
+            count += 1
+    finite = np.empty((count, 2))
+    count = 0
+    for i in range(len(points)):
+        if math.isfinite(points[i, 0]):
+            finite[count, 0], finite[count, 1] = points[i, 0], points[i, 1]
+            count += 1
+    return finite
+
+
+def _rows(values: np.ndarray) -> np.ndarray:
+    """``values`` as C-contiguous float rows (K, 2), the layout the kernels take."""
+    return np.ascontiguousarray(values, dtype=float).reshape(-1, 2)

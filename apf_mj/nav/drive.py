@@ -3,8 +3,8 @@
 The robot turns toward the resultant force and drives forward more slowly the larger its heading
 error, and never faster than it can stop before the obstacles ahead (:func:`twists`); the twist
 ``(v, omega)`` then becomes wheel angular speeds, held within the wheels' speed and acceleration
-limits (:func:`wheel_speeds`). The kernels work on many robots at once: settings come as the
-stacks :data:`DriveStack` and :data:`HeadingStack` (:mod:`~apf_mj.nav.stacking`). Frames follow
+limits (:func:`wheel_speeds`). The kernels work on many robots at once: settings come as stacks of
+:data:`DriveStack` and :data:`HeadingStack` rows (:mod:`~apf_mj.nav.stacking`). Frames follow
 REP-103: x forward, y left, yaw counter-clockwise.
 """
 
@@ -89,8 +89,8 @@ class DiffDrive:
         return WheelSpeeds(float(w[0, 0]), float(w[0, 1]))
 
 
-DriveStack = stack_type(DiffDrive, "DriveStack")
-""":class:`DiffDrive` stacked over robots: ``wheel_radius`` ... ``max_wheel_accel``, (B,) each."""
+DriveStack = stack_type(DiffDrive)
+""":class:`DiffDrive` stacked over robots: the row type of their stack (:mod:`.stacking`)."""
 
 
 @kernel
@@ -109,8 +109,8 @@ def limit_wheels(wanted: np.ndarray, previous: np.ndarray, dt: float, drive: Any
     """
     out = np.empty((len(wanted), 2))
     for b in range(len(wanted)):
-        _limit(wanted[b, 0], wanted[b, 1], previous, b, dt, drive.max_wheel_speed[b],
-               drive.max_wheel_accel[b], out)
+        _limit(wanted[b, 0], wanted[b, 1], previous, b, dt, drive[b].max_wheel_speed,
+               drive[b].max_wheel_accel, out)
     return out
 
 
@@ -125,10 +125,10 @@ def wheel_speeds(v: np.ndarray, omega: np.ndarray, previous: np.ndarray, dt: flo
     runs = len(v)
     out = np.empty((runs, 2))
     for b in range(runs):
-        half = 0.5 * drive.track_width[b] * omega[b]
-        left = (v[b] - half) / drive.wheel_radius[b]
-        right = (v[b] + half) / drive.wheel_radius[b]
-        _limit(left, right, previous, b, dt, drive.max_wheel_speed[b], drive.max_wheel_accel[b],
+        half = 0.5 * drive[b].track_width * omega[b]
+        left = (v[b] - half) / drive[b].wheel_radius
+        right = (v[b] + half) / drive[b].wheel_radius
+        _limit(left, right, previous, b, dt, drive[b].max_wheel_speed, drive[b].max_wheel_accel,
                out)
     return out
 
@@ -185,8 +185,8 @@ def wrap_angle(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
-HeadingStack = stack_type(HeadingParams, "HeadingStack")
-""":class:`HeadingParams` stacked over robots, (B,) each."""
+HeadingStack = stack_type(HeadingParams)
+""":class:`HeadingParams` stacked over robots: the row type of their stack."""
 
 
 def force_to_twist(
@@ -262,7 +262,7 @@ def twists(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nd
         ox, oy = grown[i, 0] - position[b, 0], grown[i, 1] - position[b, 1]
         clearance = math.hypot(ox, oy)
         bearing = math.atan2(oy, ox) - yaw[b]
-        if abs((bearing + math.pi) % (2.0 * math.pi) - math.pi) <= heading.ahead_angle[b]:
+        if abs((bearing + math.pi) % (2.0 * math.pi) - math.pi) <= heading[b].ahead_angle:
             nearest_ahead[b] = min(nearest_ahead[b], clearance)
         nearest[b] = min(nearest[b], clearance)
     for b in range(runs):
@@ -271,20 +271,20 @@ def twists(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nd
             v[b], omega[b] = 0.0, 0.0
         else:
             error = (math.atan2(fy, fx) - yaw[b] + math.pi) % (2.0 * math.pi) - math.pi
-            top = heading.max_yaw_rate[b]
-            omega[b] = min(max(heading.heading_gain[b] * error, -top), top)
-            alignment = max(0.0, math.cos(error)) ** heading.align_exponent[b]
+            top = heading[b].max_yaw_rate
+            omega[b] = min(max(heading[b].heading_gain * error, -top), top)
+            alignment = max(0.0, math.cos(error)) ** heading[b].align_exponent
             distance = math.hypot(goal[b, 0] - position[b, 0], goal[b, 1] - position[b, 1])
-            v[b] = min(heading.cruise_speed[b], heading.approach_gain[b] * distance) * alignment
+            v[b] = min(heading[b].cruise_speed, heading[b].approach_gain * distance) * alignment
         if len(grown) == 0:
             continue
-        deceleration = heading.brake_fraction[b] * drive.max_wheel_accel[b] * \
-            drive.wheel_radius[b]
-        margin = heading.stop_margin[b]
+        deceleration = heading[b].brake_fraction * drive[b].max_wheel_accel * \
+            drive[b].wheel_radius
+        margin = heading[b].stop_margin
         if v[b] > 0:
             v[b] = min(v[b], stopping_speed(nearest_ahead[b], deceleration, margin))
         if rectangle and omega[b] != 0.0:
             swing = stopping_speed(nearest[b], deceleration, margin) / corner
-            omega[b] = math.copysign(min(abs(omega[b]), max(swing, heading.min_turn[b])),
+            omega[b] = math.copysign(min(abs(omega[b]), max(swing, heading[b].min_turn)),
                                      omega[b])
     return v, omega

@@ -32,15 +32,14 @@ import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import ClassVar
 
 import numpy as np
 
 from apf_mj.errors import ParameterError
 from apf_mj.nav import compiled
-from apf_mj.nav.controller import Command, Controller, FieldFunction
+from apf_mj.nav.controller import Command, Controller
 from apf_mj.nav.drive import Twist, WheelSpeeds, limit_wheels
-from apf_mj.nav.fields import Field, modified_field
+from apf_mj.nav.fields import FIELDS, Field, FieldKind, modified_field
 from apf_mj.nav.mapping import HIT, LEAST, MOST, PASS, OccupancyGrid, wall_labels
 from apf_mj.nav.marching import Marcher
 from apf_mj.nav.params import check_numbers
@@ -157,20 +156,14 @@ class EscapeController(Controller):
 
     escape: EscapeParams = field(default_factory=EscapeParams)
 
-    fuse: ClassVar[bool] = True
-    """With the kernels on, whether an update that follows the plan runs in one compiled call,
-    and otherwise the carrot and the steering toward it in one each (:meth:`_fused_update`);
-    off, the same kernels are called one by one through :meth:`Controller.update`: the
-    reference the fused path is tested against."""
-
     def __post_init__(self) -> None:
         """Start in ``field`` mode with an empty map."""
         super().__post_init__()
         self._escape_params = dataclasses.replace(self.params, rho0=self.escape.escape_rho0)
         self.reset()
 
-    def _resolve_field(self) -> FieldFunction:
-        return modified_field
+    def _resolve_field(self) -> FieldKind:
+        return FIELDS["modified"]
 
     def retune(self, values: Mapping[str, str | float]) -> None:
         """As :meth:`Controller.retune`; the escape's own field follows the new gains."""
@@ -279,10 +272,7 @@ class EscapeController(Controller):
             return self._back_out(position, yaw, goal, percept, dt)
         if self._time + dt < self._align_until:
             return self._align(position, yaw, goal, percept, dt)
-        if self.fuse and compiled.enabled():
-            command = self._fused_update(position, yaw, goal, percept, dt)
-        else:
-            command = super().update(position, yaw, goal, percept, dt)
+        command = self._follow(position, yaw, goal, percept, dt)
         self._last_omega = command.twist.omega
         return command
 
@@ -368,14 +358,6 @@ class EscapeController(Controller):
         return Command(Field(none, none), Twist(v, omega), self._wheels, np.zeros((0, 2)),
                        "recover")
 
-    def _forces(self, position: np.ndarray, yaw: float, goal: np.ndarray, grown: np.ndarray,
-                percept: Percept, dt: float) -> tuple[Field, str, np.ndarray]:
-        chosen = self._choose(position, goal, lambda: grown, percept, dt)
-        if isinstance(chosen, Field):
-            return chosen, "field", grown
-        return self._toward(position, chosen, goal, yaw), "escape", \
-            self._near_walls(position, yaw)
-
     def _choose(self, position: np.ndarray, goal: np.ndarray,
                 grown: Callable[[], np.ndarray], percept: Percept, dt: float
                 ) -> Field | np.ndarray:
@@ -427,12 +409,13 @@ class EscapeController(Controller):
             self._start_recovery(position)
         return carrot
 
-    def _fused_update(self, position: np.ndarray, yaw: float, goal: np.ndarray,
+    def _follow(self, position: np.ndarray, yaw: float, goal: np.ndarray,
                       percept: Percept, dt: float) -> Command:
-        """:meth:`Controller.update` in as few compiled calls as the update allows.
+        """The update outside a recovery, in as few kernel calls as it allows.
 
         Following a plan, in one (:meth:`_tick_update`) unless a plan is due. Else the mode
-        and the plan as :meth:`_forces` chooses them; then, following the plan,
+        and the plan as :meth:`_choose` chooses them; then, following the field, the grown
+        points' field through :meth:`Controller._steer`, or, following the plan,
         :func:`~apf_mj.nav.compiled.escape_steer` does what :meth:`_toward`,
         :meth:`_near_walls`, :meth:`_known` and the steering do one by one.
         """
@@ -649,28 +632,7 @@ class EscapeController(Controller):
                 and self._way_blocked(position)):
             self._plan(position, goal)
         assert self._navigation is not None  # planned just above if there was none
-        if self.fuse and compiled.enabled():
-            return self._compiled_carrot(position, goal)
-        found = grid.way(self._navigation, position, esc.lookahead)
-        if (found is None or not math.isfinite(found[1])) and self._time > self._planned_at:
-            self._plan(position, goal)
-            found = grid.way(self._navigation, position, esc.lookahead)
-        if found is None or not math.isfinite(found[1]):
-            self._carrot_at = None
-            return None, math.inf
-        way, remaining = found
-        # The farthest point of the way ahead in plain sight, with room to the walls where
-        # there is room: the pull never cuts a corner.
-        carrot = way[min(len(way) - 1, 3)]
-        for band in (1, 0):
-            seen = np.flatnonzero(grid.clear_line(position, way, self.radius, band))
-            if len(seen) and seen[-1] > 0:
-                carrot = way[seen[-1]]
-                break
-        if float(np.linalg.norm(goal - position)) <= esc.lookahead:
-            carrot = goal
-        self._carrot_at = carrot
-        return carrot, remaining
+        return self._compiled_carrot(position, goal)
 
     def _compiled_carrot(self, position: np.ndarray, goal: np.ndarray
                          ) -> tuple[np.ndarray | None, float]:

@@ -183,12 +183,12 @@ def _clearances(q: np.ndarray, points: np.ndarray, owner: np.ndarray
 def _acting(rho_g: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: np.ndarray,
             params: Any) -> np.ndarray:
     """Mask of the points whose repulsion has not disappeared (the modified method)."""
-    return ~disappearing(rho_g[owner], _lengths(points - goal[owner]), params.d_goal[owner],
-                         params.d_obstacle[owner])
+    return ~disappearing(rho_g[owner], _lengths(points - goal[owner]), params["d_goal"][owner],
+                         params["d_obstacle"][owner])
 
 
-ApfStack = stack_type(ApfParams, "ApfStack")
-""":class:`ApfParams` stacked over runs, (B,) each."""
+ApfStack = stack_type(ApfParams)
+""":class:`ApfParams` stacked over runs: the row type of their stack."""
 
 
 @kernel
@@ -215,18 +215,17 @@ def classic_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: n
     Returns:
         Attractive and repulsive forces, each shape (B, 2) [N, nominal].
     """
-    k, eta, rho0 = params.k, params.eta, params.rho0
     runs = len(q)
     attractive = np.empty((runs, 2))
     repulsive = np.zeros((runs, 2))
     for b in range(runs):
-        attractive[b, 0] = -k[b] * (q[b, 0] - goal[b, 0])
-        attractive[b, 1] = -k[b] * (q[b, 1] - goal[b, 1])
+        attractive[b, 0] = -params[b].k * (q[b, 0] - goal[b, 0])
+        attractive[b, 1] = -params[b].k * (q[b, 1] - goal[b, 1])
     for i in range(len(points)):
         b = owner[i]
         dx, dy = q[b, 0] - points[i, 0], q[b, 1] - points[i, 1]
         rho = max(math.hypot(dx, dy), MIN_RHO)
-        magnitude = eta[b] * _excess_at(rho, rho0[b]) / (rho * rho)
+        magnitude = params[b].eta * _excess_at(rho, params[b].rho0) / (rho * rho)
         repulsive[b, 0] += magnitude * (dx / rho)
         repulsive[b, 1] += magnitude * (dy / rho)
     return attractive, repulsive
@@ -244,8 +243,6 @@ def modified_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: 
     goal stops repelling once the robot is within ``d_goal`` of it. Arguments and result as
     :func:`classic_forces`.
     """
-    k, d, eta, rho0, n = params.k, params.d, params.eta, params.rho0, params.n
-    d_obstacle, d_goal = params.d_obstacle, params.d_goal
     runs = len(q)
     attractive = np.empty((runs, 2))
     away = np.zeros((runs, 2))
@@ -254,22 +251,23 @@ def modified_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: 
     for b in range(runs):
         gx, gy = goal[b, 0] - q[b, 0], goal[b, 1] - q[b, 1]
         rho_g[b] = math.hypot(gx, gy)
-        pull = k[b] if rho_g[b] <= d[b] else d[b] * k[b] / rho_g[b]
+        pull = params[b].k if rho_g[b] <= params[b].d else params[b].d * params[b].k / rho_g[b]
         attractive[b, 0] = pull * gx
         attractive[b, 1] = pull * gy
     for i in range(len(points)):
         b = owner[i]
         gx, gy = points[i, 0] - goal[b, 0], points[i, 1] - goal[b, 1]
-        if rho_g[b] <= d_goal[b] and math.hypot(gx, gy) <= d_obstacle[b]:
+        if rho_g[b] <= params[b].d_goal and math.hypot(gx, gy) <= params[b].d_obstacle:
             continue  # the repulsion has disappeared (eq. 24-25)
         dx, dy = q[b, 0] - points[i, 0], q[b, 1] - points[i, 1]
         rho = max(math.hypot(dx, dy), MIN_RHO)
-        excess = _excess_at(rho, rho0[b])
-        push = eta[b] * excess * rho_g[b] ** n[b] / (rho * rho)
+        excess = _excess_at(rho, params[b].rho0)
+        push = params[b].eta * excess * rho_g[b] ** params[b].n / (rho * rho)
         away[b, 0] += push * (dx / rho)
         away[b, 1] += push * (dy / rho)
-        if rho <= rho0[b]:
-            toward[b] += 0.5 * n[b] * eta[b] * (excess * excess) * rho_g[b] ** (n[b] - 1)
+        if rho <= params[b].rho0:
+            n = params[b].n
+            toward[b] += 0.5 * n * params[b].eta * (excess * excess) * rho_g[b] ** (n - 1)
     repulsive = np.empty((runs, 2))
     for b in range(runs):
         ux = (goal[b, 0] - q[b, 0]) / rho_g[b] if rho_g[b] > 0 else 0.0
@@ -283,8 +281,8 @@ def classic_potentials(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owne
                        params: Any) -> Potential:
     """The potentials of :func:`classic_forces`, shape (B,) each; arguments as there."""
     _, rho = _clearances(q, points, owner)
-    repulsive = khatib_repulsion_potential(rho, params.eta[owner], params.rho0[owner])
-    return Potential(quadratic_attraction_potential(q, goal, params.k),
+    repulsive = khatib_repulsion_potential(rho, params["eta"][owner], params["rho0"][owner])
+    return Potential(quadratic_attraction_potential(q, goal, params["k"]),
                      _per_run(owner, repulsive, len(q)))
 
 
@@ -297,10 +295,10 @@ def modified_potentials(q: np.ndarray, goal: np.ndarray, points: np.ndarray, own
     """
     rho_g = _lengths(q - goal)
     _, rho = _clearances(q, points, owner)
-    repulsive = gnron_repulsion_potential(rho, rho_g[owner], params.eta[owner],
-                                          params.rho0[owner], params.n[owner])
+    repulsive = gnron_repulsion_potential(rho, rho_g[owner], params["eta"][owner],
+                                          params["rho0"][owner], params["n"][owner])
     repulsive = np.where(_acting(rho_g, goal, points, owner, params), repulsive, 0.0)
-    return Potential(conic_attraction_potential(q, goal, params.k, params.d),
+    return Potential(conic_attraction_potential(q, goal, params["k"], params["d"]),
                      _per_run(owner, repulsive, len(q)))
 
 
@@ -351,15 +349,21 @@ class FieldKind(NamedTuple):
         field: The field at one robot (:func:`classic_field`, :func:`modified_field`).
         forces: The same field for many robots at once (:func:`classic_forces`,
             :func:`modified_forces`), which batched runs use.
+        code: :data:`CLASSIC` or :data:`MODIFIED`.
     """
 
     field: Callable[[np.ndarray, np.ndarray, np.ndarray, ApfParams], Field]
     forces: Kernel
+    code: int
 
+
+CLASSIC, MODIFIED = 0, 1
+"""The fields' codes, by which a kernel (:func:`~apf_mj.nav.controller.field_update`) picks
+one."""
 
 FIELDS: dict[str, FieldKind] = {
-    "classic": FieldKind(classic_field, classic_forces),
-    "modified": FieldKind(modified_field, modified_forces),
+    "classic": FieldKind(classic_field, classic_forces, CLASSIC),
+    "modified": FieldKind(modified_field, modified_forces, MODIFIED),
 }
 """The potential fields by name: Khatib's classic APF and the paper's modified one. The
 methods of :mod:`apf_mj.nav.methods` are these and ``escape``, which follows ``modified``."""

@@ -72,8 +72,8 @@ class SafetyParams:
             raise ParameterError("parameter safety_floor must not exceed safety_margin")
 
 
-SafetyStack = stack_type(SafetyParams, "SafetyStack")
-""":class:`SafetyParams` stacked over robots, (B,) each."""
+SafetyStack = stack_type(SafetyParams)
+""":class:`SafetyParams` stacked over robots: the row type of their stack."""
 
 
 @kernel
@@ -104,7 +104,7 @@ def _free_fraction(px: np.ndarray, py: np.ndarray, owner: np.ndarray, runs: int,
         outline: The robots' :class:`~apf_mj.nav.perception.Outline`.
         slack: Radius of each point, shape (K,) [m]: a point stands for a disc around it.
     """
-    margin, floor, samples = safety.safety_margin, safety.safety_floor, SAMPLES
+    samples = SAMPLES
     free = np.ones(runs)
     nearest = np.full(runs, np.inf)
     for i in range(len(px)):
@@ -133,8 +133,8 @@ def _free_fraction(px: np.ndarray, py: np.ndarray, owner: np.ndarray, runs: int,
             # Within the margin, a motion may still go on as long as it comes no closer to
             # anything than the robot already is to its nearest point: it slides along a
             # wall, never into it. Under the floor, nothing may come any closer.
-            if ((later < floor[b] and later < nearest[b])
-                    or (later < margin[b] and later < nearest[b] - 1e-3)):
+            if ((later < safety[b].safety_floor and later < nearest[b])
+                    or (later < safety[b].safety_margin and later < nearest[b] - 1e-3)):
                 first = k
                 break
         free[b] = min(free[b], first / samples)
@@ -160,12 +160,12 @@ def _scale_for(fraction: float, dt: float, stop_time: float) -> float:
 def _body_points(points: np.ndarray, owner: np.ndarray, position: np.ndarray, yaw: np.ndarray,
                  reach: np.ndarray, safety: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The points within ``reach`` (B,) of their run: body frame (x, y), runs, indices."""
+    """The points within ``reach`` (B,) [m] of a run whose layer is on: (x, y) [m], runs, index."""
     near = np.zeros(len(points), dtype=np.bool_)
     for i in range(len(points)):
         b = owner[i]
         near[i] = (abs(points[i, 0] - position[b, 0]) <= reach[b]
-                   and abs(points[i, 1] - position[b, 1]) <= reach[b] and safety[b] > 0)
+                   and abs(points[i, 1] - position[b, 1]) <= reach[b] and safety[b].safety > 0)
     index = np.flatnonzero(near)
     close = owner[index]
     px, py = np.empty(len(index)), np.empty(len(index))
@@ -204,8 +204,8 @@ def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.
     decel, spin_decel = np.empty(runs), np.empty(runs)
     stop_time, s_need, th_need = np.empty(runs), np.empty(runs), np.empty(runs)
     for b in range(runs):
-        decel[b] = safety.safety_brake[b] * drive.max_wheel_accel[b] * drive.wheel_radius[b]
-        spin_decel[b] = decel[b] / (0.5 * drive.track_width[b])
+        decel[b] = safety[b].safety_brake * drive[b].max_wheel_accel * drive[b].wheel_radius
+        spin_decel[b] = decel[b] / (0.5 * drive[b].track_width)
         # Both wheels brake in proportion, so the twist stops in the longer of the two times.
         stop_time[b] = max(abs(v[b]) / decel[b], abs(omega[b]) / spin_decel[b])
         lasting = dt + 0.5 * stop_time[b]
@@ -213,21 +213,20 @@ def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.
     widest = slack.max() if len(slack) else 0.0
     reach = np.empty(runs)
     for b in range(runs):
-        reach[b] = abs(s_need[b]) + _circumscribed(outline) + safety.safety_margin[b] + \
+        reach[b] = abs(s_need[b]) + _circumscribed(outline) + safety[b].safety_margin + \
             widest + 0.05
-    px, py, close, index = _body_points(points, owner, position, yaw, reach, safety.safety)
+    px, py, close, index = _body_points(points, owner, position, yaw, reach, safety)
     if len(px) == 0:
         return v.copy(), omega.copy()
     near_slack = slack[index]
     free = _free_fraction(px, py, close, runs, s_need, th_need, safety, outline, near_slack)
-    crawl_below, creep = safety.safety_crawl, safety.safety_creep
     out_v, out_omega = np.empty(runs), np.empty(runs)
     scale = np.empty(runs)
     crawl = False
     for b in range(runs):
         scale[b] = 1.0 if free[b] >= 1.0 else _scale_for(free[b], dt, stop_time[b])
         out_v[b], out_omega[b] = v[b] * scale[b], omega[b] * scale[b]
-        crawl = crawl or (scale[b] < crawl_below[b] and omega[b] != 0.0)
+        crawl = crawl or (scale[b] < safety[b].safety_crawl and omega[b] != 0.0)
     if crawl:
         # A turn in place at the commanded rate, as far as turning is free.
         spin_time = np.abs(omega) / spin_decel
@@ -235,17 +234,19 @@ def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.
                                    omega * (dt + 0.5 * spin_time), safety, outline, near_slack)
         wedged = np.zeros(runs, dtype=np.bool_)
         for b in range(runs):
-            if not (scale[b] < crawl_below[b] and omega[b] != 0.0):
+            if not (scale[b] < safety[b].safety_crawl and omega[b] != 0.0):
                 continue
             spin = 1.0 if spin_free[b] >= 1.0 else _scale_for(spin_free[b], dt, spin_time[b])
             if spin > scale[b]:
                 out_v[b], out_omega[b] = 0.0, omega[b] * spin
                 scale[b] = spin
-            wedged[b] = scale[b] < crawl_below[b] and creep[b] > 0
+            wedged[b] = scale[b] < safety[b].safety_crawl and safety[b].safety_creep > 0
         if outline[2] and wedged.any():
             # A rectangle wedged by a corner can neither go its way nor turn: it creeps
             # straight on (back if it was backing), as far as that is free, until it can turn.
-            ahead = np.where(v < 0.0, -1.0, 1.0) * creep
+            ahead = np.empty(runs)
+            for b in range(runs):
+                ahead[b] = (-1.0 if v[b] < 0.0 else 1.0) * safety[b].safety_creep
             creep_time = np.abs(ahead) / decel
             creep_free = _free_fraction(px, py, close, runs, ahead * (dt + 0.5 * creep_time),
                                         np.zeros(runs), safety, outline, near_slack)
@@ -287,24 +288,24 @@ def safe_wheels(wheels: np.ndarray, previous: np.ndarray, position: np.ndarray,
     widest = slack.max() if len(slack) else 0.0
     s_need, th_need, reach = np.empty(runs), np.empty(runs), np.empty(runs)
     for b in range(runs):
-        r, track = drive.wheel_radius[b], drive.track_width[b]
+        r, track = drive[b].wheel_radius, drive[b].track_width
         v = 0.5 * r * (wheels[b, 0] + wheels[b, 1])
         omega = r * (wheels[b, 1] - wheels[b, 0]) / track
-        decel = safety.safety_brake[b] * drive.max_wheel_accel[b] * r
+        decel = safety[b].safety_brake * drive[b].max_wheel_accel * r
         spin_decel = decel / (0.5 * track)
         lasting = dt + 0.5 * max(abs(v) / decel, abs(omega) / spin_decel)
         s_need[b], th_need[b] = v * lasting, omega * lasting
-        reach[b] = abs(v) * lasting + _circumscribed(outline) + safety.safety_margin[b] + \
+        reach[b] = abs(v) * lasting + _circumscribed(outline) + safety[b].safety_margin + \
             widest + 0.05
     out = wheels.copy()
-    px, py, close, index = _body_points(points, owner, position, yaw, reach, safety.safety)
+    px, py, close, index = _body_points(points, owner, position, yaw, reach, safety)
     if len(px) == 0:
         return out
     free = _free_fraction(px, py, close, runs, s_need, th_need, safety, outline, slack[index])
     for b in range(runs):
-        if free[b] < 1.0 and safety.safety[b] > 0:
+        if free[b] < 1.0 and safety[b].safety > 0:
             # Brake along the arc the robot is on, both wheels at their full deceleration.
-            step = drive.max_wheel_accel[b] * dt
+            step = drive[b].max_wheel_accel * dt
             peak = max(abs(previous[b, 0]), abs(previous[b, 1]))
             keep = 1.0 - step / peak if peak > step else 0.0
             out[b, 0], out[b, 1] = previous[b, 0] * keep, previous[b, 1] * keep

@@ -42,7 +42,9 @@ from apf_mj.errors import InputError
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.outputs import OutputFile
-from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.loop import StepInfo
+from apf_mj.sim.outcome import Outcome
 
 BATCH = 25
 """Updates sent to the recording process at a time (half a second at 50 Hz)."""

@@ -51,8 +51,10 @@ from foxglove.websocket import (
 from apf_mj.errors import InputError, ParameterError
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
+from apf_mj.sim.config import RunConfig
 from apf_mj.sim.inbox import Inbox
-from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
+from apf_mj.sim.loop import StepInfo
+from apf_mj.sim.outcome import Outcome
 
 if TYPE_CHECKING:
     from foxglove.messages import LogLevel

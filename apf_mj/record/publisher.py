@@ -79,7 +79,9 @@ from apf_mj.record.topic_table import (
     wheels_json,
 )
 from apf_mj.record.update_messages import UpdateEncoders
-from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.loop import StepInfo
+from apf_mj.sim.outcome import Outcome
 from apf_mj.sim.sensing import ranges_of
 
 PATH_STEP = 0.02

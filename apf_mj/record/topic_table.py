@@ -41,7 +41,7 @@ if TYPE_CHECKING:
     from apf_mj.model.world import Scenario
     from apf_mj.nav.controller import Controller
     from apf_mj.record.scenario import RecordedScenario
-    from apf_mj.sim.loop import RunConfig
+    from apf_mj.sim.config import RunConfig
 
 WORLD_FRAME = "world"
 BASE_FRAME = "base_link"

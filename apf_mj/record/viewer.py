@@ -22,7 +22,9 @@ import numpy as np
 from apf_mj.errors import InputError
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
-from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.loop import StepInfo
+from apf_mj.sim.outcome import Outcome
 
 GOAL_RGBA = np.array([0.1, 0.9, 0.1, 0.6], dtype=np.float32)
 POINT_RGBA = np.array([0.95, 0.15, 0.1, 1.0], dtype=np.float32)

@@ -26,7 +26,9 @@ from apf_mj.errors import InputError
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.outputs import OutputFile, partial_path
-from apf_mj.sim.loop import Outcome, RunConfig, StepInfo
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.loop import StepInfo
+from apf_mj.sim.outcome import Outcome
 
 if TYPE_CHECKING:
     from apf_mj.record.scenario import RecordedScenario

@@ -5,7 +5,9 @@
 """
 
 from apf_mj.sim.batch import run_batch
-from apf_mj.sim.loop import Observer, Outcome, RunConfig, Status, StepInfo, run
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.loop import Observer, StepInfo, run
+from apf_mj.sim.outcome import Outcome, Status
 
 __all__ = [
     "Observer",

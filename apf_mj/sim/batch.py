@@ -15,7 +15,7 @@ them. Each update, for the runs still going:
 The kernels a single run uses are the same, with a batch of one, and each run's numbers do not
 depend on the others in its batch, so a run's outcome here is the outcome it has alone
 (``tests/test_batch.py`` checks it). What each run's bookkeeping needs (its clearance, contacts,
-monitors and ending) is :class:`~apf_mj.sim.loop.Episode`, shared with the single loop.
+monitors and ending) is :class:`~apf_mj.sim.episode.Episode`, shared with the single loop.
 
 ``mujoco.rollout`` steps many states in C too, but it returns states and sensor readings only:
 the loop needs each run's contacts, sites and distance queries after every control period, which
@@ -41,7 +41,10 @@ from apf_mj.nav.drive import Twist, WheelSpeeds
 from apf_mj.nav.fields import FIELDS, Field
 from apf_mj.nav.perception import Percept, grow
 from apf_mj.nav.stacking import stack, take
-from apf_mj.sim.loop import Episode, Observation, Observer, Outcome, RunConfig, step_runs
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.episode import Episode, Observation
+from apf_mj.sim.loop import Observer, step_runs
+from apf_mj.sim.outcome import Outcome
 from apf_mj.sim.sensing import RangefinderPerception
 
 

@@ -100,8 +100,8 @@ def classic_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: n
         Attractive and repulsive forces, each shape (B, 2).
     """
     unit, rho = _clearances(q, points, owner)
-    magnitude = khatib_repulsion(rho, params.eta[owner], params.rho0[owner])
-    return Field(quadratic_attraction(q, goal, params.k),
+    magnitude = khatib_repulsion(rho, params["eta"][owner], params["rho0"][owner])
+    return Field(quadratic_attraction(q, goal, params["k"]),
                  _per_run(owner, magnitude[:, None] * unit, len(q)))
 
 
@@ -117,10 +117,10 @@ def modified_forces(q: np.ndarray, goal: np.ndarray, points: np.ndarray, owner: 
     with np.errstate(divide="ignore", invalid="ignore"):
         n_rg = np.where((rho_g > 0)[:, None], to_goal / rho_g[:, None], 0.0)
     unit, rho = _clearances(q, points, owner)
-    away, toward_goal = gnron_repulsion(rho, rho_g[owner], params.eta[owner],
-                                        params.rho0[owner], params.n[owner])
+    away, toward_goal = gnron_repulsion(rho, rho_g[owner], params["eta"][owner],
+                                        params["rho0"][owner], params["n"][owner])
     acting = _acting(rho_g, goal, points, owner, params)
     away, toward_goal = np.where(acting, away, 0.0), np.where(acting, toward_goal, 0.0)
     repulsive = _per_run(owner, away[:, None] * unit, runs) \
         + _per_run(owner, toward_goal, runs)[:, None] * n_rg
-    return Field(conic_attraction(q, goal, params.k, params.d), repulsive)
+    return Field(conic_attraction(q, goal, params["k"], params["d"]), repulsive)

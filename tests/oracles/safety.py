@@ -111,11 +111,11 @@ def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.
         Safe forward speeds [m/s] and yaw rates [rad/s], shape (B,).
     """
     runs = len(v)
-    on = params.safety > 0
+    on = params["safety"] > 0
     if len(points) == 0 or not on.any():
         return v, omega
-    decel = params.safety_brake * drive.max_wheel_accel * drive.wheel_radius  # [m/s^2]
-    spin_decel = decel / (0.5 * drive.track_width)  # [rad/s^2]
+    decel = params["safety_brake"] * drive["max_wheel_accel"] * drive["wheel_radius"]  # [m/s^2]
+    spin_decel = decel / (0.5 * drive["track_width"])  # [rad/s^2]
     # Both wheels brake in proportion, so the twist stops in the longer of the two times.
     stop_time = np.maximum(np.abs(v) / decel, np.abs(omega) / spin_decel)
     lasting = dt + 0.5 * stop_time
@@ -123,17 +123,17 @@ def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.
     circumscribed = math.hypot(outline.half_length, outline.half_width) \
         if outline.rectangle else outline.half_length
     widest = 0.0 if slack is None or len(slack) == 0 else float(slack.max())
-    reach = np.abs(s_need) + circumscribed + params.safety_margin + widest + 0.05
+    reach = np.abs(s_need) + circumscribed + params["safety_margin"] + widest + 0.05
     px, py, owner, near = _body_points(points, owner, position, yaw, reach, on)
     if len(px) == 0:
         return v, omega
     slack = None if slack is None else slack[near]
-    margin, floor = params.safety_margin, params.safety_floor
+    margin, floor = params["safety_margin"], params["safety_floor"]
     free = _free_fraction(outline, px, py, owner, runs, s_need, th_need, margin, floor, slack)
     scale = _scale_for(free, dt, stop_time)
     scale = np.where(free >= 1.0, 1.0, scale)
     out_v, out_omega = v * scale, omega * scale
-    crawl = (scale < params.safety_crawl) & (omega != 0.0)
+    crawl = (scale < params["safety_crawl"]) & (omega != 0.0)
     if crawl.any():
         # A turn in place at the commanded rate, as far as turning is free.
         spin_time = np.abs(omega) / spin_decel
@@ -145,11 +145,11 @@ def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.
         out_v = np.where(better, 0.0, out_v)
         out_omega = np.where(better, omega * spin, out_omega)
         scale = np.where(better, spin, scale)
-    wedged = crawl & (scale < params.safety_crawl) & (params.safety_creep > 0)
+    wedged = crawl & (scale < params["safety_crawl"]) & (params["safety_creep"] > 0)
     if outline.rectangle and wedged.any():
         # A rectangle wedged by a corner can neither go its way nor turn: it creeps straight
         # on (back if it was backing), as far as that is free, until it can turn.
-        creep = np.where(v < 0.0, -1.0, 1.0) * params.safety_creep
+        creep = np.where(v < 0.0, -1.0, 1.0) * params["safety_creep"]
         creep_time = np.abs(creep) / decel
         creep_free = _free_fraction(outline, px, py, owner, runs, creep * (dt + 0.5 * creep_time),
                                     np.zeros(runs), margin, floor, slack)
@@ -197,29 +197,29 @@ def safe_wheels(wheels: np.ndarray, previous: np.ndarray, position: np.ndarray, 
         dt: Control period [s].
         slack: Radius of each point, shape (K,) [m]; points (radius 0) if not given.
     """
-    on = params.safety > 0
+    on = params["safety"] > 0
     if len(points) == 0 or not on.any():
         return wheels
     runs = len(wheels)
-    r, track = drive.wheel_radius, drive.track_width
+    r, track = drive["wheel_radius"], drive["track_width"]
     v = 0.5 * r * (wheels[:, 0] + wheels[:, 1])
     omega = r * (wheels[:, 1] - wheels[:, 0]) / track
-    decel = params.safety_brake * drive.max_wheel_accel * r
+    decel = params["safety_brake"] * drive["max_wheel_accel"] * r
     spin_decel = decel / (0.5 * track)
     stop_time = np.maximum(np.abs(v) / decel, np.abs(omega) / spin_decel)
     lasting = dt + 0.5 * stop_time
     circumscribed = math.hypot(outline.half_length, outline.half_width) \
         if outline.rectangle else outline.half_length
     widest = 0.0 if slack is None or len(slack) == 0 else float(slack.max())
-    reach = np.abs(v) * lasting + circumscribed + params.safety_margin + widest + 0.05
+    reach = np.abs(v) * lasting + circumscribed + params["safety_margin"] + widest + 0.05
     px, py, near_owner, near = _body_points(points, owner, position, yaw, reach, on)
     free = _free_fraction(outline, px, py, near_owner, runs, v * lasting, omega * lasting,
-                          params.safety_margin, params.safety_floor,
+                          params["safety_margin"], params["safety_floor"],
                           None if slack is None else slack[near])
     blocked = (free < 1.0) & on
     if not blocked.any():
         return wheels
-    step = drive.max_wheel_accel * dt
+    step = drive["max_wheel_accel"] * dt
     peak = np.maximum(np.abs(previous[:, 0]), np.abs(previous[:, 1]))
     with np.errstate(divide="ignore", invalid="ignore"):
         keep = np.where(peak > step, 1.0 - step / peak, 0.0)

@@ -29,10 +29,10 @@ def limit_wheels(wanted: np.ndarray, previous: np.ndarray, dt: float, drive: Sta
         The limited wheel speeds, shape (B, 2) [rad/s].
     """
     peak = np.maximum(np.abs(wanted[:, 0]), np.abs(wanted[:, 1]))
-    top = drive.max_wheel_speed
+    top = drive["max_wheel_speed"]
     with np.errstate(divide="ignore", invalid="ignore"):
         scale = np.where(peak > top, top / peak, 1.0)
-    step = (drive.max_wheel_accel * dt)[:, None]
+    step = (drive["max_wheel_accel"] * dt)[:, None]
     return np.minimum(np.maximum(wanted * scale[:, None], previous - step), previous + step)
 
 
@@ -51,10 +51,10 @@ def forces_to_twists(force: np.ndarray, yaw: np.ndarray, goal_distance: np.ndarr
     """
     fx, fy = force[:, 0], force[:, 1]
     error = (np.arctan2(fy, fx) - yaw + math.pi) % (2.0 * math.pi) - math.pi
-    omega = np.minimum(np.maximum(params.heading_gain * error, -params.max_yaw_rate),
-                       params.max_yaw_rate)
-    alignment = np.maximum(0.0, np.cos(error)) ** params.align_exponent
-    v = np.minimum(params.cruise_speed, params.approach_gain * goal_distance) * alignment
+    omega = np.minimum(np.maximum(params["heading_gain"] * error, -params["max_yaw_rate"]),
+                       params["max_yaw_rate"])
+    alignment = np.maximum(0.0, np.cos(error)) ** params["align_exponent"]
+    v = np.minimum(params["cruise_speed"], params["approach_gain"] * goal_distance) * alignment
     still = (fx == 0.0) & (fy == 0.0)
     return np.where(still, 0.0, v), np.where(still, 0.0, omega)
 
@@ -130,10 +130,10 @@ def wheel_speeds(v: np.ndarray, omega: np.ndarray, previous: np.ndarray, dt: flo
     Held within the drive's limits (:func:`~apf_mj.nav.drive.limit_wheels`) from the previous
     command ``previous`` (B, 2) [rad/s], ``dt`` [s] ago.
     """
-    half = 0.5 * drive.track_width * omega
+    half = 0.5 * drive["track_width"] * omega
     wanted = np.empty((len(v), 2))
-    wanted[:, 0] = (v - half) / drive.wheel_radius
-    wanted[:, 1] = (v + half) / drive.wheel_radius
+    wanted[:, 0] = (v - half) / drive["wheel_radius"]
+    wanted[:, 1] = (v + half) / drive["wheel_radius"]
     return limit_wheels(wanted, previous, dt, drive)
 
 
@@ -152,15 +152,15 @@ def twists(force: np.ndarray, position: np.ndarray, yaw: np.ndarray, goal: np.nd
         clearances = np.hypot(offsets[:, 0], offsets[:, 1])
         bearing = np.arctan2(offsets[:, 1], offsets[:, 0]) - yaw[owner]
         off_heading = np.abs((bearing + math.pi) % (2.0 * math.pi) - math.pi)
-        ahead = off_heading <= heading.ahead_angle[owner]
-        deceleration = heading.brake_fraction * drive.max_wheel_accel * drive.wheel_radius
+        ahead = off_heading <= heading["ahead_angle"][owner]
+        deceleration = heading["brake_fraction"] * drive["max_wheel_accel"] * drive["wheel_radius"]
         nearest_ahead = _per_run_min(owner[ahead], clearances[ahead], runs)
         v = np.where(v > 0, np.minimum(v, stopping_speeds(nearest_ahead, deceleration,
-                                                          heading.stop_margin)), v)
+                                                          heading["stop_margin"])), v)
         if outline.rectangle:
             nearest = _per_run_min(owner, clearances, runs)
             corner = math.hypot(outline.half_length, outline.half_width)
-            swing = stopping_speeds(nearest, deceleration, heading.stop_margin) / corner
+            swing = stopping_speeds(nearest, deceleration, heading["stop_margin"]) / corner
             omega = np.where(omega != 0.0, np.copysign(
-                np.minimum(np.abs(omega), np.maximum(swing, heading.min_turn)), omega), omega)
+                np.minimum(np.abs(omega), np.maximum(swing, heading["min_turn"])), omega), omega)
     return v, omega

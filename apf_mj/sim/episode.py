@@ -1,0 +1,278 @@
+"""One run's bookkeeping: its data, path, clearance, monitors, and when it ends.
+
+Reached, stuck, timeout, collision and divergence are judged here, once, for every run the loop
+steps (:class:`Episode`).
+"""
+
+from __future__ import annotations
+
+import math
+import time as wallclock
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+
+from apf_mj.model.robot import reach_beyond_footprint
+from apf_mj.model.world import ObstacleContacts, Scenario
+from apf_mj.nav.jit import kernel
+from apf_mj.nav.progress import MotionMonitor, ProgressMonitor
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.outcome import Outcome, Status
+from apf_mj.sim.sensing import Clearance
+from apf_mj.sim.stepping import SENSORS_OFF
+
+Observation = tuple[np.ndarray, float, float, float]
+"""What a run's bookkeeping sees at an update: position (2,) [m], yaw [rad], goal distance [m]
+and exact clearance [m]."""
+
+
+
+_WARNING_NAMES = {
+    int(kind): name for name, kind in mujoco.mjtWarning.__members__.items()
+    if kind != mujoco.mjtWarning.mjNWARNING
+}
+
+
+def first_warning(data: mujoco.MjData) -> str | None:
+    """Name of the first MuJoCo warning raised so far, else None."""
+    raised = data.warning.number
+    if not raised.any():
+        return None
+    return _WARNING_NAMES[int(np.flatnonzero(raised)[0])]
+
+
+class Episode:
+    """One run's bookkeeping: its data, path, clearance, monitors, and when it ends.
+
+    The single-run loop (:func:`run`) and the batched one (:mod:`apf_mj.sim.batch`) share it, so a
+    run ends the same way in both.
+    """
+
+    def __init__(self, scenario: Scenario, config: RunConfig) -> None:
+        """Start ``scenario`` from its initial state."""
+        self.scenario, self.config = scenario, config
+        self.data = scenario.make_data()
+        self.clearance = Clearance(scenario)
+        self._contacts = ObstacleContacts(scenario.model, scenario.robot, scenario.obstacles)
+        # Views of the live state, made once: they show every later step.
+        self._qpos, self._qvel = self.data.qpos, self.data.qvel
+        self._warnings = self.data.warning.number
+        self._ctrl = self.data.ctrl
+        self._left, self._right = scenario.robot.actuators
+        self._wheel_dofs = int(scenario.robot.wheel_dofs[0]), int(scenario.robot.wheel_dofs[1])
+        self._monitors(config)
+        self._timestep = scenario.model.opt.timestep
+        self.nstep = config.steps_per_update(self._timestep)
+        self.dt = self.nstep * self._timestep
+        self.status, self.detail = Status.TIMEOUT, ""
+        self.iteration = 0
+        self.path_length = 0.0
+        self.min_clearance = math.inf
+        self._previous, _ = scenario.robot.pose(self.data)
+        self.goal = np.array(scenario.goal, dtype=float)
+        self.mode = "field"
+        self.near = math.inf
+        self.guard = _guard_distance(scenario, self.dt, self.data)
+        self._contacts_checked = False
+        self._started = wallclock.perf_counter()
+
+    def _monitors(self, config: RunConfig) -> None:
+        self._progress = ProgressMonitor(config.stuck_window, config.stuck_progress)
+        self._motion = MotionMonitor(config.stuck_window, config.stuck_motion)
+
+    def observe(self, exact: bool = True) -> Observation:
+        """Position (2,) [m], yaw [rad], goal distance [m] and clearance [m] now.
+
+        The clearance is exact, unless not ``exact`` (nobody is shown it): then it may be a
+        lower bound of it, where that bound already clears both the least clearance so far
+        and the guard, and so decides the same (:meth:`careful`, the least clearance).
+        """
+        position, yaw = self.scenario.robot.pose(self.data)
+        x, y = position.tolist()
+        previous, goal = self._previous, self.goal
+        # sqrt(v . v) in plain floats: np.linalg.norm's value, without its Python overhead.
+        dx, dy = x - previous[0], y - previous[1]
+        self.path_length += math.sqrt(dx * dx + dy * dy)
+        self._previous = position
+        gx, gy = goal[0] - x, goal[1] - y
+        distance = math.sqrt(gx * gx + gy * gy)
+        near = (self.clearance.nearest(self.data) if exact else
+                self.clearance.nearest_below(self.data, max(self.min_clearance, self.guard)))
+        if near < self.min_clearance:
+            self.min_clearance = near
+        self.near = near
+        return position, yaw, distance, near
+
+    def command(self, wheels: Sequence[float], mode: str) -> None:
+        """Apply one update's wheel speeds [rad/s]; a change of ``mode`` opens a new window."""
+        ctrl = self._ctrl
+        ctrl[self._left], ctrl[self._right] = wheels[0], wheels[1]
+        if mode != self.mode:
+            # A change of strategy (an escape starting or ending) opens a new window.
+            self.mode = mode
+            self._monitors(self.config)
+        self.iteration += 1
+
+    def retarget(self, goal: np.ndarray) -> None:
+        """Head for a new goal (2,) [m] from here on: the stuck monitors start again."""
+        self.goal = np.asarray(goal, dtype=float).reshape(2).copy()
+        self._monitors(self.config)
+
+    def measured(self) -> tuple[float, float]:
+        """Measured wheel speeds (left, right) [rad/s]."""
+        qvel, (left, right) = self._qvel, self._wheel_dofs
+        return float(qvel[left]), float(qvel[right])
+
+    def end(self, status: Status, detail: str = "") -> bool:
+        """End the run with ``status``; returns True."""
+        self.status, self.detail = status, detail
+        return True
+
+    def judge(self, position: np.ndarray, distance: float) -> bool:
+        """Whether the run ends after this update, before the physics steps again."""
+        config, data = self.config, self.data
+        if distance <= config.goal_tolerance:
+            return self.end(Status.REACHED)
+        # Contacts are looked for at the first update only. Every later one follows a period
+        # stepped either with a contact check after each step, the last included (the
+        # contacts MuJoCo still holds), or from beyond the guard, from where nothing can be
+        # touched within the period (careful).
+        if not self._contacts_checked:
+            self._contacts_checked = True
+            hit = self.touched()
+            if hit is not None:
+                return self.end(Status.COLLISION, f"touched {hit}")
+        no_progress = self._progress.update(data.time, distance)
+        stationary = self._motion.update(data.time, position[0], position[1])
+        if no_progress and (self.mode == "field" or stationary):
+            detail = f"no {config.stuck_progress:g} m of progress in {config.stuck_window:g} s"
+            if self.mode != "field":
+                detail += f" and no {config.stuck_motion:g} m of motion while in {self.mode}"
+            return self.end(Status.STUCK, detail)
+        if data.time >= config.time_limit:
+            return self.end(Status.TIMEOUT, f"time limit {config.time_limit:g} s")
+        # The last period stops at the limit, to within one physics step.
+        timestep = self._timestep
+        left = math.ceil((config.time_limit - data.time) / timestep - 1e-6)
+        if left < self.nstep:
+            self.nstep = max(1, left)
+        return False
+
+    @property
+    def careful(self) -> bool:
+        """Whether an obstacle is near enough that the robot might touch it this period.
+
+        Then the period is stepped one physics step at a time with a contact check after each
+        (:meth:`step_checked`); farther out no contact can begin before the next update.
+        """
+        return self.near < self.guard
+
+    def step_checked(self, every: bool) -> bool:
+        """Step one control period a physics step at a time; True if the robot touched.
+
+        The same steps as :func:`step_period` (sensors on in the last only, unless ``every``),
+        so the run is the same when nothing is touched.
+        """
+        model, data = self.scenario.model, self.data
+        flags = model.opt.disableflags
+        for k in range(self.nstep):
+            last = k == self.nstep - 1
+            model.opt.disableflags = flags if (every or last) else flags | SENSORS_OFF
+            try:
+                mujoco.mj_step(model, data, 1)
+            finally:
+                model.opt.disableflags = flags
+            hit = self.touched()
+            if hit is not None:
+                return self.end(Status.COLLISION, f"touched {hit} at t={data.time:.3f} s, "
+                                                  "between controller updates")
+        return False
+
+    def touched(self) -> str | None:
+        """Name of an obstacle the robot touches now, else None."""
+        return self._contacts.hit(self.data)
+
+    def diverged(self) -> bool:
+        """After stepping: whether MuJoCo warned or the state is no longer finite."""
+        state = divergence(self._warnings, self._qpos, self._qvel)
+        if state == WARNED:
+            return self.end(Status.DIVERGED, first_warning(self.data) or "warning")
+        if state == NOT_FINITE:
+            return self.end(Status.DIVERGED, "non-finite state")
+        return False
+
+    def outcome(self, method: str) -> Outcome:
+        """The outcome, as it stands now."""
+        wall = wallclock.perf_counter() - self._started
+        scenario, data = self.scenario, self.data
+        position, _ = scenario.robot.pose(data)
+        return Outcome(
+            status=self.status.value,
+            sim_time=float(data.time),
+            iterations=self.iteration,
+            path_length=self.path_length,
+            min_clearance=None if math.isinf(self.min_clearance) else self.min_clearance,
+            final_distance=float(np.linalg.norm(self.goal - position)),
+            wall_time=wall,
+            realtime_factor=float(data.time) / wall if wall > 0 else math.inf,
+            world=scenario.name,
+            method=method,
+            perception=self.config.perception,
+            detail=self.detail,
+        )
+
+
+@kernel
+def all_finite(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether every entry of ``a`` and of ``b`` is finite."""
+    for i in range(a.shape[0]):
+        if not math.isfinite(a[i]):
+            return False
+    for i in range(b.shape[0]):
+        if not math.isfinite(b[i]):
+            return False
+    return True
+
+
+WARNED, NOT_FINITE = -1, -2
+""":func:`divergence`'s answers when the last period's physics diverged."""
+
+
+@kernel
+def divergence(warnings: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> int:
+    """How the last physics steps ended: 0 if well.
+
+    :data:`WARNED` if MuJoCo has warned (any of ``warnings``, ``MjData.warning.number``),
+    else :data:`NOT_FINITE` if ``qpos`` or ``qvel`` holds a non-finite value.
+    """
+    for i in range(len(warnings)):
+        if warnings[i] != 0:
+            return WARNED
+    if not all_finite(qpos, qvel):
+        return NOT_FINITE
+    return 0
+
+
+
+GUARD_SLACK = 0.05
+"""The least room [m] the guard leaves for parts of the robot beyond its footprint."""
+
+
+def _guard_distance(scenario: Scenario, dt: float, data: mujoco.MjData) -> float:
+    """A clearance beyond which the robot cannot touch anything within one period of ``dt`` [m].
+
+    No point of a differential drive moves faster than a wheel at its limit, times
+    ``1 + 2 r / track`` for a point ``r`` from the centre; the bound is doubled. On top, the
+    room for what can touch beyond the footprint the clearance is measured from: the robot's
+    parts that reach past it (:func:`~apf_mj.model.robot.reach_beyond_footprint`, in
+    ``data``'s pose) and the geoms' contact margins, at least :data:`GUARD_SLACK`.
+    """
+    robot = scenario.robot
+    beyond = reach_beyond_footprint(scenario.model, robot, data)
+    margins = (float(scenario.model.geom_margin[robot.geoms].max(initial=0.0))
+               + float(scenario.model.geom_margin[list(scenario.obstacle_geoms)].max(
+                   initial=0.0)))
+    drive = robot.drive
+    fastest = drive.max_speed * (1.0 + 2.0 * (robot.radius + beyond) / drive.track_width)
+    return 2.0 * fastest * dt + max(GUARD_SLACK, beyond + margins)
