@@ -69,7 +69,7 @@ def test_perf_bad_method(capsys):
 
 
 def test_a_ring_robot_can_be_resized_and_a_posts_world_has_its_count(tmp_path):
-    from apf_mj.bench.perf import _posts_world, _ring_robot
+    from apf_mj.bench.scaling import _posts_world, _ring_robot
     from apf_mj.model.resources import builtin_worlds, default_robot
     from apf_mj.model.world import load_scenario
 
@@ -83,7 +83,7 @@ def test_a_ring_robot_can_be_resized_and_a_posts_world_has_its_count(tmp_path):
 
 
 def test_memory_of_a_long_recorded_run_does_not_grow_with_its_length(tmp_path):
-    from apf_mj.bench.perf import _long_run
+    from apf_mj.bench.scaling import _long_run
     from apf_mj.model.resources import builtin_worlds, default_robot
 
     result = _long_run(builtin_worlds()["clutter"], default_robot(), 120.0, "modified")

@@ -87,7 +87,8 @@ def _world(text: str, scratch: Path) -> Path:
 
 
 def _measure(args: argparse.Namespace, world: Path, robot: Path, settings: Settings) -> int:
-    from apf_mj.bench.perf import measure, measure_batch, scaling
+    from apf_mj.bench.perf import measure
+    from apf_mj.bench.scaling import measure_batch, scaling
 
     scenario = load_scenario(world, robot)
     result = measure(scenario, args.duration, args.repeats, args.method, settings)
