@@ -310,3 +310,44 @@ def test_what_touches_beyond_the_footprint_ends_the_run(case, tmp_path):
         assert episode.guard > plain.guard + beyond
     else:
         assert beyond == 0.0 and episode.guard == pytest.approx(plain.guard + 0.3 - 0.05)
+
+
+@pytest.mark.parametrize(("world", "robot", "method"), [
+    ("clutter", "diffbot", "modified"), ("gnron", "jackal", "classic"),
+    ("u_trap", "diffbot", "modified")])
+def test_a_field_run_in_one_kernel_call_is_the_controller_s_run(world, robot, method,
+                                                                  monkeypatch):
+    # FieldDrivers senses and steers in one kernel call; ControllerDrivers through the
+    # perception and the controller, call by call: every update the same, bit for bit.
+    from apf_mj.sim.field_drivers import FieldDrivers
+
+    runs = []
+    for fits in (True, False):
+        if not fits:
+            monkeypatch.setattr(FieldDrivers, "fits", staticmethod(lambda *args: False))
+        scenario = _scenario(world, robot)
+        controller = controller_for(scenario.robot, method)
+        probe = _Probe()
+        outcome = loop.run(scenario, controller, RunConfig(time_limit=8.0), [probe])
+        runs.append((outcome, probe.updates, controller.wheels))
+    (a, ua, wa), (b, ub, wb) = runs
+    _same(a, b)
+    assert ua == ub and wa == wb and len(ua) == a.iterations > 300
+
+
+def test_only_a_plain_field_controller_through_its_own_rays_runs_in_one_kernel_call():
+    from apf_mj.nav.controller import Controller
+    from apf_mj.sim.field_drivers import FieldDrivers
+    from apf_mj.sim.sensing import RangefinderPerception
+
+    class Halved(Controller):
+        pass
+
+    scenario, elsewhere = _scenario("empty"), _scenario("gnron")
+    plain = controller_for(scenario.robot, "modified")
+    rays = RangefinderPerception(scenario.robot)
+    assert FieldDrivers.fits(plain, rays, scenario.robot)
+    assert not FieldDrivers.fits(controller_for(scenario.robot, "escape"), rays, scenario.robot)
+    assert not FieldDrivers.fits(Halved(plain.method, plain.params, plain.drive, plain.radius),
+                                 rays, scenario.robot)
+    assert not FieldDrivers.fits(plain, RangefinderPerception(elsewhere.robot), scenario.robot)

@@ -112,6 +112,16 @@ class Controller:
         return field_method(self.method)
 
     @property
+    def field_settings(self) -> tuple[int, np.ndarray, SteerSettings]:
+        """What :func:`field_update` takes of this controller, as it is now.
+
+        Its field's code (:data:`~apf_mj.nav.fields.CLASSIC` or
+        :data:`~apf_mj.nav.fields.MODIFIED`), the field's settings (a stack of one) and the
+        steering's.
+        """
+        return self._code, self._apf, self._settings
+
+    @property
     def reach(self) -> float:
         """How far from the robot's centre obstacles matter to the field [m]."""
         return self.params.rho0 + self.radius
@@ -172,8 +182,7 @@ class Controller:
         """
         attractive, repulsive, v, omega, wheels, grown = field_update(
             _rows(percept.points), _rows(percept.hits), _rows(position), np.array([float(yaw)]),
-            _rows(goal), np.array([self._wheels], dtype=float), float(dt), self._code,
-            self._apf, self._settings)
+            _rows(goal), np.array([self._wheels], dtype=float), float(dt), *self.field_settings)
         self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
         return Command(Field(attractive[0], repulsive[0]), Twist(float(v[0]), float(omega[0])),
                        self._wheels, grown)

@@ -153,22 +153,27 @@ COMPILE_SECONDS = {"classic": 25, "modified": 25, "escape": 60}
 
 _folder: list[Path | None] = []
 _usage: dict[str, tuple[set[tuple[str, str]], set[tuple[str, str]]]] = {}
+_warm: set[str] = set()
 
 
 def warm(label: str) -> None:
     """Load the kernels a run of ``label`` (a method's name) used before, from the cache, now.
 
-    The run loop calls it before a run's clock starts, so a run does not pay for loading its
-    kernels at their first calls. Where the cache holds no record of ``label`` (the first run
-    of that method since this installation or a change to a kernel), the first such call of a
-    process says on stderr that the method's kernels compile now, and about how long that
-    takes; they then compile at their first calls, and :func:`remember` records them.
+    Once per process and label. The run loop calls it before a run's clock starts, so a run
+    does not pay for loading its kernels at their first calls. Where the cache holds no record
+    of ``label`` (the first run of that method since this installation or a change to a
+    kernel), the first such call of a process says on stderr that the method's kernels compile
+    now, and about how long that takes; they then compile at their first calls, and
+    :func:`remember` records them.
     """
     compile_all()
-    folder = _folder[0] if _folder else None
-    names = _read_usage(folder, label)
     warmed: set[tuple[str, str]] = set()
     _usage[label] = (_loaded(), warmed)
+    if label in _warm:
+        return  # loaded by this process's first run of it
+    _warm.add(label)
+    folder = _folder[0] if _folder else None
+    names = _read_usage(folder, label)
     if names is None:
         if label not in _announced and not _uncached and not _disabled():
             _announced.add(label)

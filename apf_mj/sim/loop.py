@@ -24,6 +24,7 @@ from apf_mj.nav.controller import Command, Controller
 from apf_mj.nav.perception import Percept
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.episode import Episode, Observation
+from apf_mj.sim.field_drivers import FieldDrivers
 from apf_mj.sim.inbox import Inbox
 from apf_mj.sim.outcome import Outcome, Status
 from apf_mj.sim.sensing import Clearance, OraclePerception, Perception, RangefinderPerception
@@ -266,7 +267,11 @@ def run(
     controller.reset()
     for observer in observers:
         observer.on_start(scenario, controller, config)
-    drivers = ControllerDrivers([episode], [controller], [perception], [inbox])
+    drivers: Drivers
+    if inbox is None and FieldDrivers.fits(controller, perception, scenario.robot):
+        drivers = FieldDrivers(episode, controller, perception)  # type: ignore[arg-type]
+    else:
+        drivers = ControllerDrivers([episode], [controller], [perception], [inbox])
     outcome = step_runs([episode], drivers, [controller.method], [list(observers)], stop)[0]
     jit.remember(controller.method)
     return outcome

@@ -1,0 +1,169 @@
+"""One field controller's run, its update straight from the rangefinders in one kernel call.
+
+:class:`~apf_mj.sim.loop.ControllerDrivers` senses (:meth:`RangefinderPerception.sense
+<apf_mj.sim.sensing.RangefinderPerception.sense>`) and then asks the controller
+(:meth:`Controller.update <apf_mj.nav.controller.Controller.update>`), each a few kernel calls
+and the Python between them. For a plain field controller sensing through its robot's own
+rangefinders, :class:`FieldDrivers` makes the same calls inside one kernel,
+:func:`scan_update`: the same numbers, bit for bit, without the Python between them. It is one
+:class:`~apf_mj.sim.loop.Drivers` of the one loop, chosen by :meth:`FieldDrivers.fits`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+from apf_mj.model.robot import Robot
+from apf_mj.nav.controller import Command, Controller, SteerSettings, field_update
+from apf_mj.nav.drive import Twist, WheelSpeeds
+from apf_mj.nav.fields import Field
+from apf_mj.nav.jit import kernel
+from apf_mj.nav.perception import Percept, label_scans
+from apf_mj.sim.episode import Episode, Observation
+from apf_mj.sim.sensing import Perception, RangefinderPerception, read_scan
+
+
+class Rays(NamedTuple):
+    """The rangefinders' readings as :func:`~apf_mj.sim.sensing.read_scan` takes them.
+
+    Attributes:
+        sensordata: ``MjData.sensordata``, a view of the live data.
+        adr: The rangefinders' addresses in it, by bearing.
+        cutoff: Their cutoffs [m].
+        site_xpos: ``MjData.site_xpos`` [m], a view.
+        site_xmat: ``MjData.site_xmat``, a view.
+        sites: The rays' sites, by bearing.
+    """
+
+    sensordata: np.ndarray
+    adr: np.ndarray
+    cutoff: np.ndarray
+    site_xpos: np.ndarray
+    site_xmat: np.ndarray
+    sites: np.ndarray
+
+
+class Grouping(NamedTuple):
+    """How :func:`~apf_mj.nav.perception.label_scans` groups the rays into obstacles.
+
+    Attributes:
+        spacing: Angle between neighbouring rays [rad].
+        circular: Whether the last ray neighbours the first.
+        gap_factor: Allowed gap as a multiple of the arc between neighbouring rays [-].
+        min_gap: Allowed gap however close the hits are [m].
+    """
+
+    spacing: float
+    circular: bool
+    gap_factor: float
+    min_gap: float
+
+
+class Buffers(NamedTuple):
+    """What :func:`scan_update` writes, in arrays made once per run (N rays).
+
+    Attributes:
+        ranges: The ranges by bearing (N,) [m], ``inf`` for no hit.
+        hits: The hit points (N, 2) [m], NaN for none.
+        labels: Each ray's obstacle (N,), -1 where free.
+        points: The first ``count`` rows: the obstacles' nearest points (N, 2) [m].
+        grown: The same rows grown by the outline (N, 2) [m].
+        command: The attractive and repulsive forces (x, y each), the twist ``v`` [m/s] and
+            ``omega`` [rad/s], the wheel speeds (left, right) [rad/s], and ``count``: (9,).
+    """
+
+    ranges: np.ndarray
+    hits: np.ndarray
+    labels: np.ndarray
+    points: np.ndarray
+    grown: np.ndarray
+    command: np.ndarray
+
+
+COMMAND = ("ax", "ay", "rx", "ry", "v", "omega", "left", "right", "count")
+"""The names of :attr:`Buffers.command`'s entries, in order."""
+
+
+@kernel
+def scan_update(rays: Rays, grouping: Grouping, position: np.ndarray, yaw: np.ndarray,
+                goal: np.ndarray, previous: np.ndarray, dt: float, code: int, apf: np.ndarray,
+                settings: SteerSettings, out: Buffers) -> None:
+    """The scan, its obstacles and a field controller's update, in one call, into ``out``.
+
+    What :meth:`RangefinderPerception.sense <apf_mj.sim.sensing.RangefinderPerception.sense>`
+    and :func:`~apf_mj.nav.controller.field_update` compute, on the same values in the same
+    order. ``position``, ``goal`` and ``previous`` are (1, 2), ``yaw`` (1,); ``code``, ``apf``
+    and ``settings`` the controller's :attr:`~apf_mj.nav.controller.Controller.field_settings`.
+    Nothing is returned: a new array handed back to Python costs about a microsecond.
+    """
+    ranges, hits = read_scan(rays.sensordata, rays.adr, rays.cutoff, rays.site_xpos,
+                             rays.site_xmat, rays.sites)
+    labels, _, nearest = label_scans(ranges.reshape(1, -1), hits.reshape(1, -1, 2),
+                                     grouping.spacing, grouping.circular, grouping.gap_factor,
+                                     grouping.min_gap)
+    k = len(nearest)
+    points = np.empty((k, 2))
+    for i in range(k):
+        points[i, 0], points[i, 1] = hits[nearest[i], 0], hits[nearest[i], 1]
+    attractive, repulsive, v, omega, wheels, grown = field_update(
+        points, hits, position, yaw, goal, previous, dt, code, apf, settings)
+    out.ranges[:] = ranges
+    out.hits[:, :] = hits
+    out.labels[:] = labels[0]
+    out.points[:k] = points
+    out.grown[:k] = grown
+    command = out.command
+    command[0], command[1] = attractive[0, 0], attractive[0, 1]
+    command[2], command[3] = repulsive[0, 0], repulsive[0, 1]
+    command[4], command[5] = v[0], omega[0]
+    command[6], command[7] = wheels[0, 0], wheels[0, 1]
+    command[8] = k
+
+
+class FieldDrivers:
+    """One plain field controller's run through its robot's rangefinders (:meth:`fits`)."""
+
+    def __init__(self, episode: Episode, controller: Controller,
+                 perception: RangefinderPerception) -> None:
+        """Drive ``episode`` with ``controller``, sensing as ``perception`` senses."""
+        self.episode, self.controller = episode, controller
+        robot, data, grouping = perception.robot, episode.data, perception.grouping
+        self._rays = Rays(data.sensordata, robot.ray_adr, robot.ray_cutoff, data.site_xpos,
+                          data.site_xmat, robot.ray_sites)
+        self._grouping = Grouping(float(robot.ray_spacing), bool(robot.ray_circular),
+                                  float(grouping.gap_factor), float(grouping.min_gap))
+        n = len(robot.ray_adr)
+        self._out = Buffers(np.zeros(n), np.zeros((n, 2)), np.zeros(n, dtype=np.intp),
+                            np.zeros((n, 2)), np.zeros((n, 2)), np.zeros(len(COMMAND)))
+
+    @staticmethod
+    def fits(controller: Controller, perception: Perception, robot: Robot) -> bool:
+        """Whether these drivers can drive a run of ``controller`` through ``perception``.
+
+        A :class:`~apf_mj.nav.controller.Controller` itself (a subclass makes its update its
+        own way), sensing through ``robot``'s own rangefinders.
+        """
+        return (type(controller) is Controller and type(perception) is RangefinderPerception
+                and perception.robot is robot)
+
+    def update(self, live: Sequence[int], observed: Sequence[Observation], told: Sequence[bool]
+               ) -> tuple[np.ndarray, list[str], list[tuple[Percept, Command] | None]]:
+        """Sense and update the run's controller in one kernel call."""
+        episode, controller, out = self.episode, self.controller, self._out
+        position, yaw = observed[0][0], observed[0][1]
+        scan_update(self._rays, self._grouping, position.reshape(1, 2), np.array([float(yaw)]),
+                    episode.goal.reshape(1, 2), np.array([controller.wheels], dtype=float),
+                    episode.dt, *controller.field_settings, out)
+        ax, ay, rx, ry, v, omega, left, right, count = out.command.tolist()
+        wheels = controller.wheels = WheelSpeeds(left, right)
+        if not told[0]:
+            return np.array([wheels]), ["field"], [None]
+        k = int(count)
+        percept = Percept(out.points[:k].copy(), out.ranges.copy(), out.labels.copy(),
+                          out.hits.copy())
+        command = Command(Field(np.array([ax, ay]), np.array([rx, ry])), Twist(v, omega), wheels,
+                          out.grown[:k].copy())
+        return np.array([wheels]), ["field"], [(percept, command)]
