@@ -193,7 +193,7 @@ def test_plans_march_only_as_far_as_the_robot_needs_and_change_nothing(monkeypat
         scenario = load_scenario(builtin_worlds()["indoor_office"], default_robot())
         controller = controller_for(scenario.robot, "escape")
         anew, taken = [], []
-        march = marching._march
+        march = marching.march
 
         def spy(*args):
             cost = march(*args)
@@ -203,7 +203,7 @@ def test_plans_march_only_as_far_as_the_robot_needs_and_change_nothing(monkeypat
             taken.append(kept)
             return cost
 
-        monkeypatch.setattr(marching, "_march", spy)
+        monkeypatch.setattr(marching, "march", spy)
         outcome = run(scenario, controller, RunConfig(time_limit=30.0))
         monkeypatch.undo()
         return outcome, anew, taken

@@ -1,4 +1,4 @@
-"""The navigation function's fast march: its compiled form, its costs, its narrow band."""
+"""The navigation function's fast march: its costs, its narrow band, its reference."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 import skfmm
+from oracles import marching as oracle
 
-from apf_mj.nav import compiled
 from apf_mj.nav.marching import Marcher, travel_time, unchanged_below
 
 
@@ -21,15 +21,13 @@ def _grid(rng: np.random.Generator, kind: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 @pytest.mark.parametrize("seed", range(30))
-def test_the_compiled_march_gives_the_references_costs(seed):
+def test_the_march_gives_the_references_costs(seed):
     rng = np.random.default_rng(seed)
     speed, blocked = _grid(rng, seed % 3)
     start = (int(rng.integers(speed.shape[0])), int(rng.integers(speed.shape[1])))
     narrow = float(rng.uniform(0.0, 2.0)) if seed % 2 else 0.0
-    assert compiled.enabled()
     fast = travel_time(speed, blocked, start, 0.1, narrow)
-    with compiled.numpy_only():
-        reference = travel_time(speed, blocked, start, 0.1, narrow)
+    reference = oracle.travel_time(speed, blocked, start, 0.1, narrow)
     np.testing.assert_array_equal(fast, reference)
     assert fast[start] == 0.0
 
@@ -128,9 +126,8 @@ def test_the_march_stops_room_beyond_the_cheapest_cell_of_its_window(seed):
     window = (40, 45, 30, 36)
     least = full[40:45, 30:36].min()
     gap = 0.1 * _gaps(full.shape, window)
-    for compiled_on in (True, False):
-        with compiled.numpy_only() if not compiled_on else _nothing():
-            near = travel_time(speed, blocked, (5, 5), 0.1, near=window, room=1.5)
+    for march in (travel_time, oracle.travel_time):
+        near = march(speed, blocked, (5, 5), 0.1, near=window, room=1.5)
         # Up to the window's cost, the march from nothing's costs.
         below = full <= least
         np.testing.assert_array_equal(near[below], full[below])
@@ -148,9 +145,8 @@ def test_the_march_stops_room_beyond_the_cheapest_cell_of_its_window(seed):
         assert kept.sum() < 0.8 * (full <= least + 1.5).sum()  # the costs left out
     # Within ``keep`` of the window every cell is costed up to the room: past the whole grid,
     # the march of every cell up to the room, a whole march's costs.
-    for compiled_on in (True, False):
-        with compiled.numpy_only() if not compiled_on else _nothing():
-            kept = travel_time(speed, blocked, (5, 5), 0.1, near=window, room=1.5, keep=1e9)
+    for march in (travel_time, oracle.travel_time):
+        kept = march(speed, blocked, (5, 5), 0.1, near=window, room=1.5, keep=1e9)
         inside = full <= least + 1.5
         np.testing.assert_array_equal(kept[inside], full[inside])
         assert np.isinf(kept[~inside]).all()
@@ -159,14 +155,6 @@ def test_the_march_stops_room_beyond_the_cheapest_cell_of_its_window(seed):
     walled[39:46, 29:37] = True
     np.testing.assert_array_equal(travel_time(speed, walled, (5, 5), 0.1, near=window, room=0.7),
                                   travel_time(speed, walled, (5, 5), 0.1))
-
-
-class _nothing:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
 
 
 def _changed(rng, speed, blocked, start, changes):
@@ -194,7 +182,7 @@ def test_a_march_from_the_last_gives_the_costs_of_a_march_from_nothing(seed):
         i, j = int(rng.integers(speed.shape[0])), int(rng.integers(speed.shape[1]))
         window = (i - 2, i + 3, j - 2, j + 3)
     keep = 0.4 if seed % 8 >= 6 else 0.0  # every cell near the window kept, or the way only
-    marcher, slow = Marcher(), Marcher()
+    marcher, slow = Marcher(), oracle.Marcher()
     origin = np.array([1.5, -2.0])
     for step in range(6 if seed % 4 == 3 else 4):
         if step and seed % 4 == 3:  # the window moves (as the robot does), nearer or farther
@@ -214,11 +202,9 @@ def test_a_march_from_the_last_gives_the_costs_of_a_march_from_nothing(seed):
             speed, blocked = _changed(rng, speed, blocked, start, int(rng.integers(0, 6)))
         fresh = travel_time(speed, blocked, start, 0.1, narrow, near=window, room=0.8,
                             keep=keep)
-        with compiled.numpy_only():
-            reference = travel_time(speed, blocked, start, 0.1, narrow, near=window, room=0.8,
-                                    keep=keep)
-            again_slowly = slow.march(speed, blocked, start, 0.1, origin, narrow, window, 0.8,
-                                      keep)
+        reference = oracle.travel_time(speed, blocked, start, 0.1, narrow, near=window,
+                                       room=0.8, keep=keep)
+        again_slowly = slow.march(speed, blocked, start, 0.1, origin, narrow, window, 0.8, keep)
         again = marcher.march(speed, blocked, start, 0.1, origin, narrow, window, 0.8, keep)
         np.testing.assert_array_equal(fresh, reference)
         for found in (again, again_slowly):
@@ -240,16 +226,15 @@ def test_the_cost_below_which_a_march_stands():
     assert unchanged_below(speed, blocked, cost, grown, np.pad(blocked, ((0, 2), (0, 0))),
                            (0, 0)) == cost[29].min()
     for case in [(speed, walled, (0, 0)), (grown, np.pad(blocked, ((0, 2), (0, 0))), (0, 0))]:
-        with compiled.numpy_only():
-            reference = unchanged_below(speed, blocked, cost, *case)
+        reference = oracle.cost_below(speed, blocked, cost, *case)
         assert unchanged_below(speed, blocked, cost, *case) == reference
 
 
 @pytest.mark.parametrize("seed", range(20))
-def test_the_compiled_cost_below_agrees_with_the_reference_where_few_cells_changed(seed):
+def test_the_cost_below_agrees_with_the_reference_where_few_cells_changed(seed):
     # Grids of every size, runs of 64 cells cut anywhere, a few changes (or none) of speed or
-    # of walls, and some grids grown or moved: the compiled form compares a grid that stayed
-    # put in runs, the rest cell by cell.
+    # of walls, and some grids grown or moved: the kernel compares a grid that stayed put in
+    # runs, the rest cell by cell.
     rng = np.random.default_rng(seed)
     speed, blocked = _grid(rng, 1 + seed % 2)
     blocked[0, 0] = False
@@ -267,9 +252,7 @@ def test_the_compiled_cost_below_agrees_with_the_reference_where_few_cells_chang
         now_blocked = np.pad(now_blocked, ((1, 0), (1, 0)))
         shift = (1, 1)
     for went in (math.inf, float(np.median(cost[np.isfinite(cost)]))):
-        with compiled.numpy_only():
-            reference = unchanged_below(speed, blocked, cost, now_speed, now_blocked, shift,
-                                        went)
+        reference = oracle.cost_below(speed, blocked, cost, now_speed, now_blocked, shift, went)
         assert unchanged_below(speed, blocked, cost, now_speed, now_blocked, shift,
                                went) == reference
 
@@ -323,9 +306,9 @@ def test_bad_inputs_to_a_march_are_refused_clearly():
     speed, free = np.ones((4, 4)), np.zeros((4, 4), dtype=bool)
     np.testing.assert_array_equal(travel_time(speed, free, np.array([1, 2]), 0.1),
                                   travel_time(speed, free, (1, 2), 0.1))
-    with compiled.numpy_only():  # the reference, too, takes NumPy's integers as a start
-        np.testing.assert_array_equal(travel_time(speed, free, np.array([1, 2]), 0.1),
-                                      travel_time(speed, free, (1, 2), 0.1))
+    # The reference, too, takes NumPy's integers as a start.
+    np.testing.assert_array_equal(oracle.travel_time(speed, free, np.array([1, 2]), 0.1),
+                                  oracle.travel_time(speed, free, (1, 2), 0.1))
     for case, match in [({"start": (1.5, 2)}, "start must be 2 integers"),
                         ({"near": (0.0, 1.0, 0.0, 1.0)}, "near must be 4 integers"),
                         ({"near": (0, 1, 0)}, "near must be 4 integers"),

@@ -24,28 +24,50 @@ whether it is blocked) nothing cheaper than the cheapest neighbour of a changed 
 the new march may take those costs as they were (``prior`` below ``below``) and go on from
 there. :class:`Marcher` keeps the last march of a changing grid for that, and finds ``below``.
 
-:func:`travel_time` is the readable form, in Python; :func:`apf_mj.nav.compiled.travel_time`
-gives the same costs, bit for bit, three times faster than scikit-fmm's second-order march on
-the same grid. (It may accept cells as cheap as each other in another order, which changes no
-cost: a cell is dearer than each neighbour its cost comes from, for speeds at which ``h^2``
-does not underflow.)
+The march is a kernel (:func:`march`), three times faster than scikit-fmm's second-order
+march on the same grid; :func:`travel_time` checks its inputs and calls it. Cells as cheap as
+each other may be accepted in any order, which changes no cost: a cell is dearer than each
+neighbour its cost comes from, for speeds at which ``h^2`` does not underflow.
 """
 
 from __future__ import annotations
 
-import heapq
 import math
 import operator
+from typing import NamedTuple
 
 import numpy as np
 
-from apf_mj.nav import compiled
+from apf_mj.nav.jit import kernel
 
 Window = tuple[int, int, int, int]
 """Cells ``[i0, i1) x [j0, j1)`` of a grid."""
 
 _NO_WINDOW: Window = (0, 0, 0, 0)
 _NO_PRIOR = np.zeros((0, 0))
+
+
+class Reach(NamedTuple):
+    """How far a march goes (:func:`travel_time` says what each means).
+
+    Attributes:
+        narrow: The march stops beyond this cost [m]; 0 or less for no limit.
+        i0: The window's first row of cells (clipped to the grid).
+        i1: One past its last row; ``i0 == i1`` for no window.
+        j0: Its first column.
+        j1: One past its last column.
+        room: Beyond the window's cheapest cost, how much more cost and straight line to it a
+            cell may have to be accepted, and where the march stops [m].
+        keep: Cells within this distance of the window [m] are accepted up to the room.
+    """
+
+    narrow: float
+    i0: int
+    i1: int
+    j0: int
+    j1: int
+    room: float
+    keep: float
 
 
 def travel_time(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], dx: float,
@@ -79,8 +101,9 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], 
     """
     speed, blocked, start, window = _checked(speed, blocked, start, dx, narrow, near, room,
                                              keep)
+    reach = Reach(float(narrow), *window, float(room), float(keep))
     if prior is None or not below > 0:
-        return _march(speed, blocked, start, dx, narrow, window, room, keep, _NO_PRIOR, 0.0)
+        return march(speed, blocked, start[0], start[1], float(dx), reach, _NO_PRIOR, 0.0)
     prior = np.ascontiguousarray(prior, dtype=float)
     if prior.shape != speed.shape:
         raise ValueError(f"prior {prior.shape} and speed {speed.shape}: one grid")
@@ -88,7 +111,7 @@ def travel_time(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], 
         raise ValueError("prior costs must be >= 0 (inf where not reached), not negative or NaN")
     if prior[start] != 0.0:
         raise ValueError(f"prior costs {prior[start]} at the start, not 0")
-    return _march(speed, blocked, start, dx, narrow, window, room, keep, prior, float(below))
+    return march(speed, blocked, start[0], start[1], float(dx), reach, prior, float(below))
 
 
 def _checked(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], dx: float,
@@ -128,105 +151,228 @@ def _integers(values: object, count: int, name: str) -> tuple[int, ...]:
     return found
 
 
-def _march(speed: np.ndarray, blocked: np.ndarray, start: tuple[int, int], dx: float,
-           narrow: float, window: Window, room: float, keep: float, prior: np.ndarray,
-           below: float) -> np.ndarray:
-    """:func:`travel_time` of checked inputs: the kernel's, or the reference's, march."""
-    if compiled.enabled():
-        return compiled.travel_time(speed, blocked, start[0], start[1], float(dx),
-                                    float(narrow), *window, float(room), float(keep), prior,
-                                    below)
-    ni, nj = speed.shape
-    cost = np.full((ni, nj), math.inf)
-    known = np.zeros((ni, nj), dtype=bool)
-    band: list[tuple[float, int]] = []
-    limit = narrow if narrow > 0 else math.inf
-    i0, i1, j0, j1 = window
-    reached, window_cost = False, math.inf
-    if below > 0:
-        stands = prior < below
-        seen = stands[i0:i1, j0:j1]
-        if seen.any():
-            reached, window_cost = True, float(prior[i0:i1, j0:j1][seen].min())
-            limit = min(limit, window_cost + room)
-            # Beyond the window's cost the march drops cells, and so may a march from
-            # nothing: only the costs up to there stand.
-            stands &= prior <= window_cost
-        known[:] = stands
-        cost[known] = prior[known]
-        for i, j in np.argwhere(~known & ~blocked & _next_to(known)):
-            cost[i, j] = _solve(cost, known, speed, int(i), int(j), dx)
-            heapq.heappush(band, (float(cost[i, j]), int(i) * nj + int(j)))
-    else:
-        cost[start] = 0.0
-        band.append((0.0, start[0] * nj + start[1]))
-    dropped = np.zeros((ni, nj), dtype=bool)
-    while band:
-        value, k = heapq.heappop(band)
-        i, j = divmod(k, nj)
-        if known[i, j] or dropped[i, j] or value > cost[i, j]:
-            continue  # superseded by a cheaper entry
-        if value > limit:
-            break
-        gap = dx * _window_gap(i, j, window) if reached and value > window_cost else 0.0
-        if gap > keep and value + gap > window_cost + room:
-            dropped[i, j] = True  # too far off the way to the window: never accepted
-            continue
-        known[i, j] = True
-        if not reached and i0 <= i < i1 and j0 <= j < j1:
-            reached, window_cost, limit = True, value, min(limit, value + room)
-        for ii, jj in ((i - 1, j), (i + 1, j), (i, j - 1), (i, j + 1)):
-            if (not (0 <= ii < ni and 0 <= jj < nj) or known[ii, jj] or blocked[ii, jj]
-                    or dropped[ii, jj]):
-                continue
-            v = _solve(cost, known, speed, ii, jj, dx)
-            if v < cost[ii, jj]:
-                cost[ii, jj] = v
-                heapq.heappush(band, (v, ii * nj + jj))
-    cost[~known | (cost > limit)] = math.inf
-    return cost
-
-
-def _window_gap(i: int, j: int, window: Window) -> float:
-    """The straight line from cell ``(i, j)`` to the nearest cell of ``window`` [cells]."""
-    i0, i1, j0, j1 = window
-    di = i0 - i if i < i0 else i - i1 + 1 if i >= i1 else 0
-    dj = j0 - j if j < j0 else j - j1 + 1 if j >= j1 else 0
-    return math.sqrt(di * di + dj * dj)
-
-
-def _solve(cost: np.ndarray, known: np.ndarray, speed: np.ndarray, i: int, j: int,
-           dx: float) -> float:
-    """The cost of cell ``(i, j)`` from its accepted neighbours [m] (the module's formula)."""
-    ni, nj = cost.shape
-    a = min((float(cost[i + d, j]) for d in (-1, 1) if 0 <= i + d < ni and known[i + d, j]),
-            default=math.inf)
-    b = min((float(cost[i, j + d]) for d in (-1, 1) if 0 <= j + d < nj and known[i, j + d]),
-            default=math.inf)
-    h = dx / float(speed[i, j])
-    if a > b:
-        a, b = b, a
-    if b - a >= h:
-        return a + h
-    # Never above the one-sided cost, which rounding could put the root past: a march from
-    # nothing met that cost first (from the cheaper neighbour alone) and kept the lesser.
-    return min(0.5 * (a + b + math.sqrt(2.0 * h * h - (a - b) * (a - b))), a + h)
-
-
-def _next_to(cells: np.ndarray) -> np.ndarray:
-    """The cells with one of ``cells`` among their four neighbours."""
-    out = np.zeros_like(cells)
-    out[1:] |= cells[:-1]
-    out[:-1] |= cells[1:]
-    out[:, 1:] |= cells[:, :-1]
-    out[:, :-1] |= cells[:, 1:]
-    return out
-
-
 def _clip(window: Window, shape: tuple[int, int]) -> Window:
     i0, i1, j0, j1 = window
     return (min(max(i0, 0), shape[0]), min(max(i1, 0), shape[0]),
             min(max(j0, 0), shape[1]), min(max(j1, 0), shape[1]))
+
+
+@kernel
+def _move_entry(values: np.ndarray, cells: np.ndarray, where: np.ndarray, source: int,
+                target: int) -> None:
+    """Move :func:`march`'s heap entry ``source`` into the hole at ``target``."""
+    values[target], cells[target] = values[source], cells[source]
+    where[cells[target]] = target
+
+
+_DROPPED = -2
+""":func:`march`'s mark (in ``where``) of a cell it will never accept."""
+_ARITY = 4
+""":func:`march`'s heap: children of each node (the code picks among exactly four)."""
+
+
+@kernel
+def _window_gap(i: int, j: int, wi0: int, wi1: int, wj0: int, wj1: int) -> float:
+    """Cells from ``(i, j)`` to the nearest of the window ``[wi0, wi1) x [wj0, wj1)``."""
+    di = wi0 - i if i < wi0 else i - wi1 + 1 if i >= wi1 else 0
+    dj = wj0 - j if j < wj0 else j - wj1 + 1 if j >= wj1 else 0
+    return math.sqrt(di * di + dj * dj)
+
+
+@kernel
+def march(speed: np.ndarray, blocked: np.ndarray, si: int, sj: int, dx: float, reach: Reach,
+          prior: np.ndarray, below: float) -> np.ndarray:
+    """:func:`travel_time` of checked inputs from cell ``(si, sj)``: the march itself.
+
+    ``reach`` says how far it goes (its window clipped to the grid, empty for none), and
+    ``prior`` is an empty array when there is none. The band is a 4-ary heap whose entries
+    move: each cell has at most one entry, lowered in place when the cell's cost falls.
+    Cells as cheap as each other may be accepted in any order: a cell's cost comes from
+    cheaper cells only (it is dearer than each neighbour it is computed from), so the costs
+    are the same. A cell left out beyond the window's cost is marked in ``where``
+    (:data:`_DROPPED`) and never costed again. A node has four children: an entry sinks
+    through half as many levels as in a binary heap, for about as many comparisons.
+    """
+    narrow, room, keep = reach.narrow, reach.room, reach.keep
+    wi0, wi1, wj0, wj1 = reach.i0, reach.i1, reach.j0, reach.j1
+    ni, nj = speed.shape
+    flat_speed, flat_blocked = speed.ravel(), blocked.ravel()
+    cost = np.empty(ni * nj)
+    known = np.zeros(ni * nj, dtype=np.bool_)
+    where = np.full(ni * nj, -1, dtype=np.int32)  # a cell's entry in the band, -1 if none
+    values = np.empty(ni * nj + _ARITY)
+    cells = np.empty(ni * nj, dtype=np.int32)
+    n = 0
+    limit = narrow if narrow > 0 else np.inf
+    reached, window_cost = False, np.inf
+    # Cells taken over from ``prior`` that border others: their neighbours are costed first,
+    # as if each had just been accepted, and the march goes on from the band they make.
+    taken = np.empty(ni * nj if below > 0 else 0, dtype=np.int32)
+    count = 0
+    if below > 0:
+        least = np.inf
+        for i in range(wi0, wi1):
+            for j in range(wj0, wj1):
+                if prior[i, j] < below and prior[i, j] < least:
+                    least = prior[i, j]
+        if least < np.inf:
+            reached, window_cost, limit = True, least, min(limit, least + room)
+        flat_prior = prior.ravel()
+        # The costs that stand, as far as this march goes; beyond the window's cost it drops
+        # cells, and so may a march from nothing: only the costs up to there.
+        top = min(limit, window_cost)
+        for k in range(ni * nj):
+            stands = flat_prior[k] < below and flat_prior[k] <= top
+            cost[k], known[k] = flat_prior[k] if stands else np.inf, stands
+        for i in range(ni):  # without branches on the neighbours: walls make them erratic
+            for j in range(nj):
+                k = i * nj + j
+                if known[k]:
+                    taken[count] = k
+                    count += (((i > 0) & ~known[k - nj if i > 0 else k])
+                              | ((i < ni - 1) & ~known[k + nj if i < ni - 1 else k])
+                              | ((j > 0) & ~known[k - 1 if j > 0 else k])
+                              | ((j < nj - 1) & ~known[k + 1 if j < nj - 1 else k]))
+    else:
+        cost[:] = np.inf
+        start = si * nj + sj
+        cost[start] = 0.0
+        values[0], cells[0], where[start], n = 0.0, start, 0, 1
+    t = 0
+    while t < count or n:
+        if t < count:
+            k, t = taken[t], t + 1
+            i, j = k // nj, k % nj
+        else:
+            k, value = cells[0], values[0]
+            where[k] = -1
+            n -= 1
+            if n:  # the last entry into the hole at the top, sunk past cheaper children
+                last_value, last_cell = values[n], cells[n]
+                p = 0
+                for c in range(n, n + _ARITY - 1):  # past the last entry: children never taken
+                    values[c] = np.inf
+                while True:
+                    c = _ARITY * p + 1
+                    if c >= n:
+                        break
+                    c0 = c + (values[c + 1] < values[c])  # the cheapest of the four, the
+                    c1 = c + 2 + (values[c + 3] < values[c + 2])  # first of equals
+                    c = c1 if values[c1] < values[c0] else c0
+                    if not values[c] < last_value:
+                        break
+                    _move_entry(values, cells, where, c, p)
+                    p = c
+                values[p], cells[p] = last_value, last_cell
+                where[last_cell] = p
+            if value > limit:
+                break
+            i, j = k // nj, k % nj
+            if reached and value > window_cost:
+                gap = dx * _window_gap(i, j, wi0, wi1, wj0, wj1)
+                dropped = gap > keep and value + gap > window_cost + room
+            else:
+                dropped = False
+            if dropped:
+                where[k] = _DROPPED  # too far off the way to the window: never accepted
+                continue
+            known[k] = True
+            if not reached and wi0 <= i < wi1 and wj0 <= j < wj1:
+                reached, window_cost, limit = True, value, min(limit, value + room)
+        for side in range(4):
+            mi, mj = (i - 1, j) if side == 0 else (i + 1, j) if side == 1 else (
+                (i, j - 1) if side == 2 else (i, j + 1))
+            if mi < 0 or mi >= ni or mj < 0 or mj >= nj:
+                continue
+            m = mi * nj + mj
+            if known[m] or flat_blocked[m] or where[m] == _DROPPED:
+                continue
+            a = b = np.inf
+            if mi > 0 and known[m - nj]:
+                a = cost[m - nj]
+            if mi < ni - 1 and known[m + nj] and cost[m + nj] < a:
+                a = cost[m + nj]
+            if mj > 0 and known[m - 1]:
+                b = cost[m - 1]
+            if mj < nj - 1 and known[m + 1] and cost[m + 1] < b:
+                b = cost[m + 1]
+            h = dx / flat_speed[m]
+            if a > b:
+                a, b = b, a
+            if b - a >= h:
+                v = a + h
+            else:  # never above the one-sided cost (the module says why)
+                v = min(0.5 * (a + b + math.sqrt(2.0 * h * h - (a - b) * (a - b))), a + h)
+            if v < cost[m] and not v > limit:  # one past the limit is never accepted
+                cost[m] = v
+                p = where[m]
+                if p < 0:
+                    p, n = n, n + 1
+                while p:  # the hole up past dearer parents, then the entry into it
+                    q = (p - 1) // _ARITY
+                    if not v < values[q]:
+                        break
+                    _move_entry(values, cells, where, q, p)
+                    p = q
+                values[p], cells[p] = v, m
+                where[m] = p
+    for k in range(ni * nj):  # the cells never accepted (in the band, dropped): no cost
+        if not known[k]:
+            cost[k] = np.inf
+    return cost.reshape(ni, nj)
+
+
+@kernel
+def _cheaper_around(last_cost: np.ndarray, a: int, b: int, below: float) -> float:
+    """The least of ``below`` and the last costs of cell ``(a, b)`` and its four neighbours."""
+    oi, oj = last_cost.shape
+    for side in range(5):
+        c, d = (a, b) if side == 0 else (a - 1, b) if side == 1 else (
+            (a + 1, b) if side == 2 else (a, b - 1) if side == 3 else (a, b + 1))
+        if 0 <= c < oi and 0 <= d < oj and last_cost[c, d] < below:
+            below = last_cost[c, d]
+    return below
+
+
+_RUN = 64
+""":func:`_unchanged_below` compares cells in runs of this many, each at once, before one by one."""
+
+
+@kernel
+def _unchanged_below(last_speed: np.ndarray, last_blocked: np.ndarray,
+                     last_cost: np.ndarray, speed: np.ndarray, blocked: np.ndarray, si: int,
+                     sj: int, went: float) -> float:
+    """:func:`unchanged_below` of checked inputs, the shift ``(si, sj)``.
+
+    A grid that neither grew nor moved (the common case) is compared in runs of
+    :data:`_RUN` cells, without a branch a cell: the changes are few, and only the runs with
+    one are looked at cell by cell.
+    """
+    ni, nj = speed.shape
+    oi, oj = last_cost.shape
+    below = went
+    if si == 0 and sj == 0 and (oi, oj) == (ni, nj):
+        was_speed, was_blocked = last_speed.ravel(), last_blocked.ravel()
+        now_speed, now_blocked = speed.ravel(), blocked.ravel()
+        for start in range(0, ni * nj, _RUN):
+            end = min(start + _RUN, ni * nj)
+            same = True
+            for k in range(start, end):
+                same &= (was_speed[k] == now_speed[k]) & (was_blocked[k] == now_blocked[k])
+            if same:
+                continue
+            for k in range(start, end):
+                if was_speed[k] != now_speed[k] or was_blocked[k] != now_blocked[k]:
+                    below = _cheaper_around(last_cost, k // nj, k % nj, below)
+        return below
+    for i in range(ni):
+        for j in range(nj):
+            a, b = i - si, j - sj
+            if (0 <= a < oi and 0 <= b < oj and last_speed[a, b] == speed[i, j]
+                    and last_blocked[a, b] == blocked[i, j]):
+                continue
+            below = _cheaper_around(last_cost, a, b, below)
+    return below
 
 
 def unchanged_below(last_speed: np.ndarray, last_blocked: np.ndarray, last_cost: np.ndarray,
@@ -257,23 +403,8 @@ def unchanged_below(last_speed: np.ndarray, last_blocked: np.ndarray, last_cost:
             and sj + last_cost.shape[1] <= speed.shape[1]):
         raise ValueError(f"the last march's grid {last_cost.shape} at {(si, sj)} does not lie "
                          f"within the new one {speed.shape}")
-    if compiled.enabled():
-        return float(compiled.unchanged_below(last_speed, last_blocked, last_cost, speed,
-                                              blocked, si, sj, float(went)))
-    old = (slice(si, si + last_cost.shape[0]), slice(sj, sj + last_cost.shape[1]))
-    prior = np.full(speed.shape, math.inf)
-    prior[old] = last_cost
-    changed = np.ones(speed.shape, dtype=bool)  # cells the grid grew by are new
-    changed[old] = (last_speed != speed[old]) | (last_blocked != blocked[old])
-    below = went
-    ii, jj = np.nonzero(changed)
-    if len(ii):
-        around = np.pad(prior, 1, constant_values=math.inf)
-        nearest = np.minimum.reduce([around[ii + 1, jj + 1], around[ii, jj + 1],
-                                     around[ii + 2, jj + 1], around[ii + 1, jj],
-                                     around[ii + 1, jj + 2]])
-        below = min(below, float(nearest.min()))
-    return below
+    return float(_unchanged_below(last_speed, last_blocked, last_cost, speed, blocked, si, sj,
+                                  float(went)))
 
 
 class Marcher:
@@ -311,7 +442,8 @@ class Marcher:
         if origin.shape != (2,) or not np.all(np.isfinite(origin)):
             raise ValueError(f"origin must be two finite numbers [m], got {origin.tolist()}")
         prior, below = self._prior(speed, blocked, start, dx, origin)
-        cost = _march(speed, blocked, start, dx, narrow, window, room, keep, prior, below)
+        cost = march(speed, blocked, start[0], start[1], float(dx),
+                     Reach(float(narrow), *window, float(room), float(keep)), prior, below)
         went = narrow if narrow > 0 else math.inf
         if near is not None:
             # Beyond the window's cheapest cost the march dropped cells off the way to it: the
