@@ -32,6 +32,43 @@ def test_the_march_gives_the_references_costs(seed):
     assert fast[start] == 0.0
 
 
+@pytest.mark.parametrize("cells", [21, 81, 321])
+def test_the_march_on_an_empty_grid_is_the_euclidean_distance(cells):
+    # On an open grid of unit speed the cost solves |grad T| = 1 from the start: T = r, the
+    # straight line. The same 2 m square, in cells of 10 cm down to 6.25 mm.
+    c, h = cells // 2, 2.0 / (cells - 1)
+    cost = travel_time(np.ones((cells, cells)), np.zeros((cells, cells), dtype=bool), (c, c), h)
+    i, j = np.indices(cost.shape)
+    r = h * np.hypot(i - c, j - c)
+    # Exact along the axes, where the front comes along one axis only: T = n h.
+    np.testing.assert_allclose(cost[c, :], r[c, :], rtol=1e-12, atol=0.0)
+    np.testing.assert_allclose(cost[:, c], r[:, c], rtol=1e-12, atol=0.0)
+    # Never below r: the distance is convex, so its differences back along each axis are at
+    # most h times its gradient, and the update from them is never cheaper than r.
+    assert (cost >= r * (1 - 1e-12)).all()
+    # Dearest, relatively, next to the start: a diagonal neighbour costs h (1 + 1 / sqrt 2)
+    # for r = h sqrt 2, (sqrt 2 - 1) / 2 = 20.7 % too much; farther out the error grows only
+    # like h ln(r / h), the first-order march's about a point source (0.29 h next to the
+    # start to 1.63 h 128 cells out along the diagonal).
+    away = r > 0
+    relative = cost[away] / r[away] - 1
+    assert relative.max() == pytest.approx((math.sqrt(2) - 1) / 2, rel=1e-12)
+    assert relative[r[away] >= 10 * h].max() < 0.07
+    assert (cost - r <= h * (0.3 + 0.3 * np.log(np.maximum(r / h, 1.0)))).all()
+
+
+def test_the_march_converges_to_the_euclidean_distance_as_the_cells_shrink():
+    errors = []
+    for cells in (21, 81, 321):
+        c, h = cells // 2, 2.0 / (cells - 1)
+        cost = travel_time(np.ones((cells, cells)), np.zeros((cells, cells), dtype=bool),
+                           (c, c), h)
+        errors.append(cost[c + round(0.6 / h), c + round(0.8 / h)] - 1.0)
+    # 1 m out, at (0.6, 0.8): four times smaller cells, and the error, of order h ln(1 / h),
+    # falls to less than half (7.0, 2.7 and 0.9 cm).
+    assert 0 < errors[2] < 0.5 * errors[1] < 0.25 * errors[0] < 0.02
+
+
 def test_costs_in_the_open_and_through_slow_cells():
     cost = travel_time(np.ones((41, 41)), np.zeros((41, 41), dtype=bool), (20, 20), 0.1)
     i, j = np.indices(cost.shape)
