@@ -289,40 +289,6 @@ def test_checking_the_way_ahead_is_the_reference():
     assert 0.05 < np.mean([fast for fast, _ in answers]) < 0.95  # both answers, often
 
 
-def _build_map(seed: int) -> OccupancyGrid:
-    """A map built from random scans from random places, some beyond the grid's first edge."""
-    rng = np.random.default_rng(seed)
-    grid = OccupancyGrid(0.1, 0.25, np.array([-3.0, -3.0]), np.array([3.0, 3.0]), 0.4)
-    for _ in range(12):
-        origin = rng.uniform(-3, 3, 2)
-        ends = origin + rng.normal(0, 2.5, (36, 2))
-        ends[rng.random(36) < 0.1] = np.nan  # rays that hit nothing
-        grid.carve(origin, ends, 0.2)
-        grid.mark(ends)
-        starts, stops = ends[:-1:3], ends[1::3]
-        both = np.isfinite(starts).all(axis=1) & np.isfinite(stops).all(axis=1)
-        grid.mark_segments(starts[both], stops[both])
-    return grid
-
-
-def _same_grid(fast: OccupancyGrid, reference: OccupancyGrid) -> None:
-    """Two grids are the same, cell for cell: origin, evidence, surface points, counts."""
-    np.testing.assert_array_equal(fast.origin, reference.origin)
-    for name in ("evidence", "occupied", "surface"):
-        np.testing.assert_array_equal(getattr(fast, name), getattr(reference, name))
-    for a, b in zip(fast._counts, reference._counts, strict=True):
-        np.testing.assert_array_equal(a, b)
-    assert fast.version == reference.version
-
-
-@pytest.mark.parametrize("seed", SEEDS)
-def test_a_map_built_from_rays_is_the_reference(seed):
-    fast, reference = _both(_build_map, seed)
-    _same_grid(fast, reference)
-    assert fast.occupied.any() and (fast.evidence < 0).any()  # walls and carved space
-    assert min(fast.shape) > 60  # the grid grew past its first 6 x 6 m
-
-
 @pytest.mark.parametrize("seed", SEEDS)
 @pytest.mark.parametrize("method", ["classic", "modified"])
 @pytest.mark.parametrize("outline", OUTLINES)
@@ -367,94 +333,6 @@ def test_a_retuned_field_controller_is_fused_with_its_new_settings():
     changed = [name for name, a, b in zip(compiled._PACKED, before, controller._packed,
                                           strict=True) if a != b]
     assert changed == ["eta", "safety_margin"]
-
-
-def _scans_into_a_map(seed: int) -> OccupancyGrid:
-    """A map fed whole scans as escape feeds it: some rays carved, labels, guessed walls."""
-    rng = np.random.default_rng(seed)
-    grid = OccupancyGrid(0.1, 0.25, np.array([-3.0, -3.0]), np.array([3.0, 3.0]), 0.4)
-    for tick in range(25):
-        origin = rng.uniform(-3, 3, 2)
-        hits = origin + rng.normal(0, 2.0, (36, 2))
-        labels = np.repeat(np.arange(12), 3)
-        free = rng.random(36) < 0.2
-        hits[free], labels[free] = np.nan, -1
-        hits[3:6] = hits[3] + np.linspace(0, 1, 3)[:, None] * rng.normal(0, 0.3, 2)  # a wall
-        carved = hits[tick % 3::3] if rng.random() < 0.8 else hits[:0]
-        grid.take_scan(origin, carved, 0.2, hits, labels if rng.random() < 0.8 else None, 0.5)
-    return grid
-
-
-def _scans_into_a_growing_map(seed: int) -> OccupancyGrid:
-    """Scans that fit the map, which grows between them."""
-    rng = np.random.default_rng(seed)
-    grid = OccupancyGrid(0.1, 0.25, np.array([-6.0, -6.0]), np.array([6.0, 6.0]), 0.4)
-    for tick in range(24):
-        origin = rng.uniform(-2, 2, 2)
-        hits = origin + rng.normal(0, 0.8, (36, 2))
-        labels = np.repeat(np.arange(12), 3)
-        carved = hits[tick % 3::3]
-        grid.take_scan(origin, carved, 0.2, hits, labels, 0.5)
-        if tick in (7, 15):  # the map grows (new arrays, a new origin) between two scans
-            grid.fit(np.array([[-7.0 - tick / 4, 7.0]]), 1.0)
-    return grid
-
-
-@pytest.mark.parametrize("seed", SEEDS[:4])
-def test_a_scan_into_a_map_that_grew_is_the_reference(seed, monkeypatch):
-    calls = []
-    jit.compile_all()  # the kernels themselves, not their stand-ins that compile them
-    kernel = compiled.scan_into_map
-    monkeypatch.setattr(compiled, "scan_into_map",
-                        lambda *args: calls.append(kernel(*args)) or calls[-1])
-    fast, reference = _both(_scans_into_a_growing_map, seed)
-    _same_grid(fast, reference)
-    assert fast.origin[0] < -8.0 and len(calls) == 24 and min(calls) >= 0  # all compiled
-
-
-@pytest.mark.parametrize("seed", SEEDS)
-def test_a_scan_into_the_map_is_the_reference(seed):
-    fast, reference = _both(_scans_into_a_map, seed)
-    _same_grid(fast, reference)
-    assert fast.occupied.any() and (fast.evidence < 0).any() and (fast.evidence == 1).any()
-
-
-def test_distinct_cells_are_found_as_the_counter_runs_over():
-    rng = np.random.default_rng(3)
-    cells = rng.integers(0, 6, (200, 2))
-    expected = list(dict.fromkeys((cells[:, 0] * 6 + cells[:, 1]).tolist()))
-    stamp = np.zeros(37, dtype=np.int32)
-    stamp[-1] = 2**31 - 4  # three calls before the counter would run over
-    for _ in range(6):
-        assert compiled._distinct(cells, len(cells), 6, stamp).tolist() == expected
-        assert compiled._distinct(cells, 50, 6, stamp).tolist() == \
-            list(dict.fromkeys((cells[:50, 0] * 6 + cells[:50, 1]).tolist()))
-    assert 0 < stamp[-1] < 100  # it started afresh
-
-
-@pytest.mark.parametrize("seed", SEEDS)
-def test_what_escape_reads_from_its_map_is_the_reference(seed):
-    from apf_mj.nav.perception import Percept
-
-    rng = np.random.default_rng(seed)
-    grid = _scans_into_a_map(seed)
-    escape = EscapeController("escape", ApfParams(), _drive(), 0.2)
-    escape.grid = grid
-    found = 0
-    for _ in range(10):
-        position = rng.uniform(-3, 3, 2)
-        reach = float(rng.uniform(0.5, 4.0))
-        fast, reference = _both(grid.nearest_occupied, position, reach, int(rng.integers(4, 33)))
-        np.testing.assert_array_equal(fast, reference)
-        hits = position + rng.normal(0, 1.5, (36, 2))
-        hits[rng.random(36) < 0.3] = np.nan
-        percept = Percept(np.zeros((0, 2)), np.zeros(36), np.zeros(36, int), hits)
-        yaw = float(rng.uniform(-4, 4))
-        (points, slack), (ref_points, ref_slack) = _both(escape._known, position, yaw, percept)
-        np.testing.assert_array_equal(points, ref_points)
-        np.testing.assert_array_equal(slack, ref_slack)
-        found += len(fast) + int((slack > 0).sum())
-    assert found > 0
 
 
 @pytest.mark.parametrize("seed", SEEDS)

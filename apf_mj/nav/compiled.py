@@ -28,6 +28,8 @@ from typing import Any
 
 import numpy as np
 
+from apf_mj.nav.grid_cells import GridArrays, cell_of
+from apf_mj.nav.grid_scan import scan_into_map
 from apf_mj.nav.jit import kernel
 
 _enabled = True
@@ -749,22 +751,6 @@ def clear_line(counts: np.ndarray, x: float, y: float, ends: np.ndarray, origin_
 
 
 @_kernel
-def _cell_of(x: float, y: float, origin_x: float, origin_y: float, resolution: float
-             ) -> tuple[int, int]:
-    return (int(math.floor((x - origin_x) / resolution)),
-            int(math.floor((y - origin_y) / resolution)))
-
-
-@_kernel
-def _grow_disc(count: np.ndarray, disc: np.ndarray, i: int, j: int, sign: int) -> None:
-    ni, nj = count.shape
-    for m in range(disc.shape[0]):
-        a, b = i + disc[m, 0], j + disc[m, 1]
-        if 0 <= a < ni and 0 <= b < nj:
-            count[a, b] += sign
-
-
-@_kernel
 def speeds(inner: np.ndarray, outer: np.ndarray) -> np.ndarray:
     """:meth:`~apf_mj.nav.mapping.OccupancyGrid.speed` from its comfort bands' counts."""
     ni, nj = inner.shape
@@ -795,52 +781,6 @@ def planning_mask(inflated: np.ndarray, occupied: np.ndarray, gi: int, gj: int,
     if 0 <= gi < ni and 0 <= gj < nj:
         mask[gi, gj] = False
     return mask
-
-
-@_kernel
-def add_discs(count: np.ndarray, disc: np.ndarray, cells: np.ndarray, signs: np.ndarray
-              ) -> None:
-    """Add ``signs[k]`` around each of ``cells`` (K, 2) over the disc of offsets ``disc``.
-
-    The counts of :meth:`~apf_mj.nav.mapping.OccupancyGrid._settle`, in place, inside the grid.
-    """
-    for k in range(cells.shape[0]):
-        _grow_disc(count, disc, cells[k, 0], cells[k, 1], signs[k])
-
-
-@_kernel
-def ray_cells(x: float, y: float, ends: np.ndarray, short: float, step: float,
-              origin_x: float, origin_y: float, resolution: float
-              ) -> tuple[np.ndarray, np.ndarray]:
-    """The cells of the samples that :meth:`~apf_mj.nav.mapping.OccupancyGrid.carve` takes.
-
-    Along rays from ``(x, y)`` to ``ends`` (K, 2), each longer than ``short``, ray by ray.
-
-    Returns:
-        The cells (N, 2) and the samples' lower and upper corner ``(x0, y0, x1, y1)`` [m].
-    """
-    k = ends.shape[0]
-    lengths = np.empty(k)
-    longest = -math.inf
-    for e in range(k):
-        lengths[e] = math.hypot(ends[e, 0] - x, ends[e, 1] - y)
-        longest = max(longest, lengths[e])
-    count = int(math.ceil((longest - short) / step)) + 1
-    cells = np.empty((k * count, 2), dtype=np.int64)
-    box = np.array([math.inf, math.inf, -math.inf, -math.inf])
-    n = 0
-    for e in range(k):
-        ux, uy = (ends[e, 0] - x) / lengths[e], (ends[e, 1] - y) / lengths[e]
-        for s in range(count):
-            along = s * step
-            if not along <= lengths[e] - short:
-                break
-            px, py = x + ux * along, y + uy * along
-            box[0], box[1] = min(box[0], px), min(box[1], py)
-            box[2], box[3] = max(box[2], px), max(box[3], py)
-            cells[n, 0], cells[n, 1] = _cell_of(px, py, origin_x, origin_y, resolution)
-            n += 1
-    return cells[:n], box
 
 
 # --- one field update, fused ------------------------------------------------------------
@@ -968,191 +908,7 @@ def steer_update(s: np.ndarray, force: np.ndarray, position: np.ndarray, yaw: np
     return v, omega, out
 
 
-# --- escape's map: one scan into the grid ---------------------------------------------------
-
-
-@_kernel
-def _near_edge(cells: np.ndarray, n: int, ni: int, nj: int, room: int) -> bool:
-    """``OccupancyGrid._too_near_the_edge`` of the first ``n`` of ``cells``."""
-    for k in range(n):
-        a, b = cells[k, 0], cells[k, 1]
-        if a < room or b < room or a >= ni - room or b >= nj - room:
-            return True
-    return False
-
-
-@_kernel
-def _settle(evidence: np.ndarray, occupied: np.ndarray, c0: np.ndarray, c1: np.ndarray,
-            c2: np.ndarray, bands: int, d0: np.ndarray, d1: np.ndarray, d2: np.ndarray,
-            flat: np.ndarray) -> bool:
-    """``OccupancyGrid._settle`` of the distinct flat cells ``flat``; whether any changed."""
-    nj = evidence.shape[1]
-    changed = False
-    for f in flat:
-        i, j = f // nj, f % nj
-        now = evidence[i, j] > 0
-        if now == occupied[i, j]:
-            continue
-        changed = True
-        occupied[i, j] = now
-        sign = 1 if now else -1
-        _grow_disc(c0, d0, i, j, sign)
-        if bands > 1:
-            _grow_disc(c1, d1, i, j, sign)
-            _grow_disc(c2, d2, i, j, sign)
-    return changed
-
-
-@_kernel
-def _distinct(cells: np.ndarray, n: int, nj: int, stamp: np.ndarray) -> np.ndarray:
-    """The distinct flat cells of the first ``n`` of ``cells`` (K, 2), in order of first sight.
-
-    ``stamp`` (int32, one entry per cell, then a counter) marks the cells seen: each call
-    counts on the counter, so nothing need be cleared, and starts afresh when it would run over.
-    """
-    last = stamp.shape[0] - 1
-    if stamp[last] >= 2**31 - 2:
-        stamp[:] = 0
-    stamp[last] += 1
-    mark = stamp[last]
-    flat = np.empty(n, dtype=np.int64)
-    k = 0
-    for e in range(n):
-        f = cells[e, 0] * nj + cells[e, 1]
-        if stamp[f] != mark:
-            stamp[f] = mark
-            flat[k] = f
-            k += 1
-    return flat[:k]
-
-
-@_kernel
-def scan_into_map(evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarray,
-                  c0: np.ndarray, c1: np.ndarray, c2: np.ndarray, bands: int,
-                  d0: np.ndarray, d1: np.ndarray, d2: np.ndarray, stamp: np.ndarray,
-                  origin_x: float, origin_y: float, resolution: float, room: int, x: float,
-                  y: float, carved: np.ndarray, short: float, hits: np.ndarray,
-                  labels: np.ndarray, guess: bool, widest: float, hit: int, passed: int,
-                  most: int, least: int) -> int:
-    """One scan into escape's map: what ``EscapeController._map`` does with its grid.
-
-    ``carve(position, carved, short)``, ``mark(hits)`` and, with ``guess``, ``mark_segments``
-    between neighbouring hits of one label apart by more than a cell and at most ``widest``
-    [m], in that order, with the same cells and the same evidence, surface points and counts.
-    ``bands`` is 1 or 3 (``c1, c2, d1, d2`` unused with 1); ``stamp`` the grid's scratch for
-    :func:`_distinct` (cells taken in order of first sight, where NumPy sorts them: the same
-    evidence and counts); ``room`` the margin in cells the grid keeps at its edge; ``hit,
-    passed, most, least`` the evidence constants.
-
-    Returns:
-        How many times the map changed (the grid's ``version`` goes up by that), or -1, having
-        changed nothing, when a cell of the scan lies too near the grid's edge (the grid must
-        grow first) or a ray with a label has no finite hit: the NumPy form then does it.
-    """
-    ni, nj = evidence.shape
-    # The cells of the carve's samples, as OccupancyGrid.carve takes them: the finite rays
-    # longer than ``short``.
-    kept = np.empty((carved.shape[0], 2))
-    k = 0
-    for e in range(carved.shape[0]):
-        if (math.isfinite(carved[e, 0]) and math.isfinite(carved[e, 1])
-                and math.hypot(carved[e, 0] - x, carved[e, 1] - y) > short):
-            kept[k, 0], kept[k, 1] = carved[e, 0], carved[e, 1]
-            k += 1
-    carve_cells = np.empty((0, 2), dtype=np.int64)
-    if k:
-        carve_cells, _ = ray_cells(x, y, kept[:k], short, 0.7 * resolution, origin_x,
-                                   origin_y, resolution)
-    n_carve = len(carve_cells)
-    # The cells of the finite hits, as OccupancyGrid.mark takes them.
-    m = hits.shape[0]
-    mark_cells = np.empty((max(m, 1), 2), dtype=np.int64)
-    mark_points = np.empty((max(m, 1), 2))
-    n_mark = 0
-    for e in range(m):
-        if math.isfinite(hits[e, 0]) and math.isfinite(hits[e, 1]):
-            mark_points[n_mark, 0], mark_points[n_mark, 1] = hits[e, 0], hits[e, 1]
-            mark_cells[n_mark, 0], mark_cells[n_mark, 1] = _cell_of(
-                hits[e, 0], hits[e, 1], origin_x, origin_y, resolution)
-            n_mark += 1
-    # The guessed walls' samples, as _map and OccupancyGrid.mark_segments take them.
-    starts = np.empty((max(m, 1), 2))
-    stops = np.empty((max(m, 1), 2))
-    n_seg = 0
-    if guess:
-        for e in range(m):
-            f = (e + 1) % m
-            if labels[e] >= 0 and labels[e] == labels[f]:
-                if not (math.isfinite(hits[e, 0]) and math.isfinite(hits[e, 1])
-                        and math.isfinite(hits[f, 0]) and math.isfinite(hits[f, 1])):
-                    return -1  # a labelled ray that hit nothing: the NumPy form says what
-                dx, dy = hits[f, 0] - hits[e, 0], hits[f, 1] - hits[e, 1]
-                length2 = dx * dx + dy * dy
-                if length2 > resolution * resolution and length2 <= widest * widest:
-                    starts[n_seg, 0], starts[n_seg, 1] = hits[e, 0], hits[e, 1]
-                    stops[n_seg, 0], stops[n_seg, 1] = hits[f, 0], hits[f, 1]
-                    n_seg += 1
-    steps = 0
-    if n_seg:
-        far = 0.0
-        for e in range(n_seg):
-            dx, dy = stops[e, 0] - starts[e, 0], stops[e, 1] - starts[e, 1]
-            far = max(far, math.sqrt(dx * dx + dy * dy))
-        steps = max(1, int(math.ceil(far / (0.5 * resolution))))
-    n_guess = n_seg * (steps + 1)
-    guess_cells = np.empty((max(n_guess, 1), 2), dtype=np.int64)
-    guess_points = np.empty((max(n_guess, 1), 2))
-    g = 0
-    for e in range(n_seg):
-        for s in range(steps + 1):
-            t = 1.0 if s == steps else s * (1.0 / steps)
-            px = starts[e, 0] + t * (stops[e, 0] - starts[e, 0])
-            py = starts[e, 1] + t * (stops[e, 1] - starts[e, 1])
-            guess_points[g, 0], guess_points[g, 1] = px, py
-            guess_cells[g, 0], guess_cells[g, 1] = _cell_of(px, py, origin_x, origin_y,
-                                                            resolution)
-            g += 1
-    if (_near_edge(carve_cells, n_carve, ni, nj, room)
-            or _near_edge(mark_cells, n_mark, ni, nj, room)
-            or _near_edge(guess_cells, n_guess, ni, nj, room)):
-        return -1
-    changes = 0
-    # carve: the cells passed lose `passed`, unless a ray ended there.
-    if n_carve:
-        flat = _distinct(carve_cells, n_carve, nj, stamp)
-        for f in flat:
-            i, j = f // nj, f % nj
-            value = int(evidence[i, j])
-            if value < hit:
-                evidence[i, j] = max(value - passed, least)
-        changes += _settle(evidence, occupied, c0, c1, c2, bands, d0, d1, d2, flat)
-    # mark: the hits' cells gain `hit` and keep the last hit as their surface point.
-    if n_mark:
-        for e in range(n_mark):
-            i, j = mark_cells[e, 0], mark_cells[e, 1]
-            surface[i, j, 0], surface[i, j, 1] = mark_points[e, 0], mark_points[e, 1]
-        flat = _distinct(mark_cells, n_mark, nj, stamp)
-        for f in flat:
-            i, j = f // nj, f % nj
-            evidence[i, j] = min(max(int(evidence[i, j]), 0) + hit, most)
-        changes += _settle(evidence, occupied, c0, c1, c2, bands, d0, d1, d2, flat)
-    # guess: unknown cells on the walls between hits become weakly occupied.
-    if n_guess:
-        unknown = np.zeros(n_guess, dtype=np.bool_)
-        for e in range(n_guess):
-            i, j = guess_cells[e, 0], guess_cells[e, 1]
-            unknown[e] = evidence[i, j] == 0
-        for e in range(n_guess):
-            if unknown[e]:
-                i, j = guess_cells[e, 0], guess_cells[e, 1]
-                surface[i, j, 0], surface[i, j, 1] = guess_points[e, 0], guess_points[e, 1]
-        chosen = guess_cells[:n_guess][unknown]
-        if len(chosen):
-            flat = _distinct(chosen, len(chosen), nj, stamp)
-            for f in flat:
-                evidence[f // nj, f % nj] = 1
-            changes += _settle(evidence, occupied, c0, c1, c2, bands, d0, d1, d2, flat)
-    return changes
+# --- the map near the robot -----------------------------------------------------------
 
 
 @_kernel
@@ -1421,19 +1177,14 @@ def escape_steer(s: np.ndarray, occupied: np.ndarray, surface: np.ndarray,
 
 TICK_MAPPED, TICK_DONE, TICK_GROW = 1, 0, -1
 """:func:`escape_tick`'s answers: the scan is in the map and the rest is Python's (a plan is
-due, or the plan shows no way); the whole update is done; nothing is done (the scan is the
-NumPy form's to take, as :func:`scan_into_map` answers -1: the grid must grow for it first, or
-a ray with a label hit nothing)."""
+due, or the plan shows no way); the whole update is done; nothing is done (the scan is
+Python's to take, as :func:`~apf_mj.nav.grid_scan.scan_into_map` answers -1: the grid must grow
+for it first)."""
 
 
 @_kernel
-def escape_tick(evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarray,
-                c0: np.ndarray, c1: np.ndarray, c2: np.ndarray, bands: int, d0: np.ndarray,
-                d1: np.ndarray, d2: np.ndarray, stamp: np.ndarray, origin_x: float,
-                origin_y: float, resolution: float, room: int, hits: np.ndarray,
-                labels: np.ndarray, guess: bool, carve_from: int, carve_every: int,
-                widest: float, hit: int, passed: int, most: int, least: int,
-                values: np.ndarray, inner: np.ndarray,
+def escape_tick(grid: GridArrays, hits: np.ndarray, labels: np.ndarray, guess: bool,
+                carve_from: int, carve_every: int, widest: float, values: np.ndarray,
                 unplanned: int, since: float, replan_period: float, min_replan: float,
                 check_ahead: float, lookahead: float, s: np.ndarray, x: float, y: float,
                 yaw: float, gx: float, gy: float, radius: float, sectors: int,
@@ -1444,16 +1195,16 @@ def escape_tick(evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarray,
     """An escape's whole update while it follows its plan, in one call.
 
     What ``EscapeController`` does one call at a time, in the same order on the same values:
-    the scan into the map (:func:`scan_into_map`, the layout arguments as there; the carved
+    the scan into the map ``grid`` (:func:`~apf_mj.nav.grid_scan.scan_into_map`; the carved
     rays are ``hits[carve_from::carve_every]``, none where ``carve_every`` is 0, and the rays
     stop ``2 * resolution`` short); whether a plan is due (the map changed, ``unplanned`` the
     grid's version less the plan's before this scan, and ``replan_period`` [s] has passed
-    ``since`` the plan, or ``min_replan`` [s] has and :func:`way_blocked` within
-    ``check_ahead`` [m]); the carrot (:func:`carrot`, ``inner`` the inner comfort band's
-    counts, ``c0`` the inflation's, ``radius`` [m] the robot's); and :func:`escape_steer`
-    toward it, the walls within ``radius + 1`` m in ``sectors`` directions; the robot at
-    ``(x, y)`` [m] heading ``yaw`` [rad], the goal at ``(gx, gy)`` [m], the last wheel speeds
-    ``left``, ``right`` [rad/s]; ``s`` the settings of :func:`pack_field_settings`.
+    ``since`` the plan, or ``min_replan`` [s] has and
+    :func:`way_blocked` within ``check_ahead`` [m]); the carrot
+    (:func:`carrot`, ``radius`` [m] the robot's); and :func:`escape_steer` toward it, the walls
+    within ``radius + 1`` m in ``sectors`` directions; the robot at ``(x, y)`` [m] heading
+    ``yaw`` [rad], the goal at ``(gx, gy)`` [m], the last wheel speeds ``left``, ``right``
+    [rad/s]; ``s`` the settings of :func:`pack_field_settings`.
 
     Returns:
         The answer (:data:`TICK_DONE`, :data:`TICK_MAPPED` or :data:`TICK_GROW`), the map's
@@ -1463,19 +1214,18 @@ def escape_tick(evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarray,
     """
     nan = math.nan
     carved = hits[carve_from::carve_every] if carve_every > 0 else hits[:0]
-    changes = scan_into_map(evidence, occupied, surface, c0, c1, c2, bands, d0, d1, d2, stamp,
-                            origin_x, origin_y, resolution, room, x, y, carved,
-                            2.0 * resolution, hits, labels, guess, widest, hit, passed, most,
-                            least)
+    changes = scan_into_map(grid, x, y, carved, 2.0 * grid.resolution, hits, labels, guess,
+                            widest)
     if changes < 0:
         return TICK_GROW, 0, nan, nan, nan, nan, nan, nan, nan, nan, np.zeros((0, 2))
     changed = unplanned + changes != 0
-    i, j = _cell_of(x, y, origin_x, origin_y, resolution)
+    i, j = cell_of(grid, x, y)
     if changed and (since >= replan_period or (
-            since >= min_replan and way_blocked(values, c0, i, j, resolution, check_ahead))):
+            since >= min_replan and way_blocked(values, grid.inflated, i, j, grid.resolution,
+                                                check_ahead))):
         return TICK_MAPPED, changes, nan, nan, nan, nan, nan, nan, nan, nan, np.zeros((0, 2))
-    found, cx, cy, _ = carrot(values, occupied, inner, c0, x, y, gx, gy, origin_x, origin_y,
-                              resolution, lookahead, radius)
+    found, cx, cy, _ = carrot(values, grid.occupied, grid.inner, grid.inflated, x, y, gx, gy,
+                              grid.origin_x, grid.origin_y, grid.resolution, lookahead, radius)
     if not found:
         return TICK_MAPPED, changes, nan, nan, nan, nan, nan, nan, nan, nan, np.zeros((0, 2))
     target, position, goal = np.empty(2), np.empty((1, 2)), np.empty((1, 2))
@@ -1485,7 +1235,7 @@ def escape_tick(evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarray,
     heading, previous = np.empty(1), np.empty((1, 2))
     heading[0], previous[0, 0], previous[0, 1] = yaw, left, right
     ax, ay, v, omega, wheels, walls = escape_steer(
-        s, occupied, surface, position, heading, target, goal, hits, radius + 1.0, sectors,
-        map_reach, map_slack, origin_x, origin_y, resolution, previous, dt, samples,
-        grow_floor)
+        s, grid.occupied, grid.surface, position, heading, target, goal, hits, radius + 1.0,
+        sectors, map_reach, map_slack, grid.origin_x, grid.origin_y, grid.resolution, previous,
+        dt, samples, grow_floor)
     return TICK_DONE, changes, cx, cy, ax, ay, v[0], omega[0], wheels[0, 0], wheels[0, 1], walls

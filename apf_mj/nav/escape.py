@@ -41,7 +41,7 @@ from apf_mj.nav import compiled
 from apf_mj.nav.controller import Command, Controller, FieldFunction
 from apf_mj.nav.drive import Twist, WheelSpeeds, limit_wheels
 from apf_mj.nav.fields import Field, modified_field
-from apf_mj.nav.mapping import HIT, LEAST, MOST, PASS, OccupancyGrid, wall_labels
+from apf_mj.nav.mapping import OccupancyGrid, wall_labels
 from apf_mj.nav.marching import Marcher
 from apf_mj.nav.params import check_numbers
 from apf_mj.nav.perception import GROW_FLOOR, Percept, grow
@@ -466,8 +466,8 @@ class EscapeController(Controller):
 
         The command when the call did it all; else None, and whether the scan is in the map
         (the update's time counted): a plan is due or the plan shows no way, and
-        :meth:`_choose_mapped` goes on from there. Nothing is done when the scan is the NumPy
-        form's to take (the grid must grow for it first, or a ray with a label hit nothing).
+        :meth:`_choose_mapped` goes on from there. Nothing is done when the grid must grow for
+        the scan first (:meth:`~apf_mj.nav.mapping.OccupancyGrid.take_scan` does that).
         """
         grid, esc = self.grid, self.escape
         assert grid is not None and self._navigation is not None  # as _on_the_way asks
@@ -478,9 +478,8 @@ class EscapeController(Controller):
         x, y = float(position[0]), float(position[1])
         left, right = self._wheels
         answer, changes, cx, cy, ax, ay, v, omega, left, right, walls = compiled.escape_tick(
-            *grid.scan_layout(), np.ascontiguousarray(hits, dtype=float).reshape(-1, 2),
-            labels, guess, tick % every if every else 0, every, 2.0 * self.radius, HIT, PASS,
-            MOST, LEAST, self._navigation, grid.band_counts(1),
+            grid.arrays, np.ascontiguousarray(hits, dtype=float).reshape(-1, 2), labels, guess,
+            tick % every if every else 0, every, 2.0 * self.radius, self._navigation,
             grid.version - self._planned_version, now - self._planned_at,
             float(esc.replan_period), float(esc.min_replan), float(esc.check_ahead),
             float(esc.lookahead), self._packed, x, y, float(yaw), float(goal[0]), float(goal[1]),

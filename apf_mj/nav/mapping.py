@@ -1,13 +1,13 @@
 """An occupancy grid built online from range rays, and its navigation function.
 
-Pure NumPy; the navigation function by fast marching (:mod:`apf_mj.nav.marching`). Each cell holds
-evidence: a ray that ends in it adds :data:`HIT` (a hit is strong evidence), a ray that passes
-through it takes :data:`PASS` away (free space carved along the ray), and a wall drawn between two
-neighbouring hits of one obstacle (what lies between sparse rays) marks its cells weakly, so the
-first ray that passes through such a guess opens it again; carving never opens a cell a ray ended
-in (the worlds are static, and a ray that grazes a wall passes through its cells). A cell with
-positive evidence is occupied; unknown cells count as free, the optimistic assumption of planners
-in unknown worlds.
+The navigation function by fast marching (:mod:`apf_mj.nav.marching`). Each cell holds
+evidence (:mod:`apf_mj.nav.grid_cells`): a ray that ends in it adds :data:`HIT` (a hit is
+strong evidence), a ray that passes through it takes :data:`PASS` away (free space carved
+along the ray), and a wall drawn between two neighbouring hits of one obstacle (what lies
+between sparse rays) marks its cells weakly, so the first ray that passes through such a guess
+opens it again; carving never opens a cell a ray ended in (:mod:`apf_mj.nav.grid_scan`). A
+cell with positive evidence is occupied; unknown cells count as free, the optimistic
+assumption of planners in unknown worlds.
 
 Occupied cells are grown by ``inflation`` (the robot's radius plus a margin) into the cells the
 robot's centre must avoid (``blocked``), and by ``inflation + comfort`` and half that into two
@@ -16,6 +16,9 @@ are counts of occupied cells within their radius, kept up to date cell by cell a
 changes, so a replan costs one fast-marching pass. The navigation function is the travel time
 to the goal through the unblocked cells: it has no local minimum but the goal, so descending it
 leads out of any trap the map shows.
+
+The grid's arrays live in one record, :attr:`OccupancyGrid.arrays`, which the kernels take; the
+grid makes it again when it grows.
 """
 
 from __future__ import annotations
@@ -26,8 +29,12 @@ import numpy as np
 import skfmm
 
 from apf_mj.errors import ParameterError
-from apf_mj.nav import compiled
+from apf_mj.nav import compiled, grid_cells, grid_scan
+from apf_mj.nav.grid_cells import HIT, LEAST, MOST, PASS, GridArrays
+from apf_mj.nav.grid_scan import wall_labels
 from apf_mj.nav.marching import Marcher, travel_time
+
+__all__ = ["HIT", "LEAST", "MOST", "PASS", "OccupancyGrid", "wall_labels"]
 
 
 def _disc(radius_cells: float) -> np.ndarray:
@@ -35,6 +42,9 @@ def _disc(radius_cells: float) -> np.ndarray:
     dx, dy = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
     keep = dx**2 + dy**2 <= radius_cells**2
     return np.stack([dx[keep], dy[keep]], axis=1)
+
+
+_NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)])
 
 
 def _grown(cells: np.ndarray, shape: tuple[int, int], at: tuple[int, int]) -> np.ndarray:
@@ -45,36 +55,6 @@ def _grown(cells: np.ndarray, shape: tuple[int, int], at: tuple[int, int]) -> np
     grown = np.zeros((*shape, *cells.shape[2:]), dtype=cells.dtype)
     grown[at[0]:at[0] + cells.shape[0], at[1]:at[1] + cells.shape[1]] = cells
     return grown
-
-
-HIT = 3
-"""Evidence a ray's end adds to its cell."""
-PASS = 1
-"""Evidence a ray passing through a cell takes away."""
-MOST, LEAST = 9, -3
-"""Bounds of a cell's evidence: a wall seen for long is not carved away by one grazing ray."""
-
-_NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)])
-
-
-_NO_LABELS = np.zeros(0, dtype=np.int64)
-"""The labels :func:`~apf_mj.nav.compiled.scan_into_map` is given when no wall is guessed."""
-
-
-def wall_labels(hits: np.ndarray, labels: np.ndarray | None) -> tuple[np.ndarray, bool]:
-    """The labels a scan's walls are guessed by in the kernels, and whether any are guessed.
-
-    Walls are guessed only where every one of two or more rays ``hits`` (N, 2) has a label;
-    else the kernels are given none.
-    """
-    guess = labels is not None and len(labels) == len(hits) and len(hits) > 1
-    return (np.ascontiguousarray(labels, dtype=np.int64) if guess else _NO_LABELS), guess
-
-
-ScanLayout = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int,
-                    np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float, float, int]
-"""What :func:`~apf_mj.nav.compiled.scan_into_map` takes of a grid's layout: its arrays, band
-count, discs, scratch of cells seen, origin, resolution and edge room."""
 
 
 class OccupancyGrid:
@@ -111,19 +91,42 @@ class OccupancyGrid:
         self.origin.flags.writeable = False  # moves only as the grid grows (a new array)
         shape = np.maximum(np.ceil((np.asarray(upper, dtype=float) - self.origin)
                                    / resolution).astype(int), 1)
-        self.evidence = np.zeros(shape, dtype=np.int8)
-        self.occupied = np.zeros(shape, dtype=bool)
-        self.surface = np.zeros((*shape, 2), dtype=float)
         self._counts = [np.zeros(shape, dtype=np.int16) for _ in self._discs]
+        self._lay_out(np.zeros(shape, dtype=np.int8), np.zeros(shape, dtype=bool),
+                      np.zeros((*shape, 2), dtype=float))
         self.version = 0
-        # scan_into_map's arguments that only a grid that grows changes, and what of.
-        self._scan_layout: ScanLayout | None = None
-        self._scan_made_of: tuple[object, ...] = (None,) * 5
+
+    def _lay_out(self, evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarray) -> None:
+        """Make :attr:`arrays` of these cells, the counts and the origin as they are now."""
+        counts, discs = self._counts, self._discs
+        bands = len(counts)
+        inner, outer = (counts[1], counts[2]) if bands == 3 else (counts[0], counts[0])
+        inner_disc, outer_disc = (discs[1], discs[2]) if bands == 3 else (discs[0], discs[0])
+        self.arrays = GridArrays(
+            evidence, occupied, surface, counts[0], inner, outer, bands, discs[0], inner_disc,
+            outer_disc, np.zeros(evidence.size + 1, dtype=np.int32), float(self.origin[0]),
+            float(self.origin[1]), self.resolution,
+            int(math.ceil((self.inflation + self.comfort) / self.resolution)) + 1)
+
+    @property
+    def evidence(self) -> np.ndarray:
+        """Each cell's evidence (ni, nj), int8: > 0 occupied, 0 unknown, < 0 seen free."""
+        return self.arrays.evidence
+
+    @property
+    def occupied(self) -> np.ndarray:
+        """Whether each cell is occupied (ni, nj)."""
+        return self.arrays.occupied
+
+    @property
+    def surface(self) -> np.ndarray:
+        """Where each occupied cell was last seen (ni, nj, 2) [m]: a hit, or a guessed point."""
+        return self.arrays.surface
 
     @property
     def shape(self) -> tuple[int, int]:
         """Cells along x and y."""
-        return self.occupied.shape
+        return self.arrays.occupied.shape
 
     @property
     def blocked(self) -> np.ndarray:
@@ -135,6 +138,14 @@ class OccupancyGrid:
         """Occupied cells within ``inflation`` of each cell (> 0: ``blocked``), the grid's own."""
         return self._counts[0]
 
+    def band_counts(self, band: int) -> np.ndarray:
+        """The counts of occupied cells within band ``band`` of each cell (> 0: in the band).
+
+        Band 0 is the inflation (blocked cells), 1 and 2 the inner and outer comfort bands;
+        without comfort bands, every band is the inflation.
+        """
+        return self._counts[band if band < len(self._counts) else 0]
+
     def speed(self) -> np.ndarray:
         """Relative travel speed of every cell: 1 in the open, slower near walls [-]."""
         if len(self._counts) == 3 and compiled.enabled():
@@ -144,6 +155,7 @@ class OccupancyGrid:
             speed[self._counts[2] > 0] = 0.5
             speed[self._counts[1] > 0] = 0.25
         return speed
+
 
     def cell(self, point: np.ndarray) -> tuple[int, int]:
         """The cell holding a point (2,) [m]."""
@@ -183,13 +195,26 @@ class OccupancyGrid:
             at = (int(before[0]), int(before[1]))
             grown = (at[0] + self.shape[0] + max(int(after[0]), 0),
                      at[1] + self.shape[1] + max(int(after[1]), 0))
-            self.occupied = _grown(self.occupied, grown, at)
-            self.evidence = _grown(self.evidence, grown, at)
-            self.surface = _grown(self.surface, grown, at)
+            arrays = self.arrays
             self._counts = [_grown(count, grown, at) for count in self._counts]
             self.origin = lower
             self.origin.flags.writeable = False
+            self._lay_out(_grown(arrays.evidence, grown, at), _grown(arrays.occupied, grown, at),
+                          _grown(arrays.surface, grown, at))
             self.version += 1
+
+    def _room(self) -> float:
+        """How far inside the grid [m] it grows to hold what lies too near its edge."""
+        return self.inflation + self.comfort + 2 * self.resolution
+
+    def _cells_of(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The cells of the finite points (K, 2) [m] and those points, grown into the grid."""
+        points = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
+        cells, finite = grid_cells.cells_of(self.arrays, points)
+        if len(cells) and grid_cells.near_edge(self.arrays, cells):
+            self.fit(finite, self._room())
+            cells, finite = grid_cells.cells_of(self.arrays, finite)
+        return cells, finite
 
     def mark(self, points: np.ndarray) -> int:
         """Ray ends at points (K, 2) [m]: their cells gain :data:`HIT`; NaN rows are skipped.
@@ -197,14 +222,10 @@ class OccupancyGrid:
         Returns:
             How many cells became occupied.
         """
-        cells, points = self._cells_of(points, with_points=True)
-        if len(cells) == 0:
-            return 0
-        self.surface[cells[:, 0], cells[:, 1]] = points
-        cells = self._unique(cells)
-        value = self.evidence[cells[:, 0], cells[:, 1]].astype(np.int16)
-        self.evidence[cells[:, 0], cells[:, 1]] = np.minimum(np.maximum(value, 0) + HIT, MOST)
-        return self._settle(cells)
+        cells, points = self._cells_of(points)
+        changed, net = grid_scan.mark_cells(self.arrays, cells, points)
+        self.version += changed
+        return int(net)
 
     def guess(self, points: np.ndarray) -> int:
         """Points (K, 2) [m] probably on an obstacle: unknown cells among them become occupied.
@@ -214,14 +235,21 @@ class OccupancyGrid:
         Returns:
             How many cells became occupied.
         """
-        cells, points = self._cells_of(points, with_points=True)
-        if len(cells) == 0:
-            return 0
-        unknown = self.evidence[cells[:, 0], cells[:, 1]] == 0
-        self.surface[cells[unknown, 0], cells[unknown, 1]] = points[unknown]
-        cells = self._unique(cells[unknown])
-        self.evidence[cells[:, 0], cells[:, 1]] = 1
-        return self._settle(cells)
+        cells, points = self._cells_of(points)
+        changed, net = grid_scan.guess_cells(self.arrays, cells, points)
+        self.version += changed
+        return int(net)
+
+    def mark_segments(self, starts: np.ndarray, ends: np.ndarray) -> int:
+        """Guess the cells along segments ``starts[k] -> ends[k]`` (K, 2) [m] occupied.
+
+        As :meth:`guess`, of points every half cell or less along each.
+        """
+        starts = np.ascontiguousarray(starts, dtype=float).reshape(-1, 2)
+        ends = np.ascontiguousarray(ends, dtype=float).reshape(-1, 2)
+        points, _ = grid_scan.segment_points(starts, ends, float(self.origin[0]),
+                                             float(self.origin[1]), self.resolution)
+        return self.guess(points)
 
     def carve(self, origin: np.ndarray, ends: np.ndarray, short: float) -> int:
         """Rays from ``origin`` (2,) to ``ends`` (K, 2) [m]: the cells they pass lose :data:`PASS`.
@@ -234,54 +262,55 @@ class OccupancyGrid:
         Returns:
             How many cells stopped being occupied.
         """
-        ends = np.asarray(ends, dtype=float).reshape(-1, 2)
-        ends = ends[np.all(np.isfinite(ends), axis=1)]
-        if len(ends) == 0:
-            return 0
-        offsets = ends - origin
-        lengths = np.hypot(offsets[:, 0], offsets[:, 1])
-        keep = lengths > short
-        if not keep.any():
-            return 0
-        offsets, lengths = offsets[keep], lengths[keep]
-        step = 0.7 * self.resolution
-        if compiled.enabled():
-            return self._carve_cells(origin, ends[keep], short, step)
-        count = int(math.ceil(float(lengths.max() - short) / step)) + 1
-        along = np.arange(count) * step  # (S,)
-        inside = along[None, :] <= (lengths - short)[:, None]  # (K, S)
-        direction = offsets / lengths[:, None]
-        samples = origin + direction[:, None, :] * along[None, :, None]
-        cells = self._cells_of(samples[inside])
-        return self._pass_through(cells)
+        x, y = float(origin[0]), float(origin[1])
+        ends = np.ascontiguousarray(ends, dtype=float).reshape(-1, 2)
+        cells, box = grid_scan.carved_cells(self.arrays, x, y, ends, float(short))
+        if len(cells) and grid_cells.near_edge(self.arrays, cells):
+            self.fit(box.reshape(2, 2), self._room())
+            cells, _ = grid_scan.carved_cells(self.arrays, x, y, ends, float(short))
+        changed, net = grid_scan.pass_through(self.arrays, cells)
+        self.version += changed
+        return -int(net)
 
-    def _carve_cells(self, origin: np.ndarray, ends: np.ndarray, short: float,
-                     step: float) -> int:
-        """:meth:`carve` of rays longer than ``short``, their samples taken by a kernel."""
-        def cells_now() -> tuple[np.ndarray, np.ndarray]:
-            return compiled.ray_cells(float(origin[0]), float(origin[1]),
-                                      np.ascontiguousarray(ends), float(short), step,
-                                      float(self.origin[0]), float(self.origin[1]),
-                                      self.resolution)
+    def _settle(self, cells: np.ndarray) -> int:
+        """Bring ``occupied`` and the counts up to date at ``cells`` after their evidence changed.
 
-        cells, box = cells_now()
-        if len(cells) and self._too_near_the_edge(cells):
-            self.fit(box.reshape(2, 2), self.inflation + self.comfort + 2 * self.resolution)
-            cells, _ = cells_now()
-        return self._pass_through(cells)
+        Returns:
+            Cells that became occupied less cells that stopped being occupied.
+        """
+        cells = np.ascontiguousarray(cells, dtype=np.int64).reshape(-1, 2)
+        changed, net = grid_cells.settle_cells(self.arrays, cells)
+        self.version += changed
+        return int(net)
 
-    def _pass_through(self, cells: np.ndarray) -> int:
-        """Rays passed through ``cells`` (K, 2): they lose :data:`PASS`, as :meth:`carve` says."""
-        if len(cells) == 0:
-            return 0
-        cells = self._unique(cells)
-        value = self.evidence[cells[:, 0], cells[:, 1]].astype(np.int16)
-        # A cell a ray ended in stays: the world is static, and a ray grazing a wall at a
-        # shallow angle passes through the wall's cells well before its own hit.
-        seen = value >= HIT
-        self.evidence[cells[:, 0], cells[:, 1]] = np.where(seen, value,
-                                                           np.maximum(value - PASS, LEAST))
-        return -self._settle(cells)
+    def take_scan(self, origin: np.ndarray, carved: np.ndarray, short: float, hits: np.ndarray,
+                  labels: np.ndarray | None, widest: float) -> None:
+        """One scan: carve rays, mark their hits, and guess the walls between sparse rays.
+
+        :meth:`carve` of the rays from ``origin`` (2,) to ``carved`` (K, 2) [m] (some of the
+        scan's hits, or none) up to ``short`` [m] before their ends; :meth:`mark` of ``hits``
+        (N, 2) [m], NaN where a ray hit nothing; then, given the rays' obstacle ``labels`` (N,),
+        :meth:`guess` of the walls between each hit and the next of the same label (the rays in
+        order round the scan), where they lie more than a cell and at most ``widest`` [m] apart:
+        hits less than a cell apart already mark the cells between them, and a gap wider than
+        ``widest`` (the robot) is never guessed shut. In one call
+        (:func:`~apf_mj.nav.grid_scan.scan_into_map`), unless the grid must grow for the scan:
+        then step by step, each growing the grid as it needs.
+        """
+        x, y = float(origin[0]), float(origin[1])
+        carved = np.ascontiguousarray(carved, dtype=float).reshape(-1, 2)
+        hits = np.ascontiguousarray(hits, dtype=float).reshape(-1, 2)
+        kernel_labels, guess = wall_labels(hits, labels)
+        changes = grid_scan.scan_into_map(self.arrays, x, y, carved, float(short), hits,
+                                          kernel_labels, guess, float(widest))
+        if changes >= 0:
+            self.version += changes
+            return
+        if len(carved):
+            self.carve(origin, carved, short)
+        self.mark(hits)
+        if guess:
+            self.guess(grid_scan.wall_points(self.arrays, hits, kernel_labels, float(widest))[0])
 
     def points_near(self, position: np.ndarray, reach: float) -> np.ndarray:
         """Where the occupied cells within ``reach`` [m] of ``position`` were seen, (K, 2) [m].
@@ -311,145 +340,6 @@ class OccupancyGrid:
         inside = np.all((cells >= 0) & (cells < np.array(self.shape)), axis=1)
         flat = cells[:, 0] * self.shape[1] + cells[:, 1]
         return np.where(inside, flat, -1).astype(np.intp)
-
-    def _unique(self, cells: np.ndarray) -> np.ndarray:
-        """The distinct cells among ``cells`` (K, 2), by their flat index (a 1D sort is fast)."""
-        flat = np.unique(cells[:, 0] * self.shape[1] + cells[:, 1])
-        return np.stack((flat // self.shape[1], flat % self.shape[1]), axis=1)
-
-    def _cells_of(self, points: np.ndarray, with_points: bool = False):
-        """Cells of the finite points (K, 2) [m], growing the grid to hold them with room.
-
-        With ``with_points``, also the finite points themselves, row for row.
-        """
-        points = np.asarray(points, dtype=float).reshape(-1, 2)
-        points = points[np.all(np.isfinite(points), axis=1)]
-        cells = np.floor((points - self.origin) / self.resolution).astype(int)
-        if len(points) and self._too_near_the_edge(cells):
-            self.fit(points, self.inflation + self.comfort + 2 * self.resolution)
-            cells = np.floor((points - self.origin) / self.resolution).astype(int)
-        cells = cells.reshape(-1, 2)
-        return (cells, points) if with_points else cells
-
-    def _too_near_the_edge(self, cells: np.ndarray) -> bool:
-        """Whether any of ``cells`` (K >= 1, 2) is too near the edge to grow its bands around it."""
-        room = int(math.ceil((self.inflation + self.comfort) / self.resolution)) + 1
-        return bool(cells.min() < room or np.any(cells.max(axis=0) >= np.array(self.shape) - room))
-
-    def _settle(self, cells: np.ndarray) -> int:
-        """Bring ``occupied`` and the counts up to date at ``cells`` after their evidence changed.
-
-        Returns:
-            Cells that became occupied less cells that stopped being occupied.
-        """
-        if len(cells) == 0:
-            return 0
-        now = self.evidence[cells[:, 0], cells[:, 1]] > 0
-        was = self.occupied[cells[:, 0], cells[:, 1]]
-        changed = now != was
-        if not changed.any():
-            return 0
-        cells, sign = cells[changed], np.where(now[changed], 1, -1).astype(np.int16)
-        self.occupied[cells[:, 0], cells[:, 1]] = now[changed]
-        shape = np.array(self.shape)
-        for disc, count in zip(self._discs, self._counts, strict=True):
-            if compiled.enabled():
-                compiled.add_discs(count, disc, cells, sign)
-                continue
-            grown = (cells[:, None, :] + disc[None, :, :]).reshape(-1, 2)
-            signs = np.repeat(sign, len(disc))
-            inside = np.all((grown >= 0) & (grown < shape), axis=1)
-            np.add.at(count, (grown[inside, 0], grown[inside, 1]), signs[inside])
-        self.version += 1
-        return int(sign.sum())
-
-    def take_scan(self, origin: np.ndarray, carved: np.ndarray, short: float, hits: np.ndarray,
-                  labels: np.ndarray | None, widest: float) -> None:
-        """One scan: carve rays, mark their hits, and guess the walls between sparse rays.
-
-        :meth:`carve` of the rays from ``origin`` (2,) to ``carved`` (K, 2) [m] (some of the
-        scan's hits, or none) up to ``short`` [m] before their ends; :meth:`mark` of ``hits``
-        (N, 2) [m], NaN where a ray hit nothing; then, given the rays' obstacle ``labels`` (N,),
-        :meth:`mark_segments` between each hit and the next of the same label (the rays in
-        order round the scan), where they lie more than a cell and at most ``widest`` [m] apart:
-        hits less than a cell apart already mark the cells between them, and a gap wider than
-        ``widest`` (the robot) is never guessed shut.
-        """
-        carved = np.asarray(carved, dtype=float).reshape(-1, 2)
-        hits = np.asarray(hits, dtype=float).reshape(-1, 2)
-        kernel_labels, guess = wall_labels(hits, labels)
-        if compiled.enabled() and self._take_scan_compiled(origin, carved, short, hits,
-                                                           kernel_labels, guess, widest):
-            return
-        if len(carved):
-            self.carve(origin, carved, short)
-        self.mark(hits)
-        if guess:
-            assert labels is not None  # guess says so
-            nxt = np.roll(np.arange(len(hits)), -1)
-            # Rays with one label >= 0 both hit, so both points are finite.
-            same = (labels >= 0) & (labels == labels[nxt])
-            starts, ends = hits[same], hits[nxt][same]
-            step = ends - starts
-            length2 = np.einsum("ij,ij->i", step, step)
-            near = (length2 > self.resolution ** 2) & (length2 <= widest ** 2)
-            self.mark_segments(starts[near], ends[near])
-
-    def scan_layout(self) -> ScanLayout:
-        """What :func:`~apf_mj.nav.compiled.scan_into_map` takes of the grid's layout.
-
-        Its arrays, band count, discs, scratch of cells seen, origin, resolution and edge room,
-        in that order; made again only when the grid has grown (new arrays, a new origin).
-        """
-        layout, made_of = self._scan_layout, self._scan_made_of
-        if layout is None or not (made_of[0] is self.evidence and made_of[1] is self.occupied
-                and made_of[2] is self.surface and made_of[3] is self._counts
-                and made_of[4] is self.origin):  # made again as the grid grows
-            counts, discs = self._counts, self._discs
-            bands = len(counts)
-            c1, c2 = (counts[1], counts[2]) if bands == 3 else (counts[0], counts[0])
-            d1, d2 = (discs[1], discs[2]) if bands == 3 else (discs[0], discs[0])
-            room = int(math.ceil((self.inflation + self.comfort) / self.resolution)) + 1
-            stamp = np.zeros(self.evidence.size + 1, dtype=np.int32)
-            layout = self._scan_layout = (
-                self.evidence, self.occupied, self.surface, counts[0], c1, c2, bands, discs[0],
-                d1, d2, stamp, float(self.origin[0]), float(self.origin[1]), self.resolution,
-                room)
-            self._scan_made_of = (self.evidence, self.occupied, self.surface, self._counts,
-                                  self.origin)
-        return layout
-
-    def _take_scan_compiled(self, origin: np.ndarray, carved: np.ndarray, short: float,
-                            hits: np.ndarray, labels: np.ndarray, guess: bool,
-                            widest: float) -> bool:
-        """:meth:`take_scan` in one kernel call; False (nothing done) where the grid must grow.
-
-        ``labels`` and ``guess`` as :func:`wall_labels` gives them.
-        """
-        layout = self.scan_layout()
-        changes = compiled.scan_into_map(
-            *layout, float(origin[0]), float(origin[1]), np.ascontiguousarray(carved),
-            float(short), np.ascontiguousarray(hits), labels, guess, float(widest), HIT, PASS,
-            MOST, LEAST)
-        if changes < 0:
-            return False
-        self.version += changes
-        return True
-
-    def mark_segments(self, starts: np.ndarray, ends: np.ndarray) -> int:
-        """Guess the cells along segments ``starts[k] -> ends[k]`` (K, 2) [m] occupied.
-
-        As :meth:`guess`: cells that rays have passed through stay free.
-        """
-        starts = np.asarray(starts, dtype=float).reshape(-1, 2)
-        ends = np.asarray(ends, dtype=float).reshape(-1, 2)
-        if len(starts) == 0:
-            return 0
-        longest = float(np.max(np.linalg.norm(ends - starts, axis=1)))
-        steps = max(1, int(math.ceil(longest / (0.5 * self.resolution))))
-        t = np.linspace(0.0, 1.0, steps + 1)[None, :, None]
-        samples = starts[:, None, :] + t * (ends - starts)[:, None, :]
-        return self.guess(samples.reshape(-1, 2))
 
     def nearest_occupied(self, position: np.ndarray, reach: float,
                          sectors: int = 16) -> np.ndarray:
@@ -656,14 +546,6 @@ class OccupancyGrid:
             here = (int(best[0]), int(best[1]))
             cells.append(here)
         return self.origin + (np.array(cells, dtype=float) + 0.5) * self.resolution, remaining
-
-    def band_counts(self, band: int) -> np.ndarray:
-        """The counts of occupied cells within band ``band`` of each cell (> 0: in the band).
-
-        Band 0 is the inflation (blocked cells), 1 and 2 the inner and outer comfort bands;
-        without comfort bands, every band is the inflation.
-        """
-        return self._counts[band if band < len(self._counts) else 0]
 
     def clear_line(self, start: np.ndarray, ends: np.ndarray, skip: float = 0.0,
                    band: int = 0) -> np.ndarray:
