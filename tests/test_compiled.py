@@ -254,42 +254,6 @@ def _mapped_grid(rng: np.random.Generator, comfort: float = 0.4):
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-def test_walks_on_the_grid_are_the_references(seed):
-    rng = np.random.default_rng(seed)
-    grid, values = _mapped_grid(rng)
-    assert np.isfinite(values).any() and not np.isfinite(values).all()
-    walked = 0
-    for start in rng.uniform(-4.5, 4.5, (20, 2)):  # some off the grid, some in walls
-        length = float(rng.uniform(0.0, 6.0))
-        fast, reference = _both(grid.way, values, start, length)
-        assert (fast is None) == (reference is None)
-        if fast is not None:
-            np.testing.assert_array_equal(fast[0], reference[0])
-            assert fast[1] == reference[1]
-            walked += len(fast[0])
-        ends = start + rng.normal(0, 2.0, (int(rng.integers(1, 12)), 2))
-        skip, band = float(rng.uniform(0, 0.5)), int(rng.integers(0, 3))
-        np.testing.assert_array_equal(*_both(grid.clear_line, start, ends, skip, band))
-    assert walked > 20  # the walks went somewhere
-
-
-def test_checking_the_way_ahead_is_the_reference():
-    answers = []
-    for seed in SEEDS:
-        rng = np.random.default_rng(seed)
-        grid, values = _mapped_grid(rng)
-        escape = EscapeController("escape", ApfParams(), DiffDrive(0.05, 0.3, 20.0, 40.0), 0.2)
-        escape.grid, escape._navigation = grid, values
-        for start in rng.uniform(-4.5, 4.5, (10, 2)):
-            inside = grid.origin + 2.0, grid.origin + np.array(grid.shape) * grid.resolution - 2.0
-            grid.mark(rng.uniform(*inside, (3, 2)))  # newly blocked cells, some on the way
-            assert grid.shape == values.shape
-            answers.append(_both(escape._way_blocked, start))
-    assert all(fast == reference for fast, reference in answers)
-    assert 0.05 < np.mean([fast for fast, _ in answers]) < 0.95  # both answers, often
-
-
-@pytest.mark.parametrize("seed", SEEDS)
 @pytest.mark.parametrize("method", ["classic", "modified"])
 @pytest.mark.parametrize("outline", OUTLINES)
 def test_a_fused_field_update_is_the_kernels_one_by_one(seed, method, outline):

@@ -1,6 +1,5 @@
 """The occupancy grid: evidence, growth, the navigation function, and walks on it."""
 
-import contextlib
 import math
 
 import numpy as np
@@ -8,11 +7,14 @@ import pytest
 from oracles import grid as oracle
 
 from apf_mj.errors import ParameterError
-from apf_mj.nav import compiled, grid_cells, grid_scan, jit
+from apf_mj.nav import grid_cells, grid_scan, jit
 from apf_mj.nav.drive import DiffDrive
 from apf_mj.nav.escape import EscapeController
 from apf_mj.nav.fields import ApfParams
 from apf_mj.nav.mapping import OccupancyGrid
+from apf_mj.nav.perception import Percept
+
+SEEDS = range(40)
 
 
 def u_shape():
@@ -144,17 +146,16 @@ def test_comfort_bands_slow_travel_near_walls():
     assert not g.blocked.any() and (g.speed() == 1.0).all()
 
 
-@pytest.mark.parametrize("compiled_on", [True, False])
-def test_a_robot_in_a_walls_margin_goes_on_from_its_own_side(compiled_on):
+@pytest.mark.parametrize("reference", [False, True])
+def test_a_robot_in_a_walls_margin_goes_on_from_its_own_side(reference):
     # A box room walled all round at x = +-1, y = +-1 (the goal outside, to the east). The
     # robot stands inside, 0.12 m from the east wall, in its margin: its cell is blocked
     # and the room is cut off from the goal. The way must not begin outside, through the
     # wall (the first free cell there is 0.5 m away); there is no way. With a door in the
-    # wall, the way leaves by the door.
-    from apf_mj.nav import compiled
-
+    # wall, the way leaves by the door. The grid's own, and the reference's map and way.
     def walled(door: bool) -> OccupancyGrid:
-        g = grid()
+        g = oracle.Grid(0.1, 0.3, np.array([-5.0, -5.0]), np.array([5.0, 5.0])) \
+            if reference else grid()
         side = np.linspace(-1.0, 1.0, 41)
         east = side if not door else side[np.abs(side) > 0.6]
         g.mark(np.concatenate([np.c_[np.full(41, -1.0), side], np.c_[side, np.full(41, 1.0)],
@@ -162,16 +163,17 @@ def test_a_robot_in_a_walls_margin_goes_on_from_its_own_side(compiled_on):
                                                                       east]]))
         return g
 
+    def way(g: OccupancyGrid, values: np.ndarray) -> tuple[np.ndarray, float] | None:
+        return oracle.way(g, values, robot, 1.0) if reference else g.way(values, robot, 1.0)
+
     robot, goal = np.array([0.88, 0.0]), np.array([3.0, 0.0])
-    context = contextlib.nullcontext() if compiled_on else compiled.numpy_only()
-    with context:
-        shut = walled(door=False)
-        values = np.ma.filled(shut.navigation(goal), np.inf)
-        assert shut.blocked[shut.cell(robot)] and np.isfinite(values[shut.cell([1.5, 0.0])])
-        assert shut.way(values, robot, 1.0) is None
-        open_ = walled(door=True)
-        found = open_.way(np.ma.filled(open_.navigation(goal), np.inf), robot, 1.0)
-        assert found is not None and found[0][-1][0] > 1.0  # out through the door
+    shut = walled(door=False)
+    values = np.ma.filled(shut.navigation(goal), np.inf)
+    assert shut.blocked[shut.cell(robot)] and np.isfinite(values[shut.cell([1.5, 0.0])])
+    assert way(shut, values) is None
+    open_ = walled(door=True)
+    found = way(open_, np.ma.filled(open_.navigation(goal), np.inf))
+    assert found is not None and found[0][-1][0] > 1.0  # out through the door
 
 
 def test_a_walled_in_goal_has_no_way_to_it():
@@ -214,30 +216,25 @@ def test_travel_costs_need_the_comfort_bands_and_stop_beyond_a_point():
 
 
 @pytest.mark.parametrize("seed", range(3))
-def test_the_compiled_speeds_are_the_grids_own(seed):
+def test_the_speeds_are_the_references(seed):
     rng = np.random.default_rng(seed)
     g = OccupancyGrid(0.1, 0.2, np.array([-3.0, -3.0]), np.array([3.0, 3.0]), 0.4)
     g.mark(rng.uniform(-2.5, 2.5, (30, 2)))
-    assert compiled.enabled()
     fast = g.speed()
-    with compiled.numpy_only():
-        reference = g.speed()
-    np.testing.assert_array_equal(fast, reference)
+    np.testing.assert_array_equal(fast, oracle.speed(g))
     assert set(np.unique(fast)) == {0.25, 0.5, 1.0}
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_the_compiled_planning_mask_is_the_grids_own(seed):
+def test_the_planning_mask_is_the_references(seed):
     # Hits about the goal too, so that the goal's disc keeps some occupied cells closed, and a
     # goal near the edge, which the grid grows to hold first.
     rng = np.random.default_rng(seed)
     g = OccupancyGrid(0.1, 0.25, np.array([-3.0, -3.0]), np.array([3.0, 3.0]), 0.4)
     goal = np.array([0.3, 0.2]) if seed % 2 else np.array([-2.9, 2.95])
     g.mark(np.vstack([rng.uniform(-2.5, 2.5, (30, 2)), goal + rng.uniform(-0.3, 0.3, (4, 2))]))
-    assert compiled.enabled()
     mask, cell = g._planning_mask(goal)
-    with compiled.numpy_only():
-        reference_mask, reference_cell = g._planning_mask(goal)
+    reference_mask, reference_cell = oracle.planning_mask(g, goal)
     assert cell == reference_cell and not mask[cell]
     np.testing.assert_array_equal(mask, reference_mask)
     assert (mask != g.blocked).any()  # the goal's disc opened blocked cells
@@ -265,21 +262,62 @@ def test_a_grid_grows_as_np_pad_would_pad_it():
         np.testing.assert_array_equal(grown, np.pad(cells, pad))
         assert grown.dtype == cells.dtype
 
-SEEDS = range(40)
-
-
-def _both(function, *args):
-    """``function(*args)`` compiled and as NumPy, both."""
-    assert compiled.enabled()
-    fast = function(*args)
-    with compiled.numpy_only():
-        reference = function(*args)
-    return fast, reference
-
 
 def _drive() -> DiffDrive:
     return DiffDrive(wheel_radius=0.05, track_width=0.3, max_wheel_speed=12.0,
                      max_wheel_accel=40.0)
+
+
+def _mapped_grid(rng: np.random.Generator, comfort: float = 0.4):
+    """A grid with random walls and posts seen, and its navigation function to a free goal."""
+    grid = OccupancyGrid(0.1, 0.25, np.array([-4.0, -4.0]), np.array([4.0, 4.0]), comfort)
+    walls = []
+    for _ in range(rng.integers(2, 6)):
+        start = rng.uniform(-4, 4, 2)
+        end = start + rng.normal(0, 2.5, 2)
+        walls.append(start + np.linspace(0, 1, 60)[:, None] * (end - start))
+    grid.mark(np.concatenate(walls + [rng.uniform(-4, 4, (rng.integers(0, 30), 2))]))
+    free = np.flatnonzero(~grid.blocked.ravel())
+    goal = grid.centre(np.unravel_index(rng.choice(free), grid.shape))
+    return grid, np.ma.filled(grid.navigation(goal), np.inf)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_walks_on_the_grid_are_the_references(seed):
+    rng = np.random.default_rng(seed)
+    grid, values = _mapped_grid(rng)
+    assert np.isfinite(values).any() and not np.isfinite(values).all()
+    walked = 0
+    for start in rng.uniform(-4.5, 4.5, (20, 2)):  # some off the grid, some in walls
+        length = float(rng.uniform(0.0, 6.0))
+        fast, reference = grid.way(values, start, length), oracle.way(grid, values, start, length)
+        assert (fast is None) == (reference is None)
+        if fast is not None:
+            np.testing.assert_array_equal(fast[0], reference[0])
+            assert fast[1] == reference[1]
+            walked += len(fast[0])
+        ends = start + rng.normal(0, 2.0, (int(rng.integers(1, 12)), 2))
+        skip, band = float(rng.uniform(0, 0.5)), int(rng.integers(0, 3))
+        np.testing.assert_array_equal(grid.clear_line(start, ends, skip, band),
+                                      oracle.clear_line(grid, start, ends, skip, band))
+    assert walked > 20  # the walks went somewhere
+
+
+def test_checking_the_way_ahead_is_the_reference():
+    answers = []
+    for seed in SEEDS:
+        rng = np.random.default_rng(seed)
+        grid, values = _mapped_grid(rng)
+        escape = EscapeController("escape", ApfParams(), DiffDrive(0.05, 0.3, 20.0, 40.0), 0.2)
+        escape.grid, escape._navigation = grid, values
+        for start in rng.uniform(-4.5, 4.5, (10, 2)):
+            inside = grid.origin + 2.0, grid.origin + np.array(grid.shape) * grid.resolution - 2.0
+            grid.mark(rng.uniform(*inside, (3, 2)))  # newly blocked cells, some on the way
+            assert grid.shape == values.shape
+            answers.append((escape._way_blocked(start),
+                            oracle.way_blocked(grid, values, start, escape.escape.check_ahead)))
+    assert all(fast == reference for fast, reference in answers)
+    assert 0.05 < np.mean([fast for fast, _ in answers]) < 0.95  # both answers, often
 
 
 def _build_map(seed: int, kind: type[OccupancyGrid] = OccupancyGrid) -> OccupancyGrid:
@@ -382,8 +420,6 @@ def test_distinct_cells_are_found_as_the_counter_runs_over():
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_what_escape_reads_from_its_map_is_the_reference(seed):
-    from apf_mj.nav.perception import Percept
-
     rng = np.random.default_rng(seed)
     grid = _scans_into_a_map(seed)
     escape = EscapeController("escape", ApfParams(), _drive(), 0.2)
@@ -392,13 +428,18 @@ def test_what_escape_reads_from_its_map_is_the_reference(seed):
     for _ in range(10):
         position = rng.uniform(-3, 3, 2)
         reach = float(rng.uniform(0.5, 4.0))
-        fast, reference = _both(grid.nearest_occupied, position, reach, int(rng.integers(4, 33)))
-        np.testing.assert_array_equal(fast, reference)
+        sectors = int(rng.integers(4, 33))
+        fast = grid.nearest_occupied(position, reach, sectors)
+        np.testing.assert_array_equal(fast, oracle.nearest_occupied(grid, position, reach, sectors))
         hits = position + rng.normal(0, 1.5, (36, 2))
         hits[rng.random(36) < 0.3] = np.nan
         percept = Percept(np.zeros((0, 2)), np.zeros(36), np.zeros(36, int), hits)
         yaw = float(rng.uniform(-4, 4))
-        (points, slack), (ref_points, ref_slack) = _both(escape._known, position, yaw, percept)
+        points, slack = escape._known(position, yaw, percept)
+        ref_points, ref_slack = oracle.known_points(grid, position, yaw,
+                                                    hits[np.isfinite(hits[:, 0])],
+                                                    escape.escape.map_reach,
+                                                    escape.escape.map_slack)
         np.testing.assert_array_equal(points, ref_points)
         np.testing.assert_array_equal(slack, ref_slack)
         found += len(fast) + int((slack > 0).sum())

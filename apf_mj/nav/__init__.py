@@ -9,7 +9,10 @@ and nothing of MuJoCo (a test enforces it). Modules, along the data path:
 - :mod:`~apf_mj.nav.safety`: the safety layer under every method's twist.
 - :mod:`~apf_mj.nav.controller`: one controller update, perception to wheels.
 - :mod:`~apf_mj.nav.mapping`, :mod:`~apf_mj.nav.progress`, :mod:`~apf_mj.nav.escape`: the
-  ``escape`` navigator's map, stuck detection and planner.
+  ``escape`` navigator's map, stuck detection and planner. The map's kernels lie beside it:
+  :mod:`~apf_mj.nav.grid_cells` (its cells), :mod:`~apf_mj.nav.grid_scan` (a scan into it),
+  :mod:`~apf_mj.nav.grid_walks` (walks on it), :mod:`~apf_mj.nav.grid_plan` (its navigation
+  function) and :mod:`~apf_mj.nav.marching` (the fast march).
 - :mod:`~apf_mj.nav.methods`: methods by name and the settings they take.
 - :mod:`~apf_mj.nav.params`, :mod:`~apf_mj.nav.stacking`: parameter checks and per-run stacks.
 - :mod:`~apf_mj.nav.compiled`: the per-update kernels compiled with numba, which the NumPy

@@ -30,6 +30,7 @@ import numpy as np
 
 from apf_mj.nav.grid_cells import GridArrays, cell_of
 from apf_mj.nav.grid_scan import scan_into_map
+from apf_mj.nav.grid_walks import clear_line, known_points, nearest_occupied, way, way_blocked
 from apf_mj.nav.jit import kernel
 
 _enabled = True
@@ -598,191 +599,6 @@ def safe_wheels_of(wheels: np.ndarray, previous: np.ndarray, position: np.ndarra
         _slack(slack, points))
 
 
-# --- the occupancy grid's walks (mapping, escape) -------------------------------------------
-
-_STEPS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)])
-
-
-@_kernel
-def _in_sight(occupied: np.ndarray, i0: int, j0: int, i1: int, j1: int) -> bool:
-    """``OccupancyGrid._in_sight``: no occupied cell between the two cells' centres."""
-    ni, nj = occupied.shape
-    di, dj = i1 - i0, j1 - j0
-    count = int(math.ceil(2 * max(abs(di), abs(dj))))
-    for s in range(1, count + 1):
-        t = s / count
-        a = int(math.floor(i0 + 0.5 + t * di))
-        b = int(math.floor(j0 + 0.5 + t * dj))
-        if 0 <= a < ni and 0 <= b < nj and occupied[a, b]:
-            return False
-    return True
-
-
-@_kernel
-def _nearest_reachable(values: np.ndarray, occupied: np.ndarray, i: int, j: int,
-                       resolution: float) -> tuple[int, int]:
-    """:meth:`~apf_mj.nav.mapping.OccupancyGrid._nearest_reachable`; ``(-1, -1)`` for None."""
-    ni, nj = values.shape
-    for radius in range(0, max(ni, nj)):
-        lo_i, hi_i = max(i - radius, 0), min(i + radius + 1, ni)
-        lo_j, hi_j = max(j - radius, 0), min(j + radius + 1, nj)
-        if lo_i >= hi_i or lo_j >= hi_j:
-            continue
-        cells = (hi_i - lo_i) * (hi_j - lo_j)
-        flats = np.empty(cells, dtype=np.int64)
-        rings = np.empty(cells, dtype=np.int64)
-        n = 0
-        for a in range(lo_i, hi_i):  # row-major, as the window is raveled
-            for b in range(lo_j, hi_j):
-                if math.isfinite(values[a, b]):
-                    flats[n] = (a - lo_i) * (hi_j - lo_j) + (b - lo_j)
-                    rings[n] = (a - i) * (a - i) + (b - j) * (b - j)
-                    n += 1
-        if n:
-            order = np.argsort(rings[:n], kind="mergesort")  # stable, as NumPy's
-            for k in order:
-                a = lo_i + flats[k] // (hi_j - lo_j)
-                b = lo_j + flats[k] % (hi_j - lo_j)
-                if (a == i and b == j) or _in_sight(occupied, i, j, a, b):
-                    return a, b
-        if radius * resolution > 2.0:
-            return -1, -1
-    return -1, -1
-
-
-@_kernel
-def _downhill(values: np.ndarray, i: int, j: int) -> tuple[int, int]:
-    """The cheapest neighbour of cell ``(i, j)`` inside the grid, the first of equals."""
-    ni, nj = values.shape
-    bi, bj = -1, -1
-    for k in range(8):
-        a, b = i + _STEPS[k, 0], j + _STEPS[k, 1]
-        if 0 <= a < ni and 0 <= b < nj and (bi < 0 or values[a, b] < values[bi, bj]):
-            bi, bj = a, b
-    return bi, bj
-
-
-@_kernel
-def way(values: np.ndarray, occupied: np.ndarray, x: float, y: float, origin_x: float,
-        origin_y: float, resolution: float, length: float) -> tuple[np.ndarray, float]:
-    """:meth:`~apf_mj.nav.mapping.OccupancyGrid.way` on the filled navigation function.
-
-    Returns:
-        The cells passed (K, 2), none when nothing near the start is reachable, and the
-        remaining distance from the first.
-    """
-    ci = int(math.floor((x - origin_x) / resolution))
-    cj = int(math.floor((y - origin_y) / resolution))
-    i, j = _nearest_reachable(values, occupied, ci, cj, resolution)
-    if i < 0:
-        return np.empty((0, 2), dtype=np.int64), math.inf
-    remaining = values[i, j]
-    dx = origin_x + (i + 0.5) * resolution - x
-    dy = origin_y + (j + 0.5) * resolution - y
-    travelled = math.sqrt(dx * dx + dy * dy)
-    most = int(math.ceil(max(length - travelled, 0.0) / resolution)) + 2
-    cells = np.empty((most, 2), dtype=np.int64)
-    cells[0, 0], cells[0, 1] = i, j
-    count = 1
-    while travelled < length and values[i, j] > 0 and count < most:
-        a, b = _downhill(values, i, j)
-        if values[a, b] >= values[i, j]:
-            break
-        travelled += resolution * math.hypot(a - i, b - j)
-        i, j = a, b
-        cells[count, 0], cells[count, 1] = i, j
-        count += 1
-    return cells[:count], remaining
-
-
-@_kernel
-def way_blocked(values: np.ndarray, counts: np.ndarray, i: int, j: int, resolution: float,
-                check_ahead: float) -> bool:
-    """:meth:`~apf_mj.nav.escape.EscapeController._way_blocked` from cell ``(i, j)``.
-
-    ``counts`` are the grid's counts of occupied cells within the inflation (> 0: blocked).
-    """
-    ni, nj = values.shape
-    if not (0 <= i < ni and 0 <= j < nj):
-        return True
-    start_blocked = counts[i, j] > 0
-    travelled = 0.0
-    while travelled < check_ahead and values[i, j] > 0:
-        a, b = _downhill(values, i, j)
-        if values[a, b] >= values[i, j]:
-            return not math.isfinite(values[i, j])
-        i, j = a, b
-        travelled += resolution
-        if counts[i, j] > 0 and not start_blocked:
-            return True
-    return False
-
-
-@_kernel
-def clear_line(counts: np.ndarray, x: float, y: float, ends: np.ndarray, origin_x: float,
-               origin_y: float, resolution: float, skip: float) -> np.ndarray:
-    """:meth:`~apf_mj.nav.mapping.OccupancyGrid.clear_line` on one band's counts."""
-    ni, nj = counts.shape
-    k = ends.shape[0]
-    lengths = np.empty(k)
-    longest = 0.0
-    for e in range(k):
-        lengths[e] = math.hypot(ends[e, 0] - x, ends[e, 1] - y)
-        longest = max(longest, lengths[e])
-    step = 0.5 * resolution
-    samples = int(math.ceil(longest / step)) + 1
-    clear = np.ones(k, dtype=np.bool_)
-    for e in range(k):
-        ox, oy = ends[e, 0] - x, ends[e, 1] - y
-        ux = ox / lengths[e] if lengths[e] > 0 else 0.0
-        uy = oy / lengths[e] if lengths[e] > 0 else 0.0
-        for s in range(samples):
-            along = s * step
-            if along > lengths[e]:
-                break
-            if along < skip:
-                continue
-            a = int(math.floor((x + ux * along - origin_x) / resolution))
-            b = int(math.floor((y + uy * along - origin_y) / resolution))
-            if 0 <= a < ni and 0 <= b < nj and counts[a, b] > 0:
-                clear[e] = False
-                break
-    return clear
-
-
-@_kernel
-def speeds(inner: np.ndarray, outer: np.ndarray) -> np.ndarray:
-    """:meth:`~apf_mj.nav.mapping.OccupancyGrid.speed` from its comfort bands' counts."""
-    ni, nj = inner.shape
-    speed = np.empty((ni, nj))
-    for i in range(ni):
-        for j in range(nj):
-            speed[i, j] = 0.25 if inner[i, j] > 0 else 0.5 if outer[i, j] > 0 else 1.0
-    return speed
-
-
-@_kernel
-def planning_mask(inflated: np.ndarray, occupied: np.ndarray, gi: int, gj: int,
-                  disc: np.ndarray) -> np.ndarray:
-    """:meth:`~apf_mj.nav.mapping.OccupancyGrid._planning_mask` for the goal in ``(gi, gj)``.
-
-    Blocked where ``inflated`` > 0, but occupied only within ``disc`` (offsets (K, 2)) of the
-    goal, and open at the goal: one pass, where the NumPy form makes a dozen small calls.
-    """
-    ni, nj = inflated.shape
-    mask = np.empty((ni, nj), dtype=np.bool_)
-    flat_mask, flat_inflated = mask.ravel(), inflated.ravel()
-    for k in range(ni * nj):
-        flat_mask[k] = flat_inflated[k] > 0
-    for k in range(disc.shape[0]):
-        a, b = gi + disc[k, 0], gj + disc[k, 1]
-        if 0 <= a < ni and 0 <= b < nj:
-            mask[a, b] = occupied[a, b]
-    if 0 <= gi < ni and 0 <= gj < nj:
-        mask[gi, gj] = False
-    return mask
-
-
 # --- one field update, fused ------------------------------------------------------------
 
 CLASSIC, MODIFIED = 0, 1
@@ -908,107 +724,6 @@ def steer_update(s: np.ndarray, force: np.ndarray, position: np.ndarray, yaw: np
     return v, omega, out
 
 
-# --- the map near the robot -----------------------------------------------------------
-
-
-@_kernel
-def _window(x: float, y: float, reach: float, origin_x: float, origin_y: float,
-            resolution: float, ni: int, nj: int) -> tuple[int, int, int, int]:
-    """``OccupancyGrid._occupied_near``'s square of cells: rows ``lo_i:hi_i``, ``lo_j:hi_j``."""
-    lo_i = max(int(math.floor((x - reach - origin_x) / resolution)), 0)
-    lo_j = max(int(math.floor((y - reach - origin_y) / resolution)), 0)
-    hi_i = min(int(math.ceil((x + reach - origin_x) / resolution)) + 1, ni)
-    hi_j = min(int(math.ceil((y + reach - origin_y) / resolution)) + 1, nj)
-    return lo_i, hi_i, lo_j, hi_j
-
-
-@_kernel
-def nearest_occupied(occupied: np.ndarray, x: float, y: float, reach: float, origin_x: float,
-                     origin_y: float, resolution: float, sectors: int) -> np.ndarray:
-    """:meth:`~apf_mj.nav.mapping.OccupancyGrid.nearest_occupied`: points (K, 2) [m]."""
-    ni, nj = occupied.shape
-    lo_i, hi_i, lo_j, hi_j = _window(x, y, reach, origin_x, origin_y, resolution, ni, nj)
-    best = np.full(sectors, np.inf)
-    where = np.empty((sectors, 2))
-    for i in range(lo_i, hi_i):
-        for j in range(lo_j, hi_j):
-            if not occupied[i, j]:
-                continue
-            cx = origin_x + (i + 0.5) * resolution
-            cy = origin_y + (j + 0.5) * resolution
-            ox, oy = cx - x, cy - y
-            distance = math.hypot(ox, oy)
-            if not distance <= reach:
-                continue
-            sector = int((math.atan2(oy, ox) + math.pi) / (2 * math.pi) * sectors) % sectors
-            if distance < best[sector]:
-                best[sector] = distance
-                where[sector, 0], where[sector, 1] = cx, cy
-    count = 0
-    for k in range(sectors):
-        if best[k] < np.inf:
-            count += 1
-    out = np.empty((count, 2))
-    count = 0
-    for k in range(sectors):
-        if best[k] < np.inf:
-            out[count, 0], out[count, 1] = where[k, 0], where[k, 1]
-            count += 1
-    return out
-
-
-@_kernel
-def _flat_cell(x: float, y: float, origin_x: float, origin_y: float, resolution: float,
-               ni: int, nj: int) -> int:
-    """``OccupancyGrid.flat_cells`` of one point: its flat cell index, -1 off the grid."""
-    a = math.floor((x - origin_x) / resolution)
-    b = math.floor((y - origin_y) / resolution)
-    if a >= 0 and b >= 0 and a < ni and b < nj:
-        return int(a * nj + b)
-    return -1
-
-
-@_kernel
-def known_points(occupied: np.ndarray, surface: np.ndarray, x: float, y: float, reach: float,
-                 origin_x: float, origin_y: float, resolution: float, c: float, s: float,
-                 hits: np.ndarray, map_slack: float) -> tuple[np.ndarray, np.ndarray]:
-    """``EscapeController._known``'s points and radii, from the finite ``hits`` (K, 2) [m].
-
-    The hits, then the surface points of the occupied cells within the square ``reach`` [m]
-    of ``(x, y)`` in row-major order; a mapped point behind the heading (cosine ``c``, sine
-    ``s``) in a cell no hit fell in gets radius ``map_slack`` [m].
-    """
-    ni, nj = occupied.shape
-    lo_i, hi_i, lo_j, hi_j = _window(x, y, reach, origin_x, origin_y, resolution, ni, nj)
-    count = 0
-    for i in range(lo_i, hi_i):
-        for j in range(lo_j, hi_j):
-            if occupied[i, j]:
-                count += 1
-    k = hits.shape[0]
-    points = np.empty((k + count, 2))
-    slack = np.zeros(k + count)
-    points[:k] = hits
-    seen = np.empty(k, dtype=np.int64)
-    for e in range(k):
-        seen[e] = _flat_cell(hits[e, 0], hits[e, 1], origin_x, origin_y, resolution, ni, nj)
-    seen.sort()
-    n = k
-    for i in range(lo_i, hi_i):
-        for j in range(lo_j, hi_j):
-            if not occupied[i, j]:
-                continue
-            px, py = surface[i, j, 0], surface[i, j, 1]
-            points[n, 0], points[n, 1] = px, py
-            if map_slack > 0 and (px - x) * c + (py - y) * s < 0.0:
-                flat = _flat_cell(px, py, origin_x, origin_y, resolution, ni, nj)
-                at = np.searchsorted(seen, flat)
-                if not (at < k and seen[at] == flat):
-                    slack[n] = map_slack
-            n += 1
-    return points, slack
-
-
 # --- the run loop's checks ----------------------------------------------------------------
 
 
@@ -1094,22 +809,22 @@ def divergence(warnings: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> int:
 
 
 @_kernel
-def carrot(values: np.ndarray, occupied: np.ndarray, inner: np.ndarray, blocked: np.ndarray,
-           x: float, y: float, gx: float, gy: float, origin_x: float, origin_y: float,
-           resolution: float, lookahead: float, skip: float
-           ) -> tuple[bool, float, float, float]:
+def carrot(grid: GridArrays, values: np.ndarray, x: float, y: float, gx: float, gy: float,
+           lookahead: float, skip: float) -> tuple[bool, float, float, float]:
     """``EscapeController._carrot`` once the plan is made: the carrot down the way.
 
-    :func:`way` from ``(x, y)`` [m] for ``lookahead`` [m] down the filled navigation function
-    ``values``; the carrot is the way's fourth cell, or its farthest cell past the first in
-    plain sight (:func:`clear_line` from ``skip`` [m] out) of the ``inner`` comfort band's
-    counts, else of the ``blocked`` counts; the goal ``(gx, gy)`` within ``lookahead``.
+    :func:`~apf_mj.nav.grid_walks.way` from ``(x, y)`` [m] for ``lookahead`` [m] down the
+    filled navigation function ``values``; the carrot is the way's fourth cell, or its farthest
+    cell past the first in plain sight (:func:`~apf_mj.nav.grid_walks.clear_line` from
+    ``skip`` [m] out) of the inner comfort band, else of the blocked cells; the goal
+    ``(gx, gy)`` within ``lookahead``.
 
     Returns:
         Whether a way was found (with a finite remaining distance), the carrot [m] and the
         remaining distance to the goal [m].
     """
-    cells, remaining = way(values, occupied, x, y, origin_x, origin_y, resolution, lookahead)
+    cells, remaining = way(grid, values, x, y, lookahead)
+    origin_x, origin_y, resolution = grid.origin_x, grid.origin_y, grid.resolution
     k = len(cells)
     if k == 0 or not math.isfinite(remaining):
         return False, math.nan, math.nan, remaining
@@ -1119,8 +834,7 @@ def carrot(values: np.ndarray, occupied: np.ndarray, inner: np.ndarray, blocked:
         points[e, 1] = origin_y + (cells[e, 1] + 0.5) * resolution
     pick = min(k - 1, 3)
     for band in range(2):
-        clear = clear_line(inner if band == 0 else blocked, x, y, points, origin_x, origin_y,
-                           resolution, skip)
+        clear = clear_line(grid, 1 if band == 0 else 0, x, y, points, skip)
         last = -1
         for e in range(k):
             if clear[e]:
@@ -1136,19 +850,19 @@ def carrot(values: np.ndarray, occupied: np.ndarray, inner: np.ndarray, blocked:
 
 
 @_kernel
-def escape_steer(s: np.ndarray, occupied: np.ndarray, surface: np.ndarray,
-                 position: np.ndarray, yaw: np.ndarray, target: np.ndarray, goal: np.ndarray,
-                 hits: np.ndarray, walls: float, sectors: int, map_reach: float,
-                 map_slack: float, origin_x: float, origin_y: float, resolution: float,
-                 previous: np.ndarray, dt: float, samples: int, grow_floor: float
+def escape_steer(s: np.ndarray, grid: GridArrays, position: np.ndarray, yaw: np.ndarray,
+                 target: np.ndarray, goal: np.ndarray, hits: np.ndarray, walls: float,
+                 sectors: int, map_reach: float, map_slack: float, previous: np.ndarray,
+                 dt: float, samples: int, grow_floor: float
                  ) -> tuple[float, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The rest of an escape's update toward ``target`` (2,) [m], in one call.
 
     What ``EscapeController`` does in Python once it follows its plan, in the same order on
     the same values: the unit pull toward ``target`` (``_toward``), the mapped walls within
     ``walls`` [m] in ``sectors`` directions grown by the outline (``_near_walls``:
-    :func:`nearest_occupied`, :func:`grow`), the finite ``hits`` and the mapped points near
-    (:func:`known_points`), and :func:`steer_update`. ``position`` and ``goal`` are (1, 2),
+    :func:`~apf_mj.nav.grid_walks.nearest_occupied`, :func:`grow`), the finite ``hits`` and the
+    mapped points near (:func:`~apf_mj.nav.grid_walks.known_points`), and
+    :func:`steer_update`. ``position`` and ``goal`` are (1, 2),
     ``yaw`` (1,), ``previous`` (1, 2); ``s`` the settings of :func:`pack_field_settings`.
 
     Returns:
@@ -1164,11 +878,9 @@ def escape_steer(s: np.ndarray, occupied: np.ndarray, surface: np.ndarray,
     ax, ay = px / length, py / length
     force = np.empty((1, 2))
     force[0, 0], force[0, 1] = ax + 0.0, ay + 0.0  # the field's total: the pull, no push
-    remembered = nearest_occupied(occupied, x, y, walls, origin_x, origin_y, resolution,
-                                  sectors)
+    remembered = nearest_occupied(grid, x, y, walls, sectors)
     grown = grow(remembered, position, yaw, s[26], s[27], s[28] > 0.5, grow_floor)
-    known, slack = known_points(occupied, surface, x, y, map_reach, origin_x, origin_y,
-                                resolution, math.cos(yaw[0]), math.sin(yaw[0]),
+    known, slack = known_points(grid, x, y, map_reach, math.cos(yaw[0]), math.sin(yaw[0]),
                                 _finite_rows(hits), map_slack)
     v, omega, out = steer_update(s, force, position, yaw, goal, grown, known, slack, previous,
                                  dt, samples)
@@ -1200,7 +912,7 @@ def escape_tick(grid: GridArrays, hits: np.ndarray, labels: np.ndarray, guess: b
     stop ``2 * resolution`` short); whether a plan is due (the map changed, ``unplanned`` the
     grid's version less the plan's before this scan, and ``replan_period`` [s] has passed
     ``since`` the plan, or ``min_replan`` [s] has and
-    :func:`way_blocked` within ``check_ahead`` [m]); the carrot
+    :func:`~apf_mj.nav.grid_walks.way_blocked` within ``check_ahead`` [m]); the carrot
     (:func:`carrot`, ``radius`` [m] the robot's); and :func:`escape_steer` toward it, the walls
     within ``radius + 1`` m in ``sectors`` directions; the robot at ``(x, y)`` [m] heading
     ``yaw`` [rad], the goal at ``(gx, gy)`` [m], the last wheel speeds ``left``, ``right``
@@ -1221,11 +933,9 @@ def escape_tick(grid: GridArrays, hits: np.ndarray, labels: np.ndarray, guess: b
     changed = unplanned + changes != 0
     i, j = cell_of(grid, x, y)
     if changed and (since >= replan_period or (
-            since >= min_replan and way_blocked(values, grid.inflated, i, j, grid.resolution,
-                                                check_ahead))):
+            since >= min_replan and way_blocked(grid, values, i, j, check_ahead))):
         return TICK_MAPPED, changes, nan, nan, nan, nan, nan, nan, nan, nan, np.zeros((0, 2))
-    found, cx, cy, _ = carrot(values, grid.occupied, grid.inner, grid.inflated, x, y, gx, gy,
-                              grid.origin_x, grid.origin_y, grid.resolution, lookahead, radius)
+    found, cx, cy, _ = carrot(grid, values, x, y, gx, gy, lookahead, radius)
     if not found:
         return TICK_MAPPED, changes, nan, nan, nan, nan, nan, nan, nan, nan, np.zeros((0, 2))
     target, position, goal = np.empty(2), np.empty((1, 2)), np.empty((1, 2))
@@ -1235,7 +945,6 @@ def escape_tick(grid: GridArrays, hits: np.ndarray, labels: np.ndarray, guess: b
     heading, previous = np.empty(1), np.empty((1, 2))
     heading[0], previous[0, 0], previous[0, 1] = yaw, left, right
     ax, ay, v, omega, wheels, walls = escape_steer(
-        s, grid.occupied, grid.surface, position, heading, target, goal, hits, radius + 1.0,
-        sectors, map_reach, map_slack, grid.origin_x, grid.origin_y, grid.resolution, previous,
-        dt, samples, grow_floor)
+        s, grid, position, heading, target, goal, hits, radius + 1.0, sectors, map_reach,
+        map_slack, previous, dt, samples, grow_floor)
     return TICK_DONE, changes, cx, cy, ax, ay, v[0], omega[0], wheels[0, 0], wheels[0, 1], walls

@@ -37,7 +37,7 @@ from typing import ClassVar
 import numpy as np
 
 from apf_mj.errors import ParameterError
-from apf_mj.nav import compiled
+from apf_mj.nav import compiled, grid_walks
 from apf_mj.nav.controller import Command, Controller, FieldFunction
 from apf_mj.nav.drive import Twist, WheelSpeeds, limit_wheels
 from apf_mj.nav.fields import Field, modified_field
@@ -254,20 +254,10 @@ class EscapeController(Controller):
         grid = self.grid
         if grid is None:
             return hits, None
-        if compiled.enabled():
-            return compiled.known_points(
-                grid.occupied, grid.surface, float(position[0]), float(position[1]),
-                float(self.escape.map_reach), float(grid.origin[0]), float(grid.origin[1]),
-                grid.resolution, math.cos(yaw), math.sin(yaw), np.ascontiguousarray(hits),
-                float(self.escape.map_slack))
-        mapped = grid.points_near(position, self.escape.map_reach)
-        slack = np.zeros(len(hits) + len(mapped))
-        if self.escape.map_slack > 0 and len(mapped):
-            offsets = mapped - position
-            behind = offsets[:, 0] * math.cos(yaw) + offsets[:, 1] * math.sin(yaw) < 0.0
-            seen = np.isin(grid.flat_cells(mapped), grid.flat_cells(hits))
-            slack[len(hits):] = np.where(behind & ~seen, self.escape.map_slack, 0.0)
-        return np.concatenate([hits, mapped]), slack
+        return grid_walks.known_points(
+            grid.arrays, float(position[0]), float(position[1]), float(self.escape.map_reach),
+            math.cos(yaw), math.sin(yaw), np.ascontiguousarray(hits),
+            float(self.escape.map_slack))
 
     # --- one update ------------------------------------------------------------------------
 
@@ -439,12 +429,11 @@ class EscapeController(Controller):
         assert grid is not None  # _choose made it
         esc = self.escape
         ax, ay, v, omega, wheels, walls = compiled.escape_steer(
-            self._packed, grid.occupied, grid.surface,
+            self._packed, grid.arrays,
             np.ascontiguousarray(position, dtype=float).reshape(1, 2), np.array([yaw]),
             np.ascontiguousarray(chosen, dtype=float), np.ascontiguousarray(goal).reshape(1, 2),
             np.ascontiguousarray(percept.hits, dtype=float).reshape(-1, 2),
             float(self.radius + 1.0), WALL_SECTORS, float(esc.map_reach), float(esc.map_slack),
-            float(grid.origin[0]), float(grid.origin[1]), grid.resolution,
             np.array([self._wheels], dtype=float), float(dt), SAMPLES, GROW_FLOOR)
         self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
         return Command(Field(np.array([ax, ay]), np.zeros(2)),
@@ -662,10 +651,8 @@ class EscapeController(Controller):
             # The grid as it is now: a plan may have grown it (new arrays, a new origin).
             assert grid is not None and self._navigation is not None  # as _carrot asks
             return compiled.carrot(
-                self._navigation, grid.occupied, grid.band_counts(1), grid.band_counts(0),
-                float(position[0]), float(position[1]), float(goal[0]), float(goal[1]),
-                float(grid.origin[0]), float(grid.origin[1]), grid.resolution,
-                float(esc.lookahead), float(self.radius))
+                grid.arrays, self._navigation, float(position[0]), float(position[1]),
+                float(goal[0]), float(goal[1]), float(esc.lookahead), float(self.radius))
 
         found, cx, cy, remaining = find()
         if not found and self._time > self._planned_at:
@@ -682,26 +669,6 @@ class EscapeController(Controller):
         grid = self.grid
         assert grid is not None  # the map exists by now
         assert self._navigation is not None  # asked only once there is a plan
-        values = self._navigation
         here = grid.cell(position)
-        if compiled.enabled():
-            return bool(compiled.way_blocked(values, grid.inflated_counts, here[0], here[1],
-                                             grid.resolution, self.escape.check_ahead))
-        shape = np.array(grid.shape)
-        if not (0 <= here[0] < shape[0] and 0 <= here[1] < shape[1]):
-            return True
-        blocked = grid.blocked
-        start_blocked = bool(blocked[here])
-        travelled = 0.0
-        while travelled < self.escape.check_ahead and values[here] > 0:
-            around = np.array(here) + np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1),
-                                                (1, -1), (1, 0), (1, 1)])
-            around = around[np.all((around >= 0) & (around < shape), axis=1)]
-            best = around[np.argmin(values[around[:, 0], around[:, 1]])]
-            if values[best[0], best[1]] >= values[here]:
-                return not np.isfinite(values[here])
-            here = (int(best[0]), int(best[1]))
-            travelled += grid.resolution
-            if blocked[here] and not start_blocked:
-                return True
-        return False
+        return bool(grid_walks.way_blocked(grid.arrays, self._navigation, here[0], here[1],
+                                           self.escape.check_ahead))

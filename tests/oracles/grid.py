@@ -1,7 +1,9 @@
-"""The occupancy grid's evidence, array at a time.
+"""The occupancy grid's evidence and walks on it, array at a time.
 
 :class:`Grid` is an :class:`~apf_mj.nav.mapping.OccupancyGrid` that takes its scans, marks,
-guesses and carves in NumPy.
+guesses and carves in NumPy; the functions are the grid's walks (the way down a navigation
+function, lines of sight, the mapped points near the robot) and its plan's speeds and mask, in
+NumPy, of any grid.
 """
 
 from __future__ import annotations
@@ -12,6 +14,8 @@ import numpy as np
 
 from apf_mj.nav.grid_cells import HIT, LEAST, MOST, PASS
 from apf_mj.nav.mapping import OccupancyGrid, wall_labels
+
+_NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)])
 
 
 class Grid(OccupancyGrid):
@@ -152,3 +156,227 @@ class Grid(OccupancyGrid):
         t = np.linspace(0.0, 1.0, steps + 1)[None, :, None]
         samples = starts[:, None, :] + t * (ends - starts)[:, None, :]
         return self.guess(samples.reshape(-1, 2))
+
+
+def speed(grid: OccupancyGrid) -> np.ndarray:
+    """Relative travel speed of every cell: 1 in the open, slower near walls [-]."""
+    speed = np.ones(grid.shape)
+    if len(grid._counts) == 3:
+        speed[grid._counts[2] > 0] = 0.5
+        speed[grid._counts[1] > 0] = 0.25
+    return speed
+
+
+def planning_mask(grid: OccupancyGrid, goal: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
+    """The cells a plan to ``goal`` never enters (a new array), and the goal's cell.
+
+    The grid grows to hold the goal first.
+    """
+    grid.fit(np.asarray(goal).reshape(1, 2), grid.inflation + grid.resolution)
+    gi, gj = grid.cell(goal)
+    mask = grid.blocked
+    around = np.array([gi, gj]) + grid._disc
+    inside = np.all((around >= 0) & (around < np.array(grid.shape)), axis=1)
+    around = around[inside]
+    mask[around[:, 0], around[:, 1]] = grid.occupied[around[:, 0], around[:, 1]]
+    mask[gi, gj] = False
+    return mask, (gi, gj)
+
+
+def way(grid: OccupancyGrid, distance: np.ndarray, start: np.ndarray,
+        length: float) -> tuple[np.ndarray, float] | None:
+    """The cells down the navigation function from ``start`` for about ``length`` [m].
+
+    Returns:
+        The centres of the cells passed, from the first (K, 2) [m], and the remaining
+        distance to the goal from ``start`` [m]; None when nothing near ``start`` is
+        reachable.
+    """
+    values = np.ma.filled(distance, np.inf)
+    here = _nearest_reachable(grid, values, grid.cell(start))
+    if here is None:
+        return None
+    remaining = float(values[here])
+    travelled = float(np.linalg.norm(grid.centre(here) - start))
+    shape = np.array(grid.shape)
+    cells = [here]
+    while travelled < length and values[here] > 0:
+        around = np.array(here) + _NEIGHBOURS
+        ok = np.all((around >= 0) & (around < shape), axis=1)
+        around = around[ok]
+        best = around[np.argmin(values[around[:, 0], around[:, 1]])]
+        if values[best[0], best[1]] >= values[here]:
+            break
+        travelled += grid.resolution * float(np.hypot(*(best - np.array(here))))
+        here = (int(best[0]), int(best[1]))
+        cells.append(here)
+    return grid.origin + (np.array(cells, dtype=float) + 0.5) * grid.resolution, remaining
+
+
+def _nearest_reachable(grid: OccupancyGrid, values: np.ndarray,
+                       cell: tuple[int, int]) -> tuple[int, int] | None:
+    """The nearest reachable cell (finite ``values``) in sight of ``cell``, within 2 m.
+
+    Nearest by the square distance between cells, the first in row-major order among
+    equals; in sight when no occupied cell lies on the line between their centres.
+    """
+    i, j = cell
+    ni, nj = grid.shape
+    for radius in range(0, max(ni, nj)):
+        lo_i, hi_i = max(i - radius, 0), min(i + radius + 1, ni)
+        lo_j, hi_j = max(j - radius, 0), min(j + radius + 1, nj)
+        if lo_i >= hi_i or lo_j >= hi_j:
+            continue
+        window = values[lo_i:hi_i, lo_j:hi_j]
+        finite = np.isfinite(window).ravel()
+        if finite.any():
+            cost = _ring_cost(window.shape, i - lo_i, j - lo_j).ravel()
+            order = np.flatnonzero(finite)
+            order = order[np.argsort(cost[order], kind="stable")]
+            for flat in order:
+                a, b = lo_i + int(flat) // window.shape[1], lo_j + int(flat) % window.shape[1]
+                if (a, b) == (i, j) or _in_sight(grid, i, j, a, b):
+                    return a, b
+        if radius * grid.resolution > 2.0:
+            return None
+    return None
+
+
+def _in_sight(grid: OccupancyGrid, i0: int, j0: int, i1: int, j1: int) -> bool:
+    """Whether no occupied cell lies on the line between the centres of two cells.
+
+    Sampled every half cell, the first cell's own excluded; cells off the grid are free.
+    """
+    di, dj = i1 - i0, j1 - j0
+    count = int(math.ceil(2 * max(abs(di), abs(dj))))
+    if count == 0:
+        return True
+    t = np.arange(1, count + 1) / count
+    a = np.floor(i0 + 0.5 + t * di).astype(int)
+    b = np.floor(j0 + 0.5 + t * dj).astype(int)
+    ni, nj = grid.shape
+    inside = (a >= 0) & (a < ni) & (b >= 0) & (b < nj)
+    return not grid.occupied[a[inside], b[inside]].any()
+
+
+def _ring_cost(shape: tuple[int, int], ci: int, cj: int) -> np.ndarray:
+    ii, jj = np.meshgrid(np.arange(shape[0]), np.arange(shape[1]), indexing="ij")
+    return (ii - ci) ** 2 + (jj - cj) ** 2
+
+
+def clear_line(grid: OccupancyGrid, start: np.ndarray, ends: np.ndarray, skip: float = 0.0,
+               band: int = 0) -> np.ndarray:
+    """Whether the straight line from ``start`` to each of ``ends`` (K, 2) misses blocked cells.
+
+    Returns:
+        One flag per end, shape (K,).
+    """
+    ends = np.asarray(ends, dtype=float).reshape(-1, 2)
+    band_counts = grid.band_counts(band)
+    offsets = ends - start
+    lengths = np.hypot(offsets[:, 0], offsets[:, 1])
+    step = 0.5 * grid.resolution
+    count = int(math.ceil(float(lengths.max(initial=0.0)) / step)) + 1
+    along = np.arange(count) * step
+    with np.errstate(invalid="ignore", divide="ignore"):
+        unit = np.where(lengths[:, None] > 0, offsets / lengths[:, None], 0.0)
+    samples = start + unit[:, None, :] * along[None, :, None]  # (K, S, 2)
+    checked = (along[None, :] >= skip) & (along[None, :] <= lengths[:, None])
+    cells = np.floor((samples - grid.origin) / grid.resolution).astype(int)
+    inside = np.all((cells >= 0) & (cells < np.array(grid.shape)), axis=2)
+    cells = np.where(inside[..., None], cells, 0)
+    hit = (band_counts[cells[..., 0], cells[..., 1]] > 0) & inside & checked
+    return ~hit.any(axis=1)
+
+
+def _occupied_near(grid: OccupancyGrid, position: np.ndarray, reach: float
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Indices (i, j) of the occupied cells within ``reach`` [m] of ``position`` (a square)."""
+    res = grid.resolution
+    lo = np.maximum(np.floor((position - reach - grid.origin) / res).astype(int), 0)
+    hi = np.minimum(np.ceil((position + reach - grid.origin) / res).astype(int) + 1,
+                    np.array(grid.shape))
+    if np.any(lo >= hi):
+        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+    ii, jj = np.nonzero(grid.occupied[lo[0]:hi[0], lo[1]:hi[1]])
+    return ii + lo[0], jj + lo[1]
+
+
+def nearest_occupied(grid: OccupancyGrid, position: np.ndarray, reach: float,
+                     sectors: int = 16) -> np.ndarray:
+    """The nearest occupied cell centre in each of ``sectors`` directions within ``reach``.
+
+    Returns:
+        Points (K, 2) [m], K <= ``sectors``.
+    """
+    ii, jj = _occupied_near(grid, position, reach)
+    if len(ii) == 0:
+        return np.zeros((0, 2))
+    centres = grid.origin + (np.c_[ii, jj] + 0.5) * grid.resolution
+    offsets = centres - position
+    distance = np.hypot(offsets[:, 0], offsets[:, 1])
+    near = distance <= reach
+    if not near.any():
+        return np.zeros((0, 2))
+    centres, offsets, distance = centres[near], offsets[near], distance[near]
+    sector = ((np.arctan2(offsets[:, 1], offsets[:, 0]) + math.pi)
+              / (2 * math.pi) * sectors).astype(int) % sectors
+    order = np.lexsort((distance, sector))
+    first = np.r_[True, np.diff(sector[order]) != 0]
+    return centres[order[first]]
+
+
+def points_near(grid: OccupancyGrid, position: np.ndarray, reach: float) -> np.ndarray:
+    """Where the occupied cells within ``reach`` [m] of ``position`` were seen, (K, 2) [m]."""
+    ii, jj = _occupied_near(grid, position, reach)
+    return grid.surface[ii, jj]
+
+
+def flat_cells(grid: OccupancyGrid, points: np.ndarray) -> np.ndarray:
+    """Flat index of the cell of each point (K, 2) [m]; points off the grid give -1."""
+    cells = np.floor((np.asarray(points, dtype=float).reshape(-1, 2) - grid.origin)
+                     / grid.resolution)
+    inside = np.all((cells >= 0) & (cells < np.array(grid.shape)), axis=1)
+    flat = cells[:, 0] * grid.shape[1] + cells[:, 1]
+    return np.where(inside, flat, -1).astype(np.intp)
+
+
+def known_points(grid: OccupancyGrid, position: np.ndarray, yaw: float, hits: np.ndarray,
+                 map_reach: float, map_slack: float) -> tuple[np.ndarray, np.ndarray]:
+    """The finite ray ``hits`` (K, 2) [m] and the mapped points near; remembered ones behind.
+
+    What ``EscapeController._known`` gives: a mapped point behind the robot that this scan did
+    not hit again is a disc of radius ``map_slack`` [m].
+    """
+    mapped = points_near(grid, position, map_reach)
+    slack = np.zeros(len(hits) + len(mapped))
+    if map_slack > 0 and len(mapped):
+        offsets = mapped - position
+        behind = offsets[:, 0] * math.cos(yaw) + offsets[:, 1] * math.sin(yaw) < 0.0
+        seen = np.isin(flat_cells(grid, mapped), flat_cells(grid, hits))
+        slack[len(hits):] = np.where(behind & ~seen, map_slack, 0.0)
+    return np.concatenate([hits, mapped]), slack
+
+
+def way_blocked(grid: OccupancyGrid, values: np.ndarray, position: np.ndarray,
+                check_ahead: float) -> bool:
+    """Whether the way ahead down the plan ``values`` crosses a cell blocked since."""
+    here = grid.cell(position)
+    shape = np.array(grid.shape)
+    if not (0 <= here[0] < shape[0] and 0 <= here[1] < shape[1]):
+        return True
+    blocked = grid.blocked
+    start_blocked = bool(blocked[here])
+    travelled = 0.0
+    while travelled < check_ahead and values[here] > 0:
+        around = np.array(here) + np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1),
+                                            (1, -1), (1, 0), (1, 1)])
+        around = around[np.all((around >= 0) & (around < shape), axis=1)]
+        best = around[np.argmin(values[around[:, 0], around[:, 1]])]
+        if values[best[0], best[1]] >= values[here]:
+            return not np.isfinite(values[here])
+        here = (int(best[0]), int(best[1]))
+        travelled += grid.resolution
+        if blocked[here] and not start_blocked:
+            return True
+    return False
