@@ -1,8 +1,9 @@
 """A scan into the occupancy grid: rays carved free, their hits marked, walls guessed between.
 
-Each step takes its cells first and changes nothing when one of them lies too near the grid's
-edge (within :attr:`~apf_mj.nav.grid_cells.GridArrays.room`): the grid must grow for it
-first, which only :class:`~apf_mj.nav.mapping.OccupancyGrid` can do (new arrays). Then:
+A scan takes the cells of its three steps first, and changes nothing when one of them lies too
+near the grid's edge (within :attr:`~apf_mj.nav.grid_cells.GridArrays.room`): the grid must
+grow for it first, which only :class:`~apf_mj.nav.mapping.OccupancyGrid` can do (new arrays).
+The steps, in order:
 
 - carving (:func:`pass_through`): the cells a ray passes lose :data:`~apf_mj.nav.grid_cells.PASS`,
   but a cell a ray ended in keeps its evidence: the worlds are static, and a ray grazing a wall
