@@ -56,7 +56,9 @@ def _grown(cells: np.ndarray, shape: tuple[int, int], at: tuple[int, int]) -> np
 class OccupancyGrid:
     """A square-cell grid over the plane that grows to fit what it is given.
 
-    Cell ``(i, j)`` covers ``origin + resolution * [i, i+1) x [j, j+1)``.
+    Cell ``(i, j)`` covers ``origin + resolution * [i, i+1) x [j, j+1)``. The kernels take the
+    grid as ``arrays`` (:class:`~apf_mj.nav.grid_cells.GridArrays`), which it makes again as
+    it grows: its arrays change in place, never by assignment.
     """
 
     def __init__(self, resolution: float, inflation: float, lower: np.ndarray,
