@@ -19,7 +19,8 @@ from apf_mj.model.world import load_scenario
 from apf_mj.nav.methods import make_controller
 from apf_mj.record.publisher import Publisher
 from apf_mj.record.writer import McapRecording
-from apf_mj.sim.loop import RunConfig, run
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.loop import run
 
 
 def main() -> None:

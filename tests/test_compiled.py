@@ -1,4 +1,5 @@
-"""The compiled kernels agree with their NumPy references, case by case and over whole runs."""
+"""The kernels agree with their NumPy oracles (tests/oracles/), case by case, and escape's
+update in one call over whole runs."""
 
 from __future__ import annotations
 
@@ -9,13 +10,14 @@ import mujoco
 import numpy as np
 import pytest
 from oracles import fields as fields_oracle
+from oracles import grid as grid_oracle
 from oracles import perception as perception_oracle
 from oracles import safety as safety_oracle
 from oracles import steering as steering_oracle
 
 from apf_mj.model.resources import builtin_worlds, default_robot, robot_path
 from apf_mj.model.world import load_scenario
-from apf_mj.nav import compiled, jit
+from apf_mj.nav import escape_step, jit
 from apf_mj.nav.controller import KnownPoints, SteerSettings, steer
 from apf_mj.nav.drive import DiffDrive, HeadingParams, limit_wheels
 from apf_mj.nav.escape import EscapeController
@@ -39,15 +41,6 @@ from apf_mj.sim.sensing import RangefinderPerception
 
 SEEDS = range(40)
 OUTLINES = [Outline.circle(0.2), Outline(0.3, 0.2, True)]
-
-
-def _both(function, *args):
-    """``function(*args)`` compiled and as NumPy, both."""
-    assert compiled.enabled()
-    fast = function(*args)
-    with compiled.numpy_only():
-        reference = function(*args)
-    return fast, reference
 
 
 def _close(fast, reference) -> None:
@@ -273,76 +266,6 @@ def _mapped_grid(rng: np.random.Generator, comfort: float = 0.4):
     return grid, np.ma.filled(grid.navigation(goal), np.inf)
 
 
-@pytest.mark.parametrize("seed", SEEDS)
-def test_walks_on_the_grid_are_the_references(seed):
-    rng = np.random.default_rng(seed)
-    grid, values = _mapped_grid(rng)
-    assert np.isfinite(values).any() and not np.isfinite(values).all()
-    walked = 0
-    for start in rng.uniform(-4.5, 4.5, (20, 2)):  # some off the grid, some in walls
-        length = float(rng.uniform(0.0, 6.0))
-        fast, reference = _both(grid.way, values, start, length)
-        assert (fast is None) == (reference is None)
-        if fast is not None:
-            np.testing.assert_array_equal(fast[0], reference[0])
-            assert fast[1] == reference[1]
-            walked += len(fast[0])
-        ends = start + rng.normal(0, 2.0, (int(rng.integers(1, 12)), 2))
-        skip, band = float(rng.uniform(0, 0.5)), int(rng.integers(0, 3))
-        np.testing.assert_array_equal(*_both(grid.clear_line, start, ends, skip, band))
-    assert walked > 20  # the walks went somewhere
-
-
-def test_checking_the_way_ahead_is_the_reference():
-    answers = []
-    for seed in SEEDS:
-        rng = np.random.default_rng(seed)
-        grid, values = _mapped_grid(rng)
-        escape = EscapeController("escape", ApfParams(), DiffDrive(0.05, 0.3, 20.0, 40.0), 0.2)
-        escape.grid, escape._navigation = grid, values
-        for start in rng.uniform(-4.5, 4.5, (10, 2)):
-            inside = grid.origin + 2.0, grid.origin + np.array(grid.shape) * grid.resolution - 2.0
-            grid.mark(rng.uniform(*inside, (3, 2)))  # newly blocked cells, some on the way
-            assert grid.shape == values.shape
-            answers.append(_both(escape._way_blocked, start))
-    assert all(fast == reference for fast, reference in answers)
-    assert 0.05 < np.mean([fast for fast, _ in answers]) < 0.95  # both answers, often
-
-
-def _build_map(seed: int) -> OccupancyGrid:
-    """A map built from random scans from random places, some beyond the grid's first edge."""
-    rng = np.random.default_rng(seed)
-    grid = OccupancyGrid(0.1, 0.25, np.array([-3.0, -3.0]), np.array([3.0, 3.0]), 0.4)
-    for _ in range(12):
-        origin = rng.uniform(-3, 3, 2)
-        ends = origin + rng.normal(0, 2.5, (36, 2))
-        ends[rng.random(36) < 0.1] = np.nan  # rays that hit nothing
-        grid.carve(origin, ends, 0.2)
-        grid.mark(ends)
-        starts, stops = ends[:-1:3], ends[1::3]
-        both = np.isfinite(starts).all(axis=1) & np.isfinite(stops).all(axis=1)
-        grid.mark_segments(starts[both], stops[both])
-    return grid
-
-
-def _same_grid(fast: OccupancyGrid, reference: OccupancyGrid) -> None:
-    """Two grids are the same, cell for cell: origin, evidence, surface points, counts."""
-    np.testing.assert_array_equal(fast.origin, reference.origin)
-    for name in ("evidence", "occupied", "surface"):
-        np.testing.assert_array_equal(getattr(fast, name), getattr(reference, name))
-    for a, b in zip(fast._counts, reference._counts, strict=True):
-        np.testing.assert_array_equal(a, b)
-    assert fast.version == reference.version
-
-
-@pytest.mark.parametrize("seed", SEEDS)
-def test_a_map_built_from_rays_is_the_reference(seed):
-    fast, reference = _both(_build_map, seed)
-    _same_grid(fast, reference)
-    assert fast.occupied.any() and (fast.evidence < 0).any()  # walls and carved space
-    assert min(fast.shape) > 60  # the grid grew past its first 6 x 6 m
-
-
 def test_a_retuned_controller_steers_with_its_new_settings():
     from apf_mj.nav.controller import Controller
 
@@ -356,99 +279,68 @@ def test_a_retuned_controller_steers_with_its_new_settings():
     assert controller._apf["eta"][0] == 2.5
 
 
-def _scans_into_a_map(seed: int) -> OccupancyGrid:
-    """A map fed whole scans as escape feeds it: some rays carved, labels, guessed walls."""
-    rng = np.random.default_rng(seed)
-    grid = OccupancyGrid(0.1, 0.25, np.array([-3.0, -3.0]), np.array([3.0, 3.0]), 0.4)
-    for tick in range(25):
-        origin = rng.uniform(-3, 3, 2)
-        hits = origin + rng.normal(0, 2.0, (36, 2))
-        labels = np.repeat(np.arange(12), 3)
-        free = rng.random(36) < 0.2
-        hits[free], labels[free] = np.nan, -1
-        hits[3:6] = hits[3] + np.linspace(0, 1, 3)[:, None] * rng.normal(0, 0.3, 2)  # a wall
-        carved = hits[tick % 3::3] if rng.random() < 0.8 else hits[:0]
-        grid.take_scan(origin, carved, 0.2, hits, labels if rng.random() < 0.8 else None, 0.5)
-    return grid
-
-
-def _scans_into_a_growing_map(seed: int) -> OccupancyGrid:
-    """Scans that fit the map, which grows between them."""
-    rng = np.random.default_rng(seed)
-    grid = OccupancyGrid(0.1, 0.25, np.array([-6.0, -6.0]), np.array([6.0, 6.0]), 0.4)
-    for tick in range(24):
-        origin = rng.uniform(-2, 2, 2)
-        hits = origin + rng.normal(0, 0.8, (36, 2))
-        labels = np.repeat(np.arange(12), 3)
-        carved = hits[tick % 3::3]
-        grid.take_scan(origin, carved, 0.2, hits, labels, 0.5)
-        if tick in (7, 15):  # the map grows (new arrays, a new origin) between two scans
-            grid.fit(np.array([[-7.0 - tick / 4, 7.0]]), 1.0)
-    return grid
-
-
-@pytest.mark.parametrize("seed", SEEDS[:4])
-def test_a_scan_into_a_map_that_grew_is_the_reference(seed, monkeypatch):
-    calls = []
-    jit.compile_all()  # the kernels themselves, not their stand-ins that compile them
-    kernel = compiled.scan_into_map
-    monkeypatch.setattr(compiled, "scan_into_map",
-                        lambda *args: calls.append(kernel(*args)) or calls[-1])
-    fast, reference = _both(_scans_into_a_growing_map, seed)
-    _same_grid(fast, reference)
-    assert fast.origin[0] < -8.0 and len(calls) == 24 and min(calls) >= 0  # all compiled
+def _oracle_carrot(grid, values, position, goal, lookahead, radius):
+    """escape's carrot from the NumPy walk and lines (tests/oracles/grid.py)."""
+    found = grid_oracle.way(grid, values, position, lookahead)
+    if found is None or not math.isfinite(found[1]):
+        return None, math.inf
+    way, remaining = found
+    carrot = way[min(len(way) - 1, 3)]
+    for band in (1, 0):
+        seen = np.flatnonzero(grid_oracle.clear_line(grid, position, way, radius, band))
+        if len(seen) and seen[-1] > 0:
+            carrot = way[seen[-1]]
+            break
+    if float(np.linalg.norm(goal - position)) <= lookahead:
+        carrot = goal
+    return carrot.tolist(), remaining
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-def test_a_scan_into_the_map_is_the_reference(seed):
-    fast, reference = _both(_scans_into_a_map, seed)
-    _same_grid(fast, reference)
-    assert fast.occupied.any() and (fast.evidence < 0).any() and (fast.evidence == 1).any()
-
-
-def test_distinct_cells_are_found_as_the_counter_runs_over():
-    rng = np.random.default_rng(3)
-    cells = rng.integers(0, 6, (200, 2))
-    expected = list(dict.fromkeys((cells[:, 0] * 6 + cells[:, 1]).tolist()))
-    stamp = np.zeros(37, dtype=np.int32)
-    stamp[-1] = 2**31 - 4  # three calls before the counter would run over
-    for _ in range(6):
-        assert compiled._distinct(cells, len(cells), 6, stamp).tolist() == expected
-        assert compiled._distinct(cells, 50, 6, stamp).tolist() == \
-            list(dict.fromkeys((cells[:50, 0] * 6 + cells[:50, 1]).tolist()))
-    assert 0 < stamp[-1] < 100  # it started afresh
-
-
-@pytest.mark.parametrize("seed", SEEDS)
-def test_what_escape_reads_from_its_map_is_the_reference(seed):
-    from apf_mj.nav.perception import Percept
-
+def test_escape_s_carrot_is_the_oracle_walk_and_lines(seed):
     rng = np.random.default_rng(seed)
-    grid = _scans_into_a_map(seed)
-    escape = EscapeController("escape", ApfParams(), _drive(), 0.2)
-    escape.grid = grid
+    grid, values = _mapped_grid(rng, comfort=0.4 if seed % 2 else 0.0)
     found = 0
-    for _ in range(10):
-        position = rng.uniform(-3, 3, 2)
-        reach = float(rng.uniform(0.5, 4.0))
-        fast, reference = _both(grid.nearest_occupied, position, reach, int(rng.integers(4, 33)))
-        np.testing.assert_array_equal(fast, reference)
-        hits = position + rng.normal(0, 1.5, (36, 2))
-        hits[rng.random(36) < 0.3] = np.nan
-        percept = Percept(np.zeros((0, 2)), np.zeros(36), np.zeros(36, int), hits)
-        yaw = float(rng.uniform(-4, 4))
-        (points, slack), (ref_points, ref_slack) = _both(escape._known, position, yaw, percept)
-        np.testing.assert_array_equal(points, ref_points)
-        np.testing.assert_array_equal(slack, ref_slack)
-        found += len(fast) + int((slack > 0).sum())
+    for _ in range(15):
+        position, goal = rng.uniform(-4.2, 4.2, 2), rng.uniform(-4, 4, 2)
+        escape = EscapeController("escape", ApfParams(), _drive(), 0.2)
+        escape.grid, escape._navigation = grid, values
+        # Planned just now, for this very map: no plan is made again.
+        escape._planned_at = escape._time = 1.0
+        escape._planned_version = grid.version
+        carrot, remaining = escape._carrot(position, goal)
+        expected = _oracle_carrot(grid, values, position, goal, escape.escape.lookahead,
+                                  escape.radius)
+        assert (None if carrot is None else carrot.tolist(), remaining) == expected
+        assert (escape._carrot_at is None) == (carrot is None)
+        found += carrot is not None
     assert found > 0
 
 
+def test_escape_s_carrot_after_a_plan_that_grew_the_map():
+    # The old plan shows no way from a robot near the map's edge: the carrot plans again,
+    # which grows the map (new arrays, a new origin), and looks again on the grown map.
+    escape = EscapeController("escape", ApfParams(), _drive(), 0.2)
+    position, goal = np.array([0.0, 0.0]), np.array([3.0, 0.0])
+    grid = escape._ensure_grid(position, goal)
+    wall = np.array([[1.0, y] for y in np.arange(-1.0, 1.01, 0.05)])
+    grid.take_scan(position, np.zeros((0, 2)), 0.2, wall, None, 0.4)
+    escape._navigation = np.full(grid.shape, np.inf)
+    escape._time, escape._planned_at, escape._planned_version = 1.0, 0.5, grid.version
+    before = grid.origin.copy()
+    here = np.array([-4.5, 0.3])
+    carrot, remaining = escape._carrot(here, goal)
+    assert escape.plans == 1 and not np.array_equal(grid.origin, before)
+    assert carrot is not None and math.isfinite(remaining)
+    assert (carrot.tolist(), remaining) == _oracle_carrot(
+        escape.grid, escape._navigation, here, goal, escape.escape.lookahead, escape.radius)
+
+
 @pytest.mark.parametrize(("world", "robot", "values", "seen"), [
-    ("indoor_office", "diffbot", {}, {compiled.TICK_DONE, compiled.TICK_MAPPED}),
-    ("u_trap", "jackal", {}, {compiled.TICK_DONE, compiled.TICK_MAPPED}),
+    ("indoor_office", "diffbot", {}, {escape_step.TICK_DONE, escape_step.TICK_MAPPED}),
+    ("u_trap", "jackal", {}, {escape_step.TICK_DONE, escape_step.TICK_MAPPED}),
     # The grid grows under the robot: the call leaves the scan to NumPy.
-    ("indoor_apartment", "diffbot", {}, {compiled.TICK_GROW}),
+    ("indoor_apartment", "diffbot", {}, {escape_step.TICK_GROW}),
     # Impatient recoveries: the robot backs out, turns, and follows its plan again.
     ("narrow_gap", "jackal", {"recover_window": 1.0, "recover_motion": 0.4}, {"recover"}),
     # Plans that show no way: the call finds no carrot, and Python plans again or forgets.
@@ -487,18 +379,18 @@ def test_an_escape_run_follows_its_plan_in_one_call_and_leaves_it_where_it_must(
 
     answers: list[int | str] = []
     jit.compile_all()  # the kernel itself, not its stand-in that compiles them
-    tick = compiled.escape_tick
+    tick = escape_step.escape_tick
     plan_at = list(inspect.signature(tick.py_func).parameters).index("values")
 
     def counted(*args):
         answer = tick(*args)
         answers.append(int(answer[0]))
-        if np.isinf(args[plan_at]).all() and answer[0] == compiled.TICK_MAPPED:
+        if np.isinf(args[plan_at]).all() and answer[0] == escape_step.TICK_MAPPED:
             answers.append("no way")  # the plan it was given showed none
         return answer
 
     runs = []
-    monkeypatch.setattr(compiled, "escape_tick", counted)
+    monkeypatch.setattr(escape_step, "escape_tick", counted)
     scenario = load_scenario(builtin_worlds()[world], robot_path(robot))
     controller = controller_for(scenario.robot, "escape", Settings().with_values(values))
     probe = Commands(controller)
@@ -506,7 +398,7 @@ def test_an_escape_run_follows_its_plan_in_one_call_and_leaves_it_where_it_must(
     runs.append((outcome.status, outcome.iterations, outcome.path_length, probe.seen,
                  controller.plans))
     # Most updates that follow the plan in one call.
-    assert answers.count(compiled.TICK_DONE) > 0.75 * outcome.iterations
+    assert answers.count(escape_step.TICK_DONE) > 0.75 * outcome.iterations
     assert {"escape"} <= {mode for mode, *_ in runs[0][3]}
     assert seen <= set(answers) | {mode for mode, *_ in runs[0][3]}
 

@@ -1,4 +1,4 @@
-"""The navigation function's fast march: its compiled form, its costs, its narrow band."""
+"""The navigation function's fast march: its costs, its narrow band, its reference."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 import skfmm
+from oracles import marching as oracle
 
-from apf_mj.nav import compiled
 from apf_mj.nav.marching import Marcher, travel_time, unchanged_below
 
 
@@ -21,17 +21,52 @@ def _grid(rng: np.random.Generator, kind: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 @pytest.mark.parametrize("seed", range(30))
-def test_the_compiled_march_gives_the_references_costs(seed):
+def test_the_march_gives_the_references_costs(seed):
     rng = np.random.default_rng(seed)
     speed, blocked = _grid(rng, seed % 3)
     start = (int(rng.integers(speed.shape[0])), int(rng.integers(speed.shape[1])))
     narrow = float(rng.uniform(0.0, 2.0)) if seed % 2 else 0.0
-    assert compiled.enabled()
     fast = travel_time(speed, blocked, start, 0.1, narrow)
-    with compiled.numpy_only():
-        reference = travel_time(speed, blocked, start, 0.1, narrow)
+    reference = oracle.travel_time(speed, blocked, start, 0.1, narrow)
     np.testing.assert_array_equal(fast, reference)
     assert fast[start] == 0.0
+
+
+@pytest.mark.parametrize("cells", [21, 81, 321])
+def test_the_march_on_an_empty_grid_is_the_euclidean_distance(cells):
+    # On an open grid of unit speed the cost solves |grad T| = 1 from the start: T = r, the
+    # straight line. The same 2 m square, in cells of 10 cm down to 6.25 mm.
+    c, h = cells // 2, 2.0 / (cells - 1)
+    cost = travel_time(np.ones((cells, cells)), np.zeros((cells, cells), dtype=bool), (c, c), h)
+    i, j = np.indices(cost.shape)
+    r = h * np.hypot(i - c, j - c)
+    # Exact along the axes, where the front comes along one axis only: T = n h.
+    np.testing.assert_allclose(cost[c, :], r[c, :], rtol=1e-12, atol=0.0)
+    np.testing.assert_allclose(cost[:, c], r[:, c], rtol=1e-12, atol=0.0)
+    # Never below r: the distance is convex, so its differences back along each axis are at
+    # most h times its gradient, and the update from them is never cheaper than r.
+    assert (cost >= r * (1 - 1e-12)).all()
+    # Dearest, relatively, next to the start: a diagonal neighbour costs h (1 + 1 / sqrt 2)
+    # for r = h sqrt 2, (sqrt 2 - 1) / 2 = 20.7 % too much; farther out the error grows only
+    # like h ln(r / h), the first-order march's about a point source (0.29 h next to the
+    # start to 1.63 h 128 cells out along the diagonal).
+    away = r > 0
+    relative = cost[away] / r[away] - 1
+    assert relative.max() == pytest.approx((math.sqrt(2) - 1) / 2, rel=1e-12)
+    assert relative[r[away] >= 10 * h].max() < 0.07
+    assert (cost - r <= h * (0.3 + 0.3 * np.log(np.maximum(r / h, 1.0)))).all()
+
+
+def test_the_march_converges_to_the_euclidean_distance_as_the_cells_shrink():
+    errors = []
+    for cells in (21, 81, 321):
+        c, h = cells // 2, 2.0 / (cells - 1)
+        cost = travel_time(np.ones((cells, cells)), np.zeros((cells, cells), dtype=bool),
+                           (c, c), h)
+        errors.append(cost[c + round(0.6 / h), c + round(0.8 / h)] - 1.0)
+    # 1 m out, at (0.6, 0.8): four times smaller cells, and the error, of order h ln(1 / h),
+    # falls to less than half (7.0, 2.7 and 0.9 cm).
+    assert 0 < errors[2] < 0.5 * errors[1] < 0.25 * errors[0] < 0.02
 
 
 def test_costs_in_the_open_and_through_slow_cells():
@@ -128,9 +163,8 @@ def test_the_march_stops_room_beyond_the_cheapest_cell_of_its_window(seed):
     window = (40, 45, 30, 36)
     least = full[40:45, 30:36].min()
     gap = 0.1 * _gaps(full.shape, window)
-    for compiled_on in (True, False):
-        with compiled.numpy_only() if not compiled_on else _nothing():
-            near = travel_time(speed, blocked, (5, 5), 0.1, near=window, room=1.5)
+    for march in (travel_time, oracle.travel_time):
+        near = march(speed, blocked, (5, 5), 0.1, near=window, room=1.5)
         # Up to the window's cost, the march from nothing's costs.
         below = full <= least
         np.testing.assert_array_equal(near[below], full[below])
@@ -148,9 +182,8 @@ def test_the_march_stops_room_beyond_the_cheapest_cell_of_its_window(seed):
         assert kept.sum() < 0.8 * (full <= least + 1.5).sum()  # the costs left out
     # Within ``keep`` of the window every cell is costed up to the room: past the whole grid,
     # the march of every cell up to the room, a whole march's costs.
-    for compiled_on in (True, False):
-        with compiled.numpy_only() if not compiled_on else _nothing():
-            kept = travel_time(speed, blocked, (5, 5), 0.1, near=window, room=1.5, keep=1e9)
+    for march in (travel_time, oracle.travel_time):
+        kept = march(speed, blocked, (5, 5), 0.1, near=window, room=1.5, keep=1e9)
         inside = full <= least + 1.5
         np.testing.assert_array_equal(kept[inside], full[inside])
         assert np.isinf(kept[~inside]).all()
@@ -159,14 +192,6 @@ def test_the_march_stops_room_beyond_the_cheapest_cell_of_its_window(seed):
     walled[39:46, 29:37] = True
     np.testing.assert_array_equal(travel_time(speed, walled, (5, 5), 0.1, near=window, room=0.7),
                                   travel_time(speed, walled, (5, 5), 0.1))
-
-
-class _nothing:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
 
 
 def _changed(rng, speed, blocked, start, changes):
@@ -194,7 +219,7 @@ def test_a_march_from_the_last_gives_the_costs_of_a_march_from_nothing(seed):
         i, j = int(rng.integers(speed.shape[0])), int(rng.integers(speed.shape[1]))
         window = (i - 2, i + 3, j - 2, j + 3)
     keep = 0.4 if seed % 8 >= 6 else 0.0  # every cell near the window kept, or the way only
-    marcher, slow = Marcher(), Marcher()
+    marcher, slow = Marcher(), oracle.Marcher()
     origin = np.array([1.5, -2.0])
     for step in range(6 if seed % 4 == 3 else 4):
         if step and seed % 4 == 3:  # the window moves (as the robot does), nearer or farther
@@ -214,11 +239,9 @@ def test_a_march_from_the_last_gives_the_costs_of_a_march_from_nothing(seed):
             speed, blocked = _changed(rng, speed, blocked, start, int(rng.integers(0, 6)))
         fresh = travel_time(speed, blocked, start, 0.1, narrow, near=window, room=0.8,
                             keep=keep)
-        with compiled.numpy_only():
-            reference = travel_time(speed, blocked, start, 0.1, narrow, near=window, room=0.8,
-                                    keep=keep)
-            again_slowly = slow.march(speed, blocked, start, 0.1, origin, narrow, window, 0.8,
-                                      keep)
+        reference = oracle.travel_time(speed, blocked, start, 0.1, narrow, near=window,
+                                       room=0.8, keep=keep)
+        again_slowly = slow.march(speed, blocked, start, 0.1, origin, narrow, window, 0.8, keep)
         again = marcher.march(speed, blocked, start, 0.1, origin, narrow, window, 0.8, keep)
         np.testing.assert_array_equal(fresh, reference)
         for found in (again, again_slowly):
@@ -240,16 +263,15 @@ def test_the_cost_below_which_a_march_stands():
     assert unchanged_below(speed, blocked, cost, grown, np.pad(blocked, ((0, 2), (0, 0))),
                            (0, 0)) == cost[29].min()
     for case in [(speed, walled, (0, 0)), (grown, np.pad(blocked, ((0, 2), (0, 0))), (0, 0))]:
-        with compiled.numpy_only():
-            reference = unchanged_below(speed, blocked, cost, *case)
+        reference = oracle.cost_below(speed, blocked, cost, *case)
         assert unchanged_below(speed, blocked, cost, *case) == reference
 
 
 @pytest.mark.parametrize("seed", range(20))
-def test_the_compiled_cost_below_agrees_with_the_reference_where_few_cells_changed(seed):
+def test_the_cost_below_agrees_with_the_reference_where_few_cells_changed(seed):
     # Grids of every size, runs of 64 cells cut anywhere, a few changes (or none) of speed or
-    # of walls, and some grids grown or moved: the compiled form compares a grid that stayed
-    # put in runs, the rest cell by cell.
+    # of walls, and some grids grown or moved: the kernel compares a grid that stayed put in
+    # runs, the rest cell by cell.
     rng = np.random.default_rng(seed)
     speed, blocked = _grid(rng, 1 + seed % 2)
     blocked[0, 0] = False
@@ -267,9 +289,7 @@ def test_the_compiled_cost_below_agrees_with_the_reference_where_few_cells_chang
         now_blocked = np.pad(now_blocked, ((1, 0), (1, 0)))
         shift = (1, 1)
     for went in (math.inf, float(np.median(cost[np.isfinite(cost)]))):
-        with compiled.numpy_only():
-            reference = unchanged_below(speed, blocked, cost, now_speed, now_blocked, shift,
-                                        went)
+        reference = oracle.cost_below(speed, blocked, cost, now_speed, now_blocked, shift, went)
         assert unchanged_below(speed, blocked, cost, now_speed, now_blocked, shift,
                                went) == reference
 
@@ -323,9 +343,9 @@ def test_bad_inputs_to_a_march_are_refused_clearly():
     speed, free = np.ones((4, 4)), np.zeros((4, 4), dtype=bool)
     np.testing.assert_array_equal(travel_time(speed, free, np.array([1, 2]), 0.1),
                                   travel_time(speed, free, (1, 2), 0.1))
-    with compiled.numpy_only():  # the reference, too, takes NumPy's integers as a start
-        np.testing.assert_array_equal(travel_time(speed, free, np.array([1, 2]), 0.1),
-                                      travel_time(speed, free, (1, 2), 0.1))
+    # The reference, too, takes NumPy's integers as a start.
+    np.testing.assert_array_equal(oracle.travel_time(speed, free, np.array([1, 2]), 0.1),
+                                  oracle.travel_time(speed, free, (1, 2), 0.1))
     for case, match in [({"start": (1.5, 2)}, "start must be 2 integers"),
                         ({"near": (0.0, 1.0, 0.0, 1.0)}, "near must be 4 integers"),
                         ({"near": (0, 1, 0)}, "near must be 4 integers"),

@@ -36,16 +36,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from apf_mj.errors import ParameterError
-from apf_mj.nav import compiled
+from apf_mj.nav import escape_step, grid_walks
 from apf_mj.nav.controller import Command, Controller
 from apf_mj.nav.drive import Twist, WheelSpeeds, limit_wheels
 from apf_mj.nav.fields import FIELDS, Field, FieldKind, modified_field
-from apf_mj.nav.mapping import HIT, LEAST, MOST, PASS, OccupancyGrid, wall_labels
+from apf_mj.nav.mapping import OccupancyGrid, wall_labels
 from apf_mj.nav.marching import Marcher
 from apf_mj.nav.params import check_numbers
-from apf_mj.nav.perception import GROW_FLOOR, Percept, grow
+from apf_mj.nav.perception import Percept, grow
 from apf_mj.nav.progress import MotionMonitor, StuckDetector
-from apf_mj.nav.safety import SAMPLES, safe_twists, safe_wheels
+from apf_mj.nav.safety import safe_twists, safe_wheels
 from apf_mj.nav.stacking import take
 
 PLAN_ROOM = 3.0
@@ -248,20 +248,10 @@ class EscapeController(Controller):
         grid = self.grid
         if grid is None:
             return hits, None
-        if compiled.enabled():
-            return compiled.known_points(
-                grid.occupied, grid.surface, float(position[0]), float(position[1]),
-                float(self.escape.map_reach), float(grid.origin[0]), float(grid.origin[1]),
-                grid.resolution, math.cos(yaw), math.sin(yaw), np.ascontiguousarray(hits),
-                float(self.escape.map_slack))
-        mapped = grid.points_near(position, self.escape.map_reach)
-        slack = np.zeros(len(hits) + len(mapped))
-        if self.escape.map_slack > 0 and len(mapped):
-            offsets = mapped - position
-            behind = offsets[:, 0] * math.cos(yaw) + offsets[:, 1] * math.sin(yaw) < 0.0
-            seen = np.isin(grid.flat_cells(mapped), grid.flat_cells(hits))
-            slack[len(hits):] = np.where(behind & ~seen, self.escape.map_slack, 0.0)
-        return np.concatenate([hits, mapped]), slack
+        return grid_walks.known_points(
+            grid.arrays, float(position[0]), float(position[1]), float(self.escape.map_reach),
+            math.cos(yaw), math.sin(yaw), np.ascontiguousarray(hits),
+            float(self.escape.map_slack))
 
     # --- one update ------------------------------------------------------------------------
 
@@ -416,7 +406,7 @@ class EscapeController(Controller):
         Following a plan, in one (:meth:`_tick_update`) unless a plan is due. Else the mode
         and the plan as :meth:`_choose` chooses them; then, following the field, the grown
         points' field through :meth:`Controller._steer`, or, following the plan,
-        :func:`~apf_mj.nav.compiled.escape_steer` does what :meth:`_toward`,
+        :func:`~apf_mj.nav.escape_step.escape_steer` does what :meth:`_toward`,
         :meth:`_near_walls`, :meth:`_known` and the steering do one by one.
         """
         outline = self.outline
@@ -439,21 +429,24 @@ class EscapeController(Controller):
             return self._steer(chosen, "field", grown_now(), position, yaw, goal, percept, dt)
         grid = self.grid
         assert grid is not None  # _choose made it
-        esc = self.escape
-        ax, ay, v, omega, wheels, walls = compiled.escape_steer(
-            self._settings, grid.occupied, grid.surface,
+        ax, ay, v, omega, wheels, walls = escape_step.escape_steer(
+            self._settings, grid.arrays,
             np.ascontiguousarray(position, dtype=float).reshape(1, 2), np.array([yaw]),
             np.ascontiguousarray(chosen, dtype=float), np.ascontiguousarray(goal).reshape(1, 2),
-            np.ascontiguousarray(percept.hits, dtype=float).reshape(-1, 2),
-            float(self.radius + 1.0), WALL_SECTORS, float(esc.map_reach), float(esc.map_slack),
-            float(grid.origin[0]), float(grid.origin[1]), grid.resolution,
-            np.array([self._wheels], dtype=float), float(dt), SAMPLES, GROW_FLOOR)
+            np.ascontiguousarray(percept.hits, dtype=float).reshape(-1, 2), self._sight(),
+            np.array([self._wheels], dtype=float), float(dt))
         self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
         return Command(Field(np.array([ax, ay]), np.zeros(2)),
                        Twist(float(v[0]), float(omega[0])), self._wheels, walls, "escape")
 
+    def _sight(self) -> escape_step.Sight:
+        """What the steering takes of the map around the robot."""
+        esc = self.escape
+        return escape_step.Sight(float(self.radius + 1.0), WALL_SECTORS, float(esc.map_reach),
+                                 float(esc.map_slack))
+
     def _on_the_way(self) -> bool:
-        """Whether this update may run in one :func:`~apf_mj.nav.compiled.escape_tick` call.
+        """Whether this update may run in one :func:`~apf_mj.nav.escape_step.escape_tick` call.
 
         While following a plan made for the grid as it is, with nothing to decide but whether
         to plan again (not ``field_first``, which may leave the plan for the field).
@@ -468,8 +461,8 @@ class EscapeController(Controller):
 
         The command when the call did it all; else None, and whether the scan is in the map
         (the update's time counted): a plan is due or the plan shows no way, and
-        :meth:`_choose_mapped` goes on from there. Nothing is done when the scan is the NumPy
-        form's to take (the grid must grow for it first, or a ray with a label hit nothing).
+        :meth:`_choose_mapped` goes on from there. Nothing is done when the grid must grow for
+        the scan first (:meth:`~apf_mj.nav.mapping.OccupancyGrid.take_scan` does that).
         """
         grid, esc = self.grid, self.escape
         assert grid is not None and self._navigation is not None  # as _on_the_way asks
@@ -479,20 +472,22 @@ class EscapeController(Controller):
         now = self._time + dt
         x, y = float(position[0]), float(position[1])
         left, right = self._wheels
-        answer, changes, cx, cy, ax, ay, v, omega, left, right, walls = compiled.escape_tick(
-            *grid.scan_layout(), np.ascontiguousarray(hits, dtype=float).reshape(-1, 2),
-            labels, guess, tick % every if every else 0, every, 2.0 * self.radius, HIT, PASS,
-            MOST, LEAST, self._navigation, grid.band_counts(1),
-            grid.version - self._planned_version, now - self._planned_at,
-            float(esc.replan_period), float(esc.min_replan), float(esc.check_ahead),
-            float(esc.lookahead), self._settings, x, y, float(yaw), float(goal[0]), float(goal[1]),
-            float(self.radius), WALL_SECTORS, float(esc.map_reach), float(esc.map_slack),
-            float(left), float(right), float(dt), SAMPLES, GROW_FLOOR)
-        if answer == compiled.TICK_GROW:
+        answer, changes, cx, cy, ax, ay, v, omega, left, right, walls = escape_step.escape_tick(
+            grid.arrays,
+            escape_step.Scan(np.ascontiguousarray(hits, dtype=float).reshape(-1, 2), labels,
+                             guess, tick % every if every else 0, every, 2.0 * self.radius),
+            self._navigation,
+            escape_step.Replan(grid.version - self._planned_version, now - self._planned_at,
+                               float(esc.replan_period), float(esc.min_replan),
+                               float(esc.check_ahead), float(esc.lookahead)),
+            self._settings, self._sight(),
+            escape_step.Motion(x, y, float(yaw), float(goal[0]), float(goal[1]), float(left),
+                               float(right), float(self.radius), float(dt)))
+        if answer == escape_step.TICK_GROW:
             return None, False
         self._tick, self._time = tick, now
         grid.version += changes
-        if answer == compiled.TICK_MAPPED:
+        if answer == escape_step.TICK_MAPPED:
             return None, True
         self._carrot_at = np.array([cx, cy])
         if self._motion.update(now, x, y):
@@ -636,18 +631,16 @@ class EscapeController(Controller):
 
     def _compiled_carrot(self, position: np.ndarray, goal: np.ndarray
                          ) -> tuple[np.ndarray | None, float]:
-        """The rest of :meth:`_carrot` in :func:`~apf_mj.nav.compiled.carrot`."""
+        """The rest of :meth:`_carrot` in :func:`~apf_mj.nav.escape_step.carrot`."""
         grid, esc = self.grid, self.escape
         assert grid is not None  # as _carrot asks
 
         def find() -> tuple[bool, float, float, float]:
             # The grid as it is now: a plan may have grown it (new arrays, a new origin).
             assert grid is not None and self._navigation is not None  # as _carrot asks
-            return compiled.carrot(
-                self._navigation, grid.occupied, grid.band_counts(1), grid.band_counts(0),
-                float(position[0]), float(position[1]), float(goal[0]), float(goal[1]),
-                float(grid.origin[0]), float(grid.origin[1]), grid.resolution,
-                float(esc.lookahead), float(self.radius))
+            return escape_step.carrot(
+                grid.arrays, self._navigation, float(position[0]), float(position[1]),
+                float(goal[0]), float(goal[1]), float(esc.lookahead), float(self.radius))
 
         found, cx, cy, remaining = find()
         if not found and self._time > self._planned_at:
@@ -664,26 +657,6 @@ class EscapeController(Controller):
         grid = self.grid
         assert grid is not None  # the map exists by now
         assert self._navigation is not None  # asked only once there is a plan
-        values = self._navigation
         here = grid.cell(position)
-        if compiled.enabled():
-            return bool(compiled.way_blocked(values, grid.inflated_counts, here[0], here[1],
-                                             grid.resolution, self.escape.check_ahead))
-        shape = np.array(grid.shape)
-        if not (0 <= here[0] < shape[0] and 0 <= here[1] < shape[1]):
-            return True
-        blocked = grid.blocked
-        start_blocked = bool(blocked[here])
-        travelled = 0.0
-        while travelled < self.escape.check_ahead and values[here] > 0:
-            around = np.array(here) + np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1),
-                                                (1, -1), (1, 0), (1, 1)])
-            around = around[np.all((around >= 0) & (around < shape), axis=1)]
-            best = around[np.argmin(values[around[:, 0], around[:, 1]])]
-            if values[best[0], best[1]] >= values[here]:
-                return not np.isfinite(values[here])
-            here = (int(best[0]), int(best[1]))
-            travelled += grid.resolution
-            if blocked[here] and not start_blocked:
-                return True
-        return False
+        return bool(grid_walks.way_blocked(grid.arrays, self._navigation, here[0], here[1],
+                                           self.escape.check_ahead))

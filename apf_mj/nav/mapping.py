@@ -1,13 +1,13 @@
 """An occupancy grid built online from range rays, and its navigation function.
 
-Pure NumPy; the navigation function by fast marching (:mod:`apf_mj.nav.marching`). Each cell holds
-evidence: a ray that ends in it adds :data:`HIT` (a hit is strong evidence), a ray that passes
-through it takes :data:`PASS` away (free space carved along the ray), and a wall drawn between two
-neighbouring hits of one obstacle (what lies between sparse rays) marks its cells weakly, so the
-first ray that passes through such a guess opens it again; carving never opens a cell a ray ended
-in (the worlds are static, and a ray that grazes a wall passes through its cells). A cell with
-positive evidence is occupied; unknown cells count as free, the optimistic assumption of planners
-in unknown worlds.
+The navigation function by fast marching (:mod:`apf_mj.nav.marching`). Each cell holds
+evidence (:mod:`apf_mj.nav.grid_cells`): a ray that ends in it adds :data:`HIT` (a hit is
+strong evidence), a ray that passes through it takes :data:`PASS` away (free space carved
+along the ray), and a wall drawn between two neighbouring hits of one obstacle (what lies
+between sparse rays) marks its cells weakly, so the first ray that passes through such a guess
+opens it again; carving never opens a cell a ray ended in (:mod:`apf_mj.nav.grid_scan`). A
+cell with positive evidence is occupied; unknown cells count as free, the optimistic
+assumption of planners in unknown worlds.
 
 Occupied cells are grown by ``inflation`` (the robot's radius plus a margin) into the cells the
 robot's centre must avoid (``blocked``), and by ``inflation + comfort`` and half that into two
@@ -15,7 +15,10 @@ bands where travel is slower, so the cheapest way keeps off walls where there is
 are counts of occupied cells within their radius, kept up to date cell by cell as evidence
 changes, so a replan costs one fast-marching pass. The navigation function is the travel time
 to the goal through the unblocked cells: it has no local minimum but the goal, so descending it
-leads out of any trap the map shows.
+leads out of any trap the map shows (:mod:`apf_mj.nav.grid_walks`).
+
+The grid's arrays live in one record, :attr:`OccupancyGrid.arrays`, which the kernels take; the
+grid makes it again when it grows.
 """
 
 from __future__ import annotations
@@ -23,11 +26,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import skfmm
 
 from apf_mj.errors import ParameterError
-from apf_mj.nav import compiled
-from apf_mj.nav.marching import Marcher, travel_time
+from apf_mj.nav import grid_cells, grid_plan, grid_scan, grid_walks
+from apf_mj.nav.grid_cells import HIT, LEAST, MOST, PASS, GridArrays
+from apf_mj.nav.grid_scan import wall_labels
+from apf_mj.nav.marching import Marcher
+
+__all__ = ["HIT", "LEAST", "MOST", "PASS", "OccupancyGrid", "wall_labels"]
 
 
 def _disc(radius_cells: float) -> np.ndarray:
@@ -47,40 +53,12 @@ def _grown(cells: np.ndarray, shape: tuple[int, int], at: tuple[int, int]) -> np
     return grown
 
 
-HIT = 3
-"""Evidence a ray's end adds to its cell."""
-PASS = 1
-"""Evidence a ray passing through a cell takes away."""
-MOST, LEAST = 9, -3
-"""Bounds of a cell's evidence: a wall seen for long is not carved away by one grazing ray."""
-
-_NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)])
-
-
-_NO_LABELS = np.zeros(0, dtype=np.int64)
-"""The labels :func:`~apf_mj.nav.compiled.scan_into_map` is given when no wall is guessed."""
-
-
-def wall_labels(hits: np.ndarray, labels: np.ndarray | None) -> tuple[np.ndarray, bool]:
-    """The labels a scan's walls are guessed by in the kernels, and whether any are guessed.
-
-    Walls are guessed only where every one of two or more rays ``hits`` (N, 2) has a label;
-    else the kernels are given none.
-    """
-    guess = labels is not None and len(labels) == len(hits) and len(hits) > 1
-    return (np.ascontiguousarray(labels, dtype=np.int64) if guess else _NO_LABELS), guess
-
-
-ScanLayout = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int,
-                    np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float, float, int]
-"""What :func:`~apf_mj.nav.compiled.scan_into_map` takes of a grid's layout: its arrays, band
-count, discs, scratch of cells seen, origin, resolution and edge room."""
-
-
 class OccupancyGrid:
     """A square-cell grid over the plane that grows to fit what it is given.
 
-    Cell ``(i, j)`` covers ``origin + resolution * [i, i+1) x [j, j+1)``.
+    Cell ``(i, j)`` covers ``origin + resolution * [i, i+1) x [j, j+1)``. The kernels take the
+    grid as ``arrays`` (:class:`~apf_mj.nav.grid_cells.GridArrays`), which it makes again as
+    it grows: its arrays change in place, never by assignment.
     """
 
     def __init__(self, resolution: float, inflation: float, lower: np.ndarray,
@@ -111,19 +89,42 @@ class OccupancyGrid:
         self.origin.flags.writeable = False  # moves only as the grid grows (a new array)
         shape = np.maximum(np.ceil((np.asarray(upper, dtype=float) - self.origin)
                                    / resolution).astype(int), 1)
-        self.evidence = np.zeros(shape, dtype=np.int8)
-        self.occupied = np.zeros(shape, dtype=bool)
-        self.surface = np.zeros((*shape, 2), dtype=float)
         self._counts = [np.zeros(shape, dtype=np.int16) for _ in self._discs]
+        self._lay_out(np.zeros(shape, dtype=np.int8), np.zeros(shape, dtype=bool),
+                      np.zeros((*shape, 2), dtype=float))
         self.version = 0
-        # scan_into_map's arguments that only a grid that grows changes, and what of.
-        self._scan_layout: ScanLayout | None = None
-        self._scan_made_of: tuple[object, ...] = (None,) * 5
+
+    def _lay_out(self, evidence: np.ndarray, occupied: np.ndarray, surface: np.ndarray) -> None:
+        """Make :attr:`arrays` of these cells, the counts and the origin as they are now."""
+        counts, discs = self._counts, self._discs
+        bands = len(counts)
+        inner, outer = (counts[1], counts[2]) if bands == 3 else (counts[0], counts[0])
+        inner_disc, outer_disc = (discs[1], discs[2]) if bands == 3 else (discs[0], discs[0])
+        self.arrays = GridArrays(
+            evidence, occupied, surface, counts[0], inner, outer, bands, discs[0], inner_disc,
+            outer_disc, np.zeros(evidence.size + 1, dtype=np.int32), float(self.origin[0]),
+            float(self.origin[1]), self.resolution,
+            int(math.ceil((self.inflation + self.comfort) / self.resolution)) + 1)
+
+    @property
+    def evidence(self) -> np.ndarray:
+        """Each cell's evidence (ni, nj), int8: > 0 occupied, 0 unknown, < 0 seen free."""
+        return self.arrays.evidence
+
+    @property
+    def occupied(self) -> np.ndarray:
+        """Whether each cell is occupied (ni, nj)."""
+        return self.arrays.occupied
+
+    @property
+    def surface(self) -> np.ndarray:
+        """Where each occupied cell was last seen (ni, nj, 2) [m]: a hit, or a guessed point."""
+        return self.arrays.surface
 
     @property
     def shape(self) -> tuple[int, int]:
         """Cells along x and y."""
-        return self.occupied.shape
+        return self.arrays.occupied.shape
 
     @property
     def blocked(self) -> np.ndarray:
@@ -135,15 +136,17 @@ class OccupancyGrid:
         """Occupied cells within ``inflation`` of each cell (> 0: ``blocked``), the grid's own."""
         return self._counts[0]
 
+    def band_counts(self, band: int) -> np.ndarray:
+        """The counts of occupied cells within band ``band`` of each cell (> 0: in the band).
+
+        Band 0 is the inflation (blocked cells), 1 and 2 the inner and outer comfort bands;
+        without comfort bands, every band is the inflation.
+        """
+        return self._counts[band if band < len(self._counts) else 0]
+
     def speed(self) -> np.ndarray:
         """Relative travel speed of every cell: 1 in the open, slower near walls [-]."""
-        if len(self._counts) == 3 and compiled.enabled():
-            return compiled.speeds(self._counts[1], self._counts[2])
-        speed = np.ones(self.shape)
-        if len(self._counts) == 3:
-            speed[self._counts[2] > 0] = 0.5
-            speed[self._counts[1] > 0] = 0.25
-        return speed
+        return grid_plan.speeds(self.arrays)
 
     def cell(self, point: np.ndarray) -> tuple[int, int]:
         """The cell holding a point (2,) [m]."""
@@ -183,13 +186,26 @@ class OccupancyGrid:
             at = (int(before[0]), int(before[1]))
             grown = (at[0] + self.shape[0] + max(int(after[0]), 0),
                      at[1] + self.shape[1] + max(int(after[1]), 0))
-            self.occupied = _grown(self.occupied, grown, at)
-            self.evidence = _grown(self.evidence, grown, at)
-            self.surface = _grown(self.surface, grown, at)
+            arrays = self.arrays
             self._counts = [_grown(count, grown, at) for count in self._counts]
             self.origin = lower
             self.origin.flags.writeable = False
+            self._lay_out(_grown(arrays.evidence, grown, at), _grown(arrays.occupied, grown, at),
+                          _grown(arrays.surface, grown, at))
             self.version += 1
+
+    def _room(self) -> float:
+        """How far inside the grid [m] it grows to hold what lies too near its edge."""
+        return self.inflation + self.comfort + 2 * self.resolution
+
+    def _cells_of(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The cells of the finite points (K, 2) [m] and those points, grown into the grid."""
+        points = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
+        cells, finite = grid_cells.cells_of(self.arrays, points)
+        if len(cells) and grid_cells.near_edge(self.arrays, cells):
+            self.fit(finite, self._room())
+            cells, finite = grid_cells.cells_of(self.arrays, finite)
+        return cells, finite
 
     def mark(self, points: np.ndarray) -> int:
         """Ray ends at points (K, 2) [m]: their cells gain :data:`HIT`; NaN rows are skipped.
@@ -197,14 +213,10 @@ class OccupancyGrid:
         Returns:
             How many cells became occupied.
         """
-        cells, points = self._cells_of(points, with_points=True)
-        if len(cells) == 0:
-            return 0
-        self.surface[cells[:, 0], cells[:, 1]] = points
-        cells = self._unique(cells)
-        value = self.evidence[cells[:, 0], cells[:, 1]].astype(np.int16)
-        self.evidence[cells[:, 0], cells[:, 1]] = np.minimum(np.maximum(value, 0) + HIT, MOST)
-        return self._settle(cells)
+        cells, points = self._cells_of(points)
+        changed, net = grid_scan.mark_cells(self.arrays, cells, points)
+        self.version += changed
+        return int(net)
 
     def guess(self, points: np.ndarray) -> int:
         """Points (K, 2) [m] probably on an obstacle: unknown cells among them become occupied.
@@ -214,14 +226,21 @@ class OccupancyGrid:
         Returns:
             How many cells became occupied.
         """
-        cells, points = self._cells_of(points, with_points=True)
-        if len(cells) == 0:
-            return 0
-        unknown = self.evidence[cells[:, 0], cells[:, 1]] == 0
-        self.surface[cells[unknown, 0], cells[unknown, 1]] = points[unknown]
-        cells = self._unique(cells[unknown])
-        self.evidence[cells[:, 0], cells[:, 1]] = 1
-        return self._settle(cells)
+        cells, points = self._cells_of(points)
+        changed, net = grid_scan.guess_cells(self.arrays, cells, points)
+        self.version += changed
+        return int(net)
+
+    def mark_segments(self, starts: np.ndarray, ends: np.ndarray) -> int:
+        """Guess the cells along segments ``starts[k] -> ends[k]`` (K, 2) [m] occupied.
+
+        As :meth:`guess`, of points every half cell or less along each.
+        """
+        starts = np.ascontiguousarray(starts, dtype=float).reshape(-1, 2)
+        ends = np.ascontiguousarray(ends, dtype=float).reshape(-1, 2)
+        points, _ = grid_scan.segment_points(starts, ends, float(self.origin[0]),
+                                             float(self.origin[1]), self.resolution)
+        return self.guess(points)
 
     def carve(self, origin: np.ndarray, ends: np.ndarray, short: float) -> int:
         """Rays from ``origin`` (2,) to ``ends`` (K, 2) [m]: the cells they pass lose :data:`PASS`.
@@ -234,107 +253,15 @@ class OccupancyGrid:
         Returns:
             How many cells stopped being occupied.
         """
-        ends = np.asarray(ends, dtype=float).reshape(-1, 2)
-        ends = ends[np.all(np.isfinite(ends), axis=1)]
-        if len(ends) == 0:
-            return 0
-        offsets = ends - origin
-        lengths = np.hypot(offsets[:, 0], offsets[:, 1])
-        keep = lengths > short
-        if not keep.any():
-            return 0
-        offsets, lengths = offsets[keep], lengths[keep]
-        step = 0.7 * self.resolution
-        if compiled.enabled():
-            return self._carve_cells(origin, ends[keep], short, step)
-        count = int(math.ceil(float(lengths.max() - short) / step)) + 1
-        along = np.arange(count) * step  # (S,)
-        inside = along[None, :] <= (lengths - short)[:, None]  # (K, S)
-        direction = offsets / lengths[:, None]
-        samples = origin + direction[:, None, :] * along[None, :, None]
-        cells = self._cells_of(samples[inside])
-        return self._pass_through(cells)
-
-    def _carve_cells(self, origin: np.ndarray, ends: np.ndarray, short: float,
-                     step: float) -> int:
-        """:meth:`carve` of rays longer than ``short``, their samples taken by a kernel."""
-        def cells_now() -> tuple[np.ndarray, np.ndarray]:
-            return compiled.ray_cells(float(origin[0]), float(origin[1]),
-                                      np.ascontiguousarray(ends), float(short), step,
-                                      float(self.origin[0]), float(self.origin[1]),
-                                      self.resolution)
-
-        cells, box = cells_now()
-        if len(cells) and self._too_near_the_edge(cells):
-            self.fit(box.reshape(2, 2), self.inflation + self.comfort + 2 * self.resolution)
-            cells, _ = cells_now()
-        return self._pass_through(cells)
-
-    def _pass_through(self, cells: np.ndarray) -> int:
-        """Rays passed through ``cells`` (K, 2): they lose :data:`PASS`, as :meth:`carve` says."""
-        if len(cells) == 0:
-            return 0
-        cells = self._unique(cells)
-        value = self.evidence[cells[:, 0], cells[:, 1]].astype(np.int16)
-        # A cell a ray ended in stays: the world is static, and a ray grazing a wall at a
-        # shallow angle passes through the wall's cells well before its own hit.
-        seen = value >= HIT
-        self.evidence[cells[:, 0], cells[:, 1]] = np.where(seen, value,
-                                                           np.maximum(value - PASS, LEAST))
-        return -self._settle(cells)
-
-    def points_near(self, position: np.ndarray, reach: float) -> np.ndarray:
-        """Where the occupied cells within ``reach`` [m] of ``position`` were seen, (K, 2) [m].
-
-        Each cell gives the last hit (or guessed point) that marked it, not its centre: a wall's
-        surface, where half a cell makes the difference between clear and touching.
-        """
-        ii, jj = self._occupied_near(position, reach)
-        return self.surface[ii, jj]
-
-    def _occupied_near(self, position: np.ndarray, reach: float
-                       ) -> tuple[np.ndarray, np.ndarray]:
-        """Indices (i, j) of the occupied cells within ``reach`` [m] of ``position`` (a square)."""
-        res = self.resolution
-        lo = np.maximum(np.floor((position - reach - self.origin) / res).astype(int), 0)
-        hi = np.minimum(np.ceil((position + reach - self.origin) / res).astype(int) + 1,
-                        np.array(self.shape))
-        if np.any(lo >= hi):
-            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
-        ii, jj = np.nonzero(self.occupied[lo[0]:hi[0], lo[1]:hi[1]])
-        return ii + lo[0], jj + lo[1]
-
-    def flat_cells(self, points: np.ndarray) -> np.ndarray:
-        """Flat index of the cell of each point (K, 2) [m]; points off the grid give -1."""
-        cells = np.floor((np.asarray(points, dtype=float).reshape(-1, 2) - self.origin)
-                         / self.resolution)
-        inside = np.all((cells >= 0) & (cells < np.array(self.shape)), axis=1)
-        flat = cells[:, 0] * self.shape[1] + cells[:, 1]
-        return np.where(inside, flat, -1).astype(np.intp)
-
-    def _unique(self, cells: np.ndarray) -> np.ndarray:
-        """The distinct cells among ``cells`` (K, 2), by their flat index (a 1D sort is fast)."""
-        flat = np.unique(cells[:, 0] * self.shape[1] + cells[:, 1])
-        return np.stack((flat // self.shape[1], flat % self.shape[1]), axis=1)
-
-    def _cells_of(self, points: np.ndarray, with_points: bool = False):
-        """Cells of the finite points (K, 2) [m], growing the grid to hold them with room.
-
-        With ``with_points``, also the finite points themselves, row for row.
-        """
-        points = np.asarray(points, dtype=float).reshape(-1, 2)
-        points = points[np.all(np.isfinite(points), axis=1)]
-        cells = np.floor((points - self.origin) / self.resolution).astype(int)
-        if len(points) and self._too_near_the_edge(cells):
-            self.fit(points, self.inflation + self.comfort + 2 * self.resolution)
-            cells = np.floor((points - self.origin) / self.resolution).astype(int)
-        cells = cells.reshape(-1, 2)
-        return (cells, points) if with_points else cells
-
-    def _too_near_the_edge(self, cells: np.ndarray) -> bool:
-        """Whether any of ``cells`` (K >= 1, 2) is too near the edge to grow its bands around it."""
-        room = int(math.ceil((self.inflation + self.comfort) / self.resolution)) + 1
-        return bool(cells.min() < room or np.any(cells.max(axis=0) >= np.array(self.shape) - room))
+        x, y = float(origin[0]), float(origin[1])
+        ends = np.ascontiguousarray(ends, dtype=float).reshape(-1, 2)
+        cells, box = grid_scan.carved_cells(self.arrays, x, y, ends, float(short))
+        if len(cells) and grid_cells.near_edge(self.arrays, cells):
+            self.fit(box.reshape(2, 2), self._room())
+            cells, _ = grid_scan.carved_cells(self.arrays, x, y, ends, float(short))
+        changed, net = grid_scan.pass_through(self.arrays, cells)
+        self.version += changed
+        return -int(net)
 
     def _settle(self, cells: np.ndarray) -> int:
         """Bring ``occupied`` and the counts up to date at ``cells`` after their evidence changed.
@@ -342,26 +269,10 @@ class OccupancyGrid:
         Returns:
             Cells that became occupied less cells that stopped being occupied.
         """
-        if len(cells) == 0:
-            return 0
-        now = self.evidence[cells[:, 0], cells[:, 1]] > 0
-        was = self.occupied[cells[:, 0], cells[:, 1]]
-        changed = now != was
-        if not changed.any():
-            return 0
-        cells, sign = cells[changed], np.where(now[changed], 1, -1).astype(np.int16)
-        self.occupied[cells[:, 0], cells[:, 1]] = now[changed]
-        shape = np.array(self.shape)
-        for disc, count in zip(self._discs, self._counts, strict=True):
-            if compiled.enabled():
-                compiled.add_discs(count, disc, cells, sign)
-                continue
-            grown = (cells[:, None, :] + disc[None, :, :]).reshape(-1, 2)
-            signs = np.repeat(sign, len(disc))
-            inside = np.all((grown >= 0) & (grown < shape), axis=1)
-            np.add.at(count, (grown[inside, 0], grown[inside, 1]), signs[inside])
-        self.version += 1
-        return int(sign.sum())
+        cells = np.ascontiguousarray(cells, dtype=np.int64).reshape(-1, 2)
+        changed, net = grid_cells.settle_cells(self.arrays, cells)
+        self.version += changed
+        return int(net)
 
     def take_scan(self, origin: np.ndarray, carved: np.ndarray, short: float, hits: np.ndarray,
                   labels: np.ndarray | None, widest: float) -> None:
@@ -370,86 +281,27 @@ class OccupancyGrid:
         :meth:`carve` of the rays from ``origin`` (2,) to ``carved`` (K, 2) [m] (some of the
         scan's hits, or none) up to ``short`` [m] before their ends; :meth:`mark` of ``hits``
         (N, 2) [m], NaN where a ray hit nothing; then, given the rays' obstacle ``labels`` (N,),
-        :meth:`mark_segments` between each hit and the next of the same label (the rays in
+        :meth:`guess` of the walls between each hit and the next of the same label (the rays in
         order round the scan), where they lie more than a cell and at most ``widest`` [m] apart:
         hits less than a cell apart already mark the cells between them, and a gap wider than
-        ``widest`` (the robot) is never guessed shut.
+        ``widest`` (the robot) is never guessed shut. In one call
+        (:func:`~apf_mj.nav.grid_scan.scan_into_map`), unless the grid must grow for the scan:
+        then step by step, each growing the grid as it needs.
         """
-        carved = np.asarray(carved, dtype=float).reshape(-1, 2)
-        hits = np.asarray(hits, dtype=float).reshape(-1, 2)
+        x, y = float(origin[0]), float(origin[1])
+        carved = np.ascontiguousarray(carved, dtype=float).reshape(-1, 2)
+        hits = np.ascontiguousarray(hits, dtype=float).reshape(-1, 2)
         kernel_labels, guess = wall_labels(hits, labels)
-        if compiled.enabled() and self._take_scan_compiled(origin, carved, short, hits,
-                                                           kernel_labels, guess, widest):
+        changes = grid_scan.scan_into_map(self.arrays, x, y, carved, float(short), hits,
+                                          kernel_labels, guess, float(widest))
+        if changes >= 0:
+            self.version += changes
             return
         if len(carved):
             self.carve(origin, carved, short)
         self.mark(hits)
         if guess:
-            assert labels is not None  # guess says so
-            nxt = np.roll(np.arange(len(hits)), -1)
-            # Rays with one label >= 0 both hit, so both points are finite.
-            same = (labels >= 0) & (labels == labels[nxt])
-            starts, ends = hits[same], hits[nxt][same]
-            step = ends - starts
-            length2 = np.einsum("ij,ij->i", step, step)
-            near = (length2 > self.resolution ** 2) & (length2 <= widest ** 2)
-            self.mark_segments(starts[near], ends[near])
-
-    def scan_layout(self) -> ScanLayout:
-        """What :func:`~apf_mj.nav.compiled.scan_into_map` takes of the grid's layout.
-
-        Its arrays, band count, discs, scratch of cells seen, origin, resolution and edge room,
-        in that order; made again only when the grid has grown (new arrays, a new origin).
-        """
-        layout, made_of = self._scan_layout, self._scan_made_of
-        if layout is None or not (made_of[0] is self.evidence and made_of[1] is self.occupied
-                and made_of[2] is self.surface and made_of[3] is self._counts
-                and made_of[4] is self.origin):  # made again as the grid grows
-            counts, discs = self._counts, self._discs
-            bands = len(counts)
-            c1, c2 = (counts[1], counts[2]) if bands == 3 else (counts[0], counts[0])
-            d1, d2 = (discs[1], discs[2]) if bands == 3 else (discs[0], discs[0])
-            room = int(math.ceil((self.inflation + self.comfort) / self.resolution)) + 1
-            stamp = np.zeros(self.evidence.size + 1, dtype=np.int32)
-            layout = self._scan_layout = (
-                self.evidence, self.occupied, self.surface, counts[0], c1, c2, bands, discs[0],
-                d1, d2, stamp, float(self.origin[0]), float(self.origin[1]), self.resolution,
-                room)
-            self._scan_made_of = (self.evidence, self.occupied, self.surface, self._counts,
-                                  self.origin)
-        return layout
-
-    def _take_scan_compiled(self, origin: np.ndarray, carved: np.ndarray, short: float,
-                            hits: np.ndarray, labels: np.ndarray, guess: bool,
-                            widest: float) -> bool:
-        """:meth:`take_scan` in one kernel call; False (nothing done) where the grid must grow.
-
-        ``labels`` and ``guess`` as :func:`wall_labels` gives them.
-        """
-        layout = self.scan_layout()
-        changes = compiled.scan_into_map(
-            *layout, float(origin[0]), float(origin[1]), np.ascontiguousarray(carved),
-            float(short), np.ascontiguousarray(hits), labels, guess, float(widest), HIT, PASS,
-            MOST, LEAST)
-        if changes < 0:
-            return False
-        self.version += changes
-        return True
-
-    def mark_segments(self, starts: np.ndarray, ends: np.ndarray) -> int:
-        """Guess the cells along segments ``starts[k] -> ends[k]`` (K, 2) [m] occupied.
-
-        As :meth:`guess`: cells that rays have passed through stay free.
-        """
-        starts = np.asarray(starts, dtype=float).reshape(-1, 2)
-        ends = np.asarray(ends, dtype=float).reshape(-1, 2)
-        if len(starts) == 0:
-            return 0
-        longest = float(np.max(np.linalg.norm(ends - starts, axis=1)))
-        steps = max(1, int(math.ceil(longest / (0.5 * self.resolution))))
-        t = np.linspace(0.0, 1.0, steps + 1)[None, :, None]
-        samples = starts[:, None, :] + t * (ends - starts)[:, None, :]
-        return self.guess(samples.reshape(-1, 2))
+            self.guess(grid_scan.wall_points(self.arrays, hits, kernel_labels, float(widest))[0])
 
     def nearest_occupied(self, position: np.ndarray, reach: float,
                          sectors: int = 16) -> np.ndarray:
@@ -461,145 +313,32 @@ class OccupancyGrid:
         Returns:
             Points (K, 2) [m], K <= ``sectors``.
         """
-        if compiled.enabled():
-            return compiled.nearest_occupied(self.occupied, float(position[0]),
-                                             float(position[1]), float(reach),
-                                             float(self.origin[0]), float(self.origin[1]),
-                                             self.resolution, int(sectors))
-        ii, jj = self._occupied_near(position, reach)
-        if len(ii) == 0:
-            return np.zeros((0, 2))
-        centres = self.origin + (np.c_[ii, jj] + 0.5) * self.resolution
-        offsets = centres - position
-        distance = np.hypot(offsets[:, 0], offsets[:, 1])
-        near = distance <= reach
-        if not near.any():
-            return np.zeros((0, 2))
-        centres, offsets, distance = centres[near], offsets[near], distance[near]
-        sector = ((np.arctan2(offsets[:, 1], offsets[:, 0]) + math.pi)
-                  / (2 * math.pi) * sectors).astype(int) % sectors
-        order = np.lexsort((distance, sector))
-        first = np.r_[True, np.diff(sector[order]) != 0]
-        return centres[order[first]]
+        return grid_walks.nearest_occupied(self.arrays, float(position[0]),
+                                           float(position[1]), float(reach), int(sectors))
 
     def navigation(self, goal: np.ndarray, comfort: float | None = None,
                    narrow: float = 0.0) -> np.ma.MaskedArray:
         """Travel cost from every free cell to ``goal`` [m], masked where unreachable.
 
-        Travel in the grid's comfort bands costs two and four times more than in the open, so
-        the cheapest way keeps its distance from obstacles where there is room and runs down
-        the middle of gaps where there is not (:meth:`travel_costs`; a grid without bands
-        marches with scikit-fmm). The goal's own neighbourhood (within ``inflation``) is kept
-        open unless a hit lies in it, so a goal close to an obstacle stays reachable.
-
-        Args:
-            goal: Goal position (2,) [m].
-            comfort: If given and the grid has no bands, a band of this width [m] is made
-                for this call from a distance transform (slower).
-            narrow: If > 0, the march stops at this cost [m]; cells beyond it are masked.
-
-        Returns:
-            The cost [m] from the goal cell's centre (0 there); everything masked when the goal
-            is walled in.
+        :func:`~apf_mj.nav.grid_plan.navigation` of this grid, which says more.
         """
-        if len(self._counts) == 3:
-            cost = self.travel_costs(goal, narrow)
-            return np.ma.MaskedArray(cost, ~np.isfinite(cost))
-        mask, (gi, gj) = self._planning_mask(goal)
-        phi = np.ones(self.shape)
-        phi[gi, gj] = -1.0
-        options = {"narrow": narrow} if narrow > 0 else {}
-        try:
-            if comfort and mask.any():
-                clearance = np.ma.filled(skfmm.distance(np.where(mask, -1.0, 1.0),
-                                                        dx=self.resolution), 0.0)
-                speed = 0.2 + 0.8 * np.clip(clearance / comfort, 0.0, 1.0)
-                distance = skfmm.travel_time(np.ma.MaskedArray(phi, mask), speed,
-                                             dx=self.resolution, **options)
-            else:
-                distance = skfmm.distance(np.ma.MaskedArray(phi, mask), dx=self.resolution,
-                                          **options)
-        except ValueError:  # nothing reachable: the goal is walled in
-            return np.ma.MaskedArray(np.full(self.shape, np.inf), np.ones(self.shape, bool))
-        distance = np.ma.MaskedArray(np.ma.getdata(distance) + 0.5 * self.resolution,
-                                     np.ma.getmaskarray(distance))
-        distance[gi, gj] = 0.0
-        return distance
+        return grid_plan.navigation(self, goal, comfort, narrow)
 
     def travel_costs(self, goal: np.ndarray, narrow: float = 0.0,
                      near: tuple[np.ndarray, float] | None = None, room: float = 0.0,
                      marcher: Marcher | None = None, keep: float = 0.0) -> np.ndarray:
         """:meth:`navigation` of a grid with comfort bands, inf where unreachable, unmasked.
 
-        The fast march of :func:`~apf_mj.nav.marching.travel_time`.
-
-        Args:
-            goal: Goal position (2,) [m].
-            narrow: If > 0, the march stops at this cost [m]; cells beyond it cost inf.
-            near: A point (2,) [m] and a reach [m]: beyond the cheapest cost within ``reach``
-                of the point (a square), the march keeps to the way there, ``room`` [m] wide
-                in cost and straight line (:mod:`~apf_mj.nav.marching`), and stops ``room``
-                beyond it.
-            room: See ``near`` [m].
-            marcher: Marches this grid's navigation functions one after another, each taking
-                over what the grid's changes since the last left standing.
-            keep: With ``near``, every cell within this distance [m] of its square is costed
-                up to the room, on the way there or off it.
-
-        Returns:
-            The cost [m] from the goal cell's centre (0 there), a new array (the marcher's own,
-            read-only, if one is given); inf everywhere when the goal is walled in.
-
-        Raises:
-            ParameterError: The grid has no comfort bands, ``near`` is not a finite point
-                and reach, or ``keep`` is not finite and >= 0.
+        :func:`~apf_mj.nav.grid_plan.travel_costs` of this grid, which says more.
         """
-        if len(self._counts) != 3:
-            raise ParameterError("travel costs need a grid with comfort bands (comfort > 0)")
-        if not 0 <= keep < math.inf:
-            raise ParameterError(f"keep must be finite and >= 0 [m], got {keep}")
-        if near is not None:
-            point, reach = np.asarray(near[0], dtype=float), float(near[1])
-            if point.shape != (2,) or not np.all(np.isfinite(point)):
-                raise ParameterError(f"near: the point must be (x, y), finite [m], got {near[0]}")
-            if not 0 <= reach < math.inf:
-                raise ParameterError(f"near: the reach must be finite and >= 0 [m], got {reach}")
-        mask, (gi, gj) = self._planning_mask(goal)  # the grid grows to hold the goal first
-        ni, nj = self.shape
-        # The march goes from cell to neighbouring cell: with every neighbour of the goal's
-        # blocked (or off the grid), it would go nowhere, and the goal is walled in.
-        if all(not (0 <= a < ni and 0 <= b < nj) or mask[a, b]
-               for a, b in ((gi - 1, gj), (gi + 1, gj), (gi, gj - 1), (gi, gj + 1))):
-            return np.full(self.shape, math.inf)
-        window = None
-        if near is not None:
-            (ci, cj), k = self.cell(point), int(math.ceil(reach / self.resolution))
-            window = (ci - k, ci + k + 1, cj - k, cj + k + 1)
-        if marcher is not None:
-            cost = marcher.march(self.speed(), mask, (gi, gj), self.resolution, self.origin,
-                                 narrow, window, room, keep)
-        else:
-            cost = travel_time(self.speed(), mask, (gi, gj), self.resolution, narrow,
-                               near=window, room=room, keep=keep)
-        return cost
+        return grid_plan.travel_costs(self, goal, narrow, near, room, marcher, keep)
 
     def _planning_mask(self, goal: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
         """The cells a plan to ``goal`` never enters (a new array), and the goal's cell.
 
         The grid grows to hold the goal first.
         """
-        self.fit(np.asarray(goal).reshape(1, 2), self.inflation + self.resolution)
-        gi, gj = self.cell(goal)
-        if compiled.enabled():
-            return compiled.planning_mask(self._counts[0], self.occupied, gi, gj,
-                                          self._disc), (gi, gj)
-        mask = self.blocked
-        around = np.array([gi, gj]) + self._disc
-        inside = np.all((around >= 0) & (around < np.array(self.shape)), axis=1)
-        around = around[inside]
-        mask[around[:, 0], around[:, 1]] = self.occupied[around[:, 0], around[:, 1]]
-        mask[gi, gj] = False
-        return mask, (gi, gj)
+        return grid_plan.goal_mask(self, goal)
 
     def descend(self, distance: np.ma.MaskedArray, start: np.ndarray,
                 length: float) -> tuple[np.ndarray, float] | None:
@@ -622,48 +361,20 @@ class OccupancyGrid:
         """The cells down the navigation function from ``start`` for about ``length`` [m].
 
         ``distance`` is the navigation function, masked or with inf where unreachable (then it
-        is used as it is, without a copy).
+        is used as it is, without a copy). The way begins at the nearest reachable cell in
+        sight of ``start``'s, within 2 m (:func:`~apf_mj.nav.grid_walks.way`).
 
         Returns:
             The centres of the cells passed, from the first (K, 2) [m], and the remaining
             distance to the goal from ``start`` [m]; None when nothing near ``start`` is
             reachable.
         """
-        values = np.ma.filled(distance, np.inf)
-        if compiled.enabled():
-            found, remaining = compiled.way(
-                np.ascontiguousarray(values, dtype=float), self.occupied, float(start[0]),
-                float(start[1]),
-                float(self.origin[0]), float(self.origin[1]), self.resolution, float(length))
-            if not len(found):
-                return None
-            return self.origin + (found + 0.5) * self.resolution, float(remaining)
-        here = self._nearest_reachable(values, self.cell(start))
-        if here is None:
+        values = np.ascontiguousarray(np.ma.filled(distance, np.inf), dtype=float)
+        found, remaining = grid_walks.way(self.arrays, values, float(start[0]),
+                                          float(start[1]), float(length))
+        if not len(found):
             return None
-        remaining = float(values[here])
-        travelled = float(np.linalg.norm(self.centre(here) - start))
-        shape = np.array(self.shape)
-        cells = [here]
-        while travelled < length and values[here] > 0:
-            around = np.array(here) + _NEIGHBOURS
-            ok = np.all((around >= 0) & (around < shape), axis=1)
-            around = around[ok]
-            best = around[np.argmin(values[around[:, 0], around[:, 1]])]
-            if values[best[0], best[1]] >= values[here]:
-                break
-            travelled += self.resolution * float(np.hypot(*(best - np.array(here))))
-            here = (int(best[0]), int(best[1]))
-            cells.append(here)
-        return self.origin + (np.array(cells, dtype=float) + 0.5) * self.resolution, remaining
-
-    def band_counts(self, band: int) -> np.ndarray:
-        """The counts of occupied cells within band ``band`` of each cell (> 0: in the band).
-
-        Band 0 is the inflation (blocked cells), 1 and 2 the inner and outer comfort bands;
-        without comfort bands, every band is the inflation.
-        """
-        return self._counts[band if band < len(self._counts) else 0]
+        return self.origin + (found + 0.5) * self.resolution, float(remaining)
 
     def clear_line(self, start: np.ndarray, ends: np.ndarray, skip: float = 0.0,
                    band: int = 0) -> np.ndarray:
@@ -676,74 +387,6 @@ class OccupancyGrid:
         Returns:
             One flag per end, shape (K,).
         """
-        ends = np.asarray(ends, dtype=float).reshape(-1, 2)
-        band_counts = self.band_counts(band)
-        if compiled.enabled():
-            return compiled.clear_line(band_counts, float(start[0]), float(start[1]),
-                                       np.ascontiguousarray(ends), float(self.origin[0]),
-                                       float(self.origin[1]), self.resolution, float(skip))
-        offsets = ends - start
-        lengths = np.hypot(offsets[:, 0], offsets[:, 1])
-        step = 0.5 * self.resolution
-        count = int(math.ceil(float(lengths.max(initial=0.0)) / step)) + 1
-        along = np.arange(count) * step
-        with np.errstate(invalid="ignore", divide="ignore"):
-            unit = np.where(lengths[:, None] > 0, offsets / lengths[:, None], 0.0)
-        samples = start + unit[:, None, :] * along[None, :, None]  # (K, S, 2)
-        checked = (along[None, :] >= skip) & (along[None, :] <= lengths[:, None])
-        cells = np.floor((samples - self.origin) / self.resolution).astype(int)
-        inside = np.all((cells >= 0) & (cells < np.array(self.shape)), axis=2)
-        cells = np.where(inside[..., None], cells, 0)
-        hit = (band_counts[cells[..., 0], cells[..., 1]] > 0) & inside & checked
-        return ~hit.any(axis=1)
-
-    def _nearest_reachable(self, values: np.ndarray,
-                           cell: tuple[int, int]) -> tuple[int, int] | None:
-        """The nearest reachable cell (finite ``values``) in sight of ``cell``, within 2 m.
-
-        Nearest by the square distance between cells, the first in row-major order among
-        equals; in sight when no occupied cell lies on the line between their centres. A robot
-        standing in a wall's margin, its own cell blocked, thus goes on from its side of the
-        wall, never from a cell beyond it.
-        """
-        i, j = cell
-        ni, nj = self.shape
-        for radius in range(0, max(ni, nj)):
-            lo_i, hi_i = max(i - radius, 0), min(i + radius + 1, ni)
-            lo_j, hi_j = max(j - radius, 0), min(j + radius + 1, nj)
-            if lo_i >= hi_i or lo_j >= hi_j:
-                continue
-            window = values[lo_i:hi_i, lo_j:hi_j]
-            finite = np.isfinite(window).ravel()
-            if finite.any():
-                cost = self._ring_cost(window.shape, i - lo_i, j - lo_j).ravel()
-                order = np.flatnonzero(finite)
-                order = order[np.argsort(cost[order], kind="stable")]
-                for flat in order:
-                    a, b = lo_i + int(flat) // window.shape[1], lo_j + int(flat) % window.shape[1]
-                    if (a, b) == (i, j) or self._in_sight(i, j, a, b):
-                        return a, b
-            if radius * self.resolution > 2.0:
-                return None
-        return None
-
-    def _in_sight(self, i0: int, j0: int, i1: int, j1: int) -> bool:
-        """Whether no occupied cell lies on the line between the centres of two cells.
-
-        Sampled every half cell, the first cell's own excluded; cells off the grid are free.
-        """
-        di, dj = i1 - i0, j1 - j0
-        count = int(math.ceil(2 * max(abs(di), abs(dj))))
-        if count == 0:
-            return True
-        t = np.arange(1, count + 1) / count
-        a = np.floor(i0 + 0.5 + t * di).astype(int)
-        b = np.floor(j0 + 0.5 + t * dj).astype(int)
-        ni, nj = self.shape
-        inside = (a >= 0) & (a < ni) & (b >= 0) & (b < nj)
-        return not self.occupied[a[inside], b[inside]].any()
-
-    @staticmethod
-    def _ring_cost(shape: tuple[int, int], ci: int, cj: int) -> np.ndarray:
-        ii, jj = np.meshgrid(np.arange(shape[0]), np.arange(shape[1]), indexing="ij")
-        return (ii - ci) ** 2 + (jj - cj) ** 2
+        ends = np.ascontiguousarray(ends, dtype=float).reshape(-1, 2)
+        return grid_walks.clear_line(self.arrays, int(band), float(start[0]), float(start[1]),
+                                     ends, float(skip))
