@@ -20,7 +20,8 @@ if TYPE_CHECKING:
     from apf_mj.model.world import Pose2D, Scenario, load_scenario
     from apf_mj.nav.controller import Controller
     from apf_mj.nav.drive import DiffDrive, HeadingParams, Twist, WheelSpeeds
-    from apf_mj.nav.escape import EscapeController, EscapeParams
+    from apf_mj.nav.escape import EscapeController
+    from apf_mj.nav.escape_params import EscapeParams
     from apf_mj.nav.fields import FIELDS, ApfParams, Field, classic_field, modified_field
     from apf_mj.nav.methods import METHOD_NAMES, Settings, make_controller
     from apf_mj.nav.perception import GroupingParams
@@ -42,7 +43,7 @@ _LAZY = {
     "Twist": "apf_mj.nav.drive",
     "WheelSpeeds": "apf_mj.nav.drive",
     "EscapeController": "apf_mj.nav.escape",
-    "EscapeParams": "apf_mj.nav.escape",
+    "EscapeParams": "apf_mj.nav.escape_params",
     "FIELDS": "apf_mj.nav.fields",
     "ApfParams": "apf_mj.nav.fields",
     "Field": "apf_mj.nav.fields",

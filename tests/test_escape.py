@@ -9,7 +9,8 @@ from apf_mj.errors import ParameterError
 from apf_mj.model.resources import builtin_worlds, default_robot
 from apf_mj.model.world import load_scenario
 from apf_mj.nav.drive import DiffDrive
-from apf_mj.nav.escape import EscapeController, EscapeParams
+from apf_mj.nav.escape import EscapeController
+from apf_mj.nav.escape_params import EscapeParams
 from apf_mj.nav.fields import ApfParams
 from apf_mj.nav.methods import Settings, controller_for, make_controller
 from apf_mj.nav.perception import Percept
@@ -106,7 +107,7 @@ def test_escape_passes_the_narrow_gap():
 
 
 def test_planning_from_the_start_follows_the_map_not_the_field():
-    from apf_mj.nav.escape import EscapeParams
+    from apf_mj.nav.escape_params import EscapeParams
 
     controller = EscapeController("escape", ApfParams(), DRIVE, 0.2,
                                   escape=EscapeParams(field_first=0))
@@ -158,7 +159,7 @@ def test_a_recovery_plans_again_with_the_way_closed_though_the_map_did_not_chang
 
 
 def test_a_gap_wider_than_the_robot_is_never_guessed_shut():
-    from apf_mj.nav.escape import EscapeParams
+    from apf_mj.nav.escape_params import EscapeParams
 
     controller = EscapeController("escape", ApfParams(), DRIVE, 0.2,
                                   escape=EscapeParams(field_first=0))
@@ -222,7 +223,7 @@ def test_plans_march_only_as_far_as_the_robot_needs_and_change_nothing(monkeypat
 
 
 def test_a_plan_reaches_the_robot_when_the_cheapest_cell_near_it_lies_across_a_wall():
-    from apf_mj.nav.escape import PLAN_NEAR, PLAN_ROOM
+    from apf_mj.nav.escape_params import PLAN_NEAR, PLAN_ROOM
     from apf_mj.nav.mapping import OccupancyGrid
 
     scenario = load_scenario(builtin_worlds()["indoor_office"], default_robot())

@@ -12,7 +12,7 @@ from apf_mj.cli import common
 from apf_mj.errors import InputError
 from apf_mj.model.resources import builtin_worlds
 from apf_mj.nav.drive import HeadingParams
-from apf_mj.nav.escape import EscapeParams
+from apf_mj.nav.escape_params import EscapeParams
 from apf_mj.nav.fields import ApfParams
 from apf_mj.nav.methods import METHOD_NAMES, controller_for
 from apf_mj.nav.params import field_names

@@ -22,7 +22,8 @@ and nothing of MuJoCo (a test enforces it). Modules, along the data path:
 
 from apf_mj.nav.controller import Command, Controller
 from apf_mj.nav.drive import DiffDrive, HeadingParams, Twist, WheelSpeeds
-from apf_mj.nav.escape import EscapeController, EscapeParams
+from apf_mj.nav.escape import EscapeController
+from apf_mj.nav.escape_params import EscapeParams
 from apf_mj.nav.fields import ApfParams, Field, classic_field, modified_field
 from apf_mj.nav.mapping import OccupancyGrid
 from apf_mj.nav.methods import METHOD_NAMES, BodyParams, Settings, controller_for, make_controller

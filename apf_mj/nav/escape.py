@@ -1,6 +1,6 @@
 """The ``escape`` method: the modified field, a map of the rays, and a planner that follows it.
 
-Pure NumPy (the navigation function marched by :mod:`apf_mj.nav.marching`). Every scan goes into an
+The navigation function is marched by :mod:`apf_mj.nav.marching`. Every scan goes into an
 occupancy grid (:mod:`apf_mj.nav.mapping`): the rays' ends are hits, the space along each ray is
 carved free, and a wall is guessed between neighbouring hits of one obstacle, which is what lies
 between sparse rays. Unknown space counts as free.
@@ -18,7 +18,7 @@ The robot follows one of two things:
 
 The plan is made again when the map has changed and ``replan_period`` has passed, at once when
 a newly blocked cell lies on the way ahead, and never more often than ``min_replan``. A plan
-marches only :data:`PLAN_ROOM` beyond the robot's cost, and takes the last plan's costs where
+marches only :data:`.PLAN_ROOM` beyond the robot's cost, and takes the last plan's costs where
 the map's changes since cannot have changed them (:class:`~apf_mj.nav.marching.Marcher`). When the
 robot has not moved ``recover_motion`` for ``recover_window`` while following the plan, it
 enters ``recover``: it backs out for ``recover_time`` (under the safety layer), the way it was
@@ -35,113 +35,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from apf_mj.errors import ParameterError
 from apf_mj.nav import escape_step, grid_walks
 from apf_mj.nav.controller import Command, Controller
 from apf_mj.nav.drive import Twist, WheelSpeeds, limit_wheels
+from apf_mj.nav.escape_params import PLAN_KEEP, PLAN_NEAR, PLAN_ROOM, WALL_SECTORS, EscapeParams
 from apf_mj.nav.fields import FIELDS, Field, FieldKind, modified_field
 from apf_mj.nav.mapping import OccupancyGrid, wall_labels
 from apf_mj.nav.marching import Marcher
-from apf_mj.nav.params import check_numbers
 from apf_mj.nav.perception import Percept, grow
 from apf_mj.nav.progress import MotionMonitor, StuckDetector
 from apf_mj.nav.safety import safe_twists, safe_wheels
 from apf_mj.nav.stacking import take
-
-PLAN_ROOM = 3.0
-"""A plan marches this much beyond the robot's cost [m], in cost and straight line to the
-robot: the way down from the robot only visits cheaper cells, and the robot may climb a little,
-or stray, before the next plan."""
-PLAN_NEAR = 0.5
-"""The robot's cost is the cheapest within this reach of it [m] (its own cell may be blocked)."""
-WALL_SECTORS = 32
-"""Following the plan, the brake sees the nearest mapped wall in each of this many directions
-within a metre of the robot's circle."""
-PLAN_KEEP = 2.0
-"""Within this much of the robot [m] a plan costs every cell up to its room, on the way or off
-it: the 2 m in which the way starts from the nearest reachable cell in sight when the robot's
-own cell is blocked."""
-
-
-@dataclass(frozen=True)
-class EscapeParams:
-    """Settings of the escape method.
-
-    Attributes:
-        resolution: Occupancy-grid cell size [m].
-        margin: Obstacles are grown by the robot radius plus this for planning [m].
-        escape_rho0: Influence distance of the repulsion while escaping [m].
-        lookahead: How far down the navigation function the carrot sits [m].
-        replan_period: Time between navigation-function updates while the map changes [s].
-            1.5 s since issue 15's ninth round (1 s before): a quarter fewer plans, and
-            the same median time to the goal on the indoor tuning worlds.
-        stuck_window: Window of the stuck detector [s].
-        stuck_progress: Goal-distance improvement per window that counts as progress [m].
-        leave_margin: Leave the escape once this much closer to the goal than where it began [m].
-        straightness: ...and the mapped way to the goal is at most this times the straight
-            distance [-].
-        map_margin: The grid first covers the start and goal with this much room around [m].
-        comfort: The map's way keeps up to this much extra distance from obstacles where there
-            is room [m]; 0 takes the shortest way.
-        detour_range: Also escape, before getting stuck, when the map shows an obstacle on the
-            straight line to the goal within this distance [m]; 0 waits for the detector.
-        field_first: 1 follows the field while the way ahead looks clear; 0 follows the plan
-            from the start and never leaves it [-].
-        carve: Carve the space along the rays free on the map, each ray every ``carve``-th
-            update (each update a different share of the rays); 0 maps hits only [-].
-        guess_walls: 1 guesses a wall between neighbouring hits of one obstacle less than the
-            robot's diameter apart; 0 does not [-].
-        min_replan: Shortest time between two plans, even when the way ahead is blocked [s].
-        check_ahead: Length of the way ahead checked for newly blocked cells [m].
-        recover_window: Time without ``recover_motion`` of motion that starts a recovery [s].
-        recover_motion: Motion that counts as getting somewhere while escaping [m].
-        recover_time: How long a recovery backs out [s].
-        recover_speed: Speed of backing out [m/s].
-        recover_align: After backing out, a rectangle turns in place toward the way until it
-            heads within this angle of it (for at most ``recover_time``), so that it does not
-            drive its corner into the same jamb again; 0 does not turn [rad].
-        map_reach: Mapped obstacles within this distance are also shown to the safety layer
-            and the brake [m].
-        map_slack: A mapped point behind the robot that this scan did not hit again is a disc
-            of this radius to the safety layer: the map keeps a point per cell, and a corner
-            can lie between two [m].
-    """
-
-    resolution: float = 0.1
-    margin: float = 0.0
-    escape_rho0: float = 0.1
-    lookahead: float = 1.0
-    replan_period: float = 1.5
-    stuck_window: float = 5.0
-    stuck_progress: float = 0.3
-    leave_margin: float = 0.5
-    straightness: float = 1.1
-    map_margin: float = 5.0
-    comfort: float = 0.5
-    detour_range: float = 2.0
-    field_first: int = 0
-    carve: int = 4
-    guess_walls: int = 1
-    min_replan: float = 0.2
-    check_ahead: float = 2.0
-    recover_window: float = 6.0
-    recover_motion: float = 0.3
-    recover_time: float = 1.5
-    recover_speed: float = 0.2
-    recover_align: float = 0.35
-    map_reach: float = 1.2
-    map_slack: float = 0.05
-
-    def __post_init__(self) -> None:
-        check_numbers(self, non_negative=("margin", "comfort", "detour_range", "field_first",
-                                          "map_slack", "carve", "guess_walls", "min_replan",
-                                          "check_ahead", "recover_align"))
-        if self.straightness < 1.0:
-            raise ParameterError(f"parameter straightness must be >= 1, got {self.straightness}")
-        for name in ("field_first", "guess_walls"):
-            if getattr(self, name) not in (0, 1):
-                raise ParameterError(f"parameter {name} must be 0 or 1, got "
-                                     f"{getattr(self, name)}")
 
 
 @dataclass
@@ -406,8 +310,8 @@ class EscapeController(Controller):
         Following a plan, in one (:meth:`_tick_update`) unless a plan is due. Else the mode
         and the plan as :meth:`_choose` chooses them; then, following the field, the grown
         points' field through :meth:`Controller._steer`, or, following the plan,
-        :func:`~apf_mj.nav.escape_step.escape_steer` does what :meth:`_toward`,
-        :meth:`_near_walls`, :meth:`_known` and the steering do one by one.
+        :func:`~apf_mj.nav.escape_step.escape_steer` pulls toward the carrot, brakes for the
+        mapped walls near, and steers clear of what :meth:`_known` gives, in one call.
         """
         outline = self.outline
         assert outline is not None  # Controller.__post_init__ sets it
@@ -520,22 +424,6 @@ class EscapeController(Controller):
         # it sees nothing new would otherwise follow the same plan into the same spot.
         self._planned_at, self._planned_version = -math.inf, -1
 
-    def _toward(self, position: np.ndarray, carrot: np.ndarray, goal: np.ndarray,
-                yaw: float) -> Field:
-        """A unit pull toward the carrot, and no push: the plan already keeps off walls."""
-        pull = carrot - position
-        length = float(np.linalg.norm(pull))
-        if length < 1e-9:
-            pull, length = goal - position, max(float(np.linalg.norm(goal - position)), 1e-9)
-        return Field(pull / length, np.zeros(2))
-
-    def _near_walls(self, position: np.ndarray, yaw: float) -> np.ndarray:
-        """The mapped obstacles around the robot, grown, for the brake in :func:`steer`."""
-        assert self.grid is not None  # the map exists by now
-        remembered = self.grid.nearest_occupied(position, self.radius + 1.0, WALL_SECTORS)
-        assert self.outline is not None  # Controller.__post_init__ sets it
-        return grow(remembered, position, yaw, self.outline)
-
     def _forget_guesses(self) -> None:
         grid = self.grid
         assert grid is not None  # the map exists by now
@@ -598,8 +486,8 @@ class EscapeController(Controller):
         """The navigation function, marched only as far as the robot needs.
 
         Beyond the robot's cost the march keeps to the way there (cells whose cost and
-        straight line to the robot are within :data:`PLAN_ROOM` of it) and stops
-        :data:`PLAN_ROOM` beyond it; it takes over from the last plan the costs that the map's
+        straight line to the robot are within :data:`.PLAN_ROOM` of it) and stops
+        :data:`.PLAN_ROOM` beyond it; it takes over from the last plan the costs that the map's
         changes since have left standing
         (:class:`~apf_mj.nav.marching.Marcher`): far from the robot, the map seldom changes.
         Where that leaves the robot's own open cell unreached, the march goes on as far as it
@@ -627,13 +515,6 @@ class EscapeController(Controller):
                 and self._way_blocked(position)):
             self._plan(position, goal)
         assert self._navigation is not None  # planned just above if there was none
-        return self._compiled_carrot(position, goal)
-
-    def _compiled_carrot(self, position: np.ndarray, goal: np.ndarray
-                         ) -> tuple[np.ndarray | None, float]:
-        """The rest of :meth:`_carrot` in :func:`~apf_mj.nav.escape_step.carrot`."""
-        grid, esc = self.grid, self.escape
-        assert grid is not None  # as _carrot asks
 
         def find() -> tuple[bool, float, float, float]:
             # The grid as it is now: a plan may have grown it (new arrays, a new origin).

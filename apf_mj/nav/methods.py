@@ -11,7 +11,8 @@ from typing import Protocol
 from apf_mj.errors import ParameterError
 from apf_mj.nav.controller import Controller
 from apf_mj.nav.drive import DiffDrive, HeadingParams
-from apf_mj.nav.escape import EscapeController, EscapeParams
+from apf_mj.nav.escape import EscapeController
+from apf_mj.nav.escape_params import EscapeParams
 from apf_mj.nav.fields import FIELDS, ApfParams
 from apf_mj.nav.params import field_names, override
 from apf_mj.nav.perception import Outline
