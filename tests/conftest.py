@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from apf_mj.model.resources import builtin_worlds, default_robot, models_dir
+from apf_mj.nav.mapping import OccupancyGrid
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -56,3 +58,17 @@ def write_world(tmp_path: Path):
 def _work_in_a_temporary_folder(tmp_path, monkeypatch):
     """Runs record into ./logs by default: keep every test's output out of the checkout."""
     monkeypatch.chdir(tmp_path)
+
+
+def mapped_grid(rng: np.random.Generator, comfort: float = 0.4):
+    """A grid with random walls and posts seen, and its navigation function to a free goal."""
+    grid = OccupancyGrid(0.1, 0.25, np.array([-4.0, -4.0]), np.array([4.0, 4.0]), comfort)
+    walls = []
+    for _ in range(rng.integers(2, 6)):
+        start = rng.uniform(-4, 4, 2)
+        end = start + rng.normal(0, 2.5, 2)
+        walls.append(start + np.linspace(0, 1, 60)[:, None] * (end - start))
+    grid.mark(np.concatenate(walls + [rng.uniform(-4, 4, (rng.integers(0, 30), 2))]))
+    free = np.flatnonzero(~grid.blocked.ravel())
+    goal = grid.centre(np.unravel_index(rng.choice(free), grid.shape))
+    return grid, np.ma.filled(grid.navigation(goal), np.inf)

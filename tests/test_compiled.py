@@ -9,6 +9,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from conftest import mapped_grid
 from oracles import fields as fields_oracle
 from oracles import grid as grid_oracle
 from oracles import perception as perception_oracle
@@ -22,7 +23,6 @@ from apf_mj.nav.controller import KnownPoints, SteerSettings, steer
 from apf_mj.nav.drive import DiffDrive, HeadingParams, limit_wheels
 from apf_mj.nav.escape import EscapeController
 from apf_mj.nav.fields import ApfParams, classic_forces, modified_forces
-from apf_mj.nav.mapping import OccupancyGrid
 from apf_mj.nav.methods import Settings, controller_for
 from apf_mj.nav.perception import (
     GroupingParams,
@@ -252,20 +252,6 @@ def test_the_safety_layer_is_the_oracle_s(seed, outline):
                        params, 0.02), reference_wheels)
 
 
-def _mapped_grid(rng: np.random.Generator, comfort: float = 0.4):
-    """A grid with random walls and posts seen, and its navigation function to a free goal."""
-    grid = OccupancyGrid(0.1, 0.25, np.array([-4.0, -4.0]), np.array([4.0, 4.0]), comfort)
-    walls = []
-    for _ in range(rng.integers(2, 6)):
-        start = rng.uniform(-4, 4, 2)
-        end = start + rng.normal(0, 2.5, 2)
-        walls.append(start + np.linspace(0, 1, 60)[:, None] * (end - start))
-    grid.mark(np.concatenate(walls + [rng.uniform(-4, 4, (rng.integers(0, 30), 2))]))
-    free = np.flatnonzero(~grid.blocked.ravel())
-    goal = grid.centre(np.unravel_index(rng.choice(free), grid.shape))
-    return grid, np.ma.filled(grid.navigation(goal), np.inf)
-
-
 def test_a_retuned_controller_steers_with_its_new_settings():
     from apf_mj.nav.controller import Controller
 
@@ -299,7 +285,7 @@ def _oracle_carrot(grid, values, position, goal, lookahead, radius):
 @pytest.mark.parametrize("seed", SEEDS)
 def test_escape_s_carrot_is_the_oracle_walk_and_lines(seed):
     rng = np.random.default_rng(seed)
-    grid, values = _mapped_grid(rng, comfort=0.4 if seed % 2 else 0.0)
+    grid, values = mapped_grid(rng, comfort=0.4 if seed % 2 else 0.0)
     found = 0
     for _ in range(15):
         position, goal = rng.uniform(-4.2, 4.2, 2), rng.uniform(-4, 4, 2)

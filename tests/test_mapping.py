@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import mapped_grid
 from oracles import grid as oracle
 
 from apf_mj.errors import ParameterError
@@ -268,24 +269,10 @@ def _drive() -> DiffDrive:
                      max_wheel_accel=40.0)
 
 
-def _mapped_grid(rng: np.random.Generator, comfort: float = 0.4):
-    """A grid with random walls and posts seen, and its navigation function to a free goal."""
-    grid = OccupancyGrid(0.1, 0.25, np.array([-4.0, -4.0]), np.array([4.0, 4.0]), comfort)
-    walls = []
-    for _ in range(rng.integers(2, 6)):
-        start = rng.uniform(-4, 4, 2)
-        end = start + rng.normal(0, 2.5, 2)
-        walls.append(start + np.linspace(0, 1, 60)[:, None] * (end - start))
-    grid.mark(np.concatenate(walls + [rng.uniform(-4, 4, (rng.integers(0, 30), 2))]))
-    free = np.flatnonzero(~grid.blocked.ravel())
-    goal = grid.centre(np.unravel_index(rng.choice(free), grid.shape))
-    return grid, np.ma.filled(grid.navigation(goal), np.inf)
-
-
 @pytest.mark.parametrize("seed", SEEDS)
 def test_walks_on_the_grid_are_the_references(seed):
     rng = np.random.default_rng(seed)
-    grid, values = _mapped_grid(rng)
+    grid, values = mapped_grid(rng)
     assert np.isfinite(values).any() and not np.isfinite(values).all()
     walked = 0
     for start in rng.uniform(-4.5, 4.5, (20, 2)):  # some off the grid, some in walls
@@ -307,7 +294,7 @@ def test_checking_the_way_ahead_is_the_reference():
     answers = []
     for seed in SEEDS:
         rng = np.random.default_rng(seed)
-        grid, values = _mapped_grid(rng)
+        grid, values = mapped_grid(rng)
         escape = EscapeController("escape", ApfParams(), DiffDrive(0.05, 0.3, 20.0, 40.0), 0.2)
         escape.grid, escape._navigation = grid, values
         for start in rng.uniform(-4.5, 4.5, (10, 2)):

@@ -1,28 +1,11 @@
 """The ``escape`` method: the modified field, a map of the rays, and a planner that follows it.
 
-The navigation function is marched by :mod:`apf_mj.nav.marching`. Every scan goes into an
-occupancy grid (:mod:`apf_mj.nav.mapping`): the rays' ends are hits, the space along each ray is
-carved free, and a wall is guessed between neighbouring hits of one obstacle, which is what lies
-between sparse rays. Unknown space counts as free.
-
-The robot follows one of two things:
-
-- ``field``: the paper's modified field, straight at the goal, while the map shows nothing on
-  the straight line ahead (only with ``field_first = 1``; the default, 0, plans from the start,
-  which is what indoor worlds and dense clutter want);
-- ``escape``: the way down the map's navigation function (the travel time to the goal around
-  everything seen, slower near walls), steered toward a carrot ``lookahead`` down it. It starts
-  when the stuck detector fires or the map shows an obstacle on the straight line to the goal,
-  and (with ``field_first``) ends Bug2-style once the robot is closer to the goal than where it
-  began and the mapped way ahead is straight.
-
-The plan is made again when the map has changed and ``replan_period`` has passed, at once when
-a newly blocked cell lies on the way ahead, and never more often than ``min_replan``. A plan
-marches only :data:`.PLAN_ROOM` beyond the robot's cost, and takes the last plan's costs where
-the map's changes since cannot have changed them (:class:`~apf_mj.nav.marching.Marcher`). When the
-robot has not moved ``recover_motion`` for ``recover_window`` while following the plan, it
-enters ``recover``: it backs out for ``recover_time`` (under the safety layer), the way it was
-trying to go is marked closed for a while, and it plans again.
+Every scan goes into an occupancy grid (:mod:`apf_mj.nav.mapping`). The robot follows the
+modified field (``field``) while the map shows nothing ahead (with ``field_first``), else the
+way down the map's navigation function (``escape``), marched by :mod:`apf_mj.nav.marching` and
+planned again as the map changes; stalled, it backs out (``recover``) and closes the way it
+tried. Its update while it follows a plan is one kernel call (:mod:`apf_mj.nav.escape_step`).
+docs/methods.md tells the whole method and why.
 """
 
 from __future__ import annotations
@@ -44,7 +27,7 @@ from apf_mj.nav.mapping import OccupancyGrid, wall_labels
 from apf_mj.nav.marching import Marcher
 from apf_mj.nav.perception import Percept, grow
 from apf_mj.nav.progress import MotionMonitor, StuckDetector
-from apf_mj.nav.safety import safe_twists, safe_wheels
+from apf_mj.nav.safety import known_points_of, safe_twists, safe_wheels
 from apf_mj.nav.stacking import take
 
 
@@ -180,7 +163,7 @@ class EscapeController(Controller):
         # Back out; where the way back is shut (a rectangle wedged at a corner), creep ahead.
         speed = self.escape.recover_speed
         two = np.zeros(2, dtype=np.intp)
-        points, slack2 = self._safety_points(known, slack)
+        points, slack2 = known_points_of(known, slack)
         settings = self._settings
         v, omega = safe_twists(np.array([-speed, speed]), np.zeros(2),
                                np.repeat(position.reshape(1, 2), 2, axis=0), np.array([yaw, yaw]),
@@ -209,7 +192,7 @@ class EscapeController(Controller):
         wanted = min(max(heading.heading_gain * error, -heading.max_yaw_rate),
                      heading.max_yaw_rate)
         assert self.outline is not None  # Controller.__post_init__ sets it
-        points, radii = self._safety_points(known, slack)
+        points, radii = known_points_of(known, slack)
         settings = self._settings
         v, omega = safe_twists(np.zeros(1), np.array([wanted]),
                                np.ascontiguousarray(position, dtype=float).reshape(1, 2),
@@ -222,15 +205,6 @@ class EscapeController(Controller):
             return self._recovering(0.0, 0.0, position, yaw, known, slack, dt)
         return self._recovering(float(v[0]), float(omega[0]), position, yaw, known, slack, dt)
 
-    @staticmethod
-    def _safety_points(known: np.ndarray, slack: np.ndarray | None
-                       ) -> tuple[np.ndarray, np.ndarray]:
-        """``known`` (K, 2) [m] and their radii (K,) [m] as the safety layer's kernels take them."""
-        points = np.ascontiguousarray(known, dtype=float).reshape(-1, 2)
-        radii = np.zeros(len(points)) if slack is None else np.ascontiguousarray(slack,
-                                                                                   dtype=float)
-        return points, radii
-
     def _recovering(self, v: float, omega: float, position: np.ndarray, yaw: float,
                     known: np.ndarray, slack: np.ndarray | None, dt: float) -> Command:
         """The recovery's command for the twist ``v`` [m/s], ``omega`` [rad/s], checked."""
@@ -239,7 +213,7 @@ class EscapeController(Controller):
         wanted = np.array([[(v - half) / self.drive.wheel_radius,
                             (v + half) / self.drive.wheel_radius]])
         previous = np.array([self._wheels], dtype=float)
-        points, radii = self._safety_points(known, slack)
+        points, radii = known_points_of(known, slack)
         settings = self._settings
         wheels = safe_wheels(limit_wheels(wanted, previous, float(dt), settings.drive), previous,
                              np.ascontiguousarray(position, dtype=float).reshape(1, 2),
@@ -425,12 +399,8 @@ class EscapeController(Controller):
         self._planned_at, self._planned_version = -math.inf, -1
 
     def _forget_guesses(self) -> None:
-        grid = self.grid
-        assert grid is not None  # the map exists by now
-        guessed = np.argwhere(grid.evidence == 1)
-        if len(guessed):
-            grid.evidence[guessed[:, 0], guessed[:, 1]] = 0
-            grid._settle(guessed)
+        assert self.grid is not None  # the map exists by now
+        self.grid.forget_guesses()
         self._closed.clear()
         self._planned_at = -math.inf
 
@@ -438,24 +408,8 @@ class EscapeController(Controller):
 
     def _blocked_ahead(self, position: np.ndarray, goal: np.ndarray) -> bool:
         """Whether a blocked cell lies on the straight line to the goal within range."""
-        grid = self.grid
-        assert grid is not None  # the map exists by now
-        to_goal = goal - position
-        distance = float(np.linalg.norm(to_goal))
-        reach = min(distance, self.escape.detour_range)
-        if reach <= 0:
-            return False
-        steps = np.arange(0.0, reach, 0.5 * grid.resolution)
-        points = position + np.outer(steps / distance, to_goal)
-        cells = np.floor((points - grid.origin) / grid.resolution).astype(int)
-        inside = np.all((cells >= 0) & (cells < np.array(grid.shape)), axis=1)
-        cells = cells[inside]
-        start = grid.cell(position)
-        blocked = grid.blocked
-        if 0 <= start[0] < grid.shape[0] and 0 <= start[1] < grid.shape[1] \
-                and blocked[start]:
-            return False  # already inside a margin: the field's repulsion handles it
-        return bool(blocked[cells[:, 0], cells[:, 1]].any())
+        assert self.grid is not None  # the map exists by now
+        return self.grid.blocked_on_line(position, goal, self.escape.detour_range)
 
     def _plan(self, position: np.ndarray, goal: np.ndarray) -> None:
         started = time.perf_counter()

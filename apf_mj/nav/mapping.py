@@ -274,6 +274,34 @@ class OccupancyGrid:
         self.version += changed
         return int(net)
 
+    def forget_guesses(self) -> None:
+        """Forget every wall guessed between hits (evidence 1): those cells are unknown again."""
+        guessed = np.argwhere(self.evidence == 1)
+        if len(guessed):
+            self.evidence[guessed[:, 0], guessed[:, 1]] = 0
+            self._settle(guessed)
+
+    def blocked_on_line(self, position: np.ndarray, goal: np.ndarray, reach: float) -> bool:
+        """Whether a blocked cell lies on the line from ``position`` to ``goal`` within ``reach``.
+
+        Not where ``position`` [m] itself is blocked (the robot is already inside a margin).
+        """
+        to_goal = goal - position
+        distance = float(np.linalg.norm(to_goal))
+        reach = min(distance, reach)
+        if reach <= 0:
+            return False
+        steps = np.arange(0.0, reach, 0.5 * self.resolution)
+        points = position + np.outer(steps / distance, to_goal)
+        cells = np.floor((points - self.origin) / self.resolution).astype(int)
+        inside = np.all((cells >= 0) & (cells < np.array(self.shape)), axis=1)
+        cells = cells[inside]
+        start = self.cell(position)
+        blocked = self.blocked
+        if 0 <= start[0] < self.shape[0] and 0 <= start[1] < self.shape[1] and blocked[start]:
+            return False  # already inside a margin: the field's repulsion handles it
+        return bool(blocked[cells[:, 0], cells[:, 1]].any())
+
     def take_scan(self, origin: np.ndarray, carved: np.ndarray, short: float, hits: np.ndarray,
                   labels: np.ndarray | None, widest: float) -> None:
         """One scan: carve rays, mark their hits, and guess the walls between sparse rays.

@@ -72,6 +72,14 @@ class SafetyParams:
             raise ParameterError("parameter safety_floor must not exceed safety_margin")
 
 
+def known_points_of(known: np.ndarray, slack: np.ndarray | None
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Points (K, 2) [m] and their radii (K,) [m], zeros if not given, as the kernels take them."""
+    points = np.ascontiguousarray(known, dtype=float).reshape(-1, 2)
+    radii = np.zeros(len(points)) if slack is None else np.ascontiguousarray(slack, dtype=float)
+    return points, radii
+
+
 SafetyStack = stack_type(SafetyParams)
 """:class:`SafetyParams` stacked over robots: the row type of their stack."""
 
