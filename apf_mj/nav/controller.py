@@ -215,8 +215,7 @@ class Controller:
         Here every ray hit now, each a point (no radii: None), as :func:`field_update` takes
         them. Methods with a map of their own add what it remembers.
         """
-        hits = percept.hits
-        return (hits[np.isfinite(hits[:, 0])] if len(hits) else hits.reshape(0, 2)), None
+        return finite_rows(_rows(percept.hits)), None
 
 
 class KnownPoints(NamedTuple):
