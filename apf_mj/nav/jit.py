@@ -154,6 +154,8 @@ COMPILE_SECONDS = {"classic": 25, "modified": 25, "escape": 60}
 _folder: list[Path | None] = []
 _usage: dict[str, tuple[set[tuple[str, str]], set[tuple[str, str]]]] = {}
 _warm: set[str] = set()
+_records: dict[str, set[tuple[str, str]]] = {}
+"""The record of each label as this process last read or wrote it."""
 
 
 def warm(label: str) -> None:
@@ -204,15 +206,19 @@ def remember(label: str) -> None:
         return
     before, warmed = _usage.pop(label, (set(), set()))
     used = (_loaded() - before) | warmed
-    known = _read_usage(folder, label) or []
-    names = sorted(used | {tuple(origin) for origin in known})
-    if names == sorted(tuple(origin) for origin in known):
+    known = _records.get(label)
+    if known is None:
+        known = set(_read_usage(folder, label) or [])
+    if used <= known:  # nothing new: no file to read or write again
+        _records[label] = known
         return
+    names = known | used
     record = folder / f"uses-{label}.json"
     partial = record.with_name(f".{record.name}.{os.getpid()}")
     try:
-        partial.write_text(json.dumps(names))
+        partial.write_text(json.dumps(sorted(names)))
         partial.replace(record)
+        _records[label] = names
     except OSError:
         partial.unlink(missing_ok=True)
 
