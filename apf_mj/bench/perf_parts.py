@@ -69,7 +69,11 @@ def _breakdown(scenario: Scenario, duration: float, config: RunConfig, method: s
     and safety layer, and for ``escape`` its map and plans) and ``clearance`` (the loop's
     clearance for its guard and the least clearance). ``update_plans_us`` is the plans alone,
     within the controller's time. What the loop spends beyond these and the physics is
-    :func:`measure`'s ``loop_us_per_update``.
+    :func:`~apf_mj.bench.perf.measure`'s ``loop_us_per_update``. The timers stand in for the
+    perception and the controller, so the run is driven by ``ControllerDrivers``, call by
+    call; the full case of a plain field run is driven by ``FieldDrivers`` in one kernel call
+    an update, so there the parts are the generic path's, and ``loop_us_per_update`` (the full
+    case's cost less them) can come out below the loop's true cost.
     """
     jit.compile_all()  # the timers below stand in for methods that call kernels
     controller = controller_for(scenario.robot, method, settings)
