@@ -376,7 +376,7 @@ def test_an_escape_run_follows_its_plan_in_one_call_and_leaves_it_where_it_must(
         return answer
 
     runs = []
-    monkeypatch.setattr(escape_step, "escape_tick", counted)
+    monkeypatch.setattr(escape_step, "_bound_tick", [counted])  # what escape_step.tick calls
     scenario = load_scenario(builtin_worlds()[world], robot_path(robot))
     controller = controller_for(scenario.robot, "escape", Settings().with_values(values))
     probe = Commands(controller)

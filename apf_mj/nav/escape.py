@@ -350,7 +350,7 @@ class EscapeController(Controller):
         now = self._time + dt
         x, y = float(position[0]), float(position[1])
         left, right = self._wheels
-        answer, changes, cx, cy, ax, ay, v, omega, left, right, walls = escape_step.escape_tick(
+        answer, changes, cx, cy, ax, ay, v, omega, left, right, walls = escape_step.tick(
             grid.arrays,
             escape_step.Scan(np.ascontiguousarray(hits, dtype=float).reshape(-1, 2), labels,
                              guess, tick % every if every else 0, every, 2.0 * self.radius),

@@ -9,7 +9,8 @@ that a plan is due, that the plan shows no way, or that the grid must grow for t
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -17,7 +18,7 @@ from apf_mj.nav.controller import KnownPoints, SteerSettings, finite_rows, steer
 from apf_mj.nav.grid_cells import GridArrays, cell_of
 from apf_mj.nav.grid_scan import scan_into_map
 from apf_mj.nav.grid_walks import clear_line, known_points, nearest_occupied, way, way_blocked
-from apf_mj.nav.jit import kernel
+from apf_mj.nav.jit import bound, kernel
 from apf_mj.nav.perception import GROW_FLOOR, grow_points
 
 
@@ -237,3 +238,22 @@ def escape_tick(grid: GridArrays, scan: Scan, values: np.ndarray, replan: Replan
     ax, ay, v, omega, wheels, walls = escape_steer(settings, grid, position, heading, target,
                                                    goal, hits, sight, previous, motion.dt)
     return TICK_DONE, changes, cx, cy, ax, ay, v[0], omega[0], wheels[0, 0], wheels[0, 1], walls
+
+
+_bound_tick: list[Callable[..., Any]] = []
+
+
+def tick(grid: GridArrays, scan: Scan, values: np.ndarray, replan: Replan,
+         settings: SteerSettings, sight: Sight, motion: Motion
+         ) -> tuple[int, int, float, float, float, float, float, float, float, float, np.ndarray]:
+    """:func:`escape_tick`, without numba's dispatch at each call (:func:`~apf_mj.nav.jit.bound`).
+
+    Working out the types of seven named tuples costs more than a tenth of the update. The
+    controller builds them with the same types at every update (floats, ints and bools by
+    cast, the arrays contiguous, of fixed dtypes), so the kernel is bound to the first call's
+    types once per process.
+    """
+    arguments = (grid, scan, values, replan, settings, sight, motion)
+    if not _bound_tick:
+        _bound_tick.append(bound(escape_tick, *arguments))
+    return _bound_tick[0](*arguments)
