@@ -119,3 +119,18 @@ def test_a_method_s_first_compile_is_announced_once_and_later_runs_load_before_t
         "escape", "mapping", "marching", "compiled")]
     # Another method's first run is announced for itself.
     assert "compiling the classic method's kernels" in once("classic").stderr
+
+
+def test_a_bound_kernel_is_the_kernel_for_arguments_of_those_types():
+    import numpy as np
+
+    from apf_mj.nav.drive import DiffDrive, limit_wheels
+    from apf_mj.nav.stacking import stack_one
+
+    arguments = (np.ones((1, 2)), np.zeros((1, 2)), 0.02,
+                 stack_one(DiffDrive(0.05, 0.3, 10.0, 20.0)))
+    fast = jit.bound(limit_wheels, *arguments)
+    assert fast is not limit_wheels
+    assert fast(*arguments).tolist() == limit_wheels(*arguments).tolist()
+    assert fast(np.full((1, 2), 50.0), *arguments[1:]).tolist() == \
+        limit_wheels(np.full((1, 2), 50.0), *arguments[1:]).tolist()

@@ -6,6 +6,7 @@ A run watched by observers (exact clearance at every update) must be the run nob
 
 import math
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -351,3 +352,69 @@ def test_only_a_plain_field_controller_through_its_own_rays_runs_in_one_kernel_c
     assert not FieldDrivers.fits(Halved(plain.method, plain.params, plain.drive, plain.radius),
                                  rays, scenario.robot)
     assert not FieldDrivers.fits(plain, RangefinderPerception(elsewhere.robot), scenario.robot)
+
+
+def _ends(**changes):
+    values = dict(goal_tolerance=0.15, time_limit=10.0, stuck_window=2.0, stuck_progress=0.1,
+                  stuck_motion=0.5, timestep=0.002)
+    return episode_module.Ends(**{**values, **changes})
+
+
+def test_the_verdict_of_each_end():
+    verdict, ends = episode_module.verdict, _ends()
+
+    def fresh():
+        return np.array([math.inf, 0.0]), np.zeros(4)
+
+    progress, motion = fresh()
+    assert verdict(ends, progress, motion, 1.0, 0.15, 0.0, 0.0, True, 10) == (
+        episode_module.REACHED, 10)
+    assert progress[0] == math.inf  # a run that reached its goal watches nothing more
+
+    def ends_at(field, step):
+        """No progress at all, the robot moving ``step`` [m] an update; the first end."""
+        progress, motion = fresh()
+        for k in range(20):
+            found, _ = verdict(ends, progress, motion, 0.25 * k, 3.0, step * k, 0.0, field, 10)
+            if found != episode_module.GOING:
+                return found, k
+        return found, None
+
+    # No progress for more than the 2 s window (at 2.25 s): stuck in the field mode, and in
+    # another mode only where the robot also stayed put.
+    assert ends_at(True, 0.3) == (episode_module.STUCK, 9)
+    assert ends_at(False, 0.0) == (episode_module.STUCK, 9)
+    assert ends_at(False, 0.3) == (episode_module.GOING, None)
+    progress, motion = fresh()
+    assert verdict(ends, progress, motion, 10.0, 3.0, 0.0, 0.0, True, 10)[0] == \
+        episode_module.TIMEOUT
+
+
+def test_the_last_period_stops_at_the_time_limit():
+    verdict, ends = episode_module.verdict, _ends(time_limit=1.0)
+    for now, steps in ((0.5, 10), (0.99, 5), (0.9985, 1), (0.9, 10)):
+        found, nstep = verdict(ends, np.array([math.inf, 0.0]), np.zeros(4), now, 3.0, 0.0,
+                               0.0, True, 10)
+        assert found == episode_module.GOING and nstep == steps
+    # A limit of ages: no integer overflows, and whole periods.
+    found, nstep = verdict(_ends(time_limit=1e17), np.array([math.inf, 0.0]), np.zeros(4),
+                           1.0, 3.0, 0.0, 0.0, True, 10)
+    assert (found, nstep) == (episode_module.GOING, 10)
+
+
+def test_an_observation_tracks_the_path_and_the_goal():
+    scenario = _scenario("clutter")
+    episode = Episode(scenario, RunConfig())
+    start = scenario.robot.pose(episode.data)[0]
+    position, yaw, distance, near = episode.observe()
+    assert position.tolist() == start.tolist() and episode.path_length == 0.0
+    assert distance == pytest.approx(float(np.linalg.norm(episode.goal - start)))
+    assert near == pytest.approx(episode.clearance.nearest(episode.data))
+    adr = scenario.robot.qpos_adr
+    episode.data.qpos[adr:adr + 2] += (0.3, 0.4)  # moved 0.5 m, as a step of the physics would
+    mujoco.mj_forward(scenario.model, episode.data)
+    moved, _, _, _ = episode.observe()
+    assert moved.tolist() == (start + (0.3, 0.4)).tolist()
+    assert episode.path_length == pytest.approx(0.5)
+    # Unwatched, the clearance may be a lower bound, but never above the exact one.
+    assert episode.observe(exact=False)[3] <= episode.clearance.nearest(episode.data) + 1e-12

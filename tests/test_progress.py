@@ -79,3 +79,17 @@ def test_stuck_detector_reset_restarts_the_window():
     assert detector.update(4.02, 5.0, 1.0, 0.0) is None
     assert detector.update(8.9, 5.0, 1.0, 0.0) is None
     assert detector.update(9.1, 5.0, 1.0, 0.0) == "no progress"
+
+
+def test_a_monitor_keeps_its_memory_in_its_state():
+    from apf_mj.nav.progress import MotionMonitor
+
+    progress = ProgressMonitor(window=5.0, min_progress=0.1)
+    progress.update(1.0, 3.0)
+    assert progress.state.tolist() == [3.0, 1.0]  # the best distance, and since when
+    progress.update(2.0, 2.95)  # less than min_progress better: not progress
+    assert progress.state.tolist() == [3.0, 1.0]
+    motion = MotionMonitor(window=5.0, min_motion=0.5)
+    motion.update(1.0, 0.0, 0.0)
+    motion.update(2.0, 0.3, 0.4)  # 0.5 m from the anchor: a new anchor
+    assert motion.state.tolist() == [1.0, 0.3, 0.4, 2.0]

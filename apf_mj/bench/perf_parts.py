@@ -7,12 +7,14 @@ topic the recording writes) and add up what each takes per update.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import mujoco
+import numpy as np
 
 from apf_mj.model.world import Scenario
 from apf_mj.nav import jit
@@ -80,18 +82,19 @@ def _breakdown(scenario: Scenario, duration: float, config: RunConfig, method: s
     perception = make_perception(scenario, config, Clearance(scenario), controller.reach)
     sensing = _Timed(perception, "sense")
     steering = _Timed(controller, "update")
-    original = Clearance.nearest_below
+    original = Clearance.nearest_from_bounds
     clearance = _TimedFunction(original)
 
-    def nearest_below(self: Clearance, data: mujoco.MjData, past: float) -> float:
-        return clearance(self, data, past)
+    def nearest_from_bounds(self: Clearance, data: mujoco.MjData, lower: np.ndarray,
+                            least: int, past: float = math.inf) -> float:
+        return clearance(self, data, lower, least, past)
 
-    Clearance.nearest_below = nearest_below  # type: ignore[method-assign]
+    Clearance.nearest_from_bounds = nearest_from_bounds  # type: ignore[method-assign]
     try:
         run(scenario, steering, _lasting(config, duration),  # type: ignore[arg-type]
             perception=sensing)
     finally:
-        Clearance.nearest_below = original  # type: ignore[method-assign]
+        Clearance.nearest_from_bounds = original  # type: ignore[method-assign]
     updates = max(steering.calls, 1)
     plans = 1e6 * getattr(controller, "plan_seconds", 0.0) / updates
     return {"update_plans_us": plans, "update_parts_us": {

@@ -21,6 +21,7 @@ import numpy as np
 
 from apf_mj.errors import ModelError
 from apf_mj.nav.drive import DiffDrive
+from apf_mj.nav.jit import kernel
 from apf_mj.nav.perception import Outline
 
 WHEELS = ("left_wheel", "right_wheel")
@@ -213,10 +214,20 @@ class Robot:
 
     def pose(self, data: mujoco.MjData) -> tuple[np.ndarray, float]:
         """Position (x, y) [m] and yaw [rad] of ``base_link`` in the world."""
-        q = data.qpos[self.qpos_adr:self.qpos_adr + 7]
-        _, _, _, w, x, y, z = q.tolist()  # plain floats: NumPy's scalars cost more per sum
-        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-        return q[:2].copy(), yaw
+        x, y, yaw = base_pose(data.qpos, self.qpos_adr)
+        return np.array([x, y]), yaw
+
+
+@kernel
+def base_pose(qpos: np.ndarray, adr: int) -> tuple[float, float, float]:
+    """Position x, y [m] and yaw [rad] of the body of the free joint at ``adr`` in ``qpos``.
+
+    The joint's ``qpos`` is (x, y, z, qw, qx, qy, qz); the yaw is the quaternion's rotation
+    about the world's z axis.
+    """
+    w, x, y, z = qpos[adr + 3], qpos[adr + 4], qpos[adr + 5], qpos[adr + 6]
+    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return qpos[adr], qpos[adr + 1], yaw
 
 
 def _optional_numeric(model: mujoco.MjModel, prefix: str, name: str, default: float) -> float:

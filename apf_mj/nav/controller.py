@@ -99,6 +99,7 @@ class Controller:
             self.outline = Outline.circle(self.radius)
         self._heading = self.heading.capped(self.drive.max_speed)
         self._settings = self._steering()
+        self._field_settings = self._code, self._apf, self._settings
         self._wheels = WheelSpeeds(0.0, 0.0)
 
     def _steering(self) -> SteerSettings:
@@ -117,9 +118,9 @@ class Controller:
 
         Its field's code (:data:`~apf_mj.nav.fields.CLASSIC` or
         :data:`~apf_mj.nav.fields.MODIFIED`), the field's settings (a stack of one) and the
-        steering's.
+        steering's. The same tuple until the settings change.
         """
-        return self._code, self._apf, self._settings
+        return self._field_settings
 
     @property
     def reach(self) -> float:
@@ -154,6 +155,7 @@ class Controller:
         self._heading = self.heading.capped(self.drive.max_speed)
         self._settings = self._steering()
         self._apf = stack_one(self.params)
+        self._field_settings = self._code, self._apf, self._settings
 
     @property
     def wheels(self) -> WheelSpeeds:

@@ -65,6 +65,26 @@ def kernel(function: F) -> F:
     return cast(F, first_call)
 
 
+def bound(function: F, *args: Any) -> F:
+    """``function``, a kernel, for arguments of the types of ``args``, without numba's dispatch.
+
+    numba's dispatcher works out the types of a call's arguments anew at every call: about a
+    microsecond for each named tuple of arrays, several for a kernel that takes a few. The
+    callable returned skips that and calls the code compiled (or loaded from the cache) for
+    ``args``' types straight away, for a loop that calls one kernel every update with the same
+    buffers. It must only ever be given arguments of those very types (the same dtypes, numbers
+    of dimensions and layouts, the same kinds of scalars): numba does not check them again.
+    With ``NUMBA_DISABLE_JIT=1`` it is the kernel's own Python function.
+    """
+    compile_all()
+    origin = getattr(function, "_kernel_origin", None)
+    dispatcher: Any = _made[origin] if origin is not None else function
+    if _disabled() or not hasattr(dispatcher, "overloads"):
+        return cast(F, dispatcher)
+    signature = tuple(dispatcher.typeof_pyval(argument) for argument in args)
+    return cast(F, dispatcher.compile(signature))
+
+
 def compile_all() -> None:
     """Replace every kernel marked so far by numba's dispatcher of it (compiled lazily)."""
     with _making:

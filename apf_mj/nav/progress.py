@@ -1,7 +1,9 @@
 """Progress toward the goal: when a run has stopped getting anywhere.
 
-Pure Python. A run is stuck when its best distance to the goal has not improved by at least
-``min_progress`` for ``window`` seconds.
+A run is stuck when its best distance to the goal has not improved by at least
+``min_progress`` for ``window`` seconds. Each monitor keeps its memory in a small array
+(``state``) that its kernel (:func:`progress_step`, :func:`motion_step`) updates, so a kernel
+of the loop's can watch a run the same way.
 """
 
 from __future__ import annotations
@@ -9,8 +11,38 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from apf_mj.errors import ParameterError
+from apf_mj.nav.jit import kernel
 from apf_mj.nav.params import check_numbers
+
+
+@kernel
+def progress_step(state: np.ndarray, time: float, distance: float, window: float,
+                  min_progress: float) -> bool:
+    """Record the goal ``distance`` [m] at ``time`` [s]; True once no progress for ``window``.
+
+    ``state`` (2,) is the best distance so far [m] (``inf`` at first) and when it was
+    reached [s]; it is updated in place.
+    """
+    if distance < state[0] - min_progress:
+        state[0], state[1] = distance, time
+    return time - state[1] > window
+
+
+@kernel
+def motion_step(state: np.ndarray, time: float, x: float, y: float, window: float,
+                min_motion: float) -> bool:
+    """Record the position (``x``, ``y``) [m] at ``time`` [s]; True once it stayed put.
+
+    ``state`` (4,) is whether there is an anchor yet (0 or 1), the anchor (x, y) [m] and when
+    it was set [s]: the robot stayed put when it kept within ``min_motion`` [m] of the anchor
+    for ``window`` [s]. It is updated in place.
+    """
+    if state[0] == 0.0 or math.hypot(x - state[1], y - state[2]) >= min_motion:
+        state[0], state[1], state[2], state[3] = 1.0, x, y, time
+    return time - state[3] > window
 
 
 @dataclass
@@ -28,15 +60,12 @@ class ProgressMonitor:
     def __post_init__(self) -> None:
         """Check the settings and start with no history."""
         check_numbers(self, label="stuck")
-        self._reference = math.inf
-        self._since = 0.0
+        self.state = np.array([math.inf, 0.0])
+        """The best distance so far [m] and when it was reached [s] (:func:`progress_step`)."""
 
     def update(self, time: float, distance: float) -> bool:
         """Record the distance at ``time`` [s]; True once no progress was made for a window."""
-        if distance < self._reference - self.min_progress:
-            self._reference = distance
-            self._since = time
-        return time - self._since > self.window
+        return bool(progress_step(self.state, time, distance, self.window, self.min_progress))
 
 
 @dataclass
@@ -54,16 +83,12 @@ class MotionMonitor:
     def __post_init__(self) -> None:
         """Check the settings and start with no anchor."""
         check_numbers(self, label="motion")
-        self._anchor: tuple[float, float] | None = None
-        self._since = 0.0
+        self.state = np.zeros(4)
+        """Whether anchored, the anchor [m] and since when [s] (:func:`motion_step`)."""
 
     def update(self, time: float, x: float, y: float) -> bool:
         """Record the position at ``time`` [s]; True once it stayed near one spot a window."""
-        if self._anchor is None or math.hypot(x - self._anchor[0],
-                                              y - self._anchor[1]) >= self.min_motion:
-            self._anchor = (x, y)
-            self._since = time
-        return time - self._since > self.window
+        return bool(motion_step(self.state, time, x, y, self.window, self.min_motion))
 
 
 @dataclass

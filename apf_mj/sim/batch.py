@@ -43,7 +43,7 @@ from apf_mj.nav.perception import Percept, grow
 from apf_mj.nav.stacking import stack, take
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.episode import Episode, Observation
-from apf_mj.sim.loop import Observer, step_runs
+from apf_mj.sim.loop import EpisodeDrivers, Observer, step_runs
 from apf_mj.sim.outcome import Outcome
 from apf_mj.sim.sensing import RangefinderPerception
 
@@ -101,7 +101,7 @@ def run_batch(
     return outcomes
 
 
-class FieldBatch:
+class FieldBatch(EpisodeDrivers):
     """One vectorised field controller for many runs: the :class:`Drivers` of a batch."""
 
     def __init__(self, scenarios: Sequence[Scenario], controllers: Sequence[Controller],

@@ -8,18 +8,19 @@ from __future__ import annotations
 
 import math
 import time as wallclock
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
-from apf_mj.model.robot import reach_beyond_footprint
+from apf_mj.model.robot import base_pose, reach_beyond_footprint
 from apf_mj.model.world import ObstacleContacts, Scenario
-from apf_mj.nav.jit import kernel
-from apf_mj.nav.progress import MotionMonitor, ProgressMonitor
+from apf_mj.nav.jit import bound, kernel
+from apf_mj.nav.progress import MotionMonitor, ProgressMonitor, motion_step, progress_step
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.outcome import Outcome, Status
-from apf_mj.sim.sensing import Clearance
+from apf_mj.sim.sensing import Clearance, ObstacleBounds, lower_bounds
 from apf_mj.sim.stepping import SENSORS_OFF
 
 Observation = tuple[np.ndarray, float, float, float]
@@ -67,15 +68,38 @@ class Episode:
         self.dt = self.nstep * self._timestep
         self.status, self.detail = Status.TIMEOUT, ""
         self.iteration = 0
-        self.path_length = 0.0
         self.min_clearance = math.inf
-        self._previous, _ = scenario.robot.pose(self.data)
+        start, _ = scenario.robot.pose(self.data)
+        # The path so far: its length [m] and where the robot was at the last update [m].
+        self._track = np.array([0.0, start[0], start[1]])
+        self._qpos_adr = scenario.robot.qpos_adr
+        self._centre = self.data.geom_xpos[scenario.robot.footprint]
+        self._lower = np.empty(len(scenario.obstacle_geoms))
         self.goal = np.array(scenario.goal, dtype=float)
         self.mode = "field"
         self.near = math.inf
         self.guard = _guard_distance(scenario, self.dt, self.data)
         self._contacts_checked = False
+        self._observe: Callable[..., tuple[float, float, int]] | None = None
+        self._pose_arguments()
+        self._diverged: Callable[..., int] | None = None
+        self._verdict: Callable[..., tuple[int, int]] | None = None
+        self._ends = Ends(*(float(value) for value in (
+            config.goal_tolerance, config.time_limit, config.stuck_window,
+            config.stuck_progress, config.stuck_motion, self._timestep)))
         self._started = wallclock.perf_counter()
+
+    @property
+    def path_length(self) -> float:
+        """Length of the path so far [m], measured between updates."""
+        return float(self._track[0])
+
+    def _pose_arguments(self) -> None:
+        """:attr:`pose_arguments`, made again when the goal changes."""
+        self.pose_arguments = (self._qpos, self._qpos_adr, self.goal, self._track,
+                               self._centre, self.clearance.shapes, self.clearance.reach,
+                               self._lower)
+        """The arguments of :func:`track_pose` for this run: views of its live state."""
 
     def _monitors(self, config: RunConfig) -> None:
         self._progress = ProgressMonitor(config.stuck_window, config.stuck_progress)
@@ -88,17 +112,22 @@ class Episode:
         lower bound of it, where that bound already clears both the least clearance so far
         and the guard, and so decides the same (:meth:`careful`, the least clearance).
         """
-        position, yaw = self.scenario.robot.pose(self.data)
-        x, y = position.tolist()
-        previous, goal = self._previous, self.goal
-        # sqrt(v . v) in plain floats: np.linalg.norm's value, without its Python overhead.
-        dx, dy = x - previous[0], y - previous[1]
-        self.path_length += math.sqrt(dx * dx + dy * dy)
-        self._previous = position
-        gx, gy = goal[0] - x, goal[1] - y
-        distance = math.sqrt(gx * gx + gy * gy)
-        near = (self.clearance.nearest(self.data) if exact else
-                self.clearance.nearest_below(self.data, max(self.min_clearance, self.guard)))
+        if self._observe is None:  # the first update: the kernel, bound to these arrays
+            self._observe = bound(track_pose, *self.pose_arguments)
+        yaw, distance, least = self._observe(*self.pose_arguments)
+        return self.observed(yaw, distance, least, exact)
+
+    def observed(self, yaw: float, distance: float, least: int, exact: bool = True
+                 ) -> Observation:
+        """:meth:`observe`, where :func:`track_pose` was called on :attr:`pose_arguments`.
+
+        ``yaw``, ``distance`` and ``least`` are its answers; a kernel that takes the pose for
+        more (:func:`~apf_mj.sim.field_drivers.scan_update`) calls it within.
+        """
+        adr = self._qpos_adr
+        position = self._qpos[adr:adr + 2].copy()
+        past = math.inf if exact else max(self.min_clearance, self.guard)
+        near = self.clearance.nearest_from_bounds(self.data, self._lower, least, past)
         if near < self.min_clearance:
             self.min_clearance = near
         self.near = near
@@ -117,6 +146,7 @@ class Episode:
     def retarget(self, goal: np.ndarray) -> None:
         """Head for a new goal (2,) [m] from here on: the stuck monitors start again."""
         self.goal = np.asarray(goal, dtype=float).reshape(2).copy()
+        self._pose_arguments()
         self._monitors(self.config)
 
     def measured(self) -> tuple[float, float]:
@@ -131,8 +161,12 @@ class Episode:
 
     def judge(self, position: np.ndarray, distance: float) -> bool:
         """Whether the run ends after this update, before the physics steps again."""
-        config, data = self.config, self.data
-        if distance <= config.goal_tolerance:
+        arguments = (self._ends, self._progress.state, self._motion.state, self.data.time,
+                     distance, position[0], position[1], self.mode == "field", self.nstep)
+        if self._verdict is None:  # the first update: the kernel, bound to these arguments
+            self._verdict = bound(verdict, *arguments)
+        found, self.nstep = self._verdict(*arguments)
+        if found == REACHED:
             return self.end(Status.REACHED)
         # Contacts are looked for at the first update only. Every later one follows a period
         # stepped either with a contact check after each step, the last included (the
@@ -143,20 +177,14 @@ class Episode:
             hit = self.touched()
             if hit is not None:
                 return self.end(Status.COLLISION, f"touched {hit}")
-        no_progress = self._progress.update(data.time, distance)
-        stationary = self._motion.update(data.time, position[0], position[1])
-        if no_progress and (self.mode == "field" or stationary):
+        config = self.config
+        if found == STUCK:
             detail = f"no {config.stuck_progress:g} m of progress in {config.stuck_window:g} s"
             if self.mode != "field":
                 detail += f" and no {config.stuck_motion:g} m of motion while in {self.mode}"
             return self.end(Status.STUCK, detail)
-        if data.time >= config.time_limit:
+        if found == TIMEOUT:
             return self.end(Status.TIMEOUT, f"time limit {config.time_limit:g} s")
-        # The last period stops at the limit, to within one physics step.
-        timestep = self._timestep
-        left = math.ceil((config.time_limit - data.time) / timestep - 1e-6)
-        if left < self.nstep:
-            self.nstep = max(1, left)
         return False
 
     @property
@@ -195,7 +223,9 @@ class Episode:
 
     def diverged(self) -> bool:
         """After stepping: whether MuJoCo warned or the state is no longer finite."""
-        state = divergence(self._warnings, self._qpos, self._qvel)
+        if self._diverged is None:
+            self._diverged = bound(divergence, self._warnings, self._qpos, self._qvel)
+        state = self._diverged(self._warnings, self._qpos, self._qvel)
         if state == WARNED:
             return self.end(Status.DIVERGED, first_warning(self.data) or "warning")
         if state == NOT_FINITE:
@@ -221,6 +251,81 @@ class Episode:
             perception=self.config.perception,
             detail=self.detail,
         )
+
+
+class Ends(NamedTuple):
+    """When a run ends, as :func:`verdict` takes it.
+
+    Attributes:
+        goal_tolerance: Distance to the goal that counts as reached [m].
+        time_limit: Simulated time after which the run is a timeout [s].
+        stuck_window: Time without progress after which the run is stuck [s].
+        stuck_progress: Improvement of the best goal distance that counts as progress [m].
+        stuck_motion: Motion that keeps a run in a mode other than ``field`` going [m].
+        timestep: The physics step [s].
+    """
+
+    goal_tolerance: float
+    time_limit: float
+    stuck_window: float
+    stuck_progress: float
+    stuck_motion: float
+    timestep: float
+
+
+GOING, REACHED, STUCK, TIMEOUT = 0, 1, 2, 3
+""":func:`verdict`'s answers."""
+
+
+@kernel
+def verdict(ends: Ends, progress: np.ndarray, motion: np.ndarray, time: float, distance: float,
+            x: float, y: float, field: bool, nstep: int) -> tuple[int, int]:
+    """Whether a run ends at this update, by its numbers, and its next period's steps.
+
+    :data:`REACHED` within the goal's tolerance; else, with the monitors' states updated
+    (``progress`` and ``motion``, :func:`~apf_mj.nav.progress.progress_step` and
+    :func:`~apf_mj.nav.progress.motion_step`, at ``time`` [s], ``distance`` [m] and the
+    position ``x``, ``y`` [m]), :data:`STUCK` when no progress was made for the window (and,
+    unless in the ``field`` mode, the robot stayed put); else :data:`TIMEOUT` at the time
+    limit; else :data:`GOING`. The period of ``nstep`` physics steps is cut short so that the
+    last one stops at the limit, to within one step.
+    """
+    if distance <= ends.goal_tolerance:
+        return REACHED, nstep
+    no_progress = progress_step(progress, time, distance, ends.stuck_window,
+                                ends.stuck_progress)
+    stationary = motion_step(motion, time, x, y, ends.stuck_window, ends.stuck_motion)
+    if no_progress and (field or stationary):
+        return STUCK, nstep
+    if time >= ends.time_limit:
+        return TIMEOUT, nstep
+    left = (ends.time_limit - time) / ends.timestep - 1e-6  # steps to the limit, and a bit
+    if left <= nstep - 1:  # fewer whole steps than the period's (and no integer overflows)
+        nstep = max(1, math.ceil(left))
+    return GOING, nstep
+
+
+@kernel
+def track_pose(qpos: np.ndarray, adr: int, goal: np.ndarray, track: np.ndarray,
+               centre: np.ndarray, shapes: ObstacleBounds, reach: float, lower: np.ndarray
+               ) -> tuple[float, float, int]:
+    """An update's yaw [rad] and goal distance [m], the path's new step, the obstacles' bounds.
+
+    The pose is that of the free joint at ``adr`` in ``qpos``
+    (:func:`~apf_mj.model.robot.base_pose`). ``track`` (3,) holds the path's length [m] and the
+    last update's position [m]; the step from there is added and the position kept. The
+    obstacles' lower bounds from the footprint's ``centre`` (3,) [m] go into ``lower``
+    (:func:`~apf_mj.sim.sensing.lower_bounds`), and the least one's index is returned, -1 when
+    there are no obstacles.
+    """
+    x, y, yaw = base_pose(qpos, adr)
+    dx, dy = x - track[1], y - track[2]
+    track[0] += math.sqrt(dx * dx + dy * dy)
+    track[1], track[2] = x, y
+    gx, gy = goal[0] - x, goal[1] - y
+    least = lower_bounds(centre, shapes.pos, shapes.rot, shapes.box_centre, shapes.box_half,
+                         shapes.rbound, shapes.cylinder, reach, lower)
+    return yaw, math.sqrt(gx * gx + gy * gy), least
 
 
 @kernel

@@ -12,7 +12,7 @@ rangefinders, :class:`FieldDrivers` makes the same calls inside one kernel,
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -20,9 +20,9 @@ from apf_mj.model.robot import Robot
 from apf_mj.nav.controller import Command, Controller, SteerSettings, field_update
 from apf_mj.nav.drive import Twist, WheelSpeeds
 from apf_mj.nav.fields import Field
-from apf_mj.nav.jit import kernel
+from apf_mj.nav.jit import bound, kernel
 from apf_mj.nav.perception import Percept, label_scans
-from apf_mj.sim.episode import Episode, Observation
+from apf_mj.sim.episode import Episode, Observation, track_pose
 from apf_mj.sim.sensing import Perception, RangefinderPerception, read_scan
 
 
@@ -88,17 +88,26 @@ COMMAND = ("ax", "ay", "rx", "ry", "v", "omega", "left", "right", "count")
 
 
 @kernel
-def scan_update(rays: Rays, grouping: Grouping, position: np.ndarray, yaw: np.ndarray,
-                goal: np.ndarray, previous: np.ndarray, dt: float, code: int, apf: np.ndarray,
-                settings: SteerSettings, out: Buffers) -> None:
-    """The scan, its obstacles and a field controller's update, in one call, into ``out``.
+def scan_update(pose: tuple, rays: Rays, grouping: Grouping, previous: np.ndarray, dt: float,
+                code: int, apf: np.ndarray, settings: SteerSettings, out: Buffers
+                ) -> tuple[float, float, int]:
+    """The pose, the scan, its obstacles and a field controller's update, in one call.
 
-    What :meth:`RangefinderPerception.sense <apf_mj.sim.sensing.RangefinderPerception.sense>`
-    and :func:`~apf_mj.nav.controller.field_update` compute, on the same values in the same
-    order. ``position``, ``goal`` and ``previous`` are (1, 2), ``yaw`` (1,); ``code``, ``apf``
-    and ``settings`` the controller's :attr:`~apf_mj.nav.controller.Controller.field_settings`.
-    Nothing is returned: a new array handed back to Python costs about a microsecond.
+    What :meth:`Episode.observe <apf_mj.sim.episode.Episode.observe>`'s kernel
+    (:func:`~apf_mj.sim.episode.track_pose`, on ``pose``: the episode's
+    :attr:`~apf_mj.sim.episode.Episode.pose_arguments`), then
+    :meth:`RangefinderPerception.sense <apf_mj.sim.sensing.RangefinderPerception.sense>` and
+    :func:`~apf_mj.nav.controller.field_update` compute, on the same values in the same order.
+    ``previous`` is the last wheel speeds (1, 2) [rad/s], replaced by the new ones; ``code``,
+    ``apf`` and ``settings`` the controller's
+    :attr:`~apf_mj.nav.controller.Controller.field_settings`. The update goes into ``out``;
+    returned are ``track_pose``'s answers, for
+    :meth:`Episode.observed <apf_mj.sim.episode.Episode.observed>`.
     """
+    heading, distance, least = track_pose(*pose)
+    qpos, adr, goal = pose[0], pose[1], pose[2]
+    position, yaw = np.empty((1, 2)), np.empty(1)
+    position[0, 0], position[0, 1], yaw[0] = qpos[adr], qpos[adr + 1], heading
     ranges, hits = read_scan(rays.sensordata, rays.adr, rays.cutoff, rays.site_xpos,
                              rays.site_xmat, rays.sites)
     labels, _, nearest = label_scans(ranges.reshape(1, -1), hits.reshape(1, -1, 2),
@@ -109,7 +118,7 @@ def scan_update(rays: Rays, grouping: Grouping, position: np.ndarray, yaw: np.nd
     for i in range(k):
         points[i, 0], points[i, 1] = hits[nearest[i], 0], hits[nearest[i], 1]
     attractive, repulsive, v, omega, wheels, grown = field_update(
-        points, hits, position, yaw, goal, previous, dt, code, apf, settings)
+        points, hits, position, yaw, goal.reshape(1, 2), previous, dt, code, apf, settings)
     out.ranges[:] = ranges
     out.hits[:, :] = hits
     out.labels[:] = labels[0]
@@ -121,6 +130,8 @@ def scan_update(rays: Rays, grouping: Grouping, position: np.ndarray, yaw: np.nd
     command[4], command[5] = v[0], omega[0]
     command[6], command[7] = wheels[0, 0], wheels[0, 1]
     command[8] = k
+    previous[0, 0], previous[0, 1] = wheels[0, 0], wheels[0, 1]
+    return heading, distance, least
 
 
 class FieldDrivers:
@@ -138,6 +149,22 @@ class FieldDrivers:
         n = len(robot.ray_adr)
         self._out = Buffers(np.zeros(n), np.zeros((n, 2)), np.zeros(n, dtype=np.intp),
                             np.zeros((n, 2)), np.zeros((n, 2)), np.zeros(len(COMMAND)))
+        # The last wheel speeds (1, 2) [rad/s], which scan_update replaces by the new ones, and
+        # the controller's wheels they were last taken from or given as.
+        self._previous = np.zeros((1, 2))
+        self._wheels: WheelSpeeds | None = None
+        self._made: tuple[Any, ...] = ()
+        self._update = bound(scan_update, *self._arguments())
+
+    def _arguments(self) -> tuple[Any, ...]:
+        """:func:`scan_update`'s arguments for this update, made again when they change."""
+        pose, settings = self.episode.pose_arguments, self.controller.field_settings
+        made = self._made
+        if not made or made[0] is not pose or made[1] is not settings:
+            made = self._made = (pose, settings, (pose, self._rays, self._grouping,
+                                                  self._previous, self.episode.dt, *settings,
+                                                  self._out))
+        return made[2]
 
     @staticmethod
     def fits(controller: Controller, perception: Perception, robot: Robot) -> bool:
@@ -149,21 +176,25 @@ class FieldDrivers:
         return (type(controller) is Controller and type(perception) is RangefinderPerception
                 and perception.robot is robot)
 
+    def observe(self, live: Sequence[int], told: Sequence[bool]) -> list[Observation]:
+        """Observe the run, sense and update its controller, in one kernel call."""
+        wheels = self.controller.wheels
+        if wheels is not self._wheels:  # set from outside (a reset, an observer) since
+            self._previous[0] = self._wheels = wheels
+        yaw, distance, least = self._update(*self._arguments())
+        return [self.episode.observed(yaw, distance, least, told[0])]
+
     def update(self, live: Sequence[int], observed: Sequence[Observation], told: Sequence[bool]
                ) -> tuple[np.ndarray, list[str], list[tuple[Percept, Command] | None]]:
-        """Sense and update the run's controller in one kernel call."""
-        episode, controller, out = self.episode, self.controller, self._out
-        position, yaw = observed[0][0], observed[0][1]
-        scan_update(self._rays, self._grouping, position.reshape(1, 2), np.array([float(yaw)]),
-                    episode.goal.reshape(1, 2), np.array([controller.wheels], dtype=float),
-                    episode.dt, *controller.field_settings, out)
+        """The command :meth:`observe` worked out."""
+        out = self._out
         ax, ay, rx, ry, v, omega, left, right, count = out.command.tolist()
-        wheels = controller.wheels = WheelSpeeds(left, right)
+        wheels = self.controller.wheels = self._wheels = WheelSpeeds(left, right)
         if not told[0]:
-            return np.array([wheels]), ["field"], [None]
+            return self._previous.copy(), ["field"], [None]
         k = int(count)
         percept = Percept(out.points[:k].copy(), out.ranges.copy(), out.labels.copy(),
                           out.hits.copy())
         command = Command(Field(np.array([ax, ay]), np.array([rx, ry])), Twist(v, omega), wheels,
                           out.grown[:k].copy())
-        return np.array([wheels]), ["field"], [(percept, command)]
+        return self._previous.copy(), ["field"], [(percept, command)]

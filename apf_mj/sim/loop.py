@@ -83,7 +83,15 @@ def make_perception(scenario: Scenario, config: RunConfig, clearance: Clearance,
 
 
 class Drivers(Protocol):
-    """What turns the runs' state into wheel commands at each controller update."""
+    """What turns the runs' state into wheel commands at each controller update.
+
+    The loop asks for each update's observations (:meth:`observe`) and then for its commands
+    (:meth:`update`). Drivers that compute both in one kernel call do so in :meth:`observe`.
+    """
+
+    def observe(self, live: Sequence[int], told: Sequence[bool]) -> list[Observation]:
+        """Each live run's :meth:`Episode.observe`, its clearance exact where ``told``."""
+        ...  # pragma: no cover
 
     def update(self, live: Sequence[int], observed: Sequence[Observation], told: Sequence[bool]
                ) -> tuple[np.ndarray, list[str], list[tuple[Percept, Command] | None]]:
@@ -101,7 +109,18 @@ class Drivers(Protocol):
         ...  # pragma: no cover
 
 
-class ControllerDrivers:
+class EpisodeDrivers:
+    """Drivers that observe each run through its own :meth:`Episode.observe`."""
+
+    episodes: Sequence[Episode]
+
+    def observe(self, live: Sequence[int], told: Sequence[bool]) -> list[Observation]:
+        """Each live run's :meth:`Episode.observe`, its clearance exact where ``told``."""
+        episodes = self.episodes
+        return [episodes[i].observe(exact) for i, exact in zip(live, told, strict=True)]
+
+
+class ControllerDrivers(EpisodeDrivers):
     """Each run's own controller and perception, one run after the other."""
 
     def __init__(self, episodes: Sequence[Episode], controllers: Sequence[Controller],
@@ -186,10 +205,10 @@ def step_runs(
 
     live = list(range(len(episodes)))
     pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 and len(live) > 1 else None
+    told = [bool(observers[i]) for i in live]
     try:
         while live:
-            told = [bool(observers[i]) for i in live]
-            observed = [episodes[i].observe(exact) for i, exact in zip(live, told, strict=True)]
+            observed = drivers.observe(live, told)
             wheels, modes, seen = drivers.update(live, observed, told)
             going, reason, asked = [], None, False
             for j, i in enumerate(live):
@@ -212,16 +231,21 @@ def step_runs(
                     finish(i)
                 else:
                     going.append(i)
-            careful = [i for i in going if episodes[i].careful]
-            advance([episodes[i] for i in going if not episodes[i].careful], every, pool,
-                    threads)
+            calm: list[int] = []
+            careful: list[int] = []
+            for i in going:  # near an obstacle, a period is stepped with a check at each step
+                (careful if episodes[i].careful else calm).append(i)
+            advance([episodes[i] for i in calm], every, pool, threads)
             touched = {i for i in careful if episodes[i].step_checked(every)}
-            live = []
+            still = []
             for i in going:
                 if i in touched or episodes[i].diverged():
                     finish(i)
                 else:
-                    live.append(i)
+                    still.append(i)
+            if len(still) != len(live):
+                told = [bool(observers[i]) for i in still]
+            live = still
     except KeyboardInterrupt as exc:
         for i, outcome in enumerate(outcomes):
             if outcome is None:

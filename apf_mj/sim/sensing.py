@@ -129,7 +129,7 @@ class Scans(NamedTuple):
 
 
 class ObstacleBounds(NamedTuple):
-    """The obstacles' shapes as :func:`distance_lower_bounds` takes them, K obstacles.
+    """The obstacles' shapes as :func:`lower_bounds` takes them, K obstacles.
 
     Attributes:
         pos: Centres in the world, shape (K, 3) [m].
@@ -237,10 +237,22 @@ class Clearance:
         if len(self._geoms) == 0:
             return math.inf
         lower, least = self._bounds(data)
+        return self.nearest_from_bounds(data, lower, least, past)
+
+    def nearest_from_bounds(self, data: mujoco.MjData, lower: np.ndarray, least: int,
+                            past: float = math.inf) -> float:
+        """:meth:`nearest_below`, given the obstacles' lower bounds [m] and the least one's index.
+
+        ``lower`` and ``least`` as :func:`lower_bounds` leaves them for the footprint in
+        ``data`` (``least`` -1: no obstacles). With ``past`` left out, :meth:`nearest`: the
+        exact distance.
+        """
+        if least < 0:
+            return math.inf
         bound = float(lower[least])
         if bound >= past:  # the bounds, unsorted, are all it takes
             return bound
-        return self.nearest_in_order(data, np.argsort(lower, kind="stable"), lower)
+        return self.nearest_in_order(data, lower.argsort(kind="stable"), lower)
 
     @property
     def shapes(self) -> ObstacleBounds:
