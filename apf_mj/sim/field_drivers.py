@@ -134,6 +134,11 @@ def scan_update(pose: tuple, rays: Rays, grouping: Grouping, previous: np.ndarra
     return heading, distance, least
 
 
+_FIELD: list[str] = ["field"]
+_UNSEEN: list[tuple[Percept, Command] | None] = [None]
+"""The one run's mode, and what it shows when nobody watches it (never changed)."""
+
+
 class FieldDrivers:
     """One plain field controller's run through its robot's rangefinders (:meth:`fits`)."""
 
@@ -186,15 +191,15 @@ class FieldDrivers:
 
     def update(self, live: Sequence[int], observed: Sequence[Observation], told: Sequence[bool]
                ) -> tuple[np.ndarray, list[str], list[tuple[Percept, Command] | None]]:
-        """The command :meth:`observe` worked out."""
+        """The command :meth:`observe` worked out; its wheel speeds until the next update."""
         out = self._out
         ax, ay, rx, ry, v, omega, left, right, count = out.command.tolist()
         wheels = self.controller.wheels = self._wheels = WheelSpeeds(left, right)
         if not told[0]:
-            return self._previous.copy(), ["field"], [None]
+            return self._previous, _FIELD, _UNSEEN
         k = int(count)
         percept = Percept(out.points[:k].copy(), out.ranges.copy(), out.labels.copy(),
                           out.hits.copy())
         command = Command(Field(np.array([ax, ay]), np.array([rx, ry])), Twist(v, omega), wheels,
                           out.grown[:k].copy())
-        return self._previous.copy(), ["field"], [(percept, command)]
+        return self._previous, _FIELD, [(percept, command)]

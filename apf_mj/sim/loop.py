@@ -231,15 +231,14 @@ def step_runs(
                     finish(i)
                 else:
                     going.append(i)
-            calm: list[int] = []
-            careful: list[int] = []
-            for i in going:  # near an obstacle, a period is stepped with a check at each step
-                (careful if episodes[i].careful else calm).append(i)
-            advance([episodes[i] for i in calm], every, pool, threads)
-            touched = {i for i in careful if episodes[i].step_checked(every)}
+            # Near an obstacle, a period is stepped a step at a time, with a contact check.
+            careful = [episodes[i].careful for i in going]
+            advance([episodes[i] for i, near in zip(going, careful, strict=True) if not near],
+                    every, pool, threads)
             still = []
-            for i in going:
-                if i in touched or episodes[i].diverged():
+            for i, near in zip(going, careful, strict=True):
+                episode = episodes[i]
+                if (near and episode.step_checked(every)) or episode.diverged():
                     finish(i)
                 else:
                     still.append(i)
