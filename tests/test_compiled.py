@@ -265,7 +265,7 @@ def test_a_retuned_controller_steers_with_its_new_settings():
     assert controller._apf["eta"][0] == 2.5
 
 
-def _oracle_carrot(grid, values, position, goal, lookahead, radius):
+def _oracle_carrot(grid, values, position, goal, lookahead, radius, straightness=1.1):
     """escape's carrot from the NumPy walk and lines (tests/oracles/grid.py)."""
     found = grid_oracle.way(grid, values, position, lookahead)
     if found is None or not math.isfinite(found[1]):
@@ -277,7 +277,8 @@ def _oracle_carrot(grid, values, position, goal, lookahead, radius):
         if len(seen) and seen[-1] > 0:
             carrot = way[seen[-1]]
             break
-    if float(np.linalg.norm(goal - position)) <= lookahead:
+    distance = float(np.linalg.norm(goal - position))
+    if distance <= lookahead and remaining <= straightness * distance + grid.resolution:
         carrot = goal
     return carrot.tolist(), remaining
 
@@ -301,6 +302,25 @@ def test_escape_s_carrot_is_the_oracle_walk_and_lines(seed):
         assert (escape._carrot_at is None) == (carrot is None)
         found += carrot is not None
     assert found > 0
+
+
+def test_the_carrot_is_a_near_goal_only_where_nothing_stands_between():
+    # A post between the robot and a goal 0.7 m away: the way leads round it, and so does
+    # the carrot; without the post, the carrot is the goal.
+    carrots = []
+    for post in (True, False):
+        escape = EscapeController("escape", ApfParams(), _drive(), 0.2)
+        position, goal = np.array([0.0, 0.0]), np.array([0.7, 0.0])
+        grid = escape._ensure_grid(position, goal)
+        if post:
+            grid.take_scan(position, np.zeros((0, 2)), 0.2, np.array([[0.35, 0.0]]), None, 0.4)
+        escape._time = 1.0
+        carrot, remaining = escape._carrot(position, goal)
+        assert carrot is not None
+        carrots.append((carrot.tolist(), remaining))
+    (round_post, longer), (straight, direct) = carrots
+    assert straight == goal.tolist() and direct <= 1.1 * 0.7 + grid.resolution
+    assert longer > 1.1 * 0.7 + grid.resolution and abs(round_post[1]) > 0.2
 
 
 def test_escape_s_carrot_after_a_plan_that_grew_the_map():

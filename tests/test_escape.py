@@ -237,3 +237,40 @@ def test_a_plan_reaches_the_robot_when_the_cheapest_cell_near_it_lies_across_a_w
     cost = controller._march(grid, robot, goal)
     assert np.isfinite(cost[here]) and grid.way(cost, robot, 1.5) is not None
     np.testing.assert_array_equal(cost, grid.travel_costs(goal))  # the whole march's costs
+
+
+def _posts(spacing: float = 1.1, radius: float = 0.05, count: int = 4) -> str:
+    """A lattice of thin posts, ``spacing`` [m] apart, in a walled 5 m arena."""
+    off = -0.5 * (count - 1) * spacing
+    posts = [f'<geom name="post_{i}_{j}" type="cylinder" pos="{off + i * spacing:.3f} '
+             f'{off + j * spacing:.3f} 0.5" size="{radius} 0.5"/>'
+             for i in range(count) for j in range(count)]
+    walls = [f'<geom name="wall_{k}" type="box" pos="{x} {y} 0.5" size="{sx} {sy} 0.5"/>'
+             for k, (x, y, sx, sy) in enumerate(((0, 2.6, 2.6, 0.05), (0, -2.6, 2.6, 0.05),
+                                                 (2.6, 0, 0.05, 2.6), (-2.6, 0, 0.05, 2.6)))]
+    return "\n".join(posts + walls)
+
+
+def test_a_near_goal_behind_a_post_is_reached_round_it(write_world):
+    # The goal 0.95 m away with a post on the straight line: within the carrot's lookahead,
+    # but the way round the post is four times as long. Taking the goal itself as the carrot
+    # drove the robot into the post, out again and back for ever (15 recoveries in 120 s).
+    world = write_world(_posts(), start='<site name="start" pos="0.967 0.881 0" '
+                        'euler="0 0 -2.471"/>', goal='<site name="goal" pos="0.225 0.287 0"/>')
+    scenario = load_scenario(world, default_robot())
+    modes: list[str] = []
+
+    class Modes:
+        def on_start(self, *args):
+            pass
+
+        def on_step(self, info):
+            modes.append(info.command.mode)
+
+        def on_end(self, outcome):
+            pass
+
+    outcome = run(scenario, controller_for(scenario.robot, "escape"),
+                  RunConfig(time_limit=30.0), [Modes()])
+    assert outcome.status == "reached", outcome.detail
+    assert outcome.sim_time < 10.0 and "recover" not in modes

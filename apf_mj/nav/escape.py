@@ -357,7 +357,8 @@ class EscapeController(Controller):
             self._navigation,
             escape_step.Replan(grid.version - self._planned_version, now - self._planned_at,
                                float(esc.replan_period), float(esc.min_replan),
-                               float(esc.check_ahead), float(esc.lookahead)),
+                               float(esc.check_ahead), float(esc.lookahead),
+                               float(esc.straightness)),
             self._settings, self._sight(),
             escape_step.Motion(x, y, float(yaw), float(goal[0]), float(goal[1]), float(left),
                                float(right), float(self.radius), float(dt)))
@@ -475,7 +476,8 @@ class EscapeController(Controller):
             assert grid is not None and self._navigation is not None  # as _carrot asks
             return escape_step.carrot(
                 grid.arrays, self._navigation, float(position[0]), float(position[1]),
-                float(goal[0]), float(goal[1]), float(esc.lookahead), float(self.radius))
+                float(goal[0]), float(goal[1]), float(esc.lookahead), float(self.radius),
+                float(esc.straightness))
 
         found, cx, cy, remaining = find()
         if not found and self._time > self._planned_at:

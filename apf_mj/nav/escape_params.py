@@ -38,7 +38,8 @@ class EscapeParams:
         stuck_progress: Goal-distance improvement per window that counts as progress [m].
         leave_margin: Leave the escape once this much closer to the goal than where it began [m].
         straightness: ...and the mapped way to the goal is at most this times the straight
-            distance [-].
+            distance [-]. The carrot is the goal itself, within ``lookahead``, only where the
+            way there is at most this times the straight distance too.
         map_margin: The grid first covers the start and goal with this much room around [m].
         comfort: The map's way keeps up to this much extra distance from obstacles where there
             is room [m]; 0 takes the shortest way.

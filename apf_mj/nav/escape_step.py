@@ -68,7 +68,9 @@ class Replan(NamedTuple):
         replan_period: A changed map is planned again this long after the plan [s]...
         min_replan: ...or this long after, where the way ahead is blocked [s]...
         check_ahead: ...within this far down it [m].
-        lookahead: The carrot is this far down the way [m].
+        lookahead: The carrot is this far down the way [m]...
+        straightness: ...or the goal, within it, where the way there is at most this times
+            the straight line [-].
     """
 
     unplanned: int
@@ -77,6 +79,7 @@ class Replan(NamedTuple):
     min_replan: float
     check_ahead: float
     lookahead: float
+    straightness: float
 
 
 class Motion(NamedTuple):
@@ -107,14 +110,18 @@ class Motion(NamedTuple):
 
 @kernel
 def carrot(grid: GridArrays, values: np.ndarray, x: float, y: float, gx: float, gy: float,
-           lookahead: float, skip: float) -> tuple[bool, float, float, float]:
+           lookahead: float, skip: float, straightness: float
+           ) -> tuple[bool, float, float, float]:
     """``EscapeController._carrot`` once the plan is made: the carrot down the way.
 
     :func:`~apf_mj.nav.grid_walks.way` from ``(x, y)`` [m] for ``lookahead`` [m] down the
     filled navigation function ``values``; the carrot is the way's fourth cell, or its farthest
     cell past the first in plain sight (:func:`~apf_mj.nav.grid_walks.clear_line` from
-    ``skip`` [m] out) of the inner comfort band, else of the blocked cells; the goal
-    ``(gx, gy)`` within ``lookahead``.
+    ``skip`` [m] out) of the inner comfort band, else of the blocked cells. The carrot is the
+    goal ``(gx, gy)`` itself within ``lookahead`` where the way there is about as short as the
+    straight line (at most ``straightness`` times it, and a cell): where it is longer, there
+    is something in between (a post between the robot and a goal behind it), and the way leads
+    round it.
 
     Returns:
         Whether a way was found (with a finite remaining distance), the carrot [m] and the
@@ -141,7 +148,8 @@ def carrot(grid: GridArrays, values: np.ndarray, x: float, y: float, gx: float, 
             break
     cx, cy = points[pick, 0], points[pick, 1]
     dx, dy = gx - x, gy - y
-    if math.sqrt(dx * dx + dy * dy) <= lookahead:
+    distance = math.sqrt(dx * dx + dy * dy)
+    if distance <= lookahead and remaining <= straightness * distance + resolution:
         cx, cy = gx, gy
     return True, cx, cy, remaining
 
@@ -226,7 +234,8 @@ def escape_tick(grid: GridArrays, scan: Scan, values: np.ndarray, replan: Replan
             since >= replan.min_replan and way_blocked(grid, values, i, j, replan.check_ahead))):
         return TICK_MAPPED, changes, nan, nan, nan, nan, nan, nan, nan, nan, np.zeros((0, 2))
     gx, gy = motion.gx, motion.gy
-    found, cx, cy, _ = carrot(grid, values, x, y, gx, gy, replan.lookahead, motion.radius)
+    found, cx, cy, _ = carrot(grid, values, x, y, gx, gy, replan.lookahead, motion.radius,
+                              replan.straightness)
     if not found:
         return TICK_MAPPED, changes, nan, nan, nan, nan, nan, nan, nan, nan, np.zeros((0, 2))
     target, position, goal = np.empty(2), np.empty((1, 2)), np.empty((1, 2))
