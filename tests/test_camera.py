@@ -140,3 +140,82 @@ def test_an_existing_video_is_kept_unless_forced(tmp_path, capsys):
     video.write_bytes(b"mine")
     assert main(["run", "--world", "empty", "--no-record", "--video", str(video)]) == 2
     assert "--video" in capsys.readouterr().err and video.read_bytes() == b"mine"
+
+
+def _refused(tmp_path, capsys, video, *more):
+    code = main(["run", "--world", "empty", "--no-record", "--video", str(video),
+                 "--time-limit", "0.5", *more])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "Traceback" not in err
+    return err
+
+
+def test_a_video_obeys_the_output_rules(tmp_path, capsys):
+    # As the recording does: never through a link, onto a pipe or a folder, into a missing
+    # folder, over an input, or onto the recording itself; and nothing is left behind.
+    import os
+
+    world = tmp_path / "mine.xml"
+    world.write_text(builtin_worlds()["empty"].read_text())
+    (tmp_path / "link.mp4").symlink_to(tmp_path / "target.mp4")
+    os.mkfifo(tmp_path / "pipe.mp4")
+    (tmp_path / "folder.mp4").mkdir()
+    before = sorted(p.name for p in tmp_path.iterdir())
+    assert "symbolic link" in _refused(tmp_path, capsys, tmp_path / "link.mp4", "--force")
+    assert "named pipe" in _refused(tmp_path, capsys, tmp_path / "pipe.mp4", "--force")
+    assert "is a folder" in _refused(tmp_path, capsys, tmp_path / "folder.mp4", "--force")
+    assert "does not exist" in _refused(tmp_path, capsys, tmp_path / "no" / "x.mp4")
+    assert "no video container" in _refused(tmp_path, capsys, world, "--force")
+    same = tmp_path / "run.mp4"
+    code = main(["run", "--world", "empty", "--video", str(same), "--out", str(same),
+                 "--time-limit", "0.5"])
+    assert code == 2 and "also the recording" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+    assert not (tmp_path / "target.mp4").exists() and world.read_text().startswith("<")
+
+
+def test_a_video_is_written_under_a_partial_name_and_locked(tmp_path):
+    pytest.importorskip("av", reason="PyAV (the render extra) is not installed")
+    from apf_mj.outputs import OutputBusy, SameAsInput
+    from apf_mj.record.video import VideoFile
+
+    target = tmp_path / "run.mp4"
+    video = VideoFile(target, "chase", 10.0, 64, 48)
+    assert not target.exists() and (tmp_path / "run.mp4.partial").exists()
+    with pytest.raises(OutputBusy, match="another process is writing it"):
+        VideoFile(target, "chase", 10.0, 64, 48, overwrite=True)
+    video.write(np.zeros((48, 64, 3), dtype=np.uint8))
+    assert video.close() == target and target.exists()
+    assert not (tmp_path / "run.mp4.partial").exists()
+    with pytest.raises(SameAsInput):
+        VideoFile(target, "chase", 10.0, 64, 48, overwrite=True, inputs=(target,))
+
+
+def test_a_video_that_cannot_be_written_is_removed_and_said_so(tmp_path):
+    pytest.importorskip("av", reason="PyAV (the render extra) is not installed")
+    import errno
+
+    from apf_mj.outputs import OutputError
+    from apf_mj.record.video import VideoFile
+
+    video = VideoFile(tmp_path / "run.mp4", "chase", 10.0, 64, 48)
+
+    class Full:
+        """The container on a full disk: every packet's write fails."""
+
+        def __init__(self, real):
+            self.real = real
+
+        def mux(self, packet):
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+        def close(self):
+            self.real.close()
+
+    video._container = Full(video._container)
+    with pytest.raises(OutputError, match="No space left on device.*removed"):
+        for k in range(100):  # the encoder hands packets on after some frames, or at the end
+            video.write(np.full((48, 64, 3), k, dtype=np.uint8))
+        video.close()
+    assert list(tmp_path.iterdir()) == []
+    assert video.close() is None  # closed already; safe to call again

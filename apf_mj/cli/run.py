@@ -25,7 +25,7 @@ from apf_mj.sim.outcome import Outcome, Status
 
 if TYPE_CHECKING:
     from apf_mj.model.world import Scenario
-    from apf_mj.record.camera import Cameras
+    from apf_mj.record.camera import CameraRecorder, Cameras
     from apf_mj.record.video import VideoFile
 
 
@@ -148,28 +148,36 @@ def execute(args: argparse.Namespace) -> int:
     with common.parameters_as_options({"resolution": "--set resolution"}):
         check_run(scenario, controller)
     cameras = _cameras(args, scenario)
-    video = _video(args, cameras)
-    viewer = None
-    if args.viewer:
-        from apf_mj.record.viewer import MujocoViewer
+    video = _video(args, cameras, (world, robot))
+    camera: CameraRecorder | None = None
+    try:  # the video's partial file goes, whatever stops the run before it is finished
+        viewer = None
+        if args.viewer:
+            from apf_mj.record.viewer import MujocoViewer
 
-        viewer = MujocoViewer()  # no display: an error now, before any file is opened
-    # From the moment the recording is opened, a signal ends the run (at its first update)
-    # instead of interrupting it: the file is finished whole, never left half-opened.
-    with common.signals_end_the_run() as stop:
-        opened = _observers(args, scenario.name, (world, robot))
-        if cameras is not None:
-            from apf_mj.record.camera import CameraRecorder
+            viewer = MujocoViewer()  # no display: an error now, before any file is opened
+        # From the moment the recording is opened, a signal ends the run (at its first update)
+        # instead of interrupting it: the file is finished whole, never left half-opened.
+        with common.signals_end_the_run() as stop:
+            opened = _observers(args, scenario.name, (world, robot))
+            if cameras is not None:
+                from apf_mj.record.camera import CameraRecorder
 
-            context = next((o.context for o in opened.observers if hasattr(o, "context")), None)
-            opened.observers.append(CameraRecorder(cameras, context if args.camera else None,
-                                                   video))
-        if viewer is not None:
-            opened.observers.append(viewer)
-        for observer in opened.observers:
-            if hasattr(observer, "stop_when"):
-                observer.stop_when = stop  # the live pacing stops waiting on a signal
-        outcome = run(scenario, controller, config, opened.observers, stop, inbox=opened.inbox)
+                context = next((o.context for o in opened.observers
+                                if hasattr(o, "context")), None)
+                camera = CameraRecorder(cameras, context if args.camera else None, video)
+                opened.observers.append(camera)
+            if viewer is not None:
+                opened.observers.append(viewer)
+            for observer in opened.observers:
+                if hasattr(observer, "stop_when"):
+                    observer.stop_when = stop  # the live pacing stops waiting on a signal
+            outcome = run(scenario, controller, config, opened.observers, stop,
+                          inbox=opened.inbox)
+    except BaseException:
+        if video is not None:
+            video.discard()
+        raise
     if args.json:
         record = outcome.to_dict()
         record.update(recording=None if opened.recording is None else str(opened.recording),
@@ -183,6 +191,9 @@ def execute(args: argparse.Namespace) -> int:
         rate = 1.0 / (config.steps_per_update(scenario.model.opt.timestep)
                       * scenario.model.opt.timestep)
         print(summary(outcome, rate, opened.recording))
+    if camera is not None and camera.failure is not None:
+        print(f"apf-mj: error: {camera.failure}", file=sys.stderr)
+        return common.EXIT_WRITE_FAILED
     if video is not None:
         print(f"apf-mj: video {video.path}: {video.frames} frames ({video.codec})",
               file=sys.stderr)
@@ -254,18 +265,22 @@ def _cameras(args: argparse.Namespace, scenario: Scenario) -> Cameras | None:
         return Cameras(scenario, CameraOptions(names, args.camera_rate))
 
 
-def _video(args: argparse.Namespace, cameras: Cameras | None) -> VideoFile | None:
-    """The ``--video`` file, opened now; refused if it exists, unless ``--force``."""
+def _video(args: argparse.Namespace, cameras: Cameras | None,
+           inputs: tuple[Path, ...]) -> VideoFile | None:
+    """The ``--video`` file, opened now, as an output like the recording (``--force``)."""
     if args.video is None or cameras is None:
         return None
-    if args.video.exists() and not args.force:
-        raise InputError(f"--video {args.video}: the file exists; --force replaces it")
     from apf_mj.record.video import VideoFile
 
+    if args.out is not None and not args.no_record and (
+            args.video.absolute() == args.out.absolute()
+            or args.video.resolve() == args.out.resolve()):
+        raise InputError(f"--video {args.video}: is also the recording (--out); give each "
+                         "its own file")
     options = cameras.options
     with common.option("--video"):
         return VideoFile(args.video, options.names[0], options.rate, options.width,
-                         options.height)
+                         options.height, args.force, inputs)
 
 
 def _loopback(host: str) -> bool:

@@ -28,6 +28,7 @@ import numpy as np
 from apf_mj.errors import InputError
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
+from apf_mj.outputs import OutputError
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.loop import StepInfo
 from apf_mj.sim.outcome import Outcome
@@ -260,6 +261,8 @@ class CameraRecorder:
 
         self.cameras = cameras
         self.video = video
+        self.failure: str | None = None
+        """Why the video could not be written, if it could not; the run went on without it."""
         self._channels = {} if context is None else {
             name: CompressedImageChannel(f"/camera/{name}", context=context)
             for name in cameras.options.names}
@@ -285,10 +288,17 @@ class CameraRecorder:
                     timestamp=ts, frame_id=name, data=self.cameras.jpeg(picture),
                     format="jpeg"), log_time=ns)
             if self.video is not None and name == self.video.camera:
-                self.video.write(picture)
+                try:
+                    self.video.write(picture)
+                except OutputError as exc:
+                    self.failure, self.video = str(exc), None
 
     def on_end(self, outcome: Outcome) -> None:
         """Finish the video and free the renderer."""
-        if self.video is not None:
-            self.video.close()
-        self.cameras.close()
+        try:
+            if self.video is not None:
+                self.video.close()
+        except OutputError as exc:
+            self.failure = str(exc)
+        finally:
+            self.cameras.close()

@@ -8,6 +8,7 @@ run at real time.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from fractions import Fraction
 from pathlib import Path
 from typing import Any, cast
@@ -15,13 +16,23 @@ from typing import Any, cast
 import numpy as np
 
 from apf_mj.errors import InputError
+from apf_mj.outputs import OutputError, OutputFile
 
 CODECS = ("libx264", "mpeg4")
 """Encoders tried, in order."""
 
+CONTAINERS = {".mp4": "mp4", ".m4v": "mp4", ".mov": "mov", ".mkv": "matroska",
+              ".webm": "webm", ".avi": "avi"}
+"""The containers a video file's suffix names: FFmpeg's muxer for each."""
+
 
 class VideoFile:
     """An open video file that takes RGB frames.
+
+    It is an output like the recording (:class:`~apf_mj.outputs.OutputFile`): written as
+    ``<path>.partial``, locked against a second writer, moved into place when it is closed,
+    never over one of the run's inputs, a link or anything but a regular file, and over an
+    existing file only when ``overwrite`` allows it.
 
     Attributes:
         path: The file.
@@ -29,18 +40,23 @@ class VideoFile:
         frames: Frames written so far.
     """
 
-    def __init__(self, path: Path, camera: str, rate: float, width: int, height: int) -> None:
+    def __init__(self, path: Path, camera: str, rate: float, width: int, height: int,
+                 overwrite: bool = False, inputs: Sequence[Path] = ()) -> None:
         """Open the file now, so that a bad path fails before the run.
 
         Args:
-            path: The video file; its suffix chooses the container.
+            path: The video file; its suffix chooses the container (:data:`CONTAINERS`).
             camera: The camera whose frames it takes.
             rate: Frames per second [Hz].
             width: Frame width [px], even.
             height: Frame height [px], even.
+            overwrite: Whether an existing file may be replaced.
+            inputs: The run's input files, which the video may not be.
 
         Raises:
-            InputError: PyAV is missing, the size is odd, or the file cannot be written.
+            InputError: PyAV is missing, the size is odd, the suffix names no container, or
+                the file must not or cannot be written (an
+                :class:`~apf_mj.outputs.OutputError`).
         """
         try:
             import av
@@ -49,33 +65,94 @@ class VideoFile:
         if width % 2 or height % 2:
             raise InputError(f"video size must be even, got {width}x{height}")
         self.path = Path(path)
+        container = CONTAINERS.get(self.path.suffix.lower())
+        if container is None:
+            raise InputError(f"video {self.path}: the suffix names no video container; use "
+                             f"one of {', '.join(CONTAINERS)}")
         self.camera = camera
         self.frames = 0
+        self.output: OutputFile | None = OutputFile(self.path, overwrite, inputs, "video")
         try:
-            self._container: Any = av.open(str(self.path), mode="w")
-        except (OSError, ValueError) as exc:
-            raise InputError(f"video {self.path}: cannot be written ({exc})") from None
-        codec = next(c for c in CODECS if c in av.codecs_available or c == CODECS[-1])
-        fps = Fraction(rate).limit_denominator(1000)
-        self._stream: Any = cast(Any, self._container.add_stream(codec, rate=fps))
-        self._stream.width, self._stream.height = width, height
-        self._stream.pix_fmt = "yuv420p"
+            self._container: Any = av.open(str(self.output.partial), mode="w", format=container)
+            codec = next(c for c in CODECS if c in av.codecs_available or c == CODECS[-1])
+            fps = Fraction(rate).limit_denominator(1000)
+            self._stream: Any = cast(Any, self._container.add_stream(codec, rate=fps))
+            self._stream.width, self._stream.height = width, height
+            self._stream.pix_fmt = "yuv420p"
+        except (OSError, ValueError, av.error.FFmpegError) as exc:
+            self.output.discard()
+            raise InputError(f"video {self.path}: cannot be written ({_reason(exc)})") from None
         self.codec = codec
 
     def write(self, picture: np.ndarray) -> None:
-        """Append one (height, width, 3) RGB frame."""
+        """Append one (height, width, 3) RGB frame.
+
+        Raises:
+            OutputError: The frame cannot be written (a full disk); the partial file is
+                removed and the video closed.
+        """
         import av
 
         frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(picture), format="rgb24")
-        for packet in self._stream.encode(frame):
-            self._container.mux(packet)
+        try:
+            for packet in self._stream.encode(frame):
+                self._container.mux(packet)
+        except (OSError, av.error.FFmpegError) as exc:
+            self._fail(exc)
         self.frames += 1
 
-    def close(self) -> None:
-        """Flush the encoder and finish the file; safe to call twice."""
-        if self._container is None:
-            return
-        for packet in self._stream.encode():
-            self._container.mux(packet)
-        self._container.close()
+    def close(self) -> Path | None:
+        """Flush the encoder, finish the file and move it into place; safe to call twice.
+
+        Returns:
+            The finished file, or None when it was already closed.
+
+        Raises:
+            OutputError: The end of the video cannot be written, or the file cannot be moved
+                into place; the partial file is removed.
+        """
+        if self._container is None or self.output is None:
+            return None
+        import av
+
+        try:
+            for packet in self._stream.encode():
+                self._container.mux(packet)
+            self._container.close()
+        except (OSError, av.error.FFmpegError) as exc:
+            self._fail(exc)
         self._container = None
+        output, self.output = self.output, None
+        try:
+            return output.commit()
+        except OutputError:
+            output.partial.unlink(missing_ok=True)
+            raise
+
+    def discard(self) -> None:
+        """Close the video unfinished and remove its partial file; safe to call twice."""
+        container, self._container = self._container, None
+        if container is not None:
+            try:
+                container.close()
+            except Exception:  # noqa: BLE001 - the file goes anyway
+                pass
+        if self.output is not None:
+            self.output.discard()
+            self.output = None
+
+    def _fail(self, exc: BaseException) -> None:
+        """Give up the video after a failed write: close it, remove the partial file, raise."""
+        self.discard()
+        raise OutputError(f"video {self.path}: cannot be written ({_reason(exc)}); the "
+                          "partial video is removed") from None
+
+
+def _reason(exc: BaseException) -> str:
+    """What went wrong, in words: the system's for an OS error (ENOSPC: no space left)."""
+    errno = getattr(exc, "errno", None)
+    if isinstance(errno, int) and errno > 0:
+        import os
+
+        return os.strerror(errno)
+    return str(exc) or type(exc).__name__
