@@ -218,6 +218,16 @@ def test_a_live_server_on_every_interface_is_warned_about(capsys):
     assert "no authentication" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("host", ["", "bogus.invalid", "999.1.1.1"])
+def test_a_live_host_it_cannot_serve_on_is_refused_without_the_warning(host, capsys):
+    # The warning that the server is reachable from other machines is for a server that is.
+    assert main(["run", "--world", "empty", "--live", "--live-host", host, "--live-port", "0",
+                 *QUICK]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--live-host" in err or f"live server {host}" in err
+    assert "no authentication" not in err and len(err.splitlines()) == 1
+
+
 def test_start_and_goal_are_checked_against_every_obstacle_at_once(write_world, monkeypatch):
     from apf_mj.errors import PlacementError
     from apf_mj.model.world import Obstacle, load_scenario

@@ -230,10 +230,9 @@ def _observers(args: argparse.Namespace, world_name: str,
 
         with common.option("--live-speed"):
             check_speed(args.live_speed)
-    if args.live and not _loopback(args.live_host):
-        print(f"apf-mj: warning: the live server on {args.live_host} is reachable from other "
-              "machines, and it has no authentication: anyone who can reach it sees the run",
-              file=sys.stderr)
+    if args.live and not args.live_host.strip():
+        raise InputError("--live-host: empty; give an address of this machine, such as "
+                         "127.0.0.1")
     while True:
         try:
             # Camera frames go to the run's own Foxglove context: no recording process then.
@@ -245,6 +244,11 @@ def _observers(args: argparse.Namespace, world_name: str,
                 raise
             # Another run took the default name this very second: take the next one.
             record = default_path(common.DEFAULT_LOGS, world_name, args.method)
+    if opened.live_port is not None and not _loopback(args.live_host):
+        # Said once the server is up: an address it cannot serve on is refused before.
+        print(f"apf-mj: warning: the live server on {args.live_host} is reachable from other "
+              "machines, and it has no authentication: anyone who can reach it sees the run",
+              file=sys.stderr)
     if opened.live_port is not None:
         print(f"apf-mj: serving live on ws://{args.live_host}:{opened.live_port} "
               "(Foxglove: Open connection > Foxglove WebSocket)", file=sys.stderr)
