@@ -41,9 +41,15 @@ def load_profile(name: str, base: Settings | None = None) -> Settings:
     """
     path = profile_path(name)
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_bytes().decode("utf-8"))
+    except OSError as exc:
+        raise InputError(f"profile {path}: cannot be read ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"profile {path}: not UTF-8 text (byte {exc.start})") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"profile {path}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise InputError(f"profile {path}: nested too deeply to be a profile") from None
     values = data.get("settings", {})
     if not isinstance(values, dict):
         raise InputError(f"profile {path}: [settings] must be a table of names and numbers")

@@ -30,10 +30,16 @@ def test_profile_file_then_set_on_top(tmp_path, capsys):
     ("[settings]\nwarp = 9\n", "unknown parameter 'warp'"),
     ("[settings]\neta = -2\n", "eta must be > 0"),
     ("[settings\neta = 1\n", "not valid TOML"),
+    ("[settings]\neta = true\n", "eta must be a number, got True"),  # not taken as 1
+    (b"[settings]\neta = 1.0 # \xff\n", "not UTF-8 text"),
+    ("x = " + "[" * 100000 + "]" * 100000 + "\n", "nested too deeply"),
 ])
 def test_bad_profiles_are_refused(tmp_path, text, message):
     profile = tmp_path / "bad.toml"
-    profile.write_text(text)
+    if isinstance(text, bytes):
+        profile.write_bytes(text)
+    else:
+        profile.write_text(text)
     with pytest.raises(InputError, match=message):
         load_profile(str(profile))
 

@@ -37,6 +37,8 @@ def override(instances: Sequence[Any], values: Mapping[str, str | float]) -> lis
         current = getattr(instances[owners[name]], name)
         try:
             whole = isinstance(current, int) and not isinstance(current, bool)
+            if isinstance(raw, bool):  # TOML's true is no number, though Python takes it as 1
+                raise TypeError(raw)
             value = float(raw)
             if whole:
                 if not value.is_integer():
