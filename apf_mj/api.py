@@ -10,14 +10,17 @@ are the names ``--set`` takes on the command line (``eta``, ``rho0``, ...).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from apf_mj.bench.records import RunRecord
+from apf_mj.errors import ParameterError
 from apf_mj.model.resources import builtin_worlds, file_or_shipped, robot_path
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
 from apf_mj.nav.methods import METHOD_NAMES, Settings, controller_for
 from apf_mj.sim.config import RunConfig
+from apf_mj.sim.limits import check_run
 from apf_mj.sim.loop import Observer, run
 from apf_mj.sim.outcome import Outcome
 
@@ -26,21 +29,45 @@ def _world(world: str | Path) -> Path:
     return file_or_shipped(str(world), builtin_worlds(), "world file", "built-in world")
 
 
-def _settings(settings: Settings | Mapping[str, float] | None, profile: str | None) -> Settings:
+def _settings(settings: Settings | Mapping[str, float] | None, profile: str | None,
+              label: str = "settings") -> Settings:
     from apf_mj.profiles import load_profile
 
     base = load_profile(profile) if profile else Settings()
     if isinstance(settings, Settings):
         return settings
+    if settings is not None and not isinstance(settings, Mapping):
+        raise ParameterError(f"{label} must be Settings, a mapping of names to numbers or "
+                             f"None, not {type(settings).__name__}")
     return base.with_values(dict(settings or {}))
+
+
+def _numbers(value: object, count: int, label: str) -> tuple[float, ...]:
+    """``value`` as ``count`` finite numbers, or a ParameterError naming ``label``."""
+    try:
+        numbers = tuple(float(v) for v in value)  # type: ignore[attr-defined]
+    except (TypeError, ValueError):
+        numbers = ()
+    if len(numbers) != count or not all(math.isfinite(v) for v in numbers) or any(
+            isinstance(v, (bool, str)) for v in value):  # type: ignore[attr-defined]
+        raise ParameterError(f"{label} must be {count} finite numbers, got {value!r}")
+    return numbers
 
 
 def scenario(world: str | Path = "clutter", robot: str | Path = "diffbot",
              start: Pose2D | tuple[float, float, float] | None = None,
              goal: tuple[float, float] | None = None) -> Scenario:
-    """The compiled world with the robot at its start (a shipped name or a file for each)."""
-    pose = Pose2D(*start) if isinstance(start, tuple) else start
-    return load_scenario(_world(world), robot_path(robot), start=pose, goal=goal)
+    """The compiled world with the robot at its start (a shipped name or a file for each).
+
+    Raises:
+        InputError: A world or robot that cannot be used, or a ``start`` that is not a
+            :class:`~apf_mj.model.world.Pose2D` or three numbers, or a ``goal`` that is not two.
+    """
+    pose = start if start is None or isinstance(start, Pose2D) else \
+        Pose2D(*_numbers(start, 3, "start"))
+    point = None if goal is None else _numbers(goal, 2, "goal")
+    return load_scenario(_world(world), robot_path(robot), start=pose,
+                         goal=None if point is None else (point[0], point[1]))
 
 
 def simulate(
@@ -77,6 +104,7 @@ def simulate(
 
     case = scenario(world, robot, start, goal)
     controller = controller_for(case.robot, method, _settings(settings, profile))
+    check_run(case, controller)  # as the command line does: a map that fits the world
     opened = run_observers(None if record is None else Path(record))
     return run(case, controller, config or RunConfig(), [*opened.observers, *observers])
 
@@ -104,7 +132,13 @@ def simulate_batch(
     """
     from apf_mj.sim.batch import run_batch
 
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int)
+                                or threads < 1):
+        raise ParameterError(f"threads must be a whole number >= 1 or None, got {threads!r}")
     cases = [scenario(w, robot) for w in worlds]
+    if settings is not None and len(settings) != len(cases):
+        raise ParameterError(f"settings: {len(settings)} for {len(cases)} worlds; give one "
+                             "per world, or none")
     chosen = settings if settings is not None else [None] * len(cases)
     controllers = [controller_for(c.robot, method, _settings(s, None))
                    for c, s in zip(cases, chosen, strict=True)]
@@ -128,6 +162,13 @@ def run_bench(
     """
     from apf_mj.bench import suite
 
-    plan = suite.plan_suites(list(suites), robot_path(robot), list(methods),
+    # A string is one name: "modified" is no list of the methods m, o, d, ...
+    suites = [suites] if isinstance(suites, str) else list(suites)
+    methods = [methods] if isinstance(methods, str) else list(methods)
+    unknown = [m for m in methods if m not in METHOD_NAMES]
+    if unknown or not methods:
+        raise ParameterError(f"methods: unknown {', '.join(map(repr, unknown)) or 'none given'}"
+                             f"; known: {', '.join(METHOD_NAMES)}")
+    plan = suite.plan_suites(suites, robot_path(robot), methods,
                              _settings(settings, profile), RunConfig(time_limit=time_limit))
     return suite.run_jobs(plan.jobs, jobs, progress=False, costs=plan.costs)

@@ -51,3 +51,39 @@ def test_run_bench_scores_every_world_and_method_and_the_subpackage_stays_import
     assert all(r.reached and r.path_ratio is not None for r in records)
     assert "optimal_time" not in records[0].to_dict()
     assert callable(apf_mj.run_bench)
+
+
+@pytest.mark.parametrize(("call", "message"), [
+    (lambda: apf_mj.simulate("empty", settings=5), "settings must be Settings"),
+    (lambda: apf_mj.simulate("empty", start="abc"), "start must be 3 finite numbers"),
+    (lambda: apf_mj.simulate("empty", goal=(1,)), "goal must be 2 finite numbers"),
+    (lambda: apf_mj.simulate("empty", goal=(1.0, float("nan"))), "goal must be 2 finite"),
+    (lambda: apf_mj.simulate_batch(["empty", "gnron"], settings=[None]),
+     "settings: 1 for 2 worlds"),
+    (lambda: apf_mj.simulate_batch(["empty"], threads=-1), "threads must be"),
+    (lambda: apf_mj.simulate("empty", method="escape", settings={"resolution": 1e-9}),
+     "resolution .* too fine"),
+    (lambda: apf_mj.simulate("empty", method="escape", settings={"map_margin": 1e308}),
+     "map_margin .* too large"),
+    (lambda: apf_mj.run_bench(methods=["bogus"]), "unknown 'bogus'"),
+])
+def test_bad_arguments_raise_the_library_s_own_error_naming_them(call, message):
+    # Before, each raised a bare TypeError, ValueError, MemoryError or OverflowError, ran, or
+    # returned error records.
+    with pytest.raises(InputError, match=message):
+        call()
+
+
+def test_one_method_by_name_is_one_method(monkeypatch):
+    from apf_mj.bench import suite
+
+    asked = {}
+
+    def plan_suites(suites, robot, methods, *args, **kwargs):
+        asked.update(suites=suites, methods=methods)
+        raise InputError("planned")
+
+    monkeypatch.setattr(suite, "plan_suites", plan_suites)
+    with pytest.raises(InputError, match="planned"):
+        apf_mj.run_bench("paper", methods="modified")
+    assert asked == {"suites": ["paper"], "methods": ["modified"]}

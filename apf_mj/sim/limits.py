@@ -40,7 +40,12 @@ def check_run(scenario: Scenario, controller: object) -> None:
     reach = float(np.max(cutoff[np.isfinite(cutoff)])) if np.isfinite(cutoff).any() \
         else UNSEEN_REACH
     lower, upper = world_bounds(scenario, reach + float(getattr(escape, "map_margin", 0.0)))
-    width, height = (float(v) for v in upper - lower)
+    with np.errstate(over="ignore"):  # an endless map is refused just below
+        width, height = (float(v) for v in upper - lower)
+    if not (math.isfinite(width) and math.isfinite(height)):
+        raise ParameterError(f"map_margin {getattr(escape, 'map_margin', 0.0):g} m is too "
+                             f"large: the map of world {scenario.name} would be endless",
+                             "map_margin")
     cells = math.ceil(width / resolution) * math.ceil(height / resolution)
     if cells > MAX_GRID_CELLS:
         finest = math.sqrt(width * height / MAX_GRID_CELLS)
