@@ -287,3 +287,20 @@ def test_a_default_recording_name_taken_meanwhile_moves_on(monkeypatch, capsys):
     finally:
         taken.discard()
     assert "logs/20260101T000000Z_empty_modified-2.mcap" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("what", ["world", "robot"])
+def test_a_model_file_that_is_not_utf8_is_refused_in_one_line(what, tmp_path, capsys):
+    # A byte that is not UTF-8 in a geom's name passed MuJoCo's parser and then broke the
+    # name's decoding, with a traceback.
+    from apf_mj.model.resources import default_robot
+
+    source = builtin_worlds()["gnron"] if what == "world" else default_robot()
+    text = source.read_bytes().replace(b'name="', b'name="\xff', 1)
+    bad = tmp_path / source.name
+    bad.write_bytes(text)
+    args = ["run", "--no-record", "--time-limit", "0.2",
+            *(["--world", str(bad)] if what == "world" else ["--robot", str(bad)])]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert f"{what} file {bad}: not UTF-8 text" in err and len(err.splitlines()) == 1

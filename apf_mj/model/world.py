@@ -237,6 +237,12 @@ def load_spec(path: Path, what: str) -> mujoco.MjSpec:
     if not path.is_file():
         raise ModelError(f"{what} file {path}: not a file")
     try:
+        path.read_bytes().decode("utf-8")  # MuJoCo keeps any bytes; its names must decode
+    except OSError as exc:
+        raise ModelError(f"{what} file {path}: cannot be read ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ModelError(f"{what} file {path}: not UTF-8 text (byte {exc.start})") from None
+    try:
         if path.suffix == ".xml":
             return mujoco.MjSpec.from_file(str(path))
         # MuJoCo picks a parser by the name's ending: read any other name (w.XML, w) as text.
