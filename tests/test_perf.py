@@ -127,3 +127,12 @@ def test_the_breakdown_of_repeats_is_each_parts_median():
             for a, x in ((30.0, 1.0), (1.0, 90.0), (2.0, 4.0))]
     # Not the means (11 and 31.67), nor the first run's.
     assert _median_of(runs) == {"fused": False, "a_us": 2.0, "parts": {"x": 4.0, "y": 1.0}}
+
+
+def test_a_duration_of_ages_is_refused_naming_the_option(capsys):
+    # It blamed stuck_window, a setting nobody gave: the repeats never stop as stuck.
+    from apf_mj.cli.main import main
+
+    assert main(["perf", "--duration", "1e308"]) == 2
+    err = capsys.readouterr().err
+    assert "--duration" in err and "stuck_window" not in err

@@ -14,6 +14,16 @@ from apf_mj.model.resources import builtin_worlds
 from apf_mj.model.world import load_scenario
 from apf_mj.nav.methods import Settings
 
+MAX_DURATION = 1e6
+"""The longest ``--duration`` [s]: eleven days simulated, days of a benchmark's time."""
+
+
+def _duration(text: str) -> float:
+    """``--duration``: a finite number > 0, at most :data:`MAX_DURATION`."""
+    value = common.positive(text)
+    if value > MAX_DURATION:
+        raise argparse.ArgumentTypeError(f"at most {MAX_DURATION:g} s, got {text!r}")
+    return value
 
 def register(commands: argparse._SubParsersAction) -> None:
     """Add ``perf`` and its options."""
@@ -32,8 +42,9 @@ def register(commands: argparse._SubParsersAction) -> None:
     common.add_robot_option(parser)
     parser.add_argument("--method", type=common.method, default="modified", metavar="NAME",
                         help="method of the full loop (default: modified)")
-    parser.add_argument("--duration", type=common.positive, default=20.0, metavar="S",
-                        help="simulated time per repeat [s] (default: 20)")
+    parser.add_argument("--duration", type=_duration, default=20.0, metavar="S",
+                        help="simulated time per repeat [s] (default: 20; at most "
+                             f"{MAX_DURATION:g})")
     parser.add_argument("--repeats", type=common.count, default=3, metavar="N",
                         help="repeats per case; the median is kept (default: 3)")
     parser.add_argument("--batch", type=common.count, default=0, metavar="N",
