@@ -409,3 +409,15 @@ def test_a_goal_message_that_is_not_a_point_is_refused():
                        "frame 'odom'")]:
         with pytest.raises(ValueError, match=re.escape(why)):
             goal_of(data)
+
+
+def test_a_refused_request_is_echoed_within_a_bound():
+    # A parameter named with a megabyte, or a list of 100 000 values, went whole into every
+    # viewer's status bar and the recording's /log.
+    from apf_mj.record.live import ECHO_LIMIT, bounded
+
+    assert bounded("eta=-1 refused") == "eta=-1 refused"
+    long = "parameters: " + "x" * 1_000_000 + "=1 refused"
+    cut = bounded(long)
+    assert len(cut) < ECHO_LIMIT + 60 and cut.startswith("parameters: xxx")
+    assert f"({len(long) - ECHO_LIMIT:,} more characters left out)" in cut

@@ -62,6 +62,17 @@ if TYPE_CHECKING:
     from apf_mj.record.publisher import Publisher
 
 
+ECHO_LIMIT = 300
+"""The most characters of a refused request that a status message and ``/log`` repeat."""
+
+
+def bounded(message: str, limit: int = ECHO_LIMIT) -> str:
+    """``message``, cut to ``limit`` characters with a note of how many were left out."""
+    if len(message) <= limit:
+        return message
+    return f"{message[:limit]}... ({len(message) - limit:,} more characters left out)"
+
+
 class _Listener(ServerListener):
     """Sends a late subscriber the latched messages; hands playback requests to the server."""
 
@@ -292,9 +303,14 @@ class LiveServer:
             return self._time
 
     def _refuse(self, message: str, status_id: str) -> None:
-        """A viewer's request refused: a warning on its status bar and on ``/log``."""
+        """A viewer's request refused: a warning on its status bar and on ``/log``.
+
+        At most :data:`ECHO_LIMIT` characters of it: a viewer may send a parameter named with a
+        megabyte, or a list of a hundred thousand values, and every viewer sees the status.
+        """
         from foxglove.messages import LogLevel
 
+        message = bounded(message)
         self._server.publish_status(message, StatusLevel.Warning, status_id)
         self._log(LogLevel.Warning, message)
 
