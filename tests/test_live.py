@@ -421,3 +421,17 @@ def test_a_refused_request_is_echoed_within_a_bound():
     cut = bounded(long)
     assert len(cut) < ECHO_LIMIT + 60 and cut.startswith("parameters: xxx")
     assert f"({len(long) - ECHO_LIMIT:,} more characters left out)" in cut
+
+
+def test_a_goal_from_a_viewer_is_checked_as_a_world_s_goal():
+    # It was taken 1e6 m away, 1e300 m away and inside an obstacle; the run drove at it.
+    from apf_mj.errors import PlacementError
+    from apf_mj.model.resources import builtin_worlds, robot_path
+    from apf_mj.model.world import check_goal, load_scenario
+
+    scenario = load_scenario(builtin_worlds()["gnron"], robot_path("diffbot"))
+    assert check_goal(scenario, (1.0, 2.0)).tolist() == [1.0, 2.0]
+    for goal, why in [((1e6, 0.0), "beyond"), ((1e300, 0.0), "beyond"),
+                      ((3.6, 0.0), "inside obstacle 'crate_behind_goal'")]:
+        with pytest.raises(PlacementError, match=why):
+            check_goal(scenario, goal)

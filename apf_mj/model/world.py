@@ -424,6 +424,31 @@ def _obstacles(model: mujoco.MjModel, data: mujoco.MjData, robot: Robot) -> tupl
     return tuple(found)
 
 
+def _containing(model: mujoco.MjModel, robot: Robot, obstacles: Sequence[Obstacle],
+                xy: np.ndarray) -> Obstacle | None:
+    """The first obstacle that holds the point ``xy`` [m] at any height of the footprint."""
+    heights = np.linspace(0.01, footprint_height(model, robot), 4)
+    return first_containing(obstacles, np.c_[np.tile(xy, (len(heights), 1)), heights])
+
+
+def check_goal(scenario: Scenario, goal: Sequence[float] | np.ndarray) -> np.ndarray:
+    """A new goal (x, y) [m] for ``scenario``'s run, checked as a world's goal is.
+
+    Raises:
+        PlacementError: It is not finite, lies beyond :data:`MAX_EXTENT` of the origin, or is
+            inside an obstacle.
+    """
+    xy = np.asarray(goal, dtype=float).reshape(2)
+    if not (np.isfinite(xy).all() and np.abs(xy).max() <= MAX_EXTENT):
+        raise PlacementError(f"goal ({xy[0]:g}, {xy[1]:g}) lies beyond {MAX_EXTENT:g} m of "
+                             "the world's origin", "goal", True)
+    obstacle = _containing(scenario.model, scenario.robot, scenario.obstacles, xy)
+    if obstacle is not None:
+        raise PlacementError(f"goal ({xy[0]:g}, {xy[1]:g}) is inside obstacle "
+                             f"{obstacle.name!r}", "goal", True)
+    return xy
+
+
 def _check_free(
     model: mujoco.MjModel,
     data: mujoco.MjData,
@@ -438,11 +463,8 @@ def _check_free(
 
     ``start_from``/``goal_from`` say where a pose came from; None when the caller gave it.
     """
-    height = footprint_height(model, robot)
-    probe_heights = np.linspace(0.01, height, 4)
     for label, where, xy in (("start", start_from, start.xy), ("goal", goal_from, goal)):
-        probes = np.c_[np.tile(xy, (len(probe_heights), 1)), probe_heights]
-        obstacle = first_containing(obstacles, probes)
+        obstacle = _containing(model, robot, obstacles, xy)
         if obstacle is not None:
             text = f"{label} ({xy[0]:g}, {xy[1]:g}) is inside obstacle {obstacle.name!r}"
             raise PlacementError(text if where is None else f"{where}: {text}", label,

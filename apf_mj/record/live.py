@@ -48,8 +48,8 @@ from foxglove.websocket import (
     StatusLevel,
 )
 
-from apf_mj.errors import InputError, ParameterError
-from apf_mj.model.world import Scenario
+from apf_mj.errors import InputError, ParameterError, PlacementError
+from apf_mj.model.world import Scenario, check_goal
 from apf_mj.nav.controller import Controller
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.inbox import Inbox
@@ -166,6 +166,7 @@ class LiveServer:
         self._publisher = publisher
         self._settings: dict[str, float] = {}
         self._controller: Controller | None = None
+        self._scenario: Scenario | None = None
         self.inbox = Inbox()
         """Settings and goals from the viewers, for the loop to take at the next update."""
         span = None if end is None else (0, round(end * 1e9))
@@ -196,6 +197,7 @@ class LiveServer:
             self._time = 0.0
             self._settings = values
             self._controller = controller
+            self._scenario = scenario
         self._server.broadcast_time(0)
         self._server.publish_parameter_values(self.parameters([]))
 
@@ -289,7 +291,11 @@ class LiveServer:
             return
         try:
             goal = goal_of(data)
-        except ValueError as exc:
+            with self._lock:
+                scenario = self._scenario
+            if scenario is not None:  # as a world's goal: on the floor, outside the obstacles
+                goal = check_goal(scenario, goal)
+        except (ValueError, PlacementError) as exc:
             self._refuse(f"goal on {topic} refused: {exc}", "apf-mj-goal")
             return
         self.inbox.post_goal(goal)  # the goal marker moves when the run heads there
