@@ -79,6 +79,11 @@ def check_target(target: Path | str, overwrite: bool = False,
     """
     target = Path(target)
     where = f"{label} {target}"
+    if target.name.endswith(PARTIAL_SUFFIX):
+        # Such names are the files being written: replacing one would lose another writer's
+        # output (or a stopped writer's, which `apf-mj recover` salvages).
+        raise OutputError(f"{where}: a name ending in {PARTIAL_SUFFIX} is a file being "
+                          "written; choose another name")
     if not target.parent.is_dir():
         raise OutputError(f"{where}: folder {target.parent} does not exist")
     for source in inputs:

@@ -304,3 +304,16 @@ def test_a_model_file_that_is_not_utf8_is_refused_in_one_line(what, tmp_path, ca
     assert main(args) == 2
     err = capsys.readouterr().err.strip()
     assert f"{what} file {bad}: not UTF-8 text" in err and len(err.splitlines()) == 1
+
+
+def test_an_output_named_like_a_file_being_written_is_refused(tmp_path, capsys):
+    # --out X.partial --force replaced the partial file of the run writing X: the first run
+    # then moved the second's 1 s recording into place, and its own was lost.
+    busy = OutputFile(tmp_path / "run.mcap")
+    try:
+        assert main(["run", "--world", "empty", "--out", str(busy.partial), "--force",
+                     "--time-limit", "0.2"]) == 2
+        err = capsys.readouterr().err
+        assert "ending in .partial" in err and busy.partial.stat().st_size == 0
+    finally:
+        busy.discard()
