@@ -236,3 +236,38 @@ def test_cells_are_covered_exactly_by_few_rectangles():
     walls[[0, -1], :] = walls[:, [0, -1]] = True
     walls[30, :] = True
     assert len(merge_cells(walls)) <= 7
+
+
+def _png_header(path: Path, width: int, height: int) -> Path:
+    """A PNG that declares ``width`` x ``height`` pixels and holds none."""
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return (struct.pack(">I", len(data)) + kind + data
+                + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF))
+
+    header = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
+    path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IEND", b""))
+    return path
+
+
+@pytest.mark.parametrize("size", [(100_000, 100_000), (10_500, 10_000)])
+def test_an_image_that_declares_too_many_pixels_is_refused_before_decoding(tmp_path, size):
+    # 100 000 x 100 000 gave a DecompressionBombError traceback; below Pillow's own bound,
+    # the pixels were decoded before anything was checked.
+    _png_header(tmp_path / "map.png", *size)
+    with pytest.raises(InputError, match="pixels"):
+        read_map(_yaml(tmp_path / "map.yaml", "map.png"))
+
+
+def test_a_map_file_with_yaml_aliases_is_refused(tmp_path):
+    # A few nested aliases expand to gigabytes: 40 s into a MemoryError, or without bound.
+    _pgm(tmp_path / "map.pgm", _room())
+    bomb = "".join(f'{chr(98 + k)}: &{chr(98 + k)} [{", ".join([f"*{chr(97 + k)}"] * 9)}]\n'
+                   for k in range(9))
+    (tmp_path / "map.yaml").write_text(
+        'a: &a ["x"]\n' + bomb + "image: map.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n"
+        "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    with pytest.raises(InputError, match="aliases"):
+        read_map(tmp_path / "map.yaml")

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import re
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -137,6 +138,10 @@ def _pgm_tokens(data: bytes, count: int) -> tuple[list[bytes], int]:
     return tokens, pos
 
 
+MAX_PIXELS = 100_000_000
+"""Most pixels a map image may declare: 10 000 x 10 000, 500 m square at 5 cm a pixel."""
+
+
 def read_pgm(path: Path) -> np.ndarray:
     """Grey values (rows, cols) scaled to 0-255 of a PGM file, P2 (text) or P5 (binary).
 
@@ -154,6 +159,9 @@ def read_pgm(path: Path) -> np.ndarray:
         raise ValueError("the PGM header has a size or maximum that is not a number") from None
     if w <= 0 or h <= 0 or not 0 < top < 65536:
         raise ValueError(f"the PGM header is out of range ({w} x {h}, maximum {top})")
+    if w * h > MAX_PIXELS:
+        raise ValueError(f"the PGM declares {w} x {h} pixels, more than the {MAX_PIXELS:,} a "
+                         "map may have")
     if magic == b"P5":
         pixels = data[pos + 1:]
         dtype = np.dtype(">u2") if top > 255 else np.dtype(np.uint8)
@@ -179,7 +187,14 @@ def _read_other(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
     from PIL import Image, UnidentifiedImageError
 
     try:
-        with Image.open(path) as opened:
+        with warnings.catch_warnings():  # the size is checked here, in one line
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            opened = Image.open(path)
+        with opened:
+            width, height = opened.size  # from the header: checked before any pixel is decoded
+            if width * height > MAX_PIXELS:
+                raise ValueError(f"the image declares {width} x {height} pixels, more than "
+                                 f"the {MAX_PIXELS:,} a map may have")
             opened.load()
             image: Image.Image = opened
             if image.mode == "P":
@@ -192,7 +207,7 @@ def _read_other(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
             if image.mode not in ("L", "LA", "RGB", "RGBA"):
                 image = image.convert("RGBA" if "A" in image.mode else "RGB")
             pixels = np.asarray(image, dtype=float)
-    except (UnidentifiedImageError, OSError, ValueError) as exc:
+    except (UnidentifiedImageError, OSError, Image.DecompressionBombError) as exc:
         raise ValueError(f"not a PGM or an image that can be read ({exc})") from None
     if pixels.ndim == 2:
         return pixels, None
@@ -223,6 +238,10 @@ def read_map(path: Path) -> OccupancyMap:
         reason = exc.strerror if isinstance(exc, OSError) else "not text"
         raise InputError(f"{where}: cannot be read ({reason})") from None
     try:
+        # No aliases: a map_server file has none, and a few nested ones expand to gigabytes.
+        if any(isinstance(event, yaml.AliasEvent)
+               for event in yaml.parse(text, Loader=yaml.SafeLoader)):
+            raise InputError(f"{where}: YAML aliases (*name) are not allowed in a map file")
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
