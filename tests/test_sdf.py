@@ -161,3 +161,42 @@ def test_an_sdf_robot_or_a_path_with_spaces_is_told_plainly(sdf, tmp_path, capsy
     spaced.write_text(sdf.read_text())
     assert main(["run", "--world", str(spaced), "--no-record"]) == 2
     assert f"import-sdf '{spaced}' -o" in capsys.readouterr().err
+
+
+def _one_box(name: str = "crate", pose: str = "1 1 0.5 0 0 0", size: str = "0.4 0.4 1") -> str:
+    return (f'<model name="{name}"><static>1</static><pose>{pose}</pose><link name="l">'
+            f'<collision name="c"><geometry><box><size>{size}</size></box></geometry>'
+            '</collision></link></model>')
+
+
+def _world(tmp_path, models: str):
+    path = tmp_path / "hostile.world"
+    path.write_text(f'<sdf version="1.6"><world name="w">{models}</world></sdf>')
+    return path
+
+
+def test_models_nested_without_end_are_refused_in_one_line(tmp_path):
+    # 5 000 nested models gave a RecursionError traceback.
+    deep = ('<model name="m"><static>1</static>' * 5000) + _one_box() + "</model>" * 5000
+    with pytest.raises(InputError, match="nested more than 100 deep"):
+        read_sdf(_world(tmp_path, deep))
+
+
+def test_a_model_s_name_cannot_break_out_of_the_world_file(tmp_path):
+    import xml.etree.ElementTree as ET
+
+    name = '"/><include file="/etc/passwd"/><x a="'
+    source = _world(tmp_path, _one_box(name.replace('"', "&quot;").replace("<", "&lt;")))
+    target = tmp_path / "w.xml"
+    convert(source, target, (0.0, 0.0, 0.0), (3.0, 0.0))
+    geoms = [g for g in ET.parse(target).iter("geom") if g.get("class") != "floor"]
+    assert [g.get("name") for g in geoms if name in (g.get("name") or "")] != []
+    assert not list(ET.parse(target).iter("include"))
+
+
+@pytest.mark.parametrize(("pose", "size"), [("1e308 0 0 0 0 0", "1 1 1"),
+                                            ("0 0 0 0 0 0", "1e9 1 1")])
+def test_poses_and_sizes_beyond_reason_are_refused_when_converted(tmp_path, pose, size):
+    # Converted without a word, and only refused when run.
+    with pytest.raises(InputError, match="beyond 10000 m"):
+        read_sdf(_world(tmp_path, _one_box(pose=pose, size=size)))

@@ -14,11 +14,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import overload
 from xml.parsers import expat
+from xml.sax.saxutils import escape
 
 import numpy as np
 
 from apf_mj.errors import InputError
 from apf_mj.model.mjcf import CLASSES, goal_site, start_site, world_document, write_whole
+from apf_mj.model.world import MAX_EXTENT
 from apf_mj.outputs import check_target
 
 
@@ -131,6 +133,10 @@ class _Unsupported(Exception):
     pass
 
 
+MAX_NESTING = 100
+"""Deepest nesting of models a converted world may have."""
+
+
 class _Refused(Exception):
     """Input that makes the whole conversion wrong, not one element."""
 
@@ -200,6 +206,12 @@ def read_sdf(path: Path) -> Conversion:
             _model(model, np.eye(4), "", result)
     except _Refused as exc:
         raise InputError(f"SDF file {path}: {exc}") from None
+    for shape in result.shapes:
+        values = np.concatenate([shape.pos, shape.size])
+        if not (np.isfinite(values).all() and np.abs(values).max() <= MAX_EXTENT):
+            raise InputError(f"SDF file {path}: collision {shape.name!r} lies or reaches "
+                             f"beyond {MAX_EXTENT:g} m (pose and size must be finite and "
+                             f"at most {MAX_EXTENT:g} m)")
     return result
 
 
@@ -213,8 +225,11 @@ def _placed(element: ET.Element, parent: np.ndarray, where: str,
         return None
 
 
-def _model(model: ET.Element, parent: np.ndarray, prefix: str, result: Conversion) -> None:
+def _model(model: ET.Element, parent: np.ndarray, prefix: str, result: Conversion,
+           depth: int = 0) -> None:
     name = prefix + model.get("name", "?")
+    if depth >= MAX_NESTING:
+        raise _Refused(f"model {name[:80]!r}...: models nested more than {MAX_NESTING} deep")
     transform = _placed(model, parent, f"model {name!r}", result)
     if transform is None:
         return
@@ -228,7 +243,7 @@ def _model(model: ET.Element, parent: np.ndarray, prefix: str, result: Conversio
         result.skipped.append(f"model {name!r}: not static")
         return
     for nested in model.findall("model"):
-        _model(nested, transform, name + "/", result)
+        _model(nested, transform, name + "/", result, depth + 1)
     for link in model.findall("link"):
         link_name = f"{name}/{link.get('name', '?')}"
         link_transform = _placed(link, transform, f"link {link_name!r}", result)
@@ -287,7 +302,7 @@ def world_xml(name: str, source: Path, conversion: Conversion,
         size = " ".join(f"{v:.9g}" for v in s.size)
         pos = " ".join(f"{v:.9g}" for v in s.pos)
         quat = " ".join(f"{v:.9g}" for v in s.quat)
-        safe = s.name.replace('"', "'")
+        safe = escape(s.name, {'"': "&quot;"})  # any name, well-formed in an attribute
         geoms.append(f'<geom name="{i:04d}:{safe}" class="{CLASSES[s.kind]}" pos="{pos}" '
                      f'quat="{quat}" size="{size}"/>')
     sites = ([start_site(*start)] if start is not None else []) + (
