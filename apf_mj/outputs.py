@@ -107,7 +107,7 @@ def check_target(target: Path | str, overwrite: bool = False,
     return target
 
 
-def _lock(fd: int) -> bool:
+def lock_exclusively(fd: int) -> bool:
     """Take an exclusive lock on ``fd`` without waiting; False if another process holds one."""
     if fcntl is None:
         return True
@@ -155,7 +155,7 @@ class OutputFile:
             return self._take_over()
         except OSError as exc:
             raise OutputError(f"{self._where()}: cannot be written ({exc.strerror})") from None
-        if not _lock(fd):
+        if not lock_exclusively(fd):
             # Another writer created the same partial file a moment ago and holds it.
             os.close(fd)
             raise OutputBusy(f"{self._where()}: another process is writing it now")
@@ -171,7 +171,7 @@ class OutputFile:
             fd = os.open(self.partial, os.O_RDWR | os.O_CLOEXEC)
         except OSError as exc:
             raise OutputError(f"{self._where()}: cannot be written ({exc.strerror})") from None
-        if not _lock(fd):
+        if not lock_exclusively(fd):
             os.close(fd)
             raise OutputBusy(f"{self._where()}: another process is writing it now "
                              f"({self.partial} is locked)")

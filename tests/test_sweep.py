@@ -214,3 +214,27 @@ def test_tasks_batch_field_runs_and_leave_escape_alone(tmp_path):
     assert sorted(methods) == sorted([["modified", "modified"], ["modified"], ["escape"],
                                       ["escape"], ["escape"]])
     assert sorted(i for unit in units for i in unit) == list(range(6))
+
+
+def test_a_folder_another_command_writes_is_refused_to_a_second(tmp_path, capsys):
+    # Two bench --out D at once both ran into one folder; two sweep --resume D wrote 7 lines
+    # for 4 records. The second is refused while the first holds the folder.
+    from apf_mj.cli import common
+
+    out = tmp_path / "sweep"
+    assert main(["sweep", "--suite", "empty", "--methods", "modified", "--grid", "eta=1",
+                 "--no-plots", "--jobs", "1", "--out", str(out)]) == 0
+    assert not (out / common.FOLDER_CLAIM).exists()  # given up when the command ended
+    common.claim_folder(out, "--resume")  # as another sweep resuming it holds it
+    try:
+        assert main(["sweep", "--resume", str(out)]) == 2
+        assert "another command is writing it now" in capsys.readouterr().err
+        busy = tmp_path / "bench"
+        busy.mkdir()
+        common.claim_folder(busy, "--out")
+        assert main(["bench", "--suite", "empty", "--methods", "modified", "--no-plots",
+                     "--out", str(busy)]) == 2
+        assert "another command is writing it now" in capsys.readouterr().err
+    finally:
+        common.release_folders()
+    assert sorted(p.name for p in busy.iterdir()) == []

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import signal
 import sys
 import time
@@ -276,7 +277,10 @@ def settings(args: argparse.Namespace) -> Settings:
 
 
 def output_folder(out: Path | None, default_name: str) -> Path:
-    """An output folder that does not exist yet, made now; ``logs/<default_name>`` if none."""
+    """An empty output folder, made now and claimed (:func:`claim_folder`).
+
+    ``logs/<default_name>-<UTC time>`` if ``out`` is None.
+    """
     import datetime as dt
 
     if out is None:
@@ -287,13 +291,62 @@ def output_folder(out: Path | None, default_name: str) -> Path:
         raise InputError(f"--out {out}: folder {out.parent} does not exist")
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: is a file")
-    if out.is_dir() and any(out.iterdir()):
+    if out.is_dir() and any(p.name != FOLDER_CLAIM for p in out.iterdir()):
         raise InputError(f"--out {out}: folder is not empty")
     try:
         out.mkdir(exist_ok=True)
     except OSError as exc:
         raise InputError(f"--out {out}: cannot be created ({exc.strerror})") from None
+    claim_folder(out, "--out")
+    if any(p.name != FOLDER_CLAIM for p in out.iterdir()):  # filled between the two looks
+        raise InputError(f"--out {out}: folder is not empty")
     return out
+
+
+FOLDER_CLAIM = ".apf-mj-in-use"
+"""The file a command keeps in the output folder it writes, while it writes it."""
+
+
+def claim_folder(folder: Path, option: str) -> None:
+    """Claim ``folder`` for this process's outputs until the command ends, or refuse.
+
+    A file :data:`FOLDER_CLAIM` in it is held under an exclusive lock, so a second command
+    writing the same folder is refused at once, and an unwritable folder before any work. It
+    goes when the command ends (:func:`release_folders`), or else when the process exits; a
+    command killed outright leaves it unlocked, and the next one takes it over.
+
+    Raises:
+        InputError: Another command holds the folder, or nothing can be written in it.
+    """
+    import atexit
+
+    from apf_mj.outputs import lock_exclusively
+
+    claim = folder / FOLDER_CLAIM
+    try:
+        fd = os.open(claim, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+    except OSError as exc:
+        raise InputError(f"{option} {folder}: nothing can be written in it "
+                         f"({exc.strerror})") from None
+    if not lock_exclusively(fd):
+        os.close(fd)
+        raise InputError(f"{option} {folder}: another command is writing it now") from None
+    os.ftruncate(fd, 0)
+    os.write(fd, f"{os.getpid()}\n".encode())
+    if not _claims:
+        atexit.register(release_folders)
+    _claims.append((claim, fd))
+
+
+_claims: list[tuple[Path, int]] = []
+
+
+def release_folders() -> None:
+    """Give up every folder this process claimed (:func:`claim_folder`); the command is done."""
+    while _claims:
+        claim, fd = _claims.pop()
+        claim.unlink(missing_ok=True)
+        os.close(fd)
 
 
 @contextmanager

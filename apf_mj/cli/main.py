@@ -78,6 +78,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             pass
         return common.EXIT_BROKEN_PIPE
     finally:
+        common.release_folders()  # the output folders this command claimed are free again
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
 

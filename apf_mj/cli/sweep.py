@@ -103,6 +103,7 @@ def execute(args: argparse.Namespace) -> int:
             raise InputError(f"--resume {out} and --out {args.out} name different folders")
         with common.option("--resume"):
             plan = resume.resume_plan(out, _plan(args) if args.grid else None)
+        common.claim_folder(out, "--resume")
     else:
         plan = _plan(args)
         out = common.output_folder(args.out, "sweep")
