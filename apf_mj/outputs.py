@@ -247,7 +247,9 @@ def write_whole(target: Path | str, data: bytes | str, overwrite: bool = False,
     output = OutputFile(target, overwrite, inputs, label)
     try:
         output.write_all(data.encode() if isinstance(data, str) else data)
-    except OutputError:
+    except OutputError as exc:
         output.discard()
-        raise
+        # Not "what was written is in ...": that partial file is gone now.
+        reason = str(exc).split("; what was written is in")[0]
+        raise OutputError(f"{reason}; nothing was written") from None
     return output.commit()

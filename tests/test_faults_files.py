@@ -144,9 +144,11 @@ def test_write_whole_moves_into_place_and_keeps_nothing_on_failure(tmp_path, mon
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
     monkeypatch.setattr("apf_mj.outputs.os.write", full)
-    with pytest.raises(OutputExists.__mro__[1], match="No space left on device"):
+    with pytest.raises(OutputExists.__mro__[1], match="No space left on device") as raised:
         write_whole(out, "three", overwrite=True)
     assert out.read_text() == "one" and not (tmp_path / "a.txt.partial").exists()
+    # It promised "what was written is in a.txt.partial", a file it had just removed.
+    assert "a.txt.partial" not in str(raised.value) and "nothing was written" in str(raised.value)
 
 
 def _spawn_slow_run(out):
@@ -246,6 +248,9 @@ def test_a_full_disk_mid_run_still_prints_the_outcome(tmp_path, monkeypatch, cap
     assert len(lines) == 1 and "No space left on device" in lines[0]
     assert "full.mcap.partial" in lines[0] and "Traceback" not in captured.err
     assert not out.exists()
+    # The summary names the file there is, not the one that was never finished.
+    assert f"recording       unfinished: {out}.partial" in captured.out
+    assert f"recording       {out}\n" not in captured.out
     assert len(salvage(tmp_path / "full.mcap.partial").messages) > 0
 
 

@@ -16,7 +16,7 @@ from apf_mj.nav.escape_params import EscapeParams
 from apf_mj.nav.fields import ApfParams
 from apf_mj.nav.methods import METHOD_NAMES, controller_for
 from apf_mj.nav.params import field_names
-from apf_mj.outputs import OutputBusy, OutputExists
+from apf_mj.outputs import OutputBusy, OutputExists, partial_path
 from apf_mj.record.observers import LiveOptions, RunObservers, run_observers
 from apf_mj.sim.config import PERCEPTIONS, RunConfig
 from apf_mj.sim.limits import check_run
@@ -107,7 +107,8 @@ def register(commands: argparse._SubParsersAction) -> None:
                              "with the goal and the sensed points drawn (needs a display)")
 
 
-def summary(outcome: Outcome, rate: float, recording: Path | None) -> str:
+def summary(outcome: Outcome, rate: float, recording: Path | None,
+            unfinished: Path | None = None) -> str:
     """The outcome as the lines ``apf-mj run`` prints."""
     clearance = "     n/a   (no obstacles)" if outcome.min_clearance is None else (
         f"{outcome.min_clearance:8.3f} m")
@@ -124,7 +125,8 @@ def summary(outcome: Outcome, rate: float, recording: Path | None) -> str:
         f"  final distance  {outcome.final_distance:8.3f} m",
         f"  wall time       {outcome.wall_time:8.2f} s   "
         f"{outcome.realtime_factor:.0f}x real time",
-        f"  recording       {recording if recording is not None else 'off'}",
+        f"  recording       {recording if recording is not None else 'off'}" if unfinished is None
+        else f"  recording       unfinished: {unfinished}",
     ])
 
 
@@ -178,9 +180,16 @@ def execute(args: argparse.Namespace) -> int:
         if video is not None:
             video.discard()
         raise
+    # A recording that could not be finished is still its partial file: no more is promised.
+    recording = opened.recording
+    unfinished = (None if recording is None or opened.failure is None
+                  else partial_path(recording))
+    if unfinished is not None:
+        recording = None
     if args.json:
         record = outcome.to_dict()
-        record.update(recording=None if opened.recording is None else str(opened.recording),
+        record.update(recording=None if recording is None else str(recording),
+                      unfinished_recording=None if unfinished is None else str(unfinished),
                       world_file=str(world), robot_file=str(robot),
                       params={f: getattr(settings.apf, f) for f in ApfParams.names()},
                       settings=settings.values(),
@@ -190,7 +199,7 @@ def execute(args: argparse.Namespace) -> int:
     else:
         rate = 1.0 / (config.steps_per_update(scenario.model.opt.timestep)
                       * scenario.model.opt.timestep)
-        print(summary(outcome, rate, opened.recording))
+        print(summary(outcome, rate, recording, unfinished))
     if camera is not None and camera.failure is not None:
         print(f"apf-mj: error: {camera.failure}", file=sys.stderr)
         return common.EXIT_WRITE_FAILED
