@@ -226,3 +226,21 @@ def test_random_bytes_after_the_magic_are_no_crash(tmp_path, capsys):
     assert main(["info", str(path)]) == 0
     assert "Traceback" not in capsys.readouterr().err
     assert main(["recover", str(path), str(tmp_path / "out.mcap")]) == 0
+
+
+@pytest.mark.parametrize("how", ["a chunk twice", "two copies joined"])
+def test_recover_keeps_each_message_once(recording, tmp_path, how):
+    # A chunk seen twice wrote its messages twice: 4 089 or 7 564 of 3 782.
+    data, _, spans, counts, total = recording
+    if how == "a chunk twice":
+        start, end = spans[1]
+        doubled = data[:end] + data[start:end] + data[end:]
+    else:
+        doubled = data + data
+    source, fixed = tmp_path / "twice.mcap", tmp_path / "fixed.mcap"
+    source.write_bytes(doubled)
+    assert main(["recover", str(source), str(fixed)]) == 0
+    with fixed.open("rb") as f:
+        messages = [(c.topic, m.sequence, m.log_time)
+                    for _, c, m in make_reader(f).iter_messages()]
+    assert len(messages) == total == len(set(messages))

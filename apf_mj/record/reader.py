@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -185,8 +186,24 @@ def salvage(path: Path | str) -> Salvage:
         complete=found.complete, chunks=found.chunks, reason=_reason(found),
         damage=found.damage, chunks_dropped=found.chunks_dropped, messages_dropped=dropped,
         schemas=found.schemas, channels=found.channels,
-        messages=[m for m in found.messages if m.channel_id in found.channels],
+        messages=_once(m for m in found.messages if m.channel_id in found.channels),
         metadata=found.metadata)
+
+
+def _once(messages: Iterable[Message]) -> list[Message]:
+    """``messages`` in order, each kept once.
+
+    A chunk seen twice (duplicated in the file, or two copies of a file joined) holds the same
+    messages twice: the same channel, sequence, times and bytes.
+    """
+    seen: set[tuple[int, int, int, int, bytes]] = set()
+    kept = []
+    for m in messages:
+        key = (m.channel_id, m.sequence, m.log_time, m.publish_time, bytes(m.data))
+        if key not in seen:
+            seen.add(key)
+            kept.append(m)
+    return kept
 
 
 def _decode_outcome(metadata: dict[str, str]) -> dict[str, object]:
