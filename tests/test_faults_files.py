@@ -322,3 +322,20 @@ def test_an_output_named_like_a_file_being_written_is_refused(tmp_path, capsys):
         assert "ending in .partial" in err and busy.partial.stat().st_size == 0
     finally:
         busy.discard()
+
+
+@pytest.mark.parametrize(("attribute", "value"), [("pos", "nan 2 0.5"), ("euler", "NaN 0 0"),
+                                                  ("size", "0.4 -nan")])
+def test_a_nan_in_a_world_is_refused_in_one_line(attribute, value, tmp_path, capsys):
+    # MuJoCo printed its own NaN warning, a blank line and then our error; a NaN rotation
+    # passed the checks and the run was refused later, for a wrong reason.
+    text = builtin_worlds()["gnron"].read_text()
+    old = 'pos="-1 2 0.5" size="0.4 0.5"'
+    assert old in text
+    changed = {"pos": f'pos="{value}" size="0.4 0.5"', "size": f'pos="-1 2 0.5" size="{value}"',
+               "euler": f'{old} euler="{value}"'}[attribute]
+    world = tmp_path / "nan.xml"
+    world.write_text(text.replace(old, changed))
+    assert main(["run", "--world", str(world), "--no-record", "--time-limit", "0.2"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{attribute}='{value}' holds a NaN" in err

@@ -226,6 +226,30 @@ def _one_line(message: str) -> str:
     return text
 
 
+NUMERIC_ATTRIBUTES = frozenset((
+    "pos", "size", "euler", "quat", "axisangle", "xyaxes", "zaxis", "fromto", "axis",
+    "timestep", "gravity", "range", "ctrlrange", "forcerange", "mass", "density", "friction",
+    "margin", "gap", "solref", "solimp", "damping", "stiffness", "armature", "frictionloss",
+    "cutoff", "data", "rgba", "kv", "kp", "gear", "diaginertia", "fullinertia", "ipos",
+    "iquat"))
+"""The MJCF attributes of numbers checked for NaN before MuJoCo parses a file."""
+
+_ATTRIBUTE = re.compile(r'([A-Za-z_][\w:.-]*)\s*=\s*(?:"([^"]*)"|\'([^\']*)\')')
+
+
+def _not_a_number(source: str) -> tuple[int, str, str] | None:
+    """The first numeric attribute holding a NaN: its line, name and value; else None."""
+    for number, line in enumerate(source.splitlines(), start=1):
+        if "nan" not in line.lower():
+            continue
+        for match in _ATTRIBUTE.finditer(line):
+            name, value = match.group(1), match.group(2) or match.group(3) or ""
+            if name in NUMERIC_ATTRIBUTES and any(
+                    token.lower().lstrip("+-") == "nan" for token in value.split()):
+                return number, name, value
+    return None
+
+
 def load_spec(path: Path, what: str) -> mujoco.MjSpec:
     """Parse an MJCF file, with errors that name the file and, where MuJoCo gives one, the line.
 
@@ -237,11 +261,15 @@ def load_spec(path: Path, what: str) -> mujoco.MjSpec:
     if not path.is_file():
         raise ModelError(f"{what} file {path}: not a file")
     try:
-        path.read_bytes().decode("utf-8")  # MuJoCo keeps any bytes; its names must decode
+        source = path.read_bytes().decode("utf-8")  # MuJoCo keeps any bytes; names must decode
     except OSError as exc:
         raise ModelError(f"{what} file {path}: cannot be read ({exc.strerror})") from None
     except UnicodeDecodeError as exc:
         raise ModelError(f"{what} file {path}: not UTF-8 text (byte {exc.start})") from None
+    found = _not_a_number(source)
+    if found is not None:  # said here in one line, before MuJoCo's own warning would be
+        raise ModelError(f"{what} file {path}: line {found[0]}: {found[1]}={found[2]!r} holds "
+                         "a NaN; every number must be finite")
     try:
         if path.suffix == ".xml":
             return mujoco.MjSpec.from_file(str(path))
