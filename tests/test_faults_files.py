@@ -338,4 +338,5 @@ def test_a_nan_in_a_world_is_refused_in_one_line(attribute, value, tmp_path, cap
     world.write_text(text.replace(old, changed))
     assert main(["run", "--world", str(world), "--no-record", "--time-limit", "0.2"]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and f"{attribute}='{value}' holds a NaN" in err
+    assert len(err.splitlines()) == 1 and f"geom 'post_a' has {attribute}='{value}'" in err
+    assert "a NaN" in err

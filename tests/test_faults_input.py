@@ -79,7 +79,7 @@ def test_world_random_advertised_maximum_density_succeeds(tmp_path, capsys):
 @pytest.mark.parametrize("geom, what", [
     ('<geom name="huge" type="box" size="1e308 1 1" pos="3 3 0.5"/>', "size"),
     ('<geom name="huge" type="box" size="inf 1 1" pos="3 3 0.5"/>', "size"),
-    ('<geom name="huge" type="box" size="1 1 1" pos="nan 3 0.5"/>', "position"),
+    ('<geom name="huge" type="box" size="1 1 1" pos="nan 3 0.5"/>', "pos='nan 3 0.5'"),
     ('<geom name="huge" type="sphere" size="0.5" pos="1e9 3 0.5"/>', "position"),
 ])
 def test_absurd_geoms_are_refused_by_name(write_world, capsys, geom, what):

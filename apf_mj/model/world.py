@@ -13,8 +13,6 @@ body nesting and orientation, and any other geom type.
 from __future__ import annotations
 
 import math
-import re
-import shlex
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +21,7 @@ import mujoco
 import numpy as np
 
 from apf_mj.errors import MissingPoseError, ModelError, PlacementError
+from apf_mj.model.mjcf_files import compile_spec, load_spec
 from apf_mj.model.robot import Robot, footprint_height
 from apf_mj.nav.jit import kernel
 
@@ -218,86 +217,6 @@ class Scenario:
         return data
 
 
-def _one_line(message: str) -> str:
-    text = " ".join(message.split())
-    line = re.search(r"[Ll]ine(?: number)?[= ]+(\d+)", text)
-    if "XML parse error" in text and line:
-        return f"malformed XML at line {line.group(1)}"
-    return text
-
-
-NUMERIC_ATTRIBUTES = frozenset((
-    "pos", "size", "euler", "quat", "axisangle", "xyaxes", "zaxis", "fromto", "axis",
-    "timestep", "gravity", "range", "ctrlrange", "forcerange", "mass", "density", "friction",
-    "margin", "gap", "solref", "solimp", "damping", "stiffness", "armature", "frictionloss",
-    "cutoff", "data", "rgba", "kv", "kp", "gear", "diaginertia", "fullinertia", "ipos",
-    "iquat"))
-"""The MJCF attributes of numbers checked for NaN before MuJoCo parses a file."""
-
-_ATTRIBUTE = re.compile(r'([A-Za-z_][\w:.-]*)\s*=\s*(?:"([^"]*)"|\'([^\']*)\')')
-
-
-def _not_a_number(source: str) -> tuple[int, str, str] | None:
-    """The first numeric attribute holding a NaN: its line, name and value; else None."""
-    for number, line in enumerate(source.splitlines(), start=1):
-        if "nan" not in line.lower():
-            continue
-        for match in _ATTRIBUTE.finditer(line):
-            name, value = match.group(1), match.group(2) or match.group(3) or ""
-            if name in NUMERIC_ATTRIBUTES and any(
-                    token.lower().lstrip("+-") == "nan" for token in value.split()):
-                return number, name, value
-    return None
-
-
-def load_spec(path: Path, what: str) -> mujoco.MjSpec:
-    """Parse an MJCF file, with errors that name the file and, where MuJoCo gives one, the line.
-
-    Raises:
-        ModelError: The file is missing, unreadable or not valid MJCF.
-    """
-    if not path.exists():
-        raise ModelError(f"{what} file {path}: no such file")
-    if not path.is_file():
-        raise ModelError(f"{what} file {path}: not a file")
-    try:
-        source = path.read_bytes().decode("utf-8")  # MuJoCo keeps any bytes; names must decode
-    except OSError as exc:
-        raise ModelError(f"{what} file {path}: cannot be read ({exc.strerror})") from None
-    except UnicodeDecodeError as exc:
-        raise ModelError(f"{what} file {path}: not UTF-8 text (byte {exc.start})") from None
-    found = _not_a_number(source)
-    if found is not None:  # said here in one line, before MuJoCo's own warning would be
-        raise ModelError(f"{what} file {path}: line {found[0]}: {found[1]}={found[2]!r} holds "
-                         "a NaN; every number must be finite")
-    try:
-        if path.suffix == ".xml":
-            return mujoco.MjSpec.from_file(str(path))
-        # MuJoCo picks a parser by the name's ending: read any other name (w.XML, w) as text.
-        try:
-            text = path.read_text()
-        except (OSError, UnicodeDecodeError) as exc:
-            reason = getattr(exc, "strerror", None) or "not text"
-            raise ModelError(f"{what} file {path}: cannot be read ({reason})") from None
-        spec = mujoco.MjSpec.from_string(text)
-        spec.modelfiledir = str(path.parent)
-        return spec
-    except ValueError as exc:
-        if "model type: 'sdf'" in str(exc):
-            advice = (f"; convert it first with 'apf-mj world import-sdf {shlex.quote(str(path))} "
-                      "-o OUT.xml --start=X,Y,YAW --goal=X,Y' (BARN's worlds: 'apf-mj bench "
-                      "barn DIR')" if what == "world" else "")
-            raise ModelError(f"{what} file {path}: a Gazebo SDF file, not MJCF{advice}") from None
-        raise ModelError(f"{what} file {path}: {_one_line(str(exc))}") from None
-
-
-def _compile(spec: mujoco.MjSpec, what: str, path: Path) -> mujoco.MjModel:
-    try:
-        return spec.compile()
-    except ValueError as exc:
-        raise ModelError(f"{what} file {path}: {_one_line(str(exc))}") from None
-
-
 def _site_pose(model: mujoco.MjModel, data: mujoco.MjData, name: str) -> Pose2D | None:
     site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name)
     if site < 0:
@@ -329,7 +248,7 @@ def load_scenario(
     world = load_spec(world_path, "world")
     robot_spec = load_spec(robot_path, "robot")
 
-    sites_model = _compile(world, "world", world_path)
+    sites_model = compile_spec(world, "world", world_path)
     sites_data = mujoco.MjData(sites_model)
     mujoco.mj_kinematics(sites_model, sites_data)
     _check_geoms(sites_model, sites_data, world_path)
@@ -368,7 +287,7 @@ def load_scenario(
         pos=[start.x, start.y, 0.0], quat=[math.cos(half), 0.0, 0.0, math.sin(half)]
     )
     frame.attach_body(root, ROBOT_PREFIX, "")
-    model = _compile(world, "world", world_path)
+    model = compile_spec(world, "world", world_path)
     try:
         robot = Robot.from_model(model, ROBOT_PREFIX)
     except ModelError as exc:

@@ -1,0 +1,100 @@
+"""Reading world and robot MJCF files, with errors that name the file and the line.
+
+Before MuJoCo parses a file it is checked to be UTF-8 text (MuJoCo keeps any bytes, and a
+name that does not decode breaks later) with no NaN in a numeric attribute (MuJoCo would
+warn on its own, in lines of its own); MuJoCo's parse and compile errors come out as one line.
+"""
+
+from __future__ import annotations
+
+import re
+import shlex
+from pathlib import Path
+
+import mujoco
+
+from apf_mj.errors import ModelError
+
+
+def _one_line(message: str) -> str:
+    text = " ".join(message.split())
+    line = re.search(r"[Ll]ine(?: number)?[= ]+(\d+)", text)
+    if "XML parse error" in text and line:
+        return f"malformed XML at line {line.group(1)}"
+    return text
+
+
+NUMERIC_ATTRIBUTES = frozenset((
+    "pos", "size", "euler", "quat", "axisangle", "xyaxes", "zaxis", "fromto", "axis",
+    "timestep", "gravity", "range", "ctrlrange", "forcerange", "mass", "density", "friction",
+    "margin", "gap", "solref", "solimp", "damping", "stiffness", "armature", "frictionloss",
+    "cutoff", "data", "rgba", "kv", "kp", "gear", "diaginertia", "fullinertia", "ipos",
+    "iquat"))
+"""The MJCF attributes of numbers checked for NaN before MuJoCo parses a file."""
+
+_ATTRIBUTE = re.compile(r'([A-Za-z_][\w:.-]*)\s*=\s*(?:"([^"]*)"|\'([^\']*)\')')
+
+
+def _not_a_number(source: str) -> str | None:
+    """Where the first numeric attribute holds a NaN, in words; else None."""
+    for number, line in enumerate(source.splitlines(), start=1):
+        if "nan" not in line.lower():
+            continue
+        attributes = {m.group(1): m.group(2) or m.group(3) or ""
+                      for m in _ATTRIBUTE.finditer(line)}
+        for name, value in attributes.items():
+            if name in NUMERIC_ATTRIBUTES and any(
+                    token.lower().lstrip("+-") == "nan" for token in value.split()):
+                tag = re.search(r"<\s*([A-Za-z_][\w.-]*)", line)
+                element = "" if tag is None else tag.group(1) + (
+                    f" {attributes['name']!r}" if "name" in attributes else "")
+                return f"{element or 'an element'} has {name}={value!r} (line {number})"
+    return None
+
+
+def load_spec(path: Path, what: str) -> mujoco.MjSpec:
+    """Parse an MJCF file, with errors that name the file and, where MuJoCo gives one, the line.
+
+    Raises:
+        ModelError: The file is missing, unreadable or not valid MJCF.
+    """
+    if not path.exists():
+        raise ModelError(f"{what} file {path}: no such file")
+    if not path.is_file():
+        raise ModelError(f"{what} file {path}: not a file")
+    try:
+        source = path.read_bytes().decode("utf-8")  # MuJoCo keeps any bytes; names must decode
+    except OSError as exc:
+        raise ModelError(f"{what} file {path}: cannot be read ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ModelError(f"{what} file {path}: not UTF-8 text (byte {exc.start})") from None
+    found = _not_a_number(source)
+    if found is not None:  # said here in one line, before MuJoCo's own warning would be
+        raise ModelError(f"{what} file {path}: {found}: a NaN; every number must be finite")
+    try:
+        if path.suffix == ".xml":
+            return mujoco.MjSpec.from_file(str(path))
+        # MuJoCo picks a parser by the name's ending: read any other name (w.XML, w) as text.
+        try:
+            text = path.read_text()
+        except (OSError, UnicodeDecodeError) as exc:
+            reason = getattr(exc, "strerror", None) or "not text"
+            raise ModelError(f"{what} file {path}: cannot be read ({reason})") from None
+        spec = mujoco.MjSpec.from_string(text)
+        spec.modelfiledir = str(path.parent)
+        return spec
+    except ValueError as exc:
+        if "model type: 'sdf'" in str(exc):
+            advice = (f"; convert it first with 'apf-mj world import-sdf {shlex.quote(str(path))} "
+                      "-o OUT.xml --start=X,Y,YAW --goal=X,Y' (BARN's worlds: 'apf-mj bench "
+                      "barn DIR')" if what == "world" else "")
+            raise ModelError(f"{what} file {path}: a Gazebo SDF file, not MJCF{advice}") from None
+        raise ModelError(f"{what} file {path}: {_one_line(str(exc))}") from None
+
+
+def compile_spec(spec: mujoco.MjSpec, what: str, path: Path) -> mujoco.MjModel:
+    """``spec`` compiled, with an error that names the file."""
+    try:
+        return spec.compile()
+    except ValueError as exc:
+        raise ModelError(f"{what} file {path}: {_one_line(str(exc))}") from None
