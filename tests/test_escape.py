@@ -74,22 +74,27 @@ def test_escape_params_are_checked():
         EscapeParams(straightness=0.5)
 
 
+class _Modes:
+    """An observer that keeps each update's mode."""
+
+    def __init__(self) -> None:
+        self.seen: list[str] = []
+
+    def on_start(self, *args):
+        pass
+
+    def on_step(self, info):
+        self.seen.append(info.command.mode)
+
+    def on_end(self, outcome):
+        pass
+
+
 def drive(world, method):
     scenario = load_scenario(builtin_worlds()[world], default_robot())
     controller = make_controller(method, scenario.robot.drive, scenario.robot.radius)
-    modes = []
-
-    class Modes:
-        def on_start(self, *args):
-            pass
-
-        def on_step(self, info):
-            modes.append(info.command.mode)
-
-        def on_end(self, outcome):
-            pass
-
-    return run(scenario, controller, RunConfig(), [Modes()]), modes
+    modes = _Modes()
+    return run(scenario, controller, RunConfig(), [modes]), modes.seen
 
 
 def test_escape_gets_out_of_the_u_trap_where_modified_stalls():
@@ -258,19 +263,8 @@ def test_a_near_goal_behind_a_post_is_reached_round_it(write_world):
     world = write_world(_posts(), start='<site name="start" pos="0.967 0.881 0" '
                         'euler="0 0 -2.471"/>', goal='<site name="goal" pos="0.225 0.287 0"/>')
     scenario = load_scenario(world, default_robot())
-    modes: list[str] = []
-
-    class Modes:
-        def on_start(self, *args):
-            pass
-
-        def on_step(self, info):
-            modes.append(info.command.mode)
-
-        def on_end(self, outcome):
-            pass
-
+    modes = _Modes()
     outcome = run(scenario, controller_for(scenario.robot, "escape"),
-                  RunConfig(time_limit=30.0), [Modes()])
+                  RunConfig(time_limit=30.0), [modes])
     assert outcome.status == "reached", outcome.detail
-    assert outcome.sim_time < 10.0 and "recover" not in modes
+    assert outcome.sim_time < 10.0 and "recover" not in modes.seen
