@@ -134,3 +134,25 @@ def test_a_bound_kernel_is_the_kernel_for_arguments_of_those_types():
     assert fast(*arguments).tolist() == limit_wheels(*arguments).tolist()
     assert fast(np.full((1, 2), 50.0), *arguments[1:]).tolist() == \
         limit_wheels(np.full((1, 2), 50.0), *arguments[1:]).tolist()
+
+
+def test_a_kernel_bound_again_for_the_same_types_is_the_one_bound_before():
+    import numpy as np
+
+    from apf_mj.nav.drive import DiffDrive, limit_wheels
+    from apf_mj.nav.stacking import stack, stack_one
+
+    drive = stack_one(DiffDrive(0.05, 0.3, 10.0, 20.0))
+    fast = jit.bound(limit_wheels, np.ones((1, 2)), np.zeros((1, 2)), 0.02, drive)
+    again = jit.bound(limit_wheels, np.full((3, 2), 9.0), np.ones((3, 2)), 0.5, drive)
+    if jit._disabled():
+        assert fast is again is limit_wheels
+        return
+    assert again is fast  # other values of the same types: looked up, not worked out again
+    # Another layout is another type: its own callable, which gives the kernel's answer.
+    strided = np.full((2, 4), 50.0)[:, ::2]
+    two = stack([DiffDrive(0.05, 0.3, 10.0, 20.0)] * 2)
+    other = jit.bound(limit_wheels, strided, np.zeros((2, 2)), 0.02, two)
+    assert other is not fast
+    assert other(strided, np.zeros((2, 2)), 0.02, two).tolist() == \
+        limit_wheels(strided, np.zeros((2, 2)), 0.02, two).tolist()

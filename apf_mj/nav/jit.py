@@ -75,14 +75,62 @@ def bound(function: F, *args: Any) -> F:
     buffers. It must only ever be given arguments of those very types (the same dtypes, numbers
     of dimensions and layouts, the same kinds of scalars): numba does not check them again.
     With ``NUMBA_DISABLE_JIT=1`` it is the kernel's own Python function.
+
+    Working out the types takes about 0.3 ms for a kernel of a few named tuples, which a run
+    that binds its kernels would pay at its start. So the callable is kept per process for the
+    arguments' fingerprints (:func:`_fingerprints`), and a later binding to arguments of the
+    same types is a look-up.
     """
     compile_all()
     origin = getattr(function, "_kernel_origin", None)
     dispatcher: Any = _made[origin] if origin is not None else function
     if _disabled() or not hasattr(dispatcher, "overloads"):
         return cast(F, dispatcher)
+    key = _fingerprints(args)
+    if key is not None:
+        known = _bound.get((id(dispatcher), key))
+        if known is not None and known[0] is dispatcher:
+            return cast(F, known[1])
     signature = tuple(dispatcher.typeof_pyval(argument) for argument in args)
-    return cast(F, dispatcher.compile(signature))
+    compiled = dispatcher.compile(signature)
+    if key is not None:
+        if len(_bound) >= _BOUND_MOST:
+            _bound.clear()
+        # The dtypes are kept: a record's fingerprint holds its dtype's address.
+        _bound[(id(dispatcher), key)] = (dispatcher, compiled, _dtypes(args))
+    return cast(F, compiled)
+
+
+_bound: dict[tuple[int, tuple[bytes, ...]], tuple[Any, Any, list[Any]]] = {}
+""":func:`bound`'s callables, by the dispatcher and the fingerprints of its arguments."""
+
+_BOUND_MOST = 512
+"""How many callables :func:`bound` keeps at most; it forgets them all beyond."""
+
+
+def _dtypes(value: Any) -> list[Any]:
+    """The dtypes of the arrays in ``value``, a kernel's arguments (tuples of them, nested)."""
+    if isinstance(value, tuple):
+        return [dtype for item in value for dtype in _dtypes(item)]
+    dtype = getattr(value, "dtype", None)
+    return [] if dtype is None else [dtype]
+
+
+def _fingerprints(args: tuple[Any, ...]) -> tuple[bytes, ...] | None:
+    """The type fingerprints numba's dispatcher tells its arguments' types apart by.
+
+    numba's own dispatch keeps the types it worked out by these fingerprints (its C
+    ``compute_fingerprint``: an array's dtype, dimensions, layout and flags, a named tuple's
+    name, fields and items' fingerprints, a scalar's kind), so arguments of equal fingerprints
+    are arguments of the same types to it. None where an argument has none, or numba no longer
+    offers them: then the types are worked out in full.
+    """
+    try:
+        from numba._dispatcher import compute_fingerprint
+
+        return tuple(compute_fingerprint(argument) for argument in args)
+    except Exception:  # noqa: BLE001 - not a public interface, and not every type has one
+        return None
 
 
 def compile_all() -> None:
@@ -249,7 +297,8 @@ def _loaded() -> set[tuple[str, str]]:
 
 
 def _has_code(origin: tuple[str, str]) -> bool:
-    return bool(getattr(_made.get(origin), "signatures", None))
+    # The compiled overloads' count: listing their signatures would hash each of their types.
+    return bool(getattr(_made.get(origin), "overloads", None))
 
 
 def _read_usage(folder: Path | None, label: str) -> list[tuple[str, str]] | None:
