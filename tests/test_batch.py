@@ -57,13 +57,16 @@ def test_a_batch_gives_every_run_its_outcome_alone(method):
     assert len({o.iterations for o in batched}) > 1
 
 
-def test_the_batch_reports_each_run_as_it_ends():
+@pytest.mark.parametrize("threads", [1, 2])  # the periods stepped in turn, or on threads
+def test_the_batch_reports_each_run_as_it_ends(threads):
     scenarios = [load_scenario(builtin_worlds()[w], default_robot()) for w in ("gnron", "empty")]
     ended = []
     outcomes = run_batch(scenarios, [_controller(s, "modified") for s in scenarios], CONFIG,
-                         on_done=lambda i, o: ended.append((i, o)))
+                         threads=threads, on_done=lambda i, o: ended.append((i, o)))
     assert [i for i, _ in ended] == [1, 0]  # the empty world ends first
     assert [o for _, o in sorted(ended, key=lambda e: e[0])] == outcomes
+    for world, outcome in zip(("gnron", "empty"), outcomes, strict=True):
+        assert _same(outcome, _alone(world, "modified", Settings())) == {}, world
 
 
 def test_escape_and_shared_scenarios_are_refused():

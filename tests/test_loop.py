@@ -254,8 +254,8 @@ def test_a_state_gone_bad_without_a_warning_ends_the_run(monkeypatch):
     # is for what gets past it. Here the periods' physics itself leaves a NaN behind.
     original = stepping.step_period
 
-    def spoiled(model, data, nstep, every=False):
-        original(model, data, nstep, every)
+    def spoiled(model, data, nstep, every=False, opt=None):
+        original(model, data, nstep, every, opt)
         if data.time > 1.0:
             data.qvel[0] = math.nan
 

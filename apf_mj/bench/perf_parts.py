@@ -86,8 +86,8 @@ def _breakdown(scenario: Scenario, duration: float, config: RunConfig, method: s
     clearance = _TimedFunction(original)
 
     def nearest_from_bounds(self: Clearance, data: mujoco.MjData, lower: np.ndarray,
-                            least: int, past: float = math.inf) -> float:
-        return clearance(self, data, lower, least, past)
+                            bound: float, past: float = math.inf) -> float:
+        return clearance(self, data, lower, bound, past)
 
     Clearance.nearest_from_bounds = nearest_from_bounds  # type: ignore[method-assign]
     try:

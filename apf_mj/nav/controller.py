@@ -99,7 +99,14 @@ class Controller:
             self.outline = Outline.circle(self.radius)
         self._heading = self.heading.capped(self.drive.max_speed)
         self._settings = self._steering()
-        self._field_settings = self._code, self._apf, self._settings
+        self.field_settings = self._code, self._apf, self._settings
+        """What :func:`field_update` takes of this controller, as it is now.
+
+        Its field's code (:data:`~apf_mj.nav.fields.CLASSIC` or
+        :data:`~apf_mj.nav.fields.MODIFIED`), the field's settings (a stack of one) and the
+        steering's. The same tuple until the settings change (:meth:`retune`); an attribute,
+        not a property, since a field run's drivers look at it every update.
+        """
         self._wheels = WheelSpeeds(0.0, 0.0)
 
     def _steering(self) -> SteerSettings:
@@ -111,16 +118,6 @@ class Controller:
     def _resolve_field(self) -> FieldKind:
         """The field this controller follows."""
         return field_method(self.method)
-
-    @property
-    def field_settings(self) -> tuple[int, np.ndarray, SteerSettings]:
-        """What :func:`field_update` takes of this controller, as it is now.
-
-        Its field's code (:data:`~apf_mj.nav.fields.CLASSIC` or
-        :data:`~apf_mj.nav.fields.MODIFIED`), the field's settings (a stack of one) and the
-        steering's. The same tuple until the settings change.
-        """
-        return self._field_settings
 
     @property
     def reach(self) -> float:
@@ -155,7 +152,7 @@ class Controller:
         self._heading = self.heading.capped(self.drive.max_speed)
         self._settings = self._steering()
         self._apf = stack_one(self.params)
-        self._field_settings = self._code, self._apf, self._settings
+        self.field_settings = self._code, self._apf, self._settings
 
     @property
     def wheels(self) -> WheelSpeeds:

@@ -42,7 +42,7 @@ from apf_mj.nav.fields import FIELDS, Field
 from apf_mj.nav.perception import Percept, grow
 from apf_mj.nav.stacking import stack, take
 from apf_mj.sim.config import RunConfig
-from apf_mj.sim.episode import Episode, Observation
+from apf_mj.sim.episode import Episode
 from apf_mj.sim.loop import EpisodeDrivers, Observer, step_runs
 from apf_mj.sim.outcome import Outcome
 from apf_mj.sim.sensing import RangefinderPerception
@@ -125,9 +125,10 @@ class FieldBatch(EpisodeDrivers):
         self._shown: tuple[int, ...] = ()
         self._now: tuple = ()
 
-    def update(self, live: Sequence[int], observed: Sequence[Observation], told: Sequence[bool]
+    def update(self, live: Sequence[int], told: Sequence[bool]
                ) -> tuple[np.ndarray, list[str], list[tuple[Percept, Command] | None]]:
-        """Scan, field, steer and limit every live run in one pass of vectorised kernels."""
+        """Observe, scan, field, steer and limit every live run, in vectorised kernels."""
+        observed = self.observe(live, told)
         index = np.asarray(live, dtype=np.intp)
         if tuple(live) != self._shown:  # runs only ever leave: take their parameters anew then
             self._shown = tuple(live)

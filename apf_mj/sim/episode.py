@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import time as wallclock
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import mujoco
@@ -18,6 +18,7 @@ from apf_mj.model.robot import base_pose, reach_beyond_footprint
 from apf_mj.model.world import ObstacleContacts, Scenario
 from apf_mj.nav.jit import bound, kernel
 from apf_mj.nav.progress import MotionMonitor, ProgressMonitor, motion_step, progress_step
+from apf_mj.sim import stepping
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.outcome import Outcome, Status
 from apf_mj.sim.sensing import Clearance, ObstacleBounds, lower_bounds
@@ -25,8 +26,7 @@ from apf_mj.sim.stepping import SENSORS_OFF
 
 Observation = tuple[np.ndarray, float, float, float]
 """What a run's bookkeeping sees at an update: position (2,) [m], yaw [rad], goal distance [m]
-and exact clearance [m]."""
-
+and clearance [m] (:meth:`Episode.observe`)."""
 
 
 _WARNING_NAMES = {
@@ -60,6 +60,8 @@ class Episode:
         self._qpos, self._qvel = self.data.qpos, self.data.qvel
         self._warnings = self.data.warning.number
         self._ctrl = self.data.ctrl
+        self._model = scenario.model
+        self._opt = scenario.model.opt  # looked up once: each lookup makes a new wrapper
         self._left, self._right = scenario.robot.actuators
         self._wheel_dofs = int(scenario.robot.wheel_dofs[0]), int(scenario.robot.wheel_dofs[1])
         self._monitors(config)
@@ -77,16 +79,28 @@ class Episode:
         self._lower = np.empty(len(scenario.obstacle_geoms))
         self.goal = np.array(scenario.goal, dtype=float)
         self.mode = "field"
+        self.field = True
+        """Whether the mode is ``field`` (:func:`verdict` takes it)."""
+        # The last observation (observed): position [m], yaw [rad], goal distance [m] and
+        # clearance [m], exact or a lower bound that decides the same.
+        self.x, self.y = float(start[0]), float(start[1])
+        self.yaw = self.distance = 0.0
         self.near = math.inf
         self.guard = _guard_distance(scenario, self.dt, self.data)
+        # Clearances from here up decide nothing (observed): the guard or the least clearance
+        # so far, whichever is larger.
+        self._past = math.inf
         self._contacts_checked = False
-        self._observe: Callable[..., tuple[float, float, int]] | None = None
         self._pose_arguments()
-        self._diverged: Callable[..., int] | None = None
-        self._verdict: Callable[..., tuple[int, int]] | None = None
         self._ends = Ends(*(float(value) for value in (
             config.goal_tolerance, config.time_limit, config.stuck_window,
             config.stuck_progress, config.stuck_motion, self._timestep)))
+        # The per-update kernels, bound to the types of the arguments they are given.
+        self._track_pose = bound(track_pose, *self.pose_arguments)
+        self._verdict = bound(verdict, self._ends, *self._states, 0.0, 0.0, 0.0, 0.0, True,
+                              self.nstep)
+        self._physics = (self._warnings, self._qpos, self._qvel)
+        self._divergence = bound(divergence, *self._physics)
         self._started = wallclock.perf_counter()
 
     @property
@@ -104,6 +118,7 @@ class Episode:
     def _monitors(self, config: RunConfig) -> None:
         self._progress = ProgressMonitor(config.stuck_window, config.stuck_progress)
         self._motion = MotionMonitor(config.stuck_window, config.stuck_motion)
+        self._states = self._progress.state, self._motion.state
 
     def observe(self, exact: bool = True) -> Observation:
         """Position (2,) [m], yaw [rad], goal distance [m] and clearance [m] now.
@@ -112,34 +127,41 @@ class Episode:
         lower bound of it, where that bound already clears both the least clearance so far
         and the guard, and so decides the same (:meth:`careful`, the least clearance).
         """
-        if self._observe is None:  # the first update: the kernel, bound to these arrays
-            self._observe = bound(track_pose, *self.pose_arguments)
-        yaw, distance, least = self._observe(*self.pose_arguments)
-        return self.observed(yaw, distance, least, exact)
+        x, y, yaw, distance, bound = self._track_pose(*self.pose_arguments)
+        self.observed(x, y, yaw, distance, bound, exact)
+        return np.array([x, y]), yaw, distance, self.near
 
-    def observed(self, yaw: float, distance: float, least: int, exact: bool = True
-                 ) -> Observation:
+    def observed(self, x: float, y: float, yaw: float, distance: float, bound: float,
+                 exact: bool = True) -> None:
         """:meth:`observe`, where :func:`track_pose` was called on :attr:`pose_arguments`.
 
-        ``yaw``, ``distance`` and ``least`` are its answers; a kernel that takes the pose for
-        more (:func:`~apf_mj.sim.field_drivers.scan_update`) calls it within.
+        ``x``, ``y`` [m], ``yaw`` [rad], ``distance`` [m] and ``bound`` [m] are its answers; a
+        kernel that takes the pose for more (:func:`~apf_mj.sim.field_drivers.scan_update`)
+        calls it within. The observation is kept in :attr:`x`, :attr:`y`, :attr:`yaw`,
+        :attr:`distance` and :attr:`near` (the clearance [m]) for the update's judge and
+        observers.
         """
-        adr = self._qpos_adr
-        position = self._qpos[adr:adr + 2].copy()
-        past = math.inf if exact else max(self.min_clearance, self.guard)
-        near = self.clearance.nearest_from_bounds(self.data, self._lower, least, past)
-        if near < self.min_clearance:
-            self.min_clearance = near
-        self.near = near
-        return position, yaw, distance, near
+        if exact or bound < self._past:
+            near = self.clearance.nearest_from_bounds(self.data, self._lower, bound)
+            if near < self.min_clearance:
+                self.min_clearance = near
+                self._past = max(near, self.guard)
+        else:  # the bound clears the least clearance and the guard: it decides the same
+            near = bound
+        self.x, self.y, self.yaw, self.distance, self.near = x, y, yaw, distance, near
+
+    @property
+    def position(self) -> np.ndarray:
+        """The last observation's position (2,) [m], in an array of its own."""
+        return np.array([self.x, self.y])
 
     def command(self, wheels: Sequence[float], mode: str) -> None:
-        """Apply one update's wheel speeds [rad/s]; a change of ``mode`` opens a new window."""
+        """Apply one update's wheel speeds (left, right) [rad/s]; a new ``mode`` opens a window."""
         ctrl = self._ctrl
-        ctrl[self._left], ctrl[self._right] = wheels[0], wheels[1]
+        ctrl[self._left], ctrl[self._right] = wheels
         if mode != self.mode:
             # A change of strategy (an escape starting or ending) opens a new window.
-            self.mode = mode
+            self.mode, self.field = mode, mode == "field"
             self._monitors(self.config)
         self.iteration += 1
 
@@ -159,13 +181,16 @@ class Episode:
         self.status, self.detail = status, detail
         return True
 
-    def judge(self, position: np.ndarray, distance: float) -> bool:
-        """Whether the run ends after this update, before the physics steps again."""
-        arguments = (self._ends, self._progress.state, self._motion.state, self.data.time,
-                     distance, position[0], position[1], self.mode == "field", self.nstep)
-        if self._verdict is None:  # the first update: the kernel, bound to these arguments
-            self._verdict = bound(verdict, *arguments)
-        found, self.nstep = self._verdict(*arguments)
+    def judge(self) -> bool:
+        """Whether the run ends after this update's observation, before the physics steps.
+
+        The numbers are :func:`verdict`'s, at the last observation (:meth:`observed`).
+        """
+        progress, motion = self._states
+        found, self.nstep = self._verdict(self._ends, progress, motion, self.data.time,
+                                          self.distance, self.x, self.y, self.field, self.nstep)
+        if found == GOING and self._contacts_checked:
+            return False
         if found == REACHED:
             return self.end(Status.REACHED)
         # Contacts are looked for at the first update only. Every later one follows a period
@@ -196,21 +221,35 @@ class Episode:
         """
         return self.near < self.guard
 
+    def advance(self, every: bool = False) -> bool:
+        """Step one control period and check the physics; True if the run ended in it.
+
+        Near an obstacle (:attr:`careful`) a step at a time with a contact check after each
+        (:meth:`step_checked`), else in one call (:func:`~apf_mj.sim.stepping.step_period`);
+        then whether the physics diverged (:meth:`diverged`). Sensors as
+        :func:`~apf_mj.sim.stepping.step_period` has them, ``every`` as it takes it.
+        """
+        if self.near >= self.guard:  # not careful
+            stepping.step_period(self._model, self.data, self.nstep, every, self._opt)
+        elif self.step_checked(every):
+            return True
+        return self._divergence(*self._physics) != 0 and self.diverged()
+
     def step_checked(self, every: bool) -> bool:
         """Step one control period a physics step at a time; True if the robot touched.
 
         The same steps as :func:`step_period` (sensors on in the last only, unless ``every``),
         so the run is the same when nothing is touched.
         """
-        model, data = self.scenario.model, self.data
-        flags = model.opt.disableflags
+        model, data, opt = self._model, self.data, self._opt
+        flags = opt.disableflags
         for k in range(self.nstep):
             last = k == self.nstep - 1
-            model.opt.disableflags = flags if (every or last) else flags | SENSORS_OFF
+            opt.disableflags = flags if (every or last) else flags | SENSORS_OFF
             try:
                 mujoco.mj_step(model, data, 1)
             finally:
-                model.opt.disableflags = flags
+                opt.disableflags = flags
             hit = self.touched()
             if hit is not None:
                 return self.end(Status.COLLISION, f"touched {hit} at t={data.time:.3f} s, "
@@ -223,9 +262,7 @@ class Episode:
 
     def diverged(self) -> bool:
         """After stepping: whether MuJoCo warned or the state is no longer finite."""
-        if self._diverged is None:
-            self._diverged = bound(divergence, self._warnings, self._qpos, self._qvel)
-        state = self._diverged(self._warnings, self._qpos, self._qvel)
+        state = self._divergence(*self._physics)
         if state == WARNED:
             return self.end(Status.DIVERGED, first_warning(self.data) or "warning")
         if state == NOT_FINITE:
@@ -308,15 +345,15 @@ def verdict(ends: Ends, progress: np.ndarray, motion: np.ndarray, time: float, d
 @kernel
 def track_pose(qpos: np.ndarray, adr: int, goal: np.ndarray, track: np.ndarray,
                centre: np.ndarray, shapes: ObstacleBounds, reach: float, lower: np.ndarray
-               ) -> tuple[float, float, int]:
-    """An update's yaw [rad] and goal distance [m], the path's new step, the obstacles' bounds.
+               ) -> tuple[float, float, float, float, float]:
+    """An update's pose (x, y [m], yaw [rad]) and goal distance [m], the path, the bounds.
 
     The pose is that of the free joint at ``adr`` in ``qpos``
     (:func:`~apf_mj.model.robot.base_pose`). ``track`` (3,) holds the path's length [m] and the
     last update's position [m]; the step from there is added and the position kept. The
     obstacles' lower bounds from the footprint's ``centre`` (3,) [m] go into ``lower``
-    (:func:`~apf_mj.sim.sensing.lower_bounds`), and the least one's index is returned, -1 when
-    there are no obstacles.
+    (:func:`~apf_mj.sim.sensing.lower_bounds`), and the least of them is returned last [m],
+    ``inf`` when there are no obstacles.
     """
     x, y, yaw = base_pose(qpos, adr)
     dx, dy = x - track[1], y - track[2]
@@ -325,7 +362,7 @@ def track_pose(qpos: np.ndarray, adr: int, goal: np.ndarray, track: np.ndarray,
     gx, gy = goal[0] - x, goal[1] - y
     least = lower_bounds(centre, shapes.pos, shapes.rot, shapes.box_centre, shapes.box_half,
                          shapes.rbound, shapes.cylinder, reach, lower)
-    return yaw, math.sqrt(gx * gx + gy * gy), least
+    return x, y, yaw, math.sqrt(gx * gx + gy * gy), lower[least] if least >= 0 else math.inf
 
 
 @kernel
@@ -357,7 +394,6 @@ def divergence(warnings: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> int:
     if not all_finite(qpos, qvel):
         return NOT_FINITE
     return 0
-
 
 
 GUARD_SLACK = 0.05

@@ -12,7 +12,7 @@ rangefinders, :class:`FieldDrivers` makes the same calls inside one kernel,
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
@@ -22,7 +22,7 @@ from apf_mj.nav.drive import Twist, WheelSpeeds
 from apf_mj.nav.fields import Field
 from apf_mj.nav.jit import bound, kernel
 from apf_mj.nav.perception import Percept, label_scans
-from apf_mj.sim.episode import Episode, Observation, track_pose
+from apf_mj.sim.episode import Episode, track_pose
 from apf_mj.sim.sensing import Perception, RangefinderPerception, read_scan
 
 
@@ -90,7 +90,7 @@ COMMAND = ("ax", "ay", "rx", "ry", "v", "omega", "left", "right", "count")
 @kernel
 def scan_update(pose: tuple, rays: Rays, grouping: Grouping, previous: np.ndarray, dt: float,
                 code: int, apf: np.ndarray, settings: SteerSettings, out: Buffers
-                ) -> tuple[float, float, int]:
+                ) -> tuple[float, float, float, float, float]:
     """The pose, the scan, its obstacles and a field controller's update, in one call.
 
     What :meth:`Episode.observe <apf_mj.sim.episode.Episode.observe>`'s kernel
@@ -104,10 +104,10 @@ def scan_update(pose: tuple, rays: Rays, grouping: Grouping, previous: np.ndarra
     returned are ``track_pose``'s answers, for
     :meth:`Episode.observed <apf_mj.sim.episode.Episode.observed>`.
     """
-    heading, distance, least = track_pose(*pose)
-    qpos, adr, goal = pose[0], pose[1], pose[2]
+    x, y, heading, distance, bound = track_pose(*pose)
+    goal = pose[2]
     position, yaw = np.empty((1, 2)), np.empty(1)
-    position[0, 0], position[0, 1], yaw[0] = qpos[adr], qpos[adr + 1], heading
+    position[0, 0], position[0, 1], yaw[0] = x, y, heading
     ranges, hits = read_scan(rays.sensordata, rays.adr, rays.cutoff, rays.site_xpos,
                              rays.site_xmat, rays.sites)
     labels, _, nearest = label_scans(ranges.reshape(1, -1), hits.reshape(1, -1, 2),
@@ -131,12 +131,12 @@ def scan_update(pose: tuple, rays: Rays, grouping: Grouping, previous: np.ndarra
     command[6], command[7] = wheels[0, 0], wheels[0, 1]
     command[8] = k
     previous[0, 0], previous[0, 1] = wheels[0, 0], wheels[0, 1]
-    return heading, distance, least
+    return x, y, heading, distance, bound
 
 
-_FIELD: list[str] = ["field"]
-_UNSEEN: list[tuple[Percept, Command] | None] = [None]
-"""The one run's mode, and what it shows when nobody watches it (never changed)."""
+_FIELD = ("field",)
+_UNSEEN: tuple[tuple[Percept, Command] | None] = (None,)
+"""The one run's mode, and what it shows when nobody watches it."""
 
 
 class FieldDrivers:
@@ -158,18 +158,19 @@ class FieldDrivers:
         # the controller's wheels they were last taken from or given as.
         self._previous = np.zeros((1, 2))
         self._wheels: WheelSpeeds | None = None
-        self._made: tuple[Any, ...] = ()
-        self._update = bound(scan_update, *self._arguments())
+        self._arguments()
+        self._update = bound(scan_update, *self._made)
 
-    def _arguments(self) -> tuple[Any, ...]:
-        """:func:`scan_update`'s arguments for this update, made again when they change."""
-        pose, settings = self.episode.pose_arguments, self.controller.field_settings
-        made = self._made
-        if not made or made[0] is not pose or made[1] is not settings:
-            made = self._made = (pose, settings, (pose, self._rays, self._grouping,
-                                                  self._previous, self.episode.dt, *settings,
-                                                  self._out))
-        return made[2]
+    def _arguments(self) -> None:
+        """Make :func:`scan_update`'s arguments (``_made``) anew.
+
+        From the episode's pose arguments and the controller's settings as they are now, kept
+        in ``_pose`` and ``_settings`` to tell when they change.
+        """
+        episode = self.episode
+        self._pose, self._settings = episode.pose_arguments, self.controller.field_settings
+        self._made = (self._pose, self._rays, self._grouping, self._previous, episode.dt,
+                      *self._settings, self._out)
 
     @staticmethod
     def fits(controller: Controller, perception: Perception, robot: Robot) -> bool:
@@ -181,25 +182,23 @@ class FieldDrivers:
         return (type(controller) is Controller and type(perception) is RangefinderPerception
                 and perception.robot is robot)
 
-    def observe(self, live: Sequence[int], told: Sequence[bool]) -> list[Observation]:
+    def update(self, live: Sequence[int], told: Sequence[bool]
+               ) -> tuple[tuple[WheelSpeeds], tuple[str], tuple[tuple[Percept, Command] | None]]:
         """Observe the run, sense and update its controller, in one kernel call."""
-        wheels = self.controller.wheels
-        if wheels is not self._wheels:  # set from outside (a reset, an observer) since
-            self._previous[0] = self._wheels = wheels
-        yaw, distance, least = self._update(*self._arguments())
-        return [self.episode.observed(yaw, distance, least, told[0])]
-
-    def update(self, live: Sequence[int], observed: Sequence[Observation], told: Sequence[bool]
-               ) -> tuple[np.ndarray, list[str], list[tuple[Percept, Command] | None]]:
-        """The command :meth:`observe` worked out; its wheel speeds until the next update."""
-        out = self._out
-        ax, ay, rx, ry, v, omega, left, right, count = out.command.tolist()
-        wheels = self.controller.wheels = self._wheels = WheelSpeeds(left, right)
+        controller, episode = self.controller, self.episode
+        if controller.wheels is not self._wheels:  # set from outside (a reset, an observer)
+            self._previous[0] = self._wheels = controller.wheels
+        if controller.field_settings is not self._settings or \
+                episode.pose_arguments is not self._pose:  # retuned, or a new goal
+            self._arguments()
+        episode.observed(*self._update(*self._made), told[0])
+        ax, ay, rx, ry, v, omega, left, right, count = self._out.command.tolist()
+        wheels = controller.wheels = self._wheels = WheelSpeeds(left, right)
         if not told[0]:
-            return self._previous, _FIELD, _UNSEEN
-        k = int(count)
+            return (wheels,), _FIELD, _UNSEEN
+        out, k = self._out, int(count)
         percept = Percept(out.points[:k].copy(), out.ranges.copy(), out.labels.copy(),
                           out.hits.copy())
         command = Command(Field(np.array([ax, ay]), np.array([rx, ry])), Twist(v, omega), wheels,
                           out.grown[:k].copy())
-        return self._previous, _FIELD, [(percept, command)]
+        return (wheels,), _FIELD, ((percept, command),)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from itertools import compress
 from typing import NamedTuple, Protocol
 
 import mujoco
@@ -82,29 +83,31 @@ def make_perception(scenario: Scenario, config: RunConfig, clearance: Clearance,
     return RangefinderPerception(scenario.robot)
 
 
+Wheels = np.ndarray | Sequence[Sequence[float]]
+"""For each run of an update, its wheel speeds (left, right) [rad/s]: (n, 2) or n pairs."""
+
+Seen = Sequence[tuple[Percept, Command] | None]
+"""For each run of an update, its percept and command if it has observers, else None."""
+
+
 class Drivers(Protocol):
-    """What turns the runs' state into wheel commands at each controller update.
+    """What turns the runs' state into wheel commands at each controller update."""
 
-    The loop asks for each update's observations (:meth:`observe`) and then for its commands
-    (:meth:`update`). Drivers that compute both in one kernel call do so in :meth:`observe`.
-    """
+    def update(self, live: Sequence[int], told: Sequence[bool]
+               ) -> tuple[Wheels, Sequence[str], Seen]:
+        """Observe the runs ``live`` (indices into the episodes) and work out their commands.
 
-    def observe(self, live: Sequence[int], told: Sequence[bool]) -> list[Observation]:
-        """Each live run's :meth:`Episode.observe`, its clearance exact where ``told``."""
-        ...  # pragma: no cover
-
-    def update(self, live: Sequence[int], observed: Sequence[Observation], told: Sequence[bool]
-               ) -> tuple[np.ndarray, list[str], list[tuple[Percept, Command] | None]]:
-        """The commands of the runs ``live`` (indices into the episodes).
+        Each live run is observed through its episode first (:meth:`Episode.observe`, or
+        :meth:`Episode.observed` with the answers of its kernel), its clearance exact where
+        ``told``.
 
         Args:
             live: The runs still going.
-            observed: Each live run's :meth:`Episode.observe`.
             told: Whether each live run has observers (the percept and command it needs).
 
         Returns:
-            Wheel speeds (n, 2) [rad/s], each run's mode, and for each run that has observers
-            its percept and command (None for the others).
+            Each run's wheel speeds (left, right) [rad/s] (an (n, 2) array will do), its mode,
+            and for each run that has observers its percept and command (None for the others).
         """
         ...  # pragma: no cover
 
@@ -144,16 +147,16 @@ class ControllerDrivers(EpisodeDrivers):
             self.episodes[i].retarget(requests.goal)
             self.controllers[i].new_goal(requests.goal)
 
-    def update(self, live: Sequence[int], observed: Sequence[Observation], told: Sequence[bool]
+    def update(self, live: Sequence[int], told: Sequence[bool]
                ) -> tuple[np.ndarray, list[str], list[tuple[Percept, Command] | None]]:
-        """Sense and update each live run's controller."""
+        """Observe, sense and update each live run's controller."""
         wheels = np.empty((len(live), 2))
         modes: list[str] = []
         seen: list[tuple[Percept, Command] | None] = []
         for j, i in enumerate(live):
             episode = self.episodes[i]
+            position, yaw, _, _ = episode.observe(told[j])
             self._take_requests(i)
-            position, yaw = observed[j][0], observed[j][1]
             percept = self.perceptions[i].sense(episode.data)
             command = self.controllers[i].update(position, yaw, episode.goal, percept,
                                                  episode.dt)
@@ -174,9 +177,10 @@ def step_runs(
 ) -> list[Outcome]:
     """The loop of every run: sense, command, tell the observers, judge, step the physics.
 
-    One run or many: every live run is updated, then every run still going advances one
-    control period (on ``threads`` threads), until each has ended. Observers must already have
-    been told of the start.
+    One run or many: every live run is updated, and every run still going advances one
+    control period (:meth:`Episode.advance`), until each has ended: on this thread right after
+    its judge, or, with ``threads`` of them, all together once every run is judged. Observers
+    must already have been told of the start.
 
     Args:
         episodes: The runs, each from its start.
@@ -206,45 +210,35 @@ def step_runs(
     live = list(range(len(episodes)))
     pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 and len(live) > 1 else None
     told = [bool(observers[i]) for i in live]
+    reason = None
     try:
         while live:
-            observed = drivers.observe(live, told)
-            wheels, modes, seen = drivers.update(live, observed, told)
-            going, reason, asked = [], None, False
+            wheels, modes, seen = drivers.update(live, told)
+            going = []
             for j, i in enumerate(live):
                 episode = episodes[i]
-                info = None
-                if told[j]:
-                    percept, command = seen[j]  # type: ignore[misc]
-                    info = StepInfo(episode.iteration, float(episode.data.time), *observed[j],
-                                    percept, command, episode.measured(), episode.data,
-                                    episode.goal)
                 episode.command(wheels[j], modes[j])
-                for observer in observers[i]:
-                    observer.on_step(info)  # type: ignore[arg-type]
-                if not asked:
-                    reason, asked = (stop() if stop is not None else None), True
+                if told[j]:
+                    info = _step_info(episode, seen[j])  # type: ignore[arg-type]
+                    for observer in observers[i]:
+                        observer.on_step(info)
+                if j == 0 and stop is not None:
+                    reason = stop()
                 if reason:
                     episode.end(Status.INTERRUPTED, reason)
                     finish(i)
-                elif episode.judge(observed[j][0], observed[j][2]):
-                    finish(i)
+                elif episode.judge() or (pool is None and episode.advance(every)):
+                    finish(i)  # ended at its update, or (on this thread) in its period
                 else:
                     going.append(i)
-            # Near an obstacle, a period is stepped a step at a time, with a contact check.
-            careful = [episodes[i].careful for i in going]
-            advance([episodes[i] for i, near in zip(going, careful, strict=True) if not near],
-                    every, pool, threads)
-            still = []
-            for i, near in zip(going, careful, strict=True):
-                episode = episodes[i]
-                if (near and episode.step_checked(every)) or episode.diverged():
+            if pool is not None:  # every run judged: their periods on the threads
+                ended = advance([episodes[i] for i in going], every, pool, threads)
+                for i in compress(going, ended):
                     finish(i)
-                else:
-                    still.append(i)
-            if len(still) != len(live):
-                told = [bool(observers[i]) for i in still]
-            live = still
+                going = [i for i, end in zip(going, ended, strict=True) if not end]
+            if len(going) != len(live):
+                told = [bool(observers[i]) for i in going]
+            live = going
     except KeyboardInterrupt as exc:
         for i, outcome in enumerate(outcomes):
             if outcome is None:
@@ -254,6 +248,14 @@ def step_runs(
         if pool is not None:
             pool.shutdown()
     return outcomes  # type: ignore[return-value]
+
+
+def _step_info(episode: Episode, seen: tuple[Percept, Command]) -> StepInfo:
+    """The update's :class:`StepInfo`, after :meth:`Episode.command`, for its observers."""
+    percept, command = seen
+    return StepInfo(episode.iteration - 1, float(episode.data.time), episode.position,
+                    episode.yaw, episode.distance, episode.near, percept, command,
+                    episode.measured(), episode.data, episode.goal)
 
 
 def run(

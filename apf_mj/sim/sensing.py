@@ -237,20 +237,17 @@ class Clearance:
         if len(self._geoms) == 0:
             return math.inf
         lower, least = self._bounds(data)
-        return self.nearest_from_bounds(data, lower, least, past)
+        return self.nearest_from_bounds(data, lower, float(lower[least]), past)
 
-    def nearest_from_bounds(self, data: mujoco.MjData, lower: np.ndarray, least: int,
+    def nearest_from_bounds(self, data: mujoco.MjData, lower: np.ndarray, bound: float,
                             past: float = math.inf) -> float:
-        """:meth:`nearest_below`, given the obstacles' lower bounds [m] and the least one's index.
+        """:meth:`nearest_below`, given the obstacles' lower bounds [m] and the least of them.
 
-        ``lower`` and ``least`` as :func:`lower_bounds` leaves them for the footprint in
-        ``data`` (``least`` -1: no obstacles). With ``past`` left out, :meth:`nearest`: the
-        exact distance.
+        ``lower`` as :func:`lower_bounds` leaves it for the footprint in ``data``, ``bound``
+        its least entry [m] (``inf`` for no obstacles). With ``past`` left out,
+        :meth:`nearest`: the exact distance.
         """
-        if least < 0:
-            return math.inf
-        bound = float(lower[least])
-        if bound >= past:  # the bounds, unsorted, are all it takes
+        if bound >= past:  # the bounds, unsorted, are all it takes (inf: no obstacles)
             return bound
         return self.nearest_in_order(data, lower.argsort(kind="stable"), lower)
 

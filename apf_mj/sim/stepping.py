@@ -20,13 +20,17 @@ SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
 """The ``disableflags`` bit that turns the sensors off for the steps nobody reads."""
 
 
-def step_period(model: mujoco.MjModel, data: mujoco.MjData, nstep: int, every: bool = False
-                ) -> None:
-    """Step one run ``nstep`` times; unless ``every``, with the sensors on in the last only."""
+def step_period(model: mujoco.MjModel, data: mujoco.MjData, nstep: int, every: bool = False,
+                opt: mujoco.MjOption | None = None) -> None:
+    """Step one run ``nstep`` times; unless ``every``, with the sensors on in the last only.
+
+    ``opt`` is ``model.opt``, for a caller that keeps it (each lookup makes a new wrapper).
+    """
     if every or nstep == 1:
         mujoco.mj_step(model, data, nstep)
         return
-    opt = model.opt  # looked up once: each lookup makes a new wrapper
+    if opt is None:
+        opt = model.opt
     flags = opt.disableflags
     opt.disableflags = flags | SENSORS_OFF
     try:
@@ -37,43 +41,22 @@ def step_period(model: mujoco.MjModel, data: mujoco.MjData, nstep: int, every: b
 
 
 def advance(episodes: Sequence[Episode], every: bool = False,
-            pool: ThreadPoolExecutor | None = None, workers: int = 1) -> None:
-    """Advance every episode one control period.
+            pool: ThreadPoolExecutor | None = None, workers: int = 1) -> list[bool]:
+    """Advance every episode one control period (:meth:`Episode.advance`); which ones ended.
 
-    Unless ``every``, the sensors are off for all but the last physics step of the period, the
-    only one whose readings the controller uses. ``mj_step`` releases the GIL, so with a
-    ``pool`` of several ``workers`` the episodes step on separate cores.
+    ``mj_step`` releases the GIL, so with a ``pool`` of several ``workers`` the episodes step
+    on separate cores, each of ``workers`` shares of them on one thread. Each run has its own
+    model and data, so its steps are the same on whichever thread they are taken, and the same
+    as one after the other on the caller's.
     """
-    if len(episodes) == 1:
-        one = episodes[0]
-        step_period(one.scenario.model, one.data, one.nstep, every)
-        return
-    if not episodes:
-        return
-    chunks = [episodes[k::workers] for k in range(min(workers, len(episodes)))]
+    if pool is None or len(episodes) < 2:
+        return [episode.advance(every) for episode in episodes]
+    shares = [episodes[k::workers] for k in range(min(workers, len(episodes)))]
+    ended = [False] * len(episodes)
+    for k, share in enumerate(pool.map(_advance_all, shares, [every] * len(shares))):
+        ended[k::workers] = share
+    return ended
 
-    def step(chunk: Sequence[Episode], last: bool) -> None:
-        for e in chunk:
-            nstep = e.nstep if every else (1 if last else e.nstep - 1)
-            mujoco.mj_step(e.scenario.model, e.data, nstep)
 
-    def each(last: bool) -> None:
-        if len(chunks) == 1 or pool is None:
-            for chunk in chunks:
-                step(chunk, last)
-        else:
-            list(pool.map(step, chunks, [last] * len(chunks)))
-
-    if every or episodes[0].nstep == 1:
-        each(last=True)
-        return
-    models = [e.scenario.model for e in episodes]
-    flags = [m.opt.disableflags for m in models]
-    for model, flag in zip(models, flags, strict=True):
-        model.opt.disableflags = flag | SENSORS_OFF
-    try:
-        each(last=False)
-    finally:
-        for model, flag in zip(models, flags, strict=True):
-            model.opt.disableflags = flag
-    each(last=True)
+def _advance_all(episodes: Sequence[Episode], every: bool) -> list[bool]:
+    return [episode.advance(every) for episode in episodes]
