@@ -418,3 +418,28 @@ def test_an_observation_tracks_the_path_and_the_goal():
     assert episode.path_length == pytest.approx(0.5)
     # Unwatched, the clearance may be a lower bound, but never above the exact one.
     assert episode.observe(exact=False)[3] <= episode.clearance.nearest(episode.data) + 1e-12
+
+
+
+def test_the_judge_takes_the_observation_s_numbers_unless_the_monitors_started_again():
+    # The verdict's numbers are worked out with the observation. Where a new mode starts the
+    # monitors again in between, the judge works them out anew: the new window starts at this
+    # update, as it did when the judge alone worked them out.
+    config = RunConfig(stuck_window=0.05)  # a robot at rest is stuck after 0.06 s
+    ends = {}
+    for escape_at in (None, 3):
+        episode = Episode(_scenario("clutter"), config)
+        for k in range(20):
+            _, _, distance, _ = episode.observe()
+            episode.command((0.0, 0.0), "escape" if k == escape_at else episode.mode)
+            if episode.judge():
+                break
+            if k == escape_at:  # the window starts here, on this update's numbers
+                now = episode.data.time
+                assert episode._progress.state.tolist() == [distance, now]
+                assert episode._motion.state.tolist() == [1.0, episode.x, episode.y, now]
+            episode.advance()
+        ends[escape_at] = (k, episode.status)
+    assert ends[None] == (3, Status.STUCK)  # no progress for the field mode's window
+    # In the escape mode, stuck once it stayed put too, a window after the mode began.
+    assert ends[3] == (6, Status.STUCK)

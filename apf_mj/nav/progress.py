@@ -60,8 +60,13 @@ class ProgressMonitor:
     def __post_init__(self) -> None:
         """Check the settings and start with no history."""
         check_numbers(self, label="stuck")
-        self.state = np.array([math.inf, 0.0])
+        self.state = np.empty(2)
         """The best distance so far [m] and when it was reached [s] (:func:`progress_step`)."""
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the history: no best distance yet. In place, for a kernel that holds it."""
+        self.state[0], self.state[1] = math.inf, 0.0
 
     def update(self, time: float, distance: float) -> bool:
         """Record the distance at ``time`` [s]; True once no progress was made for a window."""
@@ -85,6 +90,10 @@ class MotionMonitor:
         check_numbers(self, label="motion")
         self.state = np.zeros(4)
         """Whether anchored, the anchor [m] and since when [s] (:func:`motion_step`)."""
+
+    def reset(self) -> None:
+        """Forget the anchor. In place, for a kernel that holds the state."""
+        self.state[:] = 0.0
 
     def update(self, time: float, x: float, y: float) -> bool:
         """Record the position at ``time`` [s]; True once it stayed near one spot a window."""

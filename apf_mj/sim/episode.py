@@ -64,7 +64,8 @@ class Episode:
         self._opt = scenario.model.opt  # looked up once: each lookup makes a new wrapper
         self._left, self._right = scenario.robot.actuators
         self._wheel_dofs = int(scenario.robot.wheel_dofs[0]), int(scenario.robot.wheel_dofs[1])
-        self._monitors(config)
+        self._progress = ProgressMonitor(config.stuck_window, config.stuck_progress)
+        self._motion = MotionMonitor(config.stuck_window, config.stuck_motion)
         self._timestep = scenario.model.opt.timestep
         self.nstep = config.steps_per_update(self._timestep)
         self.dt = self.nstep * self._timestep
@@ -95,9 +96,16 @@ class Episode:
         self._ends = Ends(*(float(value) for value in (
             config.goal_tolerance, config.time_limit, config.stuck_window,
             config.stuck_progress, config.stuck_motion, self._timestep)))
+        self.judge_arguments = (self._ends, self._progress.state, self._motion.state)
+        """The first arguments of :func:`verdict` for this run: its ends and monitors."""
+        # The verdict's numbers at the last observation and the next period's steps; None
+        # once used, or when the monitors started again since (judge works them out then).
+        self._found: int | None = None
+        self._next = self.nstep
         # The per-update kernels, bound to the types of the arguments they are given.
-        self._track_pose = bound(track_pose, *self.pose_arguments)
-        self._verdict = bound(verdict, self._ends, *self._states, 0.0, 0.0, 0.0, 0.0, True,
+        self._observation = bound(observation, self.pose_arguments, self.judge_arguments, 0.0,
+                                  True, self.nstep)
+        self._verdict = bound(verdict, *self.judge_arguments, 0.0, 0.0, 0.0, 0.0, True,
                               self.nstep)
         self._physics = (self._warnings, self._qpos, self._qvel)
         self._divergence = bound(divergence, *self._physics)
@@ -115,10 +123,11 @@ class Episode:
                                self._lower)
         """The arguments of :func:`track_pose` for this run: views of its live state."""
 
-    def _monitors(self, config: RunConfig) -> None:
-        self._progress = ProgressMonitor(config.stuck_window, config.stuck_progress)
-        self._motion = MotionMonitor(config.stuck_window, config.stuck_motion)
-        self._states = self._progress.state, self._motion.state
+    def _monitors(self) -> None:
+        """Start the stuck monitors again; the judge works out its numbers anew."""
+        self._progress.reset()
+        self._motion.reset()
+        self._found = None
 
     def observe(self, exact: bool = True) -> Observation:
         """Position (2,) [m], yaw [rad], goal distance [m] and clearance [m] now.
@@ -127,19 +136,20 @@ class Episode:
         lower bound of it, where that bound already clears both the least clearance so far
         and the guard, and so decides the same (:meth:`careful`, the least clearance).
         """
-        x, y, yaw, distance, bound = self._track_pose(*self.pose_arguments)
-        self.observed(x, y, yaw, distance, bound, exact)
+        x, y, yaw, distance, bound, found, nstep = self._observation(
+            self.pose_arguments, self.judge_arguments, self.data.time, self.field, self.nstep)
+        self.observed(x, y, yaw, distance, bound, found, nstep, exact)
         return np.array([x, y]), yaw, distance, self.near
 
     def observed(self, x: float, y: float, yaw: float, distance: float, bound: float,
-                 exact: bool = True) -> None:
-        """:meth:`observe`, where :func:`track_pose` was called on :attr:`pose_arguments`.
+                 found: int, nstep: int, exact: bool = True) -> None:
+        """:meth:`observe`, where :func:`observation` was called as it calls it.
 
-        ``x``, ``y`` [m], ``yaw`` [rad], ``distance`` [m] and ``bound`` [m] are its answers; a
-        kernel that takes the pose for more (:func:`~apf_mj.sim.field_drivers.scan_update`)
-        calls it within. The observation is kept in :attr:`x`, :attr:`y`, :attr:`yaw`,
-        :attr:`distance` and :attr:`near` (the clearance [m]) for the update's judge and
-        observers.
+        ``x``, ``y`` [m], ``yaw`` [rad], ``distance`` [m], ``bound`` [m], ``found`` and
+        ``nstep`` are its answers; a kernel that takes the observation for more
+        (:func:`~apf_mj.sim.field_drivers.scan_update`) calls it within. The observation is
+        kept in :attr:`x`, :attr:`y`, :attr:`yaw`, :attr:`distance` and :attr:`near` (the
+        clearance [m]) for the update's observers, the verdict's numbers for its judge.
         """
         if exact or bound < self._past:
             near = self.clearance.nearest_from_bounds(self.data, self._lower, bound)
@@ -149,6 +159,7 @@ class Episode:
         else:  # the bound clears the least clearance and the guard: it decides the same
             near = bound
         self.x, self.y, self.yaw, self.distance, self.near = x, y, yaw, distance, near
+        self._found, self._next = found, nstep
 
     @property
     def position(self) -> np.ndarray:
@@ -162,14 +173,14 @@ class Episode:
         if mode != self.mode:
             # A change of strategy (an escape starting or ending) opens a new window.
             self.mode, self.field = mode, mode == "field"
-            self._monitors(self.config)
+            self._monitors()
         self.iteration += 1
 
     def retarget(self, goal: np.ndarray) -> None:
         """Head for a new goal (2,) [m] from here on: the stuck monitors start again."""
         self.goal = np.asarray(goal, dtype=float).reshape(2).copy()
         self._pose_arguments()
-        self._monitors(self.config)
+        self._monitors()
 
     def measured(self) -> tuple[float, float]:
         """Measured wheel speeds (left, right) [rad/s]."""
@@ -184,11 +195,17 @@ class Episode:
     def judge(self) -> bool:
         """Whether the run ends after this update's observation, before the physics steps.
 
-        The numbers are :func:`verdict`'s, at the last observation (:meth:`observed`).
+        The numbers are :func:`verdict`'s at the observation (:meth:`observed`), or, where the
+        monitors started again since (a new mode, a new goal), its numbers now, on the
+        observation's distance and position.
         """
-        progress, motion = self._states
-        found, self.nstep = self._verdict(self._ends, progress, motion, self.data.time,
-                                          self.distance, self.x, self.y, self.field, self.nstep)
+        found = self._found
+        if found is None:
+            found, self.nstep = self._verdict(*self.judge_arguments, self.data.time,
+                                              self.distance, self.x, self.y, self.field,
+                                              self.nstep)
+        else:
+            self._found, self.nstep = None, self._next
         if found == GOING and self._contacts_checked:
             return False
         if found == REACHED:
@@ -363,6 +380,22 @@ def track_pose(qpos: np.ndarray, adr: int, goal: np.ndarray, track: np.ndarray,
     least = lower_bounds(centre, shapes.pos, shapes.rot, shapes.box_centre, shapes.box_half,
                          shapes.rbound, shapes.cylinder, reach, lower)
     return x, y, yaw, math.sqrt(gx * gx + gy * gy), lower[least] if least >= 0 else math.inf
+
+
+@kernel
+def observation(pose: tuple, judging: tuple, time: float, field: bool, nstep: int
+                ) -> tuple[float, float, float, float, float, int, int]:
+    """An update's observation and the verdict's numbers on it.
+
+    :func:`track_pose` on ``pose`` (:attr:`Episode.pose_arguments`), then :func:`verdict` on
+    ``judging`` (:attr:`Episode.judge_arguments`) at ``time`` [s], for the mode (``field``)
+    and the period's ``nstep`` steps as they stand. Returns ``track_pose``'s answers and
+    then ``verdict``'s.
+    """
+    x, y, yaw, distance, bound = track_pose(*pose)
+    ends, progress, motion = judging
+    found, steps = verdict(ends, progress, motion, time, distance, x, y, field, nstep)
+    return x, y, yaw, distance, bound, found, steps
 
 
 @kernel

@@ -22,7 +22,7 @@ from apf_mj.nav.drive import Twist, WheelSpeeds
 from apf_mj.nav.fields import Field
 from apf_mj.nav.jit import bound, kernel
 from apf_mj.nav.perception import Percept, label_scans
-from apf_mj.sim.episode import Episode, track_pose
+from apf_mj.sim.episode import Episode, observation
 from apf_mj.sim.sensing import Perception, RangefinderPerception, read_scan
 
 
@@ -88,23 +88,27 @@ COMMAND = ("ax", "ay", "rx", "ry", "v", "omega", "left", "right", "count")
 
 
 @kernel
-def scan_update(pose: tuple, rays: Rays, grouping: Grouping, previous: np.ndarray, dt: float,
-                code: int, apf: np.ndarray, settings: SteerSettings, out: Buffers
-                ) -> tuple[float, float, float, float, float]:
-    """The pose, the scan, its obstacles and a field controller's update, in one call.
+def scan_update(pose: tuple, judging: tuple, rays: Rays, grouping: Grouping,
+                previous: np.ndarray, dt: float, code: int, apf: np.ndarray,
+                settings: SteerSettings, out: Buffers, time: float, field: bool, nstep: int
+                ) -> tuple[float, float, float, float, float, int, int]:
+    """The observation, the scan, its obstacles and a field controller's update, in one call.
 
     What :meth:`Episode.observe <apf_mj.sim.episode.Episode.observe>`'s kernel
-    (:func:`~apf_mj.sim.episode.track_pose`, on ``pose``: the episode's
-    :attr:`~apf_mj.sim.episode.Episode.pose_arguments`), then
+    (:func:`~apf_mj.sim.episode.observation`, on ``pose`` and ``judging``: the episode's
+    :attr:`~apf_mj.sim.episode.Episode.pose_arguments` and
+    :attr:`~apf_mj.sim.episode.Episode.judge_arguments`, at ``time`` [s], ``field`` and
+    ``nstep`` as the episode has them), then
     :meth:`RangefinderPerception.sense <apf_mj.sim.sensing.RangefinderPerception.sense>` and
     :func:`~apf_mj.nav.controller.field_update` compute, on the same values in the same order.
     ``previous`` is the last wheel speeds (1, 2) [rad/s], replaced by the new ones; ``code``,
     ``apf`` and ``settings`` the controller's
     :attr:`~apf_mj.nav.controller.Controller.field_settings`. The update goes into ``out``;
-    returned are ``track_pose``'s answers, for
+    returned are ``observation``'s answers, for
     :meth:`Episode.observed <apf_mj.sim.episode.Episode.observed>`.
     """
-    x, y, heading, distance, bound = track_pose(*pose)
+    x, y, heading, distance, bound, found, steps = observation(pose, judging, time, field,
+                                                               nstep)
     goal = pose[2]
     position, yaw = np.empty((1, 2)), np.empty(1)
     position[0, 0], position[0, 1], yaw[0] = x, y, heading
@@ -131,7 +135,7 @@ def scan_update(pose: tuple, rays: Rays, grouping: Grouping, previous: np.ndarra
     command[6], command[7] = wheels[0, 0], wheels[0, 1]
     command[8] = k
     previous[0, 0], previous[0, 1] = wheels[0, 0], wheels[0, 1]
-    return x, y, heading, distance, bound
+    return x, y, heading, distance, bound, found, steps
 
 
 _FIELD = ("field",)
@@ -159,7 +163,7 @@ class FieldDrivers:
         self._previous = np.zeros((1, 2))
         self._wheels: WheelSpeeds | None = None
         self._arguments()
-        self._update = bound(scan_update, *self._made)
+        self._update = bound(scan_update, *self._made, 0.0, True, episode.nstep)
 
     def _arguments(self) -> None:
         """Make :func:`scan_update`'s arguments (``_made``) anew.
@@ -169,8 +173,8 @@ class FieldDrivers:
         """
         episode = self.episode
         self._pose, self._settings = episode.pose_arguments, self.controller.field_settings
-        self._made = (self._pose, self._rays, self._grouping, self._previous, episode.dt,
-                      *self._settings, self._out)
+        self._made = (self._pose, episode.judge_arguments, self._rays, self._grouping,
+                      self._previous, episode.dt, *self._settings, self._out)
 
     @staticmethod
     def fits(controller: Controller, perception: Perception, robot: Robot) -> bool:
@@ -191,7 +195,8 @@ class FieldDrivers:
         if controller.field_settings is not self._settings or \
                 episode.pose_arguments is not self._pose:  # retuned, or a new goal
             self._arguments()
-        episode.observed(*self._update(*self._made), told[0])
+        episode.observed(*self._update(*self._made, episode.data.time, episode.field,
+                                       episode.nstep), told[0])
         ax, ay, rx, ry, v, omega, left, right, count = self._out.command.tolist()
         wheels = controller.wheels = self._wheels = WheelSpeeds(left, right)
         if not told[0]:
