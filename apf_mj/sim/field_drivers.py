@@ -161,9 +161,21 @@ class FieldDrivers:
         # The last wheel speeds (1, 2) [rad/s], which scan_update replaces by the new ones, and
         # the controller's wheels they were last taken from or given as.
         self._previous = np.zeros((1, 2))
-        self._wheels: WheelSpeeds | None = None
+        self._previous[0] = self._wheels = controller.wheels
         self._arguments()
         self._update = bound(scan_update, *self._made, 0.0, True, episode.nstep)
+
+    def _follow(self) -> None:
+        """Take in what an observer changed since the last update.
+
+        The controller's wheels (set or reset), its settings (retuned), the episode's goal.
+        """
+        controller = self.controller
+        if controller.wheels is not self._wheels:
+            self._previous[0] = self._wheels = controller.wheels
+        if controller.field_settings is not self._settings or \
+                self.episode.pose_arguments is not self._pose:
+            self._arguments()
 
     def _arguments(self) -> None:
         """Make :func:`scan_update`'s arguments (``_made``) anew.
@@ -188,17 +200,19 @@ class FieldDrivers:
 
     def update(self, live: Sequence[int], told: Sequence[bool]
                ) -> tuple[tuple[WheelSpeeds], tuple[str], tuple[tuple[Percept, Command] | None]]:
-        """Observe the run, sense and update its controller, in one kernel call."""
-        controller, episode = self.controller, self.episode
-        if controller.wheels is not self._wheels:  # set from outside (a reset, an observer)
-            self._previous[0] = self._wheels = controller.wheels
-        if controller.field_settings is not self._settings or \
-                episode.pose_arguments is not self._pose:  # retuned, or a new goal
-            self._arguments()
+        """Observe the run, sense and update its controller, in one kernel call.
+
+        Between updates only the run's observers can change it (retune the controller, set its
+        wheels, move the goal), so a run nobody watches is not looked at for changes.
+        """
+        if told[0]:
+            self._follow()
+        episode = self.episode
         episode.observed(*self._update(*self._made, episode.data.time, episode.field,
                                        episode.nstep), told[0])
         ax, ay, rx, ry, v, omega, left, right, count = self._out.command.tolist()
-        wheels = controller.wheels = self._wheels = WheelSpeeds(left, right)
+        # A named tuple's own constructor is Python; the tuple's makes the same object faster.
+        wheels = self.controller.wheels = self._wheels = tuple.__new__(WheelSpeeds, (left, right))
         if not told[0]:
             return (wheels,), _FIELD, _UNSEEN
         out, k = self._out, int(count)
