@@ -107,6 +107,25 @@ def test_the_chase_camera_sees_the_robot_from_behind(gl, scenario):
         assert picture.shape == (120, 160, 3) and picture.std() > 5  # not a blank frame
 
 
+def test_the_cameras_show_the_diffbots_body(gl):
+    # Its chassis (light grey) is drawn, not only its wheels and casters: over the blue floor,
+    # the pixels of a light, colourless grey are the chassis's.
+    from io import BytesIO
+
+    from PIL import Image
+
+    diffbot = load_scenario(builtin_worlds()["empty"], robot_path("diffbot"))
+    cameras = Cameras(diffbot, CameraOptions(("chase", "top"), width=160, height=120))
+    try:
+        jpegs = cameras.jpegs(diffbot.make_data(), diffbot.start.yaw)
+    finally:
+        cameras.close()
+    for name, jpeg in jpegs.items():
+        picture = np.asarray(Image.open(BytesIO(jpeg))).astype(int)
+        grey = (np.ptp(picture, axis=2) < 30) & (picture.mean(axis=2) > 150)
+        assert grey.sum() > 15, name  # 28 from the top, 97 from behind; none without it
+
+
 def test_camera_needs_a_recording_or_the_live_view(capsys):
     assert main(["run", "--world", "empty", "--camera", "top", "--no-record"]) == 2
     assert "--camera goes with a recording or --live" in capsys.readouterr().err

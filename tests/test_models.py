@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from apf_mj.model.resources import builtin_worlds, default_robot, models_dir
+from apf_mj.model.resources import builtin_worlds, default_robot, models_dir, shipped_robots
 from apf_mj.model.robot import Robot
 from apf_mj.model.world import load_scenario
 
@@ -276,3 +276,32 @@ def test_jackal_turns_as_its_wheels_are_commanded_within_each_update():
             worst = max(worst, abs(turned - 2.0 * radius * command / track * 0.02))
     assert worst < 0.005
     assert not warnings(data)
+
+
+# Each robot's collision shapes of its body (group 3, hidden from cameras) and their visual twin.
+BODY_SHAPES = {"diffbot": ("chassis", "mast"), "diffbot_lidar": ("chassis", "mast"),
+               "jackal": ("chassis", "laser_mount")}
+
+
+@pytest.mark.parametrize("name", sorted(BODY_SHAPES))
+def test_a_camera_sees_the_robots_body_and_the_physics_does_not(name):
+    path = shipped_robots()[name]
+    model = mujoco.MjModel.from_xml_path(str(path))
+    for shape in BODY_SHAPES[name]:
+        hidden, shown = model.geom(shape), model.geom(f"{shape}_visual")
+        assert int(hidden.group[0]) == 3 and (hidden.contype[0] or hidden.conaffinity[0])
+        # MuJoCo's renderer shows groups 0-2 by default: the twin is drawn, in the same place.
+        assert int(shown.group[0]) <= 2 and shown.rgba[3] == 1.0
+        assert shown.contype[0] == shown.conaffinity[0] == 0
+        assert int(shown.bodyid[0]) == int(hidden.bodyid[0])
+        assert int(shown.type[0]) == int(hidden.type[0])
+        np.testing.assert_allclose(shown.size, hidden.size)
+        np.testing.assert_allclose(shown.pos, hidden.pos)
+    # Without the twins, the bodies weigh and turn the same: the twins are massless.
+    spec = mujoco.MjSpec.from_file(str(path))
+    for shape in BODY_SHAPES[name]:
+        spec.delete(spec.geom(f"{shape}_visual"))
+    bare = spec.compile()
+    np.testing.assert_allclose(model.body_mass, bare.body_mass, rtol=0, atol=0)
+    np.testing.assert_allclose(model.body_inertia, bare.body_inertia, rtol=0, atol=0)
+    np.testing.assert_allclose(model.body_ipos, bare.body_ipos, rtol=0, atol=0)

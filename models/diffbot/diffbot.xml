@@ -52,6 +52,12 @@
         rgba="0.85 0.85 0.9 1"/>
       <geom name="mast" class="collision" type="cylinder" size="0.04 0.03" pos="0 0 0.10" mass="0.2"
         rgba="0.2 0.2 0.25 1"/>
+      <!-- What a camera shows of the two above (group 3 is hidden): massless, colliding with
+           nothing, and on the rays' own body, so neither the physics nor the rays see them. -->
+      <geom name="chassis_visual" class="visual" type="cylinder" size="0.13 0.03" pos="0 0 0.02"
+        rgba="0.85 0.85 0.9 1"/>
+      <geom name="mast_visual" class="visual" type="cylinder" size="0.04 0.03" pos="0 0 0.10"
+        rgba="0.2 0.2 0.25 1"/>
       <geom name="front_marker" class="visual" type="box" size="0.03 0.01 0.002" pos="0.09 0 0.052"
         rgba="0.9 0.2 0.1 1"/>
       <geom name="front_caster" class="caster" pos="0.10 0 -0.03"/>

@@ -88,6 +88,13 @@
         mass="0.5" rgba="0.2 0.2 0.25 1"/>
       <geom name="laser" class="visual" type="cylinder" size="0.03 0.02" pos="0.12 0 0.284"
         rgba="0.1 0.1 0.12 1"/>
+      <!-- What a camera shows of the chassis and the laser mount (group 3 is hidden):
+           massless, colliding with nothing, and on the rays' own body, so neither the physics
+           nor the rays see them. -->
+      <geom name="chassis_visual" class="visual" type="box" size="0.21 0.155 0.092" pos="0 0 0.092"
+        rgba="0.12 0.12 0.12 1"/>
+      <geom name="laser_mount_visual" class="visual" type="box" size="0.04 0.05 0.04"
+        pos="0.12 0 0.224" rgba="0.2 0.2 0.25 1"/>
       <geom name="bumper" class="bumper" size="0.229 0.2078 0.092" pos="0 0 0.092"/>
       <geom name="footprint" class="footprint"/>
       <geom name="front_left_wheel_contact" class="wheel_contact" pos="0.131 0.1878 0.0345"/>
