@@ -154,6 +154,16 @@ def test_video_alone_writes_the_chase_camera_at_its_rate(gl, tmp_path, capsys):
     assert np.asarray(frames[-1].to_ndarray(format="rgb24")).std() > 5
 
 
+def test_a_video_of_another_camera_needs_no_recording(gl, tmp_path, capsys):
+    pytest.importorskip("av", reason="PyAV (the render extra) is not installed")
+    video = tmp_path / "run.mp4"
+    code = main(["run", "--world", "empty", "--camera", "top", "--video", str(video),
+                 "--no-record", "--camera-rate", "5", "--time-limit", "0.2"])
+    err = capsys.readouterr().err
+    assert code == 1 and f"video {video}: 2 frames" in err  # t = 0 and 0.2 s, a timeout
+    assert [p.name for p in tmp_path.iterdir()] == ["run.mp4"]  # and no recording
+
+
 def test_an_existing_video_is_kept_unless_forced(tmp_path, capsys):
     video = tmp_path / "run.mp4"
     video.write_bytes(b"mine")

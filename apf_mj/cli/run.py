@@ -268,9 +268,10 @@ def _cameras(args: argparse.Namespace, scenario: Scenario) -> Cameras | None:
     """The ``--camera`` cameras and their renderer, made before any file is opened."""
     if not args.camera and args.video is None:
         return None
-    if args.camera and args.no_record and not args.live:
-        raise InputError("--camera goes with a recording or --live; drop --no-record "
-                         "(--video alone needs neither)")
+    if args.camera and args.no_record and not args.live and args.video is None:
+        # With --video, --camera only chooses the video's camera: no recording needed.
+        raise InputError("--camera goes with a recording or --live, or with --video; drop "
+                         "--no-record")
     from apf_mj.record.camera import CameraOptions, Cameras
 
     names = tuple(dict.fromkeys(args.camera or ["chase"]))
