@@ -97,16 +97,27 @@ def simulate(
         config: Control period and endings; the defaults if not given.
         observers: More observers of the run.
 
+    Returns:
+        How the run went, with the fields of ``apf-mj run --json``: the recording (None if
+        none), the files, the settings, the start and the goal as well.
+
     Raises:
         InputError: A world, robot, method, setting or output that cannot be used.
     """
+    from apf_mj.outputs import partial_path
     from apf_mj.record.observers import run_observers
 
     case = scenario(world, robot, start, goal)
-    controller = controller_for(case.robot, method, _settings(settings, profile))
+    chosen = _settings(settings, profile)
+    controller = controller_for(case.robot, method, chosen)
     check_run(case, controller)  # as the command line does: a map that fits the world
     opened = run_observers(None if record is None else Path(record))
-    return run(case, controller, config or RunConfig(), [*opened.observers, *observers])
+    outcome = run(case, controller, config or RunConfig(), [*opened.observers, *observers])
+    # As ``apf-mj run --json`` says it: a recording that could not be finished is its partial.
+    finished = opened.recording is not None and opened.failure is None
+    return outcome.with_settings(
+        chosen, opened.recording if finished else None,
+        None if finished or opened.recording is None else partial_path(opened.recording))
 
 
 def simulate_batch(
@@ -139,10 +150,12 @@ def simulate_batch(
     if settings is not None and len(settings) != len(cases):
         raise ParameterError(f"settings: {len(settings)} for {len(cases)} worlds; give one "
                              "per world, or none")
-    chosen = settings if settings is not None else [None] * len(cases)
-    controllers = [controller_for(c.robot, method, _settings(s, None))
+    chosen = [_settings(s, None)
+              for s in (settings if settings is not None else [None] * len(cases))]
+    controllers = [controller_for(c.robot, method, s)
                    for c, s in zip(cases, chosen, strict=True)]
-    return run_batch(cases, controllers, config or RunConfig(), threads=threads)
+    outcomes = run_batch(cases, controllers, config or RunConfig(), threads=threads)
+    return [o.with_settings(s) for o, s in zip(outcomes, chosen, strict=True)]
 
 
 def run_bench(

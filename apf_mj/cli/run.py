@@ -186,16 +186,9 @@ def execute(args: argparse.Namespace) -> int:
                   else partial_path(recording))
     if unfinished is not None:
         recording = None
+    outcome = outcome.with_settings(settings, recording, unfinished)
     if args.json:
-        record = outcome.to_dict()
-        record.update(recording=None if recording is None else str(recording),
-                      unfinished_recording=None if unfinished is None else str(unfinished),
-                      world_file=str(world), robot_file=str(robot),
-                      params={f: getattr(settings.apf, f) for f in ApfParams.names()},
-                      settings=settings.values(),
-                      start=[scenario.start.x, scenario.start.y, scenario.start.yaw],
-                      goal=scenario.goal.tolist())
-        print(json.dumps(record))
+        print(json.dumps(outcome.to_dict()))
     else:
         rate = 1.0 / (config.steps_per_update(scenario.model.opt.timestep)
                       * scenario.model.opt.timestep)

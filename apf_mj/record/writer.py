@@ -28,7 +28,7 @@ from apf_mj.nav.controller import Controller
 from apf_mj.outputs import OutputFile, partial_path
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.loop import StepInfo
-from apf_mj.sim.outcome import Outcome
+from apf_mj.sim.outcome import CONTEXT_FIELDS, Outcome
 
 if TYPE_CHECKING:
     from apf_mj.record.scenario import RecordedScenario
@@ -91,8 +91,12 @@ def scenario_metadata(scenario: Scenario | RecordedScenario, controller: Control
 
 
 def outcome_metadata(outcome: Outcome) -> dict[str, str]:
-    """The outcome as MCAP metadata: every field as JSON text."""
-    return {key: json.dumps(value) for key, value in outcome.to_dict().items()}
+    """The outcome as MCAP metadata: how the run went, every field as JSON text.
+
+    What ran is in the ``scenario`` metadata already, and where it was recorded is the file.
+    """
+    return {key: json.dumps(value) for key, value in outcome.to_dict().items()
+            if key not in CONTEXT_FIELDS}
 
 
 class McapFile:

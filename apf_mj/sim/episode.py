@@ -304,6 +304,10 @@ class Episode:
             method=method,
             perception=self.config.perception,
             detail=self.detail,
+            world_file=str(scenario.world_path),
+            robot_file=str(scenario.robot_path),
+            start=(float(scenario.start.x), float(scenario.start.y), float(scenario.start.yaw)),
+            goal=(float(scenario.goal[0]), float(scenario.goal[1])),
         )
 
 

@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field, replace
 from enum import StrEnum
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from apf_mj.nav.methods import Settings
 
 
 class Status(StrEnum):
@@ -17,9 +22,21 @@ class Status(StrEnum):
     INTERRUPTED = "interrupted"
 
 
+CONTEXT_FIELDS = ("recording", "unfinished_recording", "world_file", "robot_file", "params",
+                  "settings", "start", "goal")
+"""The fields that say what ran and where it went, rather than how it went."""
+
+
 @dataclass(frozen=True)
 class Outcome:
-    """The summary of one run. Distances in metres, times in seconds."""
+    """The summary of one run, with the fields of ``apf-mj run --json``.
+
+    Distances in metres, times in seconds. The run's own figures come first; then what ran
+    (:data:`CONTEXT_FIELDS`): the files, the settings by name (``params`` is the field's part of
+    them) and the start pose (x [m], y [m], yaw [rad]) and goal (x, y) [m]. :func:`apf_mj.run`
+    fills the files, start and goal; :func:`apf_mj.simulate` and the command line also fill the
+    recording and the settings (:meth:`with_settings`).
+    """
 
     status: str
     sim_time: float
@@ -33,6 +50,22 @@ class Outcome:
     method: str
     perception: str
     detail: str
+    recording: str | None = None
+    unfinished_recording: str | None = None
+    world_file: str | None = None
+    robot_file: str | None = None
+    params: dict[str, float] | None = field(default=None, hash=False)
+    settings: dict[str, float] | None = field(default=None, hash=False)
+    start: tuple[float, float, float] | None = None
+    goal: tuple[float, float] | None = None
+
+    def __str__(self) -> str:
+        """One line, rounded as ``apf-mj run`` prints it (``repr`` keeps every digit)."""
+        clearance = "n/a" if self.min_clearance is None else f"{self.min_clearance:.3f} m"
+        return (f"{self.status}: {self.world} with {self.method} ({self.perception}) in "
+                f"{self.sim_time:.2f} s, path {self.path_length:.2f} m, min clearance "
+                f"{clearance}, final distance {self.final_distance:.3f} m"
+                + (f" - {self.detail}" if self.detail else ""))
 
     @property
     def reached(self) -> bool:
@@ -43,3 +76,19 @@ class Outcome:
         """The outcome as plain JSON-ready values, ``reached`` included."""
         return {"status": self.status, "reached": self.reached, **{
             k: v for k, v in asdict(self).items() if k != "status"}}
+
+    def with_settings(self, settings: Settings, recording: Path | None = None,
+                      unfinished: Path | None = None) -> Outcome:
+        """A copy that names the settings it ran with and where it was recorded.
+
+        Args:
+            settings: The settings the run was given.
+            recording: The finished recording, if any.
+            unfinished: The partial file of a recording that could not be finished, if any.
+        """
+        from apf_mj.nav.fields import ApfParams
+
+        return replace(self, recording=None if recording is None else str(recording),
+                       unfinished_recording=None if unfinished is None else str(unfinished),
+                       params={f: getattr(settings.apf, f) for f in ApfParams.names()},
+                       settings=settings.values())
