@@ -107,3 +107,8 @@ def __getattr__(name: str) -> object:
         globals()[name] = value
         return value
     raise AttributeError(f"module 'apf_mj' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    """The names of :data:`__all__` with the rest of the module's: the lazy ones are listed too."""
+    return sorted(set(globals()) | set(__all__))

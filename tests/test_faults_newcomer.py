@@ -34,6 +34,12 @@ def test_a_batchs_outcomes_name_their_settings():
     assert all(o.world_file.endswith("empty.xml") and o.goal == (5.0, 0.0) for o in outcomes)
 
 
+def test_dir_of_the_package_shows_its_api():
+    names = dir(apf_mj)
+    assert {"simulate", "simulate_batch", "run_bench", "Outcome"} <= set(names)
+    assert set(apf_mj.__all__) <= set(names)
+
+
 def test_an_outcome_prints_rounded_and_keeps_every_digit(capsys):
     outcome = apf_mj.simulate(world="empty", config=SHORT)
     # 150 steps of 0.002 s add up to 0.30000000000000016: printed as 0.30 s, kept whole.
