@@ -170,10 +170,35 @@ def run_bench(
 ) -> list[RunRecord]:
     """Run and score every world of ``suites`` with every method, as ``apf-mj bench`` does.
 
+    With ``jobs`` > 1 the runs go to worker processes, and each one imports the main script
+    again: in a script, call this under the ``__main__`` guard, or it is refused at once::
+
+        import apf_mj
+
+        if __name__ == "__main__":
+            records = apf_mj.run_bench(["basic"], jobs=2)
+
+    Args:
+        suites: Suites by name, folders of worlds or world files.
+        methods: The methods to run in each world.
+        robot: A shipped robot's name or a robot MJCF file.
+        settings: Settings, or values by name, on top of ``profile``.
+        profile: A shipped profile's name or a TOML file.
+        time_limit: Simulated-time limit of each run [s].
+        jobs: Worker processes; 1 runs everything in this process.
+
     Returns:
         One record per run, in world then method order; ``to_dict()`` gives its plain values.
+
+    Raises:
+        InputError: A bad suite, method or setting, or ``jobs`` > 1 called from a script's
+            top level outside ``if __name__ == "__main__":``.
     """
     from apf_mj.bench import suite
+    from apf_mj.bench.guard import check_main_guard
+
+    if isinstance(jobs, int) and jobs > 1:
+        check_main_guard(f"run_bench(jobs={jobs})")  # before any world is loaded
 
     # A string is one name: "modified" is no list of the methods m, o, d, ...
     suites = [suites] if isinstance(suites, str) else list(suites)

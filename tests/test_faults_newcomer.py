@@ -49,3 +49,50 @@ def test_an_outcome_prints_rounded_and_keeps_every_digit(capsys):
                             f"{outcome.final_distance:.3f} m - time limit 0.3 s")
     assert main(["run", "--world", "empty", "--json", "--no-record", "--time-limit", "0.3"]) == 1
     assert json.loads(capsys.readouterr().out)["sim_time"] == outcome.sim_time  # JSON exact
+
+
+UNGUARDED = '''import apf_mj
+print("start")
+records = apf_mj.run_bench(["basic"], methods=["classic"], time_limit=0.1, jobs=2)
+print(len(records))
+'''
+
+
+def test_run_bench_with_jobs_in_an_unguarded_script_is_refused_at_once(tmp_path):
+    import subprocess
+    import sys
+
+    script = tmp_path / "bench_it.py"
+    script.write_text(UNGUARDED)
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          cwd=tmp_path, timeout=120)
+    assert done.returncode == 1 and done.stdout == "start\n"  # run once, by this process only
+    last = done.stderr.strip().splitlines()[-1]
+    assert last.startswith("apf_mj.errors.InputError: run_bench(jobs=2): ")
+    assert 'under if __name__ == "__main__":' in last and "bench_it.py" in last
+    assert "BrokenProcessPool" not in done.stderr and "RuntimeError" not in done.stderr
+    assert not (tmp_path / "logs").exists()  # and no world was generated or loaded
+
+
+def test_the_guard_is_found_in_the_scripts_top_level_statement(tmp_path):
+    from apf_mj.bench.guard import _guarded
+
+    script = tmp_path / "s.py"
+    script.write_text('import apf_mj\n\ndef main():\n    apf_mj.run_bench(jobs=2)\n\n'
+                      'if __name__ == "__main__":\n    main()\nmain()\n'
+                      'main() if __name__ == "__main__" else None\n')
+    assert _guarded(script, 7) and _guarded(script, 9)
+    assert not _guarded(script, 8) and not _guarded(script, 1)
+
+
+def test_a_worker_that_imports_an_unguarded_script_ends_without_a_traceback(monkeypatch):
+    import multiprocessing
+
+    import pytest
+
+    from apf_mj.bench.guard import check_main_guard
+
+    # What a spawned worker is while it imports the main script again.
+    monkeypatch.setattr(multiprocessing.current_process(), "_inheriting", True, raising=False)
+    with pytest.raises(SystemExit):
+        check_main_guard("jobs=2")

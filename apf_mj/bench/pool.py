@@ -16,11 +16,14 @@ import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from typing import Any, TypeVar, overload
 
+from apf_mj.bench.guard import GUARD, check_main_guard
 from apf_mj.bench.jobs import Job, run_job
 from apf_mj.bench.records import RunRecord
+from apf_mj.errors import ApfMjError
 
 _J = TypeVar("_J")
 _R = TypeVar("_R", RunRecord, dict, list[dict])
@@ -69,6 +72,7 @@ def run_jobs(jobs: Sequence[Any], workers: int, progress: bool,
                     on_result(i, results[i])
                 tick(bar, results[i])
         else:
+            check_main_guard(f"jobs={workers}")  # spawned workers import the main script
             context = multiprocessing.get_context("spawn")
             order = range(len(jobs)) if costs is None else sorted(
                 range(len(jobs)), key=lambda i: -costs[i])
@@ -82,11 +86,15 @@ def run_jobs(jobs: Sequence[Any], workers: int, progress: bool,
                         if on_result is not None:
                             on_result(i, results[i])
                         tick(bar, results[i])
-                except BaseException:
+                except BaseException as exc:
                     # Interrupted: start nothing more, and end the runs under way now.
                     workers_now = list((getattr(pool, "_processes", None) or {}).values())
                     pool.shutdown(wait=False, cancel_futures=True)
                     end_workers(workers_now)
+                    if isinstance(exc, BrokenProcessPool):
+                        raise ApfMjError(
+                            "a worker process ended before its runs did (killed, out of "
+                            f"memory, or a script's call outside {GUARD})") from None
                     raise
     return [r for r in results if r is not None]
 
