@@ -96,3 +96,14 @@ def test_a_worker_that_imports_an_unguarded_script_ends_without_a_traceback(monk
     monkeypatch.setattr(multiprocessing.current_process(), "_inheriting", True, raising=False)
     with pytest.raises(SystemExit):
         check_main_guard("jobs=2")
+
+
+def test_info_prints_the_start_and_the_params_rounded(tmp_path, capsys):
+    out = tmp_path / "run.mcap"
+    # clutter's start faces 0.7854 rad, 0.7854000000000001 in floating point.
+    assert main(["run", "--world", "clutter", "--time-limit", "0.1", "--out", str(out)]) == 1
+    capsys.readouterr()
+    assert main(["info", str(out)]) == 0
+    shown = capsys.readouterr().out
+    assert "start (-12, -12, 0.7854), goal (12, 12), params k=0.3, d=3, eta=2," in shown
+    assert "0.7854000000000001" not in shown

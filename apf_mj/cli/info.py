@@ -41,8 +41,8 @@ def execute(args: argparse.Namespace) -> int:
     if sc:
         lines.append(f"  scenario  world {sc.get('world')} ({sc.get('world_file')}), method "
                      f"{sc.get('method')}, perception {sc.get('perception')}")
-        lines.append(f"            start {sc.get('start')}, goal {sc.get('goal')}, "
-                     f"params {sc.get('params')}")
+        lines.append(f"            start {_short(sc.get('start'))}, goal "
+                     f"{_short(sc.get('goal'))}, params {_short(sc.get('params'))}")
         lines.append(f"            apf-mj {sc.get('apf_mj_version')}, "
                      f"mujoco {sc.get('mujoco_version')}")
     else:
@@ -56,3 +56,23 @@ def execute(args: argparse.Namespace) -> int:
         lines.append("  outcome   none recorded (the run did not finish the file)")
     print("\n".join(lines))
     return 0
+
+
+def _short(value: object) -> str:
+    """A metadata value for reading, rounded: 0.7854, not 0.7854000000000001.
+
+    Numbers to 6 significant digits, lists as ``(x, y)``, tables as ``name=value``; anything
+    else as it is.
+    """
+    if isinstance(value, str):
+        try:
+            value = json.loads(value)
+        except ValueError:
+            return value
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, list):
+        return "(" + ", ".join(_short(v) for v in value) + ")"
+    if isinstance(value, dict):
+        return ", ".join(f"{k}={_short(v)}" for k, v in value.items())
+    return str(value)
