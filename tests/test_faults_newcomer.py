@@ -98,6 +98,43 @@ def test_a_worker_that_imports_an_unguarded_script_ends_without_a_traceback(monk
         check_main_guard("jobs=2")
 
 
+def _barn_folder(folder, indices):
+    folder.mkdir()
+    for i in indices:
+        (folder / f"world_{i}.world").write_text("<sdf><world name='w'/></sdf>")
+    return folder
+
+
+def test_a_range_of_worlds_skips_the_absent_ones_and_a_listed_one_must_be_there(tmp_path):
+    import pytest
+
+    from apf_mj.bench.barn import parse_worlds, select_worlds
+    from apf_mj.errors import InputError
+
+    # The development set lacks every sixth world (the test set): 0, 6, 12, ...
+    folder = _barn_folder(tmp_path / "worlds", [i for i in range(1, 20) if i % 6])
+    chosen, skipped = select_worlds(folder, parse_worlds("1-13"))
+    assert [i for i, _ in chosen] == [1, 2, 3, 4, 5, 7, 8, 9, 10, 11, 13] and skipped == [6, 12]
+    with pytest.raises(InputError, match="has no world_6.world"):
+        select_worlds(folder, parse_worlds("1-5,6"))
+    with pytest.raises(InputError, match="has no world_12.world"):
+        select_worlds(folder, [1, 12])  # a plain list: every index is asked for by name
+    with pytest.raises(InputError, match="none of the worlds selected"):
+        select_worlds(folder, parse_worlds("30-40"))
+
+
+def test_bench_barn_says_which_worlds_of_a_range_it_skips(tmp_path, capsys):
+    folder = _barn_folder(tmp_path / "worlds", [1, 2, 4])
+    # No path files: refused after the selection, before anything runs.
+    assert main(["bench", "barn", str(folder), "--worlds", "1-4"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == (f"apf-mj: note: --worlds: skipped 1 index of its ranges with no world in "
+                      f"{folder}: 3")
+    assert "no path_files/path_1.npy" in err[1] and len(err) == 2
+    assert main(["bench", "barn", str(folder), "--worlds", "1,3"]) == 2
+    assert "--worlds" in (err := capsys.readouterr().err) and "no world_3.world" in err
+
+
 def test_info_prints_the_start_and_the_params_rounded(tmp_path, capsys):
     out = tmp_path / "run.mcap"
     # clutter's start faces 0.7854 rad, 0.7854000000000001 in floating point.

@@ -13,6 +13,7 @@ import math
 import re
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -84,11 +85,38 @@ def score(success: bool, time: float, t_opt: float) -> float:
     return t_opt / min(max(time, 2.0 * t_opt), 8.0 * t_opt)
 
 
-def find_worlds(folder: Path, selection: Sequence[int] | None = None) -> list[tuple[int, Path]]:
+class Selection(NamedTuple):
+    """World indices chosen with ``--worlds``.
+
+    Attributes:
+        indices: Every index, in the order given, each once.
+        listed: Those given one by one (``6`` in ``1-4,6``), not as part of a range.
+    """
+
+    indices: tuple[int, ...]
+    listed: frozenset[int]
+
+
+def find_worlds(folder: Path, selection: Sequence[int] | Selection | None = None
+                ) -> list[tuple[int, Path]]:
     """The ``world_I.world`` files of a folder, by index, optionally only ``selection``.
 
+    An index of a range (``1-49``) that has no world is skipped (:func:`select_worlds` says
+    which); one listed alone, or in a plain sequence, must be there.
+
     Raises:
-        InputError: The folder is missing, holds no BARN worlds, or lacks a selected index.
+        InputError: The folder is missing, holds no BARN worlds, lacks a listed index, or
+            holds none of the selection.
+    """
+    return select_worlds(folder, selection)[0]
+
+
+def select_worlds(folder: Path, selection: Sequence[int] | Selection | None = None
+                  ) -> tuple[list[tuple[int, Path]], list[int]]:
+    """:func:`find_worlds`, and the indices of ranges that were skipped, having no world.
+
+    Raises:
+        InputError: As :func:`find_worlds`.
     """
     if not folder.is_dir():
         raise InputError(f"bench barn {folder}: no such folder")
@@ -100,11 +128,25 @@ def find_worlds(folder: Path, selection: Sequence[int] | None = None) -> list[tu
     if not found:
         raise InputError(f"bench barn {folder}: no world_I.world files in it")
     if selection is None:
-        return sorted(found.items())
-    missing = [i for i in selection if i not in found]
+        return sorted(found.items()), []
+    if not isinstance(selection, Selection):
+        selection = Selection(tuple(selection), frozenset(selection))
+    missing = [i for i in selection.indices if i in selection.listed and i not in found]
     if missing:
         raise InputError(f"{folder} has no world_{missing[0]}.world")
-    return [(i, found[i]) for i in selection]
+    skipped = [i for i in selection.indices if i not in found]
+    chosen = [(i, found[i]) for i in selection.indices if i in found]
+    if not chosen:
+        raise InputError(f"{folder} has none of the worlds selected (world_{skipped[0]}.world "
+                         f"to world_{skipped[-1]}.world)")
+    return chosen, skipped
+
+
+def skipped_note(skipped: Sequence[int], folder: Path) -> str:
+    """One line naming the indices of a range that have no world in ``folder``."""
+    shown = ", ".join(str(i) for i in skipped[:10]) + (", ..." if len(skipped) > 10 else "")
+    count = f"{len(skipped)} {'index' if len(skipped) == 1 else 'indices'}"
+    return f"note: --worlds: skipped {count} of its ranges with no world in {folder}: {shown}"
 
 
 def path_file(folder: Path, index: int) -> Path:
@@ -140,7 +182,17 @@ def load_optimal_time(folder: Path, index: int) -> float:
 
 def parse_selection(text: str) -> list[int]:
     """``0,6,12`` or ``0-9,20`` -> indices."""
+    return list(parse_worlds(text).indices)
+
+
+def parse_worlds(text: str) -> Selection:
+    """``0,6,12`` or ``0-9,20`` -> the indices, and which were listed one by one.
+
+    Raises:
+        ValueError: Not a list of indices and ranges.
+    """
     indices: list[int] = []
+    listed: set[int] = set()
     for part in text.split(","):
         part = part.strip()
         if not part:
@@ -148,7 +200,11 @@ def parse_selection(text: str) -> list[int]:
         lo, sep, hi = part.partition("-")
         if not lo.isdigit() or (sep and not hi.isdigit()):
             raise ValueError(f"expected indices like 0,6,12 or 0-9, got {text!r}")
-        indices.extend(range(int(lo), int(hi) + 1) if sep else [int(lo)])
+        if sep:
+            indices.extend(range(int(lo), int(hi) + 1))
+        else:
+            indices.append(int(lo))
+            listed.add(int(lo))
     if not indices:
         raise ValueError("expected at least one world index")
-    return list(dict.fromkeys(indices))
+    return Selection(tuple(dict.fromkeys(indices)), frozenset(listed))

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from apf_mj.bench.barn import Selection
 from apf_mj.bench.jobs import Job
 from apf_mj.bench.pool import run_jobs as run_jobs  # apf_mj.api runs a plan by this name
 from apf_mj.errors import InputError, ModelError
@@ -101,14 +102,16 @@ def plan_suites(suites: Sequence[str], robot: Path, methods: Sequence[str],
     return BenchPlan(jobs, tuple(methods), ", ".join(suites), costs)
 
 
-def plan_barn(folder: Path, selection: Sequence[int] | None, converted: Path, robot: Path,
-              methods: Sequence[str], settings: Settings, sense_every_step: bool = False,
+def plan_barn(folder: Path, selection: Sequence[int] | Selection | None, converted: Path,
+              robot: Path, methods: Sequence[str], settings: Settings,
+              sense_every_step: bool = False,
               warn: Callable[[str], None] | None = None) -> BenchPlan:
     """The BARN worlds in ``folder`` under the challenge's protocol, converted into ``converted``.
 
     Args:
         folder: The BARN ``worlds`` folder (``world_N.world`` and the path files).
-        selection: World indices to run; all if None.
+        selection: World indices to run; all if None. Those of a range that have no
+            world are skipped (:func:`~apf_mj.bench.barn.select_worlds`).
         converted: A folder to create for the MJCF worlds.
         robot: Robot file.
         methods: Methods to run.

@@ -9,6 +9,7 @@ import signal
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from apf_mj.bench.records import RunRecord
 from apf_mj.cli import common
@@ -17,12 +18,15 @@ from apf_mj.model.resources import shipped_robots, suite_names
 from apf_mj.nav.methods import METHOD_NAMES
 from apf_mj.sim.config import RunConfig
 
+if TYPE_CHECKING:
+    from apf_mj.bench.barn import Selection
 
-def _selection(text: str) -> list[int]:
-    from apf_mj.bench.barn import parse_selection
+
+def _selection(text: str) -> Selection:
+    from apf_mj.bench.barn import parse_worlds
 
     try:
-        return parse_selection(text)
+        return parse_worlds(text)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
@@ -40,7 +44,8 @@ def register(commands: argparse._SubParsersAction) -> None:
                              "protocol instead of suites, with the barn profile unless "
                              "--profile says otherwise (--profile none: the paper's parameters)")
     parser.add_argument("--worlds", type=_selection, default=None, metavar="I,J,K",
-                        help="with barn: only these world indices (e.g. 0,6,12 or 1-49)")
+                        help="with barn: only these world indices (e.g. 1,2,3 or 1-49); a "
+                             "range skips the indices that have no world, with a note")
     parser.add_argument("--suite", action="append", default=None, metavar="NAME_OR_FOLDER",
                         help=f"a suite ({', '.join(suite_names())}), a folder of worlds or a "
                              "world file; repeatable (default: all)")
@@ -89,11 +94,13 @@ def execute(args: argparse.Namespace) -> int:
     robot = common.robot_file(args, shipped_robots()["jackal"] if barn else None)
     workers = args.jobs or os.cpu_count() or 1
     if barn:
-        from apf_mj.bench.barn import find_worlds
+        from apf_mj.bench.barn import select_worlds, skipped_note
 
         folder = Path(args.target[1])
         with common.option("--worlds"):
-            find_worlds(folder, args.worlds)  # before any output folder is made
+            _, skipped = select_worlds(folder, args.worlds)  # before any output folder is made
+        if skipped:
+            print(f"apf-mj: {skipped_note(skipped, folder)}", file=sys.stderr)
         out = common.output_folder(args.out, "bench-barn")
         with common.option("--worlds"):
             plan = suite.plan_barn(folder, args.worlds, out / "worlds", robot, methods, settings,
