@@ -144,3 +144,10 @@ def test_info_prints_the_start_and_the_params_rounded(tmp_path, capsys):
     shown = capsys.readouterr().out
     assert "start (-12, -12, 0.7854), goal (12, 12), params k=0.3, d=3, eta=2," in shown
     assert "0.7854000000000001" not in shown
+
+
+def test_live_speed_without_live_is_refused(capsys):
+    assert main(["run", "--world", "empty", "--no-record", "--live-speed", "4"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == ("apf-mj: error: --live-speed paces the live view; add --live, or drop "
+                   "--live-speed")

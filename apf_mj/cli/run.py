@@ -88,8 +88,8 @@ def register(commands: argparse._SubParsersAction) -> None:
                         help="address the live server listens on (default: 127.0.0.1)")
     record.add_argument("--live-port", type=common.port, default=8765, metavar="PORT",
                         help="port of the live server (default: 8765; 0 picks a free one)")
-    record.add_argument("--live-speed", type=common.non_negative, default=1.0, metavar="X",
-                        help="pace a live run at X times real time; 0 runs unpaced "
+    record.add_argument("--live-speed", type=common.non_negative, default=None, metavar="X",
+                        help="with --live: pace the run at X times real time; 0 runs unpaced "
                              "(default: 1)")
     record.add_argument("--camera", action="append", default=[], metavar="chase|top|NAME",
                         help="also record MuJoCo's rendered frames of this camera (chase, top "
@@ -132,6 +132,10 @@ def summary(outcome: Outcome, rate: float, recording: Path | None,
 
 def execute(args: argparse.Namespace) -> int:
     """Run the scenario; the exit code says how it ended."""
+    if args.live_speed is not None and not args.live:
+        raise InputError("--live-speed paces the live view; add --live, or drop --live-speed")
+    if args.live_speed is None:
+        args.live_speed = 1.0
     settings = common.settings(args)
     with common.option("--perception"):
         config = RunConfig(
