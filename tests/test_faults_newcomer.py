@@ -151,3 +151,21 @@ def test_live_speed_without_live_is_refused(capsys):
     err = capsys.readouterr().err.strip()
     assert err == ("apf-mj: error: --live-speed paces the live view; add --live, or drop "
                    "--live-speed")
+
+
+def test_bench_without_matplotlib_says_once_that_it_draws_nothing(tmp_path, capsys,
+                                                                   monkeypatch):
+    from apf_mj.bench import plots
+    from apf_mj.model.resources import builtin_worlds
+
+    monkeypatch.setattr(plots, "available", lambda: False)  # as without the plot extra
+    out = tmp_path / "out"
+    world = str(builtin_worlds()["empty"])
+    assert main(["bench", "--suite", world, "--methods", "classic,modified", "--jobs", "1",
+                 "--time-limit", "0.1", "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert err.count("apf-mj: note: no pictures: they need matplotlib") == 1
+    assert (out / "report.md").is_file() and not list(out.glob("*.png"))
+    assert main(["bench", "--suite", world, "--methods", "classic", "--jobs", "1",
+                 "--time-limit", "0.1", "--out", str(tmp_path / "quiet"), "--no-plots"]) == 0
+    assert "no pictures" not in capsys.readouterr().err

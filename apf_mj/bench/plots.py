@@ -22,6 +22,11 @@ def available() -> bool:
     return True
 
 
+MISSING = ("note: no pictures: they need matplotlib, the plot extra "
+           "(pip install 'apf-mj[plot]'); --no-plots skips them without this note")
+"""What a command says, once, when it would draw pictures but matplotlib is not installed."""
+
+
 def _pyplot():
     import matplotlib
 

@@ -147,6 +147,7 @@ def execute(args: argparse.Namespace) -> int:
         "robot": str(robot), "methods": methods, "settings": settings.values(),
         "profile": profile,
     }
+    common.say_if_no_plots(args.no_plots)
     summary = outputs.write_outputs(out, plan, records, meta, not args.no_plots)
     if args.json:
         print(json.dumps({"out": str(out), "meta": meta, "summary": summary,

@@ -380,3 +380,15 @@ def command_line(command: str) -> str:
 
     return "apf-mj " + " ".join(sys.argv[1:]) if sys.argv[1:2] == [command] \
         else f"apf-mj {command}"
+
+
+def say_if_no_plots(no_plots: bool) -> None:
+    """Say once, on stderr, that the pictures are left out when matplotlib is missing.
+
+    Args:
+        no_plots: Whether ``--no-plots`` was given: then nothing is said.
+    """
+    from apf_mj.bench import plots
+
+    if not no_plots and not plots.available():
+        print(f"apf-mj: {plots.MISSING}", file=sys.stderr)

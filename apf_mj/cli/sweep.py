@@ -145,6 +145,7 @@ def execute(args: argparse.Namespace) -> int:
         "apf_mj_version": __version__, "mujoco_version": mujoco.__version__,
         "robot": str(plan.robot), "methods": list(plan.methods), "plan": plan.to_dict(),
     }
+    common.say_if_no_plots(args.no_plots)
     result = pairs.write_outputs(out, plan, records, meta, not args.no_plots)
     if args.json:
         print(json.dumps({"out": str(out), "meta": meta, **result}))
