@@ -169,3 +169,16 @@ def test_bench_without_matplotlib_says_once_that_it_draws_nothing(tmp_path, caps
     assert main(["bench", "--suite", world, "--methods", "classic", "--jobs", "1",
                  "--time-limit", "0.1", "--out", str(tmp_path / "quiet"), "--no-plots"]) == 0
     assert "no pictures" not in capsys.readouterr().err
+
+
+def test_generating_suite_worlds_says_so_when_stderr_is_no_terminal(tmp_path, capsys):
+    from apf_mj.model.indoor_suite import materialise
+
+    folder = tmp_path / "suite"
+    files = materialise([0, 1], folder, "indoor")
+    err = capsys.readouterr().err.splitlines()  # captured: no terminal
+    assert err == [f"apf-mj: generating 2 indoor worlds into {folder} (once)",
+                   "apf-mj: generated 2 of 2 indoor worlds"]
+    assert all(f.is_file() for f in files)
+    materialise([0, 1], folder, "indoor")
+    assert capsys.readouterr().err == ""  # kept: nothing to generate, nothing said

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import hashlib
 import json
+import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -32,6 +34,9 @@ VERSION = 1
 
 SIZES = (12.0, 16.0, 20.0, 24.0, 30.0, 40.0)
 """World sides the suites cycle through [m]."""
+
+PROGRESS_PERIOD = 5.0
+"""Seconds between progress lines when stderr is not a terminal [s]."""
 
 SEEDS: dict[str, range] = {
     "indoor": range(0, 100),
@@ -78,11 +83,22 @@ def materialise(seeds: Sequence[int], folder: Path, label: str = "indoor") -> li
     paths = {seed: folder / f"{recipe(seed).layout}_{seed:04d}.xml" for seed in seeds}
     stale = [seed for seed, path in paths.items()
              if manifest.get(path.name) is None or manifest.get(path.name) != _digest(path)]
-    for seed in tqdm(stale, desc=f"generating {label} worlds", unit="world", disable=None,
-                     leave=False):
+    # A bar on a terminal; elsewhere (a log, a pipe) a line now and then, so that the half
+    # minute the whole suite takes is not silence.
+    lines = bool(stale) and not sys.stderr.isatty()
+    if lines:
+        print(f"apf-mj: generating {len(stale)} {label} worlds into {folder} (once)",
+              file=sys.stderr, flush=True)
+    said = time.monotonic()
+    for done, seed in enumerate(tqdm(stale, desc=f"generating {label} worlds", unit="world",
+                                     disable=None, leave=False), start=1):
         text = world_xml(generate(seed, recipe(seed)))
         write_whole(paths[seed], text, overwrite=True)
         manifest[paths[seed].name] = hashlib.sha256(text.encode()).hexdigest()
+        if lines and (done == len(stale) or time.monotonic() - said >= PROGRESS_PERIOD):
+            print(f"apf-mj: generated {done} of {len(stale)} {label} worlds", file=sys.stderr,
+                  flush=True)
+            said = time.monotonic()
     if stale:
         write_whole(manifest_path, json.dumps({"version": VERSION, "files": manifest},
                                               indent=1, sort_keys=True) + "\n",
