@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+import shutil
 import tarfile
 from pathlib import Path
 
@@ -13,6 +15,10 @@ from apf_mj.bench import barn
 from apf_mj.cli.main import main
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "barn" / "barn-dev-250.tar.xz"
+"""The development set beside the checkout; ``APF_MJ_BARN`` may name a BARN folder instead."""
+SOURCE = ("github.com/Daffan/the-barn-challenge, folder jackal_helper/worlds/BARN (docs/barn.md: "
+          "Getting the BARN worlds)")
+"""Where the BARN worlds come from, for the skip message."""
 
 
 def test_score_formula_on_known_numbers():
@@ -51,8 +57,18 @@ def test_missing_folder_and_path_files(tmp_path, capsys):
 
 @pytest.fixture(scope="module")
 def barn_data(tmp_path_factory) -> Path:
+    given = os.environ.get("APF_MJ_BARN")
+    if given:
+        # A folder of BARN worlds, such as the challenge's: worlds 1 and 2 and their paths.
+        folder = tmp_path_factory.mktemp("barn")
+        (folder / "worlds" / "path_files").mkdir(parents=True)
+        for i in (1, 2):
+            shutil.copy(Path(given) / f"world_{i}.world", folder / "worlds")
+            shutil.copy(barn.path_file(Path(given), i), folder / "worlds" / "path_files")
+        return folder
     if not SHARED.is_file():
-        pytest.skip(f"BARN worlds not present at {SHARED}")
+        pytest.skip(f"no BARN worlds: none at {SHARED}, and APF_MJ_BARN names no folder of "
+                    f"them; they come from {SOURCE}")
     folder = tmp_path_factory.mktemp("barn")
     with tarfile.open(SHARED) as archive:
         members = [m for m in archive.getmembers()

@@ -182,3 +182,17 @@ def test_generating_suite_worlds_says_so_when_stderr_is_no_terminal(tmp_path, ca
     assert all(f.is_file() for f in files)
     materialise([0, 1], folder, "indoor")
     assert capsys.readouterr().err == ""  # kept: nothing to generate, nothing said
+
+
+def test_the_barn_worlds_source_is_documented_and_named_where_a_test_skips():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    page = (root / "docs" / "barn.md").read_text()
+    for needed in ("github.com/Daffan/the-barn-challenge", "jackal_helper/worlds/BARN",
+                   "sparse-checkout set jackal_helper/worlds/BARN",
+                   "apf-mj bench barn the-barn-challenge/jackal_helper/worlds/BARN"):
+        assert needed in page, needed
+    assert "/work/" not in page and "../shared/barn/barn-dev-250.tar.xz`\nunpacked" not in page
+    skip = (root / "tests" / "test_barn.py").read_text()
+    assert "github.com/Daffan/the-barn-challenge, folder jackal_helper/worlds/BARN" in skip
