@@ -267,3 +267,77 @@ def test_links_are_found_and_a_missing_one_fails(tmp_path: Path) -> None:
     targets = [t for _, t in relative_links(page)]
     assert targets == ["page.md", "nowhere.md#x"]
     assert not (page.parent / "nowhere.md").exists()
+
+
+def leaf_commands(parser: argparse.ArgumentParser, path: tuple[str, ...] = ()
+                  ) -> list[tuple[tuple[str, ...], argparse.ArgumentParser]]:
+    """Every command that runs (``run``, ``world random``...), once each (aliases left out)."""
+    subs = _subparsers(parser)
+    if not subs:
+        return [(path, parser)]
+    found, seen = [], set()
+    for name, sub in subs.items():
+        if id(sub) not in seen:
+            seen.add(id(sub))
+            found.extend(leaf_commands(sub, (*path, name)))
+    return found
+
+
+def missing_from_synopses(page: Path, parser: argparse.ArgumentParser,
+                          only: tuple[str, ...] | None = None,
+                          exempt: tuple[str, ...] = ()) -> list[str]:
+    """What the synopses of ``page`` leave out: commands, and each command's options.
+
+    Args:
+        page: The page whose synopses (``apf-mj CMD [--opt ...]``) are read.
+        parser: The command line's parser.
+        only: The commands the page is about (all if None).
+        exempt: Options the page need not show.
+    """
+    synopses: dict[tuple[str, ...], list[str]] = {}
+    for _, _, text in shown_commands(page):
+        if "[" in text:
+            sub, path, _ = _command_parser(text.split()[1:])
+            synopses.setdefault(tuple(path), []).append(text)
+    missing = []
+    for path, sub in leaf_commands(parser):
+        if only is not None and path not in [tuple(o.split()) for o in only]:
+            continue
+        name = "apf-mj " + " ".join(path)
+        if path not in synopses:
+            missing.append(name)
+            continue
+        shown = set(OPTION.findall(" ".join(synopses[path])))
+        missing.extend(f"{name} {a.option_strings[0]}" for a in sub._actions
+                       if a.option_strings and a.help != argparse.SUPPRESS
+                       and not isinstance(a, argparse._HelpAction)
+                       and not set(a.option_strings) & shown
+                       and a.option_strings[0] not in exempt)
+    return missing
+
+
+def test_the_synopses_show_every_command_and_option() -> None:
+    # docs/cli.md says --help prints the same; bench.md shows bench's (barn's is barn.md's).
+    assert missing_from_synopses(ROOT / "docs" / "cli.md", build_parser()) == []
+    assert missing_from_synopses(ROOT / "docs" / "bench.md", build_parser(), only=("bench",),
+                                 exempt=("--worlds",)) == []
+
+
+def test_a_new_option_without_its_docs_fails_the_synopsis_check() -> None:
+    parser = build_parser()
+    _subparsers(parser)["run"].add_argument("--brand-new", action="store_true")
+    _subparsers(_subparsers(parser)["world"]).pop("random")  # gone: its synopsis only extra
+    world = next(a for a in _subparsers(parser)["world"]._actions
+                 if isinstance(a, argparse._SubParsersAction))
+    world.add_parser("teleport").add_argument("--far")
+    missing = missing_from_synopses(ROOT / "docs" / "cli.md", parser)
+    assert missing == ["apf-mj run --brand-new", "apf-mj world teleport"]
+
+
+def test_bench_md_lists_every_suite() -> None:
+    from apf_mj.model.resources import suite_names
+
+    text = (ROOT / "docs" / "bench.md").read_text(encoding="utf-8")
+    section = text.split("## Suites", 1)[1].split("\n## ", 1)[0]
+    listed = set(re.findall(r"`([a-z][a-z-]*)`", section))
+    assert set(suite_names()) <= listed, sorted(set(suite_names()) - listed)
