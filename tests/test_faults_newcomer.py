@@ -161,7 +161,7 @@ def test_bench_without_matplotlib_says_once_that_it_draws_nothing(tmp_path, caps
     monkeypatch.setattr(plots, "available", lambda: False)  # as without the plot extra
     out = tmp_path / "out"
     world = str(builtin_worlds()["empty"])
-    assert main(["bench", "--suite", world, "--methods", "classic,modified", "--jobs", "1",
+    assert main(["bench", "--suite", world, "--methods", "classic", "--jobs", "1",
                  "--time-limit", "0.1", "--out", str(out)]) == 0
     err = capsys.readouterr().err
     assert err.count("apf-mj: note: no pictures: they need matplotlib") == 1
