@@ -196,3 +196,19 @@ def test_the_barn_worlds_source_is_documented_and_named_where_a_test_skips():
     assert "/work/" not in page and "../shared/barn/barn-dev-250.tar.xz`\nunpacked" not in page
     skip = (root / "tests" / "test_barn.py").read_text()
     assert "github.com/Daffan/the-barn-challenge, folder jackal_helper/worlds/BARN" in skip
+
+
+def test_a_package_run_with_dash_m_needs_no_guard(tmp_path):
+    # Workers do not import a package's __main__ again: python -m apf_mj bench is fine.
+    import subprocess
+    import sys
+
+    package = tmp_path / "bench_pkg"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    (package / "__main__.py").write_text(
+        "import apf_mj\nfrom apf_mj.bench.guard import check_main_guard\n"
+        "check_main_guard('jobs=2')\nprint('allowed')\n")
+    done = subprocess.run([sys.executable, "-m", "bench_pkg"], capture_output=True, text=True,
+                          cwd=tmp_path, timeout=60)
+    assert done.returncode == 0 and done.stdout == "allowed\n", done.stderr

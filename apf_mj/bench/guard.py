@@ -39,6 +39,9 @@ def check_main_guard(what: str) -> None:
     path = getattr(main, "__file__", None)
     if main is None or path is None:
         return  # an interactive session or ``python -c``: workers import nothing of it
+    name = getattr(getattr(main, "__spec__", None), "name", None) or ""
+    if name == "__main__" or name.endswith(".__main__"):
+        return  # ``python -m package``: workers do not import a package's __main__ again
     frame = _outermost_frame_of(main)
     if frame is None:
         return
