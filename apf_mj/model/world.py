@@ -6,8 +6,9 @@ attached with :class:`mujoco.MjSpec` at the start pose, and the pair is compiled
 robot's ``<option>`` (timestep, integrator) governs the compiled pair, since the controller is
 tuned to it.
 
-Obstacles are every colliding geom of the world that is not a plane: boxes and cylinders, in any
-body nesting and orientation, and any other geom type.
+Obstacles are every colliding geom of the world that is not a plane and not a mover's: boxes and
+cylinders, in any body nesting and orientation, and any other geom type. Movers are the mocap
+bodies (:mod:`apf_mj.model.movers`); a world without one is static.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import numpy as np
 
 from apf_mj.errors import MissingPoseError, ModelError, PlacementError
 from apf_mj.model.mjcf_files import compile_spec, load_spec
+from apf_mj.model.movers import Mover, find_movers
 from apf_mj.model.robot import Robot, footprint_height
 from apf_mj.nav.jit import kernel
 
@@ -141,13 +143,18 @@ class ObstacleContacts:
     """
 
     def __init__(self, model: mujoco.MjModel, robot: Robot,
-                 obstacles: tuple[Obstacle, ...]) -> None:
-        """Mark the robot's geoms and the obstacles' once."""
+                 obstacles: tuple[Obstacle, ...], movers: tuple[Mover, ...] = ()) -> None:
+        """Mark the robot's geoms and the obstacles' (the ``movers``' too) once."""
         self.robot = np.zeros(model.ngeom, dtype=bool)
         self.robot[robot.geoms] = True
         self.obstacle = np.zeros(model.ngeom, dtype=bool)
         self.obstacle[[o.geom for o in obstacles]] = True
         self._names = {o.geom: o.name for o in obstacles}
+        for mover in movers:
+            self.obstacle[list(mover.geoms)] = True
+            self._names.update({g: mover.name for g in mover.geoms})
+        self.moving = frozenset(g for mover in movers for g in mover.geoms)
+        """The movers' geoms."""
 
     def hit(self, data: mujoco.MjData) -> str | None:
         """Name of an obstacle the robot touches, else None."""
@@ -161,6 +168,21 @@ class ObstacleContacts:
         """Name of the obstacle of a contact's geom ``pair`` (2,) that touches the robot."""
         a, b = int(pair[0]), int(pair[1])
         return self._names[b if self.obstacle[b] else a]
+
+    def hit_geom(self, data: mujoco.MjData) -> int:
+        """The obstacle or mover geom the robot touches, else -1."""
+        if data.ncon == 0:
+            return -1
+        pairs = data.contact.geom
+        first = first_touch(pairs, self.robot, self.obstacle)
+        if first < 0:
+            return -1
+        a, b = int(pairs[first, 0]), int(pairs[first, 1])
+        return b if self.obstacle[b] else a
+
+    def name_of(self, geom: int) -> str:
+        """Name of the obstacle or mover of ``geom``."""
+        return self._names[geom]
 
 
 @kernel
@@ -190,6 +212,7 @@ class Scenario:
         start: The robot's initial pose.
         goal: The goal position (2,) [m].
         obstacles: Every obstacle geom.
+        movers: Every mover (mocap body); none in a static world.
     """
 
     world_path: Path
@@ -199,6 +222,7 @@ class Scenario:
     start: Pose2D
     goal: np.ndarray
     obstacles: tuple[Obstacle, ...]
+    movers: tuple[Mover, ...] = ()
 
     @property
     def obstacle_geoms(self) -> np.ndarray:
@@ -295,10 +319,11 @@ def load_scenario(
 
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    obstacles = _obstacles(model, data, robot)
+    movers = find_movers(model, f"world file {world_path}") if model.nmocap else ()
+    obstacles = _obstacles(model, data, robot, movers)
     goal_xy = np.array(goal, dtype=float)
-    _check_free(model, data, robot, obstacles, start, goal_xy, start_from, goal_from)
-    return Scenario(world_path, robot_path, model, robot, start, goal_xy, obstacles)
+    _check_free(model, data, robot, obstacles, start, goal_xy, start_from, goal_from, movers)
+    return Scenario(world_path, robot_path, model, robot, start, goal_xy, obstacles, movers)
 
 
 MAX_EXTENT = 1e4
@@ -350,8 +375,9 @@ def _check_support(model: mujoco.MjModel, data: mujoco.MjData, start: Pose2D,
                      "below it; the robot would fall")
 
 
-def _obstacles(model: mujoco.MjModel, data: mujoco.MjData, robot: Robot) -> tuple[Obstacle, ...]:
-    robot_geoms = set(robot.geoms.tolist())
+def _obstacles(model: mujoco.MjModel, data: mujoco.MjData, robot: Robot,
+               movers: tuple[Mover, ...] = ()) -> tuple[Obstacle, ...]:
+    robot_geoms = set(robot.geoms.tolist()) | {g for m in movers for g in m.geoms}
     found = []
     for g in range(model.ngeom):
         if g in robot_geoms or int(model.geom_type[g]) == mujoco.mjtGeom.mjGEOM_PLANE:
@@ -405,6 +431,7 @@ def _check_free(
     goal: np.ndarray,
     start_from: str | None,
     goal_from: str | None,
+    movers: tuple[Mover, ...] = (),
 ) -> None:
     """Refuse a start or goal inside an obstacle and a robot that collides at its start.
 
@@ -416,7 +443,7 @@ def _check_free(
             text = f"{label} ({xy[0]:g}, {xy[1]:g}) is inside obstacle {obstacle.name!r}"
             raise PlacementError(text if where is None else f"{where}: {text}", label,
                                  where is None)
-    hit = ObstacleContacts(model, robot, obstacles).hit(data)
+    hit = ObstacleContacts(model, robot, obstacles, movers).hit(data)
     if hit is not None:
         text = (f"the robot at ({start.x:g}, {start.y:g}) collides with obstacle {hit!r} "
                 "at t=0")

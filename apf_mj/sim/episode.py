@@ -20,6 +20,7 @@ from apf_mj.nav.jit import bound, kernel
 from apf_mj.nav.progress import MotionMonitor, ProgressMonitor, motion_step, progress_step
 from apf_mj.sim import stepping
 from apf_mj.sim.config import RunConfig
+from apf_mj.sim.moving import MovingWorld
 from apf_mj.sim.outcome import Outcome, Status
 from apf_mj.sim.sensing import Clearance, ObstacleBounds, lower_bounds
 from apf_mj.sim.stepping import SENSORS_OFF
@@ -55,7 +56,14 @@ class Episode:
         self.scenario, self.config = scenario, config
         self.data = scenario.make_data()
         self.clearance = Clearance(scenario)
-        self._contacts = ObstacleContacts(scenario.model, scenario.robot, scenario.obstacles)
+        self._contacts = ObstacleContacts(scenario.model, scenario.robot, scenario.obstacles,
+                                          scenario.movers)
+        self.moving: MovingWorld | None = None
+        """The movers, in a world that has them (:mod:`apf_mj.sim.moving`)."""
+        self.at_fault: bool | None = None
+        if scenario.movers:
+            self.moving = MovingWorld(scenario, self.data)
+            self.advance = self._advance_moving  # type: ignore[method-assign]
         # Views of the live state, made once: they show every later step.
         self._qpos, self._qvel = self.data.qpos, self.data.qvel
         self._warnings = self.data.warning.number
@@ -188,8 +196,17 @@ class Episode:
         return float(qvel[left]), float(qvel[right])
 
     def end(self, status: Status, detail: str = "") -> bool:
-        """End the run with ``status``; returns True."""
+        """End the run with ``status``; returns True.
+
+        A collision is the robot's fault unless both its wheels turned slower than
+        :data:`STOPPED` then (:attr:`at_fault`).
+        """
         self.status, self.detail = status, detail
+        if status == Status.COLLISION:
+            speed = max(abs(w) for w in self.measured()) * self.scenario.robot.drive.wheel_radius
+            self.at_fault = speed >= STOPPED
+            if not self.at_fault:
+                self.detail += " while standing still"
         return True
 
     def judge(self) -> bool:
@@ -252,6 +269,20 @@ class Episode:
             return True
         return self._divergence(*self._physics) != 0 and self.diverged()
 
+    def _advance_moving(self, every: bool = False) -> bool:
+        """:meth:`advance` in a world with movers: they move to the period's start first.
+
+        They stand for the period; one nearer than the guard makes it careful too.
+        """
+        moving = self.moving
+        assert moving is not None
+        least = moving.period(self.x, self.y, self.data.time, self.nstep * self._timestep)
+        if self.near >= self.guard and least >= self.guard:
+            stepping.step_period(self._model, self.data, self.nstep, every, self._opt)
+        elif self.step_checked(every):
+            return True
+        return self._divergence(*self._physics) != 0 and self.diverged()
+
     def step_checked(self, every: bool) -> bool:
         """Step one control period a physics step at a time; True if the robot touched.
 
@@ -304,6 +335,8 @@ class Episode:
             method=method,
             perception=self.config.perception,
             detail=self.detail,
+            at_fault=self.at_fault,
+            **(self.moving.measures() if self.moving is not None else {}),
         )
 
 
@@ -428,6 +461,10 @@ def divergence(warnings: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> int:
         return NOT_FINITE
     return 0
 
+
+STOPPED = 0.02
+"""Wheel rim speed below which the robot stands still: a collision then is not its fault
+[m/s]."""
 
 GUARD_SLACK = 0.05
 """The least room [m] the guard leaves for parts of the robot beyond its footprint."""

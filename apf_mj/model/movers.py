@@ -1,0 +1,154 @@
+"""The movers of a compiled world: its mocap bodies, their shapes and their stored motion.
+
+Every mocap body of a world (``<body mocap="true">``, a child of the world body) is a mover. Its
+first geom is its shape (a box, a cylinder or a capsule: a person is a capsule of about 0.25 m
+radius, 1.7 m tall) and every geom of it collides and is seen by the rangefinders. Its motion
+is the custom text ``apf_mj:mover:<body name>`` (:mod:`apf_mj.movers.spec`); without one it
+stays where it is. The loop moves it (:mod:`apf_mj.sim.moving`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from apf_mj.errors import ModelError
+from apf_mj.movers.social import Walls
+from apf_mj.movers.spec import TEXT_PREFIX, MoverSpec, parse
+
+SHAPES = ("box", "cylinder", "capsule", "sphere", "ellipsoid")
+"""The geom types a mover may have; its footprint is taken upright."""
+
+
+@dataclass(frozen=True)
+class Mover:
+    """One mover of a compiled model.
+
+    Attributes:
+        name: The mocap body's name.
+        body: Its body id.
+        mocap: Its index into ``MjData.mocap_pos`` and ``mocap_quat``.
+        geoms: Its geoms' ids.
+        kind: Its first geom's type: ``box``, ``cylinder``, ``capsule``, ...
+        half: Half-extents of its footprint in its own frame (x, y) [m]; a round one's
+            radius twice.
+        start: Where it starts: x, y [m] and yaw [rad].
+        spec: Its motion.
+    """
+
+    name: str
+    body: int
+    mocap: int
+    geoms: tuple[int, ...]
+    kind: str
+    half: tuple[float, float]
+    start: tuple[float, float, float]
+    spec: MoverSpec
+
+    @property
+    def round(self) -> bool:
+        """Whether its footprint is a circle (cylinder, capsule, sphere)."""
+        return self.kind != "box"
+
+    @property
+    def radius(self) -> float:
+        """Radius of the circle round its footprint [m]."""
+        return float(math.hypot(*self.half)) if not self.round else float(self.half[0])
+
+    @property
+    def person(self) -> bool:
+        """Whether it is a pedestrian (motion ``person``)."""
+        return self.spec.motion == "person"
+
+
+def _kind(model: mujoco.MjModel, geom: int) -> str:
+    return mujoco.mjtGeom(int(model.geom_type[geom])).name.removeprefix("mjGEOM_").lower()
+
+
+def find_movers(model: mujoco.MjModel, where: str) -> tuple[Mover, ...]:
+    """Every mover of ``model``, in the order of its mocap bodies.
+
+    Args:
+        model: A compiled world, with or without the robot.
+        where: What names the world in messages (``world file PATH``).
+
+    Raises:
+        ModelError: A mover has no geom or one of another shape, a motion text names no
+            mocap body, or a text is bad.
+    """
+    texts = {}
+    raw = bytes(model.text_data)
+    for t in range(model.ntext):
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TEXT, t) or ""
+        if name.startswith(TEXT_PREFIX):
+            adr, size = int(model.text_adr[t]), int(model.text_size[t])
+            texts[name.removeprefix(TEXT_PREFIX)] = raw[adr:adr + size].rstrip(b"\0").decode()
+    bodies = [b for b in range(model.nbody) if model.body_mocapid[b] >= 0]
+    names = {model.body(b).name for b in bodies}
+    for name in texts:
+        if name not in names:
+            raise ModelError(f"{where}: custom text {TEXT_PREFIX}{name} names no mocap body "
+                             f"(mocap bodies: {', '.join(sorted(names)) or 'none'})")
+    found = []
+    for b in bodies:
+        name = model.body(b).name
+        if not name:
+            raise ModelError(f"{where}: mocap body {b} has no name; a mover needs one")
+        count, first = int(model.body_geomnum[b]), int(model.body_geomadr[b])
+        if count == 0:
+            raise ModelError(f"{where}: mover {name!r} has no geom")
+        kind = _kind(model, first)
+        if kind not in SHAPES:
+            raise ModelError(f"{where}: mover {name!r} is a {kind}; movers are "
+                             f"{', '.join(SHAPES)}")
+        size = model.geom_size[first]
+        half = (float(size[0]), float(size[1])) if kind in ("box", "ellipsoid") else (
+            float(size[0]), float(size[0]))
+        quat = model.body_quat[b]
+        yaw = math.atan2(2.0 * (quat[0] * quat[3] + quat[1] * quat[2]),
+                         1.0 - 2.0 * (quat[2] ** 2 + quat[3] ** 2))
+        pos = model.body_pos[b]
+        try:
+            spec = parse(name, texts.get(name, ""))
+        except ModelError as exc:
+            raise ModelError(f"{where}: {exc}") from None
+        found.append(Mover(name, b, int(model.body_mocapid[b]),
+                           tuple(range(first, first + count)), kind, half,
+                           (float(pos[0]), float(pos[1]), yaw), spec))
+    return tuple(found)
+
+
+def walls_of(obstacles: tuple, limit: float = 1e3) -> Walls:
+    """The static obstacles (:class:`~apf_mj.model.world.Obstacle`) as pedestrians see them.
+
+    Boxes (by their yaw) and round geoms (cylinders, spheres, capsules, by their radius) as
+    themselves; anything else as its footprint's bounding box. Geoms bigger than ``limit`` [m]
+    (a ground slab) are left out.
+    """
+    centres, halves, axes, circles, radii = [], [], [], [], []
+    for o in obstacles:
+        if o.kind in ("cylinder", "sphere", "capsule"):
+            if o.size[0] <= limit:
+                circles.append(o.pos[:2])
+                radii.append(float(o.size[0]))
+            continue
+        if o.kind == "box":
+            half = o.size[:2]
+            axis = o.rot[:2, 0]
+            norm = float(np.hypot(*axis))
+            axis = axis / norm if norm > 1e-9 else np.array([1.0, 0.0])
+            centre = o.pos[:2]
+        else:
+            lo, hi = o.footprint_bounds()
+            centre, half, axis = 0.5 * (lo + hi), 0.5 * (hi - lo), np.array([1.0, 0.0])
+        if max(half) <= limit:
+            centres.append(centre)
+            halves.append(half)
+            axes.append(axis)
+    return Walls(np.array(centres, dtype=float).reshape(-1, 2),
+                 np.array(halves, dtype=float).reshape(-1, 2),
+                 np.array(axes, dtype=float).reshape(-1, 2),
+                 np.array(circles, dtype=float).reshape(-1, 2), np.array(radii, dtype=float))

@@ -1,0 +1,132 @@
+"""One mover's motion as a world file stores it: ``key=value`` words in an MJCF custom text.
+
+A mover is a mocap body of the world; its motion is the custom text
+``apf_mj:mover:<body name>`` (see ``docs/worlds.md``), for example::
+
+    <custom>
+      <text name="apf_mj:mover:person_0"
+            data="motion=person speeds=1.2 mode=bounce points=1,2;6,2;6,7"/>
+    </custom>
+
+Keys:
+
+- ``motion``: ``still`` (stays where it is), ``path`` (waypoints at the segments' speeds),
+  ``curve`` (a smooth closed curve through the points, DynaBARN-like) or ``person`` (a
+  pedestrian walking the points as its route, steered by the social force).
+- ``points``: ``x,y`` pairs [m], joined by ``;``.
+- ``speeds``: one speed [m/s] for every segment, or one per segment (``path``, ``curve``:
+  segment ``i`` runs from point ``i`` to the next); a person's desired walking speed.
+- ``mode``: ``loop`` (back to the first point and round again) or ``bounce`` (back along the
+  way); ``curve`` always loops.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from apf_mj.errors import ModelError
+
+TEXT_PREFIX = "apf_mj:mover:"
+"""What the name of a mover's custom text starts with; the body's name follows."""
+
+MOTIONS = ("still", "path", "curve", "person")
+"""The motion models."""
+MODES = ("loop", "bounce")
+"""How a path or a person's route goes on after its last point."""
+MAX_SPEED = 5.0
+"""Fastest speed a mover may be given [m/s]."""
+
+
+@dataclass(frozen=True)
+class MoverSpec:
+    """One mover's motion.
+
+    Attributes:
+        name: The mocap body's name.
+        motion: One of :data:`MOTIONS`.
+        points: Waypoints, curve points or route, each (x, y) [m].
+        speeds: Per segment, or one for all [m/s]; a person's desired speed.
+        mode: One of :data:`MODES`.
+    """
+
+    name: str
+    motion: str = "still"
+    points: tuple[tuple[float, float], ...] = ()
+    speeds: tuple[float, ...] = ()
+    mode: str = "loop"
+
+    def __post_init__(self) -> None:
+        where = f"mover {self.name!r}"
+        if self.motion not in MOTIONS:
+            raise ModelError(f"{where}: motion {self.motion!r} is not one of "
+                             f"{', '.join(MOTIONS)}")
+        if self.mode not in MODES:
+            raise ModelError(f"{where}: mode {self.mode!r} is not one of {', '.join(MODES)}")
+        if not all(math.isfinite(v) for p in self.points for v in p):
+            raise ModelError(f"{where}: every point must be finite")
+        if not all(math.isfinite(v) and 0.0 < v <= MAX_SPEED for v in self.speeds):
+            raise ModelError(f"{where}: every speed must be above 0 and at most "
+                             f"{MAX_SPEED:g} m/s")
+        if self.motion == "still":
+            return
+        least = 3 if self.motion == "curve" else 2 if self.motion == "path" else 1
+        if len(self.points) < least:
+            raise ModelError(f"{where}: motion {self.motion} needs at least {least} points")
+        if len(self.speeds) not in (1, self.segments):
+            raise ModelError(f"{where}: give 1 speed or {self.segments} (one per segment), "
+                             f"not {len(self.speeds)}")
+
+    @property
+    def segments(self) -> int:
+        """How many segments the points make: a closed loop has one more."""
+        closed = self.motion == "curve" or (self.motion != "person" and self.mode == "loop")
+        return len(self.points) if closed else max(len(self.points) - 1, 1)
+
+    def segment_speeds(self) -> tuple[float, ...]:
+        """The speed of every segment [m/s]."""
+        return self.speeds * self.segments if len(self.speeds) == 1 else self.speeds
+
+    @property
+    def fastest(self) -> float:
+        """The fastest speed it is given [m/s]; 0 when it stays still."""
+        if self.motion == "still":
+            return 0.0
+        return max(self.speeds) * (PERSON_SPEED_UP if self.motion == "person" else 1.0)
+
+    def text(self) -> str:
+        """The custom text's data, as :func:`parse` reads it."""
+        words = [f"motion={self.motion}"]
+        if self.motion != "still":
+            words += [f"mode={self.mode}", "speeds=" + ",".join(f"{v:g}" for v in self.speeds),
+                      "points=" + ";".join(f"{x:.3f},{y:.3f}" for x, y in self.points)]
+        return " ".join(words)
+
+
+PERSON_SPEED_UP = 1.3
+"""A pedestrian walks at most this times its desired speed (Helbing and Molnar's cap)."""
+
+
+def parse(name: str, data: str) -> MoverSpec:
+    """The mover ``name``'s motion from its custom text's ``data``.
+
+    Raises:
+        ModelError: A word is not ``key=value``, a key is unknown, or a value is bad.
+    """
+    where = f"mover {name!r}"
+    fields: dict[str, str] = {}
+    for word in data.split():
+        key, sep, value = word.partition("=")
+        if not sep or key not in ("motion", "points", "speeds", "mode"):
+            raise ModelError(f"{where}: {word!r} is not one of motion=, points=, speeds=, "
+                             "mode=")
+        fields[key] = value
+    try:
+        points = tuple((float(x), float(y)) for x, y in (
+            pair.split(",") for pair in fields.get("points", "").split(";") if pair))
+        speeds = tuple(float(v) for v in fields.get("speeds", "").split(",") if v)
+    except ValueError:
+        raise ModelError(f"{where}: points must be x,y pairs joined by ';' and speeds numbers "
+                         "joined by ','") from None
+    return MoverSpec(name, fields.get("motion", "still"), points, speeds,
+                     fields.get("mode", "loop"))
