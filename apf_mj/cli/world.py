@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+from collections.abc import Callable
 from pathlib import Path
 
 from apf_mj.cli import common
@@ -50,7 +51,26 @@ def register(commands: argparse._SubParsersAction) -> None:
                                     "at most 100000")
     random_parser.add_argument("-o", "--out", type=Path, required=True, metavar="FILE",
                                help="world file to write (a folder with --count)")
+    random_parser.add_argument("--movers", type=common.whole_number, default=0, metavar="N",
+                               help="add N movers: cylinders on smooth random curves, or with "
+                                    "--layout people walking between rooms (default: 0)")
+    random_parser.add_argument("--mover-speed", type=speed_range, default=(0.5, 1.5),
+                               metavar="LO-HI",
+                               help="the movers' speeds are drawn from LO to HI [m/s] "
+                                    "(default: 0.5-1.5)")
     common.add_force_option(random_parser, "the world file (with --count: the folder's files)")
+
+    dyn_parser = subcommands.add_parser(
+        "dynabarn", help="a DynaBARN-like world: BARN's start and goal, 2-5 moving cylinders",
+        description="Write a DynaBARN-like world: BARN's start (-2.25, 3) and goal (-2.25, "
+                    "13) on open floor, with 2 to 5 cylinders of 0.5 m radius running smooth "
+                    "closed random curves between them at 0.3-1.5 m/s. The same seed gives "
+                    "the same world.")
+    dyn_parser.set_defaults(handler=execute_dynabarn)
+    dyn_parser.add_argument("--seed", type=common.whole_number, default=0,
+                            help="random seed, a whole number >= 0 (default: 0)")
+    dyn_parser.add_argument("-o", "--out", type=Path, required=True, metavar="FILE")
+    common.add_force_option(dyn_parser, "the world file")
 
     sdf_parser = subcommands.add_parser(
         "import-sdf", help="convert a Gazebo SDF world's static boxes and cylinders",
@@ -93,6 +113,31 @@ def register(commands: argparse._SubParsersAction) -> None:
                                  "(default: 0.2, the diffbot's footprint)")
 
 
+def speed_range(text: str) -> tuple[float, float]:
+    """``LO-HI``: two speeds [m/s] (the command checks their range)."""
+    lo, sep, hi = text.partition("-")
+    try:
+        if not sep:
+            raise ValueError
+        return float(lo), float(hi)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected LO-HI, two speeds such as 0.5-1.5, got "
+                                         f"{text!r}") from None
+
+
+def execute_dynabarn(args: argparse.Namespace) -> int:
+    """Write one DynaBARN-like world."""
+    from apf_mj.model.moving_worlds import dynabarn
+
+    with common.option("--seed"):
+        generators.check_seed(args.seed)
+    check_target(args.out, args.force, (), "world file")
+    text, count = dynabarn(args.seed)
+    generators.write_whole(args.out, text, args.force)
+    print(f"{args.out}: seed {args.seed}, {count} moving cylinders")
+    return 0
+
+
 MAX_COUNT = 100_000
 """Most worlds one ``world random --count`` writes."""
 
@@ -100,6 +145,10 @@ MAX_COUNT = 100_000
 def execute_random(args: argparse.Namespace) -> int:
     """Write one random world, or ``--count`` of them into a folder."""
     given = {} if args.clearance is None else {"clearance": args.clearance}
+    from apf_mj.model import moving_worlds
+
+    with common.parameters_as_options({"count": "--movers", "speed": "--mover-speed"}):
+        movers = moving_worlds.MoverParams(args.movers, args.mover_speed)
     if args.layout is not None:
         from apf_mj.model import indoor
 
@@ -107,6 +156,9 @@ def execute_random(args: argparse.Namespace) -> int:
                                            ("layout", "size", "clearance")}):
             layout = indoor.IndoorParams(layout=args.layout, size=args.size, **given)
         write = functools.partial(indoor.write_world, params=layout, overwrite=args.force)
+        if movers.count:
+            write = functools.partial(_write_moving, moving_worlds.indoor_with_people,
+                                      params=layout, movers=movers, overwrite=args.force)
         prefix, what = args.layout, f"layout {args.layout}"
     else:
         with common.parameters_as_options({name: f"--{name}" for name in
@@ -115,7 +167,12 @@ def execute_random(args: argparse.Namespace) -> int:
                                                      **given)
         write = functools.partial(generators.write_world, params=scattered,
                                   overwrite=args.force)
+        if movers.count:
+            write = functools.partial(_write_moving, moving_worlds.scattered_with_movers,
+                                      params=scattered, movers=movers, overwrite=args.force)
         prefix, what = "random", f"density {args.density:g}"
+    if movers.count:
+        what += f", {movers.count} movers at {movers.speed[0]:g}-{movers.speed[1]:g} m/s"
     with common.option("--seed"):
         generators.check_seed(args.seed)
     out: Path = args.out
@@ -148,6 +205,15 @@ def execute_random(args: argparse.Namespace) -> int:
     print(f"{out}: {args.count} worlds, seeds {args.seed}..{args.seed + args.count - 1}, "
           f"{what}")
     return 0
+
+
+def _write_moving(make: Callable[..., tuple[str, float]], path: Path, seed: int,
+                  params: object, movers: object, overwrite: bool) -> float:
+    """Write the world ``make`` gives for ``seed``; its free path's length [m]."""
+    check_target(path, overwrite, (), "world file")
+    text, length = make(seed, params, movers)
+    generators.write_whole(path, text, overwrite)
+    return length
 
 
 def execute_import_sdf(args: argparse.Namespace) -> int:

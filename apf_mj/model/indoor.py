@@ -12,6 +12,7 @@ parameters give the same file.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -226,8 +227,11 @@ def generate(seed: int, params: IndoorParams) -> IndoorWorld:
                      f"{params.max_path:g} m apart on a free path")
 
 
-def world_xml(world: IndoorWorld) -> str:
-    """The MJCF text of a generated indoor world."""
+def world_xml(world: IndoorWorld, movers: Sequence[tuple[str, str]] = (), about: str = "") -> str:
+    """The MJCF text of a generated indoor world; ``movers`` as :func:`world_document` takes them.
+
+    ``about`` says what the movers are, at the end of the opening comment.
+    """
     half = 0.5 * world.params.wall_height
     counts: dict[str, int] = {}
     geoms = []
@@ -248,9 +252,9 @@ def world_xml(world: IndoorWorld) -> str:
                f"{len(world.plan.columns)} round pillars, {p.wall_height:g} m tall, "
                f"{len(world.plan.doors)} doors;\nthe thinnest box is {thinnest:.2f} m. A free "
                f"path of {world.length:.2f} m exists from the start to the goal\nfor a disc of "
-               f"radius {p.clearance:g} m.")
+               f"radius {p.clearance:g} m.{about}")
     sites = [start_site(*world.start), goal_site(*world.goal)]
-    return world_document(world.name, comment, 0.5 * p.size + 2, sites, geoms)
+    return world_document(world.name, comment, 0.5 * p.size + 2, sites, geoms, movers)
 
 
 def write_world(path: Path, seed: int, params: IndoorParams, overwrite: bool = False) -> float:

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from tqdm import tqdm
@@ -58,13 +58,26 @@ def _digest(path: Path) -> str | None:
         return None
 
 
-def materialise(seeds: Sequence[int], folder: Path, label: str = "indoor") -> list[Path]:
+def _name(seed: int) -> str:
+    return f"{recipe(seed).layout}_{seed:04d}.xml"
+
+
+def _text(seed: int) -> str:
+    return world_xml(generate(seed, recipe(seed)))
+
+
+def materialise(seeds: Sequence[int], folder: Path, label: str = "indoor",
+                name: Callable[[int], str] = _name, text_of: Callable[[int], str] = _text,
+                version: int = VERSION) -> list[Path]:
     """The world files of ``seeds`` in ``folder``, generating those missing or changed.
 
     Args:
         seeds: The worlds' seeds (see :func:`recipe`).
         folder: Where to keep them; made if missing.
         label: How the progress bar names the suite.
+        name: The file name of a seed's world (by default the indoor suites').
+        text_of: The MJCF text of a seed's world.
+        version: The generator's version, for the manifest.
 
     Returns:
         The files, in the order of ``seeds``.
@@ -75,16 +88,16 @@ def materialise(seeds: Sequence[int], folder: Path, label: str = "indoor") -> li
         manifest = json.loads(manifest_path.read_text())["files"]
     except (OSError, ValueError, KeyError, TypeError):
         manifest = {}
-    paths = {seed: folder / f"{recipe(seed).layout}_{seed:04d}.xml" for seed in seeds}
+    paths = {seed: folder / name(seed) for seed in seeds}
     stale = [seed for seed, path in paths.items()
              if manifest.get(path.name) is None or manifest.get(path.name) != _digest(path)]
     for seed in tqdm(stale, desc=f"generating {label} worlds", unit="world", disable=None,
                      leave=False):
-        text = world_xml(generate(seed, recipe(seed)))
+        text = text_of(seed)
         write_whole(paths[seed], text, overwrite=True)
         manifest[paths[seed].name] = hashlib.sha256(text.encode()).hexdigest()
     if stale:
-        write_whole(manifest_path, json.dumps({"version": VERSION, "files": manifest},
+        write_whole(manifest_path, json.dumps({"version": version, "files": manifest},
                                               indent=1, sort_keys=True) + "\n",
                     overwrite=True, label="suite manifest")
     return [paths[seed] for seed in seeds]

@@ -30,7 +30,7 @@ def goal_site(x: float, y: float) -> str:
 
 
 def world_document(name: str, comment: str, floor_half_size: float, sites: Sequence[str],
-                   geoms: Sequence[str]) -> str:
+                   geoms: Sequence[str], movers: Sequence[tuple[str, str]] = ()) -> str:
     """A whole world file.
 
     Args:
@@ -39,8 +39,13 @@ def world_document(name: str, comment: str, floor_half_size: float, sites: Seque
         floor_half_size: Half the side of the square floor [m].
         sites: ``<site>`` elements (start, goal).
         geoms: ``<geom>`` elements of the obstacles, with their default classes.
+        movers: Each mover's mocap ``<body>`` element and its custom ``<text>`` element
+            (:func:`apf_mj.model.moving_worlds.mover_elements`); a static world has none.
     """
     body = "\n".join(f"      {g}" for g in geoms)
+    moving = "".join(f"\n    {b}" for b, _ in movers)
+    custom = ("\n  <custom>\n" + "\n".join(f"    {t}" for _, t in movers) + "\n  </custom>"
+              if movers else "")
     site_lines = "\n".join(f"    {s}" for s in sites)
     text = "\n    ".join(re.sub("-{2,}", "-", comment).splitlines())
     return f"""<mujoco model="{name}">
@@ -84,8 +89,8 @@ def world_document(name: str, comment: str, floor_half_size: float, sites: Seque
 
     <body name="obstacles" childclass="obstacle">
 {body}
-    </body>
-  </worldbody>
+    </body>{moving}
+  </worldbody>{custom}
 </mujoco>
 """
 
