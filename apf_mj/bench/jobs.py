@@ -150,6 +150,9 @@ def _record(job: Job, scenario: Scenario, outcome: Outcome, trajectory: _Traject
         start=[scenario.start.x, scenario.start.y, scenario.start.yaw],
         goal=scenario.goal.tolist(),
         world_file=str(job.world),
+        at_fault=outcome.at_fault, min_mover_distance=outcome.min_mover_distance,
+        min_person_distance=outcome.min_person_distance,
+        time_near_person=outcome.time_near_person,
         **barn,  # type: ignore[arg-type]
     )
 

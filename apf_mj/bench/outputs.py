@@ -9,7 +9,7 @@ import statistics
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from apf_mj.bench.records import RunRecord
+from apf_mj.bench.records import MOVING, RunRecord
 from apf_mj.bench.suite import BenchPlan
 from apf_mj.model.world import load_scenario
 
@@ -76,6 +76,8 @@ def write_outputs(out: Path, plan: BenchPlan, runs: Sequence[RunRecord], meta: d
             plots.plot_world(load_scenario(world, robot), mine, out / name, label)
             pictures[label] = name
     fields = RUN_FIELDS + (["optimal_time", "barn_time", "score"] if plan.barn else [])
+    if any("min_mover_distance" in r for r in records):
+        fields += list(MOVING)
     report.write_tables(out, records, summary, meta, fields)
     (out / "report.md").write_text(report.markdown(records, summary, meta, methods, pictures))
     return summary

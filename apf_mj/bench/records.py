@@ -41,6 +41,12 @@ class RunRecord:
         optimal_time: BARN's optimal time of the world [s].
         barn_time: The run's time from when it had moved 0.1 m, as BARN times it [s].
         score: BARN's score of the run [-].
+        at_fault: For a collision, whether the robot was moving (not standing still) [-].
+        min_mover_distance: Least distance to a mover, in a world with movers [m].
+        min_person_distance: Least distance to a person, in a world with people [m].
+        time_near_person: Time within 0.5 m of a person, in a world with people [s].
+
+    The last four are left out of :meth:`to_dict` where they are None.
     """
 
     status: str
@@ -70,11 +76,20 @@ class RunRecord:
     optimal_time: float | None = None
     barn_time: float | None = None
     score: float | None = None
+    at_fault: bool | None = None
+    min_mover_distance: float | None = None
+    min_person_distance: float | None = None
+    time_near_person: float | None = None
 
     def to_dict(self) -> dict:
         """The record as plain JSON-ready values; the BARN fields only where BARN scored it."""
         skip = {"barn"} if self.barn else {"barn", "optimal_time", "barn_time", "score"}
+        skip |= {name for name in MOVING if getattr(self, name) is None}
         return {f.name: getattr(self, f.name) for f in fields(self) if f.name not in skip}
+
+
+MOVING = ("at_fault", "min_mover_distance", "min_person_distance", "time_near_person")
+"""Fields of a :class:`RunRecord` set only where they apply (a collision; a world with movers)."""
 
 
 WALL_CLOCK = ("wall_time", "realtime_factor")

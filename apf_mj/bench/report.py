@@ -74,6 +74,10 @@ def markdown(records: Sequence[dict], summary: dict, meta: dict, methods: Sequen
 
     if "barn" in meta:
         lines += barn_markdown(records, meta)
+    if any("min_mover_distance" in r for r in records):
+        from apf_mj.bench.moving_report import moving_markdown
+
+        lines += moving_markdown(records, methods)
 
     paper = [w for w in PAPER_RESULTS if any(r["world"] == w for r in records)]
     if paper and {"classic", "modified"} <= set(methods):
