@@ -56,8 +56,8 @@ def register(commands: argparse._SubParsersAction) -> None:
                                     "--layout people walking between rooms (default: 0)")
     random_parser.add_argument("--mover-speed", type=speed_range, default=(0.5, 1.5),
                                metavar="LO-HI",
-                               help="the movers' speeds are drawn from LO to HI [m/s] "
-                                    "(default: 0.5-1.5)")
+                               help="the movers' speeds are drawn from LO to HI [m/s], or all "
+                                    "are one speed V (default: 0.5-1.5)")
     common.add_force_option(random_parser, "the world file (with --count: the folder's files)")
 
     dyn_parser = subcommands.add_parser(
@@ -114,12 +114,10 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 
 def speed_range(text: str) -> tuple[float, float]:
-    """``LO-HI``: two speeds [m/s] (the command checks their range)."""
+    """``LO-HI``: two speeds [m/s], or one for both (the command checks their range)."""
     lo, sep, hi = text.partition("-")
     try:
-        if not sep:
-            raise ValueError
-        return float(lo), float(hi)
+        return (float(lo), float(hi)) if sep else (float(lo), float(lo))
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected LO-HI, two speeds such as 0.5-1.5, got "
                                          f"{text!r}") from None

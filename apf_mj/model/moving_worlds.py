@@ -113,9 +113,13 @@ def curve_movers(rng: np.random.Generator, params: MoverParams, lower: Sequence[
     return found
 
 
-def _route(field: np.ndarray, cell: tuple[int, int], origin: np.ndarray, resolution: float,
-           spacing: float = 0.8) -> list[tuple[float, float]] | None:
-    """Down the geodesic ``field`` from ``cell`` to its source: points ``spacing`` apart [m]."""
+def _route(field: np.ndarray, blocked: np.ndarray, cell: tuple[int, int], origin: np.ndarray,
+           resolution: float, longest: float = 2.0) -> list[tuple[float, float]] | None:
+    """Down the geodesic ``field`` from ``cell`` to its source, as few straight legs [m].
+
+    Each leg runs through unblocked cells only and is at most ``longest`` [m]; None when the
+    descent finds no way.
+    """
     i, j = cell
     cells = [(i, j)]
     shape = field.shape
@@ -132,10 +136,20 @@ def _route(field: np.ndarray, cell: tuple[int, int], origin: np.ndarray, resolut
             return None
         i, j = step
         cells.append(step)
-    every = max(1, round(spacing / resolution))
-    picked = cells[every::every]
-    if picked[-1:] != cells[-1:]:
-        picked.append(cells[-1])
+
+    def clear(a: tuple[int, int], b: tuple[int, int]) -> bool:
+        n = 2 * max(abs(b[0] - a[0]), abs(b[1] - a[1])) + 1
+        line = np.rint(np.linspace(a, b, n)).astype(int)
+        return not blocked[line[:, 0], line[:, 1]].any()
+
+    jump = max(2, round(longest / resolution))
+    picked, k, last = [], 0, len(cells) - 1
+    while k < last:
+        m = min(last, k + jump)
+        while m > k + 1 and not clear(cells[k], cells[m]):
+            m -= 1
+        picked.append(cells[m])
+        k = m
     return [(round(float(origin[0] + (a + 0.5) * resolution), 3),
              round(float(origin[1] + (b + 0.5) * resolution), 3)) for a, b in picked]
 
@@ -169,7 +183,7 @@ def people(rng: np.random.Generator, params: MoverParams, anchors: np.ndarray,
         length = fields[b][tuple(cells[a])]
         if a == b or not 4.0 <= length <= 30.0:
             continue
-        route = _route(fields[b], tuple(cells[a]), origin, resolution)
+        route = _route(fields[b], blocked, tuple(cells[a]), origin, resolution)
         if route is None:
             continue
         begin = (float(anchors[a][0]), float(anchors[a][1]))

@@ -1,0 +1,84 @@
+"""Generated moving worlds: DynaBARN-like, scattered with movers, indoor with people."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from apf_mj.cli import main
+from apf_mj.model import generators, indoor
+from apf_mj.model.moving_worlds import (
+    MoverParams,
+    dynabarn,
+    indoor_with_people,
+    scattered_with_movers,
+)
+from apf_mj.model.resources import default_robot, suite_names
+from apf_mj.model.world import first_containing, load_scenario
+from apf_mj.movers.paths import Scripted
+
+
+def load(tmp_path, text, name="w.xml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return load_scenario(path, default_robot())
+
+
+def test_a_dynabarn_world_has_two_to_five_posts_of_half_a_metre_and_is_seeded(tmp_path):
+    text, count = dynabarn(3)
+    assert dynabarn(3)[0] == text and dynabarn(4)[0] != text
+    scenario = load(tmp_path, text)
+    assert 2 <= count <= 5 and len(scenario.movers) == count and not scenario.obstacles
+    assert scenario.start.xy == pytest.approx([-2.25, 3.0])
+    assert scenario.goal == pytest.approx([-2.25, 13.0])
+    for mover in scenario.movers:
+        assert mover.kind == "cylinder" and mover.radius == pytest.approx(0.5)
+        assert mover.spec.motion == "curve" and max(mover.spec.speeds) <= 1.5
+        assert math.dist(mover.start[:2], scenario.start.xy) >= 2.0
+        where, _ = Scripted([mover.spec]).at(0.0)  # the body stands where its curve starts
+        assert where[0] == pytest.approx(mover.start[:2], abs=1e-3)
+
+
+def test_movers_leave_a_worlds_static_part_as_it_was(tmp_path):
+    params = generators.RandomWorldParams(size=10.0, density=0.05)
+    obstacles, length = generators.generate(2, params)
+    plain = generators.world_xml(2, params, obstacles, length)
+    text, _ = scattered_with_movers(2, params, MoverParams(3, (0.5, 1.0)))
+    static = load(tmp_path, plain, "plain.xml")
+    moving = load(tmp_path, text, "moving.xml")
+    assert [(o.name, tuple(o.pos)) for o in moving.obstacles] == [
+        (o.name, tuple(o.pos)) for o in static.obstacles]
+    assert len(moving.movers) == 3
+    assert all(0.5 <= v <= 1.0 for m in moving.movers for v in m.spec.speeds)
+
+
+def test_people_walk_between_rooms_on_routes_clear_of_the_walls(tmp_path):
+    params = indoor.IndoorParams(layout="rooms", size=12.0)
+    text, _ = indoor_with_people(5, params, MoverParams(4))
+    scenario = load(tmp_path, text)
+    assert 1 <= len(scenario.movers) <= 4
+    for person in scenario.movers:
+        assert person.person and person.kind == "capsule"
+        route = np.array([person.start[:2], *person.spec.points])
+        samples = np.concatenate([np.linspace(a, b, 10) for a, b in zip(route, route[1:],
+                                                                           strict=False)])
+        ring = [samples + 0.25 * np.array([math.cos(t), math.sin(t)])
+                for t in np.linspace(0, 2 * math.pi, 8, endpoint=False)]
+        points = np.concatenate([samples, *ring])
+        assert first_containing(scenario.obstacles, np.c_[points, np.full(len(points), 0.2)]
+                                ) is None
+
+
+def test_the_command_line_writes_moving_worlds_and_names_a_bad_speed(tmp_path, capsys):
+    assert main(["world", "dynabarn", "--seed", "1", "-o", str(tmp_path / "d.xml")]) == 0
+    assert "moving cylinders" in capsys.readouterr().out
+    out = tmp_path / "r.xml"
+    assert main(["world", "random", "--size", "10", "--movers", "2", "--mover-speed", "1",
+                 "-o", str(out)]) == 0
+    assert len(load_scenario(out, default_robot()).movers) == 2
+    assert main(["world", "random", "--movers", "2", "--mover-speed", "3-1",
+                 "-o", str(tmp_path / "x.xml")]) == 2
+    assert "--mover-speed" in capsys.readouterr().err
+    assert {"dynamic", "dynamic-tuning", "people", "people-tuning"} <= set(suite_names())
