@@ -199,8 +199,9 @@ class BackgroundRecording:
         robot = scenario.robot
         recorded = RecordedScenario.of(scenario)  # kilobytes to send, where the model is megabytes
         bodies = recorded.robot_scene.bodies
-        self._capture = Capture(robot, bodies, UpdateLayout(len(bodies), len(robot.ray_adr)),
-                                BATCH)
+        mocap = np.array([m.mocap for m in recorded.movers], dtype=int)
+        self._capture = Capture(robot, bodies, UpdateLayout(len(bodies), len(robot.ray_adr),
+                                                            len(mocap)), BATCH, mocap)
         self._modes: list[str] = []
         self._send(("start", recorded, controller, config))
 

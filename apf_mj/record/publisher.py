@@ -46,6 +46,7 @@ from foxglove.messages import (
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.nav.drive import WheelSpeeds
+from apf_mj.record.mover_scene import MoverTrails, mover_frames, movers_update
 from apf_mj.record.row import (
     ATTRACTIVE,
     BASE_POSITION,
@@ -143,6 +144,9 @@ class Publisher:
         self._settings = _json_channel("/run/settings", SETTINGS_SCHEMA, context)
         self._lock = threading.Lock()
         self._latched: dict[str, tuple[_Channel, Any, int]] = {}
+        # A world with movers adds their channels at its start (mover_scene.MOVER_TOPICS).
+        self._mover_channels: tuple[SceneUpdateChannel, SceneUpdateChannel] | None = None
+        self._mover_trails: MoverTrails | None = None
 
     # --- observer ---------------------------------------------------------------------
 
@@ -161,8 +165,17 @@ class Publisher:
         bearings = robot.ray_bearings
         self._scan_angles = (float(bearings[0]), float(bearings[-1]))
         self._robot_scene = scenario.robot_scene
-        self.layout = UpdateLayout(len(self._robot_scene.bodies), len(robot.ray_adr))
-        self._capture = Capture(robot, self._robot_scene.bodies, self.layout)
+        movers = scenario.movers
+        self.layout = UpdateLayout(len(self._robot_scene.bodies), len(robot.ray_adr),
+                                   len(movers))
+        self._capture = Capture(robot, self._robot_scene.bodies, self.layout,
+                                mocap=np.array([m.mocap for m in movers], dtype=int))
+        self._mover_names = [m.name for m in movers]
+        self._mover_trails = MoverTrails(self._mover_names) if movers else None
+        if movers and self._mover_channels is None:
+            self._mover_channels = (
+                SceneUpdateChannel("/scene/movers", context=self.context),
+                SceneUpdateChannel("/scene/mover_trails", context=self.context))
         self._encoders = UpdateEncoders.of(robot.ray_origin, self._robot_scene, self._encoder)
         self._scene_due = 0.0
         self._path_due = 0.0
@@ -211,6 +224,12 @@ class Publisher:
         w, qx, qy, qz = values[BASE_QUAT]
         pose = [x, y, z, qx, qy, qz, w]
         self._publish_tf(values, pose, ts, ns)
+        trails = self._mover_trails
+        if trails is not None:
+            poses = values[self.layout.mover_poses]
+            self._tf.log(mover_frames(self._mover_names, poses, ts), log_time=ns)
+            if time >= self._path_due:
+                trails.add(poses)
         self._publish_pose(pose, ts, ns)
         self._publish_scan(ranges, ts, ns)
         self._publish_forces(values, ts, ns)
@@ -319,6 +338,8 @@ class Publisher:
 
     def _publish_path(self, ts: Timestamp, ns: int) -> None:
         self._path.log(trail_update(self._trail, ts), log_time=ns)
+        if self._mover_trails is not None and self._mover_channels is not None:
+            self._mover_channels[1].log(self._mover_trails.update(ts), log_time=ns)
 
     def _publish_scene(self, ts: Timestamp, ns: int) -> None:
         scene = obstacles_update(self._scenario, self._goal, ts)
@@ -328,4 +349,9 @@ class Publisher:
         with self._lock:
             self._latched["/scene/obstacles"] = (self._obstacles, scene, ns)
             self._latched["/scene/robot"] = (self._robot, robot, ns)
+        if self._mover_trails is not None and self._mover_channels is not None:
+            movers = movers_update(self._scenario.movers, self._scenario.mover_geoms, ts)
+            self._mover_channels[0].log(movers, log_time=ns)
+            with self._lock:
+                self._latched["/scene/movers"] = (self._mover_channels[0], movers, ns)
 

@@ -46,10 +46,13 @@ class UpdateLayout:
     Attributes:
         bodies: Bodies whose poses the row holds (the links' and their parents').
         rays: Rangefinders.
+        movers: Movers (mocap bodies), whose poses end the row: position (3) [m] and
+            quaternion (w, x, y, z) each; none in a static world.
     """
 
     bodies: int
     rays: int
+    movers: int = 0
 
     @functools.cached_property
     def xpos(self) -> slice:
@@ -72,9 +75,14 @@ class UpdateLayout:
         return slice(self.xquat.stop, self.xquat.stop + self.rays)
 
     @functools.cached_property
+    def mover_poses(self) -> slice:
+        """The movers' poses, 7 each: position (3) [m], quaternion (w, x, y, z)."""
+        return slice(self.raw_ranges.stop, self.raw_ranges.stop + 7 * self.movers)
+
+    @functools.cached_property
     def size(self) -> int:
         """Numbers in a row."""
-        return self.raw_ranges.stop
+        return self.mover_poses.stop
 
 
 
@@ -89,10 +97,16 @@ class Capture:
         rows: The buffer, shape (n, layout size).
     """
 
-    def __init__(self, robot: Robot, bodies: np.ndarray, layout: UpdateLayout, rows: int = 1
-                 ) -> None:
-        """A buffer of ``rows`` updates of ``robot``, with the poses of ``bodies``."""
+    def __init__(self, robot: Robot, bodies: np.ndarray, layout: UpdateLayout, rows: int = 1,
+                 mocap: np.ndarray | None = None) -> None:
+        """A buffer of ``rows`` updates of ``robot``, with the poses of ``bodies``.
+
+        ``mocap`` are the movers' indices into ``MjData.mocap_pos`` (as many as
+        ``layout.movers``); their poses end each row.
+        """
         self.rows = np.zeros((rows, layout.size))
+        self._mocap = None if mocap is None or not len(mocap) else np.asarray(mocap, np.intp)
+        self._movers = [row[layout.mover_poses].reshape(-1, 7) for row in self.rows]
         self._body = robot.body
         self._bodies = np.ascontiguousarray(bodies, dtype=np.intp)
         self._adr = np.ascontiguousarray(robot.ray_adr, dtype=np.intp)
@@ -136,5 +150,9 @@ class Capture:
             all_xmat.take(bodies, axis=0, out=xmat)
             all_xquat.take(bodies, axis=0, out=xquat)
         sensordata.take(self._adr, out=raw)
+        if self._mocap is not None:
+            movers = self._movers[k]
+            movers[:, :3] = data.mocap_pos[self._mocap]
+            movers[:, 3:] = data.mocap_quat[self._mocap]
         return row
 

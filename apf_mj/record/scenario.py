@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from apf_mj.model.movers import Mover
 from apf_mj.model.robot import Robot
 from apf_mj.model.world import Obstacle, Pose2D, Scenario
 from apf_mj.record.robot_scene import RobotScene
@@ -33,6 +34,8 @@ class RecordedScenario:
         obstacles: Every obstacle geom.
         obstacle_rgba: Each obstacle's colour, (n, 4), red, green, blue, alpha in [0, 1].
         robot_scene: The robot's geoms and frames as they are drawn.
+        movers: Every mover (:class:`~apf_mj.model.movers.Mover`); none in a static world.
+        mover_geoms: Each mover's first geom as it is drawn: size (3) [m] and colour (4).
     """
 
     world_path: Path
@@ -43,6 +46,8 @@ class RecordedScenario:
     obstacles: tuple[Obstacle, ...]
     obstacle_rgba: np.ndarray
     robot_scene: RobotScene
+    movers: tuple[Mover, ...] = ()
+    mover_geoms: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 7)))
 
     @property
     def name(self) -> str:
@@ -55,6 +60,8 @@ class RecordedScenario:
         model = scenario.model
         rgba = np.array([model.geom_rgba[o.geom] for o in scenario.obstacles],
                         dtype=float).reshape(-1, 4)
+        geoms = np.array([np.r_[model.geom_size[m.geoms[0]], model.geom_rgba[m.geoms[0]]]
+                          for m in scenario.movers], dtype=float).reshape(-1, 7)
         return cls(scenario.world_path, scenario.robot_path, scenario.robot, scenario.start,
                    scenario.goal, scenario.obstacles, rgba,
-                   RobotScene.from_model(model, scenario.robot))
+                   RobotScene.from_model(model, scenario.robot), scenario.movers, geoms)

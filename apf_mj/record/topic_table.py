@@ -66,8 +66,9 @@ TOPIC_SCHEMAS = {
     "/run/settings": "apf_mj.RunSettings",
 }
 """Every topic a run publishes and its schema name."""
-LATCHED_TOPICS = ("/log", "/run/settings", "/scene/obstacles", "/scene/robot")
-"""Topics whose latest message a late live viewer is sent again (for ``/log``, the start)."""
+LATCHED_TOPICS = ("/log", "/run/settings", "/scene/obstacles", "/scene/robot", "/scene/movers")
+"""Topics whose latest message a late live viewer is sent again (for ``/log``, the start);
+``/scene/movers`` only in a world with movers (:mod:`~apf_mj.record.mover_scene`)."""
 
 _VECTOR = {
     "type": "object",

@@ -1,0 +1,79 @@
+"""Movers in a recording: a frame each on /tf, their shapes in those frames, their trails."""
+
+from __future__ import annotations
+
+import foxglove
+import pytest
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+
+from apf_mj.model.resources import default_robot
+from apf_mj.model.world import load_scenario
+from apf_mj.nav.methods import make_controller
+from apf_mj.record.mover_scene import MOVER_TOPICS
+from apf_mj.record.publisher import Publisher
+from apf_mj.record.topic_table import TOPIC_SCHEMAS
+from apf_mj.record.writer import McapRecording
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.loop import run
+
+WORLD = """<mujoco model="walk">
+  <worldbody>
+    <geom name="floor" type="plane" size="10 10 0.05"/>
+    <site name="start" pos="0 0 0"/>
+    <site name="goal" pos="3 0 0"/>
+    <body name="cart" mocap="true" pos="1.5 2 0.41">
+      <geom type="box" size="0.3 0.2 0.4" rgba="0.3 0.6 0.3 1"/>
+    </body>
+  </worldbody>
+  <custom>
+    <text name="apf_mj:mover:cart" data="motion=path speeds=1 mode=loop points=1.5,2;3.5,2"/>
+  </custom>
+</mujoco>
+"""
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("movers")
+    world = folder / "walk.xml"
+    world.write_text(WORLD)
+    scenario = load_scenario(world, default_robot())
+    controller = make_controller("modified", scenario.robot.drive, scenario.robot.radius)
+    path = folder / "walk.mcap"
+    context = foxglove.Context()
+    run(scenario, controller, RunConfig(time_limit=2.0),
+        [Publisher(context), McapRecording(path, context)])
+    messages: dict[str, list] = {}
+    schemas = {}
+    with path.open("rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, proto in reader.iter_decoded_messages(
+                topics=["/tf", *MOVER_TOPICS]):
+            schemas[channel.topic] = schema.name
+            messages.setdefault(channel.topic, []).append((message.log_time, proto))
+    return messages, schemas
+
+
+def test_a_mover_has_a_frame_on_tf_that_follows_its_path(recorded):
+    messages, _ = recorded
+    poses = [(t, f.translation) for t, tf in messages["/tf"] for f in tf.transforms
+             if f.child_frame_id == "mover/cart"]
+    assert len(poses) > 30
+    # 1 m/s from x = 1.5 once a period, one period behind the update's time at most.
+    for t, where in poses:
+        assert where.y == pytest.approx(2.0)
+        assert 1.5 + t * 1e-9 - 0.06 <= where.x <= 1.5 + t * 1e-9 + 1e-6
+
+
+def test_the_movers_shapes_sit_in_their_frames_and_their_trails_grow(recorded):
+    messages, schemas = recorded
+    assert {t: schemas[t] for t in MOVER_TOPICS} == MOVER_TOPICS
+    assert not set(MOVER_TOPICS) & set(TOPIC_SCHEMAS)
+    (entity,) = messages["/scene/movers"][0][1].entities
+    assert entity.frame_id == "mover/cart"
+    (cube,) = entity.cubes
+    assert (cube.size.x, cube.size.y, cube.size.z) == pytest.approx((0.6, 0.4, 0.8))
+    lengths = [len(u.entities[0].lines[0].points) for _, u in messages["/scene/mover_trails"]
+               if u.entities]
+    assert lengths and lengths[-1] > lengths[0] >= 2
