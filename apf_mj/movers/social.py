@@ -14,18 +14,22 @@ back and forth), at its desired speed, pushed by three kinds of force (accelerat
   every static box and cylinder.
 
 Speeds are capped at :data:`~apf_mj.movers.spec.PERSON_SPEED_UP` times the desired one. The
-step is semi-implicit Euler. No randomness: a world's people walk the same way every run.
+step is semi-implicit Euler. The forces are one compiled kernel (:func:`social_forces`):
+NumPy's cost per call made ten people cost 2 ms an update. No randomness: a world's people
+walk the same way every run.
 The libraries that implement it were looked at and not taken (``docs/worlds.md`` says why).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from apf_mj.movers.spec import PERSON_SPEED_UP, MoverSpec
+from apf_mj.nav.jit import kernel
 
 
 @dataclass(frozen=True)
@@ -83,36 +87,6 @@ class Walls:
         return cls(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)),
                    np.zeros(0))
 
-    def away(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """From each point (P, 2) [m] to every wall: distances (P, K + C) [m], unit normals.
-
-        A point inside a box is given a distance 0 and the normal out of its nearest face.
-        """
-        offset = points[:, None, :] - self.box_centre[None]
-        c, s = self.box_axes[None, :, 0], self.box_axes[None, :, 1]
-        lx = offset[..., 0] * c + offset[..., 1] * s
-        ly = -offset[..., 0] * s + offset[..., 1] * c
-        hx, hy = self.box_half[None, :, 0], self.box_half[None, :, 1]
-        qx, qy = np.clip(lx, -hx, hx), np.clip(ly, -hy, hy)
-        dx, dy = lx - qx, ly - qy
-        box_d = np.hypot(dx, dy)
-        inside = box_d == 0.0
-        # Inside: out of the nearest face.
-        to_x, to_y = hx - np.abs(lx), hy - np.abs(ly)
-        by_x = to_x < to_y
-        dx = np.where(inside & by_x, np.sign(lx) + (lx == 0), dx)
-        dy = np.where(inside & ~by_x, np.sign(ly) + (ly == 0), dy)
-        dx, dy = np.where(inside & ~by_x, 0.0, dx), np.where(inside & by_x, 0.0, dy)
-        norm = np.maximum(np.hypot(dx, dy), 1e-12)
-        nx, ny = dx / norm, dy / norm
-        box_n = np.stack([nx * c - ny * s, nx * s + ny * c], axis=-1)
-        round_off = points[:, None, :] - self.circle_centre[None]
-        centre_d = np.maximum(np.linalg.norm(round_off, axis=-1), 1e-12)
-        round_d = np.maximum(centre_d - self.circle_radius[None], 0.0)
-        round_n = round_off / centre_d[..., None]
-        return (np.concatenate([box_d, round_d], axis=1),
-                np.concatenate([box_n, round_n], axis=1))
-
 
 class Pedestrians:
     """A crowd's state and its social-force step.
@@ -145,8 +119,6 @@ class Pedestrians:
         self._next = np.zeros(count, dtype=int)
         self._step = np.ones(count, dtype=int)
         self._rows = np.arange(count)
-        self._pairs = count > 1
-        self._near_walls = len(walls.box_centre) + len(walls.circle_centre) > 0
 
     @property
     def targets(self) -> np.ndarray:
@@ -155,7 +127,8 @@ class Pedestrians:
 
     def _turn(self) -> None:
         """Move on to the next route point where the current one is reached."""
-        gap = np.linalg.norm(self.targets - self.position, axis=1)
+        offset = self.targets - self.position
+        gap = np.hypot(offset[:, 0], offset[:, 1])
         done = (gap < self.params.arrive) & (self._length > 1)
         if not done.any():
             return
@@ -169,44 +142,19 @@ class Pedestrians:
 
     def forces(self, robot: np.ndarray, robot_radius: float,
                robot_velocity: np.ndarray | None = None) -> np.ndarray:
-        """Every pedestrian's social force now (P, 2) [m/s^2].
+        """Every pedestrian's social force now (P, 2) [m/s^2] (:func:`social_forces`).
 
         The robot is at ``robot`` (2,) [m], its footprint's circle ``robot_radius`` [m], moving
         at ``robot_velocity`` (2,) [m/s] (still if None).
         """
-        if robot_velocity is None:
-            robot_velocity = np.zeros(2)
-        p, pos, vel = self.params, self.position, self.velocity
-        to_goal = self.targets - pos
-        gap = np.maximum(np.linalg.norm(to_goal, axis=1, keepdims=True), 1e-9)
-        heading = to_goal / gap
-        force = (self._speed[:, None] * heading - vel) / p.tau
-        # Others: pedestrians, then the robot, each pushing along n (from it to me).
-        others = np.vstack([pos, np.asarray(robot, dtype=float).reshape(1, 2)])
-        others_vel = np.vstack([vel, np.asarray(robot_velocity, dtype=float).reshape(1, 2)])
-        reach = np.r_[self._radius, robot_radius]
-        strength = np.r_[np.full(len(pos), p.a_ped), p.a_robot]
-        scale = np.r_[np.full(len(pos), p.b_ped), p.b_robot]
-        offset = pos[:, None, :] - others[None]
-        # Anticipation: the offset as it will be in ``horizon`` where that is nearer.
-        ahead = offset + (vel[:, None, :] - others_vel[None]) * p.horizon
-        offset = np.where((np.einsum("pok,pok->po", ahead, ahead)
-                           < np.einsum("pok,pok->po", offset, offset))[..., None], ahead, offset)
-        dist = np.maximum(np.linalg.norm(offset, axis=-1), 1e-9)
-        normal = offset / dist[..., None]
-        cos_phi = -np.einsum("pk,pok->po", heading, normal)
-        weight = p.anisotropy + (1.0 - p.anisotropy) * 0.5 * (1.0 + cos_phi)
-        push = strength * np.exp((self._radius[:, None] + reach[None] - dist) / scale) * weight
-        push[self._rows, self._rows] = 0.0  # not oneself
-        # What is ahead also pushes to the right of the walking direction: people keep right.
-        side = push * p.keep_right * np.maximum(cos_phi, 0.0)
-        right = np.stack([heading[:, 1], -heading[:, 0]], axis=-1)
-        force += np.einsum("po,pok->pk", push, normal) + side.sum(axis=1)[:, None] * right
-        if self._near_walls:
-            wall_d, wall_n = self.walls.away(pos)
-            wall = p.a_wall * np.exp(-(wall_d - self._radius[:, None]) / p.b_wall)
-            force += np.einsum("pw,pwk->pk", wall, wall_n)
-        return force
+        p, w = self.params, self.walls
+        velocity = np.zeros(2) if robot_velocity is None else robot_velocity
+        return social_forces(
+            self.position, self.velocity, self._radius, self._speed, self.targets,
+            np.asarray(robot, dtype=float), np.asarray(velocity, dtype=float),
+            float(robot_radius), w.box_centre, w.box_half, w.box_axes, w.circle_centre,
+            w.circle_radius, p.tau, p.a_ped, p.b_ped, p.a_robot, p.b_robot, p.a_wall,
+            p.b_wall, p.anisotropy, p.horizon, p.keep_right)
 
     def step(self, dt: float, robot: np.ndarray, robot_radius: float,
              robot_velocity: np.ndarray | None = None) -> None:
@@ -215,8 +163,81 @@ class Pedestrians:
             return
         self._turn()
         velocity = self.velocity + self.forces(robot, robot_radius, robot_velocity) * dt
-        speed = np.linalg.norm(velocity, axis=1)
+        speed = np.hypot(velocity[:, 0], velocity[:, 1])
         cap = PERSON_SPEED_UP * self._speed
         velocity *= np.minimum(1.0, cap / np.maximum(speed, 1e-12))[:, None]
         self.velocity = velocity
         self.position = self.position + velocity * dt
+
+
+@kernel
+def social_forces(pos: np.ndarray, vel: np.ndarray, radius: np.ndarray, speed: np.ndarray,
+                  targets: np.ndarray, robot: np.ndarray, robot_vel: np.ndarray,
+                  robot_radius: float, box_centre: np.ndarray, box_half: np.ndarray,
+                  box_axes: np.ndarray, circle_centre: np.ndarray, circle_radius: np.ndarray,
+                  tau: float, a_ped: float, b_ped: float, a_robot: float, b_robot: float,
+                  a_wall: float, b_wall: float, anisotropy: float, horizon: float,
+                  keep_right: float) -> np.ndarray:
+    """The social force on each of P pedestrians (P, 2) [m/s^2], as the module describes it.
+
+    ``pos``, ``vel`` (P, 2) [m, m/s], ``radius`` and desired ``speed`` (P,) [m, m/s] and
+    the route point each heads for, ``targets`` (P, 2) [m]; the robot at ``robot`` (2,) [m]
+    moving at ``robot_vel`` (2,) [m/s], its footprint's circle ``robot_radius`` [m]; the walls
+    as :class:`Walls` holds them; the constants as :class:`SocialParams` names them.
+    """
+    count = pos.shape[0]
+    force = np.zeros((count, 2))
+    for i in range(count):
+        px, py, vx, vy, ri = pos[i, 0], pos[i, 1], vel[i, 0], vel[i, 1], radius[i]
+        gx, gy = targets[i, 0] - px, targets[i, 1] - py
+        gap = max(math.sqrt(gx * gx + gy * gy), 1e-9)
+        hx, hy = gx / gap, gy / gap
+        fx = (speed[i] * hx - vx) / tau
+        fy = (speed[i] * hy - vy) / tau
+        for j in range(count + 1):  # the others, then the robot
+            if j == i:
+                continue
+            if j < count:
+                qx, qy, ux, uy, rj, a, b = (pos[j, 0], pos[j, 1], vel[j, 0], vel[j, 1],
+                                            radius[j], a_ped, b_ped)
+            else:
+                qx, qy, ux, uy, rj, a, b = (robot[0], robot[1], robot_vel[0], robot_vel[1],
+                                            robot_radius, a_robot, b_robot)
+            ox, oy = px - qx, py - qy
+            ax, ay = ox + (vx - ux) * horizon, oy + (vy - uy) * horizon
+            if ax * ax + ay * ay < ox * ox + oy * oy:  # nearer ahead: anticipate
+                ox, oy = ax, ay
+            d = max(math.sqrt(ox * ox + oy * oy), 1e-9)
+            nx, ny = ox / d, oy / d
+            cos_phi = -(hx * nx + hy * ny)
+            weight = anisotropy + (1.0 - anisotropy) * 0.5 * (1.0 + cos_phi)
+            push = a * math.exp((ri + rj - d) / b) * weight
+            side = push * keep_right * max(cos_phi, 0.0)
+            fx += push * nx + side * hy  # to the right of the walking direction: (hy, -hx)
+            fy += push * ny - side * hx
+        for k in range(box_centre.shape[0]):
+            c, s = box_axes[k, 0], box_axes[k, 1]
+            dx, dy = px - box_centre[k, 0], py - box_centre[k, 1]
+            lx, ly = dx * c + dy * s, -dx * s + dy * c
+            ex, ey = box_half[k, 0], box_half[k, 1]
+            mx = lx - min(max(lx, -ex), ex)
+            my = ly - min(max(ly, -ey), ey)
+            d = math.sqrt(mx * mx + my * my)
+            if d > 0.0:
+                mx, my = mx / d, my / d
+            elif ex - abs(lx) < ey - abs(ly):  # inside: out of the nearest face
+                mx, my = (1.0 if lx >= 0.0 else -1.0), 0.0
+            else:
+                mx, my = 0.0, (1.0 if ly >= 0.0 else -1.0)
+            push = a_wall * math.exp(-(d - ri) / b_wall)
+            fx += push * (mx * c - my * s)
+            fy += push * (mx * s + my * c)
+        for k in range(circle_centre.shape[0]):
+            dx, dy = px - circle_centre[k, 0], py - circle_centre[k, 1]
+            centre = max(math.sqrt(dx * dx + dy * dy), 1e-12)
+            d = max(centre - circle_radius[k], 0.0)
+            push = a_wall * math.exp(-(d - ri) / b_wall)
+            fx += push * dx / centre
+            fy += push * dy / centre
+        force[i, 0], force[i, 1] = fx, fy
+    return force
