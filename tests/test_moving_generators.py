@@ -82,3 +82,21 @@ def test_the_command_line_writes_moving_worlds_and_names_a_bad_speed(tmp_path, c
                  "-o", str(tmp_path / "x.xml")]) == 2
     assert "--mover-speed" in capsys.readouterr().err
     assert {"dynamic", "dynamic-tuning", "people", "people-tuning"} <= set(suite_names())
+
+
+def test_the_report_counts_fault_apart_and_scores_as_barn_does():
+    from apf_mj.bench.moving_report import barn_style_score, moving_markdown
+
+    base = {"method": "m", "start": [0.0, 0.0, 0.0], "goal": [10.0, 0.0],
+            "min_mover_distance": 0.3, "path_ratio": None}
+    runs = [dict(base, status="reached", reached=True, sim_time=20.0, path_ratio=1.1),
+            dict(base, status="collision", reached=False, sim_time=5.0, at_fault=True),
+            dict(base, status="collision", reached=False, sim_time=6.0, at_fault=False,
+                 min_person_distance=0.0, time_near_person=1.5)]
+    assert barn_style_score(runs[0]) == pytest.approx(5.0 / 20.0)  # T_opt 5 s, T in 10-40
+    assert barn_style_score(dict(runs[0], sim_time=3.0)) == pytest.approx(0.5)
+    assert barn_style_score(runs[1]) == 0.0
+    (row,) = [line for line in moving_markdown(runs, ["m"]) if line.startswith("| m |")]
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[2:5] == ["1/3 (33.3 %)", "1 (33.3 %)", "1"]
+    assert cells[6:] == ["0.00", "1.50", "1.10", "0.083"]

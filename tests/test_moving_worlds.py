@@ -9,9 +9,10 @@ from apf_mj.errors import ModelError
 from apf_mj.model.resources import default_robot
 from apf_mj.model.world import load_scenario
 from apf_mj.movers.paths import Scripted
+from apf_mj.nav.methods import make_controller
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.episode import Episode
-from apf_mj.sim.loop import step_runs
+from apf_mj.sim.loop import run, step_runs
 from apf_mj.sim.sensing import RangefinderPerception
 
 WORLD = """<mujoco model="moving">
@@ -127,3 +128,27 @@ def test_people_are_measured_and_static_worlds_keep_their_outcome_keys(tmp_path,
     assert not keys & {"at_fault", "min_mover_distance", "min_person_distance",
                        "time_near_person"}
     assert still.moving is None and "advance" not in vars(still)
+
+
+def test_a_batch_moves_each_runs_movers_as_a_run_alone_does(tmp_path):
+    from apf_mj.sim.batch import run_batch
+
+    text = (tmp_path / "crowd.xml")
+    text.write_text(WORLD.format(
+        motion="motion=person speeds=1.2 mode=bounce points=2,1.5;2,-1.5", x0=2.0, y0=1.5,
+        shape="capsule", size="0.25 0.6", goal=4.0))
+    config = RunConfig(time_limit=8.0)
+
+    def make():
+        scenario = load_scenario(text, default_robot())
+        return scenario, make_controller("modified", scenario.robot.drive,
+                                         scenario.robot.radius)
+
+    alone = [run(*make(), config) for _ in range(2)]
+    pairs = [make() for _ in range(2)]
+    batched = run_batch([s for s, _ in pairs], [c for _, c in pairs], config, threads=2)
+    for a, b in zip(alone, batched, strict=True):
+        assert (a.status, a.iterations, a.path_length, a.min_person_distance,
+                a.time_near_person) == (b.status, b.iterations, b.path_length,
+                                        b.min_person_distance, b.time_near_person)
+    assert alone[0].min_person_distance is not None
