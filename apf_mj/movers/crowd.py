@@ -53,6 +53,9 @@ class Crowd:
         self._time = 0.0
         self._any_scripted, self._any_people = bool(self._scripted.any()), bool(
             self._people.any())
+        self._all_people = bool(self._people.all()) and count > 0
+        if self._all_people:  # the walkers step the crowd's own arrays
+            self.pedestrians.position, self.pedestrians.velocity = self.position, self.velocity
         if self._any_scripted:
             self._place_scripted(0.0)
 
@@ -82,8 +85,9 @@ class Crowd:
         if self._any_people and dt > 0.0:
             walkers = self.pedestrians
             walkers.step(dt, robot, robot_radius, robot_velocity)
-            self.position[self._people] = walkers.position
-            self.velocity[self._people] = walkers.velocity
+            if not self._all_people:
+                self.position[self._people] = walkers.position
+                self.velocity[self._people] = walkers.velocity
         moving = np.hypot(self.velocity[:, 0], self.velocity[:, 1]) > 1e-6
         if moving.any():
             self.yaw = np.where(moving, np.arctan2(self.velocity[:, 1], self.velocity[:, 0]),

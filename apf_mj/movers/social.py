@@ -125,21 +125,6 @@ class Pedestrians:
         """The route point each pedestrian heads for (P, 2) [m]."""
         return self._route[self._rows, self._next]
 
-    def _turn(self) -> None:
-        """Move on to the next route point where the current one is reached."""
-        offset = self.targets - self.position
-        gap = np.hypot(offset[:, 0], offset[:, 1])
-        done = (gap < self.params.arrive) & (self._length > 1)
-        if not done.any():
-            return
-        ahead = self._next + self._step
-        end = (ahead >= self._length) | (ahead < 0)
-        turn = done & end & self._bounce
-        self._step = np.where(turn, -self._step, self._step)
-        ahead = np.where(done & end & ~self._bounce, 0, np.where(turn, self._next + self._step,
-                                                                  ahead))
-        self._next = np.where(done, ahead, self._next)
-
     def forces(self, robot: np.ndarray, robot_radius: float,
                robot_velocity: np.ndarray | None = None) -> np.ndarray:
         """Every pedestrian's social force now (P, 2) [m/s^2] (:func:`social_forces`).
@@ -147,27 +132,86 @@ class Pedestrians:
         The robot is at ``robot`` (2,) [m], its footprint's circle ``robot_radius`` [m], moving
         at ``robot_velocity`` (2,) [m/s] (still if None).
         """
-        p, w = self.params, self.walls
+        w = self.walls
         velocity = np.zeros(2) if robot_velocity is None else robot_velocity
         return social_forces(
             self.position, self.velocity, self._radius, self._speed, self.targets,
             np.asarray(robot, dtype=float), np.asarray(velocity, dtype=float),
             float(robot_radius), w.box_centre, w.box_half, w.box_axes, w.circle_centre,
-            w.circle_radius, p.tau, p.a_ped, p.b_ped, p.a_robot, p.b_robot, p.a_wall,
-            p.b_wall, p.anisotropy, p.horizon, p.keep_right)
+            w.circle_radius, *self._constants)
+
+    @property
+    def _constants(self) -> tuple[float, ...]:
+        p = self.params
+        return (p.tau, p.a_ped, p.b_ped, p.a_robot, p.b_robot, p.a_wall, p.b_wall,
+                p.anisotropy, p.horizon, p.keep_right)
 
     def step(self, dt: float, robot: np.ndarray, robot_radius: float,
              robot_velocity: np.ndarray | None = None) -> None:
-        """Walk ``dt`` [s] on, the robot as :meth:`forces` takes it."""
+        """Walk ``dt`` [s] on, the robot as :meth:`forces` takes it (:func:`walk`)."""
         if dt <= 0.0 or len(self.position) == 0:
             return
-        self._turn()
-        velocity = self.velocity + self.forces(robot, robot_radius, robot_velocity) * dt
-        speed = np.hypot(velocity[:, 0], velocity[:, 1])
-        cap = PERSON_SPEED_UP * self._speed
-        velocity *= np.minimum(1.0, cap / np.maximum(speed, 1e-12))[:, None]
-        self.velocity = velocity
-        self.position = self.position + velocity * dt
+        w = self.walls
+        velocity = np.zeros(2) if robot_velocity is None else robot_velocity
+        walk(self.position, self.velocity, self._radius, self._speed, self._route,
+             self._length, self._bounce, self._next, self._step,
+             np.asarray(robot, dtype=float), np.asarray(velocity, dtype=float),
+             float(robot_radius), w.box_centre, w.box_half, w.box_axes, w.circle_centre,
+             w.circle_radius, self._constants, self.params.arrive, PERSON_SPEED_UP,
+             float(dt))
+
+
+OTHERS_RANGE = 5.0
+"""Others farther than this from a pedestrian push it not at all [m]: at the fastest closing
+speed the anticipated offset is still over 2 m, where the push is below 1e-3 m/s^2."""
+WALL_RANGE = 1.5
+"""Walls farther than this from a pedestrian push it not at all [m] (below 0.01 m/s^2)."""
+
+
+@kernel
+def walk(pos: np.ndarray, vel: np.ndarray, radius: np.ndarray, speed: np.ndarray,
+         route: np.ndarray, length: np.ndarray, bounce: np.ndarray, nxt: np.ndarray,
+         stp: np.ndarray, robot: np.ndarray, robot_vel: np.ndarray, robot_radius: float,
+         box_centre: np.ndarray, box_half: np.ndarray, box_axes: np.ndarray,
+         circle_centre: np.ndarray, circle_radius: np.ndarray, constants: tuple,
+         arrive: float, speed_up: float, dt: float) -> None:
+    """One step of ``dt`` [s] of every pedestrian, in place.
+
+    First each one whose route point (``route`` (P, R, 2) [m], ``length`` (P,) points,
+    ``nxt`` the current one's index, ``stp`` +1 or -1) is within ``arrive`` [m] moves on to
+    the next, turning back at an end where ``bounce`` says so, else starting again. Then the social
+    force (:func:`social_forces`, its ``constants`` in :class:`SocialParams`' order) changes
+    ``vel``, capped at ``speed_up`` times each one's ``speed``, and ``pos`` moves by it.
+    """
+    count = pos.shape[0]
+    targets = np.empty((count, 2))
+    for i in range(count):
+        k = nxt[i]
+        gx, gy = route[i, k, 0] - pos[i, 0], route[i, k, 1] - pos[i, 1]
+        if length[i] > 1 and gx * gx + gy * gy < arrive * arrive:
+            ahead = k + stp[i]
+            if ahead >= length[i] or ahead < 0:
+                if bounce[i]:
+                    stp[i] = -stp[i]
+                    ahead = k + stp[i]
+                else:
+                    ahead = 0
+            nxt[i] = ahead
+        targets[i, 0], targets[i, 1] = route[i, nxt[i], 0], route[i, nxt[i], 1]
+    tau, a_ped, b_ped, a_robot, b_robot, a_wall, b_wall, anisotropy, horizon, keep = constants
+    force = social_forces(pos, vel, radius, speed, targets, robot, robot_vel, robot_radius,
+                          box_centre, box_half, box_axes, circle_centre, circle_radius, tau,
+                          a_ped, b_ped, a_robot, b_robot, a_wall, b_wall, anisotropy, horizon,
+                          keep)
+    for i in range(count):
+        vx, vy = vel[i, 0] + force[i, 0] * dt, vel[i, 1] + force[i, 1] * dt
+        fastest = speed_up * speed[i]
+        norm = math.sqrt(vx * vx + vy * vy)
+        if norm > fastest:
+            vx, vy = vx * fastest / norm, vy * fastest / norm
+        vel[i, 0], vel[i, 1] = vx, vy
+        pos[i, 0] += vx * dt
+        pos[i, 1] += vy * dt
 
 
 @kernel
@@ -204,6 +248,8 @@ def social_forces(pos: np.ndarray, vel: np.ndarray, radius: np.ndarray, speed: n
                 qx, qy, ux, uy, rj, a, b = (robot[0], robot[1], robot_vel[0], robot_vel[1],
                                             robot_radius, a_robot, b_robot)
             ox, oy = px - qx, py - qy
+            if ox * ox + oy * oy > OTHERS_RANGE * OTHERS_RANGE:
+                continue
             ax, ay = ox + (vx - ux) * horizon, oy + (vy - uy) * horizon
             if ax * ax + ay * ay < ox * ox + oy * oy:  # nearer ahead: anticipate
                 ox, oy = ax, ay
@@ -218,8 +264,11 @@ def social_forces(pos: np.ndarray, vel: np.ndarray, radius: np.ndarray, speed: n
         for k in range(box_centre.shape[0]):
             c, s = box_axes[k, 0], box_axes[k, 1]
             dx, dy = px - box_centre[k, 0], py - box_centre[k, 1]
-            lx, ly = dx * c + dy * s, -dx * s + dy * c
             ex, ey = box_half[k, 0], box_half[k, 1]
+            reach = WALL_RANGE + ex + ey
+            if dx * dx + dy * dy > reach * reach:
+                continue
+            lx, ly = dx * c + dy * s, -dx * s + dy * c
             mx = lx - min(max(lx, -ex), ex)
             my = ly - min(max(ly, -ey), ey)
             d = math.sqrt(mx * mx + my * my)
@@ -234,6 +283,9 @@ def social_forces(pos: np.ndarray, vel: np.ndarray, radius: np.ndarray, speed: n
             fy += push * (mx * s + my * c)
         for k in range(circle_centre.shape[0]):
             dx, dy = px - circle_centre[k, 0], py - circle_centre[k, 1]
+            reach = WALL_RANGE + circle_radius[k]
+            if dx * dx + dy * dy > reach * reach:
+                continue
             centre = max(math.sqrt(dx * dx + dy * dy), 1e-12)
             d = max(centre - circle_radius[k], 0.0)
             push = a_wall * math.exp(-(d - ri) / b_wall)
