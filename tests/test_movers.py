@@ -105,3 +105,20 @@ def test_a_crowd_orders_its_movers_as_given_and_heads_each_along_its_velocity():
     crowd.advance(1.0, np.zeros(2), 0.2)
     assert crowd.position == pytest.approx(np.array([[5.0, 5.0], [0.0, 1.0]]))
     assert crowd.yaw == pytest.approx([0.3, np.pi / 2])
+
+
+def test_people_jammed_in_a_narrow_corridor_turn_back_and_keep_walking():
+    # Faces at y = +-0.35: 0.7 m clear, too narrow for two bodies of 0.25 m to pass.
+    walls = Walls(np.array([[4.0, 0.45], [4.0, -0.45]]), np.array([[6.0, 0.1], [6.0, 0.1]]),
+                  np.array([[1.0, 0.0], [1.0, 0.0]]), np.zeros((0, 2)), np.zeros(0))
+    specs = [MoverSpec("a", "person", ((0.0, 0.0), (8.0, 0.0)), (1.0,), "bounce"),
+             MoverSpec("b", "person", ((8.0, 0.0), (0.0, 0.0)), (1.0,), "bounce")]
+    crowd = walkers(specs, [[0.0, 0.0], [8.0, 0.02]], walls)
+    track = []
+    for _ in range(600):  # 30 s
+        crowd.step(0.05, np.array([50.0, 50.0]), 0.2)
+        track.append(crowd.position.copy())
+    track = np.array(track)
+    late = np.linalg.norm(np.diff(track[-200:], axis=0), axis=2).sum(axis=0)
+    assert (late > 3.0).all()  # neither stands in the jam for the last 10 s
+    assert np.linalg.norm(track[:, 0] - track[:, 1], axis=1).min() > 0.3

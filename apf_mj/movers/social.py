@@ -48,6 +48,8 @@ class SocialParams:
         horizon: How far ahead the others' relative motion is looked at [s].
         keep_right: Share of the push from what is ahead turned to the right [-].
         arrive: Distance at which a route point counts as reached [m].
+        patience: How long a pedestrian stands (below a tenth of its speed) before it turns
+            back along its route [s].
     """
 
     tau: float = 0.5
@@ -55,12 +57,13 @@ class SocialParams:
     b_ped: float = 0.3
     a_robot: float = 6.0
     b_robot: float = 0.4
-    a_wall: float = 6.0
-    b_wall: float = 0.2
+    a_wall: float = 2.0
+    b_wall: float = 0.08
     anisotropy: float = 0.35
     horizon: float = 0.6
     keep_right: float = 0.5
     arrive: float = 0.5
+    patience: float = 3.0
 
 
 @dataclass(frozen=True)
@@ -118,6 +121,7 @@ class Pedestrians:
         self._bounce = np.array([spec.mode == "bounce" for spec in specs], dtype=bool)
         self._next = np.zeros(count, dtype=int)
         self._step = np.ones(count, dtype=int)
+        self._stall = np.zeros(count)
         self._rows = np.arange(count)
 
     @property
@@ -154,11 +158,11 @@ class Pedestrians:
         w = self.walls
         velocity = np.zeros(2) if robot_velocity is None else robot_velocity
         walk(self.position, self.velocity, self._radius, self._speed, self._route,
-             self._length, self._bounce, self._next, self._step,
+             self._length, self._bounce, self._next, self._step, self._stall,
              np.asarray(robot, dtype=float), np.asarray(velocity, dtype=float),
              float(robot_radius), w.box_centre, w.box_half, w.box_axes, w.circle_centre,
-             w.circle_radius, self._constants, self.params.arrive, PERSON_SPEED_UP,
-             float(dt))
+             w.circle_radius, self._constants, self.params.arrive, self.params.patience,
+             PERSON_SPEED_UP, float(dt))
 
 
 OTHERS_RANGE = 5.0
@@ -171,15 +175,17 @@ WALL_RANGE = 1.5
 @kernel
 def walk(pos: np.ndarray, vel: np.ndarray, radius: np.ndarray, speed: np.ndarray,
          route: np.ndarray, length: np.ndarray, bounce: np.ndarray, nxt: np.ndarray,
-         stp: np.ndarray, robot: np.ndarray, robot_vel: np.ndarray, robot_radius: float,
-         box_centre: np.ndarray, box_half: np.ndarray, box_axes: np.ndarray,
-         circle_centre: np.ndarray, circle_radius: np.ndarray, constants: tuple,
-         arrive: float, speed_up: float, dt: float) -> None:
+         stp: np.ndarray, stall: np.ndarray, robot: np.ndarray, robot_vel: np.ndarray,
+         robot_radius: float, box_centre: np.ndarray, box_half: np.ndarray,
+         box_axes: np.ndarray, circle_centre: np.ndarray, circle_radius: np.ndarray,
+         constants: tuple, arrive: float, patience: float, speed_up: float, dt: float) -> None:
     """One step of ``dt`` [s] of every pedestrian, in place.
 
     First each one whose route point (``route`` (P, R, 2) [m], ``length`` (P,) points,
     ``nxt`` the current one's index, ``stp`` +1 or -1) is within ``arrive`` [m] moves on to
-    the next, turning back at an end where ``bounce`` says so, else starting again. Then the social
+    the next, turning back at an end where ``bounce`` says so, else starting again; one that
+    has stood (under a tenth of its speed) for ``patience`` [s], its time in ``stall`` (P,)
+    [s], turns back along its route, as people stuck in a jam do. Then the social
     force (:func:`social_forces`, its ``constants`` in :class:`SocialParams`' order) changes
     ``vel``, capped at ``speed_up`` times each one's ``speed``, and ``pos`` moves by it.
     """
@@ -188,14 +194,20 @@ def walk(pos: np.ndarray, vel: np.ndarray, radius: np.ndarray, speed: np.ndarray
     for i in range(count):
         k = nxt[i]
         gx, gy = route[i, k, 0] - pos[i, 0], route[i, k, 1] - pos[i, 1]
-        if length[i] > 1 and gx * gx + gy * gy < arrive * arrive:
+        slow = vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1] < 0.01 * speed[i] * speed[i]
+        stall[i] = stall[i] + dt if slow else 0.0
+        if length[i] > 1 and stall[i] > patience:  # stuck: back the other way
+            stall[i] = 0.0
+            stp[i] = -stp[i]
+            nxt[i] = min(max(k + stp[i], 0), length[i] - 1)
+        elif length[i] > 1 and gx * gx + gy * gy < arrive * arrive:
             ahead = k + stp[i]
             if ahead >= length[i] or ahead < 0:
                 if bounce[i]:
                     stp[i] = -stp[i]
                     ahead = k + stp[i]
-                else:
-                    ahead = 0
+                else:  # round again, whichever way it goes
+                    ahead = 0 if stp[i] > 0 else length[i] - 1
             nxt[i] = ahead
         targets[i, 0], targets[i, 1] = route[i, nxt[i], 0], route[i, nxt[i], 1]
     tau, a_ped, b_ped, a_robot, b_robot, a_wall, b_wall, anisotropy, horizon, keep = constants
