@@ -31,7 +31,11 @@ CONTEXT_FIELDS = ("recording", "unfinished_recording", "world_file", "robot_file
 class Outcome:
     """The summary of one run, with the fields of ``apf-mj run --json``.
 
-    Distances in metres, times in seconds. The run's own figures come first; then what ran
+    Distances in metres, times in seconds. The run's own figures come first. Four of them
+    (:data:`OPTIONAL`) are None where they do not apply, and then left out of :meth:`to_dict`:
+    ``at_fault`` is set for a collision (False when the robot stood still as something ran
+    into it: both wheels under :data:`~apf_mj.sim.episode.STOPPED` at the contact); the three
+    measures of movers (:mod:`apf_mj.sim.moving`) in a world that has them. Then what ran
     (:data:`CONTEXT_FIELDS`): the files, the settings by name (``params`` is the field's part of
     them) and the start pose (x [m], y [m], yaw [rad]) and goal (x, y) [m]. :func:`apf_mj.run`
     fills the files, start and goal; :func:`apf_mj.simulate` and the command line also fill the
@@ -50,6 +54,10 @@ class Outcome:
     method: str
     perception: str
     detail: str
+    at_fault: bool | None = None
+    min_mover_distance: float | None = None
+    min_person_distance: float | None = None
+    time_near_person: float | None = None
     recording: str | None = None
     unfinished_recording: str | None = None
     world_file: str | None = None
@@ -75,7 +83,8 @@ class Outcome:
     def to_dict(self) -> dict[str, object]:
         """The outcome as plain JSON-ready values, ``reached`` included."""
         return {"status": self.status, "reached": self.reached, **{
-            k: v for k, v in asdict(self).items() if k != "status"}}
+            k: v for k, v in asdict(self).items()
+            if k != "status" and not (k in OPTIONAL and v is None)}}
 
     def with_settings(self, settings: Settings, recording: Path | None = None,
                       unfinished: Path | None = None) -> Outcome:
@@ -92,3 +101,7 @@ class Outcome:
                        unfinished_recording=None if unfinished is None else str(unfinished),
                        params={f: getattr(settings.apf, f) for f in ApfParams.names()},
                        settings=settings.values())
+
+
+OPTIONAL = ("at_fault", "min_mover_distance", "min_person_distance", "time_near_person")
+"""Fields of :class:`Outcome` left out of its dict where they are None."""
