@@ -14,9 +14,11 @@ very input, as in ``apf-mj recover X.partial X``, the new one is ``<target>.<pid
 
 from __future__ import annotations
 
+import errno
 import os
 import stat
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 try:
@@ -48,6 +50,70 @@ class NotRegularFile(OutputError):
 
 class SameAsInput(OutputError):
     """The target is one of the command's inputs."""
+
+
+class WriteFailed(OutputError):
+    """Writing an output failed part way (a full disk, a file size limit); exit code 3."""
+
+
+_CAUSES = {
+    errno.ENOSPC: "the disk is full",
+    errno.EFBIG: "the file is too large for the file size limit (ulimit -f)",
+    errno.EDQUOT: "the disk quota is used up",
+}
+"""What a failed write's error number means, in words."""
+
+
+FULL_BELOW = 1 << 20
+"""Free space under which a failed write is put down to a full disk [bytes]."""
+
+
+def write_reason(exc: BaseException, path: Path | str | None = None) -> str:
+    """Why writing failed, in words: the disk is full, the file is too large, or the error.
+
+    A library that hides the error number (the Foxglove SDK's "I/O error from writing") is
+    read through the file itself: no room left on its disk, or its size at the file size
+    limit, names the cause.
+
+    Args:
+        exc: The error the write raised.
+        path: The file being written, to look at when ``exc`` has no error number.
+    """
+    number = getattr(exc, "errno", None)
+    if isinstance(number, int) and number > 0:
+        return _CAUSES.get(number) or os.strerror(number)
+    text = str(exc).strip()
+    text = text.splitlines()[0] if text else type(exc).__name__
+    cause = None if path is None else _cause_on_disk(Path(path))
+    return text if cause is None else f"{cause}; {text}"
+
+
+def _cause_on_disk(path: Path) -> str | None:
+    """The cause a full disk or a file size limit gives for a failed write to ``path``."""
+    try:
+        import resource
+
+        limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+        if limit != resource.RLIM_INFINITY and os.stat(path).st_size >= limit:
+            return _CAUSES[errno.EFBIG]
+    except (ImportError, OSError, ValueError):
+        pass
+    try:
+        disk = os.statvfs(path.parent if not path.exists() else path)
+    except (AttributeError, OSError):
+        return None
+    free = disk.f_bfree if hasattr(os, "geteuid") and os.geteuid() == 0 else disk.f_bavail
+    return _CAUSES[errno.ENOSPC] if free * disk.f_frsize < FULL_BELOW else None
+
+
+@contextmanager
+def writing(path: Path | str, label: str = "output") -> Iterator[None]:
+    """Turn an :class:`OSError` raised inside into :class:`WriteFailed` naming ``path``."""
+    try:
+        yield
+    except OSError as exc:
+        raise WriteFailed(f"{label} {path}: cannot be written ({write_reason(exc, path)})") \
+            from None
 
 
 def partial_path(target: Path | str) -> Path:
@@ -193,7 +259,7 @@ class OutputFile:
         """Write ``data`` to the partial file and flush it to disk.
 
         Raises:
-            OutputError: The write fails (disk full, I/O error); the partial file is kept.
+            WriteFailed: The write fails (disk full, I/O error); the partial file is kept.
         """
         try:
             view = memoryview(data)
@@ -201,8 +267,9 @@ class OutputFile:
                 view = view[os.write(self.fd, view):]
             os.fsync(self.fd)
         except OSError as exc:
-            raise OutputError(f"{self._where()}: cannot be written ({exc.strerror}); what was "
-                              f"written is in {self.partial}") from None
+            raise WriteFailed(f"{self._where()}: cannot be written "
+                              f"({write_reason(exc, self.partial)}); what was written is in "
+                              f"{self.partial}") from None
 
     def commit(self) -> Path:
         """Move the finished partial file into place; return the target.
@@ -242,14 +309,41 @@ def write_whole(target: Path | str, data: bytes | str, overwrite: bool = False,
     """Write ``data`` to ``target`` whole or not at all.
 
     Raises:
-        OutputError: As :class:`OutputFile`, or the write fails (the partial file is removed).
+        OutputError: As :class:`OutputFile`.
+        WriteFailed: The write fails (the partial file is removed).
     """
     output = OutputFile(target, overwrite, inputs, label)
     try:
         output.write_all(data.encode() if isinstance(data, str) else data)
-    except OutputError as exc:
+    except WriteFailed as exc:
         output.discard()
         # Not "what was written is in ...": that partial file is gone now.
         reason = str(exc).split("; what was written is in")[0]
-        raise OutputError(f"{reason}; nothing was written") from None
+        raise WriteFailed(f"{reason}; nothing was written") from None
     return output.commit()
+
+
+def append_line(path: Path, line: str, label: str = "output") -> None:
+    """Append ``line`` and a newline to ``path``, on disk before returning, whole or not at all.
+
+    A write that fails part way (a full disk) is cut back off, so the file ends in its last
+    whole line.
+
+    Raises:
+        WriteFailed: The line cannot be written.
+    """
+    data = (line + "\n").encode()
+    with writing(path, label):
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_APPEND | os.O_CLOEXEC, 0o644)
+        try:
+            size = os.fstat(fd).st_size
+            try:
+                view = memoryview(data)
+                while view:
+                    view = view[os.write(fd, view):]
+                os.fsync(fd)
+            except OSError:
+                os.ftruncate(fd, size)
+                raise
+        finally:
+            os.close(fd)

@@ -213,7 +213,7 @@ def test_a_video_that_cannot_be_written_is_removed_and_said_so(tmp_path):
             self.real.close()
 
     video._container = Full(video._container)
-    with pytest.raises(OutputError, match="No space left on device.*removed"):
+    with pytest.raises(OutputError, match="the disk is full.*removed"):
         for k in range(100):  # the encoder hands packets on after some frames, or at the end
             video.write(np.full((48, 64, 3), k, dtype=np.uint8))
         video.close()

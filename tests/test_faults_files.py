@@ -6,6 +6,7 @@ Special files are a FIFO made in a temporary folder; no test writes to a system 
 from __future__ import annotations
 
 import errno
+import json
 import multiprocessing
 import os
 import shutil
@@ -20,7 +21,15 @@ import pytest
 
 from apf_mj.cli import main
 from apf_mj.model.resources import builtin_worlds
-from apf_mj.outputs import OutputBusy, OutputExists, OutputFile, SameAsInput, write_whole
+from apf_mj.outputs import (
+    OutputBusy,
+    OutputExists,
+    OutputFile,
+    SameAsInput,
+    WriteFailed,
+    write_reason,
+    write_whole,
+)
 from apf_mj.record import background
 from apf_mj.record.reader import read_info, salvage
 
@@ -144,7 +153,7 @@ def test_write_whole_moves_into_place_and_keeps_nothing_on_failure(tmp_path, mon
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
     monkeypatch.setattr("apf_mj.outputs.os.write", full)
-    with pytest.raises(OutputExists.__mro__[1], match="No space left on device") as raised:
+    with pytest.raises(WriteFailed, match="the disk is full") as raised:
         write_whole(out, "three", overwrite=True)
     assert out.read_text() == "one" and not (tmp_path / "a.txt.partial").exists()
     # It promised "what was written is in a.txt.partial", a file it had just removed.
@@ -245,7 +254,7 @@ def test_a_full_disk_mid_run_still_prints_the_outcome(tmp_path, monkeypatch, cap
     captured = capsys.readouterr()
     assert captured.out.startswith("timeout: gnron")
     lines = [line for line in captured.err.strip().splitlines() if "serving live" not in line]
-    assert len(lines) == 1 and "No space left on device" in lines[0]
+    assert len(lines) == 1 and "the disk is full" in lines[0]
     assert "full.mcap.partial" in lines[0] and "Traceback" not in captured.err
     assert not out.exists()
     # The summary names the file there is, not the one that was never finished.
@@ -340,3 +349,88 @@ def test_a_nan_in_a_world_is_refused_in_one_line(attribute, value, tmp_path, cap
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and f"geom 'post_a' has {attribute}='{value}'" in err
     assert "a NaN" in err
+
+
+def _limited(args, limit, **kwargs):
+    """``apf-mj ARGS`` in a process whose files may grow to ``limit`` bytes (``ulimit -f``)."""
+    import resource
+
+    def cap():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    return subprocess.run([sys.executable, "-m", "apf_mj", *args], preexec_fn=cap,
+                          capture_output=True, text=True, timeout=120, **kwargs)
+
+
+def _one_line_error(result, *words):
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 3, result.stderr
+    assert len(lines) == 1 and lines[0].startswith("apf-mj: error: "), result.stderr
+    assert all(word in lines[0] for word in words), lines[0]
+    return lines[0]
+
+
+def test_a_file_size_limit_in_bench_keeps_the_records_whole(tmp_path):
+    # It gave an OSError traceback and exit code 1, a half-written PNG, no runs.json.
+    out = tmp_path / "bench"
+    result = _limited(["bench", "--suite", "empty", "--methods", "modified", "--time-limit",
+                       "0.5", "--jobs", "1", "--out", str(out)], 16_000)
+    _one_line_error(result, "summary.png", "too large for the file size limit")
+    runs = json.loads((out / "runs.json").read_text())
+    assert [r["world"] for r in runs["runs"]] == ["empty"]
+    assert (out / "runs.csv").read_text().count("\n") == 2
+    assert not list(out.glob("*.partial")) and not (out / "summary.png").exists()
+
+
+def test_a_full_sweep_log_keeps_whole_records_and_resumes(tmp_path, capsys):
+    args = ["sweep", "--suite", "empty", "--methods", "modified", "--grid", "eta=1,2,3",
+            "--time-limit", "0.5", "--jobs", "1", "--no-plots", "--out"]
+    assert main([*args, str(tmp_path / "one")]) == 0
+    capsys.readouterr()
+    lines = (tmp_path / "one" / "runs.jsonl").read_text().splitlines(keepends=True)
+    plan = (tmp_path / "one" / "sweep.json").stat().st_size
+    limit = len("".join(lines[:2])) + len(lines[2]) // 2  # the third record stops half way
+    assert plan < limit
+    out = tmp_path / "two"  # a name as long: records of the same size
+    result = _limited([*args, str(out)], limit)
+    line = _one_line_error(result, "runs.jsonl", "2 of 3 runs are in",
+                           f"apf-mj sweep --resume {out}")
+    assert "Traceback" not in line
+    kept = (out / "runs.jsonl").read_text()
+    assert kept.endswith("\n") and len(kept.splitlines()) == 2  # no half line left behind
+    assert main(["sweep", "--resume", str(out), "--no-plots", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["summary"]["modified"]["runs"] == 3
+    ids = [json.loads(line)["run_id"] for line in (out / "runs.jsonl").read_text().splitlines()]
+    assert len(ids) == len(set(ids)) == 3
+
+
+def test_the_sdk_s_io_error_is_named_by_its_cause(tmp_path, monkeypatch):
+    # The SDK says only "I/O error from writing"; the disk and the limits say why.
+    hidden = RuntimeError("FoxgloveError: MCAP error: I/O error from writing, or reading a "
+                          "compression stream")
+    path = tmp_path / "x.mcap.partial"
+    path.write_bytes(b"x" * 4096)
+    assert write_reason(hidden, path).startswith("FoxgloveError")  # room, no limit: as said
+    import resource
+
+    monkeypatch.setattr(resource, "getrlimit", lambda which: (4096, 4096))
+    assert write_reason(hidden, path).startswith("the file is too large")
+    monkeypatch.setattr(resource, "getrlimit", lambda which: (resource.RLIM_INFINITY,) * 2)
+
+    class Full:
+        f_bavail = f_bfree = 3
+        f_frsize = 4096
+
+    monkeypatch.setattr(os, "statvfs", lambda where: Full())
+    assert write_reason(hidden, path) == ("the disk is full; FoxgloveError: MCAP error: I/O "
+                                          "error from writing, or reading a compression stream")
+    assert write_reason(OSError(errno.ENOSPC, "No space left on device")) == "the disk is full"
+
+
+def test_a_recording_cut_by_a_file_size_limit_says_so(tmp_path):
+    out = tmp_path / "r.mcap"
+    result = _limited(["run", "--world", "empty", "--time-limit", "20", "--out", str(out)],
+                      60_000)
+    assert result.stdout.startswith("reached: empty")
+    _one_line_error(result, f"{out}.partial", "the file is too large for the file size limit")
+    assert len(salvage(f"{out}.partial").messages) > 0

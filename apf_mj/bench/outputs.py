@@ -61,6 +61,9 @@ def write_outputs(out: Path, plan: BenchPlan, runs: Sequence[RunRecord], meta: d
     summary = summarise(records, methods)
     if plan.barn:
         meta["barn"] = report.barn_summary(records, methods)
+    # The records first: should the disk fill, they are what matters.
+    fields = RUN_FIELDS + (["optimal_time", "barn_time", "score"] if plan.barn else [])
+    report.write_tables(out, records, summary, meta, fields)
     pictures: dict[str, str] = {}
     if plots_wanted and plots.available():
         plots.plot_summary(summary, methods, out / "summary.png", plan.title)
@@ -75,7 +78,5 @@ def write_outputs(out: Path, plan: BenchPlan, runs: Sequence[RunRecord], meta: d
             name = f"{label}.png" if label.startswith("world_") else f"world_{label}.png"
             plots.plot_world(load_scenario(world, robot), mine, out / name, label)
             pictures[label] = name
-    fields = RUN_FIELDS + (["optimal_time", "barn_time", "score"] if plan.barn else [])
-    report.write_tables(out, records, summary, meta, fields)
-    (out / "report.md").write_text(report.markdown(records, summary, meta, methods, pictures))
+    report.save(out / "report.md", report.markdown(records, summary, meta, methods, pictures))
     return summary

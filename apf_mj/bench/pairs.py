@@ -108,6 +108,6 @@ def write_outputs(out: Path, plan: Plan, records: Sequence[dict], meta: dict,
     text = report.markdown(records, summary, meta, methods, pictures,
                            columns=plan.grid.names)
     head, _, tail = text.partition("## Runs that did not reach the goal")
-    (out / "report.md").write_text(head + "\n".join(tables_markdown(tables)) + "\n"
-                                   + "## Runs that did not reach the goal" + tail)
+    report.save(out / "report.md", head + "\n".join(tables_markdown(tables)) + "\n"
+                + "## Runs that did not reach the goal" + tail)
     return {"summary": summary, "pairs": tables}

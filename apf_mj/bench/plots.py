@@ -31,6 +31,21 @@ def _pyplot():
     return plt
 
 
+def _save(fig, path: Path) -> None:
+    """Write ``fig`` as a PNG file, whole or not at all.
+
+    Raises:
+        WriteFailed: The file cannot be written (a full disk).
+    """
+    import io
+
+    from apf_mj.outputs import write_whole
+
+    buffer = io.BytesIO()
+    fig.savefig(buffer, dpi=90, format="png")
+    write_whole(path, buffer.getvalue(), overwrite=True, label="picture")
+
+
 def plot_world(scenario: Scenario, records: Sequence[dict], path: Path, title: str) -> None:
     """The world's floor plan with the trajectory of every method, start and goal marked."""
     plt = _pyplot()
@@ -62,7 +77,7 @@ def plot_world(scenario: Scenario, records: Sequence[dict], path: Path, title: s
     ax.set_title(title)
     ax.legend(loc="best", fontsize=8, framealpha=0.8)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    _save(fig, path)
     plt.close(fig)
 
 
@@ -83,7 +98,7 @@ def plot_summary(summary: dict, methods: Sequence[str], path: Path, title: str) 
     right.set_ylabel("median path / shortest path")
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    _save(fig, path)
     plt.close(fig)
 
 
@@ -112,5 +127,5 @@ def plot_heatmaps(tables: Sequence[dict], path: Path) -> None:
                         color="white" if s < 0.6 else "black")
     fig.colorbar(image, ax=axes[0].tolist(), label="reached the goal [%]")
     fig.suptitle("success rate (and mean path / shortest path)")
-    fig.savefig(path, dpi=90)
+    _save(fig, path)
     plt.close(fig)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 from collections.abc import Sequence
 from pathlib import Path
@@ -28,16 +29,32 @@ def _fmt(value: object, digits: int = 2) -> str:
 
 def write_tables(out: Path, records: Sequence[dict], summary: dict, meta: dict,
                  fields: Sequence[str]) -> dict[str, Path]:
-    """Write ``runs.csv`` and ``runs.json``; return their paths."""
+    """Write ``runs.csv`` and ``runs.json``, each whole or not at all; return their paths.
+
+    Raises:
+        WriteFailed: A file cannot be written (a full disk); the files written before it stay.
+    """
     csv_path, json_path = out / "runs.csv", out / "runs.json"
-    with csv_path.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(fields), extrasaction="ignore")
-        writer.writeheader()
-        for record in records:
-            writer.writerow({k: record.get(k) for k in fields})
+    table = io.StringIO(newline="")
+    writer = csv.DictWriter(table, fieldnames=list(fields), extrasaction="ignore")
+    writer.writeheader()
+    for record in records:
+        writer.writerow({k: record.get(k) for k in fields})
+    save(csv_path, table.getvalue())
     runs = [{k: v for k, v in r.items() if k != "trail"} for r in records]
-    json_path.write_text(json.dumps({"meta": meta, "summary": summary, "runs": runs}, indent=1))
+    save(json_path, json.dumps({"meta": meta, "summary": summary, "runs": runs}, indent=1))
     return {"csv": csv_path, "json": json_path}
+
+
+def save(path: Path, text: str) -> None:
+    """Write one of a bench's files whole, replacing an older one (a resumed sweep's).
+
+    Raises:
+        WriteFailed: The file cannot be written (a full disk); an older one stays as it was.
+    """
+    from apf_mj.outputs import write_whole
+
+    write_whole(path, text, overwrite=True, label="bench output")
 
 
 def markdown(records: Sequence[dict], summary: dict, meta: dict, methods: Sequence[str],

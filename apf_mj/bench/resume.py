@@ -8,12 +8,12 @@ sweep that is killed loses nothing finished; ``--resume DIR`` plans the same swe
 from __future__ import annotations
 
 import json
-import os
 from collections.abc import Sequence
 from pathlib import Path
 
 from apf_mj.bench.sweep import Plan, SweepRun
 from apf_mj.errors import InputError
+from apf_mj.outputs import append_line, write_whole
 
 PLAN_FILE = "sweep.json"
 """The sweep's plan in its output folder, enough to plan it again."""
@@ -50,22 +50,28 @@ class ResultLog:
         return records
 
     def rewrite(self, records: Sequence[dict]) -> None:
-        """Replace the log's contents with ``records`` (drops a torn line)."""
-        tmp = self.path.with_suffix(".jsonl.tmp")
-        tmp.write_text("".join(json.dumps(r) + "\n" for r in records))
-        os.replace(tmp, self.path)
+        """Replace the log's contents with ``records`` (drops a torn line).
+
+        Raises:
+            WriteFailed: The log cannot be written (a full disk); the old one stays.
+        """
+        write_whole(self.path, "".join(json.dumps(r) + "\n" for r in records), overwrite=True,
+                    label="sweep log")
 
     def append(self, record: dict) -> None:
-        """Add one record, on disk before returning."""
-        with self.path.open("a") as f:
-            f.write(json.dumps(record) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
+        """Add one record, on disk before returning.
+
+        Raises:
+            WriteFailed: The record cannot be written (a full disk); the log keeps every
+                record before it, and no part of this one.
+        """
+        append_line(self.path, json.dumps(record), label="sweep log")
 
 
 def save_plan(out: Path, plan: Plan) -> None:
     """Save ``plan`` in the folder ``out`` of a new sweep, for :func:`resume_plan`."""
-    (out / PLAN_FILE).write_text(json.dumps(plan.to_dict(), indent=1))
+    write_whole(out / PLAN_FILE, json.dumps(plan.to_dict(), indent=1), overwrite=True,
+                label="sweep plan")
 
 
 def pending(plan_runs: Sequence[SweepRun], log: ResultLog) -> tuple[list[dict], list[int]]:

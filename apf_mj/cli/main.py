@@ -14,6 +14,7 @@ the commands that use them, so ``apf-mj run --no-record`` starts quickly.
 from __future__ import annotations
 
 import argparse
+import errno
 import os
 import re
 import signal
@@ -24,10 +25,13 @@ from collections.abc import Sequence
 from apf_mj._version import __version__
 from apf_mj.cli import bench, common, info, models, perf, recover, run, sweep, world
 from apf_mj.errors import ApfMjError
-from apf_mj.outputs import OutputExists
+from apf_mj.outputs import OutputExists, WriteFailed, write_reason
 
 POSE_OPTIONS = ("--start", "--goal")
 """Options whose value (a pose, a point) may start with a minus sign."""
+
+FULL = (errno.ENOSPC, errno.EFBIG, errno.EDQUOT)
+"""Error numbers of a write that found no room: a full disk, a file size limit, a quota."""
 
 COMMANDS = (run, info, bench, sweep, world, perf, recover, models)
 """The command modules, in the order ``apf-mj --help`` lists them."""
@@ -59,6 +63,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(_negative_values(sys.argv[1:] if argv is None
                                                           else list(argv)))
         return int(args.handler(args))
+    except WriteFailed as exc:
+        print(f"apf-mj: error: {exc}", file=sys.stderr)
+        return common.EXIT_WRITE_FAILED
+    except OSError as exc:
+        if exc.errno not in FULL:
+            raise
+        # A write no command expected to fail (a library's file): one line all the same.
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"apf-mj: error: {where}cannot be written ({write_reason(exc)})",
+              file=sys.stderr)
+        return common.EXIT_WRITE_FAILED
     except ApfMjError as exc:
         hint = "; --force replaces it" if isinstance(exc, OutputExists) else ""
         print(f"apf-mj: error: {exc}{hint}", file=sys.stderr)

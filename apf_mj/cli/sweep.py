@@ -14,6 +14,7 @@ from apf_mj.cli import common
 from apf_mj.errors import InputError
 from apf_mj.model.resources import suite_names
 from apf_mj.nav.methods import METHOD_NAMES
+from apf_mj.outputs import WriteFailed
 from apf_mj.sim.config import RunConfig
 
 
@@ -124,6 +125,10 @@ def execute(args: argparse.Namespace) -> int:
     try:
         executed = executors.execute(runs, todo, log, args.executor, workers, args.address,
                                      progress=sys.stderr.isatty(), batch=args.batch)
+    except WriteFailed as exc:
+        # Every record before the one that failed is whole in the log: resume runs the rest.
+        raise WriteFailed(f"{exc}; {len(log.read())} of {len(runs)} runs are in {log.path}; "
+                          f"finish with: apf-mj sweep --resume {out}") from None
     except KeyboardInterrupt as exc:
         finished = len(log.read())
         print(f"apf-mj: sweep interrupted: {finished} of {len(runs)} runs are in {log.path}; "

@@ -19,7 +19,7 @@ from mcap.records import Channel, Message, Schema
 from mcap.writer import CompressionType, Writer
 
 from apf_mj.errors import InputError
-from apf_mj.outputs import OutputError, OutputFile
+from apf_mj.outputs import OutputFile, WriteFailed, write_reason
 from apf_mj.record.scan import MAGIC, Scan, scan
 
 
@@ -281,9 +281,10 @@ def recover(source: Path | str, target: Path | str, overwrite: bool = False) -> 
             writer.finish()
         os.fsync(output.fd)
     except OSError as exc:
+        reason = write_reason(exc, output.partial)
         output.discard()
-        raise OutputError(f"recovered file {target}: cannot be written ({exc.strerror})") \
-            from None
+        raise WriteFailed(f"recovered file {target}: cannot be written ({reason}); nothing was "
+                          "written") from None
     except BaseException:
         output.discard()
         raise

@@ -16,7 +16,7 @@ from typing import Any, cast
 import numpy as np
 
 from apf_mj.errors import InputError
-from apf_mj.outputs import OutputError, OutputFile
+from apf_mj.outputs import OutputError, OutputFile, WriteFailed, write_reason
 
 CODECS = ("libx264", "mpeg4")
 """Encoders tried, in order."""
@@ -81,7 +81,8 @@ class VideoFile:
             self._stream.pix_fmt = "yuv420p"
         except (OSError, ValueError, av.error.FFmpegError) as exc:
             self.output.discard()
-            raise InputError(f"video {self.path}: cannot be written ({_reason(exc)})") from None
+            raise InputError(f"video {self.path}: cannot be written ({write_reason(exc)})") \
+                from None
         self.codec = codec
 
     def write(self, picture: np.ndarray) -> None:
@@ -143,16 +144,7 @@ class VideoFile:
 
     def _fail(self, exc: BaseException) -> None:
         """Give up the video after a failed write: close it, remove the partial file, raise."""
+        reason = write_reason(exc, None if self.output is None else self.output.partial)
         self.discard()
-        raise OutputError(f"video {self.path}: cannot be written ({_reason(exc)}); the "
-                          "partial video is removed") from None
-
-
-def _reason(exc: BaseException) -> str:
-    """What went wrong, in words: the system's for an OS error (ENOSPC: no space left)."""
-    errno = getattr(exc, "errno", None)
-    if isinstance(errno, int) and errno > 0:
-        import os
-
-        return os.strerror(errno)
-    return str(exc) or type(exc).__name__
+        raise WriteFailed(f"video {self.path}: cannot be written ({reason}); the partial video "
+                          "is removed") from None

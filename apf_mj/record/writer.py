@@ -25,7 +25,7 @@ from apf_mj._version import __version__
 from apf_mj.errors import InputError
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
-from apf_mj.outputs import OutputFile, partial_path
+from apf_mj.outputs import OutputFile, partial_path, write_reason
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.loop import StepInfo
 from apf_mj.sim.outcome import Outcome
@@ -51,13 +51,6 @@ def default_path(folder: Path, world: str, method: str, now: dt.datetime | None 
         path = folder / f"{stem}-{n}.mcap"
         n += 1
     return path
-
-
-def _reason(exc: BaseException) -> str:
-    text = str(exc).strip()
-    if isinstance(exc, OSError) and exc.strerror:
-        return exc.strerror
-    return text.splitlines()[0] if text else type(exc).__name__
 
 
 def _package_version(name: str) -> str:
@@ -128,8 +121,8 @@ class McapFile:
             self._writer = foxglove.open_mcap(self.partial, allow_overwrite=True,
                                               context=context, writer_options=options)
         except Exception as exc:  # foxglove raises its own error types for I/O failures
-            raise InputError(f"{label} {self.target}: cannot be written ({_reason(exc)})") \
-                from None
+            raise InputError(f"{label} {self.target}: cannot be written "
+                             f"({write_reason(exc)})") from None
         self._flush_due = FLUSH_PERIOD
         self.closed = False
 
@@ -140,8 +133,10 @@ class McapFile:
         try:
             action()
         except Exception as exc:  # OSError from Python, foxglove's errors from Rust
-            self.failure = (f"{self.label} {self.target}: writing failed ({_reason(exc)}); "
-                            f"what was written is in {self.partial}")
+            # The SDK's "I/O error from writing" hides the cause; the file shows it.
+            self.failure = (f"{self.label} {self.target}: writing failed "
+                            f"({write_reason(exc, self.partial)}); what was written is in "
+                            f"{self.partial}")
             self.close_quietly()
 
     def close_quietly(self) -> None:
