@@ -1,8 +1,10 @@
 """The ``apf-mj`` entry point: signals are handled from the first moment, imports included.
 
-Importing MuJoCo, NumPy and the package takes a few tenths of a second. A Ctrl-C or SIGTERM
-then would otherwise end in a traceback; here it ends as it does later, with one line and
-exit 130 or 143.
+Importing MuJoCo, NumPy and the package takes a few tenths of a second. A signal then is
+noted, not raised: a ``KeyboardInterrupt`` inside MuJoCo's initialisation comes out as
+``ImportError: initialization failed``, with a traceback. Once the imports are done, a noted
+Ctrl-C, SIGTERM or SIGHUP ends the command with one line and exit 130, 143 or 129.
+(Python's own start, before this module runs, takes a few hundredths of a second more.)
 """
 
 from __future__ import annotations
@@ -11,24 +13,31 @@ import signal
 import sys
 from collections.abc import Sequence
 
-EXIT_INTERRUPTED = 130
-EXIT_TERMINATED = 143
-
-
-def _terminate(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt("SIGTERM")
+from apf_mj import stops
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Import the command line under the signal handlers, then run it."""
-    previous = signal.signal(signal.SIGTERM, _terminate)
+    received: list[str] = []
+
+    def note(signum: int, frame: object) -> None:
+        received.append(signal.Signals(signum).name)
+
+    # A Ctrl-C ignored from the start (a shell's background job) stays ignored, as it would
+    # under Python's own handler.
+    interrupt = [signal.SIGINT] if signal.getsignal(signal.SIGINT) is \
+        signal.default_int_handler else []
+    previous = stops.install(note, interrupt + stops.terminating())
     try:
         from apf_mj.cli.main import main as command_line
-    except KeyboardInterrupt as exc:
-        terminated = str(exc) == "SIGTERM"
-        print(f"apf-mj: {'terminated' if terminated else 'interrupted'} while starting",
-              file=sys.stderr)
-        return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
+    except KeyboardInterrupt as exc:  # raised by a handler a library set meanwhile
+        received.append(str(exc) or "SIGINT")
+    except ImportError:
+        if not received:  # a module broken by the signal, not missing
+            raise
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        stops.restore(previous)
+    if received:
+        print(f"apf-mj: {stops.words(received[0])} while starting", file=sys.stderr)
+        return stops.exit_code(received[0])
     return command_line(argv)

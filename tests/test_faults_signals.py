@@ -126,7 +126,8 @@ def test_no_sweep_worker_outlives_its_sweep(tmp_path, signum):
 
 
 @pytest.mark.parametrize("signum, code, word", [(signal.SIGTERM, 143, "terminated"),
-                                                (signal.SIGINT, 130, "interrupted")])
+                                                (signal.SIGINT, 130, "interrupted"),
+                                                (signal.SIGHUP, 129, "hung up (SIGHUP)")])
 def test_a_signal_while_the_world_loads_ends_with_its_code(monkeypatch, capsys, signum,
                                                            code, word):
     from apf_mj.cli import common
@@ -212,3 +213,95 @@ def test_sigterm_stops_a_slowly_paced_live_run_at_once(monkeypatch, capsys):
     assert code == 143 and time.perf_counter() - started < 2.0
     # At 1/100 of real time the run had covered 3 ms of its way when the signal came.
     assert capsys.readouterr().out.startswith("interrupted: empty")
+
+
+def _launched(args, **kwargs):
+    """``apf-mj ARGS`` through its entry point, which says ``ready`` on stderr as it is called."""
+    code = ("import sys; from apf_mj._launch import main; sys.stderr.write('ready\\n'); "
+            "sys.stderr.flush(); sys.exit(main(sys.argv[1:]))")
+    process = subprocess.Popen([sys.executable, "-c", code, *args], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, env=ENV, **kwargs)
+    assert process.stderr.readline() == "ready\n"
+    return process
+
+
+def test_a_signal_while_mujoco_imports_is_one_line(tmp_path):
+    # 7 of 11 tries gave "ImportError: initialization failed" and a traceback.
+    import random
+
+    rng = random.Random(30)
+    far = tmp_path / "far.xml"
+    far.write_text(FAR)
+    for batch in range(2):  # four at a time: eight tries in the time of five
+        processes = [_launched(["run", "--world", str(far), "--time-limit", "1000",
+                                "--no-record"]) for _ in range(4)]
+        started = time.monotonic()
+        try:
+            for process, delay in sorted(zip(processes, (rng.uniform(0.0, 0.4)
+                                                         for _ in processes), strict=True),
+                                         key=lambda pair: pair[1]):
+                time.sleep(max(0.0, started + delay - time.monotonic()))  # mid-import
+                process.send_signal(signal.SIGINT)
+            errors = [p.communicate(timeout=60)[1] for p in processes]
+        finally:
+            for process in processes:
+                process.kill()
+        for code, err in zip([p.returncode for p in processes], errors, strict=True):
+            lines = err.strip().splitlines()
+            assert code == 130, (batch, err)
+            assert len(lines) == 1 and lines[0].startswith("apf-mj: interrupted"), (batch, err)
+
+
+def test_ctrl_c_while_the_recording_process_starts_ends_the_run(tmp_path, monkeypatch, capsys):
+    # The first recording of a process starts a fork server (a second or more), and a Ctrl-C
+    # then was ignored: the run went on to its end.
+    from apf_mj.record import background
+
+    kind = type(background._context().Process())
+    real = kind._Popen
+
+    def signalled(process):
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.2)
+        return real(process)
+
+    monkeypatch.setattr(kind, "_Popen", staticmethod(signalled))
+    world, out = tmp_path / "far.xml", tmp_path / "run.mcap"
+    world.write_text(FAR)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        code = main(["run", "--world", str(world), "--time-limit", "20", "--out", str(out)])
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    captured = capsys.readouterr()
+    assert code == 130, captured.err
+    assert captured.out.startswith("interrupted: far") and "- SIGINT" in captured.out
+    from apf_mj.record.reader import read_info
+
+    info = read_info(out)
+    assert info.complete and info.outcome["status"] == "interrupted"
+    assert info.outcome["sim_time"] < 1.0
+
+
+@pytest.mark.skipif(not hasattr(signal, "SIGHUP"), reason="no SIGHUP")
+def test_a_closed_terminal_finishes_the_recording_and_exits_129(tmp_path):
+    # SIGHUP killed the run: no outcome, and OUT.mcap.partial left behind.
+    from apf_mj.record.reader import read_info
+
+    world, out = tmp_path / "far.xml", tmp_path / "run.mcap"
+    world.write_text(FAR)
+    process = _launched(["run", "--world", str(world), "--time-limit", "1000", "--out",
+                         str(out)], start_new_session=True)
+    try:
+        _wait_for(lambda: Path(f"{out}.partial").exists()
+                  and Path(f"{out}.partial").stat().st_size > 5000, what="the recording")
+        os.killpg(process.pid, signal.SIGHUP)  # the terminal's whole group, as when it closes
+        stdout, err = process.communicate(timeout=60)
+    finally:
+        process.kill()
+    assert process.returncode == 129, err
+    assert err.strip() == "" and stdout.startswith("interrupted: far")
+    assert "- SIGHUP" in stdout.splitlines()[0]
+    assert not Path(f"{out}.partial").exists()
+    info = read_info(out)
+    assert info.complete and info.outcome["detail"] == "SIGHUP"

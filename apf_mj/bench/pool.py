@@ -106,9 +106,14 @@ PARENT_POLL = 0.5
 def watch_parent(parent: int) -> None:
     """In a worker: exit as soon as ``parent`` is gone (killed outright, say), never linger.
 
+    A SIGHUP is the parent's to handle (it ends the workers), so a worker ignores it.
+
     On Linux the kernel sends the worker SIGKILL when its parent dies; elsewhere, and as a
     second line, a daemon thread polls the parent's id.
     """
+    if hasattr(signal, "SIGHUP"):
+        # A closed terminal hangs up the whole group: the bench ends its workers itself.
+        signal.signal(signal.SIGHUP, signal.SIG_IGN)
     if sys.platform.startswith("linux"):
         try:
             import ctypes

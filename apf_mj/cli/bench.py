@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
 import sys
 import time
 from pathlib import Path
 
+from apf_mj import stops
 from apf_mj.bench.records import RunRecord
 from apf_mj.cli import common
 from apf_mj.errors import InputError
@@ -111,7 +111,7 @@ def execute(args: argparse.Namespace) -> int:
         workers = len(plan.jobs)
     started = time.perf_counter()
     finished: dict[int, RunRecord] = {}
-    signal.signal(signal.SIGTERM, common.raise_interrupt)
+    previous = stops.install(common.raise_interrupt)
     try:
         records = pool.run_jobs(plan.jobs, workers, progress=sys.stderr.isatty(),
                                 costs=plan.costs,
@@ -129,9 +129,9 @@ def execute(args: argparse.Namespace) -> int:
                 "profile": profile}, plots_wanted=False)
         print(f"apf-mj: bench interrupted: {len(kept)} of {len(plan.jobs)} runs finished"
               + (f"; their records are in {out}" if kept else ""), file=sys.stderr)
-        return common.EXIT_TERMINATED if str(exc) == "SIGTERM" else common.EXIT_INTERRUPTED
+        return stops.exit_code(str(exc))
     finally:
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        stops.restore(previous)
     wall = time.perf_counter() - started
     meta = {
         "title": plan.title, "command": common.command_line("bench"),

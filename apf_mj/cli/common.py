@@ -16,6 +16,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from apf_mj import stops
 from apf_mj.errors import ApfMjError, InputError, MissingPoseError, ParameterError, PlacementError
 from apf_mj.model.resources import (
     builtin_worlds,
@@ -32,10 +33,10 @@ EXIT_NOT_REACHED = 1
 EXIT_BAD_INPUT = 2
 EXIT_WRITE_FAILED = 3
 """An output could not be written to the end (a full disk); the run's outcome is still printed."""
-EXIT_INTERRUPTED = 130
+EXIT_INTERRUPTED = stops.EXIT_CODES["SIGINT"]
 EXIT_BROKEN_PIPE = 141
 """The reader of the output went away (``| head``), as for a process ended by SIGPIPE."""
-EXIT_TERMINATED = 143
+EXIT_TERMINATED = stops.EXIT_CODES["SIGTERM"]
 
 BIG_WORLD = 1_000_000
 """World files from this size on take a second or more to load, and say so [bytes]."""
@@ -351,7 +352,7 @@ def release_folders() -> None:
 
 @contextmanager
 def signals_end_the_run() -> Iterator[Callable[[], str | None]]:
-    """While a run goes, SIGINT and SIGTERM ask it to stop after the current update.
+    """While a run goes, SIGINT, SIGTERM and SIGHUP ask it to stop after the current update.
 
     Yields:
         The poll the run loop asks: the name of the signal received, or None.
@@ -361,16 +362,15 @@ def signals_end_the_run() -> Iterator[Callable[[], str | None]]:
     def note(signum: int, frame: object) -> None:
         received.append(signal.Signals(signum).name)
 
-    previous = {s: signal.signal(s, note) for s in (signal.SIGINT, signal.SIGTERM)}
+    previous = stops.install(note, [signal.SIGINT, *stops.terminating()])
     try:
         yield lambda: received[0] if received else None
     finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+        stops.restore(previous)
 
 
 def raise_interrupt(signum: int, frame: object) -> None:
-    """A signal handler that turns SIGTERM into a :class:`KeyboardInterrupt` naming it."""
+    """A signal handler that turns SIGTERM or SIGHUP into a :class:`KeyboardInterrupt` naming it."""
     raise KeyboardInterrupt(signal.Signals(signum).name)
 
 

@@ -3,8 +3,8 @@
 Exit codes: 0 the goal was reached; 1 the run ended otherwise (collision, timeout, stuck,
 diverged); 2 bad input (a one-line ``apf-mj: error: ...`` on stderr, no traceback); 3 an output
 could not be written to the end (a full disk: the outcome is printed, the partial file kept);
-130 when interrupted with Ctrl-C, 143 with SIGTERM (the recording is finished properly either
-way).
+130 when interrupted with Ctrl-C, 143 with SIGTERM, 129 with SIGHUP (the terminal closed; the
+recording is finished properly each way).
 
 Each command is a module of this package with ``register(commands)``, which adds its parser and
 sets its handler. Recording (foxglove-sdk) and reading recordings (mcap) are imported only by
@@ -17,11 +17,10 @@ import argparse
 import errno
 import os
 import re
-import signal
 import sys
-import threading
 from collections.abc import Sequence
 
+from apf_mj import stops
 from apf_mj._version import __version__
 from apf_mj.cli import bench, common, info, models, perf, recover, run, sweep, world
 from apf_mj.errors import ApfMjError
@@ -54,11 +53,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line with ``argv`` (default: ``sys.argv[1:]``); return the exit code.
 
-    From the first moment, SIGTERM ends the command as Ctrl-C does (a run finishes its
-    recording first): exit 143, or 130 for Ctrl-C, with one line on stderr.
+    From the first moment, SIGTERM and SIGHUP end the command as Ctrl-C does (a run finishes
+    its recording first): exit 143 or 129, or 130 for Ctrl-C, with one line on stderr.
     """
-    main_thread = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, common.raise_interrupt) if main_thread else None
+    previous = stops.install(common.raise_interrupt)
     try:
         args = build_parser().parse_args(_negative_values(sys.argv[1:] if argv is None
                                                           else list(argv)))
@@ -66,24 +64,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except WriteFailed as exc:
         print(f"apf-mj: error: {exc}", file=sys.stderr)
         return common.EXIT_WRITE_FAILED
-    except OSError as exc:
-        if exc.errno not in FULL:
-            raise
-        # A write no command expected to fail (a library's file): one line all the same.
-        where = f"{exc.filename}: " if exc.filename else ""
-        print(f"apf-mj: error: {where}cannot be written ({write_reason(exc)})",
-              file=sys.stderr)
-        return common.EXIT_WRITE_FAILED
     except ApfMjError as exc:
         hint = "; --force replaces it" if isinstance(exc, OutputExists) else ""
         print(f"apf-mj: error: {exc}{hint}", file=sys.stderr)
         return common.EXIT_BAD_INPUT
     except KeyboardInterrupt as exc:
-        if str(exc) == "SIGTERM":
-            print("apf-mj: terminated", file=sys.stderr)
-            return common.EXIT_TERMINATED
-        print("apf-mj: interrupted", file=sys.stderr)
-        return common.EXIT_INTERRUPTED
+        print(f"apf-mj: {stops.words(str(exc))}", file=sys.stderr)
+        return stops.exit_code(str(exc))
     except BrokenPipeError:
         # Whoever read the output stopped (``apf-mj info F | head -3``): stop quietly, as
         # Unix tools do, and keep Python from complaining when it flushes stdout at exit.
@@ -92,10 +79,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         except (OSError, ValueError):
             pass
         return common.EXIT_BROKEN_PIPE
+    except OSError as exc:
+        if exc.errno not in FULL:
+            raise
+        # A write no command expected to fail (a library's file): one line all the same.
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"apf-mj: error: {where}cannot be written ({write_reason(exc)})",
+              file=sys.stderr)
+        return common.EXIT_WRITE_FAILED
     finally:
         common.release_folders()  # the output folders this command claimed are free again
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        stops.restore(previous)
 
 
 _NEGATIVE = re.compile(r"-\.?\d")

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from apf_mj import stops
 from apf_mj.cli import common
 from apf_mj.errors import InputError
 from apf_mj.model.resources import builtin_worlds
@@ -44,7 +45,7 @@ def register(commands: argparse._SubParsersAction) -> None:
                "Body: circle_fraction=0 (the robot's circle is its half width; 1: the circle "
                "it fits in). "
                "Exit codes: 0 reached, 1 other end, 2 bad input, 130 interrupted (Ctrl-C), "
-               "143 terminated (SIGTERM).",
+               "143 terminated (SIGTERM), 129 hung up (SIGHUP: the terminal closed).",
     )
     parser.set_defaults(handler=execute)
     parser.add_argument(
@@ -210,7 +211,7 @@ def execute(args: argparse.Namespace) -> int:
         print(f"apf-mj: error: {opened.failure} (apf-mj recover salvages it)", file=sys.stderr)
         return common.EXIT_WRITE_FAILED
     if outcome.status == Status.INTERRUPTED.value:
-        return common.EXIT_TERMINATED if outcome.detail == "SIGTERM" else common.EXIT_INTERRUPTED
+        return stops.exit_code(outcome.detail)
     return common.EXIT_REACHED if outcome.reached else common.EXIT_NOT_REACHED
 
 

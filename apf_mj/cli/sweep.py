@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
 import sys
 import time
 from pathlib import Path
 
+from apf_mj import stops
 from apf_mj.cli import common
 from apf_mj.errors import InputError
 from apf_mj.model.resources import suite_names
@@ -121,7 +121,7 @@ def execute(args: argparse.Namespace) -> int:
               f"{len(done)} done, {len(todo)} to run on {args.executor} ({workers} workers)",
               flush=True)
     started = time.perf_counter()
-    signal.signal(signal.SIGTERM, common.raise_interrupt)
+    previous = stops.install(common.raise_interrupt)
     try:
         executed = executors.execute(runs, todo, log, args.executor, workers, args.address,
                                      progress=sys.stderr.isatty(), batch=args.batch)
@@ -133,9 +133,9 @@ def execute(args: argparse.Namespace) -> int:
         finished = len(log.read())
         print(f"apf-mj: sweep interrupted: {finished} of {len(runs)} runs are in {log.path}; "
               f"finish with: apf-mj sweep --resume {out}", file=sys.stderr)
-        return common.EXIT_TERMINATED if str(exc) == "SIGTERM" else common.EXIT_INTERRUPTED
+        return stops.exit_code(str(exc))
     finally:
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        stops.restore(previous)
     wall = time.perf_counter() - started
     records = resume.ordered(runs, log.read())
     meta = {

@@ -16,8 +16,9 @@ it into place once the recording process has finished it. How a recording ends:
   recording process writes it, closes the file and answers; the file gets its name.
 - The run's process dies outright: the recording process sees the pipe close and finishes the
   file, which stays ``<name>.partial`` (with every update sent, and no outcome).
-- The recording process ignores SIGINT and SIGTERM: a Ctrl-C in a terminal reaches every
-  process of the group, and the run's process ends the recording as it ends the run.
+- The recording process ignores SIGINT, SIGTERM and SIGHUP: a Ctrl-C in a terminal (or its
+  closing) reaches every process of the group, and the run's process ends the recording as it
+  ends the run.
 - The recording process dies: the run goes on; its end reports the recording as failed, and
   what was written stays in the partial file.
 """
@@ -28,9 +29,9 @@ import atexit
 import multiprocessing
 import os
 import signal
-import threading
 import weakref
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from multiprocessing import reduction
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -67,6 +68,31 @@ def _context() -> Any:
     context.set_forkserver_preload(["apf_mj.record.background", "apf_mj.record.publisher",
                                     "apf_mj.record.writer"])
     return context
+
+
+STOPPING = {signal.SIGINT, signal.SIGTERM, *(
+    [signal.SIGHUP] if hasattr(signal, "SIGHUP") else [])}
+"""The signals that end the run, never the recording process: the run's process ends it."""
+
+
+@contextmanager
+def _deaf_children() -> Iterator[None]:
+    """Processes started inside are deaf to :data:`STOPPING` from their first instant.
+
+    The fork server imports the recording modules before it ignores SIGINT itself, and a
+    Ctrl-C to the process group (or a closed terminal's SIGHUP) then would break it. The
+    signals are blocked in this thread while it starts, and a child keeps the mask: they wait
+    in it until the recording process ignores them. This process keeps its handlers, so a
+    signal that comes meanwhile still ends the run (an ignored one, as before, was lost).
+    """
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, STOPPING)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 class NoRecordingProcess(InputError):
@@ -113,17 +139,8 @@ class BackgroundRecording:
             self._process = context.Process(
                 target=_serve, args=(there, str(self.partial), str(self.path), self.label),
                 name="apf-mj recording")
-            # The fork server inherits an ignored SIGINT, so a Ctrl-C to the process group
-            # while it imports does not break it (it ignores SIGINT itself once it serves).
-            # A Ctrl-C in that moment (the first recording of a process: half a second) is
-            # lost; the next one ends the run.
-            main = threading.current_thread() is threading.main_thread()
-            previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
-            try:
+            with _deaf_children():
                 self._process.start()
-            finally:
-                if main:
-                    signal.signal(signal.SIGINT, previous)
         except (OSError, EOFError, AssertionError) as exc:
             # No process to be had (too many processes or open files, no room for the fork
             # server's socket, a fork server that failed at its start).
@@ -242,9 +259,11 @@ class BackgroundRecording:
 
 
 def _serve(pipe: Connection, partial: str, target: str, label: str) -> None:
-    """The recording process's main: deaf to SIGINT and SIGTERM, it :func:`record` s."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    """The recording process's main: deaf to SIGINT, SIGTERM and SIGHUP, it :func:`record` s."""
+    for stopping in STOPPING:
+        signal.signal(stopping, signal.SIG_IGN)
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOPPING)  # blocked since its start
     record(pipe, partial, target, label)
 
 

@@ -1,0 +1,62 @@
+"""The signals that stop a command: which ones, their exit codes and words.
+
+Ctrl-C (SIGINT) interrupts a command, SIGTERM terminates it, and SIGHUP (the terminal was
+closed) is taken as SIGTERM is: a run finishes its recording and prints its outcome. Each has
+its exit code, 128 plus the signal's number, as a process ended by it would have. A SIGHUP
+that is ignored when the command starts (``nohup apf-mj ...``) stays ignored.
+
+This module imports nothing heavy: the command's start-up uses it before MuJoCo is loaded.
+"""
+
+from __future__ import annotations
+
+import signal
+from collections.abc import Callable, Iterable
+from typing import Any
+
+EXIT_CODES = {"SIGINT": 130, "SIGTERM": 143, "SIGHUP": 129}
+"""Exit code by signal name."""
+
+WORDS = {"SIGINT": "interrupted", "SIGTERM": "terminated", "SIGHUP": "hung up (SIGHUP)"}
+"""What ``apf-mj: ...`` says of a command the signal stopped."""
+
+Handler = Callable[[int, Any], Any] | int | None
+
+
+def exit_code(name: str | None) -> int:
+    """The exit code of a command the signal ``name`` stopped (130 if it is not known)."""
+    return EXIT_CODES.get(name or "", EXIT_CODES["SIGINT"])
+
+
+def words(name: str | None) -> str:
+    """How a command stopped by the signal ``name`` ends its one line (``interrupted``)."""
+    return WORDS.get(name or "", WORDS["SIGINT"])
+
+
+def terminating() -> list[signal.Signals]:
+    """SIGTERM, and SIGHUP where there is one and it is not ignored (``nohup``)."""
+    found = [signal.SIGTERM]
+    hangup = getattr(signal, "SIGHUP", None)
+    if hangup is not None and signal.getsignal(hangup) != signal.SIG_IGN:
+        found.append(hangup)
+    return found
+
+
+def install(handler: Handler, signals: Iterable[signal.Signals] | None = None
+            ) -> dict[signal.Signals, Handler]:
+    """Set ``handler`` for ``signals`` (default: :func:`terminating`); the handlers it replaced.
+
+    Only the main thread may set handlers; elsewhere nothing is set.
+    """
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    return {s: signal.signal(s, handler) for s in (terminating() if signals is None
+                                                   else signals)}
+
+
+def restore(previous: dict[signal.Signals, Handler]) -> None:
+    """Set back the handlers :func:`install` replaced."""
+    for s, handler in previous.items():
+        signal.signal(s, handler)
