@@ -244,3 +244,25 @@ def test_recover_keeps_each_message_once(recording, tmp_path, how):
         messages = [(c.topic, m.sequence, m.log_time)
                     for _, c, m in make_reader(f).iter_messages()]
     assert len(messages) == total == len(set(messages))
+
+
+def test_info_reads_a_huge_file_in_bounded_memory(recording, tmp_path):
+    # 200 KB of MCAP and then zeros, 3 GB in all: it took 3.1 GB (a MemoryError under 2.5 GB).
+    import resource
+    import subprocess
+    import sys
+
+    data, _, _, counts, total = recording
+    path = tmp_path / "huge.mcap"
+    path.write_bytes(data)
+    with path.open("r+b") as f:
+        f.truncate(1 << 30)  # sparse: no disk taken; whole, it would not fit under the cap
+
+    def cap():
+        resource.setrlimit(resource.RLIMIT_AS, (600 << 20, 600 << 20))
+
+    done = subprocess.run([sys.executable, "-m", "apf_mj", "info", str(path), "--json"],
+                          preexec_fn=cap, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    info = json.loads(done.stdout)
+    assert not info["complete"] and sum(t["count"] for t in info["topics"]) == total

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -21,6 +22,7 @@ from mcap.writer import CompressionType, Writer
 from apf_mj.errors import InputError
 from apf_mj.outputs import OutputFile, WriteFailed, write_reason
 from apf_mj.record.scan import MAGIC, Scan, scan
+from apf_mj.record.source import Source
 
 
 @dataclass
@@ -137,8 +139,9 @@ class Info:
         }
 
 
-def _read(path: Path) -> bytes:
-    """The bytes of a recording.
+@contextmanager
+def _opened(path: Path) -> Iterator[Source]:
+    """A recording, read where it lies (never whole: a file may be gigabytes).
 
     Raises:
         InputError: The file is missing, not a file, unreadable, or not MCAP at all.
@@ -148,13 +151,19 @@ def _read(path: Path) -> bytes:
     if not path.is_file():
         raise InputError(f"recording {path}: not a file")
     try:
-        data = path.read_bytes()
+        file = path.open("rb")
     except OSError as exc:
         raise InputError(f"recording {path}: cannot be read ({exc.strerror})") from None
-    # A damaged opening magic is forgiven when the closing one is there.
-    if data[:len(MAGIC)] != MAGIC and data[-len(MAGIC):] != MAGIC:
-        raise InputError(f"recording {path}: not an MCAP file")
-    return data
+    with file:
+        try:
+            source = Source(file)
+            # A damaged opening magic is forgiven when the closing one is there.
+            if source.read(0, len(MAGIC)) != MAGIC and \
+                    source.read(source.size - len(MAGIC), len(MAGIC)) != MAGIC:
+                raise InputError(f"recording {path}: not an MCAP file")
+            yield source
+        except OSError as exc:
+            raise InputError(f"recording {path}: cannot be read ({exc.strerror})") from None
 
 
 def _reason(found: Scan) -> str:
@@ -171,14 +180,20 @@ def _reason(found: Scan) -> str:
     return "; ".join(parts)
 
 
-def salvage(path: Path | str) -> Salvage:
+def salvage(path: Path | str, keep_data: bool = True) -> Salvage:
     """Read every complete, CRC-valid chunk of a recording, torn, damaged or not.
+
+    Args:
+        path: The recording.
+        keep_data: Whether to keep the messages' bytes (without: a digest of each, see
+            :func:`~apf_mj.record.scan.scan`).
 
     Raises:
         InputError: The file is missing or not MCAP at all.
     """
     path = Path(path)
-    found = scan(_read(path))
+    with _opened(path) as source:
+        found = scan(source, keep_data)
     dropped = found.messages_dropped
     if found.orphans:
         dropped = None if dropped is None else dropped + found.orphans
@@ -223,7 +238,7 @@ def read_info(path: Path | str) -> Info:
         InputError: The file is missing or not MCAP at all.
     """
     path = Path(path)
-    found = salvage(path)
+    found = salvage(path, keep_data=False)  # counts and times: the bytes need not be held
     counts: dict[int, int] = {}
     for message in found.messages:
         counts[message.channel_id] = counts.get(message.channel_id, 0) + 1

@@ -25,6 +25,8 @@ from typing import Any
 
 from mcap.records import Channel, Message, Schema
 
+from apf_mj.record.source import Source
+
 MAGIC = b"\x89MCAP0\r\n"
 HEADER, FOOTER, SCHEMA, CHANNEL, MESSAGE, CHUNK, MESSAGE_INDEX, CHUNK_INDEX = range(1, 9)
 STATISTICS, METADATA, METADATA_INDEX, DATA_END = 0x0B, 0x0C, 0x0D, 0x0F
@@ -32,6 +34,8 @@ KNOWN = frozenset(range(0x01, 0x10))
 FOOTER_SIZE = 1 + 8 + 20
 MAX_CHUNK_BYTES = 1 << 30
 """Largest uncompressed chunk accepted; a bigger size is damage, not a chunk [bytes]."""
+MAX_RECORD_BYTES = 1 << 30
+"""Longest record read; a longer one is damage: the most memory one record takes [bytes]."""
 
 _NAMES = {HEADER: "header", FOOTER: "footer", SCHEMA: "schema", CHANNEL: "channel",
           MESSAGE: "message", CHUNK: "chunk", MESSAGE_INDEX: "message index",
@@ -41,6 +45,8 @@ _NAMES = {HEADER: "header", FOOTER: "footer", SCHEMA: "schema", CHANNEL: "channe
 _CHUNK_SIGNATURE = re.compile(
     rb"\x06.{36}(?:\x04\x00\x00\x00zstd|\x03\x00\x00\x00lz4)", re.DOTALL)
 """A compressed chunk record's start: opcode, length, times, size, CRC, compression name."""
+CHUNK_LEAD = b"\x06"
+"""The byte every chunk record starts with."""
 
 
 class _Bad(Exception):
@@ -134,6 +140,7 @@ class Scan:
     messages: list[Message] = field(default_factory=list)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     message_count: int | None = None
+    keep_data: bool = True
     _targets: set[int] = field(default_factory=set, repr=False)
     _dropped_chunk: bool = field(default=False, repr=False)
 
@@ -212,6 +219,8 @@ def _chunk(c: _Cursor) -> list[Schema | Channel | Message]:
 
 def _keep(found: Scan, record: Schema | Channel | Message) -> None:
     if isinstance(record, Message):
+        if not found.keep_data:  # a digest stands in for the bytes: enough to tell twins
+            record.data = struct.pack("<IQ", zlib.crc32(record.data), len(record.data))
         found.messages.append(record)
     elif isinstance(record, Schema):
         found.schemas.setdefault(record.id, record)
@@ -219,7 +228,7 @@ def _keep(found: Scan, record: Schema | Channel | Message) -> None:
         found.channels.setdefault(record.id, record)
 
 
-def _record(found: Scan, data: bytes, pos: int, op: int, c: _Cursor, summary: bool) -> None:
+def _record(found: Scan, data: Source, pos: int, op: int, c: _Cursor, summary: bool) -> None:
     """Parse one top-level record and keep what it holds."""
     if op == HEADER:
         c.string(), c.string()
@@ -249,7 +258,7 @@ def _record(found: Scan, data: bytes, pos: int, op: int, c: _Cursor, summary: bo
     elif op == DATA_END:
         crc = c.u32()
         c.done()
-        if crc and zlib.crc32(data[:pos]) != crc and not found.damage:
+        if crc and data.crc(0, pos) != crc and not found.damage:
             found.damage.append(f"byte {pos}: the data section's CRC does not match (a header, "
                                 "metadata or index record is damaged)")
     elif op == STATISTICS and summary:
@@ -261,33 +270,38 @@ def _record(found: Scan, data: bytes, pos: int, op: int, c: _Cursor, summary: bo
         found._targets.add(c.u64())
 
 
-def _footer(data: bytes) -> tuple[int, int, int] | None:
+def _footer(data: Source) -> tuple[int, int, int] | None:
     """Position of a well-formed footer, its summary start and summary CRC; else None."""
-    if len(data) < len(MAGIC) + FOOTER_SIZE + len(MAGIC) or data[-len(MAGIC):] != MAGIC:
+    pos = data.size - len(MAGIC) - FOOTER_SIZE
+    if pos < len(MAGIC):
         return None
-    pos = len(data) - len(MAGIC) - FOOTER_SIZE
-    op, length = data[pos], struct.unpack_from("<Q", data, pos + 1)[0]
+    tail = data.read(pos, FOOTER_SIZE + len(MAGIC))
+    if tail[-len(MAGIC):] != MAGIC:
+        return None
+    op, length = tail[0], struct.unpack_from("<Q", tail, 1)[0]
     if op != FOOTER or length != 20:
         return None
-    start, _, crc = struct.unpack_from("<QQI", data, pos + 9)
+    start, _, crc = struct.unpack_from("<QQI", tail, 9)
     return pos, start, crc
 
 
-def _walk(found: Scan, data: bytes, start: int, end: int, summary: bool) -> int:
+def _walk(found: Scan, data: Source, start: int, end: int, summary: bool) -> int:
     """Read the records in ``data[start:end]``, resynchronising after damage; return the stop."""
     pos = start
     while pos < end:
         if pos + 9 > end:
             found.torn = True
             return pos
-        op, length = data[pos], struct.unpack_from("<Q", data, pos + 1)[0]
-        if op == FOOTER and pos + FOOTER_SIZE + len(MAGIC) == len(data):
+        head = data.read(pos, 9)
+        op, length = head[0], struct.unpack_from("<Q", head, 1)[0]
+        if op == FOOTER and pos + FOOTER_SIZE + len(MAGIC) == data.size:
             return pos
         stop = pos + 9 + length
-        fits = op in KNOWN and op != FOOTER and stop <= end
+        fits = op in KNOWN and op != FOOTER and stop <= end and length <= MAX_RECORD_BYTES
         if fits:
             try:
-                _record(found, data, pos, op, _Cursor(data, pos + 9, stop), summary)
+                content = data.read(pos + 9, length)
+                _record(found, data, pos, op, _Cursor(content, 0, length), summary)
                 pos = stop
                 continue
             except _Bad as exc:
@@ -295,15 +309,17 @@ def _walk(found: Scan, data: bytes, start: int, end: int, summary: bool) -> int:
         else:
             what = (f"byte {pos}: no record starts here (opcode {op:#04x})" if op not in KNOWN
                     else f"byte {pos}: a {_NAMES[op]} record claims {length} bytes, more than "
-                         "the file holds")
+                         "the file holds" if stop > end
+                    else f"byte {pos}: a {_NAMES[op]} record claims {length} bytes, more than "
+                         f"any record may ({MAX_RECORD_BYTES})")
         resume = _resync(found, data, pos + 1, end)
         if fits and _plausible(data, stop, end):
             # Its length looks intact: what follows it is read too, up to the next chunk.
             resume = stop if resume is None else min(resume, stop)
         # Only a record that looks like a chunk from its first bytes counts as one lost.
-        chunk = _CHUNK_SIGNATURE.match(data, pos) is not None
+        chunk = data.match(_CHUNK_SIGNATURE, pos)
         if resume is None:
-            if not fits and op in KNOWN and end == len(data):
+            if not fits and op in KNOWN and (stop > end or op == FOOTER) and end == data.size:
                 found.torn = True  # the file ends inside this record
                 return pos
             found.damage.append(what + "; nothing readable after it")
@@ -316,35 +332,40 @@ def _walk(found: Scan, data: bytes, start: int, end: int, summary: bool) -> int:
     return pos
 
 
-def _plausible(data: bytes, pos: int, end: int) -> bool:
+def _plausible(data: Source, pos: int, end: int) -> bool:
     """Whether a record could start at ``pos``: a known opcode whose length fits."""
     if pos + 9 > end:
         return pos == end
-    return data[pos] in KNOWN and pos + 9 + struct.unpack_from("<Q", data, pos + 1)[0] <= end
+    head = data.read(pos, 9)
+    return head[0] in KNOWN and pos + 9 + struct.unpack_from("<Q", head, 1)[0] <= end
 
 
-def _resync(found: Scan, data: bytes, pos: int, end: int) -> int | None:
+def _resync(found: Scan, data: Source, pos: int, end: int) -> int | None:
     """The next place at or after ``pos`` where a record may start, or None."""
     candidates = [t for t in found._targets if pos <= t < end]
-    match = _CHUNK_SIGNATURE.search(data, pos, end)
-    while match is not None and not _plausible(data, match.start(), end):
-        match = _CHUNK_SIGNATURE.search(data, match.start() + 1, end)
+    match = data.search(_CHUNK_SIGNATURE, pos, end, CHUNK_LEAD)
+    while match is not None and not _plausible(data, match, end):
+        match = data.search(_CHUNK_SIGNATURE, match + 1, end, CHUNK_LEAD)
     if match is not None:
-        candidates.append(match.start())
+        candidates.append(match)
     return min(candidates) if candidates else None
 
 
-def scan(data: bytes) -> Scan:
+def scan(data: Source | bytes, keep_data: bool = True) -> Scan:
     """Read every record of an MCAP file that survives; count what does not.
 
     Args:
-        data: The whole file.
+        data: The file, read where it lies (or its bytes).
+        keep_data: Whether to keep the messages' bytes; without them each message's ``data``
+            is a digest (CRC-32 and length), enough to count and to tell twins apart.
     """
-    found = Scan()
-    if data[:len(MAGIC)] != MAGIC:
+    if not isinstance(data, Source):
+        data = Source(data)
+    found = Scan(keep_data=keep_data)
+    if data.read(0, len(MAGIC)) != MAGIC:
         found.damage.append("byte 0: the file's magic is damaged")
     footer = _footer(data)
-    data_end = len(data)
+    data_end = data.size
     summary_ok = False
     if footer is None:
         found.torn = True
@@ -352,7 +373,7 @@ def scan(data: bytes) -> Scan:
         footer_pos, summary_start, crc = footer
         data_end = footer_pos
         if len(MAGIC) < summary_start < footer_pos:
-            if crc and zlib.crc32(data[summary_start:footer_pos + 9 + 16]) != crc:
+            if crc and data.crc(summary_start, footer_pos + 9 + 16) != crc:
                 found.damage.append(f"byte {summary_start}: the summary's CRC does not match")
             else:
                 summary_ok = True
