@@ -195,16 +195,49 @@ def test_a_torn_file_with_a_bad_chunk_keeps_the_chunks_after_it(recording, tmp_p
     assert found.chunks_dropped == 1 and found.messages_dropped == counts[2]
 
 
-def test_messages_whose_channels_are_lost_are_counted_as_dropped(recording, tmp_path):
-    # Torn, so no summary: the chunk that defined the channels takes their messages along.
+def test_channels_defined_in_a_lost_chunk_come_back_from_their_copies(recording, tmp_path,
+                                                                      capsys):
+    # Torn, so no summary: the chunk that defined the channels took their messages along
+    # (3 of 3,466 kept). The writer's copies of the definitions, outside the chunks, give
+    # them back.
     data, _, spans, counts, _ = recording
     bad = bytearray(data[:spans[-2][1]])
     start, end = spans[1]
     bad[(start + end) // 2] ^= 0x01
-    _, found = _survivors(tmp_path, bytes(bad))
+    source, fixed = tmp_path / "bad.mcap", tmp_path / "fixed.mcap"
+    source.write_bytes(bytes(bad))
+    found = salvage(source)
+    assert found.orphans == 0 and found.messages_dropped == counts[1]
+    assert len(found.messages) == sum(counts[:-1]) - counts[1]
+    assert main(["recover", str(source), str(fixed)]) == 0
+    assert f"dropped 1 chunks and {counts[1]} messages" in capsys.readouterr().out
+    with fixed.open("rb") as f:
+        reader = make_reader(f)
+        kept = sum(1 for _ in reader.iter_messages())
+        topics = {c.topic for c in reader.get_summary().channels.values()}
+        names = {m.name for m in reader.iter_metadata()}
+    assert kept == len(found.messages) and "/scan" in topics
+    assert "scenario" in names and "apf_mj.definitions" not in names  # real channels now
+
+
+def test_messages_whose_channels_are_lost_are_counted_and_said(recording, tmp_path, capsys):
+    # A file without the copies (an older writer's): the text said only that a chunk was lost.
+    data, _, spans, counts, _ = recording
+    bad = bytearray(data[:spans[-2][1]].replace(b"apf_mj.definitions", b"apf_mj.definitionX"))
+    start, end = spans[1]
+    bad[(start + end) // 2] ^= 0x01
+    source = tmp_path / "bad.mcap"
+    source.write_bytes(bytes(bad))
+    found = salvage(source)
     kept = len(found.messages)
     assert found.messages_dropped == sum(counts[:-1]) - kept
-    assert found.messages_dropped > counts[1]
+    assert found.orphans == found.messages_dropped - counts[1] > 0
+    said = f"{found.orphans} messages of intact chunks dropped: their channels were defined " \
+           "only in a lost chunk"
+    assert main(["recover", str(source), str(tmp_path / "fixed.mcap")]) == 0
+    assert said in capsys.readouterr().out
+    assert main(["info", str(source)]) == 0
+    assert said in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("seed", range(6))

@@ -24,7 +24,7 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 def execute(args: argparse.Namespace) -> int:
     """Salvage ``IN`` into ``OUT`` and say what was found."""
-    from apf_mj.record.reader import recover
+    from apf_mj.record.reader import orphans_dropped, recover
 
     found = recover(args.source, args.target, args.force)
     state = "was complete" if found.complete else (
@@ -33,6 +33,8 @@ def execute(args: argparse.Namespace) -> int:
         f"{found.chunks_dropped} chunks and "
         f"{'an unknown number of' if found.messages_dropped is None else found.messages_dropped}"
         " messages")
+    if found.orphans:
+        state += f"; {orphans_dropped(found.orphans)}"
     print(f"{args.target}: {len(found.messages)} messages on {len(found.channels)} topics "
           f"({args.source} {state})")
     return 0

@@ -54,6 +54,8 @@ class Salvage:
         chunks_dropped: Chunks lost to damage.
         messages_dropped: Messages lost with them (and messages whose channel was lost); None
             when no index tells how many.
+        orphans: Messages of intact chunks dropped because their channel is defined nowhere
+            that survived (counted in ``messages_dropped``).
         schemas: Schema records by id.
         channels: Channel records by id.
         messages: Messages in file order whose channel is known.
@@ -66,6 +68,7 @@ class Salvage:
     damage: list[str] = field(default_factory=list)
     chunks_dropped: int = 0
     messages_dropped: int | None = 0
+    orphans: int = 0
     schemas: dict[int, Schema] = field(default_factory=dict)
     channels: dict[int, Channel] = field(default_factory=dict)
     messages: list[Message] = field(default_factory=list)
@@ -175,9 +178,17 @@ def _reason(found: Scan) -> str:
                 else f" and {found.messages_dropped} messages")
         parts.append(f"damaged in {len(found.damage)} place(s), {found.chunks_dropped} chunks"
                      f"{lost} dropped; first: {found.damage[0]}")
+    if found.orphans:
+        parts.append(orphans_dropped(found.orphans))
     if not parts and not found.complete:
         parts.append("no summary")
     return "; ".join(parts)
+
+
+def orphans_dropped(count: int) -> str:
+    """What is said of ``count`` messages dropped for want of their channel's definition."""
+    return (f"{count} messages of intact chunks dropped: their channels were defined only in "
+            "a lost chunk")
 
 
 def salvage(path: Path | str, keep_data: bool = True) -> Salvage:
@@ -200,6 +211,7 @@ def salvage(path: Path | str, keep_data: bool = True) -> Salvage:
     return Salvage(
         complete=found.complete, chunks=found.chunks, reason=_reason(found),
         damage=found.damage, chunks_dropped=found.chunks_dropped, messages_dropped=dropped,
+        orphans=found.orphans,
         schemas=found.schemas, channels=found.channels,
         messages=_once(m for m in found.messages if m.channel_id in found.channels),
         metadata=found.metadata)

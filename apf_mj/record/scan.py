@@ -25,6 +25,7 @@ from typing import Any
 
 from mcap.records import Channel, Message, Schema
 
+from apf_mj.record import definitions
 from apf_mj.record.source import Source
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -141,6 +142,8 @@ class Scan:
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     message_count: int | None = None
     keep_data: bool = True
+    copies: tuple[dict[int, Schema], dict[int, Channel]] = field(
+        default_factory=lambda: ({}, {}), repr=False)
     _targets: set[int] = field(default_factory=set, repr=False)
     _dropped_chunk: bool = field(default=False, repr=False)
 
@@ -217,6 +220,14 @@ def _chunk(c: _Cursor) -> list[Schema | Channel | Message]:
     return records
 
 
+def chunk_records(content: bytes) -> list[Schema | Channel | Message] | None:
+    """The records of a chunk record's content, or None if it does not parse whole."""
+    try:
+        return _chunk(_Cursor(content, 0, len(content)))
+    except _Bad:
+        return None
+
+
 def _keep(found: Scan, record: Schema | Channel | Message) -> None:
     if isinstance(record, Message):
         if not found.keep_data:  # a digest stands in for the bytes: enough to tell twins
@@ -254,7 +265,14 @@ def _record(found: Scan, data: Source, pos: int, op: int, c: _Cursor, summary: b
     elif op == METADATA:
         name, values = c.string(), c.string_map()
         c.done()
-        found.metadata.setdefault(name, values)
+        if name == definitions.NAME:  # the writer's copies of the definitions
+            schemas, channels = definitions.from_metadata(values)
+            for schema in schemas:
+                found.copies[0].setdefault(schema.id, schema)
+            for channel in channels:
+                found.copies[1].setdefault(channel.id, channel)
+        else:
+            found.metadata.setdefault(name, values)
     elif op == DATA_END:
         crc = c.u32()
         c.done()
@@ -382,14 +400,17 @@ def scan(data: Source | bytes, keep_data: bool = True) -> Scan:
                 _walk(probe, data, summary_start, footer_pos, summary=True)
                 found.schemas, found.channels = probe.schemas, probe.channels
                 found.message_count, found._targets = probe.message_count, probe._targets
-    # Definitions in the chunks come first; the summary's fill in for lost ones.
+    # Definitions in the chunks come first; the summary's, then the writer's copies outside the
+    # chunks, fill in for lost ones.
     backup: tuple[dict[int, Any], dict[int, Any]] = (found.schemas, found.channels)
     found.schemas, found.channels = {}, {}
     _walk(found, data, len(MAGIC), data_end, summary=False)
     walked: tuple[dict[int, Any], dict[int, Any]] = (found.schemas, found.channels)
-    for mine, theirs in zip(walked, backup, strict=True):
-        for key, value in theirs.items():
-            mine.setdefault(key, value)
+    spares: list[tuple[dict[int, Any], dict[int, Any]]] = [backup, found.copies]
+    for spare in spares:
+        for mine, theirs in zip(walked, spare, strict=True):
+            for key, value in theirs.items():
+                mine.setdefault(key, value)
     found.orphans = sum(1 for m in found.messages if m.channel_id not in found.channels)
     if found.message_count is not None and (found.chunks_dropped or found.damage):
         found.messages_dropped = max(0, found.message_count - len(found.messages))

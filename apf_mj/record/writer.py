@@ -26,6 +26,8 @@ from apf_mj.errors import InputError
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.outputs import OutputFile, partial_path, write_reason
+from apf_mj.record import definitions
+from apf_mj.record.definitions import DefinitionCopier
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.loop import StepInfo
 from apf_mj.sim.outcome import Outcome
@@ -124,6 +126,7 @@ class McapFile:
             raise InputError(f"{label} {self.target}: cannot be written "
                              f"({write_reason(exc)})") from None
         self._flush_due = FLUSH_PERIOD
+        self._copier = DefinitionCopier(self.partial)
         self.closed = False
 
     def _guard(self, action: Callable[[], object]) -> None:
@@ -153,10 +156,21 @@ class McapFile:
         self._guard(lambda: self._writer.write_metadata(name, values))
 
     def tick(self, time: float) -> None:
-        """Close the current chunk once per second of simulated ``time`` [s]."""
+        """Close the current chunk once per second of simulated ``time`` [s].
+
+        The schemas and channels the closed chunks defined are copied into a metadata record
+        of their own (:mod:`~apf_mj.record.definitions`): should a damaged chunk take them
+        along, the later chunks' messages keep their channels.
+        """
         if time >= self._flush_due:
             self._flush_due += FLUSH_PERIOD
             self._guard(self._writer.flush)
+            self._guard(self._copy_definitions)
+
+    def _copy_definitions(self) -> None:
+        new = self._copier.new()
+        if new:
+            self._writer.write_metadata(definitions.NAME, new)
 
     def close(self) -> None:
         """Finish the file (summary, indexes, footer); :attr:`failure` says if it is whole."""
