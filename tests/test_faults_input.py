@@ -279,3 +279,47 @@ def test_world_random_count_is_bounded(tmp_path, capsys):
     assert main(["world", "random", "--count", "1000000000", "-o", str(tmp_path / "w")]) == 2
     assert "at most 100,000 worlds" in capsys.readouterr().err
     assert not (tmp_path / "w").exists()
+
+
+def _robot_with(tmp_path, old: str, new: str):
+    text = default_robot().read_text()
+    assert old in text
+    path = tmp_path / "robot.xml"
+    path.write_text(text.replace(old, new))
+    return path
+
+
+@pytest.mark.parametrize("timestep", ["0", "-0.002", "inf", "5", "nan"])
+def test_a_robot_s_physics_step_must_be_positive_and_short(tmp_path, capsys, timestep):
+    # 0 gave a ZeroDivisionError traceback; -0.002, inf and 5 ran, as nonsense.
+    robot = _robot_with(tmp_path, 'timestep="0.002"', f'timestep="{timestep}"')
+    assert main(["run", "--world", "empty", "--robot", str(robot), *QUICK]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"robot file {robot}" in err and "Traceback" not in err
+    assert "timestep" in err
+
+
+def test_nesting_too_deep_for_mujoco_names_the_depth(tmp_path, capsys):
+    # It said "malformed XML at line 5", of a file that is well-formed.
+    bodies = "".join(f'<body name="b{i}" pos="0 0 0.01">' for i in range(600))
+    world = tmp_path / "deep.xml"
+    world.write_text(world_xml(bodies + '<geom size="0.1"/>' + "</body>" * 600))
+    assert main(["run", "--world", str(world), *QUICK]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "malformed" not in err
+    assert "nested deeper than the 500 levels MuJoCo's XML parser reads" in err
+
+
+def test_a_robot_with_too_many_rangefinders_is_refused_at_once(tmp_path, capsys):
+    # 3,600 rays ran 70 s per simulated second; 100,000 did not finish one in 300 s.
+    robot = _robot_with(tmp_path, 'replicate count="36" euler="0 0 0.17453292519943295"',
+                        f'replicate count="3600" euler="0 0 {2 * math.pi / 3600!r}"')
+    started = time.perf_counter()
+    assert main(["run", "--world", "empty", "--robot", str(robot), *QUICK]) == 2
+    err = capsys.readouterr().err
+    assert time.perf_counter() - started < 20.0
+    assert err.count("\n") == 1 and f"robot file {robot}" in err
+    assert "3,600 rangefinders, more than the 1,000 allowed" in err
+    from apf_mj.model.mjcf_files import rangefinders
+
+    assert rangefinders(default_robot().read_text()) == 36  # as MuJoCo counts them

@@ -15,10 +15,17 @@ import mujoco
 
 from apf_mj.errors import ModelError
 
+MAX_XML_DEPTH = 500
+"""Deepest nesting of elements MuJoCo's XML parser (tinyxml2) reads."""
+
 
 def _one_line(message: str) -> str:
     text = " ".join(message.split())
     line = re.search(r"[Ll]ine(?: number)?[= ]+(\d+)", text)
+    if "XML_ELEMENT_DEPTH_EXCEEDED" in text:
+        where = f" (at line {line.group(1)})" if line else ""
+        return (f"elements are nested deeper than the {MAX_XML_DEPTH} levels MuJoCo's XML "
+                f"parser reads{where}")
     if "XML parse error" in text and line:
         return f"malformed XML at line {line.group(1)}"
     return text
@@ -52,11 +59,49 @@ def _not_a_number(source: str) -> str | None:
     return None
 
 
-def load_spec(path: Path, what: str) -> mujoco.MjSpec:
+def rangefinders(source: str) -> int | None:
+    """How many rangefinders an MJCF text asks for once MuJoCo expands its ``<replicate>`` s.
+
+    A rangefinder on a site stands for one per site of that name, and a site inside
+    ``<replicate count="N">`` for N of them. Counted on the text, before MuJoCo parses it:
+    MuJoCo's expansion of 3,600 replicated rays takes minutes. None if the text is not XML.
+    """
+    from xml.etree import ElementTree
+
+    try:
+        root = ElementTree.fromstring(source)
+    except ElementTree.ParseError:
+        return None  # MuJoCo says what is wrong with it
+    sites: dict[str, int] = {}
+    finders: list[tuple[str | None, int]] = []
+    stack = [(root, 1)]
+    while stack:
+        element, times = stack.pop()
+        if element.tag == "replicate":
+            try:
+                times *= max(0, int(element.get("count", "1")))
+            except ValueError:
+                pass
+        name = element.get("name")
+        if element.tag == "site" and name:
+            sites[name] = sites.get(name, 0) + times
+        elif element.tag == "rangefinder":
+            finders.append((element.get("site"), times))
+        stack.extend((child, times) for child in element)
+    return sum(times * sites.get(site or "", 1) for site, times in finders)
+
+
+def load_spec(path: Path, what: str, max_rangefinders: int | None = None) -> mujoco.MjSpec:
     """Parse an MJCF file, with errors that name the file and, where MuJoCo gives one, the line.
 
+    Args:
+        path: The file.
+        what: ``world`` or ``robot``, for messages.
+        max_rangefinders: Most rangefinders the file may ask for, if bounded.
+
     Raises:
-        ModelError: The file is missing, unreadable or not valid MJCF.
+        ModelError: The file is missing, unreadable or not valid MJCF, or asks for more
+            rangefinders than ``max_rangefinders``.
     """
     if not path.exists():
         raise ModelError(f"{what} file {path}: no such file")
@@ -71,6 +116,10 @@ def load_spec(path: Path, what: str) -> mujoco.MjSpec:
     found = _not_a_number(source)
     if found is not None:  # said here in one line, before MuJoCo's own warning would be
         raise ModelError(f"{what} file {path}: {found}: a NaN; every number must be finite")
+    if max_rangefinders is not None:
+        count = rangefinders(source) or 0
+        if count > max_rangefinders:
+            raise ModelError(f"{what} file {path}: {too_many_rays(count, max_rangefinders)}")
     try:
         if path.suffix == ".xml":
             return mujoco.MjSpec.from_file(str(path))
@@ -90,6 +139,12 @@ def load_spec(path: Path, what: str) -> mujoco.MjSpec:
                       "barn DIR')" if what == "world" else "")
             raise ModelError(f"{what} file {path}: a Gazebo SDF file, not MJCF{advice}") from None
         raise ModelError(f"{what} file {path}: {_one_line(str(exc))}") from None
+
+
+def too_many_rays(count: int, most: int) -> str:
+    """What is said of a robot with ``count`` rangefinders, more than the ``most`` allowed."""
+    return (f"{count:,} rangefinders, more than the {most:,} allowed (each is cast at every "
+            "update; 3,600 ran 70 times slower than real time)")
 
 
 def compile_spec(spec: mujoco.MjSpec, what: str, path: Path) -> mujoco.MjModel:

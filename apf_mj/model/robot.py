@@ -28,6 +28,9 @@ WHEELS = ("left_wheel", "right_wheel")
 FOOTPRINT = "footprint"
 ACCEL_LIMIT = "wheel_accel_limit"
 YAW_LIMIT = "max_yaw_rate"
+MAX_RAYS = 1000
+"""Most rangefinders a robot may have: each is cast at every update, against every geom (3,600
+ran 70 times slower than real time; 100,000 did not finish a simulated second in 300 s)."""
 
 
 def _names(model: mujoco.MjModel, objtype: mujoco.mjtObj, count: int, prefix: str) -> str:
@@ -176,6 +179,10 @@ class Robot:
         ]
         if not sensors:
             raise ModelError("robot has no rangefinder sensors on its sites")
+        if len(sensors) > MAX_RAYS:
+            from apf_mj.model.mjcf_files import too_many_rays
+
+            raise ModelError(f"robot has {too_many_rays(len(sensors), MAX_RAYS)}")
         sites = np.array([int(model.sensor_objid[s]) for s in sensors])
         axes = np.array([in_base(data.site_xpos[s] + data.site_xmat[s].reshape(3, 3)[:, 2])
                          - in_base(data.site_xpos[s]) for s in sites])

@@ -22,7 +22,7 @@ import numpy as np
 
 from apf_mj.errors import MissingPoseError, ModelError, PlacementError
 from apf_mj.model.mjcf_files import compile_spec, load_spec
-from apf_mj.model.robot import Robot, footprint_height
+from apf_mj.model.robot import MAX_RAYS, Robot, footprint_height
 from apf_mj.nav.jit import kernel
 
 ROBOT_PREFIX = "robot/"
@@ -246,7 +246,7 @@ def load_scenario(
     """
     world_path, robot_path = Path(world_path), Path(robot_path)
     world = load_spec(world_path, "world")
-    robot_spec = load_spec(robot_path, "robot")
+    robot_spec = load_spec(robot_path, "robot", MAX_RAYS)
 
     sites_model = compile_spec(world, "world", world_path)
     sites_data = mujoco.MjData(sites_model)
@@ -280,7 +280,12 @@ def load_scenario(
     root = robot_spec.worldbody.first_body()
     if root is None:
         raise ModelError(f"robot file {robot_path}: has no body")
-    world.option.timestep = robot_spec.option.timestep
+    timestep = float(robot_spec.option.timestep)
+    if not (math.isfinite(timestep) and 0.0 < timestep <= MAX_TIMESTEP):
+        # 0 divided by zero at the run's start; a negative or endless one ran as nonsense.
+        raise ModelError(f"robot file {robot_path}: <option timestep=\"{timestep:g}\">: the "
+                         f"physics step must be a number > 0 and at most {MAX_TIMESTEP:g} s")
+    world.option.timestep = timestep
     world.option.integrator = robot_spec.option.integrator
     half = 0.5 * start.yaw
     frame = world.worldbody.add_frame(
@@ -305,6 +310,8 @@ MAX_EXTENT = 1e4
 """Largest geom size, and farthest geom from the origin, that a world may have [m]."""
 SUPPORT_DROP = 0.05
 """How far below the start a floor may lie and still hold the robot up [m]."""
+MAX_TIMESTEP = 0.1
+"""Longest physics step a robot's ``<option timestep>`` may ask for [s]."""
 
 
 def _geom_label(model: mujoco.MjModel, g: int) -> str:
