@@ -305,3 +305,64 @@ def test_a_closed_terminal_finishes_the_recording_and_exits_129(tmp_path):
     assert not Path(f"{out}.partial").exists()
     info = read_info(out)
     assert info.complete and info.outcome["detail"] == "SIGHUP"
+
+
+def test_a_run_paused_by_viewers_that_left_goes_on_to_its_end(monkeypatch):
+    # A viewer paused the run and went away: the run stayed paused, the process alive, for
+    # ever (once for over 5 minutes, its viewers gone).
+    from functools import partial
+
+    from test_live import _live_run, _playback_request
+    from websockets.sync.client import connect
+
+    from apf_mj.record import live
+
+    monkeypatch.setattr(live, "LiveServer", partial(live.LiveServer, end=2.0))  # a playback bar
+    server, _, runner, lines, outcome, _ = _live_run("empty", "modified", 2.0, speed=2.0)
+    try:
+        with connect(f"ws://127.0.0.1:{server.port}", subprotocols=["foxglove.sdk.v1"]) as ws:
+            json.loads(ws.recv(timeout=10))  # serverInfo
+            channels = []
+            while not channels:
+                message = json.loads(ws.recv(timeout=10))
+                if message.get("op") == "advertise":
+                    channels = [c["id"] for c in message["channels"]]
+            ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                {"id": i, "channelId": c} for i, c in enumerate(channels)]}))
+            _wait_for(lambda: server._now() > 0.1, 30.0, "the run to start")
+            ws.send(_playback_request(1, 1.0, "pause"))
+            _wait_for(lambda: server.paused, 10.0, "the pause")
+            held = server._now()
+            time.sleep(0.3)
+            assert server._now() == held  # paused
+        runner.join(timeout=20)  # the viewer is gone
+        assert not runner.is_alive() and outcome[0].status == "timeout", lines
+        assert any("every viewer left the paused run" in line for line in lines)
+    finally:
+        server.paused = False
+        runner.join(timeout=30)
+
+
+def test_a_pause_at_the_end_of_the_playback_range_does_not_hold_the_run():
+    # Foxglove's player pauses at the end of its range, the run's time limit: the run stayed
+    # at its last update for ever.
+    from types import SimpleNamespace
+
+    import foxglove
+    from foxglove.websocket import PlaybackCommand
+
+    from apf_mj.record.live import LiveServer
+
+    server = LiveServer(foxglove.Context(), port=0, speed=1.0, end=2.0)
+    try:
+        server._period = 0.02
+        pause = SimpleNamespace(playback_command=PlaybackCommand.Pause, playback_speed=1.0,
+                                seek_time=None, request_id="p")
+        server._time = 1.0
+        server.control(pause)
+        assert server.paused  # mid-run: taken
+        server.paused, server._time = False, 1.98
+        server.control(pause)
+        assert not server.paused  # at the last update: not taken
+    finally:
+        server._server.stop()

@@ -80,12 +80,20 @@ class _Listener(ServerListener):
         self._publisher = publisher
         self._server = server
         self._topics: dict[tuple[int, int], str] = {}  # (client, channel) -> topic
+        self._subscribed: set[tuple[int, int]] = set()  # (client, channel)
 
     def on_subscribe(self, client: Client, channel: ChannelView) -> None:
         from apf_mj.record.topic_table import LATCHED_TOPICS
 
+        self._subscribed.add((client.id, channel.id))
         if self._publisher is not None and channel.topic in LATCHED_TOPICS:
             self._publisher.republish(channel.topic)
+
+    def on_unsubscribe(self, client: Client, channel: ChannelView) -> None:
+        # Also called for each subscription of a viewer that disconnects.
+        self._subscribed.discard((client.id, channel.id))
+        if not self._subscribed:
+            self._server.viewers_gone()
 
     def on_playback_control_request(
         self, playback_control_request: PlaybackControlRequest
@@ -161,6 +169,9 @@ class LiveServer:
         self.speed = speed
         self.stop_when: Callable[[], object] | None = None
         self.paused = False
+        self._end = end
+        self._period = 0.0
+        self._stopped = False
         self._lock = threading.Lock()
         self._time = 0.0
         self._publisher = publisher
@@ -195,6 +206,7 @@ class LiveServer:
         with self._lock:
             self._started = wallclock.perf_counter()
             self._time = 0.0
+            self._period = config.control_period
             self._settings = values
             self._controller = controller
             self._scenario = scenario
@@ -226,16 +238,34 @@ class LiveServer:
         """Pause, resume or change the speed of the run, as Foxglove's playback bar asks.
 
         Called on the server's thread. The pacing clock is set anew so that simulated time goes
-        on from where it is at the new speed; a seek is ignored.
+        on from where it is at the new speed; a seek is ignored. A pause at the end of the
+        playback range (Foxglove's player pauses there) or once the run has ended is not
+        taken: it would hold the run at its last update for ever.
         """
         with self._lock:
             speed = request.playback_speed
             if speed > 0:
                 self.speed = min(max(speed, MIN_SPEED), MAX_SPEED)
-            self.paused = request.playback_command == PlaybackCommand.Pause
+            at_end = self._stopped or (self._end is not None
+                                       and self._time + self._period >= self._end - 1e-9)
+            self.paused = request.playback_command == PlaybackCommand.Pause and not at_end
             if self.speed > 0:
                 self._started = wallclock.perf_counter() - self._time / self.speed
             return self._state(request.request_id)
+
+    def viewers_gone(self) -> None:
+        """No viewer is subscribed any more: a run one of them paused goes on.
+
+        Called on the server's thread. Nobody is left to resume it: it stayed paused for ever.
+        """
+        from foxglove.messages import LogLevel
+
+        with self._lock:
+            was = self.paused
+            self.paused = False
+        if was and not self._stopped:
+            self._log(LogLevel.Info, f"playback: every viewer left the paused run at "
+                                     f"t={self._now():.3f} s; it goes on")
 
     def parameters(self, names: list[str]) -> list[Parameter]:
         """The run's settings of ``names`` (every one if empty) as Foxglove parameters."""
@@ -332,10 +362,16 @@ class LiveServer:
                              request_id=request_id)
 
     def on_end(self, outcome: Outcome) -> None:
-        """Tell the viewers the run has ended and stop serving."""
+        """Tell the viewers the run has ended and stop serving.
+
+        The server is never called with the lock held: a viewer's request, on the server's
+        thread, waits for the lock while the server may wait for that thread.
+        """
         with self._lock:
             self.paused = False
-            self._server.broadcast_playback_state(self._state(None, ended=True))
+            self._stopped = True
+            state = self._state(None, ended=True)
+        self._server.broadcast_playback_state(state)
         self._server.stop()
 
 
