@@ -238,6 +238,8 @@ def test_messages_whose_channels_are_lost_are_counted_and_said(recording, tmp_pa
     assert said in capsys.readouterr().out
     assert main(["info", str(source)]) == 0
     assert said in capsys.readouterr().out
+    assert main(["info", str(source), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["messages_without_channel"] == found.orphans
 
 
 @pytest.mark.parametrize("seed", range(6))

@@ -97,6 +97,8 @@ class Info:
         damage: One line per damaged place, with its byte offset.
         chunks_dropped: Chunks lost to damage.
         messages_dropped: Messages lost to damage; None if unknown.
+        orphans: Of those, messages of intact chunks whose channel was defined only in a lost
+            chunk.
     """
 
     path: Path
@@ -111,6 +113,7 @@ class Info:
     damage: list[str] = field(default_factory=list)
     chunks_dropped: int = 0
     messages_dropped: int | None = 0
+    orphans: int = 0
 
     @property
     def duration(self) -> float:
@@ -139,6 +142,7 @@ class Info:
             "damage": self.damage,
             "chunks_dropped": self.chunks_dropped,
             "messages_dropped": self.messages_dropped,
+            "messages_without_channel": self.orphans,
         }
 
 
@@ -264,7 +268,7 @@ def read_info(path: Path | str) -> Info:
                 max(times) / 1e9, sorted(topics, key=lambda t: t.topic),
                 found.metadata.get("scenario", {}),
                 _decode_outcome(found.metadata.get("outcome", {})),
-                found.damage, found.chunks_dropped, found.messages_dropped)
+                found.damage, found.chunks_dropped, found.messages_dropped, found.orphans)
 
 
 def recover(source: Path | str, target: Path | str, overwrite: bool = False) -> Salvage:
