@@ -97,16 +97,27 @@ def simulate(
         config: Control period and endings; the defaults if not given.
         observers: More observers of the run.
 
+    Returns:
+        How the run went, with the fields of ``apf-mj run --json``: the recording (None if
+        none), the files, the settings, the start and the goal as well.
+
     Raises:
         InputError: A world, robot, method, setting or output that cannot be used.
     """
+    from apf_mj.outputs import partial_path
     from apf_mj.record.observers import run_observers
 
     case = scenario(world, robot, start, goal)
-    controller = controller_for(case.robot, method, _settings(settings, profile))
+    chosen = _settings(settings, profile)
+    controller = controller_for(case.robot, method, chosen)
     check_run(case, controller)  # as the command line does: a map that fits the world
     opened = run_observers(None if record is None else Path(record))
-    return run(case, controller, config or RunConfig(), [*opened.observers, *observers])
+    outcome = run(case, controller, config or RunConfig(), [*opened.observers, *observers])
+    # As ``apf-mj run --json`` says it: a recording that could not be finished is its partial.
+    finished = opened.recording is not None and opened.failure is None
+    return outcome.with_settings(
+        chosen, opened.recording if finished else None,
+        None if finished or opened.recording is None else partial_path(opened.recording))
 
 
 def simulate_batch(
@@ -139,10 +150,12 @@ def simulate_batch(
     if settings is not None and len(settings) != len(cases):
         raise ParameterError(f"settings: {len(settings)} for {len(cases)} worlds; give one "
                              "per world, or none")
-    chosen = settings if settings is not None else [None] * len(cases)
-    controllers = [controller_for(c.robot, method, _settings(s, None))
+    chosen = [_settings(s, None)
+              for s in (settings if settings is not None else [None] * len(cases))]
+    controllers = [controller_for(c.robot, method, s)
                    for c, s in zip(cases, chosen, strict=True)]
-    return run_batch(cases, controllers, config or RunConfig(), threads=threads)
+    outcomes = run_batch(cases, controllers, config or RunConfig(), threads=threads)
+    return [o.with_settings(s) for o, s in zip(outcomes, chosen, strict=True)]
 
 
 def run_bench(
@@ -157,10 +170,35 @@ def run_bench(
 ) -> list[RunRecord]:
     """Run and score every world of ``suites`` with every method, as ``apf-mj bench`` does.
 
+    With ``jobs`` > 1 the runs go to worker processes, and each one imports the main script
+    again: in a script, call this under the ``__main__`` guard, or it is refused at once::
+
+        import apf_mj
+
+        if __name__ == "__main__":
+            records = apf_mj.run_bench(["basic"], jobs=2)
+
+    Args:
+        suites: Suites by name, folders of worlds or world files.
+        methods: The methods to run in each world.
+        robot: A shipped robot's name or a robot MJCF file.
+        settings: Settings, or values by name, on top of ``profile``.
+        profile: A shipped profile's name or a TOML file.
+        time_limit: Simulated-time limit of each run [s].
+        jobs: Worker processes; 1 runs everything in this process.
+
     Returns:
         One record per run, in world then method order; ``to_dict()`` gives its plain values.
+
+    Raises:
+        InputError: A bad suite, method or setting, or ``jobs`` > 1 called from a script's
+            top level outside ``if __name__ == "__main__":``.
     """
     from apf_mj.bench import suite
+    from apf_mj.bench.guard import check_main_guard
+
+    if isinstance(jobs, int) and jobs > 1:
+        check_main_guard(f"run_bench(jobs={jobs})")  # before any world is loaded
 
     # A string is one name: "modified" is no list of the methods m, o, d, ...
     suites = [suites] if isinstance(suites, str) else list(suites)
