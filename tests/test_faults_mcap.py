@@ -195,16 +195,51 @@ def test_a_torn_file_with_a_bad_chunk_keeps_the_chunks_after_it(recording, tmp_p
     assert found.chunks_dropped == 1 and found.messages_dropped == counts[2]
 
 
-def test_messages_whose_channels_are_lost_are_counted_as_dropped(recording, tmp_path):
-    # Torn, so no summary: the chunk that defined the channels takes their messages along.
+def test_channels_defined_in_a_lost_chunk_come_back_from_their_copies(recording, tmp_path,
+                                                                      capsys):
+    # Torn, so no summary: the chunk that defined the channels took their messages along
+    # (3 of 3,466 kept). The writer's copies of the definitions, outside the chunks, give
+    # them back.
     data, _, spans, counts, _ = recording
     bad = bytearray(data[:spans[-2][1]])
     start, end = spans[1]
     bad[(start + end) // 2] ^= 0x01
-    _, found = _survivors(tmp_path, bytes(bad))
+    source, fixed = tmp_path / "bad.mcap", tmp_path / "fixed.mcap"
+    source.write_bytes(bytes(bad))
+    found = salvage(source)
+    assert found.orphans == 0 and found.messages_dropped == counts[1]
+    assert len(found.messages) == sum(counts[:-1]) - counts[1]
+    assert main(["recover", str(source), str(fixed)]) == 0
+    assert f"dropped 1 chunks and {counts[1]} messages" in capsys.readouterr().out
+    with fixed.open("rb") as f:
+        reader = make_reader(f)
+        kept = sum(1 for _ in reader.iter_messages())
+        topics = {c.topic for c in reader.get_summary().channels.values()}
+        names = {m.name for m in reader.iter_metadata()}
+    assert kept == len(found.messages) and "/scan" in topics
+    assert "scenario" in names and "apf_mj.definitions" not in names  # real channels now
+
+
+def test_messages_whose_channels_are_lost_are_counted_and_said(recording, tmp_path, capsys):
+    # A file without the copies (an older writer's): the text said only that a chunk was lost.
+    data, _, spans, counts, _ = recording
+    bad = bytearray(data[:spans[-2][1]].replace(b"apf_mj.definitions", b"apf_mj.definitionX"))
+    start, end = spans[1]
+    bad[(start + end) // 2] ^= 0x01
+    source = tmp_path / "bad.mcap"
+    source.write_bytes(bytes(bad))
+    found = salvage(source)
     kept = len(found.messages)
     assert found.messages_dropped == sum(counts[:-1]) - kept
-    assert found.messages_dropped > counts[1]
+    assert found.orphans == found.messages_dropped - counts[1] > 0
+    said = f"{found.orphans} messages of intact chunks dropped: their channels were defined " \
+           "only in a lost chunk"
+    assert main(["recover", str(source), str(tmp_path / "fixed.mcap")]) == 0
+    assert said in capsys.readouterr().out
+    assert main(["info", str(source)]) == 0
+    assert said in capsys.readouterr().out
+    assert main(["info", str(source), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["messages_without_channel"] == found.orphans
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -244,3 +279,25 @@ def test_recover_keeps_each_message_once(recording, tmp_path, how):
         messages = [(c.topic, m.sequence, m.log_time)
                     for _, c, m in make_reader(f).iter_messages()]
     assert len(messages) == total == len(set(messages))
+
+
+def test_info_reads_a_huge_file_in_bounded_memory(recording, tmp_path):
+    # 200 KB of MCAP and then zeros, 3 GB in all: it took 3.1 GB (a MemoryError under 2.5 GB).
+    import resource
+    import subprocess
+    import sys
+
+    data, _, _, counts, total = recording
+    path = tmp_path / "huge.mcap"
+    path.write_bytes(data)
+    with path.open("r+b") as f:
+        f.truncate(1 << 30)  # sparse: no disk taken; whole, it would not fit under the cap
+
+    def cap():
+        resource.setrlimit(resource.RLIMIT_AS, (600 << 20, 600 << 20))
+
+    done = subprocess.run([sys.executable, "-m", "apf_mj", "info", str(path), "--json"],
+                          preexec_fn=cap, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    info = json.loads(done.stdout)
+    assert not info["complete"] and sum(t["count"] for t in info["topics"]) == total

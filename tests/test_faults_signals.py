@@ -126,7 +126,8 @@ def test_no_sweep_worker_outlives_its_sweep(tmp_path, signum):
 
 
 @pytest.mark.parametrize("signum, code, word", [(signal.SIGTERM, 143, "terminated"),
-                                                (signal.SIGINT, 130, "interrupted")])
+                                                (signal.SIGINT, 130, "interrupted"),
+                                                (signal.SIGHUP, 129, "hung up (SIGHUP)")])
 def test_a_signal_while_the_world_loads_ends_with_its_code(monkeypatch, capsys, signum,
                                                            code, word):
     from apf_mj.cli import common
@@ -212,3 +213,156 @@ def test_sigterm_stops_a_slowly_paced_live_run_at_once(monkeypatch, capsys):
     assert code == 143 and time.perf_counter() - started < 2.0
     # At 1/100 of real time the run had covered 3 ms of its way when the signal came.
     assert capsys.readouterr().out.startswith("interrupted: empty")
+
+
+def _launched(args, **kwargs):
+    """``apf-mj ARGS`` through its entry point, which says ``ready`` on stderr as it is called."""
+    code = ("import sys; from apf_mj._launch import main; sys.stderr.write('ready\\n'); "
+            "sys.stderr.flush(); sys.exit(main(sys.argv[1:]))")
+    process = subprocess.Popen([sys.executable, "-c", code, *args], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, env=ENV, **kwargs)
+    assert process.stderr.readline() == "ready\n"
+    return process
+
+
+def test_a_signal_while_mujoco_imports_is_one_line(tmp_path):
+    # 7 of 11 tries gave "ImportError: initialization failed" and a traceback.
+    import random
+
+    rng = random.Random(30)
+    far = tmp_path / "far.xml"
+    far.write_text(FAR)
+    for batch in range(2):  # four at a time: eight tries in the time of five
+        processes = [_launched(["run", "--world", str(far), "--time-limit", "1000",
+                                "--no-record"]) for _ in range(4)]
+        started = time.monotonic()
+        try:
+            for process, delay in sorted(zip(processes, (rng.uniform(0.0, 0.4)
+                                                         for _ in processes), strict=True),
+                                         key=lambda pair: pair[1]):
+                time.sleep(max(0.0, started + delay - time.monotonic()))  # mid-import
+                process.send_signal(signal.SIGINT)
+            errors = [p.communicate(timeout=60)[1] for p in processes]
+        finally:
+            for process in processes:
+                process.kill()
+        for code, err in zip([p.returncode for p in processes], errors, strict=True):
+            lines = err.strip().splitlines()
+            assert code == 130, (batch, err)
+            assert len(lines) == 1 and lines[0].startswith("apf-mj: interrupted"), (batch, err)
+
+
+def test_ctrl_c_while_the_recording_process_starts_ends_the_run(tmp_path, monkeypatch, capsys):
+    # The first recording of a process starts a fork server (a second or more), and a Ctrl-C
+    # then was ignored: the run went on to its end.
+    from apf_mj.record import background
+
+    kind = type(background._context().Process())
+    real = kind._Popen
+
+    def signalled(process):
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.2)
+        return real(process)
+
+    monkeypatch.setattr(kind, "_Popen", staticmethod(signalled))
+    world, out = tmp_path / "far.xml", tmp_path / "run.mcap"
+    world.write_text(FAR)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        code = main(["run", "--world", str(world), "--time-limit", "20", "--out", str(out)])
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    captured = capsys.readouterr()
+    assert code == 130, captured.err
+    assert captured.out.startswith("interrupted: far") and "- SIGINT" in captured.out
+    from apf_mj.record.reader import read_info
+
+    info = read_info(out)
+    assert info.complete and info.outcome["status"] == "interrupted"
+    assert info.outcome["sim_time"] < 1.0
+
+
+@pytest.mark.skipif(not hasattr(signal, "SIGHUP"), reason="no SIGHUP")
+def test_a_closed_terminal_finishes_the_recording_and_exits_129(tmp_path):
+    # SIGHUP killed the run: no outcome, and OUT.mcap.partial left behind.
+    from apf_mj.record.reader import read_info
+
+    world, out = tmp_path / "far.xml", tmp_path / "run.mcap"
+    world.write_text(FAR)
+    process = _launched(["run", "--world", str(world), "--time-limit", "1000", "--out",
+                         str(out)], start_new_session=True)
+    try:
+        _wait_for(lambda: Path(f"{out}.partial").exists()
+                  and Path(f"{out}.partial").stat().st_size > 5000, what="the recording")
+        os.killpg(process.pid, signal.SIGHUP)  # the terminal's whole group, as when it closes
+        stdout, err = process.communicate(timeout=60)
+    finally:
+        process.kill()
+    assert process.returncode == 129, err
+    assert err.strip() == "" and stdout.startswith("interrupted: far")
+    assert "- SIGHUP" in stdout.splitlines()[0]
+    assert not Path(f"{out}.partial").exists()
+    info = read_info(out)
+    assert info.complete and info.outcome["detail"] == "SIGHUP"
+
+
+def test_a_run_paused_by_viewers_that_left_goes_on_to_its_end(monkeypatch):
+    # A viewer paused the run and went away: the run stayed paused, the process alive, for
+    # ever (once for over 5 minutes, its viewers gone).
+    from functools import partial
+
+    from test_live import _live_run, _playback_request
+    from websockets.sync.client import connect
+
+    from apf_mj.record import live
+
+    monkeypatch.setattr(live, "LiveServer", partial(live.LiveServer, end=2.0))  # a playback bar
+    server, _, runner, lines, outcome, _ = _live_run("empty", "modified", 2.0, speed=2.0)
+    try:
+        with connect(f"ws://127.0.0.1:{server.port}", subprotocols=["foxglove.sdk.v1"]) as ws:
+            json.loads(ws.recv(timeout=10))  # serverInfo
+            channels = []
+            while not channels:
+                message = json.loads(ws.recv(timeout=10))
+                if message.get("op") == "advertise":
+                    channels = [c["id"] for c in message["channels"]]
+            ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                {"id": i, "channelId": c} for i, c in enumerate(channels)]}))
+            _wait_for(lambda: server._now() > 0.1, 30.0, "the run to start")
+            ws.send(_playback_request(1, 1.0, "pause"))
+            _wait_for(lambda: server.paused, 10.0, "the pause")
+            held = server._now()
+            time.sleep(0.3)
+            assert server._now() == held  # paused
+        runner.join(timeout=20)  # the viewer is gone
+        assert not runner.is_alive() and outcome[0].status == "timeout", lines
+        assert any("every viewer left the paused run" in line for line in lines)
+    finally:
+        server.paused = False
+        runner.join(timeout=30)
+
+
+def test_a_pause_at_the_end_of_the_playback_range_does_not_hold_the_run():
+    # Foxglove's player pauses at the end of its range, the run's time limit: the run stayed
+    # at its last update for ever.
+    from types import SimpleNamespace
+
+    import foxglove
+    from foxglove.websocket import PlaybackCommand
+
+    from apf_mj.record.live import LiveServer
+
+    server = LiveServer(foxglove.Context(), port=0, speed=1.0, end=2.0)
+    try:
+        server._period = 0.02
+        pause = SimpleNamespace(playback_command=PlaybackCommand.Pause, playback_speed=1.0,
+                                seek_time=None, request_id="p")
+        server._time = 1.0
+        server.control(pause)
+        assert server.paused  # mid-run: taken
+        server.paused, server._time = False, 1.98
+        server.control(pause)
+        assert not server.paused  # at the last update: not taken
+    finally:
+        server._server.stop()

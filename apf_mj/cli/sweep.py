@@ -5,15 +5,16 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
 import sys
 import time
 from pathlib import Path
 
+from apf_mj import stops
 from apf_mj.cli import common
 from apf_mj.errors import InputError
 from apf_mj.model.resources import suite_names
 from apf_mj.nav.methods import METHOD_NAMES
+from apf_mj.outputs import WriteFailed
 from apf_mj.sim.config import RunConfig
 
 
@@ -120,17 +121,21 @@ def execute(args: argparse.Namespace) -> int:
               f"{len(done)} done, {len(todo)} to run on {args.executor} ({workers} workers)",
               flush=True)
     started = time.perf_counter()
-    signal.signal(signal.SIGTERM, common.raise_interrupt)
+    previous = stops.install(common.raise_interrupt)
     try:
         executed = executors.execute(runs, todo, log, args.executor, workers, args.address,
                                      progress=sys.stderr.isatty(), batch=args.batch)
+    except WriteFailed as exc:
+        # Every record before the one that failed is whole in the log: resume runs the rest.
+        raise WriteFailed(f"{exc}; {len(log.read())} of {len(runs)} runs are in {log.path}; "
+                          f"finish with: apf-mj sweep --resume {out}") from None
     except KeyboardInterrupt as exc:
         finished = len(log.read())
         print(f"apf-mj: sweep interrupted: {finished} of {len(runs)} runs are in {log.path}; "
               f"finish with: apf-mj sweep --resume {out}", file=sys.stderr)
-        return common.EXIT_TERMINATED if str(exc) == "SIGTERM" else common.EXIT_INTERRUPTED
+        return stops.exit_code(str(exc))
     finally:
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        stops.restore(previous)
     wall = time.perf_counter() - started
     records = resume.ordered(runs, log.read())
     meta = {

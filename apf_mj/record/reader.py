@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,8 +20,9 @@ from mcap.records import Channel, Message, Schema
 from mcap.writer import CompressionType, Writer
 
 from apf_mj.errors import InputError
-from apf_mj.outputs import OutputError, OutputFile
+from apf_mj.outputs import OutputFile, WriteFailed, write_reason
 from apf_mj.record.scan import MAGIC, Scan, scan
+from apf_mj.record.source import Source
 
 
 @dataclass
@@ -52,6 +54,8 @@ class Salvage:
         chunks_dropped: Chunks lost to damage.
         messages_dropped: Messages lost with them (and messages whose channel was lost); None
             when no index tells how many.
+        orphans: Messages of intact chunks dropped because their channel is defined nowhere
+            that survived (counted in ``messages_dropped``).
         schemas: Schema records by id.
         channels: Channel records by id.
         messages: Messages in file order whose channel is known.
@@ -64,6 +68,7 @@ class Salvage:
     damage: list[str] = field(default_factory=list)
     chunks_dropped: int = 0
     messages_dropped: int | None = 0
+    orphans: int = 0
     schemas: dict[int, Schema] = field(default_factory=dict)
     channels: dict[int, Channel] = field(default_factory=dict)
     messages: list[Message] = field(default_factory=list)
@@ -92,6 +97,8 @@ class Info:
         damage: One line per damaged place, with its byte offset.
         chunks_dropped: Chunks lost to damage.
         messages_dropped: Messages lost to damage; None if unknown.
+        orphans: Of those, messages of intact chunks whose channel was defined only in a lost
+            chunk.
     """
 
     path: Path
@@ -106,6 +113,7 @@ class Info:
     damage: list[str] = field(default_factory=list)
     chunks_dropped: int = 0
     messages_dropped: int | None = 0
+    orphans: int = 0
 
     @property
     def duration(self) -> float:
@@ -134,11 +142,13 @@ class Info:
             "damage": self.damage,
             "chunks_dropped": self.chunks_dropped,
             "messages_dropped": self.messages_dropped,
+            "messages_without_channel": self.orphans,
         }
 
 
-def _read(path: Path) -> bytes:
-    """The bytes of a recording.
+@contextmanager
+def _opened(path: Path) -> Iterator[Source]:
+    """A recording, read where it lies (never whole: a file may be gigabytes).
 
     Raises:
         InputError: The file is missing, not a file, unreadable, or not MCAP at all.
@@ -148,13 +158,19 @@ def _read(path: Path) -> bytes:
     if not path.is_file():
         raise InputError(f"recording {path}: not a file")
     try:
-        data = path.read_bytes()
+        file = path.open("rb")
     except OSError as exc:
         raise InputError(f"recording {path}: cannot be read ({exc.strerror})") from None
-    # A damaged opening magic is forgiven when the closing one is there.
-    if data[:len(MAGIC)] != MAGIC and data[-len(MAGIC):] != MAGIC:
-        raise InputError(f"recording {path}: not an MCAP file")
-    return data
+    with file:
+        try:
+            source = Source(file)
+            # A damaged opening magic is forgiven when the closing one is there.
+            if source.read(0, len(MAGIC)) != MAGIC and \
+                    source.read(source.size - len(MAGIC), len(MAGIC)) != MAGIC:
+                raise InputError(f"recording {path}: not an MCAP file")
+            yield source
+        except OSError as exc:
+            raise InputError(f"recording {path}: cannot be read ({exc.strerror})") from None
 
 
 def _reason(found: Scan) -> str:
@@ -166,25 +182,40 @@ def _reason(found: Scan) -> str:
                 else f" and {found.messages_dropped} messages")
         parts.append(f"damaged in {len(found.damage)} place(s), {found.chunks_dropped} chunks"
                      f"{lost} dropped; first: {found.damage[0]}")
+    if found.orphans:
+        parts.append(orphans_dropped(found.orphans))
     if not parts and not found.complete:
         parts.append("no summary")
     return "; ".join(parts)
 
 
-def salvage(path: Path | str) -> Salvage:
+def orphans_dropped(count: int) -> str:
+    """What is said of ``count`` messages dropped for want of their channel's definition."""
+    return (f"{count} messages of intact chunks dropped: their channels were defined only in "
+            "a lost chunk")
+
+
+def salvage(path: Path | str, keep_data: bool = True) -> Salvage:
     """Read every complete, CRC-valid chunk of a recording, torn, damaged or not.
+
+    Args:
+        path: The recording.
+        keep_data: Whether to keep the messages' bytes (without: a digest of each, see
+            :func:`~apf_mj.record.scan.scan`).
 
     Raises:
         InputError: The file is missing or not MCAP at all.
     """
     path = Path(path)
-    found = scan(_read(path))
+    with _opened(path) as source:
+        found = scan(source, keep_data)
     dropped = found.messages_dropped
     if found.orphans:
         dropped = None if dropped is None else dropped + found.orphans
     return Salvage(
         complete=found.complete, chunks=found.chunks, reason=_reason(found),
         damage=found.damage, chunks_dropped=found.chunks_dropped, messages_dropped=dropped,
+        orphans=found.orphans,
         schemas=found.schemas, channels=found.channels,
         messages=_once(m for m in found.messages if m.channel_id in found.channels),
         metadata=found.metadata)
@@ -223,7 +254,7 @@ def read_info(path: Path | str) -> Info:
         InputError: The file is missing or not MCAP at all.
     """
     path = Path(path)
-    found = salvage(path)
+    found = salvage(path, keep_data=False)  # counts and times: the bytes need not be held
     counts: dict[int, int] = {}
     for message in found.messages:
         counts[message.channel_id] = counts.get(message.channel_id, 0) + 1
@@ -237,7 +268,7 @@ def read_info(path: Path | str) -> Info:
                 max(times) / 1e9, sorted(topics, key=lambda t: t.topic),
                 found.metadata.get("scenario", {}),
                 _decode_outcome(found.metadata.get("outcome", {})),
-                found.damage, found.chunks_dropped, found.messages_dropped)
+                found.damage, found.chunks_dropped, found.messages_dropped, found.orphans)
 
 
 def recover(source: Path | str, target: Path | str, overwrite: bool = False) -> Salvage:
@@ -281,9 +312,10 @@ def recover(source: Path | str, target: Path | str, overwrite: bool = False) -> 
             writer.finish()
         os.fsync(output.fd)
     except OSError as exc:
+        reason = write_reason(exc, output.partial)
         output.discard()
-        raise OutputError(f"recovered file {target}: cannot be written ({exc.strerror})") \
-            from None
+        raise WriteFailed(f"recovered file {target}: cannot be written ({reason}); nothing was "
+                          "written") from None
     except BaseException:
         output.discard()
         raise
