@@ -43,6 +43,9 @@ def register(commands: argparse._SubParsersAction) -> None:
                f"Escape-method parameters: {escape}. Heading control: {heading}. "
                "Body: circle_fraction=0 (the robot's circle is its half width; 1: the circle "
                "it fits in). "
+               "Sensor noise (off by default; a robot file may set it as custom numerics of "
+               "these names): range_noise [m], angle_noise [rad], dropout, spurious "
+               "(probabilities per ray), noise_seed. "
                "Exit codes: 0 reached, 1 other end, 2 bad input, 130 interrupted (Ctrl-C), "
                "143 terminated (SIGTERM).",
     )

@@ -8,20 +8,26 @@ A robot file (``models/diffbot/diffbot.xml`` is the reference) provides:
 - a non-colliding geom ``footprint`` (a cylinder, or a box), the outline used for clearance;
 - ``rangefinder`` sensors on sites of the robot, horizontal;
 - a custom numeric ``wheel_accel_limit`` [rad/s^2];
-- optionally a custom numeric ``max_yaw_rate``, the robot's own yaw-rate limit [rad/s].
+- optionally a custom numeric ``max_yaw_rate``, the robot's own yaw-rate limit [rad/s];
+- optionally custom numerics named for :class:`~apf_mj.nav.noise.NoiseParams`' fields
+  (``range_noise``, ``angle_noise``, ``dropout``, ``spurious``, ``noise_seed``): the noise on
+  its rangefinders' readings.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
 
-from apf_mj.errors import ModelError
+from apf_mj.errors import ModelError, ParameterError
 from apf_mj.nav.drive import DiffDrive
 from apf_mj.nav.jit import kernel
+from apf_mj.nav.noise import NoiseParams
+from apf_mj.nav.params import field_names
 from apf_mj.nav.perception import Outline
 
 WHEELS = ("left_wheel", "right_wheel")
@@ -73,6 +79,8 @@ class Robot:
         ray_circular: Whether the rays close a full ring.
         max_yaw_rate: The robot's yaw-rate limit, from its ``max_yaw_rate`` numeric; inf where
             the file sets none [rad/s].
+        noise: The noise on its rangefinders' readings, from its numerics of that name;
+            none where the file sets none.
     """
 
     prefix: str
@@ -96,6 +104,7 @@ class Robot:
     ray_spacing: float
     ray_circular: bool
     max_yaw_rate: float = math.inf
+    noise: NoiseParams = NoiseParams()
 
     @property
     def ray_count(self) -> int:
@@ -210,6 +219,7 @@ class Robot:
             ray_spacing=spacing,
             ray_circular=circular,
             max_yaw_rate=_optional_numeric(model, prefix, YAW_LIMIT, math.inf),
+            noise=_noise(model, prefix),
         )
 
     def pose(self, data: mujoco.MjData) -> tuple[np.ndarray, float]:
@@ -238,6 +248,20 @@ def _optional_numeric(model: mujoco.MjModel, prefix: str, name: str, default: fl
     if not value > 0:
         raise ModelError(f"robot numeric {name!r} must be positive, not {value:g}")
     return value
+
+
+def _noise(model: mujoco.MjModel, prefix: str) -> NoiseParams:
+    """The rangefinders' noise the robot's custom numerics give; none if they give none."""
+    values: dict[str, Any] = {}
+    for name in field_names(NoiseParams()):
+        index = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, prefix + name)
+        if index >= 0:
+            value = float(model.numeric_data[model.numeric_adr[index]])
+            values[name] = int(value) if name == "noise_seed" and value.is_integer() else value
+    try:
+        return NoiseParams(**values)
+    except (ParameterError, TypeError) as exc:
+        raise ModelError(f"robot noise numerics: {exc}") from None
 
 
 def _is_velocity(model: mujoco.MjModel, act: int) -> bool:

@@ -29,6 +29,7 @@ from apf_mj.nav.fields import (
     modified_forces,
 )
 from apf_mj.nav.jit import kernel
+from apf_mj.nav.noise import NoiseParams
 from apf_mj.nav.params import override
 from apf_mj.nav.perception import GROW_FLOOR, Outline, Percept, grow_points
 from apf_mj.nav.safety import SafetyParams, safe_twists, safe_wheels
@@ -81,6 +82,9 @@ class Controller:
         outline: The robot's outline, from which the field measures clearance; a circle of
             ``radius`` if not given.
         safety: The safety layer under the commands (:mod:`apf_mj.nav.safety`).
+        scan_noise: The noise the run puts on the scan this controller is given: the
+            simulation's, carried here from the settings to the run loop
+            (:func:`~apf_mj.nav.methods.controller_for` sets it); the controller never reads it.
     """
 
     method: str
@@ -90,6 +94,7 @@ class Controller:
     heading: HeadingParams = field(default_factory=HeadingParams)
     outline: Outline | None = None
     safety: SafetyParams = field(default_factory=SafetyParams)
+    scan_noise: NoiseParams = field(default_factory=NoiseParams)
 
     def __post_init__(self) -> None:
         """Resolve the method and start from rest."""

@@ -14,6 +14,7 @@ from apf_mj.nav.drive import DiffDrive, HeadingParams
 from apf_mj.nav.escape import EscapeController
 from apf_mj.nav.escape_params import EscapeParams
 from apf_mj.nav.fields import FIELDS, ApfParams
+from apf_mj.nav.noise import NoiseParams
 from apf_mj.nav.params import field_names, override
 from apf_mj.nav.perception import Outline
 from apf_mj.nav.safety import SafetyParams
@@ -60,6 +61,9 @@ class Settings:
     heading: HeadingParams = field(default_factory=HeadingParams)
     body: BodyParams = field(default_factory=BodyParams)
     safety: SafetyParams = field(default_factory=SafetyParams)
+    noise: NoiseParams = field(default_factory=NoiseParams)
+    """The noise on the robot's rangefinders: a setting of the run, not of the controller;
+    :func:`controller_for` hands it to the run with the controller (``scan_noise``)."""
 
     def with_values(self, values: Mapping[str, str | float]) -> Settings:
         """A copy with the named settings replaced.
@@ -108,18 +112,35 @@ class RobotBody(Protocol):
         """The robot's own yaw-rate limit; inf where it sets none [rad/s]."""
         ...
 
+    @property
+    def noise(self) -> NoiseParams:
+        """The noise on its rangefinders its file sets."""
+        ...
+
 
 def controller_for(robot: RobotBody, method: str, settings: Settings | None = None) -> Controller:
     """The controller of ``method`` for ``robot``: :func:`make_controller` with its body.
 
-    The heading control's yaw rate is held to the robot's own limit where that is lower.
+    The heading control's yaw rate is held to the robot's own limit where that is lower. The
+    run's scan noise (``scan_noise``, which the run loop applies) is the robot file's, with
+    each noise setting ``settings`` gives (other than its default) in its place.
     """
     settings = settings or Settings()
     if robot.max_yaw_rate < settings.heading.max_yaw_rate:
         heading = dataclasses.replace(settings.heading, max_yaw_rate=robot.max_yaw_rate)
         settings = dataclasses.replace(settings, heading=heading)
-    return make_controller(method, robot.drive, robot.radius, robot.half_width, settings,
-                           robot.outline)
+    controller = make_controller(method, robot.drive, robot.radius, robot.half_width, settings,
+                                 robot.outline)
+    controller.scan_noise = scan_noise(robot.noise, settings.noise)
+    return controller
+
+
+def scan_noise(robot: NoiseParams, run: NoiseParams) -> NoiseParams:
+    """A robot file's noise with each of a run's noise settings that is not the default."""
+    default = NoiseParams()
+    given = {f.name: getattr(run, f.name) for f in dataclasses.fields(run)
+             if getattr(run, f.name) != getattr(default, f.name)}
+    return dataclasses.replace(robot, **given)
 
 
 def make_controller(

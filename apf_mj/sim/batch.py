@@ -89,7 +89,8 @@ def run_batch(
     watchers = [list(o) for o in observers] if observers is not None else [[] for _ in scenarios]
     method = controllers[0].method
     jit.warm(method)  # the kernels' loading is start-up, not the runs' own time
-    episodes = [Episode(s, config) for s in scenarios]
+    episodes = [Episode(s, config, c.scan_noise)
+                for s, c in zip(scenarios, controllers, strict=True)]
     for scenario, controller, mine in zip(scenarios, controllers, watchers, strict=True):
         controller.reset()
         for observer in mine:

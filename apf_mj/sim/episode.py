@@ -17,10 +17,12 @@ import numpy as np
 from apf_mj.model.robot import base_pose, reach_beyond_footprint
 from apf_mj.model.world import ObstacleContacts, Scenario
 from apf_mj.nav.jit import bound, kernel
+from apf_mj.nav.noise import NoiseParams
 from apf_mj.nav.progress import MotionMonitor, ProgressMonitor, motion_step, progress_step
 from apf_mj.sim import stepping
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.outcome import Outcome, Status
+from apf_mj.sim.scan_noise import ScanNoise
 from apf_mj.sim.sensing import Clearance, ObstacleBounds, lower_bounds
 from apf_mj.sim.stepping import SENSORS_OFF
 
@@ -50,10 +52,15 @@ class Episode:
     run ends the same way in both.
     """
 
-    def __init__(self, scenario: Scenario, config: RunConfig) -> None:
-        """Start ``scenario`` from its initial state."""
+    def __init__(self, scenario: Scenario, config: RunConfig,
+                 noise: NoiseParams | None = None) -> None:
+        """Start ``scenario`` from its initial state, with ``noise`` (if any) on its scan."""
         self.scenario, self.config = scenario, config
         self.data = scenario.make_data()
+        self._noise = None
+        if noise is not None and not noise.exact:
+            self._noise = ScanNoise(scenario.model, scenario.robot, noise)
+            self._noise.apply(self.data)
         self.clearance = Clearance(scenario)
         self._contacts = ObstacleContacts(scenario.model, scenario.robot, scenario.obstacles)
         # Views of the live state, made once: they show every later step.
@@ -250,6 +257,8 @@ class Episode:
             stepping.step_period(self._model, self.data, self.nstep, every, self._opt)
         elif self.step_checked(every):
             return True
+        if self._noise is not None:
+            self._noise.apply(self.data)
         return self._divergence(*self._physics) != 0 and self.diverged()
 
     def step_checked(self, every: bool) -> bool:

@@ -286,7 +286,7 @@ def run(
         ``interrupted``, and the observers still see the end.
     """
     jit.warm(controller.method)  # the kernels' loading is start-up, not the run's own time
-    episode = Episode(scenario, config)
+    episode = Episode(scenario, config, controller.scan_noise)
     if perception is None:
         perception = make_perception(scenario, config, episode.clearance, controller.reach)
     controller.reset()
