@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from apf_mj.nav import escape_step, grid_walks
+from apf_mj.nav import escape_step, grid_walks, recovery
 from apf_mj.nav.controller import Command, Controller
 from apf_mj.nav.drive import Twist, WheelSpeeds, limit_wheels
 from apf_mj.nav.escape_params import PLAN_KEEP, PLAN_NEAR, PLAN_ROOM, WALL_SECTORS, EscapeParams
@@ -27,8 +27,7 @@ from apf_mj.nav.mapping import OccupancyGrid, wall_labels
 from apf_mj.nav.marching import Marcher
 from apf_mj.nav.perception import Percept, grow
 from apf_mj.nav.progress import MotionMonitor, StuckDetector
-from apf_mj.nav.safety import known_points_of, safe_twists, safe_wheels
-from apf_mj.nav.stacking import take
+from apf_mj.nav.safety import known_points_of, safe_wheels
 
 
 @dataclass
@@ -69,6 +68,8 @@ class EscapeController(Controller):
         self._time = 0.0
         self._last_omega = 0.0
         self._recover_until = self._align_until = -math.inf
+        self._turn_side, self._looking = 0.0, 0.0
+        self._trail = recovery.Trail()
         self._forget_plan()
 
     def new_goal(self, goal: np.ndarray) -> None:
@@ -90,6 +91,7 @@ class EscapeController(Controller):
         self._planned_version = -1
         self._carrot_at: np.ndarray | None = None
         self._closed: list[tuple[np.ndarray, float]] = []
+        self._places = recovery.Places()
 
     # --- the map ---------------------------------------------------------------------------
 
@@ -145,6 +147,11 @@ class EscapeController(Controller):
     def update(self, position: np.ndarray, yaw: float, goal: np.ndarray, percept: Percept,
                dt: float) -> Command:
         """As :meth:`Controller.update`; while recovering, back out under the safety layer."""
+        self._trail.add(position, yaw)
+        if self.mode == recovery.BOXED:  # it stays stopped: the run's stuck ending ends it
+            self._time += dt
+            return self._recovering(0.0, 0.0, position, yaw, *self._known(position, yaw, percept),
+                                    dt, recovery.BOXED)
         if self._time + dt < self._recover_until:
             return self._back_out(position, yaw, goal, percept, dt)
         if self._time + dt < self._align_until:
@@ -160,20 +167,17 @@ class EscapeController(Controller):
         self._map(percept, position)
         known, slack = self._known(position, yaw, percept)
         assert self.outline is not None  # Controller.__post_init__ sets it
-        # Back out; where the way back is shut (a rectangle wedged at a corner), creep ahead.
-        speed = self.escape.recover_speed
-        two = np.zeros(2, dtype=np.intp)
-        points, slack2 = known_points_of(known, slack)
-        settings = self._settings
-        v, omega = safe_twists(np.array([-speed, speed]), np.zeros(2),
-                               np.repeat(position.reshape(1, 2), 2, axis=0), np.array([yaw, yaw]),
-                               np.concatenate([points, points]),
-                               np.repeat(np.arange(2, dtype=np.intp), len(points)),
-                               np.concatenate([slack2, slack2]), settings.outline,
-                               take(settings.drive, two), take(settings.safety, two), float(dt))
-        pick = 0 if abs(v[0]) >= 0.5 * speed or abs(v[0]) >= abs(v[1]) else 1
-        return self._recovering(float(v[pick]), float(omega[pick]), position, yaw, known, slack,
-                                dt)
+        seen = recovery.behind_seen(self.grid, position, yaw, self.outline, self._trail)
+        self._turn_side = self._turn_side or recovery.side_of(goal, position, yaw)
+        turn = self._turn_side * min(recovery.TURN_RATE, self._heading.max_yaw_rate)
+        if not seen and self._looking < recovery.LOOK_TIME:  # the turn to look is extra time
+            self._looking, self._recover_until = self._looking + dt, self._recover_until + dt
+        points, radii = known_points_of(known, slack)
+        v, omega = recovery.back_out_twist(position, yaw, points, radii, self._settings, dt,
+                                           self.escape.recover_speed, seen, turn)
+        if omega * turn < 0:  # that way is shut: turn the other way from now on
+            self._turn_side = -self._turn_side
+        return self._recovering(v, omega, position, yaw, known, slack, dt)
 
     def _align(self, position: np.ndarray, yaw: float, goal: np.ndarray, percept: Percept,
                dt: float) -> Command:
@@ -186,29 +190,17 @@ class EscapeController(Controller):
         if carrot is None:  # no way on the map: nothing to turn toward
             self._align_until = -math.inf
             return self._recovering(0.0, 0.0, position, yaw, known, slack, dt)
-        error = (math.atan2(carrot[1] - position[1], carrot[0] - position[0]) - yaw
-                 + math.pi) % (2.0 * math.pi) - math.pi
-        heading = self._heading
-        wanted = min(max(heading.heading_gain * error, -heading.max_yaw_rate),
-                     heading.max_yaw_rate)
-        assert self.outline is not None  # Controller.__post_init__ sets it
         points, radii = known_points_of(known, slack)
-        settings = self._settings
-        v, omega = safe_twists(np.zeros(1), np.array([wanted]),
-                               np.ascontiguousarray(position, dtype=float).reshape(1, 2),
-                               np.array([yaw]), points, np.zeros(len(points), dtype=np.intp),
-                               radii, settings.outline, settings.drive, settings.safety,
-                               float(dt))
-        if abs(error) <= self.escape.recover_align or abs(omega[0]) < 0.05 * abs(wanted):
-            # Aligned, or the turn is shut: stop turning, and drive on from the next update.
+        v, omega = recovery.align_twist(position, yaw, carrot, points, radii, self._settings,
+                                        self._heading, dt, self.escape.recover_align)
+        if v == omega == 0.0:  # aligned, or the turn is shut: drive on from the next update
             self._align_until = -math.inf
-            return self._recovering(0.0, 0.0, position, yaw, known, slack, dt)
-        return self._recovering(float(v[0]), float(omega[0]), position, yaw, known, slack, dt)
+        return self._recovering(v, omega, position, yaw, known, slack, dt)
 
     def _recovering(self, v: float, omega: float, position: np.ndarray, yaw: float,
-                    known: np.ndarray, slack: np.ndarray | None, dt: float) -> Command:
+                    known: np.ndarray, slack: np.ndarray | None, dt: float,
+                    mode: str = "recover") -> Command:
         """The recovery's command for the twist ``v`` [m/s], ``omega`` [rad/s], checked."""
-        assert self.outline is not None  # Controller.__post_init__ sets it
         half = 0.5 * self.drive.track_width * omega
         wanted = np.array([[(v - half) / self.drive.wheel_radius,
                             (v + half) / self.drive.wheel_radius]])
@@ -223,8 +215,7 @@ class EscapeController(Controller):
         self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
         self._last_omega = omega
         none = np.zeros(2)
-        return Command(Field(none, none), Twist(v, omega), self._wheels, np.zeros((0, 2)),
-                       "recover")
+        return Command(Field(none, none), Twist(v, omega), self._wheels, np.zeros((0, 2)), mode)
 
     def _choose(self, position: np.ndarray, goal: np.ndarray,
                 grown: Callable[[], np.ndarray], percept: Percept, dt: float
@@ -383,9 +374,18 @@ class EscapeController(Controller):
         self._motion.update(self._time, float(position[0]), float(position[1]))
 
     def _start_recovery(self, position: np.ndarray) -> None:
-        """Back out, and close the way the plan was leading for a while."""
+        """Back out, and close the way the plan was leading for a while.
+
+        After :data:`~apf_mj.nav.recovery.MOST_AT_ONE_PLACE` recoveries at one place, the next
+        closes the way for good, and one more stops the robot there, boxed in.
+        """
         esc = self.escape
+        count = self._places.count(position)
+        if count > recovery.MOST_AT_ONE_PLACE + 1:
+            self.mode, self.reason = recovery.BOXED, f"{count - 1} recoveries at this place"
+            return
         self.mode, self.reason = "recover", "no motion while escaping"
+        self._turn_side, self._looking = 0.0, 0.0
         self._recover_until = self._time + esc.recover_time
         rectangle = self.outline is not None and self.outline.rectangle
         self._align_until = self._recover_until + esc.recover_time \
@@ -394,7 +394,8 @@ class EscapeController(Controller):
             ahead = self._carrot_at - position
             length = float(np.linalg.norm(ahead))
             spot = position + ahead * min(1.0, 0.6 / length) if length > 0 else position
-            self._closed.append((spot, self._time + 30.0))
+            lasting = count > recovery.MOST_AT_ONE_PLACE
+            self._closed.append((spot, math.inf if lasting else self._time + 30.0))
         # The plan is out of date whether or not the map changed since: a robot stuck where
         # it sees nothing new would otherwise follow the same plan into the same spot.
         self._planned_at, self._planned_version = -math.inf, -1

@@ -309,3 +309,57 @@ def known_points(grid: GridArrays, x: float, y: float, reach: float, c: float, s
                     slack[n] = map_slack
             n += 1
     return points, slack
+
+
+@kernel
+def _on_trail(px: float, py: float, trail: np.ndarray, half_length: float, half_width: float,
+              rectangle: bool) -> bool:
+    """Whether ``(px, py)`` [m] lies inside the outline at any of the ``trail``'s poses."""
+    for k in range(trail.shape[0]):
+        dx, dy = px - trail[k, 0], py - trail[k, 1]
+        c, s = math.cos(trail[k, 2]), math.sin(trail[k, 2])
+        if rectangle:
+            if abs(c * dx + s * dy) <= half_length and abs(-s * dx + c * dy) <= half_width:
+                return True
+        elif dx * dx + dy * dy <= half_length * half_length:
+            return True
+    return False
+
+
+@kernel
+def seen_behind(grid: GridArrays, x: float, y: float, c: float, s: float, half_length: float,
+                half_width: float, rectangle: bool, reach: float, trail: np.ndarray) -> float:
+    """How far behind the outline the ground it would sweep backing has all been seen [m].
+
+    The outline is centred at ``(x, y)`` [m], heading ``(c, s)`` (its yaw's cosine and sine),
+    ``half_length`` and ``half_width`` [m] (a circle's radius both). The strip behind its back
+    edge, as wide as the outline, is walked from the back edge out to ``reach`` [m], every half
+    cell along and across. A sample's ground has been seen if its cell has (free, crossed by a
+    ray, or occupied) or if the robot's own outline covered it at a pose of its ``trail``
+    (K, 3) (x, y [m], yaw [rad]). An occupied cell ends its line of the walk, since the robot
+    cannot back past it (the safety layer stops it there). A cell never seen, or off the grid,
+    ends the walk: behind a robot whose rays do not look back lies what it has not seen.
+    """
+    origin_x, origin_y, resolution = grid.origin_x, grid.origin_y, grid.resolution
+    evidence = grid.evidence
+    ni, nj = evidence.shape
+    step = 0.5 * resolution
+    along = int(math.ceil(reach / step))
+    across = int(math.ceil(2.0 * half_width / step))
+    ended = np.zeros(across + 1, dtype=np.bool_)
+    for a in range(along + 1):
+        back = min(a * step, reach)
+        for b in range(across + 1):
+            if ended[b]:
+                continue
+            side = -half_width + min(b * step, 2.0 * half_width)
+            px = x - c * (half_length + back) - s * side
+            py = y - s * (half_length + back) + c * side
+            i, j = cell_at(px, py, origin_x, origin_y, resolution)
+            on = 0 <= i < ni and 0 <= j < nj
+            if on and evidence[i, j] > 0:
+                ended[b] = True
+            elif not (on and evidence[i, j] < 0) and not _on_trail(
+                    px, py, trail, half_length, half_width, rectangle):
+                return max(back - step, 0.0)
+    return reach

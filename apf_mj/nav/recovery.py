@@ -1,0 +1,187 @@
+"""How the escape backs out of a stall: over ground seen, else turning to look, else stopping.
+
+A robot that stalls while escaping recovers for a while (``recover_time``). It backs out only
+over ground its scan has seen (:func:`~apf_mj.nav.grid_walks.seen_behind`): a robot whose rays
+do not look back, such as the Jackal's 270° fan, has not seen what lies behind it (beyond
+where its own outline has been), and the
+safety layer cannot guard against what nobody has seen. Where the way back has not been seen,
+it turns in place, under the safety layer, which brings the blind sector's ground into sight:
+once the robot has turned by more than half the blind sector, what lies behind it was in view
+before. Where the way back is shut by what is known (a rectangle wedged at a corner), it creeps
+ahead where that is free. Where nothing is open, it stops.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from apf_mj.nav import grid_walks
+from apf_mj.nav.controller import SteerSettings
+from apf_mj.nav.drive import HeadingParams
+from apf_mj.nav.mapping import OccupancyGrid
+from apf_mj.nav.perception import Outline
+from apf_mj.nav.safety import safe_twists
+from apf_mj.nav.stacking import take
+
+BACK_REACH = 0.3
+"""How far behind the outline :func:`~apf_mj.nav.grid_walks.seen_behind` looks [m]: as far as
+a recovery backs (``recover_speed`` x ``recover_time``, 0.3 m by default)."""
+
+BACK_CLEAR = 0.06
+"""How far behind the outline the ground must have been seen for the robot to back on [m]:
+more than it backs in a few updates and brakes in."""
+
+TRAIL_STEP = 0.05
+"""The robot's own trail keeps a pose each time it has moved this far [m]: ground its outline
+covered is ground it has seen."""
+
+TRAIL_POSES = 60
+"""Poses the trail keeps, the latest: 3 m of it at :data:`TRAIL_STEP`."""
+
+TURN_RATE = 1.0
+"""The yaw rate of a turn made to look behind [rad/s], at most the robot's own."""
+
+LOOK_TIME = 3.0
+"""Longest a recovery turns to look behind before it backs out [s]: the turn's time does not
+count against ``recover_time``. At :data:`TURN_RATE`, a turn of about 170°."""
+
+
+class Trail:
+    """The robot's latest poses, one each :data:`TRAIL_STEP`: ground its outline has been on."""
+
+    def __init__(self) -> None:
+        """No pose yet."""
+        self._poses: list[tuple[float, float, float]] = []
+
+    def add(self, position: np.ndarray, yaw: float) -> None:
+        """Keep the pose ``position`` (2,) [m], ``yaw`` [rad] if it is far enough on."""
+        poses = self._poses
+        if not poses or math.hypot(position[0] - poses[-1][0],
+                                   position[1] - poses[-1][1]) >= TRAIL_STEP:
+            poses.append((float(position[0]), float(position[1]), float(yaw)))
+            del poses[:-TRAIL_POSES]
+
+    def array(self) -> np.ndarray:
+        """The poses (K, 3): x, y [m], yaw [rad]."""
+        return np.array(self._poses, dtype=float).reshape(-1, 3)
+
+
+def side_of(goal: np.ndarray, position: np.ndarray, yaw: float) -> float:
+    """The way to turn toward ``goal`` (2,) [m] from ``position`` and ``yaw``: 1 left, -1 right."""
+    bearing = math.atan2(goal[1] - position[1], goal[0] - position[0]) - yaw
+    return 1.0 if math.sin(bearing) >= 0 else -1.0
+
+
+def behind_seen(grid: OccupancyGrid | None, position: np.ndarray, yaw: float, outline: Outline,
+                trail: Trail) -> bool:
+    """Whether the robot has seen, or been on, :data:`BACK_CLEAR` of the ground behind it.
+
+    No map yet (the first update) counts as seen: the robot has not moved.
+    """
+    if grid is None:
+        return True
+    return grid_walks.seen_behind(
+        grid.arrays, float(position[0]), float(position[1]), math.cos(yaw), math.sin(yaw),
+        outline.half_length, outline.half_width, outline.rectangle, BACK_REACH,
+        trail.array()) >= BACK_CLEAR
+
+
+def align_twist(position: np.ndarray, yaw: float, carrot: np.ndarray, points: np.ndarray,
+                radii: np.ndarray, settings: SteerSettings, heading: HeadingParams, dt: float,
+                aligned: float) -> tuple[float, float]:
+    """The turn in place toward ``carrot`` (2,) [m] after backing out, checked by the layer.
+
+    (0, 0) once within ``aligned`` [rad] of it, or where the layer leaves less than a
+    twentieth of the turn; else the twist (v [m/s], omega [rad/s]) the layer leaves.
+    """
+    error = (math.atan2(carrot[1] - position[1], carrot[0] - position[0]) - yaw
+             + math.pi) % (2.0 * math.pi) - math.pi
+    wanted = min(max(heading.heading_gain * error, -heading.max_yaw_rate), heading.max_yaw_rate)
+    v, omega = safe_twists(np.zeros(1), np.array([wanted]),
+                           np.ascontiguousarray(position, dtype=float).reshape(1, 2),
+                           np.array([yaw]), points, np.zeros(len(points), dtype=np.intp),
+                           radii, settings.outline, settings.drive, settings.safety, float(dt))
+    if abs(error) <= aligned or abs(omega[0]) < 0.05 * abs(wanted):
+        return 0.0, 0.0
+    return float(v[0]), float(omega[0])
+
+
+def back_out_twist(position: np.ndarray, yaw: float, points: np.ndarray, radii: np.ndarray,
+                   settings: SteerSettings, dt: float, speed: float, behind_seen: bool,
+                   turn: float) -> tuple[float, float]:
+    """The recovery's twist (v [m/s], omega [rad/s]) for one update, checked by the layer.
+
+    Args:
+        position: The robot's position (2,) [m].
+        yaw: Its heading [rad].
+        points: The known points (K, 2) [m] the safety layer keeps clear of.
+        radii: Their radii (K,) [m] (discs of uncertain points).
+        settings: The robot's steering settings (outline, drive, safety).
+        dt: The control period [s].
+        speed: The speed to back out or creep ahead at [m/s].
+        behind_seen: Whether the ground the robot would back over has been seen.
+        turn: The signed yaw rate of a turn to look behind [rad/s].
+
+    Returns:
+        Backing, if the ground behind has been seen and the layer leaves at least half of
+        it (else creeping ahead, if it leaves more of that); if not seen, turning in place
+        either way, the ``turn`` side first, or creeping ahead, whichever the layer leaves at
+        least half of; else the candidate it leaves most of, or a stop if it leaves none.
+    """
+    if behind_seen:
+        asks = np.array([[-speed, 0.0], [speed, 0.0]])
+    else:
+        asks = np.array([[0.0, turn], [0.0, -turn], [speed, 0.0]])
+    n = len(asks)
+    many = np.arange(n, dtype=np.intp)
+    v, omega = safe_twists(asks[:, 0].copy(), asks[:, 1].copy(),
+                           np.repeat(np.asarray(position, dtype=float).reshape(1, 2), n, axis=0),
+                           np.full(n, yaw), np.concatenate([points] * n),
+                           np.repeat(many, len(points)), np.concatenate([radii] * n),
+                           settings.outline, take(settings.drive, np.zeros(n, dtype=np.intp)),
+                           take(settings.safety, np.zeros(n, dtype=np.intp)), float(dt))
+    if behind_seen:
+        pick = 0 if abs(v[0]) >= 0.5 * speed or abs(v[0]) >= abs(v[1]) else 1
+        return float(v[pick]), float(omega[pick])
+    left = np.array([abs(omega[0]) / abs(turn), abs(omega[1]) / abs(turn), abs(v[2]) / speed])
+    enough = np.flatnonzero(left >= 0.5)
+    pick = int(enough[0]) if len(enough) else int(np.argmax(left))
+    if left[pick] <= 0.0:
+        return 0.0, 0.0
+    return float(v[pick]), float(omega[pick])
+
+
+PLACE = 0.3
+"""Recoveries that start within this of each other are at one place [m]."""
+
+MOST_AT_ONE_PLACE = 3
+"""Most recoveries of one kind at one place: the next closes the way there for good, and one
+after that stops the robot, boxed in."""
+
+
+BOXED = "boxed in"
+"""The mode of a robot stopped after too many recoveries at one place."""
+
+
+class Places:
+    """Where the recoveries of a run started, and how many at each place."""
+
+    def __init__(self) -> None:
+        """No recovery yet."""
+        self._spots: list[list[float]] = []
+
+    def clear(self) -> None:
+        """Forget every place (a new run, or a new goal)."""
+        self._spots.clear()
+
+    def count(self, position: np.ndarray) -> int:
+        """Count a recovery starting at ``position`` (2,) [m]; how many started there so far."""
+        x, y = float(position[0]), float(position[1])
+        for spot in self._spots:
+            if (spot[0] - x) ** 2 + (spot[1] - y) ** 2 <= PLACE * PLACE:
+                spot[2] += 1
+                return int(spot[2])
+        self._spots.append([x, y, 1.0])
+        return 1
