@@ -25,25 +25,11 @@ from apf_mj.sim.moving import MovingWorld
 from apf_mj.sim.outcome import Outcome, Status
 from apf_mj.sim.scan_noise import ScanNoise
 from apf_mj.sim.sensing import Clearance, ObstacleBounds, lower_bounds
-from apf_mj.sim.stepping import SENSORS_OFF
+from apf_mj.sim.stepping import NOT_FINITE, SENSORS_OFF, WARNED, divergence, first_warning
 
 Observation = tuple[np.ndarray, float, float, float]
 """What a run's bookkeeping sees at an update: position (2,) [m], yaw [rad], goal distance [m]
 and clearance [m] (:meth:`Episode.observe`)."""
-
-
-_WARNING_NAMES = {
-    int(kind): name for name, kind in mujoco.mjtWarning.__members__.items()
-    if kind != mujoco.mjtWarning.mjNWARNING
-}
-
-
-def first_warning(data: mujoco.MjData) -> str | None:
-    """Name of the first MuJoCo warning raised so far, else None."""
-    raised = data.warning.number
-    if not raised.any():
-        return None
-    return _WARNING_NAMES[int(np.flatnonzero(raised)[0])]
 
 
 class Episode:
@@ -274,9 +260,7 @@ class Episode:
             stepping.step_period(self._model, self.data, self.nstep, every, self._opt)
         elif self.step_checked(every):
             return True
-        if self._noise is not None:
-            self._noise.apply(self.data)
-        return self._divergence(*self._physics) != 0 and self.diverged()
+        return self._settled()
 
     def _advance_moving(self, every: bool = False) -> bool:
         """:meth:`advance` in a world with movers: they move to the period's start first.
@@ -290,6 +274,12 @@ class Episode:
             stepping.step_period(self._model, self.data, self.nstep, every, self._opt)
         elif self.step_checked(every):
             return True
+        return self._settled()
+
+    def _settled(self) -> bool:
+        """After a period's steps: the noise on the scan, then whether the physics diverged."""
+        if self._noise is not None:
+            self._noise.apply(self.data)
         return self._divergence(*self._physics) != 0 and self.diverged()
 
     def step_checked(self, every: bool) -> bool:
@@ -445,37 +435,6 @@ def observation(pose: tuple, judging: tuple, time: float, field: bool, nstep: in
     ends, progress, motion = judging
     found, steps = verdict(ends, progress, motion, time, distance, x, y, field, nstep)
     return x, y, yaw, distance, bound, found, steps
-
-
-@kernel
-def all_finite(a: np.ndarray, b: np.ndarray) -> bool:
-    """Whether every entry of ``a`` and of ``b`` is finite."""
-    for i in range(a.shape[0]):
-        if not math.isfinite(a[i]):
-            return False
-    for i in range(b.shape[0]):
-        if not math.isfinite(b[i]):
-            return False
-    return True
-
-
-WARNED, NOT_FINITE = -1, -2
-""":func:`divergence`'s answers when the last period's physics diverged."""
-
-
-@kernel
-def divergence(warnings: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> int:
-    """How the last physics steps ended: 0 if well.
-
-    :data:`WARNED` if MuJoCo has warned (any of ``warnings``, ``MjData.warning.number``),
-    else :data:`NOT_FINITE` if ``qpos`` or ``qvel`` holds a non-finite value.
-    """
-    for i in range(len(warnings)):
-        if warnings[i] != 0:
-            return WARNED
-    if not all_finite(qpos, qvel):
-        return NOT_FINITE
-    return 0
 
 
 STOPPED = 0.02

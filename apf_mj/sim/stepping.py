@@ -7,11 +7,15 @@ the ray casts nobody reads and leaves the readings, and so the run, the same.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING
 
 import mujoco
+import numpy as np
+
+from apf_mj.nav.jit import kernel
 
 if TYPE_CHECKING:
     from apf_mj.sim.episode import Episode
@@ -60,3 +64,48 @@ def advance(episodes: Sequence[Episode], every: bool = False,
 
 def _advance_all(episodes: Sequence[Episode], every: bool) -> list[bool]:
     return [episode.advance(every) for episode in episodes]
+
+
+_WARNING_NAMES = {
+    int(kind): name for name, kind in mujoco.mjtWarning.__members__.items()
+    if kind != mujoco.mjtWarning.mjNWARNING
+}
+
+
+def first_warning(data: mujoco.MjData) -> str | None:
+    """Name of the first MuJoCo warning raised so far, else None."""
+    raised = data.warning.number
+    if not raised.any():
+        return None
+    return _WARNING_NAMES[int(np.flatnonzero(raised)[0])]
+
+
+@kernel
+def all_finite(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether every entry of ``a`` and of ``b`` is finite."""
+    for i in range(a.shape[0]):
+        if not math.isfinite(a[i]):
+            return False
+    for i in range(b.shape[0]):
+        if not math.isfinite(b[i]):
+            return False
+    return True
+
+
+WARNED, NOT_FINITE = -1, -2
+""":func:`divergence`'s answers when the last period's physics diverged."""
+
+
+@kernel
+def divergence(warnings: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> int:
+    """How the last physics steps ended: 0 if well.
+
+    :data:`WARNED` if MuJoCo has warned (any of ``warnings``, ``MjData.warning.number``),
+    else :data:`NOT_FINITE` if ``qpos`` or ``qvel`` holds a non-finite value.
+    """
+    for i in range(len(warnings)):
+        if warnings[i] != 0:
+            return WARNED
+    if not all_finite(qpos, qvel):
+        return NOT_FINITE
+    return 0
