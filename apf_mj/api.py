@@ -18,7 +18,7 @@ from apf_mj.bench.records import RunRecord
 from apf_mj.errors import ParameterError
 from apf_mj.model.resources import builtin_worlds, file_or_shipped, robot_path
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
-from apf_mj.nav.methods import METHOD_NAMES, Settings, controller_for
+from apf_mj.nav.methods import METHOD_NAMES, Settings, check_method, controller_for
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.limits import check_run
 from apf_mj.sim.loop import Observer, run
@@ -40,6 +40,15 @@ def _settings(settings: Settings | Mapping[str, float] | None, profile: str | No
         raise ParameterError(f"{label} must be Settings, a mapping of names to numbers or "
                              f"None, not {type(settings).__name__}")
     return base.with_values(dict(settings or {}))
+
+
+def _is_method(name: str) -> bool:
+    """Whether ``name`` is a method (:func:`~apf_mj.nav.methods.check_method`)."""
+    try:
+        check_method(name)
+    except ParameterError:
+        return False
+    return True
 
 
 def _numbers(value: object, count: int, label: str) -> tuple[float, ...]:
@@ -157,6 +166,10 @@ def run_bench(
 ) -> list[RunRecord]:
     """Run and score every world of ``suites`` with every method, as ``apf-mj bench`` does.
 
+    A method is a name of :data:`~apf_mj.nav.methods.METHOD_NAMES` or a learned policy,
+    ``policy:PATH.zip`` (Stable-Baselines3) or ``policy:MODULE:FUNCTION``
+    (:mod:`apf_mj.nav.policy_spec`).
+
     Returns:
         One record per run, in world then method order; ``to_dict()`` gives its plain values.
     """
@@ -165,10 +178,11 @@ def run_bench(
     # A string is one name: "modified" is no list of the methods m, o, d, ...
     suites = [suites] if isinstance(suites, str) else list(suites)
     methods = [methods] if isinstance(methods, str) else list(methods)
-    unknown = [m for m in methods if m not in METHOD_NAMES]
+    unknown = [m for m in methods if not isinstance(m, str) or not _is_method(m)]
     if unknown or not methods:
         raise ParameterError(f"methods: unknown {', '.join(map(repr, unknown)) or 'none given'}"
-                             f"; known: {', '.join(METHOD_NAMES)}")
+                             f"; known: {', '.join(METHOD_NAMES)}, policy:PATH.zip, "
+                             "policy:MODULE:FUNCTION")
     plan = suite.plan_suites(suites, robot_path(robot), methods,
                              _settings(settings, profile), RunConfig(time_limit=time_limit))
     return suite.run_jobs(plan.jobs, jobs, progress=False, costs=plan.costs)

@@ -25,7 +25,7 @@ from apf_mj.model.resources import (
     shipped_robots,
 )
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
-from apf_mj.nav.methods import METHOD_NAMES, Settings
+from apf_mj.nav.methods import Settings, check_method
 
 EXIT_REACHED = 0
 EXIT_NOT_REACHED = 1
@@ -171,21 +171,23 @@ def port(text: str) -> int:
 
 
 def method(text: str) -> str:
-    """A method name from :data:`~apf_mj.nav.methods.METHOD_NAMES`."""
-    if text not in METHOD_NAMES:
-        raise argparse.ArgumentTypeError(
-            f"unknown method {text!r}; known: {', '.join(METHOD_NAMES)}")
-    return text
+    """A method name from :data:`~apf_mj.nav.methods.METHOD_NAMES`, or ``policy:SPEC``.
+
+    A policy's spec is loaded when the command runs, not here.
+    """
+    try:
+        return check_method(text)
+    except ParameterError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def methods(text: str) -> list[str]:
     """Comma-separated method names, each known, without repeats."""
     names = [m.strip() for m in text.split(",") if m.strip()]
-    unknown = [m for m in names if m not in METHOD_NAMES]
-    if not names or unknown:
-        raise argparse.ArgumentTypeError(
-            f"unknown method {unknown[0]!r}; known: {', '.join(METHOD_NAMES)}" if unknown
-            else "expected a comma-separated list of methods")
+    if not names:
+        raise argparse.ArgumentTypeError("expected a comma-separated list of methods")
+    for name in names:
+        method(name)
     return list(dict.fromkeys(names))
 
 

@@ -16,6 +16,7 @@ from apf_mj.nav.escape_params import EscapeParams
 from apf_mj.nav.fields import ApfParams
 from apf_mj.nav.methods import METHOD_NAMES, controller_for
 from apf_mj.nav.params import field_names
+from apf_mj.nav.policy import file_label
 from apf_mj.outputs import OutputBusy, OutputExists, partial_path
 from apf_mj.record.observers import LiveOptions, RunObservers, run_observers
 from apf_mj.sim.config import PERCEPTIONS, RunConfig
@@ -53,7 +54,9 @@ def register(commands: argparse._SubParsersAction) -> None:
              f"({', '.join(builtin_worlds())}; default: {common.DEFAULT_WORLD})")
     common.add_robot_option(parser)
     parser.add_argument("--method", type=common.method, default="modified", metavar="NAME",
-                        help=f"method: {', '.join(METHOD_NAMES)} (default: modified)")
+                        help=f"method: {', '.join(METHOD_NAMES)}, or a learned policy: "
+                             "policy:PATH.zip (Stable-Baselines3) or policy:MODULE:FUNCTION "
+                             "(observation -> action; docs/rl.md) (default: modified)")
     parser.add_argument("--perception", default="rangefinder", metavar="MODE",
                         help=f"{' or '.join(PERCEPTIONS)}: the robot's rays, or the exact "
                              "geometry for comparison (default: rangefinder)")
@@ -231,7 +234,7 @@ def _observers(args: argparse.Namespace, world_name: str,
             except OSError as exc:
                 raise InputError(f"logs folder {common.DEFAULT_LOGS.resolve()}: cannot be "
                                  f"created ({exc.strerror}); use --out or --no-record") from None
-            record = default_path(common.DEFAULT_LOGS, world_name, args.method)
+            record = default_path(common.DEFAULT_LOGS, world_name, file_label(args.method))
     live = (LiveOptions(args.live_host, args.live_port, args.live_speed, end=args.time_limit)
             if args.live else None)
     if args.live:
@@ -252,7 +255,7 @@ def _observers(args: argparse.Namespace, world_name: str,
             if args.out is not None or record is None:
                 raise
             # Another run took the default name this very second: take the next one.
-            record = default_path(common.DEFAULT_LOGS, world_name, args.method)
+            record = default_path(common.DEFAULT_LOGS, world_name, file_label(args.method))
     if opened.live_port is not None and not _loopback(args.live_host):
         # Said once the server is up: an address it cannot serve on is refused before.
         print(f"apf-mj: warning: the live server on {args.live_host} is reachable from other "

@@ -16,11 +16,27 @@ from apf_mj.nav.escape_params import EscapeParams
 from apf_mj.nav.fields import FIELDS, ApfParams
 from apf_mj.nav.params import field_names, override
 from apf_mj.nav.perception import Outline
+from apf_mj.nav.policy import POLICY_PREFIX, PolicyController, is_policy
 from apf_mj.nav.safety import SafetyParams
 
 METHOD_NAMES = (*FIELDS, "escape")
 """``classic``: Khatib's APF. ``modified``: the paper's. ``escape``: modified plus a stuck
-detector and a map-guided escape (beyond the paper)."""
+detector and a map-guided escape (beyond the paper). Besides these, ``policy:SPEC`` runs a
+learned policy (:mod:`apf_mj.nav.policy`)."""
+
+
+def check_method(name: str) -> str:
+    """``name`` if it is a method: one of :data:`METHOD_NAMES`, or ``policy:`` and a spec.
+
+    The spec is not loaded here (:func:`make_controller` does).
+
+    Raises:
+        ParameterError: It is not; the message lists the known ones.
+    """
+    if name in METHOD_NAMES or (is_policy(name) and name[len(POLICY_PREFIX):].strip()):
+        return name
+    raise ParameterError(f"unknown method {name!r}; known: {', '.join(METHOD_NAMES)}, "
+                         "policy:PATH.zip, policy:MODULE:FUNCTION")
 
 
 @dataclass(frozen=True)
@@ -133,7 +149,7 @@ def make_controller(
     """The controller of ``method`` for a robot.
 
     Args:
-        method: A name in :data:`METHOD_NAMES`.
+        method: A name in :data:`METHOD_NAMES`, or ``policy:SPEC``.
         drive: The robot's wheels and limits.
         radius: Radius of the circle the robot fits in [m].
         half_width: Half the robot's width [m]; ``radius`` if not given.
@@ -144,9 +160,16 @@ def make_controller(
 
     Raises:
         ParameterError: ``method`` is unknown; the message lists the known ones.
+        InputError: ``method`` is a policy that cannot be loaded.
     """
     settings = settings or Settings()
     grown = settings.body.radius(radius, radius if half_width is None else half_width)
+    if is_policy(method):
+        from apf_mj.nav.policy_spec import load_policy
+
+        check_method(method)
+        return PolicyController(method, settings.apf, drive, grown, settings.heading, outline,
+                                settings.safety, policy=load_policy(method))
     if method == "escape":
         return EscapeController("escape", settings.apf, drive, grown, settings.heading,
                                 outline, safety=settings.safety, escape=settings.escape)

@@ -285,7 +285,10 @@ def run(
         The outcome. ``stop`` or a Ctrl-C (``KeyboardInterrupt``) ends the run as
         ``interrupted``, and the observers still see the end.
     """
-    jit.warm(controller.method)  # the kernels' loading is start-up, not the run's own time
+    from apf_mj.nav.policy import PolicyController, kernels_label
+
+    label = kernels_label(controller.method)
+    jit.warm(label)  # the kernels' loading is start-up, not the run's own time
     episode = Episode(scenario, config)
     if perception is None:
         perception = make_perception(scenario, config, episode.clearance, controller.reach)
@@ -293,10 +296,14 @@ def run(
     for observer in observers:
         observer.on_start(scenario, controller, config)
     drivers: Drivers
-    if inbox is None and FieldDrivers.fits(controller, perception, scenario.robot):
+    if isinstance(controller, PolicyController):
+        from apf_mj.sim.policy_drivers import PolicyDrivers
+
+        drivers = PolicyDrivers([episode], [controller], [perception], [inbox])
+    elif inbox is None and FieldDrivers.fits(controller, perception, scenario.robot):
         drivers = FieldDrivers(episode, controller, perception)  # type: ignore[arg-type]
     else:
         drivers = ControllerDrivers([episode], [controller], [perception], [inbox])
     outcome = step_runs([episode], drivers, [controller.method], [list(observers)], stop)[0]
-    jit.remember(controller.method)
+    jit.remember(label)
     return outcome

@@ -1,0 +1,141 @@
+"""Where an environment's worlds come from: one world, a list, a suite, BARN, or random ones.
+
+A :class:`WorldSource` gives the compiled scenario of each reset from the reset's random
+generator, so that the same seed gives the same world. Scenarios are compiled once and kept;
+generated and converted worlds are written to a folder of the source's own.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from apf_mj.errors import InputError
+from apf_mj.model.generators import RandomWorldParams, generate, world_xml
+from apf_mj.model.resources import builtin_worlds, robot_path, suite_worlds
+from apf_mj.model.world import Scenario, load_scenario
+
+RANDOM = "random"
+"""The ``worlds`` that generates a new random world at each reset."""
+
+BARN = "barn:"
+"""``barn:DIR`` takes the BARN worlds of ``DIR`` (converted from SDF on first use)."""
+
+TRAINING_WORLDS = RandomWorldParams(size=8.0, density=0.12, keep_clear=0.8)
+"""The random worlds of training, unless told otherwise: 8 m across, 12 % covered."""
+
+KEPT = 256
+"""Most compiled scenarios a source keeps; past that the oldest goes."""
+
+
+@dataclass(frozen=True)
+class WorldChoice:
+    """What a reset picked.
+
+    Attributes:
+        scenario: The compiled world with the robot at its start.
+        index: Its place in the source's list, or the random world's seed.
+    """
+
+    scenario: Scenario
+    index: int
+
+
+class WorldSource:
+    """The worlds of an environment, picked or generated from a reset's generator."""
+
+    def __init__(self, worlds: str | Path | Sequence[str | Path] = RANDOM,
+                 robot: str | Path = "diffbot",
+                 random: RandomWorldParams = TRAINING_WORLDS) -> None:
+        """Take ``worlds``: ``random``, a suite's name, ``barn:DIR``, or world names or files.
+
+        Raises:
+            InputError: A name that is none of these, or a world that does not load (each
+                listed world is loaded now, so that a bad one fails before training).
+        """
+        self.robot = robot_path(str(robot))
+        self.random = random
+        self._folder: Path | None = None
+        self._kept: dict[tuple[str, int], Scenario] = {}
+        self.files: list[Path] = []
+        self.generated = isinstance(worlds, str) and worlds == RANDOM
+        if not self.generated:
+            self.files = self._files(worlds)
+            self.load(self.files[0], 0)  # the robot and the first world load, now
+
+    def _files(self, worlds: str | Path | Sequence[str | Path]) -> list[Path]:
+        if isinstance(worlds, str) and worlds.startswith(BARN):
+            return self._barn(Path(worlds[len(BARN):]))
+        names = [worlds] if isinstance(worlds, (str, Path)) else list(worlds)
+        if not names:
+            raise InputError("worlds: none given")
+        files: list[Path] = []
+        shipped = builtin_worlds()
+        for name in names:
+            suite = suite_worlds(str(name)) if isinstance(name, str) else None
+            if suite is not None:
+                files += suite
+            elif Path(name).is_file():
+                files.append(Path(name))
+            elif str(name) in shipped:
+                files.append(shipped[str(name)])
+            else:
+                raise InputError(f"worlds: {name}: not 'random', a suite, barn:DIR, a shipped "
+                                 "world or a world file")
+        return files
+
+    def _barn(self, folder: Path) -> list[Path]:
+        from apf_mj.bench import barn
+        from apf_mj.model.sdf import convert
+
+        target = self.folder() / "barn"
+        target.mkdir(exist_ok=True)
+        files = []
+        for index, source in barn.find_worlds(folder):
+            world = target / f"world_{index}.xml"
+            convert(source, world, barn.START, barn.GOAL, overwrite=True)
+            files.append(world)
+        return files
+
+    def folder(self) -> Path:
+        """The source's own folder, for the worlds it writes; made on first use."""
+        if self._folder is None:
+            self._folder = Path(tempfile.mkdtemp(prefix="apf_mj_rl_"))
+        return self._folder
+
+    def load(self, world: Path, key: int = -1) -> Scenario:
+        """The compiled scenario of ``world``, kept for later resets."""
+        name = (str(world), key)
+        found = self._kept.get(name)
+        if found is None:
+            if len(self._kept) >= KEPT:
+                del self._kept[next(iter(self._kept))]
+            found = self._kept[name] = load_scenario(world, self.robot)
+        return found
+
+    def pick(self, rng: np.random.Generator) -> WorldChoice:
+        """The world of a reset, from its generator ``rng``."""
+        if not self.generated:
+            index = int(rng.integers(len(self.files)))
+            return WorldChoice(self.load(self.files[index], index), index)
+        seed = int(rng.integers(2**31 - 1))
+        return WorldChoice(self.generate(seed), seed)
+
+    def generate(self, seed: int) -> Scenario:
+        """The random world of ``seed`` (:mod:`apf_mj.model.generators`), compiled."""
+        path = self.folder() / f"random_{seed}.xml"
+        if (str(path), seed) not in self._kept:
+            obstacles, length = generate(seed, self.random)
+            path.write_text(world_xml(seed, self.random, obstacles, length))
+        return self.load(path, seed)
+
+    def close(self) -> None:
+        """Remove the source's folder, if it made one."""
+        if self._folder is not None:
+            shutil.rmtree(self._folder, ignore_errors=True)
+            self._folder = None
