@@ -178,3 +178,60 @@ def test_rgb_array_renders_the_chase_camera():
     assert picture.shape == (48, 64, 3) and picture.dtype == np.uint8
     assert picture.std() > 0
     env.close()
+
+
+def test_the_vector_env_steps_its_runs_as_the_single_env_steps_each():
+    from apf_mj.rl.vector import NavigateVectorEnv
+
+    envs = gymnasium.make_vec(apf_mj.rl.ENV_ID, num_envs=3, expert=None, max_episode_steps=70)
+    assert isinstance(envs, NavigateVectorEnv)
+    singles = [NavigateEnv(expert=None) for _ in range(3)]
+    obs, infos = envs.reset(seed=5)
+    for k, env in enumerate(singles):
+        first, info = env.reset(seed=5 + k)
+        assert np.array_equal(obs[k], first) and infos["world"][k] == info["world"]
+    actions = np.array([[1.0, 0.0], [0.3, 0.2], [0.0, -0.5]], dtype=np.float32)
+    ends = np.zeros(3, dtype=bool)
+    ended = []
+    for step in range(72):
+        obs, rewards, terminated, truncated, infos = envs.step(actions)
+        for k, env in enumerate(singles):
+            if ends[k]:  # the vector env started it again; the single one does the same
+                first, _ = env.reset()
+                assert np.array_equal(obs[k], first) and rewards[k] == 0.0
+                continue
+            want = env.step(actions[k])
+            assert np.array_equal(obs[k], want[0]) and rewards[k] == want[1]
+            assert terminated[k] == want[2]
+            assert truncated[k] == (want[3] or (not want[2] and env.episode.iteration >= 70))
+            assert infos["status"][k] == want[4]["status"]
+        ends = terminated | truncated
+        ended += [(step, k, infos["status"][k]) for k in np.flatnonzero(ends)]
+    assert (69, 1, "running") in ended  # the time limit, at its 70th step
+    assert any(status == "collision" for _, _, status in ended)
+    envs.close()
+
+
+def test_vector_infos_are_gymnasiums():
+    from gymnasium.vector import VectorEnv
+
+    from apf_mj.rl.vector import gather
+
+    class Three(VectorEnv):
+        num_envs = 3
+
+    for infos in ([{"a": 1.0, "s": "x", "d": {"p": 1.0}, "e": np.ones(2, np.float32), "i": 3},
+                   None, {"a": 2.0, "s": "y", "d": {"p": 3.0}, "e": np.zeros(2, np.float32),
+                          "i": 4}],
+                  [{"a": 1.0, "s": "x", "e": np.ones(2, np.float32)}] * 3):
+        want: dict = {}
+        for i, info in enumerate(infos):
+            if info is not None:
+                want = Three()._add_info(want, info, i)
+        got = gather(infos)
+        assert sorted(got) == sorted(want)
+        for key, value in want.items():
+            if isinstance(value, dict):
+                assert all(np.array_equal(value[k], got[key][k]) for k in value)
+            else:
+                assert got[key].dtype == value.dtype and np.array_equal(got[key], value), key

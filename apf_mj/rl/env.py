@@ -104,7 +104,8 @@ class NavigateEnv(gymnasium.Env):
                                                 "safety": 1 if safety else 0})
         self.expert = Expert(expert, self.settings) if expert is not None else None
         self.render_mode, self.render_size = render_mode, render_size
-        probe = self.source.pick(np.random.default_rng(0)).scenario
+        self.probe = probe = self.source.pick(np.random.default_rng(0)).scenario
+        """A scenario of the source's, for the spaces (and a vector environment's start)."""
         self.rays = len(probe.robot.ray_adr)
         self.observation_space = observation_space(self.rays)
         self.action_space = ACTION_SPACE
@@ -112,6 +113,13 @@ class NavigateEnv(gymnasium.Env):
                          "render_fps": round(1.0 / config.control_period)}
         self._cameras: Any = None
         self._episode: Episode | None = None
+        self.drivers: PolicyDrivers | None = None
+        self.slot = 0
+        """This run's place in :attr:`drivers`, which a vector environment shares."""
+
+    def share(self, drivers: PolicyDrivers, slot: int) -> None:
+        """Be run ``slot`` of ``drivers``, which observe and drive many runs together."""
+        self.drivers, self.slot = drivers, slot
 
     def _start(self, choice: WorldChoice) -> np.ndarray:
         """A new run in the chosen world; its first observation."""
@@ -121,19 +129,22 @@ class NavigateEnv(gymnasium.Env):
                                  f"{len(scenario.robot.ray_adr)} rays, not {self.rays}")
         self.choice = choice
         self._episode = episode = Episode(scenario, self.config)
-        self.controller = controller = self._controller(scenario)
-        self.drivers = PolicyDrivers([episode], [controller],
-                                     [RangefinderPerception(scenario.robot)])
+        self.controller = controller = self.controller_for(scenario)
+        perception = RangefinderPerception(scenario.robot)
+        if self.drivers is None:
+            self.drivers = PolicyDrivers([episode], [controller], [perception])
+        else:
+            self.drivers.replace(self.slot, episode, controller, perception)
         self._every = self.config.sense_every_step
         self._judged = False
         self._ended: str | None = None
-        obs = self.drivers.look([0], [False])[0]
+        obs = self.drivers.look([self.slot], [False])[0]
         self._distance = episode.distance
         if self.expert is not None:
             self.expert.start(scenario)
         return obs
 
-    def _controller(self, scenario: Scenario) -> PolicyController:
+    def controller_for(self, scenario: Scenario) -> PolicyController:
         """The policy method's controller for this robot, the actions coming from ``step``."""
         body = scenario.robot
         heading = self.settings.heading
@@ -167,23 +178,60 @@ class NavigateEnv(gymnasium.Env):
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Drive the action for one control period; observe, judge and reward the step."""
+        ended = self.command(action)
+        if not ended:
+            assert self._episode is not None  # command checked
+            ended = self._episode.advance(self._every)
+        return self.conclude(ended)
+
+    def command(self, action: np.ndarray) -> bool:
+        """A step's first half: the action's wheel command; whether the run ended at once.
+
+        It ends there only at the first step, if the robot touches something at its start.
+        """
         episode = self._episode
         if episode is None or self._ended is not None:
             raise gymnasium.error.ResetNeeded("call reset() before step(), and after an end")
-        _, _, wheels = self.drivers.drive([0], np.asarray(action, dtype=float).reshape(1, 2))
-        episode.command(wheels[0], "policy")
+        assert self.drivers is not None  # made at the reset
+        _, _, wheels = self.drivers.drive([self.slot],
+                                          np.asarray(action, dtype=float).reshape(1, 2))
+        return self.command_wheels(wheels[0])
+
+    def command_wheels(self, wheels: np.ndarray) -> bool:
+        """:meth:`command` with the action's wheel command (left, right) [rad/s] worked out."""
+        episode = self.episode
+        self._wheels = (float(wheels[0]), float(wheels[1]))
+        episode.command(self._wheels, "policy")
         ended = not self._judged and episode.judge()  # the start's contacts, at the first
         self._judged = True
-        if not ended:
-            ended = episode.advance(self._every)
+        return ended
+
+    @property
+    def episode(self) -> Episode:
+        """The run of the episode going on."""
+        assert self._episode is not None, "reset() first"
+        return self._episode
+
+    def conclude(self, ended: bool, looked: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """A step's second half, once the physics has advanced (unless ``ended`` before).
+
+        The next observation, the judge's verdict on it, the reward and the info. ``looked``
+        is the observation of a run that did not end, where the caller made it (a vector
+        environment, for all its runs at once, with :meth:`PolicyDrivers.look`).
+        """
+        episode = self.episode
         outcome = None
         if ended:
             outcome = episode.outcome(METHOD)  # as the loop has it: before another look
-        obs = self.drivers.look([0], [False])[0]
+        if looked is None:
+            assert self.drivers is not None  # made at the reset
+            looked = self.drivers.look([self.slot], [False])[0]
+        obs = looked
         if not ended:
             ended = episode.judge()
             if ended:
-                episode.command(wheels[0], "policy")  # the loop's last update, not stepped
+                episode.command(self._wheels, "policy")  # the loop's last update, not stepped
                 outcome = episode.outcome(METHOD)
         status = episode.status.value if ended else None
         terms = self.reward_params.terms(self._distance, episode.distance, status)
@@ -197,11 +245,17 @@ class NavigateEnv(gymnasium.Env):
         """The step's info: the outcome's fields, the reward's terms, the expert's action."""
         episode = self._episode
         assert episode is not None
-        record = (outcome or episode.outcome(METHOD)).to_dict()
-        for clock in WALL_CLOCK:  # the same seed and actions give the same infos
-            del record[clock]
-        if outcome is None:
-            record.update(status="running", detail="")
+        if outcome is not None:
+            record = {"reached": outcome.reached, **vars(outcome)}
+            for clock in WALL_CLOCK:  # the same seed and actions give the same infos
+                del record[clock]
+        else:  # the same fields, from the last observation
+            near = episode.min_clearance
+            record = {"reached": False, "status": "running", "sim_time": float(episode.data.time),
+                      "iterations": episode.iteration, "path_length": episode.path_length,
+                      "min_clearance": None if near == np.inf else near,
+                      "final_distance": episode.distance, "world": episode.scenario.name,
+                      "method": METHOD, "perception": self.config.perception, "detail": ""}
         record.update(goal_distance=episode.distance, world_index=self.choice.index,
                       world_file=str(self.choice.scenario.world_path), reward_terms=terms)
         if self.expert is not None:

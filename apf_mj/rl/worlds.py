@@ -139,3 +139,23 @@ class WorldSource:
         if self._folder is not None:
             shutil.rmtree(self._folder, ignore_errors=True)
             self._folder = None
+
+
+def write_random_worlds(folder: Path, seeds: Sequence[int],
+                        params: RandomWorldParams = TRAINING_WORLDS) -> list[Path]:
+    """Write the random worlds of ``seeds`` into ``folder`` (made if missing), for a bench.
+
+    Training draws its worlds' seeds from [0, 2**31 - 1); a few fixed seeds are held-out
+    worlds in all but name (a clash is one chance in millions per training episode).
+
+    Returns:
+        The world files, ``random_<seed>.xml``, in the order of ``seeds``.
+    """
+    folder.mkdir(parents=True, exist_ok=True)
+    files = []
+    for seed in seeds:
+        path = folder / f"random_{seed}.xml"
+        obstacles, length = generate(seed, params)
+        path.write_text(world_xml(seed, params, obstacles, length))
+        files.append(path)
+    return files

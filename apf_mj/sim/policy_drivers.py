@@ -15,11 +15,12 @@ between them coming from the learner:
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 
 from apf_mj.errors import ParameterError
-from apf_mj.nav.controller import Command, KnownPoints
+from apf_mj.nav.controller import Command, KnownPoints, finite_rows
 from apf_mj.nav.drive import Twist, WheelSpeeds
 from apf_mj.nav.fields import Field
 from apf_mj.nav.perception import Percept
@@ -43,8 +44,8 @@ class PolicyDrivers(ControllerDrivers):
             ParameterError: A perception other than the robot's rangefinders (a policy
                 observes its rays), or runs of robots with different rays.
         """
-        super().__init__(episodes, controllers, perceptions, inboxes)
-        self.policies = controllers
+        super().__init__(list(episodes), list(controllers), list(perceptions), inboxes)
+        self.policies: list[PolicyController] = self.controllers  # type: ignore[assignment]
         if not all(isinstance(p, RangefinderPerception) for p in perceptions):
             raise ParameterError("a policy observes the robot's rays: it runs with the "
                                  "rangefinder perception", "perception")
@@ -57,6 +58,14 @@ class PolicyDrivers(ControllerDrivers):
         self.position = np.zeros((len(controllers), 2))
         self.yaw = np.zeros(len(controllers))
         self.hits: list[np.ndarray] = [np.zeros((0, 2))] * len(controllers)
+        self.restack()
+
+    def replace(self, i: int, episode: Episode, controller: PolicyController,
+                perception: RangefinderPerception) -> None:
+        """Run ``i`` starts again: a new episode, controller and perception in its place."""
+        cast(list, self.episodes)[i] = episode
+        self.policies[i] = controller
+        cast(list, self.perceptions)[i] = perception
         self.restack()
 
     def restack(self) -> None:
@@ -106,19 +115,23 @@ class PolicyDrivers(ControllerDrivers):
             (len(live),) each, and the wheel commands (len(live), 2) [rad/s]; each
             controller keeps its own as its last command.
         """
+        every = len(live) == len(self.policies) and list(live) == list(range(len(live)))
         index = np.asarray(live, dtype=np.intp)
-        hits = [self.hits[i] for i in live]
-        finite = [h[np.isfinite(h[:, 0])] for h in hits]
-        known = np.concatenate(finite) if finite else np.zeros((0, 2))
+        finite = [finite_rows(self.hits[i]) for i in live]
+        known = np.concatenate(finite) if len(finite) > 1 else finite[0] if finite else \
+            np.zeros((0, 2))
         owner = np.repeat(np.arange(len(live), dtype=np.intp), [len(f) for f in finite])
         previous = np.array([self.policies[i].wheels for i in live], dtype=float).reshape(-1, 2)
         assert self.outline is not None  # Controller.__post_init__ sets it
         v, omega, wheels = drive_actions(
-            np.ascontiguousarray(actions, dtype=float).reshape(-1, 2), self.limits[index],
-            self.position[index], self.yaw[index],
-            KnownPoints(np.ascontiguousarray(known).reshape(-1, 2), owner, np.zeros(len(known))),
-            previous, self.episodes[live[0]].dt if live else 0.0, take(self.drives, index),
-            take(self.safety, index), self.outline)
+            np.ascontiguousarray(actions, dtype=float).reshape(-1, 2),
+            self.limits if every else self.limits[index],
+            self.position if every else self.position[index],
+            self.yaw if every else self.yaw[index],
+            KnownPoints(known, owner, np.zeros(len(known))),
+            previous, self.episodes[live[0]].dt if live else 0.0,
+            self.drives if every else take(self.drives, index),
+            self.safety if every else take(self.safety, index), self.outline)
         for j, i in enumerate(live):
             self.policies[i].wheels = WheelSpeeds(float(wheels[j, 0]), float(wheels[j, 1]))
         return v, omega, wheels

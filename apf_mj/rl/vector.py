@@ -1,0 +1,197 @@
+"""``apf_mj/Navigate-v0`` as a vector environment: many runs stepped together in one process.
+
+:func:`gymnasium.make_vec` makes this one for the environment (its vector entry point). Each
+step drives every run's action, advances all of their physics together on a thread pool
+(:func:`~apf_mj.sim.stepping.advance`, as the batched loop of :mod:`apf_mj.sim.batch` does:
+``mj_step`` releases the GIL), then observes, judges and rewards each run. A run that ended
+starts again at the next step (Gymnasium's ``NEXT_STEP`` autoreset), whose action it ignores.
+Each run has a world source and compiled scenarios of its own, since the physics of two runs
+never share a model.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from apf_mj.errors import ParameterError
+from apf_mj.rl import MAX_EPISODE_STEPS
+from apf_mj.rl.env import NavigateEnv
+from apf_mj.sim.episode import Episode
+from apf_mj.sim.policy_drivers import PolicyDrivers
+from apf_mj.sim.sensing import RangefinderPerception
+from apf_mj.sim.stepping import advance
+
+
+def observation_length(envs: NavigateVectorEnv) -> int:
+    """The length of one run's observation."""
+    return int(np.prod(envs.single_observation_space.shape or (0,)))
+
+
+def gather(infos: list[dict[str, Any] | None]) -> dict[str, Any]:
+    """The runs' infos as a vector environment's: each key's values in an array, ``_key`` a mask.
+
+    As :meth:`VectorEnv._add_info` makes them, one key at a time rather than one run at a time.
+    """
+    out: dict[str, Any] = {}
+    first = infos[0]
+    if first is not None and all(info is not None and info.keys() == first.keys()
+                                 for info in infos):  # every run, the same keys: at once
+        for key, value in first.items():
+            values = [info[key] for info in infos]  # type: ignore[index]
+            kind = type(value)
+            if isinstance(value, dict):
+                out[key] = gather(values)
+            elif isinstance(value, np.ndarray) and all(
+                    isinstance(v, np.ndarray) and v.shape == value.shape for v in values):
+                out[key] = np.stack(values).astype(value.dtype, copy=False)
+            elif kind in (int, float, bool) and all(type(v) is kind for v in values):
+                out[key] = np.array(values)
+            else:
+                out[key] = np.empty(len(values), dtype=object)
+                out[key][:] = values
+            out[f"_{key}"] = np.ones(len(values), dtype=bool)
+        return out
+    keys = list(dict.fromkeys(k for info in infos if info is not None for k in info))
+    for key in keys:
+        mask = np.array([info is not None and key in info for info in infos])
+        values = [info[key] if info is not None and has else None
+                  for info, has in zip(infos, mask, strict=True)]
+        first = values[int(np.argmax(mask))]
+        kind = type(first)
+        if isinstance(first, dict):
+            out[key] = gather([v if has else None for v, has in zip(values, mask, strict=True)])
+        elif isinstance(first, np.ndarray):
+            array = np.zeros((len(values), *first.shape), dtype=first.dtype)
+            for i in np.flatnonzero(mask):
+                array[i] = values[i]
+            out[key] = array
+        elif kind in (int, float, bool) and all(type(values[i]) is kind
+                                                for i in np.flatnonzero(mask)):
+            out[key] = np.array([v if has else kind() for v, has in zip(values, mask,
+                                                                          strict=True)])
+        else:
+            array = np.full(len(values), None, dtype=object)
+            array[:] = values
+            out[key] = array
+        out[f"_{key}"] = mask
+    return out
+
+
+class NavigateVectorEnv(VectorEnv):
+    """``num_envs`` runs of :class:`~apf_mj.rl.env.NavigateEnv`, stepped together.
+
+    Args:
+        num_envs: How many runs.
+        max_episode_steps: Steps after which a run is truncated (the ``TimeLimit`` of the
+            single environment) [-].
+        threads: Physics threads (default: the CPUs this process may use, at most
+            ``num_envs``).
+        **kwargs: :class:`~apf_mj.rl.env.NavigateEnv`'s arguments, the same for every run.
+    """
+
+    def __init__(self, num_envs: int = 4, max_episode_steps: int | None = MAX_EPISODE_STEPS,
+                 threads: int | None = None, **kwargs: Any) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+            raise ParameterError(f"num_envs must be a whole number >= 1, got {num_envs!r}")
+        self.envs = [NavigateEnv(**kwargs) for _ in range(num_envs)]
+        first = self.envs[0]
+        self.num_envs = num_envs
+        self.single_observation_space = first.observation_space
+        self.single_action_space = first.action_space
+        self.observation_space = batch_space(first.observation_space, num_envs)
+        self.action_space = batch_space(first.action_space, num_envs)
+        self.render_mode = first.render_mode
+        self.metadata = {**first.metadata, "autoreset_mode": AutoresetMode.NEXT_STEP}
+        self.max_episode_steps = max_episode_steps
+        self.threads = min(threads or len(os.sched_getaffinity(0)), num_envs)
+        self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
+        # One set of drivers observes and drives every run, each in its slot; until the
+        # first reset, the slots hold runs of the first source's probe world, never stepped.
+        probe = first.probe
+        self.drivers = PolicyDrivers(
+            [Episode(probe, first.config) for _ in self.envs],
+            [env.controller_for(probe) for env in self.envs],
+            [RangefinderPerception(probe.robot) for _ in self.envs])
+        for slot, env in enumerate(self.envs):
+            env.share(self.drivers, slot)
+        self._steps = np.zeros(num_envs, dtype=int)
+        self._restart = np.zeros(num_envs, dtype=bool)
+
+    def reset(self, *, seed: int | list[int | None] | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start every run; run ``i`` from ``seed + i`` (or ``seed[i]``) if given."""
+        if seed is None or isinstance(seed, int):
+            seeds: list[int | None] = [None if seed is None else seed + i
+                                       for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ParameterError(f"{len(seeds)} seeds for {self.num_envs} runs")
+        observations = np.empty((self.num_envs, observation_length(self)), dtype=np.float32)
+        told: list[dict[str, Any] | None] = []
+        for i, env in enumerate(self.envs):
+            observations[i], info = env.reset(seed=seeds[i], options=options)
+            told.append(info)
+        infos = gather(told)
+        self._steps[:] = 0
+        self._restart[:] = False
+        return observations, infos
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                  np.ndarray, dict[str, Any]]:
+        """Step every run one control period; runs that ended at the last step start again."""
+        actions = np.asarray(actions, dtype=float).reshape(self.num_envs, 2)
+        observations = np.empty((self.num_envs, observation_length(self)), dtype=np.float32)
+        rewards = np.zeros(self.num_envs)
+        terminated = np.zeros(self.num_envs, dtype=bool)
+        truncated = np.zeros(self.num_envs, dtype=bool)
+        told: list[dict[str, Any] | None] = [None] * self.num_envs
+        going: list[int] = []
+        ended: list[int] = []
+        for i, env in enumerate(self.envs):
+            if self._restart[i]:
+                observations[i], told[i] = env.reset()
+                self._steps[i] = 0
+            else:
+                going.append(i)
+        if going:
+            _, _, wheels = self.drivers.drive(going, actions[going])
+            at_once = [self.envs[i].command_wheels(command)
+                       for i, command in zip(going, wheels, strict=True)]
+            ended = [i for i, end in zip(going, at_once, strict=True) if end]
+            going = [i for i, end in zip(going, at_once, strict=True) if not end]
+        stepped = advance([self.envs[i].episode for i in going], False, self._pool, self.threads)
+        ended += [i for i, end in zip(going, stepped, strict=True) if end]
+        going = [i for i, end in zip(going, stepped, strict=True) if not end]
+        looked = self.drivers.look(going, [False] * len(going)) if going else np.zeros((0, 1))
+        results = {i: self.envs[i].conclude(True) for i in ended}
+        results.update((i, self.envs[i].conclude(False, looked[j])) for j, i in enumerate(going))
+        for i, (obs, reward, end, cut, info) in results.items():
+            observations[i], rewards[i], terminated[i], truncated[i] = obs, reward, end, cut
+            self._steps[i] += 1
+            if (not end and self.max_episode_steps is not None
+                    and self._steps[i] >= self.max_episode_steps):
+                truncated[i] = True
+            told[i] = info
+        infos = gather(told)
+        self._restart = terminated | truncated
+        return observations, rewards, terminated, truncated, infos
+
+    def render(self) -> tuple[Any, ...] | None:
+        """Each run's picture (``rgb_array``), or None."""
+        if self.render_mode is None:
+            return None
+        return tuple(env.render() for env in self.envs)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Close every run and the physics threads."""
+        for env in self.envs:
+            env.close()
+        if self._pool is not None:
+            self._pool.shutdown()
