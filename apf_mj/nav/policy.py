@@ -197,6 +197,16 @@ class PolicyController(Controller):
     policy: Policy | None = None
     observation: ObservationParams = field(default_factory=ObservationParams)
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Its state for pickling, without its policy.
+
+        A recorder in another process needs its settings only, and a policy from a file or a
+        model need not pickle.
+        """
+        state = dict(self.__dict__)
+        state["policy"] = None
+        return state
+
     def _resolve_field(self) -> FieldKind:
         """A policy follows no field; the field settings' code is the modified field's."""
         return FIELDS["modified"]
