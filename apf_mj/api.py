@@ -97,7 +97,8 @@ def simulate(
     Args:
         world: A shipped world's name or a world MJCF file.
         robot: A shipped robot's name (``diffbot``, ``jackal``) or a robot MJCF file.
-        method: One of :data:`~apf_mj.nav.methods.METHOD_NAMES`.
+        method: One of :data:`~apf_mj.nav.methods.METHOD_NAMES`, or a learned policy,
+            ``policy:PATH.zip`` or ``policy:MODULE:FUNCTION`` (:mod:`apf_mj.nav.policy_spec`).
         settings: Settings, or values by name (``{"eta": 1.5}``) on top of ``profile``.
         profile: A shipped profile's name (``barn``) or a TOML file.
         record: An MCAP file to record the run to; none if not given.

@@ -45,8 +45,11 @@ def register(commands: argparse._SubParsersAction) -> None:
                         help=f"a suite ({', '.join(suite_names())}), a folder of worlds or a "
                              "world file; repeatable (default: all)")
     parser.add_argument("--methods", type=common.methods, default=None,
-                        metavar="M1,M2", help=f"comma-separated methods (default: "
-                                              f"{','.join(METHOD_NAMES)}; escape with barn)")
+                        metavar="M1,M2", help=f"comma-separated methods, each "
+                                              f"{', '.join(METHOD_NAMES)} or a learned policy "
+                                              "policy:PATH.zip or policy:MODULE:FUNCTION "
+                                              f"(default: {','.join(METHOD_NAMES)}; escape "
+                                              "with barn)")
     parser.add_argument("--jobs", type=common.count, default=None, metavar="N",
                         help="worker processes (default: the number of cores)")
     parser.add_argument("--out", type=Path, default=None, metavar="DIR",
