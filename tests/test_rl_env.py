@@ -235,3 +235,14 @@ def test_vector_infos_are_gymnasiums():
                 assert all(np.array_equal(value[k], got[key][k]) for k in value)
             else:
                 assert got[key].dtype == value.dtype and np.array_equal(got[key], value), key
+
+
+def test_the_safety_option_is_the_policys_and_the_expert_keeps_its_own():
+    bare = NavigateEnv(world="empty", expert="escape", safety=False)
+    held = NavigateEnv(world="empty", expert="escape", safety=True,
+                       settings={"safety_margin": 0.06})
+    assert bare.settings.safety.safety == 0 and held.settings.safety.safety == 1
+    assert bare.expert.settings.safety.safety == 1
+    assert held.expert.settings.safety.safety_margin == 0.06
+    with pytest.raises(apf_mj.ParameterError, match="safety_margin"):
+        NavigateEnv(world="empty", settings={"safety_margin": -1})

@@ -100,9 +100,12 @@ class NavigateEnv(gymnasium.Env):
             [world] if world is not None else suite if suite is not None else worlds)
         self.source = WorldSource(chosen, robot, random_worlds)
         self.config, self.reward_params, self.observation_params = config, reward, observation
-        self.settings = Settings().with_values({**dict(settings or {}),
-                                                "safety": 1 if safety else 0})
-        self.expert = Expert(expert, self.settings) if expert is not None else None
+        given = Settings().with_values(dict(settings or {}))
+        self.settings = given.with_values({"safety": 1 if safety else 0})
+        """The policy's settings: the ones given, the safety layer as ``safety`` asks."""
+        # The expert runs as its method runs anywhere: with its safety layer, unless the
+        # settings given switch it off.
+        self.expert = Expert(expert, given) if expert is not None else None
         self.render_mode, self.render_size = render_mode, render_size
         self.probe = probe = self.source.pick(np.random.default_rng(0)).scenario
         """A scenario of the source's, for the spaces (and a vector environment's start)."""
