@@ -41,21 +41,24 @@ def batched_loop(files: list[Path], time_limit: float) -> float:
     return sum(o.iterations for o in outcomes) / (time.perf_counter() - started)
 
 
-def vector_env(runs: int, steps: int, seed: int, worlds: list[Path] | None) -> float:
+def vector_env(runs: int, steps: int, seed: int, worlds: list[Path] | None,
+               speed: float = 0.6) -> float:
     """Steps per second of the vector environment, ``runs`` runs for ``steps`` steps.
 
-    In ``worlds`` (compiled once per run, then kept), or in a new random world at each reset.
+    In ``worlds`` (compiled once per run, then kept), or in a new random world at each reset;
+    the twist is ``speed`` ahead with noise, or nothing at all where ``speed`` is 0.
     """
     envs = gymnasium.make_vec(apf_mj.rl.ENV_ID, num_envs=runs, expert=None,
                               worlds=[str(w) for w in worlds] if worlds else "random")
     envs.reset(seed=seed)
-    for _ in range(steps // 4):  # every run has started again at least once, mostly
+    for _ in range(steps // 4 if speed else 0):  # most runs have started again once
         envs.step(np.tile([1.0, 0.0], (runs, 1)))
     envs.reset(seed=seed)
     rng = np.random.default_rng(seed)
     started = time.perf_counter()
+    noise = 0.3 if speed else 0.0
     for _ in range(steps):
-        envs.step(np.array([0.6, 0.0]) + rng.normal(0.0, 0.3, (runs, 2)))
+        envs.step(np.array([speed, 0.0]) + rng.normal(0.0, noise, (runs, 2)))
     seconds = time.perf_counter() - started
     envs.close()
     return runs * steps / seconds
@@ -72,16 +75,19 @@ def main(argv: list[str] | None = None) -> int:
     files = write_random_worlds(folder, range(args.runs))
     limit = args.steps * RunConfig().control_period
     batched_loop(files, 1.0), vector_env(args.runs, 10, 0, files)  # the kernels load
-    loop, same, fresh = [], [], []
+    loop, same, fresh, still = [], [], [], []
     for k in range(args.repeats):  # taken in turn, so that the machine's load hits all alike
         loop.append(batched_loop(files, limit))
         same.append(vector_env(args.runs, args.steps, k, files))
         fresh.append(vector_env(args.runs, args.steps, k, None))
+        still.append(vector_env(args.runs, args.steps, k, files, speed=0.0))
     print(f"batched loop:                 {max(loop):6.0f} updates/s ({args.runs} runs)")
     print(f"vector env, the same worlds:  {max(same):6.0f} steps/s, ratio "
           f"{max(same) / max(loop):.2f}")
     print(f"vector env, a new random world each reset: {max(fresh):6.0f} steps/s, ratio "
           f"{max(fresh) / max(loop):.2f}")
+    print(f"vector env, the same worlds, standing still: {max(still):6.0f} steps/s, ratio "
+          f"{max(still) / max(loop):.2f}")
     return 0
 
 

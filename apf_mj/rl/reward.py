@@ -23,7 +23,7 @@ class RewardParams:
 
     progress: float = 1.0
     collision: float = 10.0
-    step: float = 0.005
+    step: float = 0.001
     goal: float = 10.0
 
     def __post_init__(self) -> None:
