@@ -32,22 +32,33 @@ def make_env(seed: int, monitor: Path | None) -> gymnasium.Env:
 
     env = gymnasium.make(apf_mj.rl.ENV_ID, worlds="random", expert=None)
     env.reset(seed=seed)
-    return Monitor(env, str(monitor) if monitor is not None else None)
+    return Monitor(env, str(monitor) if monitor is not None else None,
+                   info_keywords=("reached",))
 
 
-def learning_curve(monitor: Path, picture: Path) -> list[tuple[int, float, float]]:
-    """Mean return and success rate per 50 episodes against steps; plotted if matplotlib is."""
+def learning_curve(monitor: Path, picture: Path, window: int = 20
+                   ) -> list[tuple[int, float, float]]:
+    """Mean return and share reached per ``window`` episodes against steps; plotted if it can.
+
+    Read from the monitors' files (``monitor*.csv``); where they lack the ``reached`` column
+    (older runs), a return above 5 counts as reached: the goal's bonus alone is 10.
+    """
     rows = []
     for path in sorted(monitor.parent.glob(monitor.name + "*")):
-        lines = path.read_text().splitlines()[2:]  # a JSON header, then the column names
-        rows += [tuple(float(x) for x in line.split(",")[:3]) for line in lines if line]
+        lines = path.read_text().splitlines()[1:]  # a JSON header
+        header = lines[0].split(",")
+        for line in lines[1:]:
+            values = dict(zip(header, line.split(","), strict=False))
+            reached = values.get("reached")
+            rows.append((float(values["r"]), int(values["l"]), float(values["t"]),
+                         reached == "True" if reached is not None else float(values["r"]) > 5))
     rows.sort(key=lambda r: r[2])  # by wall time
     steps = np.cumsum([r[1] for r in rows])
     curve = []
-    for k in range(0, len(rows) - 49, 50):
-        window = rows[k:k + 50]
-        curve.append((int(steps[k + 49]), float(np.mean([r[0] for r in window])),
-                      float(np.mean([r[0] > 5.0 for r in window]))))
+    for k in range(0, len(rows) - window + 1, max(1, window // 2)):
+        part = rows[k:k + window]
+        curve.append((int(steps[k + window - 1]), float(np.mean([r[0] for r in part])),
+                      float(np.mean([r[3] for r in part]))))
     try:
         import matplotlib
 
@@ -56,12 +67,13 @@ def learning_curve(monitor: Path, picture: Path) -> list[tuple[int, float, float
     except ImportError:
         return curve
     figure, axes = plt.subplots(figsize=(6, 3.2))
-    axes.plot([c[0] for c in curve], [c[1] for c in curve], label="mean return (50 episodes)")
+    axes.plot([c[0] for c in curve], [c[1] for c in curve],
+              label=f"mean return ({window} episodes)")
     axes.set_xlabel("training steps")
     axes.set_ylabel("return")
     twin = axes.twinx()
     twin.plot([c[0] for c in curve], [c[2] for c in curve], color="tab:green",
-              label="share of returns > 5 (about: reached)")
+              label=f"share reached ({window} episodes)")
     twin.set_ylim(0, 1)
     figure.legend(loc="lower right", fontsize=7)
     figure.tight_layout()
