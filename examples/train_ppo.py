@@ -1,9 +1,10 @@
 """Train a PPO navigator (Stable-Baselines3) on random worlds, then score it beside the fields.
 
 Needs the ``rl-train`` extra (``pip install -e '.[rl-train]'``). On a 2-core machine the
-default million steps take about 20 minutes; ``--timesteps`` sets fewer for a quick look::
+default 400,000 steps took 21 minutes (324 steps/s); that was too few for PPO to learn the
+task (docs/rl.md, Results). ``--timesteps`` sets more, or fewer for a quick look::
 
-    python examples/train_ppo.py --timesteps 1000000 --out logs/ppo
+    python examples/train_ppo.py --timesteps 400000 --out logs/ppo
 
 It writes ``model.zip`` (the policy, for ``apf-mj run --method policy:logs/ppo/model.zip``),
 ``monitor.csv`` (every training episode's return and length), ``learning_curve.png`` (with
@@ -84,7 +85,7 @@ def learning_curve(monitor: Path, picture: Path, window: int = 20
 def main(argv: list[str] | None = None) -> int:
     """Train, save, plot and score."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--timesteps", type=int, default=1_000_000, help="training steps")
+    parser.add_argument("--timesteps", type=int, default=400_000, help="training steps")
     parser.add_argument("--envs", type=int, default=4, help="environments stepped together")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--heldout", type=int, default=10, help="held-out worlds to score on")
