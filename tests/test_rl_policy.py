@@ -127,21 +127,39 @@ def test_run_bench_runs_a_policy(policy_file):
         apf_mj.run_bench(["empty"], ["policy:"])
 
 
+SB3_CHECK = """
+import sys
+import gymnasium
+import numpy as np
+from stable_baselines3 import PPO
+
+import apf_mj
+import apf_mj.rl
+from apf_mj.nav.policy_spec import load_policy
+
+path = sys.argv[1]
+env = gymnasium.make("apf_mj/Navigate-v0", world="empty", expert=None)
+model = PPO("MlpPolicy", env, n_steps=64, batch_size=32, device="cpu", seed=0)
+model.save(path)
+act = load_policy("policy:" + path)
+obs, _ = env.reset(seed=0)
+want, _ = model.predict(obs, deterministic=True)
+assert np.allclose(act(obs), want)
+outcome = apf_mj.simulate(world="empty", method="policy:" + path,
+                          config=apf_mj.RunConfig(time_limit=2.0))
+assert outcome.iterations == 101, outcome  # 2 s at 50 Hz, and the update that ends it
+print("ok")
+"""
+
+
 def test_a_stable_baselines3_zip_is_a_policy(tmp_path):
     pytest.importorskip("stable_baselines3", reason="the rl-train extra is not installed")
-    gymnasium = pytest.importorskip("gymnasium", reason="the rl extra is not installed")
-    from stable_baselines3 import PPO
+    pytest.importorskip("gymnasium", reason="the rl extra is not installed")
+    import subprocess
+    import sys
 
-    import apf_mj.rl  # noqa: F401
-
-    env = gymnasium.make("apf_mj/Navigate-v0", world="empty", expert=None)
-    model = PPO("MlpPolicy", env, n_steps=64, batch_size=32, device="cpu", seed=0)
-    model.save(tmp_path / "model.zip")
-    act = load_policy(f"policy:{tmp_path / 'model.zip'}")
-    obs, _ = env.reset(seed=0)
-    want, _ = model.predict(obs, deterministic=True)
-    assert np.allclose(act(obs), want)
-    outcome = apf_mj.simulate(world="empty", method=f"policy:{tmp_path / 'model.zip'}",
-                              config=apf_mj.RunConfig(time_limit=2.0))
-    assert outcome.status in ("timeout", "collision", "reached", "stuck")
-    assert outcome.iterations == 101  # 2 s at 50 Hz, and the update that ends it
+    # In a process of its own: PyTorch's first optimiser imports Triton, which can crash a
+    # process that has already loaded the other tests' libraries (OpenGL among them).
+    done = subprocess.run([sys.executable, "-c", SB3_CHECK, str(tmp_path / "model.zip")],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0 and done.stdout.strip().endswith("ok"), done.stderr[-2000:]
