@@ -107,6 +107,25 @@ def test_the_chase_camera_sees_the_robot_from_behind(gl, scenario):
         assert picture.shape == (120, 160, 3) and picture.std() > 5  # not a blank frame
 
 
+def test_the_cameras_show_the_diffbots_body(gl):
+    # Its chassis (light grey) is drawn, not only its wheels and casters: over the blue floor,
+    # the pixels of a light, colourless grey are the chassis's.
+    from io import BytesIO
+
+    from PIL import Image
+
+    diffbot = load_scenario(builtin_worlds()["empty"], robot_path("diffbot"))
+    cameras = Cameras(diffbot, CameraOptions(("chase", "top"), width=160, height=120))
+    try:
+        jpegs = cameras.jpegs(diffbot.make_data(), diffbot.start.yaw)
+    finally:
+        cameras.close()
+    for name, jpeg in jpegs.items():
+        picture = np.asarray(Image.open(BytesIO(jpeg))).astype(int)
+        grey = (np.ptp(picture, axis=2) < 30) & (picture.mean(axis=2) > 150)
+        assert grey.sum() > 15, name  # 28 from the top, 97 from behind; none without it
+
+
 def test_camera_needs_a_recording_or_the_live_view(capsys):
     assert main(["run", "--world", "empty", "--camera", "top", "--no-record"]) == 2
     assert "--camera goes with a recording or --live" in capsys.readouterr().err
@@ -133,6 +152,16 @@ def test_video_alone_writes_the_chase_camera_at_its_rate(gl, tmp_path, capsys):
         assert stream.average_rate == 5
     assert len(frames) == 11  # t = 0, 0.2, ..., 2.0 s
     assert np.asarray(frames[-1].to_ndarray(format="rgb24")).std() > 5
+
+
+def test_a_video_of_another_camera_needs_no_recording(gl, tmp_path, capsys):
+    pytest.importorskip("av", reason="PyAV (the render extra) is not installed")
+    video = tmp_path / "run.mp4"
+    code = main(["run", "--world", "empty", "--camera", "top", "--video", str(video),
+                 "--no-record", "--camera-rate", "5", "--time-limit", "0.2"])
+    err = capsys.readouterr().err
+    assert code == 1 and f"video {video}: 2 frames" in err  # t = 0 and 0.2 s, a timeout
+    assert [p.name for p in tmp_path.iterdir()] == ["run.mp4"]  # and no recording
 
 
 def test_an_existing_video_is_kept_unless_forced(tmp_path, capsys):

@@ -79,6 +79,7 @@ def test_a_collision_terminates_with_its_penalty():
     obs, reward, terminated, truncated, info = steps[-1]
     assert terminated and not truncated
     assert info["status"] == "collision" and info["detail"].startswith("touched")
+    assert steps[0][4].keys() == info.keys()  # every step's info has the same fields
     assert info["reward_terms"]["collision"] == -7.0
     assert reward == pytest.approx(before - info["goal_distance"] - 7.0 - 0.5)
     with pytest.raises(gymnasium.error.ResetNeeded):

@@ -91,8 +91,8 @@ def register(commands: argparse._SubParsersAction) -> None:
                         help="address the live server listens on (default: 127.0.0.1)")
     record.add_argument("--live-port", type=common.port, default=8765, metavar="PORT",
                         help="port of the live server (default: 8765; 0 picks a free one)")
-    record.add_argument("--live-speed", type=common.non_negative, default=1.0, metavar="X",
-                        help="pace a live run at X times real time; 0 runs unpaced "
+    record.add_argument("--live-speed", type=common.non_negative, default=None, metavar="X",
+                        help="with --live: pace the run at X times real time; 0 runs unpaced "
                              "(default: 1)")
     record.add_argument("--camera", action="append", default=[], metavar="chase|top|NAME",
                         help="also record MuJoCo's rendered frames of this camera (chase, top "
@@ -135,6 +135,10 @@ def summary(outcome: Outcome, rate: float, recording: Path | None,
 
 def execute(args: argparse.Namespace) -> int:
     """Run the scenario; the exit code says how it ended."""
+    if args.live_speed is not None and not args.live:
+        raise InputError("--live-speed paces the live view; add --live, or drop --live-speed")
+    if args.live_speed is None:
+        args.live_speed = 1.0
     settings = common.settings(args)
     with common.option("--perception"):
         config = RunConfig(
@@ -189,16 +193,9 @@ def execute(args: argparse.Namespace) -> int:
                   else partial_path(recording))
     if unfinished is not None:
         recording = None
+    outcome = outcome.with_settings(settings, recording, unfinished)
     if args.json:
-        record = outcome.to_dict()
-        record.update(recording=None if recording is None else str(recording),
-                      unfinished_recording=None if unfinished is None else str(unfinished),
-                      world_file=str(world), robot_file=str(robot),
-                      params={f: getattr(settings.apf, f) for f in ApfParams.names()},
-                      settings=settings.values(),
-                      start=[scenario.start.x, scenario.start.y, scenario.start.yaw],
-                      goal=scenario.goal.tolist())
-        print(json.dumps(record))
+        print(json.dumps(outcome.to_dict()))
     else:
         rate = 1.0 / (config.steps_per_update(scenario.model.opt.timestep)
                       * scenario.model.opt.timestep)
@@ -271,9 +268,10 @@ def _cameras(args: argparse.Namespace, scenario: Scenario) -> Cameras | None:
     """The ``--camera`` cameras and their renderer, made before any file is opened."""
     if not args.camera and args.video is None:
         return None
-    if args.camera and args.no_record and not args.live:
-        raise InputError("--camera goes with a recording or --live; drop --no-record "
-                         "(--video alone needs neither)")
+    if args.camera and args.no_record and not args.live and args.video is None:
+        # With --video, --camera only chooses the video's camera: no recording needed.
+        raise InputError("--camera goes with a recording or --live, or with --video; drop "
+                         "--no-record")
     from apf_mj.record.camera import CameraOptions, Cameras
 
     names = tuple(dict.fromkeys(args.camera or ["chase"]))

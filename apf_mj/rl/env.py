@@ -28,7 +28,7 @@ from apf_mj.rl.reward import RewardParams
 from apf_mj.rl.worlds import RANDOM, TRAINING_WORLDS, WorldChoice, WorldSource
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.episode import Episode
-from apf_mj.sim.outcome import Status
+from apf_mj.sim.outcome import CONTEXT_FIELDS, Status
 from apf_mj.sim.policy_drivers import PolicyDrivers
 from apf_mj.sim.sensing import RangefinderPerception
 
@@ -142,6 +142,8 @@ class NavigateEnv(gymnasium.Env):
         self._judged = False
         self._ended: str | None = None
         obs = self.drivers.look([self.slot], [False])[0]
+        self._context = {k: v for k, v in vars(episode.outcome(METHOD)).items()
+                         if k in CONTEXT_FIELDS}  # the same at every step of the run
         self._distance = episode.distance
         if self.expert is not None:
             self.expert.start(scenario)
@@ -258,7 +260,8 @@ class NavigateEnv(gymnasium.Env):
                       "iterations": episode.iteration, "path_length": episode.path_length,
                       "min_clearance": None if near == np.inf else near,
                       "final_distance": episode.distance, "world": episode.scenario.name,
-                      "method": METHOD, "perception": self.config.perception, "detail": ""}
+                      "method": METHOD, "perception": self.config.perception, "detail": "",
+                      **self._context}
         record.update(goal_distance=episode.distance, world_index=self.choice.index,
                       world_file=str(self.choice.scenario.world_path), reward_terms=terms)
         if self.expert is not None:
