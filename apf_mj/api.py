@@ -18,7 +18,7 @@ from apf_mj.bench.records import RunRecord
 from apf_mj.errors import ParameterError
 from apf_mj.model.resources import builtin_worlds, file_or_shipped, robot_path
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
-from apf_mj.nav.methods import METHOD_NAMES, Settings, controller_for
+from apf_mj.nav.methods import METHOD_NAMES, Settings, check_method, controller_for
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.limits import check_run
 from apf_mj.sim.loop import Observer, run
@@ -40,6 +40,15 @@ def _settings(settings: Settings | Mapping[str, float] | None, profile: str | No
         raise ParameterError(f"{label} must be Settings, a mapping of names to numbers or "
                              f"None, not {type(settings).__name__}")
     return base.with_values(dict(settings or {}))
+
+
+def _is_method(name: str) -> bool:
+    """Whether ``name`` is a method (:func:`~apf_mj.nav.methods.check_method`)."""
+    try:
+        check_method(name)
+    except ParameterError:
+        return False
+    return True
 
 
 def _numbers(value: object, count: int, label: str) -> tuple[float, ...]:
@@ -88,7 +97,8 @@ def simulate(
     Args:
         world: A shipped world's name or a world MJCF file.
         robot: A shipped robot's name (``diffbot``, ``jackal``) or a robot MJCF file.
-        method: One of :data:`~apf_mj.nav.methods.METHOD_NAMES`.
+        method: One of :data:`~apf_mj.nav.methods.METHOD_NAMES`, or a learned policy,
+            ``policy:PATH.zip`` or ``policy:MODULE:FUNCTION`` (:mod:`apf_mj.nav.policy_spec`).
         settings: Settings, or values by name (``{"eta": 1.5}``) on top of ``profile``.
         profile: A shipped profile's name (``barn``) or a TOML file.
         record: An MCAP file to record the run to; none if not given.
@@ -180,7 +190,9 @@ def run_bench(
 
     Args:
         suites: Suites by name, folders of worlds or world files.
-        methods: The methods to run in each world.
+        methods: The methods to run in each world: names of
+            :data:`~apf_mj.nav.methods.METHOD_NAMES`, or learned policies, ``policy:PATH.zip``
+            (Stable-Baselines3) or ``policy:MODULE:FUNCTION`` (:mod:`apf_mj.nav.policy_spec`).
         robot: A shipped robot's name or a robot MJCF file.
         settings: Settings, or values by name, on top of ``profile``.
         profile: A shipped profile's name or a TOML file.
@@ -203,10 +215,11 @@ def run_bench(
     # A string is one name: "modified" is no list of the methods m, o, d, ...
     suites = [suites] if isinstance(suites, str) else list(suites)
     methods = [methods] if isinstance(methods, str) else list(methods)
-    unknown = [m for m in methods if m not in METHOD_NAMES]
+    unknown = [m for m in methods if not isinstance(m, str) or not _is_method(m)]
     if unknown or not methods:
         raise ParameterError(f"methods: unknown {', '.join(map(repr, unknown)) or 'none given'}"
-                             f"; known: {', '.join(METHOD_NAMES)}")
+                             f"; known: {', '.join(METHOD_NAMES)}, policy:PATH.zip, "
+                             "policy:MODULE:FUNCTION")
     plan = suite.plan_suites(suites, robot_path(robot), methods,
                              _settings(settings, profile), RunConfig(time_limit=time_limit))
     return suite.run_jobs(plan.jobs, jobs, progress=False, costs=plan.costs)
