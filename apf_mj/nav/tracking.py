@@ -1,0 +1,494 @@
+"""Tracking what moves: a scan's hits grouped into objects, each followed from scan to scan.
+
+The robot knows only its rays. Each scan is cut into segments (:func:`scan_segments`):
+neighbouring hits join while they lie within ``max(track_gap, track_gap_factor * spacing *
+range)`` of each other, a tighter rule than the field's grouping, so that a person beside a
+wall is a segment of their own where the rays are dense enough. A segment longer than
+``track_extent`` is a wall and is not tracked. Each tracked segment stands for a disc: its
+radius half the segment's length (at least ``track_radius``), its centre that far behind the
+segment's middle, seen from the robot.
+
+:func:`track_step` then follows the discs: each track's centre is predicted at constant
+velocity, segments are paired with tracks nearest first within a gate, each pair updates its
+track's constant-velocity Kalman filter (one per axis, the measurement's noise growing with
+the gap between rays at its range), an unpaired segment starts a track, and a track unseen for
+``track_memory`` is dropped.
+
+A track is a *mover* once the scan sees through where it was: some ray passes within its
+radius (or half the gap between rays there, if more) of a centre it had earlier and reaches
+beyond it, and its centre has moved
+since by more than its radius. A static post or wall never passes that test, however its
+estimated centre wanders as the robot's view of it changes, since the rays toward a point
+behind a surface end on the surface. Only movers reach the field's moving repulsion, the
+safety layer's prediction and the escape's map mask (:mod:`apf_mj.nav.moving`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from apf_mj.errors import ParameterError
+from apf_mj.nav.jit import kernel
+from apf_mj.nav.params import check_numbers
+
+CAPACITY = 64
+"""Tracks followed at once at most; a segment finding no free slot is not tracked."""
+
+
+@dataclass(frozen=True)
+class TrackParams:
+    """Settings of the tracker of moving objects and of what the methods do with its movers.
+
+    Attributes:
+        track: 1 tracks movers and lets every part below act on them; 0 (default) leaves
+            every method as it is in a static world [-].
+        track_gap: Neighbouring hits closer than this join one segment [m].
+        track_gap_factor: Or closer than this multiple of the arc between rays [-].
+        track_extent: A segment longer than this is a wall, not tracked [m].
+        track_radius: Smallest radius a tracked disc is taken to have [m].
+        track_gate: A segment pairs with a track whose predicted centre is within this [m].
+        track_memory: A track unseen for this long is dropped [s].
+        track_confirm: Scans a track must be seen in before it counts [-].
+        track_accel: Standard deviation of a mover's acceleration, the filter's process noise
+            [m/s^2].
+        track_noise: Smallest standard deviation of a measured centre [m].
+        track_move: A track must have moved this far, and twice its radius, from where it
+            was before the scan can see through that place [m].
+        track_speed: A track slower than this is not taken for a mover, and a mover slower
+            than this is taken to stand (no prediction, no moving repulsion) [m/s].
+        track_evidence: Times the scan must see through where a track was, each time from a
+            place it has moved on from since the last, before it counts as a mover [-].
+        eta_move: Gain of the velocity-aware repulsion of movers (:mod:`apf_mj.nav.moving`);
+            0 leaves movers to the static field [N m].
+        rho0_move: Reach of that repulsion beyond the stopping distance [m].
+        move_accel: The robot's largest deceleration the repulsion counts on [m/s^2].
+        predict_horizon: How far ahead the safety layer predicts each mover [s]; 0 predicts
+            nothing.
+        map_movers: 1 keeps movers' hits out of the escape's map and clears the cells they
+            left; 0 maps them as walls [-].
+    """
+
+    track: int = 0
+    track_gap: float = 0.3
+    track_gap_factor: float = 1.5
+    track_extent: float = 1.6
+    track_radius: float = 0.1
+    track_gate: float = 0.6
+    track_memory: float = 0.6
+    track_confirm: int = 3
+    track_accel: float = 3.0
+    track_noise: float = 0.03
+    track_move: float = 0.3
+    track_speed: float = 0.15
+    track_evidence: int = 2
+    eta_move: float = 0.5
+    rho0_move: float = 1.0
+    move_accel: float = 1.0
+    predict_horizon: float = 1.0
+    map_movers: int = 1
+
+    def __post_init__(self) -> None:
+        check_numbers(self, non_negative=("track", "eta_move", "predict_horizon",
+                                          "map_movers", "track_speed"))
+        for name in ("track", "map_movers"):
+            if getattr(self, name) not in (0, 1):
+                raise ParameterError(f"parameter {name} must be 0 or 1, got {getattr(self, name)}")
+
+
+class Segments(NamedTuple):
+    """One scan's trackable segments.
+
+    Attributes:
+        centres: Each segment's disc centre, (S, 2) [m].
+        radii: Each disc's radius, (S,) [m].
+        noise: Standard deviation of each centre as measured, (S,) [m].
+        of_ray: Segment of each ray, -1 where free or a wall, (N,).
+    """
+
+    centres: np.ndarray
+    radii: np.ndarray
+    noise: np.ndarray
+    of_ray: np.ndarray
+
+
+class TrackState(NamedTuple):
+    """The tracks, :data:`CAPACITY` slots of arrays changed in place by :func:`track_step`.
+
+    Attributes:
+        alive: Whether each slot holds a track, (T,) bool.
+        centre: Filtered centre, (T, 2) [m].
+        velocity: Filtered velocity, (T, 2) [m/s].
+        cov: The filter's covariance of position and velocity along each axis (the same for
+            both): ``[p p, p v, v v]``, (T, 3) [m^2, m^2/s, m^2/s^2].
+        radius: Disc radius, (T,) [m].
+        ref: An earlier centre, tested for being seen through, (T, 2) [m].
+        seen: Scans the track was seen in, (T,).
+        unseen: Time since it was last seen, (T,) [s].
+        mover: Whether the scan has seen through where it was, (T,) bool.
+        evidence: How many times it has, (T,).
+        ident: Each track's number, (T,); ``ident[-1]`` of a spare row counts them.
+    """
+
+    alive: np.ndarray
+    centre: np.ndarray
+    velocity: np.ndarray
+    cov: np.ndarray
+    radius: np.ndarray
+    ref: np.ndarray
+    seen: np.ndarray
+    unseen: np.ndarray
+    mover: np.ndarray
+    evidence: np.ndarray
+    ident: np.ndarray
+
+
+def new_state() -> TrackState:
+    """No tracks."""
+    t = CAPACITY
+    return TrackState(np.zeros(t, dtype=np.bool_), np.zeros((t, 2)), np.zeros((t, 2)),
+                      np.zeros((t, 3)), np.zeros(t), np.zeros((t, 2)),
+                      np.zeros(t, dtype=np.int64), np.zeros(t), np.zeros(t, dtype=np.bool_),
+                      np.zeros(t, dtype=np.int64), np.zeros(t + 1, dtype=np.int64))
+
+
+class TrackSettings(NamedTuple):
+    """:class:`TrackParams`' numbers the kernels take, and the scan's layout.
+
+    Attributes:
+        gap: ``track_gap`` [m].
+        gap_factor: ``track_gap_factor`` [-].
+        extent: ``track_extent`` [m].
+        radius: ``track_radius`` [m].
+        gate: ``track_gate`` [m].
+        memory: ``track_memory`` [s].
+        confirm: ``track_confirm`` [-].
+        accel: ``track_accel`` [m/s^2].
+        noise: ``track_noise`` [m].
+        move: ``track_move`` [m].
+        speed: ``track_speed`` [m/s].
+        evidence: ``track_evidence`` [-].
+        spacing: Angle between neighbouring rays [rad].
+        circular: Whether the rays close a ring.
+    """
+
+    gap: float
+    gap_factor: float
+    extent: float
+    radius: float
+    gate: float
+    memory: float
+    confirm: int
+    accel: float
+    noise: float
+    move: float
+    speed: float
+    evidence: int
+    spacing: float
+    circular: bool
+
+
+def settings_of(params: TrackParams, spacing: float, circular: bool) -> TrackSettings:
+    """The kernels' settings for a scan of rays ``spacing`` [rad] apart."""
+    return TrackSettings(float(params.track_gap), float(params.track_gap_factor),
+                         float(params.track_extent), float(params.track_radius),
+                         float(params.track_gate), float(params.track_memory),
+                         int(params.track_confirm), float(params.track_accel),
+                         float(params.track_noise), float(params.track_move),
+                         float(params.track_speed), int(params.track_evidence), float(spacing),
+                         bool(circular))
+
+
+@kernel
+def _farther(ranges: np.ndarray, neighbour: int, end: int, settings: TrackSettings) -> bool:
+    """Whether the ray beside a segment's ``end`` reaches ``track_gap`` [m] past the end."""
+    return ranges[neighbour] > ranges[end] + settings.gap
+
+
+@kernel
+def scan_segments(hits: np.ndarray, ranges: np.ndarray, x: float, y: float,
+                  settings: TrackSettings) -> Segments:
+    """The trackable segments of one scan seen from ``(x, y)`` [m].
+
+    Args:
+        hits: Hit points by bearing, NaN where free, (N, 2) [m].
+        ranges: Ranges by bearing, inf where free, (N,) [m].
+        x: The scan's origin, x [m].
+        y: The scan's origin, y [m].
+        settings: The tracker's settings.
+    """
+    n = len(ranges)
+    of_ray = np.full(n, -1, dtype=np.int64)
+    centres, radii, noise = np.empty((n, 2)), np.empty(n), np.empty(n)
+    if n == 0:
+        return Segments(centres, radii, noise, of_ray)
+    joined = np.zeros(n, dtype=np.bool_)  # ray i joins ray i + 1
+    first_break = -1
+    for i in range(n):
+        j = i + 1 if i + 1 < n else 0
+        if (math.isfinite(ranges[i]) and math.isfinite(ranges[j])
+                and (settings.circular or j != 0)):
+            gap = math.hypot(hits[i, 0] - hits[j, 0], hits[i, 1] - hits[j, 1])
+            allowed = max(settings.gap, settings.gap_factor * settings.spacing
+                          * max(ranges[i], ranges[j]))
+            joined[i] = gap <= allowed
+        if not joined[i] and first_break < 0:
+            first_break = i
+    if first_break < 0:
+        return Segments(centres[:0], radii[:0], noise[:0], of_ray)  # one closed ring: walls
+    count = 0
+    k = 0
+    while k < n:
+        ray = (first_break + 1 + k) % n
+        if not math.isfinite(ranges[ray]):
+            k += 1
+            continue
+        last = k
+        while last + 1 < n and joined[(first_break + 1 + last) % n]:
+            last += 1
+        a, b = ray, (first_break + 1 + last) % n
+        length = math.hypot(hits[a, 0] - hits[b, 0], hits[a, 1] - hits[b, 1])
+        before, after = (a - 1) % n, (b + 1) % n
+        ahead = (_farther(ranges, before, a, settings) and _farther(ranges, after, b, settings)
+                 and (settings.circular or (a > 0 and b < n - 1)))
+        if length <= settings.extent and ahead:
+            mx, my, m = 0.0, 0.0, 0
+            for s in range(k, last + 1):
+                r = (first_break + 1 + s) % n
+                mx += hits[r, 0]
+                my += hits[r, 1]
+                of_ray[r] = count
+                m += 1
+            mx, my = mx / m, my / m
+            radius = max(0.5 * length, settings.radius)
+            distance = max(math.hypot(mx - x, my - y), 1e-9)
+            centres[count, 0] = mx + radius * (mx - x) / distance
+            centres[count, 1] = my + radius * (my - y) / distance
+            radii[count] = radius
+            arc = settings.spacing * distance
+            noise[count] = max(settings.noise, 0.5 * arc / math.sqrt(m))
+            count += 1
+        k = last + 1
+    return Segments(centres[:count], radii[:count], noise[:count], of_ray)
+
+
+@kernel
+def _filter(state: TrackState, t: int, zx: float, zy: float, noise: float, dt: float,
+            accel: float) -> None:
+    """Predict track ``t`` over ``dt`` [s], then update it with a centre measured at ``zx, zy``."""
+    pp, pv, vv = state.cov[t, 0], state.cov[t, 1], state.cov[t, 2]
+    q = accel * accel
+    pp, pv, vv = (pp + 2.0 * dt * pv + dt * dt * vv + 0.25 * q * dt ** 4,
+                  pv + dt * vv + 0.5 * q * dt ** 3, vv + q * dt * dt)
+    px = state.centre[t, 0] + dt * state.velocity[t, 0]
+    py = state.centre[t, 1] + dt * state.velocity[t, 1]
+    innovation = pp + noise * noise
+    kp, kv = pp / innovation, pv / innovation
+    rx, ry = zx - px, zy - py
+    state.centre[t, 0], state.centre[t, 1] = px + kp * rx, py + kp * ry
+    state.velocity[t, 0] += kv * rx
+    state.velocity[t, 1] += kv * ry
+    state.cov[t, 0] = (1.0 - kp) * pp
+    state.cov[t, 1] = (1.0 - kp) * pv
+    state.cov[t, 2] = vv - kv * pv
+
+
+@kernel
+def _seen_through(cx: float, cy: float, radius: float, x: float, y: float, yaw: float,
+                  ranges: np.ndarray, bearings: np.ndarray) -> bool:
+    """Whether a ray from ``(x, y)`` [m] passes within ``radius`` of ``(cx, cy)`` and beyond.
+
+    A ray at ``bearings`` [rad] in the robot's frame (heading ``yaw``) passes the point at a
+    lateral distance under ``radius`` [m] and reaches farther than ``radius`` past it.
+    """
+    dx, dy = cx - x, cy - y
+    distance = math.hypot(dx, dy)
+    if distance <= radius:
+        return False
+    toward = math.atan2(dy, dx)
+    for i in range(len(bearings)):
+        off = (yaw + bearings[i] - toward + math.pi) % (2.0 * math.pi) - math.pi
+        if abs(off) < 0.5 * math.pi and distance * abs(math.sin(off)) < radius:
+            if ranges[i] > distance * math.cos(off) + radius:
+                return True
+    return False
+
+
+@kernel
+def track_step(state: TrackState, segments: Segments, dt: float, x: float, y: float,
+               yaw: float, ranges: np.ndarray, bearings: np.ndarray,
+               settings: TrackSettings) -> np.ndarray:
+    """One scan's update of the tracks, in place; the track of each segment, -1 if none (S,).
+
+    Args:
+        state: The tracks.
+        segments: This scan's (:func:`scan_segments`).
+        dt: Time since the previous scan [s].
+        x: The robot's centre, x [m].
+        y: The robot's centre, y [m].
+        yaw: Its heading [rad].
+        ranges: This scan's ranges by bearing, (N,) [m].
+        bearings: The rays' bearings in the robot's frame, (N,) [rad]; empty: no movers are
+            told by seeing through (every confirmed track then counts).
+        settings: The tracker's settings.
+    """
+    slots = len(state.alive)
+    count = len(segments.radii)
+    owner = np.full(count, -1, dtype=np.int64)
+    taken = np.zeros(slots, dtype=np.bool_)
+    # Pairs nearest first, each predicted centre within the gate of its segment.
+    gaps = np.empty(slots * count)
+    pair_t, pair_s = np.empty(slots * count, dtype=np.int64), np.empty(slots * count,
+                                                                      dtype=np.int64)
+    m = 0
+    for t in range(slots):
+        if not state.alive[t]:
+            continue
+        px = state.centre[t, 0] + dt * state.velocity[t, 0]
+        py = state.centre[t, 1] + dt * state.velocity[t, 1]
+        for s in range(count):
+            d = math.hypot(segments.centres[s, 0] - px, segments.centres[s, 1] - py)
+            if d <= settings.gate:
+                gaps[m], pair_t[m], pair_s[m] = d, t, s
+                m += 1
+    for p in np.argsort(gaps[:m], kind="mergesort"):
+        t, s = pair_t[p], pair_s[p]
+        if taken[t] or owner[s] >= 0:
+            continue
+        taken[t], owner[s] = True, t
+        _filter(state, t, segments.centres[s, 0], segments.centres[s, 1], segments.noise[s],
+                dt + state.unseen[t], settings.accel)
+        state.radius[t] = 0.7 * state.radius[t] + 0.3 * segments.radii[s]
+        state.seen[t] += 1
+        state.unseen[t] = 0.0
+    for t in range(slots):
+        if state.alive[t] and not taken[t]:
+            state.unseen[t] += dt
+            if state.unseen[t] > settings.memory:
+                state.alive[t] = False
+    for s in range(count):
+        if owner[s] >= 0:
+            continue
+        for t in range(slots):
+            if not state.alive[t]:
+                state.alive[t], state.mover[t], state.evidence[t] = True, False, 0
+                cx, cy = segments.centres[s, 0], segments.centres[s, 1]
+                state.centre[t, 0], state.centre[t, 1] = cx, cy
+                state.ref[t, 0], state.ref[t, 1] = cx, cy
+                state.velocity[t, 0], state.velocity[t, 1] = 0.0, 0.0
+                noise = segments.noise[s]
+                state.cov[t, 0], state.cov[t, 1], state.cov[t, 2] = noise * noise, 0.0, 4.0
+                state.radius[t] = segments.radii[s]
+                state.seen[t], state.unseen[t] = 1, 0.0
+                state.ident[t] = state.ident[slots]
+                state.ident[slots] += 1
+                owner[s] = t
+                break
+    for t in range(slots):
+        if not (state.alive[t] and taken[t] and state.seen[t] >= settings.confirm):
+            continue
+        if len(bearings) == 0:
+            state.mover[t] = True
+            continue
+        rx, ry, r = state.ref[t, 0], state.ref[t, 1], state.radius[t]
+        moved = math.hypot(state.centre[t, 0] - rx, state.centre[t, 1] - ry)
+        window = max(r, 0.5 * settings.spacing * math.hypot(rx - x, ry - y))
+        speed = math.hypot(state.velocity[t, 0], state.velocity[t, 1])
+        if (moved > max(2.0 * r, settings.move) and speed > settings.speed
+                and _seen_through(rx, ry, window, x, y, yaw, ranges, bearings)):
+            state.evidence[t] += 1
+            state.mover[t] = state.evidence[t] >= settings.evidence
+            state.ref[t, 0], state.ref[t, 1] = state.centre[t, 0], state.centre[t, 1]
+    return owner
+
+
+class Movers(NamedTuple):
+    """What the tracker tells the methods after a scan: its confirmed movers.
+
+    Attributes:
+        centres: Each mover's centre, (M, 2) [m].
+        velocities: Each mover's velocity, (M, 2) [m/s].
+        radii: Each mover's disc radius, (M,) [m].
+        idents: Each mover's track number, (M,).
+        rays: Whether each ray of the scan hit a mover, (N,) bool.
+    """
+
+    centres: np.ndarray
+    velocities: np.ndarray
+    radii: np.ndarray
+    idents: np.ndarray
+    rays: np.ndarray
+
+
+def no_movers(rays: int = 0) -> Movers:
+    """Nothing moving, for a scan of ``rays`` rays."""
+    return Movers(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=np.int64),
+                  np.zeros(rays, dtype=np.bool_))
+
+
+@dataclass
+class Tracker:
+    """The tracks of one robot's scans, one :meth:`update` per scan.
+
+    Attributes:
+        params: The tracker's settings.
+        bearings: The rays' bearings in the robot's frame, sorted as the scan's (N,) [rad];
+            None: not known, and every confirmed track counts as a mover.
+        spacing: Angle between neighbouring rays [rad]; from ``bearings`` if not given.
+        circular: Whether the rays close a ring.
+    """
+
+    params: TrackParams
+    bearings: np.ndarray | None = None
+    spacing: float = 0.0
+    circular: bool = True
+
+    def __post_init__(self) -> None:
+        """Start with no tracks."""
+        if self.bearings is not None:
+            self.bearings = np.ascontiguousarray(self.bearings, dtype=float)
+            if not self.spacing and len(self.bearings) > 1:
+                self.spacing = float(np.median(np.diff(np.sort(self.bearings))))
+        self._settings = settings_of(self.params, self.spacing or 2.0 * math.pi / 36,
+                                     self.circular)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every track."""
+        self.state = new_state()
+        self.movers = no_movers()
+
+    def update(self, position: np.ndarray, yaw: float, hits: np.ndarray, ranges: np.ndarray,
+               dt: float) -> Movers:
+        """Take one scan from the robot at ``position`` (2,) [m], heading ``yaw`` [rad].
+
+        Args:
+            position: The robot's centre (2,) [m].
+            yaw: Its heading [rad].
+            hits: The scan's hit points by bearing, NaN where free, (N, 2) [m].
+            ranges: Its ranges, inf where free, (N,) [m].
+            dt: Time since the previous scan [s].
+        """
+        hits = np.ascontiguousarray(hits, dtype=float).reshape(-1, 2)
+        ranges = np.ascontiguousarray(ranges, dtype=float).reshape(-1)
+        x, y = float(position[0]), float(position[1])
+        segments = scan_segments(hits, ranges, x, y, self._settings)
+        bearings = self.bearings if self.bearings is not None and \
+            len(self.bearings) == len(ranges) else _NO_BEARINGS
+        owner = track_step(self.state, segments, float(dt), x, y, float(yaw), ranges,
+                           bearings, self._settings)
+        state = self.state
+        keep = state.alive & state.mover
+        index = np.flatnonzero(keep)
+        moving_segment = np.zeros(len(owner) + 1, dtype=np.bool_)
+        moving_segment[:-1] = (owner >= 0) & keep[np.maximum(owner, 0)]
+        rays = moving_segment[segments.of_ray]  # -1 picks the last: False
+        self.movers = Movers(state.centre[index].copy(), state.velocity[index].copy(),
+                             state.radius[index].copy(), state.ident[index].copy(), rays)
+        return self.movers
+
+
+_NO_BEARINGS = np.zeros(0)
