@@ -31,12 +31,18 @@ class Sight(NamedTuple):
         map_reach: Mapped points within this reach the safety layer [m].
         map_slack: A mapped point behind the robot that this scan did not hit again stands
             for a disc of this radius [m].
+        extra: More points the safety layer keeps the outline from, (K, 2) [m]: the hits
+            of movers, kept out of the map, and where movers will be
+            (:mod:`apf_mj.nav.moving`); none by default.
+        extra_slack: Their radii, (K,) [m].
     """
 
     walls: float
     sectors: int
     map_reach: float
     map_slack: float
+    extra: np.ndarray = np.zeros((0, 2))
+    extra_slack: np.ndarray = np.zeros(0)
 
 
 class Scan(NamedTuple):
@@ -187,6 +193,9 @@ def escape_steer(settings: SteerSettings, grid: GridArrays, position: np.ndarray
     grown = grow_points(remembered, position, yaw, settings.outline, GROW_FLOOR)
     known, slack = known_points(grid, x, y, sight.map_reach, math.cos(yaw[0]), math.sin(yaw[0]),
                                 finite_rows(hits), sight.map_slack)
+    if len(sight.extra):
+        known = np.concatenate((known, sight.extra))
+        slack = np.concatenate((slack, sight.extra_slack))
     v, omega, out = steer(force, position, yaw, goal, grown, np.zeros(len(grown), dtype=np.intp),
                           KnownPoints(known, np.zeros(len(known), dtype=np.intp), slack),
                           previous, dt, settings)

@@ -281,6 +281,38 @@ class OccupancyGrid:
             self.evidence[guessed[:, 0], guessed[:, 1]] = 0
             self._settle(guessed)
 
+    def clear_along(self, starts: np.ndarray, ends: np.ndarray, radius: float) -> int:
+        """Forget what was seen within ``radius`` [m] of segments ``starts[k] -> ends[k]`` (K, 2).
+
+        An occupied cell whose surface point lies that near a segment is unknown again
+        (evidence 0): a mover's way, whose hits were marked before it was known to move.
+
+        Returns:
+            How many cells stopped being occupied.
+        """
+        starts = np.asarray(starts, dtype=float).reshape(-1, 2)
+        ends = np.asarray(ends, dtype=float).reshape(-1, 2)
+        cleared = []
+        for a, b in zip(starts, ends, strict=True):
+            lo = np.floor((np.minimum(a, b) - radius - self.origin) / self.resolution)
+            hi = np.ceil((np.maximum(a, b) + radius - self.origin) / self.resolution)
+            i0, j0 = np.maximum(lo.astype(int), 0)
+            i1, j1 = np.minimum(hi.astype(int) + 1, self.shape)
+            if i0 >= i1 or j0 >= j1:
+                continue
+            window = self.occupied[i0:i1, j0:j1]
+            p = self.surface[i0:i1, j0:j1] - a
+            d = b - a
+            u = np.clip((p @ d) / max(float(d @ d), 1e-12), 0.0, 1.0)
+            near = window & (np.hypot(*np.moveaxis(p - u[..., None] * d, -1, 0)) <= radius)
+            cleared.append(np.argwhere(near) + (i0, j0))
+        cells = np.concatenate(cleared) if cleared else np.zeros((0, 2), dtype=int)
+        if not len(cells):
+            return 0
+        self.evidence[cells[:, 0], cells[:, 1]] = np.minimum(
+            self.evidence[cells[:, 0], cells[:, 1]], 0)
+        return -self._settle(cells)
+
     def blocked_on_line(self, position: np.ndarray, goal: np.ndarray, reach: float) -> bool:
         """Whether a blocked cell lies on the line from ``position`` to ``goal`` within ``reach``.
 

@@ -14,9 +14,11 @@ from apf_mj.nav.drive import DiffDrive, HeadingParams
 from apf_mj.nav.escape import EscapeController
 from apf_mj.nav.escape_params import EscapeParams
 from apf_mj.nav.fields import FIELDS, ApfParams
+from apf_mj.nav.moving import TrackedController, TrackedEscape
 from apf_mj.nav.params import field_names, override
 from apf_mj.nav.perception import Outline
 from apf_mj.nav.safety import SafetyParams
+from apf_mj.nav.tracking import RayLayout, TrackParams
 
 METHOD_NAMES = (*FIELDS, "escape")
 """``classic``: Khatib's APF. ``modified``: the paper's. ``escape``: modified plus a stuck
@@ -60,6 +62,7 @@ class Settings:
     heading: HeadingParams = field(default_factory=HeadingParams)
     body: BodyParams = field(default_factory=BodyParams)
     safety: SafetyParams = field(default_factory=SafetyParams)
+    track: TrackParams = field(default_factory=TrackParams)
 
     def with_values(self, values: Mapping[str, str | float]) -> Settings:
         """A copy with the named settings replaced.
@@ -112,14 +115,21 @@ class RobotBody(Protocol):
 def controller_for(robot: RobotBody, method: str, settings: Settings | None = None) -> Controller:
     """The controller of ``method`` for ``robot``: :func:`make_controller` with its body.
 
-    The heading control's yaw rate is held to the robot's own limit where that is lower.
+    The heading control's yaw rate is held to the robot's own limit where that is lower. A
+    tracking controller (``track=1``) takes the robot's ray layout where it has one
+    (``ray_bearings``, ``ray_spacing``, ``ray_circular``, as
+    :class:`~apf_mj.model.robot.Robot` has them).
     """
     settings = settings or Settings()
     if robot.max_yaw_rate < settings.heading.max_yaw_rate:
         heading = dataclasses.replace(settings.heading, max_yaw_rate=robot.max_yaw_rate)
         settings = dataclasses.replace(settings, heading=heading)
+    rays = RayLayout(getattr(robot, "ray_bearings", None), float(getattr(robot, "ray_spacing",
+                                                                         0.0)),
+                     bool(getattr(robot, "ray_circular", True)))
     return make_controller(method, robot.drive, robot.radius, robot.half_width, settings,
-                           robot.outline)
+                           robot.outline, rays)
+
 
 
 def make_controller(
@@ -129,6 +139,7 @@ def make_controller(
     half_width: float | None = None,
     settings: Settings | None = None,
     outline: Outline | None = None,
+    rays: RayLayout | None = None,
 ) -> Controller:
     """The controller of ``method`` for a robot.
 
@@ -141,12 +152,23 @@ def make_controller(
             safety layer.
         outline: The robot's outline for the field's clearance; a circle of the grown radius
             if not given.
+        rays: The rays' layout, for the tracker of a ``track=1`` controller.
 
     Raises:
         ParameterError: ``method`` is unknown; the message lists the known ones.
     """
     settings = settings or Settings()
     grown = settings.body.radius(radius, radius if half_width is None else half_width)
+    if settings.track.track:
+        rays = rays or RayLayout()
+        if method == "escape":
+            return TrackedEscape("escape", settings.apf, drive, grown, settings.heading,
+                                 outline, safety=settings.safety, escape=settings.escape,
+                                 tracking=settings.track, rays=rays)
+        if method in FIELDS:
+            return TrackedController(method, settings.apf, drive, grown, settings.heading,
+                                     outline, settings.safety, tracking=settings.track,
+                                     rays=rays)
     if method == "escape":
         return EscapeController("escape", settings.apf, drive, grown, settings.heading,
                                 outline, safety=settings.safety, escape=settings.escape)

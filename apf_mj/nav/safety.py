@@ -325,3 +325,41 @@ def _circumscribed(outline: Any) -> float:
     """The radius of the circle round the outline [m]."""
     half_length, half_width, rectangle = outline
     return math.hypot(half_length, half_width) if rectangle else half_length
+
+
+@kernel
+def predicted_discs(centres: np.ndarray, velocities: np.ndarray, radii: np.ndarray,
+                    horizon: float, slowest: float) -> tuple[np.ndarray, np.ndarray]:
+    """Where each mover will be over ``horizon`` [s] at constant velocity, as discs.
+
+    The safety layer keeps the robot's stopping motion clear of each disc as of a point it
+    knows, so a robot whose stopping motion would cross a mover's way within the horizon
+    stops or turns short of it: it yields. The discs lie at most half a radius apart along
+    each way, from where the mover is now; a mover slower than ``slowest`` [m/s] is one disc
+    where it stands.
+
+    Args:
+        centres: The movers' centres, (M, 2) [m].
+        velocities: Their velocities, (M, 2) [m/s].
+        radii: Their radii, (M,) [m].
+        horizon: How far ahead to predict [s].
+        slowest: Speed below which a mover is taken to stand [m/s].
+
+    Returns:
+        The discs' centres (K, 2) [m] and radii (K,) [m].
+    """
+    counts = np.ones(len(radii), dtype=np.int64)
+    for i in range(len(radii)):
+        speed = math.hypot(velocities[i, 0], velocities[i, 1])
+        if speed >= slowest and horizon > 0:
+            counts[i] = int(math.ceil(speed * horizon / (0.5 * max(radii[i], 1e-3)))) + 1
+    points, slack = np.empty((counts.sum(), 2)), np.empty(counts.sum())
+    k = 0
+    for i in range(len(radii)):
+        for j in range(counts[i]):
+            t = horizon * j / (counts[i] - 1) if counts[i] > 1 else 0.0
+            points[k, 0] = centres[i, 0] + velocities[i, 0] * t
+            points[k, 1] = centres[i, 1] + velocities[i, 1] * t
+            slack[k] = radii[i]
+            k += 1
+    return points, slack

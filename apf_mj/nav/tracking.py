@@ -99,6 +99,22 @@ class TrackParams:
                 raise ParameterError(f"parameter {name} must be 0 or 1, got {getattr(self, name)}")
 
 
+@dataclass(frozen=True)
+class RayLayout:
+    """The rays a tracking controller's scans come from.
+
+    Attributes:
+        bearings: Each ray's bearing in the robot's frame, sorted as the scans (N,) [rad];
+            None where not known.
+        spacing: Angle between neighbouring rays [rad]; 0 takes it from ``bearings``.
+        circular: Whether the rays close a ring.
+    """
+
+    bearings: np.ndarray | None = None
+    spacing: float = 0.0
+    circular: bool = True
+
+
 class Segments(NamedTuple):
     """One scan's trackable segments.
 

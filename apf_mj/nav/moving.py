@@ -1,0 +1,219 @@
+"""The methods among movers: the tracker's movers handed to the field, the safety layer, the map.
+
+With ``track=1`` (:class:`~apf_mj.nav.tracking.TrackParams`) a method's controller is one of
+these. Each update it first takes the scan into its :class:`~apf_mj.nav.tracking.Tracker`,
+then acts as the plain method does, with three additions, each with a switch of its own:
+
+- the field: the movers' velocity-aware repulsion (:mod:`apf_mj.nav.moving_field`,
+  ``eta_move``) on top of the static field, where the method follows a field;
+- the safety layer: each mover also stands where it will be over ``predict_horizon`` at
+  constant velocity (:func:`~apf_mj.nav.safety.predicted_discs`), so the robot stops or turns
+  short of a way a mover is about to cross;
+- escape's map (``map_movers``): the hits of movers are never marked, and the cells a mover
+  left behind before it was known to move are forgotten.
+
+With ``track=0`` (the default) :func:`~apf_mj.nav.methods.make_controller` builds the plain
+controllers, and nothing here runs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from apf_mj.nav import escape_step
+from apf_mj.nav.controller import Command, Controller, field_method
+from apf_mj.nav.escape import EscapeController
+from apf_mj.nav.fields import Field
+from apf_mj.nav.moving_field import moving_repulsion
+from apf_mj.nav.perception import Percept, grow
+from apf_mj.nav.safety import predicted_discs
+from apf_mj.nav.tracking import Movers, RayLayout, Tracker, TrackParams, no_movers
+
+TRAIL = 100
+"""Centres kept per track, one a scan, for the cells a mover left behind [-]."""
+
+
+class MoverSight:
+    """One robot's tracker and what it gives the method each update."""
+
+    def __init__(self, params: TrackParams, rays: RayLayout) -> None:
+        """Track with ``params`` the scans of ``rays``."""
+        self.params = params
+        self.tracker = Tracker(params, rays.bearings, rays.spacing, rays.circular)
+        self.reset()
+
+    def reset(self) -> None:
+        """No tracks, no movers."""
+        self.tracker.reset()
+        self.movers = no_movers()
+        self.trails: dict[int, list[np.ndarray]] = {}
+        self.cleared: set[int] = set()
+        self.extra, self.extra_slack = np.zeros((0, 2)), np.zeros(0)
+
+    def see(self, position: np.ndarray, yaw: float, percept: Percept, dt: float) -> Movers:
+        """Take this update's scan; the movers, and the known points the safety layer adds."""
+        movers = self.tracker.update(position, yaw, percept.hits, percept.ranges, dt)
+        self.movers = movers
+        state = self.tracker.state
+        alive = {int(state.ident[t]): state.centre[t].copy() for t in np.flatnonzero(state.alive)}
+        self.trails = {k: (self.trails.get(k, []) + [c])[-TRAIL:] for k, c in alive.items()}
+        points, slack = predicted_discs(movers.centres, movers.velocities, movers.radii,
+                                        float(self.params.predict_horizon),
+                                        float(self.params.track_speed))
+        self.extra, self.extra_slack = points, slack
+        return movers
+
+    def force(self, position: np.ndarray, yaw: float, speed: float, body: float
+              ) -> np.ndarray:
+        """The movers' repulsion on the robot moving at ``speed`` [m/s] along ``yaw`` (2,)."""
+        p, movers = self.params, self.movers
+        if not p.eta_move or not len(movers.radii):
+            return np.zeros(2)
+        fx, fy = moving_repulsion(float(position[0]), float(position[1]),
+                                  speed * math.cos(yaw), speed * math.sin(yaw), float(body),
+                                  movers.centres, movers.velocities, movers.radii,
+                                  float(p.eta_move), float(p.rho0_move), float(p.move_accel),
+                                  float(p.track_speed))
+        return np.array([fx, fy])
+
+    def static(self, percept: Percept) -> Percept:
+        """``percept`` without the movers' hits: what a map of the static world takes."""
+        rays = self.movers.rays
+        if not self.params.map_movers or len(rays) != len(percept.hits) or not rays.any():
+            return percept
+        hits, labels, ranges = percept.hits.copy(), percept.labels.copy(), percept.ranges.copy()
+        hits[rays], labels[rays], ranges[rays] = np.nan, -1, np.inf
+        return Percept(percept.points, ranges, labels, hits)
+
+    def ways(self) -> tuple[np.ndarray, np.ndarray]:
+        """The movers' ways not yet cleared: segments' starts and ends (K, 2) [m].
+
+        A new mover's whole trail since it was first seen (up to :data:`TRAIL` scans), then
+        its last step at each update.
+        """
+        starts, ends = [], []
+        for ident in self.movers.idents.tolist():
+            trail = self.trails.get(int(ident), [])
+            if ident not in self.cleared:
+                self.cleared.add(ident)
+                pairs = list(zip(trail[:-1], trail[1:], strict=True)) or [(trail[0], trail[0])]
+            else:
+                pairs = [(trail[-2], trail[-1])] if len(trail) > 1 else []
+            for a, b in pairs:
+                starts.append(a)
+                ends.append(b)
+        return np.array(starts).reshape(-1, 2), np.array(ends).reshape(-1, 2)
+
+
+def _speed(controller: Controller) -> float:
+    """The forward speed of the controller's last wheel command [m/s]."""
+    left, right = controller.wheels
+    return 0.5 * controller.drive.wheel_radius * (left + right)
+
+
+def _with_extra(known: np.ndarray, slack: np.ndarray | None, sight: MoverSight
+                ) -> tuple[np.ndarray, np.ndarray | None]:
+    """``known`` points and their radii with the movers' predicted discs."""
+    if not len(sight.extra):
+        return known, slack
+    known = np.ascontiguousarray(known, dtype=float).reshape(-1, 2)
+    radii = np.zeros(len(known)) if slack is None else np.asarray(slack, dtype=float)
+    return np.concatenate((known, sight.extra)), np.concatenate((radii, sight.extra_slack))
+
+
+@dataclass
+class TrackedController(Controller):
+    """A field controller that tracks movers (:mod:`apf_mj.nav.moving`).
+
+    Attributes:
+        tracking: The tracker's settings and what the method does with its movers.
+        rays: The rays the scans come from; without their bearings, every confirmed track
+            is a mover.
+    """
+
+    tracking: TrackParams = field(default_factory=lambda: TrackParams(track=1))
+    rays: RayLayout = field(default_factory=RayLayout)
+
+    def __post_init__(self) -> None:
+        """Start from rest, with no tracks."""
+        self.sight = MoverSight(self.tracking, self.rays)
+        super().__post_init__()
+
+    def reset(self) -> None:
+        """Rest, and no tracks."""
+        super().reset()
+        self.sight.reset()
+
+    def update(self, position: np.ndarray, yaw: float, goal: np.ndarray, percept: Percept,
+               dt: float) -> Command:
+        """As :meth:`Controller.update`, the movers tracked and acted on."""
+        self.sight.see(position, yaw, percept, dt)
+        assert self.outline is not None  # Controller.__post_init__ sets it
+        grown = grow(percept.points, position, yaw, self.outline)
+        forces = field_method(self.method).field(position, goal, grown, self.params)
+        return self._steer(forces, "field", grown, position, yaw, goal, percept, dt)
+
+    def _steer(self, forces: Field, mode: str, grown: np.ndarray, position: np.ndarray,
+               yaw: float, goal: np.ndarray, percept: Percept, dt: float) -> Command:
+        push = self.sight.force(position, yaw, _speed(self), self.radius)
+        forces = Field(forces.attractive, forces.repulsive + push)
+        return super()._steer(forces, mode, grown, position, yaw, goal, percept, dt)
+
+    def _known(self, position: np.ndarray, yaw: float, percept: Percept
+               ) -> tuple[np.ndarray, np.ndarray | None]:
+        known, slack = super()._known(position, yaw, percept)
+        return _with_extra(known, slack, self.sight)
+
+
+@dataclass
+class TrackedEscape(EscapeController):
+    """``escape`` that tracks movers; attributes as :class:`TrackedController`'s."""
+
+    tracking: TrackParams = field(default_factory=lambda: TrackParams(track=1))
+    rays: RayLayout = field(default_factory=RayLayout)
+
+    def __post_init__(self) -> None:
+        """Start in ``field`` mode with an empty map and no tracks."""
+        self.sight = MoverSight(self.tracking, self.rays)
+        super().__post_init__()
+
+    def reset(self) -> None:
+        """Rest, an empty map, the field mode, and no tracks."""
+        super().reset()
+        self.sight.reset()
+
+    def update(self, position: np.ndarray, yaw: float, goal: np.ndarray, percept: Percept,
+               dt: float) -> Command:
+        """As :meth:`EscapeController.update`; the map takes only the static world's hits.
+
+        The movers' own hits reach the safety layer with their predicted discs.
+        """
+        sight = self.sight
+        movers = sight.see(position, yaw, percept, dt)
+        static = sight.static(percept)
+        if static is not percept:
+            moving = percept.hits[movers.rays]
+            sight.extra = np.concatenate((moving, sight.extra))
+            sight.extra_slack = np.concatenate((np.zeros(len(moving)), sight.extra_slack))
+        if self.grid is not None and self.tracking.map_movers and len(movers.radii):
+            starts, ends = sight.ways()
+            self.grid.clear_along(starts, ends, float(movers.radii.max()) + self.grid.resolution)
+        return super().update(position, yaw, goal, static, dt)
+
+    def _steer(self, forces: Field, mode: str, grown: np.ndarray, position: np.ndarray,
+               yaw: float, goal: np.ndarray, percept: Percept, dt: float) -> Command:
+        push = self.sight.force(position, yaw, _speed(self), self.radius)
+        forces = Field(forces.attractive, forces.repulsive + push)
+        return super()._steer(forces, mode, grown, position, yaw, goal, percept, dt)
+
+    def _known(self, position: np.ndarray, yaw: float, percept: Percept
+               ) -> tuple[np.ndarray, np.ndarray | None]:
+        known, slack = super()._known(position, yaw, percept)
+        return _with_extra(known, slack, self.sight)
+
+    def _sight(self) -> escape_step.Sight:
+        return super()._sight()._replace(extra=self.sight.extra,
+                                         extra_slack=self.sight.extra_slack)

@@ -1,0 +1,127 @@
+"""The methods among movers: the map forgets them, the safety layer yields to them."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from oracles.scans import cast, ring
+
+from apf_mj.nav.drive import DiffDrive
+from apf_mj.nav.methods import Settings, make_controller
+from apf_mj.nav.moving import TrackedController, TrackedEscape
+from apf_mj.nav.perception import Percept, group_rays, nearest_per_group
+from apf_mj.nav.tracking import RayLayout, TrackParams
+
+DRIVE = DiffDrive(0.05, 0.31, 20.0, 40.0)
+DT = 0.02
+
+
+def _percept(position, yaw, bearings, discs=(), walls=()):
+    ranges, hits = cast(position, yaw, bearings, discs=discs, walls=walls)
+    labels = group_rays(ranges, hits, 2 * math.pi / len(bearings), True)
+    return Percept(hits[nearest_per_group(ranges, labels)], ranges, labels, hits)
+
+
+def _settings(**track):
+    return dataclasses.replace(Settings(), track=TrackParams(track=1, **track)) if track \
+        is not None else Settings()
+
+
+def _controller(method, rays, **track):
+    settings = Settings() if track.pop("off", False) else dataclasses.replace(
+        Settings(), track=TrackParams(track=1, **track))
+    return make_controller(method, DRIVE, 0.2, settings=settings,
+                           rays=RayLayout(ring(rays), 2 * math.pi / rays, True))
+
+
+def _drive(controller, bearings, disc_at, steps, start=(0.0, 0.0), goal=(6.0, 0.0),
+           walls=(), radius=0.25, move=True):
+    """Close the loop kinematically on synthetic scans of a disc at ``disc_at(t)``.
+
+    Returns the robot's speed when the disc first touched its outline (None if it never
+    did) [m/s], and where the robot ended.
+    """
+    x, y, yaw = *start, 0.0
+    touched = None
+    for k in range(steps):
+        t = k * DT
+        disc = (*disc_at(t), radius)
+        percept = _percept((x, y), yaw, bearings, discs=[disc], walls=walls)
+        command = controller.update(np.array([x, y]), yaw, np.array(goal), percept, DT)
+        v, omega = command.twist if move else (0.0, 0.0)
+        if touched is None and math.hypot(disc[0] - x, disc[1] - y) < radius + 0.2:
+            touched = abs(v)
+        x += v * math.cos(yaw) * DT
+        y += v * math.sin(yaw) * DT
+        yaw += omega * DT
+    return touched, (x, y)
+
+
+def test_track_on_builds_the_tracking_controllers_and_off_the_plain_ones():
+    assert type(_controller("modified", 36)) is TrackedController
+    assert type(_controller("escape", 36)) is TrackedEscape
+    assert type(_controller("modified", 36, off=True)).__name__ == "Controller"
+
+
+@pytest.mark.parametrize("method", ["classic", "modified", "escape"])
+def test_with_nothing_moving_tracking_changes_no_command(method):
+    # The robot drives past posts and along a wall: nothing moves, so nothing acts.
+    bearings = ring(36)
+    walls = [(-2, -1.5, 8, -1.5)]
+    posts = [(2.0, 0.9, 0.2), (4.0, -0.8, 0.3)]
+    plain, tracked = _controller(method, 36, off=True), _controller(method, 36)
+    x, y, yaw = 0.0, 0.0, 0.0
+    for _ in range(300):
+        ranges, hits = cast((x, y), yaw, bearings, discs=posts, walls=walls)
+        labels = group_rays(ranges, hits, 2 * math.pi / 36, True)
+        percept = Percept(hits[nearest_per_group(ranges, labels)], ranges, labels, hits)
+        a = plain.update(np.array([x, y]), yaw, np.array([6.0, 0.0]), percept, DT)
+        b = tracked.update(np.array([x, y]), yaw, np.array([6.0, 0.0]), percept, DT)
+        assert a.wheels == b.wheels and a.mode == b.mode
+        assert len(tracked.sight.movers.radii) == 0
+        v, omega = a.twist
+        x, y, yaw = x + v * math.cos(yaw) * DT, y + v * math.sin(yaw) * DT, yaw + omega * DT
+    assert x > 2.0  # it did drive
+
+
+@pytest.mark.parametrize("rays", [36, 360])
+def test_the_map_forgets_a_passer_by(rays):
+    # A standing robot watches a person cross 2 m ahead; the plain map keeps some of the
+    # way as a wall, the tracking one none of it.
+    bearings = ring(rays)
+    cells = {}
+    for name, controller in (("plain", _controller("escape", rays, off=True)),
+                             ("tracked", _controller("escape", rays))):
+        _drive(controller, bearings, lambda t: (-2.0 + t, 2.0), 250, move=False)
+        grid = controller.grid
+        assert grid is not None
+        occupied = grid.surface[grid.occupied]
+        on_way = (np.abs(occupied[:, 1] - 2.0) < 0.5) & (np.abs(occupied[:, 0]) < 1.2)
+        cells[name] = int(on_way.sum())
+    assert cells["plain"] > 0
+    assert cells["tracked"] == 0
+
+
+CROSSINGS = {"modified": 1.2, "escape": 2.0}
+"""Where a person crossing at 1 m/s from the robot's right meets each method's way [m]."""
+
+
+@pytest.mark.parametrize("method", CROSSINGS)
+def test_the_safety_layer_stands_still_before_a_crossing_it_predicts(method):
+    bearings = ring(360)
+    line = CROSSINGS[method]
+
+    def way(t):
+        return line, -3.0 - (line - 1.2) * 1.25 + t
+
+    blind, _ = _drive(_controller(method, 360, eta_move=0.0, predict_horizon=0.0), bearings,
+                      way, 400)
+    seeing, end = _drive(_controller(method, 360, eta_move=0.0), bearings, way, 400)
+    # Blind to where the person goes, the robot is still driving when they meet: at fault.
+    assert blind is not None and blind > 0.3
+    # Predicting it, the robot stands still by then, or they never meet.
+    assert seeing is None or seeing < 0.02
+    assert end[0] > line + 0.5  # and it goes on once the person has passed
