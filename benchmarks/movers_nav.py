@@ -1,0 +1,162 @@
+"""What each part of the navigation among movers buys: seeded crossings, each part on and off.
+
+Until the worlds of issue 31 carry their own movers, this makes its own: a walled hall 14 x 10
+m, the robot from (-5, 0) to (5, 0), and ``--movers`` mocap cylinders that walk back and forth
+across its way at speeds drawn from ``--speed``, moved by an observer at each controller
+update. Each seed is run with every configuration of ``CONFIGS``, for each method::
+
+    python benchmarks/movers_nav.py --seeds 0-19 --methods modified,escape --robot diffbot
+
+A run that ends in a collision is the robot's fault when it was driving (faster than 5 cm/s)
+at the update the contact was found; else a mover walked into a robot standing still.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from apf_mj.model.resources import robot_path
+from apf_mj.model.world import load_scenario
+from apf_mj.nav.methods import Settings, controller_for
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.loop import run
+
+CONFIGS: dict[str, dict[str, float]] = {
+    "static": {},
+    "tracking": {"track": 1, "eta_move": 0, "predict_horizon": 0, "map_movers": 0},
+    "+field": {"track": 1, "predict_horizon": 0, "map_movers": 0},
+    "+predict": {"track": 1, "eta_move": 0, "map_movers": 0},
+    "+map": {"track": 1, "eta_move": 0, "predict_horizon": 0},
+    "all": {"track": 1},
+}
+"""The configurations compared: the plain method, the tracker alone, each part, all parts."""
+
+
+def movers_of(seed: int, count: int, speeds: tuple[float, float], radius: float) -> list[dict]:
+    """Each mover's line across the hall, speed and phase, drawn from ``seed``."""
+    rng = np.random.default_rng(seed)
+    xs = np.sort(rng.uniform(-3.0, 3.5, count))
+    return [{"x": float(x), "speed": float(rng.uniform(*speeds)), "phase": float(rng.uniform()),
+             "radius": radius} for x in xs]
+
+
+def world_xml(movers: list[dict]) -> str:
+    """The hall with its movers as mocap bodies."""
+    walls = "\n".join(
+        f'<geom name="wall{i}" type="box" pos="{x} {y} 0.5" size="{sx} {sy} 0.5"/>'
+        for i, (x, y, sx, sy) in enumerate([(0, 5.1, 7.2, 0.1), (0, -5.1, 7.2, 0.1),
+                                            (7.1, 0, 0.1, 5.0), (-7.1, 0, 0.1, 5.0)]))
+    bodies = "\n".join(
+        f'<body name="mover{i}" mocap="true" pos="{m["x"]} {_y(m, 0.0):.3f} 0.5">'
+        f'<geom name="mover{i}" type="cylinder" size="{m["radius"]} 0.5"/></body>'
+        for i, m in enumerate(movers))
+    return f"""<mujoco model="movers">
+  <worldbody>
+    <geom name="floor" type="plane" size="8 6 0.05"/>
+    <site name="start" pos="-5 0 0"/>
+    <site name="goal" pos="5 0 0"/>
+    {walls}
+    {bodies}
+  </worldbody>
+</mujoco>"""
+
+
+SPAN = 3.5
+"""A mover walks between y = -SPAN and y = SPAN [m]."""
+
+
+def _y(mover: dict, t: float) -> float:
+    """Where a mover is across the hall at time ``t`` [s]: a triangle wave [m]."""
+    period = 4.0 * SPAN / mover["speed"]
+    u = (t / period + mover["phase"]) % 1.0
+    return -SPAN + 4.0 * SPAN * (u if u < 0.5 else 1.0 - u)
+
+
+class MoverDriver:
+    """An observer that moves the mocap movers, and notes how close and how fast at contact."""
+
+    def __init__(self, movers: list[dict], dt: float) -> None:
+        """Drive ``movers``, each update ``dt`` [s] ahead of the last."""
+        self.movers, self.dt = movers, dt
+        self.closest, self.speed = math.inf, 0.0
+
+    def on_start(self, scenario, controller, config) -> None:  # noqa: ANN001, D102
+        self.wheel_radius = scenario.robot.drive.wheel_radius
+        self.body = scenario.robot.radius
+
+    def on_step(self, info) -> None:  # noqa: ANN001, D102
+        t = info.time + self.dt
+        for i, m in enumerate(self.movers):
+            y = _y(m, t)
+            info.data.mocap_pos[i, 0], info.data.mocap_pos[i, 1] = m["x"], y
+            gap = math.hypot(m["x"] - info.position[0], _y(m, info.time) - info.position[1])
+            self.closest = min(self.closest, gap - m["radius"] - self.body)
+        left, right = info.measured
+        self.speed = abs(0.5 * self.wheel_radius * (left + right))
+
+    def on_end(self, outcome) -> None:  # noqa: ANN001, D102
+        pass
+
+
+def one(seed: int, method: str, config: str, args: argparse.Namespace, folder: Path) -> dict:
+    """One seeded run of ``method`` with the parts ``config`` names."""
+    movers = movers_of(seed, args.movers, args.speed, args.radius)
+    path = folder / f"movers_{seed}.xml"
+    path.write_text(world_xml(movers))
+    scenario = load_scenario(path, robot_path(args.robot))
+    settings = Settings().with_values(CONFIGS[config])
+    controller = controller_for(scenario.robot, method, settings)
+    run_config = RunConfig(time_limit=args.time_limit)
+    driver = MoverDriver(movers, run_config.control_period)
+    outcome = run(scenario, controller, run_config, observers=[driver])
+    status = str(outcome.status)
+    return {"seed": seed, "method": method, "config": config, "status": status,
+            "time": outcome.sim_time, "closest": driver.closest,
+            "at_fault": status == "collision" and driver.speed > 0.05}
+
+
+def _seeds(text: str) -> list[int]:
+    lo, _, hi = text.partition("-")
+    return list(range(int(lo), int(hi or lo) + 1))
+
+
+def main() -> None:
+    """Run the seeds x methods x configurations and print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", default="0-9")
+    parser.add_argument("--methods", default="modified,escape")
+    parser.add_argument("--configs", default=",".join(CONFIGS))
+    parser.add_argument("--robot", default="diffbot")
+    parser.add_argument("--movers", type=int, default=3)
+    parser.add_argument("--speed", type=lambda s: tuple(map(float, s.split("-"))),
+                        default=(0.5, 1.5))
+    parser.add_argument("--radius", type=float, default=0.25)
+    parser.add_argument("--time-limit", type=float, default=60.0)
+    parser.add_argument("--json", type=Path)
+    args = parser.parse_args()
+    rows = []
+    with tempfile.TemporaryDirectory() as folder:
+        for method in args.methods.split(","):
+            for config in args.configs.split(","):
+                for seed in _seeds(args.seeds):
+                    rows.append(one(seed, method, config, args, Path(folder)))
+                done = [r for r in rows if r["method"] == method and r["config"] == config]
+                reached = [r for r in done if r["status"] == "reached"]
+                print(f"{args.robot} {method:9s} {config:9s} reached {len(reached)}/{len(done)}"
+                      f"  collisions {sum(r['status'] == 'collision' for r in done)}"
+                      f" (at fault {sum(r['at_fault'] for r in done)})"
+                      f"  mean time {np.mean([r['time'] for r in reached]) if reached else 0:.1f}"
+                      f"  closest {np.median([r['closest'] for r in done]):.2f}", flush=True)
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=1))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
