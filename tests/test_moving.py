@@ -105,6 +105,24 @@ def test_the_map_forgets_a_passer_by(rays):
     assert cells["tracked"] == 0
 
 
+def test_the_map_forgets_what_a_ray_sees_through_and_keeps_the_walls():
+    # The tracker's mask off: only rays through a cell's surface point clear it.
+    bearings = ring(360)
+    wall = [(-6.0, 4.5, 6.0, 4.5)]
+    counts = {}
+    for name, controller in (("plain", _controller("escape", 360, off=True)),
+                             ("clearing", _controller("escape", 360, map_movers=0))):
+        _drive(controller, bearings, lambda t: (-2.0 + t, 2.0), 250, move=False, walls=wall)
+        grid = controller.grid
+        surface = grid.surface[grid.occupied]
+        counts[name] = (
+            int(((np.abs(surface[:, 1] - 2.0) < 0.5) & (np.abs(surface[:, 0]) < 1.2)).sum()),
+            int((np.abs(surface[:, 1] - 4.5) < 0.1).sum()))
+    assert counts["plain"][0] > 50
+    assert counts["clearing"][0] <= 0.1 * counts["plain"][0]
+    assert counts["clearing"][1] >= counts["plain"][1] - 2  # the wall stays
+
+
 CROSSINGS = {"modified": 1.2, "escape": 2.0}
 """Where a person crossing at 1 m/s from the robot's right meets each method's way [m]."""
 

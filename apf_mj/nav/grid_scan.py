@@ -264,3 +264,52 @@ def scan_into_map(grid: GridArrays, x: float, y: float, carved: np.ndarray, shor
     if wall.shape[0]:
         changes += int(guess_cells(grid, wall, wall_at)[0])
     return changes
+
+
+@kernel
+def clear_seen_through(grid: GridArrays, x: float, y: float, hits: np.ndarray, beyond: float,
+                       width: float) -> tuple[bool, int]:
+    """Forget the occupied cells whose surface point a ray of this scan passed through.
+
+    A ray from ``(x, y)`` [m] to its hit that passes within ``width`` [m] of a cell's surface
+    point, and ends more than ``beyond`` [m] past it, shows that nothing stands there now: the
+    cell's evidence falls to 0 (unknown). Carving (:func:`pass_through`) leaves every cell hit
+    once (:data:`~apf_mj.nav.grid_cells.HIT`) occupied for good, so that grazing rays do not
+    open walls; a ray through the very point that was hit does not graze it. Rays that hit
+    nothing (NaN rows of ``hits`` (N, 2) [m]) clear nothing.
+
+    Returns:
+        Whether the map changed, and the cells that became occupied less those that stopped.
+    """
+    evidence, occupied, surface = grid.evidence, grid.occupied, grid.surface
+    origin_x, origin_y, resolution = grid.origin_x, grid.origin_y, grid.resolution
+    ni, nj = evidence.shape
+    step = 0.7 * resolution
+    cleared = np.empty((0, 2), dtype=np.int64)
+    found = []
+    for e in range(hits.shape[0]):
+        hx, hy = hits[e, 0], hits[e, 1]
+        if not (math.isfinite(hx) and math.isfinite(hy)):
+            continue
+        length = math.hypot(hx - x, hy - y)
+        if length <= beyond:
+            continue
+        ux, uy = (hx - x) / length, (hy - y) / length
+        along = 0.0
+        while along < length - beyond:
+            i, j = cell_at(x + ux * along, y + uy * along, origin_x, origin_y, resolution)
+            along += step
+            if not (0 <= i < ni and 0 <= j < nj and occupied[i, j]):
+                continue
+            sx, sy = surface[i, j, 0] - x, surface[i, j, 1] - y
+            ahead = sx * ux + sy * uy
+            if abs(sx * uy - sy * ux) < width and ahead < length - beyond:
+                found.append((i, j))
+    if found:
+        cleared = np.empty((len(found), 2), dtype=np.int64)
+        for k in range(len(found)):
+            cleared[k, 0], cleared[k, 1] = found[k]
+    flat = distinct(cleared, nj, grid.seen)
+    for f in flat:
+        evidence[f // nj, f % nj] = min(int(evidence[f // nj, f % nj]), 0)
+    return settle(grid, flat)

@@ -313,6 +313,21 @@ class OccupancyGrid:
             self.evidence[cells[:, 0], cells[:, 1]], 0)
         return -self._settle(cells)
 
+    def clear_seen(self, origin: np.ndarray, hits: np.ndarray, beyond: float,
+                   width: float) -> int:
+        """Forget the cells whose surface point a ray from ``origin`` (2,) [m] passed through.
+
+        :func:`~apf_mj.nav.grid_scan.clear_seen_through` of the rays to ``hits`` (N, 2) [m].
+
+        Returns:
+            How many cells stopped being occupied.
+        """
+        changed, net = grid_scan.clear_seen_through(
+            self.arrays, float(origin[0]), float(origin[1]),
+            np.ascontiguousarray(hits, dtype=float).reshape(-1, 2), float(beyond), float(width))
+        self.version += changed
+        return -int(net)
+
     def blocked_on_line(self, position: np.ndarray, goal: np.ndarray, reach: float) -> bool:
         """Whether a blocked cell lies on the line from ``position`` to ``goal`` within ``reach``.
 

@@ -10,7 +10,8 @@ then acts as the plain method does, with three additions, each with a switch of 
   constant velocity (:func:`~apf_mj.nav.safety.predicted_discs`), so the robot stops or turns
   short of a way a mover is about to cross;
 - escape's map (``map_movers``): the hits of movers are never marked, and the cells a mover
-  left behind before it was known to move are forgotten.
+  left behind before it was known to move are forgotten; and (``map_clear``) any occupied
+  cell whose surface point a ray has seen through is forgotten, for what the tracker missed.
 
 With ``track=0`` (the default) :func:`~apf_mj.nav.methods.make_controller` builds the plain
 controllers, and nothing here runs.
@@ -34,6 +35,10 @@ from apf_mj.nav.tracking import Movers, RayLayout, Tracker, TrackParams, no_move
 
 TRAIL = 100
 """Centres kept per track, one a scan, for the cells a mover left behind [-]."""
+
+CLEAR_BEYOND, CLEAR_WIDTH = 0.3, 0.03
+"""A ray that passes within CLEAR_WIDTH of a cell's surface point and ends CLEAR_BEYOND past
+it clears the cell (``map_clear``) [m]."""
 
 
 class MoverSight:
@@ -201,6 +206,8 @@ class TrackedEscape(EscapeController):
         if self.grid is not None and self.tracking.map_movers and len(movers.radii):
             starts, ends = sight.ways()
             self.grid.clear_along(starts, ends, float(movers.radii.max()) + self.grid.resolution)
+        if self.grid is not None and self.tracking.map_clear:
+            self.grid.clear_seen(position, percept.hits, CLEAR_BEYOND, CLEAR_WIDTH)
         return super().update(position, yaw, goal, static, dt)
 
     def _steer(self, forces: Field, mode: str, grown: np.ndarray, position: np.ndarray,

@@ -70,6 +70,9 @@ class TrackParams:
             nothing.
         map_movers: 1 keeps movers' hits out of the escape's map and clears the cells they
             left; 0 maps them as walls [-].
+        map_clear: 1 lets escape's map forget any occupied cell whose surface point a ray
+            has seen through, mover or not; 0 keeps every cell hit once, as the plain map
+            does [-].
     """
 
     track: int = 0
@@ -90,11 +93,12 @@ class TrackParams:
     move_accel: float = 1.0
     predict_horizon: float = 1.0
     map_movers: int = 1
+    map_clear: int = 1
 
     def __post_init__(self) -> None:
         check_numbers(self, non_negative=("track", "eta_move", "predict_horizon",
-                                          "map_movers", "track_speed"))
-        for name in ("track", "map_movers"):
+                                          "map_movers", "map_clear", "track_speed"))
+        for name in ("track", "map_movers", "map_clear"):
             if getattr(self, name) not in (0, 1):
                 raise ParameterError(f"parameter {name} must be 0 or 1, got {getattr(self, name)}")
 
