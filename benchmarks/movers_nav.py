@@ -111,7 +111,7 @@ def one(seed: int, method: str, config: str, args: argparse.Namespace, folder: P
     path = folder / f"movers_{seed}.xml"
     path.write_text(world_xml(movers))
     scenario = load_scenario(path, robot_path(args.robot))
-    settings = Settings().with_values(CONFIGS[config])
+    settings = Settings().with_values({**CONFIGS[config], **dict(args.set)})
     controller = controller_for(scenario.robot, method, settings)
     run_config = RunConfig(time_limit=args.time_limit)
     driver = MoverDriver(movers, run_config.control_period)
@@ -140,6 +140,9 @@ def main() -> None:
     parser.add_argument("--radius", type=float, default=0.25)
     parser.add_argument("--time-limit", type=float, default=60.0)
     parser.add_argument("--json", type=Path)
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        type=lambda s: tuple(s.split("=", 1)),
+                        help="a setting on top of every configuration (repeatable)")
     args = parser.parse_args()
     rows = []
     with tempfile.TemporaryDirectory() as folder:

@@ -86,10 +86,10 @@ class TrackParams:
     track_accel: float = 3.0
     track_noise: float = 0.03
     track_move: float = 0.3
-    track_speed: float = 0.15
+    track_speed: float = 0.3
     track_evidence: int = 2
-    eta_move: float = 0.5
-    rho0_move: float = 1.0
+    eta_move: float = 0.1
+    rho0_move: float = 0.5
     move_accel: float = 1.0
     predict_horizon: float = 1.0
     map_movers: int = 1
