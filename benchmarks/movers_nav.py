@@ -30,13 +30,15 @@ from apf_mj.sim.loop import run
 
 CONFIGS: dict[str, dict[str, float]] = {
     "static": {},
-    "tracking": {"track": 1, "eta_move": 0, "predict_horizon": 0, "map_movers": 0},
-    "+field": {"track": 1, "predict_horizon": 0, "map_movers": 0},
-    "+predict": {"track": 1, "eta_move": 0, "map_movers": 0},
+    "tracking": {"track": 1, "eta_move": 0, "predict_horizon": 0, "map_movers": 0,
+                 "map_clear": 0},
+    "+field": {"track": 1, "predict_horizon": 0, "map_movers": 0, "map_clear": 0},
+    "+predict": {"track": 1, "eta_move": 0, "map_movers": 0, "map_clear": 0},
     "+map": {"track": 1, "eta_move": 0, "predict_horizon": 0},
     "all": {"track": 1},
 }
-"""The configurations compared: the plain method, the tracker alone, each part, all parts."""
+"""The configurations compared: the plain method, the tracker alone, each part (``+map`` is
+both of escape's map parts), all parts."""
 
 
 def movers_of(seed: int, count: int, speeds: tuple[float, float], radius: float) -> list[dict]:
