@@ -1,9 +1,9 @@
 """What each part of the navigation among movers buys: seeded crossings, each part on and off.
 
-Until the worlds of issue 31 carry their own movers, this makes its own: a walled hall 14 x 10
-m, the robot from (-5, 0) to (5, 0), and ``--movers`` mocap cylinders that walk back and forth
-across its way at speeds drawn from ``--speed``, moved by an observer at each controller
-update. Each seed is run with every configuration of ``CONFIGS``, for each method::
+A walled hall 14 x 10 m, the robot from (-5, 0) to (5, 0), and ``--movers`` mocap cylinders
+that walk back and forth across its way at speeds drawn from ``--speed``: looping paths in the
+world file (docs/worlds.md), which the loop follows. Each seed is run with every
+configuration of ``CONFIGS``, for each method::
 
     python benchmarks/movers_nav.py --seeds 0-19 --methods modified,escape --robot diffbot
 
@@ -59,7 +59,13 @@ def world_xml(movers: list[dict]) -> str:
         f'<body name="mover{i}" mocap="true" pos="{m["x"]} {_y(m, 0.0):.3f} 0.5">'
         f'<geom name="mover{i}" type="cylinder" size="{m["radius"]} 0.5"/></body>'
         for i, m in enumerate(movers))
+    motions = "\n".join(
+        f'<text name="apf_mj:mover:mover{i}" data="motion=path speeds={m["speed"]:.4f} '
+        f'mode=loop points={_route(m)}"/>' for i, m in enumerate(movers))
     return f"""<mujoco model="movers">
+  <custom>
+    {motions}
+  </custom>
   <worldbody>
     <geom name="floor" type="plane" size="8 6 0.05"/>
     <site name="start" pos="-5 0 0"/>
@@ -74,6 +80,14 @@ SPAN = 3.5
 """A mover walks between y = -SPAN and y = SPAN [m]."""
 
 
+def _route(mover: dict) -> str:
+    """The mover's walk as a looping path from where it starts: the triangle wave of ``_y``."""
+    x, y0 = mover["x"], _y(mover, 0.0)
+    rising = mover["phase"] % 1.0 < 0.5
+    first, second = (SPAN, -SPAN) if rising else (-SPAN, SPAN)
+    return f"{x},{y0:.4f};{x},{first};{x},{second}"
+
+
 def _y(mover: dict, t: float) -> float:
     """Where a mover is across the hall at time ``t`` [s]: a triangle wave [m]."""
     period = 4.0 * SPAN / mover["speed"]
@@ -82,10 +96,13 @@ def _y(mover: dict, t: float) -> float:
 
 
 class MoverDriver:
-    """An observer that moves the mocap movers, and notes how close and how fast at contact."""
+    """An observer that notes how close the movers came and how fast the robot drove.
+
+    The loop moves the movers, along the paths the world file gives them (docs/worlds.md).
+    """
 
     def __init__(self, movers: list[dict], dt: float) -> None:
-        """Drive ``movers``, each update ``dt`` [s] ahead of the last."""
+        """Watch ``movers``; ``dt`` [s] is the control period."""
         self.movers, self.dt = movers, dt
         self.closest, self.speed = math.inf, 0.0
 
@@ -94,10 +111,7 @@ class MoverDriver:
         self.body = scenario.robot.radius
 
     def on_step(self, info) -> None:  # noqa: ANN001, D102
-        t = info.time + self.dt
-        for i, m in enumerate(self.movers):
-            y = _y(m, t)
-            info.data.mocap_pos[i, 0], info.data.mocap_pos[i, 1] = m["x"], y
+        for m in self.movers:
             gap = math.hypot(m["x"] - info.position[0], _y(m, info.time) - info.position[1])
             self.closest = min(self.closest, gap - m["radius"] - self.body)
         left, right = info.measured

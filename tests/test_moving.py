@@ -145,40 +145,49 @@ def test_the_safety_layer_stands_still_before_a_crossing_it_predicts(method):
     assert end[0] > line + 0.5  # and it goes on once the person has passed
 
 
-class _Walker:
-    """Moves the world's one mocap body along y at ``speed`` [m/s]; keeps the movers seen."""
+class _Watcher:
+    """Keeps the movers the controller saw at each update."""
 
-    def __init__(self, x, y0, speed, dt=0.02):
-        self.x, self.y0, self.speed, self.dt = x, y0, speed, dt
+    def __init__(self):
         self.seen = []
 
     def on_start(self, scenario, controller, config):
         self.controller = controller
 
     def on_step(self, info):
-        info.data.mocap_pos[0, :2] = self.x, self.y0 + self.speed * (info.time + self.dt)
-        movers = self.controller.sight.movers
-        self.seen.append((info.time, self.y0 + self.speed * info.time, movers))
+        self.seen.append((info.time, self.controller.sight.movers))
 
     def on_end(self, outcome):
         pass
 
 
-def test_in_mujoco_the_lidar_tracks_a_walking_cylinder(write_world, models):
+def test_in_mujoco_the_lidar_tracks_a_walking_cylinder(tmp_path, models):
     from apf_mj.model.world import load_scenario
     from apf_mj.nav.methods import controller_for
     from apf_mj.sim.config import RunConfig
     from apf_mj.sim.loop import run
 
-    mover = ('<body name="walker" mocap="true" pos="3 -2 0.5">'
-             '<geom name="walker" type="cylinder" size="0.25 0.5"/></body>')
-    path = write_world(mover, goal='<site name="goal" pos="-3 0 0"/>')
+    # A cylinder walks along x = 3 m from y = -2 m at 1 m/s (docs/worlds.md's format).
+    path = tmp_path / "walker.xml"
+    path.write_text("""<mujoco model="walker">
+  <custom>
+    <text name="apf_mj:mover:walker" data="motion=path speeds=1.0 mode=loop points=3,-2;3,6"/>
+  </custom>
+  <worldbody>
+    <geom name="floor" type="plane" size="10 10 0.05"/>
+    <site name="start" pos="0 0 0"/>
+    <site name="goal" pos="-3 0 0"/>
+    <body name="walker" mocap="true" pos="3 -2 0.51">
+      <geom name="walker" type="cylinder" size="0.25 0.5"/>
+    </body>
+  </worldbody>
+</mujoco>""")
     scenario = load_scenario(path, models / "diffbot" / "diffbot_lidar.xml")
     controller = controller_for(scenario.robot, "modified",
                                 Settings().with_values({"track": 1}))
-    walker = _Walker(3.0, -2.0, 1.0)
-    run(scenario, controller, RunConfig(time_limit=3.0), observers=[walker])
-    late = [(y, m) for t, y, m in walker.seen if 1.5 <= t <= 3.0]
+    watcher = _Watcher()
+    run(scenario, controller, RunConfig(time_limit=3.0), observers=[watcher])
+    late = [(-2.0 + t, m) for t, m in watcher.seen if 1.5 <= t <= 3.0]
     assert all(len(m.radii) == 1 for _, m in late)
     errors = [np.hypot(*(m.velocities[0] - (0.0, 1.0))) for _, m in late]
     assert np.median(errors) < 0.1
