@@ -18,7 +18,7 @@ from apf_mj.nav.moving import TrackedController, TrackedEscape
 from apf_mj.nav.params import field_names, override
 from apf_mj.nav.perception import Outline
 from apf_mj.nav.safety import SafetyParams
-from apf_mj.nav.tracking import RayLayout, TrackParams
+from apf_mj.nav.track_params import RayLayout, TrackParams
 
 METHOD_NAMES = (*FIELDS, "escape")
 """``classic``: Khatib's APF. ``modified``: the paper's. ``escape``: modified plus a stuck

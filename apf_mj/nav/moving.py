@@ -31,7 +31,8 @@ from apf_mj.nav.fields import Field
 from apf_mj.nav.moving_field import moving_repulsion
 from apf_mj.nav.perception import Percept, grow
 from apf_mj.nav.safety import predicted_discs
-from apf_mj.nav.tracking import Movers, RayLayout, Tracker, TrackParams, no_movers
+from apf_mj.nav.track_params import RayLayout, TrackParams
+from apf_mj.nav.tracking import Movers, Tracker, no_movers
 
 TRAIL = 100
 """Centres kept per track, one a scan, for the cells a mover left behind [-]."""

@@ -31,92 +31,15 @@ from typing import NamedTuple
 
 import numpy as np
 
-from apf_mj.errors import ParameterError
 from apf_mj.nav.jit import kernel
-from apf_mj.nav.params import check_numbers
+from apf_mj.nav.track_params import RayLayout, TrackParams
+
+__all__ = ["CAPACITY", "Movers", "RayLayout", "Segments", "TrackParams", "TrackSettings",
+           "TrackState", "Tracker", "new_state", "no_movers", "scan_segments", "settings_of",
+           "track_step"]
 
 CAPACITY = 64
 """Tracks followed at once at most; a segment finding no free slot is not tracked."""
-
-
-@dataclass(frozen=True)
-class TrackParams:
-    """Settings of the tracker of moving objects and of what the methods do with its movers.
-
-    Attributes:
-        track: 1 tracks movers and lets every part below act on them; 0 (default) leaves
-            every method as it is in a static world [-].
-        track_gap: Neighbouring hits closer than this join one segment [m].
-        track_gap_factor: Or closer than this multiple of the arc between rays [-].
-        track_extent: A segment longer than this is a wall, not tracked [m].
-        track_radius: Smallest radius a tracked disc is taken to have [m].
-        track_gate: A segment pairs with a track whose predicted centre is within this [m].
-        track_memory: A track unseen for this long is dropped [s].
-        track_confirm: Scans a track must be seen in before it counts [-].
-        track_accel: Standard deviation of a mover's acceleration, the filter's process noise
-            [m/s^2].
-        track_noise: Smallest standard deviation of a measured centre [m].
-        track_move: A track must have moved this far, and twice its radius, from where it
-            was before the scan can see through that place [m].
-        track_speed: A track slower than this is not taken for a mover, and a mover slower
-            than this is taken to stand (no prediction, no moving repulsion) [m/s].
-        track_evidence: Times the scan must see through where a track was, each time from a
-            place it has moved on from since the last, before it counts as a mover [-].
-        eta_move: Gain of the velocity-aware repulsion of movers (:mod:`apf_mj.nav.moving`);
-            0 leaves movers to the static field [N m].
-        rho0_move: Reach of that repulsion beyond the stopping distance [m].
-        move_accel: The robot's largest deceleration the repulsion counts on [m/s^2].
-        predict_horizon: How far ahead the safety layer predicts each mover [s]; 0 predicts
-            nothing.
-        map_movers: 1 keeps movers' hits out of the escape's map and clears the cells they
-            left; 0 maps them as walls [-].
-        map_clear: 1 lets escape's map forget any occupied cell whose surface point a ray
-            has seen through, mover or not; 0 keeps every cell hit once, as the plain map
-            does [-].
-    """
-
-    track: int = 0
-    track_gap: float = 0.3
-    track_gap_factor: float = 1.5
-    track_extent: float = 1.6
-    track_radius: float = 0.1
-    track_gate: float = 0.6
-    track_memory: float = 0.6
-    track_confirm: int = 3
-    track_accel: float = 3.0
-    track_noise: float = 0.03
-    track_move: float = 0.3
-    track_speed: float = 0.3
-    track_evidence: int = 2
-    eta_move: float = 0.1
-    rho0_move: float = 0.5
-    move_accel: float = 1.0
-    predict_horizon: float = 1.0
-    map_movers: int = 1
-    map_clear: int = 1
-
-    def __post_init__(self) -> None:
-        check_numbers(self, non_negative=("track", "eta_move", "predict_horizon",
-                                          "map_movers", "map_clear", "track_speed"))
-        for name in ("track", "map_movers", "map_clear"):
-            if getattr(self, name) not in (0, 1):
-                raise ParameterError(f"parameter {name} must be 0 or 1, got {getattr(self, name)}")
-
-
-@dataclass(frozen=True)
-class RayLayout:
-    """The rays a tracking controller's scans come from.
-
-    Attributes:
-        bearings: Each ray's bearing in the robot's frame, sorted as the scans (N,) [rad];
-            None where not known.
-        spacing: Angle between neighbouring rays [rad]; 0 takes it from ``bearings``.
-        circular: Whether the rays close a ring.
-    """
-
-    bearings: np.ndarray | None = None
-    spacing: float = 0.0
-    circular: bool = True
 
 
 class Segments(NamedTuple):
