@@ -32,8 +32,8 @@ class TrackParams:
         track_accel: Standard deviation of a mover's acceleration, the filter's process noise
             [m/s^2].
         track_noise: Smallest standard deviation of a measured centre [m].
-        track_move: A track must have moved this far, and twice its radius, from where it
-            was before the scan can see through that place [m].
+        track_move: A track must have moved this far, and its radius, from where it was
+            before the scan can see through that place [m].
         track_speed: A track slower than this is not taken for a mover, and a mover slower
             than this is taken to stand (no prediction, no moving repulsion) [m/s].
         track_evidence: Times the scan must see through where a track was, each time from a

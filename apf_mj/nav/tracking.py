@@ -340,7 +340,7 @@ def track_step(state: TrackState, segments: Segments, dt: float, x: float, y: fl
         moved = math.hypot(state.centre[t, 0] - rx, state.centre[t, 1] - ry)
         window = max(r, 0.5 * settings.spacing * math.hypot(rx - x, ry - y))
         speed = math.hypot(state.velocity[t, 0], state.velocity[t, 1])
-        if (moved > max(2.0 * r, settings.move) and speed > settings.speed
+        if (moved > max(r, settings.move) and speed > settings.speed
                 and _seen_through(rx, ry, window, x, y, yaw, ranges, bearings)):
             state.evidence[t] += 1
             state.mover[t] = state.evidence[t] >= settings.evidence
