@@ -14,11 +14,13 @@ from apf_mj.nav.drive import DiffDrive, HeadingParams
 from apf_mj.nav.escape import EscapeController
 from apf_mj.nav.escape_params import EscapeParams
 from apf_mj.nav.fields import FIELDS, ApfParams
+from apf_mj.nav.moving import TrackedController, TrackedEscape
 from apf_mj.nav.noise import NoiseParams
 from apf_mj.nav.params import field_names, override
 from apf_mj.nav.perception import Outline
 from apf_mj.nav.policy import POLICY_PREFIX, PolicyController, is_policy
 from apf_mj.nav.safety import SafetyParams
+from apf_mj.nav.track_params import RayLayout, TrackParams
 
 METHOD_NAMES = (*FIELDS, "escape")
 """``classic``: Khatib's APF. ``modified``: the paper's. ``escape``: modified plus a stuck
@@ -80,6 +82,7 @@ class Settings:
     noise: NoiseParams = field(default_factory=NoiseParams)
     """The noise on the robot's rangefinders: a setting of the run, not of the controller;
     :func:`controller_for` hands it to the run with the controller (``scan_noise``)."""
+    track: TrackParams = field(default_factory=TrackParams)
 
     def with_values(self, values: Mapping[str, str | float]) -> Settings:
         """A copy with the named settings replaced.
@@ -137,16 +140,22 @@ class RobotBody(Protocol):
 def controller_for(robot: RobotBody, method: str, settings: Settings | None = None) -> Controller:
     """The controller of ``method`` for ``robot``: :func:`make_controller` with its body.
 
-    The heading control's yaw rate is held to the robot's own limit where that is lower. The
-    run's scan noise (``scan_noise``, which the run loop applies) is the robot file's, with
-    each noise setting ``settings`` gives (other than its default) in its place.
+    The heading control's yaw rate is held to the robot's own limit where that is lower. A
+    tracking controller (``track=1``) takes the robot's ray layout where it has one
+    (``ray_bearings``, ``ray_spacing``, ``ray_circular``, as
+    :class:`~apf_mj.model.robot.Robot` has them). The run's scan noise (``scan_noise``, which
+    the run loop applies) is the robot file's, with each noise setting ``settings`` gives
+    (other than its default) in its place.
     """
     settings = settings or Settings()
     if robot.max_yaw_rate < settings.heading.max_yaw_rate:
         heading = dataclasses.replace(settings.heading, max_yaw_rate=robot.max_yaw_rate)
         settings = dataclasses.replace(settings, heading=heading)
+    rays = RayLayout(getattr(robot, "ray_bearings", None), float(getattr(robot, "ray_spacing",
+                                                                         0.0)),
+                     bool(getattr(robot, "ray_circular", True)))
     controller = make_controller(method, robot.drive, robot.radius, robot.half_width, settings,
-                                 robot.outline)
+                                 robot.outline, rays)
     controller.scan_noise = scan_noise(robot.noise, settings.noise)
     return controller
 
@@ -166,6 +175,7 @@ def make_controller(
     half_width: float | None = None,
     settings: Settings | None = None,
     outline: Outline | None = None,
+    rays: RayLayout | None = None,
 ) -> Controller:
     """The controller of ``method`` for a robot.
 
@@ -178,6 +188,7 @@ def make_controller(
             safety layer.
         outline: The robot's outline for the field's clearance; a circle of the grown radius
             if not given.
+        rays: The rays' layout, for the tracker of a ``track=1`` controller.
 
     Raises:
         ParameterError: ``method`` is unknown; the message lists the known ones.
@@ -191,6 +202,16 @@ def make_controller(
         check_method(method)
         return PolicyController(method, settings.apf, drive, grown, settings.heading, outline,
                                 settings.safety, policy=load_policy(method))
+    if settings.track.track:
+        rays = rays or RayLayout()
+        if method == "escape":
+            return TrackedEscape("escape", settings.apf, drive, grown, settings.heading,
+                                 outline, safety=settings.safety, escape=settings.escape,
+                                 tracking=settings.track, rays=rays)
+        if method in FIELDS:
+            return TrackedController(method, settings.apf, drive, grown, settings.heading,
+                                     outline, settings.safety, tracking=settings.track,
+                                     rays=rays)
     if method == "escape":
         return EscapeController("escape", settings.apf, drive, grown, settings.heading,
                                 outline, safety=settings.safety, escape=settings.escape)
