@@ -123,6 +123,11 @@ def summary(outcome: Outcome, rate: float, recording: Path | None,
            f"({outcome.perception})"
     if outcome.detail:
         head += f" - {outcome.detail}"
+    if outcome.at_fault is not None:
+        head += " (driving into it)" if outcome.at_fault else " (hit while standing still)"
+    factor = outcome.realtime_factor
+    movers = [] if outcome.min_mover_distance is None else [
+        f"  nearest mover   {outcome.min_mover_distance:8.3f} m"]
     return "\n".join([
         head,
         f"  sim time        {outcome.sim_time:8.2f} s   "
@@ -130,8 +135,9 @@ def summary(outcome: Outcome, rate: float, recording: Path | None,
         f"  path length     {outcome.path_length:8.2f} m",
         f"  min clearance   {clearance}",
         f"  final distance  {outcome.final_distance:8.3f} m",
+        *movers,
         f"  wall time       {outcome.wall_time:8.2f} s   "
-        f"{outcome.realtime_factor:.0f}x real time",
+        + (f"{factor:.0f}x real time" if factor >= 10 else f"{factor:.2g}x real time"),
         f"  recording       {recording if recording is not None else 'off'}" if unfinished is None
         else f"  recording       unfinished: {unfinished}",
     ])
