@@ -114,3 +114,20 @@ def test_module_entry_point_has_no_traceback_on_bad_input(tmp_path):
 def test_missing_command_is_a_usage_error(capsys):
     assert main([]) == 2
     assert capsys.readouterr().err.startswith("apf-mj: error: ")
+
+
+def test_the_summary_says_whose_fault_a_collision_with_a_mover_was_and_keeps_slow_factors():
+    from apf_mj.cli.run import summary
+    from apf_mj.sim.outcome import Outcome
+
+    base = dict(status="collision", sim_time=8.0, iterations=400, path_length=4.0,
+                min_clearance=None, final_distance=5.0, wall_time=16.0, realtime_factor=0.5,
+                world="w", method="modified", perception="rangefinder",
+                detail="touched mover_01")
+    driving = summary(Outcome(**base, at_fault=True, min_mover_distance=-0.03), 50.0, None)
+    standing = summary(Outcome(**base, at_fault=False, min_mover_distance=0.0), 50.0, None)
+    assert "(driving into it)" in driving and "nearest mover" in driving
+    assert "(hit while standing still)" in standing
+    assert "0.5x real time" in driving
+    static = summary(Outcome(**{**base, "status": "reached", "detail": ""}), 50.0, None)
+    assert "mover" not in static and "standing" not in static
