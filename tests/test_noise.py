@@ -143,3 +143,21 @@ def test_a_noisy_run_is_repeatable_and_differs_from_the_exact_one(worlds):
     first, again, exact = drive(noisy), drive(noisy), drive(Settings())
     assert (first.path_length, first.min_clearance) == (again.path_length, again.min_clearance)
     assert first.path_length != exact.path_length
+
+
+def test_a_world_with_movers_gets_the_noisy_scan_after_every_period():
+    from pathlib import Path
+
+    world = Path(__file__).resolve().parent.parent / "examples" / "worlds" / "crossing.xml"
+    scenario = load_scenario(world, default_robot())
+    assert scenario.movers, "the example world has movers"
+    exact, noisy = Episode(scenario, RunConfig()), Episode(scenario, RunConfig(),
+                                                           NoiseParams(range_noise=0.05))
+    for _ in range(5):
+        exact.advance()
+        noisy.advance()
+    clean, seen = read_ranges(scenario.robot, exact.data), read_ranges(scenario.robot, noisy.data)
+    hit = np.isfinite(clean) & np.isfinite(seen)
+    assert hit.any()
+    assert np.all(seen[hit] != clean[hit])
+    assert float(np.max(np.abs(seen[hit] - clean[hit]))) < 0.5
