@@ -347,8 +347,10 @@ def test_escape_s_carrot_after_a_plan_that_grew_the_map():
     ("u_trap", "jackal", {}, {escape_step.TICK_DONE, escape_step.TICK_MAPPED}),
     # The grid grows under the robot: the call leaves the scan to NumPy.
     ("indoor_apartment", "diffbot", {}, {escape_step.TICK_GROW}),
-    # Impatient recoveries: the robot backs out, turns, and follows its plan again.
-    ("narrow_gap", "jackal", {"recover_window": 1.0, "recover_motion": 0.4}, {"recover"}),
+    # Impatient recoveries: the robot backs out, turns, and follows its plan again. (Within
+    # 1 s of the start nothing behind the Jackal's fan has been seen, so each recovery there
+    # turns to look rather than back; a 2 s window lets it get under way first.)
+    ("narrow_gap", "jackal", {"recover_window": 2.0, "recover_motion": 0.4}, {"recover"}),
     # Plans that show no way: the call finds no carrot, and Python plans again or forgets.
     ("u_trap", "jackal", {}, {"no way"}),
 ])

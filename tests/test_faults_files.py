@@ -383,25 +383,29 @@ def test_a_file_size_limit_in_bench_keeps_the_records_whole(tmp_path):
 
 
 def test_a_full_sweep_log_keeps_whole_records_and_resumes(tmp_path, capsys):
-    args = ["sweep", "--suite", "empty", "--methods", "modified", "--grid", "eta=1,2,3",
+    args = ["sweep", "--suite", "empty", "--methods", "modified", "--grid", "eta=1,2,3,4,5",
             "--time-limit", "0.5", "--jobs", "1", "--no-plots", "--out"]
     assert main([*args, str(tmp_path / "one")]) == 0
     capsys.readouterr()
     lines = (tmp_path / "one" / "runs.jsonl").read_text().splitlines(keepends=True)
     plan = (tmp_path / "one" / "sweep.json").stat().st_size
-    limit = len("".join(lines[:2])) + len(lines[2]) // 2  # the third record stops half way
-    assert plan < limit
+    # The limit stops the first record that ends beyond the plan's size half way: the plan
+    # (written before any record) fits, and that record does not.
+    kept_runs = next(k for k in range(len(lines))
+                     if len("".join(lines[:k])) + len(lines[k]) // 2 > plan)
+    assert 0 < kept_runs < len(lines)
+    limit = len("".join(lines[:kept_runs])) + len(lines[kept_runs]) // 2
     out = tmp_path / "two"  # a name as long: records of the same size
     result = _limited([*args, str(out)], limit)
-    line = _one_line_error(result, "runs.jsonl", "2 of 3 runs are in",
+    line = _one_line_error(result, "runs.jsonl", f"{kept_runs} of {len(lines)} runs are in",
                            f"apf-mj sweep --resume {out}")
     assert "Traceback" not in line
     kept = (out / "runs.jsonl").read_text()
-    assert kept.endswith("\n") and len(kept.splitlines()) == 2  # no half line left behind
+    assert kept.endswith("\n") and len(kept.splitlines()) == kept_runs  # no half line left
     assert main(["sweep", "--resume", str(out), "--no-plots", "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["summary"]["modified"]["runs"] == 3
+    assert json.loads(capsys.readouterr().out)["summary"]["modified"]["runs"] == len(lines)
     ids = [json.loads(line)["run_id"] for line in (out / "runs.jsonl").read_text().splitlines()]
-    assert len(ids) == len(set(ids)) == 3
+    assert len(ids) == len(set(ids)) == len(lines)
 
 
 def test_the_sdk_s_io_error_is_named_by_its_cause(tmp_path, monkeypatch):

@@ -142,11 +142,15 @@ def test_a_signal_while_the_world_loads_ends_with_its_code(monkeypatch, capsys, 
     monkeypatch.setattr(common, "load_scenario", load_and_signal)
     # From Python's own Ctrl-C handler: a shell starts a background job with SIGINT ignored,
     # and Python then keeps it ignored (as the command does: a background job is deaf to it).
+    # And SIGHUP at its default, as a terminal's command has it (``nohup`` ignores it, and a
+    # SIGHUP ignored from the start stays ignored).
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    hangup = signal.signal(signal.SIGHUP, signal.SIG_DFL)
     try:
         assert main(["run", "--world", "empty", "--no-record"]) == code
     finally:
         signal.signal(signal.SIGINT, previous)
+        signal.signal(signal.SIGHUP, hangup)
     err = capsys.readouterr().err
     assert err.strip() == f"apf-mj: {word}"
 
@@ -215,12 +219,21 @@ def test_sigterm_stops_a_slowly_paced_live_run_at_once(monkeypatch, capsys):
     assert capsys.readouterr().out.startswith("interrupted: empty")
 
 
+def _as_from_a_terminal() -> None:
+    """In the child: Ctrl-C and SIGHUP at their defaults, as a command typed at a terminal has
+    them, whatever the tests were started under (a background job ignores SIGINT, ``nohup``
+    SIGHUP, and a child inherits both)."""
+    for signum in (signal.SIGINT, signal.SIGHUP):
+        signal.signal(signum, signal.SIG_DFL)
+
+
 def _launched(args, **kwargs):
     """``apf-mj ARGS`` through its entry point, which says ``ready`` on stderr as it is called."""
     code = ("import sys; from apf_mj._launch import main; sys.stderr.write('ready\\n'); "
             "sys.stderr.flush(); sys.exit(main(sys.argv[1:]))")
     process = subprocess.Popen([sys.executable, "-c", code, *args], stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True, env=ENV, **kwargs)
+                               stderr=subprocess.PIPE, text=True, env=ENV,
+                               preexec_fn=_as_from_a_terminal, **kwargs)
     assert process.stderr.readline() == "ready\n"
     return process
 

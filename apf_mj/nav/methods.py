@@ -131,10 +131,6 @@ class RobotBody(Protocol):
         """The robot's own yaw-rate limit; inf where it sets none [rad/s]."""
         ...
 
-    @property
-    def noise(self) -> NoiseParams:
-        """The noise on its rangefinders its file sets."""
-        ...
 
 
 def controller_for(robot: RobotBody, method: str, settings: Settings | None = None) -> Controller:
@@ -145,7 +141,7 @@ def controller_for(robot: RobotBody, method: str, settings: Settings | None = No
     (``ray_bearings``, ``ray_spacing``, ``ray_circular``, as
     :class:`~apf_mj.model.robot.Robot` has them). The run's scan noise (``scan_noise``, which
     the run loop applies) is the robot file's, with each noise setting ``settings`` gives
-    (other than its default) in its place.
+    (other than its default) in its place; a body with no ``noise`` sets none.
     """
     settings = settings or Settings()
     if robot.max_yaw_rate < settings.heading.max_yaw_rate:
@@ -156,7 +152,7 @@ def controller_for(robot: RobotBody, method: str, settings: Settings | None = No
                      bool(getattr(robot, "ray_circular", True)))
     controller = make_controller(method, robot.drive, robot.radius, robot.half_width, settings,
                                  robot.outline, rays)
-    controller.scan_noise = scan_noise(robot.noise, settings.noise)
+    controller.scan_noise = scan_noise(getattr(robot, "noise", NoiseParams()), settings.noise)
     return controller
 
 

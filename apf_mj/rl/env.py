@@ -28,7 +28,7 @@ from apf_mj.rl.reward import RewardParams
 from apf_mj.rl.worlds import RANDOM, TRAINING_WORLDS, WorldChoice, WorldSource
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.episode import Episode
-from apf_mj.sim.outcome import CONTEXT_FIELDS, Status
+from apf_mj.sim.outcome import CONTEXT_FIELDS, OPTIONAL, Status
 from apf_mj.sim.policy_drivers import PolicyDrivers
 from apf_mj.sim.sensing import RangefinderPerception
 
@@ -261,6 +261,8 @@ class NavigateEnv(gymnasium.Env):
                       "min_clearance": None if near == np.inf else near,
                       "final_distance": episode.distance, "world": episode.scenario.name,
                       "method": METHOD, "perception": self.config.perception, "detail": "",
+                      **dict.fromkeys(OPTIONAL),
+                      **(episode.moving.measures() if episode.moving is not None else {}),
                       **self._context}
         record.update(goal_distance=episode.distance, world_index=self.choice.index,
                       world_file=str(self.choice.scenario.world_path), reward_terms=terms)
