@@ -18,8 +18,10 @@ from apf_mj.cli import main
 ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
 # A goal 400 m away on a big floor: the run lasts far longer than any test waits.
 NEAR = world_xml("", goal='<site name="goal" pos="0.5 0 0"/>')
-FAR = world_xml("", goal='<site name="goal" pos="400 0 0"/>').replace(
-    'size="10 10 0.05"', 'size="500 500 0.05"')
+# A run that lasts: 9 km to go (4 s of wall time took it 400 m, and a fast machine finished
+# it before a test's signal came).
+FAR = world_xml("", goal='<site name="goal" pos="9000 0 0"/>').replace(
+    'size="10 10 0.05"', 'size="9500 9500 0.05"')
 
 
 def _children(pid: int) -> list[int]:
@@ -82,7 +84,7 @@ def test_sigterm_on_bench_ends_its_workers_and_keeps_finished_records(tmp_path):
     out = tmp_path / "bench"
     process = subprocess.Popen(
         [sys.executable, "-m", "apf_mj", "bench", "--suite", str(_suite(tmp_path)),
-         "--methods", "modified", "--jobs", "2", "--time-limit", "1000", "--no-plots",
+         "--methods", "modified", "--jobs", "2", "--time-limit", "20000", "--no-plots",
          "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         env=ENV)
     try:
