@@ -175,21 +175,12 @@ class TrackedController(Controller):
 
 
 @dataclass
-class TrackedEscape(EscapeController):
-    """``escape`` that tracks movers; attributes as :class:`TrackedController`'s."""
+class TrackedEscape(TrackedController, EscapeController):
+    """``escape`` that tracks movers; attributes as :class:`TrackedController`'s.
 
-    tracking: TrackParams = field(default_factory=lambda: TrackParams(track=1))
-    rays: RayLayout = field(default_factory=RayLayout)
-
-    def __post_init__(self) -> None:
-        """Start in ``field`` mode with an empty map and no tracks."""
-        self.sight = MoverSight(self.tracking, self.rays)
-        super().__post_init__()
-
-    def reset(self) -> None:
-        """Rest, an empty map, the field mode, and no tracks."""
-        super().reset()
-        self.sight.reset()
+    Its tracks, their push on the field and their discs for the safety layer are
+    :class:`TrackedController`'s; its update is ``escape``'s, on the static world's hits.
+    """
 
     def update(self, position: np.ndarray, yaw: float, goal: np.ndarray, percept: Percept,
                dt: float) -> Command:
@@ -209,18 +200,8 @@ class TrackedEscape(EscapeController):
             self.grid.clear_along(starts, ends, float(movers.radii.max()) + self.grid.resolution)
         if self.grid is not None and self.tracking.map_clear:
             self.grid.clear_seen(position, percept.hits, CLEAR_BEYOND, CLEAR_WIDTH)
-        return super().update(position, yaw, goal, static, dt)
-
-    def _steer(self, forces: Field, mode: str, grown: np.ndarray, position: np.ndarray,
-               yaw: float, goal: np.ndarray, percept: Percept, dt: float) -> Command:
-        push = self.sight.force(position, yaw, _speed(self), self.radius)
-        forces = Field(forces.attractive, forces.repulsive + push)
-        return super()._steer(forces, mode, grown, position, yaw, goal, percept, dt)
-
-    def _known(self, position: np.ndarray, yaw: float, percept: Percept
-               ) -> tuple[np.ndarray, np.ndarray | None]:
-        known, slack = super()._known(position, yaw, percept)
-        return _with_extra(known, slack, self.sight)
+        # escape's update, not TrackedController's field update, which comes first in the MRO
+        return EscapeController.update(self, position, yaw, goal, static, dt)
 
     def _sight(self) -> escape_step.Sight:
         return super()._sight()._replace(extra=self.sight.extra,
