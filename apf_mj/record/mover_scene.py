@@ -27,7 +27,6 @@ from foxglove.messages import (
     LinePrimitive,
     LinePrimitiveLineType,
     Point3,
-    Pose,
     Quaternion,
     SceneEntity,
     SceneUpdate,
@@ -37,7 +36,7 @@ from foxglove.messages import (
 )
 
 from apf_mj.model.movers import Mover
-from apf_mj.record.scene import ScenePrimitives
+from apf_mj.record.scene import ORIGIN, ScenePrimitives
 from apf_mj.record.topic_table import WORLD_FRAME
 
 MOVER_TOPICS = {
@@ -47,9 +46,6 @@ MOVER_TOPICS = {
 """The topics a recording of a world with movers adds, and their schemas."""
 TRAIL_POINTS = 50
 """Points each mover's trail keeps: 10 s at the trail's 5 Hz."""
-
-_IDENTITY = Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
-_ORIGIN = Pose(position=Vector3(x=0.0, y=0.0, z=0.0), orientation=_IDENTITY)
 
 
 def mover_frame(name: str) -> str:
@@ -76,14 +72,14 @@ def movers_update(movers: Sequence[Mover], geoms: np.ndarray, timestamp: Timesta
         if mover.kind in ("cylinder", "capsule"):
             length = 2 * s[1] + (2 * s[0] if mover.kind == "capsule" else 0.0)
             shape["cylinders"] = [CylinderPrimitive(
-                pose=_ORIGIN, size=Vector3(x=2 * s[0], y=2 * s[0], z=float(length)),
+                pose=ORIGIN, size=Vector3(x=2 * s[0], y=2 * s[0], z=float(length)),
                 bottom_scale=1.0, top_scale=1.0, color=color)]
         elif mover.kind == "box":
-            shape["cubes"] = [CubePrimitive(pose=_ORIGIN, size=Vector3(
+            shape["cubes"] = [CubePrimitive(pose=ORIGIN, size=Vector3(
                 x=2 * s[0], y=2 * s[1], z=2 * s[2]), color=color)]
         else:
             size = s if mover.kind == "ellipsoid" else s[[0, 0, 0]]
-            shape["spheres"] = [SpherePrimitive(pose=_ORIGIN, size=Vector3(
+            shape["spheres"] = [SpherePrimitive(pose=ORIGIN, size=Vector3(
                 x=2 * size[0], y=2 * size[1], z=2 * size[2]), color=color)]
         entities.append(SceneEntity(timestamp=timestamp, frame_id=mover_frame(mover.name),
                                     id=f"mover/{mover.name}", **shape))
@@ -122,7 +118,7 @@ class MoverTrails:
         """The trails, one grey line strip a mover, in the ``world`` frame."""
         return SceneUpdate(entities=[SceneEntity(
             timestamp=timestamp, frame_id=WORLD_FRAME, id=f"mover_trail/{name}",
-            lines=[LinePrimitive(type=LinePrimitiveLineType.LineStrip, pose=_ORIGIN,
+            lines=[LinePrimitive(type=LinePrimitiveLineType.LineStrip, pose=ORIGIN,
                                  thickness=0.03, scale_invariant=False, points=list(points),
                                  color=Color(r=0.6, g=0.6, b=0.6, a=0.8))])
             for name, points in zip(self._names, self._points, strict=True) if len(points) > 1])
