@@ -21,6 +21,13 @@ def test_perf_json_has_every_case_and_consistent_ratios(capsys):
     assert result["trajectory"]["steps"] == result["full"]["steps"]
     expected = result["full"]["steps_per_second"] / result["floor"]["steps_per_second"]
     assert result["ratio_full_vs_floor"] == expected
+    # The same ratio in the CPU time of the run's process, which a busy machine does not inflate.
+    assert all(result[case]["cpu_time"] > 0 for case in ("floor", "full", "full_recording"))
+    cpu = ((result["full"]["steps"] / result["full"]["cpu_time"])
+           / (result["floor"]["steps"] / result["floor"]["cpu_time"]))
+    assert result["cpu_ratio_full_vs_floor"] == pytest.approx(cpu)
+    # The recording's capture costs the run's process CPU of its own.
+    assert result["cpu_ratio_full_recording_vs_floor"] < result["cpu_ratio_full_vs_floor"]
     assert result["rays"] == 36 and result["obstacles"] == 3
     # An update's parts: perception, the controller and the clearance, and with the rest of
     # the loop they make up the whole.

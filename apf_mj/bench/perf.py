@@ -46,11 +46,14 @@ class CaseResult:
         seconds: Wall time [s].
         steps: Physics steps taken.
         sim_time: Simulated time [s].
+        cpu_seconds: CPU time of the run's own process [s]: what other processes on a shared
+            machine take from it is left out, and so is a recording process's work.
     """
 
     seconds: float
     steps: int
     sim_time: float
+    cpu_seconds: float = 0.0
 
     @property
     def steps_per_second(self) -> float:
@@ -66,7 +69,7 @@ class CaseResult:
         """JSON-ready figures."""
         return {"wall_time": self.seconds, "steps": self.steps, "sim_time": self.sim_time,
                 "steps_per_second": self.steps_per_second,
-                "realtime_factor": self.realtime_factor}
+                "realtime_factor": self.realtime_factor, "cpu_time": self.cpu_seconds}
 
 
 def _physics(scenario: Scenario, duration: float, config: RunConfig, every: bool) -> CaseResult:
@@ -77,11 +80,11 @@ def _physics(scenario: Scenario, duration: float, config: RunConfig, every: bool
     robot = scenario.robot
     data.ctrl[list(robot.actuators)] = 0.5 * robot.drive.max_wheel_speed, \
         0.4 * robot.drive.max_wheel_speed
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     for _ in range(updates):
         step_period(model, data, nstep, every)
     seconds = time.perf_counter() - started
-    return CaseResult(seconds, updates * nstep, float(data.time))
+    return CaseResult(seconds, updates * nstep, float(data.time), time.process_time() - cpu)
 
 
 class _Commands:
@@ -120,7 +123,7 @@ def _trajectory(scenario: Scenario, commands: np.ndarray, steps: int, config: Ru
     data = scenario.make_data()
     nstep = config.steps_per_update(model.opt.timestep)
     left = steps
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     for command in commands:  # the run's periods; its last may be short, at the time limit
         if left <= 0:
             break
@@ -128,7 +131,8 @@ def _trajectory(scenario: Scenario, commands: np.ndarray, steps: int, config: Ru
         step_period(model, data, min(nstep, left))
         left -= nstep
     seconds = time.perf_counter() - started
-    return CaseResult(seconds, steps - max(left, 0), float(data.time))
+    return CaseResult(seconds, steps - max(left, 0), float(data.time),
+                      time.process_time() - cpu)
 
 
 def _loop(scenario: Scenario, duration: float, config: RunConfig, method: str,
@@ -138,11 +142,11 @@ def _loop(scenario: Scenario, duration: float, config: RunConfig, method: str,
     from apf_mj.record.observers import run_observers
 
     observers = run_observers(record, background=background).observers
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     outcome = run(scenario, controller, _lasting(config, duration), observers)
     seconds = time.perf_counter() - started
     steps = round(outcome.sim_time / scenario.model.opt.timestep)
-    return CaseResult(seconds, steps, outcome.sim_time)
+    return CaseResult(seconds, steps, outcome.sim_time, time.process_time() - cpu)
 
 
 def _ratio(cases: dict[str, list[CaseResult]], case: str, base: str) -> float:
@@ -152,6 +156,18 @@ def _ratio(cases: dict[str, list[CaseResult]], case: str, base: str) -> float:
     virtual machine) moves both alike; a ratio of medians would pair different moments.
     """
     ratios = sorted(a.steps_per_second / b.steps_per_second
+                    for a, b in zip(cases[case], cases[base], strict=True))
+    return ratios[len(ratios) // 2]
+
+
+def _cpu_ratio(cases: dict[str, list[CaseResult]], case: str, base: str) -> float:
+    """:func:`_ratio` of the steps per CPU second of the run's own process.
+
+    On a shared machine, other processes slow the wall clock of every case, unevenly; the
+    process's own CPU time is what its code costs. A recording process's CPU is not counted:
+    it runs beside the run, on another core when there is one.
+    """
+    ratios = sorted((a.steps / a.cpu_seconds) / (b.steps / b.cpu_seconds)
                     for a, b in zip(cases[case], cases[base], strict=True))
     return ratios[len(ratios) // 2]
 
@@ -210,6 +226,8 @@ def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
         "ratio_full_recording_vs_floor": _ratio(cases, "full_recording", "floor"),
         "ratio_full_recording_inline_vs_floor": _ratio(cases, "full_recording_inline", "floor"),
         "ratio_full_vs_naive": _ratio(cases, "full", "naive"),
+        "cpu_ratio_full_vs_floor": _cpu_ratio(cases, "full", "floor"),
+        "cpu_ratio_full_recording_vs_floor": _cpu_ratio(cases, "full_recording", "floor"),
     }
     parts = _median_of([_breakdown(scenario, duration, config, method, settings)
                         for _ in range(repeats)])

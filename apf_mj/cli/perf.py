@@ -127,6 +127,9 @@ def _measure(args: argparse.Namespace, world: Path, robot: Path, settings: Setti
           f"{result['ratio_full_recording_inline_vs_floor']:.2f}), full / naive "
           f"{result['ratio_full_vs_naive']:.2f}; full / the floor on its own path "
           f"{result['ratio_full_vs_trajectory']:.2f}")
+    print(f"  in CPU time of the run's process: full / floor "
+          f"{result['cpu_ratio_full_vs_floor']:.2f}, full + recording / floor "
+          f"{result['cpu_ratio_full_recording_vs_floor']:.2f}")
     parts = "".join(f"{part} {us:.0f} + " for part, us in result["update_parts_us"].items())
     print(f"  per controller update, above the floor: {result['controller_us_per_update']:.0f} us"
           f" = {parts}the rest of the loop "
