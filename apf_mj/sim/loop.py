@@ -12,7 +12,6 @@ end runs, stop on request and tell observers in the same way.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from itertools import compress
 from typing import NamedTuple, Protocol
 
@@ -29,7 +28,7 @@ from apf_mj.sim.field_drivers import FieldDrivers
 from apf_mj.sim.inbox import Inbox
 from apf_mj.sim.outcome import Outcome, Status
 from apf_mj.sim.sensing import Clearance, OraclePerception, Perception, RangefinderPerception
-from apf_mj.sim.stepping import advance
+from apf_mj.sim.stepping import OwnPhysics, Physics
 
 
 class StepInfo(NamedTuple):
@@ -174,13 +173,13 @@ def step_runs(
     stop: Callable[[], str | None] | None = None,
     threads: int = 1,
     on_done: Callable[[int, Outcome], None] | None = None,
+    physics: Physics | None = None,
 ) -> list[Outcome]:
     """The loop of every run: sense, command, tell the observers, judge, step the physics.
 
-    One run or many: every live run is updated, and every run still going advances one
-    control period (:meth:`Episode.advance`), until each has ended: on this thread right after
-    its judge, or, with ``threads`` of them, all together once every run is judged. Observers
-    must already have been told of the start.
+    One run or many: every live run is updated, and once every run is judged, the runs still
+    going advance one control period together, until each has ended. Observers must already
+    have been told of the start.
 
     Args:
         episodes: The runs, each from its start.
@@ -189,8 +188,11 @@ def step_runs(
         observers: Per run, the observers told of its updates and outcome.
         stop: Asked after each update's observers; a non-empty answer (such as ``SIGTERM``)
             ends every run still going as ``interrupted`` there.
-        threads: Physics threads.
+        threads: Physics threads, for runs of their own physics each.
         on_done: Told each run's index and outcome as it ends.
+        physics: What advances the runs: each its own physics (:class:`OwnPhysics`, on
+            ``threads`` threads) unless given, such as one physics state that several robots
+            share.
 
     Returns:
         The outcomes, in the order of ``episodes``. A Ctrl-C (``KeyboardInterrupt``) ends the
@@ -208,7 +210,8 @@ def step_runs(
             on_done(i, outcome)
 
     live = list(range(len(episodes)))
-    pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 and len(live) > 1 else None
+    if physics is None:
+        physics = OwnPhysics(episodes, every, threads)
     told = [bool(observers[i]) for i in live]
     reason = None
     try:
@@ -227,12 +230,12 @@ def step_runs(
                 if reason:
                     episode.end(Status.INTERRUPTED, reason)
                     finish(i)
-                elif episode.judge() or (pool is None and episode.advance(every)):
-                    finish(i)  # ended at its update, or (on this thread) in its period
+                elif episode.judge():
+                    finish(i)  # ended at its update
                 else:
                     going.append(i)
-            if pool is not None:  # every run judged: their periods on the threads
-                ended = advance([episodes[i] for i in going], every, pool, threads)
+            ended = physics.advance(going) if going else []
+            if any(ended):  # ended in the period
                 for i in compress(going, ended):
                     finish(i)
                 going = [i for i, end in zip(going, ended, strict=True) if not end]
@@ -245,8 +248,7 @@ def step_runs(
                 episodes[i].end(Status.INTERRUPTED, str(exc) or "SIGINT")
                 finish(i)
     finally:
-        if pool is not None:
-            pool.shutdown()
+        physics.close()
     return outcomes  # type: ignore[return-value]
 
 

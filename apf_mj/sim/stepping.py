@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import mujoco
 import numpy as np
@@ -64,6 +64,48 @@ def advance(episodes: Sequence[Episode], every: bool = False,
 
 def _advance_all(episodes: Sequence[Episode], every: bool) -> list[bool]:
     return [episode.advance(every) for episode in episodes]
+
+
+class Physics(Protocol):
+    """What advances the runs of :func:`~apf_mj.sim.loop.step_runs` one control period."""
+
+    def advance(self, going: Sequence[int]) -> list[bool]:
+        """Step the runs ``going`` (indices into the episodes) one period; which ones ended.
+
+        A run that ended in the period has been ended (:meth:`Episode.end`); the loop then
+        gives its outcome.
+        """
+        ...  # pragma: no cover
+
+    def close(self) -> None:
+        """Let go of what the stepping holds (threads)."""
+        ...  # pragma: no cover
+
+
+class OwnPhysics:
+    """Runs of their own physics each: every run advances on its own (:meth:`Episode.advance`).
+
+    With several ``threads`` and runs, on a pool of threads (:func:`advance`).
+    """
+
+    def __init__(self, episodes: Sequence[Episode], every: bool = False, threads: int = 1
+                 ) -> None:
+        """Advance ``episodes``, sensors every step if ``every``, on ``threads`` threads."""
+        self.episodes, self.every, self.threads = episodes, every, threads
+        self._pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 and len(
+            episodes) > 1 else None
+
+    def advance(self, going: Sequence[int]) -> list[bool]:
+        """Step each run ``going`` one period; which ones ended."""
+        episodes, every = self.episodes, self.every
+        if self._pool is None:
+            return [episodes[i].advance(every) for i in going]
+        return advance([episodes[i] for i in going], every, self._pool, self.threads)
+
+    def close(self) -> None:
+        """Shut the pool of threads down."""
+        if self._pool is not None:
+            self._pool.shutdown()
 
 
 _WARNING_NAMES = {
