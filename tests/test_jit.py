@@ -59,6 +59,24 @@ def test_a_kernel_another_kernel_module_imported_by_name_is_compiled_there_too(m
         del sys.modules[one.__name__], sys.modules[two.__name__]
 
 
+def test_a_package_module_without_kernels_gets_the_compiled_kernel_it_imported(monkeypatch):
+    # A module of the package that only calls a kernel it imported by name (as
+    # apf_mj.sim.policy_drivers does) holds the compiled one too, not the stand-in.
+    monkeypatch.setattr(jit, "_uncached", [])
+    one, user = types.ModuleType("apf_mj_test_three"), types.ModuleType("apf_mj._test_user")
+    sys.modules[one.__name__], sys.modules[user.__name__] = one, user
+    try:
+        exec("from apf_mj.nav.jit import kernel\n"
+             "@kernel\ndef third(x):\n    return x / 3.0\n", one.__dict__)
+        user.__dict__["third"] = one.third
+        assert not hasattr(user.third, "py_func")  # the stand-in, until the first call
+        with pytest.warns(RuntimeWarning, match="no writable folder"):
+            assert one.third(3.0) == 1.0
+        assert user.third is one.third and hasattr(user.third, "py_func")
+    finally:
+        del sys.modules[one.__name__], sys.modules[user.__name__]
+
+
 def test_the_cache_folder_is_named_for_the_sources_and_the_old_one_goes(tmp_path, monkeypatch):
     package = tmp_path / "package"
     (package / "nav").mkdir(parents=True)

@@ -153,8 +153,13 @@ def compile_all() -> None:
             config.CACHE_DIR = before
         _pending.clear()
         _made.update(made)
-        for module in {module for module, _ in made}:
-            namespace = vars(sys.modules[module])
+        # The kernels' own modules, and every other of the package's that imported a stand-in
+        # by name (a stand-in's call costs a lock and a look-up each time).
+        package, kernels = __name__.partition(".")[0], {module for module, _ in made}
+        for name, loaded in list(sys.modules.items()):
+            if name not in kernels and name != package and not name.startswith(package + "."):
+                continue
+            namespace = getattr(loaded, "__dict__", {})
             for key, value in list(namespace.items()):
                 origin = getattr(value, "_kernel_origin", None)
                 if origin in _made:
