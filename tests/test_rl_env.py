@@ -238,6 +238,24 @@ def test_vector_infos_are_gymnasiums():
                 assert got[key].dtype == value.dtype and np.array_equal(got[key], value), key
 
 
+def test_vector_infos_kept_from_the_last_step_are_the_ones_made_anew():
+    from apf_mj.rl.vector import gather
+
+    world, start = "random_7", (1.0, 2.0, 0.5)
+    kept: dict = {}
+    steps = [[{"world": world, "start": start, "t": 0.02 * k, "n": k, "e": np.full(2, k)},
+              {"world": "random_8" if k == 2 else world, "start": start, "t": 0.02 * k,
+               "n": k, "e": np.full(2, -k)}] for k in (1, 1, 1, 2, 2)]
+    for infos in steps:
+        got = gather(infos, kept)
+        assert got.keys() == gather(infos).keys()
+        for key, value in gather(infos).items():
+            assert got[key].dtype == value.dtype and np.array_equal(got[key], value), key
+        got["world"][0] = "changed"  # a caller's change to one step's arrays stays there
+        got["n"][0] = -1
+        got["e"][0, 0] = 5.0
+
+
 def test_the_safety_option_is_the_policys_and_the_expert_keeps_its_own():
     bare = NavigateEnv(world="empty", expert="escape", safety=False)
     held = NavigateEnv(world="empty", expert="escape", safety=True,

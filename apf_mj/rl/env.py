@@ -142,8 +142,17 @@ class NavigateEnv(gymnasium.Env):
         self._judged = False
         self._ended: str | None = None
         obs = self.drivers.look([self.slot], [False])[0]
-        self._context = {k: v for k, v in vars(episode.outcome(METHOD)).items()
-                         if k in CONTEXT_FIELDS}  # the same at every step of the run
+        context = {k: v for k, v in vars(episode.outcome(METHOD)).items()
+                   if k in CONTEXT_FIELDS}
+        # A running step's info, its keys in order and what stays the same all run long.
+        self._running: dict[str, Any] = {
+            "reached": False, "status": "running", "sim_time": 0.0, "iterations": 0,
+            "path_length": 0.0, "min_clearance": None, "final_distance": 0.0,
+            "world": scenario.name, "method": METHOD, "perception": self.config.perception,
+            "detail": "", **dict.fromkeys(OPTIONAL),
+            **(episode.moving.measures() if episode.moving is not None else {}), **context,
+            "goal_distance": 0.0, "world_index": choice.index,
+            "world_file": str(scenario.world_path)}
         self._distance = episode.distance
         if self.expert is not None:
             self.expert.start(scenario)
@@ -254,18 +263,19 @@ class NavigateEnv(gymnasium.Env):
             record = {"reached": outcome.reached, **vars(outcome)}
             for clock in WALL_CLOCK:  # the same seed and actions give the same infos
                 del record[clock]
+            record.update(goal_distance=episode.distance, world_index=self.choice.index,
+                          world_file=str(self.choice.scenario.world_path))
         else:  # the same fields, from the last observation
             near = episode.min_clearance
-            record = {"reached": False, "status": "running", "sim_time": float(episode.data.time),
-                      "iterations": episode.iteration, "path_length": episode.path_length,
-                      "min_clearance": None if near == np.inf else near,
-                      "final_distance": episode.distance, "world": episode.scenario.name,
-                      "method": METHOD, "perception": self.config.perception, "detail": "",
-                      **dict.fromkeys(OPTIONAL),
-                      **(episode.moving.measures() if episode.moving is not None else {}),
-                      **self._context}
-        record.update(goal_distance=episode.distance, world_index=self.choice.index,
-                      world_file=str(self.choice.scenario.world_path), reward_terms=terms)
+            record = self._running.copy()
+            record["sim_time"] = float(episode.data.time)
+            record["iterations"] = episode.iteration
+            record["path_length"] = episode.path_length
+            record["min_clearance"] = None if near == np.inf else near
+            record["final_distance"] = record["goal_distance"] = episode.distance
+            if episode.moving is not None:
+                record.update(episode.moving.measures())
+        record["reward_terms"] = terms
         if self.expert is not None:
             record["expert_action"] = self.expert.action(episode, self.controller.wheels,
                                                          self.controller.limits)

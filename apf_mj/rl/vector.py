@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 from concurrent.futures import ThreadPoolExecutor
+from operator import is_, itemgetter
 from typing import Any
 
 import numpy as np
@@ -33,30 +34,23 @@ def observation_length(envs: NavigateVectorEnv) -> int:
     return int(np.prod(envs.single_observation_space.shape or (0,)))
 
 
-def gather(infos: list[dict[str, Any] | None]) -> dict[str, Any]:
+Kept = dict[str, tuple[tuple[Any, ...], np.ndarray]]
+"""What :func:`gather` kept of its last call: each key's values and the array made of them."""
+
+
+def gather(infos: list[dict[str, Any] | None], kept: Kept | None = None) -> dict[str, Any]:
     """The runs' infos as a vector environment's: each key's values in an array, ``_key`` a mask.
 
     As :meth:`VectorEnv._add_info` makes them, one key at a time rather than one run at a time.
+    Given ``kept`` (what an earlier call kept there), a key whose values are the very objects
+    they were then (a run's world, its files: the same all episode long) takes a copy of the
+    array made then, and the arrays made now are kept for the next call.
     """
-    out: dict[str, Any] = {}
     first = infos[0]
     if first is not None and all(info is not None and info.keys() == first.keys()
                                  for info in infos):  # every run, the same keys: at once
-        for key, value in first.items():
-            values = [info[key] for info in infos]  # type: ignore[index]
-            kind = type(value)
-            if isinstance(value, dict):
-                out[key] = gather(values)
-            elif isinstance(value, np.ndarray) and all(
-                    isinstance(v, np.ndarray) and v.shape == value.shape for v in values):
-                out[key] = np.stack(values).astype(value.dtype, copy=False)
-            elif kind in (int, float, bool) and all(type(v) is kind for v in values):
-                out[key] = np.array(values)
-            else:
-                out[key] = np.empty(len(values), dtype=object)
-                out[key][:] = values
-            out[f"_{key}"] = np.ones(len(values), dtype=bool)
-        return out
+        return _gather_columns(first, infos, kept)  # type: ignore[arg-type]
+    out: dict[str, Any] = {}
     keys = list(dict.fromkeys(k for info in infos if info is not None for k in info))
     for key in keys:
         mask = np.array([info is not None and key in info for info in infos])
@@ -80,6 +74,50 @@ def gather(infos: list[dict[str, Any] | None]) -> dict[str, Any]:
             array[:] = values
             out[key] = array
         out[f"_{key}"] = mask
+    return out
+
+
+_SCALARS = (int, float, bool)
+"""The Python scalars an info's array holds as numbers, as :meth:`VectorEnv._add_info` does."""
+
+
+def _gather_columns(first: dict[str, Any], infos: list[dict[str, Any]], kept: Kept | None
+                    ) -> dict[str, Any]:
+    """:func:`gather` where every run's info has the same keys: one column per key."""
+    keys = tuple(first)
+    count = len(infos)
+    if len(keys) > 1:
+        columns = list(zip(*map(itemgetter(*keys), infos), strict=True))
+    else:  # one key's getter gives the value itself, none gives nothing to gather
+        columns = [tuple(info[key] for info in infos) for key in keys]
+    mask = np.ones(count, dtype=bool)
+    out: dict[str, Any] = {}
+    for key, column in zip(keys, columns, strict=True):
+        out[f"_{key}"] = mask.copy()
+        was = kept.get(key) if kept is not None else None
+        if was is not None and all(map(is_, column, was[0])):
+            out[key] = was[1].copy()  # the same objects: the same array
+            continue
+        value = column[0]
+        kinds = set(map(type, column))
+        kind = type(value)
+        if isinstance(value, dict):
+            out[key] = gather(list(column))
+            continue
+        if isinstance(value, np.ndarray) and all(
+                isinstance(v, np.ndarray) and v.shape == value.shape for v in column):
+            out[key] = np.stack(column).astype(value.dtype, copy=False)
+            continue  # an array may change in place: never kept
+        if len(kinds) == 1 and kind in _SCALARS:
+            array = np.array(column)
+        elif len(kinds) == 1 and issubclass(kind, np.number):
+            array = np.array(column, dtype=kind)
+        else:
+            array = np.empty(count, dtype=object)
+            array[:] = column
+        out[key] = array
+        if kept is not None:
+            kept[key] = (column, array.copy())
     return out
 
 
@@ -122,6 +160,8 @@ class NavigateVectorEnv(VectorEnv):
             env.share(self.drivers, slot)
         self._steps = np.zeros(num_envs, dtype=int)
         self._restart = np.zeros(num_envs, dtype=bool)
+        self._size = observation_length(self)
+        self._kept: Kept = {}
 
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
@@ -133,12 +173,12 @@ class NavigateVectorEnv(VectorEnv):
             seeds = list(seed)
             if len(seeds) != self.num_envs:
                 raise ParameterError(f"{len(seeds)} seeds for {self.num_envs} runs")
-        observations = np.empty((self.num_envs, observation_length(self)), dtype=np.float32)
+        observations = np.empty((self.num_envs, self._size), dtype=np.float32)
         told: list[dict[str, Any] | None] = []
         for i, env in enumerate(self.envs):
             observations[i], info = env.reset(seed=seeds[i], options=options)
             told.append(info)
-        infos = gather(told)
+        infos = gather(told, self._kept)
         self._steps[:] = 0
         self._restart[:] = False
         return observations, infos
@@ -147,7 +187,7 @@ class NavigateVectorEnv(VectorEnv):
                                                   np.ndarray, dict[str, Any]]:
         """Step every run one control period; runs that ended at the last step start again."""
         actions = np.asarray(actions, dtype=float).reshape(self.num_envs, 2)
-        observations = np.empty((self.num_envs, observation_length(self)), dtype=np.float32)
+        observations = np.empty((self.num_envs, self._size), dtype=np.float32)
         rewards = np.zeros(self.num_envs)
         terminated = np.zeros(self.num_envs, dtype=bool)
         truncated = np.zeros(self.num_envs, dtype=bool)
@@ -179,7 +219,7 @@ class NavigateVectorEnv(VectorEnv):
                     and self._steps[i] >= self.max_episode_steps):
                 truncated[i] = True
             told[i] = info
-        infos = gather(told)
+        infos = gather(told, self._kept)
         self._restart = terminated | truncated
         return observations, rewards, terminated, truncated, infos
 
