@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from oracles.scans import cast, ring
@@ -87,3 +89,21 @@ def test_settings_are_checked():
         TrackParams(track=2)
     with pytest.raises(ParameterError):
         TrackParams(track_gate=-1.0)
+
+
+def test_a_mover_walking_straight_at_the_robot_is_told_from_a_post():
+    # It hides where it was, but stands where the rays passed before: a mover well before
+    # it arrives. A 1 m wide cylinder, 36 rays.
+    bearings = ring(36)
+    tracker = Tracker(TrackParams(track=1), bearings, 2 * math.pi / 36, True)
+    first = None
+    for k in range(200):
+        t = k * 0.02
+        centre = (5.0 - 1.0 * t, 0.3)
+        ranges, hits = cast((0.0, 0.0), 0.0, bearings, discs=[(*centre, 0.5)])
+        movers = tracker.update(np.zeros(2), 0.0, hits, ranges, 0.02)
+        if len(movers.radii) and first is None:
+            first = centre[0]
+            # The reported disc reaches out to where its edges may lie between the rays.
+            assert movers.radii[0] >= 0.4
+    assert first is not None and first > 2.0

@@ -14,13 +14,15 @@ track's constant-velocity Kalman filter (one per axis, the measurement's noise g
 the gap between rays at its range), an unpaired segment starts a track, and a track unseen for
 ``track_memory`` is dropped.
 
-A track is a *mover* once the scan sees through where it was: some ray passes within its
-radius (or half the gap between rays there, if more) of a centre it had earlier and reaches
-beyond it, and its centre has moved
-since by more than its radius. A static post or wall never passes that test, however its
-estimated centre wanders as the robot's view of it changes, since the rays toward a point
-behind a surface end on the surface. Only movers reach the field's moving repulsion, the
-safety layer's prediction and the escape's map mask (:mod:`apf_mj.nav.moving`).
+A track is a *mover* once the scan sees through where it was, or an earlier scan saw through
+where it is now: some ray passes within its radius (or half the gap between rays there, if
+more) of the other centre and reaches beyond it, and its centre has moved since by more than
+its radius. The first catches a mover that walks away or across; the second one that walks
+toward the robot, which hides where it was but stands where the rays passed before. A static
+post or wall never passes either test, however its estimated centre wanders as the robot's
+view of it changes, since the rays toward a point behind a surface end on the surface. Only
+movers reach the field's moving repulsion, the safety layer's prediction and the escape's map
+mask (:mod:`apf_mj.nav.moving`).
 """
 
 from __future__ import annotations
@@ -69,6 +71,10 @@ class TrackState(NamedTuple):
             both): ``[p p, p v, v v]``, (T, 3) [m^2, m^2/s, m^2/s^2].
         radius: Disc radius, (T,) [m].
         ref: An earlier centre, tested for being seen through, (T, 2) [m].
+        ref_pose: The robot's pose (x [m], y [m], yaw [rad]) at the scan in which the track
+            was at ``ref``, (T, 3).
+        ref_ranges: That scan's ranges, (T, N) [m]: tested for having seen through where
+            the track is now.
         seen: Scans the track was seen in, (T,).
         unseen: Time since it was last seen, (T,) [s].
         mover: Whether the scan has seen through where it was, (T,) bool.
@@ -82,6 +88,8 @@ class TrackState(NamedTuple):
     cov: np.ndarray
     radius: np.ndarray
     ref: np.ndarray
+    ref_pose: np.ndarray
+    ref_ranges: np.ndarray
     seen: np.ndarray
     unseen: np.ndarray
     mover: np.ndarray
@@ -89,11 +97,12 @@ class TrackState(NamedTuple):
     ident: np.ndarray
 
 
-def new_state() -> TrackState:
-    """No tracks."""
+def new_state(rays: int = 0) -> TrackState:
+    """No tracks, for scans of ``rays`` rays."""
     t = CAPACITY
     return TrackState(np.zeros(t, dtype=np.bool_), np.zeros((t, 2)), np.zeros((t, 2)),
-                      np.zeros((t, 3)), np.zeros(t), np.zeros((t, 2)),
+                      np.zeros((t, 3)), np.zeros(t), np.zeros((t, 2)), np.zeros((t, 3)),
+                      np.full((t, rays), np.inf),
                       np.zeros(t, dtype=np.int64), np.zeros(t), np.zeros(t, dtype=np.bool_),
                       np.zeros(t, dtype=np.int64), np.zeros(t + 1, dtype=np.int64))
 
@@ -261,6 +270,15 @@ def _seen_through(cx: float, cy: float, radius: float, x: float, y: float, yaw: 
 
 
 @kernel
+def _keep_scan(state: TrackState, t: int, x: float, y: float, yaw: float,
+               ranges: np.ndarray) -> None:
+    """Keep the robot's pose and the scan's ranges as track ``t``'s reference scan."""
+    state.ref_pose[t, 0], state.ref_pose[t, 1], state.ref_pose[t, 2] = x, y, yaw
+    if len(state.ref_ranges[t]) == len(ranges):
+        state.ref_ranges[t, :] = ranges
+
+
+@kernel
 def track_step(state: TrackState, segments: Segments, dt: float, x: float, y: float,
                yaw: float, ranges: np.ndarray, bearings: np.ndarray,
                settings: TrackSettings) -> np.ndarray:
@@ -321,6 +339,7 @@ def track_step(state: TrackState, segments: Segments, dt: float, x: float, y: fl
                 cx, cy = segments.centres[s, 0], segments.centres[s, 1]
                 state.centre[t, 0], state.centre[t, 1] = cx, cy
                 state.ref[t, 0], state.ref[t, 1] = cx, cy
+                _keep_scan(state, t, x, y, yaw, ranges)
                 state.velocity[t, 0], state.velocity[t, 1] = 0.0, 0.0
                 noise = segments.noise[s]
                 state.cov[t, 0], state.cov[t, 1], state.cov[t, 2] = noise * noise, 0.0, 4.0
@@ -340,12 +359,20 @@ def track_step(state: TrackState, segments: Segments, dt: float, x: float, y: fl
         moved = math.hypot(state.centre[t, 0] - rx, state.centre[t, 1] - ry)
         window = max(r, 0.5 * settings.spacing * math.hypot(rx - x, ry - y))
         speed = math.hypot(state.velocity[t, 0], state.velocity[t, 1])
-        if (moved > max(r, settings.move) and speed > settings.speed
-                and _seen_through(rx, ry, window, x, y, yaw, ranges, bearings)):
+        if not (moved > max(r, settings.move) and speed > settings.speed):
+            continue
+        cx, cy = state.centre[t, 0], state.centre[t, 1]
+        ox, oy, oyaw = state.ref_pose[t, 0], state.ref_pose[t, 1], state.ref_pose[t, 2]
+        entered = (len(state.ref_ranges[t]) == len(bearings) and _seen_through(
+            cx, cy, max(r, 0.5 * settings.spacing * math.hypot(cx - ox, cy - oy)), ox, oy,
+            oyaw, state.ref_ranges[t], bearings))
+        if entered or _seen_through(rx, ry, window, x, y, yaw, ranges, bearings):
             state.evidence[t] += 1
             state.mover[t] = state.evidence[t] >= settings.evidence
-            state.ref[t, 0], state.ref[t, 1] = state.centre[t, 0], state.centre[t, 1]
+            state.ref[t, 0], state.ref[t, 1] = cx, cy
+            _keep_scan(state, t, x, y, yaw, ranges)
     return owner
+
 
 
 class Movers(NamedTuple):
@@ -354,7 +381,8 @@ class Movers(NamedTuple):
     Attributes:
         centres: Each mover's centre, (M, 2) [m].
         velocities: Each mover's velocity, (M, 2) [m/s].
-        radii: Each mover's disc radius, (M,) [m].
+        radii: Each mover's disc radius, (M,) [m]: its track's, and half the gap between
+            rays at its range, where its edges may lie unseen.
         idents: Each mover's track number, (M,).
         rays: Whether each ray of the scan hit a mover, (N,) bool.
     """
@@ -401,7 +429,7 @@ class Tracker:
 
     def reset(self) -> None:
         """Forget every track."""
-        self.state = new_state()
+        self.state = new_state(0 if self.bearings is None else len(self.bearings))
         self.movers = no_movers()
 
     def update(self, position: np.ndarray, yaw: float, hits: np.ndarray, ranges: np.ndarray,
@@ -429,8 +457,13 @@ class Tracker:
         moving_segment = np.zeros(len(owner) + 1, dtype=np.bool_)
         moving_segment[:-1] = (owner >= 0) & keep[np.maximum(owner, 0)]
         rays = moving_segment[segments.of_ray]  # -1 picks the last: False
-        self.movers = Movers(state.centre[index].copy(), state.velocity[index].copy(),
-                             state.radius[index].copy(), state.ident[index].copy(), rays)
+        centres = state.centre[index].copy()
+        # The outermost rays that hit a mover fall short of its edges by up to the gap between
+        # rays at its range: its radius is taken half that gap larger than the segment's half.
+        reach = np.hypot(centres[:, 0] - x, centres[:, 1] - y)
+        radii = state.radius[index] + 0.5 * self._settings.spacing * reach
+        self.movers = Movers(centres, state.velocity[index].copy(), radii,
+                             state.ident[index].copy(), rays)
         return self.movers
 
 
