@@ -135,14 +135,44 @@ def test_the_safety_layer_stands_still_before_a_crossing_it_predicts(method):
     def way(t):
         return line, -3.0 - (line - 1.2) * 1.25 + t
 
-    blind, _ = _drive(_controller(method, 360, eta_move=0.0, predict_horizon=0.0), bearings,
-                      way, 400)
-    seeing, end = _drive(_controller(method, 360, eta_move=0.0), bearings, way, 400)
+    blind, _ = _drive(_controller(method, 360, eta_move=0.0, predict_horizon=0.0,
+                                  dodge_horizon=0.0), bearings, way, 400)
+    seeing, end = _drive(_controller(method, 360, eta_move=0.0, dodge_horizon=0.0), bearings,
+                         way, 400)
     # Blind to where the person goes, the robot is still driving when they meet: at fault.
     assert blind is not None and blind > 0.3
     # Predicting it, the robot stands still by then, or they never meet.
     assert seeing is None or seeing < 0.02
     assert end[0] > line + 0.5  # and it goes on once the person has passed
+
+
+@pytest.mark.parametrize("method", ["modified", "escape"])
+def test_a_robot_in_a_movers_way_gets_out_of_it(method):
+    # A cylinder walks at 0.8 m/s along x = 1 m, through where the robot stands waiting
+    # behind a wall of posts for its goal; standing, it is hit, dodging it is not.
+    bearings = ring(360)
+
+    def way(t):
+        return 1.0, -4.0 + 0.8 * t
+
+    kept = {}
+    for name, horizon in (("standing", 0.0), ("dodging", 2.0)):
+        controller = _controller(method, 360, eta_move=0.0, dodge_horizon=horizon)
+        x, y, yaw, touched = 1.0, 0.0, 0.5 * math.pi, False
+        modes = set()
+        for k in range(500):
+            centre = way(k * DT)
+            percept = _percept((x, y), yaw, bearings, discs=[(*centre, 0.5)])
+            command = controller.update(np.array([x, y]), yaw, np.array([1.0, 0.0]), percept,
+                                        DT)
+            modes.add(command.mode)
+            v, omega = command.twist
+            x, y = x + v * math.cos(yaw) * DT, y + v * math.sin(yaw) * DT
+            yaw += omega * DT
+            touched = touched or math.hypot(centre[0] - x, centre[1] - y) < 0.5 + 0.2
+        kept[name] = touched, modes
+    assert kept["standing"][0] and "dodge" not in kept["standing"][1]
+    assert not kept["dodging"][0] and "dodge" in kept["dodging"][1]
 
 
 class _Watcher:

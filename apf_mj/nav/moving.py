@@ -2,13 +2,16 @@
 
 With ``track=1`` (:class:`~apf_mj.nav.tracking.TrackParams`) a method's controller is one of
 these. Each update it first takes the scan into its :class:`~apf_mj.nav.tracking.Tracker`,
-then acts as the plain method does, with three additions, each with a switch of its own:
+then acts as the plain method does, with four additions, each with a switch of its own:
 
 - the field: the movers' velocity-aware repulsion (:mod:`apf_mj.nav.moving_field`,
   ``eta_move``) on top of the static field, where the method follows a field;
 - the safety layer: each mover also stands where it will be over ``predict_horizon`` at
   constant velocity (:func:`~apf_mj.nav.safety.predicted_discs`), so the robot stops or turns
   short of a way a mover is about to cross;
+- getting out of the way (``dodge_horizon``): where standing still would let a mover reach
+  the robot, it takes the twist that keeps clearest of the movers' ways
+  (:mod:`apf_mj.nav.dodge`), under the safety layer of the static points;
 - escape's map (``map_movers``): the hits of movers are never marked, and the cells a mover
   left behind before it was known to move are forgotten; and (``map_clear``) any occupied
   cell whose surface point a ray has seen through is forgotten, for what the tracker missed.
@@ -26,11 +29,13 @@ import numpy as np
 
 from apf_mj.nav import escape_step
 from apf_mj.nav.controller import Command, Controller, field_method
+from apf_mj.nav.dodge import dodge_twist, threat
+from apf_mj.nav.drive import Twist, WheelSpeeds, wheel_speeds
 from apf_mj.nav.escape import EscapeController
 from apf_mj.nav.fields import Field
 from apf_mj.nav.moving_field import moving_repulsion
 from apf_mj.nav.perception import Percept, grow
-from apf_mj.nav.safety import predicted_discs
+from apf_mj.nav.safety import known_points_of, predicted_discs, safe_twists, safe_wheels
 from apf_mj.nav.track_params import RayLayout, TrackParams
 from apf_mj.nav.tracking import Movers, Tracker, no_movers
 
@@ -157,6 +162,9 @@ class TrackedController(Controller):
                dt: float) -> Command:
         """As :meth:`Controller.update`, the movers tracked and acted on."""
         self.sight.see(position, yaw, percept, dt)
+        dodged = self._dodge(position, yaw, goal, percept, dt)
+        if dodged is not None:
+            return dodged
         assert self.outline is not None  # Controller.__post_init__ sets it
         grown = grow(percept.points, position, yaw, self.outline)
         forces = field_method(self.method).field(position, goal, grown, self.params)
@@ -172,6 +180,42 @@ class TrackedController(Controller):
                ) -> tuple[np.ndarray, np.ndarray | None]:
         known, slack = super()._known(position, yaw, percept)
         return _with_extra(known, slack, self.sight)
+
+    def _dodge(self, position: np.ndarray, yaw: float, goal: np.ndarray, percept: Percept,
+               dt: float) -> Command | None:
+        """The command that gets out of a mover's way (``dodge``), or None where none comes.
+
+        The twist is :func:`~apf_mj.nav.dodge.dodge_twist`'s, scored against the static
+        points the method knows; the safety layer then keeps it clear of those and of this
+        scan's hits (the movers' own too), not of the movers' predicted ways.
+        """
+        p, movers = self.tracking, self.sight.movers
+        if not threat(position, movers.centres, movers.velocities, movers.radii,
+                      self.radius, float(p.dodge_horizon), float(p.track_speed)):
+            return None
+        static, _ = super()._known(position, yaw, self.sight.static(percept))
+        settings = self._settings
+        drive, heading = self.drive, self._heading
+        accel = self.safety.safety_brake * drive.max_wheel_accel * drive.wheel_radius
+        v, omega = dodge_twist(position, yaw, goal, _speed(self), movers.centres,
+                               movers.velocities, movers.radii,
+                               np.ascontiguousarray(static, dtype=float).reshape(-1, 2),
+                               self.radius, heading.cruise_speed, heading.max_yaw_rate, accel,
+                               float(p.dodge_horizon))
+        points, radii = known_points_of(*super()._known(position, yaw, percept))
+        owner = np.zeros(len(points), dtype=np.intp)
+        here = np.ascontiguousarray(position, dtype=float).reshape(1, 2)
+        yaws, previous = np.array([float(yaw)]), np.array([self._wheels], dtype=float)
+        sv, somega = safe_twists(np.array([v]), np.array([omega]), here, yaws, points, owner,
+                                 radii, settings.outline, settings.drive, settings.safety,
+                                 float(dt))
+        wheels = wheel_speeds(sv, somega, previous, float(dt), settings.drive)
+        wheels = safe_wheels(wheels, previous, here, yaws, points, owner, radii,
+                             settings.outline, settings.drive, settings.safety, float(dt))
+        self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
+        none = np.zeros(2)
+        return Command(Field(none, none), Twist(float(sv[0]), float(somega[0])), self._wheels,
+                       np.zeros((0, 2)), "dodge")
 
 
 @dataclass
@@ -200,6 +244,14 @@ class TrackedEscape(TrackedController, EscapeController):
             self.grid.clear_along(starts, ends, float(movers.radii.max()) + self.grid.resolution)
         if self.grid is not None and self.tracking.map_clear:
             self.grid.clear_seen(position, percept.hits, CLEAR_BEYOND, CLEAR_WIDTH)
+        dodged = self._dodge(position, yaw, goal, percept, dt)
+        if dodged is not None:  # the map still takes the scan, and the time goes on
+            self._trail.add(position, yaw)
+            self._time += dt
+            self._ensure_grid(position, goal)
+            self._map(static, position)
+            self._last_omega = dodged.twist.omega
+            return dodged
         # escape's update, not TrackedController's field update, which comes first in the MRO
         return EscapeController.update(self, position, yaw, goal, static, dt)
 

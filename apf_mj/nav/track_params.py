@@ -44,6 +44,9 @@ class TrackParams:
         move_accel: The robot's largest deceleration the repulsion counts on [m/s^2].
         predict_horizon: How far ahead the safety layer predicts each mover [s]; 0 predicts
             nothing.
+        dodge_horizon: Where standing still would let a mover reach the robot within this
+            [s], the robot takes the twist that keeps clearest of the movers' ways
+            (:mod:`apf_mj.nav.dodge`); 0 never dodges.
         map_movers: 1 keeps movers' hits out of the escape's map and clears the cells they
             left; 0 maps them as walls [-].
         map_clear: 1 lets escape's map forget any occupied cell whose surface point a ray
@@ -68,11 +71,12 @@ class TrackParams:
     rho0_move: float = 0.5
     move_accel: float = 1.0
     predict_horizon: float = 1.0
+    dodge_horizon: float = 2.0
     map_movers: int = 1
     map_clear: int = 1
 
     def __post_init__(self) -> None:
-        check_numbers(self, non_negative=("track", "eta_move", "predict_horizon",
+        check_numbers(self, non_negative=("track", "eta_move", "predict_horizon", "dodge_horizon",
                                           "map_movers", "map_clear", "track_speed"))
         for name in ("track", "map_movers", "map_clear"):
             if getattr(self, name) not in (0, 1):
