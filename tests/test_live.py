@@ -55,6 +55,58 @@ def test_live_run_advertises_every_topic_and_streams_scans_at_real_time_pace():
     assert elapsed >= outcome["sim_time"] / 4 * 0.9
 
 
+def test_live_run_among_movers_streams_the_movers_and_their_estimates(tmp_path):
+    from apf_mj.record.estimate_scene import ESTIMATE_TOPICS
+    from apf_mj.record.mover_scene import MOVER_TOPICS
+
+    world = tmp_path / "walk.xml"
+    world.write_text("""<mujoco model="walk">
+  <worldbody>
+    <geom name="floor" type="plane" size="10 10 0.05"/>
+    <site name="start" pos="0 0 0"/>
+    <site name="goal" pos="-3 0 0"/>
+    <body name="cart" mocap="true" pos="1.5 2 0.41">
+      <geom type="box" size="0.3 0.2 0.4"/>
+    </body>
+  </worldbody>
+  <custom>
+    <text name="apf_mj:mover:cart" data="motion=path speeds=1 mode=loop points=1.5,2;3.5,2"/>
+  </custom>
+</mujoco>""")
+    process = subprocess.Popen(
+        [sys.executable, "-m", "apf_mj", "run", "--world", str(world), "--robot",
+         "diffbot_lidar", "--set", "track=1", "--no-record", "--live", "--live-port", "0",
+         "--live-speed", "1", "--time-limit", "4", "--json"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    expected = {**TOPIC_SCHEMAS, **MOVER_TOPICS, **ESTIMATE_TOPICS}
+    try:
+        line = process.stderr.readline()
+        port = int(re.search(r"ws://127\.0\.0\.1:(\d+)", line).group(1))
+        with connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"]) as ws:
+            channels = {}
+            while len(channels) < len(expected):
+                frame = ws.recv(timeout=10)
+                if isinstance(frame, bytes):
+                    continue
+                message = json.loads(frame)
+                if message["op"] == "advertise":
+                    channels.update({c["topic"]: c for c in message["channels"]})
+            assert {t: c["schemaName"] for t, c in channels.items()} == expected
+            ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                {"id": 3, "channelId": channels["/apf/movers"]["id"]}]}))
+            frames = []
+            while len(frames) < 5:
+                frame = ws.recv(timeout=10)
+                if isinstance(frame, bytes) and frame[0] == 0x01:  # message data
+                    frames.append(frame)
+        assert all(int.from_bytes(f[1:5], "little") == 3 for f in frames)
+        out, err = process.communicate(timeout=60)
+    finally:
+        process.kill()
+    # The run went on to its time limit, as it would have without the viewer: exit code 1.
+    assert json.loads(out)["status"] == "timeout" and process.returncode == 1, err
+
+
 def test_busy_port_is_a_clear_error(capsys):
     import foxglove
 

@@ -19,6 +19,7 @@ from mcap_protobuf.decoder import DecoderFactory
 from apf_mj.model.resources import builtin_worlds, robot_path, shipped_robots
 from apf_mj.model.world import load_scenario
 from apf_mj.nav.methods import make_controller
+from apf_mj.record.estimate_scene import ESTIMATE_TOPICS
 from apf_mj.record.mover_scene import MOVER_TOPICS
 from apf_mj.record.publisher import Publisher
 from apf_mj.record.robot_scene import RobotScene
@@ -266,7 +267,8 @@ def test_every_topic_the_layout_shows_is_published():
     from apf_mj.model.resources import layout_file
 
     layout = json.loads(layout_file().read_text())
-    published = set(TOPIC_SCHEMAS) | set(MOVER_TOPICS)  # the movers' in a moving world
+    # the movers' in a moving world, the estimates with a tracking controller
+    published = set(TOPIC_SCHEMAS) | set(MOVER_TOPICS) | set(ESTIMATE_TOPICS)
     seen = set()
 
     def walk(value, key=""):
@@ -288,6 +290,7 @@ def test_every_topic_the_layout_shows_is_published():
     assert not unknown
     assert "/scene/robot" in seen and "/camera/chase" in seen
     assert set(MOVER_TOPICS) <= seen
+    assert set(ESTIMATE_TOPICS) <= seen
 
 
 def test_json_numbers_are_exact_and_null_where_not_finite():

@@ -210,6 +210,7 @@ class BackgroundRecording:
 
     def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
         """Send the run's description; the recording process starts its topics."""
+        from apf_mj.record.estimate_scene import SLOTS, sight_of
         from apf_mj.record.row import Capture, UpdateLayout
         from apf_mj.record.scenario import RecordedScenario
 
@@ -217,8 +218,10 @@ class BackgroundRecording:
         recorded = RecordedScenario.of(scenario)  # kilobytes to send, where the model is megabytes
         bodies = recorded.robot_scene.bodies
         mocap = np.array([m.mocap for m in recorded.movers], dtype=int)
-        self._capture = Capture(robot, bodies, UpdateLayout(len(bodies), len(robot.ray_adr),
-                                                            len(mocap)), BATCH, mocap)
+        sight = sight_of(controller)
+        layout = UpdateLayout(len(bodies), len(robot.ray_adr), len(mocap),
+                              SLOTS if sight is not None else 0)
+        self._capture = Capture(robot, bodies, layout, BATCH, mocap, sight)
         self._modes: list[str] = []
         self._send(("start", recorded, controller, config))
 

@@ -46,6 +46,7 @@ from foxglove.messages import (
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.nav.drive import WheelSpeeds
+from apf_mj.record.estimate_scene import SLOTS, estimates_update, sight_of
 from apf_mj.record.mover_scene import MoverTrails, mover_frames, movers_update
 from apf_mj.record.row import (
     ATTRACTIVE,
@@ -147,6 +148,8 @@ class Publisher:
         # A world with movers adds their channels at its start (mover_scene.MOVER_TOPICS).
         self._mover_channels: tuple[SceneUpdateChannel, SceneUpdateChannel] | None = None
         self._mover_trails: MoverTrails | None = None
+        # A tracking controller adds the channel of its estimates (estimate_scene).
+        self._estimates: SceneUpdateChannel | None = None
 
     # --- observer ---------------------------------------------------------------------
 
@@ -166,10 +169,14 @@ class Publisher:
         self._scan_angles = (float(bearings[0]), float(bearings[-1]))
         self._robot_scene = scenario.robot_scene
         movers = scenario.movers
+        sight = sight_of(controller)
         self.layout = UpdateLayout(len(self._robot_scene.bodies), len(robot.ray_adr),
-                                   len(movers))
+                                   len(movers), SLOTS if sight is not None else 0)
         self._capture = Capture(robot, self._robot_scene.bodies, self.layout,
-                                mocap=np.array([m.mocap for m in movers], dtype=int))
+                                mocap=np.array([m.mocap for m in movers], dtype=int),
+                                sight=sight)
+        if sight is not None and self._estimates is None:
+            self._estimates = SceneUpdateChannel("/apf/movers", context=self.context)
         self._mover_names = [m.name for m in movers]
         self._mover_trails = MoverTrails(self._mover_names) if movers else None
         if movers and self._mover_channels is None:
@@ -233,6 +240,10 @@ class Publisher:
         self._publish_pose(pose, ts, ns)
         self._publish_scan(ranges, ts, ns)
         self._publish_forces(values, ts, ns)
+        if self._estimates is not None and self.layout.estimates:
+            self._estimates.log(estimates_update(values[self.layout.mover_estimates],
+                                                 values[BASE_POSITION] + values[BASE_QUAT], ts),
+                                log_time=ns)
         self._publish_json(values, mode, ns)
         self._extend_trail(values[POSITION])
         goal = values[GOAL]

@@ -15,6 +15,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from apf_mj.record.estimate_scene import NUMBERS, Sighted, estimate_numbers
+
 if TYPE_CHECKING:
     import mujoco
 
@@ -46,13 +48,16 @@ class UpdateLayout:
     Attributes:
         bodies: Bodies whose poses the row holds (the links' and their parents').
         rays: Rangefinders.
-        movers: Movers (mocap bodies), whose poses end the row: position (3) [m] and
+        movers: Movers (mocap bodies), whose poses follow: position (3) [m] and
             quaternion (w, x, y, z) each; none in a static world.
+        estimates: Movers the controller's tracker reports, whose estimates end the row
+            (:mod:`~apf_mj.record.estimate_scene`); 0 for a controller that does not track.
     """
 
     bodies: int
     rays: int
     movers: int = 0
+    estimates: int = 0
 
     @functools.cached_property
     def xpos(self) -> slice:
@@ -80,9 +85,14 @@ class UpdateLayout:
         return slice(self.raw_ranges.stop, self.raw_ranges.stop + 7 * self.movers)
 
     @functools.cached_property
+    def mover_estimates(self) -> slice:
+        """The tracked movers' estimates, :data:`NUMBERS` each, NaN where none."""
+        return slice(self.mover_poses.stop, self.mover_poses.stop + NUMBERS * self.estimates)
+
+    @functools.cached_property
     def size(self) -> int:
         """Numbers in a row."""
-        return self.mover_poses.stop
+        return self.mover_estimates.stop
 
 
 
@@ -98,13 +108,17 @@ class Capture:
     """
 
     def __init__(self, robot: Robot, bodies: np.ndarray, layout: UpdateLayout, rows: int = 1,
-                 mocap: np.ndarray | None = None) -> None:
+                 mocap: np.ndarray | None = None, sight: Sighted | None = None) -> None:
         """A buffer of ``rows`` updates of ``robot``, with the poses of ``bodies``.
 
         ``mocap`` are the movers' indices into ``MjData.mocap_pos`` (as many as
-        ``layout.movers``); their poses end each row.
+        ``layout.movers``); their poses follow. ``sight`` is the controller's sight of the
+        movers, whose estimates end each row where ``layout.estimates`` makes room.
         """
         self.rows = np.zeros((rows, layout.size))
+        self._sight = sight if layout.estimates else None
+        self._estimates = [row[layout.mover_estimates].reshape(layout.estimates, NUMBERS)
+                           for row in self.rows]
         self._mocap = None if mocap is None or not len(mocap) else np.asarray(mocap, np.intp)
         self._movers = [row[layout.mover_poses].reshape(-1, 7) for row in self.rows]
         self._body = robot.body
@@ -136,6 +150,8 @@ class Capture:
             info.time, info.goal_distance, info.clearance, len(info.percept.points),
             *info.position.tolist(), *field.attractive.tolist(), *field.repulsive.tolist(),
             *command.wheels, *info.measured, *command.twist, *info.goal.tolist())
+        if self._sight is not None:
+            estimate_numbers(self._sight.movers, info.position, self._estimates[k])
         return self._poses(k, info.data)
 
     def _poses(self, k: int, data: mujoco.MjData) -> np.ndarray:
