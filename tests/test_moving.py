@@ -71,7 +71,7 @@ def test_with_nothing_moving_tracking_changes_no_command(method):
     # The robot drives past posts and along a wall: nothing moves, so nothing acts.
     bearings = ring(36)
     walls = [(-2, -1.5, 8, -1.5)]
-    posts = [(2.0, 0.9, 0.2), (4.0, -0.8, 0.3)]
+    posts = [(2.0, 0.9, 0.2), (4.0, -0.8, 0.3), (3.0, 0.3, 0.1)]
     plain, tracked = _controller(method, 36, off=True), _controller(method, 36)
     x, y, yaw = 0.0, 0.0, 0.0
     for _ in range(300):
@@ -85,6 +85,9 @@ def test_with_nothing_moving_tracking_changes_no_command(method):
         v, omega = a.twist
         x, y, yaw = x + v * math.cos(yaw) * DT, y + v * math.sin(yaw) * DT, yaw + omega * DT
     assert x > 2.0  # it did drive
+    if method == "escape":  # and its map is the plain one: map_clear waits for a mover
+        assert np.array_equal(plain.grid.occupied, tracked.grid.occupied)
+        assert np.array_equal(plain.grid.surface, tracked.grid.surface, equal_nan=True)
 
 
 @pytest.mark.parametrize("rays", [36, 360])

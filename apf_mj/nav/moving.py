@@ -60,6 +60,8 @@ class MoverSight:
         """No tracks, no movers."""
         self.tracker.reset()
         self.movers = no_movers()
+        self.ever = False
+        """Whether the tracker has reported a mover since the start."""
         self.trails: dict[int, list[np.ndarray]] = {}
         self.cleared: set[int] = set()
         self.extra, self.extra_slack = np.zeros((0, 2)), np.zeros(0)
@@ -68,6 +70,7 @@ class MoverSight:
         """Take this update's scan; the movers, and the known points the safety layer adds."""
         movers = self.tracker.update(position, yaw, percept.hits, percept.ranges, dt)
         self.movers = movers
+        self.ever = self.ever or bool(len(movers.radii))
         state = self.tracker.state
         alive = {int(state.ident[t]): state.centre[t].copy() for t in np.flatnonzero(state.alive)}
         self.trails = {k: (self.trails.get(k, []) + [c])[-TRAIL:] for k, c in alive.items()}
@@ -242,7 +245,8 @@ class TrackedEscape(TrackedController, EscapeController):
         if self.grid is not None and self.tracking.map_movers and len(movers.radii):
             starts, ends = sight.ways()
             self.grid.clear_along(starts, ends, float(movers.radii.max()) + self.grid.resolution)
-        if self.grid is not None and self.tracking.map_clear:
+        if self.grid is not None and self.tracking.map_clear and sight.ever:
+            # Only once a mover has been seen: a static world's map stays the plain one.
             self.grid.clear_seen(position, percept.hits, CLEAR_BEYOND, CLEAR_WIDTH)
         dodged = self._dodge(position, yaw, goal, percept, dt)
         if dodged is not None:  # the map still takes the scan, and the time goes on
