@@ -178,6 +178,27 @@ def test_a_robot_in_a_movers_way_gets_out_of_it(method):
     assert not kept["dodging"][0] and "dodge" in kept["dodging"][1]
 
 
+def test_among_movers_a_robot_boxed_in_waits_then_plans_again():
+    bearings = ring(36)
+    posts = [(3.0, 0.0, 0.3)]
+    ends = {}
+    for name, ever in (("static", False), ("movers", True)):
+        controller = _controller("escape", 36)
+        controller.update(np.zeros(2), 0.0, np.array([6.0, 0.0]),
+                          _percept((0.0, 0.0), 0.0, bearings, discs=posts), DT)
+        controller.mode = "boxed in"
+        modes = []
+        for _ in range(400):  # 8 s
+            controller.sight.ever = controller.sight.ever or ever
+            command = controller.update(np.zeros(2), 0.0, np.array([6.0, 0.0]),
+                                        _percept((0.0, 0.0), 0.0, bearings, discs=posts), DT)
+            modes.append(command.mode)
+        ends[name] = modes
+    assert set(ends["static"]) == {"boxed in"}
+    waited = ends["movers"].index(next(m for m in ends["movers"] if m != "boxed in"))
+    assert 240 <= waited <= 260  # BOXED_WAIT, 5 s
+
+
 class _Watcher:
     """Keeps the movers the controller saw at each update."""
 

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from apf_mj.nav import escape_step
+from apf_mj.nav import escape_step, recovery
 from apf_mj.nav.controller import Command, Controller, field_method
 from apf_mj.nav.dodge import dodge_twist, threat
 from apf_mj.nav.drive import Twist, WheelSpeeds, wheel_speeds
@@ -41,6 +41,9 @@ from apf_mj.nav.tracking import Movers, Tracker, no_movers
 
 TRAIL = 100
 """Centres kept per track, one a scan, for the cells a mover left behind [-]."""
+
+BOXED_WAIT = 5.0
+"""How long a robot boxed in among movers waits before it plans again [s]."""
 
 CLEAR_BEYOND, CLEAR_WIDTH = 0.3, 0.03
 """A ray that passes within CLEAR_WIDTH of a cell's surface point and ends CLEAR_BEYOND past
@@ -237,6 +240,7 @@ class TrackedEscape(TrackedController, EscapeController):
         """
         sight = self.sight
         movers = sight.see(position, yaw, percept, dt)
+        self._unbox()
         static = sight.static(percept)
         if static is not percept:
             moving = percept.hits[movers.rays]
@@ -249,15 +253,43 @@ class TrackedEscape(TrackedController, EscapeController):
             # Only once a mover has been seen: a static world's map stays the plain one.
             self.grid.clear_seen(position, percept.hits, CLEAR_BEYOND, CLEAR_WIDTH)
         dodged = self._dodge(position, yaw, goal, percept, dt)
-        if dodged is not None:  # the map still takes the scan, and the time goes on
+        if dodged is not None or (self.mode == recovery.BOXED and sight.ever):
+            # The map still takes the scan (a boxed robot waits for the movers to go), and
+            # the time goes on.
             self._trail.add(position, yaw)
             self._time += dt
             self._ensure_grid(position, goal)
             self._map(static, position)
+        if dodged is not None:
             self._last_omega = dodged.twist.omega
             return dodged
+        if self.mode == recovery.BOXED and sight.ever:
+            return self._recovering(0.0, 0.0, position, yaw,
+                                    *self._known(position, yaw, static), dt, recovery.BOXED)
         # escape's update, not TrackedController's field update, which comes first in the MRO
         return EscapeController.update(self, position, yaw, goal, static, dt)
+
+    def reset(self) -> None:
+        """Rest, no tracks, an empty map, not boxed in."""
+        super().reset()
+        self._boxed_at: float | None = None
+
+    def _unbox(self) -> None:
+        """Among movers, a robot boxed in waits :data:`BOXED_WAIT`, then plans again.
+
+        Where a mover has been seen, what boxed the robot in may have been movers standing
+        in its way, or cells they left in the map that the rays have not yet seen through
+        again. It forgets its plan, the ways it closed and the places it recovered at. In a
+        world where no mover has been seen, boxed in stays boxed in, as for plain ``escape``.
+        """
+        if self.mode != recovery.BOXED or not self.sight.ever:
+            self._boxed_at = None
+            return
+        if self._boxed_at is None:
+            self._boxed_at = self._time
+        elif self._time - self._boxed_at >= BOXED_WAIT:
+            self._forget_plan()
+            self.mode, self.reason, self._boxed_at = "field", "waited for the movers", None
 
     def _sight(self) -> escape_step.Sight:
         return super()._sight()._replace(extra=self.sight.extra,
