@@ -2,13 +2,16 @@
 
 With ``track=1`` (:class:`~apf_mj.nav.tracking.TrackParams`) a method's controller is one of
 these. Each update it first takes the scan into its :class:`~apf_mj.nav.tracking.Tracker`,
-then acts as the plain method does, with three additions, each with a switch of its own:
+then acts as the plain method does, with four additions, each with a switch of its own:
 
 - the field: the movers' velocity-aware repulsion (:mod:`apf_mj.nav.moving_field`,
   ``eta_move``) on top of the static field, where the method follows a field;
 - the safety layer: each mover also stands where it will be over ``predict_horizon`` at
   constant velocity (:func:`~apf_mj.nav.safety.predicted_discs`), so the robot stops or turns
   short of a way a mover is about to cross;
+- getting out of the way (``dodge_horizon``): where standing still would let a mover reach
+  the robot, it takes the twist that keeps clearest of the movers' ways
+  (:mod:`apf_mj.nav.dodge`), under the safety layer of the static points;
 - escape's map (``map_movers``): the hits of movers are never marked, and the cells a mover
   left behind before it was known to move are forgotten; and (``map_clear``) any occupied
   cell whose surface point a ray has seen through is forgotten, for what the tracker missed.
@@ -24,18 +27,23 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from apf_mj.nav import escape_step
+from apf_mj.nav import escape_step, recovery
 from apf_mj.nav.controller import Command, Controller, field_method
+from apf_mj.nav.dodge import dodge_twist, threat
+from apf_mj.nav.drive import Twist, WheelSpeeds, wheel_speeds
 from apf_mj.nav.escape import EscapeController
 from apf_mj.nav.fields import Field
 from apf_mj.nav.moving_field import moving_repulsion
 from apf_mj.nav.perception import Percept, grow
-from apf_mj.nav.safety import predicted_discs
+from apf_mj.nav.safety import known_points_of, predicted_discs, safe_twists, safe_wheels
 from apf_mj.nav.track_params import RayLayout, TrackParams
 from apf_mj.nav.tracking import Movers, Tracker, no_movers
 
 TRAIL = 100
 """Centres kept per track, one a scan, for the cells a mover left behind [-]."""
+
+BOXED_WAIT = 5.0
+"""How long a robot boxed in among movers waits before it plans again [s]."""
 
 CLEAR_BEYOND, CLEAR_WIDTH = 0.3, 0.03
 """A ray that passes within CLEAR_WIDTH of a cell's surface point and ends CLEAR_BEYOND past
@@ -55,6 +63,8 @@ class MoverSight:
         """No tracks, no movers."""
         self.tracker.reset()
         self.movers = no_movers()
+        self.ever = False
+        """Whether the tracker has reported a mover since the start."""
         self.trails: dict[int, list[np.ndarray]] = {}
         self.cleared: set[int] = set()
         self.extra, self.extra_slack = np.zeros((0, 2)), np.zeros(0)
@@ -63,6 +73,7 @@ class MoverSight:
         """Take this update's scan; the movers, and the known points the safety layer adds."""
         movers = self.tracker.update(position, yaw, percept.hits, percept.ranges, dt)
         self.movers = movers
+        self.ever = self.ever or bool(len(movers.radii))
         state = self.tracker.state
         alive = {int(state.ident[t]): state.centre[t].copy() for t in np.flatnonzero(state.alive)}
         self.trails = {k: (self.trails.get(k, []) + [c])[-TRAIL:] for k, c in alive.items()}
@@ -157,6 +168,9 @@ class TrackedController(Controller):
                dt: float) -> Command:
         """As :meth:`Controller.update`, the movers tracked and acted on."""
         self.sight.see(position, yaw, percept, dt)
+        dodged = self._dodge(position, yaw, goal, percept, dt)
+        if dodged is not None:
+            return dodged
         assert self.outline is not None  # Controller.__post_init__ sets it
         grown = grow(percept.points, position, yaw, self.outline)
         forces = field_method(self.method).field(position, goal, grown, self.params)
@@ -172,6 +186,42 @@ class TrackedController(Controller):
                ) -> tuple[np.ndarray, np.ndarray | None]:
         known, slack = super()._known(position, yaw, percept)
         return _with_extra(known, slack, self.sight)
+
+    def _dodge(self, position: np.ndarray, yaw: float, goal: np.ndarray, percept: Percept,
+               dt: float) -> Command | None:
+        """The command that gets out of a mover's way (``dodge``), or None where none comes.
+
+        The twist is :func:`~apf_mj.nav.dodge.dodge_twist`'s, scored against the static
+        points the method knows; the safety layer then keeps it clear of those and of this
+        scan's hits (the movers' own too), not of the movers' predicted ways.
+        """
+        p, movers = self.tracking, self.sight.movers
+        if not threat(position, movers.centres, movers.velocities, movers.radii,
+                      self.radius, float(p.dodge_horizon), float(p.track_speed)):
+            return None
+        static, _ = super()._known(position, yaw, self.sight.static(percept))
+        settings = self._settings
+        drive, heading = self.drive, self._heading
+        accel = self.safety.safety_brake * drive.max_wheel_accel * drive.wheel_radius
+        v, omega = dodge_twist(position, yaw, goal, _speed(self), movers.centres,
+                               movers.velocities, movers.radii,
+                               np.ascontiguousarray(static, dtype=float).reshape(-1, 2),
+                               self.radius, heading.cruise_speed, heading.max_yaw_rate, accel,
+                               float(p.dodge_horizon))
+        points, radii = known_points_of(*super()._known(position, yaw, percept))
+        owner = np.zeros(len(points), dtype=np.intp)
+        here = np.ascontiguousarray(position, dtype=float).reshape(1, 2)
+        yaws, previous = np.array([float(yaw)]), np.array([self._wheels], dtype=float)
+        sv, somega = safe_twists(np.array([v]), np.array([omega]), here, yaws, points, owner,
+                                 radii, settings.outline, settings.drive, settings.safety,
+                                 float(dt))
+        wheels = wheel_speeds(sv, somega, previous, float(dt), settings.drive)
+        wheels = safe_wheels(wheels, previous, here, yaws, points, owner, radii,
+                             settings.outline, settings.drive, settings.safety, float(dt))
+        self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
+        none = np.zeros(2)
+        return Command(Field(none, none), Twist(float(sv[0]), float(somega[0])), self._wheels,
+                       np.zeros((0, 2)), "dodge")
 
 
 @dataclass
@@ -190,6 +240,7 @@ class TrackedEscape(TrackedController, EscapeController):
         """
         sight = self.sight
         movers = sight.see(position, yaw, percept, dt)
+        self._unbox()
         static = sight.static(percept)
         if static is not percept:
             moving = percept.hits[movers.rays]
@@ -198,10 +249,47 @@ class TrackedEscape(TrackedController, EscapeController):
         if self.grid is not None and self.tracking.map_movers and len(movers.radii):
             starts, ends = sight.ways()
             self.grid.clear_along(starts, ends, float(movers.radii.max()) + self.grid.resolution)
-        if self.grid is not None and self.tracking.map_clear:
+        if self.grid is not None and self.tracking.map_clear and sight.ever:
+            # Only once a mover has been seen: a static world's map stays the plain one.
             self.grid.clear_seen(position, percept.hits, CLEAR_BEYOND, CLEAR_WIDTH)
+        dodged = self._dodge(position, yaw, goal, percept, dt)
+        if dodged is not None or (self.mode == recovery.BOXED and sight.ever):
+            # The map still takes the scan (a boxed robot waits for the movers to go), and
+            # the time goes on.
+            self._trail.add(position, yaw)
+            self._time += dt
+            self._ensure_grid(position, goal)
+            self._map(static, position)
+        if dodged is not None:
+            self._last_omega = dodged.twist.omega
+            return dodged
+        if self.mode == recovery.BOXED and sight.ever:
+            return self._recovering(0.0, 0.0, position, yaw,
+                                    *self._known(position, yaw, static), dt, recovery.BOXED)
         # escape's update, not TrackedController's field update, which comes first in the MRO
         return EscapeController.update(self, position, yaw, goal, static, dt)
+
+    def reset(self) -> None:
+        """Rest, no tracks, an empty map, not boxed in."""
+        super().reset()
+        self._boxed_at: float | None = None
+
+    def _unbox(self) -> None:
+        """Among movers, a robot boxed in waits :data:`BOXED_WAIT`, then plans again.
+
+        Where a mover has been seen, what boxed the robot in may have been movers standing
+        in its way, or cells they left in the map that the rays have not yet seen through
+        again. It forgets its plan, the ways it closed and the places it recovered at. In a
+        world where no mover has been seen, boxed in stays boxed in, as for plain ``escape``.
+        """
+        if self.mode != recovery.BOXED or not self.sight.ever:
+            self._boxed_at = None
+            return
+        if self._boxed_at is None:
+            self._boxed_at = self._time
+        elif self._time - self._boxed_at >= BOXED_WAIT:
+            self._forget_plan()
+            self.mode, self.reason, self._boxed_at = "field", "waited for the movers", None
 
     def _sight(self) -> escape_step.Sight:
         return super()._sight()._replace(extra=self.sight.extra,
