@@ -156,6 +156,11 @@ class ObstacleContacts:
         self.moving = frozenset(g for mover in movers for g in mover.geoms)
         """The movers' geoms."""
 
+    def add(self, geoms: Sequence[int], name: str) -> None:
+        """Count ``geoms`` (another robot's) as an obstacle named ``name`` from now on."""
+        self.obstacle[list(geoms)] = True
+        self._names.update({int(g): name for g in geoms})
+
     def hit(self, data: mujoco.MjData) -> str | None:
         """Name of an obstacle the robot touches, else None."""
         if data.ncon == 0:
@@ -327,7 +332,7 @@ def load_scenario(
     movers = find_movers(model, f"world file {world_path}") if model.nmocap else ()
     obstacles = _obstacles(model, data, robot, movers)
     goal_xy = np.array(goal, dtype=float)
-    _check_free(model, data, robot, obstacles, start, goal_xy, start_from, goal_from, movers)
+    check_free(model, data, robot, obstacles, start, goal_xy, start_from, goal_from, movers)
     return Scenario(world_path, robot_path, model, robot, start, goal_xy, obstacles, movers)
 
 
@@ -384,10 +389,19 @@ def _check_support(model: mujoco.MjModel, data: mujoco.MjData, start: Pose2D,
 
 def _obstacles(model: mujoco.MjModel, data: mujoco.MjData, robot: Robot,
                movers: tuple[Mover, ...] = ()) -> tuple[Obstacle, ...]:
-    robot_geoms = set(robot.geoms.tolist()) | {g for m in movers for g in m.geoms}
+    return static_obstacles(model, data, set(robot.geoms.tolist())
+                            | {g for m in movers for g in m.geoms})
+
+
+def static_obstacles(model: mujoco.MjModel, data: mujoco.MjData, skip: set[int]
+                     ) -> tuple[Obstacle, ...]:
+    """Every colliding geom of ``model``, at its pose in ``data``, but planes and ``skip``.
+
+    ``skip`` holds the geoms that are not obstacles: the robots' and the movers'.
+    """
     found = []
     for g in range(model.ngeom):
-        if g in robot_geoms or int(model.geom_type[g]) == mujoco.mjtGeom.mjGEOM_PLANE:
+        if g in skip or int(model.geom_type[g]) == mujoco.mjtGeom.mjGEOM_PLANE:
             continue
         if not (model.geom_contype[g] or model.geom_conaffinity[g]):
             continue
@@ -429,7 +443,7 @@ def check_goal(scenario: Scenario, goal: Sequence[float] | np.ndarray) -> np.nda
     return xy
 
 
-def _check_free(
+def check_free(
     model: mujoco.MjModel,
     data: mujoco.MjData,
     robot: Robot,

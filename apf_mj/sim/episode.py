@@ -40,10 +40,14 @@ class Episode:
     """
 
     def __init__(self, scenario: Scenario, config: RunConfig,
-                 noise: NoiseParams | None = None) -> None:
-        """Start ``scenario`` from its initial state, with ``noise`` (if any) on its scan."""
+                 noise: NoiseParams | None = None, data: mujoco.MjData | None = None) -> None:
+        """Start ``scenario`` from its initial state, with ``noise`` (if any) on its scan.
+
+        ``data`` is the state to keep the books of, where several robots share one
+        (:mod:`apf_mj.sim.fleet`); a fresh one of ``scenario`` if not given.
+        """
         self.scenario, self.config = scenario, config
-        self.data = scenario.make_data()
+        self.data = scenario.make_data() if data is None else data
         self._noise = None
         if noise is not None and not noise.exact:
             self._noise = ScanNoise(scenario.model, scenario.robot, noise)
@@ -274,6 +278,14 @@ class Episode:
             stepping.step_period(self._model, self.data, self.nstep, every, self._opt)
         elif self.step_checked(every):
             return True
+        return self._settled()
+
+    def count_as_obstacles(self, geoms: Sequence[int], name: str) -> None:
+        """Count a touch of ``geoms`` (another robot's, named ``name``) as a collision."""
+        self._contacts.add(geoms, name)
+
+    def settled(self) -> bool:
+        """After a period stepped by someone else: :meth:`_settled`; True if the run ended."""
         return self._settled()
 
     def _settled(self) -> bool:

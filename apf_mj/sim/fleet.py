@@ -1,0 +1,279 @@
+"""The closed loop of several robots in one world: one physics state, one step for all.
+
+Every control period each robot still going is observed through its own
+:class:`~apf_mj.sim.episode.Episode` (all of them keep the books of the one shared
+``MjData``), senses through its own rangefinders and is commanded by its own controller;
+then the physics advances the period in one ``mj_step(m, d, nstep)`` for everyone. Near an
+obstacle or another robot (within the sum of their guards) the period is stepped a step at
+a time with a contact check after each, as a single run's is.
+
+Each robot ends on its own, as a single run does (reached, collision, stuck, timeout); a
+robot that has ended stands still, wheels at zero, and stays in the world as an obstacle for
+the others. A collision between two robots ends both, each ``at_fault`` unless it stood
+still then. The run ends when every robot has.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+
+import mujoco
+import numpy as np
+
+from apf_mj.model.fleet import Fleet
+from apf_mj.nav import jit
+from apf_mj.nav.controller import Controller
+from apf_mj.sim.config import RunConfig
+from apf_mj.sim.episode import Episode
+from apf_mj.sim.loop import ControllerDrivers, Observer, StepInfo, make_perception
+from apf_mj.sim.outcome import Outcome, Status
+from apf_mj.sim.stepping import SENSORS_OFF, step_period
+
+
+@dataclass(frozen=True)
+class FleetOutcome:
+    """How a multi-robot run went: each robot's outcome and the run's summary.
+
+    Each robot's :class:`~apf_mj.sim.outcome.Outcome` is its own, as a single run's is;
+    its ``min_mover_distance`` is the least distance between its footprint's circle and
+    another robot's [m] (the other robots are the movers it meets).
+
+    Attributes:
+        world: The world's name.
+        names: The robots' names.
+        outcomes: Each robot's outcome, in the order of ``names``.
+    """
+
+    world: str
+    names: tuple[str, ...]
+    outcomes: tuple[Outcome, ...]
+
+    @property
+    def all_reached(self) -> bool:
+        """Whether every robot reached its goal."""
+        return all(o.reached for o in self.outcomes)
+
+    @property
+    def collisions(self) -> int:
+        """How many robots ended in a collision."""
+        return sum(o.status == Status.COLLISION.value for o in self.outcomes)
+
+    @property
+    def at_fault(self) -> int:
+        """How many robots drove into something (collisions at fault)."""
+        return sum(bool(o.at_fault) for o in self.outcomes)
+
+    @property
+    def deadlock(self) -> bool:
+        """Whether a robot got stuck (no progress for the stuck window)."""
+        return any(o.status == Status.STUCK.value for o in self.outcomes)
+
+    def summary(self) -> dict[str, object]:
+        """The run-level figures, as JSON-ready values."""
+        return {"world": self.world, "robots": len(self.names),
+                "reached": sum(o.reached for o in self.outcomes),
+                "all_reached": self.all_reached, "collisions": self.collisions,
+                "at_fault": self.at_fault, "deadlock": self.deadlock,
+                "makespan": max((o.sim_time for o in self.outcomes if o.reached),
+                                default=None) if self.all_reached else None}
+
+    def to_dict(self) -> dict[str, object]:
+        """The summary and each robot's outcome by name."""
+        return {**self.summary(), "per_robot": {
+            name: outcome.to_dict() for name, outcome in zip(self.names, self.outcomes,
+                                                             strict=True)}}
+
+    def __str__(self) -> str:
+        """One line for the run, then one per robot."""
+        head = (f"{self.world}: {sum(o.reached for o in self.outcomes)}/{len(self.names)} "
+                f"robots reached, {self.collisions} collisions ({self.at_fault} at fault)"
+                + (", deadlock" if self.deadlock else ""))
+        return "\n".join([head, *(f"  {name}: {outcome}" for name, outcome in zip(
+            self.names, self.outcomes, strict=True))])
+
+
+def pair_gaps(centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """Distances between the robots' footprint circles (n, n) [m]; ``inf`` on the diagonal.
+
+    ``centres`` (n, 2) [m] and ``radii`` (n,) [m] are the circles'.
+    """
+    gaps = np.linalg.norm(centres[:, None, :] - centres[None, :, :], axis=2)
+    gaps -= radii[:, None] + radii[None, :]
+    np.fill_diagonal(gaps, math.inf)
+    return gaps
+
+
+class _Books:
+    """The shared state's bookkeeping: the robots' circles, their gaps, the stepping."""
+
+    def __init__(self, fleet: Fleet, episodes: Sequence[Episode], data: mujoco.MjData
+                 ) -> None:
+        self.model, self.data, self.opt = fleet.model, data, fleet.model.opt
+        self.episodes = episodes
+        self.footprints = np.array([r.footprint for r in fleet.robots])
+        self.radii = np.array([r.radius for r in fleet.robots])
+        self.guards = np.array([e.guard for e in episodes])
+        self.least = np.full(len(episodes), math.inf)
+        self.actuators = [list(r.actuators) for r in fleet.robots]
+
+    def gaps(self, going: Sequence[int]) -> np.ndarray:
+        """The gaps now (:func:`pair_gaps`); the least so far of the robots ``going``."""
+        gaps = pair_gaps(self.data.geom_xpos[self.footprints, :2], self.radii)
+        nearest = gaps.min(axis=1)
+        for i in going:
+            self.least[i] = min(self.least[i], nearest[i])
+        return gaps
+
+    def careful(self, going: Sequence[int], gaps: np.ndarray, moving: np.ndarray) -> bool:
+        """Whether a robot going may touch something in this period.
+
+        An obstacle within its guard, or another robot within their guards' sum (an ended
+        one stands still: its own guard does not count).
+        """
+        for i in going:
+            if self.episodes[i].near < self.guards[i]:
+                return True
+            if (gaps[i] < self.guards[i] + np.where(moving, self.guards, 0.0)).any():
+                return True
+        return False
+
+    def stop(self, i: int) -> None:
+        """Robot ``i`` stands still from now on."""
+        self.data.ctrl[self.actuators[i]] = 0.0
+
+    def step_checked(self, going: list[int], nstep: int, every: bool,
+                     finish: Callable[[int], None]) -> list[int]:
+        """The period a step at a time, every robot going checked for contacts after each.
+
+        A robot that touches something ends there (:meth:`Episode.end`); the others go on.
+        Returns the robots still going.
+        """
+        model, data, opt = self.model, self.data, self.opt
+        flags = opt.disableflags
+        for k in range(nstep):
+            last = k == nstep - 1
+            opt.disableflags = flags if (every or last) else flags | SENSORS_OFF
+            try:
+                mujoco.mj_step(model, data, 1)
+            finally:
+                opt.disableflags = flags
+            for i in list(going):
+                hit = self.episodes[i].touched()
+                if hit is not None:
+                    self.episodes[i].end(Status.COLLISION, f"touched {hit} at "
+                                                           f"t={data.time:.3f} s, between "
+                                                           "controller updates")
+                    finish(i)
+                    going.remove(i)
+        return going
+
+
+def run_fleet(
+    fleet: Fleet,
+    controllers: Sequence[Controller],
+    config: RunConfig = RunConfig(),
+    observers: Sequence[Sequence[Observer]] | None = None,
+    stop: Callable[[], str | None] | None = None,
+) -> FleetOutcome:
+    """Drive every robot of ``fleet`` until each has reached its goal or ended otherwise.
+
+    Args:
+        fleet: The compiled multi-robot world, each robot at its start.
+        controllers: One per robot, in the order of ``fleet.members``; each is reset first.
+        config: Control period and ending conditions, the same for every robot.
+        observers: Per robot, told of its start, its updates and its outcome.
+        stop: Asked after every update; a non-empty answer ends every robot still going as
+            ``interrupted``.
+
+    Returns:
+        The outcome of each robot and the run's summary.
+    """
+    from apf_mj.nav.policy import kernels_label
+
+    count = len(fleet.members)
+    if len(controllers) != count:
+        raise ValueError(f"{count} robots but {len(controllers)} controllers")
+    observers = [list(o) for o in observers] if observers is not None else [[]] * count
+    for controller in controllers:
+        jit.warm(kernels_label(controller.method))
+    data = fleet.make_data()
+    episodes = [Episode(m.scenario, config, c.scan_noise, data)
+                for m, c in zip(fleet.members, controllers, strict=True)]
+    for i, episode in enumerate(episodes):
+        for j, other in enumerate(fleet.members):
+            if j != i:
+                episode.count_as_obstacles(other.scenario.robot.geoms.tolist(), other.name)
+    perceptions = [make_perception(m.scenario, config, e.clearance, c.reach)
+                   for m, e, c in zip(fleet.members, episodes, controllers, strict=True)]
+    for member, controller, told_of in zip(fleet.members, controllers, observers,
+                                           strict=True):
+        controller.reset()
+        for observer in told_of:
+            observer.on_start(member.scenario, controller, config)
+    drivers = ControllerDrivers(episodes, controllers, perceptions)
+    books = _Books(fleet, episodes, data)
+    outcomes: list[Outcome | None] = [None] * count
+    moving = np.ones(count, dtype=bool)
+    every = config.sense_every_step
+
+    def finish(i: int) -> None:
+        outcome = episodes[i].outcome(controllers[i].method)
+        least = books.least[i]
+        outcome = replace(outcome, min_mover_distance=None if math.isinf(least) else
+                          float(least))
+        outcomes[i] = outcome
+        moving[i] = False
+        books.stop(i)
+        for observer in observers[i]:
+            observer.on_end(outcome)
+
+    live = list(range(count))
+    try:
+        while live:
+            told = [bool(observers[i]) for i in live]
+            wheels, modes, seen = drivers.update(live, told)
+            going = []
+            reason = stop() if stop is not None else None
+            for j, i in enumerate(live):
+                episode = episodes[i]
+                episode.command(wheels[j], modes[j])
+                if told[j]:
+                    info = _step_info(episode, seen[j])  # type: ignore[arg-type]
+                    for observer in observers[i]:
+                        observer.on_step(info)
+                if reason:
+                    episode.end(Status.INTERRUPTED, reason)
+                    finish(i)
+                elif episode.judge():
+                    finish(i)
+                else:
+                    going.append(i)
+            if not going:
+                break
+            gaps = books.gaps(going)
+            nstep = min(episodes[i].nstep for i in going)
+            if books.careful(going, gaps, moving):
+                going = books.step_checked(going, nstep, every, finish)
+            else:
+                step_period(fleet.model, data, nstep, every, books.opt)
+            for i in list(going):
+                if episodes[i].settled():
+                    finish(i)
+                    going.remove(i)
+            live = going
+    except KeyboardInterrupt as exc:
+        for i, outcome in enumerate(outcomes):
+            if outcome is None:
+                episodes[i].end(Status.INTERRUPTED, str(exc) or "SIGINT")
+                finish(i)
+    return FleetOutcome(fleet.name, fleet.names, tuple(outcomes))  # type: ignore[arg-type]
+
+
+def _step_info(episode: Episode, seen: tuple) -> StepInfo:
+    """An update's :class:`StepInfo`, after :meth:`Episode.command`, for its observers."""
+    percept, command = seen
+    return StepInfo(episode.iteration - 1, float(episode.data.time), episode.position,
+                    episode.yaw, episode.distance, episode.near, percept, command,
+                    episode.measured(), episode.data, episode.goal)
