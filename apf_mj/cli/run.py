@@ -159,6 +159,12 @@ def execute(args: argparse.Namespace) -> int:
         )
     world = common.resolve_world(args.world)
     robot = common.robot_file(args)
+    from apf_mj.model.fleet import is_fleet_world
+
+    if is_fleet_world(world):
+        from apf_mj.cli import run_fleet
+
+        return run_fleet.execute(args, world, robot, settings, config)
     scenario = common.load(world, robot, args.start, args.goal)
     controller = controller_for(scenario.robot, args.method, settings)
     # Checked before any file is opened: a control rate too low, a map too big for the world.

@@ -1,4 +1,4 @@
-"""``apf-mj world``: make world files (random layouts, indoor layouts, SDF and ROS map import)."""
+"""``apf-mj world``: make world files (random and indoor layouts, multi-robot scenes, imports)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import functools
 from collections.abc import Callable
 from pathlib import Path
 
-from apf_mj.cli import common
+from apf_mj.cli import common, world_fleet
 from apf_mj.errors import InputError
 from apf_mj.model import generators
 from apf_mj.outputs import check_target
@@ -71,6 +71,8 @@ def register(commands: argparse._SubParsersAction) -> None:
                             help="random seed, a whole number >= 0 (default: 0)")
     dyn_parser.add_argument("-o", "--out", type=Path, required=True, metavar="FILE")
     common.add_force_option(dyn_parser, "the world file")
+
+    world_fleet.register(subcommands)
 
     sdf_parser = subcommands.add_parser(
         "import-sdf", help="convert a Gazebo SDF world's static boxes and cylinders",

@@ -15,6 +15,7 @@ metadata (``note``); planes are not drawn.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -130,6 +131,19 @@ class RobotScene:
             if part.rgba[3] > 0:
                 parts.append(part)
         return cls(tuple(parts), tuple(links), tuple(notes))
+
+    def namespaced(self, namespace: str) -> RobotScene:
+        """The same scene with every frame under ``namespace`` (``r1/base_link``).
+
+        For a robot of several in one world (:mod:`~apf_mj.record.fleet_recorder`).
+        """
+        def under(frame: str) -> str:
+            return f"{namespace}/{frame}"
+
+        return RobotScene(
+            tuple(dataclasses.replace(p, frame=under(p.frame)) for p in self.parts),
+            tuple(dataclasses.replace(k, frame=under(k.frame), parent_frame=under(
+                k.parent_frame)) for k in self.links), self.notes)
 
     def update(self, timestamp: Timestamp) -> SceneUpdate:
         """The robot's geoms, one entity per frame, locked to their frames."""
