@@ -222,4 +222,4 @@ def run_bench(
                              "policy:MODULE:FUNCTION")
     plan = suite.plan_suites(suites, robot_path(robot), methods,
                              _settings(settings, profile), RunConfig(time_limit=time_limit))
-    return suite.run_jobs(plan.jobs, jobs, progress=False, costs=plan.costs)
+    return suite.run_plan(plan, jobs, progress=False)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -50,6 +50,7 @@ class Job:
             benchmark's success and score.
         start: Start pose; the world's ``start`` site if not given.
         record: MCAP file to record the run to; none if not given.
+        fleet: Whether the world holds several robots (:func:`run_fleet_job` runs it).
     """
 
     world: Path
@@ -61,6 +62,7 @@ class Job:
     optimal_time: float | None = None
     start: Pose2D | None = None
     record: Path | None = None
+    fleet: bool = False
 
 
 class _Trajectory:
@@ -185,6 +187,40 @@ def run_job(job: Job) -> RunRecord:
         return _record(job, scenario, outcome, trajectory)
     except (Exception, MemoryError) as exc:  # one run's failure must not end the bench
         return error_record(job, exc)
+
+
+def run_fleet_job(job: Job) -> list[RunRecord]:
+    """Run and score a job on a multi-robot world: one record per robot.
+
+    Each robot's record is a single run's (:func:`run_job`), its world named
+    ``<world>/<robot>``; a robot whose entry names no method takes the job's. A job that
+    fails gives one :func:`error_record`.
+    """
+    from apf_mj.model.fleet import load_fleet
+    from apf_mj.sim.fleet import run_fleet
+
+    try:
+        fleet = load_fleet(job.world, job.robot)
+        settings = Settings().with_values(dict(job.overrides))
+        controllers = []
+        for member in fleet.members:
+            controller = controller_for(member.scenario.robot,
+                                        member.entry.method or job.method, settings)
+            check_run(member.scenario, controller)
+            controllers.append(controller)
+        trajectories = [_Trajectory() for _ in fleet.members]
+        result = run_fleet(fleet, controllers, job.config, [[t] for t in trajectories])
+        return [_record(replace(job, label=f"{job.label or fleet.name}/{member.name}"),
+                        member.scenario, outcome, trajectory)
+                for member, outcome, trajectory in zip(fleet.members, result.outcomes,
+                                                       trajectories, strict=True)]
+    except (Exception, MemoryError) as exc:  # one run's failure must not end the bench
+        return [error_record(job, exc)]
+
+
+def run_bench_job(job: Job) -> RunRecord | list[RunRecord]:
+    """:func:`run_fleet_job` for a multi-robot world, else :func:`run_job`."""
+    return run_fleet_job(job) if job.fleet else run_job(job)
 
 
 def run_job_batch(jobs: Sequence[Job], threads: int = 1) -> list[RunRecord]:

@@ -15,6 +15,7 @@ import numpy as np
 from apf_mj.bench.barn import Selection
 from apf_mj.bench.jobs import Job
 from apf_mj.bench.pool import run_jobs as run_jobs  # apf_mj.api runs a plan by this name
+from apf_mj.bench.records import RunRecord
 from apf_mj.errors import InputError, ModelError
 from apf_mj.model.resources import builtin_worlds, suite_names, suite_worlds
 from apf_mj.model.world import Scenario, load_scenario
@@ -67,6 +68,8 @@ class BenchPlan:
         title: What was benched, for the report.
         costs: An estimate of each job's cost (for the pool's order), or None.
         barn: Whether the BARN protocol applies (scores, the BARN summary, picked pictures).
+        fleet: Whether some worlds hold several robots: their jobs give one record per
+            robot (:func:`~apf_mj.bench.jobs.run_fleet_job`).
     """
 
     jobs: tuple[Job, ...]
@@ -74,6 +77,7 @@ class BenchPlan:
     title: str
     costs: tuple[float, ...] | None = None
     barn: bool = False
+    fleet: bool = False
 
 
 def plan_suites(suites: Sequence[str], robot: Path, methods: Sequence[str],
@@ -83,11 +87,18 @@ def plan_suites(suites: Sequence[str], robot: Path, methods: Sequence[str],
     Raises:
         InputError: A suite is unknown or a world does not load.
     """
+    from apf_mj.model.fleet import is_fleet_world, load_fleet
+
     worlds = resolve_suites(suites)
     loaded, broken, failing = {}, [], 0
+    fleets: dict[Path, float] = {}
     for world in worlds:
         try:
-            loaded[world] = load_scenario(world, robot)
+            if is_fleet_world(world):
+                fleets[world] = sum(job_cost(m.scenario, "")
+                                    for m in load_fleet(world, robot).members)
+            else:
+                loaded[world] = load_scenario(world, robot)
         except ModelError as exc:
             failing += 1
             if str(exc) not in broken:  # a bad robot fails every world the same way
@@ -96,10 +107,31 @@ def plan_suites(suites: Sequence[str], robot: Path, methods: Sequence[str],
         raise ModelError(f"{failing} of the {len(worlds)} worlds do not load: "
                          + "; ".join(broken))
     values = tuple(settings.values().items())
-    jobs = tuple(Job(world, robot, method, values, config)
+    jobs = tuple(Job(world, robot, method, values, config, fleet=world in fleets)
                  for world in worlds for method in methods)
-    costs = tuple(job_cost(loaded[job.world], job.method) for job in jobs)
-    return BenchPlan(jobs, tuple(methods), ", ".join(suites), costs)
+    costs = tuple(fleets[job.world] * (2.0 if job.method == "escape" else 1.0)
+                  if job.fleet else job_cost(loaded[job.world], job.method) for job in jobs)
+    return BenchPlan(jobs, tuple(methods), ", ".join(suites), costs, fleet=bool(fleets))
+
+
+def flatten(results: Sequence[RunRecord | list[RunRecord]]) -> list[RunRecord]:
+    """The records of jobs, a multi-robot job's (a list, one per robot) in line."""
+    return [r for result in results for r in (result if isinstance(result, list) else [result])]
+
+
+def run_plan(plan: BenchPlan, workers: int, progress: bool,
+             on_result: Callable[[int, RunRecord | list[RunRecord]], None] | None = None
+             ) -> list[RunRecord]:
+    """Run every job of ``plan`` (:func:`run_jobs`); one record per run, per robot.
+
+    A plan with multi-robot worlds (:attr:`BenchPlan.fleet`) runs each of their jobs with
+    :func:`~apf_mj.bench.jobs.run_fleet_job`, whose records, one per robot, come in line.
+    """
+    from apf_mj.bench.jobs import run_bench_job, run_job
+
+    runner = run_bench_job if plan.fleet else run_job
+    return flatten(run_jobs(plan.jobs, workers, progress, runner=runner,  # type: ignore[arg-type]
+                            on_result=on_result, costs=plan.costs))
 
 
 def plan_barn(folder: Path, selection: Sequence[int] | Selection | None, converted: Path,

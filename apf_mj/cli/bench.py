@@ -80,7 +80,7 @@ def execute(args: argparse.Namespace) -> int:
     import mujoco
 
     from apf_mj._version import __version__
-    from apf_mj.bench import outputs, pool, suite
+    from apf_mj.bench import outputs, suite
 
     barn = bool(args.target)
     if barn and args.profile is None:
@@ -120,15 +120,15 @@ def execute(args: argparse.Namespace) -> int:
                   "bench", file=sys.stderr)
         workers = len(plan.jobs)
     started = time.perf_counter()
-    finished: dict[int, RunRecord] = {}
+    finished: dict[int, RunRecord | list[RunRecord]] = {}
     previous = stops.install(common.raise_interrupt)
     try:
-        records = pool.run_jobs(plan.jobs, workers, progress=sys.stderr.isatty(),
-                                costs=plan.costs,
-                                on_result=lambda i, record: finished.__setitem__(i, record))
+        records = suite.run_plan(plan, workers, progress=sys.stderr.isatty(),
+                                 on_result=lambda i, record: finished.__setitem__(i, record))
     except KeyboardInterrupt as exc:
         # The pool's workers are ended; the runs that finished are reported, no pictures.
-        kept = [finished[i] for i in sorted(finished) if finished[i].status != "interrupted"]
+        kept = [r for r in suite.flatten([finished[i] for i in sorted(finished)])
+                if r.status != "interrupted"]
         if kept:
             outputs.write_outputs(out, plan, kept, {
                 "title": plan.title, "command": common.command_line("bench"),
@@ -150,6 +150,10 @@ def execute(args: argparse.Namespace) -> int:
         "robot": str(robot), "methods": methods, "settings": settings.values(),
         "profile": profile,
     }
+    if plan.fleet:
+        from apf_mj.bench.fleet_report import fleet_summary
+
+        meta["fleet"] = fleet_summary(records, methods)
     common.say_if_no_plots(args.no_plots)
     summary = outputs.write_outputs(out, plan, records, meta, not args.no_plots)
     if args.json:
@@ -176,4 +180,10 @@ def execute(args: argparse.Namespace) -> int:
         print(f"  {method:<10} {s['reached']:>4}/{s['runs']:<4} {s['collisions']:>10} "
               f"{s['stuck']:>6} {s['timeouts']:>8} "
               f"{'-' if ratio is None else f'{ratio:.2f}':>18}")
+    if plan.fleet:
+        print(f"  multi-robot runs: {'method':<10} {'all arrived':>12} {'collision':>9} "
+              f"{'at fault':>8} {'deadlock':>8}")
+        for method, f in meta["fleet"].items():
+            print(f"  {'':<18}{method:<10} {f['all_reached']:>6}/{f['runs']:<5} "
+                  f"{f['collision']:>9} {f['at_fault']:>8} {f['deadlock']:>8}")
     return 0

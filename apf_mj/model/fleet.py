@@ -159,7 +159,8 @@ def load_fleet(world_path: Path | str, robot_path: Path | str) -> Fleet:
     Raises:
         ModelError: The world has no entries or too many, one is bad, a robot file does not
             load, the robots' physics steps differ, a start or goal is inside an obstacle,
-            or a robot touches something (another robot too) at its start.
+            two robots' footprints overlap at their starts or their goals, or a robot
+            touches something (another robot too) at its start.
     """
     world_path, robot_path = Path(world_path), Path(robot_path)
     where = f"world file {world_path}"
@@ -198,6 +199,14 @@ def load_fleet(world_path: Path | str, robot_path: Path | str) -> Fleet:
     robots = [Robot.from_model(model, e.prefix) for e in entries]
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
+    for k, (a, ra) in enumerate(zip(entries, robots, strict=True)):
+        for b, rb in zip(entries[k + 1:], robots[k + 1:], strict=True):
+            if math.dist(a.start[:2], b.start[:2]) < ra.radius + rb.radius:
+                raise ModelError(f"{where}: robots {a.name!r} and {b.name!r} start with "
+                                 "their footprints overlapping")
+            if math.dist(a.goal, b.goal) < ra.radius + rb.radius:
+                raise ModelError(f"{where}: robots {a.name!r} and {b.name!r} have goals "
+                                 "nearer than their footprints allow")
     every = {int(g) for r in robots for g in r.geoms}
     obstacles = static_obstacles(model, data, every)
     members = []
@@ -214,8 +223,4 @@ def load_fleet(world_path: Path | str, robot_path: Path | str) -> Fleet:
             raise ModelError(f"{label}: touches {hit!r} at its start")
         members.append(Member(entry, Scenario(world_path, path, model, robot, start, goal,
                                               obstacles)))
-    for k, a in enumerate(entries):
-        for b in entries[k + 1:]:
-            if math.dist(a.goal, b.goal) < robots[0].radius:
-                raise ModelError(f"{where}: robots {a.name!r} and {b.name!r} share a goal")
     return Fleet(world_path, model, tuple(members))

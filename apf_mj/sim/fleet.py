@@ -268,6 +268,8 @@ def run_fleet(
             if outcome is None:
                 episodes[i].end(Status.INTERRUPTED, str(exc) or "SIGINT")
                 finish(i)
+    for label in {kernels_label(c.method) for c in controllers}:
+        jit.remember(label)
     return FleetOutcome(fleet.name, fleet.names, tuple(outcomes))  # type: ignore[arg-type]
 
 
