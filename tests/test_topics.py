@@ -266,7 +266,11 @@ def test_every_topic_the_layout_shows_is_published():
     from apf_mj.model.resources import layout_file
 
     layout = json.loads(layout_file().read_text())
+    from apf_mj.record.fleet_recorder import LAYOUT_ROBOTS, ROBOT_TOPICS, SHARED_TOPICS, topic
+
     published = set(TOPIC_SCHEMAS) | set(MOVER_TOPICS)  # the movers' in a moving world
+    fleet = {topic(r, t) for r in LAYOUT_ROBOTS for t in ROBOT_TOPICS} | set(SHARED_TOPICS)
+    published |= fleet  # each robot's in a world of several
     seen = set()
 
     def walk(value, key=""):
@@ -288,6 +292,7 @@ def test_every_topic_the_layout_shows_is_published():
     assert not unknown
     assert "/scene/robot" in seen and "/camera/chase" in seen
     assert set(MOVER_TOPICS) <= seen
+    assert {"/scene/robots", "/r1/scan", "/r8/scan", "/r8/scene/path"} <= seen
 
 
 def test_json_numbers_are_exact_and_null_where_not_finite():

@@ -89,6 +89,8 @@ STATE_SCHEMA = {
                    "method": {"type": "string"}, "goal_distance": {"type": "number"},
                    "clearance": {"type": ["number", "null"]}},
 }
+LAYOUT_ROBOTS = tuple(f"r{k}" for k in range(1, 9))
+"""The robots whose topics the shipped Foxglove layout shows: the generated scenes' names."""
 TRAIL_STEP = 0.05
 """Least spacing of a trail's points [m]."""
 

@@ -1,0 +1,166 @@
+"""Multi-robot scenes, suites, the command line and the recording of several robots."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+
+from apf_mj.cli.main import main
+from apf_mj.errors import ParameterError
+from apf_mj.model import fleet_scenes
+from apf_mj.model.fleet import load_fleet
+from apf_mj.model.resources import default_robot, suite_names
+from apf_mj.record.fleet_recorder import ROBOT_TOPICS, SHARED_TOPICS, topic
+from apf_mj.record.topic_table import TOPIC_SCHEMAS
+
+JS = Path(__file__).resolve().parent / "js"
+
+
+def write(tmp_path, text, name="scene.xml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_the_swap_scene_has_a_door_of_its_width_and_two_robots_swapping(tmp_path):
+    fleet = load_fleet(write(tmp_path, fleet_scenes.swap(5)), default_robot())
+    a, b = (m.entry for m in fleet.members)
+    assert a.goal == b.start[:2] and b.goal == a.start[:2]
+    assert a.start[0] < 0 < b.start[0]
+    door = [o for o in fleet.members[0].scenario.obstacles if o.name.startswith("wall_door")]
+    south, north = sorted(door, key=lambda o: o.pos[1])
+    gap = (north.pos[1] - north.size[1]) - (south.pos[1] + south.size[1])
+    assert gap == pytest.approx(fleet_scenes.DOOR, abs=1e-3)
+    assert fleet_scenes.swap(5) == fleet_scenes.swap(5) != fleet_scenes.swap(6)
+
+
+@pytest.mark.parametrize("count", [4, 8])
+def test_the_circle_puts_each_robot_opposite_its_goal(tmp_path, count):
+    fleet = load_fleet(write(tmp_path, fleet_scenes.circle(2, count)), default_robot())
+    assert len(fleet.members) == count
+    for member in fleet.members:
+        start, goal = np.array(member.entry.start[:2]), np.array(member.entry.goal)
+        assert goal == pytest.approx(-start, abs=1e-3)
+        assert 3.0 <= np.linalg.norm(start) <= 3.5
+        facing = np.array([math.cos(member.entry.start[2]), math.sin(member.entry.start[2])])
+        assert facing @ -start > 0.99 * np.linalg.norm(start)  # towards the centre
+    with pytest.raises(ParameterError):
+        fleet_scenes.circle(2, 9)
+
+
+def test_the_corridor_sends_robots_from_each_end_to_the_other(tmp_path):
+    fleet = load_fleet(write(tmp_path, fleet_scenes.corridor(3)), default_robot())
+    (a, b) = (m.entry for m in fleet.members)
+    assert a.start[0] == -b.start[0] == -5.0
+    assert a.goal[0] == 5.0 and b.goal[0] == -5.0
+
+
+def test_the_suites_are_named_and_tuning_seeds_kept_apart():
+    from apf_mj.model.fleet_suite import SEEDS
+
+    for name in ("swap", "circle", "corridor"):
+        assert {name, f"{name}-tuning"} <= set(suite_names())
+        assert not set(SEEDS[name]) & set(SEEDS[f"{name}-tuning"])
+        assert len(SEEDS[name]) == 10
+
+
+def test_world_swap_writes_a_world_that_runs_and_reports_per_robot(tmp_path, capsys):
+    path = tmp_path / "swap.xml"
+    assert main(["world", "swap", "--seed", "1", "-o", str(path)]) == 0
+    assert path.read_text() == fleet_scenes.swap(1)
+    capsys.readouterr()
+    code = main(["run", "--world", str(path), "--time-limit", "3", "--no-record", "--json"])
+    record = json.loads(capsys.readouterr().out)
+    assert code == 1  # nobody arrives in 3 s
+    assert set(record["per_robot"]) == {"r1", "r2"}
+    assert record["robots"] == 2 and record["all_reached"] is False
+    assert all(r["status"] == "timeout" for r in record["per_robot"].values())
+    assert record["per_robot"]["r2"]["start"][2] == pytest.approx(math.pi)
+
+
+def test_run_refuses_a_start_for_a_world_of_several_robots(tmp_path, capsys):
+    path = write(tmp_path, fleet_scenes.corridor(0))
+    code = main(["run", "--world", str(path), "--start", "0,0,0", "--no-record"])
+    assert code == 2
+    assert "several robots" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def fleet_recording(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("fleet")
+    world = write(folder, fleet_scenes.corridor(1000), "corridor.xml")
+    path = folder / "corridor.mcap"
+    assert main(["run", "--world", str(world), "--method", "escape", "--time-limit", "4",
+                 "--out", str(path)]) == 1
+    return path
+
+
+def test_each_robot_has_its_own_topics_and_frames(fleet_recording):
+    with fleet_recording.open("rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        counts = {c.topic: summary.statistics.channel_message_counts[c.id]
+                  for c in summary.channels.values()}
+        frames, scans = set(), {}
+        for _, channel, _, proto in reader.iter_decoded_messages(
+                topics=["/tf", "/r1/scan", "/r2/scan"]):
+            if channel.topic == "/tf":
+                frames |= {(t.parent_frame_id, t.child_frame_id) for t in proto.transforms}
+            else:
+                scans.setdefault(channel.topic, set()).add(proto.frame_id)
+        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
+    expected = {topic(r, t) for r in ("r1", "r2") for t in ROBOT_TOPICS} | set(SHARED_TOPICS)
+    assert set(counts) == expected and all(n > 0 for n in counts.values())
+    for robot in ("r1", "r2"):  # one scan an update, as many as the robot's outcome says
+        updates = int(metadata[f"outcome/{robot}"]["iterations"])
+        assert counts[f"/{robot}/scan"] == counts[f"/{robot}/robot/pose"] == updates > 150
+    for robot in ("r1", "r2"):
+        assert ("world", f"{robot}/base_link") in frames
+        assert (f"{robot}/base_link", f"{robot}/laser") in frames
+        assert (f"{robot}/base_link", f"{robot}/left_wheel") in frames
+        assert scans[f"/{robot}/scan"] == {f"{robot}/laser"}
+    assert not any(child == "base_link" for _, child in frames)
+    assert [r["name"] for r in json.loads(metadata["fleet"]["robots"])] == ["r1", "r2"]
+    # The single-robot topics keep their names.
+    assert {"/scan", "/robot/pose", "/tf"} <= set(TOPIC_SCHEMAS)
+
+
+def test_the_fleet_recording_decodes_with_foxgloves_js_stack(fleet_recording):
+    if shutil.which("node") is None:
+        pytest.skip("node is not installed: the JS check needs Node.js 18 or later")
+    if not (JS / "node_modules" / "@mcap" / "core").is_dir():
+        pytest.skip(f"@mcap/core and @foxglove/schemas are not installed: npm ci --prefix {JS}")
+    done = subprocess.run(["node", str(JS / "validate.mjs"), str(fleet_recording)],
+                          capture_output=True, text=True, timeout=120)
+    result = json.loads(done.stdout)
+    assert result["errors"] == [] and done.returncode == 0
+    assert result["topics"]["/r2/scan"]["schema"] == "foxglove.LaserScan"
+
+
+def test_the_bench_summary_counts_runs_not_robots():
+    from apf_mj.bench.fleet_report import fleet_summary
+    from apf_mj.bench.records import RunRecord
+
+    def record(world, status, at_fault=None):
+        return RunRecord(status=status, reached=status == "reached", sim_time=1.0,
+                         iterations=1, path_length=1.0, min_clearance=None,
+                         final_distance=0.1, wall_time=0.1, realtime_factor=10.0, world=world,
+                         method="escape", perception="rangefinder", detail="",
+                         at_fault=at_fault)
+
+    records = [record("swap_0000/r1", "reached"), record("swap_0000/r2", "reached"),
+               record("swap_0001/r1", "collision", True),
+               record("swap_0001/r2", "collision", False),
+               record("swap_0002/r1", "reached"), record("swap_0002/r2", "stuck"),
+               record("empty", "reached")]
+    summary = fleet_summary(records, ["escape"])["escape"]
+    assert summary == {"runs": 3, "all_reached": 1, "collision": 1, "at_fault": 1,
+                       "deadlock": 1, "robots": 6, "robots_reached": 3}
