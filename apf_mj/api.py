@@ -220,6 +220,8 @@ def run_bench(
         raise ParameterError(f"methods: unknown {', '.join(map(repr, unknown)) or 'none given'}"
                              f"; known: {', '.join(METHOD_NAMES)}, policy:PATH.zip, "
                              "policy:MODULE:FUNCTION")
+    given = set(settings) if isinstance(settings, Mapping) else set()
     plan = suite.plan_suites(suites, robot_path(robot), methods,
-                             _settings(settings, profile), RunConfig(time_limit=time_limit))
+                             _settings(settings, profile), RunConfig(time_limit=time_limit),
+                             given)
     return suite.run_plan(plan, jobs, progress=False)

@@ -84,6 +84,23 @@ def test_world_swap_writes_a_world_that_runs_and_reports_per_robot(tmp_path, cap
     assert record["robots"] == 2 and record["all_reached"] is False
     assert all(r["status"] == "timeout" for r in record["per_robot"].values())
     assert record["per_robot"]["r2"]["start"][2] == pytest.approx(math.pi)
+    # Each robot tracks movers by default here (the others, once they move) ...
+    assert all(r["settings"]["track"] == 1 for r in record["per_robot"].values())
+    # ... unless told not to.
+    main(["run", "--world", str(path), "--time-limit", "0.1", "--no-record", "--json",
+          "--set", "track=0"])
+    record = json.loads(capsys.readouterr().out)
+    assert all(r["settings"]["track"] == 0 for r in record["per_robot"].values())
+
+
+def test_fleet_settings_fill_in_only_what_was_neither_given_nor_changed():
+    from apf_mj.nav.methods import Settings
+    from apf_mj.sim.fleet import fleet_settings
+
+    assert fleet_settings(Settings()).track.track == 1
+    assert fleet_settings(Settings(), {"track"}).track.track == 0
+    tuned = Settings().with_values({"eta": 3.0})
+    assert fleet_settings(tuned).values() == tuned.with_values({"track": 1}).values()
 
 
 def test_run_refuses_a_start_for_a_world_of_several_robots(tmp_path, capsys):

@@ -6,7 +6,7 @@ in parallel over processes and :mod:`apf_mj.bench.outputs` writes what they gave
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -81,8 +81,12 @@ class BenchPlan:
 
 
 def plan_suites(suites: Sequence[str], robot: Path, methods: Sequence[str],
-                settings: Settings, config: RunConfig) -> BenchPlan:
+                settings: Settings, config: RunConfig, given: Collection[str] = ()
+                ) -> BenchPlan:
     """Every world of ``suites`` with every method; every world loads before any run starts.
+
+    A world of several robots runs with :func:`~apf_mj.sim.fleet.fleet_settings`, the names
+    in ``given`` (set explicitly) kept as they are.
 
     Raises:
         InputError: A suite is unknown or a world does not load.
@@ -106,8 +110,12 @@ def plan_suites(suites: Sequence[str], robot: Path, methods: Sequence[str],
     if broken:
         raise ModelError(f"{failing} of the {len(worlds)} worlds do not load: "
                          + "; ".join(broken))
+    from apf_mj.sim.fleet import fleet_settings
+
     values = tuple(settings.values().items())
-    jobs = tuple(Job(world, robot, method, values, config, fleet=world in fleets)
+    several = tuple(fleet_settings(settings, given).values().items())
+    jobs = tuple(Job(world, robot, method, several if world in fleets else values, config,
+                     fleet=world in fleets)
                  for world in worlds for method in methods)
     costs = tuple(fleets[job.world] * (2.0 if job.method == "escape" else 1.0)
                   if job.fleet else job_cost(loaded[job.world], job.method) for job in jobs)

@@ -112,7 +112,8 @@ def execute(args: argparse.Namespace) -> int:
     else:
         config = RunConfig(time_limit=args.time_limit, sense_every_step=args.sense_every_step)
         with common.option("--suite", " "):
-            plan = suite.plan_suites(args.suite or ["all"], robot, methods, settings, config)
+            plan = suite.plan_suites(args.suite or ["all"], robot, methods, settings, config,
+                                     set(dict(args.overrides or [])))
         out = common.output_folder(args.out, "bench")
     if workers > len(plan.jobs):
         if args.jobs is not None:
