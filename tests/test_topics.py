@@ -267,8 +267,12 @@ def test_every_topic_the_layout_shows_is_published():
     from apf_mj.model.resources import layout_file
 
     layout = json.loads(layout_file().read_text())
+    from apf_mj.record.fleet_recorder import LAYOUT_ROBOTS, ROBOT_TOPICS, SHARED_TOPICS, topic
+
     # the movers' in a moving world, the estimates with a tracking controller
     published = set(TOPIC_SCHEMAS) | set(MOVER_TOPICS) | set(ESTIMATE_TOPICS)
+    fleet = {topic(r, t) for r in LAYOUT_ROBOTS for t in ROBOT_TOPICS} | set(SHARED_TOPICS)
+    published |= fleet  # each robot's in a world of several
     seen = set()
 
     def walk(value, key=""):
@@ -291,6 +295,7 @@ def test_every_topic_the_layout_shows_is_published():
     assert "/scene/robot" in seen and "/camera/chase" in seen
     assert set(MOVER_TOPICS) <= seen
     assert set(ESTIMATE_TOPICS) <= seen
+    assert {"/scene/robots", "/r1/scan", "/r8/scan", "/r8/scene/path"} <= seen
 
 
 def test_json_numbers_are_exact_and_null_where_not_finite():
