@@ -58,6 +58,9 @@ class Episode:
         self.moving: MovingWorld | None = None
         """The movers, in a world that has them (:mod:`apf_mj.sim.moving`)."""
         self.at_fault: bool | None = None
+        self.robot_gap: float | None = None
+        """The least gap to another robot sharing the state so far [m] (kept by
+        :class:`~apf_mj.sim.fleet.SharedPhysics`); None for a robot alone."""
         if scenario.movers:
             self.moving = MovingWorld(scenario, self.data)
             self.advance = self._advance_moving  # type: ignore[method-assign]
@@ -352,7 +355,7 @@ class Episode:
             start=(float(scenario.start.x), float(scenario.start.y), float(scenario.start.yaw)),
             goal=(float(scenario.goal[0]), float(scenario.goal[1])),
             at_fault=self.at_fault,
-            min_mover_distance=measures.get("min_mover_distance"),
+            min_mover_distance=measures.get("min_mover_distance", self.robot_gap),
             min_person_distance=measures.get("min_person_distance"),
             time_near_person=measures.get("time_near_person"),
         )

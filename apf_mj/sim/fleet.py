@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Collection, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -28,7 +28,7 @@ from apf_mj.nav.controller import Controller
 from apf_mj.nav.methods import Settings
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.episode import Episode
-from apf_mj.sim.loop import ControllerDrivers, Observer, StepInfo, make_perception
+from apf_mj.sim.loop import ControllerDrivers, Observer, make_perception, step_runs
 from apf_mj.sim.outcome import Outcome, Status
 from apf_mj.sim.stepping import SENSORS_OFF, step_period
 
@@ -123,28 +123,62 @@ def pair_gaps(centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
     return gaps
 
 
-class _Books:
-    """The shared state's bookkeeping: the robots' circles, their gaps, the stepping."""
+class SharedPhysics:
+    """The :class:`~apf_mj.sim.stepping.Physics` of robots that share one physics state.
 
-    def __init__(self, fleet: Fleet, episodes: Sequence[Episode], data: mujoco.MjData
-                 ) -> None:
+    The period is stepped once for all the robots going; near an obstacle or another robot
+    (within the sum of their guards) a step at a time, every robot going checked for contacts
+    after each. It keeps the robots' least gaps (:attr:`least`) and stops a robot that has
+    ended (:meth:`stop`), which stays in the world as an obstacle.
+    """
+
+    def __init__(self, fleet: Fleet, episodes: Sequence[Episode], data: mujoco.MjData,
+                 every: bool = False) -> None:
+        """The physics of ``fleet``'s robots, kept by ``episodes`` on ``data``."""
         self.model, self.data, self.opt = fleet.model, data, fleet.model.opt
-        self.episodes = episodes
+        self.episodes, self.every = episodes, every
         self.footprints = np.array([r.footprint for r in fleet.robots])
         self.radii = np.array([r.radius for r in fleet.robots])
         self.guards = np.array([e.guard for e in episodes])
         self.least = np.full(len(episodes), math.inf)
+        self.moving = np.ones(len(episodes), dtype=bool)
         self.actuators = [list(r.actuators) for r in fleet.robots]
 
-    def gaps(self, going: Sequence[int]) -> np.ndarray:
+    def advance(self, going: Sequence[int]) -> list[bool]:
+        """Step the period once for the robots ``going``; which of them ended in it."""
+        episodes = self.episodes
+        gaps = self._gaps(going)
+        nstep = min(episodes[i].nstep for i in going)
+        ended = dict.fromkeys(going, False)
+        if self._careful(going, gaps):
+            self._step_checked(going, nstep, ended)
+        else:
+            step_period(self.model, self.data, nstep, self.every, self.opt)
+        for i in going:
+            if not ended[i] and episodes[i].settled():
+                ended[i] = True
+                self.stop(i)
+        return [ended[i] for i in going]
+
+    def close(self) -> None:
+        """Nothing to let go of."""
+
+    def stop(self, i: int) -> None:
+        """Robot ``i`` stands still from now on."""
+        self.data.ctrl[self.actuators[i]] = 0.0
+        self.moving[i] = False
+
+    def _gaps(self, going: Sequence[int]) -> np.ndarray:
         """The gaps now (:func:`pair_gaps`); the least so far of the robots ``going``."""
         gaps = pair_gaps(self.data.geom_xpos[self.footprints, :2], self.radii)
         nearest = gaps.min(axis=1)
         for i in going:
             self.least[i] = min(self.least[i], nearest[i])
+            if math.isfinite(self.least[i]):
+                self.episodes[i].robot_gap = float(self.least[i])
         return gaps
 
-    def careful(self, going: Sequence[int], gaps: np.ndarray, moving: np.ndarray) -> bool:
+    def _careful(self, going: Sequence[int], gaps: np.ndarray) -> bool:
         """Whether a robot going may touch something in this period.
 
         An obstacle within its guard, or another robot within their guards' sum (an ended
@@ -153,39 +187,35 @@ class _Books:
         for i in going:
             if self.episodes[i].near < self.guards[i]:
                 return True
-            if (gaps[i] < self.guards[i] + np.where(moving, self.guards, 0.0)).any():
+            if (gaps[i] < self.guards[i] + np.where(self.moving, self.guards, 0.0)).any():
                 return True
         return False
 
-    def stop(self, i: int) -> None:
-        """Robot ``i`` stands still from now on."""
-        self.data.ctrl[self.actuators[i]] = 0.0
-
-    def step_checked(self, going: list[int], nstep: int, every: bool,
-                     finish: Callable[[int], None]) -> list[int]:
+    def _step_checked(self, going: Sequence[int], nstep: int, ended: dict[int, bool]) -> None:
         """The period a step at a time, every robot going checked for contacts after each.
 
-        A robot that touches something ends there (:meth:`Episode.end`); the others go on.
-        Returns the robots still going.
+        A robot that touches something ends there (:meth:`Episode.end`) and stands still for
+        the rest of the period; the others go on.
         """
         model, data, opt = self.model, self.data, self.opt
         flags = opt.disableflags
         for k in range(nstep):
             last = k == nstep - 1
-            opt.disableflags = flags if (every or last) else flags | SENSORS_OFF
+            opt.disableflags = flags if (self.every or last) else flags | SENSORS_OFF
             try:
                 mujoco.mj_step(model, data, 1)
             finally:
                 opt.disableflags = flags
-            for i in list(going):
+            for i in going:
+                if ended[i]:
+                    continue
                 hit = self.episodes[i].touched()
                 if hit is not None:
                     self.episodes[i].end(Status.COLLISION, f"touched {hit} at "
                                                            f"t={data.time:.3f} s, between "
                                                            "controller updates")
-                    finish(i)
-                    going.remove(i)
-        return going
+                    ended[i] = True
+                    self.stop(i)
 
 
 def run_fleet(
@@ -196,6 +226,9 @@ def run_fleet(
     stop: Callable[[], str | None] | None = None,
 ) -> FleetOutcome:
     """Drive every robot of ``fleet`` until each has reached its goal or ended otherwise.
+
+    The one loop of every run (:func:`~apf_mj.sim.loop.step_runs`), with one episode per
+    robot on the shared state and :class:`SharedPhysics` to advance it.
 
     Args:
         fleet: The compiled multi-robot world, each robot at its start.
@@ -230,70 +263,10 @@ def run_fleet(
         controller.reset()
         for observer in told_of:
             observer.on_start(member.scenario, controller, config)
-    drivers = ControllerDrivers(episodes, controllers, perceptions)
-    books = _Books(fleet, episodes, data)
-    outcomes: list[Outcome | None] = [None] * count
-    moving = np.ones(count, dtype=bool)
-    every = config.sense_every_step
-
-    def finish(i: int) -> None:
-        outcome = episodes[i].outcome(controllers[i].method)
-        least = books.least[i]
-        outcome = replace(outcome, min_mover_distance=None if math.isinf(least) else
-                          float(least))
-        outcomes[i] = outcome
-        moving[i] = False
-        books.stop(i)
-        for observer in observers[i]:
-            observer.on_end(outcome)
-
-    live = list(range(count))
-    try:
-        while live:
-            told = [bool(observers[i]) for i in live]
-            wheels, modes, seen = drivers.update(live, told)
-            going = []
-            reason = stop() if stop is not None else None
-            for j, i in enumerate(live):
-                episode = episodes[i]
-                episode.command(wheels[j], modes[j])
-                if told[j]:
-                    info = _step_info(episode, seen[j])  # type: ignore[arg-type]
-                    for observer in observers[i]:
-                        observer.on_step(info)
-                if reason:
-                    episode.end(Status.INTERRUPTED, reason)
-                    finish(i)
-                elif episode.judge():
-                    finish(i)
-                else:
-                    going.append(i)
-            if not going:
-                break
-            gaps = books.gaps(going)
-            nstep = min(episodes[i].nstep for i in going)
-            if books.careful(going, gaps, moving):
-                going = books.step_checked(going, nstep, every, finish)
-            else:
-                step_period(fleet.model, data, nstep, every, books.opt)
-            for i in list(going):
-                if episodes[i].settled():
-                    finish(i)
-                    going.remove(i)
-            live = going
-    except KeyboardInterrupt as exc:
-        for i, outcome in enumerate(outcomes):
-            if outcome is None:
-                episodes[i].end(Status.INTERRUPTED, str(exc) or "SIGINT")
-                finish(i)
+    physics = SharedPhysics(fleet, episodes, data, config.sense_every_step)
+    outcomes = step_runs(episodes, ControllerDrivers(episodes, controllers, perceptions),
+                         [c.method for c in controllers], observers, stop,
+                         on_done=lambda i, _: physics.stop(i), physics=physics)
     for label in {kernels_label(c.method) for c in controllers}:
         jit.remember(label)
-    return FleetOutcome(fleet.name, fleet.names, tuple(outcomes))  # type: ignore[arg-type]
-
-
-def _step_info(episode: Episode, seen: tuple) -> StepInfo:
-    """An update's :class:`StepInfo`, after :meth:`Episode.command`, for its observers."""
-    percept, command = seen
-    return StepInfo(episode.iteration - 1, float(episode.data.time), episode.position,
-                    episode.yaw, episode.distance, episode.near, percept, command,
-                    episode.measured(), episode.data, episode.goal)
+    return FleetOutcome(fleet.name, fleet.names, tuple(outcomes))
