@@ -15,7 +15,7 @@ from apf_mj.nav.drive import DiffDrive, HeadingParams
 from apf_mj.nav.fields import ApfParams, Field
 from apf_mj.nav.methods import Settings, controller_for
 from apf_mj.nav.perception import Outline
-from apf_mj.nav.safety import SafetyParams
+from apf_mj.nav.safety import FILL, SafetyParams, wall_points
 from apf_mj.nav.safety import safe_twists as twists_kernel
 from apf_mj.nav.safety import safe_wheels as wheels_kernel
 from apf_mj.nav.stacking import stack, stack_one
@@ -203,3 +203,80 @@ def test_the_wheel_check_brakes_along_the_arc_when_the_limited_command_is_not_fr
     kept = safe_wheels(np.array([[15.2, 16.8]]), previous, np.zeros((1, 2)), np.zeros(1), far,
                        owner, CIRCLE, stack_one(DRIVE), stack_one(SafetyParams()), DT)
     np.testing.assert_allclose(kept, [[15.2, 16.8]])
+
+
+def _deepest_corner(v, omega, yaw, wall_y, params):
+    """How far past ``y = wall_y`` [m] any corner of BOX goes on its stopping motion [m]."""
+    decel = params.safety_brake * DRIVE.max_wheel_accel * DRIVE.wheel_radius
+    spin_decel = decel / (0.5 * DRIVE.track_width)
+    lasting = DT + 0.5 * max(abs(v) / decel, abs(omega) / spin_decel)
+    corners = np.array([[sx * BOX.half_length, sy * BOX.half_width]
+                        for sx in (-1, 1) for sy in (-1, 1)])
+    deepest = -np.inf
+    for u in np.linspace(0.0, 1.0, 401):  # far finer than the layer's poses
+        s, th = v * lasting * u, omega * lasting * u
+        if abs(th) < 1e-9:
+            dx, dy = s, 0.0
+        else:
+            dx, dy = s * np.sin(th) / th, s * (1 - np.cos(th)) / th
+        heading = yaw + th
+        cy = dx * np.sin(yaw) + dy * np.cos(yaw)
+        world_y = cy + corners[:, 0] * np.sin(heading) + corners[:, 1] * np.cos(heading)
+        deepest = max(deepest, float(world_y.max()) - wall_y)
+    return deepest
+
+
+@pytest.mark.parametrize("spacing", [0.1, 0.2])
+def test_a_rectangles_corner_does_not_slip_between_two_hits_on_a_wall(spacing):
+    # A wall seen as ray hits ``spacing`` apart, the box driving at it corner first. The
+    # corner kept the floor from every hit could still reach between two of them; with the
+    # points between the hits it stays near the floor off the straight line between them,
+    # wherever the hits fall.
+    params = SafetyParams()
+    yaw = np.pi / 4  # the front-left corner points straight at the wall
+    top = BOX.half_length * np.sin(yaw) + BOX.half_width * np.cos(yaw)
+    wall_y = top + 0.15
+    worst_bare, worst = -np.inf, -np.inf
+    for phase in np.linspace(0.0, spacing, 11, endpoint=False):
+        xs = np.arange(-1.0, 1.5, spacing) + phase
+        hits = np.column_stack([xs, np.full(len(xs), wall_y)])
+        hits = np.insert(hits, 3, np.nan, axis=0)  # a ray that hit nothing, far from here
+        for v, omega in ((0.8, 0.0), (0.6, 1.0), (0.6, -1.0)):
+            bare = _safe(v, omega, hits[np.isfinite(hits[:, 0])], outline=BOX, params=params,
+                         yaw=yaw)
+            worst_bare = max(worst_bare, _deepest_corner(*bare, yaw, wall_y, params))
+            kept = _safe(v, omega, wall_points(hits, BOX), outline=BOX, params=params, yaw=yaw)
+            worst = max(worst, _deepest_corner(*kept, yaw, wall_y, params))
+    assert worst_bare > -params.safety_floor  # hits alone let the corner in that close
+    floor = params.safety_floor
+    assert worst <= -np.sqrt(floor**2 - FILL**2 / 4) + 1e-3
+
+
+def test_wall_points_fill_only_between_neighbouring_hits_on_one_surface():
+    hits = np.array([[1.0, 0.0], [1.0, 0.1], [np.nan, np.nan], [1.0, 0.5], [1.0, 1.5]])
+    points = wall_points(hits, BOX)
+    finite = hits[np.isfinite(hits[:, 0])]
+    np.testing.assert_array_equal(points[:4], finite)  # the hits first, in order
+    filled = points[4:]  # then the line between the first two only, FILL apart at most
+    assert len(filled) == int(np.ceil(0.1 / FILL)) - 1
+    np.testing.assert_allclose(filled[:, 0], 1.0)
+    steps = np.diff(np.concatenate([[0.0], filled[:, 1], [0.1]]))
+    assert np.all(steps <= FILL + 1e-12) and np.all(steps > 0)
+    # A circle's side is round: its hits are the points.
+    np.testing.assert_array_equal(wall_points(hits, CIRCLE), finite)
+
+
+@pytest.mark.parametrize("method", ["classic", "escape"])
+def test_a_rectangles_controller_shows_the_layer_the_filled_wall(write_world, method):
+    # What every method shows the layer: for the Jackal, the line between two hits of a wall.
+    from apf_mj.model.resources import shipped_robots
+    from apf_mj.nav.perception import Percept
+
+    scenario = load_scenario(write_world(), shipped_robots()["jackal"])
+    controller = controller_for(scenario.robot, method, Settings())
+    hits = np.column_stack([np.full(9, 1.0), np.linspace(-0.4, 0.4, 9)])
+    hits[4] = np.nan
+    percept = Percept(np.zeros((0, 2)), np.zeros(9), np.zeros(9, int), hits)
+    points, _ = controller._known(np.zeros(2), 0.0, percept)
+    np.testing.assert_array_equal(points, wall_points(hits, controller.outline))
+    assert len(points) > 8

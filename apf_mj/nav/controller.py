@@ -32,7 +32,7 @@ from apf_mj.nav.jit import kernel
 from apf_mj.nav.noise import NoiseParams
 from apf_mj.nav.params import override
 from apf_mj.nav.perception import GROW_FLOOR, Outline, Percept, grow_points
-from apf_mj.nav.safety import SafetyParams, safe_twists, safe_wheels
+from apf_mj.nav.safety import SafetyParams, safe_twists, safe_wheels, wall_points
 from apf_mj.nav.stacking import stack_one
 
 
@@ -217,9 +217,12 @@ class Controller:
         """The points the safety layer keeps the outline from, (K, 2) [m], and their radii.
 
         Here every ray hit now, each a point (no radii: None), as :func:`field_update` takes
-        them. Methods with a map of their own add what it remembers.
+        them, and for a rectangle the points between two hits of one surface
+        (:func:`~apf_mj.nav.safety.wall_points`). Methods with a map of their own add what it
+        remembers.
         """
-        return finite_rows(_rows(percept.hits)), None
+        assert self.outline is not None  # Controller.__post_init__ sets it
+        return wall_points(_rows(percept.hits), self.outline), None
 
 
 class KnownPoints(NamedTuple):
@@ -303,7 +306,8 @@ def field_update(points: np.ndarray, hits: np.ndarray, position: np.ndarray, yaw
 
     Args:
         points: The obstacles' nearest points, (M, 2) [m].
-        hits: Every ray's hit point, NaN where it hit nothing, (N, 2) [m]: the safety layer's.
+        hits: Every ray's hit point, NaN where it hit nothing, (N, 2) [m]: the safety layer's
+            (:func:`~apf_mj.nav.safety.wall_points`).
         position: The robot's centre, (1, 2) [m].
         yaw: Its heading, (1,) [rad].
         goal: The goal, (1, 2) [m].
@@ -324,7 +328,7 @@ def field_update(points: np.ndarray, hits: np.ndarray, position: np.ndarray, yaw
         attractive, repulsive = classic_forces(position, goal, grown, owner, apf)
     else:
         attractive, repulsive = modified_forces(position, goal, grown, owner, apf)
-    known = finite_rows(hits)
+    known = wall_points(hits, settings.outline)
     v, omega, wheels = steer(attractive + repulsive, position, yaw, goal, grown, owner,
                              KnownPoints(known, np.zeros(len(known), dtype=np.intp),
                                          np.zeros(len(known))), previous, dt, settings)

@@ -14,12 +14,13 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from apf_mj.nav.controller import KnownPoints, SteerSettings, finite_rows, steer
+from apf_mj.nav.controller import KnownPoints, SteerSettings, steer
 from apf_mj.nav.grid_cells import GridArrays, cell_of
 from apf_mj.nav.grid_scan import scan_into_map
 from apf_mj.nav.grid_walks import clear_line, known_points, nearest_occupied, way, way_blocked
 from apf_mj.nav.jit import bound, kernel
 from apf_mj.nav.perception import GROW_FLOOR, grow_points
+from apf_mj.nav.safety import wall_points
 
 
 class Sight(NamedTuple):
@@ -192,7 +193,7 @@ def escape_steer(settings: SteerSettings, grid: GridArrays, position: np.ndarray
     remembered = nearest_occupied(grid, x, y, sight.walls, sight.sectors)
     grown = grow_points(remembered, position, yaw, settings.outline, GROW_FLOOR)
     known, slack = known_points(grid, x, y, sight.map_reach, math.cos(yaw[0]), math.sin(yaw[0]),
-                                finite_rows(hits), sight.map_slack)
+                                wall_points(hits, settings.outline), sight.map_slack)
     if len(sight.extra):
         known = np.concatenate((known, sight.extra))
         slack = np.concatenate((slack, sight.extra_slack))

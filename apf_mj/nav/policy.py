@@ -35,13 +35,13 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from apf_mj.errors import InputError
-from apf_mj.nav.controller import Command, Controller, KnownPoints, finite_rows
+from apf_mj.nav.controller import Command, Controller, KnownPoints
 from apf_mj.nav.drive import DiffDrive, Twist, WheelSpeeds, wheel_speeds
 from apf_mj.nav.fields import FIELDS, Field, FieldKind
 from apf_mj.nav.jit import kernel
 from apf_mj.nav.params import check_numbers
 from apf_mj.nav.perception import Percept
-from apf_mj.nav.safety import safe_twists, safe_wheels
+from apf_mj.nav.safety import safe_twists, safe_wheels, wall_points
 from apf_mj.nav.stacking import stack_one
 
 POLICY_PREFIX = "policy:"
@@ -267,8 +267,8 @@ class PolicyController(Controller):
     def command(self, action: np.ndarray, position: np.ndarray, yaw: float, hits: np.ndarray,
                 dt: float) -> Command:
         """The command of ``action`` (2,) for one robot, the rays' ``hits`` known (N, 2) [m]."""
-        known = finite_rows(np.ascontiguousarray(hits, dtype=float).reshape(-1, 2))
         assert self.outline is not None  # Controller.__post_init__ sets it
+        known = wall_points(np.ascontiguousarray(hits, dtype=float).reshape(-1, 2), self.outline)
         v, omega, wheels = drive_actions(
             np.asarray(action, dtype=float).reshape(1, 2), np.array([self.limits]),
             np.asarray(position, dtype=float).reshape(1, 2), np.array([float(yaw)]),

@@ -80,6 +80,56 @@ def known_points_of(known: np.ndarray, slack: np.ndarray | None
     return points, radii
 
 
+JOIN = 0.2
+"""Neighbouring ray hits at most this far apart [m] are taken for one surface by
+:func:`wall_points`: a rectangle's corner could otherwise slip between them."""
+FILL = 0.02
+"""Spacing of the points :func:`wall_points` puts between two hits of one surface [m]."""
+
+
+@kernel
+def wall_points(hits: np.ndarray, outline: Any) -> np.ndarray:
+    """The finite rows of ray-ordered ``hits`` (N, 2) [m] (NaN where a ray hit nothing), filled.
+
+    The layer keeps the outline a floor ``f`` from each point, but a rectangle's corner is
+    sharp: between two hits ``d`` apart on one wall it could reach the wall itself, ``d / 2``
+    from either. For a rectangle, the straight line between two neighbouring hits at most
+    :data:`JOIN` apart is therefore filled with points at most :data:`FILL` apart, after the
+    hits, so that a corner kept ``f`` from them stays ``sqrt(f^2 - FILL^2 / 4)`` (0.017 m for
+    ``f`` = 0.02 m) from the line. A circle cannot reach between two points that way (its side
+    is round): its hits are the points.
+
+    Returns:
+        The finite hits in order, then the points between them, shape (K + M, 2) [m].
+    """
+    n = len(hits)
+    count, extra = 0, 0
+    for i in range(n):
+        if math.isfinite(hits[i, 0]):
+            count += 1
+            if outline[2] and i + 1 < n and math.isfinite(hits[i + 1, 0]):
+                d = math.hypot(hits[i + 1, 0] - hits[i, 0], hits[i + 1, 1] - hits[i, 1])
+                if FILL < d <= JOIN:
+                    extra += int(math.ceil(d / FILL)) - 1
+    points = np.empty((count + extra, 2))
+    k, m = 0, count
+    for i in range(n):
+        if not math.isfinite(hits[i, 0]):
+            continue
+        points[k, 0], points[k, 1] = hits[i, 0], hits[i, 1]
+        k += 1
+        if outline[2] and i + 1 < n and math.isfinite(hits[i + 1, 0]):
+            dx, dy = hits[i + 1, 0] - hits[i, 0], hits[i + 1, 1] - hits[i, 1]
+            d = math.hypot(dx, dy)
+            if FILL < d <= JOIN:
+                pieces = int(math.ceil(d / FILL))
+                for q in range(1, pieces):
+                    points[m, 0] = hits[i, 0] + dx * q / pieces
+                    points[m, 1] = hits[i, 1] + dy * q / pieces
+                    m += 1
+    return points
+
+
 SafetyStack = stack_type(SafetyParams)
 """:class:`SafetyParams` stacked over robots: the row type of their stack."""
 

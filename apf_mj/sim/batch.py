@@ -40,6 +40,7 @@ from apf_mj.nav.controller import Command, Controller, KnownPoints, SteerSetting
 from apf_mj.nav.drive import Twist, WheelSpeeds
 from apf_mj.nav.fields import FIELDS, Field
 from apf_mj.nav.perception import Percept, grow
+from apf_mj.nav.safety import wall_points
 from apf_mj.nav.stacking import stack, take
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.episode import Episode
@@ -144,10 +145,15 @@ class FieldBatch(EpisodeDrivers):
         grown = grow(points, position[owner], yaw[owner], self.outline)
         attractive, repulsive = self.kernel(position, goal, grown, owner, apf_now)
         hit = np.isfinite(scans.hits[..., 0])
-        known = scans.hits[hit]
+        known, known_owner = scans.hits[hit], np.nonzero(hit)[0]
+        if self.outline.rectangle:  # the points between two hits of one surface too
+            walls = [wall_points(np.ascontiguousarray(scans.hits[j]), self.outline)
+                     for j in range(len(live))]
+            known = np.concatenate(walls)
+            known_owner = np.repeat(np.arange(len(live)), [len(w) for w in walls])
         v, omega, command = steer(
             attractive + repulsive, position, yaw, goal, grown, owner,
-            KnownPoints(known, np.nonzero(hit)[0], np.zeros(len(known))),
+            KnownPoints(known, known_owner, np.zeros(len(known))),
             np.ascontiguousarray(self.wheels[index]), self.dt, settings)
         self.wheels[index] = command
         seen: list[tuple[Percept, Command] | None] = []

@@ -20,11 +20,12 @@ from typing import cast
 import numpy as np
 
 from apf_mj.errors import ParameterError
-from apf_mj.nav.controller import Command, KnownPoints, finite_rows
+from apf_mj.nav.controller import Command, KnownPoints
 from apf_mj.nav.drive import Twist, WheelSpeeds
 from apf_mj.nav.fields import Field
 from apf_mj.nav.perception import Percept
 from apf_mj.nav.policy import PolicyController, drive_actions, observations
+from apf_mj.nav.safety import wall_points
 from apf_mj.nav.stacking import stack, take
 from apf_mj.sim.episode import Episode
 from apf_mj.sim.inbox import Inbox
@@ -117,12 +118,12 @@ class PolicyDrivers(ControllerDrivers):
         """
         every = len(live) == len(self.policies) and list(live) == list(range(len(live)))
         index = np.asarray(live, dtype=np.intp)
-        finite = [finite_rows(self.hits[i]) for i in live]
+        assert self.outline is not None  # Controller.__post_init__ sets it
+        finite = [wall_points(np.ascontiguousarray(self.hits[i]), self.outline) for i in live]
         known = np.concatenate(finite) if len(finite) > 1 else finite[0] if finite else \
             np.zeros((0, 2))
         owner = np.repeat(np.arange(len(live), dtype=np.intp), [len(f) for f in finite])
         previous = np.array([self.policies[i].wheels for i in live], dtype=float).reshape(-1, 2)
-        assert self.outline is not None  # Controller.__post_init__ sets it
         v, omega, wheels = drive_actions(
             np.ascontiguousarray(actions, dtype=float).reshape(-1, 2),
             self.limits if every else self.limits[index],
