@@ -49,7 +49,6 @@ from foxglove.messages import (
 from apf_mj.model.fleet import Fleet
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
-from apf_mj.outputs import OutputFile
 from apf_mj.record.robot_scene import RobotScene
 from apf_mj.record.scenario import RecordedScenario
 from apf_mj.record.scene import IDENTITY, obstacle_primitive, trail_update
@@ -61,7 +60,7 @@ from apf_mj.record.topic_table import (
     WORLD_FRAME,
     stamp,
 )
-from apf_mj.record.writer import McapFile, commit, outcome_metadata
+from apf_mj.record.writer import McapRecording, outcome_metadata
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.loop import StepInfo
 from apf_mj.sim.outcome import Outcome
@@ -198,13 +197,8 @@ class FleetRecorder:
             InputError: The file cannot be written (as a single run's recording).
         """
         self.path = Path(path)
-        self._output = OutputFile(self.path, overwrite, inputs, "recording")
         self.context = foxglove.Context()
-        try:
-            self._file = McapFile(self._output.partial, self.context, self.path)
-        except Exception:
-            self._output.discard()
-            raise
+        self._file = McapRecording(self.path, self.context, "recording", overwrite, inputs)
         self.tf = FrameTransformsChannel("/tf", context=self.context)
         self._obstacles = SceneUpdateChannel("/scene/obstacles", context=self.context)
         self._robots = SceneUpdateChannel("/scene/robots", context=self.context)
@@ -223,8 +217,6 @@ class FleetRecorder:
         self._scene_due = 0.0
         self._last = -1.0
         self._left = len(self._streams)
-        self._done = False
-        self._failure: str | None = None
         self._file.metadata("fleet", {
             "world": fleet.name, "world_file": str(fleet.world_path),
             "robots": json.dumps([{"name": m.name, "robot_file": str(m.scenario.robot_path),
@@ -234,7 +226,7 @@ class FleetRecorder:
     @property
     def failure(self) -> str | None:
         """Why the recording could not be written to the end, one line; None if it was."""
-        return self._failure or self._file.failure
+        return self._file.failure
 
     def log(self, time: float, message: str) -> None:
         """A line on ``/log`` at ``time`` [s]."""
@@ -283,8 +275,4 @@ class FleetRecorder:
 
     def close(self) -> None:
         """Finish the file and move it into place; safe to call twice."""
-        if self._done:
-            return
-        self._done = True
         self._file.close()
-        self._failure = commit(self._output, self._file.failure)

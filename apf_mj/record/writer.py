@@ -248,6 +248,14 @@ class McapRecording:
         self._file.metadata("outcome", outcome_metadata(outcome))
         self.close()
 
+    def tick(self, time: float) -> None:
+        """Close the current chunk once per second of simulated time ``time`` [s]."""
+        self._file.tick(time)
+
+    def metadata(self, name: str, values: dict[str, str]) -> None:
+        """Write a metadata record ``name`` of ``values``."""
+        self._file.metadata(name, values)
+
     def close(self) -> None:
         """Finish the file and move it into place; safe to call twice."""
         if self._done:
