@@ -25,7 +25,7 @@ from apf_mj.sim.moving import MovingWorld
 from apf_mj.sim.outcome import Outcome, Status
 from apf_mj.sim.scan_noise import ScanNoise
 from apf_mj.sim.sensing import Clearance, ObstacleBounds, lower_bounds
-from apf_mj.sim.stepping import NOT_FINITE, SENSORS_OFF, WARNED, divergence, first_warning
+from apf_mj.sim.stepping import NOT_FINITE, WARNED, divergence, first_warning
 
 Observation = tuple[np.ndarray, float, float, float]
 """What a run's bookkeeping sees at an update: position (2,) [m], yaw [rad], goal distance [m]
@@ -303,20 +303,18 @@ class Episode:
         The same steps as :func:`step_period` (sensors on in the last only, unless ``every``),
         so the run is the same when nothing is touched.
         """
-        model, data, opt = self._model, self.data, self._opt
-        flags = opt.disableflags
-        for k in range(self.nstep):
-            last = k == self.nstep - 1
-            opt.disableflags = flags if (every or last) else flags | SENSORS_OFF
-            try:
-                mujoco.mj_step(model, data, 1)
-            finally:
-                opt.disableflags = flags
-            hit = self.touched()
-            if hit is not None:
-                return self.end(Status.COLLISION, f"touched {hit} at t={data.time:.3f} s, "
-                                                  "between controller updates")
+        for _ in stepping.single_steps(self._model, self.data, self.nstep, every, self._opt):
+            if self.ended_by_touch():
+                return True
         return False
+
+    def ended_by_touch(self) -> bool:
+        """After a physics step between updates: end the run as a collision if it touches."""
+        hit = self.touched()
+        if hit is None:
+            return False
+        return self.end(Status.COLLISION, f"touched {hit} at t={self.data.time:.3f} s, "
+                                          "between controller updates")
 
     def touched(self) -> str | None:
         """Name of an obstacle the robot touches now, else None."""

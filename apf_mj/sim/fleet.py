@@ -30,7 +30,7 @@ from apf_mj.sim.config import RunConfig
 from apf_mj.sim.episode import Episode
 from apf_mj.sim.loop import ControllerDrivers, Observer, make_perception, step_runs
 from apf_mj.sim.outcome import Outcome, Status
-from apf_mj.sim.stepping import SENSORS_OFF, step_period
+from apf_mj.sim.stepping import single_steps, step_period
 
 FLEET_DEFAULTS: dict[str, float] = {"track": 1}
 """Settings a robot of several in one world takes by default: it tracks movers through its own
@@ -197,23 +197,9 @@ class SharedPhysics:
         A robot that touches something ends there (:meth:`Episode.end`) and stands still for
         the rest of the period; the others go on.
         """
-        model, data, opt = self.model, self.data, self.opt
-        flags = opt.disableflags
-        for k in range(nstep):
-            last = k == nstep - 1
-            opt.disableflags = flags if (self.every or last) else flags | SENSORS_OFF
-            try:
-                mujoco.mj_step(model, data, 1)
-            finally:
-                opt.disableflags = flags
+        for _ in single_steps(self.model, self.data, nstep, self.every, self.opt):
             for i in going:
-                if ended[i]:
-                    continue
-                hit = self.episodes[i].touched()
-                if hit is not None:
-                    self.episodes[i].end(Status.COLLISION, f"touched {hit} at "
-                                                           f"t={data.time:.3f} s, between "
-                                                           "controller updates")
+                if not ended[i] and self.episodes[i].ended_by_touch():
                     ended[i] = True
                     self.stop(i)
 

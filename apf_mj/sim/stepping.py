@@ -8,7 +8,7 @@ the ray casts nobody reads and leaves the readings, and so the run, the same.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING, Protocol
 
@@ -42,6 +42,25 @@ def step_period(model: mujoco.MjModel, data: mujoco.MjData, nstep: int, every: b
     finally:
         opt.disableflags = flags
     mujoco.mj_step(model, data, 1)
+
+
+def single_steps(model: mujoco.MjModel, data: mujoco.MjData, nstep: int, every: bool = False,
+                 opt: mujoco.MjOption | None = None) -> Iterator[int]:
+    """:func:`step_period` a physics step at a time: yields after each step, its number.
+
+    The same steps, sensors on in the last only unless ``every``, so that a caller may check
+    the state between them (contacts) and stop early, and the run is the same if it does not.
+    """
+    if opt is None:
+        opt = model.opt
+    flags = opt.disableflags
+    for k in range(nstep):
+        opt.disableflags = flags if (every or k == nstep - 1) else flags | SENSORS_OFF
+        try:
+            mujoco.mj_step(model, data, 1)
+        finally:
+            opt.disableflags = flags
+        yield k
 
 
 def advance(episodes: Sequence[Episode], every: bool = False,
