@@ -149,26 +149,22 @@ def _loop(scenario: Scenario, duration: float, config: RunConfig, method: str,
     return CaseResult(seconds, steps, outcome.sim_time, time.process_time() - cpu)
 
 
-def _ratio(cases: dict[str, list[CaseResult]], case: str, base: str) -> float:
+def _ratio(cases: dict[str, list[CaseResult]], case: str, base: str, cpu: bool = False
+           ) -> float:
     """The median over the repeats of ``case``'s speed over ``base``'s in the same repeat.
 
     The cases of a repeat run one after the other, so a machine whose speed drifts (a shared
     virtual machine) moves both alike; a ratio of medians would pair different moments.
+
+    With ``cpu``, the speeds are steps per CPU second of the run's own process: on a shared
+    machine, other processes slow every case's wall clock, unevenly; the process's own CPU
+    time is what its code costs. A recording process's CPU is not counted: it runs beside the
+    run, on another core when there is one.
     """
-    ratios = sorted(a.steps_per_second / b.steps_per_second
-                    for a, b in zip(cases[case], cases[base], strict=True))
-    return ratios[len(ratios) // 2]
+    def speed(result: CaseResult) -> float:
+        return result.steps / result.cpu_seconds if cpu else result.steps_per_second
 
-
-def _cpu_ratio(cases: dict[str, list[CaseResult]], case: str, base: str) -> float:
-    """:func:`_ratio` of the steps per CPU second of the run's own process.
-
-    On a shared machine, other processes slow the wall clock of every case, unevenly; the
-    process's own CPU time is what its code costs. A recording process's CPU is not counted:
-    it runs beside the run, on another core when there is one.
-    """
-    ratios = sorted((a.steps / a.cpu_seconds) / (b.steps / b.cpu_seconds)
-                    for a, b in zip(cases[case], cases[base], strict=True))
+    ratios = sorted(speed(a) / speed(b) for a, b in zip(cases[case], cases[base], strict=True))
     return ratios[len(ratios) // 2]
 
 
@@ -226,8 +222,8 @@ def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
         "ratio_full_recording_vs_floor": _ratio(cases, "full_recording", "floor"),
         "ratio_full_recording_inline_vs_floor": _ratio(cases, "full_recording_inline", "floor"),
         "ratio_full_vs_naive": _ratio(cases, "full", "naive"),
-        "cpu_ratio_full_vs_floor": _cpu_ratio(cases, "full", "floor"),
-        "cpu_ratio_full_recording_vs_floor": _cpu_ratio(cases, "full_recording", "floor"),
+        "cpu_ratio_full_vs_floor": _ratio(cases, "full", "floor", cpu=True),
+        "cpu_ratio_full_recording_vs_floor": _ratio(cases, "full_recording", "floor", cpu=True),
     }
     parts = _median_of([_breakdown(scenario, duration, config, method, settings)
                         for _ in range(repeats)])
