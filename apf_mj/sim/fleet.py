@@ -184,10 +184,11 @@ class SharedPhysics:
         An obstacle within its guard, or another robot within their guards' sum (an ended
         one stands still: its own guard does not count).
         """
+        others = np.where(self.moving, self.guards, 0.0)  # the guards of the robots going
         for i in going:
             if self.episodes[i].near < self.guards[i]:
                 return True
-            if (gaps[i] < self.guards[i] + np.where(self.moving, self.guards, 0.0)).any():
+            if (gaps[i] < self.guards[i] + others).any():
                 return True
         return False
 
