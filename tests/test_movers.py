@@ -8,7 +8,7 @@ import pytest
 from apf_mj.errors import ModelError
 from apf_mj.movers.crowd import Crowd
 from apf_mj.movers.paths import Scripted, catmull_rom
-from apf_mj.movers.social import Pedestrians, Walls
+from apf_mj.movers.social import Pedestrians, Robots, Walls
 from apf_mj.movers.spec import MoverSpec, parse
 
 
@@ -55,6 +55,10 @@ def test_the_text_reads_back_and_bad_text_is_refused():
         parse("p", "motion=path mode=bounce speeds=1,1,1 points=0,0;1,1;2,2")
 
 
+FAR = Robots.one(np.array([50.0, 50.0]), 0.2)
+"""A robot out of everyone's way."""
+
+
 def walkers(specs, starts, walls=None):
     return Pedestrians(specs, np.array(starts, dtype=float), np.full(len(specs), 0.25),
                        walls or Walls.none())
@@ -65,7 +69,7 @@ def test_a_pedestrian_walks_its_route_at_about_its_speed():
                     [[0.0, 0.0]])
     far = [(10.0, 10.0)]
     for _ in range(120):  # 6 s
-        crowd.step(0.05, np.array(far[0]), 0.2)
+        crowd.step(0.05, Robots.one(np.array(far[0]), 0.2))
     # 5 m to the first point, then up towards the second.
     assert crowd.position[0, 0] == pytest.approx(5.0, abs=0.3)
     assert 0.2 < crowd.position[0, 1] < 1.5
@@ -78,7 +82,7 @@ def test_pedestrians_meeting_head_on_pass_without_touching():
     crowd = walkers(specs, [[0.0, 0.0], [6.0, 0.05]])
     least = np.inf
     for _ in range(200):
-        crowd.step(0.05, np.array([50.0, 50.0]), 0.2)
+        crowd.step(0.05, FAR)
         least = min(least, float(np.linalg.norm(crowd.position[0] - crowd.position[1])))
     assert least > 0.5  # two bodies of 0.25 m never overlapped
     assert crowd.position[0, 0] > 5.0 and crowd.position[1, 0] < 1.0  # and both got by
@@ -91,7 +95,7 @@ def test_a_pedestrian_keeps_off_a_wall_and_out_of_the_robots_way():
     robot = np.array([3.0, -0.1])  # standing on the way, just below the wall's side
     gaps = []
     for _ in range(160):
-        crowd.step(0.05, robot, 0.2)
+        crowd.step(0.05, Robots.one(robot, 0.2))
         gaps.append(float(np.linalg.norm(crowd.position[0] - robot)) - 0.45)
         assert crowd.position[0, 1] < 0.5 - 0.25 + 0.05  # never into the wall's face
     assert min(gaps) > 0.0  # walked round the robot, not through it
@@ -102,7 +106,7 @@ def test_a_crowd_orders_its_movers_as_given_and_heads_each_along_its_velocity():
                                            "bounce")]
     crowd = Crowd(specs, np.array([[5.0, 5.0], [0.0, 0.0]]), np.array([0.3, 0.0]),
                   np.array([0.5, 0.5]))
-    crowd.advance(1.0, np.zeros(2), 0.2)
+    crowd.advance(1.0, Robots.one(np.zeros(2), 0.2))
     assert crowd.position == pytest.approx(np.array([[5.0, 5.0], [0.0, 1.0]]))
     assert crowd.yaw == pytest.approx([0.3, np.pi / 2])
 
@@ -116,9 +120,25 @@ def test_people_jammed_in_a_narrow_corridor_turn_back_and_keep_walking():
     crowd = walkers(specs, [[0.0, 0.0], [8.0, 0.02]], walls)
     track = []
     for _ in range(600):  # 30 s
-        crowd.step(0.05, np.array([50.0, 50.0]), 0.2)
+        crowd.step(0.05, FAR)
         track.append(crowd.position.copy())
     track = np.array(track)
     late = np.linalg.norm(np.diff(track[-200:], axis=0), axis=2).sum(axis=0)
     assert (late > 3.0).all()  # neither stands in the jam for the last 10 s
     assert np.linalg.norm(track[:, 0] - track[:, 1], axis=1).min() > 0.3
+
+
+def test_every_robot_pushes_the_pedestrians_not_only_the_first():
+    spec = MoverSpec("p", "person", ((6.0, 0.0),), (1.0,))
+    blocker = np.array([3.0, 0.0])  # on the person's line
+    alone, among = walkers([spec], [[0.0, 0.0]]), walkers([spec], [[0.0, 0.0]])
+    two = Robots(np.array([[50.0, 50.0], blocker]), np.zeros((2, 2)), np.array([0.2, 0.2]))
+    swerve = []
+    for _ in range(80):  # 4 s
+        alone.step(0.05, FAR)
+        among.step(0.05, two)
+        swerve.append(abs(among.position[0, 1]))
+    assert abs(alone.position[0, 1]) < 0.05  # nothing in the way: straight on
+    assert max(swerve) > 0.3  # the second robot stood in the way: round it
+    assert among.forces(two) == pytest.approx(among.forces(Robots(
+        two.position[::-1], two.velocity, two.radius[::-1])))  # the order does not matter

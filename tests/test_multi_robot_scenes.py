@@ -63,6 +63,61 @@ def test_the_corridor_sends_robots_from_each_end_to_the_other(tmp_path):
     assert a.goal[0] == 5.0 and b.goal[0] == -5.0
 
 
+def test_people_in_the_corridor_leave_its_static_part_and_robots_as_they_were(tmp_path):
+    plain = load_fleet(write(tmp_path, fleet_scenes.corridor(3), "a.xml"), default_robot())
+    busy = load_fleet(write(tmp_path, fleet_scenes.corridor(3, 2, 3), "b.xml"),
+                      default_robot())
+    assert [m.entry for m in busy.members] == [m.entry for m in plain.members]
+    names = [[o.name for o in f.members[0].scenario.obstacles] for f in (plain, busy)]
+    assert names[0] == names[1]  # the people are movers, not obstacles
+    movers = busy.members[0].scenario.movers
+    assert len(movers) == 3 and all(m.person for m in movers)
+    assert all(abs(m.start[0]) <= 2.5 for m in movers)  # in the middle, away from the robots
+    with pytest.raises(ParameterError, match="people"):
+        fleet_scenes.corridor(3, 2, 7)
+
+
+def test_people_walk_among_several_robots_and_each_robot_is_scored_among_them(tmp_path):
+    from apf_mj.nav.methods import controller_for
+    from apf_mj.sim.config import RunConfig
+    from apf_mj.sim.fleet import run_fleet
+
+    fleet = load_fleet(write(tmp_path, fleet_scenes.corridor(4, 2, 2)), default_robot())
+    starts = np.array([m.start[:2] for m in fleet.members[0].scenario.movers])
+    seen = []
+
+    class Probe:
+        def on_start(self, scenario, controller, config):
+            pass
+
+        def on_step(self, info):
+            seen.append(info.data.mocap_pos[:, :2].copy())
+
+        def on_end(self, outcome):
+            pass
+
+    controllers = [controller_for(m.scenario.robot, "modified") for m in fleet.members]
+    outcome = run_fleet(fleet, controllers, RunConfig(time_limit=3.0), [[Probe()], []])
+    walked = np.linalg.norm(seen[-1] - starts, axis=1)
+    assert (walked > 1.0).all()  # 3 s at 0.5-1.5 m/s
+    for robot in outcome.outcomes:
+        assert robot.status == "timeout"
+        assert robot.min_person_distance is not None and robot.min_person_distance > 0.0
+        assert robot.time_near_person is not None
+        assert robot.min_mover_distance <= robot.min_person_distance  # the other robot too
+    # Each robot's least distance is its own: the two stand 10 m apart.
+    first, second = outcome.outcomes
+    assert first.min_person_distance != second.min_person_distance
+
+
+def test_world_corridor_refuses_too_many_people_naming_the_option(tmp_path, capsys):
+    code = main(["world", "corridor", "--people", "7", "-o", str(tmp_path / "c.xml")])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "--people" in err and "Traceback" not in err
+    assert not (tmp_path / "c.xml").exists()
+
+
 def test_the_suites_are_named_and_tuning_seeds_kept_apart():
     from apf_mj.model.fleet_suite import SEEDS
 
@@ -150,7 +205,43 @@ def test_each_robot_has_its_own_topics_and_frames(fleet_recording):
     assert {"/scan", "/robot/pose", "/tf"} <= set(TOPIC_SCHEMAS)
 
 
-def test_the_fleet_recording_decodes_with_foxgloves_js_stack(fleet_recording):
+@pytest.fixture(scope="module")
+def fleet_people_recording(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("fleet_people")
+    world = write(folder, fleet_scenes.corridor(1000, 2, 2), "corridor_people.xml")
+    path = folder / "corridor_people.mcap"
+    assert main(["run", "--world", str(world), "--method", "modified", "--time-limit", "2",
+                 "--out", str(path)]) == 1
+    return path
+
+
+def test_a_fleet_recording_draws_the_people_too(fleet_people_recording):
+    with fleet_people_recording.open("rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        counts = {c.topic: summary.statistics.channel_message_counts[c.id]
+                  for c in summary.channels.values()}
+        frames, shapes = {}, set()
+        for _, channel, _, proto in reader.iter_decoded_messages(
+                topics=["/tf", "/scene/movers"]):
+            if channel.topic == "/tf":
+                for t in proto.transforms:
+                    frames.setdefault((t.parent_frame_id, t.child_frame_id), []).append(
+                        (t.translation.x, t.rotation.w ** 2 + t.rotation.z ** 2))
+            else:
+                shapes |= {e.frame_id for e in proto.entities}
+    assert counts["/scene/movers"] > 0 and counts["/scene/mover_trails"] > 0
+    for name in ("person_00", "person_01"):
+        poses = frames[("world", f"mover/{name}")]
+        assert len(poses) == counts["/r1/scan"]  # one pose an update
+        assert poses[0][0] != poses[-1][0]  # walking
+        assert all(abs(norm - 1.0) < 1e-9 for _, norm in poses)  # unit quaternions
+    assert shapes == {"mover/person_00", "mover/person_01"}
+
+
+@pytest.mark.parametrize("which", ["fleet_recording", "fleet_people_recording"])
+def test_the_fleet_recording_decodes_with_foxgloves_js_stack(which, request):
+    fleet_recording = request.getfixturevalue(which)
     if shutil.which("node") is None:
         pytest.skip("node is not installed: the JS check needs Node.js 18 or later")
     if not (JS / "node_modules" / "@mcap" / "core").is_dir():

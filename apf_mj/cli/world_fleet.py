@@ -36,6 +36,9 @@ def register(subcommands: argparse._SubParsersAction) -> None:
     corridor.set_defaults(handler=execute_scene, scene="corridor")
     corridor.add_argument("--robots", type=common.whole_number, default=2, metavar="N",
                           help="how many robots, 2 to 4 (default: 2)")
+    corridor.add_argument("--people", type=common.whole_number, default=0, metavar="N",
+                          help="how many people walk up and down the corridor, 0 to 6 "
+                               "(default: 0)")
     for parser in (swap, circle, corridor):
         parser.add_argument("--seed", type=common.whole_number, default=0,
                             help="random seed, a whole number >= 0 (default: 0)")
@@ -55,11 +58,14 @@ def execute_scene(args: argparse.Namespace) -> int:
         with common.parameters_as_options({"door": "--door"}):
             text = fleet_scenes.swap(args.seed, args.door)
         what = f"2 robots through a {args.door:g} m door"
-    else:
-        make = fleet_scenes.circle if args.scene == "circle" else fleet_scenes.corridor
+    elif args.scene == "circle":
         with common.parameters_as_options({"robots": "--robots"}):
-            text = make(args.seed, args.robots)
+            text = fleet_scenes.circle(args.seed, args.robots)
         what = f"{args.robots} robots"
+    else:
+        with common.parameters_as_options({"robots": "--robots", "people": "--people"}):
+            text = fleet_scenes.corridor(args.seed, args.robots, args.people)
+        what = f"{args.robots} robots" + (f", {args.people} people" if args.people else "")
     generators.write_whole(args.out, text, args.force)
     print(f"{args.out}: {args.scene}, seed {args.seed}, {what}")
     return 0

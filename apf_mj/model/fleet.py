@@ -26,6 +26,7 @@ import numpy as np
 from apf_mj.errors import ModelError
 from apf_mj.model.fleet_spec import TEXT_PREFIX, RobotEntry, read_entries
 from apf_mj.model.mjcf_files import compile_spec, load_spec
+from apf_mj.model.movers import find_movers
 from apf_mj.model.resources import shipped_robots
 from apf_mj.model.robot import MAX_RAYS, Robot
 from apf_mj.model.world import (
@@ -171,8 +172,6 @@ def load_fleet(world_path: Path | str, robot_path: Path | str) -> Fleet:
         raise ModelError(f"{where}: no robots ({TEXT_PREFIX}NAME texts)")
     if len(entries) > MAX_ROBOTS:
         raise ModelError(f"{where}: {len(entries)} robots; at most {MAX_ROBOTS}")
-    if alone.nmocap:
-        raise ModelError(f"{where}: movers and several robots do not go together yet")
     del alone
     files = [robot_file(e, robot_path, world_path) for e in entries]
     step = None
@@ -207,14 +206,15 @@ def load_fleet(world_path: Path | str, robot_path: Path | str) -> Fleet:
             if math.dist(a.goal, b.goal) < ra.radius + rb.radius:
                 raise ModelError(f"{where}: robots {a.name!r} and {b.name!r} have goals "
                                  "nearer than their footprints allow")
-    every = {int(g) for r in robots for g in r.geoms}
+    movers = find_movers(model, where) if model.nmocap else ()
+    every = {int(g) for r in robots for g in r.geoms} | {g for m in movers for g in m.geoms}
     obstacles = static_obstacles(model, data, every)
     members = []
     for k, (entry, robot, path) in enumerate(zip(entries, robots, files, strict=True)):
         start, goal = Pose2D(*entry.start), np.array(entry.goal, dtype=float)
         label = f"{where}: robot {entry.name!r}"
-        check_free(model, data, robot, obstacles, start, goal, label, label)
-        contacts = ObstacleContacts(model, robot, obstacles)
+        check_free(model, data, robot, obstacles, start, goal, label, label, movers)
+        contacts = ObstacleContacts(model, robot, obstacles, movers)
         for j, other in enumerate(robots):
             if j != k:
                 contacts.add(other.geoms.tolist(), entries[j].name)
@@ -222,5 +222,5 @@ def load_fleet(world_path: Path | str, robot_path: Path | str) -> Fleet:
         if hit is not None:
             raise ModelError(f"{label}: touches {hit!r} at its start")
         members.append(Member(entry, Scenario(world_path, path, model, robot, start, goal,
-                                              obstacles)))
+                                              obstacles, movers)))
     return Fleet(world_path, model, tuple(members))

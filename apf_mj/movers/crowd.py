@@ -13,7 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from apf_mj.movers.paths import Scripted
-from apf_mj.movers.social import Pedestrians, SocialParams, Walls
+from apf_mj.movers.social import Pedestrians, Robots, SocialParams, Walls
 from apf_mj.movers.spec import MoverSpec
 
 
@@ -69,22 +69,20 @@ class Crowd:
         self.position[self._scripted] = position
         self.velocity[self._scripted] = velocity
 
-    def advance(self, time: float, robot: np.ndarray, robot_radius: float,
-                robot_velocity: np.ndarray | None = None) -> None:
-        """Every mover's pose at ``time`` [s], the robot at ``robot`` (2,) [m] meanwhile.
+    def advance(self, time: float, robots: Robots) -> None:
+        """Every mover's pose at ``time`` [s], ``robots`` where they are meanwhile.
 
-        The robot's footprint circle is ``robot_radius`` [m], its velocity ``robot_velocity``
-        (2,) [m/s], for the pedestrians (:meth:`~apf_mj.movers.social.Pedestrians.forces`).
-
-        Pedestrians walk from the last call's time to ``time``; scripted movers are where
-        their polylines put them at ``time``.
+        The robots push the pedestrians away
+        (:meth:`~apf_mj.movers.social.Pedestrians.forces`). Pedestrians walk from the last
+        call's time to ``time``; scripted movers are where their polylines put them at
+        ``time``.
         """
         dt, self._time = time - self._time, time
         if self._any_scripted:
             self._place_scripted(time)
         if self._any_people and dt > 0.0:
             walkers = self.pedestrians
-            walkers.step(dt, robot, robot_radius, robot_velocity)
+            walkers.step(dt, robots)
             if not self._all_people:
                 self.position[self._people] = walkers.position
                 self.velocity[self._people] = walkers.velocity

@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -66,8 +67,7 @@ class SocialParams:
     patience: float = 3.0
 
 
-@dataclass(frozen=True)
-class Walls:
+class Walls(NamedTuple):
     """The static obstacles as pedestrians avoid them, in the floor's plane.
 
     Attributes:
@@ -89,6 +89,83 @@ class Walls:
         """No walls."""
         return cls(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)),
                    np.zeros(0))
+
+
+class Robots(NamedTuple):
+    """The robots among the pedestrians, each a circle that pushes them away.
+
+    Attributes:
+        position: Each robot's centre (K, 2) [m].
+        velocity: Each one's velocity (K, 2) [m/s].
+        radius: Its footprint's circle (K,) [m].
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+    radius: np.ndarray
+
+    @classmethod
+    def one(cls, position: np.ndarray, radius: float,
+            velocity: np.ndarray | None = None) -> Robots:
+        """A single robot at ``position`` (2,) [m], moving at ``velocity`` (2,) [m/s] or still."""
+        moving = np.zeros(2) if velocity is None else velocity
+        return cls(np.asarray(position, dtype=float).reshape(1, 2),
+                   np.asarray(moving, dtype=float).reshape(1, 2),
+                   np.array([float(radius)]))
+
+
+class Bodies(NamedTuple):
+    """The pedestrians' state as the kernels take it (P of them).
+
+    Attributes:
+        position: Each one's position (P, 2) [m].
+        velocity: Each one's velocity (P, 2) [m/s].
+        radius: Each one's body radius (P,) [m].
+        speed: Each one's desired speed (P,) [m/s].
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+    radius: np.ndarray
+    speed: np.ndarray
+
+
+class Routes(NamedTuple):
+    """Where each of P pedestrians walks, and how far along it is (:func:`walk` moves on).
+
+    Attributes:
+        points: Each one's route points (P, R, 2) [m], padded.
+        length: How many points each route has (P,).
+        bounce: Whether a route turns back at its ends (P,); else it starts again.
+        next: The index of the point each heads for (P,).
+        step: +1 or -1, the way along its route each walks (P,).
+        stall: How long each has stood, below a tenth of its speed (P,) [s].
+    """
+
+    points: np.ndarray
+    length: np.ndarray
+    bounce: np.ndarray
+    next: np.ndarray
+    step: np.ndarray
+    stall: np.ndarray
+
+
+class Forces(NamedTuple):
+    """:class:`SocialParams` as the kernels take them; the fields are its own."""
+
+    tau: float
+    a_ped: float
+    b_ped: float
+    a_robot: float
+    b_robot: float
+    a_wall: float
+    b_wall: float
+    anisotropy: float
+    horizon: float
+    keep_right: float
+    arrive: float
+    patience: float
+    speed_up: float
 
 
 class Pedestrians:
@@ -114,55 +191,38 @@ class Pedestrians:
         self._radius = np.asarray(radii, dtype=float).reshape(count)
         self._speed = np.array([spec.speeds[0] for spec in specs]).reshape(count)
         longest = max((len(spec.points) for spec in specs), default=1)
-        self._route = np.zeros((count, longest, 2))
-        self._length = np.array([len(spec.points) for spec in specs], dtype=int)
+        points = np.zeros((count, longest, 2))
         for i, spec in enumerate(specs):
-            self._route[i, :len(spec.points)] = spec.points
-        self._bounce = np.array([spec.mode == "bounce" for spec in specs], dtype=bool)
-        self._next = np.zeros(count, dtype=int)
-        self._step = np.ones(count, dtype=int)
-        self._stall = np.zeros(count)
+            points[i, :len(spec.points)] = spec.points
+        self._routes = Routes(points, np.array([len(spec.points) for spec in specs], dtype=int),
+                              np.array([spec.mode == "bounce" for spec in specs], dtype=bool),
+                              np.zeros(count, dtype=int), np.ones(count, dtype=int),
+                              np.zeros(count))
         self._rows = np.arange(count)
+        p = self.params
+        self._forces = Forces(p.tau, p.a_ped, p.b_ped, p.a_robot, p.b_robot, p.a_wall,
+                              p.b_wall, p.anisotropy, p.horizon, p.keep_right, p.arrive,
+                              p.patience, PERSON_SPEED_UP)
 
     @property
     def targets(self) -> np.ndarray:
         """The route point each pedestrian heads for (P, 2) [m]."""
-        return self._route[self._rows, self._next]
-
-    def forces(self, robot: np.ndarray, robot_radius: float,
-               robot_velocity: np.ndarray | None = None) -> np.ndarray:
-        """Every pedestrian's social force now (P, 2) [m/s^2] (:func:`social_forces`).
-
-        The robot is at ``robot`` (2,) [m], its footprint's circle ``robot_radius`` [m], moving
-        at ``robot_velocity`` (2,) [m/s] (still if None).
-        """
-        w = self.walls
-        velocity = np.zeros(2) if robot_velocity is None else robot_velocity
-        return social_forces(
-            self.position, self.velocity, self._radius, self._speed, self.targets,
-            np.asarray(robot, dtype=float), np.asarray(velocity, dtype=float),
-            float(robot_radius), w.box_centre, w.box_half, w.box_axes, w.circle_centre,
-            w.circle_radius, *self._constants)
+        return self._routes.points[self._rows, self._routes.next]
 
     @property
-    def _constants(self) -> tuple[float, ...]:
-        p = self.params
-        return (p.tau, p.a_ped, p.b_ped, p.a_robot, p.b_robot, p.a_wall, p.b_wall,
-                p.anisotropy, p.horizon, p.keep_right)
+    def _bodies(self) -> Bodies:
+        """The state as the kernels take it: views of :attr:`position` and :attr:`velocity`."""
+        return Bodies(self.position, self.velocity, self._radius, self._speed)
 
-    def step(self, dt: float, robot: np.ndarray, robot_radius: float,
-             robot_velocity: np.ndarray | None = None) -> None:
-        """Walk ``dt`` [s] on, the robot as :meth:`forces` takes it (:func:`walk`)."""
+    def forces(self, robots: Robots) -> np.ndarray:
+        """Every pedestrian's social force now (P, 2) [m/s^2] (:func:`social_forces`)."""
+        return social_forces(self._bodies, self.targets, robots, self.walls, self._forces)
+
+    def step(self, dt: float, robots: Robots) -> None:
+        """Walk ``dt`` [s] on among ``robots`` (:func:`walk`)."""
         if dt <= 0.0 or len(self.position) == 0:
             return
-        w = self.walls
-        velocity = np.zeros(2) if robot_velocity is None else robot_velocity
-        walk(self.position, self.velocity, self._radius, self._speed, self._route,
-             self._length, self._bounce, self._next, self._step, self._stall,
-             np.asarray(robot, dtype=float), np.asarray(velocity, dtype=float),
-             float(robot_radius), w.box_centre, w.box_half, w.box_axes, w.circle_centre,
-             w.circle_radius, self._constants, self.params.arrive, self.params.patience,
-             PERSON_SPEED_UP, float(dt))
+        walk(self._bodies, self._routes, robots, self.walls, self._forces, float(dt))
 
 
 OTHERS_RANGE = 5.0
@@ -173,22 +233,20 @@ WALL_RANGE = 1.5
 
 
 @kernel
-def walk(pos: np.ndarray, vel: np.ndarray, radius: np.ndarray, speed: np.ndarray,
-         route: np.ndarray, length: np.ndarray, bounce: np.ndarray, nxt: np.ndarray,
-         stp: np.ndarray, stall: np.ndarray, robot: np.ndarray, robot_vel: np.ndarray,
-         robot_radius: float, box_centre: np.ndarray, box_half: np.ndarray,
-         box_axes: np.ndarray, circle_centre: np.ndarray, circle_radius: np.ndarray,
-         constants: tuple, arrive: float, patience: float, speed_up: float, dt: float) -> None:
+def walk(bodies: Bodies, routes: Routes, robots: Robots, walls: Walls, forces: Forces,
+         dt: float) -> None:
     """One step of ``dt`` [s] of every pedestrian, in place.
 
-    First each one whose route point (``route`` (P, R, 2) [m], ``length`` (P,) points,
-    ``nxt`` the current one's index, ``stp`` +1 or -1) is within ``arrive`` [m] moves on to
-    the next, turning back at an end where ``bounce`` says so, else starting again; one that
-    has stood (under a tenth of its speed) for ``patience`` [s], its time in ``stall`` (P,)
-    [s], turns back along its route, as people stuck in a jam do. Then the social
-    force (:func:`social_forces`, its ``constants`` in :class:`SocialParams`' order) changes
-    ``vel``, capped at ``speed_up`` times each one's ``speed``, and ``pos`` moves by it.
+    First each one whose route point (``routes``) is within ``arrive`` [m] moves on to the
+    next, turning back at an end where its route bounces, else starting again; one that has
+    stood (under a tenth of its speed) for ``patience`` [s] turns back along its route, as
+    people stuck in a jam do. Then the social force (:func:`social_forces`) changes each
+    one's velocity, capped at ``speed_up`` times its desired speed, and its position moves
+    by it.
     """
+    pos, vel, speed = bodies.position, bodies.velocity, bodies.speed
+    route, length, bounce = routes.points, routes.length, routes.bounce
+    nxt, stp, stall = routes.next, routes.step, routes.stall
     count = pos.shape[0]
     targets = np.empty((count, 2))
     for i in range(count):
@@ -196,11 +254,11 @@ def walk(pos: np.ndarray, vel: np.ndarray, radius: np.ndarray, speed: np.ndarray
         gx, gy = route[i, k, 0] - pos[i, 0], route[i, k, 1] - pos[i, 1]
         slow = vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1] < 0.01 * speed[i] * speed[i]
         stall[i] = stall[i] + dt if slow else 0.0
-        if length[i] > 1 and stall[i] > patience:  # stuck: back the other way
+        if length[i] > 1 and stall[i] > forces.patience:  # stuck: back the other way
             stall[i] = 0.0
             stp[i] = -stp[i]
             nxt[i] = min(max(k + stp[i], 0), length[i] - 1)
-        elif length[i] > 1 and gx * gx + gy * gy < arrive * arrive:
+        elif length[i] > 1 and gx * gx + gy * gy < forces.arrive * forces.arrive:
             ahead = k + stp[i]
             if ahead >= length[i] or ahead < 0:
                 if bounce[i]:
@@ -210,14 +268,10 @@ def walk(pos: np.ndarray, vel: np.ndarray, radius: np.ndarray, speed: np.ndarray
                     ahead = 0 if stp[i] > 0 else length[i] - 1
             nxt[i] = ahead
         targets[i, 0], targets[i, 1] = route[i, nxt[i], 0], route[i, nxt[i], 1]
-    tau, a_ped, b_ped, a_robot, b_robot, a_wall, b_wall, anisotropy, horizon, keep = constants
-    force = social_forces(pos, vel, radius, speed, targets, robot, robot_vel, robot_radius,
-                          box_centre, box_half, box_axes, circle_centre, circle_radius, tau,
-                          a_ped, b_ped, a_robot, b_robot, a_wall, b_wall, anisotropy, horizon,
-                          keep)
+    force = social_forces(bodies, targets, robots, walls, forces)
     for i in range(count):
         vx, vy = vel[i, 0] + force[i, 0] * dt, vel[i, 1] + force[i, 1] * dt
-        fastest = speed_up * speed[i]
+        fastest = forces.speed_up * speed[i]
         norm = math.sqrt(vx * vx + vy * vy)
         if norm > fastest:
             vx, vy = vx * fastest / norm, vy * fastest / norm
@@ -227,20 +281,20 @@ def walk(pos: np.ndarray, vel: np.ndarray, radius: np.ndarray, speed: np.ndarray
 
 
 @kernel
-def social_forces(pos: np.ndarray, vel: np.ndarray, radius: np.ndarray, speed: np.ndarray,
-                  targets: np.ndarray, robot: np.ndarray, robot_vel: np.ndarray,
-                  robot_radius: float, box_centre: np.ndarray, box_half: np.ndarray,
-                  box_axes: np.ndarray, circle_centre: np.ndarray, circle_radius: np.ndarray,
-                  tau: float, a_ped: float, b_ped: float, a_robot: float, b_robot: float,
-                  a_wall: float, b_wall: float, anisotropy: float, horizon: float,
-                  keep_right: float) -> np.ndarray:
+def social_forces(bodies: Bodies, targets: np.ndarray, robots: Robots, walls: Walls,
+                  forces: Forces) -> np.ndarray:
     """The social force on each of P pedestrians (P, 2) [m/s^2], as the module describes it.
 
-    ``pos``, ``vel`` (P, 2) [m, m/s], ``radius`` and desired ``speed`` (P,) [m, m/s] and
-    the route point each heads for, ``targets`` (P, 2) [m]; the robot at ``robot`` (2,) [m]
-    moving at ``robot_vel`` (2,) [m/s], its footprint's circle ``robot_radius`` [m]; the walls
-    as :class:`Walls` holds them; the constants as :class:`SocialParams` names them.
+    ``bodies`` are the pedestrians, ``targets`` (P, 2) [m] the route point each heads for;
+    ``robots`` push them as the others do (the others first, then the robots in order), and
+    ``walls`` too; ``forces`` are the constants.
     """
+    pos, vel, radius, speed = bodies.position, bodies.velocity, bodies.radius, bodies.speed
+    tau, anisotropy, horizon = forces.tau, forces.anisotropy, forces.horizon
+    keep_right, a_wall, b_wall = forces.keep_right, forces.a_wall, forces.b_wall
+    box_centre, box_half, box_axes = walls.box_centre, walls.box_half, walls.box_axes
+    circle_centre, circle_radius = walls.circle_centre, walls.circle_radius
+    robot, robot_vel, robot_radius = robots.position, robots.velocity, robots.radius
     count = pos.shape[0]
     force = np.zeros((count, 2))
     for i in range(count):
@@ -250,15 +304,17 @@ def social_forces(pos: np.ndarray, vel: np.ndarray, radius: np.ndarray, speed: n
         hx, hy = gx / gap, gy / gap
         fx = (speed[i] * hx - vx) / tau
         fy = (speed[i] * hy - vy) / tau
-        for j in range(count + 1):  # the others, then the robot
+        for j in range(count + robot.shape[0]):  # the others, then the robots
             if j == i:
                 continue
             if j < count:
                 qx, qy, ux, uy, rj, a, b = (pos[j, 0], pos[j, 1], vel[j, 0], vel[j, 1],
-                                            radius[j], a_ped, b_ped)
+                                            radius[j], forces.a_ped, forces.b_ped)
             else:
-                qx, qy, ux, uy, rj, a, b = (robot[0], robot[1], robot_vel[0], robot_vel[1],
-                                            robot_radius, a_robot, b_robot)
+                r = j - count
+                qx, qy, ux, uy, rj, a, b = (robot[r, 0], robot[r, 1], robot_vel[r, 0],
+                                            robot_vel[r, 1], robot_radius[r],
+                                            forces.a_robot, forces.b_robot)
             ox, oy = px - qx, py - qy
             if ox * ox + oy * oy > OTHERS_RANGE * OTHERS_RANGE:
                 continue

@@ -5,7 +5,9 @@ Robot ``r1``'s topics are ``/r1/robot/pose``, ``/r1/scan``, ``/r1/apf/state`` an
 (``r1/left_wheel``), all on the one ``/tf`` under ``world``. Shared by all: ``/tf``,
 ``/scene/obstacles`` (the static obstacles and every robot's goal, labelled with its name),
 ``/scene/robots`` (every robot's geoms, locked to its frames) and ``/log`` (each robot's
-start and end, named). A single-robot run's topics are left as they are
+start and end, named). A world with movers adds what a single run's recording has of them
+(:mod:`~apf_mj.record.mover_scene`): ``/scene/movers``, ``/scene/mover_trails`` and a frame
+``mover/<name>`` each on ``/tf``. A single-robot run's topics are left as they are
 (:mod:`~apf_mj.record.topic_table`).
 
 The file is written under ``<name>.partial`` and moved into place at the end, as a single
@@ -49,6 +51,7 @@ from foxglove.messages import (
 from apf_mj.model.fleet import Fleet
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
+from apf_mj.record.mover_scene import MoverTrails, mover_frames, movers_update
 from apf_mj.record.robot_scene import RobotScene
 from apf_mj.record.scenario import RecordedScenario
 from apf_mj.record.scene import IDENTITY, obstacle_primitive, trail_update
@@ -216,6 +219,14 @@ class FleetRecorder:
         self.observers = [[s] for s in self._streams]
         self._scene_due = 0.0
         self._last = -1.0
+        movers = self._recorded.movers
+        self._mover_names = [m.name for m in movers]
+        self._mocap = np.array([m.mocap for m in movers], dtype=int)
+        self._mover_trails = MoverTrails(self._mover_names)
+        self._trail_due = 0.0
+        self._mover_channels = (
+            SceneUpdateChannel("/scene/movers", context=self.context),
+            SceneUpdateChannel("/scene/mover_trails", context=self.context)) if movers else None
         self._left = len(self._streams)
         self._file.metadata("fleet", {
             "world": fleet.name, "world_file": str(fleet.world_path),
@@ -242,7 +253,21 @@ class FleetRecorder:
         if info.time >= self._scene_due:
             self._scene_due += SCENE_PERIOD
             self._publish_scene(info.time)
+        if self._mover_channels is not None:
+            self._publish_movers(info)
         self._file.tick(info.time)
+
+    def _publish_movers(self, info: StepInfo) -> None:
+        """The movers' frames on ``/tf``; their trails at the path's rate."""
+        ts, ns = stamp(info.time)
+        data = info.data
+        poses = np.hstack([data.mocap_pos[self._mocap], data.mocap_quat[self._mocap]])
+        values = poses.ravel().tolist()
+        self.tf.log(mover_frames(self._mover_names, values, ts), log_time=ns)
+        if info.time >= self._trail_due and self._mover_channels is not None:
+            self._trail_due += PATH_PERIOD
+            self._mover_trails.add(values)
+            self._mover_channels[1].log(self._mover_trails.update(ts), log_time=ns)
 
     def _publish_scene(self, time: float) -> None:
         ts, ns = stamp(time)
@@ -265,6 +290,9 @@ class FleetRecorder:
         self._obstacles.log(SceneUpdate(entities=entities), log_time=ns)
         for stream in self._streams:  # each robot's own update: entity ids stay apart
             self._robots.log(stream.scene.update(ts), log_time=ns)
+        if self._mover_channels is not None:
+            self._mover_channels[0].log(movers_update(recorded.movers, recorded.mover_geoms, ts),
+                                        log_time=ns)
 
     def ended(self, name: str, outcome: Outcome) -> None:
         """Robot ``name`` ended with ``outcome``; the file is finished after the last."""

@@ -87,8 +87,8 @@ def movers_update(movers: Sequence[Mover], geoms: np.ndarray, timestamp: Timesta
 
 
 def mover_frames(names: Sequence[str], poses: Sequence[float], timestamp: Timestamp
-                 ) -> bytes:
-    """``/tf``'s movers message, encoded: ``world -> mover/<name>`` for each of ``names``.
+                 ) -> FrameTransforms:
+    """``/tf``'s movers message: ``world -> mover/<name>`` for each of ``names``.
 
     ``poses`` holds 7 numbers a mover: position (3) [m], quaternion (w, x, y, z).
     """
@@ -98,7 +98,7 @@ def mover_frames(names: Sequence[str], poses: Sequence[float], timestamp: Timest
         transforms.append(FrameTransform(
             timestamp=timestamp, parent_frame_id=WORLD_FRAME, child_frame_id=mover_frame(name),
             translation=Vector3(x=x, y=y, z=z), rotation=Quaternion(x=qx, y=qy, z=qz, w=w)))
-    return FrameTransforms(transforms=transforms).encode()
+    return FrameTransforms(transforms=transforms)
 
 
 class MoverTrails:

@@ -234,7 +234,7 @@ class Publisher:
         trails = self._mover_trails
         if trails is not None:
             poses = values[self.layout.mover_poses]
-            self._tf.log(mover_frames(self._mover_names, poses, ts), log_time=ns)
+            self._tf.log(mover_frames(self._mover_names, poses, ts).encode(), log_time=ns)
             if time >= self._path_due:
                 trails.add(poses)
         self._publish_pose(pose, ts, ns)

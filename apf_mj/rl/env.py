@@ -150,7 +150,7 @@ class NavigateEnv(gymnasium.Env):
             "path_length": 0.0, "min_clearance": None, "final_distance": 0.0,
             "world": scenario.name, "method": METHOD, "perception": self.config.perception,
             "detail": "", **dict.fromkeys(OPTIONAL),
-            **(episode.moving.measures() if episode.moving is not None else {}), **context,
+            **episode.mover_measures(), **context,
             "goal_distance": 0.0, "world_index": choice.index,
             "world_file": str(scenario.world_path)}
         self._distance = episode.distance
@@ -274,7 +274,7 @@ class NavigateEnv(gymnasium.Env):
             record["min_clearance"] = None if near == np.inf else near
             record["final_distance"] = record["goal_distance"] = episode.distance
             if episode.moving is not None:
-                record.update(episode.moving.measures())
+                record.update(episode.mover_measures())
         record["reward_terms"] = terms
         if self.expert is not None:
             record["expert_action"] = self.expert.action(episode, self.controller.wheels,

@@ -61,7 +61,8 @@ class Episode:
         self.robot_gap: float | None = None
         """The least gap to another robot sharing the state so far [m] (kept by
         :class:`~apf_mj.sim.fleet.SharedPhysics`); None for a robot alone."""
-        if scenario.movers:
+        self._mover_index = 0
+        if scenario.movers and data is None:
             self.moving = MovingWorld(scenario, self.data)
             self.advance = self._advance_moving  # type: ignore[method-assign]
         # Views of the live state, made once: they show every later step.
@@ -276,12 +277,25 @@ class Episode:
         """
         moving = self.moving
         assert moving is not None
-        least = moving.period(self.x, self.y, self.data.time, self.nstep * self._timestep)
+        least = moving.period(np.array([[self.x, self.y]]), self.data.time,
+                              self.nstep * self._timestep)[0]
         if self.near >= self.guard and least >= self.guard:
             stepping.step_period(self._model, self.data, self.nstep, every, self._opt)
         elif self.step_checked(every):
             return True
         return self._settled()
+
+    def among(self, moving: MovingWorld, index: int) -> None:
+        """Keep the books of robot ``index`` of ``moving``'s, in a state several robots share.
+
+        Whoever steps the shared state moves the movers (:class:`~apf_mj.sim.fleet.SharedPhysics`);
+        the outcome takes this robot's measures.
+        """
+        self.moving, self._mover_index = moving, index
+
+    def mover_measures(self) -> dict[str, float | None]:
+        """The social measures so far (:meth:`MovingWorld.measures`); none in a static world."""
+        return self.moving.measures(self._mover_index) if self.moving is not None else {}
 
     def count_as_obstacles(self, geoms: Sequence[int], name: str) -> None:
         """Count a touch of ``geoms`` (another robot's, named ``name``) as a collision."""
@@ -334,7 +348,9 @@ class Episode:
         wall = wallclock.perf_counter() - self._started
         scenario, data = self.scenario, self.data
         position, _ = scenario.robot.pose(data)
-        measures = self.moving.measures() if self.moving is not None else {}
+        measures = self.mover_measures()
+        # The other robots sharing the state are movers to this one too.
+        gaps = [g for g in (measures.get("min_mover_distance"), self.robot_gap) if g is not None]
         return Outcome(
             status=self.status.value,
             sim_time=float(data.time),
@@ -353,7 +369,7 @@ class Episode:
             start=(float(scenario.start.x), float(scenario.start.y), float(scenario.start.yaw)),
             goal=(float(scenario.goal[0]), float(scenario.goal[1])),
             at_fault=self.at_fault,
-            min_mover_distance=measures.get("min_mover_distance", self.robot_gap),
+            min_mover_distance=min(gaps) if gaps else None,
             min_person_distance=measures.get("min_person_distance"),
             time_near_person=measures.get("time_near_person"),
         )

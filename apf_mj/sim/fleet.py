@@ -29,6 +29,7 @@ from apf_mj.nav.methods import Settings
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.episode import Episode
 from apf_mj.sim.loop import ControllerDrivers, Observer, make_perception, step_runs
+from apf_mj.sim.moving import MovingWorld
 from apf_mj.sim.outcome import Outcome, Status
 from apf_mj.sim.stepping import single_steps, step_period
 
@@ -133,8 +134,13 @@ class SharedPhysics:
     """
 
     def __init__(self, fleet: Fleet, episodes: Sequence[Episode], data: mujoco.MjData,
-                 every: bool = False) -> None:
-        """The physics of ``fleet``'s robots, kept by ``episodes`` on ``data``."""
+                 every: bool = False, moving: MovingWorld | None = None) -> None:
+        """The physics of ``fleet``'s robots, kept by ``episodes`` on ``data``.
+
+        ``moving`` holds the world's movers, if it has any: they move once a period among
+        every robot, and one within a robot's guard makes the period careful.
+        """
+        self.moving_world = moving
         self.model, self.data, self.opt = fleet.model, data, fleet.model.opt
         self.episodes, self.every = episodes, every
         self.footprints = np.array([r.footprint for r in fleet.robots])
@@ -150,7 +156,8 @@ class SharedPhysics:
         gaps = self._gaps(going)
         nstep = min(episodes[i].nstep for i in going)
         ended = dict.fromkeys(going, False)
-        if self._careful(going, gaps):
+        movers = self._move(going, nstep)
+        if self._careful(going, gaps, movers):
             self._step_checked(going, nstep, ended)
         else:
             step_period(self.model, self.data, nstep, self.every, self.opt)
@@ -178,15 +185,33 @@ class SharedPhysics:
                 self.episodes[i].robot_gap = float(self.least[i])
         return gaps
 
-    def _careful(self, going: Sequence[int], gaps: np.ndarray) -> bool:
+    def _move(self, going: Sequence[int], nstep: int) -> np.ndarray | None:
+        """Move the movers to the period's start among the robots; each one's least gap [m].
+
+        None in a world without movers. The robots that have ended stand where they were
+        last observed, in the pedestrians' way as any robot is.
+        """
+        moving = self.moving_world
+        if moving is None:
+            return None
+        here = np.array([(e.x, e.y) for e in self.episodes])
+        counted = np.zeros(len(self.episodes), dtype=bool)
+        counted[list(going)] = True
+        return moving.period(here, self.data.time, nstep * self.opt.timestep, counted)
+
+    def _careful(self, going: Sequence[int], gaps: np.ndarray,
+                 movers: np.ndarray | None = None) -> bool:
         """Whether a robot going may touch something in this period.
 
-        An obstacle within its guard, or another robot within their guards' sum (an ended
-        one stands still: its own guard does not count).
+        An obstacle or a mover (``movers``: each robot's least gap to one [m]) within its
+        guard, or another robot within their guards' sum (an ended one stands still: its own
+        guard does not count).
         """
         others = np.where(self.moving, self.guards, 0.0)  # the guards of the robots going
         for i in going:
             if self.episodes[i].near < self.guards[i]:
+                return True
+            if movers is not None and movers[i] < self.guards[i]:
                 return True
             if (gaps[i] < self.guards[i] + others).any():
                 return True
@@ -250,7 +275,14 @@ def run_fleet(
         controller.reset()
         for observer in told_of:
             observer.on_start(member.scenario, controller, config)
-    physics = SharedPhysics(fleet, episodes, data, config.sense_every_step)
+    moving = None
+    if fleet.members[0].scenario.movers:
+        moving = MovingWorld(fleet.members[0].scenario, data, [
+            (np.array(m.scenario.start.xy, dtype=float), float(m.scenario.robot.radius))
+            for m in fleet.members])
+        for i, episode in enumerate(episodes):
+            episode.among(moving, i)
+    physics = SharedPhysics(fleet, episodes, data, config.sense_every_step, moving)
     outcomes = step_runs(episodes, ControllerDrivers(episodes, controllers, perceptions),
                          [c.method for c in controllers], observers, stop,
                          on_done=lambda i, _: physics.stop(i), physics=physics)
