@@ -272,3 +272,19 @@ def test_the_bench_summary_counts_runs_not_robots():
     summary = fleet_summary(records, ["escape"])["escape"]
     assert summary == {"runs": 3, "all_reached": 1, "collision": 1, "at_fault": 1,
                        "deadlock": 1, "robots": 6, "robots_reached": 3}
+
+
+def test_bench_on_worlds_of_several_robots_draws_each_world_with_every_robot(tmp_path,
+                                                                             capsys):
+    pytest.importorskip("matplotlib")
+    suite = tmp_path / "suite"
+    suite.mkdir()
+    write(suite, fleet_scenes.corridor(2, 2, 1), "corridor_people.xml")
+    out = tmp_path / "bench"
+    code = main(["bench", "--suite", str(suite), "--methods", "modified", "--time-limit",
+                 "0.5", "--out", str(out)])
+    assert code == 0, capsys.readouterr().err
+    records = json.loads((out / "runs.json").read_text())["runs"]
+    assert sorted(r["world"] for r in records) == ["corridor_people/r1", "corridor_people/r2"]
+    assert (out / "world_corridor_people.png").stat().st_size > 1000
+    assert "world_corridor_people.png" in (out / "report.md").read_text()

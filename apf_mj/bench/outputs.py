@@ -11,6 +11,7 @@ from pathlib import Path
 
 from apf_mj.bench.records import MOVING, RunRecord
 from apf_mj.bench.suite import BenchPlan
+from apf_mj.model.fleet import is_fleet_world, load_fleet
 from apf_mj.model.world import load_scenario
 
 RUN_FIELDS = [
@@ -78,7 +79,13 @@ def write_outputs(out: Path, plan: BenchPlan, runs: Sequence[RunRecord], meta: d
                 continue
             label = mine[0]["world"]
             name = f"{label}.png" if label.startswith("world_") else f"world_{label}.png"
-            plots.plot_world(load_scenario(world, robot), mine, out / name, label)
+            if is_fleet_world(world):  # every robot's records, under the world's name
+                fleet = load_fleet(world, robot)
+                label, name = fleet.name, f"world_{fleet.name}.png"
+                plots.plot_world(fleet.members[0].scenario, mine, out / name, label,
+                                 [(m.scenario.start, m.scenario.goal) for m in fleet.members])
+            else:
+                plots.plot_world(load_scenario(world, robot), mine, out / name, label)
             pictures[label] = name
     report.save(out / "report.md", report.markdown(records, summary, meta, methods, pictures))
     return summary

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from apf_mj.model.floorplan import floor_plan, world_bounds
-from apf_mj.model.world import Scenario
+from apf_mj.model.world import Pose2D, Scenario
 
 METHOD_COLOURS = {"classic": "tab:red", "modified": "tab:blue", "escape": "tab:green"}
 
@@ -51,8 +51,14 @@ def _save(fig, path: Path) -> None:
     write_whole(path, buffer.getvalue(), overwrite=True, label="picture")
 
 
-def plot_world(scenario: Scenario, records: Sequence[dict], path: Path, title: str) -> None:
-    """The world's floor plan with the trajectory of every method, start and goal marked."""
+def plot_world(scenario: Scenario, records: Sequence[dict], path: Path, title: str,
+               tasks: Sequence[tuple[Pose2D, np.ndarray]] | None = None) -> None:
+    """The world's floor plan with the trajectory of every method, start and goal marked.
+
+    ``tasks`` are the starts and goals of a world of several robots (one record per robot
+    and method); ``scenario``'s own if not given. There, each method gets one legend entry
+    with how many of its robots arrived.
+    """
     plt = _pyplot()
     lower, upper = world_bounds(scenario, margin=1.0)
     resolution = 0.05
@@ -62,18 +68,27 @@ def plot_world(scenario: Scenario, records: Sequence[dict], path: Path, title: s
               origin[1], origin[1] + occupied.shape[1] * resolution)
     ax.imshow(occupied.T, origin="lower", extent=extent, cmap="Greys", vmin=0, vmax=1.6,
               interpolation="nearest")
+    several = tasks is not None
+    labelled: set[str] = set()
     for record in records:
         trail = np.array(record["trail"]).reshape(-1, 2)
-        colour = METHOD_COLOURS.get(record["method"], None)
-        label = f"{record['method']}: {record['status']}"
+        method = record["method"]
+        colour = METHOD_COLOURS.get(method, None)
+        if several:
+            mine = [r for r in records if r["method"] == method]
+            label = (f"{method}: {sum(r['reached'] for r in mine)}/{len(mine)} reached"
+                     if method not in labelled else None)
+            labelled.add(method)
+        else:
+            label = f"{method}: {record['status']}"
         ax.plot(trail[:, 0], trail[:, 1], color=colour, lw=1.6, label=label)
         if not record["reached"] and len(trail):
             ax.plot(*trail[-1], "x", color=colour, ms=9, mew=2)
-    s = scenario.start
-    ax.plot(s.x, s.y, "o", ms=7, color="black", label="start")
-    ax.annotate("", xy=(s.x + np.cos(s.yaw), s.y + np.sin(s.yaw)), xytext=(s.x, s.y),
-                arrowprops={"arrowstyle": "->", "color": "black", "lw": 1.5})
-    ax.plot(*scenario.goal, "*", ms=16, color="gold", mec="black", label="goal")
+    for k, (s, goal) in enumerate(tasks or [(scenario.start, scenario.goal)]):
+        ax.plot(s.x, s.y, "o", ms=7, color="black", label="start" if k == 0 else None)
+        ax.annotate("", xy=(s.x + np.cos(s.yaw), s.y + np.sin(s.yaw)), xytext=(s.x, s.y),
+                    arrowprops={"arrowstyle": "->", "color": "black", "lw": 1.5})
+        ax.plot(*goal, "*", ms=16, color="gold", mec="black", label="goal" if k == 0 else None)
     ax.set_xlim(extent[0], extent[1])
     ax.set_ylim(extent[2], extent[3])
     ax.set_aspect("equal")
