@@ -9,11 +9,21 @@ single form (:class:`~apf_mj.rl.env.NavigateEnv`) and its vector form
 
     env = gymnasium.make("apf_mj/Navigate-v0", suite="basic", robot="diffbot")
 
+Several robots in one world, one agent each, make a PettingZoo ``ParallelEnv``
+(:class:`~apf_mj.rl.parallel.NavigateParallelEnv`, the ``rl`` extra)::
+
+    env = apf_mj.rl.parallel_env(worlds="swap")
+
 Without Gymnasium the package still imports, and registers nothing. docs/rl.md tells the
 spaces, the reward and how to train.
 """
 
 from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from apf_mj.rl.parallel import NavigateParallelEnv
 
 ENV_ID = "apf_mj/Navigate-v0"
 """The environment's Gymnasium id."""
@@ -35,6 +45,17 @@ def register() -> bool:
     return True
 
 
+def parallel_env(**kwargs: Any) -> NavigateParallelEnv:
+    """The multi-agent environment of ``kwargs`` (:class:`~apf_mj.rl.parallel.NavigateParallelEnv`).
+
+    Raises:
+        ImportError: PettingZoo (the ``rl`` extra) is not installed.
+    """
+    from apf_mj.rl.parallel import NavigateParallelEnv
+
+    return NavigateParallelEnv(**kwargs)
+
+
 register()
 
-__all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "register"]
+__all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "parallel_env", "register"]
