@@ -191,9 +191,12 @@ def test_the_expert_brings_both_robots_of_a_corridor_home_as_the_loop_does():
     settings = fleet_settings(Settings())
     loop = run_fleet(fleet, [controller_for(r, "escape", settings) for r in fleet.robots],
                      RunConfig(time_limit=60.0))
-    assert arrived == {name: o.sim_time for name, o in zip(loop.names, loop.outcomes,
-                                                            strict=True) if o.reached}
-    assert len(arrived) == 2
+    # The same robots arrive, at the same times here; the expert's twist reaches the wheels
+    # rounded to the action's float32, which may shift a decision elsewhere (docs/rl.md).
+    want = {name: o.sim_time for name, o in zip(loop.names, loop.outcomes, strict=True)
+            if o.reached}
+    assert len(arrived) == 2 and arrived.keys() == want.keys()
+    assert arrived == pytest.approx(want, abs=0.5)
     env.close()
 
 
