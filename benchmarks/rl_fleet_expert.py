@@ -3,9 +3,9 @@
 For each seed the scene's world is written (the same world as the suite of that name holds
 for it), then driven twice: by the PettingZoo environment (``apf_mj.rl.parallel_env``), every
 agent stepping its ``infos[agent]["expert_action"]`` (``escape``), with the loop's own ends
-(``RunConfig()``: 200 s, stuck detection) and no step limit of the environment's; and by
-``apf-mj run --world FILE --method escape``. Each robot's end and time are printed for both,
-and whether they are the same::
+(``RunConfig()``: 200 s, stuck detection; ``--no-stuck`` leaves the 200 s alone) and no step
+limit of the environment's; and by ``apf-mj run --world FILE --method escape``. Each
+robot's end and time are printed for both, and whether they are the same::
 
     nice -n 10 python benchmarks/rl_fleet_expert.py --scene swap --seeds 0-9
     nice -n 10 python benchmarks/rl_fleet_expert.py --scene circle --seeds 0-9
@@ -39,6 +39,8 @@ def main() -> None:
     parser.add_argument("--scene", choices=("swap", "circle", "corridor"), default="swap")
     parser.add_argument("--robots", type=int, default=None, help="circle or corridor robots")
     parser.add_argument("--seeds", type=seeds, default=seeds("0-9"))
+    parser.add_argument("--no-stuck", action="store_true",
+                        help="the environment's runs end at the goal, a collision or 200 s only")
     args = parser.parse_args()
     folder = Path(tempfile.mkdtemp(prefix="apf_mj_fleet_expert_"))
     scene = FleetSource(args.scene, robots=args.robots)
@@ -47,7 +49,8 @@ def main() -> None:
         path = folder / f"{scene.name(seed)}.xml"
         path.write_text(scene.text(seed))
         files.append(path)
-    env = apf_mj.rl.parallel_env(worlds=files, expert="escape", config=RunConfig(),
+    config = RunConfig(stuck_window=1e6) if args.no_stuck else RunConfig()
+    env = apf_mj.rl.parallel_env(worlds=files, expert="escape", config=config,
                                  max_episode_steps=None)
     totals = {"env": 0, "run": 0, "robots": 0, "same": 0}
     for k, path in enumerate(files):

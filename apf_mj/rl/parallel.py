@@ -74,7 +74,7 @@ class NavigateParallelEnv(ParallelEnv):
         max_episode_steps: Steps after which the agents still going are truncated [-]:
             1500, 30 s of simulated time at 50 Hz, by default; None for no limit.
         render_mode: Only None: the camera follows one robot, and a world of several has no
-            picture of its own yet (as ``apf-mj run --camera`` refuses one).
+            picture of its own yet (as ``apf-mj run`` refuses ``--camera`` for one).
     """
 
     metadata = {"name": "apf_mj_navigate_v0", "render_modes": [], "render_fps": 50,
@@ -110,8 +110,8 @@ class NavigateParallelEnv(ParallelEnv):
                                     observation) for name in self.possible_agents}
         """Each agent's run, by name."""
         self._rays = self._ray_counts(probe)
-        for path in self.source.files:
-            self._check(self.source.load(path))
+        for index in range(len(self.source.files)):
+            self._check(self.source.choose(index).fleet)
         self.observation_spaces: dict[str, spaces.Space] = {
             name: observation_space(rays) for name, rays in self._rays.items()}
         self.action_spaces: dict[str, spaces.Space] = {
