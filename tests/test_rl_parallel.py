@@ -216,3 +216,23 @@ def test_render_modes_and_bad_worlds_are_refused(tmp_path, worlds):
                                    RobotEntry("r3", (2.0, 2.0, 0.0), (-2.0, 2.0))], "other")
     with pytest.raises(ParameterError, match="the agents are r1, r2"):
         NavigateParallelEnv(worlds=[two, three])
+
+
+def test_people_walk_among_the_agents_robots_as_in_a_run_of_several(tmp_path):
+    from apf_mj.model import fleet_scenes
+
+    path = tmp_path / "busy.xml"
+    path.write_text(fleet_scenes.corridor(4, 2, 2))
+    env = NavigateParallelEnv(worlds=path, expert=None, max_episode_steps=150)
+    env.reset(seed=0)
+    data = env.runs["r1"].episode.data
+    starts = data.mocap_pos[:, :2].copy()
+    while env.agents:
+        _, _, _, _, infos = env.step({a: STILL for a in env.agents})
+    assert (np.linalg.norm(data.mocap_pos[:, :2] - starts, axis=1) > 1.0).all()  # 3 s
+    for agent in ("r1", "r2"):
+        assert infos[agent]["status"] == "running"
+        assert infos[agent]["min_person_distance"] > 0.0
+        assert infos[agent]["min_mover_distance"] <= infos[agent]["min_person_distance"]
+    assert infos["r1"]["min_person_distance"] != infos["r2"]["min_person_distance"]
+    env.close()

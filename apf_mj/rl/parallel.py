@@ -40,8 +40,7 @@ from apf_mj.rl.fleet_worlds import FleetChoice, FleetSource
 from apf_mj.rl.reward import RewardParams
 from apf_mj.rl.worlds import WorldChoice
 from apf_mj.sim.config import RunConfig
-from apf_mj.sim.episode import Episode
-from apf_mj.sim.fleet import SharedPhysics, fleet_settings
+from apf_mj.sim.fleet import SharedPhysics, fleet_settings, shared_runs
 
 Step = tuple[dict[str, np.ndarray], dict[str, float], dict[str, bool], dict[str, bool],
              dict[str, dict[str, Any]]]
@@ -165,17 +164,10 @@ class NavigateParallelEnv(ParallelEnv):
         return observations, infos
 
     def _start(self, choice: FleetChoice) -> Fleet:
-        """The robots' runs on one new physics state, each counting the others as obstacles."""
+        """The robots' runs on one new physics state, as every run of several robots starts."""
         fleet = choice.fleet
         self._check(fleet)
-        data = fleet.make_data()
-        self._episodes = episodes = [Episode(m.scenario, self.config, None, data)
-                                     for m in fleet.members]
-        for i, episode in enumerate(episodes):
-            for j, other in enumerate(fleet.members):
-                if j != i:
-                    episode.count_as_obstacles(other.scenario.robot.geoms.tolist(), other.name)
-        self._physics = SharedPhysics(fleet, episodes, data, self.config.sense_every_step)
+        self._episodes, self._physics = shared_runs(fleet, self.config)
         return fleet
 
     def step(self, actions: Mapping[str, np.ndarray]) -> Step:

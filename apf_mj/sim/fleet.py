@@ -26,6 +26,7 @@ from apf_mj.model.fleet import Fleet
 from apf_mj.nav import jit
 from apf_mj.nav.controller import Controller
 from apf_mj.nav.methods import Settings
+from apf_mj.nav.noise import NoiseParams
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.episode import Episode
 from apf_mj.sim.loop import ControllerDrivers, Observer, make_perception, step_runs
@@ -230,6 +231,40 @@ class SharedPhysics:
                     self.stop(i)
 
 
+def shared_runs(fleet: Fleet, config: RunConfig,
+                noises: Sequence[NoiseParams | None] | None = None
+                ) -> tuple[list[Episode], SharedPhysics]:
+    """The robots' runs on one new physics state, every robot at its start, and its physics.
+
+    Each robot's :class:`~apf_mj.sim.episode.Episode` counts a touch of another robot as a
+    collision; in a world with movers they move among every robot.
+
+    Args:
+        fleet: The compiled multi-robot world.
+        config: Control period and ending conditions, the same for every robot.
+        noises: Each robot's scan noise, in the order of ``fleet.members``; none if not given.
+
+    Returns:
+        The episodes, in the order of ``fleet.members``, and the physics that advances them.
+    """
+    data = fleet.make_data()
+    episodes = [Episode(m.scenario, config, noise, data) for m, noise in zip(
+        fleet.members, noises if noises is not None else [None] * len(fleet.members),
+        strict=True)]
+    for i, episode in enumerate(episodes):
+        for j, other in enumerate(fleet.members):
+            if j != i:
+                episode.count_as_obstacles(other.scenario.robot.geoms.tolist(), other.name)
+    moving = None
+    if fleet.members[0].scenario.movers:
+        moving = MovingWorld(fleet.members[0].scenario, data, [
+            (np.array(m.scenario.start.xy, dtype=float), float(m.scenario.robot.radius))
+            for m in fleet.members])
+        for i, episode in enumerate(episodes):
+            episode.among(moving, i)
+    return episodes, SharedPhysics(fleet, episodes, data, config.sense_every_step, moving)
+
+
 def run_fleet(
     fleet: Fleet,
     controllers: Sequence[Controller],
@@ -261,13 +296,7 @@ def run_fleet(
     observers = [list(o) for o in observers] if observers is not None else [[]] * count
     for controller in controllers:
         jit.warm(kernels_label(controller.method))
-    data = fleet.make_data()
-    episodes = [Episode(m.scenario, config, c.scan_noise, data)
-                for m, c in zip(fleet.members, controllers, strict=True)]
-    for i, episode in enumerate(episodes):
-        for j, other in enumerate(fleet.members):
-            if j != i:
-                episode.count_as_obstacles(other.scenario.robot.geoms.tolist(), other.name)
+    episodes, physics = shared_runs(fleet, config, [c.scan_noise for c in controllers])
     perceptions = [make_perception(m.scenario, config, e.clearance, c.reach)
                    for m, e, c in zip(fleet.members, episodes, controllers, strict=True)]
     for member, controller, told_of in zip(fleet.members, controllers, observers,
@@ -275,14 +304,6 @@ def run_fleet(
         controller.reset()
         for observer in told_of:
             observer.on_start(member.scenario, controller, config)
-    moving = None
-    if fleet.members[0].scenario.movers:
-        moving = MovingWorld(fleet.members[0].scenario, data, [
-            (np.array(m.scenario.start.xy, dtype=float), float(m.scenario.robot.radius))
-            for m in fleet.members])
-        for i, episode in enumerate(episodes):
-            episode.among(moving, i)
-    physics = SharedPhysics(fleet, episodes, data, config.sense_every_step, moving)
     outcomes = step_runs(episodes, ControllerDrivers(episodes, controllers, perceptions),
                          [c.method for c in controllers], observers, stop,
                          on_done=lambda i, _: physics.stop(i), physics=physics)
