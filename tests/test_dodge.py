@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from apf_mj.nav.dodge import dodge_twist, threat
+from apf_mj.nav.dodge import HEADINGS, SAMPLES, Reach, dodge_twist, fan_paths, threat, wide_dodge
 
 HERE, NORTH = np.zeros(2), 0.5 * np.pi
 
@@ -40,3 +40,46 @@ def test_walled_in_it_stands_rather_than_drive_into_a_wall():
     ring = np.array([[0.3 * np.cos(a), 0.3 * np.sin(a)]
                      for a in np.linspace(0, 2 * np.pi, 24, endpoint=False)])
     assert _dodge(*_crossing(), known=ring) == (0.0, 0.0)
+
+
+# The diffbot's wheels: 0.05 m radius, 0.31 m apart, 20 rad/s, 40 rad/s^2; 2.5 rad/s of yaw.
+REACH = Reach(0.05, 0.155, 20.0, 40.0, 2.5)
+
+
+def _wide(centres, velocities, radii, known=NOTHING, spread=0.1):
+    return wide_dodge(HERE, NORTH, np.array([0.0, 6.0]), (0.0, 0.0), centres, velocities,
+                      radii, known, 0.2, REACH, 2.0, spread)
+
+
+def test_the_wide_fan_follows_the_wheels_limits():
+    v, omega, path = fan_paths(HERE, NORTH, (0.0, 0.0), REACH, 2.0)
+    ahead = int(np.flatnonzero((v == 1.0) & (omega == 0.0))[0])
+    # From rest at 2 m/s^2 to the wheels' 1 m/s, then on: about 0.25 + 1.5 m, all north.
+    assert abs(path[ahead, -1, 1] - 1.75) < 0.15
+    assert abs(path[ahead, -1, 0]) < 1e-9
+    # A turn to a heading ends on it, and no motion goes faster than the wheels allow.
+    steps = np.diff(path, axis=1)
+    assert np.hypot(steps[..., 0], steps[..., 1]).max() <= 1.0 * 2.0 / SAMPLES + 1e-9
+    side = np.flatnonzero(v == 1.0)[-1]  # full ahead, turning to the last heading
+    last = steps[side, -1]
+    off = np.arctan2(last[1], last[0]) - (NORTH + HEADINGS[-1])
+    assert abs((off + np.pi) % (2 * np.pi) - np.pi) < 0.05
+
+
+def test_a_fast_crossing_is_left_at_the_wheels_top_speed():
+    # A 1.5 m/s cylinder 1.5 m to the right: the cruise speed's fan cannot leave its way.
+    centres, velocities, radii = np.array([[-1.5, 0.0]]), np.array([[1.5, 0.0]]), np.array([0.5])
+    v, _ = _wide(centres, velocities, radii)
+    assert abs(v) > 0.6
+
+
+def test_head_on_it_turns_aside_rather_than_back_away():
+    # Backing off at 1 m/s from a 1.5 m/s cylinder only puts off the hit.
+    v, omega = _wide(np.array([[0.0, 2.2]]), np.array([[0.0, -1.5]]), np.array([0.5]))
+    assert omega != 0.0 and v != 0.0
+
+
+def test_walled_in_the_wide_fan_stands_too():
+    ring = np.array([[0.3 * np.cos(a), 0.3 * np.sin(a)]
+                     for a in np.linspace(0, 2 * np.pi, 24, endpoint=False)])
+    assert _wide(*_crossing(), known=ring) == (0.0, 0.0)

@@ -13,6 +13,8 @@ standing: a collision it could not dodge is then not its fault.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 SPEEDS = (-1.0, -0.5, 0.0, 0.5, 1.0)
@@ -114,6 +116,126 @@ def dodge_twist(position: np.ndarray, yaw: float, goal: np.ndarray, speed: float
         near = np.hypot(half[:, :, None, 0] - known[None, None, :, 0],
                         half[:, :, None, 1] - known[None, None, :, 1]).min(axis=(1, 2))
         score = np.where(near - body < ROOM, score - 1.0, score)
+    closing = np.hypot(*(goal - position)) - np.hypot(*(goal - path[:, -1, :]).T)
+    best = int(np.argmax(score + 0.01 * closing))
+    stand = int(np.flatnonzero((v == 0.0) & (w == 0.0))[0])
+    if score[best] < score[stand] + BETTER:
+        return 0.0, 0.0
+    return float(v[best]), float(w[best])
+
+
+HEADINGS = (-0.75 * np.pi, -0.5 * np.pi, -0.25 * np.pi, 0.25 * np.pi, 0.5 * np.pi,
+            0.75 * np.pi)
+"""The wide fan's headings to turn to, from the heading now [rad]."""
+
+
+WALL = 10.0
+"""What the wide fan's motion loses that comes within :data:`ROOM` of a known point [m]."""
+
+
+class Reach(NamedTuple):
+    """What the robot can do in a dodge: its wheels' limits, as the drive clips its commands.
+
+    Attributes:
+        wheel_radius: Its wheels' radius [m].
+        half_track: Half the distance between its wheels [m].
+        top_wheel: Its wheels' top speed [rad/s].
+        wheel_accel: Their largest acceleration [rad/s^2].
+        top_turn: Its largest commanded yaw rate [rad/s].
+    """
+
+    wheel_radius: float
+    half_track: float
+    top_wheel: float
+    wheel_accel: float
+    top_turn: float
+
+
+def fan(reach: Reach) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The wide fan: each motion's speed [m/s], yaw rate [rad/s] and heading to turn to [rad].
+
+    Twists held (:data:`SPEEDS` x :data:`TURNS`, heading NaN), at the wheels' top speed, not
+    the cruise speed; then, for each of :data:`HEADINGS` (from the heading now), a turn
+    toward it at the top yaw rate while the speed goes to full ahead or full reverse, the
+    heading then held.
+    """
+    top = reach.top_wheel * reach.wheel_radius
+    v = np.repeat(np.array(SPEEDS) * top, len(TURNS))
+    w = np.tile(np.array(TURNS) * reach.top_turn, len(SPEEDS))
+    turn_v = np.repeat(np.array([-top, top]), len(HEADINGS))
+    turn_to = np.tile(np.array(HEADINGS), 2)
+    return (np.concatenate((v, turn_v)), np.concatenate((w, np.sign(turn_to) * reach.top_turn)),
+            np.concatenate((np.full(len(v), np.nan), turn_to)))
+
+
+def fan_paths(position: np.ndarray, yaw: float, wheels: tuple[float, float], reach: Reach,
+              horizon: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each motion of :func:`fan`, followed as the drive would: its twist now and its path.
+
+    At each of :data:`SAMPLES` steps over ``horizon`` [s] the motion's twist (a turning one's
+    yaw rate falling to what reaches its heading within the step) becomes wheel speeds,
+    scaled to the top wheel speed and stepped from the last at the wheels' acceleration, from
+    ``wheels`` (left, right) [rad/s] now.
+
+    Returns:
+        The twists' speeds (C,) [m/s] and yaw rates (C,) [rad/s], and the paths (C, S + 1, 2)
+        [m] of the robot's centre from ``position`` (2,) [m] at heading ``yaw`` [rad].
+    """
+    v, w, turn_to = fan(reach)
+    dt = horizon / SAMPLES
+    r, half = reach.wheel_radius, reach.half_track
+    left = np.full(len(v), float(wheels[0]))
+    right = np.full(len(v), float(wheels[1]))
+    target = yaw + np.nan_to_num(turn_to)
+    turning = ~np.isnan(turn_to)
+    heading = np.full(len(v), float(yaw))
+    path = np.empty((len(v), SAMPLES + 1, 2))
+    path[:, 0, :] = position
+    for k in range(SAMPLES):
+        rate = np.where(turning, np.clip((target - heading) / dt, -reach.top_turn,
+                                         reach.top_turn), w)
+        want_l, want_r = (v - half * rate) / r, (v + half * rate) / r
+        peak = np.maximum(np.abs(want_l), np.abs(want_r))
+        scale = np.where(peak > reach.top_wheel, reach.top_wheel / np.maximum(peak, 1e-9), 1.0)
+        step = reach.wheel_accel * dt
+        left = np.clip(want_l * scale, left - step, left + step)
+        right = np.clip(want_r * scale, right - step, right + step)
+        speed, turn = 0.5 * r * (left + right), 0.5 * r * (right - left) / half
+        mid = heading + 0.5 * turn * dt
+        path[:, k + 1, 0] = path[:, k, 0] + speed * np.cos(mid) * dt
+        path[:, k + 1, 1] = path[:, k, 1] + speed * np.sin(mid) * dt
+        heading = heading + turn * dt
+    first = np.where(turning, np.clip(np.nan_to_num(turn_to) / dt, -reach.top_turn,
+                                      reach.top_turn), w)
+    return v, first, path
+
+
+def wide_dodge(position: np.ndarray, yaw: float, goal: np.ndarray,
+               wheels: tuple[float, float], centres: np.ndarray, velocities: np.ndarray,
+               radii: np.ndarray, known: np.ndarray, body: float, reach: Reach,
+               horizon: float, spread: float) -> tuple[float, float]:
+    """As :func:`dodge_twist`, over the wide fan (:func:`fan_paths`) at the wheels' limits.
+
+    Each mover's disc grows by ``spread`` [m/s] times how far ahead it is predicted, for the
+    turns a constant velocity does not foresee. A motion that comes within :data:`ROOM` of a
+    known point loses :data:`WALL`: more than any mover's way can cost. The other arguments are
+    :func:`dodge_twist`'s; ``wheels`` (left, right) [rad/s] is the last wheel command.
+
+    Returns:
+        The twist (v [m/s], omega [rad/s]) to command now; (0, 0) to stand.
+    """
+    v, w, path = fan_paths(position, yaw, wheels, reach, horizon)
+    t = np.linspace(0.0, horizon, SAMPLES + 1)
+    ways = centres[:, None, :] + velocities[:, None, :] * t[None, :, None]  # (M, S, 2)
+    grown = radii[:, None] + spread * t[None, :]
+    gap = np.hypot(path[:, None, :, 0] - ways[None, :, :, 0],
+                   path[:, None, :, 1] - ways[None, :, :, 1]) - grown[None] - body
+    score = np.minimum(gap.min(axis=(1, 2)), ENOUGH)
+    if len(known):
+        half = path[:, : SAMPLES // 2 + 1, :]
+        near = np.hypot(half[:, :, None, 0] - known[None, None, :, 0],
+                        half[:, :, None, 1] - known[None, None, :, 1]).min(axis=(1, 2))
+        score = np.where(near - body < ROOM, score - WALL, score)
     closing = np.hypot(*(goal - position)) - np.hypot(*(goal - path[:, -1, :]).T)
     best = int(np.argmax(score + 0.01 * closing))
     stand = int(np.flatnonzero((v == 0.0) & (w == 0.0))[0])

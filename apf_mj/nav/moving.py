@@ -29,7 +29,7 @@ import numpy as np
 
 from apf_mj.nav import escape_step, recovery
 from apf_mj.nav.controller import Command, Controller, field_method
-from apf_mj.nav.dodge import dodge_twist, threat
+from apf_mj.nav.dodge import Reach, dodge_twist, threat, wide_dodge
 from apf_mj.nav.drive import Twist, WheelSpeeds, wheel_speeds
 from apf_mj.nav.escape import EscapeController
 from apf_mj.nav.fields import Field
@@ -203,11 +203,18 @@ class TrackedController(Controller):
         settings = self._settings
         drive, heading = self.drive, self._heading
         accel = self.safety.safety_brake * drive.max_wheel_accel * drive.wheel_radius
-        v, omega = dodge_twist(position, yaw, goal, _speed(self), movers.centres,
-                               movers.velocities, movers.radii,
-                               np.ascontiguousarray(static, dtype=float).reshape(-1, 2),
-                               self.radius, heading.cruise_speed, heading.max_yaw_rate, accel,
-                               float(p.dodge_horizon))
+        known = np.ascontiguousarray(static, dtype=float).reshape(-1, 2)
+        if p.dodge_fan:
+            reach = Reach(drive.wheel_radius, 0.5 * drive.track_width, drive.max_wheel_speed,
+                          drive.max_wheel_accel, heading.max_yaw_rate)
+            v, omega = wide_dodge(position, yaw, goal, self._wheels, movers.centres,
+                                  movers.velocities, movers.radii, known, self.radius, reach,
+                                  float(p.dodge_horizon), float(p.dodge_spread))
+        else:
+            v, omega = dodge_twist(position, yaw, goal, _speed(self), movers.centres,
+                                   movers.velocities, movers.radii, known, self.radius,
+                                   heading.cruise_speed, heading.max_yaw_rate, accel,
+                                   float(p.dodge_horizon))
         points, radii = known_points_of(*super()._known(position, yaw, percept))
         owner = np.zeros(len(points), dtype=np.intp)
         here = np.ascontiguousarray(position, dtype=float).reshape(1, 2)

@@ -38,6 +38,11 @@ class TrackParams:
             than this is taken to stand (no prediction, no moving repulsion) [m/s].
         track_evidence: Times the scan must see through where a track was, each time from a
             place it has moved on from since the last, before it counts as a mover [-].
+        track_fit: 1 reports a mover's radius from a circle fitted through its hits, where
+            three or more hit it and the circle is larger than half the segment, its centre
+            moved back to match; 0 from the segment's length only [-].
+        track_coast: 1 reports a mover unseen for a while where its velocity has taken it
+            since; 0 where it was last seen [-].
         eta_move: Gain of the velocity-aware repulsion of movers (:mod:`apf_mj.nav.moving`);
             0 leaves movers to the static field [N m].
         rho0_move: Reach of that repulsion beyond the stopping distance [m].
@@ -47,6 +52,12 @@ class TrackParams:
         dodge_horizon: Where standing still would let a mover reach the robot within this
             [s], the robot takes the twist that keeps clearest of the movers' ways
             (:mod:`apf_mj.nav.dodge`); 0 never dodges.
+        dodge_fan: 1 dodges over the wide fan (:func:`~apf_mj.nav.dodge.wide_dodge`): up
+            to the wheels' top speed, ahead and in reverse, and turns to headings each side;
+            0 over the 25 twists up to the cruise speed (:func:`~apf_mj.nav.dodge.dodge_twist`)
+            [-].
+        dodge_spread: With the wide fan, each mover's disc grows by this much per second it
+            is predicted ahead, for the turns a constant velocity does not foresee [m/s].
         map_movers: 1 keeps movers' hits out of the escape's map and clears the cells they
             left; 0 maps them as walls [-].
         map_clear: 1 lets escape's map forget any occupied cell whose surface point a ray
@@ -67,18 +78,24 @@ class TrackParams:
     track_move: float = 0.3
     track_speed: float = 0.3
     track_evidence: int = 2
+    track_fit: int = 1
+    track_coast: int = 1
     eta_move: float = 0.1
     rho0_move: float = 0.5
     move_accel: float = 1.0
     predict_horizon: float = 1.0
     dodge_horizon: float = 2.0
+    dodge_fan: int = 1
+    dodge_spread: float = 0.1
     map_movers: int = 1
     map_clear: int = 1
 
     def __post_init__(self) -> None:
         check_numbers(self, non_negative=("track", "eta_move", "predict_horizon", "dodge_horizon",
+                                          "dodge_spread", "dodge_fan", "track_fit", "track_coast",
                                           "map_movers", "map_clear", "track_speed"))
-        for name in ("track", "map_movers", "map_clear"):
+        for name in ("track", "map_movers", "map_clear", "dodge_fan", "track_fit",
+                     "track_coast"):
             if getattr(self, name) not in (0, 1):
                 raise ParameterError(f"parameter {name} must be 0 or 1, got {getattr(self, name)}")
 

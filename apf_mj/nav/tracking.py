@@ -33,6 +33,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from apf_mj.nav.circle_fit import circle_fits
 from apf_mj.nav.jit import kernel
 from apf_mj.nav.track_params import RayLayout, TrackParams
 
@@ -431,6 +432,24 @@ class Tracker:
         """Forget every track."""
         self.state = new_state(0 if self.bearings is None else len(self.bearings))
         self.movers = no_movers()
+        self._fit = np.full(CAPACITY, np.nan)
+        self._fit_ident = np.full(CAPACITY, -1, dtype=np.int64)
+
+    def _fitted(self, segments: Segments, owner: np.ndarray, hits: np.ndarray, x: float,
+                y: float) -> None:
+        """Smooth into each track's fitted radius its segment's circle's (``track_fit``)."""
+        if not self.params.track_fit or not len(owner):
+            return
+        fits = circle_fits(hits, segments.of_ray, len(owner), x, y,
+                           0.5 * self._settings.extent)
+        state = self.state
+        for s in np.flatnonzero(owner >= 0):
+            t = int(owner[s])
+            if self._fit_ident[t] != state.ident[t]:
+                self._fit_ident[t], self._fit[t] = state.ident[t], np.nan
+            if np.isfinite(fits[s, 2]):
+                old = self._fit[t]
+                self._fit[t] = 0.7 * old + 0.3 * fits[s, 2] if np.isfinite(old) else fits[s, 2]
 
     def update(self, position: np.ndarray, yaw: float, hits: np.ndarray, ranges: np.ndarray,
                dt: float) -> Movers:
@@ -457,11 +476,20 @@ class Tracker:
         moving_segment = np.zeros(len(owner) + 1, dtype=np.bool_)
         moving_segment[:-1] = (owner >= 0) & keep[np.maximum(owner, 0)]
         rays = moving_segment[segments.of_ray]  # -1 picks the last: False
+        self._fitted(segments, owner, hits, x, y)
         centres = state.centre[index].copy()
+        if self.params.track_coast:
+            centres += state.velocity[index] * state.unseen[index, None]
         # The outermost rays that hit a mover fall short of its edges by up to the gap between
         # rays at its range: its radius is taken half that gap larger than the segment's half.
         reach = np.hypot(centres[:, 0] - x, centres[:, 1] - y)
         radii = state.radius[index] + 0.5 * self._settings.spacing * reach
+        if self.params.track_fit:
+            fit = self._fit[index]
+            deeper = np.isfinite(fit) & (fit > state.radius[index])
+            away = (centres - position[None, :2]) / np.maximum(reach, 1e-9)[:, None]
+            centres[deeper] += ((fit - state.radius[index])[:, None] * away)[deeper]
+            radii = np.where(deeper, np.maximum(radii, fit), radii)
         self.movers = Movers(centres, state.velocity[index].copy(), radii,
                              state.ident[index].copy(), rays)
         return self.movers
