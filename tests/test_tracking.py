@@ -89,6 +89,12 @@ def test_settings_are_checked():
         TrackParams(track=2)
     with pytest.raises(ParameterError):
         TrackParams(track_gate=-1.0)
+    for name in ("track_fit", "track_coast", "dodge_fan"):
+        with pytest.raises(ParameterError):
+            TrackParams(**{name: 2})
+    with pytest.raises(ParameterError):
+        TrackParams(dodge_spread=-0.1)
+    assert TrackParams(track_fit=0, track_coast=0, dodge_fan=0, dodge_spread=0.0).dodge_fan == 0
 
 
 def test_a_mover_walking_straight_at_the_robot_is_told_from_a_post():
