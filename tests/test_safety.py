@@ -280,3 +280,34 @@ def test_a_rectangles_controller_shows_the_layer_the_filled_wall(write_world, me
     points, _ = controller._known(np.zeros(2), 0.0, percept)
     np.testing.assert_array_equal(points, wall_points(hits, controller.outline))
     assert len(points) > 8
+
+
+def test_with_noisy_readings_one_near_reading_does_not_open_the_way_for_others():
+    # A rectangle 0.03 m from a wall ahead. One reading lies inside its outline (noise, or a
+    # disc of slack over it), another by chance 0.001 m off it. Exact, the nearest sets how
+    # near anything may come, so the wall could come to 0.001 m; with a band, every reading
+    # may come no nearer than the nearest and the band, or than itself.
+    wall = [[0.25 + 0.03, y] for y in np.linspace(-0.2, 0.2, 21)]
+    stray = [[0.0, 0.1], [0.251, -0.3]]
+    exact = _safe(0.3, 0.0, wall + stray, outline=BOX)
+    banded = _safe(0.3, 0.0, wall + stray, outline=BOX, params=SafetyParams(safety_band=0.05))
+    assert exact[0] > 0.0
+    assert banded[0] == 0.0
+    # Away from the wall is free either way, and with no stray reading the band changes
+    # nothing for a robot kept off the wall by the margin.
+    assert _safe(-0.3, 0.0, wall + stray, outline=BOX,
+                 params=SafetyParams(safety_band=0.05)) == (-0.3, 0.0)
+    far = [[0.25 + 0.5, y] for y in np.linspace(-0.2, 0.2, 21)]
+    assert _safe(0.3, 0.0, far, outline=BOX, params=SafetyParams(safety_band=0.05)) == \
+        _safe(0.3, 0.0, far, outline=BOX)
+
+
+def test_with_a_band_a_disc_over_the_outline_gets_no_nearer():
+    # A disc of slack that overlaps the circle behind it: backing into it is refused, and
+    # the wall ahead may come no nearer than the band allows.
+    disc, radius = [[-0.22, 0.0]], np.array([0.05])
+    banded = SafetyParams(safety_band=0.05)
+    assert _safe(-0.2, 0.0, disc, slack=radius, params=banded)[0] == 0.0
+    assert _safe(0.2, 0.0, disc, slack=radius, params=banded) == (0.2, 0.0)
+    with pytest.raises(ParameterError):
+        SafetyParams(safety_band=-0.01)

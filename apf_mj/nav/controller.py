@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -32,6 +32,7 @@ from apf_mj.nav.jit import kernel
 from apf_mj.nav.noise import NoiseParams
 from apf_mj.nav.params import override
 from apf_mj.nav.perception import GROW_FLOOR, Outline, Percept, grow_points
+from apf_mj.nav.roughness import NoiseBand
 from apf_mj.nav.safety import SafetyParams, safe_twists, safe_wheels, wall_points
 from apf_mj.nav.stacking import stack_one
 
@@ -103,6 +104,7 @@ class Controller:
         if self.outline is None:
             self.outline = Outline.circle(self.radius)
         self._heading = self.heading.capped(self.drive.max_speed)
+        self._noise, self._band = NoiseBand(), 0.0
         self._settings = self._steering()
         self.field_settings = self._code, self._apf, self._settings
         """What :func:`field_update` takes of this controller, as it is now.
@@ -118,7 +120,26 @@ class Controller:
         """The settings :func:`steer` takes, stacked for this one robot."""
         assert self.outline is not None  # set before
         return SteerSettings(stack_one(self._heading), stack_one(self.drive),
-                             stack_one(self.safety), self.outline)
+                             stack_one(self.band_safety), self.outline)
+
+    @property
+    def band_safety(self) -> SafetyParams:
+        """The safety layer's settings with its band at least what the scans show."""
+        if self._band <= self.safety.safety_band:
+            return self.safety
+        return replace(self.safety, safety_band=self._band)
+
+    def _sense_noise(self, percept: Percept, yaw: float) -> float:
+        """Take the scan's ranges into the noise estimate; the safety band now [m].
+
+        The layer's settings follow the band when it changes (:mod:`apf_mj.nav.roughness`).
+        """
+        band = self._noise.update(percept.ranges, yaw)
+        if band != self._band:
+            self._band = band
+            self._settings = self._steering()
+            self.field_settings = self._code, self._apf, self._settings
+        return self.band_safety.safety_band
 
     def _resolve_field(self) -> FieldKind:
         """The field this controller follows."""
@@ -130,8 +151,13 @@ class Controller:
         return self.params.rho0 + self.radius
 
     def reset(self) -> None:
-        """Forget the previous command: the robot is at rest."""
+        """Forget the previous command and the scans' noise: the robot is at rest."""
         self._wheels = WheelSpeeds(0.0, 0.0)
+        self._noise = NoiseBand()
+        if self._band:
+            self._band = 0.0
+            self._settings = self._steering()
+            self.field_settings = self._code, self._apf, self._settings
 
     def tuned(self, values: Mapping[str, str | float]) -> tuple[ApfParams, HeadingParams,
                                                                  SafetyParams]:

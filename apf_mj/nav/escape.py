@@ -60,13 +60,8 @@ class EscapeController(Controller):
         """Rest, an empty map, and the field mode."""
         super().reset()
         self.grid: OccupancyGrid | None = None
-        self.mode = "field"
-        self.reason = ""
-        self.plans = 0
-        self.plan_seconds = 0.0
-        self._tick = 0
-        self._time = 0.0
-        self._last_omega = 0.0
+        self.mode, self.reason, self.plans, self.plan_seconds = "field", "", 0, 0.0
+        self._tick, self._time, self._last_omega = 0, 0.0, 0.0
         self._recover_until = self._align_until = -math.inf
         self._turn_side, self._looking = 0.0, 0.0
         self._trail = recovery.Trail()
@@ -87,8 +82,7 @@ class EscapeController(Controller):
         # The navigation function with inf where unreachable, filled once per plan.
         self._navigation: np.ndarray | None = None
         self._marcher = Marcher()
-        self._planned_at = -math.inf
-        self._planned_version = -1
+        self._planned_at, self._planned_version = -math.inf, -1
         self._carrot_at: np.ndarray | None = None
         self._closed: list[tuple[np.ndarray, float]] = []
         self._places = recovery.Places()
@@ -134,13 +128,13 @@ class EscapeController(Controller):
         ``map_slack``.
         """
         hits, _ = super()._known(position, yaw, percept)
-        grid = self.grid
+        grid, band = self.grid, self.band_safety.safety_band  # noisy readings: discs
         if grid is None:
-            return hits, None
-        return grid_walks.known_points(
+            return hits, (np.full(len(hits), band) if band else None)
+        points, slack = grid_walks.known_points(
             grid.arrays, float(position[0]), float(position[1]), float(self.escape.map_reach),
-            math.cos(yaw), math.sin(yaw), np.ascontiguousarray(hits),
-            float(self.escape.map_slack))
+            math.cos(yaw), math.sin(yaw), np.ascontiguousarray(hits), float(self.escape.map_slack))
+        return points, (slack + band if band else slack)
 
     # --- one update ------------------------------------------------------------------------
 
@@ -148,6 +142,7 @@ class EscapeController(Controller):
                dt: float) -> Command:
         """As :meth:`Controller.update`; while recovering, back out under the safety layer."""
         self._trail.add(position, yaw)
+        self._sense_noise(percept, yaw)
         if self.mode == recovery.BOXED:  # it stays stopped: the run's stuck ending ends it
             self._time += dt
             return self._recovering(0.0, 0.0, position, yaw, *self._known(position, yaw, percept),
@@ -210,8 +205,7 @@ class EscapeController(Controller):
         wheels = safe_wheels(limit_wheels(wanted, previous, float(dt), settings.drive), previous,
                              np.ascontiguousarray(position, dtype=float).reshape(1, 2),
                              np.array([yaw]), points, np.zeros(len(points), dtype=np.intp),
-                             radii, settings.outline, settings.drive, settings.safety,
-                             float(dt))
+                             radii, settings.outline, settings.drive, settings.safety, float(dt))
         self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
         self._last_omega = omega
         none = np.zeros(2)

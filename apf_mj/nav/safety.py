@@ -51,6 +51,12 @@ class SafetyParams:
         safety_creep: A rectangle that can neither go its way nor turn in place (a corner
             would swing into something) creeps straight on at this speed, where that is free,
             until it can turn; 0 stops it instead [m/s].
+        safety_band: How far a reading may lie from the surface it stands for: 0 for exact
+            readings. Above 0, within ``safety_margin`` a point may come no closer than the
+            nearest point plus this band (or than itself, if nearer), and the points that
+            overlap the outline (noise, or a disc of slack) are left out of the nearest. A
+            method that measures its readings' noise raises it to what they show
+            (:mod:`apf_mj.nav.roughness`) [m].
     """
 
     safety: int = 1
@@ -59,10 +65,11 @@ class SafetyParams:
     safety_floor: float = 0.02
     safety_crawl: float = 0.2
     safety_creep: float = 0.15
+    safety_band: float = 0.0
 
     def __post_init__(self) -> None:
         check_numbers(self, non_negative=("safety", "safety_floor", "safety_crawl",
-                                          "safety_creep"))
+                                          "safety_creep", "safety_band"))
         if self.safety not in (0, 1):
             raise ParameterError(f"parameter safety must be 0 or 1, got {self.safety}")
         if not self.safety_brake <= 1.0:
@@ -165,10 +172,12 @@ def _free_fraction(px: np.ndarray, py: np.ndarray, owner: np.ndarray, runs: int,
     samples = SAMPLES
     free = np.ones(runs)
     nearest = np.full(runs, np.inf)
+    now = np.empty(len(px))
     for i in range(len(px)):
         b = owner[i]
-        now = _outline_clearance(px[i], py[i], 1.0, 0.0, outline) - slack[i]
-        nearest[b] = min(nearest[b], now)
+        now[i] = _outline_clearance(px[i], py[i], 1.0, 0.0, outline) - slack[i]
+        if safety[b].safety_band <= 0.0 or now[i] > 0.0:
+            nearest[b] = min(nearest[b], now[i])
     # The poses along each run's motion: shift (cx, cy) and turn (ct, st) at each sample.
     cx, cy = np.empty((runs, samples)), np.empty((runs, samples))
     ct, st = np.empty((runs, samples)), np.empty((runs, samples))
@@ -185,14 +194,20 @@ def _free_fraction(px: np.ndarray, py: np.ndarray, owner: np.ndarray, runs: int,
     for i in range(len(px)):
         b = owner[i]
         first = samples
+        # Within the margin, a motion may still go on as long as it comes no closer to
+        # anything than the robot already is to its nearest point: it slides along a wall,
+        # never into it. Under the floor, nothing may come any closer. With noisy readings
+        # the nearest is itself noisy, a reading too near by chance would let every other
+        # point come as near: a point may then come no nearer than the nearest and the band,
+        # or than itself if it is nearer still.
+        bar = nearest[b]
+        if safety[b].safety_band > 0.0:
+            bar = min(now[i], nearest[b] + safety[b].safety_band)
         for k in range(samples):
             later = _outline_clearance(px[i] - cx[b, k], py[i] - cy[b, k], ct[b, k], st[b, k],
                                        outline) - slack[i]
-            # Within the margin, a motion may still go on as long as it comes no closer to
-            # anything than the robot already is to its nearest point: it slides along a
-            # wall, never into it. Under the floor, nothing may come any closer.
-            if ((later < safety[b].safety_floor and later < nearest[b])
-                    or (later < safety[b].safety_margin and later < nearest[b] - 1e-3)):
+            if ((later < safety[b].safety_floor and later < bar)
+                    or (later < safety[b].safety_margin and later < bar - 1e-3)):
                 first = k
                 break
         free[b] = min(free[b], first / samples)

@@ -1,0 +1,102 @@
+"""How noisy the robot's own scan is: a robust estimate of its range error, from its scans alone.
+
+The robot moves smoothly: over three control periods (0.04 s at 50 Hz) a ray's range changes
+almost linearly, so the middle of three successive readings of one ray lies close to the mean
+of the other two. For exact readings the residual ``r[t] - (r[t-1] + r[t+1]) / 2`` is a
+fraction of a millimetre (the acceleration of the range, times the period squared); a Gaussian
+range error of standard deviation ``sigma`` makes it ``sqrt(3 / 2) sigma`` on every ray. The
+median of its absolute value over the rays whose three readings did not jump (an edge passing
+through the ray) is robust to the jumps, dropouts and spurious returns that remain, each a
+minority, and :data:`MAD_SCALE` turns it into ``sigma``. Successive readings of one ray are
+used, not neighbouring rays of one scan: a sparse fan (the Jackal's 73 rays over 270 degrees)
+sees the curvature of a wall between its rays as centimetres of residual. A turn makes a ray
+sweep along a wall, its range far from linear in time at a slant, so scans taken while the
+heading changed by more than :data:`STILL_TURN` are left out.
+
+The safety layer widens its margin by what this shows (:class:`NoiseBand`): the readings, not
+a setting of the simulation, say how far a hit may lie from the surface it stands for.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+MAD_SCALE = 1.4826 / math.sqrt(1.5)
+"""From the median absolute residual to the range error's standard deviation for Gaussian
+errors [-]."""
+EDGE = 0.15
+"""Rays whose first and last readings differ by more than this saw an edge pass and are left
+out [m]."""
+FEWEST = 3
+STILL_TURN = 0.01
+"""Three scans over which the heading changed more than this are left out [rad]."""
+"""Fewer usable rays than this give no estimate [-]."""
+
+
+def scan_roughness(older: np.ndarray, previous: np.ndarray, now: np.ndarray) -> float:
+    """The standard deviation of the range error that three successive scans show [m].
+
+    Each scan is the ranges (N,) [m] of the same rays, ``inf`` (or NaN) where a ray read
+    nothing, taken one control period apart. Returns NaN where fewer than :data:`FEWEST` rays
+    read a surface all three times without a jump, or the scans' ray counts differ.
+    """
+    a, b, c = (np.asarray(x, dtype=float) for x in (older, previous, now))
+    if not len(a) == len(b) == len(c):
+        return math.nan
+    usable = np.isfinite(a) & np.isfinite(b) & np.isfinite(c)
+    usable[usable] = np.abs(c[usable] - a[usable]) <= EDGE
+    if int(usable.sum()) < FEWEST:
+        return math.nan
+    residual = b[usable] - 0.5 * (a[usable] + c[usable])
+    return float(MAD_SCALE * np.median(np.abs(residual)))
+
+
+@dataclass
+class NoiseBand:
+    """The range error the robot's scans show, followed over time, and the band it asks for.
+
+    Attributes:
+        gain: Share of each new scan's estimate taken into the running one [-].
+        quiet: A running estimate below this is taken as an exact scan: no band [m]. Exact
+            scans show well under a millimetre; a real lidar's error is 0.01 m or more.
+        width: The band is this many standard deviations wide [-].
+        step: The band is rounded up to a multiple of this, so that it changes seldom [m].
+        sigma: The running estimate of the range error's standard deviation; NaN until three
+            scans have come in [m].
+    """
+
+    gain: float = 0.1
+    quiet: float = 0.01
+    width: float = 2.5
+    step: float = 0.005
+    sigma: float = field(default=math.nan, init=False)
+    _scans: list[np.ndarray] = field(default_factory=list, init=False, repr=False)
+    _yaws: list[float] = field(default_factory=list, init=False, repr=False)
+
+    def update(self, ranges: np.ndarray, yaw: float) -> float:
+        """Take the scan ``ranges`` (N,) [m] at heading ``yaw`` [rad] in; the band now [m].
+
+        The band is 0 for an exact scan, and while no estimate has been made.
+        """
+        self._scans = [*self._scans[-2:], np.array(ranges, dtype=float)]
+        self._yaws = [*self._yaws[-2:], float(yaw)]
+        if len(self._scans) < 3:
+            return self.band
+        turned = max(abs(math.remainder(y - self._yaws[1], math.tau)) for y in self._yaws)
+        estimate = scan_roughness(*self._scans) if turned <= STILL_TURN else math.nan
+        if math.isfinite(estimate):
+            if math.isfinite(self.sigma):
+                self.sigma += self.gain * (estimate - self.sigma)
+            else:
+                self.sigma = estimate
+        return self.band
+
+    @property
+    def band(self) -> float:
+        """How far a hit may lie from the surface it stands for, as far as the scans show [m]."""
+        if not (math.isfinite(self.sigma) and self.sigma >= self.quiet):
+            return 0.0
+        return self.step * math.ceil(self.width * self.sigma / self.step)
