@@ -268,3 +268,47 @@ def test_a_near_goal_behind_a_post_is_reached_round_it(write_world):
                   RunConfig(time_limit=30.0), [modes])
     assert outcome.status == "reached", outcome.detail
     assert outcome.sim_time < 10.0 and "recover" not in modes.seen
+
+
+def _room_with_door(half_gap):
+    """A room x in [-2, 0], y in [-2, 2], its wall at x = 0 open for ``|y| <= half_gap`` [m]."""
+    s = np.arange(-2.0, 2.0001, 0.05)
+    return np.array([[0.0, y] for y in s if abs(y) > half_gap]
+                    + [[x, side * 2.0] for x in s if x <= 0 for side in (-1, 1)]
+                    + [[-2.0, y] for y in s])
+
+
+def test_with_no_way_and_nothing_else_to_forget_the_map_narrows_once():
+    # Hits 0.5 m apart across the door of a 0.4 m robot: grown by 0.2 m on cells of 0.1 m,
+    # no cell across it is free. Guesses and closed ways go first; then the map narrows by
+    # half a cell, once.
+    controller = EscapeController("escape", ApfParams(), DRIVE, 0.2)
+    room, start, goal = _room_with_door(0.22), np.array([-1.0, 0.0]), np.array([1.0, 0.0])
+    controller.update(start, 0.0, goal, percept(room), 0.02)
+    grid = controller.grid
+    assert grid is not None and grid.inflation == pytest.approx(0.2)
+    assert grid.navigation(goal).mask[grid.cell(start)]
+    controller._closed.append((start, 0.5))
+    controller._forget_guesses()  # a closed way was forgotten: that is something to try
+    assert grid.inflation == pytest.approx(0.2) and not controller._closed
+    controller._forget_guesses()
+    assert grid.inflation == pytest.approx(0.15)
+    assert not grid.navigation(goal).mask[grid.cell(start)]
+    controller._forget_guesses()
+    assert grid.inflation == pytest.approx(0.15)
+
+
+def test_noisy_ranges_widen_every_known_point_by_the_band():
+    rng = np.random.default_rng(3)
+    bearings = np.linspace(-2.3, 2.3, 73)
+    wall = np.stack([np.full(73, 1.0), np.linspace(-1.0, 1.0, 73)], axis=1)
+    for sigma, banded in ((0.0, False), (0.02, True)):
+        controller = EscapeController("escape", ApfParams(), DRIVE, 0.2)
+        for _ in range(40):
+            ranges = 1.5 / np.maximum(np.cos(bearings), 0.3) + rng.normal(0.0, sigma, 73)
+            seen = Percept(wall, ranges, np.zeros(0, dtype=int), wall)
+            controller.update(np.zeros(2), 0.0, np.array([5.0, 0.0]), seen, 0.02)
+        known, slack = controller._known(np.zeros(2), 0.0, seen)
+        band = controller.band_safety.safety_band
+        assert (band >= 2.0 * 0.02) == banded and (band == 0.0) != banded
+        assert slack is not None and np.all(slack >= band) and len(slack) == len(known)

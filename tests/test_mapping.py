@@ -431,3 +431,35 @@ def test_what_escape_reads_from_its_map_is_the_reference(seed):
         np.testing.assert_array_equal(slack, ref_slack)
         found += len(fast) + int((slack > 0).sum())
     assert found > 0
+
+
+def _room_with_door(g, half_gap):
+    """A room x in [-2, 0], y in [-2, 2], its wall at x = 0 open for ``|y| <= half_gap`` [m]."""
+    s = np.arange(-2.0, 2.0001, 0.05)
+    g.mark(np.array([[0.0, y] for y in s if abs(y) > half_gap]
+                    + [[x, side * 2.0] for x in s if x <= 0 for side in (-1, 1)]
+                    + [[-2.0, y] for y in s]))
+
+
+def test_a_narrowed_grid_opens_a_gap_the_cells_shut_and_keeps_what_it_saw():
+    def made(inflation):
+        return OccupancyGrid(0.1, inflation, np.array([-3.0, -3.0]), np.array([3.0, 3.0]),
+                             comfort=0.3)
+
+    g = made(0.31)
+    _room_with_door(g, 0.3)  # a door 0.6 m wide between hits: 0.31 m of inflation shuts it
+    start, goal = np.array([-1.0, 0.0]), np.array([1.0, 0.0])
+    assert g.navigation(goal).mask[g.cell(start)]
+    evidence, version = g.evidence.copy(), g.version
+    g.narrow(0.26)
+    assert not g.navigation(goal).mask[g.cell(start)]
+    assert np.array_equal(g.evidence, evidence) and g.version > version
+    # The same as a grid made at the narrower inflation from the same hits.
+    fresh = made(0.26)
+    _room_with_door(fresh, 0.3)
+    assert np.array_equal(g.blocked, fresh.blocked)
+    assert all(np.array_equal(g.band_counts(b), fresh.band_counts(b)) for b in (1, 2))
+    with pytest.raises(ParameterError):
+        g.narrow(0.26)
+    with pytest.raises(ParameterError):
+        g.narrow(-0.1)

@@ -395,8 +395,11 @@ class EscapeController(Controller):
         self._planned_at, self._planned_version = -math.inf, -1
 
     def _forget_guesses(self) -> None:
-        assert self.grid is not None  # the map exists by now
-        self.grid.forget_guesses()
+        grid, squeeze = self.grid, self.radius + self.escape.margin - 0.5 * self.escape.resolution
+        assert grid is not None  # the map exists by now
+        if not grid.forget_guesses() and not self._closed and grid.inflation > squeeze >= 0:
+            grid.narrow(squeeze)  # nothing else left: try the gaps the cells shut
+            self._marcher = Marcher()
         self._closed.clear()
         self._planned_at = -math.inf
 

@@ -274,12 +274,42 @@ class OccupancyGrid:
         self.version += changed
         return int(net)
 
-    def forget_guesses(self) -> None:
-        """Forget every wall guessed between hits (evidence 1): those cells are unknown again."""
+    def forget_guesses(self) -> int:
+        """Forget every wall guessed between hits (evidence 1): those cells are unknown again.
+
+        Returns:
+            How many cells were forgotten.
+        """
         guessed = np.argwhere(self.evidence == 1)
         if len(guessed):
             self.evidence[guessed[:, 0], guessed[:, 1]] = 0
             self._settle(guessed)
+        return len(guessed)
+
+    def narrow(self, inflation: float) -> None:
+        """Grow the occupied cells by ``inflation`` [m] from now on, less than before.
+
+        The evidence stays; the blocked cells and the bands are counted again. For a gap that
+        the cells shut: a wall's cell stands for a surface seen anywhere in it, up to half a
+        cell nearer the gap than the cell's centre, so a gap as wide as the robot can have no
+        unblocked cell across it.
+
+        Raises:
+            ParameterError: ``inflation`` is negative, or no less than the inflation now.
+        """
+        if not (math.isfinite(inflation) and 0 <= inflation < self.inflation):
+            raise ParameterError(f"a grid narrows to an inflation in [0, {self.inflation}), "
+                                 f"got {inflation}")
+        res, comfort, shape = self.resolution, self.comfort, self.shape
+        self.inflation = inflation
+        self._disc = _disc(inflation / res)
+        self._discs = [self._disc] + ([_disc((inflation + 0.5 * comfort) / res),
+                                       _disc((inflation + comfort) / res)] if comfort > 0 else [])
+        self._counts = [np.zeros(shape, dtype=np.int16) for _ in self._discs]
+        evidence, surface = self.evidence, self.surface
+        self._lay_out(evidence, np.zeros(shape, dtype=bool), surface)
+        self._settle(np.argwhere(evidence > 0))
+        self.version += 1
 
     def clear_along(self, starts: np.ndarray, ends: np.ndarray, radius: float) -> int:
         """Forget what was seen within ``radius`` [m] of segments ``starts[k] -> ends[k]`` (K, 2).
