@@ -232,7 +232,10 @@ def test_the_safety_layer_is_the_oracle_s(seed, outline):
     owner = np.sort(rng.integers(0, runs, int(rng.integers(0, 40)))).astype(np.intp)
     # Points around each robot, some within its margin, some touching its outline.
     points = position[owner] + rng.uniform(-0.7, 0.7, (len(owner), 2))
-    params = stack([SafetyParams(safety=int(rng.random() < 0.9)) for _ in range(runs)])
+    # A third of the runs read noisily: a band on the nearest.
+    params = stack([SafetyParams(safety=int(rng.random() < 0.9),
+                                 safety_band=float(rng.choice([0.0, 0.0, 0.05])))
+                    for _ in range(runs)])
     drive = stack([_drive()] * runs)
     # Half the time the points are discs (remembered points of the map).
     slack = rng.uniform(0.0, 0.08, len(owner)) if seed % 2 else None

@@ -25,7 +25,8 @@ def _clearances(outline: Outline, x: np.ndarray, y: np.ndarray, c: np.ndarray,
 
 def _free_fraction(outline: Outline, px: np.ndarray, py: np.ndarray, owner: np.ndarray,
                    runs: int, s_need: np.ndarray, th_need: np.ndarray, margin: np.ndarray,
-                   floor: np.ndarray, slack: np.ndarray | None = None) -> np.ndarray:
+                   floor: np.ndarray, slack: np.ndarray | None = None,
+                   band: np.ndarray | None = None) -> np.ndarray:
     """The fraction of each run's stopping motion that is free, shape (B,) in [0, 1].
 
     Args:
@@ -39,7 +40,9 @@ def _free_fraction(outline: Outline, px: np.ndarray, py: np.ndarray, owner: np.n
         margin: Room to keep, per run (B,) [m].
         floor: Room always kept, per run (B,) [m].
         slack: Radius of each point, shape (K,) [m]: a point stands for a disc around it.
+        band: How far a reading may lie from its surface, per run (B,) [m]; 0 if not given.
     """
+    band = np.zeros(runs) if band is None else band
     free = np.ones(runs)
     if len(px) == 0:
         return free
@@ -57,7 +60,8 @@ def _free_fraction(outline: Outline, px: np.ndarray, py: np.ndarray, owner: np.n
     if slack is not None:
         now = now - slack
     nearest = np.full(runs, np.inf)
-    np.minimum.at(nearest, owner, now)
+    counted = (band[owner] <= 0.0) | (now > 0.0)  # with a band, overlapping points are not
+    np.minimum.at(nearest, owner[counted], now[counted])
     later = _clearances(outline, px[:, None] - cx, py[:, None] - cy, cos_t, sin_t)  # (K, S)
     if slack is not None:
         later = later - slack[:, None]
@@ -65,7 +69,10 @@ def _free_fraction(outline: Outline, px: np.ndarray, py: np.ndarray, owner: np.n
     # Within the margin, a motion may still go on as long as it comes no closer to anything
     # than the robot already is to its nearest point: it slides along a wall, never into it.
     # Under the floor, nothing may come any closer; a motion away is always free.
-    closest = nearest[owner][:, None]
+    # With a band, a point comes no nearer than the nearest and the band, or than itself.
+    banded = band[owner] > 0.0
+    closest = np.where(banded, np.minimum(now, nearest[owner] + band[owner]),
+                       nearest[owner])[:, None]
     blocked = ((later < f) & (later < closest)) | ((later < m) & (later < closest - 1e-3))
     first = np.where(blocked.any(axis=1), np.argmax(blocked, axis=1), SAMPLES)  # (K,)
     fraction = first / SAMPLES  # the last free sample, as a fraction of the motion
@@ -129,7 +136,8 @@ def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.
         return v, omega
     slack = None if slack is None else slack[near]
     margin, floor = params["safety_margin"], params["safety_floor"]
-    free = _free_fraction(outline, px, py, owner, runs, s_need, th_need, margin, floor, slack)
+    free = _free_fraction(outline, px, py, owner, runs, s_need, th_need, margin, floor, slack,
+                          params["safety_band"])
     scale = _scale_for(free, dt, stop_time)
     scale = np.where(free >= 1.0, 1.0, scale)
     out_v, out_omega = v * scale, omega * scale
@@ -138,7 +146,8 @@ def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.
         # A turn in place at the commanded rate, as far as turning is free.
         spin_time = np.abs(omega) / spin_decel
         spin_free = _free_fraction(outline, px, py, owner, runs, np.zeros(runs),
-                                   omega * (dt + 0.5 * spin_time), margin, floor, slack)
+                                   omega * (dt + 0.5 * spin_time), margin, floor, slack,
+                                   params["safety_band"])
         spin = _scale_for(spin_free, dt, spin_time)
         spin = np.where(spin_free >= 1.0, 1.0, spin)
         better = crawl & (spin > scale)
@@ -152,7 +161,7 @@ def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.
         creep = np.where(v < 0.0, -1.0, 1.0) * params["safety_creep"]
         creep_time = np.abs(creep) / decel
         creep_free = _free_fraction(outline, px, py, owner, runs, creep * (dt + 0.5 * creep_time),
-                                    np.zeros(runs), margin, floor, slack)
+                                    np.zeros(runs), margin, floor, slack, params["safety_band"])
         straight = _scale_for(creep_free, dt, creep_time)
         straight = np.where(creep_free >= 1.0, 1.0, straight)
         better = wedged & (straight * np.abs(creep) > np.abs(out_v) + 1e-9)
@@ -215,7 +224,7 @@ def safe_wheels(wheels: np.ndarray, previous: np.ndarray, position: np.ndarray, 
     px, py, near_owner, near = _body_points(points, owner, position, yaw, reach, on)
     free = _free_fraction(outline, px, py, near_owner, runs, v * lasting, omega * lasting,
                           params["safety_margin"], params["safety_floor"],
-                          None if slack is None else slack[near])
+                          None if slack is None else slack[near], params["safety_band"])
     blocked = (free < 1.0) & on
     if not blocked.any():
         return wheels
