@@ -431,3 +431,31 @@ def test_what_escape_reads_from_its_map_is_the_reference(seed):
         np.testing.assert_array_equal(slack, ref_slack)
         found += len(fast) + int((slack > 0).sum())
     assert found > 0
+
+
+def _inflation_recounted(g):
+    """Each cell's count of occupied cells within the inflation, counted afresh."""
+    arrays, occupied = g.arrays, g.occupied
+    ni, nj = occupied.shape
+    counts = np.zeros((ni, nj), dtype=int)
+    for di, dj in arrays.disc:
+        i0, i1, j0, j1 = max(0, di), min(ni, ni + di), max(0, dj), min(nj, nj + dj)
+        counts[i0:i1, j0:j1] += occupied[i0 - di:i1 - di, j0 - dj:j1 - dj]
+    return counts
+
+
+def test_clearing_a_way_that_crosses_itself_keeps_the_counts():
+    g = OccupancyGrid(0.1, 0.3, np.array([-5.0, -5.0]), np.array([5.0, 5.0]), comfort=0.4)
+    wall = np.array([[1.05, y] for y in np.linspace(-0.95, 0.95, 20)])
+    g.mark(wall)
+    g.mark(np.array([[0.05, 0.05], [0.15, 0.05]]))  # where a mover stood about
+    # A mover's trail of many short steps about one spot: each cell lies near many of them.
+    trail = np.array([[0.1 + 0.02 * math.cos(a), 0.05 + 0.02 * math.sin(a)]
+                      for a in np.linspace(0.0, 6.0, 30)])
+    assert g.clear_along(trail[:-1], trail[1:], 0.3) == 2
+    assert not g.occupied[g.cell([0.05, 0.05])]
+    assert np.array_equal(g.arrays.inflated, _inflation_recounted(g))
+    g.mark(np.array([[0.05, 0.05]]))  # seen again: the cell blocks its neighbours as before
+    assert np.array_equal(g.arrays.inflated, _inflation_recounted(g))
+    assert g.blocked[g.cell([0.3, 0.05])]
+    assert g.blocked[g.cell([0.85, 0.0])]  # the wall's own margin is whole

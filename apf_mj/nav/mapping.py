@@ -309,6 +309,9 @@ class OccupancyGrid:
         cells = np.concatenate(cleared) if cleared else np.zeros((0, 2), dtype=int)
         if not len(cells):
             return 0
+        # Each cell once: a cell near several segments (a mover's trail crosses itself, or
+        # stands about) would else lose its share of its neighbours' counts once per segment.
+        cells = np.unique(cells, axis=0)
         self.evidence[cells[:, 0], cells[:, 1]] = np.minimum(
             self.evidence[cells[:, 0], cells[:, 1]], 0)
         return -self._settle(cells)
