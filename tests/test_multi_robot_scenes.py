@@ -165,22 +165,32 @@ def test_run_refuses_a_start_for_a_world_of_several_robots(tmp_path, capsys):
     assert "several robots" in capsys.readouterr().err
 
 
+def recorded(folder, text, name, method, seconds):
+    """The recording of ``apf-mj run`` on the world ``text``, which nobody finishes in time."""
+    world = write(folder, text, f"{name}.xml")
+    path = folder / f"{name}.mcap"
+    assert main(["run", "--world", str(world), "--method", method, "--time-limit",
+                 str(seconds), "--out", str(path)]) == 1
+    return path
+
+
+def topic_counts(reader):
+    """Each topic's message count, from the summary of an MCAP ``reader``."""
+    summary = reader.get_summary()
+    return {c.topic: summary.statistics.channel_message_counts[c.id]
+            for c in summary.channels.values()}
+
+
 @pytest.fixture(scope="module")
 def fleet_recording(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("fleet")
-    world = write(folder, fleet_scenes.corridor(1000), "corridor.xml")
-    path = folder / "corridor.mcap"
-    assert main(["run", "--world", str(world), "--method", "escape", "--time-limit", "4",
-                 "--out", str(path)]) == 1
-    return path
+    return recorded(tmp_path_factory.mktemp("fleet"), fleet_scenes.corridor(1000), "corridor",
+                    "escape", 4)
 
 
 def test_each_robot_has_its_own_topics_and_frames(fleet_recording):
     with fleet_recording.open("rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        summary = reader.get_summary()
-        counts = {c.topic: summary.statistics.channel_message_counts[c.id]
-                  for c in summary.channels.values()}
+        counts = topic_counts(reader)
         frames, scans = set(), {}
         for _, channel, _, proto in reader.iter_decoded_messages(
                 topics=["/tf", "/r1/scan", "/r2/scan"]):
@@ -207,20 +217,14 @@ def test_each_robot_has_its_own_topics_and_frames(fleet_recording):
 
 @pytest.fixture(scope="module")
 def fleet_people_recording(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("fleet_people")
-    world = write(folder, fleet_scenes.corridor(1000, 2, 2), "corridor_people.xml")
-    path = folder / "corridor_people.mcap"
-    assert main(["run", "--world", str(world), "--method", "modified", "--time-limit", "2",
-                 "--out", str(path)]) == 1
-    return path
+    return recorded(tmp_path_factory.mktemp("fleet_people"), fleet_scenes.corridor(1000, 2, 2),
+                    "corridor_people", "modified", 2)
 
 
 def test_a_fleet_recording_draws_the_people_too(fleet_people_recording):
     with fleet_people_recording.open("rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        summary = reader.get_summary()
-        counts = {c.topic: summary.statistics.channel_message_counts[c.id]
-                  for c in summary.channels.values()}
+        counts = topic_counts(reader)
         frames, shapes = {}, set()
         for _, channel, _, proto in reader.iter_decoded_messages(
                 topics=["/tf", "/scene/movers"]):

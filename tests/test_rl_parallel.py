@@ -182,12 +182,13 @@ def test_the_expert_brings_both_robots_of_a_corridor_home_as_the_loop_does():
 
     env = NavigateParallelEnv(worlds="corridor", expert="escape", max_episode_steps=3000)
     obs, infos = env.reset(options={"world": 1000})
+    world = infos["r1"]["world_file"]
     arrived = {}
     while env.agents:
         _, _, terminated, _, infos = env.step({a: infos[a]["expert_action"] for a in env.agents})
         arrived.update((a, infos[a]["sim_time"]) for a, end in terminated.items()
                        if end and infos[a]["reached"])
-    fleet = load_fleet(infos["r1"]["world_file"], default_robot())
+    fleet = load_fleet(world, default_robot())
     settings = fleet_settings(Settings())
     loop = run_fleet(fleet, [controller_for(r, "escape", settings) for r in fleet.robots],
                      RunConfig(time_limit=60.0))

@@ -108,14 +108,30 @@ def dodge_twist(position: np.ndarray, yaw: float, goal: np.ndarray, speed: float
     step[:, 1:, 1] = np.cumsum(ramp[:, :-1] * np.sin(heading[:, :-1]) * dt, axis=1)
     path = position + step  # (C, S, 2)
     ways = centres[:, None, :] + velocities[:, None, :] * t[None, :, None]  # (M, S, 2)
+    return _best_motion(v, w, path, ways, radii[:, None], known, body, position, goal, 1.0)
+
+
+def _best_motion(v: np.ndarray, w: np.ndarray, path: np.ndarray, ways: np.ndarray,
+                 grown: np.ndarray, known: np.ndarray, body: float, position: np.ndarray,
+                 goal: np.ndarray, wall: float) -> tuple[float, float]:
+    """The twist of the motion that keeps clearest of the movers' ways; (0, 0) to stand.
+
+    Motion ``c`` commands ``v[c]`` [m/s] and ``w[c]`` [rad/s] now and follows ``path[c]``
+    (C, S, 2) [m] from the robot's centre at ``position`` (2,) [m]; the movers follow
+    ``ways`` (M, S, 2) [m] with discs of ``grown`` [m] (M, S, or M, 1 for the same all along).
+    A motion's score is its least clearance of the ways (up to :data:`ENOUGH`), less ``wall``
+    where its first half comes within :data:`ROOM` of a ``known`` point (K, 2) [m], with a
+    little for closing on the ``goal`` (2,) [m]. Standing still wins unless a motion keeps
+    :data:`BETTER` clearer.
+    """
     gap = np.hypot(path[:, None, :, 0] - ways[None, :, :, 0],
-                   path[:, None, :, 1] - ways[None, :, :, 1]) - radii[None, :, None] - body
+                   path[:, None, :, 1] - ways[None, :, :, 1]) - grown[None] - body
     score = np.minimum(gap.min(axis=(1, 2)), ENOUGH)
     if len(known):
         half = path[:, : SAMPLES // 2 + 1, :]
         near = np.hypot(half[:, :, None, 0] - known[None, None, :, 0],
                         half[:, :, None, 1] - known[None, None, :, 1]).min(axis=(1, 2))
-        score = np.where(near - body < ROOM, score - 1.0, score)
+        score = np.where(near - body < ROOM, score - wall, score)
     closing = np.hypot(*(goal - position)) - np.hypot(*(goal - path[:, -1, :]).T)
     best = int(np.argmax(score + 0.01 * closing))
     stand = int(np.flatnonzero((v == 0.0) & (w == 0.0))[0])
@@ -227,18 +243,5 @@ def wide_dodge(position: np.ndarray, yaw: float, goal: np.ndarray,
     v, w, path = fan_paths(position, yaw, wheels, reach, horizon)
     t = np.linspace(0.0, horizon, SAMPLES + 1)
     ways = centres[:, None, :] + velocities[:, None, :] * t[None, :, None]  # (M, S, 2)
-    grown = radii[:, None] + spread * t[None, :]
-    gap = np.hypot(path[:, None, :, 0] - ways[None, :, :, 0],
-                   path[:, None, :, 1] - ways[None, :, :, 1]) - grown[None] - body
-    score = np.minimum(gap.min(axis=(1, 2)), ENOUGH)
-    if len(known):
-        half = path[:, : SAMPLES // 2 + 1, :]
-        near = np.hypot(half[:, :, None, 0] - known[None, None, :, 0],
-                        half[:, :, None, 1] - known[None, None, :, 1]).min(axis=(1, 2))
-        score = np.where(near - body < ROOM, score - WALL, score)
-    closing = np.hypot(*(goal - position)) - np.hypot(*(goal - path[:, -1, :]).T)
-    best = int(np.argmax(score + 0.01 * closing))
-    stand = int(np.flatnonzero((v == 0.0) & (w == 0.0))[0])
-    if score[best] < score[stand] + BETTER:
-        return 0.0, 0.0
-    return float(v[best]), float(w[best])
+    return _best_motion(v, w, path, ways, radii[:, None] + spread * t[None, :], known, body,
+                        position, goal, WALL)

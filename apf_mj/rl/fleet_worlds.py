@@ -21,7 +21,7 @@ from apf_mj.errors import InputError, ParameterError
 from apf_mj.model import fleet_scenes
 from apf_mj.model.fleet import Fleet, is_fleet_world, load_fleet
 from apf_mj.model.resources import robot_path
-from apf_mj.rl.worlds import KEPT
+from apf_mj.rl.worlds import Kept
 
 SCENES = ("swap", "circle", "corridor")
 """The scenes a source generates anew from each reset's seed."""
@@ -61,7 +61,7 @@ class FleetSource:
         """
         self.robot = robot_path(str(robot))
         self._folder: Path | None = None
-        self._kept: dict[tuple[str, int], Fleet] = {}
+        self._kept: Kept[Fleet] = Kept(lambda world: load_fleet(world, self.robot))
         self.scene = worlds if isinstance(worlds, str) and worlds in SCENES else None
         self.robots = robots
         self.files: list[Path] = []
@@ -102,13 +102,7 @@ class FleetSource:
 
     def load(self, world: Path, key: int = -1) -> Fleet:
         """The compiled world of ``world``, kept for later resets."""
-        name = (str(world), key)
-        found = self._kept.get(name)
-        if found is None:
-            if len(self._kept) >= KEPT:
-                del self._kept[next(iter(self._kept))]
-            found = self._kept[name] = load_fleet(world, self.robot)
-        return found
+        return self._kept.get(world, key)
 
     def pick(self, rng: np.random.Generator) -> FleetChoice:
         """The world of a reset, from its generator ``rng``."""

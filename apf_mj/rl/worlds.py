@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import shutil
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Generic, TypeVar
 
 import numpy as np
 
@@ -31,6 +32,31 @@ TRAINING_WORLDS = RandomWorldParams(size=8.0, density=0.12, keep_clear=0.8)
 
 KEPT = 256
 """Most compiled scenarios a source keeps; past that the oldest goes."""
+
+Compiled = TypeVar("Compiled")
+
+
+class Kept(Generic[Compiled]):
+    """A source's compiled worlds, by file and key, for later resets: the oldest go first."""
+
+    def __init__(self, compile_world: Callable[[Path], Compiled], most: int = KEPT) -> None:
+        """Worlds compiled by ``compile_world``, at most ``most`` of them."""
+        self._compile, self._most = compile_world, most
+        self._worlds: dict[tuple[str, int], Compiled] = {}
+
+    def __contains__(self, name: tuple[str, int]) -> bool:
+        """Whether the world of (file, key) ``name`` is kept."""
+        return name in self._worlds
+
+    def get(self, world: Path, key: int = -1) -> Compiled:
+        """The compiled ``world`` of ``key``, compiled now if it is not kept."""
+        name = (str(world), key)
+        found = self._worlds.get(name)
+        if found is None:
+            if len(self._worlds) >= self._most:
+                del self._worlds[next(iter(self._worlds))]
+            found = self._worlds[name] = self._compile(world)
+        return found
 
 
 @dataclass(frozen=True)
@@ -61,7 +87,7 @@ class WorldSource:
         self.robot = robot_path(str(robot))
         self.random = random
         self._folder: Path | None = None
-        self._kept: dict[tuple[str, int], Scenario] = {}
+        self._kept: Kept[Scenario] = Kept(lambda world: load_scenario(world, self.robot))
         self.files: list[Path] = []
         self.generated = isinstance(worlds, str) and worlds == RANDOM
         if not self.generated:
@@ -110,13 +136,7 @@ class WorldSource:
 
     def load(self, world: Path, key: int = -1) -> Scenario:
         """The compiled scenario of ``world``, kept for later resets."""
-        name = (str(world), key)
-        found = self._kept.get(name)
-        if found is None:
-            if len(self._kept) >= KEPT:
-                del self._kept[next(iter(self._kept))]
-            found = self._kept[name] = load_scenario(world, self.robot)
-        return found
+        return self._kept.get(world, key)
 
     def pick(self, rng: np.random.Generator) -> WorldChoice:
         """The world of a reset, from its generator ``rng``."""
