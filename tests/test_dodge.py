@@ -83,3 +83,21 @@ def test_walled_in_the_wide_fan_stands_too():
     ring = np.array([[0.3 * np.cos(a), 0.3 * np.sin(a)]
                      for a in np.linspace(0, 2 * np.pi, 24, endpoint=False)])
     assert _wide(*_crossing(), known=ring) == (0.0, 0.0)
+
+
+def test_a_robot_blind_behind_never_backs_up_in_a_dodge():
+    # A cylinder coming head-on: with a ring of rays the best escape backs off and turns;
+    # a robot whose rays leave a blind arc behind (the Jackal's laser) goes ahead or stands.
+    blind = REACH._replace(sees_behind=False)
+    cases = [((0.0, 2.2), (0.0, -1.5)), ((0.0, 1.5), (0.0, -0.8)), ((0.5, 1.2), (-0.5, -1.0)),
+             ((1.2, 0.8), (-1.2, 0.0))]
+    backed = 0
+    for centre, velocity in cases:
+        movers = np.array([centre]), np.array([velocity]), np.array([0.5])
+        seeing = wide_dodge(HERE, NORTH, np.array([0.0, 6.0]), (0.0, 0.0), *movers, NOTHING,
+                            0.2, REACH, 2.0, 0.1)
+        v, _ = wide_dodge(HERE, NORTH, np.array([0.0, 6.0]), (0.0, 0.0), *movers, NOTHING,
+                          0.2, blind, 2.0, 0.1)
+        backed += seeing[0] < 0.0
+        assert v >= 0.0
+    assert backed == len(cases)  # each case is one where backing up is what a ring would do

@@ -158,6 +158,9 @@ class Reach(NamedTuple):
         top_wheel: Its wheels' top speed [rad/s].
         wheel_accel: Their largest acceleration [rad/s^2].
         top_turn: Its largest commanded yaw rate [rad/s].
+        sees_behind: Whether its rays close a ring; a robot whose rays leave a blind arc
+            behind it (the Jackal's 270 degree laser) never backs up in a dodge, since it
+            would drive into space it has not seen free.
     """
 
     wheel_radius: float
@@ -165,6 +168,7 @@ class Reach(NamedTuple):
     top_wheel: float
     wheel_accel: float
     top_turn: float
+    sees_behind: bool = True
 
 
 def fan(reach: Reach) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -241,6 +245,9 @@ def wide_dodge(position: np.ndarray, yaw: float, goal: np.ndarray,
         The twist (v [m/s], omega [rad/s]) to command now; (0, 0) to stand.
     """
     v, w, path = fan_paths(position, yaw, wheels, reach, horizon)
+    if not reach.sees_behind:  # ahead or turning in place only
+        ahead = v >= 0.0
+        v, w, path = v[ahead], w[ahead], path[ahead]
     t = np.linspace(0.0, horizon, SAMPLES + 1)
     ways = centres[:, None, :] + velocities[:, None, :] * t[None, :, None]  # (M, S, 2)
     return _best_motion(v, w, path, ways, radii[:, None] + spread * t[None, :], known, body,

@@ -206,7 +206,7 @@ class TrackedController(Controller):
         known = np.ascontiguousarray(static, dtype=float).reshape(-1, 2)
         if p.dodge_fan:
             reach = Reach(drive.wheel_radius, 0.5 * drive.track_width, drive.max_wheel_speed,
-                          drive.max_wheel_accel, heading.max_yaw_rate)
+                          drive.max_wheel_accel, heading.max_yaw_rate, self.rays.circular)
             v, omega = wide_dodge(position, yaw, goal, self._wheels, movers.centres,
                                   movers.velocities, movers.radii, known, self.radius, reach,
                                   float(p.dodge_horizon), float(p.dodge_spread))
