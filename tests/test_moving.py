@@ -246,3 +246,27 @@ def test_in_mujoco_the_lidar_tracks_a_walking_cylinder(tmp_path, models):
     errors = [np.hypot(*(m.velocities[0] - (0.0, 1.0))) for _, m in late]
     assert np.median(errors) < 0.1
     assert all(abs(m.centres[0, 1] - y) < 0.25 for y, m in late)
+
+
+def test_a_movers_way_is_cleared_only_once_it_has_gone_somewhere():
+    from apf_mj.nav.moving import MoverSight
+    from apf_mj.nav.tracking import Movers
+
+    sight = MoverSight(TrackParams(track=1), RayLayout())
+
+    def report(ident, centre, radius=0.25):
+        sight.movers = Movers(np.array([centre]), np.zeros((1, 2)), np.array([radius]),
+                              np.array([ident]), np.zeros(0, dtype=bool))
+        sight.trails.setdefault(ident, []).append(np.array(centre, dtype=float))
+        return sight.ways()
+
+    # A wall's end taken for a mover jitters about one spot: its cells stay on the map.
+    for k in range(30):
+        starts, ends = report(1, (0.02 * math.cos(k), 0.02 * math.sin(k)))
+        assert len(starts) == len(ends) == 0
+    # A person walking off: once farther than its radius (at 0.3 m), its whole way is
+    # cleared, then each step.
+    cleared = [report(2, (5.0 + 0.1 * k, 0.0)) for k in range(6)]
+    assert [len(starts) for starts, _ in cleared] == [0, 0, 0, 3, 1, 1]
+    assert cleared[3][0][0] == pytest.approx([5.0, 0.0])
+    assert cleared[5][1][0] == pytest.approx([5.5, 0.0])

@@ -109,11 +109,16 @@ class MoverSight:
         """The movers' ways not yet cleared: segments' starts and ends (K, 2) [m].
 
         A new mover's whole trail since it was first seen (up to :data:`TRAIL` scans), then
-        its last step at each update.
+        its last step at each update. A mover's way is cleared only once its trail reaches
+        farther than its radius from where the trail starts: a static thing taken for a mover
+        (a wall's end seen at a slant) stays about one spot, and its cells stay on the map.
         """
         starts, ends = [], []
-        for ident in self.movers.idents.tolist():
+        for ident, radius in zip(self.movers.idents.tolist(), self.movers.radii.tolist(),
+                                 strict=True):
             trail = self.trails.get(int(ident), [])
+            if not trail or math.hypot(*(trail[-1] - trail[0])) <= radius:
+                continue  # not gone anywhere yet
             if ident not in self.cleared:
                 self.cleared.add(ident)
                 pairs = list(zip(trail[:-1], trail[1:], strict=True)) or [(trail[0], trail[0])]
