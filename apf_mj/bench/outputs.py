@@ -11,7 +11,7 @@ from pathlib import Path
 
 from apf_mj.bench.records import MOVING, RunRecord
 from apf_mj.bench.suite import BenchPlan
-from apf_mj.model.fleet import is_fleet_world, load_fleet
+from apf_mj.model.fleet import load_fleet
 from apf_mj.model.world import load_scenario
 
 RUN_FIELDS = [
@@ -73,18 +73,19 @@ def write_outputs(out: Path, plan: BenchPlan, runs: Sequence[RunRecord], meta: d
         pictures["summary"] = "summary.png"
         shown = report.barn_picks(records) if plan.barn else None
         robot = plan.jobs[0].robot
+        fleets = {job.world for job in plan.jobs if job.fleet}
         for world in dict.fromkeys(job.world for job in plan.jobs):
             mine = [r for r in records if r["world_file"] == str(world)]
             if not mine or (shown is not None and mine[0]["world"] not in shown):
                 continue
-            label = mine[0]["world"]
-            name = f"{label}.png" if label.startswith("world_") else f"world_{label}.png"
-            if is_fleet_world(world):  # every robot's records, under the world's name
+            if world in fleets:  # every robot's records, under the world's name
                 fleet = load_fleet(world, robot)
                 label, name = fleet.name, f"world_{fleet.name}.png"
                 plots.plot_world(fleet.members[0].scenario, mine, out / name, label,
                                  [(m.scenario.start, m.scenario.goal) for m in fleet.members])
             else:
+                label = mine[0]["world"]
+                name = f"{label}.png" if label.startswith("world_") else f"world_{label}.png"
                 plots.plot_world(load_scenario(world, robot), mine, out / name, label)
             pictures[label] = name
     report.save(out / "report.md", report.markdown(records, summary, meta, methods, pictures))

@@ -113,10 +113,11 @@ class MovingWorld:
 
         The period lasts ``span`` [s]: while a person is within :data:`PERSONAL_SPACE` of a
         robot at its start, it counts towards the robot's :attr:`near_person`. The measures
-        count for the robots ``going`` (K,) only, every robot if None. Returns each robot's
-        least distance [m] from its footprint's circle to a mover, for the guard (K,).
+        count for the robots ``going`` (K,) only, every robot if None. ``here`` is kept, for
+        the robots' velocities at the next period: pass a new array each time. Returns each
+        robot's least distance [m] from its footprint's circle to a mover, for the guard (K,).
         """
-        here = np.array(here, dtype=float).reshape(-1, 2)
+        here = np.asarray(here, dtype=float).reshape(-1, 2)
         if self._span > 0.0:
             velocity = (here - self._last) / self._span
         else:
