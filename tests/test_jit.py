@@ -1,5 +1,6 @@
 """The kernels' compiling: deferred, cached in a folder named for the sources, announced."""
 
+import contextlib
 import json
 import os
 import subprocess
@@ -40,13 +41,23 @@ def test_numba_is_imported_with_the_first_kernel_call_only(tmp_path):
     subprocess.run([sys.executable, "-c", script], check=True, env=_env(tmp_path))
 
 
+@contextlib.contextmanager
+def modules(*names):
+    """Empty modules of ``names``, in ``sys.modules`` while the block runs."""
+    made = [types.ModuleType(name) for name in names]
+    sys.modules.update({m.__name__: m for m in made})
+    try:
+        yield made
+    finally:
+        for m in made:
+            del sys.modules[m.__name__]
+
+
 def test_a_kernel_another_kernel_module_imported_by_name_is_compiled_there_too(monkeypatch):
     # One module's kernel, imported by name into another's: numba finds the compiled one.
     # (Modules made here have no file, so numba cannot cache their kernels: it warns.)
     monkeypatch.setattr(jit, "_uncached", [])
-    one, two = types.ModuleType("apf_mj_test_one"), types.ModuleType("apf_mj_test_two")
-    sys.modules[one.__name__], sys.modules[two.__name__] = one, two
-    try:
+    with modules("apf_mj_test_one", "apf_mj_test_two") as (one, two):
         exec("from apf_mj.nav.jit import kernel\n"
              "@kernel\ndef half(x):\n    return 0.5 * x\n", one.__dict__)
         two.__dict__["half"] = one.half  # as 'from apf_mj_test_one import half' binds it
@@ -55,17 +66,13 @@ def test_a_kernel_another_kernel_module_imported_by_name_is_compiled_there_too(m
         with pytest.warns(RuntimeWarning, match="no writable folder"):
             assert two.quarter(2.0) == 0.5
         assert two.half is one.half and hasattr(two.half, "py_func")  # numba's dispatcher
-    finally:
-        del sys.modules[one.__name__], sys.modules[two.__name__]
 
 
 def test_a_package_module_without_kernels_gets_the_compiled_kernel_it_imported(monkeypatch):
     # A module of the package that only calls a kernel it imported by name (as
     # apf_mj.sim.policy_drivers does) holds the compiled one too, not the stand-in.
     monkeypatch.setattr(jit, "_uncached", [])
-    one, user = types.ModuleType("apf_mj_test_three"), types.ModuleType("apf_mj._test_user")
-    sys.modules[one.__name__], sys.modules[user.__name__] = one, user
-    try:
+    with modules("apf_mj_test_three", "apf_mj._test_user") as (one, user):
         exec("from apf_mj.nav.jit import kernel\n"
              "@kernel\ndef third(x):\n    return x / 3.0\n", one.__dict__)
         user.__dict__["third"] = one.third
@@ -73,8 +80,6 @@ def test_a_package_module_without_kernels_gets_the_compiled_kernel_it_imported(m
         with pytest.warns(RuntimeWarning, match="no writable folder"):
             assert one.third(3.0) == 1.0
         assert user.third is one.third and hasattr(user.third, "py_func")
-    finally:
-        del sys.modules[one.__name__], sys.modules[user.__name__]
 
 
 def test_the_cache_folder_is_named_for_the_sources_and_the_old_one_goes(tmp_path, monkeypatch):

@@ -16,6 +16,20 @@ from apf_mj.cli.main import main
 from apf_mj.record.topic_table import TOPIC_SCHEMAS
 
 
+def _advertised(ws, count):
+    """The channels a live server advertises, by topic, once there are ``count`` of them."""
+    channels = {}
+    while len(channels) < count:
+        frame = ws.recv(timeout=10)
+        if isinstance(frame, bytes):  # the run's clock, ticking already: nothing else
+            assert frame[0] == 0x02  # is sent before a subscription
+            continue
+        message = json.loads(frame)
+        if message["op"] == "advertise":
+            channels.update({c["topic"]: c for c in message["channels"]})
+    return channels
+
+
 def test_live_run_advertises_every_topic_and_streams_scans_at_real_time_pace():
     process = subprocess.Popen(
         [sys.executable, "-m", "apf_mj", "run", "--world", "gnron", "--no-record", "--live",
@@ -26,15 +40,7 @@ def test_live_run_advertises_every_topic_and_streams_scans_at_real_time_pace():
         started = time.monotonic()
         port = int(re.search(r"ws://127\.0\.0\.1:(\d+)", line).group(1))
         with connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"]) as ws:
-            channels = {}
-            while len(channels) < len(TOPIC_SCHEMAS):
-                frame = ws.recv(timeout=10)
-                if isinstance(frame, bytes):  # the run's clock, ticking already: nothing else
-                    assert frame[0] == 0x02  # is sent before a subscription
-                    continue
-                message = json.loads(frame)
-                if message["op"] == "advertise":
-                    channels.update({c["topic"]: c for c in message["channels"]})
+            channels = _advertised(ws, len(TOPIC_SCHEMAS))
             assert {t: c["schemaName"] for t, c in channels.items()} == TOPIC_SCHEMAS
             ws.send(json.dumps({"op": "subscribe", "subscriptions": [
                 {"id": 7, "channelId": channels["/scan"]["id"]}]}))
@@ -83,14 +89,7 @@ def test_live_run_among_movers_streams_the_movers_and_their_estimates(tmp_path):
         line = process.stderr.readline()
         port = int(re.search(r"ws://127\.0\.0\.1:(\d+)", line).group(1))
         with connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"]) as ws:
-            channels = {}
-            while len(channels) < len(expected):
-                frame = ws.recv(timeout=10)
-                if isinstance(frame, bytes):
-                    continue
-                message = json.loads(frame)
-                if message["op"] == "advertise":
-                    channels.update({c["topic"]: c for c in message["channels"]})
+            channels = _advertised(ws, len(expected))
             assert {t: c["schemaName"] for t, c in channels.items()} == expected
             ws.send(json.dumps({"op": "subscribe", "subscriptions": [
                 {"id": 3, "channelId": channels["/apf/movers"]["id"]}]}))

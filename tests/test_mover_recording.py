@@ -36,17 +36,22 @@ WORLD = """<mujoco model="walk">
 """
 
 
-@pytest.fixture(scope="module")
-def recorded(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("movers")
+def record_walk(folder, seconds):
+    """The recording of ``modified`` in :data:`WORLD` for ``seconds`` [s]; its file."""
     world = folder / "walk.xml"
     world.write_text(WORLD)
     scenario = load_scenario(world, default_robot())
     controller = make_controller("modified", scenario.robot.drive, scenario.robot.radius)
     path = folder / "walk.mcap"
     context = foxglove.Context()
-    run(scenario, controller, RunConfig(time_limit=2.0),
+    run(scenario, controller, RunConfig(time_limit=seconds),
         [Publisher(context), McapRecording(path, context)])
+    return path
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    path = record_walk(tmp_path_factory.mktemp("movers"), 2.0)
     messages: dict[str, list] = {}
     schemas = {}
     with path.open("rb") as f:
@@ -136,14 +141,7 @@ def test_the_estimated_velocity_of_each_mover_is_an_arrow_in_the_robots_frame(tr
 
 
 def test_a_controller_that_does_not_track_adds_no_estimates(tmp_path):
-    world = tmp_path / "walk.xml"
-    world.write_text(WORLD)
-    scenario = load_scenario(world, default_robot())
-    controller = make_controller("modified", scenario.robot.drive, scenario.robot.radius)
-    path = tmp_path / "walk.mcap"
-    context = foxglove.Context()
-    run(scenario, controller, RunConfig(time_limit=0.5),
-        [Publisher(context), McapRecording(path, context)])
+    path = record_walk(tmp_path, 0.5)
     with path.open("rb") as f:
         summary = make_reader(f).get_summary()
     topics = {c.topic for c in summary.channels.values()}
