@@ -210,14 +210,17 @@ class FieldDrivers:
         episode = self.episode
         episode.observed(*self._update(*self._made, episode.data.time, episode.field,
                                        episode.nstep), told[0])
-        ax, ay, rx, ry, v, omega, left, right, count = self._out.command.tolist()
+        _, _, _, _, v, omega, left, right, count = self._out.command.tolist()
         # A named tuple's own constructor is Python; the tuple's makes the same object faster.
         wheels = self.controller.wheels = self._wheels = tuple.__new__(WheelSpeeds, (left, right))
         if not told[0]:
             return (wheels,), _FIELD, _UNSEEN
+        # Views of the buffers the next update overwrites: observers read an update during
+        # their call (StepInfo), as they read the live MjData, and copy what they keep.
         out, k = self._out, int(count)
-        percept = Percept(out.points[:k].copy(), out.ranges.copy(), out.labels.copy(),
-                          out.hits.copy())
-        command = Command(Field(np.array([ax, ay]), np.array([rx, ry])), Twist(v, omega), wheels,
-                          out.grown[:k].copy())
+        forces = out.command
+        percept = tuple.__new__(Percept, (out.points[:k], out.ranges, out.labels, out.hits))
+        command = tuple.__new__(Command, (
+            tuple.__new__(Field, (forces[0:2], forces[2:4])), tuple.__new__(Twist, (v, omega)),
+            wheels, out.grown[:k], "field"))
         return (wheels,), _FIELD, ((percept, command),)

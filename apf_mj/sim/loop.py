@@ -41,7 +41,8 @@ class StepInfo(NamedTuple):
         yaw: Robot heading [rad].
         goal_distance: Distance to the goal [m].
         clearance: Exact distance from the footprint to the nearest obstacle [m].
-        percept: What perception found.
+        percept: What perception found. Its arrays, as ``command``'s, may be buffers the
+            next update overwrites: valid only during the call, so copy what you keep.
         command: What the controller commanded.
         measured: Measured wheel speeds (left, right) [rad/s].
         data: The live MuJoCo data; valid only during the call.
