@@ -347,6 +347,8 @@ def test_a_run_paused_by_viewers_that_left_goes_on_to_its_end(monkeypatch):
             _wait_for(lambda: server._now() > 0.1, 30.0, "the run to start")
             ws.send(_playback_request(1, 1.0, "pause"))
             _wait_for(lambda: server.paused, 10.0, "the pause")
+            # The update under way when the pause came still takes its time, then holds.
+            time.sleep(0.2)
             held = server._now()
             time.sleep(0.3)
             assert server._now() == held  # paused
