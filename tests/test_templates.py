@@ -25,9 +25,10 @@ from apf_mj.model.world import load_scenario
 from apf_mj.nav.methods import controller_for
 from apf_mj.record.publisher import Publisher
 from apf_mj.record.robot_scene import RobotScene
-from apf_mj.record.scene import forces_message
+from apf_mj.record.scenario import RecordedScenario
+from apf_mj.record.scene import forces_message, obstacles_update
 from apf_mj.record.templates import MessageTemplate, SdkEncoder, varint
-from apf_mj.record.update_messages import frames_message, pose_message
+from apf_mj.record.update_messages import frames_message, pose_message, scan_message
 from apf_mj.record.writer import McapRecording
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.loop import run
@@ -48,7 +49,16 @@ def _frames(values, timestamp):
                        rotation=Quaternion(x=b[3], y=b[4], z=b[5], w=b[6]))])
 
 
-BUILDS = {"pose": (pose_message, 7), "forces": (forces_message, 14), "frames": (_frames, 14)}
+def _scan(values, timestamp):
+    """A 36-ray ring's scan, as the publisher's /scan has."""
+    return scan_message(values, timestamp, (-math.pi, math.pi * 17 / 18))
+
+
+BUILDS = {"pose": (pose_message, 7), "forces": (forces_message, 14), "frames": (_frames, 14),
+          "scan": (_scan, 36)}
+RANGES = {"scan"}
+"""The builds whose numbers are ranges, never negative: a template writes a -0.0 in a packed
+array as +0.0, where the SDK keeps it."""
 SECONDS = [0, 1, 127, 128, 16_383, 16_384, 2_097_152, 2**32 - 1]
 NANOSECONDS = [0, 1, 127, 128, 16_384, 20_000_000, 268_435_455, 268_435_456, 999_999_999]
 
@@ -80,6 +90,8 @@ def test_a_template_encodes_what_the_sdk_encodes(name):
     with_zeros = 0
     for _ in range(1500):
         values = [_number(rng) for _ in range(count)]
+        if name in RANGES:
+            values = [abs(v) for v in values]
         timestamp = Timestamp(rng.choice(SECONDS), rng.choice(NANOSECONDS))
         ours, theirs = template.encode(values, timestamp), build(values, timestamp).encode()
         if 0.0 in values:
@@ -119,6 +131,30 @@ def test_a_not_a_number_is_written_as_it_is():
     timestamp = Timestamp(3, 40_000_000)
     assert (MessageTemplate(pose_message, 7).encode(values, timestamp)
             == pose_message(values, timestamp).encode())
+
+
+def test_the_obstacles_scene_of_a_world_from_its_goal():
+    # /scene/obstacles, republished every second: its only numbers are the goal's, each
+    # written twice (the sphere and its label); the obstacles are constant bytes.
+    scenario = RecordedScenario.of(load_scenario(builtin_worlds()["clutter"],
+                                                 robot_path("diffbot")))
+
+    def build(values, timestamp):
+        return obstacles_update(scenario, values, timestamp)
+
+    template = MessageTemplate(build, 2)
+    decode = _decoder(build([1.0, 1.0], Timestamp(0, 0)))
+    rng = random.Random(7)
+    for _ in range(100):
+        goal = [_number(rng), _number(rng)]
+        timestamp = Timestamp(rng.choice(SECONDS), rng.choice(NANOSECONDS))
+        ours, theirs = template.encode(goal, timestamp), build(goal, timestamp).encode()
+        assert ours == theirs if 0.0 not in goal else decode(ours) == decode(theirs)
+    entities = decode(template.encode([4.5, -2.0], Timestamp(3, 0))).entities
+    assert len(entities) == len(scenario.obstacles) + 1 > 10
+    goal = entities[-1]
+    assert (goal.id, goal.spheres[0].pose.position.x, goal.texts[0].pose.position.y) == (
+        "goal", 4.5, -2.0)
 
 
 def test_a_number_written_twice_is_written_twice():
@@ -205,8 +241,9 @@ def _decoded(path):
 
 
 def test_a_run_published_through_either_encoder_decodes_alike(tmp_path):
-    # The publisher encodes the frames, the pose and the forces through one seam: the SDK's
-    # own encoder gives the messages a template gives, but for the zeros a template writes.
+    # The publisher encodes the frames, the pose, the scan, the forces and the obstacles
+    # through one seam: the SDK's own encoder gives the messages a template gives, but for
+    # the zeros a template writes (the scan and the obstacles here have none).
     runs = {}
     for encoder in (MessageTemplate, SdkEncoder):
         scenario = load_scenario(builtin_worlds()["clutter"], robot_path("diffbot"))

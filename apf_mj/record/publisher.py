@@ -9,8 +9,8 @@ the same messages. What it publishes, on which topic and how often, is
 An update reaches it as a row of numbers (:mod:`~apf_mj.record.row`), captured from its
 :class:`~apf_mj.sim.loop.StepInfo` here or in the run's process (a recording process of its
 own, :mod:`~apf_mj.record.background`); :meth:`Publisher.publish` builds the messages from the
-row. The frames, the pose and the force arrows are encoded by the
-:class:`~apf_mj.record.update_messages.UpdateEncoders` seam, the scan, the scenes and the log
+row. The frames, the pose, the scan, the force arrows and the obstacles' scene are encoded by
+the :class:`~apf_mj.record.update_messages.UpdateEncoders` seam, the other scenes and the log
 by the SDK's channels, the JSON topics by orjson.
 
 The start line, the settings and the two scenes are *latched*: :meth:`Publisher.republish` sends
@@ -28,7 +28,6 @@ from typing import Any, Protocol
 import foxglove
 import numpy as np
 from foxglove.channels import (
-    LaserScanChannel,
     LogChannel,
     SceneUpdateChannel,
 )
@@ -66,11 +65,10 @@ from apf_mj.record.row import (
     UpdateLayout,
 )
 from apf_mj.record.scenario import RecordedScenario
-from apf_mj.record.scene import ORIGIN, arrow_numbers, obstacles_update, trail_update
+from apf_mj.record.scene import arrow_numbers, trail_update
 from apf_mj.record.templates import EncoderType, MessageTemplate
 from apf_mj.record.topic_table import (
     PATH_PERIOD,
-    SCAN_FRAME,
     SCENE_PERIOD,
     SETTINGS_SCHEMA,
     STATE_SCHEMA,
@@ -130,12 +128,13 @@ class Publisher:
         """
         self.context = context  # the channels close when their context is dropped
         self._encoder = encoder
-        # The frames, the pose and the forces go out as bytes (the SDK's encoding, made by
-        # their encoders); the channels are those of their SDK types, schema and all.
+        # The frames, the pose, the scan, the forces and the obstacles go out as bytes (the
+        # SDK's encoding, made by their encoders); the channels are those of their SDK types,
+        # schema and all.
         self._tf = _protobuf_channel("/tf", FrameTransforms, context)
         self._pose = _protobuf_channel("/robot/pose", PoseInFrame, context)
-        self._scan = LaserScanChannel("/scan", context=context)
-        self._obstacles = SceneUpdateChannel("/scene/obstacles", context=context)
+        self._scan = _protobuf_channel("/scan", LaserScan, context)
+        self._obstacles = _protobuf_channel("/scene/obstacles", SceneUpdate, context)
         self._robot = SceneUpdateChannel("/scene/robot", context=context)
         self._path = SceneUpdateChannel("/scene/path", context=context)
         self._forces = _protobuf_channel("/apf/forces", SceneUpdate, context)
@@ -159,14 +158,11 @@ class Publisher:
         if isinstance(scenario, Scenario):
             scenario = RecordedScenario.of(scenario)
         self._scenario = scenario
-        self._goal = np.array(scenario.goal, dtype=float)
-        self._goal_values = self._goal.tolist()
+        self._goal_values = np.asarray(scenario.goal, dtype=float).tolist()
         self._cutoffs = np.asarray(scenario.robot.ray_cutoff, dtype=float)
         self._controller = controller
         robot = scenario.robot
         self._force_scale = controller.params.k * controller.params.d
-        bearings = robot.ray_bearings
-        self._scan_angles = (float(bearings[0]), float(bearings[-1]))
         self._robot_scene = scenario.robot_scene
         movers = scenario.movers
         sight = sight_of(controller)
@@ -183,7 +179,7 @@ class Publisher:
             self._mover_channels = (
                 SceneUpdateChannel("/scene/movers", context=self.context),
                 SceneUpdateChannel("/scene/mover_trails", context=self.context))
-        self._encoders = UpdateEncoders.of(robot.ray_origin, self._robot_scene, self._encoder)
+        self._encoders = UpdateEncoders.of(scenario, self._encoder)
         self._scene_due = 0.0
         self._path_due = 0.0
         self._trail: list[Point3] = []
@@ -249,7 +245,7 @@ class Publisher:
         goal = values[GOAL]
         moved = goal != self._goal_values
         if moved:
-            self._goal, self._goal_values = np.array(goal, dtype=float), goal
+            self._goal_values = goal
         if time >= self._scene_due or moved:
             self._publish_scene(ts, ns)
             if time >= self._scene_due:
@@ -311,9 +307,7 @@ class Publisher:
         self._pose.log(self._encoders.pose.encode(pose, ts), log_time=ns)
 
     def _publish_scan(self, ranges: list[float], ts: Timestamp, ns: int) -> None:
-        self._scan.log(LaserScan(
-            timestamp=ts, frame_id=SCAN_FRAME, pose=ORIGIN, start_angle=self._scan_angles[0],
-            end_angle=self._scan_angles[1], ranges=ranges), log_time=ns)
+        self._scan.log(self._encoders.scan.encode(ranges, ts), log_time=ns)
 
     def _publish_forces(self, values: list[float], ts: Timestamp, ns: int) -> None:
         (ax, ay), (rx, ry) = values[ATTRACTIVE], values[REPULSIVE]
@@ -353,7 +347,7 @@ class Publisher:
             self._mover_channels[1].log(self._mover_trails.update(ts), log_time=ns)
 
     def _publish_scene(self, ts: Timestamp, ns: int) -> None:
-        scene = obstacles_update(self._scenario, self._goal, ts)
+        scene = self._encoders.obstacles.encode(self._goal_values, ts)
         robot = self._robot_scene.update(ts)
         self._obstacles.log(scene, log_time=ns)
         self._robot.log(robot, log_time=ns)

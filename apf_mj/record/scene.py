@@ -104,8 +104,8 @@ def obstacle_primitive(obstacle: Obstacle, rgba: np.ndarray) -> ScenePrimitives:
     return {"cubes": [CubePrimitive(pose=pose, size=_vec(*(2 * obstacle.aabb[3:])), color=color)]}
 
 
-def obstacles_update(scenario: RecordedScenario, goal: np.ndarray, timestamp: Timestamp
-                     ) -> SceneUpdate:
+def obstacles_update(scenario: RecordedScenario, goal: Sequence[float] | np.ndarray,
+                     timestamp: Timestamp) -> SceneUpdate:
     """``/scene/obstacles``: every obstacle of ``scenario`` in its colour, and the goal (2,) [m].
 
     The goal is a sphere with a ``goal`` label above it.
