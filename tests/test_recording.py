@@ -18,6 +18,7 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
 from apf_mj.cli.main import main
+from apf_mj.errors import InputError
 from apf_mj.model.resources import builtin_worlds, default_robot
 from apf_mj.model.world import load_scenario
 from apf_mj.nav.methods import Settings, make_controller
@@ -283,6 +284,20 @@ def _wait_for_growth(path: Path, size: int = 200_000, limit: float = 60.0) -> No
         time.sleep(0.05)
 
 
+def _first_chunk(path: Path, limit: float = 60.0) -> float:
+    """When (``time.monotonic``) a run paced to real time began, from its first chunk's end."""
+    deadline = time.monotonic() + limit
+    while True:
+        assert time.monotonic() < deadline, "the run wrote no chunk"
+        try:
+            end = read_info(path).end
+        except InputError:  # not there yet, or not yet past its header
+            end = 0.0
+        if end > 0:
+            return time.monotonic() - end
+        time.sleep(0.01)
+
+
 def check_consistent(path: Path) -> dict[str, list]:
     """The content checks that hold for any recording, finished or recovered."""
     schemas, _, messages, _ = read(path)
@@ -322,14 +337,16 @@ def test_sigkill_loses_at_most_about_a_second(tmp_path):
                       "--live-port", "0", "--live-speed", "1"])
     line = process.stderr.readline()
     assert "serving live" in line, line
-    started = time.monotonic()
+    # The run's first update comes after its kernels load, which a busy machine slows: its
+    # clock starts then. The first chunk in the file tells when, to within a poll.
+    partial = tmp_path / "kill.mcap.partial"
+    started = _first_chunk(partial)
     time.sleep(3.0)
     process.kill()
     process.wait(timeout=30)
     elapsed = time.monotonic() - started
     # The killed run leaves its partial file, never a torn file under the name asked for.
     assert not path.exists()
-    partial = tmp_path / "kill.mcap.partial"
     info = read_info(partial)
     assert not info.complete and info.salvaged_chunks >= 1
     assert info.outcome == {}
