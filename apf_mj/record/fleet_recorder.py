@@ -34,7 +34,6 @@ from foxglove.messages import (
     Color,
     FrameTransform,
     FrameTransforms,
-    LaserScan,
     Log,
     LogLevel,
     Point3,
@@ -63,6 +62,7 @@ from apf_mj.record.topic_table import (
     WORLD_FRAME,
     stamp,
 )
+from apf_mj.record.update_messages import scan_message
 from apf_mj.record.writer import McapRecording, outcome_metadata
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.loop import StepInfo
@@ -158,12 +158,8 @@ class _RobotStream:
                            rotation=IDENTITY), *links]), log_time=ns)
         self.pose.log(PoseInFrame(timestamp=ts, frame_id=WORLD_FRAME, pose=Pose(
             position=Vector3(x=x, y=y, z=z), orientation=rotation)), log_time=ns)
-        ranges = [float(r) for r in info.percept.ranges]
-        self.scan.log(LaserScan(timestamp=ts, frame_id=frame(self.name, SCAN_FRAME),
-                                pose=Pose(position=Vector3(x=0, y=0, z=0),
-                                          orientation=IDENTITY),
-                                start_angle=self.angles[0], end_angle=self.angles[1],
-                                ranges=ranges), log_time=ns)
+        self.scan.log(scan_message(info.percept.ranges.tolist(), ts, self.angles,
+                                   frame(self.name, SCAN_FRAME)), log_time=ns)
         clearance = info.clearance if np.isfinite(info.clearance) else None
         self.state.log({"time": info.time, "mode": info.command.mode, "method": self.method,
                         "goal_distance": info.goal_distance, "clearance": clearance},

@@ -42,10 +42,13 @@ def pose_message(values: Sequence[float], timestamp: Timestamp) -> PoseInFrame:
                                  orientation=Quaternion(x=qx, y=qy, z=qz, w=qw)))
 
 
-def scan_message(values: Sequence[float], timestamp: Timestamp, angles: tuple[float, float]
-                 ) -> LaserScan:
-    """``/scan`` from its ranges, by bearing from ``angles`` (first, last) [rad] [m]."""
-    return LaserScan(timestamp=timestamp, frame_id=SCAN_FRAME, pose=ORIGIN,
+def scan_message(values: Sequence[float], timestamp: Timestamp, angles: tuple[float, float],
+                 frame_id: str = SCAN_FRAME) -> LaserScan:
+    """``/scan`` from its ranges [m], by bearing from ``angles`` (first, last) [rad].
+
+    The scan is in ``frame_id``: the laser's frame, or a robot's of several (``r1/laser``).
+    """
+    return LaserScan(timestamp=timestamp, frame_id=frame_id, pose=ORIGIN,
                      start_angle=angles[0], end_angle=angles[1], ranges=list(values))
 
 
