@@ -298,7 +298,7 @@ def test_with_no_way_and_nothing_else_to_forget_the_map_narrows_once():
     assert grid.inflation == pytest.approx(0.15)
 
 
-def test_noisy_ranges_widen_every_known_point_by_the_band():
+def test_noisy_ranges_make_every_known_point_a_disc():
     rng = np.random.default_rng(3)
     bearings = np.linspace(-2.3, 2.3, 73)
     wall = np.stack([np.full(73, 1.0), np.linspace(-1.0, 1.0, 73)], axis=1)
@@ -311,4 +311,16 @@ def test_noisy_ranges_widen_every_known_point_by_the_band():
         known, slack = controller._known(np.zeros(2), 0.0, seen)
         band = controller.band_safety.safety_band
         assert (band >= 2.0 * 0.02) == banded and (band == 0.0) != banded
-        assert slack is not None and np.all(slack >= band) and len(slack) == len(known)
+        assert slack is not None and len(slack) == len(known)
+        if not banded:
+            assert np.all(slack == 0.0)  # exact readings: the points ahead are points
+            continue
+        # The hits stood still for 40 scans: each the mean of the last ten, a disc of
+        # band / sqrt(10) round it (the circle's hits are its points).
+        np.testing.assert_allclose(slack[:73], band / np.sqrt(10))
+        # A mapped point that is one of the hits is that hit; every other one is a disc of
+        # the band at least.
+        mapped = known[73:]
+        hit = (mapped[:, None, :] == wall[None]).all(axis=2).any(axis=1)
+        assert hit.any() and (~hit).any()
+        assert np.all(slack[73:][hit] == 0.0) and np.all(slack[73:][~hit] >= band)

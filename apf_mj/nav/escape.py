@@ -27,6 +27,7 @@ from apf_mj.nav.mapping import OccupancyGrid, wall_labels
 from apf_mj.nav.marching import Marcher
 from apf_mj.nav.perception import Percept, grow
 from apf_mj.nav.progress import MotionMonitor, StuckDetector
+from apf_mj.nav.ray_filter import RayFilter, noisy_discs
 from apf_mj.nav.safety import known_points_of, safe_wheels
 
 
@@ -65,6 +66,7 @@ class EscapeController(Controller):
         self._recover_until = self._align_until = -math.inf
         self._turn_side, self._looking = 0.0, 0.0
         self._trail = recovery.Trail()
+        self._rays, self._discs, self._marks = RayFilter(), np.zeros(0), np.zeros((0, 2))
         self._forget_plan()
 
     def new_goal(self, goal: np.ndarray) -> None:
@@ -99,7 +101,7 @@ class EscapeController(Controller):
         return self.grid
 
     def _map(self, percept: Percept, position: np.ndarray) -> None:
-        grid, hits = self.grid, percept.hits
+        grid, hits = self.grid, self._marks
         assert grid is not None  # the map exists by now
         self._tick, every = self._carving(percept)
         carved = hits[self._tick % every::every] if every else hits[:0]
@@ -125,7 +127,7 @@ class EscapeController(Controller):
         the points that stand for it. Ahead, the rays see it again before the robot gets
         there; behind (where a fan may be blind, and where a turning rectangle swings its
         corners), a mapped point this scan did not hit again stands for a disc of
-        ``map_slack``.
+        ``map_slack``. Under noise, discs of the band (:func:`~.ray_filter.noisy_discs`).
         """
         hits, _ = super()._known(position, yaw, percept)
         grid, band = self.grid, self.band_safety.safety_band  # noisy readings: discs
@@ -134,7 +136,7 @@ class EscapeController(Controller):
         points, slack = grid_walks.known_points(
             grid.arrays, float(position[0]), float(position[1]), float(self.escape.map_reach),
             math.cos(yaw), math.sin(yaw), np.ascontiguousarray(hits), float(self.escape.map_slack))
-        return points, (slack + band if band else slack)
+        return points, noisy_discs(points, slack, percept.hits, self._discs, self.outline, band)
 
     # --- one update ------------------------------------------------------------------------
 
@@ -143,6 +145,7 @@ class EscapeController(Controller):
         """As :meth:`Controller.update`; while recovering, back out under the safety layer."""
         self._trail.add(position, yaw)
         self._sense_noise(percept, yaw)
+        percept, self._discs, self._marks = self._rays.scan(percept, position, self._noise)
         if self.mode == recovery.BOXED:  # it stays stopped: the run's stuck ending ends it
             self._time += dt
             return self._recovering(0.0, 0.0, position, yaw, *self._known(position, yaw, percept),
@@ -304,9 +307,8 @@ class EscapeController(Controller):
 
     def _sight(self) -> escape_step.Sight:
         """What the steering takes of the map around the robot."""
-        esc = self.escape
-        return escape_step.Sight(float(self.radius + 1.0), WALL_SECTORS, float(esc.map_reach),
-                                 float(esc.map_slack))
+        return escape_step.Sight(float(self.radius + 1.0), WALL_SECTORS,
+                                 float(self.escape.map_reach), float(self.escape.map_slack))
 
     def _on_the_way(self) -> bool:
         """Whether this update may run in one :func:`~apf_mj.nav.escape_step.escape_tick` call.
@@ -338,7 +340,8 @@ class EscapeController(Controller):
         answer, changes, cx, cy, ax, ay, v, omega, left, right, walls = escape_step.tick(
             grid.arrays,
             escape_step.Scan(np.ascontiguousarray(hits, dtype=float).reshape(-1, 2), labels,
-                             guess, tick % every if every else 0, every, 2.0 * self.radius),
+                             guess, tick % every if every else 0, every, 2.0 * self.radius,
+                             np.ascontiguousarray(self._marks, dtype=float).reshape(-1, 2)),
             self._navigation,
             escape_step.Replan(grid.version - self._planned_version, now - self._planned_at,
                                float(esc.replan_period), float(esc.min_replan),

@@ -50,12 +50,15 @@ class Scan(NamedTuple):
     """One scan, as :func:`~apf_mj.nav.grid_scan.scan_into_map` takes it into the map.
 
     Attributes:
-        hits: Every ray's hit point, NaN for none (N, 2) [m].
+        hits: Every ray's hit point, NaN for none (N, 2) [m]: what the safety layer keeps
+            the outline from.
         labels: The walls to guess between hits (:func:`~apf_mj.nav.mapping.wall_labels`).
         guess: Whether walls are guessed.
         carve_from: The first ray that carves free space...
         carve_every: ...and every how many after it (0: none).
         widest: No gap wider than this is guessed shut [m].
+        marks: The points the map takes for the hits (N, 2) [m]: ``hits`` itself for exact
+            readings (:mod:`apf_mj.nav.ray_filter`).
     """
 
     hits: np.ndarray
@@ -64,6 +67,7 @@ class Scan(NamedTuple):
     carve_from: int
     carve_every: int
     widest: float
+    marks: np.ndarray
 
 
 class Replan(NamedTuple):
@@ -231,9 +235,9 @@ def escape_tick(grid: GridArrays, scan: Scan, values: np.ndarray, replan: Replan
         meaningful only with :data:`TICK_DONE`.
     """
     nan = math.nan
-    x, y, hits = motion.x, motion.y, scan.hits
-    carved = hits[scan.carve_from::scan.carve_every] if scan.carve_every > 0 else hits[:0]
-    changes = scan_into_map(grid, x, y, carved, 2.0 * grid.resolution, hits, scan.labels,
+    x, y, hits, marks = motion.x, motion.y, scan.hits, scan.marks
+    carved = marks[scan.carve_from::scan.carve_every] if scan.carve_every > 0 else marks[:0]
+    changes = scan_into_map(grid, x, y, carved, 2.0 * grid.resolution, marks, scan.labels,
                             scan.guess, scan.widest)
     if changes < 0:
         return TICK_GROW, 0, nan, nan, nan, nan, nan, nan, nan, nan, np.zeros((0, 2))

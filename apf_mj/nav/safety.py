@@ -137,6 +137,23 @@ def wall_points(hits: np.ndarray, outline: Any) -> np.ndarray:
     return points
 
 
+def wall_slack(hits: np.ndarray, slack: np.ndarray, outline: Any) -> np.ndarray:
+    """The radii (K + M,) [m] of :func:`wall_points`' points, from each hit's ``slack`` (N,) [m].
+
+    A hit keeps its own; a point between two hits takes the larger of theirs.
+    """
+    hits = np.asarray(hits, dtype=float).reshape(-1, 2)
+    finite = np.isfinite(hits[:, 0])
+    between: list[np.ndarray] = []
+    if outline[2]:
+        for i in np.flatnonzero(finite[:-1] & finite[1:]):
+            d = math.hypot(hits[i + 1, 0] - hits[i, 0], hits[i + 1, 1] - hits[i, 1])
+            if FILL < d <= JOIN:
+                between.append(np.full(int(math.ceil(d / FILL)) - 1,
+                                       max(slack[i], slack[i + 1])))
+    return np.concatenate([np.asarray(slack, dtype=float)[finite], *between])
+
+
 SafetyStack = stack_type(SafetyParams)
 """:class:`SafetyParams` stacked over robots: the row type of their stack."""
 

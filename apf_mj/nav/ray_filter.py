@@ -1,0 +1,140 @@
+"""Each ray's hit averaged over its last scans: known points as exact as the scans allow.
+
+A noisy range is off by a Gaussian error of standard deviation ``sigma``
+(:mod:`apf_mj.nav.roughness` measures it), and the safety layer takes each raw hit as a disc of
+the band (``width * sigma``) round it. Near a wall the robot moves slowly or stands, so one
+ray's hits over its last scans fall on nearly the same spot of the surface: their mean is off
+by ``sigma / sqrt(n)`` only, and a disc of ``band / sqrt(n)`` round it covers the surface as the
+raw hit's disc does.
+
+The mean of points on a convex corner lies inside it, nearer the robot's side than the corner
+by at most about the points' spread across the ray: ``SPREAD`` times their largest distance
+from the ray's line (at most ``2 sqrt(2)`` times it for a right-angled corner) is added to the
+mean's disc. The hits that lie farther than :data:`GATE` standard deviations from the ray's
+hit now (an edge passed through the ray, a dropout before it) are left out. Where the mean's
+disc would be no smaller than the band, the raw hit and the band stay.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from apf_mj.nav.perception import Percept
+from apf_mj.nav.roughness import NoiseBand
+from apf_mj.nav.safety import wall_slack
+
+GATE = 4.0
+"""Past hits of a ray farther than this many standard deviations from its hit now are left
+out [-]: two readings of one spot differ by more in fewer than one case in 200."""
+SPREAD = 3.0
+"""The mean's disc grows by this many times the hits' largest distance from the ray's line
+[-]."""
+
+
+@dataclass
+class RayFilter:
+    """The last scans' hits of every ray, and each ray's hit now averaged over them.
+
+    Attributes:
+        depth: Scans averaged, this one included [-]; 10 is 0.2 s at 50 Hz.
+    """
+
+    depth: int = 10
+    _past: list[np.ndarray] = field(default_factory=list, init=False, repr=False)
+
+    def take(self, hits: np.ndarray) -> None:
+        """Remember this scan's ``hits`` (N, 2) [m], NaN where a ray hit nothing."""
+        hits = np.array(hits, dtype=float).reshape(-1, 2)
+        if self._past and len(self._past[-1]) != len(hits):
+            self._past = []  # another sensor's scan: the rays are not the same
+        self._past = [*self._past[-(self.depth - 1):], hits]
+
+    def scan(self, percept: Percept, origin: np.ndarray, noise: NoiseBand
+             ) -> tuple[Percept, np.ndarray, np.ndarray]:
+        """Remember the scan's hits; the scan with them averaged, their discs, the map's marks.
+
+        ``noise`` is what the scans show of their error; a raw hit is a disc of its band.
+        While the scans show none (exact readings), or without rays, the scan as it is, no
+        discs (an empty array) and its hits as the marks; else :meth:`steady`'s.
+        """
+        if len(percept.ranges) != len(percept.hits):
+            return percept, np.zeros(0), percept.hits
+        self.take(percept.hits)
+        if not noise.band:
+            return percept, np.zeros(0), percept.hits
+        hits, discs, marks = self.steady(origin, noise.sigma, noise.band)
+        return percept._replace(hits=hits), discs, marks
+
+    def steady(self, origin: np.ndarray, sigma: float, band: float
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The last scan's hits averaged over the remembered ones, each one's disc, the marks.
+
+        Args:
+            origin: Where the rays start, (2,) [m] (the robot's centre).
+            sigma: The range error's standard deviation [m].
+            band: The disc of a raw hit [m].
+
+        Returns:
+            The hits (N, 2) [m], NaN where a ray hit nothing, and their discs' radii (N,) [m]:
+            the band for a raw hit, less for a mean; and the points (N, 2) [m] the map marks:
+            every mean. A mean that lies inside a corner marks the corner's cell, where a raw
+            hit too near by the noise would mark a free cell in front of the wall (and shut a
+            door the robot fits through).
+        """
+        now = self._past[-1]
+        discs = np.full(len(now), float(band))
+        if len(self._past) < 2 or not (sigma > 0.0 and band > 0.0):
+            return now.copy(), discs, now.copy()
+        past = np.stack(self._past[:-1])  # (K, N, 2)
+        with np.errstate(invalid="ignore", divide="ignore"):  # NaN rows: rays that hit nothing
+            return self._averaged(now, past, np.asarray(origin, dtype=float), sigma, band)
+
+    @staticmethod
+    def _averaged(now: np.ndarray, past: np.ndarray, origin: np.ndarray, sigma: float,
+                  band: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`steady` for the hits ``now`` (N, 2) and ``past`` (K, N, 2) [m]."""
+        discs = np.full(len(now), float(band))
+        near = np.hypot(past[..., 0] - now[:, 0], past[..., 1] - now[:, 1]) <= GATE * sigma
+        count = 1 + near.sum(axis=0)
+        kept = np.where(near[..., None], past, 0.0)
+        mean = (now + kept.sum(axis=0)) / count[:, None]
+        ray = now - origin
+        length = np.hypot(ray[:, 0], ray[:, 1])
+        ux, uy = ray[:, 0] / length, ray[:, 1] / length
+        off = np.abs((past[..., 0] - origin[0]) * uy - (past[..., 1] - origin[1]) * ux)
+        across = np.where(near, off, 0.0).max(axis=0)
+        disc = band / np.sqrt(count) + SPREAD * across
+        better = np.isfinite(now[:, 0]) & (disc < band)
+        out = now.copy()
+        out[better] = mean[better]
+        discs[better] = disc[better]
+        return out, discs, mean
+
+
+def noisy_discs(points: np.ndarray, slack: np.ndarray, hits: np.ndarray, discs: np.ndarray,
+                outline: Any, band: float) -> np.ndarray:
+    """The discs [m] of the known ``points`` (K + M, 2) [m] under noise of ``band`` [m].
+
+    The first K points are this scan's (:func:`~apf_mj.nav.safety.wall_points` of its
+    ``hits`` (N, 2) [m]), the rest mapped ones; ``slack`` (K + M,) [m] is their discs for
+    exact readings. With no band, ``slack``. With no ``discs`` of the hits (an empty array),
+    every disc grows by the band. Else each hit has its own (N,) [m], a point between two hits
+    the larger of theirs; a mapped point that is one of the ``hits`` (the map keeps a cell's
+    last hit) is that hit, and keeps its disc for exact readings; every other one grows by the
+    band.
+    """
+    if not band:
+        return slack
+    if not len(discs):
+        return slack + band
+    own = wall_slack(hits, discs, outline)
+    k = len(own)
+    mapped = np.ascontiguousarray(points[k:], dtype=float).view(complex).ravel()
+    marked = np.ascontiguousarray(hits, dtype=float).reshape(-1, 2).view(complex).ravel()
+    out = np.array(slack, dtype=float)
+    out[:k] = own
+    out[k:] += np.where(np.isin(mapped, marked), 0.0, band)
+    return out
