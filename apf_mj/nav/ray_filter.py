@@ -17,11 +17,13 @@ disc would be no smaller than the band, the raw hit and the band stay.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from apf_mj.nav.jit import kernel
 from apf_mj.nav.perception import Percept
 from apf_mj.nav.roughness import NoiseBand
 from apf_mj.nav.safety import wall_slack
@@ -89,29 +91,35 @@ class RayFilter:
         if len(self._past) < 2 or not (sigma > 0.0 and band > 0.0):
             return now.copy(), discs, now.copy()
         past = np.stack(self._past[:-1])  # (K, N, 2)
-        with np.errstate(invalid="ignore", divide="ignore"):  # NaN rows: rays that hit nothing
-            return self._averaged(now, past, np.asarray(origin, dtype=float), sigma, band)
+        return averaged(now, past, np.asarray(origin, dtype=float), float(sigma), float(band))
 
-    @staticmethod
-    def _averaged(now: np.ndarray, past: np.ndarray, origin: np.ndarray, sigma: float,
-                  band: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`steady` for the hits ``now`` (N, 2) and ``past`` (K, N, 2) [m]."""
-        discs = np.full(len(now), float(band))
-        near = np.hypot(past[..., 0] - now[:, 0], past[..., 1] - now[:, 1]) <= GATE * sigma
-        count = 1 + near.sum(axis=0)
-        kept = np.where(near[..., None], past, 0.0)
-        mean = (now + kept.sum(axis=0)) / count[:, None]
-        ray = now - origin
-        length = np.hypot(ray[:, 0], ray[:, 1])
-        ux, uy = ray[:, 0] / length, ray[:, 1] / length
-        off = np.abs((past[..., 0] - origin[0]) * uy - (past[..., 1] - origin[1]) * ux)
-        across = np.where(near, off, 0.0).max(axis=0)
-        disc = band / np.sqrt(count) + SPREAD * across
-        better = np.isfinite(now[:, 0]) & (disc < band)
-        out = now.copy()
-        out[better] = mean[better]
-        discs[better] = disc[better]
-        return out, discs, mean
+
+@kernel
+def averaged(now: np.ndarray, past: np.ndarray, origin: np.ndarray, sigma: float,
+             band: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`RayFilter.steady` for the hits ``now`` (N, 2) and ``past`` (K, N, 2) [m]."""
+    n = len(now)
+    out, discs, mean = now.copy(), np.full(n, band), np.empty((n, 2))
+    limit = GATE * sigma
+    for i in range(n):
+        nx, ny = now[i, 0], now[i, 1]
+        sx, sy, count, across = 0.0, 0.0, 1, 0.0
+        rx, ry = nx - origin[0], ny - origin[1]
+        length = math.hypot(rx, ry)
+        ux, uy = (rx / length, ry / length) if length > 0.0 else (math.nan, math.nan)
+        for k in range(len(past)):
+            px, py = past[k, i, 0], past[k, i, 1]
+            if math.hypot(px - nx, py - ny) <= limit:  # never for a ray that hit nothing
+                sx += px
+                sy += py
+                count += 1
+                across = max(across, abs((px - origin[0]) * uy - (py - origin[1]) * ux))
+        mean[i, 0], mean[i, 1] = (nx + sx) / count, (ny + sy) / count
+        disc = band / math.sqrt(count) + SPREAD * across
+        if math.isfinite(nx) and disc < band:
+            out[i, 0], out[i, 1] = mean[i, 0], mean[i, 1]
+            discs[i] = disc
+    return out, discs, mean
 
 
 def noisy_discs(points: np.ndarray, slack: np.ndarray, hits: np.ndarray, discs: np.ndarray,

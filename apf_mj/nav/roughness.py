@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from apf_mj.nav.jit import kernel
+
 MAD_SCALE = 1.4826 / math.sqrt(1.5)
 """From the median absolute residual to the range error's standard deviation for Gaussian
 errors [-]."""
@@ -31,9 +33,9 @@ EDGE = 0.15
 """Rays whose first and last readings differ by more than this saw an edge pass and are left
 out [m]."""
 FEWEST = 3
+"""Fewer usable rays than this give no estimate [-]."""
 STILL_TURN = 0.01
 """Three scans over which the heading changed more than this are left out [rad]."""
-"""Fewer usable rays than this give no estimate [-]."""
 
 
 def scan_roughness(older: np.ndarray, previous: np.ndarray, now: np.ndarray) -> float:
@@ -46,12 +48,22 @@ def scan_roughness(older: np.ndarray, previous: np.ndarray, now: np.ndarray) -> 
     a, b, c = (np.asarray(x, dtype=float) for x in (older, previous, now))
     if not len(a) == len(b) == len(c):
         return math.nan
-    usable = np.isfinite(a) & np.isfinite(b) & np.isfinite(c)
-    usable[usable] = np.abs(c[usable] - a[usable]) <= EDGE
-    if int(usable.sum()) < FEWEST:
+    return float(roughness(a, b, c))
+
+
+@kernel
+def roughness(older: np.ndarray, previous: np.ndarray, now: np.ndarray) -> float:
+    """:func:`scan_roughness` of three scans of as many rays, float64 each (N,) [m]."""
+    residual = np.empty(len(now))
+    k = 0
+    for i in range(len(now)):
+        a, b, c = older[i], previous[i], now[i]
+        if np.isfinite(a) and np.isfinite(b) and np.isfinite(c) and abs(c - a) <= EDGE:
+            residual[k] = abs(b - 0.5 * (a + c))
+            k += 1
+    if k < FEWEST:
         return math.nan
-    residual = b[usable] - 0.5 * (a[usable] + c[usable])
-    return float(MAD_SCALE * np.median(np.abs(residual)))
+    return MAD_SCALE * np.median(residual[:k])
 
 
 @dataclass
