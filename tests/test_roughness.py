@@ -48,13 +48,28 @@ def test_too_few_rays_or_unlike_scans_give_no_estimate():
 def test_the_band_follows_the_scans_and_waits_out_turns():
     exact, noisy = NoiseBand(), NoiseBand()
     for t in range(60):
-        assert exact.update(_scans(0.0, start=t)[0], 0.0) == 0.0
-        noisy.update(_scans(0.02, seed=t, start=t)[0], 0.0)
+        assert exact.update(_scans(0.0, start=t)[0], (0.005 * t, 0.0), 0.0) == 0.0
+        noisy.update(_scans(0.02, seed=t, start=t)[0], (0.005 * t, 0.0), 0.0)
     assert noisy.sigma == pytest.approx(0.02, rel=0.3)
     assert noisy.band == pytest.approx(0.005 * math.ceil(2.5 * noisy.sigma / 0.005))
     assert noisy.band >= 2.0 * 0.02
     # While the heading turns, scans say nothing of the noise: the estimate stays.
     turning = NoiseBand()
     for t in range(30):
-        turning.update(_scans(0.02, seed=t, start=t)[0], 0.05 * t)
+        turning.update(_scans(0.02, seed=t, start=t)[0], (0.0, 0.0), 0.05 * t)
     assert math.isnan(turning.sigma) and turning.band == 0.0
+
+
+def test_scans_taken_at_speed_say_nothing_of_the_noise():
+    # Exact ranges that curve in time, as a ray's to a post the robot passes at speed: their
+    # residual is no range error. Taken while the robot moves 0.05 m a period they are left
+    # out; the same ranges from a robot standing would read as 0.02 m of noise.
+    def curving(t):
+        return 2.0 + 0.024 * (-1.0) ** t * np.linspace(0.5, 1.5, 73)
+
+    fast, still = NoiseBand(), NoiseBand()
+    for t in range(40):
+        fast.update(curving(t), (0.05 * t, 0.0), 0.0)
+        still.update(curving(t), (0.0, 0.0), 0.0)
+    assert math.isnan(fast.sigma) and fast.band == 0.0
+    assert still.sigma > 0.01 and still.band > 0.0

@@ -129,12 +129,12 @@ class Controller:
             return self.safety
         return replace(self.safety, safety_band=self._band)
 
-    def _sense_noise(self, percept: Percept, yaw: float) -> float:
+    def _sense_noise(self, percept: Percept, position: np.ndarray, yaw: float) -> float:
         """Take the scan's ranges into the noise estimate; the safety band now [m].
 
         The layer's settings follow the band when it changes (:mod:`apf_mj.nav.roughness`).
         """
-        band = self._noise.update(percept.ranges, yaw)
+        band = self._noise.update(percept.ranges, position, yaw)
         if band != self._band:
             self._band = band
             self._settings = self._steering()

@@ -144,7 +144,7 @@ class EscapeController(Controller):
                dt: float) -> Command:
         """As :meth:`Controller.update`; while recovering, back out under the safety layer."""
         self._trail.add(position, yaw)
-        self._sense_noise(percept, yaw)
+        self._sense_noise(percept, position, yaw)
         percept, self._discs, self._marks = self._rays.scan(percept, position, self._noise)
         if self.mode == recovery.BOXED:  # it stays stopped: the run's stuck ending ends it
             self._time += dt

@@ -11,7 +11,10 @@ minority, and :data:`MAD_SCALE` turns it into ``sigma``. Successive readings of 
 used, not neighbouring rays of one scan: a sparse fan (the Jackal's 73 rays over 270 degrees)
 sees the curvature of a wall between its rays as centimetres of residual. A turn makes a ray
 sweep along a wall, its range far from linear in time at a slant, so scans taken while the
-heading changed by more than :data:`STILL_TURN` are left out.
+heading changed by more than :data:`STILL_TURN` are left out. So are scans taken while the
+robot moved farther than :data:`STILL_MOVE`: a ray's range to a small obstacle it passes
+curves with the square of the speed, and exact scans at BARN's speeds (about 1.3 m/s among
+posts of 0.075 m radius) showed up to 0.034 m of such residual.
 
 The safety layer widens its margin by what this shows (:class:`NoiseBand`): the readings, not
 a setting of the simulation, say how far a hit may lie from the surface it stands for.
@@ -36,6 +39,9 @@ FEWEST = 3
 """Fewer usable rays than this give no estimate [-]."""
 STILL_TURN = 0.01
 """Three scans over which the heading changed more than this are left out [rad]."""
+STILL_MOVE = 0.02
+"""Three scans over which the robot moved farther than this are left out [m]: 0.5 m/s at
+50 Hz."""
 
 
 def scan_roughness(older: np.ndarray, previous: np.ndarray, now: np.ndarray) -> float:
@@ -87,18 +93,23 @@ class NoiseBand:
     sigma: float = field(default=math.nan, init=False)
     _scans: list[np.ndarray] = field(default_factory=list, init=False, repr=False)
     _yaws: list[float] = field(default_factory=list, init=False, repr=False)
+    _places: list[tuple[float, float]] = field(default_factory=list, init=False, repr=False)
 
-    def update(self, ranges: np.ndarray, yaw: float) -> float:
-        """Take the scan ``ranges`` (N,) [m] at heading ``yaw`` [rad] in; the band now [m].
+    def update(self, ranges: np.ndarray, position: np.ndarray, yaw: float) -> float:
+        """Take a scan in; the band now [m].
 
-        The band is 0 for an exact scan, and while no estimate has been made.
+        The scan is ``ranges`` (N,) [m], taken at ``position`` (2,) [m] and heading ``yaw``
+        [rad]. The band is 0 for an exact scan, and while no estimate has been made.
         """
         self._scans = [*self._scans[-2:], np.array(ranges, dtype=float)]
         self._yaws = [*self._yaws[-2:], float(yaw)]
+        self._places = [*self._places[-2:], (float(position[0]), float(position[1]))]
         if len(self._scans) < 3:
             return self.band
         turned = max(abs(math.remainder(y - self._yaws[1], math.tau)) for y in self._yaws)
-        estimate = scan_roughness(*self._scans) if turned <= STILL_TURN else math.nan
+        (x0, y0), _, (x2, y2) = self._places
+        still = turned <= STILL_TURN and math.hypot(x2 - x0, y2 - y0) <= STILL_MOVE
+        estimate = scan_roughness(*self._scans) if still else math.nan
         if math.isfinite(estimate):
             if math.isfinite(self.sigma):
                 self.sigma += self.gain * (estimate - self.sigma)
