@@ -83,7 +83,7 @@ def test_exact_scans_pass_through_unchanged():
     hits = _wall_hits(np.random.default_rng(3), np.zeros(2), 0.0)
     seen = Percept(hits[:1], np.hypot(hits[:, 0], hits[:, 1]), np.zeros(41, dtype=int), hits)
     for _ in range(5):
-        noise.update(seen.ranges, 0.0)
+        noise.update(seen.ranges, np.zeros(2), 0.0)
         out, discs, marks = rays.scan(seen, np.zeros(2), noise)
         assert out is seen and len(discs) == 0 and marks is seen.hits
     assert noise.band == 0.0
