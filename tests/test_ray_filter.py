@@ -8,7 +8,7 @@ import pytest
 from apf_mj.nav.perception import Outline, Percept
 from apf_mj.nav.ray_filter import GATE, RayFilter, noisy_discs
 from apf_mj.nav.roughness import NoiseBand
-from apf_mj.nav.safety import wall_points, wall_slack
+from apf_mj.nav.safety import wall_discs, wall_points
 
 SIGMA, BAND = 0.02, 0.05
 BEARINGS = np.linspace(-1.0, 1.0, 41)
@@ -89,16 +89,19 @@ def test_exact_scans_pass_through_unchanged():
     assert noise.band == 0.0
 
 
-def test_wall_slack_follows_the_points_between_hits():
+def test_wall_discs_follow_the_points_between_hits():
     hits = np.array([[1.0, 0.0], [1.0, 0.1], [np.nan, np.nan], [1.0, 0.3], [1.0, 0.35]])
     slack = np.array([0.01, 0.03, 0.05, 0.02, 0.04])
     box = Outline(0.25, 0.2, True)
-    points, radii = wall_points(hits, box), wall_slack(hits, slack, box)
+    points, radii = wall_discs(hits, slack, box)
+    np.testing.assert_array_equal(points, wall_points(hits, box))
     assert len(points) == len(radii) == 4 + 4 + 2
     np.testing.assert_array_equal(radii[:4], [0.01, 0.03, 0.02, 0.04])
     np.testing.assert_array_equal(radii[4:], [0.03] * 4 + [0.04] * 2)
     circle = Outline.circle(0.2)
-    assert len(wall_slack(hits, slack, circle)) == len(wall_points(hits, circle)) == 4
+    points, radii = wall_discs(hits, slack, circle)
+    np.testing.assert_array_equal(points, wall_points(hits, circle))
+    np.testing.assert_array_equal(radii, [0.01, 0.03, 0.02, 0.04])
 
 
 def test_a_mapped_point_that_is_a_hit_keeps_the_hits_disc_and_others_get_the_band():

@@ -26,7 +26,7 @@ import numpy as np
 from apf_mj.nav.jit import kernel
 from apf_mj.nav.perception import Percept
 from apf_mj.nav.roughness import NoiseBand
-from apf_mj.nav.safety import wall_slack
+from apf_mj.nav.safety import wall_discs
 
 GATE = 4.0
 """Past hits of a ray farther than this many standard deviations from its hit now are left
@@ -138,7 +138,8 @@ def noisy_discs(points: np.ndarray, slack: np.ndarray, hits: np.ndarray, discs: 
         return slack
     if not len(discs):
         return slack + band
-    own = wall_slack(hits, discs, outline)
+    own = wall_discs(np.ascontiguousarray(hits, dtype=float).reshape(-1, 2),
+                     np.ascontiguousarray(discs, dtype=float), outline)[1]
     k = len(own)
     mapped = np.ascontiguousarray(points[k:], dtype=float).view(complex).ravel()
     marked = np.ascontiguousarray(hits, dtype=float).reshape(-1, 2).view(complex).ravel()

@@ -109,6 +109,19 @@ def wall_points(hits: np.ndarray, outline: Any) -> np.ndarray:
     Returns:
         The finite hits in order, then the points between them, shape (K + M, 2) [m].
     """
+    return wall_discs(hits, np.zeros(len(hits)), outline)[0]
+
+
+@kernel
+def wall_discs(hits: np.ndarray, slack: np.ndarray, outline: Any
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`wall_points`' points, and the radius of each from each hit's ``slack`` (N,) [m].
+
+    A hit keeps its own radius; a point between two hits takes the larger of theirs.
+
+    Returns:
+        The points (K + M, 2) [m] and their radii (K + M,) [m].
+    """
     n = len(hits)
     count, extra = 0, 0
     for i in range(n):
@@ -119,39 +132,26 @@ def wall_points(hits: np.ndarray, outline: Any) -> np.ndarray:
                 if FILL < d <= JOIN:
                     extra += int(math.ceil(d / FILL)) - 1
     points = np.empty((count + extra, 2))
+    radii = np.empty(count + extra)
     k, m = 0, count
     for i in range(n):
         if not math.isfinite(hits[i, 0]):
             continue
         points[k, 0], points[k, 1] = hits[i, 0], hits[i, 1]
+        radii[k] = slack[i]
         k += 1
         if outline[2] and i + 1 < n and math.isfinite(hits[i + 1, 0]):
             dx, dy = hits[i + 1, 0] - hits[i, 0], hits[i + 1, 1] - hits[i, 1]
             d = math.hypot(dx, dy)
             if FILL < d <= JOIN:
                 pieces = int(math.ceil(d / FILL))
+                wider = max(slack[i], slack[i + 1])
                 for q in range(1, pieces):
                     points[m, 0] = hits[i, 0] + dx * q / pieces
                     points[m, 1] = hits[i, 1] + dy * q / pieces
+                    radii[m] = wider
                     m += 1
-    return points
-
-
-def wall_slack(hits: np.ndarray, slack: np.ndarray, outline: Any) -> np.ndarray:
-    """The radii (K + M,) [m] of :func:`wall_points`' points, from each hit's ``slack`` (N,) [m].
-
-    A hit keeps its own; a point between two hits takes the larger of theirs.
-    """
-    hits = np.asarray(hits, dtype=float).reshape(-1, 2)
-    finite = np.isfinite(hits[:, 0])
-    between: list[np.ndarray] = []
-    if outline[2]:
-        for i in np.flatnonzero(finite[:-1] & finite[1:]):
-            d = math.hypot(hits[i + 1, 0] - hits[i, 0], hits[i + 1, 1] - hits[i, 1])
-            if FILL < d <= JOIN:
-                between.append(np.full(int(math.ceil(d / FILL)) - 1,
-                                       max(slack[i], slack[i + 1])))
-    return np.concatenate([np.asarray(slack, dtype=float)[finite], *between])
+    return points, radii
 
 
 SafetyStack = stack_type(SafetyParams)
