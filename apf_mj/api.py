@@ -118,7 +118,7 @@ def simulate(
     from apf_mj.record.observers import run_observers
 
     case = scenario(world, robot, start, goal)
-    chosen = _settings(settings, profile)
+    chosen = _settings(settings, profile).for_world(bool(case.movers))
     controller = controller_for(case.robot, method, chosen)
     check_run(case, controller)  # as the command line does: a map that fits the world
     opened = run_observers(None if record is None else Path(record))
@@ -160,8 +160,9 @@ def simulate_batch(
     if settings is not None and len(settings) != len(cases):
         raise ParameterError(f"settings: {len(settings)} for {len(cases)} worlds; give one "
                              "per world, or none")
-    chosen = [_settings(s, None)
-              for s in (settings if settings is not None else [None] * len(cases))]
+    chosen = [_settings(s, None).for_world(bool(c.movers))
+              for c, s in zip(cases, settings if settings is not None else [None] * len(cases),
+                              strict=True)]
     controllers = [controller_for(c.robot, method, s)
                    for c, s in zip(cases, chosen, strict=True)]
     outcomes = run_batch(cases, controllers, config or RunConfig(), threads=threads)
@@ -220,8 +221,6 @@ def run_bench(
         raise ParameterError(f"methods: unknown {', '.join(map(repr, unknown)) or 'none given'}"
                              f"; known: {', '.join(METHOD_NAMES)}, policy:PATH.zip, "
                              "policy:MODULE:FUNCTION")
-    given = set(settings) if isinstance(settings, Mapping) else set()
     plan = suite.plan_suites(suites, robot_path(robot), methods,
-                             _settings(settings, profile), RunConfig(time_limit=time_limit),
-                             given)
+                             _settings(settings, profile), RunConfig(time_limit=time_limit))
     return suite.run_plan(plan, jobs, progress=False)

@@ -100,3 +100,24 @@ def test_the_report_counts_fault_apart_and_scores_as_barn_does():
     cells = [c.strip() for c in row.strip("|").split("|")]
     assert cells[2:5] == ["1/3 (33.3 %)", "1 (33.3 %)", "1"]
     assert cells[6:] == ["0.00", "1.50", "1.10", "0.083"]
+
+
+def test_a_run_tracks_by_default_where_the_world_moves_and_not_where_it_stands(tmp_path,
+                                                                              capsys):
+    import json
+
+    moving = tmp_path / "moving.xml"
+    moving.write_text(dynabarn(3)[0])
+    static = tmp_path / "static.xml"
+    params = generators.RandomWorldParams(size=10.0, density=0.05)
+    static.write_text(generators.world_xml(2, params, *generators.generate(2, params)))
+    chosen = {}
+    for name, world, extra in [("moving", moving, []), ("static", static, []),
+                               ("moving, off", moving, ["--set", "track=0"]),
+                               ("static, on", static, ["--set", "track=1"])]:
+        code = main(["run", "--world", str(world), "--method", "escape", "--time-limit", "0.1",
+                     "--no-record", "--json", *extra])
+        record = json.loads(capsys.readouterr().out)
+        assert code == 1 and record["status"] == "timeout", name
+        chosen[name] = record["settings"]["track"]
+    assert chosen == {"moving": 1, "static": 0, "moving, off": 0, "static, on": 1}

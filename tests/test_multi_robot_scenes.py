@@ -148,14 +148,17 @@ def test_world_swap_writes_a_world_that_runs_and_reports_per_robot(tmp_path, cap
     assert all(r["settings"]["track"] == 0 for r in record["per_robot"].values())
 
 
-def test_fleet_settings_fill_in_only_what_was_neither_given_nor_changed():
+def test_tracking_is_on_in_a_moving_world_unless_it_is_set():
     from apf_mj.nav.methods import Settings
-    from apf_mj.sim.fleet import fleet_settings
 
-    assert fleet_settings(Settings()).track.track == 1
-    assert fleet_settings(Settings(), {"track"}).track.track == 0
+    assert Settings().track.track == -1  # auto
+    assert Settings().for_world(True).track.track == 1
+    assert Settings().for_world(False).track.track == 0
+    for given in (0, 1):
+        chosen = Settings().with_values({"track": given})
+        assert chosen.for_world(True).track.track == chosen.for_world(False).track.track == given
     tuned = Settings().with_values({"eta": 3.0})
-    assert fleet_settings(tuned).values() == tuned.with_values({"track": 1}).values()
+    assert tuned.for_world(True).values() == tuned.with_values({"track": 1}).values()
 
 
 def test_run_refuses_a_start_for_a_world_of_several_robots(tmp_path, capsys):

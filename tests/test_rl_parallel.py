@@ -178,7 +178,7 @@ def test_the_expert_brings_both_robots_of_a_corridor_home_as_the_loop_does():
     from apf_mj.model.fleet import load_fleet
     from apf_mj.model.resources import default_robot
     from apf_mj.nav.methods import Settings, controller_for
-    from apf_mj.sim.fleet import fleet_settings, run_fleet
+    from apf_mj.sim.fleet import run_fleet
 
     env = NavigateParallelEnv(worlds="corridor", expert="escape", max_episode_steps=3000)
     obs, infos = env.reset(options={"world": 1000})
@@ -189,7 +189,7 @@ def test_the_expert_brings_both_robots_of_a_corridor_home_as_the_loop_does():
         arrived.update((a, infos[a]["sim_time"]) for a, end in terminated.items()
                        if end and infos[a]["reached"])
     fleet = load_fleet(world, default_robot())
-    settings = fleet_settings(Settings())
+    settings = Settings().for_world(True)
     loop = run_fleet(fleet, [controller_for(r, "escape", settings) for r in fleet.robots],
                      RunConfig(time_limit=60.0))
     # The same robots arrive, at the same times here; the expert's twist reaches the wheels

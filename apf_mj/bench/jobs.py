@@ -102,7 +102,7 @@ class _Trajectory:
 def _prepare(job: Job) -> tuple[Scenario, Controller, _Trajectory, list]:
     """The scenario, controller, trajectory keeper and observers of one job."""
     scenario = load_scenario(job.world, job.robot, start=job.start)
-    settings = Settings().with_values(dict(job.overrides))
+    settings = Settings().with_values(dict(job.overrides)).for_world(bool(scenario.movers))
     controller = controller_for(scenario.robot, job.method, settings)
     check_run(scenario, controller)
     trajectory = _Trajectory()
@@ -201,7 +201,7 @@ def run_fleet_job(job: Job) -> list[RunRecord]:
 
     try:
         fleet = load_fleet(job.world, job.robot)
-        settings = Settings().with_values(dict(job.overrides))
+        settings = Settings().with_values(dict(job.overrides)).for_world(True)
         controllers = []
         for member in fleet.members:
             controller = controller_for(member.scenario.robot,

@@ -183,7 +183,7 @@ def measure(scenario: Scenario, duration: float = 20.0, repeats: int = 3,
         settings: Controller settings.
         config: Control period and perception of the full loop.
     """
-    settings = settings or Settings()
+    settings = (settings or Settings()).for_world(bool(scenario.movers))
     config = config or RunConfig()
     cases: dict[str, list[CaseResult]] = {k: [] for k in (
         "floor", "naive", "trajectory", "full", "full_recording", "full_recording_inline")}

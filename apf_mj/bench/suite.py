@@ -6,7 +6,7 @@ in parallel over processes and :mod:`apf_mj.bench.outputs` writes what they gave
 
 from __future__ import annotations
 
-from collections.abc import Callable, Collection, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -81,12 +81,11 @@ class BenchPlan:
 
 
 def plan_suites(suites: Sequence[str], robot: Path, methods: Sequence[str],
-                settings: Settings, config: RunConfig, given: Collection[str] = ()
-                ) -> BenchPlan:
+                settings: Settings, config: RunConfig) -> BenchPlan:
     """Every world of ``suites`` with every method; every world loads before any run starts.
 
-    A world of several robots runs with :func:`~apf_mj.sim.fleet.fleet_settings`, the names
-    in ``given`` (set explicitly) kept as they are.
+    Each run takes ``settings`` for its world (:meth:`~apf_mj.nav.methods.Settings.for_world`:
+    it tracks movers where the world has them or several robots, unless ``track`` is set).
 
     Raises:
         InputError: A suite is unknown or a world does not load.
@@ -110,12 +109,8 @@ def plan_suites(suites: Sequence[str], robot: Path, methods: Sequence[str],
     if broken:
         raise ModelError(f"{failing} of the {len(worlds)} worlds do not load: "
                          + "; ".join(broken))
-    from apf_mj.sim.fleet import fleet_settings
-
     values = tuple(settings.values().items())
-    several = tuple(fleet_settings(settings, given).values().items())
-    jobs = tuple(Job(world, robot, method, several if world in fleets else values, config,
-                     fleet=world in fleets)
+    jobs = tuple(Job(world, robot, method, values, config, fleet=world in fleets)
                  for world in worlds for method in methods)
     costs = tuple(fleets[job.world] * (2.0 if job.method == "escape" else 1.0)
                   if job.fleet else job_cost(loaded[job.world], job.method) for job in jobs)

@@ -112,8 +112,7 @@ def execute(args: argparse.Namespace) -> int:
     else:
         config = RunConfig(time_limit=args.time_limit, sense_every_step=args.sense_every_step)
         with common.option("--suite", " "):
-            plan = suite.plan_suites(args.suite or ["all"], robot, methods, settings, config,
-                                     set(dict(args.overrides or [])))
+            plan = suite.plan_suites(args.suite or ["all"], robot, methods, settings, config)
         out = common.output_folder(args.out, "bench")
     if workers > len(plan.jobs):
         if args.jobs is not None:

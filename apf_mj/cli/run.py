@@ -166,6 +166,7 @@ def execute(args: argparse.Namespace) -> int:
 
         return run_fleet.execute(args, world, robot, settings, config)
     scenario = common.load(world, robot, args.start, args.goal)
+    settings = settings.for_world(bool(scenario.movers))
     controller = controller_for(scenario.robot, args.method, settings)
     # Checked before any file is opened: a control rate too low, a map too big for the world.
     with common.option("--control-rate"):

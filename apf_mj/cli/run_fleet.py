@@ -12,7 +12,7 @@ from apf_mj.errors import InputError
 from apf_mj.model.fleet import load_fleet
 from apf_mj.nav.methods import Settings, controller_for
 from apf_mj.sim.config import RunConfig
-from apf_mj.sim.fleet import FleetOutcome, fleet_settings, run_fleet
+from apf_mj.sim.fleet import FleetOutcome, run_fleet
 from apf_mj.sim.limits import check_run
 
 SINGLE_ONLY = ("start", "goal", "live", "camera", "video", "viewer")
@@ -28,7 +28,7 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
             raise InputError(f"--{name}: not for a world of several robots ({world}); each "
                              "robot's start and goal are in the file")
     fleet = load_fleet(world, robot)
-    settings = fleet_settings(settings, set(dict(args.overrides or [])))
+    settings = settings.for_world(True)
     controllers = []
     for member in fleet.members:
         method = member.entry.method or args.method

@@ -93,6 +93,15 @@ class Settings:
         groups = [getattr(self, f.name) for f in dataclasses.fields(self)]
         return Settings(*override(groups, values))
 
+    def for_world(self, moving: bool) -> Settings:
+        """These settings for a run in a world that moves (movers or several robots) or not.
+
+        ``track``'s default, -1 (auto), becomes 1 in a moving world and 0 in a static one
+        (:meth:`~apf_mj.nav.track_params.TrackParams.for_world`); every other setting stays.
+        Each way a run starts (``apf-mj run``, ``bench``, the Python API) asks this once.
+        """
+        return dataclasses.replace(self, track=self.track.for_world(moving))
+
     def values(self) -> dict[str, float]:
         """Every setting by name."""
         return {name: getattr(group, name)
@@ -198,7 +207,7 @@ def make_controller(
         check_method(method)
         return PolicyController(method, settings.apf, drive, grown, settings.heading, outline,
                                 settings.safety, policy=load_policy(method))
-    if settings.track.track:
+    if settings.track.tracks:
         rays = rays or RayLayout()
         if method == "escape":
             return TrackedEscape("escape", settings.apf, drive, grown, settings.heading,

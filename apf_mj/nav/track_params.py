@@ -1,12 +1,14 @@
 """The settings of the tracking of movers, and the layout of the rays it tracks through.
 
 :class:`TrackParams` holds the tracker's settings (:mod:`apf_mj.nav.tracking`) and those of
-what the methods do with its movers (:mod:`apf_mj.nav.moving`); ``track=0``, its default,
-leaves every method as it is in a static world.
+what the methods do with its movers (:mod:`apf_mj.nav.moving`). Its default, ``track=-1``
+(:data:`AUTO`), tracks in a world whose file declares movers or other robots, and leaves every
+method as it is in a static world; ``track=1`` and ``track=0`` say so for any world.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,14 +16,19 @@ import numpy as np
 from apf_mj.errors import ParameterError
 from apf_mj.nav.params import check_numbers
 
+AUTO = -1
+"""``track``'s default: track where the world moves (:meth:`TrackParams.for_world`) [-]."""
+
 
 @dataclass(frozen=True)
 class TrackParams:
     """Settings of the tracker of moving objects and of what the methods do with its movers.
 
     Attributes:
-        track: 1 tracks movers and lets every part below act on them; 0 (default) leaves
-            every method as it is in a static world [-].
+        track: 1 tracks movers and lets every part below act on them; 0 leaves every method
+            as it is in a static world; -1 (:data:`AUTO`, the default) is 1 in a world that
+            has movers or several robots and 0 elsewhere [-]. The world file declares its
+            movers: that is the run's configuration, as a profile is, not something sensed.
         track_gap: Neighbouring hits closer than this join one segment [m].
         track_gap_factor: Or closer than this multiple of the arc between rays [-].
         track_extent: A segment longer than this is a wall, not tracked [m].
@@ -65,7 +72,7 @@ class TrackParams:
             does [-].
     """
 
-    track: int = 0
+    track: int = AUTO
     track_gap: float = 0.3
     track_gap_factor: float = 1.5
     track_extent: float = 1.6
@@ -91,13 +98,30 @@ class TrackParams:
     map_clear: int = 1
 
     def __post_init__(self) -> None:
-        check_numbers(self, non_negative=("track", "eta_move", "predict_horizon", "dodge_horizon",
-                                          "dodge_spread", "dodge_fan", "track_fit", "track_coast",
-                                          "map_movers", "map_clear", "track_speed"))
-        for name in ("track", "map_movers", "map_clear", "dodge_fan", "track_fit",
-                     "track_coast"):
+        numbers = [f.name for f in dataclasses.fields(self) if f.name != "track"]
+        check_numbers(self, only=numbers,
+                      non_negative=("eta_move", "predict_horizon", "dodge_horizon", "dodge_spread",
+                                    "dodge_fan", "track_fit", "track_coast", "map_movers",
+                                    "map_clear", "track_speed"))
+        if self.track not in (AUTO, 0, 1):
+            raise ParameterError(f"parameter track must be -1 (auto), 0 or 1, got {self.track}")
+        for name in ("map_movers", "map_clear", "dodge_fan", "track_fit", "track_coast"):
             if getattr(self, name) not in (0, 1):
                 raise ParameterError(f"parameter {name} must be 0 or 1, got {getattr(self, name)}")
+
+    @property
+    def tracks(self) -> bool:
+        """Whether a controller built with these settings tracks movers (``track`` is 1)."""
+        return self.track == 1
+
+    def for_world(self, moving: bool) -> TrackParams:
+        """These settings in a world that has movers or several robots (``moving``) or not.
+
+        ``track=-1`` becomes 1 in a moving world and 0 in a static one; 0 and 1 stay.
+        """
+        if self.track != AUTO:
+            return self
+        return dataclasses.replace(self, track=1 if moving else 0)
 
 
 @dataclass(frozen=True)

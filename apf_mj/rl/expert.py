@@ -38,7 +38,8 @@ class Expert:
 
     def start(self, scenario: Scenario) -> None:
         """A new run in ``scenario``: a controller of its own, at rest."""
-        self.controller = controller_for(scenario.robot, self.method, self.settings)
+        settings = self.settings.for_world(bool(scenario.movers))
+        self.controller = controller_for(scenario.robot, self.method, settings)
         self.controller.reset()
         self.perception = RangefinderPerception(scenario.robot)
 

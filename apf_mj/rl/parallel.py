@@ -40,7 +40,7 @@ from apf_mj.rl.fleet_worlds import FleetChoice, FleetSource
 from apf_mj.rl.reward import RewardParams
 from apf_mj.rl.worlds import WorldChoice
 from apf_mj.sim.config import RunConfig
-from apf_mj.sim.fleet import SharedPhysics, fleet_settings, shared_runs
+from apf_mj.sim.fleet import SharedPhysics, shared_runs
 
 Step = tuple[dict[str, np.ndarray], dict[str, float], dict[str, bool], dict[str, bool],
              dict[str, dict[str, Any]]]
@@ -65,8 +65,8 @@ class NavigateParallelEnv(ParallelEnv):
             method's.
         expert: The method whose twist ``infos[agent]["expert_action"]`` gives (``escape``,
             ``modified``, ``classic``), or None for none (faster). It runs with the settings
-            of a world of several robots (:func:`~apf_mj.sim.fleet.fleet_settings`: it tracks
-            the other robots as movers unless ``settings`` say ``track=0``), as ``apf-mj
+            of a world of several robots (:meth:`~apf_mj.nav.methods.Settings.for_world`: it
+            tracks the other robots as movers unless ``settings`` say ``track=0``), as ``apf-mj
             run`` runs it there.
         settings: Settings by name (as ``--set`` takes them), as for the single environment.
         observation: How the observations are scaled.
@@ -100,7 +100,7 @@ class NavigateParallelEnv(ParallelEnv):
         self.source = FleetSource(worlds, robot, robots)
         self.config, self.max_episode_steps = config, max_episode_steps
         named = dict(settings or {})
-        given = fleet_settings(Settings().with_values(named), set(named))
+        given = Settings().with_values(named).for_world(True)
         policy = given.with_values({"safety": 1 if safety else 0})
         probe = self.source.choose(0).fleet  # the first listed world, or seed 0's scene
         self.possible_agents: list[str] = list(probe.names)

@@ -16,7 +16,7 @@ still then. The run ends when every robot has.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Collection, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -25,7 +25,6 @@ import numpy as np
 from apf_mj.model.fleet import Fleet
 from apf_mj.nav import jit
 from apf_mj.nav.controller import Controller
-from apf_mj.nav.methods import Settings
 from apf_mj.nav.noise import NoiseParams
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.episode import Episode
@@ -33,23 +32,6 @@ from apf_mj.sim.loop import ControllerDrivers, Observer, make_perception, step_r
 from apf_mj.sim.moving import MovingWorld
 from apf_mj.sim.outcome import Outcome, Status
 from apf_mj.sim.stepping import single_steps, step_period
-
-FLEET_DEFAULTS: dict[str, float] = {"track": 1}
-"""Settings a robot of several in one world takes by default: it tracks movers through its own
-rays (:mod:`apf_mj.nav.moving`), so that the other robots are movers to it once they move."""
-
-
-def fleet_settings(settings: Settings, given: Collection[str] = ()) -> Settings:
-    """``settings`` with :data:`FLEET_DEFAULTS` where they are neither ``given`` nor changed.
-
-    Args:
-        settings: The run's settings (profile and ``--set``).
-        given: The names set explicitly (``--set track=0`` keeps ``track`` at 0).
-    """
-    default, now = Settings().values(), settings.values()
-    missing = {name: value for name, value in FLEET_DEFAULTS.items()
-               if name not in given and now[name] == default[name]}
-    return settings.with_values(missing) if missing else settings
 
 
 @dataclass(frozen=True)
