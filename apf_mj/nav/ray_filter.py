@@ -50,9 +50,12 @@ class RayFilter:
     def take(self, hits: np.ndarray) -> None:
         """Remember this scan's ``hits`` (N, 2) [m], NaN where a ray hit nothing."""
         hits = np.array(hits, dtype=float).reshape(-1, 2)
-        if self._past and len(self._past[-1]) != len(hits):
-            self._past = []  # another sensor's scan: the rays are not the same
-        self._past = [*self._past[-(self.depth - 1):], hits]
+        past = self._past
+        if past and len(past[-1]) != len(hits):
+            past.clear()  # another sensor's scan: the rays are not the same
+        past.append(hits)
+        if len(past) > self.depth:
+            del past[0]
 
     def scan(self, percept: Percept, origin: np.ndarray, noise: NoiseBand
              ) -> tuple[Percept, np.ndarray, np.ndarray]:

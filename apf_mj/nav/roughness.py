@@ -91,9 +91,10 @@ class NoiseBand:
     width: float = 2.5
     step: float = 0.005
     sigma: float = field(default=math.nan, init=False)
-    _scans: list[np.ndarray] = field(default_factory=list, init=False, repr=False)
-    _yaws: list[float] = field(default_factory=list, init=False, repr=False)
-    _places: list[tuple[float, float]] = field(default_factory=list, init=False, repr=False)
+    _kept: list[tuple[np.ndarray, float, float, float]] = field(default_factory=list,
+                                                                 init=False, repr=False)
+    """The last three scans, the oldest first: each one's ranges (N,) [m] and where it was
+    taken, x and y [m] and heading [rad]."""
 
     def update(self, ranges: np.ndarray, position: np.ndarray, yaw: float) -> float:
         """Take a scan in; the band now [m].
@@ -101,15 +102,19 @@ class NoiseBand:
         The scan is ``ranges`` (N,) [m], taken at ``position`` (2,) [m] and heading ``yaw``
         [rad]. The band is 0 for an exact scan, and while no estimate has been made.
         """
-        self._scans = [*self._scans[-2:], np.array(ranges, dtype=float)]
-        self._yaws = [*self._yaws[-2:], float(yaw)]
-        self._places = [*self._places[-2:], (float(position[0]), float(position[1]))]
-        if len(self._scans) < 3:
+        kept = self._kept
+        if len(kept) == 3:
+            del kept[0]
+        kept.append((np.array(ranges, dtype=float), float(position[0]), float(position[1]),
+                     float(yaw)))
+        if len(kept) < 3:
             return self.band
-        turned = max(abs(math.remainder(y - self._yaws[1], math.tau)) for y in self._yaws)
-        (x0, y0), _, (x2, y2) = self._places
-        still = turned <= STILL_TURN and math.hypot(x2 - x0, y2 - y0) <= STILL_MOVE
-        estimate = scan_roughness(*self._scans) if still else math.nan
+        (older, x0, y0, yaw0), (previous, _, _, yaw1), (now, x2, y2, yaw2) = kept
+        turned = max(abs(math.remainder(yaw0 - yaw1, math.tau)),
+                     abs(math.remainder(yaw2 - yaw1, math.tau)))
+        if not (turned <= STILL_TURN and math.hypot(x2 - x0, y2 - y0) <= STILL_MOVE):
+            return self.band
+        estimate = scan_roughness(older, previous, now)
         if math.isfinite(estimate):
             if math.isfinite(self.sigma):
                 self.sigma += self.gain * (estimate - self.sigma)
