@@ -120,6 +120,26 @@ def test_busy_port_is_a_clear_error(capsys):
     assert err.startswith(f"apf-mj: error: live server 127.0.0.1:{port}: cannot listen")
 
 
+def test_a_busy_port_for_several_robots_is_a_clear_error_and_leaves_no_file(tmp_path, capsys):
+    import foxglove
+
+    from apf_mj.model import fleet_scenes
+
+    world = tmp_path / "corridor.xml"
+    world.write_text(fleet_scenes.corridor(0))
+    server = foxglove.start_server(host="127.0.0.1", port=0)
+    port = server.port
+    try:
+        code = main(["run", "--world", str(world), "--out", str(tmp_path / "run.mcap"),
+                     "--live", "--live-port", str(port)])
+    finally:
+        server.stop()
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"apf-mj: error: live server 127.0.0.1:{port}: cannot listen")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["corridor.xml"]
+
+
 def _decode(schemas: dict[int, dict], subscriptions: dict[int, int], frame: bytes):
     """A message-data frame: (topic, log time [ns], decoded message)."""
     import base64
@@ -486,3 +506,47 @@ def test_a_goal_from_a_viewer_is_checked_as_a_world_s_goal():
                       ((3.6, 0.0), "inside obstacle 'crate_behind_goal'")]:
         with pytest.raises(PlacementError, match=why):
             check_goal(scenario, goal)
+
+
+def test_a_live_run_of_several_robots_streams_each_one_and_takes_no_steering(tmp_path):
+    from apf_mj.model import fleet_scenes
+    from apf_mj.record.fleet_recorder import ROBOT_TOPICS, SHARED_TOPICS, topic
+
+    world = tmp_path / "corridor.xml"
+    world.write_text(fleet_scenes.corridor(0))
+    process = subprocess.Popen(
+        [sys.executable, "-m", "apf_mj", "run", "--world", str(world), "--no-record", "--live",
+         "--live-port", "0", "--live-speed", "2", "--time-limit", "3", "--json"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    robots = ("r1", "r2")
+    expected = {**SHARED_TOPICS,
+                **{topic(r, t): s for r in robots for t, s in ROBOT_TOPICS.items()}}
+    try:
+        line = process.stderr.readline()
+        started = time.monotonic()
+        port = int(re.search(r"ws://127\.0\.0\.1:(\d+)", line).group(1))
+        with connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"]) as ws:
+            channels = _advertised(ws, len(expected))
+            assert {t: c["schemaName"] for t, c in channels.items()} == expected
+            ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                {"id": 5, "channelId": channels["/r2/scan"]["id"]}]}))
+            ws.send(json.dumps({"op": "setParameters", "id": "eta",
+                                "parameters": [{"name": "eta", "value": 9.5}]}))
+            frames, replies = [], {}
+            while len(frames) < 5 or "status" not in replies:
+                frame = ws.recv(timeout=10)
+                if isinstance(frame, bytes) and frame[0] == 0x01:  # message data
+                    frames.append(frame)
+                elif isinstance(frame, str):
+                    message = json.loads(frame)
+                    replies[message["op"]] = message
+        assert all(int.from_bytes(f[1:5], "little") == 5 for f in frames)
+        assert "several robots" in replies["status"]["message"]
+        out, err = process.communicate(timeout=60)
+        elapsed = time.monotonic() - started
+    finally:
+        process.kill()
+    record = json.loads(out)
+    assert set(record["per_robot"]) == set(robots)
+    # Paced: twice real time, so the wall clock tracks half the simulated time.
+    assert elapsed >= max(r["sim_time"] for r in record["per_robot"].values()) / 2 * 0.9, err

@@ -249,16 +249,7 @@ def _observers(args: argparse.Namespace, world_name: str,
                 raise InputError(f"logs folder {common.DEFAULT_LOGS.resolve()}: cannot be "
                                  f"created ({exc.strerror}); use --out or --no-record") from None
             record = default_path(common.DEFAULT_LOGS, world_name, file_label(args.method))
-    live = (LiveOptions(args.live_host, args.live_port, args.live_speed, end=args.time_limit)
-            if args.live else None)
-    if args.live:
-        from apf_mj.record.live import check_speed
-
-        with common.option("--live-speed"):
-            check_speed(args.live_speed)
-    if args.live and not args.live_host.strip():
-        raise InputError("--live-host: empty; give an address of this machine, such as "
-                         "127.0.0.1")
+    live = live_options(args)
     while True:
         try:
             # Camera frames go to the run's own Foxglove context: no recording process then.
@@ -270,15 +261,36 @@ def _observers(args: argparse.Namespace, world_name: str,
                 raise
             # Another run took the default name this very second: take the next one.
             record = default_path(common.DEFAULT_LOGS, world_name, file_label(args.method))
-    if opened.live_port is not None and not _loopback(args.live_host):
-        # Said once the server is up: an address it cannot serve on is refused before.
-        print(f"apf-mj: warning: the live server on {args.live_host} is reachable from other "
+    if opened.live_port is not None:
+        announce_live(args.live_host, opened.live_port)
+    return opened
+
+
+def live_options(args: argparse.Namespace) -> LiveOptions | None:
+    """The live server's options, checked; None without ``--live``."""
+    if not args.live:
+        return None
+    from apf_mj.record.live import check_speed
+
+    with common.option("--live-speed"):
+        check_speed(args.live_speed)
+    if not args.live_host.strip():
+        raise InputError("--live-host: empty; give an address of this machine, such as "
+                         "127.0.0.1")
+    return LiveOptions(args.live_host, args.live_port, args.live_speed, end=args.time_limit)
+
+
+def announce_live(host: str, port: int) -> None:
+    """Say on stderr where the live server serves; warn if other machines can reach it.
+
+    Said once the server is up: an address it cannot serve on is refused before.
+    """
+    if not _loopback(host):
+        print(f"apf-mj: warning: the live server on {host} is reachable from other "
               "machines, and it has no authentication: anyone who can reach it sees the run",
               file=sys.stderr)
-    if opened.live_port is not None:
-        print(f"apf-mj: serving live on ws://{args.live_host}:{opened.live_port} "
-              "(Foxglove: Open connection > Foxglove WebSocket)", file=sys.stderr)
-    return opened
+    print(f"apf-mj: serving live on ws://{host}:{port} "
+          "(Foxglove: Open connection > Foxglove WebSocket)", file=sys.stderr)
 
 
 def _cameras(args: argparse.Namespace, scenario: Scenario) -> Cameras | None:

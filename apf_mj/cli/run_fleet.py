@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Sequence
 from pathlib import Path
 
 from apf_mj import stops
@@ -14,10 +15,13 @@ from apf_mj.nav.methods import Settings, controller_for
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.fleet import FleetOutcome, run_fleet
 from apf_mj.sim.limits import check_run
+from apf_mj.sim.loop import Observer
 
-SINGLE_ONLY = ("start", "goal", "live", "camera", "video", "viewer")
+SINGLE_ONLY = ("start", "goal", "camera", "video", "viewer")
 """``run``'s options that a multi-robot world does not take (each robot has its own start and
-goal in the file; the live view, cameras and MuJoCo's viewer follow one robot)."""
+goal in the file; cameras and MuJoCo's viewer follow one robot)."""
+STEERING = "a world of several robots takes no settings or goal from a viewer"
+"""Why a live view of several robots refuses the Parameters panel and goal clicks."""
 
 
 def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settings,
@@ -41,22 +45,42 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
     with common.option("--control-rate"):
         config.steps_per_update(fleet.model.opt.timestep)
     recording = None
-    observers = None
+    observers: Sequence[Sequence[Observer]] | None = None
     recorder = None
     if args.out is not None and args.no_record:
         raise InputError("--out goes with recording; drop --no-record or --out")
-    if not args.no_record:
+    from apf_mj.cli.run import announce_live, live_options
+
+    live = live_options(args)
+    if not args.no_record or live is not None:
         from apf_mj.record.fleet_recorder import FleetRecorder
         from apf_mj.record.writer import default_path
 
-        recording = args.out
-        if recording is None:
-            common.DEFAULT_LOGS.mkdir(exist_ok=True)
-            recording = default_path(common.DEFAULT_LOGS, fleet.name, args.method)
+        if not args.no_record:
+            recording = args.out
+            if recording is None:
+                common.DEFAULT_LOGS.mkdir(exist_ok=True)
+                recording = default_path(common.DEFAULT_LOGS, fleet.name, args.method)
         recorder = FleetRecorder(recording, fleet, args.force, (world, robot))
         observers = recorder.observers
+    server = None
+    if live is not None and recorder is not None:
+        from apf_mj.record.live import LiveServer
+        from apf_mj.sim.fleet import SharedObserver
+
+        try:
+            server = LiveServer(recorder.context, live.host, live.port, live.speed,
+                                end=live.end, steering=STEERING)
+        except BaseException:
+            recorder.discard()  # nothing was recorded: leave no partial file behind
+            raise
+        shared = SharedObserver(server, len(fleet.members))
+        observers = [[*robot_observers, shared] for robot_observers in recorder.observers]
+        announce_live(live.host, server.port)
     try:
         with common.signals_end_the_run() as stop:
+            if server is not None:
+                server.stop_when = stop  # the live pacing stops waiting on a signal
             outcome = run_fleet(fleet, controllers, config, observers, stop)
     finally:
         if recorder is not None:

@@ -188,16 +188,19 @@ class FleetRecorder:
         observers: One observer per robot, in the fleet's order.
     """
 
-    def __init__(self, path: Path, fleet: Fleet, overwrite: bool = False,
+    def __init__(self, path: Path | None, fleet: Fleet, overwrite: bool = False,
                  inputs: Sequence[Path] = ()) -> None:
-        """Open ``path`` for the run of ``fleet``.
+        """Open ``path`` for the run of ``fleet``; none: the messages go only to the context.
+
+        With no ``path`` the messages are logged to :attr:`context` alone, for a live server.
 
         Raises:
             InputError: The file cannot be written (as a single run's recording).
         """
-        self.path = Path(path)
+        self.path = None if path is None else Path(path)
         self.context = foxglove.Context()
-        self._file = McapRecording(self.path, self.context, "recording", overwrite, inputs)
+        self._file: McapRecording | _NoFile = _NoFile() if self.path is None else McapRecording(
+            self.path, self.context, "recording", overwrite, inputs)
         self.tf = FrameTransformsChannel("/tf", context=self.context)
         self._obstacles = SceneUpdateChannel("/scene/obstacles", context=self.context)
         self._robots = SceneUpdateChannel("/scene/robots", context=self.context)
@@ -300,3 +303,25 @@ class FleetRecorder:
     def close(self) -> None:
         """Finish the file and move it into place; safe to call twice."""
         self._file.close()
+
+    def discard(self) -> None:
+        """Remove the partial file, before the run has started: nothing is kept."""
+        self._file.discard()
+
+
+class _NoFile:
+    """What a :class:`FleetRecorder` with no file writes to: nothing."""
+
+    failure: str | None = None
+
+    def metadata(self, name: str, values: dict[str, str]) -> None:
+        """Nothing to keep them in."""
+
+    def tick(self, time: float) -> None:
+        """Nothing to flush."""
+
+    def close(self) -> None:
+        """Nothing to finish."""
+
+    def discard(self) -> None:
+        """Nothing to remove."""

@@ -150,7 +150,7 @@ class LiveServer:
 
     def __init__(self, context: foxglove.Context, host: str = "127.0.0.1", port: int = 8765,
                  speed: float = 1.0, publisher: Publisher | None = None,
-                 end: float | None = None) -> None:
+                 end: float | None = None, steering: str | None = None) -> None:
         """Start the server now, so a busy port fails before the run.
 
         Args:
@@ -161,6 +161,8 @@ class LiveServer:
             publisher: The run's publisher on ``context``: it sends late subscribers the latched
                 messages again; without it they wait for the next periodic ones.
             end: The run's time limit [s]; with it, Foxglove's playback bar controls the run.
+            steering: Why the run takes no settings or goal from the viewers (a world of
+                several robots); None where it does.
 
         Raises:
             InputError: The server cannot listen on ``host:port``.
@@ -175,6 +177,7 @@ class LiveServer:
         self._lock = threading.Lock()
         self._time = 0.0
         self._publisher = publisher
+        self._steering = steering
         self._settings: dict[str, float] = {}
         self._controller: Controller | None = None
         self._scenario: Scenario | None = None
@@ -290,6 +293,8 @@ class LiveServer:
         text = ", ".join(f"{name}={value!r}" for name, value in asked.items())
         controller = self._controller
         try:
+            if self._steering is not None:
+                raise ParameterError(self._steering)
             if controller is None:
                 raise ParameterError("the run has not started")
             if any(isinstance(v, bool) or not isinstance(v, int | float | str)
@@ -318,6 +323,9 @@ class LiveServer:
         from foxglove.messages import LogLevel
 
         if topic not in GOAL_TOPICS:
+            return
+        if self._steering is not None:
+            self._refuse(f"goal on {topic} refused: {self._steering}", "apf-mj-goal")
             return
         try:
             goal = goal_of(data)

@@ -23,12 +23,13 @@ import mujoco
 import numpy as np
 
 from apf_mj.model.fleet import Fleet
+from apf_mj.model.world import Scenario
 from apf_mj.nav import jit
 from apf_mj.nav.controller import Controller
 from apf_mj.nav.noise import NoiseParams
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.episode import Episode
-from apf_mj.sim.loop import ControllerDrivers, Observer, make_perception, step_runs
+from apf_mj.sim.loop import ControllerDrivers, Observer, StepInfo, make_perception, step_runs
 from apf_mj.sim.moving import MovingWorld
 from apf_mj.sim.outcome import Outcome, Status
 from apf_mj.sim.stepping import single_steps, step_period
@@ -211,6 +212,38 @@ class SharedPhysics:
                 if not ended[i] and self.episodes[i].ended_by_touch():
                     ended[i] = True
                     self.stop(i)
+
+
+class SharedObserver:
+    """One observer of the whole run of several robots, in each robot's list of observers.
+
+    It is told of the start by the first robot's, of each update time once (the robots update
+    at the same times), and of the end after the last robot's, with that robot's outcome: a
+    live server paces the run once per period and stops serving when every robot has ended.
+    """
+
+    def __init__(self, observer: Observer, robots: int) -> None:
+        """Share ``observer`` among ``robots`` robots."""
+        self.observer, self._left = observer, robots
+        self._started, self._last = False, -math.inf
+
+    def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
+        """The first robot's start: the run's."""
+        if not self._started:
+            self._started = True
+            self.observer.on_start(scenario, controller, config)
+
+    def on_step(self, info: StepInfo) -> None:
+        """The first robot's update at each time, of whichever robots are still going."""
+        if info.time != self._last:
+            self._last = info.time
+            self.observer.on_step(info)
+
+    def on_end(self, outcome: Outcome) -> None:
+        """After the last robot's end: the run's."""
+        self._left -= 1
+        if self._left == 0:
+            self.observer.on_end(outcome)
 
 
 def shared_runs(fleet: Fleet, config: RunConfig,
