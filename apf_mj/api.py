@@ -141,7 +141,9 @@ def simulate_batch(
 ) -> list[Outcome]:
     """Run one field method (``classic`` or ``modified``) in many worlds, stepped together.
 
-    Each run's outcome is the one :func:`simulate` gives it alone.
+    Each run's outcome is the one :func:`simulate` gives it alone. Runs that track movers
+    (``track=1``, the default in a world with movers) keep a tracker each, so they are run one
+    after the other instead, with the same outcomes.
 
     Args:
         worlds: One world (name or file) per run; a world may repeat.
@@ -151,7 +153,7 @@ def simulate_batch(
         config: Shared control period and endings.
         threads: Physics threads (default: the CPUs this process may use).
     """
-    from apf_mj.sim.batch import run_batch
+    from apf_mj.sim.batch import batchable, batchable_method, run_batch
 
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int)
                                 or threads < 1):
@@ -163,9 +165,18 @@ def simulate_batch(
     chosen = [_settings(s, None).for_world(bool(c.movers))
               for c, s in zip(cases, settings if settings is not None else [None] * len(cases),
                               strict=True)]
+    if not batchable_method(method):
+        check_method(method)
+        raise ParameterError(f"method {method!r} keeps state of its own per run and cannot "
+                             "run batched; batched methods: classic, modified")
     controllers = [controller_for(c.robot, method, s)
                    for c, s in zip(cases, chosen, strict=True)]
-    outcomes = run_batch(cases, controllers, config or RunConfig(), threads=threads)
+    config = config or RunConfig()
+    if all(batchable(c) for c in controllers):
+        outcomes = run_batch(cases, controllers, config, threads=threads)
+    else:
+        outcomes = [run(case, controller, config)
+                    for case, controller in zip(cases, controllers, strict=True)]
     return [o.with_settings(s) for o, s in zip(outcomes, chosen, strict=True)]
 
 

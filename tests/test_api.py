@@ -32,6 +32,19 @@ def test_simulate_batch_gives_each_run_its_own_outcome():
     assert [b.path_length for b in batched] == [a.path_length for a in alone]
 
 
+def test_simulate_batch_runs_worlds_with_movers_tracking_as_a_run_alone_does(tmp_path):
+    from apf_mj.model.moving_worlds import dynabarn
+
+    world = tmp_path / "moving.xml"
+    world.write_text(dynabarn(3)[0])
+    config = apf_mj.RunConfig(time_limit=4.0)
+    batched = apf_mj.simulate_batch([str(world), "gnron"], config=config, threads=1)
+    alone = [apf_mj.simulate(world=w, config=config) for w in (str(world), "gnron")]
+    assert [b.to_dict()["settings"]["track"] for b in batched] == [1, 0]
+    assert [(b.status, b.path_length) for b in batched] == [
+        (a.status, a.path_length) for a in alone]
+
+
 def test_the_example_runs_and_escape_reaches(tmp_path, monkeypatch, capsys):
     out = tmp_path / "example.mcap"
     monkeypatch.setattr(sys, "argv", ["drive_and_compare.py", "--record", str(out)])
@@ -61,6 +74,7 @@ def test_run_bench_scores_every_world_and_method_and_the_subpackage_stays_import
     (lambda: apf_mj.simulate_batch(["empty", "gnron"], settings=[None]),
      "settings: 1 for 2 worlds"),
     (lambda: apf_mj.simulate_batch(["empty"], threads=-1), "threads must be"),
+    (lambda: apf_mj.simulate_batch(["empty"], method="escape"), "'escape' .* cannot run batched"),
     (lambda: apf_mj.simulate("empty", method="escape", settings={"resolution": 1e-9}),
      "resolution .* too fine"),
     (lambda: apf_mj.simulate("empty", method="escape", settings={"map_margin": 1e308}),
