@@ -30,20 +30,36 @@ def _advertised(ws, count):
     return channels
 
 
-def test_live_run_advertises_every_topic_and_streams_scans_at_real_time_pace():
+def _serve(*args):
+    """``apf-mj run ARGS --no-record --live --live-port 0 --json`` in a process of its own.
+
+    Returns the process, when its server said where it listens (monotonic [s]), and the port.
+    """
     process = subprocess.Popen(
-        [sys.executable, "-m", "apf_mj", "run", "--world", "gnron", "--no-record", "--live",
-         "--live-port", "0", "--live-speed", "4", "--json"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        [sys.executable, "-m", "apf_mj", "run", *args, "--no-record", "--live", "--live-port",
+         "0", "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = process.stderr.readline()
+    started = time.monotonic()
+    found = re.search(r"ws://127\.0\.0\.1:(\d+)", line)
+    if found is None:
+        process.kill()
+        raise AssertionError(line + process.stderr.read())
+    return process, started, int(found.group(1))
+
+
+def _subscribe(ws, expected, topic, subscription):
+    """Check the server advertises the topics of ``expected`` (topic: schema); subscribe."""
+    channels = _advertised(ws, len(expected))
+    assert {t: c["schemaName"] for t, c in channels.items()} == expected
+    ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+        {"id": subscription, "channelId": channels[topic]["id"]}]}))
+
+
+def test_live_run_advertises_every_topic_and_streams_scans_at_real_time_pace():
+    process, started, port = _serve("--world", "gnron", "--live-speed", "4")
     try:
-        line = process.stderr.readline()
-        started = time.monotonic()
-        port = int(re.search(r"ws://127\.0\.0\.1:(\d+)", line).group(1))
         with connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"]) as ws:
-            channels = _advertised(ws, len(TOPIC_SCHEMAS))
-            assert {t: c["schemaName"] for t, c in channels.items()} == TOPIC_SCHEMAS
-            ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-                {"id": 7, "channelId": channels["/scan"]["id"]}]}))
+            _subscribe(ws, TOPIC_SCHEMAS, "/scan", 7)
             frames = []
             while len(frames) < 5:
                 frame = ws.recv(timeout=10)
@@ -79,20 +95,13 @@ def test_live_run_among_movers_streams_the_movers_and_their_estimates(tmp_path):
     <text name="apf_mj:mover:cart" data="motion=path speeds=1 mode=loop points=1.5,2;3.5,2"/>
   </custom>
 </mujoco>""")
-    process = subprocess.Popen(
-        [sys.executable, "-m", "apf_mj", "run", "--world", str(world), "--robot",
-         "diffbot_lidar", "--set", "track=1", "--no-record", "--live", "--live-port", "0",
-         "--live-speed", "1", "--time-limit", "4", "--json"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    expected = {**TOPIC_SCHEMAS, **MOVER_TOPICS, **ESTIMATE_TOPICS}
+    # The world has a mover, so the controller tracks (track's default) and reports it.
+    process, _, port = _serve("--world", str(world), "--robot", "diffbot_lidar",
+                              "--live-speed", "1", "--time-limit", "4")
     try:
-        line = process.stderr.readline()
-        port = int(re.search(r"ws://127\.0\.0\.1:(\d+)", line).group(1))
         with connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"]) as ws:
-            channels = _advertised(ws, len(expected))
-            assert {t: c["schemaName"] for t, c in channels.items()} == expected
-            ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-                {"id": 3, "channelId": channels["/apf/movers"]["id"]}]}))
+            _subscribe(ws, {**TOPIC_SCHEMAS, **MOVER_TOPICS, **ESTIMATE_TOPICS},
+                       "/apf/movers", 3)
             frames = []
             while len(frames) < 5:
                 frame = ws.recv(timeout=10)
@@ -514,22 +523,14 @@ def test_a_live_run_of_several_robots_streams_each_one_and_takes_no_steering(tmp
 
     world = tmp_path / "corridor.xml"
     world.write_text(fleet_scenes.corridor(0))
-    process = subprocess.Popen(
-        [sys.executable, "-m", "apf_mj", "run", "--world", str(world), "--no-record", "--live",
-         "--live-port", "0", "--live-speed", "2", "--time-limit", "3", "--json"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     robots = ("r1", "r2")
     expected = {**SHARED_TOPICS,
                 **{topic(r, t): s for r in robots for t, s in ROBOT_TOPICS.items()}}
+    process, started, port = _serve("--world", str(world), "--live-speed", "2",
+                                    "--time-limit", "3")
     try:
-        line = process.stderr.readline()
-        started = time.monotonic()
-        port = int(re.search(r"ws://127\.0\.0\.1:(\d+)", line).group(1))
         with connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"]) as ws:
-            channels = _advertised(ws, len(expected))
-            assert {t: c["schemaName"] for t, c in channels.items()} == expected
-            ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-                {"id": 5, "channelId": channels["/r2/scan"]["id"]}]}))
+            _subscribe(ws, expected, "/r2/scan", 5)
             ws.send(json.dumps({"op": "setParameters", "id": "eta",
                                 "parameters": [{"name": "eta", "value": 9.5}]}))
             frames, replies = [], {}
