@@ -8,16 +8,16 @@ which the run loop uses to score clearance and which the oracle perception reuse
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import NamedTuple, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import mujoco
 import numpy as np
 
 from apf_mj.model.robot import Robot
 from apf_mj.model.world import Obstacle, Scenario
-from apf_mj.nav.jit import kernel
+from apf_mj.nav.jit import bound, kernel
 from apf_mj.nav.perception import (
     GroupingParams,
     Percept,
@@ -60,6 +60,11 @@ class RangefinderPerception:
     grouping: GroupingParams = field(default_factory=GroupingParams)
     _views: dict[int, tuple[mujoco.MjData, np.ndarray, np.ndarray, np.ndarray]] = field(
         default_factory=dict, init=False, repr=False, compare=False)
+    _kernels: list[Callable[..., Any]] = field(default_factory=list, init=False, repr=False,
+                                               compare=False)
+    """:func:`read_scan` and :func:`~apf_mj.nav.perception.label_scans`, bound to this
+    perception's argument types at its first scan (:func:`~apf_mj.nav.jit.bound`): every scan
+    gives them arrays of the same dtypes and layouts."""
 
     def _arrays(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``data``'s sensor readings and site frames, as views made once per ``data``.
@@ -79,16 +84,21 @@ class RangefinderPerception:
         """Ranges by bearing (N,) [m], ``inf`` for no hit; hit points (N, 2) [m], NaN if none."""
         robot = self.robot
         sensordata, site_xpos, site_xmat = self._arrays(data)
-        return read_scan(sensordata, robot.ray_adr, robot.ray_cutoff, site_xpos, site_xmat,
-                         robot.ray_sites)
+        arguments = (sensordata, robot.ray_adr, robot.ray_cutoff, site_xpos, site_xmat,
+                     robot.ray_sites)
+        if not self._kernels:
+            self._kernels.append(bound(read_scan, *arguments))
+        return self._kernels[0](*arguments)
 
     def sense(self, data: mujoco.MjData) -> Percept:
         """Group the current scan into obstacles."""
         ranges, points = self.scan(data)
         grouping, robot = self.grouping, self.robot
-        labels, _, nearest = label_scans(
-            ranges.reshape(1, -1), points.reshape(1, -1, 2), robot.ray_spacing,
-            robot.ray_circular, grouping.gap_factor, grouping.min_gap)
+        arguments = (ranges.reshape(1, -1), points.reshape(1, -1, 2), robot.ray_spacing,
+                     robot.ray_circular, grouping.gap_factor, grouping.min_gap)
+        if len(self._kernels) < 2:
+            self._kernels.append(bound(label_scans, *arguments))
+        labels, _, nearest = self._kernels[1](*arguments)
         return Percept(points[nearest], ranges, labels[0], points)
 
     def scan_many(self, datas: Sequence[mujoco.MjData]) -> Scans:
