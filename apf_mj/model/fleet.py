@@ -206,7 +206,7 @@ def load_fleet(world_path: Path | str, robot_path: Path | str) -> Fleet:
             if math.dist(a.goal, b.goal) < ra.radius + rb.radius:
                 raise ModelError(f"{where}: robots {a.name!r} and {b.name!r} have goals "
                                  "nearer than their footprints allow")
-    movers = find_movers(model, where) if model.nmocap else ()
+    movers = find_movers(model, where)  # also: texts naming no mover
     every = {int(g) for r in robots for g in r.geoms} | {g for m in movers for g in m.geoms}
     obstacles = static_obstacles(model, data, every)
     members = []

@@ -329,7 +329,7 @@ def load_scenario(
 
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    movers = find_movers(model, f"world file {world_path}") if model.nmocap else ()
+    movers = find_movers(model, f"world file {world_path}")  # also: texts naming no mover
     obstacles = _obstacles(model, data, robot, movers)
     goal_xy = np.array(goal, dtype=float)
     check_free(model, data, robot, obstacles, start, goal_xy, start_from, goal_from, movers)

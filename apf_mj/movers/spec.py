@@ -36,6 +36,8 @@ MODES = ("loop", "bounce")
 """How a path or a person's route goes on after its last point."""
 MAX_SPEED = 5.0
 """Fastest speed a mover may be given [m/s]."""
+MAX_COORDINATE = 1e4
+"""Farthest a point may lie from the origin along x or y [m]: the limit a world's geoms have."""
 
 
 @dataclass(frozen=True)
@@ -63,8 +65,10 @@ class MoverSpec:
                              f"{', '.join(MOTIONS)}")
         if self.mode not in MODES:
             raise ModelError(f"{where}: mode {self.mode!r} is not one of {', '.join(MODES)}")
-        if not all(math.isfinite(v) for p in self.points for v in p):
-            raise ModelError(f"{where}: every point must be finite")
+        if not all(math.isfinite(v) and abs(v) <= MAX_COORDINATE
+                   for p in self.points for v in p):
+            raise ModelError(f"{where}: every point must be finite and within "
+                             f"{MAX_COORDINATE:g} m of the origin")
         if not all(math.isfinite(v) and 0.0 < v <= MAX_SPEED for v in self.speeds):
             raise ModelError(f"{where}: every speed must be above 0 and at most "
                              f"{MAX_SPEED:g} m/s")
@@ -76,6 +80,10 @@ class MoverSpec:
         if len(self.speeds) not in (1, self.segments):
             raise ModelError(f"{where}: give 1 speed or {self.segments} (one per segment), "
                              f"not {len(self.speeds)}")
+        if self.motion != "person" and len(set(self.points)) < 2:
+            # A route of no length takes no time to go round: the mover would be nowhere.
+            raise ModelError(f"{where}: motion {self.motion} needs points that are not all "
+                             "the same")
 
     @property
     def segments(self) -> int:
@@ -111,7 +119,8 @@ def parse(name: str, data: str) -> MoverSpec:
     """The mover ``name``'s motion from its custom text's ``data``.
 
     Raises:
-        ModelError: A word is not ``key=value``, a key is unknown, or a value is bad.
+        ModelError: A word is not ``key=value``, a key is unknown or given twice, or a value
+            is bad.
     """
     where = f"mover {name!r}"
     fields: dict[str, str] = {}
@@ -120,6 +129,8 @@ def parse(name: str, data: str) -> MoverSpec:
         if not sep or key not in ("motion", "points", "speeds", "mode"):
             raise ModelError(f"{where}: {word!r} is not one of motion=, points=, speeds=, "
                              "mode=")
+        if key in fields:
+            raise ModelError(f"{where}: {key}= is given twice")
         fields[key] = value
     try:
         points = tuple((float(x), float(y)) for x, y in (
