@@ -122,7 +122,11 @@ def simulate(
     controller = controller_for(case.robot, method, chosen)
     check_run(case, controller)  # as the command line does: a map that fits the world
     opened = run_observers(None if record is None else Path(record))
-    outcome = run(case, controller, config or RunConfig(), [*opened.observers, *observers])
+    try:
+        outcome = run(case, controller, config or RunConfig(), [*opened.observers, *observers])
+    except BaseException:
+        opened.discard()  # a run that failed part way leaves no half-written recording
+        raise
     # As ``apf-mj run --json`` says it: a recording that could not be finished is its partial.
     finished = opened.recording is not None and opened.failure is None
     return outcome.with_settings(

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import pytest
 
+import apf_mj
 from apf_mj.cli import main
+from apf_mj.errors import InputError
+from apf_mj.sim.config import RunConfig
 
 QUICK = ["--time-limit", "0.2", "--no-record"]
 
@@ -15,9 +18,11 @@ PERSON = '<body name="p" mocap="true" pos="0 3 0.86"><geom type="capsule" size="
 
 
 def one_error(capsys) -> str:
-    """The one line a refused command printed on stderr, with nothing on stdout."""
+    """The one error line a refused command printed on stderr, with nothing on stdout."""
     captured = capsys.readouterr()
-    lines = captured.err.strip().splitlines()
+    # The note that a method's kernels compile now comes before any run of it, bad or not.
+    lines = [line for line in captured.err.strip().splitlines()
+             if not line.startswith("apf-mj: compiling")]
     assert len(lines) == 1 and lines[0].startswith("apf-mj: error: "), captured.err
     assert captured.out == ""
     return lines[0]
@@ -44,3 +49,40 @@ def test_a_broken_mover_text_is_refused_naming_the_mover(tmp_path, capsys, data,
     assert main(["run", "--world", str(world), *QUICK]) == 2
     line = one_error(capsys)
     assert f"world file {world}: " in line and message in line
+
+
+POLICIES = """
+def raises(observation):
+    raise ValueError("no weights loaded\\nsecond line")
+
+
+def wrong(observation):
+    return "forward"
+"""
+
+
+@pytest.mark.parametrize(("name", "message"), [
+    # Before: a traceback ending in ValueError, exit 1, and the recording left half-written.
+    ("raises", "the policy failed with ValueError: no weights loaded"),
+    # Before: one line, exit 2, but the recording left half-written as OUT.mcap.partial.
+    ("wrong", "the policy answered 'forward', not two numbers"),
+])
+def test_a_policy_that_fails_mid_run_leaves_no_recording(tmp_path, capsys, name, message):
+    script = tmp_path / "policies.py"
+    script.write_text(POLICIES)
+    out = tmp_path / "run.mcap"
+    code = main(["run", "--world", "empty", "--time-limit", "0.2", "--out", str(out),
+                 "--method", f"policy:{script}:{name}"])
+    line = one_error(capsys)
+    assert code == 2 and message in line and f"policy:{script}:{name}" in line
+    assert list(tmp_path.iterdir()) == [script], "no recording, whole or partial"
+
+
+def test_simulate_with_a_failing_policy_raises_input_error_and_keeps_no_recording(tmp_path):
+    script = tmp_path / "policies.py"
+    script.write_text(POLICIES)
+    out = tmp_path / "api.mcap"
+    with pytest.raises(InputError, match="the policy failed with ValueError"):
+        apf_mj.simulate("empty", method=f"policy:{script}:raises", record=out,
+                        config=RunConfig(time_limit=0.2))
+    assert list(tmp_path.iterdir()) == [script]

@@ -175,7 +175,8 @@ def execute(args: argparse.Namespace) -> int:
     cameras = _cameras(args, scenario)
     video = _video(args, cameras, (world, robot))
     camera: CameraRecorder | None = None
-    try:  # the video's partial file goes, whatever stops the run before it is finished
+    opened: RunObservers | None = None
+    try:  # the partial files go, whatever stops the run before it is finished
         viewer = None
         if args.viewer:
             from apf_mj.record.viewer import MujocoViewer
@@ -200,8 +201,11 @@ def execute(args: argparse.Namespace) -> int:
             outcome = run(scenario, controller, config, opened.observers, stop,
                           inbox=opened.inbox)
     except BaseException:
+        # An error part way (a policy that fails, say) ends the command: no half-written file.
         if video is not None:
             video.discard()
+        if opened is not None:
+            opened.discard()
         raise
     # A recording that could not be finished is still its partial file: no more is promised.
     recording = opened.recording

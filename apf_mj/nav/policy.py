@@ -220,12 +220,18 @@ class PolicyController(Controller):
         """The policy's action (2,) for one observation.
 
         Raises:
-            InputError: There is no policy, or it answered something other than two finite
-                numbers.
+            InputError: There is no policy, it raised an exception, or it answered something
+                other than two finite numbers.
         """
         if self.policy is None:
             raise InputError(f"method {self.method}: no policy to ask")
-        answer = self.policy(observation)
+        try:
+            answer = self.policy(observation)
+        except Exception as exc:  # noqa: BLE001 - the user's code: its failure is bad input
+            words = str(exc).strip().splitlines()
+            raise InputError(f"method {self.method}: the policy failed with "
+                             f"{type(exc).__name__}" + (f": {words[0]}" if words else "")) \
+                from None
         if isinstance(answer, tuple) and len(answer) == 2 and not np.isscalar(answer[0]):
             answer = answer[0]  # Stable-Baselines3's predict: (action, state)
         try:

@@ -203,7 +203,7 @@ class BackgroundRecording:
                              f"the run; what was written is in {self.partial}")
 
     def discard(self) -> None:
-        """Stop and remove the partial file, before the run has started; nothing is kept."""
+        """Stop and remove the partial file of a run that never started or that failed."""
         self._done = True
         self._stop_process()
         self._output.discard()

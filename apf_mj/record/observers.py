@@ -55,6 +55,16 @@ class RunObservers:
         failures = (getattr(o, "failure", None) for o in self.observers)
         return next((f for f in failures if f), None)
 
+    def discard(self) -> None:
+        """Remove the recording's partial file: the run stopped on an error, not at an end.
+
+        A recording already finished (moved into place) stays.
+        """
+        for observer in self.observers:
+            discard = getattr(observer, "discard", None)
+            if discard is not None:
+                discard()
+
 
 def run_observers(record: Path | None = None, live: LiveOptions | None = None,
                   label: str = "recording", overwrite: bool = False,

@@ -230,7 +230,7 @@ class McapRecording:
         return self._failure or self._file.failure
 
     def discard(self) -> None:
-        """Stop and remove the partial file, before the run has started; nothing is kept."""
+        """Stop and remove the partial file of a run that never started or that failed."""
         self._done = True
         self._file.close_quietly()
         self._output.discard()
