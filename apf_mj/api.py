@@ -212,6 +212,7 @@ def run_bench(
     """
     from apf_mj.bench import suite
     from apf_mj.bench.guard import check_main_guard
+    from apf_mj.nav.policy_spec import check_policies
 
     if isinstance(jobs, int) and jobs > 1:
         check_main_guard(f"run_bench(jobs={jobs})")  # before any world is loaded
@@ -224,6 +225,7 @@ def run_bench(
         raise ParameterError(f"methods: unknown {', '.join(map(repr, unknown)) or 'none given'}"
                              f"; known: {', '.join(METHOD_NAMES)}, policy:PATH.zip, "
                              "policy:MODULE:FUNCTION")
+    check_policies(methods)  # one that does not load: refused, not an error record per run
     given = set(settings) if isinstance(settings, Mapping) else set()
     plan = suite.plan_suites(suites, robot_path(robot), methods,
                              _settings(settings, profile), RunConfig(time_limit=time_limit),

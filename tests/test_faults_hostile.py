@@ -86,3 +86,20 @@ def test_simulate_with_a_failing_policy_raises_input_error_and_keeps_no_recordin
         apf_mj.simulate("empty", method=f"policy:{script}:raises", record=out,
                         config=RunConfig(time_limit=0.2))
     assert list(tmp_path.iterdir()) == [script]
+
+
+@pytest.mark.parametrize("command", [
+    ["bench", "--suite", "empty", "--no-plots"],
+    ["sweep", "--grid", "eta=1,2", "--suite", "empty", "--no-plots"],
+])
+def test_a_policy_that_does_not_load_stops_a_bench_or_sweep_before_any_run(tmp_path, capsys,
+                                                                          command):
+    # Before: every run was an error record, and the command wrote its report and exited 0.
+    out = tmp_path / "out"
+    code = main([*command, "--methods", "policy:nofile.zip", "--time-limit", "0.2",
+                 "--out", str(out)])
+    assert code == 2
+    assert one_error(capsys) == "apf-mj: error: --methods: policy file nofile.zip: not found"
+    assert not out.exists()
+    with pytest.raises(InputError, match="policy file nofile.zip: not found"):
+        apf_mj.run_bench(["empty"], ["modified", "policy:nofile.zip"], time_limit=0.2)

@@ -16,6 +16,7 @@ from apf_mj.cli import common
 from apf_mj.errors import InputError
 from apf_mj.model.resources import shipped_robots, suite_names
 from apf_mj.nav.methods import METHOD_NAMES
+from apf_mj.nav.policy_spec import check_policies
 from apf_mj.sim.config import RunConfig
 
 if TYPE_CHECKING:
@@ -94,6 +95,8 @@ def execute(args: argparse.Namespace) -> int:
     if not barn and args.worlds is not None:
         raise InputError("bench: --worlds goes with barn DIR")
     methods = args.methods or (["escape"] if barn else list(METHOD_NAMES))
+    with common.option("--methods"):
+        check_policies(methods)  # a policy that does not load: refused before any run
     robot = common.robot_file(args, shipped_robots()["jackal"] if barn else None)
     workers = args.jobs or os.cpu_count() or 1
     if barn:

@@ -14,6 +14,7 @@ from apf_mj.cli import common
 from apf_mj.errors import InputError
 from apf_mj.model.resources import suite_names
 from apf_mj.nav.methods import METHOD_NAMES
+from apf_mj.nav.policy_spec import check_policies
 from apf_mj.outputs import WriteFailed
 from apf_mj.sim.config import RunConfig
 
@@ -80,6 +81,8 @@ def _plan(args: argparse.Namespace):
     with common.option("--grid", " "):
         grid = Grid.parse(args.grid)
     robot = common.robot_file(args).resolve()
+    with common.option("--methods"):
+        check_policies(args.methods or ())  # a policy that does not load: refused at once
     with common.option("--suite", " "):
         worlds = tuple(w.resolve() for w in suite.resolve_suites(args.suite or ["all"]))
     # Planning the runs loads every world, so a bad one stops the sweep before any run.

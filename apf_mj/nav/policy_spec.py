@@ -16,12 +16,13 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import sys
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
 
 from apf_mj.errors import InputError
-from apf_mj.nav.policy import POLICY_PREFIX, Policy
+from apf_mj.nav.policy import POLICY_PREFIX, Policy, is_policy
 
 ALGORITHMS = ("PPO", "SAC", "TD3", "A2C", "DDPG")
 """Stable-Baselines3 algorithms a ``.zip`` is tried as, in order."""
@@ -37,6 +38,20 @@ def spec_of(method: str) -> str:
         raise InputError(f"method {method!r}: expected policy:PATH.zip or "
                          "policy:MODULE:FUNCTION")
     return method[len(POLICY_PREFIX):].strip()
+
+
+def check_policies(methods: Iterable[str]) -> None:
+    """Load each policy among ``methods`` once, so one that cannot be loaded fails now.
+
+    A bench or a sweep calls it before its first run: else every run of the method would be
+    an error record, and the command would end as if all were well.
+
+    Raises:
+        InputError: As :func:`load_policy`, for the first policy that does not load.
+    """
+    for method in methods:
+        if is_policy(method):
+            load_policy(method)
 
 
 def load_policy(method: str) -> Policy:
