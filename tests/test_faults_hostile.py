@@ -103,3 +103,27 @@ def test_a_policy_that_does_not_load_stops_a_bench_or_sweep_before_any_run(tmp_p
     assert not out.exists()
     with pytest.raises(InputError, match="policy file nofile.zip: not found"):
         apf_mj.run_bench(["empty"], ["modified", "policy:nofile.zip"], time_limit=0.2)
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    # Before: "world file : is a folder" (the empty path is the current folder).
+    (["run", "--world", ""], "--world: empty; give a world file or a shipped world's name"),
+    (["run", "--robot", " "], "--robot: empty; give a robot file or a shipped robot's name"),
+    # Before: taken as no profile at all.
+    (["run", "--profile", ""], "--profile: empty; give a profile's name or file, or none"),
+    # Before: "--out .: is a folder", "--video: video .: the suffix names no video container".
+    (["run", "--out", ""], "argument --out: expected a path, got ''"),
+    (["run", "--video", ""], "argument --video: expected a path, got ''"),
+    # Before: every world file in the current folder was benched.
+    (["bench", "--suite", ""], "argument --suite: expected a suite, a folder or a world file"),
+    (["sweep", "--grid", "eta=1,2", "--resume", ""], "argument --resume: expected a path"),
+    (["info", ""], "argument FILE.mcap: expected a path, got ''"),
+    (["recover", "in.mcap", ""], "argument OUT: expected a path, got ''"),
+    (["world", "import-sdf", "", "-o", "w.xml"], "argument FILE.world: expected a path"),
+    (["world", "import-map", "m.yaml", "-o", "", "--start", "0,0,0", "--goal", "1,1"],
+     "argument -o/--out: expected a path, got ''"),
+])
+def test_an_empty_path_is_refused_naming_its_option(tmp_path, capsys, args, message):
+    assert main(args) == 2
+    assert message in one_error(capsys)
+    assert list(tmp_path.iterdir()) == []

@@ -47,7 +47,8 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--worlds", type=_selection, default=None, metavar="I,J,K",
                         help="with barn: only these world indices (e.g. 1,2,3 or 1-49); a "
                              "range skips the indices that have no world, with a note")
-    parser.add_argument("--suite", action="append", default=None, metavar="NAME_OR_FOLDER",
+    parser.add_argument("--suite", action="append", type=common.suite, default=None,
+                        metavar="NAME_OR_FOLDER",
                         help=f"a suite ({', '.join(suite_names())}), a folder of worlds or a "
                              "world file; repeatable (default: all)")
     parser.add_argument("--methods", type=common.methods, default=None,
@@ -58,7 +59,7 @@ def register(commands: argparse._SubParsersAction) -> None:
                                               "with barn)")
     parser.add_argument("--jobs", type=common.count, default=None, metavar="N",
                         help="worker processes (default: the number of cores)")
-    parser.add_argument("--out", type=Path, default=None, metavar="DIR",
+    parser.add_argument("--out", type=common.path, default=None, metavar="DIR",
                         help="output folder (default: logs/bench-<UTC time>)")
     common.add_robot_option(parser, "diffbot; jackal with barn")
     common.add_settings_options(parser)

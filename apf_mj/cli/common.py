@@ -127,6 +127,34 @@ def _floats(text: str, count: int, flag: str, names: str) -> tuple[float, ...]:
     return values
 
 
+def path(text: str) -> Path:
+    """A file or folder path, not empty: ``Path("")`` is the current folder, no one's intent."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"expected a path, got {text!r}")
+    return Path(text)
+
+
+def not_empty(text: str, option: str, what: str) -> str:
+    """``text``, or an :class:`InputError` naming ``option`` when it is empty or blank.
+
+    Args:
+        text: The option's value.
+        option: The option, e.g. ``--world``.
+        what: What it takes, e.g. ``a world file or a shipped world's name``.
+    """
+    if not text.strip():
+        raise InputError(f"{option}: empty; give {what}")
+    return text
+
+
+def suite(text: str) -> str:
+    """A suite's name, a folder of worlds or a world file, not empty."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"expected a suite, a folder or a world file, got "
+                                         f"{text!r}")
+    return text
+
+
 def start_pose(text: str) -> Pose2D:
     """``X,Y,YAW`` [m, m, rad] as a pose."""
     x, y, yaw = _floats(text, 3, "--start", "X,Y,YAW [m, m, rad]")
@@ -220,6 +248,7 @@ def _assignment(text: str) -> tuple[str, str]:
 
 def resolve_world(text: str) -> Path:
     """A world path, or the shipped world of that name (``clutter``, ``empty``, ...)."""
+    not_empty(text, "--world", "a world file or a shipped world's name")
     if Path(text).is_dir():
         raise InputError(f"world file {text}: is a folder")
     return file_or_shipped(text, builtin_worlds(), "world file", "built-in world")
@@ -248,7 +277,8 @@ def robot_file(args: argparse.Namespace, default: Path | None = None) -> Path:
         InputError: ``--robot`` is neither a file nor a shipped robot.
     """
     if args.robot is not None:
-        return robot_path(args.robot)
+        return robot_path(not_empty(args.robot, "--robot", "a robot file or a shipped robot's "
+                                                           "name"))
     return default if default is not None else default_robot()
 
 
@@ -272,6 +302,8 @@ def settings(args: argparse.Namespace) -> Settings:
     from apf_mj.profiles import load_profile
 
     result = Settings()
+    if args.profile is not None:
+        not_empty(args.profile, "--profile", f"a profile's name or file, or {NO_PROFILE}")
     if args.profile and args.profile != NO_PROFILE:
         with option("--profile"):
             result = load_profile(args.profile, result)

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
+
+from apf_mj.cli import common
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -15,7 +16,7 @@ def register(commands: argparse._SubParsersAction) -> None:
                     "a torn file (the run was killed) or a damaged one is salvaged chunk by "
                     "chunk, and the summary says so and what was lost.")
     parser.set_defaults(handler=execute)
-    parser.add_argument("file", type=Path, metavar="FILE.mcap")
+    parser.add_argument("file", type=common.path, metavar="FILE.mcap")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 

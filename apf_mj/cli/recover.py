@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from apf_mj.cli import common
 
@@ -17,8 +16,8 @@ def register(commands: argparse._SubParsersAction) -> None:
                     "it as a valid, indexed MCAP file. A damaged chunk is skipped and reading "
                     "resumes at the next one.")
     parser.set_defaults(handler=execute)
-    parser.add_argument("source", type=Path, metavar="IN")
-    parser.add_argument("target", type=Path, metavar="OUT")
+    parser.add_argument("source", type=common.path, metavar="IN")
+    parser.add_argument("target", type=common.path, metavar="OUT")
     common.add_force_option(parser, "OUT")
 
 

@@ -84,7 +84,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--json", action="store_true",
                         help="print the outcome as one JSON object")
     record = parser.add_argument_group("recording and live view")
-    record.add_argument("--out", type=Path, default=None, metavar="PATH",
+    record.add_argument("--out", type=common.path, default=None, metavar="PATH",
                         help="MCAP file to record to (default: "
                              "logs/<UTC time>_<world>_<method>.mcap)")
     record.add_argument("--no-record", action="store_true", help="do not record")
@@ -105,7 +105,7 @@ def register(commands: argparse._SubParsersAction) -> None:
                              "OSMesa)")
     record.add_argument("--camera-rate", type=common.positive, default=10.0, metavar="HZ",
                         help="frames per second of simulated time, per camera (default: 10)")
-    record.add_argument("--video", type=Path, default=None, metavar="FILE.mp4",
+    record.add_argument("--video", type=common.path, default=None, metavar="FILE.mp4",
                         help="also write the frames of the first --camera (default: chase) to "
                              "a video file, H.264 at --camera-rate; needs the render extra; "
                              "--force replaces an existing file")

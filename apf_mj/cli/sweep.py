@@ -7,7 +7,6 @@ import json
 import os
 import sys
 import time
-from pathlib import Path
 
 from apf_mj import stops
 from apf_mj.cli import common
@@ -30,7 +29,8 @@ def register(commands: argparse._SubParsersAction) -> None:
                     "runs.json, report.md with a table per parameter pair, and a heat map per "
                     "pair (plot extra).")
     parser.set_defaults(handler=execute)
-    parser.add_argument("--suite", action="append", default=None, metavar="NAME_OR_FOLDER",
+    parser.add_argument("--suite", action="append", type=common.suite, default=None,
+                        metavar="NAME_OR_FOLDER",
                         help=f"a suite ({', '.join(suite_names())}), a folder of worlds or a "
                              "world file; repeatable (default: all)")
     parser.add_argument("--methods", type=common.methods, default=None, metavar="M1,M2",
@@ -53,9 +53,9 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--address", default=None, metavar="ADDR",
                         help="with --executor ray: the cluster to join (auto, HOST:PORT, "
                              "ray://HOST:PORT); without it a local instance is started")
-    parser.add_argument("--out", type=Path, default=None, metavar="DIR",
+    parser.add_argument("--out", type=common.path, default=None, metavar="DIR",
                         help="output folder (default: logs/sweep-<UTC time>)")
-    parser.add_argument("--resume", type=Path, default=None, metavar="DIR",
+    parser.add_argument("--resume", type=common.path, default=None, metavar="DIR",
                         help="finish the sweep in DIR: run only what its runs.jsonl "
                              "does not hold")
     common.add_robot_option(parser)
