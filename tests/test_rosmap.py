@@ -178,6 +178,29 @@ def test_bad_input_is_refused_and_nothing_is_written(tmp_path, make, start, goal
     assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith("out")) == []
 
 
+@pytest.mark.parametrize("changes, message", [
+    # Before: resolution 1e9 wrote a world 40 km across, whose walls no run would load.
+    ({"resolution": "1e9"}, r"reaches beyond 10000 m of the origin \(40 x 30 cells of 1e\+09 m"),
+    # Before: a RuntimeWarning from NumPy, then an off-the-map message at 1e+300.
+    ({"origin": "[1.0e300, 0, 0]"}, "reaches beyond 10000 m of the origin"),
+    # Before: "must be a number, got nan", as if nan were no number.
+    ({"occupied_thresh": ".nan"}, "occupied_thresh must be a finite number, got nan"),
+])
+def test_a_map_out_of_any_world_s_reach_is_refused(tmp_path, changes, message):
+    with pytest.raises(InputError, match=message):
+        convert(_map(tmp_path, **changes), tmp_path / "out.xml", START, GOAL)
+    assert not (tmp_path / "out.xml").exists()
+
+
+def test_numbers_that_yaml_1_1_reads_as_text_are_taken_as_numbers(tmp_path):
+    # YAML 1.1 reads 1e-1 (no point before the exponent) as text; map_server reads 0.1.
+    # Before: "resolution must be a number, got '1e-1'".
+    plain = read_map(_map(tmp_path))
+    spelt = read_map(_map(tmp_path, resolution="1e-1", origin="[0, 0, 0e0]"))
+    assert spelt.resolution == plain.resolution == pytest.approx(0.1)
+    assert spelt.origin == plain.origin == (0.0, 0.0, 0.0)
+
+
 def test_parameters_are_checked_up_front():
     with pytest.raises(ParameterError, match="unknown cells must be 'wall' or 'free'"):
         MapImportParams(unknown="maybe")

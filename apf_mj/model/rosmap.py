@@ -32,6 +32,7 @@ from apf_mj.errors import InputError, ParameterError
 from apf_mj.model.floorplan import shortest_path_length
 from apf_mj.model.mjcf import goal_site, start_site, world_document, write_whole
 from apf_mj.model.rectangles import merge_cells
+from apf_mj.model.world import MAX_EXTENT
 from apf_mj.outputs import check_target
 
 UNKNOWN_AS = ("wall", "free")
@@ -216,12 +217,28 @@ def _read_other(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
     return colour.mean(axis=2), pixels[..., -1] if has_alpha else None
 
 
-def _number(doc: dict, key: str, where: str) -> float:
-    value = doc[key]
+def _finite(value: object) -> float | None:
+    """``value`` as a finite number, or None.
+
+    YAML 1.1 reads ``1e-3`` (an exponent without a point) as text, where map_server's parser
+    reads a number: such text is taken as the number it spells.
+    """
+    if isinstance(value, str):
+        try:
+            value = float(value)
+        except ValueError:
+            return None
     if isinstance(value, bool) or not isinstance(value, (int, float)) or \
             not math.isfinite(value):
-        raise InputError(f"{where}: {key} must be a number, got {value!r}")
+        return None
     return float(value)
+
+
+def _number(doc: dict, key: str, where: str) -> float:
+    number = _finite(doc[key])
+    if number is None:
+        raise InputError(f"{where}: {key} must be a finite number, got {doc[key]!r}")
+    return number
 
 
 def read_map(path: Path) -> OccupancyMap:
@@ -258,10 +275,11 @@ def read_map(path: Path) -> OccupancyMap:
     if resolution <= 0:
         raise InputError(f"{where}: resolution must be above 0 m, got {resolution:g}")
     origin = doc["origin"]
-    if not (isinstance(origin, list) and len(origin) == 3 and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-            for v in origin)):
-        raise InputError(f"{where}: origin must be [x, y, yaw], got {origin!r}")
+    if not (isinstance(origin, list) and len(origin) == 3
+            and all(_finite(v) is not None for v in origin)):
+        raise InputError(f"{where}: origin must be [x, y, yaw], three finite numbers, got "
+                         f"{origin!r}")
+    origin = [_finite(v) for v in origin]
     negate = doc["negate"]
     if negate not in (0, 1) or isinstance(negate, float):
         raise InputError(f"{where}: negate must be 0 or 1, got {negate!r}")
@@ -300,8 +318,18 @@ def read_map(path: Path) -> OccupancyMap:
         if alpha is not None:
             cells[alpha == 0] = -1
     # Image row 0 is the top of the map: cell [i, j] is pixel [rows - 1 - j, i].
-    return OccupancyMap(np.ascontiguousarray(cells[::-1].T), resolution,
-                        (float(origin[0]), float(origin[1]), float(origin[2])), image)
+    occupancy = OccupancyMap(np.ascontiguousarray(cells[::-1].T), resolution,
+                             (float(origin[0]), float(origin[1]), float(origin[2])), image)
+    nx, ny = occupancy.cells.shape
+    with np.errstate(all="ignore"):
+        corners = occupancy.to_world(np.array([[0, 0], [nx, 0], [0, ny], [nx, ny]])
+                                     * resolution)
+    if not (np.isfinite(corners).all() and np.abs(corners).max() <= MAX_EXTENT):
+        # Its walls would be refused when the world loads; say why here, and write nothing.
+        raise InputError(f"{where}: the map reaches beyond {MAX_EXTENT:g} m of the origin "
+                         f"({nx} x {ny} cells of {resolution:g} m from origin "
+                         f"({origin[0]:g}, {origin[1]:g}))")
+    return occupancy
 
 
 def walls_of(occupancy: OccupancyMap, params: MapImportParams) -> np.ndarray:
