@@ -29,11 +29,44 @@ def _world(world: str | Path) -> Path:
     return file_or_shipped(str(world), builtin_worlds(), "world file", "built-in world")
 
 
+def _path(value: object, label: str, what: str = "a file path") -> Path:
+    """``value`` (a str or path, not empty) as a path, or a ParameterError naming ``label``."""
+    if not isinstance(value, (str, Path)) or not str(value).strip():
+        raise ParameterError(f"{label} must be {what}, got {value!r}")
+    return Path(value)
+
+
+def _config(config: object) -> RunConfig:
+    """``config``, or the default :class:`RunConfig` for None; a ParameterError for others."""
+    if config is None:
+        return RunConfig()
+    if not isinstance(config, RunConfig):
+        raise ParameterError(f"config must be a RunConfig or None, not "
+                             f"{type(config).__name__}")
+    return config
+
+
+def _observers(observers: object) -> list[Observer]:
+    """``observers`` as a list, each with ``on_start``, ``on_step`` and ``on_end``."""
+    if isinstance(observers, (str, bytes)) or not isinstance(observers, Sequence):
+        raise ParameterError(f"observers must be a sequence of observers, not "
+                             f"{type(observers).__name__}")
+    for observer in observers:
+        missing = [m for m in ("on_start", "on_step", "on_end")
+                   if not callable(getattr(observer, m, None))]
+        if missing:
+            raise ParameterError(f"observer {observer!r} has no {', '.join(missing)}: an "
+                                 "observer has on_start, on_step and on_end")
+    return list(observers)
+
+
 def _settings(settings: Settings | Mapping[str, float] | None, profile: str | None,
               label: str = "settings") -> Settings:
     from apf_mj.profiles import load_profile
 
-    base = load_profile(profile) if profile else Settings()
+    if profile is not None:
+        _path(profile, "profile", "a shipped profile's name or a TOML file")
+    base = load_profile(str(profile)) if profile else Settings()
     if isinstance(settings, Settings):
         return settings
     if settings is not None and not isinstance(settings, Mapping):
@@ -117,13 +150,17 @@ def simulate(
     from apf_mj.outputs import partial_path
     from apf_mj.record.observers import run_observers
 
+    check_method(method)
+    given = _observers(observers)
+    run_config = _config(config)
+    target = None if record is None else _path(record, "record")
     case = scenario(world, robot, start, goal)
     chosen = _settings(settings, profile)
     controller = controller_for(case.robot, method, chosen)
     check_run(case, controller)  # as the command line does: a map that fits the world
-    opened = run_observers(None if record is None else Path(record))
+    opened = run_observers(target)
     try:
-        outcome = run(case, controller, config or RunConfig(), [*opened.observers, *observers])
+        outcome = run(case, controller, run_config, [*opened.observers, *given])
     except BaseException:
         opened.discard()  # a run that failed part way leaves no half-written recording
         raise
@@ -160,6 +197,9 @@ def simulate_batch(
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int)
                                 or threads < 1):
         raise ParameterError(f"threads must be a whole number >= 1 or None, got {threads!r}")
+    check_method(method)
+    run_config = _config(config)
+    worlds = [worlds] if isinstance(worlds, (str, Path)) else worlds  # one world, not letters
     cases = [scenario(w, robot) for w in worlds]
     if settings is not None and len(settings) != len(cases):
         raise ParameterError(f"settings: {len(settings)} for {len(cases)} worlds; give one "
@@ -168,7 +208,7 @@ def simulate_batch(
               for s in (settings if settings is not None else [None] * len(cases))]
     controllers = [controller_for(c.robot, method, s)
                    for c, s in zip(cases, chosen, strict=True)]
-    outcomes = run_batch(cases, controllers, config or RunConfig(), threads=threads)
+    outcomes = run_batch(cases, controllers, run_config, threads=threads)
     return [o.with_settings(s) for o, s in zip(outcomes, chosen, strict=True)]
 
 
@@ -214,12 +254,17 @@ def run_bench(
     from apf_mj.bench.guard import check_main_guard
     from apf_mj.nav.policy_spec import check_policies
 
-    if isinstance(jobs, int) and jobs > 1:
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ParameterError(f"jobs must be a whole number >= 1, got {jobs!r}")
+    if jobs > 1:
         check_main_guard(f"run_bench(jobs={jobs})")  # before any world is loaded
 
     # A string is one name: "modified" is no list of the methods m, o, d, ...
     suites = [suites] if isinstance(suites, str) else list(suites)
     methods = [methods] if isinstance(methods, str) else list(methods)
+    if not suites:
+        raise ParameterError("suites: none given; name a suite (such as 'all'), a folder of "
+                             "worlds or a world file")
     unknown = [m for m in methods if not isinstance(m, str) or not _is_method(m)]
     if unknown or not methods:
         raise ParameterError(f"methods: unknown {', '.join(map(repr, unknown)) or 'none given'}"

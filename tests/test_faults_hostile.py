@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 import apf_mj
 from apf_mj.cli import main
-from apf_mj.errors import InputError
+from apf_mj.errors import InputError, ParameterError
 from apf_mj.sim.config import RunConfig
 
 QUICK = ["--time-limit", "0.2", "--no-record"]
@@ -127,3 +129,32 @@ def test_an_empty_path_is_refused_naming_its_option(tmp_path, capsys, args, mess
     assert main(args) == 2
     assert message in one_error(capsys)
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(("call", "message"), [
+    # Before: AttributeError, TypeError or AttributeError from deep inside, in that order.
+    (lambda: apf_mj.simulate("empty", method=None), "a method is a name, not NoneType"),
+    (lambda: apf_mj.simulate("empty", profile=5), "profile must be a shipped profile's name"),
+    (lambda: apf_mj.simulate("empty", record=5), "record must be a file path, got 5"),
+    (lambda: apf_mj.simulate("empty", record=""), "record must be a file path, got ''"),
+    (lambda: apf_mj.simulate("empty", config={"time_limit": 1}),
+     "config must be a RunConfig or None, not dict"),
+    (lambda: apf_mj.simulate("empty", observers=None), "observers must be a sequence"),
+    (lambda: apf_mj.simulate("empty", observers=[1]), "observer 1 has no on_start, on_step"),
+    (lambda: apf_mj.simulate_batch(["empty"], config=5), "config must be a RunConfig"),
+    # Before: jobs=0 ran in this process, jobs="2" raised TypeError in the pool.
+    (lambda: apf_mj.run_bench(["empty"], jobs=0), "jobs must be a whole number >= 1, got 0"),
+    (lambda: apf_mj.run_bench(["empty"], jobs="2"), "jobs must be a whole number >= 1"),
+    # Before: an empty list of records, as if every world had been run.
+    (lambda: apf_mj.run_bench([]), "suites: none given"),
+])
+def test_the_api_refuses_arguments_of_the_wrong_kind_with_its_own_error(call, message):
+    with pytest.raises(ParameterError, match=message):
+        call()
+    assert not list(Path().iterdir()), "nothing written in the working folder"
+
+
+def test_simulate_batch_takes_one_world_name_as_one_world():
+    # Before: "world file e: no such file", the name taken letter by letter.
+    (outcome,) = apf_mj.simulate_batch("empty", config=RunConfig(time_limit=0.2))
+    assert outcome.world == "empty" and outcome.status == "timeout"

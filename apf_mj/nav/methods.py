@@ -36,6 +36,10 @@ def check_method(name: str) -> str:
     Raises:
         ParameterError: It is not; the message lists the known ones.
     """
+    if not isinstance(name, str):
+        raise ParameterError(f"a method is a name, not {type(name).__name__} {name!r}; known: "
+                             f"{', '.join(METHOD_NAMES)}, policy:PATH.zip, "
+                             "policy:MODULE:FUNCTION")
     if name in METHOD_NAMES or (is_policy(name) and name[len(POLICY_PREFIX):].strip()):
         return name
     raise ParameterError(f"unknown method {name!r}; known: {', '.join(METHOD_NAMES)}, "
