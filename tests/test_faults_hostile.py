@@ -158,3 +158,40 @@ def test_simulate_batch_takes_one_world_name_as_one_world():
     # Before: "world file e: no such file", the name taken letter by letter.
     (outcome,) = apf_mj.simulate_batch("empty", config=RunConfig(time_limit=0.2))
     assert outcome.world == "empty" and outcome.status == "timeout"
+
+
+def test_an_empty_model_file_of_any_name_is_said_to_be_empty(tmp_path, capsys):
+    # Before: "ParseXML: empty file 'model_.xml'", the name of MuJoCo's own temporary file.
+    world = tmp_path / "world"
+    world.write_text("\n  \n")
+    assert main(["run", "--world", str(world), *QUICK]) == 2
+    assert one_error(capsys) == (f"apf-mj: error: world file {world}: empty; an MJCF file "
+                                 "starts with <mujoco>")
+
+
+def test_import_sdf_from_a_folder_says_it_is_a_folder(tmp_path, capsys):
+    # Before: "SDF file DIR: no such file".
+    assert main(["world", "import-sdf", str(tmp_path), "-o", str(tmp_path / "w.xml")]) == 2
+    assert one_error(capsys) == f"apf-mj: error: SDF file {tmp_path}: is a folder"
+
+
+def test_bench_barn_names_its_folder_and_leaves_no_bench_folder_behind(tmp_path, capsys):
+    import numpy as np
+
+    barn = tmp_path / "barn"
+    (barn / "path_files").mkdir(parents=True)
+    (barn / "world_1.world").write_bytes(b"\x00not xml")
+    np.save(barn / "path_files" / "path_1.npy", np.zeros((4, 2)))
+    # Before: "--worlds: bench barn DIR: no such folder", naming an option not given.
+    nowhere = tmp_path / "nowhere"
+    assert main(["bench", "barn", str(nowhere)]) == 2
+    assert one_error(capsys) == f"apf-mj: error: bench barn {nowhere}: no such folder"
+    # Before: the same for a file, as if it were not there at all.
+    assert main(["bench", "barn", str(barn / "world_1.world")]) == 2
+    assert "world_1.world: is a file; give the folder of the BARN worlds" in one_error(capsys)
+    # Before: the bench folder was made, with an empty worlds/ in it, and left.
+    out = tmp_path / "bench"
+    assert main(["bench", "barn", str(barn), "--worlds", "1", "--out", str(out)]) == 2
+    line = one_error(capsys)
+    assert f"SDF file {barn / 'world_1.world'}: malformed XML" in line
+    assert not out.exists()

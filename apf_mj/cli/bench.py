@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -103,16 +104,28 @@ def execute(args: argparse.Namespace) -> int:
     if barn:
         from apf_mj.bench.barn import select_worlds, skipped_note
 
-        folder = Path(args.target[1])
+        folder = Path(common.not_empty(args.target[1], "bench barn", "the BARN worlds' folder"))
+        if folder.exists() and not folder.is_dir():
+            raise InputError(f"bench barn {folder}: is a file; give the folder of the BARN "
+                             "worlds (world_0.world, ...)")
+        select_worlds(folder)  # the folder and its worlds, before --worlds is looked at
         with common.option("--worlds"):
             _, skipped = select_worlds(folder, args.worlds)  # before any output folder is made
         if skipped:
             print(f"apf-mj: {skipped_note(skipped, folder)}", file=sys.stderr)
+        given = args.out is not None and args.out.is_dir()
         out = common.output_folder(args.out, "bench-barn")
-        with common.option("--worlds"):
-            plan = suite.plan_barn(folder, args.worlds, out / "worlds", robot, methods, settings,
-                                   args.sense_every_step,
+        try:
+            plan = suite.plan_barn(folder, args.worlds, out / "worlds", robot, methods,
+                                   settings, args.sense_every_step,
                                    warn=lambda text: print(f"apf-mj: {text}", file=sys.stderr))
+        except BaseException:
+            # A world or path file that is missing or bad: leave no half-made bench folder.
+            shutil.rmtree(out / "worlds", ignore_errors=True)
+            common.release_folders()
+            if not given:
+                out.rmdir()
+            raise
     else:
         config = RunConfig(time_limit=args.time_limit, sense_every_step=args.sense_every_step)
         with common.option("--suite", " "):

@@ -113,6 +113,8 @@ def load_spec(path: Path, what: str, max_rangefinders: int | None = None) -> muj
         raise ModelError(f"{what} file {path}: cannot be read ({exc.strerror})") from None
     except UnicodeDecodeError as exc:
         raise ModelError(f"{what} file {path}: not UTF-8 text (byte {exc.start})") from None
+    if not source.strip():  # MuJoCo's own word names a temporary file for a name not *.xml
+        raise ModelError(f"{what} file {path}: empty; an MJCF file starts with <mujoco>")
     found = _not_a_number(source)
     if found is not None:  # said here in one line, before MuJoCo's own warning would be
         raise ModelError(f"{what} file {path}: {found}: a NaN; every number must be finite")

@@ -185,7 +185,8 @@ def read_sdf(path: Path) -> Conversion:
         InputError: The file is missing or not well-formed XML (with its line), or has no world.
     """
     if not path.is_file():
-        raise InputError(f"SDF file {path}: no such file")
+        raise InputError(f"SDF file {path}: " + ("is a folder" if path.is_dir() else
+                                                 "no such file"))
     try:
         root = _parse(path)
     except expat.ExpatError as exc:
