@@ -195,3 +195,15 @@ def test_bench_barn_names_its_folder_and_leaves_no_bench_folder_behind(tmp_path,
     line = one_error(capsys)
     assert f"SDF file {barn / 'world_1.world'}: malformed XML" in line
     assert not out.exists()
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    # Before: --batch 100000000 loaded a world 2e8 times until memory ran out; the others
+    # ran for days of a shared machine.
+    (["--batch", "100000000"], "argument --batch: at most 64, got 100000000"),
+    (["--repeats", "1000000"], "argument --repeats: at most 100, got 1000000"),
+    (["--scaling", "--long", "1e300"], "argument --long: at most 1e+06 s, got '1e300'"),
+])
+def test_perf_refuses_a_workload_beyond_any_machine(capsys, args, message):
+    assert main(["perf", *args]) == 2
+    assert message in one_error(capsys)

@@ -6,6 +6,7 @@ import argparse
 import json
 import re
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 from apf_mj.cli import common
@@ -18,12 +19,29 @@ MAX_DURATION = 1e6
 """The longest ``--duration`` [s]: eleven days simulated, days of a benchmark's time."""
 
 
+MAX_REPEATS = 100
+"""The most ``--repeats``: each repeats every case, so 100 is hours of a shared machine."""
+MAX_BATCH = 64
+"""The most runs of ``--batch``: each run loads its world twice, some 10 MB each time."""
+
+
 def _duration(text: str) -> float:
-    """``--duration``: a finite number > 0, at most :data:`MAX_DURATION`."""
+    """``--duration`` or ``--long``: a finite number > 0, at most :data:`MAX_DURATION`."""
     value = common.positive(text)
     if value > MAX_DURATION:
         raise argparse.ArgumentTypeError(f"at most {MAX_DURATION:g} s, got {text!r}")
     return value
+
+
+def _at_most(most: int) -> Callable[[str], int]:
+    """An option type: a whole number from 1 to ``most``."""
+    def parse(text: str) -> int:
+        value = common.count(text)
+        if value > most:
+            raise argparse.ArgumentTypeError(f"at most {most}, got {value}")
+        return value
+    return parse
+
 
 def register(commands: argparse._SubParsersAction) -> None:
     """Add ``perf`` and its options."""
@@ -45,17 +63,19 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--duration", type=_duration, default=20.0, metavar="S",
                         help="simulated time per repeat [s] (default: 20; at most "
                              f"{MAX_DURATION:g})")
-    parser.add_argument("--repeats", type=common.count, default=3, metavar="N",
-                        help="repeats per case; the median is kept (default: 3)")
-    parser.add_argument("--batch", type=common.count, default=0, metavar="N",
+    parser.add_argument("--repeats", type=_at_most(MAX_REPEATS), default=3, metavar="N",
+                        help=f"repeats per case; the median is kept (default: 3; at most "
+                             f"{MAX_REPEATS})")
+    parser.add_argument("--batch", type=_at_most(MAX_BATCH), default=0, metavar="N",
                         help="also run N runs (eta 1..4) one by one and batched, and "
-                             "compare their throughput (field methods only)")
+                             f"compare their throughput (field methods only; at most "
+                             f"{MAX_BATCH})")
     parser.add_argument("--scaling", action="store_true",
                         help="also measure cost and peak memory with 36/180/360 rays and "
                              "10/100/1000 obstacles, and memory over a long recorded run")
-    parser.add_argument("--long", type=common.positive, default=1800.0, metavar="S",
+    parser.add_argument("--long", type=_duration, default=1800.0, metavar="S",
                         help="simulated length of the long run of --scaling [s] "
-                             "(default: 1800)")
+                             f"(default: 1800; at most {MAX_DURATION:g})")
     common.add_settings_options(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
