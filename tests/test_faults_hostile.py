@@ -207,3 +207,35 @@ def test_bench_barn_names_its_folder_and_leaves_no_bench_folder_behind(tmp_path,
 def test_perf_refuses_a_workload_beyond_any_machine(capsys, args, message):
     assert main(["perf", *args]) == 2
     assert message in one_error(capsys)
+
+
+FLEET = """<mujoco><worldbody><geom name="floor" type="plane" size="8 8 .1"/></worldbody>
+<custom><text name="apf_mj:robot:r1" data="{r1}"/>
+<text name="apf_mj:robot:r2" data="start=2,0,3.14 goal=-2,0"/></custom></mujoco>"""
+
+
+@pytest.mark.parametrize(("r1", "message"), [
+    # Before: "unknown method 'vortex'; ...", naming neither the file nor the robot.
+    ("start=-2,0,0 goal=2,0 method=vortex", "robot 'r1': unknown method 'vortex'"),
+    # Before: the second start= won silently.
+    ("start=-2,0,0 goal=2,0 start=1,1,1", "robot 'r1': start= is given twice"),
+    # Before: run, 1e9 m from its goal, until the time limit.
+    ("start=1e9,0,0 goal=2,0", "robot 'r1': start and goal must be within 10000 m"),
+])
+def test_a_broken_robot_text_of_a_fleet_world_is_refused_naming_the_robot(tmp_path, capsys,
+                                                                         r1, message):
+    world = tmp_path / "fleet.xml"
+    world.write_text(FLEET.format(r1=r1))
+    assert main(["run", "--world", str(world), *QUICK]) == 2
+    line = one_error(capsys)
+    assert f"world file {world}: " in line and message in line
+
+
+def test_a_fleet_recording_in_a_missing_folder_names_out(tmp_path, capsys):
+    # Before: "recording DIR/x.mcap: ...", where a single run says "--out DIR/x.mcap: ...".
+    world = tmp_path / "fleet.xml"
+    world.write_text(FLEET.format(r1="start=-2,0,0 goal=2,0"))
+    out = tmp_path / "nowhere" / "x.mcap"
+    assert main(["run", "--world", str(world), "--time-limit", "0.2", "--out", str(out)]) == 2
+    assert one_error(capsys) == (f"apf-mj: error: --out {out}: folder {out.parent} does not "
+                                 "exist")

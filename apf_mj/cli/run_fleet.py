@@ -34,7 +34,8 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
         method = member.entry.method or args.method
         if method.startswith("policy:"):
             raise InputError(f"robot {member.name}: a learned policy drives one robot only")
-        controller = controller_for(member.scenario.robot, method, settings)
+        with common.option(f"world file {world}: robot {member.name!r}"):
+            controller = controller_for(member.scenario.robot, method, settings)
         with common.parameters_as_options({"resolution": "--set resolution"}):
             check_run(member.scenario, controller)
         controllers.append(controller)
@@ -53,14 +54,18 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
         if recording is None:
             common.DEFAULT_LOGS.mkdir(exist_ok=True)
             recording = default_path(common.DEFAULT_LOGS, fleet.name, args.method)
-        recorder = FleetRecorder(recording, fleet, args.force, (world, robot))
+        recorder = FleetRecorder(recording, fleet, args.force, (world, robot),
+                                 "--out" if args.out is not None else "recording")
         observers = recorder.observers
     try:
         with common.signals_end_the_run() as stop:
             outcome = run_fleet(fleet, controllers, config, observers, stop)
-    finally:
+    except BaseException:
         if recorder is not None:
-            recorder.close()
+            recorder.discard()  # stopped on an error: no half-written recording
+        raise
+    if recorder is not None:
+        recorder.close()
     outcome = FleetOutcome(outcome.world, outcome.names, tuple(
         o.with_settings(settings, recording) for o in outcome.outcomes))
     if args.json:

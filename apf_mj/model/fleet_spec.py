@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import mujoco
 
 from apf_mj.errors import ModelError
+from apf_mj.model.world import MAX_EXTENT
 
 TEXT_PREFIX = "apf_mj:robot:"
 """What the name of a robot's custom text starts with; the robot's name follows."""
@@ -67,6 +68,9 @@ class RobotEntry:
                              "first, at most 32")
         if not all(math.isfinite(v) for v in (*self.start, *self.goal)):
             raise ModelError(f"robot {self.name!r}: start and goal must be finite")
+        if max(abs(v) for v in (*self.start[:2], *self.goal)) > MAX_EXTENT:
+            raise ModelError(f"robot {self.name!r}: start and goal must be within "
+                             f"{MAX_EXTENT:g} m of the origin")
         for key, value in (("model", self.model), ("method", self.method)):
             if any(c.isspace() for c in value):
                 raise ModelError(f"robot {self.name!r}: {key} {value!r} has a space")
@@ -94,8 +98,8 @@ def parse(name: str, data: str) -> RobotEntry:
     """The robot ``name``'s entry from its custom text's ``data``.
 
     Raises:
-        ModelError: A word is not ``key=value``, a key is unknown or missing, or a value is
-            bad.
+        ModelError: A word is not ``key=value``, a key is unknown, missing or given twice,
+            or a value is bad.
     """
     where = f"robot {name!r}"
     fields: dict[str, str] = {}
@@ -104,6 +108,8 @@ def parse(name: str, data: str) -> RobotEntry:
         if not sep or key not in KEYS:
             raise ModelError(f"{where}: {word!r} is not one of "
                              + ", ".join(f"{k}=" for k in KEYS))
+        if key in fields:
+            raise ModelError(f"{where}: {key}= is given twice")
         fields[key] = value
     for key in ("start", "goal"):
         if key not in fields:

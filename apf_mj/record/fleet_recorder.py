@@ -189,15 +189,15 @@ class FleetRecorder:
     """
 
     def __init__(self, path: Path, fleet: Fleet, overwrite: bool = False,
-                 inputs: Sequence[Path] = ()) -> None:
-        """Open ``path`` for the run of ``fleet``.
+                 inputs: Sequence[Path] = (), label: str = "recording") -> None:
+        """Open ``path`` for the run of ``fleet``; ``label`` names it in messages.
 
         Raises:
             InputError: The file cannot be written (as a single run's recording).
         """
         self.path = Path(path)
         self.context = foxglove.Context()
-        self._file = McapRecording(self.path, self.context, "recording", overwrite, inputs)
+        self._file = McapRecording(self.path, self.context, label, overwrite, inputs)
         self.tf = FrameTransformsChannel("/tf", context=self.context)
         self._obstacles = SceneUpdateChannel("/scene/obstacles", context=self.context)
         self._robots = SceneUpdateChannel("/scene/robots", context=self.context)
@@ -300,3 +300,7 @@ class FleetRecorder:
     def close(self) -> None:
         """Finish the file and move it into place; safe to call twice."""
         self._file.close()
+
+    def discard(self) -> None:
+        """Remove the partial file of a run that stopped on an error; a finished one stays."""
+        self._file.discard()
