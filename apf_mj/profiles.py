@@ -36,8 +36,8 @@ def load_profile(name: str, base: Settings | None = None) -> Settings:
     """``base`` (default settings if None) with a profile's settings applied.
 
     Raises:
-        InputError: The profile is missing, not valid TOML, or sets something unknown or out
-            of range.
+        InputError: The profile is missing, not valid TOML, has no ``[settings]`` table or
+            anything outside it, or sets something unknown or out of range.
     """
     path = profile_path(name)
     try:
@@ -50,7 +50,14 @@ def load_profile(name: str, base: Settings | None = None) -> Settings:
         raise InputError(f"profile {path}: not valid TOML ({exc})") from None
     except RecursionError:
         raise InputError(f"profile {path}: nested too deeply to be a profile") from None
-    values = data.get("settings", {})
+    outside = [key for key in data if key != "settings"]
+    if outside:  # a setting above [settings] (or a table of another name) would do nothing
+        raise InputError(f"profile {path}: {outside[0]!r} is outside the [settings] table; a "
+                         "profile is read from [settings] only")
+    if "settings" not in data:
+        raise InputError(f"profile {path}: no [settings] table; a profile's settings go "
+                         "under [settings]")
+    values = data["settings"]
     if not isinstance(values, dict):
         raise InputError(f"profile {path}: [settings] must be a table of names and numbers")
     try:

@@ -239,3 +239,16 @@ def test_a_fleet_recording_in_a_missing_folder_names_out(tmp_path, capsys):
     assert main(["run", "--world", str(world), "--time-limit", "0.2", "--out", str(out)]) == 2
     assert one_error(capsys) == (f"apf-mj: error: --out {out}: folder {out.parent} does not "
                                  "exist")
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    # Before: each ran with the paper's parameters, the profile silently doing nothing.
+    ("eta = 1\n", "'eta' is outside the [settings] table"),
+    ("[setting]\neta = 1\n", "'setting' is outside the [settings] table"),
+    ("", "no [settings] table"),
+])
+def test_a_profile_whose_settings_would_do_nothing_is_refused(tmp_path, capsys, text, message):
+    profile = tmp_path / "mine.toml"
+    profile.write_text(text)
+    assert main(["run", "--world", "empty", *QUICK, "--profile", str(profile)]) == 2
+    assert f"--profile: profile {profile}: {message}" in one_error(capsys)
