@@ -28,6 +28,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     interrupt = [signal.SIGINT] if signal.getsignal(signal.SIGINT) is \
         signal.default_int_handler else []
     previous = stops.install(note, interrupt + stops.terminating())
+    refused = None
     try:
         from apf_mj.cli.main import main as command_line
     except KeyboardInterrupt as exc:  # raised by a handler a library set meanwhile
@@ -35,8 +36,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ImportError:
         if not received:  # a module broken by the signal, not missing
             raise
+    except RuntimeError as exc:  # MuJoCo's import refuses a MUJOCO_GL it does not know
+        if "MUJOCO_GL" not in str(exc):
+            raise
+        refused = str(exc)
     finally:
         stops.restore(previous)
+    if refused is not None:
+        print(f"apf-mj: error: {refused} (egl or osmesa headless, glfw with a display; or "
+              "leave MUJOCO_GL unset)", file=sys.stderr)
+        return 2
     if received:
         print(f"apf-mj: {stops.words(received[0])} while starting", file=sys.stderr)
         return stops.exit_code(received[0])

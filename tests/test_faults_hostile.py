@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -252,3 +255,31 @@ def test_a_profile_whose_settings_would_do_nothing_is_refused(tmp_path, capsys, 
     profile.write_text(text)
     assert main(["run", "--world", "empty", *QUICK, "--profile", str(profile)]) == 2
     assert f"--profile: profile {profile}: {message}" in one_error(capsys)
+
+
+def test_a_display_no_window_opens_on_is_one_line_and_no_recording(tmp_path, capsys,
+                                                                  monkeypatch):
+    # Before: MuJoCo's viewer printed "ERROR: could not initialize GLFW" and ended the
+    # process with exit code 1, no apf-mj line, and the recording half-written.
+    pytest.importorskip("glfw")
+    monkeypatch.setenv("DISPLAY", ":4242")  # no X server answers there
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    out = tmp_path / "v.mcap"
+    code = main(["run", "--world", "empty", "--time-limit", "0.2", "--viewer", "--out", str(out)])
+    assert code == 2
+    assert one_error(capsys) == ("apf-mj: error: --viewer: no window can open on display :4242 "
+                                 "(GLFW: X11: Failed to open display :4242); record the run "
+                                 "and open it in Foxglove, or use --camera")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_mujoco_gl_that_mujoco_refuses_is_one_line_on_every_command(tmp_path):
+    # Before: MuJoCo's import raised, so every command (models too) ended in a traceback.
+    env = {**os.environ, "MUJOCO_GL": "bogus"}
+    result = subprocess.run([sys.executable, "-c", "import sys; from apf_mj._launch import main;"
+                             " sys.exit(main(['models']))"], capture_output=True, text=True,
+                            env=env, cwd=tmp_path, check=False)
+    assert result.returncode == 2 and result.stdout == ""
+    assert result.stderr == ("apf-mj: error: invalid value for environment variable MUJOCO_GL: "
+                             "bogus (egl or osmesa headless, glfw with a display; or leave "
+                             "MUJOCO_GL unset)\n")

@@ -10,6 +10,7 @@ simulated time. Closing the window lets the run finish unwatched and unpaced.
 from __future__ import annotations
 
 import os
+import re
 import sys
 import time as wallclock
 from collections.abc import Callable
@@ -59,9 +60,34 @@ def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
+def _check_window() -> None:
+    """Refuse a display that no window can open on, before MuJoCo's viewer tries.
+
+    MuJoCo's viewer, given a display it cannot open (``DISPLAY=:99`` with no X server there),
+    prints ``ERROR: could not initialize GLFW`` and ends the whole process, exit code 1.
+
+    Raises:
+        InputError: GLFW cannot start on this display.
+    """
+    import warnings
+
+    import glfw
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        started = glfw.init()
+    if not started:
+        why = next((str(w.message) for w in caught), "no reason given")
+        why = re.sub(r"^\(\d+\) b['\"](.*)['\"]$", r"\1", why)  # "(65550) b'X11: ...'"
+        where = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY") or "the default"
+        raise InputError(f"--viewer: no window can open on display {where} (GLFW: {why}); "
+                         "record the run and open it in Foxglove, or use --camera")
+
+
 def _launch_passive(model: mujoco.MjModel, data: mujoco.MjData) -> ViewerHandle:  # needs GL
     import mujoco.viewer
 
+    _check_window()
     return mujoco.viewer.launch_passive(model, data, show_left_ui=False, show_right_ui=False)
 
 
