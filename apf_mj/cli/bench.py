@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -16,6 +17,7 @@ from apf_mj.cli import common
 from apf_mj.errors import InputError
 from apf_mj.model.resources import shipped_robots, suite_names
 from apf_mj.nav.methods import METHOD_NAMES
+from apf_mj.nav.policy_spec import check_policies
 from apf_mj.sim.config import RunConfig
 
 if TYPE_CHECKING:
@@ -46,7 +48,8 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--worlds", type=_selection, default=None, metavar="I,J,K",
                         help="with barn: only these world indices (e.g. 1,2,3 or 1-49); a "
                              "range skips the indices that have no world, with a note")
-    parser.add_argument("--suite", action="append", default=None, metavar="NAME_OR_FOLDER",
+    parser.add_argument("--suite", action="append", type=common.suite, default=None,
+                        metavar="NAME_OR_FOLDER",
                         help=f"a suite ({', '.join(suite_names())}), a folder of worlds or a "
                              "world file; repeatable (default: all)")
     parser.add_argument("--methods", type=common.methods, default=None,
@@ -57,7 +60,7 @@ def register(commands: argparse._SubParsersAction) -> None:
                                               "with barn)")
     parser.add_argument("--jobs", type=common.count, default=None, metavar="N",
                         help="worker processes (default: the number of cores)")
-    parser.add_argument("--out", type=Path, default=None, metavar="DIR",
+    parser.add_argument("--out", type=common.path, default=None, metavar="DIR",
                         help="output folder (default: logs/bench-<UTC time>)")
     common.add_robot_option(parser, "diffbot; jackal with barn")
     common.add_settings_options(parser)
@@ -94,21 +97,35 @@ def execute(args: argparse.Namespace) -> int:
     if not barn and args.worlds is not None:
         raise InputError("bench: --worlds goes with barn DIR")
     methods = args.methods or (["escape"] if barn else list(METHOD_NAMES))
+    with common.option("--methods"):
+        check_policies(methods)  # a policy that does not load: refused before any run
     robot = common.robot_file(args, shipped_robots()["jackal"] if barn else None)
     workers = args.jobs or os.cpu_count() or 1
     if barn:
         from apf_mj.bench.barn import select_worlds, skipped_note
 
-        folder = Path(args.target[1])
+        folder = Path(common.not_empty(args.target[1], "bench barn", "the BARN worlds' folder"))
+        if folder.exists() and not folder.is_dir():
+            raise InputError(f"bench barn {folder}: is a file; give the folder of the BARN "
+                             "worlds (world_0.world, ...)")
+        select_worlds(folder)  # the folder and its worlds, before --worlds is looked at
         with common.option("--worlds"):
             _, skipped = select_worlds(folder, args.worlds)  # before any output folder is made
         if skipped:
             print(f"apf-mj: {skipped_note(skipped, folder)}", file=sys.stderr)
+        given = args.out is not None and args.out.is_dir()
         out = common.output_folder(args.out, "bench-barn")
-        with common.option("--worlds"):
-            plan = suite.plan_barn(folder, args.worlds, out / "worlds", robot, methods, settings,
-                                   args.sense_every_step,
+        try:
+            plan = suite.plan_barn(folder, args.worlds, out / "worlds", robot, methods,
+                                   settings, args.sense_every_step,
                                    warn=lambda text: print(f"apf-mj: {text}", file=sys.stderr))
+        except BaseException:
+            # A world or path file that is missing or bad: leave no half-made bench folder.
+            shutil.rmtree(out / "worlds", ignore_errors=True)
+            common.release_folders()
+            if not given:
+                out.rmdir()
+            raise
     else:
         config = RunConfig(time_limit=args.time_limit, sense_every_step=args.sense_every_step)
         with common.option("--suite", " "):

@@ -84,7 +84,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--json", action="store_true",
                         help="print the outcome as one JSON object")
     record = parser.add_argument_group("recording and live view")
-    record.add_argument("--out", type=Path, default=None, metavar="PATH",
+    record.add_argument("--out", type=common.path, default=None, metavar="PATH",
                         help="MCAP file to record to (default: "
                              "logs/<UTC time>_<world>_<method>.mcap)")
     record.add_argument("--no-record", action="store_true", help="do not record")
@@ -105,7 +105,7 @@ def register(commands: argparse._SubParsersAction) -> None:
                              "OSMesa)")
     record.add_argument("--camera-rate", type=common.positive, default=10.0, metavar="HZ",
                         help="frames per second of simulated time, per camera (default: 10)")
-    record.add_argument("--video", type=Path, default=None, metavar="FILE.mp4",
+    record.add_argument("--video", type=common.path, default=None, metavar="FILE.mp4",
                         help="also write the frames of the first --camera (default: chase) to "
                              "a video file, H.264 at --camera-rate; needs the render extra; "
                              "--force replaces an existing file")
@@ -176,7 +176,8 @@ def execute(args: argparse.Namespace) -> int:
     cameras = _cameras(args, scenario)
     video = _video(args, cameras, (world, robot))
     camera: CameraRecorder | None = None
-    try:  # the video's partial file goes, whatever stops the run before it is finished
+    opened: RunObservers | None = None
+    try:  # the partial files go, whatever stops the run before it is finished
         viewer = None
         if args.viewer:
             from apf_mj.record.viewer import MujocoViewer
@@ -201,8 +202,11 @@ def execute(args: argparse.Namespace) -> int:
             outcome = run(scenario, controller, config, opened.observers, stop,
                           inbox=opened.inbox)
     except BaseException:
+        # An error part way (a policy that fails, say) ends the command: no half-written file.
         if video is not None:
             video.discard()
+        if opened is not None:
+            opened.discard()
         raise
     # A recording that could not be finished is still its partial file: no more is promised.
     recording = opened.recording

@@ -38,7 +38,8 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
         method = member.entry.method or args.method
         if method.startswith("policy:"):
             raise InputError(f"robot {member.name}: a learned policy drives one robot only")
-        controller = controller_for(member.scenario.robot, method, settings)
+        with common.option(f"world file {world}: robot {member.name!r}"):
+            controller = controller_for(member.scenario.robot, method, settings)
         with common.parameters_as_options({"resolution": "--set resolution"}):
             check_run(member.scenario, controller)
         controllers.append(controller)
@@ -61,7 +62,8 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
             if recording is None:
                 common.DEFAULT_LOGS.mkdir(exist_ok=True)
                 recording = default_path(common.DEFAULT_LOGS, fleet.name, args.method)
-        recorder = FleetRecorder(recording, fleet, args.force, (world, robot))
+        recorder = FleetRecorder(recording, fleet, args.force, (world, robot),
+                                 "--out" if args.out is not None else "recording")
         observers = recorder.observers
     server = None
     if live is not None and recorder is not None:
@@ -82,9 +84,12 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
             if server is not None:
                 server.stop_when = stop  # the live pacing stops waiting on a signal
             outcome = run_fleet(fleet, controllers, config, observers, stop)
-    finally:
+    except BaseException:
         if recorder is not None:
-            recorder.close()
+            recorder.discard()  # stopped on an error: no half-written recording
+        raise
+    if recorder is not None:
+        recorder.close()
     outcome = FleetOutcome(outcome.world, outcome.names, tuple(
         o.with_settings(settings, recording) for o in outcome.outcomes))
     if args.json:

@@ -7,13 +7,13 @@ import json
 import os
 import sys
 import time
-from pathlib import Path
 
 from apf_mj import stops
 from apf_mj.cli import common
 from apf_mj.errors import InputError
 from apf_mj.model.resources import suite_names
 from apf_mj.nav.methods import METHOD_NAMES
+from apf_mj.nav.policy_spec import check_policies
 from apf_mj.outputs import WriteFailed
 from apf_mj.sim.config import RunConfig
 
@@ -29,7 +29,8 @@ def register(commands: argparse._SubParsersAction) -> None:
                     "runs.json, report.md with a table per parameter pair, and a heat map per "
                     "pair (plot extra).")
     parser.set_defaults(handler=execute)
-    parser.add_argument("--suite", action="append", default=None, metavar="NAME_OR_FOLDER",
+    parser.add_argument("--suite", action="append", type=common.suite, default=None,
+                        metavar="NAME_OR_FOLDER",
                         help=f"a suite ({', '.join(suite_names())}), a folder of worlds or a "
                              "world file; repeatable (default: all)")
     parser.add_argument("--methods", type=common.methods, default=None, metavar="M1,M2",
@@ -52,9 +53,9 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--address", default=None, metavar="ADDR",
                         help="with --executor ray: the cluster to join (auto, HOST:PORT, "
                              "ray://HOST:PORT); without it a local instance is started")
-    parser.add_argument("--out", type=Path, default=None, metavar="DIR",
+    parser.add_argument("--out", type=common.path, default=None, metavar="DIR",
                         help="output folder (default: logs/sweep-<UTC time>)")
-    parser.add_argument("--resume", type=Path, default=None, metavar="DIR",
+    parser.add_argument("--resume", type=common.path, default=None, metavar="DIR",
                         help="finish the sweep in DIR: run only what its runs.jsonl "
                              "does not hold")
     common.add_robot_option(parser)
@@ -80,6 +81,8 @@ def _plan(args: argparse.Namespace):
     with common.option("--grid", " "):
         grid = Grid.parse(args.grid)
     robot = common.robot_file(args).resolve()
+    with common.option("--methods"):
+        check_policies(args.methods or ())  # a policy that does not load: refused at once
     with common.option("--suite", " "):
         worlds = tuple(w.resolve() for w in suite.resolve_suites(args.suite or ["all"]))
     # Planning the runs loads every world, so a bad one stops the sweep before any run.

@@ -189,8 +189,8 @@ class FleetRecorder:
     """
 
     def __init__(self, path: Path | None, fleet: Fleet, overwrite: bool = False,
-                 inputs: Sequence[Path] = ()) -> None:
-        """Open ``path`` for the run of ``fleet``; none: the messages go only to the context.
+                 inputs: Sequence[Path] = (), label: str = "recording") -> None:
+        """Open ``path`` for the run of ``fleet``; ``label`` names it in messages.
 
         With no ``path`` the messages are logged to :attr:`context` alone, for a live server.
 
@@ -200,7 +200,7 @@ class FleetRecorder:
         self.path = None if path is None else Path(path)
         self.context = foxglove.Context()
         self._file: McapRecording | _NoFile = _NoFile() if self.path is None else McapRecording(
-            self.path, self.context, "recording", overwrite, inputs)
+            self.path, self.context, label, overwrite, inputs)
         self.tf = FrameTransformsChannel("/tf", context=self.context)
         self._obstacles = SceneUpdateChannel("/scene/obstacles", context=self.context)
         self._robots = SceneUpdateChannel("/scene/robots", context=self.context)
@@ -305,7 +305,7 @@ class FleetRecorder:
         self._file.close()
 
     def discard(self) -> None:
-        """Remove the partial file, before the run has started: nothing is kept."""
+        """Remove the partial file of a run that stopped on an error; a finished one stays."""
         self._file.discard()
 
 
