@@ -1,6 +1,7 @@
 """Tracking what moves: a scan's hits grouped into objects, each followed from scan to scan.
 
-The robot knows only its rays. Each scan is cut into segments (:func:`scan_segments`):
+The robot knows only its rays. Each scan is cut into segments
+(:func:`~apf_mj.nav.segments.scan_segments`):
 neighbouring hits join while they lie within ``max(track_gap, track_gap_factor * spacing *
 range)`` of each other, a tighter rule than the field's grouping, so that a person beside a
 wall is a segment of their own where the rays are dense enough. A segment longer than
@@ -35,6 +36,7 @@ import numpy as np
 
 from apf_mj.nav.circle_fit import circle_fits
 from apf_mj.nav.jit import kernel
+from apf_mj.nav.segments import Segments, TrackSettings, scan_segments, settings_of
 from apf_mj.nav.track_params import RayLayout, TrackParams
 
 __all__ = ["CAPACITY", "Movers", "RayLayout", "Segments", "TrackParams", "TrackSettings",
@@ -43,22 +45,6 @@ __all__ = ["CAPACITY", "Movers", "RayLayout", "Segments", "TrackParams", "TrackS
 
 CAPACITY = 64
 """Tracks followed at once at most; a segment finding no free slot is not tracked."""
-
-
-class Segments(NamedTuple):
-    """One scan's trackable segments.
-
-    Attributes:
-        centres: Each segment's disc centre, (S, 2) [m].
-        radii: Each disc's radius, (S,) [m].
-        noise: Standard deviation of each centre as measured, (S,) [m].
-        of_ray: Segment of each ray, -1 where free or a wall, (N,).
-    """
-
-    centres: np.ndarray
-    radii: np.ndarray
-    noise: np.ndarray
-    of_ray: np.ndarray
 
 
 class TrackState(NamedTuple):
@@ -106,126 +92,6 @@ def new_state(rays: int = 0) -> TrackState:
                       np.full((t, rays), np.inf),
                       np.zeros(t, dtype=np.int64), np.zeros(t), np.zeros(t, dtype=np.bool_),
                       np.zeros(t, dtype=np.int64), np.zeros(t + 1, dtype=np.int64))
-
-
-class TrackSettings(NamedTuple):
-    """:class:`TrackParams`' numbers the kernels take, and the scan's layout.
-
-    Attributes:
-        gap: ``track_gap`` [m].
-        gap_factor: ``track_gap_factor`` [-].
-        extent: ``track_extent`` [m].
-        radius: ``track_radius`` [m].
-        gate: ``track_gate`` [m].
-        memory: ``track_memory`` [s].
-        confirm: ``track_confirm`` [-].
-        accel: ``track_accel`` [m/s^2].
-        noise: ``track_noise`` [m].
-        move: ``track_move`` [m].
-        speed: ``track_speed`` [m/s].
-        evidence: ``track_evidence`` [-].
-        spacing: Angle between neighbouring rays [rad].
-        circular: Whether the rays close a ring.
-    """
-
-    gap: float
-    gap_factor: float
-    extent: float
-    radius: float
-    gate: float
-    memory: float
-    confirm: int
-    accel: float
-    noise: float
-    move: float
-    speed: float
-    evidence: int
-    spacing: float
-    circular: bool
-
-
-def settings_of(params: TrackParams, spacing: float, circular: bool) -> TrackSettings:
-    """The kernels' settings for a scan of rays ``spacing`` [rad] apart."""
-    return TrackSettings(float(params.track_gap), float(params.track_gap_factor),
-                         float(params.track_extent), float(params.track_radius),
-                         float(params.track_gate), float(params.track_memory),
-                         int(params.track_confirm), float(params.track_accel),
-                         float(params.track_noise), float(params.track_move),
-                         float(params.track_speed), int(params.track_evidence), float(spacing),
-                         bool(circular))
-
-
-@kernel
-def _farther(ranges: np.ndarray, neighbour: int, end: int, settings: TrackSettings) -> bool:
-    """Whether the ray beside a segment's ``end`` reaches ``track_gap`` [m] past the end."""
-    return ranges[neighbour] > ranges[end] + settings.gap
-
-
-@kernel
-def scan_segments(hits: np.ndarray, ranges: np.ndarray, x: float, y: float,
-                  settings: TrackSettings) -> Segments:
-    """The trackable segments of one scan seen from ``(x, y)`` [m].
-
-    Args:
-        hits: Hit points by bearing, NaN where free, (N, 2) [m].
-        ranges: Ranges by bearing, inf where free, (N,) [m].
-        x: The scan's origin, x [m].
-        y: The scan's origin, y [m].
-        settings: The tracker's settings.
-    """
-    n = len(ranges)
-    of_ray = np.full(n, -1, dtype=np.int64)
-    centres, radii, noise = np.empty((n, 2)), np.empty(n), np.empty(n)
-    if n == 0:
-        return Segments(centres, radii, noise, of_ray)
-    joined = np.zeros(n, dtype=np.bool_)  # ray i joins ray i + 1
-    first_break = -1
-    for i in range(n):
-        j = i + 1 if i + 1 < n else 0
-        if (math.isfinite(ranges[i]) and math.isfinite(ranges[j])
-                and (settings.circular or j != 0)):
-            gap = math.hypot(hits[i, 0] - hits[j, 0], hits[i, 1] - hits[j, 1])
-            allowed = max(settings.gap, settings.gap_factor * settings.spacing
-                          * max(ranges[i], ranges[j]))
-            joined[i] = gap <= allowed
-        if not joined[i] and first_break < 0:
-            first_break = i
-    if first_break < 0:
-        return Segments(centres[:0], radii[:0], noise[:0], of_ray)  # one closed ring: walls
-    count = 0
-    k = 0
-    while k < n:
-        ray = (first_break + 1 + k) % n
-        if not math.isfinite(ranges[ray]):
-            k += 1
-            continue
-        last = k
-        while last + 1 < n and joined[(first_break + 1 + last) % n]:
-            last += 1
-        a, b = ray, (first_break + 1 + last) % n
-        length = math.hypot(hits[a, 0] - hits[b, 0], hits[a, 1] - hits[b, 1])
-        before, after = (a - 1) % n, (b + 1) % n
-        ahead = (_farther(ranges, before, a, settings) and _farther(ranges, after, b, settings)
-                 and (settings.circular or (a > 0 and b < n - 1)))
-        if length <= settings.extent and ahead:
-            mx, my, m = 0.0, 0.0, 0
-            for s in range(k, last + 1):
-                r = (first_break + 1 + s) % n
-                mx += hits[r, 0]
-                my += hits[r, 1]
-                of_ray[r] = count
-                m += 1
-            mx, my = mx / m, my / m
-            radius = max(0.5 * length, settings.radius)
-            distance = max(math.hypot(mx - x, my - y), 1e-9)
-            centres[count, 0] = mx + radius * (mx - x) / distance
-            centres[count, 1] = my + radius * (my - y) / distance
-            radii[count] = radius
-            arc = settings.spacing * distance
-            noise[count] = max(settings.noise, 0.5 * arc / math.sqrt(m))
-            count += 1
-        k = last + 1
-    return Segments(centres[:count], radii[:count], noise[:count], of_ray)
 
 
 @kernel
@@ -411,6 +277,8 @@ class Tracker:
             None: not known, and every confirmed track counts as a mover.
         spacing: Angle between neighbouring rays [rad]; from ``bearings`` if not given.
         circular: Whether the rays close a ring.
+        segments: The last scan's segments (:func:`scan_segments`).
+        owner: The track slot of each of them, -1 if none (S,).
     """
 
     params: TrackParams
@@ -432,16 +300,16 @@ class Tracker:
         """Forget every track."""
         self.state = new_state(0 if self.bearings is None else len(self.bearings))
         self.movers = no_movers()
+        self.segments = Segments(np.zeros((0, 2)), np.zeros(0), np.zeros(0),
+                                 np.zeros(0, dtype=np.int64))
+        self.owner = np.zeros(0, dtype=np.int64)
         self._fit = np.full(CAPACITY, np.nan)
         self._fit_ident = np.full(CAPACITY, -1, dtype=np.int64)
 
-    def _fitted(self, segments: Segments, owner: np.ndarray, hits: np.ndarray, x: float,
-                y: float) -> None:
+    def _fitted(self, fits: np.ndarray, owner: np.ndarray) -> None:
         """Smooth into each track's fitted radius its segment's circle's (``track_fit``)."""
         if not self.params.track_fit or not len(owner):
             return
-        fits = circle_fits(hits, segments.of_ray, len(owner), x, y,
-                           0.5 * self._settings.extent)
         state = self.state
         for s in np.flatnonzero(owner >= 0):
             t = int(owner[s])
@@ -466,17 +334,22 @@ class Tracker:
         ranges = np.ascontiguousarray(ranges, dtype=float).reshape(-1)
         x, y = float(position[0]), float(position[1])
         segments = scan_segments(hits, ranges, x, y, self._settings)
+        fits = np.full((0, 3), np.nan)
+        if self.params.track_fit:
+            fits = circle_fits(hits, segments.of_ray, len(segments.radii), x, y,
+                               0.5 * self._settings.extent)
         bearings = self.bearings if self.bearings is not None and \
             len(self.bearings) == len(ranges) else _NO_BEARINGS
         owner = track_step(self.state, segments, float(dt), x, y, float(yaw), ranges,
                            bearings, self._settings)
+        self.segments, self.owner = segments, owner
         state = self.state
         keep = state.alive & state.mover
         index = np.flatnonzero(keep)
         moving_segment = np.zeros(len(owner) + 1, dtype=np.bool_)
         moving_segment[:-1] = (owner >= 0) & keep[np.maximum(owner, 0)]
         rays = moving_segment[segments.of_ray]  # -1 picks the last: False
-        self._fitted(segments, owner, hits, x, y)
+        self._fitted(fits, owner)
         centres = state.centre[index].copy()
         if self.params.track_coast:
             centres += state.velocity[index] * state.unseen[index, None]
