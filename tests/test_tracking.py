@@ -113,3 +113,104 @@ def test_a_mover_walking_straight_at_the_robot_is_told_from_a_post():
             # The reported disc reaches out to where its edges may lie between the rays.
             assert movers.radii[0] >= 0.4
     assert first is not None and first > 2.0
+
+
+@pytest.mark.parametrize(("rays", "behind"), [(360, (2.7, 0.5)), (36, (2.7, 0.45))])
+def test_two_cylinders_seen_as_one_segment_are_cut_in_two_with_track_split(rays, behind):
+    # Two 1 m wide cylinders 2.5 m ahead, the second a little behind the first as seen
+    # from the robot: their hits join in one segment.
+    bearings = ring(rays)
+    discs = [(2.5, -0.4 if rays == 36 else -0.45, 0.5), (*behind, 0.5)]
+    ranges, hits = cast((0.0, 0.0), 0.0, bearings, discs=discs)
+    whole = Tracker(TrackParams(track=1, track_split=0), bearings)
+    whole.update(np.zeros(2), 0.0, hits, ranges, DT)
+    assert len(whole.segments.radii) <= 1
+    split = Tracker(TrackParams(track=1, track_split=1), bearings)
+    split.update(np.zeros(2), 0.0, hits, ranges, DT)
+    centres = split.segments.centres
+    assert len(centres) == 2
+    nearest = [int(np.argmin(np.hypot(centres[:, 0] - cx, centres[:, 1] - cy)))
+               for cx, cy, _ in discs]
+    assert sorted(nearest) == [0, 1]  # one segment at each
+    assert np.hypot(*(centres[nearest[0]] - discs[0][:2])) < 0.1
+    # One disc, a wall, a wall's corner seen from outside: nothing to cut.
+    for scene in ({"discs": [(2.5, 0.2, 0.5)]}, {"walls": [(1.0, -0.6, 1.4, 0.6)]},
+                  {"walls": [(2.0, -0.6, 1.5, 0.0), (1.5, 0.0, 2.0, 0.6)]}):
+        ranges, hits = cast((0.0, 0.0), 0.0, bearings, **scene)
+        split.reset()
+        split.update(np.zeros(2), 0.0, hits, ranges, DT)
+        whole.reset()
+        whole.update(np.zeros(2), 0.0, hits, ranges, DT)
+        assert len(whole.segments.radii) == 1
+        assert np.array_equal(split.segments.centres, whole.segments.centres)
+
+
+def _crossing_errors(params, rays=72, steps=150):
+    """Velocity errors [m/s] of the reports of a 0.5 m cylinder crossing 2 m ahead at 1.5 m/s."""
+    seen = _follow(rays, lambda t: (2.0, -2.0 + 1.5 * t), steps, radius=0.5, params=params)
+    return [float(np.hypot(*(m.velocities[0] - (0.0, 1.5)))) for m in seen[60:]
+            if len(m.radii) == 1]
+
+
+def test_a_cylinders_centre_from_its_circle_steadies_its_velocity():
+    # A 72-ray ring sees 5 to 8 hits on it: the circle through them stays at its centre,
+    # where the middle of the segment, half its length behind, moves as rays come and go.
+    circle = _crossing_errors(TrackParams(track=1, track_centre=1))
+    middle = _crossing_errors(TrackParams(track=1, track_centre=0))
+    assert len(circle) > 50 and len(middle) > 50
+    assert np.median(circle) < 0.05 < np.median(middle)
+    assert np.percentile(circle, 90) < 0.5 * np.percentile(middle, 90)
+
+
+def _arc(count=73, reach=135.0):
+    """Bearings of a scan that does not close a ring, ``reach`` [deg] each side (the Jackal's)."""
+    return np.radians(np.linspace(-reach, reach, count))
+
+
+def _blind_first(params, centre_at, yaw_at=lambda t: 0.0, steps=150):
+    """The first time [s] the tracker of a 270-degree scan reports a mover, None if never."""
+    bearings = _arc()
+    tracker = Tracker(params, bearings, float(bearings[1] - bearings[0]), False)
+    for k in range(steps):
+        t = k * DT
+        ranges, hits = cast((0.0, 0.0), yaw_at(t), bearings,
+                            discs=[(*centre_at(t), 0.5)], walls=[(-6, 6, 6, 6)])
+        if len(tracker.update(np.zeros(2), yaw_at(t), hits, ranges, DT).radii):
+            return t
+    return None
+
+
+def test_a_cylinder_out_of_the_blind_arc_is_a_mover_sooner_with_track_blind():
+    # It comes out from behind the robot's right at 0.5 m/s, 1.5 m away.
+    def behind(t):
+        return (-1.6 + 0.5 * t, -1.5)
+    soon = _blind_first(TrackParams(track=1, track_blind=1), behind)
+    late = _blind_first(TrackParams(track=1, track_blind=0), behind)
+    assert soon is not None and (late is None or soon < late - 0.3)
+    # A post the robot turns to see is no mover, either way.
+    for blind in (0, 1):
+        assert _blind_first(TrackParams(track=1, track_blind=blind), lambda t: (-1.2, -1.5),
+                            yaw_at=lambda t: -0.8 * t) is None
+
+
+def _first_report(seen):
+    """The time [s] of the first scan after which a mover was reported, None if never."""
+    return next((k * DT for k, m in enumerate(seen) if len(m.radii)), None)
+
+
+def test_a_slow_wide_cylinder_is_a_mover_sooner_with_track_follow():
+    # 1 m wide, 0.35 m/s, crossing 2 m ahead of the 36-ray ring: moving its radius twice
+    # takes it over 2.5 s; once seen through, its way along its velocity is evidence enough.
+    def crossing(t):
+        return (-2.0 + 0.35 * t, 2.0)
+    soon = _first_report(_follow(36, crossing, 400, radius=0.5,
+                                 params=TrackParams(track=1, track_follow=1)))
+    late = _first_report(_follow(36, crossing, 400, radius=0.5,
+                                 params=TrackParams(track=1, track_follow=0)))
+    assert soon is not None and late is not None and soon < late - 0.3
+    # Posts the robot drives past stay posts.
+    for rays in (36, 360):
+        seen = _follow(rays, lambda t: (1.0, 1.0), 150, radius=0.3,
+                       robot_at=lambda t: ((-1.0 + 0.6 * t, 0.0), 0.2 * np.sin(t)),
+                       params=TrackParams(track=1, track_follow=1))
+        assert all(len(m.radii) == 0 for m in seen)

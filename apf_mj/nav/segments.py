@@ -19,7 +19,11 @@ import numpy as np
 from apf_mj.nav.jit import kernel
 from apf_mj.nav.track_params import TrackParams
 
-__all__ = ["Segments", "TrackSettings", "scan_segments", "settings_of"]
+__all__ = ["SPLIT_TURN", "Segments", "TrackSettings", "scan_segments", "settings_of"]
+
+SPLIT_TURN = 0.25
+"""With ``track_split``, a segment is cut where its chain of hits turns away from the robot
+by more than this sine, or twice the sine of the angle between rays if more [-]."""
 
 
 class Segments(NamedTuple):
@@ -54,6 +58,9 @@ class TrackSettings(NamedTuple):
         move: ``track_move`` [m].
         speed: ``track_speed`` [m/s].
         evidence: ``track_evidence`` [-].
+        split: ``track_split`` [-].
+        blind: ``track_blind`` [-].
+        follow: ``track_follow`` [-].
         spacing: Angle between neighbouring rays [rad].
         circular: Whether the rays close a ring.
     """
@@ -70,6 +77,9 @@ class TrackSettings(NamedTuple):
     move: float
     speed: float
     evidence: int
+    split: bool
+    blind: bool
+    follow: bool
     spacing: float
     circular: bool
 
@@ -82,7 +92,9 @@ def settings_of(params: TrackParams, spacing: float, circular: bool) -> TrackSet
                          int(params.track_confirm), float(params.track_accel),
                          float(params.track_noise), float(params.track_move),
                          float(params.track_speed), int(params.track_evidence),
-                         float(spacing), bool(circular))
+                         bool(params.track_split), bool(params.track_blind),
+                         bool(params.track_follow), float(spacing),
+                         bool(circular))
 
 
 @kernel
@@ -95,6 +107,22 @@ def _farther(ranges: np.ndarray, neighbour: int, end: int, settings: TrackSettin
 def _step(hits: np.ndarray, i: int, j: int) -> float:
     """Distance between the hits of rays ``i`` and ``j`` [m]."""
     return math.hypot(hits[i, 0] - hits[j, 0], hits[i, 1] - hits[j, 1])
+
+
+@kernel
+def _turn(hits: np.ndarray, first_break: int, s: int) -> float:
+    """Sine of the turn of the chain of hits at ray ``s`` (counted after ``first_break``).
+
+    Positive where the chain, in the order of the rays, turns away from the robot (a
+    concave vertex), negative where it bulges toward it, as a round object does [-].
+    """
+    n = len(hits)
+    a, b, c = ((first_break + s) % n, (first_break + 1 + s) % n,
+               (first_break + 2 + s) % n)
+    ux, uy = hits[b, 0] - hits[a, 0], hits[b, 1] - hits[a, 1]
+    vx, vy = hits[c, 0] - hits[b, 0], hits[c, 1] - hits[b, 1]
+    size = math.hypot(ux, uy) * math.hypot(vx, vy)
+    return (ux * vy - uy * vx) / size if size > 0.0 else 0.0
 
 
 @kernel
@@ -183,6 +211,25 @@ def scan_segments(hits: np.ndarray, ranges: np.ndarray, x: float, y: float,
         while last + 1 < n and joined[(first_break + 1 + last) % n]:
             last += 1
         start = k
+        if settings.split:
+            # Cut where the chain of hits turns away from the robot: two objects side by
+            # side, or one partly behind the other, seen as one.
+            bend = max(SPLIT_TURN, 2.0 * math.sin(settings.spacing))
+            for s in range(k + 1, last):
+                if _turn(hits, first_break, s) <= bend:
+                    continue
+                before = s - 2 >= start and _turn(hits, first_break, s - 1) < 0.0
+                after = s + 2 <= last and _turn(hits, first_break, s + 1) < 0.0
+                if before != after:  # the vertex goes with the side it is convex with
+                    cut = s + 1 if before else s
+                else:  # or with its nearer neighbour
+                    r = (first_break + 1 + s) % n
+                    cut = s + 1 if _step(hits, r, (r - 1) % n) < _step(hits, r, (r + 1) % n) \
+                        else s
+                if cut > start:
+                    count = _emit(hits, ranges, x, y, settings, first_break, start, cut - 1,
+                                  start > k, True, count, centres, radii, noise, of_ray)
+                    start = cut
         count = _emit(hits, ranges, x, y, settings, first_break, start, last, start > k,
                       False, count, centres, radii, noise, of_ray)
         k = last + 1

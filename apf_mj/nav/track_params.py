@@ -36,11 +36,23 @@ class TrackParams:
             before the scan can see through that place [m].
         track_speed: A track slower than this is not taken for a mover, and a mover slower
             than this is taken to stand (no prediction, no moving repulsion) [m/s].
+        track_split: 1 cuts a segment in two where its ranges, from one ray to the next, fall
+            again after rising (two objects side by side, seen as one); 0 keeps it whole [-].
+        track_blind: 1 takes a track born next to the edge of a scan that does not close a
+            ring (come out of the blind arc) for a mover on one piece of evidence fewer; 0
+            as any other [-].
+        track_follow: 1 lets a track seen through once gain each further piece of evidence
+            by moving on ``track_move`` the way its velocity points (within 45 degrees), faster
+            than ``track_speed``, without the scan seeing through again; 0 needs the scan each
+            time [-].
         track_evidence: Times the scan must see through where a track was, each time from a
             place it has moved on from since the last, before it counts as a mover [-].
         track_fit: 1 reports a mover's radius from a circle fitted through its hits, where
             three or more hit it and the circle is larger than half the segment, its centre
             moved back to match; 0 from the segment's length only [-].
+        track_centre: 1 measures a segment's centre by the circle fitted through its hits
+            (as ``track_fit``'s), where there is one at least as large as half the segment;
+            0 from the segment's middle and half its length [-].
         track_coast: 1 reports a mover unseen for a while where its velocity has taken it
             since; 0 where it was last seen [-].
         eta_move: Gain of the velocity-aware repulsion of movers (:mod:`apf_mj.nav.moving`);
@@ -78,6 +90,10 @@ class TrackParams:
     track_move: float = 0.3
     track_speed: float = 0.3
     track_evidence: int = 2
+    track_split: int = 0
+    track_blind: int = 0
+    track_follow: int = 0
+    track_centre: int = 0
     track_fit: int = 1
     track_coast: int = 1
     eta_move: float = 0.1
@@ -93,9 +109,12 @@ class TrackParams:
     def __post_init__(self) -> None:
         check_numbers(self, non_negative=("track", "eta_move", "predict_horizon", "dodge_horizon",
                                           "dodge_spread", "dodge_fan", "track_fit", "track_coast",
-                                          "map_movers", "map_clear", "track_speed"))
+                                          "map_movers", "map_clear", "track_speed",
+                                          "track_split", "track_blind", "track_centre",
+                                          "track_follow"))
         for name in ("track", "map_movers", "map_clear", "dodge_fan", "track_fit",
-                     "track_coast"):
+                     "track_coast", "track_split", "track_blind", "track_centre",
+                     "track_follow"):
             if getattr(self, name) not in (0, 1):
                 raise ParameterError(f"parameter {name} must be 0 or 1, got {getattr(self, name)}")
 

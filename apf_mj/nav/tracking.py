@@ -46,6 +46,14 @@ __all__ = ["CAPACITY", "Movers", "RayLayout", "Segments", "TrackParams", "TrackS
 CAPACITY = 64
 """Tracks followed at once at most; a segment finding no free slot is not tracked."""
 
+FOLLOW = math.cos(math.radians(45.0))
+"""With ``track_follow``, a track's way since its last piece of evidence must lie within 45
+degrees of its velocity to count as the next one (the cosine) [-]."""
+
+EDGE = 3
+"""A track born within this many rays of the edge of a scan that does not close a ring came
+out of its blind arc (``track_blind``) [-]."""
+
 
 class TrackState(NamedTuple):
     """The tracks, :data:`CAPACITY` slots of arrays changed in place by :func:`track_step`.
@@ -146,6 +154,16 @@ def _keep_scan(state: TrackState, t: int, x: float, y: float, yaw: float,
 
 
 @kernel
+def _at_edge(of_ray: np.ndarray, s: int) -> bool:
+    """Whether segment ``s`` has a ray within :data:`EDGE` rays of either end of the scan."""
+    n = len(of_ray)
+    for i in range(min(EDGE, n)):
+        if of_ray[i] == s or of_ray[n - 1 - i] == s:
+            return True
+    return False
+
+
+@kernel
 def track_step(state: TrackState, segments: Segments, dt: float, x: float, y: float,
                yaw: float, ranges: np.ndarray, bearings: np.ndarray,
                settings: TrackSettings) -> np.ndarray:
@@ -203,6 +221,8 @@ def track_step(state: TrackState, segments: Segments, dt: float, x: float, y: fl
         for t in range(slots):
             if not state.alive[t]:
                 state.alive[t], state.mover[t], state.evidence[t] = True, False, 0
+                if settings.blind and not settings.circular and _at_edge(segments.of_ray, s):
+                    state.evidence[t] = 1  # come out of the blind arc
                 cx, cy = segments.centres[s, 0], segments.centres[s, 1]
                 state.centre[t, 0], state.centre[t, 1] = cx, cy
                 state.ref[t, 0], state.ref[t, 1] = cx, cy
@@ -226,9 +246,18 @@ def track_step(state: TrackState, segments: Segments, dt: float, x: float, y: fl
         moved = math.hypot(state.centre[t, 0] - rx, state.centre[t, 1] - ry)
         window = max(r, 0.5 * settings.spacing * math.hypot(rx - x, ry - y))
         speed = math.hypot(state.velocity[t, 0], state.velocity[t, 1])
+        cx, cy = state.centre[t, 0], state.centre[t, 1]
+        if (settings.follow and state.evidence[t] >= 1 and moved > settings.move
+                and speed > settings.speed and (cx - rx) * state.velocity[t, 0]
+                + (cy - ry) * state.velocity[t, 1] > FOLLOW * moved * speed):
+            # Seen through once, it has gone on the way its velocity says.
+            state.evidence[t] += 1
+            state.mover[t] = state.evidence[t] >= settings.evidence
+            state.ref[t, 0], state.ref[t, 1] = cx, cy
+            _keep_scan(state, t, x, y, yaw, ranges)
+            continue
         if not (moved > max(r, settings.move) and speed > settings.speed):
             continue
-        cx, cy = state.centre[t, 0], state.centre[t, 1]
         ox, oy, oyaw = state.ref_pose[t, 0], state.ref_pose[t, 1], state.ref_pose[t, 2]
         entered = (len(state.ref_ranges[t]) == len(bearings) and _seen_through(
             cx, cy, max(r, 0.5 * settings.spacing * math.hypot(cx - ox, cy - oy)), ox, oy,
@@ -306,6 +335,33 @@ class Tracker:
         self._fit = np.full(CAPACITY, np.nan)
         self._fit_ident = np.full(CAPACITY, -1, dtype=np.int64)
 
+    def _behind_fit(self, segments: Segments, unfitted: np.ndarray, x: float, y: float,
+                    dt: float) -> None:
+        """Put each segment without a circle its track's fitted radius behind its middle.
+
+        Where the rays give a segment too few hits for a circle, its centre is taken half
+        its length behind its middle, nearer than the circle's centre of the scans before:
+        mixed, the track's centre would stand between the two. So where the track nearest
+        the segment (within ``track_gate`` [m] of its predicted centre) has a fitted radius
+        larger than half the segment, the centre is taken that far behind the middle.
+        """
+        state = self.state
+        known = state.alive & (self._fit_ident == state.ident[:-1]) & np.isfinite(self._fit)
+        if not known.any() or not unfitted.any():
+            return
+        tracks = np.flatnonzero(known)
+        predicted = state.centre[tracks] + dt * state.velocity[tracks]
+        for s in np.flatnonzero(unfitted):
+            centre, radius = segments.centres[s], segments.radii[s]
+            gaps = np.hypot(*(predicted - centre[None, :]).T)
+            nearest = int(np.argmin(gaps))
+            fit = self._fit[tracks[nearest]]
+            if gaps[nearest] > self._settings.gate or fit <= radius:
+                continue
+            away = centre - (x, y)
+            away /= max(float(np.hypot(*away)), 1e-9)
+            segments.centres[s] = centre + (fit - radius) * away
+
     def _fitted(self, fits: np.ndarray, owner: np.ndarray) -> None:
         """Smooth into each track's fitted radius its segment's circle's (``track_fit``)."""
         if not self.params.track_fit or not len(owner):
@@ -335,9 +391,16 @@ class Tracker:
         x, y = float(position[0]), float(position[1])
         segments = scan_segments(hits, ranges, x, y, self._settings)
         fits = np.full((0, 3), np.nan)
-        if self.params.track_fit:
+        if self.params.track_fit or self.params.track_centre:
             fits = circle_fits(hits, segments.of_ray, len(segments.radii), x, y,
                                0.5 * self._settings.extent)
+        if self.params.track_centre:
+            # A round object's hits lie on its edge: the circle through them finds its
+            # centre where half the segment, with the rays falling short of its edges, does
+            # not, and from scan to scan it stays where the object is.
+            fitted = np.isfinite(fits[:, 2]) & (fits[:, 2] >= segments.radii)
+            segments.centres[fitted] = fits[fitted, :2]
+            self._behind_fit(segments, ~fitted, x, y, float(dt))
         bearings = self.bearings if self.bearings is not None and \
             len(self.bearings) == len(ranges) else _NO_BEARINGS
         owner = track_step(self.state, segments, float(dt), x, y, float(yaw), ranges,
@@ -361,7 +424,8 @@ class Tracker:
             fit = self._fit[index]
             deeper = np.isfinite(fit) & (fit > state.radius[index])
             away = (centres - position[None, :2]) / np.maximum(reach, 1e-9)[:, None]
-            centres[deeper] += ((fit - state.radius[index])[:, None] * away)[deeper]
+            if not self.params.track_centre:  # else the centre is the circle's already
+                centres[deeper] += ((fit - state.radius[index])[:, None] * away)[deeper]
             radii = np.where(deeper, np.maximum(radii, fit), radii)
         self.movers = Movers(centres, state.velocity[index].copy(), radii,
                              state.ident[index].copy(), rays)
