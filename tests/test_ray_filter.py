@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from apf_mj.nav.perception import Outline, Percept
-from apf_mj.nav.ray_filter import GATE, RayFilter, noisy_discs
+from apf_mj.nav.ray_filter import GATE, RayFilter, noisy_discs, wall_points_under
 from apf_mj.nav.roughness import NoiseBand
 from apf_mj.nav.safety import wall_discs, wall_points
 
@@ -109,8 +109,12 @@ def test_a_mapped_point_that_is_a_hit_keeps_the_hits_disc_and_others_get_the_ban
     circle = Outline.circle(0.2)
     points = np.vstack([hits, [[1.0, 0.5], [2.0, 2.0]]])  # two hits, then two mapped
     slack = np.array([0.0, 0.0, 0.0, 0.05])
-    discs = noisy_discs(points, slack, hits, np.array([0.01, 0.02]), circle, BAND)
+    walls, own = wall_points_under(hits, np.array([0.01, 0.02]), circle, BAND)
+    np.testing.assert_array_equal(walls, wall_points(hits, circle))
+    discs = noisy_discs(points, slack, hits, own, BAND)
     np.testing.assert_array_equal(discs, [0.01, 0.02, 0.0, 0.05 + BAND])
-    np.testing.assert_array_equal(noisy_discs(points, slack, hits, np.zeros(0), circle, BAND),
-                                  slack + BAND)
-    assert noisy_discs(points, slack, hits, np.array([0.01, 0.02]), circle, 0.0) is slack
+    walls, none = wall_points_under(hits, np.zeros(0), circle, BAND)
+    np.testing.assert_array_equal(walls, wall_points(hits, circle))
+    np.testing.assert_array_equal(noisy_discs(points, slack, hits, none, BAND), slack + BAND)
+    assert wall_points_under(hits, np.array([0.01, 0.02]), circle, 0.0)[1] is None
+    assert noisy_discs(points, slack, hits, own, 0.0) is slack

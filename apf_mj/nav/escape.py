@@ -27,7 +27,7 @@ from apf_mj.nav.mapping import OccupancyGrid, wall_labels
 from apf_mj.nav.marching import Marcher
 from apf_mj.nav.perception import Percept, grow
 from apf_mj.nav.progress import MotionMonitor, StuckDetector
-from apf_mj.nav.ray_filter import RayFilter, noisy_discs
+from apf_mj.nav.ray_filter import RayFilter, noisy_discs, wall_points_under
 from apf_mj.nav.safety import known_points_of, safe_wheels
 
 
@@ -129,14 +129,14 @@ class EscapeController(Controller):
         corners), a mapped point this scan did not hit again stands for a disc of
         ``map_slack``. Under noise, discs of the band (:func:`~.ray_filter.noisy_discs`).
         """
-        hits, _ = super()._known(position, yaw, percept)
         grid, band = self.grid, self.band_safety.safety_band  # noisy readings: discs
+        hits, own = wall_points_under(percept.hits, self._discs, self.outline, band)
         if grid is None:
             return hits, (np.full(len(hits), band) if band else None)
         points, slack = grid_walks.known_points(
             grid.arrays, float(position[0]), float(position[1]), float(self.escape.map_reach),
             math.cos(yaw), math.sin(yaw), np.ascontiguousarray(hits), float(self.escape.map_slack))
-        return points, noisy_discs(points, slack, percept.hits, self._discs, self.outline, band)
+        return points, noisy_discs(points, slack, percept.hits, own, band)
 
     # --- one update ------------------------------------------------------------------------
 

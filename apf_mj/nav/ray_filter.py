@@ -26,7 +26,7 @@ import numpy as np
 from apf_mj.nav.jit import kernel
 from apf_mj.nav.perception import Percept
 from apf_mj.nav.roughness import NoiseBand
-from apf_mj.nav.safety import wall_discs
+from apf_mj.nav.safety import wall_discs, wall_points
 
 GATE = 4.0
 """Past hits of a ray farther than this many standard deviations from its hit now are left
@@ -125,24 +125,36 @@ def averaged(now: np.ndarray, past: np.ndarray, origin: np.ndarray, sigma: float
     return out, discs, mean
 
 
-def noisy_discs(points: np.ndarray, slack: np.ndarray, hits: np.ndarray, discs: np.ndarray,
-                outline: Any, band: float) -> np.ndarray:
+def wall_points_under(hits: np.ndarray, discs: np.ndarray, outline: Any, band: float
+                      ) -> tuple[np.ndarray, np.ndarray | None]:
+    """The wall points of ``hits`` (N, 2) [m] and, under noise of ``band`` [m], their discs [m].
+
+    The points are :func:`~apf_mj.nav.safety.wall_points`'; the discs come from the hits' own
+    ``discs`` (N,) [m], in the same walk (:func:`~apf_mj.nav.safety.wall_discs`): a point
+    between two hits takes the larger of theirs. None for the discs with no band, or no
+    ``discs`` (an empty array).
+    """
+    rows = np.ascontiguousarray(hits, dtype=float).reshape(-1, 2)
+    if band and len(discs):
+        return wall_discs(rows, np.ascontiguousarray(discs, dtype=float), outline)
+    return wall_points(rows, outline), None
+
+
+def noisy_discs(points: np.ndarray, slack: np.ndarray, hits: np.ndarray,
+                own: np.ndarray | None, band: float) -> np.ndarray:
     """The discs [m] of the known ``points`` (K + M, 2) [m] under noise of ``band`` [m].
 
-    The first K points are this scan's (:func:`~apf_mj.nav.safety.wall_points` of its
-    ``hits`` (N, 2) [m]), the rest mapped ones; ``slack`` (K + M,) [m] is their discs for
-    exact readings. With no band, ``slack``. With no ``discs`` of the hits (an empty array),
-    every disc grows by the band. Else each hit has its own (N,) [m], a point between two hits
-    the larger of theirs; a mapped point that is one of the ``hits`` (the map keeps a cell's
-    last hit) is that hit, and keeps its disc for exact readings; every other one grows by the
-    band.
+    The first K points are this scan's, the wall points of its ``hits`` (N, 2) [m]; ``own``
+    (K,) [m] is their discs (:func:`wall_points_under`). The rest are mapped ones; ``slack``
+    (K + M,) [m] is every point's disc for exact readings. With no band, ``slack``. With no
+    ``own`` discs, every disc grows by the band. Else the first K take theirs; a mapped point
+    that is one of the ``hits`` (the map keeps a cell's last hit) is that hit, and keeps its
+    disc for exact readings; every other one grows by the band.
     """
     if not band:
         return slack
-    if not len(discs):
+    if own is None:
         return slack + band
-    own = wall_discs(np.ascontiguousarray(hits, dtype=float).reshape(-1, 2),
-                     np.ascontiguousarray(discs, dtype=float), outline)[1]
     k = len(own)
     mapped = np.ascontiguousarray(points[k:], dtype=float).view(complex).ravel()
     marked = np.ascontiguousarray(hits, dtype=float).reshape(-1, 2).view(complex).ravel()
