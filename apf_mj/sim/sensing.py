@@ -60,11 +60,14 @@ class RangefinderPerception:
     grouping: GroupingParams = field(default_factory=GroupingParams)
     _views: dict[int, tuple[mujoco.MjData, np.ndarray, np.ndarray, np.ndarray]] = field(
         default_factory=dict, init=False, repr=False, compare=False)
-    _kernels: list[Callable[..., Any]] = field(default_factory=list, init=False, repr=False,
-                                               compare=False)
-    """:func:`read_scan` and :func:`~apf_mj.nav.perception.label_scans`, bound to this
-    perception's argument types at its first scan (:func:`~apf_mj.nav.jit.bound`): every scan
-    gives them arrays of the same dtypes and layouts."""
+    _read: Callable[..., Any] | None = field(default=None, init=False, repr=False,
+                                             compare=False)
+    """:func:`read_scan`, bound to this perception's argument types at its first scan
+    (:func:`~apf_mj.nav.jit.bound`): every scan gives it arrays of the same dtypes and
+    layouts."""
+    _label: Callable[..., Any] | None = field(default=None, init=False, repr=False,
+                                              compare=False)
+    """:func:`~apf_mj.nav.perception.label_scans`, bound so at the first :meth:`sense`."""
 
     def _arrays(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``data``'s sensor readings and site frames, as views made once per ``data``.
@@ -86,9 +89,9 @@ class RangefinderPerception:
         sensordata, site_xpos, site_xmat = self._arrays(data)
         arguments = (sensordata, robot.ray_adr, robot.ray_cutoff, site_xpos, site_xmat,
                      robot.ray_sites)
-        if not self._kernels:
-            self._kernels.append(bound(read_scan, *arguments))
-        return self._kernels[0](*arguments)
+        if self._read is None:
+            self._read = bound(read_scan, *arguments)
+        return self._read(*arguments)
 
     def sense(self, data: mujoco.MjData) -> Percept:
         """Group the current scan into obstacles."""
@@ -96,9 +99,9 @@ class RangefinderPerception:
         grouping, robot = self.grouping, self.robot
         arguments = (ranges.reshape(1, -1), points.reshape(1, -1, 2), robot.ray_spacing,
                      robot.ray_circular, grouping.gap_factor, grouping.min_gap)
-        if len(self._kernels) < 2:
-            self._kernels.append(bound(label_scans, *arguments))
-        labels, _, nearest = self._kernels[1](*arguments)
+        if self._label is None:
+            self._label = bound(label_scans, *arguments)
+        labels, _, nearest = self._label(*arguments)
         return Percept(points[nearest], ranges, labels[0], points)
 
     def scan_many(self, datas: Sequence[mujoco.MjData]) -> Scans:
