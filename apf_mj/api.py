@@ -200,6 +200,9 @@ def simulate_batch(
                                 or threads < 1):
         raise ParameterError(f"threads must be a whole number >= 1 or None, got {threads!r}")
     check_method(method)
+    if not batchable_method(method):
+        raise ParameterError(f"method {method!r} keeps state of its own per run and cannot "
+                             "run batched; batched methods: classic, modified")
     run_config = _config(config)
     worlds = [worlds] if isinstance(worlds, (str, Path)) else worlds  # one world, not letters
     cases = [scenario(w, robot) for w in worlds]
@@ -209,9 +212,6 @@ def simulate_batch(
     chosen = [_settings(s, None).for_world(bool(c.movers))
               for c, s in zip(cases, settings if settings is not None else [None] * len(cases),
                               strict=True)]
-    if not batchable_method(method):
-        raise ParameterError(f"method {method!r} keeps state of its own per run and cannot "
-                             "run batched; batched methods: classic, modified")
     controllers = [controller_for(c.robot, method, s)
                    for c, s in zip(cases, chosen, strict=True)]
     if all(batchable(c) for c in controllers):
