@@ -73,6 +73,11 @@ class MoverSpec:
             raise ModelError(f"{where}: every speed must be above 0 and at most "
                              f"{MAX_SPEED:g} m/s")
         if self.motion == "still":
+            if self.points or self.speeds:  # they would be ignored: say so, once
+                given = " and ".join(k for k, v in (("points", self.points),
+                                                   ("speeds", self.speeds)) if v)
+                raise ModelError(f"{where}: {given} given, but its motion is still, which "
+                                 "takes none; give motion=path, curve or person, or drop them")
             return
         least = 3 if self.motion == "curve" else 2 if self.motion == "path" else 1
         if len(self.points) < least:
