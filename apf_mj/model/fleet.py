@@ -26,15 +26,17 @@ import numpy as np
 from apf_mj.errors import ModelError
 from apf_mj.model.fleet_spec import TEXT_PREFIX, RobotEntry, read_entries
 from apf_mj.model.mjcf_files import compile_spec, load_spec
-from apf_mj.model.movers import find_movers
+from apf_mj.model.movers import find_movers, place_at_start
 from apf_mj.model.resources import shipped_robots
-from apf_mj.model.robot import MAX_RAYS, Robot
+from apf_mj.model.robot import MAX_RAYS, Robot, world_hint
 from apf_mj.model.world import (
     MAX_TIMESTEP,
     ObstacleContacts,
     Pose2D,
     Scenario,
     check_free,
+    check_geoms,
+    check_support,
     static_obstacles,
 )
 
@@ -125,13 +127,19 @@ def robot_file(entry: RobotEntry, default: Path, world_path: Path) -> Path:
     return path
 
 
+def _step_words(timestep: float, integrator: int) -> str:
+    """A physics step as a message says it: ``0.002 s (implicitfast)``."""
+    name = mujoco.mjtIntegrator(integrator).name.removeprefix("mjINT_").lower()
+    return f"{timestep:g} s ({name})"
+
+
 def _add_shell(spec: mujoco.MjSpec, path: Path) -> None:
     """Give the robot of ``spec`` its rangefinder shell (see the module's text)."""
     alone = compile_spec(spec, "robot", path)
     try:
         robot = Robot.from_model(alone)
     except ModelError as exc:
-        raise ModelError(f"robot file {path}: {exc}") from None
+        raise ModelError(f"robot file {path}: {exc}{world_hint(alone)}") from None
     data = mujoco.MjData(alone)
     mujoco.mj_kinematics(alone, data)
     root = spec.worldbody.first_body()
@@ -172,22 +180,35 @@ def load_fleet(world_path: Path | str, robot_path: Path | str) -> Fleet:
         raise ModelError(f"{where}: no robots ({TEXT_PREFIX}NAME texts)")
     if len(entries) > MAX_ROBOTS:
         raise ModelError(f"{where}: {len(entries)} robots; at most {MAX_ROBOTS}")
-    del alone
+    placed = mujoco.MjData(alone)
+    mujoco.mj_kinematics(alone, placed)
+    check_geoms(alone, placed, world_path)  # as a one-robot world's: no endless geoms
+    for entry in entries:
+        check_support(alone, placed, Pose2D(*entry.start), f"{where}: robot {entry.name!r}")
+    del alone, placed
     files = [robot_file(e, robot_path, world_path) for e in entries]
-    step = None
+    step: tuple[float, int, str] | None = None
     for entry, path in zip(entries, files, strict=True):
-        spec = load_spec(path, "robot", MAX_RAYS)
-        timestep, integrator = float(spec.option.timestep), spec.option.integrator
+        # The robot's own parts first: a world file named as a model says so, not that
+        # its physics step differs from the first robot's.
+        label = f"{where}: robot {entry.name!r}" + (
+            f" (model {entry.model!r})" if entry.model else "")
+        try:
+            spec = load_spec(path, "robot", MAX_RAYS)
+            _add_shell(spec, path)
+        except ModelError as exc:
+            raise ModelError(f"{label}: {exc}") from None
+        timestep, integrator = float(spec.option.timestep), int(spec.option.integrator)
         if not (math.isfinite(timestep) and 0.0 < timestep <= MAX_TIMESTEP):
-            raise ModelError(f"robot file {path}: physics step {timestep:g} s is out of "
-                             f"range (0, {MAX_TIMESTEP:g}]")
+            raise ModelError(f"{label}: robot file {path}: physics step {timestep:g} s is out "
+                             f"of range (0, {MAX_TIMESTEP:g}]")
         if step is None:
-            step = (timestep, integrator)
+            step = (timestep, integrator, entry.name)
             world.option.timestep, world.option.integrator = timestep, integrator
-        elif step != (timestep, integrator):
-            raise ModelError(f"{where}: robot {entry.name!r} has another physics step or "
-                             "integrator than the first robot's; they share one")
-        _add_shell(spec, path)
+        elif step[:2] != (timestep, integrator):
+            raise ModelError(f"{label}: steps {_step_words(timestep, integrator)}, robot "
+                             f"{step[2]!r} {_step_words(*step[:2])}; the robots share one "
+                             "physics step, so their files' <option> must agree")
         root = spec.worldbody.first_body()
         assert root is not None
         x, y, yaw = entry.start
@@ -207,6 +228,7 @@ def load_fleet(world_path: Path | str, robot_path: Path | str) -> Fleet:
                 raise ModelError(f"{where}: robots {a.name!r} and {b.name!r} have goals "
                                  "nearer than their footprints allow")
     movers = find_movers(model, where)  # also: texts naming no mover
+    place_at_start(model, data, movers)
     every = {int(g) for r in robots for g in r.geoms} | {g for m in movers for g in m.geoms}
     obstacles = static_obstacles(model, data, every)
     members = []

@@ -98,8 +98,8 @@ def parse(name: str, data: str) -> RobotEntry:
     """The robot ``name``'s entry from its custom text's ``data``.
 
     Raises:
-        ModelError: A word is not ``key=value``, a key is unknown, missing or given twice,
-            or a value is bad.
+        ModelError: A word is not ``key=value``, a key is unknown, missing, empty or given
+            twice, or a value is bad.
     """
     where = f"robot {name!r}"
     fields: dict[str, str] = {}
@@ -110,6 +110,8 @@ def parse(name: str, data: str) -> RobotEntry:
                              + ", ".join(f"{k}=" for k in KEYS))
         if key in fields:
             raise ModelError(f"{where}: {key}= is given twice")
+        if not value:  # ``model=`` ran the run's robot, as if the key were not there
+            raise ModelError(f"{where}: {key}= has no value; give one or leave {key}= out")
         fields[key] = value
     for key in ("start", "goal"):
         if key not in fields:

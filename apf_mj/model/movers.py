@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 
 from apf_mj.errors import ModelError
+from apf_mj.movers.paths import Scripted
 from apf_mj.movers.social import Walls
 from apf_mj.movers.spec import TEXT_PREFIX, MoverSpec, parse
 
@@ -119,6 +120,22 @@ def find_movers(model: mujoco.MjModel, where: str) -> tuple[Mover, ...]:
                            tuple(range(first, first + count)), kind, half,
                            (float(pos[0]), float(pos[1]), yaw), spec))
     return tuple(found)
+
+
+def place_at_start(model: mujoco.MjModel, data: mujoco.MjData,
+                   movers: tuple[Mover, ...]) -> None:
+    """Put each scripted mover of ``data`` where its route has it at t=0; forward again.
+
+    A ``path`` or ``curve`` starts at its route, wherever its body stands in the file: the run
+    puts it there before its first step, so that is where a start must be free of it.
+    """
+    scripted = [m for m in movers if m.spec.motion in ("path", "curve")]
+    if not scripted:
+        return
+    positions, _ = Scripted([m.spec for m in scripted]).at(0.0)
+    for mover, xy in zip(scripted, positions, strict=True):
+        data.mocap_pos[mover.mocap, :2] = xy
+    mujoco.mj_forward(model, data)
 
 
 def walls_of(obstacles: tuple, limit: float = 1e3) -> Walls:

@@ -364,3 +364,25 @@ def _support(model: mujoco.MjModel, geom: int, direction: np.ndarray) -> float:
     if kind == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
         return float(math.sqrt(float((size * u) @ (size * u))))
     return float(model.geom_rbound[geom])
+
+
+def world_hint(model: mujoco.MjModel) -> str:
+    """``; it is a world file (...), not a robot`` for a compiled robot file that is a world.
+
+    A file with no actuators and a floor plane, a ``start`` or ``goal`` site or robot texts is
+    taken for a world given where a robot was wanted; anything else gets no hint (``""``).
+    """
+    if model.nu:
+        return ""
+    signs = []
+    if np.any(model.geom_type == mujoco.mjtGeom.mjGEOM_PLANE):
+        signs.append("a floor plane")
+    sites = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SITE, s) for s in range(model.nsite)}
+    signs += [f"a {name!r} site" for name in ("start", "goal") if name in sites]
+    texts = (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TEXT, t) or ""
+             for t in range(model.ntext))
+    if any(t.startswith("apf_mj:robot:") for t in texts):
+        signs.append("robot texts")
+    if not signs:
+        return ""
+    return f"; it is a world file ({', '.join(signs)}), not a robot"

@@ -23,8 +23,8 @@ import numpy as np
 
 from apf_mj.errors import MissingPoseError, ModelError, PlacementError
 from apf_mj.model.mjcf_files import compile_spec, load_spec
-from apf_mj.model.movers import Mover, find_movers
-from apf_mj.model.robot import MAX_RAYS, Robot, footprint_height
+from apf_mj.model.movers import Mover, find_movers, place_at_start
+from apf_mj.model.robot import MAX_RAYS, Robot, footprint_height, world_hint
 from apf_mj.nav.jit import kernel
 
 ROBOT_PREFIX = "robot/"
@@ -280,7 +280,13 @@ def load_scenario(
     sites_model = compile_spec(world, "world", world_path)
     sites_data = mujoco.MjData(sites_model)
     mujoco.mj_kinematics(sites_model, sites_data)
-    _check_geoms(sites_model, sites_data, world_path)
+    check_geoms(sites_model, sites_data, world_path)
+    several = fleet_names(sites_model)
+    if several:
+        raise ModelError(f"world file {world_path}: holds {len(several)} robots "
+                         f"({', '.join(several)}), each with its own start and goal; it runs "
+                         "with 'apf-mj run' or 'apf-mj bench', which drive every robot, not "
+                         "as a one-robot world")
     start_from = None if start is not None else f"world file {world_path}: start site"
     goal_from = None if goal is not None else f"world file {world_path}: goal site"
     if start is None:
@@ -303,12 +309,12 @@ def load_scenario(
                     f"{MAX_EXTENT:g} m of the origin")
             raise PlacementError(text if where is None else f"{where}: {text}", label,
                                  where is None)
-    _check_support(sites_model, sites_data, start, world_path)
+    check_support(sites_model, sites_data, start, f"world file {world_path}")
     del sites_model, sites_data  # a big world's first model goes before the second is made
 
     root = robot_spec.worldbody.first_body()
     if root is None:
-        raise ModelError(f"robot file {robot_path}: has no body")
+        raise ModelError(f"robot file {robot_path}: has no body{_hint(robot_path)}")
     timestep = float(robot_spec.option.timestep)
     if not (math.isfinite(timestep) and 0.0 < timestep <= MAX_TIMESTEP):
         # 0 divided by zero at the run's start; a negative or endless one ran as nonsense.
@@ -325,15 +331,28 @@ def load_scenario(
     try:
         robot = Robot.from_model(model, ROBOT_PREFIX)
     except ModelError as exc:
-        raise ModelError(f"robot file {robot_path}: {exc}") from None
+        raise ModelError(f"robot file {robot_path}: {exc}{_hint(robot_path)}"
+                         ) from None
 
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     movers = find_movers(model, f"world file {world_path}")  # also: texts naming no mover
+    place_at_start(model, data, movers)
     obstacles = _obstacles(model, data, robot, movers)
     goal_xy = np.array(goal, dtype=float)
     check_free(model, data, robot, obstacles, start, goal_xy, start_from, goal_from, movers)
     return Scenario(world_path, robot_path, model, robot, start, goal_xy, obstacles, movers)
+
+
+def _hint(path: Path) -> str:
+    """:func:`~apf_mj.model.robot.world_hint` of a robot file, read again; ``""`` if it fails.
+
+    Read again: the robot's body has been attached to the world by then.
+    """
+    try:
+        return world_hint(compile_spec(load_spec(path, "robot", MAX_RAYS), "robot", path))
+    except ModelError:
+        return ""
 
 
 MAX_EXTENT = 1e4
@@ -348,7 +367,16 @@ def _geom_label(model: mujoco.MjModel, g: int) -> str:
     return repr(model.geom(g).name) if model.geom(g).name else f"geom {g} (unnamed)"
 
 
-def _check_geoms(model: mujoco.MjModel, data: mujoco.MjData, path: Path) -> None:
+def fleet_names(model: mujoco.MjModel) -> list[str]:
+    """The names of the robots a compiled world's custom texts hold (none: a one-robot world)."""
+    from apf_mj.model.fleet_spec import TEXT_PREFIX
+
+    names = (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TEXT, t) or ""
+             for t in range(model.ntext))
+    return [n.removeprefix(TEXT_PREFIX) for n in names if n.startswith(TEXT_PREFIX)]
+
+
+def check_geoms(model: mujoco.MjModel, data: mujoco.MjData, path: Path) -> None:
     """Refuse geoms at non-finite or absurd positions, or of non-finite or absurd sizes.
 
     A plane's size only sets how it is drawn, so only its position is checked.
@@ -366,9 +394,12 @@ def _check_geoms(model: mujoco.MjModel, data: mujoco.MjData, path: Path) -> None
                              f"{MAX_EXTENT:g} m{more}")
 
 
-def _check_support(model: mujoco.MjModel, data: mujoco.MjData, start: Pose2D,
-                   path: Path) -> None:
-    """Refuse a start with no colliding floor (a plane, or any colliding geom) right under it."""
+def check_support(model: mujoco.MjModel, data: mujoco.MjData, start: Pose2D,
+                  where: str) -> None:
+    """Refuse a start with no colliding floor (a plane, or any colliding geom) right under it.
+
+    ``where`` names the world (and the robot) in the message.
+    """
     colliding = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
     point = np.array([start.x, start.y, SUPPORT_DROP])
     down = np.array([0.0, 0.0, -1.0])
@@ -382,7 +413,7 @@ def _check_support(model: mujoco.MjModel, data: mujoco.MjData, start: Pose2D,
             return
         travelled += distance + 1e-6
         point = point + down * (distance + 1e-6)
-    raise ModelError(f"world file {path}: nothing holds the robot up at the start "
+    raise ModelError(f"{where}: nothing holds the robot up at the start "
                      f"({start.x:g}, {start.y:g}): no colliding floor within {SUPPORT_DROP:g} m "
                      "below it; the robot would fall")
 

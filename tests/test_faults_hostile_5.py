@@ -1,0 +1,135 @@
+"""Hostile input, round five: each one a single line naming what is wrong, and no file left."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+import apf_mj
+from apf_mj.cli import main
+from apf_mj.errors import InputError, ModelError
+from apf_mj.model.resources import builtin_worlds
+from apf_mj.sim.config import RunConfig
+
+QUICK = ["--time-limit", "0.2", "--no-record"]
+
+FLEET = """<mujoco><worldbody><geom name="floor" type="plane" size="8 8 .1"/>{body}</worldbody>
+<custom><text name="apf_mj:robot:r1" data="{r1}"/>
+<text name="apf_mj:robot:r2" data="start=2,0,3.14 goal=-2,0"/></custom></mujoco>"""
+MOVER_WORLD = """<mujoco><worldbody><geom name="floor" type="plane" size="8 8 .1"/>
+<site name="start" pos="0 0 0"/><site name="goal" pos="3 0 0"/>
+<body name="p" mocap="true" pos="0 3 0.86"><geom type="capsule" size="0.25 0.6"/></body>
+</worldbody><custom><text name="apf_mj:mover:p" data="{data}"/></custom></mujoco>"""
+
+
+def one_error(capsys) -> str:
+    """The one error line a refused command printed on stderr, with nothing on stdout."""
+    captured = capsys.readouterr()
+    lines = [line for line in captured.err.strip().splitlines()
+             if not line.startswith("apf-mj: compiling")]
+    assert len(lines) == 1 and lines[0].startswith("apf-mj: error: "), captured.err
+    assert captured.out == ""
+    return lines[0]
+
+
+def fleet(tmp_path: Path, r1: str, body: str = "") -> Path:
+    world = tmp_path / "fleet.xml"
+    world.write_text(FLEET.format(r1=r1, body=body))
+    return world
+
+
+def test_a_robot_model_that_is_a_world_file_says_so(tmp_path, capsys):
+    # Before: "robot 'r1' has another physics step or integrator than the first robot's".
+    (tmp_path / "room.xml").write_text(Path(builtin_worlds()["empty"]).read_text())
+    world = tmp_path / "fleet.xml"
+    world.write_text(FLEET.format(r1="start=-2,0,0 goal=2,0", body="").replace(
+        'data="start=2,0,3.14 goal=-2,0"', 'data="start=2,0,3.14 goal=-2,0 model=room.xml"'))
+    assert main(["run", "--world", str(world), *QUICK]) == 2
+    line = one_error(capsys)
+    assert f"world file {world}: robot 'r2' (model 'room.xml'): robot file " in line
+    assert line.endswith("it is a world file (a floor plane, a 'start' site, a 'goal' site), "
+                         "not a robot")
+
+
+def test_a_world_given_as_robot_says_it_is_a_world(tmp_path, capsys):
+    # Before: "robot file W: robot has no actuator named 'left_wheel'; its actuators: none".
+    world = fleet(tmp_path, "start=-2,0,0 goal=2,0")
+    assert main(["run", "--world", "empty", "--robot", str(world), *QUICK]) == 2
+    assert one_error(capsys).endswith("; it is a world file (a floor plane, robot texts), "
+                                      "not a robot")
+
+
+@pytest.mark.parametrize(("r1", "body", "message"), [
+    # Before: run, the robot falling off the world's edge.
+    ("start=-20,0,0 goal=2,0", "", "robot 'r1': nothing holds the robot up at the start (-20, 0)"),
+    # Before: run, where a one-robot world refuses the geom.
+    ("start=-2,0,0 goal=2,0", '<geom name="huge" type="box" pos="0 5 .2" size="1e9 .5 .2"/>',
+     "geom 'huge' has size 1e+09 0.5 0.2: every value must be finite"),
+    # Before: an empty model= or method= was the run's robot or method, silently.
+    ("start=-2,0,0 goal=2,0 model=", "", "robot 'r1': model= has no value"),
+    ("start=-2,0,0 goal=2,0 method=", "", "robot 'r1': method= has no value"),
+])
+def test_a_fleet_world_is_checked_as_a_one_robot_world_is(tmp_path, capsys, r1, body, message):
+    world = fleet(tmp_path, r1, body)
+    assert main(["run", "--world", str(world), *QUICK]) == 2
+    line = one_error(capsys)
+    assert f"world file {world}: " in line and message in line
+
+
+@pytest.mark.parametrize("call", [
+    lambda world: apf_mj.simulate(world, config=RunConfig(time_limit=0.2)),
+    lambda world: apf_mj.simulate_batch(["empty", world], config=RunConfig(time_limit=0.2)),
+])
+def test_the_api_on_a_fleet_world_says_it_holds_several_robots(tmp_path, call):
+    # Before: "world file W: no 'start' site and no start given" (perf and sweep too).
+    world = fleet(tmp_path, "start=-2,0,0 goal=2,0")
+    with pytest.raises(ModelError, match=r"holds 2 robots \(r1, r2\), each with its own start"):
+        call(world)
+
+
+def test_perf_on_a_fleet_world_says_it_holds_several_robots(tmp_path, capsys):
+    world = fleet(tmp_path, "start=-2,0,0 goal=2,0")
+    assert main(["perf", "--world", str(world), "--duration", "0.2", "--repeats", "1"]) == 2
+    assert "holds 2 robots (r1, r2)" in one_error(capsys)
+
+
+@pytest.mark.parametrize(("data", "message"), [
+    # Before: the body stood at (0, 3), the route put it on the robot, and the run was a
+    # collision at its first step.
+    ("motion=path speeds=1 points=0,0;0,3",
+     "start site: the robot at (0, 0) collides with obstacle 'p' at t=0"),
+    ("motion=curve speeds=1 points=0,0;1,3;-1,3", "collides with obstacle 'p' at t=0"),
+    # Before: a still mover, the points and speeds ignored.
+    ("speeds=1 points=0,3;0,-3", "points and speeds given, but its motion is still"),
+    ("motion=still points=0,3;0,-3", "points given, but its motion is still"),
+])
+def test_a_mover_on_the_start_or_with_a_route_it_ignores_is_refused(tmp_path, capsys, data,
+                                                                   message):
+    world = tmp_path / "movers.xml"
+    world.write_text(MOVER_WORLD.format(data=data))
+    assert main(["run", "--world", str(world), *QUICK]) == 2
+    line = one_error(capsys)
+    assert f"world file {world}: " in line and message in line
+
+
+def test_a_route_clear_of_the_start_still_runs(tmp_path):
+    world = tmp_path / "movers.xml"
+    world.write_text(MOVER_WORLD.format(data="motion=path speeds=1 points=0,2;0,3"))
+    outcome = apf_mj.simulate(world, config=RunConfig(time_limit=0.2))
+    assert outcome.status == "timeout"
+
+
+def test_a_fleet_robot_on_a_movers_route_start_is_refused(tmp_path):
+    body = '<body name="p" mocap="true" pos="0 3 0.86"><geom type="capsule" size="0.25 0.6"/>' \
+           '</body>'
+    world = fleet(tmp_path, "start=-2,0,0 goal=2,0", body)
+    world.write_text(world.read_text().replace(
+        "<custom>", '<custom><text name="apf_mj:mover:p" data="motion=path speeds=1 '
+                    'points=-2,0;0,3"/>'))
+    from apf_mj.model.fleet import load_fleet
+    from apf_mj.model.resources import default_robot
+
+    with pytest.raises(InputError, match=r"robot 'r1': the robot at \(-2, 0\) collides with "
+                                         "obstacle 'p'"):
+        load_fleet(world, default_robot())
