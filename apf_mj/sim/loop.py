@@ -307,6 +307,11 @@ def run(
         drivers = FieldDrivers(episode, controller, perception)  # type: ignore[arg-type]
     else:
         drivers = ControllerDrivers([episode], [controller], [perception], [inbox])
-    outcome = step_runs([episode], drivers, [controller.method], [list(observers)], stop)[0]
-    jit.remember(label)
+    try:
+        outcome = step_runs([episode], drivers, [controller.method], [list(observers)],
+                            stop)[0]
+    finally:
+        # Also when the run fails (a policy that raises at its first action): what compiled
+        # is recorded, so the next run loads it and does not announce the compile again.
+        jit.remember(label)
     return outcome
