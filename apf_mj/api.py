@@ -11,7 +11,7 @@ are the names ``--set`` takes on the command line (``eta``, ``rho0``, ...).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
 from apf_mj.bench.records import RunRecord
@@ -205,6 +205,9 @@ def simulate_batch(
                              "run batched; batched methods: classic, modified")
     run_config = _config(config)
     worlds = [worlds] if isinstance(worlds, (str, Path)) else worlds  # one world, not letters
+    if not isinstance(worlds, Iterable):
+        raise ParameterError(f"worlds must be a sequence of world names or files, not "
+                             f"{type(worlds).__name__}")
     cases = [scenario(w, robot) for w in worlds]
     if settings is not None and len(settings) != len(cases):
         raise ParameterError(f"settings: {len(settings)} for {len(cases)} worlds; give one "

@@ -151,6 +151,9 @@ def check_target(target: Path | str, overwrite: bool = False,
         raise OutputError(f"{where}: a name ending in {PARTIAL_SUFFIX} is a file being "
                           "written; choose another name")
     if not target.parent.is_dir():
+        above = next((p for p in target.parents if p.exists()), None)
+        if above is not None and not above.is_dir():
+            raise OutputError(f"{where}: {above} is a file, not a folder")
         raise OutputError(f"{where}: folder {target.parent} does not exist")
     for source in inputs:
         if _same(target, Path(source)):

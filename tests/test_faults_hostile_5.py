@@ -133,3 +133,107 @@ def test_a_fleet_robot_on_a_movers_route_start_is_refused(tmp_path):
     with pytest.raises(InputError, match=r"robot 'r1': the robot at \(-2, 0\) collides with "
                                          "obstacle 'p'"):
         load_fleet(world, default_robot())
+
+
+def test_a_sweep_of_a_world_that_does_not_load_leaves_no_folder(tmp_path, capsys):
+    # Before: the folder was made, with sweep.json in it, and left.
+    world = tmp_path / "movers.xml"
+    world.write_text(MOVER_WORLD.format(data="motion=path speeds=1 points=0,nan;0,-3"))
+    out = tmp_path / "sweep"
+    assert main(["sweep", "--grid", "eta=1,2", "--suite", str(world), "--time-limit", "0.2",
+                 "--out", str(out), "--no-plots"]) == 2
+    assert "every point must be finite" in one_error(capsys)
+    assert not out.exists()
+    given = tmp_path / "given"  # a folder given empty is left as it was: empty
+    given.mkdir()
+    assert main(["sweep", "--grid", "eta=1,2", "--suite", str(world), "--time-limit", "0.2",
+                 "--out", str(given), "--no-plots"]) == 2
+    one_error(capsys)
+    assert list(given.iterdir()) == []
+
+
+def test_perf_refuses_a_duration_too_short_to_measure(capsys):
+    # Before: a ZeroDivisionError traceback, exit 1.
+    assert main(["perf", "--duration", "1e-6", "--repeats", "1"]) == 2
+    assert one_error(capsys) == "apf-mj: error: argument --duration: at least 0.1 s, got '1e-6'"
+
+
+@pytest.mark.parametrize(("rate", "shown"), [
+    # Before: a video of 1e9 frames per second that no player decodes, and exit 1.
+    ("1e9", "1e+09"),
+    # Before: 1 frame, and the video's rate PyAV's default, 24 frames per second.
+    ("1e-9", "1e-09"),
+])
+def test_a_camera_rate_no_video_can_play_is_refused(tmp_path, capsys, rate, shown):
+    video = tmp_path / "v.mp4"
+    assert main(["run", "--world", "empty", *QUICK, "--video", str(video),
+                 "--camera-rate", rate]) == 2
+    assert one_error(capsys) == (f"apf-mj: error: --camera-rate {shown}: from 0.01 Hz to the "
+                                 "control rate, 50 Hz (a frame is rendered at a controller "
+                                 "update at most)")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_output_under_a_file_says_it_is_a_file(tmp_path, capsys):
+    # Before: "folder F does not exist", of a file that does.
+    blocker = tmp_path / "afile"
+    blocker.write_text("")
+    assert main(["run", "--world", "empty", "--time-limit", "0.2",
+                 "--out", str(blocker / "x.mcap")]) == 2
+    assert one_error(capsys).endswith(f"x.mcap: {blocker} is a file, not a folder")
+    assert main(["bench", "--suite", "empty", "--out", str(blocker / "sub" / "b")]) == 2
+    assert one_error(capsys).endswith(f"{blocker} is a file, not a folder")
+
+
+def test_an_existing_video_says_force_replaces_it(tmp_path, capsys):
+    # Before: "--video: video V: exists; not overwritten", without the hint --out has.
+    pytest.importorskip("av")
+    video = tmp_path / "v.mkv"
+    video.write_bytes(b"mine")
+    assert main(["run", "--world", "empty", *QUICK, "--video", str(video)]) == 2
+    assert one_error(capsys).endswith("exists; not overwritten; --force replaces it")
+    assert video.read_bytes() == b"mine"
+
+
+def test_a_policy_that_fails_at_once_announces_its_compile_once(tmp_path, capsys, monkeypatch):
+    # Before: every such run said its kernels compile now, since none was ever recorded.
+    from apf_mj.nav import jit
+
+    monkeypatch.setattr(jit, "_warm", set())
+    monkeypatch.setattr(jit, "_announced", set())
+    if not jit._folder or jit._folder[0] is None or jit._disabled():
+        pytest.skip("no kernel cache to record in")
+    (jit._folder[0] / "uses-policy.json").unlink(missing_ok=True)
+    script = tmp_path / "policies.py"
+    script.write_text("def raises(observation):\n    raise ValueError('no weights')\n")
+    notes = []
+    for _ in range(2):  # two runs, as two processes would make them
+        monkeypatch.setattr(jit, "_warm", set())
+        monkeypatch.setattr(jit, "_announced", set())
+        assert main(["run", "--world", "empty", *QUICK, "--method",
+                     f"policy:{script}:raises"]) == 2
+        notes.append([line for line in capsys.readouterr().err.splitlines()
+                      if "compiling" in line])
+    assert (jit._folder[0] / "uses-policy.json").exists()
+    assert notes[1] == [], notes
+
+
+def test_info_on_a_fleet_recording_does_not_call_it_unfinished(tmp_path, capsys):
+    # Before: "outcome none recorded (the run did not finish the file)" of a complete file.
+    world = fleet(tmp_path, "start=-2,0,0 goal=2,0")
+    out = tmp_path / "fleet.mcap"
+    assert main(["run", "--world", str(world), "--time-limit", "0.2", "--out", str(out)]) == 1
+    capsys.readouterr()
+    assert main(["info", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert f"{out}: complete" in text and "did not finish" not in text
+    assert "a recording of several robots has none" in text
+
+
+def test_simulate_batch_of_none_is_its_own_error():
+    # Before: TypeError: 'NoneType' object is not iterable.
+    from apf_mj.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="worlds must be a sequence of world names or "
+                                             "files, not NoneType"):
+        apf_mj.simulate_batch(None)

@@ -66,10 +66,14 @@ def option(name: str, separator: str = ": ") -> Iterator[None]:
         separator: Between the option and the message; a space where the library's message
             starts with the value the option was given (``--suite nowhere: not a suite``).
     """
+    from apf_mj.outputs import OutputExists
+
     try:
         yield
     except ApfMjError as exc:
-        raise InputError(f"{name}{separator}{exc}") from None
+        # An existing output stays one: ``--force replaces it`` is said of it.
+        kind = OutputExists if isinstance(exc, OutputExists) else InputError
+        raise kind(f"{name}{separator}{exc}") from None
 
 
 def load(world: Path, robot: Path, start: Pose2D | None = None,
@@ -323,6 +327,9 @@ def output_folder(out: Path | None, default_name: str) -> Path:
         out = DEFAULT_LOGS / f"{default_name}-{stamp}"
         out.parent.mkdir(exist_ok=True)
     if not out.parent.is_dir():
+        above = next((p for p in out.parents if p.exists()), None)
+        if above is not None and not above.is_dir():
+            raise InputError(f"--out {out}: {above} is a file, not a folder")
         raise InputError(f"--out {out}: folder {out.parent} does not exist")
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: is a file")

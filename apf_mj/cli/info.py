@@ -7,6 +7,9 @@ import json
 
 from apf_mj.cli import common
 
+FLEET_STATE = "apf_mj.FleetState"
+"""The schema of each robot's state in a recording of several robots."""
+
 
 def register(commands: argparse._SubParsersAction) -> None:
     """Add ``info`` and its options."""
@@ -53,6 +56,10 @@ def execute(args: argparse.Namespace) -> int:
         lines.append(f"  outcome   {oc.get('status')} after {oc.get('sim_time', 0):.2f} s, "
                      f"{oc.get('iterations')} updates, path {oc.get('path_length', 0):.2f} m, "
                      f"final distance {oc.get('final_distance', 0):.3f} m")
+    elif any(t.schema == FLEET_STATE for t in info.topics):
+        # A recording of several robots keeps no outcome record; it is not torn for that.
+        lines.append("  outcome   none recorded (a recording of several robots has none; "
+                     "'apf-mj run' printed each robot's)")
     else:
         lines.append("  outcome   none recorded (the run did not finish the file)")
     print("\n".join(lines))

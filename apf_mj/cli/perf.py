@@ -17,6 +17,9 @@ from apf_mj.nav.methods import Settings
 
 MAX_DURATION = 1e6
 """The longest ``--duration`` [s]: eleven days simulated, days of a benchmark's time."""
+MIN_DURATION = 0.1
+"""The shortest ``--duration`` or ``--long`` [s]: five controller updates at 50 Hz (a
+shorter one measured no steps, and the ratios divided by zero)."""
 
 
 MAX_REPEATS = 100
@@ -26,8 +29,10 @@ MAX_BATCH = 64
 
 
 def _duration(text: str) -> float:
-    """``--duration`` or ``--long``: a finite number > 0, at most :data:`MAX_DURATION`."""
+    """``--duration`` or ``--long`` [s]: from :data:`MIN_DURATION` to :data:`MAX_DURATION`."""
     value = common.positive(text)
+    if value < MIN_DURATION:
+        raise argparse.ArgumentTypeError(f"at least {MIN_DURATION:g} s, got {text!r}")
     if value > MAX_DURATION:
         raise argparse.ArgumentTypeError(f"at most {MAX_DURATION:g} s, got {text!r}")
     return value
@@ -61,7 +66,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--method", type=common.method, default="modified", metavar="NAME",
                         help="method of the full loop (default: modified)")
     parser.add_argument("--duration", type=_duration, default=20.0, metavar="S",
-                        help="simulated time per repeat [s] (default: 20; at most "
+                        help=f"simulated time per repeat [s] (default: 20; {MIN_DURATION:g} to "
                              f"{MAX_DURATION:g})")
     parser.add_argument("--repeats", type=_at_most(MAX_REPEATS), default=3, metavar="N",
                         help=f"repeats per case; the median is kept (default: 3; at most "
@@ -75,7 +80,7 @@ def register(commands: argparse._SubParsersAction) -> None:
                              "10/100/1000 obstacles, and memory over a long recorded run")
     parser.add_argument("--long", type=_duration, default=1800.0, metavar="S",
                         help="simulated length of the long run of --scaling [s] "
-                             f"(default: 1800; at most {MAX_DURATION:g})")
+                             f"(default: 1800; {MIN_DURATION:g} to {MAX_DURATION:g})")
     common.add_settings_options(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 

@@ -25,6 +25,9 @@ from apf_mj.sim.limits import check_run
 from apf_mj.sim.loop import run
 from apf_mj.sim.outcome import Outcome, Status
 
+MIN_CAMERA_RATE = 0.01
+"""The slowest ``--camera-rate`` [Hz]: a frame every 100 s of simulated time."""
+
 if TYPE_CHECKING:
     from apf_mj.model.world import Scenario
     from apf_mj.record.camera import CameraRecorder, Cameras
@@ -307,6 +310,13 @@ def _cameras(args: argparse.Namespace, scenario: Scenario) -> Cameras | None:
                          "--no-record")
     from apf_mj.record.camera import CameraOptions, Cameras
 
+    if args.camera_rate > args.control_rate * (1 + 1e-9) or args.camera_rate < MIN_CAMERA_RATE:
+        # A frame is rendered at a controller update at most: a faster rate gave a video
+        # that played too fast (at 1e9 Hz, one no player decodes); a slower one than a
+        # frame in 100 s, a video of no frame rate.
+        raise InputError(f"--camera-rate {args.camera_rate:g}: from {MIN_CAMERA_RATE:g} Hz to "
+                         f"the control rate, {args.control_rate:g} Hz (a frame is rendered at "
+                         "a controller update at most)")
     names = tuple(dict.fromkeys(args.camera or ["chase"]))
     with common.option("--camera"):
         return Cameras(scenario, CameraOptions(names, args.camera_rate))

@@ -108,11 +108,20 @@ def execute(args: argparse.Namespace) -> int:
         with common.option("--resume"):
             plan = resume.resume_plan(out, _plan(args) if args.grid else None)
         common.claim_folder(out, "--resume")
+        runs = plan.runs(out)
     else:
         plan = _plan(args)
+        given = args.out is not None and args.out.is_dir()
         out = common.output_folder(args.out, "sweep")
-        resume.save_plan(out, plan)
-    runs = plan.runs(out)
+        try:
+            resume.save_plan(out, plan)
+            runs = plan.runs(out)  # loads every world: a bad one leaves no half-made folder
+        except BaseException:
+            (out / resume.PLAN_FILE).unlink(missing_ok=True)
+            common.release_folders()
+            if not given:
+                out.rmdir()
+            raise
     log = resume.ResultLog(out / resume.LOG_FILE)
     done, todo = resume.pending(runs, log)
     log.rewrite(done)
