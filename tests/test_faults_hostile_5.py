@@ -195,27 +195,27 @@ def test_an_existing_video_says_force_replaces_it(tmp_path, capsys):
     assert video.read_bytes() == b"mine"
 
 
-def test_a_policy_that_fails_at_once_announces_its_compile_once(tmp_path, capsys, monkeypatch):
+def test_a_policy_that_fails_at_once_announces_its_compile_once(tmp_path):
     # Before: every such run said its kernels compile now, since none was ever recorded.
+    import subprocess
+    import sys
+
     from apf_mj.nav import jit
 
-    monkeypatch.setattr(jit, "_warm", set())
-    monkeypatch.setattr(jit, "_announced", set())
-    if not jit._folder or jit._folder[0] is None or jit._disabled():
+    folder = jit.cache_folder()  # the one the subprocesses use: same sources, same place
+    if folder is None or jit._disabled():
         pytest.skip("no kernel cache to record in")
-    (jit._folder[0] / "uses-policy.json").unlink(missing_ok=True)
+    (folder / "uses-policy.json").unlink(missing_ok=True)
     script = tmp_path / "policies.py"
     script.write_text("def raises(observation):\n    raise ValueError('no weights')\n")
-    notes = []
-    for _ in range(2):  # two runs, as two processes would make them
-        monkeypatch.setattr(jit, "_warm", set())
-        monkeypatch.setattr(jit, "_announced", set())
-        assert main(["run", "--world", "empty", *QUICK, "--method",
-                     f"policy:{script}:raises"]) == 2
-        notes.append([line for line in capsys.readouterr().err.splitlines()
-                      if "compiling" in line])
-    assert (jit._folder[0] / "uses-policy.json").exists()
-    assert notes[1] == [], notes
+    command = [sys.executable, "-m", "apf_mj", "run", "--world", "empty", *QUICK, "--method",
+               f"policy:{script}:raises"]
+    for _ in range(2):  # each process as a user's next run
+        result = subprocess.run(command, capture_output=True, text=True, cwd=tmp_path,
+                                check=False)
+        assert result.returncode == 2, result.stderr
+    assert (folder / "uses-policy.json").exists()
+    assert "compiling" not in result.stderr, result.stderr
 
 
 def test_info_on_a_fleet_recording_does_not_call_it_unfinished(tmp_path, capsys):
