@@ -151,3 +151,10 @@ def read_entries(model: mujoco.MjModel, where: str) -> tuple[RobotEntry, ...]:
             except ModelError as exc:
                 raise ModelError(f"{where}: {exc}") from None
     return tuple(found)
+
+
+def fleet_names(model: mujoco.MjModel) -> list[str]:
+    """The names of the robots a compiled world's custom texts hold (none: a one-robot world)."""
+    names = (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TEXT, t) or ""
+             for t in range(model.ntext))
+    return [n.removeprefix(TEXT_PREFIX) for n in names if n.startswith(TEXT_PREFIX)]

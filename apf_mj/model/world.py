@@ -281,6 +281,8 @@ def load_scenario(
     sites_data = mujoco.MjData(sites_model)
     mujoco.mj_kinematics(sites_model, sites_data)
     check_geoms(sites_model, sites_data, world_path)
+    from apf_mj.model.fleet_spec import fleet_names  # it imports this module
+
     several = fleet_names(sites_model)
     if several:
         raise ModelError(f"world file {world_path}: holds {len(several)} robots "
@@ -365,15 +367,6 @@ MAX_TIMESTEP = 0.1
 
 def _geom_label(model: mujoco.MjModel, g: int) -> str:
     return repr(model.geom(g).name) if model.geom(g).name else f"geom {g} (unnamed)"
-
-
-def fleet_names(model: mujoco.MjModel) -> list[str]:
-    """The names of the robots a compiled world's custom texts hold (none: a one-robot world)."""
-    from apf_mj.model.fleet_spec import TEXT_PREFIX
-
-    names = (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TEXT, t) or ""
-             for t in range(model.ntext))
-    return [n.removeprefix(TEXT_PREFIX) for n in names if n.startswith(TEXT_PREFIX)]
 
 
 def check_geoms(model: mujoco.MjModel, data: mujoco.MjData, path: Path) -> None:
