@@ -322,3 +322,23 @@ def test_no_one_takes_over_a_file_its_recording_process_still_writes(tmp_path):
             process.kill()
     _wait_for(lambda: not set(recording) & set(_parents()), what="the recording process to end")
     assert not out.exists() and read_info(partial).complete
+
+
+def test_recording_processes_end_on_their_own_once_their_files_are_whole(tmp_path):
+    import multiprocessing
+
+    scenario = load_scenario(builtin_worlds()["gnron"], robot_path("diffbot"))
+    recordings = []
+    for k in range(3):
+        path = tmp_path / f"run{k}.mcap"
+        recording = BackgroundRecording(path)
+        outcome = run(scenario, controller_for(scenario.robot, "modified"),
+                      RunConfig(time_limit=0.5), [recording])
+        # In place and whole as soon as the run returns, its process not waited for.
+        assert recording.failure is None and read_info(path).complete
+        assert sum(topic == "/scan" for topic, _, _ in _messages(path)) == outcome.iterations
+        recordings.append(recording)
+    for recording in recordings:
+        recording._process.join(10)
+        assert recording._process.exitcode == 0
+    assert not [p for p in multiprocessing.active_children() if p.name == "apf-mj recording"]

@@ -175,18 +175,24 @@ class BackgroundRecording:
 
     def _stop_process(self, grace: float = 5.0) -> None:
         """Close the pipe and wait ``grace`` [s] for the recording process to end; then kill it."""
-        if self._process is None or self._process.pid is None:
+        if not self._let_go():
             return  # none was started
+        self._process.join(grace)
+        if self._process.is_alive():
+            self._process.kill()
+            self._process.join()
+
+    def _let_go(self) -> bool:
+        """Close the pipe, after which the recording process ends; whether one was started."""
+        if self._process is None or self._process.pid is None:
+            return False
         pipe = getattr(self, "_pipe", None)
         if pipe is not None:
             pipe.close()
         closer = getattr(self, "_closer", None)
         if closer is not None:
             atexit.unregister(closer)
-        self._process.join(grace)
-        if self._process.is_alive():
-            self._process.kill()
-            self._process.join()
+        return True
 
     @property
     def failure(self) -> str | None:
@@ -256,7 +262,13 @@ class BackgroundRecording:
                 self._failure = (f"{self.label} {self.path}: the recording process ended "
                                  f"or stopped before the file was finished; what was written "
                                  f"is in {self.partial}")
-        self._stop_process(grace=5.0 if finished else 0.0)
+        if finished:
+            # The file is whole: the process, its work done, ends on its own. Its exit (10 ms,
+            # the unmapping of a large process) is not waited for; multiprocessing reaps it when
+            # the next process starts, or at this one's exit.
+            self._let_go()
+        else:
+            self._stop_process(grace=0.0)
         from apf_mj.record.writer import commit
 
         self._failure = commit(self._output, self._failure or answer)
