@@ -100,7 +100,7 @@ def test_the_chase_camera_sees_the_robot_from_behind(gl, scenario):
     data = scenario.make_data()
     try:
         pictures = {name: np.asarray(Image.open(BytesIO(jpeg)))
-                    for name, jpeg in cameras.jpegs(data, scenario.start.yaw).items()}
+                    for name, jpeg in cameras.jpegs(data).items()}
     finally:
         cameras.close()
     for picture in pictures.values():
@@ -117,7 +117,7 @@ def test_the_cameras_show_the_diffbots_body(gl):
     diffbot = load_scenario(builtin_worlds()["empty"], robot_path("diffbot"))
     cameras = Cameras(diffbot, CameraOptions(("chase", "top"), width=160, height=120))
     try:
-        jpegs = cameras.jpegs(diffbot.make_data(), diffbot.start.yaw)
+        jpegs = cameras.jpegs(diffbot.make_data())
     finally:
         cameras.close()
     for name, jpeg in jpegs.items():
@@ -248,3 +248,42 @@ def test_a_video_that_cannot_be_written_is_removed_and_said_so(tmp_path):
         video.close()
     assert list(tmp_path.iterdir()) == []
     assert video.close() is None  # closed already; safe to call again
+
+
+def test_the_overview_frames_the_whole_world_from_above(tmp_path):
+    import mujoco
+
+    from apf_mj.record.camera import follows_robot, overview_camera
+
+    world = tmp_path / "w.xml"
+    world.write_text("""<mujoco><worldbody>
+      <geom name="floor" type="plane" size="50 50 0.1"/>
+      <geom name="far" type="box" size="0.5 0.5 0.5" pos="6 1 0.5"/>
+      <site name="start" pos="0 0 0"/><site name="goal" pos="-2 -3 0"/>
+    </worldbody></mujoco>""")
+    scene = load_scenario(world, robot_path("diffbot"))
+    camera = overview_camera(scene.model, [scene.goal], aspect=2.0)
+    assert camera.type == mujoco.mjtCamera.mjCAMERA_FREE and camera.elevation == -90
+    # The box (x to 6.5 m, y to 1.5 m) and the goal (-2, -3) bound it; the 50 m floor does not.
+    assert camera.lookat[0] == pytest.approx((-2.0 + 6.5) / 2, abs=0.01)
+    assert camera.lookat[1] == pytest.approx((-3.0 + 1.5) / 2, abs=0.01)
+    slope = math.tan(math.radians(scene.model.vis.global_.fovy) / 2)
+    seen = (camera.distance - 1.0) * slope  # half the picture's height, at the box's top
+    assert seen * 2.0 >= 8.5 / 2 and seen >= 4.5 / 2
+    assert seen * 2.0 < 8.5 / 2 * 1.2  # no wider than the world and its margin
+    robot = scene.robot
+    assert follows_robot(scene.model, "chase", robot.prefix)
+    assert follows_robot(scene.model, "top", robot.prefix)
+    assert not follows_robot(scene.model, "overview", robot.prefix)
+
+
+def test_the_chase_camera_looks_along_its_robots_heading_in_the_data(gl, scenario):
+    cameras = Cameras(scenario, CameraOptions(("chase",), width=64, height=48))
+    data = scenario.make_data()
+    try:
+        adr = scenario.robot.qpos_adr
+        data.qpos[adr + 3:adr + 7] = [math.cos(0.3), 0.0, 0.0, math.sin(0.3)]  # yaw 0.6 rad
+        cameras.pictures(data)
+        assert cameras._cameras["chase"].azimuth == pytest.approx(math.degrees(0.6))
+    finally:
+        cameras.close()

@@ -9,7 +9,14 @@ is:
 
 - ``chase``: behind and above the robot, looking along its heading;
 - ``top``: straight down on the robot, x to the right of the picture;
+- ``overview``: straight down on the whole world, x to the right, fixed;
 - the name of a camera in the world or the robot file.
+
+``chase``, ``top`` and the robot file's cameras ride with the robot: in a world of several
+robots, with the one the run follows (its :class:`~apf_mj.model.world.Scenario` is the one the
+cameras are made for), and in its recording under that robot's namespace
+(``/r2/camera/chase``). ``overview`` and the world's cameras show the world, whichever robot
+is followed.
 
 The JPEG encoder is Pillow's, the ``render`` extra (``pip install apf-mj[render]``).
 """
@@ -19,11 +26,13 @@ from __future__ import annotations
 import importlib
 import io
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from apf_mj.errors import InputError
 from apf_mj.model.world import Scenario
@@ -38,8 +47,14 @@ if TYPE_CHECKING:
 
     from apf_mj.record.video import VideoFile
 
-BUILTIN_CAMERAS = ("chase", "top")
-"""Cameras that follow the robot, whatever the world."""
+ROBOT_CAMERAS = ("chase", "top")
+"""Built-in cameras that follow the robot, whatever the world."""
+WORLD_CAMERAS = ("overview",)
+"""Built-in cameras of the whole world, whatever robot the run follows."""
+BUILTIN_CAMERAS = (*ROBOT_CAMERAS, *WORLD_CAMERAS)
+"""Every built-in camera."""
+OVERVIEW_MARGIN = 1.05
+"""How much wider than the world the overview's picture is [-]."""
 BACKENDS = ("egl", "osmesa")
 """Offscreen OpenGL backends tried, in order."""
 SHADOW_SIZE = 1024
@@ -136,34 +151,91 @@ class OffscreenRenderer:
         self._gl.free()  # type: ignore[attr-defined]
 
 
-def make_camera(model: mujoco.MjModel, name: str, body: int, prefix: str) -> mujoco.MjvCamera:
-    """The MuJoCo camera called ``name``: ``chase``, ``top`` or one of the model.
+def make_camera(model: mujoco.MjModel, name: str, body: int, prefix: str,
+                points: Sequence[ArrayLike] = (), aspect: float = 4 / 3
+                ) -> mujoco.MjvCamera:
+    """The MuJoCo camera called ``name``: a built-in one or one of the model.
 
     Args:
-        model: The compiled world with the robot.
+        model: The compiled world with the robot (or robots).
         name: The camera's name.
-        body: The robot's root body, which the built-in cameras track.
+        body: The robot's root body, which ``chase`` and ``top`` track.
         prefix: The robot's name prefix, tried for a camera of the robot file.
+        points: Points (x, y) [m] the ``overview`` shows besides the world's geoms (goals).
+        aspect: The picture's width over its height, for the ``overview`` [-].
 
     Raises:
         InputError: No camera of that name; the message lists the cameras there are.
     """
     camera = mujoco.MjvCamera()
-    if name in BUILTIN_CAMERAS:
+    if name in ROBOT_CAMERAS:
         camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
         camera.trackbodyid = body
         camera.distance, camera.elevation = (2.5, -25.0) if name == "chase" else (6.0, -90.0)
         camera.azimuth = 90.0
         return camera
-    for candidate in (name, prefix + name):
+    if name in WORLD_CAMERAS:
+        return overview_camera(model, points, aspect)
+    index, _ = camera_index(model, name, prefix)
+    camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+    camera.fixedcamid = index
+    return camera
+
+
+def camera_index(model: mujoco.MjModel, name: str, prefix: str) -> tuple[int, bool]:
+    """The model's camera ``name`` (of the world, or of the robot under ``prefix``).
+
+    Returns:
+        Its index, and whether it is the robot file's (found under ``prefix``).
+
+    Raises:
+        InputError: No camera of that name; the message lists the cameras there are.
+    """
+    for candidate, of_robot in ((name, False), (prefix + name, True)):
         index = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, candidate)
         if index >= 0:
-            camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
-            camera.fixedcamid = index
-            return camera
+            return index, of_robot and bool(prefix)
     known = [model.camera(i).name.removeprefix(prefix) for i in range(model.ncam)]
     raise InputError(f"camera {name!r}: no such camera; there are "
                      f"{', '.join([*BUILTIN_CAMERAS, *known])}")
+
+
+def follows_robot(model: mujoco.MjModel, name: str, prefix: str) -> bool:
+    """Whether camera ``name`` rides with the robot: ``chase``, ``top`` or the robot file's."""
+    if name in BUILTIN_CAMERAS:
+        return name in ROBOT_CAMERAS
+    return camera_index(model, name, prefix)[1]
+
+
+def overview_camera(model: mujoco.MjModel, points: Sequence[ArrayLike] = (),
+                    aspect: float = 4 / 3) -> mujoco.MjvCamera:
+    """A fixed camera straight down on the whole world, x to the right of the picture.
+
+    It frames the bounding box of every geom MuJoCo draws by default (groups 0 to 2) but the
+    planes, as they stand at the start, and of ``points`` (x, y) [m], with a margin
+    (:data:`OVERVIEW_MARGIN`), for a picture ``aspect`` times as wide as high [-].
+    """
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    shown = (model.geom_type != mujoco.mjtGeom.mjGEOM_PLANE) & (model.geom_group < 3)
+    aabb = model.geom_aabb[shown]  # centre and half sizes in each geom's frame
+    rotations = data.geom_xmat[shown].reshape(-1, 3, 3)
+    centres = data.geom_xpos[shown] + np.einsum("gij,gj->gi", rotations, aabb[:, :3])
+    halves = np.einsum("gij,gj->gi", np.abs(rotations), aabb[:, 3:])
+    corners = np.vstack([centres - halves, centres + halves,
+                         *[np.r_[np.asarray(p, dtype=float)[:2], 0.0][None] for p in points]])
+    if len(corners) == 0:
+        corners = np.zeros((1, 3))
+    low, high = corners.min(axis=0), corners.max(axis=0)
+    half = np.maximum((high[:2] - low[:2]) / 2 * OVERVIEW_MARGIN, 0.5)
+    slope = math.tan(math.radians(float(model.vis.global_.fovy)) / 2)
+    camera = mujoco.MjvCamera()
+    camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+    camera.lookat[:] = ((low[0] + high[0]) / 2, (low[1] + high[1]) / 2, 0.0)
+    # From the tallest thing's top, the box fits both the picture's height and its width.
+    camera.distance = max(half[1] / slope, half[0] / (slope * aspect)) + max(high[2], 0.0)
+    camera.elevation, camera.azimuth = -90.0, 90.0
+    return camera
 
 
 def encode_jpeg(pixels: np.ndarray, quality: int) -> bytes:
@@ -190,28 +262,40 @@ class Cameras:
         seconds: Wall time spent rendering and encoding them [s].
     """
 
-    def __init__(self, scenario: Scenario, options: CameraOptions) -> None:
+    def __init__(self, scenario: Scenario, options: CameraOptions,
+                 goals: Sequence[ArrayLike] | None = None) -> None:
         """Find the cameras and make the renderer now, so that a bad name fails before the run.
+
+        Args:
+            scenario: The run's world, and the robot the cameras follow (in a world of several
+                robots, the followed one's scenario).
+            options: What to render and how often.
+            goals: The goals (x, y) [m] the ``overview`` shows; the scenario's if not given.
 
         Raises:
             InputError: A camera is unknown, Pillow is missing, or no offscreen OpenGL works.
         """
         robot = scenario.robot
         self.options = options
-        self._cameras = {name: make_camera(scenario.model, name, robot.body, robot.prefix)
+        self._robot = robot
+        model = scenario.model
+        points = [scenario.goal] if goals is None else list(goals)
+        aspect = options.width / options.height
+        self._cameras = {name: make_camera(model, name, robot.body, robot.prefix, points, aspect)
                          for name in options.names}
+        self.following = frozenset(name for name in options.names
+                                   if follows_robot(model, name, robot.prefix))
+        """The cameras that ride with the robot (``chase``, ``top``, the robot file's)."""
         encode_jpeg(np.zeros((2, 2, 3), dtype=np.uint8), options.quality)  # Pillow, now
         self._renderer: OffscreenRenderer | None = OffscreenRenderer(
-            scenario.model, options.width, options.height)
+            model, options.width, options.height)
         self.frames = 0
         self.seconds = 0.0
 
-    def pictures(self, data: mujoco.MjData, yaw: float) -> dict[str, np.ndarray]:
-        """Each camera's picture now, (height, width, 3) RGB; the chase camera looks along ``yaw``.
+    def pictures(self, data: mujoco.MjData) -> dict[str, np.ndarray]:
+        """Each camera's picture now, (height, width, 3) RGB.
 
-        Args:
-            data: The simulation now.
-            yaw: The robot's heading [rad].
+        The chase camera looks along the heading its robot has in ``data``.
         """
         import time
 
@@ -221,7 +305,7 @@ class Cameras:
         pictures = {}
         for name, camera in self._cameras.items():
             if name == "chase":
-                camera.azimuth = math.degrees(yaw)
+                camera.azimuth = math.degrees(self._robot.pose(data)[1])
             pictures[name] = self._renderer.render(data, camera)
         self.frames += len(pictures)
         self.seconds += time.perf_counter() - started
@@ -236,9 +320,9 @@ class Cameras:
         self.seconds += time.perf_counter() - started
         return encoded
 
-    def jpegs(self, data: mujoco.MjData, yaw: float) -> dict[str, bytes]:
-        """Each camera's picture now as JPEG; the chase camera looks along ``yaw`` [rad]."""
-        return {name: self.jpeg(p) for name, p in self.pictures(data, yaw).items()}
+    def jpegs(self, data: mujoco.MjData) -> dict[str, bytes]:
+        """Each camera's picture now as JPEG (:meth:`pictures`)."""
+        return {name: self.jpeg(p) for name, p in self.pictures(data).items()}
 
     def close(self) -> None:
         """Free the renderer; safe to call twice."""
@@ -247,25 +331,39 @@ class Cameras:
             self._renderer = None
 
 
+def camera_topic(name: str, robot: str | None = None) -> str:
+    """Camera ``name``'s topic: ``/camera/NAME``, or ``/ROBOT/camera/NAME`` under a robot's."""
+    return f"/camera/{name}" if robot is None else f"/{robot}/camera/{name}"
+
+
 class CameraRecorder:
     """A run observer that renders the cameras at their rate and hands the frames on.
 
     Each camera's frames go to ``/camera/NAME`` in a Foxglove context (the MCAP file, the live
-    view), and one camera's also to a video file, as asked.
+    view), and one camera's also to a video file, as asked. In the recording of several
+    robots, the cameras that ride with the followed robot go under its namespace instead
+    (:func:`camera_topic`).
     """
 
     def __init__(self, cameras: Cameras, context: foxglove.Context | None = None,
-                 video: VideoFile | None = None) -> None:
-        """Make the channels in ``context``; ``video`` takes the frames of its camera."""
+                 video: VideoFile | None = None, robot: str | None = None) -> None:
+        """Make the channels in ``context``; ``video`` takes the frames of its camera.
+
+        ``robot`` is the followed robot's name in a world of several robots, None for one.
+        """
         from foxglove.channels import CompressedImageChannel
 
         self.cameras = cameras
         self.video = video
         self.failure: str | None = None
         """Why the video could not be written, if it could not; the run went on without it."""
+        owners = {name: robot if name in cameras.following else None
+                  for name in cameras.options.names}
+        self._frames = {name: name if owner is None else f"{owner}/{name}"
+                        for name, owner in owners.items()}
         self._channels = {} if context is None else {
-            name: CompressedImageChannel(f"/camera/{name}", context=context)
-            for name in cameras.options.names}
+            name: CompressedImageChannel(camera_topic(name, owner), context=context)
+            for name, owner in owners.items()}
         self._due = 0.0
 
     def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
@@ -282,10 +380,10 @@ class CameraRecorder:
 
         self._due += 1.0 / self.cameras.options.rate
         ts, ns = stamp(info.time)
-        for name, picture in self.cameras.pictures(info.data, info.yaw).items():
+        for name, picture in self.cameras.pictures(info.data).items():
             if name in self._channels:
                 self._channels[name].log(CompressedImage(
-                    timestamp=ts, frame_id=name, data=self.cameras.jpeg(picture),
+                    timestamp=ts, frame_id=self._frames[name], data=self.cameras.jpeg(picture),
                     format="jpeg"), log_time=ns)
             if self.video is not None and name == self.video.camera:
                 try:

@@ -131,8 +131,7 @@ class NavigateEnv(gymnasium.Env, AgentRun):
             width, height = self.render_size
             self._cameras = (scenario, Cameras(scenario, CameraOptions(("chase",), 10.0,
                                                                        width, height)))
-        picture: np.ndarray = self._cameras[1].pictures(self._episode.data,
-                                                        self._episode.yaw)["chase"]
+        picture: np.ndarray = self._cameras[1].pictures(self._episode.data)["chase"]
         return picture
 
     def _close_cameras(self) -> None:
