@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -26,6 +27,8 @@ from apf_mj.sim.loop import run
 from apf_mj.sim.outcome import Outcome, Status
 
 if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
     from apf_mj.model.world import Scenario
     from apf_mj.record.camera import CameraRecorder, Cameras
     from apf_mj.record.video import VideoFile
@@ -98,20 +101,27 @@ def register(commands: argparse._SubParsersAction) -> None:
     record.add_argument("--live-speed", type=common.non_negative, default=None, metavar="X",
                         help="with --live: pace the run at X times real time; 0 runs unpaced "
                              "(default: 1)")
-    record.add_argument("--camera", action="append", default=[], metavar="chase|top|NAME",
-                        help="also record MuJoCo's rendered frames of this camera (chase, top "
-                             "or a camera of the world or robot) as JPEG on /camera/NAME; "
-                             "repeatable; needs the render extra and offscreen OpenGL (EGL or "
-                             "OSMesa)")
+    record.add_argument("--camera", action="append", default=[],
+                        metavar="chase|top|overview|NAME",
+                        help="also record MuJoCo's rendered frames of this camera (chase or "
+                             "top, which follow the robot; overview, the whole world from "
+                             "above; or a camera of the world or robot) as JPEG on "
+                             "/camera/NAME; repeatable; needs the render extra and offscreen "
+                             "OpenGL (EGL or OSMesa)")
     record.add_argument("--camera-rate", type=common.positive, default=10.0, metavar="HZ",
                         help="frames per second of simulated time, per camera (default: 10)")
     record.add_argument("--video", type=common.path, default=None, metavar="FILE.mp4",
-                        help="also write the frames of the first --camera (default: chase) to "
-                             "a video file, H.264 at --camera-rate; needs the render extra; "
-                             "--force replaces an existing file")
+                        help="also write the frames of the first --camera (default: chase; "
+                             "overview for a world of several robots unless --follow is "
+                             "given) to a video file, H.264 at --camera-rate; needs the "
+                             "render extra; --force replaces an existing file")
     record.add_argument("--viewer", action="store_true",
                         help="also show the run in MuJoCo's own viewer, paced to real time, "
                              "with the goal and the sensed points drawn (needs a display)")
+    record.add_argument("--follow", default=None, metavar="NAME",
+                        help="in a world of several robots: the robot that the chase, top and "
+                             "robot cameras and the viewer follow, by its name in the world "
+                             "file (default: the first)")
 
 
 def summary(outcome: Outcome, rate: float, recording: Path | None,
@@ -165,6 +175,9 @@ def execute(args: argparse.Namespace) -> int:
         from apf_mj.cli import run_fleet
 
         return run_fleet.execute(args, world, robot, settings, config)
+    if args.follow is not None:
+        raise InputError(f"--follow: chooses one robot of a world of several; {world} has one "
+                         "robot, which the cameras follow; drop --follow")
     scenario = common.load(world, robot, args.start, args.goal)
     settings = settings.for_world(bool(scenario.movers))
     controller = controller_for(scenario.robot, args.method, settings)
@@ -173,8 +186,8 @@ def execute(args: argparse.Namespace) -> int:
         config.steps_per_update(scenario.model.opt.timestep)
     with common.parameters_as_options({"resolution": "--set resolution"}):
         check_run(scenario, controller)
-    cameras = _cameras(args, scenario)
-    video = _video(args, cameras, (world, robot))
+    cameras = make_cameras(args, scenario)
+    video = open_video(args, cameras, (world, robot))
     camera: CameraRecorder | None = None
     opened: RunObservers | None = None
     try:  # the partial files go, whatever stops the run before it is finished
@@ -221,12 +234,9 @@ def execute(args: argparse.Namespace) -> int:
         rate = 1.0 / (config.steps_per_update(scenario.model.opt.timestep)
                       * scenario.model.opt.timestep)
         print(summary(outcome, rate, recording, unfinished))
-    if camera is not None and camera.failure is not None:
-        print(f"apf-mj: error: {camera.failure}", file=sys.stderr)
-        return common.EXIT_WRITE_FAILED
-    if video is not None:
-        print(f"apf-mj: video {video.path}: {video.frames} frames ({video.codec})",
-              file=sys.stderr)
+    failed = report_video(camera, video)
+    if failed is not None:
+        return failed
     if opened.failure is not None:
         print(f"apf-mj: error: {opened.failure} (apf-mj recover salvages it)", file=sys.stderr)
         return common.EXIT_WRITE_FAILED
@@ -297,8 +307,16 @@ def announce_live(host: str, port: int) -> None:
           "(Foxglove: Open connection > Foxglove WebSocket)", file=sys.stderr)
 
 
-def _cameras(args: argparse.Namespace, scenario: Scenario) -> Cameras | None:
-    """The ``--camera`` cameras and their renderer, made before any file is opened."""
+def make_cameras(args: argparse.Namespace, scenario: Scenario, default: str = "chase",
+                 goals: Sequence[ArrayLike] | None = None) -> Cameras | None:
+    """The ``--camera`` cameras and their renderer, made before any file is opened.
+
+    Args:
+        args: The options.
+        scenario: The world, and the robot the cameras follow.
+        default: The camera of a ``--video`` without ``--camera``.
+        goals: The goals (x, y) [m] the overview shows; the scenario's if not given.
+    """
     if not args.camera and args.video is None:
         return None
     if args.camera and args.no_record and not args.live and args.video is None:
@@ -307,12 +325,12 @@ def _cameras(args: argparse.Namespace, scenario: Scenario) -> Cameras | None:
                          "--no-record")
     from apf_mj.record.camera import CameraOptions, Cameras
 
-    names = tuple(dict.fromkeys(args.camera or ["chase"]))
+    names = tuple(dict.fromkeys(args.camera or [default]))
     with common.option("--camera"):
-        return Cameras(scenario, CameraOptions(names, args.camera_rate))
+        return Cameras(scenario, CameraOptions(names, args.camera_rate), goals)
 
 
-def _video(args: argparse.Namespace, cameras: Cameras | None,
+def open_video(args: argparse.Namespace, cameras: Cameras | None,
            inputs: tuple[Path, ...]) -> VideoFile | None:
     """The ``--video`` file, opened now, as an output like the recording (``--force``)."""
     if args.video is None or cameras is None:
@@ -328,6 +346,17 @@ def _video(args: argparse.Namespace, cameras: Cameras | None,
     with common.option("--video"):
         return VideoFile(args.video, options.names[0], options.rate, options.width,
                          options.height, args.force, inputs)
+
+
+def report_video(camera: CameraRecorder | None, video: VideoFile | None) -> int | None:
+    """Say on stderr what became of the video; the exit code if it could not be written."""
+    if camera is not None and camera.failure is not None:
+        print(f"apf-mj: error: {camera.failure}", file=sys.stderr)
+        return common.EXIT_WRITE_FAILED
+    if video is not None:
+        print(f"apf-mj: video {video.path}: {video.frames} frames ({video.codec})",
+              file=sys.stderr)
+    return None
 
 
 def _loopback(host: str) -> bool:

@@ -4,24 +4,42 @@ from __future__ import annotations
 
 import argparse
 import json
-from collections.abc import Sequence
 from pathlib import Path
 
 from apf_mj import stops
 from apf_mj.cli import common
 from apf_mj.errors import InputError
-from apf_mj.model.fleet import load_fleet
+from apf_mj.model.fleet import Fleet, load_fleet
 from apf_mj.nav.methods import Settings, controller_for
 from apf_mj.sim.config import RunConfig
-from apf_mj.sim.fleet import FleetOutcome, run_fleet
+from apf_mj.sim.fleet import FleetOutcome, SharedObserver, run_fleet
 from apf_mj.sim.limits import check_run
 from apf_mj.sim.loop import Observer
 
-SINGLE_ONLY = ("start", "goal", "camera", "video", "viewer")
-"""``run``'s options that a multi-robot world does not take (each robot has its own start and
-goal in the file; cameras and MuJoCo's viewer follow one robot)."""
+SINGLE_ONLY = ("start", "goal")
+"""``run``'s options that a multi-robot world does not take: each robot has its own start and
+goal in the file."""
+VIEWS = ("camera", "video", "viewer")
+"""``run``'s options that show the run; ``--follow`` chooses the robot they follow."""
 STEERING = "a world of several robots takes no settings or goal from a viewer"
 """Why a live view of several robots refuses the Parameters panel and goal clicks."""
+
+
+def followed(args: argparse.Namespace, fleet: Fleet) -> int:
+    """The number of the robot ``--follow`` names in ``fleet``: the first if it names none.
+
+    Raises:
+        InputError: No robot of that name, or nothing to follow it with.
+    """
+    if args.follow is None:
+        return 0
+    if args.follow not in fleet.names:
+        raise InputError(f"--follow {args.follow}: no such robot in {fleet.world_path}; there "
+                         f"are {', '.join(fleet.names)}")
+    if not any(getattr(args, name) for name in VIEWS):
+        raise InputError("--follow: chooses the robot that --camera, --video and --viewer "
+                         "follow; add one of them, or drop --follow")
+    return fleet.names.index(args.follow)
 
 
 def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settings,
@@ -32,6 +50,7 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
             raise InputError(f"--{name}: not for a world of several robots ({world}); each "
                              "robot's start and goal are in the file")
     fleet = load_fleet(world, robot)
+    follow = followed(args, fleet)
     settings = settings.for_world(True)
     controllers = []
     for member in fleet.members:
@@ -45,48 +64,68 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
         controllers.append(controller)
     with common.option("--control-rate"):
         config.steps_per_update(fleet.model.opt.timestep)
-    recording = None
-    observers: Sequence[Sequence[Observer]] | None = None
-    recorder = None
     if args.out is not None and args.no_record:
         raise InputError("--out goes with recording; drop --no-record or --out")
-    from apf_mj.cli.run import announce_live, live_options
+    from apf_mj.cli.run import announce_live, live_options, make_cameras, open_video, report_video
 
     live = live_options(args)
-    if not args.no_record or live is not None:
-        from apf_mj.record.fleet_recorder import FleetRecorder
-        from apf_mj.record.writer import default_path
+    # Cameras that follow a robot follow the one --follow names; without it, a video films
+    # the whole world.
+    member = fleet.members[follow]
+    cameras = make_cameras(args, member.scenario, "chase" if args.follow else "overview",
+                           [m.scenario.goal for m in fleet.members])
+    video = open_video(args, cameras, (world, robot))
+    recording = None
+    recorder = camera = None
+    try:  # the partial files go, whatever stops the run before it is finished
+        shared: list[Observer] = []
+        viewer = None
+        if args.viewer:
+            from apf_mj.record.viewer import MujocoViewer
 
-        if not args.no_record:
-            recording = args.out
-            if recording is None:
-                common.DEFAULT_LOGS.mkdir(exist_ok=True)
-                recording = default_path(common.DEFAULT_LOGS, fleet.name, args.method)
-        recorder = FleetRecorder(recording, fleet, args.force, (world, robot),
-                                 "--out" if args.out is not None else "recording")
-        observers = recorder.observers
-    server = None
-    if live is not None and recorder is not None:
-        from apf_mj.record.live import LiveServer
-        from apf_mj.sim.fleet import SharedObserver
+            viewer = MujocoViewer()  # no display: an error now, before the recording is opened
+        if not args.no_record or live is not None:
+            from apf_mj.record.fleet_recorder import FleetRecorder
+            from apf_mj.record.writer import default_path
 
-        try:
+            if not args.no_record:
+                recording = args.out
+                if recording is None:
+                    common.DEFAULT_LOGS.mkdir(exist_ok=True)
+                    recording = default_path(common.DEFAULT_LOGS, fleet.name, args.method)
+            recorder = FleetRecorder(recording, fleet, args.force, (world, robot),
+                                     "--out" if args.out is not None else "recording",
+                                     follow=member.name if args.camera else None)
+        server = None
+        if live is not None and recorder is not None:
+            from apf_mj.record.live import LiveServer
+
             server = LiveServer(recorder.context, live.host, live.port, live.speed,
                                 end=live.end, steering=STEERING)
-        except BaseException:
-            recorder.discard()  # nothing was recorded: leave no partial file behind
-            raise
-        shared = SharedObserver(server, len(fleet.members))
-        observers = [[*robot_observers, shared] for robot_observers in recorder.observers]
-        announce_live(live.host, server.port)
-    try:
+            shared.append(server)
+            announce_live(live.host, server.port)
+        if cameras is not None:
+            from apf_mj.record.camera import CameraRecorder
+
+            context = recorder.context if recorder is not None and args.camera else None
+            camera = CameraRecorder(cameras, context, video, member.name)
+            shared.append(camera)
+        if viewer is not None:
+            shared.append(viewer)
+        seats = SharedObserver(shared, len(fleet.members), follow)
+        own = recorder.observers if recorder is not None else [[] for _ in fleet.members]
+        observers = [[*robot_observers, seats.seat(i)] if shared else list(robot_observers)
+                     for i, robot_observers in enumerate(own)]
         with common.signals_end_the_run() as stop:
             if server is not None:
                 server.stop_when = stop  # the live pacing stops waiting on a signal
             outcome = run_fleet(fleet, controllers, config, observers, stop)
     except BaseException:
+        # Stopped on an error: no half-written recording or video.
+        if video is not None:
+            video.discard()
         if recorder is not None:
-            recorder.discard()  # stopped on an error: no half-written recording
+            recorder.discard()
         raise
     if recorder is not None:
         recorder.close()
@@ -97,6 +136,9 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
     else:
         print(outcome)
         print(f"  recording: {recording if recording is not None else 'off'}")
+    failed = report_video(camera, video)
+    if failed is not None:
+        return failed
     statuses = {o.status for o in outcome.outcomes}
     if "interrupted" in statuses:
         detail = next(o.detail for o in outcome.outcomes if o.status == "interrupted")

@@ -7,12 +7,15 @@ Robot ``r1``'s topics are ``/r1/robot/pose``, ``/r1/scan``, ``/r1/apf/state`` an
 ``/scene/robots`` (every robot's geoms, locked to its frames) and ``/log`` (each robot's
 start and end, named). A world with movers adds what a single run's recording has of them
 (:mod:`~apf_mj.record.mover_scene`): ``/scene/movers``, ``/scene/mover_trails`` and a frame
-``mover/<name>`` each on ``/tf``. A single-robot run's topics are left as they are
+``mover/<name>`` each on ``/tf``. With cameras, their images (:mod:`~apf_mj.record.camera`):
+the followed robot's cameras on its topics (``/r2/camera/chase``), the world's on shared
+ones (``/camera/overview``). A single-robot run's topics are left as they are
 (:mod:`~apf_mj.record.topic_table`).
 
 The file is written under ``<name>.partial`` and moved into place at the end, as a single
 run's recording is (:class:`~apf_mj.record.writer.McapFile`); its metadata holds the robots
-(``fleet``) and, at the end, each robot's outcome (``outcome/<name>``).
+(``fleet``, with the robot the cameras follow, ``follow``) and, at the end, each robot's
+outcome (``outcome/<name>``).
 """
 
 from __future__ import annotations
@@ -189,10 +192,12 @@ class FleetRecorder:
     """
 
     def __init__(self, path: Path | None, fleet: Fleet, overwrite: bool = False,
-                 inputs: Sequence[Path] = (), label: str = "recording") -> None:
+                 inputs: Sequence[Path] = (), label: str = "recording",
+                 follow: str | None = None) -> None:
         """Open ``path`` for the run of ``fleet``; ``label`` names it in messages.
 
         With no ``path`` the messages are logged to :attr:`context` alone, for a live server.
+        ``follow`` names the robot the recorded cameras follow, kept in the metadata.
 
         Raises:
             InputError: The file cannot be written (as a single run's recording).
@@ -231,7 +236,8 @@ class FleetRecorder:
             "world": fleet.name, "world_file": str(fleet.world_path),
             "robots": json.dumps([{"name": m.name, "robot_file": str(m.scenario.robot_path),
                                    "start": list(m.entry.start), "goal": list(m.entry.goal),
-                                   "method": m.entry.method} for m in fleet.members])})
+                                   "method": m.entry.method} for m in fleet.members]),
+            **({} if follow is None else {"follow": follow})})
 
     @property
     def failure(self) -> str | None:

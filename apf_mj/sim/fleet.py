@@ -215,35 +215,74 @@ class SharedPhysics:
 
 
 class SharedObserver:
-    """One observer of the whole run of several robots, in each robot's list of observers.
+    """Observers of the whole run of several robots, as seen by the one robot it follows.
 
-    It is told of the start by the first robot's, of each update time once (the robots update
-    at the same times), and of the end after the last robot's, with that robot's outcome: a
-    live server paces the run once per period and stops serving when every robot has ended.
+    Each robot's list of observers takes its :meth:`seat`. The observers are told of the
+    followed robot's start, of each update time once (the robots update at the same times)
+    with the followed robot's update, and of the end after the last robot's, with the followed
+    robot's outcome. Once the followed robot has ended, each later update time still comes
+    (with the followed robot's last update, at that time and on that state): a live server
+    paces the whole run, a camera films to its end, a viewer shows it.
     """
 
-    def __init__(self, observer: Observer, robots: int) -> None:
-        """Share ``observer`` among ``robots`` robots."""
-        self.observer, self._left = observer, robots
-        self._started, self._last = False, -math.inf
+    def __init__(self, observers: Sequence[Observer], robots: int, follow: int = 0) -> None:
+        """Share ``observers`` among ``robots`` robots, following robot number ``follow``."""
+        if not 0 <= follow < robots:
+            raise ValueError(f"robot {follow} followed, of {robots}")
+        self.observers, self.follow, self._left = list(observers), follow, robots
+        self._last = -math.inf
+        self._followed: StepInfo | None = None
+        self._ended: Outcome | None = None
+        self._seats = [_Seat(self, i) for i in range(robots)]
 
-    def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
-        """The first robot's start: the run's."""
-        if not self._started:
-            self._started = True
-            self.observer.on_start(scenario, controller, config)
+    def seat(self, robot: int) -> Observer:
+        """The observer to put in robot number ``robot``'s list."""
+        return self._seats[robot]
 
-    def on_step(self, info: StepInfo) -> None:
-        """The first robot's update at each time, of whichever robots are still going."""
+    def on_start(self, robot: int, scenario: Scenario, controller: Controller,
+                 config: RunConfig) -> None:
+        """Robot ``robot`` starts: the run's start, if it is the followed one."""
+        if robot == self.follow:
+            for observer in self.observers:
+                observer.on_start(scenario, controller, config)
+
+    def on_step(self, robot: int, info: StepInfo) -> None:
+        """Robot ``robot``'s update: the followed one's, or its last at this new time."""
+        if robot == self.follow:
+            self._followed = info
+        elif self._ended is None or self._followed is None:
+            return
+        else:
+            info = self._followed._replace(time=info.time, data=info.data)
         if info.time != self._last:
             self._last = info.time
-            self.observer.on_step(info)
+            for observer in self.observers:
+                observer.on_step(info)
 
-    def on_end(self, outcome: Outcome) -> None:
-        """After the last robot's end: the run's."""
+    def on_end(self, robot: int, outcome: Outcome) -> None:
+        """Robot ``robot`` ended; after the last one, the run has, with the followed's outcome."""
+        if robot == self.follow:
+            self._ended = outcome
         self._left -= 1
         if self._left == 0:
-            self.observer.on_end(outcome)
+            for observer in self.observers:
+                observer.on_end(self._ended if self._ended is not None else outcome)
+
+
+class _Seat:
+    """Robot number ``robot``'s observer of a :class:`SharedObserver`."""
+
+    def __init__(self, shared: SharedObserver, robot: int) -> None:
+        self.shared, self.robot = shared, robot
+
+    def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
+        self.shared.on_start(self.robot, scenario, controller, config)
+
+    def on_step(self, info: StepInfo) -> None:
+        self.shared.on_step(self.robot, info)
+
+    def on_end(self, outcome: Outcome) -> None:
+        self.shared.on_end(self.robot, outcome)
 
 
 def shared_runs(fleet: Fleet, config: RunConfig,
