@@ -263,6 +263,28 @@ def test_a_full_disk_mid_run_still_prints_the_outcome(tmp_path, monkeypatch, cap
     assert len(salvage(tmp_path / "full.mcap.partial").messages) > 0
 
 
+def test_a_full_disk_in_a_fleet_run_fails_in_one_line_and_keeps_the_partial(
+        tmp_path, monkeypatch, capsys):
+    import foxglove
+
+    from apf_mj.model import fleet_scenes
+
+    real_open = foxglove.open_mcap
+    monkeypatch.setattr("apf_mj.record.writer.foxglove.open_mcap",
+                        lambda *a, **k: _FailingWriter(real_open(*a, **k)))
+    world = tmp_path / "corridor.xml"
+    world.write_text(fleet_scenes.corridor(0))
+    out = tmp_path / "full.mcap"
+    assert main(["run", "--world", str(world), "--time-limit", "2.5", "--out", str(out)]) == 3
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and "the disk is full" in lines[0], captured.err
+    assert "full.mcap.partial" in lines[0] and "Traceback" not in captured.err
+    assert not out.exists()
+    assert f"recording: unfinished: {out}.partial" in captured.out
+    assert len(salvage(tmp_path / "full.mcap.partial").messages) > 0
+
+
 def test_out_with_no_record_is_refused(tmp_path, capsys):
     assert main([*RUN, "--no-record", "--out", str(tmp_path / "x.mcap")]) == 2
     assert "--out goes with recording" in capsys.readouterr().err

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from apf_mj import stops
@@ -11,6 +12,7 @@ from apf_mj.cli import common
 from apf_mj.errors import InputError
 from apf_mj.model.fleet import Fleet, load_fleet
 from apf_mj.nav.methods import Settings, controller_for
+from apf_mj.outputs import partial_path
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.fleet import FleetOutcome, SharedObserver, run_fleet
 from apf_mj.sim.limits import check_run
@@ -127,18 +129,29 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
         if recorder is not None:
             recorder.discard()
         raise
+    failure = None
     if recorder is not None:
         recorder.close()
+        failure = recorder.failure
+    # A recording that could not be finished is still its partial file: no more is promised.
+    unfinished = None if recording is None or failure is None else partial_path(recording)
+    if unfinished is not None:
+        recording = None
     outcome = FleetOutcome(outcome.world, outcome.names, tuple(
-        o.with_settings(settings, recording) for o in outcome.outcomes))
+        o.with_settings(settings, recording, unfinished) for o in outcome.outcomes))
     if args.json:
         print(json.dumps(outcome.to_dict()))
     else:
         print(outcome)
-        print(f"  recording: {recording if recording is not None else 'off'}")
+        shown = recording if recording is not None else (
+            f"unfinished: {unfinished}" if unfinished is not None else "off")
+        print(f"  recording: {shown}")
     failed = report_video(camera, video)
     if failed is not None:
         return failed
+    if failure is not None:
+        print(f"apf-mj: error: {failure} (apf-mj recover salvages it)", file=sys.stderr)
+        return common.EXIT_WRITE_FAILED
     statuses = {o.status for o in outcome.outcomes}
     if "interrupted" in statuses:
         detail = next(o.detail for o in outcome.outcomes if o.status == "interrupted")
