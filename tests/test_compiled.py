@@ -18,7 +18,7 @@ from oracles import steering as steering_oracle
 
 from apf_mj.model.resources import builtin_worlds, default_robot, robot_path
 from apf_mj.model.world import load_scenario
-from apf_mj.nav import escape_step, jit
+from apf_mj.nav import escape_plan, escape_step, jit
 from apf_mj.nav.controller import KnownPoints, SteerSettings, steer
 from apf_mj.nav.drive import DiffDrive, HeadingParams, limit_wheels
 from apf_mj.nav.escape import EscapeController
@@ -381,13 +381,15 @@ def test_an_escape_run_follows_its_plan_in_one_call_and_leaves_it_where_it_must(
                 blind.flags.writeable = False
                 controller._navigation = blind
             if k == 450:  # and for a while every plan finds no way
-                controller._march = lambda grid, *_: np.full(grid.shape, np.inf)
+                escape_plan.march = lambda grid, *_: np.full(grid.shape, np.inf)
             if k == 500:
-                del controller._march
+                escape_plan.march = marching
 
         def on_end(self, outcome) -> None:
             self.outcome = outcome
 
+    marching = escape_plan.march
+    monkeypatch.setattr(escape_plan, "march", marching)  # put back after the run in any case
     answers: list[int | str] = []
     jit.compile_all()  # the kernel itself, not its stand-in that compiles them
     tick = escape_step.escape_tick

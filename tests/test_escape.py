@@ -193,8 +193,7 @@ def test_remembered_points_behind_are_discs_to_the_safety_layer():
 
 
 def test_plans_march_only_as_far_as_the_robot_needs_and_change_nothing(monkeypatch):
-    from apf_mj.nav import escape as escape_module
-    from apf_mj.nav import marching
+    from apf_mj.nav import escape_plan, marching
 
     def drive_office():
         scenario = load_scenario(builtin_worlds()["indoor_office"], default_robot())
@@ -217,7 +216,7 @@ def test_plans_march_only_as_far_as_the_robot_needs_and_change_nothing(monkeypat
 
     narrowed, anew, taken = drive_office()
     # Every plan marched whole, from nothing.
-    monkeypatch.setattr(escape_module, "PLAN_ROOM", 1e9)
+    monkeypatch.setattr(escape_plan, "PLAN_ROOM", 1e9)
     monkeypatch.setattr(marching.Marcher, "_prior", lambda self, *args: (np.zeros((0, 0)), 0.0))
     whole, all_anew, none_taken = drive_office()
     # The same run, cell for cell of the way, with fewer cells marched anew.
@@ -228,18 +227,18 @@ def test_plans_march_only_as_far_as_the_robot_needs_and_change_nothing(monkeypat
 
 
 def test_a_plan_reaches_the_robot_when_the_cheapest_cell_near_it_lies_across_a_wall():
+    from apf_mj.nav import escape_plan
     from apf_mj.nav.escape_params import PLAN_NEAR, PLAN_ROOM
     from apf_mj.nav.mapping import OccupancyGrid
+    from apf_mj.nav.marching import Marcher
 
-    scenario = load_scenario(builtin_worlds()["indoor_office"], default_robot())
-    controller = controller_for(scenario.robot, "escape")
     grid = OccupancyGrid(0.1, 0.15, np.array([-6.0, -6.0]), np.array([6.0, 6.0]), 0.5)
     grid.mark(np.c_[np.full(101, 0.05), np.linspace(-5.0, 5.0, 101)])  # a thin wall, 10 m
     goal, robot = np.array([0.5, 0.05]), np.array([-0.25, 0.05])
     here = grid.cell(robot)
     windowed = grid.travel_costs(goal, near=(robot, PLAN_NEAR), room=PLAN_ROOM)
     assert not grid.blocked[here] and np.isinf(windowed[here])  # the window alone falls short
-    cost = controller._march(grid, robot, goal)
+    cost = escape_plan.march(grid, robot, goal, Marcher())
     assert np.isfinite(cost[here]) and grid.way(cost, robot, 1.5) is not None
     np.testing.assert_array_equal(cost, grid.travel_costs(goal))  # the whole march's costs
 

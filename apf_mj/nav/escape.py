@@ -18,10 +18,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from apf_mj.nav import escape_step, grid_walks, recovery
+from apf_mj.nav import escape_plan, escape_step, grid_walks, recovery
 from apf_mj.nav.controller import Command, Controller
 from apf_mj.nav.drive import Twist, WheelSpeeds, limit_wheels
-from apf_mj.nav.escape_params import PLAN_KEEP, PLAN_NEAR, PLAN_ROOM, WALL_SECTORS, EscapeParams
+from apf_mj.nav.escape_params import WALL_SECTORS, EscapeParams
 from apf_mj.nav.fields import FIELDS, Field, FieldKind, modified_field
 from apf_mj.nav.mapping import OccupancyGrid, wall_labels
 from apf_mj.nav.marching import Marcher
@@ -419,47 +419,11 @@ class EscapeController(Controller):
         assert grid is not None  # the map exists by now
         grid.fit(np.asarray(position).reshape(1, 2), self.escape.map_margin)
         self._closed = [(spot, until) for spot, until in self._closed if until > self._time]
-        closed = [grid.cell(spot) for spot, _ in self._closed]
-        saved = [(c, int(grid.evidence[c])) for c in closed
-                 if 0 <= c[0] < grid.shape[0] and 0 <= c[1] < grid.shape[1]]
-        for c, _ in saved:  # closed for this plan only
-            grid.evidence[c] = 1
-        cells = np.array([c for c, _ in saved], dtype=int).reshape(-1, 2)
-        grid._settle(cells)
-        navigation = self._march(grid, position, goal)
-        # Read-only, as the marcher's own are: the kernels are compiled for one kind of plan.
-        navigation.flags.writeable = False
-        self._navigation = navigation
-        for c, value in saved:
-            grid.evidence[c] = value
-        grid._settle(cells)
+        self._navigation = escape_plan.plan(
+            grid, position, goal, [spot for spot, _ in self._closed], self._marcher)
         self.plans += 1
         self.plan_seconds += time.perf_counter() - started
         self._planned_at, self._planned_version = self._time, grid.version
-
-    def _march(self, grid: OccupancyGrid, position: np.ndarray, goal: np.ndarray
-               ) -> np.ndarray:
-        """The navigation function, marched only as far as the robot needs.
-
-        Beyond the robot's cost the march keeps to the way there (cells whose cost and
-        straight line to the robot are within :data:`.PLAN_ROOM` of it) and stops
-        :data:`.PLAN_ROOM` beyond it; it takes over from the last plan the costs that the map's
-        changes since have left standing
-        (:class:`~apf_mj.nav.marching.Marcher`): far from the robot, the map seldom changes.
-        Where that leaves the robot's own open cell unreached, the march goes on as far as it
-        may. A map without comfort bands is marched whole, by scikit-fmm.
-        """
-        if grid.comfort <= 0:
-            return np.ma.filled(grid.navigation(goal), np.inf)  # no bands: scikit-fmm, all of it
-        cost = grid.travel_costs(goal, near=(position, PLAN_NEAR), room=PLAN_ROOM,
-                                 marcher=self._marcher, keep=PLAN_KEEP)
-        i, j = grid.cell(position)
-        if (0 <= i < grid.shape[0] and 0 <= j < grid.shape[1]
-                and grid.inflated_counts[i, j] == 0 and not cost[i, j] < math.inf):
-            # The cheapest cell near the robot lay across a thin wall, or the robot's own cell
-            # far dearer than it: the whole march, going on from this one.
-            cost = grid.travel_costs(goal, marcher=self._marcher)
-        return cost
 
     def _carrot(self, position: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray | None, float]:
         grid, esc = self.grid, self.escape
