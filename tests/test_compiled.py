@@ -352,8 +352,10 @@ def test_escape_s_carrot_after_a_plan_that_grew_the_map():
     ("indoor_apartment", "diffbot", {}, {escape_step.TICK_GROW}),
     # Impatient recoveries: the robot backs out, turns, and follows its plan again. (Within
     # 1 s of the start nothing behind the Jackal's fan has been seen, so each recovery there
-    # turns to look rather than back; a 2 s window lets it get under way first.)
-    ("narrow_gap", "jackal", {"recover_window": 2.0, "recover_motion": 0.4}, {"recover"}),
+    # turns to look rather than back; a 2 s window lets it get under way first. With unknown
+    # space dearer than the open, the default, it never stalls there: here it is as the open.)
+    ("narrow_gap", "jackal", {"recover_window": 2.0, "recover_motion": 0.4,
+                              "unknown_weight": 0.0}, {"recover"}),
     # Plans that show no way: the call finds no carrot, and Python plans again or forgets.
     ("u_trap", "jackal", {}, {"no way"}),
 ])

@@ -29,6 +29,7 @@ from apf_mj.nav.perception import Percept, grow
 from apf_mj.nav.progress import MotionMonitor, StuckDetector
 from apf_mj.nav.ray_filter import RayFilter, noisy_discs
 from apf_mj.nav.safety import known_points_of, safe_wheels
+from apf_mj.nav.unknown import unknown_cost
 
 
 @dataclass
@@ -420,7 +421,8 @@ class EscapeController(Controller):
         grid.fit(np.asarray(position).reshape(1, 2), self.escape.map_margin)
         self._closed = [(spot, until) for spot, until in self._closed if until > self._time]
         self._navigation = escape_plan.plan(
-            grid, position, goal, [spot for spot, _ in self._closed], self._marcher)
+            grid, position, goal, [spot for spot, _ in self._closed], self._marcher,
+            unknown_cost(grid.arrays, self.escape.unknown_weight))
         self.plans += 1
         self.plan_seconds += time.perf_counter() - started
         self._planned_at, self._planned_version = self._time, grid.version

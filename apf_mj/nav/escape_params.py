@@ -65,6 +65,9 @@ class EscapeParams:
         map_slack: A mapped point behind the robot that this scan did not hit again is a disc
             of this radius to the safety layer: the map keeps a point per cell, and a corner
             can lie between two [m].
+        unknown_weight: A plan crosses unknown space at ``1 + unknown_weight * share`` times
+            the cost of the open, ``share`` the fraction of the cells seen that were occupied
+            (:mod:`~apf_mj.nav.unknown`); 0 takes unknown space as open [-].
     """
 
     resolution: float = 0.1
@@ -91,11 +94,12 @@ class EscapeParams:
     recover_align: float = 0.35
     map_reach: float = 1.2
     map_slack: float = 0.05
+    unknown_weight: float = 8.0
 
     def __post_init__(self) -> None:
         check_numbers(self, non_negative=("margin", "comfort", "detour_range", "field_first",
                                           "map_slack", "carve", "guess_walls", "min_replan",
-                                          "check_ahead", "recover_align"))
+                                          "check_ahead", "recover_align", "unknown_weight"))
         if self.straightness < 1.0:
             raise ParameterError(f"parameter straightness must be >= 1, got {self.straightness}")
         for name in ("field_first", "guess_walls"):

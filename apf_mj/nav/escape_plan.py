@@ -1,7 +1,7 @@
 """How ``escape`` plans on its map: the navigation function it follows, marched as it needs.
 
 :func:`plan` closes the spots a recovery closed for one plan, marches (:func:`march`), and
-opens them again.
+opens them again. The march costs unknown space as :mod:`apf_mj.nav.unknown` learns it.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ if TYPE_CHECKING:
 
 
 def plan(grid: OccupancyGrid, position: np.ndarray, goal: np.ndarray,
-         closed: list[np.ndarray], marcher: Marcher) -> np.ndarray:
+         closed: list[np.ndarray], marcher: Marcher, unknown: float) -> np.ndarray:
     """The navigation function [m] (inf where unreachable) from ``position`` to ``goal``.
 
     Args:
@@ -29,6 +29,7 @@ def plan(grid: OccupancyGrid, position: np.ndarray, goal: np.ndarray,
         goal: The goal (2,) [m].
         closed: Spots (2,) [m] whose cells are taken as occupied for this plan only.
         marcher: Marches the grid's plans one after another (:func:`march`).
+        unknown: Travel through unknown space costs this many times the open [-].
 
     Returns:
         The costs, read-only: the kernels are compiled for one kind of plan.
@@ -40,7 +41,7 @@ def plan(grid: OccupancyGrid, position: np.ndarray, goal: np.ndarray,
         grid.evidence[c] = 1
     changed = np.array([c for c, _ in saved], dtype=int).reshape(-1, 2)
     grid._settle(changed)
-    navigation = march(grid, position, goal, marcher)
+    navigation = march(grid, position, goal, marcher, unknown)
     navigation.flags.writeable = False
     for c, value in saved:
         grid.evidence[c] = value
@@ -48,8 +49,8 @@ def plan(grid: OccupancyGrid, position: np.ndarray, goal: np.ndarray,
     return navigation
 
 
-def march(grid: OccupancyGrid, position: np.ndarray, goal: np.ndarray, marcher: Marcher
-          ) -> np.ndarray:
+def march(grid: OccupancyGrid, position: np.ndarray, goal: np.ndarray, marcher: Marcher,
+          unknown: float = 1.0) -> np.ndarray:
     """The navigation function, marched only as far as the robot needs.
 
     Beyond the robot's cost the march keeps to the way there (cells whose cost and
@@ -58,16 +59,16 @@ def march(grid: OccupancyGrid, position: np.ndarray, goal: np.ndarray, marcher: 
     changes since have left standing (:class:`~apf_mj.nav.marching.Marcher`): far from the
     robot, the map seldom changes. Where that leaves the robot's own open cell unreached, the
     march goes on as far as it may. A map without comfort bands is marched whole, by
-    scikit-fmm.
+    scikit-fmm, with unknown space as open.
     """
     if grid.comfort <= 0:
         return np.ma.filled(grid.navigation(goal), np.inf)  # no bands: scikit-fmm, all of it
     cost = grid_plan.travel_costs(grid, goal, near=(position, PLAN_NEAR), room=PLAN_ROOM,
-                                  marcher=marcher, keep=PLAN_KEEP)
+                                  marcher=marcher, keep=PLAN_KEEP, unknown=unknown)
     i, j = grid.cell(position)
     if (0 <= i < grid.shape[0] and 0 <= j < grid.shape[1]
             and grid.inflated_counts[i, j] == 0 and not cost[i, j] < math.inf):
         # The cheapest cell near the robot lay across a thin wall, or the robot's own cell
         # far dearer than it: the whole march, going on from this one.
-        cost = grid_plan.travel_costs(grid, goal, marcher=marcher)
+        cost = grid_plan.travel_costs(grid, goal, marcher=marcher, unknown=unknown)
     return cost

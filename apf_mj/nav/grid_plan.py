@@ -18,6 +18,7 @@ from apf_mj.errors import ParameterError
 from apf_mj.nav.grid_cells import GridArrays
 from apf_mj.nav.jit import kernel
 from apf_mj.nav.marching import Marcher, travel_time
+from apf_mj.nav.unknown import slow_unknown
 
 if TYPE_CHECKING:
     from apf_mj.nav.mapping import OccupancyGrid
@@ -117,7 +118,8 @@ def navigation(grid: OccupancyGrid, goal: np.ndarray, comfort: float | None = No
 
 def travel_costs(grid: OccupancyGrid, goal: np.ndarray, narrow: float = 0.0,
                  near: tuple[np.ndarray, float] | None = None, room: float = 0.0,
-                 marcher: Marcher | None = None, keep: float = 0.0) -> np.ndarray:
+                 marcher: Marcher | None = None, keep: float = 0.0, unknown: float = 1.0
+                 ) -> np.ndarray:
     """:func:`navigation` of a grid with comfort bands, inf where unreachable, unmasked.
 
     The fast march of :func:`~apf_mj.nav.marching.travel_time`.
@@ -135,6 +137,8 @@ def travel_costs(grid: OccupancyGrid, goal: np.ndarray, narrow: float = 0.0,
             over what the grid's changes since the last left standing.
         keep: With ``near``, every cell within this distance [m] of its square is costed
             up to the room, on the way there or off it.
+        unknown: Travel through unknown space costs this many times more than through the
+            open (:func:`~apf_mj.nav.unknown.slow_unknown`) [-], >= 1.
 
     Returns:
         The cost [m] from the goal cell's centre (0 there), a new array (the marcher's own,
@@ -142,12 +146,14 @@ def travel_costs(grid: OccupancyGrid, goal: np.ndarray, narrow: float = 0.0,
 
     Raises:
         ParameterError: The grid has no comfort bands, ``near`` is not a finite point
-            and reach, or ``keep`` is not finite and >= 0.
+            and reach, ``keep`` is not finite and >= 0, or ``unknown`` is not finite and >= 1.
     """
     if grid.arrays.bands != 3:
         raise ParameterError("travel costs need a grid with comfort bands (comfort > 0)")
     if not 0 <= keep < math.inf:
         raise ParameterError(f"keep must be finite and >= 0 [m], got {keep}")
+    if not 1 <= unknown < math.inf:
+        raise ParameterError(f"unknown must be finite and >= 1 [-], got {unknown}")
     if near is not None:
         point, reach = np.asarray(near[0], dtype=float), float(near[1])
         if point.shape != (2,) or not np.all(np.isfinite(point)):
@@ -165,11 +171,14 @@ def travel_costs(grid: OccupancyGrid, goal: np.ndarray, narrow: float = 0.0,
     if near is not None:
         (ci, cj), k = grid.cell(point), int(math.ceil(reach / grid.resolution))
         window = (ci - k, ci + k + 1, cj - k, cj + k + 1)
+    speed = speeds(grid.arrays)
+    if unknown > 1:
+        slow_unknown(grid.arrays, speed, float(unknown))
     if marcher is not None:
-        cost = marcher.march(speeds(grid.arrays), mask, (gi, gj), grid.resolution, grid.origin,
+        cost = marcher.march(speed, mask, (gi, gj), grid.resolution, grid.origin,
                              narrow, window, room, keep)
     else:
-        cost = travel_time(speeds(grid.arrays), mask, (gi, gj), grid.resolution, narrow,
+        cost = travel_time(speed, mask, (gi, gj), grid.resolution, narrow,
                            near=window, room=room, keep=keep)
     return cost
 
