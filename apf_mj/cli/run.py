@@ -84,7 +84,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--json", action="store_true",
                         help="print the outcome as one JSON object")
     record = parser.add_argument_group("recording and live view")
-    record.add_argument("--out", type=Path, default=None, metavar="PATH",
+    record.add_argument("--out", type=common.path, default=None, metavar="PATH",
                         help="MCAP file to record to (default: "
                              "logs/<UTC time>_<world>_<method>.mcap)")
     record.add_argument("--no-record", action="store_true", help="do not record")
@@ -105,7 +105,7 @@ def register(commands: argparse._SubParsersAction) -> None:
                              "OSMesa)")
     record.add_argument("--camera-rate", type=common.positive, default=10.0, metavar="HZ",
                         help="frames per second of simulated time, per camera (default: 10)")
-    record.add_argument("--video", type=Path, default=None, metavar="FILE.mp4",
+    record.add_argument("--video", type=common.path, default=None, metavar="FILE.mp4",
                         help="also write the frames of the first --camera (default: chase) to "
                              "a video file, H.264 at --camera-rate; needs the render extra; "
                              "--force replaces an existing file")
@@ -166,6 +166,7 @@ def execute(args: argparse.Namespace) -> int:
 
         return run_fleet.execute(args, world, robot, settings, config)
     scenario = common.load(world, robot, args.start, args.goal)
+    settings = settings.for_world(bool(scenario.movers))
     controller = controller_for(scenario.robot, args.method, settings)
     # Checked before any file is opened: a control rate too low, a map too big for the world.
     with common.option("--control-rate"):
@@ -175,7 +176,8 @@ def execute(args: argparse.Namespace) -> int:
     cameras = _cameras(args, scenario)
     video = _video(args, cameras, (world, robot))
     camera: CameraRecorder | None = None
-    try:  # the video's partial file goes, whatever stops the run before it is finished
+    opened: RunObservers | None = None
+    try:  # the partial files go, whatever stops the run before it is finished
         viewer = None
         if args.viewer:
             from apf_mj.record.viewer import MujocoViewer
@@ -200,8 +202,11 @@ def execute(args: argparse.Namespace) -> int:
             outcome = run(scenario, controller, config, opened.observers, stop,
                           inbox=opened.inbox)
     except BaseException:
+        # An error part way (a policy that fails, say) ends the command: no half-written file.
         if video is not None:
             video.discard()
+        if opened is not None:
+            opened.discard()
         raise
     # A recording that could not be finished is still its partial file: no more is promised.
     recording = opened.recording
@@ -248,16 +253,7 @@ def _observers(args: argparse.Namespace, world_name: str,
                 raise InputError(f"logs folder {common.DEFAULT_LOGS.resolve()}: cannot be "
                                  f"created ({exc.strerror}); use --out or --no-record") from None
             record = default_path(common.DEFAULT_LOGS, world_name, file_label(args.method))
-    live = (LiveOptions(args.live_host, args.live_port, args.live_speed, end=args.time_limit)
-            if args.live else None)
-    if args.live:
-        from apf_mj.record.live import check_speed
-
-        with common.option("--live-speed"):
-            check_speed(args.live_speed)
-    if args.live and not args.live_host.strip():
-        raise InputError("--live-host: empty; give an address of this machine, such as "
-                         "127.0.0.1")
+    live = live_options(args)
     while True:
         try:
             # Camera frames go to the run's own Foxglove context: no recording process then.
@@ -269,15 +265,36 @@ def _observers(args: argparse.Namespace, world_name: str,
                 raise
             # Another run took the default name this very second: take the next one.
             record = default_path(common.DEFAULT_LOGS, world_name, file_label(args.method))
-    if opened.live_port is not None and not _loopback(args.live_host):
-        # Said once the server is up: an address it cannot serve on is refused before.
-        print(f"apf-mj: warning: the live server on {args.live_host} is reachable from other "
+    if opened.live_port is not None:
+        announce_live(args.live_host, opened.live_port)
+    return opened
+
+
+def live_options(args: argparse.Namespace) -> LiveOptions | None:
+    """The live server's options, checked; None without ``--live``."""
+    if not args.live:
+        return None
+    from apf_mj.record.live import check_speed
+
+    with common.option("--live-speed"):
+        check_speed(args.live_speed)
+    if not args.live_host.strip():
+        raise InputError("--live-host: empty; give an address of this machine, such as "
+                         "127.0.0.1")
+    return LiveOptions(args.live_host, args.live_port, args.live_speed, end=args.time_limit)
+
+
+def announce_live(host: str, port: int) -> None:
+    """Say on stderr where the live server serves; warn if other machines can reach it.
+
+    Said once the server is up: an address it cannot serve on is refused before.
+    """
+    if not _loopback(host):
+        print(f"apf-mj: warning: the live server on {host} is reachable from other "
               "machines, and it has no authentication: anyone who can reach it sees the run",
               file=sys.stderr)
-    if opened.live_port is not None:
-        print(f"apf-mj: serving live on ws://{args.live_host}:{opened.live_port} "
-              "(Foxglove: Open connection > Foxglove WebSocket)", file=sys.stderr)
-    return opened
+    print(f"apf-mj: serving live on ws://{host}:{port} "
+          "(Foxglove: Open connection > Foxglove WebSocket)", file=sys.stderr)
 
 
 def _cameras(args: argparse.Namespace, scenario: Scenario) -> Cameras | None:

@@ -1,12 +1,14 @@
 """The settings of the tracking of movers, and the layout of the rays it tracks through.
 
 :class:`TrackParams` holds the tracker's settings (:mod:`apf_mj.nav.tracking`) and those of
-what the methods do with its movers (:mod:`apf_mj.nav.moving`); ``track=0``, its default,
-leaves every method as it is in a static world.
+what the methods do with its movers (:mod:`apf_mj.nav.moving`). Its default, ``track=-1``
+(:data:`AUTO`), tracks in a world whose file declares movers or other robots, and leaves every
+method as it is in a static world; ``track=1`` and ``track=0`` say so for any world.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,14 +16,19 @@ import numpy as np
 from apf_mj.errors import ParameterError
 from apf_mj.nav.params import check_numbers
 
+AUTO = -1
+"""``track``'s default: track where the world moves (:meth:`TrackParams.for_world`) [-]."""
+
 
 @dataclass(frozen=True)
 class TrackParams:
     """Settings of the tracker of moving objects and of what the methods do with its movers.
 
     Attributes:
-        track: 1 tracks movers and lets every part below act on them; 0 (default) leaves
-            every method as it is in a static world [-].
+        track: 1 tracks movers and lets every part below act on them; 0 leaves every method
+            as it is in a static world; -1 (:data:`AUTO`, the default) is 1 in a world that
+            has movers or several robots and 0 elsewhere [-]. The world file declares its
+            movers: that is the run's configuration, as a profile is, not something sensed.
         track_gap: Neighbouring hits closer than this join one segment [m].
         track_gap_factor: Or closer than this multiple of the arc between rays [-].
         track_extent: A segment longer than this is a wall, not tracked [m].
@@ -36,11 +43,23 @@ class TrackParams:
             before the scan can see through that place [m].
         track_speed: A track slower than this is not taken for a mover, and a mover slower
             than this is taken to stand (no prediction, no moving repulsion) [m/s].
+        track_split: 1 cuts a segment in two where its ranges, from one ray to the next, fall
+            again after rising (two objects side by side, seen as one); 0 keeps it whole [-].
+        track_blind: 1 takes a track born next to the edge of a scan that does not close a
+            ring (come out of the blind arc) for a mover on one piece of evidence fewer; 0
+            as any other [-].
+        track_follow: 1 lets a track seen through once gain each further piece of evidence
+            by moving on ``track_move`` the way its velocity points (within 45 degrees), faster
+            than ``track_speed``, without the scan seeing through again; 0 needs the scan each
+            time [-].
         track_evidence: Times the scan must see through where a track was, each time from a
             place it has moved on from since the last, before it counts as a mover [-].
         track_fit: 1 reports a mover's radius from a circle fitted through its hits, where
             three or more hit it and the circle is larger than half the segment, its centre
             moved back to match; 0 from the segment's length only [-].
+        track_centre: 1 measures a segment's centre by the circle fitted through its hits
+            (as ``track_fit``'s), where there is one at least as large as half the segment;
+            0 from the segment's middle and half its length [-].
         track_coast: 1 reports a mover unseen for a while where its velocity has taken it
             since; 0 where it was last seen [-].
         eta_move: Gain of the velocity-aware repulsion of movers (:mod:`apf_mj.nav.moving`);
@@ -65,7 +84,7 @@ class TrackParams:
             does [-].
     """
 
-    track: int = 0
+    track: int = AUTO
     track_gap: float = 0.3
     track_gap_factor: float = 1.5
     track_extent: float = 1.6
@@ -78,6 +97,10 @@ class TrackParams:
     track_move: float = 0.3
     track_speed: float = 0.3
     track_evidence: int = 2
+    track_split: int = 0
+    track_blind: int = 0
+    track_follow: int = 0
+    track_centre: int = 0
     track_fit: int = 1
     track_coast: int = 1
     eta_move: float = 0.1
@@ -91,13 +114,32 @@ class TrackParams:
     map_clear: int = 1
 
     def __post_init__(self) -> None:
-        check_numbers(self, non_negative=("track", "eta_move", "predict_horizon", "dodge_horizon",
-                                          "dodge_spread", "dodge_fan", "track_fit", "track_coast",
-                                          "map_movers", "map_clear", "track_speed"))
-        for name in ("track", "map_movers", "map_clear", "dodge_fan", "track_fit",
-                     "track_coast"):
+        numbers = [f.name for f in dataclasses.fields(self) if f.name != "track"]
+        check_numbers(self, only=numbers,
+                      non_negative=("eta_move", "predict_horizon", "dodge_horizon", "dodge_spread",
+                                    "dodge_fan", "track_fit", "track_coast", "map_movers",
+                                    "map_clear", "track_speed", "track_split", "track_blind",
+                                    "track_centre", "track_follow"))
+        if self.track not in (AUTO, 0, 1):
+            raise ParameterError(f"parameter track must be -1 (auto), 0 or 1, got {self.track}")
+        for name in ("map_movers", "map_clear", "dodge_fan", "track_fit", "track_coast",
+                     "track_split", "track_blind", "track_centre", "track_follow"):
             if getattr(self, name) not in (0, 1):
                 raise ParameterError(f"parameter {name} must be 0 or 1, got {getattr(self, name)}")
+
+    @property
+    def tracks(self) -> bool:
+        """Whether a controller built with these settings tracks movers (``track`` is 1)."""
+        return self.track == 1
+
+    def for_world(self, moving: bool) -> TrackParams:
+        """These settings in a world that has movers or several robots (``moving``) or not.
+
+        ``track=-1`` becomes 1 in a moving world and 0 in a static one; 0 and 1 stay.
+        """
+        if self.track != AUTO:
+            return self
+        return dataclasses.replace(self, track=1 if moving else 0)
 
 
 @dataclass(frozen=True)

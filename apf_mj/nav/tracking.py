@@ -1,6 +1,7 @@
 """Tracking what moves: a scan's hits grouped into objects, each followed from scan to scan.
 
-The robot knows only its rays. Each scan is cut into segments (:func:`scan_segments`):
+The robot knows only its rays. Each scan is cut into segments
+(:func:`~apf_mj.nav.segments.scan_segments`):
 neighbouring hits join while they lie within ``max(track_gap, track_gap_factor * spacing *
 range)`` of each other, a tighter rule than the field's grouping, so that a person beside a
 wall is a segment of their own where the rays are dense enough. A segment longer than
@@ -35,6 +36,7 @@ import numpy as np
 
 from apf_mj.nav.circle_fit import circle_fits
 from apf_mj.nav.jit import kernel
+from apf_mj.nav.segments import Segments, TrackSettings, scan_segments, settings_of
 from apf_mj.nav.track_params import RayLayout, TrackParams
 
 __all__ = ["CAPACITY", "Movers", "RayLayout", "Segments", "TrackParams", "TrackSettings",
@@ -44,21 +46,13 @@ __all__ = ["CAPACITY", "Movers", "RayLayout", "Segments", "TrackParams", "TrackS
 CAPACITY = 64
 """Tracks followed at once at most; a segment finding no free slot is not tracked."""
 
+FOLLOW = math.cos(math.radians(45.0))
+"""With ``track_follow``, a track's way since its last piece of evidence must lie within 45
+degrees of its velocity to count as the next one (the cosine) [-]."""
 
-class Segments(NamedTuple):
-    """One scan's trackable segments.
-
-    Attributes:
-        centres: Each segment's disc centre, (S, 2) [m].
-        radii: Each disc's radius, (S,) [m].
-        noise: Standard deviation of each centre as measured, (S,) [m].
-        of_ray: Segment of each ray, -1 where free or a wall, (N,).
-    """
-
-    centres: np.ndarray
-    radii: np.ndarray
-    noise: np.ndarray
-    of_ray: np.ndarray
+EDGE = 3
+"""A track born within this many rays of the edge of a scan that does not close a ring came
+out of its blind arc (``track_blind``) [-]."""
 
 
 class TrackState(NamedTuple):
@@ -106,126 +100,6 @@ def new_state(rays: int = 0) -> TrackState:
                       np.full((t, rays), np.inf),
                       np.zeros(t, dtype=np.int64), np.zeros(t), np.zeros(t, dtype=np.bool_),
                       np.zeros(t, dtype=np.int64), np.zeros(t + 1, dtype=np.int64))
-
-
-class TrackSettings(NamedTuple):
-    """:class:`TrackParams`' numbers the kernels take, and the scan's layout.
-
-    Attributes:
-        gap: ``track_gap`` [m].
-        gap_factor: ``track_gap_factor`` [-].
-        extent: ``track_extent`` [m].
-        radius: ``track_radius`` [m].
-        gate: ``track_gate`` [m].
-        memory: ``track_memory`` [s].
-        confirm: ``track_confirm`` [-].
-        accel: ``track_accel`` [m/s^2].
-        noise: ``track_noise`` [m].
-        move: ``track_move`` [m].
-        speed: ``track_speed`` [m/s].
-        evidence: ``track_evidence`` [-].
-        spacing: Angle between neighbouring rays [rad].
-        circular: Whether the rays close a ring.
-    """
-
-    gap: float
-    gap_factor: float
-    extent: float
-    radius: float
-    gate: float
-    memory: float
-    confirm: int
-    accel: float
-    noise: float
-    move: float
-    speed: float
-    evidence: int
-    spacing: float
-    circular: bool
-
-
-def settings_of(params: TrackParams, spacing: float, circular: bool) -> TrackSettings:
-    """The kernels' settings for a scan of rays ``spacing`` [rad] apart."""
-    return TrackSettings(float(params.track_gap), float(params.track_gap_factor),
-                         float(params.track_extent), float(params.track_radius),
-                         float(params.track_gate), float(params.track_memory),
-                         int(params.track_confirm), float(params.track_accel),
-                         float(params.track_noise), float(params.track_move),
-                         float(params.track_speed), int(params.track_evidence), float(spacing),
-                         bool(circular))
-
-
-@kernel
-def _farther(ranges: np.ndarray, neighbour: int, end: int, settings: TrackSettings) -> bool:
-    """Whether the ray beside a segment's ``end`` reaches ``track_gap`` [m] past the end."""
-    return ranges[neighbour] > ranges[end] + settings.gap
-
-
-@kernel
-def scan_segments(hits: np.ndarray, ranges: np.ndarray, x: float, y: float,
-                  settings: TrackSettings) -> Segments:
-    """The trackable segments of one scan seen from ``(x, y)`` [m].
-
-    Args:
-        hits: Hit points by bearing, NaN where free, (N, 2) [m].
-        ranges: Ranges by bearing, inf where free, (N,) [m].
-        x: The scan's origin, x [m].
-        y: The scan's origin, y [m].
-        settings: The tracker's settings.
-    """
-    n = len(ranges)
-    of_ray = np.full(n, -1, dtype=np.int64)
-    centres, radii, noise = np.empty((n, 2)), np.empty(n), np.empty(n)
-    if n == 0:
-        return Segments(centres, radii, noise, of_ray)
-    joined = np.zeros(n, dtype=np.bool_)  # ray i joins ray i + 1
-    first_break = -1
-    for i in range(n):
-        j = i + 1 if i + 1 < n else 0
-        if (math.isfinite(ranges[i]) and math.isfinite(ranges[j])
-                and (settings.circular or j != 0)):
-            gap = math.hypot(hits[i, 0] - hits[j, 0], hits[i, 1] - hits[j, 1])
-            allowed = max(settings.gap, settings.gap_factor * settings.spacing
-                          * max(ranges[i], ranges[j]))
-            joined[i] = gap <= allowed
-        if not joined[i] and first_break < 0:
-            first_break = i
-    if first_break < 0:
-        return Segments(centres[:0], radii[:0], noise[:0], of_ray)  # one closed ring: walls
-    count = 0
-    k = 0
-    while k < n:
-        ray = (first_break + 1 + k) % n
-        if not math.isfinite(ranges[ray]):
-            k += 1
-            continue
-        last = k
-        while last + 1 < n and joined[(first_break + 1 + last) % n]:
-            last += 1
-        a, b = ray, (first_break + 1 + last) % n
-        length = math.hypot(hits[a, 0] - hits[b, 0], hits[a, 1] - hits[b, 1])
-        before, after = (a - 1) % n, (b + 1) % n
-        ahead = (_farther(ranges, before, a, settings) and _farther(ranges, after, b, settings)
-                 and (settings.circular or (a > 0 and b < n - 1)))
-        if length <= settings.extent and ahead:
-            mx, my, m = 0.0, 0.0, 0
-            for s in range(k, last + 1):
-                r = (first_break + 1 + s) % n
-                mx += hits[r, 0]
-                my += hits[r, 1]
-                of_ray[r] = count
-                m += 1
-            mx, my = mx / m, my / m
-            radius = max(0.5 * length, settings.radius)
-            distance = max(math.hypot(mx - x, my - y), 1e-9)
-            centres[count, 0] = mx + radius * (mx - x) / distance
-            centres[count, 1] = my + radius * (my - y) / distance
-            radii[count] = radius
-            arc = settings.spacing * distance
-            noise[count] = max(settings.noise, 0.5 * arc / math.sqrt(m))
-            count += 1
-        k = last + 1
-    return Segments(centres[:count], radii[:count], noise[:count], of_ray)
 
 
 @kernel
@@ -277,6 +151,16 @@ def _keep_scan(state: TrackState, t: int, x: float, y: float, yaw: float,
     state.ref_pose[t, 0], state.ref_pose[t, 1], state.ref_pose[t, 2] = x, y, yaw
     if len(state.ref_ranges[t]) == len(ranges):
         state.ref_ranges[t, :] = ranges
+
+
+@kernel
+def _at_edge(of_ray: np.ndarray, s: int) -> bool:
+    """Whether segment ``s`` has a ray within :data:`EDGE` rays of either end of the scan."""
+    n = len(of_ray)
+    for i in range(min(EDGE, n)):
+        if of_ray[i] == s or of_ray[n - 1 - i] == s:
+            return True
+    return False
 
 
 @kernel
@@ -337,6 +221,8 @@ def track_step(state: TrackState, segments: Segments, dt: float, x: float, y: fl
         for t in range(slots):
             if not state.alive[t]:
                 state.alive[t], state.mover[t], state.evidence[t] = True, False, 0
+                if settings.blind and not settings.circular and _at_edge(segments.of_ray, s):
+                    state.evidence[t] = 1  # come out of the blind arc
                 cx, cy = segments.centres[s, 0], segments.centres[s, 1]
                 state.centre[t, 0], state.centre[t, 1] = cx, cy
                 state.ref[t, 0], state.ref[t, 1] = cx, cy
@@ -360,9 +246,18 @@ def track_step(state: TrackState, segments: Segments, dt: float, x: float, y: fl
         moved = math.hypot(state.centre[t, 0] - rx, state.centre[t, 1] - ry)
         window = max(r, 0.5 * settings.spacing * math.hypot(rx - x, ry - y))
         speed = math.hypot(state.velocity[t, 0], state.velocity[t, 1])
+        cx, cy = state.centre[t, 0], state.centre[t, 1]
+        if (settings.follow and state.evidence[t] >= 1 and moved > settings.move
+                and speed > settings.speed and (cx - rx) * state.velocity[t, 0]
+                + (cy - ry) * state.velocity[t, 1] > FOLLOW * moved * speed):
+            # Seen through once, it has gone on the way its velocity says.
+            state.evidence[t] += 1
+            state.mover[t] = state.evidence[t] >= settings.evidence
+            state.ref[t, 0], state.ref[t, 1] = cx, cy
+            _keep_scan(state, t, x, y, yaw, ranges)
+            continue
         if not (moved > max(r, settings.move) and speed > settings.speed):
             continue
-        cx, cy = state.centre[t, 0], state.centre[t, 1]
         ox, oy, oyaw = state.ref_pose[t, 0], state.ref_pose[t, 1], state.ref_pose[t, 2]
         entered = (len(state.ref_ranges[t]) == len(bearings) and _seen_through(
             cx, cy, max(r, 0.5 * settings.spacing * math.hypot(cx - ox, cy - oy)), ox, oy,
@@ -411,6 +306,8 @@ class Tracker:
             None: not known, and every confirmed track counts as a mover.
         spacing: Angle between neighbouring rays [rad]; from ``bearings`` if not given.
         circular: Whether the rays close a ring.
+        segments: The last scan's segments (:func:`scan_segments`).
+        owner: The track slot of each of them, -1 if none (S,).
     """
 
     params: TrackParams
@@ -432,16 +329,43 @@ class Tracker:
         """Forget every track."""
         self.state = new_state(0 if self.bearings is None else len(self.bearings))
         self.movers = no_movers()
+        self.segments = Segments(np.zeros((0, 2)), np.zeros(0), np.zeros(0),
+                                 np.zeros(0, dtype=np.int64))
+        self.owner = np.zeros(0, dtype=np.int64)
         self._fit = np.full(CAPACITY, np.nan)
         self._fit_ident = np.full(CAPACITY, -1, dtype=np.int64)
 
-    def _fitted(self, segments: Segments, owner: np.ndarray, hits: np.ndarray, x: float,
-                y: float) -> None:
+    def _behind_fit(self, segments: Segments, unfitted: np.ndarray, x: float, y: float,
+                    dt: float) -> None:
+        """Put each segment without a circle its track's fitted radius behind its middle.
+
+        Where the rays give a segment too few hits for a circle, its centre is taken half
+        its length behind its middle, nearer than the circle's centre of the scans before:
+        mixed, the track's centre would stand between the two. So where the track nearest
+        the segment (within ``track_gate`` [m] of its predicted centre) has a fitted radius
+        larger than half the segment, the centre is taken that far behind the middle.
+        """
+        state = self.state
+        known = state.alive & (self._fit_ident == state.ident[:-1]) & np.isfinite(self._fit)
+        if not known.any() or not unfitted.any():
+            return
+        tracks = np.flatnonzero(known)
+        predicted = state.centre[tracks] + dt * state.velocity[tracks]
+        for s in np.flatnonzero(unfitted):
+            centre, radius = segments.centres[s], segments.radii[s]
+            gaps = np.hypot(*(predicted - centre[None, :]).T)
+            nearest = int(np.argmin(gaps))
+            fit = self._fit[tracks[nearest]]
+            if gaps[nearest] > self._settings.gate or fit <= radius:
+                continue
+            away = centre - (x, y)
+            away /= max(float(np.hypot(*away)), 1e-9)
+            segments.centres[s] = centre + (fit - radius) * away
+
+    def _fitted(self, fits: np.ndarray, owner: np.ndarray) -> None:
         """Smooth into each track's fitted radius its segment's circle's (``track_fit``)."""
         if not self.params.track_fit or not len(owner):
             return
-        fits = circle_fits(hits, segments.of_ray, len(owner), x, y,
-                           0.5 * self._settings.extent)
         state = self.state
         for s in np.flatnonzero(owner >= 0):
             t = int(owner[s])
@@ -466,17 +390,29 @@ class Tracker:
         ranges = np.ascontiguousarray(ranges, dtype=float).reshape(-1)
         x, y = float(position[0]), float(position[1])
         segments = scan_segments(hits, ranges, x, y, self._settings)
+        fits = np.full((0, 3), np.nan)
+        if self.params.track_fit or self.params.track_centre:
+            fits = circle_fits(hits, segments.of_ray, len(segments.radii), x, y,
+                               0.5 * self._settings.extent)
+        if self.params.track_centre:
+            # A round object's hits lie on its edge: the circle through them finds its
+            # centre where half the segment, with the rays falling short of its edges, does
+            # not, and from scan to scan it stays where the object is.
+            fitted = np.isfinite(fits[:, 2]) & (fits[:, 2] >= segments.radii)
+            segments.centres[fitted] = fits[fitted, :2]
+            self._behind_fit(segments, ~fitted, x, y, float(dt))
         bearings = self.bearings if self.bearings is not None and \
             len(self.bearings) == len(ranges) else _NO_BEARINGS
         owner = track_step(self.state, segments, float(dt), x, y, float(yaw), ranges,
                            bearings, self._settings)
+        self.segments, self.owner = segments, owner
         state = self.state
         keep = state.alive & state.mover
         index = np.flatnonzero(keep)
         moving_segment = np.zeros(len(owner) + 1, dtype=np.bool_)
         moving_segment[:-1] = (owner >= 0) & keep[np.maximum(owner, 0)]
         rays = moving_segment[segments.of_ray]  # -1 picks the last: False
-        self._fitted(segments, owner, hits, x, y)
+        self._fitted(fits, owner)
         centres = state.centre[index].copy()
         if self.params.track_coast:
             centres += state.velocity[index] * state.unseen[index, None]
@@ -488,7 +424,8 @@ class Tracker:
             fit = self._fit[index]
             deeper = np.isfinite(fit) & (fit > state.radius[index])
             away = (centres - position[None, :2]) / np.maximum(reach, 1e-9)[:, None]
-            centres[deeper] += ((fit - state.radius[index])[:, None] * away)[deeper]
+            if not self.params.track_centre:  # else the centre is the circle's already
+                centres[deeper] += ((fit - state.radius[index])[:, None] * away)[deeper]
             radii = np.where(deeper, np.maximum(radii, fit), radii)
         self.movers = Movers(centres, state.velocity[index].copy(), radii,
                              state.ident[index].copy(), rays)
