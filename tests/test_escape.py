@@ -323,3 +323,14 @@ def test_noisy_ranges_make_every_known_point_a_disc():
         hit = (mapped[:, None, :] == wall[None]).all(axis=2).any(axis=1)
         assert hit.any() and (~hit).any()
         assert np.all(slack[73:][hit] == 0.0) and np.all(slack[73:][~hit] >= band)
+
+
+def test_the_cost_of_unknown_space_seldom_changes_over_a_run():
+    # Each new cost marches the next plan from nothing. Rounded to 0.05, as first built, it
+    # changed in 15 of this run's 34 plans.
+    scenario = load_scenario(builtin_worlds()["indoor_maze"], default_robot())
+    controller = controller_for(scenario.robot, "escape")
+    outcome = run(scenario, controller, RunConfig(time_limit=60.0))
+    assert outcome.status == "reached" and controller.plans > 20
+    assert controller.unknown_changes <= 2
+    assert controller._unknown is not None and controller._unknown > 1.0  # and it was dearer

@@ -8,7 +8,7 @@ import pytest
 from apf_mj.errors import ParameterError
 from apf_mj.nav import grid_plan
 from apf_mj.nav.mapping import OccupancyGrid
-from apf_mj.nav.unknown import PATCH, seen_share, slow_unknown, unknown_cost
+from apf_mj.nav.unknown import HOLD, PATCH, STEP, seen_share, slow_unknown, unknown_cost
 
 
 def _grid(lower: float = -3.0) -> OccupancyGrid:
@@ -23,9 +23,26 @@ def test_the_share_counts_the_seen_cells_that_are_occupied():
     g.mark(np.array([[2.05, 0.05], [2.05, 0.15], [2.05, 0.25]]))
     assert carved > 30 and seen_share(g.arrays) == pytest.approx(3 / (carved + 3))
     share = 3 / (carved + 3)
-    cost = unknown_cost(g.arrays, 2.0)
-    assert cost == pytest.approx(1.0 + 0.05 * round(2.0 * share / 0.05))
+    weight = 1.5 / share  # the share's cost 2.5: a level
+    assert unknown_cost(g.arrays, weight) == pytest.approx(1.0 + STEP * round(1.5 / STEP))
     assert unknown_cost(g.arrays, 0.0) == 1.0  # no weight: unknown space as the open
+
+
+@pytest.mark.parametrize("raw, last, level", [
+    (2.3, None, 2.5), (2.2, None, 2.0),  # no last level: the nearest
+    (2.49, 2.0, 2.0), (2.51, 2.0, 2.5),  # past the midpoint by HOLD, and no sooner
+    (1.51, 2.0, 2.0), (1.49, 2.0, 1.5),  # so downwards
+    (3.9, 2.0, 4.0),  # far off: the nearest level, not the next
+    (2.0, 2.5, 2.5),  # a level already held stays while the share is near it
+])
+def test_the_cost_keeps_to_its_level_until_the_share_moves_well_past_the_next(raw, last,
+                                                                              level):
+    g = _grid()
+    g.carve(np.array([-2.05, 0.05]), np.array([[1.95, 0.05]]), 0.0)
+    g.mark(np.array([[2.05, 0.05]]))
+    weight = (raw - 1.0) / seen_share(g.arrays)
+    assert STEP == 0.5 and HOLD == 0.25  # the cases above are for these
+    assert unknown_cost(g.arrays, weight, last) == pytest.approx(level)
 
 
 def test_only_the_patches_with_no_cell_seen_are_slowed():

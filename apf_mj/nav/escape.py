@@ -39,7 +39,9 @@ class EscapeController(Controller):
     Attributes:
         escape: Settings of the escape.
 
-    After a run, ``plans`` counts the plans made and ``plan_seconds`` the wall time they took.
+    After a run, ``plans`` counts the plans made and ``plan_seconds`` the wall time they took;
+    ``unknown_changes`` counts the plans that came with a new cost of unknown space
+    (:func:`~apf_mj.nav.unknown.unknown_cost`), each marched from nothing.
     """
 
     escape: EscapeParams = field(default_factory=EscapeParams)
@@ -63,6 +65,8 @@ class EscapeController(Controller):
         super().reset()
         self.grid: OccupancyGrid | None = None
         self.mode, self.reason, self.plans, self.plan_seconds = "field", "", 0, 0.0
+        self._unknown: float | None = None  # the cost of unknown space of the last plan [-]
+        self.unknown_changes = 0
         self._tick, self._time, self._last_omega = 0, 0.0, 0.0
         self._recover_until = self._align_until = -math.inf
         self._turn_side, self._looking = 0.0, 0.0
@@ -420,9 +424,11 @@ class EscapeController(Controller):
         assert grid is not None  # the map exists by now
         grid.fit(np.asarray(position).reshape(1, 2), self.escape.map_margin)
         self._closed = [(spot, until) for spot, until in self._closed if until > self._time]
+        unknown = unknown_cost(grid.arrays, self.escape.unknown_weight, self._unknown)
+        self.unknown_changes += self._unknown is not None and unknown != self._unknown
+        self._unknown = unknown
         self._navigation = escape_plan.plan(
-            grid, position, goal, [spot for spot, _ in self._closed], self._marcher,
-            unknown_cost(grid.arrays, self.escape.unknown_weight))
+            grid, position, goal, [spot for spot, _ in self._closed], self._marcher, unknown)
         self.plans += 1
         self.plan_seconds += time.perf_counter() - started
         self._planned_at, self._planned_version = self._time, grid.version

@@ -5,9 +5,14 @@ a goal nobody has seen. But a world whose seen part is mostly walls will close m
 unknown too, and a plan that runs through the unknown at the cost of the open leads into dead
 ends that a known way round would have avoided. So unknown space costs ``1 + weight * share``
 times the open (:func:`unknown_cost`): ``share`` is the fraction of the cells seen (hit or
-carved) that turned out occupied, rounded to :data:`STEP` so that the travel speeds change
-seldom (a march takes over what they leave standing, :mod:`apf_mj.nav.marching`). It stays
-optimistic: unknown space is never closed, only dearer, and never by more than ``weight``.
+carved) that turned out occupied. It stays optimistic: unknown space is never closed, only
+dearer, and never by more than ``weight``.
+
+A new cost changes the speed of every unknown cell, and the march then starts from nothing
+(it takes over only what the changes leave standing, :mod:`apf_mj.nav.marching`). So the cost
+keeps to levels :data:`STEP` apart, and it leaves the one it is on only once the share's cost
+lies more than :data:`HOLD` beyond the midpoint to the next: the share wanders by a few
+hundredths as the robot sees more, and that moves no level.
 Between sparse rays the carved cells are lines; "unknown" is therefore judged by patches of
 :data:`PATCH` cells a side, fixed in the plane: a patch with any cell seen is known.
 """
@@ -23,8 +28,10 @@ from apf_mj.nav.jit import kernel
 
 PATCH = 5
 """Cells a side of the square patches that are known (any cell seen) or unknown (none)."""
-STEP = 0.05
-"""The cost of unknown space is rounded to this [-]: each step marches the grid anew."""
+STEP = 0.5
+"""The levels of the cost of unknown space lie this far apart [-]: each step marches anew."""
+HOLD = 0.25
+"""How far beyond the midpoint to the next level the share's cost must lie to move to it [-]."""
 
 
 @kernel
@@ -71,14 +78,21 @@ def slow_unknown(grid: GridArrays, speed: np.ndarray, cost: float) -> int:
     return slowed
 
 
-def unknown_cost(grid: GridArrays, weight: float) -> float:
-    """How many times the open unknown space costs: ``1 + weight * share``, to :data:`STEP` [-].
+def unknown_cost(grid: GridArrays, weight: float, last: float | None = None) -> float:
+    """How many times the open unknown space costs: ``1 + weight * share`` on a level [-].
+
+    The levels are ``1 + k * STEP``. With no ``last`` level, the nearest to the share's cost;
+    else ``last`` itself while the share's cost lies within ``STEP / 2 + HOLD`` of it.
 
     Args:
         grid: The map.
         weight: The cost of unknown space where every cell seen was occupied, less 1 [-];
             0 takes unknown space as open.
+        last: The level of the last plan [-], None for the first.
     """
     if not weight > 0:
         return 1.0
-    return 1.0 + STEP * math.floor(weight * seen_share(grid) / STEP + 0.5)
+    raw = 1.0 + weight * seen_share(grid)
+    if last is not None and abs(raw - last) <= 0.5 * STEP + HOLD:
+        return last
+    return 1.0 + STEP * math.floor((raw - 1.0) / STEP + 0.5)
