@@ -12,6 +12,8 @@ def test_shipped_barn_profile_loads_and_changes_settings():
     assert settings != Settings()
     assert settings.body.circle_fraction == 0.0
     assert settings.heading.cruise_speed > Settings().heading.cruise_speed
+    # BARN's unknown is the shadows of posts: costed as the open there, dearer elsewhere.
+    assert settings.escape.unknown_weight == 0.0 < Settings().escape.unknown_weight
 
 
 def test_profile_file_then_set_on_top(tmp_path, capsys):
