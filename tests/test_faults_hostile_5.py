@@ -237,3 +237,30 @@ def test_simulate_batch_of_none_is_its_own_error():
     with pytest.raises(ParameterError, match="worlds must be a sequence of world names or "
                                              "files, not NoneType"):
         apf_mj.simulate_batch(None)
+
+
+def test_a_fleet_run_whose_logs_folder_is_a_file_fails_in_one_line(tmp_path, capsys,
+                                                                    monkeypatch):
+    # Before: a FileExistsError traceback; a one-robot run said it in one line.
+    from apf_mj.cli import common
+    from apf_mj.model import fleet_scenes
+
+    world = tmp_path / "corridor.xml"
+    world.write_text(fleet_scenes.corridor(0))
+    logs = tmp_path / "logs"
+    logs.write_text("")
+    monkeypatch.setattr(common, "DEFAULT_LOGS", logs)
+    assert main(["run", "--world", str(world), "--time-limit", "0.2"]) == 2
+    line = one_error(capsys)
+    assert f"logs folder {logs}" in line and line.endswith("use --out or --no-record")
+    assert logs.read_text() == ""
+
+
+def test_a_policy_for_a_fleet_names_where_it_came_from(tmp_path, capsys):
+    # Before: "robot r1: ..." for a policy given by --method, naming no file or option.
+    from apf_mj.model import fleet_scenes
+
+    world = tmp_path / "corridor.xml"
+    world.write_text(fleet_scenes.corridor(0))
+    assert main(["run", "--world", str(world), *QUICK, "--method", "policy:m.zip"]) == 2
+    assert "--method policy:m.zip: a learned policy drives one robot only" in one_error(capsys)

@@ -248,6 +248,22 @@ def execute(args: argparse.Namespace) -> int:
     return common.EXIT_REACHED if outcome.reached else common.EXIT_NOT_REACHED
 
 
+def default_recording(world_name: str, method: str) -> Path:
+    """A new file in the logs folder for a run of ``method`` in ``world_name``.
+
+    Raises:
+        InputError: The logs folder cannot be created (a file of that name, say).
+    """
+    from apf_mj.record.writer import default_path
+
+    try:
+        common.DEFAULT_LOGS.mkdir(exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"logs folder {common.DEFAULT_LOGS.resolve()}: cannot be "
+                         f"created ({exc.strerror}); use --out or --no-record") from None
+    return default_path(common.DEFAULT_LOGS, world_name, file_label(method))
+
+
 def _observers(args: argparse.Namespace, world_name: str,
                inputs: tuple[Path, ...]) -> RunObservers:
     """Recording and live server as the options ask; files and ports opened now."""
@@ -255,17 +271,10 @@ def _observers(args: argparse.Namespace, world_name: str,
         raise InputError("--out goes with recording; drop --no-record or --out")
     record, label = None, "recording"
     if not args.no_record:
-        from apf_mj.record.writer import default_path
-
         if args.out is not None:
             record, label = args.out, "--out"
         else:
-            try:
-                common.DEFAULT_LOGS.mkdir(exist_ok=True)
-            except OSError as exc:
-                raise InputError(f"logs folder {common.DEFAULT_LOGS.resolve()}: cannot be "
-                                 f"created ({exc.strerror}); use --out or --no-record") from None
-            record = default_path(common.DEFAULT_LOGS, world_name, file_label(args.method))
+            record = default_recording(world_name, args.method)
     live = live_options(args)
     while True:
         try:
@@ -277,7 +286,7 @@ def _observers(args: argparse.Namespace, world_name: str,
             if args.out is not None or record is None:
                 raise
             # Another run took the default name this very second: take the next one.
-            record = default_path(common.DEFAULT_LOGS, world_name, file_label(args.method))
+            record = default_recording(world_name, args.method)
     if opened.live_port is not None:
         announce_live(args.live_host, opened.live_port)
     return opened

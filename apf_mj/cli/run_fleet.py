@@ -58,7 +58,10 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
     for member in fleet.members:
         method = member.entry.method or args.method
         if method.startswith("policy:"):
-            raise InputError(f"robot {member.name}: a learned policy drives one robot only")
+            where = (f"world file {world}: robot {member.name}" if member.entry.method
+                     else f"--method {method}")
+            raise InputError(f"{where}: a learned policy drives one robot only, not a world of "
+                             "several robots")
         with common.option(f"world file {world}: robot {member.name!r}"):
             controller = controller_for(member.scenario.robot, method, settings)
         with common.parameters_as_options({"resolution": "--set resolution"}):
@@ -68,7 +71,14 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
         config.steps_per_update(fleet.model.opt.timestep)
     if args.out is not None and args.no_record:
         raise InputError("--out goes with recording; drop --no-record or --out")
-    from apf_mj.cli.run import announce_live, live_options, make_cameras, open_video, report_video
+    from apf_mj.cli.run import (
+        announce_live,
+        default_recording,
+        live_options,
+        make_cameras,
+        open_video,
+        report_video,
+    )
 
     live = live_options(args)
     # Cameras that follow a robot follow the one --follow names; without it, a video films
@@ -88,13 +98,11 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
             viewer = MujocoViewer()  # no display: an error now, before the recording is opened
         if not args.no_record or live is not None:
             from apf_mj.record.fleet_recorder import FleetRecorder
-            from apf_mj.record.writer import default_path
 
             if not args.no_record:
                 recording = args.out
                 if recording is None:
-                    common.DEFAULT_LOGS.mkdir(exist_ok=True)
-                    recording = default_path(common.DEFAULT_LOGS, fleet.name, args.method)
+                    recording = default_recording(fleet.name, args.method)
             recorder = FleetRecorder(recording, fleet, args.force, (world, robot),
                                      "--out" if args.out is not None else "recording",
                                      follow=member.name if args.camera else None)
