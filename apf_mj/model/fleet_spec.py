@@ -98,8 +98,8 @@ def parse(name: str, data: str) -> RobotEntry:
     """The robot ``name``'s entry from its custom text's ``data``.
 
     Raises:
-        ModelError: A word is not ``key=value``, a key is unknown, missing or given twice,
-            or a value is bad.
+        ModelError: A word is not ``key=value``, a key is unknown, missing, empty or given
+            twice, or a value is bad.
     """
     where = f"robot {name!r}"
     fields: dict[str, str] = {}
@@ -110,6 +110,8 @@ def parse(name: str, data: str) -> RobotEntry:
                              + ", ".join(f"{k}=" for k in KEYS))
         if key in fields:
             raise ModelError(f"{where}: {key}= is given twice")
+        if not value:  # ``model=`` ran the run's robot, as if the key were not there
+            raise ModelError(f"{where}: {key}= has no value; give one or leave {key}= out")
         fields[key] = value
     for key in ("start", "goal"):
         if key not in fields:
@@ -149,3 +151,10 @@ def read_entries(model: mujoco.MjModel, where: str) -> tuple[RobotEntry, ...]:
             except ModelError as exc:
                 raise ModelError(f"{where}: {exc}") from None
     return tuple(found)
+
+
+def fleet_names(model: mujoco.MjModel) -> list[str]:
+    """The names of the robots a compiled world's custom texts hold (none: a one-robot world)."""
+    names = (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TEXT, t) or ""
+             for t in range(model.ntext))
+    return [n.removeprefix(TEXT_PREFIX) for n in names if n.startswith(TEXT_PREFIX)]
