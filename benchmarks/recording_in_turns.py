@@ -3,9 +3,10 @@
 On a shared machine the load moves from second to second, so two ``apf-mj perf`` runs made a
 minute apart compare two machines, not two versions of the code. Here two worker processes,
 one per interpreter (this checkout's and ``--against``'s, each importing its own ``apf_mj``),
-take turns: in its turn a worker runs the world without recording, with it, and without it
-again, and passes the turn on. Each turn's extra is the recorded run's wall time less the mean
-of the two unrecorded ones around it::
+take turns: in its turn a worker runs the world without recording, with it (by a recording
+process, as ``apf-mj run`` records), and without it again, and passes the turn on. Each
+turn's extra is the recorded run's wall time less the mean of the two unrecorded ones around
+it::
 
     python benchmarks/recording_in_turns.py --against ../other/.venv/bin/python [--turns 12]
 
@@ -27,16 +28,27 @@ from pathlib import Path
 
 def _worker(me: int, turns: int, world: str, duration: float, counter: Path, out: Path) -> None:
     import apf_mj
+    from apf_mj.model.resources import builtin_worlds, default_robot
+    from apf_mj.model.world import load_scenario
+    from apf_mj.nav.methods import controller_for
+    from apf_mj.record.observers import run_observers
+    from apf_mj.sim.loop import run
 
     config = apf_mj.RunConfig(time_limit=duration)
+    scenario = load_scenario(builtin_worlds()[world], default_robot())
     folder = Path(tempfile.mkdtemp())
 
     def once(k: int, record: bool) -> float:
+        # As `apf-mj run` records: a recording process of its own, started before the run.
         path = folder / f"{k}.mcap" if record else None
-        outcome = apf_mj.simulate(world, record=path, config=config)
+        observers = run_observers(path, background=True).observers
+        controller = controller_for(scenario.robot, "modified")
+        started = time.perf_counter()  # the run and its observers' ends, as apf-mj perf times
+        run(scenario, controller, config, observers)
+        seconds = time.perf_counter() - started
         if path is not None:
             path.unlink()
-        return outcome.wall_time
+        return seconds
 
     once(-1, True)  # the kernels loaded and the recording processes' server started
     rows = []
