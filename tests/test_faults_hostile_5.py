@@ -264,3 +264,14 @@ def test_a_policy_for_a_fleet_names_where_it_came_from(tmp_path, capsys):
     world.write_text(fleet_scenes.corridor(0))
     assert main(["run", "--world", str(world), *QUICK, "--method", "policy:m.zip"]) == 2
     assert "--method policy:m.zip: a learned policy drives one robot only" in one_error(capsys)
+
+
+def test_a_gnron_exponent_past_any_use_is_refused(tmp_path, capsys, monkeypatch):
+    # Before: n=1e9 made every command NaN at the first update: MuJoCo's warning, a
+    # MUJOCO_LOG.TXT in the current folder and a "diverged" run.
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "--world", "clutter", *QUICK, "--set", "n=1e9"]) == 2
+    assert one_error(capsys).endswith("parameter n must be at most 20 (the paper's is 2), "
+                                      "got 1e+09")
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+    assert main(["run", "--world", "clutter", *QUICK, "--set", "n=20"]) == 1  # a timeout

@@ -28,12 +28,20 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from apf_mj.errors import ParameterError
 from apf_mj.nav.jit import kernel
 from apf_mj.nav.params import check_numbers
 from apf_mj.nav.stacking import stack_one, stack_type
 
 MIN_RHO = 1e-3
 """Smallest clearance the repulsion is evaluated at [m]; keeps forces finite on contact."""
+
+
+MAX_EXPONENT = 20.0
+"""Largest GNRON exponent ``n`` [-]: the paper's is 2; ``rho_g^n`` stays finite to 1e15 m.
+
+At ``n = 1e9`` a robot more than 1 m from its goal was pushed by an infinite force and one
+nearer by none: the commands were NaN from the first update."""
 
 
 @dataclass(frozen=True)
@@ -60,6 +68,9 @@ class ApfParams:
 
     def __post_init__(self) -> None:
         check_numbers(self, non_negative=("d_obstacle", "d_goal"))
+        if self.n > MAX_EXPONENT:
+            raise ParameterError(f"parameter n must be at most {MAX_EXPONENT:g} (the paper's "
+                                 f"is 2), got {self.n:g}")
 
     @classmethod
     def names(cls) -> tuple[str, ...]:
