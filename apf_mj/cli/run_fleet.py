@@ -106,6 +106,7 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
             recorder = FleetRecorder(recording, fleet, args.force, (world, robot),
                                      "--out" if args.out is not None else "recording",
                                      follow=member.name if args.camera else None)
+            shared.append(recorder)  # first: an update is all logged before the live pacing
         server = None
         if live is not None and recorder is not None:
             from apf_mj.record.live import LiveServer

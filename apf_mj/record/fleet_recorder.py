@@ -174,7 +174,6 @@ class _RobotStream:
         if info.time >= self.path_due:
             self.path_due += PATH_PERIOD
             self.path.log(trail_update(self.trail[-1000:], ts), log_time=ns)
-        self.recorder.tick(info)
 
     def on_end(self, outcome: Outcome) -> None:
         ts, ns = stamp(outcome.sim_time)
@@ -186,9 +185,13 @@ class _RobotStream:
 class FleetRecorder:
     """The recording of one multi-robot run; :attr:`observers` go to :func:`run_fleet`.
 
+    The recorder itself observes the run as one (the shared topics, and the file's end), as a
+    :class:`~apf_mj.sim.fleet.SharedObserver` tells it: once per update time, and at the end
+    after the last robot's.
+
     Attributes:
         path: The file the recording ends up in.
-        observers: One observer per robot, in the fleet's order.
+        observers: One observer per robot, in the fleet's order: its own topics.
     """
 
     def __init__(self, path: Path | None, fleet: Fleet, overwrite: bool = False,
@@ -222,7 +225,6 @@ class FleetRecorder:
             for m in fleet.members]
         self.observers = [[s] for s in self._streams]
         self._scene_due = 0.0
-        self._last = -1.0
         movers = self._recorded.movers
         self._mover_names = [m.name for m in movers]
         self._mocap = np.array([m.mocap for m in movers], dtype=int)
@@ -231,7 +233,6 @@ class FleetRecorder:
         self._mover_channels = (
             SceneUpdateChannel("/scene/movers", context=self.context),
             SceneUpdateChannel("/scene/mover_trails", context=self.context)) if movers else None
-        self._left = len(self._streams)
         self._file.metadata("fleet", {
             "world": fleet.name, "world_file": str(fleet.world_path),
             "robots": json.dumps([{"name": m.name, "robot_file": str(m.scenario.robot_path),
@@ -250,11 +251,11 @@ class FleetRecorder:
         self._log.log(Log(timestamp=ts, level=LogLevel.Info, message=message, name="apf_mj"),
                       log_time=ns)
 
-    def tick(self, info: StepInfo) -> None:
+    def on_start(self, scenario: Scenario, controller: Controller, config: RunConfig) -> None:
+        """The run starts: each robot's stream logs its own start."""
+
+    def on_step(self, info: StepInfo) -> None:
         """Once per update time: the scene now and then, the chunk once a second."""
-        if info.time == self._last:
-            return
-        self._last = info.time
         if info.time >= self._scene_due:
             self._scene_due += SCENE_PERIOD
             self._publish_scene(info.time)
@@ -300,11 +301,12 @@ class FleetRecorder:
                                         log_time=ns)
 
     def ended(self, name: str, outcome: Outcome) -> None:
-        """Robot ``name`` ended with ``outcome``; the file is finished after the last."""
+        """Robot ``name`` ended with ``outcome``: its outcome into the metadata."""
         self._file.metadata(f"outcome/{name}", outcome_metadata(outcome))
-        self._left -= 1
-        if self._left == 0:
-            self.close()
+
+    def on_end(self, outcome: Outcome) -> None:
+        """After the last robot's end: the file is finished."""
+        self.close()
 
     def close(self) -> None:
         """Finish the file and move it into place; safe to call twice."""
