@@ -72,3 +72,14 @@ def mapped_grid(rng: np.random.Generator, comfort: float = 0.4):
     free = np.flatnonzero(~grid.blocked.ravel())
     goal = grid.centre(np.unravel_index(rng.choice(free), grid.shape))
     return grid, np.ma.filled(grid.navigation(goal), np.inf)
+
+
+def one_error(capsys) -> str:
+    """The one error line a refused command printed on stderr, with nothing on stdout."""
+    captured = capsys.readouterr()
+    # The note that a method's kernels compile now comes before any run of it, bad or not.
+    lines = [line for line in captured.err.strip().splitlines()
+             if not line.startswith("apf-mj: compiling")]
+    assert len(lines) == 1 and lines[0].startswith("apf-mj: error: "), captured.err
+    assert captured.out == ""
+    return lines[0]

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import one_error
 
 import apf_mj
 from apf_mj.cli import main
@@ -20,17 +21,6 @@ MOVER_WORLD = """<mujoco><worldbody><geom name="floor" type="plane" size="8 8 .1
 <site name="start" pos="0 0 0"/><site name="goal" pos="3 0 0"/>{body}</worldbody>
 <custom><text name="apf_mj:mover:{text}" data="{data}"/></custom></mujoco>"""
 PERSON = '<body name="p" mocap="true" pos="0 3 0.86"><geom type="capsule" size="0.25 0.6"/></body>'
-
-
-def one_error(capsys) -> str:
-    """The one error line a refused command printed on stderr, with nothing on stdout."""
-    captured = capsys.readouterr()
-    # The note that a method's kernels compile now comes before any run of it, bad or not.
-    lines = [line for line in captured.err.strip().splitlines()
-             if not line.startswith("apf-mj: compiling")]
-    assert len(lines) == 1 and lines[0].startswith("apf-mj: error: "), captured.err
-    assert captured.out == ""
-    return lines[0]
 
 
 @pytest.mark.parametrize(("data", "body", "message"), [
