@@ -264,17 +264,25 @@ def default_recording(world_name: str, method: str) -> Path:
     return default_path(common.DEFAULT_LOGS, world_name, file_label(method))
 
 
+def recording_target(args: argparse.Namespace, world_name: str) -> tuple[Path | None, str]:
+    """The file ``--out`` and ``--no-record`` ask for (None: no recording), and its label.
+
+    Raises:
+        InputError: Both are given, or the default's logs folder cannot be created.
+    """
+    if args.no_record and args.out is not None:
+        raise InputError("--out goes with recording; drop --no-record or --out")
+    if args.no_record:
+        return None, "recording"
+    if args.out is not None:
+        return args.out, "--out"
+    return default_recording(world_name, args.method), "recording"
+
+
 def _observers(args: argparse.Namespace, world_name: str,
                inputs: tuple[Path, ...]) -> RunObservers:
     """Recording and live server as the options ask; files and ports opened now."""
-    if args.no_record and args.out is not None:
-        raise InputError("--out goes with recording; drop --no-record or --out")
-    record, label = None, "recording"
-    if not args.no_record:
-        if args.out is not None:
-            record, label = args.out, "--out"
-        else:
-            record = default_recording(world_name, args.method)
+    record, label = recording_target(args, world_name)
     live = live_options(args)
     while True:
         try:
@@ -350,7 +358,7 @@ def make_cameras(args: argparse.Namespace, scenario: Scenario, default: str = "c
 
 
 def open_video(args: argparse.Namespace, cameras: Cameras | None,
-           inputs: tuple[Path, ...]) -> VideoFile | None:
+               inputs: tuple[Path, ...]) -> VideoFile | None:
     """The ``--video`` file, opened now, as an output like the recording (``--force``)."""
     if args.video is None or cameras is None:
         return None

@@ -69,14 +69,12 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
         controllers.append(controller)
     with common.option("--control-rate"):
         config.steps_per_update(fleet.model.opt.timestep)
-    if args.out is not None and args.no_record:
-        raise InputError("--out goes with recording; drop --no-record or --out")
     from apf_mj.cli.run import (
         announce_live,
-        default_recording,
         live_options,
         make_cameras,
         open_video,
+        recording_target,
         report_video,
     )
 
@@ -87,7 +85,7 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
     cameras = make_cameras(args, member.scenario, "chase" if args.follow else "overview",
                            [m.scenario.goal for m in fleet.members])
     video = open_video(args, cameras, (world, robot))
-    recording = None
+    recording: Path | None = None
     recorder = camera = None
     try:  # the partial files go, whatever stops the run before it is finished
         shared: list[Observer] = []
@@ -96,15 +94,11 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
             from apf_mj.record.viewer import MujocoViewer
 
             viewer = MujocoViewer()  # no display: an error now, before the recording is opened
-        if not args.no_record or live is not None:
+        recording, label = recording_target(args, fleet.name)
+        if recording is not None or live is not None:
             from apf_mj.record.fleet_recorder import FleetRecorder
 
-            if not args.no_record:
-                recording = args.out
-                if recording is None:
-                    recording = default_recording(fleet.name, args.method)
-            recorder = FleetRecorder(recording, fleet, args.force, (world, robot),
-                                     "--out" if args.out is not None else "recording",
+            recorder = FleetRecorder(recording, fleet, args.force, (world, robot), label,
                                      follow=member.name if args.camera else None)
             shared.append(recorder)  # first: an update is all logged before the live pacing
         server = None
