@@ -379,9 +379,9 @@ def world_hint(model: mujoco.MjModel) -> str:
         signs.append("a floor plane")
     sites = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SITE, s) for s in range(model.nsite)}
     signs += [f"a {name!r} site" for name in ("start", "goal") if name in sites]
-    texts = (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TEXT, t) or ""
-             for t in range(model.ntext))
-    if any(t.startswith("apf_mj:robot:") for t in texts):
+    from apf_mj.model.fleet_spec import fleet_names  # it imports this module, by world.py
+
+    if fleet_names(model):
         signs.append("robot texts")
     if not signs:
         return ""
