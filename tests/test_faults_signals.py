@@ -82,8 +82,12 @@ def _suite(tmp_path: Path) -> Path:
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
 def test_sigterm_on_bench_ends_its_workers_and_keeps_finished_records(tmp_path):
     out = tmp_path / "bench"
+    # The kernels compiled (or loaded) first: on a fresh clone, a worker that compiles them
+    # while other tests load the machine took more than the minute the test waits.
+    suite = _suite(tmp_path)
+    assert main(["run", "--world", str(suite / "near.xml"), "--no-record"]) == 0
     process = subprocess.Popen(
-        [sys.executable, "-m", "apf_mj", "bench", "--suite", str(_suite(tmp_path)),
+        [sys.executable, "-m", "apf_mj", "bench", "--suite", str(suite),
          "--methods", "modified", "--jobs", "2", "--time-limit", "20000", "--no-plots",
          "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         env=ENV)
