@@ -277,6 +277,31 @@ def test_the_overview_frames_the_whole_world_from_above(tmp_path):
     assert not follows_robot(scene.model, "overview", robot.prefix)
 
 
+def test_the_overview_frames_where_the_movers_go(tmp_path):
+    from apf_mj.record.camera import overview_camera, overview_points
+
+    world = tmp_path / "w.xml"
+    world.write_text("""<mujoco><worldbody>
+      <geom name="floor" type="plane" size="50 50 0.1"/>
+      <geom name="wall" type="box" size="0.5 0.5 0.5" pos="2 0 0.5"/>
+      <site name="start" pos="0 0 0"/><site name="goal" pos="3 0 0"/>
+      <body name="cart" mocap="true" pos="1 3 0.4">
+        <geom type="box" size="0.3 0.2 0.4"/>
+      </body>
+    </worldbody>
+    <custom>
+      <text name="apf_mj:mover:cart" data="motion=path speeds=1 mode=loop points=1,3;12,3"/>
+    </custom></mujoco>""")
+    scene = load_scenario(world, robot_path("diffbot"))
+    points = overview_points(scene)
+    assert [tuple(map(float, p)) for p in points[1:]] == [(1.0, 3.0), (12.0, 3.0)]
+    camera = overview_camera(scene.model, points, aspect=1.0)
+    # The cart's far end (12, 3) widens the box from x at most 3 m to 12 m.
+    assert camera.lookat[0] == pytest.approx((-0.2 + 12.0) / 2, abs=0.3)
+    slope = math.tan(math.radians(scene.model.vis.global_.fovy) / 2)
+    assert (camera.distance - 1.0) * slope >= (12.0 - 0.0) / 2
+
+
 def test_the_chase_camera_looks_along_its_robots_heading_in_the_data(gl, scenario):
     cameras = Cameras(scenario, CameraOptions(("chase",), width=64, height=48))
     data = scenario.make_data()

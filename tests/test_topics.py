@@ -292,10 +292,35 @@ def test_every_topic_the_layout_shows_is_published():
     assert seen, "the layout names no topic"
     unknown = {t for t in seen - published if not t.startswith("/camera/")}
     assert not unknown
-    assert "/scene/robot" in seen and "/camera/chase" in seen
+    assert {"/scene/robot", "/camera/chase", "/camera/overview"} <= seen
     assert set(MOVER_TOPICS) <= seen
     assert set(ESTIMATE_TOPICS) <= seen
     assert {"/scene/robots", "/r1/scan", "/r8/scan", "/r8/scene/path"} <= seen
+
+
+def test_every_panel_of_the_layout_is_placed_and_configured():
+    import json
+
+    from apf_mj.model.resources import layout_file
+
+    layout = json.loads(layout_file().read_text())
+    configs = layout["configById"]
+    placed = []
+
+    def walk(node):
+        if isinstance(node, dict):
+            walk(node["first"])
+            walk(node["second"])
+        else:
+            placed.append(node)
+            for tab in configs[node].get("tabs", []) if node.startswith("Tab!") else []:
+                walk(tab["layout"])
+
+    walk(layout["layout"])
+    assert sorted(placed) == sorted(configs)
+    cameras = next(c for k, c in configs.items() if k.startswith("Tab!"))
+    shown = [configs[tab["layout"]]["imageMode"]["imageTopic"] for tab in cameras["tabs"]]
+    assert shown == ["/camera/chase", "/camera/overview"]
 
 
 def test_json_numbers_are_exact_and_null_where_not_finite():

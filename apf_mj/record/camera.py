@@ -238,6 +238,18 @@ def overview_camera(model: mujoco.MjModel, points: Sequence[ArrayLike] = (),
     return camera
 
 
+def overview_points(scenario: Scenario, goals: Sequence[ArrayLike] | None = None
+                    ) -> list[ArrayLike]:
+    """The points (x, y) [m] the ``overview`` frames besides the world's geoms.
+
+    The ``goals`` (the scenario's goal if not given) and every point of every mover's route,
+    so that a mover is not lost from the picture where its route leaves the walls' box.
+    """
+    points: list[ArrayLike] = [scenario.goal] if goals is None else list(goals)
+    points += [point for mover in scenario.movers for point in mover.spec.points]
+    return points
+
+
 def encode_jpeg(pixels: np.ndarray, quality: int) -> bytes:
     """``pixels`` (H, W, 3) as JPEG bytes.
 
@@ -279,7 +291,7 @@ class Cameras:
         self.options = options
         self._robot = robot
         model = scenario.model
-        points = [scenario.goal] if goals is None else list(goals)
+        points = overview_points(scenario, goals)
         aspect = options.width / options.height
         self._cameras = {name: make_camera(model, name, robot.body, robot.prefix, points, aspect)
                          for name in options.names}
