@@ -30,6 +30,28 @@ def test_start_and_goal_options_override_the_sites():
     np.testing.assert_allclose(scenario.goal, [-3.0, 4.0])
 
 
+@pytest.mark.parametrize("yaw", [1.2 + 4 * math.pi, 1.2 - 6 * math.pi, 1e300, -1e300])
+def test_a_start_heading_past_a_turn_is_the_same_heading_within_pi(yaw):
+    pose = Pose2D(1.0, -2.0, yaw)
+    assert -math.pi <= pose.yaw <= math.pi
+    assert math.cos(pose.yaw) == pytest.approx(math.cos(yaw), abs=1e-9)
+    assert math.sin(pose.yaw) == pytest.approx(math.sin(yaw), abs=1e-9)
+    scenario = load_scenario(builtin_worlds()["empty"], default_robot(), start=pose)
+    _, seen = scenario.robot.pose(scenario.make_data())
+    assert seen == pytest.approx(pose.yaw, abs=1e-9)
+    assert [Pose2D(0.0, 0.0, a).yaw for a in (3.0, -math.pi, 3.141593, 6.0)] == [
+        3.0, -math.pi, 3.141593, 6.0]  # within a turn: as written
+
+
+def test_a_fleet_robots_start_heading_is_taken_within_pi():
+    from apf_mj.model.fleet_spec import parse
+
+    entry = parse("r1", "start=1,2,1e300 goal=3,4")
+    assert -math.pi <= entry.start[2] <= math.pi
+    assert math.sin(entry.start[2]) == pytest.approx(math.sin(1e300), abs=1e-9)
+    assert parse("r1", "start=1,2,0.5 goal=3,4").start == (1.0, 2.0, 0.5)
+
+
 def test_obstacles_in_nested_rotated_bodies_are_at_their_world_pose():
     scenario = load_scenario(builtin_worlds()["clutter"], default_robot())
     by_name = {o.name: o for o in scenario.obstacles}

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import mujoco
 
 from apf_mj.errors import ModelError
-from apf_mj.model.world import MAX_EXTENT
+from apf_mj.model.world import MAX_EXTENT, wrap_yaw
 
 TEXT_PREFIX = "apf_mj:robot:"
 """What the name of a robot's custom text starts with; the robot's name follows."""
@@ -125,6 +125,7 @@ def parse(name: str, data: str) -> RobotEntry:
         start = (*start, 0.0)
     if len(start) != 3 or len(goal) != 2:
         raise ModelError(f"{where}: start must be x,y,yaw and goal x,y")
+    start = (start[0], start[1], wrap_yaw(start[2]))
     return RobotEntry(name, start, goal, fields.get("model", ""),
                       fields.get("method", ""))
 

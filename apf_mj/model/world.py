@@ -30,6 +30,19 @@ from apf_mj.nav.jit import kernel
 ROBOT_PREFIX = "robot/"
 
 
+def wrap_yaw(yaw: float) -> float:
+    """``yaw`` [rad] beyond a full turn either way as the same heading in [-pi, pi] [rad].
+
+    The heading is the one the sine and cosine of ``yaw`` give (as the start's quaternion
+    does): their reduction is exact, where subtracting multiples of a rounded 2 pi is not
+    for a huge ``yaw`` (1e300). A ``yaw`` within a turn, NaN and the infinities are returned
+    as they are, so a start written as 3.141593 stays the heading it was.
+    """
+    if not math.isfinite(yaw) or abs(yaw) <= math.tau:
+        return yaw
+    return math.atan2(math.sin(yaw), math.cos(yaw))
+
+
 @dataclass(frozen=True)
 class Pose2D:
     """A planar pose in the world frame.
@@ -43,6 +56,10 @@ class Pose2D:
     x: float
     y: float
     yaw: float = 0.0
+
+    def __post_init__(self) -> None:
+        """Take a heading beyond a full turn into [-pi, pi] (:func:`wrap_yaw`)."""
+        object.__setattr__(self, "yaw", wrap_yaw(self.yaw))
 
     @property
     def xy(self) -> np.ndarray:
