@@ -311,3 +311,69 @@ def test_with_a_band_a_disc_over_the_outline_gets_no_nearer():
     assert _safe(0.2, 0.0, disc, slack=radius, params=banded) == (0.2, 0.0)
     with pytest.raises(ParameterError):
         SafetyParams(safety_band=-0.01)
+
+
+def _free_fraction_oracle(px, py, owner, runs, s_need, th_need, safety, outline, slack):
+    """The free share of each run's motion with every sample checked: the layer's rule, plain."""
+    import math
+
+    from apf_mj.nav.safety import SAMPLES
+
+    half_length, half_width, rectangle = outline
+
+    def clearance(x, y, c, s):
+        if not rectangle:
+            return math.hypot(x, y) - half_length
+        u = max(abs(c * x + s * y) - half_length, 0.0)
+        w = max(abs(-s * x + c * y) - half_width, 0.0)
+        return math.hypot(u, w)
+
+    now = [clearance(px[i], py[i], 1.0, 0.0) - slack[i] for i in range(len(px))]
+    nearest = [math.inf] * runs
+    for i, b in enumerate(owner):
+        if safety[b]["safety_band"] <= 0.0 or now[i] > 0.0:
+            nearest[b] = min(nearest[b], now[i])
+    free = [1.0] * runs
+    for i, b in enumerate(owner):
+        row = safety[b]
+        floor, margin, band = (float(row[f]) for f in ("safety_floor", "safety_margin",
+                                                        "safety_band"))
+        bar = nearest[b] if band <= 0.0 else min(now[i], nearest[b] + band)
+        first = SAMPLES
+        for k in range(SAMPLES):
+            u = (k + 1) / SAMPLES
+            s, th = s_need[b] * u, th_need[b] * u
+            if abs(th) < 1e-6:
+                sinc, cosc = 1.0 - th * th / 6.0, th / 2.0
+            else:
+                sinc, cosc = math.sin(th) / th, (1.0 - math.cos(th)) / th
+            later = clearance(px[i] - s * sinc, py[i] - s * cosc, math.cos(th),
+                              math.sin(th)) - slack[i]
+            if ((later < floor and later < bar)
+                    or (later < margin and later < bar - 1e-3)):
+                first = k
+                break
+        free[b] = min(free[b], first / SAMPLES)
+    return free
+
+
+@pytest.mark.parametrize("outline", [CIRCLE, BOX], ids=["circle", "rectangle"])
+def test_the_free_share_of_a_motion_is_every_samples_verdict(outline):
+    # The kernel skips the samples a point cannot reach yet; its answer is the full check's.
+    from apf_mj.nav.safety import _free_fraction
+
+    rng = np.random.default_rng(7)
+    for case in range(300):
+        runs = int(rng.integers(1, 4))
+        count = int(rng.integers(1, 40))
+        px, py = rng.uniform(-1.5, 1.5, count), rng.uniform(-1.5, 1.5, count)
+        owner = rng.integers(0, runs, count).astype(np.intp)
+        s_need = rng.uniform(-1.2, 1.2, runs) * (rng.random(runs) < 0.9)
+        th_need = rng.uniform(-2.0, 2.0, runs) * (rng.random(runs) < 0.7)
+        slack = rng.uniform(0.0, 0.3, count) * (rng.random(count) < 0.5)
+        band = 0.03 if case % 3 == 0 else 0.0
+        safety = stack([SafetyParams(safety_band=band)] * runs)
+        got = _free_fraction(px, py, owner, runs, s_need, th_need, safety, outline, slack)
+        want = _free_fraction_oracle(px, py, owner, runs, s_need, th_need, safety, outline,
+                                     slack)
+        assert got.tolist() == want, case

@@ -189,6 +189,11 @@ def _free_fraction(px: np.ndarray, py: np.ndarray, owner: np.ndarray, runs: int,
     samples = SAMPLES
     free = np.ones(runs)
     nearest = np.full(runs, np.inf)
+    # No point of the outline moves farther than this over a run's whole motion: the centre
+    # by at most the arc, a corner about it by at most the circumscribed radius times the turn.
+    moves = np.empty(runs)
+    for b in range(runs):
+        moves[b] = abs(s_need[b]) + _circumscribed(outline) * abs(th_need[b])
     now = np.empty(len(px))
     for i in range(len(px)):
         b = owner[i]
@@ -210,6 +215,15 @@ def _free_fraction(px: np.ndarray, py: np.ndarray, owner: np.ndarray, runs: int,
             ct[b, k], st[b, k] = np.cos(th), np.sin(th)
     for i in range(len(px)):
         b = owner[i]
+        # Nothing of the outline moves farther than the share u of ``moves`` by the pose at u
+        # along the motion, so the point can break neither bound before u = gap / moves:
+        # the samples before are skipped, and all of them if that is past the end.
+        gap = now[i] - max(safety[b].safety_floor, safety[b].safety_margin) - 1e-9
+        if gap > moves[b]:
+            continue
+        start = 0
+        if gap > 0.0 and moves[b] > 0.0:
+            start = max(int(samples * gap / moves[b]) - 1, 0)
         first = samples
         # Within the margin, a motion may still go on as long as it comes no closer to
         # anything than the robot already is to its nearest point: it slides along a wall,
@@ -220,7 +234,7 @@ def _free_fraction(px: np.ndarray, py: np.ndarray, owner: np.ndarray, runs: int,
         bar = nearest[b]
         if safety[b].safety_band > 0.0:
             bar = min(now[i], nearest[b] + safety[b].safety_band)
-        for k in range(samples):
+        for k in range(start, samples):
             later = _outline_clearance(px[i] - cx[b, k], py[i] - cy[b, k], ct[b, k], st[b, k],
                                        outline) - slack[i]
             if ((later < safety[b].safety_floor and later < bar)
