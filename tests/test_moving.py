@@ -270,3 +270,31 @@ def test_a_movers_way_is_cleared_only_once_it_has_gone_somewhere():
     assert [len(starts) for starts, _ in cleared] == [0, 0, 0, 3, 1, 1]
     assert cleared[3][0][0] == pytest.approx([5.0, 0.0])
     assert cleared[5][1][0] == pytest.approx([5.5, 0.0])
+
+
+def test_where_the_map_shows_no_way_among_movers_it_forgets_small_blobs():
+    bearings = ring(36)
+    wall = [(-1.0, 1.5, 6.0, 1.5)]
+    kept = {}
+    for name, ever in (("static", False), ("movers", True), ("off", True)):
+        controller = _controller("escape", 36, map_forget=0) if name == "off" else \
+            _controller("escape", 36)
+        controller.update(np.zeros(2), 0.0, np.array([6.0, 0.0]),
+                          _percept((0.0, 0.0), 0.0, bearings, walls=wall), DT)
+        grid = controller.grid
+        blob = np.array([[3.05 + 0.1 * i, 0.05 + 0.1 * j] for i in range(3) for j in range(3)])
+        grid.mark(blob)
+        grid.mark(blob)  # seen twice: evidence beyond a hit's, as a person standing leaves
+        controller.sight.ever = ever
+        controller._time = 10.0
+        controller._forget_guesses()
+        occupied = grid.surface[grid.occupied]
+        kept[name] = (int((np.abs(occupied[:, 1] - 0.15) < 0.2).sum()),
+                      int((np.abs(occupied[:, 1] - 1.5) < 0.1).sum()))
+        assert grid.blocked[grid.cell(np.array([3.15, -0.05]))] == (kept[name][0] > 0)
+    assert kept["static"][0] == kept["off"][0] == 9
+    assert kept["movers"][0] == 0
+    # The wall stays, joined by the walls guessed between its hits, but for lone hits at its
+    # ends, farther apart than a guess spans: those are small blobs too.
+    assert kept["static"][1] > 10
+    assert kept["movers"][1] >= kept["static"][1] - 3

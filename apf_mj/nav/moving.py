@@ -14,7 +14,9 @@ then acts as the plain method does, with four additions, each with a switch of i
   (:mod:`apf_mj.nav.dodge`), under the safety layer of the static points;
 - escape's map (``map_movers``): the hits of movers are never marked, and the cells a mover
   left behind before it was known to move are forgotten; and (``map_clear``) any occupied
-  cell whose surface point a ray has seen through is forgotten, for what the tracker missed.
+  cell whose surface point a ray has seen through is forgotten, for what the tracker missed;
+  and (``map_forget``) where the map shows no way, the blobs of cells small enough to be a
+  person are forgotten (:mod:`apf_mj.nav.map_forget`).
 
 With ``track=0`` (the default) :func:`~apf_mj.nav.methods.make_controller` builds the plain
 controllers, and nothing here runs.
@@ -27,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from apf_mj.nav import escape_step, recovery
+from apf_mj.nav import escape_step, map_forget, recovery
 from apf_mj.nav.controller import Command, Controller, field_method
 from apf_mj.nav.dodge import Reach, dodge_twist, threat, wide_dodge
 from apf_mj.nav.drive import Twist, WheelSpeeds, wheel_speeds
@@ -285,6 +287,35 @@ class TrackedEscape(TrackedController, EscapeController):
         """Rest, no tracks, an empty map, not boxed in."""
         super().reset()
         self._boxed_at: float | None = None
+        self._blobs_at = -math.inf
+
+    def _forget_guesses(self) -> None:
+        """As escape's, where the map shows no way; among movers, the small blobs first.
+
+        First: the walls guessed between a sparse scan's hits join them into one blob, which
+        is not small.
+        """
+        self._forget_blobs()
+        super()._forget_guesses()
+
+    def _forget_blobs(self) -> None:
+        """Forget the blobs of cells small enough to be a person (``map_forget``).
+
+        Only once a mover has been seen, and at most once each
+        :data:`~apf_mj.nav.map_forget.BLOB_PERIOD`: a static world's map stays the plain one.
+        """
+        grid = self.grid
+        if (grid is None or not self.tracking.map_forget or not self.sight.ever
+                or self._time - self._blobs_at < map_forget.BLOB_PERIOD):
+            return
+        self._blobs_at = self._time
+        cells = map_forget.small_blobs(grid.occupied,
+                                       int(round(map_forget.BLOB_SIZE / grid.resolution)))
+        if len(cells):
+            grid.evidence[cells[:, 0], cells[:, 1]] = np.minimum(
+                grid.evidence[cells[:, 0], cells[:, 1]], 0)
+            grid._settle(cells)
+            self._planned_at = -math.inf
 
     def _unbox(self) -> None:
         """Among movers, a robot boxed in waits :data:`BOXED_WAIT`, then plans again.
@@ -301,6 +332,7 @@ class TrackedEscape(TrackedController, EscapeController):
             self._boxed_at = self._time
         elif self._time - self._boxed_at >= BOXED_WAIT:
             self._forget_plan()
+            self._forget_blobs()
             self.mode, self.reason, self._boxed_at = "field", "waited for the movers", None
 
     def _sight(self) -> escape_step.Sight:

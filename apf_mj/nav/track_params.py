@@ -82,6 +82,9 @@ class TrackParams:
         map_clear: 1 lets escape's map forget any occupied cell whose surface point a ray
             has seen through, mover or not; 0 keeps every cell hit once, as the plain map
             does [-].
+        map_forget: 1 lets escape's map, among movers, forget the blobs of cells small
+            enough to be a person when it shows no way to the goal, and when a robot boxed in
+            has waited (:mod:`apf_mj.nav.map_forget`); 0 keeps them [-].
     """
 
     track: int = AUTO
@@ -112,18 +115,19 @@ class TrackParams:
     dodge_spread: float = 0.1
     map_movers: int = 1
     map_clear: int = 1
+    map_forget: int = 1
 
     def __post_init__(self) -> None:
         numbers = [f.name for f in dataclasses.fields(self) if f.name != "track"]
         check_numbers(self, only=numbers,
                       non_negative=("eta_move", "predict_horizon", "dodge_horizon", "dodge_spread",
                                     "dodge_fan", "track_fit", "track_coast", "map_movers",
-                                    "map_clear", "track_speed", "track_split", "track_blind",
-                                    "track_centre", "track_follow"))
+                                    "map_clear", "map_forget", "track_speed", "track_split",
+                                    "track_blind", "track_centre", "track_follow"))
         if self.track not in (AUTO, 0, 1):
             raise ParameterError(f"parameter track must be -1 (auto), 0 or 1, got {self.track}")
-        for name in ("map_movers", "map_clear", "dodge_fan", "track_fit", "track_coast",
-                     "track_split", "track_blind", "track_centre", "track_follow"):
+        for name in ("map_movers", "map_clear", "map_forget", "dodge_fan", "track_fit",
+                     "track_coast", "track_split", "track_blind", "track_centre", "track_follow"):
             if getattr(self, name) not in (0, 1):
                 raise ParameterError(f"parameter {name} must be 0 or 1, got {getattr(self, name)}")
 
