@@ -7,6 +7,9 @@ import numpy as np
 from apf_mj.model.resources import robot_path
 from apf_mj.model.world import load_scenario
 from apf_mj.nav import grid_walks, recovery
+from apf_mj.nav.drive import DiffDrive
+from apf_mj.nav.escape import EscapeController
+from apf_mj.nav.fields import ApfParams
 from apf_mj.nav.grid_cells import HIT
 from apf_mj.nav.mapping import OccupancyGrid
 from apf_mj.nav.methods import controller_for
@@ -74,6 +77,33 @@ def test_recoveries_are_counted_by_place():
     assert places.count(np.array([1.0, 0.0])) == 1
     places.clear()
     assert places.count(np.array([0.0, 0.0])) == 1
+
+
+def _pinned_disc() -> tuple[EscapeController, np.ndarray, np.ndarray]:
+    """A 0.4 m disc facing +x at the origin, 6 mm from a jamb ahead on its left and from a
+    disc of 0.1 m a little behind it on the left: backing and creeping both come nearer."""
+    controller = EscapeController("escape", ApfParams(), DiffDrive(0.05, 0.31, 20.0, 40.0), 0.2)
+    ahead = np.array([0.08, 0.19]) * (0.206 / np.hypot(0.08, 0.19))
+    behind = np.array([-0.06, 0.30]) * (0.306 / np.hypot(0.06, 0.30))
+    return controller, np.array([ahead, behind]), np.array([0.0, 0.1])
+
+
+def _back_out(controller, points, radii, turn):
+    return recovery.back_out_twist(np.zeros(2), 0.0, points, radii, controller._settings, 0.02,
+                                   0.2, True, turn)
+
+
+def test_a_pinned_robot_turns_in_place_to_the_side_it_can_back_out_from():
+    # Backing would bring the disc behind nearer, creeping the jamb ahead: once the layer
+    # left next to nothing of either, the robot stood still for the whole recovery, four
+    # times at one door (map_office_0605, diffbot, with noise). A disc turns freely; turned
+    # to its left the disc behind lies abeam, and backing is free.
+    controller, points, radii = _pinned_disc()
+    for turn in (1.0, -1.0):  # the left side either way, whichever side the goal is on
+        v, omega = _back_out(controller, points, radii, turn)
+        assert v == 0.0 and omega > 0.5
+    v, omega = _back_out(controller, points[:1], radii[:1], -1.0)  # nothing behind: it backs
+    assert v < -0.1 and omega == 0.0
 
 
 def _jackal_between_posts(write_world):

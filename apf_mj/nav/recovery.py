@@ -126,24 +126,27 @@ def back_out_twist(position: np.ndarray, yaw: float, points: np.ndarray, radii: 
 
     Returns:
         Backing, if the ground behind has been seen and the layer leaves at least half of
-        it (else creeping ahead, if it leaves more of that); if not seen, turning in place
-        either way, the ``turn`` side first, or creeping ahead, whichever the layer leaves at
-        least half of; else the candidate it leaves most of, or a stop if it leaves none.
+        it (else creeping ahead, if it leaves more of that); pinned so that the layer leaves
+        less than :data:`PINNED` of either, turning in place where it leaves half of that, to
+        the side from which backing is the freer (see :func:`_pinned_turn`). If not seen,
+        turning in place either way, the ``turn`` side first, or creeping ahead, whichever
+        the layer leaves at least half of; else the candidate it leaves most of, or a stop if
+        it leaves none.
     """
+    turns = ((0.0, turn), (0.0, -turn))
     if behind_seen:
-        asks = np.array([[-speed, 0.0], [speed, 0.0]])
+        # Backing and creeping, turning either way, and backing once turned either way.
+        asks = np.array([(-speed, 0.0), (speed, 0.0), *turns, (-speed, 0.0), (-speed, 0.0)])
+        yaws = np.array([yaw] * 4 + [yaw + PINNED_LOOK * np.sign(turn), yaw
+                                    - PINNED_LOOK * np.sign(turn)])
     else:
-        asks = np.array([[0.0, turn], [0.0, -turn], [speed, 0.0]])
-    n = len(asks)
-    many = np.arange(n, dtype=np.intp)
-    v, omega = safe_twists(asks[:, 0].copy(), asks[:, 1].copy(),
-                           np.repeat(np.asarray(position, dtype=float).reshape(1, 2), n, axis=0),
-                           np.full(n, yaw), np.concatenate([points] * n),
-                           np.repeat(many, len(points)), np.concatenate([radii] * n),
-                           settings.outline, take(settings.drive, np.zeros(n, dtype=np.intp)),
-                           take(settings.safety, np.zeros(n, dtype=np.intp)), float(dt))
+        asks = np.array([*turns, (speed, 0.0)])
+        yaws = np.full(len(asks), yaw)
+    v, omega = _checked(asks, yaws, position, points, radii, settings, dt)
     if behind_seen:
         pick = 0 if abs(v[0]) >= 0.5 * speed or abs(v[0]) >= abs(v[1]) else 1
+        if abs(v[pick]) < PINNED * speed:
+            pick = _pinned_turn(omega[2:4] / turn, v[4:6] / speed, pick)
         return float(v[pick]), float(omega[pick])
     left = np.array([abs(omega[0]) / abs(turn), abs(omega[1]) / abs(turn), abs(v[2]) / speed])
     enough = np.flatnonzero(left >= 0.5)
@@ -151,6 +154,46 @@ def back_out_twist(position: np.ndarray, yaw: float, points: np.ndarray, radii: 
     if left[pick] <= 0.0:
         return 0.0, 0.0
     return float(v[pick]), float(omega[pick])
+
+
+def _checked(asks: np.ndarray, yaws: np.ndarray, position: np.ndarray, points: np.ndarray,
+             radii: np.ndarray, settings: SteerSettings, dt: float
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """What the layer leaves of each twist ``asks`` (n, 2) (v [m/s], omega [rad/s]) at ``yaws``."""
+    n = len(asks)
+    many = np.arange(n, dtype=np.intp)
+    return safe_twists(asks[:, 0].copy(), asks[:, 1].copy(),
+                       np.repeat(np.asarray(position, dtype=float).reshape(1, 2), n, axis=0),
+                       np.ascontiguousarray(yaws, dtype=float), np.concatenate([points] * n),
+                       np.repeat(many, len(points)), np.concatenate([radii] * n),
+                       settings.outline, take(settings.drive, np.zeros(n, dtype=np.intp)),
+                       take(settings.safety, np.zeros(n, dtype=np.intp)), float(dt))
+
+
+PINNED = 0.25
+"""A robot whose layer leaves less than this fraction of its backing and of its creeping is
+pinned (a jamb ahead, a wall behind) [-]: backing or creeping that slowly gets nowhere."""
+
+PINNED_LOOK = 0.3
+"""How far a pinned robot looks round to either side for a heading it can back out from [rad]."""
+
+
+def _pinned_turn(turned: np.ndarray, backed: np.ndarray, linear: int) -> int:
+    """The candidate a pinned robot takes: a turn in place, or ``linear`` if none is free.
+
+    ``turned`` (2,) is the fraction of the turn the layer leaves each way (the ``turn`` side
+    first), ``backed`` (2,) that of backing once turned :data:`PINNED_LOOK` that way. The turn
+    is taken where the layer leaves at least half of it; of two, the one after which backing
+    is the freer, the ``turn`` side on a tie (a disc backs alike either way).
+
+    Returns:
+        The index of the candidate: 2 or 3 for a turn, else ``linear``.
+    """
+    free = [k for k in range(2) if abs(turned[k]) >= 0.5]
+    if not free:
+        return linear
+    best = max(free, key=lambda k: (abs(backed[k]), -k))
+    return 2 + best
 
 
 PLACE = 0.3
