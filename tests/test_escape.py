@@ -287,7 +287,7 @@ def test_with_no_way_and_nothing_else_to_forget_the_map_narrows_once():
     grid = controller.grid
     assert grid is not None and grid.inflation == pytest.approx(0.2)
     assert grid.navigation(goal).mask[grid.cell(start)]
-    controller._closed.append((start, 0.5))
+    controller._closed.append((start, 0.5, 0.0))
     controller._forget_guesses()  # a closed way was forgotten: that is something to try
     assert grid.inflation == pytest.approx(0.2) and not controller._closed
     controller._forget_guesses()
@@ -334,3 +334,59 @@ def test_the_cost_of_unknown_space_seldom_changes_over_a_run():
     assert outcome.status == "reached" and controller.plans > 20
     assert controller.unknown_changes <= 2
     assert controller._unknown is not None and controller._unknown > 1.0  # and it was dearer
+
+
+def test_a_second_stall_at_one_place_closes_the_door_not_a_cell():
+    # In map_office_0605 the closed cell lay in a door of 0.5 m beside the one cell the map
+    # left open there: each plan led the robot back into the door a cell aside, four times.
+    from apf_mj.nav import escape_plan
+    from apf_mj.nav.mapping import OccupancyGrid
+    from apf_mj.nav.marching import Marcher
+
+    def grid_with_door():  # a room with a door of 0.7 m, 0.2 m of it open to the plan
+        grid = OccupancyGrid(0.1, 0.2, np.array([-3.0, -3.0]), np.array([3.0, 3.0]), 0.5)
+        grid.mark(_room_with_door(0.35))
+        return grid
+
+    robot, goal, spot = np.array([-1.0, 0.05]), np.array([1.0, 0.05]), np.array([0.0, 0.2])
+
+    def reached(closed):
+        grid = grid_with_door()
+        cost = escape_plan.plan(grid, robot, goal, closed, Marcher(), 1.0)
+        return bool(np.isfinite(cost[grid.cell(robot)]))
+
+    assert reached([]) and reached([(spot, 0.0)])  # a cell closed: the door still open
+    assert not reached([(spot, 0.2)])  # the cells within the robot's radius: shut
+    assert len(escape_plan.closed_cells(grid_with_door(), spot, 0.0)) == 1
+
+    controller = EscapeController("escape", ApfParams(), DRIVE, 0.2)
+    controller._carrot_at = np.array([1.0, 0.0])
+    for at in ([0.0, 0.0], [0.1, 0.0], [1.0, 1.0]):  # twice at one place, then elsewhere
+        controller._start_recovery(np.array(at))
+    assert [reach for _, _, reach in controller._closed] == [0.0, 0.2, 0.0]
+
+
+def test_once_stalled_a_robot_the_map_boxes_in_gets_no_way_past_a_shut_door():
+    # The room's only door, 0.44 m, is shut by the cells grown by 0.2 m: the march reaches
+    # nothing in the room. The way then started at the nearest reached cell in sight, past
+    # the door, and led the robot into it (map_office_0605 with noise: four times, boxed in).
+    from apf_mj.nav import escape_plan
+    from apf_mj.nav.mapping import OccupancyGrid
+    from apf_mj.nav.marching import Marcher
+
+    goal = np.array([1.5, 0.0])
+    for robot in (np.array([-0.6, 0.0]), np.array([-0.15, 0.0])):  # open; in the margin
+        grid = OccupancyGrid(0.1, 0.2, np.array([-3.0, -3.0]), np.array([3.0, 3.0]), 0.5)
+        grid.mark(_room_with_door(0.22))
+        loose = escape_plan.plan(grid, robot, goal, [], Marcher(), 1.0)
+        assert escape_plan.boxed_in(grid, robot, loose)
+        way = grid.way(loose, robot, 1.0)
+        assert way is not None and way[0][0, 0] > 0.0  # its first cell past the door
+        strict = escape_plan.plan(grid, robot, goal, [], Marcher(), 1.0, strict=True)
+        assert grid.way(strict, robot, 1.0) is None
+    grid = OccupancyGrid(0.1, 0.2, np.array([-3.0, -3.0]), np.array([3.0, 3.0]), 0.5)
+    grid.mark(_room_with_door(0.35))  # a door the cells leave open: the way stays
+    robot = np.array([-0.6, 0.0])
+    strict = escape_plan.plan(grid, robot, goal, [], Marcher(), 1.0, strict=True)
+    assert not escape_plan.boxed_in(grid, robot, strict)
+    assert grid.way(strict, robot, 1.0) is not None

@@ -91,8 +91,10 @@ class EscapeController(Controller):
         self._marcher = Marcher()
         self._planned_at, self._planned_version = -math.inf, -1
         self._carrot_at: np.ndarray | None = None
-        self._closed: list[tuple[np.ndarray, float]] = []
+        # Spots a recovery closed (2,) [m], until when [s], and their reach [m].
+        self._closed: list[tuple[np.ndarray, float, float]] = []
         self._places = recovery.Places()
+        self._stalled = False  # whether a recovery began since: plans are strict from then
 
     # --- the map ---------------------------------------------------------------------------
 
@@ -378,7 +380,9 @@ class EscapeController(Controller):
     def _start_recovery(self, position: np.ndarray) -> None:
         """Back out, and close the way the plan was leading for a while.
 
-        After :data:`~apf_mj.nav.recovery.MOST_AT_ONE_PLACE` recoveries at one place, the next
+        The first recovery at a place closes a cell of the way; each later one there closes
+        the cells within the robot's radius of it, a door as wide as the robot and more. After
+        :data:`~apf_mj.nav.recovery.MOST_AT_ONE_PLACE` recoveries at one place, the next
         closes the way for good, and one more stops the robot there, boxed in.
         """
         esc = self.escape
@@ -387,6 +391,7 @@ class EscapeController(Controller):
             self.mode, self.reason = recovery.BOXED, f"{count - 1} recoveries at this place"
             return
         self.mode, self.reason = "recover", "no motion while escaping"
+        self._stalled = True
         self._turn_side, self._looking = 0.0, 0.0
         self._recover_until = self._time + esc.recover_time
         rectangle = self.outline is not None and self.outline.rectangle
@@ -397,7 +402,10 @@ class EscapeController(Controller):
             length = float(np.linalg.norm(ahead))
             spot = position + ahead * min(1.0, 0.6 / length) if length > 0 else position
             lasting = count > recovery.MOST_AT_ONE_PLACE
-            self._closed.append((spot, math.inf if lasting else self._time + 30.0))
+            # Stalled here again: a cell closed in a door the robot cannot pass leaves the rest
+            # of the door open, and the plan leads it back in a cell aside. Close the door.
+            reach = self.radius if count > 1 else 0.0
+            self._closed.append((spot, math.inf if lasting else self._time + 30.0, reach))
         # The plan is out of date whether or not the map changed since: a robot stuck where
         # it sees nothing new would otherwise follow the same plan into the same spot.
         self._planned_at, self._planned_version = -math.inf, -1
@@ -423,12 +431,13 @@ class EscapeController(Controller):
         grid = self.grid
         assert grid is not None  # the map exists by now
         grid.fit(np.asarray(position).reshape(1, 2), self.escape.map_margin)
-        self._closed = [(spot, until) for spot, until in self._closed if until > self._time]
+        self._closed = [spot for spot in self._closed if spot[1] > self._time]
         unknown = unknown_cost(grid.arrays, self.escape.unknown_weight, self._unknown)
         self.unknown_changes += self._unknown is not None and unknown != self._unknown
         self._unknown = unknown
         self._navigation = escape_plan.plan(
-            grid, position, goal, [spot for spot, _ in self._closed], self._marcher, unknown)
+            grid, position, goal, [(spot, reach) for spot, _, reach in self._closed],
+            self._marcher, unknown, self._stalled)
         self.plans += 1
         self.plan_seconds += time.perf_counter() - started
         self._planned_at, self._planned_version = self._time, grid.version

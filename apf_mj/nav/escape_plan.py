@@ -1,7 +1,8 @@
 """How ``escape`` plans on its map: the navigation function it follows, marched as it needs.
 
-:func:`plan` closes the spots a recovery closed for one plan, marches (:func:`march`), and
-opens them again. The march costs unknown space as :mod:`apf_mj.nav.unknown` learns it.
+:func:`plan` closes the spots a recovery closed for one plan (a cell, or a disc of cells where
+the robot stalled again), marches (:func:`march`), and opens them again. The march costs
+unknown space as :mod:`apf_mj.nav.unknown` learns it.
 """
 
 from __future__ import annotations
@@ -19,29 +20,57 @@ if TYPE_CHECKING:
     from apf_mj.nav.mapping import OccupancyGrid
 
 
+def closed_cells(grid: OccupancyGrid, spot: np.ndarray, reach: float) -> list[tuple[int, int]]:
+    """The cells closed at ``spot`` (2,) [m] with ``reach`` [m], within the grid.
+
+    Those whose centres lie within ``reach`` of the centre of the spot's cell: its own cell
+    alone for a reach under a cell.
+    """
+    i, j = grid.cell(spot)
+    span = int(reach / grid.resolution)
+    limit = (reach / grid.resolution) ** 2 + 1e-9
+    return [(i + di, j + dj) for di in range(-span, span + 1) for dj in range(-span, span + 1)
+            if di * di + dj * dj <= limit
+            and 0 <= i + di < grid.shape[0] and 0 <= j + dj < grid.shape[1]]
+
+
 def plan(grid: OccupancyGrid, position: np.ndarray, goal: np.ndarray,
-         closed: list[np.ndarray], marcher: Marcher, unknown: float) -> np.ndarray:
+         closed: list[tuple[np.ndarray, float]], marcher: Marcher, unknown: float,
+         strict: bool = False) -> np.ndarray:
     """The navigation function [m] (inf where unreachable) from ``position`` to ``goal``.
 
     Args:
         grid: The map, grown to hold the position first.
         position: The robot (2,) [m].
         goal: The goal (2,) [m].
-        closed: Spots (2,) [m] whose cells are taken as occupied for this plan only.
+        closed: Spots (2,) [m], each with its reach [m]: the cells within the reach of each
+            (:func:`closed_cells`) are taken as occupied for this plan only.
         marcher: Marches the grid's plans one after another (:func:`march`).
         unknown: Travel through unknown space costs this many times the open [-].
+        strict: Whether a robot the map shows boxed in (:func:`boxed_in`) gets no way at
+            all, rather than a way from the nearest reachable cell in sight of it: once it has
+            stalled, a cell in sight beyond a gap the map shuts is where it stalled.
 
     Returns:
         The costs, read-only: the kernels are compiled for one kind of plan.
     """
-    cells = [grid.cell(spot) for spot in closed]
-    saved = [(c, int(grid.evidence[c])) for c in cells
-             if 0 <= c[0] < grid.shape[0] and 0 <= c[1] < grid.shape[1]]
+    cells = {c for spot, reach in closed for c in closed_cells(grid, spot, reach)}
+    saved = [(c, int(grid.evidence[c])) for c in sorted(cells)]
     for c, _ in saved:  # closed for this plan only
         grid.evidence[c] = 1
     changed = np.array([c for c, _ in saved], dtype=int).reshape(-1, 2)
     grid._settle(changed)
-    navigation = march(grid, position, goal, marcher, unknown)
+    # A door closed where the robot stalled again lies within reach of it: the march's
+    # window would take the robot's cost from beyond the door, cost nothing on its side of
+    # it, and the way, in sight of the robot once the door is open again, would start past
+    # it. The whole march costs the way round.
+    whole = any(reach > 0 for _, reach in closed)
+    navigation = march(grid, position, goal, marcher, unknown, whole)
+    if strict and boxed_in(grid, position, navigation):
+        if not whole:  # the window may have missed the way round: all of it first
+            navigation = march(grid, position, goal, marcher, unknown, True)
+        if boxed_in(grid, position, navigation):
+            navigation = np.full(navigation.shape, np.inf)
     navigation.flags.writeable = False
     for c, value in saved:
         grid.evidence[c] = value
@@ -49,9 +78,34 @@ def plan(grid: OccupancyGrid, position: np.ndarray, goal: np.ndarray,
     return navigation
 
 
+def boxed_in(grid: OccupancyGrid, position: np.ndarray, navigation: np.ndarray) -> bool:
+    """Whether the map leaves no way from ``position`` (2,) [m]: ``navigation`` is inf there.
+
+    At the robot's own cell if it is open; if it is blocked (the robot stands in a wall's
+    margin), at every open cell within a cell beyond the map's inflation of it, its side of
+    the wall. False where there is no such cell: nothing tells.
+    """
+    i, j = grid.cell(position)
+    ni, nj = grid.shape
+    if not (0 <= i < ni and 0 <= j < nj):
+        return False
+    if not grid.blocked[i, j]:
+        return not navigation[i, j] < math.inf
+    reach = grid.inflation + grid.resolution
+    span = int(math.ceil(reach / grid.resolution))
+    lo_i, hi_i, lo_j, hi_j = max(i - span, 0), min(i + span + 1, ni), max(j - span, 0), \
+        min(j + span + 1, nj)
+    centres_x = grid.origin[0] + (np.arange(lo_i, hi_i) + 0.5) * grid.resolution
+    centres_y = grid.origin[1] + (np.arange(lo_j, hi_j) + 0.5) * grid.resolution
+    near = np.hypot(centres_x[:, None] - position[0], centres_y[None, :] - position[1]) <= reach
+    open_near = near & ~grid.blocked[lo_i:hi_i, lo_j:hi_j]
+    return bool(open_near.any()) and not np.isfinite(
+        navigation[lo_i:hi_i, lo_j:hi_j][open_near]).any()
+
+
 def march(grid: OccupancyGrid, position: np.ndarray, goal: np.ndarray, marcher: Marcher,
-          unknown: float = 1.0) -> np.ndarray:
-    """The navigation function, marched only as far as the robot needs.
+          unknown: float = 1.0, whole: bool = False) -> np.ndarray:
+    """The navigation function, marched only as far as the robot needs (all of it if ``whole``).
 
     Beyond the robot's cost the march keeps to the way there (cells whose cost and
     straight line to the robot are within :data:`.PLAN_ROOM` of it) and stops
@@ -63,6 +117,8 @@ def march(grid: OccupancyGrid, position: np.ndarray, goal: np.ndarray, marcher: 
     """
     if grid.comfort <= 0:
         return np.ma.filled(grid.navigation(goal), np.inf)  # no bands: scikit-fmm, all of it
+    if whole:
+        return grid_plan.travel_costs(grid, goal, marcher=marcher, unknown=unknown)
     cost = grid_plan.travel_costs(grid, goal, near=(position, PLAN_NEAR), room=PLAN_ROOM,
                                   marcher=marcher, keep=PLAN_KEEP, unknown=unknown)
     i, j = grid.cell(position)
