@@ -201,17 +201,35 @@ def fan_paths(position: np.ndarray, yaw: float, wheels: tuple[float, float], rea
         The twists' speeds (C,) [m/s] and yaw rates (C,) [rad/s], and the paths (C, S + 1, 2)
         [m] of the robot's centre from ``position`` (2,) [m] at heading ``yaw`` [rad].
     """
-    v, w, turn_to = fan(reach)
-    dt = horizon / SAMPLES
+    v, first, path, _ = follow(position, yaw, wheels, reach, horizon, *fan(reach))
+    return v, first, path
+
+
+def follow(position: np.ndarray, yaw: float, wheels: tuple[float, float], reach: Reach,
+           horizon: float, v: np.ndarray, w: np.ndarray, turn_to: np.ndarray,
+           samples: int = SAMPLES) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Motions followed as the drive would, as :func:`fan_paths` follows the fan's.
+
+    Motion ``c`` holds speed ``v[c]`` [m/s] and, where ``turn_to[c]`` is NaN, yaw rate
+    ``w[c]`` [rad/s]; elsewhere it turns at the top yaw rate to ``turn_to[c]`` [rad] from
+    the heading now, then holds that heading. ``samples`` steps span the horizon.
+
+    Returns:
+        The twists' speeds (C,) [m/s] and yaw rates now (C,) [rad/s], the paths (C, S + 1, 2)
+        [m] of the robot's centre and its headings along them (C, S + 1) [rad].
+    """
+    dt = horizon / samples
     r, half = reach.wheel_radius, reach.half_track
     left = np.full(len(v), float(wheels[0]))
     right = np.full(len(v), float(wheels[1]))
     target = yaw + np.nan_to_num(turn_to)
     turning = ~np.isnan(turn_to)
     heading = np.full(len(v), float(yaw))
-    path = np.empty((len(v), SAMPLES + 1, 2))
+    path = np.empty((len(v), samples + 1, 2))
+    headings = np.empty((len(v), samples + 1))
     path[:, 0, :] = position
-    for k in range(SAMPLES):
+    headings[:, 0] = heading
+    for k in range(samples):
         rate = np.where(turning, np.clip((target - heading) / dt, -reach.top_turn,
                                          reach.top_turn), w)
         want_l, want_r = (v - half * rate) / r, (v + half * rate) / r
@@ -225,9 +243,15 @@ def fan_paths(position: np.ndarray, yaw: float, wheels: tuple[float, float], rea
         path[:, k + 1, 0] = path[:, k, 0] + speed * np.cos(mid) * dt
         path[:, k + 1, 1] = path[:, k, 1] + speed * np.sin(mid) * dt
         heading = heading + turn * dt
-    first = np.where(turning, np.clip(np.nan_to_num(turn_to) / dt, -reach.top_turn,
-                                      reach.top_turn), w)
-    return v, first, path
+        headings[:, k + 1] = heading
+    return v, first_rates(w, turn_to, reach, dt), path, headings
+
+
+def first_rates(w: np.ndarray, turn_to: np.ndarray, reach: Reach, dt: float) -> np.ndarray:
+    """The yaw rates [rad/s] motions of :func:`follow` command first, over a step of ``dt``."""
+    turning = ~np.isnan(turn_to)
+    return np.where(turning, np.clip(np.nan_to_num(turn_to) / dt, -reach.top_turn,
+                                     reach.top_turn), w)
 
 
 def wide_dodge(position: np.ndarray, yaw: float, goal: np.ndarray,
