@@ -33,9 +33,11 @@ from apf_mj.nav.dodge import Reach, dodge_twist, threat, wide_dodge
 from apf_mj.nav.drive import Twist, WheelSpeeds, wheel_speeds
 from apf_mj.nav.escape import EscapeController
 from apf_mj.nav.fields import Field
+from apf_mj.nav.keep_clear import keep_clear
 from apf_mj.nav.moving_field import moving_repulsion
 from apf_mj.nav.perception import Percept, grow
 from apf_mj.nav.safety import known_points_of, predicted_discs, safe_twists, safe_wheels
+from apf_mj.nav.stacking import take
 from apf_mj.nav.track_params import RayLayout, TrackParams
 from apf_mj.nav.tracking import Movers, Tracker, no_movers
 
@@ -205,13 +207,11 @@ class TrackedController(Controller):
                       self.radius, float(p.dodge_horizon), float(p.track_speed)):
             return None
         static, _ = super()._known(position, yaw, self.sight.static(percept))
-        settings = self._settings
         drive, heading = self.drive, self._heading
         accel = self.safety.safety_brake * drive.max_wheel_accel * drive.wheel_radius
         known = np.ascontiguousarray(static, dtype=float).reshape(-1, 2)
         if p.dodge_fan:
-            reach = Reach(drive.wheel_radius, 0.5 * drive.track_width, drive.max_wheel_speed,
-                          drive.max_wheel_accel, heading.max_yaw_rate, self.rays.circular)
+            reach = self._reach()
             v, omega = wide_dodge(position, yaw, goal, self._wheels, movers.centres,
                                   movers.velocities, movers.radii, known, self.radius, reach,
                                   float(p.dodge_horizon), float(p.dodge_spread))
@@ -220,6 +220,22 @@ class TrackedController(Controller):
                                    movers.velocities, movers.radii, known, self.radius,
                                    heading.cruise_speed, heading.max_yaw_rate, accel,
                                    float(p.dodge_horizon))
+        return self._safe_command(v, omega, position, yaw, percept, dt, "dodge")
+
+    def _reach(self) -> Reach:
+        """What the robot's wheels can do, for the dodge's and keep-clear's motions."""
+        drive = self.drive
+        return Reach(drive.wheel_radius, 0.5 * drive.track_width, drive.max_wheel_speed,
+                     drive.max_wheel_accel, self._heading.max_yaw_rate, self.rays.circular)
+
+    def _safe_command(self, v: float, omega: float, position: np.ndarray, yaw: float,
+                      percept: Percept, dt: float, mode: str) -> Command:
+        """The command of twist (``v`` [m/s], ``omega`` [rad/s]) under the safety layer.
+
+        The layer keeps it clear of the static points the method knows and of this scan's
+        hits (the movers' own too), not of the movers' predicted ways.
+        """
+        settings = self._settings
         points, radii = known_points_of(*super()._known(position, yaw, percept))
         owner = np.zeros(len(points), dtype=np.intp)
         here = np.ascontiguousarray(position, dtype=float).reshape(1, 2)
@@ -233,7 +249,49 @@ class TrackedController(Controller):
         self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
         none = np.zeros(2)
         return Command(Field(none, none), Twist(float(sv[0]), float(somega[0])), self._wheels,
-                       np.zeros((0, 2)), "dodge")
+                       np.zeros((0, 2)), mode)
+
+    def _keep_clear(self, command: Command, position: np.ndarray, yaw: float, aim: np.ndarray,
+                    percept: Percept, previous: WheelSpeeds, dt: float) -> Command:
+        """``command``, or where its motion comes near a mover's way, one that keeps clear.
+
+        The other motion is :func:`~apf_mj.nav.keep_clear.keep_clear`'s, toward ``aim``
+        (2,) [m], followed from the wheel command before this update's, ``previous``, and
+        also where standing still would let a mover reach the robot (:func:`threat`); the
+        safety layer then keeps it as :meth:`_safe_command` does. Its mode is ``clear``, or
+        ``dodge`` where no motion keeps clear.
+        """
+        p, movers = self.tracking, self.sight.movers
+        if not p.clear_horizon or not len(movers.radii):
+            return command
+        fast = np.hypot(movers.velocities[:, 0], movers.velocities[:, 1]) >= p.track_speed
+        if not fast.any():
+            return command
+        threatened = threat(position, movers.centres, movers.velocities, movers.radii,
+                            self.radius, float(p.dodge_horizon), float(p.track_speed))
+        static, _ = super()._known(position, yaw, self.sight.static(percept))
+        known = np.ascontiguousarray(static, dtype=float).reshape(-1, 2)
+        points, radii = known_points_of(*super()._known(position, yaw, percept))
+        settings = self._settings
+
+        def safe(v: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            count = len(v)
+            one = np.zeros(count, dtype=np.intp)
+            return safe_twists(v, omega, np.repeat(position.reshape(1, 2), count, axis=0),
+                               np.full(count, float(yaw)), np.tile(points, (count, 1)),
+                               np.repeat(np.arange(count), len(points)), np.tile(radii, count),
+                               settings.outline, take(settings.drive, one),
+                               take(settings.safety, one), float(dt))
+
+        assert self.outline is not None  # Controller.__post_init__ sets it
+        other = keep_clear(position, yaw, aim, previous, command.twist, movers.centres[fast],
+                           movers.velocities[fast], movers.radii[fast], known, self.outline,
+                           self._reach(), float(p.clear_horizon), float(p.clear_spread),
+                           float(p.clear_margin), safe, threatened)
+        if other is None:
+            return command
+        self._wheels = previous
+        return self._safe_command(other[0], other[1], position, yaw, percept, dt, other[2])
 
 
 @dataclass
@@ -264,6 +322,8 @@ class TrackedEscape(TrackedController, EscapeController):
         if self.grid is not None and self.tracking.map_clear and sight.ever:
             # Only once a mover has been seen: a static world's map stays the plain one.
             self.grid.clear_seen(position, percept.hits, CLEAR_BEYOND, CLEAR_WIDTH)
+        if self.tracking.clear_horizon:
+            return self._clear_update(position, yaw, goal, percept, static, dt)
         dodged = self._dodge(position, yaw, goal, percept, dt)
         if dodged is not None or (self.mode == recovery.BOXED and sight.ever):
             # The map still takes the scan (a boxed robot waits for the movers to go), and
@@ -280,6 +340,29 @@ class TrackedEscape(TrackedController, EscapeController):
                                     *self._known(position, yaw, static), dt, recovery.BOXED)
         # escape's update, not TrackedController's field update, which comes first in the MRO
         return EscapeController.update(self, position, yaw, goal, static, dt)
+
+    def _clear_update(self, position: np.ndarray, yaw: float, goal: np.ndarray,
+                      percept: Percept, static: Percept, dt: float) -> Command:
+        """``escape``'s command (or the boxed robot's wait), kept clear of the movers' ways.
+
+        With ``clear_horizon`` the dodge is :meth:`_keep_clear`'s, and ``escape`` plans and
+        maps on through it.
+        """
+        previous = self._wheels
+        if self.mode == recovery.BOXED and self.sight.ever:
+            self._trail.add(position, yaw)
+            self._time += dt
+            self._ensure_grid(position, goal)
+            self._map(static, position)
+            command = self._recovering(0.0, 0.0, position, yaw,
+                                       *self._known(position, yaw, static), dt, recovery.BOXED)
+        else:
+            command = EscapeController.update(self, position, yaw, goal, static, dt)
+        aim = goal if self._carrot_at is None else self._carrot_at
+        kept = self._keep_clear(command, position, yaw, aim, percept, previous, dt)
+        if kept is not command:
+            self._last_omega = kept.twist.omega
+        return kept
 
     def reset(self) -> None:
         """Rest, no tracks, an empty map, not boxed in."""

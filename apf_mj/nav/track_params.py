@@ -77,6 +77,15 @@ class TrackParams:
             [-].
         dodge_spread: With the wide fan, each mover's disc grows by this much per second it
             is predicted ahead, for the turns a constant velocity does not foresee [m/s].
+        clear_horizon: Among movers, ``escape``'s own motion is followed this far ahead
+            with the robot's outline; where it would come near a mover's growing disc, the
+            robot takes the motion of a sampled set that closes most on its carrot while
+            keeping clear (:mod:`apf_mj.nav.keep_clear`), and this choice replaces the
+            dodge [s]; 0 (the default) leaves the motion as it is.
+        clear_margin: The least clearance of the robot's outline from every mover's disc that
+            keeps clear over ``clear_horizon`` [m].
+        clear_spread: Each mover's disc grows by this much per second it is predicted ahead
+            there, for the turns a constant velocity does not foresee [m/s].
         map_movers: 1 keeps movers' hits out of the escape's map and clears the cells they
             left; 0 maps them as walls [-].
         map_clear: 1 lets escape's map forget any occupied cell whose surface point a ray
@@ -110,6 +119,9 @@ class TrackParams:
     dodge_horizon: float = 2.0
     dodge_fan: int = 1
     dodge_spread: float = 0.1
+    clear_horizon: float = 0.0
+    clear_margin: float = 0.15
+    clear_spread: float = 0.1
     map_movers: int = 1
     map_clear: int = 1
 
@@ -117,6 +129,7 @@ class TrackParams:
         numbers = [f.name for f in dataclasses.fields(self) if f.name != "track"]
         check_numbers(self, only=numbers,
                       non_negative=("eta_move", "predict_horizon", "dodge_horizon", "dodge_spread",
+                                    "clear_horizon", "clear_margin", "clear_spread",
                                     "dodge_fan", "track_fit", "track_coast", "map_movers",
                                     "map_clear", "track_speed", "track_split", "track_blind",
                                     "track_centre", "track_follow"))
