@@ -270,3 +270,31 @@ def test_a_movers_way_is_cleared_only_once_it_has_gone_somewhere():
     assert [len(starts) for starts, _ in cleared] == [0, 0, 0, 3, 1, 1]
     assert cleared[3][0][0] == pytest.approx([5.0, 0.0])
     assert cleared[5][1][0] == pytest.approx([5.5, 0.0])
+
+
+def test_with_clear_horizon_escape_keeps_clear_of_a_crossing_ahead_of_time():
+    # A 0.5 m cylinder at 1.2 m/s crosses the robot's way at 60 degrees, 3 m ahead, as the
+    # robot gets there. With clear_horizon, escape's own motion is checked and replaced
+    # before standing still is threatened; the robot keeps clear and goes on.
+    bearings = ring(360)
+    speed, angle, meet = 1.2, math.radians(60.0), 3.0 / 0.6
+    vx, vy = speed * math.cos(angle), speed * math.sin(angle)
+    kept = {}
+    for horizon in (0.0, 2.0):
+        controller = _controller("escape", 360, clear_horizon=horizon)
+        x, y, yaw, least, modes = 0.0, 0.0, 0.0, math.inf, set()
+        for k in range(400):
+            t = k * DT
+            centre = (3.0 + vx * (t - meet), vy * (t - meet))
+            percept = _percept((x, y), yaw, bearings, discs=[(*centre, 0.5)])
+            command = controller.update(np.array([x, y]), yaw, np.array([8.0, 0.0]), percept,
+                                        DT)
+            modes.add(command.mode)
+            least = min(least, math.hypot(centre[0] - x, centre[1] - y) - 0.5 - 0.2)
+            v, omega = command.twist
+            x, y = x + v * math.cos(yaw) * DT, y + v * math.sin(yaw) * DT
+            yaw += omega * DT
+        kept[horizon] = least, modes, x
+    assert "clear" not in kept[0.0][1]
+    least, modes, x = kept[2.0]
+    assert "clear" in modes and least > 0.1 and x > 3.5
