@@ -443,3 +443,36 @@ def test_the_judge_takes_the_observation_s_numbers_unless_the_monitors_started_a
     assert ends[None] == (3, Status.STUCK)  # no progress for the field mode's window
     # In the escape mode, stuck once it stayed put too, a window after the mode began.
     assert ends[3] == (6, Status.STUCK)
+
+
+def test_a_stuck_run_says_why_its_controller_chose_the_mode_it_ended_in():
+    # The reason is the controller's for the mode the run was judged in, and only then.
+    import dataclasses
+
+    from apf_mj.nav.controller import Command, Controller
+    from apf_mj.nav.drive import Twist, WheelSpeeds
+    from apf_mj.nav.fields import Field
+
+    class Standing(Controller):
+        """Stands still, its command in the mode ``shown``."""
+
+        shown = "field"
+
+        def update(self, position, yaw, goal, percept, dt):
+            return Command(Field(np.zeros(2), np.zeros(2)), Twist(0.0, 0.0),
+                           WheelSpeeds(0.0, 0.0), np.zeros((0, 2)), self.shown)
+
+    scenario = _scenario("empty")
+    base = controller_for(scenario.robot, "modified")
+    details = {}
+    for shown, mode in (("boxed in", "boxed in"), ("dodge", "boxed in"), ("field", "field")):
+        controller = Standing(**{f.name: getattr(base, f.name)
+                                 for f in dataclasses.fields(base)})
+        controller.shown = shown
+        controller.mode, controller.reason = mode, "4 recoveries at this place"
+        outcome = loop.run(scenario, controller, RunConfig(stuck_window=0.2, time_limit=5.0))
+        assert outcome.status == "stuck"
+        details[shown] = outcome.detail
+    assert details["boxed in"].endswith("while in boxed in (4 recoveries at this place)")
+    assert "recoveries" not in details["dodge"]  # the command's mode is not the controller's
+    assert details["field"].endswith("in 0.2 s (4 recoveries at this place)")

@@ -156,4 +156,5 @@ def test_a_robot_boxed_in_stops_after_three_recoveries_at_one_place_and_says_so(
         return
     assert outcome.status == "stuck", outcome.detail
     assert recovery.BOXED in outcome.detail
+    assert outcome.detail.endswith("recoveries at this place)"), outcome.detail
     assert modes.modes.count("recover") <= recovery.MOST_AT_ONE_PLACE + 1

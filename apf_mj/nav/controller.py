@@ -97,6 +97,12 @@ class Controller:
     safety: SafetyParams = field(default_factory=SafetyParams)
     scan_noise: NoiseParams = field(default_factory=NoiseParams)
 
+    mode = "field"
+    """What it is doing: ``field``, following its field; a controller of several modes
+    (``escape``, ``recover``, ``boxed in``) sets its own."""
+    reason = ""
+    """Why it is in its mode, set with the mode; '' for a field controller."""
+
     def __post_init__(self) -> None:
         """Resolve the method and start from rest."""
         self._code = self._resolve_field().code  # a number: the controller pickles

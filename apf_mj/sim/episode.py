@@ -210,6 +210,11 @@ class Episode:
                 self.detail += " while standing still"
         return True
 
+    def explain(self, reason: str) -> None:
+        """Add the controller's ``reason`` for the mode it ended in to the detail, if any."""
+        if reason:
+            self.detail += f" ({reason})"
+
     def judge(self) -> bool:
         """Whether the run ends after this update's observation, before the physics steps.
 

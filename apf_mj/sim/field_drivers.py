@@ -198,6 +198,10 @@ class FieldDrivers:
         return (type(controller) is Controller and type(perception) is RangefinderPerception
                 and perception.robot is robot)
 
+    def reason(self, i: int) -> str:
+        """Nothing: a field controller's run is always in ``field``."""
+        return ""
+
     def update(self, live: Sequence[int], told: Sequence[bool]
                ) -> tuple[tuple[WheelSpeeds], tuple[str], tuple[tuple[Percept, Command] | None]]:
         """Observe the run, sense and update its controller, in one kernel call.

@@ -111,11 +111,22 @@ class Drivers(Protocol):
         """
         ...  # pragma: no cover
 
+    def reason(self, i: int) -> str:
+        """Why run ``i``'s controller is in the mode its run is in, '' if it does not say.
+
+        The end of a ``stuck`` run names it (``4 recoveries at this place``).
+        """
+        ...  # pragma: no cover
+
 
 class EpisodeDrivers:
     """Drivers that observe each run through its own :meth:`Episode.observe`."""
 
     episodes: Sequence[Episode]
+
+    def reason(self, i: int) -> str:
+        """Nothing: the mode of a field controller's run is ``field``, the field's."""
+        return ""
 
     def observe(self, live: Sequence[int], told: Sequence[bool]) -> list[Observation]:
         """Each live run's :meth:`Episode.observe`, its clearance exact where ``told``."""
@@ -135,6 +146,11 @@ class ControllerDrivers(EpisodeDrivers):
         """
         self.episodes, self.controllers, self.perceptions = episodes, controllers, perceptions
         self.inboxes = list(inboxes) if inboxes is not None else [None] * len(episodes)
+
+    def reason(self, i: int) -> str:
+        """The controller's reason, where its mode is its run's (see :class:`Drivers`)."""
+        controller = self.controllers[i]
+        return controller.reason if controller.mode == self.episodes[i].mode else ""
 
     def _take_requests(self, i: int) -> None:
         inbox = self.inboxes[i]
@@ -203,6 +219,8 @@ def step_runs(
     every = episodes[0].config.sense_every_step if episodes else False
 
     def finish(i: int) -> None:
+        if episodes[i].status == Status.STUCK:
+            episodes[i].explain(drivers.reason(i))
         outcome = episodes[i].outcome(methods[i])
         outcomes[i] = outcome
         for observer in observers[i]:
