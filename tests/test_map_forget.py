@@ -32,3 +32,32 @@ def test_a_wider_limit_takes_the_longer_blob_and_never_the_wall():
 def test_nothing_occupied_or_no_size_finds_nothing():
     assert small_blobs(np.zeros((5, 5), dtype=bool), 6).shape == (0, 2)
     assert small_blobs(_grid(), 0).shape == (0, 2)
+
+
+def _blobs_oracle(occupied, most):
+    """Each 8-connected blob at most ``most`` cells wide, as sets of cells, by flood fill."""
+    left = {tuple(c) for c in np.argwhere(occupied).tolist()}
+    kept = []
+    while left:
+        blob, frontier = set(), [left.pop()]
+        while frontier:
+            i, j = frontier.pop()
+            blob.add((i, j))
+            near = {(i + a, j + b) for a in (-1, 0, 1) for b in (-1, 0, 1)} & left
+            left -= near
+            frontier.extend(near)
+        rows, cols = zip(*blob, strict=True)
+        if max(rows) - min(rows) < most and max(cols) - min(cols) < most:
+            kept.append(blob)
+    return kept
+
+
+def test_the_blobs_are_a_flood_fills_on_random_maps():
+    rng = np.random.default_rng(5)
+    for case in range(200):
+        occupied = rng.random(tuple(rng.integers(1, 30, 2))) < rng.uniform(0.02, 0.5)
+        most = int(rng.integers(1, 8))
+        cells = small_blobs(occupied, most)
+        want = _blobs_oracle(occupied, most)
+        assert {tuple(c) for c in cells.tolist()} == set().union(*want), case
+        assert len(cells) == sum(len(b) for b in want), case  # each cell once

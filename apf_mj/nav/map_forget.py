@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from apf_mj.nav.jit import kernel
+
 BLOB_SIZE = 0.6
 """A blob forgotten fits in a square this wide [m]: a person of 0.25 m radius, and a cell of
 slack on each side."""
@@ -20,34 +22,44 @@ BLOB_PERIOD = 2.0
 """Least time between two forgettings [s]: a map that shows no way asks at every update."""
 
 
+@kernel
 def small_blobs(occupied: np.ndarray, most: int) -> np.ndarray:
     """The cells (K, 2) of the 8-connected blobs of ``occupied`` (ni, nj) at most ``most`` wide.
 
-    A blob is kept where its cells span at most ``most`` cells along each axis. The cells are
-    distinct, in blob order.
+    A blob is kept where its cells span at most ``most`` cells along each axis. The blobs come
+    in the row-major order of their first cells, each blob's cells in the order a depth-first
+    walk from there finds them, each cell once.
     """
-    cells = np.argwhere(occupied)
-    if not len(cells) or most < 1:
-        return np.zeros((0, 2), dtype=np.int64)
-    index = {(int(i), int(j)): k for k, (i, j) in enumerate(cells)}
-    blob = np.full(len(cells), -1)
-    found: list[np.ndarray] = []
-    for start in range(len(cells)):
-        if blob[start] >= 0:
-            continue
-        blob[start] = start
-        members, stack = [start], [start]
-        while stack:
-            i, j = cells[stack.pop()]
-            for di in (-1, 0, 1):
-                for dj in (-1, 0, 1):
-                    k = index.get((int(i) + di, int(j) + dj))
-                    if k is not None and blob[k] < 0:
-                        blob[k] = start
-                        members.append(k)
-                        stack.append(k)
-        mine = cells[members]
-        span = mine.max(axis=0) - mine.min(axis=0) + 1
-        if span[0] <= most and span[1] <= most:
-            found.append(mine)
-    return np.concatenate(found).astype(np.int64) if found else np.zeros((0, 2), dtype=np.int64)
+    ni, nj = occupied.shape
+    seen = np.zeros((ni, nj), dtype=np.bool_)
+    stack = np.empty((ni * nj, 2), dtype=np.int64)
+    found = np.empty((ni * nj, 2), dtype=np.int64)
+    kept = 0
+    if most < 1:
+        return found[:0]
+    for i0 in range(ni):
+        for j0 in range(nj):
+            if not occupied[i0, j0] or seen[i0, j0]:
+                continue
+            seen[i0, j0] = True
+            stack[0, 0], stack[0, 1] = i0, j0
+            first = kept
+            found[kept, 0], found[kept, 1] = i0, j0
+            kept, top = kept + 1, 1
+            lo_i, hi_i, lo_j, hi_j = i0, i0, j0, j0
+            while top > 0:  # depth first; each cell taken into the blob as it is found
+                top -= 1
+                i, j = stack[top, 0], stack[top, 1]
+                for di in range(-1, 2):
+                    for dj in range(-1, 2):
+                        a, b = i + di, j + dj
+                        if 0 <= a < ni and 0 <= b < nj and occupied[a, b] and not seen[a, b]:
+                            seen[a, b] = True
+                            stack[top, 0], stack[top, 1] = a, b
+                            found[kept, 0], found[kept, 1] = a, b
+                            top, kept = top + 1, kept + 1
+                            lo_i, hi_i = min(lo_i, a), max(hi_i, a)
+                            lo_j, hi_j = min(lo_j, b), max(hi_j, b)
+            if hi_i - lo_i + 1 > most or hi_j - lo_j + 1 > most:
+                kept = first  # too wide: not a person's
+    return found[:kept].copy()
