@@ -59,15 +59,9 @@ def outline_edges(path: np.ndarray, headings: np.ndarray, points: np.ndarray,
     if not len(points):
         return np.full(path.shape[:2], np.inf)
     offset = points[None, :, :, :] - path[:, None, :, :]  # (C, M, S, 2)
-    if outline.rectangle:
-        c, s = np.cos(headings)[:, None, :], np.sin(headings)[:, None, :]
-        x = np.abs(c * offset[..., 0] + s * offset[..., 1]) - outline.half_length
-        y = np.abs(-s * offset[..., 0] + c * offset[..., 1]) - outline.half_width
-        edge = np.hypot(np.maximum(x, 0.0), np.maximum(y, 0.0)) + np.minimum(
-            np.maximum(x, y), 0.0)
-    else:
-        edge = np.hypot(offset[..., 0], offset[..., 1]) - outline.half_length
-    return np.asarray((edge - grown[None]).min(axis=1))
+    yaws = np.broadcast_to(headings[:, None, :], offset.shape[:3])
+    edge = outline.clearance(offset.reshape(-1, 2), yaws.reshape(-1), signed=True)
+    return np.asarray((edge.reshape(offset.shape[:3]) - grown[None]).min(axis=1))
 
 
 STEPS = 40

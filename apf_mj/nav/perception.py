@@ -156,11 +156,13 @@ class Outline(NamedTuple):
         """A circle of ``radius`` [m]."""
         return cls(radius, radius, False)
 
-    def clearance(self, offsets: np.ndarray, yaw: float | np.ndarray) -> np.ndarray:
+    def clearance(self, offsets: np.ndarray, yaw: float | np.ndarray,
+                  signed: bool = False) -> np.ndarray:
         """Distance from the outline to points at ``offsets`` (K, 2) from its centre [m].
 
         ``yaw`` is the heading [rad], one for all points or one per point (K,). Negative inside
-        a circle; zero inside a rectangle.
+        a circle; zero inside a rectangle, or with ``signed`` minus the depth to its nearest
+        side.
         """
         offsets = np.asarray(offsets, dtype=float).reshape(-1, 2)
         if not self.rectangle:
@@ -170,7 +172,8 @@ class Outline(NamedTuple):
             np.cos(yaw.reshape(1))[0], np.sin(yaw.reshape(1))[0])
         x = np.abs(c * offsets[:, 0] + s * offsets[:, 1]) - self.half_length
         y = np.abs(-s * offsets[:, 0] + c * offsets[:, 1]) - self.half_width
-        return np.hypot(np.maximum(x, 0.0), np.maximum(y, 0.0))
+        outside = np.hypot(np.maximum(x, 0.0), np.maximum(y, 0.0))
+        return outside + np.minimum(np.maximum(x, y), 0.0) if signed else outside
 
 
 GROW_FLOOR = 1e-3
