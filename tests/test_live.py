@@ -551,3 +551,45 @@ def test_a_live_run_of_several_robots_streams_each_one_and_takes_no_steering(tmp
     assert set(record["per_robot"]) == set(robots)
     # Paced: twice real time, so the wall clock tracks half the simulated time.
     assert elapsed >= max(r["sim_time"] for r in record["per_robot"].values()) / 2 * 0.9, err
+
+
+
+def test_a_live_run_of_several_robots_streams_the_overview_camera(tmp_path):
+    pytest.importorskip("PIL", reason="Pillow (the render extra) is not installed")
+    from apf_mj.errors import InputError
+    from apf_mj.model import fleet_scenes
+    from apf_mj.model.resources import builtin_worlds, robot_path
+    from apf_mj.model.world import load_scenario
+    from apf_mj.record.camera import CameraOptions, Cameras
+
+    try:
+        Cameras(load_scenario(builtin_worlds()["clutter"], robot_path("diffbot")),
+                CameraOptions(("top",), width=64, height=48)).close()
+    except InputError as exc:
+        pytest.skip(f"no offscreen OpenGL here: {exc}")
+    world = tmp_path / "corridor.xml"
+    world.write_text(fleet_scenes.corridor(0))
+    process, _, port = _serve("--world", str(world), "--camera", "overview", "--camera-rate", "5",
+                              "--live-speed", "4", "--time-limit", "2")
+    try:
+        with connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"]) as ws:
+            channels: dict = {}
+            while "/camera/overview" not in channels or "/r1/scan" not in channels:
+                frame = ws.recv(timeout=10)
+                if isinstance(frame, str) and json.loads(frame)["op"] == "advertise":
+                    channels.update({c["topic"]: c for c in json.loads(frame)["channels"]})
+            assert channels["/camera/overview"]["schemaName"] == "foxglove.CompressedImage"
+            ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                {"id": 3, "channelId": channels["/camera/overview"]["id"]}]}))
+            images = []
+            while len(images) < 2:
+                frame = ws.recv(timeout=20)
+                if isinstance(frame, bytes) and frame[0] == 0x01 \
+                        and int.from_bytes(frame[1:5], "little") == 3:
+                    images.append(frame[13:])  # after the op, the subscription and the time
+        out, err = process.communicate(timeout=60)
+    finally:
+        process.kill()
+    assert process.returncode in (0, 1), err  # reached or not: the run went to its end
+    assert all(b"\xff\xd8" in image[:64] for image in images)  # a JPEG's start of image
+    assert set(json.loads(out)["per_robot"]) == {"r1", "r2"}
