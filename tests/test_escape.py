@@ -366,6 +366,24 @@ def test_a_second_stall_at_one_place_closes_the_door_not_a_cell():
     assert [reach for _, _, reach in controller._closed] == [0.0, 0.2, 0.0]
 
 
+
+@pytest.mark.parametrize("reach, resolution", [(0.2, 0.1), (0.2078, 0.1), (0.3, 0.05),
+                                                (0.35, 0.07), (0.25, 0.05), (0.04, 0.1)])
+def test_a_closed_spot_shuts_the_disc_a_wall_cell_blocks(reach, resolution):
+    # The cells a recovery closes with the robot's radius are those a wall's cell blocks at
+    # that inflation, also where reach / resolution rounds to just below a whole number
+    # (0.35 / 0.07 = 4.999999999999999): one disc, written once.
+    from apf_mj.nav import escape_plan
+    from apf_mj.nav.mapping import OccupancyGrid
+
+    grid = OccupancyGrid(resolution, reach, np.array([-1.0, -1.0]), np.array([1.0, 1.0]))
+    spot = np.array([0.5 * resolution, 0.5 * resolution])  # a cell's centre
+    grid.mark(spot.reshape(1, 2))
+    blocked = {(int(i), int(j)) for i, j in np.argwhere(grid.blocked)}
+    closed = escape_plan.closed_cells(grid, spot, reach)
+    assert set(closed) == blocked and len(closed) == len(blocked)
+    assert grid.cell(spot) in blocked
+
 def test_once_stalled_a_robot_the_map_boxes_in_gets_no_way_past_a_shut_door():
     # The room's only door, 0.44 m, is shut by the cells grown by 0.2 m: the march reaches
     # nothing in the room. The way then started at the nearest reached cell in sight, past

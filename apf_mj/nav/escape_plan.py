@@ -14,6 +14,7 @@ import numpy as np
 
 from apf_mj.nav import grid_plan
 from apf_mj.nav.escape_params import PLAN_KEEP, PLAN_NEAR, PLAN_ROOM
+from apf_mj.nav.grid_cells import disc_offsets
 from apf_mj.nav.marching import Marcher
 
 if TYPE_CHECKING:
@@ -23,15 +24,13 @@ if TYPE_CHECKING:
 def closed_cells(grid: OccupancyGrid, spot: np.ndarray, reach: float) -> list[tuple[int, int]]:
     """The cells closed at ``spot`` (2,) [m] with ``reach`` [m], within the grid.
 
-    Those whose centres lie within ``reach`` of the centre of the spot's cell: its own cell
-    alone for a reach under a cell.
+    Those whose centres lie within ``reach`` of the centre of the spot's cell (the disc the
+    map grows its cells by, :func:`~apf_mj.nav.grid_cells.disc_offsets`): its own cell alone
+    for a reach under a cell.
     """
     i, j = grid.cell(spot)
-    span = int(reach / grid.resolution)
-    limit = (reach / grid.resolution) ** 2 + 1e-9
-    return [(i + di, j + dj) for di in range(-span, span + 1) for dj in range(-span, span + 1)
-            if di * di + dj * dj <= limit
-            and 0 <= i + di < grid.shape[0] and 0 <= j + dj < grid.shape[1]]
+    (ni, nj), cells = grid.shape, disc_offsets(reach / grid.resolution) + (i, j)
+    return [(int(a), int(b)) for a, b in cells if 0 <= a < ni and 0 <= b < nj]
 
 
 def plan(grid: OccupancyGrid, position: np.ndarray, goal: np.ndarray,

@@ -25,6 +25,30 @@ MOST, LEAST = 9, -3
 """Bounds of a cell's evidence: a wall seen for long is not carved away by one grazing ray."""
 
 
+def disc_offsets(radius_cells: float) -> np.ndarray:
+    """The offsets (K, 2) of the cells whose centres lie within ``radius_cells`` of a cell's.
+
+    Row by row (the first offset, then the second, ascending); ``(0, 0)`` alone for a radius
+    under one cell.
+    """
+    r = int(math.ceil(radius_cells))
+    dx, dy = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
+    keep = dx**2 + dy**2 <= radius_cells**2
+    return np.stack([dx[keep], dy[keep]], axis=1)
+
+
+def band_discs(inflation: float, comfort: float, resolution: float) -> list[np.ndarray]:
+    """The discs of offsets a grid grows its occupied cells by: the inflation's, then bands'.
+
+    The inflation's disc (``inflation`` [m]) first; with a ``comfort`` [m] above 0, the
+    discs of the inflation plus half of it and plus all of it after; cells of ``resolution``
+    [m] (:func:`disc_offsets`).
+    """
+    reaches = [inflation] + ([inflation + 0.5 * comfort, inflation + comfort]
+                             if comfort > 0 else [])
+    return [disc_offsets(reach / resolution) for reach in reaches]
+
+
 class GridArrays(NamedTuple):
     """An occupancy grid as its kernels take it: the arrays of its ``(ni, nj)`` cells and more.
 

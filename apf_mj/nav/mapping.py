@@ -29,18 +29,11 @@ import numpy as np
 
 from apf_mj.errors import ParameterError
 from apf_mj.nav import grid_cells, grid_plan, grid_scan, grid_walks
-from apf_mj.nav.grid_cells import HIT, LEAST, MOST, PASS, GridArrays
+from apf_mj.nav.grid_cells import HIT, LEAST, MOST, PASS, GridArrays, band_discs
 from apf_mj.nav.grid_scan import wall_labels
 from apf_mj.nav.marching import Marcher
 
 __all__ = ["HIT", "LEAST", "MOST", "PASS", "OccupancyGrid", "wall_labels"]
-
-
-def _disc(radius_cells: float) -> np.ndarray:
-    r = int(math.ceil(radius_cells))
-    dx, dy = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
-    keep = dx**2 + dy**2 <= radius_cells**2
-    return np.stack([dx[keep], dy[keep]], axis=1)
 
 
 def _grown(cells: np.ndarray, shape: tuple[int, int], at: tuple[int, int]) -> np.ndarray:
@@ -81,10 +74,7 @@ class OccupancyGrid:
         self.resolution = resolution
         self.inflation = inflation
         self.comfort = comfort
-        self._disc = _disc(inflation / resolution)
-        self._discs = [self._disc] + ([_disc((inflation + 0.5 * comfort) / resolution),
-                                       _disc((inflation + comfort) / resolution)]
-                                      if comfort > 0 else [])
+        self._discs = band_discs(inflation, comfort, resolution)
         self.origin = np.floor(np.asarray(lower, dtype=float) / resolution) * resolution
         self.origin.flags.writeable = False  # moves only as the grid grows (a new array)
         shape = np.maximum(np.ceil((np.asarray(upper, dtype=float) - self.origin)
@@ -302,9 +292,7 @@ class OccupancyGrid:
                                  f"got {inflation}")
         res, comfort, shape = self.resolution, self.comfort, self.shape
         self.inflation = inflation
-        self._disc = _disc(inflation / res)
-        self._discs = [self._disc] + ([_disc((inflation + 0.5 * comfort) / res),
-                                       _disc((inflation + comfort) / res)] if comfort > 0 else [])
+        self._discs = band_discs(inflation, comfort, res)
         self._counts = [np.zeros(shape, dtype=np.int16) for _ in self._discs]
         evidence, surface = self.evidence, self.surface
         self._lay_out(evidence, np.zeros(shape, dtype=bool), surface)

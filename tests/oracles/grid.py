@@ -175,7 +175,7 @@ def planning_mask(grid: OccupancyGrid, goal: np.ndarray) -> tuple[np.ndarray, tu
     grid.fit(np.asarray(goal).reshape(1, 2), grid.inflation + grid.resolution)
     gi, gj = grid.cell(goal)
     mask = grid.blocked
-    around = np.array([gi, gj]) + grid._disc
+    around = np.array([gi, gj]) + grid._discs[0]
     inside = np.all((around >= 0) & (around < np.array(grid.shape)), axis=1)
     around = around[inside]
     mask[around[:, 0], around[:, 1]] = grid.occupied[around[:, 0], around[:, 1]]
