@@ -220,6 +220,37 @@ def test_a_video_is_written_under_a_partial_name_and_locked(tmp_path):
         VideoFile(target, "chase", 10.0, 64, 48, overwrite=True, inputs=(target,))
 
 
+@pytest.mark.parametrize("suffix", [".webm", ".mkv", ".mov", ".avi", ".m4v"])
+def test_every_container_a_video_suffix_names_is_written(tmp_path, suffix):
+    # Before: .webm, listed among the containers, was always refused: "'webm' format does
+    # not support 'libx264' codec". WebM takes VP9 (or VP8), which is what it gets.
+    av = pytest.importorskip("av", reason="PyAV (the render extra) is not installed")
+    from apf_mj.record.video import VideoFile
+
+    target = tmp_path / f"run{suffix}"
+    video = VideoFile(target, "chase", 10.0, 64, 48)
+    for k in range(5):
+        video.write(np.full((48, 64, 3), 40 * k, dtype=np.uint8))
+    assert video.close() == target
+    with av.open(str(target)) as container:
+        stream = container.streams.video[0]
+        assert len(list(container.decode(stream))) == 5
+        assert (stream.width, stream.height) == (64, 48)
+    if suffix == ".webm":
+        assert video.codec in ("libvpx-vp9", "libvpx")
+
+
+def test_a_webm_video_without_its_encoders_is_refused_before_any_file(tmp_path, monkeypatch):
+    av = pytest.importorskip("av", reason="PyAV (the render extra) is not installed")
+    from apf_mj.record.video import VideoFile
+
+    monkeypatch.setattr(av, "codecs_available", {"libx264", "mpeg4"})
+    with pytest.raises(InputError, match=r"run.webm: WebM takes VP9 or VP8, and this FFmpeg "
+                                         r"build encodes neither; use .mp4 or .mkv"):
+        VideoFile(tmp_path / "run.webm", "chase", 10.0, 64, 48)
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_a_video_that_cannot_be_written_is_removed_and_said_so(tmp_path):
     pytest.importorskip("av", reason="PyAV (the render extra) is not installed")
     import errno

@@ -2,8 +2,8 @@
 
 Written with PyAV (FFmpeg's libraries, in the ``render`` extra): H.264 (``libx264``) where the
 FFmpeg build has it, else MPEG-4 part 2, in the container the file's suffix names (``.mp4``,
-``.mkv``, ``.mov``...). Frames come at the camera rate of simulated time, so the video plays the
-run at real time.
+``.mkv``, ``.mov``...); VP9 (else VP8) in ``.webm``, which takes no other. Frames come at the
+camera rate of simulated time, so the video plays the run at real time.
 """
 
 from __future__ import annotations
@@ -19,7 +19,13 @@ from apf_mj.errors import InputError
 from apf_mj.outputs import OutputError, OutputFile, WriteFailed, write_reason
 
 CODECS = ("libx264", "mpeg4")
-"""Encoders tried, in order."""
+"""Encoders tried, in order, for every container but WebM."""
+
+WEBM_CODECS = ("libvpx-vp9", "libvpx")
+"""Encoders tried, in order, for WebM, which takes VP9 or VP8 and neither of :data:`CODECS`."""
+
+REALTIME = {"deadline": "realtime", "cpu-used": "8"}
+"""libvpx's options for a video as fast to encode as H.264: its default is 20 times slower."""
 
 CONTAINERS = {".mp4": "mp4", ".m4v": "mp4", ".mov": "mov", ".mkv": "matroska",
               ".webm": "webm", ".avi": "avi"}
@@ -69,14 +75,19 @@ class VideoFile:
         if container is None:
             raise InputError(f"video {self.path}: the suffix names no video container; use "
                              f"one of {', '.join(CONTAINERS)}")
+        codec = _codec(container, av.codecs_available)
+        if codec is None:
+            raise InputError(f"video {self.path}: WebM takes VP9 or VP8, and this FFmpeg build "
+                             "encodes neither; use .mp4 or .mkv")
         self.camera = camera
         self.frames = 0
         self.output: OutputFile | None = OutputFile(self.path, overwrite, inputs, "video")
         try:
             self._container: Any = av.open(str(self.output.partial), mode="w", format=container)
-            codec = next(c for c in CODECS if c in av.codecs_available or c == CODECS[-1])
             fps = Fraction(rate).limit_denominator(1000)
-            self._stream: Any = cast(Any, self._container.add_stream(codec, rate=fps))
+            options = REALTIME if codec in WEBM_CODECS else {}
+            self._stream: Any = cast(Any, self._container.add_stream(codec, rate=fps,
+                                                                      options=options))
             self._stream.width, self._stream.height = width, height
             self._stream.pix_fmt = "yuv420p"
         except (OSError, ValueError, av.error.FFmpegError) as exc:
@@ -148,3 +159,13 @@ class VideoFile:
         self.discard()
         raise WriteFailed(f"video {self.path}: cannot be written ({reason}); the partial video "
                           "is removed") from None
+
+
+def _codec(container: str, available: set[str]) -> str | None:
+    """The encoder for ``container`` among the ``available`` ones; None if WebM has none.
+
+    For any other container, MPEG-4 part 2 is the last resort, built into every FFmpeg.
+    """
+    if container == "webm":
+        return next((c for c in WEBM_CODECS if c in available), None)
+    return next(c for c in CODECS if c in available or c == CODECS[-1])
