@@ -26,6 +26,7 @@ from __future__ import annotations
 import importlib
 import io
 import math
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -92,16 +93,56 @@ class CameraOptions:
 
 
 def _context(width: int, height: int) -> tuple[str, object]:
+    """The first of :data:`BACKENDS` that makes an OpenGL context, and that context.
+
+    Raises:
+        InputError: None does; the message says why each did not, and what chose the
+            platform where the environment did (``MUJOCO_GL``, ``PYOPENGL_PLATFORM``).
+    """
     reasons = []
     for backend in BACKENDS:
         try:
             module = importlib.import_module(f"mujoco.{backend}")
+            missing = _missing_library(backend)
+            if missing is not None:
+                reasons.append(f"{backend}: {missing}")
+                continue
             context = module.GLContext(width, height)
             context.make_current()
             return backend, context
         except Exception as exc:  # a missing library raises ImportError, OSError or others
-            reasons.append(f"{backend}: {str(exc).splitlines()[0] if str(exc) else type(exc)}")
-    raise InputError(f"camera: no offscreen OpenGL ({'; '.join(reasons)})")
+            reasons.append(f"{backend}: {_why(exc)}")
+    raise InputError(f"camera: no offscreen OpenGL ({'; '.join(reasons)}){_chosen_by()}")
+
+
+def _missing_library(backend: str) -> str | None:
+    """What ``backend``, its module imported, lacks to make a context; None if nothing.
+
+    Asked before a context is made: a half-made OSMesa context prints a traceback on stderr
+    when it is collected.
+    """
+    if backend != "osmesa":
+        return None
+    from OpenGL import osmesa
+
+    return None if osmesa.OSMesaCreateContextExt else "the OSMesa library is not installed"
+
+
+def _why(exc: Exception) -> str:
+    """The first line of a backend's error; MuJoCo's own about PYOPENGL_PLATFORM, made whole."""
+    text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    if "PYOPENGL_PLATFORM" in text:  # MuJoCo's EGL message leaves the value out ("{!r}")
+        return f"OpenGL is bound to PYOPENGL_PLATFORM={os.environ.get('PYOPENGL_PLATFORM')}"
+    return text
+
+
+def _chosen_by() -> str:
+    """The message's end where the environment chose OpenGL's platform: what to unset."""
+    for variable in ("MUJOCO_GL", "PYOPENGL_PLATFORM"):
+        value = os.environ.get(variable, "").strip()
+        if value and value.lower() not in BACKENDS[:1]:
+            return f"; {variable}={value} chose it: unset {variable} to let apf-mj choose"
+    return ""
 
 
 class OffscreenRenderer:
