@@ -5,12 +5,17 @@ closed) is taken as SIGTERM is: a run finishes its recording and prints its outc
 its exit code, 128 plus the signal's number, as a process ended by it would have. A SIGHUP
 that is ignored when the command starts (``nohup apf-mj ...``) stays ignored.
 
+A signal whose handler raises inside a callback from C into Python (LLVM calls back into
+numba as it loads the kernels) would be lost: the exception cannot leave the callback, and
+Python only prints it as ignored, with a traceback. :func:`keep_swallowed` delivers it again.
+
 This module imports nothing heavy: the command's start-up uses it before MuJoCo is loaded.
 """
 
 from __future__ import annotations
 
 import signal
+import sys
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -21,6 +26,9 @@ WORDS = {"SIGINT": "interrupted", "SIGTERM": "terminated", "SIGHUP": "hung up (S
 """What ``apf-mj: ...`` says of a command the signal stopped."""
 
 Handler = Callable[[int, Any], Any] | int | None
+
+REDELIVERY = 0.01
+"""How long after a C callback swallowed a signal's exception it is delivered again [s]."""
 
 
 def exit_code(name: str | None) -> int:
@@ -60,3 +68,39 @@ def restore(previous: dict[signal.Signals, Handler]) -> None:
     """Set back the handlers :func:`install` replaced."""
     for s, handler in previous.items():
         signal.signal(s, handler)
+
+
+def keep_swallowed() -> Callable[[Any], object]:
+    """Deliver again, not print, a signal's ``KeyboardInterrupt`` that a C callback swallowed.
+
+    It goes to the signal's handler anew, from another thread a moment later, so that the
+    handler raises it once the callback has returned (in a callback again, it is delivered
+    again from there). Every other exception Python cannot raise goes on to the hook there
+    was.
+
+    Returns:
+        The hook it replaced, for :func:`restore_swallowed`.
+    """
+    import _thread
+    import threading
+
+    previous = sys.unraisablehook
+
+    def hook(unraisable: Any) -> None:
+        if unraisable.exc_type is not KeyboardInterrupt:
+            previous(unraisable)
+            return
+        name = str(unraisable.exc_value or "")
+        signum = getattr(signal, name if name in EXIT_CODES else "SIGINT")
+        # Not from here: the handler would raise inside this hook, and be lost again.
+        again = threading.Timer(REDELIVERY, _thread.interrupt_main, (signum,))
+        again.daemon = True
+        again.start()
+
+    sys.unraisablehook = hook
+    return previous
+
+
+def restore_swallowed(previous: Callable[[Any], object]) -> None:
+    """Set back the hook :func:`keep_swallowed` replaced."""
+    sys.unraisablehook = previous

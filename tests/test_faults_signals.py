@@ -161,6 +161,37 @@ def test_a_signal_while_the_world_loads_ends_with_its_code(monkeypatch, capsys, 
     assert err.strip() == f"apf-mj: {word}"
 
 
+@pytest.mark.parametrize("signum, code, word", [(signal.SIGTERM, 143, "terminated"),
+                                                (signal.SIGINT, 130, "interrupted")])
+def test_a_signal_inside_a_c_callback_is_not_lost(monkeypatch, capsys, signum, code, word):
+    # numba loads the kernels through LLVM, which calls back into Python: a Ctrl-C there
+    # (the world's first kernel call, at load) printed "Exception ignored on calling ctypes
+    # callback function ... KeyboardInterrupt" with a traceback, and the run went on to exit 1.
+    import ctypes
+
+    from apf_mj.cli import common
+
+    real = common.load_scenario
+
+    @ctypes.CFUNCTYPE(None)
+    def callback():
+        os.kill(os.getpid(), signum)
+        time.sleep(0.5)  # the handler runs here, inside the callback
+
+    def load_through_a_callback(*args, **kwargs):
+        callback()
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(common, "load_scenario", load_through_a_callback)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        assert main(["run", "--world", "empty", "--no-record", "--time-limit", "0.2"]) == code
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    captured = capsys.readouterr()
+    assert captured.err.strip() == f"apf-mj: {word}" and captured.out == ""
+
+
 def test_info_into_a_closed_pipe_exits_quietly(tmp_path):
     out = tmp_path / "run.mcap"
     assert main(["run", "--world", "empty", "--time-limit", "0.5", "--out", str(out)]) == 1

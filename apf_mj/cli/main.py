@@ -57,6 +57,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     its recording first): exit 143 or 129, or 130 for Ctrl-C, with one line on stderr.
     """
     previous = stops.install(common.raise_interrupt)
+    hook = stops.keep_swallowed()
     try:
         args = build_parser().parse_args(_negative_values(sys.argv[1:] if argv is None
                                                           else list(argv)))
@@ -90,6 +91,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         common.release_folders()  # the output folders this command claimed are free again
         stops.restore(previous)
+        stops.restore_swallowed(hook)
 
 
 _NEGATIVE = re.compile(r"-\.?\d")
