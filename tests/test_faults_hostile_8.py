@@ -8,6 +8,9 @@ import subprocess
 import sys
 
 import pytest
+from conftest import one_error
+
+from apf_mj.cli import main
 
 QUICK = ["--time-limit", "0.2", "--no-record"]
 
@@ -34,4 +37,21 @@ def test_an_opengl_platform_that_cannot_render_is_one_line(tmp_path, env, said):
     assert done.returncode == 2 and len(lines) == 1, done.stderr
     assert lines[0].startswith("apf-mj: error: --camera: camera: no offscreen OpenGL")
     assert said in lines[0] and "{!r}" not in lines[0] and "unset" in lines[0]
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(("args", "line"), [
+    # Before: "--perception: run setting control_period must be finite, got inf".
+    (["--control-rate", "1e-320"],
+     "apf-mj: error: --control-rate: run setting control_period must be finite, got inf"),
+    # Before: the physics steps written out in full, 303 digits.
+    (["--control-rate", "1e-300"],
+     "apf-mj: error: --control-rate: control period 1e+300 s is 5e+302 physics steps of "
+     "0.002 s; at most 500 are allowed (a control rate of at least 1 Hz)"),
+    (["--perception", "radar"],
+     "apf-mj: error: --perception: unknown perception 'radar'; known: rangefinder, oracle"),
+])
+def test_a_run_setting_names_its_own_option(tmp_path, capsys, args, line):
+    assert main(["run", "--world", "empty", *QUICK, *args]) == 2
+    assert one_error(capsys) == line
     assert list(tmp_path.iterdir()) == []

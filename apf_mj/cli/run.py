@@ -29,6 +29,10 @@ from apf_mj.sim.outcome import Outcome, Status
 MIN_CAMERA_RATE = 0.01
 """The slowest ``--camera-rate`` [Hz]: a frame every 100 s of simulated time."""
 
+RUN_OPTIONS = {"control_period": "--control-rate", "time_limit": "--time-limit",
+               "goal_tolerance": "--goal-tolerance", "perception": "--perception"}
+"""The option that sets each :class:`~apf_mj.sim.config.RunConfig` field ``run`` takes."""
+
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
@@ -163,7 +167,7 @@ def execute(args: argparse.Namespace) -> int:
     if args.live_speed is None:
         args.live_speed = 1.0
     settings = common.settings(args)
-    with common.option("--perception"):
+    with common.parameters_as_options(RUN_OPTIONS):
         config = RunConfig(
             control_period=1.0 / args.control_rate,
             time_limit=args.time_limit,

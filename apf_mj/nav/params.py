@@ -69,11 +69,11 @@ def check_numbers(instance: Any, non_negative: Iterable[str] = (), label: str = 
     for name in names:
         value = getattr(instance, name)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ParameterError(f"{label} {name} must be a number, got {value!r}")
+            raise ParameterError(f"{label} {name} must be a number, got {value!r}", name)
         if not math.isfinite(value):
-            raise ParameterError(f"{label} {name} must be finite, got {value}")
+            raise ParameterError(f"{label} {name} must be finite, got {value}", name)
         if name in zero_ok:
             if value < 0:
-                raise ParameterError(f"{label} {name} must be >= 0, got {value}")
+                raise ParameterError(f"{label} {name} must be >= 0, got {value}", name)
         elif value <= 0:
-            raise ParameterError(f"{label} {name} must be > 0, got {value}")
+            raise ParameterError(f"{label} {name} must be > 0, got {value}", name)

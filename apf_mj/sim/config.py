@@ -50,8 +50,8 @@ class RunConfig:
             "stuck_motion"))
         if self.perception not in PERCEPTIONS:
             raise ParameterError(
-                f"unknown perception {self.perception!r}; known: {', '.join(PERCEPTIONS)}"
-            )
+                f"unknown perception {self.perception!r}; known: {', '.join(PERCEPTIONS)}",
+                "perception")
 
     def steps_per_update(self, timestep: float) -> int:
         """Physics steps per control period for a model ``timestep`` [s].
@@ -62,7 +62,7 @@ class RunConfig:
         steps = max(1, round(self.control_period / timestep))
         if steps > MAX_STEPS_PER_UPDATE:
             raise ParameterError(
-                f"control period {self.control_period:g} s is {steps} physics steps of "
-                f"{timestep:g} s; at most {MAX_STEPS_PER_UPDATE} are allowed (a control rate of "
-                f"at least {1.0 / (MAX_STEPS_PER_UPDATE * timestep):g} Hz)", "control_period")
+                f"control period {self.control_period:g} s is {float(steps):.6g} physics steps "
+                f"of {timestep:g} s; at most {MAX_STEPS_PER_UPDATE} are allowed (a control rate "
+                f"of at least {1.0 / (MAX_STEPS_PER_UPDATE * timestep):g} Hz)", "control_period")
         return steps
