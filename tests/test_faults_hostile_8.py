@@ -55,3 +55,19 @@ def test_a_run_setting_names_its_own_option(tmp_path, capsys, args, line):
     assert main(["run", "--world", "empty", *QUICK, *args]) == 2
     assert one_error(capsys) == line
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_world_that_is_no_regular_file_says_what_it_is(tmp_path, capsys):
+    # Before: "no such file, and no built-in world of that name", of files that exist.
+    (tmp_path / "a.xml").symlink_to(tmp_path / "b.xml")
+    (tmp_path / "b.xml").symlink_to(tmp_path / "a.xml")
+    (tmp_path / "gone.xml").symlink_to(tmp_path / "nowhere.xml")
+    for world, said in [("/dev/null", "/dev/null: a device, not a regular file"),
+                        (str(tmp_path / "a.xml"), "a.xml: a loop of symbolic links"),
+                        (str(tmp_path / "gone.xml"),
+                         f"gone.xml: a symbolic link to {tmp_path / 'nowhere.xml'}, "
+                         "which does not exist")]:
+        assert main(["run", "--world", world, *QUICK]) == 2
+        assert one_error(capsys).endswith(said)
+    assert main(["run", "--world", "empty", "--robot", "/dev/null", *QUICK]) == 2
+    assert one_error(capsys).endswith("robot file /dev/null: a device, not a regular file")

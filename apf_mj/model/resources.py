@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import errno
+import os
 from pathlib import Path
 
 from apf_mj.errors import InputError
@@ -137,12 +139,37 @@ def file_or_shipped(text: str, shipped: dict[str, Path], label: str, kind: str) 
         kind: What the shipped items are, e.g. ``built-in world``.
 
     Raises:
-        InputError: Neither; the message lists the shipped names.
+        InputError: Neither; the message says what is there instead (a device, a link that
+            leads nowhere), or lists the shipped names.
     """
     path = Path(text)
     if path.is_file():
         return path
     if text in shipped:
         return shipped[text]
+    instead = _not_a_file(path)
+    if instead is not None:
+        raise InputError(f"{label} {text}: {instead}")
     raise InputError(f"{label} {text}: no such file, and no {kind} of that name "
                      f"({kind.split()[0]}: {', '.join(shipped) or 'none'})")
+
+
+def _not_a_file(path: Path) -> str | None:
+    """What is at ``path`` instead of a regular file; None if nothing is."""
+    import stat
+
+    try:
+        mode = path.stat().st_mode
+    except RuntimeError:  # pathlib's own word for a loop, on some Pythons
+        return "a loop of symbolic links"
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            return "a loop of symbolic links"
+        if path.is_symlink():
+            return f"a symbolic link to {os.readlink(path)}, which does not exist"
+        return None
+    if stat.S_ISDIR(mode):
+        return "is a folder"
+    return ("a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "a named pipe"
+            if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode)
+            else "something") + ", not a regular file"
