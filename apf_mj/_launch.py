@@ -23,11 +23,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     def note(signum: int, frame: object) -> None:
         received.append(signal.Signals(signum).name)
 
-    # A Ctrl-C ignored from the start (a shell's background job) stays ignored, as it would
-    # under Python's own handler.
-    interrupt = [signal.SIGINT] if signal.getsignal(signal.SIGINT) is \
-        signal.default_int_handler else []
-    previous = stops.install(note, interrupt + stops.terminating())
+    previous = stops.install(note, stops.stopping())
     refused = None
     try:
         from apf_mj.cli.main import main as command_line

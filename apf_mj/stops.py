@@ -50,6 +50,15 @@ def terminating() -> list[signal.Signals]:
     return found
 
 
+def stopping() -> list[signal.Signals]:
+    """SIGINT, unless it is ignored (a shell's background job), and :func:`terminating`.
+
+    A Ctrl-C ignored from the start stays ignored, as it would under Python's own handler.
+    """
+    ignored = signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+    return ([] if ignored else [signal.SIGINT]) + terminating()
+
+
 def install(handler: Handler, signals: Iterable[signal.Signals] | None = None
             ) -> dict[signal.Signals, Handler]:
     """Set ``handler`` for ``signals`` (default: :func:`terminating`); the handlers it replaced.

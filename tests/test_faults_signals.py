@@ -256,6 +256,35 @@ def test_sigterm_stops_a_slowly_paced_live_run_at_once(monkeypatch, capsys):
     assert capsys.readouterr().out.startswith("interrupted: empty")
 
 
+
+def test_a_ctrl_c_ignored_from_the_start_stays_ignored_while_the_run_goes(monkeypatch, capsys):
+    # A shell's background job starts with SIGINT ignored: Ctrl-C at the terminal is not for
+    # it. The run's own handler took it anyway, and the run ended interrupted, exit 130.
+    import threading
+
+    from apf_mj.record.live import LiveServer
+
+    timers = []
+    real_start = LiveServer.on_start
+
+    def start_then_signal(self, *args):
+        real_start(self, *args)
+        timers.append(threading.Timer(0.2, os.kill, (os.getpid(), signal.SIGINT)))
+        timers[-1].start()
+
+    monkeypatch.setattr(LiveServer, "on_start", start_then_signal)
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        code = main(["run", "--world", "empty", "--live", "--live-port", "0", "--live-speed",
+                     "2", "--time-limit", "1", "--no-record"])
+        assert signal.getsignal(signal.SIGINT) == signal.SIG_IGN  # and it is left so
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        for timer in timers:
+            timer.cancel()
+    assert timers and not timers[0].is_alive()  # the signal was sent, during the run
+    assert code == 1 and capsys.readouterr().out.startswith("timeout: empty")
+
 def _as_from_a_terminal() -> None:
     """In the child: Ctrl-C and SIGHUP at their defaults, as a command typed at a terminal has
     them, whatever the tests were started under (a background job ignores SIGINT, ``nohup``

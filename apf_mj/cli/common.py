@@ -395,6 +395,9 @@ def release_folders() -> None:
 def signals_end_the_run() -> Iterator[Callable[[], str | None]]:
     """While a run goes, SIGINT, SIGTERM and SIGHUP ask it to stop after the current update.
 
+    A signal ignored from the start (a background job's Ctrl-C, ``nohup``'s SIGHUP) stays
+    ignored (:func:`~apf_mj.stops.stopping`).
+
     Yields:
         The poll the run loop asks: the name of the signal received, or None.
     """
@@ -403,7 +406,7 @@ def signals_end_the_run() -> Iterator[Callable[[], str | None]]:
     def note(signum: int, frame: object) -> None:
         received.append(signal.Signals(signum).name)
 
-    previous = stops.install(note, [signal.SIGINT, *stops.terminating()])
+    previous = stops.install(note, stops.stopping())
     try:
         yield lambda: received[0] if received else None
     finally:
