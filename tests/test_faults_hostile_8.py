@@ -71,3 +71,27 @@ def test_a_world_that_is_no_regular_file_says_what_it_is(tmp_path, capsys):
         assert one_error(capsys).endswith(said)
     assert main(["run", "--world", "empty", "--robot", "/dev/null", *QUICK]) == 2
     assert one_error(capsys).endswith("robot file /dev/null: a device, not a regular file")
+
+
+def test_a_video_path_that_is_a_folder_says_so(tmp_path, capsys):
+    pytest.importorskip("av", reason="PyAV (the render extra) is not installed")
+    # Before: "the suffix names no video container", of a folder.
+    folder = tmp_path / "videos"
+    folder.mkdir()
+    assert main(["run", "--world", "empty", *QUICK, "--video", str(folder)]) == 2
+    assert one_error(capsys).endswith(
+        f"video {folder}: is a folder; give a file in it, such as {folder / 'run.mp4'}")
+    assert list(folder.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", [
+    ["run", "--world", "empty", *QUICK, "--video"],
+    ["world", "random", "--seed", "1", "-o"],
+    ["world", "swap", "--seed", "1", "-o"],
+])
+def test_a_file_output_given_a_folder_s_path_is_refused(tmp_path, capsys, command):
+    # Before: the trailing slash was dropped, and "x.mp4/" wrote a file named x.mp4.
+    given = f"{tmp_path / 'out.xml'}/"
+    assert main([*command, given]) == 2
+    assert one_error(capsys).endswith(f"expected a file, got {given!r}, a folder's path")
+    assert list(tmp_path.iterdir()) == []

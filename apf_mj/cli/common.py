@@ -138,6 +138,16 @@ def path(text: str) -> Path:
     return Path(text)
 
 
+def file_path(text: str) -> Path:
+    """A file's path (:func:`path`): not one that ends in a separator, a folder's.
+
+    ``Path("run.mp4/")`` is ``run.mp4``: the slash, which says "a folder", would be dropped.
+    """
+    if text.rstrip() != text.rstrip().rstrip("/" + os.sep) or text.strip() in (".", ".."):
+        raise argparse.ArgumentTypeError(f"expected a file, got {text!r}, a folder's path")
+    return path(text)
+
+
 def not_empty(text: str, option: str, what: str) -> str:
     """``text``, or an :class:`InputError` naming ``option`` when it is empty or blank.
 

@@ -17,7 +17,7 @@ def register(commands: argparse._SubParsersAction) -> None:
                     "resumes at the next one.")
     parser.set_defaults(handler=execute)
     parser.add_argument("source", type=common.path, metavar="IN")
-    parser.add_argument("target", type=common.path, metavar="OUT")
+    parser.add_argument("target", type=common.file_path, metavar="OUT")
     common.add_force_option(parser, "OUT")
 
 

@@ -117,7 +117,7 @@ def register(commands: argparse._SubParsersAction) -> None:
                              "OpenGL (EGL or OSMesa)")
     record.add_argument("--camera-rate", type=common.positive, default=10.0, metavar="HZ",
                         help="frames per second of simulated time, per camera (default: 10)")
-    record.add_argument("--video", type=common.path, default=None, metavar="FILE.mp4",
+    record.add_argument("--video", type=common.file_path, default=None, metavar="FILE.mp4",
                         help="also write the frames of the first --camera (default: chase; "
                              "overview for a world of several robots unless --follow is "
                              "given) to a video file, H.264 at --camera-rate; needs the "

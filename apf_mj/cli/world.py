@@ -49,7 +49,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     random_parser.add_argument("--count", type=common.count, default=None, metavar="N",
                                help="write N worlds (seeds S, S+1, ...) into the folder -o; "
                                     "at most 100000")
-    random_parser.add_argument("-o", "--out", type=common.path, required=True, metavar="FILE",
+    random_parser.add_argument("-o", "--out", type=common.file_path, required=True, metavar="FILE",
                                help="world file to write (a folder with --count)")
     random_parser.add_argument("--movers", type=common.whole_number, default=0, metavar="N",
                                help="add N movers: cylinders on smooth random curves, or with "
@@ -69,7 +69,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     dyn_parser.set_defaults(handler=execute_dynabarn)
     dyn_parser.add_argument("--seed", type=common.whole_number, default=0,
                             help="random seed, a whole number >= 0 (default: 0)")
-    dyn_parser.add_argument("-o", "--out", type=common.path, required=True, metavar="FILE")
+    dyn_parser.add_argument("-o", "--out", type=common.file_path, required=True, metavar="FILE")
     common.add_force_option(dyn_parser, "the world file")
 
     world_fleet.register(subcommands)
@@ -81,7 +81,7 @@ def register(commands: argparse._SubParsersAction) -> None:
                     "by name and left out.")
     sdf_parser.set_defaults(handler=execute_import_sdf)
     sdf_parser.add_argument("source", type=common.path, metavar="FILE.world")
-    sdf_parser.add_argument("-o", "--out", type=common.path, required=True, metavar="OUT.xml")
+    sdf_parser.add_argument("-o", "--out", type=common.file_path, required=True, metavar="OUT.xml")
     common.add_force_option(sdf_parser, "the world file")
     sdf_parser.add_argument("--start", type=common.start_pose, default=None, metavar="X,Y,YAW",
                             help="start pose [m, m, rad] for the world's start site")
@@ -97,7 +97,7 @@ def register(commands: argparse._SubParsersAction) -> None:
                     "free path for a disc of --clearance radius. Nothing is written otherwise.")
     map_parser.set_defaults(handler=execute_import_map)
     map_parser.add_argument("source", type=common.path, metavar="MAP.yaml")
-    map_parser.add_argument("-o", "--out", type=common.path, required=True, metavar="OUT.xml")
+    map_parser.add_argument("-o", "--out", type=common.file_path, required=True, metavar="OUT.xml")
     common.add_force_option(map_parser, "the world file")
     map_parser.add_argument("--start", type=common.start_pose, required=True, metavar="X,Y,YAW",
                             help="start pose in the map frame [m, m, rad]")

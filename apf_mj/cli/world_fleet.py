@@ -41,7 +41,7 @@ def register(subcommands: argparse._SubParsersAction) -> None:
     for parser in (swap, circle, corridor):
         parser.add_argument("--seed", type=common.whole_number, default=0,
                             help="random seed, a whole number >= 0 (default: 0)")
-        parser.add_argument("-o", "--out", type=common.path, required=True, metavar="FILE",
+        parser.add_argument("-o", "--out", type=common.file_path, required=True, metavar="FILE",
                             help="world file to write")
         common.add_force_option(parser, "the world file")
 

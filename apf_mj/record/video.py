@@ -60,8 +60,8 @@ class VideoFile:
             inputs: The run's input files, which the video may not be.
 
         Raises:
-            InputError: PyAV is missing, the size is odd, the suffix names no container, or
-                the file must not or cannot be written (an
+            InputError: PyAV is missing, the size is odd, the path is a folder, the suffix
+                names no container, or the file must not or cannot be written (an
                 :class:`~apf_mj.outputs.OutputError`).
         """
         try:
@@ -71,6 +71,9 @@ class VideoFile:
         if width % 2 or height % 2:
             raise InputError(f"video size must be even, got {width}x{height}")
         self.path = Path(path)
+        if self.path.is_dir():
+            raise InputError(f"video {self.path}: is a folder; give a file in it, such as "
+                             f"{self.path / 'run.mp4'}")
         container = CONTAINERS.get(self.path.suffix.lower())
         if container is None:
             raise InputError(f"video {self.path}: the suffix names no video container; use "
