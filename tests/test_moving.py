@@ -326,3 +326,29 @@ def test_with_clear_horizon_escape_keeps_clear_of_a_crossing_ahead_of_time():
     assert "clear" not in kept[0.0][1]
     least, modes, x = kept[2.0]
     assert "clear" in modes and least > 0.1 and x > 3.5
+
+
+def test_a_mover_lost_in_the_blind_arc_stays_in_the_safety_layers_prediction():
+    # A Jackal-like laser (270 degrees) on a standing robot facing +x; a 0.5 m cylinder
+    # walks at 1.5 m/s along x = -1.2 m, behind it, from y = 3 m to y = -3 m.
+    bearings = np.linspace(-0.75 * math.pi, 0.75 * math.pi, 271)
+    rays = RayLayout(bearings, math.radians(1.0), False)
+    predicted = {}
+    for hold in (0.0, 2.0):
+        settings = dataclasses.replace(Settings(), track=TrackParams(track=1, track_hold=hold))
+        controller = make_controller("escape", DRIVE, 0.2, settings=settings, rays=rays)
+        nearest = []
+        for k in range(200):
+            at = np.array([-1.2, 3.0 - 1.5 * k * DT])
+            ranges, hits = cast((0.0, 0.0), 0.0, bearings, discs=[(*at, 0.5)])
+            labels = group_rays(ranges, hits, math.radians(1.0), False)
+            percept = Percept(hits[nearest_per_group(ranges, labels)], ranges, labels, hits)
+            controller.update(np.zeros(2), 0.0, np.array([6.0, 0.0]), percept, DT)
+            extra = controller.sight.extra
+            if abs(at[1]) < 0.7:  # behind, the cylinder's near edge deep in the blind arc
+                nearest.append(np.hypot(*(extra - at).T).min() if len(extra) else math.inf)
+        predicted[hold] = np.array(nearest)
+    assert len(predicted[0.0]) > 20
+    # Lost, it is gone from the prediction; held, its predicted disc is where it is.
+    assert np.isinf(predicted[0.0]).all()
+    assert (predicted[2.0] < 0.3).all()

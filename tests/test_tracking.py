@@ -214,3 +214,55 @@ def test_a_slow_wide_cylinder_is_a_mover_sooner_with_track_follow():
                        robot_at=lambda t: ((-1.0 + 0.6 * t, 0.0), 0.2 * np.sin(t)),
                        params=TrackParams(track=1, track_follow=1))
         assert all(len(m.radii) == 0 for m in seen)
+
+
+def _fan(count=271, degrees=270.0):
+    """Bearings of a laser's fan ``degrees`` wide, centred ahead, as the Jackal's [rad]."""
+    half = math.radians(0.5 * degrees)
+    return np.linspace(-half, half, count)
+
+
+def _through_the_blind_arc(params):
+    """The movers of a 270-degree laser's scans of a cylinder crossing behind the robot.
+
+    The robot stands at the origin facing +x; a 0.5 m cylinder walks at 1.5 m/s along x = -1.2
+    m, from y = 3 m to y = -3 m, unseen while within 45 degrees of straight behind.
+    """
+    bearings = _fan()
+    tracker = Tracker(params, bearings, circular=False)
+    seen = []
+    for k in range(200):
+        at = (-1.2, 3.0 - 1.5 * k * DT)
+        ranges, hits = cast((0.0, 0.0), 0.0, bearings, discs=[(*at, 0.5)])
+        seen.append((at, tracker.update(np.zeros(2), 0.0, hits, ranges, DT)))
+    return seen
+
+
+def test_with_track_hold_a_mover_in_the_blind_arc_is_kept_where_it_goes():
+    held = _through_the_blind_arc(TrackParams(track=1, track_hold=3.0))
+    plain = _through_the_blind_arc(TrackParams(track=1))
+    # Behind the robot (|y| < 0.7 m: the cylinder's near edge well inside the blind arc).
+    behind = [k for k, (at, _) in enumerate(held) if abs(at[1]) < 0.7]
+    assert behind
+    assert all(len(plain[k][1].radii) == 0 for k in behind)
+    for k in behind:
+        at, movers = held[k]
+        assert len(movers.radii) == 1
+        assert math.hypot(*(movers.centres[0] - at)) < 0.3
+    # It comes out of the arc as the same track, still a mover.
+    idents = {int(m.idents[0]) for _, m in held[behind[0]:] if len(m.radii)}
+    assert len(idents) == 1
+    assert len(held[-1][1].radii) == 1
+
+
+def test_with_track_hold_a_mover_the_rays_see_through_is_dropped():
+    # The cylinder vanishes in front of the robot: the rays see through where it would be.
+    bearings = _fan()
+    tracker = Tracker(TrackParams(track=1, track_hold=2.0), bearings, circular=False)
+    for k in range(150):
+        at = (2.0, -1.5 + 1.0 * k * DT)
+        ranges, hits = cast((0.0, 0.0), 0.0, bearings, discs=[(*at, 0.3)] if k < 100 else [])
+        movers = tracker.update(np.zeros(2), 0.0, hits, ranges, DT)
+        if k == 99:
+            assert len(movers.radii) == 1
+    assert len(movers.radii) == 0

@@ -61,6 +61,7 @@ class TrackSettings(NamedTuple):
         split: ``track_split`` [-].
         blind: ``track_blind`` [-].
         follow: ``track_follow`` [-].
+        hold: ``track_hold`` [s].
         spacing: Angle between neighbouring rays [rad].
         circular: Whether the rays close a ring.
     """
@@ -80,6 +81,7 @@ class TrackSettings(NamedTuple):
     split: bool
     blind: bool
     follow: bool
+    hold: float
     spacing: float
     circular: bool
 
@@ -93,7 +95,8 @@ def settings_of(params: TrackParams, spacing: float, circular: bool) -> TrackSet
                          float(params.track_noise), float(params.track_move),
                          float(params.track_speed), int(params.track_evidence),
                          bool(params.track_split), bool(params.track_blind),
-                         bool(params.track_follow), float(spacing),
+                         bool(params.track_follow), float(params.track_hold),
+                         float(spacing),
                          bool(circular))
 
 

@@ -52,6 +52,14 @@ class TrackParams:
             by moving on ``track_move`` the way its velocity points (within 45 degrees), faster
             than ``track_speed``, without the scan seeing through again; 0 needs the scan each
             time [-].
+        track_hold: A mover the scan loses (in the blind arc behind a laser that does not
+            close a ring, or merged with a wall beside it) is kept this long, reported where
+            its velocity takes it, as long as no ray sees through where it would be; a track
+            unseen is also paired again where its velocity has taken it since. 0 drops it
+            after ``track_memory`` as any other track, and pairs it where it was last seen
+            [s].
+        track_hold_spread: With ``track_hold``, a mover unseen is reported with its radius
+            grown by this much per second it has been unseen [m/s].
         track_evidence: Times the scan must see through where a track was, each time from a
             place it has moved on from since the last, before it counts as a mover [-].
         track_fit: 1 reports a mover's radius from a circle fitted through its hits, where
@@ -112,6 +120,8 @@ class TrackParams:
     track_split: int = 0
     track_blind: int = 0
     track_follow: int = 0
+    track_hold: float = 0.0
+    track_hold_spread: float = 0.0
     track_centre: int = 0
     track_fit: int = 1
     track_coast: int = 1
@@ -136,7 +146,8 @@ class TrackParams:
                                     "clear_horizon", "clear_margin", "clear_spread",
                                     "dodge_fan", "track_fit", "track_coast", "map_movers",
                                     "map_clear", "map_forget", "track_speed", "track_split",
-                                    "track_blind", "track_centre", "track_follow"))
+                                    "track_blind", "track_centre", "track_follow", "track_hold",
+                                    "track_hold_spread"))
         if self.track not in (AUTO, 0, 1):
             raise ParameterError(f"parameter track must be -1 (auto), 0 or 1, got {self.track}")
         for name in ("map_movers", "map_clear", "map_forget", "dodge_fan", "track_fit",

@@ -154,6 +154,22 @@ def _keep_scan(state: TrackState, t: int, x: float, y: float, yaw: float,
 
 
 @kernel
+def _held(state: TrackState, t: int, x: float, y: float, yaw: float, ranges: np.ndarray,
+          bearings: np.ndarray, settings: TrackSettings) -> bool:
+    """Whether lost mover ``t`` is kept (``track_hold``): no ray sees through where it is now.
+
+    Where its velocity has taken it since it was last seen, within its radius, no ray of this
+    scan from the robot at ``(x, y)`` [m], heading ``yaw`` [rad], reaches beyond it: it may
+    be in the blind arc, or beside a wall its segment has merged with.
+    """
+    if not (state.mover[t] and state.unseen[t] <= settings.hold) or len(bearings) == 0:
+        return False
+    cx = state.centre[t, 0] + state.unseen[t] * state.velocity[t, 0]
+    cy = state.centre[t, 1] + state.unseen[t] * state.velocity[t, 1]
+    return not _seen_through(cx, cy, state.radius[t], x, y, yaw, ranges, bearings)
+
+
+@kernel
 def _at_edge(of_ray: np.ndarray, s: int) -> bool:
     """Whether segment ``s`` has a ray within :data:`EDGE` rays of either end of the scan."""
     n = len(of_ray)
@@ -193,8 +209,9 @@ def track_step(state: TrackState, segments: Segments, dt: float, x: float, y: fl
     for t in range(slots):
         if not state.alive[t]:
             continue
-        px = state.centre[t, 0] + dt * state.velocity[t, 0]
-        py = state.centre[t, 1] + dt * state.velocity[t, 1]
+        ahead = dt + state.unseen[t] if settings.hold > 0.0 else dt
+        px = state.centre[t, 0] + ahead * state.velocity[t, 0]
+        py = state.centre[t, 1] + ahead * state.velocity[t, 1]
         for s in range(count):
             d = math.hypot(segments.centres[s, 0] - px, segments.centres[s, 1] - py)
             if d <= settings.gate:
@@ -213,7 +230,8 @@ def track_step(state: TrackState, segments: Segments, dt: float, x: float, y: fl
     for t in range(slots):
         if state.alive[t] and not taken[t]:
             state.unseen[t] += dt
-            if state.unseen[t] > settings.memory:
+            if state.unseen[t] > settings.memory and not _held(state, t, x, y, yaw, ranges,
+                                                               bearings, settings):
                 state.alive[t] = False
     for s in range(count):
         if owner[s] >= 0:
@@ -427,6 +445,9 @@ class Tracker:
             if not self.params.track_centre:  # else the centre is the circle's already
                 centres[deeper] += ((fit - state.radius[index])[:, None] * away)[deeper]
             radii = np.where(deeper, np.maximum(radii, fit), radii)
+        if self.params.track_hold:
+            # Where it has gone since the rays lost it is a guess that grows less sure.
+            radii = radii + self.params.track_hold_spread * state.unseen[index]
         self.movers = Movers(centres, state.velocity[index].copy(), radii,
                              state.ident[index].copy(), rays)
         return self.movers
