@@ -52,10 +52,11 @@ def clearances(position: np.ndarray, centres: np.ndarray, velocities: np.ndarray
 
 
 def threat(position: np.ndarray, centres: np.ndarray, velocities: np.ndarray,
-           radii: np.ndarray, body: float, horizon: float, slowest: float) -> bool:
+           radii: np.ndarray, body: float, horizon: float, slowest: float,
+           enough: float = ENOUGH) -> bool:
     """Whether a mover faster than ``slowest`` [m/s] would reach a robot standing here.
 
-    Reach means coming within :data:`ENOUGH` of its edge over ``horizon`` [s]; the other
+    Reach means coming within ``enough`` [m] of its edge over ``horizon`` [s]; the other
     arguments are :func:`clearances`'.
     """
     if horizon <= 0 or not len(radii):
@@ -65,7 +66,7 @@ def threat(position: np.ndarray, centres: np.ndarray, velocities: np.ndarray,
         return False
     gaps = clearances(position, centres[fast], velocities[fast], radii[fast], body,
                       horizon)
-    return bool(gaps.min() < ENOUGH)
+    return bool(gaps.min() < enough)
 
 
 def dodge_twist(position: np.ndarray, yaw: float, goal: np.ndarray, speed: float,
@@ -113,20 +114,21 @@ def dodge_twist(position: np.ndarray, yaw: float, goal: np.ndarray, speed: float
 
 def _best_motion(v: np.ndarray, w: np.ndarray, path: np.ndarray, ways: np.ndarray,
                  grown: np.ndarray, known: np.ndarray, body: float, position: np.ndarray,
-                 goal: np.ndarray, wall: float) -> tuple[float, float]:
+                 goal: np.ndarray, wall: float, enough: float = ENOUGH
+                 ) -> tuple[float, float]:
     """The twist of the motion that keeps clearest of the movers' ways; (0, 0) to stand.
 
     Motion ``c`` commands ``v[c]`` [m/s] and ``w[c]`` [rad/s] now and follows ``path[c]``
     (C, S, 2) [m] from the robot's centre at ``position`` (2,) [m]; the movers follow
     ``ways`` (M, S, 2) [m] with discs of ``grown`` [m] (M, S, or M, 1 for the same all along).
-    A motion's score is its least clearance of the ways (up to :data:`ENOUGH`), less ``wall``
+    A motion's score is its least clearance of the ways (up to ``enough`` [m]), less ``wall``
     where its first half comes within :data:`ROOM` of a ``known`` point (K, 2) [m], with a
     little for closing on the ``goal`` (2,) [m]. Standing still wins unless a motion keeps
     :data:`BETTER` clearer.
     """
     gap = np.hypot(path[:, None, :, 0] - ways[None, :, :, 0],
                    path[:, None, :, 1] - ways[None, :, :, 1]) - grown[None] - body
-    score = np.minimum(gap.min(axis=(1, 2)), ENOUGH)
+    score = np.minimum(gap.min(axis=(1, 2)), enough)
     if len(known):
         half = path[:, : SAMPLES // 2 + 1, :]
         near = np.hypot(half[:, :, None, 0] - known[None, None, :, 0],
@@ -257,13 +259,14 @@ def first_rates(w: np.ndarray, turn_to: np.ndarray, reach: Reach, dt: float) -> 
 def wide_dodge(position: np.ndarray, yaw: float, goal: np.ndarray,
                wheels: tuple[float, float], centres: np.ndarray, velocities: np.ndarray,
                radii: np.ndarray, known: np.ndarray, body: float, reach: Reach,
-               horizon: float, spread: float) -> tuple[float, float]:
+               horizon: float, spread: float, enough: float = ENOUGH) -> tuple[float, float]:
     """As :func:`dodge_twist`, over the wide fan (:func:`fan_paths`) at the wheels' limits.
 
     Each mover's disc grows by ``spread`` [m/s] times how far ahead it is predicted, for the
     turns a constant velocity does not foresee. A motion that comes within :data:`ROOM` of a
     known point loses :data:`WALL`: more than any mover's way can cost. The other arguments are
-    :func:`dodge_twist`'s; ``wheels`` (left, right) [rad/s] is the last wheel command.
+    :func:`dodge_twist`'s; ``wheels`` (left, right) [rad/s] is the last wheel command, and
+    clearances count up to ``enough`` [m].
 
     Returns:
         The twist (v [m/s], omega [rad/s]) to command now; (0, 0) to stand.
@@ -275,4 +278,4 @@ def wide_dodge(position: np.ndarray, yaw: float, goal: np.ndarray,
     t = np.linspace(0.0, horizon, SAMPLES + 1)
     ways = centres[:, None, :] + velocities[:, None, :] * t[None, :, None]  # (M, S, 2)
     return _best_motion(v, w, path, ways, radii[:, None] + spread * t[None, :], known, body,
-                        position, goal, WALL)
+                        position, goal, WALL, enough)

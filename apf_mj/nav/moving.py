@@ -31,7 +31,7 @@ import numpy as np
 
 from apf_mj.nav import escape_step, map_forget, recovery
 from apf_mj.nav.controller import Command, Controller, field_method
-from apf_mj.nav.dodge import Reach, dodge_twist, threat, wide_dodge
+from apf_mj.nav.dodge import ENOUGH, Reach, dodge_twist, threat, wide_dodge
 from apf_mj.nav.drive import Twist, WheelSpeeds, wheel_speeds
 from apf_mj.nav.escape import EscapeController
 from apf_mj.nav.fields import Field
@@ -172,6 +172,7 @@ class TrackedController(Controller):
         """Rest, and no tracks."""
         super().reset()
         self.sight.reset()
+        self._dodging = False
 
     def update(self, position: np.ndarray, yaw: float, goal: np.ndarray, percept: Percept,
                dt: float) -> Command:
@@ -205,8 +206,13 @@ class TrackedController(Controller):
         scan's hits (the movers' own too), not of the movers' predicted ways.
         """
         p, movers = self.tracking, self.sight.movers
-        if not threat(position, movers.centres, movers.velocities, movers.radii,
-                      self.radius, float(p.dodge_horizon), float(p.track_speed)):
+        # Once dodging, the dodge ends only when the movers leave the robot standing here
+        # ``dodge_release`` clear, and scores clearances up to that (hysteresis).
+        enough = max(ENOUGH, float(p.dodge_release)) if self._dodging else ENOUGH
+        self._dodging = threat(position, movers.centres, movers.velocities, movers.radii,
+                               self.radius, float(p.dodge_horizon), float(p.track_speed),
+                               enough)
+        if not self._dodging:
             return None
         static, _ = super()._known(position, yaw, self.sight.static(percept))
         drive, heading = self.drive, self._heading
@@ -216,7 +222,7 @@ class TrackedController(Controller):
             reach = self._reach()
             v, omega = wide_dodge(position, yaw, goal, self._wheels, movers.centres,
                                   movers.velocities, movers.radii, known, self.radius, reach,
-                                  float(p.dodge_horizon), float(p.dodge_spread))
+                                  float(p.dodge_horizon), float(p.dodge_spread), enough)
         else:
             v, omega = dodge_twist(position, yaw, goal, _speed(self), movers.centres,
                                    movers.velocities, movers.radii, known, self.radius,

@@ -85,6 +85,11 @@ class TrackParams:
             [-].
         dodge_spread: With the wide fan, each mover's disc grows by this much per second it
             is predicted ahead, for the turns a constant velocity does not foresee [m/s].
+        dodge_release: Once dodging, the robot dodges on until standing still would leave
+            it this clear of every mover's way over ``dodge_horizon``, and the dodge scores
+            clearances up to this; a dodge starts at 0.3 m
+            (:data:`~apf_mj.nav.dodge.ENOUGH`), and anything up to that ends it there too
+            [m].
         clear_horizon: Among movers, ``escape``'s own motion is followed this far ahead
             with the robot's outline; where it would come near a mover's growing disc, the
             robot takes the motion of a sampled set that closes most on its carrot while
@@ -132,6 +137,7 @@ class TrackParams:
     dodge_horizon: float = 2.0
     dodge_fan: int = 1
     dodge_spread: float = 0.1
+    dodge_release: float = 0.0
     clear_horizon: float = 0.0
     clear_margin: float = 0.15
     clear_spread: float = 0.1
@@ -143,6 +149,7 @@ class TrackParams:
         numbers = [f.name for f in dataclasses.fields(self) if f.name != "track"]
         check_numbers(self, only=numbers,
                       non_negative=("eta_move", "predict_horizon", "dodge_horizon", "dodge_spread",
+                                    "dodge_release",
                                     "clear_horizon", "clear_margin", "clear_spread",
                                     "dodge_fan", "track_fit", "track_coast", "map_movers",
                                     "map_clear", "map_forget", "track_speed", "track_split",
