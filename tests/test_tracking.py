@@ -239,7 +239,7 @@ def _through_the_blind_arc(params):
 
 
 def test_with_track_hold_a_mover_in_the_blind_arc_is_kept_where_it_goes():
-    held = _through_the_blind_arc(TrackParams(track=1, track_hold=3.0))
+    held = _through_the_blind_arc(TrackParams(track=1, track_hold=2.0))
     plain = _through_the_blind_arc(TrackParams(track=1))
     # Behind the robot (|y| < 0.7 m: the cylinder's near edge well inside the blind arc).
     behind = [k for k, (at, _) in enumerate(held) if abs(at[1]) < 0.7]

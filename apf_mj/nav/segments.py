@@ -100,6 +100,10 @@ def settings_of(params: TrackParams, spacing: float, circular: bool) -> TrackSet
                          bool(circular))
 
 
+EDGE_MARK = -1.0
+"""A segment cut by the edge of a scan that does not close a ring has its noise times this."""
+
+
 @kernel
 def _farther(ranges: np.ndarray, neighbour: int, end: int, settings: TrackSettings) -> bool:
     """Whether the ray beside a segment's ``end`` reaches ``track_gap`` [m] past the end."""
@@ -143,15 +147,19 @@ def _emit(hits: np.ndarray, ranges: np.ndarray, x: float, y: float, settings: Tr
     a, b = (first_break + 1 + k) % n, (first_break + 1 + last) % n
     length = _step(hits, a, b)
     before, after = (a - 1) % n, (b + 1) % n
+    # With ``track_hold``, a segment the edge of a scan that does not close a ring cuts is
+    # kept, its noise negative (:data:`EDGE_MARK`): only its circle may measure a mover.
+    first_edge = not settings.circular and a == 0 and not cut_before
+    last_edge = not settings.circular and b == n - 1 and not cut_after
+    edge = settings.hold > 0.0 and (first_edge or last_edge)
     if cut_before:
         ahead = ranges[a] <= ranges[before] + settings.gap
     else:
-        ahead = _farther(ranges, before, a, settings) and (settings.circular or a > 0)
+        ahead = edge if first_edge else _farther(ranges, before, a, settings)
     if cut_after:
         ahead = ahead and ranges[b] <= ranges[after] + settings.gap
     else:
-        ahead = ahead and _farther(ranges, after, b, settings) and (settings.circular
-                                                                   or b < n - 1)
+        ahead = ahead and (edge if last_edge else _farther(ranges, after, b, settings))
     if length > settings.extent or not ahead:
         return count
     mx, my, m = 0.0, 0.0, 0
@@ -168,7 +176,7 @@ def _emit(hits: np.ndarray, ranges: np.ndarray, x: float, y: float, settings: Tr
     centres[count, 1] = my + radius * (my - y) / distance
     radii[count] = radius
     arc = settings.spacing * distance
-    noise[count] = max(settings.noise, 0.5 * arc / math.sqrt(m))
+    noise[count] = max(settings.noise, 0.5 * arc / math.sqrt(m)) * (EDGE_MARK if edge else 1.0)
     return count + 1
 
 

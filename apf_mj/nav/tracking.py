@@ -213,6 +213,9 @@ def track_step(state: TrackState, segments: Segments, dt: float, x: float, y: fl
         px = state.centre[t, 0] + ahead * state.velocity[t, 0]
         py = state.centre[t, 1] + ahead * state.velocity[t, 1]
         for s in range(count):
+            if segments.noise[s] < 0.0 and not (state.mover[t] and math.isfinite(
+                    segments.noise[s])):
+                continue  # cut by the scan's edge: only its circle measures a mover
             d = math.hypot(segments.centres[s, 0] - px, segments.centres[s, 1] - py)
             if d <= settings.gate:
                 gaps[m], pair_t[m], pair_s[m] = d, t, s
@@ -222,9 +225,10 @@ def track_step(state: TrackState, segments: Segments, dt: float, x: float, y: fl
         if taken[t] or owner[s] >= 0:
             continue
         taken[t], owner[s] = True, t
-        _filter(state, t, segments.centres[s, 0], segments.centres[s, 1], segments.noise[s],
-                dt + state.unseen[t], settings.accel)
-        state.radius[t] = 0.7 * state.radius[t] + 0.3 * segments.radii[s]
+        _filter(state, t, segments.centres[s, 0], segments.centres[s, 1],
+                abs(segments.noise[s]), dt + state.unseen[t], settings.accel)
+        if segments.noise[s] > 0.0:  # a segment cut by the scan's edge is no measure of it
+            state.radius[t] = 0.7 * state.radius[t] + 0.3 * segments.radii[s]
         state.seen[t] += 1
         state.unseen[t] = 0.0
     for t in range(slots):
@@ -234,7 +238,7 @@ def track_step(state: TrackState, segments: Segments, dt: float, x: float, y: fl
                                                                bearings, settings):
                 state.alive[t] = False
     for s in range(count):
-        if owner[s] >= 0:
+        if owner[s] >= 0 or segments.noise[s] < 0.0:
             continue
         for t in range(slots):
             if not state.alive[t]:
@@ -412,6 +416,13 @@ class Tracker:
         if self.params.track_fit or self.params.track_centre:
             fits = circle_fits(hits, segments.of_ray, len(segments.radii), x, y,
                                0.5 * self._settings.extent)
+        edge = segments.noise < 0.0
+        if edge.any():
+            # Cut by the scan's edge (``track_hold``), a segment's middle is no centre, but
+            # the circle through its hits is; without one it pairs with no track.
+            circle = edge & np.isfinite(fits[:, 2]) if len(fits) else np.zeros_like(edge)
+            segments.centres[circle] = fits[circle, :2] if len(fits) else 0.0
+            segments.noise[edge & ~circle] = -np.inf
         if self.params.track_centre:
             # A round object's hits lie on its edge: the circle through them finds its
             # centre where half the segment, with the rays falling short of its edges, does
