@@ -240,7 +240,7 @@ def _through_the_blind_arc(params):
 
 def test_with_track_hold_a_mover_in_the_blind_arc_is_kept_where_it_goes():
     held = _through_the_blind_arc(TrackParams(track=1, track_hold=2.0))
-    plain = _through_the_blind_arc(TrackParams(track=1))
+    plain = _through_the_blind_arc(TrackParams(track=1, track_hold=0.0))
     # Behind the robot (|y| < 0.7 m: the cylinder's near edge well inside the blind arc).
     behind = [k for k, (at, _) in enumerate(held) if abs(at[1]) < 0.7]
     assert behind
@@ -266,3 +266,15 @@ def test_with_track_hold_a_mover_the_rays_see_through_is_dropped():
         if k == 99:
             assert len(movers.radii) == 1
     assert len(movers.radii) == 0
+
+
+def test_track_hold_leaves_a_ring_of_rays_as_it_was():
+    # A person crosses 3 m from the 36-ray ring, lost and found again between its rays.
+    def way(t):
+        return -2.0 + t, 3.0
+
+    held = _follow(36, way, 200, params=TrackParams(track=1, track_hold=2.0))
+    plain = _follow(36, way, 200, params=TrackParams(track=1, track_hold=0.0))
+    assert any(len(m.radii) for m in plain)
+    for a, b in zip(held, plain, strict=True):
+        assert np.array_equal(a.centres, b.centres) and np.array_equal(a.radii, b.radii)

@@ -61,7 +61,7 @@ class TrackSettings(NamedTuple):
         split: ``track_split`` [-].
         blind: ``track_blind`` [-].
         follow: ``track_follow`` [-].
-        hold: ``track_hold`` [s].
+        hold: ``track_hold`` where the rays do not close a ring, else 0 [s].
         spacing: Angle between neighbouring rays [rad].
         circular: Whether the rays close a ring.
     """
@@ -87,7 +87,12 @@ class TrackSettings(NamedTuple):
 
 
 def settings_of(params: TrackParams, spacing: float, circular: bool) -> TrackSettings:
-    """The kernels' settings for a scan of rays ``spacing`` [rad] apart."""
+    """The kernels' settings for a scan of rays ``spacing`` [rad] apart.
+
+    ``track_hold`` holds only where the rays do not close a ring (``circular``): a ring sees
+    all round, and where its rays lose a mover at range they pass too far apart to tell
+    whether it is still there.
+    """
     return TrackSettings(float(params.track_gap), float(params.track_gap_factor),
                          float(params.track_extent), float(params.track_radius),
                          float(params.track_gate), float(params.track_memory),
@@ -95,7 +100,8 @@ def settings_of(params: TrackParams, spacing: float, circular: bool) -> TrackSet
                          float(params.track_noise), float(params.track_move),
                          float(params.track_speed), int(params.track_evidence),
                          bool(params.track_split), bool(params.track_blind),
-                         bool(params.track_follow), float(params.track_hold),
+                         bool(params.track_follow),
+                         float(params.track_hold) if not circular else 0.0,
                          float(spacing),
                          bool(circular))
 

@@ -52,12 +52,14 @@ class TrackParams:
             by moving on ``track_move`` the way its velocity points (within 45 degrees), faster
             than ``track_speed``, without the scan seeing through again; 0 needs the scan each
             time [-].
-        track_hold: A mover the scan loses (in the blind arc behind a laser that does not
-            close a ring, or merged with a wall beside it) is kept this long, reported where
-            its velocity takes it, as long as no ray sees through where it would be; a track
-            unseen is also paired again where its velocity has taken it since. 0 drops it
-            after ``track_memory`` as any other track, and pairs it where it was last seen
-            [s].
+        track_hold: Where the rays do not close a ring (the Jackal's 270-degree laser), a
+            mover the scan loses (in the blind arc behind, or merged with a wall beside it)
+            is kept this long, reported where its velocity takes it, as long as no ray sees
+            through where it would be; a track unseen is paired again where its velocity has
+            taken it since; and a segment the scan's edge cuts may update a mover with the
+            circle through its hits. 0 drops a lost track after ``track_memory``, pairs it
+            where it was last seen, and tracks no segment at the scan's edge; a ring of rays
+            is always so [s].
         track_hold_spread: With ``track_hold``, a mover unseen is reported with its radius
             grown by this much per second it has been unseen [m/s].
         track_evidence: Times the scan must see through where a track was, each time from a
@@ -125,8 +127,8 @@ class TrackParams:
     track_split: int = 0
     track_blind: int = 0
     track_follow: int = 0
-    track_hold: float = 0.0
-    track_hold_spread: float = 0.0
+    track_hold: float = 2.0
+    track_hold_spread: float = 0.3
     track_centre: int = 0
     track_fit: int = 1
     track_coast: int = 1

@@ -456,7 +456,7 @@ class Tracker:
             if not self.params.track_centre:  # else the centre is the circle's already
                 centres[deeper] += ((fit - state.radius[index])[:, None] * away)[deeper]
             radii = np.where(deeper, np.maximum(radii, fit), radii)
-        if self.params.track_hold:
+        if self._settings.hold:
             # Where it has gone since the rays lost it is a guess that grows less sure.
             radii = radii + self.params.track_hold_spread * state.unseen[index]
         self.movers = Movers(centres, state.velocity[index].copy(), radii,
