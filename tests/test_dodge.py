@@ -101,3 +101,12 @@ def test_a_robot_blind_behind_never_backs_up_in_a_dodge():
         backed += seeing[0] < 0.0
         assert v >= 0.0
     assert backed == len(cases)  # each case is one where backing up is what a ring would do
+
+
+def test_a_dodge_released_wider_goes_on_while_a_mover_passes_close():
+    # A cylinder passes 0.45 m from the edge of a robot standing here: no threat to start
+    # a dodge (0.3 m), but one that keeps a dodge going with dodge_release = 0.6 m.
+    centres, velocities, radii = np.array([[-2.0, 1.15]]), np.array([[1.0, 0.0]]), \
+        np.array([0.5])
+    assert not threat(HERE, centres, velocities, radii, 0.2, 2.0, 0.3)
+    assert threat(HERE, centres, velocities, radii, 0.2, 2.0, 0.3, enough=0.6)
