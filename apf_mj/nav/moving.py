@@ -166,6 +166,7 @@ class TrackedController(Controller):
     def __post_init__(self) -> None:
         """Start from rest, with no tracks."""
         self.sight = MoverSight(self.tracking, self.rays)
+        self._dodging = False
         super().__post_init__()
 
     def reset(self) -> None:
