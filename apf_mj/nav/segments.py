@@ -61,6 +61,7 @@ class TrackSettings(NamedTuple):
         split: ``track_split`` [-].
         blind: ``track_blind`` [-].
         follow: ``track_follow`` [-].
+        hold: ``track_hold`` where the rays do not close a ring, else 0 [s].
         spacing: Angle between neighbouring rays [rad].
         circular: Whether the rays close a ring.
     """
@@ -80,12 +81,18 @@ class TrackSettings(NamedTuple):
     split: bool
     blind: bool
     follow: bool
+    hold: float
     spacing: float
     circular: bool
 
 
 def settings_of(params: TrackParams, spacing: float, circular: bool) -> TrackSettings:
-    """The kernels' settings for a scan of rays ``spacing`` [rad] apart."""
+    """The kernels' settings for a scan of rays ``spacing`` [rad] apart.
+
+    ``track_hold`` holds only where the rays do not close a ring (``circular``): a ring sees
+    all round, and where its rays lose a mover at range they pass too far apart to tell
+    whether it is still there.
+    """
     return TrackSettings(float(params.track_gap), float(params.track_gap_factor),
                          float(params.track_extent), float(params.track_radius),
                          float(params.track_gate), float(params.track_memory),
@@ -93,8 +100,14 @@ def settings_of(params: TrackParams, spacing: float, circular: bool) -> TrackSet
                          float(params.track_noise), float(params.track_move),
                          float(params.track_speed), int(params.track_evidence),
                          bool(params.track_split), bool(params.track_blind),
-                         bool(params.track_follow), float(spacing),
+                         bool(params.track_follow),
+                         float(params.track_hold) if not circular else 0.0,
+                         float(spacing),
                          bool(circular))
+
+
+EDGE_MARK = -1.0
+"""A segment cut by the edge of a scan that does not close a ring has its noise times this."""
 
 
 @kernel
@@ -140,15 +153,19 @@ def _emit(hits: np.ndarray, ranges: np.ndarray, x: float, y: float, settings: Tr
     a, b = (first_break + 1 + k) % n, (first_break + 1 + last) % n
     length = _step(hits, a, b)
     before, after = (a - 1) % n, (b + 1) % n
+    # With ``track_hold``, a segment the edge of a scan that does not close a ring cuts is
+    # kept, its noise negative (:data:`EDGE_MARK`): only its circle may measure a mover.
+    first_edge = not settings.circular and a == 0 and not cut_before
+    last_edge = not settings.circular and b == n - 1 and not cut_after
+    edge = settings.hold > 0.0 and (first_edge or last_edge)
     if cut_before:
         ahead = ranges[a] <= ranges[before] + settings.gap
     else:
-        ahead = _farther(ranges, before, a, settings) and (settings.circular or a > 0)
+        ahead = edge if first_edge else _farther(ranges, before, a, settings)
     if cut_after:
         ahead = ahead and ranges[b] <= ranges[after] + settings.gap
     else:
-        ahead = ahead and _farther(ranges, after, b, settings) and (settings.circular
-                                                                   or b < n - 1)
+        ahead = ahead and (edge if last_edge else _farther(ranges, after, b, settings))
     if length > settings.extent or not ahead:
         return count
     mx, my, m = 0.0, 0.0, 0
@@ -165,7 +182,7 @@ def _emit(hits: np.ndarray, ranges: np.ndarray, x: float, y: float, settings: Tr
     centres[count, 1] = my + radius * (my - y) / distance
     radii[count] = radius
     arc = settings.spacing * distance
-    noise[count] = max(settings.noise, 0.5 * arc / math.sqrt(m))
+    noise[count] = max(settings.noise, 0.5 * arc / math.sqrt(m)) * (EDGE_MARK if edge else 1.0)
     return count + 1
 
 

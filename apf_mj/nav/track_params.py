@@ -52,6 +52,16 @@ class TrackParams:
             by moving on ``track_move`` the way its velocity points (within 45 degrees), faster
             than ``track_speed``, without the scan seeing through again; 0 needs the scan each
             time [-].
+        track_hold: Where the rays do not close a ring (the Jackal's 270-degree laser), a
+            mover the scan loses (in the blind arc behind, or merged with a wall beside it)
+            is kept this long, reported where its velocity takes it, as long as no ray sees
+            through where it would be; a track unseen is paired again where its velocity has
+            taken it since; and a segment the scan's edge cuts may update a mover with the
+            circle through its hits. 0 drops a lost track after ``track_memory``, pairs it
+            where it was last seen, and tracks no segment at the scan's edge; a ring of rays
+            is always so [s].
+        track_hold_spread: With ``track_hold``, a mover unseen is reported with its radius
+            grown by this much per second it has been unseen [m/s].
         track_evidence: Times the scan must see through where a track was, each time from a
             place it has moved on from since the last, before it counts as a mover [-].
         track_fit: 1 reports a mover's radius from a circle fitted through its hits, where
@@ -77,6 +87,11 @@ class TrackParams:
             [-].
         dodge_spread: With the wide fan, each mover's disc grows by this much per second it
             is predicted ahead, for the turns a constant velocity does not foresee [m/s].
+        dodge_release: Once dodging, the robot dodges on until standing still would leave
+            it this clear of every mover's way over ``dodge_horizon``, and the dodge scores
+            clearances up to this; a dodge starts at 0.3 m
+            (:data:`~apf_mj.nav.dodge.ENOUGH`), and anything up to that ends it there too
+            [m].
         clear_horizon: Among movers, ``escape``'s own motion is followed this far ahead
             with the robot's outline; where it would come near a mover's growing disc, the
             robot takes the motion of a sampled set that closes most on its carrot while
@@ -112,6 +127,8 @@ class TrackParams:
     track_split: int = 0
     track_blind: int = 0
     track_follow: int = 0
+    track_hold: float = 2.0
+    track_hold_spread: float = 0.3
     track_centre: int = 0
     track_fit: int = 1
     track_coast: int = 1
@@ -122,6 +139,7 @@ class TrackParams:
     dodge_horizon: float = 2.0
     dodge_fan: int = 1
     dodge_spread: float = 0.1
+    dodge_release: float = 0.0
     clear_horizon: float = 0.0
     clear_margin: float = 0.15
     clear_spread: float = 0.1
@@ -133,10 +151,12 @@ class TrackParams:
         numbers = [f.name for f in dataclasses.fields(self) if f.name != "track"]
         check_numbers(self, only=numbers,
                       non_negative=("eta_move", "predict_horizon", "dodge_horizon", "dodge_spread",
+                                    "dodge_release",
                                     "clear_horizon", "clear_margin", "clear_spread",
                                     "dodge_fan", "track_fit", "track_coast", "map_movers",
                                     "map_clear", "map_forget", "track_speed", "track_split",
-                                    "track_blind", "track_centre", "track_follow"))
+                                    "track_blind", "track_centre", "track_follow", "track_hold",
+                                    "track_hold_spread"))
         if self.track not in (AUTO, 0, 1):
             raise ParameterError(f"parameter track must be -1 (auto), 0 or 1, got {self.track}")
         for name in ("map_movers", "map_clear", "map_forget", "dodge_fan", "track_fit",
