@@ -10,10 +10,11 @@ import pytest
 from oracles.scans import cast, ring
 
 from apf_mj.nav.drive import DiffDrive
+from apf_mj.nav.map_forget import small_blobs
 from apf_mj.nav.methods import Settings, make_controller
 from apf_mj.nav.moving import TrackedController, TrackedEscape
 from apf_mj.nav.perception import Percept, group_rays, nearest_per_group
-from apf_mj.nav.tracking import RayLayout, TrackParams
+from apf_mj.nav.tracking import Movers, RayLayout, TrackParams
 
 DRIVE = DiffDrive(0.05, 0.31, 20.0, 40.0)
 DT = 0.02
@@ -298,6 +299,39 @@ def test_where_the_map_shows_no_way_among_movers_it_forgets_small_blobs():
     # ends, farther apart than a guess spans: those are small blobs too.
     assert kept["static"][1] > 10
     assert kept["movers"][1] >= kept["static"][1] - 3
+
+
+def test_where_the_map_shows_no_way_it_forgets_the_cells_where_movers_were():
+    # A person seen beside a door's jamb left cells joined to the jamb's: no small blob.
+    # Where the tracker once reported a mover there, map_visited forgets them; the rest of
+    # the wall, which no mover came near, stays.
+    bearings = ring(36)
+    wall = [(-1.0, 1.5, 6.0, 1.5)]
+    kept = {}
+    for name in ("visited", "off"):
+        controller = _controller("escape", 36, map_visited=0 if name == "off" else 1)
+        controller.update(np.zeros(2), 0.0, np.array([6.0, 0.0]),
+                          _percept((0.0, 0.0), 0.0, bearings, walls=wall), DT)
+        grid = controller.grid
+        person = np.array([[3.05 + 0.1 * i, 1.25 + 0.1 * j] for i in range(3) for j in range(3)])
+        jamb = np.array([[3.15, 1.55 + 0.1 * j] for j in range(8)])
+        for _ in range(2):  # seen twice: evidence beyond a hit's
+            grid.mark(person)
+            grid.mark(jamb)
+        blobs = {tuple(c) for c in small_blobs(grid.occupied, 6).tolist()}
+        assert grid.cell(person[4]) not in blobs  # joined to the jamb: no small blob
+        controller._visit(Movers(np.array([[3.15, 1.3]]), np.zeros((1, 2)), np.array([0.3]),
+                                 np.array([7]), np.zeros(36, dtype=bool)))
+        controller.sight.ever = True
+        controller._time = 10.0
+        controller._forget_guesses()
+        surface = grid.surface[grid.occupied]
+        far = (np.abs(surface[:, 1] - 1.5) < 0.1) & (np.abs(surface[:, 0] - 3.15) > 0.35)
+        kept[name] = (sum(bool(grid.occupied[grid.cell(p)]) for p in person),
+                      sum(bool(grid.occupied[grid.cell(p)]) for p in jamb[4:]), int(far.sum()))
+    assert kept["off"][0] == 9 and kept["visited"][0] == 0
+    assert kept["off"][1] == kept["visited"][1] == 4  # the jamb beyond the person's reach
+    assert kept["visited"][2] == kept["off"][2] > 5  # the wall beyond it
 
 
 def test_with_clear_horizon_escape_keeps_clear_of_a_crossing_ahead_of_time():

@@ -312,6 +312,7 @@ class TrackedEscape(TrackedController, EscapeController):
         """
         sight = self.sight
         movers = sight.see(position, yaw, percept, dt)
+        self._visit(movers)
         self._unbox()
         static = sight.static(percept)
         if static is not percept:
@@ -371,6 +372,20 @@ class TrackedEscape(TrackedController, EscapeController):
         super().reset()
         self._boxed_at: float | None = None
         self._blobs_at = -math.inf
+        # Where movers were reported: one (x [m], y [m], reach [m]) per square of
+        # VISIT_STEP, keyed by the square.
+        self._visits: dict[tuple[int, int], tuple[float, float, float]] = {}
+
+    def _visit(self, movers: Movers) -> None:
+        """Remember where ``movers`` are, each square's place with the widest reach."""
+        if not self.tracking.map_visited:
+            return
+        step, most = map_forget.VISIT_STEP, map_forget.VISIT_REACH
+        for (x, y), radius in zip(movers.centres.tolist(), movers.radii.tolist(), strict=True):
+            key = (math.floor(x / step), math.floor(y / step))
+            reach = min(float(radius), most)
+            if reach > self._visits.get(key, (0.0, 0.0, -1.0))[2]:
+                self._visits[key] = (x, y, reach)
 
     def _forget_guesses(self) -> None:
         """As escape's, where the map shows no way; among movers, the small blobs first.
@@ -384,6 +399,9 @@ class TrackedEscape(TrackedController, EscapeController):
     def _forget_blobs(self) -> None:
         """Forget the blobs of cells small enough to be a person (``map_forget``).
 
+        With ``map_visited``, also the cells where movers were reported
+        (:func:`~apf_mj.nav.map_forget.visited_cells`).
+
         Only once a mover has been seen, and at most once each
         :data:`~apf_mj.nav.map_forget.BLOB_PERIOD`: a static world's map stays the plain one.
         """
@@ -394,6 +412,13 @@ class TrackedEscape(TrackedController, EscapeController):
         self._blobs_at = self._time
         cells = map_forget.small_blobs(grid.occupied,
                                        int(round(map_forget.BLOB_SIZE / grid.resolution)))
+        if self._visits:
+            places = np.array(list(self._visits.values()), dtype=float).reshape(-1, 3)
+            visited = map_forget.visited_cells(
+                grid.occupied, grid.surface, float(grid.origin[0]), float(grid.origin[1]),
+                float(grid.resolution), np.ascontiguousarray(places[:, :2]),
+                np.ascontiguousarray(places[:, 2]))
+            cells = np.unique(np.concatenate((cells, visited)), axis=0)
         if len(cells):
             grid.evidence[cells[:, 0], cells[:, 1]] = np.minimum(
                 grid.evidence[cells[:, 0], cells[:, 1]], 0)

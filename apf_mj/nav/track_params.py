@@ -94,6 +94,10 @@ class TrackParams:
         map_forget: 1 lets escape's map, among movers, forget the blobs of cells small
             enough to be a person when it shows no way to the goal, and when a robot boxed in
             has waited (:mod:`apf_mj.nav.map_forget`); 0 keeps them [-].
+        map_visited: 1 lets escape's map, where ``map_forget`` forgets, also forget every
+            occupied cell that lies within a mover's radius of a place a mover was reported
+            at: a person's cells joined to a door's jamb form no small blob
+            (:func:`~apf_mj.nav.map_forget.visited_cells`); 0 forgets only the blobs [-].
     """
 
     track: int = AUTO
@@ -128,6 +132,7 @@ class TrackParams:
     map_movers: int = 1
     map_clear: int = 1
     map_forget: int = 1
+    map_visited: int = 1
 
     def __post_init__(self) -> None:
         numbers = [f.name for f in dataclasses.fields(self) if f.name != "track"]
@@ -135,12 +140,14 @@ class TrackParams:
                       non_negative=("eta_move", "predict_horizon", "dodge_horizon", "dodge_spread",
                                     "clear_horizon", "clear_margin", "clear_spread",
                                     "dodge_fan", "track_fit", "track_coast", "map_movers",
-                                    "map_clear", "map_forget", "track_speed", "track_split",
-                                    "track_blind", "track_centre", "track_follow"))
+                                    "map_clear", "map_forget", "map_visited",
+                                    "track_speed", "track_split", "track_blind",
+                                    "track_centre", "track_follow"))
         if self.track not in (AUTO, 0, 1):
             raise ParameterError(f"parameter track must be -1 (auto), 0 or 1, got {self.track}")
-        for name in ("map_movers", "map_clear", "map_forget", "dodge_fan", "track_fit",
-                     "track_coast", "track_split", "track_blind", "track_centre", "track_follow"):
+        for name in ("map_movers", "map_clear", "map_forget", "map_visited",
+                     "dodge_fan", "track_fit", "track_coast", "track_split", "track_blind",
+                     "track_centre", "track_follow"):
             if getattr(self, name) not in (0, 1):
                 raise ParameterError(f"parameter {name} must be 0 or 1, got {getattr(self, name)}")
 
