@@ -268,7 +268,7 @@ def scan_into_map(grid: GridArrays, x: float, y: float, carved: np.ndarray, shor
 
 @kernel
 def clear_seen_through(grid: GridArrays, x: float, y: float, hits: np.ndarray, beyond: float,
-                       width: float) -> tuple[bool, int]:
+                       width: float, come_out: bool = False) -> tuple[bool, int]:
     """Forget the occupied cells whose surface point a ray of this scan passed through.
 
     A ray from ``(x, y)`` [m] to its hit that passes within ``width`` [m] of a cell's surface
@@ -277,6 +277,11 @@ def clear_seen_through(grid: GridArrays, x: float, y: float, hits: np.ndarray, b
     once (:data:`~apf_mj.nav.grid_cells.HIT`) occupied for good, so that grazing rays do not
     open walls; a ray through the very point that was hit does not graze it. Rays that hit
     nothing (NaN rows of ``hits`` (N, 2) [m]) clear nothing.
+
+    With ``come_out``, a ray clears such a cell only if, past it, it crosses a cell that is
+    not occupied before it reaches its hit's own cell. A ray that runs along a wall's face,
+    through the surface points of the face's cells, to hit the same face farther on stays
+    in occupied cells to its end: it saw the face, not through it.
 
     Returns:
         Whether the map changed, and the cells that became occupied less those that stopped.
@@ -295,16 +300,24 @@ def clear_seen_through(grid: GridArrays, x: float, y: float, hits: np.ndarray, b
         if length <= beyond:
             continue
         ux, uy = (hx - x) / length, (hy - y) / length
-        along = 0.0
-        while along < length - beyond:
+        last_i, last_j = cell_at(hx, hy, origin_x, origin_y, resolution)
+        along, pending = 0.0, 0  # cells found that the ray has not yet come out beyond
+        while along < (length if come_out else length - beyond):
             i, j = cell_at(x + ux * along, y + uy * along, origin_x, origin_y, resolution)
             along += step
+            if come_out and i == last_i and j == last_j:
+                break
             if not (0 <= i < ni and 0 <= j < nj and occupied[i, j]):
+                pending = 0  # out in free space: what it passed through was seen through
                 continue
             sx, sy = surface[i, j, 0] - x, surface[i, j, 1] - y
             ahead = sx * ux + sy * uy
             if abs(sx * uy - sy * ux) < width and ahead < length - beyond:
                 found.append((i, j))
+                pending += 1
+        if come_out:
+            for _ in range(pending):
+                found.pop()
     if found:
         cleared = np.empty((len(found), 2), dtype=np.int64)
         for k in range(len(found)):

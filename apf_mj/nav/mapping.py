@@ -347,7 +347,7 @@ class OccupancyGrid:
         return -self._settle(cells)
 
     def clear_seen(self, origin: np.ndarray, hits: np.ndarray, beyond: float,
-                   width: float) -> int:
+                   width: float, come_out: bool = False) -> int:
         """Forget the cells whose surface point a ray from ``origin`` (2,) [m] passed through.
 
         :func:`~apf_mj.nav.grid_scan.clear_seen_through` of the rays to ``hits`` (N, 2) [m].
@@ -356,8 +356,8 @@ class OccupancyGrid:
             How many cells stopped being occupied.
         """
         changed, net = grid_scan.clear_seen_through(
-            self.arrays, float(origin[0]), float(origin[1]),
-            np.ascontiguousarray(hits, dtype=float).reshape(-1, 2), float(beyond), float(width))
+            self.arrays, float(origin[0]), float(origin[1]), np.ascontiguousarray(
+                hits, dtype=float).reshape(-1, 2), float(beyond), float(width), bool(come_out))
         self.version += changed
         return -int(net)
 

@@ -324,7 +324,8 @@ class TrackedEscape(TrackedController, EscapeController):
             self.grid.clear_along(starts, ends, float(movers.radii.max()) + self.grid.resolution)
         if self.grid is not None and self.tracking.map_clear and sight.ever:
             # Only once a mover has been seen: a static world's map stays the plain one.
-            self.grid.clear_seen(position, percept.hits, CLEAR_BEYOND, CLEAR_WIDTH)
+            self.grid.clear_seen(position, percept.hits, CLEAR_BEYOND, CLEAR_WIDTH,
+                                 bool(self.tracking.map_through))
         if self.tracking.clear_horizon:
             return self._clear_update(position, yaw, goal, percept, static, dt)
         dodged = self._dodge(position, yaw, goal, percept, dt)

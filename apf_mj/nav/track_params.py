@@ -91,6 +91,10 @@ class TrackParams:
         map_clear: 1 lets escape's map forget any occupied cell whose surface point a ray
             has seen through, mover or not; 0 keeps every cell hit once, as the plain map
             does [-].
+        map_through: 1 lets ``map_clear`` forget a cell only where the ray, past it, comes
+            out into a cell that is not occupied before its hit's: a ray that runs along a
+            wall's face to hit the face farther on does not open it; 0 clears it all the
+            same [-].
         map_forget: 1 lets escape's map, among movers, forget the blobs of cells small
             enough to be a person when it shows no way to the goal, and when a robot boxed in
             has waited (:mod:`apf_mj.nav.map_forget`); 0 keeps them [-].
@@ -131,6 +135,7 @@ class TrackParams:
     clear_spread: float = 0.1
     map_movers: int = 1
     map_clear: int = 1
+    map_through: int = 1
     map_forget: int = 1
     map_visited: int = 1
 
@@ -140,12 +145,12 @@ class TrackParams:
                       non_negative=("eta_move", "predict_horizon", "dodge_horizon", "dodge_spread",
                                     "clear_horizon", "clear_margin", "clear_spread",
                                     "dodge_fan", "track_fit", "track_coast", "map_movers",
-                                    "map_clear", "map_forget", "map_visited",
+                                    "map_clear", "map_through", "map_forget", "map_visited",
                                     "track_speed", "track_split", "track_blind",
                                     "track_centre", "track_follow"))
         if self.track not in (AUTO, 0, 1):
             raise ParameterError(f"parameter track must be -1 (auto), 0 or 1, got {self.track}")
-        for name in ("map_movers", "map_clear", "map_forget", "map_visited",
+        for name in ("map_movers", "map_clear", "map_through", "map_forget", "map_visited",
                      "dodge_fan", "track_fit", "track_coast", "track_split", "track_blind",
                      "track_centre", "track_follow"):
             if getattr(self, name) not in (0, 1):
