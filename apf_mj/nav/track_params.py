@@ -106,9 +106,17 @@ class TrackParams:
         map_clear: 1 lets escape's map forget any occupied cell whose surface point a ray
             has seen through, mover or not; 0 keeps every cell hit once, as the plain map
             does [-].
+        map_through: 1 lets ``map_clear`` forget a cell only where the ray, past it, comes
+            out into a cell that is not occupied before its hit's: a ray that runs along a
+            wall's face to hit the face farther on does not open it; 0 clears it all the
+            same [-].
         map_forget: 1 lets escape's map, among movers, forget the blobs of cells small
             enough to be a person when it shows no way to the goal, and when a robot boxed in
             has waited (:mod:`apf_mj.nav.map_forget`); 0 keeps them [-].
+        map_visited: 1 lets escape's map, where ``map_forget`` forgets, also forget every
+            occupied cell that lies within a mover's radius of a place a mover was reported
+            at: a person's cells joined to a door's jamb form no small blob
+            (:func:`~apf_mj.nav.map_forget.visited_cells`); 0 forgets only the blobs [-].
     """
 
     track: int = AUTO
@@ -145,7 +153,9 @@ class TrackParams:
     clear_spread: float = 0.1
     map_movers: int = 1
     map_clear: int = 1
+    map_through: int = 1
     map_forget: int = 1
+    map_visited: int = 1
 
     def __post_init__(self) -> None:
         numbers = [f.name for f in dataclasses.fields(self) if f.name != "track"]
@@ -154,13 +164,15 @@ class TrackParams:
                                     "dodge_release",
                                     "clear_horizon", "clear_margin", "clear_spread",
                                     "dodge_fan", "track_fit", "track_coast", "map_movers",
-                                    "map_clear", "map_forget", "track_speed", "track_split",
-                                    "track_blind", "track_centre", "track_follow", "track_hold",
+                                    "map_clear", "map_through", "map_forget", "map_visited",
+                                    "track_speed", "track_split", "track_blind",
+                                    "track_centre", "track_follow", "track_hold",
                                     "track_hold_spread"))
         if self.track not in (AUTO, 0, 1):
             raise ParameterError(f"parameter track must be -1 (auto), 0 or 1, got {self.track}")
-        for name in ("map_movers", "map_clear", "map_forget", "dodge_fan", "track_fit",
-                     "track_coast", "track_split", "track_blind", "track_centre", "track_follow"):
+        for name in ("map_movers", "map_clear", "map_through", "map_forget", "map_visited",
+                     "dodge_fan", "track_fit", "track_coast", "track_split", "track_blind",
+                     "track_centre", "track_follow"):
             if getattr(self, name) not in (0, 1):
                 raise ParameterError(f"parameter {name} must be 0 or 1, got {getattr(self, name)}")
 
