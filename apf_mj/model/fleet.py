@@ -29,16 +29,8 @@ from apf_mj.model.mjcf_files import compile_spec, load_spec
 from apf_mj.model.movers import find_movers, place_at_start
 from apf_mj.model.resources import shipped_robots
 from apf_mj.model.robot import MAX_RAYS, Robot, world_hint
-from apf_mj.model.world import (
-    MAX_TIMESTEP,
-    ObstacleContacts,
-    Pose2D,
-    Scenario,
-    check_free,
-    check_geoms,
-    check_support,
-    static_obstacles,
-)
+from apf_mj.model.world import ObstacleContacts, Pose2D, Scenario, check_free, static_obstacles
+from apf_mj.model.world_checks import MAX_TIMESTEP, check_geoms, check_support
 
 SHELL = "shell"
 """The name of the geom each robot's rangefinder shell has (after its prefix)."""

@@ -31,7 +31,8 @@ from dataclasses import dataclass
 import mujoco
 
 from apf_mj.errors import ModelError
-from apf_mj.model.world import MAX_EXTENT, wrap_yaw
+from apf_mj.model.world import wrap_yaw
+from apf_mj.model.world_checks import MAX_EXTENT
 
 TEXT_PREFIX = "apf_mj:robot:"
 """What the name of a robot's custom text starts with; the robot's name follows."""

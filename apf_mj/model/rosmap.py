@@ -32,7 +32,7 @@ from apf_mj.errors import InputError, ParameterError
 from apf_mj.model.floorplan import shortest_path_length
 from apf_mj.model.mjcf import goal_site, start_site, world_document, write_whole
 from apf_mj.model.rectangles import merge_cells
-from apf_mj.model.world import MAX_EXTENT
+from apf_mj.model.world_checks import MAX_EXTENT
 from apf_mj.outputs import check_target
 
 UNKNOWN_AS = ("wall", "free")

@@ -20,7 +20,7 @@ import numpy as np
 
 from apf_mj.errors import InputError
 from apf_mj.model.mjcf import CLASSES, goal_site, start_site, world_document, write_whole
-from apf_mj.model.world import MAX_EXTENT
+from apf_mj.model.world_checks import MAX_EXTENT
 from apf_mj.outputs import check_target
 
 

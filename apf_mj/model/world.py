@@ -25,6 +25,7 @@ from apf_mj.errors import MissingPoseError, ModelError, PlacementError
 from apf_mj.model.mjcf_files import compile_spec, load_spec
 from apf_mj.model.movers import Mover, find_movers, place_at_start
 from apf_mj.model.robot import MAX_RAYS, Robot, footprint_height, world_hint
+from apf_mj.model.world_checks import MAX_EXTENT, MAX_TIMESTEP, check_geoms, check_support
 from apf_mj.nav.jit import kernel
 
 ROBOT_PREFIX = "robot/"
@@ -374,60 +375,6 @@ def _hint(path: Path) -> str:
         return ""
 
 
-MAX_EXTENT = 1e4
-"""Largest geom size, and farthest geom from the origin, that a world may have [m]."""
-SUPPORT_DROP = 0.05
-"""How far below the start a floor may lie and still hold the robot up [m]."""
-MAX_TIMESTEP = 0.1
-"""Longest physics step a robot's ``<option timestep>`` may ask for [s]."""
-
-
-def _geom_label(model: mujoco.MjModel, g: int) -> str:
-    return repr(model.geom(g).name) if model.geom(g).name else f"geom {g} (unnamed)"
-
-
-def check_geoms(model: mujoco.MjModel, data: mujoco.MjData, path: Path) -> None:
-    """Refuse geoms at non-finite or absurd positions, or of non-finite or absurd sizes.
-
-    A plane's size only sets how it is drawn, so only its position is checked.
-    """
-    plane = model.geom_type == mujoco.mjtGeom.mjGEOM_PLANE
-    size = np.where(plane[:, None], 0.0, model.geom_size)
-    for what, values in (("position", data.geom_xpos), ("size", size)):
-        bad = ~np.all(np.isfinite(values) & (np.abs(values) <= MAX_EXTENT), axis=1)
-        if bad.any():
-            g = int(np.flatnonzero(bad)[0])
-            shown = " ".join(f"{v:g}" for v in values[g])
-            more = f" (and {int(bad.sum()) - 1} more geoms)" if bad.sum() > 1 else ""
-            raise ModelError(f"world file {path}: geom {_geom_label(model, g)} has {what} "
-                             f"{shown}: every value must be finite and at most "
-                             f"{MAX_EXTENT:g} m{more}")
-
-
-def check_support(model: mujoco.MjModel, data: mujoco.MjData, start: Pose2D,
-                  where: str) -> None:
-    """Refuse a start with no colliding floor (a plane, or any colliding geom) right under it.
-
-    ``where`` names the world (and the robot) in the message.
-    """
-    colliding = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
-    point = np.array([start.x, start.y, SUPPORT_DROP])
-    down = np.array([0.0, 0.0, -1.0])
-    hit = np.zeros(1, dtype=np.int32)
-    travelled = 0.0
-    for _ in range(16):  # look through visual-only geoms below, up to a point
-        distance = mujoco.mj_ray(model, data, point, down, None, 1, -1, hit)
-        if distance < 0 or travelled + distance > 2 * SUPPORT_DROP:
-            break
-        if colliding[hit[0]]:
-            return
-        travelled += distance + 1e-6
-        point = point + down * (distance + 1e-6)
-    raise ModelError(f"{where}: nothing holds the robot up at the start "
-                     f"({start.x:g}, {start.y:g}): no colliding floor within {SUPPORT_DROP:g} m "
-                     "below it; the robot would fall")
-
-
 def _obstacles(model: mujoco.MjModel, data: mujoco.MjData, robot: Robot,
                movers: tuple[Mover, ...] = ()) -> tuple[Obstacle, ...]:
     return static_obstacles(model, data, set(robot.geoms.tolist())
@@ -470,8 +417,9 @@ def check_goal(scenario: Scenario, goal: Sequence[float] | np.ndarray) -> np.nda
     """A new goal (x, y) [m] for ``scenario``'s run, checked as a world's goal is.
 
     Raises:
-        PlacementError: It is not finite, lies beyond :data:`MAX_EXTENT` of the origin, or is
-            inside an obstacle.
+        PlacementError: It is not finite, lies beyond
+            :data:`~apf_mj.model.world_checks.MAX_EXTENT` of the origin, or is inside an
+            obstacle.
     """
     xy = np.asarray(goal, dtype=float).reshape(2)
     if not (np.isfinite(xy).all() and np.abs(xy).max() <= MAX_EXTENT):

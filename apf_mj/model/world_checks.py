@@ -1,0 +1,72 @@
+"""The checks a world's geoms and start pass before a run: finite, in range, held up.
+
+:func:`check_geoms` refuses geoms at non-finite or absurd positions or sizes, and
+:func:`check_support` a start with no floor under it; the limits are this module's
+constants, which the importers (SDF, ROS maps, fleets) take too.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+
+from apf_mj.errors import ModelError
+
+if TYPE_CHECKING:
+    from apf_mj.model.world import Pose2D
+
+MAX_EXTENT = 1e4
+"""Largest geom size, and farthest geom from the origin, that a world may have [m]."""
+SUPPORT_DROP = 0.05
+"""How far below the start a floor may lie and still hold the robot up [m]."""
+MAX_TIMESTEP = 0.1
+"""Longest physics step a robot's ``<option timestep>`` may ask for [s]."""
+
+
+def _geom_label(model: mujoco.MjModel, g: int) -> str:
+    return repr(model.geom(g).name) if model.geom(g).name else f"geom {g} (unnamed)"
+
+
+def check_geoms(model: mujoco.MjModel, data: mujoco.MjData, path: Path) -> None:
+    """Refuse geoms at non-finite or absurd positions, or of non-finite or absurd sizes.
+
+    A plane's size only sets how it is drawn, so only its position is checked.
+    """
+    plane = model.geom_type == mujoco.mjtGeom.mjGEOM_PLANE
+    size = np.where(plane[:, None], 0.0, model.geom_size)
+    for what, values in (("position", data.geom_xpos), ("size", size)):
+        bad = ~np.all(np.isfinite(values) & (np.abs(values) <= MAX_EXTENT), axis=1)
+        if bad.any():
+            g = int(np.flatnonzero(bad)[0])
+            shown = " ".join(f"{v:g}" for v in values[g])
+            more = f" (and {int(bad.sum()) - 1} more geoms)" if bad.sum() > 1 else ""
+            raise ModelError(f"world file {path}: geom {_geom_label(model, g)} has {what} "
+                             f"{shown}: every value must be finite and at most "
+                             f"{MAX_EXTENT:g} m{more}")
+
+
+def check_support(model: mujoco.MjModel, data: mujoco.MjData, start: Pose2D,
+                  where: str) -> None:
+    """Refuse a start with no colliding floor (a plane, or any colliding geom) right under it.
+
+    ``where`` names the world (and the robot) in the message.
+    """
+    colliding = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
+    point = np.array([start.x, start.y, SUPPORT_DROP])
+    down = np.array([0.0, 0.0, -1.0])
+    hit = np.zeros(1, dtype=np.int32)
+    travelled = 0.0
+    for _ in range(16):  # look through visual-only geoms below, up to a point
+        distance = mujoco.mj_ray(model, data, point, down, None, 1, -1, hit)
+        if distance < 0 or travelled + distance > 2 * SUPPORT_DROP:
+            break
+        if colliding[hit[0]]:
+            return
+        travelled += distance + 1e-6
+        point = point + down * (distance + 1e-6)
+    raise ModelError(f"{where}: nothing holds the robot up at the start "
+                     f"({start.x:g}, {start.y:g}): no colliding floor within {SUPPORT_DROP:g} m "
+                     "below it; the robot would fall")
