@@ -16,8 +16,16 @@ QUICK = ["--time-limit", "0.2", "--no-record"]
 
 
 def _command(args: list[str], env: dict[str, str], cwd) -> subprocess.CompletedProcess:
+    """``apf-mj ARGS`` with OpenGL's platform chosen by ``env`` alone.
+
+    Not by this process's: a test that rendered before in it imported ``mujoco.egl``, which
+    sets ``PYOPENGL_PLATFORM=egl`` here, and a child given that renders with EGL whatever
+    ``MUJOCO_GL`` says.
+    """
+    inherited = {k: v for k, v in os.environ.items()
+                 if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
     return subprocess.run([sys.executable, "-m", "apf_mj", *args], capture_output=True,
-                          text=True, env={**os.environ, **env}, cwd=cwd, timeout=300)
+                          text=True, env={**inherited, **env}, cwd=cwd, timeout=300)
 
 
 @pytest.mark.skipif(ctypes.util.find_library("OSMesa") is not None,
