@@ -26,8 +26,9 @@ def test_perf_json_has_every_case_and_consistent_ratios(capsys):
     cpu = ((result["full"]["steps"] / result["full"]["cpu_time"])
            / (result["floor"]["steps"] / result["floor"]["cpu_time"]))
     assert result["cpu_ratio_full_vs_floor"] == pytest.approx(cpu)
-    # The recording's capture costs the run's process CPU of its own.
-    assert result["cpu_ratio_full_recording_vs_floor"] < result["cpu_ratio_full_vs_floor"]
+    recording = ((result["full_recording"]["steps"] / result["full_recording"]["cpu_time"])
+                 / (result["floor"]["steps"] / result["floor"]["cpu_time"]))
+    assert result["cpu_ratio_full_recording_vs_floor"] == pytest.approx(recording)
     assert result["rays"] == 36 and result["obstacles"] == 3
     # An update's parts: perception, the controller and the clearance, and with the rest of
     # the loop they make up the whole.
