@@ -229,7 +229,11 @@ def test_a_run_cut_short_by_a_signal_is_not_logged_as_done(tmp_path, monkeypatch
     assert [r["run_id"] for r in log.read()] == ["b"]
 
 
-def test_sigterm_stops_a_slowly_paced_live_run_at_once(monkeypatch, capsys):
+def _signal_once_live(monkeypatch, signum: int, delay: float) -> list:
+    """Send ``signum`` to this process ``delay`` [s] after a live run's server starts.
+
+    Returns the timers (one once the run has started), for the test to cancel.
+    """
     import threading
 
     from apf_mj.record.live import LiveServer
@@ -239,10 +243,15 @@ def test_sigterm_stops_a_slowly_paced_live_run_at_once(monkeypatch, capsys):
 
     def start_then_signal(self, *args):
         real_start(self, *args)
-        timers.append(threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGTERM)))
+        timers.append(threading.Timer(delay, os.kill, (os.getpid(), signum)))
         timers[-1].start()
 
     monkeypatch.setattr(LiveServer, "on_start", start_then_signal)
+    return timers
+
+
+def test_sigterm_stops_a_slowly_paced_live_run_at_once(monkeypatch, capsys):
+    timers = _signal_once_live(monkeypatch, signal.SIGTERM, 0.3)
     started = time.perf_counter()
     try:
         code = main(["run", "--world", "empty", "--live", "--live-port", "0", "--live-speed",
@@ -256,23 +265,10 @@ def test_sigterm_stops_a_slowly_paced_live_run_at_once(monkeypatch, capsys):
     assert capsys.readouterr().out.startswith("interrupted: empty")
 
 
-
 def test_a_ctrl_c_ignored_from_the_start_stays_ignored_while_the_run_goes(monkeypatch, capsys):
     # A shell's background job starts with SIGINT ignored: Ctrl-C at the terminal is not for
     # it. The run's own handler took it anyway, and the run ended interrupted, exit 130.
-    import threading
-
-    from apf_mj.record.live import LiveServer
-
-    timers = []
-    real_start = LiveServer.on_start
-
-    def start_then_signal(self, *args):
-        real_start(self, *args)
-        timers.append(threading.Timer(0.2, os.kill, (os.getpid(), signal.SIGINT)))
-        timers[-1].start()
-
-    monkeypatch.setattr(LiveServer, "on_start", start_then_signal)
+    timers = _signal_once_live(monkeypatch, signal.SIGINT, 0.2)
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         code = main(["run", "--world", "empty", "--live", "--live-port", "0", "--live-speed",
@@ -284,6 +280,7 @@ def test_a_ctrl_c_ignored_from_the_start_stays_ignored_while_the_run_goes(monkey
             timer.cancel()
     assert timers and not timers[0].is_alive()  # the signal was sent, during the run
     assert code == 1 and capsys.readouterr().out.startswith("timeout: empty")
+
 
 def _as_from_a_terminal() -> None:
     """In the child: Ctrl-C and SIGHUP at their defaults, as a command typed at a terminal has
