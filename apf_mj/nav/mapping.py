@@ -264,6 +264,13 @@ class OccupancyGrid:
         self.version += changed
         return int(net)
 
+    def forget(self, cells: np.ndarray) -> None:
+        """Forget what ``cells`` (K, 2) hold: none is occupied, as if unknown or seen free."""
+        if len(cells):
+            rows, columns = cells[:, 0], cells[:, 1]
+            self.evidence[rows, columns] = np.minimum(self.evidence[rows, columns], 0)
+            self._settle(cells)
+
     def forget_guesses(self) -> int:
         """Forget every wall guessed between hits (evidence 1): those cells are unknown again.
 
@@ -271,9 +278,7 @@ class OccupancyGrid:
             How many cells were forgotten.
         """
         guessed = np.argwhere(self.evidence == 1)
-        if len(guessed):
-            self.evidence[guessed[:, 0], guessed[:, 1]] = 0
-            self._settle(guessed)
+        self.forget(guessed)
         return len(guessed)
 
     def narrow(self, inflation: float) -> None:

@@ -428,9 +428,7 @@ class TrackedEscape(TrackedController, EscapeController):
                 np.ascontiguousarray(places[:, 2]))
             cells = np.unique(np.concatenate((cells, visited)), axis=0)
         if len(cells):
-            grid.evidence[cells[:, 0], cells[:, 1]] = np.minimum(
-                grid.evidence[cells[:, 0], cells[:, 1]], 0)
-            grid._settle(cells)
+            grid.forget(cells)
             self._planned_at = -math.inf
 
     def _unbox(self) -> None:
