@@ -38,8 +38,13 @@ from apf_mj.nav.fields import Field
 from apf_mj.nav.keep_clear import keep_clear
 from apf_mj.nav.moving_field import moving_repulsion
 from apf_mj.nav.perception import Percept, grow
-from apf_mj.nav.safety import known_points_of, predicted_discs, safe_twists, safe_wheels
-from apf_mj.nav.stacking import take
+from apf_mj.nav.safety import (
+    known_points_of,
+    predicted_discs,
+    safe_candidates,
+    safe_twists,
+    safe_wheels,
+)
 from apf_mj.nav.track_params import RayLayout, TrackParams
 from apf_mj.nav.tracking import Movers, Tracker, no_movers
 
@@ -284,13 +289,8 @@ class TrackedController(Controller):
         settings = self._settings
 
         def safe(v: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            count = len(v)
-            one = np.zeros(count, dtype=np.intp)
-            return safe_twists(v, omega, np.repeat(position.reshape(1, 2), count, axis=0),
-                               np.full(count, float(yaw)), np.tile(points, (count, 1)),
-                               np.repeat(np.arange(count), len(points)), np.tile(radii, count),
-                               settings.outline, take(settings.drive, one),
-                               take(settings.safety, one), float(dt))
+            return safe_candidates(v, omega, position, np.full(len(v), float(yaw)), points,
+                                   radii, settings, dt)
 
         assert self.outline is not None  # Controller.__post_init__ sets it
         other = keep_clear(position, yaw, aim, previous, command.twist, movers.centres[fast],

@@ -22,8 +22,7 @@ from apf_mj.nav.controller import SteerSettings
 from apf_mj.nav.drive import HeadingParams
 from apf_mj.nav.mapping import OccupancyGrid
 from apf_mj.nav.perception import Outline
-from apf_mj.nav.safety import safe_twists
-from apf_mj.nav.stacking import take
+from apf_mj.nav.safety import safe_candidates
 
 BACK_REACH = 0.3
 """How far behind the outline :func:`~apf_mj.nav.grid_walks.seen_behind` looks [m]: as far as
@@ -99,10 +98,8 @@ def align_twist(position: np.ndarray, yaw: float, carrot: np.ndarray, points: np
     error = (math.atan2(carrot[1] - position[1], carrot[0] - position[0]) - yaw
              + math.pi) % (2.0 * math.pi) - math.pi
     wanted = min(max(heading.heading_gain * error, -heading.max_yaw_rate), heading.max_yaw_rate)
-    v, omega = safe_twists(np.zeros(1), np.array([wanted]),
-                           np.ascontiguousarray(position, dtype=float).reshape(1, 2),
-                           np.array([yaw]), points, np.zeros(len(points), dtype=np.intp),
-                           radii, settings.outline, settings.drive, settings.safety, float(dt))
+    v, omega = safe_candidates(np.zeros(1), np.array([wanted]), position, np.array([yaw]),
+                               points, radii, settings, dt)
     if abs(error) <= aligned or abs(omega[0]) < 0.05 * abs(wanted):
         return 0.0, 0.0
     return float(v[0]), float(omega[0])
@@ -142,7 +139,8 @@ def back_out_twist(position: np.ndarray, yaw: float, points: np.ndarray, radii: 
     else:
         asks = np.array([*turns, (speed, 0.0)])
         yaws = np.full(len(asks), yaw)
-    v, omega = _checked(asks, yaws, position, points, radii, settings, dt)
+    v, omega = safe_candidates(asks[:, 0], asks[:, 1], position, yaws, points, radii,
+                               settings, dt)
     if behind_seen:
         pick = 0 if abs(v[0]) >= 0.5 * speed or abs(v[0]) >= abs(v[1]) else 1
         if abs(v[pick]) < PINNED * speed:
@@ -154,20 +152,6 @@ def back_out_twist(position: np.ndarray, yaw: float, points: np.ndarray, radii: 
     if left[pick] <= 0.0:
         return 0.0, 0.0
     return float(v[pick]), float(omega[pick])
-
-
-def _checked(asks: np.ndarray, yaws: np.ndarray, position: np.ndarray, points: np.ndarray,
-             radii: np.ndarray, settings: SteerSettings, dt: float
-             ) -> tuple[np.ndarray, np.ndarray]:
-    """What the layer leaves of each twist ``asks`` (n, 2) (v [m/s], omega [rad/s]) at ``yaws``."""
-    n = len(asks)
-    many = np.arange(n, dtype=np.intp)
-    return safe_twists(asks[:, 0].copy(), asks[:, 1].copy(),
-                       np.repeat(np.asarray(position, dtype=float).reshape(1, 2), n, axis=0),
-                       np.ascontiguousarray(yaws, dtype=float), np.concatenate([points] * n),
-                       np.repeat(many, len(points)), np.concatenate([radii] * n),
-                       settings.outline, take(settings.drive, np.zeros(n, dtype=np.intp)),
-                       take(settings.safety, np.zeros(n, dtype=np.intp)), float(dt))
 
 
 PINNED = 0.25

@@ -22,14 +22,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from apf_mj.errors import ParameterError
 from apf_mj.nav.jit import kernel
 from apf_mj.nav.params import check_numbers
-from apf_mj.nav.stacking import stack_type
+from apf_mj.nav.stacking import stack_type, take
+
+if TYPE_CHECKING:
+    from apf_mj.nav.controller import SteerSettings
 
 SAMPLES = 24
 """Poses checked along each run's stopping motion."""
@@ -362,6 +365,26 @@ def safe_twists(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaw: np.
                 if straight * abs(ahead[b]) > abs(out_v[b]) + 1e-9:
                     out_v[b], out_omega[b] = ahead[b] * straight, 0.0
     return out_v, out_omega
+
+
+def safe_candidates(v: np.ndarray, omega: np.ndarray, position: np.ndarray, yaws: np.ndarray,
+                    points: np.ndarray, radii: np.ndarray, settings: SteerSettings, dt: float
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`safe_twists` of ``C`` twists one robot might take from ``position`` (2,) [m].
+
+    Candidate ``c`` is ``v[c]`` [m/s] and ``omega[c]`` [rad/s] at heading ``yaws[c]`` [rad],
+    each checked against all of the robot's ``points`` (K, 2) [m] of ``radii`` (K,) [m],
+    with the robot's steering ``settings``; ``dt`` [s] is the control period.
+    """
+    n = len(v)
+    one = np.zeros(n, dtype=np.intp)
+    return safe_twists(np.ascontiguousarray(v, dtype=float),
+                       np.ascontiguousarray(omega, dtype=float),
+                       np.repeat(np.asarray(position, dtype=float).reshape(1, 2), n, axis=0),
+                       np.ascontiguousarray(yaws, dtype=float), np.tile(points, (n, 1)),
+                       np.repeat(np.arange(n, dtype=np.intp), len(points)),
+                       np.tile(radii, n), settings.outline, take(settings.drive, one),
+                       take(settings.safety, one), float(dt))
 
 
 @kernel
