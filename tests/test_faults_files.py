@@ -394,6 +394,10 @@ def _one_line_error(result, *words):
 
 def test_a_file_size_limit_in_bench_keeps_the_records_whole(tmp_path):
     # It gave an OSError traceback and exit code 1, a half-written PNG, no runs.json.
+    # matplotlib builds its font cache at its first use on a machine (a fresh CI machine), and
+    # under the limit fontconfig and matplotlib each say they cannot save theirs: built first.
+    subprocess.run([sys.executable, "-c", "import matplotlib.font_manager"], check=True,
+                   capture_output=True)
     out = tmp_path / "bench"
     result = _limited(["bench", "--suite", "empty", "--methods", "modified", "--time-limit",
                        "0.5", "--jobs", "1", "--out", str(out)], 16_000)

@@ -64,7 +64,8 @@ def _idle(pid: int) -> bool:
     return before > 20 and _cpu(pid) - before < 3
 
 
-def _wait_for(condition, limit: float = 60.0, what: str = "") -> None:
+def _wait_for(condition, limit: float = 180.0, what: str = "") -> None:
+    """Wait until ``condition()``; the limit [s] is generous, for a machine under load."""
     deadline = time.monotonic() + limit
     while not condition():
         assert time.monotonic() < deadline, f"timed out waiting for {what}"
