@@ -85,8 +85,13 @@ def test_torn_files_give_a_summary_not_a_traceback(recording, tmp_path, capsys, 
     assert main(["info", str(path)]) == 0
     captured = capsys.readouterr()
     assert "TORN" in captured.out and captured.err == ""
-    assert main(["recover", str(path), str(tmp_path / "fixed.mcap")]) == 0
-    assert "was torn" in capsys.readouterr().out
+    fixed = tmp_path / "fixed.mcap"
+    if salvage(path).messages:
+        assert main(["recover", str(path), str(fixed)]) == 0
+        assert "was torn" in capsys.readouterr().out
+    else:  # cut before the first chunk's end: nothing to salvage, and no file written
+        assert main(["recover", str(path), str(fixed)]) == 2
+        assert "nothing to salvage" in capsys.readouterr().err and not fixed.exists()
 
 
 def test_a_file_cut_inside_its_magic_is_not_mcap(recording, tmp_path, capsys):
@@ -260,7 +265,10 @@ def test_random_bytes_after_the_magic_are_no_crash(tmp_path, capsys):
     path.write_bytes(b"\x89MCAP0\r\n" + rng.bytes(50_000))
     assert main(["info", str(path)]) == 0
     assert "Traceback" not in capsys.readouterr().err
-    assert main(["recover", str(path), str(tmp_path / "out.mcap")]) == 0
+    # Noise holds no message: nothing to salvage, said in one line, and no file written.
+    assert main(["recover", str(path), str(tmp_path / "out.mcap")]) == 2
+    assert "nothing to salvage" in capsys.readouterr().err
+    assert not (tmp_path / "out.mcap").exists()
 
 
 @pytest.mark.parametrize("how", ["a chunk twice", "two copies joined"])

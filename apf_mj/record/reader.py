@@ -279,13 +279,16 @@ def recover(source: Path | str, target: Path | str, overwrite: bool = False) -> 
     is a regular file).
 
     Raises:
-        InputError: ``source`` is missing or not MCAP, or ``target`` must not or cannot be
-            written.
+        InputError: ``source`` is missing or not MCAP, is torn or damaged with no message
+            left to salvage, or ``target`` must not or cannot be written.
     """
     source, target = Path(source), Path(target)
     output = OutputFile(target, overwrite, (source,), "recovered file")
     try:
         found = salvage(source)
+        if not (found.complete or found.messages or found.metadata):
+            raise InputError(f"recording {source}: nothing to salvage: {found.reason}; no "
+                             "complete chunk holds a message, so nothing was written")
         with open(output.fd, "wb", closefd=False) as out:
             writer = Writer(out, compression=CompressionType.ZSTD)
             writer.start(profile="apf_mj", library="apf_mj recover")
