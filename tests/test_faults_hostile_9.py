@@ -22,3 +22,63 @@ def test_recover_of_a_file_with_nothing_to_salvage_fails_and_writes_nothing(tmp_
     assert line.startswith(f"apf-mj: error: recording {source}: nothing to salvage: ")
     assert line.endswith("no complete chunk holds a message, so nothing was written")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["torn.mcap"]
+
+
+WORLD = """<mujoco><worldbody><geom name="floor" type="plane" size="8 8 .1"/>
+<site name="start" pos="0 0 0"/><site name="goal" pos="{goal} 0 0"/>{body}</worldbody>
+{custom}</mujoco>"""
+
+
+def _world(tmp_path, goal: float = 3.0, body: str = "", custom: str = ""):
+    path = tmp_path / "world.xml"
+    path.write_text(WORLD.format(goal=goal, body=body, custom=custom))
+    return path
+
+
+@pytest.mark.parametrize(("args", "said"), [
+    # Before: a 50 s run toward (50, 0), 42 m past the floor's edge, ended "timeout", exit 1.
+    (["--goal", "50,0"],
+     "--goal: world file {w}: the goal (50, 0) is off the floor: no colliding floor within "
+     "0.05 m below it; the robot could never stand there"),
+    (["--goal", "-8.2,7"], "--goal: world file {w}: the goal (-8.2, 7) is off the floor"),
+    # Before: the same words, but not which option was at fault.
+    (["--start", "0,30,0"],
+     "--start: world file {w}: nothing holds the robot up at the start (0, 30)"),
+])
+def test_a_start_or_goal_given_off_the_floor_names_its_option(tmp_path, capsys, args, said):
+    world = _world(tmp_path)
+    assert main(["run", "--world", str(world), *QUICK, *args]) == 2
+    assert one_error(capsys).startswith("apf-mj: error: " + said.format(w=world))
+
+
+def test_a_goal_site_off_the_floor_is_refused_and_one_at_its_edge_runs(tmp_path, capsys):
+    assert main(["run", "--world", str(_world(tmp_path, goal=9.0)), *QUICK]) == 2
+    assert one_error(capsys).endswith(
+        "world.xml: goal site: the goal (9, 0) is off the floor: no colliding floor within "
+        "0.05 m below it; the robot could never stand there")
+    assert main(["run", "--world", str(_world(tmp_path, goal=7.9)), *QUICK]) == 1
+
+
+def test_a_fleet_robot_s_goal_off_the_floor_names_the_robot(tmp_path, capsys):
+    custom = ('<custom><text name="apf_mj:robot:r1" data="start=-2,0,0 goal=2,20"/>'
+              '<text name="apf_mj:robot:r2" data="start=2,0,3.14 goal=-2,0"/></custom>')
+    world = tmp_path / "fleet.xml"
+    world.write_text(WORLD.format(goal=3, body="", custom=custom).replace(
+        '<site name="start" pos="0 0 0"/><site name="goal" pos="3 0 0"/>', ""))
+    assert main(["run", "--world", str(world), *QUICK]) == 2
+    assert one_error(capsys).endswith(
+        "fleet.xml: robot 'r1': the goal (2, 20) is off the floor: no colliding floor within "
+        "0.05 m below it; the robot could never stand there")
+
+
+def test_a_goal_from_a_viewer_off_the_floor_is_refused():
+    from apf_mj.errors import PlacementError
+    from apf_mj.model.resources import builtin_worlds, robot_path
+    from apf_mj.model.world import check_goal, load_scenario
+
+    scenario = load_scenario(builtin_worlds()["empty"], robot_path("diffbot"))
+    # The robot stands on the floor here: its own geoms are looked through, not refused.
+    assert check_goal(scenario, scenario.start.xy).tolist() == scenario.start.xy.tolist()
+    with pytest.raises(PlacementError, match=r"the goal \(50, 0\) is off the floor"):
+        check_goal(scenario, (50.0, 0.0))
+

@@ -176,7 +176,8 @@ def load_fleet(world_path: Path | str, robot_path: Path | str) -> Fleet:
     mujoco.mj_kinematics(alone, placed)
     check_geoms(alone, placed, world_path)  # as a one-robot world's: no endless geoms
     for entry in entries:
-        check_support(alone, placed, Pose2D(*entry.start), f"{where}: robot {entry.name!r}")
+        check_support(alone, placed, entry.start[:2], f"{where}: robot {entry.name!r}")
+        check_support(alone, placed, entry.goal, f"{where}: robot {entry.name!r}", "goal")
     del alone, placed
     files = [robot_file(e, robot_path, world_path) for e in entries]
     step: tuple[float, int, str] | None = None

@@ -329,7 +329,10 @@ def load_scenario(
                     f"{MAX_EXTENT:g} m of the origin")
             raise PlacementError(text if where is None else f"{where}: {text}", label,
                                  where is None)
-    check_support(sites_model, sites_data, start, f"world file {world_path}")
+    check_support(sites_model, sites_data, start.xy, start_from or f"world file {world_path}",
+                  "start", start_from is None)
+    check_support(sites_model, sites_data, goal, goal_from or f"world file {world_path}",
+                  "goal", goal_from is None)
     del sites_model, sites_data  # a big world's first model goes before the second is made
 
     root = robot_spec.worldbody.first_body()
@@ -418,13 +421,16 @@ def check_goal(scenario: Scenario, goal: Sequence[float] | np.ndarray) -> np.nda
 
     Raises:
         PlacementError: It is not finite, lies beyond
-            :data:`~apf_mj.model.world_checks.MAX_EXTENT` of the origin, or is inside an
-            obstacle.
+            :data:`~apf_mj.model.world_checks.MAX_EXTENT` of the origin, off the floor, or
+            inside an obstacle.
     """
     xy = np.asarray(goal, dtype=float).reshape(2)
     if not (np.isfinite(xy).all() and np.abs(xy).max() <= MAX_EXTENT):
         raise PlacementError(f"goal ({xy[0]:g}, {xy[1]:g}) lies beyond {MAX_EXTENT:g} m of "
                              "the world's origin", "goal", True)
+    not_floor = {*scenario.robot.geoms.tolist(), *(g for m in scenario.movers for g in m.geoms)}
+    check_support(scenario.model, scenario.make_data(), xy, f"world {scenario.name}", "goal",
+                  True, not_floor)
     obstacle = _containing(scenario.model, scenario.robot, scenario.obstacles, xy)
     if obstacle is not None:
         raise PlacementError(f"goal ({xy[0]:g}, {xy[1]:g}) is inside obstacle "

@@ -1,22 +1,19 @@
 """The checks a world's geoms and start pass before a run: finite, in range, held up.
 
 :func:`check_geoms` refuses geoms at non-finite or absurd positions or sizes, and
-:func:`check_support` a start with no floor under it; the limits are this module's
+:func:`check_support` a start or goal with no floor under it; the limits are this module's
 constants, which the importers (SDF, ROS maps, fleets) take too.
 """
 
 from __future__ import annotations
 
+from collections.abc import Collection, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
-from apf_mj.errors import ModelError
-
-if TYPE_CHECKING:
-    from apf_mj.model.world import Pose2D
+from apf_mj.errors import ModelError, PlacementError
 
 MAX_EXTENT = 1e4
 """Largest geom size, and farthest geom from the origin, that a world may have [m]."""
@@ -48,14 +45,27 @@ def check_geoms(model: mujoco.MjModel, data: mujoco.MjData, path: Path) -> None:
                              f"{MAX_EXTENT:g} m{more}")
 
 
-def check_support(model: mujoco.MjModel, data: mujoco.MjData, start: Pose2D,
-                  where: str) -> None:
-    """Refuse a start with no colliding floor (a plane, or any colliding geom) right under it.
+def check_support(model: mujoco.MjModel, data: mujoco.MjData, xy: Sequence[float] | np.ndarray,
+                  where: str, which: str = "start", given: bool = False,
+                  skip: Collection[int] = ()) -> None:
+    """Refuse a start or goal with no colliding floor (a plane, or any colliding geom) under it.
 
-    ``where`` names the world (and the robot) in the message.
+    Args:
+        model: The world (with or without robots in it).
+        data: Its data, kinematics computed.
+        xy: The start's or goal's position (x, y) [m].
+        where: Names the world (and the robot) in the message.
+        which: ``start`` (the robot would fall) or ``goal`` (the robot could never stand
+            there: a goal past the floor's edge).
+        given: Whether the caller gave the pose (not the world's site).
+        skip: Geoms that are no floor (a robot's, a mover's), looked through as visual ones.
+
+    Raises:
+        PlacementError: Nothing within :data:`SUPPORT_DROP` below ``xy`` collides.
     """
     colliding = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
-    point = np.array([start.x, start.y, SUPPORT_DROP])
+    colliding[list(skip)] = False
+    point = np.array([xy[0], xy[1], SUPPORT_DROP])
     down = np.array([0.0, 0.0, -1.0])
     hit = np.zeros(1, dtype=np.int32)
     travelled = 0.0
@@ -67,6 +77,9 @@ def check_support(model: mujoco.MjModel, data: mujoco.MjData, start: Pose2D,
             return
         travelled += distance + 1e-6
         point = point + down * (distance + 1e-6)
-    raise ModelError(f"{where}: nothing holds the robot up at the start "
-                     f"({start.x:g}, {start.y:g}): no colliding floor within {SUPPORT_DROP:g} m "
-                     "below it; the robot would fall")
+    below = f"no colliding floor within {SUPPORT_DROP:g} m below it"
+    text = (f"nothing holds the robot up at the start ({xy[0]:g}, {xy[1]:g}): {below}; the "
+            "robot would fall" if which == "start" else
+            f"the goal ({xy[0]:g}, {xy[1]:g}) is off the floor: {below}; the robot could "
+            "never stand there")
+    raise PlacementError(f"{where}: {text}", which, given)
