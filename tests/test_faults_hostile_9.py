@@ -82,3 +82,39 @@ def test_a_goal_from_a_viewer_off_the_floor_is_refused():
     with pytest.raises(PlacementError, match=r"the goal \(50, 0\) is off the floor"):
         check_goal(scenario, (50.0, 0.0))
 
+
+WALL = '<geom name="wall" type="box" pos="0 3 0.5" size="2 0.12 0.5"/>'
+CART = '<body name="cart" mocap="true" pos="0 2 0.31"><geom type="box" size="0.3 0.3 0.3"/></body>'
+
+
+def _mover(data: str) -> str:
+    return f'<custom><text name="apf_mj:mover:cart" data="{data}"/></custom>'
+
+
+@pytest.mark.parametrize(("data", "where"), [
+    # Before: the cart drove through the wall (a mocap body collides with nothing static).
+    ("motion=path speeds=1 mode=bounce points=-1,2;1,4", "(-0.09, 2.91)"),
+    # Round the wall's end and back through it: the segment that closes the loop counts.
+    ("motion=path speeds=1 mode=loop points=1,2;3,2;3,4;1,4", "(1.00, 3.10)"),
+])
+def test_a_path_mover_through_a_wall_is_refused_naming_where(tmp_path, capsys, data, where):
+    world = _world(tmp_path, body=WALL + CART, custom=_mover(data))
+    assert main(["run", "--world", str(world), *QUICK]) == 2
+    assert one_error(capsys).endswith(
+        f"world.xml: mover 'cart': its path runs through obstacle 'wall' at {where}; nothing "
+        "stops a path mover, so give it points whose segments clear the obstacles")
+
+
+@pytest.mark.parametrize("data", [
+    "motion=path speeds=1 mode=bounce points=-1,2;1,2",  # beside the wall
+    "motion=path speeds=1 mode=bounce points=-3,2;-3,4",  # past its end
+    "motion=path speeds=1 mode=bounce points=1,2;3,2;3,4;1,4",  # round it, and back so
+    # A curve may: the generator's DynaBARN-like curves are documented to (world random).
+    "motion=curve speeds=1 points=-1,2;0,4;1,2",
+    # A person is turned by the walls.
+    "motion=person speeds=1 mode=bounce points=0,2;0,4",
+])
+def test_a_mover_clear_of_the_walls_or_turned_by_them_still_runs(tmp_path, data):
+    world = _world(tmp_path, body=WALL + CART.replace('"0.3 0.3 0.3"', '"0.2 0.2 0.3"'),
+                   custom=_mover(data))
+    assert main(["run", "--world", str(world), *QUICK]) == 1

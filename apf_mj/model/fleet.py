@@ -26,7 +26,7 @@ import numpy as np
 from apf_mj.errors import ModelError
 from apf_mj.model.fleet_spec import TEXT_PREFIX, RobotEntry, read_entries
 from apf_mj.model.mjcf_files import compile_spec, load_spec
-from apf_mj.model.movers import find_movers, place_at_start
+from apf_mj.model.movers import check_routes, find_movers, place_at_start
 from apf_mj.model.resources import shipped_robots
 from apf_mj.model.robot import MAX_RAYS, Robot, world_hint
 from apf_mj.model.world import ObstacleContacts, Pose2D, Scenario, check_free, static_obstacles
@@ -224,6 +224,7 @@ def load_fleet(world_path: Path | str, robot_path: Path | str) -> Fleet:
     place_at_start(model, data, movers)
     every = {int(g) for r in robots for g in r.geoms} | {g for m in movers for g in m.geoms}
     obstacles = static_obstacles(model, data, every)
+    check_routes(model, data, movers, obstacles, where)
     members = []
     for k, (entry, robot, path) in enumerate(zip(entries, robots, files, strict=True)):
         start, goal = Pose2D(*entry.start), np.array(entry.goal, dtype=float)

@@ -16,12 +16,14 @@ import mujoco
 import numpy as np
 
 from apf_mj.errors import ModelError
-from apf_mj.movers.paths import Scripted
+from apf_mj.movers.paths import Scripted, polyline
 from apf_mj.movers.social import Walls
 from apf_mj.movers.spec import TEXT_PREFIX, MoverSpec, parse
 
 SHAPES = ("box", "cylinder", "capsule", "sphere", "ellipsoid")
 """The geom types a mover may have; its footprint is taken upright."""
+ROUTE_STEP = 0.05
+"""Spacing of the points at which a ``path`` mover's route is checked for obstacles [m]."""
 
 
 @dataclass(frozen=True)
@@ -136,6 +138,47 @@ def place_at_start(model: mujoco.MjModel, data: mujoco.MjData,
     for mover, xy in zip(scripted, positions, strict=True):
         data.mocap_pos[mover.mocap, :2] = xy
     mujoco.mj_forward(model, data)
+
+
+def check_routes(model: mujoco.MjModel, data: mujoco.MjData, movers: tuple[Mover, ...],
+                 obstacles: tuple, where: str) -> None:
+    """Refuse a ``path`` mover whose route runs through a static obstacle (a wall, a crate).
+
+    Nothing stops a scripted mover: it would pass through the wall. Its centre is checked
+    every :data:`ROUTE_STEP` along the route, at the heights its geoms span. A ``curve`` is
+    left alone: the generator's DynaBARN-like curves are documented to run through static
+    obstacles (``world random --movers``), and a person is turned by the walls.
+    ``obstacles`` are the world's (:class:`~apf_mj.model.world.Obstacle`), ``where`` names
+    the world in the message.
+
+    Raises:
+        ModelError: A route's centre line enters an obstacle; the first place it does is named.
+    """
+    from apf_mj.model.world import first_containing  # it imports this module
+
+    for mover in movers:
+        if mover.spec.motion != "path" or not obstacles:
+            continue
+        geoms = list(mover.geoms)
+        centre = data.geom_xpos[geoms, 2] + model.geom_aabb[geoms, 2]
+        half = np.abs(model.geom_aabb[geoms, 5])
+        heights = np.linspace(max(float((centre - half).min()), 0.01),
+                              max(float((centre + half).max()), 0.01), 4)
+        _, knots = polyline(mover.spec)
+        line = np.vstack([a + np.linspace(0.0, 1.0, max(2, math.ceil(
+            math.dist(a, b) / ROUTE_STEP) + 1))[:, None] * (b - a)
+            for a, b in zip(knots[:-1], knots[1:], strict=True)])
+        obstacle = first_containing(obstacles, np.c_[np.repeat(line, len(heights), axis=0),
+                                                     np.tile(heights, len(line))])
+        if obstacle is None:
+            continue
+        for xy in line:  # the first place it enters
+            if first_containing([obstacle], np.c_[np.tile(xy, (len(heights), 1)),
+                                                   heights]) is not None:
+                raise ModelError(
+                    f"{where}: mover {mover.name!r}: its path runs through obstacle "
+                    f"{obstacle.name!r} at ({xy[0]:.2f}, {xy[1]:.2f}); nothing stops a path "
+                    "mover, so give it points whose segments clear the obstacles")
 
 
 def walls_of(obstacles: tuple, limit: float = 1e3) -> Walls:

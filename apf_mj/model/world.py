@@ -23,7 +23,7 @@ import numpy as np
 
 from apf_mj.errors import MissingPoseError, ModelError, PlacementError
 from apf_mj.model.mjcf_files import compile_spec, load_spec
-from apf_mj.model.movers import Mover, find_movers, place_at_start
+from apf_mj.model.movers import Mover, check_routes, find_movers, place_at_start
 from apf_mj.model.robot import MAX_RAYS, Robot, footprint_height, world_hint
 from apf_mj.model.world_checks import MAX_EXTENT, MAX_TIMESTEP, check_geoms, check_support
 from apf_mj.nav.jit import kernel
@@ -362,6 +362,7 @@ def load_scenario(
     movers = find_movers(model, f"world file {world_path}")  # also: texts naming no mover
     place_at_start(model, data, movers)
     obstacles = _obstacles(model, data, robot, movers)
+    check_routes(model, data, movers, obstacles, f"world file {world_path}")
     goal_xy = np.array(goal, dtype=float)
     check_free(model, data, robot, obstacles, start, goal_xy, start_from, goal_from, movers)
     return Scenario(world_path, robot_path, model, robot, start, goal_xy, obstacles, movers)
