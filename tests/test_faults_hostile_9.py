@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import ctypes.util
+import os
+import subprocess
+import sys
+
 import pytest
 from conftest import one_error
 
@@ -118,3 +123,60 @@ def test_a_mover_clear_of_the_walls_or_turned_by_them_still_runs(tmp_path, data)
     world = _world(tmp_path, body=WALL + CART.replace('"0.3 0.3 0.3"', '"0.2 0.2 0.3"'),
                    custom=_mover(data))
     assert main(["run", "--world", str(world), *QUICK]) == 1
+
+
+FALLBACK = """
+import os, sys
+from apf_mj.errors import InputError
+from apf_mj.record import opengl
+opengl.osmesa_installed = lambda: True  # as where it is: EGL may fall back to it
+try:
+    print(opengl.context(64, 48)[0])
+except InputError as exc:
+    print(exc)
+print(os.environ.get("PYOPENGL_PLATFORM"), "mujoco.egl" in sys.modules)
+"""
+
+
+def _child(code: str, env: dict[str, str]) -> subprocess.CompletedProcess:
+    """``python -c CODE`` with OpenGL's platform chosen by ``env`` alone (not this process)."""
+    inherited = {k: v for k, v in os.environ.items()
+                 if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "MUJOCO_EGL_DEVICE_ID")}
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env={**inherited, **env}, timeout=300)
+
+
+def test_an_egl_that_fails_leaves_osmesa_free_to_be_tried():
+    # Before: EGL was tried in this process, which bound PyOpenGL to EGL for good, and OSMesa
+    # said "OpenGL is bound to PYOPENGL_PLATFORM=egl", though OSMesa was there to fall back to.
+    done = _child(FALLBACK, {"MUJOCO_EGL_DEVICE_ID": "99"})
+    said, platform = done.stdout.strip().splitlines()
+    assert said.startswith("camera: no offscreen OpenGL (egl: The MUJOCO_EGL_DEVICE_ID "
+                           "environment variable must be an integer"), done.stderr
+    assert "osmesa: " in said and "bound to PYOPENGL_PLATFORM=egl" not in said
+    assert platform == "osmesa False"  # EGL was tried in a child only; OSMesa here
+
+
+@pytest.mark.skipif(ctypes.util.find_library("EGL") is None, reason="no EGL library here")
+def test_egl_tried_in_a_child_says_why_it_fails():
+    done = _child("from apf_mj.record.opengl import egl_fails\nprint(egl_fails())",
+                  {"MUJOCO_EGL_DEVICE_ID": "x"})
+    assert done.stdout.strip() == "invalid literal for int() with base 10: 'x'", done.stderr
+
+
+@pytest.mark.skipif(ctypes.util.find_library("OSMesa") is not None,
+                    reason="OSMesa is installed here: EGL falls back to it")
+def test_a_failed_egl_with_no_osmesa_says_osmesa_is_missing(tmp_path):
+    # Before: "osmesa: OpenGL is bound to PYOPENGL_PLATFORM=egl", which no user had set.
+    video = tmp_path / "v.mp4"
+    done = subprocess.run([sys.executable, "-m", "apf_mj", "run", "--world", "empty", *QUICK,
+                           "--video", str(video)], capture_output=True, text=True, cwd=tmp_path,
+                          env={**{k: v for k, v in os.environ.items()
+                                  if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")},
+                               "MUJOCO_EGL_DEVICE_ID": "99"}, timeout=300)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1, done.stderr
+    assert lines[0].startswith("apf-mj: error: --camera: camera: no offscreen OpenGL (egl: "
+                               "The MUJOCO_EGL_DEVICE_ID environment variable")
+    assert lines[0].endswith("osmesa: the OSMesa library is not installed)")
+    assert list(tmp_path.iterdir()) == []

@@ -1,7 +1,7 @@
 """MuJoCo's own picture of a run: offscreen frames as ``foxglove.CompressedImage`` (JPEG).
 
 :class:`OffscreenRenderer` draws the scene with MuJoCo's renderer in an OpenGL context of its
-own, EGL first and OSMesa if EGL is missing, whatever ``MUJOCO_GL`` says, so it works headless.
+own (:mod:`apf_mj.record.opengl`: EGL first, OSMesa if EGL fails), so it works headless.
 :class:`Cameras` holds the cameras of a run and their renderer; :class:`CameraRecorder` is a run
 observer that renders each of them at a fixed rate of simulated time and publishes the JPEG
 frames on ``/camera/NAME`` in the run's Foxglove context (the MCAP file, the live view). A camera
@@ -23,10 +23,8 @@ The JPEG encoder is Pillow's, the ``render`` extra (``pip install apf-mj[render]
 
 from __future__ import annotations
 
-import importlib
 import io
 import math
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -39,6 +37,7 @@ from apf_mj.errors import InputError
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.outputs import OutputError
+from apf_mj.record import opengl
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.loop import StepInfo
 from apf_mj.sim.outcome import Outcome
@@ -56,8 +55,6 @@ BUILTIN_CAMERAS = (*ROBOT_CAMERAS, *WORLD_CAMERAS)
 """Every built-in camera."""
 OVERVIEW_MARGIN = 1.05
 """How much wider than the world the overview's picture is [-]."""
-BACKENDS = ("egl", "osmesa")
-"""Offscreen OpenGL backends tried, in order."""
 SHADOW_SIZE = 1024
 """Shadow map size [px]: MuJoCo's 4096 doubles the cost of a frame on a software renderer."""
 
@@ -92,59 +89,6 @@ class CameraOptions:
             raise InputError(f"camera JPEG quality must be 1 to 95, got {self.quality}")
 
 
-def _context(width: int, height: int) -> tuple[str, object]:
-    """The first of :data:`BACKENDS` that makes an OpenGL context, and that context.
-
-    Raises:
-        InputError: None does; the message says why each did not, and what chose the
-            platform where the environment did (``MUJOCO_GL``, ``PYOPENGL_PLATFORM``).
-    """
-    reasons = []
-    for backend in BACKENDS:
-        try:
-            module = importlib.import_module(f"mujoco.{backend}")
-            missing = _missing_library(backend)
-            if missing is not None:
-                reasons.append(f"{backend}: {missing}")
-                continue
-            context = module.GLContext(width, height)
-            context.make_current()
-            return backend, context
-        except Exception as exc:  # a missing library raises ImportError, OSError or others
-            reasons.append(f"{backend}: {_why(exc)}")
-    raise InputError(f"camera: no offscreen OpenGL ({'; '.join(reasons)}){_chosen_by()}")
-
-
-def _missing_library(backend: str) -> str | None:
-    """What ``backend``, its module imported, lacks to make a context; None if nothing.
-
-    Asked before a context is made: a half-made OSMesa context prints a traceback on stderr
-    when it is collected.
-    """
-    if backend != "osmesa":
-        return None
-    from OpenGL import osmesa
-
-    return None if osmesa.OSMesaCreateContextExt else "the OSMesa library is not installed"
-
-
-def _why(exc: Exception) -> str:
-    """The first line of a backend's error; MuJoCo's own about PYOPENGL_PLATFORM, made whole."""
-    text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-    if "PYOPENGL_PLATFORM" in text:  # MuJoCo's EGL message leaves the value out ("{!r}")
-        return f"OpenGL is bound to PYOPENGL_PLATFORM={os.environ.get('PYOPENGL_PLATFORM')}"
-    return text
-
-
-def _chosen_by() -> str:
-    """The message's end where the environment chose OpenGL's platform: what to unset."""
-    for variable in ("MUJOCO_GL", "PYOPENGL_PLATFORM"):
-        value = os.environ.get(variable, "").strip()
-        if value and value.lower() not in BACKENDS[:1]:
-            return f"; {variable}={value} chose it: unset {variable} to let apf-mj choose"
-    return ""
-
-
 class OffscreenRenderer:
     """Renders a compiled model's cameras to RGB arrays, headless.
 
@@ -168,7 +112,7 @@ class OffscreenRenderer:
         # Cheaper pictures, for a software renderer: smaller shadows, no multisampling.
         model.vis.quality.shadowsize = min(int(model.vis.quality.shadowsize), SHADOW_SIZE)
         model.vis.quality.offsamples = 0
-        self.backend, self._gl = _context(width, height)
+        self.backend, self._gl = opengl.context(width, height)
         self._render = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._render)
         self._scene = mujoco.MjvScene(model, maxgeom=10_000)
