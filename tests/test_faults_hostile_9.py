@@ -180,3 +180,50 @@ def test_a_failed_egl_with_no_osmesa_says_osmesa_is_missing(tmp_path):
                                "The MUJOCO_EGL_DEVICE_ID environment variable")
     assert lines[0].endswith("osmesa: the OSMesa library is not installed)")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_sweep_of_more_runs_than_can_be_planned_is_refused_at_once(tmp_path, capsys):
+    # Before: the plan of 3 x 99,999,999 runs was built in memory, for as long as it took.
+    out = tmp_path / "sweep"
+    assert main(["sweep", "--suite", "empty", "--grid", "eta=1,2", "--seeds", "99999999",
+                 "--jobs", "1", "--out", str(out)]) == 2
+    assert one_error(capsys) == (
+        "apf-mj: error: sweep: 1 worlds x 2 parameter sets x 3 methods x 99,999,999 seeds = "
+        "599,999,994 runs; at most 1,000,000 are planned at once")
+    # Nor a grid whose combinations alone are too many: counted, never made.
+    grids = [arg for name in ("eta", "k", "rho0", "d", "n", "d_goal", "d_obstacle")
+             for arg in ("--grid", f"{name}=" + ",".join(f"{v / 10:g}" for v in range(1, 8)))]
+    assert main(["sweep", "--suite", "empty", *grids, "--jobs", "1", "--out", str(out)]) == 2
+    assert "= 2,470,629 runs; at most 1,000,000" in one_error(capsys)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(("change", "said"), [
+    # Before: a traceback-free line that named no file: "parameter eta must be a number".
+    ({"grid": {"eta": "x"}}, "parameter eta must be a number, got 'x'"),
+    ({"base": {"eta": -5}}, "parameter eta must be > 0, got -5.0"),
+    # Before: the sweep ran, every run an error record, and exit 0.
+    ({"methods": ["nosuch"]}, "unknown method 'nosuch'; known: classic, modified, escape, "
+                              "policy:PATH.zip, policy:MODULE:FUNCTION"),
+    # Before: 0 runs, and a report of nothing, exit 0.
+    ({"seeds": 0}, "0 seeds and 3 methods: give at least 1 of each"),
+    # Before: "run setting time_limit must be > 0, got -1.0", naming no file.
+    ({"time_limit": -1}, "run setting time_limit must be > 0, got -1.0"),
+    ({"grid": None}, "no 'grid' key"),
+])
+def test_a_sweep_plan_edited_wrong_is_refused_naming_its_file(tmp_path, capsys, change, said):
+    import json
+
+    from apf_mj.bench.sweep import Grid, Plan
+    from apf_mj.model.resources import builtin_worlds, robot_path
+
+    plan = Plan((builtin_worlds()["empty"],), robot_path("diffbot"),
+                ("classic", "modified", "escape"), Grid((("eta", (1.0,)),)))
+    data = {**plan.to_dict(), **change}
+    if change.get("grid", 0) is None:
+        del data["grid"]
+    (tmp_path / "sweep.json").write_text(json.dumps(data))
+    assert main(["sweep", "--resume", str(tmp_path), "--jobs", "1"]) == 2
+    assert one_error(capsys) == (f"apf-mj: error: --resume: {tmp_path / 'sweep.json'}: not a "
+                                 f"sweep plan ({said})")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sweep.json"]

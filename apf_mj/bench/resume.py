@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from apf_mj.bench.sweep import Plan, SweepRun
-from apf_mj.errors import InputError
+from apf_mj.errors import InputError, ParameterError
 from apf_mj.outputs import append_line, write_whole
 
 PLAN_FILE = "sweep.json"
@@ -115,7 +115,10 @@ def resume_plan(out: Path, given: Plan | None = None) -> Plan:
         raise InputError(f"{out}: no sweep there (no {PLAN_FILE})")
     try:
         plan = Plan.from_dict(json.loads(plan_file.read_text()))
-    except (ValueError, KeyError, TypeError) as exc:
+        plan.check_values()
+    except KeyError as exc:
+        raise InputError(f"{plan_file}: not a sweep plan (no {exc} key)") from None
+    except (ValueError, TypeError, ParameterError) as exc:
         raise InputError(f"{plan_file}: not a sweep plan ({exc})") from None
     if given is not None and [r.run_id for r in given.runs(out)] != \
             [r.run_id for r in plan.runs(out)]:

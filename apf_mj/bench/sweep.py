@@ -21,9 +21,11 @@ import numpy as np
 from apf_mj.bench import jobs
 from apf_mj.errors import InputError, ParameterError
 from apf_mj.model.world import Pose2D, load_scenario
-from apf_mj.nav.methods import Settings
+from apf_mj.nav.methods import Settings, check_method
 from apf_mj.sim.config import RunConfig
 
+MAX_RUNS = 1_000_000
+"""Most runs a sweep may plan: each is held in memory, and the plan is made before any run."""
 START_JITTER = (0.1, 0.1, 0.2)
 """Largest start offset of a seeded run: x [m], y [m], yaw [rad]; seed 0 starts as planned."""
 
@@ -76,6 +78,11 @@ class Grid:
     def names(self) -> tuple[str, ...]:
         """The swept parameters' names."""
         return tuple(name for name, _ in self.axes)
+
+    @property
+    def size(self) -> int:
+        """How many combinations of values there are (counted, not made)."""
+        return math.prod(len(values) for _, values in self.axes)
 
     def points(self) -> list[dict[str, float]]:
         """Every combination of values, the last axis varying fastest."""
@@ -141,6 +148,31 @@ class Plan:
     base: tuple[tuple[str, float], ...] = ()
     time_limit: float = RunConfig().time_limit
     record: bool = False
+
+    def __post_init__(self) -> None:
+        total = len(self.worlds) * self.grid.size * len(self.methods) * self.seeds
+        if total > MAX_RUNS:
+            raise InputError(f"sweep: {len(self.worlds)} worlds x {self.grid.size:,} parameter "
+                             f"sets x {len(self.methods)} methods x {self.seeds:,} seeds = "
+                             f"{total:,} runs; at most {MAX_RUNS:,} are planned at once")
+
+    def check_values(self) -> None:
+        """Check a plan read back (``sweep.json``) as the command line checks what it takes.
+
+        Raises:
+            ParameterError: An unknown method or parameter, a value out of its range, a bad
+                time limit, or fewer than 1 seed.
+        """
+        if self.seeds < 1 or not self.methods:
+            raise ParameterError(f"{self.seeds} seeds and {len(self.methods)} methods: give at "
+                                 "least 1 of each")
+        for method in self.methods:
+            check_method(method)
+        RunConfig(time_limit=self.time_limit)
+        Settings().with_values(dict(self.base))
+        for name, values in self.grid.axes:
+            for value in values:
+                Settings().with_values({name: value})
 
     def runs(self, out: Path) -> list[SweepRun]:
         """Every run, in a fixed order; recordings (if any) go under ``out/recordings``.
