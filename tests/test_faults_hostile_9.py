@@ -227,3 +227,15 @@ def test_a_sweep_plan_edited_wrong_is_refused_naming_its_file(tmp_path, capsys, 
     assert one_error(capsys) == (f"apf-mj: error: --resume: {tmp_path / 'sweep.json'}: not a "
                                  f"sweep plan ({said})")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sweep.json"]
+
+
+def test_bench_barn_given_the_dataset_s_root_names_its_worlds_folder(tmp_path, capsys):
+    # Before: "no world_I.world files in it", of the folder that holds BARN's worlds/.
+    (tmp_path / "path_files").mkdir()
+    (tmp_path / "worlds").mkdir()
+    (tmp_path / "worlds" / "world_0.world").write_text("<sdf><world name='w'/></sdf>")
+    out = tmp_path / "bench"
+    assert main(["bench", "barn", str(tmp_path), "--jobs", "1", "--out", str(out)]) == 2
+    assert one_error(capsys) == (f"apf-mj: error: bench barn {tmp_path}: no world_I.world "
+                                 f"files in it; {tmp_path / 'worlds'} has them: give that folder")
+    assert not out.exists()

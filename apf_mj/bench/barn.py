@@ -120,13 +120,14 @@ def select_worlds(folder: Path, selection: Sequence[int] | Selection | None = No
     """
     if not folder.is_dir():
         raise InputError(f"bench barn {folder}: no such folder")
-    found = {}
-    for path in folder.iterdir():
-        match = _WORLD.match(path.name)
-        if match:
-            found[int(match.group(1))] = path
+    try:
+        found = _worlds_in(folder)
+    except OSError as exc:
+        raise InputError(f"bench barn {folder}: cannot be read ({exc.strerror})") from None
     if not found:
-        raise InputError(f"bench barn {folder}: no world_I.world files in it")
+        inner = [sub for sub in sorted(folder.iterdir()) if _has_worlds(sub)]
+        hint = f"; {inner[0]} has them: give that folder" if inner else ""
+        raise InputError(f"bench barn {folder}: no world_I.world files in it{hint}")
     if selection is None:
         return sorted(found.items()), []
     if not isinstance(selection, Selection):
@@ -140,6 +141,28 @@ def select_worlds(folder: Path, selection: Sequence[int] | Selection | None = No
         raise InputError(f"{folder} has none of the worlds selected (world_{skipped[0]}.world "
                          f"to world_{skipped[-1]}.world)")
     return chosen, skipped
+
+
+def _worlds_in(folder: Path) -> dict[int, Path]:
+    """The ``world_I.world`` files right in ``folder``, by index.
+
+    Raises:
+        OSError: ``folder`` cannot be listed.
+    """
+    found = {}
+    for path in folder.iterdir():
+        match = _WORLD.match(path.name)
+        if match:
+            found[int(match.group(1))] = path
+    return found
+
+
+def _has_worlds(folder: Path) -> bool:
+    """Whether ``folder`` is a readable folder with ``world_I.world`` files in it."""
+    try:
+        return folder.is_dir() and bool(_worlds_in(folder))
+    except OSError:
+        return False
 
 
 def skipped_note(skipped: Sequence[int], folder: Path) -> str:
