@@ -239,3 +239,31 @@ def test_bench_barn_given_the_dataset_s_root_names_its_worlds_folder(tmp_path, c
     assert one_error(capsys) == (f"apf-mj: error: bench barn {tmp_path}: no world_I.world "
                                  f"files in it; {tmp_path / 'worlds'} has them: give that folder")
     assert not out.exists()
+
+
+SDF = """<sdf version="1.6"><world name="w"><model name="m"><static>true</static>
+<link name="l"><collision name="c"><geometry><box><size>1 1 1</size></box></geometry>
+</collision><pose>2 0 0.5 0 0 0</pose></link></model></world></sdf>"""
+
+
+def test_import_sdf_refuses_a_pose_beyond_any_world(tmp_path, capsys):
+    # Before: written, exit 0; every run of it then refused the goal site.
+    (tmp_path / "w.sdf").write_text(SDF)
+    out = tmp_path / "w.xml"
+    assert main(["world", "import-sdf", str(tmp_path / "w.sdf"), "-o", str(out),
+                 "--start", "0,0,0", "--goal", "1e9,0"]) == 2
+    assert one_error(capsys) == ("apf-mj: error: --goal: goal (1e+09, 0) must be finite and "
+                                 "within 10000 m of the origin")
+    assert not out.exists()
+
+
+def test_import_sdf_lays_a_floor_under_a_start_and_goal_past_its_usual_one(tmp_path, capsys):
+    # Before: a 50 m floor whatever the poses: the goal (60, 0) was off it, and every run of
+    # the world written (exit 0) was refused.
+    (tmp_path / "w.sdf").write_text(SDF)
+    out = tmp_path / "w.xml"
+    assert main(["world", "import-sdf", str(tmp_path / "w.sdf"), "-o", str(out),
+                 "--start", "0,-70,0", "--goal", "60,0"]) == 0
+    capsys.readouterr()
+    assert 'size="71 71 0.05"' in out.read_text()
+    assert main(["run", "--world", str(out), *QUICK]) == 1

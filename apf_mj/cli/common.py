@@ -76,6 +76,17 @@ def option(name: str, separator: str = ": ") -> Iterator[None]:
         raise kind(f"{name}{separator}{exc}") from None
 
 
+@contextmanager
+def given_poses() -> Iterator[None]:
+    """A :class:`PlacementError` of a pose given as an option names it: ``--goal: ...``."""
+    try:
+        yield
+    except PlacementError as exc:
+        if exc.given:
+            raise PlacementError(f"--{exc.which}: {exc}", exc.which, True) from None
+        raise
+
+
 def load(world: Path, robot: Path, start: Pose2D | None = None,
          goal: tuple[float, float] | None = None) -> Scenario:
     """:func:`~apf_mj.model.world.load_scenario`, a bad ``--start``/``--goal`` named so.
@@ -90,15 +101,12 @@ def load(world: Path, robot: Path, start: Pose2D | None = None,
     if size >= BIG_WORLD:
         print(f"apf-mj: loading {world} ({size / 1e6:.0f} MB) ...", file=sys.stderr, flush=True)
     try:
-        scenario = load_scenario(world, robot, start=start, goal=goal)
+        with given_poses():
+            scenario = load_scenario(world, robot, start=start, goal=goal)
         if size >= BIG_WORLD:
             print(f"apf-mj: loaded {len(scenario.obstacles)} obstacles in "
                   f"{time.perf_counter() - started:.1f} s", file=sys.stderr)
         return scenario
-    except PlacementError as exc:
-        if exc.given:
-            raise PlacementError(f"--{exc.which}: {exc}", exc.which, True) from None
-        raise
     except MissingPoseError as exc:
         text = str(exc).removesuffix(f"no {exc.which} given")
         raise MissingPoseError(f"{text}no --{exc.which} given", exc.which) from None

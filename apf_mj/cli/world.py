@@ -221,7 +221,8 @@ def execute_import_sdf(args: argparse.Namespace) -> int:
     from apf_mj.model.sdf import convert
 
     start = None if args.start is None else (args.start.x, args.start.y, args.start.yaw)
-    conversion = convert(args.source, args.out, start, args.goal, args.force)
+    with common.given_poses():
+        conversion = convert(args.source, args.out, start, args.goal, args.force)
     print(f"{args.out}: {len(conversion.shapes)} obstacles from {args.source}"
           + ("" if conversion.floor else " (no ground plane found; a floor was added)"))
     for line in conversion.skipped:

@@ -18,7 +18,7 @@ from xml.sax.saxutils import escape
 
 import numpy as np
 
-from apf_mj.errors import InputError
+from apf_mj.errors import InputError, PlacementError
 from apf_mj.model.mjcf import CLASSES, goal_site, start_site, world_document, write_whole
 from apf_mj.model.world_checks import MAX_EXTENT
 from apf_mj.outputs import check_target
@@ -311,7 +311,23 @@ def world_xml(name: str, source: Path, conversion: Conversion,
     comment = "\n".join([f"{name}: converted from {source.name} by apf-mj world import-sdf.",
                          f"{len(conversion.shapes)} obstacles from static models."]
                         + [f"left out: {line}" for line in conversion.skipped])
-    return world_document(name, comment, 50.0, sites, geoms)
+    return world_document(name, comment, _floor_half(conversion, start, goal), sites, geoms)
+
+
+FLOOR_HALF = 50.0
+"""Half the side of the square floor an imported world gets at least [m]."""
+
+
+def _floor_half(conversion: Conversion, start: tuple[float, float, float] | None,
+                goal: tuple[float, float] | None) -> float:
+    """Half the side of a floor under every obstacle, the start and the goal, 1 m to spare [m].
+
+    At least :data:`FLOOR_HALF`: a start or goal past it had no floor under it, and the run
+    refused the world that ``import-sdf`` had written.
+    """
+    reach = [abs(v) for point in (start, goal) if point is not None for v in point[:2]]
+    reach += [float(np.abs(s.pos[:2]).max()) + max(s.size) for s in conversion.shapes]
+    return max(FLOOR_HALF, max(reach, default=0.0) + 1.0)
 
 
 def convert(source: Path, target: Path, start: tuple[float, float, float] | None = None,
@@ -327,8 +343,14 @@ def convert(source: Path, target: Path, start: tuple[float, float, float] | None
         overwrite: Whether an existing ``target`` (a regular file) may be replaced.
 
     Raises:
+        PlacementError: ``start`` or ``goal`` lies beyond any world's reach.
         InputError: The SDF cannot be read, or ``target`` must not or cannot be written.
     """
+    for label, point in (("start", start), ("goal", goal)):
+        if point is not None and not all(math.isfinite(v) and abs(v) <= MAX_EXTENT
+                                         for v in point[:2]):
+            raise PlacementError(f"{label} ({point[0]:g}, {point[1]:g}) must be finite and "
+                                 f"within {MAX_EXTENT:g} m of the origin", label, True)
     check_target(target, overwrite, (source,), "world file")
     conversion = read_sdf(source)
     write_whole(target, world_xml(target.stem, source, conversion, start, goal), overwrite,
