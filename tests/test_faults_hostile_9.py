@@ -267,3 +267,15 @@ def test_import_sdf_lays_a_floor_under_a_start_and_goal_past_its_usual_one(tmp_p
     capsys.readouterr()
     assert 'size="71 71 0.05"' in out.read_text()
     assert main(["run", "--world", str(out), *QUICK]) == 1
+
+
+@pytest.mark.parametrize("points", ["0,3;1e-300,3", "0,3;0.0005,3;0,3.0005"])
+def test_a_route_too_short_to_have_a_length_is_refused(tmp_path, capsys, points):
+    # Before: its length rounded to 0, a RuntimeWarning ("invalid value encountered in
+    # remainder") and the mover put at (nan, nan): "the robot collides with obstacle 'cart'".
+    world = _world(tmp_path, body=CART.replace('pos="0 2', 'pos="0 3'),
+                   custom=_mover(f"motion=path speeds=1 points={points}"))
+    assert main(["run", "--world", str(world), *QUICK]) == 2
+    assert one_error(capsys).endswith(
+        "world.xml: mover 'cart': motion path needs points that are not all the same (some "
+        "0.001 m apart at least)")

@@ -36,6 +36,9 @@ MODES = ("loop", "bounce")
 """How a path or a person's route goes on after its last point."""
 MAX_SPEED = 5.0
 """Fastest speed a mover may be given [m/s]."""
+MIN_SPAN = 1e-3
+"""Least distance from a ``path``'s or ``curve``'s first point to its farthest [m]: a shorter
+route (1e-300 m) has a length that rounds to 0, and a mover nowhere."""
 MAX_COORDINATE = 1e4
 """Farthest a point may lie from the origin along x or y [m]: the limit a world's geoms have."""
 
@@ -85,10 +88,11 @@ class MoverSpec:
         if len(self.speeds) not in (1, self.segments):
             raise ModelError(f"{where}: give 1 speed or {self.segments} (one per segment), "
                              f"not {len(self.speeds)}")
-        if self.motion != "person" and len(set(self.points)) < 2:
+        if self.motion != "person" and max(math.dist(p, self.points[0])
+                                           for p in self.points) < MIN_SPAN:
             # A route of no length takes no time to go round: the mover would be nowhere.
             raise ModelError(f"{where}: motion {self.motion} needs points that are not all "
-                             "the same")
+                             f"the same (some {MIN_SPAN:g} m apart at least)")
 
     @property
     def segments(self) -> int:
