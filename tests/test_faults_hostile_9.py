@@ -279,3 +279,36 @@ def test_a_route_too_short_to_have_a_length_is_refused(tmp_path, capsys, points)
     assert one_error(capsys).endswith(
         "world.xml: mover 'cart': motion path needs points that are not all the same (some "
         "0.001 m apart at least)")
+
+
+LONG = "a" * 300  # one name past the 255 bytes a Linux file system allows
+
+
+@pytest.mark.parametrize("command", [
+    ["run", "--world", f"{LONG}.xml", *QUICK],
+    ["run", "--world", "empty", "--robot", f"{LONG}.xml", *QUICK],
+    ["run", "--world", "empty", "--profile", f"{LONG}.toml", *QUICK],
+    ["run", "--world", "empty", *QUICK, "--video", f"{LONG}.mp4"],
+    ["info", f"{LONG}.mcap"],
+    ["world", "random", "--seed", "1", "-o", f"{LONG}.xml"],
+    ["world", "random", "--seed", "1", "--count", "2", "-o", LONG],
+    ["world", "import-sdf", f"{LONG}.sdf", "-o", "x.xml"],
+    ["bench", "--suite", "empty", "--jobs", "1", "--out", LONG],
+])
+def test_a_name_too_long_for_the_file_system_is_one_line(tmp_path, capsys, command):
+    # Before: a traceback ending "OSError: [Errno 36] File name too long", exit 1.
+    if "--video" in command:
+        pytest.importorskip("av", reason="PyAV (the render extra) is not installed")
+    assert main(command) == 2
+    line = one_error(capsys)
+    assert LONG in line and line.endswith(
+        ": the path is too long for the file system (a name in it over 255 bytes, or the "
+        "whole over 4096)")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_world_random_count_into_a_folder_it_cannot_make_is_one_line(tmp_path, capsys):
+    # Before: a FileNotFoundError traceback from mkdir, exit 1.
+    assert main(["world", "random", "--seed", "1", "--count", "2", "-o", "/proc/worlds"]) == 2
+    assert one_error(capsys) == ("apf-mj: error: -o /proc/worlds: cannot be created (No such "
+                                 "file or directory)")

@@ -81,6 +81,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             pass
         return common.EXIT_BROKEN_PIPE
     except OSError as exc:
+        if exc.errno == errno.ENAMETOOLONG:  # wherever a path is first looked at or made
+            print(f"apf-mj: error: {exc.filename}: the path is too long for the file system "
+                  "(a name in it over 255 bytes, or the whole over 4096)", file=sys.stderr)
+            return common.EXIT_BAD_INPUT
         if exc.errno not in FULL:
             raise
         # A write no command expected to fail (a library's file): one line all the same.

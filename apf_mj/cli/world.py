@@ -199,7 +199,10 @@ def execute_random(args: argparse.Namespace) -> int:
     if out.is_dir():
         for seed in seeds:  # every file refused before any is written
             check_target(target(seed), args.force, (), "world file")
-    out.mkdir(exist_ok=True)
+    try:
+        out.mkdir(exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"-o {out}: cannot be created ({exc.strerror})") from None
     for seed in seeds:
         write(target(seed), seed)
     print(f"{out}: {args.count} worlds, seeds {args.seed}..{args.seed + args.count - 1}, "
