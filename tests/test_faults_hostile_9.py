@@ -312,3 +312,21 @@ def test_world_random_count_into_a_folder_it_cannot_make_is_one_line(tmp_path, c
     assert main(["world", "random", "--seed", "1", "--count", "2", "-o", "/proc/worlds"]) == 2
     assert one_error(capsys) == ("apf-mj: error: -o /proc/worlds: cannot be created (No such "
                                  "file or directory)")
+
+
+def test_a_nan_names_the_element_that_holds_it_whatever_the_layout(tmp_path, capsys):
+    # Before: "mujoco 'goal' has euler='0 0 nan'": the first tag and the last name of the line.
+    world = tmp_path / "one_line.xml"
+    world.write_text(WORLD.format(goal=3, custom="", body=(
+        '<geom name="crate" type="box" size="1 1 1" pos="1.5 0 1" euler="0 0 nan"/>'
+    )).replace("\n", ""))
+    assert main(["run", "--world", str(world), *QUICK]) == 2
+    assert one_error(capsys).endswith(
+        "one_line.xml: geom 'crate' has euler='0 0 nan' (line 1): a NaN; every number must "
+        "be finite")
+    # A tag over several lines is one element, its line the attribute's.
+    world.write_text(WORLD.format(goal=3, custom="", body=(
+        '<geom name="post"\n  type="cylinder"\n  size="0.1 nan"/>')))
+    assert main(["run", "--world", str(world), *QUICK]) == 2
+    assert one_error(capsys).endswith("geom 'post' has size='0.1 nan' (line 4): a NaN; every "
+                                      "number must be finite")

@@ -40,22 +40,31 @@ NUMERIC_ATTRIBUTES = frozenset((
 """The MJCF attributes of numbers checked for NaN before MuJoCo parses a file."""
 
 _ATTRIBUTE = re.compile(r'([A-Za-z_][\w:.-]*)\s*=\s*(?:"([^"]*)"|\'([^\']*)\')')
+_TAG = re.compile(r"<\s*([A-Za-z_][\w:.-]*)((?:[^<>\"']|\"[^\"]*\"|'[^']*')*)>")
+"""A start tag, its name and its attributes, over as many lines as it takes."""
 
 
 def _not_a_number(source: str) -> str | None:
-    """Where the first numeric attribute holds a NaN, in words; else None."""
-    for number, line in enumerate(source.splitlines(), start=1):
-        if "nan" not in line.lower():
+    """Where the first numeric attribute holds a NaN, in words; else None.
+
+    Element by element, so the element named is the one that holds it, however the file's
+    lines are laid out (a whole world on one line).
+    """
+    if "nan" not in source.lower():
+        return None
+    for tag in _TAG.finditer(source):
+        if "nan" not in tag.group(2).lower():
             continue
-        attributes = {m.group(1): m.group(2) or m.group(3) or ""
-                      for m in _ATTRIBUTE.finditer(line)}
-        for name, value in attributes.items():
+        found = list(_ATTRIBUTE.finditer(tag.group(2)))
+        attributes = {m.group(1): m.group(2) or m.group(3) or "" for m in found}
+        for match in found:
+            name, value = match.group(1), match.group(2) or match.group(3) or ""
             if name in NUMERIC_ATTRIBUTES and any(
                     token.lower().lstrip("+-") == "nan" for token in value.split()):
-                tag = re.search(r"<\s*([A-Za-z_][\w.-]*)", line)
-                element = "" if tag is None else tag.group(1) + (
-                    f" {attributes['name']!r}" if "name" in attributes else "")
-                return f"{element or 'an element'} has {name}={value!r} (line {number})"
+                element = tag.group(1) + (f" {attributes['name']!r}" if "name" in attributes
+                                          else "")
+                line = source.count("\n", 0, tag.start(2) + match.start()) + 1
+                return f"{element} has {name}={value!r} (line {line})"
     return None
 
 
