@@ -330,3 +330,14 @@ def test_a_nan_names_the_element_that_holds_it_whatever_the_layout(tmp_path, cap
     assert main(["run", "--world", str(world), *QUICK]) == 2
     assert one_error(capsys).endswith("geom 'post' has size='0.1 nan' (line 4): a NaN; every "
                                       "number must be finite")
+
+
+def test_an_include_of_a_folder_is_one_line(tmp_path, capsys):
+    # Before: MuJoCo's "WARNING: File size over 2GB is not supported. File: '...'", a blank
+    # line, then "XML Error: Empty file '...'": three lines, of a folder that is not empty.
+    (tmp_path / "parts").mkdir()
+    world = tmp_path / "world.xml"
+    world.write_text(WORLD.format(goal=3, body="", custom='<include file="parts"/>'))
+    assert main(["run", "--world", str(world), *QUICK]) == 2
+    assert one_error(capsys).endswith(
+        f'world.xml: <include file="parts">: {tmp_path / "parts"} is a folder, not an MJCF file')

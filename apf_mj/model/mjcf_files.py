@@ -44,6 +44,10 @@ _TAG = re.compile(r"<\s*([A-Za-z_][\w:.-]*)((?:[^<>\"']|\"[^\"]*\"|'[^']*')*)>")
 """A start tag, its name and its attributes, over as many lines as it takes."""
 
 
+_INCLUDE = re.compile(r"<\s*include\b[^>]*?\bfile\s*=\s*[\"']([^\"']*)[\"']")
+"""An ``<include file="...">`` and its file."""
+
+
 def _not_a_number(source: str) -> str | None:
     """Where the first numeric attribute holds a NaN, in words; else None.
 
@@ -127,6 +131,11 @@ def load_spec(path: Path, what: str, max_rangefinders: int | None = None) -> muj
     found = _not_a_number(source)
     if found is not None:  # said here in one line, before MuJoCo's own warning would be
         raise ModelError(f"{what} file {path}: {found}: a NaN; every number must be finite")
+    for name in _INCLUDE.findall(source):
+        included = path.parent / name  # MuJoCo's resolution: the including file's folder
+        if included.is_dir():  # MuJoCo read it as a file "over 2GB", in lines of its own
+            raise ModelError(f"{what} file {path}: <include file=\"{name}\">: {included} is a "
+                             "folder, not an MJCF file")
     if max_rangefinders is not None:
         count = rangefinders(source) or 0
         if count > max_rangefinders:
