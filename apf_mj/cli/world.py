@@ -199,7 +199,10 @@ def execute_random(args: argparse.Namespace) -> int:
     if out.is_dir():
         for seed in seeds:  # every file refused before any is written
             check_target(target(seed), args.force, (), "world file")
-    out.mkdir(exist_ok=True)
+    try:
+        out.mkdir(exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"-o {out}: cannot be created ({exc.strerror})") from None
     for seed in seeds:
         write(target(seed), seed)
     print(f"{out}: {args.count} worlds, seeds {args.seed}..{args.seed + args.count - 1}, "
@@ -221,7 +224,8 @@ def execute_import_sdf(args: argparse.Namespace) -> int:
     from apf_mj.model.sdf import convert
 
     start = None if args.start is None else (args.start.x, args.start.y, args.start.yaw)
-    conversion = convert(args.source, args.out, start, args.goal, args.force)
+    with common.given_poses():
+        conversion = convert(args.source, args.out, start, args.goal, args.force)
     print(f"{args.out}: {len(conversion.shapes)} obstacles from {args.source}"
           + ("" if conversion.floor else " (no ground plane found; a floor was added)"))
     for line in conversion.skipped:

@@ -40,22 +40,35 @@ NUMERIC_ATTRIBUTES = frozenset((
 """The MJCF attributes of numbers checked for NaN before MuJoCo parses a file."""
 
 _ATTRIBUTE = re.compile(r'([A-Za-z_][\w:.-]*)\s*=\s*(?:"([^"]*)"|\'([^\']*)\')')
+_TAG = re.compile(r"<\s*([A-Za-z_][\w:.-]*)((?:[^<>\"']|\"[^\"]*\"|'[^']*')*)>")
+"""A start tag, its name and its attributes, over as many lines as it takes."""
+
+
+_INCLUDE = re.compile(r"<\s*include\b[^>]*?\bfile\s*=\s*[\"']([^\"']*)[\"']")
+"""An ``<include file="...">`` and its file."""
 
 
 def _not_a_number(source: str) -> str | None:
-    """Where the first numeric attribute holds a NaN, in words; else None."""
-    for number, line in enumerate(source.splitlines(), start=1):
-        if "nan" not in line.lower():
+    """Where the first numeric attribute holds a NaN, in words; else None.
+
+    Element by element, so the element named is the one that holds it, however the file's
+    lines are laid out (a whole world on one line).
+    """
+    if "nan" not in source.lower():
+        return None
+    for tag in _TAG.finditer(source):
+        if "nan" not in tag.group(2).lower():
             continue
-        attributes = {m.group(1): m.group(2) or m.group(3) or ""
-                      for m in _ATTRIBUTE.finditer(line)}
-        for name, value in attributes.items():
+        found = list(_ATTRIBUTE.finditer(tag.group(2)))
+        attributes = {m.group(1): m.group(2) or m.group(3) or "" for m in found}
+        for match in found:
+            name, value = match.group(1), match.group(2) or match.group(3) or ""
             if name in NUMERIC_ATTRIBUTES and any(
                     token.lower().lstrip("+-") == "nan" for token in value.split()):
-                tag = re.search(r"<\s*([A-Za-z_][\w.-]*)", line)
-                element = "" if tag is None else tag.group(1) + (
-                    f" {attributes['name']!r}" if "name" in attributes else "")
-                return f"{element or 'an element'} has {name}={value!r} (line {number})"
+                element = tag.group(1) + (f" {attributes['name']!r}" if "name" in attributes
+                                          else "")
+                line = source.count("\n", 0, tag.start(2) + match.start()) + 1
+                return f"{element} has {name}={value!r} (line {line})"
     return None
 
 
@@ -118,6 +131,11 @@ def load_spec(path: Path, what: str, max_rangefinders: int | None = None) -> muj
     found = _not_a_number(source)
     if found is not None:  # said here in one line, before MuJoCo's own warning would be
         raise ModelError(f"{what} file {path}: {found}: a NaN; every number must be finite")
+    for name in _INCLUDE.findall(source):
+        included = path.parent / name  # MuJoCo's resolution: the including file's folder
+        if included.is_dir():  # MuJoCo read it as a file "over 2GB", in lines of its own
+            raise ModelError(f"{what} file {path}: <include file=\"{name}\">: {included} is a "
+                             "folder, not an MJCF file")
     if max_rangefinders is not None:
         count = rangefinders(source) or 0
         if count > max_rangefinders:
