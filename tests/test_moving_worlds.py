@@ -104,6 +104,18 @@ def test_a_mover_running_into_a_robot_standing_still_is_not_its_fault(tmp_path):
     assert outcome.min_mover_distance is not None and outcome.min_mover_distance <= 0.05
 
 
+def test_a_shove_that_spins_a_standing_robots_wheels_is_not_its_fault(tmp_path):
+    # A cart at 3 m/s shoves the standing robot within the period of the contact: by the
+    # update that finds it, the wheels turn at 0.04 m/s, which was counted as driving.
+    scenario = moving(tmp_path, "motion=path mode=loop speeds=3 points=2,0;-2,0")
+    episode = Episode(scenario, RunConfig(time_limit=5.0))
+    (outcome,) = step_runs([episode], Standing([episode]), ["none"], [[]])
+    rim = max(abs(w) for w in episode.measured()) * scenario.robot.drive.wheel_radius
+    assert rim > 0.02  # the wheels turn now: the shove's, not the robot's
+    assert outcome.status == "collision" and outcome.at_fault is False
+    assert "standing still" in outcome.detail
+
+
 def test_driving_into_a_mover_that_stands_is_the_robots_fault(tmp_path):
     scenario = moving(tmp_path, "motion=still", x0=1.0)
     episode = Episode(scenario, RunConfig(time_limit=10.0))

@@ -73,6 +73,8 @@ class Episode:
         self._opt = scenario.model.opt  # looked up once: each lookup makes a new wrapper
         self._left, self._right = scenario.robot.actuators
         self._wheel_dofs = int(scenario.robot.wheel_dofs[0]), int(scenario.robot.wheel_dofs[1])
+        self._wheel_radius = scenario.robot.drive.wheel_radius
+        self._standing = True  # at rest at the start, and nothing commanded yet
         self._progress = ProgressMonitor(config.stuck_window, config.stuck_progress)
         self._motion = MotionMonitor(config.stuck_window, config.stuck_motion)
         self._timestep = scenario.model.opt.timestep
@@ -179,6 +181,10 @@ class Episode:
         """Apply one update's wheel speeds (left, right) [rad/s]; a new ``mode`` opens a window."""
         ctrl = self._ctrl
         ctrl[self._left], ctrl[self._right] = wheels
+        # Whether the robot stands for this period: still now and told to stay so (end).
+        qvel, (left, right) = self._qvel, self._wheel_dofs
+        self._standing = max(abs(qvel[left]), abs(qvel[right]), abs(wheels[0]),
+                             abs(wheels[1])) * self._wheel_radius < STOPPED
         if mode != self.mode:
             # A change of strategy (an escape starting or ending) opens a new window.
             self.mode, self.field = mode, mode == "field"
@@ -199,13 +205,15 @@ class Episode:
     def end(self, status: Status, detail: str = "") -> bool:
         """End the run with ``status``; returns True.
 
-        A collision is the robot's fault unless both its wheels turned slower than
-        :data:`STOPPED` then (:attr:`at_fault`).
+        A collision is the robot's fault unless it stood (:attr:`at_fault`): both its wheels
+        turned slower than :data:`STOPPED` then, or they did at the start of the period in
+        which it was found, and the period's command was to stand. A mover that shoves a
+        standing robot within the period spins its wheels, and that is not the robot's doing.
         """
         self.status, self.detail = status, detail
         if status == Status.COLLISION:
-            speed = max(abs(w) for w in self.measured()) * self.scenario.robot.drive.wheel_radius
-            self.at_fault = speed >= STOPPED
+            speed = max(abs(w) for w in self.measured()) * self._wheel_radius
+            self.at_fault = speed >= STOPPED and not self._standing
             if not self.at_fault:
                 self.detail += " while standing still"
         return True
