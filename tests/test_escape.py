@@ -297,6 +297,30 @@ def test_with_no_way_and_nothing_else_to_forget_the_map_narrows_once():
     assert grid.inflation == pytest.approx(0.15)
 
 
+def test_a_second_no_way_in_a_row_narrows_though_each_scan_guesses_again():
+    # A robot that stands in view of sparse hits guesses walls between them at every scan:
+    # there is always a guess to forget. The first answer "no way" forgets them; the second
+    # in a row narrows the map all the same. A way found in between starts the count again.
+    controller = EscapeController("escape", ApfParams(), DRIVE, 0.2)
+    room, start, goal = _room_with_door(0.22), np.array([-1.0, 0.0]), np.array([1.0, 0.0])
+    controller.update(start, 0.0, goal, percept(room), 0.02)
+    grid = controller.grid
+    assert grid is not None and grid.inflation == pytest.approx(0.2)
+    guessed = np.array([[-1.5, 1.0], [-1.5, 1.1]])  # what the next scan guesses again
+    assert grid.guess(guessed) > 0
+    controller._forget_guesses()
+    assert grid.inflation == pytest.approx(0.2)
+    carrot, _ = controller._carrot(start, np.array([-1.0, 1.0]))  # a way inside the room
+    assert carrot is not None
+    assert grid.guess(guessed) > 0
+    controller._forget_guesses()
+    assert grid.inflation == pytest.approx(0.2)  # the first no way since the way found
+    assert grid.guess(guessed) > 0
+    controller._forget_guesses()
+    assert grid.inflation == pytest.approx(0.15)
+    assert not grid.navigation(goal).mask[grid.cell(start)]
+
+
 def test_noisy_ranges_make_every_known_point_a_disc():
     rng = np.random.default_rng(3)
     bearings = np.linspace(-2.3, 2.3, 73)

@@ -95,6 +95,7 @@ class EscapeController(Controller):
         self._closed: list[tuple[np.ndarray, float, float]] = []
         self._places = recovery.Places()
         self._stalled = False  # whether a recovery began since: plans are strict from then
+        self._no_ways = 0  # plans in a row that found no way
 
     # --- the map ---------------------------------------------------------------------------
 
@@ -411,9 +412,18 @@ class EscapeController(Controller):
         self._planned_at, self._planned_version = -math.inf, -1
 
     def _forget_guesses(self) -> None:
+        """The map shows no way: forget its guesses and closed ways, else narrow it.
+
+        The first answer "no way" forgets the guessed walls and the closed ways. A second in a
+        row, or a first with nothing to forget, narrows the map by half a cell, once: the
+        scan in between guesses again the walls it sees (a robot that stands in view of a wall
+        always has guesses to forget), so waiting for none would wait for ever.
+        """
         grid, squeeze = self.grid, self.radius + self.escape.margin - 0.5 * self.escape.resolution
         assert grid is not None  # the map exists by now
-        if not grid.forget_guesses() and not self._closed and grid.inflation > squeeze >= 0:
+        self._no_ways += 1
+        forgot = grid.forget_guesses() > 0 or bool(self._closed)
+        if (self._no_ways > 1 or not forgot) and grid.inflation > squeeze >= 0:
             grid.narrow(squeeze)  # nothing else left: try the gaps the cells shut
             self._marcher = Marcher()
         self._closed.clear()
@@ -468,6 +478,7 @@ class EscapeController(Controller):
         if not found:
             self._carrot_at = None
             return None, math.inf
+        self._no_ways = 0
         self._carrot_at = np.array([cx, cy])
         return self._carrot_at, float(remaining)
 
