@@ -11,8 +11,8 @@ Each world of the suites (or world files) given is run with ``escape`` (``--meth
   break (0 if not at the last update), and the error of the reported centre and velocity at
   the last update where it was reported;
 - **robot**: its mode at the last update, its wheel rim speed then (``shoved`` where it stood
-  still at that update, so that only the contact's own step moved its wheels and the run
-  was counted at fault all the same), the largest speed over the last half second, and the
+  still at that update, so that only the contact's own period moved its wheels; such a
+  run is not at fault), the largest speed over the last half second, and the
   share of the last second spent dodging.
 
 The true movers (mocap poses, velocities by finite difference over a control period) are
