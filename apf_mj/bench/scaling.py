@@ -5,6 +5,7 @@ How the loop's cost grows with the rays and the obstacles, and its memory over a
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import multiprocessing
 import os
@@ -172,10 +173,12 @@ def _long_run(world: Path, robot: Path, duration: float, method: str) -> dict[st
 
     The goal is put 10 km away, so the robot keeps driving for the whole run; the run keeps
     the default stuck window, so nothing it keeps is meant to grow with the run's length.
+    A goal given to :func:`load_scenario` must lie on the world's floor; MuJoCo's plane holds
+    the robot up beyond the floor's drawn edge, so this one is set after the load.
     """
     from apf_mj.record.observers import run_observers
 
-    scenario = load_scenario(world, robot, goal=(1e4, 0.0))
+    scenario = dataclasses.replace(load_scenario(world, robot), goal=np.array([1e4, 0.0]))
     controller = controller_for(scenario.robot, method)
     probe = _MemoryProbe(duration / 30)
     with tempfile.TemporaryDirectory() as folder:
