@@ -58,7 +58,7 @@ def test_stepping_with_checks_changes_nothing_when_nothing_is_touched(monkeypatc
         return run(scenario, controller, RunConfig(time_limit=30.0))
 
     default = outcome()
-    monkeypatch.setattr(episode_module, "_guard_distance", lambda *args: math.inf)
+    monkeypatch.setattr(episode_module, "guard_distance", lambda *args: math.inf)
     checked = outcome()  # every period stepped one physics step at a time
     assert checked.status == default.status
     assert checked.path_length == pytest.approx(default.path_length, abs=0.0)

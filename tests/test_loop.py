@@ -188,7 +188,7 @@ def test_an_update_finds_no_contact_its_period_did_not(monkeypatch, tmp_path):
         assert outcome.status == Status.COLLISION.value
         assert outcome.detail.endswith("between controller updates")
         assert found and set(found) == {None}
-    monkeypatch.setattr(episode_module, "_guard_distance", lambda *args: -math.inf)
+    monkeypatch.setattr(episode_module, "guard_distance", lambda *args: -math.inf)
     outcome, found = drive(RunConfig(time_limit=5.0))
     assert outcome.status != Status.COLLISION.value and "crate" in found
 

@@ -14,7 +14,7 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from apf_mj.model.robot import base_pose, reach_beyond_footprint
+from apf_mj.model.robot import base_pose
 from apf_mj.model.world import ObstacleContacts, Scenario
 from apf_mj.nav.jit import bound, kernel
 from apf_mj.nav.noise import NoiseParams
@@ -24,7 +24,7 @@ from apf_mj.sim.config import RunConfig
 from apf_mj.sim.moving import MovingWorld
 from apf_mj.sim.outcome import Outcome, Status
 from apf_mj.sim.scan_noise import ScanNoise
-from apf_mj.sim.sensing import Clearance, ObstacleBounds, lower_bounds
+from apf_mj.sim.sensing import Clearance, ObstacleBounds, guard_distance, lower_bounds
 from apf_mj.sim.stepping import NOT_FINITE, WARNED, divergence, first_warning
 
 Observation = tuple[np.ndarray, float, float, float]
@@ -73,8 +73,7 @@ class Episode:
         self._opt = scenario.model.opt  # looked up once: each lookup makes a new wrapper
         self._left, self._right = scenario.robot.actuators
         self._wheel_dofs = int(scenario.robot.wheel_dofs[0]), int(scenario.robot.wheel_dofs[1])
-        self._wheel_radius = scenario.robot.drive.wheel_radius
-        self._standing = True  # at rest at the start, and nothing commanded yet
+        self._wheel_radius, self._standing = scenario.robot.drive.wheel_radius, True
         self._progress = ProgressMonitor(config.stuck_window, config.stuck_progress)
         self._motion = MotionMonitor(config.stuck_window, config.stuck_motion)
         self._timestep = scenario.model.opt.timestep
@@ -98,7 +97,7 @@ class Episode:
         self.x, self.y = float(start[0]), float(start[1])
         self.yaw = self.distance = 0.0
         self.near = math.inf
-        self.guard = _guard_distance(scenario, self.dt, self.data)
+        self.guard = guard_distance(scenario, self.dt, self.data)
         # Clearances from here up decide nothing (observed): the guard or the least clearance
         # so far, whichever is larger.
         self._past = math.inf
@@ -181,10 +180,8 @@ class Episode:
         """Apply one update's wheel speeds (left, right) [rad/s]; a new ``mode`` opens a window."""
         ctrl = self._ctrl
         ctrl[self._left], ctrl[self._right] = wheels
-        # Whether the robot stands for this period: still now and told to stay so (end).
-        qvel, (left, right) = self._qvel, self._wheel_dofs
-        self._standing = max(abs(qvel[left]), abs(qvel[right]), abs(wheels[0]),
-                             abs(wheels[1])) * self._wheel_radius < STOPPED
+        # Whether the robot stands this period: still now, and told to stay so (end).
+        self._standing = self._rim(*self.measured(), *wheels) < STOPPED
         if mode != self.mode:
             # A change of strategy (an escape starting or ending) opens a new window.
             self.mode, self.field = mode, mode == "field"
@@ -202,18 +199,20 @@ class Episode:
         qvel, (left, right) = self._qvel, self._wheel_dofs
         return float(qvel[left]), float(qvel[right])
 
+    def _rim(self, *wheels: float) -> float:
+        """The fastest of ``wheels`` [rad/s] at the wheels' rim [m/s]."""
+        return max(map(abs, wheels)) * self._wheel_radius
+
     def end(self, status: Status, detail: str = "") -> bool:
         """End the run with ``status``; returns True.
 
-        A collision is the robot's fault unless it stood (:attr:`at_fault`): both its wheels
-        turned slower than :data:`STOPPED` then, or they did at the start of the period in
-        which it was found, and the period's command was to stand. A mover that shoves a
-        standing robot within the period spins its wheels, and that is not the robot's doing.
+        A collision is the robot's fault (:attr:`at_fault`) unless its wheels turned slower
+        than :data:`STOPPED` then, or at the start of its period with a command to stand: a
+        mover's shove spins a standing robot's wheels within the period.
         """
         self.status, self.detail = status, detail
         if status == Status.COLLISION:
-            speed = max(abs(w) for w in self.measured()) * self._wheel_radius
-            self.at_fault = speed >= STOPPED and not self._standing
+            self.at_fault = self._rim(*self.measured()) >= STOPPED and not self._standing
             if not self.at_fault:
                 self.detail += " while standing still"
         return True
@@ -480,27 +479,4 @@ def observation(pose: tuple, judging: tuple, time: float, field: bool, nstep: in
 
 
 STOPPED = 0.02
-"""Wheel rim speed below which the robot stands still: a collision then is not its fault
-[m/s]."""
-
-GUARD_SLACK = 0.05
-"""The least room [m] the guard leaves for parts of the robot beyond its footprint."""
-
-
-def _guard_distance(scenario: Scenario, dt: float, data: mujoco.MjData) -> float:
-    """A clearance beyond which the robot cannot touch anything within one period of ``dt`` [m].
-
-    No point of a differential drive moves faster than a wheel at its limit, times
-    ``1 + 2 r / track`` for a point ``r`` from the centre; the bound is doubled. On top, the
-    room for what can touch beyond the footprint the clearance is measured from: the robot's
-    parts that reach past it (:func:`~apf_mj.model.robot.reach_beyond_footprint`, in
-    ``data``'s pose) and the geoms' contact margins, at least :data:`GUARD_SLACK`.
-    """
-    robot = scenario.robot
-    beyond = reach_beyond_footprint(scenario.model, robot, data)
-    margins = (float(scenario.model.geom_margin[robot.geoms].max(initial=0.0))
-               + float(scenario.model.geom_margin[list(scenario.obstacle_geoms)].max(
-                   initial=0.0)))
-    drive = robot.drive
-    fastest = drive.max_speed * (1.0 + 2.0 * (robot.radius + beyond) / drive.track_width)
-    return 2.0 * fastest * dt + max(GUARD_SLACK, beyond + margins)
+"""Wheel rim speed below which the robot stands still, not at fault in a collision [m/s]."""

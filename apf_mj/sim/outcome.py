@@ -34,7 +34,8 @@ class Outcome:
     Distances in metres, times in seconds. The run's own figures come first. Four of them
     (:data:`OPTIONAL`) are None where they do not apply, and then left out of :meth:`to_dict`:
     ``at_fault`` is set for a collision (False when the robot stood still as something ran
-    into it: both wheels under :data:`~apf_mj.sim.episode.STOPPED` at the contact); the three
+    into it: both wheels under :data:`~apf_mj.sim.episode.STOPPED` at the contact, or at the
+    start of its period with a command to stand); the three
     measures of movers (:mod:`apf_mj.sim.moving`) in a world that has them. Then what ran
     (:data:`CONTEXT_FIELDS`): the files, the settings by name (``params`` is the field's part of
     them) and the start pose (x [m], y [m], yaw [rad]) and goal (x, y) [m]. :func:`apf_mj.run`

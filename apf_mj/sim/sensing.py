@@ -15,7 +15,7 @@ from typing import Any, NamedTuple, Protocol
 import mujoco
 import numpy as np
 
-from apf_mj.model.robot import Robot
+from apf_mj.model.robot import Robot, reach_beyond_footprint
 from apf_mj.model.world import Obstacle, Scenario
 from apf_mj.nav.jit import bound, kernel
 from apf_mj.nav.perception import (
@@ -377,3 +377,26 @@ def lower_bounds(centre: np.ndarray, pos: np.ndarray, rot: np.ndarray, box_centr
         if least < 0 or lower[k] < lower[least]:
             least = k
     return least
+
+
+GUARD_SLACK = 0.05
+"""The least room [m] the guard leaves for parts of the robot beyond its footprint."""
+
+
+def guard_distance(scenario: Scenario, dt: float, data: mujoco.MjData) -> float:
+    """A clearance beyond which the robot cannot touch anything within one period of ``dt`` [m].
+
+    No point of a differential drive moves faster than a wheel at its limit, times
+    ``1 + 2 r / track`` for a point ``r`` from the centre; the bound is doubled. On top, the
+    room for what can touch beyond the footprint the clearance is measured from: the robot's
+    parts that reach past it (:func:`~apf_mj.model.robot.reach_beyond_footprint`, in
+    ``data``'s pose) and the geoms' contact margins, at least :data:`GUARD_SLACK`.
+    """
+    robot = scenario.robot
+    beyond = reach_beyond_footprint(scenario.model, robot, data)
+    margins = (float(scenario.model.geom_margin[robot.geoms].max(initial=0.0))
+               + float(scenario.model.geom_margin[list(scenario.obstacle_geoms)].max(
+                   initial=0.0)))
+    drive = robot.drive
+    fastest = drive.max_speed * (1.0 + 2.0 * (robot.radius + beyond) / drive.track_width)
+    return 2.0 * fastest * dt + max(GUARD_SLACK, beyond + margins)
