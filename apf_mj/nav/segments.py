@@ -32,7 +32,9 @@ class Segments(NamedTuple):
     Attributes:
         centres: Each segment's disc centre, (S, 2) [m].
         radii: Each disc's radius, (S,) [m].
-        noise: Standard deviation of each centre as measured, (S,) [m].
+        noise: Standard deviation of each centre as measured, (S,) [m]; times
+            :data:`EDGE_MARK` (negative) where the edge of a scan that does not close a
+            ring cuts the segment.
         of_ray: Segment of each ray, -1 where free or a wall, (N,).
     """
 
@@ -139,16 +141,20 @@ def _turn(hits: np.ndarray, first_break: int, s: int) -> float:
 
 
 @kernel
-def _emit(hits: np.ndarray, ranges: np.ndarray, x: float, y: float, settings: TrackSettings,
-          first_break: int, k: int, last: int, cut_before: bool, cut_after: bool, count: int,
-          centres: np.ndarray, radii: np.ndarray, noise: np.ndarray, of_ray: np.ndarray
-          ) -> int:
+def _emit(hits: np.ndarray, ranges: np.ndarray, origin: tuple[float, float],
+          settings: TrackSettings, first_break: int, k: int, last: int, cuts: tuple[bool, bool],
+          count: int, out: Segments) -> int:
     """Add the segment of rays ``k`` to ``last`` (counted after ``first_break``) if trackable.
 
-    Where it was cut from a longer one before or after, the ray across the cut must not
-    be nearer by ``track_gap`` [m] (the segment then stands behind the other); elsewhere the
-    ray beside its end must reach ``track_gap`` farther. Returns the segments' new count.
+    ``origin`` is the scan's (x, y) [m]; ``cuts`` says whether the segment was cut from a
+    longer one before and after it. Across a cut, the ray must not be nearer by ``track_gap``
+    [m] (the segment then stands behind the other); elsewhere the ray beside its end must
+    reach ``track_gap`` farther. The segment goes into row ``count`` of ``out``'s buffers;
+    returns the segments' new count.
     """
+    x, y = origin
+    cut_before, cut_after = cuts
+    centres, radii, noise, of_ray = out
     n = len(ranges)
     a, b = (first_break + 1 + k) % n, (first_break + 1 + last) % n
     length = _step(hits, a, b)
@@ -201,8 +207,9 @@ def scan_segments(hits: np.ndarray, ranges: np.ndarray, x: float, y: float,
     n = len(ranges)
     of_ray = np.full(n, -1, dtype=np.int64)
     centres, radii, noise = np.empty((n, 2)), np.empty(n), np.empty(n)
+    out = Segments(centres, radii, noise, of_ray)
     if n == 0:
-        return Segments(centres, radii, noise, of_ray)
+        return out
     joined = np.zeros(n, dtype=np.bool_)  # ray i joins ray i + 1
     first_break = -1
     for i in range(n):
@@ -244,10 +251,10 @@ def scan_segments(hits: np.ndarray, ranges: np.ndarray, x: float, y: float,
                     cut = s + 1 if _step(hits, r, (r - 1) % n) < _step(hits, r, (r + 1) % n) \
                         else s
                 if cut > start:
-                    count = _emit(hits, ranges, x, y, settings, first_break, start, cut - 1,
-                                  start > k, True, count, centres, radii, noise, of_ray)
+                    count = _emit(hits, ranges, (x, y), settings, first_break, start,
+                                  cut - 1, (start > k, True), count, out)
                     start = cut
-        count = _emit(hits, ranges, x, y, settings, first_break, start, last, start > k,
-                      False, count, centres, radii, noise, of_ray)
+        count = _emit(hits, ranges, (x, y), settings, first_break, start, last,
+                      (start > k, False), count, out)
         k = last + 1
     return Segments(centres[:count], radii[:count], noise[:count], of_ray)
