@@ -277,15 +277,24 @@ def _room_with_door(half_gap):
                     + [[-2.0, y] for y in s])
 
 
-def test_with_no_way_and_nothing_else_to_forget_the_map_narrows_once():
-    # Hits 0.5 m apart across the door of a 0.4 m robot: grown by 0.2 m on cells of 0.1 m,
-    # no cell across it is free. Guesses and closed ways go first; then the map narrows by
-    # half a cell, once.
+def _before_the_door():
+    """A 0.4 m robot's escape in a room whose door is 0.44 m wide, mapped from inside.
+
+    Returns the controller, its grid (at the full inflation, 0.2 m), the start and the goal.
+    """
     controller = EscapeController("escape", ApfParams(), DRIVE, 0.2)
     room, start, goal = _room_with_door(0.22), np.array([-1.0, 0.0]), np.array([1.0, 0.0])
     controller.update(start, 0.0, goal, percept(room), 0.02)
     grid = controller.grid
     assert grid is not None and grid.inflation == pytest.approx(0.2)
+    return controller, grid, start, goal
+
+
+def test_with_no_way_and_nothing_else_to_forget_the_map_narrows_once():
+    # Hits 0.5 m apart across the door of a 0.4 m robot: grown by 0.2 m on cells of 0.1 m,
+    # no cell across it is free. Guesses and closed ways go first; then the map narrows by
+    # half a cell, once.
+    controller, grid, start, goal = _before_the_door()
     assert grid.navigation(goal).mask[grid.cell(start)]
     controller._closed.append((start, 0.5, 0.0))
     controller._forget_guesses()  # a closed way was forgotten: that is something to try
@@ -301,11 +310,7 @@ def test_a_second_no_way_in_a_row_narrows_though_each_scan_guesses_again():
     # A robot that stands in view of sparse hits guesses walls between them at every scan:
     # there is always a guess to forget. The first answer "no way" forgets them; the second
     # in a row narrows the map all the same. A way found in between starts the count again.
-    controller = EscapeController("escape", ApfParams(), DRIVE, 0.2)
-    room, start, goal = _room_with_door(0.22), np.array([-1.0, 0.0]), np.array([1.0, 0.0])
-    controller.update(start, 0.0, goal, percept(room), 0.02)
-    grid = controller.grid
-    assert grid is not None and grid.inflation == pytest.approx(0.2)
+    controller, grid, start, goal = _before_the_door()
     guessed = np.array([[-1.5, 1.0], [-1.5, 1.1]])  # what the next scan guesses again
     assert grid.guess(guessed) > 0
     controller._forget_guesses()
