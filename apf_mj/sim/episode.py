@@ -73,7 +73,8 @@ class Episode:
         self._opt = scenario.model.opt  # looked up once: each lookup makes a new wrapper
         self._left, self._right = scenario.robot.actuators
         self._wheel_dofs = int(scenario.robot.wheel_dofs[0]), int(scenario.robot.wheel_dofs[1])
-        self._wheel_radius, self._standing = scenario.robot.drive.wheel_radius, True
+        self._wheel_radius = scenario.robot.drive.wheel_radius
+        self._period_start = (0.0, 0.0)  # the wheels' speeds as this period began [rad/s]
         self._progress = ProgressMonitor(config.stuck_window, config.stuck_progress)
         self._motion = MotionMonitor(config.stuck_window, config.stuck_motion)
         self._timestep = scenario.model.opt.timestep
@@ -180,8 +181,7 @@ class Episode:
         """Apply one update's wheel speeds (left, right) [rad/s]; a new ``mode`` opens a window."""
         ctrl = self._ctrl
         ctrl[self._left], ctrl[self._right] = wheels
-        # Whether the robot stands this period: still now, and told to stay so (end).
-        self._standing = self._rim(*self.measured(), *wheels) < STOPPED
+        self._period_start = self.measured()  # for end(): did the robot stand this period?
         if mode != self.mode:
             # A change of strategy (an escape starting or ending) opens a new window.
             self.mode, self.field = mode, mode == "field"
@@ -212,7 +212,9 @@ class Episode:
         """
         self.status, self.detail = status, detail
         if status == Status.COLLISION:
-            self.at_fault = self._rim(*self.measured()) >= STOPPED and not self._standing
+            ctrl = self._ctrl  # still the period's command
+            stood = self._rim(*self._period_start, ctrl[self._left], ctrl[self._right]) < STOPPED
+            self.at_fault = self._rim(*self.measured()) >= STOPPED and not stood
             if not self.at_fault:
                 self.detail += " while standing still"
         return True
