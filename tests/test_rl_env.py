@@ -265,3 +265,17 @@ def test_the_safety_option_is_the_policys_and_the_expert_keeps_its_own():
     assert held.expert.settings.safety.safety_margin == 0.06
     with pytest.raises(apf_mj.ParameterError, match="safety_margin"):
         NavigateEnv(world="empty", settings={"safety_margin": -1})
+
+
+def test_an_environment_nobody_closed_leaves_no_world_files_behind():
+    import gc
+
+    from apf_mj.rl.worlds import WorldSource
+
+    source = WorldSource("random")
+    source.generate(5)
+    folder = source.folder()
+    assert [f.name for f in folder.iterdir()] == ["random_5.xml"]
+    del source
+    gc.collect()
+    assert not folder.exists()

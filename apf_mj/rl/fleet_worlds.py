@@ -9,8 +9,6 @@ generated ones are written to a folder of the source's own.
 
 from __future__ import annotations
 
-import shutil
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,7 +19,7 @@ from apf_mj.errors import InputError, ParameterError
 from apf_mj.model import fleet_scenes
 from apf_mj.model.fleet import Fleet, is_fleet_world, load_fleet
 from apf_mj.model.resources import robot_path
-from apf_mj.rl.worlds import Kept
+from apf_mj.rl.worlds import Kept, Scratch
 
 SCENES = ("swap", "circle", "corridor")
 """The scenes a source generates anew from each reset's seed."""
@@ -60,7 +58,7 @@ class FleetSource:
             ParameterError: ``robots`` out of its range, or given for a file or a swap.
         """
         self.robot = robot_path(str(robot))
-        self._folder: Path | None = None
+        self._scratch = Scratch("apf_mj_rl_fleet_")
         self._kept: Kept[Fleet] = Kept(lambda world: load_fleet(world, self.robot))
         self.scene = worlds if isinstance(worlds, str) and worlds in SCENES else None
         self.robots = robots
@@ -127,12 +125,8 @@ class FleetSource:
 
     def folder(self) -> Path:
         """The source's own folder, for the worlds it writes; made on first use."""
-        if self._folder is None:
-            self._folder = Path(tempfile.mkdtemp(prefix="apf_mj_rl_fleet_"))
-        return self._folder
+        return self._scratch.path()
 
     def close(self) -> None:
         """Remove the source's folder, if it made one."""
-        if self._folder is not None:
-            shutil.rmtree(self._folder, ignore_errors=True)
-            self._folder = None
+        self._scratch.close()

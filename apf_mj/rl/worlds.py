@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import shutil
 import tempfile
+import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -59,6 +60,33 @@ class Kept(Generic[Compiled]):
         return found
 
 
+class Scratch:
+    """A temporary folder, made on first use and removed on :meth:`close`.
+
+    It is removed too when its owner is collected or the interpreter exits, so that an
+    environment nobody closed leaves nothing behind.
+    """
+
+    def __init__(self, prefix: str) -> None:
+        self.prefix = prefix
+        self._path: Path | None = None
+        self._remove: weakref.finalize[[str, bool], Scratch] | None = None
+
+    def path(self) -> Path:
+        """The folder, made now if it does not exist yet."""
+        if self._path is None:
+            self._path = Path(tempfile.mkdtemp(prefix=self.prefix))
+            self._remove = weakref.finalize(self, shutil.rmtree, str(self._path), True)
+        return self._path
+
+    def close(self) -> None:
+        """Remove the folder, if it was made."""
+        if self._remove is not None:
+            self._remove()
+        self._path = None
+        self._remove = None
+
+
 @dataclass(frozen=True)
 class WorldChoice:
     """What a reset picked.
@@ -86,7 +114,7 @@ class WorldSource:
         """
         self.robot = robot_path(str(robot))
         self.random = random
-        self._folder: Path | None = None
+        self._scratch = Scratch("apf_mj_rl_")
         self._kept: Kept[Scenario] = Kept(lambda world: load_scenario(world, self.robot))
         self.files: list[Path] = []
         self.generated = isinstance(worlds, str) and worlds == RANDOM
@@ -130,9 +158,7 @@ class WorldSource:
 
     def folder(self) -> Path:
         """The source's own folder, for the worlds it writes; made on first use."""
-        if self._folder is None:
-            self._folder = Path(tempfile.mkdtemp(prefix="apf_mj_rl_"))
-        return self._folder
+        return self._scratch.path()
 
     def load(self, world: Path, key: int = -1) -> Scenario:
         """The compiled scenario of ``world``, kept for later resets."""
@@ -156,9 +182,7 @@ class WorldSource:
 
     def close(self) -> None:
         """Remove the source's folder, if it made one."""
-        if self._folder is not None:
-            shutil.rmtree(self._folder, ignore_errors=True)
-            self._folder = None
+        self._scratch.close()
 
 
 def write_random_worlds(folder: Path, seeds: Sequence[int],
