@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from collections.abc import Mapping
+from dataclasses import MISSING, dataclass, field, fields
 
 
 @dataclass(frozen=True)
@@ -94,3 +95,40 @@ MOVING = ("at_fault", "min_mover_distance", "min_person_distance", "time_near_pe
 
 WALL_CLOCK = ("wall_time", "realtime_factor")
 """Fields of a :class:`RunRecord` that depend on the machine it ran on; a sweep leaves them out."""
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+_KINDS = {
+    "str": lambda v: isinstance(v, str),
+    "bool": lambda v: isinstance(v, bool),
+    "int": lambda v: isinstance(v, int) and not isinstance(v, bool),
+    "float": _is_number,
+    "list[float]": lambda v: isinstance(v, list) and all(map(_is_number, v)),
+    "list[list[float]]": lambda v: isinstance(v, list) and all(
+        isinstance(p, list) and all(map(_is_number, p)) for p in v),
+}
+"""A check of a value read back from JSON for each kind of :class:`RunRecord` field."""
+
+
+def record_problem(values: Mapping[str, object]) -> str | None:
+    """What keeps ``values`` from being a record, in words; None if nothing does.
+
+    ``values`` is a :meth:`RunRecord.to_dict` read back from a file: a field may be missing or
+    of the wrong kind. Only the fields with defaults and the wall-clock ones (which a sweep
+    leaves out) may be missing.
+    """
+    for f in fields(RunRecord):
+        if f.name not in values:
+            required = f.default is MISSING and f.default_factory is MISSING
+            if required and f.name not in WALL_CLOCK:
+                return f"no {f.name}"
+            continue
+        value = values[f.name]
+        kind, _, optional = str(f.type).partition(" | ")
+        if not (value is None and optional) and not _KINDS[kind](value):
+            return f"{f.name} is {value!r}, not a{'n' if kind == 'int' else ''} {kind}" + (
+                " or null" if optional else "")
+    return None

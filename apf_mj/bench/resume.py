@@ -11,6 +11,7 @@ import json
 from collections.abc import Sequence
 from pathlib import Path
 
+from apf_mj.bench.records import record_problem
 from apf_mj.bench.sweep import Plan, SweepRun
 from apf_mj.errors import InputError, ParameterError
 from apf_mj.outputs import append_line, write_whole
@@ -37,7 +38,13 @@ class ResultLog:
         """
         if not self.path.exists():
             return []
-        lines = self.path.read_text().splitlines()
+        try:
+            lines = self.path.read_text(encoding="utf-8").splitlines()
+        except UnicodeDecodeError as exc:  # a sweep writes JSON in ASCII: this is no log
+            raise InputError(f"{self.path}: not a sweep log (not UTF-8 text, byte "
+                             f"{exc.start})") from None
+        except OSError as exc:
+            raise InputError(f"{self.path}: cannot be read ({exc.strerror})") from None
         records = []
         for number, line in enumerate(lines, 1):
             try:
@@ -78,20 +85,35 @@ def pending(plan_runs: Sequence[SweepRun], log: ResultLog) -> tuple[list[dict], 
     """The records already in ``log`` and the indices of the runs still to do.
 
     Raises:
-        InputError: The log holds a run the plan does not (it is another sweep's), or a run
-            twice.
+        InputError: The log holds a line that is no record of a run of the plan (another
+            sweep's, or one edited by hand), or a run twice.
     """
     ids = {run.run_id: i for i, run in enumerate(plan_runs)}
     done = log.read()
     seen: set[str] = set()
-    for record in done:
-        run_id = record.get("run_id")
+    for line, record in enumerate(done, 1):  # read() keeps every line but a torn last one
+        run_id = record.get("run_id") if isinstance(record, dict) else None
+        if not isinstance(run_id, str):
+            raise InputError(f"{log.path}:{line}: not a run record (no run_id string)")
         if run_id not in ids:
             raise InputError(f"{log.path}: run {run_id!r} is not in this sweep's plan")
+        _check_record(record, plan_runs[ids[run_id]], f"{log.path}:{line}")
         if run_id in seen:
             raise InputError(f"{log.path}: run {run_id!r} is there twice")
         seen.add(run_id)
     return done, [i for run, i in ids.items() if run not in seen]
+
+
+def _check_record(record: dict, run: SweepRun, where: str) -> None:
+    """Refuse a record of ``run`` whose fields a report could not use, or that is not its."""
+    problem = record_problem(record)
+    if problem is None:
+        given = [(name, record.get(name)) for name, _ in run.params]
+        if record.get("seed") != run.seed or given != list(run.params):
+            problem = "its seed or parameters are not those of its run_id"
+    if problem is not None:
+        raise InputError(f"{where}: not a record of run {run.run_id!r} ({problem}); remove "
+                         "the line to run it again")
 
 
 def ordered(plan_runs: Sequence[SweepRun], records: Sequence[dict]) -> list[dict]:
