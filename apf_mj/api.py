@@ -26,7 +26,8 @@ from apf_mj.sim.outcome import Outcome
 
 
 def _world(world: str | Path) -> Path:
-    return file_or_shipped(str(world), builtin_worlds(), "world file", "built-in world")
+    name = _path(world, "world", "a built-in world's name or a world file")
+    return file_or_shipped(str(name), builtin_worlds(), "world file", "built-in world")
 
 
 def _path(value: object, label: str, what: str = "a file path") -> Path:
@@ -34,6 +35,20 @@ def _path(value: object, label: str, what: str = "a file path") -> Path:
     if not isinstance(value, (str, Path)) or not str(value).strip():
         raise ParameterError(f"{label} must be {what}, got {value!r}")
     return Path(value)
+
+
+def _listed(value: object, label: str, what: str) -> list:
+    """``value``, a sequence (or any iterable) of ``what``, as a list; one str or path as one.
+
+    Raises:
+        ParameterError: ``value`` is no iterable, naming ``label``.
+    """
+    if isinstance(value, (str, Path)):
+        return [value]
+    if not isinstance(value, Iterable) or isinstance(value, (bytes, Mapping, Settings)):
+        raise ParameterError(f"{label} must be a sequence of {what}, not "
+                             f"{type(value).__name__}")
+    return list(value)
 
 
 def _config(config: object) -> RunConfig:
@@ -108,6 +123,7 @@ def scenario(world: str | Path = "clutter", robot: str | Path = "diffbot",
     pose = start if start is None or isinstance(start, Pose2D) else \
         Pose2D(*_numbers(start, 3, "start"))
     point = None if goal is None else _numbers(goal, 2, "goal")
+    robot = _path(robot, "robot", "a shipped robot's name or a robot file")
     return load_scenario(_world(world), robot_path(robot), start=pose,
                          goal=None if point is None else (point[0], point[1]))
 
@@ -204,11 +220,12 @@ def simulate_batch(
         raise ParameterError(f"method {method!r} keeps state of its own per run and cannot "
                              "run batched; batched methods: classic, modified")
     run_config = _config(config)
-    worlds = [worlds] if isinstance(worlds, (str, Path)) else worlds  # one world, not letters
-    if not isinstance(worlds, Iterable):
-        raise ParameterError(f"worlds must be a sequence of world names or files, not "
-                             f"{type(worlds).__name__}")
-    cases = [scenario(w, robot) for w in worlds]
+    cases = [scenario(w, robot) for w in _listed(worlds, "worlds", "world names or files")]
+    if settings is not None:  # one per world: one mapping for all is no list of them
+        if isinstance(settings, str):
+            raise ParameterError(f"settings must be a sequence of settings, one per world, not "
+                                 f"str {settings!r}")
+        settings = _listed(settings, "settings", "settings, one per world")
     if settings is not None and len(settings) != len(cases):
         raise ParameterError(f"settings: {len(settings)} for {len(cases)} worlds; give one "
                              "per world, or none")
@@ -273,11 +290,13 @@ def run_bench(
         check_main_guard(f"run_bench(jobs={jobs})")  # before any world is loaded
 
     # A string is one name: "modified" is no list of the methods m, o, d, ...
-    suites = [suites] if isinstance(suites, str) else list(suites)
-    methods = [methods] if isinstance(methods, str) else list(methods)
+    suites = _listed(suites, "suites", "suite names, folders or world files")
+    methods = _listed(methods, "methods", "method names")
     if not suites:
         raise ParameterError("suites: none given; name a suite (such as 'all'), a folder of "
                              "worlds or a world file")
+    suites = [str(_path(name, "a suite", "a suite's name, a folder of worlds or a world file"))
+              for name in suites]  # a folder given as a Path as well as by its name
     unknown = [m for m in methods if not isinstance(m, str) or not _is_method(m)]
     if unknown or not methods:
         raise ParameterError(f"methods: unknown {', '.join(map(repr, unknown)) or 'none given'}"

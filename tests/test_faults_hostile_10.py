@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import json
+import re
+from pathlib import Path
 
 import pytest
 from conftest import one_error
 
+import apf_mj
 from apf_mj.bench.records import WALL_CLOCK, RunRecord
 from apf_mj.cli import main
+from apf_mj.errors import ParameterError
 
 RECORD = RunRecord(status="timeout", reached=False, sim_time=0.1, iterations=6,
                    path_length=0.02, min_clearance=None, final_distance=4.98, wall_time=0.0,
@@ -82,3 +86,56 @@ def test_a_whole_sweep_log_resumes_to_its_report(tmp_path, capsys):
     assert main(["sweep", "--resume", str(tmp_path), "--jobs", "1", "--no-plots",
                  "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["meta"]["runs_this_time"] == 0
+
+
+@pytest.mark.parametrize(("call", "message"), [
+    # Before: AttributeError ('int' object has no attribute 'removesuffix') or TypeError
+    # ('NoneType' object is not iterable) from deep inside.
+    (lambda: apf_mj.run_bench([1]), "a suite must be a suite's name, a folder of worlds or a "
+                                    "world file, got 1"),
+    (lambda: apf_mj.run_bench(None), "suites must be a sequence of suite names, folders or "
+                                     "world files, not NoneType"),
+    (lambda: apf_mj.run_bench(["empty"], None), "methods must be a sequence of method names, "
+                                                "not NoneType"),
+    # Before: TypeError (object of type 'list_iterator' has no len()); and one mapping for all
+    # the worlds was read as a list of its names.
+    (lambda: apf_mj.simulate_batch(["empty"], settings={"eta": 1.0}),
+     "settings must be a sequence of settings, one per world, not dict"),
+    (lambda: apf_mj.simulate_batch(["empty"], settings="eta"),
+     "settings must be a sequence of settings, one per world, not str 'eta'"),
+    # Before: "world file : is a folder", of the working folder.
+    (lambda: apf_mj.simulate(""), "world must be a built-in world's name or a world file, "
+                                  "got ''"),
+    (lambda: apf_mj.simulate("empty", robot=""), "robot must be a shipped robot's name or a "
+                                                 "robot file, got ''"),
+    # Before: TypeError (must be real number, not str) from the placement check.
+    (lambda: apf_mj.simulate("empty", start=apf_mj.Pose2D(0.0, 0.0, "north")),
+     "pose yaw must be a number, got 'north'"),
+    (lambda: apf_mj.Pose2D(None, 0.0), "pose x must be a number, got None"),
+    # Before: TypeError (expected str, bytes or os.PathLike object, not NoneType), TypeError
+    # ('int' object is not iterable), AttributeError ('tuple' object has no attribute 'x').
+    (lambda: apf_mj.load_scenario(None, "robot.xml"), "world_path must be a file path, got "
+                                                      "None"),
+    (lambda: apf_mj.load_scenario("w.xml", "r.xml", goal=1), "goal must be two numbers"),
+    (lambda: apf_mj.load_scenario("w.xml", "r.xml", start=(0, 0, 0)),
+     "start must be a Pose2D or None, not tuple"),
+    # Before: AttributeError ('list' object has no attribute 'items').
+    (lambda: apf_mj.Settings().with_values([("eta", 1.0)]),
+     "settings must be a mapping of names to numbers, not list"),
+    # Before: taken as true, the string "no" included: every sensor every step.
+    (lambda: apf_mj.RunConfig(sense_every_step="no"),
+     "run setting sense_every_step must be True or False, got 'no'"),
+])
+def test_the_api_refuses_more_arguments_of_the_wrong_kind(call, message):
+    with pytest.raises(ParameterError, match=re.escape(message)):
+        call()
+    assert not list(Path().iterdir()), "nothing written in the working folder"
+
+
+def test_run_bench_takes_a_path_for_a_suite_and_a_generator_of_settings_per_world(worlds):
+    # Before: AttributeError ('PosixPath' object has no attribute 'removesuffix').
+    (record,) = apf_mj.run_bench(worlds["empty"], "classic", time_limit=0.2)
+    assert record.world == "empty"
+    (outcome,) = apf_mj.simulate_batch(["empty"], settings=(s for s in [{"eta": 1.5}]),
+                                       config=apf_mj.RunConfig(time_limit=0.2))
+    assert outcome.settings["eta"] == 1.5

@@ -5,6 +5,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import MISSING, dataclass, field, fields
 
+from apf_mj.nav.params import is_number
+
 
 @dataclass(frozen=True)
 class RunRecord:
@@ -97,18 +99,14 @@ WALL_CLOCK = ("wall_time", "realtime_factor")
 """Fields of a :class:`RunRecord` that depend on the machine it ran on; a sweep leaves them out."""
 
 
-def _is_number(value: object) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
 _KINDS = {
     "str": lambda v: isinstance(v, str),
     "bool": lambda v: isinstance(v, bool),
     "int": lambda v: isinstance(v, int) and not isinstance(v, bool),
-    "float": _is_number,
-    "list[float]": lambda v: isinstance(v, list) and all(map(_is_number, v)),
+    "float": is_number,
+    "list[float]": lambda v: isinstance(v, list) and all(map(is_number, v)),
     "list[list[float]]": lambda v: isinstance(v, list) and all(
-        isinstance(p, list) and all(map(_is_number, p)) for p in v),
+        isinstance(p, list) and all(map(is_number, p)) for p in v),
 }
 """A check of a value read back from JSON for each kind of :class:`RunRecord` field."""
 

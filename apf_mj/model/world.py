@@ -14,19 +14,20 @@ bodies (:mod:`apf_mj.model.movers`); a world without one is static.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from apf_mj.errors import MissingPoseError, ModelError, PlacementError
+from apf_mj.errors import MissingPoseError, ModelError, ParameterError, PlacementError
 from apf_mj.model.mjcf_files import compile_spec, load_spec
 from apf_mj.model.movers import Mover, check_routes, find_movers, place_at_start
 from apf_mj.model.robot import MAX_RAYS, Robot, footprint_height, world_hint
 from apf_mj.model.world_checks import MAX_EXTENT, MAX_TIMESTEP, check_geoms, check_support
 from apf_mj.nav.jit import kernel
+from apf_mj.nav.params import is_number
 
 ROBOT_PREFIX = "robot/"
 
@@ -59,7 +60,15 @@ class Pose2D:
     yaw: float = 0.0
 
     def __post_init__(self) -> None:
-        """Take a heading beyond a full turn into [-pi, pi] (:func:`wrap_yaw`)."""
+        """Take a heading beyond a full turn into [-pi, pi] (:func:`wrap_yaw`).
+
+        Raises:
+            ParameterError: ``x``, ``y`` or ``yaw`` is not a number (a str, a bool, None).
+        """
+        for name in ("x", "y", "yaw"):
+            value = getattr(self, name)
+            if not is_number(value):
+                raise ParameterError(f"pose {name} must be a number, got {value!r}", name)
         object.__setattr__(self, "yaw", wrap_yaw(self.yaw))
 
     @property
@@ -288,9 +297,22 @@ def load_scenario(
         goal: Goal position [m]; overrides the world's ``goal`` site.
 
     Raises:
+        ParameterError: A path that is no str or path, a start that is no Pose2D, or a goal
+            that is not two numbers.
         ModelError: A file does not load, the robot lacks a part, the start or goal is missing,
             inside an obstacle, or the robot collides at its start.
     """
+    for path, label in ((world_path, "world_path"), (robot_path, "robot_path")):
+        if not isinstance(path, (str, Path)) or not str(path).strip():
+            raise ParameterError(f"{label} must be a file path, got {path!r}", label)
+    if start is not None and not isinstance(start, Pose2D):
+        raise ParameterError(f"start must be a Pose2D or None, not {type(start).__name__}",
+                             "start")
+    if goal is not None:
+        pair = tuple(goal) if isinstance(goal, Iterable) else ()
+        if len(pair) != 2 or not all(is_number(v) for v in pair):
+            raise ParameterError(f"goal must be two numbers (x, y) or None, got {goal!r}",
+                                 "goal")
     world_path, robot_path = Path(world_path), Path(robot_path)
     world = load_spec(world_path, "world")
     robot_spec = load_spec(robot_path, "robot", MAX_RAYS)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any, TypeVar
 
@@ -26,6 +27,9 @@ def override(instances: Sequence[Any], values: Mapping[str, str | float]) -> lis
     Raises:
         ParameterError: A name is unknown or a value is not a number (or out of range).
     """
+    if not isinstance(values, Mapping):  # a list of pairs, a "name=value" string
+        raise ParameterError(f"settings must be a mapping of names to numbers, not "
+                             f"{type(values).__name__}")
     owners: dict[str, int] = {}
     for index, instance in enumerate(instances):
         for name in field_names(instance):
@@ -50,6 +54,11 @@ def override(instances: Sequence[Any], values: Mapping[str, str | float]) -> lis
         changes[owners[name]][name] = value
     return [dataclasses.replace(instance, **change) if change else instance
             for instance, change in zip(instances, changes, strict=True)]
+
+def is_number(value: object) -> bool:
+    """Whether ``value`` is a real number (a NumPy one too), not a bool, str or None."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
 
 def check_numbers(instance: Any, non_negative: Iterable[str] = (), label: str = "parameter",
                   only: Iterable[str] | None = None) -> None:

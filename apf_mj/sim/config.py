@@ -48,6 +48,9 @@ class RunConfig:
         check_numbers(self, label="run setting", only=(
             "control_period", "time_limit", "goal_tolerance", "stuck_window", "stuck_progress",
             "stuck_motion"))
+        if not isinstance(self.sense_every_step, bool):  # "no" would be taken as yes
+            raise ParameterError(f"run setting sense_every_step must be True or False, got "
+                                 f"{self.sense_every_step!r}", "sense_every_step")
         if self.perception not in PERCEPTIONS:
             raise ParameterError(
                 f"unknown perception {self.perception!r}; known: {', '.join(PERCEPTIONS)}",
