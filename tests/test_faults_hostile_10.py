@@ -6,6 +6,7 @@ import json
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import one_error
 
@@ -139,3 +140,82 @@ def test_run_bench_takes_a_path_for_a_suite_and_a_generator_of_settings_per_worl
     (outcome,) = apf_mj.simulate_batch(["empty"], settings=(s for s in [{"eta": 1.5}]),
                                        config=apf_mj.RunConfig(time_limit=0.2))
     assert outcome.settings["eta"] == 1.5
+
+
+def _navigate(**kwargs):
+    pytest.importorskip("gymnasium", reason="the rl extra (gymnasium) is not installed")
+    from apf_mj.rl.env import NavigateEnv
+
+    return NavigateEnv(**kwargs)
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    # Before: TypeError ('NoneType' object is not iterable).
+    ({"worlds": None}, "worlds must be 'random', a suite's name, barn:DIR, or world names or "
+                       "files, not NoneType"),
+    # Before: TypeError (cannot convert dictionary update sequence element #0 to a sequence).
+    ({"world": "empty", "settings": [1]}, "settings must be a mapping of names to numbers, "
+                                          "not list"),
+    # Before: AttributeError at once, or at the first step for reward and observation.
+    ({"world": "empty", "config": {}}, "config must be RunConfig, not dict"),
+    ({"world": "empty", "reward": {}}, "reward must be RewardParams, not dict"),
+    ({"world": "empty", "observation": {}}, "observation must be ObservationParams, not dict"),
+    ({"random_worlds": {}}, "random_worlds must be RandomWorldParams, not dict"),
+    # Before: accepted, and a failure at the first render; "no" switched the safety layer on.
+    ({"world": "empty", "render_mode": "rgb_array", "render_size": (0, -1)},
+     "render_size must be (width, height), each 16 to 4096 px, got (0, -1)"),
+    ({"world": "empty", "safety": "no"}, "safety must be True or False, got 'no'"),
+])
+def test_the_environment_refuses_arguments_of_the_wrong_kind(kwargs, message):
+    with pytest.raises(ParameterError, match=re.escape(message)):
+        _navigate(**kwargs)
+
+
+@pytest.mark.parametrize(("options", "message"), [
+    # Before: IndexError, or (-1) silently the last world; ValueError for "x".
+    ({"world": 1}, "options['world'] must be 0 to 0, the index of a listed world, got 1"),
+    ({"world": -1}, "options['world'] must be 0 to 0, the index of a listed world, got -1"),
+    ({"world": "x"}, "options['world'] must be 0 to 0, the index of a listed world, got 'x'"),
+    # Before: AttributeError ('list' object has no attribute 'get').
+    ([1], "options must be a dict or None, not list"),
+])
+def test_a_reset_asking_for_a_world_it_has_not_is_refused(options, message):
+    env = _navigate(world="empty")
+    with pytest.raises(ParameterError, match=re.escape(message)):
+        env.reset(options=options)
+    env.reset(options={"world": 0})  # the one world it has
+
+
+@pytest.mark.parametrize("action", [
+    # Before: ValueError (cannot reshape array of size 3 into shape (1,2)), and (could not
+    # convert string to float: 'go').
+    np.zeros(3), "go", None])
+def test_a_step_with_no_action_of_two_numbers_is_refused(action):
+    env = _navigate(world="empty")
+    env.reset(seed=0)
+    with pytest.raises(ParameterError, match=re.escape("an action is two numbers (v, omega) "
+                                                       "in [-1, 1], got ")):
+        env.step(action)
+    env.step([0.5, 0.0])  # the run goes on
+
+
+def test_the_multi_agent_environment_refuses_what_is_no_world_or_action():
+    pytest.importorskip("gymnasium", reason="the rl extra (gymnasium) is not installed")
+    pytest.importorskip("pettingzoo", reason="the rl extra (pettingzoo) is not installed")
+    import apf_mj.rl
+
+    # Before: TypeError ('NoneType' object is not iterable), at the making and at a step.
+    with pytest.raises(ParameterError, match=re.escape(
+            "worlds must be a scene's name (swap, circle, corridor) or world files, not "
+            "NoneType")):
+        apf_mj.rl.parallel_env(worlds=None)
+    env = apf_mj.rl.parallel_env(worlds="swap")
+    env.reset(seed=0)
+    with pytest.raises(ParameterError, match="actions must be a dict of each agent's action, "
+                                             "not NoneType"):
+        env.step(None)
+    with pytest.raises(ParameterError, match=re.escape(
+            "options['world'] must be a whole number >= 0, the seed of a generated world, "
+            "got -1")):
+        env.reset(options={"world": -1})
+    env.step({agent: [0.5, 0.0] for agent in env.agents})

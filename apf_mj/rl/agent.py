@@ -18,6 +18,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
+from apf_mj.errors import ParameterError
 from apf_mj.model.world import Scenario
 from apf_mj.nav.methods import Settings
 from apf_mj.nav.policy import EXTRA, ObservationParams, PolicyController
@@ -55,6 +56,47 @@ ACTION_SPACE = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
 """(v / v_max, omega / omega_max): the twist over the robot's limits."""
 
 
+def actions_of(actions: object, count: int) -> np.ndarray:
+    """``count`` actions, two numbers each (v, omega), as an array (count, 2).
+
+    Raises:
+        ParameterError: ``actions`` are not ``count`` pairs of numbers.
+    """
+    try:
+        array = np.asarray(actions, dtype=float)
+    except (TypeError, ValueError):
+        array = np.empty(0)
+    if array.size != 2 * count or (array.ndim and array.shape[-1] != 2):
+        what = "an action is two numbers (v, omega)" if count == 1 else \
+            f"actions are {count} pairs of numbers (v, omega)"
+        raise ParameterError(f"{what} in [-1, 1], got {actions!r}")
+    return array.reshape(count, 2)
+
+
+def flag(value: object, label: str) -> bool:
+    """``value``, True or False (not a string such as ``"no"``, which Python takes as true).
+
+    Raises:
+        ParameterError: ``value`` is no bool, naming ``label``.
+    """
+    if not isinstance(value, (bool, np.bool_)):
+        raise ParameterError(f"{label} must be True or False, got {value!r}")
+    return bool(value)
+
+
+def check_render_size(size: object) -> None:
+    """Refuse a ``render_size`` that is not (width, height) of 16 to 4096 px each.
+
+    Raises:
+        ParameterError: Naming the size given.
+    """
+    if not (isinstance(size, (tuple, list)) and len(size) == 2 and all(
+            isinstance(v, (int, np.integer)) and not isinstance(v, bool) and 16 <= v <= 4096
+            for v in size)):
+        raise ParameterError(f"render_size must be (width, height), each 16 to 4096 px, got "
+                             f"{size!r}")
+
+
 class AgentRun:
     """One robot driven by an agent's twists: each step's drive, verdict, reward and info.
 
@@ -68,6 +110,11 @@ class AgentRun:
 
     def __init__(self, config: RunConfig, reward: RewardParams, settings: Settings,
                  expert: Expert | None, observation: ObservationParams) -> None:
+        for value, kind, label in ((config, RunConfig, "config"), (reward, RewardParams, "reward"),
+                                   (observation, ObservationParams, "observation")):
+            if not isinstance(value, kind):
+                raise ParameterError(f"{label} must be {kind.__name__}, not "
+                                     f"{type(value).__name__}")
         self.config, self.reward_params, self.observation_params = config, reward, observation
         self.settings, self.expert = settings, expert
         self._episode: Episode | None = None
@@ -138,8 +185,7 @@ class AgentRun:
         if episode is None or self._ended is not None:
             raise gymnasium.error.ResetNeeded("call reset() before step(), and after an end")
         assert self.drivers is not None  # made at the reset
-        _, _, wheels = self.drivers.drive([self.slot],
-                                          np.asarray(action, dtype=float).reshape(1, 2))
+        _, _, wheels = self.drivers.drive([self.slot], actions_of(action, 1))
         return self.command_wheels(wheels[0])
 
     def command_wheels(self, wheels: np.ndarray) -> bool:

@@ -20,10 +20,17 @@ from apf_mj.errors import ParameterError
 from apf_mj.model.generators import RandomWorldParams
 from apf_mj.nav.methods import Settings
 from apf_mj.nav.policy import ObservationParams
-from apf_mj.rl.agent import ACTION_SPACE, TRAINING_CONFIG, AgentRun, observation_space
+from apf_mj.rl.agent import (
+    ACTION_SPACE,
+    TRAINING_CONFIG,
+    AgentRun,
+    check_render_size,
+    flag,
+    observation_space,
+)
 from apf_mj.rl.expert import Expert
 from apf_mj.rl.reward import RewardParams
-from apf_mj.rl.worlds import RANDOM, TRAINING_WORLDS, WorldChoice, WorldSource
+from apf_mj.rl.worlds import RANDOM, TRAINING_WORLDS, WorldChoice, WorldSource, wanted_world
 from apf_mj.sim.config import RunConfig
 
 
@@ -67,12 +74,15 @@ class NavigateEnv(gymnasium.Env, AgentRun):
             raise ParameterError("give world or suite, not both")
         chosen: str | Path | Sequence[str | Path] = (
             [world] if world is not None else suite if suite is not None else worlds)
+        if render_mode is not None:
+            check_render_size(render_size)
         self.source = WorldSource(chosen, robot, random_worlds)
-        given = Settings().with_values(dict(settings or {}))
+        given = Settings().with_values(settings if settings is not None else {})
         # The policy's settings: the ones given, the safety layer as ``safety`` asks. The
         # expert runs as its method runs anywhere: with its safety layer, unless the settings
         # given switch it off.
-        AgentRun.__init__(self, config, reward, given.with_values({"safety": 1 if safety else 0}),
+        policy = given.with_values({"safety": 1 if flag(safety, "safety") else 0})
+        AgentRun.__init__(self, config, reward, policy,
                           Expert(expert, given) if expert is not None else None, observation)
         self.render_mode, self.render_size = render_mode, render_size
         self.probe = probe = self.source.pick(np.random.default_rng(0)).scenario
@@ -100,14 +110,13 @@ class NavigateEnv(gymnasium.Env, AgentRun):
         ``K``, instead.
         """
         super().reset(seed=seed)
-        wanted = (options or {}).get("world")
+        wanted = wanted_world(options, None if self.source.generated else len(self.source.files))
         if wanted is None:
             choice = self.source.pick(self.np_random)
         elif self.source.generated:
-            choice = WorldChoice(self.source.generate(int(wanted)), int(wanted))
+            choice = WorldChoice(self.source.generate(wanted), wanted)
         else:
-            index = int(wanted)
-            choice = WorldChoice(self.source.load(self.source.files[index], index), index)
+            choice = WorldChoice(self.source.load(self.source.files[wanted], wanted), wanted)
         obs = self._start(choice)
         return obs, self.step_info(None, {})
 

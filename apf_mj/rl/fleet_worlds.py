@@ -21,7 +21,7 @@ from apf_mj.errors import InputError, ParameterError
 from apf_mj.model import fleet_scenes
 from apf_mj.model.fleet import Fleet, is_fleet_world, load_fleet
 from apf_mj.model.resources import robot_path
-from apf_mj.rl.worlds import Kept
+from apf_mj.rl.worlds import Kept, listed_worlds
 
 SCENES = ("swap", "circle", "corridor")
 """The scenes a source generates anew from each reset's seed."""
@@ -70,7 +70,8 @@ class FleetSource:
                 raise ParameterError("robots: only a circle or corridor scene takes a count",
                                      "robots")
         if self.scene is None:
-            names = [worlds] if isinstance(worlds, (str, Path)) else list(worlds)
+            names = listed_worlds(worlds, f"a scene's name ({', '.join(SCENES)}) or world "
+                                          "files")
             if not names:
                 raise InputError("worlds: none given")
             for name in names:

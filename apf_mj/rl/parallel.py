@@ -34,11 +34,11 @@ from apf_mj.model.fleet import Fleet
 from apf_mj.nav.methods import Settings
 from apf_mj.nav.policy import ObservationParams
 from apf_mj.rl import MAX_EPISODE_STEPS
-from apf_mj.rl.agent import ACTION_SPACE, TRAINING_CONFIG, AgentRun, observation_space
+from apf_mj.rl.agent import ACTION_SPACE, TRAINING_CONFIG, AgentRun, flag, observation_space
 from apf_mj.rl.expert import Expert
 from apf_mj.rl.fleet_worlds import FleetChoice, FleetSource
 from apf_mj.rl.reward import RewardParams
-from apf_mj.rl.worlds import WorldChoice
+from apf_mj.rl.worlds import WorldChoice, wanted_world
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.fleet import SharedPhysics, shared_runs
 
@@ -99,9 +99,8 @@ class NavigateParallelEnv(ParallelEnv):
         self.render_mode = None
         self.source = FleetSource(worlds, robot, robots)
         self.config, self.max_episode_steps = config, max_episode_steps
-        named = dict(settings or {})
-        given = Settings().with_values(named).for_world(True)
-        policy = given.with_values({"safety": 1 if safety else 0})
+        given = Settings().with_values(settings if settings is not None else {}).for_world(True)
+        policy = given.with_values({"safety": 1 if flag(safety, "safety") else 0})
         probe = self.source.choose(0).fleet  # the first listed world, or seed 0's scene
         self.possible_agents: list[str] = list(probe.names)
         self.runs = {name: AgentRun(config, reward, policy,
@@ -149,9 +148,10 @@ class NavigateParallelEnv(ParallelEnv):
         """
         if seed is not None or self._rng is None:
             self._rng, _ = seeding.np_random(seed)
-        wanted = (options or {}).get("world")
+        wanted = wanted_world(options, len(self.source.files) if self.source.scene is None
+                              else None)
         choice = (self.source.pick(self._rng) if wanted is None
-                  else self.source.choose(int(wanted)))
+                  else self.source.choose(wanted))
         fleet = self._start(choice)
         self.agents = list(self.possible_agents)
         self._steps = 0
@@ -178,12 +178,15 @@ class NavigateParallelEnv(ParallelEnv):
                 done are ignored.
 
         Raises:
-            ParameterError: An agent going has no action.
+            ParameterError: ``actions`` is no dict, or an agent going has no action.
             gymnasium.error.ResetNeeded: Before a reset, or once every agent is done.
         """
         physics = self._physics
         if physics is None or not self.agents:
             raise gymnasium.error.ResetNeeded("call reset() before step(), and after the end")
+        if not isinstance(actions, Mapping):
+            raise ParameterError(f"actions must be a dict of each agent's action, not "
+                                 f"{type(actions).__name__}")
         missing = [agent for agent in self.agents if agent not in actions]
         if missing:
             raise ParameterError(f"no action for {', '.join(missing)}: every agent going "

@@ -22,6 +22,7 @@ from gymnasium.vector.utils import batch_space
 
 from apf_mj.errors import ParameterError
 from apf_mj.rl import MAX_EPISODE_STEPS
+from apf_mj.rl.agent import actions_of
 from apf_mj.rl.env import NavigateEnv
 from apf_mj.sim.episode import Episode
 from apf_mj.sim.policy_drivers import PolicyDrivers
@@ -186,7 +187,7 @@ class NavigateVectorEnv(VectorEnv):
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                   np.ndarray, dict[str, Any]]:
         """Step every run one control period; runs that ended at the last step start again."""
-        actions = np.asarray(actions, dtype=float).reshape(self.num_envs, 2)
+        actions = actions_of(actions, self.num_envs)
         observations = np.empty((self.num_envs, self._size), dtype=np.float32)
         rewards = np.zeros(self.num_envs)
         terminated = np.zeros(self.num_envs, dtype=bool)

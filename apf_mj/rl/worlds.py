@@ -7,16 +7,17 @@ generated and converted worlds are written to a folder of the source's own.
 
 from __future__ import annotations
 
+import numbers
 import shutil
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Generic, TypeVar
 
 import numpy as np
 
-from apf_mj.errors import InputError
+from apf_mj.errors import InputError, ParameterError
 from apf_mj.model.generators import RandomWorldParams, generate, world_xml
 from apf_mj.model.resources import builtin_worlds, robot_path, suite_worlds
 from apf_mj.model.world import Scenario, load_scenario
@@ -85,6 +86,9 @@ class WorldSource:
                 listed world is loaded now, so that a bad one fails before training).
         """
         self.robot = robot_path(str(robot))
+        if not isinstance(random, RandomWorldParams):
+            raise ParameterError(f"random_worlds must be RandomWorldParams, not "
+                                 f"{type(random).__name__}")
         self.random = random
         self._folder: Path | None = None
         self._kept: Kept[Scenario] = Kept(lambda world: load_scenario(world, self.robot))
@@ -97,7 +101,8 @@ class WorldSource:
     def _files(self, worlds: str | Path | Sequence[str | Path]) -> list[Path]:
         if isinstance(worlds, str) and worlds.startswith(BARN):
             return self._barn(Path(worlds[len(BARN):]))
-        names = [worlds] if isinstance(worlds, (str, Path)) else list(worlds)
+        names = listed_worlds(worlds, "'random', a suite's name, barn:DIR, or world names or "
+                                      "files")
         if not names:
             raise InputError("worlds: none given")
         files: list[Path] = []
@@ -159,6 +164,49 @@ class WorldSource:
         if self._folder is not None:
             shutil.rmtree(self._folder, ignore_errors=True)
             self._folder = None
+
+
+def listed_worlds(worlds: object, what: str) -> list[str | Path]:
+    """``worlds``, one name or file or a sequence of them, as a list.
+
+    Raises:
+        ParameterError: ``worlds`` is neither, saying it must be ``what``.
+    """
+    if isinstance(worlds, (str, Path)):
+        return [worlds]
+    if not isinstance(worlds, Iterable) or isinstance(worlds, Mapping):
+        raise ParameterError(f"worlds must be {what}, not {type(worlds).__name__}")
+    names = list(worlds)
+    for name in names:
+        if not isinstance(name, (str, Path)):
+            raise ParameterError(f"worlds must be {what}; {name!r} is no name or file")
+    return names
+
+
+def wanted_world(options: object, listed: int | None) -> int | None:
+    """The ``world`` a reset's ``options`` ask for; None if they ask for none.
+
+    Args:
+        options: A reset's options: None or a dict, maybe with ``world``.
+        listed: How many worlds the source lists (the ``world`` is an index into them), or
+            None where it generates them (the ``world`` is a seed).
+
+    Raises:
+        ParameterError: ``options`` is no dict, or its ``world`` is no whole number in range.
+    """
+    if options is None:
+        return None
+    if not isinstance(options, Mapping):
+        raise ParameterError(f"options must be a dict or None, not {type(options).__name__}")
+    wanted = options.get("world")
+    if wanted is None:
+        return None
+    index = int(wanted) if isinstance(wanted, numbers.Integral) else -1
+    if isinstance(wanted, bool) or index < 0 or (listed is not None and index >= listed):
+        what = (f"0 to {listed - 1}, the index of a listed world" if listed is not None
+                else "a whole number >= 0, the seed of a generated world")
+        raise ParameterError(f"options['world'] must be {what}, got {wanted!r}")
+    return index
 
 
 def write_random_worlds(folder: Path, seeds: Sequence[int],
