@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import json
+import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -219,3 +222,33 @@ def test_the_multi_agent_environment_refuses_what_is_no_world_or_action():
             "got -1")):
         env.reset(options={"world": -1})
     env.step({agent: [0.5, 0.0] for agent in env.agents})
+
+
+def _python(code: str, **env: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env={**os.environ, **env}, timeout=600, check=False)
+
+
+def test_a_numba_setting_numba_cannot_start_with_is_one_line():
+    # Before: a traceback from numba's import at the first kernel's call, exit 1.
+    done = _python("import sys; from apf_mj.cli import main; sys.exit(main(['run', '--world', "
+                   "'empty', '--no-record', '--time-limit', '0.1']))", NUMBA_NUM_THREADS="0")
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.splitlines() == [
+        "apf-mj: error: numba cannot start (ValueError: Number of threads specified must be "
+        "> 0.); its environment variables: NUMBA_NUM_THREADS=0"]
+
+
+def test_a_numba_setting_numba_ignores_is_said_in_one_line_and_ignored_here_too(monkeypatch):
+    # Before: numba's warning with a traceback in it; and apf_mj took NUMBA_DISABLE_JIT=abc
+    # for "no compiling" (no announcement, no record of the kernels), while numba compiled.
+    done = _python("from apf_mj.nav import jit; jit._import_numba()", NUMBA_DISABLE_JIT="abc")
+    assert done.returncode == 0
+    assert done.stderr.splitlines() == [
+        "apf-mj: warning: numba: Environment variable 'NUMBA_DISABLE_JIT' is defined but its "
+        "associated value 'abc' could not be parsed. It is ignored."]
+    from apf_mj.nav import jit
+
+    for value, disabled in (("abc", False), ("", False), ("0", False), ("1", True)):
+        monkeypatch.setenv("NUMBA_DISABLE_JIT", value)
+        assert jit._disabled() is disabled

@@ -32,6 +32,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar, cast
 
+from apf_mj.errors import InputError
+
 F = TypeVar("F", bound=Callable[..., Any])
 
 _PACKAGE = Path(__file__).resolve().parent.parent
@@ -138,10 +140,7 @@ def compile_all() -> None:
     with _making:
         if not _pending:
             return
-        from numba import njit
-        from numba.core import config as numba_config
-
-        config: Any = numba_config  # its settings are set at import, unknown to a type checker
+        njit, config = _import_numba()
         folder, before = (_folder[0] if _folder else cache_folder()), config.CACHE_DIR
         if not _folder:
             _folder.append(folder)
@@ -164,6 +163,37 @@ def compile_all() -> None:
                 origin = getattr(value, "_kernel_origin", None)
                 if origin in _made:
                     namespace[key] = _made[origin]
+
+
+def _import_numba() -> tuple[Any, Any]:
+    """The ``njit`` of numba and its ``config`` (its settings, set at import, untyped), now.
+
+    numba reads its ``NUMBA_*`` environment variables as it is imported: a value it cannot
+    parse it ignores, with a warning that holds a traceback (said here in one line instead),
+    and one it cannot use (``NUMBA_NUM_THREADS=0``) stops the import.
+
+    Raises:
+        InputError: numba cannot be imported with this environment; the message names the
+            ``NUMBA_*`` variables set.
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        try:
+            from numba import njit
+            from numba.core import config
+        except Exception as exc:  # noqa: BLE001 - whatever numba raises, it cannot start
+            given = ", ".join(f"{k}={v}" for k, v in sorted(os.environ.items())
+                              if k.startswith("NUMBA_")) or "none set"
+            raise InputError(f"numba cannot start ({type(exc).__name__}: {exc}); its "
+                             f"environment variables: {given}") from None
+    for warning in caught:
+        text = str(warning.message)
+        if text.startswith("Environment variable "):
+            print(f"apf-mj: warning: numba: {text.splitlines()[0]} It is ignored.",
+                  file=sys.stderr)
+        else:  # another warning of numba's import: as it would have been shown
+            warnings.warn_explicit(warning.message, warning.category, warning.filename,
+                                   warning.lineno)
+    return njit, config
 
 
 def _jit(function: Callable[..., Any], njit: Callable[..., Any], cached: bool) -> Any:
@@ -318,8 +348,15 @@ def _read_usage(folder: Path | None, label: str) -> list[tuple[str, str]] | None
 
 
 def _disabled() -> bool:
-    """Whether numba runs the kernels as Python (``NUMBA_DISABLE_JIT=1``)."""
-    return os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
+    """Whether numba runs the kernels as Python (``NUMBA_DISABLE_JIT=1``).
+
+    Read as numba reads it: a whole number, not 0; a value that is none (``abc``, empty) numba
+    ignores, and compiles.
+    """
+    try:
+        return int(os.environ.get("NUMBA_DISABLE_JIT", "0")) != 0
+    except ValueError:
+        return False
 
 
 def _cached_signatures(dispatcher: Any) -> list[Any] | None:
