@@ -252,3 +252,18 @@ def test_a_numba_setting_numba_ignores_is_said_in_one_line_and_ignored_here_too(
     for value, disabled in (("abc", False), ("", False), ("0", False), ("1", True)):
         monkeypatch.setenv("NUMBA_DISABLE_JIT", value)
         assert jit._disabled() is disabled
+
+
+@pytest.mark.parametrize(("worlds", "said"), [
+    # Before: a list of a billion indices built in memory, until the kernel killed the process.
+    ("1-1000000000", "'1-1000000000' names more than 100,000 indices; select fewer (BARN has "
+                     "300)"),
+    # Before: "invalid literal for int() with base 10: '²'" (a digit to str.isdigit).
+    ("²", "expected indices like 0,6,12 or 0-9, got '²'"),
+])
+def test_bench_barn_refuses_a_selection_beyond_any_dataset(tmp_path, capsys, worlds, said):
+    (tmp_path / "world_1.world").write_text("<sdf/>")
+    assert main(["bench", "barn", str(tmp_path), "--worlds", worlds, "--jobs", "1",
+                 "--out", str(tmp_path / "out")]) == 2
+    assert one_error(capsys) == f"apf-mj: error: argument --worlds: {said}"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["world_1.world"]

@@ -203,16 +203,27 @@ def load_optimal_time(folder: Path, index: int) -> float:
     return optimal_time(cells)
 
 
+def _whole(text: str) -> bool:
+    """Whether ``text`` is a whole number of the digits 0-9 (``²`` is a digit to Python)."""
+    return text.isascii() and text.isdigit()
+
+
 def parse_selection(text: str) -> list[int]:
     """``0,6,12`` or ``0-9,20`` -> indices."""
     return list(parse_worlds(text).indices)
+
+
+MOST_SELECTED = 100_000
+"""Most world indices ``--worlds`` may select (BARN has 300): ``1-1000000000`` would be a list
+of a billion numbers in memory before any world is looked for."""
 
 
 def parse_worlds(text: str) -> Selection:
     """``0,6,12`` or ``0-9,20`` -> the indices, and which were listed one by one.
 
     Raises:
-        ValueError: Not a list of indices and ranges.
+        ValueError: Not a list of indices and ranges, or one of more than
+            :data:`MOST_SELECTED`.
     """
     indices: list[int] = []
     listed: set[int] = set()
@@ -221,8 +232,11 @@ def parse_worlds(text: str) -> Selection:
         if not part:
             continue
         lo, sep, hi = part.partition("-")
-        if not lo.isdigit() or (sep and not hi.isdigit()):
+        if not _whole(lo) or (sep and not _whole(hi)):
             raise ValueError(f"expected indices like 0,6,12 or 0-9, got {text!r}")
+        if len(indices) + (int(hi) - int(lo) + 1 if sep else 1) > MOST_SELECTED:
+            raise ValueError(f"{text!r} names more than {MOST_SELECTED:,} indices; select "
+                             "fewer (BARN has 300)")
         if sep:
             indices.extend(range(int(lo), int(hi) + 1))
         else:
