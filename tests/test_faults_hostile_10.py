@@ -267,3 +267,18 @@ def test_bench_barn_refuses_a_selection_beyond_any_dataset(tmp_path, capsys, wor
                  "--out", str(tmp_path / "out")]) == 2
     assert one_error(capsys) == f"apf-mj: error: argument --worlds: {said}"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["world_1.world"]
+
+
+@pytest.mark.parametrize(("image", "said"), [
+    # Before: "no such file", of a folder and of a device that are there.
+    (".", "is a folder"), ("/dev/null", "a device, not a regular file"),
+    ("nope.pgm", "no such file")])
+def test_a_map_image_that_is_no_file_says_what_it_is(tmp_path, capsys, image, said):
+    source = tmp_path / "map.yaml"
+    source.write_text(f"image: {image}\nresolution: 0.1\norigin: [0, 0, 0]\nnegate: 0\n"
+                      "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    assert main(["world", "import-map", str(source), "-o", str(tmp_path / "w.xml"),
+                 "--start", "0.5,0.5,0", "--goal", "1.5,1.5"]) == 2
+    where = Path(image) if Path(image).is_absolute() else tmp_path / image
+    assert one_error(capsys) == (f"apf-mj: error: map {source}: image {where}: {said}")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["map.yaml"]

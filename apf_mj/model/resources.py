@@ -147,14 +147,14 @@ def file_or_shipped(text: str, shipped: dict[str, Path], label: str, kind: str) 
         return path
     if text in shipped:
         return shipped[text]
-    instead = _not_a_file(path)
+    instead = not_a_file(path)
     if instead is not None:
         raise InputError(f"{label} {text}: {instead}")
     raise InputError(f"{label} {text}: no such file, and no {kind} of that name "
                      f"({kind.split()[0]}: {', '.join(shipped) or 'none'})")
 
 
-def _not_a_file(path: Path) -> str | None:
+def not_a_file(path: Path) -> str | None:
     """What is at ``path`` instead of a regular file; None if nothing is."""
     import stat
 

@@ -32,6 +32,7 @@ from apf_mj.errors import InputError, ParameterError
 from apf_mj.model.floorplan import shortest_path_length
 from apf_mj.model.mjcf import goal_site, start_site, world_document, write_whole
 from apf_mj.model.rectangles import merge_cells
+from apf_mj.model.resources import not_a_file
 from apf_mj.model.world_checks import MAX_EXTENT
 from apf_mj.outputs import check_target
 
@@ -297,7 +298,7 @@ def read_map(path: Path) -> OccupancyMap:
     if not image.is_absolute():
         image = Path(path).parent / image
     if not image.is_file():
-        raise InputError(f"{where}: image {image}: no such file")
+        raise InputError(f"{where}: image {image}: {not_a_file(image) or 'no such file'}")
     try:
         if image.read_bytes()[:2] in (b"P2", b"P5"):
             value, alpha = read_pgm(image), None
