@@ -19,6 +19,7 @@ from apf_mj.errors import ParameterError
 from apf_mj.model.resources import builtin_worlds, file_or_shipped, robot_path
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
 from apf_mj.nav.methods import METHOD_NAMES, Settings, check_method, controller_for
+from apf_mj.outputs import names_a_folder
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.limits import check_run
 from apf_mj.sim.loop import Observer, run
@@ -170,6 +171,8 @@ def simulate(
     given = _observers(observers)
     run_config = _config(config)
     target = None if record is None else _path(record, "record")
+    if target is not None and names_a_folder(str(record)):  # the Path would drop the slash
+        raise ParameterError(f"record must be a file path, got {record!r}, a folder's path")
     case = scenario(world, robot, start, goal)
     chosen = _settings(settings, profile).for_world(bool(case.movers))
     controller = controller_for(case.robot, method, chosen)

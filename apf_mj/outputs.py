@@ -116,6 +116,15 @@ def writing(path: Path | str, label: str = "output") -> Iterator[None]:
             from None
 
 
+def names_a_folder(text: str) -> bool:
+    """Whether ``text``, given as a file's path, is by its form a folder's.
+
+    One that ends in a separator, or ``.`` or ``..``: ``Path("run.mcap/")`` is ``run.mcap``,
+    and the slash, which says "a folder", would be dropped.
+    """
+    return text.rstrip() != text.rstrip().rstrip("/" + os.sep) or text.strip() in (".", "..")
+
+
 def partial_path(target: Path | str) -> Path:
     """Where ``target`` is written until it is finished: ``<target>.partial``."""
     target = Path(target)

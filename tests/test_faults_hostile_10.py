@@ -282,3 +282,12 @@ def test_a_map_image_that_is_no_file_says_what_it_is(tmp_path, capsys, image, sa
     where = Path(image) if Path(image).is_absolute() else tmp_path / image
     assert one_error(capsys) == (f"apf-mj: error: map {source}: image {where}: {said}")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["map.yaml"]
+
+
+def test_simulate_refuses_a_folder_s_path_for_its_recording(tmp_path):
+    # Before: the run recorded to a file named "logs", the slash dropped; the command line
+    # refused the same path ("expected a file, got 'logs/', a folder's path").
+    with pytest.raises(ParameterError, match=re.escape(
+            "record must be a file path, got 'logs/', a folder's path")):
+        apf_mj.simulate("empty", record="logs/", config=apf_mj.RunConfig(time_limit=0.2))
+    assert list(tmp_path.iterdir()) == []

@@ -27,6 +27,7 @@ from apf_mj.model.resources import (
 )
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
 from apf_mj.nav.methods import Settings, check_method
+from apf_mj.outputs import names_a_folder
 
 EXIT_REACHED = 0
 EXIT_NOT_REACHED = 1
@@ -147,11 +148,8 @@ def path(text: str) -> Path:
 
 
 def file_path(text: str) -> Path:
-    """A file's path (:func:`path`): not one that ends in a separator, a folder's.
-
-    ``Path("run.mp4/")`` is ``run.mp4``: the slash, which says "a folder", would be dropped.
-    """
-    if text.rstrip() != text.rstrip().rstrip("/" + os.sep) or text.strip() in (".", ".."):
+    """A file's path (:func:`path`): not one that is a folder's (:func:`names_a_folder`)."""
+    if names_a_folder(text):
         raise argparse.ArgumentTypeError(f"expected a file, got {text!r}, a folder's path")
     return path(text)
 
