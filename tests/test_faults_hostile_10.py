@@ -84,6 +84,16 @@ def test_a_sweep_log_that_is_a_folder_is_one_line(tmp_path, capsys):
     assert one_error(capsys) == f"apf-mj: error: {log}: cannot be read (Is a directory)"
 
 
+def test_a_parameter_both_swept_and_set_is_refused(tmp_path, capsys):
+    # Before: the grid's values silently won over --set's.
+    out = tmp_path / "sweep"
+    assert main(["sweep", "--grid", "eta=1,2", "--set", "eta=3", "--suite", "paper",
+                 "--out", str(out), "--jobs", "1", "--no-plots"]) == 2
+    assert one_error(capsys) == ("apf-mj: error: --set eta: also swept by --grid; give it in "
+                                 "one of them")
+    assert not out.exists()
+
+
 def test_a_whole_sweep_log_resumes_to_its_report(tmp_path, capsys):
     # The check passes what a sweep writes, and a torn last line is still dropped.
     _sweep_folder(tmp_path, [_line(), '{"status": "tim'])

@@ -80,6 +80,10 @@ def _plan(args: argparse.Namespace):
         raise InputError("sweep: give at least one --grid NAME=V1,V2,...")
     with common.option("--grid", " "):
         grid = Grid.parse(args.grid)
+    swept = {name for name, _ in grid.axes} & {name for name, _ in args.overrides}
+    if swept:
+        raise InputError(f"--set {sorted(swept)[0]}: also swept by --grid; give it in one of "
+                         "them")
     robot = common.robot_file(args).resolve()
     with common.option("--methods"):
         check_policies(args.methods or ())  # a policy that does not load: refused at once
