@@ -259,7 +259,9 @@ def test_a_movers_way_is_cleared_only_once_it_has_gone_somewhere():
         sight.movers = Movers(np.array([centre]), np.zeros((1, 2)), np.array([radius]),
                               np.array([ident]), np.zeros(0, dtype=bool))
         sight.trails.setdefault(ident, []).append(np.array(centre, dtype=float))
-        return sight.ways()
+        starts, ends, reach = sight.ways()
+        assert np.all(reach == radius) and len(reach) == len(starts)
+        return starts, ends
 
     # A wall's end taken for a mover jitters about one spot: its cells stay on the map.
     for k in range(30):
@@ -271,6 +273,32 @@ def test_a_movers_way_is_cleared_only_once_it_has_gone_somewhere():
     assert [len(starts) for starts, _ in cleared] == [0, 0, 0, 3, 1, 1]
     assert cleared[3][0][0] == pytest.approx([5.0, 0.0])
     assert cleared[5][1][0] == pytest.approx([5.5, 0.0])
+
+
+def test_a_person_beside_a_wall_leaves_the_wall_on_the_map():
+    from apf_mj.nav.tracking import Movers
+
+    bearings = ring(36)
+    wall = [(-1.0, 1.5, 6.0, 1.5)]
+    kept = {}
+    for own in (1, 0):
+        controller = _controller("escape", 36, map_way_own=own)
+        controller.update(np.zeros(2), 0.0, np.array([6.0, 0.0]),
+                          _percept((0.0, 0.0), 0.0, bearings, walls=wall), DT)
+        grid, sight = controller.grid, controller.sight
+        face = grid.occupied & (np.abs(grid.surface[..., 1] - 1.5) < 0.1)
+        near = face & (np.abs(grid.surface[..., 0] - 2.0) < 0.6)
+        assert near.sum() >= 2  # the wall's cells by where the person walks
+        # A person (0.3 m) walks along the wall, their centre 0.35 m from its face, while a
+        # cylinder of 0.6 m crosses far off.
+        sight.movers = Movers(np.array([[2.0, 1.15], [3.0, -4.0]]), np.zeros((2, 2)),
+                              np.array([0.3, 0.6]), np.array([1, 2]), np.zeros(36, dtype=bool))
+        sight.trails = {1: [np.array([1.5 + 0.1 * k, 1.15]) for k in range(11)],
+                        2: [np.array([3.0, -4.0 + 0.1 * k]) for k in range(11)]}
+        controller._clear_ways()
+        kept[own] = int((grid.occupied & near).sum())
+    assert kept[1] == int(near.sum())  # its own reach stops short of the wall
+    assert kept[0] < kept[1]  # the cylinder's reach and a cell, along the person's way
 
 
 def test_where_the_map_shows_no_way_among_movers_it_forgets_small_blobs():

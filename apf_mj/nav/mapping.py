@@ -304,21 +304,24 @@ class OccupancyGrid:
         self._settle(np.argwhere(evidence > 0))
         self.version += 1
 
-    def clear_along(self, starts: np.ndarray, ends: np.ndarray, radius: float) -> int:
+    def clear_along(self, starts: np.ndarray, ends: np.ndarray,
+                    radius: float | np.ndarray) -> int:
         """Forget what was seen within ``radius`` [m] of segments ``starts[k] -> ends[k]`` (K, 2).
 
         An occupied cell whose surface point lies that near a segment is unknown again
         (evidence 0): a mover's way, whose hits were marked before it was known to move.
+        ``radius`` is one for all the segments, or one for each (K,).
 
         Returns:
             How many cells stopped being occupied.
         """
         starts = np.asarray(starts, dtype=float).reshape(-1, 2)
         ends = np.asarray(ends, dtype=float).reshape(-1, 2)
+        radii = np.broadcast_to(np.asarray(radius, dtype=float), (len(starts),))
         cleared = []
-        for a, b in zip(starts, ends, strict=True):
-            lo = np.floor((np.minimum(a, b) - radius - self.origin) / self.resolution)
-            hi = np.ceil((np.maximum(a, b) + radius - self.origin) / self.resolution)
+        for a, b, reach in zip(starts, ends, radii.tolist(), strict=True):
+            lo = np.floor((np.minimum(a, b) - reach - self.origin) / self.resolution)
+            hi = np.ceil((np.maximum(a, b) + reach - self.origin) / self.resolution)
             i0, j0 = np.maximum(lo.astype(int), 0)
             i1, j1 = np.minimum(hi.astype(int) + 1, self.shape)
             if i0 >= i1 or j0 >= j1:
@@ -327,7 +330,7 @@ class OccupancyGrid:
             p = self.surface[i0:i1, j0:j1] - a
             d = b - a
             u = np.clip((p @ d) / max(float(d @ d), 1e-12), 0.0, 1.0)
-            near = window & (np.hypot(*np.moveaxis(p - u[..., None] * d, -1, 0)) <= radius)
+            near = window & (np.hypot(*np.moveaxis(p - u[..., None] * d, -1, 0)) <= reach)
             cleared.append(np.argwhere(near) + (i0, j0))
         cells = np.concatenate(cleared) if cleared else np.zeros((0, 2), dtype=int)
         if not len(cells):

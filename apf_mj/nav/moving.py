@@ -114,15 +114,17 @@ class MoverSight:
         hits[rays], labels[rays], ranges[rays] = np.nan, -1, np.inf
         return Percept(percept.points, ranges, labels, hits)
 
-    def ways(self) -> tuple[np.ndarray, np.ndarray]:
-        """The movers' ways not yet cleared: segments' starts and ends (K, 2) [m].
+    def ways(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The movers' ways not yet cleared: segments' starts, ends (K, 2) [m], radii (K,) [m].
+
+        Each segment's radius is its mover's reported radius.
 
         A new mover's whole trail since it was first seen (up to :data:`TRAIL` scans), then
         its last step at each update. A mover's way is cleared only once its trail reaches
         farther than its radius from where the trail starts: a static thing taken for a mover
         (a wall's end seen at a slant) stays about one spot, and its cells stay on the map.
         """
-        starts, ends = [], []
+        starts, ends, reach = [], [], []
         for ident, radius in zip(self.movers.idents.tolist(), self.movers.radii.tolist(),
                                  strict=True):
             trail = self.trails.get(int(ident), [])
@@ -136,7 +138,8 @@ class MoverSight:
             for a, b in pairs:
                 starts.append(a)
                 ends.append(b)
-        return np.array(starts).reshape(-1, 2), np.array(ends).reshape(-1, 2)
+                reach.append(radius)
+        return np.array(starts).reshape(-1, 2), np.array(ends).reshape(-1, 2), np.array(reach)
 
 
 def _speed(controller: Controller) -> float:
@@ -326,9 +329,7 @@ class TrackedEscape(TrackedController, EscapeController):
             moving = percept.hits[movers.rays]
             sight.extra = np.concatenate((moving, sight.extra))
             sight.extra_slack = np.concatenate((np.zeros(len(moving)), sight.extra_slack))
-        if self.grid is not None and self.tracking.map_movers and len(movers.radii):
-            starts, ends = sight.ways()
-            self.grid.clear_along(starts, ends, float(movers.radii.max()) + self.grid.resolution)
+        self._clear_ways()
         if self.grid is not None and self.tracking.map_clear and sight.ever:
             # Only once a mover has been seen: a static world's map stays the plain one.
             self.grid.clear_seen(position, percept.hits, CLEAR_BEYOND, CLEAR_WIDTH,
@@ -351,6 +352,18 @@ class TrackedEscape(TrackedController, EscapeController):
                                     *self._known(position, yaw, static), dt, recovery.BOXED)
         # escape's update, not TrackedController's field update, which comes first in the MRO
         return EscapeController.update(self, position, yaw, goal, static, dt)
+
+    def _clear_ways(self) -> None:
+        """Forget the cells along the movers' ways (``map_movers``), within ``map_way_own``'s reach.
+
+        Each mover's own radius with ``map_way_own``; else the widest mover's and a cell.
+        """
+        movers, grid = self.sight.movers, self.grid
+        if grid is None or not self.tracking.map_movers or not len(movers.radii):
+            return
+        starts, ends, reach = self.sight.ways()
+        widest = float(movers.radii.max()) + grid.resolution
+        grid.clear_along(starts, ends, reach if self.tracking.map_way_own else widest)
 
     def _clear_update(self, position: np.ndarray, yaw: float, goal: np.ndarray,
                       percept: Percept, static: Percept, dt: float) -> Command:

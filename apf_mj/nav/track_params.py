@@ -117,6 +117,11 @@ class TrackParams:
             occupied cell that lies within a mover's radius of a place a mover was reported
             at: a person's cells joined to a door's jamb form no small blob
             (:func:`~apf_mj.nav.map_forget.visited_cells`); 0 forgets only the blobs [-].
+        map_way_own: 1 lets ``map_movers`` forget, along each mover's way, only the cells
+            within that mover's own reported radius of it; 0 forgets those within the widest
+            mover's radius and a cell more, for every mover. A person standing or walking by a
+            wall then leaves the wall on the map, where before each step of theirs forgot it
+            and the plan led through the hole, behind the person [-].
     """
 
     track: int = AUTO
@@ -156,6 +161,7 @@ class TrackParams:
     map_through: int = 1
     map_forget: int = 1
     map_visited: int = 1
+    map_way_own: int = 1
 
     def __post_init__(self) -> None:
         numbers = [f.name for f in dataclasses.fields(self) if f.name != "track"]
@@ -165,14 +171,14 @@ class TrackParams:
                                     "clear_horizon", "clear_margin", "clear_spread",
                                     "dodge_fan", "track_fit", "track_coast", "map_movers",
                                     "map_clear", "map_through", "map_forget", "map_visited",
-                                    "track_speed", "track_split", "track_blind",
+                                    "map_way_own", "track_speed", "track_split", "track_blind",
                                     "track_centre", "track_follow", "track_hold",
                                     "track_hold_spread"))
         if self.track not in (AUTO, 0, 1):
             raise ParameterError(f"parameter track must be -1 (auto), 0 or 1, got {self.track}")
         for name in ("map_movers", "map_clear", "map_through", "map_forget", "map_visited",
-                     "dodge_fan", "track_fit", "track_coast", "track_split", "track_blind",
-                     "track_centre", "track_follow"):
+                     "map_way_own", "dodge_fan", "track_fit", "track_coast", "track_split",
+                     "track_blind", "track_centre", "track_follow"):
             if getattr(self, name) not in (0, 1):
                 raise ParameterError(f"parameter {name} must be 0 or 1, got {getattr(self, name)}")
 
