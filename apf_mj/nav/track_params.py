@@ -118,10 +118,13 @@ class TrackParams:
             at: a person's cells joined to a door's jamb form no small blob
             (:func:`~apf_mj.nav.map_forget.visited_cells`); 0 forgets only the blobs [-].
         map_way_own: 1 lets ``map_movers`` forget, along each mover's way, only the cells
-            within that mover's own reported radius of it; 0 forgets those within the widest
-            mover's radius and a cell more, for every mover. A person standing or walking by a
-            wall then leaves the wall on the map, where before each step of theirs forgot it
-            and the plan led through the hole, behind the person [-].
+            within that mover's own reported radius of it; 0 (the default) forgets those
+            within the widest mover's radius and a cell more, for every mover. With 1 a
+            person standing or walking by a wall leaves the wall on the map, where with 0
+            each step of theirs forgets it and the plan may lead through the hole, behind the
+            person; but the cells a person left by a door's jamb may stay and shut the door.
+            On the tuning people worlds it gained the diffbot 3 runs of 90 and lost the Jackal
+            2 of 60, with 2 more collisions at fault: off [-].
     """
 
     track: int = AUTO
@@ -161,7 +164,7 @@ class TrackParams:
     map_through: int = 1
     map_forget: int = 1
     map_visited: int = 1
-    map_way_own: int = 1
+    map_way_own: int = 0
 
     def __post_init__(self) -> None:
         numbers = [f.name for f in dataclasses.fields(self) if f.name != "track"]
