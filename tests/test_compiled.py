@@ -268,22 +268,30 @@ def test_a_retuned_controller_steers_with_its_new_settings():
     assert controller._apf["eta"][0] == 2.5
 
 
-def _oracle_carrot(grid, values, position, goal, lookahead, radius, straightness=1.1):
-    """escape's carrot from the NumPy walk and lines (tests/oracles/grid.py)."""
+def _oracle_carrot(grid, values, position, goal, lookahead, radius, straightness=1.1,
+                   gap_reach=0.0, hits=None):
+    """escape's carrot from the NumPy walk, lines and gaps (tests/oracles/grid.py)."""
     found = grid_oracle.way(grid, values, position, lookahead)
     if found is None or not math.isfinite(found[1]):
         return None, math.inf
     way, remaining = found
-    carrot = way[min(len(way) - 1, 3)]
+    pick = min(len(way) - 1, 3)
     for band in (1, 0):
         seen = np.flatnonzero(grid_oracle.clear_line(grid, position, way, radius, band))
         if len(seen) and seen[-1] > 0:
-            carrot = way[seen[-1]]
+            pick = seen[-1]
             break
+    carrot = way[pick]
+    hits = np.zeros((0, 2)) if hits is None else hits
+    at, middle = grid_oracle.tightest_gap(grid, way, gap_reach, hits) if gap_reach > 0 \
+        else (-1, None)
+    if middle is not None:
+        near = np.hypot(*(middle - position)) <= gap_reach
+        carrot = middle if at <= pick and not near else carrot + middle - way[at]
     distance = float(np.linalg.norm(goal - position))
     if distance <= lookahead and remaining <= straightness * distance + grid.resolution:
         carrot = goal
-    return carrot.tolist(), remaining
+    return list(carrot), remaining
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -300,8 +308,10 @@ def test_escape_s_carrot_is_the_oracle_walk_and_lines(seed):
         escape._planned_version = grid.version
         carrot, remaining = escape._carrot(position, goal)
         expected = _oracle_carrot(grid, values, position, goal, escape.escape.lookahead,
-                                  escape.radius)
-        assert (None if carrot is None else carrot.tolist(), remaining) == expected
+                                  escape.radius, gap_reach=escape._gap_reach())
+        assert (carrot is None, remaining) == (expected[0] is None, expected[1])
+        if carrot is not None:  # a gap's middle: the same sums in another order
+            assert carrot.tolist() == pytest.approx(expected[0], abs=1e-9)
         assert (escape._carrot_at is None) == (carrot is None)
         found += carrot is not None
     assert found > 0

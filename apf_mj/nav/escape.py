@@ -354,7 +354,7 @@ class EscapeController(Controller):
             escape_step.Replan(grid.version - self._planned_version, now - self._planned_at,
                                float(esc.replan_period), float(esc.min_replan),
                                float(esc.check_ahead), float(esc.lookahead),
-                               float(esc.straightness)),
+                               float(esc.straightness), self._gap_reach()),
             self._settings, self._sight(),
             escape_step.Motion(x, y, float(yaw), float(goal[0]), float(goal[1]), float(left),
                                float(right), float(self.radius), float(dt)))
@@ -469,7 +469,8 @@ class EscapeController(Controller):
             return escape_step.carrot(
                 grid.arrays, self._navigation, float(position[0]), float(position[1]),
                 float(goal[0]), float(goal[1]), float(esc.lookahead), float(self.radius),
-                float(esc.straightness))
+                float(esc.straightness), self._gap_reach(),
+                np.ascontiguousarray(self._marks, dtype=float).reshape(-1, 2))
 
         found, cx, cy, remaining = find()
         if not found and self._time > self._planned_at:
@@ -481,6 +482,15 @@ class EscapeController(Controller):
         self._no_ways = 0
         self._carrot_at = np.array([cx, cy])
         return self._carrot_at, float(remaining)
+
+    def _gap_reach(self) -> float:
+        """How near mapped surfaces on both sides of the way make a gap to centre on [m].
+
+        The robot's radius and a cell and a half: a way half a cell off the middle of a gap two
+        cells wider than the robot has the far side this far.
+        """
+        esc = self.escape
+        return float(self.radius + 1.5 * esc.resolution) if esc.centre_gaps else 0.0
 
     def _way_blocked(self, position: np.ndarray) -> bool:
         """Whether the way ahead down the current plan crosses a cell blocked since."""

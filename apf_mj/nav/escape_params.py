@@ -68,6 +68,10 @@ class EscapeParams:
         unknown_weight: A plan crosses unknown space at ``1 + unknown_weight * share`` times
             the cost of the open, ``share`` the fraction of the cells seen that were occupied
             (:mod:`~apf_mj.nav.unknown`); 0 takes unknown space as open [-].
+        centre_gaps: 1 aims the carrot at the middle of a gap on the way, where mapped
+            surfaces lie within the robot's radius and 1.5 cells of it on both sides
+            (:func:`~apf_mj.nav.gaps.tightest_gap`), not at a cell centre up to half a cell
+            off it; 0 aims at the cell centres, as before issue 29 [-].
     """
 
     resolution: float = 0.1
@@ -95,14 +99,16 @@ class EscapeParams:
     map_reach: float = 1.2
     map_slack: float = 0.05
     unknown_weight: float = 8.0
+    centre_gaps: int = 1
 
     def __post_init__(self) -> None:
         check_numbers(self, non_negative=("margin", "comfort", "detour_range", "field_first",
                                           "map_slack", "carve", "guess_walls", "min_replan",
-                                          "check_ahead", "recover_align", "unknown_weight"))
+                                          "check_ahead", "recover_align", "unknown_weight",
+                                          "centre_gaps"))
         if self.straightness < 1.0:
             raise ParameterError(f"parameter straightness must be >= 1, got {self.straightness}")
-        for name in ("field_first", "guess_walls"):
+        for name in ("field_first", "guess_walls", "centre_gaps"):
             if getattr(self, name) not in (0, 1):
                 raise ParameterError(f"parameter {name} must be 0 or 1, got "
                                      f"{getattr(self, name)}")

@@ -15,6 +15,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from apf_mj.nav.controller import KnownPoints, SteerSettings, steer
+from apf_mj.nav.gaps import tightest_gap
 from apf_mj.nav.grid_cells import GridArrays, cell_of
 from apf_mj.nav.grid_scan import scan_into_map
 from apf_mj.nav.grid_walks import clear_line, known_points, nearest_occupied, way, way_blocked
@@ -82,6 +83,8 @@ class Replan(NamedTuple):
         lookahead: The carrot is this far down the way [m]...
         straightness: ...or the goal, within it, where the way there is at most this times
             the straight line [-].
+        gap_reach: A gap on the way with mapped surfaces this near on both sides moves the
+            carrot to its middle (:func:`carrot`); 0 does not [m].
     """
 
     unplanned: int
@@ -91,6 +94,7 @@ class Replan(NamedTuple):
     check_ahead: float
     lookahead: float
     straightness: float
+    gap_reach: float
 
 
 class Motion(NamedTuple):
@@ -121,8 +125,8 @@ class Motion(NamedTuple):
 
 @kernel
 def carrot(grid: GridArrays, values: np.ndarray, x: float, y: float, gx: float, gy: float,
-           lookahead: float, skip: float, straightness: float
-           ) -> tuple[bool, float, float, float]:
+           lookahead: float, skip: float, straightness: float, gap_reach: float,
+           hits: np.ndarray) -> tuple[bool, float, float, float]:
     """``EscapeController._carrot`` once the plan is made: the carrot down the way.
 
     :func:`~apf_mj.nav.grid_walks.way` from ``(x, y)`` [m] for ``lookahead`` [m] down the
@@ -133,6 +137,14 @@ def carrot(grid: GridArrays, values: np.ndarray, x: float, y: float, gx: float, 
     straight line (at most ``straightness`` times it, and a cell): where it is longer, there
     is something in between (a post between the robot and a goal behind it), and the way leads
     round it.
+
+    Where the way passes a gap with mapped surfaces within ``gap_reach`` [m] of it on both
+    sides (:func:`~apf_mj.nav.gaps.tightest_gap`, from the map and this scan's ``hits``
+    (N, 2) [m]; 0 looks for none), the carrot is the gap's middle where the gap lies up to the
+    carrot and farther than ``gap_reach`` from ``(x, y)``; else (near it, or where the way to
+    it is not in plain sight yet) the carrot moved across the way as the gap's cell centre
+    was moved to the middle: a robot steered at cell centres passes such a gap up to half a
+    cell off its middle.
 
     Returns:
         Whether a way was found (with a finite remaining distance), the carrot [m] and the
@@ -158,6 +170,13 @@ def carrot(grid: GridArrays, values: np.ndarray, x: float, y: float, gx: float, 
             pick = last
             break
     cx, cy = points[pick, 0], points[pick, 1]
+    if gap_reach > 0:
+        at, mx, my = tightest_gap(grid, points, k - 1, gap_reach, hits)
+        if at >= 0:
+            if at <= pick and math.hypot(mx - x, my - y) > gap_reach:
+                cx, cy = mx, my
+            else:
+                cx, cy = cx + mx - points[at, 0], cy + my - points[at, 1]
     dx, dy = gx - x, gy - y
     distance = math.sqrt(dx * dx + dy * dy)
     if distance <= lookahead and remaining <= straightness * distance + resolution:
@@ -249,7 +268,7 @@ def escape_tick(grid: GridArrays, scan: Scan, values: np.ndarray, replan: Replan
         return TICK_MAPPED, changes, nan, nan, nan, nan, nan, nan, nan, nan, np.zeros((0, 2))
     gx, gy = motion.gx, motion.gy
     found, cx, cy, _ = carrot(grid, values, x, y, gx, gy, replan.lookahead, motion.radius,
-                              replan.straightness)
+                              replan.straightness, replan.gap_reach, marks)
     if not found:
         return TICK_MAPPED, changes, nan, nan, nan, nan, nan, nan, nan, nan, np.zeros((0, 2))
     target, position, goal = np.empty(2), np.empty((1, 2)), np.empty((1, 2))

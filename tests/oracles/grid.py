@@ -380,3 +380,32 @@ def way_blocked(grid: OccupancyGrid, values: np.ndarray, position: np.ndarray,
         if blocked[here] and not start_blocked:
             return True
     return False
+
+
+def tightest_gap(grid: OccupancyGrid, way: np.ndarray, reach: float, hits: np.ndarray
+                 ) -> tuple[int, np.ndarray | None]:
+    """The narrowest gap on ``way`` (K, 2) [m] bounded within ``reach`` on both sides, its middle.
+
+    The surfaces of every occupied cell and the finite ``hits`` within a cell along the way's
+    direction (from the point before to the point after) of a point of it, split by side.
+
+    Returns:
+        The gap's index on the way, -1 for none, and its middle (2,) [m] (None for none).
+    """
+    points = np.concatenate([grid.surface[grid.occupied].reshape(-1, 2),
+                             hits[np.isfinite(hits).all(axis=1)]])
+    best, at, middle = math.inf, -1, None
+    for e in range(len(way)):
+        direction = way[min(e + 1, len(way) - 1)] - way[max(e - 1, 0)]
+        if np.hypot(*direction) < 1e-9:
+            continue
+        direction = direction / np.hypot(*direction)
+        offsets = points - way[e]
+        near = np.abs(offsets @ direction) <= grid.resolution
+        across = direction[0] * offsets[near, 1] - direction[1] * offsets[near, 0]
+        left = across[across > 0].min(initial=math.inf)
+        right = (-across[across <= 0]).min(initial=math.inf)
+        if left <= reach and right <= reach and left + right < best:
+            best, at = left + right, e
+            middle = way[e] + 0.5 * (left - right) * np.array([-direction[1], direction[0]])
+    return at, middle
