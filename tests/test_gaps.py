@@ -89,3 +89,11 @@ def test_escape_s_carrot_centres_gaps_as_its_setting_says(centre):
     carrot, remaining = escape._carrot(position, goal)
     assert carrot is not None and math.isfinite(remaining)
     assert (abs(carrot[1] - MIDDLE) < 1e-9) == bool(centre)
+
+
+def test_a_rectangle_keeps_to_the_cell_centres_and_a_disc_centres_on_gaps():
+    from apf_mj.nav.gaps import gap_reach
+
+    assert gap_reach(1, RADIUS, 0.1, rectangle=False) == pytest.approx(RADIUS + 0.15)
+    assert gap_reach(1, RADIUS, 0.1, rectangle=True) == 0.0
+    assert gap_reach(0, RADIUS, 0.1, rectangle=False) == 0.0

@@ -23,6 +23,7 @@ from apf_mj.nav.controller import Command, Controller
 from apf_mj.nav.drive import Twist, WheelSpeeds, limit_wheels
 from apf_mj.nav.escape_params import WALL_SECTORS, EscapeParams
 from apf_mj.nav.fields import FIELDS, Field, FieldKind, modified_field
+from apf_mj.nav.gaps import gap_reach
 from apf_mj.nav.mapping import OccupancyGrid, wall_labels
 from apf_mj.nav.marching import Marcher
 from apf_mj.nav.perception import Percept, grow
@@ -484,13 +485,9 @@ class EscapeController(Controller):
         return self._carrot_at, float(remaining)
 
     def _gap_reach(self) -> float:
-        """How near mapped surfaces on both sides of the way make a gap to centre on [m].
-
-        The robot's radius and a cell and a half: a way half a cell off the middle of a gap two
-        cells wider than the robot has the far side this far.
-        """
-        esc = self.escape
-        return float(self.radius + 1.5 * esc.resolution) if esc.centre_gaps else 0.0
+        """:func:`~apf_mj.nav.gaps.gap_reach` for this robot and its map [m]."""
+        rectangle = self.outline is not None and self.outline.rectangle
+        return gap_reach(self.escape.centre_gaps, self.radius, self.escape.resolution, rectangle)
 
     def _way_blocked(self, position: np.ndarray) -> bool:
         """Whether the way ahead down the current plan crosses a cell blocked since."""

@@ -71,7 +71,9 @@ class EscapeParams:
         centre_gaps: 1 aims the carrot at the middle of a gap on the way, where mapped
             surfaces lie within the robot's radius and 1.5 cells of it on both sides
             (:func:`~apf_mj.nav.gaps.tightest_gap`), not at a cell centre up to half a cell
-            off it; 0 aims at the cell centres, as before issue 29 [-].
+            off it; 0 aims at the cell centres, as before issue 29. A rectangular robot's
+            carrot stays on the cell centres: on the tuning mazes and offices the diffbots
+            gained a run each with it, the Jackal none [-].
     """
 
     resolution: float = 0.1

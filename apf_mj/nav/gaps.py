@@ -19,6 +19,17 @@ from apf_mj.nav.grid_walks import _window
 from apf_mj.nav.jit import kernel
 
 
+def gap_reach(centre: int, radius: float, resolution: float, rectangle: bool) -> float:
+    """How near surfaces on both sides of the way make a gap to centre on [m]; 0 for none.
+
+    The robot's ``radius`` [m] and 1.5 cells of ``resolution`` [m]: a way half a cell off the
+    middle of a gap two cells wider than the robot has the far side this far. None unless
+    ``centre`` (``EscapeParams.centre_gaps``), and none for a ``rectangle``: on the tuning mazes
+    and offices the Jackal gained no run from it.
+    """
+    return float(radius + 1.5 * resolution) if centre and not rectangle else 0.0
+
+
 @kernel
 def _bound(ox: float, oy: float, dx: float, dy: float, band: float, left: float, right: float
            ) -> tuple[float, float]:
