@@ -24,7 +24,7 @@ import argparse
 from pathlib import Path
 
 import numpy as np
-from PIL import Image
+from map_worlds import write_map_files
 
 RESOLUTION = 0.1
 """Cell size of every map [m]."""
@@ -137,13 +137,9 @@ def write(grid: np.ndarray, name: str, out: Path, rng: np.random.Generator,
     cells = rng.integers(0, grid.size, size=int(grid.size * speckle))
     flat = image.reshape(-1)
     flat[cells[flat[cells] == 254]] = 0
-    Image.fromarray(image[::-1]).save(out / f"{name}.pgm")
     h, w = grid.shape
-    yaml = out / f"{name}.yaml"
-    yaml.write_text(f"image: {name}.pgm\nresolution: {RESOLUTION}\n"
-                    f"origin: [{-w * RESOLUTION / 2:.3f}, {-h * RESOLUTION / 2:.3f}, 0.0]\n"
-                    "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
-    return yaml
+    origin = np.array([-w * RESOLUTION / 2, -h * RESOLUTION / 2])
+    return write_map_files(image[::-1], origin, RESOLUTION, out / name)
 
 
 def main() -> int:

@@ -94,7 +94,16 @@ def _roughen(occupied: np.ndarray, rng: np.random.Generator, ragged: float, spec
 
 def _write_map(grid: np.ndarray, origin: np.ndarray, resolution: float, stem: Path) -> Path:
     """PGM (P5; 0 occupied, 254 free, rows from the top) and its map_server YAML."""
-    image = np.where(grid, 0, 254).astype(np.uint8).T[::-1]
+    return write_map_files(np.where(grid, 0, 254).astype(np.uint8).T[::-1], origin, resolution,
+                           stem)
+
+
+def write_map_files(image: np.ndarray, origin: np.ndarray, resolution: float, stem: Path
+                    ) -> Path:
+    """``image`` (rows from the top, uint8) as ``stem``.pgm (P5) and its map_server YAML.
+
+    ``origin`` (2,) [m] is the map's lower-left corner, ``resolution`` [m] its cell.
+    """
     pgm = stem.with_suffix(".pgm")
     pgm.write_bytes(f"P5\n{image.shape[1]} {image.shape[0]}\n255\n".encode() + image.tobytes())
     yaml = stem.with_suffix(".yaml")
