@@ -242,6 +242,21 @@ def _number(doc: dict, key: str, where: str) -> float:
     return number
 
 
+def _refuse_twice_given(root: yaml.Node | None, where: str) -> None:
+    """Refuse a top-level key given twice: YAML readers differ on which one counts."""
+    if not isinstance(root, yaml.MappingNode):
+        return
+    seen: dict[object, int] = {}
+    for key, _ in root.value:
+        if not isinstance(key, yaml.ScalarNode):
+            continue
+        line = key.start_mark.line + 1
+        if key.value in seen:
+            raise InputError(f"{where}: key {key.value} is given twice (lines {seen[key.value]} "
+                             f"and {line}); keep one")
+        seen[key.value] = line
+
+
 def read_map(path: Path) -> OccupancyMap:
     """Read a ``map_server`` YAML and its image.
 
@@ -260,6 +275,7 @@ def read_map(path: Path) -> OccupancyMap:
         if any(isinstance(event, yaml.AliasEvent)
                for event in yaml.parse(text, Loader=yaml.SafeLoader)):
             raise InputError(f"{where}: YAML aliases (*name) are not allowed in a map file")
+        _refuse_twice_given(yaml.compose(text, Loader=yaml.SafeLoader), where)
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
@@ -292,7 +308,7 @@ def read_map(path: Path) -> OccupancyMap:
     mode = doc.get("mode", "trinary")
     if mode not in MODES:
         raise InputError(f"{where}: mode must be one of {', '.join(MODES)}, got {mode!r}")
-    if not isinstance(doc["image"], str) or not doc["image"]:
+    if not isinstance(doc["image"], str) or not doc["image"] or "\0" in doc["image"]:
         raise InputError(f"{where}: image must be a file name, got {doc['image']!r}")
     image = Path(doc["image"])
     if not image.is_absolute():
@@ -346,14 +362,16 @@ def walls_of(occupancy: OccupancyMap, params: MapImportParams) -> np.ndarray:
 
 def _check_point(occupancy: OccupancyMap, solid: np.ndarray, free: np.ndarray,
                  point: tuple[float, float], label: str, where: str, clearance: float) -> None:
-    grid = occupancy.to_grid(point)
-    i, j = np.floor(grid / occupancy.resolution).astype(int)
     nx, ny = solid.shape
+    # Compared as cells before they are whole numbers: a point far off a map of tiny cells is
+    # beyond any integer's reach.
+    cell = np.floor(occupancy.to_grid(point) / occupancy.resolution)
     at = f"{where}: {label} ({point[0]:g}, {point[1]:g})"
-    if not (0 <= i < nx and 0 <= j < ny):
+    if not (0 <= cell[0] < nx and 0 <= cell[1] < ny):
         corners = occupancy.to_world(np.array([[0.0, 0.0], [nx, ny]]) * occupancy.resolution)
         raise InputError(f"{at} is off the map (from ({corners[0, 0]:g}, {corners[0, 1]:g}) "
                          f"to ({corners[1, 0]:g}, {corners[1, 1]:g}) m)")
+    i, j = int(cell[0]), int(cell[1])
     if solid[i, j]:
         kind = {1: "an occupied cell", 0: "an inflated wall", -1: "an unknown cell"}
         raise InputError(f"{at} is in a wall ({kind[int(occupancy.cells[i, j])]})")
