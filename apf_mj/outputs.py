@@ -185,6 +185,25 @@ def check_target(target: Path | str, overwrite: bool = False,
     return target
 
 
+def make_folder(folder: Path | str, label: str = "output folder") -> Path:
+    """``folder``, made with the folders above it if missing; one that exists may hold files.
+
+    Raises:
+        OutputError: It, or a path above it, is a file; or it cannot be made (no permission).
+    """
+    folder = Path(folder)
+    where = f"{label} {folder}"
+    above = next((p for p in (folder, *folder.parents) if p.exists()), None)
+    if above is not None and not above.is_dir():
+        raise OutputError(f"{where}: is a file" if above == folder else
+                          f"{where}: {above} is a file, not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"{where}: cannot be made ({exc.strerror})") from None
+    return folder
+
+
 def lock_exclusively(fd: int) -> bool:
     """Take an exclusive lock on ``fd`` without waiting; False if another process holds one."""
     if fcntl is None:

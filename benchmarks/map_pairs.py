@@ -25,7 +25,11 @@ from pathlib import Path
 import numpy as np
 import skfmm
 
+from apf_mj.cli import common
+from apf_mj.cli.main import guarded
+from apf_mj.errors import InputError
 from apf_mj.model.rosmap import MapImportParams, convert, read_map, walls_of
+from apf_mj.outputs import make_folder
 
 
 def _clearance(solid: np.ndarray, resolution: float) -> np.ndarray:
@@ -76,21 +80,31 @@ def pick_pairs(free: np.ndarray, resolution: float, count: int, rng: np.random.G
 
 def main() -> int:
     """Write the worlds; say where each pair lies and how long its shortest path is."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("maps", nargs="+", type=Path, help="map_server YAML files")
-    parser.add_argument("--pairs", type=int, default=8, help="pairs per map (default: 8)")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, default=Path("logs/real-maps"))
-    parser.add_argument("--easy", type=float, default=0.45, help="easy path clearance [m]")
-    parser.add_argument("--tight", type=float, default=0.26, help="tight path clearance [m]")
-    parser.add_argument("--room", type=float, default=0.5, help="start/goal clearance [m]")
-    parser.add_argument("--near", type=float, default=3.0, help="shortest pair path [m]")
-    parser.add_argument("--far", type=float, default=15.0, help="longest pair path [m]")
+    parser = common.Parser(prog="map_pairs.py", description=__doc__.splitlines()[0])
+    parser.add_argument("maps", nargs="+", type=common.file_path, help="map_server YAML files")
+    parser.add_argument("--pairs", type=common.count, default=8, help="pairs per map (default: 8)")
+    parser.add_argument("--seed", type=common.seed, default=0, help="a whole number >= 0")
+    parser.add_argument("--out", type=common.path, default=Path("logs/real-maps"))
+    parser.add_argument("--easy", type=common.positive, default=0.45,
+                        help="easy path clearance [m]")
+    parser.add_argument("--tight", type=common.positive, default=0.26,
+                        help="tight path clearance [m]")
+    parser.add_argument("--room", type=common.non_negative, default=0.5,
+                        help="start/goal clearance [m]")
+    parser.add_argument("--near", type=common.non_negative, default=3.0,
+                        help="shortest pair path [m]")
+    parser.add_argument("--far", type=common.positive, default=15.0,
+                        help="longest pair path [m]")
     args = parser.parse_args()
-    args.out.mkdir(parents=True, exist_ok=True)
+    for option in ("--easy", "--tight"):  # each a clearance the import takes
+        with common.option(option):
+            MapImportParams(clearance=getattr(args, option[2:]))
+    if args.near > args.far:
+        raise InputError(f"--near {args.near:g} is beyond --far {args.far:g}")
+    maps = [(source, read_map(source)) for source in args.maps]  # every one, before writing
+    make_folder(args.out, "--out")
     made = 0
-    for number, source in enumerate(args.maps):
-        occupancy = read_map(source)
+    for number, (source, occupancy) in enumerate(maps):
         solid = walls_of(occupancy, MapImportParams())
         res = occupancy.resolution
         free = _clearance(solid, res)
@@ -111,4 +125,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(guarded(main, "map_pairs.py"))

@@ -20,11 +20,14 @@ A track is as wide all the way round, so ``map_pairs.py`` finds few tight pairs 
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import numpy as np
 from map_worlds import write_map_files
+
+from apf_mj.cli import common
+from apf_mj.cli.main import guarded
+from apf_mj.outputs import make_folder
 
 RESOLUTION = 0.1
 """Cell size of every map [m]."""
@@ -144,14 +147,13 @@ def write(grid: np.ndarray, name: str, out: Path, rng: np.random.Generator,
 
 def main() -> int:
     """Write each style's map for each seed."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seed", type=int, default=1, help="first seed (default: 1)")
-    parser.add_argument("--count", type=int, default=1, help="seeds (default: 1)")
-    parser.add_argument("--out", type=Path, default=Path("logs/map-styles"))
+    parser = common.Parser(prog="map_styles.py", description=__doc__.splitlines()[0])
+    parser.add_argument("--seed", type=common.seed, default=1,
+                        help="first seed, a whole number >= 0 (default: 1)")
+    parser.add_argument("--count", type=common.count, default=1, help="seeds (default: 1)")
+    parser.add_argument("--out", type=common.path, default=Path("logs/map-styles"))
     args = parser.parse_args()
-    if args.count < 1:
-        parser.error(f"--count: {args.count} is not a positive number of seeds")
-    args.out.mkdir(parents=True, exist_ok=True)
+    make_folder(args.out, "--out")
     for seed in range(args.seed, args.seed + args.count):
         rng = np.random.default_rng(seed)
         for style in (track, graph, mall):
@@ -160,4 +162,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(guarded(main, "map_styles.py"))

@@ -27,12 +27,42 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from apf_mj.cli import common
+from apf_mj.cli.main import guarded
+from apf_mj.errors import InputError
+from apf_mj.model.rosmap import MAX_PIXELS, MapImportParams
+from apf_mj.outputs import make_folder, write_whole
+
 LAYOUTS = ("rooms", "office", "maze", "hall")
 
 
-def _seeds(text: str) -> list[int]:
-    first, _, last = text.partition("-")
-    return list(range(int(first), int(last or first) + 1))
+def _seeds(text: str) -> range:
+    """``first-last`` (or one seed) as the seeds from first to last, each >= 0."""
+    first, _, last = text.strip().partition("-")
+    try:
+        seeds = range(common.seed(first), common.seed(last or first) + 1)
+    except argparse.ArgumentTypeError:
+        seeds = range(0)
+    if not seeds:
+        raise argparse.ArgumentTypeError(f"expected FIRST-LAST, two whole numbers >= 0 with "
+                                         f"FIRST <= LAST, or one seed, got {text!r}")
+    return seeds
+
+
+def _resolution(text: str) -> float:
+    """A map cell from 0.01 m (a 100 m world's map at most 10,000 cells across) to 0.5 m."""
+    value = common.positive(text)
+    if not 0.01 <= value <= 0.5:
+        raise argparse.ArgumentTypeError(f"expected a cell from 0.01 to 0.5 m, got {text!r}")
+    return value
+
+
+def _share(text: str) -> float:
+    """A share or a chance, from 0 to 1 [-]."""
+    value = common.non_negative(text)
+    if value > 1:
+        raise argparse.ArgumentTypeError(f"expected a number from 0 to 1, got {text!r}")
+    return value
 
 
 def _occupancy(model: mujoco.MjModel, resolution: float
@@ -47,7 +77,12 @@ def _occupancy(model: mujoco.MjModel, resolution: float
     reach = np.array([np.abs(data.geom_xpos[g][:2]) + model.geom_rbound[g] for g in solids])
     half = reach.max(axis=0) + 1.0
     origin = -half
-    shape = np.ceil(2 * half / resolution).astype(int)
+    cells = np.ceil(2 * half / resolution)
+    if cells.prod() > MAX_PIXELS:
+        raise InputError(f"--resolution {resolution:g}: a map of {2 * half[0]:.0f} x "
+                         f"{2 * half[1]:.0f} m would have {cells.prod():.3g} cells, more than "
+                         f"the {MAX_PIXELS:,} a map may have")
+    shape = cells.astype(int)
     xs = origin[0] + (np.arange(shape[0]) + 0.5) * resolution
     ys = origin[1] + (np.arange(shape[1]) + 0.5) * resolution
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
@@ -61,6 +96,9 @@ def _occupancy(model: mujoco.MjModel, resolution: float
             occupied |= (np.abs(u) <= size[0]) & (np.abs(v) <= size[1])
         else:
             occupied |= u * u + v * v <= size[0] ** 2
+    if not occupied.any():
+        raise InputError(f"--resolution {resolution:g}: cells so wide that no wall covers the "
+                         "centre of one")
     # Crop to the walls and a metre around them.
     rows, cols = np.flatnonzero(occupied.any(axis=1)), np.flatnonzero(occupied.any(axis=0))
     room = int(round(1.0 / resolution))
@@ -105,38 +143,46 @@ def write_map_files(image: np.ndarray, origin: np.ndarray, resolution: float, st
     ``origin`` (2,) [m] is the map's lower-left corner, ``resolution`` [m] its cell.
     """
     pgm = stem.with_suffix(".pgm")
-    pgm.write_bytes(f"P5\n{image.shape[1]} {image.shape[0]}\n255\n".encode() + image.tobytes())
-    yaml = stem.with_suffix(".yaml")
-    yaml.write_text(f"image: {pgm.name}\nresolution: {resolution}\n"
-                    f"origin: [{origin[0]:.4f}, {origin[1]:.4f}, 0.0]\nnegate: 0\n"
-                    "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
-    return yaml
+    # Each whole or not at all: a map cut short by a full disk or a Ctrl-C is never left.
+    write_whole(pgm, f"P5\n{image.shape[1]} {image.shape[0]}\n255\n".encode()
+                + image.tobytes(), overwrite=True, label="map image")
+    return write_whole(stem.with_suffix(".yaml"),
+                       f"image: {pgm.name}\nresolution: {resolution}\n"
+                       f"origin: [{origin[0]:.4f}, {origin[1]:.4f}, 0.0]\nnegate: 0\n"
+                       "occupied_thresh: 0.65\nfree_thresh: 0.196\n", overwrite=True,
+                       label="map")
 
 
 def main() -> int:
     """Make the worlds the options ask for; say which were skipped and why."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", default="500-539", help="first-last (default: 500-539)")
-    parser.add_argument("--out", type=Path, default=Path("logs/map-worlds"))
-    parser.add_argument("--resolution", type=float, default=0.05, help="map cell [m]")
-    parser.add_argument("--ragged", type=float, default=0.3,
-                        help="chance that a wall edge cell moves in or out [-]")
-    parser.add_argument("--speckle", type=float, default=0.005,
-                        help="share of free space covered by small blobs [-]")
-    parser.add_argument("--clearance", type=float, default=0.26,
+    parser = common.Parser(prog="map_worlds.py", description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=_seeds, default=_seeds("500-539"),
+                        help="first-last (default: 500-539)")
+    parser.add_argument("--out", type=common.path, default=Path("logs/map-worlds"))
+    parser.add_argument("--resolution", type=_resolution, default=0.05,
+                        help="map cell, 0.01 to 0.5 [m] (default: 0.05)")
+    parser.add_argument("--ragged", type=_share, default=0.3,
+                        help="chance that a wall edge cell moves in or out, 0 to 1 [-]")
+    parser.add_argument("--speckle", type=_share, default=0.005,
+                        help="share of free space covered by small blobs, 0 to 1 [-]")
+    parser.add_argument("--clearance", type=common.positive, default=0.26,
                         help="radius of the disc the import checks a free path for: the "
                              "diffbot's 0.2 m and a safety margin (default: 0.26) [m]")
     args = parser.parse_args()
+    with common.parameters_as_options({"clearance": "--clearance"}):
+        MapImportParams(clearance=args.clearance)  # refused here, not once per world
     for sub in ("generated", "maps", "worlds"):
-        (args.out / sub).mkdir(parents=True, exist_ok=True)
+        make_folder(args.out / sub, "--out")
     made = 0
-    for k, seed in enumerate(_seeds(args.seeds)):
+    for k, seed in enumerate(args.seeds):
         layout = LAYOUTS[k % len(LAYOUTS)]
         name = f"map_{layout}_{seed:04d}"
         source = args.out / "generated" / f"{name}.xml"
-        subprocess.run([sys.executable, "-m", "apf_mj", "world", "random", "--layout", layout,
-                        "--seed", str(seed), "-o", str(source), "--force"], check=True,
-                       capture_output=True)
+        made_it = subprocess.run([sys.executable, "-m", "apf_mj", "world", "random", "--layout",
+                                  layout, "--seed", str(seed), "-o", str(source), "--force"],
+                                 capture_output=True, text=True)
+        if made_it.returncode:  # e.g. a folder in the world file's place: the same for all
+            raise InputError(made_it.stderr.strip().removeprefix("apf-mj: error: "))
         model = mujoco.MjModel.from_xml_path(str(source))
         start, goal = model.site("start"), model.site("goal")
         yaw = 2 * np.arctan2(start.quat[3], start.quat[0])
@@ -163,4 +209,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(guarded(main, "map_worlds.py"))

@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
-from conftest import one_error
+from conftest import REPO, one_error
 
 from apf_mj.cli import main
+from apf_mj.cli.main import guarded
+from apf_mj.errors import InputError
+from apf_mj.outputs import OutputError, make_folder
 
 MAP = ("image: {image}\nresolution: {resolution}\norigin: [0, 0, 0]\nnegate: 0\n"
        "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
@@ -54,3 +60,86 @@ def test_a_map_with_a_byte_order_mark_and_one_of_each_key_still_imports(tmp_path
     source.write_bytes(b"\xef\xbb\xbf" + source.read_bytes())
     assert _import(source, tmp_path / "w.xml") == 0
     assert (tmp_path / "w.xml").is_file()
+
+
+def test_make_folder_makes_the_folders_above_and_refuses_a_file_in_the_way(tmp_path):
+    assert make_folder(tmp_path / "a" / "b").is_dir()
+    assert make_folder(tmp_path / "a").is_dir()  # one that exists is taken as it is
+    (tmp_path / "f").write_text("")
+    with pytest.raises(OutputError, match=f"--out {tmp_path / 'f'}: is a file$"):
+        make_folder(tmp_path / "f", "--out")
+    with pytest.raises(OutputError, match=f"{tmp_path / 'f'} is a file, not a folder$"):
+        make_folder(tmp_path / "f" / "g", "--out")
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes in a read-only folder")
+def test_make_folder_in_a_read_only_folder_is_one_error(tmp_path):
+    (tmp_path / "ro").mkdir(mode=0o500)
+    with pytest.raises(OutputError, match="cannot be made \\(Permission denied\\)"):
+        make_folder(tmp_path / "ro" / "x")
+
+
+def test_guarded_says_an_input_error_in_one_line_named_after_its_program(capsys):
+    def body() -> int:
+        raise InputError("--seeds 'x': wrong")
+
+    assert guarded(body, "map_worlds.py") == 2
+    assert capsys.readouterr().err == "map_worlds.py: error: --seeds 'x': wrong\n"
+
+
+def _script(name: str, *args: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    return subprocess.run([sys.executable, str(REPO / "benchmarks" / name), *args], cwd=cwd,
+                          capture_output=True, text=True, env=env, timeout=300)
+
+
+@pytest.mark.parametrize(("name", "args", "said"), [
+    # Before, each: a traceback (ValueError: expected non-negative integer; FileExistsError;
+    # ValueError from int()), or nothing said and nothing made (--pairs 0, --near > --far,
+    # a clearance the import refuses for every pair).
+    ("map_styles.py", ["--seed", "-5"], "argument --seed: seed must be a whole number >= 0, "
+                                        "got -5"),
+    ("map_styles.py", ["--out", "file"], "--out file: is a file"),
+    ("map_worlds.py", ["--seeds", "5-3"], "argument --seeds: expected FIRST-LAST, two whole "
+                                          "numbers >= 0 with FIRST <= LAST, or one seed, got "
+                                          "'5-3'"),
+    ("map_worlds.py", ["--seeds", "x"], "argument --seeds: expected FIRST-LAST, two whole "
+                                        "numbers >= 0 with FIRST <= LAST, or one seed, got 'x'"),
+    ("map_worlds.py", ["--resolution", "0.0001"], "argument --resolution: expected a cell "
+                                                  "from 0.01 to 0.5 m, got '0.0001'"),
+    ("map_worlds.py", ["--speckle", "2"], "argument --speckle: expected a number from 0 to 1, "
+                                          "got '2'"),
+    ("map_worlds.py", ["--clearance", "5"], "--clearance: clearance must be above 0 and at "
+                                            "most 2 m, got 5"),
+    ("map_pairs.py", ["map.yaml", "--seed", "-1"], "argument --seed: seed must be a whole "
+                                                   "number >= 0, got -1"),
+    ("map_pairs.py", ["map.yaml", "--pairs", "0"], "argument --pairs: expected at least 1, "
+                                                   "got 0"),
+    ("map_pairs.py", ["map.yaml", "--tight", "3"], "--tight: clearance must be above 0 and at "
+                                                   "most 2 m, got 3"),
+    ("map_pairs.py", ["map.yaml", "--near", "10", "--far", "1"], "--near 10 is beyond --far 1"),
+    ("map_pairs.py", ["map.yaml", "--out", "file"], "--out file: is a file"),
+    # Before: the output folder was made, then the traceback (InputError) of the missing map.
+    ("map_pairs.py", ["nope.yaml"], "map nope.yaml: cannot be read (No such file or "
+                                    "directory)"),
+])
+def test_the_map_scripts_refuse_bad_options_in_one_line_and_make_nothing(tmp_path, name, args,
+                                                                         said):
+    _map(tmp_path)
+    (tmp_path / "file").write_text("")
+    before = sorted(p.name for p in tmp_path.iterdir())
+    done = _script(name, *(args if "--out" in args else [*args, "--out", "out"]), cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr == f"{name}: error: {said}\n"
+    assert done.stdout == ""
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def test_map_worlds_stops_in_one_line_when_a_world_cannot_be_generated(tmp_path):
+    # Before: CalledProcessError, a traceback, once `apf-mj world random` refused its target.
+    (tmp_path / "out" / "generated" / "map_rooms_0001.xml").mkdir(parents=True)
+    done = _script("map_worlds.py", "--seeds", "1", "--out", "out", cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.startswith("map_worlds.py: error: -o out/generated/map_rooms_0001.xml: "
+                                  "is a folder"), done.stderr
+    assert "Traceback" not in done.stderr

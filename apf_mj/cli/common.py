@@ -248,6 +248,18 @@ def whole_number(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
 
 
+def seed(text: str) -> int:
+    """A random seed: a whole number >= 0."""
+    from apf_mj.model.generators import check_seed
+
+    value = whole_number(text)
+    try:
+        check_seed(value)
+    except ParameterError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return value
+
+
 def count(text: str) -> int:
     """A whole number >= 1."""
     try:

@@ -18,7 +18,7 @@ import errno
 import os
 import re
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from apf_mj import stops
 from apf_mj._version import __version__
@@ -56,21 +56,34 @@ def main(argv: Sequence[str] | None = None) -> int:
     From the first moment, SIGTERM and SIGHUP end the command as Ctrl-C does (a run finishes
     its recording first): exit 143 or 129, or 130 for Ctrl-C, with one line on stderr.
     """
-    previous = stops.install(common.raise_interrupt)
-    hook = stops.keep_swallowed()
-    try:
+    def command() -> int:
         args = build_parser().parse_args(_negative_values(sys.argv[1:] if argv is None
                                                           else list(argv)))
         return int(args.handler(args))
+
+    return guarded(command)
+
+
+def guarded(body: Callable[[], int], prog: str = "apf-mj") -> int:
+    """``body()``'s exit code, or that of the error it raised, said in one line on stderr.
+
+    The one place errors end, for ``apf-mj`` and for the scripts in ``benchmarks/`` alike
+    (``prog`` names the program in the line): bad input 2, a failed write 3, a signal its
+    code (see the module's docstring).
+    """
+    previous = stops.install(common.raise_interrupt)
+    hook = stops.keep_swallowed()
+    try:
+        return body()
     except WriteFailed as exc:
-        print(f"apf-mj: error: {exc}", file=sys.stderr)
+        print(f"{prog}: error: {exc}", file=sys.stderr)
         return common.EXIT_WRITE_FAILED
     except ApfMjError as exc:
         hint = "; --force replaces it" if isinstance(exc, OutputExists) else ""
-        print(f"apf-mj: error: {exc}{hint}", file=sys.stderr)
+        print(f"{prog}: error: {exc}{hint}", file=sys.stderr)
         return common.EXIT_BAD_INPUT
     except KeyboardInterrupt as exc:
-        print(f"apf-mj: {stops.words(str(exc))}", file=sys.stderr)
+        print(f"{prog}: {stops.words(str(exc))}", file=sys.stderr)
         return stops.exit_code(str(exc))
     except BrokenPipeError:
         # Whoever read the output stopped (``apf-mj info F | head -3``): stop quietly, as
@@ -82,14 +95,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return common.EXIT_BROKEN_PIPE
     except OSError as exc:
         if exc.errno == errno.ENAMETOOLONG:  # wherever a path is first looked at or made
-            print(f"apf-mj: error: {exc.filename}: the path is too long for the file system "
+            print(f"{prog}: error: {exc.filename}: the path is too long for the file system "
                   "(a name in it over 255 bytes, or the whole over 4096)", file=sys.stderr)
             return common.EXIT_BAD_INPUT
         if exc.errno not in FULL:
             raise
         # A write no command expected to fail (a library's file): one line all the same.
         where = f"{exc.filename}: " if exc.filename else ""
-        print(f"apf-mj: error: {where}cannot be written ({write_reason(exc)})",
+        print(f"{prog}: error: {where}cannot be written ({write_reason(exc)})",
               file=sys.stderr)
         return common.EXIT_WRITE_FAILED
     finally:
