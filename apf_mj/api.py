@@ -19,6 +19,7 @@ from apf_mj.errors import ParameterError
 from apf_mj.model.resources import builtin_worlds, file_or_shipped, robot_path
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
 from apf_mj.nav.methods import METHOD_NAMES, Settings, check_method, controller_for
+from apf_mj.nav.params import check_count
 from apf_mj.outputs import names_a_folder
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.limits import check_run
@@ -215,9 +216,7 @@ def simulate_batch(
     """
     from apf_mj.sim.batch import batchable, batchable_method, run_batch
 
-    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int)
-                                or threads < 1):
-        raise ParameterError(f"threads must be a whole number >= 1 or None, got {threads!r}")
+    check_count(threads, "threads", none_ok=True)
     check_method(method)
     if not batchable_method(method):
         raise ParameterError(f"method {method!r} keeps state of its own per run and cannot "
@@ -287,8 +286,7 @@ def run_bench(
     from apf_mj.bench.guard import check_main_guard
     from apf_mj.nav.policy_spec import check_policies
 
-    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise ParameterError(f"jobs must be a whole number >= 1, got {jobs!r}")
+    check_count(jobs, "jobs")
     if jobs > 1:
         check_main_guard(f"run_bench(jobs={jobs})")  # before any world is loaded
 
@@ -306,6 +304,7 @@ def run_bench(
                              f"; known: {', '.join(METHOD_NAMES)}, policy:PATH.zip, "
                              "policy:MODULE:FUNCTION")
     check_policies(methods)  # one that does not load: refused, not an error record per run
+    robot = _path(robot, "robot", "a shipped robot's name or a robot file")
     plan = suite.plan_suites(suites, robot_path(robot), methods,
                              _settings(settings, profile), RunConfig(time_limit=time_limit))
     return suite.run_plan(plan, jobs, progress=False)

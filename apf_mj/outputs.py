@@ -154,6 +154,8 @@ def check_target(target: Path | str, overwrite: bool = False,
     """
     target = Path(target)
     where = f"{label} {target}"
+    if "\0" in str(target):  # the system refuses it (ValueError) once it is looked at
+        raise OutputError(f"{label} {str(target)!r}: holds a NUL byte, which no path may")
     if target.name.endswith(PARTIAL_SUFFIX):
         # Such names are the files being written: replacing one would lose another writer's
         # output (or a stopped writer's, which `apf-mj recover` salvages).

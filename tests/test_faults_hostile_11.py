@@ -3,16 +3,19 @@
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import REPO, one_error
 
+import apf_mj
 from apf_mj.cli import main
 from apf_mj.cli.main import guarded
-from apf_mj.errors import InputError
+from apf_mj.errors import InputError, ParameterError
 from apf_mj.outputs import OutputError, make_folder
 
 MAP = ("image: {image}\nresolution: {resolution}\norigin: [0, 0, 0]\nnegate: 0\n"
@@ -143,3 +146,65 @@ def test_map_worlds_stops_in_one_line_when_a_world_cannot_be_generated(tmp_path)
     assert done.stderr.startswith("map_worlds.py: error: -o out/generated/map_rooms_0001.xml: "
                                   "is a folder"), done.stderr
     assert "Traceback" not in done.stderr
+
+
+@pytest.mark.parametrize(("call", "said"), [
+    # Before, each: ValueError (embedded null byte) from deep inside pathlib, a traceback.
+    (lambda: apf_mj.simulate("a\0b"), "world file 'a\\x00b': holds a NUL byte, which no "
+                                      "path may"),
+    (lambda: apf_mj.simulate("empty", robot="a\0b"), "robot file 'a\\x00b': holds a NUL "
+                                                     "byte, which no path may"),
+    (lambda: apf_mj.simulate("empty", profile="a\0b"), "profile 'a\\x00b': holds a NUL byte, "
+                                                       "which no path may"),
+    (lambda: apf_mj.simulate("empty", record="a\0b.mcap"), "recording 'a\\x00b.mcap': holds "
+                                                           "a NUL byte, which no path may"),
+    (lambda: apf_mj.load_scenario("a\0b", "diffbot"), "world_path must be a file path, got "
+                                                      "'a\\x00b'"),
+])
+def test_a_path_with_a_nul_byte_is_refused_by_the_api(tmp_path, call, said):
+    with pytest.raises(InputError, match=f"^{re.escape(said)}$"):
+        call()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_not_a_file_says_a_nul_byte_is_in_the_path():
+    from apf_mj.model.resources import not_a_file
+
+    assert not_a_file(Path("a\0b")) == "a path with a NUL byte, which no file has"
+
+
+def test_run_bench_names_a_robot_that_is_no_path():
+    # Before: "robot file 5: no such file, and no shipped robot of that name", as if a name.
+    with pytest.raises(ParameterError, match="^robot must be a shipped robot's name or a "
+                                             "robot file, got 5$"):
+        apf_mj.run_bench(["empty"], ["classic"], robot=5)
+
+
+@pytest.mark.parametrize(("kwargs", "said"), [
+    # Before: TypeError ('<' not supported between instances of 'int' and 'str').
+    ({"threads": "2"}, "threads must be a whole number >= 1 or None, got '2'"),
+    # Before: accepted; -1 and 1.5 ran on one thread, as if 1 had been given.
+    ({"threads": -1}, "threads must be a whole number >= 1 or None, got -1"),
+    ({"threads": 1.5}, "threads must be a whole number >= 1 or None, got 1.5"),
+    # Before: accepted; 0 truncated every run at its first step, "5" failed at the first.
+    ({"max_episode_steps": 0}, "max_episode_steps must be a whole number >= 1 or None, got 0"),
+    ({"max_episode_steps": "5"}, "max_episode_steps must be a whole number >= 1 or None, got "
+                                 "'5'"),
+])
+def test_the_vector_environment_refuses_counts_that_are_no_whole_numbers(kwargs, said):
+    pytest.importorskip("gymnasium", reason="the rl extra (gymnasium) is not installed")
+    from apf_mj.rl.vector import NavigateVectorEnv
+
+    with pytest.raises(ParameterError, match=f"^{re.escape(said)}$"):
+        NavigateVectorEnv(2, world="empty", **kwargs)
+
+
+def test_check_count_takes_numpy_whole_numbers_and_none_only_when_asked():
+    from apf_mj.nav.params import check_count
+
+    check_count(np.int64(3), "jobs")
+    check_count(None, "threads", none_ok=True)
+    with pytest.raises(ParameterError, match="^jobs must be a whole number >= 1, got None$"):
+        check_count(None, "jobs")
+    with pytest.raises(ParameterError, match="got True$"):
+        check_count(True, "jobs")

@@ -142,6 +142,8 @@ def file_or_shipped(text: str, shipped: dict[str, Path], label: str, kind: str) 
         InputError: Neither; the message says what is there instead (a device, a link that
             leads nowhere), or lists the shipped names.
     """
+    if "\0" in text:  # no file has such a name; the system refuses it (ValueError)
+        raise InputError(f"{label} {text!r}: holds a NUL byte, which no path may")
     path = Path(text)
     if path.is_file():
         return path
@@ -160,6 +162,8 @@ def not_a_file(path: Path) -> str | None:
 
     try:
         mode = path.stat().st_mode
+    except ValueError:  # a NUL byte in it
+        return "a path with a NUL byte, which no file has"
     except RuntimeError:  # pathlib's own word for a loop, on some Pythons
         return "a loop of symbolic links"
     except OSError as exc:

@@ -303,7 +303,7 @@ def load_scenario(
             inside an obstacle, or the robot collides at its start.
     """
     for path, label in ((world_path, "world_path"), (robot_path, "robot_path")):
-        if not isinstance(path, (str, Path)) or not str(path).strip():
+        if not isinstance(path, (str, Path)) or not str(path).strip() or "\0" in str(path):
             raise ParameterError(f"{label} must be a file path, got {path!r}", label)
     if start is not None and not isinstance(start, Pose2D):
         raise ParameterError(f"start must be a Pose2D or None, not {type(start).__name__}",

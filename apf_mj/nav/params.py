@@ -60,6 +60,19 @@ def is_number(value: object) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
+def check_count(value: object, label: str, none_ok: bool = False) -> None:
+    """Refuse a ``value`` that is not a whole number >= 1 (or None, if ``none_ok``).
+
+    Raises:
+        ParameterError: Naming ``label``: ``threads must be a whole number >= 1, got '2'``.
+    """
+    if none_ok and value is None:
+        return
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
+        raise ParameterError(f"{label} must be a whole number >= 1{' or None' if none_ok else ''}"
+                             f", got {value!r}")
+
+
 def check_numbers(instance: Any, non_negative: Iterable[str] = (), label: str = "parameter",
                   only: Iterable[str] | None = None) -> None:
     """Every field must be a finite number, > 0 unless named in ``non_negative`` (>= 0).

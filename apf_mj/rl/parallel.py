@@ -32,6 +32,7 @@ from pettingzoo import ParallelEnv
 from apf_mj.errors import ParameterError
 from apf_mj.model.fleet import Fleet
 from apf_mj.nav.methods import Settings
+from apf_mj.nav.params import check_count
 from apf_mj.nav.policy import ObservationParams
 from apf_mj.rl import MAX_EPISODE_STEPS
 from apf_mj.rl.agent import ACTION_SPACE, TRAINING_CONFIG, AgentRun, flag, observation_space
@@ -91,11 +92,7 @@ class NavigateParallelEnv(ParallelEnv):
             raise ParameterError(f"render_mode {render_mode!r}: the multi-agent environment "
                                  "renders nothing; the camera follows one robot, and a world "
                                  "of several has no view of its own yet")
-        if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or not
-                                              isinstance(max_episode_steps, int)
-                                              or max_episode_steps < 1):
-            raise ParameterError("max_episode_steps must be a whole number >= 1 or None, got "
-                                 f"{max_episode_steps!r}")
+        check_count(max_episode_steps, "max_episode_steps", none_ok=True)
         self.render_mode = None
         self.source = FleetSource(worlds, robot, robots)
         self.config, self.max_episode_steps = config, max_episode_steps

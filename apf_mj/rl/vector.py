@@ -21,6 +21,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from apf_mj.errors import ParameterError
+from apf_mj.nav.params import check_count
 from apf_mj.rl import MAX_EPISODE_STEPS
 from apf_mj.rl.agent import actions_of
 from apf_mj.rl.env import NavigateEnv
@@ -136,8 +137,9 @@ class NavigateVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 4, max_episode_steps: int | None = MAX_EPISODE_STEPS,
                  threads: int | None = None, **kwargs: Any) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
-            raise ParameterError(f"num_envs must be a whole number >= 1, got {num_envs!r}")
+        check_count(num_envs, "num_envs")
+        check_count(max_episode_steps, "max_episode_steps", none_ok=True)
+        check_count(threads, "threads", none_ok=True)
         self.envs = [NavigateEnv(**kwargs) for _ in range(num_envs)]
         first = self.envs[0]
         self.num_envs = num_envs
