@@ -208,3 +208,27 @@ def test_check_count_takes_numpy_whole_numbers_and_none_only_when_asked():
         check_count(None, "jobs")
     with pytest.raises(ParameterError, match="got True$"):
         check_count(True, "jobs")
+
+
+@pytest.mark.parametrize(("args", "said"), [
+    # Before: each ignored without a word (--live-speed alone was already refused).
+    (["--live-port", "5"], "--live-port is the live server's; add --live, or drop --live-port"),
+    (["--live-host", "::1"], "--live-host is the live server's; add --live, or drop "
+                             "--live-host"),
+    (["--camera-rate", "5"], "--camera-rate paces --camera or --video; add one, or drop "
+                             "--camera-rate"),
+])
+def test_an_option_of_a_part_left_off_is_refused(tmp_path, capsys, args, said):
+    assert main(["run", "--world", "empty", "--time-limit", "0.2", *args]) == 2
+    assert one_error(capsys) == f"apf-mj: error: {said}"
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_live_server_on_an_ipv6_address_is_announced_as_a_url_writes_it(capsys):
+    from apf_mj.cli.run import announce_live
+
+    # Before: ws://::1:8765, which no browser or Foxglove takes.
+    announce_live("::1", 8765)
+    assert "serving live on ws://[::1]:8765 " in capsys.readouterr().err
+    announce_live("127.0.0.1", 8765)
+    assert "serving live on ws://127.0.0.1:8765 " in capsys.readouterr().err

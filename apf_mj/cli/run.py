@@ -101,9 +101,9 @@ def register(commands: argparse._SubParsersAction) -> None:
     common.add_force_option(record, "the recording")
     record.add_argument("--live", action="store_true",
                         help="also serve the run live over Foxglove's WebSocket protocol")
-    record.add_argument("--live-host", default="127.0.0.1", metavar="HOST",
+    record.add_argument("--live-host", default=None, metavar="HOST",
                         help="address the live server listens on (default: 127.0.0.1)")
-    record.add_argument("--live-port", type=common.port, default=8765, metavar="PORT",
+    record.add_argument("--live-port", type=common.port, default=None, metavar="PORT",
                         help="port of the live server (default: 8765; 0 picks a free one)")
     record.add_argument("--live-speed", type=common.non_negative, default=None, metavar="X",
                         help="with --live: pace the run at X times real time; 0 runs unpaced "
@@ -115,7 +115,7 @@ def register(commands: argparse._SubParsersAction) -> None:
                              "above; or a camera of the world or robot) as JPEG on "
                              "/camera/NAME; repeatable; needs the render extra and offscreen "
                              "OpenGL (EGL or OSMesa)")
-    record.add_argument("--camera-rate", type=common.positive, default=10.0, metavar="HZ",
+    record.add_argument("--camera-rate", type=common.positive, default=None, metavar="HZ",
                         help="frames per second of simulated time, per camera (default: 10)")
     record.add_argument("--video", type=common.file_path, default=None, metavar="FILE.mp4",
                         help="also write the frames of the first --camera (default: chase; "
@@ -160,12 +160,25 @@ def summary(outcome: Outcome, rate: float, recording: Path | None,
     ])
 
 
+LATER_DEFAULTS = {"live_host": "127.0.0.1", "live_port": 8765, "live_speed": 1.0,
+                 "camera_rate": 10.0}
+"""The live server's and the cameras' settings where their options are not given."""
+
+
 def execute(args: argparse.Namespace) -> int:
     """Run the scenario; the exit code says how it ended."""
+    # An option of a part left off would be ignored without a word: refused, as --out is.
     if args.live_speed is not None and not args.live:
         raise InputError("--live-speed paces the live view; add --live, or drop --live-speed")
-    if args.live_speed is None:
-        args.live_speed = 1.0
+    for option in ("--live-host", "--live-port"):
+        if getattr(args, option[2:].replace("-", "_")) is not None and not args.live:
+            raise InputError(f"{option} is the live server's; add --live, or drop {option}")
+    if args.camera_rate is not None and not (args.camera or args.video):
+        raise InputError("--camera-rate paces --camera or --video; add one, or drop "
+                         "--camera-rate")
+    for name, default in LATER_DEFAULTS.items():
+        if getattr(args, name) is None:
+            setattr(args, name, default)
     settings = common.settings(args)
     with common.parameters_as_options(RUN_OPTIONS):
         config = RunConfig(
@@ -327,7 +340,8 @@ def announce_live(host: str, port: int) -> None:
         print(f"apf-mj: warning: the live server on {host} is reachable from other "
               "machines, and it has no authentication: anyone who can reach it sees the run",
               file=sys.stderr)
-    print(f"apf-mj: serving live on ws://{host}:{port} "
+    shown = f"[{host}]" if ":" in host else host  # an IPv6 address, as a URL writes it
+    print(f"apf-mj: serving live on ws://{shown}:{port} "
           "(Foxglove: Open connection > Foxglove WebSocket)", file=sys.stderr)
 
 
