@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import subprocess
@@ -232,3 +233,30 @@ def test_a_live_server_on_an_ipv6_address_is_announced_as_a_url_writes_it(capsys
     assert "serving live on ws://[::1]:8765 " in capsys.readouterr().err
     announce_live("127.0.0.1", 8765)
     assert "serving live on ws://127.0.0.1:8765 " in capsys.readouterr().err
+
+
+def test_the_kernels_run_as_python_with_numba_s_jit_disabled(tmp_path):
+    # Before: AttributeError ('numpy.void' object has no attribute 'k') at the first update,
+    # a traceback, though the kernels' docs say to debug them so.
+    env = {**os.environ, "PYTHONPATH": str(REPO), "NUMBA_DISABLE_JIT": "1"}
+    done = subprocess.run([sys.executable, "-m", "apf_mj", "run", "--world", "clutter",
+                           "--method", "classic", "--time-limit", "0.5", "--no-record",
+                           "--json"], capture_output=True, text=True, env=env, timeout=600,
+                          cwd=tmp_path)
+    assert done.returncode == 1, done.stderr  # a timeout
+    assert "Traceback" not in done.stderr
+    assert json.loads(done.stdout)["status"] == "timeout"
+
+
+def test_a_kernel_as_python_reads_a_stacked_row_by_name_and_writes_in_place():
+    from apf_mj.nav.jit import _as_python
+
+    def kernel(params, out):
+        out[0] = params[0].k
+        params[0].k = 5.0  # the caller's stack, not a copy
+
+    stacked = np.zeros(1, dtype=[("k", np.float64)])
+    stacked["k"] = 2.0
+    out = np.zeros(1)
+    _as_python(kernel)(stacked, out)
+    assert out[0] == 2.0 and stacked["k"][0] == 5.0

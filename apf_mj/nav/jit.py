@@ -196,8 +196,27 @@ def _import_numba() -> tuple[Any, Any]:
     return njit, config
 
 
+def _as_python(function: Callable[..., Any]) -> Callable[..., Any]:
+    """``function`` run as Python, its stacked parameters readable by name as numba reads them.
+
+    A kernel reads a row of a structured array by attribute (``params[b].k``), which numba
+    compiles and NumPy refuses (``numpy.void`` has no attributes): as Python, each structured
+    array it is given is viewed as a :class:`numpy.recarray` (the same memory), whose rows are.
+    """
+    @functools.wraps(function)
+    def as_python(*args: Any) -> Any:
+        import numpy as np
+
+        return function(*(a.view(np.recarray) if isinstance(a, np.ndarray) and a.dtype.names
+                          and not isinstance(a, np.recarray) else a for a in args))
+
+    return as_python
+
+
 def _jit(function: Callable[..., Any], njit: Callable[..., Any], cached: bool) -> Any:
     """``njit(cache=True, error_model="numpy")``, uncached where no folder is writable."""
+    if _disabled():
+        return _as_python(function)
     if cached:
         try:
             return njit(cache=True, error_model="numpy")(function)
