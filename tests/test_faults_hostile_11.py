@@ -260,3 +260,20 @@ def test_a_kernel_as_python_reads_a_stacked_row_by_name_and_writes_in_place():
     out = np.zeros(1)
     _as_python(kernel)(stacked, out)
     assert out[0] == 2.0 and stacked["k"][0] == 5.0
+
+
+def test_a_warning_during_a_command_is_one_line(capsys):
+    import warnings
+
+    # Before: Python's two lines, the file and line of the warning, then its source line
+    # (NUMBA_CACHE_DIR naming a file: "jit.py:226: RuntimeWarning: apf_mj: no writable
+    # folder ...", then "  warnings.warn(...").
+    def body() -> int:
+        warnings.warn("apf_mj: no writable folder for the compiled kernels, so they compile "
+                      "in every process", RuntimeWarning, stacklevel=1)
+        return 0
+
+    assert guarded(body) == 0
+    assert capsys.readouterr().err == ("apf-mj: warning: no writable folder for the compiled "
+                                       "kernels, so they compile in every process\n")
+    assert warnings.showwarning.__module__ == "warnings"  # Python's own again afterwards

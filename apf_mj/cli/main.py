@@ -15,10 +15,13 @@ from __future__ import annotations
 
 import argparse
 import errno
+import functools
 import os
 import re
 import sys
+import warnings
 from collections.abc import Callable, Sequence
+from typing import TextIO
 
 from apf_mj import stops
 from apf_mj._version import __version__
@@ -74,7 +77,9 @@ def guarded(body: Callable[[], int], prog: str = "apf-mj") -> int:
     previous = stops.install(common.raise_interrupt)
     hook = stops.keep_swallowed()
     try:
-        return body()
+        with warnings.catch_warnings():
+            warnings.showwarning = functools.partial(_one_line, prog)
+            return body()
     except WriteFailed as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return common.EXIT_WRITE_FAILED
@@ -109,6 +114,13 @@ def guarded(body: Callable[[], int], prog: str = "apf-mj") -> int:
         common.release_folders()  # the output folders this command claimed are free again
         stops.restore(previous)
         stops.restore_swallowed(hook)
+
+
+def _one_line(prog: str, message: Warning | str, category: type[Warning], filename: str,
+              lineno: int, file: TextIO | None = None, line: str | None = None) -> None:
+    """A warning as one line, ``apf-mj: warning: ...``, not Python's two with a source line."""
+    text = " ".join(str(message).split()).removeprefix("apf_mj: ")
+    print(f"{prog}: warning: {text}", file=file if file is not None else sys.stderr)
 
 
 _NEGATIVE = re.compile(r"-\.?\d")
