@@ -277,3 +277,43 @@ def test_a_warning_during_a_command_is_one_line(capsys):
     assert capsys.readouterr().err == ("apf-mj: warning: no writable folder for the compiled "
                                        "kernels, so they compile in every process\n")
     assert warnings.showwarning.__module__ == "warnings"  # Python's own again afterwards
+
+
+def _robot(folder: Path, numerics: str) -> Path:
+    """The shipped diffbot with ``numerics`` in place of its acceleration limit's numeric."""
+    text = (REPO / "models" / "diffbot" / "diffbot.xml").read_text()
+    line = '<numeric name="wheel_accel_limit" data="40"/>'
+    assert line in text
+    robot = folder / "robot.xml"
+    robot.write_text(text.replace(line, numerics))
+    return robot
+
+
+ACCEL = '<numeric name="wheel_accel_limit" data="40"/>'
+
+
+@pytest.mark.parametrize(("numerics", "said"), [
+    # Before: run with the seed 1 (int(1.5)), where --set and a profile refuse 1.5.
+    (ACCEL + '<numeric name="noise_seed" data="1.5"/>',
+     "robot noise numerics: parameter noise_seed must be a whole number, got 1.5"),
+    # Before, each: the first number taken, the rest ignored without a word.
+    (ACCEL + '<numeric name="dropout" data="0.5 0.5"/>',
+     "robot custom numeric 'dropout' must hold one number, it holds 2"),
+    ('<numeric name="wheel_accel_limit" data="40 50"/>',
+     "robot custom numeric 'wheel_accel_limit' must hold one number, it holds 2"),
+    (ACCEL + '<numeric name="max_yaw_rate" data="2 3"/>',
+     "robot custom numeric 'max_yaw_rate' must hold one number, it holds 2"),
+])
+def test_a_robot_file_s_numeric_of_a_wrong_kind_is_refused(tmp_path, capsys, numerics, said):
+    robot = _robot(tmp_path, numerics)
+    assert main(["run", "--world", "empty", "--time-limit", "0.2", "--no-record",
+                 "--robot", str(robot)]) == 2
+    assert one_error(capsys) == f"apf-mj: error: robot file {robot}: {said}"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["robot.xml"]
+
+
+def test_a_robot_file_s_whole_noise_seed_still_runs(tmp_path, capsys):
+    robot = _robot(tmp_path, ACCEL + '<numeric name="noise_seed" data="3"/>'
+                   '<numeric name="range_noise" data="0.01"/>')
+    assert main(["run", "--world", "empty", "--time-limit", "0.2", "--no-record",
+                 "--robot", str(robot)]) == 1  # a timeout

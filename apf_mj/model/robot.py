@@ -165,7 +165,7 @@ class Robot:
         accel_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, prefix + ACCEL_LIMIT)
         if accel_id < 0:
             raise ModelError(f"robot has no custom numeric {ACCEL_LIMIT!r} [rad/s^2]")
-        accel = float(model.numeric_data[model.numeric_adr[accel_id]])
+        accel = _one_number(model, accel_id, ACCEL_LIMIT)
         if not (math.isfinite(accel) and accel > 0):
             raise ModelError(f"robot custom numeric {ACCEL_LIMIT!r} must be a finite number "
                              f"> 0 [rad/s^2], got {accel:g}")
@@ -247,11 +247,23 @@ def base_pose(qpos: np.ndarray, adr: int) -> tuple[float, float, float]:
     return qpos[adr], qpos[adr + 1], yaw
 
 
+def _one_number(model: mujoco.MjModel, index: int, name: str) -> float:
+    """The value of the custom numeric ``index`` (``name``), which must hold one number.
+
+    Raises:
+        ModelError: It holds more (``data="0.5 0.5"``: the rest would be ignored).
+    """
+    size = int(model.numeric_size[index])
+    if size != 1:
+        raise ModelError(f"robot custom numeric {name!r} must hold one number, it holds {size}")
+    return float(model.numeric_data[model.numeric_adr[index]])
+
+
 def _optional_numeric(model: mujoco.MjModel, prefix: str, name: str, default: float) -> float:
     index = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, prefix + name)
     if index < 0:
         return default
-    value = float(model.numeric_data[model.numeric_adr[index]])
+    value = _one_number(model, index, name)
     if not value > 0:
         raise ModelError(f"robot numeric {name!r} must be positive, not {value:g}")
     return value
@@ -263,7 +275,7 @@ def _noise(model: mujoco.MjModel, prefix: str) -> NoiseParams:
     for name in field_names(NoiseParams()):
         index = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, prefix + name)
         if index >= 0:
-            value = float(model.numeric_data[model.numeric_adr[index]])
+            value = _one_number(model, index, name)
             values[name] = int(value) if name == "noise_seed" and value.is_integer() else value
     try:
         return NoiseParams(**values)

@@ -49,6 +49,9 @@ class NoiseParams:
     def __post_init__(self) -> None:
         check_numbers(self, non_negative=("range_noise", "angle_noise", "dropout", "spurious",
                                           "noise_seed"))
+        if not float(self.noise_seed).is_integer():  # a seed of 1.5 would be taken as 1
+            raise ParameterError(
+                f"parameter noise_seed must be a whole number, got {self.noise_seed}")
         if self.angle_noise > 0.5:
             raise ParameterError(
                 f"parameter angle_noise must be at most 0.5 rad, got {self.angle_noise}")
