@@ -317,3 +317,21 @@ def test_a_robot_file_s_whole_noise_seed_still_runs(tmp_path, capsys):
                    '<numeric name="range_noise" data="0.01"/>')
     assert main(["run", "--world", "empty", "--time-limit", "0.2", "--no-record",
                  "--robot", str(robot)]) == 1  # a timeout
+
+
+@pytest.mark.parametrize("command", [
+    ["run", "--world", "empty", "--time-limit", "0.2", "--no-record"],
+    ["bench", "--suite", "empty", "--methods", "classic", "--time-limit", "0.2", "--jobs", "1",
+     "--no-plots", "--out", "b"],
+])
+def test_a_parameter_set_twice_to_two_values_is_refused(tmp_path, capsys, command):
+    # Before: the last value won without a word.
+    assert main([*command, "--set", "eta=1", "--set", "eta=2"]) == 2
+    assert one_error(capsys) == ("apf-mj: error: --set eta: given twice, as 1 and 2; give it "
+                                 "once")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_parameter_set_twice_to_one_value_runs(capsys):
+    assert main(["run", "--world", "empty", "--time-limit", "0.2", "--no-record",
+                 "--set", "eta=1", "--set", "eta=1"]) == 1

@@ -339,8 +339,14 @@ def settings(args: argparse.Namespace) -> Settings:
     if args.profile and args.profile != NO_PROFILE:
         with option("--profile"):
             result = load_profile(args.profile, result)
+    given: dict[str, str] = {}
+    for name, value in args.overrides:  # the last would win without a word
+        if given.get(name, value) != value:
+            raise InputError(f"--set {name}: given twice, as {given[name]} and {value}; give "
+                             "it once")
+        given[name] = value
     with option("--set"):
-        return result.with_values(dict(args.overrides))
+        return result.with_values(given)
 
 
 def output_folder(out: Path | None, default_name: str) -> Path:
