@@ -41,7 +41,8 @@ def load_profile(name: str, base: Settings | None = None) -> Settings:
     """
     path = profile_path(name)
     try:
-        data = tomllib.loads(path.read_bytes().decode("utf-8"))
+        # A byte order mark, which some editors write first, is no TOML but means no harm.
+        data = tomllib.loads(path.read_bytes().decode("utf-8-sig"))
     except OSError as exc:
         raise InputError(f"profile {path}: cannot be read ({exc.strerror})") from None
     except UnicodeDecodeError as exc:

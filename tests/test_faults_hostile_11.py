@@ -335,3 +335,13 @@ def test_a_parameter_set_twice_to_two_values_is_refused(tmp_path, capsys, comman
 def test_a_parameter_set_twice_to_one_value_runs(capsys):
     assert main(["run", "--world", "empty", "--time-limit", "0.2", "--no-record",
                  "--set", "eta=1", "--set", "eta=1"]) == 1
+
+
+def test_a_profile_that_starts_with_a_byte_order_mark_is_read(tmp_path):
+    from apf_mj.profiles import load_profile
+
+    # Before: "not valid TOML (Invalid statement (at line 1, column 1))", of a file Notepad
+    # saved; a map YAML with one was read already.
+    profile = tmp_path / "p.toml"
+    profile.write_bytes(b"\xef\xbb\xbf[settings]\neta = 1.5\n")
+    assert load_profile(str(profile)).apf.eta == 1.5
