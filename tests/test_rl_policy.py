@@ -47,7 +47,8 @@ def test_a_file_function_is_a_policy(policy_file):
 @pytest.mark.parametrize("spec, message", [
     ("{dir}/missing.py:ahead", "policy '{dir}/missing.py:ahead': file {dir}/missing.py not found"),
     ("{file}:nope", "policy '{file}:nope': {file} has no 'nope'"),
-    ("{file}:NOT_A_FUNCTION", "NOT_A_FUNCTION is a int, not a function of the observation"),
+    ("{file}:NOT_A_FUNCTION", "policy '{file}:NOT_A_FUNCTION': {file}:NOT_A_FUNCTION is an "
+                              "int, not a function of the observation"),
     ("no_such_module_xyz:act", "module no_such_module_xyz cannot be imported"),
     ("{dir}/model.zip", "policy file {dir}/model.zip: not found"),
     ("justaword", "expected PATH.zip, MODULE:FUNCTION or FILE.py:FUNCTION"),

@@ -71,8 +71,10 @@ def load_policy(method: str) -> Policy:
     if found is None:
         raise InputError(f"policy {spec!r}: {module} has no {name!r}")
     if not callable(found):
-        raise InputError(f"policy {spec!r}: {module}.{name} is a {type(found).__name__}, "
-                         "not a function of the observation")
+        kind = type(found).__name__
+        where = f"{module}:{name}" if module.endswith(".py") else f"{module}.{name}"
+        raise InputError(f"policy {spec!r}: {where} is {'an' if kind[0] in 'aeiou' else 'a'} "
+                         f"{kind}, not a function of the observation")
     return found
 
 
