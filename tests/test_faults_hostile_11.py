@@ -345,3 +345,17 @@ def test_a_profile_that_starts_with_a_byte_order_mark_is_read(tmp_path):
     profile = tmp_path / "p.toml"
     profile.write_bytes(b"\xef\xbb\xbf[settings]\neta = 1.5\n")
     assert load_profile(str(profile)).apf.eta == 1.5
+
+
+def test_run_s_help_lists_every_exit_code_the_command_line_gives():
+    from apf_mj.cli import common
+    from apf_mj.cli.main import build_parser
+    from apf_mj.stops import EXIT_CODES
+
+    # Before: 3 (a write that failed) and 141 (a closed pipe) were missing.
+    run = build_parser()._subparsers._group_actions[0].choices["run"]  # type: ignore[union-attr]
+    text = " ".join(run.epilog.split())
+    codes = {common.EXIT_REACHED, common.EXIT_NOT_REACHED, common.EXIT_BAD_INPUT,
+             common.EXIT_WRITE_FAILED, common.EXIT_BROKEN_PIPE, *EXIT_CODES.values()}
+    for code in codes:
+        assert f" {code} " in text, code

@@ -58,8 +58,10 @@ def register(commands: argparse._SubParsersAction) -> None:
                "Sensor noise (off by default; a robot file may set it as custom numerics of "
                "these names): range_noise [m], angle_noise [rad], dropout, spurious "
                "(probabilities per ray), noise_seed. "
-               "Exit codes: 0 reached, 1 other end, 2 bad input, 130 interrupted (Ctrl-C), "
-               "143 terminated (SIGTERM), 129 hung up (SIGHUP: the terminal closed).",
+               "Exit codes: 0 reached, 1 other end, 2 bad input, 3 an output could not be "
+               "written (a full disk), 130 interrupted (Ctrl-C), 143 terminated (SIGTERM), "
+               "129 hung up (SIGHUP: the terminal closed), 141 its output's reader stopped "
+               "(a closed pipe).",
     )
     parser.set_defaults(handler=execute)
     parser.add_argument(
