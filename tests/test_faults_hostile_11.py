@@ -359,3 +359,49 @@ def test_run_s_help_lists_every_exit_code_the_command_line_gives():
              common.EXIT_WRITE_FAILED, common.EXIT_BROKEN_PIPE, *EXIT_CODES.values()}
     for code in codes:
         assert f" {code} " in text, code
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="no named pipes here")
+@pytest.mark.parametrize(("make", "args", "said"), [
+    # Before, each: the command waited for ever, reading the named pipe.
+    (lambda d: d / "fifo", ["world", "import-map", "fifo", "-o", "w.xml", "--start", "1,1,0",
+                            "--goal", "2,2"], "map fifo: a named pipe, not a regular file"),
+    (lambda d: (d / "w.xml").write_text((REPO / "models" / "worlds" / "empty.xml").read_text()
+                                        .replace("<worldbody>",
+                                                 '<include file="fifo"/><worldbody>')),
+     ["run", "--world", "w.xml", "--no-record", "--time-limit", "0.2"],
+     'world file w.xml: <include file="fifo">: fifo: a named pipe, not a regular file'),
+    # Before: "SDF file fifo: no such file", of a pipe that is there.
+    (lambda d: None, ["world", "import-sdf", "fifo", "-o", "w.xml"],
+     "SDF file fifo: a named pipe, not a regular file"),
+])
+def test_a_named_pipe_for_an_input_is_refused_at_once(tmp_path, capsys, make, args, said):
+    os.mkfifo(tmp_path / "fifo")
+    make(tmp_path)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    assert main(args) == 2
+    assert one_error(capsys) == f"apf-mj: error: {said}"
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="no named pipes here")
+@pytest.mark.parametrize(("name", "said"), [
+    # Before: waited for ever reading the log; and "no sweep there (no sweep.json)", of a plan
+    # that is there, a pipe.
+    ("runs.jsonl", "runs.jsonl: a named pipe, not a regular file"),
+    ("sweep.json", "--resume: sweep/sweep.json: a named pipe, not a regular file"),
+])
+def test_a_sweep_file_that_is_a_named_pipe_is_refused_at_once(tmp_path, capsys, name, said):
+    from apf_mj.bench.sweep import Grid, Plan
+    from apf_mj.model.resources import builtin_worlds, robot_path
+
+    folder = tmp_path / "sweep"
+    folder.mkdir()
+    plan = Plan((builtin_worlds()["empty"],), robot_path("diffbot"), ("classic",),
+                Grid((("eta", (1.0,)),)), time_limit=0.1)
+    (folder / "sweep.json").write_text(json.dumps(plan.to_dict()))
+    (folder / name).unlink(missing_ok=True)
+    os.mkfifo(folder / name)
+    assert main(["sweep", "--resume", "sweep", "--jobs", "1", "--no-plots"]) == 2
+    line = one_error(capsys)
+    assert line.endswith(said), line

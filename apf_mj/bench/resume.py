@@ -14,6 +14,7 @@ from pathlib import Path
 from apf_mj.bench.records import record_problem
 from apf_mj.bench.sweep import Plan, SweepRun
 from apf_mj.errors import InputError, ParameterError
+from apf_mj.model.resources import not_a_file
 from apf_mj.outputs import append_line, write_whole
 
 PLAN_FILE = "sweep.json"
@@ -38,6 +39,8 @@ class ResultLog:
         """
         if not self.path.exists():
             return []
+        if not (self.path.is_file() or self.path.is_dir()):  # a pipe would be read for ever
+            raise InputError(f"{self.path}: {not_a_file(self.path)}")
         try:
             lines = self.path.read_text(encoding="utf-8").splitlines()
         except UnicodeDecodeError as exc:  # a sweep writes JSON in ASCII: this is no log
@@ -134,7 +137,9 @@ def resume_plan(out: Path, given: Plan | None = None) -> Plan:
     """
     plan_file = out / PLAN_FILE
     if not plan_file.is_file():
-        raise InputError(f"{out}: no sweep there (no {PLAN_FILE})")
+        instead = not_a_file(plan_file)
+        raise InputError(f"{plan_file}: {instead}" if instead is not None else
+                         f"{out}: no sweep there (no {PLAN_FILE})")
     try:
         plan = Plan.from_dict(json.loads(plan_file.read_text()))
         plan.check_values()

@@ -14,6 +14,7 @@ from pathlib import Path
 import mujoco
 
 from apf_mj.errors import ModelError
+from apf_mj.model.resources import not_a_file
 
 MAX_XML_DEPTH = 500
 """Deepest nesting of elements MuJoCo's XML parser (tinyxml2) reads."""
@@ -136,6 +137,9 @@ def load_spec(path: Path, what: str, max_rangefinders: int | None = None) -> muj
         if included.is_dir():  # MuJoCo read it as a file "over 2GB", in lines of its own
             raise ModelError(f"{what} file {path}: <include file=\"{name}\">: {included} is a "
                              "folder, not an MJCF file")
+        if included.exists() and not included.is_file():  # a pipe MuJoCo would wait on
+            raise ModelError(f"{what} file {path}: <include file=\"{name}\">: {included}: "
+                             f"{not_a_file(included)}")
     if max_rangefinders is not None:
         count = rangefinders(source) or 0
         if count > max_rangefinders:

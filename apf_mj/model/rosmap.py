@@ -265,6 +265,9 @@ def read_map(path: Path) -> OccupancyMap:
             missing or has a bad value. The message names the file and the key.
     """
     where = f"map {path}"
+    instead = None if Path(path).is_file() else not_a_file(Path(path))
+    if instead is not None:  # a named pipe would be waited on for ever
+        raise InputError(f"{where}: {instead}")
     try:
         text = Path(path).read_text()
     except (OSError, UnicodeDecodeError) as exc:

@@ -20,6 +20,7 @@ import numpy as np
 
 from apf_mj.errors import InputError, PlacementError
 from apf_mj.model.mjcf import CLASSES, goal_site, start_site, world_document, write_whole
+from apf_mj.model.resources import not_a_file
 from apf_mj.model.world_checks import MAX_EXTENT
 from apf_mj.outputs import check_target
 
@@ -184,9 +185,8 @@ def read_sdf(path: Path) -> Conversion:
     Raises:
         InputError: The file is missing or not well-formed XML (with its line), or has no world.
     """
-    if not path.is_file():
-        raise InputError(f"SDF file {path}: " + ("is a folder" if path.is_dir() else
-                                                 "no such file"))
+    if not path.is_file():  # a pipe or a device would be read for ever, or never end
+        raise InputError(f"SDF file {path}: {not_a_file(path) or 'no such file'}")
     try:
         root = _parse(path)
     except expat.ExpatError as exc:
