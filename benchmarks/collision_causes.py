@@ -24,7 +24,6 @@ used for the telling only::
 
 from __future__ import annotations
 
-import argparse
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -33,6 +32,8 @@ import numpy as np
 
 import apf_mj
 from apf_mj.bench.suite import resolve_suites
+from apf_mj.cli import common
+from apf_mj.cli.main import guarded
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.sim.config import RunConfig
@@ -143,12 +144,12 @@ class Watch:
 
 def main() -> None:
     """Run the worlds and tell each collision with a mover."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = common.Parser(prog="collision_causes.py", description=__doc__.splitlines()[0])
     parser.add_argument("suites", nargs="+", help="suite names, folders of worlds or files")
     parser.add_argument("--robot", default="jackal")
     parser.add_argument("--method", default="escape")
-    parser.add_argument("--time-limit", type=float, default=200.0)
-    parser.add_argument("--last", type=float, default=2.0, help="seconds kept [s]")
+    parser.add_argument("--time-limit", type=common.positive, default=200.0)
+    parser.add_argument("--last", type=common.positive, default=2.0, help="seconds kept [s]")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     args = parser.parse_args()
     settings = {k: float(v) for k, v in (item.split("=", 1) for item in args.set)}
@@ -163,4 +164,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(guarded(main, "collision_causes.py"))

@@ -14,7 +14,6 @@ noise over them:
 
 from __future__ import annotations
 
-import argparse
 import statistics
 import tempfile
 import time
@@ -22,6 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
+from apf_mj.cli import common
+from apf_mj.cli.main import guarded
 from apf_mj.model.mjcf import world_document
 from apf_mj.model.moving_worlds import PERSON_HEIGHT, PERSON_RADIUS, mover_elements
 from apf_mj.model.resources import default_robot
@@ -90,11 +91,11 @@ def loop_cost(path: Path, duration: float) -> float:
 
 def main() -> None:
     """Measure and print a table."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = common.Parser(prog="mover_cost.py", description=__doc__.splitlines()[0])
     parser.add_argument("--counts", default="0,10,50")
-    parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--duration", type=float, default=10.0)
-    parser.add_argument("--calls", type=int, default=2000)
+    parser.add_argument("--repeats", type=common.count, default=5)
+    parser.add_argument("--duration", type=common.positive, default=10.0)
+    parser.add_argument("--calls", type=common.count, default=2000)
     args = parser.parse_args()
     counts = [int(c) for c in args.counts.split(",")]
     jit.warm("modified")
@@ -121,4 +122,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(guarded(main, "mover_cost.py"))

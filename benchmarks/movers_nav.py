@@ -16,12 +16,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from apf_mj.cli import common
+from apf_mj.cli.main import guarded
 from apf_mj.model.resources import robot_path
 from apf_mj.model.world import load_scenario
 from apf_mj.nav.methods import Settings, controller_for
@@ -145,21 +146,24 @@ def _seeds(text: str) -> list[int]:
 
 def main() -> None:
     """Run the seeds x methods x configurations and print the table."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = common.Parser(prog="movers_nav.py", description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", default="0-9")
     parser.add_argument("--methods", default="modified,escape")
     parser.add_argument("--configs", default=",".join(CONFIGS))
     parser.add_argument("--robot", default="diffbot")
-    parser.add_argument("--movers", type=int, default=3)
+    parser.add_argument("--movers", type=common.whole_number, default=3)
     parser.add_argument("--speed", type=lambda s: tuple(map(float, s.split("-"))),
                         default=(0.5, 1.5))
-    parser.add_argument("--radius", type=float, default=0.25)
-    parser.add_argument("--time-limit", type=float, default=60.0)
+    parser.add_argument("--radius", type=common.positive, default=0.25)
+    parser.add_argument("--time-limit", type=common.positive, default=60.0)
     parser.add_argument("--json", type=Path)
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         type=lambda s: tuple(s.split("=", 1)),
                         help="a setting on top of every configuration (repeatable)")
     args = parser.parse_args()
+    if args.movers < 0:
+        raise common.UsageError(f"argument --movers: expected a whole number >= 0, got "
+                                f"{args.movers}")
     rows = []
     with tempfile.TemporaryDirectory() as folder:
         for method in args.methods.split(","):
@@ -178,4 +182,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(guarded(main, "movers_nav.py"))

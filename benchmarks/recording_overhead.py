@@ -7,13 +7,14 @@ Runs both variants alternately in one process and prints the median wall time of
 
 from __future__ import annotations
 
-import argparse
 import statistics
 import tempfile
 from pathlib import Path
 
 import foxglove
 
+from apf_mj.cli import common
+from apf_mj.cli.main import guarded
 from apf_mj.model.resources import builtin_worlds, default_robot
 from apf_mj.model.world import load_scenario
 from apf_mj.nav.methods import make_controller
@@ -25,9 +26,9 @@ from apf_mj.sim.loop import run
 
 def main() -> None:
     """Measure and print."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = common.Parser(prog="recording_overhead.py", description=__doc__.splitlines()[0])
     parser.add_argument("--world", default="clutter")
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=common.count, default=5)
     args = parser.parse_args()
     scenario = load_scenario(builtin_worlds()[args.world], default_robot())
     times: dict[str, list[float]] = {"off": [], "on": []}
@@ -52,4 +53,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(guarded(main, "recording_overhead.py"))

@@ -13,7 +13,6 @@ robot's end and time are printed for both, and whether they are the same::
 
 from __future__ import annotations
 
-import argparse
 import json
 import subprocess
 import sys
@@ -21,6 +20,8 @@ import tempfile
 from pathlib import Path
 
 import apf_mj.rl
+from apf_mj.cli import common
+from apf_mj.cli.main import guarded
 from apf_mj.rl.fleet_worlds import FleetSource
 from apf_mj.sim.config import RunConfig
 
@@ -35,9 +36,10 @@ def seeds(text: str) -> list[int]:
 
 def main() -> None:
     """Drive each world both ways and print the robots that arrived."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = common.Parser(prog="rl_fleet_expert.py", description=__doc__.splitlines()[0])
     parser.add_argument("--scene", choices=("swap", "circle", "corridor"), default="swap")
-    parser.add_argument("--robots", type=int, default=None, help="circle or corridor robots")
+    parser.add_argument("--robots", type=common.whole_number, default=None,
+                        help="circle or corridor robots")
     parser.add_argument("--seeds", type=seeds, default=seeds("0-9"))
     parser.add_argument("--no-stuck", action="store_true",
                         help="the environment's runs end at the goal, a collision or 200 s only")
@@ -83,4 +85,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(guarded(main, "rl_fleet_expert.py"))

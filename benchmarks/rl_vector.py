@@ -20,7 +20,6 @@ threads), which what other processes on a shared machine take from it moves far 
 
 from __future__ import annotations
 
-import argparse
 import os
 import tempfile
 import time
@@ -30,6 +29,8 @@ import gymnasium
 import numpy as np
 
 import apf_mj.rl
+from apf_mj.cli import common
+from apf_mj.cli.main import guarded
 from apf_mj.model.resources import default_robot
 from apf_mj.model.world import load_scenario
 from apf_mj.nav.methods import Settings, controller_for
@@ -128,10 +129,10 @@ def vector_env(runs: int, steps: int, seed: int, worlds: list[Path] | None,
 
 def main(argv: list[str] | None = None) -> int:
     """Measure both and print them with their ratio."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=8)
-    parser.add_argument("--steps", type=int, default=400)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser = common.Parser(prog="rl_vector.py", description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=common.count, default=8)
+    parser.add_argument("--steps", type=common.count, default=400)
+    parser.add_argument("--repeats", type=common.count, default=3)
     args = parser.parse_args(argv)
     folder = Path(tempfile.mkdtemp(prefix="apf_mj_rl_bench_"))
     files = write_random_worlds(folder, range(args.runs))
@@ -160,4 +161,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(guarded(main, "rl_vector.py"))

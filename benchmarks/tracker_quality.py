@@ -40,7 +40,6 @@ tracker of their own settings, in seconds, without running a world again::
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 from dataclasses import dataclass, field
@@ -49,6 +48,8 @@ from pathlib import Path
 import numpy as np
 
 from apf_mj.bench.suite import resolve_suites
+from apf_mj.cli import common
+from apf_mj.cli.main import guarded
 from apf_mj.model.resources import robot_path
 from apf_mj.model.world import Scenario, load_scenario
 from apf_mj.nav.controller import Controller
@@ -349,7 +350,7 @@ def _pairs(items: list[str]) -> dict[str, str]:
 
 def main() -> None:
     """Print a table of each robot's numbers."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = common.Parser(prog="tracker_quality.py", description=__doc__.splitlines()[0])
     parser.add_argument("--suite", default="dynamic-tuning")
     parser.add_argument("--robots", default="diffbot,jackal")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
@@ -358,7 +359,7 @@ def main() -> None:
                         help="a setting of the escape that drives the robot (plain: track=0)")
     parser.add_argument("--closed", action="store_true",
                         help="measure the controller's own tracker, driving with track=1")
-    parser.add_argument("--time-limit", type=float, default=200.0)
+    parser.add_argument("--time-limit", type=common.positive, default=200.0)
     parser.add_argument("--worlds", default="", help="indices into the suite, e.g. 0,3,7")
     parser.add_argument("--json", default="", help="also write the numbers to this file")
     parser.add_argument("--scans", default="", metavar="PREFIX",
@@ -396,4 +397,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(guarded(main, "tracker_quality.py"))

@@ -12,7 +12,6 @@ estimates (median and 90th percentile)::
 
 from __future__ import annotations
 
-import argparse
 import math
 import tempfile
 from pathlib import Path
@@ -20,6 +19,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from apf_mj.cli import common
+from apf_mj.cli.main import guarded
 from apf_mj.model.resources import robot_path
 from apf_mj.model.world import load_scenario
 from apf_mj.nav.tracking import Tracker, TrackParams
@@ -79,11 +80,11 @@ def crossing(robot: str, distance: float, speed: float, radius: float, folder: P
 
 def main() -> None:
     """Print the table of robots x ranges."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = common.Parser(prog="tracking_range.py", description=__doc__.splitlines()[0])
     parser.add_argument("--robots", default="diffbot,diffbot_lidar")
     parser.add_argument("--ranges", default="1,2,3,4,5")
-    parser.add_argument("--speed", type=float, default=1.0)
-    parser.add_argument("--radius", type=float, default=0.25)
+    parser.add_argument("--speed", type=common.positive, default=1.0)
+    parser.add_argument("--radius", type=common.positive, default=0.25)
     args = parser.parse_args()
     print(f"mover radius {args.radius} m at {args.speed} m/s")
     print("| robot | range [m] | tracked | first report [s] | speed error median / p90 [m/s] |")
@@ -98,4 +99,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(guarded(main, "tracking_range.py"))

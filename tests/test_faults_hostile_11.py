@@ -405,3 +405,23 @@ def test_a_sweep_file_that_is_a_named_pipe_is_refused_at_once(tmp_path, capsys, 
     assert main(["sweep", "--resume", "sweep", "--jobs", "1", "--no-plots"]) == 2
     line = one_error(capsys)
     assert line.endswith(said), line
+
+
+@pytest.mark.parametrize(("name", "args", "said"), [
+    # Before, each a traceback: ValueError (negative dimensions are not allowed),
+    # StatisticsError (no median for empty data), ValueError (stack needs at least one item).
+    ("movers_nav.py", ["--movers", "-1"], "argument --movers: expected a whole number >= 0, "
+                                          "got -1"),
+    ("mover_cost.py", ["--repeats", "0"], "argument --repeats: expected at least 1, got 0"),
+    ("rl_vector.py", ["--runs", "0"], "argument --runs: expected at least 1, got 0"),
+    # Before: the InputError's traceback.
+    ("collision_causes.py", ["nosuch"], "nosuch: not a suite"),
+])
+def test_the_other_benchmark_scripts_refuse_bad_options_in_one_line(tmp_path, name, args,
+                                                                    said):
+    if name == "rl_vector.py":
+        pytest.importorskip("gymnasium", reason="the rl extra (gymnasium) is not installed")
+    done = _script(name, *args, cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.startswith(f"{name}: error: {said}") and done.stderr.count("\n") == 1
+    assert list(tmp_path.iterdir()) == []

@@ -67,7 +67,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     return guarded(command)
 
 
-def guarded(body: Callable[[], int], prog: str = "apf-mj") -> int:
+def guarded(body: Callable[[], int | None], prog: str = "apf-mj") -> int:
     """``body()``'s exit code, or that of the error it raised, said in one line on stderr.
 
     The one place errors end, for ``apf-mj`` and for the scripts in ``benchmarks/`` alike
@@ -79,7 +79,7 @@ def guarded(body: Callable[[], int], prog: str = "apf-mj") -> int:
     try:
         with warnings.catch_warnings():
             warnings.showwarning = functools.partial(_one_line, prog)
-            return body()
+            return body() or 0  # a script's main() that returns nothing ended well
     except WriteFailed as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return common.EXIT_WRITE_FAILED
