@@ -425,3 +425,37 @@ def test_the_other_benchmark_scripts_refuse_bad_options_in_one_line(tmp_path, na
     assert done.returncode == 2, done.stderr
     assert done.stderr.startswith(f"{name}: error: {said}") and done.stderr.count("\n") == 1
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(("cells", "said"), [
+    # Before, each: accepted; T_opt came out NaN or 2e8 s, and every score with it.
+    (np.full((5, 2), np.nan), "its cells must be finite and lie within 10000 m of the origin, "
+                              "got one at nan m"),
+    (np.full((5, 2), 1e9), "its cells must be finite and lie within 10000 m of the origin, "
+                           "got one at 1.5e+08 m"),
+    # Before: "cannot be read (This file contains pickled (object) data. If you trust ...".
+    (b"garbage", "not a NumPy .npy file"),
+    (np.array([["a", "b"]]), "expected cells as numbers, got <U1"),
+])
+def test_a_barn_path_file_of_no_use_is_refused(tmp_path, cells, said):
+    from apf_mj.bench.barn import load_optimal_time
+
+    (tmp_path / "path_files").mkdir()
+    path = tmp_path / "path_files" / "path_1.npy"
+    if isinstance(cells, bytes):
+        path.write_bytes(cells)
+    else:
+        np.save(path, cells)
+    with pytest.raises(InputError, match=f"^{re.escape(f'path file {path}: {said}')}$"):
+        load_optimal_time(tmp_path, 1)
+
+
+def test_a_barn_path_file_that_is_a_folder_says_so(tmp_path):
+    from apf_mj.bench.barn import load_optimal_time
+
+    # Before: "no path_files/path_1.npy next to the worlds or in ../path_files", of one there.
+    (tmp_path / "path_files" / "path_1.npy").mkdir(parents=True)
+    with pytest.raises(InputError, match="path_1.npy: is a folder$"):
+        load_optimal_time(tmp_path, 1)
+    np.save(tmp_path / "path_files" / "path_2.npy", np.array([[9, 0], [26, 29]]))
+    assert load_optimal_time(tmp_path, 2) > 0

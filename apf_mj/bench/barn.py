@@ -18,6 +18,8 @@ from typing import NamedTuple
 import numpy as np
 
 from apf_mj.errors import InputError
+from apf_mj.model.resources import not_a_file
+from apf_mj.model.world_checks import MAX_EXTENT
 
 START = (-2.25, 3.0, math.pi / 2)
 """Start pose [m, m, rad]."""
@@ -182,6 +184,9 @@ def path_file(folder: Path, index: int) -> Path:
         path = candidate / f"path_{index}.npy"
         if path.is_file():
             return path
+        instead = not_a_file(path)
+        if instead is not None:  # there, but no file: not "no path file"
+            raise InputError(f"path file {path}: {instead}")
     raise InputError(f"bench barn {folder}: no path_files/path_{index}.npy next to the worlds "
                      "or in ../path_files")
 
@@ -194,12 +199,22 @@ def load_optimal_time(folder: Path, index: int) -> float:
     """
     path = path_file(folder, index)
     try:
+        with path.open("rb") as file:
+            if file.read(6) != b"\x93NUMPY":  # else NumPy's word is "pickled data"
+                raise InputError(f"path file {path}: not a NumPy .npy file")
         cells = np.load(path)
     except (OSError, ValueError) as exc:
         raise InputError(f"path file {path}: cannot be read ({exc})") from None
     if cells.ndim != 2 or cells.shape[1] != 2 or len(cells) == 0:
         raise InputError(f"path file {path}: expected an (N, 2) array of cells, got "
                          f"{cells.shape}")
+    if not np.issubdtype(cells.dtype, np.number) or np.iscomplexobj(cells):
+        raise InputError(f"path file {path}: expected cells as numbers, got {cells.dtype}")
+    with np.errstate(all="ignore"):
+        far = np.abs(cell_to_xy(cells)).max()
+    if not far <= MAX_EXTENT:  # NaN too: T_opt, and so every score, would be nonsense
+        raise InputError(f"path file {path}: its cells must be finite and lie within "
+                         f"{MAX_EXTENT:g} m of the origin, got one at {far:g} m")
     return optimal_time(cells)
 
 
