@@ -72,7 +72,8 @@ def guarded(body: Callable[[], int | None], prog: str = "apf-mj") -> int:
 
     The one place errors end, for ``apf-mj`` and for the scripts in ``benchmarks/`` alike
     (``prog`` names the program in the line): bad input 2, a failed write 3, a signal its
-    code (see the module's docstring).
+    code (see the module's docstring). A warning raised meanwhile is one line too,
+    ``apf-mj: warning: ...``.
     """
     previous = stops.install(common.raise_interrupt)
     hook = stops.keep_swallowed()
