@@ -154,6 +154,8 @@ def check_target(target: Path | str, overwrite: bool = False,
     """
     target = Path(target)
     where = f"{label} {target}"
+    if "\0" in str(target):  # the system refuses it (ValueError) once it is looked at
+        raise OutputError(f"{label} {str(target)!r}: holds a NUL byte, which no path may")
     if target.name.endswith(PARTIAL_SUFFIX):
         # Such names are the files being written: replacing one would lose another writer's
         # output (or a stopped writer's, which `apf-mj recover` salvages).
@@ -183,6 +185,25 @@ def check_target(target: Path | str, overwrite: bool = False,
     if not overwrite:
         raise OutputExists(f"{where}: exists; not overwritten")
     return target
+
+
+def make_folder(folder: Path | str, label: str = "output folder") -> Path:
+    """``folder``, made with the folders above it if missing; one that exists may hold files.
+
+    Raises:
+        OutputError: It, or a path above it, is a file; or it cannot be made (no permission).
+    """
+    folder = Path(folder)
+    where = f"{label} {folder}"
+    above = next((p for p in (folder, *folder.parents) if p.exists()), None)
+    if above is not None and not above.is_dir():
+        raise OutputError(f"{where}: is a file" if above == folder else
+                          f"{where}: {above} is a file, not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"{where}: cannot be made ({exc.strerror})") from None
+    return folder
 
 
 def lock_exclusively(fd: int) -> bool:
