@@ -87,13 +87,11 @@ class EscapeController(Controller):
         self._detector = StuckDetector(self.escape.stuck_window, self.escape.stuck_progress)
         self._motion = MotionMonitor(self.escape.recover_window, self.escape.recover_motion)
         self._stuck_distance = math.inf
-        # The navigation function with inf where unreachable, filled once per plan.
-        self._navigation: np.ndarray | None = None
+        self._navigation: np.ndarray | None = None  # inf where unreachable; once per plan
         self._marcher = Marcher()
         self._planned_at, self._planned_version = -math.inf, -1
         self._carrot_at: np.ndarray | None = None
-        # Spots a recovery closed (2,) [m], until when [s], and their reach [m].
-        self._closed: list[tuple[np.ndarray, float, float]] = []
+        self._closed: list[tuple[np.ndarray, float, float]] = []  # spot, until [s], reach [m]
         self._places = recovery.Places()
         self._stalled = False  # whether a recovery began since: plans are strict from then
         self._no_ways = 0  # plans in a row that found no way
@@ -102,8 +100,7 @@ class EscapeController(Controller):
 
     def _ensure_grid(self, position: np.ndarray, goal: np.ndarray) -> OccupancyGrid:
         if self.grid is None:
-            esc = self.escape
-            corners = np.array([position, goal])
+            esc, corners = self.escape, np.array([position, goal])
             self.grid = OccupancyGrid(esc.resolution, self.radius + esc.margin,
                                       corners.min(axis=0) - esc.map_margin,
                                       corners.max(axis=0) + esc.map_margin, esc.comfort)
@@ -116,7 +113,11 @@ class EscapeController(Controller):
         carved = hits[self._tick % every::every] if every else hits[:0]
         # A gap wider than the robot is never guessed shut (it might be a door at a slant).
         grid.take_scan(position, carved, 2.0 * grid.resolution, hits,
-                       percept.labels if self.escape.guess_walls else None, 2.0 * self.radius)
+                       percept.labels if self.escape.guess_walls else None, 2.0 * self.radius,
+                       self._sigma())
+
+    def _sigma(self) -> float:  # the noise the map clears after (noise_clear), 0 if exact [m]
+        return self._noise.sigma if self._band > 0 and self.escape.noise_clear else 0.0
 
     def _carving(self, percept: Percept) -> tuple[int, int]:
         """The count of scans with this one, and every how many of its rays it carves (0: none).
@@ -350,7 +351,8 @@ class EscapeController(Controller):
             grid.arrays,
             escape_step.Scan(np.ascontiguousarray(hits, dtype=float).reshape(-1, 2), labels,
                              guess, tick % every if every else 0, every, 2.0 * self.radius,
-                             np.ascontiguousarray(self._marks, dtype=float).reshape(-1, 2)),
+                             np.ascontiguousarray(self._marks, dtype=float).reshape(-1, 2),
+                             self._sigma()),
             self._navigation,
             escape_step.Replan(grid.version - self._planned_version, now - self._planned_at,
                                float(esc.replan_period), float(esc.min_replan),
@@ -491,9 +493,8 @@ class EscapeController(Controller):
 
     def _way_blocked(self, position: np.ndarray) -> bool:
         """Whether the way ahead down the current plan crosses a cell blocked since."""
-        grid = self.grid
-        assert grid is not None  # the map exists by now
-        assert self._navigation is not None  # asked only once there is a plan
+        grid, navigation = self.grid, self._navigation
+        assert grid is not None and navigation is not None  # asked only once there is a plan
         here = grid.cell(position)
-        return bool(grid_walks.way_blocked(grid.arrays, self._navigation, here[0], here[1],
+        return bool(grid_walks.way_blocked(grid.arrays, navigation, here[0], here[1],
                                            self.escape.check_ahead))

@@ -21,7 +21,6 @@ PLAN_KEEP = 2.0
 it: the 2 m in which the way starts from the nearest reachable cell in sight when the robot's
 own cell is blocked."""
 
-
 @dataclass(frozen=True)
 class EscapeParams:
     """Settings of the escape method.
@@ -74,6 +73,13 @@ class EscapeParams:
             off it; 0 aims at the cell centres, as before issue 29. A rectangular robot's
             carrot stays on the cell centres: on the tuning mazes and offices the diffbots
             gained a run each with it, the Jackal none [-].
+        noise_clear: 1, where the scans show range noise (the robot's own estimate,
+            :mod:`~apf_mj.nav.roughness`), takes :data:`~apf_mj.nav.grid_cells.PASS` from an
+            occupied cell each scan a ray sees through its surface point
+            (:func:`~apf_mj.nav.grid_scan.clear_noise`): a return short by the noise marks
+            the cell in front of a wall, carving never opens a cell a ray ended in, and the
+            walls would grow a cell into the rooms; 0 keeps every such cell. Exact scans are
+            mapped as without it [-].
     """
 
     resolution: float = 0.1
@@ -102,15 +108,16 @@ class EscapeParams:
     map_slack: float = 0.05
     unknown_weight: float = 8.0
     centre_gaps: int = 1
+    noise_clear: int = 1
 
     def __post_init__(self) -> None:
         check_numbers(self, non_negative=("margin", "comfort", "detour_range", "field_first",
                                           "map_slack", "carve", "guess_walls", "min_replan",
                                           "check_ahead", "recover_align", "unknown_weight",
-                                          "centre_gaps"))
+                                          "centre_gaps", "noise_clear"))
         if self.straightness < 1.0:
             raise ParameterError(f"parameter straightness must be >= 1, got {self.straightness}")
-        for name in ("field_first", "guess_walls", "centre_gaps"):
+        for name in ("field_first", "guess_walls", "centre_gaps", "noise_clear"):
             if getattr(self, name) not in (0, 1):
                 raise ParameterError(f"parameter {name} must be 0 or 1, got "
                                      f"{getattr(self, name)}")

@@ -60,6 +60,8 @@ class Scan(NamedTuple):
         widest: No gap wider than this is guessed shut [m].
         marks: The points the map takes for the hits (N, 2) [m]: ``hits`` itself for exact
             readings (:mod:`apf_mj.nav.ray_filter`).
+        sigma: The range noise the map clears after, 0 for none
+            (:func:`~apf_mj.nav.grid_scan.clear_noise`) [m].
     """
 
     hits: np.ndarray
@@ -69,6 +71,7 @@ class Scan(NamedTuple):
     carve_every: int
     widest: float
     marks: np.ndarray
+    sigma: float
 
 
 class Replan(NamedTuple):
@@ -257,7 +260,7 @@ def escape_tick(grid: GridArrays, scan: Scan, values: np.ndarray, replan: Replan
     x, y, hits, marks = motion.x, motion.y, scan.hits, scan.marks
     carved = marks[scan.carve_from::scan.carve_every] if scan.carve_every > 0 else marks[:0]
     changes = scan_into_map(grid, x, y, carved, 2.0 * grid.resolution, marks, scan.labels,
-                            scan.guess, scan.widest)
+                            scan.guess, scan.widest, scan.sigma)
     if changes < 0:
         return TICK_GROW, 0, nan, nan, nan, nan, nan, nan, nan, nan, np.zeros((0, 2))
     changed = replan.unplanned + changes != 0

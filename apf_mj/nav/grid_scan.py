@@ -38,6 +38,11 @@ from apf_mj.nav.grid_cells import (
 from apf_mj.nav.jit import kernel
 
 _NO_LABELS = np.zeros(0, dtype=np.int64)
+NOISE_SEEN = (3.0, 8.0, 0.015)
+"""Under range noise ``sigma``, a ray that passes within the third [m] of an occupied cell's
+surface point and ends between the first and the second times ``sigma`` past it sees through
+it (:func:`clear_noise`): nearer, the two returns agree within the noise; farther, the ray
+grazes a wall's face to hit it again beyond."""
 """The labels :func:`scan_into_map` is given when no wall is guessed."""
 
 
@@ -234,14 +239,16 @@ def guess_cells(grid: GridArrays, cells: np.ndarray, points: np.ndarray) -> tupl
 
 @kernel
 def scan_into_map(grid: GridArrays, x: float, y: float, carved: np.ndarray, short: float,
-                  hits: np.ndarray, labels: np.ndarray, guess: bool, widest: float) -> int:
+                  hits: np.ndarray, labels: np.ndarray, guess: bool, widest: float,
+                  sigma: float = 0.0) -> int:
     """One scan from ``(x, y)`` [m] into the map: carve, mark, and guess walls, in that order.
 
     The rays to ``carved`` (K, 2) [m] (some of the scan's hits, or none) are carved up to
     ``short`` [m] before their ends (:func:`carved_cells`); the finite ``hits`` (N, 2) [m] are
     marked; with ``guess``, the walls of :func:`wall_points` between them by their ``labels``
     (N,) are guessed, ``widest`` [m] apart at most (``labels`` as
-    :func:`wall_labels` gives them).
+    :func:`wall_labels` gives them); with a range noise ``sigma`` [m] over 0, last,
+    :func:`clear_noise`.
 
     Returns:
         How many times the map changed (the grid's ``version`` goes up by that, once a step
@@ -263,19 +270,24 @@ def scan_into_map(grid: GridArrays, x: float, y: float, carved: np.ndarray, shor
         changes += int(mark_cells(grid, mark, mark_points)[0])
     if wall.shape[0]:
         changes += int(guess_cells(grid, wall, wall_at)[0])
+    if sigma > 0:
+        changes += int(clear_noise(grid, x, y, hits, sigma)[0])
     return changes
 
 
 @kernel
 def clear_seen_through(grid: GridArrays, x: float, y: float, hits: np.ndarray, beyond: float,
-                       width: float, come_out: bool = False) -> tuple[bool, int]:
+                       width: float, come_out: bool = False, within: float = math.inf,
+                       drop: int = MOST) -> tuple[bool, int]:
     """Forget the occupied cells whose surface point a ray of this scan passed through.
 
     A ray from ``(x, y)`` [m] to its hit that passes within ``width`` [m] of a cell's surface
-    point, and ends more than ``beyond`` [m] past it, shows that nothing stands there now: the
-    cell's evidence falls to 0 (unknown). Carving (:func:`pass_through`) leaves every cell hit
-    once (:data:`~apf_mj.nav.grid_cells.HIT`) occupied for good, so that grazing rays do not
-    open walls; a ray through the very point that was hit does not graze it. Rays that hit
+    point, and ends more than ``beyond`` [m] (and at most ``within``) past it, shows that
+    nothing stands there now: the cell loses ``drop`` of its evidence, down to 0 (unknown),
+    once per scan (the default, :data:`~apf_mj.nav.grid_cells.MOST`, forgets it). Carving
+    (:func:`pass_through`) leaves every cell hit once (:data:`~apf_mj.nav.grid_cells.HIT`)
+    occupied for good, so that grazing rays do not open walls; a ray through the very point
+    that was hit does not graze it. Rays that hit
     nothing (NaN rows of ``hits`` (N, 2) [m]) clear nothing.
 
     With ``come_out``, a ray clears such a cell only if, past it, it crosses a cell that is
@@ -312,7 +324,7 @@ def clear_seen_through(grid: GridArrays, x: float, y: float, hits: np.ndarray, b
                 continue
             sx, sy = surface[i, j, 0] - x, surface[i, j, 1] - y
             ahead = sx * ux + sy * uy
-            if abs(sx * uy - sy * ux) < width and ahead < length - beyond:
+            if abs(sx * uy - sy * ux) < width and length - within <= ahead < length - beyond:
                 found.append((i, j))
                 pending += 1
         if come_out:
@@ -324,5 +336,25 @@ def clear_seen_through(grid: GridArrays, x: float, y: float, hits: np.ndarray, b
             cleared[k, 0], cleared[k, 1] = found[k]
     flat = distinct(cleared, nj, grid.seen)
     for f in flat:
-        evidence[f // nj, f % nj] = min(int(evidence[f // nj, f % nj]), 0)
+        evidence[f // nj, f % nj] = max(int(evidence[f // nj, f % nj]) - drop, 0)
     return settle(grid, flat)
+
+
+@kernel
+def clear_noise(grid: GridArrays, x: float, y: float, hits: np.ndarray,
+                sigma: float) -> tuple[bool, int]:
+    """Under range noise ``sigma`` [m], the cells of returns short by the noise open again.
+
+    A return short by the noise marks the cell in front of a surface, and carving never opens
+    a cell a ray ended in: the walls would grow a cell into the rooms. Each occupied cell whose
+    surface point a ray from ``(x, y)`` [m] to its hit (``hits`` (N, 2) [m]) sees through, at
+    the reaches of :data:`NOISE_SEEN`, loses :data:`~apf_mj.nav.grid_cells.PASS`
+    (:func:`clear_seen_through`): a cell hit again and again stays, one a tail of the noise hit
+    now and then goes.
+
+    Returns:
+        Whether the map changed, and the cells that became occupied less those that stopped.
+    """
+    beyond, within, width = NOISE_SEEN
+    return clear_seen_through(grid, x, y, hits, beyond * sigma, width, False, within * sigma,
+                              PASS)

@@ -379,7 +379,7 @@ class OccupancyGrid:
         return bool(blocked[cells[:, 0], cells[:, 1]].any())
 
     def take_scan(self, origin: np.ndarray, carved: np.ndarray, short: float, hits: np.ndarray,
-                  labels: np.ndarray | None, widest: float) -> None:
+                  labels: np.ndarray | None, widest: float, sigma: float = 0.0) -> None:
         """One scan: carve rays, mark their hits, and guess the walls between sparse rays.
 
         :meth:`carve` of the rays from ``origin`` (2,) to ``carved`` (K, 2) [m] (some of the
@@ -388,7 +388,8 @@ class OccupancyGrid:
         :meth:`guess` of the walls between each hit and the next of the same label (the rays in
         order round the scan), where they lie more than a cell and at most ``widest`` [m] apart:
         hits less than a cell apart already mark the cells between them, and a gap wider than
-        ``widest`` (the robot) is never guessed shut. In one call
+        ``widest`` (the robot) is never guessed shut; with a range noise ``sigma`` [m] over 0,
+        :func:`~apf_mj.nav.grid_scan.clear_noise`. In one call
         (:func:`~apf_mj.nav.grid_scan.scan_into_map`), unless the grid must grow for the scan:
         then step by step, each growing the grid as it needs.
         """
@@ -397,7 +398,7 @@ class OccupancyGrid:
         hits = np.ascontiguousarray(hits, dtype=float).reshape(-1, 2)
         kernel_labels, guess = wall_labels(hits, labels)
         changes = grid_scan.scan_into_map(self.arrays, x, y, carved, float(short), hits,
-                                          kernel_labels, guess, float(widest))
+                                          kernel_labels, guess, float(widest), float(sigma))
         if changes >= 0:
             self.version += changes
             return
@@ -406,6 +407,8 @@ class OccupancyGrid:
         self.mark(hits)
         if guess:
             self.guess(grid_scan.wall_points(self.arrays, hits, kernel_labels, float(widest))[0])
+        if sigma > 0:
+            self.version += int(grid_scan.clear_noise(self.arrays, x, y, hits, float(sigma))[0])
 
     def nearest_occupied(self, position: np.ndarray, reach: float,
                          sectors: int = 16) -> np.ndarray:
