@@ -401,7 +401,11 @@ def test_a_run_paused_by_viewers_that_left_goes_on_to_its_end(monkeypatch):
             json.loads(ws.recv(timeout=10))  # serverInfo
             channels = []
             while not channels:
-                message = json.loads(ws.recv(timeout=10))
+                frame = ws.recv(timeout=10)
+                if isinstance(frame, bytes):  # the run's clock, ticking already
+                    assert frame[0] == 0x02  # is all that comes before a subscription
+                    continue
+                message = json.loads(frame)
                 if message.get("op") == "advertise":
                     channels = [c["id"] for c in message["channels"]]
             ws.send(json.dumps({"op": "subscribe", "subscriptions": [
