@@ -21,6 +21,7 @@ PLAN_KEEP = 2.0
 it: the 2 m in which the way starts from the nearest reachable cell in sight when the robot's
 own cell is blocked."""
 
+
 @dataclass(frozen=True)
 class EscapeParams:
     """Settings of the escape method.
