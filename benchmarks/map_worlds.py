@@ -36,19 +36,6 @@ from apf_mj.outputs import make_folder, write_whole
 LAYOUTS = ("rooms", "office", "maze", "hall")
 
 
-def _seeds(text: str) -> range:
-    """``first-last`` (or one seed) as the seeds from first to last, each >= 0."""
-    first, _, last = text.strip().partition("-")
-    try:
-        seeds = range(common.seed(first), common.seed(last or first) + 1)
-    except argparse.ArgumentTypeError:
-        seeds = range(0)
-    if not seeds:
-        raise argparse.ArgumentTypeError(f"expected FIRST-LAST, two whole numbers >= 0 with "
-                                         f"FIRST <= LAST, or one seed, got {text!r}")
-    return seeds
-
-
 def _resolution(text: str) -> float:
     """A map cell from 0.01 m (a 100 m world's map at most 10,000 cells across) to 0.5 m."""
     value = common.positive(text)
@@ -156,7 +143,7 @@ def write_map_files(image: np.ndarray, origin: np.ndarray, resolution: float, st
 def main() -> int:
     """Make the worlds the options ask for; say which were skipped and why."""
     parser = common.Parser(prog="map_worlds.py", description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=_seeds, default=_seeds("500-539"),
+    parser.add_argument("--seeds", type=common.seed_range, default=range(500, 540),
                         help="first-last (default: 500-539)")
     parser.add_argument("--out", type=common.path, default=Path("logs/map-worlds"))
     parser.add_argument("--resolution", type=_resolution, default=0.05,

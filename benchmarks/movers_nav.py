@@ -23,6 +23,7 @@ import numpy as np
 
 from apf_mj.cli import common
 from apf_mj.cli.main import guarded
+from apf_mj.cli.world import speed_range
 from apf_mj.model.resources import robot_path
 from apf_mj.model.world import load_scenario
 from apf_mj.nav.methods import Settings, controller_for
@@ -139,21 +140,15 @@ def one(seed: int, method: str, config: str, args: argparse.Namespace, folder: P
             "at_fault": status == "collision" and driver.speed > 0.05}
 
 
-def _seeds(text: str) -> list[int]:
-    lo, _, hi = text.partition("-")
-    return list(range(int(lo), int(hi or lo) + 1))
-
-
 def main() -> None:
     """Run the seeds x methods x configurations and print the table."""
     parser = common.Parser(prog="movers_nav.py", description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", default="0-9")
+    parser.add_argument("--seeds", type=common.seed_range, default=range(10))
     parser.add_argument("--methods", default="modified,escape")
     parser.add_argument("--configs", default=",".join(CONFIGS))
     parser.add_argument("--robot", default="diffbot")
     parser.add_argument("--movers", type=common.whole_number, default=3)
-    parser.add_argument("--speed", type=lambda s: tuple(map(float, s.split("-"))),
-                        default=(0.5, 1.5))
+    parser.add_argument("--speed", type=speed_range, default=(0.5, 1.5))
     parser.add_argument("--radius", type=common.positive, default=0.25)
     parser.add_argument("--time-limit", type=common.positive, default=60.0)
     parser.add_argument("--json", type=Path)
@@ -168,7 +163,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         for method in args.methods.split(","):
             for config in args.configs.split(","):
-                for seed in _seeds(args.seeds):
+                for seed in args.seeds:
                     rows.append(one(seed, method, config, args, Path(folder)))
                 done = [r for r in rows if r["method"] == method and r["config"] == config]
                 reached = [r for r in done if r["status"] == "reached"]

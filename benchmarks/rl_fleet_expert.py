@@ -27,11 +27,10 @@ from apf_mj.sim.config import RunConfig
 
 
 def seeds(text: str) -> list[int]:
-    """``A-B`` or ``A,B,C`` as a list of seeds."""
+    """``A-B`` (:func:`~apf_mj.cli.common.seed_range`) or ``A,B,C`` as a list of seeds."""
     if "-" in text:
-        first, last = text.split("-")
-        return list(range(int(first), int(last) + 1))
-    return [int(s) for s in text.split(",")]
+        return list(common.seed_range(text))
+    return [common.seed(s) for s in text.split(",")]
 
 
 def main() -> None:

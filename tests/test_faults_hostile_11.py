@@ -412,6 +412,9 @@ def test_a_sweep_file_that_is_a_named_pipe_is_refused_at_once(tmp_path, capsys, 
     # StatisticsError (no median for empty data), ValueError (stack needs at least one item).
     ("movers_nav.py", ["--movers", "-1"], "argument --movers: expected a whole number >= 0, "
                                           "got -1"),
+    # Before: a traceback (ValueError from int()) once the runs began.
+    ("movers_nav.py", ["--seeds", "x"], "argument --seeds: expected FIRST-LAST, two whole "
+                                        "numbers >= 0 with FIRST <= LAST, or one seed, got 'x'"),
     ("mover_cost.py", ["--repeats", "0"], "argument --repeats: expected at least 1, got 0"),
     ("rl_vector.py", ["--runs", "0"], "argument --runs: expected at least 1, got 0"),
     # Before: the InputError's traceback.

@@ -260,6 +260,19 @@ def seed(text: str) -> int:
     return value
 
 
+def seed_range(text: str) -> range:
+    """``FIRST-LAST`` (or one seed) as the seeds from first to last, each a :func:`seed`."""
+    first, _, last = text.strip().partition("-")
+    try:
+        seeds = range(seed(first), seed(last or first) + 1)
+    except argparse.ArgumentTypeError:
+        seeds = range(0)
+    if not seeds:
+        raise argparse.ArgumentTypeError(f"expected FIRST-LAST, two whole numbers >= 0 with "
+                                         f"FIRST <= LAST, or one seed, got {text!r}")
+    return seeds
+
+
 def count(text: str) -> int:
     """A whole number >= 1."""
     try:
