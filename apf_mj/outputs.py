@@ -187,6 +187,12 @@ def check_target(target: Path | str, overwrite: bool = False,
     return target
 
 
+def file_in_the_way(folder: Path) -> Path | None:
+    """The nearest of ``folder`` and the folders above it that exists, if it is no folder."""
+    above = next((p for p in (folder, *folder.parents) if p.exists()), None)
+    return above if above is not None and not above.is_dir() else None
+
+
 def make_folder(folder: Path | str, label: str = "output folder") -> Path:
     """``folder``, made with the folders above it if missing; one that exists may hold files.
 
@@ -195,8 +201,8 @@ def make_folder(folder: Path | str, label: str = "output folder") -> Path:
     """
     folder = Path(folder)
     where = f"{label} {folder}"
-    above = next((p for p in (folder, *folder.parents) if p.exists()), None)
-    if above is not None and not above.is_dir():
+    above = file_in_the_way(folder)
+    if above is not None:
         raise OutputError(f"{where}: is a file" if above == folder else
                           f"{where}: {above} is a file, not a folder")
     try:

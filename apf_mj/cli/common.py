@@ -27,7 +27,7 @@ from apf_mj.model.resources import (
 )
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
 from apf_mj.nav.methods import Settings, check_method
-from apf_mj.outputs import names_a_folder
+from apf_mj.outputs import file_in_the_way, names_a_folder
 
 EXIT_REACHED = 0
 EXIT_NOT_REACHED = 1
@@ -374,8 +374,8 @@ def output_folder(out: Path | None, default_name: str) -> Path:
         out = DEFAULT_LOGS / f"{default_name}-{stamp}"
         out.parent.mkdir(exist_ok=True)
     if not out.parent.is_dir():
-        above = next((p for p in out.parents if p.exists()), None)
-        if above is not None and not above.is_dir():
+        above = file_in_the_way(out.parent)
+        if above is not None:
             raise InputError(f"--out {out}: {above} is a file, not a folder")
         raise InputError(f"--out {out}: folder {out.parent} does not exist")
     if out.exists() and not out.is_dir():
