@@ -14,8 +14,7 @@ import math
 
 import numpy as np
 
-from apf_mj.nav.grid_cells import GridArrays
-from apf_mj.nav.grid_walks import _window
+from apf_mj.nav.grid_cells import GridArrays, cell_window
 from apf_mj.nav.jit import kernel
 
 
@@ -76,7 +75,7 @@ def tightest_gap(grid: GridArrays, points: np.ndarray, upto: int, reach: float,
         dx, dy = dx / length, dy / length
         px, py = points[e, 0], points[e, 1]
         left, right = math.inf, math.inf  # the nearest surface across the way on each side
-        lo_i, hi_i, lo_j, hi_j = _window(grid, px, py, reach + resolution)
+        lo_i, hi_i, lo_j, hi_j = cell_window(grid, px, py, reach + resolution)
         for i in range(lo_i, hi_i):
             for j in range(lo_j, hi_j):
                 if occupied[i, j]:

@@ -114,6 +114,18 @@ def cell_of(grid: GridArrays, x: float, y: float) -> tuple[int, int]:
 
 
 @kernel
+def cell_window(grid: GridArrays, x: float, y: float, reach: float) -> tuple[int, int, int, int]:
+    """The cells of the square ``reach`` [m] about ``(x, y)``: ``lo_i:hi_i``, ``lo_j:hi_j``."""
+    ni, nj = grid.occupied.shape
+    origin_x, origin_y, resolution = grid.origin_x, grid.origin_y, grid.resolution
+    lo_i = max(int(math.floor((x - reach - origin_x) / resolution)), 0)
+    lo_j = max(int(math.floor((y - reach - origin_y) / resolution)), 0)
+    hi_i = min(int(math.ceil((x + reach - origin_x) / resolution)) + 1, ni)
+    hi_j = min(int(math.ceil((y + reach - origin_y) / resolution)) + 1, nj)
+    return lo_i, hi_i, lo_j, hi_j
+
+
+@kernel
 def cells_of(grid: GridArrays, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The cells (K, 2) of the finite rows of ``points`` (N, 2) [m], and those rows (K, 2)."""
     origin_x, origin_y, resolution = grid.origin_x, grid.origin_y, grid.resolution

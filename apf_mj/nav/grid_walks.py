@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from apf_mj.nav.grid_cells import GridArrays, cell_at, cell_of
+from apf_mj.nav.grid_cells import GridArrays, cell_at, cell_of, cell_window
 from apf_mj.nav.jit import kernel
 
 _STEPS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)])
@@ -197,18 +197,6 @@ def clear_line(grid: GridArrays, band: int, x: float, y: float, ends: np.ndarray
 
 
 @kernel
-def _window(grid: GridArrays, x: float, y: float, reach: float) -> tuple[int, int, int, int]:
-    """The cells of the square ``reach`` [m] about ``(x, y)``: ``lo_i:hi_i``, ``lo_j:hi_j``."""
-    ni, nj = grid.occupied.shape
-    origin_x, origin_y, resolution = grid.origin_x, grid.origin_y, grid.resolution
-    lo_i = max(int(math.floor((x - reach - origin_x) / resolution)), 0)
-    lo_j = max(int(math.floor((y - reach - origin_y) / resolution)), 0)
-    hi_i = min(int(math.ceil((x + reach - origin_x) / resolution)) + 1, ni)
-    hi_j = min(int(math.ceil((y + reach - origin_y) / resolution)) + 1, nj)
-    return lo_i, hi_i, lo_j, hi_j
-
-
-@kernel
 def nearest_occupied(grid: GridArrays, x: float, y: float, reach: float, sectors: int
                      ) -> np.ndarray:
     """The nearest occupied cell centre in each of ``sectors`` directions within ``reach``.
@@ -221,7 +209,7 @@ def nearest_occupied(grid: GridArrays, x: float, y: float, reach: float, sectors
     """
     occupied, origin_x, origin_y = grid.occupied, grid.origin_x, grid.origin_y
     resolution = grid.resolution
-    lo_i, hi_i, lo_j, hi_j = _window(grid, x, y, reach)
+    lo_i, hi_i, lo_j, hi_j = cell_window(grid, x, y, reach)
     best = np.full(sectors, np.inf)
     where = np.empty((sectors, 2))
     for i in range(lo_i, hi_i):
@@ -281,7 +269,7 @@ def known_points(grid: GridArrays, x: float, y: float, reach: float, c: float, s
     occupied, surface = grid.occupied, grid.surface
     origin_x, origin_y, resolution = grid.origin_x, grid.origin_y, grid.resolution
     ni, nj = occupied.shape
-    lo_i, hi_i, lo_j, hi_j = _window(grid, x, y, reach)
+    lo_i, hi_i, lo_j, hi_j = cell_window(grid, x, y, reach)
     count = 0
     for i in range(lo_i, hi_i):
         for j in range(lo_j, hi_j):
