@@ -287,8 +287,8 @@ def clear_seen_through(grid: GridArrays, x: float, y: float, hits: np.ndarray, b
     once per scan (the default, :data:`~apf_mj.nav.grid_cells.MOST`, forgets it). Carving
     (:func:`pass_through`) leaves every cell hit once (:data:`~apf_mj.nav.grid_cells.HIT`)
     occupied for good, so that grazing rays do not open walls; a ray through the very point
-    that was hit does not graze it. Rays that hit
-    nothing (NaN rows of ``hits`` (N, 2) [m]) clear nothing.
+    that was hit does not graze it. Rays that hit nothing (NaN rows of ``hits`` (N, 2) [m])
+    clear nothing.
 
     With ``come_out``, a ray clears such a cell only if, past it, it crosses a cell that is
     not occupied before it reaches its hit's own cell. A ray that runs along a wall's face,
