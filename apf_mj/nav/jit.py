@@ -250,8 +250,9 @@ def cache_folder() -> Path | None:
     """
     name = f"kernels-{sources_digest()}"
     user = os.environ.get("NUMBA_CACHE_DIR")
-    home = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "apf_mj"
-    parents = [Path(user)] if user else [_PACKAGE / "__pycache__", home]
+    home = _user_cache()
+    parents = [Path(user)] if user else [_PACKAGE / "__pycache__",
+                                         *([] if home is None else [home])]
     for parent in parents:
         folder = parent / name
         try:
@@ -268,6 +269,21 @@ def cache_folder() -> Path | None:
                     shutil.rmtree(old, ignore_errors=True)
         return folder
     return None
+
+
+def _user_cache() -> Path | None:
+    """``$XDG_CACHE_HOME/apf_mj``, by default ``~/.cache/apf_mj``; None if there is no home.
+
+    A process with neither ``HOME`` nor an entry in the user database (a container run under
+    an arbitrary user id) has no home folder: Python cannot say where ``~`` is.
+    """
+    given = os.environ.get("XDG_CACHE_HOME")
+    if given:
+        return Path(given) / "apf_mj"
+    try:
+        return Path.home() / ".cache" / "apf_mj"
+    except (RuntimeError, KeyError, OSError):
+        return None
 
 
 COMPILE_SECONDS = {"classic": 25, "modified": 25, "escape": 60}

@@ -1,0 +1,44 @@
+"""Hostile input, round twelve: each one a single line naming what is wrong, and no file left."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from apf_mj.nav import jit
+
+
+def _no_home(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A process with no ``HOME`` and no entry in the user database: no ``~``."""
+    def nowhere(cls: type) -> Path:
+        raise RuntimeError("Could not determine home directory.")
+
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
+    monkeypatch.setattr(Path, "home", classmethod(nowhere))
+
+
+def test_a_process_with_no_home_keeps_its_kernels_next_to_the_package(tmp_path, monkeypatch):
+    # Before: Path.home() raised RuntimeError, a traceback, though the package's own folder
+    # was writable (a container run under a user id the user database does not list).
+    _no_home(monkeypatch)
+    monkeypatch.setattr(jit, "_PACKAGE", tmp_path)
+    assert jit.cache_folder() == tmp_path / "__pycache__" / f"kernels-{jit.sources_digest()}"
+
+
+def test_a_process_with_no_home_and_a_read_only_package_has_no_cache(tmp_path, monkeypatch):
+    _no_home(monkeypatch)
+    blocked = tmp_path / "file"
+    blocked.write_text("")
+    monkeypatch.setattr(jit, "_PACKAGE", blocked)  # a file: no __pycache__ can go in it
+    assert jit.cache_folder() is None  # the kernels compile in every process, as said then
+
+
+def test_xdg_cache_home_is_used_without_asking_for_a_home(tmp_path, monkeypatch):
+    _no_home(monkeypatch)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    blocked = tmp_path / "file"
+    blocked.write_text("")
+    monkeypatch.setattr(jit, "_PACKAGE", blocked)
+    assert jit.cache_folder() == tmp_path / "xdg" / "apf_mj" / f"kernels-{jit.sources_digest()}"
