@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
+from conftest import one_error
 
+from apf_mj.cli import main
+from apf_mj.model.resources import default_robot
 from apf_mj.nav import jit
 
 
@@ -42,3 +46,24 @@ def test_xdg_cache_home_is_used_without_asking_for_a_home(tmp_path, monkeypatch)
     blocked.write_text("")
     monkeypatch.setattr(jit, "_PACKAGE", blocked)
     assert jit.cache_folder() == tmp_path / "xdg" / "apf_mj" / f"kernels-{jit.sources_digest()}"
+
+
+@pytest.mark.parametrize(("old", "new", "said"), [
+    (' cutoff="5"', ' cutoff="-1"', "negative cutoff in sensor Element name 'ray_00'"),
+    # Every part massless (the wheels' class too): the chassis has no mass to move.
+    (r'mass="[0-9.]+"', 'mass="0"', "mass and inertia of moving bodies must be larger than"),
+    ('<body name="left_wheel"', '<body name="extra" pos="0.3 0 0.3"><freejoint/>'
+     '<geom type="sphere" size="0.02" mass="0.01"/></body><body name="left_wheel"',
+     "free joint can only be used on top level Element name 'extra'"),
+])
+def test_a_fault_of_the_robot_file_alone_names_the_robot_file(tmp_path, capsys, old, new, said):
+    # Before: "world file .../empty.xml: Error: ... Element name 'robot/ray_00', ... line 90",
+    # the world named for the robot's fault, with a line of the robot file.
+    source = default_robot().read_text()
+    assert re.search(old, source)
+    robot = tmp_path / "robot.xml"
+    robot.write_text(re.sub(old, new, source))
+    assert main(["run", "--world", "empty", "--robot", str(robot), "--no-record"]) == 2
+    line = one_error(capsys)
+    assert line.startswith(f"apf-mj: error: robot file {robot}: Error: ")
+    assert said in line and "robot/" not in line

@@ -372,7 +372,12 @@ def load_scenario(
         pos=[start.x, start.y, 0.0], quat=[math.cos(half), 0.0, 0.0, math.sin(half)]
     )
     frame.attach_body(root, ROBOT_PREFIX, "")
-    model = compile_spec(world, "world", world_path)
+    try:
+        model = compile_spec(world, "world", world_path)
+    except ModelError:
+        # A fault of the robot's own (a negative cutoff, a massless body) names its file.
+        compile_spec(load_spec(robot_path, "robot", MAX_RAYS), "robot", robot_path)
+        raise
     try:
         robot = Robot.from_model(model, ROBOT_PREFIX)
     except ModelError as exc:
