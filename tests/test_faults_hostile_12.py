@@ -67,3 +67,10 @@ def test_a_fault_of_the_robot_file_alone_names_the_robot_file(tmp_path, capsys, 
     line = one_error(capsys)
     assert line.startswith(f"apf-mj: error: robot file {robot}: Error: ")
     assert said in line and "robot/" not in line
+
+
+def test_perf_refuses_long_without_scaling(capsys):
+    # Before: the whole benchmark ran (a minute of a shared machine) and --long did nothing.
+    assert main(["perf", "--long", "5"]) == 2
+    assert one_error(capsys) == ("apf-mj: error: --long is the length of --scaling's long run; "
+                                 "add --scaling, or drop --long")

@@ -22,6 +22,10 @@ MIN_DURATION = 0.1
 shorter one measured no steps, and the ratios divided by zero)."""
 
 
+LONG_RUN = 1800.0
+"""The default ``--long`` [s]: half an hour simulated, long enough for memory to settle."""
+
+
 MAX_REPEATS = 100
 """The most ``--repeats``: each repeats every case, so 100 is hours of a shared machine."""
 MAX_BATCH = 64
@@ -78,15 +82,19 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--scaling", action="store_true",
                         help="also measure cost and peak memory with 36/180/360 rays and "
                              "10/100/1000 obstacles, and memory over a long recorded run")
-    parser.add_argument("--long", type=_duration, default=1800.0, metavar="S",
+    parser.add_argument("--long", type=_duration, default=None, metavar="S",
                         help="simulated length of the long run of --scaling [s] "
-                             f"(default: 1800; {MIN_DURATION:g} to {MAX_DURATION:g})")
+                             f"(default: {LONG_RUN:g}; {MIN_DURATION:g} to {MAX_DURATION:g})")
     common.add_settings_options(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def execute(args: argparse.Namespace) -> int:
     """Measure and print the cases asked for."""
+    if args.long is not None and not args.scaling:  # else ignored without a word
+        raise InputError("--long is the length of --scaling's long run; add --scaling, or "
+                         "drop --long")
+    args.long = LONG_RUN if args.long is None else args.long
     settings = common.settings(args)
     robot = common.robot_file(args)
     if args.batch and args.method == "escape":
