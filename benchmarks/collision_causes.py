@@ -36,6 +36,7 @@ from apf_mj.cli import common
 from apf_mj.cli.main import guarded
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
+from apf_mj.nav.methods import Settings
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.episode import STOPPED
 from apf_mj.sim.loop import StepInfo
@@ -150,9 +151,11 @@ def main() -> None:
     parser.add_argument("--method", default="escape")
     parser.add_argument("--time-limit", type=common.positive, default=200.0)
     parser.add_argument("--last", type=common.positive, default=2.0, help="seconds kept [s]")
-    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        type=common.assignment)
     args = parser.parse_args()
-    settings = {k: float(v) for k, v in (item.split("=", 1) for item in args.set)}
+    with common.option("--set"):
+        settings = Settings().with_values(dict(args.set))
     for world in resolve_suites(args.suites):
         watch = Watch(args.last)
         apf_mj.simulate(world=world, robot=args.robot, method=args.method,

@@ -14,6 +14,7 @@ noise over them:
 
 from __future__ import annotations
 
+import argparse
 import statistics
 import tempfile
 import time
@@ -89,15 +90,23 @@ def loop_cost(path: Path, duration: float) -> float:
     return 1e6 * outcome.wall_time / max(outcome.iterations, 1)
 
 
+def _movers(text: str) -> int:
+    """``--counts``' values: how many movers, a whole number >= 0."""
+    value = common.whole_number(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {value}")
+    return value
+
+
 def main() -> None:
     """Measure and print a table."""
     parser = common.Parser(prog="mover_cost.py", description=__doc__.splitlines()[0])
-    parser.add_argument("--counts", default="0,10,50")
+    parser.add_argument("--counts", type=common.comma_list(_movers), default=[0, 10, 50])
     parser.add_argument("--repeats", type=common.count, default=5)
     parser.add_argument("--duration", type=common.positive, default=10.0)
     parser.add_argument("--calls", type=common.count, default=2000)
     args = parser.parse_args()
-    counts = [int(c) for c in args.counts.split(",")]
+    counts = args.counts
     jit.warm("modified")
     folder = Path(tempfile.mkdtemp())
     worlds = {}

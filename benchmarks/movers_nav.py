@@ -27,6 +27,7 @@ from apf_mj.cli.world import speed_range
 from apf_mj.model.resources import robot_path
 from apf_mj.model.world import load_scenario
 from apf_mj.nav.methods import Settings, controller_for
+from apf_mj.outputs import check_target, write_whole
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.loop import run
 
@@ -140,29 +141,39 @@ def one(seed: int, method: str, config: str, args: argparse.Namespace, folder: P
             "at_fault": status == "collision" and driver.speed > 0.05}
 
 
+def _config(text: str) -> str:
+    """``--configs``' values: one of :data:`CONFIGS`."""
+    if text not in CONFIGS:
+        raise argparse.ArgumentTypeError(f"unknown configuration {text!r}; known: "
+                                         f"{', '.join(CONFIGS)}")
+    return text
+
+
 def main() -> None:
     """Run the seeds x methods x configurations and print the table."""
     parser = common.Parser(prog="movers_nav.py", description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=common.seed_range, default=range(10))
     parser.add_argument("--methods", default="modified,escape")
-    parser.add_argument("--configs", default=",".join(CONFIGS))
+    parser.add_argument("--configs", type=common.comma_list(_config), default=list(CONFIGS))
     parser.add_argument("--robot", default="diffbot")
     parser.add_argument("--movers", type=common.whole_number, default=3)
     parser.add_argument("--speed", type=speed_range, default=(0.5, 1.5))
     parser.add_argument("--radius", type=common.positive, default=0.25)
     parser.add_argument("--time-limit", type=common.positive, default=60.0)
-    parser.add_argument("--json", type=Path)
+    parser.add_argument("--json", type=common.file_path)
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                        type=lambda s: tuple(s.split("=", 1)),
+                        type=common.assignment,
                         help="a setting on top of every configuration (repeatable)")
     args = parser.parse_args()
     if args.movers < 0:
         raise common.UsageError(f"argument --movers: expected a whole number >= 0, got "
                                 f"{args.movers}")
+    if args.json:  # refused now, not after the runs
+        check_target(args.json, overwrite=True, label="--json")
     rows = []
     with tempfile.TemporaryDirectory() as folder:
         for method in args.methods.split(","):
-            for config in args.configs.split(","):
+            for config in args.configs:
                 for seed in args.seeds:
                     rows.append(one(seed, method, config, args, Path(folder)))
                 done = [r for r in rows if r["method"] == method and r["config"] == config]
@@ -173,7 +184,7 @@ def main() -> None:
                       f"  mean time {np.mean([r['time'] for r in reached]) if reached else 0:.1f}"
                       f"  closest {np.median([r['closest'] for r in done]):.2f}", flush=True)
     if args.json:
-        args.json.write_text(json.dumps(rows, indent=1))
+        write_whole(args.json, json.dumps(rows, indent=1), overwrite=True, label="--json")
 
 
 if __name__ == "__main__":

@@ -15,7 +15,7 @@ import foxglove
 
 from apf_mj.cli import common
 from apf_mj.cli.main import guarded
-from apf_mj.model.resources import builtin_worlds, default_robot
+from apf_mj.model.resources import default_robot
 from apf_mj.model.world import load_scenario
 from apf_mj.nav.methods import make_controller
 from apf_mj.record.publisher import Publisher
@@ -30,7 +30,7 @@ def main() -> None:
     parser.add_argument("--world", default="clutter")
     parser.add_argument("--repeats", type=common.count, default=5)
     args = parser.parse_args()
-    scenario = load_scenario(builtin_worlds()[args.world], default_robot())
+    scenario = load_scenario(common.resolve_world(args.world), default_robot())
     times: dict[str, list[float]] = {"off": [], "on": []}
     with tempfile.TemporaryDirectory() as folder:
         for i in range(args.repeats):

@@ -50,11 +50,13 @@ import numpy as np
 from apf_mj.bench.suite import resolve_suites
 from apf_mj.cli import common
 from apf_mj.cli.main import guarded
+from apf_mj.errors import InputError
 from apf_mj.model.resources import robot_path
 from apf_mj.model.world import Scenario, load_scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.nav.methods import Settings, controller_for
 from apf_mj.nav.tracking import Tracker
+from apf_mj.outputs import check_target, write_whole
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.loop import StepInfo, run
 from apf_mj.sim.outcome import Outcome
@@ -344,32 +346,40 @@ def replay(scans: str, settings: Settings) -> dict:
     return summary(tally)
 
 
-def _pairs(items: list[str]) -> dict[str, str]:
-    return dict(item.split("=", 1) for item in items)
-
-
 def main() -> None:
     """Print a table of each robot's numbers."""
     parser = common.Parser(prog="tracker_quality.py", description=__doc__.splitlines()[0])
     parser.add_argument("--suite", default="dynamic-tuning")
     parser.add_argument("--robots", default="diffbot,jackal")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        type=common.assignment,
                         help="a tracker setting (and, with --closed, the controller's)")
     parser.add_argument("--drive", action="append", default=[], metavar="NAME=VALUE",
+                        type=common.assignment,
                         help="a setting of the escape that drives the robot (plain: track=0)")
     parser.add_argument("--closed", action="store_true",
                         help="measure the controller's own tracker, driving with track=1")
     parser.add_argument("--time-limit", type=common.positive, default=200.0)
-    parser.add_argument("--worlds", default="", help="indices into the suite, e.g. 0,3,7")
-    parser.add_argument("--json", default="", help="also write the numbers to this file")
+    parser.add_argument("--worlds", type=common.comma_list(common.whole_number), default=None,
+                        help="indices into the suite, e.g. 0,3,7")
+    parser.add_argument("--json", type=common.file_path, default=None,
+                        help="also write the numbers to this file")
     parser.add_argument("--scans", default="", metavar="PREFIX",
                         help="keep each robot's runs in PREFIX-ROBOT.npz, or replay them "
                              "from there if it exists (shadow runs only)")
     args = parser.parse_args()
-    worlds = [int(w) for w in args.worlds.split(",")] if args.worlds else None
+    if args.json:  # refused now, not after the runs
+        check_target(args.json, overwrite=True, label="--json")
+    worlds = args.worlds
+    if worlds is not None:
+        count = len(resolve_suites([args.suite]))
+        beyond = [i for i in worlds if not 0 <= i < count]
+        if beyond:
+            raise InputError(f"--worlds: {', '.join(map(str, beyond))}: not an index of suite "
+                             f"{args.suite} ({count} worlds, 0 to {count - 1})")
     results = {}
     for robot in args.robots.split(","):
-        results[robot] = measure(robot, args.suite, _pairs(args.set), _pairs(args.drive),
+        results[robot] = measure(robot, args.suite, dict(args.set), dict(args.drive),
                                  args.closed, args.time_limit, worlds,
                                  f"{args.scans}-{robot}.npz" if args.scans else "")
         r = results[robot]
@@ -391,9 +401,11 @@ def main() -> None:
               f"{r['reports']} reports; false movers: {r['false_tracks']} tracks, "
               f"{r['false_reports']} reports", flush=True)
     if args.json:
-        with open(args.json, "w") as out:
-            json.dump({"suite": args.suite, "set": args.set, "drive": args.drive,
-                       "closed": args.closed, "robots": results}, out, indent=1)
+        said = {key: [f"{name}={value}" for name, value in getattr(args, key)]
+                for key in ("set", "drive")}  # as given, NAME=VALUE
+        write_whole(args.json, json.dumps({"suite": args.suite, **said, "closed": args.closed,
+                                           "robots": results}, indent=1), overwrite=True,
+                    label="--json")
 
 
 if __name__ == "__main__":

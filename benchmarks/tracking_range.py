@@ -82,7 +82,8 @@ def main() -> None:
     """Print the table of robots x ranges."""
     parser = common.Parser(prog="tracking_range.py", description=__doc__.splitlines()[0])
     parser.add_argument("--robots", default="diffbot,diffbot_lidar")
-    parser.add_argument("--ranges", default="1,2,3,4,5")
+    parser.add_argument("--ranges", type=common.comma_list(common.positive),
+                        default=[1.0, 2.0, 3.0, 4.0, 5.0])
     parser.add_argument("--speed", type=common.positive, default=1.0)
     parser.add_argument("--radius", type=common.positive, default=0.25)
     args = parser.parse_args()
@@ -91,7 +92,7 @@ def main() -> None:
     print("| --- | --- | --- | --- | --- |")
     with tempfile.TemporaryDirectory() as folder:
         for robot in args.robots.split(","):
-            for distance in map(float, args.ranges.split(",")):
+            for distance in args.ranges:
                 share, first, median, p90 = crossing(robot, distance, args.speed, args.radius,
                                                      Path(folder))
                 print(f"| {robot} | {distance:g} | {share:.0%} | {first:.2f} | "

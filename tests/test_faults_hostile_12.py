@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
-from conftest import one_error
+from conftest import REPO, one_error
 
 from apf_mj.cli import main
 from apf_mj.model.resources import default_robot
@@ -74,3 +77,48 @@ def test_perf_refuses_long_without_scaling(capsys):
     assert main(["perf", "--long", "5"]) == 2
     assert one_error(capsys) == ("apf-mj: error: --long is the length of --scaling's long run; "
                                  "add --scaling, or drop --long")
+
+
+def _script(name: str, *args: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    return subprocess.run([sys.executable, str(REPO / "benchmarks" / name), *args], cwd=cwd,
+                          capture_output=True, text=True, env=env, timeout=300)
+
+
+EMPTY = str(REPO / "models" / "worlds" / "empty.xml")
+
+
+@pytest.mark.parametrize(("name", "args", "said"), [
+    # Before, each a traceback: ValueError from int() or float(), an AssertionError (a
+    # negative count of movers), KeyError (a configuration or world of no such name),
+    # ValueError from dict() or from unpacking (NAME=VALUE without its '='),
+    # IsADirectoryError once every run was done (--json a folder).
+    ("mover_cost.py", ["--counts", "a"], "argument --counts: expected a whole number, got 'a'"),
+    ("mover_cost.py", ["--counts", "-5"], "argument --counts: expected a whole number >= 0, "
+                                          "got -5"),
+    ("mover_cost.py", ["--counts", "0,,10"], "argument --counts: expected values joined by "
+                                             "commas, got '0,,10'"),
+    ("tracking_range.py", ["--ranges", "a"], "argument --ranges: expected a number, got 'a'"),
+    ("movers_nav.py", ["--configs", "nope"], "argument --configs: unknown configuration 'nope'"),
+    ("movers_nav.py", ["--set", "eta"], "argument --set: expected NAME=VALUE, got 'eta'"),
+    ("movers_nav.py", ["--json", "/tmp"], "--json /tmp: is a folder"),
+    ("collision_causes.py", [EMPTY, "--set", "eta"], "argument --set: expected NAME=VALUE, "
+                                                     "got 'eta'"),
+    ("collision_causes.py", [EMPTY, "--set", "eta=abc"], "--set: parameter eta must be a "
+                                                         "number, got 'abc'"),
+    ("tracker_quality.py", ["--drive", "eta"], "argument --drive: expected NAME=VALUE, got "
+                                               "'eta'"),
+    ("tracker_quality.py", ["--worlds", "a"], "argument --worlds: expected a whole number, got "
+                                              "'a'"),
+    # Before: nothing run, exit 0 (an index past the suite's end was skipped without a word).
+    ("tracker_quality.py", ["--suite", EMPTY, "--worlds", "0,1"],
+     f"--worlds: 1: not an index of suite {EMPTY} (1 worlds, 0 to 0)"),
+    ("recording_overhead.py", ["--world", "nope"], "world file nope: no such file, and no "
+                                                   "built-in world of that name"),
+])
+def test_the_benchmark_scripts_list_and_assignment_options_are_one_line(tmp_path, name, args,
+                                                                         said):
+    done = _script(name, *args, cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.startswith(f"{name}: error: {said}") and done.stderr.count("\n") == 1
+    assert list(tmp_path.iterdir()) == []

@@ -15,6 +15,7 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TypeVar
 
 from apf_mj import stops
 from apf_mj.errors import ApfMjError, InputError, MissingPoseError, ParameterError, PlacementError
@@ -41,6 +42,8 @@ EXIT_TERMINATED = stops.EXIT_CODES["SIGTERM"]
 
 BIG_WORLD = 1_000_000
 """World files from this size on take a second or more to load, and say so [bytes]."""
+
+T = TypeVar("T")
 
 DEFAULT_WORLD = "clutter"
 DEFAULT_LOGS = Path("logs")
@@ -284,7 +287,18 @@ def count(text: str) -> int:
     return value
 
 
-def _assignment(text: str) -> tuple[str, str]:
+def comma_list(item: Callable[[str], T]) -> Callable[[str], list[T]]:
+    """An option type: values joined by commas (``0,10,50``), each one of type ``item``."""
+    def parse(text: str) -> list[T]:
+        parts = [part.strip() for part in text.split(",")]
+        if not all(parts):
+            raise argparse.ArgumentTypeError(f"expected values joined by commas, got {text!r}")
+        return [item(part) for part in parts]
+    return parse
+
+
+def assignment(text: str) -> tuple[str, str]:
+    """An option type: ``NAME=VALUE`` as the pair of its stripped sides."""
     name, sep, value = text.partition("=")
     if not sep or not name:
         raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
@@ -329,7 +343,7 @@ def robot_file(args: argparse.Namespace, default: Path | None = None) -> Path:
 
 def add_settings_options(parser: argparse.ArgumentParser) -> None:
     """``--set`` and ``--profile``, the same on every command that builds a controller."""
-    parser.add_argument("--set", dest="overrides", type=_assignment, action="append",
+    parser.add_argument("--set", dest="overrides", type=assignment, action="append",
                         default=[], metavar="NAME=VALUE",
                         help="set a parameter, e.g. --set eta=1.5 (repeatable)")
     parser.add_argument("--profile", default=None, metavar="NAME_OR_FILE",
