@@ -77,7 +77,7 @@ def period_cost(path: Path, calls: int) -> float:
     times = []
     for k in range(calls):
         t0 = time.perf_counter()
-        moving.period(-8.0, -8.0, 0.05 * (k + 1), 0.05)
+        moving.period(np.array([[-8.0, -8.0]]), 0.05 * (k + 1), 0.05)  # a new array each time
         times.append(time.perf_counter() - t0)
     return 1e6 * statistics.median(times)
 

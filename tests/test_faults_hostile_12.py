@@ -122,3 +122,12 @@ def test_the_benchmark_scripts_list_and_assignment_options_are_one_line(tmp_path
     assert done.returncode == 2, done.stderr
     assert done.stderr.startswith(f"{name}: error: {said}") and done.stderr.count("\n") == 1
     assert list(tmp_path.iterdir()) == []
+
+
+def test_mover_cost_measures_the_movers_update_of_one_robot(tmp_path):
+    # Before: ValueError (cannot reshape array of size 1 into shape (2)) at the first call:
+    # the script still called MovingWorld.period with x and y, not the robots' positions.
+    done = _script("mover_cost.py", "--counts", "1", "--repeats", "1", "--duration", "0.1",
+                   "--calls", "1", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "| 1 | person |" in done.stdout and "| 1 | curve |" in done.stdout
