@@ -131,3 +131,32 @@ def test_mover_cost_measures_the_movers_update_of_one_robot(tmp_path):
                    "--calls", "1", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert "| 1 | person |" in done.stdout and "| 1 | curve |" in done.stdout
+
+
+@pytest.mark.parametrize("fleet", [False, True])
+@pytest.mark.parametrize(("extra", "names"), [
+    # Before, one robot: "robot has no actuator named 'left_wheel'; its actuators: none", the
+    # file's first body attached in place of the robot; a fleet's said so naming no file.
+    ("first", "'first', 'chassis'"),
+    # Before: ran, the second body and whatever it held left out without a word.
+    ("last", "'chassis', 'second'"),
+])
+def test_a_robot_file_of_two_bodies_at_its_top_is_refused(tmp_path, capsys, fleet, extra,
+                                                          names):
+    body = '<body name="{}" pos="1 0 0.1"><geom type="sphere" size="0.05"/></body>'
+    source = default_robot().read_text()
+    source = (source.replace("<worldbody>", "<worldbody>" + body.format("first"), 1)
+              if extra == "first" else
+              source.replace("</worldbody>", body.format("second") + "</worldbody>", 1))
+    robot = tmp_path / "robot.xml"
+    robot.write_text(source)
+    world = "empty"
+    if fleet:
+        assert main(["world", "swap", "-o", str(tmp_path / "swap.xml")]) == 0
+        capsys.readouterr()  # what the world command said of its file
+        world = str(tmp_path / "swap.xml")
+    assert main(["run", "--world", world, "--robot", str(robot), "--no-record"]) == 2
+    line = one_error(capsys)
+    assert line.endswith(f"robot file {robot}: 2 bodies at its top level ({names}); a robot is "
+                         "one body, its root, with every other part inside it")
+    assert not fleet or f"world file {world}: robot 'r1': " in line

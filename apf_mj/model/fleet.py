@@ -28,7 +28,7 @@ from apf_mj.model.fleet_spec import TEXT_PREFIX, RobotEntry, read_entries
 from apf_mj.model.mjcf_files import compile_spec, load_spec
 from apf_mj.model.movers import check_routes, find_movers, place_at_start
 from apf_mj.model.resources import shipped_robots
-from apf_mj.model.robot import MAX_RAYS, Robot, world_hint
+from apf_mj.model.robot import MAX_RAYS, Robot, robot_root, world_hint
 from apf_mj.model.world import ObstacleContacts, Pose2D, Scenario, check_free, static_obstacles
 from apf_mj.model.world_checks import MAX_TIMESTEP, check_geoms, check_support
 
@@ -129,13 +129,12 @@ def _add_shell(spec: mujoco.MjSpec, path: Path) -> None:
     """Give the robot of ``spec`` its rangefinder shell (see the module's text)."""
     alone = compile_spec(spec, "robot", path)
     try:
+        root = robot_root(spec)
         robot = Robot.from_model(alone)
     except ModelError as exc:
         raise ModelError(f"robot file {path}: {exc}{world_hint(alone)}") from None
     data = mujoco.MjData(alone)
     mujoco.mj_kinematics(alone, data)
-    root = spec.worldbody.first_body()
-    assert root is not None
     body = robot.body
     rot = data.xmat[body].reshape(3, 3)
     origin = data.xpos[body]

@@ -378,6 +378,23 @@ def _support(model: mujoco.MjModel, geom: int, direction: np.ndarray) -> float:
     return float(model.geom_rbound[geom])
 
 
+def robot_root(spec: mujoco.MjSpec) -> Any:
+    """The one body at the top of a robot file's worldbody: the robot, attached to a world.
+
+    Raises:
+        ModelError: There is no body there, or more than one: only the first would be
+            attached, and the others (their actuators, sensors) left out without a word.
+    """
+    bodies = list(spec.worldbody.bodies)
+    if not bodies:
+        raise ModelError("has no body")
+    if len(bodies) > 1:
+        names = ", ".join(repr(b.name) if b.name else "(unnamed)" for b in bodies)
+        raise ModelError(f"{len(bodies)} bodies at its top level ({names}); a robot is one "
+                         "body, its root, with every other part inside it")
+    return bodies[0]
+
+
 def world_hint(model: mujoco.MjModel) -> str:
     """``; it is a world file (...), not a robot`` for a compiled robot file that is a world.
 

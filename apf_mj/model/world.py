@@ -24,7 +24,7 @@ import numpy as np
 from apf_mj.errors import MissingPoseError, ModelError, ParameterError, PlacementError
 from apf_mj.model.mjcf_files import compile_spec, load_spec
 from apf_mj.model.movers import Mover, check_routes, find_movers, place_at_start
-from apf_mj.model.robot import MAX_RAYS, Robot, footprint_height, world_hint
+from apf_mj.model.robot import MAX_RAYS, Robot, footprint_height, robot_root, world_hint
 from apf_mj.model.world_checks import MAX_EXTENT, MAX_TIMESTEP, check_geoms, check_support
 from apf_mj.nav.jit import kernel
 from apf_mj.nav.params import is_number
@@ -357,9 +357,10 @@ def load_scenario(
                   "goal", goal_from is None)
     del sites_model, sites_data  # a big world's first model goes before the second is made
 
-    root = robot_spec.worldbody.first_body()
-    if root is None:
-        raise ModelError(f"robot file {robot_path}: has no body{_hint(robot_path)}")
+    try:
+        root = robot_root(robot_spec)
+    except ModelError as exc:
+        raise ModelError(f"robot file {robot_path}: {exc}{_hint(robot_path)}") from None
     timestep = float(robot_spec.option.timestep)
     if not (math.isfinite(timestep) and 0.0 < timestep <= MAX_TIMESTEP):
         # 0 divided by zero at the run's start; a negative or endless one ran as nonsense.
