@@ -160,3 +160,13 @@ def test_a_robot_file_of_two_bodies_at_its_top_is_refused(tmp_path, capsys, flee
     assert line.endswith(f"robot file {robot}: 2 bodies at its top level ({names}); a robot is "
                          "one body, its root, with every other part inside it")
     assert not fleet or f"world file {world}: robot 'r1': " in line
+
+
+def test_a_video_without_pyav_says_what_to_install_once(tmp_path, capsys, monkeypatch):
+    # Before: "--video: --video needs PyAV: ...", the option named twice.
+    monkeypatch.setitem(sys.modules, "av", None)  # import av: ImportError
+    assert main(["run", "--world", "empty", "--time-limit", "0.1", "--no-record", "--video",
+                 str(tmp_path / "v.mp4")]) == 2
+    assert one_error(capsys) == ("apf-mj: error: --video: video files need PyAV: pip install "
+                                 "'apf-mj[render]'")
+    assert list(tmp_path.iterdir()) == []

@@ -67,7 +67,7 @@ class VideoFile:
         try:
             import av
         except ImportError:
-            raise InputError("--video needs PyAV: pip install 'apf-mj[render]'") from None
+            raise InputError("video files need PyAV: pip install 'apf-mj[render]'") from None
         if width % 2 or height % 2:
             raise InputError(f"video size must be even, got {width}x{height}")
         self.path = Path(path)
