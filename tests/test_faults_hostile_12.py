@@ -170,3 +170,19 @@ def test_a_video_without_pyav_says_what_to_install_once(tmp_path, capsys, monkey
     assert one_error(capsys) == ("apf-mj: error: --video: video files need PyAV: pip install "
                                  "'apf-mj[render]'")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_mover_text_naming_a_body_that_is_not_mocap_says_so(tmp_path, capsys):
+    # Before: "names no mocap body", of a body that is there but lacks mocap="true".
+    world = tmp_path / "dyn.xml"
+    assert main(["world", "dynabarn", "-o", str(world)]) == 0
+    capsys.readouterr()
+    source = world.read_text()
+    assert '<body name="mover_00" mocap="true"' in source
+    world.write_text(source.replace('<body name="mover_00" mocap="true"',
+                                    '<body name="mover_00"'))
+    assert main(["run", "--world", str(world), "--no-record"]) == 2
+    assert one_error(capsys).startswith(
+        f"apf-mj: error: world file {world}: custom text apf_mj:mover:mover_00 names a body "
+        'that is not mocap: a mover is a body of the worldbody with mocap="true" (mocap '
+        "bodies: mover_01")

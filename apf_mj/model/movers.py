@@ -93,8 +93,12 @@ def find_movers(model: mujoco.MjModel, where: str) -> tuple[Mover, ...]:
     names = {model.body(b).name for b in bodies}
     for name in texts:
         if name not in names:
-            raise ModelError(f"{where}: custom text {TEXT_PREFIX}{name} names no mocap body "
-                             f"(mocap bodies: {', '.join(sorted(names)) or 'none'})")
+            # A body of that name that is no mocap body moves by physics, or not at all.
+            body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name) if name else -1
+            what = ("a body that is not mocap: a mover is a body of the worldbody with "
+                    'mocap="true"' if body >= 0 else "no mocap body")
+            raise ModelError(f"{where}: custom text {TEXT_PREFIX}{name} names {what} (mocap "
+                             f"bodies: {', '.join(sorted(names)) or 'none'})")
     found = []
     for b in bodies:
         name = model.body(b).name
