@@ -18,12 +18,18 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import shutil
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from apf_mj.cli import common
+from apf_mj.cli.main import guarded
+from apf_mj.errors import InputError
 
 
 def _worker(me: int, turns: int, world: str, duration: float, counter: Path, out: Path) -> None:
@@ -72,11 +78,12 @@ def _report(name: str, rows: list[list[float]]) -> str:
 
 def main() -> None:
     """Start the two workers, wait for them, print."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = common.Parser(prog="recording_in_turns.py", description=__doc__.splitlines()[0])
     parser.add_argument("--against", required=True, help="the other checkout's python")
-    parser.add_argument("--turns", type=int, default=12)
-    parser.add_argument("--world", default="clutter")
-    parser.add_argument("--duration", type=float, default=20.0, help="simulated time [s]")
+    parser.add_argument("--turns", type=common.count, default=12)
+    parser.add_argument("--world", default="clutter", help="a built-in world's name")
+    parser.add_argument("--duration", type=common.positive, default=20.0,
+                        help="simulated time [s]")
     parser.add_argument("--worker", type=int, help=argparse.SUPPRESS)
     parser.add_argument("--counter", type=Path, help=argparse.SUPPRESS)
     parser.add_argument("--out", type=Path, help=argparse.SUPPRESS)
@@ -84,6 +91,16 @@ def main() -> None:
     if args.worker is not None:
         _worker(args.worker, args.turns, args.world, args.duration, args.counter, args.out)
         return
+    # Checked here, once: a worker that fails says so in a traceback of its own checkout's.
+    from apf_mj.model.resources import builtin_worlds
+
+    if args.world not in builtin_worlds():
+        raise InputError(f"--world {args.world}: not a built-in world ("
+                         f"{', '.join(builtin_worlds())}), which both checkouts would run")
+    found = shutil.which(args.against)
+    if found is None or not os.access(found, os.X_OK) or Path(found).is_dir():
+        raise InputError(f"--against {args.against}: no such program; give the other "
+                         "checkout's python")
     with tempfile.TemporaryDirectory() as folder:
         counter = Path(folder) / "turn"
         counter.write_text("0")
@@ -108,4 +125,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(guarded(main, "recording_in_turns.py"))

@@ -115,6 +115,14 @@ EMPTY = str(REPO / "models" / "worlds" / "empty.xml")
      f"--worlds: 1: not an index of suite {EMPTY} (1 worlds, 0 to 0)"),
     ("recording_overhead.py", ["--world", "nope"], "world file nope: no such file, and no "
                                                    "built-in world of that name"),
+    # Before: a worker's KeyError traceback, then "a worker failed"; a missing program, a
+    # FileNotFoundError traceback; --duration nan, a worker's ParameterError traceback.
+    ("recording_in_turns.py", ["--against", sys.executable, "--world", "nope"],
+     "--world nope: not a built-in world"),
+    ("recording_in_turns.py", ["--against", "/nonexistent/python"],
+     "--against /nonexistent/python: no such program; give the other checkout's python"),
+    ("recording_in_turns.py", ["--against", sys.executable, "--duration", "nan"],
+     "argument --duration: expected a finite number > 0, got 'nan'"),
 ])
 def test_the_benchmark_scripts_list_and_assignment_options_are_one_line(tmp_path, name, args,
                                                                          said):
