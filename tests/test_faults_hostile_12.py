@@ -194,3 +194,19 @@ def test_a_mover_text_naming_a_body_that_is_not_mocap_says_so(tmp_path, capsys):
         f"apf-mj: error: world file {world}: custom text apf_mj:mover:mover_00 names a body "
         'that is not mocap: a mover is a body of the worldbody with mocap="true" (mocap '
         "bodies: mover_01")
+
+
+def test_a_world_asking_for_a_huge_offscreen_buffer_still_renders_its_video(tmp_path, capsys,
+                                                                             write_world):
+    # Before: mujoco.FatalError (Offscreen framebuffer is not complete), a traceback: the
+    # renderer took the world's offwidth/offheight, 100000 px a side, for its buffer.
+    pytest.importorskip("av")
+    world = write_world()
+    world.write_text(world.read_text().replace(
+        "<worldbody>", '<visual><global offwidth="100000" offheight="100000"/></visual>'
+                       "<worldbody>", 1))
+    video = tmp_path / "v.mp4"
+    assert main(["run", "--world", str(world), "--time-limit", "0.1", "--no-record",
+                 "--video", str(video)]) == 1
+    assert "apf-mj: video " in capsys.readouterr().err
+    assert video.stat().st_size > 0 and not list(tmp_path.glob("*.partial"))

@@ -99,16 +99,17 @@ class OffscreenRenderer:
     def __init__(self, model: mujoco.MjModel, width: int, height: int) -> None:
         """Make the OpenGL context and MuJoCo's render context for ``model``.
 
-        Sets the model's offscreen buffer to at least ``width`` x ``height``, its shadow map to
-        at most :data:`SHADOW_SIZE` and its multisampling off; reflections are not drawn.
+        Sets the model's offscreen buffer to ``width`` x ``height``, its shadow map to at most
+        :data:`SHADOW_SIZE` and its multisampling off; reflections are not drawn.
 
         Raises:
             InputError: No offscreen OpenGL is available.
         """
         self._model = model
         self._width, self._height = width, height
-        model.vis.global_.offwidth = max(int(model.vis.global_.offwidth), width)
-        model.vis.global_.offheight = max(int(model.vis.global_.offheight), height)
+        # The picture's size: a bigger buffer, which a world may ask for, is never drawn in,
+        # and one past what OpenGL makes (100000 px a side) was a FatalError, a traceback.
+        model.vis.global_.offwidth, model.vis.global_.offheight = width, height
         # Cheaper pictures, for a software renderer: smaller shadows, no multisampling.
         model.vis.quality.shadowsize = min(int(model.vis.quality.shadowsize), SHADOW_SIZE)
         model.vis.quality.offsamples = 0
