@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import subprocess
@@ -210,3 +211,34 @@ def test_a_world_asking_for_a_huge_offscreen_buffer_still_renders_its_video(tmp_
                  "--video", str(video)]) == 1
     assert "apf-mj: video " in capsys.readouterr().err
     assert video.stat().st_size > 0 and not list(tmp_path.glob("*.partial"))
+
+
+def test_mujoco_s_own_warning_is_one_line_on_stderr_and_leaves_no_log_file(tmp_path, capsys):
+    # Before: "WARNING: Nan, Inf or huge value in QACC ..." and a blank line on stdout, in
+    # the middle of --json's output, and a MUJOCO_LOG.TXT left in the current folder.
+    source = default_robot().read_text()
+    wheel = '<velocity kv="1.0" ctrlrange="-20 20" forcerange="-2 2"/>'
+    assert wheel in source
+    robot = tmp_path / "stiff.xml"  # a gain past any use, its force unbounded: NaN at once
+    robot.write_text(source.replace(wheel, '<velocity kv="1e9" ctrlrange="-20 20"/>'))
+    assert main(["run", "--world", "empty", "--robot", str(robot), "--no-record",
+                 "--json"]) == 1
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["status"] == "diverged"
+    lines = [line for line in captured.err.splitlines() if not line.startswith("apf-mj: comp")]
+    assert lines == ["apf-mj: warning: MuJoCo: Nan, Inf or huge value in QACC at DOF 4. The "
+                     "simulation is unstable. Time = 0.0000."]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["stiff.xml"]
+
+
+def test_a_warning_handler_of_the_program_s_own_is_kept(monkeypatch):
+    import mujoco
+
+    from apf_mj.model import mujoco_log
+
+    def own(text: str) -> None:
+        pass
+
+    monkeypatch.setattr(mujoco, "get_mju_user_warning", lambda: own)
+    monkeypatch.setattr(mujoco, "set_mju_user_warning", lambda handler: pytest.fail("replaced"))
+    mujoco_log.install()

@@ -14,6 +14,7 @@ from pathlib import Path
 import mujoco
 
 from apf_mj.errors import ModelError
+from apf_mj.model import mujoco_log
 from apf_mj.model.resources import not_a_file
 
 MAX_XML_DEPTH = 500
@@ -117,6 +118,7 @@ def load_spec(path: Path, what: str, max_rangefinders: int | None = None) -> muj
         ModelError: The file is missing, unreadable or not valid MJCF, or asks for more
             rangefinders than ``max_rangefinders``.
     """
+    mujoco_log.install()  # before any model is made: its warnings one line each, no log file
     if not path.exists():
         raise ModelError(f"{what} file {path}: no such file")
     if not path.is_file():
