@@ -242,3 +242,15 @@ def test_a_warning_handler_of_the_program_s_own_is_kept(monkeypatch):
     monkeypatch.setattr(mujoco, "get_mju_user_warning", lambda: own)
     monkeypatch.setattr(mujoco, "set_mju_user_warning", lambda handler: pytest.fail("replaced"))
     mujoco_log.install()
+
+
+@pytest.mark.parametrize(("function", "said"), [
+    # Before: NumPy's repr of the array, over three lines.
+    ("numpy:zeros_like", "the policy answered an array of shape (41,) (float32), not two "
+                         "numbers (v, omega)"),
+    ("builtins:len", "the policy answered 41, not two numbers (v, omega)"),
+])
+def test_a_policy_s_answer_of_no_use_is_said_in_one_line(capsys, function, said):
+    assert main(["run", "--world", "empty", "--time-limit", "0.1", "--no-record", "--method",
+                 f"policy:{function}"]) == 2
+    assert one_error(capsys) == f"apf-mj: error: method policy:{function}: {said}"

@@ -237,8 +237,8 @@ class PolicyController(Controller):
         try:
             action = np.asarray(answer, dtype=float).reshape(2)
         except (TypeError, ValueError):
-            raise InputError(f"method {self.method}: the policy answered {answer!r}, not two "
-                             "numbers (v, omega)") from None
+            raise InputError(f"method {self.method}: the policy answered {_described(answer)}, "
+                             "not two numbers (v, omega)") from None
         if not np.isfinite(action).all():
             raise InputError(f"method {self.method}: the policy answered {action.tolist()}, "
                              "not finite numbers")
@@ -300,3 +300,14 @@ def file_label(method: str) -> str:
     stem = spec.rsplit(".", 1)[0] if spec.lower().endswith((".zip", ".py")) else spec
     safe = "".join(c if c.isalnum() or c in "-_" else "-" for c in stem.split(":")[-1])
     return f"policy-{safe.strip('-') or 'spec'}"
+
+
+def _described(answer: object) -> str:
+    """A policy's answer in one line: an array by its shape, anything else by its repr, cut.
+
+    NumPy prints a long array over several lines, and an error is one line.
+    """
+    if isinstance(answer, np.ndarray) and answer.size > 2:
+        return f"an array of shape {answer.shape} ({answer.dtype})"
+    text = " ".join(repr(answer).split())
+    return text if len(text) <= 80 else f"{text[:77]}..."
