@@ -14,6 +14,7 @@ import sys
 from collections.abc import Sequence
 
 from apf_mj import stops
+from apf_mj.errors import one_line
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -39,8 +40,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         stops.restore(previous)
     if refused is not None:
-        print(f"apf-mj: error: {refused} (egl or osmesa headless, glfw with a display; or "
-              "leave MUJOCO_GL unset)", file=sys.stderr)
+        print(f"apf-mj: error: {one_line(refused)} (egl or osmesa headless, glfw with a "
+              "display; or leave MUJOCO_GL unset)", file=sys.stderr)
         return 2
     if received:
         print(f"apf-mj: {stops.words(received[0])} while starting", file=sys.stderr)

@@ -5,6 +5,15 @@ command line turns it into one line on stderr and exit code 2.
 """
 
 
+def one_line(text: str) -> str:
+    r"""``text`` as one line of an error, each character that is not printable escaped.
+
+    A line break or another control character in it (one a path or a name was given with)
+    is written as Python writes it in a string: ``\n``, ``\x1b``, ``\u2028``.
+    """
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 class ApfMjError(Exception):
     """Base class of every error apf_mj raises on purpose."""
 

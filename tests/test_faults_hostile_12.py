@@ -254,3 +254,29 @@ def test_a_policy_s_answer_of_no_use_is_said_in_one_line(capsys, function, said)
     assert main(["run", "--world", "empty", "--time-limit", "0.1", "--no-record", "--method",
                  f"policy:{function}"]) == 2
     assert one_error(capsys) == f"apf-mj: error: method policy:{function}: {said}"
+
+
+@pytest.mark.parametrize(("args", "said"), [
+    # Before, each: the error over two lines, broken where the name held its line break.
+    (["run", "--world", "a\nb.xml", "--no-record"], "world file a\\nb.xml: no such file"),
+    (["run", "--world", "empty", "--out", "nowhere/a\nb.mcap"],
+     "--out nowhere/a\\nb.mcap: folder nowhere does not exist"),
+    (["bench", "--suite", "x\x1b[2Jy"], "--suite x\\x1b[2Jy: not a suite"),
+])
+def test_a_name_with_a_line_break_or_an_escape_is_said_escaped_in_one_line(capsys, args,
+                                                                           said):
+    assert main(args) == 2
+    assert one_error(capsys).startswith(f"apf-mj: error: {said}")
+
+
+def test_a_warning_with_a_control_character_is_one_printable_line(capsys):
+    import warnings
+
+    from apf_mj.cli.main import guarded
+
+    def body() -> int:
+        warnings.warn("mover 'a\x1b[31m'\nis slow", RuntimeWarning, stacklevel=1)
+        return 0
+
+    assert guarded(body) == 0
+    assert capsys.readouterr().err == "apf-mj: warning: mover 'a\\x1b[31m' is slow\n"

@@ -26,7 +26,7 @@ from typing import TextIO
 from apf_mj import stops
 from apf_mj._version import __version__
 from apf_mj.cli import bench, common, info, models, perf, recover, run, sweep, world
-from apf_mj.errors import ApfMjError
+from apf_mj.errors import ApfMjError, one_line
 from apf_mj.outputs import OutputExists, WriteFailed, write_reason
 
 POSE_OPTIONS = ("--start", "--goal")
@@ -82,11 +82,11 @@ def guarded(body: Callable[[], int | None], prog: str = "apf-mj") -> int:
             warnings.showwarning = functools.partial(_one_line, prog)
             return body() or 0  # a script's main() that returns nothing ended well
     except WriteFailed as exc:
-        print(f"{prog}: error: {exc}", file=sys.stderr)
+        print(f"{prog}: error: {one_line(str(exc))}", file=sys.stderr)
         return common.EXIT_WRITE_FAILED
     except ApfMjError as exc:
         hint = "; --force replaces it" if isinstance(exc, OutputExists) else ""
-        print(f"{prog}: error: {exc}{hint}", file=sys.stderr)
+        print(f"{prog}: error: {one_line(str(exc))}{hint}", file=sys.stderr)
         return common.EXIT_BAD_INPUT
     except KeyboardInterrupt as exc:
         print(f"{prog}: {stops.words(str(exc))}", file=sys.stderr)
@@ -101,13 +101,14 @@ def guarded(body: Callable[[], int | None], prog: str = "apf-mj") -> int:
         return common.EXIT_BROKEN_PIPE
     except OSError as exc:
         if exc.errno == errno.ENAMETOOLONG:  # wherever a path is first looked at or made
-            print(f"{prog}: error: {exc.filename}: the path is too long for the file system "
-                  "(a name in it over 255 bytes, or the whole over 4096)", file=sys.stderr)
+            print(f"{prog}: error: {one_line(str(exc.filename))}: the path is too long for the "
+                  "file system (a name in it over 255 bytes, or the whole over 4096)",
+                  file=sys.stderr)
             return common.EXIT_BAD_INPUT
         if exc.errno not in FULL:
             raise
         # A write no command expected to fail (a library's file): one line all the same.
-        where = f"{exc.filename}: " if exc.filename else ""
+        where = f"{one_line(str(exc.filename))}: " if exc.filename else ""
         print(f"{prog}: error: {where}cannot be written ({write_reason(exc)})",
               file=sys.stderr)
         return common.EXIT_WRITE_FAILED
@@ -120,7 +121,7 @@ def guarded(body: Callable[[], int | None], prog: str = "apf-mj") -> int:
 def _one_line(prog: str, message: Warning | str, category: type[Warning], filename: str,
               lineno: int, file: TextIO | None = None, line: str | None = None) -> None:
     """A warning as one line, ``apf-mj: warning: ...``, not Python's two with a source line."""
-    text = " ".join(str(message).split()).removeprefix("apf_mj: ")
+    text = one_line(" ".join(str(message).split()).removeprefix("apf_mj: "))
     print(f"{prog}: warning: {text}", file=file if file is not None else sys.stderr)
 
 

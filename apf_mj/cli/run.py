@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 
 from apf_mj import stops
 from apf_mj.cli import common
-from apf_mj.errors import InputError
+from apf_mj.errors import InputError, one_line
 from apf_mj.model.resources import builtin_worlds
 from apf_mj.nav.drive import HeadingParams
 from apf_mj.nav.escape_params import EscapeParams
@@ -260,7 +260,8 @@ def execute(args: argparse.Namespace) -> int:
     if failed is not None:
         return failed
     if opened.failure is not None:
-        print(f"apf-mj: error: {opened.failure} (apf-mj recover salvages it)", file=sys.stderr)
+        print(f"apf-mj: error: {one_line(opened.failure)} (apf-mj recover salvages it)",
+              file=sys.stderr)
         return common.EXIT_WRITE_FAILED
     if outcome.status == Status.INTERRUPTED.value:
         return stops.exit_code(outcome.detail)
@@ -398,7 +399,7 @@ def open_video(args: argparse.Namespace, cameras: Cameras | None,
 def report_video(camera: CameraRecorder | None, video: VideoFile | None) -> int | None:
     """Say on stderr what became of the video; the exit code if it could not be written."""
     if camera is not None and camera.failure is not None:
-        print(f"apf-mj: error: {camera.failure}", file=sys.stderr)
+        print(f"apf-mj: error: {one_line(camera.failure)}", file=sys.stderr)
         return common.EXIT_WRITE_FAILED
     if video is not None:
         print(f"apf-mj: video {video.path}: {video.frames} frames ({video.codec})",

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from apf_mj import stops
 from apf_mj.cli import common
-from apf_mj.errors import InputError
+from apf_mj.errors import InputError, one_line
 from apf_mj.model.fleet import Fleet, load_fleet
 from apf_mj.nav.methods import Settings, controller_for
 from apf_mj.outputs import partial_path
@@ -153,7 +153,8 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
     if failed is not None:
         return failed
     if failure is not None:
-        print(f"apf-mj: error: {failure} (apf-mj recover salvages it)", file=sys.stderr)
+        print(f"apf-mj: error: {one_line(failure)} (apf-mj recover salvages it)",
+              file=sys.stderr)
         return common.EXIT_WRITE_FAILED
     statuses = {o.status for o in outcome.outcomes}
     if "interrupted" in statuses:
