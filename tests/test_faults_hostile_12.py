@@ -280,3 +280,16 @@ def test_a_warning_with_a_control_character_is_one_printable_line(capsys):
 
     assert guarded(body) == 0
     assert capsys.readouterr().err == "apf-mj: warning: mover 'a\\x1b[31m' is slow\n"
+
+
+def test_an_egl_device_that_is_no_number_names_its_variable(monkeypatch):
+    # Before: "egl: invalid literal for int() with base 10: 'abc'", naming no variable.
+    from apf_mj.record import opengl
+
+    monkeypatch.setenv("MUJOCO_EGL_DEVICE_ID", "abc")
+    said = opengl._why(ValueError("invalid literal for int() with base 10: 'abc'"))
+    assert said == ("MUJOCO_EGL_DEVICE_ID=abc: not a whole number; unset it, or give the number "
+                    "of an EGL device (from 0)")
+    monkeypatch.delenv("MUJOCO_EGL_DEVICE_ID")
+    assert opengl._why(ValueError("invalid literal for int() with base 10: 'x'")).startswith(
+        "invalid literal")  # another int() of a backend's: said as it is

@@ -161,7 +161,8 @@ def test_an_egl_that_fails_leaves_osmesa_free_to_be_tried():
 def test_egl_tried_in_a_child_says_why_it_fails():
     done = _child("from apf_mj.record.opengl import egl_fails\nprint(egl_fails())",
                   {"MUJOCO_EGL_DEVICE_ID": "x"})
-    assert done.stdout.strip() == "invalid literal for int() with base 10: 'x'", done.stderr
+    assert done.stdout.strip() == ("MUJOCO_EGL_DEVICE_ID=x: not a whole number; unset it, or "
+                                   "give the number of an EGL device (from 0)"), done.stderr
 
 
 @pytest.mark.skipif(ctypes.util.find_library("OSMesa") is not None,

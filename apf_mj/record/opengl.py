@@ -103,8 +103,15 @@ def egl_fails() -> str | None:
 
 
 def _why(exc: Exception) -> str:
-    """The first line of a backend's error; MuJoCo's own about PYOPENGL_PLATFORM, made whole."""
+    """The first line of a backend's error; MuJoCo's own about PYOPENGL_PLATFORM, made whole.
+
+    ``int()``'s complaint of a ``MUJOCO_EGL_DEVICE_ID`` that is no number names the variable.
+    """
     text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    device = os.environ.get("MUJOCO_EGL_DEVICE_ID")
+    if device is not None and text.startswith("invalid literal for int()"):  # mujoco.egl's
+        return (f"MUJOCO_EGL_DEVICE_ID={device}: not a whole number; unset it, or give the "
+                "number of an EGL device (from 0)")
     if "PYOPENGL_PLATFORM" in text:  # MuJoCo's EGL message leaves the value out ("{!r}")
         return f"OpenGL is bound to PYOPENGL_PLATFORM={os.environ.get('PYOPENGL_PLATFORM')}"
     return text
