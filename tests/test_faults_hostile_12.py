@@ -293,3 +293,15 @@ def test_an_egl_device_that_is_no_number_names_its_variable(monkeypatch):
     monkeypatch.delenv("MUJOCO_EGL_DEVICE_ID")
     assert opengl._why(ValueError("invalid literal for int() with base 10: 'x'")).startswith(
         "invalid literal")  # another int() of a backend's: said as it is
+
+
+def test_a_camera_rate_past_the_control_rate_the_physics_allows_is_refused(tmp_path, capsys):
+    # Before: accepted, checked against the 700 Hz asked; the controller ran at 500 Hz (one
+    # physics step of 2 ms), so the video said 700 frames per second of 500, and played fast.
+    video = tmp_path / "v.mp4"
+    assert main(["run", "--world", "empty", "--time-limit", "0.1", "--no-record",
+                 "--control-rate", "700", "--camera-rate", "700", "--video", str(video)]) == 2
+    assert one_error(capsys) == ("apf-mj: error: --camera-rate 700: from 0.01 Hz to the "
+                                 "control rate, 500 Hz (a frame is rendered at a controller "
+                                 "update at most)")
+    assert list(tmp_path.iterdir()) == []

@@ -366,13 +366,18 @@ def make_cameras(args: argparse.Namespace, scenario: Scenario, default: str = "c
                          "--no-record")
     from apf_mj.record.camera import CameraOptions, Cameras
 
-    if args.camera_rate > args.control_rate * (1 + 1e-9) or args.camera_rate < MIN_CAMERA_RATE:
+    # The rate the controller runs at: its period a whole number of physics steps (700 Hz
+    # asked of a 500 Hz physics is 500 Hz).
+    timestep = scenario.model.opt.timestep
+    control = 1.0 / (RunConfig(control_period=1.0 / args.control_rate)
+                     .steps_per_update(timestep) * timestep)
+    if args.camera_rate > control * (1 + 1e-9) or args.camera_rate < MIN_CAMERA_RATE:
         # A frame is rendered at a controller update at most: a faster rate gave a video
         # that played too fast (at 1e9 Hz, one no player decodes); a slower one than a
         # frame in 100 s, a video of no frame rate.
         raise InputError(f"--camera-rate {args.camera_rate:g}: from {MIN_CAMERA_RATE:g} Hz to "
-                         f"the control rate, {args.control_rate:g} Hz (a frame is rendered at "
-                         "a controller update at most)")
+                         f"the control rate, {control:g} Hz (a frame is rendered at a "
+                         "controller update at most)")
     names = tuple(dict.fromkeys(args.camera or [default]))
     with common.option("--camera"):
         return Cameras(scenario, CameraOptions(names, args.camera_rate), goals)
