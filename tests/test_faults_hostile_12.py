@@ -305,3 +305,17 @@ def test_a_camera_rate_past_the_control_rate_the_physics_allows_is_refused(tmp_p
                                  "control rate, 500 Hz (a frame is rendered at a controller "
                                  "update at most)")
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(("args", "said"), [
+    # Before, each: the world written, the option ignored without a word.
+    (["--mover-speed", "1"], "--mover-speed paces --movers; add --movers N, or drop "
+                             "--mover-speed"),
+    (["--layout", "maze", "--density", "0.3"], "--density is the share of scattered "
+                                               "obstacles; --layout maze has walls and "
+                                               "furniture instead: drop --density"),
+])
+def test_world_random_refuses_an_option_of_a_part_left_off(tmp_path, capsys, args, said):
+    assert main(["world", "random", *args, "-o", str(tmp_path / "w.xml")]) == 2
+    assert one_error(capsys) == f"apf-mj: error: {said}"
+    assert list(tmp_path.iterdir()) == []

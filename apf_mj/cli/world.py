@@ -35,8 +35,8 @@ def register(commands: argparse._SubParsersAction) -> None:
                                help="an indoor layout: rooms joined by doors, an office of "
                                     "corridors and rooms, a grid maze, or a hall with pillars "
                                     "and counters (default: scattered boxes and cylinders); "
-                                    "--density does not apply")
-    random_parser.add_argument("--density", type=common.non_negative, default=0.1, metavar="X",
+                                    "--density does not go with it")
+    random_parser.add_argument("--density", type=common.non_negative, default=None, metavar="X",
                                help=f"fraction of the floor covered by obstacles, 0 to "
                                     f"{generators.MAX_DENSITY:g} (default: 0.1)")
     random_parser.add_argument("--size", type=common.positive, default=20.0, metavar="M",
@@ -54,7 +54,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     random_parser.add_argument("--movers", type=common.whole_number, default=0, metavar="N",
                                help="add N movers: cylinders on smooth random curves, or with "
                                     "--layout people walking between rooms (default: 0)")
-    random_parser.add_argument("--mover-speed", type=speed_range, default=(0.5, 1.5),
+    random_parser.add_argument("--mover-speed", type=speed_range, default=None,
                                metavar="LO-HI",
                                help="the movers' speeds are drawn from LO to HI [m/s], or all "
                                     "are one speed V (default: 0.5-1.5)")
@@ -147,8 +147,15 @@ def execute_random(args: argparse.Namespace) -> int:
     given = {} if args.clearance is None else {"clearance": args.clearance}
     from apf_mj.model import moving_worlds
 
+    # An option of a part left off would be ignored without a word: refused.
+    if args.mover_speed is not None and not args.movers:
+        raise InputError("--mover-speed paces --movers; add --movers N, or drop --mover-speed")
+    if args.density is not None and args.layout is not None:
+        raise InputError(f"--density is the share of scattered obstacles; --layout "
+                         f"{args.layout} has walls and furniture instead: drop --density")
+    speed = {} if args.mover_speed is None else {"speed": args.mover_speed}
     with common.parameters_as_options({"count": "--movers", "speed": "--mover-speed"}):
-        movers = moving_worlds.MoverParams(args.movers, args.mover_speed)
+        movers = moving_worlds.MoverParams(args.movers, **speed)
     if args.layout is not None:
         from apf_mj.model import indoor
 
@@ -163,14 +170,15 @@ def execute_random(args: argparse.Namespace) -> int:
     else:
         with common.parameters_as_options({name: f"--{name}" for name in
                                            ("size", "density", "clearance")}):
-            scattered = generators.RandomWorldParams(size=args.size, density=args.density,
-                                                     **given)
+            scattered = generators.RandomWorldParams(
+                size=args.size, **given, **({} if args.density is None
+                                            else {"density": args.density}))
         write = functools.partial(generators.write_world, params=scattered,
                                   overwrite=args.force)
         if movers.count:
             write = functools.partial(_write_moving, moving_worlds.scattered_with_movers,
                                       params=scattered, movers=movers, overwrite=args.force)
-        prefix, what = "random", f"density {args.density:g}"
+        prefix, what = "random", f"density {scattered.density:g}"
     if movers.count:
         what += f", {movers.count} movers at {movers.speed[0]:g}-{movers.speed[1]:g} m/s"
     with common.option("--seed"):
