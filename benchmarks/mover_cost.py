@@ -14,6 +14,7 @@ noise over them:
 
 from __future__ import annotations
 
+import argparse
 import statistics
 import tempfile
 import time
@@ -76,7 +77,7 @@ def period_cost(path: Path, calls: int) -> float:
     times = []
     for k in range(calls):
         t0 = time.perf_counter()
-        moving.period(-8.0, -8.0, 0.05 * (k + 1), 0.05)
+        moving.period(np.array([[-8.0, -8.0]]), 0.05 * (k + 1), 0.05)  # a new array each time
         times.append(time.perf_counter() - t0)
     return 1e6 * statistics.median(times)
 
@@ -89,15 +90,23 @@ def loop_cost(path: Path, duration: float) -> float:
     return 1e6 * outcome.wall_time / max(outcome.iterations, 1)
 
 
+def _movers(text: str) -> int:
+    """``--counts``' values: how many movers, a whole number >= 0."""
+    value = common.whole_number(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {value}")
+    return value
+
+
 def main() -> None:
     """Measure and print a table."""
     parser = common.Parser(prog="mover_cost.py", description=__doc__.splitlines()[0])
-    parser.add_argument("--counts", default="0,10,50")
+    parser.add_argument("--counts", type=common.comma_list(_movers), default=[0, 10, 50])
     parser.add_argument("--repeats", type=common.count, default=5)
     parser.add_argument("--duration", type=common.positive, default=10.0)
     parser.add_argument("--calls", type=common.count, default=2000)
     args = parser.parse_args()
-    counts = [int(c) for c in args.counts.split(",")]
+    counts = args.counts
     jit.warm("modified")
     folder = Path(tempfile.mkdtemp())
     worlds = {}
