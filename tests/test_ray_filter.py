@@ -8,7 +8,7 @@ import pytest
 from apf_mj.nav.perception import Outline, Percept
 from apf_mj.nav.ray_filter import GATE, RayFilter, noisy_discs, wall_points_under
 from apf_mj.nav.roughness import NoiseBand
-from apf_mj.nav.safety import wall_discs, wall_points
+from apf_mj.nav.wall_fill import wall_discs, wall_points
 
 SIGMA, BAND = 0.02, 0.05
 BEARINGS = np.linspace(-1.0, 1.0, 41)

@@ -15,10 +15,11 @@ from apf_mj.nav.drive import DiffDrive, HeadingParams
 from apf_mj.nav.fields import ApfParams, Field
 from apf_mj.nav.methods import Settings, controller_for
 from apf_mj.nav.perception import Outline
-from apf_mj.nav.safety import FILL, SafetyParams, wall_points
+from apf_mj.nav.safety import SafetyParams
 from apf_mj.nav.safety import safe_twists as twists_kernel
 from apf_mj.nav.safety import safe_wheels as wheels_kernel
 from apf_mj.nav.stacking import stack, stack_one
+from apf_mj.nav.wall_fill import FILL, wall_points
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.loop import run
 

@@ -33,8 +33,9 @@ from apf_mj.nav.noise import NoiseParams
 from apf_mj.nav.params import override
 from apf_mj.nav.perception import GROW_FLOOR, Outline, Percept, grow_points
 from apf_mj.nav.roughness import NoiseBand
-from apf_mj.nav.safety import SafetyParams, safe_twists, safe_wheels, wall_points
+from apf_mj.nav.safety import SafetyParams, safe_twists, safe_wheels
 from apf_mj.nav.stacking import stack_one
+from apf_mj.nav.wall_fill import wall_points
 
 
 def field_method(name: str) -> FieldKind:
@@ -250,7 +251,7 @@ class Controller:
 
         Here every ray hit now, each a point (no radii: None), as :func:`field_update` takes
         them, and for a rectangle the points between two hits of one surface
-        (:func:`~apf_mj.nav.safety.wall_points`). Methods with a map of their own add what it
+        (:func:`~apf_mj.nav.wall_fill.wall_points`). Methods with a map of their own add what it
         remembers.
         """
         assert self.outline is not None  # Controller.__post_init__ sets it
@@ -339,7 +340,7 @@ def field_update(points: np.ndarray, hits: np.ndarray, position: np.ndarray, yaw
     Args:
         points: The obstacles' nearest points, (M, 2) [m].
         hits: Every ray's hit point, NaN where it hit nothing, (N, 2) [m]: the safety layer's
-            (:func:`~apf_mj.nav.safety.wall_points`).
+            (:func:`~apf_mj.nav.wall_fill.wall_points`).
         position: The robot's centre, (1, 2) [m].
         yaw: Its heading, (1,) [rad].
         goal: The goal, (1, 2) [m].

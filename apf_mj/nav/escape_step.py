@@ -21,7 +21,7 @@ from apf_mj.nav.grid_scan import scan_into_map
 from apf_mj.nav.grid_walks import clear_line, known_points, nearest_occupied, way, way_blocked
 from apf_mj.nav.jit import bound, kernel
 from apf_mj.nav.perception import GROW_FLOOR, grow_points
-from apf_mj.nav.safety import wall_points
+from apf_mj.nav.wall_fill import wall_points
 
 
 class Sight(NamedTuple):

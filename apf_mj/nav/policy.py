@@ -41,8 +41,9 @@ from apf_mj.nav.fields import FIELDS, Field, FieldKind
 from apf_mj.nav.jit import kernel
 from apf_mj.nav.params import check_numbers
 from apf_mj.nav.perception import Percept
-from apf_mj.nav.safety import safe_twists, safe_wheels, wall_points
+from apf_mj.nav.safety import safe_twists, safe_wheels
 from apf_mj.nav.stacking import stack_one
+from apf_mj.nav.wall_fill import wall_points
 
 POLICY_PREFIX = "policy:"
 """A method named ``policy:SPEC`` runs the policy ``SPEC`` (:mod:`apf_mj.nav.policy_spec`)."""

@@ -26,7 +26,7 @@ import numpy as np
 from apf_mj.nav.jit import kernel
 from apf_mj.nav.perception import Percept
 from apf_mj.nav.roughness import NoiseBand
-from apf_mj.nav.safety import wall_discs, wall_points
+from apf_mj.nav.wall_fill import wall_discs, wall_points
 
 GATE = 4.0
 """Past hits of a ray farther than this many standard deviations from its hit now are left
@@ -129,8 +129,8 @@ def wall_points_under(hits: np.ndarray, discs: np.ndarray, outline: Any, band: f
                       ) -> tuple[np.ndarray, np.ndarray | None]:
     """The wall points of ``hits`` (N, 2) [m] and, under noise of ``band`` [m], their discs [m].
 
-    The points are :func:`~apf_mj.nav.safety.wall_points`'; the discs come from the hits' own
-    ``discs`` (N,) [m], in the same walk (:func:`~apf_mj.nav.safety.wall_discs`): a point
+    The points are :func:`~apf_mj.nav.wall_fill.wall_points`'; the discs come from the hits' own
+    ``discs`` (N,) [m], in the same walk (:func:`~apf_mj.nav.wall_fill.wall_discs`): a point
     between two hits takes the larger of theirs. None for the discs with no band, or no
     ``discs`` (an empty array).
     """

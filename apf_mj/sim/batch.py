@@ -40,8 +40,8 @@ from apf_mj.nav.controller import Command, Controller, KnownPoints, SteerSetting
 from apf_mj.nav.drive import Twist, WheelSpeeds
 from apf_mj.nav.fields import FIELDS, Field
 from apf_mj.nav.perception import Percept, grow
-from apf_mj.nav.safety import wall_points
 from apf_mj.nav.stacking import stack, take
+from apf_mj.nav.wall_fill import wall_points
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.episode import Episode
 from apf_mj.sim.loop import EpisodeDrivers, Observer, step_runs

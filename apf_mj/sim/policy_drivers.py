@@ -25,8 +25,8 @@ from apf_mj.nav.drive import Twist, WheelSpeeds
 from apf_mj.nav.fields import Field
 from apf_mj.nav.perception import Percept
 from apf_mj.nav.policy import PolicyController, drive_actions, observations
-from apf_mj.nav.safety import wall_points
 from apf_mj.nav.stacking import stack, take
+from apf_mj.nav.wall_fill import wall_points
 from apf_mj.sim.episode import Episode
 from apf_mj.sim.inbox import Inbox
 from apf_mj.sim.loop import ControllerDrivers
