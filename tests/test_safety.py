@@ -284,16 +284,18 @@ def test_a_rectangles_controller_shows_the_layer_the_filled_wall(write_world, me
 
 
 def test_with_noisy_readings_one_near_reading_does_not_open_the_way_for_others():
-    # A rectangle 0.03 m from a wall ahead. One reading lies inside its outline (noise, or a
-    # disc of slack over it), another by chance 0.001 m off it. Exact, the nearest sets how
-    # near anything may come, so the wall could come to 0.001 m; with a band, every reading
-    # may come no nearer than the nearest and the band, or than itself.
-    wall = [[0.25 + 0.03, y] for y in np.linspace(-0.2, 0.2, 21)]
-    stray = [[0.0, 0.1], [0.251, -0.3]]
+    # A rectangle 0.03 m from a wall ahead. Two readings lie inside its outline (noise, or a
+    # disc of slack over it): one far from the wall, one of the wall's own surface. Exact,
+    # the nearest of the wall's surface sets how near its points may come, so the wall could
+    # come to the outline; with a band, every reading may come no nearer than the nearest
+    # and the band, or than itself. The reading off the wall's surface opens nothing.
+    wall = [[0.25 + 0.03, y] for y in np.linspace(-0.1, 0.1, 11)]
+    stray = [[0.0, 0.1], [0.24, 0.0]]
     exact = _safe(0.3, 0.0, wall + stray, outline=BOX)
     banded = _safe(0.3, 0.0, wall + stray, outline=BOX, params=SafetyParams(safety_band=0.05))
     assert exact[0] > 0.0
     assert banded[0] == 0.0
+    assert _safe(0.3, 0.0, wall + stray[:1], outline=BOX)[0] == 0.0
     # Away from the wall is free either way, and with no stray reading the band changes
     # nothing for a robot kept off the wall by the margin.
     assert _safe(-0.3, 0.0, wall + stray, outline=BOX,
@@ -301,6 +303,26 @@ def test_with_noisy_readings_one_near_reading_does_not_open_the_way_for_others()
     far = [[0.25 + 0.5, y] for y in np.linspace(-0.2, 0.2, 21)]
     assert _safe(0.3, 0.0, far, outline=BOX, params=SafetyParams(safety_band=0.05)) == \
         _safe(0.3, 0.0, far, outline=BOX)
+
+
+def test_a_disc_over_the_outline_behind_lets_no_wall_ahead_come_nearer():
+    # The Jackal in people_rooms_0020: a mover's predicted disc overlapped its back while a
+    # wall's end lay 0.03 m ahead of its front corner. The nearest point of all set how near
+    # anything might come, so it drove the corner into the wall. Now only the nearest of the
+    # wall's own points does: the wall ahead stays where the margin keeps it.
+    wall = [[0.25 + 0.03, y] for y in np.linspace(-0.2, 0.2, 21)]
+    for radius in (0.64, 0.66):  # 0.01 m off the back, and 0.01 m over it
+        slack = np.concatenate((np.zeros(len(wall)), [radius]))
+        assert _safe(0.3, 0.0, wall + [[-0.9, 0.0]], outline=BOX, slack=slack)[0] == 0.0
+        # The disc alone stops nothing ahead.
+        assert _safe(0.3, 0.0, [[-0.9, 0.0]], outline=BOX, slack=[radius]) == (0.3, 0.0)
+
+
+def test_a_rectangle_still_slides_along_a_wall_within_the_margin():
+    # Driving along a wall 0.03 m to its side, the wall's points ahead come as near as the
+    # one it is beside: the motion is free.
+    wall = [[x, 0.2 + 0.03] for x in np.linspace(-0.6, 1.2, 91)]
+    assert _safe(0.3, 0.0, wall, outline=BOX) == (0.3, 0.0)
 
 
 def test_with_a_band_a_disc_over_the_outline_gets_no_nearer():
@@ -329,17 +351,24 @@ def _free_fraction_oracle(px, py, owner, runs, s_need, th_need, safety, outline,
         w = max(abs(-s * x + c * y) - half_width, 0.0)
         return math.hypot(u, w)
 
+    from apf_mj.nav.safety import SURFACE
+
     now = [clearance(px[i], py[i], 1.0, 0.0) - slack[i] for i in range(len(px))]
-    nearest = [math.inf] * runs
-    for i, b in enumerate(owner):
-        if safety[b]["safety_band"] <= 0.0 or now[i] > 0.0:
-            nearest[b] = min(nearest[b], now[i])
     free = [1.0] * runs
     for i, b in enumerate(owner):
         row = safety[b]
         floor, margin, band = (float(row[f]) for f in ("safety_floor", "safety_margin",
                                                         "safety_band"))
-        bar = nearest[b] if band <= 0.0 else min(now[i], nearest[b] + band)
+        # The nearest of the point's own surface: its run's points whose discs lie within
+        # SURFACE and the motion's reach of its own (with a band, those over the outline
+        # left out).
+        reach = SURFACE + abs(s_need[b]) + math.hypot(half_length, half_width) * abs(
+            th_need[b]) if rectangle else SURFACE + abs(s_need[b]) + half_length * abs(th_need[b])
+        surface = [now[j] for j in range(len(px)) if owner[j] == b
+                   and math.hypot(px[j] - px[i], py[j] - py[i]) - slack[i] - slack[j] <= reach
+                   and (band <= 0.0 or now[j] > 0.0)]
+        nearest = min(surface, default=math.inf)
+        bar = nearest if band <= 0.0 else min(now[i], nearest + band)
         first = SAMPLES
         for k in range(SAMPLES):
             u = (k + 1) / SAMPLES

@@ -5,11 +5,12 @@ before the wheel limits. For each run it takes the commanded twist ``(v, omega)`
 the robot would make if it kept that twist for one control period and then braked both wheels
 proportionally at the deceleration it can count on: an arc (a turn in place when ``v = 0``). The
 outline is placed at poses along that arc; the first pose at which it would come closer than
-``safety_margin`` to a sensed or mapped point ends the free part of the arc (within the margin,
-a motion may go on as long as it comes no closer to anything than the robot is to its nearest
-point: it slides along a wall, never into it). The twist is then scaled, curvature kept, so that
-its whole stopping motion fits in the free part. If it has to slow to a crawl, a turn in place
-is offered instead, as far as turning is free.
+``safety_margin`` to a sensed or mapped point ends the free part of the arc. Within the margin,
+a motion may go on as long as each point comes no closer than the robot is to the nearest point
+of that point's surface, the points near it (:data:`SURFACE`): it slides along a wall, never
+into it, and being near one thing lets nothing else come as near. The twist is then scaled,
+curvature kept, so that its whole stopping motion fits in the free part. If it has to slow to
+a crawl, a turn in place is offered instead, as far as turning is free.
 
 The points a rectangle is kept from are filled between the hits of one wall
 (:mod:`apf_mj.nav.wall_fill`).
@@ -93,6 +94,13 @@ def known_points_of(known: np.ndarray, slack: np.ndarray | None
     return points, radii
 
 
+SURFACE = 0.2
+"""Within the margin, a point may come as near as the nearest point of its surface: the points
+whose discs lie at most this far from its own [m], and as far again as the motion checked
+reaches. Sliding along a wall, the wall's next points come as near as the one the robot slides
+by; a mover's predicted disc behind does not let a wall ahead come as near."""
+
+
 SafetyStack = stack_type(SafetyParams)
 """:class:`SafetyParams` stacked over robots: the row type of their stack."""
 
@@ -106,6 +114,24 @@ def _outline_clearance(x: float, y: float, c: float, s: float, outline: Any) -> 
     u = max(abs(c * x + s * y) - half_length, 0.0)
     w = max(abs(-s * x + c * y) - half_width, 0.0)
     return np.sqrt(u * u + w * w)
+
+
+@kernel
+def _surface_nearest(i: int, members: np.ndarray, px: np.ndarray, py: np.ndarray,
+                     now: np.ndarray, slack: np.ndarray, band: float, reach: float) -> float:
+    """The least clearance ``now`` [m] of point ``i``'s surface, itself included.
+
+    Its surface is the points of ``members`` (indices of its run's points) whose discs lie
+    within ``reach`` [m] of its own. With a ``band`` [m], the points that overlap the outline
+    (noise, or a disc of slack over it) do not count (``inf`` if none does).
+    """
+    near = now[i] if band <= 0.0 or now[i] > 0.0 else np.inf
+    for j in members:
+        if now[j] >= near or (band > 0.0 and now[j] <= 0.0):
+            continue
+        if math.hypot(px[j] - px[i], py[j] - py[i]) - slack[i] - slack[j] <= reach:
+            near = now[j]
+    return near
 
 
 @kernel
@@ -127,18 +153,29 @@ def _free_fraction(px: np.ndarray, py: np.ndarray, owner: np.ndarray, runs: int,
     """
     samples = SAMPLES
     free = np.ones(runs)
-    nearest = np.full(runs, np.inf)
     # No point of the outline moves farther than this over a run's whole motion: the centre
     # by at most the arc, a corner about it by at most the circumscribed radius times the turn.
     moves = np.empty(runs)
     for b in range(runs):
         moves[b] = abs(s_need[b]) + _circumscribed(outline) * abs(th_need[b])
-    now = np.empty(len(px))
+    # Each point's clearance now, and the points each run's motion could bring within the
+    # margin (its gap below), grouped by run: only those can be the nearest of a surface
+    # whose point the motion could bring in.
+    now, gaps = np.empty(len(px)), np.empty(len(px))
+    starts = np.zeros(runs + 1, dtype=np.int64)
     for i in range(len(px)):
         b = owner[i]
         now[i] = _outline_clearance(px[i], py[i], 1.0, 0.0, outline) - slack[i]
-        if safety[b].safety_band <= 0.0 or now[i] > 0.0:
-            nearest[b] = min(nearest[b], now[i])
+        gaps[i] = now[i] - max(safety[b].safety_floor, safety[b].safety_margin) - 1e-9
+        if gaps[i] <= moves[b]:
+            starts[b + 1] += 1
+    starts = np.cumsum(starts)
+    members, filled = np.empty(starts[-1], dtype=np.int64), starts[:-1].copy()
+    for i in range(len(px)):
+        b = owner[i]
+        if gaps[i] <= moves[b]:
+            members[filled[b]] = i
+            filled[b] += 1
     # The poses along each run's motion: shift (cx, cy) and turn (ct, st) at each sample.
     cx, cy = np.empty((runs, samples)), np.empty((runs, samples))
     ct, st = np.empty((runs, samples)), np.empty((runs, samples))
@@ -157,22 +194,24 @@ def _free_fraction(px: np.ndarray, py: np.ndarray, owner: np.ndarray, runs: int,
         # Nothing of the outline moves farther than the share u of ``moves`` by the pose at u
         # along the motion, so the point can break neither bound before u = gap / moves:
         # the samples before are skipped, and all of them if that is past the end.
-        gap = now[i] - max(safety[b].safety_floor, safety[b].safety_margin) - 1e-9
+        gap = gaps[i]
         if gap > moves[b]:
             continue
         start = 0
         if gap > 0.0 and moves[b] > 0.0:
             start = max(int(samples * gap / moves[b]) - 1, 0)
         first = samples
-        # Within the margin, a motion may still go on as long as it comes no closer to
-        # anything than the robot already is to its nearest point: it slides along a wall,
-        # never into it. Under the floor, nothing may come any closer. With noisy readings
-        # the nearest is itself noisy, a reading too near by chance would let every other
-        # point come as near: a point may then come no nearer than the nearest and the band,
-        # or than itself if it is nearer still.
-        bar = nearest[b]
+        # Within the margin, a motion may still go on as long as the point comes no closer
+        # than the robot already is to the nearest point of the point's own surface: it
+        # slides along a wall, never into it. Under the floor, nothing may come any closer.
+        # With noisy readings the nearest is itself noisy, a reading too near by chance
+        # would let every other point come as near: a point may then come no nearer than
+        # the nearest and the band, or than itself if it is nearer still.
+        near = _surface_nearest(i, members[starts[b]:starts[b + 1]], px, py, now, slack,
+                                safety[b].safety_band, SURFACE + moves[b])
+        bar = near
         if safety[b].safety_band > 0.0:
-            bar = min(now[i], nearest[b] + safety[b].safety_band)
+            bar = min(now[i], near + safety[b].safety_band)
         for k in range(start, samples):
             later = _outline_clearance(px[i] - cx[b, k], py[i] - cy[b, k], ct[b, k], st[b, k],
                                        outline) - slack[i]

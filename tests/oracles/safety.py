@@ -6,7 +6,7 @@ from typing import Any
 import numpy as np
 
 from apf_mj.nav.perception import Outline
-from apf_mj.nav.safety import SAMPLES
+from apf_mj.nav.safety import SAMPLES, SURFACE
 
 
 def _clearances(outline: Outline, x: np.ndarray, y: np.ndarray, c: np.ndarray,
@@ -59,20 +59,29 @@ def _free_fraction(outline: Outline, px: np.ndarray, py: np.ndarray, owner: np.n
     now = _clearances(outline, px, py, np.ones_like(px), np.zeros_like(px))  # (K,)
     if slack is not None:
         now = now - slack
-    nearest = np.full(runs, np.inf)
-    counted = (band[owner] <= 0.0) | (now > 0.0)  # with a band, overlapping points are not
-    np.minimum.at(nearest, owner[counted], now[counted])
+    # The nearest of each point's surface: its run's points whose discs lie within SURFACE
+    # and the motion's reach of its own; with a band, overlapping points are not counted.
+    radius = (math.hypot(outline.half_length, outline.half_width) if outline.rectangle
+              else outline.half_length)
+    reach = SURFACE + np.abs(s_need) + radius * np.abs(th_need)  # (B,)
+    radii = np.zeros(len(px)) if slack is None else slack
+    apart = (np.hypot(px[:, None] - px[None, :], py[:, None] - py[None, :])
+             - radii[:, None] - radii[None, :])  # (K, K)
+    counted = (band[owner] <= 0.0) | (now > 0.0)
+    same = ((owner[:, None] == owner[None, :]) & (apart <= reach[owner][:, None])
+            & counted[None, :])
+    nearest = np.where(same, now[None, :], np.inf).min(axis=1)  # (K,)
     later = _clearances(outline, px[:, None] - cx, py[:, None] - cy, cos_t, sin_t)  # (K, S)
     if slack is not None:
         later = later - slack[:, None]
     m, f = margin[owner][:, None], floor[owner][:, None]
-    # Within the margin, a motion may still go on as long as it comes no closer to anything
-    # than the robot already is to its nearest point: it slides along a wall, never into it.
-    # Under the floor, nothing may come any closer; a motion away is always free.
-    # With a band, a point comes no nearer than the nearest and the band, or than itself.
+    # Within the margin, a motion may still go on as long as a point comes no closer than
+    # the robot already is to the nearest point of its surface: it slides along a wall,
+    # never into it. Under the floor, nothing may come any closer; a motion away is always
+    # free. With a band, a point comes no nearer than the nearest and the band, or than
+    # itself.
     banded = band[owner] > 0.0
-    closest = np.where(banded, np.minimum(now, nearest[owner] + band[owner]),
-                       nearest[owner])[:, None]
+    closest = np.where(banded, np.minimum(now, nearest + band[owner]), nearest)[:, None]
     blocked = ((later < f) & (later < closest)) | ((later < m) & (later < closest - 1e-3))
     first = np.where(blocked.any(axis=1), np.argmax(blocked, axis=1), SAMPLES)  # (K,)
     fraction = first / SAMPLES  # the last free sample, as a fraction of the motion
