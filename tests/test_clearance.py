@@ -169,7 +169,8 @@ def test_a_state_gone_bad_ends_the_run_as_diverged(tmp_path):
     assert episode.status is Status.DIVERGED and episode.detail == "non-finite state"
     episode = Episode(scenario, RunConfig())
     episode.data.qvel[0] = math.nan
-    mujoco.mj_step(scenario.model, episode.data)  # MuJoCo resets the state and warns
+    with pytest.warns(RuntimeWarning, match="MuJoCo: Nan, Inf or huge value in QVEL"):
+        mujoco.mj_step(scenario.model, episode.data)  # MuJoCo resets the state and warns
     assert episode.diverged()
     assert episode.detail == "mjWARN_BADQVEL"
 

@@ -4,6 +4,7 @@ A run watched by observers (exact clearance at every update) must be the run nob
 (a lower bound of the clearance where it decides the same), to the last bit of its outcome.
 """
 
+import contextlib
 import math
 
 import mujoco
@@ -117,7 +118,10 @@ def test_a_run_ended_from_outside_ends_as_it_was_told(end):
     controller = controller_for(scenario.robot, "modified")
     probe = _Probe(at=40, act=act)
     stop = _stop_after(probe, 40) if end == "stop" else None
-    outcome = loop.run(scenario, controller, RunConfig(time_limit=5.0), [probe], stop)
+    warned = (pytest.warns(RuntimeWarning, match="MuJoCo: Nan, Inf or huge value in QVEL")
+              if end == "warned" else contextlib.nullcontext())
+    with warned:
+        outcome = loop.run(scenario, controller, RunConfig(time_limit=5.0), [probe], stop)
     assert probe.outcome == outcome
     expected = {"stop": ("interrupted", "SIGTERM"), "ctrl-c": ("interrupted", "SIGINT"),
                 "warned": ("diverged", "mjWARN_BADQVEL")}[end]
