@@ -340,7 +340,7 @@ def _free_fraction_oracle(px, py, owner, runs, s_need, th_need, safety, outline,
     """The free share of each run's motion with every sample checked: the layer's rule, plain."""
     import math
 
-    from apf_mj.nav.safety import SAMPLES
+    from apf_mj.nav.safety import SAMPLES, SURFACE
 
     half_length, half_width, rectangle = outline
 
@@ -351,8 +351,8 @@ def _free_fraction_oracle(px, py, owner, runs, s_need, th_need, safety, outline,
         w = max(abs(-s * x + c * y) - half_width, 0.0)
         return math.hypot(u, w)
 
-    from apf_mj.nav.safety import SURFACE
-
+    # No point of the outline moves farther than the arc and the corner's turn.
+    radius = math.hypot(half_length, half_width) if rectangle else half_length
     now = [clearance(px[i], py[i], 1.0, 0.0) - slack[i] for i in range(len(px))]
     free = [1.0] * runs
     for i, b in enumerate(owner):
@@ -362,8 +362,7 @@ def _free_fraction_oracle(px, py, owner, runs, s_need, th_need, safety, outline,
         # The nearest of the point's own surface: its run's points whose discs lie within
         # SURFACE and the motion's reach of its own (with a band, those over the outline
         # left out).
-        reach = SURFACE + abs(s_need[b]) + math.hypot(half_length, half_width) * abs(
-            th_need[b]) if rectangle else SURFACE + abs(s_need[b]) + half_length * abs(th_need[b])
+        reach = SURFACE + abs(s_need[b]) + radius * abs(th_need[b])
         surface = [now[j] for j in range(len(px)) if owner[j] == b
                    and math.hypot(px[j] - px[i], py[j] - py[i]) - slack[i] - slack[j] <= reach
                    and (band <= 0.0 or now[j] > 0.0)]
