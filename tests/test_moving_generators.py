@@ -26,17 +26,26 @@ def load(tmp_path, text, name="w.xml"):
     return load_scenario(path, default_robot())
 
 
-def test_a_dynabarn_world_has_two_to_five_posts_of_half_a_metre_and_is_seeded(tmp_path):
-    text, count = dynabarn(3)
-    assert dynabarn(3)[0] == text and dynabarn(4)[0] != text
+@pytest.mark.parametrize(("compact", "start", "goal", "box"), [
+    (False, (11.0, 0.0), (-9.0, 0.0), ((-10.0, -10.0), (10.0, 10.0))),
+    (True, (-2.25, 3.0), (-2.25, 13.0), ((-6.25, 4.5), (1.75, 11.5))),
+])
+def test_a_dynabarn_world_has_two_to_five_posts_of_half_a_metre_and_is_seeded(
+        tmp_path, compact, start, goal, box):
+    text, count = dynabarn(3, compact)
+    assert dynabarn(3, compact)[0] == text and dynabarn(4, compact)[0] != text
+    assert dynabarn(3, not compact)[0] != text
     scenario = load(tmp_path, text)
     assert 2 <= count <= 5 and len(scenario.movers) == count and not scenario.obstacles
-    assert scenario.start.xy == pytest.approx([-2.25, 3.0])
-    assert scenario.goal == pytest.approx([-2.25, 13.0])
+    assert scenario.start.xy == pytest.approx(start)
+    assert scenario.goal == pytest.approx(goal)
+    lower, upper = np.array(box)
     for mover in scenario.movers:
         assert mover.kind == "cylinder" and mover.radius == pytest.approx(0.5)
         assert mover.spec.motion == "curve" and max(mover.spec.speeds) <= 1.5
         assert math.dist(mover.start[:2], scenario.start.xy) >= 2.0
+        points = np.array(mover.spec.points)
+        assert (points >= lower).all() and (points <= upper).all()
         where, _ = Scripted([mover.spec]).at(0.0)  # the body stands where its curve starts
         assert where[0] == pytest.approx(mover.start[:2], abs=1e-3)
 
@@ -74,6 +83,10 @@ def test_people_walk_between_rooms_on_routes_clear_of_the_walls(tmp_path):
 def test_the_command_line_writes_moving_worlds_and_names_a_bad_speed(tmp_path, capsys):
     assert main(["world", "dynabarn", "--seed", "1", "-o", str(tmp_path / "d.xml")]) == 0
     assert "moving cylinders" in capsys.readouterr().out
+    assert main(["world", "dynabarn", "--seed", "1", "--compact", "-o",
+                 str(tmp_path / "c.xml")]) == 0
+    assert load_scenario(tmp_path / "c.xml", default_robot()).goal == pytest.approx(
+        [-2.25, 13.0])
     out = tmp_path / "r.xml"
     assert main(["world", "random", "--size", "10", "--movers", "2", "--mover-speed", "1",
                  "-o", str(out)]) == 0
@@ -81,7 +94,8 @@ def test_the_command_line_writes_moving_worlds_and_names_a_bad_speed(tmp_path, c
     assert main(["world", "random", "--movers", "2", "--mover-speed", "3-1",
                  "-o", str(tmp_path / "x.xml")]) == 2
     assert "--mover-speed" in capsys.readouterr().err
-    assert {"dynamic", "dynamic-tuning", "people", "people-tuning"} <= set(suite_names())
+    assert {"dynabarn", "dynabarn-tuning", "dynamic", "dynamic-tuning", "people",
+            "people-tuning"} <= set(suite_names())
 
 
 def test_the_report_counts_fault_apart_and_scores_as_barn_does():

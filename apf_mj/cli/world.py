@@ -61,14 +61,19 @@ def register(commands: argparse._SubParsersAction) -> None:
     common.add_force_option(random_parser, "the world file (with --count: the folder's files)")
 
     dyn_parser = subcommands.add_parser(
-        "dynabarn", help="a DynaBARN-like world: BARN's start and goal, 2-5 moving cylinders",
-        description="Write a DynaBARN-like world: BARN's start (-2.25, 3) and goal (-2.25, "
-                    "13) on open floor, with 2 to 5 cylinders of 0.5 m radius running smooth "
-                    "closed random curves between them at 0.3-1.5 m/s. The same seed gives "
-                    "the same world.")
+        "dynabarn", help="a DynaBARN-like world: 2-5 cylinders moving across the robot's way",
+        description="Write a DynaBARN-like world on open floor: 2 to 5 cylinders of 0.5 m "
+                    "radius run smooth closed random curves at 0.3-1.5 m/s through the 20 x "
+                    "20 m box that the robot crosses from the BARN challenge's dynamic start "
+                    "(11, 0), facing -x, to its goal (-9, 0). With --compact the same "
+                    "cylinders crowd an 8 x 7 m box between static BARN's start (-2.25, 3) "
+                    "and goal (-2.25, 13). The same seed gives the same world.")
     dyn_parser.set_defaults(handler=execute_dynabarn)
     dyn_parser.add_argument("--seed", type=common.whole_number, default=0,
                             help="random seed, a whole number >= 0 (default: 0)")
+    dyn_parser.add_argument("--compact", action="store_true",
+                            help="the compact variant: static BARN's start and goal, 10 m "
+                                 "apart, the cylinders in an 8 x 7 m box between them")
     dyn_parser.add_argument("-o", "--out", type=common.file_path, required=True, metavar="FILE")
     common.add_force_option(dyn_parser, "the world file")
 
@@ -132,7 +137,7 @@ def execute_dynabarn(args: argparse.Namespace) -> int:
     with common.option("--seed"):
         generators.check_seed(args.seed)
     check_target(args.out, args.force, (), "world file")
-    text, count = dynabarn(args.seed)
+    text, count = dynabarn(args.seed, compact=args.compact)
     generators.write_whole(args.out, text, args.force)
     print(f"{args.out}: seed {args.seed}, {count} moving cylinders")
     return 0

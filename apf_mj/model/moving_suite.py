@@ -1,8 +1,12 @@
 """The generated suites of moving worlds, made on demand as the indoor ones are.
 
-- ``dynamic`` (seeds 0-29, held out) and ``dynamic-tuning`` (seeds 1000-1029): DynaBARN-like
-  worlds (:func:`~apf_mj.model.moving_worlds.dynabarn`): BARN's start and goal, 2-5
-  cylinders of 0.5 m radius at 0.3-1.5 m/s.
+- ``dynabarn`` (seeds 0-29, held out) and ``dynabarn-tuning`` (seeds 1000-1029): DynaBARN-like
+  worlds (:func:`~apf_mj.model.moving_worlds.dynabarn`): the BARN challenge's dynamic start
+  and goal, 20 m apart, across a 20 x 20 m box where 2-5 cylinders of 0.5 m radius run at
+  0.3-1.5 m/s.
+- ``dynamic`` (seeds 0-29, held out) and ``dynamic-tuning`` (seeds 1000-1029): the compact
+  variant, seven times as crowded: static BARN's start and goal, 10 m apart, the same
+  cylinders in an 8 x 7 m box between them.
 - ``people`` (seeds 0-29, held out) and ``people-tuning`` (seeds 1000-1029): indoor layouts
   of 12-20 m with 5-10 people walking between rooms at 0.5-1.5 m/s (:func:`recipe`).
 
@@ -20,10 +24,12 @@ from apf_mj.model.indoor_suite import materialise
 from apf_mj.model.layouts import LAYOUTS
 from apf_mj.model.moving_worlds import MoverParams, dynabarn, indoor_with_people
 
-VERSION = 1
+VERSION = 2
 """Version of the generated moving worlds; bump it when their generators' output changes."""
 
 SEEDS: dict[str, range] = {
+    "dynabarn": range(0, 30),
+    "dynabarn-tuning": range(1000, 1030),
     "dynamic": range(0, 30),
     "dynamic-tuning": range(1000, 1030),
     "people": range(0, 30),
@@ -62,6 +68,10 @@ def _dynabarn_text(seed: int) -> str:
     return dynabarn(seed)[0]
 
 
+def _compact_text(seed: int) -> str:
+    return dynabarn(seed, compact=True)[0]
+
+
 def suite_files(name: str) -> list[Path]:
     """The world files of the moving suite ``name``, made on first use.
 
@@ -72,4 +82,5 @@ def suite_files(name: str) -> list[Path]:
     folder = Path.cwd() / "logs" / "suites" / f"{name}-v{VERSION}"
     if name.startswith("people"):
         return materialise(seeds, folder, name, _people_name, _people_text, VERSION)
-    return materialise(seeds, folder, name, _dynabarn_name, _dynabarn_text, VERSION)
+    text = _dynabarn_text if name.startswith("dynabarn") else _compact_text
+    return materialise(seeds, folder, name, _dynabarn_name, text, VERSION)
