@@ -179,6 +179,9 @@ def read_pgm(path: Path) -> np.ndarray:
         if values.size < w * h:
             raise ValueError(f"the PGM has {values.size} pixels, {w} x {h} need {w * h}")
         values = values[: w * h]
+        if not (np.isfinite(values).all() and (values >= 0).all()
+                and (values == np.floor(values)).all()):
+            raise ValueError(f"the PGM has a pixel that is not a whole number from 0 to {top}")
     if values.max(initial=0.0) > top:
         raise ValueError(f"the PGM has a pixel above its maximum {top}")
     return (values.reshape(h, w) * (255.0 / top))
