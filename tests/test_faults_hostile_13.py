@@ -8,6 +8,7 @@ import pytest
 from conftest import one_error
 
 from apf_mj.cli import main
+from apf_mj.model.sdf import read_sdf
 
 _MAP = ("image: m.pgm\nresolution: 0.1\norigin: [0, 0, 0]\nnegate: {negate}\n"
         "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
@@ -37,3 +38,76 @@ def test_a_text_pgm_pixel_that_is_no_whole_number_in_range_is_refused(tmp_path, 
 def test_a_text_pgm_of_whole_pixels_still_imports(tmp_path, capsys):
     assert main(_import_map(tmp_path, "0")) == 0
     assert (tmp_path / "w.xml").is_file()
+
+
+def _sdf(body: str, head: str = "") -> str:
+    return f"""{head}<sdf version="1.9"><world name="w">{body}</world></sdf>\n"""
+
+
+_CRATE = ('<model name="crate"><static>1</static>{pose}<link name="l"><collision name="c">'
+          '<geometry><box><size>1 1 1</size></box></geometry></collision></link></model>')
+
+
+@pytest.mark.parametrize("encoding", ["bogus", "latin-9"])
+def test_an_sdf_declaring_an_encoding_python_lacks_is_one_line(tmp_path, capsys, encoding):
+    # Before: LookupError from expat, a traceback.
+    source = tmp_path / "w.world"
+    source.write_text(_sdf("", f'<?xml version="1.0" encoding="{encoding}"?>'))
+    out = tmp_path / "w.xml"
+    assert main(["world", "import-sdf", str(source), "-o", str(out)]) == 2
+    line = one_error(capsys)
+    assert f"SDF file {source}: unknown encoding: {encoding} in its XML declaration" in line
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(("body", "said"), [
+    ("<model>", "mismatched tag"),
+    ("</world></sdf><sdf>", "junk after document element"),
+])
+def test_malformed_sdf_says_what_the_parser_found(tmp_path, capsys, body, said):
+    source = tmp_path / "w.world"
+    source.write_text(_sdf(body))
+    assert main(["world", "import-sdf", str(source), "-o", str(tmp_path / "w.xml")]) == 2
+    line = one_error(capsys)
+    assert "malformed XML at line" in line and f"({said}" in line, line
+
+
+def test_an_external_entity_is_named_not_just_malformed(tmp_path, capsys):
+    source = tmp_path / "w.world"
+    source.write_text('<?xml version="1.0"?><!DOCTYPE l [<!ENTITY x SYSTEM "file:///etc/passwd">'
+                      ']><sdf><world name="w"><model name="&x;"/></world></sdf>')
+    assert main(["world", "import-sdf", str(source), "-o", str(tmp_path / "w.xml")]) == 2
+    assert "(reference to external entity in attribute)" in one_error(capsys)
+
+
+@pytest.mark.parametrize("degrees", ["yes", "on", "2", ""])
+def test_a_pose_degrees_that_is_neither_true_nor_false_is_left_out(tmp_path, degrees):
+    # Before: anything but 1/true read as false: 90 became 90 radians without a word.
+    source = tmp_path / "w.world"
+    source.write_text(_sdf(_CRATE.format(pose=f'<pose degrees="{degrees}">1 2 0 0 0 90</pose>')))
+    conversion = read_sdf(source)
+    assert conversion.shapes == []
+    assert conversion.skipped == [f"model 'crate': pose degrees={degrees!r} is neither true "
+                                  "nor false"]
+
+
+@pytest.mark.parametrize("degrees", ["false", "0", " TRUE "])
+def test_a_pose_degrees_of_true_or_false_is_read(tmp_path, degrees):
+    source = tmp_path / "w.world"
+    source.write_text(_sdf(_CRATE.format(pose=f'<pose degrees="{degrees}">1 2 0 0 0 1</pose>')))
+    assert len(read_sdf(source).shapes) == 1
+
+
+@pytest.mark.parametrize(("body", "said"), [
+    ('<actor name="walker"><skin><filename>walk.dae</filename></skin></actor>',
+     "actor 'walker': actors (moving people) are not converted"),
+    ('<model name="m"><static>1</static><include><uri>model://box</uri></include></model>',
+     "model 'm': include 'model://box': included models are not converted"),
+    ('</world><world name="second"><model name="m"><static>1</static></model>',
+     "world 'second': only the first world is converted"),
+])
+def test_what_an_sdf_holds_that_is_not_converted_is_said(tmp_path, body, said):
+    # Before: an actor, an include inside a model and a second world went without a word.
+    source = tmp_path / "w.world"
+    source.write_text(_sdf(body))
+    assert read_sdf(source).skipped == [said]

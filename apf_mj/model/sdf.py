@@ -118,6 +118,9 @@ def _pose(element: ET.Element, where: str) -> np.ndarray:
     frame = pose.get("frame") or pose.get("relative_to")
     if frame:
         raise _Unsupported(f"{where}: pose relative to frame {frame!r}")
+    degrees = pose.get("degrees")
+    if degrees is not None and degrees.strip().lower() not in ("1", "0", "true", "false"):
+        raise _Unsupported(f"{where}: pose degrees={degrees!r} is neither true nor false")
     try:
         return pose_matrix(pose.text, _truthy(pose.get("degrees")))
     except NonFinitePose as exc:
@@ -191,7 +194,9 @@ def read_sdf(path: Path) -> Conversion:
         root = _parse(path)
     except expat.ExpatError as exc:
         raise InputError(f"SDF file {path}: malformed XML at line {exc.lineno}, column "
-                         f"{exc.offset + 1}") from None
+                         f"{exc.offset + 1} ({expat.errors.messages[exc.code]})") from None
+    except LookupError as exc:  # <?xml encoding="..."?> of no codec Python knows
+        raise InputError(f"SDF file {path}: {exc} in its XML declaration") from None
     world = root if root.tag == "world" else root.find("world")
     if world is None:
         raise InputError(f"SDF file {path}: no <world> element")
@@ -199,8 +204,12 @@ def read_sdf(path: Path) -> Conversion:
     for plugin in world.findall("plugin"):
         result.skipped.append(f"world plugin {plugin.get('name', '?')!r}: plugins are not "
                               "converted")
-    for include in world.findall("include"):
-        result.skipped.append(f"include {_text(include, 'uri', '?')!r}: included models are "
+    for other in root.findall("world")[1:]:
+        result.skipped.append(f"world {other.get('name', '?')!r}: only the first world is "
+                              "converted")
+    _includes(world, "", result)
+    for actor in world.findall("actor"):
+        result.skipped.append(f"actor {actor.get('name', '?')!r}: actors (moving people) are "
                               "not converted")
     try:
         for model in world.findall("model"):
@@ -214,6 +223,13 @@ def read_sdf(path: Path) -> Conversion:
                              f"beyond {MAX_EXTENT:g} m (pose and size must be finite and "
                              f"at most {MAX_EXTENT:g} m)")
     return result
+
+
+def _includes(element: ET.Element, where: str, result: Conversion) -> None:
+    """Report the ``<include>`` s of a world or a model (``where``: the model, or empty)."""
+    for include in element.findall("include"):
+        result.skipped.append(f"{where}include {_text(include, 'uri', '?')!r}: included models "
+                              "are not converted")
 
 
 def _placed(element: ET.Element, parent: np.ndarray, where: str,
@@ -243,6 +259,7 @@ def _model(model: ET.Element, parent: np.ndarray, prefix: str, result: Conversio
             return
         result.skipped.append(f"model {name!r}: not static")
         return
+    _includes(model, f"model {name!r}: ", result)
     for nested in model.findall("model"):
         _model(nested, transform, name + "/", result, depth + 1)
     for link in model.findall("link"):
