@@ -8,7 +8,9 @@ import pytest
 from conftest import one_error
 
 from apf_mj.cli import main
+from apf_mj.model.resources import builtin_worlds, default_robot, robot_path
 from apf_mj.model.sdf import read_sdf
+from apf_mj.model.world import load_scenario
 
 _MAP = ("image: m.pgm\nresolution: 0.1\norigin: [0, 0, 0]\nnegate: {negate}\n"
         "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
@@ -111,3 +113,43 @@ def test_what_an_sdf_holds_that_is_not_converted_is_said(tmp_path, body, said):
     source = tmp_path / "w.world"
     source.write_text(_sdf(body))
     assert read_sdf(source).skipped == [said]
+
+
+_FOOTPRINT = '<geom name="footprint" class="footprint"/>'
+
+
+@pytest.mark.parametrize(("footprint", "said"), [
+    ('<geom name="footprint" class="footprint" euler="1.5708 0 0"/>',
+     "robot footprint cylinder must stand upright (its axis along the chassis' z)"),
+    ('<geom name="footprint" class="footprint" type="box" size="0.3 0.1 0.1" euler="0 0 1.5708"/>',
+     "robot footprint box must have its sides along the chassis' x, y and z (not turned or "
+     "tilted)"),
+    ('<geom name="footprint" class="footprint" type="box" size="0.2 0.2 0.1" pos="3 0 0.05"/>',
+     "robot footprint box must be centred over the chassis' origin (pos x, y = 0), got 3, 0"),
+])
+def test_a_footprint_its_outline_would_misstate_is_refused(tmp_path, capsys, footprint, said):
+    # Before: each ran, the clearance measured from an outline the robot does not have (a box
+    # turned a quarter, one lying 3 m ahead, a cylinder on its side taken as standing).
+    text = default_robot().read_text()
+    assert _FOOTPRINT in text
+    robot = tmp_path / "r.xml"
+    robot.write_text(text.replace(_FOOTPRINT, footprint))
+    assert main(["run", "--world", "empty", "--robot", str(robot), "--no-record"]) == 2
+    assert one_error(capsys) == f"apf-mj: error: robot file {robot}: {said}"
+
+
+def test_a_footprint_on_a_wheel_is_refused(tmp_path, capsys):
+    # Before: taken, its outline spinning with the wheel.
+    text = default_robot().read_text()
+    wheel = '<geom name="left_wheel" class="wheel"/>'
+    robot = tmp_path / "r.xml"
+    robot.write_text(text.replace(_FOOTPRINT, "").replace(wheel, wheel + _FOOTPRINT))
+    assert main(["run", "--world", "empty", "--robot", str(robot), "--no-record"]) == 2
+    assert one_error(capsys).endswith("robot footprint geom must be on the chassis body "
+                                      "'robot/chassis' (the one with the free joint), not on "
+                                      "'robot/left_wheel'")
+
+
+@pytest.mark.parametrize("robot", ["diffbot", "diffbot_lidar", "jackal"])
+def test_the_shipped_footprints_pass(robot):
+    assert load_scenario(builtin_worlds()["empty"], robot_path(robot)).robot.radius > 0

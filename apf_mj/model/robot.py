@@ -177,6 +177,7 @@ class Robot:
         )
 
         footprint = _lookup(model, mujoco.mjtObj.mjOBJ_GEOM, model.ngeom, prefix, FOOTPRINT, "geom")
+        _check_footprint(model, data, footprint, body, chassis_rot)
         radius = _footprint_radius(model, footprint)
         half_width = _footprint_half_width(model, footprint)
 
@@ -310,6 +311,35 @@ def _footprint_radius(model: mujoco.MjModel, geom: int) -> float:
     if kind == mujoco.mjtGeom.mjGEOM_BOX:
         return offset + float(math.hypot(size[0], size[1]))
     raise ModelError("robot footprint geom must be a cylinder or a box")
+
+
+def _check_footprint(model: mujoco.MjModel, data: mujoco.MjData, geom: int, body: int,
+                     chassis_rot: np.ndarray) -> None:
+    """Refuse a footprint its outline would misstate (the outline is in the chassis' frame).
+
+    It must be on the chassis (the body of the free joint), stand upright, and if a box, have
+    its sides along the chassis' x and y and its centre over the chassis' origin.
+
+    Raises:
+        ModelError: It does not; the message says how.
+    """
+    if int(model.geom_bodyid[geom]) != body:
+        raise ModelError(f"robot footprint geom must be on the chassis body "
+                         f"{model.body(body).name!r} (the one with the free joint), not on "
+                         f"{model.body(int(model.geom_bodyid[geom])).name!r}")
+    turn = np.abs(chassis_rot.T @ data.geom_xmat[geom].reshape(3, 3))
+    if int(model.geom_type[geom]) != mujoco.mjtGeom.mjGEOM_BOX:
+        if turn[2, 2] < 1.0 - 1e-6:
+            raise ModelError("robot footprint cylinder must stand upright (its axis along the "
+                             "chassis' z)")
+        return
+    if not np.allclose(turn, np.eye(3), atol=1e-6):
+        raise ModelError("robot footprint box must have its sides along the chassis' x, y and z "
+                         "(not turned or tilted)")
+    offset = model.geom_pos[geom, :2]
+    if np.abs(offset).max() > 1e-6:
+        raise ModelError(f"robot footprint box must be centred over the chassis' origin (pos "
+                         f"x, y = 0), got {offset[0]:g}, {offset[1]:g}")
 
 
 def _footprint_half_width(model: mujoco.MjModel, geom: int) -> float:
