@@ -153,3 +153,38 @@ def test_a_footprint_on_a_wheel_is_refused(tmp_path, capsys):
 @pytest.mark.parametrize("robot", ["diffbot", "diffbot_lidar", "jackal"])
 def test_the_shipped_footprints_pass(robot):
     assert load_scenario(builtin_worlds()["empty"], robot_path(robot)).robot.radius > 0
+
+
+@pytest.mark.parametrize(("setting", "said"), [
+    # Before: OverflowError, MemoryError or "Maximum allowed dimension exceeded", a traceback.
+    ("resolution=1e-308", "--set resolution: resolution 1e-308 m is too fine for world clutter"),
+    ("resolution=1e308",
+     "--set resolution: resolution 1e+308 m is coarser than the whole map of world clutter"),
+    ("margin=1e308", "--set margin: margin 1e+308 m and comfort 0.5 m grow the map's walls by"),
+    ("margin=1e4", "cells of 0.1 m, more than the 1,000 allowed"),
+    ("comfort=1e308", "--set comfort: margin 0 m and comfort 1e+308 m grow the map's walls by"),
+    ("unknown_weight=1e308", "--set: parameter unknown_weight must be at most 1e+06, got 1e+308"),
+])
+def test_escape_settings_beyond_reason_are_refused_before_the_run(tmp_path, capsys, setting,
+                                                                  said):
+    out = tmp_path / "x.mcap"
+    assert main(["run", "--world", "clutter", "--method", "escape", "--set", setting,
+                 "--time-limit", "0.2", "--out", str(out)]) == 2
+    line = one_error(capsys)
+    assert line.startswith("apf-mj: error: --set") and said in line, line
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("lookahead", [1e9, 1e308])
+def test_an_endless_lookahead_runs_as_a_long_one(lookahead):
+    # Before: the way down the plan was given room for lookahead / resolution cells up front:
+    # MemoryError at 1e9 m, "negative dimensions" at 1e308 m. No way is longer than the grid.
+    from apf_mj import api
+    from apf_mj.sim.config import RunConfig
+
+    config = RunConfig(time_limit=1.0)
+    far = api.simulate("clutter", method="escape", settings={"lookahead": lookahead},
+                       config=config)
+    near = api.simulate("clutter", method="escape", settings={"lookahead": 1e4}, config=config)
+    assert far.status == near.status == "timeout"
+    assert far.path_length == pytest.approx(near.path_length)

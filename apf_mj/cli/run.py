@@ -22,7 +22,7 @@ from apf_mj.nav.policy import file_label
 from apf_mj.outputs import OutputBusy, OutputExists, partial_path
 from apf_mj.record.observers import LiveOptions, RunObservers, run_observers
 from apf_mj.sim.config import PERCEPTIONS, RunConfig
-from apf_mj.sim.limits import check_run
+from apf_mj.sim.limits import CHECKED, check_run
 from apf_mj.sim.loop import run
 from apf_mj.sim.outcome import Outcome, Status
 
@@ -206,7 +206,7 @@ def execute(args: argparse.Namespace) -> int:
     # Checked before any file is opened: a control rate too low, a map too big for the world.
     with common.option("--control-rate"):
         config.steps_per_update(scenario.model.opt.timestep)
-    with common.parameters_as_options({"resolution": "--set resolution"}):
+    with common.parameters_as_options({name: f"--set {name}" for name in CHECKED}):
         check_run(scenario, controller)
     cameras = make_cameras(args, scenario)
     video = open_video(args, cameras, (world, robot))

@@ -15,7 +15,7 @@ from apf_mj.nav.methods import Settings, controller_for
 from apf_mj.outputs import partial_path
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.fleet import FleetOutcome, SharedObserver, run_fleet
-from apf_mj.sim.limits import check_run
+from apf_mj.sim.limits import CHECKED, check_run
 from apf_mj.sim.loop import Observer
 
 SINGLE_ONLY = ("start", "goal")
@@ -64,7 +64,7 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
                              "several robots")
         with common.option(f"world file {world}: robot {member.name!r}"):
             controller = controller_for(member.scenario.robot, method, settings)
-        with common.parameters_as_options({"resolution": "--set resolution"}):
+        with common.parameters_as_options({name: f"--set {name}" for name in CHECKED}):
             check_run(member.scenario, controller)
         controllers.append(controller)
     with common.option("--control-rate"):

@@ -21,6 +21,10 @@ PLAN_KEEP = 2.0
 it: the 2 m in which the way starts from the nearest reachable cell in sight when the robot's
 own cell is blocked."""
 
+MAX_UNKNOWN_WEIGHT = 1e6
+"""Most ``unknown_weight`` may be [-]: unknown space a million times the open's cost (the
+default is 8); near 1e19 the levels of its cost no longer fit a whole number."""
+
 
 @dataclass(frozen=True)
 class EscapeParams:
@@ -67,7 +71,8 @@ class EscapeParams:
             can lie between two [m].
         unknown_weight: A plan crosses unknown space at ``1 + unknown_weight * share`` times
             the cost of the open, ``share`` the fraction of the cells seen that were occupied
-            (:mod:`~apf_mj.nav.unknown`); 0 takes unknown space as open [-].
+            (:mod:`~apf_mj.nav.unknown`); 0 takes unknown space as open; at most
+            :data:`MAX_UNKNOWN_WEIGHT` [-].
         centre_gaps: 1 aims the carrot at the middle of a gap on the way, where mapped
             surfaces lie within the robot's radius and 1.5 cells of it on both sides
             (:func:`~apf_mj.nav.gaps.tightest_gap`), not at a cell centre up to half a cell
@@ -116,6 +121,10 @@ class EscapeParams:
                                           "map_slack", "carve", "guess_walls", "min_replan",
                                           "check_ahead", "recover_align", "unknown_weight",
                                           "centre_gaps", "noise_clear"))
+        if self.unknown_weight > MAX_UNKNOWN_WEIGHT:  # its cost's levels overflowed beyond
+            raise ParameterError(f"parameter unknown_weight must be at most "
+                                 f"{MAX_UNKNOWN_WEIGHT:g}, got {self.unknown_weight:g}",
+                                 "unknown_weight")
         if self.straightness < 1.0:
             raise ParameterError(f"parameter straightness must be >= 1, got {self.straightness}")
         for name in ("field_first", "guess_walls", "centre_gaps", "noise_clear"):

@@ -114,7 +114,9 @@ def way(grid: GridArrays, values: np.ndarray, x: float, y: float, length: float
     dx = grid.origin_x + (i + 0.5) * resolution - x
     dy = grid.origin_y + (j + 0.5) * resolution - y
     travelled = math.sqrt(dx * dx + dy * dy)
-    most = int(math.ceil(max(length - travelled, 0.0) / resolution)) + 2
+    # No way passes a cell twice (each step is downhill): at most every cell, however long.
+    most = int(math.ceil(min(max(length - travelled, 0.0) / resolution,
+                             float(values.size)))) + 2
     cells = np.empty((most, 2), dtype=np.int64)
     cells[0, 0], cells[0, 1] = i, j
     count = 1
