@@ -8,9 +8,12 @@ import pytest
 from conftest import one_error
 
 from apf_mj.cli import main
+from apf_mj.errors import ParameterError
 from apf_mj.model.resources import builtin_worlds, default_robot, robot_path
 from apf_mj.model.sdf import read_sdf
 from apf_mj.model.world import load_scenario
+from apf_mj.nav.methods import Settings
+from apf_mj.nav.noise import NoiseParams
 
 _MAP = ("image: m.pgm\nresolution: 0.1\norigin: [0, 0, 0]\nnegate: {negate}\n"
         "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
@@ -188,3 +191,44 @@ def test_an_endless_lookahead_runs_as_a_long_one(lookahead):
     near = api.simulate("clutter", method="escape", settings={"lookahead": 1e4}, config=config)
     assert far.status == near.status == "timeout"
     assert far.path_length == pytest.approx(near.path_length)
+
+
+@pytest.mark.parametrize(("name", "close"), [("etaa", "eta"), ("ETA", "eta"),
+                                             ("stuck_windw", "stuck_window"),
+                                             ("cruise-speed", "cruise_speed")])
+def test_a_setting_name_close_to_a_real_one_is_told_the_real_one(capsys, name, close):
+    # Before: "unknown parameter 'etaa'; known: " and all 94 names, none singled out.
+    assert main(["run", "--world", "empty", "--set", f"{name}=1", "--no-record"]) == 2
+    assert one_error(capsys).startswith(f"apf-mj: error: --set: unknown parameter {name!r} "
+                                        f"(did you mean {close!r}?); known: k, d, eta")
+
+
+def test_a_setting_name_like_none_is_not_told_one(capsys):
+    assert main(["run", "--world", "empty", "--set", "zzzz=1", "--no-record"]) == 2
+    assert one_error(capsys).startswith("apf-mj: error: --set: unknown parameter 'zzzz'; known:")
+
+
+@pytest.mark.parametrize("setting", ["carve=99999999999999999999", "track_confirm=1e19",
+                                     "track_evidence=-99999999999999999999"])
+def test_a_whole_number_setting_beyond_64_bits_is_refused(tmp_path, capsys, setting):
+    # Before: numba's "Int value is too large" (or a failed type inference), a traceback, in
+    # the first step of a world with movers; 1e19 was "not a whole number".
+    name = setting.split("=")[0]
+    world = tmp_path / "w.xml"
+    assert main(["world", "random", "--movers", "2", "--size", "10", "-o", str(world)]) == 0
+    capsys.readouterr()
+    assert main(["run", "--world", str(world), "--method", "escape", "--set", setting,
+                 "--time-limit", "0.5", "--no-record"]) == 2
+    assert one_error(capsys).startswith(f"apf-mj: error: --set: parameter {name} must be "
+                                        "within +-2**63")
+
+
+def test_a_whole_number_setting_in_exponent_form_is_the_number_it_spells():
+    assert Settings().with_values({"carve": "1e3"}).escape.carve == 1000
+    assert Settings().with_values({"carve": "9223372036854775807"}).escape.carve == 2**63 - 1
+
+
+def test_a_float_setting_of_an_endless_int_is_refused_not_an_overflow():
+    # Before: OverflowError (int too large to convert to float) from the dataclass itself.
+    with pytest.raises(ParameterError, match="range_noise must be within"):
+        NoiseParams(range_noise=10**400)

@@ -54,7 +54,8 @@ def test_override_returns_untouched_instances_themselves():
 def test_unknown_name_lists_every_known_one_in_order():
     with pytest.raises(ParameterError) as caught:
         override([Gains(), Counts()], {"gian": "1"})
-    assert str(caught.value) == ("unknown parameter 'gian'; known: gain, offset, count, scale")
+    assert str(caught.value) == ("unknown parameter 'gian' (did you mean 'gain'?); known: gain, "
+                                 "offset, count, scale")
 
 
 @pytest.mark.parametrize("name, raw, message", [

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 import numbers
 from collections.abc import Iterable, Mapping, Sequence
@@ -37,7 +38,10 @@ def override(instances: Sequence[Any], values: Mapping[str, str | float]) -> lis
     changes: list[dict[str, float]] = [{} for _ in instances]
     for name, raw in values.items():
         if name not in owners:
-            raise ParameterError(f"unknown parameter {name!r}; known: {', '.join(owners)}")
+            close = difflib.get_close_matches(str(name).lower(), owners, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ParameterError(f"unknown parameter {name!r}{hint}; known: "
+                                 f"{', '.join(owners)}")
         current = getattr(instances[owners[name]], name)
         try:
             whole = isinstance(current, int) and not isinstance(current, bool)
@@ -47,7 +51,9 @@ def override(instances: Sequence[Any], values: Mapping[str, str | float]) -> lis
             if whole:
                 if not value.is_integer():
                     raise ValueError(raw)
-                value = int(value) if isinstance(raw, (int, float)) else int(raw)
+                # Digits exactly (a float has 53 bits); 1e3 as the whole number it is.
+                digits = isinstance(raw, str) and raw.strip().lstrip("+-").isdigit()
+                value = int(raw) if digits or isinstance(raw, int) else int(value)
         except (TypeError, ValueError, OverflowError):
             kind = "a whole number" if isinstance(current, int) else "a number"
             raise ParameterError(f"parameter {name} must be {kind}, got {raw!r}") from None
@@ -73,6 +79,10 @@ def check_count(value: object, label: str, none_ok: bool = False) -> None:
                              f", got {value!r}")
 
 
+WHOLE_LIMIT = 2**63
+"""Whole-number parameters lie in ``[-WHOLE_LIMIT, WHOLE_LIMIT)``: 64-bit integers."""
+
+
 def check_numbers(instance: Any, non_negative: Iterable[str] = (), label: str = "parameter",
                   only: Iterable[str] | None = None) -> None:
     """Every field must be a finite number, > 0 unless named in ``non_negative`` (>= 0).
@@ -92,6 +102,12 @@ def check_numbers(instance: Any, non_negative: Iterable[str] = (), label: str = 
         value = getattr(instance, name)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ParameterError(f"{label} {name} must be a number, got {value!r}", name)
+        if isinstance(value, int) and not -WHOLE_LIMIT <= value < WHOLE_LIMIT:
+            # The compiled kernels take whole numbers as 64-bit ones; a float has no room.
+            power = len(str(abs(value))) - 1  # shown as 1e400, not in 401 digits
+            shown = value if power < 24 else f"{value // 10 ** power}e{power}"
+            raise ParameterError(f"{label} {name} must be within +-2**63 ({WHOLE_LIMIT:.3g}), "
+                                 f"got {shown}", name)
         if not math.isfinite(value):
             raise ParameterError(f"{label} {name} must be finite, got {value}", name)
         if name in zero_ok:
