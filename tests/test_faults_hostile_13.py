@@ -232,3 +232,24 @@ def test_a_float_setting_of_an_endless_int_is_refused_not_an_overflow():
     # Before: OverflowError (int too large to convert to float) from the dataclass itself.
     with pytest.raises(ParameterError, match="range_noise must be within"):
         NoiseParams(range_noise=10**400)
+
+
+def test_bench_barn_refuses_two_worlds_of_one_index(tmp_path, capsys):
+    # Before: world_01.world and world_1.world were both index 1; whichever the folder listed
+    # last ran, without a word.
+    worlds = tmp_path / "worlds"
+    worlds.mkdir()
+    for name in ("world_1.world", "world_01.world"):
+        (worlds / name).write_text(_sdf(""))
+    assert main(["bench", "barn", str(worlds), "--jobs", "1", "--no-plots",
+                 "--out", str(tmp_path / "out")]) == 2
+    assert one_error(capsys) == (f"apf-mj: error: bench barn {worlds}: world_01.world and "
+                                 "world_1.world are both world 1; keep one")
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_backward_range_of_worlds_says_so(tmp_path, capsys):
+    # Before: "expected at least one world index", of a range that named four.
+    assert main(["bench", "barn", str(tmp_path), "--worlds", "5-2"]) == 2
+    assert one_error(capsys) == ("apf-mj: error: argument --worlds: range 5-2 runs backwards; "
+                                 "write 2-5")

@@ -150,12 +150,18 @@ def _worlds_in(folder: Path) -> dict[int, Path]:
 
     Raises:
         OSError: ``folder`` cannot be listed.
+        InputError: Two names of one index (``world_1.world`` and ``world_01.world``): which
+            one runs would depend on the order the folder lists them in.
     """
-    found = {}
-    for path in folder.iterdir():
+    found: dict[int, Path] = {}
+    for path in sorted(folder.iterdir()):
         match = _WORLD.match(path.name)
         if match:
-            found[int(match.group(1))] = path
+            index = int(match.group(1))
+            if index in found:
+                raise InputError(f"bench barn {folder}: {found[index].name} and {path.name} are "
+                                 f"both world {index}; keep one")
+            found[index] = path
     return found
 
 
@@ -163,6 +169,8 @@ def _has_worlds(folder: Path) -> bool:
     """Whether ``folder`` is a readable folder with ``world_I.world`` files in it."""
     try:
         return folder.is_dir() and bool(_worlds_in(folder))
+    except InputError:  # worlds of one index twice: worlds all the same
+        return True
     except OSError:
         return False
 
@@ -249,6 +257,8 @@ def parse_worlds(text: str) -> Selection:
         lo, sep, hi = part.partition("-")
         if not _whole(lo) or (sep and not _whole(hi)):
             raise ValueError(f"expected indices like 0,6,12 or 0-9, got {text!r}")
+        if sep and int(hi) < int(lo):
+            raise ValueError(f"range {part} runs backwards; write {hi}-{lo}")
         if len(indices) + (int(hi) - int(lo) + 1 if sep else 1) > MOST_SELECTED:
             raise ValueError(f"{text!r} names more than {MOST_SELECTED:,} indices; select "
                              "fewer (BARN has 300)")
