@@ -253,3 +253,66 @@ def test_a_backward_range_of_worlds_says_so(tmp_path, capsys):
     assert main(["bench", "barn", str(tmp_path), "--worlds", "5-2"]) == 2
     assert one_error(capsys) == ("apf-mj: error: argument --worlds: range 5-2 runs backwards; "
                                  "write 2-5")
+
+
+def _mcap(path: Path, metadata: dict[str, dict[str, str]], topic: str = "/robot/pose") -> Path:
+    """A complete MCAP file of another tool: one message, and ``metadata`` records."""
+    from mcap.writer import CompressionType, Writer
+
+    with path.open("wb") as file:
+        writer = Writer(file, compression=CompressionType.ZSTD)
+        writer.start(profile="", library="another tool")
+        schema = writer.register_schema("foxglove.PoseInFrame", "jsonschema", b"{}")
+        channel = writer.register_channel(topic, "json", schema)
+        writer.add_message(channel, log_time=0, publish_time=0, data=b"{}")
+        for name, values in metadata.items():
+            writer.add_metadata(name, values)
+        writer.finish()
+    return path
+
+
+@pytest.mark.parametrize("outcome", [
+    {"status": "reached", "sim_time": '"abc"', "path_length": "null", "final_distance": "[1]"},
+    {"sim_time": "1" * 5000},  # more digits than Python turns into an int
+    {"status": "[" * 100_000 + "]" * 100_000},  # deeper than Python's JSON reader goes
+])
+@pytest.mark.parametrize("as_json", [False, True])
+def test_info_of_an_outcome_of_odd_values_is_a_summary(tmp_path, capsys, outcome, as_json):
+    # Before: "Unknown format code 'f' for object of type 'str'", "Exceeds the limit (4300
+    # digits)" and RecursionError, each a traceback.
+    recording = _mcap(tmp_path / "x.mcap", {"outcome": outcome})
+    assert main(["info", *(["--json"] if as_json else []), str(recording)]) == 0
+    out = capsys.readouterr().out
+    assert "outcome" in out and "Traceback" not in out
+
+
+def test_info_escapes_control_characters_a_file_holds(tmp_path, capsys):
+    # Before: a topic or a scenario value with an escape sequence or a line break in it went
+    # to the terminal as it was: it could recolour the terminal or forge a line of the summary.
+    recording = _mcap(tmp_path / "x.mcap", {"scenario": {"world": "\x1b[31mred\noutcome fake"}},
+                      topic="/a\x1b[2Jb")
+    assert main(["info", str(recording)]) == 0
+    out = capsys.readouterr().out
+    assert "\x1b" not in out
+    assert r"/a\x1b[2Jb" in out and r"world \x1b[31mred\noutcome fake" in out
+
+
+def test_info_of_another_tool_s_complete_file_does_not_call_it_unfinished(tmp_path, capsys):
+    # Before: "complete", then "the run did not finish the file" of the same file.
+    assert main(["info", str(_mcap(tmp_path / "x.mcap", {}))]) == 0
+    out = capsys.readouterr().out
+    assert "did not finish" not in out
+    assert "outcome   none recorded (no scenario either: not a recording of apf-mj run?)" in out
+
+
+def test_definition_copies_nested_too_deeply_are_left_out():
+    from apf_mj.record.definitions import from_metadata
+
+    assert from_metadata({"schema/1": "[" * 100_000 + "]" * 100_000}) == ([], [])
+
+
+def test_a_goal_from_a_viewer_nested_too_deeply_is_refused_as_not_json():
+    from apf_mj.record.live import goal_of
+
+    with pytest.raises(ValueError, match="not a JSON message"):
+        goal_of(b"[" * 100_000 + b"]" * 100_000)

@@ -6,6 +6,7 @@ import argparse
 import json
 
 from apf_mj.cli import common
+from apf_mj.errors import one_line
 
 FLEET_STATE = "apf_mj.FleetState"
 """The schema of each robot's state in a recording of several robots."""
@@ -34,53 +35,67 @@ def execute(args: argparse.Namespace) -> int:
     state = "complete" if info.complete else (
         f"{'DAMAGED' if info.damage else 'TORN'}: salvaged {info.salvaged_chunks} complete "
         f"chunks ({info.reason})")
-    lines = [f"{info.path}: {state}",
+    lines = [f"{one_line(str(info.path))}: {state}",
              f"  duration  {info.duration:.2f} s ({info.start:.3f} to {info.end:.3f} s sim time)",
              "  topics"]
     for t in info.topics:
         rate = (f"{(t.count - 1) / info.duration:7.1f} Hz" if info.duration > 0 and t.count > 1
                 else "       -")
-        lines.append(f"    {t.topic:<18} {t.schema:<26} {t.count:7d} msgs {rate}")
+        lines.append(f"    {one_line(t.topic):<18} {one_line(t.schema):<26} {t.count:7d} msgs "
+                     f"{rate}")
     sc = info.scenario
     if sc:
-        lines.append(f"  scenario  world {sc.get('world')} ({sc.get('world_file')}), method "
-                     f"{sc.get('method')}, perception {sc.get('perception')}")
+        lines.append(f"  scenario  world {_short(sc.get('world'))} "
+                     f"({_short(sc.get('world_file'))}), method {_short(sc.get('method'))}, "
+                     f"perception {_short(sc.get('perception'))}")
         lines.append(f"            start {_short(sc.get('start'))}, goal "
                      f"{_short(sc.get('goal'))}, params {_short(sc.get('params'))}")
-        lines.append(f"            apf-mj {sc.get('apf_mj_version')}, "
-                     f"mujoco {sc.get('mujoco_version')}")
+        lines.append(f"            apf-mj {_short(sc.get('apf_mj_version'))}, "
+                     f"mujoco {_short(sc.get('mujoco_version'))}")
     else:
         lines.append("  scenario  none recorded")
     oc = info.outcome
     if oc:
-        lines.append(f"  outcome   {oc.get('status')} after {oc.get('sim_time', 0):.2f} s, "
-                     f"{oc.get('iterations')} updates, path {oc.get('path_length', 0):.2f} m, "
-                     f"final distance {oc.get('final_distance', 0):.3f} m")
+        lines.append(f"  outcome   {_short(oc.get('status'))} after "
+                     f"{_fixed(oc.get('sim_time', 0), 2)} s, {_short(oc.get('iterations'))} "
+                     f"updates, path {_fixed(oc.get('path_length', 0), 2)} m, final distance "
+                     f"{_fixed(oc.get('final_distance', 0), 3)} m")
     elif any(t.schema == FLEET_STATE for t in info.topics):
         # A recording of several robots keeps no outcome record; it is not torn for that.
         lines.append("  outcome   none recorded (a recording of several robots has none; "
                      "'apf-mj run' printed each robot's)")
+    elif info.complete and not sc:  # closed properly, by something other than a run
+        lines.append("  outcome   none recorded (no scenario either: not a recording of "
+                     "apf-mj run?)")
     else:
         lines.append("  outcome   none recorded (the run did not finish the file)")
     print("\n".join(lines))
     return 0
 
 
+def _fixed(value: object, digits: int) -> str:
+    """A recorded number with ``digits`` decimals; anything else as :func:`_short` says it."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return f"{value:.{digits}f}"
+    return _short(value)
+
+
 def _short(value: object) -> str:
     """A metadata value for reading, rounded: 0.7854, not 0.7854000000000001.
 
     Numbers to 6 significant digits, lists as ``(x, y)``, tables as ``name=value``; anything
-    else as it is.
+    else as it is, on one line, a control character in it escaped
+    (:func:`~apf_mj.errors.one_line`): a file's text never moves the terminal's cursor.
     """
     if isinstance(value, str):
         try:
             value = json.loads(value)
-        except ValueError:
-            return value
+        except (ValueError, RecursionError):  # not JSON, 5000 digits, nested too deeply
+            return one_line(value)
     if isinstance(value, float):
         return f"{value:.6g}"
     if isinstance(value, list):
         return "(" + ", ".join(_short(v) for v in value) + ")"
     if isinstance(value, dict):
-        return ", ".join(f"{k}={_short(v)}" for k, v in value.items())
-    return str(value)
+        return ", ".join(f"{one_line(str(k))}={_short(v)}" for k, v in value.items())
+    return one_line(str(value))

@@ -48,7 +48,7 @@ def from_metadata(values: dict[str, str]) -> tuple[list[Schema], list[Channel]]:
                     id=int(number), schema_id=int(item["schema_id"]), topic=str(item["topic"]),
                     message_encoding=str(item["message_encoding"]),
                     metadata={str(k): str(v) for k, v in dict(item["metadata"]).items()}))
-        except (ValueError, KeyError, TypeError):
+        except (ValueError, KeyError, TypeError, RecursionError):
             continue
     return schemas, channels
 

@@ -394,7 +394,7 @@ def goal_of(data: bytes) -> np.ndarray:
 
     try:
         message = json.loads(data)
-    except (UnicodeDecodeError, json.JSONDecodeError):
+    except (ValueError, RecursionError):  # not UTF-8 or JSON, 5000 digits, nested too deeply
         raise ValueError("not a JSON message") from None
     if not isinstance(message, dict):
         raise ValueError("not a point or a pose")

@@ -242,7 +242,7 @@ def _decode_outcome(metadata: dict[str, str]) -> dict[str, object]:
     for key, text in metadata.items():
         try:
             decoded[key] = json.loads(text)
-        except json.JSONDecodeError:
+        except (ValueError, RecursionError):  # not JSON, 5000 digits, nested too deeply
             decoded[key] = text
     return decoded
 
