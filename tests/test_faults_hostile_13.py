@@ -316,3 +316,20 @@ def test_a_goal_from_a_viewer_nested_too_deeply_is_refused_as_not_json():
 
     with pytest.raises(ValueError, match="not a JSON message"):
         goal_of(b"[" * 100_000 + b"]" * 100_000)
+
+
+@pytest.mark.parametrize(("speed", "said"), [("1e-3", "0.001-0.001"), ("1e-3-2", "0.001-2"),
+                                             ("1E-1-1", "0.1-1"), ("0.5-1.5", "0.5-1.5")])
+def test_a_mover_speed_with_a_negative_exponent_is_one_number(tmp_path, capsys, speed, said):
+    # Before: 1e-3 was cut at its exponent's minus, into '1e' and '3': "expected LO-HI".
+    world = tmp_path / "w.xml"
+    assert main(["world", "random", "--movers", "1", f"--mover-speed={speed}", "--size", "10",
+                 "-o", str(world)]) == 0
+    assert f"1 movers at {said} m/s" in capsys.readouterr().out
+
+
+def test_a_negative_mover_speed_is_out_of_range_not_malformed(tmp_path, capsys):
+    assert main(["world", "random", "--movers", "1", "--mover-speed=-1", "-o",
+                 str(tmp_path / "w.xml")]) == 2
+    assert "--mover-speed: mover speeds must satisfy 0 < LO <= HI <= 5 m/s" in one_error(capsys)
+    assert list(tmp_path.iterdir()) == []

@@ -116,10 +116,16 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 
 def speed_range(text: str) -> tuple[float, float]:
-    """``LO-HI``: two speeds [m/s], or one for both (the command checks their range)."""
-    lo, sep, hi = text.partition("-")
+    """``LO-HI``: two speeds [m/s], or one for both (the command checks their range).
+
+    The two are split at the first minus sign that is no number's own: ``1e-3`` is one speed
+    (an exponent's), and so is ``-1`` (a sign, refused as out of range).
+    """
+    cut = next((i for i, c in enumerate(text) if c == "-" and i > 0 and text[i - 1] not in "eE"),
+               None)
+    lo, hi = (text, text) if cut is None else (text[:cut], text[cut + 1:])
     try:
-        return (float(lo), float(hi)) if sep else (float(lo), float(lo))
+        return float(lo), float(hi)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected LO-HI, two speeds such as 0.5-1.5, got "
                                          f"{text!r}") from None
