@@ -19,7 +19,7 @@ from apf_mj.errors import ParameterError
 from apf_mj.model.resources import builtin_worlds, file_or_shipped, robot_path
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
 from apf_mj.nav.methods import METHOD_NAMES, Settings, check_method, controller_for
-from apf_mj.nav.params import check_count
+from apf_mj.nav.params import check_count, is_number
 from apf_mj.outputs import names_a_folder
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.limits import check_run
@@ -103,14 +103,12 @@ def _is_method(name: str) -> bool:
 
 def _numbers(value: object, count: int, label: str) -> tuple[float, ...]:
     """``value`` as ``count`` finite numbers, or a ParameterError naming ``label``."""
-    try:
-        numbers = tuple(float(v) for v in value)  # type: ignore[attr-defined]
-    except (TypeError, ValueError):
-        numbers = ()
-    if len(numbers) != count or not all(math.isfinite(v) for v in numbers) or any(
-            isinstance(v, (bool, str)) for v in value):  # type: ignore[attr-defined]
+    given: tuple[object, ...] = tuple(value) if isinstance(value, Iterable) else ()
+    # Not a str, a bool (NumPy's too: True is no coordinate) or None.
+    if len(given) != count or not all(is_number(v) and math.isfinite(v)  # type: ignore[arg-type]
+                                      for v in given):
         raise ParameterError(f"{label} must be {count} finite numbers, got {value!r}")
-    return numbers
+    return tuple(float(v) for v in given)  # type: ignore[arg-type]
 
 
 def scenario(world: str | Path = "clutter", robot: str | Path = "diffbot",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import one_error
 
@@ -333,3 +334,32 @@ def test_a_negative_mover_speed_is_out_of_range_not_malformed(tmp_path, capsys):
                  str(tmp_path / "w.xml")]) == 2
     assert "--mover-speed: mover speeds must satisfy 0 < LO <= HI <= 5 m/s" in one_error(capsys)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_numpy_scalars_and_fractions_are_numbers_to_the_parameters():
+    # Before: "run setting control_period must be a number, got np.float32(0.02)" (and
+    # np.int64 likewise): NumPy's scalars other than float64 were no numbers.
+    import json
+    from fractions import Fraction
+
+    from apf_mj.sim.config import RunConfig
+
+    config = RunConfig(time_limit=np.int64(5), control_period=np.float32(0.02))
+    noise = NoiseParams(range_noise=Fraction(1, 10), noise_seed=np.int64(3))
+    assert (type(config.time_limit), type(config.control_period)) == (int, float)
+    assert (noise.range_noise, noise.noise_seed, type(noise.noise_seed)) == (0.1, 3, int)
+    json.dumps([config.control_period, noise.noise_seed])  # plain numbers: JSON takes them
+
+
+def test_numpy_s_true_is_no_number_either():
+    with pytest.raises(ParameterError, match="range_noise must be a number, got np.True_"):
+        NoiseParams(range_noise=np.bool_(True))
+
+
+@pytest.mark.parametrize("start", [(np.bool_(True), 0.0, 0.0), ("1", 0, 0), (0, None, 0)])
+def test_a_start_of_a_bool_a_str_or_none_is_refused_by_the_api(start):
+    # Before: NumPy's True was taken as x = 1 m.
+    from apf_mj import api
+
+    with pytest.raises(ParameterError, match="start must be 3 finite numbers"):
+        api.scenario("empty", start=start)

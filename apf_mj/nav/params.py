@@ -87,6 +87,9 @@ def check_numbers(instance: Any, non_negative: Iterable[str] = (), label: str = 
                   only: Iterable[str] | None = None) -> None:
     """Every field must be a finite number, > 0 unless named in ``non_negative`` (>= 0).
 
+    A real number of another type (NumPy's ``float32`` or ``int64``, a ``Fraction``) is stored
+    as Python's ``float`` or ``int`` instead: what is written of the parameters stays JSON.
+
     Args:
         instance: A dataclass instance.
         non_negative: Fields allowed to be zero.
@@ -100,8 +103,11 @@ def check_numbers(instance: Any, non_negative: Iterable[str] = (), label: str = 
     names = list(only) if only is not None else [f.name for f in dataclasses.fields(instance)]
     for name in names:
         value = getattr(instance, name)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if not is_number(value):
             raise ParameterError(f"{label} {name} must be a number, got {value!r}", name)
+        if type(value) not in (int, float):  # NumPy's float32 or int64, a Fraction: as Python's
+            value = int(value) if isinstance(value, numbers.Integral) else float(value)
+            object.__setattr__(instance, name, value)  # a frozen dataclass's __post_init__
         if isinstance(value, int) and not -WHOLE_LIMIT <= value < WHOLE_LIMIT:
             # The compiled kernels take whole numbers as 64-bit ones; a float has no room.
             power = len(str(abs(value))) - 1  # shown as 1e400, not in 401 digits
