@@ -363,3 +363,11 @@ def test_a_start_of_a_bool_a_str_or_none_is_refused_by_the_api(start):
 
     with pytest.raises(ParameterError, match="start must be 3 finite numbers"):
         api.scenario("empty", start=start)
+
+
+@pytest.mark.parametrize("setting", ["resolution=1e-308", "margin=1e308"])
+def test_perf_checks_the_escape_map_as_a_run_does(capsys, setting):
+    # Before: perf built the escape map unchecked: OverflowError, "Maximum allowed size".
+    assert main(["perf", "--method", "escape", "--set", setting, "--duration", "0.1",
+                 "--repeats", "1"]) == 2
+    assert one_error(capsys).startswith(f"apf-mj: error: --set {setting.split('=')[0]}: ")

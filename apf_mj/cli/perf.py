@@ -13,7 +13,7 @@ from apf_mj.cli import common
 from apf_mj.errors import InputError
 from apf_mj.model.resources import builtin_worlds
 from apf_mj.model.world import load_scenario
-from apf_mj.nav.methods import Settings
+from apf_mj.nav.methods import Settings, controller_for
 
 MAX_DURATION = 1e6
 """The longest ``--duration`` [s]: eleven days simulated, days of a benchmark's time."""
@@ -133,8 +133,11 @@ def _world(text: str, scratch: Path) -> Path:
 def _measure(args: argparse.Namespace, world: Path, robot: Path, settings: Settings) -> int:
     from apf_mj.bench.perf import measure
     from apf_mj.bench.scaling import measure_batch, scaling
+    from apf_mj.cli.run import check_map
 
     scenario = load_scenario(world, robot)
+    # As a run is: a map that fits the world, before anything is measured.
+    check_map(scenario, controller_for(scenario.robot, args.method, settings))
     result = measure(scenario, args.duration, args.repeats, args.method, settings)
     if args.batch:
         result["batch"] = measure_batch(world, robot, args.batch, args.duration, args.method)

@@ -206,8 +206,7 @@ def execute(args: argparse.Namespace) -> int:
     # Checked before any file is opened: a control rate too low, a map too big for the world.
     with common.option("--control-rate"):
         config.steps_per_update(scenario.model.opt.timestep)
-    with common.parameters_as_options({name: f"--set {name}" for name in CHECKED}):
-        check_run(scenario, controller)
+    check_map(scenario, controller)
     cameras = make_cameras(args, scenario)
     video = open_video(args, cameras, (world, robot))
     camera: CameraRecorder | None = None
@@ -266,6 +265,12 @@ def execute(args: argparse.Namespace) -> int:
     if outcome.status == Status.INTERRUPTED.value:
         return stops.exit_code(outcome.detail)
     return common.EXIT_REACHED if outcome.reached else common.EXIT_NOT_REACHED
+
+
+def check_map(scenario: Scenario, controller: object) -> None:
+    """:func:`~apf_mj.sim.limits.check_run`, an error naming the ``--set`` of its setting."""
+    with common.parameters_as_options({name: f"--set {name}" for name in CHECKED}):
+        check_run(scenario, controller)
 
 
 def default_recording(world_name: str, method: str) -> Path:

@@ -15,7 +15,6 @@ from apf_mj.nav.methods import Settings, controller_for
 from apf_mj.outputs import partial_path
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.fleet import FleetOutcome, SharedObserver, run_fleet
-from apf_mj.sim.limits import CHECKED, check_run
 from apf_mj.sim.loop import Observer
 
 SINGLE_ONLY = ("start", "goal")
@@ -51,6 +50,8 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
         if getattr(args, name):
             raise InputError(f"--{name}: not for a world of several robots ({world}); each "
                              "robot's start and goal are in the file")
+    from apf_mj.cli.run import check_map
+
     fleet = load_fleet(world, robot)
     follow = followed(args, fleet)
     settings = settings.for_world(True)
@@ -64,8 +65,7 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
                              "several robots")
         with common.option(f"world file {world}: robot {member.name!r}"):
             controller = controller_for(member.scenario.robot, method, settings)
-        with common.parameters_as_options({name: f"--set {name}" for name in CHECKED}):
-            check_run(member.scenario, controller)
+        check_map(member.scenario, controller)
         controllers.append(controller)
     with common.option("--control-rate"):
         config.steps_per_update(fleet.model.opt.timestep)
