@@ -371,3 +371,28 @@ def test_perf_checks_the_escape_map_as_a_run_does(capsys, setting):
     assert main(["perf", "--method", "escape", "--set", setting, "--duration", "0.1",
                  "--repeats", "1"]) == 2
     assert one_error(capsys).startswith(f"apf-mj: error: --set {setting.split('=')[0]}: ")
+
+
+_COMPILER = '<compiler angle="radian" autolimits="true"/>'
+
+
+@pytest.mark.parametrize("nested", [False, True])
+def test_a_nan_in_an_included_file_is_refused_like_one_in_the_robot_file(tmp_path, capsys,
+                                                                        nested):
+    # Before: only the robot file itself was read for a NaN; one in a file it includes went
+    # to MuJoCo, which warned ("XML contains a 'NaN'") and the run went on with a NaN geom.
+    text = default_robot().read_text()
+    assert _COMPILER in text
+    (tmp_path / "parts").mkdir()
+    (tmp_path / "nan.xml").write_text('<mujoco><worldbody><geom name="bad" type="box" '
+                                      'size="nan 1 1"/></worldbody></mujoco>')
+    name = "nan.xml"
+    if nested:  # an include inside an included file: MuJoCo reads it from the main file's folder
+        (tmp_path / "parts" / "outer.xml").write_text('<mujoco><include file="nan.xml"/></mujoco>')
+        name = "parts/outer.xml"
+    robot = tmp_path / "r.xml"
+    robot.write_text(text.replace(_COMPILER, f'{_COMPILER}<include file="{name}"/>'))
+    assert main(["run", "--world", "empty", "--robot", str(robot), "--no-record"]) == 2
+    assert one_error(capsys) == (
+        f'apf-mj: error: robot file {robot}: <include file="nan.xml">: {tmp_path / "nan.xml"}: '
+        "geom 'bad' has size='nan 1 1' (line 1): a NaN; every number must be finite")

@@ -74,6 +74,38 @@ def _not_a_number(source: str) -> str | None:
     return None
 
 
+MAX_INCLUDES = 1000
+"""Most included files looked into before MuJoCo reads them (MuJoCo refuses a file twice)."""
+
+
+def _includes(path: Path, source: str) -> list[tuple[str, Path]]:
+    """Each ``<include file>`` of ``source`` (the text of ``path``), and of the files it names.
+
+    Each file is looked into once; each name comes with the path MuJoCo reads, relative to the
+    folder of the main file ``path``, for an include inside an included file too.
+    """
+    found: list[tuple[str, Path]] = []
+    seen = {path.resolve()}
+    pending = [source]
+    while pending and len(found) < MAX_INCLUDES:
+        text = pending.pop()
+        for name in _INCLUDE.findall(text):
+            included = path.parent / name
+            found.append((name, included))
+            if included.is_file() and included.resolve() not in seen:
+                seen.add(included.resolve())
+                pending.append(_text_of(included))
+    return found
+
+
+def _text_of(path: Path) -> str:
+    """The text of ``path`` as far as it decodes; empty if it is no file or cannot be read."""
+    try:
+        return path.read_bytes().decode("utf-8", errors="replace") if path.is_file() else ""
+    except OSError:
+        return ""
+
+
 def rangefinders(source: str) -> int | None:
     """How many rangefinders an MJCF text asks for once MuJoCo expands its ``<replicate>`` s.
 
@@ -134,14 +166,17 @@ def load_spec(path: Path, what: str, max_rangefinders: int | None = None) -> muj
     found = _not_a_number(source)
     if found is not None:  # said here in one line, before MuJoCo's own warning would be
         raise ModelError(f"{what} file {path}: {found}: a NaN; every number must be finite")
-    for name in _INCLUDE.findall(source):
-        included = path.parent / name  # MuJoCo's resolution: the including file's folder
+    for name, included in _includes(path, source):
         if included.is_dir():  # MuJoCo read it as a file "over 2GB", in lines of its own
             raise ModelError(f"{what} file {path}: <include file=\"{name}\">: {included} is a "
                              "folder, not an MJCF file")
         if included.exists() and not included.is_file():  # a pipe MuJoCo would wait on
             raise ModelError(f"{what} file {path}: <include file=\"{name}\">: {included}: "
                              f"{not_a_file(included)}")
+        found = _not_a_number(_text_of(included))  # MuJoCo would only warn, and load it
+        if found is not None:
+            raise ModelError(f"{what} file {path}: <include file=\"{name}\">: {included}: "
+                             f"{found}: a NaN; every number must be finite")
     if max_rangefinders is not None:
         count = rangefinders(source) or 0
         if count > max_rangefinders:
