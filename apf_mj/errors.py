@@ -4,6 +4,19 @@ Every error a user can cause (a bad file, option or parameter) is an :class:`Inp
 command line turns it into one line on stderr and exit code 2.
 """
 
+import difflib
+from collections.abc import Iterable
+
+
+def closest(name: object, known: Iterable[str]) -> str | None:
+    """The one of ``known`` that ``name`` was likely meant as (a typo, another case), or None.
+
+    ``etaa`` and ``ETA`` are ``eta``; a name like none of them is None.
+    """
+    by_lower = {k.lower(): k for k in known}
+    found = difflib.get_close_matches(str(name).strip().lower(), list(by_lower), n=1)
+    return by_lower[found[0]] if found else None
+
 
 def one_line(text: str) -> str:
     r"""``text`` as one line of an error, each character that is not printable escaped.

@@ -396,3 +396,27 @@ def test_a_nan_in_an_included_file_is_refused_like_one_in_the_robot_file(tmp_pat
     assert one_error(capsys) == (
         f'apf-mj: error: robot file {robot}: <include file="nan.xml">: {tmp_path / "nan.xml"}: '
         "geom 'bad' has size='nan 1 1' (line 1): a NaN; every number must be finite")
+
+
+@pytest.mark.parametrize(("args", "said"), [
+    (["--robot", "JACKAL"], "no shipped robot of that name (shipped: diffbot, diffbot_lidar, "
+                            "jackal); did you mean 'jackal'?"),
+    (["--world", "emtpy"], "; did you mean 'empty'?"),
+    (["--profile", "Barn"], "(shipped: barn, indoor); did you mean 'barn'?"),
+    (["--method", "modifed"], "unknown method 'modifed' (did you mean 'modified'?); known: "),
+])
+def test_a_name_close_to_a_shipped_one_is_told_it(capsys, args, said):
+    # Before: the names were listed, none singled out; JACKAL for jackal as for anything.
+    assert main(["run", "--world", "empty", *args, "--no-record"]) == 2
+    assert said in one_error(capsys)
+
+
+def test_a_path_is_not_told_a_shipped_name(capsys):
+    assert main(["run", "--world", "empty", "--robot", "/nowhere/jackal", "--no-record"]) == 2
+    assert "did you mean" not in one_error(capsys)
+
+
+def test_a_suite_name_close_to_a_real_one_is_told_it(capsys):
+    assert main(["bench", "--suite", "peple", "--methods", "modified"]) == 2
+    assert one_error(capsys).endswith("a folder of worlds or a world file; did you mean "
+                                      "'people'?")

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 import numbers
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any, TypeVar
 
-from apf_mj.errors import ParameterError
+from apf_mj.errors import ParameterError, closest
 
 T = TypeVar("T")
 
@@ -38,8 +37,8 @@ def override(instances: Sequence[Any], values: Mapping[str, str | float]) -> lis
     changes: list[dict[str, float]] = [{} for _ in instances]
     for name, raw in values.items():
         if name not in owners:
-            close = difflib.get_close_matches(str(name).lower(), owners, n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            close = closest(name, owners)
+            hint = f" (did you mean {close!r}?)" if close else ""
             raise ParameterError(f"unknown parameter {name!r}{hint}; known: "
                                  f"{', '.join(owners)}")
         current = getattr(instances[owners[name]], name)
