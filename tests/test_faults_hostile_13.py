@@ -420,3 +420,19 @@ def test_a_suite_name_close_to_a_real_one_is_told_it(capsys):
     assert main(["bench", "--suite", "peple", "--methods", "modified"]) == 2
     assert one_error(capsys).endswith("a folder of worlds or a world file; did you mean "
                                       "'people'?")
+
+
+def test_rays_replicated_in_an_included_file_are_counted_before_mujoco_reads_them(tmp_path,
+                                                                                 capsys):
+    # Before: only the robot file's own rays were counted before MuJoCo parsed it; 5,000 in a
+    # file it included took MuJoCo 99 s to expand, and only then was the robot refused.
+    text = default_robot().read_text()
+    (tmp_path / "rays.xml").write_text(
+        '<mujoco><worldbody><body name="more"><replicate count="5000" euler="0 0 0.001">'
+        '<site name="xr" pos="0 0 0.15" zaxis="1 0 0"/></replicate></body></worldbody>'
+        '<sensor><rangefinder site="xr" cutoff="5"/></sensor></mujoco>')
+    robot = tmp_path / "r.xml"
+    robot.write_text(text.replace(_COMPILER, f'{_COMPILER}<include file="rays.xml"/>'))
+    assert main(["run", "--world", "empty", "--robot", str(robot), "--no-record"]) == 2
+    assert one_error(capsys).startswith(f"apf-mj: error: robot file {robot}: 5,036 rangefinders, "
+                                        "more than the 1,000 allowed")

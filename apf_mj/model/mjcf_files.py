@@ -166,7 +166,8 @@ def load_spec(path: Path, what: str, max_rangefinders: int | None = None) -> muj
     found = _not_a_number(source)
     if found is not None:  # said here in one line, before MuJoCo's own warning would be
         raise ModelError(f"{what} file {path}: {found}: a NaN; every number must be finite")
-    for name, included in _includes(path, source):
+    includes = _includes(path, source)
+    for name, included in includes:
         if included.is_dir():  # MuJoCo read it as a file "over 2GB", in lines of its own
             raise ModelError(f"{what} file {path}: <include file=\"{name}\">: {included} is a "
                              "folder, not an MJCF file")
@@ -178,7 +179,9 @@ def load_spec(path: Path, what: str, max_rangefinders: int | None = None) -> muj
             raise ModelError(f"{what} file {path}: <include file=\"{name}\">: {included}: "
                              f"{found}: a NaN; every number must be finite")
     if max_rangefinders is not None:
-        count = rangefinders(source) or 0
+        # An included file's too: one of replicated rays reads as slowly.
+        count = sum(rangefinders(text) or 0 for text in
+                    [source, *(_text_of(p) for p in dict.fromkeys(i for _, i in includes))])
         if count > max_rangefinders:
             raise ModelError(f"{what} file {path}: {too_many_rays(count, max_rangefinders)}")
     try:
