@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -436,3 +437,34 @@ def test_rays_replicated_in_an_included_file_are_counted_before_mujoco_reads_the
     assert main(["run", "--world", "empty", "--robot", str(robot), "--no-record"]) == 2
     assert one_error(capsys).startswith(f"apf-mj: error: robot file {robot}: 5,036 rangefinders, "
                                         "more than the 1,000 allowed")
+
+
+def test_info_json_says_null_for_what_is_no_finite_number(tmp_path, capsys):
+    # Before: NaN and Infinity in a file's outcome went out as JSON's non-standard tokens,
+    # which strict readers (jq, JavaScript's JSON.parse) refuse; run --json writes null.
+    recording = _mcap(tmp_path / "x.mcap", {"outcome": {
+        "status": '"reached"', "sim_time": "NaN", "path_length": "1e999",
+        "final_distance": "[-Infinity, 0.5]"}})
+    assert main(["info", "--json", str(recording)]) == 0
+    text = capsys.readouterr().out
+
+    def refuse(token: str) -> None:
+        raise ValueError(token)
+
+    outcome = json.loads(text, parse_constant=refuse)["outcome"]
+    assert outcome == {"status": "reached", "sim_time": None, "path_length": None,
+                       "final_distance": [None, 0.5]}
+
+
+@pytest.mark.parametrize("what", ["--robot", "--world"])
+@pytest.mark.parametrize("name", ["bot.urdf", "bot.xml"])
+def test_a_urdf_is_named_as_one(tmp_path, capsys, what, name):
+    # Before: MuJoCo read the URDF, and the robot was refused for lacking the wheels'
+    # actuators (a world for lacking a start site), with no word that it was a URDF.
+    urdf = tmp_path / name
+    urdf.write_text('<?xml version="1.0"?>\n<!-- a robot -->\n<robot name="bot"><link '
+                    'name="base"/></robot>\n')
+    assert main(["run", what, str(urdf), "--no-record"]) == 2
+    kind = "robot" if what == "--robot" else "world"
+    assert one_error(capsys).startswith(f"apf-mj: error: {kind} file {urdf}: a URDF file, not "
+                                        "MJCF; ")

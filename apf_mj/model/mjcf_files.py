@@ -138,6 +138,11 @@ def rangefinders(source: str) -> int | None:
     return sum(times * sites.get(site or "", 1) for site, times in finders)
 
 
+_URDF = re.compile(r"\s*(<\?xml[^>]*\?>\s*)?(<!--.*?-->\s*|<!DOCTYPE[^>]*>\s*)*<robot[\s>/]",
+                   re.DOTALL)
+"""A file whose root element is ``<robot>``: URDF."""
+
+
 def load_spec(path: Path, what: str, max_rangefinders: int | None = None) -> mujoco.MjSpec:
     """Parse an MJCF file, with errors that name the file and, where MuJoCo gives one, the line.
 
@@ -163,6 +168,12 @@ def load_spec(path: Path, what: str, max_rangefinders: int | None = None) -> muj
         raise ModelError(f"{what} file {path}: not UTF-8 text (byte {exc.start})") from None
     if not source.strip():  # MuJoCo's own word names a temporary file for a name not *.xml
         raise ModelError(f"{what} file {path}: empty; an MJCF file starts with <mujoco>")
+    if _URDF.match(source):  # MuJoCo reads a URDF too: a robot with no actuators, no world
+        advice = ("MuJoCo loads it and mujoco.mj_saveLastXML writes it as MJCF, to which add "
+                  "the wheels' actuators and the rangefinders, as the shipped diffbot has them"
+                  if what == "robot" else "a world is an MJCF file of obstacles and start "
+                  "and goal sites (docs/worlds.md)")
+        raise ModelError(f"{what} file {path}: a URDF file, not MJCF; {advice}")
     found = _not_a_number(source)
     if found is not None:  # said here in one line, before MuJoCo's own warning would be
         raise ModelError(f"{what} file {path}: {found}: a NaN; every number must be finite")

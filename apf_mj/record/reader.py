@@ -10,6 +10,7 @@ damage is in, and reading resumes at the next chunk.
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
@@ -237,11 +238,17 @@ def _once(messages: Iterable[Message]) -> list[Message]:
     return kept
 
 
+def _finite(text: str) -> float | None:
+    """A JSON number as a float; None for one that is not finite (1e999), as ``run --json``."""
+    value = float(text)
+    return value if math.isfinite(value) else None
+
+
 def _decode_outcome(metadata: dict[str, str]) -> dict[str, object]:
     decoded: dict[str, object] = {}
     for key, text in metadata.items():
-        try:
-            decoded[key] = json.loads(text)
+        try:  # NaN and Infinity, which are not JSON, read as null too
+            decoded[key] = json.loads(text, parse_float=_finite, parse_constant=lambda _: None)
         except (ValueError, RecursionError):  # not JSON, 5000 digits, nested too deeply
             decoded[key] = text
     return decoded
