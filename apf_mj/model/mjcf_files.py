@@ -78,24 +78,25 @@ MAX_INCLUDES = 1000
 """Most included files looked into before MuJoCo reads them (MuJoCo refuses a file twice)."""
 
 
-def _includes(path: Path, source: str) -> list[tuple[str, Path]]:
+def _includes(path: Path, source: str) -> tuple[list[tuple[str, Path]], dict[Path, str]]:
     """Each ``<include file>`` of ``source`` (the text of ``path``), and of the files it names.
 
-    Each file is looked into once; each name comes with the path MuJoCo reads, relative to the
-    folder of the main file ``path``, for an include inside an included file too.
+    Each name comes with the path MuJoCo reads, relative to the folder of the main file
+    ``path``, for an include inside an included file too. Each file is read once: the texts
+    come by resolved path, the main file's among them.
     """
     found: list[tuple[str, Path]] = []
-    seen = {path.resolve()}
+    texts = {path.resolve(): source}
     pending = [source]
     while pending and len(found) < MAX_INCLUDES:
         text = pending.pop()
         for name in _INCLUDE.findall(text):
             included = path.parent / name
             found.append((name, included))
-            if included.is_file() and included.resolve() not in seen:
-                seen.add(included.resolve())
-                pending.append(_text_of(included))
-    return found
+            if included.is_file() and included.resolve() not in texts:
+                texts[included.resolve()] = _text_of(included)
+                pending.append(texts[included.resolve()])
+    return found, texts
 
 
 def _text_of(path: Path) -> str:
@@ -177,7 +178,7 @@ def load_spec(path: Path, what: str, max_rangefinders: int | None = None) -> muj
     found = _not_a_number(source)
     if found is not None:  # said here in one line, before MuJoCo's own warning would be
         raise ModelError(f"{what} file {path}: {found}: a NaN; every number must be finite")
-    includes = _includes(path, source)
+    includes, texts = _includes(path, source)
     for name, included in includes:
         if included.is_dir():  # MuJoCo read it as a file "over 2GB", in lines of its own
             raise ModelError(f"{what} file {path}: <include file=\"{name}\">: {included} is a "
@@ -185,14 +186,16 @@ def load_spec(path: Path, what: str, max_rangefinders: int | None = None) -> muj
         if included.exists() and not included.is_file():  # a pipe MuJoCo would wait on
             raise ModelError(f"{what} file {path}: <include file=\"{name}\">: {included}: "
                              f"{not_a_file(included)}")
-        found = _not_a_number(_text_of(included))  # MuJoCo would only warn, and load it
+        # MuJoCo would only warn, and load it.
+        found = _not_a_number(texts.get(included.resolve(), ""))
         if found is not None:
             raise ModelError(f"{what} file {path}: <include file=\"{name}\">: {included}: "
                              f"{found}: a NaN; every number must be finite")
     if max_rangefinders is not None:
         # An included file's too: one of replicated rays reads as slowly.
         count = sum(rangefinders(text) or 0 for text in
-                    [source, *(_text_of(p) for p in dict.fromkeys(i for _, i in includes))])
+                    [source, *(texts.get(p.resolve(), "")
+                               for p in dict.fromkeys(i for _, i in includes))])
         if count > max_rangefinders:
             raise ModelError(f"{what} file {path}: {too_many_rays(count, max_rangefinders)}")
     try:
