@@ -16,11 +16,14 @@ from typing import overload
 from xml.parsers import expat
 from xml.sax.saxutils import escape
 
+import mujoco
 import numpy as np
 
 from apf_mj.errors import InputError, PlacementError
 from apf_mj.model.mjcf import CLASSES, goal_site, start_site, world_document, write_whole
+from apf_mj.model.mjcf_files import compile_spec
 from apf_mj.model.resources import not_a_file
+from apf_mj.model.world import check_outside, static_obstacles
 from apf_mj.model.world_checks import MAX_EXTENT
 from apf_mj.outputs import check_target
 
@@ -360,7 +363,8 @@ def convert(source: Path, target: Path, start: tuple[float, float, float] | None
         overwrite: Whether an existing ``target`` (a regular file) may be replaced.
 
     Raises:
-        PlacementError: ``start`` or ``goal`` lies beyond any world's reach.
+        PlacementError: ``start`` or ``goal`` lies beyond any world's reach or inside an
+            obstacle (up to :data:`CHECK_HEIGHT`).
         InputError: The SDF cannot be read, or ``target`` must not or cannot be written.
     """
     for label, point in (("start", start), ("goal", goal)):
@@ -370,6 +374,37 @@ def convert(source: Path, target: Path, start: tuple[float, float, float] | None
                                  f"within {MAX_EXTENT:g} m of the origin", label, True)
     check_target(target, overwrite, (source,), "world file")
     conversion = read_sdf(source)
-    write_whole(target, world_xml(target.stem, source, conversion, start, goal), overwrite,
-                (source,))
+    text = world_xml(target.stem, source, conversion, start, goal)
+    _check_clear(text, source, start, goal)
+    write_whole(target, text, overwrite, (source,))
     return conversion
+
+
+CHECK_HEIGHT = 0.2
+"""Up to which height a start or goal is checked against the obstacles at import: the
+shortest shipped robot's footprint [m] (``run`` checks the robot's own)."""
+
+
+def _check_clear(text: str, source: Path, start: tuple[float, float, float] | None,
+                 goal: tuple[float, float] | None) -> None:
+    """Refuse a ``start`` or ``goal`` inside an obstacle of the world ``text``, as ``run`` would.
+
+    Raises:
+        PlacementError: The first of them inside an obstacle, naming it.
+    """
+    if start is None and goal is None:
+        return
+    try:
+        spec = mujoco.MjSpec.from_string(text)
+    except ValueError as exc:  # of the converted world, whose faults are the source's
+        raise InputError(f"SDF file {source}: the converted world does not load ({exc})") from None
+    model = compile_spec(spec, "SDF", source)
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    obstacles = static_obstacles(model, data, set())
+    for label, point in (("start", start), ("goal", goal)):
+        if point is not None:
+            try:
+                check_outside(obstacles, point[:2], CHECK_HEIGHT, label)
+            except PlacementError as exc:  # given, in the world of this file
+                raise PlacementError(f"SDF file {source}: {exc}", label, True) from None

@@ -438,11 +438,20 @@ def static_obstacles(model: mujoco.MjModel, data: mujoco.MjData, skip: set[int]
     return tuple(found)
 
 
-def _containing(model: mujoco.MjModel, robot: Robot, obstacles: Sequence[Obstacle],
-                xy: np.ndarray) -> Obstacle | None:
-    """The first obstacle that holds the point ``xy`` [m] at any height of the footprint."""
-    heights = np.linspace(0.01, footprint_height(model, robot), 4)
-    return first_containing(obstacles, np.c_[np.tile(xy, (len(heights), 1)), heights])
+def check_outside(obstacles: Sequence[Obstacle], xy: Sequence[float] | np.ndarray, top: float,
+                  label: str, where: str | None = None) -> None:
+    """Refuse a start or goal ``xy`` [m] inside an obstacle at a height up to ``top`` [m].
+
+    ``label`` is ``start`` or ``goal``; ``where`` says where it came from (None: the caller).
+
+    Raises:
+        PlacementError: ``label (x, y) is inside obstacle 'NAME'``, the first that holds it.
+    """
+    heights = np.linspace(0.01, top, 4)
+    obstacle = first_containing(obstacles, np.c_[np.tile(xy, (len(heights), 1)), heights])
+    if obstacle is not None:
+        text = f"{label} ({xy[0]:g}, {xy[1]:g}) is inside obstacle {obstacle.name!r}"
+        raise PlacementError(text if where is None else f"{where}: {text}", label, where is None)
 
 
 def check_goal(scenario: Scenario, goal: Sequence[float] | np.ndarray) -> np.ndarray:
@@ -460,10 +469,8 @@ def check_goal(scenario: Scenario, goal: Sequence[float] | np.ndarray) -> np.nda
     not_floor = {*scenario.robot.geoms.tolist(), *(g for m in scenario.movers for g in m.geoms)}
     check_support(scenario.model, scenario.make_data(), xy, f"world {scenario.name}", "goal",
                   True, not_floor)
-    obstacle = _containing(scenario.model, scenario.robot, scenario.obstacles, xy)
-    if obstacle is not None:
-        raise PlacementError(f"goal ({xy[0]:g}, {xy[1]:g}) is inside obstacle "
-                             f"{obstacle.name!r}", "goal", True)
+    check_outside(scenario.obstacles, xy, footprint_height(scenario.model, scenario.robot),
+                  "goal")
     return xy
 
 
@@ -483,11 +490,7 @@ def check_free(
     ``start_from``/``goal_from`` say where a pose came from; None when the caller gave it.
     """
     for label, where, xy in (("start", start_from, start.xy), ("goal", goal_from, goal)):
-        obstacle = _containing(model, robot, obstacles, xy)
-        if obstacle is not None:
-            text = f"{label} ({xy[0]:g}, {xy[1]:g}) is inside obstacle {obstacle.name!r}"
-            raise PlacementError(text if where is None else f"{where}: {text}", label,
-                                 where is None)
+        check_outside(obstacles, xy, footprint_height(model, robot), label, where)
     hit = ObstacleContacts(model, robot, obstacles, movers).hit(data)
     if hit is not None:
         text = (f"the robot at ({start.x:g}, {start.y:g}) collides with obstacle {hit!r} "

@@ -1,0 +1,42 @@
+"""Hostile input, round fourteen: each one a single line naming what is wrong, and no file left."""
+
+from __future__ import annotations
+
+import pytest
+from conftest import one_error
+
+from apf_mj.cli import main
+from apf_mj.model.resources import default_robot
+from apf_mj.model.world import load_scenario
+
+_CRATE_SDF = """<sdf version="1.9"><world name="w">
+<model name="crate"><static>1</static><pose>0 0 0.5 0 0 0</pose><link name="l">
+<collision name="c"><geometry><box><size>1 1 1</size></box></geometry></collision></link></model>
+</world></sdf>
+"""
+
+
+@pytest.mark.parametrize(("start", "goal", "which", "point"),
+                         [("0,0,0", "5,0", "start", "(0, 0)"),
+                          ("5,0,0", "0.4,-0.4", "goal", "(0.4, -0.4)")])
+def test_import_sdf_refuses_a_start_or_goal_inside_an_obstacle(tmp_path, capsys, start, goal,
+                                                               which, point):
+    # Before: the world was written, and only 'apf-mj run' refused it.
+    sdf = tmp_path / "w.world"
+    sdf.write_text(_CRATE_SDF)
+    out = tmp_path / "w.xml"
+    assert main(["world", "import-sdf", str(sdf), "-o", str(out), "--start", start,
+                 "--goal", goal]) == 2
+    assert one_error(capsys) == (f"apf-mj: error: --{which}: SDF file {sdf}: {which} {point} "
+                                 "is inside obstacle '0000:crate/l/c'")
+    assert not out.exists()
+
+
+def test_import_sdf_still_writes_a_world_whose_start_and_goal_are_clear(tmp_path, capsys):
+    sdf = tmp_path / "w.world"
+    sdf.write_text(_CRATE_SDF)
+    out = tmp_path / "w.xml"
+    assert main(["world", "import-sdf", str(sdf), "-o", str(out), "--start", "-2,0,0",
+                 "--goal", "0.6,0"]) == 0  # 0.1 m past the crate's side
+    scenario = load_scenario(out, default_robot())
+    assert [o.name for o in scenario.obstacles] == ["0000:crate/l/c"]
