@@ -37,7 +37,9 @@ def load_profile(name: str, base: Settings | None = None) -> Settings:
 
     Raises:
         InputError: The profile is missing, not valid TOML, has no ``[settings]`` table or
-            anything outside it, or sets something unknown or out of range.
+            anything outside it, or sets something unknown, out of range or given as a string
+            (``eta = "1.5"``: a number in quotes, which ``--set`` would parse but a file need
+            not).
     """
     path = profile_path(name)
     try:
@@ -61,6 +63,11 @@ def load_profile(name: str, base: Settings | None = None) -> Settings:
     values = data["settings"]
     if not isinstance(values, dict):
         raise InputError(f"profile {path}: [settings] must be a table of names and numbers")
+    known = Settings().values()
+    for key, value in values.items():
+        if key in known and isinstance(value, str):  # --set's text is parsed; a file's is not
+            raise InputError(f"profile {path}: {key} is the string {value!r}, not a number; "
+                             "write a number without quotes")
     try:
         return (base or Settings()).with_values(values)
     except ParameterError as exc:

@@ -40,3 +40,25 @@ def test_import_sdf_still_writes_a_world_whose_start_and_goal_are_clear(tmp_path
                  "--goal", "0.6,0"]) == 0  # 0.1 m past the crate's side
     scenario = load_scenario(out, default_robot())
     assert [o.name for o in scenario.obstacles] == ["0000:crate/l/c"]
+
+
+@pytest.mark.parametrize("text", ['"1.5"', "'1.5'", '"abc"', '""'])
+def test_a_profile_giving_a_number_as_a_string_is_refused(tmp_path, capsys, text):
+    # Before: eta = "1.5" ran as eta 1.5 without a word, though a profile holds numbers.
+    profile = tmp_path / "p.toml"
+    profile.write_text(f"[settings]\neta = {text}\n")
+    assert main(["run", "--world", "empty", "--time-limit", "0.2", "--no-record",
+                 "--profile", str(profile)]) == 2
+    assert one_error(capsys) == (f"apf-mj: error: --profile: profile {profile}: eta is the "
+                                 f"string {text[1:-1]!r}, not a number; write a number "
+                                 "without quotes")
+
+
+def test_set_on_the_command_line_still_parses_its_text(tmp_path):
+    from apf_mj.profiles import load_profile
+
+    profile = tmp_path / "p.toml"
+    profile.write_text("[settings]\neta = 1.5\nstuck_window = 3\n")
+    assert load_profile(str(profile)).apf.eta == 1.5
+    assert main(["run", "--world", "empty", "--time-limit", "0.2", "--no-record",
+                 "--profile", str(profile), "--set", "eta=2.5"]) == 1
