@@ -62,3 +62,17 @@ def test_set_on_the_command_line_still_parses_its_text(tmp_path):
     assert load_profile(str(profile)).apf.eta == 1.5
     assert main(["run", "--world", "empty", "--time-limit", "0.2", "--no-record",
                  "--profile", str(profile), "--set", "eta=2.5"]) == 1
+
+
+@pytest.mark.parametrize(("key", "data"), [("speeds", "points=3,3;4,4 speeds=1,,2"),
+                                           ("points", "points=3,3;;4,4 speeds=1"),
+                                           ("points", "points=3,3;4,4; speeds=1"),
+                                           ("speeds", "points=3,3;4,4 speeds=,1")])
+def test_a_mover_text_with_an_empty_item_is_refused(key, data):
+    from apf_mj.errors import ModelError
+    from apf_mj.movers.spec import parse
+
+    # Before: the empty item was dropped, so 1,,2 ran as two speeds, 1 and 2.
+    with pytest.raises(ModelError, match=f"mover 'p': {key}=.* has an empty item"):
+        parse("p", f"motion=path mode=loop {data}")
+    assert parse("p", "motion=path points=3,3;4,4 speeds=1,2").speeds == (1.0, 2.0)

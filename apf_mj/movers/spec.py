@@ -141,10 +141,17 @@ def parse(name: str, data: str) -> MoverSpec:
         if key in fields:
             raise ModelError(f"{where}: {key}= is given twice")
         fields[key] = value
+    items = {}
+    for key, sep in (("points", ";"), ("speeds", ",")):
+        items[key] = fields[key].split(sep) if fields.get(key) else []
+        if not all(item.strip() for item in items[key]):
+            # 1,,2 is a number left out (or a comma too many), not two speeds.
+            raise ModelError(f"{where}: {key}={fields[key]} has an empty item; put one "
+                             f"{sep!r} between two and none at either end")
+    pairs, values = items["points"], items["speeds"]
     try:
-        points = tuple((float(x), float(y)) for x, y in (
-            pair.split(",") for pair in fields.get("points", "").split(";") if pair))
-        speeds = tuple(float(v) for v in fields.get("speeds", "").split(",") if v)
+        points = tuple((float(x), float(y)) for x, y in (pair.split(",") for pair in pairs))
+        speeds = tuple(float(v) for v in values)
     except ValueError:
         raise ModelError(f"{where}: points must be x,y pairs joined by ';' and speeds numbers "
                          "joined by ','") from None
