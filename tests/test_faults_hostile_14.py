@@ -76,3 +76,26 @@ def test_a_mover_text_with_an_empty_item_is_refused(key, data):
     with pytest.raises(ModelError, match=f"mover 'p': {key}=.* has an empty item"):
         parse("p", f"motion=path mode=loop {data}")
     assert parse("p", "motion=path points=3,3;4,4 speeds=1,2").speeds == (1.0, 2.0)
+
+
+@pytest.mark.parametrize(("old", "new", "says"), [
+    ('pos="0 -0.155 0"', 'pos="0 0.155 0"',
+     "robot wheels: drive track_width must be > 0, got 0.0 (the wheels' distance across the "
+     "robot)"),
+    ('joint="right_wheel_joint"', 'joint="left_wheel_joint"',
+     "robot actuators 'left_wheel' and 'right_wheel' both drive joint 'left_wheel_joint'; "
+     "each drives its own wheel"),
+    ('ctrlrange="-20 20"', 'ctrlrange="0 20"',
+     "robot wheels: drive max_wheel_speed must be > 0, got 0.0 (the smaller end of the "
+     "wheels' ctrlrange, which must run from below 0 to above it)"),
+])
+def test_a_robot_whose_wheels_make_no_drive_is_named(tmp_path, capsys, old, new, says):
+    # Before: 'drive track_width must be > 0, got 0.0', naming neither the robot file nor
+    # what in it was wrong (both actuators on one joint said the same).
+    text = default_robot().read_text()
+    assert old in text
+    robot = tmp_path / "r.xml"
+    robot.write_text(text.replace(old, new))
+    assert main(["run", "--world", "empty", "--time-limit", "0.2", "--no-record",
+                 "--robot", str(robot)]) == 2
+    assert one_error(capsys) == f"apf-mj: error: robot file {robot}: {says}"

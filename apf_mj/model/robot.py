@@ -169,12 +169,23 @@ class Robot:
         if not (math.isfinite(accel) and accel > 0):
             raise ModelError(f"robot custom numeric {ACCEL_LIMIT!r} must be a finite number "
                              f"> 0 [rad/s^2], got {accel:g}")
-        drive = DiffDrive(
-            wheel_radius=float(np.mean(radii)),
-            track_width=float(abs(left_y - right_y)),
-            max_wheel_speed=max_speed,
-            max_wheel_accel=accel,
-        )
+        if joints[0] == joints[1]:
+            raise ModelError(f"robot actuators {WHEELS[0]!r} and {WHEELS[1]!r} both drive "
+                             f"joint {model.joint(joints[0]).name.removeprefix(prefix)!r}; each "
+                             "drives its own wheel")
+        try:
+            drive = DiffDrive(
+                wheel_radius=float(np.mean(radii)),
+                track_width=float(abs(left_y - right_y)),
+                max_wheel_speed=max_speed,
+                max_wheel_accel=accel,
+            )
+        except ParameterError as exc:  # wheels at one place, a ctrlrange of "0 20"
+            hint = {"track_width": "the wheels' distance across the robot",
+                    "max_wheel_speed": "the smaller end of the wheels' ctrlrange, which "
+                                       "must run from below 0 to above it"}.get(
+                exc.parameter or "", "read from the wheels")
+            raise ModelError(f"robot wheels: {exc} ({hint})") from None
 
         footprint = _lookup(model, mujoco.mjtObj.mjOBJ_GEOM, model.ngeom, prefix, FOOTPRINT, "geom")
         _check_footprint(model, data, footprint, body, chassis_rot)
