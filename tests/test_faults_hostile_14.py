@@ -99,3 +99,37 @@ def test_a_robot_whose_wheels_make_no_drive_is_named(tmp_path, capsys, old, new,
     assert main(["run", "--world", "empty", "--time-limit", "0.2", "--no-record",
                  "--robot", str(robot)]) == 2
     assert one_error(capsys) == f"apf-mj: error: robot file {robot}: {says}"
+
+
+@pytest.mark.parametrize(("key", "value", "says"), [
+    ("grid", {"eta": ["1", "2"]}, "grid eta must be a list of numbers, got ['1', '2']"),
+    ("grid", {"eta": "12"}, "grid eta must be a list of numbers, got '12'"),
+    ("grid", {}, "no parameter swept: a sweep sweeps at least one"),
+    ("grid", {"eta": []}, "grid eta: no values, in []"),
+    ("grid", {"eta": [1, 1]}, "grid eta: a value is repeated, in [1, 1]"),
+    ("seeds", "2", "seeds must be a whole number, got '2'"),
+    ("seeds", 2.7, "seeds must be a whole number, got 2.7"),
+    ("record", "false", "record must be true or false, got 'false'"),
+    ("time_limit", "1", "time_limit must be a number, got '1'"),
+    ("worlds", "abc", "worlds must be a list of paths, got 'abc'"),
+    ("worlds", [], "1 seeds, 1 methods and 0 worlds: give at least 1 of each"),
+    ("robot", None, "robot must be a path, got None"),
+])
+def test_resume_refuses_a_sweep_plan_of_the_wrong_types(tmp_path, capsys, key, value, says):
+    import json
+
+    # Before: string grid values and an empty grid were tracebacks; seeds "2" and 2.7 ran as
+    # 2, record "false" recorded every run, worlds "abc" were the worlds a, b and c.
+    out = tmp_path / "s"
+    assert main(["sweep", "--suite", "basic", "--methods", "modified", "--jobs", "1",
+                 "--time-limit", "0.2", "--no-plots", "--grid", "eta=1", "--out",
+                 str(out)]) == 0
+    plan = json.loads((out / "sweep.json").read_text())
+    plan[key] = value
+    (out / "sweep.json").write_text(json.dumps(plan))
+    (out / "runs.jsonl").unlink()
+    capsys.readouterr()
+    assert main(["sweep", "--resume", str(out), "--jobs", "1", "--no-plots"]) == 2
+    assert one_error(capsys) == (f"apf-mj: error: --resume: {out / 'sweep.json'}: not a sweep "
+                                 f"plan ({says})")
+    assert not (out / "runs.jsonl").exists()

@@ -11,7 +11,7 @@ from __future__ import annotations
 import itertools
 import math
 import zlib
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,6 +22,7 @@ from apf_mj.bench import jobs
 from apf_mj.errors import InputError, ParameterError
 from apf_mj.model.world import Pose2D, load_scenario
 from apf_mj.nav.methods import Settings, check_method
+from apf_mj.nav.params import is_number
 from apf_mj.sim.config import RunConfig
 
 MAX_RUNS = 1_000_000
@@ -163,9 +164,15 @@ class Plan:
             ParameterError: An unknown method or parameter, a value out of its range, a bad
                 time limit, or fewer than 1 seed.
         """
-        if self.seeds < 1 or not self.methods:
-            raise ParameterError(f"{self.seeds} seeds and {len(self.methods)} methods: give at "
-                                 "least 1 of each")
+        if self.seeds < 1 or not self.methods or not self.worlds:
+            raise ParameterError(f"{self.seeds} seeds, {len(self.methods)} methods and "
+                                 f"{len(self.worlds)} worlds: give at least 1 of each")
+        if not self.grid.axes:
+            raise ParameterError("no parameter swept: a sweep sweeps at least one")
+        for name, values in self.grid.axes:
+            if not values or len(set(values)) != len(values):
+                fault = "a value is repeated" if values else "no values"
+                raise ParameterError(f"grid {name}: {fault}, in {list(values)}")
         for method in self.methods:
             check_method(method)
         RunConfig(time_limit=self.time_limit)
@@ -214,12 +221,44 @@ class Plan:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> Plan:
-        """The plan :meth:`to_dict` saved."""
-        grid = Grid(tuple((k, tuple(v)) for k, v in dict(data["grid"]).items()))
-        return cls(tuple(Path(w) for w in data["worlds"]), Path(data["robot"]),
-                   tuple(data["methods"]), grid, int(data["seeds"]),
-                   tuple(dict(data["base"]).items()), float(data["time_limit"]),
-                   bool(data["record"]))
+        """The plan :meth:`to_dict` saved, each value of the type it was saved as.
+
+        Raises:
+            KeyError: A key is missing.
+            ParameterError: A value of another type: a number as a string (``"2"``), a
+                ``record`` of ``"false"`` (which would be true), a list that is a string.
+        """
+        if not isinstance(data, Mapping):
+            raise ParameterError(f"a JSON object of the plan's keys, not {type(data).__name__}")
+
+        def typed(label: str, value: Any, ok: Callable[[Any], bool], what: str) -> Any:
+            if not ok(value):
+                raise ParameterError(f"{label} must be {what}, got {value!r}")
+            return value
+
+        def texts(v: Any) -> bool:
+            return isinstance(v, list) and all(isinstance(t, str) and t for t in v)
+
+        def numbers(v: Any) -> bool:
+            return isinstance(v, list) and all(is_number(n) for n in v)
+
+        grid = typed("grid", data["grid"], lambda v: isinstance(v, dict), "an object")
+        axes = tuple((name, tuple(typed(f"grid {name}", values, numbers, "a list of numbers")))
+                     for name, values in grid.items())
+        worlds = typed("worlds", data["worlds"], texts, "a list of paths")
+        return cls(tuple(Path(w) for w in worlds),
+                   Path(typed("robot", data["robot"], lambda v: isinstance(v, str) and v != "",
+                              "a path")),
+                   tuple(typed("methods", data["methods"], texts, "a list of methods")),
+                   Grid(axes),
+                   typed("seeds", data["seeds"], lambda v: is_number(v) and isinstance(v, int),
+                         "a whole number"),
+                   tuple((name, typed(f"base {name}", value, is_number, "a number"))
+                         for name, value in typed("base", data["base"], lambda v: isinstance(
+                             v, dict), "an object").items()),
+                   typed("time_limit", data["time_limit"], is_number, "a number"),
+                   typed("record", data["record"], lambda v: isinstance(v, bool),
+                         "true or false"))
 
 
 def _file_name(run_id: str) -> str:
