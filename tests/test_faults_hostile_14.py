@@ -112,7 +112,7 @@ def test_a_robot_whose_wheels_make_no_drive_is_named(tmp_path, capsys, old, new,
     ("record", "false", "record must be true or false, got 'false'"),
     ("time_limit", "1", "time_limit must be a number, got '1'"),
     ("worlds", "abc", "worlds must be a list of paths, got 'abc'"),
-    ("worlds", [], "1 seeds, 1 methods and 0 worlds: give at least 1 of each"),
+    ("worlds", [], "no worlds: a sweep runs in at least one"),
     ("robot", None, "robot must be a path, got None"),
 ])
 def test_resume_refuses_a_sweep_plan_of_the_wrong_types(tmp_path, capsys, key, value, says):

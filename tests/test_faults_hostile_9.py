@@ -201,7 +201,7 @@ def test_a_sweep_of_more_runs_than_can_be_planned_is_refused_at_once(tmp_path, c
 
 @pytest.mark.parametrize(("change", "said"), [
     # Before: a traceback-free line that named no file: "parameter eta must be a number".
-    ({"grid": {"eta": "x"}}, "parameter eta must be a number, got 'x'"),
+    ({"grid": {"eta": "x"}}, "grid eta must be a list of numbers, got 'x'"),
     ({"base": {"eta": -5}}, "parameter eta must be > 0, got -5.0"),
     # Before: the sweep ran, every run an error record, and exit 0.
     ({"methods": ["nosuch"]}, "unknown method 'nosuch'; known: classic, modified, escape, "

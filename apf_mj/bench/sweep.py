@@ -164,9 +164,11 @@ class Plan:
             ParameterError: An unknown method or parameter, a value out of its range, a bad
                 time limit, or fewer than 1 seed.
         """
-        if self.seeds < 1 or not self.methods or not self.worlds:
-            raise ParameterError(f"{self.seeds} seeds, {len(self.methods)} methods and "
-                                 f"{len(self.worlds)} worlds: give at least 1 of each")
+        if self.seeds < 1 or not self.methods:
+            raise ParameterError(f"{self.seeds} seeds and {len(self.methods)} methods: give at "
+                                 "least 1 of each")
+        if not self.worlds:
+            raise ParameterError("no worlds: a sweep runs in at least one")
         if not self.grid.axes:
             raise ParameterError("no parameter swept: a sweep sweeps at least one")
         for name, values in self.grid.axes:
@@ -256,7 +258,7 @@ class Plan:
                    tuple((name, typed(f"base {name}", value, is_number, "a number"))
                          for name, value in typed("base", data["base"], lambda v: isinstance(
                              v, dict), "an object").items()),
-                   typed("time_limit", data["time_limit"], is_number, "a number"),
+                   float(typed("time_limit", data["time_limit"], is_number, "a number")),
                    typed("record", data["record"], lambda v: isinstance(v, bool),
                          "true or false"))
 
