@@ -83,13 +83,17 @@ def _settings(settings: Settings | Mapping[str, float] | None, profile: str | No
 
     if profile is not None:
         _path(profile, "profile", "a shipped profile's name or a TOML file")
-    base = load_profile(str(profile)) if profile else Settings()
     if isinstance(settings, Settings):
+        if profile is not None:  # it holds every value: the profile's would all be dropped
+            raise ParameterError(f"{label}: a Settings holds every value, so profile "
+                                 f"{profile!r} would do nothing; give the profile and a mapping "
+                                 "of the names to set on top of it, or the Settings alone")
         return settings
+    base = load_profile(str(profile)) if profile else Settings()
     if settings is not None and not isinstance(settings, Mapping):
         raise ParameterError(f"{label} must be Settings, a mapping of names to numbers or "
                              f"None, not {type(settings).__name__}")
-    return base.with_values(dict(settings or {}))
+    return base.with_values(dict(settings or {}), text=False)
 
 
 def _is_method(name: str) -> bool:
@@ -148,7 +152,8 @@ def simulate(
         robot: A shipped robot's name (``diffbot``, ``jackal``) or a robot MJCF file.
         method: One of :data:`~apf_mj.nav.methods.METHOD_NAMES`, or a learned policy,
             ``policy:PATH.zip`` or ``policy:MODULE:FUNCTION`` (:mod:`apf_mj.nav.policy_spec`).
-        settings: Settings, or values by name (``{"eta": 1.5}``) on top of ``profile``.
+        settings: Settings (without ``profile``), or values by name, numbers
+            (``{"eta": 1.5}``), on top of ``profile``.
         profile: A shipped profile's name (``barn``) or a TOML file.
         record: An MCAP file to record the run to; none if not given.
         start: Start pose (x [m], y [m], yaw [rad]); the world's ``start`` site if not given.
@@ -268,7 +273,8 @@ def run_bench(
             :data:`~apf_mj.nav.methods.METHOD_NAMES`, or learned policies, ``policy:PATH.zip``
             (Stable-Baselines3) or ``policy:MODULE:FUNCTION`` (:mod:`apf_mj.nav.policy_spec`).
         robot: A shipped robot's name or a robot MJCF file.
-        settings: Settings, or values by name, on top of ``profile``.
+        settings: Settings (without ``profile``), or values by name, numbers, on top of
+            ``profile``.
         profile: A shipped profile's name or a TOML file.
         time_limit: Simulated-time limit of each run [s].
         jobs: Worker processes; 1 runs everything in this process.

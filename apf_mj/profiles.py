@@ -63,12 +63,7 @@ def load_profile(name: str, base: Settings | None = None) -> Settings:
     values = data["settings"]
     if not isinstance(values, dict):
         raise InputError(f"profile {path}: [settings] must be a table of names and numbers")
-    known = Settings().values()
-    for key, value in values.items():
-        if key in known and isinstance(value, str):  # --set's text is parsed; a file's is not
-            raise InputError(f"profile {path}: {key} is the string {value!r}, not a number; "
-                             "write a number without quotes")
-    try:
-        return (base or Settings()).with_values(values)
+    try:  # numbers, as TOML has them: eta = "1.5" is no number (--set's text is parsed)
+        return (base or Settings()).with_values(values, text=False)
     except ParameterError as exc:
         raise InputError(f"profile {path}: {exc}") from None

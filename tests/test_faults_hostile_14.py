@@ -49,8 +49,8 @@ def test_a_profile_giving_a_number_as_a_string_is_refused(tmp_path, capsys, text
     profile.write_text(f"[settings]\neta = {text}\n")
     assert main(["run", "--world", "empty", "--time-limit", "0.2", "--no-record",
                  "--profile", str(profile)]) == 2
-    assert one_error(capsys) == (f"apf-mj: error: --profile: profile {profile}: eta is the "
-                                 f"string {text[1:-1]!r}, not a number; write a number "
+    assert one_error(capsys) == (f"apf-mj: error: --profile: profile {profile}: parameter eta "
+                                 f"must be a number, not the string {text[1:-1]!r}; write it "
                                  "without quotes")
 
 
@@ -133,3 +133,26 @@ def test_resume_refuses_a_sweep_plan_of_the_wrong_types(tmp_path, capsys, key, v
     assert one_error(capsys) == (f"apf-mj: error: --resume: {out / 'sweep.json'}: not a sweep "
                                  f"plan ({says})")
     assert not (out / "runs.jsonl").exists()
+
+
+def test_the_api_refuses_a_setting_given_as_a_string():
+    import apf_mj
+    from apf_mj.errors import ParameterError
+
+    # Before: {"eta": "1.5"} ran as eta 1.5, and {"carve": "x"} said "got 'x'".
+    with pytest.raises(ParameterError, match="parameter eta must be a number, not the "
+                                             "string '1.5'; write it without quotes"):
+        apf_mj.simulate("empty", settings={"eta": "1.5"})
+    with pytest.raises(ParameterError, match="parameter carve must be a whole number, not the "
+                                             "string '2'"):
+        apf_mj.run_bench(["basic"], ["modified"], settings={"carve": "2"})
+
+
+def test_the_api_refuses_a_whole_settings_with_a_profile_it_would_drop():
+    import apf_mj
+    from apf_mj.errors import ParameterError
+
+    # Before: the profile was read, then dropped without a word: the run had none of it.
+    with pytest.raises(ParameterError, match="settings: a Settings holds every value, so "
+                                             "profile 'barn' would do nothing"):
+        apf_mj.simulate("empty", settings=apf_mj.Settings(), profile="barn")

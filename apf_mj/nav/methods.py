@@ -90,14 +90,15 @@ class Settings:
     :func:`controller_for` hands it to the run with the controller (``scan_noise``)."""
     track: TrackParams = field(default_factory=TrackParams)
 
-    def with_values(self, values: Mapping[str, str | float]) -> Settings:
-        """A copy with the named settings replaced.
+    def with_values(self, values: Mapping[str, str | float], text: bool = True) -> Settings:
+        """A copy with the named settings replaced; strings parsed as numbers if ``text``.
 
         Raises:
-            ParameterError: A name is unknown or a value is not a number in range.
+            ParameterError: A name is unknown or a value is not a number in range (or, unless
+                ``text``, a string).
         """
         groups = [getattr(self, f.name) for f in dataclasses.fields(self)]
-        return Settings(*override(groups, values))
+        return Settings(*override(groups, values, text))
 
     def for_world(self, moving: bool) -> Settings:
         """These settings for a run in a world that moves (movers or several robots) or not.

@@ -18,11 +18,13 @@ def field_names(instance: Any) -> tuple[str, ...]:
     return tuple(f.name for f in dataclasses.fields(instance))
 
 
-def override(instances: Sequence[Any], values: Mapping[str, str | float]) -> list[Any]:
+def override(instances: Sequence[Any], values: Mapping[str, str | float],
+             text: bool = True) -> list[Any]:
     """Copies of frozen dataclasses with some fields replaced by name.
 
-    Each name must belong to exactly one of ``instances``; string values are parsed as numbers.
-    The dataclasses validate the result.
+    Each name must belong to exactly one of ``instances``; string values are parsed as numbers
+    if ``text`` (``--set``'s, text by nature), and refused if not (a profile's, the Python
+    API's: ``eta = "1.5"`` is a number in quotes). The dataclasses validate the result.
 
     Raises:
         ParameterError: A name is unknown or a value is not a number (or out of range).
@@ -42,6 +44,10 @@ def override(instances: Sequence[Any], values: Mapping[str, str | float]) -> lis
             raise ParameterError(f"unknown parameter {name!r}{hint}; known: "
                                  f"{', '.join(owners)}")
         current = getattr(instances[owners[name]], name)
+        kind = "a whole number" if isinstance(current, int) else "a number"
+        if isinstance(raw, str) and not text:
+            raise ParameterError(f"parameter {name} must be {kind}, not the string {raw!r}; "
+                                 "write it without quotes", name)
         try:
             whole = isinstance(current, int) and not isinstance(current, bool)
             if isinstance(raw, bool):  # TOML's true is no number, though Python takes it as 1
@@ -54,7 +60,6 @@ def override(instances: Sequence[Any], values: Mapping[str, str | float]) -> lis
                 digits = isinstance(raw, str) and raw.strip().lstrip("+-").isdigit()
                 value = int(raw) if digits or isinstance(raw, int) else int(value)
         except (TypeError, ValueError, OverflowError):
-            kind = "a whole number" if isinstance(current, int) else "a number"
             raise ParameterError(f"parameter {name} must be {kind}, got {raw!r}") from None
         changes[owners[name]][name] = value
     return [dataclasses.replace(instance, **change) if change else instance
