@@ -156,3 +156,17 @@ def test_the_api_refuses_a_whole_settings_with_a_profile_it_would_drop():
     with pytest.raises(ParameterError, match="settings: a Settings holds every value, so "
                                              "profile 'barn' would do nothing"):
         apf_mj.simulate("empty", settings=apf_mj.Settings(), profile="barn")
+
+
+def test_the_rl_environments_refuse_a_setting_given_as_a_string():
+    pytest.importorskip("gymnasium", reason="the rl extra (gymnasium) is not installed")
+    pytest.importorskip("pettingzoo", reason="the rl extra (pettingzoo) is not installed")
+    from apf_mj.errors import ParameterError
+    from apf_mj.rl import parallel_env
+    from apf_mj.rl.env import NavigateEnv
+
+    # Before: {"eta": "1.5"} was taken as 1.5, where simulate now refuses it.
+    with pytest.raises(ParameterError, match="parameter eta must be a number, not the string"):
+        NavigateEnv(world="empty", settings={"eta": "1.5"})
+    with pytest.raises(ParameterError, match="parameter eta must be a number, not the string"):
+        parallel_env(worlds="swap", settings={"eta": "1.5"})

@@ -77,7 +77,7 @@ class NavigateEnv(gymnasium.Env, AgentRun):
         if render_mode is not None:
             check_render_size(render_size)
         self.source = WorldSource(chosen, robot, random_worlds)
-        given = Settings().with_values(settings if settings is not None else {})
+        given = Settings().with_values(settings if settings is not None else {}, text=False)
         # The policy's settings: the ones given, the safety layer as ``safety`` asks. The
         # expert runs as its method runs anywhere: with its safety layer, unless the settings
         # given switch it off.

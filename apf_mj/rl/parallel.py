@@ -96,7 +96,8 @@ class NavigateParallelEnv(ParallelEnv):
         self.render_mode = None
         self.source = FleetSource(worlds, robot, robots)
         self.config, self.max_episode_steps = config, max_episode_steps
-        given = Settings().with_values(settings if settings is not None else {}).for_world(True)
+        given = Settings().with_values(settings if settings is not None else {},
+                                       text=False).for_world(True)
         policy = given.with_values({"safety": 1 if flag(safety, "safety") else 0})
         probe = self.source.choose(0).fleet  # the first listed world, or seed 0's scene
         self.possible_agents: list[str] = list(probe.names)
