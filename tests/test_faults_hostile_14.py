@@ -170,3 +170,13 @@ def test_the_rl_environments_refuse_a_setting_given_as_a_string():
         NavigateEnv(world="empty", settings={"eta": "1.5"})
     with pytest.raises(ParameterError, match="parameter eta must be a number, not the string"):
         parallel_env(worlds="swap", settings={"eta": "1.5"})
+
+
+@pytest.mark.parametrize("name", ["run.mp4", "run.MKV"])
+def test_run_refuses_a_recording_named_as_a_video(tmp_path, capsys, name):
+    # Before: an MCAP file was written under the video's name (and --video refuses .mcap).
+    out = tmp_path / name
+    assert main(["run", "--world", "empty", "--time-limit", "0.2", "--out", str(out)]) == 2
+    assert one_error(capsys) == (f"apf-mj: error: --out {out}: a video's name, but --out "
+                                 f"records MCAP (FILE.mcap); --video {out} writes a video")
+    assert list(tmp_path.iterdir()) == []

@@ -293,13 +293,19 @@ def recording_target(args: argparse.Namespace, world_name: str) -> tuple[Path | 
     """The file ``--out`` and ``--no-record`` ask for (None: no recording), and its label.
 
     Raises:
-        InputError: Both are given, or the default's logs folder cannot be created.
+        InputError: Both are given, ``--out`` ends as a video does (``.mp4``), or the
+            default's logs folder cannot be created.
     """
     if args.no_record and args.out is not None:
         raise InputError("--out goes with recording; drop --no-record or --out")
     if args.no_record:
         return None, "recording"
     if args.out is not None:
+        from apf_mj.record.video import CONTAINERS
+
+        if args.out.suffix.lower() in CONTAINERS:  # an MCAP file of a video's name
+            raise InputError(f"--out {args.out}: a video's name, but --out records MCAP "
+                             f"(FILE.mcap); --video {args.out} writes a video")
         return args.out, "--out"
     return default_recording(world_name, args.method), "recording"
 
