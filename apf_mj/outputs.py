@@ -347,6 +347,9 @@ def write_whole(target: Path | str, data: bytes | str, overwrite: bool = False,
                 inputs: Sequence[Path | str] = (), label: str = "output") -> Path:
     """Write ``data`` to ``target`` whole or not at all.
 
+    A stop meanwhile (Ctrl-C, SIGTERM: a :class:`KeyboardInterrupt`) removes the partial
+    file too: half of a whole is no output, and it would stop the next write without --force.
+
     Raises:
         OutputError: As :class:`OutputFile`.
         WriteFailed: The write fails (the partial file is removed).
@@ -359,6 +362,9 @@ def write_whole(target: Path | str, data: bytes | str, overwrite: bool = False,
         # Not "what was written is in ...": that partial file is gone now.
         reason = str(exc).split("; what was written is in")[0]
         raise WriteFailed(f"{reason}; nothing was written") from None
+    except BaseException:
+        output.discard()
+        raise
     return output.commit()
 
 

@@ -180,3 +180,20 @@ def test_run_refuses_a_recording_named_as_a_video(tmp_path, capsys, name):
     assert one_error(capsys) == (f"apf-mj: error: --out {out}: a video's name, but --out "
                                  f"records MCAP (FILE.mcap); --video {out} writes a video")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_world_write_stopped_part_way_leaves_no_partial_file(tmp_path, capsys, monkeypatch):
+    import apf_mj.outputs as outputs
+
+    def stopped(fd: int) -> None:
+        raise KeyboardInterrupt("SIGTERM")  # as the handler raises it, while the disk syncs
+
+    # Before: w.xml.partial stayed, and the same command then said "w.xml.partial was left by
+    # a writer that was stopped; salvage or delete it first" of a world of a few kilobytes.
+    monkeypatch.setattr(outputs.os, "fsync", stopped)
+    assert main(["world", "swap", "-o", str(tmp_path / "w.xml")]) == 143
+    assert list(tmp_path.iterdir()) == []
+    monkeypatch.undo()
+    capsys.readouterr()
+    assert main(["world", "swap", "-o", str(tmp_path / "w.xml")]) == 0
+    assert [p.name for p in tmp_path.iterdir()] == ["w.xml"]
