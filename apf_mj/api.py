@@ -177,6 +177,10 @@ def simulate(
     target = None if record is None else _path(record, "record")
     if target is not None and names_a_folder(str(record)):  # the Path would drop the slash
         raise ParameterError(f"record must be a file path, got {record!r}, a folder's path")
+    if target is not None:
+        from apf_mj.record.video import check_not_video
+
+        check_not_video(target, "record")
     case = scenario(world, robot, start, goal)
     chosen = _settings(settings, profile).for_world(bool(case.movers))
     controller = controller_for(case.robot, method, chosen)

@@ -177,9 +177,22 @@ def test_run_refuses_a_recording_named_as_a_video(tmp_path, capsys, name):
     # Before: an MCAP file was written under the video's name (and --video refuses .mcap).
     out = tmp_path / name
     assert main(["run", "--world", "empty", "--time-limit", "0.2", "--out", str(out)]) == 2
-    assert one_error(capsys) == (f"apf-mj: error: --out {out}: a video's name, but --out "
-                                 f"records MCAP (FILE.mcap); --video {out} writes a video")
+    assert one_error(capsys) == (f"apf-mj: error: --out {out}: named as a video "
+                                 f"({out.suffix}), but it is an MCAP recording; name it "
+                                 f"FILE.mcap, or give --video {out} for a video")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_recover_refuses_a_target_named_as_a_video(tmp_path, capsys):
+    # Before: the salvaged MCAP was written as rec.mp4.
+    source = tmp_path / "in.mcap"
+    assert main(["run", "--world", "empty", "--time-limit", "0.2", "--out", str(source)]) == 1
+    capsys.readouterr()
+    assert main(["recover", str(source), str(tmp_path / "rec.mp4")]) == 2
+    assert one_error(capsys) == (f"apf-mj: error: recovered file {tmp_path / 'rec.mp4'}: named "
+                                 "as a video (.mp4), but it is an MCAP recording; name it "
+                                 "FILE.mcap")
+    assert [p.name for p in tmp_path.iterdir()] == ["in.mcap"]
 
 
 def test_a_world_write_stopped_part_way_leaves_no_partial_file(tmp_path, capsys, monkeypatch):
@@ -197,3 +210,12 @@ def test_a_world_write_stopped_part_way_leaves_no_partial_file(tmp_path, capsys,
     capsys.readouterr()
     assert main(["world", "swap", "-o", str(tmp_path / "w.xml")]) == 0
     assert [p.name for p in tmp_path.iterdir()] == ["w.xml"]
+
+
+def test_simulate_refuses_a_recording_named_as_a_video(tmp_path):
+    import apf_mj
+    from apf_mj.errors import InputError
+
+    with pytest.raises(InputError, match=r"record .*run\.mov: named as a video \(\.mov\)"):
+        apf_mj.simulate("empty", record=tmp_path / "run.mov")
+    assert list(tmp_path.iterdir()) == []

@@ -301,11 +301,9 @@ def recording_target(args: argparse.Namespace, world_name: str) -> tuple[Path | 
     if args.no_record:
         return None, "recording"
     if args.out is not None:
-        from apf_mj.record.video import CONTAINERS
+        from apf_mj.record.video import check_not_video
 
-        if args.out.suffix.lower() in CONTAINERS:  # an MCAP file of a video's name
-            raise InputError(f"--out {args.out}: a video's name, but --out records MCAP "
-                             f"(FILE.mcap); --video {args.out} writes a video")
+        check_not_video(args.out, "--out", f", or give --video {args.out} for a video")
         return args.out, "--out"
     return default_recording(world_name, args.method), "recording"
 

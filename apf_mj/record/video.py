@@ -32,6 +32,18 @@ CONTAINERS = {".mp4": "mp4", ".m4v": "mp4", ".mov": "mov", ".mkv": "matroska",
 """The containers a video file's suffix names: FFmpeg's muxer for each."""
 
 
+def check_not_video(path: Path, label: str, instead: str = "") -> None:
+    """Refuse an MCAP output named as a video (``run.mp4``), as a video named ``.mcap`` is.
+
+    Raises:
+        InputError: ``label path: named as a video (.mp4), but it is an MCAP recording; ...``
+            with ``instead`` (what to give for a video) at the end.
+    """
+    if path.suffix.lower() in CONTAINERS:
+        raise InputError(f"{label} {path}: named as a video ({path.suffix}), but it is an MCAP "
+                         f"recording; name it FILE.mcap{instead}")
+
+
 class VideoFile:
     """An open video file that takes RGB frames.
 
