@@ -219,3 +219,37 @@ def test_simulate_refuses_a_recording_named_as_a_video(tmp_path):
     with pytest.raises(InputError, match=r"record .*run\.mov: named as a video \(\.mov\)"):
         apf_mj.simulate("empty", record=tmp_path / "run.mov")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_long_mover_route_is_checked_piece_by_piece_near_its_obstacles(tmp_path, monkeypatch):
+    import apf_mj.model.world as world
+
+    # Before: the whole route at once against every obstacle: 25 crates and a 76 km route
+    # (coordinates within the 1e4 m limit) held 9 GB to load.
+    crates = "".join(f'<geom type="box" size="0.2 0.2 0.5" pos="{x} {y} 0.5"/>'
+                     for x in range(2, 12, 2) for y in range(-6, 7, 3))
+    (tmp_path / "w.xml").write_text(f"""<mujoco><worldbody>
+  <geom name="floor" type="plane" size="10 10 0.05"/>
+  <site name="start" pos="0 0 0"/><site name="goal" pos="5 0 0"/>{crates}
+  <body name="p" mocap="true" pos="3 3 0.85"><geom type="capsule" size="0.25 0.6"/></body>
+</worldbody><custom><text name="apf_mj:mover:p"
+  data="motion=path points=-9999,-9000;9999,-9000;9999,9000;-9999,9000 speeds=1"/></custom>
+</mujoco>""")
+    sizes = []
+    original = world.first_containing
+
+    def counted(obstacles, points):
+        sizes.append(len(obstacles) * len(points))
+        return original(obstacles, points)
+
+    monkeypatch.setattr(world, "first_containing", counted)
+    load_scenario(tmp_path / "w.xml", default_robot())
+    assert sizes and max(sizes) <= 25 * 4 * 400  # obstacles x heights x one piece's points
+    # And a route through a crate is still refused, where it enters.
+    (tmp_path / "w.xml").write_text((tmp_path / "w.xml").read_text().replace(
+        "-9999,-9000;9999,-9000;9999,9000;-9999,9000", "-30,-6;30,-6"))
+    from apf_mj.errors import ModelError
+
+    with pytest.raises(ModelError, match=r"its path runs through obstacle 'geom 1' at "
+                                         r"\(1\.80, -6\.00\)"):
+        load_scenario(tmp_path / "w.xml", default_robot())

@@ -10,6 +10,7 @@ stays where it is. The loop moves it (:mod:`apf_mj.sim.moving`).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import mujoco
@@ -160,29 +161,47 @@ def check_routes(model: mujoco.MjModel, data: mujoco.MjData, movers: tuple[Mover
     """
     from apf_mj.model.world import first_containing  # it imports this module
 
-    for mover in movers:
-        if mover.spec.motion != "path" or not obstacles:
-            continue
+    paths = [m for m in movers if m.spec.motion == "path"]
+    if not paths or not obstacles:
+        return
+    bounds = np.array([np.concatenate(o.footprint_bounds()) for o in obstacles])
+    for mover in paths:
         geoms = list(mover.geoms)
         centre = data.geom_xpos[geoms, 2] + model.geom_aabb[geoms, 2]
         half = np.abs(model.geom_aabb[geoms, 5])
         heights = np.linspace(max(float((centre - half).min()), 0.01),
                               max(float((centre + half).max()), 0.01), 4)
         _, knots = polyline(mover.spec)
-        line = np.vstack([a + np.linspace(0.0, 1.0, max(2, math.ceil(
-            math.dist(a, b) / ROUTE_STEP) + 1))[:, None] * (b - a)
-            for a, b in zip(knots[:-1], knots[1:], strict=True)])
-        obstacle = first_containing(obstacles, np.c_[np.repeat(line, len(heights), axis=0),
-                                                     np.tile(heights, len(line))])
-        if obstacle is None:
-            continue
-        for xy in line:  # the first place it enters
-            if first_containing([obstacle], np.c_[np.tile(xy, (len(heights), 1)),
-                                                   heights]) is not None:
-                raise ModelError(
-                    f"{where}: mover {mover.name!r}: its path runs through obstacle "
-                    f"{obstacle.name!r} at ({xy[0]:.2f}, {xy[1]:.2f}); nothing stops a path "
-                    "mover, so give it points whose segments clear the obstacles")
+        for line in _route_pieces(knots):
+            # Only the obstacles near this piece: a route of kilometres past thousands of
+            # obstacles, all at once, held gigabytes.
+            lo, hi = line.min(axis=0), line.max(axis=0)
+            near = [obstacles[i] for i in np.flatnonzero(
+                np.all(bounds[:, :2] <= hi, axis=1) & np.all(bounds[:, 2:] >= lo, axis=1))]
+            obstacle = first_containing(near, np.c_[np.repeat(line, len(heights), axis=0),
+                                                    np.tile(heights, len(line))])
+            if obstacle is None:
+                continue
+            for xy in line:  # the first place it enters
+                if first_containing([obstacle], np.c_[np.tile(xy, (len(heights), 1)),
+                                                       heights]) is not None:
+                    raise ModelError(
+                        f"{where}: mover {mover.name!r}: its path runs through obstacle "
+                        f"{obstacle.name!r} at ({xy[0]:.2f}, {xy[1]:.2f}); nothing stops a "
+                        "path mover, so give it points whose segments clear the obstacles")
+
+
+ROUTE_PIECE = 400
+"""Most points of a route checked at once (20 m at :data:`ROUTE_STEP`)."""
+
+
+def _route_pieces(knots: np.ndarray) -> Iterator[np.ndarray]:
+    """A route's points every :data:`ROUTE_STEP` along its segments, (M, 2) at a time [m]."""
+    for a, b in zip(knots[:-1], knots[1:], strict=True):
+        steps = max(2, math.ceil(math.dist(a, b) / ROUTE_STEP) + 1)
+        for first in range(0, steps, ROUTE_PIECE):
+            t = np.arange(first, min(first + ROUTE_PIECE, steps)) / (steps - 1)
+            yield a + t[:, None] * (b - a)
 
 
 def walls_of(obstacles: tuple, limit: float = 1e3) -> Walls:
