@@ -253,3 +253,14 @@ def test_a_long_mover_route_is_checked_piece_by_piece_near_its_obstacles(tmp_pat
     with pytest.raises(ModelError, match=r"its path runs through obstacle 'geom 1' at "
                                          r"\(1\.80, -6\.00\)"):
         load_scenario(tmp_path / "w.xml", default_robot())
+
+
+@pytest.mark.parametrize("layout", [[], ["--layout", "rooms"]])
+def test_a_mover_speed_that_rounds_to_zero_is_refused_as_the_option(tmp_path, capsys, layout):
+    # Before: "mover 'mover_00': every speed must be above 0 and at most 5 m/s", naming no
+    # option, of 1e-300, which is above 0: the world file rounds speeds to 0.001 m/s.
+    assert main(["world", "random", *layout, "--movers", "1", "--mover-speed", "1e-300",
+                 "-o", str(tmp_path / "w.xml")]) == 2
+    assert one_error(capsys) == ("apf-mj: error: --mover-speed: mover speeds are written to "
+                                 "0.001 m/s, so LO must be at least 0.001, got 1e-300")
+    assert list(tmp_path.iterdir()) == []

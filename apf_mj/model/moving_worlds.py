@@ -58,6 +58,13 @@ class MoverParams:
         if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= hi <= MAX_SPEED):
             raise ParameterError(f"mover speeds must satisfy 0 < LO <= HI <= {MAX_SPEED:g} m/s, "
                                  f"got {lo:g}-{hi:g}", "speed")
+        if lo < SPEED_STEP:  # written rounded: 1e-300 became 0, which the world refused
+            raise ParameterError(f"mover speeds are written to {SPEED_STEP:g} m/s, so LO must "
+                                 f"be at least {SPEED_STEP:g}, got {lo:g}", "speed")
+
+
+SPEED_STEP = 0.001
+"""To what a generated mover's speed is rounded in the world file [m/s]."""
 
 
 def mover_elements(spec: MoverSpec, kind: str, size: Sequence[float], start: Sequence[float],
@@ -102,7 +109,7 @@ def curve_movers(rng: np.random.Generator, params: MoverParams, lower: Sequence[
         points = rng.uniform(lo, hi, (n, 2))
         while math.dist(points[0], start[:2]) < KEEP_AWAY:
             points[0] = rng.uniform(lo, hi)
-        speeds = tuple(round(float(v), 3) for v in rng.uniform(*params.speed, n))
+        speeds = tuple(round(float(v), 3) for v in rng.uniform(*params.speed, n))  # SPEED_STEP
         r = round(float(rng.uniform(*radius)), 3)
         spec = MoverSpec(f"mover_{k:02d}", "curve",
                          tuple((round(float(x), 3), round(float(y), 3)) for x, y in points),
@@ -188,7 +195,7 @@ def people(rng: np.random.Generator, params: MoverParams, anchors: np.ndarray,
         if route is None:
             continue
         begin = (float(anchors[a][0]), float(anchors[a][1]))
-        speed = round(float(rng.uniform(*params.speed)), 3)
+        speed = round(float(rng.uniform(*params.speed)), 3)  # SPEED_STEP
         spec = MoverSpec(f"person_{len(found):02d}", "person", (begin, *route), (speed,),
                          "bounce")
         found.append(mover_elements(spec, "person", (PERSON_RADIUS, PERSON_HEIGHT),
