@@ -264,3 +264,16 @@ def test_a_mover_speed_that_rounds_to_zero_is_refused_as_the_option(tmp_path, ca
     assert one_error(capsys) == ("apf-mj: error: --mover-speed: mover speeds are written to "
                                  "0.001 m/s, so LO must be at least 0.001, got 1e-300")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_sweep_refuses_a_batch_that_no_method_of_it_can_use(tmp_path, capsys):
+    # Before: --batch 4 with escape alone ran every run one by one, without a word.
+    out = tmp_path / "s"
+    assert main(["sweep", "--suite", "empty", "--methods", "escape", "--grid", "eta=1",
+                 "--batch", "4", "--jobs", "1", "--time-limit", "0.2", "--no-plots",
+                 "--out", str(out)]) == 2
+    assert one_error(capsys) == (
+        "apf-mj: error: --batch steps runs of a field method (classic, modified) together; the "
+        "sweep's methods (escape) have none, so it would do nothing: drop --batch or add a "
+        "field method")
+    assert list(tmp_path.iterdir()) == []

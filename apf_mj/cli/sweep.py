@@ -94,6 +94,16 @@ def _plan(args: argparse.Namespace):
                 tuple(common.settings(args).values().items()), args.time_limit, args.record)
 
 
+def _check_batch(batch: int, methods: tuple[str, ...]) -> None:
+    """Refuse ``--batch`` over methods of which none runs batched: it would do nothing."""
+    from apf_mj.sim.batch import batchable_method
+
+    if batch > 1 and not any(batchable_method(m) for m in methods):
+        raise InputError(f"--batch steps runs of a field method (classic, modified) together; "
+                         f"the sweep's methods ({', '.join(methods)}) have none, so it would do "
+                         "nothing: drop --batch or add a field method")
+
+
 def execute(args: argparse.Namespace) -> int:
     """Plan or resume the sweep, run what is missing, write the outputs."""
     import mujoco
@@ -111,10 +121,12 @@ def execute(args: argparse.Namespace) -> int:
             raise InputError(f"--resume {out} and --out {args.out} name different folders")
         with common.option("--resume"):
             plan = resume.resume_plan(out, _plan(args) if args.grid else None)
+        _check_batch(args.batch, plan.methods)
         common.claim_folder(out, "--resume")
         runs = plan.runs(out)
     else:
         plan = _plan(args)
+        _check_batch(args.batch, plan.methods)  # before the output folder is made
         given = args.out is not None and args.out.is_dir()
         out = common.output_folder(args.out, "sweep")
         try:
