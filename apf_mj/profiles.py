@@ -37,7 +37,9 @@ def load_profile(name: str, base: Settings | None = None) -> Settings:
 
     Raises:
         InputError: The profile is missing, not valid TOML, has no ``[settings]`` table or
-            anything outside it, or sets something unknown or out of range.
+            anything outside it, or sets something unknown, out of range or given as a string
+            (``eta = "1.5"``: a number in quotes, which ``--set`` would parse but a file need
+            not).
     """
     path = profile_path(name)
     try:
@@ -61,7 +63,7 @@ def load_profile(name: str, base: Settings | None = None) -> Settings:
     values = data["settings"]
     if not isinstance(values, dict):
         raise InputError(f"profile {path}: [settings] must be a table of names and numbers")
-    try:
-        return (base or Settings()).with_values(values)
+    try:  # numbers, as TOML has them: eta = "1.5" is no number (--set's text is parsed)
+        return (base or Settings()).with_values(values, text=False)
     except ParameterError as exc:
         raise InputError(f"profile {path}: {exc}") from None

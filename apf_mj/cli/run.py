@@ -293,13 +293,17 @@ def recording_target(args: argparse.Namespace, world_name: str) -> tuple[Path | 
     """The file ``--out`` and ``--no-record`` ask for (None: no recording), and its label.
 
     Raises:
-        InputError: Both are given, or the default's logs folder cannot be created.
+        InputError: Both are given, ``--out`` ends as a video does (``.mp4``), or the
+            default's logs folder cannot be created.
     """
     if args.no_record and args.out is not None:
         raise InputError("--out goes with recording; drop --no-record or --out")
     if args.no_record:
         return None, "recording"
     if args.out is not None:
+        from apf_mj.record.video import check_not_video
+
+        check_not_video(args.out, "--out", f", or give --video {args.out} for a video")
         return args.out, "--out"
     return default_recording(world_name, args.method), "recording"
 
