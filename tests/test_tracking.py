@@ -278,3 +278,33 @@ def test_track_hold_leaves_a_ring_of_rays_as_it_was():
     assert any(len(m.radii) for m in plain)
     for a, b in zip(held, plain, strict=True):
         assert np.array_equal(a.centres, b.centres) and np.array_equal(a.radii, b.radii)
+
+
+def _up_the_edge(params):
+    """The movers of a 270-degree laser's scans of a cylinder coming at the robot along the
+    scan's edge, 135 degrees to its right: from 4.5 m to 1.5 m at 1 m/s, always cut by the edge.
+
+    Returns:
+        Each scan's centre distance [m] and movers.
+    """
+    bearings = _fan()
+    tracker = Tracker(params, bearings, circular=False)
+    way = np.array([math.cos(-0.75 * math.pi), math.sin(-0.75 * math.pi)])
+    seen = []
+    for k in range(int(3.0 / DT)):
+        distance = 4.5 - 1.0 * k * DT
+        ranges, hits = cast((0.0, 0.0), 0.0, bearings, discs=[(*(distance * way), 0.5)])
+        seen.append((distance, tracker.update(np.zeros(2), 0.0, hits, ranges, DT)))
+    return seen
+
+
+def test_a_mover_coming_up_the_edge_of_the_laser_is_tracked_with_track_edge():
+    edge = _up_the_edge(TrackParams(track=1, track_edge=1))
+    plain = _up_the_edge(TrackParams(track=1, track_edge=0))
+    assert all(len(movers.radii) == 0 for _, movers in plain)
+    reported = [(d, m) for d, m in edge if len(m.radii)]
+    assert reported and reported[0][0] > 3.0  # a mover with over 2 s to go
+    d, movers = reported[-1]
+    way = np.array([math.cos(-0.75 * math.pi), math.sin(-0.75 * math.pi)])
+    assert math.hypot(*(movers.centres[0] - d * way)) < 0.3
+    assert float(movers.velocities[0] @ way) < -0.5  # coming at the robot

@@ -63,6 +63,7 @@ class TrackSettings(NamedTuple):
         split: ``track_split`` [-].
         blind: ``track_blind`` [-].
         follow: ``track_follow`` [-].
+        edge: ``track_edge`` [-].
         hold: ``track_hold`` where the rays do not close a ring, else 0 [s].
         spacing: Angle between neighbouring rays [rad].
         circular: Whether the rays close a ring.
@@ -83,6 +84,7 @@ class TrackSettings(NamedTuple):
     split: bool
     blind: bool
     follow: bool
+    edge: bool
     hold: float
     spacing: float
     circular: bool
@@ -102,7 +104,7 @@ def settings_of(params: TrackParams, spacing: float, circular: bool) -> TrackSet
                          float(params.track_noise), float(params.track_move),
                          float(params.track_speed), int(params.track_evidence),
                          bool(params.track_split), bool(params.track_blind),
-                         bool(params.track_follow),
+                         bool(params.track_follow), bool(params.track_edge),
                          float(params.track_hold) if not circular else 0.0,
                          float(spacing),
                          bool(circular))

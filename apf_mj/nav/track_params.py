@@ -52,6 +52,12 @@ class TrackParams:
             by moving on ``track_move`` the way its velocity points (within 45 degrees), faster
             than ``track_speed``, without the scan seeing through again; 0 needs the scan each
             time [-].
+        track_edge: 1 lets a segment the edge of a scan that does not close a ring cuts,
+            with a circle through its hits, start a track and update any, measured by the
+            circle: a mover that comes up beside the Jackal from behind stays at the edge of
+            its laser all the way and is otherwise never tracked; 0 (the default) lets such a
+            segment update only a mover (with ``track_hold``). Indoors the ends of walls at
+            the edge then start tracks too, and some become false movers [-].
         track_hold: Where the rays do not close a ring (the Jackal's 270-degree laser), a
             mover the scan loses (in the blind arc behind, or merged with a wall beside it)
             is kept this long, reported where its velocity takes it, as long as no ray sees
@@ -143,6 +149,7 @@ class TrackParams:
     track_split: int = 0
     track_blind: int = 0
     track_follow: int = 0
+    track_edge: int = 0
     track_hold: float = 2.0
     track_hold_spread: float = 0.3
     track_centre: int = 0
@@ -175,13 +182,13 @@ class TrackParams:
                                     "dodge_fan", "track_fit", "track_coast", "map_movers",
                                     "map_clear", "map_through", "map_forget", "map_visited",
                                     "map_way_own", "track_speed", "track_split", "track_blind",
-                                    "track_centre", "track_follow", "track_hold",
+                                    "track_centre", "track_follow", "track_edge", "track_hold",
                                     "track_hold_spread"))
         if self.track not in (AUTO, 0, 1):
             raise ParameterError(f"parameter track must be -1 (auto), 0 or 1, got {self.track}")
         for name in ("map_movers", "map_clear", "map_through", "map_forget", "map_visited",
                      "map_way_own", "dodge_fan", "track_fit", "track_coast", "track_split",
-                     "track_blind", "track_centre", "track_follow"):
+                     "track_blind", "track_centre", "track_follow", "track_edge"):
             if getattr(self, name) not in (0, 1):
                 raise ParameterError(f"parameter {name} must be 0 or 1, got {getattr(self, name)}")
 

@@ -213,8 +213,8 @@ def track_step(state: TrackState, segments: Segments, dt: float, x: float, y: fl
         px = state.centre[t, 0] + ahead * state.velocity[t, 0]
         py = state.centre[t, 1] + ahead * state.velocity[t, 1]
         for s in range(count):
-            if segments.noise[s] < 0.0 and not (state.mover[t] and math.isfinite(
-                    segments.noise[s])):
+            if segments.noise[s] < 0.0 and not ((state.mover[t] or settings.edge) and
+                                                math.isfinite(segments.noise[s])):
                 continue  # cut by the scan's edge: only its circle measures a mover
             d = math.hypot(segments.centres[s, 0] - px, segments.centres[s, 1] - py)
             if d <= settings.gate:
@@ -238,7 +238,8 @@ def track_step(state: TrackState, segments: Segments, dt: float, x: float, y: fl
                                                                bearings, settings):
                 state.alive[t] = False
     for s in range(count):
-        if owner[s] >= 0 or segments.noise[s] < 0.0:
+        if owner[s] >= 0 or segments.noise[s] < 0.0 and not (
+                settings.edge and math.isfinite(segments.noise[s])):
             continue
         for t in range(slots):
             if not state.alive[t]:
@@ -250,7 +251,7 @@ def track_step(state: TrackState, segments: Segments, dt: float, x: float, y: fl
                 state.ref[t, 0], state.ref[t, 1] = cx, cy
                 _keep_scan(state, t, x, y, yaw, ranges)
                 state.velocity[t, 0], state.velocity[t, 1] = 0.0, 0.0
-                noise = segments.noise[s]
+                noise = abs(segments.noise[s])
                 state.cov[t, 0], state.cov[t, 1], state.cov[t, 2] = noise * noise, 0.0, 4.0
                 state.radius[t] = segments.radii[s]
                 state.seen[t], state.unseen[t] = 1, 0.0
