@@ -90,6 +90,22 @@ def test_no_free_path_is_an_input_error_saying_what_to_change():
         generate(0, crowded)
 
 
+def test_long_drawing_says_how_far_it_has_got_where_stderr_is_a_log(monkeypatch, capsys):
+    # Each reading of the clock 20 s on: every draw is long (a 100 m world takes seconds).
+    clock = iter(range(0, 10_000, 20))
+    monkeypatch.setattr("apf_mj.model.generators.monotonic", lambda: float(next(clock)))
+    crowded = RandomWorldParams(size=6.0, density=MAX_DENSITY, clearance=1.5, attempts=4)
+    with pytest.raises(InputError):
+        generate(0, crowded)
+    lines = capsys.readouterr().err.splitlines()
+    said = [line for line in lines if "layouts of seed 0 had no free path" in line]
+    assert said and said[0].startswith("apf-mj: 1 of up to 4 layouts")
+    # A quick draw says nothing.
+    monkeypatch.setattr("apf_mj.model.generators.monotonic", lambda: 0.0)
+    generate(0, SMALL)
+    assert "layouts" not in capsys.readouterr().err
+
+
 def test_write_world_refuses_an_existing_file_before_generating(tmp_path):
     path = tmp_path / "w.xml"
     path.write_text("keep me")

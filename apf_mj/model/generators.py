@@ -7,11 +7,14 @@ folder (seeds S, S+1, ...), enough for a suite of hundreds. The same seed gives 
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from time import monotonic
 
 import numpy as np
+from tqdm import tqdm
 
 from apf_mj.errors import InputError, ParameterError
 from apf_mj.model.floorplan import floor_plan, shortest_path_length
@@ -129,6 +132,12 @@ def _draw(rng: np.random.Generator, params: RandomWorldParams) -> list[Obstacle]
     return obstacles
 
 
+PROGRESS_DELAY = 5.0
+"""Time after which drawing layouts shows how far it has got [s]."""
+PROGRESS_PERIOD = 30.0
+"""How often it says so again, where stderr is no terminal [s]."""
+
+
 def check_seed(seed: int) -> None:
     """Refuse a seed that is not a whole number >= 0.
 
@@ -152,7 +161,18 @@ def generate(seed: int, params: RandomWorldParams) -> tuple[list[Obstacle], floa
     rng = np.random.default_rng(seed)
     start, goal = np.array(params.start[:2]), np.array(params.goal)
     half = 0.5 * params.size
-    for _ in range(params.attempts):
+    began = said = monotonic()
+    lines = not sys.stderr.isatty()  # a terminal gets the bar, a log its lines
+    for drawn in tqdm(range(params.attempts), desc=f"layouts of seed {seed}", unit="layout",
+                      disable=None, leave=False, delay=PROGRESS_DELAY):
+        now = monotonic()
+        if lines and drawn and now - began >= PROGRESS_DELAY and (
+                said == began or now - said >= PROGRESS_PERIOD):
+            # A large world is seconds a layout: 200 of them are no silence.
+            print(f"apf-mj: {drawn} of up to {params.attempts} layouts of seed {seed} had no "
+                  f"free path for a disc of radius {params.clearance:g} m; drawing on",
+                  file=sys.stderr, flush=True)
+            said = now
         obstacles = _draw(rng, params)
         occupied, origin = floor_plan(obstacles, np.array([-half, -half]),
                                       np.array([half, half]), RESOLUTION, [HEIGHT])
