@@ -12,7 +12,7 @@ from oracles.scans import cast, ring
 from apf_mj.nav.drive import DiffDrive
 from apf_mj.nav.map_forget import small_blobs
 from apf_mj.nav.methods import Settings, make_controller
-from apf_mj.nav.moving import TrackedController, TrackedEscape
+from apf_mj.nav.moving import TrackedController, TrackedEscape, open_cruise
 from apf_mj.nav.perception import Percept, group_rays, nearest_per_group
 from apf_mj.nav.tracking import Movers, RayLayout, TrackParams
 
@@ -414,3 +414,36 @@ def test_a_mover_lost_in_the_blind_arc_stays_in_the_safety_layers_prediction():
     # Lost, it is gone from the prediction; held, its predicted disc is where it is.
     assert np.isinf(predicted[0.0]).all()
     assert (predicted[2.0] < 0.3).all()
+
+
+def test_open_cruise_speeds_up_only_where_nothing_static_is_near():
+    assert open_cruise(0.6, 2.0, 0.6, math.inf, 2.0) == pytest.approx(1.2)
+    assert open_cruise(0.6, 2.0, 0.6, 1.5, 2.0) == 0.6  # a wall 1.5 m off
+    assert open_cruise(0.6, 1.0, 0.6, math.inf, 2.0) == 0.6  # the diffbot: as before
+    assert open_cruise(0.6, 2.0, 0.0, math.inf, 2.0) == 0.6  # off
+
+
+def _fastest(walls, open_speed=0.6, steps=250):
+    """The fastest forward command of escape on a 2 m/s drive, a mover crossing far ahead."""
+    drive = DiffDrive(0.1, 0.4, 20.0, 40.0)
+    settings = dataclasses.replace(Settings(), track=TrackParams(track=1,
+                                                                 open_speed=open_speed))
+    controller = make_controller("escape", drive, 0.2, settings=settings,
+                                 rays=RayLayout(ring(360), 2 * math.pi / 360, True))
+    bearings = ring(360)
+    x, y, yaw, fastest = 0.0, 0.0, 0.0, 0.0
+    for k in range(steps):
+        disc = (8.0, -6.0 + 1.0 * k * DT, 0.5)  # crosses 8 m ahead, never near
+        percept = _percept((x, y), yaw, bearings, discs=[disc], walls=walls)
+        v, omega = controller.update(np.array([x, y]), yaw, np.array([20.0, 0.0]), percept,
+                                     DT).twist
+        fastest = max(fastest, v)
+        x, y, yaw = x + v * math.cos(yaw) * DT, y + v * math.sin(yaw) * DT, yaw + omega * DT
+    return fastest
+
+
+def test_among_movers_escape_cruises_faster_on_open_ground_only():
+    assert _fastest(()) > 1.0  # 0.6 of 2 m/s, once the mover is seen
+    assert _fastest((), open_speed=0.0) <= 0.6 + 1e-9
+    # A wall along the way 1 m to the side: the cruise speed.
+    assert _fastest(((-5.0, 1.0, 30.0, 1.0),)) <= 0.6 + 1e-9

@@ -24,6 +24,7 @@ controllers, and nothing here runs.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -156,6 +157,17 @@ def _with_extra(known: np.ndarray, slack: np.ndarray | None, sight: MoverSight
     known = np.ascontiguousarray(known, dtype=float).reshape(-1, 2)
     radii = np.zeros(len(known)) if slack is None else np.asarray(slack, dtype=float)
     return np.concatenate((known, sight.extra)), np.concatenate((radii, sight.extra_slack))
+
+
+def open_cruise(cruise: float, top: float, fraction: float, nearest: float,
+                reach: float) -> float:
+    """The speed to cruise at [m/s] among movers, ``nearest`` [m] from the nearest static point.
+
+    Where nothing static lies within ``reach`` [m], ``fraction`` of the top speed ``top``
+    [m/s], if that is faster than ``cruise`` [m/s]: on open ground the time spent among the
+    movers is what costs, and the rest of the top speed is left for dodging. Else ``cruise``.
+    """
+    return max(cruise, fraction * top) if nearest > reach else cruise
 
 
 @dataclass
@@ -350,8 +362,25 @@ class TrackedEscape(TrackedController, EscapeController):
         if self.mode == recovery.BOXED and sight.ever:
             return self._recovering(0.0, 0.0, position, yaw,
                                     *self._known(position, yaw, static), dt, recovery.BOXED)
+        self._cruise(position, yaw, static)
         # escape's update, not TrackedController's field update, which comes first in the MRO
         return EscapeController.update(self, position, yaw, goal, static, dt)
+
+    def _cruise(self, position: np.ndarray, yaw: float, static: Percept) -> None:
+        """Cruise at :func:`open_cruise`'s speed for the static points the robot knows now."""
+        p = self.tracking
+        if not p.open_speed:
+            return
+        known, _ = EscapeController._known(self, position, yaw, static)
+        known = np.ascontiguousarray(known, dtype=float).reshape(-1, 2)
+        nearest = float(np.hypot(*(known - position).T).min()) if len(known) else math.inf
+        wanted = open_cruise(self.heading.cruise_speed, self.drive.max_speed, p.open_speed,
+                             nearest if self.sight.ever else 0.0, p.open_range)
+        if wanted != self._heading.cruise_speed:
+            self._heading = dataclasses.replace(self.heading, cruise_speed=wanted).capped(
+                self.drive.max_speed)
+            self._settings = self._steering()
+            self.field_settings = self._code, self._apf, self._settings
 
     def _clear_ways(self) -> None:
         """Forget the cells along the movers' ways (``map_movers``), within ``map_way_own``'s reach.

@@ -131,6 +131,11 @@ class TrackParams:
             person; but the cells a person left by a door's jamb may stay and shut the door.
             On the tuning people worlds it gained the diffbot 3 runs of 90 and lost the Jackal
             2 of 60, with 2 more collisions at fault: off [-].
+        open_speed: Among movers, ``escape`` cruises at this fraction of the robot's top
+            speed where no static point it knows lies within ``open_range``, if that is faster
+            than its cruise speed: 1.2 m/s for the Jackal, and for the diffbot (1 m/s) its
+            cruise of 0.6 m/s, as before; 0 keeps the cruise speed everywhere [-].
+        open_range: How far the ground must be clear of static points for ``open_speed`` [m].
     """
 
     track: int = AUTO
@@ -172,6 +177,8 @@ class TrackParams:
     map_forget: int = 1
     map_visited: int = 1
     map_way_own: int = 0
+    open_speed: float = 0.6
+    open_range: float = 2.0
 
     def __post_init__(self) -> None:
         numbers = [f.name for f in dataclasses.fields(self) if f.name != "track"]
@@ -183,7 +190,7 @@ class TrackParams:
                                     "map_clear", "map_through", "map_forget", "map_visited",
                                     "map_way_own", "track_speed", "track_split", "track_blind",
                                     "track_centre", "track_follow", "track_edge", "track_hold",
-                                    "track_hold_spread"))
+                                    "track_hold_spread", "open_speed"))
         if self.track not in (AUTO, 0, 1):
             raise ParameterError(f"parameter track must be -1 (auto), 0 or 1, got {self.track}")
         for name in ("map_movers", "map_clear", "map_through", "map_forget", "map_visited",
