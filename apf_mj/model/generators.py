@@ -161,18 +161,17 @@ def generate(seed: int, params: RandomWorldParams) -> tuple[list[Obstacle], floa
     rng = np.random.default_rng(seed)
     start, goal = np.array(params.start[:2]), np.array(params.goal)
     half = 0.5 * params.size
-    began = said = monotonic()
     lines = not sys.stderr.isatty()  # a terminal gets the bar, a log its lines
+    say_at = monotonic() + PROGRESS_DELAY
     for drawn in tqdm(range(params.attempts), desc=f"layouts of seed {seed}", unit="layout",
                       disable=None, leave=False, delay=PROGRESS_DELAY):
         now = monotonic()
-        if lines and drawn and now - began >= PROGRESS_DELAY and (
-                said == began or now - said >= PROGRESS_PERIOD):
+        if lines and drawn and now >= say_at:
             # A large world is seconds a layout: 200 of them are no silence.
             print(f"apf-mj: {drawn} of up to {params.attempts} layouts of seed {seed} had no "
                   f"free path for a disc of radius {params.clearance:g} m; drawing on",
                   file=sys.stderr, flush=True)
-            said = now
+            say_at = now + PROGRESS_PERIOD
         obstacles = _draw(rng, params)
         occupied, origin = floor_plan(obstacles, np.array([-half, -half]),
                                       np.array([half, half]), RESOLUTION, [HEIGHT])

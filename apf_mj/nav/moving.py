@@ -371,14 +371,16 @@ class TrackedEscape(TrackedController, EscapeController):
         p = self.tracking
         if not p.open_speed:
             return
-        known, _ = EscapeController._known(self, position, yaw, static)
-        known = np.ascontiguousarray(known, dtype=float).reshape(-1, 2)
-        nearest = float(np.hypot(*(known - position).T).min()) if len(known) else math.inf
-        wanted = open_cruise(self.heading.cruise_speed, self.drive.max_speed, p.open_speed,
-                             nearest if self.sight.ever else 0.0, p.open_range)
+        nearest = 0.0  # until a mover is seen, as in a static world
+        if self.sight.ever:
+            known, _ = EscapeController._known(self, position, yaw, static)
+            known = np.ascontiguousarray(known, dtype=float).reshape(-1, 2)
+            nearest = float(np.hypot(*(known - position).T).min()) if len(known) else math.inf
+        top = self.drive.max_speed
+        wanted = min(open_cruise(self.heading.cruise_speed, top, p.open_speed, nearest,
+                                 p.open_range), top)  # as capped() caps it
         if wanted != self._heading.cruise_speed:
-            self._heading = dataclasses.replace(self.heading, cruise_speed=wanted).capped(
-                self.drive.max_speed)
+            self._heading = dataclasses.replace(self.heading, cruise_speed=wanted).capped(top)
             self._settings = self._steering()
             self.field_settings = self._code, self._apf, self._settings
 
