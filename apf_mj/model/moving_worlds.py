@@ -63,8 +63,10 @@ class MoverParams:
                                  f"be at least {SPEED_STEP:g}, got {lo:g}", "speed")
 
 
-SPEED_STEP = 0.001
-"""To what a generated mover's speed is rounded in the world file [m/s]."""
+SPEED_DIGITS = 3
+"""Decimals a generated mover's speed is rounded to in the world file [-]."""
+SPEED_STEP = 10.0**-SPEED_DIGITS
+"""So the step its speeds are written in [m/s]."""
 
 
 def mover_elements(spec: MoverSpec, kind: str, size: Sequence[float], start: Sequence[float],
@@ -109,7 +111,7 @@ def curve_movers(rng: np.random.Generator, params: MoverParams, lower: Sequence[
         points = rng.uniform(lo, hi, (n, 2))
         while math.dist(points[0], start[:2]) < KEEP_AWAY:
             points[0] = rng.uniform(lo, hi)
-        speeds = tuple(round(float(v), 3) for v in rng.uniform(*params.speed, n))  # SPEED_STEP
+        speeds = tuple(round(float(v), SPEED_DIGITS) for v in rng.uniform(*params.speed, n))
         r = round(float(rng.uniform(*radius)), 3)
         spec = MoverSpec(f"mover_{k:02d}", "curve",
                          tuple((round(float(x), 3), round(float(y), 3)) for x, y in points),
@@ -195,7 +197,7 @@ def people(rng: np.random.Generator, params: MoverParams, anchors: np.ndarray,
         if route is None:
             continue
         begin = (float(anchors[a][0]), float(anchors[a][1]))
-        speed = round(float(rng.uniform(*params.speed)), 3)  # SPEED_STEP
+        speed = round(float(rng.uniform(*params.speed)), SPEED_DIGITS)
         spec = MoverSpec(f"person_{len(found):02d}", "person", (begin, *route), (speed,),
                          "bounce")
         found.append(mover_elements(spec, "person", (PERSON_RADIUS, PERSON_HEIGHT),
