@@ -321,8 +321,9 @@ def measure(robot: str, suite: str, values: dict[str, str], drive: dict[str, str
             kept["layout"] = np.array([robot_body.ray_spacing, robot_body.ray_circular,
                                        robot_body.radius, watcher.dt])
     if scans and not closed:
+        kept["suite"] = np.array(suite)
         np.savez_compressed(scans, **kept)
-    return summary(tally)
+    return {**summary(tally), "suite": suite}
 
 
 def replay(scans: str, settings: Settings) -> dict:
@@ -343,7 +344,9 @@ def replay(scans: str, settings: Settings) -> dict:
                          float(dt))
         reached, collided = data[f"{i}/end"]
         compare.end(bool(reached), bool(collided))
-    return summary(tally)
+    # kept since the scans named their suite; older files did not
+    suite = str(data["suite"]) if "suite" in data else "(a suite the scans do not name)"
+    return {**summary(tally), "suite": suite}
 
 
 def main() -> None:
@@ -383,7 +386,7 @@ def main() -> None:
                                  args.closed, args.time_limit, worlds,
                                  f"{args.scans}-{robot}.npz" if args.scans else "")
         r = results[robot]
-        print(f"## {robot}: {args.suite}, {r['runs']} runs ({r['reached']} reached, "
+        print(f"## {robot}: {r['suite']}, {r['runs']} runs ({r['reached']} reached, "
               f"{r['collisions']} collisions), {'closed' if args.closed else 'shadow'}")
         for name in ("all", "slow", "blind"):
             if not r[f"{name}_appearances"]:
@@ -403,7 +406,8 @@ def main() -> None:
     if args.json:
         said = {key: [f"{name}={value}" for name, value in getattr(args, key)]
                 for key in ("set", "drive")}  # as given, NAME=VALUE
-        write_whole(args.json, json.dumps({"suite": args.suite, **said, "closed": args.closed,
+        suites = ",".join(sorted({r["suite"] for r in results.values()}))  # replays: theirs
+        write_whole(args.json, json.dumps({"suite": suites, **said, "closed": args.closed,
                                            "robots": results}, indent=1), overwrite=True,
                     label="--json")
 
