@@ -9,10 +9,12 @@ from apf_mj.model.world import load_scenario
 from apf_mj.nav import grid_walks, recovery
 from apf_mj.nav.drive import DiffDrive
 from apf_mj.nav.escape import EscapeController
+from apf_mj.nav.escape_params import EscapeParams
 from apf_mj.nav.fields import ApfParams
 from apf_mj.nav.grid_cells import HIT
 from apf_mj.nav.mapping import OccupancyGrid
 from apf_mj.nav.methods import controller_for
+from apf_mj.nav.perception import Outline
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.loop import run
 
@@ -158,3 +160,52 @@ def test_a_robot_boxed_in_stops_after_three_recoveries_at_one_place_and_says_so(
     assert recovery.BOXED in outcome.detail
     assert outcome.detail.endswith("recoveries at this place)"), outcome.detail
     assert modes.modes.count("recover") <= recovery.MOST_AT_ONE_PLACE + 1
+
+
+def _trail_through(*points: tuple[float, float]) -> recovery.Trail:
+    trail = recovery.Trail()
+    for x, y in points:
+        trail.add(np.array([x, y]), 0.0)
+    return trail
+
+
+def test_a_recovery_closes_the_way_ahead_and_wider_when_it_stalls_there_again():
+    position, carrot = np.zeros(2), np.array([1.0, 0.0])
+    spot, lasting, reach = recovery.closing(position, carrot, 1, 0.2, None, 0.1)
+    assert np.allclose(spot, [recovery.CLOSE_AHEAD, 0.0]) and not lasting and reach == 0.0
+    spot, lasting, reach = recovery.closing(position, np.array([0.2, 0.0]), 2, 0.2, None, 0.1)
+    assert np.allclose(spot, [0.2, 0.0]) and not lasting and reach == 0.2  # the carrot, nearer
+    assert recovery.closing(position, carrot, recovery.MOST_AT_ONE_PLACE + 1, 0.2, None,
+                            0.1)[1]
+    assert recovery.closing(position, None, 1, 0.2, None, 0.1) is None
+
+
+def test_a_turning_robot_keeps_open_at_first_the_way_back_over_its_own_trail():
+    # It came through a door at (0.6, 0) to the origin and stalled turning back toward it.
+    position, back = np.zeros(2), np.array([1.0, 0.0])
+    trail = _trail_through((1.0, 0.0), (0.8, 0.0), (0.6, 0.0), (0.4, 0.0), (0.2, 0.0),
+                           (0.0, 0.0))
+    assert recovery.closing(position, back, 1, 0.2, trail, 0.1) is None
+    assert recovery.closing(position, back, 2, 0.2, trail, 0.1)[2] == 0.2  # again: closed
+    ahead = np.array([-1.0, 0.0])  # where it has not been
+    assert recovery.closing(position, ahead, 1, 0.2, trail, 0.1) is not None
+    # A carrot at its feet: the pose it stands on is no pose it has passed.
+    assert recovery.closing(position, np.array([0.05, 0.0]), 1, 0.2,
+                            _trail_through((-0.6, 0.0), (0.0, 0.0)), 0.1) is not None
+    assert not trail.passed(np.array([0.0, 0.5]), 0.1, position)
+
+
+def test_only_a_rectangle_that_turns_after_backing_keeps_its_trail_open():
+    drive = DiffDrive(0.05, 0.31, 20.0, 40.0)
+    rectangle = EscapeController("escape", ApfParams(), drive, 0.21,
+                                 outline=Outline(0.23, 0.21, True))
+    disc = EscapeController("escape", ApfParams(), drive, 0.2)
+    stiff = EscapeController("escape", ApfParams(), drive, 0.21,
+                             outline=Outline(0.23, 0.21, True),
+                             escape=EscapeParams(recover_align=0.0))
+    for controller, closed in ((rectangle, 0), (disc, 1), (stiff, 1)):
+        for x in np.arange(1.0, -0.01, -0.05):
+            controller._trail.add(np.array([x, 0.0]), np.pi)
+        controller._carrot_at = np.array([1.0, 0.0])
+        controller._start_recovery(np.zeros(2))
+        assert len(controller._closed) == closed

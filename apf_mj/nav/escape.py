@@ -387,7 +387,9 @@ class EscapeController(Controller):
         The first recovery at a place closes a cell of the way; each later one there closes
         the cells within the robot's radius of it, a door as wide as the robot and more. After
         :data:`~apf_mj.nav.recovery.MOST_AT_ONE_PLACE` recoveries at one place, the next
-        closes the way for good, and one more stops the robot there, boxed in.
+        closes the way for good, and one more stops the robot there, boxed in. A rectangle
+        that turns toward the way after backing out closes nothing at its first recovery
+        where its way led back over its own trail (:func:`~apf_mj.nav.recovery.closing`).
         """
         esc = self.escape
         count = self._places.count(position)
@@ -398,17 +400,12 @@ class EscapeController(Controller):
         self._stalled = True
         self._turn_side, self._looking = 0.0, 0.0
         self._recover_until = self._time + esc.recover_time
-        rectangle = self.outline is not None and self.outline.rectangle
-        self._align_until = self._recover_until + esc.recover_time \
-            if rectangle and esc.recover_align > 0 else -math.inf
-        if self._carrot_at is not None:
-            ahead = self._carrot_at - position
-            length = float(np.linalg.norm(ahead))
-            spot = position + ahead * min(1.0, 0.6 / length) if length > 0 else position
-            lasting = count > recovery.MOST_AT_ONE_PLACE
-            # Stalled here again: a cell closed in a door the robot cannot pass leaves the rest
-            # of the door open, and the plan leads it back in a cell aside. Close the door.
-            reach = self.radius if count > 1 else 0.0
+        turns = self.outline is not None and self.outline.rectangle and esc.recover_align > 0
+        self._align_until = self._recover_until + esc.recover_time if turns else -math.inf
+        closing = recovery.closing(position, self._carrot_at, count, self.radius,
+                                   self._trail if turns else None, esc.resolution)
+        if closing is not None:
+            spot, lasting, reach = closing
             self._closed.append((spot, math.inf if lasting else self._time + 30.0, reach))
         # The plan is out of date whether or not the map changed since: a robot stuck where
         # it sees nothing new would otherwise follow the same plan into the same spot.

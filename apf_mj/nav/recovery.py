@@ -66,6 +66,15 @@ class Trail:
         """The poses (K, 3): x, y [m], yaw [rad]."""
         return np.array(self._poses, dtype=float).reshape(-1, 3)
 
+    def passed(self, point: np.ndarray, within: float, now: np.ndarray) -> bool:
+        """Whether the robot was within ``within`` [m] of ``point`` (2,) [m] and left it.
+
+        Whether a pose lies that near ``point`` and farther than ``within`` from where the
+        robot is ``now`` (2,) [m]: a point the robot stands on it has not yet passed.
+        """
+        return any(math.hypot(x - point[0], y - point[1]) <= within
+                   and math.hypot(x - now[0], y - now[1]) > within for x, y, _ in self._poses)
+
 
 def side_of(goal: np.ndarray, position: np.ndarray, yaw: float) -> float:
     """The way to turn toward ``goal`` (2,) [m] from ``position`` and ``yaw``: 1 left, -1 right."""
@@ -178,6 +187,35 @@ def _pinned_turn(turned: np.ndarray, backed: np.ndarray, linear: int) -> int:
         return linear
     best = max(free, key=lambda k: (abs(backed[k]), -k))
     return 2 + best
+
+
+CLOSE_AHEAD = 0.6
+"""How far toward the carrot a recovery closes the way [m] (at the carrot, if nearer)."""
+
+
+def closing(position: np.ndarray, carrot: np.ndarray | None, count: int, radius: float,
+            trail: Trail | None, cell: float) -> tuple[np.ndarray, bool, float] | None:
+    """What a recovery closes: the spot (2,) [m], whether for good, and its reach [m].
+
+    The spot lies :data:`CLOSE_AHEAD` toward the ``carrot`` (2,) [m] from ``position``. The
+    ``count``-th recovery at this place closes it for good once more than
+    :data:`MOST_AT_ONE_PLACE` came before; from the second on, the cells within ``radius`` of
+    it [m] (a door the robot cannot pass, not one cell of it), else its cell alone. None where
+    there is no carrot, or, given the ``trail`` of a robot that turns toward the way after
+    backing out (a rectangle), at its first recovery where the spot lies within a ``cell``
+    [m] of a pose of the trail a cell or more from ``position``: the robot's centre was
+    there a moment ago, so the way there is open, and what stalled it was a turn its corners
+    could not make (the turn after backing out frees it). Closing that spot would send it the
+    long way round, away from a door it has just come through (``map_rooms_0920``).
+    """
+    if carrot is None:
+        return None
+    ahead = carrot - position
+    length = float(np.linalg.norm(ahead))
+    spot = position + ahead * min(1.0, CLOSE_AHEAD / length) if length > 0 else position
+    if count == 1 and trail is not None and trail.passed(spot, cell, position):
+        return None
+    return spot, count > MOST_AT_ONE_PLACE, radius if count > 1 else 0.0
 
 
 PLACE = 0.3
