@@ -11,7 +11,9 @@ A robot file (``models/diffbot/diffbot.xml`` is the reference) provides:
 - optionally a custom numeric ``max_yaw_rate``, the robot's own yaw-rate limit [rad/s];
 - optionally custom numerics named for :class:`~apf_mj.nav.noise.NoiseParams`' fields
   (``range_noise``, ``angle_noise``, ``dropout``, ``spurious``, ``noise_seed``): the noise on
-  its rangefinders' readings.
+  its rangefinders' readings;
+- optionally custom numerics named for :class:`~apf_mj.nav.track_params.TrackParams`' fields
+  (``track_accel``, ...): the tracker's settings that suit its rays, in place of the defaults.
 """
 
 from __future__ import annotations
@@ -27,8 +29,9 @@ from apf_mj.errors import ModelError, ParameterError
 from apf_mj.nav.drive import DiffDrive
 from apf_mj.nav.jit import kernel
 from apf_mj.nav.noise import NoiseParams
-from apf_mj.nav.params import field_names
+from apf_mj.nav.params import field_names, override
 from apf_mj.nav.perception import Outline
+from apf_mj.nav.track_params import TrackParams
 
 WHEELS = ("left_wheel", "right_wheel")
 FOOTPRINT = "footprint"
@@ -84,6 +87,8 @@ class Robot:
             the file sets none [rad/s].
         noise: The noise on its rangefinders' readings, from its numerics of that name;
             none where the file sets none.
+        tracking: The tracker's settings for its rays, from its numerics of that name; the
+            defaults where the file sets none.
     """
 
     prefix: str
@@ -108,6 +113,7 @@ class Robot:
     ray_circular: bool
     max_yaw_rate: float = math.inf
     noise: NoiseParams = NoiseParams()
+    tracking: TrackParams = TrackParams()
 
     @property
     def ray_count(self) -> int:
@@ -238,7 +244,8 @@ class Robot:
             ray_spacing=spacing,
             ray_circular=circular,
             max_yaw_rate=_optional_numeric(model, prefix, YAW_LIMIT, math.inf),
-            noise=_noise(model, prefix),
+            noise=_settings(model, prefix, NoiseParams(), "noise"),
+            tracking=_settings(model, prefix, TrackParams(), "tracker"),
         )
 
     def pose(self, data: mujoco.MjData) -> tuple[np.ndarray, float]:
@@ -281,18 +288,22 @@ def _optional_numeric(model: mujoco.MjModel, prefix: str, name: str, default: fl
     return value
 
 
-def _noise(model: mujoco.MjModel, prefix: str) -> NoiseParams:
-    """The rangefinders' noise the robot's custom numerics give; none if they give none."""
-    values: dict[str, Any] = {}
-    for name in field_names(NoiseParams()):
+def _settings(model: mujoco.MjModel, prefix: str, defaults: Any, what: str) -> Any:
+    """``defaults`` (a frozen dataclass) with each field a custom numeric of its name gives.
+
+    Raises:
+        ModelError: A numeric holds more than one number, or a value the settings refuse
+            (a whole number's field given 1.5, a negative noise); it names ``what``.
+    """
+    values: dict[str, float] = {}
+    for name in field_names(defaults):
         index = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, prefix + name)
         if index >= 0:
-            value = _one_number(model, index, name)
-            values[name] = int(value) if name == "noise_seed" and value.is_integer() else value
+            values[name] = _one_number(model, index, name)
     try:
-        return NoiseParams(**values)
+        return override([defaults], values, text=False)[0]
     except (ParameterError, TypeError) as exc:
-        raise ModelError(f"robot noise numerics: {exc}") from None
+        raise ModelError(f"robot {what} numerics: {exc}") from None
 
 
 def _is_velocity(model: mujoco.MjModel, act: int) -> bool:

@@ -6,7 +6,7 @@ import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol, TypeVar
 
 from apf_mj.errors import ParameterError, closest
 from apf_mj.nav.controller import Controller
@@ -21,6 +21,8 @@ from apf_mj.nav.perception import Outline
 from apf_mj.nav.policy import POLICY_PREFIX, PolicyController, is_policy
 from apf_mj.nav.safety import SafetyParams
 from apf_mj.nav.track_params import RayLayout, TrackParams
+
+T = TypeVar("T")
 
 METHOD_NAMES = (*FIELDS, "escape")
 """``classic``: Khatib's APF. ``modified``: the paper's. ``escape``: modified plus a stuck
@@ -156,28 +158,35 @@ def controller_for(robot: RobotBody, method: str, settings: Settings | None = No
     tracking controller (``track=1``) takes the robot's ray layout where it has one
     (``ray_bearings``, ``ray_spacing``, ``ray_circular``, as
     :class:`~apf_mj.model.robot.Robot` has them). The run's scan noise (``scan_noise``, which
-    the run loop applies) is the robot file's, with each noise setting ``settings`` gives
-    (other than its default) in its place; a body with no ``noise`` sets none.
+    the run loop applies) and the tracker's settings are the robot file's (``noise``,
+    ``tracking``), each with every setting of ``settings`` that is not the default in its
+    place (:func:`robot_first`); a body without them sets none.
     """
     settings = settings or Settings()
     if robot.max_yaw_rate < settings.heading.max_yaw_rate:
         heading = dataclasses.replace(settings.heading, max_yaw_rate=robot.max_yaw_rate)
         settings = dataclasses.replace(settings, heading=heading)
+    tracking = robot_first(getattr(robot, "tracking", TrackParams()), settings.track)
+    settings = dataclasses.replace(settings, track=tracking)
     rays = RayLayout(getattr(robot, "ray_bearings", None), float(getattr(robot, "ray_spacing",
                                                                          0.0)),
                      bool(getattr(robot, "ray_circular", True)))
     controller = make_controller(method, robot.drive, robot.radius, robot.half_width, settings,
                                  robot.outline, rays)
-    controller.scan_noise = scan_noise(getattr(robot, "noise", NoiseParams()), settings.noise)
+    controller.scan_noise = robot_first(getattr(robot, "noise", NoiseParams()), settings.noise)
     return controller
 
 
-def scan_noise(robot: NoiseParams, run: NoiseParams) -> NoiseParams:
-    """A robot file's noise with each of a run's noise settings that is not the default."""
-    default = NoiseParams()
-    given = {f.name: getattr(run, f.name) for f in dataclasses.fields(run)
-             if getattr(run, f.name) != getattr(default, f.name)}
-    return dataclasses.replace(robot, **given)
+def robot_first(robot: T, run: T) -> T:
+    """A robot file's settings (a frozen dataclass) with each of a run's that is not the default.
+
+    The robot file sets what suits the robot; a run's own setting, where it gives one, wins.
+    """
+    default: Any = type(run)()
+    given = {name: getattr(run, name) for name in field_names(run)
+             if getattr(run, name) != getattr(default, name)}
+    changed: T = dataclasses.replace(robot, **given)  # type: ignore[type-var]
+    return changed
 
 
 def make_controller(

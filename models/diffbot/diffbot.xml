@@ -13,6 +13,9 @@
   <custom>
     <!-- Largest wheel angular acceleration the drive may command [rad/s^2]. -->
     <numeric name="wheel_accel_limit" data="40"/>
+    <!-- The tracker's process noise, the movers' acceleration it allows for [m/s^2]: its 36
+         rays put few hits on a mover, so the filter leans more on its motion than on them. -->
+    <numeric name="track_accel" data="1.5"/>
   </custom>
 
   <default>
