@@ -18,6 +18,19 @@ def closest(name: object, known: Iterable[str]) -> str | None:
     return by_lower[found[0]] if found else None
 
 
+def did_you_mean(name: object, known: Iterable[str], aside: bool = False) -> str:
+    """The end of an error about an unknown ``name``: the :func:`closest` of ``known``, or "".
+
+    ``; did you mean 'eta'?``, or `` (did you mean 'eta'?)`` if ``aside`` (a message that goes
+    on after it, with the known names). A ``name`` with a ``/`` in it is a path, not a name:
+    no name is suggested for it.
+    """
+    close = closest(name, known) if "/" not in str(name) else None
+    if close is None:
+        return ""
+    return f" (did you mean {close!r}?)" if aside else f"; did you mean {close!r}?"
+
+
 def one_line(text: str) -> str:
     r"""``text`` as one line of an error, each character that is not printable escaped.
 

@@ -16,7 +16,7 @@ from apf_mj.bench.barn import Selection
 from apf_mj.bench.jobs import Job
 from apf_mj.bench.pool import run_jobs as run_jobs  # apf_mj.api runs a plan by this name
 from apf_mj.bench.records import RunRecord
-from apf_mj.errors import InputError, ModelError, closest
+from apf_mj.errors import InputError, ModelError, did_you_mean
 from apf_mj.model.resources import builtin_worlds, suite_names, suite_worlds
 from apf_mj.model.world import Scenario, load_scenario
 from apf_mj.nav.methods import Settings
@@ -50,11 +50,9 @@ def resolve_suites(names: Sequence[str]) -> list[Path]:
             elif name in builtin_worlds():
                 worlds = [builtin_worlds()[name]]
             else:
-                close = closest(name, [*suite_names(), *builtin_worlds()]) \
-                    if "/" not in name else None
                 raise InputError(f"{name}: not a suite ({', '.join(suite_names())}), "
                                  "a folder of worlds or a world file"
-                                 + (f"; did you mean {close!r}?" if close else ""))
+                                 f"{did_you_mean(name, [*suite_names(), *builtin_worlds()])}")
         for world in worlds:
             if world.resolve() not in {w.resolve() for w in found}:
                 found.append(world)

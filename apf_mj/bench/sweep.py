@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from apf_mj.bench import jobs
-from apf_mj.errors import InputError, ParameterError
+from apf_mj.errors import InputError, ParameterError, did_you_mean
 from apf_mj.model.world import Pose2D, load_scenario
 from apf_mj.nav.methods import Settings, check_method
 from apf_mj.nav.params import is_number
@@ -56,7 +56,8 @@ class Grid:
             if not sep or not name or not values.strip():
                 raise InputError(f"{text!r}: expected NAME=V1,V2,...")
             if name not in known:
-                raise InputError(f"{text!r}: unknown parameter {name!r}")
+                raise InputError(f"{text!r}: unknown parameter {name!r}"
+                                 f"{did_you_mean(name, known)}")
             if name in dict(axes):
                 raise InputError(f"{text!r}: {name} is swept twice")
             try:

@@ -6,7 +6,7 @@ import errno
 import os
 from pathlib import Path
 
-from apf_mj.errors import InputError, closest
+from apf_mj.errors import InputError, did_you_mean
 
 _PACKAGE = Path(__file__).resolve().parent.parent
 
@@ -152,10 +152,9 @@ def file_or_shipped(text: str, shipped: dict[str, Path], label: str, kind: str) 
     instead = not_a_file(path)
     if instead is not None:
         raise InputError(f"{label} {text}: {instead}")
-    close = closest(text, shipped) if "/" not in text else None  # a name, not a path
     raise InputError(f"{label} {text}: no such file, and no {kind} of that name "
                      f"({kind.split()[0]}: {', '.join(shipped) or 'none'})"
-                     + (f"; did you mean {close!r}?" if close else ""))
+                     f"{did_you_mean(text, shipped)}")
 
 
 def not_a_file(path: Path) -> str | None:

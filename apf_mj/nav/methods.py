@@ -8,7 +8,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Protocol
 
-from apf_mj.errors import ParameterError, closest
+from apf_mj.errors import ParameterError, did_you_mean
 from apf_mj.nav.controller import Controller
 from apf_mj.nav.drive import DiffDrive, HeadingParams
 from apf_mj.nav.escape import EscapeController
@@ -42,9 +42,8 @@ def check_method(name: str) -> str:
                              "policy:MODULE:FUNCTION")
     if name in METHOD_NAMES or (is_policy(name) and name[len(POLICY_PREFIX):].strip()):
         return name
-    close = closest(name, METHOD_NAMES)
-    hint = f" (did you mean {close!r}?)" if close else ""
-    raise ParameterError(f"unknown method {name!r}{hint}; known: {', '.join(METHOD_NAMES)}, "
+    raise ParameterError(f"unknown method {name!r}{did_you_mean(name, METHOD_NAMES, True)}; "
+                         f"known: {', '.join(METHOD_NAMES)}, "
                          "policy:PATH.zip, policy:MODULE:FUNCTION")
 
 

@@ -8,7 +8,7 @@ import numbers
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any, TypeVar
 
-from apf_mj.errors import ParameterError, closest
+from apf_mj.errors import ParameterError, did_you_mean
 
 T = TypeVar("T")
 
@@ -39,10 +39,8 @@ def override(instances: Sequence[Any], values: Mapping[str, str | float],
     changes: list[dict[str, float]] = [{} for _ in instances]
     for name, raw in values.items():
         if name not in owners:
-            close = closest(name, owners)
-            hint = f" (did you mean {close!r}?)" if close else ""
-            raise ParameterError(f"unknown parameter {name!r}{hint}; known: "
-                                 f"{', '.join(owners)}")
+            raise ParameterError(f"unknown parameter {name!r}{did_you_mean(name, owners, True)}"
+                                 f"; known: {', '.join(owners)}")
         current = getattr(instances[owners[name]], name)
         kind = "a whole number" if isinstance(current, int) else "a number"
         if isinstance(raw, str) and not text:
