@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import pytest
 from conftest import one_error
 
 from apf_mj.cli import main
 from apf_mj.errors import did_you_mean
+from apf_mj.nav.params import PLAIN
+
+QUICK = ["--time-limit", "0.2", "--no-record"]
 
 
 def test_did_you_mean_is_one_ending_in_two_styles():
@@ -31,3 +35,60 @@ def test_sweep_grid_suggests_the_parameter_meant(tmp_path, capsys):
     assert main(["sweep", "--grid", "etaa=1,2", "--out", str(tmp_path / "s")]) == 2
     assert one_error(capsys) == ("apf-mj: error: --grid 'etaa=1,2': unknown parameter 'etaa'; "
                                  "did you mean 'eta'?")
+
+
+NOT_ASCII = ["\u0661\u0662", "\uff11", "1_000", "\u00b2"]
+"""Arabic-Indic 12, a fullwidth 1, 1_000 (numbers to float()), a superscript 2 (to isdigit())."""
+
+
+@pytest.mark.parametrize("text", NOT_ASCII)
+@pytest.mark.parametrize(("argv", "option"), [
+    (["run", "--world", "empty", "--no-record", "--time-limit", "{}"], "argument --time-limit"),
+    (["run", "--world", "empty", *QUICK, "--start", "{},0,0"], "argument --start"),
+    (["run", "--world", "empty", *QUICK, "--goal", "0,{}"], "argument --goal"),
+    (["run", "--world", "empty", *QUICK, "--set", "eta={}"], "--set: parameter eta"),
+    (["run", "--world", "empty", *QUICK, "--set", "carve={}"], "--set: parameter carve"),
+    (["run", "--world", "empty", *QUICK, "--live", "--live-port", "{}"], "argument --live-port"),
+    (["world", "random", "--seed", "{}", "-o", "OUT"], "argument --seed"),
+    (["world", "random", "--movers", "2", "--mover-speed", "{}-2", "-o", "OUT"],
+     "argument --mover-speed"),
+    (["world", "random", "--count", "{}", "-o", "OUT"], "argument --count"),
+    (["sweep", "--grid", "eta=1,{}", "--out", "OUT"], "--grid 'eta=1,"),
+])
+def test_a_number_not_in_ascii_digits_is_refused(tmp_path, capsys, text, argv, option):
+    # Before: float() and int() took them: --time-limit ١٢ ran for 12 s, --seed １ was seed 1.
+    out = tmp_path / "out.xml"
+    argv = [a.replace("{}", text).replace("OUT", str(out)) for a in argv]
+    assert main(argv) == 2
+    line = one_error(capsys)
+    assert line.startswith(f"apf-mj: error: {option}") and line.endswith(f"({PLAIN})"), line
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("text", ["1e1", "+2.5", " 3", "10", "4\u00a0"])
+def test_a_number_in_ascii_is_still_taken(text):
+    from apf_mj.cli.common import positive
+    from apf_mj.nav.methods import Settings
+
+    assert positive(text) == float(text)
+    assert Settings().with_values({"carve": text.replace(".5", "")}).escape.carve \
+        == int(float(text.replace(".5", "")))
+
+
+@pytest.mark.parametrize("data", ["start=\u0661,0,0 goal=2,0", "start=-2,0,0 goal=2_0,0"])
+def test_a_robot_text_with_a_number_not_in_ascii_is_refused(data):
+    from apf_mj.errors import ModelError
+    from apf_mj.model.fleet_spec import parse
+
+    with pytest.raises(ModelError, match=rf"robot 'r1': start must be x,y,yaw .*\({PLAIN}\)"):
+        parse("r1", data)
+    assert parse("r1", "start=-2,0,0 goal=2e0,0").goal == (2.0, 0.0)
+
+
+@pytest.mark.parametrize("data", ["points=\uff13,3;4,4 speeds=1", "points=3,3;4,4 speeds=1_0"])
+def test_a_mover_text_with_a_number_not_in_ascii_is_refused(data):
+    from apf_mj.errors import ModelError
+    from apf_mj.movers.spec import parse
+
+    with pytest.raises(ModelError, match=rf"mover 'p': points must be .*\({PLAIN}\)"):
+        parse("p", f"motion=path {data}")

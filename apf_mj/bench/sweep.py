@@ -22,7 +22,7 @@ from apf_mj.bench import jobs
 from apf_mj.errors import InputError, ParameterError, did_you_mean
 from apf_mj.model.world import Pose2D, load_scenario
 from apf_mj.nav.methods import Settings, check_method
-from apf_mj.nav.params import is_number
+from apf_mj.nav.params import is_number, plain_number, shown_number
 from apf_mj.sim.config import RunConfig
 
 MAX_RUNS = 1_000_000
@@ -61,9 +61,10 @@ class Grid:
             if name in dict(axes):
                 raise InputError(f"{text!r}: {name} is swept twice")
             try:
-                numbers = tuple(float(v) for v in values.split(","))
+                numbers = tuple(float(plain_number(v)) for v in values.split(","))
             except ValueError:
-                raise InputError(f"{text!r}: values must be numbers") from None
+                raise InputError(f"{text!r}: values must be numbers, got "
+                                 f"{shown_number(values)}") from None
             if len(set(numbers)) != len(numbers):
                 raise InputError(f"{text!r}: a value is repeated")
             for number in numbers:

@@ -28,6 +28,7 @@ from apf_mj.model.resources import (
 )
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
 from apf_mj.nav.methods import Settings, check_method
+from apf_mj.nav.params import plain_number, shown_number
 from apf_mj.outputs import file_in_the_way, names_a_folder
 
 EXIT_REACHED = 0
@@ -134,12 +135,12 @@ def parameters_as_options(options: dict[str, str]) -> Iterator[None]:
 def _floats(text: str, count: int, flag: str, names: str) -> tuple[float, ...]:
     parts = text.split(",")
     try:
-        values = tuple(float(p) for p in parts)
+        values = tuple(float(plain_number(p)) for p in parts)
     except ValueError:
         values = ()
     if len(values) != count or not all(math.isfinite(v) for v in values):
         raise argparse.ArgumentTypeError(f"{flag} takes {names} as {count} finite numbers, "
-                                         f"got {text!r}")
+                                         f"got {shown_number(text)}")
     return values
 
 
@@ -192,9 +193,9 @@ def goal_point(text: str) -> tuple[float, float]:
 
 def _number(text: str, zero_ok: bool) -> float:
     try:
-        value = float(text)
+        value = float(plain_number(text))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected a number, got {shown_number(text)}") from None
     if not (math.isfinite(value) and (value >= 0 if zero_ok else value > 0)):
         bound = ">= 0" if zero_ok else "> 0"
         raise argparse.ArgumentTypeError(f"expected a finite number {bound}, got {text!r}")
@@ -214,11 +215,11 @@ def non_negative(text: str) -> float:
 def port(text: str) -> int:
     """A TCP port, 0 to 65535 (0: any free one)."""
     try:
-        value = int(text)
+        value = int(plain_number(text))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a port number, got {text!r}") from None
+        value = -1  # no port
     if not 0 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"expected a port from 0 to 65535, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a port, 0 to 65535, got {shown_number(text)}")
     return value
 
 
@@ -246,9 +247,10 @@ def methods(text: str) -> list[str]:
 def whole_number(text: str) -> int:
     """A whole number, of any sign (the command checks its range)."""
     try:
-        return int(text)
+        return int(plain_number(text))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {shown_number(text)}") \
+            from None
 
 
 def seed(text: str) -> int:
@@ -278,10 +280,7 @@ def seed_range(text: str) -> range:
 
 def count(text: str) -> int:
     """A whole number >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    value = whole_number(text)
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected at least 1, got {value}")
     return value

@@ -10,6 +10,7 @@ from pathlib import Path
 from apf_mj.cli import common, world_fleet
 from apf_mj.errors import InputError
 from apf_mj.model import generators
+from apf_mj.nav.params import plain_number, shown_number
 from apf_mj.outputs import check_target
 
 
@@ -130,10 +131,10 @@ def speed_range(text: str) -> tuple[float, float]:
                None)
     lo, hi = (text, text) if cut is None else (text[:cut], text[cut + 1:])
     try:
-        return float(lo), float(hi)
+        return float(plain_number(lo)), float(plain_number(hi))
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected LO-HI, two speeds such as 0.5-1.5, got "
-                                         f"{text!r}") from None
+                                         f"{shown_number(text)}") from None
 
 
 def execute_dynabarn(args: argparse.Namespace) -> int:

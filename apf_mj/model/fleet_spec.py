@@ -33,6 +33,7 @@ import mujoco
 from apf_mj.errors import ModelError
 from apf_mj.model.world import wrap_yaw
 from apf_mj.model.world_checks import MAX_EXTENT
+from apf_mj.nav.params import plain_number, shown_number
 
 TEXT_PREFIX = "apf_mj:robot:"
 """What the name of a robot's custom text starts with; the robot's name follows."""
@@ -118,10 +119,12 @@ def parse(name: str, data: str) -> RobotEntry:
         if key not in fields:
             raise ModelError(f"{where}: no {key}=")
     try:
-        start = tuple(float(v) for v in fields["start"].split(","))
-        goal = tuple(float(v) for v in fields["goal"].split(","))
+        start = tuple(float(plain_number(v)) for v in fields["start"].split(","))
+        goal = tuple(float(plain_number(v)) for v in fields["goal"].split(","))
     except ValueError:
-        raise ModelError(f"{where}: start must be x,y,yaw and goal x,y, numbers") from None
+        raise ModelError(f"{where}: start must be x,y,yaw and goal x,y, numbers, got start="
+                         f"{shown_number(fields['start'])}, goal={shown_number(fields['goal'])}") \
+            from None
     if len(start) == 2:
         start = (*start, 0.0)
     if len(start) != 3 or len(goal) != 2:

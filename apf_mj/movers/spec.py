@@ -26,6 +26,7 @@ import math
 from dataclasses import dataclass
 
 from apf_mj.errors import ModelError
+from apf_mj.nav.params import plain_number, shown_number
 
 TEXT_PREFIX = "apf_mj:mover:"
 """What the name of a mover's custom text starts with; the body's name follows."""
@@ -149,11 +150,13 @@ def parse(name: str, data: str) -> MoverSpec:
             raise ModelError(f"{where}: {key}={fields[key]} has an empty item; put one "
                              f"{sep!r} between two and none at either end")
     pairs, values = items["points"], items["speeds"]
+    given = f"points={fields.get('points', '')} speeds={fields.get('speeds', '')}"
     try:
-        points = tuple((float(x), float(y)) for x, y in (pair.split(",") for pair in pairs))
-        speeds = tuple(float(v) for v in values)
+        points = tuple((float(plain_number(x)), float(plain_number(y)))
+                       for x, y in (pair.split(",") for pair in pairs))
+        speeds = tuple(float(plain_number(v)) for v in values)
     except ValueError:
         raise ModelError(f"{where}: points must be x,y pairs joined by ';' and speeds numbers "
-                         "joined by ','") from None
+                         f"joined by ',', got {shown_number(given)}") from None
     return MoverSpec(name, fields.get("motion", "still"), points, speeds,
                      fields.get("mode", "loop"))

@@ -50,7 +50,7 @@ def override(instances: Sequence[Any], values: Mapping[str, str | float],
             whole = isinstance(current, int) and not isinstance(current, bool)
             if isinstance(raw, bool):  # TOML's true is no number, though Python takes it as 1
                 raise TypeError(raw)
-            value = float(raw)
+            value = float(plain_number(raw) if isinstance(raw, str) else raw)
             if whole:
                 if not value.is_integer():
                     raise ValueError(raw)
@@ -58,10 +58,40 @@ def override(instances: Sequence[Any], values: Mapping[str, str | float],
                 digits = isinstance(raw, str) and raw.strip().lstrip("+-").isdigit()
                 value = int(raw) if digits or isinstance(raw, int) else int(value)
         except (TypeError, ValueError, OverflowError):
-            raise ParameterError(f"parameter {name} must be {kind}, got {raw!r}") from None
+            raise ParameterError(f"parameter {name} must be {kind}, got {shown_number(raw)}") \
+                from None
         changes[owners[name]][name] = value
     return [dataclasses.replace(instance, **change) if change else instance
             for instance, change in zip(instances, changes, strict=True)]
+
+
+PLAIN = "a number is typed in ASCII digits, without '_'"
+"""What :func:`plain_number` asks of a number typed as text."""
+
+
+def _plain(text: str) -> bool:
+    core = text.strip()  # space around it, of any kind, as float() and int() allow
+    return core.isascii() and "_" not in core
+
+
+def plain_number(text: str) -> str:
+    """``text``, if a number may be typed so: in ASCII, without ``_``; else a ValueError.
+
+    Python's ``float()`` and ``int()`` also read the digits of other scripts (``١٢``, the
+    fullwidth ``１``) and ``_`` between digits (``1_000``); a number typed to apf-mj (an
+    option's value, ``--set``'s, a world's robot or mover text) is ASCII: digits, a sign, a
+    point, an exponent. Each place that reads one passes its text through here first.
+    """
+    if _plain(text):
+        return text
+    raise ValueError(f"{text!r}: {PLAIN}")
+
+
+def shown_number(value: object) -> str:
+    """``value`` quoted for an error that it is no number; with why, if it is not plain."""
+    plain = not isinstance(value, str) or _plain(value)
+    return repr(value) if plain else f"{value!r} ({PLAIN})"
+
 
 def is_number(value: object) -> bool:
     """Whether ``value`` is a real number (a NumPy one too), not a bool, str or None."""
