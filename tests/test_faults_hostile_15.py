@@ -92,3 +92,44 @@ def test_a_mover_text_with_a_number_not_in_ascii_is_refused(data):
 
     with pytest.raises(ModelError, match=rf"mover 'p': points must be .*\({PLAIN}\)"):
         parse("p", f"motion=path {data}")
+
+
+@pytest.mark.parametrize("name", ["w.mcap", "w.png", "w.yaml", "w", "w.xml.partial2"])
+@pytest.mark.parametrize("argv", [["world", "random", "--size", "8"],
+                                  ["world", "random", "--size", "8", "--movers", "1"],
+                                  ["world", "random", "--layout", "rooms", "--size", "8"],
+                                  ["world", "dynabarn"],
+                                  ["world", "swap"],
+                                  ["world", "circle", "--robots", "4"],
+                                  ["world", "corridor"]])
+def test_a_world_written_under_another_format_s_name_is_refused(tmp_path, capsys, name, argv):
+    # Before: the MJCF was written as w.mcap, w.png, ... and apf-mj info took it for MCAP.
+    out = tmp_path / name
+    assert main([*argv, "-o", str(out)]) == 2
+    suffix = out.suffix
+    shown = f"ends in {suffix}" if suffix else "has no suffix"
+    assert one_error(capsys) == (f"apf-mj: error: world file {out}: {shown}, but a world file "
+                                 f"is MJCF and ends in .xml; name it {out.stem}.xml")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_importers_refuse_a_world_named_otherwise(tmp_path, capsys):
+    from test_faults_hostile_14 import _CRATE_SDF
+
+    sdf = tmp_path / "w.world"
+    sdf.write_text(_CRATE_SDF)
+    assert main(["world", "import-sdf", str(sdf), "-o", str(tmp_path / "w.mcap")]) == 2
+    assert "world file" in one_error(capsys)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["w.world"]
+    assert main(["world", "import-sdf", str(sdf), "-o", str(tmp_path / "w.XML"),
+                 "--start", "-3,0,0", "--goal", "3,0"]) == 0  # any case of .xml
+    capsys.readouterr()
+
+
+def test_the_library_writers_refuse_a_world_named_otherwise(tmp_path):
+    from apf_mj.errors import InputError
+    from apf_mj.model.generators import RandomWorldParams, write_world
+
+    with pytest.raises(InputError, match="ends in .png, but a world file is MJCF"):
+        write_world(tmp_path / "w.png", 0, RandomWorldParams(size=8))
+    assert list(tmp_path.iterdir()) == []

@@ -10,8 +10,8 @@ from pathlib import Path
 from apf_mj.cli import common, world_fleet
 from apf_mj.errors import InputError
 from apf_mj.model import generators
+from apf_mj.model.mjcf import check_world_target
 from apf_mj.nav.params import plain_number, shown_number
-from apf_mj.outputs import check_target
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -143,7 +143,7 @@ def execute_dynabarn(args: argparse.Namespace) -> int:
 
     with common.option("--seed"):
         generators.check_seed(args.seed)
-    check_target(args.out, args.force, (), "world file")
+    check_world_target(args.out, args.force)
     text, count = dynabarn(args.seed, compact=args.compact)
     generators.write_whole(args.out, text, args.force)
     print(f"{args.out}: seed {args.seed}, {count} moving cylinders")
@@ -218,7 +218,7 @@ def execute_random(args: argparse.Namespace) -> int:
 
     if out.is_dir():
         for seed in seeds:  # every file refused before any is written
-            check_target(target(seed), args.force, (), "world file")
+            check_world_target(target(seed), args.force)
     try:
         out.mkdir(exist_ok=True)
     except OSError as exc:
@@ -233,7 +233,7 @@ def execute_random(args: argparse.Namespace) -> int:
 def _write_moving(make: Callable[..., tuple[str, float]], path: Path, seed: int,
                   params: object, movers: object, overwrite: bool) -> float:
     """Write the world ``make`` gives for ``seed``; its free path's length [m]."""
-    check_target(path, overwrite, (), "world file")
+    check_world_target(path, overwrite)
     text, length = make(seed, params, movers)
     generators.write_whole(path, text, overwrite)
     return length

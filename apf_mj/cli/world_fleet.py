@@ -6,7 +6,7 @@ import argparse
 
 from apf_mj.cli import common
 from apf_mj.model import generators
-from apf_mj.outputs import check_target
+from apf_mj.model.mjcf import check_world_target
 
 
 def register(subcommands: argparse._SubParsersAction) -> None:
@@ -52,7 +52,7 @@ def execute_scene(args: argparse.Namespace) -> int:
 
     with common.option("--seed"):
         generators.check_seed(args.seed)
-    check_target(args.out, args.force, (), "world file")
+    check_world_target(args.out, args.force)
     if args.scene == "swap":
         with common.parameters_as_options({"door": "--door"}):
             text = fleet_scenes.swap(args.seed, args.door)

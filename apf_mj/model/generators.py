@@ -18,9 +18,14 @@ from tqdm import tqdm
 
 from apf_mj.errors import InputError, ParameterError
 from apf_mj.model.floorplan import floor_plan, shortest_path_length
-from apf_mj.model.mjcf import goal_site, start_site, world_document, write_whole
+from apf_mj.model.mjcf import (
+    check_world_target,
+    goal_site,
+    start_site,
+    world_document,
+    write_whole,
+)
 from apf_mj.model.world import Obstacle
-from apf_mj.outputs import check_target
 
 HEIGHT = 0.5
 """Half-height of every generated obstacle [m]: 1 m tall, well above the rays."""
@@ -223,7 +228,7 @@ def write_world(path: Path, seed: int, params: RandomWorldParams,
     Raises:
         InputError: No layout found, or ``path`` must not or cannot be written.
     """
-    check_target(path, overwrite, (), "world file")
+    check_world_target(path, overwrite)
     obstacles, length = generate(seed, params)
     write_whole(path, world_xml(seed, params, obstacles, length), overwrite)
     return length

@@ -22,9 +22,14 @@ import skfmm
 from apf_mj.errors import InputError, ParameterError
 from apf_mj.model.floorplan import floor_plan, shortest_path_length
 from apf_mj.model.layouts import LAYOUTS, LayoutSpec, Plan
-from apf_mj.model.mjcf import goal_site, start_site, world_document, write_whole
+from apf_mj.model.mjcf import (
+    check_world_target,
+    goal_site,
+    start_site,
+    world_document,
+    write_whole,
+)
 from apf_mj.model.world import Obstacle
-from apf_mj.outputs import check_target
 
 RESOLUTION = 0.05
 """Cell size of the floor plan that checks the free path [m]."""
@@ -266,7 +271,7 @@ def write_world(path: Path, seed: int, params: IndoorParams, overwrite: bool = F
     Raises:
         InputError: No layout found, or ``path`` must not or cannot be written.
     """
-    check_target(path, overwrite, (), "world file")
+    check_world_target(path, overwrite)
     world = generate(seed, params)
     write_whole(path, world_xml(world), overwrite)
     return world.length

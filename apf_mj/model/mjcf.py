@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from apf_mj import outputs
+from apf_mj.errors import InputError
 
 CLASSES = {"box": "crate", "cylinder": "post", "sphere": "ball"}
 """Default class of each obstacle geom type."""
@@ -93,6 +94,30 @@ def world_document(name: str, comment: str, floor_half_size: float, sites: Seque
   </worldbody>{custom}
 </mujoco>
 """
+
+
+WORLD_SUFFIX = ".xml"
+"""How a world file's name ends (in any case): ``bench`` reads a folder's worlds by it."""
+
+
+def check_world_target(path: Path, overwrite: bool = False,
+                       inputs: Sequence[Path] = ()) -> Path:
+    """:func:`~apf_mj.outputs.check_target` for a world file, whose name must end in .xml.
+
+    A world named ``x.mcap``, ``x.png`` or ``x.yaml`` would be MJCF under another format's
+    name: taken for a recording, a picture or a map by whoever opens it, and skipped by
+    ``bench`` in a folder of worlds.
+
+    Raises:
+        InputError: ``path`` names no .xml file, or must not be written (see
+            :func:`~apf_mj.outputs.check_target`).
+    """
+    path = outputs.check_target(path, overwrite, inputs, "world file")  # an input, a link first
+    if path.suffix.lower() != WORLD_SUFFIX:
+        shown = f"ends in {path.suffix}" if path.suffix else "has no suffix"
+        raise InputError(f"world file {path}: {shown}, but a world file is MJCF and ends in "
+                         f"{WORLD_SUFFIX}; name it {path.stem}{WORLD_SUFFIX}")
+    return path
 
 
 def write_whole(path: Path, text: str, overwrite: bool = False,

@@ -30,11 +30,16 @@ import yaml
 
 from apf_mj.errors import InputError, ParameterError
 from apf_mj.model.floorplan import shortest_path_length
-from apf_mj.model.mjcf import goal_site, start_site, world_document, write_whole
+from apf_mj.model.mjcf import (
+    check_world_target,
+    goal_site,
+    start_site,
+    world_document,
+    write_whole,
+)
 from apf_mj.model.rectangles import merge_cells
 from apf_mj.model.resources import not_a_file
 from apf_mj.model.world_checks import MAX_EXTENT
-from apf_mj.outputs import check_target
 
 UNKNOWN_AS = ("wall", "free")
 """What unknown cells may become."""
@@ -405,7 +410,7 @@ def convert(source: Path, target: Path, start: tuple[float, float, float],
             written. Nothing is written then.
     """
     occupancy = read_map(source)
-    check_target(target, overwrite, (source, occupancy.image), "world file")
+    check_world_target(target, overwrite, (source, occupancy.image))
     solid = walls_of(occupancy, params)
     res = occupancy.resolution
     # The map's edge is a wall for the path check (one cell of padding).

@@ -20,12 +20,18 @@ import mujoco
 import numpy as np
 
 from apf_mj.errors import InputError, PlacementError
-from apf_mj.model.mjcf import CLASSES, goal_site, start_site, world_document, write_whole
+from apf_mj.model.mjcf import (
+    CLASSES,
+    check_world_target,
+    goal_site,
+    start_site,
+    world_document,
+    write_whole,
+)
 from apf_mj.model.mjcf_files import compile_spec
 from apf_mj.model.resources import not_a_file
 from apf_mj.model.world import check_outside, static_obstacles
 from apf_mj.model.world_checks import MAX_EXTENT
-from apf_mj.outputs import check_target
 
 
 @dataclass(frozen=True)
@@ -372,7 +378,7 @@ def convert(source: Path, target: Path, start: tuple[float, float, float] | None
                                          for v in point[:2]):
             raise PlacementError(f"{label} ({point[0]:g}, {point[1]:g}) must be finite and "
                                  f"within {MAX_EXTENT:g} m of the origin", label, True)
-    check_target(target, overwrite, (source,), "world file")
+    check_world_target(target, overwrite, (source,))
     conversion = read_sdf(source)
     text = world_xml(target.stem, source, conversion, start, goal)
     _check_clear(text, source, start, goal)
