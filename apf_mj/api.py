@@ -18,7 +18,13 @@ from apf_mj.bench.records import RunRecord
 from apf_mj.errors import ParameterError
 from apf_mj.model.resources import builtin_worlds, file_or_shipped, robot_path
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
-from apf_mj.nav.methods import METHOD_NAMES, Settings, check_method, controller_for
+from apf_mj.nav.methods import (
+    METHOD_NAMES,
+    Settings,
+    check_method,
+    check_once_each,
+    controller_for,
+)
 from apf_mj.nav.params import check_count, is_number
 from apf_mj.outputs import names_a_folder
 from apf_mj.sim.config import RunConfig
@@ -311,6 +317,7 @@ def run_bench(
         raise ParameterError(f"methods: unknown {', '.join(map(repr, unknown)) or 'none given'}"
                              f"; known: {', '.join(METHOD_NAMES)}, policy:PATH.zip, "
                              "policy:MODULE:FUNCTION")
+    check_once_each(methods)
     check_policies(methods)  # one that does not load: refused, not an error record per run
     robot = _path(robot, "robot", "a shipped robot's name or a robot file")
     plan = suite.plan_suites(suites, robot_path(robot), methods,

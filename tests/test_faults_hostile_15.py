@@ -133,3 +133,25 @@ def test_the_library_writers_refuse_a_world_named_otherwise(tmp_path):
     with pytest.raises(InputError, match="ends in .png, but a world file is MJCF"):
         write_world(tmp_path / "w.png", 0, RandomWorldParams(size=8))
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("methods", ["modified,modified", "classic,escape,classic",
+                                     "modified, modified"])
+@pytest.mark.parametrize("command", [["bench", "--suite", "empty"],
+                                     ["sweep", "--suite", "empty", "--grid", "eta=1"]])
+def test_a_method_given_twice_is_refused(tmp_path, capsys, methods, command):
+    # Before: the second was dropped without a word.
+    out = tmp_path / "out"
+    assert main([*command, "--methods", methods, "--out", str(out)]) == 2
+    twice = methods.split(",")[0]
+    assert one_error(capsys) == (f"apf-mj: error: argument --methods: method {twice!r} is "
+                                 "given twice; name each method once")
+    assert not out.exists()
+
+
+def test_the_api_refuses_a_method_given_twice():
+    import apf_mj
+    from apf_mj.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="method 'modified' is given twice"):
+        apf_mj.run_bench(["empty"], ["modified", "modified"])

@@ -27,7 +27,7 @@ from apf_mj.model.resources import (
     shipped_robots,
 )
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
-from apf_mj.nav.methods import Settings, check_method
+from apf_mj.nav.methods import Settings, check_method, check_once_each
 from apf_mj.nav.params import plain_number, shown_number
 from apf_mj.outputs import file_in_the_way, names_a_folder
 
@@ -235,13 +235,15 @@ def method(text: str) -> str:
 
 
 def methods(text: str) -> list[str]:
-    """Comma-separated method names, each known, without repeats."""
+    """Comma-separated method names, each known and given once."""
     names = [m.strip() for m in text.split(",") if m.strip()]
     if not names:
         raise argparse.ArgumentTypeError("expected a comma-separated list of methods")
-    for name in names:
-        method(name)
-    return list(dict.fromkeys(names))
+    try:
+        check_once_each([check_method(name) for name in names])
+    except ParameterError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return names
 
 
 def whole_number(text: str) -> int:

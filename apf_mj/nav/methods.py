@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -45,6 +45,20 @@ def check_method(name: str) -> str:
     raise ParameterError(f"unknown method {name!r}{did_you_mean(name, METHOD_NAMES, True)}; "
                          f"known: {', '.join(METHOD_NAMES)}, "
                          "policy:PATH.zip, policy:MODULE:FUNCTION")
+
+
+def check_once_each(names: Sequence[str]) -> None:
+    """Refuse a list of methods that names one twice (``modified,modified``).
+
+    Its runs would be run, written and counted twice over, or the second name dropped
+    unsaid; neither is what was asked.
+
+    Raises:
+        ParameterError: Naming the method given twice.
+    """
+    twice = next((n for i, n in enumerate(names) if n in names[:i]), None)
+    if twice is not None:
+        raise ParameterError(f"method {twice!r} is given twice; name each method once")
 
 
 @dataclass(frozen=True)
