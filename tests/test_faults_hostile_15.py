@@ -155,3 +155,21 @@ def test_the_api_refuses_a_method_given_twice():
 
     with pytest.raises(ParameterError, match="method 'modified' is given twice"):
         apf_mj.run_bench(["empty"], ["modified", "modified"])
+
+
+def test_a_large_random_world_draws_fewer_layouts(monkeypatch, capsys):
+    from apf_mj.errors import InputError
+    from apf_mj.model import generators
+
+    # Before: 200 draws of a 100 m world, some 7 s each, when none had a free path.
+    params = generators.RandomWorldParams(size=100, density=0.0)
+    assert generators.RandomWorldParams(size=40).draws == 200
+    assert params.draws == 32
+    drawn = []
+    monkeypatch.setattr(generators, "shortest_path_length",
+                        lambda *args: drawn.append(1) or float("inf"))
+    monkeypatch.setattr(generators, "floor_plan",
+                        lambda *args: (generators.np.zeros((3, 3), bool), None))
+    with pytest.raises(InputError, match="in 32 draws from seed 0"):
+        generators.generate(0, params)
+    assert len(drawn) == 32

@@ -43,6 +43,11 @@ MAX_DENSITY = 0.4
 """Highest density: at 0.45 many seeds find no free path in 200 draws."""
 EDGE_DISTANCE = 2.0
 """Distance from the start and the goal to the world's edge [m]."""
+MAX_DRAWN_CELLS = 200 * round(40.0 / RESOLUTION) ** 2
+"""Most floor-plan cells one world's draws check in all: 200 draws of a world up to 40 m.
+
+A larger world gets fewer draws (a 100 m one 32): each is seconds there, and 200 draws that
+find no free path (``--density 0.4 --clearance 1.9``) would be some 20 minutes of them."""
 
 
 @dataclass(frozen=True)
@@ -56,7 +61,8 @@ class RandomWorldParams:
         keep_clear: No obstacle comes closer than this to the start or the goal [m].
         min_size: Smallest box half-side or cylinder radius [m].
         max_size: Largest box half-side or cylinder radius [m].
-        attempts: How many layouts to draw before giving up on a free path.
+        attempts: How many layouts to draw before giving up on a free path; fewer if that
+            many would check over :data:`MAX_DRAWN_CELLS` floor-plan cells (see :meth:`draws`).
     """
 
     size: float = 20.0
@@ -89,6 +95,12 @@ class RandomWorldParams:
                 or self.attempts < 1:
             raise ParameterError(f"attempts must be a whole number >= 1, got {self.attempts!r}",
                                  "attempts")
+
+    @property
+    def draws(self) -> int:
+        """How many layouts are drawn at most: ``attempts``, within :data:`MAX_DRAWN_CELLS`."""
+        cells = math.ceil(self.size / RESOLUTION) ** 2
+        return max(1, min(self.attempts, MAX_DRAWN_CELLS // cells))
 
     @property
     def start(self) -> tuple[float, float, float]:
@@ -160,7 +172,7 @@ def generate(seed: int, params: RandomWorldParams) -> tuple[list[Obstacle], floa
         The obstacles and the length of the shortest free path [m].
 
     Raises:
-        InputError: No layout with a free path within ``params.attempts`` draws.
+        InputError: No layout with a free path within ``params.draws`` draws.
     """
     check_seed(seed)
     rng = np.random.default_rng(seed)
@@ -168,12 +180,12 @@ def generate(seed: int, params: RandomWorldParams) -> tuple[list[Obstacle], floa
     half = 0.5 * params.size
     lines = not sys.stderr.isatty()  # a terminal gets the bar, a log its lines
     say_at = monotonic() + PROGRESS_DELAY
-    for drawn in tqdm(range(params.attempts), desc=f"layouts of seed {seed}", unit="layout",
+    for drawn in tqdm(range(params.draws), desc=f"layouts of seed {seed}", unit="layout",
                       disable=None, leave=False, delay=PROGRESS_DELAY):
         now = monotonic()
         if lines and drawn and now >= say_at:
             # A large world is seconds a layout: 200 of them are no silence.
-            print(f"apf-mj: {drawn} of up to {params.attempts} layouts of seed {seed} had no "
+            print(f"apf-mj: {drawn} of up to {params.draws} layouts of seed {seed} had no "
                   f"free path for a disc of radius {params.clearance:g} m; drawing on",
                   file=sys.stderr, flush=True)
             say_at = now + PROGRESS_PERIOD
@@ -188,7 +200,7 @@ def generate(seed: int, params: RandomWorldParams) -> tuple[list[Obstacle], floa
         if math.isfinite(length):
             return obstacles, length
     raise InputError(f"no layout at obstacle density {params.density:g} has a free path for a "
-                     f"disc of radius {params.clearance:g} m in {params.attempts} draws from "
+                     f"disc of radius {params.clearance:g} m in {params.draws} draws from "
                      f"seed {seed}; lower the density or the clearance, or try another seed")
 
 
