@@ -173,3 +173,17 @@ def test_a_large_random_world_draws_fewer_layouts(monkeypatch, capsys):
     with pytest.raises(InputError, match="in 32 draws from seed 0"):
         generators.generate(0, params)
     assert len(drawn) == 32
+
+
+def test_a_prediction_horizon_beyond_a_minute_is_refused(capsys):
+    from apf_mj.errors import ParameterError
+    from apf_mj.nav.track_params import MAX_PREDICT_HORIZON, TrackParams
+
+    # Before: 1e12 ran until a mover was tracked, then died of a MemoryError traceback
+    # (predicted_discs asked for ~1e13 discs).
+    assert main(["run", "--world", "empty", *QUICK, "--set", "predict_horizon=1e12"]) == 2
+    assert one_error(capsys) == ("apf-mj: error: --set: parameter predict_horizon must be at "
+                                 "most 60 s, got 1e+12")
+    assert TrackParams(predict_horizon=MAX_PREDICT_HORIZON).predict_horizon == 60.0
+    with pytest.raises(ParameterError, match="predict_horizon"):
+        TrackParams(predict_horizon=60.5)

@@ -18,6 +18,10 @@ from apf_mj.nav.params import check_numbers
 
 AUTO = -1
 """``track``'s default: track where the world moves (:meth:`TrackParams.for_world`) [-]."""
+MAX_PREDICT_HORIZON = 60.0
+"""Longest ``predict_horizon`` [s]. The discs of a prediction lie half a radius apart, so
+their number grows with it: a mover at 3 m/s of 0.1 m radius is 3,600 discs at 60 s, and
+a horizon of 1e12 s asked for more memory than any machine has, mid-run."""
 
 
 @dataclass(frozen=True)
@@ -82,8 +86,8 @@ class TrackParams:
             0 leaves movers to the static field [N m].
         rho0_move: Reach of that repulsion beyond the stopping distance [m].
         move_accel: The robot's largest deceleration the repulsion counts on [m/s^2].
-        predict_horizon: How far ahead the safety layer predicts each mover [s]; 0 predicts
-            nothing.
+        predict_horizon: How far ahead the safety layer predicts each mover [s], at most
+            :data:`MAX_PREDICT_HORIZON`; 0 predicts nothing.
         dodge_horizon: Where standing still would let a mover reach the robot within this
             [s], the robot takes the twist that keeps clearest of the movers' ways
             (:mod:`apf_mj.nav.dodge`); 0 never dodges.
@@ -191,6 +195,10 @@ class TrackParams:
                                     "map_way_own", "track_speed", "track_split", "track_blind",
                                     "track_centre", "track_follow", "track_edge", "track_hold",
                                     "track_hold_spread", "open_speed"))
+        if self.predict_horizon > MAX_PREDICT_HORIZON:
+            raise ParameterError(f"parameter predict_horizon must be at most "
+                                 f"{MAX_PREDICT_HORIZON:g} s, got {self.predict_horizon:g}",
+                                 "predict_horizon")
         if self.track not in (AUTO, 0, 1):
             raise ParameterError(f"parameter track must be -1 (auto), 0 or 1, got {self.track}")
         for name in ("map_movers", "map_clear", "map_through", "map_forget", "map_visited",
