@@ -187,3 +187,14 @@ def test_a_prediction_horizon_beyond_a_minute_is_refused(capsys):
     assert TrackParams(predict_horizon=MAX_PREDICT_HORIZON).predict_horizon == 60.0
     with pytest.raises(ParameterError, match="predict_horizon"):
         TrackParams(predict_horizon=60.5)
+
+
+def test_a_map_margin_too_large_is_named_not_the_resolution(capsys):
+    # Before: "--set resolution: resolution 0.1 m is too fine ... use 4e+05 m or coarser",
+    # though the default resolution fits and map_margin=1e9 made the map huge.
+    assert main(["run", "--world", "clutter", "--method", "escape", *QUICK,
+                 "--set", "map_margin=1e9"]) == 2
+    assert one_error(capsys) == ("apf-mj: error: --set map_margin: map_margin 1e+09 m is too "
+                                 "large for world clutter: with it the map could need more than "
+                                 "the 25,000,000 cells allowed at resolution 0.1 m; use a smaller "
+                                 "map_margin")

@@ -58,6 +58,7 @@ def check_run(scenario: Scenario, controller: object) -> None:
     with np.errstate(over="ignore"):  # a cell of 1e-308 m: endless, refused just below
         cells = float(np.ceil(width / resolution) * np.ceil(height / resolution))
     if cells > MAX_GRID_CELLS:
+        _check_margin(scenario, reach, float(resolution), float(getattr(escape, "map_margin", 0.0)))
         finest = math.sqrt(width * height / MAX_GRID_CELLS)
         raise ParameterError(
             f"resolution {resolution:g} m is too fine for world {scenario.name} ({width:.0f} x "
@@ -66,6 +67,24 @@ def check_run(scenario: Scenario, controller: object) -> None:
             "resolution")
     _check_growth(escape, float(resolution),
                   float(getattr(controller, "radius", scenario.robot.radius)))
+
+
+def _check_margin(scenario: Scenario, reach: float, resolution: float, margin: float) -> None:
+    """Name ``map_margin`` [m] as the map's fault where the map fits without it.
+
+    Raises:
+        ParameterError: The map with the sensors' ``reach`` [m] alone would fit in
+            :data:`MAX_GRID_CELLS` cells of ``resolution`` [m], so ``map_margin`` is too large.
+    """
+    lower, upper = world_bounds(scenario, reach)
+    width, height = (float(v) for v in upper - lower)
+    with np.errstate(over="ignore"):  # a cell of 1e-308 m: the resolution's fault, not this
+        cells = float(np.ceil(width / resolution) * np.ceil(height / resolution))
+    if cells <= MAX_GRID_CELLS:
+        raise ParameterError(
+            f"map_margin {margin:g} m is too large for world {scenario.name}: with it the map "
+            f"could need more than the {MAX_GRID_CELLS:,} cells allowed at resolution "
+            f"{resolution:g} m; use a smaller map_margin", "map_margin")
 
 
 MAX_GROWTH_CELLS = 1000
