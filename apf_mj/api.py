@@ -184,9 +184,9 @@ def simulate(
     if target is not None and names_a_folder(str(record)):  # the Path would drop the slash
         raise ParameterError(f"record must be a file path, got {record!r}, a folder's path")
     if target is not None:
-        from apf_mj.record.video import check_not_video
+        from apf_mj.record.video import check_recording_name
 
-        check_not_video(target, "record")
+        check_recording_name(target, "record")
     case = scenario(world, robot, start, goal)
     chosen = _settings(settings, profile).for_world(bool(case.movers))
     controller = controller_for(case.robot, method, chosen)

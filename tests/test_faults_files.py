@@ -55,7 +55,8 @@ def test_run_never_records_over_its_world(world, capsys):
     for force in ([], ["--force"]):
         assert main(["run", "--world", str(world), "--time-limit", "0.5", "--out", str(world),
                      *force]) == 2
-        assert "is also an input of this command" in capsys.readouterr().err
+        # A world is named .xml, which a recording may not be (test_faults_hostile_15).
+        assert "named as a world (.xml), but it is an MCAP recording" in capsys.readouterr().err
     assert world.read_bytes() == before
 
 

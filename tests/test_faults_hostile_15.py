@@ -198,3 +198,23 @@ def test_a_map_margin_too_large_is_named_not_the_resolution(capsys):
                                  "large for world clutter: with it the map could need more than "
                                  "the 25,000,000 cells allowed at resolution 0.1 m; use a smaller "
                                  "map_margin")
+
+
+@pytest.mark.parametrize("name", ["run.xml", "run.XML"])
+def test_a_recording_named_as_a_world_is_refused(tmp_path, capsys, name):
+    import apf_mj
+    from apf_mj.errors import InputError
+
+    # Before: the MCAP was written as run.xml, which bench then read as a world.
+    out = tmp_path / name
+    assert main(["run", "--world", "empty", "--time-limit", "0.2", "--out", str(out)]) == 2
+    assert one_error(capsys) == (f"apf-mj: error: --out {out}: named as a world (.{name[-3:]}), "
+                                 "but it is an MCAP recording; name it FILE.mcap")
+    recording = tmp_path / "r.mcap"
+    assert main(["run", "--world", "empty", "--time-limit", "0.2", "--out", str(recording)]) == 1
+    capsys.readouterr()
+    assert main(["recover", str(recording), str(out)]) == 2
+    assert "recovered file" in one_error(capsys)
+    with pytest.raises(InputError, match="named as a world"):
+        apf_mj.simulate("empty", record=out)  # refused before it runs
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.mcap"]

@@ -24,9 +24,9 @@ def register(commands: argparse._SubParsersAction) -> None:
 def execute(args: argparse.Namespace) -> int:
     """Salvage ``IN`` into ``OUT`` and say what was found."""
     from apf_mj.record.reader import orphans_dropped, recover
-    from apf_mj.record.video import check_not_video
+    from apf_mj.record.video import check_recording_name
 
-    check_not_video(args.target, "recovered file")
+    check_recording_name(args.target, "recovered file")
     found = recover(args.source, args.target, args.force)
     state = "was complete" if found.complete else (
         f"was torn; salvaged {found.chunks} complete chunks" if not found.damaged else

@@ -301,9 +301,9 @@ def recording_target(args: argparse.Namespace, world_name: str) -> tuple[Path | 
     if args.no_record:
         return None, "recording"
     if args.out is not None:
-        from apf_mj.record.video import check_not_video
+        from apf_mj.record.video import check_recording_name
 
-        check_not_video(args.out, "--out", f", or give --video {args.out} for a video")
+        check_recording_name(args.out, "--out", f", or give --video {args.out} for a video")
         return args.out, "--out"
     return default_recording(world_name, args.method), "recording"
 

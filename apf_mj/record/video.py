@@ -16,6 +16,7 @@ from typing import Any, cast
 import numpy as np
 
 from apf_mj.errors import InputError
+from apf_mj.model.mjcf import WORLD_SUFFIX
 from apf_mj.outputs import OutputError, OutputFile, WriteFailed, write_reason
 
 CODECS = ("libx264", "mpeg4")
@@ -32,16 +33,24 @@ CONTAINERS = {".mp4": "mp4", ".m4v": "mp4", ".mov": "mov", ".mkv": "matroska",
 """The containers a video file's suffix names: FFmpeg's muxer for each."""
 
 
-def check_not_video(path: Path, label: str, instead: str = "") -> None:
-    """Refuse an MCAP output named as a video (``run.mp4``), as a video named ``.mcap`` is.
+def check_recording_name(path: Path, label: str, instead: str = "") -> None:
+    """Refuse an MCAP output named as a video (``run.mp4``) or a world (``run.xml``).
+
+    As a video named ``.mcap`` is refused, and a world not named ``.xml``
+    (:func:`~apf_mj.model.mjcf.check_world_target`): ``bench`` would read a recording in a
+    folder of worlds as one.
 
     Raises:
         InputError: ``label path: named as a video (.mp4), but it is an MCAP recording; ...``
-            with ``instead`` (what to give for a video) at the end.
+            with ``instead`` (what to give for a video) at the end; or ``named as a world``.
     """
-    if path.suffix.lower() in CONTAINERS:
+    suffix = path.suffix.lower()
+    if suffix in CONTAINERS:
         raise InputError(f"{label} {path}: named as a video ({path.suffix}), but it is an MCAP "
                          f"recording; name it FILE.mcap{instead}")
+    if suffix == WORLD_SUFFIX:
+        raise InputError(f"{label} {path}: named as a world ({path.suffix}), but it is an MCAP "
+                         "recording; name it FILE.mcap")
 
 
 class VideoFile:
