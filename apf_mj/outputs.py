@@ -197,10 +197,13 @@ def make_folder(folder: Path | str, label: str = "output folder") -> Path:
     """``folder``, made with the folders above it if missing; one that exists may hold files.
 
     Raises:
-        OutputError: It, or a path above it, is a file; or it cannot be made (no permission).
+        OutputError: It, or a path above it, is a file; it is a link to nothing; or it cannot
+            be made (no permission).
     """
     folder = Path(folder)
     where = f"{label} {folder}"
+    if folder.is_symlink() and not folder.exists():  # mkdir says only "File exists"
+        raise OutputError(f"{where}: is a link to {os.readlink(folder)}, which does not exist")
     above = file_in_the_way(folder)
     if above is not None:
         raise OutputError(f"{where}: is a file" if above == folder else

@@ -218,3 +218,24 @@ def test_a_recording_named_as_a_world_is_refused(tmp_path, capsys, name):
     with pytest.raises(InputError, match="named as a world"):
         apf_mj.simulate("empty", record=out)  # refused before it runs
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.mcap"]
+
+
+@pytest.mark.parametrize("command", [["bench", "--suite", "empty", "--no-plots"],
+                                     ["sweep", "--suite", "empty", "--grid", "eta=1"],
+                                     ["run", "--world", "empty"]])
+@pytest.mark.parametrize("kind", ["file", "dangling link"])
+def test_a_logs_folder_in_the_way_is_one_line(tmp_path, capsys, monkeypatch, command, kind):
+    # Before: bench and sweep died of a FileExistsError traceback; run said "File exists" of
+    # a link to nothing.
+    monkeypatch.chdir(tmp_path)
+    logs = tmp_path / "logs"
+    if kind == "file":
+        logs.write_text("mine")
+    else:
+        logs.symlink_to(tmp_path / "gone")
+    assert main([*command, "--methods", "modified", "--time-limit", "0.2"]
+                if command[0] != "run" else [*command, "--time-limit", "0.2"]) == 2
+    says = "is a file" if kind == "file" else f"is a link to {tmp_path / 'gone'}, which does not"
+    line = one_error(capsys)
+    assert line.startswith(f"apf-mj: error: logs folder {logs}: {says}"), line
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["logs"]

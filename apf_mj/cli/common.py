@@ -29,7 +29,7 @@ from apf_mj.model.resources import (
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
 from apf_mj.nav.methods import Settings, check_method, check_once_each
 from apf_mj.nav.params import plain_number, shown_number
-from apf_mj.outputs import file_in_the_way, names_a_folder
+from apf_mj.outputs import file_in_the_way, make_folder, names_a_folder
 
 EXIT_REACHED = 0
 EXIT_NOT_REACHED = 1
@@ -387,7 +387,7 @@ def output_folder(out: Path | None, default_name: str) -> Path:
     if out is None:
         stamp = f"{dt.datetime.now(dt.UTC):%Y%m%dT%H%M%SZ}"
         out = DEFAULT_LOGS / f"{default_name}-{stamp}"
-        out.parent.mkdir(exist_ok=True)
+        make_folder(out.parent.absolute(), "logs folder")  # a file named logs: one line
     if not out.parent.is_dir():
         above = file_in_the_way(out.parent)
         if above is not None:

@@ -279,13 +279,13 @@ def default_recording(world_name: str, method: str) -> Path:
     Raises:
         InputError: The logs folder cannot be created (a file of that name, say).
     """
+    from apf_mj.outputs import make_folder
     from apf_mj.record.writer import default_path
 
     try:
-        common.DEFAULT_LOGS.mkdir(exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"logs folder {common.DEFAULT_LOGS.resolve()}: cannot be "
-                         f"created ({exc.strerror}); use --out or --no-record") from None
+        make_folder(common.DEFAULT_LOGS.absolute(), "logs folder")
+    except InputError as exc:
+        raise InputError(f"{exc}; use --out or --no-record") from None
     return default_path(common.DEFAULT_LOGS, world_name, file_label(method))
 
 
