@@ -239,3 +239,15 @@ def test_a_logs_folder_in_the_way_is_one_line(tmp_path, capsys, monkeypatch, com
     line = one_error(capsys)
     assert line.startswith(f"apf-mj: error: logs folder {logs}: {says}"), line
     assert sorted(p.name for p in tmp_path.iterdir()) == ["logs"]
+
+
+def test_a_grid_point_whose_values_do_not_go_together_is_named(tmp_path, capsys):
+    # Before: "parameters dropout and spurious ... must sum to at most 1" without a word of
+    # which point of the grid (or that it was the grid at all).
+    out = tmp_path / "s"
+    assert main(["sweep", "--suite", "empty", "--methods", "modified", "--grid", "dropout=0.2,0.6",
+                 "--grid", "spurious=0.6", "--out", str(out)]) == 2
+    assert one_error(capsys) == ("apf-mj: error: grid point dropout=0.6, spurious=0.6: parameters "
+                                 "dropout and spurious are probabilities of one ray and must sum "
+                                 "to at most 1, got 0.6 + 0.6")
+    assert not out.exists()

@@ -202,9 +202,12 @@ class Plan:
             names[scenario.name] = world
             for point in self.grid.points():
                 values = {**dict(self.base), **point}
-                Settings().with_values(values)  # every combination is valid
-                overrides = tuple(values.items())
                 tag = "|".join(f"{k}={v:g}" for k, v in point.items())
+                try:
+                    Settings().with_values(values)  # each value was valid; is their combination?
+                except ParameterError as exc:
+                    raise ParameterError(f"grid point {tag.replace('|', ', ')}: {exc}") from None
+                overrides = tuple(values.items())
                 for method in self.methods:
                     for seed in range(self.seeds):
                         run_id = f"{scenario.name}|{method}|{tag}|seed={seed}"
