@@ -251,3 +251,21 @@ def test_a_grid_point_whose_values_do_not_go_together_is_named(tmp_path, capsys)
                                  "dropout and spurious are probabilities of one ray and must sum "
                                  "to at most 1, got 0.6 + 0.6")
     assert not out.exists()
+
+
+def test_every_unknown_method_or_perception_suggests_the_one_meant(tmp_path, capsys):
+    from apf_mj.errors import ParameterError
+    from apf_mj.model import fleet_scenes
+    from apf_mj.nav.controller import field_method
+    from apf_mj.sim.config import RunConfig
+
+    # Before: only --method said "did you mean"; a robot's method= in a world did not.
+    text = fleet_scenes.corridor(0).replace('goal=-5.0000', 'method=modifed goal=-5.0000', 1)
+    world = tmp_path / "w.xml"
+    world.write_text(text)
+    assert main(["run", "--world", str(world), *QUICK]) == 2
+    assert "unknown method 'modifed' (did you mean 'modified'?); known: " in one_error(capsys)
+    with pytest.raises(ParameterError, match=r"'clasic' \(did you mean 'classic'\?\)"):
+        field_method("clasic")
+    with pytest.raises(ParameterError, match=r"'oracel' \(did you mean 'oracle'\?\)"):
+        RunConfig(perception="oracel")

@@ -17,7 +17,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from apf_mj.errors import ParameterError
+from apf_mj.errors import ParameterError, did_you_mean
 from apf_mj.nav.drive import DiffDrive, HeadingParams, Twist, WheelSpeeds, twists, wheel_speeds
 from apf_mj.nav.fields import (
     CLASSIC,
@@ -48,7 +48,8 @@ def field_method(name: str) -> FieldKind:
         return FIELDS[name]
     except KeyError:
         raise ParameterError(
-            f"unknown method {name!r}; known: {', '.join(FIELDS)}"
+            f"unknown method {name!r}{did_you_mean(name, FIELDS, True)}; known: "
+            f"{', '.join(FIELDS)}"
         ) from None
 
 

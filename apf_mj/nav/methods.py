@@ -243,4 +243,5 @@ def make_controller(
     if method in FIELDS:
         return Controller(method, settings.apf, drive, grown, settings.heading, outline,
                           settings.safety)
-    raise ParameterError(f"unknown method {method!r}; known: {', '.join(METHOD_NAMES)}")
+    raise ParameterError(f"unknown method {method!r}{did_you_mean(method, METHOD_NAMES, True)}; "
+                         f"known: {', '.join(METHOD_NAMES)}")

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from apf_mj.errors import ParameterError
+from apf_mj.errors import ParameterError, did_you_mean
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.nav.drive import WheelSpeeds
@@ -30,7 +30,8 @@ class Expert:
             ParameterError: ``method`` is not one of them.
         """
         if method not in METHOD_NAMES:
-            raise ParameterError(f"expert: unknown method {method!r}; known: "
+            raise ParameterError(f"expert: unknown method {method!r}"
+                                 f"{did_you_mean(method, METHOD_NAMES, True)}; known: "
                                  f"{', '.join(METHOD_NAMES)}")
         self.method, self.settings = method, settings
         self.controller: Controller | None = None

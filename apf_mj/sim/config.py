@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from apf_mj.errors import ParameterError
+from apf_mj.errors import ParameterError, did_you_mean
 from apf_mj.nav.params import check_numbers
 
 MAX_STEPS_PER_UPDATE = 500
@@ -53,7 +53,9 @@ class RunConfig:
                                  f"{self.sense_every_step!r}", "sense_every_step")
         if self.perception not in PERCEPTIONS:
             raise ParameterError(
-                f"unknown perception {self.perception!r}; known: {', '.join(PERCEPTIONS)}",
+                f"unknown perception {self.perception!r}"
+                f"{did_you_mean(self.perception, PERCEPTIONS, True)}; known: "
+                f"{', '.join(PERCEPTIONS)}",
                 "perception")
 
     def steps_per_update(self, timestep: float) -> int:
