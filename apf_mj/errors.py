@@ -5,7 +5,10 @@ command line turns it into one line on stderr and exit code 2.
 """
 
 import difflib
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
+from typing import TypeVar
+
+T = TypeVar("T")
 
 
 def closest(name: object, known: Iterable[str]) -> str | None:
@@ -29,6 +32,14 @@ def did_you_mean(name: object, known: Iterable[str], aside: bool = False) -> str
     if close is None:
         return ""
     return f" (did you mean {close!r}?)" if aside else f"; did you mean {close!r}?"
+
+
+def given_twice(items: Sequence[T]) -> T | None:
+    """The first of ``items`` that one before it equals, or None: the one an error names.
+
+    A list of names (methods, cameras) that names one twice is refused, not collapsed.
+    """
+    return next((item for i, item in enumerate(items) if item in items[:i]), None)
 
 
 def one_line(text: str) -> str:

@@ -269,3 +269,19 @@ def test_every_unknown_method_or_perception_suggests_the_one_meant(tmp_path, cap
         field_method("clasic")
     with pytest.raises(ParameterError, match=r"'oracel' \(did you mean 'oracle'\?\)"):
         RunConfig(perception="oracel")
+
+
+def test_a_camera_given_twice_is_refused(tmp_path, capsys):
+    from apf_mj.errors import InputError, given_twice
+    from apf_mj.record.camera import CameraOptions
+
+    # Before: --camera top --camera top was one camera, without a word (as --methods was).
+    video = tmp_path / "v.mp4"
+    assert main(["run", "--world", "empty", *QUICK, "--camera", "top", "--camera", "chase",
+                 "--camera", "top", "--video", str(video)]) == 2
+    assert one_error(capsys) == ("apf-mj: error: --camera: camera 'top' is given twice; name "
+                                 "each camera once")
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(InputError, match="camera 'chase' is given twice"):
+        CameraOptions(("chase", "chase"))
+    assert given_twice(["a", "b", "a", "b"]) == "a" and given_twice(["a", "b"]) is None

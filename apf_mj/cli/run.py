@@ -387,7 +387,7 @@ def make_cameras(args: argparse.Namespace, scenario: Scenario, default: str = "c
         raise InputError(f"--camera-rate {args.camera_rate:g}: from {MIN_CAMERA_RATE:g} Hz to "
                          f"the control rate, {control:g} Hz (a frame is rendered at a "
                          "controller update at most)")
-    names = tuple(dict.fromkeys(args.camera or [default]))
+    names = tuple(args.camera or [default])
     with common.option("--camera"):
         return Cameras(scenario, CameraOptions(names, args.camera_rate), goals)
 

@@ -8,7 +8,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
-from apf_mj.errors import ParameterError, did_you_mean
+from apf_mj.errors import ParameterError, did_you_mean, given_twice
 from apf_mj.nav.controller import Controller
 from apf_mj.nav.drive import DiffDrive, HeadingParams
 from apf_mj.nav.escape import EscapeController
@@ -56,7 +56,7 @@ def check_once_each(names: Sequence[str]) -> None:
     Raises:
         ParameterError: Naming the method given twice.
     """
-    twice = next((n for i, n in enumerate(names) if n in names[:i]), None)
+    twice = given_twice(names)
     if twice is not None:
         raise ParameterError(f"method {twice!r} is given twice; name each method once")
 

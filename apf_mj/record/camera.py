@@ -33,7 +33,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
-from apf_mj.errors import InputError
+from apf_mj.errors import InputError, given_twice
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.outputs import OutputError
@@ -64,7 +64,7 @@ class CameraOptions:
     """What to render and how often.
 
     Attributes:
-        names: Cameras, each ``chase``, ``top`` or a camera of the model.
+        names: Cameras, each ``chase``, ``top`` or a camera of the model, each once.
         rate: Frames per second of simulated time, per camera [Hz].
         width: Frame width [px].
         height: Frame height [px].
@@ -80,6 +80,9 @@ class CameraOptions:
     def __post_init__(self) -> None:
         if not self.names:
             raise InputError("camera: name at least one camera")
+        twice = given_twice(self.names)
+        if twice is not None:  # two of one camera would be one topic written twice as often
+            raise InputError(f"camera {twice!r} is given twice; name each camera once")
         if not (math.isfinite(self.rate) and self.rate > 0):
             raise InputError(f"camera rate must be > 0 Hz, got {self.rate:g}")
         if not (16 <= self.width <= 4096 and 16 <= self.height <= 4096):
