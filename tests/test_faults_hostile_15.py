@@ -285,3 +285,18 @@ def test_a_camera_given_twice_is_refused(tmp_path, capsys):
     with pytest.raises(InputError, match="camera 'chase' is given twice"):
         CameraOptions(("chase", "chase"))
     assert given_twice(["a", "b", "a", "b"]) == "a" and given_twice(["a", "b"]) is None
+
+
+def test_people_keep_a_bounded_number_of_distance_fields_and_the_same_world(monkeypatch):
+    from apf_mj.model import indoor, moving_worlds
+
+    # Before: one 5 MB field per anchor drawn, kept to the end: 200 people in a 40 m maze
+    # peaked at 2.3 GB (0.26 GB now, and the same file, compared byte for byte).
+    params, movers = indoor.IndoorParams(layout="maze", size=16), moving_worlds.MoverParams(40)
+    whole = moving_worlds.indoor_with_people(3, params, movers)
+    computed, geodesic = [], indoor._geodesic
+    monkeypatch.setattr(moving_worlds, "FIELDS_KEPT", 1)
+    monkeypatch.setattr(indoor, "_geodesic",
+                        lambda *args: computed.append(args[1]) or geodesic(*args))
+    assert moving_worlds.indoor_with_people(3, params, movers) == whole
+    assert len(computed) > len(set(computed))  # some were dropped, and made again the same

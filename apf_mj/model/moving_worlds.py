@@ -17,6 +17,7 @@ Each draws from its own random stream, so adding movers leaves a world's static 
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -164,6 +165,12 @@ def _route(field: np.ndarray, blocked: np.ndarray, cell: tuple[int, int], origin
              round(float(origin[1] + (b + 0.5) * resolution), 3)) for a, b in picked]
 
 
+FIELDS_KEPT = 32
+"""Most distance fields :func:`people` keeps, the latest used: a 40 m maze has some 700
+anchors, and 200 people kept one field of 5 MB for each anchor they drew, 2.3 GB in all. A
+field dropped is computed again when drawn again, the same, so the world is too."""
+
+
 def people(rng: np.random.Generator, params: MoverParams, anchors: np.ndarray,
            free: np.ndarray, origin: np.ndarray, resolution: float,
            start: Sequence[float]) -> list[tuple[str, str]]:
@@ -182,7 +189,7 @@ def people(rng: np.random.Generator, params: MoverParams, anchors: np.ndarray,
     anchors, cells = anchors[roomy], cells[roomy]
     away = np.linalg.norm(anchors - np.asarray(start[:2]), axis=1) >= KEEP_AWAY
     found: list[tuple[str, str]] = []
-    fields: dict[int, np.ndarray] = {}
+    fields: OrderedDict[int, np.ndarray] = OrderedDict()  # the latest FIELDS_KEPT, by anchor
     for _ in range(4 * params.count):
         if len(found) == params.count or not away.any() or len(anchors) < 2:
             break
@@ -190,6 +197,9 @@ def people(rng: np.random.Generator, params: MoverParams, anchors: np.ndarray,
         b = int(rng.integers(len(anchors)))
         if b not in fields:
             fields[b] = _geodesic(blocked, tuple(cells[b]))
+            if len(fields) > FIELDS_KEPT:
+                fields.popitem(last=False)
+        fields.move_to_end(b)
         length = fields[b][tuple(cells[a])]
         if a == b or not 4.0 <= length <= 30.0:
             continue
