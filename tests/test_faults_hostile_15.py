@@ -300,3 +300,19 @@ def test_people_keep_a_bounded_number_of_distance_fields_and_the_same_world(monk
                         lambda *args: computed.append(args[1]) or geodesic(*args))
     assert moving_worlds.indoor_with_people(3, params, movers) == whole
     assert len(computed) > len(set(computed))  # some were dropped, and made again the same
+
+
+def test_follow_and_camera_suggest_the_name_meant(tmp_path, capsys):
+    from apf_mj.model import fleet_scenes
+
+    # Before: both listed the names there are, and --method's "did you mean" was theirs alone.
+    world = tmp_path / "c.xml"
+    world.write_text(fleet_scenes.corridor(0))
+    assert main(["run", "--world", str(world), *QUICK, "--follow", "R1", "--camera",
+                 "top"]) == 2
+    assert one_error(capsys) == (f"apf-mj: error: --follow R1: no such robot in {world}; there "
+                                 "are r1, r2; did you mean 'r1'?")
+    assert main(["run", "--world", "empty", *QUICK, "--camera", "Chse", "--video",
+                 str(tmp_path / "v.mp4")]) == 2
+    assert one_error(capsys).endswith("there are chase, top, overview; did you mean 'chase'?")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.xml"]

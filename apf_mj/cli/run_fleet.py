@@ -9,7 +9,7 @@ from pathlib import Path
 
 from apf_mj import stops
 from apf_mj.cli import common
-from apf_mj.errors import InputError, one_line
+from apf_mj.errors import InputError, did_you_mean, one_line
 from apf_mj.model.fleet import Fleet, load_fleet
 from apf_mj.nav.methods import Settings, controller_for
 from apf_mj.outputs import partial_path
@@ -36,7 +36,7 @@ def followed(args: argparse.Namespace, fleet: Fleet) -> int:
         return 0
     if args.follow not in fleet.names:
         raise InputError(f"--follow {args.follow}: no such robot in {fleet.world_path}; there "
-                         f"are {', '.join(fleet.names)}")
+                         f"are {', '.join(fleet.names)}{did_you_mean(args.follow, fleet.names)}")
     if not any(getattr(args, name) for name in VIEWS):
         raise InputError("--follow: chooses the robot that --camera, --video and --viewer "
                          "follow; add one of them, or drop --follow")

@@ -33,7 +33,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
-from apf_mj.errors import InputError, given_twice
+from apf_mj.errors import InputError, did_you_mean, given_twice
 from apf_mj.model.world import Scenario
 from apf_mj.nav.controller import Controller
 from apf_mj.outputs import OutputError
@@ -186,7 +186,8 @@ def camera_index(model: mujoco.MjModel, name: str, prefix: str) -> tuple[int, bo
             return index, of_robot and bool(prefix)
     known = [model.camera(i).name.removeprefix(prefix) for i in range(model.ncam)]
     raise InputError(f"camera {name!r}: no such camera; there are "
-                     f"{', '.join([*BUILTIN_CAMERAS, *known])}")
+                     f"{', '.join([*BUILTIN_CAMERAS, *known])}"
+                     f"{did_you_mean(name, [*BUILTIN_CAMERAS, *known])}")
 
 
 def follows_robot(model: mujoco.MjModel, name: str, prefix: str) -> bool:
