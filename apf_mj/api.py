@@ -18,7 +18,13 @@ from apf_mj.bench.records import RunRecord
 from apf_mj.errors import ParameterError
 from apf_mj.model.resources import builtin_worlds, file_or_shipped, robot_path
 from apf_mj.model.world import Pose2D, Scenario, load_scenario
-from apf_mj.nav.methods import METHOD_NAMES, Settings, check_method, controller_for
+from apf_mj.nav.methods import (
+    METHOD_NAMES,
+    Settings,
+    check_method,
+    check_once_each,
+    controller_for,
+)
 from apf_mj.nav.params import check_count, is_number
 from apf_mj.outputs import names_a_folder
 from apf_mj.sim.config import RunConfig
@@ -178,9 +184,9 @@ def simulate(
     if target is not None and names_a_folder(str(record)):  # the Path would drop the slash
         raise ParameterError(f"record must be a file path, got {record!r}, a folder's path")
     if target is not None:
-        from apf_mj.record.video import check_not_video
+        from apf_mj.record.video import check_recording_name
 
-        check_not_video(target, "record")
+        check_recording_name(target, "record")
     case = scenario(world, robot, start, goal)
     chosen = _settings(settings, profile).for_world(bool(case.movers))
     controller = controller_for(case.robot, method, chosen)
@@ -311,6 +317,7 @@ def run_bench(
         raise ParameterError(f"methods: unknown {', '.join(map(repr, unknown)) or 'none given'}"
                              f"; known: {', '.join(METHOD_NAMES)}, policy:PATH.zip, "
                              "policy:MODULE:FUNCTION")
+    check_once_each(methods)
     check_policies(methods)  # one that does not load: refused, not an error record per run
     robot = _path(robot, "robot", "a shipped robot's name or a robot file")
     plan = suite.plan_suites(suites, robot_path(robot), methods,

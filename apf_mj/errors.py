@@ -5,7 +5,10 @@ command line turns it into one line on stderr and exit code 2.
 """
 
 import difflib
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
+from typing import TypeVar
+
+T = TypeVar("T")
 
 
 def closest(name: object, known: Iterable[str]) -> str | None:
@@ -16,6 +19,27 @@ def closest(name: object, known: Iterable[str]) -> str | None:
     by_lower = {k.lower(): k for k in known}
     found = difflib.get_close_matches(str(name).strip().lower(), list(by_lower), n=1)
     return by_lower[found[0]] if found else None
+
+
+def did_you_mean(name: object, known: Iterable[str], aside: bool = False) -> str:
+    """The end of an error about an unknown ``name``: the :func:`closest` of ``known``, or "".
+
+    ``; did you mean 'eta'?``, or `` (did you mean 'eta'?)`` if ``aside`` (a message that goes
+    on after it, with the known names). A ``name`` with a ``/`` in it is a path, not a name:
+    no name is suggested for it.
+    """
+    close = closest(name, known) if "/" not in str(name) else None
+    if close is None:
+        return ""
+    return f" (did you mean {close!r}?)" if aside else f"; did you mean {close!r}?"
+
+
+def given_twice(items: Sequence[T]) -> T | None:
+    """The first of ``items`` that one before it equals, or None: the one an error names.
+
+    A list of names (methods, cameras) that names one twice is refused, not collapsed.
+    """
+    return next((item for i, item in enumerate(items) if item in items[:i]), None)
 
 
 def one_line(text: str) -> str:

@@ -19,10 +19,10 @@ from typing import Any
 import numpy as np
 
 from apf_mj.bench import jobs
-from apf_mj.errors import InputError, ParameterError
+from apf_mj.errors import InputError, ParameterError, did_you_mean
 from apf_mj.model.world import Pose2D, load_scenario
 from apf_mj.nav.methods import Settings, check_method
-from apf_mj.nav.params import is_number
+from apf_mj.nav.params import is_number, plain_number, shown_number
 from apf_mj.sim.config import RunConfig
 
 MAX_RUNS = 1_000_000
@@ -56,13 +56,15 @@ class Grid:
             if not sep or not name or not values.strip():
                 raise InputError(f"{text!r}: expected NAME=V1,V2,...")
             if name not in known:
-                raise InputError(f"{text!r}: unknown parameter {name!r}")
+                raise InputError(f"{text!r}: unknown parameter {name!r}"
+                                 f"{did_you_mean(name, known)}")
             if name in dict(axes):
                 raise InputError(f"{text!r}: {name} is swept twice")
             try:
-                numbers = tuple(float(v) for v in values.split(","))
+                numbers = tuple(float(plain_number(v)) for v in values.split(","))
             except ValueError:
-                raise InputError(f"{text!r}: values must be numbers") from None
+                raise InputError(f"{text!r}: values must be numbers, got "
+                                 f"{shown_number(values)}") from None
             if len(set(numbers)) != len(numbers):
                 raise InputError(f"{text!r}: a value is repeated")
             for number in numbers:
@@ -200,9 +202,12 @@ class Plan:
             names[scenario.name] = world
             for point in self.grid.points():
                 values = {**dict(self.base), **point}
-                Settings().with_values(values)  # every combination is valid
-                overrides = tuple(values.items())
                 tag = "|".join(f"{k}={v:g}" for k, v in point.items())
+                try:
+                    Settings().with_values(values)  # each value was valid; is their combination?
+                except ParameterError as exc:
+                    raise ParameterError(f"grid point {tag.replace('|', ', ')}: {exc}") from None
+                overrides = tuple(values.items())
                 for method in self.methods:
                     for seed in range(self.seeds):
                         run_id = f"{scenario.name}|{method}|{tag}|seed={seed}"

@@ -279,13 +279,13 @@ def default_recording(world_name: str, method: str) -> Path:
     Raises:
         InputError: The logs folder cannot be created (a file of that name, say).
     """
+    from apf_mj.outputs import make_folder
     from apf_mj.record.writer import default_path
 
     try:
-        common.DEFAULT_LOGS.mkdir(exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"logs folder {common.DEFAULT_LOGS.resolve()}: cannot be "
-                         f"created ({exc.strerror}); use --out or --no-record") from None
+        make_folder(common.DEFAULT_LOGS.absolute(), "logs folder")
+    except InputError as exc:
+        raise InputError(f"{exc}; use --out or --no-record") from None
     return default_path(common.DEFAULT_LOGS, world_name, file_label(method))
 
 
@@ -301,9 +301,9 @@ def recording_target(args: argparse.Namespace, world_name: str) -> tuple[Path | 
     if args.no_record:
         return None, "recording"
     if args.out is not None:
-        from apf_mj.record.video import check_not_video
+        from apf_mj.record.video import check_recording_name
 
-        check_not_video(args.out, "--out", f", or give --video {args.out} for a video")
+        check_recording_name(args.out, "--out", f", or give --video {args.out} for a video")
         return args.out, "--out"
     return default_recording(world_name, args.method), "recording"
 
@@ -387,7 +387,7 @@ def make_cameras(args: argparse.Namespace, scenario: Scenario, default: str = "c
         raise InputError(f"--camera-rate {args.camera_rate:g}: from {MIN_CAMERA_RATE:g} Hz to "
                          f"the control rate, {control:g} Hz (a frame is rendered at a "
                          "controller update at most)")
-    names = tuple(dict.fromkeys(args.camera or [default]))
+    names = tuple(args.camera or [default])
     with common.option("--camera"):
         return Cameras(scenario, CameraOptions(names, args.camera_rate), goals)
 

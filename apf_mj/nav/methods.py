@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, TypeVar
 
-from apf_mj.errors import ParameterError, closest
+from apf_mj.errors import ParameterError, did_you_mean, given_twice
 from apf_mj.nav.controller import Controller
 from apf_mj.nav.drive import DiffDrive, HeadingParams
 from apf_mj.nav.escape import EscapeController
@@ -44,10 +44,23 @@ def check_method(name: str) -> str:
                              "policy:MODULE:FUNCTION")
     if name in METHOD_NAMES or (is_policy(name) and name[len(POLICY_PREFIX):].strip()):
         return name
-    close = closest(name, METHOD_NAMES)
-    hint = f" (did you mean {close!r}?)" if close else ""
-    raise ParameterError(f"unknown method {name!r}{hint}; known: {', '.join(METHOD_NAMES)}, "
+    raise ParameterError(f"unknown method {name!r}{did_you_mean(name, METHOD_NAMES, True)}; "
+                         f"known: {', '.join(METHOD_NAMES)}, "
                          "policy:PATH.zip, policy:MODULE:FUNCTION")
+
+
+def check_once_each(names: Sequence[str]) -> None:
+    """Refuse a list of methods that names one twice (``modified,modified``).
+
+    Its runs would be run, written and counted twice over, or the second name dropped
+    unsaid; neither is what was asked.
+
+    Raises:
+        ParameterError: Naming the method given twice.
+    """
+    twice = given_twice(names)
+    if twice is not None:
+        raise ParameterError(f"method {twice!r} is given twice; name each method once")
 
 
 @dataclass(frozen=True)
@@ -239,4 +252,5 @@ def make_controller(
     if method in FIELDS:
         return Controller(method, settings.apf, drive, grown, settings.heading, outline,
                           settings.safety)
-    raise ParameterError(f"unknown method {method!r}; known: {', '.join(METHOD_NAMES)}")
+    raise ParameterError(f"unknown method {method!r}{did_you_mean(method, METHOD_NAMES, True)}; "
+                         f"known: {', '.join(METHOD_NAMES)}")
