@@ -316,3 +316,13 @@ def test_follow_and_camera_suggest_the_name_meant(tmp_path, capsys):
                  str(tmp_path / "v.mp4")]) == 2
     assert one_error(capsys).endswith("there are chase, top, overview; did you mean 'chase'?")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["c.xml"]
+
+
+@pytest.mark.parametrize("name", ["worlds.xml", "worlds.MCAP"])
+def test_count_refuses_a_new_folder_named_as_a_file(tmp_path, capsys, name):
+    # Before: --count 2 -o worlds.xml made a folder named worlds.xml of two worlds.
+    out = tmp_path / name
+    assert main(["world", "random", "--count", "2", "-o", str(out)]) == 2
+    assert one_error(capsys) == (f"apf-mj: error: -o {out}: names a {out.suffix} file, but "
+                                 "--count writes a folder of worlds; name the folder worlds")
+    assert not out.exists()

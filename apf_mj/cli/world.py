@@ -10,7 +10,7 @@ from pathlib import Path
 from apf_mj.cli import common, world_fleet
 from apf_mj.errors import InputError
 from apf_mj.model import generators
-from apf_mj.model.mjcf import check_world_target
+from apf_mj.model.mjcf import WORLD_SUFFIX, check_world_target
 from apf_mj.nav.params import plain_number, shown_number
 
 
@@ -153,6 +153,9 @@ def execute_dynabarn(args: argparse.Namespace) -> int:
 MAX_COUNT = 100_000
 """Most worlds one ``world random --count`` writes."""
 
+FILE_SUFFIXES = (WORLD_SUFFIX, ".mcap")
+"""What a new folder of ``--count`` worlds may not be named with: the files apf-mj writes."""
+
 
 def execute_random(args: argparse.Namespace) -> int:
     """Write one random world, or ``--count`` of them into a folder."""
@@ -208,6 +211,9 @@ def execute_random(args: argparse.Namespace) -> int:
         raise InputError(f"--count {args.count}: at most {MAX_COUNT:,} worlds at once")
     if out.exists() and not out.is_dir():
         raise InputError(f"-o {out}: is a file (--count writes a folder)")
+    if not out.exists() and out.suffix.lower() in FILE_SUFFIXES:
+        raise InputError(f"-o {out}: names a {out.suffix} file, but --count writes a folder of "
+                         f"worlds; name the folder {out.with_suffix('').name}")
     if not out.parent.is_dir():
         raise InputError(f"-o {out}: folder {out.parent} does not exist")
     digits = len(str(args.seed + args.count - 1))
