@@ -326,3 +326,11 @@ def test_count_refuses_a_new_folder_named_as_a_file(tmp_path, capsys, name):
     assert one_error(capsys) == (f"apf-mj: error: -o {out}: names a {out.suffix} file, but "
                                  "--count writes a folder of worlds; name the folder worlds")
     assert not out.exists()
+
+
+def test_a_grid_keeps_a_whole_number_past_2_to_the_53_exactly():
+    from apf_mj.bench.sweep import Grid
+
+    # Before: read as a float, 2**53 + 1 was swept as 2**53.
+    grid = Grid.parse(["noise_seed=9007199254740993,1", "eta=1,2.5"])
+    assert grid.axes == (("noise_seed", (2**53 + 1, 1)), ("eta", (1.0, 2.5)))

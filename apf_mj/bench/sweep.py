@@ -61,17 +61,18 @@ class Grid:
             if name in dict(axes):
                 raise InputError(f"{text!r}: {name} is swept twice")
             try:
-                numbers = tuple(float(plain_number(v)) for v in values.split(","))
+                for v in values.split(","):
+                    float(plain_number(v))
             except ValueError:
                 raise InputError(f"{text!r}: values must be numbers, got "
                                  f"{shown_number(values)}") from None
+            try:  # each as the setting takes it: a whole number's digits exactly, past 2**53
+                numbers = tuple(Settings().with_values({name: v}).values()[name]
+                                for v in values.split(","))
+            except ParameterError as exc:
+                raise InputError(f"{text!r}: {exc}") from None
             if len(set(numbers)) != len(numbers):
                 raise InputError(f"{text!r}: a value is repeated")
-            for number in numbers:
-                try:
-                    Settings().with_values({name: number})
-                except ParameterError as exc:
-                    raise InputError(f"{text!r}: {exc}") from None
             axes.append((name, numbers))
         if not axes:
             raise InputError("a sweep needs at least one parameter NAME=V1,V2,...")
