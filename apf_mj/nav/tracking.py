@@ -180,6 +180,16 @@ def _at_edge(of_ray: np.ndarray, s: int) -> bool:
 
 
 @kernel
+def _measures(noise: float, edge_ok: bool) -> bool:
+    """Whether a segment of ``noise`` [m] may measure a track.
+
+    A segment cut by the scan's edge has its noise negative: only its circle (a finite noise)
+    measures, and only where ``edge_ok`` (a mover's track, or ``track_edge``).
+    """
+    return not noise < 0.0 or (edge_ok and math.isfinite(noise))
+
+
+@kernel
 def track_step(state: TrackState, segments: Segments, dt: float, x: float, y: float,
                yaw: float, ranges: np.ndarray, bearings: np.ndarray,
                settings: TrackSettings) -> np.ndarray:
@@ -213,8 +223,7 @@ def track_step(state: TrackState, segments: Segments, dt: float, x: float, y: fl
         px = state.centre[t, 0] + ahead * state.velocity[t, 0]
         py = state.centre[t, 1] + ahead * state.velocity[t, 1]
         for s in range(count):
-            if segments.noise[s] < 0.0 and not ((state.mover[t] or settings.edge) and
-                                                math.isfinite(segments.noise[s])):
+            if not _measures(segments.noise[s], state.mover[t] or settings.edge):
                 continue  # cut by the scan's edge: only its circle measures a mover
             d = math.hypot(segments.centres[s, 0] - px, segments.centres[s, 1] - py)
             if d <= settings.gate:
@@ -238,8 +247,7 @@ def track_step(state: TrackState, segments: Segments, dt: float, x: float, y: fl
                                                                bearings, settings):
                 state.alive[t] = False
     for s in range(count):
-        if owner[s] >= 0 or segments.noise[s] < 0.0 and not (
-                settings.edge and math.isfinite(segments.noise[s])):
+        if owner[s] >= 0 or not _measures(segments.noise[s], settings.edge):
             continue
         for t in range(slots):
             if not state.alive[t]:
