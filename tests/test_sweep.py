@@ -238,3 +238,15 @@ def test_a_folder_another_command_writes_is_refused_to_a_second(tmp_path, capsys
     finally:
         common.release_folders()
     assert sorted(p.name for p in busy.iterdir()) == []
+
+
+def test_grid_values_that_share_six_digits_give_their_runs_two_names(tmp_path):
+    from apf_mj.bench.sweep import Plan
+    from apf_mj.model.resources import default_robot
+
+    # Before: both tags read noise_seed=1e+06, so the two points' runs had one id.
+    plan = Plan((Path(__file__).parent.parent / "models/worlds/empty.xml",), default_robot(),
+                ("modified",), Grid.parse(["noise_seed=1000001,1000002", "eta=1.5"]))
+    ids = [run.run_id for run in plan.runs(tmp_path)]
+    assert len(set(ids)) == 2
+    assert any("noise_seed=1000001|eta=1.5" in i for i in ids)

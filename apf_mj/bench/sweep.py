@@ -203,7 +203,7 @@ class Plan:
             names[scenario.name] = world
             for point in self.grid.points():
                 values = {**dict(self.base), **point}
-                tag = "|".join(f"{k}={v:g}" for k, v in point.items())
+                tag = "|".join(f"{k}={_shown(v)}" for k, v in point.items())
                 try:
                     Settings().with_values(values)  # each value was valid; is their combination?
                 except ParameterError as exc:
@@ -267,6 +267,16 @@ class Plan:
                    float(typed("time_limit", data["time_limit"], is_number, "a number")),
                    typed("record", data["record"], lambda v: isinstance(v, bool),
                          "true or false"))
+
+
+def _shown(value: float) -> str:
+    """``value`` as a run's tag names it: ``:g``'s short form where that is ``value`` exactly.
+
+    Else its digits in full: ``:g`` keeps six, and two values of a grid that share them
+    (``noise_seed=1000001,1000002``) would give their runs one name.
+    """
+    short = f"{value:g}"
+    return short if float(short) == value else repr(value)
 
 
 def _file_name(run_id: str) -> str:
