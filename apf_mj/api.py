@@ -24,6 +24,7 @@ from apf_mj.nav.methods import (
     check_method,
     check_once_each,
     controller_for,
+    robot_settings,
 )
 from apf_mj.nav.params import check_count, is_number
 from apf_mj.outputs import names_a_folder
@@ -188,7 +189,7 @@ def simulate(
 
         check_recording_name(target, "record")
     case = scenario(world, robot, start, goal)
-    chosen = _settings(settings, profile).for_world(bool(case.movers))
+    chosen = robot_settings(case.robot, _settings(settings, profile).for_world(bool(case.movers)))
     controller = controller_for(case.robot, method, chosen)
     check_run(case, controller)  # as the command line does: a map that fits the world
     opened = run_observers(target)
@@ -244,7 +245,7 @@ def simulate_batch(
     if settings is not None and len(settings) != len(cases):
         raise ParameterError(f"settings: {len(settings)} for {len(cases)} worlds; give one "
                              "per world, or none")
-    chosen = [_settings(s, None).for_world(bool(c.movers))
+    chosen = [robot_settings(c.robot, _settings(s, None).for_world(bool(c.movers)))
               for c, s in zip(cases, settings if settings is not None else [None] * len(cases),
                               strict=True)]
     controllers = [controller_for(c.robot, method, s)

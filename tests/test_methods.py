@@ -31,12 +31,14 @@ def test_method_names_are_the_fields_and_escape():
 def test_values_name_every_setting_once_and_round_trip():
     settings = Settings()
     values = settings.values()
-    groups = [getattr(settings, f.name) for f in dataclasses.fields(settings)]
+    groups = settings.groups().values()
     assert len(values) == sum(len(dataclasses.fields(g)) for g in groups)
-    assert Settings().with_values(values) == settings
+    assert Settings().with_values(values).values() == values
     changed = settings.with_values({"eta": "1.5", "cruise_speed": 0.4, "circle_fraction": 1.0,
                                     "safety": "0", "carve": "3"})
-    assert Settings().with_values(changed.values()) == changed
+    # What a bench hands each run: the values given, which are given again there.
+    assert Settings().with_values(changed.given_values()) == changed
+    assert changed.given == {"eta", "cruise_speed", "circle_fraction", "safety", "carve"}
     assert changed.values() == {**values, "eta": 1.5, "cruise_speed": 0.4,
                                 "circle_fraction": 1.0, "safety": 0, "carve": 3}
 

@@ -16,7 +16,7 @@ from apf_mj.model.resources import builtin_worlds
 from apf_mj.nav.drive import HeadingParams
 from apf_mj.nav.escape_params import EscapeParams
 from apf_mj.nav.fields import ApfParams
-from apf_mj.nav.methods import METHOD_NAMES, controller_for
+from apf_mj.nav.methods import METHOD_NAMES, controller_for, robot_settings
 from apf_mj.nav.params import field_names
 from apf_mj.nav.policy import file_label
 from apf_mj.outputs import OutputBusy, OutputExists, partial_path
@@ -201,7 +201,7 @@ def execute(args: argparse.Namespace) -> int:
         raise InputError(f"--follow: chooses one robot of a world of several; {world} has one "
                          "robot, which the cameras follow; drop --follow")
     scenario = common.load(world, robot, args.start, args.goal)
-    settings = settings.for_world(bool(scenario.movers))
+    settings = robot_settings(scenario.robot, settings.for_world(bool(scenario.movers)))
     controller = controller_for(scenario.robot, args.method, settings)
     # Checked before any file is opened: a control rate too low, a map too big for the world.
     with common.option("--control-rate"):

@@ -11,7 +11,7 @@ from apf_mj import stops
 from apf_mj.cli import common
 from apf_mj.errors import InputError, did_you_mean, one_line
 from apf_mj.model.fleet import Fleet, load_fleet
-from apf_mj.nav.methods import Settings, controller_for
+from apf_mj.nav.methods import Settings, controller_for, robot_settings
 from apf_mj.outputs import partial_path
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.fleet import FleetOutcome, SharedObserver, run_fleet
@@ -141,7 +141,8 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
     if unfinished is not None:
         recording = None
     outcome = FleetOutcome(outcome.world, outcome.names, tuple(
-        o.with_settings(settings, recording, unfinished) for o in outcome.outcomes))
+        o.with_settings(robot_settings(m.scenario.robot, settings), recording, unfinished)
+        for o, m in zip(outcome.outcomes, fleet.members, strict=True)))
     if args.json:
         print(json.dumps(outcome.to_dict()))
     else:

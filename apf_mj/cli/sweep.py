@@ -91,7 +91,7 @@ def _plan(args: argparse.Namespace):
         worlds = tuple(w.resolve() for w in suite.resolve_suites(args.suite or ["all"]))
     # Planning the runs loads every world, so a bad one stops the sweep before any run.
     return Plan(worlds, robot, tuple(args.methods or METHOD_NAMES), grid, args.seeds,
-                tuple(common.settings(args).values().items()), args.time_limit, args.record)
+                tuple(common.settings(args).given_values().items()), args.time_limit, args.record)
 
 
 def _check_batch(batch: int, methods: tuple[str, ...]) -> None:

@@ -104,16 +104,25 @@ class Settings:
     """The noise on the robot's rangefinders: a setting of the run, not of the controller;
     :func:`controller_for` hands it to the run with the controller (``scan_noise``)."""
     track: TrackParams = field(default_factory=TrackParams)
+    given: frozenset[str] = frozenset()
+    """The names a run gave (:meth:`with_values`: ``--set``, a profile, the API's mapping),
+    even at their defaults: each wins over a robot file's setting (:func:`robot_settings`)."""
+
+    def groups(self) -> dict[str, Any]:
+        """The parameter dataclasses by field name, in declaration order."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                if f.name != "given"}
 
     def with_values(self, values: Mapping[str, str | float], text: bool = True) -> Settings:
-        """A copy with the named settings replaced; strings parsed as numbers if ``text``.
+        """A copy with the named settings replaced, and given; strings parsed if ``text``.
 
         Raises:
             ParameterError: A name is unknown or a value is not a number in range (or, unless
                 ``text``, a string).
         """
-        groups = [getattr(self, f.name) for f in dataclasses.fields(self)]
-        return Settings(*override(groups, values, text))
+        groups = self.groups()
+        changed = dict(zip(groups, override(list(groups.values()), values, text), strict=True))
+        return dataclasses.replace(self, **changed, given=self.given | frozenset(values))
 
     def for_world(self, moving: bool) -> Settings:
         """These settings for a run in a world that moves (movers or several robots) or not.
@@ -126,9 +135,12 @@ class Settings:
 
     def values(self) -> dict[str, float]:
         """Every setting by name."""
-        return {name: getattr(group, name)
-                for group in (getattr(self, f.name) for f in dataclasses.fields(self))
+        return {name: getattr(group, name) for group in self.groups().values()
                 for name in field_names(group)}
+
+    def given_values(self) -> dict[str, float]:
+        """The settings a run gave (:attr:`given`) by name: what a job hands on to its run."""
+        return {name: value for name, value in self.values().items() if name in self.given}
 
 
 class RobotBody(Protocol):
@@ -167,38 +179,51 @@ class RobotBody(Protocol):
 def controller_for(robot: RobotBody, method: str, settings: Settings | None = None) -> Controller:
     """The controller of ``method`` for ``robot``: :func:`make_controller` with its body.
 
-    The heading control's yaw rate is held to the robot's own limit where that is lower. A
-    tracking controller (``track=1``) takes the robot's ray layout where it has one
-    (``ray_bearings``, ``ray_spacing``, ``ray_circular``, as
-    :class:`~apf_mj.model.robot.Robot` has them). The run's scan noise (``scan_noise``, which
-    the run loop applies) and the tracker's settings are the robot file's (``noise``,
-    ``tracking``), each with every setting of ``settings`` that is not the default in its
-    place (:func:`robot_first`); a body without them sets none.
+    It runs with :func:`robot_settings`. A tracking controller (``track=1``) takes the
+    robot's ray layout where it has one (``ray_bearings``, ``ray_spacing``, ``ray_circular``,
+    as :class:`~apf_mj.model.robot.Robot` has them), and the run loop applies the scan noise
+    (``scan_noise``).
     """
-    settings = settings or Settings()
-    if robot.max_yaw_rate < settings.heading.max_yaw_rate:
-        heading = dataclasses.replace(settings.heading, max_yaw_rate=robot.max_yaw_rate)
-        settings = dataclasses.replace(settings, heading=heading)
-    tracking = robot_first(getattr(robot, "tracking", TrackParams()), settings.track)
-    settings = dataclasses.replace(settings, track=tracking)
+    settings = robot_settings(robot, settings or Settings())
     rays = RayLayout(getattr(robot, "ray_bearings", None), float(getattr(robot, "ray_spacing",
                                                                          0.0)),
                      bool(getattr(robot, "ray_circular", True)))
     controller = make_controller(method, robot.drive, robot.radius, robot.half_width, settings,
                                  robot.outline, rays)
-    controller.scan_noise = robot_first(getattr(robot, "noise", NoiseParams()), settings.noise)
+    controller.scan_noise = settings.noise
     return controller
 
 
-def robot_first(robot: T, run: T) -> T:
-    """A robot file's settings (a frozen dataclass) with each of a run's that is not the default.
+def robot_settings(robot: RobotBody, settings: Settings) -> Settings:
+    """The settings ``robot`` runs with: ``settings`` with its robot file's in their place.
 
-    The robot file sets what suits the robot; a run's own setting, where it gives one, wins.
+    The heading control's yaw rate is held to the robot's own limit where that is lower. The
+    scan noise and the tracker's settings are the robot file's (``noise``, ``tracking``;
+    a body without them sets none), except where the run gave its own (:func:`robot_first`).
+    This is what a run's record names as its settings.
+    """
+    if robot.max_yaw_rate < settings.heading.max_yaw_rate:
+        heading = dataclasses.replace(settings.heading, max_yaw_rate=robot.max_yaw_rate)
+        settings = dataclasses.replace(settings, heading=heading)
+    return dataclasses.replace(
+        settings,
+        track=robot_first(getattr(robot, "tracking", TrackParams()), settings.track,
+                          settings.given),
+        noise=robot_first(getattr(robot, "noise", NoiseParams()), settings.noise,
+                          settings.given))
+
+
+def robot_first(robot: T, run: T, given: frozenset[str] = frozenset()) -> T:
+    """A run's settings (a frozen dataclass) with a robot file's where the run left them be.
+
+    The robot file sets what suits the robot; a run's own setting wins where the run gave it
+    (a name in ``given``, even at its default) or it is not the default (a ``Settings`` built
+    in Python, or resolved for the world, as ``track``).
     """
     default: Any = type(run)()
-    given = {name: getattr(run, name) for name in field_names(run)
-             if getattr(run, name) != getattr(default, name)}
-    changed: T = dataclasses.replace(robot, **given)  # type: ignore[type-var]
+    kept = {name: getattr(robot, name) for name in field_names(run)
+            if name not in given and getattr(run, name) == getattr(default, name)}
+    changed: T = dataclasses.replace(run, **kept)  # type: ignore[type-var]
     return changed
 
 
