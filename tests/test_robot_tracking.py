@@ -85,13 +85,15 @@ def test_settings_remember_what_was_given_through_profiles_and_sets(tmp_path):
     assert len(Settings().values()) > 2
 
 
-def test_a_bench_hands_its_runs_only_what_was_given(worlds):
+def test_a_bench_hands_its_runs_only_what_was_given_and_reports_what_ran(worlds):
     given = Settings().with_values({"track_accel": 3.0})
     plan = plan_suites([str(worlds["empty"])], default_robot(), ["escape"], given, RunConfig())
     assert [job.overrides for job in plan.jobs] == [(("track_accel", 3.0),)]
     plain = plan_suites([str(worlds["empty"])], default_robot(), ["escape"], Settings(),
                         RunConfig())
     assert [job.overrides for job in plain.jobs] == [()]
+    # The report names what the robot ran with: the diffbot file's 1.5, or the run's 3.0.
+    assert (plain.settings["track_accel"], plan.settings["track_accel"]) == (1.5, 3.0)
 
 
 def test_a_runs_record_names_the_settings_it_ran_with(worlds):

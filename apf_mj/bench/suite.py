@@ -7,7 +7,7 @@ in parallel over processes and :mod:`apf_mj.bench.outputs` writes what they gave
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +19,7 @@ from apf_mj.bench.records import RunRecord
 from apf_mj.errors import InputError, ModelError, did_you_mean
 from apf_mj.model.resources import builtin_worlds, suite_names, suite_worlds
 from apf_mj.model.world import Scenario, load_scenario
-from apf_mj.nav.methods import Settings
+from apf_mj.nav.methods import Settings, robot_settings
 from apf_mj.sim.config import RunConfig
 
 
@@ -71,6 +71,9 @@ class BenchPlan:
         barn: Whether the BARN protocol applies (scores, the BARN summary, picked pictures).
         fleet: Whether some worlds hold several robots: their jobs give one record per
             robot (:func:`~apf_mj.bench.jobs.run_fleet_job`).
+        settings: Every setting by name as the bench's robot runs with it
+            (:func:`~apf_mj.nav.methods.robot_settings`: its file's in their place), for the
+            report; the run's own where no world holds the robot alone.
     """
 
     jobs: tuple[Job, ...]
@@ -79,6 +82,7 @@ class BenchPlan:
     costs: tuple[float, ...] | None = None
     barn: bool = False
     fleet: bool = False
+    settings: dict[str, float] = field(default_factory=dict)
 
 
 def plan_suites(suites: Sequence[str], robot: Path, methods: Sequence[str],
@@ -115,7 +119,9 @@ def plan_suites(suites: Sequence[str], robot: Path, methods: Sequence[str],
                  for world in worlds for method in methods)
     costs = tuple(fleets[job.world] * (2.0 if job.method == "escape" else 1.0)
                   if job.fleet else job_cost(loaded[job.world], job.method) for job in jobs)
-    return BenchPlan(jobs, tuple(methods), ", ".join(suites), costs, fleet=bool(fleets))
+    ran_with = robot_settings(next(iter(loaded.values())).robot, settings) if loaded else settings
+    return BenchPlan(jobs, tuple(methods), ", ".join(suites), costs, fleet=bool(fleets),
+                     settings=ran_with.values())
 
 
 def flatten(results: Sequence[RunRecord | list[RunRecord]]) -> list[RunRecord]:
@@ -174,8 +180,9 @@ def plan_barn(folder: Path, selection: Sequence[int] | Selection | None, convert
         files.append((index, target))
     config = RunConfig(time_limit=protocol.TIME_LIMIT, goal_tolerance=protocol.SUCCESS_RADIUS,
                        stuck_window=2 * protocol.TIME_LIMIT, sense_every_step=sense_every_step)
-    load_scenario(files[0][1], robot)  # the robot loads, before any run starts
+    first = load_scenario(files[0][1], robot)  # the robot loads, before any run starts
     values = tuple(settings.given_values().items())
     jobs = tuple(Job(path, robot, method, values, config, f"world_{i}", times[i])
                  for i, path in files for method in methods)
-    return BenchPlan(jobs, tuple(methods), f"BARN {folder}", barn=True)
+    return BenchPlan(jobs, tuple(methods), f"BARN {folder}", barn=True,
+                     settings=robot_settings(first.robot, settings).values())

@@ -152,7 +152,7 @@ def execute(args: argparse.Namespace) -> int:
                 "interrupted": str(exc) or "SIGINT", "jobs": workers, "methods": methods,
                 "worlds": len(plan.jobs) // len(methods), "robot": str(robot),
                 "wall_time": time.perf_counter() - started, "apf_mj_version": __version__,
-                "mujoco_version": mujoco.__version__, "settings": settings.values(),
+                "mujoco_version": mujoco.__version__, "settings": plan.settings,
                 "profile": profile}, plots_wanted=False)
         print(f"apf-mj: bench interrupted: {len(kept)} of {len(plan.jobs)} runs finished"
               + (f"; their records are in {out}" if kept else ""), file=sys.stderr)
@@ -164,7 +164,7 @@ def execute(args: argparse.Namespace) -> int:
         "title": plan.title, "command": common.command_line("bench"),
         "worlds": len(plan.jobs) // len(methods), "jobs": workers, "wall_time": wall,
         "apf_mj_version": __version__, "mujoco_version": mujoco.__version__,
-        "robot": str(robot), "methods": methods, "settings": settings.values(),
+        "robot": str(robot), "methods": methods, "settings": plan.settings,
         "profile": profile,
     }
     if plan.fleet:
