@@ -25,7 +25,8 @@ def tiny_suite(tmp_path_factory) -> Path:
 
 def bench(tmp: Path, suite: Path, name: str, *extra: str) -> tuple[Path, dict]:
     out = tmp / name
-    code = main(["bench", "--suite", str(suite), "--methods", "classic,escape", "--jobs", "2",
+    jobs = [] if "--jobs" in extra else ["--jobs", "2"]  # an option is given once
+    code = main(["bench", "--suite", str(suite), "--methods", "classic,escape", *jobs,
                  "--out", str(out), "--json", *extra])
     assert code == 0
     return out, json.loads((out / "runs.json").read_text())

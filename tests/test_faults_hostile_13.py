@@ -408,7 +408,8 @@ def test_a_nan_in_an_included_file_is_refused_like_one_in_the_robot_file(tmp_pat
 ])
 def test_a_name_close_to_a_shipped_one_is_told_it(capsys, args, said):
     # Before: the names were listed, none singled out; JACKAL for jackal as for anything.
-    assert main(["run", "--world", "empty", *args, "--no-record"]) == 2
+    world = [] if args[0] == "--world" else ["--world", "empty"]  # an option is given once
+    assert main(["run", *world, *args, "--no-record"]) == 2
     assert said in one_error(capsys)
 
 

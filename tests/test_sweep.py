@@ -193,7 +193,7 @@ def test_ray_and_local_give_identical_records(tmp_path):
 
 def test_batched_sweeps_give_the_records_of_unbatched_ones(tmp_path):
     alone, batched = tmp_path / "alone", tmp_path / "batched"
-    args = [*SHORT, "--methods", "modified,escape"]
+    args = ["modified,escape" if a == "modified" else a for a in SHORT]  # --methods once
     assert main(["sweep", *args, "--jobs", "1", "--out", str(alone)]) == 0
     assert main(["sweep", *args, "--jobs", "2", "--batch", "3", "--out", str(batched)]) == 0
     assert len(_records(alone)) == 16

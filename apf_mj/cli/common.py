@@ -18,6 +18,8 @@ from pathlib import Path
 from typing import TypeVar
 
 from apf_mj import stops
+from apf_mj.cli.parser import Parser as Parser
+from apf_mj.cli.parser import UsageError as UsageError
 from apf_mj.errors import ApfMjError, InputError, MissingPoseError, ParameterError, PlacementError
 from apf_mj.model.resources import (
     builtin_worlds,
@@ -48,18 +50,6 @@ T = TypeVar("T")
 
 DEFAULT_WORLD = "clutter"
 DEFAULT_LOGS = Path("logs")
-
-
-class UsageError(InputError):
-    """A command-line option that argparse rejected."""
-
-
-class Parser(argparse.ArgumentParser):
-    """An argument parser that raises :class:`UsageError` instead of exiting."""
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        """Raise the parser's complaint as a :class:`UsageError`."""
-        raise UsageError(message)
 
 
 @contextmanager
@@ -350,7 +340,7 @@ def add_settings_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--profile", default=None, metavar="NAME_OR_FILE",
                         help="start from a settings profile: a shipped one by name (e.g. barn) "
                              "or a TOML file; 'none' for the paper's parameters; --set applies "
-                             "on top")
+                             "on top; one --profile (a second is refused)")
 
 
 NO_PROFILE = "none"

@@ -26,6 +26,7 @@ from typing import TextIO
 from apf_mj import stops
 from apf_mj._version import __version__
 from apf_mj.cli import bench, common, info, models, perf, recover, run, sweep, world
+from apf_mj.cli.parser import ONCE_NOTE
 from apf_mj.errors import ApfMjError, one_line
 from apf_mj.outputs import OutputExists, WriteFailed, write_reason
 
@@ -45,6 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="apf-mj",
         description="A differential-drive robot in MuJoCo, steered by an artificial potential "
                     "field toward a goal among obstacles it senses with rangefinders.",
+        epilog=ONCE_NOTE,
     )
     parser.add_argument("--version", action="version", version=f"apf-mj {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
