@@ -50,3 +50,60 @@ def test_help_says_an_option_is_given_once(capsys):
         build_parser().parse_args(["--help"])
     assert "given twice with two values, it is refused" in " ".join(
         capsys.readouterr().out.split())
+
+
+SWEEP = ["--suite", "empty", "--methods", "modified", "--grid", "eta=1,2", "--time-limit", "0.2"]
+
+
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory):
+    """The folder of a finished sweep of ``SWEEP``, two runs."""
+    out = tmp_path_factory.mktemp("swept") / "s"
+    assert main(["sweep", *SWEEP, "--jobs", "1", "--no-plots", "--out", str(out)]) == 0
+    return out
+
+
+def _snapshot(folder):
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+
+
+@pytest.mark.parametrize("extra", [["--methods", "escape"], ["--time-limit", "5"],
+                                   ["--set", "k=1"], ["--profile", "barn"], ["--record"],
+                                   ["--seeds", "3"], ["--suite", "clutter"],
+                                   ["--robot", "jackal"]])
+def test_resume_alone_refuses_an_option_of_the_plan(swept, capsys, extra):
+    # Before: sweep --resume DIR --methods escape finished DIR's modified sweep and said
+    # nothing of escape; --time-limit, --set, --profile, --record, --seeds, --suite and
+    # --robot were dropped as silently.
+    before = _snapshot(swept)
+    assert main(["sweep", "--resume", str(swept), "--jobs", "1", *extra]) == 2
+    assert one_error(capsys) == (
+        f"apf-mj: error: {extra[0]} with --resume {swept} would be ignored: that sweep is "
+        "planned in its sweep.json; give the folder alone to finish it, or the whole sweep "
+        "with its --grid to check it")
+    assert _snapshot(swept) == before
+
+
+@pytest.mark.parametrize(("extra", "said"), [
+    (["--time-limit", "5"], "time limit 5 s given, 0.2 s there"),
+    (["--set", "k=1"], "setting k 1 given, 0.3 there"),
+    (["--record"], "recordings on given, off there"),
+])
+def test_resume_with_the_sweep_refuses_settings_its_run_names_do_not_show(swept, capsys,
+                                                                           extra, said):
+    # Before: only the runs' names were compared (world|method|eta=1|seed=0), so the same
+    # sweep given with another time limit, setting or recording was taken for this one.
+    args = [a for a in SWEEP if extra[0] != "--time-limit" or a not in ("--time-limit", "0.2")]
+    before = _snapshot(swept)
+    assert main(["sweep", *args, *extra, "--resume", str(swept), "--jobs", "1"]) == 2
+    assert one_error(capsys) == (
+        f"apf-mj: error: --resume: {swept}: the sweep given differs from the one there "
+        f"({said}); give the folder alone to finish it")
+    assert _snapshot(swept) == before
+
+
+def test_resume_alone_or_with_its_whole_sweep_finishes_it(swept, capsys):
+    for args in (["sweep", "--resume", str(swept)],
+                 ["sweep", *SWEEP, "--resume", str(swept)]):
+        assert main([*args, "--jobs", "1", "--no-plots"]) == 0
+        assert "2 done, 0 to run" in capsys.readouterr().out

@@ -147,8 +147,31 @@ def resume_plan(out: Path, given: Plan | None = None) -> Plan:
         raise InputError(f"{plan_file}: not a sweep plan (no {exc} key)") from None
     except (ValueError, TypeError, ParameterError) as exc:
         raise InputError(f"{plan_file}: not a sweep plan ({exc})") from None
-    if given is not None and [r.run_id for r in given.runs(out)] != \
-            [r.run_id for r in plan.runs(out)]:
-        raise InputError(f"{out}: the sweep given differs from the one there; give the folder "
-                         "alone to finish it")
+    if given is not None:
+        difference = "" if [r.run_id for r in given.runs(out)] == \
+            [r.run_id for r in plan.runs(out)] else "its runs"
+        difference = difference or _difference(given, plan)
+        if difference:
+            raise InputError(f"{out}: the sweep given differs from the one there ({difference}); "
+                             "give the folder alone to finish it")
     return plan
+
+
+def _difference(given: Plan, planned: Plan) -> str:
+    """What of the runs' own settings ``given`` has otherwise than ``planned``, or "".
+
+    The runs' names (worlds, methods, grid, seeds) are alike; their settings, time limit and
+    recording, which the names do not show, are compared here.
+    """
+    ours, theirs = given.to_dict(), planned.to_dict()
+    base_given, base_planned = dict(given.base), dict(planned.base)
+    for name in sorted(base_given.keys() | base_planned.keys()):
+        if base_given.get(name) != base_planned.get(name):
+            said = [f"{base[name]:g}" if name in base else "none"
+                    for base in (base_given, base_planned)]
+            return f"setting {name} {said[0]} given, {said[1]} there"
+    if ours["time_limit"] != theirs["time_limit"]:
+        return f"time limit {ours['time_limit']:g} s given, {theirs['time_limit']:g} s there"
+    if ours["record"] != theirs["record"]:
+        return "recordings " + ("on given, off there" if ours["record"] else "off given, on there")
+    return ""

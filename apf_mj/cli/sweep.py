@@ -7,10 +7,12 @@ import json
 import os
 import sys
 import time
+from pathlib import Path
 
 from apf_mj import stops
 from apf_mj.cli import common
-from apf_mj.errors import InputError
+from apf_mj.cli.parser import given
+from apf_mj.errors import InputError, one_line
 from apf_mj.model.resources import suite_names
 from apf_mj.nav.methods import METHOD_NAMES
 from apf_mj.nav.policy_spec import check_policies
@@ -94,6 +96,28 @@ def _plan(args: argparse.Namespace):
                 tuple(common.settings(args).values().items()), args.time_limit, args.record)
 
 
+PLAN_OPTIONS = (("suite", "--suite"), ("methods", "--methods"), ("seeds", "--seeds"),
+                ("robot", "--robot"), ("overrides", "--set"), ("profile", "--profile"),
+                ("time_limit", "--time-limit"), ("record", "--record"))
+"""The options that plan a sweep besides ``--grid``, by ``dest``: ``sweep.json`` holds them."""
+
+
+def _check_resumed_alone(args: argparse.Namespace, out: Path) -> None:
+    """Refuse an option of the plan given to ``--resume`` without ``--grid``: it would be lost.
+
+    With ``--grid`` the sweep given is planned and must be the one there; without it the plan
+    is read from the folder, and an option that plans (``--methods escape``) has no say.
+    """
+    from apf_mj.bench.resume import PLAN_FILE
+
+    for dest, name in PLAN_OPTIONS:
+        value = getattr(args, dest)
+        if given(args, dest) or (isinstance(value, (list, bool)) and value):
+            raise InputError(f"{name} with --resume {out} would be ignored: that sweep is "
+                             f"planned in its {PLAN_FILE}; give the folder alone to "
+                             "finish it, or the whole sweep with its --grid to check it")
+
+
 def _check_batch(batch: int, methods: tuple[str, ...]) -> None:
     """Refuse ``--batch`` over methods of which none runs batched: it would do nothing."""
     from apf_mj.sim.batch import batchable_method
@@ -119,6 +143,8 @@ def execute(args: argparse.Namespace) -> int:
         out = args.resume
         if args.out is not None and args.out.resolve() != out.resolve():
             raise InputError(f"--resume {out} and --out {args.out} name different folders")
+        if not args.grid:
+            _check_resumed_alone(args, out)
         with common.option("--resume"):
             plan = resume.resume_plan(out, _plan(args) if args.grid else None)
         _check_batch(args.batch, plan.methods)
@@ -183,7 +209,8 @@ def execute(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps({"out": str(out), "meta": meta, **result}))
         return 0
-    print(f"{len(records)} runs ({executed} this time, {wall:.1f} s) -> {out}/report.md")
+    print(f"{len(records)} runs ({executed} this time, {wall:.1f} s) -> "
+          f"{one_line(str(out))}/report.md")
     for line in pairs.tables_markdown(result["pairs"])[4:]:
         print(f"  {line}" if line else "")
     return 0
