@@ -107,3 +107,37 @@ def test_resume_alone_or_with_its_whole_sweep_finishes_it(swept, capsys):
                  ["sweep", *SWEEP, "--resume", str(swept)]):
         assert main([*args, "--jobs", "1", "--no-plots"]) == 0
         assert "2 done, 0 to run" in capsys.readouterr().out
+
+
+def _mover_world(path, data):
+    """A floor, a start and a goal, and one capsule mover whose custom text is ``data``."""
+    path.write_text(f"""<mujoco model="m">
+  <custom><text name="apf_mj:mover:p" data="{data}"/></custom>
+  <worldbody>
+    <geom name="floor" type="plane" size="10 10 0.05"/>
+    <site name="start" pos="0 0 0"/><site name="goal" pos="5 0 0"/>
+    <body name="p" mocap="true" pos="2 3 0.86"><geom type="capsule" size="0.25 0.6"/></body>
+  </worldbody>
+</mujoco>
+""")
+    return path
+
+
+@pytest.mark.parametrize("data", ["motion=path speeds=1e-320 points=2,3;2,-3",
+                                  "motion=curve speeds=4.9e-324 points=2,3;3,3;3,4",
+                                  "motion=path speeds=1,0.0009 points=2,3;2,-3 mode=bounce",
+                                  "motion=person speeds=1e-300 points=2,-3"])
+def test_a_mover_speed_too_slow_to_go_round_is_refused(tmp_path, capsys, data):
+    # Before: 1e-320 m/s is above 0, so it ran, with "apf-mj: warning: overflow encountered
+    # in divide" twice: the time round its route was beyond any float.
+    world = _mover_world(tmp_path / "w.xml", data)
+    assert main(["run", "--world", str(world), *QUICK]) == 2
+    assert one_error(capsys) == (f"apf-mj: error: world file {world}: mover 'p': every speed "
+                                 "must be from 0.001 to 5 m/s")
+
+
+def test_a_mover_at_the_slowest_speed_runs(tmp_path, capsys):
+    world = _mover_world(tmp_path / "w.xml", "motion=path speeds=0.001 points=2,3;2,-3")
+    assert main(["run", "--world", str(world), *QUICK]) == 1
+    captured = capsys.readouterr()
+    assert "timeout: w " in captured.out and "warning" not in captured.err

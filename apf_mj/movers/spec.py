@@ -37,6 +37,9 @@ MODES = ("loop", "bounce")
 """How a path or a person's route goes on after its last point."""
 MAX_SPEED = 5.0
 """Fastest speed a mover may be given [m/s]."""
+MIN_SPEED = 1e-3
+"""Slowest speed a mover may be given [m/s]: at a slower one (1e-320) the time round its route
+is beyond any float, and the mover nowhere (the generators write speeds to this step)."""
 MIN_SPAN = 1e-3
 """Least distance from a ``path``'s or ``curve``'s first point to its farthest [m]: a shorter
 route (1e-300 m) has a length that rounds to 0, and a mover nowhere."""
@@ -73,8 +76,8 @@ class MoverSpec:
                    for p in self.points for v in p):
             raise ModelError(f"{where}: every point must be finite and within "
                              f"{MAX_COORDINATE:g} m of the origin")
-        if not all(math.isfinite(v) and 0.0 < v <= MAX_SPEED for v in self.speeds):
-            raise ModelError(f"{where}: every speed must be above 0 and at most "
+        if not all(math.isfinite(v) and MIN_SPEED <= v <= MAX_SPEED for v in self.speeds):
+            raise ModelError(f"{where}: every speed must be from {MIN_SPEED:g} to "
                              f"{MAX_SPEED:g} m/s")
         if self.motion == "still":
             if self.points or self.speeds:  # they would be ignored: say so, once
