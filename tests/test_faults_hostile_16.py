@@ -141,3 +141,28 @@ def test_a_mover_at_the_slowest_speed_runs(tmp_path, capsys):
     assert main(["run", "--world", str(world), *QUICK]) == 1
     captured = capsys.readouterr()
     assert "timeout: w " in captured.out and "warning" not in captured.err
+
+
+@pytest.mark.parametrize("command", ["run", "swap", "recover"])
+def test_a_path_with_a_line_break_is_printed_escaped_on_one_line(tmp_path, capsys, command):
+    # Before: the outcome's "recording  /tmp/new" and "line.mcap" on two lines, as were
+    # recover's and the world writers' "<path>: ..." lines: a reader of the output split one
+    # line in two. The file keeps its name; only what is printed of it is escaped.
+    if command == "run":
+        out = tmp_path / "new\nline.mcap"
+        assert main(["run", "--world", "empty", "--time-limit", "0.2", "--out", str(out)]) == 1
+        last = capsys.readouterr().out.splitlines()[-1]
+        assert last == f"  recording       {tmp_path}/new\\nline.mcap"
+    elif command == "swap":
+        out = tmp_path / "new\nline.xml"
+        assert main(["world", "swap", "-o", str(out)]) == 0
+        assert capsys.readouterr().out.startswith(f"{tmp_path}/new\\nline.xml: swap, seed 0")
+    else:
+        source = tmp_path / "a.mcap"
+        assert main(["run", "--world", "empty", "--time-limit", "0.2", "--out",
+                     str(source)]) == 1
+        capsys.readouterr()
+        out = tmp_path / "new\nline.mcap"
+        assert main(["recover", str(source), str(out)]) == 0
+        assert capsys.readouterr().out.count("\n") == 1
+    assert out.is_file()

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 from apf_mj import stops
 from apf_mj.bench.records import RunRecord
 from apf_mj.cli import common
-from apf_mj.errors import InputError
+from apf_mj.errors import InputError, one_line
 from apf_mj.model.resources import shipped_robots, suite_names
 from apf_mj.nav.methods import METHOD_NAMES
 from apf_mj.nav.policy_spec import check_policies
@@ -179,7 +179,7 @@ def execute(args: argparse.Namespace) -> int:
                                    for r in records]}))
         return 0
     print(f"{len(records)} runs in {wall:.1f} s with {workers} jobs, profile {profile} -> "
-          f"{out}/report.md")
+          f"{one_line(str(out))}/report.md")
     if barn:
         for method, parts in meta["barn"].items():
             for part, b in parts.items():

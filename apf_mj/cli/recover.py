@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from apf_mj.cli import common
+from apf_mj.errors import one_line
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -36,6 +37,6 @@ def execute(args: argparse.Namespace) -> int:
         " messages")
     if found.orphans:
         state += f"; {orphans_dropped(found.orphans)}"
-    print(f"{args.target}: {len(found.messages)} messages on {len(found.channels)} topics "
-          f"({args.source} {state})")
+    print(f"{one_line(str(args.target))}: {len(found.messages)} messages on "
+          f"{len(found.channels)} topics ({one_line(str(args.source))} {state})")
     return 0

@@ -138,7 +138,7 @@ def summary(outcome: Outcome, rate: float, recording: Path | None,
     """The outcome as the lines ``apf-mj run`` prints."""
     clearance = "     n/a   (no obstacles)" if outcome.min_clearance is None else (
         f"{outcome.min_clearance:8.3f} m")
-    head = f"{outcome.status}: {outcome.world} with the {outcome.method} field " \
+    head = f"{outcome.status}: {one_line(outcome.world)} with the {outcome.method} field " \
            f"({outcome.perception})"
     if outcome.detail:
         head += f" - {outcome.detail}"
@@ -157,8 +157,8 @@ def summary(outcome: Outcome, rate: float, recording: Path | None,
         *movers,
         f"  wall time       {outcome.wall_time:8.2f} s   "
         + (f"{factor:.0f}x real time" if factor >= 10 else f"{factor:.2g}x real time"),
-        f"  recording       {recording if recording is not None else 'off'}" if unfinished is None
-        else f"  recording       unfinished: {unfinished}",
+        f"  recording       {one_line(str(recording)) if recording is not None else 'off'}"
+        if unfinished is None else f"  recording       unfinished: {one_line(str(unfinished))}",
     ])
 
 
@@ -416,7 +416,7 @@ def report_video(camera: CameraRecorder | None, video: VideoFile | None) -> int 
         print(f"apf-mj: error: {one_line(camera.failure)}", file=sys.stderr)
         return common.EXIT_WRITE_FAILED
     if video is not None:
-        print(f"apf-mj: video {video.path}: {video.frames} frames ({video.codec})",
+        print(f"apf-mj: video {one_line(str(video.path))}: {video.frames} frames ({video.codec})",
               file=sys.stderr)
     return None
 

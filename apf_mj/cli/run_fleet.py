@@ -148,7 +148,7 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
         print(outcome)
         shown = recording if recording is not None else (
             f"unfinished: {unfinished}" if unfinished is not None else "off")
-        print(f"  recording: {shown}")
+        print(f"  recording: {one_line(str(shown))}")
     failed = report_video(camera, video)
     if failed is not None:
         return failed

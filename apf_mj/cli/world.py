@@ -8,7 +8,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from apf_mj.cli import common, world_fleet
-from apf_mj.errors import InputError
+from apf_mj.errors import InputError, one_line
 from apf_mj.model import generators
 from apf_mj.model.mjcf import WORLD_SUFFIX, check_world_target
 from apf_mj.nav.params import plain_number, shown_number
@@ -146,7 +146,7 @@ def execute_dynabarn(args: argparse.Namespace) -> int:
     check_world_target(args.out, args.force)
     text, count = dynabarn(args.seed, compact=args.compact)
     generators.write_whole(args.out, text, args.force)
-    print(f"{args.out}: seed {args.seed}, {count} moving cylinders")
+    print(f"{one_line(str(args.out))}: seed {args.seed}, {count} moving cylinders")
     return 0
 
 
@@ -205,7 +205,7 @@ def execute_random(args: argparse.Namespace) -> int:
         if not out.parent.is_dir():
             raise InputError(f"-o {out}: folder {out.parent} does not exist")
         length = write(out, args.seed)
-        print(f"{out}: seed {args.seed}, {what}, free path {length:.2f} m")
+        print(f"{one_line(str(out))}: seed {args.seed}, {what}, free path {length:.2f} m")
         return 0
     if args.count > MAX_COUNT:
         raise InputError(f"--count {args.count}: at most {MAX_COUNT:,} worlds at once")
@@ -231,8 +231,8 @@ def execute_random(args: argparse.Namespace) -> int:
         raise InputError(f"-o {out}: cannot be created ({exc.strerror})") from None
     for seed in seeds:
         write(target(seed), seed)
-    print(f"{out}: {args.count} worlds, seeds {args.seed}..{args.seed + args.count - 1}, "
-          f"{what}")
+    print(f"{one_line(str(out))}: {args.count} worlds, seeds "
+          f"{args.seed}..{args.seed + args.count - 1}, {what}")
     return 0
 
 
@@ -252,7 +252,8 @@ def execute_import_sdf(args: argparse.Namespace) -> int:
     start = None if args.start is None else (args.start.x, args.start.y, args.start.yaw)
     with common.given_poses():
         conversion = convert(args.source, args.out, start, args.goal, args.force)
-    print(f"{args.out}: {len(conversion.shapes)} obstacles from {args.source}"
+    print(f"{one_line(str(args.out))}: {len(conversion.shapes)} obstacles from "
+          f"{one_line(str(args.source))}"
           + ("" if conversion.floor else " (no ground plane found; a floor was added)"))
     for line in conversion.skipped:
         print(f"  left out: {line}")
@@ -272,6 +273,7 @@ def execute_import_map(args: argparse.Namespace) -> int:
         params = MapImportParams(**given)
     start = (args.start.x, args.start.y, args.start.yaw)
     result = convert(args.source, args.out, start, args.goal, params, args.force)
-    print(f"{args.out}: {result.boxes} wall boxes from {args.source} ({result.shape[0]} x "
+    print(f"{one_line(str(args.out))}: {result.boxes} wall boxes from "
+          f"{one_line(str(args.source))} ({result.shape[0]} x "
           f"{result.shape[1]} cells of {result.resolution:g} m), free path {result.length:.2f} m")
     return 0

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from apf_mj.cli import common
+from apf_mj.errors import one_line
 from apf_mj.model import generators
 from apf_mj.model.mjcf import check_world_target
 
@@ -66,5 +67,5 @@ def execute_scene(args: argparse.Namespace) -> int:
             text = fleet_scenes.corridor(args.seed, args.robots, args.people)
         what = f"{args.robots} robots" + (f", {args.people} people" if args.people else "")
     generators.write_whole(args.out, text, args.force)
-    print(f"{args.out}: {args.scene}, seed {args.seed}, {what}")
+    print(f"{one_line(str(args.out))}: {args.scene}, seed {args.seed}, {what}")
     return 0
