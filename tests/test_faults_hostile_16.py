@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 from conftest import one_error
 
@@ -166,3 +168,19 @@ def test_a_path_with_a_line_break_is_printed_escaped_on_one_line(tmp_path, capsy
         assert main(["recover", str(source), str(out)]) == 0
         assert capsys.readouterr().out.count("\n") == 1
     assert out.is_file()
+
+
+def test_sweep_says_its_jobs_are_capped_at_its_runs_as_bench_does(tmp_path, capsys):
+    # Before: "2 to run on local (99999999999999999999999 workers)", and that many jobs in the
+    # report's meta, where the pool ran 2; with --executor ray, Ray refused the CPU count
+    # after the sweep's folder was made.
+    out = tmp_path / "s"
+    assert main(["sweep", *SWEEP, "--jobs", "99999999999999999999999", "--no-plots", "--out",
+                 str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "2 to run on local (2 workers)" in captured.out
+    assert ("apf-mj: note: --jobs 99999999999999999999999 capped at the 2 runs of this sweep"
+            in captured.err)
+    assert json.loads((out / "runs.json").read_text())["meta"]["jobs"] == 2
+    assert main(["sweep", "--resume", str(out), "--jobs", "8", "--no-plots"]) == 0
+    assert "capped" not in capsys.readouterr().err  # nothing left to run: nothing to say

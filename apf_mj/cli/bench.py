@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shutil
 import sys
 import time
@@ -100,7 +99,6 @@ def execute(args: argparse.Namespace) -> int:
     with common.option("--methods"):
         check_policies(methods)  # a policy that does not load: refused before any run
     robot = common.robot_file(args, shipped_robots()["jackal"] if barn else None)
-    workers = args.jobs or os.cpu_count() or 1
     if barn:
         from apf_mj.bench.barn import select_worlds, skipped_note
 
@@ -131,11 +129,7 @@ def execute(args: argparse.Namespace) -> int:
         with common.option("--suite", " "):
             plan = suite.plan_suites(args.suite or ["all"], robot, methods, settings, config)
         out = common.output_folder(args.out, "bench")
-    if workers > len(plan.jobs):
-        if args.jobs is not None:
-            print(f"apf-mj: note: --jobs {workers} capped at the {len(plan.jobs)} runs of this "
-                  "bench", file=sys.stderr)
-        workers = len(plan.jobs)
+    workers = common.workers_for(args.jobs, len(plan.jobs), "bench")
     started = time.perf_counter()
     finished: dict[int, RunRecord | list[RunRecord]] = {}
     previous = stops.install(common.raise_interrupt)

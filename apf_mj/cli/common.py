@@ -488,3 +488,12 @@ def say_if_no_plots(no_plots: bool) -> None:
 
     if not no_plots and not plots.available():
         print(f"apf-mj: {plots.MISSING}", file=sys.stderr)
+
+
+def workers_for(jobs: int | None, runs: int, what: str) -> int:
+    """Workers for ``runs`` runs of a ``what``: ``--jobs`` or the cores, capped (said) at runs."""
+    workers = jobs or os.cpu_count() or 1
+    if jobs is not None and 0 < runs < workers:  # none left to run (a finished sweep): no note
+        print(f"apf-mj: note: --jobs {jobs} capped at the {runs} runs of this {what}",
+              file=sys.stderr)
+    return max(1, min(workers, runs))

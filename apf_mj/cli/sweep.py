@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 from pathlib import Path
@@ -167,7 +166,7 @@ def execute(args: argparse.Namespace) -> int:
     log = resume.ResultLog(out / resume.LOG_FILE)
     done, todo = resume.pending(runs, log)
     log.rewrite(done)
-    workers = args.jobs or os.cpu_count() or 1
+    workers = common.workers_for(args.jobs, len(todo), "sweep")
     if not args.json:
         combos = len(plan.grid.points())
         print(f"sweep: {combos} parameter sets x {len(plan.methods)} methods x "
