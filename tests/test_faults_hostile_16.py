@@ -184,3 +184,18 @@ def test_sweep_says_its_jobs_are_capped_at_its_runs_as_bench_does(tmp_path, caps
     assert json.loads((out / "runs.json").read_text())["meta"]["jobs"] == 2
     assert main(["sweep", "--resume", str(out), "--jobs", "8", "--no-plots"]) == 0
     assert "capped" not in capsys.readouterr().err  # nothing left to run: nothing to say
+
+
+@pytest.mark.parametrize("rate", ["1e9", "1000"])
+def test_a_control_rate_past_twice_the_physics_rate_is_refused(capsys, rate):
+    # Before: it ran at 500 Hz, one physics step of 2 ms per update, without a word.
+    assert main(["run", "--world", "empty", *QUICK, "--control-rate", rate]) == 2
+    assert one_error(capsys) == (
+        f"apf-mj: error: --control-rate: control period {1 / float(rate):g} s rounds to no "
+        "physics step of 0.002 s; an update takes one at least (a control rate of at most "
+        "500 Hz)")
+
+
+def test_a_control_rate_that_rounds_to_one_step_runs_at_the_physics_rate(capsys):
+    assert main(["run", "--world", "empty", *QUICK, "--control-rate", "999"]) == 1
+    assert "controller updates at 500 Hz" in capsys.readouterr().out

@@ -87,8 +87,9 @@ def register(commands: argparse._SubParsersAction) -> None:
                                           f"(default: {defaults.time_limit:g})")
     parser.add_argument("--control-rate", type=common.positive,
                         default=1.0 / defaults.control_period, metavar="HZ",
-                        help=f"controller updates per second of simulated time "
-                             f"(default: {1.0 / defaults.control_period:g})")
+                        help=f"controller updates per second of simulated time, rounded to "
+                             f"whole physics steps, one at least (default: "
+                             f"{1.0 / defaults.control_period:g})")
     parser.add_argument("--goal-tolerance", type=common.positive,
                         default=defaults.goal_tolerance, metavar="M",
                         help=f"distance to the goal that counts as reached [m] "

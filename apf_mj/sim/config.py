@@ -62,9 +62,15 @@ class RunConfig:
         """Physics steps per control period for a model ``timestep`` [s].
 
         Raises:
-            ParameterError: The period is more than :data:`MAX_STEPS_PER_UPDATE` steps.
+            ParameterError: The period is more than :data:`MAX_STEPS_PER_UPDATE` steps, or
+                rounds to none (under half a step: it would be one step, unsaid).
         """
-        steps = max(1, round(self.control_period / timestep))
+        steps = round(self.control_period / timestep)
+        if steps < 1:
+            raise ParameterError(
+                f"control period {self.control_period:g} s rounds to no physics step of "
+                f"{timestep:g} s; an update takes one at least (a control rate of at most "
+                f"{1.0 / timestep:g} Hz)", "control_period")
         if steps > MAX_STEPS_PER_UPDATE:
             raise ParameterError(
                 f"control period {self.control_period:g} s is {float(steps):.6g} physics steps "
