@@ -199,3 +199,28 @@ def test_a_control_rate_past_twice_the_physics_rate_is_refused(capsys, rate):
 def test_a_control_rate_that_rounds_to_one_step_runs_at_the_physics_rate(capsys):
     assert main(["run", "--world", "empty", *QUICK, "--control-rate", "999"]) == 1
     assert "controller updates at 500 Hz" in capsys.readouterr().out
+
+
+WORLD_BODY = ('<worldbody>\n<geom name="floor" type="plane" size="10 10 0.05"/>\n'
+              '<site name="start" pos="0 0 0"/><site name="goal" pos="5 0 0"/>\n</worldbody>\n')
+
+
+@pytest.mark.parametrize("nested", [False, True])
+def test_a_malformed_included_file_is_named_with_its_own_line(tmp_path, capsys, nested):
+    # Before: "world file w.xml: malformed XML at line 2": the line of the included file,
+    # said of the world, whose line 2 was empty.
+    (tmp_path / "junk.txt").write_text("not xml at all\n<<<\n")
+    (tmp_path / "mid.xml").write_text('<mujoco>\n<include file="junk.txt"/>\n</mujoco>\n')
+    world = tmp_path / "w.xml"
+    world.write_text(f'<mujoco>\n\n\n<include file="{"mid.xml" if nested else "junk.txt"}"/>\n'
+                     f"{WORLD_BODY}</mujoco>\n")
+    assert main(["run", "--world", str(world), *QUICK]) == 2
+    assert one_error(capsys) == (f'apf-mj: error: world file {world}: <include file="junk.txt">: '
+                                 f"{tmp_path / 'junk.txt'}: malformed XML at line 2")
+
+
+def test_a_malformed_world_is_still_said_of_its_own_line(tmp_path, capsys):
+    world = tmp_path / "w.xml"
+    world.write_text(f"<mujoco>\n\n{WORLD_BODY}<worldbody>\n</mujoco>\n")
+    assert main(["run", "--world", str(world), *QUICK]) == 2
+    assert one_error(capsys) == f"apf-mj: error: world file {world}: malformed XML at line 7"

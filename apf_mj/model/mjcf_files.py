@@ -216,7 +216,36 @@ def load_spec(path: Path, what: str, max_rangefinders: int | None = None) -> muj
                       "-o OUT.xml --start=X,Y,YAW --goal=X,Y' (BARN's worlds: 'apf-mj bench "
                       "barn DIR')" if what == "world" else "")
             raise ModelError(f"{what} file {path}: a Gazebo SDF file, not MJCF{advice}") from None
-        raise ModelError(f"{what} file {path}: {_one_line(str(exc))}") from None
+        said = _include_fault(str(exc), includes) or _one_line(str(exc))
+        raise ModelError(f"{what} file {path}: {said}") from None
+
+
+_INCLUDE_FAULT = re.compile(r"Include error: 'XML parse error.*?Line number=(\d+)", re.DOTALL)
+"""MuJoCo's word of a malformed included file, with the line in that file."""
+
+
+def _include_fault(message: str, includes: list[tuple[str, Path]]) -> str | None:
+    """MuJoCo's ``message`` of a malformed file of ``includes``, said of that file; else None.
+
+    MuJoCo gives the line in the included file: said of the main file, it named a line of
+    the wrong file. The include is named where it is the one of ``includes`` (a nested one
+    too) that is not XML to Python either.
+    """
+    from xml.etree import ElementTree
+
+    found = _INCLUDE_FAULT.search(message)
+    if found is None:
+        return None
+    broken = []
+    for name, included in dict.fromkeys(includes):
+        try:
+            ElementTree.fromstring(_text_of(included))
+        except ElementTree.ParseError:
+            broken.append((name, included))
+    if len(broken) == 1:
+        name, included = broken[0]
+        return f"<include file=\"{name}\">: {included}: malformed XML at line {found.group(1)}"
+    return f"a file it includes: malformed XML at that file's line {found.group(1)}"
 
 
 def too_many_rays(count: int, most: int) -> str:
