@@ -224,3 +224,28 @@ def test_a_malformed_world_is_still_said_of_its_own_line(tmp_path, capsys):
     world.write_text(f"<mujoco>\n\n{WORLD_BODY}<worldbody>\n</mujoco>\n")
     assert main(["run", "--world", str(world), *QUICK]) == 2
     assert one_error(capsys) == f"apf-mj: error: world file {world}: malformed XML at line 7"
+
+
+@pytest.mark.parametrize("name", ["chase", "top", "overview"])
+def test_a_camera_of_the_world_named_as_a_built_in_one_is_refused_when_asked_for(tmp_path,
+                                                                                 name):
+    # Before: --camera chase drew the built-in chase camera, and the world's camera of that
+    # name, the one asked for, never, without a word.
+    from apf_mj.errors import InputError
+    from apf_mj.model.resources import robot_path
+    from apf_mj.model.world import load_scenario
+    from apf_mj.record.camera import make_camera
+
+    world = tmp_path / "w.xml"
+    world.write_text(f'<mujoco><worldbody>{WORLD_BODY}<camera name="{name}" pos="0 0 5"/>'
+                     f'<camera name="mine" pos="0 0 5"/></worldbody></mujoco>'.replace(
+                         "<worldbody>\n", "").replace("</worldbody>\n", ""))
+    scene = load_scenario(world, robot_path("diffbot"))
+    robot = scene.robot
+    with pytest.raises(InputError, match=f"^camera '{name}': the world or robot file has a "
+                                         f"camera of that name, which the built-in {name} "
+                                         "camera hides; rename it"):
+        make_camera(scene.model, name, robot.body, robot.prefix)
+    other = "top" if name == "chase" else "chase"
+    assert make_camera(scene.model, other, robot.body, robot.prefix) is not None
+    assert make_camera(scene.model, "mine", robot.body, robot.prefix).fixedcamid >= 0

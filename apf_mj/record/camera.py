@@ -154,9 +154,16 @@ def make_camera(model: mujoco.MjModel, name: str, body: int, prefix: str,
         aspect: The picture's width over its height, for the ``overview`` [-].
 
     Raises:
-        InputError: No camera of that name; the message lists the cameras there are.
+        InputError: No camera of that name (the message lists the cameras there are), or a
+            built-in one whose name a camera of the model has too.
     """
     camera = mujoco.MjvCamera()
+    if name in BUILTIN_CAMERAS and any(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, n)
+                                       >= 0 for n in (name, prefix + name)):
+        # The built-in one was drawn, and the model's of that name, asked for, never.
+        raise InputError(f"camera {name!r}: the world or robot file has a camera of that name, "
+                         f"which the built-in {name} camera hides; rename it (the built-in "
+                         f"cameras are {', '.join(BUILTIN_CAMERAS)})")
     if name in ROBOT_CAMERAS:
         camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
         camera.trackbodyid = body
