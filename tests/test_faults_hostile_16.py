@@ -249,3 +249,23 @@ def test_a_camera_of_the_world_named_as_a_built_in_one_is_refused_when_asked_for
     other = "top" if name == "chase" else "chase"
     assert make_camera(scene.model, other, robot.body, robot.prefix) is not None
     assert make_camera(scene.model, "mine", robot.body, robot.prefix).fixedcamid >= 0
+
+
+@pytest.mark.parametrize("args", [["run", "--world", "empty", *QUICK[:2], "--out", "-"],
+                                  ["world", "swap", "-o", "-"], ["info", "-"],
+                                  ["bench", "--suite", "empty", "--out", "-"]])
+def test_a_dash_for_a_path_is_refused_not_taken_for_a_file_named_so(tmp_path, capsys,
+                                                                     monkeypatch, args):
+    # Before: run --out - wrote a recording named "-" in the current folder, where a user of
+    # Unix tools meant stdout; info - read a file named "-".
+    monkeypatch.chdir(tmp_path)
+    assert main(args) == 2
+    assert one_error(capsys).endswith("expected a path, got '-': no stdin or stdout here, only "
+                                      "files; give ./- for a file of that name")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_file_named_dash_is_given_as_dot_slash_dash(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "--world", "empty", *QUICK[:2], "--out", "./-"]) == 1
+    assert (tmp_path / "-").is_file()

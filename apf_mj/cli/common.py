@@ -135,9 +135,10 @@ def _floats(text: str, count: int, flag: str, names: str) -> tuple[float, ...]:
 
 
 def path(text: str) -> Path:
-    """A file or folder path, not empty: ``Path("")`` is the current folder, no one's intent."""
-    if not text.strip():
-        raise argparse.ArgumentTypeError(f"expected a path, got {text!r}")
+    """A file or folder path, not empty (the current folder) nor ``-`` (not stdin or stdout)."""
+    dash = ": no stdin or stdout here, only files; give ./- for a file of that name"
+    if not text.strip() or text == "-":
+        raise argparse.ArgumentTypeError(f"expected a path, got {text!r}{dash * (text == '-')}")
     return Path(text)
 
 
