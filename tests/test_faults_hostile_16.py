@@ -269,3 +269,15 @@ def test_a_file_named_dash_is_given_as_dot_slash_dash(tmp_path, capsys, monkeypa
     monkeypatch.chdir(tmp_path)
     assert main(["run", "--world", "empty", *QUICK[:2], "--out", "./-"]) == 1
     assert (tmp_path / "-").is_file()
+
+
+def test_bench_given_a_folder_without_suite_says_it_is_suite_s(tmp_path, capsys):
+    # Before: "bench: expected 'barn DIR', got '/tmp/w'", with no word of --suite.
+    folder = tmp_path / "my worlds"
+    folder.mkdir()
+    assert main(["bench", str(folder)]) == 2
+    assert one_error(capsys) == (f"apf-mj: error: bench: expected 'barn DIR', got '{folder}'; "
+                                 "a suite, a folder of worlds or a world file is --suite "
+                                 f"'{folder}'")
+    assert main(["bench", "barn"]) == 2
+    assert one_error(capsys) == "apf-mj: error: bench: expected 'barn DIR', got 'barn'"

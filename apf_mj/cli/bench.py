@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import shutil
 import sys
 import time
@@ -90,7 +91,10 @@ def execute(args: argparse.Namespace) -> int:
     settings = common.settings(args)
     profile = args.profile or common.NO_PROFILE
     if barn and (len(args.target) != 2 or args.target[0] != "barn"):
-        raise InputError(f"bench: expected 'barn DIR', got {' '.join(args.target)!r}")
+        hint = ("; a suite, a folder of worlds or a world file is --suite "
+                f"{shlex.quote(args.target[0])}"
+                if len(args.target) == 1 and args.target[0] != "barn" else "")
+        raise InputError(f"bench: expected 'barn DIR', got {' '.join(args.target)!r}{hint}")
     if barn and args.suite:
         raise InputError("bench barn: --suite does not go with barn DIR")
     if not barn and args.worlds is not None:
