@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
+import shlex
 import shutil
 import sys
 import time
@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 from apf_mj import stops
 from apf_mj.bench.records import RunRecord
 from apf_mj.cli import common
-from apf_mj.errors import InputError
+from apf_mj.errors import InputError, one_line
 from apf_mj.model.resources import shipped_robots, suite_names
 from apf_mj.nav.methods import METHOD_NAMES
 from apf_mj.nav.policy_spec import check_policies
@@ -91,7 +91,10 @@ def execute(args: argparse.Namespace) -> int:
     settings = common.settings(args)
     profile = args.profile or common.NO_PROFILE
     if barn and (len(args.target) != 2 or args.target[0] != "barn"):
-        raise InputError(f"bench: expected 'barn DIR', got {' '.join(args.target)!r}")
+        hint = ("; a suite, a folder of worlds or a world file is --suite "
+                f"{shlex.quote(args.target[0])}"
+                if len(args.target) == 1 and args.target[0] != "barn" else "")
+        raise InputError(f"bench: expected 'barn DIR', got {' '.join(args.target)!r}{hint}")
     if barn and args.suite:
         raise InputError("bench barn: --suite does not go with barn DIR")
     if not barn and args.worlds is not None:
@@ -100,7 +103,6 @@ def execute(args: argparse.Namespace) -> int:
     with common.option("--methods"):
         check_policies(methods)  # a policy that does not load: refused before any run
     robot = common.robot_file(args, shipped_robots()["jackal"] if barn else None)
-    workers = args.jobs or os.cpu_count() or 1
     if barn:
         from apf_mj.bench.barn import select_worlds, skipped_note
 
@@ -131,11 +133,7 @@ def execute(args: argparse.Namespace) -> int:
         with common.option("--suite", " "):
             plan = suite.plan_suites(args.suite or ["all"], robot, methods, settings, config)
         out = common.output_folder(args.out, "bench")
-    if workers > len(plan.jobs):
-        if args.jobs is not None:
-            print(f"apf-mj: note: --jobs {workers} capped at the {len(plan.jobs)} runs of this "
-                  "bench", file=sys.stderr)
-        workers = len(plan.jobs)
+    workers = common.workers_for(args.jobs, len(plan.jobs), "bench")
     started = time.perf_counter()
     finished: dict[int, RunRecord | list[RunRecord]] = {}
     previous = stops.install(common.raise_interrupt)
@@ -179,7 +177,7 @@ def execute(args: argparse.Namespace) -> int:
                                    for r in records]}))
         return 0
     print(f"{len(records)} runs in {wall:.1f} s with {workers} jobs, profile {profile} -> "
-          f"{out}/report.md")
+          f"{one_line(str(out))}/report.md")
     if barn:
         for method, parts in meta["barn"].items():
             for part, b in parts.items():

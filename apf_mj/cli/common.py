@@ -18,6 +18,8 @@ from pathlib import Path
 from typing import TypeVar
 
 from apf_mj import stops
+from apf_mj.cli.parser import Parser as Parser
+from apf_mj.cli.parser import UsageError as UsageError
 from apf_mj.errors import ApfMjError, InputError, MissingPoseError, ParameterError, PlacementError
 from apf_mj.model.resources import (
     builtin_worlds,
@@ -48,18 +50,6 @@ T = TypeVar("T")
 
 DEFAULT_WORLD = "clutter"
 DEFAULT_LOGS = Path("logs")
-
-
-class UsageError(InputError):
-    """A command-line option that argparse rejected."""
-
-
-class Parser(argparse.ArgumentParser):
-    """An argument parser that raises :class:`UsageError` instead of exiting."""
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        """Raise the parser's complaint as a :class:`UsageError`."""
-        raise UsageError(message)
 
 
 @contextmanager
@@ -145,9 +135,10 @@ def _floats(text: str, count: int, flag: str, names: str) -> tuple[float, ...]:
 
 
 def path(text: str) -> Path:
-    """A file or folder path, not empty: ``Path("")`` is the current folder, no one's intent."""
-    if not text.strip():
-        raise argparse.ArgumentTypeError(f"expected a path, got {text!r}")
+    """A file or folder path, not empty (the current folder) nor ``-`` (not stdin or stdout)."""
+    dash = ": no stdin or stdout here, only files; give ./- for a file of that name"
+    if not text.strip() or text == "-":
+        raise argparse.ArgumentTypeError(f"expected a path, got {text!r}{dash * (text == '-')}")
     return Path(text)
 
 
@@ -350,7 +341,7 @@ def add_settings_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--profile", default=None, metavar="NAME_OR_FILE",
                         help="start from a settings profile: a shipped one by name (e.g. barn) "
                              "or a TOML file; 'none' for the paper's parameters; --set applies "
-                             "on top")
+                             "on top; one --profile (a second is refused)")
 
 
 NO_PROFILE = "none"
@@ -498,3 +489,12 @@ def say_if_no_plots(no_plots: bool) -> None:
 
     if not no_plots and not plots.available():
         print(f"apf-mj: {plots.MISSING}", file=sys.stderr)
+
+
+def workers_for(jobs: int | None, runs: int, what: str) -> int:
+    """Workers for ``runs`` runs of a ``what``: ``--jobs`` or the cores, capped (said) at runs."""
+    workers = jobs or os.cpu_count() or 1
+    if jobs is not None and 0 < runs < workers:  # none left to run (a finished sweep): no note
+        print(f"apf-mj: note: --jobs {jobs} capped at the {runs} runs of this {what}",
+              file=sys.stderr)
+    return max(1, min(workers, runs))
