@@ -88,7 +88,7 @@ def test_resume_alone_refuses_an_option_of_the_plan(swept, capsys, extra):
 
 @pytest.mark.parametrize(("extra", "said"), [
     (["--time-limit", "5"], "time limit 5 s given, 0.2 s there"),
-    (["--set", "k=1"], "setting k 1 given, 0.3 there"),
+    (["--set", "k=1"], "setting k 1 given, not set there"),
     (["--record"], "recordings on given, off there"),
 ])
 def test_resume_with_the_sweep_refuses_settings_its_run_names_do_not_show(swept, capsys,

@@ -37,7 +37,7 @@ def test_values_name_every_setting_once_and_round_trip():
     changed = settings.with_values({"eta": "1.5", "cruise_speed": 0.4, "circle_fraction": 1.0,
                                     "safety": "0", "carve": "3"})
     # What a bench hands each run: the values given, which are given again there.
-    assert Settings().with_values(changed.given_values()) == changed
+    assert Settings().with_values(changed.overrides()) == changed
     assert changed.given == {"eta", "cruise_speed", "circle_fraction", "safety", "carve"}
     assert changed.values() == {**values, "eta": 1.5, "cruise_speed": 0.4,
                                 "circle_fraction": 1.0, "safety": 0, "carve": 3}

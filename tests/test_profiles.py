@@ -9,7 +9,7 @@ from apf_mj.profiles import load_profile, shipped_profiles
 def test_shipped_barn_profile_loads_and_changes_settings():
     assert "barn" in shipped_profiles()
     settings = load_profile("barn")
-    assert settings != Settings()
+    assert settings.values() != Settings().values()
     assert settings.body.circle_fraction == 0.0
     assert settings.heading.cruise_speed > Settings().heading.cruise_speed
     # BARN's unknown is the shadows of posts: costed as the open there, dearer elsewhere.

@@ -167,7 +167,7 @@ def _difference(given: Plan, planned: Plan) -> str:
     base_given, base_planned = dict(given.base), dict(planned.base)
     for name in sorted(base_given.keys() | base_planned.keys()):
         if base_given.get(name) != base_planned.get(name):
-            said = [f"{base[name]:g}" if name in base else "none"
+            said = [f"{base[name]:g}" if name in base else "not set"
                     for base in (base_given, base_planned)]
             return f"setting {name} {said[0]} given, {said[1]} there"
     if ours["time_limit"] != theirs["time_limit"]:

@@ -114,7 +114,7 @@ def plan_suites(suites: Sequence[str], robot: Path, methods: Sequence[str],
     if broken:
         raise ModelError(f"{failing} of the {len(worlds)} worlds do not load: "
                          + "; ".join(broken))
-    values = tuple(settings.given_values().items())
+    values = tuple(settings.overrides().items())
     jobs = tuple(Job(world, robot, method, values, config, fleet=world in fleets)
                  for world in worlds for method in methods)
     costs = tuple(fleets[job.world] * (2.0 if job.method == "escape" else 1.0)
@@ -181,7 +181,7 @@ def plan_barn(folder: Path, selection: Sequence[int] | Selection | None, convert
     config = RunConfig(time_limit=protocol.TIME_LIMIT, goal_tolerance=protocol.SUCCESS_RADIUS,
                        stuck_window=2 * protocol.TIME_LIMIT, sense_every_step=sense_every_step)
     first = load_scenario(files[0][1], robot)  # the robot loads, before any run starts
-    values = tuple(settings.given_values().items())
+    values = tuple(settings.overrides().items())
     jobs = tuple(Job(path, robot, method, values, config, f"world_{i}", times[i])
                  for i, path in files for method in methods)
     return BenchPlan(jobs, tuple(methods), f"BARN {folder}", barn=True,

@@ -21,7 +21,7 @@ import numpy as np
 from apf_mj.bench import jobs
 from apf_mj.errors import InputError, ParameterError, did_you_mean
 from apf_mj.model.world import Pose2D, load_scenario
-from apf_mj.nav.methods import Settings, check_method
+from apf_mj.nav.methods import Settings, check_method, robot_settings
 from apf_mj.nav.params import is_number, plain_number, shown_number
 from apf_mj.sim.config import RunConfig
 
@@ -220,6 +220,15 @@ class Plan:
                         planned.append(SweepRun(run_id, job, tuple(point.items()), seed))
         return planned
 
+    def settings(self) -> dict[str, float]:
+        """Every setting by name as the robot runs with :attr:`base`, for the report.
+
+        The robot file's in their place (:func:`~apf_mj.nav.methods.robot_settings`, as
+        loaded in the first world); each run replaces the grid's names with its point's.
+        """
+        robot = load_scenario(self.worlds[0], self.robot).robot
+        return robot_settings(robot, Settings().with_values(dict(self.base))).values()
+
     def to_dict(self) -> dict[str, object]:
         """JSON-ready, for :meth:`from_dict`."""
         return {"worlds": [str(w) for w in self.worlds], "robot": str(self.robot),
@@ -254,6 +263,7 @@ class Plan:
         axes = tuple((name, tuple(typed(f"grid {name}", values, numbers, "a list of numbers")))
                      for name, values in grid.items())
         worlds = typed("worlds", data["worlds"], texts, "a list of paths")
+        base = typed("base", data["base"], lambda v: isinstance(v, dict), "an object")
         return cls(tuple(Path(w) for w in worlds),
                    Path(typed("robot", data["robot"], lambda v: isinstance(v, str) and v != "",
                               "a path")),
@@ -262,11 +272,23 @@ class Plan:
                    typed("seeds", data["seeds"], lambda v: is_number(v) and isinstance(v, int),
                          "a whole number"),
                    tuple((name, typed(f"base {name}", value, is_number, "a number"))
-                         for name, value in typed("base", data["base"], lambda v: isinstance(
-                             v, dict), "an object").items()),
+                         for name, value in _chosen(base).items()),
                    float(typed("time_limit", data["time_limit"], is_number, "a number")),
                    typed("record", data["record"], lambda v: isinstance(v, bool),
                          "true or false"))
+
+
+def _chosen(base: dict[str, Any]) -> dict[str, Any]:
+    """A saved plan's base settings, as :meth:`Settings.overrides` gives them.
+
+    A plan saved before runs named the settings they were given held every setting; its runs
+    took a robot file's setting wherever theirs was the default, so those are dropped here,
+    and a resumed sweep runs as it began.
+    """
+    default = Settings().values()
+    if base.keys() != default.keys():
+        return base
+    return {name: value for name, value in base.items() if value != default[name]}
 
 
 def _shown(value: float) -> str:

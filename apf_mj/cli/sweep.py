@@ -92,7 +92,7 @@ def _plan(args: argparse.Namespace):
         worlds = tuple(w.resolve() for w in suite.resolve_suites(args.suite or ["all"]))
     # Planning the runs loads every world, so a bad one stops the sweep before any run.
     return Plan(worlds, robot, tuple(args.methods or METHOD_NAMES), grid, args.seeds,
-                tuple(common.settings(args).given_values().items()), args.time_limit, args.record)
+                tuple(common.settings(args).overrides().items()), args.time_limit, args.record)
 
 
 PLAN_OPTIONS = (("suite", "--suite"), ("methods", "--methods"), ("seeds", "--seeds"),
@@ -201,7 +201,8 @@ def execute(args: argparse.Namespace) -> int:
         "batch": args.batch,
         "address": args.address, "wall_time": wall, "runs_this_time": executed,
         "apf_mj_version": __version__, "mujoco_version": mujoco.__version__,
-        "robot": str(plan.robot), "methods": list(plan.methods), "plan": plan.to_dict(),
+        "robot": str(plan.robot), "methods": list(plan.methods), "settings": plan.settings(),
+        "plan": plan.to_dict(),
     }
     common.say_if_no_plots(args.no_plots)
     result = pairs.write_outputs(out, plan, records, meta, not args.no_plots)

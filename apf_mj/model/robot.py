@@ -245,7 +245,7 @@ class Robot:
             ray_circular=circular,
             max_yaw_rate=_optional_numeric(model, prefix, YAW_LIMIT, math.inf),
             noise=_settings(model, prefix, NoiseParams(), "noise"),
-            tracking=_settings(model, prefix, TrackParams(), "tracker"),
+            tracking=_settings(model, prefix, TrackParams(), "tracker", run_only=("track",)),
         )
 
     def pose(self, data: mujoco.MjData) -> tuple[np.ndarray, float]:
@@ -288,16 +288,22 @@ def _optional_numeric(model: mujoco.MjModel, prefix: str, name: str, default: fl
     return value
 
 
-def _settings(model: mujoco.MjModel, prefix: str, defaults: Any, what: str) -> Any:
+def _settings(model: mujoco.MjModel, prefix: str, defaults: Any, what: str,
+              run_only: tuple[str, ...] = ()) -> Any:
     """``defaults`` (a frozen dataclass) with each field a custom numeric of its name gives.
 
     Raises:
         ModelError: A numeric holds more than one number, or a value the settings refuse
-            (a whole number's field given 1.5, a negative noise); it names ``what``.
+            (a whole number's field given 1.5, a negative noise), or names a field in
+            ``run_only``, which the world decides for each run; it names ``what``.
     """
     values: dict[str, float] = {}
     for name in field_names(defaults):
         index = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, prefix + name)
+        if index >= 0 and name in run_only:
+            raise ModelError(f"robot {what} numerics: {name} is a run's setting, which the "
+                             f"world decides unless the run gives it (--set {name}=...), "
+                             "not a robot file's; drop the numeric")
         if index >= 0:
             values[name] = _one_number(model, index, name)
     try:

@@ -88,6 +88,9 @@ class Controller:
         scan_noise: The noise the run puts on the scan this controller is given: the
             simulation's, carried here from the settings to the run loop
             (:func:`~apf_mj.nav.methods.controller_for` sets it); the controller never reads it.
+        yaw_limit: The robot's own yaw-rate limit [rad/s], which no setting exceeds, mid-run
+            (:meth:`retune`) as at the start (:func:`~apf_mj.nav.methods.robot_settings`);
+            none if not given.
     """
 
     method: str
@@ -98,6 +101,7 @@ class Controller:
     outline: Outline | None = None
     safety: SafetyParams = field(default_factory=SafetyParams)
     scan_noise: NoiseParams = field(default_factory=NoiseParams)
+    yaw_limit: float = math.inf
 
     mode = "field"
     """What it is doing: ``field``, following its field; a controller of several modes
@@ -182,12 +186,15 @@ class Controller:
     def retune(self, values: Mapping[str, str | float]) -> None:
         """Set settings by name mid-run (:meth:`tuned`); the next update uses them.
 
-        The heading control stays within the drive's top speed, as at the start.
+        The heading control stays within the drive's top speed and the robot's yaw-rate limit
+        (:attr:`yaw_limit`), as at the start.
 
         Raises:
             ParameterError: As :meth:`tuned`; then nothing is changed.
         """
-        self.params, self.heading, self.safety = self.tuned(values)
+        self.params, heading, self.safety = self.tuned(values)
+        self.heading = replace(
+            heading, max_yaw_rate=min(heading.max_yaw_rate, self.yaw_limit))
         self._heading = self.heading.capped(self.drive.max_speed)
         self._settings = self._steering()
         self._apf = stack_one(self.params)

@@ -23,6 +23,7 @@ from apf_mj.nav.safety import SafetyParams
 from apf_mj.nav.track_params import RayLayout, TrackParams
 
 T = TypeVar("T")
+C = TypeVar("C", bound=Controller)
 
 METHOD_NAMES = (*FIELDS, "escape")
 """``classic``: Khatib's APF. ``modified``: the paper's. ``escape``: modified plus a stuck
@@ -138,9 +139,16 @@ class Settings:
         return {name: getattr(group, name) for group in self.groups().values()
                 for name in field_names(group)}
 
-    def given_values(self) -> dict[str, float]:
-        """The settings a run gave (:attr:`given`) by name: what a job hands on to its run."""
-        return {name: value for name, value in self.values().items() if name in self.given}
+    def overrides(self) -> dict[str, float]:
+        """The settings a run chose, by name: what a bench's job hands on to its run.
+
+        Those it gave (:attr:`given`), even at their defaults, and those not at their defaults
+        (a ``Settings`` built in Python); ``Settings().with_values(s.overrides())`` is ``s``'s
+        run again, with a robot file's settings where ``s`` left them.
+        """
+        default = Settings().values()
+        return {name: value for name, value in self.values().items()
+                if name in self.given or value != default[name]}
 
 
 class RobotBody(Protocol):
@@ -190,7 +198,17 @@ def controller_for(robot: RobotBody, method: str, settings: Settings | None = No
                      bool(getattr(robot, "ray_circular", True)))
     controller = make_controller(method, robot.drive, robot.radius, robot.half_width, settings,
                                  robot.outline, rays)
+    return fit_to(controller, robot, settings)
+
+
+def fit_to(controller: C, robot: RobotBody, settings: Settings) -> C:
+    """``controller``, handed what a run takes of ``robot`` beside the steering.
+
+    The scan noise of ``settings`` (:func:`robot_settings`'), which the run loop applies, and
+    the robot's yaw-rate limit, which no setting changed mid-run exceeds.
+    """
     controller.scan_noise = settings.noise
+    controller.yaw_limit = robot.max_yaw_rate
     return controller
 
 

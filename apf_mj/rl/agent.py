@@ -11,7 +11,6 @@ fields, the reward's terms, the expert's action). The single environment
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
 import gymnasium
@@ -20,7 +19,7 @@ from gymnasium import spaces
 
 from apf_mj.errors import ParameterError
 from apf_mj.model.world import Scenario
-from apf_mj.nav.methods import Settings
+from apf_mj.nav.methods import Settings, fit_to, robot_settings
 from apf_mj.nav.policy import EXTRA, ObservationParams, PolicyController
 from apf_mj.rl.expert import Expert
 from apf_mj.rl.reward import RewardParams
@@ -134,10 +133,10 @@ class AgentRun:
         """
         scenario = choice.scenario
         self.choice = choice
-        if episode is None:
-            episode = Episode(scenario, self.config)
-        self._episode = episode
         self.controller = controller = self.controller_for(scenario)
+        if episode is None:
+            episode = Episode(scenario, self.config, controller.scan_noise)
+        self._episode = episode
         perception = RangefinderPerception(scenario.robot)
         if self.drivers is None:
             self.drivers = PolicyDrivers([episode], [controller], [perception])
@@ -166,15 +165,13 @@ class AgentRun:
     def controller_for(self, scenario: Scenario) -> PolicyController:
         """The policy method's controller for this robot, the actions coming from ``step``."""
         body = scenario.robot
-        heading = self.settings.heading
-        if body.max_yaw_rate < heading.max_yaw_rate:
-            heading = dataclasses.replace(heading, max_yaw_rate=body.max_yaw_rate)
+        settings = robot_settings(body, self.settings)
         controller = PolicyController(
-            METHOD, self.settings.apf, body.drive,
-            self.settings.body.radius(body.radius, body.half_width), heading, body.outline,
-            self.settings.safety, policy=None, observation=self.observation_params)
+            METHOD, settings.apf, body.drive, settings.body.radius(body.radius, body.half_width),
+            settings.heading, body.outline, settings.safety, policy=None,
+            observation=self.observation_params)
         controller.reset()
-        return controller
+        return fit_to(controller, body, settings)
 
     def command(self, action: np.ndarray) -> bool:
         """A step's first half: the action's wheel command; whether the run ended at once.

@@ -31,7 +31,7 @@ from pettingzoo import ParallelEnv
 
 from apf_mj.errors import ParameterError
 from apf_mj.model.fleet import Fleet
-from apf_mj.nav.methods import Settings
+from apf_mj.nav.methods import Settings, robot_settings
 from apf_mj.nav.params import check_count
 from apf_mj.nav.policy import ObservationParams
 from apf_mj.rl import MAX_EPISODE_STEPS
@@ -165,7 +165,9 @@ class NavigateParallelEnv(ParallelEnv):
         """The robots' runs on one new physics state, as every run of several robots starts."""
         fleet = choice.fleet
         self._check(fleet)
-        self._episodes, self._physics = shared_runs(fleet, self.config)
+        noises = [robot_settings(m.scenario.robot, self.runs[m.name].settings).noise
+                  for m in fleet.members]
+        self._episodes, self._physics = shared_runs(fleet, self.config, noises)
         return fleet
 
     def step(self, actions: Mapping[str, np.ndarray]) -> Step:
