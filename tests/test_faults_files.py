@@ -416,9 +416,9 @@ def test_a_full_sweep_log_keeps_whole_records_and_resumes(tmp_path, capsys):
     capsys.readouterr()
     lines = (tmp_path / "one" / "runs.jsonl").read_text().splitlines(keepends=True)
     plan = (tmp_path / "one" / "sweep.json").stat().st_size
-    # The limit stops the first record that ends beyond the plan's size half way: the plan
-    # (written before any record) fits, and that record does not.
-    kept_runs = next(k for k in range(len(lines))
+    # The limit stops the first record after the first that ends beyond the plan's size half
+    # way: the plan (written before any record) fits, and that record does not.
+    kept_runs = next(k for k in range(1, len(lines))
                      if len("".join(lines[:k])) + len(lines[k]) // 2 > plan)
     assert 0 < kept_runs < len(lines)
     limit = len("".join(lines[:kept_runs])) + len(lines[kept_runs]) // 2
