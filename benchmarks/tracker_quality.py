@@ -54,7 +54,7 @@ from apf_mj.errors import InputError
 from apf_mj.model.resources import robot_path
 from apf_mj.model.world import Scenario, load_scenario
 from apf_mj.nav.controller import Controller
-from apf_mj.nav.methods import Settings, controller_for
+from apf_mj.nav.methods import Settings, controller_for, robot_settings
 from apf_mj.nav.tracking import Tracker
 from apf_mj.outputs import check_target, write_whole
 from apf_mj.sim.config import RunConfig
@@ -226,8 +226,9 @@ class Watcher:
         """Watch the runs of ``scenario``, adding to ``tally``."""
         robot = scenario.robot
         self.closed, self.keep = closed, keep
-        self.tracker = Tracker(settings.track, robot.ray_bearings, robot.ray_spacing,
-                               robot.ray_circular)
+        # The robot file's tracker settings where the run gave none, as its controller has.
+        self.tracker = Tracker(robot_settings(robot, settings).track, robot.ray_bearings,
+                               robot.ray_spacing, robot.ray_circular)
         self.mocap = np.array([m.mocap for m in scenario.movers], dtype=np.int64)
         radius = np.array([m.radius for m in scenario.movers], dtype=float)
         self.compare = Compare(tally, robot.ray_circular, float(robot.radius), radius)
