@@ -16,7 +16,7 @@ from apf_mj.errors import ModelError
 from apf_mj.model.resources import default_robot, robot_path
 from apf_mj.model.world import load_scenario
 from apf_mj.nav.fields import ApfParams
-from apf_mj.nav.methods import Settings, controller_for
+from apf_mj.nav.methods import Settings, controller_for, robot_settings, settings_now
 from apf_mj.nav.track_params import TrackParams
 from apf_mj.profiles import load_profile
 from apf_mj.sim.config import RunConfig
@@ -130,3 +130,14 @@ def test_the_rl_environment_puts_the_settings_noise_on_its_scan():
     again, _ = NavigateEnv(world="clutter", settings={"range_noise": 0.05}).reset(seed=0)
     assert gymnasium is not None and exact.shape == noisy.shape
     assert not np.allclose(exact, noisy) and np.array_equal(noisy, again)
+
+
+def test_a_runs_record_names_the_settings_a_viewer_changed_mid_run(worlds):
+    robot = load_scenario(worlds["empty"], default_robot()).robot
+    settings = robot_settings(robot, Settings())
+    controller = controller_for(robot, "modified", settings)
+    assert settings_now(controller, settings).values() == settings.values()
+    controller.retune({"eta": 2.5, "cruise_speed": 0.3, "safety_margin": 0.07})
+    now = settings_now(controller, settings).values()
+    assert (now["eta"], now["cruise_speed"], now["safety_margin"]) == (2.5, 0.3, 0.07)
+    assert now["track_accel"] == 1.5

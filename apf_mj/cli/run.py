@@ -16,7 +16,7 @@ from apf_mj.model.resources import builtin_worlds
 from apf_mj.nav.drive import HeadingParams
 from apf_mj.nav.escape_params import EscapeParams
 from apf_mj.nav.fields import ApfParams
-from apf_mj.nav.methods import METHOD_NAMES, controller_for, robot_settings
+from apf_mj.nav.methods import METHOD_NAMES, controller_for, robot_settings, settings_now
 from apf_mj.nav.params import field_names
 from apf_mj.nav.policy import file_label
 from apf_mj.outputs import OutputBusy, OutputExists, partial_path
@@ -249,7 +249,7 @@ def execute(args: argparse.Namespace) -> int:
                   else partial_path(recording))
     if unfinished is not None:
         recording = None
-    outcome = outcome.with_settings(settings, recording, unfinished)
+    outcome = outcome.with_settings(settings_now(controller, settings), recording, unfinished)
     if args.json:
         print(json.dumps(outcome.to_dict()))
     else:

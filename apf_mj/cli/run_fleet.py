@@ -11,7 +11,7 @@ from apf_mj import stops
 from apf_mj.cli import common
 from apf_mj.errors import InputError, did_you_mean, one_line
 from apf_mj.model.fleet import Fleet, load_fleet
-from apf_mj.nav.methods import Settings, controller_for, robot_settings
+from apf_mj.nav.methods import Settings, controller_for, robot_settings, settings_now
 from apf_mj.outputs import partial_path
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.fleet import FleetOutcome, SharedObserver, run_fleet
@@ -141,8 +141,9 @@ def execute(args: argparse.Namespace, world: Path, robot: Path, settings: Settin
     if unfinished is not None:
         recording = None
     outcome = FleetOutcome(outcome.world, outcome.names, tuple(
-        o.with_settings(robot_settings(m.scenario.robot, settings), recording, unfinished)
-        for o, m in zip(outcome.outcomes, fleet.members, strict=True)))
+        o.with_settings(settings_now(c, robot_settings(m.scenario.robot, settings)), recording,
+                    unfinished)
+        for o, m, c in zip(outcome.outcomes, fleet.members, controllers, strict=True)))
     if args.json:
         print(json.dumps(outcome.to_dict()))
     else:

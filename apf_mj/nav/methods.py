@@ -201,6 +201,16 @@ def controller_for(robot: RobotBody, method: str, settings: Settings | None = No
     return fit_to(controller, robot, settings)
 
 
+def settings_now(controller: Controller, settings: Settings) -> Settings:
+    """``settings`` with the field's, heading's and safety layer's as ``controller`` has them.
+
+    What a run's record names, after a live viewer changed some mid-run
+    (:meth:`~apf_mj.nav.controller.Controller.retune`).
+    """
+    return dataclasses.replace(settings, apf=controller.params, heading=controller.heading,
+                               safety=controller.safety)
+
+
 def fit_to(controller: C, robot: RobotBody, settings: Settings) -> C:
     """``controller``, handed what a run takes of ``robot`` beside the steering.
 
