@@ -300,12 +300,13 @@ def _settings(model: mujoco.MjModel, prefix: str, defaults: Any, what: str,
     values: dict[str, float] = {}
     for name in field_names(defaults):
         index = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, prefix + name)
-        if index >= 0 and name in run_only:
+        if index < 0:
+            continue
+        if name in run_only:
             raise ModelError(f"robot {what} numerics: {name} is a run's setting, which the "
                              f"world decides unless the run gives it (--set {name}=...), "
                              "not a robot file's; drop the numeric")
-        if index >= 0:
-            values[name] = _one_number(model, index, name)
+        values[name] = _one_number(model, index, name)
     try:
         return override([defaults], values, text=False)[0]
     except (ParameterError, TypeError) as exc:

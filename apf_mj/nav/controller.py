@@ -193,8 +193,7 @@ class Controller:
             ParameterError: As :meth:`tuned`; then nothing is changed.
         """
         self.params, heading, self.safety = self.tuned(values)
-        self.heading = replace(
-            heading, max_yaw_rate=min(heading.max_yaw_rate, self.yaw_limit))
+        self.heading = heading.turning_within(self.yaw_limit)
         self._heading = self.heading.capped(self.drive.max_speed)
         self._settings = self._steering()
         self._apf = stack_one(self.params)

@@ -179,6 +179,10 @@ class HeadingParams:
         """These settings with the cruise speed at most ``max_speed`` [m/s]."""
         return dataclasses.replace(self, cruise_speed=min(self.cruise_speed, max_speed))
 
+    def turning_within(self, yaw_limit: float) -> HeadingParams:
+        """These settings with the yaw rate at most ``yaw_limit``, a robot's own [rad/s]."""
+        return dataclasses.replace(self, max_yaw_rate=min(self.max_yaw_rate, yaw_limit))
+
 
 def wrap_angle(angle: float) -> float:
     """Angle wrapped to [-pi, pi) [rad]."""

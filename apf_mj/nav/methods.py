@@ -230,11 +230,8 @@ def robot_settings(robot: RobotBody, settings: Settings) -> Settings:
     a body without them sets none), except where the run gave its own (:func:`robot_first`).
     This is what a run's record names as its settings.
     """
-    if robot.max_yaw_rate < settings.heading.max_yaw_rate:
-        heading = dataclasses.replace(settings.heading, max_yaw_rate=robot.max_yaw_rate)
-        settings = dataclasses.replace(settings, heading=heading)
     return dataclasses.replace(
-        settings,
+        settings, heading=settings.heading.turning_within(robot.max_yaw_rate),
         track=robot_first(getattr(robot, "tracking", TrackParams()), settings.track,
                           settings.given),
         noise=robot_first(getattr(robot, "noise", NoiseParams()), settings.noise,
