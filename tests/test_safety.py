@@ -285,15 +285,16 @@ def test_a_rectangles_controller_shows_the_layer_the_filled_wall(write_world, me
 
 def test_with_noisy_readings_one_near_reading_does_not_open_the_way_for_others():
     # A rectangle 0.03 m from a wall ahead. Two readings lie inside its outline (noise, or a
-    # disc of slack over it): one far from the wall, one of the wall's own surface. Exact,
-    # the nearest of the wall's surface sets how near its points may come, so the wall could
-    # come to the outline; with a band, every reading may come no nearer than the nearest
-    # and the band, or than itself. The reading off the wall's surface opens nothing.
+    # disc of slack over it): one far from the wall, one of the wall's own surface. Neither
+    # counts as the nearest of the wall's surface, exact or with a band: with a band every
+    # reading may come no nearer than the nearest and the band, or than itself; exact, no
+    # nearer than the nearest reading outside the outline. So the wall stays where the margin
+    # keeps it. (Exact, the reading inside once let the wall come to the outline.)
     wall = [[0.25 + 0.03, y] for y in np.linspace(-0.1, 0.1, 11)]
     stray = [[0.0, 0.1], [0.24, 0.0]]
     exact = _safe(0.3, 0.0, wall + stray, outline=BOX)
     banded = _safe(0.3, 0.0, wall + stray, outline=BOX, params=SafetyParams(safety_band=0.05))
-    assert exact[0] > 0.0
+    assert exact[0] == 0.0
     assert banded[0] == 0.0
     assert _safe(0.3, 0.0, wall + stray[:1], outline=BOX)[0] == 0.0
     # Away from the wall is free either way, and with no stray reading the band changes
@@ -360,12 +361,12 @@ def _free_fraction_oracle(px, py, owner, runs, s_need, th_need, safety, outline,
         floor, margin, band = (float(row[f]) for f in ("safety_floor", "safety_margin",
                                                         "safety_band"))
         # The nearest of the point's own surface: its run's points whose discs lie within
-        # SURFACE and the motion's reach of its own (with a band, those over the outline
-        # left out).
+        # SURFACE and the motion's reach of its own, the others over the outline left out
+        # (with a band, the point itself too where it is over the outline).
         reach = SURFACE + abs(s_need[b]) + radius * abs(th_need[b])
         surface = [now[j] for j in range(len(px)) if owner[j] == b
                    and math.hypot(px[j] - px[i], py[j] - py[i]) - slack[i] - slack[j] <= reach
-                   and (band <= 0.0 or now[j] > 0.0)]
+                   and (now[j] > 0.0 or (j == i and band <= 0.0))]
         nearest = min(surface, default=math.inf)
         bar = nearest if band <= 0.0 else min(now[i], nearest + band)
         first = SAMPLES

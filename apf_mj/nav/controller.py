@@ -31,7 +31,7 @@ from apf_mj.nav.fields import (
 from apf_mj.nav.jit import kernel
 from apf_mj.nav.noise import NoiseParams
 from apf_mj.nav.params import override
-from apf_mj.nav.perception import GROW_FLOOR, Outline, Percept, grow_points
+from apf_mj.nav.perception import GROW_FLOOR, Outline, Percept, View, grow_points
 from apf_mj.nav.roughness import NoiseBand
 from apf_mj.nav.safety import SafetyParams, safe_twists, safe_wheels
 from apf_mj.nav.stacking import stack_one
@@ -91,6 +91,8 @@ class Controller:
         yaw_limit: The robot's own yaw-rate limit [rad/s], which no setting exceeds, mid-run
             (:meth:`retune`) as at the start (:func:`~apf_mj.nav.methods.robot_settings`);
             none if not given.
+        field_of_view: Where the robot's rays look from, and how far round
+            (:func:`~apf_mj.nav.methods.controller_for` sets it): a ring's if not given.
     """
 
     method: str
@@ -102,6 +104,7 @@ class Controller:
     safety: SafetyParams = field(default_factory=SafetyParams)
     scan_noise: NoiseParams = field(default_factory=NoiseParams)
     yaw_limit: float = math.inf
+    field_of_view: View = View()
 
     mode = "field"
     """What it is doing: ``field``, following its field; a controller of several modes

@@ -145,7 +145,8 @@ class EscapeController(Controller):
             return hits, (np.full(len(hits), band) if band else None)
         points, slack = grid_walks.known_points(
             grid.arrays, float(position[0]), float(position[1]), float(self.escape.map_reach),
-            math.cos(yaw), math.sin(yaw), np.ascontiguousarray(hits), float(self.escape.map_slack))
+            math.cos(yaw), math.sin(yaw), np.ascontiguousarray(hits), float(self.escape.map_slack),
+            self.field_of_view)
         return points, noisy_discs(points, slack, percept.hits, own, band)
 
     # --- one update ------------------------------------------------------------------------
@@ -318,7 +319,8 @@ class EscapeController(Controller):
     def _sight(self) -> escape_step.Sight:
         """What the steering takes of the map around the robot."""
         return escape_step.Sight(float(self.radius + 1.0), WALL_SECTORS,
-                                 float(self.escape.map_reach), float(self.escape.map_slack))
+                                 float(self.escape.map_reach), float(self.escape.map_slack),
+                                 field_of_view=self.field_of_view)
 
     def _on_the_way(self) -> bool:
         """Whether this update may run in one :func:`~apf_mj.nav.escape_step.escape_tick` call.

@@ -20,7 +20,7 @@ from apf_mj.nav.grid_cells import GridArrays, cell_of
 from apf_mj.nav.grid_scan import scan_into_map
 from apf_mj.nav.grid_walks import clear_line, known_points, nearest_occupied, way, way_blocked
 from apf_mj.nav.jit import bound, kernel
-from apf_mj.nav.perception import GROW_FLOOR, grow_points
+from apf_mj.nav.perception import GROW_FLOOR, View, grow_points
 from apf_mj.nav.wall_fill import wall_points
 
 
@@ -37,6 +37,8 @@ class Sight(NamedTuple):
             of movers, kept out of the map, and where movers will be
             (:mod:`apf_mj.nav.moving`); none by default.
         extra_slack: Their radii, (K,) [m].
+        field_of_view: Where the rays look (:class:`~apf_mj.nav.perception.View`): a mapped
+            point whose cell reaches behind them is a disc too.
     """
 
     walls: float
@@ -45,6 +47,7 @@ class Sight(NamedTuple):
     map_slack: float
     extra: np.ndarray = np.zeros((0, 2))
     extra_slack: np.ndarray = np.zeros(0)
+    field_of_view: View = View()
 
 
 class Scan(NamedTuple):
@@ -219,7 +222,8 @@ def escape_steer(settings: SteerSettings, grid: GridArrays, position: np.ndarray
     remembered = nearest_occupied(grid, x, y, sight.walls, sight.sectors)
     grown = grow_points(remembered, position, yaw, settings.outline, GROW_FLOOR)
     known, slack = known_points(grid, x, y, sight.map_reach, math.cos(yaw[0]), math.sin(yaw[0]),
-                                wall_points(hits, settings.outline), sight.map_slack)
+                                wall_points(hits, settings.outline), sight.map_slack,
+                                sight.field_of_view)
     if len(sight.extra):
         known = np.concatenate((known, sight.extra))
         slack = np.concatenate((slack, sight.extra_slack))

@@ -13,6 +13,7 @@ Each takes the grid as :class:`~apf_mj.nav.grid_cells.GridArrays`.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -257,13 +258,37 @@ def _flat_cell(x: float, y: float, origin_x: float, origin_y: float, resolution:
 
 
 @kernel
+def _past_view(cx: float, cy: float, resolution: float, x: float, y: float, c: float,
+               s: float, view: Any) -> bool:
+    """Whether the cell centred on ``(cx, cy)`` [m] reaches past the edge of ``view``.
+
+    The robot stands at ``(x, y)`` [m] with heading cosine ``c`` and sine ``s``; the cell is
+    ``resolution`` [m] wide. A ring's view has no edge.
+    """
+    origin_x, origin_y, half_angle = view
+    if half_angle >= math.pi:
+        return False
+    dx = cx - (x + c * origin_x - s * origin_y)
+    dy = cy - (y + s * origin_x + c * origin_y)
+    distance = math.hypot(dx, dy)
+    corner = resolution * math.sqrt(0.5)  # the cell's half diagonal
+    if distance <= corner:
+        return True
+    bearing = abs(math.atan2(-s * dx + c * dy, c * dx + s * dy))
+    return bearing + math.asin(corner / distance) > half_angle
+
+
+@kernel
 def known_points(grid: GridArrays, x: float, y: float, reach: float, c: float, s: float,
-                 hits: np.ndarray, map_slack: float) -> tuple[np.ndarray, np.ndarray]:
+                 hits: np.ndarray, map_slack: float, view: Any) -> tuple[np.ndarray, np.ndarray]:
     """The ray ``hits`` (K, 2) [m], finite, and the mapped points near; remembered ones behind.
 
     The hits, then the surface points of the occupied cells within the square ``reach`` [m]
-    of ``(x, y)`` in row-major order; a mapped point behind the heading (cosine ``c``, sine
-    ``s``) in a cell no hit fell in stands for a disc of radius ``map_slack`` [m].
+    of ``(x, y)`` in row-major order. A mapped point behind the heading (cosine ``c``, sine
+    ``s``) stands for a disc of radius ``map_slack`` [m] where no hit fell in its cell, or
+    where its cell reaches past the edge of the rays' ``view``
+    (:class:`~apf_mj.nav.perception.View`): a hit of the cell's part in sight says nothing
+    of the part behind, where a wall's end may be.
 
     Returns:
         The points (K + M, 2) [m] and their radii (K + M,) [m].
@@ -295,7 +320,9 @@ def known_points(grid: GridArrays, x: float, y: float, reach: float, c: float, s
             if map_slack > 0 and (px - x) * c + (py - y) * s < 0.0:
                 flat = _flat_cell(px, py, origin_x, origin_y, resolution, ni, nj)
                 at = np.searchsorted(seen, flat)
-                if not (at < k and seen[at] == flat):
+                if not (at < k and seen[at] == flat) or _past_view(
+                        origin_x + (i + 0.5) * resolution, origin_y + (j + 0.5) * resolution,
+                        resolution, x, y, c, s, view):
                     slack[n] = map_slack
             n += 1
     return points, slack

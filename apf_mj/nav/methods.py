@@ -17,7 +17,7 @@ from apf_mj.nav.fields import FIELDS, ApfParams
 from apf_mj.nav.moving import TrackedController, TrackedEscape
 from apf_mj.nav.noise import NoiseParams
 from apf_mj.nav.params import field_names, override
-from apf_mj.nav.perception import Outline
+from apf_mj.nav.perception import Outline, View
 from apf_mj.nav.policy import POLICY_PREFIX, PolicyController, is_policy
 from apf_mj.nav.safety import SafetyParams
 from apf_mj.nav.track_params import RayLayout, TrackParams
@@ -215,10 +215,14 @@ def fit_to(controller: C, robot: RobotBody, settings: Settings) -> C:
     """``controller``, handed what a run takes of ``robot`` beside the steering.
 
     The scan noise of ``settings`` (:func:`robot_settings`'), which the run loop applies, and
-    the robot's yaw-rate limit, which no setting changed mid-run exceeds.
+    the robot's yaw-rate limit, which no setting changed mid-run exceeds, and where its rays
+    look (:class:`~apf_mj.nav.perception.View`).
     """
     controller.scan_noise = settings.noise
     controller.yaw_limit = robot.max_yaw_rate
+    controller.field_of_view = View.of_rays(getattr(robot, "ray_origin", (0.0, 0.0)),
+                                   getattr(robot, "ray_bearings", None),
+                                   bool(getattr(robot, "ray_circular", True)))
     return controller
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -136,6 +136,31 @@ def nearest_per_scan_group(ranges: np.ndarray, labels: np.ndarray
     counts = labels.max(axis=1, initial=-1) + 1 if labels.size else np.zeros(len(labels),
                                                                             dtype=np.intp)
     return _nearest(_floats(ranges), labels, counts.astype(np.intp))
+
+
+class View(NamedTuple):
+    """Where the robot's rays look from, and how far round: what it cannot see behind.
+
+    Attributes:
+        origin_x: The rays' origin in ``base_link``, x [m].
+        origin_y: ...and y [m].
+        half_angle: The largest bearing of a ray from the robot's x axis [rad]; pi where the
+            rays close a ring (nothing is behind them).
+    """
+
+    origin_x: float = 0.0
+    origin_y: float = 0.0
+    half_angle: float = math.pi
+
+    @classmethod
+    def of_rays(cls, origin: Any, bearings: Any, circular: bool) -> View:
+        """The view of rays from ``origin`` (2+,) [m] at ``bearings`` (N,) [rad].
+
+        A ring's if ``circular``, or if the bearings are not known (None).
+        """
+        if circular or bearings is None or not len(bearings):
+            return cls(float(origin[0]), float(origin[1]), math.pi)
+        return cls(float(origin[0]), float(origin[1]), float(np.max(np.abs(bearings))))
 
 
 class Outline(NamedTuple):

@@ -122,12 +122,14 @@ def _surface_nearest(i: int, members: np.ndarray, px: np.ndarray, py: np.ndarray
     """The least clearance ``now`` [m] of point ``i``'s surface, itself included.
 
     Its surface is the points of ``members`` (indices of its run's points) whose discs lie
-    within ``reach`` [m] of its own. With a ``band`` [m], the points that overlap the outline
-    (noise, or a disc of slack over it) do not count (``inf`` if none does).
+    within ``reach`` [m] of its own. The other points that overlap the outline (a disc of
+    slack over it, or noise) do not count: a disc that stands for what may lie behind the
+    rays must not let the wall beside it come as near. With a ``band`` [m], the point itself
+    does not count either where it overlaps (``inf`` if none does).
     """
     near = now[i] if band <= 0.0 or now[i] > 0.0 else np.inf
     for j in members:
-        if now[j] >= near or (band > 0.0 and now[j] <= 0.0):
+        if now[j] >= near or now[j] <= 0.0:
             continue
         if math.hypot(px[j] - px[i], py[j] - py[i]) - slack[i] - slack[j] <= reach:
             near = now[j]
