@@ -30,7 +30,7 @@ from apf_mj.nav.params import check_count, is_number
 from apf_mj.outputs import names_a_folder
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.limits import check_run
-from apf_mj.sim.loop import Observer, run
+from apf_mj.sim.loop import Observer, check_config, check_observers, run
 from apf_mj.sim.outcome import Outcome
 
 
@@ -60,30 +60,6 @@ def _listed(value: object, label: str, what: str) -> list:
     return list(value)
 
 
-def _config(config: object) -> RunConfig:
-    """``config``, or the default :class:`RunConfig` for None; a ParameterError for others."""
-    if config is None:
-        return RunConfig()
-    if not isinstance(config, RunConfig):
-        raise ParameterError(f"config must be a RunConfig or None, not "
-                             f"{type(config).__name__}")
-    return config
-
-
-def _observers(observers: object) -> list[Observer]:
-    """``observers`` as a list, each with ``on_start``, ``on_step`` and ``on_end``."""
-    if isinstance(observers, (str, bytes)) or not isinstance(observers, Sequence):
-        raise ParameterError(f"observers must be a sequence of observers, not "
-                             f"{type(observers).__name__}")
-    for observer in observers:
-        missing = [m for m in ("on_start", "on_step", "on_end")
-                   if not callable(getattr(observer, m, None))]
-        if missing:
-            raise ParameterError(f"observer {observer!r} has no {', '.join(missing)}: an "
-                                 "observer has on_start, on_step and on_end")
-    return list(observers)
-
-
 def _settings(settings: Settings | Mapping[str, float] | None, profile: str | None,
               label: str = "settings") -> Settings:
     from apf_mj.profiles import load_profile
@@ -95,12 +71,32 @@ def _settings(settings: Settings | Mapping[str, float] | None, profile: str | No
             raise ParameterError(f"{label}: a Settings holds every value, so profile "
                                  f"{profile!r} would do nothing; give the profile and a mapping "
                                  "of the names to set on top of it, or the Settings alone")
-        return settings
+        return _whole(settings, label)
     base = load_profile(str(profile)) if profile else Settings()
     if settings is not None and not isinstance(settings, Mapping):
         raise ParameterError(f"{label} must be Settings, a mapping of names to numbers or "
                              f"None, not {type(settings).__name__}")
     return base.with_values(dict(settings or {}), text=False)
+
+
+def _whole(settings: Settings, label: str) -> Settings:
+    """``settings``, each of its groups (``apf``, ``heading``, ...) of the group's own kind.
+
+    Raises:
+        ParameterError: A group of another kind (``Settings(apf={"eta": 1})``), naming it;
+            the kernels would fail on it part way with no word of which.
+    """
+    for name, group in settings.groups().items():
+        kind = type(getattr(_DEFAULTS, name))
+        if not isinstance(group, kind):
+            raise ParameterError(f"{label}: Settings.{name} must be {kind.__name__}, not "
+                                 f"{type(group).__name__}; or give the values by name, "
+                                 "{'eta': 1.5}")
+    return settings
+
+
+_DEFAULTS = Settings()
+"""The default of each group of :class:`Settings`, whose kind a group given must be."""
 
 
 def _is_method(name: str) -> bool:
@@ -179,8 +175,8 @@ def simulate(
     from apf_mj.record.observers import run_observers
 
     check_method(method)
-    given = _observers(observers)
-    run_config = _config(config)
+    given = check_observers(observers)
+    run_config = check_config(config)
     target = None if record is None else _path(record, "record")
     if target is not None and names_a_folder(str(record)):  # the Path would drop the slash
         raise ParameterError(f"record must be a file path, got {record!r}, a folder's path")
@@ -235,7 +231,7 @@ def simulate_batch(
     if not batchable_method(method):
         raise ParameterError(f"method {method!r} keeps state of its own per run and cannot "
                              "run batched; batched methods: classic, modified")
-    run_config = _config(config)
+    run_config = check_config(config)
     cases = [scenario(w, robot) for w in _listed(worlds, "worlds", "world names or files")]
     if settings is not None:  # one per world: one mapping for all is no list of them
         if isinstance(settings, str):

@@ -18,6 +18,7 @@ from typing import NamedTuple, Protocol
 import mujoco
 import numpy as np
 
+from apf_mj.errors import ParameterError
 from apf_mj.model.world import Scenario
 from apf_mj.nav import jit
 from apf_mj.nav.controller import Command, Controller
@@ -73,6 +74,57 @@ class Observer(Protocol):
 
     def on_end(self, outcome: Outcome) -> None:
         """Called once, with the outcome."""
+
+
+def check_config(config: object) -> RunConfig:
+    """``config``, or the default :class:`RunConfig` for None.
+
+    Raises:
+        ParameterError: It is neither.
+    """
+    if config is None:
+        return RunConfig()
+    if not isinstance(config, RunConfig):
+        raise ParameterError(f"config must be a RunConfig or None, not "
+                             f"{type(config).__name__}")
+    return config
+
+
+def check_observers(observers: object) -> list[Observer]:
+    """``observers`` as a list, each with ``on_start``, ``on_step`` and ``on_end``.
+
+    Raises:
+        ParameterError: It is no sequence, or one of it lacks one of them.
+    """
+    if isinstance(observers, (str, bytes)) or not isinstance(observers, Sequence):
+        raise ParameterError(f"observers must be a sequence of observers, not "
+                             f"{type(observers).__name__}")
+    for observer in observers:
+        missing = [m for m in ("on_start", "on_step", "on_end")
+                   if not callable(getattr(observer, m, None))]
+        if missing:
+            raise ParameterError(f"observer {observer!r} has no {', '.join(missing)}: an "
+                                 "observer has on_start, on_step and on_end")
+    return list(observers)
+
+
+def _check_run(scenario: object, controller: object, stop: object) -> None:
+    """Refuse what :func:`run` cannot use as its scenario, controller or ``stop``.
+
+    Raises:
+        ParameterError: A scenario that is no :class:`Scenario` (a world's name: use
+            :func:`apf_mj.scenario`), a controller that is no :class:`Controller`, or a
+            ``stop`` that cannot be called.
+    """
+    if not isinstance(scenario, Scenario):
+        raise ParameterError(f"scenario must be a Scenario (apf_mj.scenario or "
+                             f"apf_mj.load_scenario make one), not {type(scenario).__name__}")
+    if not isinstance(controller, Controller):
+        raise ParameterError(f"controller must be a Controller (apf_mj.nav.methods."
+                             f"controller_for makes one), not {type(controller).__name__}")
+    if stop is not None and not callable(stop):
+        raise ParameterError(f"stop must be a function of no arguments or None, not "
+                             f"{type(stop).__name__}")
 
 
 def make_perception(scenario: Scenario, config: RunConfig, clearance: Clearance,
@@ -305,9 +357,17 @@ def run(
     Returns:
         The outcome. ``stop`` or a Ctrl-C (``KeyboardInterrupt``) ends the run as
         ``interrupted``, and the observers still see the end.
+
+    Raises:
+        ParameterError: An argument of the wrong kind (a world's name for ``scenario``, a
+            method's name for ``controller``), before anything runs; ``config`` None is the
+            default :class:`RunConfig`.
     """
     from apf_mj.nav.policy import PolicyController, kernels_label
 
+    _check_run(scenario, controller, stop)
+    config = check_config(config)
+    observers = check_observers(observers)
     label = kernels_label(controller.method)
     jit.warm(label)  # the kernels' loading is start-up, not the run's own time
     episode = Episode(scenario, config, controller.scan_noise)

@@ -1,0 +1,65 @@
+"""Hostile input, round seventeen: each one a single line naming what is wrong, and no file left."""
+
+from __future__ import annotations
+
+import pytest
+
+import apf_mj
+from apf_mj.model.resources import builtin_worlds, default_robot
+from apf_mj.nav.methods import controller_for
+
+
+@pytest.fixture(scope="module")
+def case():
+    """The empty world with the diffbot at its start."""
+    return apf_mj.load_scenario(builtin_worlds()["empty"], default_robot())
+
+
+@pytest.mark.parametrize(("arguments", "said"), [
+    # Before: AttributeError ('str' object has no attribute 'make_data'), from the episode.
+    (lambda case, ctrl: ("empty", ctrl), "scenario must be a Scenario (apf_mj.scenario or "
+                                         "apf_mj.load_scenario make one), not str"),
+    # Before: AttributeError ('str' object has no attribute 'method').
+    (lambda case, ctrl: (case, "modified"), "controller must be a Controller (apf_mj.nav."
+                                            "methods.controller_for makes one), not str"),
+    # Before: AttributeError ('dict' object has no attribute 'stuck_window').
+    (lambda case, ctrl: (case, ctrl, {"time_limit": 1.0}),
+     "config must be a RunConfig or None, not dict"),
+    # Before: TypeError ('NoneType' object is not iterable), after the controller's reset.
+    (lambda case, ctrl: (case, ctrl, apf_mj.RunConfig(time_limit=1.0), None),
+     "observers must be a sequence of observers, not NoneType"),
+    (lambda case, ctrl: (case, ctrl, apf_mj.RunConfig(time_limit=1.0), [print]),
+     "has no on_start, on_step, on_end: an observer has on_start, on_step and on_end"),
+    # Before: TypeError ('str' object is not callable) after the first update.
+    (lambda case, ctrl: (case, ctrl, apf_mj.RunConfig(time_limit=1.0), (), "SIGINT"),
+     "stop must be a function of no arguments or None, not str"),
+])
+def test_run_refuses_arguments_of_the_wrong_kind_before_it_starts(case, arguments, said):
+    controller = controller_for(case.robot, "modified")
+    with pytest.raises(apf_mj.ParameterError) as raised:
+        apf_mj.run(*arguments(case, controller))
+    assert said in str(raised.value) and "\n" not in str(raised.value)
+
+
+def test_run_takes_none_for_the_default_config(case):
+    outcome = apf_mj.run(case, controller_for(case.robot, "modified"), None)
+    assert outcome.status == "reached"
+
+
+@pytest.mark.parametrize(("group", "value", "kind"), [
+    ("apf", "eta=1.5", "str"),
+    ("heading", None, "NoneType"),
+    ("escape", apf_mj.ApfParams(), "ApfParams"),
+])
+def test_a_settings_with_a_group_of_another_kind_is_refused_by_name(group, value, kind):
+    # Before: KeyError (<class 'str'>) from the kernels' parameter stacks, or AttributeError
+    # ('ApfParams' object has no attribute 'turning_within'), naming no setting.
+    import dataclasses
+
+    settings = dataclasses.replace(apf_mj.Settings(), **{group: value})
+    with pytest.raises(apf_mj.ParameterError) as raised:
+        apf_mj.simulate("empty", settings=settings, config=apf_mj.RunConfig(time_limit=0.1))
+    expected = type(getattr(apf_mj.Settings(), group)).__name__
+    assert f"settings: Settings.{group} must be {expected}, not {kind}" in str(raised.value)
+    with pytest.raises(apf_mj.ParameterError, match=f"Settings.{group} must be"):
+        apf_mj.simulate_batch(["empty"], settings=[settings])
