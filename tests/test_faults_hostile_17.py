@@ -63,3 +63,40 @@ def test_a_settings_with_a_group_of_another_kind_is_refused_by_name(group, value
     assert f"settings: Settings.{group} must be {expected}, not {kind}" in str(raised.value)
     with pytest.raises(apf_mj.ParameterError, match=f"Settings.{group} must be"):
         apf_mj.simulate_batch(["empty"], settings=[settings])
+
+
+def _empty_with(tmp_path, geom: str):
+    """The shipped empty world with ``geom`` added to its worldbody, written in ``tmp_path``."""
+    text = builtin_worlds()["empty"].read_text()
+    path = tmp_path / "world.xml"
+    path.write_text(text.replace('<site name="start"', f'{geom}\n    <site name="start"'))
+    return path
+
+
+@pytest.mark.parametrize(("euler", "lean"), [("0 1.5708 0", "90"), ("3.14159 0 0", "180"),
+                                             ("0.1 0 0", "5.73")])
+def test_a_colliding_plane_that_is_no_floor_is_refused(tmp_path, capsys, euler, lean):
+    # Before: a plane on its side (a wall) was taken for a floor, no obstacle; the robot
+    # started inside its half-space and was flung 151 m until MuJoCo reset the state:
+    # "diverged ... sim time 0.02 s, 148 controller updates".
+    from conftest import one_error
+
+    from apf_mj.cli import main
+
+    world = _empty_with(tmp_path, f'<geom name="wall" type="plane" size="1 1 0.1" '
+                                  f'pos="2.5 0 0.5" euler="{euler}"/>')
+    assert main(["run", "--world", str(world), "--no-record", "--time-limit", "1"]) == 2
+    line = one_error(capsys)
+    assert line == (f"apf-mj: error: world file {world}: geom 'wall' is a plane tilted {lean} "
+                    "degrees from level: every colliding plane is a floor, facing up; make a "
+                    'wall a box, or the plane visual only (contype="0" conaffinity="0")')
+
+
+@pytest.mark.parametrize("geom", [
+    '<geom type="plane" size="1 1 0.1" pos="0 0 0" euler="0 0.01 0"/>',  # within a degree
+    '<geom type="plane" size="1 1 0.1" pos="2.5 0 0.5" euler="0 1.5708 0" contype="0" '
+    'conaffinity="0"/>',  # a visual wall
+])
+def test_a_plane_nearly_level_or_visual_only_still_loads(tmp_path, geom):
+    case = apf_mj.load_scenario(_empty_with(tmp_path, geom), default_robot())
+    assert len(case.obstacles) == 0

@@ -21,6 +21,8 @@ SUPPORT_DROP = 0.05
 """How far below the start a floor may lie and still hold the robot up [m]."""
 MAX_TIMESTEP = 0.1
 """Longest physics step a robot's ``<option timestep>`` may ask for [s]."""
+MAX_FLOOR_TILT = 1.0
+"""Most a colliding plane's normal may lean from straight up [deg]: every plane is a floor."""
 
 
 def _geom_label(model: mujoco.MjModel, g: int) -> str:
@@ -30,9 +32,21 @@ def _geom_label(model: mujoco.MjModel, g: int) -> str:
 def check_geoms(model: mujoco.MjModel, data: mujoco.MjData, path: Path) -> None:
     """Refuse geoms at non-finite or absurd positions, or of non-finite or absurd sizes.
 
-    A plane's size only sets how it is drawn, so only its position is checked.
+    A plane's size only sets how it is drawn, so only its position is checked. A colliding
+    plane is a floor to apf-mj (no obstacle): one tilted from the floor's level by more than
+    :data:`MAX_FLOOR_TILT` is an endless wall the robot would be pushed out of, and is refused.
     """
     plane = model.geom_type == mujoco.mjtGeom.mjGEOM_PLANE
+    colliding = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
+    normal_z = data.geom_xmat[:, 8]  # the z of the geom's z axis, a plane's normal
+    tilted = plane & colliding & ~(normal_z >= np.cos(np.radians(MAX_FLOOR_TILT)))
+    if tilted.any():
+        g = int(np.flatnonzero(tilted)[0])
+        lean = float(np.degrees(np.arccos(np.clip(normal_z[g], -1.0, 1.0))))
+        raise ModelError(f"world file {path}: geom {_geom_label(model, g)} is a plane "
+                         f"tilted {lean:.3g} degrees from level: every colliding plane is a "
+                         "floor, facing up; make a wall a box, or the plane visual only "
+                         "(contype=\"0\" conaffinity=\"0\")")
     size = np.where(plane[:, None], 0.0, model.geom_size)
     for what, values in (("position", data.geom_xpos), ("size", size)):
         bad = ~np.all(np.isfinite(values) & (np.abs(values) <= MAX_EXTENT), axis=1)
