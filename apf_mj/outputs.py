@@ -30,6 +30,9 @@ from apf_mj.errors import InputError
 
 PARTIAL_SUFFIX = ".partial"
 """Appended to a target's name while it is written."""
+TOO_LONG = ("the path is too long for the file system (a name in it over 255 bytes, or the "
+            "whole over 4096)")
+"""What is wrong with a path the system refuses as too long (``ENAMETOOLONG``)."""
 
 
 class OutputError(InputError):
@@ -174,6 +177,8 @@ def check_target(target: Path | str, overwrite: bool = False,
     except FileNotFoundError:
         return target
     except OSError as exc:
+        if exc.errno == errno.ENAMETOOLONG:
+            raise OutputError(f"{where}: {TOO_LONG}") from None
         raise OutputError(f"{where}: cannot be inspected ({exc.strerror})") from None
     if stat.S_ISDIR(mode):
         raise NotRegularFile(f"{where}: is a folder")

@@ -100,3 +100,27 @@ def test_a_colliding_plane_that_is_no_floor_is_refused(tmp_path, capsys, euler, 
 def test_a_plane_nearly_level_or_visual_only_still_loads(tmp_path, geom):
     case = apf_mj.load_scenario(_empty_with(tmp_path, geom), default_robot())
     assert len(case.obstacles) == 0
+
+
+@pytest.mark.parametrize("command", [
+    ["run", "--world", "empty", "--time-limit", "0.2", "--out", "LONG.mcap"],
+    ["recover", "IN", "LONG.mcap"],
+])
+def test_a_recording_whose_name_is_too_long_says_so_as_every_output_does(tmp_path, capsys,
+                                                                         command):
+    # Before: "--out ...: cannot be inspected (File name too long)", where a world, a video
+    # or a bench folder of that name said the path is too long for the file system.
+    from conftest import one_error
+
+    from apf_mj.cli import main
+    from apf_mj.outputs import TOO_LONG
+
+    long = str(tmp_path / ("a" * 300))
+    source = tmp_path / "in.mcap"
+    source.write_bytes(b"")
+    args = [a.replace("LONG", long) if "LONG" in a else str(source) if a == "IN" else a
+            for a in command]
+    assert main(args) == 2
+    line = one_error(capsys)
+    assert line.endswith(f"{long}.mcap: {TOO_LONG}"), line
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in.mcap"]

@@ -28,7 +28,7 @@ from apf_mj._version import __version__
 from apf_mj.cli import bench, common, info, models, perf, recover, run, sweep, world
 from apf_mj.cli.parser import ONCE_NOTE
 from apf_mj.errors import ApfMjError, one_line
-from apf_mj.outputs import OutputExists, WriteFailed, write_reason
+from apf_mj.outputs import TOO_LONG, OutputExists, WriteFailed, write_reason
 
 POSE_OPTIONS = ("--start", "--goal")
 """Options whose value (a pose, a point) may start with a minus sign."""
@@ -103,9 +103,7 @@ def guarded(body: Callable[[], int | None], prog: str = "apf-mj") -> int:
         return common.EXIT_BROKEN_PIPE
     except OSError as exc:
         if exc.errno == errno.ENAMETOOLONG:  # wherever a path is first looked at or made
-            print(f"{prog}: error: {one_line(str(exc.filename))}: the path is too long for the "
-                  "file system (a name in it over 255 bytes, or the whole over 4096)",
-                  file=sys.stderr)
+            print(f"{prog}: error: {one_line(str(exc.filename))}: {TOO_LONG}", file=sys.stderr)
             return common.EXIT_BAD_INPUT
         if exc.errno not in FULL:
             raise
