@@ -124,3 +124,34 @@ def test_a_recording_whose_name_is_too_long_says_so_as_every_output_does(tmp_pat
     line = one_error(capsys)
     assert line.endswith(f"{long}.mcap: {TOO_LONG}"), line
     assert sorted(p.name for p in tmp_path.iterdir()) == ["in.mcap"]
+
+
+@pytest.mark.parametrize(("data", "said"), [
+    ("motion=person speeds=1.2 mode=bounce", "motion person needs at least 1 point "
+                                             "(points=x,y;x,y;...), got none"),
+    ("motion=path speeds=1 points=0,2", "motion path needs at least 2 points "
+                                        "(points=x,y;x,y;...), got 1"),
+    ("motion=curve speeds=1 points=0,2;1,1", "motion curve needs at least 3 points "
+                                             "(points=x,y;x,y;...), got 2"),
+])
+def test_a_mover_with_too_few_points_says_how_many_it_has(data, said):
+    # Before: "motion person needs at least 1 points", for a person given no route at all.
+    from apf_mj.errors import ModelError
+    from apf_mj.movers.spec import parse
+
+    with pytest.raises(ModelError) as raised:
+        parse("p", data)
+    assert str(raised.value).endswith(said), str(raised.value)
+
+
+@pytest.mark.parametrize(("frames", "said"), [(1, "1 frame (libx264)"),
+                                               (11, "11 frames (libx264)")])
+def test_a_video_s_frames_are_counted_in_words(capsys, frames, said):
+    # Before: "apf-mj: video v.mp4: 1 frames (libx264)" after a run of one update.
+    from types import SimpleNamespace
+
+    from apf_mj.cli.run import report_video
+
+    assert report_video(None, SimpleNamespace(path="v.mp4", frames=frames,  # type: ignore
+                                              codec="libx264")) is None
+    assert capsys.readouterr().err == f"apf-mj: video v.mp4: {said}\n"

@@ -417,7 +417,8 @@ def report_video(camera: CameraRecorder | None, video: VideoFile | None) -> int 
         print(f"apf-mj: error: {one_line(camera.failure)}", file=sys.stderr)
         return common.EXIT_WRITE_FAILED
     if video is not None:
-        print(f"apf-mj: video {one_line(str(video.path))}: {video.frames} frames ({video.codec})",
+        frames = f"{video.frames} frame{'' if video.frames == 1 else 's'}"
+        print(f"apf-mj: video {one_line(str(video.path))}: {frames} ({video.codec})",
               file=sys.stderr)
     return None
 

@@ -88,7 +88,9 @@ class MoverSpec:
             return
         least = 3 if self.motion == "curve" else 2 if self.motion == "path" else 1
         if len(self.points) < least:
-            raise ModelError(f"{where}: motion {self.motion} needs at least {least} points")
+            raise ModelError(f"{where}: motion {self.motion} needs at least {least} "
+                             f"point{'s' if least > 1 else ''} (points=x,y;x,y;...), got "
+                             f"{len(self.points) or 'none'}")
         if len(self.speeds) not in (1, self.segments):
             raise ModelError(f"{where}: give 1 speed or {self.segments} (one per segment), "
                              f"not {len(self.speeds)}")
