@@ -155,3 +155,26 @@ def test_a_video_s_frames_are_counted_in_words(capsys, frames, said):
     assert report_video(None, SimpleNamespace(path="v.mp4", frames=frames,  # type: ignore
                                               codec="libx264")) is None
     assert capsys.readouterr().err == f"apf-mj: video v.mp4: {said}\n"
+
+
+def test_a_bench_stopped_while_drawing_still_writes_its_report(tmp_path, capsys, monkeypatch):
+    # Before: a Ctrl-C while the pictures were drawn (after every run had finished) left
+    # runs.csv, runs.json and summary.png but no report.md, and said only "interrupted".
+    from apf_mj.bench import plots
+    from apf_mj.cli import main
+
+    if not plots.available():
+        pytest.skip("the plot extra is not installed")
+
+    def stopped(*args, **kwargs):
+        raise KeyboardInterrupt("SIGINT")
+
+    monkeypatch.setattr(plots, "plot_world", stopped)
+    out = tmp_path / "bench"
+    assert main(["bench", "--suite", "empty", "--methods", "modified", "--jobs", "1",
+                 "--time-limit", "0.5", "--out", str(out)]) == 130
+    assert capsys.readouterr().err.strip().splitlines()[-1] == "apf-mj: interrupted"
+    assert sorted(p.name for p in out.iterdir()) == ["report.md", "runs.csv", "runs.json",
+                                                     "summary.png"]
+    text = (out / "report.md").read_text()
+    assert "summary.png" in text and "world_empty.png" not in text

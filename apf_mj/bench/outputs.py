@@ -68,25 +68,42 @@ def write_outputs(out: Path, plan: BenchPlan, runs: Sequence[RunRecord], meta: d
         fields += list(MOVING)
     report.write_tables(out, records, summary, meta, fields)
     pictures: dict[str, str] = {}
-    if plots_wanted and plots.available():
-        plots.plot_summary(summary, methods, out / "summary.png", plan.title)
-        pictures["summary"] = "summary.png"
-        shown = report.barn_picks(records) if plan.barn else None
-        robot = plan.jobs[0].robot
-        fleets = {job.world for job in plan.jobs if job.fleet}
-        for world in dict.fromkeys(job.world for job in plan.jobs):
-            mine = [r for r in records if r["world_file"] == str(world)]
-            if not mine or (shown is not None and mine[0]["world"] not in shown):
-                continue
-            if world in fleets:  # every robot's records, under the world's name
-                fleet = load_fleet(world, robot)
-                label, name = fleet.name, f"world_{fleet.name}.png"
-                plots.plot_world(fleet.members[0].scenario, mine, out / name, label,
-                                 [(m.scenario.start, m.scenario.goal) for m in fleet.members])
-            else:
-                label = mine[0]["world"]
-                name = f"{label}.png" if label.startswith("world_") else f"world_{label}.png"
-                plots.plot_world(load_scenario(world, robot), mine, out / name, label)
-            pictures[label] = name
+    stopped: KeyboardInterrupt | None = None
+    try:
+        if plots_wanted and plots.available():
+            _draw(out, plan, records, summary, pictures)
+    except KeyboardInterrupt as exc:
+        # Stopped while drawing (seconds of it): the report of the runs, which all finished,
+        # is written still, with the pictures drawn so far, before the stop goes on.
+        stopped = exc
     report.save(out / "report.md", report.markdown(records, summary, meta, methods, pictures))
+    if stopped is not None:
+        raise stopped
     return summary
+
+
+def _draw(out: Path, plan: BenchPlan, records: list[dict], summary: dict[str, dict],
+          pictures: dict[str, str]) -> None:
+    """Draw the summary and each world's runs into ``out``, naming each in ``pictures``."""
+    from apf_mj.bench import plots, report
+
+    methods = list(plan.methods)
+    plots.plot_summary(summary, methods, out / "summary.png", plan.title)
+    pictures["summary"] = "summary.png"
+    shown = report.barn_picks(records) if plan.barn else None
+    robot = plan.jobs[0].robot
+    fleets = {job.world for job in plan.jobs if job.fleet}
+    for world in dict.fromkeys(job.world for job in plan.jobs):
+        mine = [r for r in records if r["world_file"] == str(world)]
+        if not mine or (shown is not None and mine[0]["world"] not in shown):
+            continue
+        if world in fleets:  # every robot's records, under the world's name
+            fleet = load_fleet(world, robot)
+            label, name = fleet.name, f"world_{fleet.name}.png"
+            plots.plot_world(fleet.members[0].scenario, mine, out / name, label,
+                             [(m.scenario.start, m.scenario.goal) for m in fleet.members])
+        else:
+            label = mine[0]["world"]
+            name = f"{label}.png" if label.startswith("world_") else f"world_{label}.png"
+            plots.plot_world(load_scenario(world, robot), mine, out / name, label)
+        pictures[label] = name
