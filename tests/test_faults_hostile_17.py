@@ -178,3 +178,25 @@ def test_a_bench_stopped_while_drawing_still_writes_its_report(tmp_path, capsys,
                                                      "summary.png"]
     text = (out / "report.md").read_text()
     assert "summary.png" in text and "world_empty.png" not in text
+
+
+@pytest.mark.parametrize(("extra", "option"), [([], "--video"), (["--camera", "top"], "--camera")])
+def test_a_video_without_opengl_names_the_option_given(tmp_path, capsys, monkeypatch, extra,
+                                                       option):
+    # Before: "--camera: camera: no offscreen OpenGL (...)" for a run given --video alone.
+    from conftest import one_error
+
+    from apf_mj.cli import main
+    from apf_mj.errors import InputError
+    from apf_mj.record import camera
+
+    def no_opengl(*args, **kwargs):
+        raise InputError("camera: no offscreen OpenGL (egl: none here)")
+
+    monkeypatch.setattr(camera, "Cameras", no_opengl)
+    video = tmp_path / "v.mp4"
+    assert main(["run", "--world", "empty", "--no-record", "--time-limit", "0.2", "--video",
+                 str(video), *extra]) == 2
+    assert one_error(capsys) == (f"apf-mj: error: {option}: camera: no offscreen OpenGL (egl: "
+                                 "none here)")
+    assert list(tmp_path.iterdir()) == []

@@ -43,7 +43,7 @@ def test_an_opengl_platform_that_cannot_render_is_one_line(tmp_path, env, said):
     done = _command(["run", "--world", "empty", *QUICK, "--video", str(video)], env, tmp_path)
     lines = done.stderr.strip().splitlines()
     assert done.returncode == 2 and len(lines) == 1, done.stderr
-    assert lines[0].startswith("apf-mj: error: --camera: camera: no offscreen OpenGL")
+    assert lines[0].startswith("apf-mj: error: --video: camera: no offscreen OpenGL")
     assert said in lines[0] and "{!r}" not in lines[0] and "unset" in lines[0]
     assert list(tmp_path.iterdir()) == []
 

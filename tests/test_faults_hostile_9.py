@@ -177,7 +177,7 @@ def test_a_failed_egl_with_no_osmesa_says_osmesa_is_missing(tmp_path):
                                "MUJOCO_EGL_DEVICE_ID": "99"}, timeout=300)
     lines = done.stderr.strip().splitlines()
     assert done.returncode == 2 and len(lines) == 1, done.stderr
-    assert lines[0].startswith("apf-mj: error: --camera: camera: no offscreen OpenGL (egl: "
+    assert lines[0].startswith("apf-mj: error: --video: camera: no offscreen OpenGL (egl: "
                                "The MUJOCO_EGL_DEVICE_ID environment variable")
     assert lines[0].endswith("osmesa: the OSMesa library is not installed)")
     assert list(tmp_path.iterdir()) == []

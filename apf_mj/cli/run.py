@@ -389,7 +389,7 @@ def make_cameras(args: argparse.Namespace, scenario: Scenario, default: str = "c
                          f"the control rate, {control:g} Hz (a frame is rendered at a "
                          "controller update at most)")
     names = tuple(args.camera or [default])
-    with common.option("--camera"):
+    with common.option("--camera" if args.camera else "--video"):  # the option given
         return Cameras(scenario, CameraOptions(names, args.camera_rate), goals)
 
 
