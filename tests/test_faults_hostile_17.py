@@ -200,3 +200,23 @@ def test_a_video_without_opengl_names_the_option_given(tmp_path, capsys, monkeyp
     assert one_error(capsys) == (f"apf-mj: error: {option}: camera: no offscreen OpenGL (egl: "
                                  "none here)")
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(("where", "said"), [
+    ("nowhere", "OUT: no such folder"),
+    ("file.mcap", "OUT: is a file, not a sweep's folder"),
+    ("file.mcap/sweep", "OUT: DIR/file.mcap is a file, not a folder"),
+])
+def test_resume_of_no_folder_says_what_is_there(tmp_path, capsys, where, said):
+    # Before: "--resume: .../nowhere: no sweep there (no sweep.json)", of a folder that did
+    # not exist or of a recording.
+    from conftest import one_error
+
+    from apf_mj.cli import main
+
+    (tmp_path / "file.mcap").write_bytes(b"")
+    out = tmp_path / where
+    assert main(["sweep", "--resume", str(out)]) == 2
+    expected = said.replace("OUT", str(out)).replace("DIR", str(tmp_path))
+    assert one_error(capsys) == f"apf-mj: error: --resume: {expected}"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file.mcap"]

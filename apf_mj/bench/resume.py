@@ -15,7 +15,7 @@ from apf_mj.bench.records import record_problem
 from apf_mj.bench.sweep import Plan, SweepRun
 from apf_mj.errors import InputError, ParameterError
 from apf_mj.model.resources import not_a_file
-from apf_mj.outputs import append_line, write_whole
+from apf_mj.outputs import append_line, file_in_the_way, write_whole
 
 PLAN_FILE = "sweep.json"
 """The sweep's plan in its output folder, enough to plan it again."""
@@ -135,6 +135,11 @@ def resume_plan(out: Path, given: Plan | None = None) -> Plan:
     Raises:
         InputError: ``out`` holds no sweep, its plan is unreadable, or ``given`` differs.
     """
+    if not out.is_dir():  # nothing there, or a file: no folder, let alone a sweep's
+        above = file_in_the_way(out)
+        raise InputError(f"{out}: no such folder" if above is None else
+                         f"{out}: is a file, not a sweep's folder" if above == out else
+                         f"{out}: {above} is a file, not a folder")
     plan_file = out / PLAN_FILE
     if not plan_file.is_file():
         instead = not_a_file(plan_file)
