@@ -26,7 +26,7 @@ from apf_mj.nav.methods import (
     controller_for,
     robot_settings,
 )
-from apf_mj.nav.params import check_count, is_number
+from apf_mj.nav.params import check_count, fits_float
 from apf_mj.outputs import names_a_folder
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.limits import check_run
@@ -112,7 +112,7 @@ def _numbers(value: object, count: int, label: str) -> tuple[float, ...]:
     """``value`` as ``count`` finite numbers, or a ParameterError naming ``label``."""
     given: tuple[object, ...] = tuple(value) if isinstance(value, Iterable) else ()
     # Not a str, a bool (NumPy's too: True is no coordinate) or None.
-    if len(given) != count or not all(is_number(v) and math.isfinite(v)  # type: ignore[arg-type]
+    if len(given) != count or not all(fits_float(v) and math.isfinite(v)  # type: ignore[arg-type]
                                       for v in given):
         raise ParameterError(f"{label} must be {count} finite numbers, got {value!r}")
     return tuple(float(v) for v in given)  # type: ignore[arg-type]

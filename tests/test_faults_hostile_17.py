@@ -220,3 +220,32 @@ def test_resume_of_no_folder_says_what_is_there(tmp_path, capsys, where, said):
     expected = said.replace("OUT", str(out)).replace("DIR", str(tmp_path))
     assert one_error(capsys) == f"apf-mj: error: --resume: {expected}"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file.mcap"]
+
+
+HUGE = 10**400
+"""A whole number no float holds: ``float(HUGE)`` and ``math.isfinite(HUGE)`` overflow."""
+
+
+@pytest.mark.parametrize(("call", "said"), [
+    # Before: OverflowError (int too large to convert to float), from the placement check,
+    # wrap_yaw or the API's own finite check.
+    (lambda: apf_mj.Pose2D(0.0, 0.0, HUGE), "pose yaw must be a number a float can hold, "
+                                            "got 1e400"),
+    (lambda: apf_mj.simulate("empty", start=apf_mj.Pose2D(HUGE, 0.0)),
+     "pose x must be a number a float can hold, got 1e400"),
+    (lambda: apf_mj.simulate("empty", start=(0.0, -HUGE, 0.0)), "start must be 3 finite "
+                                                               "numbers"),
+    (lambda: apf_mj.simulate("empty", goal=(HUGE, 0.0)), "goal must be 2 finite numbers"),
+    (lambda: apf_mj.load_scenario(builtin_worlds()["empty"], default_robot(), goal=(HUGE, 0)),
+     "goal must be two numbers (x, y) or None"),
+])
+def test_a_whole_number_beyond_any_float_is_refused_not_an_overflow(call, said):
+    with pytest.raises(apf_mj.ParameterError) as raised:
+        call()
+    assert str(raised.value).startswith(said), str(raised.value)[:200]
+
+
+def test_a_whole_number_parameter_beyond_64_bits_is_still_shown_short():
+    with pytest.raises(apf_mj.ParameterError, match=r"within \+-2\*\*63 \(9.22e\+18\), got "
+                                                    r"-1e400$"):
+        apf_mj.ApfParams(eta=-HUGE)

@@ -27,7 +27,7 @@ from apf_mj.model.movers import Mover, check_routes, find_movers, place_at_start
 from apf_mj.model.robot import MAX_RAYS, Robot, footprint_height, robot_root, world_hint
 from apf_mj.model.world_checks import MAX_EXTENT, MAX_TIMESTEP, check_geoms, check_support
 from apf_mj.nav.jit import kernel
-from apf_mj.nav.params import is_number
+from apf_mj.nav.params import check_float, fits_float
 
 ROBOT_PREFIX = "robot/"
 
@@ -63,12 +63,11 @@ class Pose2D:
         """Take a heading beyond a full turn into [-pi, pi] (:func:`wrap_yaw`).
 
         Raises:
-            ParameterError: ``x``, ``y`` or ``yaw`` is not a number (a str, a bool, None).
+            ParameterError: ``x``, ``y`` or ``yaw`` is not a number (a str, a bool, None),
+                or one no float holds (10**400).
         """
         for name in ("x", "y", "yaw"):
-            value = getattr(self, name)
-            if not is_number(value):
-                raise ParameterError(f"pose {name} must be a number, got {value!r}", name)
+            check_float(getattr(self, name), f"pose {name}", name)
         object.__setattr__(self, "yaw", wrap_yaw(self.yaw))
 
     @property
@@ -310,7 +309,7 @@ def load_scenario(
                              "start")
     if goal is not None:
         pair = tuple(goal) if isinstance(goal, Iterable) else ()
-        if len(pair) != 2 or not all(is_number(v) for v in pair):
+        if len(pair) != 2 or not all(fits_float(v) for v in pair):
             raise ParameterError(f"goal must be two numbers (x, y) or None, got {goal!r}",
                                  "goal")
     world_path, robot_path = Path(world_path), Path(robot_path)

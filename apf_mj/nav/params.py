@@ -98,6 +98,38 @@ def is_number(value: object) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
+def short(value: object) -> str:
+    """``value`` as an error shows it: a whole number of over 24 digits as ``1e400``."""
+    if isinstance(value, numbers.Integral) and not isinstance(value, bool):
+        power = len(str(abs(int(value)))) - 1
+        if power >= 24:  # not in 401 digits
+            return f"{int(value) // 10 ** power}e{power}"
+    return repr(value)
+
+
+def fits_float(value: object) -> bool:
+    """Whether ``value`` is a number (:func:`is_number`) that a float holds: 10**400 is not."""
+    if not is_number(value):
+        return False
+    try:
+        float(value)  # type: ignore[arg-type]
+    except OverflowError:
+        return False
+    return True
+
+
+def check_float(value: object, label: str, name: str) -> None:
+    """Refuse a ``value`` that is no number, or one no float holds, naming ``label``.
+
+    Raises:
+        ParameterError: ``pose x must be a number, got 'a'``, or ``... a number a float can
+            hold, got 1e400`` (an integer beyond 1.8e308, which ``math`` cannot take).
+    """
+    if not fits_float(value):
+        holds = " a float can hold" if is_number(value) else ""
+        raise ParameterError(f"{label} must be a number{holds}, got {short(value)}", name)
+
+
 def check_count(value: object, label: str, none_ok: bool = False) -> None:
     """Refuse a ``value`` that is not a whole number >= 1 (or None, if ``none_ok``).
 
@@ -142,10 +174,8 @@ def check_numbers(instance: Any, non_negative: Iterable[str] = (), label: str = 
             object.__setattr__(instance, name, value)  # a frozen dataclass's __post_init__
         if isinstance(value, int) and not -WHOLE_LIMIT <= value < WHOLE_LIMIT:
             # The compiled kernels take whole numbers as 64-bit ones; a float has no room.
-            power = len(str(abs(value))) - 1  # shown as 1e400, not in 401 digits
-            shown = value if power < 24 else f"{value // 10 ** power}e{power}"
             raise ParameterError(f"{label} {name} must be within +-2**63 ({WHOLE_LIMIT:.3g}), "
-                                 f"got {shown}", name)
+                                 f"got {short(value)}", name)
         if not math.isfinite(value):
             raise ParameterError(f"{label} {name} must be finite, got {value}", name)
         if name in zero_ok:
