@@ -113,13 +113,14 @@ def _check_run(scenario: object, controller: object, stop: object) -> None:
 
     Raises:
         ParameterError: A scenario that is no :class:`Scenario` (a world's name: use
-            :func:`apf_mj.scenario`), a controller that is no :class:`Controller`, or a
-            ``stop`` that cannot be called.
+            :func:`apf_mj.scenario`), a controller with no ``method``, ``reset`` and
+            ``update`` (a method's name), or a ``stop`` that cannot be called.
     """
     if not isinstance(scenario, Scenario):
         raise ParameterError(f"scenario must be a Scenario (apf_mj.scenario or "
                              f"apf_mj.load_scenario make one), not {type(scenario).__name__}")
-    if not isinstance(controller, Controller):
+    if not all(hasattr(controller, a) for a in ("method", "reset", "update")):
+        # Duck-typed: a stand-in that times a controller's updates (``perf``) is one too.
         raise ParameterError(f"controller must be a Controller (apf_mj.nav.methods."
                              f"controller_for makes one), not {type(controller).__name__}")
     if stop is not None and not callable(stop):
