@@ -54,3 +54,21 @@ def test_a_robot_file_with_impossible_tracker_settings_is_refused(worlds, tmp_pa
     with pytest.raises(ModelError, match=words):
         load_scenario(worlds["empty"], _robot_with(tmp_path, numerics))
 
+
+
+@pytest.mark.parametrize(("numerics", "words"), [
+    ('<numeric name="track_acel" data="1.5"/>', "did you mean 'track_accel'"),
+    ('<numeric name="range_nosie" data="0.02"/>', "did you mean 'range_noise'"),
+    ('<numeric name="wheel_accel_limt" data="20"/>', "did you mean 'wheel_accel_limit'"),
+])
+def test_a_robot_numeric_one_letter_off_a_setting_is_refused(worlds, tmp_path, numerics,
+                                                             words):
+    # Dropped without a word, it would leave the setting at its default.
+    with pytest.raises(ModelError, match=words):
+        load_scenario(worlds["empty"], _robot_with(tmp_path, numerics))
+
+
+def test_a_robot_numeric_of_the_user_s_own_is_left_be(worlds, tmp_path):
+    robot = load_scenario(worlds["empty"], _robot_with(
+        tmp_path, '<numeric name="payload_mass" data="3"/>')).robot
+    assert robot.tracking == TrackParams()

@@ -25,7 +25,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from apf_mj.errors import ModelError, ParameterError
+from apf_mj.errors import ModelError, ParameterError, did_you_mean
 from apf_mj.nav.drive import DiffDrive
 from apf_mj.nav.jit import kernel
 from apf_mj.nav.noise import NoiseParams
@@ -222,6 +222,7 @@ class Robot:
         cutoff = np.array([float(model.sensor_cutoff[sensors[i]]) for i in order])
         cutoff[cutoff <= 0] = np.inf
 
+        _check_numerics(model, prefix)
         return cls(
             prefix=prefix,
             body=body,
@@ -286,6 +287,23 @@ def _optional_numeric(model: mujoco.MjModel, prefix: str, name: str, default: fl
     if not value > 0:
         raise ModelError(f"robot numeric {name!r} must be positive, not {value:g}")
     return value
+
+
+def _check_numerics(model: mujoco.MjModel, prefix: str) -> None:
+    """A ModelError where a robot numeric's name is a near miss of one read here.
+
+    A numeric of another name (data of the user's own) is left be; one like ``track_acel``
+    would otherwise be dropped without a word.
+    """
+    known = [ACCEL_LIMIT, YAW_LIMIT, *field_names(NoiseParams()), *field_names(TrackParams())]
+    for index in range(model.nnumeric):
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_NUMERIC, index) or ""
+        if not name.startswith(prefix) or name[len(prefix):] in known:
+            continue
+        close = did_you_mean(name[len(prefix):], known)
+        if close:
+            raise ModelError(f"robot custom numeric {name[len(prefix):]!r} is not one apf-mj "
+                             f"reads{close}")
 
 
 def _settings(model: mujoco.MjModel, prefix: str, defaults: Any, what: str,
