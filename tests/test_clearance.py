@@ -175,3 +175,23 @@ def test_a_state_gone_bad_ends_the_run_as_diverged(tmp_path):
     assert episode.detail == "mjWARN_BADQVEL"
 
 
+def test_a_diverged_run_reports_the_time_and_place_of_its_last_update(tmp_path):
+    # MuJoCo resets a state it warns of: time 0, the robot back at the model's origin. The
+    # outcome once reported those, not where and when the run went wrong.
+    scenario = _world(tmp_path, 0)
+    episode = Episode(scenario, RunConfig())
+    episode.command([10.0, 10.0], "field")
+    for _ in range(100):
+        mujoco.mj_step(scenario.model, episode.data)
+    position, _, distance, _ = episode.observe()  # the last update's observation
+    episode.command([10.0, 10.0], "field")
+    began = float(episode.data.time)
+    assert began > 0.1 and position[0] > 0.05
+    episode.data.qvel[0] = math.nan
+    with pytest.warns(RuntimeWarning, match="QVEL"):
+        mujoco.mj_step(scenario.model, episode.data)
+    assert episode.data.time < began and episode.diverged()
+    outcome = episode.outcome("modified")
+    assert outcome.status == "diverged"
+    assert outcome.sim_time == began
+    assert outcome.final_distance == pytest.approx(distance)

@@ -75,6 +75,7 @@ class Episode:
         self._wheel_dofs = int(scenario.robot.wheel_dofs[0]), int(scenario.robot.wheel_dofs[1])
         self._wheel_radius = scenario.robot.drive.wheel_radius
         self._period_start = (0.0, 0.0)  # the wheels' speeds as this period began [rad/s]
+        self._period_time = 0.0  # the time as this period began [s]
         self._progress = ProgressMonitor(config.stuck_window, config.stuck_progress)
         self._motion = MotionMonitor(config.stuck_window, config.stuck_motion)
         self._timestep = scenario.model.opt.timestep
@@ -182,6 +183,7 @@ class Episode:
         ctrl = self._ctrl
         ctrl[self._left], ctrl[self._right] = wheels
         self._period_start = self.measured()  # for end(): did the robot stand this period?
+        self._period_time = float(self.data.time)  # for outcome(), if the physics diverges
         if mode != self.mode:
             # A change of strategy (an escape starting or ending) opens a new window.
             self.mode, self.field = mode, mode == "field"
@@ -362,18 +364,22 @@ class Episode:
         wall = wallclock.perf_counter() - self._started
         scenario, data = self.scenario, self.data
         position, _ = scenario.robot.pose(data)
+        time = float(data.time)
+        if self.status == Status.DIVERGED and time < self._period_time:
+            # MuJoCo reset a state it warned of: the last update's time and pose stand.
+            time, position = self._period_time, self.position
         measures = self.mover_measures()
         # The other robots sharing the state are movers to this one too.
         gaps = [g for g in (measures.get("min_mover_distance"), self.robot_gap) if g is not None]
         return Outcome(
             status=self.status.value,
-            sim_time=float(data.time),
+            sim_time=time,
             iterations=self.iteration,
             path_length=self.path_length,
             min_clearance=None if math.isinf(self.min_clearance) else self.min_clearance,
             final_distance=float(np.linalg.norm(self.goal - position)),
             wall_time=wall,
-            realtime_factor=float(data.time) / wall if wall > 0 else math.inf,
+            realtime_factor=time / wall if wall > 0 else math.inf,
             world=scenario.name,
             method=method,
             perception=self.config.perception,
