@@ -60,16 +60,17 @@ def _free_fraction(outline: Outline, px: np.ndarray, py: np.ndarray, owner: np.n
     if slack is not None:
         now = now - slack
     # The nearest of each point's surface: its run's points whose discs lie within SURFACE
-    # and the motion's reach of its own; with a band, overlapping points are not counted.
+    # and the motion's reach of its own, the others over the outline not counted (with a
+    # band, the point itself neither where it is over the outline).
     radius = (math.hypot(outline.half_length, outline.half_width) if outline.rectangle
               else outline.half_length)
     reach = SURFACE + np.abs(s_need) + radius * np.abs(th_need)  # (B,)
     radii = np.zeros(len(px)) if slack is None else slack
     apart = (np.hypot(px[:, None] - px[None, :], py[:, None] - py[None, :])
              - radii[:, None] - radii[None, :])  # (K, K)
-    counted = (band[owner] <= 0.0) | (now > 0.0)
-    same = ((owner[:, None] == owner[None, :]) & (apart <= reach[owner][:, None])
-            & counted[None, :])
+    itself = np.eye(len(px), dtype=bool) & (band[owner] <= 0.0)[:, None]
+    counted = (now > 0.0)[None, :] | itself  # (K, K)
+    same = (owner[:, None] == owner[None, :]) & (apart <= reach[owner][:, None]) & counted
     nearest = np.where(same, now[None, :], np.inf).min(axis=1)  # (K,)
     later = _clearances(outline, px[:, None] - cx, py[:, None] - cy, cos_t, sin_t)  # (K, S)
     if slack is not None:
