@@ -297,13 +297,13 @@ def _check_numerics(model: mujoco.MjModel, prefix: str) -> None:
     """
     known = [ACCEL_LIMIT, YAW_LIMIT, *field_names(NoiseParams()), *field_names(TrackParams())]
     for index in range(model.nnumeric):
-        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_NUMERIC, index) or ""
-        if not name.startswith(prefix) or name[len(prefix):] in known:
+        full = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_NUMERIC, index) or ""
+        name = full.removeprefix(prefix)
+        if not full.startswith(prefix) or name in known:  # the world's own, or one read here
             continue
-        close = did_you_mean(name[len(prefix):], known)
+        close = did_you_mean(name, known)
         if close:
-            raise ModelError(f"robot custom numeric {name[len(prefix):]!r} is not one apf-mj "
-                             f"reads{close}")
+            raise ModelError(f"robot custom numeric {name!r} is not one apf-mj reads{close}")
 
 
 def _settings(model: mujoco.MjModel, prefix: str, defaults: Any, what: str,
