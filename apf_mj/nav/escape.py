@@ -159,8 +159,9 @@ class EscapeController(Controller):
         percept, self._discs, self._marks = self._rays.scan(percept, position, self._noise)
         if self.mode == recovery.BOXED:  # it stays stopped: the run's stuck ending ends it
             self._time += dt
-            return self._recovering(0.0, 0.0, position, yaw, *self._known(position, yaw, percept),
-                                    dt, recovery.BOXED)
+            return self._recovering(0.0, 0.0, position, yaw,
+                                    *known_points_of(*self._known(position, yaw, percept)), dt,
+                                    recovery.BOXED)
         if self._time + dt < self._recover_until:
             return self._back_out(position, yaw, goal, percept, dt)
         if self._time + dt < self._align_until:
@@ -174,19 +175,18 @@ class EscapeController(Controller):
         self._time += dt
         self._ensure_grid(position, goal)
         self._map(percept, position)
-        known, slack = self._known(position, yaw, percept)
+        points, radii = known_points_of(*self._known(position, yaw, percept))
         assert self.outline is not None  # Controller.__post_init__ sets it
         seen = recovery.behind_seen(self.grid, position, yaw, self.outline, self._trail)
         self._turn_side = self._turn_side or recovery.side_of(goal, position, yaw)
         turn = self._turn_side * min(recovery.TURN_RATE, self._heading.max_yaw_rate)
         if not seen and self._looking < recovery.LOOK_TIME:  # the turn to look is extra time
             self._looking, self._recover_until = self._looking + dt, self._recover_until + dt
-        points, radii = known_points_of(known, slack)
         v, omega = recovery.back_out_twist(position, yaw, points, radii, self._settings, dt,
                                            self.escape.recover_speed, seen, turn)
         if omega * turn < 0:  # that way is shut: turn the other way from now on
             self._turn_side = -self._turn_side
-        return self._recovering(v, omega, position, yaw, known, slack, dt)
+        return self._recovering(v, omega, position, yaw, points, radii, dt)
 
     def _align(self, position: np.ndarray, yaw: float, goal: np.ndarray, percept: Percept,
                dt: float) -> Command:
@@ -195,26 +195,24 @@ class EscapeController(Controller):
         self._ensure_grid(position, goal)
         self._map(percept, position)
         carrot, _ = self._carrot(position, goal)
-        known, slack = self._known(position, yaw, percept)
+        points, radii = known_points_of(*self._known(position, yaw, percept))
         if carrot is None:  # no way on the map: nothing to turn toward
             self._align_until = -math.inf
-            return self._recovering(0.0, 0.0, position, yaw, known, slack, dt)
-        points, radii = known_points_of(known, slack)
+            return self._recovering(0.0, 0.0, position, yaw, points, radii, dt)
         v, omega = recovery.align_twist(position, yaw, carrot, points, radii, self._settings,
                                         self._heading, dt, self.escape.recover_align)
         if v == omega == 0.0:  # aligned, or the turn is shut: drive on from the next update
             self._align_until = -math.inf
-        return self._recovering(v, omega, position, yaw, known, slack, dt)
+        return self._recovering(v, omega, position, yaw, points, radii, dt)
 
     def _recovering(self, v: float, omega: float, position: np.ndarray, yaw: float,
-                    known: np.ndarray, slack: np.ndarray | None, dt: float,
+                    points: np.ndarray, radii: np.ndarray, dt: float,
                     mode: str = "recover") -> Command:
-        """The recovery's command for the twist ``v`` [m/s], ``omega`` [rad/s], checked."""
+        """The twist ``v`` [m/s], ``omega`` [rad/s] kept clear of discs ``points``, ``radii``."""
         half = 0.5 * self.drive.track_width * omega
         wanted = np.array([[(v - half) / self.drive.wheel_radius,
                             (v + half) / self.drive.wheel_radius]])
         previous = np.array([self._wheels], dtype=float)
-        points, radii = known_points_of(known, slack)
         settings = self._settings
         wheels = safe_wheels(limit_wheels(wanted, previous, float(dt), settings.drive), previous,
                              np.ascontiguousarray(position, dtype=float).reshape(1, 2),

@@ -258,18 +258,17 @@ def _flat_cell(x: float, y: float, origin_x: float, origin_y: float, resolution:
 
 
 @kernel
-def _past_view(cx: float, cy: float, resolution: float, x: float, y: float, c: float,
-               s: float, view: Any) -> bool:
-    """Whether the cell centred on ``(cx, cy)`` [m] reaches past the edge of ``view``.
+def _past_view(cx: float, cy: float, resolution: float, eye_x: float, eye_y: float, c: float,
+               s: float, half_angle: float) -> bool:
+    """Whether the cell centred on ``(cx, cy)`` [m] reaches past the edge of the rays' view.
 
-    The robot stands at ``(x, y)`` [m] with heading cosine ``c`` and sine ``s``; the cell is
-    ``resolution`` [m] wide. A ring's view has no edge.
+    The rays look from ``(eye_x, eye_y)`` [m] round the heading of cosine ``c`` and sine
+    ``s``, out to ``half_angle`` [rad] either side; the cell is ``resolution`` [m] wide. A
+    ring's view (``half_angle`` pi) has no edge.
     """
-    origin_x, origin_y, half_angle = view
     if half_angle >= math.pi:
         return False
-    dx = cx - (x + c * origin_x - s * origin_y)
-    dy = cy - (y + s * origin_x + c * origin_y)
+    dx, dy = cx - eye_x, cy - eye_y
     distance = math.hypot(dx, dy)
     corner = resolution * math.sqrt(0.5)  # the cell's half diagonal
     if distance <= corner:
@@ -310,6 +309,8 @@ def known_points(grid: GridArrays, x: float, y: float, reach: float, c: float, s
     for e in range(k):
         seen[e] = _flat_cell(hits[e, 0], hits[e, 1], origin_x, origin_y, resolution, ni, nj)
     seen.sort()
+    origin, sideways, half_angle = view[0], view[1], view[2]
+    eye_x, eye_y = x + c * origin - s * sideways, y + s * origin + c * sideways
     n = k
     for i in range(lo_i, hi_i):
         for j in range(lo_j, hi_j):
@@ -322,7 +323,7 @@ def known_points(grid: GridArrays, x: float, y: float, reach: float, c: float, s
                 at = np.searchsorted(seen, flat)
                 if not (at < k and seen[at] == flat) or _past_view(
                         origin_x + (i + 0.5) * resolution, origin_y + (j + 0.5) * resolution,
-                        resolution, x, y, c, s, view):
+                        resolution, eye_x, eye_y, c, s, half_angle):
                     slack[n] = map_slack
             n += 1
     return points, slack

@@ -361,7 +361,8 @@ class TrackedEscape(TrackedController, EscapeController):
             return dodged
         if self.mode == recovery.BOXED and sight.ever:
             return self._recovering(0.0, 0.0, position, yaw,
-                                    *self._known(position, yaw, static), dt, recovery.BOXED)
+                                    *known_points_of(*self._known(position, yaw, static)), dt,
+                                    recovery.BOXED)
         self._cruise(position, yaw, static)
         # escape's update, not TrackedController's field update, which comes first in the MRO
         return EscapeController.update(self, position, yaw, goal, static, dt)
@@ -409,8 +410,9 @@ class TrackedEscape(TrackedController, EscapeController):
             self._time += dt
             self._ensure_grid(position, goal)
             self._map(static, position)
-            command = self._recovering(0.0, 0.0, position, yaw,
-                                       *self._known(position, yaw, static), dt, recovery.BOXED)
+            command = self._recovering(
+                0.0, 0.0, position, yaw, *known_points_of(*self._known(position, yaw, static)),
+                dt, recovery.BOXED)
         else:
             command = EscapeController.update(self, position, yaw, goal, static, dt)
         aim = goal if self._carrot_at is None else self._carrot_at
