@@ -193,12 +193,19 @@ def controller_for(robot: RobotBody, method: str, settings: Settings | None = No
     (``scan_noise``).
     """
     settings = robot_settings(robot, settings or Settings())
-    rays = RayLayout(getattr(robot, "ray_bearings", None), float(getattr(robot, "ray_spacing",
-                                                                         0.0)),
-                     bool(getattr(robot, "ray_circular", True)))
     controller = make_controller(method, robot.drive, robot.radius, robot.half_width, settings,
-                                 robot.outline, rays)
+                                 robot.outline, ray_layout(robot))
     return fit_to(controller, robot, settings)
+
+
+def ray_layout(robot: RobotBody) -> RayLayout:
+    """Where ``robot``'s rays point, as :class:`~apf_mj.model.robot.Robot` has it.
+
+    A body that does not say (a plain disc) has a ring of rays of bearings not known.
+    """
+    return RayLayout(getattr(robot, "ray_bearings", None),
+                     float(getattr(robot, "ray_spacing", 0.0)),
+                     bool(getattr(robot, "ray_circular", True)))
 
 
 def settings_now(controller: Controller, settings: Settings) -> Settings:
@@ -220,9 +227,9 @@ def fit_to(controller: C, robot: RobotBody, settings: Settings) -> C:
     """
     controller.scan_noise = settings.noise
     controller.yaw_limit = robot.max_yaw_rate
+    rays = ray_layout(robot)
     controller.field_of_view = View.of_rays(getattr(robot, "ray_origin", (0.0, 0.0)),
-                                   getattr(robot, "ray_bearings", None),
-                                   bool(getattr(robot, "ray_circular", True)))
+                                            rays.bearings, rays.circular)
     return controller
 
 
