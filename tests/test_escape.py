@@ -11,9 +11,10 @@ from apf_mj.model.world import load_scenario
 from apf_mj.nav.drive import DiffDrive
 from apf_mj.nav.escape import EscapeController
 from apf_mj.nav.escape_params import EscapeParams
+from apf_mj.nav.escape_plan import WayGrowth
 from apf_mj.nav.fields import ApfParams
 from apf_mj.nav.methods import Settings, controller_for, make_controller
-from apf_mj.nav.perception import Percept
+from apf_mj.nav.perception import Outline, Percept
 from apf_mj.sim.config import RunConfig
 from apf_mj.sim.loop import run
 
@@ -437,3 +438,38 @@ def test_once_stalled_a_robot_the_map_boxes_in_gets_no_way_past_a_shut_door():
     strict = escape_plan.plan(grid, robot, goal, [], Marcher(), 1.0, strict=True)
     assert not escape_plan.boxed_in(grid, robot, strict)
     assert grid.way(strict, robot, 1.0) is not None
+
+
+def test_the_way_grows_past_the_least_only_by_both_its_factor_and_its_extra():
+    growth = WayGrowth(1.5, 10.0)
+    assert not growth.grew(30.0) and growth.least == 30.0
+    assert not growth.grew(44.0)  # 1.47 times the least
+    assert not growth.grew(20.0) and growth.least == 20.0
+    assert not growth.grew(29.5)  # 1.48 times
+    assert not WayGrowth(1.5, 20.0, least=20.0).grew(35.0)  # ...but not by the extra
+    assert WayGrowth(1.5, 10.0, least=20.0).grew(35.0)
+    assert not WayGrowth(0.0, 0.0, least=1.0).grew(1e6)  # a factor of 0 never
+
+
+def test_a_way_grown_long_narrows_a_round_robots_map_once():
+    # A way to the goal far longer than the least seen: the gaps the cells shut may be the way
+    # on, so a round robot's map narrows by half a cell, as with no way left.
+    controller, grid, start, _ = _before_the_door()
+    inside = np.array([-1.0, 1.2])  # a goal within the room: a way of about 1.2 m
+    controller._growth = WayGrowth(1.5, 0.5, least=0.3)
+    carrot, way = controller._carrot(start, inside)
+    assert carrot is not None and way > 0.3 * 1.5 + 0.5
+    assert grid.inflation == pytest.approx(0.15)
+    controller._carrot(start, inside)
+    assert grid.inflation == pytest.approx(0.15)  # once
+
+
+def test_a_rectangles_map_does_not_narrow_as_its_way_grows():
+    # The Jackal was boxed in at the gaps a narrowed map opened on the tuning worlds; off by
+    # default for every robot.
+    asked = EscapeParams(narrow_growth=1.5)
+    disc = EscapeController("escape", ApfParams(), DRIVE, 0.2, escape=asked)
+    box = EscapeController("escape", ApfParams(), DRIVE, 0.25, escape=asked,
+                           outline=Outline(0.25, 0.2, rectangle=True))
+    assert disc._growth.factor == 1.5 and box._growth.factor == 0.0
+    assert EscapeController("escape", ApfParams(), DRIVE, 0.2)._growth.factor == 0.0

@@ -8,9 +8,10 @@ from conftest import mapped_grid
 from oracles import grid as oracle
 
 from apf_mj.errors import ParameterError
-from apf_mj.nav import grid_cells, grid_scan, jit
+from apf_mj.nav import escape_plan, grid_cells, grid_scan, jit
 from apf_mj.nav.drive import DiffDrive
 from apf_mj.nav.escape import EscapeController
+from apf_mj.nav.escape_params import EscapeParams
 from apf_mj.nav.fields import ApfParams
 from apf_mj.nav.mapping import OccupancyGrid
 from apf_mj.nav.perception import Percept
@@ -295,14 +296,13 @@ def test_checking_the_way_ahead_is_the_reference():
     for seed in SEEDS:
         rng = np.random.default_rng(seed)
         grid, values = mapped_grid(rng)
-        escape = EscapeController("escape", ApfParams(), DiffDrive(0.05, 0.3, 20.0, 40.0), 0.2)
-        escape.grid, escape._navigation = grid, values
+        ahead = EscapeParams().check_ahead
         for start in rng.uniform(-4.5, 4.5, (10, 2)):
             inside = grid.origin + 2.0, grid.origin + np.array(grid.shape) * grid.resolution - 2.0
             grid.mark(rng.uniform(*inside, (3, 2)))  # newly blocked cells, some on the way
             assert grid.shape == values.shape
-            answers.append((escape._way_blocked(start),
-                            oracle.way_blocked(grid, values, start, escape.escape.check_ahead)))
+            answers.append((escape_plan.way_blocked(grid, values, start, ahead),
+                            oracle.way_blocked(grid, values, start, ahead)))
     assert all(fast == reference for fast, reference in answers)
     assert 0.05 < np.mean([fast for fast, _ in answers]) < 0.95  # both answers, often
 

@@ -95,6 +95,9 @@ class EscapeController(Controller):
         self._places = recovery.Places()
         self._stalled = False  # whether a recovery began since: plans are strict from then
         self._no_ways = 0  # plans in a row that found no way
+        rectangle = self.outline is not None and self.outline.rectangle
+        self._growth = escape_plan.WayGrowth(0.0 if rectangle else self.escape.narrow_growth,
+                                             self.escape.narrow_extra)
 
     # --- the map ---------------------------------------------------------------------------
 
@@ -419,15 +422,20 @@ class EscapeController(Controller):
         scan in between guesses again the walls it sees (a robot that stands in view of a wall
         always has guesses to forget), so waiting for none would wait for ever.
         """
-        grid, squeeze = self.grid, self.radius + self.escape.margin - 0.5 * self.escape.resolution
-        assert grid is not None  # the map exists by now
+        assert self.grid is not None  # the map exists by now
         self._no_ways += 1
-        forgot = grid.forget_guesses() > 0 or bool(self._closed)
-        if (self._no_ways > 1 or not forgot) and grid.inflation > squeeze >= 0:
-            grid.narrow(squeeze)  # nothing else left: try the gaps the cells shut
-            self._marcher = Marcher()
+        forgot = self.grid.forget_guesses() > 0 or bool(self._closed)
+        if self._no_ways > 1 or not forgot:
+            self._narrow()  # nothing else left: try the gaps the cells shut
         self._closed.clear()
         self._planned_at = -math.inf
+
+    def _narrow(self) -> None:
+        """Grow the map's cells by half a cell less, once; then plan anew."""
+        grid, squeeze = self.grid, self.radius + self.escape.margin - 0.5 * self.escape.resolution
+        if grid is not None and grid.inflation > squeeze >= 0:
+            grid.narrow(squeeze)
+            self._marcher, self._planned_at = Marcher(), -math.inf
 
     # --- the plan --------------------------------------------------------------------------
 
@@ -459,7 +467,7 @@ class EscapeController(Controller):
         if self._navigation is None or self._navigation.shape != grid.shape or (
                 since >= esc.replan_period and grid.version != self._planned_version) or (
                 since >= esc.min_replan and grid.version != self._planned_version
-                and self._way_blocked(position)):
+                and escape_plan.way_blocked(grid, self._navigation, position, esc.check_ahead)):
             self._plan(position, goal)
         assert self._navigation is not None  # planned just above if there was none
 
@@ -481,17 +489,11 @@ class EscapeController(Controller):
             return None, math.inf
         self._no_ways = 0
         self._carrot_at = np.array([cx, cy])
+        if self._growth.grew(float(remaining)):
+            self._narrow()  # the gaps the cells shut may be the way on
         return self._carrot_at, float(remaining)
 
     def _gap_reach(self) -> float:
         """:func:`~apf_mj.nav.gaps.gap_reach` for this robot and its map [m]."""
         rectangle = self.outline is not None and self.outline.rectangle
         return gap_reach(self.escape.centre_gaps, self.radius, self.escape.resolution, rectangle)
-
-    def _way_blocked(self, position: np.ndarray) -> bool:
-        """Whether the way ahead down the current plan crosses a cell blocked since."""
-        grid, navigation = self.grid, self._navigation
-        assert grid is not None and navigation is not None  # asked only once there is a plan
-        here = grid.cell(position)
-        return bool(grid_walks.way_blocked(grid.arrays, navigation, here[0], here[1],
-                                           self.escape.check_ahead))

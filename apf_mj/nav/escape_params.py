@@ -86,6 +86,15 @@ class EscapeParams:
             the cell in front of a wall, carving never opens a cell a ray ended in, and the
             walls would grow a cell into the rooms; 0 keeps every such cell. Exact scans are
             mapped as without it [-].
+        narrow_growth: A robot round in outline narrows its map by half a cell, once (as
+            after a plan with no way), when its way to the goal has grown to more than this
+            many times the least it was and by ``narrow_extra``: in a maze, a gap as wide as
+            the robot that the cells shut may be the way on
+            (:class:`~apf_mj.nav.escape_plan.WayGrowth`). A rectangle's map does not (the
+            Jackal was boxed in at the gaps it opened). 0, the default, narrows only where no
+            way is left: at 1.5 the diffbot reached two tuning mazes it timed out in, but was
+            boxed in at the gaps it opened in two others, 70 of 74 either way [-].
+        narrow_extra: The growth ``narrow_growth`` also asks for [m].
     """
 
     resolution: float = 0.1
@@ -115,12 +124,15 @@ class EscapeParams:
     unknown_weight: float = 8.0
     centre_gaps: int = 1
     noise_clear: int = 1
+    narrow_growth: float = 0.0
+    narrow_extra: float = 10.0
 
     def __post_init__(self) -> None:
         check_numbers(self, non_negative=("margin", "comfort", "detour_range", "field_first",
                                           "map_slack", "carve", "guess_walls", "min_replan",
                                           "check_ahead", "recover_align", "unknown_weight",
-                                          "centre_gaps", "noise_clear"))
+                                          "centre_gaps", "noise_clear", "narrow_growth",
+                                          "narrow_extra"))
         if self.unknown_weight > MAX_UNKNOWN_WEIGHT:  # its cost's levels overflowed beyond
             raise ParameterError(f"parameter unknown_weight must be at most "
                                  f"{MAX_UNKNOWN_WEIGHT:g}, got {self.unknown_weight:g}",

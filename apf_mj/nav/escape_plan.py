@@ -2,17 +2,19 @@
 
 :func:`plan` closes the spots a recovery closed for one plan (a cell, or a disc of cells where
 the robot stalled again), marches (:func:`march`), and opens them again. The march costs
-unknown space as :mod:`apf_mj.nav.unknown` learns it.
+unknown space as :mod:`apf_mj.nav.unknown` learns it. :class:`WayGrowth` tells when the way
+has grown so long that the map should try the gaps its cells shut.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from apf_mj.nav import grid_plan
+from apf_mj.nav import grid_plan, grid_walks
 from apf_mj.nav.escape_params import PLAN_KEEP, PLAN_NEAR, PLAN_ROOM
 from apf_mj.nav.grid_cells import disc_offsets
 from apf_mj.nav.marching import Marcher
@@ -127,3 +129,41 @@ def march(grid: OccupancyGrid, position: np.ndarray, goal: np.ndarray, marcher: 
         # far dearer than it: the whole march, going on from this one.
         cost = grid_plan.travel_costs(grid, goal, marcher=marcher, unknown=unknown)
     return cost
+
+
+def way_blocked(grid: OccupancyGrid, navigation: np.ndarray | None, position: np.ndarray,
+                ahead: float) -> bool:
+    """Whether the way down ``navigation`` from ``position`` crosses a cell blocked since.
+
+    Within ``ahead`` [m] of the way; False with no plan.
+    """
+    if navigation is None:
+        return False
+    here = grid.cell(position)
+    return bool(grid_walks.way_blocked(grid.arrays, navigation, here[0], here[1], ahead))
+
+
+@dataclass
+class WayGrowth:
+    """Whether the way to the goal has grown far past the shortest it was.
+
+    In a maze whose only way on is a gap about as wide as the robot, the cells shut the gap
+    and the plan leads into one dead end after another: each step of the way it finds is
+    longer than the last, and the map never shows "no way" while unknown space is left.
+
+    Attributes:
+        factor: The way grows past this many times the least it was [-]; 0 never.
+        extra: ...and by at least this much [m].
+        least: The least way seen so far [m].
+    """
+
+    factor: float
+    extra: float
+    least: float = math.inf
+
+    def grew(self, way: float) -> bool:
+        """Record the ``way`` [m] from here; whether it has grown as the attributes say."""
+        if way < self.least:
+            self.least = way
+            return False
+        return self.factor > 0 and way > self.factor * self.least and way - self.least > self.extra
