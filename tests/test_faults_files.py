@@ -465,3 +465,19 @@ def test_a_recording_cut_by_a_file_size_limit_says_so(tmp_path):
     assert result.stdout.startswith("reached: empty")
     _one_line_error(result, f"{out}.partial", "the file is too large for the file size limit")
     assert len(salvage(f"{out}.partial").messages) > 0
+
+
+@pytest.mark.parametrize("made", [True, False])
+def test_world_random_count_takes_a_folder_s_path_with_its_slash(tmp_path, capsys, made):
+    # Before: "-o worlds/" with --count was refused as "expected a file, ... a folder's path",
+    # though --count writes a folder and the slash says just that.
+    folder = tmp_path / "worlds"
+    if made:
+        folder.mkdir()
+    argv = ["world", "random", "--size", "8", "--seed", "4", "--count", "2", "-o", f"{folder}/"]
+    assert main(argv) == 0
+    assert sorted(p.name for p in folder.iterdir()) == ["random_4.xml", "random_5.xml"]
+    capsys.readouterr()
+    assert main(["world", "random", "--size", "8", "-o", f"{tmp_path / 'one.xml'}/"]) == 2
+    assert capsys.readouterr().err.rstrip().endswith("a folder's path")
+    assert not (tmp_path / "one.xml").exists()

@@ -12,6 +12,7 @@ from apf_mj.errors import InputError, one_line
 from apf_mj.model import generators
 from apf_mj.model.mjcf import WORLD_SUFFIX, check_world_target
 from apf_mj.nav.params import plain_number, shown_number
+from apf_mj.outputs import names_a_folder
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -50,7 +51,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     random_parser.add_argument("--count", type=common.count, default=None, metavar="N",
                                help="write N worlds (seeds S, S+1, ...) into the folder -o; "
                                     "at most 100000")
-    random_parser.add_argument("-o", "--out", type=common.file_path, required=True, metavar="FILE",
+    random_parser.add_argument("-o", "--out", type=_out_text, required=True, metavar="FILE",
                                help="world file to write (a folder with --count)")
     random_parser.add_argument("--movers", type=common.whole_number, default=0, metavar="N",
                                help="add N movers: cylinders on smooth random curves, or with "
@@ -157,6 +158,17 @@ FILE_SUFFIXES = (WORLD_SUFFIX, ".mcap")
 """What a new folder of ``--count`` worlds may not be named with: the files apf-mj writes."""
 
 
+def _out_text(text: str) -> str:
+    """``-o`` of ``world random`` as given: a path (:func:`common.path`), kept as text.
+
+    A file's path with ``--count`` absent, a folder's with it: whether it ends in a separator
+    (the form of a folder's path, :func:`~apf_mj.outputs.names_a_folder`) is told only once
+    ``--count`` is known, and a :class:`~pathlib.Path` would drop that separator.
+    """
+    common.path(text)
+    return text
+
+
 def execute_random(args: argparse.Namespace) -> int:
     """Write one random world, or ``--count`` of them into a folder."""
     given = {} if args.clearance is None else {"clearance": args.clearance}
@@ -198,8 +210,10 @@ def execute_random(args: argparse.Namespace) -> int:
         what += f", {movers.count} movers at {movers.speed[0]:g}-{movers.speed[1]:g} m/s"
     with common.option("--seed"):
         generators.check_seed(args.seed)
-    out: Path = args.out
+    out = Path(args.out)
     if args.count is None:
+        if names_a_folder(args.out):
+            raise InputError(f"-o: expected a file, got {args.out!r}, a folder's path")
         if out.is_dir():
             raise InputError(f"-o {out}: is a folder (give a file, or use --count)")
         if not out.parent.is_dir():
