@@ -71,32 +71,12 @@ def _settings(settings: Settings | Mapping[str, float] | None, profile: str | No
             raise ParameterError(f"{label}: a Settings holds every value, so profile "
                                  f"{profile!r} would do nothing; give the profile and a mapping "
                                  "of the names to set on top of it, or the Settings alone")
-        return _whole(settings, label)
+        return settings  # each group of its kind: Settings refuses one of another
     base = load_profile(str(profile)) if profile else Settings()
     if settings is not None and not isinstance(settings, Mapping):
         raise ParameterError(f"{label} must be Settings, a mapping of names to numbers or "
                              f"None, not {type(settings).__name__}")
     return base.with_values(dict(settings or {}), text=False)
-
-
-def _whole(settings: Settings, label: str) -> Settings:
-    """``settings``, each of its groups (``apf``, ``heading``, ...) of the group's own kind.
-
-    Raises:
-        ParameterError: A group of another kind (``Settings(apf={"eta": 1})``), naming it;
-            the kernels would fail on it part way with no word of which.
-    """
-    for name, group in settings.groups().items():
-        kind = type(getattr(_DEFAULTS, name))
-        if not isinstance(group, kind):
-            raise ParameterError(f"{label}: Settings.{name} must be {kind.__name__}, not "
-                                 f"{type(group).__name__}; or give the values by name, "
-                                 "{'eta': 1.5}")
-    return settings
-
-
-_DEFAULTS = Settings()
-"""The default of each group of :class:`Settings`, whose kind a group given must be."""
 
 
 def _is_method(name: str) -> bool:

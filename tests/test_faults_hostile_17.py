@@ -56,13 +56,12 @@ def test_a_settings_with_a_group_of_another_kind_is_refused_by_name(group, value
     # ('ApfParams' object has no attribute 'turning_within'), naming no setting.
     import dataclasses
 
-    settings = dataclasses.replace(apf_mj.Settings(), **{group: value})
+    # Since the eighteenth pass Settings refuses it as it is built, before any run
+    # (tests/test_faults_hostile_18.py), as make_controller and controller_for meet it too.
     with pytest.raises(apf_mj.ParameterError) as raised:
-        apf_mj.simulate("empty", settings=settings, config=apf_mj.RunConfig(time_limit=0.1))
+        dataclasses.replace(apf_mj.Settings(), **{group: value})
     expected = type(getattr(apf_mj.Settings(), group)).__name__
-    assert f"settings: Settings.{group} must be {expected}, not {kind}" in str(raised.value)
-    with pytest.raises(apf_mj.ParameterError, match=f"Settings.{group} must be"):
-        apf_mj.simulate_batch(["empty"], settings=[settings])
+    assert f"Settings.{group} must be {expected}, not {kind}" in str(raised.value)
 
 
 def _empty_with(tmp_path, geom: str):

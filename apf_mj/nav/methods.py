@@ -16,7 +16,7 @@ from apf_mj.nav.escape_params import EscapeParams
 from apf_mj.nav.fields import FIELDS, ApfParams
 from apf_mj.nav.moving import TrackedController, TrackedEscape
 from apf_mj.nav.noise import NoiseParams
-from apf_mj.nav.params import field_names, override
+from apf_mj.nav.params import field_names, fits_float, is_number, override, short
 from apf_mj.nav.perception import Outline, View
 from apf_mj.nav.policy import POLICY_PREFIX, PolicyController, is_policy
 from apf_mj.nav.safety import SafetyParams
@@ -109,6 +109,23 @@ class Settings:
     """The names a run gave (:meth:`with_values`: ``--set``, a profile, the API's mapping),
     even at their defaults: each wins over a robot file's setting (:func:`robot_settings`)."""
 
+    def __post_init__(self) -> None:
+        """Refuse a group of another kind (``Settings(apf={"eta": 1})``), naming it.
+
+        The kernels would fail on it part way, with no word of which setting.
+        """
+        for part in dataclasses.fields(self):
+            kind = part.default_factory
+            value = getattr(self, part.name)
+            if isinstance(kind, type) and not isinstance(value, kind):
+                raise ParameterError(f"Settings.{part.name} must be {kind.__name__}, not "
+                                     f"{type(value).__name__}; or give the values by name, "
+                                     "Settings().with_values({'eta': 1.5})")
+        if not isinstance(self.given, frozenset) or not all(isinstance(name, str)
+                                                            for name in self.given):
+            raise ParameterError(f"Settings.given must be a frozenset of setting names, not "
+                                 f"{type(self.given).__name__} {self.given!r}")
+
     def groups(self) -> dict[str, Any]:
         """The parameter dataclasses by field name, in declaration order."""
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
@@ -192,13 +209,66 @@ def controller_for(robot: RobotBody, method: str, settings: Settings | None = No
     as :class:`~apf_mj.model.robot.Robot` has them), and the run loop applies the scan noise
     (``scan_noise``).
     """
-    settings = robot_settings(robot, settings or Settings())
+    check_body(robot)
+    settings = robot_settings(robot, _settings_or_default(settings))
     rays = RayLayout(getattr(robot, "ray_bearings", None), float(getattr(robot, "ray_spacing",
                                                                          0.0)),
                      bool(getattr(robot, "ray_circular", True)))
     controller = make_controller(method, robot.drive, robot.radius, robot.half_width, settings,
                                  robot.outline, rays)
     return fit_to(controller, robot, settings)
+
+
+BODY_PARTS = ("drive", "radius", "half_width", "outline", "max_yaw_rate")
+"""What :func:`controller_for` reads of a robot (:class:`RobotBody`)."""
+
+
+def check_body(robot: object) -> None:
+    """Refuse a ``robot`` that lacks a part of :class:`RobotBody`, naming what it lacks.
+
+    Raises:
+        ParameterError: ``robot must be a Robot (a scenario's .robot), not str: ...``.
+    """
+    missing = [name for name in BODY_PARTS if not hasattr(robot, name)]
+    if missing:
+        raise ParameterError(f"robot must be a Robot (a scenario's .robot), not "
+                             f"{type(robot).__name__}: it has no {', '.join(missing)}")
+    if not is_number(robot.max_yaw_rate) or not robot.max_yaw_rate > 0:  # type: ignore[attr-defined]
+        raise ParameterError(f"robot max_yaw_rate must be a number > 0 (inf for none), got "
+                             f"{robot.max_yaw_rate!r}")  # type: ignore[attr-defined]
+
+
+def _settings_or_default(settings: object) -> Settings:
+    """``settings``, or the defaults for None; anything else is refused by its kind."""
+    if settings is None:
+        return Settings()
+    if not isinstance(settings, Settings):
+        raise ParameterError(f"settings must be Settings or None, not "
+                             f"{type(settings).__name__}; values by name are "
+                             "Settings().with_values({'eta': 1.5})")
+    return settings
+
+
+def _check_parts(drive: object, radius: object, half_width: object, outline: object,
+                 rays: object) -> None:
+    """Refuse parts of a controller of the wrong kind, naming the argument.
+
+    Raises:
+        ParameterError: ``drive`` no :class:`DiffDrive`; ``radius`` or ``half_width`` (unless
+            None) no finite number > 0 [m]; ``outline`` or ``rays`` neither None nor an
+            :class:`Outline` or a :class:`RayLayout`.
+    """
+    if not isinstance(drive, DiffDrive):
+        raise ParameterError(f"drive must be a DiffDrive, not {type(drive).__name__}")
+    for label, value in (("radius", radius), ("half_width", half_width)):
+        if value is None and label == "half_width":
+            continue
+        if not fits_float(value) or not (math.isfinite(value) and value > 0):  # type: ignore[arg-type, operator]
+            raise ParameterError(f"{label} must be a finite number > 0 [m], got {short(value)}")
+    for label, value, kind in (("outline", outline, Outline), ("rays", rays, RayLayout)):
+        if value is not None and not isinstance(value, kind):
+            raise ParameterError(f"{label} must be {kind.__name__} or None, not "
+                                 f"{type(value).__name__}")
 
 
 def settings_now(controller: Controller, settings: Settings) -> Settings:
@@ -282,12 +352,13 @@ def make_controller(
         ParameterError: ``method`` is unknown; the message lists the known ones.
         InputError: ``method`` is a policy that cannot be loaded.
     """
-    settings = settings or Settings()
+    check_method(method)
+    _check_parts(drive, radius, half_width, outline, rays)
+    settings = _settings_or_default(settings)
     grown = settings.body.radius(radius, radius if half_width is None else half_width)
     if is_policy(method):
         from apf_mj.nav.policy_spec import load_policy
 
-        check_method(method)
         return PolicyController(method, settings.apf, drive, grown, settings.heading, outline,
                                 settings.safety, policy=load_policy(method))
     if settings.track.tracks:

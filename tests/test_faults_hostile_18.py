@@ -1,0 +1,83 @@
+"""Hostile input, round eighteen: each one a single line naming what is wrong, and no file left."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+import apf_mj
+from apf_mj.model.resources import builtin_worlds, default_robot
+from apf_mj.nav.drive import DiffDrive
+from apf_mj.nav.methods import Settings, controller_for, make_controller
+
+DRIVE = DiffDrive(0.05, 0.3, 20.0, 40.0)
+
+
+@pytest.fixture(scope="module")
+def case():
+    """The empty world with the diffbot at its start."""
+    return apf_mj.load_scenario(builtin_worlds()["empty"], default_robot())
+
+
+def _refused(call, said: str) -> None:
+    with pytest.raises(apf_mj.ParameterError) as raised:
+        call()
+    assert said in str(raised.value) and "\n" not in str(raised.value)
+
+
+# Before each: AttributeError or TypeError from inside the controller, naming no argument;
+# a NaN, zero or negative radius built a controller that steered on NaN.
+@pytest.mark.parametrize(("arguments", "said"), [
+    ((3, DRIVE, 0.2), "a method is a name, not int 3"),
+    ((None, DRIVE, 0.2), "a method is a name, not NoneType"),
+    (("modified", "diffbot", 0.2), "drive must be a DiffDrive, not str"),
+    (("modified", DRIVE, "0.2"), "radius must be a finite number > 0 [m], got '0.2'"),
+    (("modified", DRIVE, float("nan")), "radius must be a finite number > 0 [m], got nan"),
+    (("modified", DRIVE, 0.0), "radius must be a finite number > 0 [m], got 0.0"),
+    (("modified", DRIVE, 0.2, -0.1), "half_width must be a finite number > 0 [m], got -0.1"),
+    (("modified", DRIVE, 0.2, None, {"eta": 1.0}), "settings must be Settings or None, not dict"),
+    (("modified", DRIVE, 0.2, None, None, "circle"), "outline must be Outline or None, not str"),
+    (("modified", DRIVE, 0.2, None, Settings().with_values({"track": 1}), None, [0.0]),
+     "rays must be RayLayout or None, not list"),
+])
+def test_make_controller_names_the_argument_of_the_wrong_kind(arguments, said):
+    _refused(lambda: make_controller(*arguments), said)
+
+
+def test_make_controller_still_takes_its_defaults():
+    assert make_controller("modified", DRIVE, 0.2).method == "modified"
+
+
+@pytest.mark.parametrize(("robot", "method", "settings", "said"), [
+    ("diffbot", "modified", None, "robot must be a Robot (a scenario's .robot), not str: it has "
+                                  "no drive, radius, half_width, outline, max_yaw_rate"),
+    (None, "modified", None, "not NoneType"),
+    ("case", 5, None, "a method is a name, not int 5"),
+    ("case", "escape", {"eta": 1.0}, "settings must be Settings or None, not dict"),
+    # An empty mapping was falsy, and quietly the defaults.
+    ("case", "escape", {}, "settings must be Settings or None, not dict"),
+])
+def test_controller_for_names_the_argument_of_the_wrong_kind(case, robot, method, settings,
+                                                             said):
+    body = case.robot if robot == "case" else robot
+    _refused(lambda: controller_for(body, method, settings), said)
+
+
+@pytest.mark.parametrize(("group", "value", "kind"), [
+    ("apf", {"eta": 1.0}, "dict"),
+    ("track", 1, "int"),
+    ("safety", None, "NoneType"),
+])
+def test_settings_refuses_a_group_of_another_kind_as_it_is_built(group, value, kind):
+    # Before: built, and a TypeError (unhashable type: 'dict') or "must be called with a
+    # dataclass" from make_controller or controller_for; only apf_mj.simulate checked it.
+    expected = type(getattr(Settings(), group)).__name__
+    _refused(lambda: Settings(**{group: value}), f"Settings.{group} must be {expected}, not {kind}")
+    _refused(lambda: dataclasses.replace(Settings(), **{group: value}), f"Settings.{group}")
+
+
+@pytest.mark.parametrize("given", [["eta"], "eta", frozenset({1})])
+def test_settings_given_is_a_frozenset_of_names(given):
+    # Before: a str or list built, and the next with_values failed with a TypeError.
+    _refused(lambda: Settings(given=given), "Settings.given must be a frozenset of setting names")
