@@ -166,8 +166,14 @@ def test_a_large_random_world_draws_fewer_layouts(monkeypatch, capsys):
     assert generators.RandomWorldParams(size=40).draws == 200
     assert params.draws == 32
     drawn = []
-    monkeypatch.setattr(generators, "shortest_path_length",
-                        lambda *args: drawn.append(1) or float("inf"))
+
+    def length(*args):  # none for the clearance; one for half of it, so the draws go on
+        if args[5] < params.clearance:  # (tests/test_faults_hostile_18.py)
+            return 1.0
+        drawn.append(1)
+        return float("inf")
+
+    monkeypatch.setattr(generators, "shortest_path_length", length)
     monkeypatch.setattr(generators, "floor_plan",
                         lambda *args: (generators.np.zeros((3, 3), bool), None))
     with pytest.raises(InputError, match="in 32 draws from seed 0"):

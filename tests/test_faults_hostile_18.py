@@ -81,3 +81,31 @@ def test_settings_refuses_a_group_of_another_kind_as_it_is_built(group, value, k
 def test_settings_given_is_a_frozenset_of_names(given):
     # Before: a str or list built, and the next with_values failed with a TypeError.
     _refused(lambda: Settings(given=given), "Settings.given must be a frozenset of setting names")
+
+
+def test_a_random_world_that_cannot_be_built_is_given_up_after_ten_layouts(tmp_path, capsys,
+                                                                           monkeypatch):
+    from apf_mj.cli.main import main
+    from apf_mj.model import generators
+
+    # Before: all 200 layouts of a 40 m world were drawn, some 4 minutes, before the error;
+    # none of them had a free path even for a disc of half the radius asked.
+    drawn = []
+    draw = generators._draw
+    monkeypatch.setattr(generators, "_draw", lambda *args: drawn.append(1) or draw(*args))
+    out = tmp_path / "w.xml"
+    assert main(["world", "random", "--size", "40", "--density", "0.4", "--clearance", "1.9",
+                 "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "gave up on a free path for a disc of radius 1.9 m at obstacle density 0.4: none of " \
+           "the first 10 layouts from seed 0 had one even for a disc of radius 0.95 m" in err
+    assert len(drawn) == generators.HOPELESS_DRAWS and not out.exists()
+
+
+def test_a_random_world_found_after_the_first_ten_layouts_is_built_as_before(tmp_path):
+    from apf_mj.model import generators
+
+    # Seed 7 at density 0.4 has its free path on the 28th layout; its first ten came near.
+    params = generators.RandomWorldParams(density=0.4)
+    obstacles, length = generators.generate(7, params)
+    assert round(length, 2) == 27.51 and len(obstacles) > 0

@@ -47,13 +47,18 @@ def floor_plan(obstacles: Sequence[Obstacle], lower: np.ndarray, upper: np.ndarr
 
 
 def shortest_path_length(occupied: np.ndarray, origin: np.ndarray, resolution: float,
-                         start: np.ndarray, goal: np.ndarray, radius: float) -> float:
+                         start: np.ndarray, goal: np.ndarray, radius: float,
+                         clearance: np.ndarray | None = None) -> float:
     """Length of the shortest path for a disc of ``radius`` [m] from ``start`` to ``goal``.
+
+    ``clearance`` is :func:`clearance_map` of ``occupied``, where the caller has it already
+    (to ask again for another radius); it is worked out if not given.
 
     Returns:
         The length [m]; inf when no path exists.
     """
-    clearance = _clearance(occupied, resolution)
+    if clearance is None:
+        clearance = clearance_map(occupied, resolution)
     blocked = clearance <= radius
     cell = lambda p: tuple(np.floor((np.asarray(p) - origin) / resolution).astype(int))  # noqa: E731
     gi, gj = cell(goal)
@@ -73,7 +78,7 @@ def shortest_path_length(occupied: np.ndarray, origin: np.ndarray, resolution: f
     return float(distance[si, sj]) + 0.5 * resolution
 
 
-def _clearance(occupied: np.ndarray, resolution: float) -> np.ndarray:
+def clearance_map(occupied: np.ndarray, resolution: float) -> np.ndarray:
     """Distance from every cell centre to the nearest occupied cell [m] (inf if none)."""
     if not occupied.any():
         return np.full(occupied.shape, np.inf)

@@ -17,7 +17,7 @@ import numpy as np
 from tqdm import tqdm
 
 from apf_mj.errors import InputError, ParameterError
-from apf_mj.model.floorplan import floor_plan, shortest_path_length
+from apf_mj.model.floorplan import clearance_map, floor_plan, shortest_path_length
 from apf_mj.model.mjcf import (
     check_world_target,
     goal_site,
@@ -48,6 +48,16 @@ MAX_DRAWN_CELLS = 200 * round(40.0 / RESOLUTION) ** 2
 
 A larger world gets fewer draws (a 100 m one 32): each is seconds there, and 200 draws that
 find no free path (``--density 0.4 --clearance 1.9``) would be some 20 minutes of them."""
+
+HOPELESS_DRAWS = 10
+"""Draws after which a request is given up as one that cannot be built, if none of them had a
+free path even for a disc of :data:`HOPELESS_SHARE` the clearance (``--size 40 --density 0.4
+--clearance 1.9``: the widest is a tenth of it, and 200 draws were minutes). A seed that builds
+has a layout that comes near well before: the widest disc of a failed draw at density 0.4 is
+0.4 to 1 of the clearance. The draws are the same, so every seed that builds builds as before."""
+HOPELESS_SHARE = 0.5
+"""Share of the clearance a layout of the first :data:`HOPELESS_DRAWS` must have a free path
+for, or the request is given up [-]."""
 
 
 @dataclass(frozen=True)
@@ -178,6 +188,7 @@ def generate(seed: int, params: RandomWorldParams) -> tuple[list[Obstacle], floa
     rng = np.random.default_rng(seed)
     start, goal = np.array(params.start[:2]), np.array(params.goal)
     half = 0.5 * params.size
+    near = False  # whether a layout had a free path for a disc of HOPELESS_SHARE the radius
     lines = not sys.stderr.isatty()  # a terminal gets the bar, a log its lines
     say_at = monotonic() + PROGRESS_DELAY
     for drawn in tqdm(range(params.draws), desc=f"layouts of seed {seed}", unit="layout",
@@ -195,10 +206,22 @@ def generate(seed: int, params: RandomWorldParams) -> tuple[list[Obstacle], floa
         # The world's edge is a wall for the guarantee, though the floor goes on.
         occupied[[0, -1], :] = True
         occupied[:, [0, -1]] = True
+        clearance = clearance_map(occupied, RESOLUTION)
         length = shortest_path_length(occupied, origin, RESOLUTION, start, goal,
-                                      params.clearance)
+                                      params.clearance, clearance)
         if math.isfinite(length):
             return obstacles, length
+        if not near and drawn < HOPELESS_DRAWS:
+            near = math.isfinite(shortest_path_length(occupied, origin, RESOLUTION, start, goal,
+                                                      HOPELESS_SHARE * params.clearance,
+                                                      clearance))
+            if not near and drawn + 1 == HOPELESS_DRAWS < params.draws:
+                raise InputError(
+                    f"gave up on a free path for a disc of radius {params.clearance:g} m at "
+                    f"obstacle density {params.density:g}: none of the first {HOPELESS_DRAWS} "
+                    f"layouts from seed {seed} had one even for a disc of radius "
+                    f"{HOPELESS_SHARE * params.clearance:g} m; lower the density or the "
+                    "clearance")
     raise InputError(f"no layout at obstacle density {params.density:g} has a free path for a "
                      f"disc of radius {params.clearance:g} m in {params.draws} draws from "
                      f"seed {seed}; lower the density or the clearance, or try another seed")
