@@ -109,3 +109,30 @@ def test_a_random_world_found_after_the_first_ten_layouts_is_built_as_before(tmp
     params = generators.RandomWorldParams(density=0.4)
     obstacles, length = generators.generate(7, params)
     assert round(length, 2) == 27.51 and len(obstacles) > 0
+
+
+@pytest.mark.parametrize(("options", "said"), [
+    # Before: 200 cylinders of 0.25-0.5 m on the 4 x 4 m a 6 m world's movers run through.
+    (["--size", "6", "--movers", "200"], "200 movers do not fit a 6 m world: its 16 m2 of floor "
+                                         "hold at most 13, whose discs of 0.25-0.5 m radius"),
+    (["--size", "6", "--movers", "14"], "hold at most 13"),
+    # Before: 200 people in an 8 m maze.
+    (["--layout", "maze", "--size", "8", "--movers", "200"],
+     "200 movers do not fit this 8 m maze: its 51 m2 of floor hold at most 103, whose discs of "
+     "0.25 m radius cover 0.4 of it"),
+])
+def test_movers_that_do_not_fit_the_floor_are_refused(tmp_path, capsys, options, said):
+    from apf_mj.cli.main import main
+
+    out = tmp_path / "w.xml"
+    assert main(["world", "random", *options, "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert said in err and len(err.strip().splitlines()) == 1 and not out.exists()
+
+
+def test_as_many_movers_as_fit_still_build(tmp_path, capsys):
+    from apf_mj.cli.main import main
+
+    out = tmp_path / "w.xml"
+    assert main(["world", "random", "--size", "6", "--movers", "13", "-o", str(out)]) == 0
+    assert out.read_text().count('"apf_mj:mover:') == 13

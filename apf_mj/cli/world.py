@@ -54,7 +54,8 @@ def register(commands: argparse._SubParsersAction) -> None:
                                help="world file to write (a folder with --count)")
     random_parser.add_argument("--movers", type=common.whole_number, default=0, metavar="N",
                                help="add N movers: cylinders on smooth random curves, or with "
-                                    "--layout people walking between rooms (default: 0)")
+                                    "--layout people walking between rooms; at most 200, and "
+                                    "as many as cover 0.4 of the floor (default: 0)")
     random_parser.add_argument("--mover-speed", type=speed_range, default=None,
                                metavar="LO-HI",
                                help="the movers' speeds are drawn from LO to HI [m/s], or all "

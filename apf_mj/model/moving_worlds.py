@@ -259,6 +259,35 @@ def dynabarn(seed: int, compact: bool = False) -> tuple[str, int]:
     return world_document(f"dynabarn_{seed:04d}", comment, 15.0, sites, [], movers), count
 
 
+MAX_MOVER_SHARE = 0.4
+"""Most of the floor a world's movers may cover, their discs counted at their mean size [-]:
+the share the densest random world's obstacles cover (``--density 0.4``)."""
+
+
+def check_room(count: int, radius: tuple[float, float], area: float, where: str) -> None:
+    """Refuse more movers than ``area`` holds: discs of a radius drawn in ``radius`` [m].
+
+    ``area`` is the floor they run through [m2]; their discs, at their mean area, may cover
+    :data:`MAX_MOVER_SHARE` of it. ``where`` names the world in the message.
+
+    Raises:
+        ParameterError: Too many (``count``), naming how many fit.
+    """
+    lo, hi = radius
+    disc = math.pi * (lo * lo + lo * hi + hi * hi) / 3.0  # the mean area of a uniform radius
+    most = int(MAX_MOVER_SHARE * area / disc)
+    if count > most:
+        sizes = f"{lo:g}" if lo == hi else f"{lo:g}-{hi:g}"
+        raise ParameterError(f"{count} movers do not fit {where}: its {area:.0f} m2 of floor "
+                             f"hold at most {most}, whose discs of {sizes} m radius cover "
+                             f"{MAX_MOVER_SHARE:g} of it; ask for fewer, or a larger world",
+                             "count")
+
+
+CURVE_RADIUS = (0.25, 0.5)
+"""Radii of the cylinders :func:`scattered_with_movers` adds [m]."""
+
+
 def scattered_with_movers(seed: int, params: object, movers: MoverParams) -> tuple[str, float]:
     """A random world of boxes and cylinders (:mod:`apf_mj.model.generators`) with movers.
 
@@ -268,10 +297,12 @@ def scattered_with_movers(seed: int, params: object, movers: MoverParams) -> tup
     from apf_mj.model import generators
 
     assert isinstance(params, generators.RandomWorldParams)
-    obstacles, length = generators.generate(seed, params)
     half = 0.5 * params.size - 1.0
+    check_room(movers.count, CURVE_RADIUS, (2 * half) ** 2, f"a {params.size:g} m world")
+    obstacles, length = generators.generate(seed, params)
     rng = np.random.default_rng([seed, 31])
-    elements = curve_movers(rng, movers, (-half, -half), (half, half), params.start)
+    elements = curve_movers(rng, movers, (-half, -half), (half, half), params.start,
+                            CURVE_RADIUS)
     about = _about(movers, "cylinders on smooth closed random curves")
     return generators.world_xml(seed, params, obstacles, length, elements, about), length
 
@@ -292,6 +323,9 @@ def indoor_with_people(seed: int, params: object, movers: MoverParams) -> tuple[
                                   indoor.RESOLUTION, [indoor.RAY_HEIGHT])
     occupied[[0, -1], :] = True
     occupied[:, [0, -1]] = True
+    check_room(movers.count, (PERSON_RADIUS, PERSON_RADIUS),
+               float(np.count_nonzero(~occupied)) * indoor.RESOLUTION ** 2,
+               f"this {params.size:g} m {params.layout}")
     rng = np.random.default_rng([seed, 31])
     elements = people(rng, movers, world.plan.anchors, indoor._distance(occupied), origin,
                       indoor.RESOLUTION, world.start)
