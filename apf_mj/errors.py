@@ -51,6 +51,17 @@ def one_line(text: str) -> str:
     return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
+def counted(count: int | None, noun: str) -> str:
+    """``count`` of ``noun`` in words: ``1 chunk``, ``2 chunks``, ``0 chunks``.
+
+    None is ``an unknown number of chunks``. What apf-mj says of a count of things goes
+    through here, so that one is never ``1 chunks``.
+    """
+    if count is None:
+        return f"an unknown number of {noun}s"
+    return f"{count} {noun}{'' if count == 1 else 's'}"
+
+
 class ApfMjError(Exception):
     """Base class of every error apf_mj raises on purpose."""
 

@@ -136,3 +136,34 @@ def test_as_many_movers_as_fit_still_build(tmp_path, capsys):
     out = tmp_path / "w.xml"
     assert main(["world", "random", "--size", "6", "--movers", "13", "-o", str(out)]) == 0
     assert out.read_text().count('"apf_mj:mover:') == 13
+
+
+@pytest.mark.parametrize(("count", "said"), [(0, "0 chunks"), (1, "1 chunk"), (2, "2 chunks"),
+                                             (None, "an unknown number of chunks")])
+def test_a_count_is_said_in_words(count, said):
+    from apf_mj.errors import counted
+
+    assert counted(count, "chunk") == said
+
+
+def test_info_and_recover_of_one_chunk_say_it_in_the_singular(tmp_path, capsys):
+    from apf_mj.cli.main import main
+    from apf_mj.record.reader import salvage
+
+    # Before: "TORN: salvaged 1 complete chunks (the file ends in a cut record or before its
+    # summary (torn))" and "2 messages on 1 topics".
+    whole = tmp_path / "whole.mcap"
+    main(["run", "--world", "empty", "--time-limit", "0.5", "--out", str(whole)])  # a timeout
+    assert whole.exists()
+    capsys.readouterr()
+    data = whole.read_bytes()
+    torn = tmp_path / "torn.mcap"
+    for cut in range(64, len(data)):  # the shortest cut that keeps one chunk
+        torn.write_bytes(data[:cut])
+        if salvage(torn).chunks == 1:
+            break
+    assert main(["info", str(torn)]) == 0
+    out = capsys.readouterr().out
+    assert "TORN: salvaged 1 complete chunk; the file ends in a cut record" in out
+    assert main(["recover", str(torn), str(tmp_path / "back.mcap")]) == 0
+    assert "salvaged 1 complete chunk)" in capsys.readouterr().out

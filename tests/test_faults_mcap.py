@@ -215,7 +215,7 @@ def test_channels_defined_in_a_lost_chunk_come_back_from_their_copies(recording,
     assert found.orphans == 0 and found.messages_dropped == counts[1]
     assert len(found.messages) == sum(counts[:-1]) - counts[1]
     assert main(["recover", str(source), str(fixed)]) == 0
-    assert f"dropped 1 chunks and {counts[1]} messages" in capsys.readouterr().out
+    assert f"dropped 1 chunk and {counts[1]} messages" in capsys.readouterr().out
     with fixed.open("rb") as f:
         reader = make_reader(f)
         kept = sum(1 for _ in reader.iter_messages())

@@ -6,7 +6,7 @@ import argparse
 import json
 
 from apf_mj.cli import common
-from apf_mj.errors import one_line
+from apf_mj.errors import counted, one_line
 
 FLEET_STATE = "apf_mj.FleetState"
 """The schema of each robot's state in a recording of several robots."""
@@ -33,8 +33,8 @@ def execute(args: argparse.Namespace) -> int:
         print(json.dumps(info.to_dict()))
         return 0
     state = "complete" if info.complete else (
-        f"{'DAMAGED' if info.damage else 'TORN'}: salvaged {info.salvaged_chunks} complete "
-        f"chunks ({info.reason})")
+        f"{'DAMAGED' if info.damage else 'TORN'}: salvaged "
+        f"{counted(info.salvaged_chunks, 'complete chunk')}; {info.reason}")
     lines = [f"{one_line(str(info.path))}: {state}",
              f"  duration  {info.duration:.2f} s ({info.start:.3f} to {info.end:.3f} s sim time)",
              "  topics"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from apf_mj.cli import common
-from apf_mj.errors import one_line
+from apf_mj.errors import counted, one_line
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -29,14 +29,13 @@ def execute(args: argparse.Namespace) -> int:
 
     check_recording_name(args.target, "recovered file")
     found = recover(args.source, args.target, args.force)
+    salvaged = counted(found.chunks, "complete chunk")
     state = "was complete" if found.complete else (
-        f"was torn; salvaged {found.chunks} complete chunks" if not found.damaged else
-        f"was damaged; salvaged {found.chunks} complete chunks, dropped "
-        f"{found.chunks_dropped} chunks and "
-        f"{'an unknown number of' if found.messages_dropped is None else found.messages_dropped}"
-        " messages")
+        f"was torn; salvaged {salvaged}" if not found.damaged else
+        f"was damaged; salvaged {salvaged}, dropped {counted(found.chunks_dropped, 'chunk')} "
+        f"and {counted(found.messages_dropped, 'message')}")
     if found.orphans:
         state += f"; {orphans_dropped(found.orphans)}"
-    print(f"{one_line(str(args.target))}: {len(found.messages)} messages on "
-          f"{len(found.channels)} topics ({one_line(str(args.source))} {state})")
+    print(f"{one_line(str(args.target))}: {counted(len(found.messages), 'message')} on "
+          f"{counted(len(found.channels), 'topic')} ({one_line(str(args.source))} {state})")
     return 0

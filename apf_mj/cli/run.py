@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 
 from apf_mj import stops
 from apf_mj.cli import common
-from apf_mj.errors import InputError, one_line
+from apf_mj.errors import InputError, counted, one_line
 from apf_mj.model.resources import builtin_worlds
 from apf_mj.nav.drive import HeadingParams
 from apf_mj.nav.escape_params import EscapeParams
@@ -417,8 +417,8 @@ def report_video(camera: CameraRecorder | None, video: VideoFile | None) -> int 
         print(f"apf-mj: error: {one_line(camera.failure)}", file=sys.stderr)
         return common.EXIT_WRITE_FAILED
     if video is not None:
-        frames = f"{video.frames} frame{'' if video.frames == 1 else 's'}"
-        print(f"apf-mj: video {one_line(str(video.path))}: {frames} ({video.codec})",
+        print(f"apf-mj: video {one_line(str(video.path))}: {counted(video.frames, 'frame')} "
+              f"({video.codec})",
               file=sys.stderr)
     return None
 

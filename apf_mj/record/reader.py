@@ -20,7 +20,7 @@ from pathlib import Path
 from mcap.records import Channel, Message, Schema
 from mcap.writer import CompressionType, Writer
 
-from apf_mj.errors import InputError
+from apf_mj.errors import InputError, counted
 from apf_mj.outputs import OutputFile, WriteFailed, write_reason
 from apf_mj.record.scan import MAGIC, Scan, scan
 from apf_mj.record.source import Source
@@ -192,8 +192,8 @@ def _reason(found: Scan) -> str:
 
 def orphans_dropped(count: int) -> str:
     """What is said of ``count`` messages dropped for want of their channel's definition."""
-    return (f"{count} messages of intact chunks dropped: their channels were defined only in "
-            "a lost chunk")
+    return (f"{counted(count, 'message')} of intact chunks dropped: their channels were "
+            "defined only in a lost chunk")
 
 
 def salvage(path: Path | str, keep_data: bool = True) -> Salvage:
