@@ -167,3 +167,56 @@ def test_info_and_recover_of_one_chunk_say_it_in_the_singular(tmp_path, capsys):
     assert "TORN: salvaged 1 complete chunk; the file ends in a cut record" in out
     assert main(["recover", str(torn), str(tmp_path / "back.mcap")]) == 0
     assert "salvaged 1 complete chunk)" in capsys.readouterr().out
+
+
+_RING = '''      <replicate count="36" euler="0 0 0.17453292519943295" sep="_">
+        <site name="ray" class="ray" pos="0 0 0.15" zaxis="1 0 0"/>
+      </replicate>
+'''
+
+
+def _diffbot_with(tmp_path, change) -> str:
+    """The shipped diffbot, its text changed by ``change``, written in ``tmp_path``."""
+    text = default_robot().read_text()
+    assert _RING in text
+    robot = tmp_path / "robot.xml"
+    robot.write_text(change(text))
+    return str(robot)
+
+
+@pytest.mark.parametrize(("change", "said"), [
+    # Before: each ran, on a scan of the floor (rays down) or of nothing (up), or of rays
+    # that swept round the wheel as it turned: stuck or a timeout, with no word of why.
+    (lambda t: t.replace('zaxis="1 0 0"/>\n      </replicate>', 'zaxis="0 0 -1"/>\n'
+                         '      </replicate>'),
+     "robot rangefinder 'ray_00' points 90 degrees below level, more than the 5 degrees"),
+    (lambda t: t.replace('<rangefinder name="ray" site="ray" cutoff="5"/>',
+                         '<rangefinder name="ray" site="ray" cutoff="5"/>'
+                         '<rangefinder name="up" site="laser"/>'),
+     "robot rangefinder 'up' points 90 degrees above level"),
+    (lambda t: t.replace(_RING, "").replace(
+        '<geom name="left_wheel" class="wheel"/>',
+        '<geom name="left_wheel" class="wheel"/>' + _RING),
+     "robot rangefinder 'ray_00' is on body 'left_wheel', which moves on its joint"),
+])
+def test_rays_that_do_not_lie_level_on_the_chassis_are_refused(tmp_path, capsys, change,
+                                                               said):
+    from apf_mj.cli.main import main
+
+    robot = _diffbot_with(tmp_path, change)
+    assert main(["run", "--world", "empty", "--robot", robot, "--time-limit", "0.1",
+                 "--no-record"]) == 2
+    err = capsys.readouterr().err
+    assert said in err and len(err.strip().splitlines()) == 1
+
+
+def test_rays_tilted_a_little_or_on_a_fixed_body_still_load(tmp_path):
+    from apf_mj.model.world import load_scenario
+
+    # 3 degrees down, on a body welded to the chassis (no joint).
+    tilted = _diffbot_with(tmp_path, lambda t: t.replace(_RING, "").replace(
+        '<site name="laser"', '<body name="mast_top" pos="0 0 0.15">'
+        + _RING.replace('pos="0 0 0.15" zaxis="1 0 0"', 'pos="0 0 0" zaxis="1 0 -0.0524"')
+        + '</body><site name="laser"'))
+    case = load_scenario(builtin_worlds()["empty"], tilted)
+    assert case.robot.ray_count == 36

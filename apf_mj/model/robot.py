@@ -6,7 +6,8 @@ A robot file (``models/diffbot/diffbot.xml`` is the reference) provides:
 - velocity actuators ``left_wheel`` and ``right_wheel`` with a ``ctrlrange`` [rad/s], each on a
   hinge joint whose body carries the wheel geom (its radius is the wheel radius);
 - a non-colliding geom ``footprint`` (a cylinder, or a box), the outline used for clearance;
-- ``rangefinder`` sensors on sites of the robot, horizontal;
+- ``rangefinder`` sensors on sites of the robot, level, fixed to the chassis
+  (:mod:`apf_mj.model.ray_mounts`);
 - a custom numeric ``wheel_accel_limit`` [rad/s^2];
 - optionally a custom numeric ``max_yaw_rate``, the robot's own yaw-rate limit [rad/s];
 - optionally custom numerics named for :class:`~apf_mj.nav.noise.NoiseParams`' fields
@@ -26,6 +27,7 @@ import mujoco
 import numpy as np
 
 from apf_mj.errors import ModelError, ParameterError, did_you_mean
+from apf_mj.model.ray_mounts import check_ray_mounts
 from apf_mj.nav.drive import DiffDrive
 from apf_mj.nav.jit import kernel
 from apf_mj.nav.noise import NoiseParams
@@ -213,6 +215,7 @@ class Robot:
         sites = np.array([int(model.sensor_objid[s]) for s in sensors])
         axes = np.array([in_base(data.site_xpos[s] + data.site_xmat[s].reshape(3, 3)[:, 2])
                          - in_base(data.site_xpos[s]) for s in sites])
+        check_ray_mounts(model, sensors, body, axes, prefix)
         bearings = np.arctan2(axes[:, 1], axes[:, 0])
         order = np.argsort(bearings, kind="stable")
         bearings = bearings[order]
