@@ -220,3 +220,25 @@ def test_rays_tilted_a_little_or_on_a_fixed_body_still_load(tmp_path):
         + '</body><site name="laser"'))
     case = load_scenario(builtin_worlds()["empty"], tilted)
     assert case.robot.ray_count == 36
+
+
+@pytest.mark.parametrize(("name", "meant"), [
+    # Before: "unknown parameter 'apf.eta' (did you mean 'safety'?)"; 'apf/eta' none at all.
+    ("apf.eta", "eta"), ("apf/eta", "eta"), ("foo.eta", "eta"),
+    ("heading:cruise_speed", "cruise_speed"),
+])
+def test_a_setting_with_a_group_before_it_is_meant_as_the_name_alone(tmp_path, capsys, name,
+                                                                     meant):
+    from apf_mj.cli.main import main
+
+    assert main(["run", "--world", "empty", "--set", f"{name}=1.5", "--no-record"]) == 2
+    err = capsys.readouterr().err
+    assert f"unknown parameter {name!r} (parameters are named without a group: did you mean " \
+           f"{meant!r}?)" in err and len(err.strip().splitlines()) == 1
+    with pytest.raises(apf_mj.ParameterError, match="named without a group"):
+        Settings().with_values({name: 1.5}, text=False)
+
+
+def test_a_setting_in_another_case_is_still_suggested():
+    with pytest.raises(apf_mj.ParameterError, match=r"'ETA' \(did you mean 'eta'\?\)"):
+        Settings().with_values({"ETA": 1.5})

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
+import re
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any, TypeVar
 
@@ -39,7 +40,7 @@ def override(instances: Sequence[Any], values: Mapping[str, str | float],
     changes: list[dict[str, float]] = [{} for _ in instances]
     for name, raw in values.items():
         if name not in owners:
-            raise ParameterError(f"unknown parameter {name!r}{did_you_mean(name, owners, True)}"
+            raise ParameterError(f"unknown parameter {name!r}{_meant(name, owners)}"
                                  f"; known: {', '.join(owners)}")
         current = getattr(instances[owners[name]], name)
         kind = "a whole number" if isinstance(current, int) else "a number"
@@ -63,6 +64,19 @@ def override(instances: Sequence[Any], values: Mapping[str, str | float],
         changes[owners[name]][name] = value
     return [dataclasses.replace(instance, **change) if change else instance
             for instance, change in zip(instances, changes, strict=True)]
+
+
+def _meant(name: object, known: Iterable[str]) -> str:
+    """What an unknown parameter ``name`` was likely meant as, for its error.
+
+    A name with a group before it (``apf.eta``, ``heading/cruise_speed``, ``foo.eta``) was
+    meant as the name alone, if that is a parameter: parameters are named without their group
+    (``eta``); else the nearest of ``known`` (:func:`~apf_mj.errors.did_you_mean`).
+    """
+    last = re.split(r"[./:]", str(name).strip())[-1]
+    if last != str(name).strip() and last in set(known):
+        return f" (parameters are named without a group: did you mean {last!r}?)"
+    return did_you_mean(name, known, True)
 
 
 PLAIN = "a number is typed in ASCII digits, without '_'"
