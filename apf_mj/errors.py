@@ -52,14 +52,15 @@ def one_line(text: str) -> str:
 
 
 def counted(count: int | None, noun: str) -> str:
-    """``count`` of ``noun`` in words: ``1 chunk``, ``2 chunks``, ``0 chunks``.
+    """``count`` of ``noun`` in words: ``1 chunk``, ``2 chunks``, ``0 chunks``, ``2 boxes``.
 
     None is ``an unknown number of chunks``. What apf-mj says of a count of things goes
     through here, so that one is never ``1 chunks``.
     """
+    many = noun + ("es" if noun.endswith(("s", "x", "ch", "sh")) else "s")  # boxes
     if count is None:
-        return f"an unknown number of {noun}s"
-    return f"{count} {noun}{'' if count == 1 else 's'}"
+        return f"an unknown number of {many}"
+    return f"{count} {noun if count == 1 else many}"
 
 
 class ApfMjError(Exception):

@@ -242,3 +242,28 @@ def test_a_setting_with_a_group_before_it_is_meant_as_the_name_alone(tmp_path, c
 def test_a_setting_in_another_case_is_still_suggested():
     with pytest.raises(apf_mj.ParameterError, match=r"'ETA' \(did you mean 'eta'\?\)"):
         Settings().with_values({"ETA": 1.5})
+
+
+def test_a_count_of_boxes_is_said_as_boxes():
+    from apf_mj.errors import counted
+
+    assert counted(1, "wall box") == "1 wall box" and counted(3, "wall box") == "3 wall boxes"
+
+
+def test_one_world_of_a_count_and_one_wall_box_are_said_in_the_singular(tmp_path, capsys):
+    from apf_mj.cli.main import main
+
+    # Before: "1 worlds, seeds 0..0" and "1 wall boxes from ...".
+    assert main(["world", "random", "--count", "1", "--size", "6", "-o",
+                 str(tmp_path / "one")]) == 0
+    assert "one: 1 world, seed 0, density 0.1" in capsys.readouterr().out
+    image = tmp_path / "m.pgm"
+    cells = bytearray(b"\xfe" * 40 * 40)
+    cells[20 * 40:20 * 40 + 20] = b"\x00" * 20  # one wall, half across
+    image.write_bytes(b"P5\n40 40\n255\n" + bytes(cells))
+    source = tmp_path / "m.yaml"
+    source.write_text("image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\n"
+                      "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    assert main(["world", "import-map", str(source), "-o", str(tmp_path / "m.xml"),
+                 "--start", "0.5,0.5,0", "--goal", "1.5,1.5"]) == 0
+    assert ": 1 wall box from " in capsys.readouterr().out

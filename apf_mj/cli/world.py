@@ -8,7 +8,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from apf_mj.cli import common, world_fleet
-from apf_mj.errors import InputError, one_line
+from apf_mj.errors import InputError, counted, one_line
 from apf_mj.model import generators
 from apf_mj.model.mjcf import WORLD_SUFFIX, check_world_target
 from apf_mj.nav.params import plain_number, shown_number
@@ -232,8 +232,9 @@ def execute_random(args: argparse.Namespace) -> int:
         raise InputError(f"-o {out}: cannot be created ({exc.strerror})") from None
     for seed in seeds:
         write(target(seed), seed)
-    print(f"{one_line(str(out))}: {args.count} worlds, seeds "
-          f"{args.seed}..{args.seed + args.count - 1}, {what}")
+    seeds_said = f"seed {args.seed}" if args.count == 1 else \
+        f"seeds {args.seed}..{args.seed + args.count - 1}"
+    print(f"{one_line(str(out))}: {counted(args.count, 'world')}, {seeds_said}, {what}")
     return 0
 
 
@@ -253,7 +254,7 @@ def execute_import_sdf(args: argparse.Namespace) -> int:
     start = None if args.start is None else (args.start.x, args.start.y, args.start.yaw)
     with common.given_poses():
         conversion = convert(args.source, args.out, start, args.goal, args.force)
-    print(f"{one_line(str(args.out))}: {len(conversion.shapes)} obstacles from "
+    print(f"{one_line(str(args.out))}: {counted(len(conversion.shapes), 'obstacle')} from "
           f"{one_line(str(args.source))}"
           + ("" if conversion.floor else " (no ground plane found; a floor was added)"))
     for line in conversion.skipped:
@@ -274,7 +275,7 @@ def execute_import_map(args: argparse.Namespace) -> int:
         params = MapImportParams(**given)
     start = (args.start.x, args.start.y, args.start.yaw)
     result = convert(args.source, args.out, start, args.goal, params, args.force)
-    print(f"{one_line(str(args.out))}: {result.boxes} wall boxes from "
+    print(f"{one_line(str(args.out))}: {counted(result.boxes, 'wall box')} from "
           f"{one_line(str(args.source))} ({result.shape[0]} x "
           f"{result.shape[1]} cells of {result.resolution:g} m), free path {result.length:.2f} m")
     return 0
