@@ -267,3 +267,14 @@ def test_one_world_of_a_count_and_one_wall_box_are_said_in_the_singular(tmp_path
     assert main(["world", "import-map", str(source), "-o", str(tmp_path / "m.xml"),
                  "--start", "0.5,0.5,0", "--goal", "1.5,1.5"]) == 0
     assert ": 1 wall box from " in capsys.readouterr().out
+
+
+def test_a_grid_setting_with_a_group_before_it_is_meant_as_the_name_alone(tmp_path, capsys):
+    from apf_mj.cli.main import main
+
+    # Before: "--grid 'apf.eta=1': unknown parameter 'apf.eta'; did you mean 'safety'?".
+    assert main(["sweep", "--suite", "basic", "--grid", "apf.eta=1,2", "--jobs", "1",
+                 "--out", str(tmp_path / "s")]) == 2
+    assert "unknown parameter 'apf.eta'; parameters are named without a group: did you mean " \
+           "'eta'?" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()

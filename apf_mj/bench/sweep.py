@@ -19,10 +19,10 @@ from typing import Any
 import numpy as np
 
 from apf_mj.bench import jobs
-from apf_mj.errors import InputError, ParameterError, did_you_mean
+from apf_mj.errors import InputError, ParameterError
 from apf_mj.model.world import Pose2D, load_scenario
 from apf_mj.nav.methods import Settings, check_method, robot_settings
-from apf_mj.nav.params import is_number, plain_number, shown_number
+from apf_mj.nav.params import is_number, meant_as, plain_number, shown_number
 from apf_mj.sim.config import RunConfig
 
 MAX_RUNS = 1_000_000
@@ -57,7 +57,7 @@ class Grid:
                 raise InputError(f"{text!r}: expected NAME=V1,V2,...")
             if name not in known:
                 raise InputError(f"{text!r}: unknown parameter {name!r}"
-                                 f"{did_you_mean(name, known)}")
+                                 f"{meant_as(name, known, False)}")
             if name in dict(axes):
                 raise InputError(f"{text!r}: {name} is swept twice")
             try:

@@ -40,7 +40,7 @@ def override(instances: Sequence[Any], values: Mapping[str, str | float],
     changes: list[dict[str, float]] = [{} for _ in instances]
     for name, raw in values.items():
         if name not in owners:
-            raise ParameterError(f"unknown parameter {name!r}{_meant(name, owners)}"
+            raise ParameterError(f"unknown parameter {name!r}{meant_as(name, owners)}"
                                  f"; known: {', '.join(owners)}")
         current = getattr(instances[owners[name]], name)
         kind = "a whole number" if isinstance(current, int) else "a number"
@@ -66,17 +66,19 @@ def override(instances: Sequence[Any], values: Mapping[str, str | float],
             for instance, change in zip(instances, changes, strict=True)]
 
 
-def _meant(name: object, known: Iterable[str]) -> str:
+def meant_as(name: object, known: Iterable[str], aside: bool = True) -> str:
     """What an unknown parameter ``name`` was likely meant as, for its error.
 
     A name with a group before it (``apf.eta``, ``heading/cruise_speed``, ``foo.eta``) was
     meant as the name alone, if that is a parameter: parameters are named without their group
-    (``eta``); else the nearest of ``known`` (:func:`~apf_mj.errors.did_you_mean`).
+    (``eta``); else the nearest of ``known``. Said as :func:`~apf_mj.errors.did_you_mean`
+    says it, ``aside`` or not.
     """
     last = re.split(r"[./:]", str(name).strip())[-1]
     if last != str(name).strip() and last in set(known):
-        return f" (parameters are named without a group: did you mean {last!r}?)"
-    return did_you_mean(name, known, True)
+        said = f"parameters are named without a group: did you mean {last!r}?"
+        return f" ({said})" if aside else f"; {said}"
+    return did_you_mean(name, known, aside)
 
 
 PLAIN = "a number is typed in ASCII digits, without '_'"
