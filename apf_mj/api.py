@@ -291,9 +291,9 @@ def run_bench(
               for name in suites]  # a folder given as a Path as well as by its name
     unknown = [m for m in methods if not isinstance(m, str) or not _is_method(m)]
     if unknown or not methods:
-        raise ParameterError(f"methods: unknown {', '.join(map(repr, unknown)) or 'none given'}"
-                             f"; known: {', '.join(METHOD_NAMES)}, policy:PATH.zip, "
-                             "policy:MODULE:FUNCTION")
+        said = f"unknown {', '.join(map(repr, unknown))}" if unknown else "none given"
+        raise ParameterError(f"methods: {said}; known: {', '.join(METHOD_NAMES)}, "
+                             "policy:PATH.zip, policy:MODULE:FUNCTION")
     check_once_each(methods)
     check_policies(methods)  # one that does not load: refused, not an error record per run
     robot = _path(robot, "robot", "a shipped robot's name or a robot file")

@@ -278,3 +278,12 @@ def test_a_grid_setting_with_a_group_before_it_is_meant_as_the_name_alone(tmp_pa
     assert "unknown parameter 'apf.eta'; parameters are named without a group: did you mean " \
            "'eta'?" in capsys.readouterr().err
     assert not (tmp_path / "s").exists()
+
+
+def test_run_bench_of_no_methods_says_none_were_given():
+    # Before: "methods: unknown none given; known: ...".
+    with pytest.raises(apf_mj.ParameterError) as raised:
+        apf_mj.run_bench(["empty"], [])
+    assert str(raised.value).startswith("methods: none given; known: classic, modified")
+    with pytest.raises(apf_mj.ParameterError, match="methods: unknown 'foo'; known: "):
+        apf_mj.run_bench(["empty"], ["foo"])
