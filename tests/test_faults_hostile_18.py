@@ -287,3 +287,16 @@ def test_run_bench_of_no_methods_says_none_were_given():
     assert str(raised.value).startswith("methods: none given; known: classic, modified")
     with pytest.raises(apf_mj.ParameterError, match="methods: unknown 'foo'; known: "):
         apf_mj.run_bench(["empty"], ["foo"])
+
+
+def test_an_unnamed_geom_is_named_once_by_its_number(tmp_path, capsys):
+    from apf_mj.cli.main import main
+
+    # Before: "geom geom 1 (unnamed) has size 1e+30 1 1".
+    text = builtin_worlds()["empty"].read_text().replace(
+        "</worldbody>", '<geom type="box" pos="2 2 0.25" size="1e30 1 1"/></worldbody>')
+    world = tmp_path / "w.xml"
+    world.write_text(text)
+    assert main(["run", "--world", str(world), "--no-record"]) == 2
+    err = capsys.readouterr().err
+    assert ": geom 1 (unnamed) has size 1e+30 1 1: every value must be finite" in err

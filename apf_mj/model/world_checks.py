@@ -26,7 +26,8 @@ MAX_FLOOR_TILT = 1.0
 
 
 def _geom_label(model: mujoco.MjModel, g: int) -> str:
-    return repr(model.geom(g).name) if model.geom(g).name else f"geom {g} (unnamed)"
+    """What follows ``geom`` in a message: its name quoted, or its number if it has none."""
+    return repr(model.geom(g).name) if model.geom(g).name else f"{g} (unnamed)"
 
 
 def check_geoms(model: mujoco.MjModel, data: mujoco.MjData, path: Path) -> None:
