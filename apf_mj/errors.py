@@ -111,3 +111,18 @@ class ParameterError(InputError):
     def __init__(self, message: str, parameter: str | None = None) -> None:
         super().__init__(message)
         self.parameter = parameter
+
+
+def check_kind(value: object, kind: type | tuple[type, ...], label: str) -> None:
+    """Refuse a ``value`` that is not of ``kind``, naming ``label`` and what it is instead.
+
+    For the Python API's arguments that no number check can take (a params dataclass, a
+    path): ``params must be RandomWorldParams, not dict``.
+
+    Raises:
+        ParameterError: It is not.
+    """
+    if not isinstance(value, kind):
+        kinds = kind if isinstance(kind, tuple) else (kind,)
+        names = " or ".join(k.__name__ for k in kinds)
+        raise ParameterError(f"{label} must be {names}, not {type(value).__name__}")

@@ -26,7 +26,7 @@ try:
 except ImportError:  # Windows: the exclusive create alone keeps a second writer out
     fcntl = None  # type: ignore[assignment]
 
-from apf_mj.errors import InputError
+from apf_mj.errors import InputError, check_kind
 
 PARTIAL_SUFFIX = ".partial"
 """Appended to a target's name while it is written."""
@@ -155,6 +155,7 @@ def check_target(target: Path | str, overwrite: bool = False,
         OutputError: The folder is missing, or the target is an input, is not a regular file,
             or exists and ``overwrite`` is off.
     """
+    check_kind(target, (str, os.PathLike), label)  # Path(3) is a TypeError
     target = Path(target)
     where = f"{label} {target}"
     if "\0" in str(target):  # the system refuses it (ValueError) once it is looked at

@@ -300,3 +300,35 @@ def test_an_unnamed_geom_is_named_once_by_its_number(tmp_path, capsys):
     assert main(["run", "--world", str(world), "--no-record"]) == 2
     err = capsys.readouterr().err
     assert ": geom 1 (unnamed) has size 1e+30 1 1: every value must be finite" in err
+
+
+@pytest.mark.parametrize(("call", "said"), [
+    # Before: TypeError (must be real number, not str) from math.isfinite, naming nothing.
+    (lambda g, i, m: g.RandomWorldParams(size="20"), "random world size must be a number"),
+    (lambda g, i, m: g.RandomWorldParams(min_size="a"), "random world min_size must be a number"),
+    (lambda g, i, m: i.IndoorParams(clearance="a"), "indoor world clearance must be a number"),
+    (lambda g, i, m: i.IndoorParams(layout=["rooms"]), "layout ['rooms'] is not known"),
+    (lambda g, i, m: i.IndoorParams(attempts=1.5), "indoor world attempts must be a whole number"),
+    # Before: ValueError (too many values to unpack).
+    (lambda g, i, m: m.MoverParams(2, "1-2"), "mover speeds must be two numbers (LO, HI)"),
+    (lambda g, i, m: m.MoverParams(2, ("a", 1)), "a mover speed must be a number, got 'a'"),
+    # Before: AttributeError ('dict' object has no attribute 'start'), or an AssertionError.
+    (lambda g, i, m: g.generate(0, {"size": 10}), "params must be RandomWorldParams, not dict"),
+    (lambda g, i, m: i.generate(0, g.RandomWorldParams()), "params must be IndoorParams, not "
+                                                            "RandomWorldParams"),
+    (lambda g, i, m: m.scattered_with_movers(0, None, m.MoverParams(1)),
+     "params must be RandomWorldParams, not NoneType"),
+    (lambda g, i, m: m.scattered_with_movers(0, g.RandomWorldParams(size=6), 3),
+     "movers must be MoverParams, not int"),
+    # Before: ValueError (Unknown format code 'd' / expected non-negative integer).
+    (lambda g, i, m: m.dynabarn("1"), "seed must be a whole number >= 0, got '1'"),
+    (lambda g, i, m: m.dynabarn(-1), "seed must be a whole number >= 0, got -1"),
+    (lambda g, i, m: i.generate("1", i.IndoorParams()), "seed must be a whole number >= 0"),
+    # Before: TypeError (expected str, bytes or os.PathLike object, not int).
+    (lambda g, i, m: g.write_world(3, 0, g.RandomWorldParams(size=6)),
+     "world file must be str or PathLike, not int"),
+])
+def test_the_world_generators_name_an_argument_of_the_wrong_kind(call, said):
+    from apf_mj.model import generators, indoor, moving_worlds
+
+    _refused(lambda: call(generators, indoor, moving_worlds), said)

@@ -16,7 +16,7 @@ from time import monotonic
 import numpy as np
 from tqdm import tqdm
 
-from apf_mj.errors import InputError, ParameterError
+from apf_mj.errors import InputError, ParameterError, check_kind
 from apf_mj.model.floorplan import clearance_map, floor_plan, shortest_path_length
 from apf_mj.model.mjcf import (
     check_world_target,
@@ -26,6 +26,7 @@ from apf_mj.model.mjcf import (
     write_whole,
 )
 from apf_mj.model.world import Obstacle
+from apf_mj.nav.params import check_float
 
 HEIGHT = 0.5
 """Half-height of every generated obstacle [m]: 1 m tall, well above the rays."""
@@ -84,6 +85,8 @@ class RandomWorldParams:
     attempts: int = 200
 
     def __post_init__(self) -> None:
+        for name in ("size", "density", "clearance", "keep_clear", "min_size", "max_size"):
+            check_float(getattr(self, name), f"random world {name}", name)
         if not (math.isfinite(self.size) and MIN_SIZE <= self.size <= MAX_SIZE):
             raise ParameterError(f"world size must be from {MIN_SIZE:g} to {MAX_SIZE:g} m (a "
                                  f"floor plan of at most {MAX_CELLS:,} cells), got {self.size:g}",
@@ -185,6 +188,7 @@ def generate(seed: int, params: RandomWorldParams) -> tuple[list[Obstacle], floa
         InputError: No layout with a free path within ``params.draws`` draws.
     """
     check_seed(seed)
+    check_kind(params, RandomWorldParams, "params")
     rng = np.random.default_rng(seed)
     start, goal = np.array(params.start[:2]), np.array(params.goal)
     half = 0.5 * params.size

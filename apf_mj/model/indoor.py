@@ -19,8 +19,9 @@ from pathlib import Path
 import numpy as np
 import skfmm
 
-from apf_mj.errors import InputError, ParameterError
+from apf_mj.errors import InputError, ParameterError, check_kind
 from apf_mj.model.floorplan import floor_plan, shortest_path_length
+from apf_mj.model.generators import check_seed
 from apf_mj.model.layouts import LAYOUTS, LayoutSpec, Plan
 from apf_mj.model.mjcf import (
     check_world_target,
@@ -30,6 +31,7 @@ from apf_mj.model.mjcf import (
     write_whole,
 )
 from apf_mj.model.world import Obstacle
+from apf_mj.nav.params import check_count, check_float
 
 RESOLUTION = 0.05
 """Cell size of the floor plan that checks the free path [m]."""
@@ -69,7 +71,12 @@ class IndoorParams:
     attempts: int = 20
 
     def __post_init__(self) -> None:
-        if self.layout not in LAYOUTS:
+        for name in ("size", "clearance", "keep_clear", "max_path", "wall_height"):
+            check_float(getattr(self, name), f"indoor world {name}", name)
+        if self.min_path is not None:
+            check_float(self.min_path, "indoor world min_path", "min_path")
+        check_count(self.attempts, "indoor world attempts")
+        if not isinstance(self.layout, str) or self.layout not in LAYOUTS:
             raise ParameterError(f"layout {self.layout!r} is not known (layouts: "
                                  f"{', '.join(LAYOUTS)})", "layout")
         if not (math.isfinite(self.size) and MIN_SIZE <= self.size <= MAX_SIZE):
@@ -213,8 +220,8 @@ def generate(seed: int, params: IndoorParams) -> IndoorWorld:
         InputError: No layout within ``params.attempts`` draws has a start and goal
             ``min_path`` to ``max_path`` apart.
     """
-    if seed < 0:
-        raise ParameterError(f"seed must be at least 0, got {seed}", "seed")
+    check_seed(seed)
+    check_kind(params, IndoorParams, "params")
     rng = np.random.default_rng([list(LAYOUTS).index(params.layout), seed])
     for _ in range(params.attempts):
         plan = LAYOUTS[params.layout](rng, params.spec)

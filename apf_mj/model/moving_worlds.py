@@ -20,13 +20,19 @@ import math
 from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from apf_mj.errors import ParameterError
+from apf_mj.errors import ParameterError, check_kind
 from apf_mj.model.mjcf import goal_site, start_site, world_document
 from apf_mj.movers.paths import Scripted
 from apf_mj.movers.spec import MAX_SPEED, MoverSpec
+from apf_mj.nav.params import check_float
+
+if TYPE_CHECKING:  # for the types only: the functions import them where they use them
+    from apf_mj.model.generators import RandomWorldParams
+    from apf_mj.model.indoor import IndoorParams
 
 PERSON_RADIUS = 0.25
 """A person's radius [m]."""
@@ -55,6 +61,11 @@ class MoverParams:
                 or not 0 <= self.count <= 200:
             raise ParameterError(f"movers must be a whole number from 0 to 200, got "
                                  f"{self.count!r}", "count")
+        if not (isinstance(self.speed, (tuple, list)) and len(self.speed) == 2):
+            raise ParameterError(f"mover speeds must be two numbers (LO, HI) [m/s], got "
+                                 f"{self.speed!r}", "speed")
+        for value in self.speed:
+            check_float(value, "a mover speed", "speed")
         lo, hi = self.speed
         if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= hi <= MAX_SPEED):
             raise ParameterError(f"mover speeds must satisfy 0 < LO <= HI <= {MAX_SPEED:g} m/s, "
@@ -239,7 +250,9 @@ def dynabarn(seed: int, compact: bool = False) -> tuple[str, int]:
     same world.
     """
     from apf_mj.bench import barn
+    from apf_mj.model.generators import check_seed
 
+    check_seed(seed)
     rng = np.random.default_rng([31, seed])
     count = int(rng.integers(2, 6))
     if compact:
@@ -288,7 +301,8 @@ CURVE_RADIUS = (0.25, 0.5)
 """Radii of the cylinders :func:`scattered_with_movers` adds [m]."""
 
 
-def scattered_with_movers(seed: int, params: object, movers: MoverParams) -> tuple[str, float]:
+def scattered_with_movers(seed: int, params: RandomWorldParams,
+                          movers: MoverParams) -> tuple[str, float]:
     """A random world of boxes and cylinders (:mod:`apf_mj.model.generators`) with movers.
 
     The movers are cylinders of 0.25-0.5 m radius on curves through the floor, 1 m in from
@@ -296,7 +310,8 @@ def scattered_with_movers(seed: int, params: object, movers: MoverParams) -> tup
     """
     from apf_mj.model import generators
 
-    assert isinstance(params, generators.RandomWorldParams)
+    check_kind(params, generators.RandomWorldParams, "params")
+    check_kind(movers, MoverParams, "movers")
     half = 0.5 * params.size - 1.0
     check_room(movers.count, CURVE_RADIUS, (2 * half) ** 2, f"a {params.size:g} m world")
     obstacles, length = generators.generate(seed, params)
@@ -307,7 +322,8 @@ def scattered_with_movers(seed: int, params: object, movers: MoverParams) -> tup
     return generators.world_xml(seed, params, obstacles, length, elements, about), length
 
 
-def indoor_with_people(seed: int, params: object, movers: MoverParams) -> tuple[str, float]:
+def indoor_with_people(seed: int, params: IndoorParams,
+                       movers: MoverParams) -> tuple[str, float]:
     """An indoor world (:mod:`apf_mj.model.indoor`) with people walking between its rooms.
 
     Returns the MJCF text and the free path's length [m].
@@ -315,7 +331,8 @@ def indoor_with_people(seed: int, params: object, movers: MoverParams) -> tuple[
     from apf_mj.model import indoor
     from apf_mj.model.floorplan import floor_plan
 
-    assert isinstance(params, indoor.IndoorParams)
+    check_kind(params, indoor.IndoorParams, "params")
+    check_kind(movers, MoverParams, "movers")
     world = indoor.generate(seed, params)
     half = 0.5 * params.size
     occupied, origin = floor_plan(indoor.obstacles(world.plan, params.wall_height),
