@@ -71,32 +71,12 @@ def _settings(settings: Settings | Mapping[str, float] | None, profile: str | No
             raise ParameterError(f"{label}: a Settings holds every value, so profile "
                                  f"{profile!r} would do nothing; give the profile and a mapping "
                                  "of the names to set on top of it, or the Settings alone")
-        return _whole(settings, label)
+        return settings  # each group of its kind: Settings refuses one of another
     base = load_profile(str(profile)) if profile else Settings()
     if settings is not None and not isinstance(settings, Mapping):
         raise ParameterError(f"{label} must be Settings, a mapping of names to numbers or "
                              f"None, not {type(settings).__name__}")
     return base.with_values(dict(settings or {}), text=False)
-
-
-def _whole(settings: Settings, label: str) -> Settings:
-    """``settings``, each of its groups (``apf``, ``heading``, ...) of the group's own kind.
-
-    Raises:
-        ParameterError: A group of another kind (``Settings(apf={"eta": 1})``), naming it;
-            the kernels would fail on it part way with no word of which.
-    """
-    for name, group in settings.groups().items():
-        kind = type(getattr(_DEFAULTS, name))
-        if not isinstance(group, kind):
-            raise ParameterError(f"{label}: Settings.{name} must be {kind.__name__}, not "
-                                 f"{type(group).__name__}; or give the values by name, "
-                                 "{'eta': 1.5}")
-    return settings
-
-
-_DEFAULTS = Settings()
-"""The default of each group of :class:`Settings`, whose kind a group given must be."""
 
 
 def _is_method(name: str) -> bool:
@@ -311,9 +291,9 @@ def run_bench(
               for name in suites]  # a folder given as a Path as well as by its name
     unknown = [m for m in methods if not isinstance(m, str) or not _is_method(m)]
     if unknown or not methods:
-        raise ParameterError(f"methods: unknown {', '.join(map(repr, unknown)) or 'none given'}"
-                             f"; known: {', '.join(METHOD_NAMES)}, policy:PATH.zip, "
-                             "policy:MODULE:FUNCTION")
+        said = f"unknown {', '.join(map(repr, unknown))}" if unknown else "none given"
+        raise ParameterError(f"methods: {said}; known: {', '.join(METHOD_NAMES)}, "
+                             "policy:PATH.zip, policy:MODULE:FUNCTION")
     check_once_each(methods)
     check_policies(methods)  # one that does not load: refused, not an error record per run
     robot = _path(robot, "robot", "a shipped robot's name or a robot file")

@@ -51,6 +51,18 @@ def one_line(text: str) -> str:
     return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
+def counted(count: int | None, noun: str) -> str:
+    """``count`` of ``noun`` in words: ``1 chunk``, ``2 chunks``, ``0 chunks``, ``2 boxes``.
+
+    None is ``an unknown number of chunks``. What apf-mj says of a count of things goes
+    through here, so that one is never ``1 chunks``.
+    """
+    many = noun + ("es" if noun.endswith(("s", "x", "ch", "sh")) else "s")  # boxes
+    if count is None:
+        return f"an unknown number of {many}"
+    return f"{count} {noun if count == 1 else many}"
+
+
 class ApfMjError(Exception):
     """Base class of every error apf_mj raises on purpose."""
 
@@ -99,3 +111,18 @@ class ParameterError(InputError):
     def __init__(self, message: str, parameter: str | None = None) -> None:
         super().__init__(message)
         self.parameter = parameter
+
+
+def check_kind(value: object, kind: type | tuple[type, ...], label: str) -> None:
+    """Refuse a ``value`` that is not of ``kind``, naming ``label`` and what it is instead.
+
+    For the Python API's arguments that no number check can take (a params dataclass, a
+    path): ``params must be RandomWorldParams, not dict``.
+
+    Raises:
+        ParameterError: It is not.
+    """
+    if not isinstance(value, kind):
+        kinds = kind if isinstance(kind, tuple) else (kind,)
+        names = " or ".join(k.__name__ for k in kinds)
+        raise ParameterError(f"{label} must be {names}, not {type(value).__name__}")

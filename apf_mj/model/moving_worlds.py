@@ -20,13 +20,19 @@ import math
 from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from apf_mj.errors import ParameterError
+from apf_mj.errors import ParameterError, check_kind
 from apf_mj.model.mjcf import goal_site, start_site, world_document
 from apf_mj.movers.paths import Scripted
 from apf_mj.movers.spec import MAX_SPEED, MoverSpec
+from apf_mj.nav.params import check_float
+
+if TYPE_CHECKING:  # for the types only: the functions import them where they use them
+    from apf_mj.model.generators import RandomWorldParams
+    from apf_mj.model.indoor import IndoorParams
 
 PERSON_RADIUS = 0.25
 """A person's radius [m]."""
@@ -55,6 +61,11 @@ class MoverParams:
                 or not 0 <= self.count <= 200:
             raise ParameterError(f"movers must be a whole number from 0 to 200, got "
                                  f"{self.count!r}", "count")
+        if not (isinstance(self.speed, (tuple, list)) and len(self.speed) == 2):
+            raise ParameterError(f"mover speeds must be two numbers (LO, HI) [m/s], got "
+                                 f"{self.speed!r}", "speed")
+        for value in self.speed:
+            check_float(value, "a mover speed", "speed")
         lo, hi = self.speed
         if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= hi <= MAX_SPEED):
             raise ParameterError(f"mover speeds must satisfy 0 < LO <= HI <= {MAX_SPEED:g} m/s, "
@@ -239,7 +250,9 @@ def dynabarn(seed: int, compact: bool = False) -> tuple[str, int]:
     same world.
     """
     from apf_mj.bench import barn
+    from apf_mj.model.generators import check_seed
 
+    check_seed(seed)
     rng = np.random.default_rng([31, seed])
     count = int(rng.integers(2, 6))
     if compact:
@@ -259,7 +272,37 @@ def dynabarn(seed: int, compact: bool = False) -> tuple[str, int]:
     return world_document(f"dynabarn_{seed:04d}", comment, 15.0, sites, [], movers), count
 
 
-def scattered_with_movers(seed: int, params: object, movers: MoverParams) -> tuple[str, float]:
+MAX_MOVER_SHARE = 0.4
+"""Most of the floor a world's movers may cover, their discs counted at their mean size [-]:
+the share the densest random world's obstacles cover (``--density 0.4``)."""
+
+
+def check_room(count: int, radius: tuple[float, float], area: float, where: str) -> None:
+    """Refuse more movers than ``area`` holds: discs of a radius drawn in ``radius`` [m].
+
+    ``area`` is the floor they run through [m2]; their discs, at their mean area, may cover
+    :data:`MAX_MOVER_SHARE` of it. ``where`` names the world in the message.
+
+    Raises:
+        ParameterError: Too many (``count``), naming how many fit.
+    """
+    lo, hi = radius
+    disc = math.pi * (lo * lo + lo * hi + hi * hi) / 3.0  # the mean area of a uniform radius
+    most = int(MAX_MOVER_SHARE * area / disc)
+    if count > most:
+        sizes = f"{lo:g}" if lo == hi else f"{lo:g}-{hi:g}"
+        raise ParameterError(f"{count} movers do not fit {where}: its {area:.0f} m2 of floor "
+                             f"hold at most {most}, whose discs of {sizes} m radius cover "
+                             f"{MAX_MOVER_SHARE:g} of it; ask for fewer, or a larger world",
+                             "count")
+
+
+CURVE_RADIUS = (0.25, 0.5)
+"""Radii of the cylinders :func:`scattered_with_movers` adds [m]."""
+
+
+def scattered_with_movers(seed: int, params: RandomWorldParams,
+                          movers: MoverParams) -> tuple[str, float]:
     """A random world of boxes and cylinders (:mod:`apf_mj.model.generators`) with movers.
 
     The movers are cylinders of 0.25-0.5 m radius on curves through the floor, 1 m in from
@@ -267,16 +310,20 @@ def scattered_with_movers(seed: int, params: object, movers: MoverParams) -> tup
     """
     from apf_mj.model import generators
 
-    assert isinstance(params, generators.RandomWorldParams)
-    obstacles, length = generators.generate(seed, params)
+    check_kind(params, generators.RandomWorldParams, "params")
+    check_kind(movers, MoverParams, "movers")
     half = 0.5 * params.size - 1.0
+    check_room(movers.count, CURVE_RADIUS, (2 * half) ** 2, f"a {params.size:g} m world")
+    obstacles, length = generators.generate(seed, params)
     rng = np.random.default_rng([seed, 31])
-    elements = curve_movers(rng, movers, (-half, -half), (half, half), params.start)
+    elements = curve_movers(rng, movers, (-half, -half), (half, half), params.start,
+                            CURVE_RADIUS)
     about = _about(movers, "cylinders on smooth closed random curves")
     return generators.world_xml(seed, params, obstacles, length, elements, about), length
 
 
-def indoor_with_people(seed: int, params: object, movers: MoverParams) -> tuple[str, float]:
+def indoor_with_people(seed: int, params: IndoorParams,
+                       movers: MoverParams) -> tuple[str, float]:
     """An indoor world (:mod:`apf_mj.model.indoor`) with people walking between its rooms.
 
     Returns the MJCF text and the free path's length [m].
@@ -284,7 +331,8 @@ def indoor_with_people(seed: int, params: object, movers: MoverParams) -> tuple[
     from apf_mj.model import indoor
     from apf_mj.model.floorplan import floor_plan
 
-    assert isinstance(params, indoor.IndoorParams)
+    check_kind(params, indoor.IndoorParams, "params")
+    check_kind(movers, MoverParams, "movers")
     world = indoor.generate(seed, params)
     half = 0.5 * params.size
     occupied, origin = floor_plan(indoor.obstacles(world.plan, params.wall_height),
@@ -292,6 +340,9 @@ def indoor_with_people(seed: int, params: object, movers: MoverParams) -> tuple[
                                   indoor.RESOLUTION, [indoor.RAY_HEIGHT])
     occupied[[0, -1], :] = True
     occupied[:, [0, -1]] = True
+    check_room(movers.count, (PERSON_RADIUS, PERSON_RADIUS),
+               float(np.count_nonzero(~occupied)) * indoor.RESOLUTION ** 2,
+               f"this {params.size:g} m {params.layout}")
     rng = np.random.default_rng([seed, 31])
     elements = people(rng, movers, world.plan.anchors, indoor._distance(occupied), origin,
                       indoor.RESOLUTION, world.start)
