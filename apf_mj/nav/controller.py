@@ -161,6 +161,11 @@ class Controller:
         return field_method(self.method)
 
     @property
+    def rectangular(self) -> bool:
+        """Whether the robot's outline is a rectangle (the Jackal's), not a circle."""
+        return self.outline is not None and self.outline.rectangle
+
+    @property
     def reach(self) -> float:
         """How far from the robot's centre obstacles matter to the field [m]."""
         return self.params.rho0 + self.radius

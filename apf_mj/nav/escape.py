@@ -95,9 +95,8 @@ class EscapeController(Controller):
         self._places = recovery.Places()
         self._stalled = False  # whether a recovery began since: plans are strict from then
         self._no_ways = 0  # plans in a row that found no way
-        rectangle = self.outline is not None and self.outline.rectangle
-        self._growth = escape_plan.WayGrowth(0.0 if rectangle else self.escape.narrow_growth,
-                                             self.escape.narrow_extra)
+        self._growth = escape_plan.WayGrowth(
+            0.0 if self.rectangular else self.escape.narrow_growth, self.escape.narrow_extra)
 
     # --- the map ---------------------------------------------------------------------------
 
@@ -403,7 +402,7 @@ class EscapeController(Controller):
         self._stalled = True
         self._turn_side, self._looking = 0.0, 0.0
         self._recover_until = self._time + esc.recover_time
-        turns = self.outline is not None and self.outline.rectangle and esc.recover_align > 0
+        turns = self.rectangular and esc.recover_align > 0
         self._align_until = self._recover_until + esc.recover_time if turns else -math.inf
         closing = recovery.closing(position, self._carrot_at, count, self.radius,
                                    self._trail if turns else None, esc.resolution)
@@ -495,5 +494,5 @@ class EscapeController(Controller):
 
     def _gap_reach(self) -> float:
         """:func:`~apf_mj.nav.gaps.gap_reach` for this robot and its map [m]."""
-        rectangle = self.outline is not None and self.outline.rectangle
-        return gap_reach(self.escape.centre_gaps, self.radius, self.escape.resolution, rectangle)
+        return gap_reach(self.escape.centre_gaps, self.radius, self.escape.resolution,
+                         self.rectangular)
