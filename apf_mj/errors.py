@@ -113,16 +113,18 @@ class ParameterError(InputError):
         self.parameter = parameter
 
 
-def check_kind(value: object, kind: type | tuple[type, ...], label: str) -> None:
-    """Refuse a ``value`` that is not of ``kind``, naming ``label`` and what it is instead.
+def check_kind(value: object, kind: type | tuple[type, ...], label: str,
+               none_ok: bool = False) -> None:
+    """Refuse a ``value`` that is not of ``kind`` (or None, if ``none_ok``), naming ``label``.
 
     For the Python API's arguments that no number check can take (a params dataclass, a
-    path): ``params must be RandomWorldParams, not dict``.
+    path): ``params must be RandomWorldParams, not dict``; ``outline must be Outline or None,
+    not str``.
 
     Raises:
         ParameterError: It is not.
     """
-    if not isinstance(value, kind):
+    if not isinstance(value, kind) and not (none_ok and value is None):
         kinds = kind if isinstance(kind, tuple) else (kind,)
-        names = " or ".join(k.__name__ for k in kinds)
+        names = " or ".join([k.__name__ for k in kinds] + (["None"] if none_ok else []))
         raise ParameterError(f"{label} must be {names}, not {type(value).__name__}")

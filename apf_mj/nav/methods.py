@@ -8,7 +8,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, TypeVar
 
-from apf_mj.errors import ParameterError, did_you_mean, given_twice
+from apf_mj.errors import ParameterError, check_kind, did_you_mean, given_twice
 from apf_mj.nav.controller import Controller
 from apf_mj.nav.drive import DiffDrive, HeadingParams
 from apf_mj.nav.escape import EscapeController
@@ -272,10 +272,8 @@ def _check_parts(drive: object, radius: object, half_width: object, outline: obj
             continue
         if not fits_float(value) or not (math.isfinite(value) and value > 0):  # type: ignore[arg-type, operator]
             raise ParameterError(f"{label} must be a finite number > 0 [m], got {short(value)}")
-    for label, value, kind in (("outline", outline, Outline), ("rays", rays, RayLayout)):
-        if value is not None and not isinstance(value, kind):
-            raise ParameterError(f"{label} must be {kind.__name__} or None, not "
-                                 f"{type(value).__name__}")
+    check_kind(outline, Outline, "outline", none_ok=True)
+    check_kind(rays, RayLayout, "rays", none_ok=True)
 
 
 def settings_now(controller: Controller, settings: Settings) -> Settings:
