@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from apf_mj.errors import ModelError
+from apf_mj.errors import ModelError, counted
 from apf_mj.nav.params import plain_number, shown_number
 
 TEXT_PREFIX = "apf_mj:mover:"
@@ -88,8 +88,8 @@ class MoverSpec:
             return
         least = 3 if self.motion == "curve" else 2 if self.motion == "path" else 1
         if len(self.points) < least:
-            raise ModelError(f"{where}: motion {self.motion} needs at least {least} "
-                             f"point{'s' if least > 1 else ''} (points=x,y;x,y;...), got "
+            raise ModelError(f"{where}: motion {self.motion} needs at least "
+                             f"{counted(least, 'point')} (points=x,y;x,y;...), got "
                              f"{len(self.points) or 'none'}")
         if len(self.speeds) not in (1, self.segments):
             raise ModelError(f"{where}: give 1 speed or {self.segments} (one per segment), "
