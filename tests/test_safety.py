@@ -337,6 +337,23 @@ def test_with_a_band_a_disc_over_the_outline_gets_no_nearer():
         SafetyParams(safety_band=-0.01)
 
 
+def test_a_reading_inside_a_rectangle_is_not_carried_deeper():
+    # The Jackal in a ragged maze with noisy readings: a reading lay inside its outline near
+    # a front corner, and every motion that kept it inside passed, since the clearance was 0
+    # anywhere inside. Turning on the spot, the corner went into the wall. Inside, the
+    # clearance is now minus the depth, so a motion may not carry the outline deeper over it.
+    banded = SafetyParams(safety_band=0.05)
+    ahead = [[0.22, 0.0]]  # 0.03 m inside the front side
+    for params in (SafetyParams(), banded):
+        assert _safe(0.3, 0.0, ahead, outline=BOX, params=params)[0] == 0.0
+        assert _safe(-0.3, 0.0, ahead, outline=BOX, params=params) == (-0.3, 0.0)
+    # 0.015 m inside the right side, 0.02 m inside the front: turning right carries the
+    # right side deeper over it, turning left carries it out.
+    corner = [[0.23, -0.185]]
+    assert _safe(0.0, -0.5, corner, outline=BOX, params=banded)[1] == 0.0
+    assert _safe(0.0, 0.5, corner, outline=BOX, params=banded) == (0.0, 0.5)
+
+
 def _free_fraction_oracle(px, py, owner, runs, s_need, th_need, safety, outline, slack):
     """The free share of each run's motion with every sample checked: the layer's rule, plain."""
     import math
@@ -348,9 +365,11 @@ def _free_fraction_oracle(px, py, owner, runs, s_need, th_need, safety, outline,
     def clearance(x, y, c, s):
         if not rectangle:
             return math.hypot(x, y) - half_length
-        u = max(abs(c * x + s * y) - half_length, 0.0)
-        w = max(abs(-s * x + c * y) - half_width, 0.0)
-        return math.hypot(u, w)
+        u = abs(c * x + s * y) - half_length
+        w = abs(-s * x + c * y) - half_width
+        if u <= 0.0 and w <= 0.0:
+            return max(u, w)  # inside: minus the depth to the nearest side
+        return math.hypot(max(u, 0.0), max(w, 0.0))
 
     # No point of the outline moves farther than the arc and the corner's turn.
     radius = math.hypot(half_length, half_width) if rectangle else half_length

@@ -107,12 +107,19 @@ SafetyStack = stack_type(SafetyParams)
 
 @kernel
 def _outline_clearance(x: float, y: float, c: float, s: float, outline: Any) -> float:
-    """Clearance [m] of the outline, turned by cosine ``c``, sine ``s``, from body-frame x, y."""
+    """Signed clearance [m] of the outline, turned by cosine ``c``, sine ``s``, from x, y.
+
+    Inside, it is minus the depth to the nearest side, so that a motion carrying the outline
+    deeper over a point (a noisy reading, a disc of slack) brings that point closer.
+    """
     half_length, half_width, rectangle = outline
     if not rectangle:
         return np.sqrt(x * x + y * y) - half_length
-    u = max(abs(c * x + s * y) - half_length, 0.0)
-    w = max(abs(-s * x + c * y) - half_width, 0.0)
+    u = abs(c * x + s * y) - half_length
+    w = abs(-s * x + c * y) - half_width
+    if u <= 0.0 and w <= 0.0:
+        return max(u, w)
+    u, w = max(u, 0.0), max(w, 0.0)
     return np.sqrt(u * u + w * w)
 
 

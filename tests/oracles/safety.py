@@ -11,16 +11,18 @@ from apf_mj.nav.safety import SAMPLES, SURFACE
 
 def _clearances(outline: Outline, x: np.ndarray, y: np.ndarray, c: np.ndarray,
                 s: np.ndarray) -> np.ndarray:
-    """Clearance of the outline from points at body-frame ``x, y`` [m].
+    """Signed clearance of the outline from points at body-frame ``x, y`` [m].
 
     The outline is turned by an angle of cosine ``c`` and sine ``s``; all broadcast together.
+    Inside, minus the depth to the nearest side.
     """
     if not outline.rectangle:
         return np.sqrt(x * x + y * y) - outline.half_length
     u = np.abs(c * x + s * y) - outline.half_length
     w = np.abs(-s * x + c * y) - outline.half_width
+    inside = np.minimum(np.maximum(u, w), 0.0)
     u, w = np.maximum(u, 0.0), np.maximum(w, 0.0)
-    return np.sqrt(u * u + w * w)
+    return np.sqrt(u * u + w * w) + inside
 
 
 def _free_fraction(outline: Outline, px: np.ndarray, py: np.ndarray, owner: np.ndarray,
