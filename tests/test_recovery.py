@@ -108,6 +108,30 @@ def test_a_pinned_robot_turns_in_place_to_the_side_it_can_back_out_from():
     assert v < -0.1 and omega == 0.0
 
 
+def test_a_recovery_goes_on_the_way_it_went_while_the_layer_leaves_enough_of_it():
+    # A slot a little longer than the robot: backing leaves 0.07 m/s, creeping 0.08 m/s. The
+    # freer way was taken each update, so the robot backed, then crept, then backed, and got
+    # nowhere for the whole recovery, four times at one place (random_1352, Jackal). Having
+    # backed, it backs on while the layer leaves a quarter of the speed; having crept, it
+    # creeps on.
+    controller = EscapeController("escape", ApfParams(), DiffDrive(0.05, 0.31, 20.0, 40.0),
+                                  0.2)
+
+    def back_out(behind, ahead, keep):
+        points = np.array([[-(0.2 + behind), 0.0], [0.2 + ahead, 0.0]])
+        return recovery.back_out_twist(np.zeros(2), 0.0, points, np.zeros(2),
+                                       controller._settings, 0.02, 0.2, True, 1.0, keep)
+
+    fresh = back_out(0.044, 0.045, 0.0)
+    assert fresh[0] > 0.05 and fresh[1] == 0.0  # the freer way first: ahead
+    backing = back_out(0.044, 0.045, -1.0)
+    assert -0.1 < backing[0] < -0.05 and backing[1] == 0.0
+    assert back_out(0.044, 0.045, 1.0) == fresh
+    # Less than a quarter of the speed left behind: the freer way again.
+    assert back_out(0.042, 0.045, -1.0) == back_out(0.042, 0.045, 0.0)
+    assert back_out(0.042, 0.045, 0.0)[0] > 0.05
+
+
 def _jackal_between_posts(write_world):
     """A Jackal facing a post 0.42 m ahead in a lattice of posts 1.1 m apart, the goal behind
     it; the post behind it is 0.3 m from its back, where its laser does not look."""

@@ -70,7 +70,7 @@ class EscapeController(Controller):
         self.unknown_changes = 0
         self._tick, self._time, self._last_omega = 0, 0.0, 0.0
         self._recover_until = self._align_until = -math.inf
-        self._turn_side, self._looking = 0.0, 0.0
+        self._turn_side, self._looking, self._straight = 0.0, 0.0, 0.0
         self._trail = recovery.Trail()
         self._rays, self._discs, self._marks = RayFilter(), np.zeros(0), np.zeros((0, 2))
         self._forget_plan()
@@ -185,7 +185,10 @@ class EscapeController(Controller):
         if not seen and self._looking < recovery.LOOK_TIME:  # the turn to look is extra time
             self._looking, self._recover_until = self._looking + dt, self._recover_until + dt
         v, omega = recovery.back_out_twist(position, yaw, points, radii, self._settings, dt,
-                                           self.escape.recover_speed, seen, turn)
+                                           self.escape.recover_speed, seen, turn,
+                                           self._straight)
+        if omega == 0.0 and v != 0.0:
+            self._straight = math.copysign(1.0, v)
         if omega * turn < 0:  # that way is shut: turn the other way from now on
             self._turn_side = -self._turn_side
         return self._recovering(v, omega, position, yaw, points, radii, dt)
@@ -400,7 +403,7 @@ class EscapeController(Controller):
             return
         self.mode, self.reason = "recover", "no motion while escaping"
         self._stalled = True
-        self._turn_side, self._looking = 0.0, 0.0
+        self._turn_side, self._looking, self._straight = 0.0, 0.0, 0.0
         self._recover_until = self._time + esc.recover_time
         turns = self.rectangular and esc.recover_align > 0
         self._align_until = self._recover_until + esc.recover_time if turns else -math.inf

@@ -116,7 +116,7 @@ def align_twist(position: np.ndarray, yaw: float, carrot: np.ndarray, points: np
 
 def back_out_twist(position: np.ndarray, yaw: float, points: np.ndarray, radii: np.ndarray,
                    settings: SteerSettings, dt: float, speed: float, behind_seen: bool,
-                   turn: float) -> tuple[float, float]:
+                   turn: float, keep: float = 0.0) -> tuple[float, float]:
     """The recovery's twist (v [m/s], omega [rad/s]) for one update, checked by the layer.
 
     Args:
@@ -129,6 +129,9 @@ def back_out_twist(position: np.ndarray, yaw: float, points: np.ndarray, radii: 
         speed: The speed to back out or creep ahead at [m/s].
         behind_seen: Whether the ground the robot would back over has been seen.
         turn: The signed yaw rate of a turn to look behind [rad/s].
+        keep: The way the recovery last went straight: -1 backing, 1 creeping ahead, 0 not
+            yet. It goes on that way while the layer leaves :data:`PINNED` of it, so that
+            it does not swap ways each update in a slot a little longer than the robot.
 
     Returns:
         Backing, if the ground behind has been seen and the layer leaves at least half of
@@ -152,6 +155,8 @@ def back_out_twist(position: np.ndarray, yaw: float, points: np.ndarray, radii: 
                                settings, dt)
     if behind_seen:
         pick = 0 if abs(v[0]) >= 0.5 * speed or abs(v[0]) >= abs(v[1]) else 1
+        if keep != 0.0 and abs(v[0 if keep < 0 else 1]) >= PINNED * speed:
+            pick = 0 if keep < 0 else 1
         if abs(v[pick]) < PINNED * speed:
             pick = _pinned_turn(omega[2:4] / turn, v[4:6] / speed, pick)
         return float(v[pick]), float(omega[pick])
