@@ -332,3 +332,32 @@ def test_the_world_generators_name_an_argument_of_the_wrong_kind(call, said):
     from apf_mj.model import generators, indoor, moving_worlds
 
     _refused(lambda: call(generators, indoor, moving_worlds), said)
+
+
+# Built directly, a controller took parts of any kind: TypeError or AttributeError from inside
+# (a dict for its field's gains, a name for its drive, a number for its safety layer), or a
+# radius of '0.2' or NaN that it steered on.
+@pytest.mark.parametrize(("kind", "parts", "extra", "said"), [
+    ("field", ("modified", {}, DRIVE, 0.2), {}, "params must be ApfParams, not dict"),
+    ("field", ("modified", "APF", "diff", 0.2), {}, "drive must be DiffDrive, not str"),
+    ("field", ("modified", "apf", DRIVE, 0.2), {}, "params must be ApfParams, not str"),
+    ("field", ("modified", "APF", DRIVE, "0.2"), {}, "radius must be a finite number > 0"),
+    ("field", ("modified", "APF", DRIVE, float("nan")), {}, "got nan"),
+    ("field", ("modified", "APF", DRIVE, 0.2), {"safety": 3}, "safety must be SafetyParams"),
+    ("field", ("modified", "APF", DRIVE, 0.2), {"heading": {}}, "heading must be HeadingParams"),
+    ("field", ("modified", "APF", DRIVE, 0.2), {"outline": (0.2, 0.2)}, "outline must be Outline"),
+    ("field", ("modified", "APF", DRIVE, 0.2), {"yaw_limit": 0.0}, "yaw_limit must be a number"),
+    ("escape", ("escape", "APF", DRIVE, 0.2), {"escape": {}}, "escape must be EscapeParams"),
+    ("tracked", ("modified", "APF", DRIVE, 0.2), {"tracking": 1}, "tracking must be TrackParams"),
+])
+def test_a_controller_built_directly_names_the_part_of_the_wrong_kind(kind, parts, extra, said):
+    from apf_mj.nav.controller import Controller
+    from apf_mj.nav.escape import EscapeController
+    from apf_mj.nav.fields import ApfParams
+    from apf_mj.nav.moving import TrackedController
+
+    cls = {"field": Controller, "escape": EscapeController, "tracked": TrackedController}[kind]
+    method, params, drive, radius = parts
+    params = ApfParams() if params == "APF" else params
+    _refused(lambda: cls(method, params, drive, radius, **extra), said)
+    assert cls(method, ApfParams(), DRIVE, 0.2).radius == 0.2  # the parts it takes

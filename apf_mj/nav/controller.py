@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import MISSING, dataclass, field, fields, replace
 from typing import Any, NamedTuple
 
 import numpy as np
 
-from apf_mj.errors import ParameterError, did_you_mean
+from apf_mj.errors import ParameterError, check_kind, did_you_mean
 from apf_mj.nav.drive import DiffDrive, HeadingParams, Twist, WheelSpeeds, twists, wheel_speeds
 from apf_mj.nav.fields import (
     CLASSIC,
@@ -30,7 +30,7 @@ from apf_mj.nav.fields import (
 )
 from apf_mj.nav.jit import kernel
 from apf_mj.nav.noise import NoiseParams
-from apf_mj.nav.params import override
+from apf_mj.nav.params import check_length, is_number, override, short
 from apf_mj.nav.perception import GROW_FLOOR, Outline, Percept, View, grow_points
 from apf_mj.nav.roughness import NoiseBand
 from apf_mj.nav.safety import SafetyParams, safe_twists, safe_wheels
@@ -113,7 +113,13 @@ class Controller:
     """Why it is in its mode, set with the mode; '' for a field controller."""
 
     def __post_init__(self) -> None:
-        """Resolve the method and start from rest."""
+        """Check the parts, resolve the method and start from rest.
+
+        Raises:
+            ParameterError: A part of the wrong kind, named: ``params must be ApfParams, not
+                dict``; a ``radius`` or ``yaw_limit`` that is no number > 0.
+        """
+        self._check_parts()
         self._code = self._resolve_field().code  # a number: the controller pickles
         self._apf = stack_one(self.params)
         if self.outline is None:
@@ -130,6 +136,25 @@ class Controller:
         not a property, since a field run's drivers look at it every update.
         """
         self._wheels = WheelSpeeds(0.0, 0.0)
+
+    def _check_parts(self) -> None:
+        """Refuse parts of the wrong kind, naming the field, as a direct construction may give.
+
+        A part with a default (a subclass's too: ``escape``, ``tracking``) must be of its
+        default's kind.
+        """
+        check_kind(self.method, str, "method")
+        check_kind(self.params, ApfParams, "params")
+        check_kind(self.drive, DiffDrive, "drive")
+        check_kind(self.outline, Outline, "outline", none_ok=True)
+        for part in fields(self):
+            default = part.default if part.default_factory is MISSING else part.default_factory()
+            if default is not MISSING and default is not None and not is_number(default):
+                check_kind(getattr(self, part.name), type(default), part.name)
+        check_length(self.radius, "radius")
+        if not (is_number(self.yaw_limit) and self.yaw_limit > 0):
+            raise ParameterError(f"yaw_limit must be a number > 0 [rad/s], got "
+                                 f"{short(self.yaw_limit)}")
 
     def _steering(self) -> SteerSettings:
         """The settings :func:`steer` takes, stacked for this one robot."""

@@ -16,7 +16,7 @@ from apf_mj.nav.escape_params import EscapeParams
 from apf_mj.nav.fields import FIELDS, ApfParams
 from apf_mj.nav.moving import TrackedController, TrackedEscape
 from apf_mj.nav.noise import NoiseParams
-from apf_mj.nav.params import field_names, fits_float, is_number, override, short
+from apf_mj.nav.params import check_length, field_names, is_number, override
 from apf_mj.nav.perception import Outline, View
 from apf_mj.nav.policy import POLICY_PREFIX, PolicyController, is_policy
 from apf_mj.nav.safety import SafetyParams
@@ -267,11 +267,9 @@ def _check_parts(drive: object, radius: object, half_width: object, outline: obj
     """
     if not isinstance(drive, DiffDrive):
         raise ParameterError(f"drive must be a DiffDrive, not {type(drive).__name__}")
-    for label, value in (("radius", radius), ("half_width", half_width)):
-        if value is None and label == "half_width":
-            continue
-        if not fits_float(value) or not (math.isfinite(value) and value > 0):  # type: ignore[arg-type, operator]
-            raise ParameterError(f"{label} must be a finite number > 0 [m], got {short(value)}")
+    check_length(radius, "radius")
+    if half_width is not None:
+        check_length(half_width, "half_width")
     check_kind(outline, Outline, "outline", none_ok=True)
     check_kind(rays, RayLayout, "rays", none_ok=True)
 

@@ -18,8 +18,7 @@ then acts as the plain method does, with four additions, each with a switch of i
   and (``map_forget``) where the map shows no way, the blobs of cells small enough to be a
   person are forgotten (:mod:`apf_mj.nav.map_forget`).
 
-With ``track=0`` (the default) :func:`~apf_mj.nav.methods.make_controller` builds the plain
-controllers, and nothing here runs.
+With ``track=0`` (the default) the plain controllers are built, and nothing here runs.
 """
 
 from __future__ import annotations
@@ -184,7 +183,8 @@ class TrackedController(Controller):
     rays: RayLayout = field(default_factory=RayLayout)
 
     def __post_init__(self) -> None:
-        """Start from rest, with no tracks."""
+        """Check the parts; start from rest, with no tracks."""
+        self._check_parts()  # before the sight takes them
         self.sight = MoverSight(self.tracking, self.rays)
         self._dodging = False
         super().__post_init__()

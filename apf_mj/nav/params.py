@@ -146,6 +146,16 @@ def check_float(value: object, label: str, name: str) -> None:
         raise ParameterError(f"{label} must be a number{holds}, got {short(value)}", name)
 
 
+def check_length(value: object, label: str) -> None:
+    """Refuse a ``value`` that is not a finite number > 0, naming ``label`` (a length [m]).
+
+    Raises:
+        ParameterError: ``radius must be a finite number > 0 [m], got nan``.
+    """
+    if not fits_float(value) or not (math.isfinite(value) and value > 0):  # type: ignore[arg-type, operator]
+        raise ParameterError(f"{label} must be a finite number > 0 [m], got {short(value)}")
+
+
 def check_count(value: object, label: str, none_ok: bool = False) -> None:
     """Refuse a ``value`` that is not a whole number >= 1 (or None, if ``none_ok``).
 
