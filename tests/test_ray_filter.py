@@ -118,3 +118,56 @@ def test_a_mapped_point_that_is_a_hit_keeps_the_hits_disc_and_others_get_the_ban
     np.testing.assert_array_equal(noisy_discs(points, slack, hits, none, BAND), slack + BAND)
     assert wall_points_under(hits, np.array([0.01, 0.02]), circle, 0.0)[1] is None
     assert noisy_discs(points, slack, hits, own, 0.0) is slack
+
+
+def test_a_mean_of_hits_spread_across_its_ray_is_a_disc_of_that_spread_to_the_plan():
+    # Standing still, a ray's hits lie along it: its mean is off by the noise only, which the
+    # band's rule covers; no bias. Drifting sideways, the hits spread across the ray, and at a
+    # convex corner their mean lies inside it: the bias is three times that spread.
+    rays = RayFilter(depth=6)
+    hits = _wall_hits(np.random.default_rng(4), np.zeros(2), SIGMA)
+    for _ in range(6):
+        rays.take(hits)
+    rays.steady(np.zeros(2), SIGMA, BAND)
+    np.testing.assert_allclose(rays.bias, 0.0, atol=1e-12)
+    rays = RayFilter(depth=6)
+    for k in range(6):
+        rays.take(hits + np.array([0.0, 0.0005 * k]))
+    steady, discs, _ = rays.steady(np.array([0.0, 0.0025]), SIGMA, BAND)
+    averaged = discs < BAND
+    assert averaged.all()
+    np.testing.assert_allclose(rays.bias, discs - BAND / np.sqrt(6), atol=1e-12)
+    assert np.all(rays.bias > 0.0)
+
+
+def _plan_speed(bias: np.ndarray) -> float:
+    """The speed escape's plan-following kernel leaves a box 0.06 m short of a wall ahead."""
+    from apf_mj.nav import escape_step
+    from apf_mj.nav.controller import SteerSettings
+    from apf_mj.nav.drive import DiffDrive, HeadingParams
+    from apf_mj.nav.escape_params import WALL_SECTORS
+    from apf_mj.nav.mapping import OccupancyGrid
+    from apf_mj.nav.safety import SafetyParams
+    from apf_mj.nav.stacking import stack_one
+
+    box = Outline(0.25, 0.2, True)
+    drive = DiffDrive(0.05, 0.31, 20.0, 40.0)
+    settings = SteerSettings(stack_one(HeadingParams()), stack_one(drive),
+                             stack_one(SafetyParams(safety_band=BAND)), box)
+    grid = OccupancyGrid(0.1, 0.2, np.array([-3.0, -3.0]), np.array([3.0, 3.0]))
+    wall = np.array([[0.25 + 0.06, y] for y in np.linspace(-0.3, 0.3, 31)])
+    _, _, v, _, _, _ = escape_step.escape_steer(
+        settings, grid.arrays, np.zeros((1, 2)), np.zeros(1), np.array([2.0, 0.0]),
+        np.array([[2.0, 0.0]]), wall, np.ascontiguousarray(bias, dtype=float),
+        escape_step.Sight(1.2, WALL_SECTORS, 1.0, 0.1), np.array([[8.0, 8.0]]), 0.02)
+    return float(v[0])
+
+
+def test_following_its_plan_the_layer_keeps_the_outline_off_a_biased_mean():
+    # Means of hits round a convex corner lie inside it (map_maze_1374, the Jackal under
+    # noise, its corner beside a block its rays straddled: the layer held the clearance it
+    # knew at its floor while the block came 0.006-0.02 m nearer). Each mean is a disc of its
+    # bias to the plan-following update; a raw hit, or none given, a point.
+    assert _plan_speed(np.full(31, 0.05)) == 0.0  # the disc reaches within the floor
+    assert _plan_speed(np.zeros(31)) > 0.0
+    assert _plan_speed(np.zeros(0)) == _plan_speed(np.zeros(31))

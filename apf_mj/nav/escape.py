@@ -313,7 +313,8 @@ class EscapeController(Controller):
             self._settings, grid.arrays,
             np.ascontiguousarray(position, dtype=float).reshape(1, 2), np.array([yaw]),
             np.ascontiguousarray(chosen, dtype=float), np.ascontiguousarray(goal).reshape(1, 2),
-            np.ascontiguousarray(percept.hits, dtype=float).reshape(-1, 2), self._sight(),
+            np.ascontiguousarray(percept.hits, dtype=float).reshape(-1, 2),
+            np.ascontiguousarray(self._rays.bias, dtype=float), self._sight(),
             np.array([self._wheels], dtype=float), float(dt))
         self._wheels = WheelSpeeds(float(wheels[0, 0]), float(wheels[0, 1]))
         return Command(Field(np.array([ax, ay]), np.zeros(2)),
@@ -357,7 +358,7 @@ class EscapeController(Controller):
             escape_step.Scan(np.ascontiguousarray(hits, dtype=float).reshape(-1, 2), labels,
                              guess, tick % every if every else 0, every, 2.0 * self.radius,
                              np.ascontiguousarray(self._marks, dtype=float).reshape(-1, 2),
-                             self._sigma()),
+                             self._sigma(), np.ascontiguousarray(self._rays.bias, dtype=float)),
             self._navigation,
             escape_step.Replan(grid.version - self._planned_version, now - self._planned_at,
                                float(esc.replan_period), float(esc.min_replan),

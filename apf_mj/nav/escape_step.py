@@ -21,7 +21,7 @@ from apf_mj.nav.grid_scan import scan_into_map
 from apf_mj.nav.grid_walks import clear_line, known_points, nearest_occupied, way, way_blocked
 from apf_mj.nav.jit import bound, kernel
 from apf_mj.nav.perception import GROW_FLOOR, View, grow_points
-from apf_mj.nav.wall_fill import wall_points
+from apf_mj.nav.wall_fill import wall_discs, wall_points
 
 
 class Sight(NamedTuple):
@@ -65,6 +65,9 @@ class Scan(NamedTuple):
             readings (:mod:`apf_mj.nav.ray_filter`).
         sigma: The range noise the map clears after, 0 for none
             (:func:`~apf_mj.nav.grid_scan.clear_noise`) [m].
+        bias: Under noise, how far each hit may lie beyond the surface it stands for (N,)
+            [m]: a ray's mean at a convex corner (:attr:`~apf_mj.nav.ray_filter.RayFilter.bias`);
+            empty for exact readings.
     """
 
     hits: np.ndarray
@@ -75,6 +78,7 @@ class Scan(NamedTuple):
     widest: float
     marks: np.ndarray
     sigma: float
+    bias: np.ndarray
 
 
 class Replan(NamedTuple):
@@ -193,7 +197,7 @@ def carrot(grid: GridArrays, values: np.ndarray, x: float, y: float, gx: float, 
 @kernel
 def escape_steer(settings: SteerSettings, grid: GridArrays, position: np.ndarray,
                  yaw: np.ndarray, target: np.ndarray, goal: np.ndarray, hits: np.ndarray,
-                 sight: Sight, previous: np.ndarray, dt: float
+                 bias: np.ndarray, sight: Sight, previous: np.ndarray, dt: float
                  ) -> tuple[float, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The rest of an escape's update toward ``target`` (2,) [m], in one call.
 
@@ -201,7 +205,8 @@ def escape_steer(settings: SteerSettings, grid: GridArrays, position: np.ndarray
     the same values: the unit pull toward ``target`` (``_toward``), the mapped walls of
     ``sight`` grown by the outline (``_near_walls``:
     :func:`~apf_mj.nav.grid_walks.nearest_occupied`,
-    :func:`~apf_mj.nav.perception.grow_points`), the finite ``hits`` and the mapped points near
+    :func:`~apf_mj.nav.perception.grow_points`), the finite ``hits``, each a disc of its
+    ``bias`` (:class:`Scan`) where one is given, and the mapped points near
     (:func:`~apf_mj.nav.grid_walks.known_points`), and :func:`~apf_mj.nav.controller.steer`.
     ``position`` and ``goal`` are (1, 2), ``yaw`` (1,), ``previous`` (1, 2) [rad/s];
     ``settings`` the controller's steering settings.
@@ -221,9 +226,14 @@ def escape_steer(settings: SteerSettings, grid: GridArrays, position: np.ndarray
     force[0, 0], force[0, 1] = ax + 0.0, ay + 0.0  # the field's total: the pull, no push
     remembered = nearest_occupied(grid, x, y, sight.walls, sight.sectors)
     grown = grow_points(remembered, position, yaw, settings.outline, GROW_FLOOR)
+    if len(bias):
+        walls, own = wall_discs(hits, bias, settings.outline)
+    else:
+        walls = wall_points(hits, settings.outline)
+        own = np.zeros(len(walls))
     known, slack = known_points(grid, x, y, sight.map_reach, math.cos(yaw[0]), math.sin(yaw[0]),
-                                wall_points(hits, settings.outline), sight.map_slack,
-                                sight.field_of_view)
+                                walls, sight.map_slack, sight.field_of_view)
+    slack[:len(walls)] = own
     if len(sight.extra):
         known = np.concatenate((known, sight.extra))
         slack = np.concatenate((slack, sight.extra_slack))
@@ -285,7 +295,8 @@ def escape_tick(grid: GridArrays, scan: Scan, values: np.ndarray, replan: Replan
     heading, previous = np.empty(1), np.empty((1, 2))
     heading[0], previous[0, 0], previous[0, 1] = motion.yaw, motion.left, motion.right
     ax, ay, v, omega, wheels, walls = escape_steer(settings, grid, position, heading, target,
-                                                   goal, hits, sight, previous, motion.dt)
+                                                   goal, hits, scan.bias, sight, previous,
+                                                   motion.dt)
     return TICK_DONE, changes, cx, cy, ax, ay, v[0], omega[0], wheels[0, 0], wheels[0, 1], walls
 
 

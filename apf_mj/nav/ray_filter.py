@@ -13,6 +13,10 @@ from the ray's line (at most ``2 sqrt(2)`` times it for a right-angled corner) i
 mean's disc. The hits that lie farther than :data:`GATE` standard deviations from the ray's
 hit now (an edge passed through the ray, a dropout before it) are left out. Where the mean's
 disc would be no smaller than the band, the raw hit and the band stay.
+
+Those discs are a recovery's. Following its plan, escape's layer takes each hit as a point
+under the band's rule (:mod:`apf_mj.nav.safety`), which covers the random part of the error,
+and each mean as a disc of the corner's part only (:attr:`RayFilter.bias`).
 """
 
 from __future__ import annotations
@@ -42,10 +46,17 @@ class RayFilter:
 
     Attributes:
         depth: Scans averaged, this one included [-]; 10 is 0.2 s at 50 Hz.
+        bias: Of the last :meth:`scan`, how far each hit may lie beyond the surface it stands
+            for (N,) [m]: for a mean, :data:`SPREAD` times the hits' spread across the ray (a
+            mean of hits round a convex corner lies inside it); 0 for a raw hit; empty for
+            exact readings. Following its plan, escape's safety layer takes each hit as a
+            disc of this, and leaves the random part of the error to the band's rule
+            (:mod:`apf_mj.nav.safety`).
     """
 
     depth: int = 10
     _past: list[np.ndarray] = field(default_factory=list, init=False, repr=False)
+    bias: np.ndarray = field(default_factory=lambda: np.zeros(0), init=False, repr=False)
 
     def take(self, hits: np.ndarray) -> None:
         """Remember this scan's ``hits`` (N, 2) [m], NaN where a ray hit nothing."""
@@ -65,6 +76,7 @@ class RayFilter:
         While the scans show none (exact readings), or without rays, the scan as it is, no
         discs (an empty array) and its hits as the marks; else :meth:`steady`'s.
         """
+        self.bias = np.zeros(0)
         if len(percept.ranges) != len(percept.hits):
             return percept, np.zeros(0), percept.hits
         self.take(percept.hits)
@@ -94,15 +106,20 @@ class RayFilter:
         if len(self._past) < 2 or not (sigma > 0.0 and band > 0.0):
             return now.copy(), discs, now.copy()
         past = np.stack(self._past[:-1])  # (K, N, 2)
-        return averaged(now, past, np.asarray(origin, dtype=float), float(sigma), float(band))
+        out, discs, mean, self.bias = averaged(now, past, np.asarray(origin, dtype=float),
+                                               float(sigma), float(band))
+        return out, discs, mean
 
 
 @kernel
 def averaged(now: np.ndarray, past: np.ndarray, origin: np.ndarray, sigma: float,
-             band: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:meth:`RayFilter.steady` for the hits ``now`` (N, 2) and ``past`` (K, N, 2) [m]."""
+             band: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`RayFilter.steady` for the hits ``now`` (N, 2) and ``past`` (K, N, 2) [m].
+
+    Also each hit's :attr:`RayFilter.bias` (N,) [m], last.
+    """
     n = len(now)
-    out, discs, mean = now.copy(), np.full(n, band), np.empty((n, 2))
+    out, discs, mean, bias = now.copy(), np.full(n, band), np.empty((n, 2)), np.zeros(n)
     limit = GATE * sigma
     for i in range(n):
         nx, ny = now[i, 0], now[i, 1]
@@ -122,7 +139,8 @@ def averaged(now: np.ndarray, past: np.ndarray, origin: np.ndarray, sigma: float
         if math.isfinite(nx) and disc < band:
             out[i, 0], out[i, 1] = mean[i, 0], mean[i, 1]
             discs[i] = disc
-    return out, discs, mean
+            bias[i] = SPREAD * across
+    return out, discs, mean, bias
 
 
 def wall_points_under(hits: np.ndarray, discs: np.ndarray, outline: Any, band: float
