@@ -21,7 +21,7 @@ from apf_mj.nav.grid_scan import scan_into_map
 from apf_mj.nav.grid_walks import clear_line, known_points, nearest_occupied, way, way_blocked
 from apf_mj.nav.jit import bound, kernel
 from apf_mj.nav.perception import GROW_FLOOR, View, grow_points
-from apf_mj.nav.wall_fill import wall_discs, wall_points
+from apf_mj.nav.wall_fill import wall_discs
 
 
 class Sight(NamedTuple):
@@ -226,11 +226,7 @@ def escape_steer(settings: SteerSettings, grid: GridArrays, position: np.ndarray
     force[0, 0], force[0, 1] = ax + 0.0, ay + 0.0  # the field's total: the pull, no push
     remembered = nearest_occupied(grid, x, y, sight.walls, sight.sectors)
     grown = grow_points(remembered, position, yaw, settings.outline, GROW_FLOOR)
-    if len(bias):
-        walls, own = wall_discs(hits, bias, settings.outline)
-    else:
-        walls = wall_points(hits, settings.outline)
-        own = np.zeros(len(walls))
+    walls, own = wall_discs(hits, bias if len(bias) else np.zeros(len(hits)), settings.outline)
     known, slack = known_points(grid, x, y, sight.map_reach, math.cos(yaw[0]), math.sin(yaw[0]),
                                 walls, sight.map_slack, sight.field_of_view)
     slack[:len(walls)] = own
