@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import MISSING, dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -30,7 +30,7 @@ from apf_mj.nav.fields import (
 )
 from apf_mj.nav.jit import kernel
 from apf_mj.nav.noise import NoiseParams
-from apf_mj.nav.params import check_length, is_number, override, short
+from apf_mj.nav.params import check_length, factory_kinds, is_number, override, short
 from apf_mj.nav.perception import GROW_FLOOR, Outline, Percept, View, grow_points
 from apf_mj.nav.roughness import NoiseBand
 from apf_mj.nav.safety import SafetyParams, safe_twists, safe_wheels
@@ -140,17 +140,16 @@ class Controller:
     def _check_parts(self) -> None:
         """Refuse parts of the wrong kind, naming the field, as a direct construction may give.
 
-        A part with a default (a subclass's too: ``escape``, ``tracking``) must be of its
-        default's kind.
+        A part made by a default factory (a subclass's too: ``escape``, ``tracking``) must be
+        of the kind the factory makes.
         """
         check_kind(self.method, str, "method")
         check_kind(self.params, ApfParams, "params")
         check_kind(self.drive, DiffDrive, "drive")
         check_kind(self.outline, Outline, "outline", none_ok=True)
-        for part in fields(self):
-            default = part.default if part.default_factory is MISSING else part.default_factory()
-            if default is not MISSING and default is not None and not is_number(default):
-                check_kind(getattr(self, part.name), type(default), part.name)
+        check_kind(self.field_of_view, View, "field_of_view")
+        for name, value, kind in factory_kinds(self):
+            check_kind(value, kind, name)
         check_length(self.radius, "radius")
         if not (is_number(self.yaw_limit) and self.yaw_limit > 0):
             raise ParameterError(f"yaw_limit must be a number > 0 [rad/s], got "

@@ -16,7 +16,7 @@ from apf_mj.nav.escape_params import EscapeParams
 from apf_mj.nav.fields import FIELDS, ApfParams
 from apf_mj.nav.moving import TrackedController, TrackedEscape
 from apf_mj.nav.noise import NoiseParams
-from apf_mj.nav.params import check_length, field_names, is_number, override
+from apf_mj.nav.params import check_length, factory_kinds, field_names, is_number, override
 from apf_mj.nav.perception import Outline, View
 from apf_mj.nav.policy import POLICY_PREFIX, PolicyController, is_policy
 from apf_mj.nav.safety import SafetyParams
@@ -114,11 +114,9 @@ class Settings:
 
         The kernels would fail on it part way, with no word of which setting.
         """
-        for part in dataclasses.fields(self):
-            kind = part.default_factory
-            value = getattr(self, part.name)
-            if isinstance(kind, type) and not isinstance(value, kind):
-                raise ParameterError(f"Settings.{part.name} must be {kind.__name__}, not "
+        for name, value, kind in factory_kinds(self):
+            if not isinstance(value, kind):
+                raise ParameterError(f"Settings.{name} must be {kind.__name__}, not "
                                      f"{type(value).__name__}; or give the values by name, "
                                      "Settings().with_values({'eta': 1.5})")
         if not isinstance(self.given, frozenset) or not all(isinstance(name, str)

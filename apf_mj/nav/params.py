@@ -6,7 +6,7 @@ import dataclasses
 import math
 import numbers
 import re
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from typing import Any, TypeVar
 
 from apf_mj.errors import ParameterError, did_you_mean
@@ -17,6 +17,19 @@ T = TypeVar("T")
 def field_names(instance: Any) -> tuple[str, ...]:
     """Names of a dataclass's fields, in declaration order."""
     return tuple(f.name for f in dataclasses.fields(instance))
+
+
+def factory_kinds(instance: Any) -> Iterator[tuple[str, object, type]]:
+    """Each field of the dataclass ``instance`` made by a default factory: name, value, kind.
+
+    The kind is the factory where it is a class, else the type of what it makes: what a
+    value given in its place must be (a settings group, a controller's parts).
+    """
+    for part in dataclasses.fields(instance):
+        factory = part.default_factory
+        if factory is not dataclasses.MISSING:
+            kind = factory if isinstance(factory, type) else type(factory())
+            yield part.name, getattr(instance, part.name), kind
 
 
 def override(instances: Sequence[Any], values: Mapping[str, str | float],
